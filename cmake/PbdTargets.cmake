@@ -1,0 +1,28 @@
+# Helpers that give every pbd target the same compile settings.
+
+# Warnings are errors on our own code only; generated IDL code and third-party
+# headers (included as SYSTEM) are left alone.
+function(pbd_target_defaults target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  target_compile_features(${target} PUBLIC cxx_std_20)
+endfunction()
+
+# pbd_library(<folder-name> SOURCES ... DEPS ...): the one library target of a
+# folder, named pbd_<name> with the alias pbd::<name>; public headers live in
+# <folder>/include/pbd/<name>/.
+function(pbd_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(pbd_${name} ${ARG_SOURCES})
+  add_library(pbd::${name} ALIAS pbd_${name})
+  target_include_directories(pbd_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(pbd_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  pbd_target_defaults(pbd_${name})
+endfunction()
+
+# pbd_executable(<name> SOURCES ... DEPS ...)
+function(pbd_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  pbd_target_defaults(${name})
+endfunction()

@@ -1,0 +1,212 @@
+#include "pbd/common/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cctype>
+#include <charconv>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace pbd::common {
+
+namespace {
+
+ConfigKey int_key(std::string key, std::string def, std::string doc, double min, double max) {
+  return {std::move(key), ConfigType::kInt, std::move(def), std::move(doc), min, max, {}};
+}
+ConfigKey double_key(std::string key, std::string def, std::string doc, double min, double max) {
+  return {std::move(key), ConfigType::kDouble, std::move(def), std::move(doc), min, max, {}};
+}
+ConfigKey string_key(std::string key, std::string def, std::string doc,
+                     std::vector<std::string> choices = {}) {
+  return {std::move(key), ConfigType::kString, std::move(def), std::move(doc), 0, 0,
+          std::move(choices)};
+}
+
+const ConfigKey* find_key(std::string_view key) {
+  for (const auto& k : config_keys()) {
+    if (k.key == key) return &k;
+  }
+  return nullptr;
+}
+
+std::string known_keys() {
+  std::string out;
+  for (const auto& k : config_keys()) out += (out.empty() ? "" : ", ") + k.key;
+  return out;
+}
+
+// Checks `text` against the key's type and bounds; throws ConfigError naming
+// `where` (file or env variable).
+void validate(const ConfigKey& k, const std::string& text, const std::string& where) {
+  auto fail = [&](const std::string& why) {
+    throw ConfigError(k.key, text, why + " (from " + where + ")");
+  };
+  switch (k.type) {
+    case ConfigType::kInt: {
+      std::int64_t v = 0;
+      const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+      if (ec != std::errc() || p != text.data() + text.size()) fail("expected an integer");
+      if (static_cast<double>(v) < k.min || static_cast<double>(v) > k.max) {
+        std::ostringstream os;
+        os << "must be in [" << static_cast<std::int64_t>(k.min) << ", "
+           << static_cast<std::int64_t>(k.max) << "]";
+        fail(os.str());
+      }
+      break;
+    }
+    case ConfigType::kDouble: {
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      if (text.empty() || *end != '\0') fail("expected a number");
+      if (v < k.min || v > k.max) {
+        std::ostringstream os;
+        os << "must be in [" << k.min << ", " << k.max << "]";
+        fail(os.str());
+      }
+      break;
+    }
+    case ConfigType::kString:
+      if (!k.choices.empty()) {
+        bool ok = false;
+        std::string list;
+        for (const auto& c : k.choices) {
+          ok = ok || c == text;
+          list += (list.empty() ? "" : ", ") + c;
+        }
+        if (!ok) fail("must be one of: " + list);
+      }
+      break;
+  }
+}
+
+// Flattens nested YAML maps into dotted keys.
+void flatten(const YAML::Node& node, const std::string& prefix, const std::string& file,
+             std::map<std::string, std::string>& out) {
+  if (!node.IsMap()) {
+    throw ConfigError(prefix.empty() ? "config" : prefix, file,
+                      "expected a mapping of keys (see docs/configuration.md)");
+  }
+  for (const auto& kv : node) {
+    const std::string name = kv.first.as<std::string>();
+    const std::string key = prefix.empty() ? name : prefix + "." + name;
+    const YAML::Node& v = kv.second;
+    if (v.IsMap()) {
+      flatten(v, key, file, out);
+    } else if (v.IsScalar()) {
+      if (find_key(key) == nullptr) {
+        throw ConfigError(key, v.Scalar(),
+                          "unknown key in " + file + " (line " + std::to_string(kv.first.Mark().line + 1) +
+                              "); known keys: " + known_keys());
+      }
+      out[key] = v.Scalar();
+    } else {
+      throw ConfigError(key, file, "expected a single value, not a list or null");
+    }
+  }
+}
+
+}  // namespace
+
+const std::vector<ConfigKey>& config_keys() {
+  static const std::vector<ConfigKey> keys = {
+      int_key("dds.domain", "0", "DDS domain id every pbd process joins", 0, 232),
+      string_key("log.format", "text", "log line format: text, or json (one JSON object a line)",
+                 {"text", "json"}),
+      string_key("log.level", "info", "lowest level logged",
+                 {"trace", "debug", "info", "warn", "error", "critical", "off"}),
+      double_key("health.period_s", "0.5", "seconds between two heartbeats of a service", 0.05,
+                 10.0),
+      double_key("health.lease_s", "1.5",
+                 "DDS liveliness lease of the heartbeat writer, seconds", 0.1, 60.0),
+      string_key("gateway.listen_address", "127.0.0.1", "address the gateway's HTTP server binds"),
+      int_key("gateway.listen_port", "8080", "TCP port of the gateway's HTTP server", 1, 65535),
+      int_key("gateway.body_limit_bytes", "1048576",
+              "largest request body the gateway accepts, bytes (larger: HTTP 413)", 0,
+              1024.0 * 1024 * 1024),
+      double_key("gateway.down_after_s", "2.0",
+                 "a service whose last heartbeat is older than this is reported down, seconds",
+                 0.1, 60.0),
+      int_key("gateway.threads", "4", "HTTP worker threads of the gateway", 1, 64),
+  };
+  return keys;
+}
+
+std::string env_name(std::string_view key) {
+  std::string out = "PBD_";
+  for (char c : key) out += c == '.' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return out;
+}
+
+EnvLookup process_env() {
+  return [](const std::string& name) -> std::optional<std::string> {
+    const char* v = std::getenv(name.c_str());
+    if (v == nullptr) return std::nullopt;
+    return std::string(v);
+  };
+}
+
+Config Config::load(const std::optional<std::filesystem::path>& file, const EnvLookup& env) {
+  Config cfg;
+  for (const auto& k : config_keys()) cfg.values_[k.key] = {k.default_value, "default"};
+
+  if (file) {
+    const std::string path = file->string();
+    std::ifstream in(*file);
+    if (!in) throw ConfigError("config", path, "cannot open the config file (missing or unreadable)");
+    YAML::Node root;
+    try {
+      root = YAML::Load(in);
+    } catch (const YAML::Exception& e) {
+      throw ConfigError("config", path,
+                        "malformed YAML at line " + std::to_string(e.mark.line + 1) + ", column " +
+                            std::to_string(e.mark.column + 1) + ": " + e.msg);
+    }
+    std::map<std::string, std::string> flat;
+    if (root.IsDefined() && !root.IsNull()) flatten(root, "", path, flat);
+    for (const auto& [key, text] : flat) {
+      validate(*find_key(key), text, path);
+      cfg.values_[key] = {text, path};
+    }
+  }
+
+  for (const auto& k : config_keys()) {
+    const std::string name = env_name(k.key);
+    if (auto v = env(name)) {
+      validate(k, *v, "environment variable " + name);
+      cfg.values_[k.key] = {*v, name};
+    }
+  }
+  return cfg;
+}
+
+const Config::Value& Config::find(std::string_view key, ConfigType want) const {
+  const ConfigKey* k = find_key(key);
+  // Asking for a key that is not in the table, or with the wrong type, is a
+  // programming error in pbd, not bad input.
+  if (k == nullptr || (k->type != want && !(want == ConfigType::kDouble && k->type == ConfigType::kInt))) {
+    std::abort();
+  }
+  return values_.find(key)->second;
+}
+
+std::int64_t Config::get_int(std::string_view key) const {
+  return std::stoll(find(key, ConfigType::kInt).text);
+}
+
+double Config::get_double(std::string_view key) const {
+  return std::strtod(find(key, ConfigType::kDouble).text.c_str(), nullptr);
+}
+
+const std::string& Config::get_string(std::string_view key) const {
+  return find(key, ConfigType::kString).text;
+}
+
+std::string Config::describe() const {
+  std::ostringstream os;
+  for (const auto& [key, v] : values_) os << key << " = " << v.text << "    # " << v.source << "\n";
+  return os.str();
+}
+
+}  // namespace pbd::common

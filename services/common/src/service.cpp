@@ -1,0 +1,259 @@
+#include "pbd/common/service.hpp"
+
+#include <pthread.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+#include "pbd/api/version.hpp"
+#include "pbd/common/logging.hpp"
+#include "pbd/common/msgs.hpp"
+#include "pbd/common/request_reply.hpp"
+
+namespace pbd::common {
+
+namespace {
+
+using PingReplier = dds::Replier<pbd_msgs_srv_dds__Ping_Request_, pbd_msgs_srv_dds__Ping_Response_>;
+
+std::string host_name() {
+  char buf[256] = {};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+
+// Waits for SIGINT/SIGTERM on its own thread (the signals are blocked in
+// every other thread, Cyclone's included) and wakes the service loop through
+// a guard condition: nothing runs in a signal handler.
+class SignalWatcher {
+ public:
+  explicit SignalWatcher(const dds::GuardCondition& guard, spdlog::logger& log)
+      : thread_([this, &guard, &log] {
+          sigset_t set = stop_signals();
+          int sig = 0;
+          while (sigwait(&set, &sig) == 0) {
+            if (exiting_.load()) return;
+            log.info("received {}, stopping", sig == SIGINT ? "SIGINT" : "SIGTERM");
+            guard.trigger();
+          }
+        }) {}
+  SignalWatcher(const SignalWatcher&) = delete;
+  SignalWatcher& operator=(const SignalWatcher&) = delete;
+  ~SignalWatcher() {
+    exiting_.store(true);
+    pthread_kill(thread_.native_handle(), SIGTERM);
+    thread_.join();
+  }
+
+  static sigset_t stop_signals() {
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    return set;
+  }
+
+ private:
+  std::atomic<bool> exiting_{false};
+  std::thread thread_;
+};
+
+void publish(const dds::Writer<pbd_msgs_msg_dds__ServiceHealth_>& writer,
+             const api::ServiceHealth& health) {
+  pbd_msgs_msg_dds__ServiceHealth_ msg{};
+  to_msg(health, msg);
+  writer.write(msg);
+}
+
+// Tokens of the service loop's waitset: 0 and 1 are the framework's, handler
+// i gets kFirstHandlerToken + i.
+constexpr dds_attach_t kStopToken = 0;
+constexpr dds_attach_t kPingToken = 1;
+constexpr dds_attach_t kFirstHandlerToken = 2;
+
+}  // namespace
+
+ServiceContext::ServiceContext(std::string name, const Config& config,
+                               std::shared_ptr<spdlog::logger> log, dds::Participant& participant)
+    : name_(std::move(name)),
+      config_(config),
+      log_(std::move(log)),
+      participant_(participant),
+      started_(std::chrono::steady_clock::now()) {
+  health_.service = name_;
+  health_.version = api::kVersion;
+  health_.pid = static_cast<std::int32_t>(getpid());
+  health_.host = host_name();
+}
+
+void ServiceContext::on_condition(const dds::Entity& condition, std::function<void()> handler) {
+  handlers_.push_back({&condition, std::move(handler)});
+}
+
+void ServiceContext::on_drain(std::function<void()> drain) { drains_.push_back(std::move(drain)); }
+
+void ServiceContext::set_degraded(const std::string& error) {
+  std::lock_guard lock(mu_);
+  health_.state = api::ServiceState::kDegraded;
+  health_.last_error = error;
+}
+
+void ServiceContext::set_ready() { set_state(api::ServiceState::kReady); }
+
+void ServiceContext::set_state(api::ServiceState state) {
+  std::lock_guard lock(mu_);
+  health_.state = state;
+}
+
+api::ServiceHealth ServiceContext::health() const {
+  std::lock_guard lock(mu_);
+  api::ServiceHealth h = health_;
+  h.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  return h;
+}
+
+int run_service(int argc, char** argv, const std::string& name,
+                const std::function<void(ServiceContext&)>& setup) {
+  const std::string prog = "pbd-" + name;
+  // Block the stop signals before any thread exists so that every thread
+  // (ours, Cyclone's, httplib's) inherits the mask and only SignalWatcher
+  // sees them.
+  sigset_t stop = SignalWatcher::stop_signals();
+  pthread_sigmask(SIG_BLOCK, &stop, nullptr);
+
+  CLI::App app(prog + ": pbd " + name + " service");
+  std::string config_file;
+  std::optional<std::string> log_format;
+  bool print_config = false;
+  app.add_option("--config", config_file, "YAML config file (default: $PBD_CONFIG, else built-in defaults)");
+  app.add_option("--log-format", log_format, "log line format: text or json (overrides log.format)");
+  app.add_flag("--print-config", print_config, "print the effective configuration and exit");
+  app.set_version_flag("--version", std::string(api::kVersion));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
+  }
+
+  std::optional<Config> config;
+  try {
+    std::optional<std::filesystem::path> file;
+    if (!config_file.empty()) {
+      file = config_file;
+    } else if (const char* env = std::getenv("PBD_CONFIG"); env != nullptr && *env != '\0') {
+      file = env;
+    }
+    EnvLookup env = process_env();
+    if (log_format) {
+      env = [base = env, fmt = *log_format](const std::string& n) -> std::optional<std::string> {
+        return n == env_name("log.format") ? std::optional<std::string>(fmt) : base(n);
+      };
+    }
+    config = Config::load(file, env);
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "%s: config error: %s\n", prog.c_str(), e.what());
+    return kExitConfig;
+  }
+  if (print_config) {
+    std::cout << config->describe();
+    return kExitOk;
+  }
+
+  auto log = make_logger(prog, config->get_string("log.format"), config->get_string("log.level"));
+  const auto fatal = [&](ExitCode code, const std::string& what) {
+    log->critical("{}", what);
+    log->flush();
+    return static_cast<int>(code);
+  };
+
+  try {
+    const auto domain = static_cast<std::uint32_t>(config->get_int("dds.domain"));
+    std::optional<dds::Participant> participant;
+    try {
+      participant.emplace(domain);
+    } catch (const dds::DdsError& e) {
+      return fatal(kExitDds, e.what());
+    }
+    ServiceContext ctx(name, *config, log, *participant);
+
+    const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(config->get_double("health.period_s")));
+    const auto lease = std::chrono::duration_cast<std::chrono::milliseconds>(
+        std::chrono::duration<double>(config->get_double("health.lease_s")));
+    dds::Topic<pbd_msgs_msg_dds__ServiceHealth_> health_topic(*participant, kHealthTopic);
+    dds::Writer<pbd_msgs_msg_dds__ServiceHealth_> health_writer(*participant, health_topic,
+                                                                dds::Qos::liveliness(lease));
+    std::uint64_t sequence = 0;
+    const auto beat = [&] {
+      api::ServiceHealth h = ctx.health();
+      h.sequence = sequence++;
+      publish(health_writer, h);
+    };
+    beat();  // starting
+
+    PingReplier ping(*participant, ping_service_name(name));
+    dds::GuardCondition stop_guard(*participant);
+    dds::WaitSet waitset(*participant);
+    waitset.attach(stop_guard, kStopToken);
+    waitset.attach(ping.condition(), kPingToken);
+    const auto serve_ping = [&] {
+      ping.serve([&](const pbd_msgs_srv_dds__Ping_Request_& req, pbd_msgs_srv_dds__Ping_Response_& rep) {
+        rep.payload = req.payload;  // shallow: written before `req` is returned
+        rep.responder = const_cast<char*>(name.c_str());
+      });
+    };
+
+    try {
+      setup(ctx);
+    } catch (const StartupError& e) {
+      return fatal(kExitStartup, e.what());
+    } catch (const api::InputError& e) {
+      return fatal(kExitConfig, e.what());
+    }
+    for (std::size_t i = 0; i < ctx.handlers_.size(); ++i) {
+      waitset.attach(*ctx.handlers_[i].condition, kFirstHandlerToken + static_cast<dds_attach_t>(i));
+    }
+
+    SignalWatcher signals(stop_guard, *log);
+    ctx.set_state(api::ServiceState::kReady);
+    log->info("ready on DDS domain {} (pid {}, version {})", domain, getpid(), api::kVersion);
+    beat();
+
+    auto next_beat = std::chrono::steady_clock::now() + period;
+    bool stopping = false;
+    while (!stopping) {
+      for (dds_attach_t token : waitset.wait(next_beat - std::chrono::steady_clock::now())) {
+        if (token == kStopToken) {
+          stopping = true;
+        } else if (token == kPingToken) {
+          serve_ping();
+        } else {
+          ctx.handlers_[static_cast<std::size_t>(token - kFirstHandlerToken)].fn();
+        }
+      }
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= next_beat) {
+        beat();
+        // After a stall, beat again one period from now rather than in a burst.
+        next_beat = std::max(next_beat + period, now);
+      }
+    }
+
+    ctx.set_state(api::ServiceState::kStopping);
+    beat();
+    for (auto& drain : ctx.drains_) drain();
+    serve_ping();  // requests that arrived before the stop still get their reply
+    beat();
+    log->info("stopped");
+    return kExitOk;
+  } catch (const std::exception& e) {
+    return fatal(kExitRuntime, std::string("unexpected error: ") + e.what());
+  }
+}
+
+}  // namespace pbd::common
