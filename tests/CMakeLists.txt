@@ -1,0 +1,54 @@
+# Tests (GoogleTest through CTest) and benchmarks (Google Benchmark).
+# Every test binary gets its own DDS domain through PBD_DDS_DOMAIN so that
+# `ctest -j` runs, and parallel CI jobs on one host, never see each other.
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+
+add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp)
+target_include_directories(pbd_test_support PUBLIC support)
+target_link_libraries(pbd_test_support PUBLIC yaml-cpp nlohmann_json::nlohmann_json)
+pbd_target_defaults(pbd_test_support)
+
+set(PBD_DDS_URI "file://${PROJECT_SOURCE_DIR}/deploy/dds/cyclonedds-loopback.xml")
+# Test domains start here; PBD_TEST_DOMAIN_BASE moves the whole range (for
+# two test runs on one host at once).
+set(PBD_TEST_DOMAIN_BASE 100 CACHE STRING "first DDS domain id used by tests")
+set_property(GLOBAL PROPERTY PBD_NEXT_DOMAIN ${PBD_TEST_DOMAIN_BASE})
+
+# pbd_test(<name> SOURCES ... DEPS ...): one test binary, one CTest test.
+function(pbd_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} pbd_test_support GTest::gtest_main)
+  pbd_target_defaults(${name})
+  target_compile_definitions(${name} PRIVATE
+    PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services"
+    PBD_TEST_LOG_DIR="${PROJECT_BINARY_DIR}/test-logs/${name}"
+    PBD_OPENAPI_SPEC="${PROJECT_SOURCE_DIR}/api/openapi.yaml"
+    PBD_CONFIG_DOC="${PROJECT_SOURCE_DIR}/docs/configuration.md")
+  get_property(domain GLOBAL PROPERTY PBD_NEXT_DOMAIN)
+  math(EXPR next "${domain} + 1")
+  set_property(GLOBAL PROPERTY PBD_NEXT_DOMAIN ${next})
+  add_test(NAME ${name} COMMAND ${name})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT}
+    ENVIRONMENT "PBD_DDS_DOMAIN=${domain};CYCLONEDDS_URI=${PBD_DDS_URI}")
+endfunction()
+
+pbd_test(api_health_test SOURCES api/health_test.cpp DEPS pbd::api nlohmann_json::nlohmann_json)
+pbd_test(common_config_test SOURCES common/config_test.cpp DEPS pbd::common)
+pbd_test(common_health_table_test SOURCES common/health_table_test.cpp DEPS pbd::common)
+pbd_test(common_dds_test SOURCES common/dds_test.cpp DEPS pbd::common)
+pbd_test(integration_services_test SOURCES integration/services_test.cpp
+  DEPS PkgConfig::HTTPLIB TIMEOUT 600)
+add_dependencies(integration_services_test
+  pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway)
+
+# Benchmarks: run with `build/tests/dds_round_trip_bench` (not part of ctest:
+# they measure, they do not assert).
+add_executable(dds_round_trip_bench bench/dds_round_trip_bench.cpp)
+target_link_libraries(dds_round_trip_bench PRIVATE pbd::common benchmark::benchmark)
+pbd_target_defaults(dds_round_trip_bench)
+target_compile_definitions(dds_round_trip_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}")

@@ -23,9 +23,5 @@
         <Peer Address="127.0.0.1"/>
       </Peers>
     </Discovery>
-    <Tracing>
-      <Verbosity>warning</Verbosity>
-      <OutputFile>stderr</OutputFile>
-    </Tracing>
   </Domain>
 </CycloneDDS>

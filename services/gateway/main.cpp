@@ -55,18 +55,17 @@ int main(int argc, char** argv) {
       st.reader->take_each([&](const pbd_msgs_msg_dds__ServiceHealth_& msg,
                                const dds_sample_info_t& info) {
         std::lock_guard lock(st.mu);
-        if (!info.valid_data) {
-          // Writer disposed (clean stop) or lost liveliness (killed): the key
-          // field names the service.
-          if (info.instance_state != DDS_IST_ALIVE && msg.service != nullptr) {
-            st.table->mark_gone(msg.service);
+        if (info.valid_data) {
+          if (auto h = pbd::common::from_msg(msg)) {
+            st.table->update(*h, HealthTable::Clock::now());
+          } else {
+            ctx.log().warn("heartbeat from '{}' with unknown state {}", msg.service, msg.state);
           }
-          return;
         }
-        if (auto h = pbd::common::from_msg(msg)) {
-          st.table->update(*h, HealthTable::Clock::now());
-        } else {
-          ctx.log().warn("heartbeat from '{}' with unknown state {}", msg.service, msg.state);
+        // Writer disposed (clean stop) or lost liveliness (killed): the key
+        // field names the service, on valid and invalid samples alike.
+        if (info.instance_state != DDS_IST_ALIVE && msg.service != nullptr) {
+          st.table->mark_gone(msg.service);
         }
       });
     });

@@ -1,5 +1,7 @@
 #include "pbd/common/dds.hpp"
 
+#include <cstdio>
+#include <mutex>
 #include <string>
 
 namespace pbd::common::dds {
@@ -9,7 +11,49 @@ namespace {
 // before write() fails with DDS_RETCODE_TIMEOUT: long enough for a slow
 // reader to catch up, short enough that a service never hangs on one.
 constexpr dds_duration_t kMaxBlocking = DDS_MSECS(200);
+std::mutex g_log_mu;
+std::function<void(std::uint32_t, const std::string&)> g_log_sink;
+thread_local std::string t_last_cyclone_error;
+
+void cyclone_log(void*, const dds_log_data_t* d) {
+  // The message starts with Cyclone's own header (time, domain, thread).
+  const std::size_t hdr = d->hdrsize <= d->size ? d->hdrsize : 0;
+  std::string msg(d->message + hdr, d->size - hdr);
+  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+  if ((d->priority & (DDS_LC_ERROR | DDS_LC_FATAL)) != 0) t_last_cyclone_error = msg;
+  std::lock_guard lock(g_log_mu);
+  if (g_log_sink) {
+    g_log_sink(d->priority, msg);
+  } else {
+    std::fprintf(stderr, "cyclonedds: %s\n", msg.c_str());
+  }
+}
+
+void install_log_sink_once() {
+  static std::once_flag once;
+  std::call_once(once, [] { dds_set_log_sink(&cyclone_log, nullptr); });
+}
+
+// Creates the participant with Cyclone's error captured for the message.
+dds_entity_t create_participant(std::uint32_t domain) {
+  install_log_sink_once();
+  t_last_cyclone_error.clear();
+  const dds_entity_t p = dds_create_participant(domain, nullptr, nullptr);
+  if (p < 0) {
+    std::string what = "cannot join DDS domain " + std::to_string(domain);
+    if (!t_last_cyclone_error.empty()) what += " (" + t_last_cyclone_error + ")";
+    throw DdsError(what + "; check dds.domain / PBD_DDS_DOMAIN and CYCLONEDDS_URI", p);
+  }
+  return p;
+}
+
 }  // namespace
+
+void set_cyclone_log_sink(std::function<void(std::uint32_t, const std::string&)> sink) {
+  install_log_sink_once();
+  std::lock_guard lock(g_log_mu);
+  g_log_sink = std::move(sink);
+}
 
 DdsError::DdsError(const std::string& what_failed, dds_return_t code)
     : std::runtime_error(what_failed + ": " + dds_strretcode(code)), code_(code) {}
@@ -52,9 +96,7 @@ Qos Qos::liveliness(std::chrono::milliseconds lease) {
 }
 
 Participant::Participant(std::uint32_t domain)
-    : Entity(check(dds_create_participant(domain, nullptr, nullptr),
-                   "cannot join DDS domain " + std::to_string(domain) +
-                       " (check PBD_DDS_DOMAIN / dds.domain and CYCLONEDDS_URI)")),
+    : Entity(create_participant(domain)),
       domain_(domain) {}
 
 ReadCondition::ReadCondition(const Entity& reader, std::uint32_t mask)

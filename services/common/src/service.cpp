@@ -171,11 +171,22 @@ int run_service(int argc, char** argv, const std::string& name,
     return static_cast<int>(code);
   };
 
+  // Cyclone's own log lines go to our log. Until the participant exists its
+  // errors are left out: the one fatal line below already carries them.
+  auto joined = std::make_shared<std::atomic<bool>>(false);
+  dds::set_cyclone_log_sink([log, joined](std::uint32_t prio, const std::string& msg) {
+    if ((prio & (DDS_LC_ERROR | DDS_LC_FATAL)) == 0) {
+      log->warn("cyclonedds: {}", msg);
+    } else if (joined->load()) {
+      log->error("cyclonedds: {}", msg);
+    }
+  });
   try {
     const auto domain = static_cast<std::uint32_t>(config->get_int("dds.domain"));
     std::optional<dds::Participant> participant;
     try {
       participant.emplace(domain);
+      joined->store(true);
     } catch (const dds::DdsError& e) {
       return fatal(kExitDds, e.what());
     }

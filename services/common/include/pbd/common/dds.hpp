@@ -8,6 +8,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <stdexcept>
@@ -64,6 +65,13 @@ class Entity {
  private:
   dds_entity_t handle_ = 0;
 };
+
+/// Routes Cyclone's own log lines (errors, warnings: priority is a
+/// DDS_LC_* mask) to `sink` instead of stderr, so that they come out in the
+/// service's log format. Process-wide; an empty function restores stderr.
+/// Cyclone's last error in a thread is also kept so that a DdsError thrown
+/// there carries Cyclone's reason (e.g. "no such interface").
+void set_cyclone_log_sink(std::function<void(std::uint32_t priority, const std::string& message)> sink);
 
 /// A set of QoS policies. Named profiles below are the only QoS pbd uses, so
 /// that every writer and reader of a topic agree (see docs/ARCHITECTURE.md).
