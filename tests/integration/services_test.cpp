@@ -153,7 +153,7 @@ class BadInputTest : public ::testing::TestWithParam<BadStart> {};
 
 TEST_P(BadInputTest, ExitsNonZeroWithOneClearLine) {
   const BadStart& b = GetParam();
-  const auto dir = log_dir() / b.name;
+  const auto dir = log_dir();
   std::filesystem::create_directories(dir);
   std::vector<std::string> argv = {binary(b.name == "port_in_use" ? "gateway" : "learning")};
   for (auto a : b.args) {

@@ -16,9 +16,8 @@ std::function<void(std::uint32_t, const std::string&)> g_log_sink;
 thread_local std::string t_last_cyclone_error;
 
 void cyclone_log(void*, const dds_log_data_t* d) {
-  // The message starts with Cyclone's own header (time, domain, thread).
-  const std::size_t hdr = d->hdrsize <= d->size ? d->hdrsize : 0;
-  std::string msg(d->message + hdr, d->size - hdr);
+  // `message` excludes Cyclone's header (time, domain, thread name).
+  std::string msg(d->message, d->size);
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
   if ((d->priority & (DDS_LC_ERROR | DDS_LC_FATAL)) != 0) t_last_cyclone_error = msg;
   std::lock_guard lock(g_log_mu);
@@ -56,7 +55,7 @@ void set_cyclone_log_sink(std::function<void(std::uint32_t, const std::string&)>
 }
 
 DdsError::DdsError(const std::string& what_failed, dds_return_t code)
-    : std::runtime_error(what_failed + ": " + dds_strretcode(code)), code_(code) {}
+    : std::runtime_error(what_failed + " [cyclone: " + dds_strretcode(code) + "]"), code_(code) {}
 
 dds_entity_t check(dds_entity_t rc, const std::string& what_failed) {
   if (rc < 0) throw DdsError(what_failed, rc);
