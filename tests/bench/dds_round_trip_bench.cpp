@@ -1,7 +1,7 @@
 // Request/reply round trip through pbd's DDS layer (Requester -> Replier in
 // another process -> reply) against Cyclone's own ddsperf ping/pong on the
 // same host, in the same run. Prints the ratio pbd / ddsperf of the mean
-// round-trip time (goal: <= 1.2).
+// round-trip time (goal: <= 1.2); see Baseline for what is compared.
 //
 //   build/tests/dds_round_trip_bench            # both, then the ratio
 //   build/tests/dds_round_trip_bench --pong     # (internal) the replier process
@@ -49,16 +49,13 @@ int run_pong() {
   signal(SIGTERM, [](int) { g_stop = 1; });
   dds::Participant p(domain());
   dds::Replier<PingReq, PingRep> replier(p, kService);
-  dds::WaitSet ws(p);
-  ws.attach(replier.condition(), 1);
-  while (g_stop == 0) {
-    ws.wait(std::chrono::milliseconds(100));
-    replier.serve([](const PingReq& rq, PingRep& rp) {
-      rp.payload = rq.payload;
-      rp.responder = const_cast<char*>("bench");
-    });
-  }
-  return 0;
+  // As every service answers ping (service.cpp).
+  replier.serve_on_arrival([](const PingReq& rq, PingRep& rp) {
+    rp.payload = rq.payload;
+    rp.responder = const_cast<char*>("bench");
+  });
+  while (g_stop == 0) dds_sleepfor(DDS_MSECS(100));
+  return replier.failed_replies() == 0 ? 0 : 1;
 }
 
 pid_t spawn(const std::vector<std::string>& args) {
@@ -77,33 +74,52 @@ void stop(pid_t pid) {
   waitpid(pid, &st, 0);
 }
 
-// Mean round trip of ddsperf ping/pong, in microseconds: the median of its
-// once-a-second means, the first second (discovery, warm-up) left out.
-double ddsperf_mean_us(std::uint32_t d) {
+// ddsperf's figures, medians over its once-a-second reports (the first,
+// with discovery and warm-up, left out), in microseconds:
+//  - rtt_us: round trip. ddsperf's "mean" is half the round trip (its pong
+//    handler records (now - ping timestamp) / 2, a one-way latency), so the
+//    round trip is twice the printed figure.
+//  - cycle_us: wall time of one whole ping -> pong -> next ping, from the
+//    number of round trips ddsperf completed in each report interval; a
+//    cross-check of rtt_us.
+struct Baseline {
+  double rtt_us = 0;
+  double cycle_us = 0;
+};
+
+Baseline ddsperf_baseline(std::uint32_t d) {
   const std::string dom = std::to_string(d);
   const pid_t pong = spawn({"ddsperf", "-i", dom, "-D", "7", "pong"});
   if (pong < 0) {
     std::fprintf(stderr, "cannot start ddsperf (Debian package cyclonedds-tools)\n");
-    return 0;
+    return {};
   }
   const std::string cmd = "ddsperf -i " + dom + " -D 6 ping 2>&1";
   FILE* f = popen(cmd.c_str(), "r");
-  std::vector<double> means;
-  const std::regex re(R"( mean ([0-9.]+)us )");
+  std::vector<double> cycles;
+  std::vector<double> reported;
+  const std::regex re(R"(^\[[0-9]+\] ([0-9.]+) .* mean ([0-9.]+)us .* cnt ([0-9]+))");
   char line[1024];
-  bool first = true;
+  double t_prev = -1;
   while (f != nullptr && std::fgets(line, sizeof line, f) != nullptr) {
     std::cmatch m;
-    if (std::regex_search(line, m, re)) {
-      if (!first) means.push_back(std::stod(m[1].str()));
-      first = false;
+    if (!std::regex_search(line, m, re)) continue;
+    const double t = std::stod(m[1].str());
+    const double cnt = std::stod(m[3].str());
+    if (t_prev >= 0 && cnt > 0) {
+      cycles.push_back((t - t_prev) * 1e6 / cnt);
+      reported.push_back(std::stod(m[2].str()));
     }
+    t_prev = t;
   }
   if (f != nullptr) pclose(f);
   stop(pong);
-  if (means.empty()) return 0;
-  std::sort(means.begin(), means.end());
-  return means[means.size() / 2];
+  if (cycles.empty()) return {};
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  return {2 * median(reported), median(cycles)};
 }
 
 double g_pbd_total_s = 0;
@@ -138,7 +154,7 @@ int main(int argc, char** argv) {
   if (argc > 1 && std::strcmp(argv[1], "--pong") == 0) return run_pong();
   const std::uint32_t d = domain();
 
-  const double baseline_us = ddsperf_mean_us(d + 1);
+  const Baseline baseline = ddsperf_baseline(d + 1);
 
   char self[4096] = {};
   const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
@@ -149,14 +165,16 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
   stop(pong);
 
-  if (g_pbd_calls == 0 || baseline_us <= 0) {
-    std::printf("ratio: not measured (pbd calls %lld, ddsperf mean %.1f us)\n",
-                static_cast<long long>(g_pbd_calls), baseline_us);
+  if (g_pbd_calls == 0 || baseline.rtt_us <= 0) {
+    std::printf("ratio: not measured (pbd calls %lld, ddsperf round trip %.1f us)\n",
+                static_cast<long long>(g_pbd_calls), baseline.rtt_us);
     return 1;
   }
   const double pbd_us = g_pbd_total_s / static_cast<double>(g_pbd_calls) * 1e6;
-  std::printf("\nround trip, mean: pbd request/reply %.1f us, ddsperf ping/pong %.1f us\n", pbd_us,
-              baseline_us);
-  std::printf("ratio pbd/ddsperf: %.2f (goal <= 1.2)\n", pbd_us / baseline_us);
+  std::printf("\nround trip (mean, closed loop, two processes on loopback):\n");
+  std::printf("  pbd Requester::call -> Replier:  %.1f us\n", pbd_us);
+  std::printf("  ddsperf ping/pong round trip:    %.1f us  (2 x its one-way figure; cycle %.1f us)\n",
+              baseline.rtt_us, baseline.cycle_us);
+  std::printf("ratio pbd/ddsperf: %.2f (goal <= 1.2)\n", pbd_us / baseline.rtt_us);
   return 0;
 }

@@ -70,11 +70,10 @@ void publish(const dds::Writer<pbd_msgs_msg_dds__ServiceHealth_>& writer,
   writer.write(msg);
 }
 
-// Tokens of the service loop's waitset: 0 and 1 are the framework's, handler
-// i gets kFirstHandlerToken + i.
+// Tokens of the service loop's waitset: 0 is the stop guard, handler i gets
+// kFirstHandlerToken + i.
 constexpr dds_attach_t kStopToken = 0;
-constexpr dds_attach_t kPingToken = 1;
-constexpr dds_attach_t kFirstHandlerToken = 2;
+constexpr dds_attach_t kFirstHandlerToken = 1;
 
 }  // namespace
 
@@ -207,17 +206,17 @@ int run_service(int argc, char** argv, const std::string& name,
     };
     beat();  // starting
 
+    // Ping is answered on Cyclone's receive thread: it only echoes, and a
+    // probe should not wait behind the service's own work.
     PingReplier ping(*participant, ping_service_name(name));
+    ping.serve_on_arrival([&name](const pbd_msgs_srv_dds__Ping_Request_& req,
+                                  pbd_msgs_srv_dds__Ping_Response_& rep) {
+      rep.payload = req.payload;  // shallow: written before `req` is returned
+      rep.responder = const_cast<char*>(name.c_str());
+    });
     dds::GuardCondition stop_guard(*participant);
     dds::WaitSet waitset(*participant);
     waitset.attach(stop_guard, kStopToken);
-    waitset.attach(ping.condition(), kPingToken);
-    const auto serve_ping = [&] {
-      ping.serve([&](const pbd_msgs_srv_dds__Ping_Request_& req, pbd_msgs_srv_dds__Ping_Response_& rep) {
-        rep.payload = req.payload;  // shallow: written before `req` is returned
-        rep.responder = const_cast<char*>(name.c_str());
-      });
-    };
 
     try {
       setup(ctx);
@@ -241,8 +240,6 @@ int run_service(int argc, char** argv, const std::string& name,
       for (dds_attach_t token : waitset.wait(next_beat - std::chrono::steady_clock::now())) {
         if (token == kStopToken) {
           stopping = true;
-        } else if (token == kPingToken) {
-          serve_ping();
         } else {
           ctx.handlers_[static_cast<std::size_t>(token - kFirstHandlerToken)].fn();
         }
@@ -258,7 +255,6 @@ int run_service(int argc, char** argv, const std::string& name,
     ctx.set_state(api::ServiceState::kStopping);
     beat();
     for (auto& drain : ctx.drains_) drain();
-    serve_ping();  // requests that arrived before the stop still get their reply
     beat();
     log->info("stopped");
     return kExitOk;

@@ -7,7 +7,10 @@
 // client id and a per-request sequence number; a requester keeps only the
 // reply with its own id and number, so many requesters share one service.
 
+#include <atomic>
 #include <chrono>
+#include <functional>
+#include <memory>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -121,11 +124,15 @@ class Requester {
   std::int64_t sequence_ = 0;
 };
 
-/// Answers a service. Attach condition() to a waitset and call serve() when
-/// it triggers.
+/// Answers a service: either attach condition() to a waitset and call
+/// serve() when it triggers (handlers run on the caller's thread), or call
+/// serve_on_arrival() once (handlers run on Cyclone's receive thread).
+/// Not movable: a listener refers to it.
 template <class Req, class Rep>
 class Replier {
  public:
+  Replier(const Replier&) = delete;
+  Replier& operator=(const Replier&) = delete;
   Replier(const Participant& participant, std::string_view service)
       : names_(service_topic_names(service)),
         req_topic_(participant, names_.request),
@@ -156,7 +163,37 @@ class Replier {
     return answered;
   }
 
+  /// Answers each request as it arrives, on Cyclone's receive thread: one
+  /// thread hand-off less per request than a waitset. For cheap,
+  /// non-blocking, thread-safe handlers (ping); same contract as serve().
+  /// A reply that cannot be written is counted in failed_replies(), since
+  /// nothing may throw into Cyclone's thread. Call at most once.
+  template <class F>
+  void serve_on_arrival(F handler) {
+    on_arrival_ = [this, h = std::move(handler)]() mutable {
+      try {
+        serve(h);
+      } catch (const std::exception&) {
+        failed_replies_.fetch_add(1);
+      }
+    };
+    std::unique_ptr<dds_listener_t, void (*)(dds_listener_t*)> l(dds_create_listener(&on_arrival_),
+                                                                   &dds_delete_listener);
+    dds_lset_data_available(l.get(), [](dds_entity_t, void* arg) {
+      (*static_cast<std::function<void()>*>(arg))();
+    });
+    check(dds_set_listener(reader_.handle(), l.get()), "set request listener");
+    on_arrival_();  // requests that came before the listener
+  }
+
+  /// Replies that could not be written from serve_on_arrival().
+  [[nodiscard]] std::uint64_t failed_replies() const noexcept { return failed_replies_.load(); }
+
  private:
+  // Declared first so that it outlives the reader whose listener calls it
+  // (deleting the reader waits for a running callback).
+  std::function<void()> on_arrival_;
+  std::atomic<std::uint64_t> failed_replies_{0};
   ServiceTopicNames names_;
   Topic<Req> req_topic_;
   Topic<Rep> rep_topic_;
