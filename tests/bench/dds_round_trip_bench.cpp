@@ -20,7 +20,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <regex>
 #include <string>
 #include <vector>
 
@@ -98,17 +97,20 @@ Baseline ddsperf_baseline(std::uint32_t d) {
   FILE* f = popen(cmd.c_str(), "r");
   std::vector<double> cycles;
   std::vector<double> reported;
-  const std::regex re(R"(^\[[0-9]+\] ([0-9.]+) .* mean ([0-9.]+)us .* cnt ([0-9]+))");
   char line[1024];
   double t_prev = -1;
+  // A latency line: "[pid] 2.000  host:pid size 12 mean 40.7us min ... cnt 12214".
   while (f != nullptr && std::fgets(line, sizeof line, f) != nullptr) {
-    std::cmatch m;
-    if (!std::regex_search(line, m, re)) continue;
-    const double t = std::stod(m[1].str());
-    const double cnt = std::stod(m[3].str());
+    const char* close = std::strchr(line, ']');
+    const char* mean = std::strstr(line, " mean ");
+    const char* cnt_at = std::strstr(line, " cnt ");
+    if (line[0] != '[' || close == nullptr || mean == nullptr || cnt_at == nullptr) continue;
+    const double t = std::strtod(close + 1, nullptr);
+    const double one_way_us = std::strtod(mean + 6, nullptr);
+    const double cnt = std::strtod(cnt_at + 5, nullptr);
     if (t_prev >= 0 && cnt > 0) {
       cycles.push_back((t - t_prev) * 1e6 / cnt);
-      reported.push_back(std::stod(m[2].str()));
+      reported.push_back(one_way_us);
     }
     t_prev = t;
   }

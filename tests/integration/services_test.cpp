@@ -8,8 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -30,6 +32,21 @@ std::filesystem::path log_dir() {
 }
 
 std::string binary(const std::string& service) { return std::string(PBD_BIN_DIR) + "/pbd-" + service; }
+
+struct CtlRun {
+  int code;
+  std::string out;
+  std::string err;
+};
+
+/// Runs `pbdctl health` against the gateway on `port`.
+CtlRun pbdctl_health(int port, const std::string& tag) {
+  Process p("pbdctl-" + tag, {std::string(PBD_BIN_DIR) + "/pbdctl", "--gateway",
+                             "http://127.0.0.1:" + std::to_string(port), "health"},
+            {}, log_dir());
+  const auto code = p.wait(kGuard);
+  return {code.value_or(-1), p.out(), p.err()};
+}
 
 class Cluster {
  public:
@@ -84,6 +101,10 @@ TEST_F(ServicesTest, HealthShowsKilledServiceDownAndRestartedServiceReady) {
     EXPECT_EQ(st->at("state"), "ready") << s;
     EXPECT_EQ(st->at("pid"), c.proc(s).pid()) << s;
   }
+  const CtlRun ok = pbdctl_health(c.port(), "ok");
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("overall: ok"), std::string::npos) << ok.out;
+  EXPECT_NE(ok.out.find("motion       ready"), std::string::npos) << ok.out;
 
   c.proc("motion").signal(SIGKILL);
   ASSERT_TRUE(eventually([&] {
@@ -95,6 +116,9 @@ TEST_F(ServicesTest, HealthShowsKilledServiceDownAndRestartedServiceReady) {
   EXPECT_EQ(h.at("status"), "down");
   EXPECT_TRUE(Cluster::service(h, "learning")->at("up").get<bool>()) << "others unaffected";
   EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/health", "get", 200), h), std::vector<std::string>{});
+  const CtlRun down = pbdctl_health(c.port(), "down");
+  EXPECT_EQ(down.code, 1) << "pbdctl tells scripts that a service is down";
+  EXPECT_NE(down.out.find("motion       down"), std::string::npos) << down.out;
 
   c.start("motion");
   ASSERT_TRUE(eventually([&] { h = c.health(); return !h.is_null() && h.at("status") == "ok"; }, kGuard))
@@ -112,6 +136,19 @@ TEST_F(ServicesTest, HealthShowsKilledServiceDownAndRestartedServiceReady) {
     c.proc(s).signal(SIGTERM);
     EXPECT_EQ(c.proc(s).wait(kGuard), 0) << s << ": " << c.proc(s).err();
   }
+
+  // PBD_LOG_FORMAT=json: every log line is one JSON object, and the gateway
+  // logged each request.
+  std::istringstream lines(c.proc("gateway").err());
+  std::string line;
+  int requests = 0;
+  while (std::getline(lines, line)) {
+    const auto j = nlohmann::json::parse(line, nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << "not JSON: " << line;
+    EXPECT_EQ(j.at("logger"), "pbd-gateway");
+    if (j.at("msg").get<std::string>().rfind("GET /v1/health 200 from 127.0.0.1", 0) == 0) ++requests;
+  }
+  EXPECT_GT(requests, 3);
 }
 
 TEST_F(ServicesTest, GatewayErrorsAreJsonAsTheSpecSays) {
@@ -138,6 +175,13 @@ TEST_F(ServicesTest, GatewayErrorsAreJsonAsTheSpecSays) {
   (void)spec_.response_schema("/v1/health", "get", 413);
   gw.signal(SIGTERM);
   EXPECT_EQ(gw.wait(kGuard), 0) << gw.err();
+}
+
+TEST(Pbdctl, UnreachableGatewayIsExitTwoWithOneLine) {
+  const CtlRun r = pbdctl_health(free_port(), "unreachable");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("cannot reach the gateway"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 }
 
 // A bad start must end in a non-zero exit with one clear line on stderr.

@@ -23,7 +23,7 @@ namespace pbd::test {
 Process::Process(const std::string& name, const std::vector<std::string>& argv,
                  const std::map<std::string, std::string>& env,
                  const std::filesystem::path& log_dir)
-    : err_path_(log_dir / (name + ".err")) {
+    : out_path_(log_dir / (name + ".out")), err_path_(log_dir / (name + ".err")) {
   std::filesystem::create_directories(log_dir);
   std::map<std::string, std::string> merged;
   for (char** e = environ; *e != nullptr; ++e) {
@@ -42,7 +42,7 @@ Process::Process(const std::string& name, const std::vector<std::string>& argv,
   for (auto& s : args) argp.push_back(s.data());
   argp.push_back(nullptr);
 
-  const std::string out_path = (log_dir / (name + ".out")).string();
+  const std::string out_path = out_path_.string();
   const std::string err_path = err_path_.string();
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
@@ -67,7 +67,10 @@ Process::Process(const std::string& name, const std::vector<std::string>& argv,
 }
 
 Process::Process(Process&& other) noexcept
-    : pid_(other.pid_), err_path_(std::move(other.err_path_)), status_(other.status_) {
+    : pid_(other.pid_),
+      out_path_(std::move(other.out_path_)),
+      err_path_(std::move(other.err_path_)),
+      status_(other.status_) {
   other.pid_ = -1;
 }
 
@@ -96,12 +99,17 @@ std::optional<int> Process::wait(std::chrono::milliseconds timeout) {
   }
 }
 
-std::string Process::err() const {
-  std::ifstream in(err_path_);
+namespace {
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
 }
+}  // namespace
+
+std::string Process::err() const { return slurp(err_path_); }
+std::string Process::out() const { return slurp(out_path_); }
 
 namespace {
 // Binds a TCP socket to 127.0.0.1 on an ephemeral port; returns fd and port.

@@ -35,9 +35,12 @@ class Process {
   std::optional<int> wait(std::chrono::milliseconds timeout);
   /// Whole stderr so far.
   [[nodiscard]] std::string err() const;
+  /// Whole stdout so far.
+  [[nodiscard]] std::string out() const;
 
  private:
   pid_t pid_ = -1;
+  std::filesystem::path out_path_;
   std::filesystem::path err_path_;
   std::optional<int> status_;
 };

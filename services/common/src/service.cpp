@@ -241,14 +241,21 @@ int run_service(int argc, char** argv, const std::string& name,
         if (token == kStopToken) {
           stopping = true;
         } else {
-          ctx.handlers_[static_cast<std::size_t>(token - kFirstHandlerToken)].fn();
+          // A failing handler degrades the service; it does not end it.
+          try {
+            ctx.handlers_[static_cast<std::size_t>(token - kFirstHandlerToken)].fn();
+          } catch (const std::exception& e) {
+            log->error("{}", e.what());
+            ctx.set_degraded(e.what());
+          }
         }
       }
       const auto now = std::chrono::steady_clock::now();
       if (now >= next_beat) {
         beat();
+        next_beat += period;
         // After a stall, beat again one period from now rather than in a burst.
-        next_beat = std::max(next_beat + period, now);
+        if (next_beat <= now) next_beat = now + period;
       }
     }
 
