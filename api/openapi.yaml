@@ -5,8 +5,9 @@ info:
   description: |
     The one network API of pbd, served by pbd-gateway (default
     http://127.0.0.1:8080, keys gateway.* in docs/configuration.md).
-    Every error is a JSON body of schema Error. Request bodies larger than
-    gateway.body_limit_bytes are refused with 413.
+    Every error is a JSON body of schema Error: 404 for a path that does not
+    exist, 405 for a method a path does not take, 413 for a request body
+    larger than gateway.body_limit_bytes, 500 for an internal error.
 servers:
   - url: http://127.0.0.1:8080
 paths:
@@ -40,13 +41,6 @@ paths:
               schema:
                 $ref: "#/components/schemas/Error"
 components:
-  responses:
-    NotFound:
-      description: No such route
-      content:
-        application/json:
-          schema:
-            $ref: "#/components/schemas/Error"
   schemas:
     HealthReport:
       type: object

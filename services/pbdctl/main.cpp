@@ -3,7 +3,7 @@
 //   pbdctl [--gateway URL] health [--json]
 //
 // Exit status: 0 all services up, 1 some service down or degraded,
-// 2 the gateway could not be reached or answered an error.
+// 2 the gateway could not be reached or answered an error, 3 bad command line.
 
 #include <httplib.h>
 
@@ -18,6 +18,7 @@ namespace {
 constexpr int kAllUp = 0;
 constexpr int kNotAllUp = 1;
 constexpr int kNoGateway = 2;
+constexpr int kUsage = 3;
 
 int health(const std::string& gateway, bool json) {
   httplib::Client cli(gateway);
@@ -67,7 +68,11 @@ int main(int argc, char** argv) {
   bool json = false;
   auto* h = app.add_subcommand("health", "show every service's state and heartbeat age");
   h->add_flag("--json", json, "print the gateway's JSON instead of a table");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kAllUp : kUsage;
+  }
   try {
     if (h->parsed()) return health(gateway, json);
   } catch (const std::exception& e) {
