@@ -1,5 +1,7 @@
-# pbd::learning — HMM library, gesture spotting, grasp recognition, task models, model store.
-# Filled by the hand-action and task-model issues; an interface target until then.
-add_library(pbd_learning INTERFACE)
-add_library(pbd::learning ALIAS pbd_learning)
-target_link_libraries(pbd_learning INTERFACE pbd::api)
+# pbd::learning — HMM library (this folder so far: core algorithms, discrete
+# and diagonal-GMM emissions, embedded Baum-Welch, versioned model files);
+# gesture spotting, grasp recognition, task models and the model store follow.
+pbd_library(learning
+  SOURCES src/hmm.cpp src/emissions.cpp src/training.cpp src/hmm_io.cpp
+  DEPS pbd::api Eigen3::Eigen
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
