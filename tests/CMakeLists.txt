@@ -52,3 +52,5 @@ add_executable(dds_round_trip_bench bench/dds_round_trip_bench.cpp)
 target_link_libraries(dds_round_trip_bench PRIVATE pbd::common benchmark::benchmark)
 pbd_target_defaults(dds_round_trip_bench)
 target_compile_definitions(dds_round_trip_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}")
+
+pbd_test(learning_hmm_test SOURCES learning/hmm_test.cpp DEPS pbd::learning)
