@@ -54,3 +54,6 @@ pbd_target_defaults(dds_round_trip_bench)
 target_compile_definitions(dds_round_trip_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}")
 
 pbd_test(learning_hmm_test SOURCES learning/hmm_test.cpp DEPS pbd::learning)
+add_executable(hmm_bench bench/hmm_bench.cpp)
+target_link_libraries(hmm_bench PRIVATE pbd::learning benchmark::benchmark)
+pbd_target_defaults(hmm_bench)
