@@ -1,5 +1,5 @@
-# pbd::sim — synthetic glove, tracker, stereo scene renderer, kinematic robot.
-# Filled by the hand-action and stereo issues; an interface target until then.
-add_library(pbd_sim INTERFACE)
-add_library(pbd::sim ALIAS pbd_sim)
-target_link_libraries(pbd_sim INTERFACE pbd::api)
+# pbd::sim — synthetic devices. So far: the magnetic fingertip tracker on a
+# grasping hand; the glove, stereo scene renderer and kinematic robot follow.
+pbd_library(sim
+  SOURCES src/tracker.cpp
+  DEPS pbd::api Eigen3::Eigen)

@@ -1,0 +1,52 @@
+#pragma once
+
+// Hand-related domain types shared by the simulators, the recognisers and
+// the task models.
+
+#include <Eigen/Core>
+#include <array>
+#include <optional>
+#include <string_view>
+
+namespace pbd::api {
+
+/// One sample of a Nest-of-Birds-like magnetic tracker on one hand: a
+/// reference sensor on the back of the hand and three fingertip sensors.
+/// Positions in metres in the tracker's world frame; Euler angles in radians
+/// in the convention of Ekvall & Kragic eq. 2 (phi, theta, gamma).
+struct TrackerSample {
+  double stamp_s = 0;                  ///< seconds since the stream started
+  Eigen::Vector3d reference_position;  ///< x_r of the back-of-hand sensor
+  Eigen::Vector3d reference_euler;     ///< (phi, theta, gamma) of the back-of-hand sensor
+  std::array<Eigen::Vector3d, 3> tips; ///< thumb, index and little fingertip positions x
+};
+
+/// M of Ekvall & Kragic eq. 2 from the Euler angles (phi, theta, gamma) of
+/// a tracker sensor, rad: a point p in the sensor's frame is at x_r + M p in
+/// the world, so p = M^T (x - x_r) (eq. 1).
+[[nodiscard]] Eigen::Matrix3d tracker_rotation(const Eigen::Vector3d& euler);
+
+/// Grasp types the robot's three-finger (Barrett-like) hand performs.
+enum class RobotGrasp { kWrap = 0, kPrecision = 1, kSphere = 2 };
+inline constexpr int kRobotGraspCount = 3;
+
+/// Human grasps of Cutkosky's taxonomy that pbd models.
+enum class HumanGrasp {
+  kLargeWrap = 0,       ///< power, large diameter
+  kMediumWrap = 1,      ///< power, medium wrap
+  kSmallWrap = 2,       ///< power, small diameter
+  kThumbIndexPinch = 3, ///< precision, thumb-index finger
+  kTripod = 4,          ///< precision, thumb-2 fingers
+  kPowerSphere = 5,     ///< power, sphere
+  kPrecisionSphere = 6, ///< precision, sphere
+};
+inline constexpr int kHumanGraspCount = 7;
+
+/// snake_case names ("wrap", "precision", "sphere"; "large_wrap", ...).
+[[nodiscard]] std::string_view to_string(RobotGrasp g) noexcept;
+[[nodiscard]] std::string_view to_string(HumanGrasp g) noexcept;
+/// Parses a name written by to_string; nullopt for any other text.
+[[nodiscard]] std::optional<RobotGrasp> robot_grasp_from_string(std::string_view s) noexcept;
+[[nodiscard]] std::optional<HumanGrasp> human_grasp_from_string(std::string_view s) noexcept;
+
+}  // namespace pbd::api

@@ -1,0 +1,100 @@
+#pragma once
+
+// Grasp recognition from a magnetic fingertip tracker (Ekvall & Kragic
+// §IV.A, §V.B): fingertip positions in the hand frame (eq. 1-2), quantised
+// into L posture clusters by K-means, one left-right discrete HMM per human
+// grasp trained with Baum-Welch, classification by the highest likelihood
+// (eq. 3), and the grasp's start found when the object starts to move by
+// searching the last minSeqL..maxSeqL posture changes (eq. 5-6). The human
+// grasp -> robot grasp mapping is learned from the training labels.
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pbd/api/hand.hpp"
+#include "pbd/api/result.hpp"
+#include "pbd/learning/kmeans.hpp"
+#include "pbd/learning/training.hpp"
+
+namespace pbd::learning {
+
+/// p = M^T (x - x_r) for thumb, index and little fingertip (eq. 1, M of
+/// eq. 2): 9 values, metres, in the frame of the back-of-hand sensor.
+/// Throws api::InputError naming the field for a non-finite value.
+Eigen::Matrix<double, 9, 1> fingertip_features(const api::TrackerSample& s);
+
+/// One training demonstration: the samples of the grasp (from shortly before
+/// the hand starts to shape until the object moves) and its labels.
+struct GraspExample {
+  std::vector<api::TrackerSample> samples;
+  api::HumanGrasp human;
+  api::RobotGrasp robot;  ///< what the demonstrator says the robot should use
+};
+
+/// Parameters; the defaults are the paper's.
+struct GraspRecognizerOptions {
+  int clusters = 50;      ///< L, posture clusters
+  int states = 5;         ///< states of each left-right HMM
+  int min_seq = 5;        ///< minSeqL, posture changes
+  int max_seq = 20;       ///< maxSeqL, posture changes
+  std::uint64_t seed = 1; ///< K-means seeding and HMM initialisation
+  TrainingOptions training{.max_iterations = 30, .tolerance = 1e-5, .update_transitions = true};
+};
+
+/// Posture-change stream: the nearest cluster of each sample, with runs of
+/// the same cluster collapsed into one symbol.
+struct PostureChanges {
+  std::vector<int> symbols;
+  std::vector<double> stamps;  ///< stamp of the first sample of each run, s
+};
+
+/// A recognised grasp.
+struct GraspResult {
+  api::HumanGrasp human;
+  api::RobotGrasp robot;
+  double log_likelihood = kLogZero;  ///< of the best model on the chosen window
+  int window = 0;                    ///< posture changes used (seqL)
+  double start_s = 0;                ///< stamp where the chosen window starts: the grasp's start
+};
+
+class GraspRecognizer {
+ public:
+  /// Trains on `examples`. Throws api::InputError for no examples, bad
+  /// samples (naming example and sample), or too few samples for K-means.
+  static GraspRecognizer train(const std::vector<GraspExample>& examples,
+                               const GraspRecognizerOptions& options = {});
+
+  /// Posture changes of a sample stream (throws api::InputError for bad samples).
+  [[nodiscard]] PostureChanges postures(const std::vector<api::TrackerSample>& samples) const;
+
+  /// Eq. 3 on a whole posture sequence. Fails (as a result, not a throw)
+  /// when no model can produce it, e.g. fewer symbols than states.
+  [[nodiscard]] api::Result<GraspResult, std::string> classify(const PostureChanges& p) const;
+
+  /// Eq. 5-6: `history` ends at the moment the object starts to move; the
+  /// window of the last i posture changes, i in [min_seq, max_seq], that
+  /// maximises max_j P(window | model j) L^-(max_seq - i) is the grasp, and
+  /// eq. 6 classifies it.
+  [[nodiscard]] api::Result<GraspResult, std::string> segment_and_classify(
+      const std::vector<api::TrackerSample>& history) const;
+
+  /// Robot grasp learned for a human grasp (the most frequent training
+  /// label); nullopt for a human grasp never seen in training.
+  [[nodiscard]] std::optional<api::RobotGrasp> robot_for(api::HumanGrasp g) const;
+  [[nodiscard]] const GraspRecognizerOptions& options() const noexcept { return options_; }
+
+ private:
+  GraspRecognizer(GraspRecognizerOptions o, KMeans k) : options_(o), clusters_(std::move(k)) {}
+  // Best model for symbols[first, end): (model index, log-likelihood).
+  std::pair<int, double> best_model(const std::vector<int>& symbols) const;
+
+  GraspRecognizerOptions options_;
+  KMeans clusters_;
+  std::vector<Hmm<DiscreteEmission>> models_;
+  std::vector<api::HumanGrasp> model_grasp_;
+  std::array<std::array<int, api::kRobotGraspCount>, api::kHumanGraspCount> label_counts_{};
+};
+
+}  // namespace pbd::learning

@@ -1,0 +1,67 @@
+#pragma once
+
+// A Nest-of-Birds-like magnetic tracker on a human hand doing grasps
+// (Ekvall & Kragic §IV.A, §VI.B): reference sensor on the back of the hand,
+// thumb, index and little fingertips, at 30 Hz. Each demonstration is
+// open hand -> reach with preshape -> close -> hold (posture noise) -> the
+// object starts moving about 1 s after the grasp closed -> transport.
+// Seeded; subjects differ in hand size, calibration, speed and amplitude, and
+// are split into training and held-out sets.
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "pbd/api/hand.hpp"
+
+namespace pbd::sim {
+
+/// How one person moves.
+struct Subject {
+  int id = 0;
+  double hand_scale = 1.0;   ///< hand size relative to the model hand, 0.85-1.15
+  double speed = 1.0;        ///< movement speed, 0.6-1.6 (durations divide by it)
+  double amplitude = 1.0;    ///< how far fingers close, 0.92-1.05
+  std::array<Eigen::Vector3d, 3> tip_offset;  ///< per-tip calibration offsets, m (hand frame)
+};
+
+/// `count` subjects drawn from `seed`; the first `count - held_out` are the
+/// training subjects. Deterministic for a seed.
+std::vector<Subject> make_subjects(int count, std::uint64_t seed);
+
+/// One grasp demonstration with its ground truth.
+struct GraspDemonstration {
+  std::vector<api::TrackerSample> samples;  ///< 30 Hz
+  api::HumanGrasp human;                    ///< grasp performed
+  api::RobotGrasp robot;                    ///< robot grasp the demonstrator names for it
+  int subject = 0;
+  double grasp_start_s = 0;     ///< the hand starts to shape for the grasp (end of open-hand idle)
+  double closed_s = 0;          ///< the fingers reach the object
+  double object_moves_s = 0;    ///< the object starts to move (about 1 s after closed_s)
+};
+
+/// Robot grasp a human grasp maps to (Fig. 5 of Ekvall & Kragic): wraps to
+/// wrap, pinch and tripod to precision, spheres to sphere.
+api::RobotGrasp robot_grasp_for(api::HumanGrasp g) noexcept;
+
+/// Simulator settings.
+struct TrackerSimOptions {
+  double rate_hz = 30.0;          ///< sample rate
+  double sensor_noise_m = 0.0015; ///< white noise on every position, sd
+  double hold_noise_m = 0.003;    ///< slow posture wander while holding, sd
+  double transport_s = 1.0;       ///< how long the sample stream goes on after the object moves
+};
+
+/// Generates grasp demonstrations. Not thread-safe (one random engine).
+class TrackerSimulator {
+ public:
+  TrackerSimulator(std::uint64_t seed, TrackerSimOptions options = {});
+  /// One demonstration of `grasp` by `subject`.
+  GraspDemonstration demonstrate(const Subject& subject, api::HumanGrasp grasp);
+
+ private:
+  std::mt19937_64 rng_;
+  TrackerSimOptions options_;
+};
+
+}  // namespace pbd::sim

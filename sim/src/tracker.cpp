@@ -1,0 +1,157 @@
+#include "pbd/sim/tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pbd::sim {
+
+namespace {
+
+using api::HumanGrasp;
+using api::RobotGrasp;
+using Tips = std::array<Eigen::Vector3d, 3>;
+
+// Hand frame at the back-of-hand sensor: x along the fingers, y towards the
+// thumb, z out of the back of the hand (the palm faces -z). Metres, model hand.
+const Tips kOpen = {Eigen::Vector3d(0.06, 0.10, -0.02), Eigen::Vector3d(0.18, 0.03, -0.01),
+                    Eigen::Vector3d(0.15, -0.05, -0.01)};
+
+struct GraspShape {
+  Tips closed;                  // fingertips on the object
+  std::array<double, 3> lead;   // how early each finger closes, 0 (with the others) .. 0.4
+  double preshape;              // fraction of the closure reached during the reach
+};
+
+GraspShape shape(HumanGrasp g) {
+  switch (g) {
+    case HumanGrasp::kLargeWrap:
+      return {{Eigen::Vector3d(0.09, 0.04, -0.10), Eigen::Vector3d(0.10, 0.00, -0.12), Eigen::Vector3d(0.08, -0.05, -0.11)}, {0.0, 0.1, 0.1}, 0.2};
+    case HumanGrasp::kMediumWrap:
+      return {{Eigen::Vector3d(0.09, 0.02, -0.08), Eigen::Vector3d(0.09, 0.00, -0.09), Eigen::Vector3d(0.07, -0.05, -0.08)}, {0.0, 0.1, 0.15}, 0.3};
+    case HumanGrasp::kSmallWrap:
+      return {{Eigen::Vector3d(0.08, 0.00, -0.06), Eigen::Vector3d(0.07, 0.01, -0.06), Eigen::Vector3d(0.06, -0.04, -0.05)}, {0.0, 0.15, 0.2}, 0.35};
+    case HumanGrasp::kThumbIndexPinch:
+      return {{Eigen::Vector3d(0.13, 0.02, -0.05), Eigen::Vector3d(0.135, 0.02, -0.045), Eigen::Vector3d(0.06, -0.04, -0.04)}, {0.0, 0.0, 0.4}, 0.4};
+    case HumanGrasp::kTripod:
+      return {{Eigen::Vector3d(0.12, 0.03, -0.06), Eigen::Vector3d(0.13, 0.00, -0.06), Eigen::Vector3d(0.08, -0.04, -0.05)}, {0.0, 0.05, 0.3}, 0.35};
+    case HumanGrasp::kPowerSphere:
+      return {{Eigen::Vector3d(0.08, 0.07, -0.09), Eigen::Vector3d(0.12, 0.02, -0.09), Eigen::Vector3d(0.09, -0.08, -0.08)}, {0.1, 0.0, 0.0}, 0.25};
+    case HumanGrasp::kPrecisionSphere:
+      return {{Eigen::Vector3d(0.11, 0.05, -0.05), Eigen::Vector3d(0.15, 0.00, -0.05), Eigen::Vector3d(0.12, -0.06, -0.04)}, {0.1, 0.0, 0.05}, 0.3};
+  }
+  return shape(HumanGrasp::kLargeWrap);
+}
+
+// Smooth 0 -> 1 (minimum-jerk profile).
+double smooth(double u) {
+  u = std::clamp(u, 0.0, 1.0);
+  return u * u * u * (10 - 15 * u + 6 * u * u);
+}
+
+}  // namespace
+
+api::RobotGrasp robot_grasp_for(HumanGrasp g) noexcept {
+  switch (g) {
+    case HumanGrasp::kLargeWrap:
+    case HumanGrasp::kMediumWrap:
+    case HumanGrasp::kSmallWrap:
+      return RobotGrasp::kWrap;
+    case HumanGrasp::kThumbIndexPinch:
+    case HumanGrasp::kTripod:
+      return RobotGrasp::kPrecision;
+    case HumanGrasp::kPowerSphere:
+    case HumanGrasp::kPrecisionSphere:
+      return RobotGrasp::kSphere;
+  }
+  return RobotGrasp::kWrap;
+}
+
+std::vector<Subject> make_subjects(int count, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> scale(0.85, 1.15), speed(0.6, 1.6), amp(0.92, 1.05);
+  std::normal_distribution<double> offset(0.0, 0.004);
+  std::vector<Subject> out;
+  for (int i = 0; i < count; ++i) {
+    Subject s;
+    s.id = i;
+    s.hand_scale = scale(rng);
+    s.speed = speed(rng);
+    s.amplitude = amp(rng);
+    for (auto& o : s.tip_offset) o = Eigen::Vector3d(offset(rng), offset(rng), offset(rng));
+    out.push_back(s);
+  }
+  return out;
+}
+
+TrackerSimulator::TrackerSimulator(std::uint64_t seed, TrackerSimOptions options)
+    : rng_(seed), options_(options) {}
+
+GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGrasp grasp) {
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto between = [&](double lo, double hi) { return lo + (hi - lo) * u(rng_); };
+  std::normal_distribution<double> unit(0, 1);
+  const GraspShape gs = shape(grasp);
+
+  // Phase durations, s (divided by the subject's speed, with per-trial jitter).
+  const double idle = between(0.3, 0.8);
+  const double reach = between(0.8, 1.4) / subject.speed;
+  const double close = between(0.3, 0.6) / subject.speed;
+  const double hold = between(0.8, 1.2);
+  const double t_start = idle, t_closing = idle + reach, t_closed = t_closing + close;
+  const double t_moves = t_closed + hold;
+  const double t_end = t_moves + options_.transport_s;
+
+  GraspDemonstration demo;
+  demo.human = grasp;
+  demo.robot = robot_grasp_for(grasp);
+  demo.subject = subject.id;
+  demo.grasp_start_s = t_start;
+  demo.closed_s = t_closed;
+  demo.object_moves_s = t_moves;
+
+  // Hand path in the world: from a start pose to the object, then lifted.
+  const Eigen::Vector3d start(between(-0.3, 0.3), between(0.3, 0.5), between(0.15, 0.3));
+  const Eigen::Vector3d object(between(-0.3, 0.3), between(0.6, 0.9), between(0.05, 0.15));
+  const Eigen::Vector3d euler0(between(-0.6, 0.6), between(-0.4, 0.4), between(-0.5, 0.5));
+  const Eigen::Vector3d euler1 = euler0 + Eigen::Vector3d(between(-0.5, 0.5), between(-0.3, 0.3), between(-0.4, 0.4));
+  const double amplitude = subject.amplitude * between(0.97, 1.03);
+  Tips wander{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+
+  const double dt = 1.0 / options_.rate_hz;
+  for (double t = 0; t < t_end; t += dt) {
+    // Closure of each finger: part of it (the preshape) during the reach,
+    // the rest during the closing phase, some fingers leading.
+    const double reach_u = smooth((t - t_start) / reach);
+    Tips p;
+    for (std::size_t f = 0; f < 3; ++f) {
+      const double lead = gs.lead[f];
+      const double close_u = smooth((t - t_closing + lead * close) / (close * (1 - lead) + 1e-9));
+      const double c = amplitude * (gs.preshape * reach_u + (1 - gs.preshape) * close_u);
+      p[f] = subject.hand_scale * (kOpen[f] + c * (gs.closed[f] - kOpen[f])) + subject.tip_offset[f];
+    }
+    // Posture wander while the hand is closed (a random walk pulled back),
+    // and a little fidgeting of the open hand.
+    const double wander_sd = t >= t_closed ? options_.hold_noise_m : (t < t_start ? 0.002 : 0.0);
+    for (auto& w : wander) {
+      for (int k = 0; k < 3; ++k) w(k) = 0.8 * w(k) + wander_sd * unit(rng_) * 0.6;
+    }
+    const double travel = smooth((t - t_start) / (reach + close));
+    const double lift = smooth((t - t_moves) / options_.transport_s);
+    const Eigen::Vector3d ref = start + travel * (object - start) + Eigen::Vector3d(0, 0, 0.2 * lift);
+    const Eigen::Vector3d euler = euler0 + travel * (euler1 - euler0);
+    const Eigen::Matrix3d m = api::tracker_rotation(euler);
+
+    api::TrackerSample s;
+    s.stamp_s = t;
+    s.reference_position = ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    s.reference_euler = euler;
+    for (std::size_t f = 0; f < 3; ++f) {
+      s.tips[f] = ref + m * (p[f] + wander[f]) +
+                  options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    }
+    demo.samples.push_back(s);
+  }
+  return demo;
+}
+
+}  // namespace pbd::sim
