@@ -1,0 +1,145 @@
+// Grasp recognition on simulated tracker data: features, clustering, the
+// recogniser on held-out subjects, segmentation, bad input.
+
+#include "pbd/learning/grasp.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
+#include <cmath>
+
+#include "pbd/api/error.hpp"
+#include "pbd/sim/tracker.hpp"
+
+namespace pbd::learning {
+namespace {
+
+using api::HumanGrasp;
+using api::RobotGrasp;
+
+TEST(FingertipFeatures, AreInvariantToWhereAndHowTheHandIsHeld) {
+  api::TrackerSample s;
+  s.reference_position = Eigen::Vector3d(0.1, 0.5, 0.2);
+  s.reference_euler = Eigen::Vector3d(0.3, -0.2, 0.5);
+  const Eigen::Matrix3d m = api::tracker_rotation(s.reference_euler);
+  const std::array<Eigen::Vector3d, 3> local = {Eigen::Vector3d(0.06, 0.1, -0.02), Eigen::Vector3d(0.18, 0.03, 0),
+                                                Eigen::Vector3d(0.15, -0.05, 0.01)};
+  for (std::size_t f = 0; f < 3; ++f) s.tips[f] = s.reference_position + m * local[f];
+  const auto p = fingertip_features(s);
+  for (std::size_t f = 0; f < 3; ++f) {
+    EXPECT_LT((p.segment<3>(static_cast<Eigen::Index>(3 * f)) - local[f]).norm(), 1e-12);
+  }
+  // M is a rotation.
+  EXPECT_LT((m * m.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  EXPECT_NEAR(m.determinant(), 1.0, 1e-12);
+  s.tips[1](2) = std::nan("");
+  try {
+    (void)fingertip_features(s);
+    FAIL();
+  } catch (const api::InputError& e) {
+    EXPECT_EQ(e.field(), "tips[1]");
+  }
+}
+
+TEST(KMeansTest, FindsSeparatedClustersAndIsSeeded) {
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> g(0, 0.1);
+  const std::vector<Eigen::Vector2d> centres = {{0, 0}, {5, 0}, {0, 5}};
+  Eigen::MatrixXd pts(2, 300);
+  for (int i = 0; i < 300; ++i) pts.col(i) = centres[static_cast<std::size_t>(i % 3)] + Eigen::Vector2d(g(rng), g(rng));
+  const KMeans a = KMeans::fit(pts, 3, 9);
+  const KMeans b = KMeans::fit(pts, 3, 9);
+  EXPECT_EQ(a.centres(), b.centres());
+  for (const auto& c : centres) {
+    const int k = a.nearest(c);
+    EXPECT_LT((a.centres().col(k) - c).norm(), 0.05);
+  }
+  EXPECT_THROW((void)KMeans::fit(pts.leftCols(2), 3, 1), api::InputError);
+  EXPECT_THROW((void)a.nearest(Eigen::VectorXd::Zero(3)), api::InputError);
+}
+
+class GraspRecognition : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto subjects = sim::make_subjects(10, 21);
+    sim::TrackerSimulator simulator(22);
+    // Training subjects 0-6, held-out 7-9; all seven human grasps.
+    for (int i = 0; i < 84; ++i) {
+      const auto g = static_cast<HumanGrasp>(i % api::kHumanGraspCount);
+      auto d = simulator.demonstrate(subjects[static_cast<std::size_t>(i % 7)], g);
+      train_demos().push_back(d);
+    }
+    for (int i = 0; i < 70; ++i) {
+      const auto g = static_cast<HumanGrasp>(i % api::kHumanGraspCount);
+      held_out().push_back(simulator.demonstrate(subjects[static_cast<std::size_t>(7 + i % 3)], g));
+    }
+    std::vector<GraspExample> examples;
+    for (const auto& d : train_demos()) examples.push_back({window(d, d.grasp_start_s - 0.2), d.human, d.robot});
+    recognizer() = std::make_unique<GraspRecognizer>(GraspRecognizer::train(examples));
+  }
+  static std::vector<api::TrackerSample> window(const sim::GraspDemonstration& d, double from) {
+    std::vector<api::TrackerSample> out;
+    for (const auto& s : d.samples)
+      if (s.stamp_s >= from && s.stamp_s <= d.object_moves_s) out.push_back(s);
+    return out;
+  }
+  static std::vector<sim::GraspDemonstration>& train_demos() {
+    static std::vector<sim::GraspDemonstration> v;
+    return v;
+  }
+  static std::vector<sim::GraspDemonstration>& held_out() {
+    static std::vector<sim::GraspDemonstration> v;
+    return v;
+  }
+  static std::unique_ptr<GraspRecognizer>& recognizer() {
+    static std::unique_ptr<GraspRecognizer> r;
+    return r;
+  }
+};
+
+TEST_F(GraspRecognition, LearnsTheHumanToRobotMappingFromLabels) {
+  for (int g = 0; g < api::kHumanGraspCount; ++g) {
+    const auto h = static_cast<HumanGrasp>(g);
+    ASSERT_TRUE(recognizer()->robot_for(h).has_value());
+    EXPECT_EQ(*recognizer()->robot_for(h), sim::robot_grasp_for(h)) << api::to_string(h);
+  }
+}
+
+TEST_F(GraspRecognition, RecognisesHeldOutSubjectsFarAboveChance) {
+  int right = 0, total = 0;
+  for (const auto& d : held_out()) {
+    const auto r = recognizer()->segment_and_classify(window(d, 0.0));
+    ASSERT_TRUE(r.has_value()) << r.error();
+    right += r.value().robot == d.robot ? 1 : 0;
+    ++total;
+    EXPECT_GE(r.value().window, 5);
+    EXPECT_LE(r.value().window, 20);
+  }
+  // Chance is 1/3; the figure of merit is pbd-eval's, this guards regressions.
+  EXPECT_GT(static_cast<double>(right) / total, 0.75) << right << " of " << total;
+}
+
+TEST_F(GraspRecognition, TooFewPostureChangesIsAResultNotAThrow) {
+  const auto& d = held_out().front();
+  const std::vector<api::TrackerSample> one(d.samples.begin(), d.samples.begin() + 1);
+  const auto r = recognizer()->segment_and_classify(one);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().find("posture changes"), std::string::npos);
+}
+
+TEST(GraspRecognizerTraining, BadSamplesAreNamed) {
+  const auto subjects = sim::make_subjects(1, 3);
+  sim::TrackerSimulator simulator(4);
+  auto d = simulator.demonstrate(subjects[0], HumanGrasp::kTripod);
+  d.samples[3].reference_euler(0) = std::numeric_limits<double>::infinity();
+  try {
+    (void)GraspRecognizer::train({{d.samples, d.human, d.robot}}, {.clusters = 5});
+    FAIL();
+  } catch (const api::InputError& e) {
+    EXPECT_EQ(e.field(), "examples[0].samples[3].reference_euler");
+  }
+  EXPECT_THROW((void)GraspRecognizer::train({}), api::InputError);
+}
+
+}  // namespace
+}  // namespace pbd::learning
