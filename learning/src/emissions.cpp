@@ -86,10 +86,17 @@ void DiscreteEmission::update(const Accumulator& acc) {
     const double total = acc.counts.row(j).sum();
     if (!(total > 0)) continue;
     Eigen::RowVectorXd row = acc.counts.row(j) / total;
-    row = row.cwiseMax(kProbFloor);
+    row = row.cwiseMax(floor_);
     prob_.row(j) = row / row.sum();
   }
   log_prob_ = prob_.array().log().matrix();
+}
+
+void DiscreteEmission::set_floor(double floor) {
+  if (!(floor > 0 && floor <= 1.0 / symbols())) {
+    throw api::InputError("floor", std::to_string(floor), "must be in (0, 1/symbols]");
+  }
+  floor_ = floor;
 }
 
 // ---------------------------------------------------------------- diagonal GMM

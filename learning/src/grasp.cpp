@@ -30,11 +30,20 @@ Eigen::Matrix<double, 9, 1> fingertip_features(const api::TrackerSample& s) {
 
 PostureChanges GraspRecognizer::postures(const std::vector<api::TrackerSample>& samples) const {
   PostureChanges out;
+  int run_symbol = -1;
+  int run_length = 0;
+  double run_start = 0;
   for (const auto& s : samples) {
     const int sym = clusters_.nearest(fingertip_features(s));
-    if (out.symbols.empty() || out.symbols.back() != sym) {
+    if (sym != run_symbol) {
+      run_symbol = sym;
+      run_length = 0;
+      run_start = s.stamp_s;
+    }
+    ++run_length;
+    if (run_length == std::max(options_.min_dwell, 1) && (out.symbols.empty() || out.symbols.back() != sym)) {
       out.symbols.push_back(sym);
-      out.stamps.push_back(s.stamp_s);
+      out.stamps.push_back(run_start);
     }
   }
   return out;
@@ -75,6 +84,7 @@ GraspRecognizer GraspRecognizer::train(const std::vector<GraspExample>& examples
     if (data.empty()) continue;
     Hmm<DiscreteEmission> m{left_right(options.states, 0, 0.6), DiscreteEmission(options.states, options.clusters)};
     m.emission.perturb(rng, 0.2);
+    m.emission.set_floor(options.emission_floor);
     (void)baum_welch(m, data, options.training);
     r.models_.push_back(std::move(m));
     r.model_grasp_.push_back(static_cast<api::HumanGrasp>(g));

@@ -1,7 +1,7 @@
 // pbd-eval: trains pbd's recognisers on simulated training subjects and
 // reports on held-out subjects.
 //
-//   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100]
+//   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //
 // grasps: the tracker simulator's demonstrations of seven human grasps
 // (three robot grasps); Ekvall & Kragic's protocol: 30 training
@@ -64,7 +64,8 @@ struct Confusion {
   }
 };
 
-int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp) {
+int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
+                const pbd::learning::GraspRecognizerOptions& options) {
   const auto subjects = pbd::sim::make_subjects(kSubjects, seed);
   pbd::sim::TrackerSimulator sim(seed + 1);
   // Human grasps grouped by the robot grasp they map to, used in turn.
@@ -89,7 +90,7 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp) {
 
   std::vector<pbd::learning::GraspExample> examples;
   for (const auto& d : train) examples.push_back({until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
-  const auto recognizer = pbd::learning::GraspRecognizer::train(examples);
+  const auto recognizer = pbd::learning::GraspRecognizer::train(examples, options);
 
   Confusion known, segmented;
   double start_err_sum = 0;
@@ -112,9 +113,9 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp) {
     }
   }
   std::printf("grasp recognition: %zu training demonstrations (%d per robot grasp, subjects 0-%d), "
-              "%zu held-out (subjects %d-%d), seed %llu\n\n",
+              "%zu held-out (subjects %d-%d), seed %llu, L = %d clusters, %d-state HMMs\n\n",
               train.size(), train_per_grasp, kSubjects - kHeldOut - 1, test.size(), kSubjects - kHeldOut,
-              kSubjects - 1, static_cast<unsigned long long>(seed));
+              kSubjects - 1, static_cast<unsigned long long>(seed), options.clusters, options.states);
   known.print("known grasp segment (eq. 3)");
   segmented.print("segmented at object motion (eq. 5-6)");
   std::printf("human grasp (of 7) right after segmentation: %.1f %%\n", 100.0 * human_right / test.size());
@@ -130,17 +131,19 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   std::uint64_t seed = 1;
   int train_per = 30, test_per = 100;
+  pbd::learning::GraspRecognizerOptions options;
   auto* g = app.add_subcommand("grasps", "grasp recognition from the fingertip tracker (Ekvall & Kragic)");
   g->add_option("--seed", seed, "simulation seed");
   g->add_option("--train-per-grasp", train_per, "training demonstrations per robot grasp")->check(CLI::Range(3, 10000));
   g->add_option("--test-per-grasp", test_per, "held-out demonstrations per robot grasp")->check(CLI::Range(1, 100000));
+  g->add_option("--clusters", options.clusters, "L, posture clusters (paper: 50)")->check(CLI::Range(2, 1000));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 3;
   }
   try {
-    if (g->parsed()) return eval_grasps(seed, train_per, test_per);
+    if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());
     return 1;

@@ -55,14 +55,18 @@ class DiscreteEmission {
   void accumulate(Accumulator& acc, int state, const Sequence& s,
                   const Eigen::Ref<const Eigen::VectorXd>& gamma) const;
   /// Re-estimates: prob(j, k) = counts(j, k) / sum_k counts(j, k), floored at
-  /// kProbFloor so that an unseen symbol does not make a sequence impossible.
+  /// floor() so that an unseen symbol does not make a sequence impossible.
   /// A state that got no occupancy keeps its old row.
   void update(const Accumulator& acc);
 
-  /// Smallest emission probability after re-estimation.
-  static constexpr double kProbFloor = 1e-5;
+  /// Smallest emission probability after re-estimation (default 1e-5). A
+  /// larger floor smooths models trained on few sequences. Throws
+  /// api::InputError outside (0, 1/K].
+  void set_floor(double floor);
+  [[nodiscard]] double floor() const noexcept { return floor_; }
 
  private:
+  double floor_ = 1e-5;
   Eigen::MatrixXd prob_;
   Eigen::MatrixXd log_prob_;
 };

@@ -40,11 +40,19 @@ struct GraspRecognizerOptions {
   int min_seq = 5;        ///< minSeqL, posture changes
   int max_seq = 20;       ///< maxSeqL, posture changes
   std::uint64_t seed = 1; ///< K-means seeding and HMM initialisation
+  double emission_floor = 1e-5;  ///< smallest posture probability of a state
+  /// A new posture counts as a posture change only after it was the nearest
+  /// cluster for this many consecutive samples (1: every change counts, as
+  /// in the paper). Larger values suppress flicker on a still hand but drop
+  /// the short postures of a fast closing hand: on the simulator, 2 already
+  /// leaves too few changes for the 5-state models.
+  int min_dwell = 1;
   TrainingOptions training{.max_iterations = 30, .tolerance = 1e-5, .update_transitions = true};
 };
 
 /// Posture-change stream: the nearest cluster of each sample, with runs of
-/// the same cluster collapsed into one symbol.
+/// the same cluster collapsed into one symbol and runs shorter than
+/// GraspRecognizerOptions::min_dwell samples dropped.
 struct PostureChanges {
   std::vector<int> symbols;
   std::vector<double> stamps;  ///< stamp of the first sample of each run, s
