@@ -21,6 +21,14 @@ Eigen::Matrix3d tracker_rotation(const Eigen::Vector3d& e) {
   return m;
 }
 
+std::string_view to_string(Gesture g) noexcept {
+  static constexpr std::array<std::string_view, kGestureCount> kNames = {
+      "power_grasp", "precision_grasp", "pour", "hand_over", "release", "ok_sign"};
+  return kNames[static_cast<std::size_t>(g)];
+}
+
+std::string_view to_string(Hand h) noexcept { return h == Hand::kLeft ? "left" : "right"; }
+
 std::string_view to_string(RobotGrasp g) noexcept { return kRobotNames[static_cast<std::size_t>(g)]; }
 std::string_view to_string(HumanGrasp g) noexcept { return kHumanNames[static_cast<std::size_t>(g)]; }
 

@@ -26,6 +26,32 @@ struct TrackerSample {
 /// the world, so p = M^T (x - x_r) (eq. 1).
 [[nodiscard]] Eigen::Matrix3d tracker_rotation(const Eigen::Vector3d& euler);
 
+/// Which hand.
+enum class Hand { kLeft = 0, kRight = 1 };
+[[nodiscard]] std::string_view to_string(Hand h) noexcept;
+
+/// Joint angles a CyberGlove-like data glove measures, rad, in this order:
+/// thumb rotation, thumb MCP, thumb IP; MCP and PIP of index, middle, ring
+/// and little finger; abduction thumb-index, index-middle, middle-ring,
+/// ring-little; palm arch; wrist flexion; wrist abduction.
+inline constexpr int kGloveJoints = 18;
+
+/// One sample of a data glove with a Polhemus-like 6-DOF sensor on the
+/// back of the hand. Position in metres and Euler angles (roll, pitch, yaw
+/// about x, y, z, applied z-y-x) in radians, both in the tracker's world frame.
+struct GloveSample {
+  double stamp_s = 0;                                ///< seconds since the stream started
+  Eigen::Matrix<double, kGloveJoints, 1> joints;     ///< rad, order above
+  Eigen::Vector3d position;                          ///< hand position, m
+  Eigen::Vector3d euler;                             ///< hand orientation (roll, pitch, yaw), rad
+};
+
+/// The gestures of Ogawara et al. Table 2 ("Action Symbols").
+enum class Gesture { kPowerGrasp = 0, kPrecisionGrasp = 1, kPour = 2, kHandOver = 3, kRelease = 4, kOkSign = 5 };
+inline constexpr int kGestureCount = 6;
+/// snake_case names: "power_grasp", "precision_grasp", "pour", "hand_over", "release", "ok_sign".
+[[nodiscard]] std::string_view to_string(Gesture g) noexcept;
+
 /// Grasp types the robot's three-finger (Barrett-like) hand performs.
 enum class RobotGrasp { kWrap = 0, kPrecision = 1, kSphere = 2 };
 inline constexpr int kRobotGraspCount = 3;
