@@ -2,6 +2,6 @@
 # and diagonal-GMM emissions, embedded Baum-Welch, versioned model files);
 # gesture spotting, grasp recognition, task models and the model store follow.
 pbd_library(learning
-  SOURCES src/hmm.cpp src/emissions.cpp src/training.cpp src/hmm_io.cpp src/kmeans.cpp src/grasp.cpp
+  SOURCES src/hmm.cpp src/emissions.cpp src/training.cpp src/hmm_io.cpp src/kmeans.cpp src/grasp.cpp src/glove_features.cpp src/spotter.cpp src/spotter_training.cpp
   DEPS pbd::api Eigen3::Eigen
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -1,6 +1,8 @@
 // pbd-eval: trains pbd's recognisers on simulated training subjects and
 // reports on held-out subjects.
 //
+//   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2]
+//
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //
 // grasps: the tracker simulator's demonstrations of seven human grasps
@@ -14,7 +16,13 @@
 #include <cmath>
 #include <cstdio>
 
+#include <chrono>
+#include <map>
+
 #include "pbd/learning/grasp.hpp"
+#include "pbd/learning/spotter.hpp"
+#include "pbd/learning/spotter_training.hpp"
+#include "pbd/sim/glove.hpp"
 #include "pbd/sim/tracker.hpp"
 
 namespace {
@@ -124,6 +132,141 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
   return 0;
 }
 
+// ---------------------------------------------------------------- gestures
+
+namespace learning = pbd::learning;
+namespace sim = pbd::sim;
+
+// Features of one hand of a recording, each frame labelled with the
+// primitive of the ground-truth segment it falls in.
+learning::SpotterUtterance utterance(const sim::GloveRecording& rec, api::Hand hand) {
+  std::vector<learning::GloveFeature> frames;
+  std::vector<double> stamps;
+  learning::glove_features(rec.samples[static_cast<std::size_t>(hand)], frames, stamps);
+  learning::SpotterUtterance u;
+  u.features.resize(learning::kGloveFeatureDims, static_cast<Eigen::Index>(frames.size()));
+  std::vector<const sim::Segment*> segs;
+  for (const auto& s : rec.segments)
+    if (s.hand == hand) segs.push_back(&s);
+  std::size_t k = 0;
+  for (std::size_t t = 0; t < frames.size(); ++t) {
+    u.features.col(static_cast<Eigen::Index>(t)) = frames[t];
+    while (k + 1 < segs.size() && stamps[t] > segs[k]->end_s + 1e-9) ++k;
+    const std::string label(sim::to_string(segs[k]->primitive));
+    if (u.labels.empty() || u.labels.back() != label || stamps[t] > segs[k]->end_s + 1e-9) {
+      u.labels.push_back(label);
+      u.spans.push_back({static_cast<int>(t), static_cast<int>(t)});
+    } else {
+      u.spans.back().second = static_cast<int>(t);
+    }
+  }
+  return u;
+}
+
+int eval_gestures(std::uint64_t seed, int reps, double minutes) {
+  const auto subjects = sim::make_glove_subjects(kSubjects, seed);
+  sim::GloveSimulator simulator(seed + 1);
+  std::vector<learning::SpotterUtterance> train;
+  for (int s = 0; s < kSubjects - kHeldOut; ++s) {
+    for (int g = 0; g < api::kGestureCount; ++g) {
+      for (int r = 0; r < reps; ++r) {
+        train.push_back(utterance(simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g)),
+                                  api::Hand::kRight));
+      }
+    }
+  }
+  const learning::GestureNetwork net(learning::train_spotter_primitives(train));
+
+  struct Counts {
+    int tp = 0, fp = 0, fn = 0;
+  };
+  std::map<api::Gesture, Counts> counts;
+  double boundary_ms = 0, garbage_minutes = 0;
+  int matched = 0, false_alarms = 0;
+  std::uint64_t frames = 0;
+  double decode_s = 0;
+  int ho_truth = 0, ho_found = 0;
+  for (int s = kSubjects - kHeldOut; s < kSubjects; ++s) {
+    const sim::GloveRecording rec = simulator.record(subjects[static_cast<std::size_t>(s)], minutes * 60);
+    std::vector<learning::SpottedGesture> found;
+    for (int h = 0; h < 2; ++h) {
+      std::vector<learning::GloveFeature> f;
+      std::vector<double> st;
+      learning::glove_features(rec.samples[static_cast<std::size_t>(h)], f, st);
+      learning::StreamingSpotter spotter(net, static_cast<api::Hand>(h));
+      const auto t0 = std::chrono::steady_clock::now();
+      for (std::size_t t = 0; t < f.size(); ++t) spotter.push(f[t], st[t], found);
+      spotter.finish(found);
+      decode_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      frames += f.size();
+    }
+    for (const auto& seg : rec.segments) {
+      if (seg.primitive == sim::Primitive::kGarbage) garbage_minutes += (seg.end_s - seg.start_s) / 60;
+    }
+    std::vector<bool> used(found.size(), false);
+    for (const auto& truth : rec.gestures) {
+      int hit = -1;
+      for (std::size_t i = 0; i < found.size(); ++i) {
+        const auto& d = found[i];
+        if (!used[i] && d.hand == truth.hand && d.gesture == truth.gesture && d.start_s <= truth.end_s &&
+            d.end_s >= truth.start_s) {
+          hit = static_cast<int>(i);
+          break;
+        }
+      }
+      if (hit < 0) {
+        ++counts[truth.gesture].fn;
+        continue;
+      }
+      used[static_cast<std::size_t>(hit)] = true;
+      ++counts[truth.gesture].tp;
+      const auto& d = found[static_cast<std::size_t>(hit)];
+      boundary_ms += 500 * (std::abs(d.start_s - truth.start_s) + std::abs(d.end_s - truth.end_s));
+      ++matched;
+    }
+    for (std::size_t i = 0; i < found.size(); ++i) {
+      if (!used[i]) {
+        ++counts[found[i].gesture].fp;
+        ++false_alarms;
+      }
+    }
+    const auto hand_overs = learning::combine_hand_overs(found);
+    for (const auto& ho : rec.hand_overs) {
+      ++ho_truth;
+      for (const auto& f : hand_overs) {
+        if (f.giver == ho.giver && f.start_s <= ho.end_s && f.end_s >= ho.start_s) {
+          ++ho_found;
+          break;
+        }
+      }
+    }
+  }
+  std::printf("gesture spotting: %zu isolated training gestures (subjects 0-%d, %d per gesture and subject), "
+              "held-out: %d subjects x %.1f min of both hands, seed %llu\n\n",
+              train.size(), kSubjects - kHeldOut - 1, reps, kHeldOut, minutes, static_cast<unsigned long long>(seed));
+  std::printf("%-16s %9s %9s %9s %6s %6s %6s\n", "gesture", "precision", "recall", "F1", "TP", "FP", "FN");
+  int tp = 0, fp = 0, fn = 0;
+  for (int g = 0; g < api::kGestureCount; ++g) {
+    const Counts c = counts[static_cast<api::Gesture>(g)];
+    tp += c.tp;
+    fp += c.fp;
+    fn += c.fn;
+    const double p = c.tp + c.fp > 0 ? double(c.tp) / (c.tp + c.fp) : 0;
+    const double r = c.tp + c.fn > 0 ? double(c.tp) / (c.tp + c.fn) : 0;
+    std::printf("%-16s %9.3f %9.3f %9.3f %6d %6d %6d\n", std::string(api::to_string(static_cast<api::Gesture>(g))).c_str(), p,
+                r, p + r > 0 ? 2 * p * r / (p + r) : 0, c.tp, c.fp, c.fn);
+  }
+  const double p = tp + fp > 0 ? double(tp) / (tp + fp) : 0, r = tp + fn > 0 ? double(tp) / (tp + fn) : 0;
+  std::printf("%-16s %9.3f %9.3f %9.3f %6d %6d %6d\n\n", "all", p, r, p + r > 0 ? 2 * p * r / (p + r) : 0, tp, fp, fn);
+  std::printf("mean boundary error (start and end) of matched gestures: %.0f ms\n", matched ? boundary_ms / matched : NAN);
+  std::printf("false alarms: %.2f per minute of non-gesture motion (%d in %.1f min)\n",
+              garbage_minutes > 0 ? false_alarms / garbage_minutes : NAN, false_alarms, garbage_minutes);
+  std::printf("two-hand hand-overs found: %d of %d\n", ho_found, ho_truth);
+  std::printf("streaming decoder (latency 15 frames = 0.5 s): %.0fx real time on one core\n",
+              decode_s > 0 ? (frames / 30.0) / decode_s : NAN);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -137,6 +280,13 @@ int main(int argc, char** argv) {
   g->add_option("--train-per-grasp", train_per, "training demonstrations per robot grasp")->check(CLI::Range(3, 10000));
   g->add_option("--test-per-grasp", test_per, "held-out demonstrations per robot grasp")->check(CLI::Range(1, 100000));
   g->add_option("--clusters", options.clusters, "L, posture clusters (paper: 50)")->check(CLI::Range(2, 1000));
+  int reps = 3;
+  double minutes = 2.0;
+  auto* ge = app.add_subcommand("gestures", "gesture spotting from the data gloves (Ogawara et al.)");
+  ge->add_option("--seed", seed, "simulation seed");
+  ge->add_option("--reps", reps, "isolated training demonstrations per gesture and training subject")
+      ->check(CLI::Range(1, 100));
+  ge->add_option("--minutes", minutes, "held-out recording length per subject")->check(CLI::Range(0.2, 600.0));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -144,6 +294,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
+    if (ge->parsed()) return eval_gestures(seed, reps, minutes);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());
     return 1;

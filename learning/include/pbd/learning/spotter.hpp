@@ -1,0 +1,160 @@
+#pragma once
+
+// HMM gesture spotting (Ogawara et al. §3.3, Fig. 5): every gesture of
+// Table 2 is a chain of primitive HMMs (e.g. pour = cls roll sp); the
+// gestures, the garbage filler gb and the silence sil sit in parallel in a
+// loop. A streaming token-passing decoder takes one feature frame at a time
+// per hand and reports each gesture a fixed number of frames after it ended
+// (bounded latency); spot_offline() runs plain Viterbi over the same
+// network, flattened, and is what the streaming decoder must agree with.
+
+#include <string>
+#include <vector>
+
+#include "pbd/api/hand.hpp"
+#include "pbd/learning/glove_features.hpp"
+#include "pbd/learning/hmm_io.hpp"
+
+namespace pbd::learning {
+
+/// Primitive names the network needs, as in Table 2.
+inline constexpr std::array<const char*, 9> kPrimitiveNames = {"cls", "prc", "roll", "forw", "opn",
+                                                              "ok",  "sp",  "gb",   "sil"};
+
+/// Primitive names of a gesture (Table 2), sp included.
+std::vector<std::string> gesture_primitive_names(api::Gesture g);
+
+/// Weights of the loop's branches and the decoder's lag.
+struct NetworkOptions {
+  double gesture_log_prior = 0.0;  ///< added when entering a gesture branch (an insertion penalty if < 0)
+  double garbage_log_prior = 0.0;  ///< added when entering gb
+  double silence_log_prior = 0.0;  ///< added when entering sil
+  double log_end = -10.0;          ///< log-probability of ending the stream at a branch exit
+};
+
+/// The keyword + filler loop built from trained primitive models. Immutable;
+/// one network serves both hands.
+class GestureNetwork {
+ public:
+  /// Builds the network from primitives named as kPrimitiveNames (any
+  /// order). Throws api::InputError naming a missing primitive or a model
+  /// whose dimension is not kGloveFeatureDims.
+  GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives, const NetworkOptions& options = {});
+
+  /// The network as one HMM with the loop folded into its transitions: the
+  /// input of spot_offline's plain Viterbi.
+  [[nodiscard]] const Transitions& flat() const noexcept { return flat_; }
+  [[nodiscard]] int states() const noexcept { return flat_.size(); }
+
+  /// Emission log-likelihoods of one frame for every network state (N).
+  void frame_log_likelihoods(const GloveFeature& x, Eigen::VectorXd& out) const;
+
+  // Structure, per network state (used by the decoders).
+  struct StateInfo {
+    int branch;        ///< index into branches()
+    bool entry;        ///< first state of its branch
+    bool pause_entry;  ///< first state of the branch's sp (gesture end boundary)
+  };
+  struct Branch {
+    std::string name;
+    bool is_gesture;
+    api::Gesture gesture;  ///< valid when is_gesture
+    int first_state;
+    int size;
+  };
+  [[nodiscard]] const std::vector<StateInfo>& info() const noexcept { return info_; }
+  [[nodiscard]] const std::vector<Branch>& branches() const noexcept { return branches_; }
+  [[nodiscard]] const TransitionGraph& internal() const noexcept { return internal_; }
+  /// Within-branch transition probabilities (N x N, dense).
+  [[nodiscard]] const Eigen::MatrixXd& internal_a() const noexcept { return internal_a_; }
+  /// log P(enter state j from the loop), per state (kLogZero if not an entry).
+  [[nodiscard]] const Eigen::VectorXd& log_entry() const noexcept { return log_entry_; }
+  /// log P(leave the branch into the loop from state i).
+  [[nodiscard]] const Eigen::VectorXd& log_exit() const noexcept { return log_exit_; }
+  [[nodiscard]] double log_continue() const noexcept { return log_continue_; }
+  [[nodiscard]] double log_end() const noexcept { return log_end_; }
+  [[nodiscard]] const std::vector<NamedHmm<DiagGmmEmission>>& primitives() const noexcept { return primitives_; }
+
+ private:
+  std::vector<NamedHmm<DiagGmmEmission>> primitives_;
+  std::vector<int> state_model_, state_model_state_;  // emission of each network state
+  std::vector<std::vector<int>> model_states_;        // network states of each primitive
+  std::vector<Branch> branches_;
+  std::vector<StateInfo> info_;
+  Transitions flat_;
+  TransitionGraph internal_;  // within-branch transitions only
+  Eigen::MatrixXd internal_a_;
+  Eigen::VectorXd log_entry_, log_exit_;
+  double log_continue_, log_end_;
+  mutable Eigen::MatrixXd frame_;         // D x 1 scratch
+  mutable Eigen::MatrixXd model_ll_;      // 1 x N_m scratch
+};
+
+/// A spotted gesture of one hand.
+struct SpottedGesture {
+  api::Hand hand;
+  api::Gesture gesture;
+  double start_s;  ///< stamp of its first frame
+  double end_s;    ///< stamp of its last frame before the pause
+  double score;    ///< log-likelihood of the branch over its frames
+};
+
+/// Streaming decoder of one hand: push() one frame at a time; a gesture is
+/// reported once `latency_frames` frames have passed after its end on the
+/// best path (fixed-lag decision). Allocation-free in steady state.
+class StreamingSpotter {
+ public:
+  StreamingSpotter(const GestureNetwork& network, api::Hand hand, int latency_frames = 15);
+  /// Decodes one feature frame stamped `stamp_s` (strictly increasing);
+  /// appends decided gestures to `out`.
+  void push(const GloveFeature& x, double stamp_s, std::vector<SpottedGesture>& out);
+  /// Ends the stream: decides everything left on the best path.
+  void finish(std::vector<SpottedGesture>& out);
+  [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
+
+ private:
+  struct Token {
+    double score;
+    double entry_score;  // score just before the branch was entered
+    double entry_stamp;
+    double end_stamp;    // stamp of the last frame before the sp began
+    int wlr;             // history: index into wlr_, -1 none
+  };
+  struct Record {  // a finished branch on some path
+    int branch;
+    double start_s, end_s, score;
+    std::int64_t end_frame;
+    int prev;
+  };
+  // Emits the undecided gestures on the history ending in record `head`
+  // that ended at or before `up_to_frame`.
+  void decide(int head, std::int64_t up_to_frame, std::vector<SpottedGesture>& out);
+  void compact();
+  static constexpr std::size_t kCompactAt = 4096;
+
+  const GestureNetwork& net_;
+  api::Hand hand_;
+  int latency_;
+  std::vector<Token> cur_, next_;
+  std::vector<Record> wlr_;
+  std::vector<int> remap_, chain_;
+  Eigen::VectorXd ll_;
+  std::uint64_t frames_ = 0;
+  std::int64_t decided_frame_ = -1;  // records ending at or before this frame were decided
+  double prev_stamp_ = 0;
+};
+
+/// Plain Viterbi over GestureNetwork::flat(): the reference result.
+std::vector<SpottedGesture> spot_offline(const GestureNetwork& network, api::Hand hand,
+                                         const std::vector<GloveFeature>& frames,
+                                         const std::vector<double>& stamps);
+
+/// A hand-over across both hands: one hand's hand-over gesture and the other
+/// hand's precision grasp overlapping in time (within `slack_s`).
+struct TwoHandHandOver {
+  api::Hand giver;
+  double start_s, end_s;
+};
+std::vector<TwoHandHandOver> combine_hand_overs(const std::vector<SpottedGesture>& gestures, double slack_s = 1.0);
+
+}  // namespace pbd::learning

@@ -1,0 +1,45 @@
+#pragma once
+
+// Training of the spotter's nine primitives (cls prc roll forw opn ok sp gb
+// sil) as HTK does it: HInit-like initialisation of each primitive from the
+// frames of its labelled segments in a bootstrap set, then embedded
+// Baum-Welch (HERest) over all utterances using only their label sequences.
+
+#include <string>
+#include <vector>
+
+#include "pbd/learning/glove_features.hpp"
+#include "pbd/learning/hmm_io.hpp"
+
+namespace pbd::learning {
+
+/// One labelled training utterance of one hand.
+struct SpotterUtterance {
+  Eigen::MatrixXd features;         ///< kGloveFeatureDims x T
+  std::vector<std::string> labels;  ///< primitive names in order, e.g. sil gb cls sp gb sil
+  /// Frame range [first, last] of each label, for bootstrap initialisation;
+  /// may be empty (the utterance is then used for embedded training only).
+  std::vector<std::pair<int, int>> spans;
+};
+
+/// Model sizes and training effort.
+struct SpotterTrainingOptions {
+  int gesture_states = 5;       ///< cls prc roll forw opn ok (paper: 5)
+  int gesture_components = 1;   ///< Gaussians per state of those
+  int garbage_states = 3;
+  int garbage_components = 4;
+  int silence_states = 3;
+  int embedded_iterations = 8;
+};
+
+/// Trains the nine primitives. Throws api::InputError if a primitive has no
+/// bootstrap frames, for a label naming no primitive, or for bad features.
+std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vector<SpotterUtterance>& data,
+                                                                const SpotterTrainingOptions& options = {});
+
+/// Features of a sample stream through a fresh GloveFeatureExtractor, with
+/// the stamp of each feature frame (warm-up and rejected samples give none).
+void glove_features(const std::vector<api::GloveSample>& samples, std::vector<GloveFeature>& frames,
+                    std::vector<double>& stamps);
+
+}  // namespace pbd::learning

@@ -1,0 +1,89 @@
+#include "pbd/learning/spotter_training.hpp"
+
+#include <map>
+
+#include "pbd/api/error.hpp"
+#include "pbd/learning/spotter.hpp"
+
+namespace pbd::learning {
+
+void glove_features(const std::vector<api::GloveSample>& samples, std::vector<GloveFeature>& frames,
+                    std::vector<double>& stamps) {
+  frames.clear();
+  stamps.clear();
+  GloveFeatureExtractor fx;
+  GloveFeature f;
+  for (const auto& s : samples) {
+    if (fx.push(s, f) == FeatureStatus::kFeature) {
+      frames.push_back(f);
+      stamps.push_back(s.stamp_s);
+    }
+  }
+}
+
+std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vector<SpotterUtterance>& data,
+                                                                const SpotterTrainingOptions& o) {
+  if (data.empty()) throw api::InputError("data", "empty", "training needs utterances");
+  std::vector<NamedHmm<DiagGmmEmission>> models;
+  std::map<std::string, int> index;
+  for (const char* name : kPrimitiveNames) {
+    const std::string n = name;
+    int states = o.gesture_states, comps = o.gesture_components;
+    if (n == "gb") {
+      states = o.garbage_states;
+      comps = o.garbage_components;
+    } else if (n == "sil") {
+      states = o.silence_states;
+      comps = 1;
+    } else if (n == "sp") {
+      states = 1;
+      comps = 1;
+    }
+    index[n] = static_cast<int>(models.size());
+    models.push_back({n, {left_right(states, 0, 0.7), DiagGmmEmission(states, comps, kGloveFeatureDims)}});
+  }
+
+  // Bootstrap: the labelled frames of each primitive.
+  std::vector<std::vector<Eigen::MatrixXd>> segments(models.size());
+  std::vector<LabeledSequence<DiagGmmEmission>> labelled;
+  for (std::size_t u = 0; u < data.size(); ++u) {
+    const auto& utt = data[u];
+    if (utt.features.rows() != kGloveFeatureDims) {
+      throw api::InputError("data[" + std::to_string(u) + "].features", std::to_string(utt.features.rows()) + " rows",
+                            "must have " + std::to_string(kGloveFeatureDims));
+    }
+    std::vector<int> ids;
+    for (const auto& l : utt.labels) {
+      auto it = index.find(l);
+      if (it == index.end()) throw api::InputError("data[" + std::to_string(u) + "].labels", l, "not a primitive");
+      ids.push_back(it->second);
+    }
+    for (std::size_t k = 0; k < utt.spans.size() && k < ids.size(); ++k) {
+      const auto [a, b] = utt.spans[k];
+      if (a < 0 || b < a || b >= utt.features.cols()) continue;
+      segments[static_cast<std::size_t>(ids[k])].push_back(utt.features.middleCols(a, b - a + 1));
+    }
+    labelled.push_back({&utt.features, std::move(ids)});
+  }
+  for (std::size_t m = 0; m < models.size(); ++m) {
+    if (segments[m].empty()) {
+      throw api::InputError("data", models[m].name, "no bootstrap frames for this primitive");
+    }
+    models[m].model.emission.init_uniform_segmentation(segments[m]);
+  }
+  // Every model's variance floor from the pooled data, so that a primitive
+  // bootstrapped on few frames does not collapse.
+  std::vector<Eigen::MatrixXd> all;
+  for (const auto& u : data) all.push_back(u.features);
+  DiagGmmEmission pooled(1, 1, kGloveFeatureDims);
+  pooled.init_uniform_segmentation(all);
+  for (auto& m : models) m.model.emission.set_variance_floor(pooled.variance_floor());
+
+  std::vector<Hmm<DiagGmmEmission>> hmms;
+  for (auto& m : models) hmms.push_back(m.model);
+  (void)train_embedded(hmms, labelled, {.max_iterations = o.embedded_iterations, .tolerance = 1e-5});
+  for (std::size_t m = 0; m < models.size(); ++m) models[m].model = std::move(hmms[m]);
+  return models;
+}
+
+}  // namespace pbd::learning
