@@ -1,0 +1,194 @@
+// Glove features and gesture spotting on simulated gloves (seeded, trained on
+// training subjects, checked on a held-out subject).
+
+#include "pbd/learning/spotter.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "pbd/learning/spotter_training.hpp"
+#include "pbd/sim/glove.hpp"
+
+namespace pbd::learning {
+namespace {
+
+api::GloveSample sample(double t, const Eigen::Vector3d& p, const Eigen::Vector3d& euler) {
+  api::GloveSample s;
+  s.stamp_s = t;
+  s.joints.setConstant(0.2);
+  s.position = p;
+  s.euler = euler;
+  return s;
+}
+
+TEST(GloveFeatures, VelocityIsInThePreviousHandFrame) {
+  GloveFeatureExtractor fx;
+  GloveFeature f;
+  // The hand is yawed by 90 degrees and moves along world x: in its own
+  // frame that is along -y.
+  const Eigen::Vector3d yaw90(0, 0, M_PI / 2);
+  EXPECT_EQ(fx.push(sample(0.0, Eigen::Vector3d(0, 0, 0), yaw90), f), FeatureStatus::kWarmup);
+  ASSERT_EQ(fx.push(sample(0.1, Eigen::Vector3d(0.05, 0, 0), yaw90), f), FeatureStatus::kFeature);
+  EXPECT_NEAR(f(18), 0.0, 1e-12);
+  EXPECT_NEAR(f(19), -0.5, 1e-12);  // m/s
+  EXPECT_NEAR(f(20), 0.0, 1e-12);
+  EXPECT_NEAR(f(0), 0.2, 1e-12);
+  // Turning about the hand's own x axis by 0.1 rad in 0.1 s: 1 rad/s.
+  ASSERT_EQ(fx.push(sample(0.2, Eigen::Vector3d(0.05, 0, 0), Eigen::Vector3d(0.1, 0, M_PI / 2)), f), FeatureStatus::kFeature);
+  EXPECT_NEAR(f(21), 1.0, 1e-9);
+  EXPECT_NEAR(f(22), 0.0, 1e-9);
+  // Delta of the velocity: from -0.5 to 0 m/s along y in 0.1 s.
+  EXPECT_NEAR(f(24 + 19), 5.0, 1e-9);
+}
+
+TEST(GloveFeatures, BadSamplesAreSkippedAndCounted) {
+  GloveFeatureExtractor fx(0.25);
+  GloveFeature f;
+  const Eigen::Vector3d z = Eigen::Vector3d::Zero();
+  (void)fx.push(sample(0.0, z, z), f);
+  auto bad = sample(0.033, z, z);
+  bad.joints(4) = std::nan("");
+  EXPECT_EQ(fx.push(bad, f), FeatureStatus::kRejected);
+  EXPECT_EQ(fx.push(sample(-1.0, z, z), f), FeatureStatus::kRejected);  // backwards
+  EXPECT_EQ(fx.push(sample(0.066, z, z), f), FeatureStatus::kFeature);  // goes on
+  EXPECT_EQ(fx.rejected(), 2u);
+  EXPECT_EQ(fx.push(sample(5.0, z, z), f), FeatureStatus::kWarmup);  // a jump restarts
+  EXPECT_EQ(fx.resets(), 1u);
+}
+
+class Spotting : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto subjects = sim::make_glove_subjects(5, 31);
+    sim::GloveSimulator simulator(32);
+    std::vector<SpotterUtterance> train;
+    for (int s = 0; s < 4; ++s) {
+      for (int g = 0; g < api::kGestureCount; ++g) {
+        const auto rec = simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g));
+        train.push_back(label(rec));
+      }
+    }
+    network() = std::make_unique<GestureNetwork>(train_spotter_primitives(train, {.embedded_iterations = 4}));
+    held_out() = simulator.record(subjects[4], 60.0);
+  }
+  static SpotterUtterance label(const sim::GloveRecording& rec) {
+    std::vector<GloveFeature> f;
+    std::vector<double> st;
+    glove_features(rec.samples[1], f, st);
+    SpotterUtterance u;
+    u.features.resize(kGloveFeatureDims, static_cast<Eigen::Index>(f.size()));
+    for (std::size_t t = 0; t < f.size(); ++t) {
+      u.features.col(static_cast<Eigen::Index>(t)) = f[t];
+      std::string l = "sil";
+      for (const auto& s : rec.segments) {
+        if (s.hand == api::Hand::kRight && st[t] >= s.start_s - 1e-9 && st[t] <= s.end_s + 1e-9) {
+          l = std::string(sim::to_string(s.primitive));
+        }
+      }
+      if (u.labels.empty() || u.labels.back() != l) {
+        u.labels.push_back(l);
+        u.spans.push_back({static_cast<int>(t), static_cast<int>(t)});
+      } else {
+        u.spans.back().second = static_cast<int>(t);
+      }
+    }
+    return u;
+  }
+  static std::unique_ptr<GestureNetwork>& network() {
+    static std::unique_ptr<GestureNetwork> n;
+    return n;
+  }
+  static sim::GloveRecording& held_out() {
+    static sim::GloveRecording r;
+    return r;
+  }
+};
+
+TEST_F(Spotting, StreamingDecoderAgreesWithOfflineViterbi) {
+  std::vector<GloveFeature> f;
+  std::vector<double> st;
+  glove_features(held_out().samples[1], f, st);
+  const auto offline = spot_offline(*network(), api::Hand::kRight, f, st);
+  // With a lag longer than the stream, the decoder decides only at the end:
+  // it must find exactly Viterbi's path.
+  StreamingSpotter unbounded(*network(), api::Hand::kRight, 1 << 30);
+  std::vector<SpottedGesture> all;
+  for (std::size_t t = 0; t < f.size(); ++t) unbounded.push(f[t], st[t], all);
+  EXPECT_TRUE(all.empty()) << "nothing decided before the end";
+  unbounded.finish(all);
+  ASSERT_EQ(all.size(), offline.size());
+  ASSERT_GT(all.size(), 5u);
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    EXPECT_EQ(all[i].gesture, offline[i].gesture) << i;
+    EXPECT_DOUBLE_EQ(all[i].start_s, offline[i].start_s) << i;
+    EXPECT_DOUBLE_EQ(all[i].end_s, offline[i].end_s) << i;
+  }
+  // With the bounded lag, each gesture is decided at most 15 frames after it
+  // ends, and the decisions still follow Viterbi's path almost everywhere.
+  StreamingSpotter lagged(*network(), api::Hand::kRight, 15);
+  std::vector<SpottedGesture> live;
+  std::size_t agree = 0;
+  for (std::size_t t = 0; t < f.size(); ++t) {
+    const std::size_t before = live.size();
+    lagged.push(f[t], st[t], live);
+    for (std::size_t k = before; k < live.size(); ++k) {
+      EXPECT_LE(st[t] - live[k].end_s, 16.0 / 30 + 0.35) << "decided late";  // + the sp pause
+    }
+  }
+  lagged.finish(live);
+  for (const auto& g : live) {
+    for (const auto& o : offline) agree += (o.gesture == g.gesture && std::abs(o.start_s - g.start_s) < 1e-9) ? 1 : 0;
+  }
+  EXPECT_GE(agree, offline.size() * 9 / 10);
+}
+
+TEST_F(Spotting, FindsMostGesturesOfAHeldOutSubject) {
+  std::vector<SpottedGesture> found;
+  for (int h = 0; h < 2; ++h) {
+    std::vector<GloveFeature> f;
+    std::vector<double> st;
+    glove_features(held_out().samples[static_cast<std::size_t>(h)], f, st);
+    StreamingSpotter s(*network(), static_cast<api::Hand>(h));
+    for (std::size_t t = 0; t < f.size(); ++t) s.push(f[t], st[t], found);
+    s.finish(found);
+  }
+  int hits = 0;
+  for (const auto& truth : held_out().gestures) {
+    for (const auto& d : found) {
+      if (d.hand == truth.hand && d.gesture == truth.gesture && d.start_s <= truth.end_s && d.end_s >= truth.start_s) {
+        ++hits;
+        break;
+      }
+    }
+  }
+  // A regression guard; the figures of merit are pbd-eval's.
+  EXPECT_GT(hits, static_cast<int>(held_out().gestures.size()) / 2) << hits << " of " << held_out().gestures.size();
+}
+
+TEST(GestureNetworkTest, MissingPrimitiveIsNamed) {
+  std::vector<NamedHmm<DiagGmmEmission>> none = {
+      {"cls", {left_right(5), DiagGmmEmission(5, 1, kGloveFeatureDims)}}};
+  try {
+    GestureNetwork n(none);
+    FAIL();
+  } catch (const api::InputError& e) {
+    EXPECT_EQ(e.value(), "sp");
+  }
+}
+
+TEST(HandOvers, CombineAHandOverWithTheOtherHandsPrecisionGrasp) {
+  const std::vector<SpottedGesture> g = {
+      {api::Hand::kRight, api::Gesture::kHandOver, 10.0, 11.5, 0},
+      {api::Hand::kLeft, api::Gesture::kPrecisionGrasp, 11.0, 11.7, 0},
+      {api::Hand::kLeft, api::Gesture::kHandOver, 30.0, 31.0, 0},  // nobody takes it
+  };
+  const auto ho = combine_hand_overs(g);
+  ASSERT_EQ(ho.size(), 1u);
+  EXPECT_EQ(ho[0].giver, api::Hand::kRight);
+  EXPECT_DOUBLE_EQ(ho[0].end_s, 11.7);
+}
+
+}  // namespace
+}  // namespace pbd::learning
