@@ -6,6 +6,7 @@
 
 #include "pbd/api/error.hpp"
 #include "pbd/learning/hmm.hpp"
+#include "pbd/learning/kmeans.hpp"
 
 namespace pbd::learning {
 
@@ -187,18 +188,19 @@ void check_frames(const Eigen::MatrixXd& s, int dims) {
 
 void DiagGmmEmission::init_uniform_segmentation(const std::vector<Sequence>& data) {
   if (data.empty()) throw api::InputError("data", "empty", "needs at least one sequence");
+  // Frames of each state under a uniform cut of every sequence.
+  std::vector<std::vector<Eigen::Index>> owner_seq(static_cast<std::size_t>(n_states_));
+  std::vector<std::vector<Eigen::Index>> owner_col(static_cast<std::size_t>(n_states_));
   Eigen::VectorXd g_sum = Eigen::VectorXd::Zero(dims_), g_sum2 = Eigen::VectorXd::Zero(dims_);
-  Eigen::MatrixXd s_sum = Eigen::MatrixXd::Zero(dims_, n_states_), s_sum2 = s_sum;
-  Eigen::VectorXd s_n = Eigen::VectorXd::Zero(n_states_);
   double g_n = 0;
-  for (const auto& seq : data) {
+  for (std::size_t q = 0; q < data.size(); ++q) {
+    const auto& seq = data[q];
     check_frames(seq, dims_);
     const Eigen::Index T = seq.cols();
     for (Eigen::Index t = 0; t < T; ++t) {
-      const int j = static_cast<int>(std::min<Eigen::Index>(t * n_states_ / T, n_states_ - 1));
-      s_sum.col(j) += seq.col(t);
-      s_sum2.col(j) += seq.col(t).cwiseAbs2();
-      s_n(j) += 1;
+      const auto j = static_cast<std::size_t>(std::min<Eigen::Index>(t * n_states_ / T, n_states_ - 1));
+      owner_seq[j].push_back(static_cast<Eigen::Index>(q));
+      owner_col[j].push_back(t);
       g_sum += seq.col(t);
       g_sum2 += seq.col(t).cwiseAbs2();
       g_n += 1;
@@ -208,18 +210,40 @@ void DiagGmmEmission::init_uniform_segmentation(const std::vector<Sequence>& dat
   const Eigen::VectorXd g_var = (g_sum2 / g_n - g_mean.cwiseAbs2()).cwiseMax(1e-8);
   var_floor_ = (0.01 * g_var).cwiseMax(1e-8);
   for (int j = 0; j < n_states_; ++j) {
-    Eigen::VectorXd mean = g_mean, var = g_var;
-    if (s_n(j) > 0) {
-      mean = s_sum.col(j) / s_n(j);
-      var = (s_sum2.col(j) / s_n(j) - mean.cwiseAbs2()).cwiseMax(var_floor_);
+    const auto& qs = owner_seq[static_cast<std::size_t>(j)];
+    const auto& cs = owner_col[static_cast<std::size_t>(j)];
+    Eigen::MatrixXd pts(dims_, static_cast<Eigen::Index>(qs.size()));
+    for (std::size_t i = 0; i < qs.size(); ++i) pts.col(static_cast<Eigen::Index>(i)) = data[static_cast<std::size_t>(qs[i])].col(cs[i]);
+    // Components from K-means on the state's frames (seeded by the state),
+    // each with the mean and variance of its cluster; with too few frames,
+    // every component starts from the global statistics.
+    std::vector<int> assign(static_cast<std::size_t>(pts.cols()), 0);
+    Eigen::MatrixXd centres = g_mean.replicate(1, n_components_);
+    if (pts.cols() >= n_components_) {
+      const KMeans km = KMeans::fit(pts, n_components_, static_cast<std::uint64_t>(j + 1));
+      centres = km.centres();
+      for (Eigen::Index p = 0; p < pts.cols(); ++p) assign[static_cast<std::size_t>(p)] = km.nearest(pts.col(p));
     }
     for (int m = 0; m < n_components_; ++m) {
-      // Spread components along +-0.5 sd so that EM can separate them.
-      const double shift = n_components_ == 1 ? 0.0 : (m / double(n_components_ - 1) - 0.5);
-      weights_(m, j) = 1.0 / n_components_;
-      means_.col(index(j, m)) = mean + shift * var.cwiseSqrt();
-      vars_.col(index(j, m)) = var;
+      Eigen::VectorXd sum = Eigen::VectorXd::Zero(dims_), sum2 = Eigen::VectorXd::Zero(dims_);
+      double n = 0;
+      for (Eigen::Index p = 0; p < pts.cols(); ++p) {
+        if (assign[static_cast<std::size_t>(p)] != m) continue;
+        sum += pts.col(p);
+        sum2 += pts.col(p).cwiseAbs2();
+        n += 1;
+      }
+      const int c = index(j, m);
+      if (n >= 2) {
+        means_.col(c) = sum / n;
+        vars_.col(c) = (sum2 / n - means_.col(c).cwiseAbs2()).cwiseMax(var_floor_);
+      } else {
+        means_.col(c) = centres.col(m);
+        vars_.col(c) = g_var;
+      }
+      weights_(m, j) = std::max(n, 1.0);
     }
+    weights_.col(j) /= weights_.col(j).sum();
   }
   refresh_constants();
 }

@@ -195,24 +195,44 @@ double forward_backward(const TransitionGraph& graph, const Eigen::MatrixXd& log
 
   const auto& from = graph.from();
   const auto& prob = graph.prob();
+  // Backward variables normalised to sum 1 per frame (their own scaling,
+  // not the forward's c_t): with the forward scaling, beta of a state the
+  // forward pass all but ruled out grows without bound on long sequences
+  // and overflows, and inf * 0 poisons the posteriors. Posteriors are then
+  // normalised per frame: gamma_t and xi_t each sum to 1 (exits happen only
+  // after the last frame).
   ws.beta.resize(T, n);
-  ws.beta.row(T - 1) = graph.exit().transpose() / ws.scale(T);
+  ws.edge.resize(from.size());
+  ws.beta.row(T - 1) = graph.exit().transpose() / graph.exit().sum();
   for (Eigen::Index t = T - 2; t >= 0; --t) {
     ws.beta.row(t).setZero();
-    // beta_t(i) = sum_j a_ij b_j(t+1) beta_{t+1}(j) / c_{t+1}; walk the
-    // predecessor lists of each j, which is the same set of (i, j) pairs.
+    double z = 0;
     for (int j = 0; j < n; ++j) {
-      const double bj = ws.b(t + 1, j) * ws.beta(t + 1, j) / ws.scale(t + 1);
-      if (bj == 0) continue;
+      const double bj = ws.b(t + 1, j) * ws.beta(t + 1, j);
       for (int k = graph.begin(j); k < graph.begin(j + 1); ++k) {
         const int i = from[static_cast<std::size_t>(k)];
         const double p = prob[static_cast<std::size_t>(k)];
         ws.beta(t, i) += p * bj;
-        out.xi_sum(i, j) += ws.alpha(t, i) * p * bj;
+        const double x = ws.alpha(t, i) * p * bj;
+        ws.edge[static_cast<std::size_t>(k)] = x;
+        z += x;
       }
     }
+    if (z > 0) {
+      for (int j = 0; j < n; ++j) {
+        for (int k = graph.begin(j); k < graph.begin(j + 1); ++k) {
+          out.xi_sum(from[static_cast<std::size_t>(k)], j) += ws.edge[static_cast<std::size_t>(k)] / z;
+        }
+      }
+    }
+    const double s = ws.beta.row(t).sum();
+    if (s > 0) ws.beta.row(t) /= s;
   }
-  out.gamma = (ws.alpha.topRows(T).array() * ws.beta.topRows(T).array()).matrix();
+  for (Eigen::Index t = 0; t < T; ++t) {
+    out.gamma.row(t) = ws.alpha.row(t).cwiseProduct(ws.beta.row(t));
+    const double s = out.gamma.row(t).sum();
+    if (s > 0) out.gamma.row(t) /= s;
+  }
   out.exit_post = out.gamma.row(T - 1).transpose();
   return out.log_likelihood;
 }

@@ -21,8 +21,52 @@ void glove_features(const std::vector<api::GloveSample>& samples, std::vector<Gl
   }
 }
 
+std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples,
+                                               const std::vector<LabelSpan>& spans, int max_frames) {
+  std::vector<GloveFeature> frames;
+  std::vector<double> stamps;
+  glove_features(samples, frames, stamps);
+  // Label runs over the frames.
+  struct Run {
+    std::string label;
+    int first, last;
+  };
+  std::vector<Run> runs;
+  std::size_t k = 0;
+  for (std::size_t t = 0; t < frames.size(); ++t) {
+    while (k < spans.size() && stamps[t] > spans[k].end_s + 1e-9) ++k;
+    const bool inside = k < spans.size() && stamps[t] >= spans[k].start_s - 1e-9;
+    const std::string& label = inside ? spans[k].primitive : std::string("sil");
+    // A new run where the label changes, or where a new span of the same label starts.
+    const bool new_span = inside && t > 0 && stamps[t - 1] < spans[k].start_s - 1e-9;
+    if (runs.empty() || runs.back().label != label || new_span) {
+      runs.push_back({label, static_cast<int>(t), static_cast<int>(t)});
+    } else {
+      runs.back().last = static_cast<int>(t);
+    }
+  }
+  std::vector<SpotterUtterance> out;
+  std::size_t r = 0;
+  while (r < runs.size()) {
+    const int first = runs[r].first;
+    std::size_t end = r + 1;
+    while (end < runs.size() && runs[end].last - first + 1 <= max_frames) ++end;
+    SpotterUtterance u;
+    const int last = runs[end - 1].last;
+    u.features.resize(kGloveFeatureDims, last - first + 1);
+    for (int t = first; t <= last; ++t) u.features.col(t - first) = frames[static_cast<std::size_t>(t)];
+    for (std::size_t i = r; i < end; ++i) {
+      u.labels.push_back(runs[i].label);
+      u.spans.push_back({runs[i].first - first, runs[i].last - first});
+    }
+    out.push_back(std::move(u));
+    r = end;
+  }
+  return out;
+}
+
 std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vector<SpotterUtterance>& data,
-                                                                const SpotterTrainingOptions& o) {
+                                                                const SpotterTrainingOptions& o, int* skipped) {
   if (data.empty()) throw api::InputError("data", "empty", "training needs utterances");
   std::vector<NamedHmm<DiagGmmEmission>> models;
   std::map<std::string, int> index;
@@ -34,13 +78,15 @@ std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vecto
       comps = o.garbage_components;
     } else if (n == "sil") {
       states = o.silence_states;
-      comps = 1;
+      comps = o.silence_components;
     } else if (n == "sp") {
       states = 1;
-      comps = 1;
+      comps = o.pause_components;
     }
     index[n] = static_cast<int>(models.size());
-    models.push_back({n, {left_right(states, 0, 0.7), DiagGmmEmission(states, comps, kGloveFeatureDims)}});
+    // Filler models may skip a state: non-gesture stretches can be short.
+    const int skip = (n == "gb" || n == "sil") ? 1 : 0;
+    models.push_back({n, {left_right(states, skip, 0.7), DiagGmmEmission(states, comps, kGloveFeatureDims)}});
   }
 
   // Bootstrap: the labelled frames of each primitive.
@@ -81,7 +127,9 @@ std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vecto
 
   std::vector<Hmm<DiagGmmEmission>> hmms;
   for (auto& m : models) hmms.push_back(m.model);
-  (void)train_embedded(hmms, labelled, {.max_iterations = o.embedded_iterations, .tolerance = 1e-5});
+  const TrainingReport report =
+      train_embedded(hmms, labelled, {.max_iterations = o.embedded_iterations, .tolerance = 1e-5});
+  if (skipped != nullptr) *skipped = report.skipped;
   for (std::size_t m = 0; m < models.size(); ++m) models[m].model = std::move(hmms[m]);
   return models;
 }

@@ -1,7 +1,7 @@
 // pbd-eval: trains pbd's recognisers on simulated training subjects and
 // reports on held-out subjects.
 //
-//   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2]
+//   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60]
 //
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //
@@ -137,45 +137,38 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
 namespace learning = pbd::learning;
 namespace sim = pbd::sim;
 
-// Features of one hand of a recording, each frame labelled with the
-// primitive of the ground-truth segment it falls in.
-learning::SpotterUtterance utterance(const sim::GloveRecording& rec, api::Hand hand) {
-  std::vector<learning::GloveFeature> frames;
-  std::vector<double> stamps;
-  learning::glove_features(rec.samples[static_cast<std::size_t>(hand)], frames, stamps);
-  learning::SpotterUtterance u;
-  u.features.resize(learning::kGloveFeatureDims, static_cast<Eigen::Index>(frames.size()));
-  std::vector<const sim::Segment*> segs;
-  for (const auto& s : rec.segments)
-    if (s.hand == hand) segs.push_back(&s);
-  std::size_t k = 0;
-  for (std::size_t t = 0; t < frames.size(); ++t) {
-    u.features.col(static_cast<Eigen::Index>(t)) = frames[t];
-    while (k + 1 < segs.size() && stamps[t] > segs[k]->end_s + 1e-9) ++k;
-    const std::string label(sim::to_string(segs[k]->primitive));
-    if (u.labels.empty() || u.labels.back() != label || stamps[t] > segs[k]->end_s + 1e-9) {
-      u.labels.push_back(label);
-      u.spans.push_back({static_cast<int>(t), static_cast<int>(t)});
-    } else {
-      u.spans.back().second = static_cast<int>(t);
-    }
+// Labelled utterances of one hand of a recording, from its ground truth.
+std::vector<learning::SpotterUtterance> utterances(const sim::GloveRecording& rec, api::Hand hand) {
+  std::vector<learning::LabelSpan> spans;
+  for (const auto& s : rec.segments) {
+    if (s.hand == hand) spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
   }
-  return u;
+  return learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], spans);
 }
 
-int eval_gestures(std::uint64_t seed, int reps, double minutes) {
+int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuous_s,
+                  const learning::NetworkOptions& net_options, const learning::SpotterTrainingOptions& train_options) {
   const auto subjects = sim::make_glove_subjects(kSubjects, seed);
   sim::GloveSimulator simulator(seed + 1);
   std::vector<learning::SpotterUtterance> train;
   for (int s = 0; s < kSubjects - kHeldOut; ++s) {
     for (int g = 0; g < api::kGestureCount; ++g) {
       for (int r = 0; r < reps; ++r) {
-        train.push_back(utterance(simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g)),
-                                  api::Hand::kRight));
+        for (auto& u : utterances(simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g)),
+                                  api::Hand::kRight)) {
+          train.push_back(std::move(u));
+        }
       }
     }
+    // Continuous motion of both hands too, so that gb learns what the hands
+    // do between gestures (holding, transporting) and not only reaches.
+    const sim::GloveRecording session = simulator.record(subjects[static_cast<std::size_t>(s)], continuous_s);
+    for (int h = 0; h < 2; ++h) {
+      for (auto& u : utterances(session, static_cast<api::Hand>(h))) train.push_back(std::move(u));
+    }
   }
-  const learning::GestureNetwork net(learning::train_spotter_primitives(train));
+  int skipped = 0;
+  const learning::GestureNetwork net(learning::train_spotter_primitives(train, train_options, &skipped), net_options);
 
   struct Counts {
     int tp = 0, fp = 0, fn = 0;
@@ -241,9 +234,11 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes) {
       }
     }
   }
-  std::printf("gesture spotting: %zu isolated training gestures (subjects 0-%d, %d per gesture and subject), "
-              "held-out: %d subjects x %.1f min of both hands, seed %llu\n\n",
-              train.size(), kSubjects - kHeldOut - 1, reps, kHeldOut, minutes, static_cast<unsigned long long>(seed));
+  std::printf("gesture spotting: training subjects 0-%d (%d isolated demonstrations per gesture and %.0f s of "
+              "continuous motion each; %zu utterances), held-out: %d subjects x %.1f min of both hands, seed %llu\n\n",
+              kSubjects - kHeldOut - 1, reps, continuous_s, train.size(), kHeldOut, minutes,
+              static_cast<unsigned long long>(seed));
+  std::printf("training utterances the models could not align (left out): %d\n\n", skipped);
   std::printf("%-16s %9s %9s %9s %6s %6s %6s\n", "gesture", "precision", "recall", "F1", "TP", "FP", "FN");
   int tp = 0, fp = 0, fn = 0;
   for (int g = 0; g < api::kGestureCount; ++g) {
@@ -282,11 +277,23 @@ int main(int argc, char** argv) {
   g->add_option("--clusters", options.clusters, "L, posture clusters (paper: 50)")->check(CLI::Range(2, 1000));
   int reps = 3;
   double minutes = 2.0;
+  double continuous_s = 60.0;
+  learning::NetworkOptions net_options;
+  learning::SpotterTrainingOptions train_options;
   auto* ge = app.add_subcommand("gestures", "gesture spotting from the data gloves (Ogawara et al.)");
   ge->add_option("--seed", seed, "simulation seed");
   ge->add_option("--reps", reps, "isolated training demonstrations per gesture and training subject")
       ->check(CLI::Range(1, 100));
   ge->add_option("--minutes", minutes, "held-out recording length per subject")->check(CLI::Range(0.2, 600.0));
+  ge->add_option("--continuous", continuous_s, "seconds of continuous training motion per training subject")
+      ->check(CLI::Range(0.0, 3600.0));
+  ge->add_option("--gesture-log-prior", net_options.gesture_log_prior, "log weight of entering a gesture (< 0 penalises)");
+  ge->add_option("--garbage-log-prior", net_options.garbage_log_prior, "log weight of entering gb");
+  ge->add_option("--iterations", train_options.embedded_iterations, "embedded Baum-Welch iterations")->check(CLI::Range(0, 100));
+  ge->add_option("--components", train_options.gesture_components, "Gaussians per gesture state")->check(CLI::Range(1, 16));
+  ge->add_option("--garbage-components", train_options.garbage_components, "Gaussians per gb state")->check(CLI::Range(1, 64));
+  ge->add_option("--pause-components", train_options.pause_components, "Gaussians of sp")->check(CLI::Range(1, 64));
+  ge->add_option("--silence-components", train_options.silence_components, "Gaussians per sil state")->check(CLI::Range(1, 64));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -294,7 +301,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
-    if (ge->parsed()) return eval_gestures(seed, reps, minutes);
+    if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, net_options, train_options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());
     return 1;

@@ -135,8 +135,18 @@ class Planner {
     push(h, Primitive::kSp, uniform(0.2, 0.4), pose_[h]);
   }
 
+  // Holds the hand still until `t`. A wait too short to be a motion of its
+  // own (under 0.25 s) lengthens the hand's previous movement instead, so
+  // that no label lasts only a frame or two.
   void wait_until(int h, double t) {
-    if (time_[h] < t - 1e-9) push(h, Primitive::kGarbage, t - time_[h], pose_[h]);
+    const double gap = t - time_[h];
+    if (gap <= 1e-9) return;
+    if (gap < 0.25 && !actions_[h].empty()) {
+      actions_[h].back().duration += gap;
+      time_[h] = t;
+      return;
+    }
+    push(h, Primitive::kGarbage, gap, pose_[h]);
   }
 
   // A gesture the hand can do in its state (release when holding).

@@ -103,10 +103,11 @@ class DiagGmmEmission {
   void set_variance_floor(const Eigen::VectorXd& floor);
   [[nodiscard]] const Eigen::VectorXd& variance_floor() const noexcept { return var_floor_; }
 
-  /// Initialises state means and variances from `data` cut into N equal
-  /// parts per sequence (HTK's flat start), components spread by +-0.5 sd,
-  /// and the variance floor at 1% of the global variance. Throws for empty
-  /// data or a wrong dimension.
+  /// Initialises every state from `data` cut into N equal parts per
+  /// sequence (HTK's uniform segmentation): its M components from K-means on
+  /// the state's frames (weights, means and variances of the clusters), and
+  /// the variance floor at 1% of the global variance. Throws for empty data
+  /// or a wrong dimension.
   void init_uniform_segmentation(const std::vector<Sequence>& data);
 
   /// out(t, j) = log sum_m w_jm N(x_t; mu_jm, diag var_jm). Throws

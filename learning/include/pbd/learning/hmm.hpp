@@ -79,6 +79,7 @@ struct Workspace {
   Eigen::VectorXd offset;   ///< T per-frame log offsets of `b`
   Eigen::MatrixXd delta;    ///< T x N Viterbi log scores
   Eigen::MatrixXi psi;      ///< T x N Viterbi back-pointers
+  std::vector<double> edge; ///< per transition of the graph, one frame's xi terms
 };
 
 /// Posteriors of one sequence under one model (the E-step).

@@ -27,15 +27,40 @@ struct SpotterTrainingOptions {
   int gesture_states = 5;       ///< cls prc roll forw opn ok (paper: 5)
   int gesture_components = 1;   ///< Gaussians per state of those
   int garbage_states = 3;
-  int garbage_components = 4;
+  int garbage_components = 16;
   int silence_states = 3;
+  int silence_components = 4;
+  /// sp follows every gesture, so it holds the end postures of all of them:
+  /// a mixture with one component per gesture keeps each posture as sharp
+  /// as the gesture's own last state. With one broad Gaussian, a still hand
+  /// after a grasp is explained better by the grasp's last state, and the
+  /// spotted gesture runs on until the hand moves again.
+  int pause_components = 6;
   int embedded_iterations = 8;
 };
 
-/// Trains the nine primitives. Throws api::InputError if a primitive has no
-/// bootstrap frames, for a label naming no primitive, or for bad features.
+/// Trains the nine primitives. Utterances that the models cannot produce
+/// (a label run shorter than its model) are left out of embedded training;
+/// their number goes to `*skipped` if given. Throws api::InputError if a
+/// primitive has no bootstrap frames, for a label naming no primitive, or for
+/// bad features.
 std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vector<SpotterUtterance>& data,
-                                                                const SpotterTrainingOptions& options = {});
+                                                                const SpotterTrainingOptions& options = {},
+                                                                int* skipped = nullptr);
+
+/// A labelled time span of a stream, e.g. from a simulator's ground truth.
+struct LabelSpan {
+  double start_s;  ///< first sample's stamp
+  double end_s;    ///< last sample's stamp
+  std::string primitive;
+};
+
+/// Features of `samples` labelled with `spans` (sorted, non-overlapping; a
+/// frame outside every span is "sil"), cut at label boundaries into
+/// utterances of at most `max_frames` frames (a single longer label run stays
+/// whole), with spans for bootstrap initialisation.
+std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples,
+                                               const std::vector<LabelSpan>& spans, int max_frames = 300);
 
 /// Features of a sample stream through a fresh GloveFeatureExtractor, with
 /// the stamp of each feature frame (warm-up and rejected samples give none).
