@@ -61,3 +61,6 @@ pbd_test(learning_grasp_test SOURCES learning/grasp_test.cpp DEPS pbd::learning 
 pbd_test(sim_tracker_test SOURCES sim/tracker_test.cpp DEPS pbd::sim)
 pbd_test(sim_glove_test SOURCES sim/glove_test.cpp DEPS pbd::sim)
 pbd_test(learning_spotter_test SOURCES learning/spotter_test.cpp DEPS pbd::learning pbd::sim)
+add_executable(spotter_bench bench/spotter_bench.cpp)
+target_link_libraries(spotter_bench PRIVATE pbd::learning pbd::sim benchmark::benchmark)
+pbd_target_defaults(spotter_bench)

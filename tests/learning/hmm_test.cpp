@@ -116,6 +116,24 @@ TEST(Hmm, PosteriorsAreConsistent) {
   }
 }
 
+TEST(Hmm, PosteriorsStayFiniteWhenAStateIsRuledOutForLong) {
+  // State 2 of an ergodic model is a million times less likely than the
+  // others on every frame of a long sequence: its backward variable, scaled
+  // by the forward pass's factors, would grow without bound and overflow.
+  std::mt19937_64 rng(8);
+  const Transitions tr = random_transitions(3, rng);
+  Eigen::MatrixXd log_b = random_log_b(6000, 3, rng);
+  log_b.col(2).array() -= 14.0;
+  Workspace ws;
+  Posteriors p;
+  const TransitionGraph g(tr);
+  const double ll = forward_backward(g, log_b, ws, p);
+  EXPECT_NEAR(ll, reference::forward(tr, log_b), 1e-7 * std::abs(ll));
+  ASSERT_TRUE(p.gamma.allFinite());
+  ASSERT_TRUE(p.xi_sum.allFinite());
+  for (int t = 0; t < 6000; t += 500) EXPECT_NEAR(p.gamma.row(t).sum(), 1.0, 1e-9);
+}
+
 TEST(Hmm, LeftRightTopologyAndImpossibleSequences) {
   const Transitions t = left_right(5, 0, 0.6);
   EXPECT_DOUBLE_EQ(t.initial(0), 1.0);
