@@ -27,9 +27,7 @@ FeatureStatus GloveFeatureExtractor::push(const api::GloveSample& s, GloveFeatur
   if (!have_prev_) {
     have_prev_ = true;
     have_prev_base_ = false;
-    prev_stamp_ = s.stamp_s;
-    prev_position_ = s.position;
-    prev_rotation_ = r;
+    remember(s, r);
     return FeatureStatus::kWarmup;
   }
   const double dt = s.stamp_s - prev_stamp_;
@@ -44,10 +42,14 @@ FeatureStatus GloveFeatureExtractor::push(const api::GloveSample& s, GloveFeatur
   out.tail<24>() = have_prev_base_ ? ((base - prev_base_) / dt).eval() : Eigen::Matrix<double, 24, 1>::Zero();
   prev_base_ = base;
   have_prev_base_ = true;
+  remember(s, r);
+  return FeatureStatus::kFeature;
+}
+
+void GloveFeatureExtractor::remember(const api::GloveSample& s, const Eigen::Matrix3d& r) {
   prev_stamp_ = s.stamp_s;
   prev_position_ = s.position;
   prev_rotation_ = r;
-  return FeatureStatus::kFeature;
 }
 
 }  // namespace pbd::learning

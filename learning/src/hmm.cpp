@@ -24,6 +24,28 @@ void check_prob(double v, const std::string& field) {
 
 double safe_log(double p) { return p > 0 ? std::log(p) : kLogZero; }
 
+// The best path from Viterbi scores `delta` (T x N), back-pointers `psi` and
+// the log exit probabilities; empty when no state can end the sequence.
+ViterbiPath backtrack(const Eigen::MatrixXd& delta, const Eigen::MatrixXi& psi, const Eigen::VectorXd& log_exit) {
+  const Eigen::Index T = delta.rows();
+  ViterbiPath path;
+  int last = -1;
+  for (Eigen::Index i = 0; i < delta.cols(); ++i) {
+    const double v = delta(T - 1, i) + log_exit(i);
+    if (v > path.log_prob) {
+      path.log_prob = v;
+      last = static_cast<int>(i);
+    }
+  }
+  if (last < 0) return {};
+  path.states.resize(static_cast<std::size_t>(T));
+  for (Eigen::Index t = T - 1; t >= 0; --t) {
+    path.states[static_cast<std::size_t>(t)] = last;
+    last = psi(t, last);
+  }
+  return path;
+}
+
 }  // namespace
 
 double log_sum_exp(const Eigen::Ref<const Eigen::VectorXd>& v) {
@@ -265,22 +287,7 @@ ViterbiPath viterbi(const TransitionGraph& graph, const Eigen::MatrixXd& log_b, 
       ws.psi(t, j) = arg;
     }
   }
-  ViterbiPath path;
-  int last = -1;
-  for (int i = 0; i < n; ++i) {
-    const double v = ws.delta(T - 1, i) + graph.log_exit()(i);
-    if (v > path.log_prob) {
-      path.log_prob = v;
-      last = i;
-    }
-  }
-  if (last < 0) return {};
-  path.states.resize(static_cast<std::size_t>(T));
-  for (Eigen::Index t = T - 1; t >= 0; --t) {
-    path.states[static_cast<std::size_t>(t)] = last;
-    last = ws.psi(t, last);
-  }
-  return path;
+  return backtrack(ws.delta, ws.psi, graph.log_exit());
 }
 
 namespace reference {
@@ -322,22 +329,7 @@ ViterbiPath viterbi(const Transitions& t, const Eigen::MatrixXd& log_b) {
       psi(s, j) = arg;
     }
   }
-  ViterbiPath path;
-  int last = -1;
-  for (int i = 0; i < n; ++i) {
-    const double v = delta(T - 1, i) + safe_log(t.exit(i));
-    if (v > path.log_prob) {
-      path.log_prob = v;
-      last = i;
-    }
-  }
-  if (last < 0) return {};
-  path.states.resize(static_cast<std::size_t>(T));
-  for (Eigen::Index s = T - 1; s >= 0; --s) {
-    path.states[static_cast<std::size_t>(s)] = last;
-    last = psi(s, last);
-  }
-  return path;
+  return backtrack(delta, psi, t.exit.unaryExpr(&safe_log));
 }
 
 }  // namespace reference

@@ -6,8 +6,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include "ratio_reporter.hpp"
+
 #include <cstdio>
-#include <map>
 #include <random>
 #include <string>
 
@@ -74,23 +75,12 @@ BENCHMARK(BM_ForwardReference)->Arg(1)->Arg(9);
 BENCHMARK(BM_Viterbi)->Arg(1)->Arg(9);
 BENCHMARK(BM_ViterbiReference)->Arg(1)->Arg(9);
 
-// Keeps each run's mean real time per iteration, keyed by name.
-class Recorder : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const auto& r : runs) {
-      if (r.iterations > 0) times[r.benchmark_name()] = r.GetAdjustedRealTime();
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  std::map<std::string, double> times;
-};
 
 }  // namespace
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
-  Recorder rec;
+  pbd::bench::RatioReporter rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
   benchmark::Shutdown();
   std::printf("\nspeed-up of the optimised algorithms over the dense log-space references (%d frames):\n",
@@ -99,9 +89,9 @@ int main(int argc, char** argv) {
     for (const char* n : {"1", "9"}) {
       const std::string fast = std::string("BM_") + algo + "/" + n;
       const std::string ref = std::string("BM_") + algo + "Reference/" + n;
-      if (rec.times.count(fast) == 0 || rec.times.count(ref) == 0) continue;
+      if (rec.time(fast) == 0 || rec.time(ref) == 0) continue;
       std::printf("  %-8s %2d states: ratio reference/optimised %.1f\n", algo, 5 * std::stoi(n),
-                  rec.times[ref] / rec.times[fast]);
+                  rec.time(ref) / rec.time(fast));
     }
   }
   return 0;

@@ -7,8 +7,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include "ratio_reporter.hpp"
+
 #include <cstdio>
-#include <map>
 #include <memory>
 
 #include "pbd/learning/spotter.hpp"
@@ -85,27 +86,17 @@ void BM_OfflineViterbiTwoHands(benchmark::State& state) {
 BENCHMARK(BM_StreamingTwoHands)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_OfflineViterbiTwoHands)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-class Recorder : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const auto& r : runs) {
-      if (r.iterations > 0) times[r.benchmark_name()] = r.GetAdjustedRealTime();
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  std::map<std::string, double> times;
-};
 
 }  // namespace
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   (void)fixture();  // train outside the timed runs
-  Recorder rec;
+  pbd::bench::RatioReporter rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
   benchmark::Shutdown();
-  const double stream_ms = rec.times["BM_StreamingTwoHands/real_time"];
-  const double offline_ms = rec.times["BM_OfflineViterbiTwoHands/real_time"];
+  const double stream_ms = rec.time("BM_StreamingTwoHands/real_time");
+  const double offline_ms = rec.time("BM_OfflineViterbiTwoHands/real_time");
   if (stream_ms > 0 && offline_ms > 0) {
     std::printf("\nstreaming spotting of two hands: %.0fx real time on one core (goal >= 2000x)\n",
                 kSeconds * 1000 / stream_ms);

@@ -42,6 +42,8 @@ class GloveFeatureExtractor {
   [[nodiscard]] std::uint64_t resets() const noexcept { return resets_; }
 
  private:
+  void remember(const api::GloveSample& s, const Eigen::Matrix3d& r);
+
   double max_gap_s_;
   bool have_prev_ = false;
   bool have_prev_base_ = false;
