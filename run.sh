@@ -20,6 +20,9 @@ cmake --build "$build_dir" -j2
 case "$what" in
   demo) deploy/demo.sh "$build_dir" ;;
   test) ctest --test-dir "$build_dir" --output-on-failure -j2 ;;
-  bench) "$build_dir/tests/dds_round_trip_bench" ;;
+  bench)
+    "$build_dir/tests/dds_round_trip_bench"
+    "$build_dir/tests/hmm_bench"
+    "$build_dir/tests/spotter_bench" ;;
   build) ;;
 esac
