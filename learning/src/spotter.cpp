@@ -71,7 +71,6 @@ GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives
   internal.initial = Eigen::VectorXd::Zero(n);
   internal.a = Eigen::MatrixXd::Zero(n, n);
   internal.exit = Eigen::VectorXd::Zero(n);
-  const int sp = id("sp");
   int base = 0;
   for (std::size_t b = 0; b < specs.size(); ++b) {
     const Composite& c = comps[b];
@@ -86,8 +85,10 @@ GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives
     for (int i = 0; i < k; ++i) {
       state_model_.push_back(c.model[static_cast<std::size_t>(i)]);
       state_model_state_.push_back(c.state[static_cast<std::size_t>(i)]);
-      info_.push_back({static_cast<int>(b), c.transitions.initial(i) > 0,
-                       specs[b].is_gesture && c.model[static_cast<std::size_t>(i)] == sp});
+      const auto seg = static_cast<std::size_t>(c.segment[static_cast<std::size_t>(i)]);
+      const bool last_motion = specs[b].is_gesture && seg + 2 == specs[b].parts.size() &&
+                               (i + 1 == k || c.segment[static_cast<std::size_t>(i) + 1] != c.segment[static_cast<std::size_t>(i)]);
+      info_.push_back({static_cast<int>(b), c.transitions.initial(i) > 0, last_motion});
     }
     base += k;
   }
@@ -124,7 +125,7 @@ void GestureNetwork::frame_log_likelihoods(const GloveFeature& x, Eigen::VectorX
 StreamingSpotter::StreamingSpotter(const GestureNetwork& network, api::Hand hand, int latency_frames)
     : net_(network), hand_(hand), latency_(latency_frames) {
   const auto n = static_cast<std::size_t>(net_.states());
-  cur_.assign(n, {kLogZero, kLogZero, 0, 0, -1});
+  cur_.assign(n, {kLogZero, kLogZero, 0, -1});
   next_ = cur_;
   wlr_.reserve(kCompactAt * 2);
   remap_.reserve(kCompactAt * 2);
@@ -146,26 +147,18 @@ void StreamingSpotter::push(const GloveFeature& x, double stamp_s, std::vector<S
   if (frames_ == 0) {
     loop = 0;  // the stream starts in the loop
   } else {
-    int arg = -1;
     for (int i = 0; i < n; ++i) {
       const double v = cur_[static_cast<std::size_t>(i)].score + net_.log_exit()(i);
       if (v > loop) {
         loop = v;
-        arg = i;
+        loop_wlr = cur_[static_cast<std::size_t>(i)].wlr;
       }
     }
-    if (arg >= 0) {
-      const Token& t = cur_[static_cast<std::size_t>(arg)];
-      const auto& br = net_.branches()[static_cast<std::size_t>(info[static_cast<std::size_t>(arg)].branch)];
-      wlr_.push_back({info[static_cast<std::size_t>(arg)].branch, t.entry_stamp, br.is_gesture ? t.end_stamp : prev_stamp_,
-                      loop - t.entry_score, static_cast<std::int64_t>(frames_) - 1, t.wlr});
-      loop_wlr = static_cast<int>(wlr_.size()) - 1;
-      loop += net_.log_continue();
-    }
+    loop += net_.log_continue();
   }
 
   for (int j = 0; j < n; ++j) {
-    Token best{kLogZero, kLogZero, 0, 0, -1};
+    Token best{kLogZero, kLogZero, 0, -1};
     int best_from = -1;
     for (int k = g.begin(j); k < g.begin(j + 1); ++k) {
       const int i = from[static_cast<std::size_t>(k)];
@@ -179,20 +172,23 @@ void StreamingSpotter::push(const GloveFeature& x, double stamp_s, std::vector<S
     if (info[static_cast<std::size_t>(j)].entry) {
       const double v = loop + net_.log_entry()(j);
       if (v > best.score) {
-        best = {v, loop, stamp_s, stamp_s, loop_wlr};
+        best = {v, loop, stamp_s, loop_wlr};
         best_from = -1;
       }
     }
-    // Entering the pause after a gesture: the gesture ended on the previous frame.
-    if (info[static_cast<std::size_t>(j)].pause_entry && best_from >= 0 && !info[static_cast<std::size_t>(best_from)].pause_entry) {
-      best.end_stamp = prev_stamp_;
-    }
     best.score += ll_(j);
+    // Reaching a gesture's end posture completes the gesture on this path:
+    // record it now, so that the decision waits `latency_` frames after the
+    // gesture, not after the still hand that follows it.
+    if (info[static_cast<std::size_t>(j)].final_posture && best_from != j && best.score > kLogZero) {
+      wlr_.push_back({info[static_cast<std::size_t>(j)].branch, best.entry_stamp, stamp_s, best.score - best.entry_score,
+                      static_cast<std::int64_t>(frames_), best.wlr});
+      best.wlr = static_cast<int>(wlr_.size()) - 1;
+    }
     next_[static_cast<std::size_t>(j)] = best;
   }
   std::swap(cur_, next_);
   ++frames_;
-  prev_stamp_ = stamp_s;
 
   int best_state = 0;
   for (int j = 1; j < n; ++j) {
@@ -204,22 +200,17 @@ void StreamingSpotter::push(const GloveFeature& x, double stamp_s, std::vector<S
 
 void StreamingSpotter::finish(std::vector<SpottedGesture>& out) {
   if (frames_ == 0) return;
-  const auto& info = net_.info();
   double best = kLogZero;
-  int arg = -1;
+  int head = -1;
   for (int i = 0; i < net_.states(); ++i) {
     const double v = cur_[static_cast<std::size_t>(i)].score + net_.log_exit()(i) + net_.log_end();
     if (v > best) {
       best = v;
-      arg = i;
+      head = cur_[static_cast<std::size_t>(i)].wlr;
     }
   }
-  if (arg < 0) return;
-  const Token& t = cur_[static_cast<std::size_t>(arg)];
-  const auto& br = net_.branches()[static_cast<std::size_t>(info[static_cast<std::size_t>(arg)].branch)];
-  wlr_.push_back({info[static_cast<std::size_t>(arg)].branch, t.entry_stamp, br.is_gesture ? t.end_stamp : prev_stamp_,
-                  best - net_.log_end() - t.entry_score, static_cast<std::int64_t>(frames_) - 1, t.wlr});
-  decide(static_cast<int>(wlr_.size()) - 1, static_cast<std::int64_t>(frames_), out);
+  if (best == kLogZero) return;
+  decide(head, static_cast<std::int64_t>(frames_), out);
 }
 
 void StreamingSpotter::decide(int head, std::int64_t up_to_frame, std::vector<SpottedGesture>& out) {
@@ -289,8 +280,8 @@ std::vector<SpottedGesture> spot_offline(const GestureNetwork& network, api::Han
     if (br.is_gesture) {
       std::size_t end = t - 1;
       for (std::size_t k = seg_start; k < t; ++k) {
-        if (info[static_cast<std::size_t>(path.states[k])].pause_entry) {
-          end = k - 1;
+        if (info[static_cast<std::size_t>(path.states[k])].final_posture) {
+          end = k;
           break;
         }
       }

@@ -146,7 +146,7 @@ std::vector<learning::SpotterUtterance> utterances(const sim::GloveRecording& re
   return learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], spans);
 }
 
-int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuous_s,
+int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuous_s, int latency,
                   const learning::NetworkOptions& net_options, const learning::SpotterTrainingOptions& train_options) {
   const auto subjects = sim::make_glove_subjects(kSubjects, seed);
   sim::GloveSimulator simulator(seed + 1);
@@ -186,7 +186,7 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
       std::vector<learning::GloveFeature> f;
       std::vector<double> st;
       learning::glove_features(rec.samples[static_cast<std::size_t>(h)], f, st);
-      learning::StreamingSpotter spotter(net, static_cast<api::Hand>(h));
+      learning::StreamingSpotter spotter(net, static_cast<api::Hand>(h), latency);
       const auto t0 = std::chrono::steady_clock::now();
       for (std::size_t t = 0; t < f.size(); ++t) spotter.push(f[t], st[t], found);
       spotter.finish(found);
@@ -257,8 +257,8 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
   std::printf("false alarms: %.2f per minute of non-gesture motion (%d in %.1f min)\n",
               garbage_minutes > 0 ? false_alarms / garbage_minutes : NAN, false_alarms, garbage_minutes);
   std::printf("two-hand hand-overs found: %d of %d\n", ho_found, ho_truth);
-  std::printf("streaming decoder (latency 15 frames = 0.5 s): %.0fx real time on one core\n",
-              decode_s > 0 ? (frames / 30.0) / decode_s : NAN);
+  std::printf("streaming decoder (decisions %d frames = %.2f s after a gesture ends): %.0fx real time on one core\n",
+              latency, latency / 30.0, decode_s > 0 ? (frames / 30.0) / decode_s : NAN);
   return 0;
 }
 
@@ -279,6 +279,7 @@ int main(int argc, char** argv) {
   double minutes = 2.0;
   double continuous_s = 60.0;
   learning::NetworkOptions net_options;
+  int latency = 30;
   learning::SpotterTrainingOptions train_options;
   auto* ge = app.add_subcommand("gestures", "gesture spotting from the data gloves (Ogawara et al.)");
   ge->add_option("--seed", seed, "simulation seed");
@@ -287,6 +288,7 @@ int main(int argc, char** argv) {
   ge->add_option("--minutes", minutes, "held-out recording length per subject")->check(CLI::Range(0.2, 600.0));
   ge->add_option("--continuous", continuous_s, "seconds of continuous training motion per training subject")
       ->check(CLI::Range(0.0, 3600.0));
+  ge->add_option("--latency", latency, "frames between a gesture's end and its decision")->check(CLI::Range(0, 100000));
   ge->add_option("--gesture-log-prior", net_options.gesture_log_prior, "log weight of entering a gesture (< 0 penalises)");
   ge->add_option("--garbage-log-prior", net_options.garbage_log_prior, "log weight of entering gb");
   ge->add_option("--iterations", train_options.embedded_iterations, "embedded Baum-Welch iterations")->check(CLI::Range(0, 100));
@@ -301,7 +303,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
-    if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, net_options, train_options);
+    if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, latency, net_options, train_options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());
     return 1;

@@ -134,7 +134,7 @@ TEST_F(Spotting, StreamingDecoderAgreesWithOfflineViterbi) {
     const std::size_t before = live.size();
     lagged.push(f[t], st[t], live);
     for (std::size_t k = before; k < live.size(); ++k) {
-      EXPECT_LE(st[t] - live[k].end_s, 16.0 / 30 + 0.35) << "decided late";  // + the sp pause
+      EXPECT_LE(st[t] - live[k].end_s, 16.0 / 30 + 0.05) << "decided late";  // 15 frames (+ a dropped sample)
     }
   }
   lagged.finish(live);

@@ -53,7 +53,11 @@ class GestureNetwork {
   struct StateInfo {
     int branch;        ///< index into branches()
     bool entry;        ///< first state of its branch
-    bool pause_entry;  ///< first state of the branch's sp (gesture end boundary)
+    /// Last state of a gesture's last motion primitive (before sp): the hand
+    /// has reached the gesture's end posture. Entering it is the gesture's
+    /// end boundary: the state goes on to explain the still hand that
+    /// follows, so the later move into sp would report the end too late.
+    bool final_posture;
   };
   struct Branch {
     std::string name;
@@ -95,16 +99,18 @@ struct SpottedGesture {
   api::Hand hand;
   api::Gesture gesture;
   double start_s;  ///< stamp of its first frame
-  double end_s;    ///< stamp of its last frame before the pause
+  double end_s;    ///< stamp of the frame its end posture was reached
   double score;    ///< log-likelihood of the branch over its frames
 };
 
 /// Streaming decoder of one hand: push() one frame at a time; a gesture is
-/// reported once `latency_frames` frames have passed after its end on the
-/// best path (fixed-lag decision). Allocation-free in steady state.
+/// reported once `latency_frames` frames have passed after its end posture
+/// was reached on the best path (fixed-lag decision), so every gesture is
+/// reported at most `latency_frames` + 1 frames after it ends.
+/// Allocation-free in steady state.
 class StreamingSpotter {
  public:
-  StreamingSpotter(const GestureNetwork& network, api::Hand hand, int latency_frames = 15);
+  StreamingSpotter(const GestureNetwork& network, api::Hand hand, int latency_frames = 30);
   /// Decodes one feature frame stamped `stamp_s` (strictly increasing);
   /// appends decided gestures to `out`.
   void push(const GloveFeature& x, double stamp_s, std::vector<SpottedGesture>& out);
@@ -117,10 +123,9 @@ class StreamingSpotter {
     double score;
     double entry_score;  // score just before the branch was entered
     double entry_stamp;
-    double end_stamp;    // stamp of the last frame before the sp began
     int wlr;             // history: index into wlr_, -1 none
   };
-  struct Record {  // a finished branch on some path
+  struct Record {  // a gesture completed on some path
     int branch;
     double start_s, end_s, score;
     std::int64_t end_frame;
@@ -141,7 +146,6 @@ class StreamingSpotter {
   Eigen::VectorXd ll_;
   std::uint64_t frames_ = 0;
   std::int64_t decided_frame_ = -1;  // records ending at or before this frame were decided
-  double prev_stamp_ = 0;
 };
 
 /// Plain Viterbi over GestureNetwork::flat(): the reference result.
