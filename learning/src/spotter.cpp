@@ -134,6 +134,11 @@ StreamingSpotter::StreamingSpotter(const GestureNetwork& network, api::Hand hand
 }
 
 void StreamingSpotter::push(const GloveFeature& x, double stamp_s, std::vector<SpottedGesture>& out) {
+  if (!x.allFinite() || !std::isfinite(stamp_s) || (frames_ > 0 && stamp_s <= last_stamp_)) {
+    ++rejected_;
+    return;
+  }
+  last_stamp_ = stamp_s;
   net_.frame_log_likelihoods(x, ll_);
   const auto& info = net_.info();
   const auto& g = net_.internal();

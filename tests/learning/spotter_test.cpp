@@ -167,6 +167,30 @@ TEST_F(Spotting, FindsMostGesturesOfAHeldOutSubject) {
   EXPECT_GT(hits, static_cast<int>(held_out().gestures.size()) / 2) << hits << " of " << held_out().gestures.size();
 }
 
+TEST_F(Spotting, BadFramesAreSkippedCountedAndDecodingGoesOn) {
+  std::vector<GloveFeature> f;
+  std::vector<double> st;
+  glove_features(held_out().samples[1], f, st);
+  StreamingSpotter clean(*network(), api::Hand::kRight);
+  StreamingSpotter dirty(*network(), api::Hand::kRight);
+  std::vector<SpottedGesture> a, b;
+  GloveFeature nan_frame = f[0];
+  nan_frame(7) = std::nan("");
+  for (std::size_t t = 0; t < f.size(); ++t) {
+    clean.push(f[t], st[t], a);
+    dirty.push(f[t], st[t], b);
+    if (t % 97 == 5) {
+      dirty.push(nan_frame, st[t] + 0.001, b);
+      dirty.push(f[t], st[t] - 1.0, b);  // stamp going backwards
+    }
+  }
+  clean.finish(a);
+  dirty.finish(b);
+  EXPECT_EQ(dirty.rejected(), 2 * ((f.size() - 6) / 97 + 1));
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].gesture, b[i].gesture);
+}
+
 TEST(GestureNetworkTest, MissingPrimitiveIsNamed) {
   std::vector<NamedHmm<DiagGmmEmission>> none = {
       {"cls", {left_right(5), DiagGmmEmission(5, 1, kGloveFeatureDims)}}};

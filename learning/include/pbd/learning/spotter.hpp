@@ -111,9 +111,12 @@ struct SpottedGesture {
 class StreamingSpotter {
  public:
   StreamingSpotter(const GestureNetwork& network, api::Hand hand, int latency_frames = 30);
-  /// Decodes one feature frame stamped `stamp_s` (strictly increasing);
-  /// appends decided gestures to `out`.
+  /// Decodes one feature frame stamped `stamp_s`; appends decided gestures
+  /// to `out`. A bad frame (a non-finite value, or a stamp not after the
+  /// previous frame's) is skipped and counted in rejected(); decoding goes on.
   void push(const GloveFeature& x, double stamp_s, std::vector<SpottedGesture>& out);
+  /// Frames skipped as bad.
+  [[nodiscard]] std::uint64_t rejected() const noexcept { return rejected_; }
   /// Ends the stream: decides everything left on the best path.
   void finish(std::vector<SpottedGesture>& out);
   [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
@@ -145,6 +148,8 @@ class StreamingSpotter {
   std::vector<int> remap_, chain_;
   Eigen::VectorXd ll_;
   std::uint64_t frames_ = 0;
+  std::uint64_t rejected_ = 0;
+  double last_stamp_ = 0;
   std::int64_t decided_frame_ = -1;  // records ending at or before this frame were decided
 };
 
