@@ -67,34 +67,19 @@ class Spotting : public ::testing::Test {
     for (int s = 0; s < 4; ++s) {
       for (int g = 0; g < api::kGestureCount; ++g) {
         const auto rec = simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g));
-        train.push_back(label(rec));
+        for (auto& u : label(rec)) train.push_back(std::move(u));
       }
     }
     network() = std::make_unique<GestureNetwork>(train_spotter_primitives(train, {.embedded_iterations = 4}));
     held_out() = simulator.record(subjects[4], 60.0);
   }
-  static SpotterUtterance label(const sim::GloveRecording& rec) {
-    std::vector<GloveFeature> f;
-    std::vector<double> st;
-    glove_features(rec.samples[1], f, st);
-    SpotterUtterance u;
-    u.features.resize(kGloveFeatureDims, static_cast<Eigen::Index>(f.size()));
-    for (std::size_t t = 0; t < f.size(); ++t) {
-      u.features.col(static_cast<Eigen::Index>(t)) = f[t];
-      std::string l = "sil";
-      for (const auto& s : rec.segments) {
-        if (s.hand == api::Hand::kRight && st[t] >= s.start_s - 1e-9 && st[t] <= s.end_s + 1e-9) {
-          l = std::string(sim::to_string(s.primitive));
-        }
-      }
-      if (u.labels.empty() || u.labels.back() != l) {
-        u.labels.push_back(l);
-        u.spans.push_back({static_cast<int>(t), static_cast<int>(t)});
-      } else {
-        u.spans.back().second = static_cast<int>(t);
-      }
+  // Right-hand utterances of a recording, labelled from its ground truth.
+  static std::vector<SpotterUtterance> label(const sim::GloveRecording& rec) {
+    std::vector<LabelSpan> spans;
+    for (const auto& s : rec.segments) {
+      if (s.hand == api::Hand::kRight) spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
     }
-    return u;
+    return label_utterances(rec.samples[1], spans);
   }
   static std::unique_ptr<GestureNetwork>& network() {
     static std::unique_ptr<GestureNetwork> n;
@@ -189,6 +174,24 @@ TEST_F(Spotting, BadFramesAreSkippedCountedAndDecodingGoesOn) {
   EXPECT_EQ(dirty.rejected(), 2 * ((f.size() - 6) / 97 + 1));
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].gesture, b[i].gesture);
+}
+
+TEST(LabelUtterances, LabelsFramesAndCutsAtLabelBoundaries) {
+  std::vector<api::GloveSample> samples;
+  for (int i = 0; i < 91; ++i) samples.push_back(sample(i / 30.0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+  // Frames start at the second sample (the first only warms the extractor).
+  const std::vector<LabelSpan> spans = {{0.0, 1.0, "gb"}, {1.0 + 1 / 30.0, 2.0, "cls"}, {2.0 + 1 / 30.0, 3.0, "gb"}};
+  const auto whole = label_utterances(samples, spans, 1000);
+  ASSERT_EQ(whole.size(), 1u);
+  EXPECT_EQ(whole[0].labels, (std::vector<std::string>{"gb", "cls", "gb"}));
+  EXPECT_EQ(whole[0].features.cols(), 90);
+  EXPECT_EQ(whole[0].spans[0], (std::pair<int, int>{0, 29}));
+  EXPECT_EQ(whole[0].spans[1], (std::pair<int, int>{30, 59}));
+  const auto cut = label_utterances(samples, spans, 60);
+  ASSERT_EQ(cut.size(), 2u);
+  EXPECT_EQ(cut[0].labels, (std::vector<std::string>{"gb", "cls"}));
+  EXPECT_EQ(cut[1].labels, (std::vector<std::string>{"gb"}));
+  EXPECT_EQ(cut[1].spans[0], (std::pair<int, int>{0, 29}));
 }
 
 TEST(GestureNetworkTest, MissingPrimitiveIsNamed) {
