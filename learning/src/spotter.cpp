@@ -182,6 +182,11 @@ void StreamingSpotter::push(const GloveFeature& x, double stamp_s, std::vector<S
       }
     }
     best.score += ll_(j);
+    // Leaving a gesture's start posture: the gesture starts on this frame.
+    if (best_from >= 0 && best_from != j && info[static_cast<std::size_t>(best_from)].entry &&
+        net_.branches()[static_cast<std::size_t>(info[static_cast<std::size_t>(j)].branch)].is_gesture) {
+      best.entry_stamp = stamp_s;
+    }
     // Reaching a gesture's end posture completes the gesture on this path:
     // record it now, so that the decision waits `latency_` frames after the
     // gesture, not after the still hand that follows it.
@@ -283,6 +288,8 @@ std::vector<SpottedGesture> spot_offline(const GestureNetwork& network, api::Han
     const int b = info[static_cast<std::size_t>(path.states[seg_start])].branch;
     const auto& br = network.branches()[static_cast<std::size_t>(b)];
     if (br.is_gesture) {
+      std::size_t begin = seg_start;
+      while (begin + 1 < t && info[static_cast<std::size_t>(path.states[begin])].entry) ++begin;
       std::size_t end = t - 1;
       for (std::size_t k = seg_start; k < t; ++k) {
         if (info[static_cast<std::size_t>(path.states[k])].final_posture) {
@@ -290,7 +297,7 @@ std::vector<SpottedGesture> spot_offline(const GestureNetwork& network, api::Han
           break;
         }
       }
-      out.push_back({hand, br.gesture, stamps[seg_start], stamps[end], 0.0});
+      out.push_back({hand, br.gesture, stamps[begin], stamps[end], 0.0});
     }
     seg_start = t;
   }

@@ -174,7 +174,7 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
     int tp = 0, fp = 0, fn = 0;
   };
   std::map<api::Gesture, Counts> counts;
-  double boundary_ms = 0, garbage_minutes = 0;
+  double start_ms = 0, end_ms = 0, garbage_minutes = 0;
   int matched = 0, false_alarms = 0;
   std::uint64_t frames = 0;
   double decode_s = 0;
@@ -214,7 +214,8 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
       used[static_cast<std::size_t>(hit)] = true;
       ++counts[truth.gesture].tp;
       const auto& d = found[static_cast<std::size_t>(hit)];
-      boundary_ms += 500 * (std::abs(d.start_s - truth.start_s) + std::abs(d.end_s - truth.end_s));
+      start_ms += 1000 * std::abs(d.start_s - truth.start_s);
+      end_ms += 1000 * std::abs(d.end_s - truth.end_s);
       ++matched;
     }
     for (std::size_t i = 0; i < found.size(); ++i) {
@@ -253,7 +254,9 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
   }
   const double p = tp + fp > 0 ? double(tp) / (tp + fp) : 0, r = tp + fn > 0 ? double(tp) / (tp + fn) : 0;
   std::printf("%-16s %9.3f %9.3f %9.3f %6d %6d %6d\n\n", "all", p, r, p + r > 0 ? 2 * p * r / (p + r) : 0, tp, fp, fn);
-  std::printf("mean boundary error (start and end) of matched gestures: %.0f ms\n", matched ? boundary_ms / matched : NAN);
+  std::printf("mean boundary error of matched gestures: %.0f ms (start %.0f ms, end %.0f ms)\n",
+              matched ? (start_ms + end_ms) / (2 * matched) : NAN, matched ? start_ms / matched : NAN,
+              matched ? end_ms / matched : NAN);
   std::printf("false alarms: %.2f per minute of non-gesture motion (%d in %.1f min)\n",
               garbage_minutes > 0 ? false_alarms / garbage_minutes : NAN, false_alarms, garbage_minutes);
   std::printf("two-hand hand-overs found: %d of %d\n", ho_found, ho_truth);

@@ -52,7 +52,10 @@ class GestureNetwork {
   // Structure, per network state (used by the decoders).
   struct StateInfo {
     int branch;        ///< index into branches()
-    bool entry;        ///< first state of its branch
+    /// First state of its branch. For a gesture it is the start posture:
+    /// like the end posture it also explains the still hand before the
+    /// gesture, so the gesture starts when the path leaves it.
+    bool entry;
     /// Last state of a gesture's last motion primitive (before sp): the hand
     /// has reached the gesture's end posture. Entering it is the gesture's
     /// end boundary: the state goes on to explain the still hand that
@@ -98,7 +101,7 @@ class GestureNetwork {
 struct SpottedGesture {
   api::Hand hand;
   api::Gesture gesture;
-  double start_s;  ///< stamp of its first frame
+  double start_s;  ///< stamp of the frame the hand leaves the gesture's start posture (its first state)
   double end_s;    ///< stamp of the frame its end posture was reached
   double score;    ///< log-likelihood of the branch over its frames
 };
