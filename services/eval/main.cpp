@@ -1,9 +1,17 @@
 // pbd-eval: trains pbd's recognisers on simulated training subjects and
 // reports on held-out subjects.
 //
-//   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60]
-//
+//   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] ...
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
+//   (--help lists every option)
+//
+// gestures: glove simulator; training subjects give isolated demonstrations
+// of each Table 2 gesture plus continuous motion of both hands, labelled from
+// the ground truth (segment boundaries only initialise the primitives;
+// embedded training uses the label sequences); held-out subjects'
+// continuous recordings are spotted by the streaming decoder. Prints
+// per-gesture precision, recall and F1, boundary errors, false alarms per
+// minute of non-gesture motion, two-hand hand-overs, and decoding speed.
 //
 // grasps: the tracker simulator's demonstrations of seven human grasps
 // (three robot grasps); Ekvall & Kragic's protocol: 30 training
@@ -13,10 +21,9 @@
 // object moves, and the error of the found grasp start.
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
-
-#include <chrono>
 #include <map>
 
 #include "pbd/learning/grasp.hpp"

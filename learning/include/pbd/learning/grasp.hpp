@@ -95,7 +95,7 @@ class GraspRecognizer {
 
  private:
   GraspRecognizer(GraspRecognizerOptions o, KMeans k) : options_(o), clusters_(std::move(k)) {}
-  // Best model for symbols[first, end): (model index, log-likelihood).
+  // Best model for `symbols`: (model index, log-likelihood); index -1 if none can produce them.
   std::pair<int, double> best_model(const std::vector<int>& symbols) const;
 
   GraspRecognizerOptions options_;
