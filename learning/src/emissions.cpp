@@ -220,7 +220,7 @@ void DiagGmmEmission::init_uniform_segmentation(const std::vector<Sequence>& dat
     std::vector<int> assign(static_cast<std::size_t>(pts.cols()), 0);
     Eigen::MatrixXd centres = g_mean.replicate(1, n_components_);
     if (pts.cols() >= n_components_) {
-      const KMeans km = KMeans::fit(pts, n_components_, static_cast<std::uint64_t>(j + 1));
+      const KMeans km = KMeans::fit(pts, n_components_, static_cast<std::uint64_t>(j) + 1);
       centres = km.centres();
       for (Eigen::Index p = 0; p < pts.cols(); ++p) assign[static_cast<std::size_t>(p)] = km.nearest(pts.col(p));
     }

@@ -87,7 +87,7 @@ HttpApi::HttpApi(HttpSettings settings, HealthSource health, std::shared_ptr<spd
     return httplib::Server::HandlerResponse::Handled;
   }));
   srv.set_exception_handler([this](const httplib::Request& req, httplib::Response& res,
-                                   std::exception_ptr ep) {
+                                   const std::exception_ptr& ep) {
     std::string what = "unknown error";
     try {
       if (ep) std::rethrow_exception(ep);

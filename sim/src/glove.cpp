@@ -57,7 +57,6 @@ class Planner {
   Planner(std::mt19937_64& rng, const GloveSubject& s, const GloveSimOptions& o) : rng_(rng), s_(s), o_(o) {
     for (int h = 0; h < 2; ++h) {
       pose_[h] = {kOpen, Eigen::Vector3d(h == 0 ? -0.25 : 0.25, 0.4, 0.1), Eigen::Vector3d::Zero()};
-      state_[h] = HandState::kOpen;
     }
   }
 
@@ -197,7 +196,7 @@ class Planner {
   std::array<std::vector<Action>, 2> actions_;
   std::array<double, 2> time_{0, 0};
   std::array<Pose, 2> pose_;
-  std::array<HandState, 2> state_;
+  std::array<HandState, 2> state_{HandState::kOpen, HandState::kOpen};
 
  private:
   std::mt19937_64& rng_;

@@ -90,7 +90,7 @@ void flatten(const YAML::Node& node, const std::string& prefix, const std::strin
   }
   for (const auto& kv : node) {
     const std::string name = kv.first.as<std::string>();
-    const std::string key = prefix.empty() ? name : prefix + "." + name;
+    const std::string key = prefix.empty() ? name : std::string(prefix).append(".").append(name);
     const YAML::Node& v = kv.second;
     if (v.IsMap()) {
       flatten(v, key, file, out);
@@ -110,7 +110,7 @@ void flatten(const YAML::Node& node, const std::string& prefix, const std::strin
 }  // namespace
 
 const std::vector<ConfigKey>& config_keys() {
-  static const std::vector<ConfigKey> keys = {
+  static const std::vector<ConfigKey> kKeys = {
       int_key("dds.domain", "0", "DDS domain id every pbd process joins", 0, 232),
       string_key("log.format", "text", "log line format: text, or json (one JSON object a line)",
                  {"text", "json"}),
@@ -130,7 +130,7 @@ const std::vector<ConfigKey>& config_keys() {
                  0.1, 60.0),
       int_key("gateway.threads", "4", "HTTP worker threads of the gateway", 1, 64),
   };
-  return keys;
+  return kKeys;
 }
 
 std::string env_name(std::string_view key) {

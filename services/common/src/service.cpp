@@ -29,7 +29,8 @@ std::string host_name() {
 
 // Waits for SIGINT/SIGTERM on its own thread (the signals are blocked in
 // every other thread, Cyclone's included) and wakes the service loop through
-// a guard condition: nothing runs in a signal handler.
+// a guard condition: nothing runs in a signal handler. SIGUSR1, blocked
+// too, is only the destructor's way to end the wait.
 class SignalWatcher {
  public:
   explicit SignalWatcher(const dds::GuardCondition& guard, spdlog::logger& log)
@@ -37,16 +38,18 @@ class SignalWatcher {
           sigset_t set = stop_signals();
           int sig = 0;
           while (sigwait(&set, &sig) == 0) {
-            if (exiting_.load()) return;
+            if (sig == SIGUSR1 || exiting_.load()) return;
             log.info("received {}, stopping", sig == SIGINT ? "SIGINT" : "SIGTERM");
             guard.trigger();
           }
         }) {}
   SignalWatcher(const SignalWatcher&) = delete;
   SignalWatcher& operator=(const SignalWatcher&) = delete;
+  SignalWatcher(SignalWatcher&&) = delete;
+  SignalWatcher& operator=(SignalWatcher&&) = delete;
   ~SignalWatcher() {
     exiting_.store(true);
-    pthread_kill(thread_.native_handle(), SIGTERM);
+    pthread_kill(thread_.native_handle(), SIGUSR1);
     thread_.join();
   }
 
@@ -55,6 +58,7 @@ class SignalWatcher {
     sigemptyset(&set);
     sigaddset(&set, SIGINT);
     sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGUSR1);
     return set;
   }
 

@@ -81,6 +81,9 @@ class Qos {
   Qos();
   Qos(Qos&&) noexcept = default;
   Qos& operator=(Qos&&) noexcept = default;
+  Qos(const Qos&) = delete;
+  Qos& operator=(const Qos&) = delete;
+  ~Qos() = default;
 
   /// Sensor streams (glove, tracker, frames): best-effort, keep-last `depth`,
   /// volatile. Late or lost samples are not worth resending.

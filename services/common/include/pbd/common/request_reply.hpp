@@ -133,6 +133,9 @@ class Replier {
  public:
   Replier(const Replier&) = delete;
   Replier& operator=(const Replier&) = delete;
+  Replier(Replier&&) = delete;
+  Replier& operator=(Replier&&) = delete;
+  ~Replier() = default;
   Replier(const Participant& participant, std::string_view service)
       : names_(service_topic_names(service)),
         req_topic_(participant, names_.request),
