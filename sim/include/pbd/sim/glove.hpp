@@ -36,7 +36,8 @@ struct GloveSubject {
   std::array<Eigen::Matrix<double, api::kGloveJoints, 1>, 2> calibration;  ///< joint offsets per hand, rad
 };
 
-/// `count` subjects from `seed`, deterministic.
+/// `count` subjects from `seed`, deterministic; split by index into training
+/// and held-out subjects as for make_subjects() of the tracker.
 std::vector<GloveSubject> make_glove_subjects(int count, std::uint64_t seed);
 
 /// A labelled stretch of one hand's stream.

@@ -25,8 +25,9 @@ struct Subject {
   std::array<Eigen::Vector3d, 3> tip_offset;  ///< per-tip calibration offsets, m (hand frame)
 };
 
-/// `count` subjects drawn from `seed`; the first `count - held_out` are the
-/// training subjects. Deterministic for a seed.
+/// `count` subjects drawn from `seed`, deterministic for a seed. Callers
+/// split them by index into training and held-out subjects (pbd-eval holds
+/// out the last four), so that no held-out subject is seen in training.
 std::vector<Subject> make_subjects(int count, std::uint64_t seed);
 
 /// One grasp demonstration with its ground truth.
