@@ -72,10 +72,11 @@ GraspRecognizer GraspRecognizer::train(const std::vector<GraspExample>& examples
   }
   GraspRecognizer r(options, KMeans::fit(points, options.clusters, options.seed));
 
-  // One model per human grasp seen in training, trained on its posture sequences.
+  // One model per grasp label seen in training, trained on its posture sequences.
   std::array<std::vector<std::vector<int>>, api::kHumanGraspCount> per_grasp;
   for (const auto& e : examples) {
-    per_grasp[static_cast<std::size_t>(e.human)].push_back(r.postures(e.samples).symbols);
+    const int label = options.model_per_robot_grasp ? static_cast<int>(e.robot) : static_cast<int>(e.human);
+    per_grasp[static_cast<std::size_t>(label)].push_back(r.postures(e.samples).symbols);
     ++r.label_counts_[static_cast<std::size_t>(e.human)][static_cast<std::size_t>(e.robot)];
   }
   std::mt19937_64 rng(options.seed);
@@ -87,7 +88,7 @@ GraspRecognizer GraspRecognizer::train(const std::vector<GraspExample>& examples
     m.emission.set_floor(options.emission_floor);
     (void)baum_welch(m, data, options.training);
     r.models_.push_back(std::move(m));
-    r.model_grasp_.push_back(static_cast<api::HumanGrasp>(g));
+    r.model_label_.push_back(g);
   }
   return r;
 }
@@ -120,8 +121,13 @@ api::Result<GraspResult, std::string> GraspRecognizer::classify(const PostureCha
   if (p.symbols.empty()) return R::fail("no posture changes");
   const auto [m, ll] = best_model(p.symbols);
   if (m < 0) return R::fail("no grasp model can produce these " + std::to_string(p.symbols.size()) + " postures");
-  const api::HumanGrasp h = model_grasp_[static_cast<std::size_t>(m)];
-  return R::ok({h, *robot_for(h), ll, static_cast<int>(p.symbols.size()), p.stamps.front()});
+  const int label = model_label_[static_cast<std::size_t>(m)];
+  const int length = static_cast<int>(p.symbols.size());
+  if (options_.model_per_robot_grasp) {
+    return R::ok({std::nullopt, static_cast<api::RobotGrasp>(label), ll, length, p.stamps.front()});
+  }
+  const auto h = static_cast<api::HumanGrasp>(label);
+  return R::ok({h, *robot_for(h), ll, length, p.stamps.front()});
 }
 
 api::Result<GraspResult, std::string> GraspRecognizer::segment_and_classify(

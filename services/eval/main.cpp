@@ -120,7 +120,7 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
     const auto seg = recognizer.segment_and_classify(until_object_moves(d, 0.0));
     if (seg) {
       segmented.add(d.robot, seg.value().robot);
-      human_right += seg.value().human == d.human ? 1 : 0;
+      human_right += seg.value().human == d.human ? 1 : 0;  // never with one model per robot grasp
       start_err_sum += std::abs(seg.value().start_s - d.grasp_start_s);
       ++start_err_n;
     } else {
@@ -128,12 +128,15 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
     }
   }
   std::printf("grasp recognition: %zu training demonstrations (%d per robot grasp, subjects 0-%d), "
-              "%zu held-out (subjects %d-%d), seed %llu, L = %d clusters, %d-state HMMs\n\n",
+              "%zu held-out (subjects %d-%d), seed %llu, L = %d clusters, %d-state HMMs, one per %s grasp\n\n",
               train.size(), train_per_grasp, kSubjects - kHeldOut - 1, test.size(), kSubjects - kHeldOut,
-              kSubjects - 1, static_cast<unsigned long long>(seed), options.clusters, options.states);
+              kSubjects - 1, static_cast<unsigned long long>(seed), options.clusters, options.states,
+              options.model_per_robot_grasp ? "robot" : "human");
   known.print("known grasp segment (eq. 3)");
   segmented.print("segmented at object motion (eq. 5-6)");
-  std::printf("human grasp (of 7) right after segmentation: %.1f %%\n", 100.0 * human_right / test.size());
+  if (!options.model_per_robot_grasp) {
+    std::printf("human grasp (of 7) right after segmentation: %.1f %%\n", 100.0 * human_right / test.size());
+  }
   std::printf("grasp start found within %.0f ms of the truth on average\n",
               start_err_n > 0 ? 1000 * start_err_sum / start_err_n : NAN);
   return 0;
@@ -285,6 +288,9 @@ int main(int argc, char** argv) {
   g->add_option("--train-per-grasp", train_per, "training demonstrations per robot grasp")->check(CLI::Range(3, 10000));
   g->add_option("--test-per-grasp", test_per, "held-out demonstrations per robot grasp")->check(CLI::Range(1, 100000));
   g->add_option("--clusters", options.clusters, "L, posture clusters (paper: 50)")->check(CLI::Range(2, 1000));
+  bool per_human = false;
+  g->add_flag("--per-human-grasp", per_human,
+              "one HMM per human grasp instead of one per robot grasp (as the paper trains)");
   int reps = 3;
   double minutes = 2.0;
   double continuous_s = 60.0;
@@ -312,6 +318,7 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 3;
   }
   try {
+    options.model_per_robot_grasp = !per_human;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
     if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, latency, net_options, train_options);
   } catch (const std::exception& e) {

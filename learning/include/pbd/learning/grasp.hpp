@@ -2,14 +2,16 @@
 
 // Grasp recognition from a magnetic fingertip tracker (Ekvall & Kragic
 // §IV.A, §V.B): fingertip positions in the hand frame (eq. 1-2), quantised
-// into L posture clusters by K-means, one left-right discrete HMM per human
-// grasp trained with Baum-Welch, classification by the highest likelihood
+// into L posture clusters by K-means, one left-right discrete HMM per grasp
+// trained with Baum-Welch, classification by the highest likelihood
 // (eq. 3), and the grasp's start found when the object starts to move by
 // searching the last minSeqL..maxSeqL posture changes (eq. 5-6). The human
-// grasp -> robot grasp mapping is learned from the training labels.
+// grasp -> robot grasp mapping is learned from the training labels: by
+// default one HMM per robot grasp absorbs every human grasp labelled with it.
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -47,6 +49,13 @@ struct GraspRecognizerOptions {
   /// the short postures of a fast closing hand: on the simulator, 2 already
   /// leaves too few changes for the 5-state models.
   int min_dwell = 1;
+  /// One HMM per robot grasp, trained on every demonstration labelled with
+  /// it whatever the human grasp (the paper: "trained on the three grasp
+  /// types"; on the simulator 1.7-8 % error against 4-11 % for one model
+  /// per human grasp). false: one HMM per human grasp, mapped to the robot
+  /// grasp its demonstrations were labelled with most, which also names the
+  /// human grasp.
+  bool model_per_robot_grasp = true;
   TrainingOptions training{.max_iterations = 30, .tolerance = 1e-5, .update_transitions = true};
 };
 
@@ -60,7 +69,7 @@ struct PostureChanges {
 
 /// A recognised grasp.
 struct GraspResult {
-  api::HumanGrasp human;
+  std::optional<api::HumanGrasp> human;  ///< nullopt with one model per robot grasp
   api::RobotGrasp robot;
   double log_likelihood = kLogZero;  ///< of the best model on the chosen window
   int window = 0;                    ///< posture changes used (seqL)
@@ -101,7 +110,7 @@ class GraspRecognizer {
   GraspRecognizerOptions options_;
   KMeans clusters_;
   std::vector<Hmm<DiscreteEmission>> models_;
-  std::vector<api::HumanGrasp> model_grasp_;
+  std::vector<int> model_label_;  // human grasp, or robot grasp with model_per_robot_grasp
   std::array<std::array<int, api::kRobotGraspCount>, api::kHumanGraspCount> label_counts_{};
 };
 
