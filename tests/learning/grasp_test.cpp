@@ -119,6 +119,27 @@ TEST_F(GraspRecognition, RecognisesHeldOutSubjectsFarAboveChance) {
   EXPECT_GT(static_cast<double>(right) / total, 0.75) << right << " of " << total;
 }
 
+TEST_F(GraspRecognition, PerHumanGraspModelsNameTheHumanGraspToo) {
+  std::vector<GraspExample> examples;
+  for (const auto& d : train_demos()) examples.push_back({window(d, d.grasp_start_s - 0.2), d.human, d.robot});
+  const auto per_human = GraspRecognizer::train(examples, {.model_per_robot_grasp = false});
+  int robot_right = 0, human_right = 0;
+  for (const auto& d : held_out()) {
+    const auto r = per_human.segment_and_classify(window(d, 0.0));
+    ASSERT_TRUE(r.has_value()) << r.error();
+    ASSERT_TRUE(r.value().human.has_value());
+    robot_right += r.value().robot == d.robot ? 1 : 0;
+    human_right += *r.value().human == d.human ? 1 : 0;
+  }
+  // Chance is 1/3 and 1/7.
+  EXPECT_GT(robot_right, static_cast<int>(held_out().size()) * 3 / 4);
+  EXPECT_GT(human_right, static_cast<int>(held_out().size()) / 2);
+  // The default, one model per robot grasp, does not name the human grasp.
+  const auto r = recognizer()->segment_and_classify(window(held_out().front(), 0.0));
+  ASSERT_TRUE(r.has_value());
+  EXPECT_FALSE(r.value().human.has_value());
+}
+
 TEST_F(GraspRecognition, TooFewPostureChangesIsAResultNotAThrow) {
   const auto& d = held_out().front();
   const std::vector<api::TrackerSample> one(d.samples.begin(), d.samples.begin() + 1);
