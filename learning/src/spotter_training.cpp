@@ -120,12 +120,14 @@ std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vecto
   // Every model's variance floor from the pooled data, so that a primitive
   // bootstrapped on few frames does not collapse.
   std::vector<Eigen::MatrixXd> all;
+  all.reserve(data.size());
   for (const auto& u : data) all.push_back(u.features);
   DiagGmmEmission pooled(1, 1, kGloveFeatureDims);
   pooled.init_uniform_segmentation(all);
   for (auto& m : models) m.model.emission.set_variance_floor(pooled.variance_floor());
 
   std::vector<Hmm<DiagGmmEmission>> hmms;
+  hmms.reserve(models.size());
   for (auto& m : models) hmms.push_back(m.model);
   const TrainingReport report =
       train_embedded(hmms, labelled, {.max_iterations = o.embedded_iterations, .tolerance = 1e-5});

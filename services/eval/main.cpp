@@ -94,7 +94,7 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
     for (int r = 0; r < api::kRobotGraspCount; ++r) {
       const auto& humans = by_robot[static_cast<std::size_t>(r)];
       for (int i = 0; i < per_robot_grasp; ++i) {
-        const auto& subject = subjects[static_cast<std::size_t>(first_subject + i % subject_count)];
+        const auto& subject = subjects[static_cast<std::size_t>(first_subject) + static_cast<std::size_t>(i % subject_count)];
         out.push_back(sim.demonstrate(subject, humans[static_cast<std::size_t>(i) % humans.size()]));
       }
     }
@@ -104,6 +104,7 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
   const auto test = demos(test_per_grasp, kSubjects - kHeldOut, kHeldOut);
 
   std::vector<pbd::learning::GraspExample> examples;
+  examples.reserve(train.size());
   for (const auto& d : train) examples.push_back({until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
   const auto recognizer = pbd::learning::GraspRecognizer::train(examples, options);
 
@@ -135,7 +136,7 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
   known.print("known grasp segment (eq. 3)");
   segmented.print("segmented at object motion (eq. 5-6)");
   if (!options.model_per_robot_grasp) {
-    std::printf("human grasp (of 7) right after segmentation: %.1f %%\n", 100.0 * human_right / test.size());
+    std::printf("human grasp (of 7) right after segmentation: %.1f %%\n", 100.0 * human_right / static_cast<double>(test.size()));
   }
   std::printf("grasp start found within %.0f ms of the truth on average\n",
               start_err_n > 0 ? 1000 * start_err_sum / start_err_n : NAN);
@@ -271,13 +272,11 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
               garbage_minutes > 0 ? false_alarms / garbage_minutes : NAN, false_alarms, garbage_minutes);
   std::printf("two-hand hand-overs found: %d of %d\n", ho_found, ho_truth);
   std::printf("streaming decoder (decisions %d frames = %.2f s after a gesture ends): %.0fx real time on one core\n",
-              latency, latency / 30.0, decode_s > 0 ? (frames / 30.0) / decode_s : NAN);
+              latency, latency / 30.0, decode_s > 0 ? (static_cast<double>(frames) / 30.0) / decode_s : NAN);
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app("pbd-eval: train on simulated training subjects, report on held-out subjects");
   app.require_subcommand(1);
   std::uint64_t seed = 1;
@@ -326,4 +325,15 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 3;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "pbd-eval: %s\n", e.what());
+    return 1;
+  }
 }

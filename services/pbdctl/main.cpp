@@ -57,9 +57,7 @@ int health(const std::string& gateway, bool json) {
   return body.at("status") == "ok" ? kAllUp : kNotAllUp;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app("pbdctl: command-line client of the pbd gateway");
   std::string gateway = "http://127.0.0.1:8080";
   if (const char* env = std::getenv("PBD_GATEWAY_URL"); env != nullptr && *env != '\0') gateway = env;
@@ -80,4 +78,15 @@ int main(int argc, char** argv) {
     return kNoGateway;
   }
   return kNoGateway;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "pbdctl: %s\n", e.what());
+    return kNoGateway;
+  }
 }

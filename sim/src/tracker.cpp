@@ -17,9 +17,9 @@ const Tips kOpen = {Eigen::Vector3d(0.06, 0.10, -0.02), Eigen::Vector3d(0.18, 0.
                     Eigen::Vector3d(0.15, -0.05, -0.01)};
 
 struct GraspShape {
-  Tips closed;                  // fingertips on the object
-  std::array<double, 3> lead;   // how early each finger closes, 0 (with the others) .. 0.4
-  double preshape;              // fraction of the closure reached during the reach
+  Tips closed;                     // fingertips on the object
+  std::array<double, 3> lead{};    // how early each finger closes, 0 (with the others) .. 0.4
+  double preshape = 0;             // fraction of the closure reached during the reach
 };
 
 GraspShape shape(HumanGrasp g) {

@@ -33,8 +33,8 @@ std::vector<Subject> make_subjects(int count, std::uint64_t seed);
 /// One grasp demonstration with its ground truth.
 struct GraspDemonstration {
   std::vector<api::TrackerSample> samples;  ///< 30 Hz
-  api::HumanGrasp human;                    ///< grasp performed
-  api::RobotGrasp robot;                    ///< robot grasp the demonstrator names for it
+  api::HumanGrasp human = api::HumanGrasp::kLargeWrap;  ///< grasp performed
+  api::RobotGrasp robot = api::RobotGrasp::kWrap;        ///< robot grasp the demonstrator names for it
   int subject = 0;
   double grasp_start_s = 0;     ///< the hand starts to shape for the grasp (end of open-hand idle)
   double closed_s = 0;          ///< the fingers reach the object
