@@ -1,7 +1,7 @@
 // pbd-eval: trains pbd's recognisers on simulated training subjects and
 // reports on held-out subjects.
 //
-//   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] ...
+//   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] [--save-models F] ...
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //   (--help lists every option)
 //
@@ -158,6 +158,7 @@ std::vector<learning::SpotterUtterance> utterances(const sim::GloveRecording& re
 }
 
 int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuous_s, int latency,
+                  const std::string& save_path,
                   const learning::NetworkOptions& net_options, const learning::SpotterTrainingOptions& train_options) {
   const auto subjects = sim::make_glove_subjects(kSubjects, seed);
   sim::GloveSimulator simulator(seed + 1);
@@ -179,7 +180,12 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
     }
   }
   int skipped = 0;
-  const learning::GestureNetwork net(learning::train_spotter_primitives(train, train_options, &skipped), net_options);
+  auto primitives = learning::train_spotter_primitives(train, train_options, &skipped);
+  if (!save_path.empty()) {
+    learning::save_models(save_path, primitives);
+    std::printf("trained primitives written to %s\n", save_path.c_str());
+  }
+  const learning::GestureNetwork net(std::move(primitives), net_options);
 
   struct Counts {
     int tp = 0, fp = 0, fn = 0;
@@ -295,6 +301,7 @@ int run(int argc, char** argv) {
   double continuous_s = 60.0;
   learning::NetworkOptions net_options;
   int latency = 30;
+  std::string save_path;
   learning::SpotterTrainingOptions train_options;
   auto* ge = app.add_subcommand("gestures", "gesture spotting from the data gloves (Ogawara et al.)");
   ge->add_option("--seed", seed, "simulation seed");
@@ -303,6 +310,7 @@ int run(int argc, char** argv) {
   ge->add_option("--minutes", minutes, "held-out recording length per subject")->check(CLI::Range(0.2, 600.0));
   ge->add_option("--continuous", continuous_s, "seconds of continuous training motion per training subject")
       ->check(CLI::Range(0.0, 3600.0));
+  ge->add_option("--save-models", save_path, "write the trained primitives to this file (pbd.hmm JSON)");
   ge->add_option("--latency", latency, "frames between a gesture's end and its decision")->check(CLI::Range(0, 100000));
   ge->add_option("--gesture-log-prior", net_options.gesture_log_prior, "log weight of entering a gesture (< 0 penalises)");
   ge->add_option("--garbage-log-prior", net_options.garbage_log_prior, "log weight of entering gb");
@@ -319,7 +327,7 @@ int run(int argc, char** argv) {
   try {
     options.model_per_robot_grasp = !per_human;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
-    if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, latency, net_options, train_options);
+    if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, latency, save_path, net_options, train_options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());
     return 1;
