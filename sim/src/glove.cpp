@@ -35,7 +35,7 @@ struct Pose {
 // One movement of one hand: from wherever the hand is to `target` over
 // `duration` (smooth), labelled `label`. `new_segment` false continues the
 // previous segment (e.g. the way back of forw). `fidget` adds finger
-// wiggles, `tremor` a still hand's tremor.
+// wiggles.
 struct Action {
   Primitive label;
   double duration;
@@ -93,7 +93,7 @@ class Planner {
     }
   }
 
-  // A gesture of hand h from its current state; returns its primitives' span.
+  // A gesture of hand h from its current state, then its pause (sp).
   void gesture(int h, Gesture g) {
     switch (g) {
       case Gesture::kPowerGrasp:
