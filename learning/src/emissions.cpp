@@ -149,13 +149,6 @@ void DiagGmmEmission::set_component(int j, int m, double weight, const Eigen::Ve
   refresh_constants();
 }
 
-void DiagGmmEmission::normalise_weights(int j) {
-  check_state(j, n_states_);
-  const double s = weights_.col(j).sum();
-  if (s > 0) weights_.col(j) /= s;
-  refresh_constants();
-}
-
 void DiagGmmEmission::set_variance_floor(const Eigen::VectorXd& floor) {
   if (floor.size() != dims_ || !floor.allFinite() || (floor.array() <= 0).any()) {
     throw api::InputError("variance_floor", std::to_string(floor.size()) + " entries",

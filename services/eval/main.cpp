@@ -41,15 +41,6 @@ namespace api = pbd::api;
 constexpr int kSubjects = 12;
 constexpr int kHeldOut = 4;  // the last kHeldOut subjects
 
-// The samples of a demonstration from `from_s` up to the object's movement.
-std::vector<api::TrackerSample> until_object_moves(const pbd::sim::GraspDemonstration& d, double from_s) {
-  std::vector<api::TrackerSample> out;
-  for (const auto& s : d.samples) {
-    if (s.stamp_s >= from_s && s.stamp_s <= d.object_moves_s) out.push_back(s);
-  }
-  return out;
-}
-
 struct Confusion {
   std::array<std::array<int, api::kRobotGraspCount>, api::kRobotGraspCount> m{};
   int failed = 0;
@@ -105,20 +96,20 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
 
   std::vector<pbd::learning::GraspExample> examples;
   examples.reserve(train.size());
-  for (const auto& d : train) examples.push_back({until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
+  for (const auto& d : train) examples.push_back({pbd::sim::until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
   const auto recognizer = pbd::learning::GraspRecognizer::train(examples, options);
 
   Confusion known, segmented;
   double start_err_sum = 0;
   int start_err_n = 0, human_right = 0;
   for (const auto& d : test) {
-    const auto whole = recognizer.classify(recognizer.postures(until_object_moves(d, d.grasp_start_s - 0.2)));
+    const auto whole = recognizer.classify(recognizer.postures(pbd::sim::until_object_moves(d, d.grasp_start_s - 0.2)));
     if (whole) {
       known.add(d.robot, whole.value().robot);
     } else {
       ++known.failed;
     }
-    const auto seg = recognizer.segment_and_classify(until_object_moves(d, 0.0));
+    const auto seg = recognizer.segment_and_classify(pbd::sim::until_object_moves(d, 0.0));
     if (seg) {
       segmented.add(d.robot, seg.value().robot);
       human_right += seg.value().human == d.human ? 1 : 0;  // never with one model per robot grasp

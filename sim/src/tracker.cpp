@@ -66,6 +66,14 @@ api::RobotGrasp robot_grasp_for(HumanGrasp g) noexcept {
   return RobotGrasp::kWrap;
 }
 
+std::vector<api::TrackerSample> until_object_moves(const GraspDemonstration& d, double from_s) {
+  std::vector<api::TrackerSample> out;
+  for (const auto& s : d.samples) {
+    if (s.stamp_s >= from_s && s.stamp_s <= d.object_moves_s) out.push_back(s);
+  }
+  return out;
+}
+
 std::vector<Subject> make_subjects(int count, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> scale(0.85, 1.15), speed(0.6, 1.6), amp(0.92, 1.05);

@@ -74,14 +74,8 @@ class GraspRecognition : public ::testing::Test {
       held_out().push_back(simulator.demonstrate(subjects[static_cast<std::size_t>(7 + i % 3)], g));
     }
     std::vector<GraspExample> examples;
-    for (const auto& d : train_demos()) examples.push_back({window(d, d.grasp_start_s - 0.2), d.human, d.robot});
+    for (const auto& d : train_demos()) examples.push_back({sim::until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
     recognizer() = std::make_unique<GraspRecognizer>(GraspRecognizer::train(examples));
-  }
-  static std::vector<api::TrackerSample> window(const sim::GraspDemonstration& d, double from) {
-    std::vector<api::TrackerSample> out;
-    for (const auto& s : d.samples)
-      if (s.stamp_s >= from && s.stamp_s <= d.object_moves_s) out.push_back(s);
-    return out;
   }
   static std::vector<sim::GraspDemonstration>& train_demos() {
     static std::vector<sim::GraspDemonstration> v;
@@ -108,7 +102,7 @@ TEST_F(GraspRecognition, LearnsTheHumanToRobotMappingFromLabels) {
 TEST_F(GraspRecognition, RecognisesHeldOutSubjectsFarAboveChance) {
   int right = 0, total = 0;
   for (const auto& d : held_out()) {
-    const auto r = recognizer()->segment_and_classify(window(d, 0.0));
+    const auto r = recognizer()->segment_and_classify(sim::until_object_moves(d, 0.0));
     ASSERT_TRUE(r.has_value()) << r.error();
     right += r.value().robot == d.robot ? 1 : 0;
     ++total;
@@ -121,11 +115,11 @@ TEST_F(GraspRecognition, RecognisesHeldOutSubjectsFarAboveChance) {
 
 TEST_F(GraspRecognition, PerHumanGraspModelsNameTheHumanGraspToo) {
   std::vector<GraspExample> examples;
-  for (const auto& d : train_demos()) examples.push_back({window(d, d.grasp_start_s - 0.2), d.human, d.robot});
+  for (const auto& d : train_demos()) examples.push_back({sim::until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
   const auto per_human = GraspRecognizer::train(examples, {.model_per_robot_grasp = false});
   int robot_right = 0, human_right = 0;
   for (const auto& d : held_out()) {
-    const auto r = per_human.segment_and_classify(window(d, 0.0));
+    const auto r = per_human.segment_and_classify(sim::until_object_moves(d, 0.0));
     ASSERT_TRUE(r.has_value()) << r.error();
     ASSERT_TRUE(r.value().human.has_value());
     robot_right += r.value().robot == d.robot ? 1 : 0;
@@ -135,7 +129,7 @@ TEST_F(GraspRecognition, PerHumanGraspModelsNameTheHumanGraspToo) {
   EXPECT_GT(robot_right, static_cast<int>(held_out().size()) * 3 / 4);
   EXPECT_GT(human_right, static_cast<int>(held_out().size()) / 2);
   // The default, one model per robot grasp, does not name the human grasp.
-  const auto r = recognizer()->segment_and_classify(window(held_out().front(), 0.0));
+  const auto r = recognizer()->segment_and_classify(sim::until_object_moves(held_out().front(), 0.0));
   ASSERT_TRUE(r.has_value());
   EXPECT_FALSE(r.value().human.has_value());
 }

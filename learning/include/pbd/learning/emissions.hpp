@@ -97,8 +97,6 @@ class DiagGmmEmission {
   /// non-finite value or a variance <= 0.
   void set_component(int j, int m, double weight, const Eigen::VectorXd& mean,
                      const Eigen::VectorXd& variance);
-  /// Renormalises state j's weights to sum to 1.
-  void normalise_weights(int j);
   /// Variance floor applied by update(), per dimension (D-vector, > 0).
   void set_variance_floor(const Eigen::VectorXd& floor);
   [[nodiscard]] const Eigen::VectorXd& variance_floor() const noexcept { return var_floor_; }

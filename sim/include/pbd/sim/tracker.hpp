@@ -41,6 +41,11 @@ struct GraspDemonstration {
   double object_moves_s = 0;    ///< the object starts to move (about 1 s after closed_s)
 };
 
+/// The samples of `d` from `from_s` up to the moment the object starts to
+/// move: what a recogniser sees of the grasp (from_s = 0 for the whole
+/// history, a little before grasp_start_s for the grasp itself).
+std::vector<api::TrackerSample> until_object_moves(const GraspDemonstration& d, double from_s);
+
 /// Robot grasp a human grasp maps to (Fig. 5 of Ekvall & Kragic): wraps to
 /// wrap, pinch and tripod to precision, spheres to sphere.
 api::RobotGrasp robot_grasp_for(api::HumanGrasp g) noexcept;
