@@ -64,3 +64,11 @@ pbd_test(learning_spotter_test SOURCES learning/spotter_test.cpp DEPS pbd::learn
 add_executable(spotter_bench bench/spotter_bench.cpp)
 target_link_libraries(spotter_bench PRIVATE pbd::learning pbd::sim benchmark::benchmark)
 pbd_target_defaults(spotter_bench)
+
+# Planning: robot files in data/robot, injected as paths.
+set(PBD_ROBOT_DIR "${PROJECT_SOURCE_DIR}/data/robot")
+function(pbd_planning_test name)
+  pbd_test(${name} SOURCES planning/${name}.cpp planning/robot_fixture.cpp DEPS pbd::planning ${ARGN})
+  target_compile_definitions(${name} PRIVATE PBD_ROBOT_DIR="${PBD_ROBOT_DIR}")
+endfunction()
+pbd_planning_test(robot_model_test)
