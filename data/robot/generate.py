@@ -66,7 +66,7 @@ FINGER_ACCELERATION = 8.0
 
 
 def fmt(*v):
-    return " ".join(f"{x:.6g}" for x in v)
+    return " ".join(f"{x:.12g}" for x in v)
 
 
 class Urdf:
@@ -270,12 +270,17 @@ def main():
             s.append(f'    <joint name="{j}"/>')
         s.append("  </group>")
     s.append('  <group name="head"><joint name="head_pan"/><joint name="head_tilt"/></group>')
-    # Home: forearms forward and down, hands above the near table edge.
-    home = {"s1": -0.9, "s2": 1.2, "s3": 0.0, "e1": 1.5, "e2": 0.0, "w1": 0.6, "w2": 0.0}
+    # Home: hands 0.40 m in front of the torso, 0.25 m either side, 1.0 m
+    # high (0.25 m above a 0.75 m table), pointing down, elbows out; found
+    # by pbd's IK and rounded. The right arm mirrors the left: S1, S3, E2
+    # and W2 change sign.
+    home = {"s1": 0.78, "s2": 1.30, "s3": -0.71, "e1": 2.08, "e2": -1.00, "w1": -2.23, "w2": -1.33}
+    mirrored = {"s1", "s3", "e2", "w2"}
     for side in ("left", "right"):
         s.append(f'  <group_state name="home" group="{side}_arm">')
         for j, v in home.items():
-            s.append(f'    <joint name="{side}_{j}" value="{v}"/>')
+            v = -v if side == "right" and j in mirrored else v
+            s.append(f'    <joint name="{side}_{j}" value="{v:g}"/>')
         s.append("  </group_state>")
     for side in ("left", "right"):
         s.append(f'  <group_state name="open" group="{side}_hand">')

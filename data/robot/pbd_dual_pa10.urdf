@@ -15,7 +15,7 @@
   </link>
   <joint name="left_arm_mount" type="fixed">
     <parent link="torso"/><child link="left_arm_base_link"/>
-    <origin xyz="0 0.18 0.4" rpy="-1.5708 0 0"/>
+    <origin xyz="0 0.18 0.4" rpy="-1.57079632679 0 0"/>
   </joint>
   <link name="left_arm_base_link">
     <visual><origin xyz="0 0 0.015" rpy="0 0 0"/><geometry><cylinder radius="0.09" length="0.03"/></geometry></visual>
@@ -216,7 +216,7 @@
   <link name="left_middle_tip"/>
   <joint name="right_arm_mount" type="fixed">
     <parent link="torso"/><child link="right_arm_base_link"/>
-    <origin xyz="0 -0.18 0.4" rpy="1.5708 0 0"/>
+    <origin xyz="0 -0.18 0.4" rpy="1.57079632679 0 0"/>
   </joint>
   <link name="right_arm_base_link">
     <visual><origin xyz="0 0 0.015" rpy="0 0 0"/><geometry><cylinder radius="0.09" length="0.03"/></geometry></visual>
@@ -477,17 +477,17 @@
   <link name="stereo_camera_link"/>
   <joint name="stereo_left_optical_joint" type="fixed">
     <parent link="stereo_camera_link"/><child link="stereo_left_optical_frame"/>
-    <origin xyz="0 0.06 0" rpy="-1.5708 0 -1.5708"/>
+    <origin xyz="0 0.06 0" rpy="-1.57079632679 0 -1.57079632679"/>
   </joint>
   <link name="stereo_left_optical_frame"/>
   <joint name="stereo_right_optical_joint" type="fixed">
     <parent link="stereo_camera_link"/><child link="stereo_right_optical_frame"/>
-    <origin xyz="0 -0.06 0" rpy="-1.5708 0 -1.5708"/>
+    <origin xyz="0 -0.06 0" rpy="-1.57079632679 0 -1.57079632679"/>
   </joint>
   <link name="stereo_right_optical_frame"/>
   <joint name="stereo_optical_joint" type="fixed">
     <parent link="stereo_camera_link"/><child link="stereo_optical_frame"/>
-    <origin xyz="0 0 0" rpy="-1.5708 0 -1.5708"/>
+    <origin xyz="0 0 0" rpy="-1.57079632679 0 -1.57079632679"/>
   </joint>
   <link name="stereo_optical_frame"/>
 </robot>
