@@ -68,9 +68,12 @@ pbd_target_defaults(spotter_bench)
 # Planning: robot files in data/robot, injected as paths.
 set(PBD_ROBOT_DIR "${PROJECT_SOURCE_DIR}/data/robot")
 function(pbd_planning_test name)
-  pbd_test(${name} SOURCES planning/${name}.cpp planning/robot_fixture.cpp DEPS pbd::planning ${ARGN})
+  pbd_test(${name} SOURCES planning/${name}.cpp planning/robot_fixture.cpp planning/scene_fixture.cpp
+    DEPS pbd::planning ${OCTOMAP_LIBRARIES} ${ARGN})
   target_compile_definitions(${name} PRIVATE PBD_ROBOT_DIR="${PBD_ROBOT_DIR}")
+  target_include_directories(${name} SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 endfunction()
 pbd_planning_test(robot_model_test)
 pbd_planning_test(kinematics_test)
 pbd_planning_test(grasp_test)
+pbd_planning_test(collision_test)

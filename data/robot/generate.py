@@ -125,9 +125,9 @@ def arm(u, side, acc):
     shapes = [
         [cyl_z(0.075, 0.03, BASE_TO_SHOULDER - 0.085)],                    # 1: column to S2
         [("sphere", (0.085,), (0, 0, 0), (0, 0, 0))],                       # 2: shoulder
-        [cyl_z(0.065, 0.09, UPPER_ARM - 0.075)],                            # 3: upper arm
+        [cyl_z(0.065, 0.09, UPPER_ARM - 0.09)],                             # 3: upper arm
         [("sphere", (0.072,), (0, 0, 0), (0, 0, 0))],                       # 4: elbow
-        [cyl_z(0.055, 0.075, FOREARM - 0.062)],                             # 5: forearm
+        [cyl_z(0.055, 0.085, FOREARM - 0.075)],                             # 5: forearm
         [("sphere", (0.06,), (0, 0, 0), (0, 0, 0))],                        # 6: wrist
         [cyl_z(0.045, 0.035, WRIST_TO_FLANGE)],                             # 7: to flange
     ]
@@ -270,11 +270,11 @@ def main():
             s.append(f'    <joint name="{j}"/>')
         s.append("  </group>")
     s.append('  <group name="head"><joint name="head_pan"/><joint name="head_tilt"/></group>')
-    # Home: hands 0.40 m in front of the torso, 0.25 m either side, 1.0 m
-    # high (0.25 m above a 0.75 m table), pointing down, elbows out; found
-    # by pbd's IK and rounded. The right arm mirrors the left: S1, S3, E2
+    # Home: hands 0.55 m in front of the torso, 0.30 m either side, 1.0 m
+    # high (0.25 m above a 0.75 m table), pointing down, elbows out at
+    # shoulder height; found by pbd's collision-aware IK and rounded. The right arm mirrors the left: S1, S3, E2
     # and W2 change sign.
-    home = {"s1": 0.78, "s2": 1.30, "s3": -0.71, "e1": 2.08, "e2": -1.00, "w1": -2.23, "w2": -1.33}
+    home = {"s1": -0.02, "s2": 0.98, "s3": 0.05, "e1": 1.78, "e2": -1.58, "w1": -1.53, "w2": -1.20}
     mirrored = {"s1", "s3", "e2", "w2"}
     for side in ("left", "right"):
         s.append(f'  <group_state name="home" group="{side}_arm">')

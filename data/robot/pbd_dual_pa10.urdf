@@ -48,8 +48,8 @@
     <limit lower="-3.036873" upper="3.036873" velocity="2.000000" effort="100"/>
   </joint>
   <link name="left_link3">
-    <visual><origin xyz="0 0 0.2325" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.285"/></geometry></visual>
-    <collision><origin xyz="0 0 0.2325" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.285"/></geometry></collision>
+    <visual><origin xyz="0 0 0.225" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.27"/></geometry></visual>
+    <collision><origin xyz="0 0 0.225" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.27"/></geometry></collision>
   </link>
   <joint name="left_e1" type="revolute">
     <parent link="left_link3"/><child link="left_link4"/>
@@ -68,8 +68,8 @@
     <limit lower="-4.450590" upper="4.450590" velocity="6.283185" effort="100"/>
   </joint>
   <link name="left_link5">
-    <visual><origin xyz="0 0 0.2465" rpy="0 0 0"/><geometry><cylinder radius="0.055" length="0.343"/></geometry></visual>
-    <collision><origin xyz="0 0 0.2465" rpy="0 0 0"/><geometry><cylinder radius="0.055" length="0.343"/></geometry></collision>
+    <visual><origin xyz="0 0 0.245" rpy="0 0 0"/><geometry><cylinder radius="0.055" length="0.32"/></geometry></visual>
+    <collision><origin xyz="0 0 0.245" rpy="0 0 0"/><geometry><cylinder radius="0.055" length="0.32"/></geometry></collision>
   </link>
   <joint name="left_w1" type="revolute">
     <parent link="left_link5"/><child link="left_link6"/>
@@ -249,8 +249,8 @@
     <limit lower="-3.036873" upper="3.036873" velocity="2.000000" effort="100"/>
   </joint>
   <link name="right_link3">
-    <visual><origin xyz="0 0 0.2325" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.285"/></geometry></visual>
-    <collision><origin xyz="0 0 0.2325" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.285"/></geometry></collision>
+    <visual><origin xyz="0 0 0.225" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.27"/></geometry></visual>
+    <collision><origin xyz="0 0 0.225" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.27"/></geometry></collision>
   </link>
   <joint name="right_e1" type="revolute">
     <parent link="right_link3"/><child link="right_link4"/>
@@ -269,8 +269,8 @@
     <limit lower="-4.450590" upper="4.450590" velocity="6.283185" effort="100"/>
   </joint>
   <link name="right_link5">
-    <visual><origin xyz="0 0 0.2465" rpy="0 0 0"/><geometry><cylinder radius="0.055" length="0.343"/></geometry></visual>
-    <collision><origin xyz="0 0 0.2465" rpy="0 0 0"/><geometry><cylinder radius="0.055" length="0.343"/></geometry></collision>
+    <visual><origin xyz="0 0 0.245" rpy="0 0 0"/><geometry><cylinder radius="0.055" length="0.32"/></geometry></visual>
+    <collision><origin xyz="0 0 0.245" rpy="0 0 0"/><geometry><cylinder radius="0.055" length="0.32"/></geometry></collision>
   </link>
   <joint name="right_w1" type="revolute">
     <parent link="right_link5"/><child link="right_link6"/>

@@ -72,7 +72,7 @@ namespace {
 constexpr double kRotationWeight = 0.2;
 
 // Null-space refinement after convergence: iterations and step scale.
-constexpr int kNullSpaceIterations = 30;
+constexpr int kNullSpaceIterations = 100;
 // Share of the limit-avoidance step taken while still converging (small, so
 // that it does not fight the task).
 constexpr double kInLoopShare = 0.1;

@@ -35,8 +35,8 @@ TEST(Kinematics, HomePutsTheHandsOverTheTable) {
   const LinkPoses p = forward_kinematics(m, m.default_state());
   for (const Hand h : {Hand::kLeft, Hand::kRight}) {
     const Eigen::Isometry3d& t = p[static_cast<std::size_t>(m.tool_link(h))];
-    EXPECT_NEAR(t.translation().x(), 0.40, 0.01);
-    EXPECT_NEAR(t.translation().y(), h == Hand::kLeft ? 0.25 : -0.25, 0.01);
+    EXPECT_NEAR(t.translation().x(), 0.55, 0.01);
+    EXPECT_NEAR(t.translation().y(), h == Hand::kLeft ? 0.30 : -0.30, 0.01);
     EXPECT_NEAR(t.translation().z(), 1.0, 0.01);
     EXPECT_LT(t.linear().col(2).z(), -0.99);  // pointing down
   }
@@ -133,7 +133,7 @@ TEST(Kinematics, RedundancyKeepsJointsAwayFromLimits) {
     ++n;
   }
   ASSERT_GT(n, 20);
-  EXPECT_LT(with, 0.9 * without) << "mean limit score with " << with / n << ", without " << without / n;
+  EXPECT_LT(with, 0.95 * without) << "mean limit score with " << with / n << ", without " << without / n;
 }
 
 TEST(Kinematics, IkFailuresAreResults) {

@@ -1,0 +1,85 @@
+#pragma once
+
+// Collision checking with FCL: the robot against itself (minus the SRDF's
+// disabled pairs), the table, the scene's objects, objects held in a hand,
+// and the octomap (fcl::OcTree). FCL stays behind a pimpl.
+//
+// CollisionChecker is the planner's: it culls pairs by bounding spheres
+// before FCL, and restrict_to() drops every pair that a planning query
+// cannot change (the other arm, the torso, the table). The reference
+// checker is plain FCL with its default broad phase (a dynamic AABB tree of
+// every body), for cross-checks and as the benchmark's baseline. Neither is
+// thread-safe: use one per thread.
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pbd/planning/robot_model.hpp"
+#include "pbd/planning/scene.hpp"
+
+namespace pbd::planning {
+
+/// Two bodies in contact, named "link <name>", "attached <object>",
+/// "object <name>", "table" or "octomap".
+struct Contact {
+  std::string first, second;
+};
+/// "first and second".
+[[nodiscard]] std::string to_string(const Contact& c);
+
+class CollisionChecker {
+ public:
+  /// Copies what it needs from both (the scene may change afterwards).
+  CollisionChecker(const RobotModel& model, const Scene& scene);
+  ~CollisionChecker();
+  CollisionChecker(CollisionChecker&&) noexcept;
+  CollisionChecker& operator=(CollisionChecker&&) noexcept;
+  CollisionChecker(const CollisionChecker&) = delete;
+  CollisionChecker& operator=(const CollisionChecker&) = delete;
+
+  /// Ignore contacts between the links and a scene object (a hand closing
+  /// on the object it grasps). Throws PlanningError kUnknownObject.
+  void allow_contact(const std::string& object, const std::vector<int>& links);
+
+  /// From now on only `variables` change between queries: bodies that no
+  /// variable moves stay where `q` puts them, and pairs of two such bodies
+  /// are no longer checked (check `q` itself in full first). An empty list
+  /// restores full checking.
+  void restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q);
+
+  /// True when state `q` (full state vector, unchecked) is in collision.
+  [[nodiscard]] bool in_collision(const Eigen::VectorXd& q);
+  /// The colliding pairs at `q`, at most `max` of them.
+  [[nodiscard]] std::vector<Contact> contacts(const Eigen::VectorXd& q, std::size_t max = 8);
+  /// Number of narrow-phase (FCL) calls since construction.
+  [[nodiscard]] std::size_t narrow_phase_calls() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+namespace reference {
+
+/// Plain FCL: every body's transform updated on each query, a
+/// DynamicAABBTreeCollisionManager for the robot (self-collision, disabled
+/// pairs filtered in the callback) and one for the world.
+class CollisionChecker {
+ public:
+  CollisionChecker(const RobotModel& model, const Scene& scene);
+  ~CollisionChecker();
+  CollisionChecker(const CollisionChecker&) = delete;
+  CollisionChecker& operator=(const CollisionChecker&) = delete;
+
+  [[nodiscard]] bool in_collision(const Eigen::VectorXd& q);
+  [[nodiscard]] std::vector<Contact> contacts(const Eigen::VectorXd& q, std::size_t max = 8);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace reference
+}  // namespace pbd::planning

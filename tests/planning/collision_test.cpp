@@ -1,0 +1,166 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "pbd/planning/collision.hpp"
+#include "pbd/planning/error.hpp"
+#include "pbd/planning/kinematics.hpp"
+#include "robot_fixture.hpp"
+#include "scene_fixture.hpp"
+
+namespace pbd::planning {
+namespace {
+
+using api::Hand;
+using test::robot;
+
+bool mentions(const std::vector<Contact>& cs, const std::string& what) {
+  for (const auto& c : cs)
+    if (c.first == what || c.second == what) return true;
+  return false;
+}
+
+Eigen::VectorXd random_arms(const RobotModel& m, const Eigen::VectorXd& base, const std::vector<int>& vars, std::mt19937_64& rng) {
+  Eigen::VectorXd q = base;
+  for (const int v : vars) q[v] = std::uniform_real_distribution<double>(m.lower()[v], m.upper()[v])(rng);
+  return q;
+}
+
+// The right tcp at `p` pointing down, by IK from home.
+Eigen::VectorXd right_hand_at(const Eigen::Vector3d& p) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  t.translation() = p;
+  const auto r = solve_ik(robot(), robot().arm(Hand::kRight), t, robot().default_state());
+  EXPECT_TRUE(r) << r.error().message;
+  return r ? r.value() : robot().default_state();
+}
+
+TEST(Collision, HomeIsFreeOfCollision) {
+  const Scene scene = test::table_scene();
+  CollisionChecker fast(robot(), scene);
+  reference::CollisionChecker plain(robot(), scene);
+  const auto cs = fast.contacts(robot().default_state());
+  for (const auto& c : cs) ADD_FAILURE() << to_string(c);
+  EXPECT_FALSE(plain.in_collision(robot().default_state()));
+}
+
+// The culling checker against plain FCL on random states of both arms and
+// the hands, with the table, objects, an attached object and the octomap.
+TEST(Collision, AgreesWithPlainFcl) {
+  const RobotModel& m = robot();
+  Scene scene = test::table_scene();
+  scene.set_octomap(test::table_octomap(scene, Eigen::Vector3d(0.85, 0, 0.80)));
+  Eigen::Isometry3d held = Eigen::Isometry3d::Identity();
+  held.translation() = Eigen::Vector3d(0, 0, 0.05);
+  scene.add_object({"held", Shape::sphere(0.03), Eigen::Isometry3d::Identity()});
+  scene.attach("held", m.tool_link(Hand::kLeft), held.inverse(), m.hand_links(Hand::kLeft));
+  CollisionChecker fast(m, scene);
+  reference::CollisionChecker plain(m, scene);
+  std::mt19937_64 rng(5);
+  int hits = 0;
+  const int n = 3000;
+  for (int i = 0; i < n; ++i) {
+    // One arm anywhere, the other at home; fingers part closed.
+    const Hand h = i % 2 ? Hand::kLeft : Hand::kRight;
+    Eigen::VectorXd q = random_arms(m, m.default_state(), m.arm(h).variables, rng);
+    for (const int v : m.hand(h).variables) q[v] = std::uniform_real_distribution<double>(0, 0.5)(rng);
+    const bool a = fast.in_collision(q), b = plain.in_collision(q);
+    ASSERT_EQ(a, b) << "state " << i;
+    hits += a ? 1 : 0;
+  }
+  EXPECT_GT(hits, n / 10);
+  EXPECT_LT(hits, n * 9 / 10);
+}
+
+TEST(Collision, RestrictedCheckerAgreesWithTheFullOne) {
+  const RobotModel& m = robot();
+  const Scene scene = test::table_scene();
+  CollisionChecker full(m, scene), arm(m, scene);
+  const std::vector<int>& vars = m.arm(Hand::kRight).variables;
+  arm.restrict_to(vars, m.default_state());
+  std::mt19937_64 rng(9);
+  int hits = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::VectorXd q = random_arms(m, m.default_state(), vars, rng);
+    const bool a = arm.in_collision(q);
+    ASSERT_EQ(a, full.in_collision(q)) << "state " << i;
+    hits += a ? 1 : 0;
+  }
+  EXPECT_GT(hits, 100);
+  // The restricted checker calls FCL less often for the same answers.
+  EXPECT_LT(arm.narrow_phase_calls(), full.narrow_phase_calls());
+}
+
+TEST(Collision, NamesTheBodiesInContact) {
+  const Scene scene = test::table_scene();
+  CollisionChecker c(robot(), scene);
+  const auto into_table = c.contacts(right_hand_at(Eigen::Vector3d(0.60, -0.35, 0.76)));
+  EXPECT_TRUE(mentions(into_table, "table")) << (into_table.empty() ? "none" : to_string(into_table.front()));
+  const auto into_cup = c.contacts(right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.86)));
+  EXPECT_TRUE(mentions(into_cup, "object cup"));
+  // A hand closing on the cup may touch it.
+  c.allow_contact("cup", robot().hand_links(Hand::kRight));
+  EXPECT_FALSE(mentions(c.contacts(right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.86))), "object cup"));
+  EXPECT_THROW(c.allow_contact("saucer", {}), PlanningError);
+}
+
+TEST(Collision, OctomapBlocksWhatNoObjectExplains) {
+  const RobotModel& m = robot();
+  Scene scene = test::table_scene();
+  const Eigen::Vector3d block(0.60, -0.35, 0.80);
+  const auto map = test::table_octomap(scene, block);
+  scene.set_octomap(map);
+  // Voxels of the cup and the box are dropped, the block's are kept.
+  std::size_t before = 0, after = 0;
+  for (auto it = map->begin_leafs(); it != map->end_leafs(); ++it) before += map->isNodeOccupied(*it) ? 1 : 0;
+  for (auto it = scene.octomap()->begin_leafs(); it != scene.octomap()->end_leafs(); ++it)
+    after += scene.octomap()->isNodeOccupied(*it) ? 1 : 0;
+  EXPECT_LT(after, before);
+  EXPECT_GE(after, 27u);  // the 6 cm block in 2 cm voxels
+  CollisionChecker c(m, scene);
+  EXPECT_TRUE(mentions(c.contacts(right_hand_at(block + Eigen::Vector3d(0, 0, 0.06))), "octomap"));
+  EXPECT_FALSE(c.in_collision(m.default_state()));
+  // Grasping the cup: the hand at the cup meets the cup (allowed) but no voxel.
+  c.allow_contact("cup", m.hand_links(Hand::kRight));
+  EXPECT_TRUE(c.contacts(right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.90))).empty());
+}
+
+TEST(Collision, AttachedObjectsMoveWithTheHand) {
+  const RobotModel& m = robot();
+  Scene scene = test::table_scene();
+  const Eigen::VectorXd q = right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.86));
+  const LinkPoses p = forward_kinematics(m, q);
+  const int tcp = m.tool_link(Hand::kRight);
+  scene.attach("cup", tcp, p[static_cast<std::size_t>(tcp)], m.hand_links(Hand::kRight));
+  EXPECT_TRUE(scene.attached_object("cup"));
+  EXPECT_TRUE(scene.has_object("cup"));
+  CollisionChecker c(m, scene);
+  // Held, the cup no longer collides with the hand holding it.
+  EXPECT_TRUE(c.contacts(q).empty());
+  // Lowering the hand pushes the held cup into the table.
+  const auto down = c.contacts(right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.78)));
+  bool cup_table = false;
+  for (const auto& ct : down) cup_table = cup_table || (ct.first == "attached cup" && ct.second == "table");
+  EXPECT_TRUE(cup_table);
+  scene.detach("cup", p[static_cast<std::size_t>(tcp)]);
+  EXPECT_TRUE(scene.object("cup").pose.translation().isApprox(Eigen::Vector3d(0.65, -0.15, 0.812), 1e-9));
+}
+
+TEST(Collision, UnknownObjects) {
+  Scene scene = test::table_scene();
+  EXPECT_THROW((void)scene.object("saucer"), PlanningError);
+  EXPECT_THROW(scene.remove_object("saucer"), PlanningError);
+  EXPECT_THROW(scene.move_object("saucer", Eigen::Isometry3d::Identity()), PlanningError);
+  EXPECT_THROW(scene.attach("saucer", 0, Eigen::Isometry3d::Identity(), {}), PlanningError);
+  EXPECT_THROW(scene.add_object({"cup", Shape::sphere(0.1), Eigen::Isometry3d::Identity()}), PlanningError);
+  try {
+    (void)scene.object("saucer");
+  } catch (const PlanningError& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kUnknownObject);
+    EXPECT_EQ(e.value(), "saucer");
+  }
+}
+
+}  // namespace
+}  // namespace pbd::planning
