@@ -1,0 +1,525 @@
+#include "pbd/planning/planner.hpp"
+
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/PlannerTerminationCondition.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/ScopedState.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/planners/est/BiEST.h>
+#include <ompl/geometric/planners/est/EST.h>
+#include <ompl/geometric/planners/fmt/BFMT.h>
+#include <ompl/geometric/planners/fmt/FMT.h>
+#include <ompl/geometric/planners/informedtrees/BITstar.h>
+#include <ompl/geometric/planners/kpiece/BKPIECE1.h>
+#include <ompl/geometric/planners/kpiece/KPIECE1.h>
+#include <ompl/geometric/planners/kpiece/LBKPIECE1.h>
+#include <ompl/geometric/planners/pdst/PDST.h>
+#include <ompl/geometric/planners/prm/LazyPRM.h>
+#include <ompl/geometric/planners/prm/LazyPRMstar.h>
+#include <ompl/geometric/planners/prm/PRM.h>
+#include <ompl/geometric/planners/prm/PRMstar.h>
+#include <ompl/geometric/planners/rrt/BiTRRT.h>
+#include <ompl/geometric/planners/rrt/InformedRRTstar.h>
+#include <ompl/geometric/planners/rrt/LBTRRT.h>
+#include <ompl/geometric/planners/rrt/LazyRRT.h>
+#include <ompl/geometric/planners/rrt/RRT.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/geometric/planners/rrt/TRRT.h>
+#include <ompl/geometric/planners/sbl/SBL.h>
+#include <ompl/geometric/planners/stride/STRIDE.h>
+#include <ompl/util/Console.h>
+
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <queue>
+#include <random>
+#include <sstream>
+
+#include "pbd/planning/collision.hpp"
+#include "pbd/planning/error.hpp"
+#include "pbd/planning/kinematics.hpp"
+
+namespace pbd::planning {
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+using Clock = std::chrono::steady_clock;
+
+std::string_view to_string(PlanStatus s) noexcept {
+  switch (s) {
+    case PlanStatus::kTimeout: return "timeout";
+    case PlanStatus::kNoPath: return "no_path";
+    case PlanStatus::kNoIkSolution: return "no_ik_solution";
+  }
+  return "unknown";
+}
+
+namespace {
+
+using Allocator = std::function<ob::PlannerPtr(const ob::SpaceInformationPtr&)>;
+
+const std::map<std::string, Allocator>& allocators() {
+  static const std::map<std::string, Allocator> table = [] {
+    std::map<std::string, Allocator> t;
+    auto add = [&t]<class P>(const char* name, P*) {
+      t[name] = [](const ob::SpaceInformationPtr& si) { return std::make_shared<P>(si); };
+    };
+    add("RRTConnect", static_cast<og::RRTConnect*>(nullptr));
+    add("RRT", static_cast<og::RRT*>(nullptr));
+    add("RRTstar", static_cast<og::RRTstar*>(nullptr));
+    add("InformedRRTstar", static_cast<og::InformedRRTstar*>(nullptr));
+    add("LazyRRT", static_cast<og::LazyRRT*>(nullptr));
+    add("TRRT", static_cast<og::TRRT*>(nullptr));
+    add("BiTRRT", static_cast<og::BiTRRT*>(nullptr));
+    add("LBTRRT", static_cast<og::LBTRRT*>(nullptr));
+    add("PRM", static_cast<og::PRM*>(nullptr));
+    add("PRMstar", static_cast<og::PRMstar*>(nullptr));
+    add("LazyPRM", static_cast<og::LazyPRM*>(nullptr));
+    add("LazyPRMstar", static_cast<og::LazyPRMstar*>(nullptr));
+    add("KPIECE1", static_cast<og::KPIECE1*>(nullptr));
+    add("BKPIECE1", static_cast<og::BKPIECE1*>(nullptr));
+    add("LBKPIECE1", static_cast<og::LBKPIECE1*>(nullptr));
+    add("EST", static_cast<og::EST*>(nullptr));
+    add("BiEST", static_cast<og::BiEST*>(nullptr));
+    add("SBL", static_cast<og::SBL*>(nullptr));
+    add("STRIDE", static_cast<og::STRIDE*>(nullptr));
+    add("PDST", static_cast<og::PDST*>(nullptr));
+    add("FMT", static_cast<og::FMT*>(nullptr));
+    add("BFMT", static_cast<og::BFMT*>(nullptr));
+    add("BITstar", static_cast<og::BITstar*>(nullptr));
+    return t;
+  }();
+  return table;
+}
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+bool descends_from(const RobotModel& m, int link, int ancestor) {
+  for (int l = link; l >= 0;) {
+    if (l == ancestor) return true;
+    const int pj = m.links()[static_cast<std::size_t>(l)].parent_joint;
+    l = pj < 0 ? -1 : m.joints()[static_cast<std::size_t>(pj)].parent_link;
+  }
+  return false;
+}
+
+// Length of the kinematic chain from the frame of `ancestor` to the frame of `link`.
+double chain_length(const RobotModel& m, int link, int ancestor) {
+  double len = 0;
+  for (int l = link; l != ancestor;) {
+    const Joint& j = m.joints()[static_cast<std::size_t>(m.links()[static_cast<std::size_t>(l)].parent_joint)];
+    len += j.origin.translation().norm();
+    l = j.parent_link;
+  }
+  return len;
+}
+
+// For each variable of the group: the farthest any body it moves (links
+// below it and objects they hold) can be from its axis, in any state: a
+// joint step of dq moves no point further than lever * |dq|.
+Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::vector<int>& vars) {
+  Eigen::VectorXd r = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(vars.size()));
+  for (std::size_t i = 0; i < vars.size(); ++i) {
+    const Joint& j = m.variable_joint(vars[i]);
+    if (j.type == JointType::kPrismatic) {
+      r[static_cast<Eigen::Index>(i)] = 1;
+      continue;
+    }
+    double best = 0;
+    auto consider = [&](int link, const Eigen::Isometry3d& offset, double radius) {
+      if (descends_from(m, link, j.child_link))
+        best = std::max(best, chain_length(m, link, j.child_link) + offset.translation().norm() + radius);
+    };
+    for (std::size_t l = 0; l < m.links().size(); ++l)
+      for (const auto& g : m.links()[l].collision) consider(static_cast<int>(l), g.origin, g.shape.bounding_radius());
+    for (const auto& a : scene.attached()) consider(a.link, a.object.pose, a.object.shape.bounding_radius());
+    r[static_cast<Eigen::Index>(i)] = best;
+  }
+  return r;
+}
+
+// State and motion validity for one group, on a full-state scratch vector.
+class GroupChecker {
+ public:
+  GroupChecker(const RobotModel& m, const Scene& scene, const std::vector<int>& vars, const Eigen::VectorXd& start,
+               double max_displacement, std::unique_ptr<CollisionChecker> checker, Clock::time_point deadline)
+      : vars_(vars),
+        state_(start),
+        lever_(lever_arms(m, scene, vars)),
+        step_(max_displacement),
+        checker_(std::move(checker)),
+        deadline_(deadline) {}
+
+  // Past the deadline every state is invalid: whatever the planner is in the
+  // middle of (one long motion check, a rewiring round) ends at once.
+  bool valid(const double* values) {
+    if (Clock::now() >= deadline_) return false;
+    for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = values[i];
+    return !checker_->in_collision(state_);
+  }
+  bool valid(const Eigen::VectorXd& g) { return valid(g.data()); }
+
+  // Interior points and `b` of the straight line a -> b, checked coarse to
+  // fine (bisection order) so that a blocked motion fails early.
+  bool motion(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    if (!valid(b)) return false;
+    const int n = segments(a, b);
+    if (n < 2) return true;
+    std::queue<std::pair<int, int>> q;
+    q.emplace(0, n);
+    Eigen::VectorXd p(a.size());
+    while (!q.empty()) {
+      const auto [lo, hi] = q.front();
+      q.pop();
+      const int mid = (lo + hi) / 2;
+      p = a + (b - a) * (static_cast<double>(mid) / n);
+      if (!valid(p)) return false;
+      if (mid - lo > 1) q.emplace(lo, mid);
+      if (hi - mid > 1) q.emplace(mid, hi);
+    }
+    return true;
+  }
+
+  // Number of pieces so that no point moves more than the step in any one.
+  [[nodiscard]] int segments(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
+    return std::max(1, static_cast<int>(std::ceil(lever_.dot((b - a).cwiseAbs()) / step_)));
+  }
+
+ private:
+  std::vector<int> vars_;
+  Eigen::VectorXd state_;
+  Eigen::VectorXd lever_;
+  double step_;
+  std::unique_ptr<CollisionChecker> checker_;
+  Clock::time_point deadline_;
+};
+
+class Validator : public ob::MotionValidator {
+ public:
+  Validator(const ob::SpaceInformationPtr& si, GroupChecker* c, int n) : ob::MotionValidator(si), c_(c), a_(n), b_(n) {}
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    copy(s1, a_);
+    copy(s2, b_);
+    const bool ok = c_->motion(a_, b_);
+    if (ok) ++valid_;
+    else ++invalid_;
+    return ok;
+  }
+  bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last) const override {
+    // Only some planners (LazyRRT's relatives) ask where a motion stops;
+    // report the last valid point at the check spacing.
+    copy(s1, a_);
+    copy(s2, b_);
+    const int n = c_->segments(a_, b_);
+    for (int k = 1; k <= n; ++k) {
+      const Eigen::VectorXd next = a_ + (b_ - a_) * (static_cast<double>(k) / n);
+      if (!c_->valid(next)) {
+        if (last.first) si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(k - 1) / n, last.first);
+        last.second = static_cast<double>(k - 1) / n;
+        ++invalid_;
+        return false;
+      }
+    }
+    ++valid_;
+    return true;
+  }
+
+ private:
+  static void copy(const ob::State* s, Eigen::VectorXd& v) {
+    const double* x = s->as<ob::RealVectorStateSpace::StateType>()->values;
+    for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = x[i];
+  }
+  GroupChecker* c_;
+  mutable Eigen::VectorXd a_, b_;
+};
+
+[[noreturn]] void bad(ErrorKind k, const std::string& field, const std::string& value, const std::string& why) {
+  throw PlanningError(k, field, value, why);
+}
+
+std::string describe(const std::vector<Contact>& cs) {
+  std::string s;
+  for (std::size_t i = 0; i < cs.size(); ++i) s += (i ? "; " : "") + to_string(cs[i]);
+  return s;
+}
+
+std::string fmt(double v) {
+  std::ostringstream o;
+  o.precision(4);
+  o << v;
+  return o.str();
+}
+
+// Everything one request needs, validated.
+struct Request {
+  const RobotModel* model = nullptr;
+  const Group* group = nullptr;
+  Eigen::VectorXd start;
+  Clock::time_point t0, deadline, plan_deadline;
+  std::unique_ptr<GroupChecker> checker;
+  Allocator allocate;
+  const ob::SpaceInformationPtr* space = nullptr;  // the group's, set up
+};
+
+ob::SpaceInformationPtr make_space(const RobotModel& m, const Group& g) {
+  const auto n = static_cast<unsigned>(g.variables.size());
+  auto space = std::make_shared<ob::RealVectorStateSpace>(n);
+  ob::RealVectorBounds bounds(n);
+  for (unsigned i = 0; i < n; ++i) {
+    bounds.setLow(i, m.lower()[g.variables[i]]);
+    bounds.setHigh(i, m.upper()[g.variables[i]]);
+  }
+  space->setBounds(bounds);
+  auto si = std::make_shared<ob::SpaceInformation>(space);
+  si->setStateValidityChecker([](const ob::State*) { return true; });
+  si->setup();
+  return si;
+}
+
+Request prepare(Clock::time_point t0, const RobotModel& m, const Scene& scene, const std::string& group,
+                const Eigen::VectorXd& start, const PlannerOptions& o) {
+  Request r;
+  r.t0 = t0;
+  r.model = &m;
+  if (!(o.time_budget > 0) || !std::isfinite(o.time_budget)) bad(ErrorKind::kBadRequest, "planner.time_budget", fmt(o.time_budget), "must be a positive number of seconds");
+  if (!(o.max_displacement > 0)) bad(ErrorKind::kBadRequest, "planner.max_displacement", fmt(o.max_displacement), "must be positive (m)");
+  r.deadline = r.t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.time_budget));
+  r.group = &m.group(group);
+  m.check_state(start, "start");
+  for (int v = 0; v < m.variable_count(); ++v)
+    if (start[v] < m.lower()[v] - 1e-9 || start[v] > m.upper()[v] + 1e-9)
+      bad(ErrorKind::kBadState, "start[" + m.variable_joint(v).name + "]", fmt(start[v]),
+          "outside the joint limits [" + fmt(m.lower()[v]) + ", " + fmt(m.upper()[v]) + "]");
+  const auto it = allocators().find(o.planner);
+  if (it == allocators().end()) {
+    std::string names;
+    for (const auto& [n, a] : allocators()) names += (names.empty() ? "" : ", ") + n;
+    bad(ErrorKind::kUnknownPlanner, "planner.planner", o.planner, "not one of " + names);
+  }
+  r.allocate = it->second;
+  r.start = start;
+  auto checker = std::make_unique<CollisionChecker>(m, scene);
+  for (const auto& a : o.allowed_contacts) checker->allow_contact(a.object, a.links);
+  const auto cs = checker->contacts(start);
+  if (!cs.empty()) bad(ErrorKind::kStartInCollision, "start", "", "the start state is in collision: " + describe(cs));
+  checker->restrict_to(r.group->variables, start);
+  // Planning ends a little before the budget, leaving time to time the path.
+  const auto reserve = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::min(0.002, 0.05 * o.time_budget)));
+  r.plan_deadline = r.deadline - reserve;
+  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, start, o.max_displacement, std::move(checker), r.plan_deadline);
+  return r;
+}
+
+PlanResult fail(const Request& r, PlanStatus s, const std::string& why) {
+  return PlanResult::fail(PlanFailure{s, why, seconds_since(r.t0)});
+}
+
+// Random shortcuts, then a greedy pass: drop every waypoint the straight
+// line can skip. Stops at the deadline with whatever it has (always valid).
+void shortcut(std::vector<Eigen::VectorXd>& path, GroupChecker& c, Clock::time_point deadline, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  const int tries = 3 * static_cast<int>(path.size());
+  for (int t = 0; t < tries && path.size() > 2 && Clock::now() < deadline; ++t) {
+    const auto n = path.size();
+    std::size_t i = std::uniform_int_distribution<std::size_t>(0, n - 3)(rng);
+    std::size_t j = std::uniform_int_distribution<std::size_t>(i + 2, n - 1)(rng);
+    if (c.motion(path[i], path[j])) path.erase(path.begin() + static_cast<std::ptrdiff_t>(i + 1), path.begin() + static_cast<std::ptrdiff_t>(j));
+  }
+  std::vector<Eigen::VectorXd> out{path.front()};
+  std::size_t i = 0;
+  while (i + 1 < path.size()) {
+    std::size_t next = i + 1;
+    for (std::size_t j = path.size() - 1; j > i + 1 && Clock::now() < deadline; --j)
+      if (c.motion(path[i], path[j])) {
+        next = j;
+        break;
+      }
+    out.push_back(path[next]);
+    i = next;
+  }
+  path = std::move(out);
+}
+
+PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions& o) {
+  const RobotModel& m = *r.model;
+  const std::vector<int>& vars = r.group->variables;
+  const auto n = static_cast<Eigen::Index>(vars.size());
+  Eigen::VectorXd from(n);
+  for (Eigen::Index i = 0; i < n; ++i) from[i] = r.start[vars[static_cast<std::size_t>(i)]];
+  const auto plan_deadline = r.plan_deadline;
+
+  auto out_of_time = [&] {
+    return fail(r, PlanStatus::kTimeout, "the time budget of " + fmt(o.time_budget) + " s ran out before " + r.group->name + " could be planned");
+  };
+  if (Clock::now() >= plan_deadline) return out_of_time();
+  std::vector<Eigen::VectorXd> path;
+  bool direct = false;
+  std::string used = o.planner;
+  if (o.try_direct && r.checker->motion(from, goal)) {
+    path = {from, goal};
+    direct = true;
+    used = "direct";
+  } else {
+    // The space and its information are made once per group (their set-up
+    // samples the space and costs about a millisecond); each request brings
+    // its own validity checks.
+    const ob::SpaceInformationPtr& si = *r.space;
+    const auto space = si->getStateSpace();
+    GroupChecker* c = r.checker.get();
+    si->setStateValidityChecker([c](const ob::State* s) { return c->valid(s->as<ob::RealVectorStateSpace::StateType>()->values); });
+    si->setMotionValidator(std::make_shared<Validator>(si, c, static_cast<int>(n)));
+    ob::ScopedState<ob::RealVectorStateSpace> s(space), g(space);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      s[static_cast<unsigned>(i)] = from[i];
+      g[static_cast<unsigned>(i)] = goal[i];
+    }
+    auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+    pdef->setStartAndGoalStates(s, g);
+    ob::PlannerPtr planner = r.allocate(si);
+    if (o.range > 0 && planner->params().hasParam("range")) planner->params().setParam("range", fmt(o.range));
+    planner->setProblemDefinition(pdef);
+    planner->setup();
+    if (Clock::now() >= plan_deadline) return out_of_time();
+    const ob::PlannerTerminationCondition ptc([plan_deadline] { return Clock::now() >= plan_deadline; });
+    const ob::PlannerStatus status = planner->solve(ptc);
+    if (status != ob::PlannerStatus::EXACT_SOLUTION) {
+      if (Clock::now() >= plan_deadline)
+        return fail(r, PlanStatus::kTimeout, o.planner + " found no path for " + r.group->name + " within the time budget of " + fmt(o.time_budget) + " s");
+      return fail(r, PlanStatus::kNoPath, o.planner + " gave up without a path for " + r.group->name + " (" + status.asString() + ")");
+    }
+    const auto& geo = *pdef->getSolutionPath()->as<og::PathGeometric>();
+    for (std::size_t k = 0; k < geo.getStateCount(); ++k) {
+      const double* x = geo.getState(static_cast<unsigned>(k))->as<ob::RealVectorStateSpace::StateType>()->values;
+      path.emplace_back(Eigen::Map<const Eigen::VectorXd>(x, n));
+    }
+    if (o.simplify) shortcut(path, *r.checker, plan_deadline, o.seed);
+  }
+
+  Plan plan;
+  plan.group = r.group->name;
+  std::vector<std::string> names;
+  Eigen::VectorXd vmax(n), amax(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int v = vars[static_cast<std::size_t>(i)];
+    names.push_back(m.variable_joint(v).name);
+    vmax[i] = m.max_velocity()[v];
+    amax[i] = m.max_acceleration()[v];
+  }
+  plan.trajectory = time_parameterise(names, path, vmax, amax, o.timing);
+  plan.path = std::move(path);
+  plan.goal_state = r.start;
+  for (Eigen::Index i = 0; i < n; ++i) plan.goal_state[vars[static_cast<std::size_t>(i)]] = goal[i];
+  plan.direct = direct;
+  plan.planner = used;
+  plan.planning_time = seconds_since(r.t0);
+  if (Clock::now() > r.deadline)  // cannot happen unless the machine stalled: say so rather than pretend
+    return fail(r, PlanStatus::kTimeout, "the path for " + r.group->name + " was finished after the time budget of " + fmt(o.time_budget) + " s");
+  return PlanResult::ok(std::move(plan));
+}
+
+void check_goal(const RobotModel& m, const Group& g, const Eigen::VectorXd& goal) {
+  if (goal.size() != static_cast<Eigen::Index>(g.variables.size()))
+    bad(ErrorKind::kBadState, "goal", std::to_string(goal.size()) + " values", "group " + g.name + " has " + std::to_string(g.variables.size()) + " joints");
+  for (Eigen::Index i = 0; i < goal.size(); ++i) {
+    const int v = g.variables[static_cast<std::size_t>(i)];
+    const std::string field = "goal[" + m.variable_joint(v).name + "]";
+    if (!std::isfinite(goal[i])) bad(ErrorKind::kBadState, field, fmt(goal[i]), "must be finite");
+    if (goal[i] < m.lower()[v] - 1e-9 || goal[i] > m.upper()[v] + 1e-9)
+      bad(ErrorKind::kGoalOutsideLimits, field, fmt(goal[i]),
+          "outside the joint limits [" + fmt(m.lower()[v]) + ", " + fmt(m.upper()[v]) + "] rad");
+  }
+}
+
+}  // namespace
+
+struct MotionPlanner::Impl {
+  std::map<std::string, ob::SpaceInformationPtr> spaces;
+};
+
+MotionPlanner::MotionPlanner(const RobotModel& model) : model_(&model), impl_(std::make_unique<Impl>()) {
+  // OMPL's informational output would go to stdout on every request.
+  ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
+  for (const auto& [name, g] : model.groups()) impl_->spaces[name] = make_space(model, g);
+  // The first use of a planner pays one-time costs (code, allocators): pay
+  // them here rather than in the first request's budget.
+  if (!impl_->spaces.empty()) {
+    ob::PlannerPtr warm = std::make_shared<og::RRTConnect>(impl_->spaces.begin()->second);
+    auto pdef = std::make_shared<ob::ProblemDefinition>(impl_->spaces.begin()->second);
+    warm->setProblemDefinition(pdef);
+    warm->setup();
+  }
+}
+
+MotionPlanner::~MotionPlanner() = default;
+
+std::vector<std::string> MotionPlanner::planner_names() {
+  std::vector<std::string> names;
+  for (const auto& [n, a] : allocators()) names.push_back(n);
+  return names;
+}
+
+PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
+                               const Eigen::VectorXd& goal, const PlannerOptions& o) {
+  const auto t0 = Clock::now();
+  check_goal(*model_, model_->group(group), goal);
+  Request r = prepare(t0, *model_, scene, group, start, o);
+  r.space = &impl_->spaces.at(group);
+  Eigen::VectorXd full = start;
+  for (std::size_t i = 0; i < r.group->variables.size(); ++i) full[r.group->variables[i]] = goal[static_cast<Eigen::Index>(i)];
+  CollisionChecker goal_check(*model_, scene);
+  for (const auto& a : o.allowed_contacts) goal_check.allow_contact(a.object, a.links);
+  const auto cs = goal_check.contacts(full);
+  if (!cs.empty()) bad(ErrorKind::kGoalInCollision, "goal", "", "the goal state is in collision: " + describe(cs));
+  return plan_in(r, goal, o);
+}
+
+PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
+                                       const Eigen::Isometry3d& target, const PlannerOptions& o) {
+  Request r = prepare(Clock::now(), *model_, scene, group, start, o);
+  r.space = &impl_->spaces.at(group);
+  if (r.group->tip_link < 0) bad(ErrorKind::kBadRequest, "group", group, "a pose goal needs a group that is one chain");
+  IkOptions ik;
+  ik.seed = o.seed;
+  ik.deadline = r.plan_deadline;
+  GroupChecker* c = r.checker.get();
+  const std::vector<int>& vars = r.group->variables;
+  ik.accept = [c, &vars](const Eigen::VectorXd& full) {
+    Eigen::VectorXd g(static_cast<Eigen::Index>(vars.size()));
+    for (std::size_t i = 0; i < vars.size(); ++i) g[static_cast<Eigen::Index>(i)] = full[vars[i]];
+    return c->valid(g);
+  };
+  const auto sol = solve_ik(*model_, *r.group, target, start, ik);
+  if (!sol) {
+    const PlanStatus s = sol.error().status == IkStatus::kTimeout ? PlanStatus::kTimeout : PlanStatus::kNoIkSolution;
+    return fail(r, s, sol.error().message);
+  }
+  Eigen::VectorXd goal(static_cast<Eigen::Index>(vars.size()));
+  for (std::size_t i = 0; i < vars.size(); ++i) goal[static_cast<Eigen::Index>(i)] = sol.value()[vars[i]];
+  return plan_in(r, goal, o);
+}
+
+bool trajectory_collision_free(const RobotModel& m, const Scene& scene, const std::string& group, const Eigen::VectorXd& state,
+                               const std::vector<Eigen::VectorXd>& path, double max_displacement) {
+  const Group& g = m.group(group);
+  reference::CollisionChecker c(m, scene);
+  const Eigen::VectorXd lever = lever_arms(m, scene, g.variables);
+  Eigen::VectorXd q = state;
+  auto free = [&](const Eigen::VectorXd& p) {
+    for (std::size_t i = 0; i < g.variables.size(); ++i) q[g.variables[i]] = p[static_cast<Eigen::Index>(i)];
+    return !c.in_collision(q);
+  };
+  if (path.empty() || !free(path.front())) return path.empty();
+  for (std::size_t k = 0; k + 1 < path.size(); ++k) {
+    const int n = std::max(1, static_cast<int>(std::ceil(lever.dot((path[k + 1] - path[k]).cwiseAbs()) / max_displacement)));
+    for (int s = 1; s <= n; ++s)
+      if (!free(path[k] + (path[k + 1] - path[k]) * (static_cast<double>(s) / n))) return false;
+  }
+  return true;
+}
+
+}  // namespace pbd::planning

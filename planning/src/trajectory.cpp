@@ -1,0 +1,120 @@
+#include "pbd/planning/trajectory.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pbd/planning/error.hpp"
+
+namespace pbd::planning {
+namespace {
+
+[[noreturn]] void bad(const std::string& field, const std::string& value, const std::string& why) {
+  throw PlanningError(ErrorKind::kBadRequest, field, value, why);
+}
+
+// Trapezoidal profile of the path parameter s from 0 to 1 with peak speed
+// at most v and acceleration a (both in 1/s, 1/s^2).
+struct Profile {
+  double accel = 0, peak = 0, t_acc = 0, t_cruise = 0;
+  [[nodiscard]] double duration() const { return 2 * t_acc + t_cruise; }
+  // (s, ds/dt, d2s/dt2) at time t in [0, duration].
+  [[nodiscard]] Eigen::Vector3d at(double t) const {
+    const double T = duration();
+    t = std::clamp(t, 0.0, T);
+    if (t < t_acc) return {0.5 * accel * t * t, accel * t, accel};
+    const double s_acc = 0.5 * accel * t_acc * t_acc;
+    if (t <= t_acc + t_cruise) return {s_acc + peak * (t - t_acc), peak, 0};
+    const double r = T - t;
+    return {1 - 0.5 * accel * r * r, accel * r, -accel};
+  }
+};
+
+Profile profile(double v, double a) {
+  Profile p;
+  p.accel = a;
+  if (v * v / a >= 1) {  // never reaches v: a triangle
+    p.t_acc = std::sqrt(1 / a);
+    p.peak = a * p.t_acc;
+    p.t_cruise = 0;
+  } else {
+    p.t_acc = v / a;
+    p.peak = v;
+    p.t_cruise = (1 - v * v / a) / v;
+  }
+  return p;
+}
+
+}  // namespace
+
+JointTrajectory time_parameterise(const std::vector<std::string>& joint_names, const std::vector<Eigen::VectorXd>& waypoints,
+                                  const Eigen::VectorXd& max_velocity, const Eigen::VectorXd& max_acceleration,
+                                  const TimingOptions& o) {
+  const auto n = static_cast<Eigen::Index>(joint_names.size());
+  if (max_velocity.size() != n || max_acceleration.size() != n)
+    bad("timing.limits", std::to_string(max_velocity.size()), "one velocity and one acceleration limit per joint");
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (!(max_velocity[j] > 0) || !(max_acceleration[j] > 0) || !std::isfinite(max_velocity[j]) || !std::isfinite(max_acceleration[j]))
+      bad("timing.limits[" + joint_names[static_cast<std::size_t>(j)] + "]", std::to_string(max_velocity[j]), "limits must be positive and finite");
+  if (!(o.velocity_scale > 0 && o.velocity_scale <= 1)) bad("timing.velocity_scale", std::to_string(o.velocity_scale), "must be in (0, 1]");
+  if (!(o.acceleration_scale > 0 && o.acceleration_scale <= 1)) bad("timing.acceleration_scale", std::to_string(o.acceleration_scale), "must be in (0, 1]");
+  if (!(o.sample_period > 0)) bad("timing.sample_period", std::to_string(o.sample_period), "must be positive");
+  if (waypoints.empty()) bad("timing.waypoints", "0", "a trajectory needs at least one waypoint");
+  for (std::size_t i = 0; i < waypoints.size(); ++i)
+    if (waypoints[i].size() != n || !waypoints[i].allFinite())
+      bad("timing.waypoints[" + std::to_string(i) + "]", std::to_string(waypoints[i].size()) + " values", "needs one finite value per joint");
+
+  const Eigen::VectorXd vmax = max_velocity * o.velocity_scale;
+  const Eigen::VectorXd amax = max_acceleration * o.acceleration_scale;
+  JointTrajectory traj;
+  traj.joint_names = joint_names;
+  auto push = [&](double t, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& a) {
+    JointTrajectoryPoint p;
+    p.positions.assign(q.data(), q.data() + n);
+    p.velocities.assign(v.data(), v.data() + n);
+    p.accelerations.assign(a.data(), a.data() + n);
+    p.time_from_start = t;
+    traj.points.push_back(std::move(p));
+  };
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+  push(0, waypoints.front(), zero, zero);
+  double t0 = 0;
+  for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
+    const Eigen::VectorXd d = waypoints[k + 1] - waypoints[k];
+    if (d.cwiseAbs().maxCoeff() <= 0) continue;
+    // Along q = w_k + s d the joint limits bound ds/dt and d2s/dt2.
+    double v = INFINITY, a = INFINITY;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (d[j] == 0) continue;
+      v = std::min(v, vmax[j] / std::abs(d[j]));
+      a = std::min(a, amax[j] / std::abs(d[j]));
+    }
+    const Profile p = profile(v, a);
+    const double T = p.duration();
+    for (double t = o.sample_period; t < T - 1e-9; t += o.sample_period) {
+      const Eigen::Vector3d s = p.at(t);
+      push(t0 + t, waypoints[k] + s[0] * d, s[1] * d, s[2] * d);
+    }
+    t0 += T;
+    push(t0, waypoints[k + 1], zero, zero);
+  }
+  return traj;
+}
+
+Eigen::VectorXd positions_at(const JointTrajectory& traj, double t) {
+  if (traj.points.empty()) return {};
+  const auto& pts = traj.points;
+  const auto n = static_cast<Eigen::Index>(pts.front().positions.size());
+  auto vec = [&](const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), n); };
+  if (t <= pts.front().time_from_start) return vec(pts.front().positions);
+  if (t >= pts.back().time_from_start) return vec(pts.back().positions);
+  const auto it = std::upper_bound(pts.begin(), pts.end(), t, [](double x, const JointTrajectoryPoint& p) { return x < p.time_from_start; });
+  const JointTrajectoryPoint& b = *it;
+  const JointTrajectoryPoint& a = *(it - 1);
+  const double h = b.time_from_start - a.time_from_start;
+  const double s = (t - a.time_from_start) / h;
+  const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s, h01 = -2 * s * s * s + 3 * s * s,
+               h11 = s * s * s - s * s;
+  return h00 * vec(a.positions) + h10 * h * vec(a.velocities) + h01 * vec(b.positions) + h11 * h * vec(b.velocities);
+}
+
+}  // namespace pbd::planning

@@ -1,0 +1,244 @@
+#include <gtest/gtest.h>
+
+#include <chrono>
+
+#include "pbd/planning/collision.hpp"
+#include "pbd/planning/error.hpp"
+#include "pbd/planning/kinematics.hpp"
+#include "pbd/planning/planner.hpp"
+#include "robot_fixture.hpp"
+#include "scene_fixture.hpp"
+
+namespace pbd::planning {
+namespace {
+
+using api::Hand;
+using test::robot;
+
+Eigen::Isometry3d down_at(const Eigen::Vector3d& p) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  t.translation() = p;
+  return t;
+}
+
+// Joint goal of an arm reaching `target`, collision-free in `scene`.
+Eigen::VectorXd arm_goal(const Scene& scene, Hand h, const Eigen::Isometry3d& target, const Eigen::VectorXd& seed) {
+  CollisionChecker c(robot(), scene);
+  IkOptions o;
+  o.accept = [&](const Eigen::VectorXd& q) { return !c.in_collision(q); };
+  o.max_attempts = 200;
+  const auto r = solve_ik(robot(), robot().arm(h), target, seed, o);
+  EXPECT_TRUE(r) << r.error().message;
+  Eigen::VectorXd g(7);
+  for (int i = 0; i < 7; ++i) g[i] = (r ? r.value() : seed)[robot().arm(h).variables[static_cast<std::size_t>(i)]];
+  return g;
+}
+
+Eigen::VectorXd vec(const std::vector<double>& x) { return Eigen::Map<const Eigen::VectorXd>(x.data(), static_cast<Eigen::Index>(x.size())); }
+
+void expect_good_plan(const Scene& scene, const Plan& p, const Eigen::VectorXd& start, const Eigen::VectorXd& goal) {
+  const Group& g = robot().group(p.group);
+  ASSERT_GE(p.path.size(), 2u);
+  Eigen::VectorXd from(static_cast<Eigen::Index>(g.variables.size()));
+  for (std::size_t i = 0; i < g.variables.size(); ++i) from[static_cast<Eigen::Index>(i)] = start[g.variables[i]];
+  EXPECT_TRUE(p.path.front().isApprox(from, 1e-9));
+  EXPECT_TRUE(p.path.back().isApprox(goal, 1e-9));
+  EXPECT_TRUE(vec(p.trajectory.points.front().positions).isApprox(from, 1e-9));
+  EXPECT_TRUE(vec(p.trajectory.points.back().positions).isApprox(goal, 1e-9));
+  EXPECT_EQ(p.trajectory.joint_names.size(), g.variables.size());
+  // The plain FCL checker, at a finer spacing than the planner's, agrees.
+  EXPECT_TRUE(trajectory_collision_free(robot(), scene, p.group, start, p.path));
+  for (const auto& pt : p.trajectory.points)
+    for (std::size_t i = 0; i < g.variables.size(); ++i) {
+      EXPECT_LE(std::abs(pt.velocities[i]), robot().max_velocity()[g.variables[i]] * (1 + 1e-9));
+      EXPECT_GE(pt.positions[i], robot().lower()[g.variables[i]] - 1e-9);
+      EXPECT_LE(pt.positions[i], robot().upper()[g.variables[i]] + 1e-9);
+    }
+}
+
+// A thin wall between the right hand's start and goal.
+Scene wall_scene() {
+  Scene s = test::table_scene();
+  Eigen::Isometry3d wall = Eigen::Isometry3d::Identity();
+  wall.translation() = Eigen::Vector3d(0.60, -0.16, 0.75 + 0.002 + 0.20);
+  s.add_object({"wall", Shape::box(0.40, 0.02, 0.40), wall});
+  return s;
+}
+
+struct WallProblem {
+  Scene scene = wall_scene();
+  Eigen::VectorXd start, goal;
+  WallProblem() {
+    start = robot().default_state();
+    const Eigen::VectorXd s = arm_goal(scene, Hand::kRight, down_at({0.60, -0.30, 1.00}), start);
+    for (int i = 0; i < 7; ++i) start[robot().arm(Hand::kRight).variables[static_cast<std::size_t>(i)]] = s[i];
+    goal = arm_goal(scene, Hand::kRight, down_at({0.60, -0.02, 1.00}), start);
+  }
+};
+
+TEST(Planner, DirectWhenTheLineIsFree) {
+  const Scene scene = test::table_scene();
+  MotionPlanner planner(robot());
+  const Eigen::VectorXd start = robot().default_state();
+  const Eigen::VectorXd goal = arm_goal(scene, Hand::kRight, down_at({0.60, -0.35, 0.95}), start);
+  const auto r = planner.plan(scene, "right_arm", start, goal);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_TRUE(r.value().direct);
+  EXPECT_EQ(r.value().planner, "direct");
+  expect_good_plan(scene, r.value(), start, goal);
+}
+
+TEST(Planner, AroundAWallWithEveryPlannerAsked) {
+  const WallProblem w;
+  MotionPlanner planner(robot());
+  for (const char* name : {"RRTConnect", "BiTRRT", "PRM", "KPIECE1", "LBKPIECE1", "BiEST"}) {
+    PlannerOptions o;
+    o.planner = name;
+    o.time_budget = 5;
+    const auto r = planner.plan(w.scene, "right_arm", w.start, w.goal, o);
+    ASSERT_TRUE(r) << name << ": " << r.error().message;
+    EXPECT_FALSE(r.value().direct);
+    EXPECT_EQ(r.value().planner, name);
+    EXPECT_LT(r.value().planning_time, o.time_budget);
+    expect_good_plan(w.scene, r.value(), w.start, w.goal);
+  }
+}
+
+TEST(Planner, BothArmsForAHandOver) {
+  const Scene scene = test::table_scene();
+  MotionPlanner planner(robot());
+  const Eigen::VectorXd start = robot().default_state();
+  // Both hands meet above the table centre, palms facing.
+  Eigen::Isometry3d right = Eigen::Isometry3d::Identity(), left = Eigen::Isometry3d::Identity();
+  right.linear() << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // z towards +y (the left hand)
+  right.translation() = Eigen::Vector3d(0.65, -0.10, 1.05);
+  left.linear() << 1, 0, 0, 0, 0, -1, 0, 1, 0;   // z towards -y
+  left.translation() = Eigen::Vector3d(0.65, 0.10, 1.05);
+  const Eigen::VectorXd gr = arm_goal(scene, Hand::kRight, right, start);
+  const Eigen::VectorXd gl = arm_goal(scene, Hand::kLeft, left, start);
+  Eigen::VectorXd goal(14);
+  goal << gl, gr;  // both_arms = left_arm then right_arm
+  PlannerOptions o;
+  o.time_budget = 5;
+  const auto r = planner.plan(scene, "both_arms", start, goal, o);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r.value().trajectory.joint_names.size(), 14u);
+  expect_good_plan(scene, r.value(), start, goal);
+  const LinkPoses p = forward_kinematics(robot(), r.value().goal_state);
+  EXPECT_NEAR((p[static_cast<std::size_t>(robot().tool_link(Hand::kLeft))].translation() -
+               p[static_cast<std::size_t>(robot().tool_link(Hand::kRight))].translation()).norm(), 0.20, 1e-3);
+}
+
+TEST(Planner, ThePoseOfAHand) {
+  const Scene scene = test::table_scene();
+  MotionPlanner planner(robot());
+  const Eigen::Isometry3d target = down_at({0.60, 0.02, 1.00});
+  const auto r = planner.plan_to_pose(scene, "left_arm", robot().default_state(), target);
+  ASSERT_TRUE(r) << r.error().message;
+  const LinkPoses p = forward_kinematics(robot(), r.value().goal_state);
+  EXPECT_LT(pose_error(target, p[static_cast<std::size_t>(robot().tool_link(Hand::kLeft))]).norm(), 2e-3);
+  const auto far = planner.plan_to_pose(scene, "left_arm", robot().default_state(), down_at({2.0, 0.0, 0.95}));
+  ASSERT_FALSE(far);
+  EXPECT_EQ(far.error().status, PlanStatus::kNoIkSolution);
+}
+
+TEST(Planner, CarriesAHeldObject) {
+  MotionPlanner planner(robot());
+  WallProblem w;
+  // The right hand holds a bottle that must clear the wall too.
+  const Eigen::VectorXd start = w.start;
+  const int tcp = robot().tool_link(Hand::kRight);
+  const Eigen::Isometry3d hand = forward_kinematics(robot(), start)[static_cast<std::size_t>(tcp)];
+  w.scene.add_object({"bottle", Shape::cylinder(0.03, 0.16), hand * Eigen::Translation3d(0, 0, 0.02)});
+  w.scene.attach("bottle", tcp, hand, robot().hand_links(Hand::kRight));
+  PlannerOptions o;
+  o.time_budget = 5;
+  const auto r = planner.plan(w.scene, "right_arm", start, w.goal, o);
+  ASSERT_TRUE(r) << r.error().message;
+  expect_good_plan(w.scene, r.value(), start, w.goal);
+}
+
+template <class F>
+void expect_error(ErrorKind kind, const std::string& mention, F&& f) {
+  try {
+    f();
+    ADD_FAILURE() << "no error, expected " << to_string(kind);
+  } catch (const PlanningError& e) {
+    EXPECT_EQ(e.kind(), kind) << e.what();
+    EXPECT_NE(std::string(e.what()).find(mention), std::string::npos) << e.what();
+  }
+}
+
+TEST(Planner, BadInputIsATypedError) {
+  const Scene scene = test::table_scene();
+  MotionPlanner planner(robot());
+  const Eigen::VectorXd home = robot().default_state();
+  const Eigen::VectorXd goal = arm_goal(scene, Hand::kRight, down_at({0.60, -0.35, 0.95}), home);
+  // A start with the right hand in the table.
+  Eigen::VectorXd in_table = home;
+  const Eigen::VectorXd low = arm_goal(Scene{}, Hand::kRight, down_at({0.60, -0.35, 0.74}), home);
+  for (int i = 0; i < 7; ++i) in_table[robot().arm(Hand::kRight).variables[static_cast<std::size_t>(i)]] = low[i];
+  expect_error(ErrorKind::kStartInCollision, "table", [&] { (void)planner.plan(scene, "right_arm", in_table, goal); });
+  expect_error(ErrorKind::kGoalInCollision, "table", [&] { (void)planner.plan(scene, "right_arm", home, low); });
+  Eigen::VectorXd beyond = goal;
+  beyond[1] = 2.0;  // S2 is limited to 94 degrees
+  expect_error(ErrorKind::kGoalOutsideLimits, "right_s2", [&] { (void)planner.plan(scene, "right_arm", home, beyond); });
+  expect_error(ErrorKind::kBadState, "goal", [&] { (void)planner.plan(scene, "right_arm", home, goal.head(3)); });
+  expect_error(ErrorKind::kBadState, "start", [&] { (void)planner.plan(scene, "right_arm", home.head(5), goal); });
+  expect_error(ErrorKind::kMissingGroup, "tail", [&] { (void)planner.plan(scene, "tail", home, goal); });
+  PlannerOptions o;
+  o.planner = "Dijkstra";
+  expect_error(ErrorKind::kUnknownPlanner, "Dijkstra", [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
+  o = {};
+  o.time_budget = 0;
+  expect_error(ErrorKind::kBadRequest, "time_budget", [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
+  o = {};
+  o.allowed_contacts.push_back({"saucer", {}});
+  expect_error(ErrorKind::kUnknownObject, "saucer", [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
+}
+
+TEST(Planner, NeverRunsPastItsBudget) {
+  const WallProblem w;
+  MotionPlanner planner(robot());
+  int timeouts = 0;
+  for (const double budget : {0.001, 0.003, 0.01, 0.03}) {
+    for (const char* name : {"RRT", "RRTConnect"}) {
+      PlannerOptions o;
+      o.planner = name;
+      o.time_budget = budget;
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto r = planner.plan(w.scene, "right_arm", w.start, w.goal, o);
+      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      // The planner's own clock says it stopped in time; the caller's adds
+      // only returning (a scheduler hiccup on a loaded machine may add more).
+      if (r) {
+        EXPECT_LE(r.value().planning_time, budget);
+      } else {
+        EXPECT_EQ(r.error().status, PlanStatus::kTimeout) << r.error().message;
+        EXPECT_LE(r.error().elapsed, budget + 1e-4);
+        EXPECT_NE(r.error().message.find("time budget"), std::string::npos);
+        ++timeouts;
+      }
+      EXPECT_LE(elapsed, budget + 0.005) << name << " with " << budget << " s";
+    }
+  }
+  EXPECT_GT(timeouts, 0);
+  {
+    PlannerOptions o;
+    o.time_budget = 1e-6;
+    const auto r = planner.plan(w.scene, "right_arm", w.start, w.goal, o);
+    ASSERT_FALSE(r);
+    std::printf("set-up of a request: %.3f ms\n", r.error().elapsed * 1e3);
+  }
+  // An optimising planner uses all of its budget and still stops in time.
+  PlannerOptions o;
+  o.planner = "RRTstar";
+  o.time_budget = 0.2;
+  const auto r = planner.plan(w.scene, "right_arm", w.start, w.goal, o);
+  if (r) EXPECT_LE(r.value().planning_time, 0.2);
+  else EXPECT_LE(r.error().elapsed, 0.2 + 1e-4);
+}
+
+}  // namespace
+}  // namespace pbd::planning
