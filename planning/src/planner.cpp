@@ -36,6 +36,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <queue>
 #include <random>
 #include <sstream>
@@ -159,6 +160,9 @@ class GroupChecker {
   // middle of (one long motion check, a rewiring round) ends at once.
   bool valid(const double* values) {
     if (Clock::now() >= deadline_) return false;
+    // Some OMPL planners (PRM) check states from two threads; the scratch
+    // state and the collision checker are not theirs to share.
+    const std::lock_guard lock(mutex_);
     for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = values[i];
     return !checker_->in_collision(state_);
   }
@@ -197,15 +201,15 @@ class GroupChecker {
   double step_;
   std::unique_ptr<CollisionChecker> checker_;
   Clock::time_point deadline_;
+  std::mutex mutex_;
 };
 
 class Validator : public ob::MotionValidator {
  public:
-  Validator(const ob::SpaceInformationPtr& si, GroupChecker* c, int n) : ob::MotionValidator(si), c_(c), a_(n), b_(n) {}
+  Validator(const ob::SpaceInformationPtr& si, GroupChecker* c, int n) : ob::MotionValidator(si), c_(c), n_(n) {}
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    copy(s1, a_);
-    copy(s2, b_);
-    const bool ok = c_->motion(a_, b_);
+    const Eigen::VectorXd a = vec(s1), b = vec(s2);
+    const bool ok = c_->motion(a, b);
     if (ok) ++valid_;
     else ++invalid_;
     return ok;
@@ -213,11 +217,10 @@ class Validator : public ob::MotionValidator {
   bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last) const override {
     // Only some planners (LazyRRT's relatives) ask where a motion stops;
     // report the last valid point at the check spacing.
-    copy(s1, a_);
-    copy(s2, b_);
-    const int n = c_->segments(a_, b_);
+    const Eigen::VectorXd a = vec(s1), b = vec(s2);
+    const int n = c_->segments(a, b);
     for (int k = 1; k <= n; ++k) {
-      const Eigen::VectorXd next = a_ + (b_ - a_) * (static_cast<double>(k) / n);
+      const Eigen::VectorXd next = a + (b - a) * (static_cast<double>(k) / n);
       if (!c_->valid(next)) {
         if (last.first) si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(k - 1) / n, last.first);
         last.second = static_cast<double>(k - 1) / n;
@@ -230,12 +233,11 @@ class Validator : public ob::MotionValidator {
   }
 
  private:
-  static void copy(const ob::State* s, Eigen::VectorXd& v) {
-    const double* x = s->as<ob::RealVectorStateSpace::StateType>()->values;
-    for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = x[i];
+  [[nodiscard]] Eigen::VectorXd vec(const ob::State* s) const {
+    return Eigen::Map<const Eigen::VectorXd>(s->as<ob::RealVectorStateSpace::StateType>()->values, n_);
   }
   GroupChecker* c_;
-  mutable Eigen::VectorXd a_, b_;
+  Eigen::Index n_;
 };
 
 [[noreturn]] void bad(ErrorKind k, const std::string& field, const std::string& value, const std::string& why) {
@@ -308,8 +310,11 @@ Request prepare(Clock::time_point t0, const RobotModel& m, const Scene& scene, c
   const auto cs = checker->contacts(start);
   if (!cs.empty()) bad(ErrorKind::kStartInCollision, "start", "", "the start state is in collision: " + describe(cs));
   checker->restrict_to(r.group->variables, start);
-  // Planning ends a little before the budget, leaving time to time the path.
-  const auto reserve = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::min(0.002, 0.05 * o.time_budget)));
+  // Planning ends before the budget does (at 90 % of it, at most 50 ms
+  // early): OMPL does some work that cannot be interrupted (rebuilding its
+  // nearest-neighbour structure in a large tree takes milliseconds), and the
+  // path still has to be timed.
+  const auto reserve = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::min(0.05, 0.1 * o.time_budget)));
   r.plan_deadline = r.deadline - reserve;
   r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, start, o.max_displacement, std::move(checker), r.plan_deadline);
   return r;
@@ -397,6 +402,16 @@ PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions
       const double* x = geo.getState(static_cast<unsigned>(k))->as<ob::RealVectorStateSpace::StateType>()->values;
       path.emplace_back(Eigen::Map<const Eigen::VectorXd>(x, n));
     }
+    // RRTConnect checks every motion it keeps through the validator above;
+    // lazy planners (LBKPIECE1, LazyPRM, ...) and roadmap planners do not
+    // always: their paths are checked again, segment by segment.
+    if (o.planner != "RRTConnect")
+      for (std::size_t k = 0; k + 1 < path.size(); ++k)
+        if (!r.checker->motion(path[k], path[k + 1])) {
+          if (Clock::now() >= plan_deadline) return out_of_time();
+          return fail(r, PlanStatus::kNoPath, o.planner + " returned a path for " + r.group->name + " that collides between waypoints " +
+                                                  std::to_string(k) + " and " + std::to_string(k + 1));
+        }
     if (o.simplify) shortcut(path, *r.checker, plan_deadline, o.seed);
   }
 

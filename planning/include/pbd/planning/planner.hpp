@@ -38,7 +38,10 @@ struct AllowedContact {
 
 struct PlannerOptions {
   std::string planner = "RRTConnect";  ///< one of MotionPlanner::planner_names()
-  double time_budget = 1.0;            ///< s for the whole request
+  /// s for the whole request. The planner itself stops at 90 % of it (at
+  /// most 50 ms early) and every collision check fails past that, so that
+  /// OMPL's uninterruptible steps and the timing of the path fit.
+  double time_budget = 1.0;
   double range = 0;                    ///< planner step, rad in joint space; 0: OMPL's default
   /// m: no point of the robot (or of an object it holds) moves further
   /// than this between two collision checks along a motion.
