@@ -79,3 +79,10 @@ pbd_planning_test(grasp_test)
 pbd_planning_test(collision_test)
 pbd_planning_test(trajectory_test)
 pbd_planning_test(planner_test)
+# pbd's planner against plain OMPL RRTConnect + FCL defaults (the baseline
+# uses OMPL directly, so it links OMPL itself).
+add_executable(planning_bench bench/planning_bench.cpp)
+target_link_libraries(planning_bench PRIVATE pbd::planning benchmark::benchmark ${OMPL_LIBRARIES})
+target_include_directories(planning_bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_compile_definitions(planning_bench PRIVATE PBD_ROBOT_DIR="${PBD_ROBOT_DIR}")
+pbd_target_defaults(planning_bench)

@@ -7,6 +7,7 @@
 #include <fcl/geometry/shape/sphere.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/distance.h>
 #include <octomap/OcTree.h>
 
 #include <algorithm>
@@ -118,6 +119,14 @@ bool pair_checked(const RobotModel& model, const Body& a, const Body& b) {
   return true;
 }
 
+// Distance between two bodies (FCL's GJK), <= 0 when they touch.
+double exact_distance(const Body& a, const Body& b) {
+  fcl::DistanceRequestd request;
+  fcl::DistanceResultd result;
+  const double d = fcl::distance(a.fcl.get(), b.fcl.get(), request, result);
+  return d <= 0 ? -1.0 : d;
+}
+
 bool narrow_phase(const Body& a, const Body& b) {
   fcl::CollisionRequestd request;  // one contact, no contact details
   fcl::CollisionResultd result;
@@ -164,16 +173,17 @@ struct CollisionChecker::Impl {
   }
 
   // Bounding-volume test: false when the pair cannot touch.
-  bool may_touch(const Body& a, const Body& b) const {
+  bool may_touch(const Body& a, const Body& b) const { return bound(a, b) <= 0; }
+
+  // Lower bound on the distance between two bodies from their bounding
+  // spheres (moving) and boxes (fixed); -inf for two fixed bodies.
+  double bound(const Body& a, const Body& b) const {
     const bool fa = a.fixed, fb = b.fixed;
-    if (fa && fb) return true;
-    if (!fa && !fb) {
-      const double r = a.radius + b.radius;
-      return (a.centre - b.centre).squaredNorm() <= r * r;
-    }
+    if (fa && fb) return -std::numeric_limits<double>::infinity();
+    if (!fa && !fb) return (a.centre - b.centre).norm() - a.radius - b.radius;
     const Body& m = fa ? b : a;
     const Body& f = fa ? a : b;
-    return squared_distance(m.centre, f.lo, f.hi) <= m.radius * m.radius;
+    return std::sqrt(squared_distance(m.centre, f.lo, f.hi)) - m.radius;
   }
 
   void pose(const Eigen::VectorXd& q) {
@@ -276,6 +286,23 @@ std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::s
     return out.size() < max;
   });
   return out;
+}
+
+double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
+  impl_->pose(q);
+  double c = enough;
+  for (const auto& [i, j] : impl_->pairs) {
+    const Body& a = impl_->bodies[static_cast<std::size_t>(i)];
+    const Body& b = impl_->bodies[static_cast<std::size_t>(j)];
+    // Two moving bodies close at up to twice the speed of either.
+    const double share = !a.fixed && !b.fixed ? 0.5 : 1.0;
+    if (impl_->bound(a, b) * share >= c) continue;
+    ++impl_->calls;
+    const double d = exact_distance(a, b);
+    if (d <= 0) return d;
+    c = std::min(c, d * share);
+  }
+  return c;
 }
 
 std::size_t CollisionChecker::narrow_phase_calls() const noexcept { return impl_->calls; }

@@ -37,6 +37,7 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <queue>
 #include <random>
 #include <sstream>
@@ -144,6 +145,12 @@ Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::v
   return r;
 }
 
+// Certified motion checks: clearances under this count as contact (m), and
+// clearances are measured exactly only up to kEnough (m), which bounds the
+// step length of one advancement.
+constexpr double kContact = 1e-4;
+constexpr double kEnough = 0.10;
+
 // State and motion validity for one group, on a full-state scratch vector.
 class GroupChecker {
  public:
@@ -168,8 +175,10 @@ class GroupChecker {
   }
   bool valid(const Eigen::VectorXd& g) { return valid(g.data()); }
 
-  // Interior points and `b` of the straight line a -> b, checked coarse to
-  // fine (bisection order) so that a blocked motion fails early.
+  // Discrete check of the straight line a -> b (a valid): `b`, then
+  // interior points coarse to fine (bisection order, so that a blocked
+  // motion fails early), spaced so that no point of the robot moves more
+  // than the step between two of them.
   bool motion(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     if (!valid(b)) return false;
     const int n = segments(a, b);
@@ -187,6 +196,48 @@ class GroupChecker {
       if (hi - mid > 1) q.emplace(mid, hi);
     }
     return true;
+  }
+
+  // Certified check of the straight line a -> b (a valid): conservative
+  // advancement from both ends. At a state with clearance c no point can
+  // reach an obstacle while it moves less than c, and along the line no
+  // point moves more than lever . |b - a| per unit of the line parameter, so
+  // the next state to look at is c / that further on. The line is free when
+  // the two ends meet; a clearance under kContact is taken as contact.
+  // Exact up to kContact, but it measures distances (FCL's GJK), which
+  // costs several times a discrete check: the planner uses it on its final
+  // path only.
+  bool certified(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const double L = lever_.dot((b - a).cwiseAbs());
+    if (L <= 0) return valid(b);
+    double lo = 0, hi = 1;
+    Eigen::VectorXd p(a.size());
+    bool from_lo = true;
+    while (lo < hi) {
+      const double s = from_lo ? lo : hi;
+      p = a + (b - a) * s;
+      double c = clearance(p);
+      // The ends were checked and may touch an obstacle (a hand at the
+      // object it grasps): step off them by kContact.
+      if (c < kContact && (s == 0 || s == 1) && c > 0) c = kContact;
+      if (c < kContact) return false;
+      (from_lo ? lo : hi) += (from_lo ? 1 : -1) * c / L;
+      from_lo = !from_lo;
+    }
+    return true;
+  }
+
+  /// Halves the discrete check spacing (after a path failed certification).
+  void refine() { step_ /= 2; }
+  [[nodiscard]] double step() const { return step_; }
+
+  // Clearance of a state (see CollisionChecker::clearance); below kContact
+  // past the deadline.
+  double clearance(const Eigen::VectorXd& g) {
+    if (Clock::now() >= deadline_) return 0;
+    const std::lock_guard lock(mutex_);
+    for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
+    return checker_->clearance(state_, kEnough);
   }
 
   // Number of pieces so that no point moves more than the step in any one.
@@ -365,11 +416,17 @@ PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions
   std::vector<Eigen::VectorXd> path;
   bool direct = false;
   std::string used = o.planner;
-  if (o.try_direct && r.checker->motion(from, goal)) {
-    path = {from, goal};
-    direct = true;
-    used = "direct";
-  } else {
+  // Finds a path with discrete motion checks; a failure to report, or none.
+  auto find = [&]() -> std::optional<PlanResult> {
+    path.clear();
+    direct = false;
+    used = o.planner;
+    if (o.try_direct && r.checker->motion(from, goal)) {
+      path = {from, goal};
+      direct = true;
+      used = "direct";
+      return std::nullopt;
+    }
     // The space and its information are made once per group (their set-up
     // samples the space and costs about a millisecond); each request brings
     // its own validity checks.
@@ -402,17 +459,21 @@ PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions
       const double* x = geo.getState(static_cast<unsigned>(k))->as<ob::RealVectorStateSpace::StateType>()->values;
       path.emplace_back(Eigen::Map<const Eigen::VectorXd>(x, n));
     }
-    // RRTConnect checks every motion it keeps through the validator above;
-    // lazy planners (LBKPIECE1, LazyPRM, ...) and roadmap planners do not
-    // always: their paths are checked again, segment by segment.
-    if (o.planner != "RRTConnect")
-      for (std::size_t k = 0; k + 1 < path.size(); ++k)
-        if (!r.checker->motion(path[k], path[k + 1])) {
-          if (Clock::now() >= plan_deadline) return out_of_time();
-          return fail(r, PlanStatus::kNoPath, o.planner + " returned a path for " + r.group->name + " that collides between waypoints " +
-                                                  std::to_string(k) + " and " + std::to_string(k + 1));
-        }
     if (o.simplify) shortcut(path, *r.checker, plan_deadline, o.seed);
+    return std::nullopt;
+  };
+  // Discrete checks can step over a thin obstacle or a graze: the final
+  // path is certified segment by segment; if a segment fails, the search
+  // runs again with half the check spacing (this also re-checks the paths
+  // of lazy planners, which do not check every motion they keep).
+  for (;;) {
+    if (auto failure = find()) return std::move(*failure);
+    if (!o.certify) break;
+    bool certified = true;
+    for (std::size_t k = 0; k + 1 < path.size() && certified; ++k) certified = r.checker->certified(path[k], path[k + 1]);
+    if (certified) break;
+    if (Clock::now() >= plan_deadline) return out_of_time();
+    r.checker->refine();
   }
 
   Plan plan;

@@ -51,6 +51,15 @@ class CollisionChecker {
 
   /// True when state `q` (full state vector, unchecked) is in collision.
   [[nodiscard]] bool in_collision(const Eigen::VectorXd& q);
+  /// A lower bound, in metres, on how far any point of a moving body may
+  /// move from state `q` before two checked bodies could touch: the
+  /// distance between the closest pair, halved for a pair of two moving
+  /// bodies (both move). At most `enough`: pairs whose cheap bounding-volume
+  /// bound already exceeds it are not measured exactly. <= 0 in collision.
+  /// With restrict_to(), "moving" means moved by its variables; without,
+  /// every robot body. This is what certified (continuous) motion checks
+  /// step by.
+  [[nodiscard]] double clearance(const Eigen::VectorXd& q, double enough);
   /// The colliding pairs at `q`, at most `max` of them.
   [[nodiscard]] std::vector<Contact> contacts(const Eigen::VectorXd& q, std::size_t max = 8);
   /// Number of narrow-phase (FCL) calls since construction.

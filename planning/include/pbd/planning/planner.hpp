@@ -13,7 +13,8 @@
 // pairs the moving joints can change, culled by bounding volumes; motions
 // are checked at a spacing that bounds how far any point of the robot moves
 // between two checks (max_displacement) rather than a fraction of the joint
-// space; and the path is shortened before it is timed.
+// space; the path is shortened before it is timed; and the final path is
+// certified collision-free between its checks (PlannerOptions::certify).
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -46,6 +47,13 @@ struct PlannerOptions {
   /// m: no point of the robot (or of an object it holds) moves further
   /// than this between two collision checks along a motion.
   double max_displacement = 0.02;
+  /// Certify the final path: every segment checked by conservative
+  /// advancement on exact distances (no point of the robot can touch an
+  /// obstacle between two looked-at states), re-planning with half the
+  /// check spacing if a segment fails. Several times slower than the
+  /// discrete checks alone; without it, a path may graze an obstacle
+  /// thinner than max_displacement or clip a corner between two checks.
+  bool certify = true;
   bool try_direct = true;   ///< try the straight line to the goal before planning
   bool simplify = true;     ///< shortcut the planner's path
   std::uint64_t seed = 1;   ///< of pbd's own random choices (OMPL's generator is process-wide)
