@@ -37,6 +37,11 @@ struct Body {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();          // of the sphere, root frame
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // world AABB (fixed bodies)
   std::vector<int> touch_links;                              // kAttached
+  // A tighter cover than the one bounding sphere for long shapes: spheres
+  // of radius `piece_radius` at these points of the shape frame (and, for
+  // a moving body, where they are now).
+  std::vector<Eigen::Vector3d> pieces, piece_centres;
+  double piece_radius = 0;
   bool fixed = true;  // not moved by the current query's variables: culled by lo/hi
   [[nodiscard]] bool robot() const noexcept { return kind == BodyKind::kLink || kind == BodyKind::kAttached; }
 };
@@ -50,8 +55,34 @@ std::shared_ptr<fcl::CollisionGeometryd> make_geometry(const Shape& s) {
   return nullptr;
 }
 
+// Spheres covering a shape: a long box or cylinder is cut along its long
+// axis into pieces about as long as they are wide, each in the sphere
+// through its corners.
+void cover(const Shape& s, std::vector<Eigen::Vector3d>& centres, double& radius) {
+  centres.clear();
+  Eigen::Vector3d h = s.half_extents();
+  int axis = 2;
+  if (s.type == Shape::Type::kBox) h.maxCoeff(&axis);
+  Eigen::Vector3d across = h;
+  across[axis] = 0;
+  const double width = std::max(across.maxCoeff(), 1e-6);
+  const int k = s.type == Shape::Type::kSphere ? 1 : std::max(1, static_cast<int>(std::ceil(h[axis] / width)));
+  Eigen::Vector3d piece = h;
+  piece[axis] = h[axis] / k;
+  radius = s.type == Shape::Type::kSphere ? s.size.x()
+           : s.type == Shape::Type::kCylinder ? std::hypot(s.size.x(), piece[axis])
+                                             : piece.norm();
+  for (int i = 0; i < k; ++i) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    c[axis] = -h[axis] + (2 * i + 1) * piece[axis];
+    centres.push_back(c);
+  }
+}
+
 Body make_body(BodyKind kind, std::string name, int link, const Shape& shape, const Eigen::Isometry3d& offset) {
   Body b;
+  cover(shape, b.pieces, b.piece_radius);
+  b.piece_centres = b.pieces;
   b.kind = kind;
   b.name = std::move(name);
   b.link = link;
@@ -138,6 +169,7 @@ void pose_body(Body& b, const LinkPoses& poses) {
   const Eigen::Isometry3d t = poses[static_cast<std::size_t>(b.link)] * b.offset;
   b.fcl->setTransform(fcl::Transform3d(t));
   b.centre = t.translation();
+  for (std::size_t i = 0; i < b.pieces.size(); ++i) b.piece_centres[i] = t * b.pieces[i];
 }
 
 // Squared distance from a point to a box.
@@ -173,17 +205,30 @@ struct CollisionChecker::Impl {
   }
 
   // Bounding-volume test: false when the pair cannot touch.
-  bool may_touch(const Body& a, const Body& b) const { return bound(a, b) <= 0; }
+  bool may_touch(const Body& a, const Body& b) const { return bound(a, b, 0) <= 0; }
 
   // Lower bound on the distance between two bodies from their bounding
-  // spheres (moving) and boxes (fixed); -inf for two fixed bodies.
-  double bound(const Body& a, const Body& b) const {
+  // spheres (moving) and boxes (fixed); -inf for two fixed bodies. The
+  // finer sphere covers are looked at only when the one sphere gives less
+  // than `need`.
+  double bound(const Body& a, const Body& b, double need) const {
     const bool fa = a.fixed, fb = b.fixed;
     if (fa && fb) return -std::numeric_limits<double>::infinity();
-    if (!fa && !fb) return (a.centre - b.centre).norm() - a.radius - b.radius;
+    if (!fa && !fb) {
+      const double coarse = (a.centre - b.centre).norm() - a.radius - b.radius;
+      if (coarse > need || (a.pieces.size() == 1 && b.pieces.size() == 1)) return coarse;
+      double fine = std::numeric_limits<double>::infinity();
+      for (const auto& ca : a.piece_centres)
+        for (const auto& cb : b.piece_centres) fine = std::min(fine, (ca - cb).norm());
+      return std::max(coarse, fine - a.piece_radius - b.piece_radius);
+    }
     const Body& m = fa ? b : a;
     const Body& f = fa ? a : b;
-    return std::sqrt(squared_distance(m.centre, f.lo, f.hi)) - m.radius;
+    const double coarse = std::sqrt(squared_distance(m.centre, f.lo, f.hi)) - m.radius;
+    if (coarse > need || m.pieces.size() == 1) return coarse;
+    double fine = std::numeric_limits<double>::infinity();
+    for (const auto& c : m.piece_centres) fine = std::min(fine, squared_distance(c, f.lo, f.hi));
+    return std::max(coarse, std::sqrt(fine) - m.piece_radius);
   }
 
   void pose(const Eigen::VectorXd& q) {
@@ -296,7 +341,7 @@ double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
     const Body& b = impl_->bodies[static_cast<std::size_t>(j)];
     // Two moving bodies close at up to twice the speed of either.
     const double share = !a.fixed && !b.fixed ? 0.5 : 1.0;
-    if (impl_->bound(a, b) * share >= c) continue;
+    if (impl_->bound(a, b, c / share) * share >= c) continue;
     ++impl_->calls;
     const double d = exact_distance(a, b);
     if (d <= 0) return d;
