@@ -3,6 +3,6 @@
 # includes Cyclone DDS); api itself depends on Eigen and nlohmann-json only.
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/pbd/api/version.hpp @ONLY)
 pbd_library(api
-  SOURCES src/error.cpp src/hand.cpp src/health.cpp
+  SOURCES src/error.cpp src/hand.cpp src/health.cpp src/task_model.cpp src/model_json.cpp
   DEPS Eigen3::Eigen nlohmann_json::nlohmann_json)
 target_include_directories(pbd_api PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/include)

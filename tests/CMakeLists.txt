@@ -38,6 +38,7 @@ function(pbd_test name)
 endfunction()
 
 pbd_test(api_health_test SOURCES api/health_test.cpp DEPS pbd::api nlohmann_json::nlohmann_json)
+pbd_test(api_task_model_test SOURCES api/task_model_test.cpp DEPS pbd::api nlohmann_json::nlohmann_json)
 pbd_test(common_config_test SOURCES common/config_test.cpp DEPS pbd::common)
 pbd_test(common_health_table_test SOURCES common/health_table_test.cpp DEPS pbd::common)
 pbd_test(common_dds_test SOURCES common/dds_test.cpp DEPS pbd::common)

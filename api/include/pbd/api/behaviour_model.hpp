@@ -1,0 +1,50 @@
+#pragma once
+
+// The behaviour level (how-to-do) of a task model: the sub-skill sequence of
+// a demonstration from face-contact transitions (Ogawara et al. §4, §6.2).
+// This is a placeholder the behaviour-level issue (issue 8) fills: the task-
+// model issue only carries it through the codecs and the model store, so
+// that a task model and its behaviour model are stored together.
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace pbd::api {
+
+/// Sub-skills of Ogawara et al. §4.6.
+enum class SubSkillKind {
+  kMakeContactTranslation = 0,  ///< a maintaining translational DOF becomes (singular) detaching
+  kMakeContactRotation = 1,     ///< the same for a rotational DOF
+  kSlideTranslation = 2,        ///< a maintaining translational DOF becomes singular maintaining
+  kSlideRotation = 3,           ///< the same for a rotational DOF
+};
+inline constexpr int kSubSkillKindCount = 4;
+/// "make_contact_translation", "make_contact_rotation", "slide_translation", "slide_rotation".
+[[nodiscard]] std::string_view to_string(SubSkillKind k) noexcept;
+/// Parses a name written by to_string; nullopt for any other text.
+[[nodiscard]] std::optional<SubSkillKind> sub_skill_kind_from_string(std::string_view s) noexcept;
+
+/// One sub-skill with its parameters.
+struct SubSkill {
+  SubSkillKind kind = SubSkillKind::kMakeContactTranslation;
+  double start_s = 0;  ///< demonstration time the sub-skill starts, s
+  double stop_s = 0;   ///< and ends, s (>= start_s)
+  /// Direction of motion (translation) or rotation axis (rotation), unit
+  /// vector in the table frame.
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();
+  std::string moved_object;        ///< ObjectModel::id of the manipulated object
+  std::string environment_object;  ///< ObjectModel::id (or a name) of the object it touches
+  /// Index into TaskModel::actions of the hand action this sub-skill refines, if any.
+  std::optional<int> action_index;
+};
+
+/// The sub-skill sequence of one demonstration, in time order. Filled by
+/// the behaviour-level issue (issue 8); empty until then.
+struct BehaviourModel {
+  std::vector<SubSkill> sub_skills;
+};
+
+}  // namespace pbd::api
