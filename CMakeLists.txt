@@ -36,6 +36,8 @@ find_package(CLI11 REQUIRED)
 find_package(CycloneDDS REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(SQLite3 REQUIRED)
+pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
 
 # Dependency order (DESIGN.md): api <- perception, learning, planning, sim <- services.
 add_subdirectory(api)

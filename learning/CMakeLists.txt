@@ -3,5 +3,6 @@
 # gesture spotting, grasp recognition, task models and the model store follow.
 pbd_library(learning
   SOURCES src/hmm.cpp src/emissions.cpp src/training.cpp src/hmm_io.cpp src/kmeans.cpp src/grasp.cpp src/glove_features.cpp src/spotter.cpp src/spotter_training.cpp
-  DEPS pbd::api Eigen3::Eigen
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+    src/model_store_common.cpp src/model_store_sqlite.cpp src/model_store_postgres.cpp
+  DEPS pbd::api Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE_DEPS nlohmann_json::nlohmann_json SQLite::SQLite3 PkgConfig::PQXX)

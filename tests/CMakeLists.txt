@@ -65,3 +65,12 @@ pbd_test(learning_spotter_test SOURCES learning/spotter_test.cpp DEPS pbd::learn
 add_executable(spotter_bench bench/spotter_bench.cpp)
 target_link_libraries(spotter_bench PRIVATE pbd::learning pbd::sim benchmark::benchmark)
 pbd_target_defaults(spotter_bench)
+
+# Model store (issue 7): SQLite and a real PostgreSQL server that the test
+# starts itself (tests/support/postgres_server.hpp).
+add_library(pbd_test_postgres STATIC support/postgres_server.cpp)
+target_include_directories(pbd_test_postgres PUBLIC support)
+target_link_libraries(pbd_test_postgres PUBLIC pbd_test_support PRIVATE PkgConfig::PQXX)
+pbd_target_defaults(pbd_test_postgres)
+pbd_test(learning_model_store_test SOURCES learning/model_store_test.cpp
+  DEPS pbd::learning pbd_test_postgres SQLite::SQLite3 TIMEOUT 600)
