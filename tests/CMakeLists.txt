@@ -4,7 +4,7 @@
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 
-add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp)
+add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp support/json_schema.cpp)
 target_include_directories(pbd_test_support PUBLIC support)
 target_link_libraries(pbd_test_support PUBLIC yaml-cpp nlohmann_json::nlohmann_json)
 pbd_target_defaults(pbd_test_support)
@@ -38,7 +38,8 @@ function(pbd_test name)
 endfunction()
 
 pbd_test(api_health_test SOURCES api/health_test.cpp DEPS pbd::api nlohmann_json::nlohmann_json)
-pbd_test(api_task_model_test SOURCES api/task_model_test.cpp DEPS pbd::api nlohmann_json::nlohmann_json)
+pbd_test(api_task_model_test SOURCES api/task_model_test.cpp DEPS pbd::api nlohmann_json::nlohmann_json yaml-cpp)
+target_compile_definitions(api_task_model_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
 pbd_test(common_config_test SOURCES common/config_test.cpp DEPS pbd::common)
 pbd_test(common_health_table_test SOURCES common/health_table_test.cpp DEPS pbd::common)
 pbd_test(common_dds_test SOURCES common/dds_test.cpp DEPS pbd::common)

@@ -12,6 +12,7 @@
 #include "pbd/api/error.hpp"
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/task_model.hpp"
+#include "json_schema.hpp"
 
 namespace pbd::api {
 namespace {
@@ -234,6 +235,45 @@ TEST(TaskModelJsonTest, MinimalModel) {
   EXPECT_TRUE(back.actions.empty());
   EXPECT_FALSE(back.behaviour);
   EXPECT_FALSE(back.reference_object);
+}
+
+// The schema file and the codec agree: what the writer emits conforms, and
+// structural errors the reader rejects, the schema rejects too.
+TEST(TaskModelSchemaTest, WriterOutputConforms) {
+  const test::JsonSchema schema(std::string(PBD_SCHEMA_DIR) + "/task_model.schema.json");
+  const auto full = to_json(sample_model());
+  EXPECT_EQ(schema.validate(full), std::vector<std::string>{});
+  TaskModel minimal;
+  minimal.id = "minimal";
+  minimal.provenance.demonstration_id = "demo-minimal";
+  EXPECT_EQ(schema.validate(to_json(minimal)), std::vector<std::string>{});
+}
+
+TEST(TaskModelSchemaTest, RejectsWhatTheReaderRejects) {
+  const test::JsonSchema schema(std::string(PBD_SCHEMA_DIR) + "/task_model.schema.json");
+  const json good = to_json(sample_model());
+  const std::vector<std::function<void(json&)>> edits = {
+      [](json& j) { j["actions"][1]["action_symbol"]["value"] = "juggle"; },
+      [](json& j) { j["actions"][0]["hand"]["value"] = "third"; },
+      [](json& j) { j["actions"][0]["position"]["value"] = {1, 2}; },
+      [](json& j) { j["actions"][0]["hand"]["priority"] = 42; },
+      [](json& j) { j["actions"][0]["colour"] = "red"; },
+      [](json& j) { j["actions"][0]["robot_grasp"] = "claw"; },
+      [](json& j) { j["objects"][1]["hue_histogram"] = json::array({1, 2}); },
+      [](json& j) { j["objects"][0].erase("label"); },
+      [](json& j) { j["steps"][0]["relation"]["kind"] = "above"; },
+      [](json& j) { j["attention_points"][0]["hand"] = "both"; },
+      [](json& j) { j["id"] = "has space"; },
+      [](json& j) { j["schema_version"] = kTaskModelSchemaVersion + 1; },
+      [](json& j) { j.erase("actions"); },
+      [](json& j) { j["behaviour"]["sub_skills"][0]["kind"] = "wiggle"; },
+  };
+  for (std::size_t i = 0; i < edits.size(); ++i) {
+    json j = good;
+    edits[i](j);
+    EXPECT_THROW((void)task_model_from_json(j), InputError) << i;
+    EXPECT_FALSE(schema.validate(j).empty()) << "schema accepts edit " << i;
+  }
 }
 
 }  // namespace
