@@ -75,3 +75,4 @@ target_link_libraries(pbd_test_postgres PUBLIC pbd_test_support PRIVATE PkgConfi
 pbd_target_defaults(pbd_test_postgres)
 pbd_test(learning_model_store_test SOURCES learning/model_store_test.cpp
   DEPS pbd::learning pbd_test_postgres SQLite::SQLite3 TIMEOUT 600)
+pbd_test(learning_task_model_test SOURCES learning/task_model_test.cpp DEPS pbd::learning pbd::sim)

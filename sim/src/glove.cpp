@@ -354,4 +354,40 @@ GloveRecording GloveSimulator::isolated(const GloveSubject& subject, Gesture ges
   return render(plan, subject, options_, rng_, plan.time_[h]);
 }
 
+GloveRecording GloveSimulator::scripted(const GloveSubject& subject, const std::vector<ScriptedGesture>& steps,
+                                        std::vector<ScriptedTiming>* timings) {
+  Planner plan(rng_, subject, options_);
+  for (int h = 0; h < 2; ++h) {
+    plan.push(h, Primitive::kSil, plan.uniform(0.5, 1.0), plan.pose_[static_cast<std::size_t>(h)]);
+  }
+  for (const auto& step : steps) {
+    const int h = static_cast<int>(step.hand);
+    const auto hs = static_cast<std::size_t>(h);
+    plan.wait_until(h, std::max(plan.time_[0], plan.time_[1]));
+    // Reach or transport: an empty hand relaxes a little on the way, a
+    // holding hand keeps its grasp.
+    Pose target = plan.pose_[hs];
+    target.position = step.position;
+    target.euler = Eigen::Vector3d(plan.uniform(-0.1, 0.1), plan.uniform(-0.1, 0.1), plan.uniform(-0.2, 0.2));
+    const bool holding = plan.state_[hs] == HandState::kPower || plan.state_[hs] == HandState::kPrecision;
+    if (!holding) target.joints = kOpen + plan.uniform(0.0, 0.3) * (kRelaxed - kOpen);
+    const double distance = (step.position - plan.pose_[hs].position).norm();
+    plan.push(h, Primitive::kGarbage, plan.dur(0.8 + 1.5 * distance), target);
+    plan.push(h, Primitive::kGarbage, plan.uniform(0.3, 0.6), plan.pose_[hs]);  // settles before the gesture
+    if (!holding && step.gesture != Gesture::kRelease) {
+      plan.push_joints(h, Primitive::kGarbage, plan.dur(0.3), kOpen);  // opens to take the object
+    }
+    const double start = plan.time_[hs];
+    plan.gesture(h, step.gesture);
+    const double end = plan.time_[hs] - plan.actions_[hs].back().duration;  // before sp
+    if (timings != nullptr) timings->push_back({start, end});
+  }
+  const double end = std::max(plan.time_[0], plan.time_[1]) + 0.5;
+  for (int h = 0; h < 2; ++h) {
+    plan.wait_until(h, end);
+    plan.push(h, Primitive::kSil, plan.uniform(0.5, 1.0), plan.pose_[static_cast<std::size_t>(h)]);
+  }
+  return render(plan, subject, options_, rng_, std::min(plan.time_[0], plan.time_[1]));
+}
+
 }  // namespace pbd::sim

@@ -84,6 +84,20 @@ struct GloveSimOptions {
   double mean_gap_s = 2.5;         ///< mean non-gesture time between gestures
 };
 
+/// One scripted movement of one hand: go to `position` (world frame, the
+/// hand sensor's position), then perform `gesture`.
+struct ScriptedGesture {
+  api::Hand hand = api::Hand::kRight;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  api::Gesture gesture = api::Gesture::kPowerGrasp;
+};
+
+/// When a scripted gesture happened (planned times, s).
+struct ScriptedTiming {
+  double start_s = 0;  ///< the gesture's first primitive starts
+  double end_s = 0;    ///< its last primitive ends (before sp)
+};
+
 /// Generates glove recordings. Not thread-safe.
 class GloveSimulator {
  public:
@@ -93,6 +107,13 @@ class GloveSimulator {
   /// One isolated gesture of the right hand, with a little non-gesture motion
   /// around it (training material, labelled like record()).
   GloveRecording isolated(const GloveSubject& subject, api::Gesture gesture);
+  /// Both hands doing `steps` one after the other: for each, the hand
+  /// reaches (or transports what it holds, keeping its grasp) to the step's
+  /// position, pauses briefly and performs the gesture, while the other
+  /// hand waits still. Silence before and after. `timings` (if given) gets
+  /// one entry per step.
+  GloveRecording scripted(const GloveSubject& subject, const std::vector<ScriptedGesture>& steps,
+                          std::vector<ScriptedTiming>* timings = nullptr);
 
  private:
   std::mt19937_64 rng_;
