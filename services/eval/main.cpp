@@ -2,6 +2,7 @@
 // reports on held-out subjects.
 //
 //   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] [--save-models F] ...
+//   pbd-eval tasks [--seed N] [--demos 3] [--models F]
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //   (--help lists every option)
 //
@@ -12,6 +13,13 @@
 // continuous recordings are spotted by the streaming decoder. Prints
 // per-gesture precision, recall and F1, boundary errors, false alarms per
 // minute of non-gesture motion, two-hand hand-overs, and decoding speed.
+//
+// tasks: the spotter trained as for gestures; held-out subjects perform the
+// scripted table setting (Ekvall & Kragic Table I) and pour (Ogawara et al.
+// §6.1); rough model, APs, objects from a simulated camera at each AP,
+// abstraction. Prints action precision/recall and the share of abstract
+// steps and whole tasks recovered, from spotted and from true gestures, and
+// for merged demonstrations of the pour.
 //
 // grasps: the tracker simulator's demonstrations of seven human grasps
 // (three robot grasps); Ekvall & Kragic's protocol: 30 training
@@ -26,10 +34,15 @@
 #include <cstdio>
 #include <map>
 
+#include "pbd/api/version.hpp"
+#include "pbd/learning/abstraction.hpp"
 #include "pbd/learning/grasp.hpp"
+#include "pbd/learning/merge.hpp"
+#include "pbd/learning/rough_model.hpp"
 #include "pbd/learning/spotter.hpp"
 #include "pbd/learning/spotter_training.hpp"
 #include "pbd/sim/glove.hpp"
+#include "pbd/sim/task_script.hpp"
 #include "pbd/sim/tracker.hpp"
 
 namespace {
@@ -148,11 +161,10 @@ std::vector<learning::SpotterUtterance> utterances(const sim::GloveRecording& re
   return learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], spans);
 }
 
-int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuous_s, int latency,
-                  const std::string& save_path,
-                  const learning::NetworkOptions& net_options, const learning::SpotterTrainingOptions& train_options) {
-  const auto subjects = sim::make_glove_subjects(kSubjects, seed);
-  sim::GloveSimulator simulator(seed + 1);
+// The training utterances of the training subjects (0 .. kSubjects-kHeldOut-1).
+std::vector<learning::SpotterUtterance> training_utterances(const std::vector<sim::GloveSubject>& subjects,
+                                                            sim::GloveSimulator& simulator, int reps,
+                                                            double continuous_s) {
   std::vector<learning::SpotterUtterance> train;
   for (int s = 0; s < kSubjects - kHeldOut; ++s) {
     for (int g = 0; g < api::kGestureCount; ++g) {
@@ -170,6 +182,52 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
       for (auto& u : utterances(session, static_cast<api::Hand>(h))) train.push_back(std::move(u));
     }
   }
+  return train;
+}
+
+// Utterances of training subjects performing the scripted tasks (what the
+// held-out subjects of `pbd-eval tasks` do), `per_task` times each.
+void add_task_utterances(const std::vector<sim::GloveSubject>& subjects, sim::GloveSimulator& simulator, int per_task,
+                         std::uint64_t seed, std::vector<learning::SpotterUtterance>& train) {
+  std::mt19937_64 rng(seed);
+  for (int s = 0; s < kSubjects - kHeldOut; ++s) {
+    for (int r = 0; r < per_task; ++r) {
+      for (int task = 0; task < 2; ++task) {
+        const auto script = task == 0 ? sim::table_setting_script(rng) : sim::pour_script(rng);
+        const auto rec = sim::perform(simulator, subjects[static_cast<std::size_t>(s)], script);
+        for (int h = 0; h < 2; ++h) {
+          for (auto& u : utterances(rec.glove, static_cast<api::Hand>(h))) train.push_back(std::move(u));
+        }
+      }
+    }
+  }
+}
+
+// Both hands of a recording through the streaming spotter.
+std::vector<learning::SpottedGesture> spot(const learning::GestureNetwork& net,
+                                           const std::array<std::vector<api::GloveSample>, 2>& samples, int latency,
+                                           std::uint64_t* frames = nullptr, double* decode_s = nullptr) {
+  std::vector<learning::SpottedGesture> found;
+  for (int h = 0; h < 2; ++h) {
+    std::vector<learning::GloveFeature> f;
+    std::vector<double> st;
+    learning::glove_features(samples[static_cast<std::size_t>(h)], f, st);
+    learning::StreamingSpotter spotter(net, static_cast<api::Hand>(h), latency);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::size_t t = 0; t < f.size(); ++t) spotter.push(f[t], st[t], found);
+    spotter.finish(found);
+    if (decode_s != nullptr) *decode_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (frames != nullptr) *frames += f.size();
+  }
+  return found;
+}
+
+int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuous_s, int latency,
+                  const std::string& save_path,
+                  const learning::NetworkOptions& net_options, const learning::SpotterTrainingOptions& train_options) {
+  const auto subjects = sim::make_glove_subjects(kSubjects, seed);
+  sim::GloveSimulator simulator(seed + 1);
+  const auto train = training_utterances(subjects, simulator, reps, continuous_s);
   int skipped = 0;
   auto primitives = learning::train_spotter_primitives(train, train_options, &skipped);
   if (!save_path.empty()) {
@@ -189,18 +247,7 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
   int ho_truth = 0, ho_found = 0;
   for (int s = kSubjects - kHeldOut; s < kSubjects; ++s) {
     const sim::GloveRecording rec = simulator.record(subjects[static_cast<std::size_t>(s)], minutes * 60);
-    std::vector<learning::SpottedGesture> found;
-    for (int h = 0; h < 2; ++h) {
-      std::vector<learning::GloveFeature> f;
-      std::vector<double> st;
-      learning::glove_features(rec.samples[static_cast<std::size_t>(h)], f, st);
-      learning::StreamingSpotter spotter(net, static_cast<api::Hand>(h), latency);
-      const auto t0 = std::chrono::steady_clock::now();
-      for (std::size_t t = 0; t < f.size(); ++t) spotter.push(f[t], st[t], found);
-      spotter.finish(found);
-      decode_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      frames += f.size();
-    }
+    const std::vector<learning::SpottedGesture> found = spot(net, rec.samples, latency, &frames, &decode_s);
     for (const auto& seg : rec.segments) {
       if (seg.primitive == sim::Primitive::kGarbage) garbage_minutes += (seg.end_s - seg.start_s) / 60;
     }
@@ -273,6 +320,144 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
   return 0;
 }
 
+// ---------------------------------------------------------------- tasks
+
+// The camera at an AP, from the simulator's truth: the object resting where
+// the hand is about to close.
+class SimulatedAnalysis : public learning::DetailedAnalysis {
+ public:
+  explicit SimulatedAnalysis(const sim::TaskRecording& rec) : rec_(rec) {}
+  std::optional<api::ObjectModel> analyse(const api::AttentionPoint& ap) override {
+    return rec_.seen_at(ap.stamp_s, ap.position);
+  }
+
+ private:
+  const sim::TaskRecording& rec_;
+};
+
+struct TaskScore {
+  int truth_actions = 0, found_actions = 0, matched_actions = 0;
+  int steps = 0, correct_steps = 0, extra_steps = 0, tasks = 0, tasks_right = 0;
+  void add_task(const api::TaskModel& m, const sim::TaskRecording& rec) {
+    const auto& truth = rec.glove.gestures;
+    truth_actions += static_cast<int>(truth.size());
+    found_actions += static_cast<int>(m.actions.size());
+    std::vector<bool> used(m.actions.size(), false);
+    for (const auto& g : truth) {
+      for (std::size_t i = 0; i < m.actions.size(); ++i) {
+        const auto& a = m.actions[i];
+        if (!used[i] && api::action_symbol_for(g.gesture) == a.action_symbol.value &&
+            api::involves(a.hand.value, g.hand) && a.time_stamp.value.start_s <= g.end_s &&
+            a.time_stamp.value.stop_s >= g.start_s) {
+          used[i] = true;
+          ++matched_actions;
+          break;
+        }
+      }
+    }
+    add_steps(m, rec.script);
+  }
+  void add_steps(const api::TaskModel& m, const sim::TaskScript& script) {
+    const int ok = sim::steps_as_expected(m, script);
+    steps += static_cast<int>(script.expected.size());
+    correct_steps += ok;
+    ++tasks;
+    extra_steps += std::max(0, static_cast<int>(m.steps.size()) - ok);
+    tasks_right += ok == static_cast<int>(script.expected.size()) && m.steps.size() == script.expected.size();
+  }
+  void print(const char* title) const {
+    const auto pct = [](int a, int b) { return b > 0 ? 100.0 * a / b : NAN; };
+    std::printf("%-44s", title);
+    if (truth_actions > 0) {
+      std::printf(" actions P %5.1f %% R %5.1f %% |", pct(matched_actions, found_actions), pct(matched_actions, truth_actions));
+    } else {
+      std::printf(" %28s|", "");
+    }
+    std::printf(" steps right %5.1f %% (%d/%d), %d wrong or extra | tasks right %5.1f %% (%d/%d)\n",
+                pct(correct_steps, steps), correct_steps, steps, extra_steps, pct(tasks_right, tasks), tasks_right,
+                tasks);
+  }
+};
+
+int eval_tasks(std::uint64_t seed, int reps, double continuous_s, int task_reps, int demos, int latency,
+               const std::string& models,
+               const learning::NetworkOptions& net_options, const learning::SpotterTrainingOptions& train_options) {
+  const auto subjects = sim::make_glove_subjects(kSubjects, seed);
+  sim::GloveSimulator simulator(seed + 1);
+  std::vector<learning::NamedHmm<learning::DiagGmmEmission>> primitives;
+  if (models.empty()) {
+    auto train = training_utterances(subjects, simulator, reps, continuous_s);
+    add_task_utterances(subjects, simulator, task_reps, seed + 3, train);
+    primitives = learning::train_spotter_primitives(train, train_options);
+  } else {
+    primitives = learning::load_gmm_models(models);
+  }
+  const learning::GestureNetwork net(std::move(primitives), net_options);
+  learning::RoughModelOptions rough;
+  rough.world_to_table = sim::world_to_table();
+  std::mt19937_64 rng(seed + 2);
+  std::array<TaskScore, 2> spotted, oracle, merged_spotted, merged_oracle;
+  std::string example;
+  for (int s = kSubjects - kHeldOut; s < kSubjects; ++s) {
+    for (int task = 0; task < 2; ++task) {
+      std::vector<api::TaskModel> from_spotter, from_truth;
+      sim::TaskScript last_script;
+      for (int d = 0; d < demos; ++d) {
+        const auto script = task == 0 ? sim::table_setting_script(rng) : sim::pour_script(rng);
+        last_script = script;
+        const auto rec = sim::perform(simulator, subjects[static_cast<std::size_t>(s)], script);
+        const std::string demo_id = "subject-" + std::to_string(s) + "-" + (task == 0 ? "table" : "pour") + "-" +
+                                    std::to_string(d);
+        api::Provenance prov{demo_id, std::chrono::system_clock::now(), "subject-" + std::to_string(s), api::kVersion};
+        std::vector<learning::SpottedGesture> truth;
+        for (const auto& g : rec.glove.gestures) truth.push_back({g.hand, g.gesture, g.start_s, g.end_s, 0});
+        for (int path = 0; path < 2; ++path) {
+          const auto gestures = path == 0 ? spot(net, rec.glove.samples, latency) : truth;
+          auto m = learning::build_rough_model(gestures, rec.glove.samples, demo_id, prov, rough);
+          SimulatedAnalysis analysis(rec);
+          learning::attach_object_models(m, analysis);
+          learning::abstract_task(m);
+          (path == 0 ? spotted : oracle)[static_cast<std::size_t>(task)].add_task(m, rec);
+          (path == 0 ? from_spotter : from_truth).push_back(std::move(m));
+        }
+        if (example.empty() && task == 0) {
+          example = "held-out subject " + std::to_string(s) + ", table setting, from spotted gestures:\n";
+          for (const auto& line : learning::describe(from_spotter.back())) example += "  " + line + "\n";
+          example += "  (script:";
+          for (const auto& e : script.expected) {
+            example += " " + e.object + " " + std::string(api::to_string(e.relation)) +
+                       (e.reference.empty() ? "" : " " + e.reference) + ";";
+          }
+          example += ")\n";
+        }
+      }
+      // The abstraction of a merged model is compared with the last script's
+      // truth: the relations are drawn at random per demonstration, so only
+      // the pour (same relations every time) is expected to merge into the truth.
+      if (demos >= 2 && task == 1) {
+        merged_spotted[1].add_steps(learning::merge_demonstrations(from_spotter, "merged"), last_script);
+        merged_oracle[1].add_steps(learning::merge_demonstrations(from_truth, "merged"), last_script);
+      }
+    }
+  }
+  std::printf("task models: spotter trained on subjects 0-%d (seed %llu; with %d scripted demonstrations of each "
+              "task each); held-out subjects %d-%d, %d demonstrations of each task each; objects from a simulated "
+              "camera at each AP\n\n",
+              kSubjects - kHeldOut - 1, static_cast<unsigned long long>(seed), models.empty() ? task_reps : 0,
+              kSubjects - kHeldOut, kSubjects - 1, demos);
+  const char* names[2] = {"table setting (Table I)", "pour (6.1)"};
+  for (int t = 0; t < 2; ++t) {
+    spotted[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", spotted gestures").c_str());
+    oracle[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", true gestures").c_str());
+  }
+  if (demos >= 2) {
+    merged_spotted[1].print("pour, merged per subject, spotted gestures");
+    merged_oracle[1].print("pour, merged per subject, true gestures");
+  }
+  std::printf("\n%s", example.c_str());
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CLI::App app("pbd-eval: train on simulated training subjects, report on held-out subjects");
   app.require_subcommand(1);
@@ -310,6 +495,20 @@ int run(int argc, char** argv) {
   ge->add_option("--garbage-components", train_options.garbage_components, "Gaussians per gb state")->check(CLI::Range(1, 64));
   ge->add_option("--pause-components", train_options.pause_components, "Gaussians of sp")->check(CLI::Range(1, 64));
   ge->add_option("--silence-components", train_options.silence_components, "Gaussians per sil state")->check(CLI::Range(1, 64));
+  int demos = 3;
+  int task_reps = 2;
+  std::string models_path;
+  auto* ta = app.add_subcommand("tasks", "task models and abstraction from scripted demonstrations (both papers)");
+  ta->add_option("--seed", seed, "simulation seed");
+  ta->add_option("--reps", reps, "isolated spotter training demonstrations per gesture and training subject")
+      ->check(CLI::Range(1, 100));
+  ta->add_option("--continuous", continuous_s, "seconds of continuous spotter training motion per training subject")
+      ->check(CLI::Range(0.0, 3600.0));
+  ta->add_option("--task-reps", task_reps, "scripted demonstrations of each task per training subject for the spotter")
+      ->check(CLI::Range(0, 100));
+  ta->add_option("--demos", demos, "demonstrations of each task per held-out subject")->check(CLI::Range(1, 100));
+  ta->add_option("--latency", latency, "spotter decision lag, frames")->check(CLI::Range(0, 100000));
+  ta->add_option("--models", models_path, "spotter primitives from this file (gestures --save-models) instead of training");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -318,6 +517,8 @@ int run(int argc, char** argv) {
   try {
     options.model_per_robot_grasp = !per_human;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
+    if (ta->parsed()) return eval_tasks(seed, reps, continuous_s, task_reps, demos, latency, models_path, net_options,
+                                         train_options);
     if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, latency, save_path, net_options, train_options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());

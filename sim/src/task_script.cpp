@@ -90,6 +90,26 @@ TaskScript pour_script(std::mt19937_64& rng) {
   return s;
 }
 
+int steps_as_expected(const api::TaskModel& m, const TaskScript& script) {
+  const auto label = [&](const std::string& id) {
+    const auto* o = m.find_object(id);
+    return o != nullptr ? o->label : std::string();
+  };
+  int ok = 0;
+  std::vector<bool> used(m.steps.size(), false);
+  for (const auto& e : script.expected) {
+    for (std::size_t i = 0; i < m.steps.size(); ++i) {
+      const auto& s = m.steps[i];
+      if (used[i] || s.kind != e.kind || label(s.object) != e.object) continue;
+      used[i] = true;
+      ok += s.relation.kind == e.relation && label(s.relation.reference.value_or("")) == e.reference &&
+            s.grasp_symbol == e.grasp;
+      break;
+    }
+  }
+  return ok;
+}
+
 std::optional<api::ObjectModel> TaskRecording::seen_at(double stamp_s, const Eigen::Vector3d& position,
                                                        double radius_m) const {
   int best = -1;

@@ -305,22 +305,6 @@ class SimulatedAnalysis : public DetailedAnalysis {
   const sim::TaskRecording& rec_;
 };
 
-// Steps equal to the script's truth (kind, object, relation, reference, grasp).
-int correct_steps(const api::TaskModel& m, const sim::TaskScript& script) {
-  int ok = 0;
-  for (std::size_t i = 0; i < std::min(m.steps.size(), script.expected.size()); ++i) {
-    const auto& s = m.steps[i];
-    const auto& e = script.expected[i];
-    const auto label = [&](const std::string& id) {
-      const auto* o = m.find_object(id);
-      return o != nullptr ? o->label : std::string();
-    };
-    ok += s.kind == e.kind && label(s.object) == e.object && s.relation.kind == e.relation &&
-          label(s.relation.reference.value_or("")) == e.reference && s.grasp_symbol == e.grasp;
-  }
-  return ok;
-}
-
 // The chain from the glove streams' gestures on: for held-out subjects'
 // simulated demonstrations of both tasks, with the gestures as they were
 // performed (spotting itself is measured by pbd-eval gestures; pbd-eval
@@ -346,7 +330,7 @@ TEST(TaskChainTest, RecoversActionsAndRelationsOfHeldOutSubjects) {
       abstract_task(m);
       api::validate(m);
       steps += static_cast<int>(script.expected.size());
-      correct += correct_steps(m, script);
+      correct += sim::steps_as_expected(m, script);
       EXPECT_EQ(m.steps.size(), script.expected.size()) << script.name;
       // Rough-model positions are the hand's: within a few cm of the script's places.
       for (std::size_t i = 0; i < script.steps.size(); ++i) {

@@ -77,6 +77,13 @@ TaskScript table_setting_script(std::mt19937_64& rng);
 /// cup, puts the bottle down, and the left hand puts the cup down.
 TaskScript pour_script(std::mt19937_64& rng);
 
+/// How many of the script's expected steps `model`'s abstraction has right:
+/// each expected step is paired with the first unpaired step of the model
+/// of the same kind and object label, and counts when that step's relation,
+/// reference label and grasp symbol are the expected ones too. (Extra steps
+/// of the model are counted by the caller from the sizes.)
+[[nodiscard]] int steps_as_expected(const api::TaskModel& model, const TaskScript& script);
+
 /// Where an object is over a demonstration: at rest from `from_s`, at
 /// `position` (table frame), or held by a hand (position nullopt).
 struct ObjectState {
