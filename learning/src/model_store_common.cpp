@@ -78,6 +78,15 @@ std::vector<std::string> schema_statements(int version, const std::string& big_i
         "CREATE INDEX model_demonstrations_demo ON model_demonstrations (demonstration_id)",
     };
   }
+  if (version == 3) {
+    // list() orders by (created_at_us, id, version): with this index a
+    // filtered list walks rows in order and stops at its limit instead of
+    // sorting every match.
+    return {
+        "DROP INDEX models_created",
+        "CREATE INDEX models_order ON models (created_at_us, id, version)",
+    };
+  }
   return {};
 }
 

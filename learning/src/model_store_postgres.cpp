@@ -50,12 +50,14 @@ class PostgresStore final : public ModelStore {
     std::lock_guard lock(mutex_);
     return guarded([&] {
       pqxx::work txn(*conn_);
-      txn.exec_params0("INSERT INTO model_heads (id, last_version) VALUES ($1, 0) ON CONFLICT (id) DO NOTHING",
-                       model.id);
-      const int last = txn.exec_params1("SELECT last_version FROM model_heads WHERE id = $1 FOR UPDATE", model.id)[0]
-                           .as<int>();
-      const auto max = txn.exec_params1("SELECT MAX(version) FROM models WHERE id = $1", model.id)[0];
-      const int latest = max.is_null() ? 0 : max.as<int>();
+      // The upsert locks the id's head row until commit: writers of one id take turns here.
+      const auto head = txn.exec_params1(
+          "INSERT INTO model_heads (id, last_version) VALUES ($1, 0) ON CONFLICT (id) DO UPDATE "
+          "SET last_version = model_heads.last_version RETURNING last_version, "
+          "(SELECT MAX(version) FROM models WHERE id = $1)",
+          model.id);
+      const int last = head[0].as<int>();
+      const int latest = head[1].is_null() ? 0 : head[1].as<int>();
       if (expected_latest && *expected_latest != latest) return detail::conflict(model.id, *expected_latest, latest);
       const int version = last + 1;
       const auto now = std::chrono::floor<std::chrono::milliseconds>(std::chrono::system_clock::now());
@@ -149,6 +151,10 @@ class PostgresStore final : public ModelStore {
       }
       hook("commit");
       txn.commit();
+      if (added > 1000) {
+        // A bulk change: fresh planner statistics now rather than at autovacuum's next round.
+        pqxx::nontransaction(*conn_).exec0("ANALYZE models, model_actions, model_demonstrations");
+      }
       return api::Result<int, StoreError>::ok(added);
     });
   }
@@ -194,17 +200,40 @@ class PostgresStore final : public ModelStore {
     txn.exec_params0("UPDATE model_heads SET last_version = GREATEST(last_version, $2) WHERE id = $1", m.id, version);
   }
 
+  // One multi-row INSERT per table (one round trip each, however many actions).
   static void insert_index(pqxx::work& txn, const api::TaskModel& m, int version) {
     const auto rows = detail::index_rows(m);
-    for (const auto& a : rows.actions) {
-      txn.exec_params0(
-          "INSERT INTO model_actions (id, version, idx, action_symbol, hand, object_label) VALUES ($1, $2, $3, $4, $5, $6)",
-          m.id, version, a.index, a.symbol, a.hand, a.object_label);
+    if (!rows.actions.empty()) {
+      std::string sql = "INSERT INTO model_actions (id, version, idx, action_symbol, hand, object_label) VALUES ";
+      std::vector<const char*> params;  // nullptr is SQL NULL
+      const std::string version_text = std::to_string(version);
+      std::vector<std::string> indices;
+      indices.reserve(rows.actions.size());
+      for (const auto& a : rows.actions) indices.push_back(std::to_string(a.index));
+      for (std::size_t i = 0; i < rows.actions.size(); ++i) {
+        const auto& a = rows.actions[i];
+        const std::size_t b = params.size();
+        sql += (i == 0 ? "(" : ", (") + pg_placeholder(static_cast<int>(b + 1), false) + ", " +
+               pg_placeholder(static_cast<int>(b + 2), false) + "::integer, " +
+               pg_placeholder(static_cast<int>(b + 3), false) + "::integer, " +
+               pg_placeholder(static_cast<int>(b + 4), false) + ", " + pg_placeholder(static_cast<int>(b + 5), false) +
+               ", " + pg_placeholder(static_cast<int>(b + 6), false) + ")";
+        params.insert(params.end(), {m.id.c_str(), version_text.c_str(), indices[i].c_str(), a.symbol.c_str(),
+                                     a.hand.c_str(), a.object_label ? a.object_label->c_str() : nullptr});
+      }
+      txn.exec_params0(sql, pqxx::prepare::make_dynamic_params(params));
     }
-    for (const auto& d : rows.demonstrations) {
-      txn.exec_params0("INSERT INTO model_demonstrations (id, version, demonstration_id) VALUES ($1, $2, $3)", m.id,
-                       version, d);
+    std::string sql = "INSERT INTO model_demonstrations (id, version, demonstration_id) VALUES ";
+    std::vector<const char*> params;
+    const std::string version_text = std::to_string(version);
+    for (std::size_t i = 0; i < rows.demonstrations.size(); ++i) {
+      const std::size_t b = params.size();
+      sql += (i == 0 ? "(" : ", (") + pg_placeholder(static_cast<int>(b + 1), false) + ", " +
+             pg_placeholder(static_cast<int>(b + 2), false) + "::integer, " +
+             pg_placeholder(static_cast<int>(b + 3), false) + ")";
+      params.insert(params.end(), {m.id.c_str(), version_text.c_str(), rows.demonstrations[i].c_str()});
     }
+    txn.exec_params0(sql, pqxx::prepare::make_dynamic_params(params));
   }
 
   void migrate() {

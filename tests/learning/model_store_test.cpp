@@ -399,7 +399,7 @@ TEST_P(StoreTest, MigratesOlderSchema) {
     for (int n = 0; n < 6; ++n) ASSERT_TRUE(old->put(sample_model(n)));
   }
   auto store = open();
-  EXPECT_EQ(store->schema_version(), 2);
+  EXPECT_EQ(store->schema_version(), kStoreSchemaVersion);
   // The migration filled the filter tables from the stored bodies.
   ModelFilter pour;
   pour.action_symbol = api::ActionSymbol::kPour;

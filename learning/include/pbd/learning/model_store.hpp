@@ -149,7 +149,7 @@ class ModelStore {
 };
 
 /// Latest schema version of the store's tables (both back ends).
-inline constexpr int kStoreSchemaVersion = 2;
+inline constexpr int kStoreSchemaVersion = 3;
 
 /// Opens (creating if absent) a SQLite store in `file`, in WAL mode, and
 /// migrates its schema. Throws StoreOpenError, without changing the file,
