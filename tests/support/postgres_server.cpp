@@ -65,7 +65,10 @@ std::string PostgresServer::run_as_prefix() const {
 }
 
 PostgresServer::PostgresServer(const std::filesystem::path& bin_dir) : bin_(bin_dir) {
-  std::string tmpl = (std::filesystem::temp_directory_path() / "pbd-pg-XXXXXX").string();
+  // As root the server runs as `postgres`, which must reach the directory:
+  // /tmp rather than a $TMPDIR that may be private to root.
+  const std::filesystem::path base = geteuid() == 0 ? "/tmp" : std::filesystem::temp_directory_path();
+  std::string tmpl = (base / "pbd-pg-XXXXXX").string();
   std::vector<char> buf(tmpl.begin(), tmpl.end());
   buf.push_back('\0');
   if (mkdtemp(buf.data()) == nullptr) throw std::runtime_error("mkdtemp failed for " + tmpl);
