@@ -71,7 +71,7 @@ class PostgresStore final : public ModelStore {
   api::Result<api::TaskModel, StoreError> get(const std::string& id, std::optional<int> version) override {
     std::lock_guard lock(mutex_);
     return guarded([&] {
-      pqxx::read_transaction txn(*conn_);
+      pqxx::nontransaction txn(*conn_);  // one statement: no BEGIN/COMMIT round trips
       const pqxx::result r =
           version ? txn.exec_params("SELECT body, version FROM models WHERE id = $1 AND version = $2", id, *version)
                   : txn.exec_params("SELECT body, version FROM models WHERE id = $1 ORDER BY version DESC LIMIT 1", id);
@@ -88,7 +88,7 @@ class PostgresStore final : public ModelStore {
       std::vector<std::string> params;
       params.reserve(q.params.size());
       for (const auto& p : q.params) params.push_back(param_text(p));
-      pqxx::read_transaction txn(*conn_);
+      pqxx::nontransaction txn(*conn_);
       const pqxx::result r = txn.exec_params(q.sql, pqxx::prepare::make_dynamic_params(params));
       std::vector<ModelSummary> out;
       out.reserve(r.size());
