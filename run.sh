@@ -24,6 +24,7 @@ case "$what" in
     "$build_dir/tests/dds_round_trip_bench"
     "$build_dir/tests/hmm_bench"
     "$build_dir/tests/spotter_bench"
-    "$build_dir/tests/planning_bench" ;;
+    "$build_dir/tests/planning_bench"
+    "$build_dir/tests/model_store_bench" ;;
   build) ;;
 esac
