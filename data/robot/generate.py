@@ -270,23 +270,23 @@ def main():
             s.append(f'    <joint name="{j}"/>')
         s.append("  </group>")
     s.append('  <group name="head"><joint name="head_pan"/><joint name="head_tilt"/></group>')
+    def group_state(name, group, values):
+        s.append(f'  <group_state name="{name}" group="{group}">')
+        for j, v in values:
+            s.append(f'    <joint name="{j}" value="{v:g}"/>')
+        s.append("  </group_state>")
+
     # Home: hands 0.55 m in front of the torso, 0.30 m either side, 1.0 m
     # high (0.25 m above a 0.75 m table), pointing down, elbows out at
-    # shoulder height; found by pbd's collision-aware IK and rounded. The right arm mirrors the left: S1, S3, E2
-    # and W2 change sign.
+    # shoulder height; found by pbd's collision-aware IK and rounded. The
+    # right arm mirrors the left: S1, S3, E2 and W2 change sign.
     home = {"s1": -0.02, "s2": 0.98, "s3": 0.05, "e1": 1.78, "e2": -1.58, "w1": -1.53, "w2": -1.20}
     mirrored = {"s1", "s3", "e2", "w2"}
     for side in ("left", "right"):
-        s.append(f'  <group_state name="home" group="{side}_arm">')
-        for j, v in home.items():
-            v = -v if side == "right" and j in mirrored else v
-            s.append(f'    <joint name="{side}_{j}" value="{v:g}"/>')
-        s.append("  </group_state>")
+        group_state("home", f"{side}_arm",
+                    [(f"{side}_{j}", -v if side == "right" and j in mirrored else v) for j, v in home.items()])
     for side in ("left", "right"):
-        s.append(f'  <group_state name="open" group="{side}_hand">')
-        for j in hand_joints[side]:
-            s.append(f'    <joint name="{j}" value="0"/>')
-        s.append("  </group_state>")
+        group_state("open", f"{side}_hand", [(j, 0) for j in hand_joints[side]])
     for side in ("left", "right"):
         s.append(f'  <end_effector name="{side}_hand" parent_link="{side}_tcp" group="{side}_hand" '
                  f'parent_group="{side}_arm"/>')

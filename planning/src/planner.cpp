@@ -227,6 +227,13 @@ class GroupChecker {
     return true;
   }
 
+  /// The colliding pairs at the group values `g` (input checks: no deadline).
+  std::vector<Contact> contacts(const Eigen::VectorXd& g) {
+    const std::lock_guard lock(mutex_);
+    for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
+    return checker_->contacts(state_);
+  }
+
   /// Halves the discrete check spacing (after a path failed certification).
   void refine() { step_ /= 2; }
   [[nodiscard]] double step() const { return step_; }
@@ -545,11 +552,9 @@ PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group, con
   check_goal(*model_, model_->group(group), goal);
   Request r = prepare(t0, *model_, scene, group, start, o);
   r.space = &impl_->spaces.at(group);
-  Eigen::VectorXd full = start;
-  for (std::size_t i = 0; i < r.group->variables.size(); ++i) full[r.group->variables[i]] = goal[static_cast<Eigen::Index>(i)];
-  CollisionChecker goal_check(*model_, scene);
-  for (const auto& a : o.allowed_contacts) goal_check.allow_contact(a.object, a.links);
-  const auto cs = goal_check.contacts(full);
+  // The start was checked in full: what the goal changes, the restricted
+  // checker sees.
+  const auto cs = r.checker->contacts(goal);
   if (!cs.empty()) bad(ErrorKind::kGoalInCollision, "goal", "", "the goal state is in collision: " + describe(cs));
   return plan_in(r, goal, o);
 }
