@@ -8,9 +8,8 @@
 // one a grasp cannot do without (the action symbol, the object). The result
 // says, for each dropped attribute, why, in words a person can follow.
 //
-// Scope: the grasp actions (power, precision) of a task model, as approach
-// and grasp motions. Release, pour, hand-over and the replay of a whole
-// task are not here yet (issue 6 items 5 and 7).
+// This plans the grasp actions (power, precision) of a task model, as
+// approach and grasp motions; task_planner.hpp plans whole tasks with it.
 
 #include <Eigen/Geometry>
 #include <string>
