@@ -180,7 +180,7 @@ double squared_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, con
 }  // namespace
 
 struct CollisionChecker::Impl {
-  const RobotModel* model;
+  const RobotModel* model = nullptr;
   std::vector<Body> bodies;
   std::vector<std::pair<int, int>> all_pairs;  // every pair ever checked
   std::vector<std::pair<int, int>> pairs;      // the pairs checked now
@@ -355,7 +355,7 @@ std::size_t CollisionChecker::narrow_phase_calls() const noexcept { return impl_
 namespace reference {
 
 struct CollisionChecker::Impl {
-  const RobotModel* model;
+  const RobotModel* model = nullptr;
   std::vector<Body> bodies;
   fcl::DynamicAABBTreeCollisionManagerd robot, world;
   LinkPoses poses;
@@ -406,6 +406,8 @@ CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) 
 }
 
 CollisionChecker::~CollisionChecker() = default;
+CollisionChecker::CollisionChecker(CollisionChecker&&) noexcept = default;
+CollisionChecker& CollisionChecker::operator=(CollisionChecker&&) noexcept = default;
 
 bool CollisionChecker::in_collision(const Eigen::VectorXd& q) { return !impl_->run(q, 1).empty(); }
 

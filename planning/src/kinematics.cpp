@@ -176,8 +176,8 @@ api::Result<Eigen::VectorXd, IkFailure> solve_ik(const RobotModel& model, const 
       auto correct = [&](Eigen::VectorXd& c) {  // Gauss-Newton steps back onto the pose
         Eigen::Matrix<double, 6, 1> ec = set(c);
         for (int k = 0; k < 3; ++k) {
-          const Eigen::Matrix<double, 6, Eigen::Dynamic> Jc = W * jacobian(model, poses, group, group.tip_link);
-          c = (c + Jc.transpose() * (Jc * Jc.transpose() + 1e-8 * Eigen::Matrix<double, 6, 6>::Identity()).ldlt().solve(W * ec))
+          const Eigen::Matrix<double, 6, Eigen::Dynamic> jac = W * jacobian(model, poses, group, group.tip_link);
+          c = (c + jac.transpose() * (jac * jac.transpose() + 1e-8 * Eigen::Matrix<double, 6, 6>::Identity()).ldlt().solve(W * ec))
                   .cwiseMax(lo)
                   .cwiseMin(hi);
           ec = set(c);

@@ -66,7 +66,7 @@ namespace {
 using Allocator = std::function<ob::PlannerPtr(const ob::SpaceInformationPtr&)>;
 
 const std::map<std::string, Allocator>& allocators() {
-  static const std::map<std::string, Allocator> table = [] {
+  static const std::map<std::string, Allocator> kAllocators = [] {
     std::map<std::string, Allocator> t;
     auto add = [&t]<class P>(const char* name, P*) {
       t[name] = [](const ob::SpaceInformationPtr& si) { return std::make_shared<P>(si); };
@@ -96,7 +96,7 @@ const std::map<std::string, Allocator>& allocators() {
     add("BITstar", static_cast<og::BITstar*>(nullptr));
     return t;
   }();
-  return table;
+  return kAllocators;
 }
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
@@ -539,6 +539,8 @@ MotionPlanner::MotionPlanner(const RobotModel& model) : model_(&model), impl_(st
 }
 
 MotionPlanner::~MotionPlanner() = default;
+MotionPlanner::MotionPlanner(MotionPlanner&&) noexcept = default;
+MotionPlanner& MotionPlanner::operator=(MotionPlanner&&) noexcept = default;
 
 std::vector<std::string> MotionPlanner::planner_names() {
   std::vector<std::string> names;

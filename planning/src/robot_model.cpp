@@ -159,7 +159,7 @@ void RobotModelBuilder::convert(const urdf::ModelInterface& u, RobotModel& m) {
     const std::string field = "urdf.joint[" + j.name + "]";
     switch (uj->type) {
       case urdf::Joint::FIXED: j.type = JointType::kFixed; break;
-      case urdf::Joint::REVOLUTE: j.type = JointType::kRevolute; break;
+      case urdf::Joint::REVOLUTE:
       case urdf::Joint::CONTINUOUS: j.type = JointType::kRevolute; break;
       case urdf::Joint::PRISMATIC: j.type = JointType::kPrismatic; break;
       default: fail(ErrorKind::kRobotFile, field + ".type", "floating/planar", "pbd models fixed, revolute, continuous and prismatic joints only");

@@ -178,10 +178,13 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
     }
     trial.add(MotionKind::kPlace, i, *hand, obj, std::move(place.value()));
     w = std::move(trial);
-    if (s > 0)
-      rep.dropped.push_back({api::AttributeKind::kPosition, "the " + obj + " could not be put " + where + " (" + why +
-                                                                "), so it was put " + std::to_string(std::lround(100 * (spots[s] - xy).norm())) +
-                                                                " cm from there"});
+    if (s > 0) {
+      std::string reason = "the " + obj;
+      reason += " could not be put " + where;
+      reason += " (" + why + "), so it was put ";
+      reason += std::to_string(std::lround(100 * (spots[s] - xy).norm())) + " cm from there";
+      rep.dropped.push_back({api::AttributeKind::kPosition, std::move(reason)});
+    }
     // Open the hand and let go.
     TaskMotion open;
     open.kind = MotionKind::kRelease;
@@ -245,7 +248,9 @@ void pour(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a
     poured.add(MotionKind::kPour, i, *hand, src, std::move(back.value()));
     w = std::move(poured);
     rep.done = true;
-    rep.explanation = "Poured from the " + src + " into the " + tgt + " with the " + side(*hand) + " hand.";
+    rep.explanation = "Poured from the " + src;
+    rep.explanation += " into the " + tgt;
+    rep.explanation += " with the " + side(*hand) + " hand.";
     return;
   }
   rep.explanation = "Could not tilt the " + src + " over the " + tgt + ".";

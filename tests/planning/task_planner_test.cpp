@@ -107,6 +107,27 @@ TEST(TaskPlanner, TheOtherArmWhenTheCupIsOutOfReach) {
   EXPECT_TRUE(e.goal_reached) << "error " << e.goals.front().error << " m";
 }
 
+TEST(TaskPlanner, PutsTheCupNearbyWhenItsPlaceIsTaken) {
+  MotionPlanner planner(robot());
+  Scene s = scene(0.65, -0.15, 0.60, -0.32);
+  // A box stands where the model puts the cup (16 cm behind the plate).
+  Eigen::Isometry3d taken = Eigen::Isometry3d::Identity();
+  taken.translation() = Eigen::Vector3d(0.76, -0.32, 0.75 + 0.002 + 0.05);
+  s.add_object({"taken", Shape::box(0.05, 0.05, 0.10), taken});
+  const api::TaskModel task = move_behind_plate(ActionHand::kRight);
+  const TaskPlan p = plan_task(planner, robot(), task, s, kBinding, table_frame(), robot().default_state());
+  ASSERT_TRUE(p.complete) << p.actions[1].explanation;
+  ASSERT_EQ(p.actions[1].dropped.size(), 1u);
+  EXPECT_EQ(p.actions[1].dropped[0].attribute, api::AttributeKind::kPosition);
+  EXPECT_NE(p.actions[1].dropped[0].reason.find("could not be put behind the plate"), std::string::npos) << p.actions[1].dropped[0].reason;
+  // Replayed, the cup stands beside its place, so the relation is not met.
+  const ExecutionResult e = execute(robot(), task, s, kBinding, table_frame(), robot().default_state(), p);
+  ASSERT_EQ(e.goals.size(), 1u);
+  EXPECT_FALSE(e.goal_reached);
+  EXPECT_GT(e.goals[0].error, 0.05);
+  EXPECT_LT(e.goals[0].error, 0.13);
+}
+
 TEST(TaskPlanner, HandOverThenPutDown) {
   MotionPlanner planner(robot());
   const Scene s = scene(0.62, -0.25, 0.60, -0.45);

@@ -79,6 +79,8 @@ class CollisionChecker {
  public:
   CollisionChecker(const RobotModel& model, const Scene& scene);
   ~CollisionChecker();
+  CollisionChecker(CollisionChecker&&) noexcept;
+  CollisionChecker& operator=(CollisionChecker&&) noexcept;
   CollisionChecker(const CollisionChecker&) = delete;
   CollisionChecker& operator=(const CollisionChecker&) = delete;
 

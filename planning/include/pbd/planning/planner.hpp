@@ -95,6 +95,8 @@ class MotionPlanner {
   /// pay for it inside their budgets.
   explicit MotionPlanner(const RobotModel& model);
   ~MotionPlanner();
+  MotionPlanner(MotionPlanner&&) noexcept;
+  MotionPlanner& operator=(MotionPlanner&&) noexcept;
   MotionPlanner(const MotionPlanner&) = delete;
   MotionPlanner& operator=(const MotionPlanner&) = delete;
 
