@@ -180,8 +180,24 @@ void check_frames(const Eigen::MatrixXd& s, int dims) {
 }  // namespace
 
 void DiagGmmEmission::init_uniform_segmentation(const std::vector<Sequence>& data) {
-  if (data.empty()) throw api::InputError("data", "empty", "needs at least one sequence");
   // Frames of each state under a uniform cut of every sequence.
+  std::vector<std::vector<int>> states(data.size());
+  for (std::size_t q = 0; q < data.size(); ++q) {
+    const Eigen::Index T = data[q].cols();
+    states[q].resize(static_cast<std::size_t>(T));
+    for (Eigen::Index t = 0; t < T; ++t) {
+      states[q][static_cast<std::size_t>(t)] = static_cast<int>(std::min<Eigen::Index>(t * n_states_ / T, n_states_ - 1));
+    }
+  }
+  init_segmentation(data, states);
+}
+
+void DiagGmmEmission::init_segmentation(const std::vector<Sequence>& data, const std::vector<std::vector<int>>& states) {
+  if (data.empty()) throw api::InputError("data", "empty", "needs at least one sequence");
+  if (states.size() != data.size()) {
+    throw api::InputError("states", std::to_string(states.size()) + " sequences",
+                          "must match data's " + std::to_string(data.size()));
+  }
   std::vector<std::vector<Eigen::Index>> owner_seq(static_cast<std::size_t>(n_states_));
   std::vector<std::vector<Eigen::Index>> owner_col(static_cast<std::size_t>(n_states_));
   Eigen::VectorXd g_sum = Eigen::VectorXd::Zero(dims_), g_sum2 = Eigen::VectorXd::Zero(dims_);
@@ -190,8 +206,17 @@ void DiagGmmEmission::init_uniform_segmentation(const std::vector<Sequence>& dat
     const auto& seq = data[q];
     check_frames(seq, dims_);
     const Eigen::Index T = seq.cols();
+    if (static_cast<Eigen::Index>(states[q].size()) != T) {
+      throw api::InputError("states[" + std::to_string(q) + "]", std::to_string(states[q].size()) + " entries",
+                            "must have one per frame (" + std::to_string(T) + ")");
+    }
     for (Eigen::Index t = 0; t < T; ++t) {
-      const auto j = static_cast<std::size_t>(std::min<Eigen::Index>(t * n_states_ / T, n_states_ - 1));
+      const int state = states[q][static_cast<std::size_t>(t)];
+      if (state < 0 || state >= n_states_) {
+        throw api::InputError("states[" + std::to_string(q) + "][" + std::to_string(t) + "]", std::to_string(state),
+                              "must be in [0, " + std::to_string(n_states_) + ")");
+      }
+      const auto j = static_cast<std::size_t>(state);
       owner_seq[j].push_back(static_cast<Eigen::Index>(q));
       owner_col[j].push_back(t);
       g_sum += seq.col(t);

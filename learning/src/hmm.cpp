@@ -104,6 +104,22 @@ Transitions left_right(int n_states, int max_skip, double stay) {
   return t;
 }
 
+Transitions parallel_chains(int chains, int states_per_chain, double stay) {
+  if (chains < 1) throw api::InputError("chains", std::to_string(chains), "at least 1");
+  const Transitions one = left_right(states_per_chain, 0, stay);
+  const int s = states_per_chain, n = chains * s;
+  Transitions t;
+  t.initial = Eigen::VectorXd::Zero(n);
+  t.a = Eigen::MatrixXd::Zero(n, n);
+  t.exit = Eigen::VectorXd::Zero(n);
+  for (int c = 0; c < chains; ++c) {
+    t.initial.segment(c * s, s) = one.initial / chains;
+    t.a.block(c * s, c * s, s, s) = one.a;
+    t.exit.segment(c * s, s) = one.exit;
+  }
+  return t;
+}
+
 TransitionGraph::TransitionGraph(const Transitions& t) : n_(t.size()) {
   t.validate();
   offsets_.reserve(static_cast<std::size_t>(n_) + 1);

@@ -232,7 +232,14 @@ void StreamingSpotter::decide(int head, std::int64_t up_to_frame, std::vector<Sp
   for (auto it = chain_.rbegin(); it != chain_.rend(); ++it) {
     const Record& rec = wlr_[static_cast<std::size_t>(*it)];
     const auto& br = net_.branches()[static_cast<std::size_t>(rec.branch)];
-    if (br.is_gesture) out.push_back({hand_, br.gesture, rec.start_s, rec.end_s, rec.score});
+    // A decision is final. A later best path may still hold a record of a
+    // gesture already reported (the same gesture reaching its end posture a
+    // few frames later, or a revised one over the same frames): the hand
+    // does one gesture at a time, so one that overlaps a reported gesture
+    // is not reported again.
+    if (!br.is_gesture || rec.start_s <= last_reported_end_s_) continue;
+    out.push_back({hand_, br.gesture, rec.start_s, rec.end_s, rec.score});
+    last_reported_end_s_ = rec.end_s;
   }
   decided_frame_ = up_to_frame;
 }

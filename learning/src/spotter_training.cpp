@@ -3,6 +3,7 @@
 #include <map>
 
 #include "pbd/api/error.hpp"
+#include "pbd/learning/kmeans.hpp"
 #include "pbd/learning/spotter.hpp"
 
 namespace pbd::learning {
@@ -65,6 +66,40 @@ std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSampl
   return out;
 }
 
+namespace {
+
+// Starts gb's chains from clusters of its bootstrap stretches: K-means on
+// each stretch's mean joint angles and mean speeds (what kind of motion it
+// is), then a uniform cut in time within the chain of its cluster.
+void init_garbage_chains(DiagGmmEmission& emission, const std::vector<Eigen::MatrixXd>& stretches, int chains,
+                         int states_per_chain) {
+  Eigen::MatrixXd descriptors(24, static_cast<Eigen::Index>(stretches.size()));
+  for (std::size_t q = 0; q < stretches.size(); ++q) {
+    const auto& x = stretches[q];
+    descriptors.col(static_cast<Eigen::Index>(q)) << x.topRows(18).rowwise().mean(),
+        x.middleRows(18, 6).cwiseAbs().rowwise().mean();
+  }
+  std::vector<int> chain(stretches.size(), 0);
+  if (static_cast<int>(stretches.size()) >= chains) {
+    const KMeans km = KMeans::fit(descriptors, chains, 1);
+    for (std::size_t q = 0; q < stretches.size(); ++q) chain[q] = km.nearest(descriptors.col(static_cast<Eigen::Index>(q)));
+  } else {
+    for (std::size_t q = 0; q < stretches.size(); ++q) chain[q] = static_cast<int>(q) % chains;
+  }
+  std::vector<std::vector<int>> states(stretches.size());
+  for (std::size_t q = 0; q < stretches.size(); ++q) {
+    const Eigen::Index T = stretches[q].cols();
+    states[q].resize(static_cast<std::size_t>(T));
+    for (Eigen::Index t = 0; t < T; ++t) {
+      states[q][static_cast<std::size_t>(t)] =
+          chain[q] * states_per_chain + static_cast<int>(std::min<Eigen::Index>(t * states_per_chain / T, states_per_chain - 1));
+    }
+  }
+  emission.init_segmentation(stretches, states);
+}
+
+}  // namespace
+
 std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vector<SpotterUtterance>& data,
                                                                 const SpotterTrainingOptions& o, int* skipped) {
   if (data.empty()) throw api::InputError("data", "empty", "training needs utterances");
@@ -84,8 +119,13 @@ std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vecto
       comps = o.pause_components;
     }
     index[n] = static_cast<int>(models.size());
-    // Filler models may skip a state: non-gesture stretches can be short.
-    const int skip = (n == "gb" || n == "sil") ? 1 : 0;
+    if (n == "gb") {
+      models.push_back({n, {parallel_chains(o.garbage_chains, states, 0.7),
+                            DiagGmmEmission(o.garbage_chains * states, comps, kGloveFeatureDims)}});
+      continue;
+    }
+    // sil may skip a state: silent stretches can be short.
+    const int skip = n == "sil" ? 1 : 0;
     models.push_back({n, {left_right(states, skip, 0.7), DiagGmmEmission(states, comps, kGloveFeatureDims)}});
   }
 
@@ -115,7 +155,11 @@ std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vecto
     if (segments[m].empty()) {
       throw api::InputError("data", models[m].name, "no bootstrap frames for this primitive");
     }
-    models[m].model.emission.init_uniform_segmentation(segments[m]);
+    if (models[m].name == "gb") {
+      init_garbage_chains(models[m].model.emission, segments[m], o.garbage_chains, o.garbage_states);
+    } else {
+      models[m].model.emission.init_uniform_segmentation(segments[m]);
+    }
   }
   // Every model's variance floor from the pooled data, so that a primitive
   // bootstrapped on few frames does not collapse.

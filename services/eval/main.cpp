@@ -148,13 +148,30 @@ std::vector<learning::SpotterUtterance> utterances(const sim::GloveRecording& re
   return learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], spans);
 }
 
-int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuous_s, int latency,
-                  const std::string& save_path,
-                  const learning::NetworkOptions& net_options, const learning::SpotterTrainingOptions& train_options) {
-  const auto subjects = sim::make_glove_subjects(kSubjects, seed);
-  sim::GloveSimulator simulator(seed + 1);
+/// What `pbd-eval gestures` trains and measures.
+struct GestureEval {
+  std::uint64_t seed = 1;
+  int train_subjects = 8;
+  int reps = 3;
+  double minutes = 2.0;
+  double continuous_s = 60.0;
+  int latency = 30;
+  std::string save_path;
+  learning::NetworkOptions network;
+  learning::SpotterTrainingOptions training;
+};
+
+int eval_gestures(const GestureEval& o) {
+  const std::uint64_t seed = o.seed;
+  const int reps = o.reps, latency = o.latency;
+  const double minutes = o.minutes, continuous_s = o.continuous_s;
+  // Held-out subjects first, recorded by their own simulator, so that the
+  // held-out data stay the same whatever the training settings.
+  const int total = kHeldOut + o.train_subjects;
+  const auto subjects = sim::make_glove_subjects(total, seed);
+  sim::GloveSimulator simulator(seed + 1), held_out_simulator(seed + 2);
   std::vector<learning::SpotterUtterance> train;
-  for (int s = 0; s < kSubjects - kHeldOut; ++s) {
+  for (int s = kHeldOut; s < total; ++s) {
     for (int g = 0; g < api::kGestureCount; ++g) {
       for (int r = 0; r < reps; ++r) {
         for (auto& u : utterances(simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g)),
@@ -171,12 +188,12 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
     }
   }
   int skipped = 0;
-  auto primitives = learning::train_spotter_primitives(train, train_options, &skipped);
-  if (!save_path.empty()) {
-    learning::save_models(save_path, primitives);
-    std::printf("trained primitives written to %s\n", save_path.c_str());
+  auto primitives = learning::train_spotter_primitives(train, o.training, &skipped);
+  if (!o.save_path.empty()) {
+    learning::save_models(o.save_path, primitives);
+    std::printf("trained primitives written to %s\n", o.save_path.c_str());
   }
-  const learning::GestureNetwork net(std::move(primitives), net_options);
+  const learning::GestureNetwork net(std::move(primitives), o.network);
 
   struct Counts {
     int tp = 0, fp = 0, fn = 0;
@@ -187,8 +204,8 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
   std::uint64_t frames = 0;
   double decode_s = 0;
   int ho_truth = 0, ho_found = 0;
-  for (int s = kSubjects - kHeldOut; s < kSubjects; ++s) {
-    const sim::GloveRecording rec = simulator.record(subjects[static_cast<std::size_t>(s)], minutes * 60);
+  for (int s = 0; s < kHeldOut; ++s) {
+    const sim::GloveRecording rec = held_out_simulator.record(subjects[static_cast<std::size_t>(s)], minutes * 60);
     std::vector<learning::SpottedGesture> found;
     for (int h = 0; h < 2; ++h) {
       std::vector<learning::GloveFeature> f;
@@ -243,9 +260,9 @@ int eval_gestures(std::uint64_t seed, int reps, double minutes, double continuou
       }
     }
   }
-  std::printf("gesture spotting: training subjects 0-%d (%d isolated demonstrations per gesture and %.0f s of "
-              "continuous motion each; %zu utterances), held-out: %d subjects x %.1f min of both hands, seed %llu\n\n",
-              kSubjects - kHeldOut - 1, reps, continuous_s, train.size(), kHeldOut, minutes,
+  std::printf("gesture spotting: training subjects %d-%d (%d isolated demonstrations per gesture and %.0f s of "
+              "continuous motion each; %zu utterances), held-out: subjects 0-%d x %.1f min of both hands, seed %llu\n\n",
+              kHeldOut, total - 1, reps, continuous_s, train.size(), kHeldOut - 1, minutes,
               static_cast<unsigned long long>(seed));
   std::printf("training utterances the models could not align (left out): %d\n\n", skipped);
   std::printf("%-16s %9s %9s %9s %6s %6s %6s\n", "gesture", "precision", "recall", "F1", "TP", "FP", "FN");
@@ -287,29 +304,30 @@ int run(int argc, char** argv) {
   bool per_human = false;
   g->add_flag("--per-human-grasp", per_human,
               "one HMM per human grasp instead of one per robot grasp (as the paper trains)");
-  int reps = 3;
-  double minutes = 2.0;
-  double continuous_s = 60.0;
-  learning::NetworkOptions net_options;
-  int latency = 30;
-  std::string save_path;
-  learning::SpotterTrainingOptions train_options;
+  GestureEval ge_options;
   auto* ge = app.add_subcommand("gestures", "gesture spotting from the data gloves (Ogawara et al.)");
-  ge->add_option("--seed", seed, "simulation seed");
-  ge->add_option("--reps", reps, "isolated training demonstrations per gesture and training subject")
+  ge->add_option("--seed", ge_options.seed, "simulation seed");
+  ge->add_option("--train-subjects", ge_options.train_subjects, "training subjects (4 more are held out)")
+      ->check(CLI::Range(1, 1000));
+  ge->add_option("--reps", ge_options.reps, "isolated training demonstrations per gesture and training subject")
       ->check(CLI::Range(1, 100));
-  ge->add_option("--minutes", minutes, "held-out recording length per subject")->check(CLI::Range(0.2, 600.0));
-  ge->add_option("--continuous", continuous_s, "seconds of continuous training motion per training subject")
+  ge->add_option("--minutes", ge_options.minutes, "held-out recording length per subject")->check(CLI::Range(0.2, 600.0));
+  ge->add_option("--continuous", ge_options.continuous_s, "seconds of continuous training motion per training subject")
       ->check(CLI::Range(0.0, 3600.0));
-  ge->add_option("--save-models", save_path, "write the trained primitives to this file (pbd.hmm JSON)");
-  ge->add_option("--latency", latency, "frames between a gesture's end and its decision")->check(CLI::Range(0, 100000));
-  ge->add_option("--gesture-log-prior", net_options.gesture_log_prior, "log weight of entering a gesture (< 0 penalises)");
-  ge->add_option("--garbage-log-prior", net_options.garbage_log_prior, "log weight of entering gb");
-  ge->add_option("--iterations", train_options.embedded_iterations, "embedded Baum-Welch iterations")->check(CLI::Range(0, 100));
-  ge->add_option("--components", train_options.gesture_components, "Gaussians per gesture state")->check(CLI::Range(1, 16));
-  ge->add_option("--garbage-components", train_options.garbage_components, "Gaussians per gb state")->check(CLI::Range(1, 64));
-  ge->add_option("--pause-components", train_options.pause_components, "Gaussians of sp")->check(CLI::Range(1, 64));
-  ge->add_option("--silence-components", train_options.silence_components, "Gaussians per sil state")->check(CLI::Range(1, 64));
+  ge->add_option("--save-models", ge_options.save_path, "write the trained primitives to this file (pbd.hmm JSON)");
+  ge->add_option("--latency", ge_options.latency, "frames between a gesture's end and its decision")
+      ->check(CLI::Range(0, 100000));
+  auto& net = ge_options.network;
+  auto& tr = ge_options.training;
+  ge->add_option("--gesture-log-prior", net.gesture_log_prior, "log weight of entering a gesture (< 0 penalises)");
+  ge->add_option("--garbage-log-prior", net.garbage_log_prior, "log weight of entering gb");
+  ge->add_option("--iterations", tr.embedded_iterations, "embedded Baum-Welch iterations")->check(CLI::Range(0, 100));
+  ge->add_option("--components", tr.gesture_components, "Gaussians per gesture state")->check(CLI::Range(1, 16));
+  ge->add_option("--garbage-chains", tr.garbage_chains, "parallel chains of gb")->check(CLI::Range(1, 64));
+  ge->add_option("--garbage-states", tr.garbage_states, "states per gb chain")->check(CLI::Range(1, 16));
+  ge->add_option("--garbage-components", tr.garbage_components, "Gaussians per gb state")->check(CLI::Range(1, 64));
+  ge->add_option("--pause-components", tr.pause_components, "Gaussians of sp")->check(CLI::Range(1, 64));
+  ge->add_option("--silence-components", tr.silence_components, "Gaussians per sil state")->check(CLI::Range(1, 64));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -318,7 +336,7 @@ int run(int argc, char** argv) {
   try {
     options.model_per_robot_grasp = !per_human;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
-    if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, latency, save_path, net_options, train_options);
+    if (ge->parsed()) return eval_gestures(ge_options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());
     return 1;

@@ -310,6 +310,56 @@ TEST(BaumWelch, EmbeddedTrainingSeparatesSharedPrimitives) {
   }
 }
 
+TEST(BaumWelch, ParallelChainsLearnWhichKindOfSequenceIsWhich) {
+  // Two kinds of 2-state sequences, 70 % of kind A (-3 then -1) and 30 % of
+  // kind B (2 then 4), go through one model of two parallel chains. Started
+  // from a rough split (kind by the sign of the first frame, as a
+  // clustering would give), training must put each kind in its own chain
+  // and learn how often each chain is entered.
+  const Transitions t = parallel_chains(2, 2, 0.8);
+  EXPECT_DOUBLE_EQ(t.initial(0), 0.5);
+  EXPECT_DOUBLE_EQ(t.initial(1), 0.0);
+  EXPECT_DOUBLE_EQ(t.initial(2), 0.5);
+  EXPECT_DOUBLE_EQ(t.a(1, 2), 0.0);  // no way from one chain into the other
+  EXPECT_DOUBLE_EQ(t.exit(1), 0.2);
+  EXPECT_DOUBLE_EQ(t.exit(2), 0.0);
+  EXPECT_NO_THROW(t.validate());
+
+  std::mt19937_64 rng(21);
+  std::bernoulli_distribution kind_b(0.3);
+  std::vector<Eigen::MatrixXd> seqs;
+  std::vector<std::vector<int>> start(0);
+  for (int i = 0; i < 200; ++i) {
+    seqs.push_back(kind_b(rng) ? sample_gaussian_chain({2, 4}, 0.5, 10, rng) : sample_gaussian_chain({-3, -1}, 0.5, 10, rng));
+    const auto T = seqs.back().cols();
+    const int chain = seqs.back()(0, 0) > 0 ? 1 : 0;
+    std::vector<int> states(static_cast<std::size_t>(T));
+    for (Eigen::Index k = 0; k < T; ++k) states[static_cast<std::size_t>(k)] = 2 * chain + (2 * k >= T ? 1 : 0);
+    start.push_back(states);
+  }
+  DiagGmmEmission e(4, 1, 1);
+  e.init_segmentation(seqs, start);
+  Hmm<DiagGmmEmission> model{t, e};
+  const TrainingReport r = baum_welch(model, seqs, {.max_iterations = 30, .tolerance = 1e-7});
+  for (std::size_t i = 1; i < r.log_likelihood.size(); ++i) EXPECT_GE(r.log_likelihood[i], r.log_likelihood[i - 1] - 1e-6);
+  const std::array<double, 4> want = {-3, -1, 2, 4};
+  for (int j = 0; j < 4; ++j) EXPECT_NEAR(model.emission.mean(j, 0)(0), want[static_cast<std::size_t>(j)], 0.15) << "state " << j;
+  EXPECT_NEAR(model.transitions.initial(2), 0.3, 0.08);
+  EXPECT_NEAR(model.transitions.initial(0) + model.transitions.initial(2), 1.0, 1e-9);
+
+  // A start that does not fit the data is named.
+  start[3].pop_back();
+  EXPECT_THROW(e.init_segmentation(seqs, start), api::InputError);
+  start[3].push_back(4);
+  try {
+    e.init_segmentation(seqs, start);
+    FAIL();
+  } catch (const api::InputError& err) {
+    EXPECT_NE(std::string(err.what()).find("states[3]"), std::string::npos) << err.what();
+  }
+  EXPECT_THROW(parallel_chains(0, 2), api::InputError);
+}
+
 TEST(BaumWelch, TooShortUtterancesAreSkippedNotFatal) {
   std::mt19937_64 rng(1);
   Hmm<DiscreteEmission> m{left_right(5), DiscreteEmission(5, 3)};

@@ -129,6 +129,25 @@ TEST_F(Spotting, StreamingDecoderAgreesWithOfflineViterbi) {
   EXPECT_GE(agree, offline.size() * 9 / 10);
 }
 
+TEST_F(Spotting, DecisionsAreFinalAndNeverOverlap) {
+  // With a short lag the best path is often revised after a decision; a
+  // gesture already reported must not come again (nor a revised one over
+  // the same frames): one hand does one gesture at a time.
+  std::vector<GloveFeature> f;
+  std::vector<double> st;
+  glove_features(held_out().samples[1], f, st);
+  for (int lag : {1, 3, 8}) {
+    StreamingSpotter s(*network(), api::Hand::kRight, lag);
+    std::vector<SpottedGesture> live;
+    for (std::size_t t = 0; t < f.size(); ++t) s.push(f[t], st[t], live);
+    s.finish(live);
+    ASSERT_GT(live.size(), 5u);
+    for (std::size_t i = 1; i < live.size(); ++i) {
+      EXPECT_GT(live[i].start_s, live[i - 1].end_s) << "lag " << lag << ": gesture " << i << " overlaps the one before";
+    }
+  }
+}
+
 TEST_F(Spotting, FindsMostGesturesOfAHeldOutSubject) {
   std::vector<SpottedGesture> found;
   for (int h = 0; h < 2; ++h) {

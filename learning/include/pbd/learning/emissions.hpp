@@ -108,6 +108,13 @@ class DiagGmmEmission {
   /// or a wrong dimension.
   void init_uniform_segmentation(const std::vector<Sequence>& data);
 
+  /// As init_uniform_segmentation(), but frame t of data[q] belongs to state
+  /// states[q][t] (one entry per frame, each in [0, N)): for topologies
+  /// where a cut in time is not the right start, such as parallel chains.
+  /// A state given no frames starts from the global statistics. Throws
+  /// api::InputError for a size mismatch or a state out of range.
+  void init_segmentation(const std::vector<Sequence>& data, const std::vector<std::vector<int>>& states);
+
   /// out(t, j) = log sum_m w_jm N(x_t; mu_jm, diag var_jm). Throws
   /// api::InputError for a wrong dimension, an empty sequence, or a NaN or
   /// infinite value, naming frame and dimension.

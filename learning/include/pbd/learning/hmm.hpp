@@ -40,6 +40,15 @@ struct Transitions {
 /// api::InputError for n_states < 1, max_skip < 0 or stay outside (0, 1).
 Transitions left_right(int n_states, int max_skip = 0, double stay = 0.6);
 
+/// `chains` left-right chains of `states_per_chain` states side by side in
+/// one model (chain c is states [c*S, (c+1)*S)): the model is entered at the
+/// first state of any chain (equally likely) and left from the last. A
+/// filler built so picks one kind of motion per visit and pays for that
+/// choice once, not on every frame as a wide mixture in each state does.
+/// Throws api::InputError for chains or states_per_chain < 1, or stay
+/// outside (0, 1).
+Transitions parallel_chains(int chains, int states_per_chain, double stay = 0.6);
+
 /// The nonzero transitions of a Transitions, as predecessor lists per
 /// destination state, in log space: what forward and Viterbi iterate over
 /// (a left-right model has 1 + (1+skip) predecessors per state, not N).

@@ -8,6 +8,7 @@
 // (bounded latency); spot_offline() runs plain Viterbi over the same
 // network, flattened, and is what the streaming decoder must agree with.
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -154,6 +155,7 @@ class StreamingSpotter {
   std::uint64_t rejected_ = 0;
   double last_stamp_ = 0;
   std::int64_t decided_frame_ = -1;  // records ending at or before this frame were decided
+  double last_reported_end_s_ = -std::numeric_limits<double>::infinity();
 };
 
 /// Plain Viterbi over GestureNetwork::flat(): the reference result.

@@ -26,8 +26,16 @@ struct SpotterUtterance {
 struct SpotterTrainingOptions {
   int gesture_states = 5;       ///< cls prc roll forw opn ok (paper: 5)
   int gesture_components = 1;   ///< Gaussians per state of those
-  int garbage_states = 3;
-  int garbage_components = 16;
+  /// gb is `garbage_chains` parallel left-right chains of `garbage_states`
+  /// states (parallel_chains()), each chain started from one cluster of the
+  /// training's non-gesture stretches (holding still, transporting with a
+  /// grasp, reaching, fidgeting...). One wide mixture per state instead
+  /// pays its component weights on every frame, so that a transport while
+  /// holding is explained more cheaply by a gesture's motion states (forw,
+  /// roll) than by gb, and is spotted as a hand-over or pour.
+  int garbage_chains = 8;
+  int garbage_states = 2;       ///< per chain
+  int garbage_components = 1;   ///< Gaussians per gb state
   int silence_states = 3;
   int silence_components = 4;
   /// sp follows every gesture, so it holds the end postures of all of them:
