@@ -11,7 +11,8 @@ Eigen::Matrix3d glove_rotation(const Eigen::Vector3d& e) {
       .toRotationMatrix();
 }
 
-GloveFeatureExtractor::GloveFeatureExtractor(double max_gap_s) : max_gap_s_(max_gap_s) {}
+GloveFeatureExtractor::GloveFeatureExtractor(api::Hand hand, double max_gap_s)
+    : mirror_(hand == api::Hand::kLeft), max_gap_s_(max_gap_s) {}
 
 FeatureStatus GloveFeatureExtractor::push(const api::GloveSample& s, GloveFeature& out) {
   if (!std::isfinite(s.stamp_s) || !s.joints.allFinite() || !s.position.allFinite() || !s.euler.allFinite() ||
@@ -38,6 +39,11 @@ FeatureStatus GloveFeatureExtractor::push(const api::GloveSample& s, GloveFeatur
   base.segment<3>(18) = prev_rotation_.transpose() * (s.position - prev_position_) / dt;
   const Eigen::AngleAxisd rel(prev_rotation_.transpose() * r);
   base.segment<3>(21) = rel.axis() * rel.angle() / dt;
+  if (mirror_) {
+    base(18) = -base(18);
+    base(22) = -base(22);
+    base(23) = -base(23);
+  }
   out.head<24>() = base;
   out.tail<24>() = have_prev_base_ ? ((base - prev_base_) / dt).eval() : Eigen::Matrix<double, 24, 1>::Zero();
   prev_base_ = base;

@@ -1,5 +1,6 @@
 #include "pbd/learning/spotter.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -106,7 +107,16 @@ GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives
   flat_ = internal;
   flat_.a += (1 - end) * internal.exit * internal.initial.transpose();
   flat_.exit = end * internal.exit;
+  boundaries_ = options.boundaries;
   frame_.resize(kGloveFeatureDims, 1);
+}
+
+SpottedGesture GestureNetwork::report(api::Hand hand, int branch, double start_s, double end_s, double score) const {
+  const api::Gesture g = branches_[static_cast<std::size_t>(branch)].gesture;
+  const auto k = static_cast<std::size_t>(g);
+  start_s += boundaries_.start_s[k];
+  end_s = std::max(end_s + boundaries_.end_s[k], start_s);
+  return {hand, g, start_s, end_s, score};
 }
 
 void GestureNetwork::frame_log_likelihoods(const GloveFeature& x, Eigen::VectorXd& out) const {
@@ -238,7 +248,7 @@ void StreamingSpotter::decide(int head, std::int64_t up_to_frame, std::vector<Sp
     // does one gesture at a time, so one that overlaps a reported gesture
     // is not reported again.
     if (!br.is_gesture || rec.start_s <= last_reported_end_s_) continue;
-    out.push_back({hand_, br.gesture, rec.start_s, rec.end_s, rec.score});
+    out.push_back(net_.report(hand_, rec.branch, rec.start_s, rec.end_s, rec.score));
     last_reported_end_s_ = rec.end_s;
   }
   decided_frame_ = up_to_frame;
@@ -304,7 +314,7 @@ std::vector<SpottedGesture> spot_offline(const GestureNetwork& network, api::Han
           break;
         }
       }
-      out.push_back({hand, br.gesture, stamps[begin], stamps[end], 0.0});
+      out.push_back(network.report(hand, b, stamps[begin], stamps[end], 0.0));
     }
     seg_start = t;
   }
@@ -324,6 +334,47 @@ std::vector<TwoHandHandOver> combine_hand_overs(const std::vector<SpottedGesture
     }
   }
   return out;
+}
+
+std::vector<std::pair<std::size_t, std::size_t>> match_gestures(const std::vector<SpottedGesture>& truth,
+                                                                const std::vector<SpottedGesture>& spotted) {
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  std::vector<bool> used(spotted.size(), false);
+  for (std::size_t t = 0; t < truth.size(); ++t) {
+    const auto& want = truth[t];
+    for (std::size_t i = 0; i < spotted.size(); ++i) {
+      const auto& d = spotted[i];
+      if (!used[i] && d.hand == want.hand && d.gesture == want.gesture && d.start_s <= want.end_s &&
+          d.end_s >= want.start_s) {
+        used[i] = true;
+        pairs.emplace_back(t, i);
+        break;
+      }
+    }
+  }
+  return pairs;
+}
+
+BoundaryCorrection fit_boundary_correction(const std::vector<SpottedGesture>& truth,
+                                           const std::vector<SpottedGesture>& spotted) {
+  std::array<std::vector<double>, api::kGestureCount> starts, ends;
+  for (const auto& [t, i] : match_gestures(truth, spotted)) {
+    const auto k = static_cast<std::size_t>(truth[t].gesture);
+    starts[k].push_back(truth[t].start_s - spotted[i].start_s);
+    ends[k].push_back(truth[t].end_s - spotted[i].end_s);
+  }
+  const auto median = [](std::vector<double>& v) {
+    if (v.empty()) return 0.0;
+    const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
+  };
+  BoundaryCorrection c;
+  for (std::size_t k = 0; k < starts.size(); ++k) {
+    c.start_s[k] = median(starts[k]);
+    c.end_s[k] = median(ends[k]);
+  }
+  return c;
 }
 
 }  // namespace pbd::learning

@@ -8,11 +8,11 @@
 
 namespace pbd::learning {
 
-void glove_features(const std::vector<api::GloveSample>& samples, std::vector<GloveFeature>& frames,
+void glove_features(const std::vector<api::GloveSample>& samples, api::Hand hand, std::vector<GloveFeature>& frames,
                     std::vector<double>& stamps) {
   frames.clear();
   stamps.clear();
-  GloveFeatureExtractor fx;
+  GloveFeatureExtractor fx(hand);
   GloveFeature f;
   for (const auto& s : samples) {
     if (fx.push(s, f) == FeatureStatus::kFeature) {
@@ -22,11 +22,11 @@ void glove_features(const std::vector<api::GloveSample>& samples, std::vector<Gl
   }
 }
 
-std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples,
+std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples, api::Hand hand,
                                                const std::vector<LabelSpan>& spans, int max_frames) {
   std::vector<GloveFeature> frames;
   std::vector<double> stamps;
-  glove_features(samples, frames, stamps);
+  glove_features(samples, hand, frames, stamps);
   // Label runs over the frames.
   struct Run {
     std::string label;

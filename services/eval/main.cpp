@@ -145,35 +145,60 @@ std::vector<learning::SpotterUtterance> utterances(const sim::GloveRecording& re
   for (const auto& s : rec.segments) {
     if (s.hand == hand) spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
   }
-  return learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], spans);
+  return learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], hand, spans);
 }
 
 /// What `pbd-eval gestures` trains and measures.
 struct GestureEval {
   std::uint64_t seed = 1;
-  int train_subjects = 8;
-  int reps = 3;
+  int train_subjects = 12;
+  int reps = 8;
   double minutes = 2.0;
-  double continuous_s = 60.0;
+  double continuous_s = 240.0;
   int latency = 30;
   std::string save_path;
+  bool correct_boundaries = true;
   learning::NetworkOptions network;
   learning::SpotterTrainingOptions training;
 };
 
+// Both hands of a recording through streaming spotters; adds the decoding
+// time and frame count.
+std::vector<learning::SpottedGesture> spot(const learning::GestureNetwork& net, const sim::GloveRecording& rec,
+                                           int latency, double& decode_s, std::uint64_t& frames) {
+  std::vector<learning::SpottedGesture> found;
+  std::vector<learning::GloveFeature> f;
+  std::vector<double> st;
+  for (int h = 0; h < 2; ++h) {
+    learning::glove_features(rec.samples[static_cast<std::size_t>(h)], static_cast<api::Hand>(h), f, st);
+    learning::StreamingSpotter spotter(net, static_cast<api::Hand>(h), latency);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::size_t t = 0; t < f.size(); ++t) spotter.push(f[t], st[t], found);
+    spotter.finish(found);
+    decode_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    frames += f.size();
+  }
+  return found;
+}
+
+std::vector<learning::SpottedGesture> truth_of(const sim::GloveRecording& rec) {
+  std::vector<learning::SpottedGesture> out;
+  out.reserve(rec.gestures.size());
+  for (const auto& g : rec.gestures) out.push_back({g.hand, g.gesture, g.start_s, g.end_s, 0.0});
+  return out;
+}
+
 int eval_gestures(const GestureEval& o) {
-  const std::uint64_t seed = o.seed;
-  const int reps = o.reps, latency = o.latency;
-  const double minutes = o.minutes, continuous_s = o.continuous_s;
   // Held-out subjects first, recorded by their own simulator, so that the
   // held-out data stay the same whatever the training settings.
   const int total = kHeldOut + o.train_subjects;
-  const auto subjects = sim::make_glove_subjects(total, seed);
-  sim::GloveSimulator simulator(seed + 1), held_out_simulator(seed + 2);
+  const auto subjects = sim::make_glove_subjects(total, o.seed);
+  sim::GloveSimulator simulator(o.seed + 1), held_out_simulator(o.seed + 2);
   std::vector<learning::SpotterUtterance> train;
+  std::vector<sim::GloveRecording> sessions;
   for (int s = kHeldOut; s < total; ++s) {
     for (int g = 0; g < api::kGestureCount; ++g) {
-      for (int r = 0; r < reps; ++r) {
+      for (int r = 0; r < o.reps; ++r) {
         for (auto& u : utterances(simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g)),
                                   api::Hand::kRight)) {
           train.push_back(std::move(u));
@@ -182,9 +207,9 @@ int eval_gestures(const GestureEval& o) {
     }
     // Continuous motion of both hands too, so that gb learns what the hands
     // do between gestures (holding, transporting) and not only reaches.
-    const sim::GloveRecording session = simulator.record(subjects[static_cast<std::size_t>(s)], continuous_s);
+    sessions.push_back(simulator.record(subjects[static_cast<std::size_t>(s)], o.continuous_s));
     for (int h = 0; h < 2; ++h) {
-      for (auto& u : utterances(session, static_cast<api::Hand>(h))) train.push_back(std::move(u));
+      for (auto& u : utterances(sessions.back(), static_cast<api::Hand>(h))) train.push_back(std::move(u));
     }
   }
   int skipped = 0;
@@ -193,58 +218,55 @@ int eval_gestures(const GestureEval& o) {
     learning::save_models(o.save_path, primitives);
     std::printf("trained primitives written to %s\n", o.save_path.c_str());
   }
-  const learning::GestureNetwork net(std::move(primitives), o.network);
+  // The boundary correction from the training sessions, decoded without one.
+  learning::NetworkOptions network_options = o.network;
+  std::uint64_t frames = 0;
+  double decode_s = 0;
+  if (o.correct_boundaries) {
+    network_options.boundaries = {};
+    const learning::GestureNetwork uncorrected(primitives, network_options);
+    std::vector<learning::SpottedGesture> truth, found;
+    for (const auto& session : sessions) {
+      const auto t = truth_of(session);
+      const auto f = spot(uncorrected, session, o.latency, decode_s, frames);
+      truth.insert(truth.end(), t.begin(), t.end());
+      found.insert(found.end(), f.begin(), f.end());
+    }
+    network_options.boundaries = learning::fit_boundary_correction(truth, found);
+  }
+  const learning::GestureNetwork net(std::move(primitives), network_options);
 
   struct Counts {
     int tp = 0, fp = 0, fn = 0;
   };
   std::map<api::Gesture, Counts> counts;
-  double start_ms = 0, end_ms = 0, garbage_minutes = 0;
+  double start_ms = 0, end_ms = 0, start_bias_ms = 0, end_bias_ms = 0, garbage_minutes = 0;
   int matched = 0, false_alarms = 0;
-  std::uint64_t frames = 0;
-  double decode_s = 0;
+  frames = 0;
+  decode_s = 0;
   int ho_truth = 0, ho_found = 0;
   for (int s = 0; s < kHeldOut; ++s) {
-    const sim::GloveRecording rec = held_out_simulator.record(subjects[static_cast<std::size_t>(s)], minutes * 60);
-    std::vector<learning::SpottedGesture> found;
-    for (int h = 0; h < 2; ++h) {
-      std::vector<learning::GloveFeature> f;
-      std::vector<double> st;
-      learning::glove_features(rec.samples[static_cast<std::size_t>(h)], f, st);
-      learning::StreamingSpotter spotter(net, static_cast<api::Hand>(h), latency);
-      const auto t0 = std::chrono::steady_clock::now();
-      for (std::size_t t = 0; t < f.size(); ++t) spotter.push(f[t], st[t], found);
-      spotter.finish(found);
-      decode_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      frames += f.size();
-    }
+    const sim::GloveRecording rec = held_out_simulator.record(subjects[static_cast<std::size_t>(s)], o.minutes * 60);
+    const std::vector<learning::SpottedGesture> found = spot(net, rec, o.latency, decode_s, frames);
+    const std::vector<learning::SpottedGesture> truth = truth_of(rec);
     for (const auto& seg : rec.segments) {
       if (seg.primitive == sim::Primitive::kGarbage) garbage_minutes += (seg.end_s - seg.start_s) / 60;
     }
-    std::vector<bool> used(found.size(), false);
-    for (const auto& truth : rec.gestures) {
-      int hit = -1;
-      for (std::size_t i = 0; i < found.size(); ++i) {
-        const auto& d = found[i];
-        if (!used[i] && d.hand == truth.hand && d.gesture == truth.gesture && d.start_s <= truth.end_s &&
-            d.end_s >= truth.start_s) {
-          hit = static_cast<int>(i);
-          break;
-        }
-      }
-      if (hit < 0) {
-        ++counts[truth.gesture].fn;
-        continue;
-      }
-      used[static_cast<std::size_t>(hit)] = true;
-      ++counts[truth.gesture].tp;
-      const auto& d = found[static_cast<std::size_t>(hit)];
-      start_ms += 1000 * std::abs(d.start_s - truth.start_s);
-      end_ms += 1000 * std::abs(d.end_s - truth.end_s);
+    std::vector<bool> hit_truth(truth.size(), false), hit_found(found.size(), false);
+    for (const auto& [t, i] : learning::match_gestures(truth, found)) {
+      hit_truth[t] = hit_found[i] = true;
+      ++counts[truth[t].gesture].tp;
+      start_ms += 1000 * std::abs(found[i].start_s - truth[t].start_s);
+      end_ms += 1000 * std::abs(found[i].end_s - truth[t].end_s);
+      start_bias_ms += 1000 * (found[i].start_s - truth[t].start_s);
+      end_bias_ms += 1000 * (found[i].end_s - truth[t].end_s);
       ++matched;
     }
+    for (std::size_t t = 0; t < truth.size(); ++t) {
+      if (!hit_truth[t]) ++counts[truth[t].gesture].fn;
+    }
     for (std::size_t i = 0; i < found.size(); ++i) {
-      if (!used[i]) {
+      if (!hit_found[i]) {
         ++counts[found[i].gesture].fp;
         ++false_alarms;
       }
@@ -262,10 +284,19 @@ int eval_gestures(const GestureEval& o) {
   }
   std::printf("gesture spotting: training subjects %d-%d (%d isolated demonstrations per gesture and %.0f s of "
               "continuous motion each; %zu utterances), held-out: subjects 0-%d x %.1f min of both hands, seed %llu\n\n",
-              kHeldOut, total - 1, reps, continuous_s, train.size(), kHeldOut - 1, minutes,
-              static_cast<unsigned long long>(seed));
-  std::printf("training utterances the models could not align (left out): %d\n\n", skipped);
-  std::printf("%-16s %9s %9s %9s %6s %6s %6s\n", "gesture", "precision", "recall", "F1", "TP", "FP", "FN");
+              kHeldOut, total - 1, o.reps, o.continuous_s, train.size(), kHeldOut - 1, o.minutes,
+              static_cast<unsigned long long>(o.seed));
+  std::printf("training utterances the models could not align (left out): %d\n", skipped);
+  if (o.correct_boundaries) {
+    std::printf("boundary correction fit on the training sessions (start, end, ms):");
+    for (int g = 0; g < api::kGestureCount; ++g) {
+      std::printf(" %s %+.0f %+.0f;", std::string(api::to_string(static_cast<api::Gesture>(g))).c_str(),
+                  1000 * network_options.boundaries.start_s[static_cast<std::size_t>(g)],
+                  1000 * network_options.boundaries.end_s[static_cast<std::size_t>(g)]);
+    }
+    std::printf("\n");
+  }
+  std::printf("\n%-16s %9s %9s %9s %6s %6s %6s\n", "gesture", "precision", "recall", "F1", "TP", "FP", "FN");
   int tp = 0, fp = 0, fn = 0;
   for (int g = 0; g < api::kGestureCount; ++g) {
     const Counts c = counts[static_cast<api::Gesture>(g)];
@@ -279,14 +310,16 @@ int eval_gestures(const GestureEval& o) {
   }
   const double p = tp + fp > 0 ? double(tp) / (tp + fp) : 0, r = tp + fn > 0 ? double(tp) / (tp + fn) : 0;
   std::printf("%-16s %9.3f %9.3f %9.3f %6d %6d %6d\n\n", "all", p, r, p + r > 0 ? 2 * p * r / (p + r) : 0, tp, fp, fn);
-  std::printf("mean boundary error of matched gestures: %.0f ms (start %.0f ms, end %.0f ms)\n",
+  std::printf("mean boundary error of matched gestures: %.0f ms (start %.0f ms, end %.0f ms; mean signed error "
+              "start %+.0f ms, end %+.0f ms)\n",
               matched ? (start_ms + end_ms) / (2 * matched) : NAN, matched ? start_ms / matched : NAN,
-              matched ? end_ms / matched : NAN);
+              matched ? end_ms / matched : NAN, matched ? start_bias_ms / matched : NAN,
+              matched ? end_bias_ms / matched : NAN);
   std::printf("false alarms: %.2f per minute of non-gesture motion (%d in %.1f min)\n",
               garbage_minutes > 0 ? false_alarms / garbage_minutes : NAN, false_alarms, garbage_minutes);
   std::printf("two-hand hand-overs found: %d of %d\n", ho_found, ho_truth);
   std::printf("streaming decoder (decisions %d frames = %.2f s after a gesture ends): %.0fx real time on one core\n",
-              latency, latency / 30.0, decode_s > 0 ? (static_cast<double>(frames) / 30.0) / decode_s : NAN);
+              o.latency, o.latency / 30.0, decode_s > 0 ? (static_cast<double>(frames) / 30.0) / decode_s : NAN);
   return 0;
 }
 
@@ -317,6 +350,8 @@ int run(int argc, char** argv) {
   ge->add_option("--save-models", ge_options.save_path, "write the trained primitives to this file (pbd.hmm JSON)");
   ge->add_option("--latency", ge_options.latency, "frames between a gesture's end and its decision")
       ->check(CLI::Range(0, 100000));
+  bool raw_boundaries = false;
+  ge->add_flag("--raw-boundaries", raw_boundaries, "report the decoded boundaries without the correction fit on training");
   auto& net = ge_options.network;
   auto& tr = ge_options.training;
   ge->add_option("--gesture-log-prior", net.gesture_log_prior, "log weight of entering a gesture (< 0 penalises)");
@@ -336,7 +371,10 @@ int run(int argc, char** argv) {
   try {
     options.model_per_robot_grasp = !per_human;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
-    if (ge->parsed()) return eval_gestures(ge_options);
+    if (ge->parsed()) {
+      ge_options.correct_boundaries = !raw_boundaries;
+      return eval_gestures(ge_options);
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());
     return 1;

@@ -107,7 +107,9 @@ class Planner {
       case Gesture::kPour: {
         push_joints(h, Primitive::kCls, dur(0.7), scaled(kPower));
         Pose p = pose_[h];
-        p.euler(0) += (h == 0 ? -1 : 1) * 1.3 * s_.amplitude;
+        // The wrist turns about the forearm axis (the hand frame's y; see
+        // api::GloveSample), the left hand the mirror image of the right.
+        p.euler(1) += (h == 0 ? -1 : 1) * 1.3 * s_.amplitude;
         push(h, Primitive::kRoll, dur(0.9), p);
         state_[h] = HandState::kPower;
         break;

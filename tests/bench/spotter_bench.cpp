@@ -38,7 +38,7 @@ Fixture& fixture() {
       std::vector<learning::LabelSpan> spans;
       for (const auto& s : rec.segments)
         if (s.hand == hand) spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
-      for (auto& u : learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], spans)) train.push_back(std::move(u));
+      for (auto& u : learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], hand, spans)) train.push_back(std::move(u));
     };
     for (int s = 0; s < 4; ++s) {
       for (int g = 0; g < api::kGestureCount; ++g) add(simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g)), api::Hand::kRight);
@@ -48,7 +48,7 @@ Fixture& fixture() {
     }
     x.net = std::make_unique<learning::GestureNetwork>(learning::train_spotter_primitives(train, {.embedded_iterations = 3}));
     const auto held_out = simulator.record(subjects[4], kSeconds);
-    for (int h = 0; h < 2; ++h) learning::glove_features(held_out.samples[static_cast<std::size_t>(h)], x.frames[static_cast<std::size_t>(h)], x.stamps[static_cast<std::size_t>(h)]);
+    for (int h = 0; h < 2; ++h) learning::glove_features(held_out.samples[static_cast<std::size_t>(h)], static_cast<api::Hand>(h), x.frames[static_cast<std::size_t>(h)], x.stamps[static_cast<std::size_t>(h)]);
     return x;
   }();
   return f;

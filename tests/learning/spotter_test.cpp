@@ -24,7 +24,7 @@ api::GloveSample sample(double t, const Eigen::Vector3d& p, const Eigen::Vector3
 }
 
 TEST(GloveFeatures, VelocityIsInThePreviousHandFrame) {
-  GloveFeatureExtractor fx;
+  GloveFeatureExtractor fx(api::Hand::kRight);
   GloveFeature f;
   // The hand is yawed by 90 degrees and moves along world x: in its own
   // frame that is along -y.
@@ -43,8 +43,29 @@ TEST(GloveFeatures, VelocityIsInThePreviousHandFrame) {
   EXPECT_NEAR(f(24 + 19), 5.0, 1e-9);
 }
 
+TEST(GloveFeatures, TheLeftHandIsTheMirrorImageOfTheRight) {
+  // The right hand moves right and turns its wrist (about the forearm, y)
+  // one way; the left hand makes the mirror-image motion: it moves left and
+  // turns the other way. Both must give the same features.
+  GloveFeatureExtractor right(api::Hand::kRight), left(api::Hand::kLeft);
+  GloveFeature fr, fl;
+  const Eigen::Vector3d z = Eigen::Vector3d::Zero();
+  (void)right.push(sample(0.0, z, z), fr);
+  (void)left.push(sample(0.0, z, z), fl);
+  for (int k = 1; k <= 3; ++k) {
+    const double t = 0.1 * k;
+    ASSERT_EQ(right.push(sample(t, Eigen::Vector3d(0.02 * k, 0.01 * k, 0.0), Eigen::Vector3d(0, 0.1 * k, 0.05 * k)), fr),
+              FeatureStatus::kFeature);
+    ASSERT_EQ(left.push(sample(t, Eigen::Vector3d(-0.02 * k, 0.01 * k, 0.0), Eigen::Vector3d(0, -0.1 * k, -0.05 * k)), fl),
+              FeatureStatus::kFeature);
+    for (int d = 0; d < kGloveFeatureDims; ++d) EXPECT_NEAR(fl(d), fr(d), 1e-9) << "dimension " << d << " at " << t;
+  }
+  EXPECT_GT(fr(18), 0.1);  // the motion was not trivially zero
+  EXPECT_GT(fr(22), 0.5);
+}
+
 TEST(GloveFeatures, BadSamplesAreSkippedAndCounted) {
-  GloveFeatureExtractor fx(0.25);
+  GloveFeatureExtractor fx(api::Hand::kLeft, 0.25);
   GloveFeature f;
   const Eigen::Vector3d z = Eigen::Vector3d::Zero();
   (void)fx.push(sample(0.0, z, z), f);
@@ -79,7 +100,7 @@ class Spotting : public ::testing::Test {
     for (const auto& s : rec.segments) {
       if (s.hand == api::Hand::kRight) spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
     }
-    return label_utterances(rec.samples[1], spans);
+    return label_utterances(rec.samples[1], api::Hand::kRight, spans);
   }
   static std::unique_ptr<GestureNetwork>& network() {
     static std::unique_ptr<GestureNetwork> n;
@@ -94,7 +115,7 @@ class Spotting : public ::testing::Test {
 TEST_F(Spotting, StreamingDecoderAgreesWithOfflineViterbi) {
   std::vector<GloveFeature> f;
   std::vector<double> st;
-  glove_features(held_out().samples[1], f, st);
+  glove_features(held_out().samples[1], api::Hand::kRight, f, st);
   const auto offline = spot_offline(*network(), api::Hand::kRight, f, st);
   // With a lag longer than the stream, the decoder decides only at the end:
   // it must find exactly Viterbi's path.
@@ -135,7 +156,7 @@ TEST_F(Spotting, DecisionsAreFinalAndNeverOverlap) {
   // the same frames): one hand does one gesture at a time.
   std::vector<GloveFeature> f;
   std::vector<double> st;
-  glove_features(held_out().samples[1], f, st);
+  glove_features(held_out().samples[1], api::Hand::kRight, f, st);
   for (int lag : {1, 3, 8}) {
     StreamingSpotter s(*network(), api::Hand::kRight, lag);
     std::vector<SpottedGesture> live;
@@ -153,7 +174,7 @@ TEST_F(Spotting, FindsMostGesturesOfAHeldOutSubject) {
   for (int h = 0; h < 2; ++h) {
     std::vector<GloveFeature> f;
     std::vector<double> st;
-    glove_features(held_out().samples[static_cast<std::size_t>(h)], f, st);
+    glove_features(held_out().samples[static_cast<std::size_t>(h)], static_cast<api::Hand>(h), f, st);
     StreamingSpotter s(*network(), static_cast<api::Hand>(h));
     for (std::size_t t = 0; t < f.size(); ++t) s.push(f[t], st[t], found);
     s.finish(found);
@@ -174,7 +195,7 @@ TEST_F(Spotting, FindsMostGesturesOfAHeldOutSubject) {
 TEST_F(Spotting, BadFramesAreSkippedCountedAndDecodingGoesOn) {
   std::vector<GloveFeature> f;
   std::vector<double> st;
-  glove_features(held_out().samples[1], f, st);
+  glove_features(held_out().samples[1], api::Hand::kRight, f, st);
   StreamingSpotter clean(*network(), api::Hand::kRight);
   StreamingSpotter dirty(*network(), api::Hand::kRight);
   std::vector<SpottedGesture> a, b;
@@ -195,18 +216,58 @@ TEST_F(Spotting, BadFramesAreSkippedCountedAndDecodingGoesOn) {
   for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].gesture, b[i].gesture);
 }
 
+TEST_F(Spotting, BoundaryCorrectionIsFitByMedianAndAppliedToEveryReport) {
+  using api::Gesture;
+  using api::Hand;
+  // Decoded starts 0.2 s late and ends 0.1 s early, one far-off outlier.
+  const std::vector<SpottedGesture> truth = {{Hand::kRight, Gesture::kPour, 1.0, 2.0, 0},
+                                             {Hand::kRight, Gesture::kPour, 5.0, 6.0, 0},
+                                             {Hand::kRight, Gesture::kPour, 9.0, 10.0, 0},
+                                             {Hand::kLeft, Gesture::kRelease, 3.0, 3.5, 0}};
+  const std::vector<SpottedGesture> found = {{Hand::kRight, Gesture::kPour, 1.2, 1.9, 0},
+                                             {Hand::kRight, Gesture::kPour, 5.2, 5.9, 0},
+                                             {Hand::kRight, Gesture::kPour, 9.2, 12.0, 0},
+                                             {Hand::kRight, Gesture::kRelease, 3.0, 3.5, 0}};  // other hand
+  const auto pairs = match_gestures(truth, found);
+  ASSERT_EQ(pairs.size(), 3u);
+  const BoundaryCorrection c = fit_boundary_correction(truth, found);
+  EXPECT_NEAR(c.start_s[static_cast<std::size_t>(Gesture::kPour)], -0.2, 1e-9);
+  EXPECT_NEAR(c.end_s[static_cast<std::size_t>(Gesture::kPour)], 0.1, 1e-9);
+  EXPECT_EQ(c.start_s[static_cast<std::size_t>(Gesture::kRelease)], 0.0);  // not matched: no shift
+
+  // A network built with a correction reports every gesture shifted by it.
+  std::vector<GloveFeature> f;
+  std::vector<double> st;
+  glove_features(held_out().samples[1], api::Hand::kRight, f, st);
+  NetworkOptions shifted;
+  for (std::size_t g = 0; g < shifted.boundaries.start_s.size(); ++g) {
+    shifted.boundaries.start_s[g] = -0.1 * static_cast<double>(g + 1);
+    shifted.boundaries.end_s[g] = 0.05;
+  }
+  const GestureNetwork corrected(network()->primitives(), shifted);
+  const auto plain = spot_offline(*network(), api::Hand::kRight, f, st);
+  const auto moved = spot_offline(corrected, api::Hand::kRight, f, st);
+  ASSERT_EQ(plain.size(), moved.size());
+  ASSERT_FALSE(plain.empty());
+  for (std::size_t i = 0; i < plain.size(); ++i) {
+    const auto g = static_cast<std::size_t>(plain[i].gesture);
+    EXPECT_NEAR(moved[i].start_s - plain[i].start_s, shifted.boundaries.start_s[g], 1e-9);
+    EXPECT_NEAR(moved[i].end_s - plain[i].end_s, 0.05, 1e-9);
+  }
+}
+
 TEST(LabelUtterances, LabelsFramesAndCutsAtLabelBoundaries) {
   std::vector<api::GloveSample> samples;
   for (int i = 0; i < 91; ++i) samples.push_back(sample(i / 30.0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
   // Frames start at the second sample (the first only warms the extractor).
   const std::vector<LabelSpan> spans = {{0.0, 1.0, "gb"}, {1.0 + 1 / 30.0, 2.0, "cls"}, {2.0 + 1 / 30.0, 3.0, "gb"}};
-  const auto whole = label_utterances(samples, spans, 1000);
+  const auto whole = label_utterances(samples, api::Hand::kRight, spans, 1000);
   ASSERT_EQ(whole.size(), 1u);
   EXPECT_EQ(whole[0].labels, (std::vector<std::string>{"gb", "cls", "gb"}));
   EXPECT_EQ(whole[0].features.cols(), 90);
   EXPECT_EQ(whole[0].spans[0], (std::pair<int, int>{0, 29}));
   EXPECT_EQ(whole[0].spans[1], (std::pair<int, int>{30, 59}));
-  const auto cut = label_utterances(samples, spans, 60);
+  const auto cut = label_utterances(samples, api::Hand::kRight, spans, 60);
   ASSERT_EQ(cut.size(), 2u);
   EXPECT_EQ(cut[0].labels, (std::vector<std::string>{"gb", "cls"}));
   EXPECT_EQ(cut[1].labels, (std::vector<std::string>{"gb"}));

@@ -39,6 +39,8 @@ inline constexpr int kGloveJoints = 18;
 /// One sample of a data glove with a Polhemus-like 6-DOF sensor on the
 /// back of the hand. Position in metres and Euler angles (roll, pitch, yaw
 /// about x, y, z, applied z-y-x) in radians, both in the tracker's world frame.
+/// At zero angles the sensor frame has x to the operator's right, y forward
+/// along the forearm towards the fingers, z up out of the back of the hand.
 struct GloveSample {
   double stamp_s = 0;                                ///< seconds since the stream started
   Eigen::Matrix<double, kGloveJoints, 1> joints;     ///< rad, order above

@@ -2,7 +2,8 @@
 
 // Per-hand glove features of Ogawara et al. §3.3 (Fig. 4): 48 values per
 // frame = the 18 joint angles, the 6-D velocity of the hand expressed in the
-// previous hand frame, and the deltas of those 24.
+// previous hand frame, and the deltas of those 24. A left hand's features
+// are mirrored into a right hand's, so that one set of models serves both.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -29,9 +30,16 @@ enum class FeatureStatus {
 /// feature out, no allocation. Velocities and deltas use the real time step,
 /// so a dropped sample only lengthens it; a gap longer than `max_gap_s`
 /// restarts the extractor (counted in resets()).
+///
+/// The left hand moves as the mirror image of the right (a hand-over goes
+/// right for the left hand and left for the right; a pour turns the wrist
+/// one way or the other). Its velocity is reflected across the hand frame's
+/// y-z plane (api::GloveSample gives the frame): the linear velocity's x
+/// and the angular velocity's y and z change sign, an axial vector under a
+/// reflection. Joint angles are anatomical and need no mirroring.
 class GloveFeatureExtractor {
  public:
-  explicit GloveFeatureExtractor(double max_gap_s = 0.25);
+  explicit GloveFeatureExtractor(api::Hand hand, double max_gap_s = 0.25);
 
   /// Feeds one sample; fills `out` when it returns kFeature.
   FeatureStatus push(const api::GloveSample& s, GloveFeature& out);
@@ -44,6 +52,7 @@ class GloveFeatureExtractor {
  private:
   void remember(const api::GloveSample& s, const Eigen::Matrix3d& r);
 
+  bool mirror_;
   double max_gap_s_;
   bool have_prev_ = false;
   bool have_prev_base_ = false;

@@ -8,6 +8,7 @@
 // (bounded latency); spot_offline() runs plain Viterbi over the same
 // network, flattened, and is what the streaming decoder must agree with.
 
+#include <array>
 #include <limits>
 #include <string>
 #include <vector>
@@ -25,12 +26,36 @@ inline constexpr std::array<const char*, 9> kPrimitiveNames = {"cls", "prc", "ro
 /// Primitive names of a gesture (Table 2), sp included.
 std::vector<std::string> gesture_primitive_names(api::Gesture g);
 
-/// Weights of the loop's branches and the decoder's lag.
+/// Shifts added to the decoded start and end of each gesture (s, indexed by
+/// api::Gesture). A motion is seen only once the hand has moved enough, and
+/// its end posture is reached before the motion has quite ended, so the
+/// decoded start is late and the end early by an amount typical of each
+/// gesture; fit_boundary_correction() measures it on training data.
+struct BoundaryCorrection {
+  std::array<double, api::kGestureCount> start_s{};
+  std::array<double, api::kGestureCount> end_s{};
+};
+
+/// Weights of the loop's branches, and the boundary correction.
 struct NetworkOptions {
   double gesture_log_prior = 0.0;  ///< added when entering a gesture branch (an insertion penalty if < 0)
   double garbage_log_prior = 0.0;  ///< added when entering gb
   double silence_log_prior = 0.0;  ///< added when entering sil
   double log_end = -10.0;          ///< log-probability of ending the stream at a branch exit
+  BoundaryCorrection boundaries;   ///< applied to every reported gesture (zero: none)
+};
+
+/// A spotted gesture of one hand.
+struct SpottedGesture {
+  api::Hand hand;
+  api::Gesture gesture;
+  /// Stamp of the frame the hand leaves the gesture's start posture (its
+  /// first state), plus the network's BoundaryCorrection start shift, s.
+  double start_s;
+  /// Stamp of the frame its end posture was reached, plus the end shift
+  /// (never before start_s), s.
+  double end_s;
+  double score;    ///< log-likelihood of the branch over its frames
 };
 
 /// The keyword + filler loop built from trained primitive models. Immutable;
@@ -82,6 +107,9 @@ class GestureNetwork {
   [[nodiscard]] double log_continue() const noexcept { return log_continue_; }
   [[nodiscard]] double log_end() const noexcept { return log_end_; }
   [[nodiscard]] const std::vector<NamedHmm<DiagGmmEmission>>& primitives() const noexcept { return primitives_; }
+  [[nodiscard]] const BoundaryCorrection& boundaries() const noexcept { return boundaries_; }
+  /// A gesture of `branch` decoded over [start_s, end_s], corrected.
+  [[nodiscard]] SpottedGesture report(api::Hand hand, int branch, double start_s, double end_s, double score) const;
 
  private:
   std::vector<NamedHmm<DiagGmmEmission>> primitives_;
@@ -94,17 +122,9 @@ class GestureNetwork {
   Eigen::MatrixXd internal_a_;
   Eigen::VectorXd log_entry_, log_exit_;
   double log_continue_, log_end_;
+  BoundaryCorrection boundaries_;
   mutable Eigen::MatrixXd frame_;         // D x 1 scratch
   mutable Eigen::MatrixXd model_ll_;      // 1 x N_m scratch
-};
-
-/// A spotted gesture of one hand.
-struct SpottedGesture {
-  api::Hand hand;
-  api::Gesture gesture;
-  double start_s;  ///< stamp of the frame the hand leaves the gesture's start posture (its first state)
-  double end_s;    ///< stamp of the frame its end posture was reached
-  double score;    ///< log-likelihood of the branch over its frames
 };
 
 /// Streaming decoder of one hand: push() one frame at a time; a gesture is
@@ -170,5 +190,18 @@ struct TwoHandHandOver {
   double start_s, end_s;
 };
 std::vector<TwoHandHandOver> combine_hand_overs(const std::vector<SpottedGesture>& gestures, double slack_s = 1.0);
+
+/// Pairs each truth gesture with the first unused spotted gesture of the same
+/// hand and symbol that overlaps it in time: (truth index, spotted index).
+std::vector<std::pair<std::size_t, std::size_t>> match_gestures(const std::vector<SpottedGesture>& truth,
+                                                                const std::vector<SpottedGesture>& spotted);
+
+/// The boundary shifts that best bring `spotted` (decoded with no
+/// correction) onto `truth` (only hand, gesture, start and end are used):
+/// per gesture the median of truth − decoded over the matched pairs (the
+/// median, so that a few gestures decoded far off do not pull it), zero for
+/// a gesture with no match.
+BoundaryCorrection fit_boundary_correction(const std::vector<SpottedGesture>& truth,
+                                           const std::vector<SpottedGesture>& spotted);
 
 }  // namespace pbd::learning

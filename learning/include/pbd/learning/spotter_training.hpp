@@ -25,7 +25,9 @@ struct SpotterUtterance {
 /// Model sizes and training effort.
 struct SpotterTrainingOptions {
   int gesture_states = 5;       ///< cls prc roll forw opn ok (paper: 5)
-  int gesture_components = 1;   ///< Gaussians per state of those
+  /// Gaussians per state of those: two, as one subject's fast and another's
+  /// slow motion give one state two typical speeds.
+  int gesture_components = 2;
   /// gb is `garbage_chains` parallel left-right chains of `garbage_states`
   /// states (parallel_chains()), each chain started from one cluster of the
   /// training's non-gesture stretches (holding still, transporting with a
@@ -67,12 +69,13 @@ struct LabelSpan {
 /// frame outside every span is "sil"), cut at label boundaries into
 /// utterances of at most `max_frames` frames (a single longer label run stays
 /// whole), with spans for bootstrap initialisation.
-std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples,
+std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples, api::Hand hand,
                                                const std::vector<LabelSpan>& spans, int max_frames = 300);
 
-/// Features of a sample stream through a fresh GloveFeatureExtractor, with
-/// the stamp of each feature frame (warm-up and rejected samples give none).
-void glove_features(const std::vector<api::GloveSample>& samples, std::vector<GloveFeature>& frames,
+/// Features of one hand's sample stream through a fresh
+/// GloveFeatureExtractor, with the stamp of each feature frame (warm-up and
+/// rejected samples give none).
+void glove_features(const std::vector<api::GloveSample>& samples, api::Hand hand, std::vector<GloveFeature>& frames,
                     std::vector<double>& stamps);
 
 }  // namespace pbd::learning
