@@ -28,13 +28,37 @@ Eigen::Matrix<double, 9, 1> fingertip_features(const api::TrackerSample& s) {
   return p;
 }
 
-PostureChanges GraspRecognizer::postures(const std::vector<api::TrackerSample>& samples) const {
+double open_hand_size(const std::vector<api::TrackerSample>& open_hand) {
+  if (open_hand.empty()) throw api::InputError("open_hand", "empty", "calibration needs samples of the open hand");
+  double sum = 0;
+  for (const auto& s : open_hand) {
+    const auto p = fingertip_features(s);
+    for (Eigen::Index f = 0; f < 3; ++f) sum += p.segment<3>(3 * f).norm();
+  }
+  return sum / (3.0 * static_cast<double>(open_hand.size()));
+}
+
+namespace {
+
+// The divisor of the features: the hand size, checked, or 1.
+double feature_scale(const GraspRecognizerOptions& o, double hand_size_m, const std::string& field) {
+  if (!o.normalise_hand_size) return 1.0;
+  if (!(hand_size_m > 0) || !std::isfinite(hand_size_m)) {
+    throw api::InputError(field, std::to_string(hand_size_m), "the hand size (open_hand_size(), m) must be > 0");
+  }
+  return hand_size_m;
+}
+
+}  // namespace
+
+PostureChanges GraspRecognizer::postures(const std::vector<api::TrackerSample>& samples, double hand_size_m) const {
+  const double scale = feature_scale(options_, hand_size_m, "hand_size_m");
   PostureChanges out;
   int run_symbol = -1;
   int run_length = 0;
   double run_start = 0;
   for (const auto& s : samples) {
-    const int sym = clusters_.nearest(fingertip_features(s));
+    const int sym = clusters_.nearest(fingertip_features(s) / scale);
     if (sym != run_symbol) {
       run_symbol = sym;
       run_length = 0;
@@ -61,9 +85,10 @@ GraspRecognizer GraspRecognizer::train(const std::vector<GraspExample>& examples
   Eigen::MatrixXd points(9, static_cast<Eigen::Index>(frames));
   Eigen::Index col = 0;
   for (std::size_t i = 0; i < examples.size(); ++i) {
+    const double scale = feature_scale(options, examples[i].hand_size_m, "examples[" + std::to_string(i) + "].hand_size_m");
     for (std::size_t k = 0; k < examples[i].samples.size(); ++k) {
       try {
-        points.col(col++) = fingertip_features(examples[i].samples[k]);
+        points.col(col++) = fingertip_features(examples[i].samples[k]) / scale;
       } catch (const api::InputError& e) {
         throw api::InputError("examples[" + std::to_string(i) + "].samples[" + std::to_string(k) + "]." + e.field(),
                               e.value(), "tracker values must be finite");
@@ -76,7 +101,7 @@ GraspRecognizer GraspRecognizer::train(const std::vector<GraspExample>& examples
   std::array<std::vector<std::vector<int>>, api::kHumanGraspCount> per_grasp;
   for (const auto& e : examples) {
     const int label = options.model_per_robot_grasp ? static_cast<int>(e.robot) : static_cast<int>(e.human);
-    per_grasp[static_cast<std::size_t>(label)].push_back(r.postures(e.samples).symbols);
+    per_grasp[static_cast<std::size_t>(label)].push_back(r.postures(e.samples, e.hand_size_m).symbols);
     ++r.label_counts_[static_cast<std::size_t>(e.human)][static_cast<std::size_t>(e.robot)];
   }
   std::mt19937_64 rng(options.seed);
@@ -131,9 +156,9 @@ api::Result<GraspResult, std::string> GraspRecognizer::classify(const PostureCha
 }
 
 api::Result<GraspResult, std::string> GraspRecognizer::segment_and_classify(
-    const std::vector<api::TrackerSample>& history) const {
+    const std::vector<api::TrackerSample>& history, double hand_size_m) const {
   using R = api::Result<GraspResult, std::string>;
-  const PostureChanges all = postures(history);
+  const PostureChanges all = postures(history, hand_size_m);
   const int available = static_cast<int>(all.symbols.size());
   if (available < options_.min_seq) {
     return R::fail("only " + std::to_string(available) + " posture changes; a grasp needs " +

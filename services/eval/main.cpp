@@ -74,6 +74,10 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
                 const pbd::learning::GraspRecognizerOptions& options) {
   const auto subjects = pbd::sim::make_subjects(kSubjects, seed);
   pbd::sim::TrackerSimulator sim(seed + 1);
+  // Every subject's hand size from a one-second open-hand calibration.
+  std::vector<double> hand_size;
+  for (const auto& s : subjects) hand_size.push_back(pbd::learning::open_hand_size(sim.calibration(s)));
+  const auto size_of = [&](const pbd::sim::GraspDemonstration& d) { return hand_size[static_cast<std::size_t>(d.subject)]; };
   // Human grasps grouped by the robot grasp they map to, used in turn.
   std::array<std::vector<HumanGrasp>, api::kRobotGraspCount> by_robot;
   for (int g = 0; g < api::kHumanGraspCount; ++g) {
@@ -96,20 +100,22 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
 
   std::vector<pbd::learning::GraspExample> examples;
   examples.reserve(train.size());
-  for (const auto& d : train) examples.push_back({pbd::sim::until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
+  for (const auto& d : train) {
+    examples.push_back({pbd::sim::until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot, size_of(d)});
+  }
   const auto recognizer = pbd::learning::GraspRecognizer::train(examples, options);
 
   Confusion known, segmented;
   double start_err_sum = 0;
   int start_err_n = 0, human_right = 0;
   for (const auto& d : test) {
-    const auto whole = recognizer.classify(recognizer.postures(pbd::sim::until_object_moves(d, d.grasp_start_s - 0.2)));
+    const auto whole = recognizer.classify(recognizer.postures(pbd::sim::until_object_moves(d, d.grasp_start_s - 0.2), size_of(d)));
     if (whole) {
       known.add(d.robot, whole.value().robot);
     } else {
       ++known.failed;
     }
-    const auto seg = recognizer.segment_and_classify(pbd::sim::until_object_moves(d, 0.0));
+    const auto seg = recognizer.segment_and_classify(pbd::sim::until_object_moves(d, 0.0), size_of(d));
     if (seg) {
       segmented.add(d.robot, seg.value().robot);
       human_right += seg.value().human == d.human ? 1 : 0;  // never with one model per robot grasp
@@ -120,10 +126,12 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
     }
   }
   std::printf("grasp recognition: %zu training demonstrations (%d per robot grasp, subjects 0-%d), "
-              "%zu held-out (subjects %d-%d), seed %llu, L = %d clusters, %d-state HMMs, one per %s grasp\n\n",
+              "%zu held-out (subjects %d-%d), seed %llu, L = %d clusters, %d-state HMMs, one per %s grasp, %s\n\n",
               train.size(), train_per_grasp, kSubjects - kHeldOut - 1, test.size(), kSubjects - kHeldOut,
               kSubjects - 1, static_cast<unsigned long long>(seed), options.clusters, options.states,
-              options.model_per_robot_grasp ? "robot" : "human");
+              options.model_per_robot_grasp ? "robot" : "human",
+              options.normalise_hand_size ? "features divided by each subject's open-hand size (1 s calibration)"
+                                          : "features in metres (the paper's)");
   known.print("known grasp segment (eq. 3)");
   segmented.print("segmented at object motion (eq. 5-6)");
   if (!options.model_per_robot_grasp) {
@@ -335,6 +343,8 @@ int run(int argc, char** argv) {
   g->add_option("--test-per-grasp", test_per, "held-out demonstrations per robot grasp")->check(CLI::Range(1, 100000));
   g->add_option("--clusters", options.clusters, "L, posture clusters (paper: 50)")->check(CLI::Range(2, 1000));
   bool per_human = false;
+  bool metres = false;
+  g->add_flag("--metres", metres, "fingertip features in metres, as the paper, not divided by the hand size");
   g->add_flag("--per-human-grasp", per_human,
               "one HMM per human grasp instead of one per robot grasp (as the paper trains)");
   GestureEval ge_options;
@@ -370,6 +380,7 @@ int run(int argc, char** argv) {
   }
   try {
     options.model_per_robot_grasp = !per_human;
+    options.normalise_hand_size = !metres;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
     if (ge->parsed()) {
       ge_options.correct_boundaries = !raw_boundaries;

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+
+#include "pbd/api/error.hpp"
 
 namespace pbd::sim {
 
@@ -160,6 +163,33 @@ GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGr
     demo.samples.push_back(s);
   }
   return demo;
+}
+
+std::vector<api::TrackerSample> TrackerSimulator::calibration(const Subject& subject, double duration_s) {
+  if (!(duration_s > 0) || !std::isfinite(duration_s)) {
+    throw api::InputError("duration_s", std::to_string(duration_s), "a calibration must last > 0 s");
+  }
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto between = [&](double lo, double hi) { return lo + (hi - lo) * u(rng_); };
+  std::normal_distribution<double> unit(0, 1);
+  const Eigen::Vector3d ref(between(-0.3, 0.3), between(0.3, 0.5), between(0.15, 0.3));
+  const Eigen::Vector3d euler(between(-0.6, 0.6), between(-0.4, 0.4), between(-0.5, 0.5));
+  const Eigen::Matrix3d m = api::tracker_rotation(euler);
+  Tips wander{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  std::vector<api::TrackerSample> out;
+  for (double t = 0; t < duration_s; t += 1.0 / options_.rate_hz) {
+    api::TrackerSample s;
+    s.stamp_s = t;
+    s.reference_position = ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    s.reference_euler = euler;
+    for (std::size_t f = 0; f < 3; ++f) {
+      for (int k = 0; k < 3; ++k) wander[f](k) = 0.8 * wander[f](k) + 0.002 * unit(rng_) * 0.6;
+      s.tips[f] = ref + m * (subject.hand_scale * kOpen[f] + subject.tip_offset[f] + wander[f]) +
+                  options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    }
+    out.push_back(s);
+  }
+  return out;
 }
 
 }  // namespace pbd::sim

@@ -63,6 +63,7 @@ class GraspRecognition : public ::testing::Test {
   static void SetUpTestSuite() {
     const auto subjects = sim::make_subjects(10, 21);
     sim::TrackerSimulator simulator(22);
+    for (const auto& subject : subjects) hand_size().push_back(open_hand_size(simulator.calibration(subject)));
     // Training subjects 0-6, held-out 7-9; all seven human grasps.
     for (int i = 0; i < 84; ++i) {
       const auto g = static_cast<HumanGrasp>(i % api::kHumanGraspCount);
@@ -73,10 +74,20 @@ class GraspRecognition : public ::testing::Test {
       const auto g = static_cast<HumanGrasp>(i % api::kHumanGraspCount);
       held_out().push_back(simulator.demonstrate(subjects[static_cast<std::size_t>(7 + i % 3)], g));
     }
-    std::vector<GraspExample> examples;
-    for (const auto& d : train_demos()) examples.push_back({sim::until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
-    recognizer() = std::make_unique<GraspRecognizer>(GraspRecognizer::train(examples));
+    recognizer() = std::make_unique<GraspRecognizer>(GraspRecognizer::train(examples()));
   }
+  static std::vector<GraspExample> examples() {
+    std::vector<GraspExample> out;
+    for (const auto& d : train_demos()) {
+      out.push_back({sim::until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot, size(d)});
+    }
+    return out;
+  }
+  static std::vector<double>& hand_size() {
+    static std::vector<double> v;
+    return v;
+  }
+  static double size(const sim::GraspDemonstration& d) { return hand_size()[static_cast<std::size_t>(d.subject)]; }
   static std::vector<sim::GraspDemonstration>& train_demos() {
     static std::vector<sim::GraspDemonstration> v;
     return v;
@@ -102,7 +113,7 @@ TEST_F(GraspRecognition, LearnsTheHumanToRobotMappingFromLabels) {
 TEST_F(GraspRecognition, RecognisesHeldOutSubjectsFarAboveChance) {
   int right = 0, total = 0;
   for (const auto& d : held_out()) {
-    const auto r = recognizer()->segment_and_classify(sim::until_object_moves(d, 0.0));
+    const auto r = recognizer()->segment_and_classify(sim::until_object_moves(d, 0.0), size(d));
     ASSERT_TRUE(r.has_value()) << r.error();
     right += r.value().robot == d.robot ? 1 : 0;
     ++total;
@@ -110,16 +121,40 @@ TEST_F(GraspRecognition, RecognisesHeldOutSubjectsFarAboveChance) {
     EXPECT_LE(r.value().window, 20);
   }
   // Chance is 1/3; the figure of merit is pbd-eval's, this guards regressions.
-  EXPECT_GT(static_cast<double>(right) / total, 0.75) << right << " of " << total;
+  EXPECT_GT(static_cast<double>(right) / total, 0.9) << right << " of " << total;
+}
+
+TEST_F(GraspRecognition, HandSizeComesFromTheCalibrationAndIsRequired) {
+  // The open-hand size is the subject's hand scale times the model hand's
+  // size, within what the fingertip sensor offsets (a few mm) move it.
+  const auto subjects = sim::make_subjects(10, 21);
+  double nominal = 0;
+  for (std::size_t i = 0; i < subjects.size(); ++i) nominal += hand_size()[i] / subjects[i].hand_scale / subjects.size();
+  EXPECT_GT(nominal, 0.08);  // m: fingertips some 10-18 cm from the back of the hand
+  EXPECT_LT(nominal, 0.2);
+  for (std::size_t i = 0; i < subjects.size(); ++i) {
+    EXPECT_NEAR(hand_size()[i] / (subjects[i].hand_scale * nominal), 1.0, 0.06) << "subject " << i;
+  }
+  EXPECT_THROW((void)open_hand_size({}), api::InputError);
+  // Without the size the recogniser cannot normalise: a typed error, named.
+  auto bad = examples();
+  bad[2].hand_size_m = 0;
+  try {
+    (void)GraspRecognizer::train(bad, {.clusters = 5});
+    FAIL();
+  } catch (const api::InputError& e) {
+    EXPECT_EQ(e.field(), "examples[2].hand_size_m");
+  }
+  EXPECT_THROW((void)recognizer()->postures(held_out().front().samples, -1.0), api::InputError);
+  // In metres (the paper's features) no size is needed.
+  EXPECT_NO_THROW((void)GraspRecognizer::train(bad, {.clusters = 5, .normalise_hand_size = false}));
 }
 
 TEST_F(GraspRecognition, PerHumanGraspModelsNameTheHumanGraspToo) {
-  std::vector<GraspExample> examples;
-  for (const auto& d : train_demos()) examples.push_back({sim::until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot});
-  const auto per_human = GraspRecognizer::train(examples, {.model_per_robot_grasp = false});
+  const auto per_human = GraspRecognizer::train(examples(), {.model_per_robot_grasp = false});
   int robot_right = 0, human_right = 0;
   for (const auto& d : held_out()) {
-    const auto r = per_human.segment_and_classify(sim::until_object_moves(d, 0.0));
+    const auto r = per_human.segment_and_classify(sim::until_object_moves(d, 0.0), size(d));
     ASSERT_TRUE(r.has_value()) << r.error();
     ASSERT_TRUE(r.value().human.has_value());
     robot_right += r.value().robot == d.robot ? 1 : 0;
@@ -129,7 +164,7 @@ TEST_F(GraspRecognition, PerHumanGraspModelsNameTheHumanGraspToo) {
   EXPECT_GT(robot_right, static_cast<int>(held_out().size()) * 3 / 4);
   EXPECT_GT(human_right, static_cast<int>(held_out().size()) / 2);
   // The default, one model per robot grasp, does not name the human grasp.
-  const auto r = recognizer()->segment_and_classify(sim::until_object_moves(held_out().front(), 0.0));
+  const auto r = recognizer()->segment_and_classify(sim::until_object_moves(held_out().front(), 0.0), size(held_out().front()));
   ASSERT_TRUE(r.has_value());
   EXPECT_FALSE(r.value().human.has_value());
 }
@@ -137,7 +172,7 @@ TEST_F(GraspRecognition, PerHumanGraspModelsNameTheHumanGraspToo) {
 TEST_F(GraspRecognition, TooFewPostureChangesIsAResultNotAThrow) {
   const auto& d = held_out().front();
   const std::vector<api::TrackerSample> one(d.samples.begin(), d.samples.begin() + 1);
-  const auto r = recognizer()->segment_and_classify(one);
+  const auto r = recognizer()->segment_and_classify(one, size(d));
   ASSERT_FALSE(r.has_value());
   EXPECT_NE(r.error().find("posture changes"), std::string::npos);
 }
@@ -148,7 +183,7 @@ TEST(GraspRecognizerTraining, BadSamplesAreNamed) {
   auto d = simulator.demonstrate(subjects[0], HumanGrasp::kTripod);
   d.samples[3].reference_euler(0) = std::numeric_limits<double>::infinity();
   try {
-    (void)GraspRecognizer::train({{d.samples, d.human, d.robot}}, {.clusters = 5});
+    (void)GraspRecognizer::train({{d.samples, d.human, d.robot, 0.12}}, {.clusters = 5});
     FAIL();
   } catch (const api::InputError& e) {
     EXPECT_EQ(e.field(), "examples[0].samples[3].reference_euler");

@@ -64,6 +64,10 @@ class TrackerSimulator {
   TrackerSimulator(std::uint64_t seed, TrackerSimOptions options = {});
   /// One demonstration of `grasp` by `subject`.
   GraspDemonstration demonstrate(const Subject& subject, api::HumanGrasp grasp);
+  /// A calibration recording: `subject` holds the hand open and still for
+  /// `duration_s` at a random pose (sensor noise and a little fidgeting, as
+  /// before a demonstration). Throws api::InputError for duration_s <= 0.
+  std::vector<api::TrackerSample> calibration(const Subject& subject, double duration_s = 1.0);
 
  private:
   std::mt19937_64 rng_;
