@@ -4,7 +4,7 @@
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 
-add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp)
+add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp support/json_schema.cpp)
 target_include_directories(pbd_test_support PUBLIC support)
 target_link_libraries(pbd_test_support PUBLIC yaml-cpp nlohmann_json::nlohmann_json)
 pbd_target_defaults(pbd_test_support)
@@ -38,6 +38,8 @@ function(pbd_test name)
 endfunction()
 
 pbd_test(api_health_test SOURCES api/health_test.cpp DEPS pbd::api nlohmann_json::nlohmann_json)
+pbd_test(api_task_model_test SOURCES api/task_model_test.cpp DEPS pbd::api nlohmann_json::nlohmann_json yaml-cpp)
+target_compile_definitions(api_task_model_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
 pbd_test(common_config_test SOURCES common/config_test.cpp DEPS pbd::common)
 pbd_test(common_health_table_test SOURCES common/health_table_test.cpp DEPS pbd::common)
 pbd_test(common_dds_test SOURCES common/dds_test.cpp DEPS pbd::common)
@@ -64,3 +66,16 @@ pbd_test(learning_spotter_test SOURCES learning/spotter_test.cpp DEPS pbd::learn
 add_executable(spotter_bench bench/spotter_bench.cpp)
 target_link_libraries(spotter_bench PRIVATE pbd::learning pbd::sim benchmark::benchmark)
 pbd_target_defaults(spotter_bench)
+
+# Model store (issue 7): SQLite and a real PostgreSQL server that the test
+# starts itself (tests/support/postgres_server.hpp).
+add_library(pbd_test_postgres STATIC support/postgres_server.cpp)
+target_include_directories(pbd_test_postgres PUBLIC support)
+target_link_libraries(pbd_test_postgres PUBLIC pbd_test_support PRIVATE PkgConfig::PQXX)
+pbd_target_defaults(pbd_test_postgres)
+pbd_test(learning_model_store_test SOURCES learning/model_store_test.cpp
+  DEPS pbd::learning pbd_test_postgres SQLite::SQLite3 TIMEOUT 600)
+pbd_test(learning_task_model_test SOURCES learning/task_model_test.cpp DEPS pbd::learning pbd::sim)
+add_executable(model_store_bench bench/model_store_bench.cpp)
+target_link_libraries(model_store_bench PRIVATE pbd::learning pbd_test_postgres benchmark::benchmark SQLite::SQLite3 PkgConfig::PQXX)
+pbd_target_defaults(model_store_bench)
