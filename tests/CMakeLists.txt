@@ -79,3 +79,6 @@ pbd_test(learning_task_model_test SOURCES learning/task_model_test.cpp DEPS pbd:
 add_executable(model_store_bench bench/model_store_bench.cpp)
 target_link_libraries(model_store_bench PRIVATE pbd::learning pbd_test_postgres benchmark::benchmark SQLite::SQLite3 PkgConfig::PQXX)
 pbd_target_defaults(model_store_bench)
+# Behaviour level (issue 8): contacts, DOF analysis, sub-skills; assembly simulator.
+pbd_test(learning_behaviour_test SOURCES learning/behaviour_test.cpp DEPS pbd::learning pbd::sim nlohmann_json::nlohmann_json)
+pbd_test(sim_assembly_test SOURCES sim/assembly_test.cpp DEPS pbd::sim pbd::learning)

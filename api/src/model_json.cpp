@@ -250,7 +250,8 @@ HandAction read_action(const In& in) {
 }
 
 SubSkill read_sub_skill(const In& in) {
-  in.object({"kind", "start_s", "stop_s", "direction", "moved_object", "environment_object", "action_index"});
+  in.object({"kind", "start_s", "stop_s", "direction", "moved_object", "environment_object", "action_index",
+             "distance", "axis_point"});
   SubSkill s;
   s.kind = in.at("kind").name<SubSkillKind>(
       sub_skill_kind_from_string, "sub-skill",
@@ -261,6 +262,8 @@ SubSkill read_sub_skill(const In& in) {
   s.moved_object = in.at("moved_object").string();
   s.environment_object = in.at("environment_object").string();
   if (in.has("action_index")) s.action_index = in.at("action_index").integer();
+  if (in.has("distance")) s.distance = in.at("distance").number();
+  if (in.has("axis_point")) s.axis_point = in.at("axis_point").vec3();
   return s;
 }
 
@@ -386,7 +389,9 @@ json to_json(const BehaviourModel& b) {
                       {"direction", vec(s.direction)},
                       {"moved_object", s.moved_object},
                       {"environment_object", s.environment_object},
-                      {"action_index", s.action_index ? json(*s.action_index) : json(nullptr)}});
+                      {"action_index", s.action_index ? json(*s.action_index) : json(nullptr)},
+                      {"distance", s.distance},
+                      {"axis_point", vec(s.axis_point)}});
   }
   return json{{"sub_skills", skills}};
 }
@@ -595,6 +600,8 @@ void validate(const TaskModel& m) {
       const std::string p = index("behaviour.sub_skills", i);
       if (s.stop_s < s.start_s) throw InputError(p + ".stop_s", std::to_string(s.stop_s), "stop before start");
       check_finite(s.direction, p + ".direction");
+      check_finite(s.axis_point, p + ".axis_point");
+      if (!(s.distance >= 0)) throw InputError(p + ".distance", std::to_string(s.distance), "expected >= 0");
       if (s.action_index && (*s.action_index < 0 || *s.action_index >= n_actions)) {
         throw InputError(p + ".action_index", std::to_string(*s.action_index), "expected an index into actions");
       }

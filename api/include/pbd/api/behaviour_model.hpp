@@ -2,9 +2,10 @@
 
 // The behaviour level (how-to-do) of a task model: the sub-skill sequence of
 // a demonstration from face-contact transitions (Ogawara et al. §4, §6.2).
-// This is a placeholder the behaviour-level issue (issue 8) fills: the task-
-// model issue only carries it through the codecs and the model store, so
-// that a task model and its behaviour model are stored together.
+// pbd::learning::analyse_behaviour (learning/behaviour.hpp) fills it from
+// object trajectories; it is carried through the task-model codecs and the
+// model store, so that a task model and its behaviour model are stored
+// together, and learning::guarded_moves turns it into motion segments.
 
 #include <Eigen/Core>
 #include <optional>
@@ -39,10 +40,16 @@ struct SubSkill {
   std::string environment_object;  ///< ObjectModel::id (or a name) of the object it touches
   /// Index into TaskModel::actions of the hand action this sub-skill refines, if any.
   std::optional<int> action_index;
+  /// Demonstrated travel along `direction`: m for translation, rad for
+  /// rotation (>= 0). 0 when unknown (JSON without it).
+  double distance = 0;
+  /// Rotation: a point on the rotation axis; translation: the centre of the
+  /// contact reached. Table frame, m.
+  Eigen::Vector3d axis_point = Eigen::Vector3d::Zero();
 };
 
-/// The sub-skill sequence of one demonstration, in time order. Filled by
-/// the behaviour-level issue (issue 8); empty until then.
+/// The sub-skill sequence of one demonstration, in time order (empty when the
+/// demonstration has no behaviour-level analysis).
 struct BehaviourModel {
   std::vector<SubSkill> sub_skills;
 };

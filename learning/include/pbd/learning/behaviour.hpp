@@ -1,0 +1,92 @@
+#pragma once
+
+// Behaviour level (Ogawara et al. §4.4-4.6, §6.2): the contact states of a
+// demonstration, their DOF transitions along the direction of movement, the
+// sub-skills those transitions assign (make-contact and slide, in
+// translation or rotation), and their mapping to guarded Cartesian moves.
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "pbd/api/behaviour_model.hpp"
+#include "pbd/learning/contact.hpp"
+
+namespace pbd::learning {
+
+/// Options of the behaviour analysis.
+struct BehaviourOptions {
+  ContactOptions contact;
+  DofOptions dof;
+  /// A contact state must last this many time steps, else it is a passing
+  /// state (noise, or crossing a tolerance band) and joins the state before.
+  int min_state_steps = 3;
+  /// Environment objects that do not move (every pose within 5 contact
+  /// tolerances and 0.05 rad of their mean) are analysed at their mean pose:
+  /// a tracker's noise on a large fixed object (the table) would otherwise
+  /// tilt its whole surface by more than the tolerance at its far end.
+  bool average_static_environment = true;
+};
+
+/// One contact state: a run of time steps with the same touching objects
+/// and the same DOF classes.
+struct ContactState {
+  int first_step = 0;  ///< first time step of the state
+  int last_step = 0;   ///< last time step (inclusive)
+  std::vector<int> touching;  ///< indices into ContactDemonstration::environment, ascending
+  std::vector<Contact> contacts;  ///< contacts at the middle step
+  DofAnalysis dof;                ///< DOF classes at the middle step
+};
+
+/// Result of analyse_behaviour.
+struct BehaviourAnalysis {
+  std::vector<ContactState> states;  ///< in time order; consecutive states differ
+  api::BehaviourModel model;         ///< the assigned sub-skills
+};
+
+/// Contact states, DOF transitions and sub-skills of a demonstration.
+/// At each state change the movement over the state before (of the material
+/// point at that state's contact centre, or the centroid when free) gives
+/// the direction of movement: translation if the point moved further than
+/// the rotation angle times the object radius, else rotation; its axis is
+/// the largest component. The DOF class of that axis before and after gives
+/// the sub-skill by §4.6: maintaining -> (singular) detaching is a
+/// make-contact; maintaining -> singular maintaining is a slide, in
+/// translation if the restricted translational DOF grows and the rotational
+/// does not, in rotation the other way round, and by the kind of movement if
+/// both or neither grow.
+/// @throws BehaviourInputError naming the object and step for stamps that
+///   do not increase, a pose count that differs from the stamp count, NaN
+///   poses, or objects that interpenetrate beyond options.contact.distance_m.
+[[nodiscard]] BehaviourAnalysis analyse_behaviour(const ContactDemonstration& demo,
+                                                  const BehaviourOptions& options = {});
+
+/// How a guarded move ends.
+enum class GuardStop {
+  kContact = 0,       ///< stop when a new contact with the environment object is felt (make-contact)
+  kStateChange = 1,   ///< keep the current contact and stop when the next contact state is reached (slide)
+};
+
+/// A planning-independent motion segment for one sub-skill: a Cartesian
+/// move of the held object along a direction (or about an axis) that stops
+/// on a contact condition, not at a pose. Planning turns it into a
+/// compliant or force-guarded segment of its plan.
+struct GuardedMove {
+  bool rotation = false;  ///< false: translate along `direction`; true: rotate about it
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  ///< unit vector, table frame
+  Eigen::Vector3d axis_point = Eigen::Vector3d::Zero();  ///< point on the rotation axis / contact centre, m
+  GuardStop stop = GuardStop::kContact;
+  double max_travel = 0;  ///< give up after this travel: m (translation) or rad (rotation)
+  std::string moved_object;
+  std::string environment_object;
+  int sub_skill = 0;  ///< index into BehaviourModel::sub_skills
+};
+
+/// One guarded move per sub-skill, in order. max_travel is the demonstrated
+/// travel times `travel_margin` (at least `min_travel` m or rad so that a
+/// sub-skill with no recorded distance still moves).
+/// @throws api::InputError naming "sub_skills[i].direction" if a direction is not a unit vector.
+[[nodiscard]] std::vector<GuardedMove> guarded_moves(const api::BehaviourModel& model, double travel_margin = 1.5,
+                                                     double min_travel = 0.01);
+
+}  // namespace pbd::learning
