@@ -88,6 +88,24 @@ bool is_detaching(DofClass c) { return regular(c) == DofClass::kDetaching; }
 
 }  // namespace
 
+std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before, const DofAnalysis& after,
+                                                  bool rotational, int axis) {
+  const auto i = static_cast<std::size_t>(axis);
+  const DofClass from = rotational ? before.rotation.at(i) : before.translation.at(i);
+  const DofClass to = rotational ? after.rotation.at(i) : after.translation.at(i);
+  if (!is_maintaining(from)) return std::nullopt;
+  if (is_detaching(to)) {
+    return rotational ? api::SubSkillKind::kMakeContactRotation : api::SubSkillKind::kMakeContactTranslation;
+  }
+  if (to != DofClass::kSingularMaintaining) return std::nullopt;
+  const int dt = after.restricted_translation() - before.restricted_translation();
+  const int dr = after.restricted_rotation() - before.restricted_rotation();
+  bool translation = !rotational;
+  if (dt > 0 && dr <= 0) translation = true;
+  if (dr > 0 && dt <= 0) translation = false;
+  return translation ? api::SubSkillKind::kSlideTranslation : api::SubSkillKind::kSlideRotation;
+}
+
 BehaviourAnalysis analyse_behaviour(const ContactDemonstration& input, const BehaviourOptions& options) {
   check_input(input);
   for (const auto& o : input.environment) {
@@ -162,22 +180,10 @@ BehaviourAnalysis analyse_behaviour(const ContactDemonstration& input, const Beh
     Eigen::Index axis = 0;
     motion.cwiseAbs().maxCoeff(&axis);
     const auto i = static_cast<std::size_t>(axis);
-    const DofClass before = rotational ? a.dof.rotation[i] : a.dof.translation[i];
-    const DofClass after = rotational ? b.dof.rotation[i] : b.dof.translation[i];
-    if (!is_maintaining(before)) continue;
+    const auto kind = assign_sub_skill(a.dof, b.dof, rotational, static_cast<int>(i));
+    if (!kind) continue;
     api::SubSkill s;
-    if (is_detaching(after)) {
-      s.kind = rotational ? api::SubSkillKind::kMakeContactRotation : api::SubSkillKind::kMakeContactTranslation;
-    } else if (after == DofClass::kSingularMaintaining) {
-      const int dt = b.dof.restricted_translation() - a.dof.restricted_translation();
-      const int dr = b.dof.restricted_rotation() - a.dof.restricted_rotation();
-      bool translation = !rotational;
-      if (dt > 0 && dr <= 0) translation = true;
-      if (dr > 0 && dt <= 0) translation = false;
-      s.kind = translation ? api::SubSkillKind::kSlideTranslation : api::SubSkillKind::kSlideRotation;
-    } else {
-      continue;
-    }
+    s.kind = *kind;
     const bool rot_skill =
         s.kind == api::SubSkillKind::kMakeContactRotation || s.kind == api::SubSkillKind::kSlideRotation;
     const Eigen::Vector3d m = rot_skill ? Eigen::Vector3d(turn.axis() * turn.angle()) : moved;

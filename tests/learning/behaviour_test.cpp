@@ -6,15 +6,19 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 #include <random>
+#include <unistd.h>
 
 #include "assembly_demo.hpp"
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/model_json.hpp"
 #include "pbd/learning/behaviour.hpp"
+#include "pbd/learning/model_store.hpp"
+#include "sample_models.hpp"
 
 using namespace pbd;
 using learning::DofClass;
@@ -216,6 +220,45 @@ TEST(Dof, PegInHole) {
   EXPECT_EQ(entrance.restricted_rotation(), 0);
 }
 
+TEST(SubSkillRule, Section46) {
+  learning::DofAnalysis free;
+  free.translation = {kM, kM, kM};
+  free.rotation = {kM, kM, kM};
+  learning::DofAnalysis on_plane = free;
+  on_plane.translation = {kM, kM, kD};
+  on_plane.rotation = {kD, kD, kM};
+  using K = api::SubSkillKind;
+  EXPECT_EQ(learning::assign_sub_skill(free, on_plane, false, 2), K::kMakeContactTranslation);
+  // Perpendicular to the movement nothing changed: no sub-skill.
+  EXPECT_EQ(learning::assign_sub_skill(free, on_plane, false, 0), std::nullopt);
+  EXPECT_EQ(learning::assign_sub_skill(free, on_plane, true, 0), K::kMakeContactRotation);
+  // Maintaining -> singular detaching is a make-contact too.
+  auto sd = free;
+  sd.translation[1] = kSD;
+  EXPECT_EQ(learning::assign_sub_skill(free, sd, false, 1), K::kMakeContactTranslation);
+  // From a non-maintaining class nothing is assigned.
+  EXPECT_EQ(learning::assign_sub_skill(on_plane, on_plane, false, 2), std::nullopt);
+  // Maintaining -> singular maintaining: the restricted DOF decide.
+  auto slide_t = free;
+  slide_t.translation = {kSD, kSD, kSM};
+  slide_t.rotation = {kSM, kSM, kSM};
+  EXPECT_EQ(learning::assign_sub_skill(free, slide_t, false, 2), K::kSlideTranslation);
+  // The restricted DOF override the movement's kind.
+  EXPECT_EQ(learning::assign_sub_skill(free, slide_t, true, 2), K::kSlideTranslation);
+  auto slide_r = free;
+  slide_r.translation = {kSM, kSM, kSM};
+  slide_r.rotation = {kSM, kSD, kSM};
+  EXPECT_EQ(learning::assign_sub_skill(free, slide_r, false, 0), K::kSlideRotation);
+  EXPECT_EQ(learning::assign_sub_skill(free, slide_r, true, 0), K::kSlideRotation);
+  // Neither grows: the movement's kind.
+  auto slide_n = free;
+  slide_n.translation = {kSM, kSM, kSM};
+  slide_n.rotation = {kSM, kSM, kSM};
+  EXPECT_EQ(learning::assign_sub_skill(free, slide_n, false, 0), K::kSlideTranslation);
+  EXPECT_EQ(learning::assign_sub_skill(free, slide_n, true, 0), K::kSlideRotation);
+  EXPECT_THROW((void)learning::assign_sub_skill(free, free, false, 3), std::out_of_range);
+}
+
 namespace {
 
 struct SequenceCheck {
@@ -387,6 +430,29 @@ TEST(Behaviour, ModelRoundTripsThroughJson) {
   } catch (const api::InputError& e) {
     EXPECT_EQ(e.field(), "behaviour.sub_skills[2].distance");
   }
+}
+
+TEST(Behaviour, StoredWithItsTaskModel) {
+  // The behaviour model of the peg-in-hole rides in the task model through
+  // the model store (SQLite) and comes back unchanged.
+  const auto a = learning::analyse_behaviour(
+      test::to_demonstration(sim::record_assembly(sim::AssemblyTask::kPegInHole, {0.3e-3, 3e-3}, 8)));
+  auto model = test::sample_model(1, 1, "peg-task");
+  model.behaviour = a.model;
+  model.behaviour->sub_skills[0].action_index = 0;
+  const auto dir = std::filesystem::temp_directory_path() / ("pbd_behaviour_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  {
+    auto store = learning::open_sqlite_store(dir / "models.db");
+    ASSERT_TRUE(store->put(model));
+    const auto back = store->get("peg-task");
+    ASSERT_TRUE(back);
+    ASSERT_TRUE(back.value().behaviour);
+    EXPECT_EQ(api::to_json(*back.value().behaviour), api::to_json(*model.behaviour));
+    ASSERT_EQ(back.value().behaviour->sub_skills.size(), 2u);
+    EXPECT_EQ(back.value().behaviour->sub_skills[0].kind, api::SubSkillKind::kSlideTranslation);
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Behaviour, BadInputNamesObjectAndStep) {

@@ -6,6 +6,7 @@
 // translation or rotation), and their mapping to guarded Cartesian moves.
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,16 @@ struct BehaviourAnalysis {
 ///   poses, or objects that interpenetrate beyond options.contact.distance_m.
 [[nodiscard]] BehaviourAnalysis analyse_behaviour(const ContactDemonstration& demo,
                                                   const BehaviourOptions& options = {});
+
+/// The §4.6 rule for one state change: the DOF class of `axis` (0-2 for
+/// x, y, z) of the movement's kind (rotation if `rotational`) before and
+/// after. Maintaining -> (singular) detaching: make-contact of that kind;
+/// maintaining -> singular maintaining: slide, in translation if only the
+/// restricted translational DOF grows, in rotation if only the rotational
+/// grows, else of the movement's kind; anything else: none.
+/// @throws std::out_of_range if axis is not 0-2.
+[[nodiscard]] std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before, const DofAnalysis& after,
+                                                                bool rotational, int axis);
 
 /// How a guarded move ends.
 enum class GuardStop {
