@@ -17,8 +17,8 @@ namespace pbd::learning {
 
 /// Options of the behaviour analysis.
 struct BehaviourOptions {
-  ContactOptions contact;
-  DofOptions dof;
+  ContactOptions contact;  ///< contact search tolerances
+  DofOptions dof;  ///< DOF analysis tolerances
   /// A contact state must last this many time steps, else it is a passing
   /// state (noise, or crossing a tolerance band) and joins the state before.
   int min_state_steps = 3;
@@ -88,8 +88,8 @@ struct GuardedMove {
   Eigen::Vector3d axis_point = Eigen::Vector3d::Zero();  ///< point on the rotation axis / contact centre, m
   GuardStop stop = GuardStop::kContact;
   double max_travel = 0;  ///< give up after this travel: m (translation) or rad (rotation)
-  std::string moved_object;
-  std::string environment_object;
+  std::string moved_object;        ///< SubSkill::moved_object
+  std::string environment_object;  ///< SubSkill::environment_object (the contact partner)
   int sub_skill = 0;  ///< index into BehaviourModel::sub_skills
 };
 

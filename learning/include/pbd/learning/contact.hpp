@@ -19,13 +19,13 @@
 
 namespace pbd::learning {
 
-/// A polyhedral object and its pose at each time step.
+/// A polyhedral object (or convex part of one) and its pose at each time step.
 struct ObjectTrack {
   std::string id;  ///< object (or part) id, used in errors
   /// ObjectModel::id this part belongs to (a plate with a hole is several
   /// convex parts of one model); sub-skills name it. Empty: same as id.
   std::string model;
-  Polyhedron shape;
+  Polyhedron shape;  ///< its model, object frame
   /// Pose of the object frame in the table frame at each time step.
   std::vector<Eigen::Isometry3d> poses;
 };
@@ -66,13 +66,15 @@ struct Contact {
   /// for a regular contact, the cone generators for a singular one (after
   /// dropping normals opposed by a regular contact at the same point, i.e.
   /// faces glued between two environment parts).
+  /// A singular contact reduced to one normal is reported as vertex_face
+  /// (or edge_edge for parallel edges).
   std::vector<Eigen::Vector3d> normals;
 };
 
 /// Tolerances of the contact search.
 struct ContactOptions {
-  double distance_m = 2e-3;   ///< features closer than this touch
-  double parallel_rad = 0.02; ///< edges within this angle are parallel
+  double distance_m = 2e-3;    ///< features closer than this touch; deeper penetration is an error, m
+  double parallel_rad = 0.02;  ///< edges (and opposed normals) within this angle are parallel, rad
 };
 
 /// All contacts of the moved object with the environment at one time step.
@@ -98,6 +100,7 @@ enum class DofClass {
 }
 
 /// DOF analysis of one contact state. Axes are the table frame's x, y, z.
+/// An empty contact set gives all maintaining.
 struct DofAnalysis {
   std::array<DofClass, 3> translation{};  ///< pure translation along x, y, z
   std::array<DofClass, 3> rotation{};     ///< rotation about an axis parallel to x, y, z placed anywhere
@@ -105,8 +108,10 @@ struct DofAnalysis {
   /// (maintains if any sign maintains, else detaches); 0 if both or none.
   std::array<int, 3> translation_sign{};
   std::array<int, 3> rotation_sign{};
-  /// Restricted DOF: number of axes that are not (singular) maintaining.
+  /// Restricted DOF in translation: number of translational axes that are
+  /// not (singular) maintaining, 0-3.
   [[nodiscard]] int restricted_translation() const noexcept;
+  /// The same for the rotational axes, 0-3.
   [[nodiscard]] int restricted_rotation() const noexcept;
   friend bool operator==(const DofAnalysis&, const DofAnalysis&) = default;
 };

@@ -64,8 +64,11 @@ class Polyhedron {
   static Polyhedron box(const std::string& id, const Eigen::Vector3d& size,
                         const Eigen::Vector3d& centre = Eigen::Vector3d::Zero());
 
+  /// Vertex positions, object frame, m.
   [[nodiscard]] const std::vector<Eigen::Vector3d>& vertices() const noexcept { return vertices_; }
+  /// Face loops (vertex indices, counter-clockwise from outside).
   [[nodiscard]] const std::vector<std::vector<int>>& faces() const noexcept { return faces_; }
+  /// Edges, each once, with the two faces that meet there.
   [[nodiscard]] const std::vector<PolyEdge>& edges() const noexcept { return edges_; }
   /// Outward unit normal of face f (object frame).
   [[nodiscard]] const Eigen::Vector3d& normal(int f) const { return normals_[static_cast<std::size_t>(f)]; }
