@@ -34,7 +34,7 @@ enum class Motion { kMaintains, kDetaches, kBlocked };
 // One row a . v >= b of a small LP in v (3 unknowns).
 struct Row {
   Eigen::Vector3d a;
-  double b;
+  double b = 0;
 };
 
 // Is {v : a_i . v >= b_i} non-empty? Exact for a bounded system: the box

@@ -106,6 +106,7 @@ Polyhedron Polyhedron::box(const std::string& id, const Eigen::Vector3d& size, c
   }
   const Eigen::Vector3d h = size / 2;
   std::vector<Eigen::Vector3d> v;
+  v.reserve(8);
   for (int i = 0; i < 8; ++i) {
     v.push_back(centre + Eigen::Vector3d((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(), (i & 4) ? h.z() : -h.z()));
   }
