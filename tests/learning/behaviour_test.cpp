@@ -351,7 +351,7 @@ TEST(Behaviour, NoiseSweepPrintsAccuracy) {
   // tolerance): fraction of correct sequences over 10 seeds per task, with
   // the default 2 mm contact tolerance and with one of 6 sigma. Past about
   // sigma = 0.45 mm the default tolerance reports interpenetration (by design).
-  for (const double sigma_mm : {0.2, 0.3, 0.45, 0.6, 1.0}) {
+  for (const double sigma_mm : {0.2, 0.3, 0.45, 0.6, 1.0, 1.5}) {
     const sim::PoseNoise noise{sigma_mm * 1e-3, sigma_mm * 1e-2};
     for (const bool scaled : {false, true}) {
       learning::BehaviourOptions o;
