@@ -493,6 +493,31 @@ TEST(Behaviour, BadInputNamesObjectAndStep) {
     }
   }
   {
+    // A NaN on an environment part names that part (static averaging must not hide it).
+    auto n = d;
+    n.environment[2].poses[9].linear()(0, 0) = std::numeric_limits<double>::quiet_NaN();
+    try {
+      (void)learning::analyse_behaviour(n);
+      FAIL();
+    } catch (const learning::BehaviourInputError& e) {
+      EXPECT_EQ(e.object(), n.environment[2].id);
+      EXPECT_EQ(e.step(), 9);
+    }
+  }
+  {
+    // A rotation that is not orthonormal.
+    auto n = d;
+    n.moved.poses[3].linear() *= 1.1;
+    try {
+      (void)learning::analyse_behaviour(n);
+      FAIL();
+    } catch (const learning::BehaviourInputError& e) {
+      EXPECT_EQ(e.object(), "peg");
+      EXPECT_EQ(e.step(), 3);
+      EXPECT_EQ(e.field(), "peg.steps[3].pose.rotation");
+    }
+  }
+  {
     auto n = d;
     n.stamps_s[5] = n.stamps_s[4];
     EXPECT_THROW((void)learning::analyse_behaviour(n), learning::BehaviourInputError);
