@@ -19,7 +19,8 @@
 // (Ekvall & Kragic Table I) and pour (Ogawara et al. §6.1); rough model, APs,
 // objects from a simulated camera at each AP, abstraction. Prints action
 // precision/recall and the share of abstract steps and whole tasks
-// recovered, from spotted and from true gestures, and for merged pours.
+// recovered, from spotted and from true gestures, and for each subject's
+// demonstrations of a task merged.
 //
 // grasps: the tracker simulator's demonstrations of seven human grasps
 // (three robot grasps); Ekvall & Kragic's protocol: 30 training
@@ -29,10 +30,12 @@
 // object moves, and the error of the found grasp start.
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <random>
 
 #include "pbd/api/version.hpp"
 #include "pbd/learning/abstraction.hpp"
@@ -455,13 +458,17 @@ int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string
   rough.world_to_table = sim::world_to_table();
   std::mt19937_64 rng(o.seed + 2);
   std::array<TaskScore, 2> spotted, oracle, merged_spotted, merged_oracle;
-  std::string example;
+  std::array<std::string, 2> example;
   for (int s = 0; s < kHeldOut; ++s) {
     for (int task = 0; task < 2; ++task) {
       std::vector<api::TaskModel> from_spotter, from_truth;
       sim::TaskScript last_script;
+      // One table layout per subject, demonstrated `demos` times (from other start places).
+      std::array<api::RelationKind, 4> sides = {api::RelationKind::kBehind, api::RelationKind::kInFrontOf,
+                                                api::RelationKind::kLeftOf, api::RelationKind::kRightOf};
+      std::shuffle(sides.begin(), sides.end(), rng);
       for (int d = 0; d < demos; ++d) {
-        const auto script = task == 0 ? sim::table_setting_script(rng) : sim::pour_script(rng);
+        const auto script = task == 0 ? sim::table_setting_script(rng, sides) : sim::pour_script(rng);
         last_script = script;
         const auto rec = sim::perform(held_out_simulator, subjects[static_cast<std::size_t>(s)], script);
         const std::string demo_id = "subject-" + std::to_string(s) + "-" + (task == 0 ? "table" : "pour") + "-" +
@@ -479,23 +486,34 @@ int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string
           (path == 0 ? spotted : oracle)[static_cast<std::size_t>(task)].add_task(m, rec);
           (path == 0 ? from_spotter : from_truth).push_back(std::move(m));
         }
-        if (example.empty() && task == 0) {
-          example = "held-out subject " + std::to_string(s) + ", table setting, from spotted gestures:\n";
-          for (const auto& line : learning::describe(from_spotter.back())) example += "  " + line + "\n";
-          example += "  (script:";
+        auto& ex = example[static_cast<std::size_t>(task)];
+        if (ex.empty()) {
+          const auto actions = [](const api::TaskModel& m) {
+            std::string a;
+            for (const auto& act : m.actions) {
+              a += " " + std::string(api::to_string(act.hand.value)) + ":" +
+                   std::string(api::to_string(act.action_symbol.value));
+            }
+            return a;
+          };
+          ex = "held-out subject " + std::to_string(s) + ", " + script.name + ", from spotted gestures:\n";
+          for (const auto& line : learning::describe(from_spotter.back())) ex += "  " + line + "\n";
+          ex += "  spotted:" + actions(from_spotter.back()) + "\n  true:   " + actions(from_truth.back()) + "\n";
+          ex += "  script:";
           for (const auto& e : script.expected) {
-            example += " " + e.object + " " + std::string(api::to_string(e.relation)) +
-                       (e.reference.empty() ? "" : " " + e.reference) + ";";
+            ex += " " + e.object + " " + std::string(api::to_string(e.relation)) +
+                  (e.reference.empty() ? "" : " " + e.reference) + ";";
           }
-          example += ")\n";
+          ex += "\n";
         }
       }
-      // The abstraction of a merged model is compared with the last script's
-      // truth: the relations are drawn at random per demonstration, so only
-      // the pour (same relations every time) is expected to merge into the truth.
-      if (demos >= 2 && task == 1) {
-        merged_spotted[1].add_steps(learning::merge_demonstrations(from_spotter, "merged"), last_script);
-        merged_oracle[1].add_steps(learning::merge_demonstrations(from_truth, "merged"), last_script);
+      // The subject's demonstrations of one task merged, against its truth
+      // (the same steps in every demonstration).
+      if (demos >= 2) {
+        const auto mm = learning::merge_demonstrations(from_spotter, "merged");
+        merged_spotted[static_cast<std::size_t>(task)].add_steps(mm, last_script);
+        merged_oracle[static_cast<std::size_t>(task)].add_steps(learning::merge_demonstrations(from_truth, "merged"),
+                                                                last_script);
       }
     }
   }
@@ -510,10 +528,12 @@ int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string
     oracle[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", true gestures").c_str());
   }
   if (demos >= 2) {
-    merged_spotted[1].print("pour, merged per subject, spotted gestures");
-    merged_oracle[1].print("pour, merged per subject, true gestures");
+    for (int t = 0; t < 2; ++t) {
+      merged_spotted[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", merged, spotted").c_str());
+      merged_oracle[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", merged, true").c_str());
+    }
   }
-  std::printf("\n%s", example.c_str());
+  std::printf("\n%s\n%s", example[0].c_str(), example[1].c_str());
   return 0;
 }
 

@@ -31,7 +31,7 @@ Hand hand_for(const Eigen::Vector3d& start) { return start.x() < 0 ? Hand::kLeft
 
 }  // namespace
 
-TaskScript table_setting_script(std::mt19937_64& rng) {
+TaskScript table_setting_script(std::mt19937_64& rng, const std::optional<std::array<RelationKind, 4>>& fixed_sides) {
   TaskScript s;
   s.name = "table setting";
   // Table I's objects; dimensions in m, hue bins of their colours.
@@ -53,6 +53,7 @@ TaskScript table_setting_script(std::mt19937_64& rng) {
   std::array<RelationKind, 4> sides = {RelationKind::kBehind, RelationKind::kInFrontOf, RelationKind::kLeftOf,
                                        RelationKind::kRightOf};
   std::shuffle(sides.begin(), sides.end(), rng);
+  if (fixed_sides) sides = *fixed_sides;
   for (int o = 1; o < 5; ++o) {
     const RelationKind side = sides[static_cast<std::size_t>(o - 1)];
     const double d = uniform(rng, 0.2, 0.28);

@@ -11,6 +11,7 @@
 // which the table-top centre is at kTableCentreInWorld.
 
 #include <Eigen/Geometry>
+#include <array>
 #include <optional>
 #include <random>
 #include <string>
@@ -69,8 +70,11 @@ struct TaskScript {
 /// reference), then cup, rice, orange and soda each behind, in front of,
 /// left of or right of the plate (drawn at random), from random start
 /// places at the table's front edge, with the grasps of Table I (cup
-/// precision, the others power).
-TaskScript table_setting_script(std::mt19937_64& rng);
+/// precision, the others power). With `sides`, cup, rice, orange and soda go
+/// to those sides (one task demonstrated several times); start places and
+/// distances are still drawn.
+TaskScript table_setting_script(std::mt19937_64& rng,
+                                const std::optional<std::array<api::RelationKind, 4>>& sides = std::nullopt);
 
 /// The pour of Ogawara et al. §6.1: the left hand takes the container (a
 /// cup) and holds it, the right hand takes the bottle and pours it into the
