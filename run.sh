@@ -23,6 +23,7 @@ case "$what" in
   bench)
     "$build_dir/tests/dds_round_trip_bench"
     "$build_dir/tests/hmm_bench"
-    "$build_dir/tests/spotter_bench" ;;
+    "$build_dir/tests/spotter_bench"
+    "$build_dir/tests/stereo_render_bench" ;;
   build) ;;
 esac

@@ -1,5 +1,5 @@
-# pbd::sim — synthetic devices. So far: the magnetic fingertip tracker on a
-# grasping hand; the glove, stereo scene renderer and kinematic robot follow.
+# pbd::sim — synthetic devices: the glove, the magnetic fingertip tracker, the
+# stereo scene renderer (plain image structs, no OpenCV); the kinematic robot follows.
 pbd_library(sim
-  SOURCES src/glove.cpp src/tracker.cpp
-  DEPS pbd::api Eigen3::Eigen)
+  SOURCES src/glove.cpp src/tracker.cpp src/stereo_scene.cpp src/stereo_renderer.cpp
+  DEPS pbd::api Eigen3::Eigen Threads::Threads)

@@ -64,3 +64,7 @@ pbd_test(learning_spotter_test SOURCES learning/spotter_test.cpp DEPS pbd::learn
 add_executable(spotter_bench bench/spotter_bench.cpp)
 target_link_libraries(spotter_bench PRIVATE pbd::learning pbd::sim benchmark::benchmark)
 pbd_target_defaults(spotter_bench)
+pbd_test(sim_stereo_renderer_test SOURCES sim/stereo_renderer_test.cpp DEPS pbd::sim)
+add_executable(stereo_render_bench bench/stereo_render_bench.cpp)
+target_link_libraries(stereo_render_bench PRIVATE pbd::sim benchmark::benchmark)
+pbd_target_defaults(stereo_render_bench)
