@@ -1,6 +1,15 @@
-# pbd::perception — stereo depth, table segmentation, octomap, histograms, 3DTM, CCH.
-# Filled by the stereo/octomap and object-model issues; until then an interface
-# target so that services can already link it.
-add_library(pbd_perception INTERFACE)
-add_library(pbd::perception ALIAS pbd_perception)
-target_link_libraries(pbd_perception INTERFACE pbd::api)
+# pbd::perception — stereo calibration and depth (OpenCV), the organised
+# cloud, table plane and object regions (PCL), the octomap of the table
+# (OctoMap); histograms, 3DTM and CCH follow with the object-model issue.
+# OpenCV, PCL and OctoMap stay out of the public headers (plain structs and
+# pimpl), except pcl_access.hpp and octree_access.hpp, which only code that
+# wants the PCL cloud or the octomap::OcTree includes. One source per heavy
+# dependency, so that an edit rebuilds little.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
+find_package(PCL 1.13 REQUIRED COMPONENTS common search kdtree sample_consensus segmentation)
+find_package(octomap REQUIRED)
+
+pbd_library(perception
+  SOURCES src/error.cpp src/calibration.cpp src/depth.cpp src/evaluation.cpp
+  DEPS pbd::api Eigen3::Eigen
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs)

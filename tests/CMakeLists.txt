@@ -68,3 +68,5 @@ pbd_test(sim_stereo_renderer_test SOURCES sim/stereo_renderer_test.cpp DEPS pbd:
 add_executable(stereo_render_bench bench/stereo_render_bench.cpp)
 target_link_libraries(stereo_render_bench PRIVATE pbd::sim benchmark::benchmark)
 pbd_target_defaults(stereo_render_bench)
+pbd_test(perception_calibration_test SOURCES perception/calibration_test.cpp DEPS pbd::perception pbd::sim)
+target_compile_definitions(perception_calibration_test PRIVATE PBD_OPENCV_SAMPLES_DIR="/usr/share/doc/opencv-doc/examples/data")

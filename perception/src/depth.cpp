@@ -1,0 +1,165 @@
+#include "pbd/perception/depth.hpp"
+
+#include <cmath>
+#include <limits>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "cv_image.hpp"
+#include "pbd/perception/error.hpp"
+
+namespace pbd::perception {
+
+void check_rectified(const api::StereoRig& rig) {
+  const auto& l = rig.left;
+  const auto& r = rig.right;
+  if (l.width <= 0 || l.height <= 0) {
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "rig.left.width", std::to_string(l.width) + "x" + std::to_string(l.height),
+                          "image size must be positive");
+  }
+  if (!(l.fx > 0) || !(l.fy > 0)) {
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "rig.left.fx", std::to_string(l.fx), "focal lengths must be positive");
+  }
+  if (l.width != r.width || l.height != r.height || l.fx != r.fx || l.fy != r.fy || l.cx != r.cx || l.cy != r.cy) {
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "rig.right", "",
+                          "a rectified pair has the same intrinsics and size in both cameras");
+  }
+  const Eigen::Vector3d t = rig.left_from_right.translation();
+  if (!(t.x() > 0)) {
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "rig.left_from_right.x", std::to_string(t.x()),
+                          "the right camera must be to the right of the left one (baseline > 0)");
+  }
+  if (!rig.left_from_right.linear().isIdentity(1e-6) || std::abs(t.y()) > 1e-6 * t.x() || std::abs(t.z()) > 1e-6 * t.x()) {
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "rig.left_from_right", "",
+                          "a rectified pair differs by a translation along x only");
+  }
+}
+
+struct StereoDepth::Impl {
+  api::StereoRig rig;
+  DepthOptions opt;
+  int min_d = 0, num_d = 16;
+  cv::Ptr<cv::StereoMatcher> matcher;
+  cv::Mat grey_l, grey_r, disp;
+  float fb = 0;
+};
+
+StereoDepth::StereoDepth(const api::StereoRig& rig, DepthOptions options) : impl_(std::make_unique<Impl>()) {
+  check_rectified(rig);
+  if (!(options.min_range_m > 0) || !(options.max_range_m > options.min_range_m)) {
+    throw PerceptionError(ErrorCode::kBadOption, "min_range_m",
+                          std::to_string(options.min_range_m) + "-" + std::to_string(options.max_range_m),
+                          "need 0 < min_range_m < max_range_m");
+  }
+  const int bs = options.block_size;
+  const bool bm = options.matcher == Matcher::kBlock;
+  if (options.matcher != Matcher::kOpenCvDefault && (bs % 2 == 0 || bs < (bm ? 5 : 1) || bs > (bm ? 51 : 11))) {
+    throw PerceptionError(ErrorCode::kBadOption, "block_size", std::to_string(bs), bm ? "must be odd, 5-51" : "must be odd, 1-11");
+  }
+  auto& m = *impl_;
+  m.rig = rig;
+  m.opt = options;
+  m.fb = static_cast<float>(rig.left.fx * rig.baseline_m());
+  // Search only the disparities of the valid range (a margin of one pixel each side).
+  const double d_far = rig.disparity_at(options.max_range_m), d_near = rig.disparity_at(options.min_range_m);
+  m.min_d = std::max(0, static_cast<int>(std::floor(d_far)) - 1);
+  const int span = static_cast<int>(std::ceil(d_near)) + 1 - m.min_d + 1;
+  m.num_d = ((span + 15) / 16) * 16;
+  if (options.matcher == Matcher::kOpenCvDefault) {
+    m.min_d = 0;
+    m.num_d = ((static_cast<int>(std::ceil(d_near)) + 2 + 15) / 16) * 16;
+    m.matcher = cv::StereoSGBM::create(0, m.num_d);
+  } else if (bm) {
+    auto b = cv::StereoBM::create(m.num_d, bs);
+    b->setMinDisparity(m.min_d);
+    b->setUniquenessRatio(options.uniqueness_percent);
+    b->setDisp12MaxDiff(options.lr_max_diff_px);
+    b->setSpeckleWindowSize(options.speckle_window_px);
+    b->setSpeckleRange(options.speckle_range_px);
+    b->setPreFilterCap(std::min(options.prefilter_cap, 63));
+    b->setTextureThreshold(5);
+    m.matcher = b;
+  } else {
+    const int p1 = options.p1 > 0 ? options.p1 : 8 * bs * bs;
+    const int p2 = options.p2 > 0 ? options.p2 : 32 * bs * bs;
+    m.matcher = cv::StereoSGBM::create(m.min_d, m.num_d, bs, p1, p2, options.lr_max_diff_px, options.prefilter_cap,
+                                       options.uniqueness_percent, options.speckle_window_px, options.speckle_range_px,
+                                       options.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_SGBM);
+  }
+}
+
+StereoDepth::~StereoDepth() = default;
+StereoDepth::StereoDepth(StereoDepth&&) noexcept = default;
+StereoDepth& StereoDepth::operator=(StereoDepth&&) noexcept = default;
+
+DepthFrame StereoDepth::compute(const api::Image<std::uint8_t>& left, const api::Image<std::uint8_t>& right) {
+  DepthFrame f;
+  compute(left, right, f);
+  return f;
+}
+
+void StereoDepth::compute(const api::Image<std::uint8_t>& left, const api::Image<std::uint8_t>& right, DepthFrame& out) {
+  auto& m = *impl_;
+  detail::check_pair(left, right, "left", "right");
+  if (left.width != m.rig.left.width || left.height != m.rig.left.height) {
+    throw PerceptionError(ErrorCode::kImageSize, "left", std::to_string(left.width) + "x" + std::to_string(left.height),
+                          "the rig's images are " + std::to_string(m.rig.left.width) + "x" + std::to_string(m.rig.left.height));
+  }
+  const cv::Mat l = detail::view(left), r = detail::view(right);
+  if (left.channels == 3) {
+    cv::cvtColor(l, m.grey_l, cv::COLOR_RGB2GRAY);
+    cv::cvtColor(r, m.grey_r, cv::COLOR_RGB2GRAY);
+  } else {
+    m.grey_l = l;
+    m.grey_r = r;
+  }
+  m.matcher->compute(m.grey_l, m.grey_r, m.disp);  // CV_16S, disparity * 16
+
+  const int w = left.width, h = left.height;
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  for (auto* im : {&out.disparity, &out.depth}) {
+    im->width = w;
+    im->height = h;
+    im->channels = 1;
+    im->data.resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  }
+  const float zmin = static_cast<float>(m.opt.min_range_m), zmax = static_cast<float>(m.opt.max_range_m);
+  const auto invalid_raw = static_cast<std::int16_t>((m.min_d - 1) * 16);
+  std::size_t valid = 0;
+  for (int v = 0; v < h; ++v) {
+    const auto* src = m.disp.ptr<std::int16_t>(v);
+    float* dd = out.disparity.row(v);
+    float* zz = out.depth.row(v);
+    for (int u = 0; u < w; ++u) {
+      const std::int16_t raw = src[u];
+      if (raw <= invalid_raw || raw <= 0) {
+        dd[u] = kNaN;
+        zz[u] = kNaN;
+        continue;
+      }
+      const float d = static_cast<float>(raw) * (1.0f / 16.0f);
+      const float z = m.fb / d;
+      if (z < zmin || z > zmax) {
+        dd[u] = kNaN;
+        zz[u] = kNaN;
+        continue;
+      }
+      dd[u] = d;
+      zz[u] = z;
+      ++valid;
+    }
+  }
+  out.valid = valid;
+  if (valid == 0) {
+    throw PerceptionError(ErrorCode::kNoValidDisparity, "right", std::to_string(w) + "x" + std::to_string(h),
+                          "no pixel has a valid disparity in " + std::to_string(m.opt.min_range_m) + "-" +
+                              std::to_string(m.opt.max_range_m) + " m");
+  }
+}
+
+int StereoDepth::min_disparity() const noexcept { return impl_->min_d; }
+int StereoDepth::num_disparities() const noexcept { return impl_->num_d; }
+const api::StereoRig& StereoDepth::rig() const noexcept { return impl_->rig; }
+const DepthOptions& StereoDepth::options() const noexcept { return impl_->opt; }
+
+}  // namespace pbd::perception
