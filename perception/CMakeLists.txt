@@ -10,6 +10,10 @@ find_package(PCL 1.13 REQUIRED COMPONENTS common search kdtree sample_consensus 
 find_package(octomap REQUIRED)
 
 pbd_library(perception
-  SOURCES src/error.cpp src/calibration.cpp src/depth.cpp src/evaluation.cpp
+  SOURCES src/error.cpp src/calibration.cpp src/depth.cpp src/evaluation.cpp src/cloud.cpp src/table.cpp src/table_map.cpp
   DEPS pbd::api Eigen3::Eigen
-  PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs)
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs ${PCL_LIBRARIES} octomap octomath)
+# PCL's include folders as SYSTEM (its headers do not build with -Werror), public
+# only because pcl_access.hpp includes them.
+target_include_directories(pbd_perception SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_compile_definitions(pbd_perception PRIVATE ${PCL_DEFINITIONS})

@@ -1,5 +1,6 @@
 #include "pbd/perception/depth.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <opencv2/calib3d.hpp>
@@ -41,6 +42,7 @@ struct StereoDepth::Impl {
   int min_d = 0, num_d = 16;
   cv::Ptr<cv::StereoMatcher> matcher;
   cv::Mat grey_l, grey_r, disp;
+  std::vector<std::int16_t> best;  // per right-image column: largest disparity (x16) that lands there
   float fb = 0;
 };
 
@@ -60,11 +62,16 @@ StereoDepth::StereoDepth(const api::StereoRig& rig, DepthOptions options) : impl
   m.rig = rig;
   m.opt = options;
   m.fb = static_cast<float>(rig.left.fx * rig.baseline_m());
-  // Search only the disparities of the valid range (a margin of one pixel each side).
+  // Search only the disparities of the valid range: the least multiple of 16
+  // that covers it with a pixel to spare at the near end; what the rounding
+  // leaves over goes to the far end, so that surfaces just beyond the range
+  // match where they are (and are gated out) instead of piling up at the
+  // search's edge inside the range.
   const double d_far = rig.disparity_at(options.max_range_m), d_near = rig.disparity_at(options.min_range_m);
-  m.min_d = std::max(0, static_cast<int>(std::floor(d_far)) - 1);
-  const int span = static_cast<int>(std::ceil(d_near)) + 1 - m.min_d + 1;
+  const int d_max = static_cast<int>(std::ceil(d_near)) + 1;
+  const int span = d_max - (static_cast<int>(std::floor(d_far)) - 1) + 1;
   m.num_d = ((span + 15) / 16) * 16;
+  m.min_d = std::max(0, d_max + 1 - m.num_d);
   if (options.matcher == Matcher::kOpenCvDefault) {
     m.min_d = 0;
     m.num_d = ((static_cast<int>(std::ceil(d_near)) + 2 + 15) / 16) * 16;
@@ -73,7 +80,7 @@ StereoDepth::StereoDepth(const api::StereoRig& rig, DepthOptions options) : impl
     auto b = cv::StereoBM::create(m.num_d, bs);
     b->setMinDisparity(m.min_d);
     b->setUniquenessRatio(options.uniqueness_percent);
-    b->setDisp12MaxDiff(options.lr_max_diff_px);
+    b->setDisp12MaxDiff(-1);  // our own check below, the same for every matcher
     b->setSpeckleWindowSize(options.speckle_window_px);
     b->setSpeckleRange(options.speckle_range_px);
     b->setPreFilterCap(std::min(options.prefilter_cap, 63));
@@ -82,7 +89,8 @@ StereoDepth::StereoDepth(const api::StereoRig& rig, DepthOptions options) : impl
   } else {
     const int p1 = options.p1 > 0 ? options.p1 : 8 * bs * bs;
     const int p2 = options.p2 > 0 ? options.p2 : 32 * bs * bs;
-    m.matcher = cv::StereoSGBM::create(m.min_d, m.num_d, bs, p1, p2, options.lr_max_diff_px, options.prefilter_cap,
+    // disp12MaxDiff -1: OpenCV's 3-way mode ignores it anyway; the left-right check is ours (compute()).
+    m.matcher = cv::StereoSGBM::create(m.min_d, m.num_d, bs, p1, p2, -1, options.prefilter_cap,
                                        options.uniqueness_percent, options.speckle_window_px, options.speckle_range_px,
                                        options.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_SGBM);
   }
@@ -117,6 +125,7 @@ void StereoDepth::compute(const api::Image<std::uint8_t>& left, const api::Image
 
   const int w = left.width, h = left.height;
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  constexpr float kInf = std::numeric_limits<float>::infinity();
   for (auto* im : {&out.disparity, &out.depth}) {
     im->width = w;
     im->height = h;
@@ -124,24 +133,44 @@ void StereoDepth::compute(const api::Image<std::uint8_t>& left, const api::Image
     im->data.resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
   }
   const float zmin = static_cast<float>(m.opt.min_range_m), zmax = static_cast<float>(m.opt.max_range_m);
-  const auto invalid_raw = static_cast<std::int16_t>((m.min_d - 1) * 16);
+  const auto invalid_raw = static_cast<std::int16_t>(std::max(0, (m.min_d - 1) * 16));
+  // Left-right consistency from the left disparities alone (the uniqueness
+  // constraint): each right-image pixel sees one surface, the nearest of those
+  // left pixels that map onto it; a left pixel whose disparity is more than
+  // lr_max_diff_px below that surface's is occluded in the right image (or a
+  // wrong match) and is dropped. Same outcome as matching right-to-left and
+  // comparing, for a fraction of the cost.
+  const bool lr = m.opt.lr_max_diff_px >= 0 && m.opt.matcher != Matcher::kOpenCvDefault;
+  const int tol16 = m.opt.lr_max_diff_px * 16;
+  m.best.resize(static_cast<std::size_t>(w));
   std::size_t valid = 0;
   for (int v = 0; v < h; ++v) {
     const auto* src = m.disp.ptr<std::int16_t>(v);
+    if (lr) {
+      std::fill(m.best.begin(), m.best.end(), std::int16_t{0});
+      for (int u = 0; u < w; ++u) {
+        const std::int16_t raw = src[u];
+        if (raw <= invalid_raw) continue;
+        const int ur = u - ((raw + 8) >> 4);
+        if (ur >= 0 && raw > m.best[static_cast<std::size_t>(ur)]) m.best[static_cast<std::size_t>(ur)] = raw;
+      }
+    }
     float* dd = out.disparity.row(v);
     float* zz = out.depth.row(v);
     for (int u = 0; u < w; ++u) {
       const std::int16_t raw = src[u];
-      if (raw <= invalid_raw || raw <= 0) {
-        dd[u] = kNaN;
-        zz[u] = kNaN;
-        continue;
+      bool ok = raw > invalid_raw;
+      if (ok && lr) {
+        const int ur = u - ((raw + 8) >> 4);
+        ok = ur >= 0 && raw + tol16 >= m.best[static_cast<std::size_t>(ur)];
       }
       const float d = static_cast<float>(raw) * (1.0f / 16.0f);
-      const float z = m.fb / d;
-      if (z < zmin || z > zmax) {
+      const float z = ok ? m.fb / d : 0.0f;
+      if (!ok || z < zmin || z > zmax) {
         dd[u] = kNaN;
-        zz[u] = kNaN;
+        // Seen, but beyond the range: +inf, so that the octomap can still
+        // clear the free space up to the range along this pixel's ray.
+        zz[u] = ok && z > zmax ? kInf : kNaN;
         continue;
       }
       dd[u] = d;

@@ -31,10 +31,10 @@ struct DepthOptions {
   Matcher matcher = Matcher::kSemiGlobal;
   double min_range_m = 0.51;   ///< nearest valid depth, m (the paper: 510 mm)
   double max_range_m = 1.01;   ///< farthest valid depth, m (the paper: 1010 mm)
-  int block_size = 5;          ///< matching window, pixels, odd (SGBM 1-11, BM 5-51)
+  int block_size = 3;          ///< matching window, pixels, odd (SGBM 1-11, BM 5-51)
   int p1 = 0;                  ///< SGBM small-jump penalty; 0: 8 * block_size^2
   int p2 = 0;                  ///< SGBM large-jump penalty; 0: 32 * block_size^2
-  int uniqueness_percent = 10; ///< best cost must beat the second best by this margin
+  int uniqueness_percent = 15; ///< best cost must beat the second best by this margin, %
   int lr_max_diff_px = 1;      ///< left-right consistency tolerance, pixels; < 0 turns the check off
   int speckle_window_px = 80;  ///< blobs of fewer pixels are removed; 0 turns speckle filtering off
   int speckle_range_px = 2;    ///< disparity variation within one blob, pixels
@@ -45,7 +45,9 @@ struct DepthOptions {
 /// Disparity and depth of one rectified pair, in the left camera.
 struct DepthFrame {
   api::DisparityImage disparity;  ///< pixels, NaN where invalid or out of range
-  api::DepthImage depth;          ///< z along the left optical axis, m, NaN where invalid or out of range
+  /// z along the left optical axis, m; NaN where invalid or nearer than the
+  /// range; +infinity where a match lies beyond the range (nothing there within it).
+  api::DepthImage depth;
   std::size_t valid = 0;          ///< pixels with a valid depth
 };
 
