@@ -24,6 +24,8 @@ case "$what" in
     "$build_dir/tests/dds_round_trip_bench"
     "$build_dir/tests/hmm_bench"
     "$build_dir/tests/spotter_bench"
-    "$build_dir/tests/stereo_render_bench" ;;
+    "$build_dir/tests/stereo_render_bench"
+    "$build_dir/tests/depth_bench"
+    "$build_dir/tests/octomap_bench" ;;
   build) ;;
 esac

@@ -73,3 +73,11 @@ target_compile_definitions(perception_calibration_test PRIVATE PBD_OPENCV_SAMPLE
 pbd_test(perception_table_map_test SOURCES perception/table_map_test.cpp DEPS pbd::perception pbd::sim octomap octomath)
 pbd_test(perception_depth_test SOURCES perception/depth_test.cpp DEPS pbd::perception pbd::sim)
 pbd_test(perception_table_test SOURCES perception/table_test.cpp DEPS pbd::perception pbd::sim)
+# Perception benchmarks (OpenCV and OctoMap used directly for the baselines).
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d)
+add_executable(depth_bench bench/depth_bench.cpp)
+target_link_libraries(depth_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark opencv_core opencv_imgproc opencv_calib3d)
+pbd_target_defaults(depth_bench)
+add_executable(octomap_bench bench/octomap_bench.cpp)
+target_link_libraries(octomap_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark octomap octomath)
+pbd_target_defaults(octomap_bench)

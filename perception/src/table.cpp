@@ -16,6 +16,68 @@
 
 namespace pbd::perception {
 
+namespace {
+
+// Euclidean clustering of the candidate points through their image
+// neighbourhoods: union-find over links between candidates at most
+// image_window_px apart in the image and cluster_tolerance_m apart in space.
+std::vector<pcl::PointIndices> organised_clusters(const pcl::PointCloud<pcl::PointXYZ>& pts, const std::vector<int>& pixel_of,
+                                                  int w, int h, const TableOptions& o) {
+  const int n = static_cast<int>(pts.size());
+  std::vector<int> at(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), -1);  // pixel -> candidate
+  for (int i = 0; i < n; ++i) at[static_cast<std::size_t>(pixel_of[static_cast<std::size_t>(i)])] = i;
+  std::vector<int> parent(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) parent[static_cast<std::size_t>(i)] = i;
+  const auto find = [&parent](int i) {
+    while (parent[static_cast<std::size_t>(i)] != i) {
+      parent[static_cast<std::size_t>(i)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(i)])];
+      i = parent[static_cast<std::size_t>(i)];
+    }
+    return i;
+  };
+  const float tol2 = static_cast<float>(o.cluster_tolerance_m * o.cluster_tolerance_m);
+  const int r = std::max(1, o.image_window_px);
+  for (int i = 0; i < n; ++i) {
+    const int pix = pixel_of[static_cast<std::size_t>(i)];
+    const int u = pix % w, v = pix / w;
+    const auto& p = pts[static_cast<std::size_t>(i)];
+    // Half the window (later pixels only): each pair is looked at once.
+    for (int dv = 0; dv <= r; ++dv) {
+      if (v + dv >= h) break;
+      for (int du = -r; du <= r; ++du) {
+        if ((dv == 0 && du <= 0) || u + du < 0 || u + du >= w) continue;
+        const int j = at[static_cast<std::size_t>((v + dv) * w + u + du)];
+        if (j < 0) continue;
+        const auto& q = pts[static_cast<std::size_t>(j)];
+        const float dx = p.x - q.x, dy = p.y - q.y, dz = p.z - q.z;
+        if (dx * dx + dy * dy + dz * dz > tol2) continue;
+        const int a = find(i), b = find(j);
+        if (a != b) parent[static_cast<std::size_t>(std::max(a, b))] = std::min(a, b);
+      }
+    }
+  }
+  std::vector<int> cluster_of(static_cast<std::size_t>(n), -1);
+  std::vector<pcl::PointIndices> clusters;
+  for (int i = 0; i < n; ++i) {
+    const int root = find(i);
+    int& c = cluster_of[static_cast<std::size_t>(root)];
+    if (c < 0) {
+      c = static_cast<int>(clusters.size());
+      clusters.emplace_back();
+    }
+    clusters[static_cast<std::size_t>(c)].indices.push_back(i);
+  }
+  std::vector<pcl::PointIndices> out;
+  for (auto& c : clusters) {
+    const auto size = static_cast<int>(c.indices.size());
+    if (size >= o.min_cluster_points && size <= o.max_cluster_points) out.push_back(std::move(c));
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.indices.size() > b.indices.size(); });
+  return out;
+}
+
+}  // namespace
+
 TableSegmenter::TableSegmenter(TableOptions options) : options_(options) {
   const auto& o = options_;
   for (const auto& [name, v] : {std::pair{"plane_tolerance_m", o.plane_tolerance_m}, {"cluster_tolerance_m", o.cluster_tolerance_m},
@@ -107,16 +169,20 @@ TableScene TableSegmenter::segment(const PointCloud& cloud) const {
   scene.object_points = above->size();
   if (above->empty()) return scene;
 
-  auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
-  tree->setInputCloud(above);
-  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-  ec.setClusterTolerance(o.cluster_tolerance_m);
-  ec.setMinClusterSize(o.min_cluster_points);
-  ec.setMaxClusterSize(o.max_cluster_points);
-  ec.setSearchMethod(tree);
-  ec.setInputCloud(above);
   std::vector<pcl::PointIndices> clusters;
-  ec.extract(clusters);  // largest first
+  if (o.clustering == Clustering::kKdTree) {
+    auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
+    tree->setInputCloud(above);
+    pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+    ec.setClusterTolerance(o.cluster_tolerance_m);
+    ec.setMinClusterSize(o.min_cluster_points);
+    ec.setMaxClusterSize(o.max_cluster_points);
+    ec.setSearchMethod(tree);
+    ec.setInputCloud(above);
+    ec.extract(clusters);  // largest first
+  } else {
+    clusters = organised_clusters(*above, pixel_of, w, h, o);
+  }
   for (const auto& cl : clusters) {
     ObjectRegion r;
     r.mask = api::ImageGray8(w, h, 1, 0);

@@ -20,6 +20,7 @@ namespace {
 using Key3 = Eigen::Vector3i;  // OctoMap key as ints (0 .. 65535)
 constexpr int kKeyOffset = 32768;
 constexpr std::uint8_t kNone = 0, kFree = 1, kOccupied = 2;
+constexpr std::uint8_t kFarEnd = 3;  // while tracing only: the end voxel of a far (free-only) ray
 
 // Free and occupied voxels of one frame on a dense grid over the frame's
 // bounding box, with per-level counts (levels 1..kLevels, cube edge 2^level)
@@ -33,6 +34,7 @@ struct UpdateGrid {
   std::vector<std::uint8_t> code;
   std::array<std::vector<std::uint32_t>, kLevels + 1> free_count, occ_count;  // [0] unused
   std::vector<Key3> endpoints;  // unique endpoint keys of this frame
+  std::vector<octomap::point3d> endpoint_points;  // the first point seen in each
 
   [[nodiscard]] std::size_t index(const Key3& k) const {
     const Key3 d = k - origin;
@@ -49,6 +51,7 @@ struct UpdateGrid {
     dims = end - origin;
     code.assign(static_cast<std::size_t>(dims.prod()), kNone);
     endpoints.clear();
+    endpoint_points.clear();
   }
   [[nodiscard]] std::size_t level_index(int level, const Key3& k) const {
     const Key3 d = (k - origin) / (1 << level);
@@ -282,19 +285,32 @@ void TableMap::insert(const std::vector<Eigen::Vector3f>& points, const Eigen::V
     if (c != kOccupied) {
       c = kOccupied;
       g.endpoints.push_back(k);
+      g.endpoint_points.push_back(e.p);
     }
   }
   const auto trace = [&](const octomap::point3d& end) {
     if (!t.computeRayKeys(o, end, m.ray)) return;
     for (const auto& k : m.ray) {
       std::uint8_t& c = g.code[g.index(key3(k))];
-      if (c == kNone) c = kFree;
+      if (c == kNone || c == kFarEnd) c = kFree;
     }
   };
   if (m.opt.discretize) {
-    for (const Key3& k : g.endpoints) trace(t.keyToCoord(okey(k)));
+    // One ray per endpoint voxel, to the first point that fell in it (closer
+    // to the rays of all its points than the voxel centre OctoMap uses).
+    for (const auto& p : g.endpoint_points) trace(p);
+    // Far rays: one per end voxel too.
+    std::vector<std::size_t> marked;
     for (const auto& e : ends) {
-      if (!e.hit) trace(t.keyToCoord(t.coordToKey(e.p)));
+      if (e.hit) continue;
+      const std::size_t i = g.index(key3(t.coordToKey(e.p)));
+      if (g.code[i] != kNone) continue;  // an endpoint, or a far end already traced (or crossed: then free already)
+      g.code[i] = kFarEnd;
+      marked.push_back(i);
+      trace(e.p);
+    }
+    for (const std::size_t i : marked) {
+      if (g.code[i] == kFarEnd) g.code[i] = kNone;
     }
   } else {
     for (const auto& e : ends) trace(e.p);

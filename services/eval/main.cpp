@@ -3,6 +3,8 @@
 //
 //   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] [--save-models F] ...
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
+//   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
+//   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
 //   (--help lists every option)
 //
 // gestures: glove simulator; training subjects give isolated demonstrations
@@ -12,6 +14,12 @@
 // continuous recordings are spotted by the streaming decoder. Prints
 // per-gesture precision, recall and F1, boundary errors, false alarms per
 // minute of non-gesture motion, two-hand hand-overs, and decoding speed.
+//
+// stereo: the stereo renderer's held-out scenes (seeds 1000 on; tests and
+// tuning use lower seeds) through depth, table segmentation and the octomap;
+// prints bad-pixel rate, depth error, per-object IoU, occupied-voxel
+// agreement and timings (stereo_eval.cpp). calibration: stereo calibration
+// from real chessboard photographs (Debian's opencv-doc set by default).
 //
 // grasps: the tracker simulator's demonstrations of seven human grasps
 // (three robot grasps); Ekvall & Kragic's protocol: 30 training
@@ -31,6 +39,7 @@
 #include "pbd/learning/spotter_training.hpp"
 #include "pbd/sim/glove.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "stereo_eval.hpp"
 
 namespace {
 
@@ -310,6 +319,21 @@ int run(int argc, char** argv) {
   ge->add_option("--garbage-components", train_options.garbage_components, "Gaussians per gb state")->check(CLI::Range(1, 64));
   ge->add_option("--pause-components", train_options.pause_components, "Gaussians of sp")->check(CLI::Range(1, 64));
   ge->add_option("--silence-components", train_options.silence_components, "Gaussians per sil state")->check(CLI::Range(1, 64));
+  pbd::eval::StereoEvalOptions stereo;
+  auto* st = app.add_subcommand("stereo", "stereo depth, table segmentation and octomap on held-out rendered scenes");
+  st->add_option("--scenes", stereo.scenes, "held-out scenes")->check(CLI::Range(1, 100000));
+  st->add_option("--first-seed", stereo.first_seed, "seed of the first held-out scene (tests and tuning use seeds below 1000)");
+  st->add_option("--width", stereo.width, "image width")->check(CLI::Range(64, 4096));
+  st->add_option("--height", stereo.height, "image height")->check(CLI::Range(48, 4096));
+  st->add_option("--matcher", stereo.matcher, "sgbm, bm or opencv-default");
+  st->add_option("--table", stereo.table, "ransac or known");
+  st->add_option("--resolution", stereo.resolution_m, "octomap resolution, m")->check(CLI::Range(0.002, 0.1));
+  bool no_occluder = false;
+  st->add_flag("--no-occluder", no_occluder, "no hand and arm over the table");
+  std::string calib_dir = "/usr/share/doc/opencv-doc/examples/data", calib_out;
+  auto* ca = app.add_subcommand("calibration", "stereo calibration from real chessboard photographs (leftNN.jpg, rightNN.jpg)");
+  ca->add_option("--dir", calib_dir, "folder of the photographs (Debian's opencv-doc by default)");
+  ca->add_option("--out", calib_out, "write the calibration here (OpenCV FileStorage, .yml or .xml)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -318,6 +342,9 @@ int run(int argc, char** argv) {
   try {
     options.model_per_robot_grasp = !per_human;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
+    stereo.occluder = !no_occluder;
+    if (st->parsed()) return pbd::eval::eval_stereo(stereo);
+    if (ca->parsed()) return pbd::eval::eval_calibration(calib_dir, calib_out);
     if (ge->parsed()) return eval_gestures(seed, reps, minutes, continuous_s, latency, save_path, net_options, train_options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pbd-eval: %s\n", e.what());

@@ -34,7 +34,7 @@ double best_iou(const TableScene& s, const sim::StereoFrame& f, std::uint16_t id
 
 TEST(TableSegmenter, FindsTheTableAndOneRegionPerObject) {
   Fixture fx;
-  for (const auto method : {TableMethod::kRansac, TableMethod::kKnownGeometry}) {
+  for (const auto method : {TableMethod::kRansac, TableMethod::kKnownGeometry}) {  // (organised clustering)
     TableOptions opt;
     opt.method = method;
     const TableSegmenter seg(opt);
@@ -84,6 +84,27 @@ TEST(TableSegmenter, FindsTheTableAndOneRegionPerObject) {
     }
     ASSERT_GT(objects, 8);
     EXPECT_GT(iou_sum / objects, 0.75);
+  }
+}
+
+TEST(TableSegmenter, OrganisedClusteringAgreesWithPclsKdTreeClustering) {
+  Fixture fx;
+  TableOptions kd;
+  kd.clustering = Clustering::kKdTree;
+  const TableSegmenter fast, reference(kd);
+  for (std::uint64_t seed : {210U, 211U, 212U}) {
+    const auto f = fx.renderer.render(sim::sample_scene(fx.cat, seed), seed);
+    PointCloud c;
+    depth_to_cloud(fx.depth.compute(f.left, f.right).depth, f.left, fx.rig, c);
+    const TableScene a = fast.segment(c), b = reference.segment(c);
+    EXPECT_EQ(a.object_points, b.object_points);
+    // Every big reference region has a fast region covering it.
+    for (const auto& rb : b.objects) {
+      if (rb.points < 200) continue;
+      double best = 0;
+      for (const auto& ra : a.objects) best = std::max(best, mask_iou(ra.mask, rb.mask));
+      EXPECT_GT(best, 0.9) << "seed " << seed << ", region of " << rb.points << " points";
+    }
   }
 }
 

@@ -22,6 +22,17 @@ enum class TableMethod {
   kKnownGeometry = 1,  ///< the plane TableOptions::known_plane (z = 0 of the table frame by default)
 };
 
+/// How the points above the table are clustered.
+enum class Clustering {
+  /// Euclidean clustering on the organised cloud: two points are linked when
+  /// they are within cluster_tolerance_m and at most image_window_px apart in
+  /// the image (union-find, linear time); the default.
+  kOrganised = 0,
+  /// PCL's EuclideanClusterExtraction over a k-d tree of the points: every
+  /// pair within cluster_tolerance_m is linked. The reference, several times slower.
+  kKdTree = 1,
+};
+
 /// Table and object settings; lengths in m, in the table frame.
 struct TableOptions {
   TableMethod method = TableMethod::kRansac;
@@ -36,7 +47,9 @@ struct TableOptions {
   Eigen::AlignedBox2d table_extent = Eigen::AlignedBox2d(Eigen::Vector2d(-0.6, -0.4), Eigen::Vector2d(0.6, 0.4));
   double min_height_m = 0.012;       ///< points at least this far above the plane belong to objects
   double max_height_m = 0.45;        ///< and at most this far
+  Clustering clustering = Clustering::kOrganised;
   double cluster_tolerance_m = 0.012;  ///< Euclidean clustering distance
+  int image_window_px = 2;           ///< kOrganised: neighbours up to this many pixels away
   int min_cluster_points = 30;       ///< smaller clusters are noise
   int max_cluster_points = 500000;
 };

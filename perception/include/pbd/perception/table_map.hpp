@@ -37,8 +37,8 @@ struct TableMapOptions {
   double prob_miss = 0.4;       ///< occupancy probability of a free-space update
   double clamp_min = 0.1192;    ///< lower clamping probability
   double clamp_max = 0.971;     ///< upper clamping probability
-  /// One ray per endpoint voxel, to its centre (OctoMap's discretize):
-  /// several times fewer rays. false: one ray per point, exactly the voxel
+  /// One ray per endpoint voxel (as OctoMap's discretize, which aims at the
+  /// voxel centre; here at the first point in the voxel): several times fewer rays. false: one ray per point, exactly the voxel
   /// sets of OcTree::insertPointCloud.
   bool discretize = true;
 };
