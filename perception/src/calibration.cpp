@@ -39,7 +39,8 @@ std::optional<std::vector<cv::Point2f>> corners_cv(const cv::Mat& grey, const Ch
   double sq = 1e9;
   for (int j = 0; j < b.rows; ++j) {
     for (int i = 0; i + 1 < b.cols; ++i) {
-      sq = std::min(sq, cv::norm(c[static_cast<std::size_t>(j * b.cols + i + 1)] - c[static_cast<std::size_t>(j * b.cols + i)]));
+      const auto k = static_cast<std::size_t>(j) * static_cast<std::size_t>(b.cols) + static_cast<std::size_t>(i);
+      sq = std::min(sq, cv::norm(c[k + 1] - c[k]));
     }
   }
   const int win = std::clamp(static_cast<int>(sq / 3), 3, 11);
@@ -64,13 +65,13 @@ cv::Mat to_cv(const M& m) {
 }
 
 void rectify(StereoCalibration& c) {
-  cv::Mat R1, R2, P1, P2, Q;
+  cv::Mat r1, r2, p1, p2, Q;
   cv::stereoRectify(to_cv(c.K1), to_cv(c.D1), to_cv(c.K2), to_cv(c.D2), cv::Size(c.width, c.height), to_cv(c.R),
-                    to_cv(c.T), R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, 0);
-  cv::cv2eigen(R1, c.R1);
-  cv::cv2eigen(R2, c.R2);
-  cv::cv2eigen(P1, c.P1);
-  cv::cv2eigen(P2, c.P2);
+                    to_cv(c.T), r1, r2, p1, p2, Q, cv::CALIB_ZERO_DISPARITY, 0);
+  cv::cv2eigen(r1, c.R1);
+  cv::cv2eigen(r2, c.R2);
+  cv::cv2eigen(p1, c.P1);
+  cv::cv2eigen(p2, c.P2);
   cv::cv2eigen(Q, c.Q);
 }
 
@@ -134,23 +135,23 @@ StereoCalibration calibrate_stereo(
                           "the chessboard was found in both images of fewer than 3 pairs");
   }
   const cv::Size size(w, h);
-  cv::Mat K1, D1, K2, D2, R, T, E, F;
+  cv::Mat k1, d1, k2, d2, R, T, E, F;
   std::vector<cv::Mat> rv, tv;
   const int flags = cv::CALIB_FIX_K3;
-  cv::calibrateCamera(object, left, size, K1, D1, rv, tv, flags);
-  cv::calibrateCamera(object, right, size, K2, D2, rv, tv, flags);
+  cv::calibrateCamera(object, left, size, k1, d1, rv, tv, flags);
+  cv::calibrateCamera(object, right, size, k2, d2, rv, tv, flags);
   StereoCalibration c;
-  c.rms_px = cv::stereoCalibrate(object, left, right, K1, D1, K2, D2, size, R, T, E, F,
+  c.rms_px = cv::stereoCalibrate(object, left, right, k1, d1, k2, d2, size, R, T, E, F,
                                  cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
                                  cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-6));
   c.width = w;
   c.height = h;
-  cv::cv2eigen(K1, c.K1);
-  cv::cv2eigen(K2, c.K2);
-  cv::Mat d1 = D1.reshape(1, 1), d2 = D2.reshape(1, 1);
+  cv::cv2eigen(k1, c.K1);
+  cv::cv2eigen(k2, c.K2);
+  const cv::Mat d1_row = d1.reshape(1, 1), d2_row = d2.reshape(1, 1);
   for (int k = 0; k < 5; ++k) {
-    c.D1[k] = k < d1.cols ? d1.at<double>(0, k) : 0.0;
-    c.D2[k] = k < d2.cols ? d2.at<double>(0, k) : 0.0;
+    c.D1[k] = k < d1_row.cols ? d1_row.at<double>(0, k) : 0.0;
+    c.D2[k] = k < d2_row.cols ? d2_row.at<double>(0, k) : 0.0;
   }
   cv::cv2eigen(R, c.R);
   cv::cv2eigen(T, c.T);
@@ -187,7 +188,8 @@ void read_matrix(const cv::FileStorage& fs, const std::string& path, const char*
   }
   cv::Mat m;
   n >> m;
-  if (m.total() != static_cast<std::size_t>(M::RowsAtCompileTime * M::ColsAtCompileTime) || (m.rows != M::RowsAtCompileTime && m.cols != M::RowsAtCompileTime)) {
+  constexpr auto kValues = static_cast<std::size_t>(M::RowsAtCompileTime) * static_cast<std::size_t>(M::ColsAtCompileTime);
+  if (m.total() != kValues || (m.rows != M::RowsAtCompileTime && m.cols != M::RowsAtCompileTime)) {
     throw PerceptionError(ErrorCode::kCalibrationInconsistent, key, std::to_string(m.rows) + "x" + std::to_string(m.cols),
                           "must be " + std::to_string(M::RowsAtCompileTime) + "x" + std::to_string(M::ColsAtCompileTime));
   }

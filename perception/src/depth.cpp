@@ -170,7 +170,8 @@ void StereoDepth::compute(const api::Image<std::uint8_t>& left, const api::Image
         dd[u] = kNaN;
         // Seen, but beyond the range: +inf, so that the octomap can still
         // clear the free space up to the range along this pixel's ray.
-        zz[u] = ok && z > zmax ? kInf : kNaN;
+        zz[u] = kNaN;
+        if (ok && z > zmax) zz[u] = kInf;
         continue;
       }
       dd[u] = d;

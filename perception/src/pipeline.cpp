@@ -4,7 +4,7 @@
 
 namespace pbd::perception {
 
-StereoPipeline::StereoPipeline(const api::StereoRig& rig, PipelineOptions options)
+StereoPipeline::StereoPipeline(const api::StereoRig& rig, const PipelineOptions& options)
     : rig_(rig), options_(options), depth_(rig, options.depth), segmenter_(options.table), map_(options.map) {}
 
 api::Result<FrameResult, FrameError> StereoPipeline::process(const api::Image<std::uint8_t>& left,

@@ -249,8 +249,8 @@ struct NoiseTable {
 };
 
 const NoiseTable& noise_table() {
-  static const NoiseTable t;
-  return t;
+  static const NoiseTable kTable;
+  return kTable;
 }
 
 struct View {
@@ -524,7 +524,7 @@ void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primi
   }
 }
 
-StereoRenderer::StereoRenderer(api::StereoRig rig, api::ObjectCatalog catalog, RenderOptions options)
+StereoRenderer::StereoRenderer(api::StereoRig rig, api::ObjectCatalog catalog, const RenderOptions& options)
     : impl_(std::make_unique<Impl>()) {
   for (const auto* cam : {&rig.left, &rig.right}) {
     const std::string which = cam == &rig.left ? "rig.left" : "rig.right";

@@ -49,7 +49,7 @@ class StereoPipeline {
  public:
   /// Throws PerceptionError for a rig that is not rectified or bad options
   /// (configuration errors are not frame errors).
-  StereoPipeline(const api::StereoRig& rig, PipelineOptions options = {});
+  StereoPipeline(const api::StereoRig& rig, const PipelineOptions& options = {});
 
   /// Processes one rectified pair; on a bad frame returns its error and
   /// counts it; the map is left as it was.

@@ -87,7 +87,7 @@ class StereoRenderer {
  public:
   /// Throws InputError if the rig's images are empty or its focal lengths
   /// are not positive, or the supersampling is not 1-7.
-  StereoRenderer(api::StereoRig rig, api::ObjectCatalog catalog, RenderOptions options = {});
+  StereoRenderer(api::StereoRig rig, api::ObjectCatalog catalog, const RenderOptions& options = {});
   ~StereoRenderer();
   StereoRenderer(StereoRenderer&&) noexcept;
   StereoRenderer& operator=(StereoRenderer&&) noexcept;
