@@ -28,13 +28,13 @@ PointCloud& PointCloud::operator=(const PointCloud& o) {
 int PointCloud::width() const noexcept { return static_cast<int>(impl_->cloud.width); }
 int PointCloud::height() const noexcept { return static_cast<int>(impl_->cloud.height); }
 std::size_t PointCloud::valid_count() const noexcept { return impl_->valid; }
-bool PointCloud::valid(int u, int v) const noexcept { return std::isfinite(impl_->cloud.at(u, v).x); }
+bool PointCloud::valid(int u, int v) const noexcept { return std::isfinite(impl_->cloud(u, v).x); }
 Eigen::Vector3f PointCloud::point(int u, int v) const noexcept {
-  const auto& p = impl_->cloud.at(u, v);
+  const auto& p = impl_->cloud(u, v);
   return {p.x, p.y, p.z};
 }
 std::array<std::uint8_t, 3> PointCloud::colour(int u, int v) const noexcept {
-  const auto& p = impl_->cloud.at(u, v);
+  const auto& p = impl_->cloud(u, v);
   return {p.r, p.g, p.b};
 }
 std::vector<Eigen::Vector3f> PointCloud::valid_points() const {
@@ -88,9 +88,10 @@ void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour, 
     const float y0 = (static_cast<float>(v) - cy) / fy;
     for (int u = 0; u < w; ++u) {
       pcl::PointXYZRGB& p = dst[u];
-      p.r = rgb[3 * u];
-      p.g = rgb[3 * u + 1];
-      p.b = rgb[3 * u + 2];
+      const std::uint8_t* px = rgb + static_cast<std::ptrdiff_t>(3) * u;
+      p.r = px[0];
+      p.g = px[1];
+      p.b = px[2];
       p.a = 255;
       const float zz = z[u];
       if (!std::isfinite(zz)) {

@@ -46,7 +46,7 @@ std::vector<pcl::PointIndices> organised_clusters(const pcl::PointCloud<pcl::Poi
       if (v + dv >= h) break;
       for (int du = -r; du <= r; ++du) {
         if ((dv == 0 && du <= 0) || u + du < 0 || u + du >= w) continue;
-        const int j = at[static_cast<std::size_t>((v + dv) * w + u + du)];
+        const int j = at[static_cast<std::size_t>(v + dv) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u + du)];
         if (j < 0) continue;
         const auto& q = pts[static_cast<std::size_t>(j)];
         const float dx = p.x - q.x, dy = p.y - q.y, dz = p.z - q.z;
@@ -78,7 +78,7 @@ std::vector<pcl::PointIndices> organised_clusters(const pcl::PointCloud<pcl::Poi
 
 }  // namespace
 
-TableSegmenter::TableSegmenter(TableOptions options) : options_(options) {
+TableSegmenter::TableSegmenter(TableOptions options) : options_(std::move(options)) {
   const auto& o = options_;
   for (const auto& [name, v] : {std::pair{"plane_tolerance_m", o.plane_tolerance_m}, {"cluster_tolerance_m", o.cluster_tolerance_m},
                                 {"min_height_m", o.min_height_m}}) {
