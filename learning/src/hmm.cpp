@@ -107,12 +107,12 @@ Transitions left_right(int n_states, int max_skip, double stay) {
 Transitions parallel_chains(int chains, int states_per_chain, double stay) {
   if (chains < 1) throw api::InputError("chains", std::to_string(chains), "at least 1");
   const Transitions one = left_right(states_per_chain, 0, stay);
-  const int s = states_per_chain, n = chains * s;
+  const Eigen::Index s = states_per_chain, n = chains * s;
   Transitions t;
   t.initial = Eigen::VectorXd::Zero(n);
   t.a = Eigen::MatrixXd::Zero(n, n);
   t.exit = Eigen::VectorXd::Zero(n);
-  for (int c = 0; c < chains; ++c) {
+  for (Eigen::Index c = 0; c < chains; ++c) {
     t.initial.segment(c * s, s) = one.initial / chains;
     t.a.block(c * s, c * s, s, s) = one.a;
     t.exit.segment(c * s, s) = one.exit;

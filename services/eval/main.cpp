@@ -76,6 +76,7 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
   pbd::sim::TrackerSimulator sim(seed + 1);
   // Every subject's hand size from a one-second open-hand calibration.
   std::vector<double> hand_size;
+  hand_size.reserve(subjects.size());
   for (const auto& s : subjects) hand_size.push_back(pbd::learning::open_hand_size(sim.calibration(s)));
   const auto size_of = [&](const pbd::sim::GraspDemonstration& d) { return hand_size[static_cast<std::size_t>(d.subject)]; };
   // Human grasps grouped by the robot grasp they map to, used in turn.
