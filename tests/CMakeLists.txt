@@ -66,6 +66,26 @@ pbd_test(learning_spotter_test SOURCES learning/spotter_test.cpp DEPS pbd::learn
 add_executable(spotter_bench bench/spotter_bench.cpp)
 target_link_libraries(spotter_bench PRIVATE pbd::learning pbd::sim benchmark::benchmark)
 pbd_target_defaults(spotter_bench)
+pbd_test(sim_stereo_renderer_test SOURCES sim/stereo_renderer_test.cpp DEPS pbd::sim)
+add_executable(stereo_render_bench bench/stereo_render_bench.cpp)
+target_link_libraries(stereo_render_bench PRIVATE pbd::sim benchmark::benchmark)
+pbd_target_defaults(stereo_render_bench)
+pbd_test(perception_calibration_test SOURCES perception/calibration_test.cpp DEPS pbd::perception pbd::sim)
+target_compile_definitions(perception_calibration_test PRIVATE PBD_OPENCV_SAMPLES_DIR="/usr/share/doc/opencv-doc/examples/data")
+pbd_test(perception_table_map_test SOURCES perception/table_map_test.cpp DEPS pbd::perception pbd::sim octomap octomath)
+pbd_test(perception_depth_test SOURCES perception/depth_test.cpp DEPS pbd::perception pbd::sim)
+pbd_test(perception_table_test SOURCES perception/table_test.cpp DEPS pbd::perception pbd::sim)
+# Perception benchmarks (OpenCV and OctoMap used directly for the baselines).
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d)
+find_package(octomap REQUIRED)
+add_executable(depth_bench bench/depth_bench.cpp)
+target_link_libraries(depth_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark opencv_core opencv_imgproc opencv_calib3d)
+pbd_target_defaults(depth_bench)
+add_executable(octomap_bench bench/octomap_bench.cpp)
+target_link_libraries(octomap_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark octomap octomath)
+pbd_target_defaults(octomap_bench)
+pbd_test(perception_pipeline_test SOURCES perception/pipeline_test.cpp DEPS pbd::perception pbd::sim)
+pbd_test(perception_evaluation_test SOURCES perception/evaluation_test.cpp DEPS pbd::perception)
 
 # Model store (issue 7): SQLite and a real PostgreSQL server that the test
 # starts itself (tests/support/postgres_server.hpp).

@@ -4,6 +4,8 @@
 //   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] [--save-models F] ...
 //   pbd-eval tasks [--seed N] [--demos 3] [--task-reps 2] [--models F]
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
+//   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
+//   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
 //   (--help lists every option)
 //
 // gestures: glove simulator; training subjects give isolated demonstrations
@@ -21,6 +23,12 @@
 // precision/recall and the share of abstract steps and whole tasks
 // recovered, from spotted and from true gestures, and for each subject's
 // demonstrations of a task merged.
+//
+// stereo: the stereo renderer's held-out scenes (seeds 1000 on; tests and
+// tuning use lower seeds) through depth, table segmentation and the octomap;
+// prints bad-pixel rate, depth error, per-object IoU, occupied-voxel
+// agreement and timings (stereo_eval.cpp). calibration: stereo calibration
+// from real chessboard photographs (Debian's opencv-doc set by default).
 //
 // grasps: the tracker simulator's demonstrations of seven human grasps
 // (three robot grasps); Ekvall & Kragic's protocol: 30 training
@@ -47,6 +55,7 @@
 #include "pbd/sim/glove.hpp"
 #include "pbd/sim/task_script.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "stereo_eval.hpp"
 
 namespace {
 
@@ -92,6 +101,7 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
   pbd::sim::TrackerSimulator sim(seed + 1);
   // Every subject's hand size from a one-second open-hand calibration.
   std::vector<double> hand_size;
+  hand_size.reserve(subjects.size());
   for (const auto& s : subjects) hand_size.push_back(pbd::learning::open_hand_size(sim.calibration(s)));
   const auto size_of = [&](const pbd::sim::GraspDemonstration& d) { return hand_size[static_cast<std::size_t>(d.subject)]; };
   // Human grasps grouped by the robot grasp they map to, used in turn.
@@ -596,6 +606,21 @@ int run(int argc, char** argv) {
   ta->add_option("--demos", demos, "demonstrations of each task per held-out subject")->check(CLI::Range(1, 100));
   ta->add_option("--latency", ta_options.latency, "spotter decision lag, frames")->check(CLI::Range(0, 100000));
   ta->add_option("--models", models_path, "spotter primitives from this file (gestures --save-models) instead of training");
+  pbd::eval::StereoEvalOptions stereo;
+  auto* st = app.add_subcommand("stereo", "stereo depth, table segmentation and octomap on held-out rendered scenes");
+  st->add_option("--scenes", stereo.scenes, "held-out scenes")->check(CLI::Range(1, 100000));
+  st->add_option("--first-seed", stereo.first_seed, "seed of the first held-out scene (tests and tuning use seeds below 1000)");
+  st->add_option("--width", stereo.width, "image width")->check(CLI::Range(64, 4096));
+  st->add_option("--height", stereo.height, "image height")->check(CLI::Range(48, 4096));
+  st->add_option("--matcher", stereo.matcher, "sgbm, bm or opencv-default");
+  st->add_option("--table", stereo.table, "ransac or known");
+  st->add_option("--resolution", stereo.resolution_m, "octomap resolution, m")->check(CLI::Range(0.002, 0.1));
+  bool no_occluder = false;
+  st->add_flag("--no-occluder", no_occluder, "no hand and arm over the table");
+  std::string calib_dir = "/usr/share/doc/opencv-doc/examples/data", calib_out;
+  auto* ca = app.add_subcommand("calibration", "stereo calibration from real chessboard photographs (leftNN.jpg, rightNN.jpg)");
+  ca->add_option("--dir", calib_dir, "folder of the photographs (Debian's opencv-doc by default)");
+  ca->add_option("--out", calib_out, "write the calibration here (OpenCV FileStorage, .yml or .xml)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -606,6 +631,9 @@ int run(int argc, char** argv) {
     options.normalise_hand_size = !metres;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
     if (ta->parsed()) return eval_tasks(ta_options, task_reps, demos, models_path);
+    stereo.occluder = !no_occluder;
+    if (st->parsed()) return pbd::eval::eval_stereo(stereo);
+    if (ca->parsed()) return pbd::eval::eval_calibration(calib_dir, calib_out);
     if (ge->parsed()) {
       ge_options.correct_boundaries = !raw_boundaries;
       return eval_gestures(ge_options);
