@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 #include <initializer_list>
+#include <limits>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -523,7 +524,7 @@ void validate(const TaskModel& m) {
     check_finite(o.dimensions, p + ".dimensions");
     if ((o.dimensions.array() < 0).any()) throw InputError(p + ".dimensions", "negative", "expected sizes >= 0");
   }
-  double last_start = -INFINITY;
+  double last_start = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < m.actions.size(); ++i) {
     const auto& a = m.actions[i];
     const std::string p = index("actions", i);

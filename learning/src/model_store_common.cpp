@@ -56,27 +56,26 @@ api::TaskModel parse_body(const std::string& body, const std::string& where, con
 
 std::vector<std::string> schema_statements(int version, const std::string& big_int) {
   if (version == 1) {
-    return {
-        "CREATE TABLE model_heads (id TEXT PRIMARY KEY, last_version INTEGER NOT NULL)",
+    const std::string models =
         "CREATE TABLE models (id TEXT NOT NULL, version INTEGER NOT NULL, name TEXT NOT NULL, "
         "demonstration_id TEXT NOT NULL, created_at_us " + big_int + " NOT NULL, n_actions INTEGER NOT NULL, "
-        "body TEXT NOT NULL, PRIMARY KEY (id, version))",
-        "CREATE INDEX models_created ON models (created_at_us)",
-    };
+        "body TEXT NOT NULL, PRIMARY KEY (id, version))";
+    return {"CREATE TABLE model_heads (id TEXT PRIMARY KEY, last_version INTEGER NOT NULL)", models,
+            "CREATE INDEX models_created ON models (created_at_us)"};
   }
   if (version == 2) {
     // The filter tables of list(); filled from the stored bodies by the migration.
-    return {
+    const std::string actions =
         "CREATE TABLE model_actions (id TEXT NOT NULL, version INTEGER NOT NULL, idx INTEGER NOT NULL, "
         "action_symbol TEXT NOT NULL, hand TEXT NOT NULL, object_label TEXT, PRIMARY KEY (id, version, idx), "
-        "FOREIGN KEY (id, version) REFERENCES models (id, version) ON DELETE CASCADE)",
-        "CREATE INDEX model_actions_symbol ON model_actions (action_symbol)",
-        "CREATE INDEX model_actions_label ON model_actions (object_label)",
+        "FOREIGN KEY (id, version) REFERENCES models (id, version) ON DELETE CASCADE)";
+    const std::string demonstrations =
         "CREATE TABLE model_demonstrations (id TEXT NOT NULL, version INTEGER NOT NULL, "
         "demonstration_id TEXT NOT NULL, PRIMARY KEY (id, version, demonstration_id), "
-        "FOREIGN KEY (id, version) REFERENCES models (id, version) ON DELETE CASCADE)",
-        "CREATE INDEX model_demonstrations_demo ON model_demonstrations (demonstration_id)",
-    };
+        "FOREIGN KEY (id, version) REFERENCES models (id, version) ON DELETE CASCADE)";
+    return {actions, "CREATE INDEX model_actions_symbol ON model_actions (action_symbol)",
+            "CREATE INDEX model_actions_label ON model_actions (object_label)", demonstrations,
+            "CREATE INDEX model_demonstrations_demo ON model_demonstrations (demonstration_id)"};
   }
   if (version == 3) {
     // list() orders by (created_at_us, id, version): with this index a

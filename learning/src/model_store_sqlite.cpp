@@ -7,6 +7,7 @@
 #include <sqlite3.h>
 
 #include <array>
+#include <cstring>
 #include <fstream>
 #include <mutex>
 
@@ -28,6 +29,8 @@ class Stmt {
   ~Stmt() { sqlite3_finalize(s_); }
   Stmt(const Stmt&) = delete;
   Stmt& operator=(const Stmt&) = delete;
+  Stmt(Stmt&&) = delete;
+  Stmt& operator=(Stmt&&) = delete;
 
   Stmt& reset() {
     sqlite3_reset(s_);
@@ -87,6 +90,8 @@ class Db {
   ~Db() { sqlite3_close_v2(db_); }
   Db(const Db&) = delete;
   Db& operator=(const Db&) = delete;
+  Db(Db&&) = delete;
+  Db& operator=(Db&&) = delete;
 
   [[nodiscard]] sqlite3* get() const { return db_; }
   [[nodiscard]] std::string where() const { return "sqlite:" + file_.string(); }
@@ -150,6 +155,8 @@ class Transaction {
   }
   Transaction(const Transaction&) = delete;
   Transaction& operator=(const Transaction&) = delete;
+  Transaction(Transaction&&) = delete;
+  Transaction& operator=(Transaction&&) = delete;
   void commit() {
     db_.reset_all();
     db_.exec("COMMIT");
@@ -167,6 +174,8 @@ struct ResetAll {
   ~ResetAll() { db.reset_all(); }
   ResetAll(const ResetAll&) = delete;
   ResetAll& operator=(const ResetAll&) = delete;
+  ResetAll(ResetAll&&) = delete;
+  ResetAll& operator=(ResetAll&&) = delete;
   Db& db;
 };
 
@@ -186,8 +195,8 @@ void check_existing_file(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   std::array<char, 16> header{};
   in.read(header.data(), header.size());
-  static constexpr char kMagic[] = "SQLite format 3";  // 15 characters and a NUL: the 16-byte header string
-  if (!in || size < 100 || std::string(header.data(), 16) != std::string(kMagic, 16)) {
+  // The 16-byte header string: "SQLite format 3" and a NUL.
+  if (!in || size < 100 || std::memcmp(header.data(), "SQLite format 3", header.size()) != 0) {
     throw StoreOpenError(where + ": not a SQLite database (bad file header); the file was left unchanged");
   }
 }

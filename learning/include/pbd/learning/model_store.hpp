@@ -115,6 +115,8 @@ class ModelStore {
   ModelStore() = default;
   ModelStore(const ModelStore&) = delete;
   ModelStore& operator=(const ModelStore&) = delete;
+  ModelStore(ModelStore&&) = delete;
+  ModelStore& operator=(ModelStore&&) = delete;
 
   /// Stores `model` as the next version of `model.id` (its `version` field
   /// is ignored; the stored body carries the assigned version). With

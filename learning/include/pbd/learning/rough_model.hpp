@@ -69,7 +69,12 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
 /// simulator in the evaluation). Called only at kBeforeGrasp APs.
 class DetailedAnalysis {
  public:
+  DetailedAnalysis() = default;
   virtual ~DetailedAnalysis() = default;
+  DetailedAnalysis(const DetailedAnalysis&) = delete;
+  DetailedAnalysis& operator=(const DetailedAnalysis&) = delete;
+  DetailedAnalysis(DetailedAnalysis&&) = delete;
+  DetailedAnalysis& operator=(DetailedAnalysis&&) = delete;
   /// The model of the object the hand is about to take at `ap`, or nullopt
   /// when nothing was recognised there. Its id is ignored (the task model
   /// assigns ids).
