@@ -2,7 +2,10 @@
 // reports on held-out subjects.
 //
 //   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] [--save-models F] ...
+//   pbd-eval tasks [--seed N] [--demos 3] [--task-reps 2] [--models F]
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
+//   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
+//   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
 //   (--help lists every option)
 //
 // gestures: glove simulator; training subjects give isolated demonstrations
@@ -13,6 +16,20 @@
 // per-gesture precision, recall and F1, boundary errors, false alarms per
 // minute of non-gesture motion, two-hand hand-overs, and decoding speed.
 //
+// tasks: the spotter trained as for gestures (and on scripted tasks of the
+// training subjects); held-out subjects perform the scripted table setting
+// (Ekvall & Kragic Table I) and pour (Ogawara et al. §6.1); rough model, APs,
+// objects from a simulated camera at each AP, abstraction. Prints action
+// precision/recall and the share of abstract steps and whole tasks
+// recovered, from spotted and from true gestures, and for each subject's
+// demonstrations of a task merged.
+//
+// stereo: the stereo renderer's held-out scenes (seeds 1000 on; tests and
+// tuning use lower seeds) through depth, table segmentation and the octomap;
+// prints bad-pixel rate, depth error, per-object IoU, occupied-voxel
+// agreement and timings (stereo_eval.cpp). calibration: stereo calibration
+// from real chessboard photographs (Debian's opencv-doc set by default).
+//
 // grasps: the tracker simulator's demonstrations of seven human grasps
 // (three robot grasps); Ekvall & Kragic's protocol: 30 training
 // demonstrations per robot grasp; held-out subjects never seen in training.
@@ -21,16 +38,24 @@
 // object moves, and the error of the found grasp start.
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <random>
 
+#include "pbd/api/version.hpp"
+#include "pbd/learning/abstraction.hpp"
 #include "pbd/learning/grasp.hpp"
+#include "pbd/learning/merge.hpp"
+#include "pbd/learning/rough_model.hpp"
 #include "pbd/learning/spotter.hpp"
 #include "pbd/learning/spotter_training.hpp"
 #include "pbd/sim/glove.hpp"
+#include "pbd/sim/task_script.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "stereo_eval.hpp"
 
 namespace {
 
@@ -76,6 +101,7 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
   pbd::sim::TrackerSimulator sim(seed + 1);
   // Every subject's hand size from a one-second open-hand calibration.
   std::vector<double> hand_size;
+  hand_size.reserve(subjects.size());
   for (const auto& s : subjects) hand_size.push_back(pbd::learning::open_hand_size(sim.calibration(s)));
   const auto size_of = [&](const pbd::sim::GraspDemonstration& d) { return hand_size[static_cast<std::size_t>(d.subject)]; };
   // Human grasps grouped by the robot grasp they map to, used in turn.
@@ -196,14 +222,25 @@ std::vector<learning::SpottedGesture> truth_of(const sim::GloveRecording& rec) {
   return out;
 }
 
-int eval_gestures(const GestureEval& o) {
-  // Held-out subjects first, recorded by their own simulator, so that the
-  // held-out data stay the same whatever the training settings.
-  const int total = kHeldOut + o.train_subjects;
-  const auto subjects = sim::make_glove_subjects(total, o.seed);
-  sim::GloveSimulator simulator(o.seed + 1), held_out_simulator(o.seed + 2);
+// A spotter trained on subjects kHeldOut.. of `subjects`: isolated gestures
+// and continuous motion of each (plus `extra_sessions`, e.g. scripted
+// tasks, for both), with the boundary correction fit on the sessions.
+struct TrainedSpotter {
+  std::vector<learning::NamedHmm<learning::DiagGmmEmission>> primitives;
+  learning::NetworkOptions network;
+  std::size_t utterances = 0;
+  int skipped = 0;
+};
+TrainedSpotter train_spotter(const GestureEval& o, const std::vector<sim::GloveSubject>& subjects,
+                             sim::GloveSimulator& simulator, std::vector<sim::GloveRecording> extra_sessions = {}) {
+  const int total = static_cast<int>(subjects.size());
   std::vector<learning::SpotterUtterance> train;
-  std::vector<sim::GloveRecording> sessions;
+  std::vector<sim::GloveRecording> sessions = std::move(extra_sessions);
+  for (const auto& session : sessions) {
+    for (int h = 0; h < 2; ++h) {
+      for (auto& u : utterances(session, static_cast<api::Hand>(h))) train.push_back(std::move(u));
+    }
+  }
   for (int s = kHeldOut; s < total; ++s) {
     for (int g = 0; g < api::kGestureCount; ++g) {
       for (int r = 0; r < o.reps; ++r) {
@@ -220,29 +257,45 @@ int eval_gestures(const GestureEval& o) {
       for (auto& u : utterances(sessions.back(), static_cast<api::Hand>(h))) train.push_back(std::move(u));
     }
   }
-  int skipped = 0;
-  auto primitives = learning::train_spotter_primitives(train, o.training, &skipped);
+  TrainedSpotter out;
+  out.utterances = train.size();
+  out.primitives = learning::train_spotter_primitives(train, o.training, &out.skipped);
   if (!o.save_path.empty()) {
-    learning::save_models(o.save_path, primitives);
+    learning::save_models(o.save_path, out.primitives);
     std::printf("trained primitives written to %s\n", o.save_path.c_str());
   }
   // The boundary correction from the training sessions, decoded without one.
-  learning::NetworkOptions network_options = o.network;
-  std::uint64_t frames = 0;
-  double decode_s = 0;
+  out.network = o.network;
   if (o.correct_boundaries) {
-    network_options.boundaries = {};
-    const learning::GestureNetwork uncorrected(primitives, network_options);
+    out.network.boundaries = {};
+    const learning::GestureNetwork uncorrected(out.primitives, out.network);
     std::vector<learning::SpottedGesture> truth, found;
+    std::uint64_t frames = 0;
+    double decode_s = 0;
     for (const auto& session : sessions) {
       const auto t = truth_of(session);
       const auto f = spot(uncorrected, session, o.latency, decode_s, frames);
       truth.insert(truth.end(), t.begin(), t.end());
       found.insert(found.end(), f.begin(), f.end());
     }
-    network_options.boundaries = learning::fit_boundary_correction(truth, found);
+    out.network.boundaries = learning::fit_boundary_correction(truth, found);
   }
-  const learning::GestureNetwork net(std::move(primitives), network_options);
+  return out;
+}
+
+int eval_gestures(const GestureEval& o) {
+  // Held-out subjects first, recorded by their own simulator, so that the
+  // held-out data stay the same whatever the training settings.
+  const int total = kHeldOut + o.train_subjects;
+  const auto subjects = sim::make_glove_subjects(total, o.seed);
+  sim::GloveSimulator simulator(o.seed + 1), held_out_simulator(o.seed + 2);
+  TrainedSpotter trained = train_spotter(o, subjects, simulator);
+  const std::size_t train_size = trained.utterances;
+  const int skipped = trained.skipped;
+  const learning::NetworkOptions network_options = trained.network;
+  const learning::GestureNetwork net(std::move(trained.primitives), network_options);
+  std::uint64_t frames = 0;
+  double decode_s = 0;
 
   struct Counts {
     int tp = 0, fp = 0, fn = 0;
@@ -292,7 +345,7 @@ int eval_gestures(const GestureEval& o) {
   }
   std::printf("gesture spotting: training subjects %d-%d (%d isolated demonstrations per gesture and %.0f s of "
               "continuous motion each; %zu utterances), held-out: subjects 0-%d x %.1f min of both hands, seed %llu\n\n",
-              kHeldOut, total - 1, o.reps, o.continuous_s, train.size(), kHeldOut - 1, o.minutes,
+              kHeldOut, total - 1, o.reps, o.continuous_s, train_size, kHeldOut - 1, o.minutes,
               static_cast<unsigned long long>(o.seed));
   std::printf("training utterances the models could not align (left out): %d\n", skipped);
   if (o.correct_boundaries) {
@@ -328,6 +381,169 @@ int eval_gestures(const GestureEval& o) {
   std::printf("two-hand hand-overs found: %d of %d\n", ho_found, ho_truth);
   std::printf("streaming decoder (decisions %d frames = %.2f s after a gesture ends): %.0fx real time on one core\n",
               o.latency, o.latency / 30.0, decode_s > 0 ? (static_cast<double>(frames) / 30.0) / decode_s : NAN);
+  return 0;
+}
+
+// ---------------------------------------------------------------- tasks
+
+// The camera at an AP, from the simulator's truth: the object resting where
+// the hand is about to close.
+class SimulatedAnalysis : public learning::DetailedAnalysis {
+ public:
+  explicit SimulatedAnalysis(const sim::TaskRecording& rec) : rec_(rec) {}
+  std::optional<api::ObjectModel> analyse(const api::AttentionPoint& ap) override {
+    return rec_.seen_at(ap.stamp_s, ap.position);
+  }
+
+ private:
+  const sim::TaskRecording& rec_;
+};
+
+struct TaskScore {
+  int truth_actions = 0, found_actions = 0, matched_actions = 0;
+  int steps = 0, correct_steps = 0, extra_steps = 0, tasks = 0, tasks_right = 0;
+  void add_task(const api::TaskModel& m, const sim::TaskRecording& rec) {
+    const auto& truth = rec.glove.gestures;
+    truth_actions += static_cast<int>(truth.size());
+    found_actions += static_cast<int>(m.actions.size());
+    std::vector<bool> used(m.actions.size(), false);
+    for (const auto& g : truth) {
+      for (std::size_t i = 0; i < m.actions.size(); ++i) {
+        const auto& a = m.actions[i];
+        if (!used[i] && api::action_symbol_for(g.gesture) == a.action_symbol.value &&
+            api::involves(a.hand.value, g.hand) && a.time_stamp.value.start_s <= g.end_s &&
+            a.time_stamp.value.stop_s >= g.start_s) {
+          used[i] = true;
+          ++matched_actions;
+          break;
+        }
+      }
+    }
+    add_steps(m, rec.script);
+  }
+  void add_steps(const api::TaskModel& m, const sim::TaskScript& script) {
+    const int ok = sim::steps_as_expected(m, script);
+    steps += static_cast<int>(script.expected.size());
+    correct_steps += ok;
+    ++tasks;
+    extra_steps += std::max(0, static_cast<int>(m.steps.size()) - ok);
+    tasks_right += ok == static_cast<int>(script.expected.size()) && m.steps.size() == script.expected.size();
+  }
+  void print(const char* title) const {
+    const auto pct = [](int a, int b) { return b > 0 ? 100.0 * a / b : NAN; };
+    std::printf("%-44s", title);
+    if (truth_actions > 0) {
+      std::printf(" actions P %5.1f %% R %5.1f %% |", pct(matched_actions, found_actions), pct(matched_actions, truth_actions));
+    } else {
+      std::printf(" %28s|", "");
+    }
+    std::printf(" steps right %5.1f %% (%d/%d), %d wrong or extra | tasks right %5.1f %% (%d/%d)\n",
+                pct(correct_steps, steps), correct_steps, steps, extra_steps, pct(tasks_right, tasks), tasks_right,
+                tasks);
+  }
+};
+
+int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string& models) {
+  // As for gestures: held-out subjects 0..kHeldOut-1 with their own simulator.
+  const int total = kHeldOut + o.train_subjects;
+  const auto subjects = sim::make_glove_subjects(total, o.seed);
+  sim::GloveSimulator simulator(o.seed + 1), held_out_simulator(o.seed + 3);
+  learning::GestureNetwork net = [&] {
+    if (!models.empty()) return learning::GestureNetwork(learning::load_gmm_models(models), o.network);
+    // The training subjects perform the scripted tasks too.
+    std::vector<sim::GloveRecording> scripted;
+    std::mt19937_64 script_rng(o.seed + 4);
+    for (int s = kHeldOut; s < total; ++s) {
+      for (int r = 0; r < task_reps; ++r) {
+        for (int task = 0; task < 2; ++task) {
+          const auto script = task == 0 ? sim::table_setting_script(script_rng) : sim::pour_script(script_rng);
+          scripted.push_back(sim::perform(simulator, subjects[static_cast<std::size_t>(s)], script).glove);
+        }
+      }
+    }
+    TrainedSpotter trained = train_spotter(o, subjects, simulator, std::move(scripted));
+    return learning::GestureNetwork(std::move(trained.primitives), trained.network);
+  }();
+  learning::RoughModelOptions rough;
+  rough.world_to_table = sim::world_to_table();
+  std::mt19937_64 rng(o.seed + 2);
+  std::array<TaskScore, 2> spotted, oracle, merged_spotted, merged_oracle;
+  std::array<std::string, 2> example;
+  for (int s = 0; s < kHeldOut; ++s) {
+    for (int task = 0; task < 2; ++task) {
+      std::vector<api::TaskModel> from_spotter, from_truth;
+      sim::TaskScript last_script;
+      // One table layout per subject, demonstrated `demos` times (from other start places).
+      std::array<api::RelationKind, 4> sides = {api::RelationKind::kBehind, api::RelationKind::kInFrontOf,
+                                                api::RelationKind::kLeftOf, api::RelationKind::kRightOf};
+      std::shuffle(sides.begin(), sides.end(), rng);
+      for (int d = 0; d < demos; ++d) {
+        const auto script = task == 0 ? sim::table_setting_script(rng, sides) : sim::pour_script(rng);
+        last_script = script;
+        const auto rec = sim::perform(held_out_simulator, subjects[static_cast<std::size_t>(s)], script);
+        const std::string demo_id = "subject-" + std::to_string(s) + "-" + (task == 0 ? "table" : "pour") + "-" +
+                                    std::to_string(d);
+        api::Provenance prov{demo_id, std::chrono::system_clock::now(), "subject-" + std::to_string(s), api::kVersion};
+        const auto truth = truth_of(rec.glove);
+        double decode_s = 0;
+        std::uint64_t frames = 0;
+        for (int path = 0; path < 2; ++path) {
+          const auto gestures = path == 0 ? spot(net, rec.glove, o.latency, decode_s, frames) : truth;
+          auto m = learning::build_rough_model(gestures, rec.glove.samples, demo_id, prov, rough);
+          SimulatedAnalysis analysis(rec);
+          learning::attach_object_models(m, analysis);
+          learning::abstract_task(m);
+          (path == 0 ? spotted : oracle)[static_cast<std::size_t>(task)].add_task(m, rec);
+          (path == 0 ? from_spotter : from_truth).push_back(std::move(m));
+        }
+        auto& ex = example[static_cast<std::size_t>(task)];
+        if (ex.empty()) {
+          const auto actions = [](const api::TaskModel& m) {
+            std::string a;
+            for (const auto& act : m.actions) {
+              a += " " + std::string(api::to_string(act.hand.value)) + ":" +
+                   std::string(api::to_string(act.action_symbol.value));
+            }
+            return a;
+          };
+          ex = "held-out subject " + std::to_string(s) + ", " + script.name + ", from spotted gestures:\n";
+          for (const auto& line : learning::describe(from_spotter.back())) ex += "  " + line + "\n";
+          ex += "  spotted:" + actions(from_spotter.back()) + "\n  true:   " + actions(from_truth.back()) + "\n";
+          ex += "  script:";
+          for (const auto& e : script.expected) {
+            ex += " " + e.object + " " + std::string(api::to_string(e.relation)) +
+                  (e.reference.empty() ? "" : " " + e.reference) + ";";
+          }
+          ex += "\n";
+        }
+      }
+      // The subject's demonstrations of one task merged, against its truth
+      // (the same steps in every demonstration).
+      if (demos >= 2) {
+        const auto mm = learning::merge_demonstrations(from_spotter, "merged");
+        merged_spotted[static_cast<std::size_t>(task)].add_steps(mm, last_script);
+        merged_oracle[static_cast<std::size_t>(task)].add_steps(learning::merge_demonstrations(from_truth, "merged"),
+                                                                last_script);
+      }
+    }
+  }
+  std::printf("task models: spotter trained on subjects %d-%d (seed %llu; with %d scripted demonstrations of each "
+              "task each); held-out subjects 0-%d, %d demonstrations of each task each; objects from a simulated "
+              "camera at each AP\n\n",
+              kHeldOut, total - 1, static_cast<unsigned long long>(o.seed), models.empty() ? task_reps : 0,
+              kHeldOut - 1, demos);
+  const char* names[2] = {"table setting (Table I)", "pour (6.1)"};
+  for (int t = 0; t < 2; ++t) {
+    spotted[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", spotted gestures").c_str());
+    oracle[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", true gestures").c_str());
+  }
+  if (demos >= 2) {
+    for (int t = 0; t < 2; ++t) {
+      merged_spotted[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", merged, spotted").c_str());
+      merged_oracle[static_cast<std::size_t>(t)].print((std::string(names[t]) + ", merged, true").c_str());
+    }
+  }
+  std::printf("\n%s\n%s", example[0].c_str(), example[1].c_str());
   return 0;
 }
 
@@ -373,6 +589,38 @@ int run(int argc, char** argv) {
   ge->add_option("--garbage-components", tr.garbage_components, "Gaussians per gb state")->check(CLI::Range(1, 64));
   ge->add_option("--pause-components", tr.pause_components, "Gaussians of sp")->check(CLI::Range(1, 64));
   ge->add_option("--silence-components", tr.silence_components, "Gaussians per sil state")->check(CLI::Range(1, 64));
+  GestureEval ta_options;
+  int demos = 3;
+  int task_reps = 2;
+  std::string models_path;
+  auto* ta = app.add_subcommand("tasks", "task models and abstraction from scripted demonstrations (both papers)");
+  ta->add_option("--seed", ta_options.seed, "simulation seed");
+  ta->add_option("--train-subjects", ta_options.train_subjects, "spotter training subjects (4 more are held out)")
+      ->check(CLI::Range(1, 1000));
+  ta->add_option("--reps", ta_options.reps, "isolated spotter training demonstrations per gesture and subject")
+      ->check(CLI::Range(1, 100));
+  ta->add_option("--continuous", ta_options.continuous_s, "seconds of continuous spotter training motion per subject")
+      ->check(CLI::Range(0.0, 3600.0));
+  ta->add_option("--task-reps", task_reps, "scripted demonstrations of each task per training subject for the spotter")
+      ->check(CLI::Range(0, 100));
+  ta->add_option("--demos", demos, "demonstrations of each task per held-out subject")->check(CLI::Range(1, 100));
+  ta->add_option("--latency", ta_options.latency, "spotter decision lag, frames")->check(CLI::Range(0, 100000));
+  ta->add_option("--models", models_path, "spotter primitives from this file (gestures --save-models) instead of training");
+  pbd::eval::StereoEvalOptions stereo;
+  auto* st = app.add_subcommand("stereo", "stereo depth, table segmentation and octomap on held-out rendered scenes");
+  st->add_option("--scenes", stereo.scenes, "held-out scenes")->check(CLI::Range(1, 100000));
+  st->add_option("--first-seed", stereo.first_seed, "seed of the first held-out scene (tests and tuning use seeds below 1000)");
+  st->add_option("--width", stereo.width, "image width")->check(CLI::Range(64, 4096));
+  st->add_option("--height", stereo.height, "image height")->check(CLI::Range(48, 4096));
+  st->add_option("--matcher", stereo.matcher, "sgbm, bm or opencv-default");
+  st->add_option("--table", stereo.table, "ransac or known");
+  st->add_option("--resolution", stereo.resolution_m, "octomap resolution, m")->check(CLI::Range(0.002, 0.1));
+  bool no_occluder = false;
+  st->add_flag("--no-occluder", no_occluder, "no hand and arm over the table");
+  std::string calib_dir = "/usr/share/doc/opencv-doc/examples/data", calib_out;
+  auto* ca = app.add_subcommand("calibration", "stereo calibration from real chessboard photographs (leftNN.jpg, rightNN.jpg)");
+  ca->add_option("--dir", calib_dir, "folder of the photographs (Debian's opencv-doc by default)");
+  ca->add_option("--out", calib_out, "write the calibration here (OpenCV FileStorage, .yml or .xml)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -382,6 +630,10 @@ int run(int argc, char** argv) {
     options.model_per_robot_grasp = !per_human;
     options.normalise_hand_size = !metres;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
+    if (ta->parsed()) return eval_tasks(ta_options, task_reps, demos, models_path);
+    stereo.occluder = !no_occluder;
+    if (st->parsed()) return pbd::eval::eval_stereo(stereo);
+    if (ca->parsed()) return pbd::eval::eval_calibration(calib_dir, calib_out);
     if (ge->parsed()) {
       ge_options.correct_boundaries = !raw_boundaries;
       return eval_gestures(ge_options);
