@@ -25,6 +25,9 @@ case "$what" in
     "$build_dir/tests/hmm_bench"
     "$build_dir/tests/spotter_bench"
     "$build_dir/tests/planning_bench"
+    "$build_dir/tests/stereo_render_bench"
+    "$build_dir/tests/depth_bench"
+    "$build_dir/tests/octomap_bench"
     "$build_dir/tests/model_store_bench" ;;
   build) ;;
 esac

@@ -25,9 +25,19 @@ struct SpotterUtterance {
 /// Model sizes and training effort.
 struct SpotterTrainingOptions {
   int gesture_states = 5;       ///< cls prc roll forw opn ok (paper: 5)
-  int gesture_components = 1;   ///< Gaussians per state of those
-  int garbage_states = 3;
-  int garbage_components = 16;
+  /// Gaussians per state of those: two, as one subject's fast and another's
+  /// slow motion give one state two typical speeds.
+  int gesture_components = 2;
+  /// gb is `garbage_chains` parallel left-right chains of `garbage_states`
+  /// states (parallel_chains()), each chain started from one cluster of the
+  /// training's non-gesture stretches (holding still, transporting with a
+  /// grasp, reaching, fidgeting...). One wide mixture per state instead
+  /// pays its component weights on every frame, so that a transport while
+  /// holding is explained more cheaply by a gesture's motion states (forw,
+  /// roll) than by gb, and is spotted as a hand-over or pour.
+  int garbage_chains = 8;
+  int garbage_states = 2;       ///< per chain
+  int garbage_components = 1;   ///< Gaussians per gb state
   int silence_states = 3;
   int silence_components = 4;
   /// sp follows every gesture, so it holds the end postures of all of them:
@@ -59,12 +69,13 @@ struct LabelSpan {
 /// frame outside every span is "sil"), cut at label boundaries into
 /// utterances of at most `max_frames` frames (a single longer label run stays
 /// whole), with spans for bootstrap initialisation.
-std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples,
+std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples, api::Hand hand,
                                                const std::vector<LabelSpan>& spans, int max_frames = 300);
 
-/// Features of a sample stream through a fresh GloveFeatureExtractor, with
-/// the stamp of each feature frame (warm-up and rejected samples give none).
-void glove_features(const std::vector<api::GloveSample>& samples, std::vector<GloveFeature>& frames,
+/// Features of one hand's sample stream through a fresh
+/// GloveFeatureExtractor, with the stamp of each feature frame (warm-up and
+/// rejected samples give none).
+void glove_features(const std::vector<api::GloveSample>& samples, api::Hand hand, std::vector<GloveFeature>& frames,
                     std::vector<double>& stamps);
 
 }  // namespace pbd::learning
