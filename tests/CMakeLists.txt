@@ -125,3 +125,5 @@ pbd_target_defaults(model_store_bench)
 # Behaviour level (issue 8): contacts, DOF analysis, sub-skills; assembly simulator.
 pbd_test(learning_behaviour_test SOURCES learning/behaviour_test.cpp DEPS pbd::learning pbd::sim nlohmann_json::nlohmann_json)
 pbd_test(sim_assembly_test SOURCES sim/assembly_test.cpp DEPS pbd::sim pbd::learning)
+# Object models (issue 5): hue and colour co-occurrence histograms, vote matrix, localisation, recognition.
+pbd_test(perception_colour_histograms_test SOURCES perception/colour_histograms_test.cpp DEPS pbd::perception pbd::sim)

@@ -13,6 +13,8 @@ std::string_view to_string(ErrorCode c) noexcept {
     case ErrorCode::kNoTable: return "no_table";
     case ErrorCode::kBadOption: return "bad_option";
     case ErrorCode::kIo: return "io";
+    case ErrorCode::kEmptyRegion: return "empty_region";
+    case ErrorCode::kNoSaturatedPixels: return "no_saturated_pixels";
   }
   return "?";
 }

@@ -24,8 +24,10 @@ enum class ErrorCode {
   kNoTable = 6,               ///< no table plane in the cloud
   kBadOption = 7,             ///< an option out of its range
   kIo = 8,                    ///< a file that cannot be read or written
+  kEmptyRegion = 9,           ///< an object region (mask) with no pixel
+  kNoSaturatedPixels = 10,    ///< a region none of whose pixels passes the hue histogram's thresholds
 };
-inline constexpr int kErrorCodeCount = 9;
+inline constexpr int kErrorCodeCount = 11;
 /// snake_case name: "image_size", "image_type", ...
 [[nodiscard]] std::string_view to_string(ErrorCode c) noexcept;
 

@@ -1,0 +1,200 @@
+#include "pbd/perception/colour_histograms.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "pbd/perception/error.hpp"
+#include "pbd/perception/evaluation.hpp"
+#include "pbd/sim/stereo_renderer.hpp"
+#include "pbd/sim/stereo_scene.hpp"
+
+namespace pbd::perception {
+namespace {
+
+api::ImageRgb8 solid(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
+  api::ImageRgb8 im(w, h, 3);
+  for (std::size_t i = 0; i < im.pixels(); ++i) im.data[3 * i] = r, im.data[3 * i + 1] = g, im.data[3 * i + 2] = b;
+  return im;
+}
+
+template <class F>
+ErrorCode code_of(F&& f) {
+  try {
+    f();
+  } catch (const PerceptionError& e) {
+    return e.code();
+  }
+  return ErrorCode::kIo;  // (no error)
+}
+
+TEST(HueHistogram, PutsPureHuesInTheirBinsAndIsNormalised) {
+  const api::ImageGray8 mask(20, 10, 1, 255);
+  // (R, G, B) -> hue: red 0, yellow 60, green 120, cyan 180, blue 240, magenta 300 degrees; 30 degrees a bin.
+  const std::array<std::array<std::uint8_t, 3>, 6> colours{{{255, 0, 0}, {255, 255, 0}, {0, 255, 0}, {0, 255, 255}, {0, 0, 255}, {255, 0, 255}}};
+  for (std::size_t k = 0; k < colours.size(); ++k) {
+    const auto h = hue_histogram(solid(20, 10, colours[k][0], colours[k][1], colours[k][2]), mask);
+    EXPECT_DOUBLE_EQ(h[2 * k], 1.0) << k;
+    EXPECT_NEAR(std::accumulate(h.begin(), h.end(), 0.0), 1.0, 1e-12);
+  }
+  // Half orange (hue 30), half grey: the grey half does not count.
+  api::ImageRgb8 im = solid(20, 10, 128, 128, 128);
+  for (int v = 0; v < 10; ++v) {
+    for (int u = 0; u < 10; ++u) im.at(u, v, 0) = 255, im.at(u, v, 1) = 128, im.at(u, v, 2) = 1;
+  }
+  const auto h = hue_histogram(im, mask);
+  EXPECT_DOUBLE_EQ(h[1], 1.0);
+}
+
+TEST(HueHistogram, ThresholdsDecideWhichPixelsCount) {
+  const api::ImageGray8 mask(8, 8, 1, 255);
+  const auto pale = solid(8, 8, 200, 180, 180);  // saturation 0.1
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(pale, mask); }), ErrorCode::kNoSaturatedPixels);
+  HueOptions lax;
+  lax.min_saturation = 0.05;
+  EXPECT_DOUBLE_EQ(hue_histogram(pale, mask, lax)[0], 1.0);
+  const auto dark = solid(8, 8, 20, 0, 0);  // value 0.08
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(dark, mask); }), ErrorCode::kNoSaturatedPixels);
+}
+
+TEST(HueHistogram, BadInputGivesTypedErrors) {
+  const auto im = solid(8, 8, 255, 0, 0);
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 8, 1, 0)); }), ErrorCode::kEmptyRegion);
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 7, 1, 255)); }), ErrorCode::kImageSize);
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(api::ImageGray8(8, 8, 1, 255), api::ImageGray8(8, 8, 1, 255)); }), ErrorCode::kImageType);
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(api::ImageRgb8(), api::ImageGray8()); }), ErrorCode::kImageType);
+  HueOptions bad;
+  bad.min_saturation = 1.5;
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 8, 1, 255), bad); }), ErrorCode::kBadOption);
+}
+
+TEST(HueHistogram, RenderedObjectsPeakAtTheirColour) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  sim::Scene scene;
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  p.translation() = Eigen::Vector3d(-0.1, 0.1, 0);
+  scene.objects.push_back({cat.index_of("soda"), p});
+  p.translation() = Eigen::Vector3d(0.12, 0.1, 0);
+  scene.objects.push_back({cat.index_of("bottle"), p});
+  const auto f = renderer.render(scene, 7);
+  const auto soda = hue_histogram(f.left, label_mask(f.ids, sim::kFirstObjectId));
+  const auto bottle = hue_histogram(f.left, label_mask(f.ids, sim::kFirstObjectId + 1));
+  EXPECT_GT(soda[0] + soda[11], 0.8);       // red
+  EXPECT_GT(bottle[4] + bottle[3], 0.8);    // green (hue about 135 degrees)
+}
+
+TEST(Cch, CountsPairsWithinDmaxAndIsNormalised) {
+  const std::vector<Eigen::Vector3d> palette{{1, 0, 0}, {0, 0, 1}};
+  api::ImageRgb8 im = solid(30, 30, 255, 0, 0);
+  for (int v = 0; v < 30; ++v) {
+    for (int u = 15; u < 30; ++u) im.at(u, v, 0) = 0, im.at(u, v, 2) = 255;
+  }
+  // A region entirely in the red half: only (red, red) pairs.
+  api::ImageGray8 left(30, 30, 1, 0);
+  for (int v = 5; v < 25; ++v) {
+    for (int u = 0; u < 14; ++u) left.at(u, v) = 255;
+  }
+  const auto a = region_cch(im, left, palette, 10);
+  EXPECT_DOUBLE_EQ(a.counts[0], 1.0);
+  // A region across the border: symmetric mixed pairs, equal halves give equal (r, r) and (b, b).
+  api::ImageGray8 both(30, 30, 1, 0);
+  for (int v = 5; v < 25; ++v) {
+    for (int u = 5; u < 25; ++u) both.at(u, v) = 255;
+  }
+  const auto b = region_cch(im, both, palette, 10);
+  EXPECT_NEAR(std::accumulate(b.counts.begin(), b.counts.end(), 0.0), 1.0, 1e-12);
+  EXPECT_NEAR(b.counts[1], b.counts[2], 1e-12);
+  EXPECT_NEAR(b.counts[0], b.counts[3], 1e-12);
+  EXPECT_GT(b.counts[1], 0.05);
+  // With d_max = 3 pairs across the border are rarer.
+  const auto c = region_cch(im, both, palette, 3);
+  EXPECT_LT(c.counts[1], b.counts[1]);
+  EXPECT_NEAR(cch_intersection(a, a), 1.0, 1e-12);
+  EXPECT_NEAR(cch_intersection(a, b), b.counts[0], 1e-12);
+  EXPECT_EQ(code_of([&] { (void)region_cch(im, both, palette, 0.5); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)region_cch(im, api::ImageGray8(30, 30, 1, 0), palette, 10); }), ErrorCode::kEmptyRegion);
+}
+
+TEST(KmeansPalette, FindsTheColoursOfAnImage) {
+  api::ImageRgb8 im = solid(40, 40, 250, 10, 10);
+  for (int v = 20; v < 40; ++v) {
+    for (int u = 0; u < 40; ++u) im.at(u, v, 0) = 10, im.at(u, v, 1) = 200, im.at(u, v, 2) = 20;
+  }
+  const api::ImageGray8 none;
+  const auto p = kmeans_palette({&im}, {&none}, 2, 3);
+  ASSERT_EQ(p.size(), 2U);
+  const bool order = p[0].x() > p[1].x();
+  EXPECT_NEAR((p[order ? 0 : 1] - Eigen::Vector3d(250, 10, 10) / 255.0).norm(), 0, 1e-9);
+  EXPECT_NEAR((p[order ? 1 : 0] - Eigen::Vector3d(10, 200, 20) / 255.0).norm(), 0, 1e-9);
+  EXPECT_EQ(code_of([&] { (void)kmeans_palette({&im}, {&none}, 0, 3); }), ErrorCode::kBadOption);
+}
+
+TEST(CchScanner, IncrementalVotesEqualTheNaiveOnes) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  const auto f = renderer.render(sim::sample_scene(cat, 31), 31);
+  const api::ImageGray8 none;
+  const auto palette = kmeans_palette({&f.left}, {&none}, 6, 1);
+  const auto model = region_cch(f.left, label_mask(f.ids, sim::kFirstObjectId), palette);
+  CchScanner scan(palette, 10, ScanOptions{24, 20, 7});
+  scan.set_image(f.left);
+  VoteMatrix fast, slow;
+  scan.votes(model, fast);
+  scan.votes_naive(model, slow);
+  ASSERT_EQ(fast.votes.size(), slow.votes.size());
+  EXPECT_EQ(fast.cols, (280 - 24) / 7 + 1);
+  EXPECT_EQ(fast.rows, (200 - 20) / 7 + 1);
+  double spread = 0;
+  for (std::size_t i = 0; i < fast.votes.size(); ++i) {
+    EXPECT_NEAR(fast.votes[i], slow.votes[i], 1e-9) << i;
+    spread = std::max(spread, std::abs(fast.votes[i] - fast.votes[0]));
+  }
+  EXPECT_GT(spread, 0.1);  // the votes are not all the same
+  EXPECT_EQ(code_of([&] { CchScanner(palette, 10, ScanOptions{0, 20, 7}); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { scan.set_image(api::ImageRgb8(10, 10, 3)); }), ErrorCode::kImageSize);
+  api::ColourCooccurrence wrong;
+  wrong.counts.assign(4, 0.25);
+  EXPECT_EQ(code_of([&] { scan.votes(wrong, fast); }), ErrorCode::kBadOption);
+}
+
+TEST(Localise, GrowsFromThePeakAndTakesTheWeightedMean) {
+  VoteMatrix m;
+  m.cols = 10;
+  m.rows = 8;
+  m.scan = ScanOptions{5, 5, 2};
+  m.votes.assign(80, 0.1);
+  auto set = [&](int c, int r, double v) { m.votes[static_cast<std::size_t>(r * 10 + c)] = v; };
+  set(4, 3, 1.0);
+  set(5, 3, 1.0);
+  set(9, 7, 0.55);  // not connected, below the peak
+  const auto l = localise(m, 0.5);
+  EXPECT_EQ(l.cells, 2);
+  EXPECT_DOUBLE_EQ(l.peak_vote, 1.0);
+  EXPECT_NEAR(l.pixel.x(), (m.window_centre(4, 3).x() + m.window_centre(5, 3).x()) / 2, 1e-12);
+  EXPECT_NEAR(l.pixel.y(), m.window_centre(4, 3).y(), 1e-12);
+  EXPECT_EQ(code_of([&] { (void)localise(m, 0.0); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)localise(VoteMatrix{}, 0.5); }), ErrorCode::kBadOption);
+}
+
+TEST(Homography, MapsTheTablePlaneThroughFourCorrespondences) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
+  auto screen = [&](double x, double y) { return rig.left.project(left_from_table * Eigen::Vector3d(x, y, 0)); };
+  const std::array<Eigen::Vector2d, 4> table{{{-0.3, -0.1}, {0.3, -0.1}, {0.3, 0.3}, {-0.3, 0.3}}};
+  std::array<Eigen::Vector2d, 4> px;
+  for (std::size_t i = 0; i < 4; ++i) px[i] = screen(table[i].x(), table[i].y());
+  const auto h = homography_from_points(px, table);
+  for (const auto& q : {Eigen::Vector2d(0.05, 0.12), Eigen::Vector2d(-0.2, 0.25), Eigen::Vector2d(0.17, -0.03)}) {
+    EXPECT_LT((apply_homography(h, screen(q.x(), q.y())) - q).norm(), 1e-6);
+  }
+  std::array<Eigen::Vector2d, 4> line = px;
+  line[2] = (px[0] + px[1]) / 2;
+  EXPECT_EQ(code_of([&] { (void)homography_from_points(line, table); }), ErrorCode::kBadOption);
+}
+
+}  // namespace
+}  // namespace pbd::perception
