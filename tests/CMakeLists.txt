@@ -127,3 +127,5 @@ pbd_test(learning_behaviour_test SOURCES learning/behaviour_test.cpp DEPS pbd::l
 pbd_test(sim_assembly_test SOURCES sim/assembly_test.cpp DEPS pbd::sim pbd::learning)
 # Object models (issue 5): hue and colour co-occurrence histograms, vote matrix, localisation, recognition.
 pbd_test(perception_colour_histograms_test SOURCES perception/colour_histograms_test.cpp DEPS pbd::perception pbd::sim)
+pbd_test(perception_object_recognition_test SOURCES perception/object_recognition_test.cpp ../services/eval/objects_eval.cpp
+  DEPS pbd::perception pbd::sim)

@@ -226,10 +226,19 @@ CchScanner::CchScanner(std::vector<Eigen::Vector3d> palette, double max_distance
     : palette_(std::move(palette)), max_distance_(max_distance_px), scan_(scan) {
   check_palette(palette_, 16);
   check_distance(max_distance_);
-  if (scan_.window_width < 1) throw PerceptionError(ErrorCode::kBadOption, "window_width", std::to_string(scan_.window_width), "must be >= 1");
-  if (scan_.window_height < 1) throw PerceptionError(ErrorCode::kBadOption, "window_height", std::to_string(scan_.window_height), "must be >= 1");
-  if (scan_.step < 1) throw PerceptionError(ErrorCode::kBadOption, "step", std::to_string(scan_.step), "must be >= 1");
+  set_scan(scan_);
   half_width_ = disc_half_widths(max_distance_);
+}
+
+void CchScanner::set_scan(const ScanOptions& scan) {
+  if (scan.window_width < 1) throw PerceptionError(ErrorCode::kBadOption, "window_width", std::to_string(scan.window_width), "must be >= 1");
+  if (scan.window_height < 1) throw PerceptionError(ErrorCode::kBadOption, "window_height", std::to_string(scan.window_height), "must be >= 1");
+  if (scan.step < 1) throw PerceptionError(ErrorCode::kBadOption, "step", std::to_string(scan.step), "must be >= 1");
+  if (!index_.empty() && (index_.width < scan.window_width || index_.height < scan.window_height)) {
+    throw PerceptionError(ErrorCode::kImageSize, "window_width", std::to_string(scan.window_width) + "x" + std::to_string(scan.window_height),
+                          "larger than the image set");
+  }
+  scan_ = scan;
 }
 
 void CchScanner::set_image(const api::ImageRgb8& image) {
@@ -356,7 +365,12 @@ Localisation localise(const VoteMatrix& votes, double grow_fraction) {
   }
   const auto peak_it = std::max_element(votes.votes.begin(), votes.votes.end());
   const auto peak = static_cast<std::size_t>(peak_it - votes.votes.begin());
-  const double limit = grow_fraction * *peak_it;
+  // Threshold above the matrix's median vote (the background's level), so
+  // that a model whose colours the background shares does not flood it.
+  std::vector<double> sorted = votes.votes;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  const double base = sorted[sorted.size() / 2];
+  const double limit = base + grow_fraction * (*peak_it - base);
   std::vector<char> seen(votes.votes.size(), 0);
   std::vector<std::size_t> stack{peak};
   seen[peak] = 1;

@@ -116,6 +116,10 @@ class CchScanner {
   /// tests and the benchmark.
   void votes_naive(const api::ColourCooccurrence& model, VoteMatrix& out) const;
 
+  /// Changes the search window (e.g. to each object's expected size); the
+  /// integral images of the last set_image() stay valid. Throws as the constructor.
+  void set_scan(const ScanOptions& scan);
+
   [[nodiscard]] const std::vector<Eigen::Vector3d>& palette() const noexcept { return palette_; }
   [[nodiscard]] double max_distance_px() const noexcept { return max_distance_; }
   [[nodiscard]] const ScanOptions& scan() const noexcept { return scan_; }
@@ -141,10 +145,11 @@ struct Localisation {
 
 /// Localisation (Ekvall & Kragic §IV.B.3): grows a 4-connected region of
 /// cells from the strongest one over cells whose vote is at least
-/// `grow_fraction` of the peak, and takes the vote-weighted mean of their
+/// median + grow_fraction * (peak - median) (the median vote is the
+/// background's level), and takes the vote-weighted mean of their
 /// window centres. Throws PerceptionError kBadOption for an empty matrix or
 /// grow_fraction outside (0, 1].
-[[nodiscard]] Localisation localise(const VoteMatrix& votes, double grow_fraction = 0.6);
+[[nodiscard]] Localisation localise(const VoteMatrix& votes, double grow_fraction = 0.5);
 
 /// Homography H (3x3, H(2, 2) = 1) with H * (screen_i, 1) ~ (table_i, 1) for
 /// four correspondences of screen pixels and table-plane points (eq. 4).

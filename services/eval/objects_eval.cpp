@@ -1,0 +1,152 @@
+#include "objects_eval.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+#include "pbd/perception/evaluation.hpp"
+#include "pbd/perception/object_recognition.hpp"
+#include "pbd/sim/stereo_renderer.hpp"
+#include "pbd/sim/stereo_scene.hpp"
+
+namespace pbd::eval {
+namespace {
+
+struct View {
+  std::size_t model = 0;         // catalogue index
+  std::uint16_t id = 0;          // label in the frame
+  api::ObjectModel features;
+};
+
+// Visible objects of a frame with at least min_pixels pixels.
+std::vector<std::pair<std::size_t, std::uint16_t>> visible(const sim::Scene& scene, const sim::StereoFrame& f, int min_pixels) {
+  std::vector<std::pair<std::size_t, std::uint16_t>> out;
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    const auto id = static_cast<std::uint16_t>(sim::kFirstObjectId + i);
+    const auto n = std::count(f.ids.data.begin(), f.ids.data.end(), id);
+    if (n >= min_pixels) out.emplace_back(scene.objects[i].model, id);
+  }
+  return out;
+}
+
+// Screen -> table homography of the plane z = z_m (eq. 4 with four correspondences at that height).
+Eigen::Matrix3d plane_homography(const api::StereoRig& rig, double z_m) {
+  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
+  const std::array<Eigen::Vector2d, 4> table{{{-0.3, -0.12}, {0.3, -0.12}, {0.3, 0.3}, {-0.3, 0.3}}};
+  std::array<Eigen::Vector2d, 4> px;
+  for (std::size_t i = 0; i < 4; ++i) px[i] = rig.left.project(left_from_table * Eigen::Vector3d(table[i].x(), table[i].y(), z_m));
+  return perception::homography_from_points(px, table);
+}
+
+}  // namespace
+
+std::vector<double> quantiles(std::vector<double> v) {
+  if (v.empty()) return {0, 0, 0};
+  std::sort(v.begin(), v.end());
+  auto q = [&](double p) { return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5))]; };
+  return {q(0.5), q(0.9), v.back()};
+}
+
+ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
+  const auto rig = sim::head_stereo_rig(o.width, o.height);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  ObjectEvalResult res;
+
+  // Training: frames, their object masks, the palette over object pixels, one model per label.
+  std::vector<sim::StereoFrame> train;
+  std::vector<sim::Scene> train_scenes;
+  sim::SceneSamplerOptions train_sampler;
+  train_sampler.occluder_probability = 0;
+  for (int i = 0; i < o.train_scenes; ++i) {
+    const std::uint64_t seed = o.train_first_seed + static_cast<std::uint64_t>(i);
+    train_scenes.push_back(sim::sample_scene(cat, seed, train_sampler));
+    train.push_back(renderer.render(train_scenes.back(), seed));
+  }
+  std::vector<api::ImageGray8> object_masks(train.size());
+  std::vector<const api::ImageRgb8*> ims;
+  std::vector<const api::ImageGray8*> masks;
+  for (std::size_t k = 0; k < train.size(); ++k) {
+    object_masks[k] = api::ImageGray8(o.width, o.height, 1, 0);
+    for (std::size_t p = 0; p < train[k].ids.data.size(); ++p) object_masks[k].data[p] = train[k].ids.data[p] >= sim::kFirstObjectId ? 255 : 0;
+    ims.push_back(&train[k].left);
+    masks.push_back(&object_masks[k]);
+  }
+  const auto palette = perception::kmeans_palette(ims, masks, o.colours, o.train_first_seed);
+  std::vector<View> train_views;
+  for (std::size_t k = 0; k < train.size(); ++k) {
+    for (const auto& [model, id] : visible(train_scenes[k], train[k], o.min_pixels)) {
+      View v{model, id, perception::describe_region(train[k].left, perception::label_mask(train[k].ids, id), palette)};
+      v.features.label = cat.objects[model].name;
+      train_views.push_back(std::move(v));
+    }
+  }
+  res.train_views = static_cast<int>(train_views.size());
+  auto build = [&](const std::string& leave_out) {
+    perception::ObjectRecogniser r;
+    for (const auto& v : train_views) {
+      if (v.features.label != leave_out) r.add_view(v.features);
+    }
+    return r;
+  };
+  perception::ObjectRecogniser rec = build("");
+  // "Unknown" threshold: unknown_factor x the largest distance of a training view to its own model.
+  double own_max = 0;
+  for (const auto& v : train_views) {
+    for (const auto& m : rec.models()) {
+      if (m.label == v.features.label) own_max = std::max(own_max, perception::model_distance(v.features, m, rec.options()));
+    }
+  }
+  perception::RecognitionOptions ropt = rec.options();
+  ropt.max_distance = o.unknown_factor * own_max;
+  ropt.min_margin = o.min_margin;
+  res.max_distance = ropt.max_distance;
+  rec.set_options(ropt);
+  std::vector<perception::ObjectRecogniser> leave_one_out;
+  for (const auto& t : cat.objects) {
+    leave_one_out.push_back(build(t.name));
+    leave_one_out.back().set_options(ropt);
+  }
+
+  // Held-out scenes.
+  sim::SceneSamplerOptions test_sampler;
+  test_sampler.occluder_probability = o.occluder_probability;
+  perception::CchScanner scanner(palette, 10.0, o.scan);
+  perception::VoteMatrix votes;
+  double localise_s = 0;
+  for (int i = 0; i < o.test_scenes; ++i) {
+    const std::uint64_t seed = o.test_first_seed + static_cast<std::uint64_t>(i);
+    const auto scene = sim::sample_scene(cat, seed, test_sampler);
+    const auto f = renderer.render(scene, seed);
+    for (const auto& [model, id] : visible(scene, f, o.min_pixels)) {
+      const auto& name = cat.objects[model].name;
+      const auto features = perception::describe_region(f.left, perception::label_mask(f.ids, id), palette);
+      const auto r = rec.recognise(features);
+      ++res.test_views;
+      if (r.label == name) ++res.correct;
+      else if (r.label == perception::kUnknownLabel) ++res.unknown;
+      else ++res.wrong;
+      ++res.novel_views;
+      if (leave_one_out[model].recognise(features).label != perception::kUnknownLabel) ++res.novel_wrong;
+      // Localisation of the true object's model in the whole image.
+      const auto t0 = std::chrono::steady_clock::now();
+      scanner.set_image(f.left);
+      const auto it = std::find_if(rec.models().begin(), rec.models().end(), [&](const api::ObjectModel& m) { return m.label == name; });
+      if (it == rec.models().end()) continue;
+      if (o.object_windows) {
+        const int side = std::clamp(static_cast<int>(o.window_fraction * rig.left.fx * 2 * cat.objects[model].footprint_radius() / 0.75), 8, 80);
+        scanner.set_scan(perception::ScanOptions{side, side, o.scan.step});
+      }
+      scanner.votes(it->cch, votes);
+      const auto loc = perception::localise(votes, o.grow_fraction);
+      localise_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double mid_height = cat.objects[model].bounds().max().z() / 2;
+      const Eigen::Vector2d est = perception::apply_homography(plane_homography(rig, mid_height), loc.pixel);
+      const Eigen::Vector2d truth = f.objects[id - sim::kFirstObjectId].table_from_object.translation().head<2>();
+      res.localisation_error_mm.push_back(1000 * (est - truth).norm());
+    }
+  }
+  if (!res.localisation_error_mm.empty()) res.localise_ms = 1000 * localise_s / static_cast<double>(res.localisation_error_mm.size());
+  return res;
+}
+
+}  // namespace pbd::eval

@@ -1,0 +1,73 @@
+#pragma once
+
+// pbd-eval objects: recognition and localisation of the catalogue's objects
+// from their colour features (hue histogram + CCH, perception/
+// object_recognition.hpp; CCH vote matrix and localisation, perception/
+// colour_histograms.hpp) on held-out rendered scenes with clutter, a hand
+// occluding part of the view and similar-coloured distractors. Training and
+// held-out scenes come from disjoint seed ranges.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pbd/perception/colour_histograms.hpp"
+
+namespace pbd::eval {
+
+/// What objects evaluation renders and how it recognises.
+struct ObjectEvalOptions {
+  int train_scenes = 40;                  ///< training scenes (models and palette)
+  std::uint64_t train_first_seed = 5000;  ///< their seeds: train_first_seed + i
+  int test_scenes = 40;                   ///< held-out scenes
+  std::uint64_t test_first_seed = 9000;   ///< their seeds: test_first_seed + i (disjoint from training)
+  int width = 280;                        ///< image width, pixels
+  int height = 200;                       ///< image height, pixels
+  int colours = 10;                       ///< k-means palette size (1-16)
+  int min_pixels = 300;                   ///< least visible pixels of an object to be evaluated
+  double occluder_probability = 0.5;      ///< chance of a hand and arm in a held-out scene
+  perception::ScanOptions scan{24, 24, 4};  ///< search window (its size when not object_windows)
+  // grow_fraction and window_fraction were chosen on validation scenes
+  // (seeds 7000 on), disjoint from the held-out ones.
+  /// Search window per object: window_fraction of its footprint diameter's
+  /// image size at 0.75 m, 8-80 pixels.
+  bool object_windows = true;
+  double window_fraction = 0.5;
+  double grow_fraction = 0.6;             ///< localisation's region-growing threshold (fraction of peak - median above the median)
+  /// "Unknown" threshold: this factor times the largest distance of a
+  /// training view to its own label's model.
+  double unknown_factor = 0.5;
+  double min_margin = 2.0;                ///< RecognitionOptions::min_margin
+};
+
+/// Figures of one run.
+struct ObjectEvalResult {
+  int train_views = 0;   ///< training object views
+  double max_distance = 0;  ///< "unknown" distance threshold calibrated on training
+  int test_views = 0;    ///< held-out object views
+  int correct = 0;       ///< recognised with the right label
+  int wrong = 0;         ///< recognised with a wrong label
+  int unknown = 0;       ///< answered "unknown"
+  int novel_views = 0;   ///< leave-one-label-out: held-out views whose label is not stored
+  int novel_wrong = 0;   ///< ... given a (necessarily wrong) label
+  std::vector<double> localisation_error_mm;  ///< per held-out view: |estimated - true| table position, mm
+  double localise_ms = 0;  ///< mean time of set_image + votes + localise per view, ms
+
+  [[nodiscard]] double error_rate() const noexcept { return test_views ? double(wrong) / test_views : 0; }
+  [[nodiscard]] double unknown_rate() const noexcept { return test_views ? double(unknown) / test_views : 0; }
+  /// Fraction of localisation errors <= `mm`.
+  [[nodiscard]] double localised_within(double mm) const noexcept {
+    if (localisation_error_mm.empty()) return 0;
+    std::size_t n = 0;
+    for (double e : localisation_error_mm) n += e <= mm ? 1 : 0;
+    return double(n) / double(localisation_error_mm.size());
+  }
+};
+
+/// Runs the evaluation. Throws what the renderer and perception throw on bad options.
+[[nodiscard]] ObjectEvalResult evaluate_objects(const ObjectEvalOptions& options);
+
+/// Median, 90th percentile and maximum of `v` (0 for an empty vector).
+[[nodiscard]] std::vector<double> quantiles(std::vector<double> v);
+
+}  // namespace pbd::eval

@@ -1,0 +1,68 @@
+#include "pbd/perception/object_recognition.hpp"
+
+#include <gtest/gtest.h>
+
+#include "../../services/eval/objects_eval.hpp"
+#include "pbd/perception/error.hpp"
+
+namespace pbd::perception {
+namespace {
+
+api::ObjectModel model(const std::string& label, int hue_bin, std::vector<double> cch) {
+  api::ObjectModel m;
+  m.label = label;
+  m.hue_histogram[static_cast<std::size_t>(hue_bin)] = 1.0;
+  m.cch.counts = std::move(cch);
+  return m;
+}
+
+TEST(ObjectRecogniser, RanksByMeanSquareDistanceAndAnswersUnknownWhenFar) {
+  ObjectRecogniser r(RecognitionOptions{1.0, 1.0, 0.05, 1.2});
+  r.add_view(model("red", 0, {1, 0, 0, 0}));
+  r.add_view(model("green", 4, {0, 0, 0, 1}));
+  r.add_view(model("green", 4, {0, 0, 0.2, 0.8}));  // averaged with the first green view
+  ASSERT_EQ(r.models().size(), 2U);
+  EXPECT_NEAR(r.models()[1].cch.counts[2], 0.1, 1e-12);
+  const auto a = r.recognise(model("", 0, {0.9, 0.1, 0, 0}));
+  EXPECT_EQ(a.label, "red");
+  ASSERT_EQ(a.ranked.size(), 2U);
+  EXPECT_LT(a.ranked[0].distance, a.ranked[1].distance);
+  EXPECT_EQ(a.ranked[1].label, "green");
+  // Blue: far from both.
+  EXPECT_EQ(r.recognise(model("", 8, {0, 0.5, 0.5, 0})).label, kUnknownLabel);
+  // Half way between red and green: no clear winner.
+  api::ObjectModel mid = model("", 0, {0.5, 0, 0.05, 0.45});
+  mid.hue_histogram[0] = 0.5;
+  mid.hue_histogram[4] = 0.5;
+  ObjectRecogniser lax(RecognitionOptions{1.0, 1.0, 10.0, 1.2});
+  lax.add_view(r.models()[0]);
+  lax.add_view(r.models()[1]);
+  EXPECT_EQ(lax.recognise(mid).label, kUnknownLabel);
+  EXPECT_THROW(ObjectRecogniser(RecognitionOptions{1, 1, -1, 1.2}), PerceptionError);
+  EXPECT_THROW(r.add_view(model("", 0, {1, 0, 0, 0})), PerceptionError);
+  EXPECT_THROW((void)r.recognise(model("", 0, {1, 0, 0, 0, 0})), PerceptionError);
+  EXPECT_THROW((void)ObjectRecogniser().recognise(model("", 0, {1, 0, 0, 0})), PerceptionError);
+}
+
+// Held-out rendered scenes (clutter, a hand over half of them): recognition
+// errors and leave-one-label-out "unknown"s, localisation through eq. 4.
+TEST(ObjectEvaluation, RecognisesAndLocalisesHeldOutObjects) {
+  eval::ObjectEvalOptions o;
+  o.train_scenes = 24;
+  o.test_scenes = 20;
+  const auto r = eval::evaluate_objects(o);
+  ASSERT_GT(r.test_views, 40);
+  const auto q = eval::quantiles(r.localisation_error_mm);
+  std::printf("views %d: correct %d, wrong %d, unknown %d; novel %d, wrongly labelled %d; localisation median %.1f p90 %.1f max %.1f mm, %.0f %% within 20 mm\n",
+              r.test_views, r.correct, r.wrong, r.unknown, r.novel_views, r.novel_wrong, q[0], q[1], q[2], 100 * r.localised_within(20));
+    EXPECT_LE(r.error_rate(), 0.02);
+  EXPECT_LE(r.unknown_rate(), 0.1);
+  // Colour alone cannot tell a missing white-and-blue pack from the plate:
+  // leave-one-label-out views are often given the look-alike's label.
+  EXPECT_LE(static_cast<double>(r.novel_wrong) / r.novel_views, 0.3);
+  EXPECT_LT(q[0], 25.0);
+  EXPECT_GT(r.localised_within(50), 0.6);
+}
+
+}  // namespace
+}  // namespace pbd::perception
