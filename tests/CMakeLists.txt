@@ -129,3 +129,6 @@ pbd_test(sim_assembly_test SOURCES sim/assembly_test.cpp DEPS pbd::sim pbd::lear
 pbd_test(perception_colour_histograms_test SOURCES perception/colour_histograms_test.cpp DEPS pbd::perception pbd::sim)
 pbd_test(perception_object_recognition_test SOURCES perception/object_recognition_test.cpp ../services/eval/objects_eval.cpp
   DEPS pbd::perception pbd::sim)
+add_executable(cch_bench bench/cch_bench.cpp)
+target_link_libraries(cch_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark)
+pbd_target_defaults(cch_bench)

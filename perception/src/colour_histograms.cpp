@@ -249,41 +249,54 @@ void CchScanner::set_image(const api::ImageRgb8& image) {
   }
   quantise(image, palette_, index_);
   const int w = image.width, h = image.height;
+  const int r = static_cast<int>(half_width_.size() / 2);
   const std::size_t nc = palette_.size(), nc2 = nc * nc, W1 = static_cast<std::size_t>(w) + 1;
-  // Row prefix counts per colour: row_prefix_[(c * h + v) * (w + 1) + u] = pixels of colour c in row v left of u.
-  row_prefix_.assign(nc * static_cast<std::size_t>(h) * W1, 0);
-  for (int v = 0; v < h; ++v) {
-    for (std::size_t c = 0; c < nc; ++c) {
-      std::int32_t* rp = &row_prefix_[(c * static_cast<std::size_t>(h) + static_cast<std::size_t>(v)) * W1];
+  const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h);
+  // Row prefix counts per colour, padded by r on both sides so that the disc
+  // rows need no clipping: row_prefix_[(c * h + v) * P + r + x] = pixels of
+  // colour c in row v left of x (x clamped to [0, w]).
+  const std::size_t P = W1 + 2 * static_cast<std::size_t>(r);
+  row_prefix_.resize(nc * H * P);
+  for (std::size_t c = 0; c < nc; ++c) {
+    for (int v = 0; v < h; ++v) {
+      std::int32_t* rp = &row_prefix_[(c * H + static_cast<std::size_t>(v)) * P];
       const std::uint8_t* src = index_.row(v);
-      for (int u = 0; u < w; ++u) rp[u + 1] = rp[u] + (src[u] == c ? 1 : 0);
+      std::fill(rp, rp + r + 1, 0);
+      for (int u = 0; u < w; ++u) rp[r + u + 1] = rp[r + u] + (src[u] == c ? 1 : 0);
+      std::fill(rp + r + w + 1, rp + P, rp[r + w]);
+    }
+  }
+  // Per colour j and pixel p: #{q in disc(p), colour(q) = j} (p itself included).
+  neighbours_.assign(nc * H * W, 0);
+  for (int v = 0; v < h; ++v) {
+    for (int dy = -r; dy <= r; ++dy) {
+      const int y = v + dy;
+      if (y < 0 || y >= h) continue;
+      const int hw = half_width_[static_cast<std::size_t>(dy + r)];
+      for (std::size_t c = 0; c < nc; ++c) {
+        const std::int32_t* rp = &row_prefix_[(c * H + static_cast<std::size_t>(y)) * P] + r;
+        std::int32_t* cnt = &neighbours_[(c * H + static_cast<std::size_t>(v)) * W];
+        for (int u = 0; u < w; ++u) cnt[u] += rp[u + hw + 1] - rp[u - hw];
+      }
     }
   }
   // Integral images of the per-pixel pair counts f_p(i, j) = [colour(p) = i] * #{q in disc(p), q != p, colour(q) = j}.
-  integral_.assign(static_cast<std::size_t>(h + 1) * W1 * nc2, 0);
-  const int r = static_cast<int>(half_width_.size() / 2);
-  std::vector<std::int32_t> f(nc);
+  integral_.resize((H + 1) * W1 * nc2);
+  std::fill(integral_.begin(), integral_.begin() + static_cast<std::ptrdiff_t>(W1 * nc2), 0);
+  std::vector<std::int32_t> row_sum(nc2);
   for (int v = 0; v < h; ++v) {
+    std::fill(row_sum.begin(), row_sum.end(), 0);
+    std::int32_t* out_row = &integral_[(static_cast<std::size_t>(v) + 1) * W1 * nc2];
+    const std::int32_t* up_row = out_row - W1 * nc2;
+    std::fill(out_row, out_row + nc2, 0);
+    const std::uint8_t* src = index_.row(v);
     for (int u = 0; u < w; ++u) {
-      std::fill(f.begin(), f.end(), 0);
-      for (int dy = -r; dy <= r; ++dy) {
-        const int y = v + dy;
-        if (y < 0 || y >= h) continue;
-        const int hw = half_width_[static_cast<std::size_t>(dy + r)];
-        const int x0 = std::max(0, u - hw), x1 = std::min(w - 1, u + hw) + 1;
-        for (std::size_t c = 0; c < nc; ++c) {
-          const std::int32_t* rp = &row_prefix_[(c * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)) * W1];
-          f[c] += rp[x1] - rp[x0];
-        }
-      }
-      const std::size_t ci = index_.at(u, v);
-      f[ci] -= 1;  // not the pixel with itself
-      std::int32_t* out = &integral_[((static_cast<std::size_t>(v) + 1) * W1 + static_cast<std::size_t>(u) + 1) * nc2];
-      const std::int32_t* up = out - W1 * nc2;
-      const std::int32_t* left = out - nc2;
-      const std::int32_t* diag = up - nc2;
-      for (std::size_t k = 0; k < nc2; ++k) out[k] = up[k] + left[k] - diag[k];
-      for (std::size_t j = 0; j < nc; ++j) out[ci * nc + j] += f[j];
+      const std::size_t ci = src[u];
+      for (std::size_t j = 0; j < nc; ++j) row_sum[ci * nc + j] += neighbours_[(j * H + static_cast<std::size_t>(v)) * W + static_cast<std::size_t>(u)];
+      row_sum[ci * nc + ci] -= 1;  // not the pixel with itself
+      std::int32_t* out = out_row + (static_cast<std::size_t>(u) + 1) * nc2;
+      const std::int32_t* up = up_row + (static_cast<std::size_t>(u) + 1) * nc2;
+      for (std::size_t k = 0; k < nc2; ++k) out[k] = up[k] + row_sum[k];
     }
   }
 }

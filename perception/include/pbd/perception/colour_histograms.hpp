@@ -132,7 +132,8 @@ class CchScanner {
   ScanOptions scan_;
   std::vector<int> half_width_;        // disc half-width per row offset dy + radius
   api::ImageGray8 index_;              // quantised image
-  std::vector<std::int32_t> row_prefix_;  // per colour, per row, width + 1 prefix counts
+  std::vector<std::int32_t> row_prefix_;  // per colour, per row, padded prefix counts
+  std::vector<std::int32_t> neighbours_;  // per colour, per pixel: pixels of that colour in its disc
   std::vector<std::int32_t> integral_;    // (h + 1) x (w + 1) x palette^2 integral images
 };
 
