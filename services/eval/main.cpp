@@ -5,6 +5,7 @@
 //   pbd-eval tasks [--seed N] [--demos 3] [--task-reps 2] [--models F]
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
+//   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10]
 //   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
 //   (--help lists every option)
 //
@@ -55,6 +56,7 @@
 #include "pbd/sim/glove.hpp"
 #include "pbd/sim/task_script.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "objects_eval.hpp"
 #include "stereo_eval.hpp"
 
 namespace {
@@ -621,6 +623,12 @@ int run(int argc, char** argv) {
   auto* ca = app.add_subcommand("calibration", "stereo calibration from real chessboard photographs (leftNN.jpg, rightNN.jpg)");
   ca->add_option("--dir", calib_dir, "folder of the photographs (Debian's opencv-doc by default)");
   ca->add_option("--out", calib_out, "write the calibration here (OpenCV FileStorage, .yml or .xml)");
+  pbd::eval::ObjectEvalOptions objects;
+  auto* ob = app.add_subcommand("objects", "object recognition (hue + CCH) and CCH localisation on held-out rendered scenes");
+  ob->add_option("--train-scenes", objects.train_scenes, "training scenes (seeds 5000 on)")->check(CLI::Range(1, 10000));
+  ob->add_option("--test-scenes", objects.test_scenes, "held-out scenes")->check(CLI::Range(1, 100000));
+  ob->add_option("--first-seed", objects.test_first_seed, "seed of the first held-out scene (training 5000 on, validation 7000 on)");
+  ob->add_option("--colours", objects.colours, "k-means palette size")->check(CLI::Range(1, 16));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -634,6 +642,7 @@ int run(int argc, char** argv) {
     stereo.occluder = !no_occluder;
     if (st->parsed()) return pbd::eval::eval_stereo(stereo);
     if (ca->parsed()) return pbd::eval::eval_calibration(calib_dir, calib_out);
+    if (ob->parsed()) return pbd::eval::eval_objects(objects);
     if (ge->parsed()) {
       ge_options.correct_boundaries = !raw_boundaries;
       return eval_gestures(ge_options);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 
 #include "pbd/perception/evaluation.hpp"
 #include "pbd/perception/object_recognition.hpp"
@@ -147,6 +148,25 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
   }
   if (!res.localisation_error_mm.empty()) res.localise_ms = 1000 * localise_s / static_cast<double>(res.localisation_error_mm.size());
   return res;
+}
+
+int eval_objects(const ObjectEvalOptions& o) {
+  const auto r = evaluate_objects(o);
+  const auto q = quantiles(r.localisation_error_mm);
+  std::printf("objects: %d training views (seeds %llu-%llu, no hand), %d held-out views (seeds %llu-%llu, hand over %.0f %% of scenes), %dx%d\n",
+              r.train_views, static_cast<unsigned long long>(o.train_first_seed),
+              static_cast<unsigned long long>(o.train_first_seed + static_cast<std::uint64_t>(o.train_scenes) - 1), r.test_views,
+              static_cast<unsigned long long>(o.test_first_seed),
+              static_cast<unsigned long long>(o.test_first_seed + static_cast<std::uint64_t>(o.test_scenes) - 1), 100 * o.occluder_probability,
+              o.width, o.height);
+  std::printf("  recognition (hue + CCH, %d colours): correct %d, wrong %d (error %.2f %%, goal <= 2 %%), unknown %d (%.2f %%); threshold %.3g\n",
+              o.colours, r.correct, r.wrong, 100 * r.error_rate(), r.unknown, 100 * r.unknown_rate(), r.max_distance);
+  std::printf("  leave-one-label-out: %d of %d views of an unstored label got a label (%.1f %%), the rest \"unknown\"\n", r.novel_wrong,
+              r.novel_views, r.novel_views ? 100.0 * r.novel_wrong / r.novel_views : 0.0);
+  std::printf("  localisation (CCH vote matrix, eq. 4 at mid-height): median %.1f mm, p90 %.1f mm, max %.1f mm; within 20 mm %.1f %%, "
+              "within 50 mm %.1f %%; %.2f ms per view\n",
+              q[0], q[1], q[2], 100 * r.localised_within(20), 100 * r.localised_within(50), r.localise_ms);
+  return 0;
 }
 
 }  // namespace pbd::eval

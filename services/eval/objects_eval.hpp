@@ -67,6 +67,9 @@ struct ObjectEvalResult {
 /// Runs the evaluation. Throws what the renderer and perception throw on bad options.
 [[nodiscard]] ObjectEvalResult evaluate_objects(const ObjectEvalOptions& options);
 
+/// pbd-eval objects: runs evaluate_objects() and prints its figures; returns 0.
+int eval_objects(const ObjectEvalOptions& options);
+
 /// Median, 90th percentile and maximum of `v` (0 for an empty vector).
 [[nodiscard]] std::vector<double> quantiles(std::vector<double> v);
 
