@@ -132,3 +132,4 @@ pbd_test(perception_object_recognition_test SOURCES perception/object_recognitio
 add_executable(cch_bench bench/cch_bench.cpp)
 target_link_libraries(cch_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark)
 pbd_target_defaults(cch_bench)
+pbd_test(perception_motion_test SOURCES perception/motion_test.cpp DEPS pbd::perception pbd::sim)
