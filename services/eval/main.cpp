@@ -5,7 +5,7 @@
 //   pbd-eval tasks [--seed N] [--demos 3] [--task-reps 2] [--models F]
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
-//   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10]
+//   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10] [--pictures DIR]
 //   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
 //   (--help lists every option)
 //
@@ -629,6 +629,7 @@ int run(int argc, char** argv) {
   ob->add_option("--test-scenes", objects.test_scenes, "held-out scenes")->check(CLI::Range(1, 100000));
   ob->add_option("--first-seed", objects.test_first_seed, "seed of the first held-out scene (training 5000 on, validation 7000 on)");
   ob->add_option("--colours", objects.colours, "k-means palette size")->check(CLI::Range(1, 16));
+  ob->add_option("--pictures", objects.pictures_dir, "write PNG pictures of the first held-out views to this folder");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -4,8 +4,10 @@
 #include <chrono>
 #include <cstdio>
 
+#include "pbd/perception/calibration.hpp"
 #include "pbd/perception/evaluation.hpp"
 #include "pbd/perception/object_recognition.hpp"
+#include "pbd/perception/pictures.hpp"
 #include "pbd/sim/stereo_renderer.hpp"
 #include "pbd/sim/stereo_scene.hpp"
 
@@ -144,6 +146,14 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       const Eigen::Vector2d est = perception::apply_homography(plane_homography(rig, mid_height), loc.pixel);
       const Eigen::Vector2d truth = f.objects[id - sim::kFirstObjectId].table_from_object.translation().head<2>();
       res.localisation_error_mm.push_back(1000 * (est - truth).norm());
+      if (!o.pictures_dir.empty() && static_cast<int>(res.localisation_error_mm.size()) <= o.pictures) {
+        const std::string stem = o.pictures_dir + "/view" + std::to_string(res.localisation_error_mm.size()) + "_" + name;
+        const auto mask = perception::label_mask(f.ids, id);
+        perception::write_image(perception::mask_picture(f.left, mask), stem + "_mask.png");
+        perception::write_image(perception::vote_matrix_picture(votes, o.width, o.height, &loc.pixel), stem + "_votes.png");
+        perception::write_image(perception::hue_histogram_picture(features.hue_histogram), stem + "_hue.png");
+        perception::write_image(perception::cch_picture(features.cch), stem + "_cch.png");
+      }
     }
   }
   if (!res.localisation_error_mm.empty()) res.localise_ms = 1000 * localise_s / static_cast<double>(res.localisation_error_mm.size());

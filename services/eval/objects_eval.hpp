@@ -38,6 +38,10 @@ struct ObjectEvalOptions {
   /// training view to its own label's model.
   double unknown_factor = 0.5;
   double min_margin = 2.0;                ///< RecognitionOptions::min_margin
+  /// When not empty: PNG pictures of the first `pictures` held-out views
+  /// (scene, mask, vote matrix with the localisation, hue histogram, CCH) go to this folder.
+  std::string pictures_dir;
+  int pictures = 4;
 };
 
 /// Figures of one run.

@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <numeric>
 
+#include "pbd/perception/calibration.hpp"
 #include "pbd/perception/error.hpp"
+#include "pbd/perception/pictures.hpp"
 #include "pbd/perception/evaluation.hpp"
 #include "pbd/sim/stereo_renderer.hpp"
 #include "pbd/sim/stereo_scene.hpp"
@@ -194,6 +197,66 @@ TEST(Homography, MapsTheTablePlaneThroughFourCorrespondences) {
   std::array<Eigen::Vector2d, 4> line = px;
   line[2] = (px[0] + px[1]) / 2;
   EXPECT_EQ(code_of([&] { (void)homography_from_points(line, table); }), ErrorCode::kBadOption);
+}
+
+
+TEST(Pictures, ShowTheVoteMatrixHistogramsAndMasksAndSurviveAPngRoundTrip) {
+  VoteMatrix m;
+  m.cols = 10;
+  m.rows = 8;
+  m.scan = ScanOptions{8, 8, 4};
+  m.votes.assign(80, 0.2);
+  m.votes[3 * 10 + 6] = 0.9;
+  const Eigen::Vector2d mark = m.window_centre(6, 3);
+  const auto vp = vote_matrix_picture(m, 44, 36, &mark);
+  ASSERT_EQ(vp.width, 44);
+  ASSERT_EQ(vp.height, 36);
+  const auto centre = m.window_centre(6, 3);
+  const int cu = static_cast<int>(centre.x()) + 1, cv = static_cast<int>(centre.y()) + 1;
+  EXPECT_EQ(vp.at(cu + 1, cv + 1, 0), 255);  // the peak cell is white
+  EXPECT_EQ(vp.at(cu + 1, cv + 1, 2), 255);
+  EXPECT_LT(vp.at(2, 2, 0), 255);           // a low cell is dark red
+  EXPECT_EQ(vp.at(2, 2, 2), 0);
+  EXPECT_EQ(vp.at(static_cast<int>(std::lround(mark.x())) + 3, static_cast<int>(std::lround(mark.y())), 1), 255);  // the cross
+
+  std::array<double, api::kHueBins> h{};
+  h[0] = 0.6;
+  h[4] = 0.3;
+  const auto hp = hue_histogram_picture(h, 10, 100);
+  auto bar = [&](int b) {
+    int n = 0;
+    for (int v = 0; v < 100; ++v) n += hp.at(b * 10 + 5, v, 0) != 255 || hp.at(b * 10 + 5, v, 1) != 255 || hp.at(b * 10 + 5, v, 2) != 255 ? 1 : 0;
+    return n;
+  };
+  EXPECT_EQ(bar(0), 100);
+  EXPECT_EQ(bar(4), 50);
+  EXPECT_EQ(bar(7), 0);
+  EXPECT_GT(hp.at(5, 99, 0), 200);  // red bar
+  EXPECT_GT(hp.at(45, 99, 1), 200);  // green bar
+
+  api::ColourCooccurrence c;
+  c.palette = {{1, 0, 0}, {0, 0, 1}};
+  c.counts = {0.5, 0.25, 0.25, 0.0};
+  const auto cp = cch_picture(c, 4);
+  EXPECT_EQ(cp.width, 12);
+  EXPECT_EQ(cp.at(5, 5, 0), 255);   // (0, 0): the largest
+  EXPECT_EQ(cp.at(9, 9, 0), 0);     // (1, 1): none
+  EXPECT_EQ(cp.at(5, 1, 0), 255);   // palette colour red on top
+  EXPECT_EQ(cp.at(9, 1, 2), 255);   // blue
+
+  const auto im = solid(6, 4, 100, 100, 100);
+  api::ImageGray8 mask(6, 4, 1, 0);
+  mask.at(1, 1) = 255;
+  const auto mp = mask_picture(im, mask);
+  EXPECT_GT(mp.at(1, 1, 0), mp.at(0, 0, 0));
+  EXPECT_THROW((void)mask_picture(im, api::ImageGray8(5, 4, 1)), PerceptionError);
+  EXPECT_THROW((void)vote_matrix_picture(VoteMatrix{}, 10, 10), PerceptionError);
+
+  const std::string path = (std::filesystem::temp_directory_path() / "pbd_vote_matrix_test.png").string();
+  write_image(vp, path);
+  const auto back = read_image(path);
+  std::filesystem::remove(path);
+  EXPECT_EQ(back.data, vp.data);
 }
 
 }  // namespace
