@@ -7,6 +7,7 @@
 #include "pbd/perception/calibration.hpp"
 #include "pbd/perception/evaluation.hpp"
 #include "pbd/perception/object_recognition.hpp"
+#include "pbd/perception/pipeline.hpp"
 #include "pbd/perception/pictures.hpp"
 #include "pbd/sim/stereo_renderer.hpp"
 #include "pbd/sim/stereo_scene.hpp"
@@ -116,10 +117,41 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
   perception::CchScanner scanner(palette, 10.0, o.scan);
   perception::VoteMatrix votes;
   double localise_s = 0;
+  perception::PipelineOptions popt;
+  popt.update_map = false;
+  perception::StereoPipeline pipeline(rig, popt);
   for (int i = 0; i < o.test_scenes; ++i) {
     const std::uint64_t seed = o.test_first_seed + static_cast<std::uint64_t>(i);
     const auto scene = sim::sample_scene(cat, seed, test_sampler);
     const auto f = renderer.render(scene, seed);
+    if (o.stereo_regions) {
+      const auto frame = pipeline.process(f.left, f.right);
+      if (frame.has_value()) {
+        for (const auto& region : frame.value().scene.objects) {
+          double best = 0;
+          std::size_t best_model = 0;
+          for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+            const double iou = perception::mask_iou(region.mask, perception::label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k)));
+            if (iou > best) best = iou, best_model = scene.objects[k].model;
+          }
+          std::string label = perception::kUnknownLabel;
+          try {
+            label = rec.recognise(perception::describe_region(f.left, region.mask, palette)).label;
+          } catch (const perception::PerceptionError&) {
+            // (a region with no pixel pair: unknown)
+          }
+          if (best < o.min_iou) {
+            ++res.region_unmatched;
+            if (label != perception::kUnknownLabel) ++res.region_unmatched_labelled;
+            continue;
+          }
+          ++res.region_views;
+          if (label == cat.objects[best_model].name) ++res.region_correct;
+          else if (label == perception::kUnknownLabel) ++res.region_unknown;
+          else ++res.region_wrong;
+        }
+      }
+    }
     for (const auto& [model, id] : visible(scene, f, o.min_pixels)) {
       const auto& name = cat.objects[model].name;
       const auto features = perception::describe_region(f.left, perception::label_mask(f.ids, id), palette);
@@ -176,6 +208,12 @@ int eval_objects(const ObjectEvalOptions& o) {
   std::printf("  localisation (CCH vote matrix, eq. 4 at mid-height): median %.1f mm, p90 %.1f mm, max %.1f mm; within 20 mm %.1f %%, "
               "within 50 mm %.1f %%; %.2f ms per view\n",
               q[0], q[1], q[2], 100 * r.localised_within(20), 100 * r.localised_within(50), r.localise_ms);
+  if (o.stereo_regions) {
+    std::printf("  stereo regions (depth + table segmentation): %d matched to an object (IoU >= %.2f): correct %d, wrong %d (%.2f %%), "
+                "unknown %d; %d unmatched regions, %d of them labelled\n",
+                r.region_views, o.min_iou, r.region_correct, r.region_wrong, r.region_views ? 100.0 * r.region_wrong / r.region_views : 0.0,
+                r.region_unknown, r.region_unmatched, r.region_unmatched_labelled);
+  }
   return 0;
 }
 

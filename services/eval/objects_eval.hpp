@@ -42,6 +42,10 @@ struct ObjectEvalOptions {
   /// (scene, mask, vote matrix with the localisation, hue histogram, CCH) go to this folder.
   std::string pictures_dir;
   int pictures = 4;
+  /// Also recognise the regions of the stereo pipeline (depth + table
+  /// segmentation) of each held-out scene, matched to true objects by mask IoU.
+  bool stereo_regions = true;
+  double min_iou = 0.5;  ///< least IoU of a stereo region with a true object's mask to count as that object
 };
 
 /// Figures of one run.
@@ -56,6 +60,12 @@ struct ObjectEvalResult {
   int novel_wrong = 0;   ///< ... given a (necessarily wrong) label
   std::vector<double> localisation_error_mm;  ///< per held-out view: |estimated - true| table position, mm
   double localise_ms = 0;  ///< mean time of set_image + votes + localise per view, ms
+  int region_views = 0;     ///< stereo regions matched to a true object (stereo_regions)
+  int region_correct = 0;   ///< ... recognised with its label
+  int region_wrong = 0;     ///< ... given another label
+  int region_unknown = 0;   ///< ... answered "unknown"
+  int region_unmatched = 0;     ///< stereo regions matching no single object (merged, hand, fragments)
+  int region_unmatched_labelled = 0;  ///< ... given a label rather than "unknown"
 
   [[nodiscard]] double error_rate() const noexcept { return test_views ? double(wrong) / test_views : 0; }
   [[nodiscard]] double unknown_rate() const noexcept { return test_views ? double(unknown) / test_views : 0; }

@@ -62,6 +62,12 @@ TEST(ObjectEvaluation, RecognisesAndLocalisesHeldOutObjects) {
   EXPECT_LE(static_cast<double>(r.novel_wrong) / r.novel_views, 0.3);
   EXPECT_LT(q[0], 25.0);
   EXPECT_GT(r.localised_within(50), 0.6);
+  // Regions of the stereo pipeline (not ground-truth masks).
+  std::printf("stereo regions %d: correct %d, wrong %d, unknown %d; unmatched %d, labelled %d\n", r.region_views, r.region_correct,
+              r.region_wrong, r.region_unknown, r.region_unmatched, r.region_unmatched_labelled);
+  ASSERT_GT(r.region_views, 30);
+  EXPECT_LE(static_cast<double>(r.region_wrong) / r.region_views, 0.05);
+  EXPECT_GE(static_cast<double>(r.region_correct) / r.region_views, 0.6);
 }
 
 }  // namespace
