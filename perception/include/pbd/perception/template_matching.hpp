@@ -1,0 +1,81 @@
+#pragma once
+
+// 3D template matching (Ogawara et al. §3.4, Table 3): robust 6-DOF
+// alignment of an object template's surface to an object's depth region with
+// an M-estimator weight, started at the attention point; the matching
+// likelihood is the M-estimator-weighted mean distance (lower is better, as
+// in Table 3) and the shape histogram is the vector of likelihoods over all
+// templates. PCL stays in the source (pimpl).
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pbd/api/objects.hpp"
+
+namespace pbd::perception {
+
+/// Robust weight function of the residuals.
+enum class MEstimator { kHuber = 0, kTukey = 1, kLorentzian = 2 };
+
+/// Settings of 3D template matching.
+struct TemplateMatchOptions {
+  MEstimator estimator = MEstimator::kTukey;
+  double scale_m = 0.015;     ///< M-estimator scale (Huber's k, Tukey's c, Lorentzian's sigma), m (> 0)
+  int iterations = 30;        ///< most alignment iterations per start (>= 1)
+  double spacing_m = 0.006;   ///< template surface sampling spacing, m (> 0)
+  int yaw_starts = 4;         ///< starts at yaw 0, 2 pi / n, ...: the attention point fixes only the position (>= 1)
+};
+
+/// A template's surface samples in its object frame (z up, origin at the
+/// centre of the face it stands on), with outward normals; inner faces
+/// (inside another part) are left out.
+struct TemplateSurface {
+  std::string name;
+  std::vector<Eigen::Vector3d> points;   ///< m
+  std::vector<Eigen::Vector3d> normals;  ///< unit
+};
+
+/// Samples `t`'s surface every `spacing_m`. Throws PerceptionError
+/// kBadOption for spacing_m <= 0 or a template with no part.
+[[nodiscard]] TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing_m);
+
+/// The result of matching one template.
+struct TemplateMatch {
+  Eigen::Isometry3d table_from_object = Eigen::Isometry3d::Identity();  ///< estimated pose, table frame
+  /// Matching likelihood: the mean of the M-estimator-weighted distances
+  /// from the region's points to the template and from the template's
+  /// visible points to the region, m (lower is better).
+  double likelihood = 0;
+  double rmse_m = 0;  ///< RMS distance of the region's points to the fitted template, m
+  int iterations = 0;  ///< iterations of the best start
+};
+
+/// Matches templates against object regions.
+class TemplateMatcher {
+ public:
+  /// Throws PerceptionError kBadOption for options out of range or no template.
+  TemplateMatcher(const std::vector<api::ObjectTemplate>& templates, TemplateMatchOptions options = {});
+  ~TemplateMatcher();
+  TemplateMatcher(TemplateMatcher&&) noexcept;
+  TemplateMatcher& operator=(TemplateMatcher&&) noexcept;
+
+  /// Aligns template `index` to `region` (points of one object, table frame,
+  /// m), started standing on the table at `start` (x, y of the attention
+  /// point; z is ignored), seen from `camera` (table frame, m; decides which
+  /// template points are visible). Throws PerceptionError kEmptyCloud for
+  /// fewer than 10 region points, kBadOption for a bad index.
+  [[nodiscard]] TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
+                                    const Eigen::Vector3d& camera) const;
+  /// Shape histogram: likelihood of every template, in template order. Throws as match().
+  [[nodiscard]] std::vector<double> shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
+                                                    const Eigen::Vector3d& camera) const;
+  [[nodiscard]] const std::vector<TemplateSurface>& templates() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace pbd::perception

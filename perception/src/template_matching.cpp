@@ -1,0 +1,246 @@
+#include "pbd/perception/template_matching.hpp"
+
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "pbd/perception/error.hpp"
+
+namespace pbd::perception {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3d>& pts) {
+  auto c = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  c->reserve(pts.size());
+  for (const auto& p : pts) c->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
+  return c;
+}
+
+double weight(MEstimator e, double r, double s) {
+  switch (e) {
+    case MEstimator::kHuber: return r <= s ? 1.0 : s / r;
+    case MEstimator::kTukey: {
+      if (r >= s) return 0.0;
+      const double u = r / s;
+      return (1 - u * u) * (1 - u * u);
+    }
+    case MEstimator::kLorentzian: return 1.0 / (1.0 + 0.5 * (r / s) * (r / s));
+  }
+  return 1.0;
+}
+
+// Weighted rigid fit: T minimising sum w |T a_i - b_i|^2.
+Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w) {
+  double ws = 0;
+  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < a.size(); ++i) ws += w[i], ca += w[i] * a[i], cb += w[i] * b[i];
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  if (ws <= 1e-12) return t;
+  ca /= ws;
+  cb /= ws;
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < a.size(); ++i) h += w[i] * (a[i] - ca) * (b[i] - cb).transpose();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  d(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
+  t.linear() = svd.matrixV() * d * svd.matrixU().transpose();
+  t.translation() = cb - t.linear() * ca;
+  return t;
+}
+
+void add_disc(TemplateSurface& s, const Eigen::Isometry3d& pose, double radius, double z, double sign, double spacing) {
+  for (double r = 0; r <= radius + 1e-12; r += spacing) {
+    const int n = std::max(1, static_cast<int>(std::ceil(2 * kPi * r / spacing)));
+    for (int k = 0; k < n; ++k) {
+      const double a = 2 * kPi * k / n;
+      s.points.push_back(pose * Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z));
+      s.normals.push_back(pose.linear() * Eigen::Vector3d(0, 0, sign));
+    }
+  }
+}
+
+}  // namespace
+
+TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing) {
+  if (!(spacing > 0)) throw PerceptionError(ErrorCode::kBadOption, "spacing_m", std::to_string(spacing), "must be > 0");
+  if (t.parts.empty()) throw PerceptionError(ErrorCode::kBadOption, "template", t.name, "has no part");
+  TemplateSurface all;
+  all.name = t.name;
+  for (const auto& part : t.parts) {
+    const Eigen::Vector3d h = part.size / 2;
+    switch (part.shape) {
+      case api::Shape::kBox:
+        for (int axis = 0; axis < 3; ++axis) {
+          const int i = (axis + 1) % 3, j = (axis + 2) % 3;
+          for (double sign : {-1.0, 1.0}) {
+            for (double a = -h[i]; a <= h[i] + 1e-12; a += spacing) {
+              for (double b = -h[j]; b <= h[j] + 1e-12; b += spacing) {
+                Eigen::Vector3d p, n = Eigen::Vector3d::Zero();
+                p[axis] = sign * h[axis], p[i] = a, p[j] = b;
+                n[axis] = sign;
+                all.points.push_back(part.pose * p);
+                all.normals.push_back(part.pose.linear() * n);
+              }
+            }
+          }
+        }
+        break;
+      case api::Shape::kCylinder: {
+        const double r = part.radius();
+        const int n = std::max(6, static_cast<int>(std::ceil(2 * kPi * r / spacing)));
+        for (double z = -h.z(); z <= h.z() + 1e-12; z += spacing) {
+          for (int k = 0; k < n; ++k) {
+            const double a = 2 * kPi * k / n;
+            all.points.push_back(part.pose * Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z));
+            all.normals.push_back(part.pose.linear() * Eigen::Vector3d(std::cos(a), std::sin(a), 0));
+          }
+        }
+        add_disc(all, part.pose, r, h.z(), 1, spacing);
+        add_disc(all, part.pose, r, -h.z(), -1, spacing);
+        break;
+      }
+      case api::Shape::kSphere: {
+        const double r = part.radius();
+        const int n = std::max(20, static_cast<int>(4 * kPi * r * r / (spacing * spacing)));
+        for (int k = 0; k < n; ++k) {  // Fibonacci sphere
+          const double z = 1 - (2.0 * k + 1) / n, rho = std::sqrt(1 - z * z), a = k * kPi * (3 - std::sqrt(5.0));
+          const Eigen::Vector3d u(rho * std::cos(a), rho * std::sin(a), z);
+          all.points.push_back(part.pose * (r * u));
+          all.normals.push_back(part.pose.linear() * u);
+        }
+        break;
+      }
+    }
+  }
+  TemplateSurface out;
+  out.name = t.name;
+  for (std::size_t k = 0; k < all.points.size(); ++k) {
+    if (t.contains(all.points[k] + 1e-4 * all.normals[k])) continue;  // inside another part
+    out.points.push_back(all.points[k]);
+    out.normals.push_back(all.normals[k]);
+  }
+  return out;
+}
+
+struct TemplateMatcher::Impl {
+  TemplateMatchOptions options;
+  std::vector<TemplateSurface> templates;
+  std::vector<pcl::KdTreeFLANN<pcl::PointXYZ>> trees;
+
+  TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
+                      const Eigen::Vector3d& start, const Eigen::Vector3d& camera) const {
+    const auto& tpl = templates[index];
+    const auto& tree = trees[index];
+    const double cap = 3 * options.scale_m;
+    std::vector<int> idx(1);
+    std::vector<float> d2(1);
+    std::vector<Eigen::Vector3d> a(region.size()), b(region.size());
+    std::vector<double> w(region.size());
+    TemplateMatch best;
+    best.likelihood = std::numeric_limits<double>::infinity();
+    for (int s = 0; s < options.yaw_starts; ++s) {
+      Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+      pose.translation() = Eigen::Vector3d(start.x(), start.y(), 0);
+      pose.linear() = Eigen::AngleAxisd(2 * kPi * s / options.yaw_starts, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      int it = 0;
+      for (; it < options.iterations; ++it) {
+        const double scale = options.scale_m * std::max(1.0, 4 * std::pow(0.8, it));  // wide first, then the set scale
+        const Eigen::Isometry3d inv = pose.inverse();
+        for (std::size_t i = 0; i < region.size(); ++i) {
+          const Eigen::Vector3d q = inv * region[i];
+          tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
+          a[i] = tpl.points[static_cast<std::size_t>(idx[0])];
+          b[i] = region[i];
+          w[i] = weight(options.estimator, (pose * a[i] - b[i]).norm(), scale);
+        }
+        const Eigen::Isometry3d next = kabsch(a, b, w);
+        const double moved = (next.translation() - pose.translation()).norm() + Eigen::AngleAxisd(next.linear() * pose.linear().transpose()).angle() * 0.05;
+        if (w.empty() || *std::max_element(w.begin(), w.end()) <= 0) break;
+        pose = next;
+        if (moved < 1e-5 && it > 5) break;
+      }
+      // Score: region -> template and visible template -> region, distances capped at 3 scales.
+      const Eigen::Isometry3d inv = pose.inverse();
+      double sum_a = 0, sq = 0;
+      for (const auto& p : region) {
+        const Eigen::Vector3d q = inv * p;
+        tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
+        const double r = (q - tpl.points[static_cast<std::size_t>(idx[0])]).norm();
+        sum_a += std::min(r, cap);
+        sq += r * r;
+      }
+      double sum_b = 0;
+      std::size_t visible = 0;
+      for (std::size_t k = 0; k < tpl.points.size(); ++k) {
+        const Eigen::Vector3d p = pose * tpl.points[k];
+        if (p.z() < 0.005 || (pose.linear() * tpl.normals[k]).dot(camera - p) <= 0) continue;
+        region_tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), 1, idx, d2);
+        sum_b += std::min(std::sqrt(static_cast<double>(d2[0])), cap);
+        ++visible;
+      }
+      const double lik = 0.5 * (sum_a / static_cast<double>(region.size()) + (visible ? sum_b / static_cast<double>(visible) : cap));
+      if (lik < best.likelihood) {
+        best.likelihood = lik;
+        best.table_from_object = pose;
+        best.rmse_m = std::sqrt(sq / static_cast<double>(region.size()));
+        best.iterations = it;
+      }
+    }
+    return best;
+  }
+};
+
+TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templates, TemplateMatchOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  if (templates.empty()) throw PerceptionError(ErrorCode::kBadOption, "templates", "0", "need at least one template");
+  if (!(options.scale_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "scale_m", std::to_string(options.scale_m), "must be > 0");
+  if (options.iterations < 1) throw PerceptionError(ErrorCode::kBadOption, "iterations", std::to_string(options.iterations), "must be >= 1");
+  if (options.yaw_starts < 1) throw PerceptionError(ErrorCode::kBadOption, "yaw_starts", std::to_string(options.yaw_starts), "must be >= 1");
+  impl_->options = options;
+  for (const auto& t : templates) {
+    impl_->templates.push_back(sample_template(t, options.spacing_m));
+    impl_->trees.emplace_back();
+    impl_->trees.back().setInputCloud(to_pcl(impl_->templates.back().points));
+  }
+}
+
+TemplateMatcher::~TemplateMatcher() = default;
+TemplateMatcher::TemplateMatcher(TemplateMatcher&&) noexcept = default;
+TemplateMatcher& TemplateMatcher::operator=(TemplateMatcher&&) noexcept = default;
+
+const std::vector<TemplateSurface>& TemplateMatcher::templates() const noexcept { return impl_->templates; }
+
+namespace {
+void check_region(const std::vector<Eigen::Vector3d>& region) {
+  if (region.size() < 10) throw PerceptionError(ErrorCode::kEmptyCloud, "region", std::to_string(region.size()) + " points", "need at least 10 points");
+}
+}  // namespace
+
+TemplateMatch TemplateMatcher::match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
+                                     const Eigen::Vector3d& camera) const {
+  check_region(region);
+  if (index >= impl_->templates.size()) throw PerceptionError(ErrorCode::kBadOption, "index", std::to_string(index), "no such template");
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_pcl(region));
+  return impl_->match(index, region, tree, start, camera);
+}
+
+std::vector<double> TemplateMatcher::shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
+                                                     const Eigen::Vector3d& camera) const {
+  check_region(region);
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_pcl(region));
+  std::vector<double> h;
+  for (std::size_t k = 0; k < impl_->templates.size(); ++k) h.push_back(impl_->match(k, region, tree, start, camera).likelihood);
+  return h;
+}
+
+}  // namespace pbd::perception
