@@ -134,3 +134,11 @@ target_link_libraries(cch_bench PRIVATE pbd::perception pbd::sim benchmark::benc
 pbd_target_defaults(cch_bench)
 pbd_test(perception_motion_test SOURCES perception/motion_test.cpp DEPS pbd::perception pbd::sim)
 pbd_test(perception_template_matching_test SOURCES perception/template_matching_test.cpp DEPS pbd::perception pbd::sim)
+# 3D template matching against pcl::IterativeClosestPoint (the baseline uses PCL's registration directly).
+find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree registration)
+add_executable(template_matching_bench bench/template_matching_bench.cpp)
+target_link_libraries(template_matching_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark ${PCL_LIBRARIES})
+target_include_directories(template_matching_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+pbd_target_defaults(template_matching_bench)
+# (PCL registration headers inlined through Eigen trip GCC 12's -Warray-bounds)
+target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
