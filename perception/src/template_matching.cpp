@@ -130,15 +130,61 @@ TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing) {
   return out;
 }
 
+// Nearest template point of each cell centre of a grid around the template.
+struct NearestGrid {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  double cell = 0;
+  int nx = 0, ny = 0, nz = 0;
+  std::vector<std::int32_t> nearest;
+  // Index of the nearest template point to q, or -1 outside the grid.
+  [[nodiscard]] int find(const Eigen::Vector3d& q) const {
+    if (nearest.empty()) return -1;
+    const Eigen::Vector3d g = (q - origin) / cell;
+    const int x = static_cast<int>(std::floor(g.x())), y = static_cast<int>(std::floor(g.y())), z = static_cast<int>(std::floor(g.z()));
+    if (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz) return -1;
+    return nearest[(static_cast<std::size_t>(z) * static_cast<std::size_t>(ny) + static_cast<std::size_t>(y)) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x)];
+  }
+};
+
+NearestGrid build_grid(const TemplateSurface& t, const pcl::KdTreeFLANN<pcl::PointXYZ>& tree, double cell) {
+  NearestGrid g;
+  if (cell <= 0) return g;
+  Eigen::AlignedBox3d box;
+  for (const auto& p : t.points) box.extend(p);
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.04);
+  g.origin = box.min() - margin;
+  g.cell = cell;
+  const Eigen::Vector3d size = box.sizes() + 2 * margin;
+  g.nx = static_cast<int>(std::ceil(size.x() / cell));
+  g.ny = static_cast<int>(std::ceil(size.y() / cell));
+  g.nz = static_cast<int>(std::ceil(size.z() / cell));
+  g.nearest.resize(static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) * static_cast<std::size_t>(g.nz));
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  std::size_t k = 0;
+  for (int z = 0; z < g.nz; ++z) {
+    for (int y = 0; y < g.ny; ++y) {
+      for (int x = 0; x < g.nx; ++x) {
+        const Eigen::Vector3d c = g.origin + cell * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5);
+        tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z())), 1, idx, d2);
+        g.nearest[k++] = idx[0];
+      }
+    }
+  }
+  return g;
+}
+
 struct TemplateMatcher::Impl {
   TemplateMatchOptions options;
   std::vector<TemplateSurface> templates;
   std::vector<pcl::KdTreeFLANN<pcl::PointXYZ>> trees;
+  std::vector<NearestGrid> grids;
 
   TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
                       const Eigen::Vector3d& start, const Eigen::Vector3d& camera) const {
     const auto& tpl = templates[index];
     const auto& tree = trees[index];
+    const auto& grid = grids[index];
     const double cap = 3 * options.scale_m;
     std::vector<int> idx(1);
     std::vector<float> d2(1);
@@ -156,8 +202,12 @@ struct TemplateMatcher::Impl {
         const Eigen::Isometry3d inv = pose.inverse();
         for (std::size_t i = 0; i < region.size(); ++i) {
           const Eigen::Vector3d q = inv * region[i];
-          tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
-          a[i] = tpl.points[static_cast<std::size_t>(idx[0])];
+          int n = grid.find(q);
+          if (n < 0) {
+            tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
+            n = idx[0];
+          }
+          a[i] = tpl.points[static_cast<std::size_t>(n)];
           b[i] = region[i];
           w[i] = weight(options.estimator, (pose * a[i] - b[i]).norm(), scale);
         }
@@ -203,12 +253,14 @@ TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templat
   if (templates.empty()) throw PerceptionError(ErrorCode::kBadOption, "templates", "0", "need at least one template");
   if (!(options.scale_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "scale_m", std::to_string(options.scale_m), "must be > 0");
   if (options.iterations < 1) throw PerceptionError(ErrorCode::kBadOption, "iterations", std::to_string(options.iterations), "must be >= 1");
+  if (!(options.grid_m >= 0)) throw PerceptionError(ErrorCode::kBadOption, "grid_m", std::to_string(options.grid_m), "must be >= 0");
   if (options.yaw_starts < 1) throw PerceptionError(ErrorCode::kBadOption, "yaw_starts", std::to_string(options.yaw_starts), "must be >= 1");
   impl_->options = options;
   for (const auto& t : templates) {
     impl_->templates.push_back(sample_template(t, options.spacing_m));
     impl_->trees.emplace_back();
     impl_->trees.back().setInputCloud(to_pcl(impl_->templates.back().points));
+    impl_->grids.push_back(build_grid(impl_->templates.back(), impl_->trees.back(), options.grid_m));
   }
 }
 

@@ -26,6 +26,11 @@ struct TemplateMatchOptions {
   int iterations = 30;        ///< most alignment iterations per start (>= 1)
   double spacing_m = 0.006;   ///< template surface sampling spacing, m (> 0)
   int yaw_starts = 4;         ///< starts at yaw 0, 2 pi / n, ...: the attention point fixes only the position (>= 1)
+  /// Correspondences during alignment from a precomputed grid of each
+  /// template's nearest surface point (cell size, m; 0: kd-tree queries
+  /// only). Queries outside the grid (template bounds + 4 cm) and the final
+  /// score use the kd-tree.
+  double grid_m = 0.004;
 };
 
 /// A template's surface samples in its object frame (z up, origin at the
