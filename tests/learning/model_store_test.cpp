@@ -4,6 +4,8 @@
 // this program starts (tests/support/postgres_server.hpp).
 
 #include <gtest/gtest.h>
+
+#include <cstdlib>
 #include <sqlite3.h>
 
 #include <sys/wait.h>
@@ -30,6 +32,21 @@ namespace {
 using nlohmann::json;
 using test::sample_model;
 
+std::string no_postgres_message() {
+  return "PostgreSQL server binaries not found (no /usr/lib/postgresql/<major>/bin/initdb, PBD_PG_BIN unset)";
+}
+
+// Skips (PBD_SKIP_POSTGRES=1) or fails the current test when PostgreSQL is
+// missing; see Postgres::skip_reason().
+#define PBD_REQUIRE_POSTGRES(reason)                                                   \
+  do {                                                                                 \
+    if (!(reason).empty()) {                                                           \
+      const char* allow = std::getenv("PBD_SKIP_POSTGRES");                            \
+      if (allow != nullptr && std::string(allow) == "1") GTEST_SKIP() << (reason);     \
+      FAIL() << (reason) << "; set PBD_SKIP_POSTGRES=1 to skip the PostgreSQL tests";  \
+    }                                                                                  \
+  } while (false)
+
 // One PostgreSQL server for the whole program, started on first use.
 class Postgres {
  public:
@@ -37,7 +54,10 @@ class Postgres {
     static Postgres p;
     return p;
   }
-  /// Empty when the server binaries are absent (the tests then skip).
+  /// Empty when the server can be used. The README's test command installs
+  /// PostgreSQL, so absent binaries mean a broken set-up: the tests fail,
+  /// unless PBD_SKIP_POSTGRES=1 says that this machine has no PostgreSQL on
+  /// purpose (then they skip).
   [[nodiscard]] const std::string& skip_reason() const { return skip_; }
   test::PostgresServer& server() { return *server_; }
 
@@ -45,7 +65,7 @@ class Postgres {
   Postgres() {
     const auto bin = test::postgres_bin_dir();
     if (bin.empty()) {
-      skip_ = "PostgreSQL server binaries not found (no /usr/lib/postgresql/<major>/bin/initdb, PBD_PG_BIN unset)";
+      skip_ = no_postgres_message();
       return;
     }
     server_ = std::make_unique<test::PostgresServer>(bin);  // throws with the server log if it fails
@@ -77,7 +97,7 @@ class StoreTest : public ::testing::TestWithParam<std::string> {
     dir_ = temp_dir();
     if (GetParam() == "postgres") {
       auto& pg = Postgres::instance();
-      if (!pg.skip_reason().empty()) GTEST_SKIP() << pg.skip_reason();
+      PBD_REQUIRE_POSTGRES(pg.skip_reason());
       location_ = pg.server().create_database();
     } else {
       location_ = (dir_ / "models.db").string();
@@ -539,7 +559,7 @@ TEST_F(SqliteStoreTest, ConcurrentProcessesShareOneFile) {
 }
 
 TEST(PostgresStoreTest, UnreachableServerIsAnOpenError) {
-  if (test::postgres_bin_dir().empty()) GTEST_SKIP() << "PostgreSQL server binaries not found";
+  PBD_REQUIRE_POSTGRES(test::postgres_bin_dir().empty() ? no_postgres_message() : std::string());
   const int port = test::free_port();
   EXPECT_THROW((void)open_postgres_store("host=127.0.0.1 port=" + std::to_string(port) +
                                          " dbname=pbd user=postgres connect_timeout=2"),
@@ -548,7 +568,7 @@ TEST(PostgresStoreTest, UnreachableServerIsAnOpenError) {
 
 TEST(PostgresStoreTest, RefusesANewerSchema) {
   auto& pg = Postgres::instance();
-  if (!pg.skip_reason().empty()) GTEST_SKIP() << pg.skip_reason();
+  PBD_REQUIRE_POSTGRES(pg.skip_reason());
   const std::string db = pg.server().create_database();
   {
     auto store = open_postgres_store(db);
