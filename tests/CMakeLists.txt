@@ -103,6 +103,7 @@ pbd_planning_test(trajectory_test)
 pbd_planning_test(planner_test)
 pbd_planning_test(fallback_test)
 pbd_planning_test(task_planner_test)
+pbd_planning_test(guarded_move_test pbd::learning pbd::sim)
 # pbd's planner against plain OMPL RRTConnect + FCL defaults (the baseline
 # uses OMPL directly, so it links OMPL itself).
 add_executable(planning_bench bench/planning_bench.cpp)

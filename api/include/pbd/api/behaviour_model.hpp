@@ -5,7 +5,8 @@
 // pbd::learning::analyse_behaviour (learning/behaviour.hpp) fills it from
 // object trajectories; it is carried through the task-model codecs and the
 // model store, so that a task model and its behaviour model are stored
-// together, and learning::guarded_moves turns it into motion segments.
+// together, learning::guarded_moves() turns it into GuardedMoves and
+// planning::plan_guarded_move() into a Cartesian segment of the arm's plan.
 
 #include <Eigen/Core>
 #include <optional>
@@ -52,6 +53,27 @@ struct SubSkill {
 /// demonstration has no behaviour-level analysis).
 struct BehaviourModel {
   std::vector<SubSkill> sub_skills;
+};
+
+/// How a guarded move ends.
+enum class GuardStop {
+  kContact = 0,       ///< stop when a new contact with the environment object is felt (make-contact)
+  kStateChange = 1,   ///< keep the current contact and stop when the next contact state is reached (slide)
+};
+
+/// A planning-independent motion segment for one sub-skill: a Cartesian
+/// move of the held object along a direction (or about an axis) that stops
+/// on a contact condition, not at a pose. Planning turns it into a
+/// compliant or force-guarded segment of its plan.
+struct GuardedMove {
+  bool rotation = false;  ///< false: translate along `direction`; true: rotate about it
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  ///< unit vector, table frame
+  Eigen::Vector3d axis_point = Eigen::Vector3d::Zero();  ///< point on the rotation axis / contact centre, m
+  GuardStop stop = GuardStop::kContact;
+  double max_travel = 0;  ///< give up after this travel: m (translation) or rad (rotation)
+  std::string moved_object;        ///< SubSkill::moved_object
+  std::string environment_object;  ///< SubSkill::environment_object (the contact partner)
+  int sub_skill = 0;  ///< index into BehaviourModel::sub_skills
 };
 
 }  // namespace pbd::api

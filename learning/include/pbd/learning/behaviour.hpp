@@ -72,26 +72,10 @@ struct BehaviourAnalysis {
 [[nodiscard]] std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before, const DofAnalysis& after,
                                                                 bool rotational, int axis);
 
-/// How a guarded move ends.
-enum class GuardStop {
-  kContact = 0,       ///< stop when a new contact with the environment object is felt (make-contact)
-  kStateChange = 1,   ///< keep the current contact and stop when the next contact state is reached (slide)
-};
-
-/// A planning-independent motion segment for one sub-skill: a Cartesian
-/// move of the held object along a direction (or about an axis) that stops
-/// on a contact condition, not at a pose. Planning turns it into a
-/// compliant or force-guarded segment of its plan.
-struct GuardedMove {
-  bool rotation = false;  ///< false: translate along `direction`; true: rotate about it
-  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  ///< unit vector, table frame
-  Eigen::Vector3d axis_point = Eigen::Vector3d::Zero();  ///< point on the rotation axis / contact centre, m
-  GuardStop stop = GuardStop::kContact;
-  double max_travel = 0;  ///< give up after this travel: m (translation) or rad (rotation)
-  std::string moved_object;        ///< SubSkill::moved_object
-  std::string environment_object;  ///< SubSkill::environment_object (the contact partner)
-  int sub_skill = 0;  ///< index into BehaviourModel::sub_skills
-};
+// The guarded moves are api types (api/behaviour_model.hpp), so that
+// planning, which may not depend on learning, can plan them.
+using api::GuardedMove;
+using api::GuardStop;
 
 /// One guarded move per sub-skill, in order. max_travel is the demonstrated
 /// travel times `travel_margin` (at least `min_travel` m or rad so that a
