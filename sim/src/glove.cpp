@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "min_jerk.hpp"
+
 namespace pbd::sim {
 
 namespace {
@@ -43,11 +45,6 @@ struct Action {
   bool new_segment = true;
   bool fidget = false;
 };
-
-double smooth(double u) {
-  u = std::clamp(u, 0.0, 1.0);
-  return u * u * u * (10 - 15 * u + 6 * u * u);
-}
 
 enum class HandState { kOpen, kPower, kPrecision, kOk };
 
@@ -278,7 +275,7 @@ GloveRecording render(const Planner& plan, const GloveSubject& subject, const Gl
       }
       if (a >= acts.size()) break;
       const Action& act = acts[a];
-      const double k = smooth((t - t_act) / act.duration);
+      const double k = detail::min_jerk((t - t_act) / act.duration);
       Pose p;
       p.joints = from.joints + k * (act.target.joints - from.joints);
       p.position = from.position + k * (act.target.position - from.position);

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "pbd/api/error.hpp"
+#include "min_jerk.hpp"
 
 namespace pbd::sim {
 
@@ -43,12 +44,6 @@ GraspShape shape(HumanGrasp g) {
       return {{Eigen::Vector3d(0.11, 0.05, -0.05), Eigen::Vector3d(0.15, 0.00, -0.05), Eigen::Vector3d(0.12, -0.06, -0.04)}, {0.1, 0.0, 0.05}, 0.3};
   }
   return shape(HumanGrasp::kLargeWrap);
-}
-
-// Smooth 0 -> 1 (minimum-jerk profile).
-double smooth(double u) {
-  u = std::clamp(u, 0.0, 1.0);
-  return u * u * u * (10 - 15 * u + 6 * u * u);
 }
 
 }  // namespace
@@ -132,11 +127,11 @@ GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGr
   for (double t = 0; t < t_end; t += dt) {
     // Closure of each finger: part of it (the preshape) during the reach,
     // the rest during the closing phase, some fingers leading.
-    const double reach_u = smooth((t - t_start) / reach);
+    const double reach_u = detail::min_jerk((t - t_start) / reach);
     Tips p;
     for (std::size_t f = 0; f < 3; ++f) {
       const double lead = gs.lead[f];
-      const double close_u = smooth((t - t_closing + lead * close) / (close * (1 - lead) + 1e-9));
+      const double close_u = detail::min_jerk((t - t_closing + lead * close) / (close * (1 - lead) + 1e-9));
       const double c = amplitude * (gs.preshape * reach_u + (1 - gs.preshape) * close_u);
       p[f] = subject.hand_scale * (kOpen[f] + c * (gs.closed[f] - kOpen[f])) + subject.tip_offset[f];
     }
@@ -146,8 +141,8 @@ GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGr
     for (auto& w : wander) {
       for (int k = 0; k < 3; ++k) w(k) = 0.8 * w(k) + wander_sd * unit(rng_) * 0.6;
     }
-    const double travel = smooth((t - t_start) / (reach + close));
-    const double lift = smooth((t - t_moves) / options_.transport_s);
+    const double travel = detail::min_jerk((t - t_start) / (reach + close));
+    const double lift = detail::min_jerk((t - t_moves) / options_.transport_s);
     const Eigen::Vector3d ref = start + travel * (object - start) + Eigen::Vector3d(0, 0, 0.2 * lift);
     const Eigen::Vector3d euler = euler0 + travel * (euler1 - euler0);
     const Eigen::Matrix3d m = api::tracker_rotation(euler);
