@@ -72,6 +72,18 @@ Qos Qos::sensor_stream(std::int32_t depth) {
   return q;
 }
 
+Qos Qos::sensor_replay() {
+  Qos q;
+  // Keep-all on both sides: a writer faster than its slowest reader blocks
+  // (up to max-blocking-time) instead of dropping, which is the flow control
+  // that playing a recording as fast as possible needs.
+  dds_qset_reliability(q.get(), DDS_RELIABILITY_RELIABLE, DDS_SECS(30));
+  dds_qset_history(q.get(), DDS_HISTORY_KEEP_ALL, 0);
+  dds_qset_durability(q.get(), DDS_DURABILITY_VOLATILE);
+  dds_qset_resource_limits(q.get(), 256, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+  return q;
+}
+
 Qos Qos::command(std::int32_t depth) {
   Qos q;
   dds_qset_reliability(q.get(), DDS_RELIABILITY_RELIABLE, kMaxBlocking);

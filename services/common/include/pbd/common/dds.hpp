@@ -88,6 +88,11 @@ class Qos {
   /// Sensor streams (glove, tracker, frames): best-effort, keep-last `depth`,
   /// volatile. Late or lost samples are not worth resending.
   static Qos sensor_stream(std::int32_t depth = 8);
+  /// Recorded sensor streams (glove, tracker, frames of a session):
+  /// reliable, keep-all with at most 256 samples queued, volatile. Nothing
+  /// is lost, and a writer that outruns a reader waits for it (up to 30 s),
+  /// so a recording can be played as fast as its readers keep up.
+  static Qos sensor_replay();
   /// Commands and request/reply: reliable, keep-last `depth`, volatile.
   static Qos command(std::int32_t depth = 64);
   /// State (latest value matters, late joiners need it): reliable,
