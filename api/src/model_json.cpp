@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/error.hpp"
+#include "pbd/api/scene.hpp"
 
 namespace pbd::api {
 
@@ -608,6 +609,66 @@ void validate(const TaskModel& m) {
       }
     }
   }
+}
+
+// ---------------------------------------------------------------- scene
+// Here rather than in a file of its own because it reads with the same
+// path-tracking helpers (In) as the models.
+
+json to_json(const SceneDescription& s) {
+  json objects = json::array();
+  for (const auto& o : s.objects) {
+    objects.push_back({{"id", o.id},
+                       {"label", o.label},
+                       {"position", vec(o.position)},
+                       {"yaw", o.yaw},
+                       {"dimensions", vec(o.dimensions)},
+                       {"hue_histogram", o.hue_histogram}});
+  }
+  return {{"objects", objects}, {"octomap_path", s.octomap_path}, {"revision", s.revision}, {"stamp_s", s.stamp_s}};
+}
+
+SceneDescription scene_from_json(const json& j, const std::string& path) {
+  const In in(j, path);
+  in.object({"objects", "octomap_path", "revision", "stamp_s"});
+  SceneDescription s;
+  std::set<std::string> ids;
+  for (const auto& oi : in.at("objects").array()) {
+    oi.object({"id", "label", "position", "yaw", "dimensions", "hue_histogram"});
+    SceneObjectEntry o;
+    const In id = oi.at("id");
+    o.id = id.string();
+    if (!valid_id(o.id) || o.id.size() > 64) fail(id.path(), id.raw(), "expected 1-64 characters of [A-Za-z0-9_.:-]");
+    if (!ids.insert(o.id).second) fail(id.path(), id.raw(), "duplicate object id");
+    const In label = oi.at("label");
+    o.label = label.string();
+    if (o.label.empty()) fail(label.path(), label.raw(), "expected a catalogue name or \"unknown\"");
+    o.position = oi.at("position").vec3();
+    if (oi.has("yaw")) o.yaw = oi.at("yaw").number();
+    if (oi.has("dimensions")) {
+      const In d = oi.at("dimensions");
+      o.dimensions = d.vec3();
+      if ((o.dimensions.array() < 0).any()) fail(d.path(), d.raw(), "expected dimensions >= 0");
+    }
+    if (oi.has("hue_histogram")) {
+      const auto hue = oi.at("hue_histogram").array(kHueBins);
+      for (std::size_t i = 0; i < hue.size(); ++i) {
+        o.hue_histogram[i] = hue[i].number();
+        if (o.hue_histogram[i] < 0 || o.hue_histogram[i] > 1) fail(hue[i].path(), hue[i].raw(), "expected a value in [0, 1]");
+      }
+    }
+    s.objects.push_back(std::move(o));
+  }
+  if (in.has("octomap_path")) s.octomap_path = in.at("octomap_path").string();
+  if (in.has("revision")) {
+    const In r = in.at("revision");
+    if (!r.raw().is_number_unsigned() && !(r.raw().is_number_integer() && r.raw().get<long long>() >= 0)) {
+      fail(r.path(), r.raw(), "expected an integer >= 0");
+    }
+    s.revision = r.raw().get<std::uint64_t>();
+  }
+  if (in.has("stamp_s")) s.stamp_s = in.at("stamp_s").number();
+  return s;
 }
 
 }  // namespace pbd::api
