@@ -671,4 +671,73 @@ SceneDescription scene_from_json(const json& j, const std::string& path) {
   return s;
 }
 
+json to_json(const Eigen::Isometry3d& pose) {
+  const Eigen::Quaterniond q(pose.linear());
+  return {{"translation", vec(pose.translation())}, {"rotation_xyzw", json::array({q.x(), q.y(), q.z(), q.w()})}};
+}
+
+Eigen::Isometry3d pose_from_json(const json& j, const std::string& path) {
+  const In in(j, path);
+  in.object({"translation", "rotation_xyzw"});
+  const auto r = in.at("rotation_xyzw").array(4);
+  Eigen::Quaterniond q(r[3].number(), r[0].number(), r[1].number(), r[2].number());
+  if (std::abs(q.norm() - 1.0) > 1e-3) fail(join(path, "rotation_xyzw"), j.at("rotation_xyzw"), "expected a unit quaternion");
+  q.normalize();
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = q.toRotationMatrix();
+  pose.translation() = in.at("translation").vec3();
+  return pose;
+}
+
+namespace {
+
+json camera_json(const PinholeCamera& c) {
+  return {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}};
+}
+
+PinholeCamera read_camera(const In& in) {
+  in.object({"width", "height", "fx", "fy", "cx", "cy"});
+  PinholeCamera c;
+  const auto positive_int = [&](const char* key) {
+    const In v = in.at(key);
+    const int x = v.integer();
+    if (x <= 0) fail(v.path(), v.raw(), "expected a positive number of pixels");
+    return x;
+  };
+  const auto positive = [&](const char* key) {
+    const In v = in.at(key);
+    const double x = v.number();
+    if (x <= 0) fail(v.path(), v.raw(), "expected a positive focal length");
+    return x;
+  };
+  c.width = positive_int("width");
+  c.height = positive_int("height");
+  c.fx = positive("fx");
+  c.fy = positive("fy");
+  c.cx = in.at("cx").number();
+  c.cy = in.at("cy").number();
+  return c;
+}
+
+}  // namespace
+
+json to_json(const StereoRig& rig) {
+  return {{"left", camera_json(rig.left)},
+          {"right", camera_json(rig.right)},
+          {"left_from_right", to_json(rig.left_from_right)},
+          {"table_from_left", to_json(rig.table_from_left)}};
+}
+
+StereoRig stereo_rig_from_json(const json& j, const std::string& path) {
+  const In in(j, path);
+  in.object({"left", "right", "left_from_right", "table_from_left"});
+  StereoRig rig;
+  rig.left = read_camera(in.at("left"));
+  rig.right = read_camera(in.at("right"));
+  rig.left_from_right = pose_from_json(in.at("left_from_right").raw(), join(path, "left_from_right"));
+  rig.table_from_left = pose_from_json(in.at("table_from_left").raw(), join(path, "table_from_left"));
+  if (rig.baseline_m() <= 0) fail(join(path, "left_from_right"), j.at("left_from_right"), "expected a non-zero baseline");
+  return rig;
+}
+
 }  // namespace pbd::api

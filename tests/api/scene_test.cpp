@@ -100,3 +100,43 @@ TEST(SceneSchemaTest, WriterOutputConformsAndBadInputIsRejected) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(GeometryCodecTest, PoseAndRigRoundTrip) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  pose.translation() = Eigen::Vector3d(0.1, -0.2, 0.9);
+  EXPECT_TRUE(pbd::api::pose_from_json(pbd::api::to_json(pose)).isApprox(pose, 1e-12));
+  pbd::api::PinholeCamera cam{280, 200, 300.0, 300.0, 139.5, 99.5};
+  const auto rig = pbd::api::StereoRig::rectified(cam, 0.12, pose);
+  const auto back = pbd::api::stereo_rig_from_json(pbd::api::to_json(rig));
+  EXPECT_EQ(back.left.width, 280);
+  EXPECT_DOUBLE_EQ(back.right.cx, 139.5);
+  EXPECT_NEAR(back.baseline_m(), 0.12, 1e-12);
+  EXPECT_TRUE(back.table_from_left.isApprox(pose, 1e-12));
+}
+
+TEST(GeometryCodecTest, BadRigsNameTheField) {
+  pbd::api::PinholeCamera cam{280, 200, 300.0, 300.0, 139.5, 99.5};
+  const json good = pbd::api::to_json(pbd::api::StereoRig::rectified(cam, 0.12, Eigen::Isometry3d::Identity()));
+  auto field = [&](auto edit) {
+    json k = good;
+    edit(k);
+    try {
+      (void)pbd::api::stereo_rig_from_json(k, "calibration");
+    } catch (const InputError& e) {
+      return e.field();
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(field([](json&) {}), "(accepted)");
+  EXPECT_EQ(field([](json& k) { k["left"]["fx"] = 0; }), "calibration.left.fx");
+  EXPECT_EQ(field([](json& k) { k["right"]["width"] = -3; }), "calibration.right.width");
+  EXPECT_EQ(field([](json& k) { k["table_from_left"]["rotation_xyzw"] = {0, 0, 0, 2}; }),
+            "calibration.table_from_left.rotation_xyzw");
+  EXPECT_EQ(field([](json& k) { k["left_from_right"]["translation"] = {0, 0, 0}; }), "calibration.left_from_right");
+  EXPECT_EQ(field([](json& k) { k.erase("left"); }), "calibration.left");
+}
+
+}  // namespace

@@ -129,6 +129,16 @@ const std::vector<ConfigKey>& config_keys() {
                  "a service whose last heartbeat is older than this is reported down, seconds",
                  0.1, 60.0),
       int_key("gateway.threads", "4", "HTTP worker threads of the gateway", 1, 64),
+      // Shared by learning (writes), gateway and motion (read).
+      string_key("store.url", "sqlite:pbd-models.db",
+                 "model store: sqlite:<file>, or postgresql:<libpq connection string>"),
+      // Shared by gateway (uploads), learning (reports) and perception (pictures).
+      string_key("jobs.dir", "pbd-jobs", "directory of the jobs' bundles, reports and pictures"),
+      // gateway keys
+      // devices keys
+      // learning keys
+      // perception keys
+      // motion keys
   };
   return kKeys;
 }

@@ -5,6 +5,7 @@
 // sends with a task (POST /v1/tasks, scene: {...}). Each object is an entry
 // of the object catalogue (objects.hpp) placed on the table; pbd-motion
 // turns it into planning geometry. Schema: api/schemas/scene.schema.json.
+// Also the JSON of the geometry such documents carry: poses and stereo rigs.
 
 #include <Eigen/Core>
 #include <array>
@@ -15,6 +16,9 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include <Eigen/Geometry>
+
+#include "pbd/api/camera.hpp"
 #include "pbd/api/object_model.hpp"
 
 namespace pbd::api {
@@ -59,5 +63,20 @@ struct SceneDescription {
 /// "dimensions", "yaw", "hue_histogram", "octomap_path", "revision" and
 /// "stamp_s" may be left out.
 [[nodiscard]] SceneDescription scene_from_json(const nlohmann::json& j, const std::string& path = "");
+
+/// A rigid transform as {"translation": [x, y, z] (m), "rotation_xyzw": [x, y, z, w]}
+/// (a unit quaternion).
+[[nodiscard]] nlohmann::json to_json(const Eigen::Isometry3d& pose);
+/// Reads a transform; throws InputError naming the field for a quaternion
+/// whose norm is not 1 within 1e-3 (it is then normalised) or a non-finite value.
+[[nodiscard]] Eigen::Isometry3d pose_from_json(const nlohmann::json& j, const std::string& path = "");
+
+/// A stereo rig: {"left": camera, "right": camera, "left_from_right": pose,
+/// "table_from_left": pose}, each camera {"width", "height", "fx", "fy", "cx", "cy"} in pixels.
+/// The calibration a bundle manifest carries and pbd-perception uses.
+[[nodiscard]] nlohmann::json to_json(const StereoRig& rig);
+/// Reads a rig; throws InputError naming the field for a missing member, a
+/// non-positive size or focal length, or a bad pose.
+[[nodiscard]] StereoRig stereo_rig_from_json(const nlohmann::json& j, const std::string& path = "");
 
 }  // namespace pbd::api
