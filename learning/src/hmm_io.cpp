@@ -125,8 +125,12 @@ DiagGmmEmission read_emission(const json& j, const std::string& where, const Dia
 }
 
 template <class E>
-void save(const std::filesystem::path& path, const std::vector<NamedHmm<E>>& models, const char* kind) {
-  json out = {{"format", "pbd.hmm"}, {"version", kHmmFormatVersion}, {"emission", kind}};
+void save(const std::filesystem::path& path, const std::vector<NamedHmm<E>>& models, const char* kind,
+          const json& extra = json::object()) {
+  json out = extra;
+  out["format"] = "pbd.hmm";
+  out["version"] = kHmmFormatVersion;
+  out["emission"] = kind;
   json list = json::array();
   for (const auto& m : models) {
     json entry = transitions_json(m.model.transitions);
@@ -145,7 +149,7 @@ void save(const std::filesystem::path& path, const std::vector<NamedHmm<E>>& mod
 }
 
 template <class E>
-std::vector<NamedHmm<E>> load(const std::filesystem::path& path, const char* kind) {
+std::vector<NamedHmm<E>> load(const std::filesystem::path& path, const char* kind, json* extra = nullptr) {
   std::ifstream f(path);
   if (!f) throw ModelFormatError("path", path.string(), "cannot open the model file");
   const json j = json::parse(f, nullptr, false);
@@ -177,6 +181,12 @@ std::vector<NamedHmm<E>> load(const std::filesystem::path& path, const char* kin
     }
     out.push_back({name.get<std::string>(), Hmm<E>{std::move(t), std::move(e)}});
   }
+  if (extra != nullptr) {
+    *extra = json::object();
+    for (const auto& [k, v] : j.items()) {
+      if (k != "format" && k != "version" && k != "emission" && k != "models") (*extra)[k] = v;
+    }
+  }
   return out;
 }
 
@@ -191,8 +201,13 @@ void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<D
 std::vector<NamedHmm<DiscreteEmission>> load_discrete_models(const std::filesystem::path& path) {
   return load<DiscreteEmission>(path, "discrete");
 }
-std::vector<NamedHmm<DiagGmmEmission>> load_gmm_models(const std::filesystem::path& path) {
-  return load<DiagGmmEmission>(path, "diag_gmm");
+void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models,
+                 const json& extra) {
+  if (!extra.is_object()) throw std::invalid_argument("save_models: extra must be a JSON object");
+  save(path, models, "diag_gmm", extra);
+}
+std::vector<NamedHmm<DiagGmmEmission>> load_gmm_models(const std::filesystem::path& path, json* extra) {
+  return load<DiagGmmEmission>(path, "diag_gmm", extra);
 }
 
 }  // namespace pbd::learning

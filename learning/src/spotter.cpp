@@ -4,6 +4,8 @@
 #include <cmath>
 #include <map>
 
+#include <nlohmann/json.hpp>
+
 #include "pbd/api/error.hpp"
 
 namespace pbd::learning {
@@ -375,6 +377,64 @@ BoundaryCorrection fit_boundary_correction(const std::vector<SpottedGesture>& tr
     c.end_s[k] = median(ends[k]);
   }
   return c;
+}
+
+namespace {
+
+nlohmann::json network_json(const NetworkOptions& o) {
+  return {{"gesture_log_prior", o.gesture_log_prior},
+          {"garbage_log_prior", o.garbage_log_prior},
+          {"silence_log_prior", o.silence_log_prior},
+          {"log_end", o.log_end},
+          {"boundaries", {{"start_s", o.boundaries.start_s}, {"end_s", o.boundaries.end_s}}}};
+}
+
+double network_number(const nlohmann::json& j, const std::string& field) {
+  if (!j.is_number() || !std::isfinite(j.get<double>())) {
+    throw ModelFormatError(field, j.dump(), "expected a finite number");
+  }
+  return j.get<double>();
+}
+
+NetworkOptions read_network(const nlohmann::json& j) {
+  NetworkOptions o;
+  if (!j.is_object()) throw ModelFormatError("network", j.dump(), "expected an object");
+  const auto number = [&](const char* key, double& out) {
+    if (j.contains(key)) out = network_number(j.at(key), std::string("network.") + key);
+  };
+  number("gesture_log_prior", o.gesture_log_prior);
+  number("garbage_log_prior", o.garbage_log_prior);
+  number("silence_log_prior", o.silence_log_prior);
+  number("log_end", o.log_end);
+  if (j.contains("boundaries")) {
+    const auto& b = j.at("boundaries");
+    const auto shifts = [&](const char* key, std::array<double, api::kGestureCount>& out) {
+      const std::string field = std::string("network.boundaries.") + key;
+      if (!b.is_object() || !b.contains(key)) throw ModelFormatError(field, "(missing)", "required");
+      const auto& a = b.at(key);
+      if (!a.is_array() || a.size() != out.size()) {
+        throw ModelFormatError(field, a.dump(), "expected " + std::to_string(out.size()) + " numbers");
+      }
+      for (std::size_t i = 0; i < out.size(); ++i) out[i] = network_number(a[i], field + "[" + std::to_string(i) + "]");
+    };
+    shifts("start_s", o.boundaries.start_s);
+    shifts("end_s", o.boundaries.end_s);
+  }
+  return o;
+}
+
+}  // namespace
+
+void save_spotter(const std::filesystem::path& path, const SpotterModel& model) {
+  save_models(path, model.primitives, nlohmann::json{{"network", network_json(model.network)}});
+}
+
+SpotterModel load_spotter(const std::filesystem::path& path) {
+  nlohmann::json extra;
+  SpotterModel m;
+  m.primitives = load_gmm_models(path, &extra);
+  if (extra.contains("network")) m.network = read_network(extra.at("network"));
+  return m;
 }
 
 }  // namespace pbd::learning

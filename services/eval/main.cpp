@@ -262,10 +262,6 @@ TrainedSpotter train_spotter(const GestureEval& o, const std::vector<sim::GloveS
   TrainedSpotter out;
   out.utterances = train.size();
   out.primitives = learning::train_spotter_primitives(train, o.training, &out.skipped);
-  if (!o.save_path.empty()) {
-    learning::save_models(o.save_path, out.primitives);
-    std::printf("trained primitives written to %s\n", o.save_path.c_str());
-  }
   // The boundary correction from the training sessions, decoded without one.
   out.network = o.network;
   if (o.correct_boundaries) {
@@ -281,6 +277,10 @@ TrainedSpotter train_spotter(const GestureEval& o, const std::vector<sim::GloveS
       found.insert(found.end(), f.begin(), f.end());
     }
     out.network.boundaries = learning::fit_boundary_correction(truth, found);
+  }
+  if (!o.save_path.empty()) {
+    learning::save_spotter(o.save_path, {out.primitives, out.network});
+    std::printf("trained spotter (primitives and network options) written to %s\n", o.save_path.c_str());
   }
   return out;
 }
@@ -451,7 +451,10 @@ int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string
   const auto subjects = sim::make_glove_subjects(total, o.seed);
   sim::GloveSimulator simulator(o.seed + 1), held_out_simulator(o.seed + 3);
   learning::GestureNetwork net = [&] {
-    if (!models.empty()) return learning::GestureNetwork(learning::load_gmm_models(models), o.network);
+    if (!models.empty()) {
+      auto m = learning::load_spotter(models);
+      return learning::GestureNetwork(std::move(m.primitives), m.network);
+    }
     // The training subjects perform the scripted tasks too.
     std::vector<sim::GloveRecording> scripted;
     std::mt19937_64 script_rng(o.seed + 4);
@@ -575,7 +578,8 @@ int run(int argc, char** argv) {
   ge->add_option("--minutes", ge_options.minutes, "held-out recording length per subject")->check(CLI::Range(0.2, 600.0));
   ge->add_option("--continuous", ge_options.continuous_s, "seconds of continuous training motion per training subject")
       ->check(CLI::Range(0.0, 3600.0));
-  ge->add_option("--save-models", ge_options.save_path, "write the trained primitives to this file (pbd.hmm JSON)");
+  ge->add_option("--save-models", ge_options.save_path,
+                 "write the trained spotter (primitives and network options) to this file (pbd.hmm JSON)");
   ge->add_option("--latency", ge_options.latency, "frames between a gesture's end and its decision")
       ->check(CLI::Range(0, 100000));
   bool raw_boundaries = false;
@@ -607,7 +611,9 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(0, 100));
   ta->add_option("--demos", demos, "demonstrations of each task per held-out subject")->check(CLI::Range(1, 100));
   ta->add_option("--latency", ta_options.latency, "spotter decision lag, frames")->check(CLI::Range(0, 100000));
-  ta->add_option("--models", models_path, "spotter primitives from this file (gestures --save-models) instead of training");
+  ta->add_option("--models", models_path, "the spotter from this file (--save-models) instead of training");
+  ta->add_option("--save-models", ta_options.save_path,
+                 "write the trained spotter (primitives and network options) to this file (pbd.hmm JSON)");
   pbd::eval::StereoEvalOptions stereo;
   auto* st = app.add_subcommand("stereo", "stereo depth, table segmentation and octomap on held-out rendered scenes");
   st->add_option("--scenes", stereo.scenes, "held-out scenes")->check(CLI::Range(1, 100000));

@@ -11,7 +11,10 @@
 #include <random>
 
 #include "pbd/api/error.hpp"
+#include <nlohmann/json.hpp>
+
 #include "pbd/learning/hmm_io.hpp"
+#include "pbd/learning/spotter.hpp"
 #include "pbd/learning/training.hpp"
 
 namespace pbd::learning {
@@ -436,6 +439,51 @@ TEST_F(HmmFiles, WrongVersionKindOrContentIsRefusedByName) {
   std::string bad_row = text;
   bad_row.replace(bad_row.find("0.8"), 3, "0.9");  // a(0,0): the row no longer sums to 1
   EXPECT_EQ(load_error(write("row.json", bad_row), false).field(), "models[0].transitions.a[0]");
+}
+
+// A spotter file keeps the network options with the primitives; a plain
+// model file reads with default options; a bad network member is refused
+// by name.
+TEST_F(HmmFiles, SpotterFileKeepsNetworkOptions) {
+  DiagGmmEmission e(2, 1, 3);
+  e.set_component(0, 0, 1.0, Eigen::VectorXd::Zero(3), Eigen::VectorXd::Ones(3));
+  e.set_component(1, 0, 1.0, Eigen::VectorXd::Ones(3), Eigen::VectorXd::Ones(3));
+  SpotterModel m;
+  m.primitives = {{"cls", {left_right(2, 1), e}}};
+  m.network.gesture_log_prior = -2.5;
+  m.network.log_end = -7;
+  m.network.boundaries.start_s[2] = -0.125;
+  m.network.boundaries.end_s[4] = 0.0625;
+  save_spotter(dir_ / "s.json", m);
+  const auto back = load_spotter(dir_ / "s.json");
+  ASSERT_EQ(back.primitives.size(), 1u);
+  EXPECT_EQ(back.primitives[0].name, "cls");
+  EXPECT_EQ(back.network.gesture_log_prior, -2.5);
+  EXPECT_EQ(back.network.log_end, -7);
+  EXPECT_EQ(back.network.boundaries.start_s, m.network.boundaries.start_s);
+  EXPECT_EQ(back.network.boundaries.end_s, m.network.boundaries.end_s);
+
+  save_models(dir_ / "plain.json", m.primitives);
+  const auto plain = load_spotter(dir_ / "plain.json");
+  EXPECT_EQ(plain.network.gesture_log_prior, NetworkOptions{}.gesture_log_prior);
+  EXPECT_EQ(plain.network.boundaries.start_s, NetworkOptions{}.boundaries.start_s);
+
+  nlohmann::json j;
+  {
+    std::ifstream f(dir_ / "s.json");
+    j = nlohmann::json::parse(f);
+  }
+  j["network"]["boundaries"]["start_s"][3] = "late";
+  {
+    std::ofstream f(dir_ / "bad.json");
+    f << j.dump();
+  }
+  try {
+    (void)load_spotter(dir_ / "bad.json");
+    FAIL() << "a bad boundary shift was accepted";
+  } catch (const ModelFormatError& err) {
+    EXPECT_EQ(err.field(), "network.boundaries.start_s[3]");
+  }
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "pbd/api/error.hpp"
 #include "pbd/learning/training.hpp"
 
@@ -38,8 +40,17 @@ struct NamedHmm {
 void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiscreteEmission>>& models);
 void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models);
 
+/// As above, with `extra`'s members (an object) added at the top level of
+/// the file, e.g. the "network" of a trained spotter (spotter.hpp).
+void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models,
+                 const nlohmann::json& extra);
+
 /// Reads a model set written by save_models. Throws ModelFormatError.
 std::vector<NamedHmm<DiscreteEmission>> load_discrete_models(const std::filesystem::path& path);
-std::vector<NamedHmm<DiagGmmEmission>> load_gmm_models(const std::filesystem::path& path);
+/// With `extra`, the file's top-level members other than the models' own
+/// (format, version, emission, models) are copied there (an empty object
+/// when there are none).
+std::vector<NamedHmm<DiagGmmEmission>> load_gmm_models(const std::filesystem::path& path,
+                                                       nlohmann::json* extra = nullptr);
 
 }  // namespace pbd::learning

@@ -204,4 +204,21 @@ std::vector<std::pair<std::size_t, std::size_t>> match_gestures(const std::vecto
 BoundaryCorrection fit_boundary_correction(const std::vector<SpottedGesture>& truth,
                                            const std::vector<SpottedGesture>& spotted);
 
+/// A trained spotter as a file: the primitives and the network options that
+/// go with them (priors, the boundary correction fit on the training data).
+struct SpotterModel {
+  std::vector<NamedHmm<DiagGmmEmission>> primitives;
+  NetworkOptions network;
+};
+
+/// Writes a pbd.hmm file (hmm_io.hpp) of the primitives with a top-level
+/// "network" member {"gesture_log_prior", "garbage_log_prior",
+/// "silence_log_prior", "log_end", "boundaries": {"start_s": [6], "end_s": [6]}}
+/// (per api::Gesture, s). Atomic like save_models.
+void save_spotter(const std::filesystem::path& path, const SpotterModel& model);
+/// Reads a file written by save_spotter, or a plain pbd.hmm file of
+/// primitives (then the network options are the defaults). Throws
+/// ModelFormatError naming the field ("network.boundaries.start_s[2]").
+SpotterModel load_spotter(const std::filesystem::path& path);
+
 }  // namespace pbd::learning
