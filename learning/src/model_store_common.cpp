@@ -172,3 +172,19 @@ json ExportBuilder::finish() {
 }
 
 }  // namespace pbd::learning::detail
+
+namespace pbd::learning {
+
+std::unique_ptr<ModelStore> open_store(const std::string& url, const StoreOptions& options) {
+  constexpr std::string_view kSqlite = "sqlite:";
+  constexpr std::string_view kPostgres = "postgresql:";
+  if (url.rfind(kSqlite, 0) == 0 && url.size() > kSqlite.size()) {
+    return open_sqlite_store(url.substr(kSqlite.size()), options);
+  }
+  if (url.rfind(kPostgres, 0) == 0 && url.size() > kPostgres.size()) {
+    return open_postgres_store(url.substr(kPostgres.size()), options);
+  }
+  throw api::InputError("store.url", url, "expected sqlite:<file> or postgresql:<libpq connection string>");
+}
+
+}  // namespace pbd::learning

@@ -105,9 +105,9 @@ class StoreTest : public ::testing::TestWithParam<std::string> {
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
+  // Through open_store(), the way the services open it from store.url.
   std::unique_ptr<ModelStore> open(const StoreOptions& options = {}) {
-    if (GetParam() == "postgres") return open_postgres_store(location_, options);
-    return open_sqlite_store(location_, options);
+    return open_store((GetParam() == "postgres" ? "postgresql:" : "sqlite:") + location_, options);
   }
 
   std::filesystem::path dir_;
@@ -556,6 +556,17 @@ TEST_F(SqliteStoreTest, ConcurrentProcessesShareOneFile) {
   for (const auto& r : rows) versions.insert(r.version);
   EXPECT_EQ(versions.size(), 90U);
   EXPECT_EQ(*versions.rbegin(), 90);
+}
+
+TEST(OpenStoreTest, AnUnknownUrlIsAnInputErrorOnStoreUrl) {
+  for (const std::string url : {"", "sqlite:", "mysql:db", "/tmp/models.db", "postgresql:"}) {
+    try {
+      (void)open_store(url);
+      ADD_FAILURE() << "accepted '" << url << "'";
+    } catch (const pbd::api::InputError& e) {
+      EXPECT_EQ(e.field(), "store.url") << url;
+    }
+  }
 }
 
 TEST(PostgresStoreTest, UnreachableServerIsAnOpenError) {

@@ -165,4 +165,10 @@ std::unique_ptr<ModelStore> open_sqlite_store(const std::filesystem::path& file,
 /// StoreOpenError when the server is unreachable or its schema is newer.
 std::unique_ptr<ModelStore> open_postgres_store(const std::string& connection, const StoreOptions& options = {});
 
+/// Opens the store a URL names (config key store.url): "sqlite:<file>"
+/// (open_sqlite_store) or "postgresql:<libpq connection string>"
+/// (open_postgres_store). Throws api::InputError on "store.url" for any
+/// other form, StoreOpenError when the store cannot be opened.
+std::unique_ptr<ModelStore> open_store(const std::string& url, const StoreOptions& options = {});
+
 }  // namespace pbd::learning
