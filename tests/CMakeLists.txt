@@ -122,6 +122,8 @@ pbd_target_defaults(pbd_test_postgres)
 pbd_test(learning_model_store_test SOURCES learning/model_store_test.cpp
   DEPS pbd::learning pbd_test_postgres SQLite::SQLite3 TIMEOUT 600)
 pbd_test(learning_task_model_test SOURCES learning/task_model_test.cpp DEPS pbd::learning pbd::sim)
+pbd_test(learning_session_test SOURCES learning/session_test.cpp DEPS pbd::learning pbd::sim)
+target_compile_definitions(learning_session_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 add_executable(model_store_bench bench/model_store_bench.cpp)
 target_link_libraries(model_store_bench PRIVATE pbd::learning pbd_test_postgres benchmark::benchmark SQLite::SQLite3 PkgConfig::PQXX)
 pbd_target_defaults(model_store_bench)

@@ -32,6 +32,26 @@ Eigen::Vector3d hand_position_at(const std::vector<api::GloveSample>& samples, d
   return a.position + u * (b.position - a.position);
 }
 
+namespace {
+
+// Where the hand closed, opened or poured: at the end of the gesture, table frame.
+Eigen::Vector3d gesture_position(const SpottedGesture& g, const std::vector<api::GloveSample>& stream,
+                                 const RoughModelOptions& options) {
+  return options.world_to_table * hand_position_at(stream, std::max(g.start_s, g.end_s));
+}
+
+}  // namespace
+
+std::optional<AttentionPoint> before_grasp_attention(const SpottedGesture& g,
+                                                     const std::vector<api::GloveSample>& stream,
+                                                     const RoughModelOptions& options) {
+  const auto symbol = api::action_symbol_for(g.gesture);
+  if (!symbol || !takes_object(*symbol)) return std::nullopt;
+  // Look where the hand will close, a moment before it gets there.
+  return AttentionPoint{AttentionKind::kBeforeGrasp, g.start_s - options.grasp_lead_s,
+                        gesture_position(g, stream, options), g.hand, -1};
+}
+
 api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
                                  const std::array<std::vector<api::GloveSample>, 2>& samples, const std::string& id,
                                  const api::Provenance& provenance, const RoughModelOptions& options) {
@@ -43,6 +63,7 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
   struct Built {
     HandAction action;
     Hand hand;  // the hand that performed the gesture (the giver of a two-hand hand-over)
+    std::optional<AttentionPoint> before_grasp;
   };
   std::vector<Built> built;
   for (const auto& g : gestures) {
@@ -64,22 +85,21 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
         }
       }
     }
-    a.position.value = options.world_to_table * hand_position_at(stream, a.time_stamp.value.stop_s);
-    built.push_back({a, g.hand});
+    a.position.value = gesture_position(g, stream, options);
+    built.push_back({a, g.hand, before_grasp_attention(g, stream, options)});
   }
   std::stable_sort(built.begin(), built.end(), [](const Built& x, const Built& y) {
     return x.action.time_stamp.value.start_s < y.action.time_stamp.value.start_s;
   });
   for (std::size_t i = 0; i < built.size(); ++i) {
-    const auto& [a, hand] = built[i];
+    const auto& [a, hand, before_grasp] = built[i];
     m.actions.push_back(a);
     const int index = static_cast<int>(i);
     const auto& stream = samples[static_cast<std::size_t>(hand)];
     const auto& t = a.time_stamp.value;
-    if (takes_object(a.action_symbol.value)) {
-      // Look where the hand will close, a moment before it gets there.
-      m.attention_points.push_back({AttentionKind::kBeforeGrasp, t.start_s - options.grasp_lead_s, a.position.value,
-                                    hand, index});
+    if (before_grasp) {
+      m.attention_points.push_back(*before_grasp);
+      m.attention_points.back().action_index = index;
     } else {
       m.attention_points.push_back({AttentionKind::kSegmentStart, t.start_s,
                                     options.world_to_table * hand_position_at(stream, t.start_s), hand, index});

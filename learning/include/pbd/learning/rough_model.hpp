@@ -55,6 +55,16 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
                                  const std::string& id, const api::Provenance& provenance,
                                  const RoughModelOptions& options = {});
 
+/// The kBeforeGrasp attention point build_rough_model() sets for gesture
+/// `g` (action_index -1: the action's index is known only once every
+/// gesture is in), computed from the glove stream of g's hand (world frame)
+/// up to g's end; nullopt for a gesture that takes no object. What the
+/// online learner (session.hpp) asks the detailed analysis for while the
+/// frames are still in perception's buffer. Throws api::InputError for an
+/// empty stream.
+[[nodiscard]] std::optional<api::AttentionPoint> before_grasp_attention(const SpottedGesture& g,
+                                                                       const std::vector<api::GloveSample>& stream,
+                                                                       const RoughModelOptions& options = {});
 /// Hand position at `stamp_s` by linear interpolation of a glove stream
 /// (clamped at its ends), world frame, m. Throws api::InputError for an
 /// empty stream.
