@@ -203,11 +203,11 @@ ObjectCatalog load_object_catalog(const std::string& path) {
   return parse_object_catalog(ss.str());
 }
 
-std::string default_object_catalog_path() {
-  if (const char* dir = std::getenv("PBD_DATA_DIR"); dir != nullptr && *dir != '\0') {
-    return std::string(dir) + "/objects/objects.json";
-  }
-  return std::string(PBD_DATA_DIR) + "/objects/objects.json";
+std::string default_data_dir() {
+  if (const char* dir = std::getenv("PBD_DATA_DIR"); dir != nullptr && *dir != '\0') return dir;
+  return PBD_DATA_DIR;
 }
+
+std::string default_object_catalog_path() { return default_data_dir() + "/objects/objects.json"; }
 
 }  // namespace pbd::api

@@ -1,9 +1,97 @@
-// pbd-learning: online gesture spotting, grasp recognition, task models, model store.
-// The framework gives it config, logging, DDS, heartbeat and ping; the
-// capability issues attach its work in the setup function.
+// pbd-learning: learns task models from demonstrations. On start_job it has
+// pbd-devices play the bundle, spots the gestures of both hands online,
+// sends an attention point to pbd-perception before each grasp, attaches
+// the object models that come back, abstracts the task and stores it
+// (store.url); progress on rt/pbd/jobs, a report in <job_dir>/report.html.
+// The work is in job_runner.cpp; this file is the service glue.
 
+#include <filesystem>
+
+#include "job_runner.hpp"
+#include "pbd/api/objects.hpp"
+#include "pbd/common/msgs.hpp"
+#include "pbd/common/request_reply.hpp"
 #include "pbd/common/service.hpp"
 
+namespace {
+
+namespace dds = pbd::common::dds;
+namespace ls = pbd::learning_service;
+using StartJobReplier = dds::Replier<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_>;
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  return pbd::common::run_service(argc, argv, "learning", [](pbd::common::ServiceContext&) {});
+  // Outlive run_service(): the waitset refers to the replier's condition.
+  struct State {
+    std::unique_ptr<ls::JobRunner> runner;
+    std::unique_ptr<StartJobReplier> start_job;
+    std::string reply_message, reply_field;
+  } st;
+
+  return pbd::common::run_service(argc, argv, "learning", [&st](pbd::common::ServiceContext& ctx) {
+    const auto& cfg = ctx.config();
+    std::string spotter_file = cfg.get_string("learning.spotter_file");
+    if (spotter_file.empty()) spotter_file = pbd::api::default_data_dir() + "/models/spotter.hmm";
+    pbd::learning::SpotterModel spotter;
+    try {
+      spotter = pbd::learning::load_spotter(spotter_file);
+    } catch (const pbd::api::InputError& e) {
+      throw pbd::common::StartupError("cannot load the gesture spotter (learning.spotter_file) " + spotter_file +
+                                      ": " + e.what());
+    }
+    std::unique_ptr<pbd::learning::ModelStore> store;
+    try {
+      store = pbd::learning::open_store(cfg.get_string("store.url"));
+    } catch (const std::exception& e) {
+      throw pbd::common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
+    }
+    ctx.log().info("spotter {} ({} primitives); store {}", spotter_file, spotter.primitives.size(), store->describe());
+    ls::RunnerSettings settings;
+    settings.latency_frames = static_cast<int>(cfg.get_int("learning.latency_frames"));
+    settings.stream_timeout_s = cfg.get_double("learning.stream_timeout_s");
+    settings.report_timeout_s = cfg.get_double("learning.report_timeout_s");
+    settings.play_timeout_s = cfg.get_double("learning.play_timeout_s");
+    settings.max_attempts = static_cast<int>(cfg.get_int("learning.max_attempts"));
+    settings.max_queue = static_cast<std::size_t>(cfg.get_int("learning.max_queue"));
+    st.runner = std::make_unique<ls::JobRunner>(ctx.participant(), ctx.log_ptr(), std::move(spotter), std::move(store),
+                                                settings);
+    const std::filesystem::path jobs_dir = cfg.get_string("jobs.dir");
+    st.runner->recover(jobs_dir);
+    st.runner->start();
+
+    st.start_job = std::make_unique<StartJobReplier>(ctx.participant(), pbd::common::kStartJobService);
+    ctx.on_condition(st.start_job->condition(), [&st, &ctx] {
+      st.start_job->serve([&](const pbd_msgs_srv_dds__StartJob_Request_& req, pbd_msgs_srv_dds__StartJob_Response_& rep) {
+        ls::Job job;
+        job.id = pbd::common::str(req.job_id);
+        job.bundle_path = pbd::common::str(req.bundle_path);
+        job.job_dir = pbd::common::str(req.job_dir);
+        job.rate = req.rate;
+        st.reply_field.clear();
+        st.reply_message.clear();
+        std::error_code ec;
+        if (!ls::valid_job_id(job.id)) {
+          st.reply_field = "job_id";
+          st.reply_message = "job id '" + job.id + "' is not 1-64 characters of [A-Za-z0-9_.-]";
+        } else if (job.bundle_path.empty()) {
+          st.reply_field = "bundle_path";
+          st.reply_message = "no bundle given";
+        } else if (job.job_dir.empty() || !std::filesystem::is_directory(job.job_dir, ec)) {
+          st.reply_field = "job_dir";
+          st.reply_message = "job directory '" + job.job_dir + "' does not exist";
+        } else if (!(job.rate >= 0 && job.rate <= 1000)) {
+          st.reply_field = "rate";
+          st.reply_message = "rate must be in [0, 1000] (0: as fast as possible)";
+        } else {
+          st.reply_message = st.runner->submit(std::move(job), st.reply_field);
+        }
+        rep.status = st.reply_message.empty() ? 0 : 1;
+        if (!st.reply_message.empty()) ctx.log().warn("start_job refused: {}", st.reply_message);
+        rep.message = const_cast<char*>(st.reply_message.c_str());
+        rep.field = const_cast<char*>(st.reply_field.c_str());
+      });
+    });
+    ctx.on_drain([&st] { st.runner->stop(); });
+  });
 }

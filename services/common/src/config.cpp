@@ -137,6 +137,17 @@ const std::vector<ConfigKey>& config_keys() {
       // gateway keys
       // devices keys
       // learning keys
+      string_key("learning.spotter_file", "",
+                 "trained gesture spotter (pbd-eval tasks --save-models); empty: <data dir>/models/spotter.hmm"),
+      int_key("learning.latency_frames", "30", "frames between a gesture's end and the spotter's decision", 1, 3000),
+      double_key("learning.stream_timeout_s", "5",
+                 "a job fails when no sample of its playback arrives for this long, seconds", 0.5, 3600),
+      double_key("learning.report_timeout_s", "10",
+                 "how long a job waits after the stream for perception's object reports, seconds", 0.5, 3600),
+      double_key("learning.play_timeout_s", "10", "how long a job waits for pbd-devices to start playing, seconds",
+                 0.5, 600),
+      int_key("learning.max_attempts", "3", "runs of one job across restarts of pbd-learning before it fails", 1, 100),
+      int_key("learning.max_queue", "16", "jobs waiting beyond this are refused", 1, 100000),
       // perception keys
       // motion keys
   };

@@ -71,8 +71,10 @@ struct ObjectCatalog {
 /// Reads and parses the catalogue at `path`; InputError("path", ...) if it
 /// cannot be read.
 [[nodiscard]] ObjectCatalog load_object_catalog(const std::string& path);
-/// data/objects/objects.json: $PBD_DATA_DIR/objects/objects.json when that
-/// variable is set, else the source tree's data/ folder this build came from.
+/// pbd's data folder (objects, robot, models, bundles): $PBD_DATA_DIR when
+/// that variable is set, else the source tree's data/ folder this build came from.
+[[nodiscard]] std::string default_data_dir();
+/// default_data_dir() + "/objects/objects.json".
 [[nodiscard]] std::string default_object_catalog_path();
 
 }  // namespace pbd::api

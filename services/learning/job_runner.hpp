@@ -1,0 +1,87 @@
+#pragma once
+
+// pbd-learning's worker: runs the queued jobs one after the other on its own
+// thread (the service thread keeps answering start_job and beating), each by
+// having pbd-devices play the bundle, spotting gestures online, asking
+// pbd-perception for the object at each attention point, and storing the
+// task model. Progress goes out on rt/pbd/jobs and into <job_dir>/job.json.
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+
+#include <spdlog/logger.h>
+
+#include "job.hpp"
+#include "pbd/common/msgs.hpp"
+#include "pbd/common/request_reply.hpp"
+#include "pbd/learning/model_store.hpp"
+#include "pbd/learning/spotter.hpp"
+
+namespace pbd::learning_service {
+
+/// Settings (keys learning.* in docs/configuration.md).
+struct RunnerSettings {
+  int latency_frames = 30;            ///< spotter decision lag, frames
+  double stream_timeout_s = 5;        ///< no sample for this long while playing: the job fails
+  double report_timeout_s = 10;       ///< wait this long after the stream for object reports
+  double play_timeout_s = 10;         ///< pbd-devices must start playing within this
+  int max_attempts = 3;               ///< runs of one job across restarts
+  std::size_t max_queue = 16;         ///< queued jobs beyond this are refused
+};
+
+/// The worker. Create after the participant; destroy before it.
+class JobRunner {
+ public:
+  JobRunner(common::dds::Participant& participant, std::shared_ptr<spdlog::logger> log,
+            learning::SpotterModel spotter, std::unique_ptr<learning::ModelStore> store, RunnerSettings settings);
+  ~JobRunner();
+  JobRunner(const JobRunner&) = delete;
+  JobRunner& operator=(const JobRunner&) = delete;
+  JobRunner(JobRunner&&) = delete;
+  JobRunner& operator=(JobRunner&&) = delete;
+
+  /// Queues `job` (state queued, record written, status published). Returns
+  /// an empty string, or why it was refused (queue full, id already known)
+  /// with the field it is about in `field`. Thread-safe.
+  std::string submit(Job job, std::string& field);
+
+  /// Re-queues the unfinished jobs recorded under `jobs_dir` (a previous
+  /// process stopped or was killed in the middle); those that ran
+  /// max_attempts times are marked failed. Call before start().
+  void recover(const std::filesystem::path& jobs_dir);
+
+  /// Starts the worker thread.
+  void start();
+  /// Stops the worker: a running job is marked failed ("pbd-learning
+  /// stopped"), and recover() takes it up again at the next start.
+  void stop();
+
+ private:
+  struct Streams;
+  void run();
+  void run_job(Job& job);
+  void publish(Job& job, const std::string& state, double progress, const std::string& stage);
+  void fail(Job& job, const std::string& message);
+
+  common::dds::Participant& participant_;
+  std::shared_ptr<spdlog::logger> log_;
+  learning::GestureNetwork network_;
+  std::unique_ptr<learning::ModelStore> store_;
+  RunnerSettings settings_;
+  std::unique_ptr<Streams> streams_;
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<Job> queue_;
+  std::set<std::string> known_;  // ids queued or running in this process
+  bool stopping_ = false;
+  std::thread thread_;
+};
+
+}  // namespace pbd::learning_service
