@@ -147,3 +147,6 @@ target_include_directories(template_matching_bench SYSTEM PRIVATE ${PCL_INCLUDE_
 pbd_target_defaults(template_matching_bench)
 # (PCL registration headers inlined through Eigen trip GCC 12's -Warray-bounds)
 target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
+pbd_test(integration_learning_service_test SOURCES integration/learning_service_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim TIMEOUT 600)
+add_dependencies(integration_learning_service_test pbd-learning)

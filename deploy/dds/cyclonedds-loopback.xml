@@ -22,6 +22,12 @@
       <Peers>
         <Peer Address="127.0.0.1"/>
       </Peers>
+      <!-- A process that dies without a goodbye (SIGKILL) is forgotten
+           after this, instead of Cyclone's default 10 s: until then a
+           reliable keep-all writer (the sensor streams) keeps waiting for
+           the dead reader's acknowledgements, which stalls the playback to
+           the process that took its place. -->
+      <LeaseDuration>2s</LeaseDuration>
     </Discovery>
   </Domain>
 </CycloneDDS>

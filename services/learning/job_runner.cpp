@@ -179,6 +179,7 @@ void JobRunner::start() { thread_ = std::thread([this] { run(); }); }
 void JobRunner::stop() {
   {
     std::lock_guard lock(mu_);
+    if (stopping_ && !thread_.joinable()) return;
     stopping_ = true;
   }
   cv_.notify_all();

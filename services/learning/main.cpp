@@ -92,6 +92,11 @@ int main(int argc, char** argv) {
         rep.field = const_cast<char*>(st.reply_field.c_str());
       });
     });
-    ctx.on_drain([&st] { st.runner->stop(); });
+    // Its DDS entities go while the participant is still there.
+    ctx.on_drain([&st] {
+      st.runner->stop();
+      st.start_job.reset();
+      st.runner.reset();
+    });
   });
 }

@@ -1,0 +1,327 @@
+// Integration: the real pbd-learning process on a private DDS domain. The
+// test process is the DDS peer of the services pbd-learning talks to: it
+// answers pbd/devices/play and then plays a simulated pour on the sensor
+// topics as pbd-devices does (its own player is tested in its own test),
+// and answers the attention points on rt/pbd/perception/objects as
+// pbd-perception does, from the simulator's truth. Checked: the job's
+// progress on rt/pbd/jobs, the stored model, the report, refused requests,
+// and the failures a user must see (devices stops mid-stream, perception
+// silent, pbd-learning killed with SIGKILL and restarted).
+
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <fstream>
+#include <random>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "pbd/api/model_json.hpp"
+#include "pbd/api/scene.hpp"
+#include "pbd/common/msgs.hpp"
+#include "pbd/common/request_reply.hpp"
+#include "pbd/learning/model_store.hpp"
+#include "pbd/sim/task_script.hpp"
+#include "process.hpp"
+
+namespace pbd::test {
+namespace {
+
+using namespace std::chrono_literals;
+namespace dds = common::dds;
+constexpr auto kGuard = 60s;  // hang guard only
+
+std::filesystem::path log_dir() {
+  return std::filesystem::path(PBD_TEST_LOG_DIR) / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+}
+
+std::uint32_t domain() { return static_cast<std::uint32_t>(std::stoi(std::getenv("PBD_DDS_DOMAIN"))); }
+
+// The pour, performed by a subject the committed spotter was not trained on.
+const sim::TaskRecording& pour() {
+  static const sim::TaskRecording rec = [] {
+    std::mt19937_64 rng(4242);
+    const auto subjects = sim::make_glove_subjects(1, 777);
+    sim::GloveSimulator simulator(778);
+    return sim::perform(simulator, subjects[0], sim::pour_script(rng));
+  }();
+  return rec;
+}
+
+struct Peer {
+  Peer()
+      : participant(domain()),
+        session_topic(participant, common::kSessionTopic),
+        glove_topic(participant, common::kGloveTopic),
+        attention_topic(participant, common::kAttentionTopic),
+        report_topic(participant, common::kObjectReportTopic),
+        job_topic(participant, common::kJobTopic),
+        session_writer(participant, session_topic, dds::Qos::command()),
+        glove_writer(participant, glove_topic, dds::Qos::sensor_replay()),
+        report_writer(participant, report_topic, dds::Qos::command()),
+        attention_reader(participant, attention_topic, dds::Qos::command()),
+        job_reader(participant, job_topic, dds::Qos::state()),
+        play(std::make_unique<PlayReplier>(participant, common::kPlayService)),
+        start_job(participant, common::kStartJobService) {}
+
+  dds::Participant participant;
+  dds::Topic<pbd_msgs_msg_dds__SessionEvent_> session_topic;
+  dds::Topic<pbd_msgs_msg_dds__GloveSample_> glove_topic;
+  dds::Topic<pbd_msgs_msg_dds__AttentionPointEvent_> attention_topic;
+  dds::Topic<pbd_msgs_msg_dds__ObjectReport_> report_topic;
+  dds::Topic<pbd_msgs_msg_dds__JobStatus_> job_topic;
+  dds::Writer<pbd_msgs_msg_dds__SessionEvent_> session_writer;
+  dds::Writer<pbd_msgs_msg_dds__GloveSample_> glove_writer;
+  dds::Writer<pbd_msgs_msg_dds__ObjectReport_> report_writer;
+  dds::Reader<pbd_msgs_msg_dds__AttentionPointEvent_> attention_reader;
+  dds::Reader<pbd_msgs_msg_dds__JobStatus_> job_reader;
+  using PlayReplier = dds::Replier<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_>;
+  std::unique_ptr<PlayReplier> play;  // reset: no pbd-devices
+  dds::Requester<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_> start_job;
+
+  std::map<std::string, nlohmann::json> jobs;  // latest status per job
+
+  void event(const std::string& session, const char* kind, const std::string& manifest = "") {
+    pbd_msgs_msg_dds__SessionEvent_ ev{};
+    ev.session = const_cast<char*>(session.c_str());
+    ev.kind = const_cast<char*>(kind);
+    ev.manifest_json = const_cast<char*>(manifest.c_str());
+    ev.message = const_cast<char*>("");
+    session_writer.write(ev);
+  }
+
+  // Plays the first `fraction` of the pour as `session`, both hands merged
+  // in device time; "end" only for a whole playback.
+  void play_pour(const std::string& session, double fraction = 1.0) {
+    const auto& rec = pour();
+    const nlohmann::json manifest = {{"format", "pbd.bundle"}, {"name", "pour"},
+                                     {"world_to_table", api::to_json(sim::world_to_table())},
+                                     {"duration_s", rec.glove.samples[1].back().stamp_s}};
+    event(session, "start", manifest.dump());
+    std::vector<std::pair<int, const api::GloveSample*>> all;
+    for (int h = 0; h < 2; ++h) {
+      for (const auto& s : rec.glove.samples[static_cast<std::size_t>(h)]) all.emplace_back(h, &s);
+    }
+    std::stable_sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.second->stamp_s < b.second->stamp_s; });
+    const auto n = static_cast<std::size_t>(fraction * static_cast<double>(all.size()));
+    std::uint64_t seq = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      pbd_msgs_msg_dds__GloveSample_ m{};
+      common::fill_header(m.header, session, seq++, all[i].second->stamp_s);
+      common::to_msg(*all[i].second, static_cast<api::Hand>(all[i].first), m);
+      glove_writer.write(m);
+    }
+    if (fraction >= 1.0) event(session, "end");
+  }
+
+  // Answers every waiting AP as perception would, from the simulator's truth.
+  int answer_aps() {
+    int n = 0;
+    attention_reader.take_each([&](const pbd_msgs_msg_dds__AttentionPointEvent_& ap, const dds_sample_info_t& info) {
+      if (!info.valid_data) return;
+      const Eigen::Vector3d p(ap.position[0], ap.position[1], ap.position[2]);
+      const auto seen = pour().seen_at(ap.stamp_s, p);
+      const std::string json = seen ? api::to_json(*seen).dump() : "";
+      const std::string session = common::str(ap.session);
+      pbd_msgs_msg_dds__ObjectReport_ r{};
+      r.session = const_cast<char*>(session.c_str());
+      r.index = ap.index;
+      r.status = seen ? 0 : 1;
+      r.message = const_cast<char*>(seen ? "" : "nothing on the table there");
+      r.object_json = const_cast<char*>(json.c_str());
+      report_writer.write(r);
+      ++n;
+    });
+    return n;
+  }
+
+  void take_jobs() {
+    job_reader.take_each([&](const pbd_msgs_msg_dds__JobStatus_& m, const dds_sample_info_t& info) {
+      if (!info.valid_data) return;
+      jobs[common::str(m.job_id)] = {{"state", common::str(m.state)},      {"progress", m.progress},
+                                     {"message", common::str(m.message)},  {"model_id", common::str(m.model_id)},
+                                     {"model_version", m.model_version},   {"stage", common::str(m.stage)},
+                                     {"detail", nlohmann::json::parse(common::str(m.detail_json), nullptr, false)}};
+    });
+  }
+
+  // start_job; returns (status, field).
+  std::pair<int, std::string> submit(const std::string& id, const std::string& job_dir, double rate = 0) {
+    pbd_msgs_srv_dds__StartJob_Request_ req{};
+    req.job_id = const_cast<char*>(id.c_str());
+    req.bundle_path = const_cast<char*>("test-bundle");
+    req.job_dir = const_cast<char*>(job_dir.c_str());
+    req.rate = rate;
+    auto rep = start_job.call(req, 10s);
+    if (!rep) return {-1, rep.error().message};
+    return {rep.value()->status, common::str(rep.value()->field)};
+  }
+};
+
+class LearningServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("pbd-learning-test-" + std::to_string(getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_ / "jobs");
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::unique_ptr<Process> start_learning(const std::string& tag, std::map<std::string, std::string> extra = {}) {
+    std::map<std::string, std::string> env = {{"PBD_STORE_URL", "sqlite:" + (dir_ / "models.db").string()},
+                                              {"PBD_JOBS_DIR", (dir_ / "jobs").string()},
+                                              {"PBD_LEARNING_STREAM_TIMEOUT_S", "2"},
+                                              {"PBD_LEARNING_REPORT_TIMEOUT_S", "2"}};
+    for (auto& [k, v] : extra) env[k] = v;
+    return std::make_unique<Process>("learning-" + tag, std::vector<std::string>{std::string(PBD_BIN_DIR) + "/pbd-learning"},
+                                     env, log_dir());
+  }
+  std::string job_dir(const std::string& id) {
+    const auto d = dir_ / "jobs" / id;
+    std::filesystem::create_directories(d);
+    return d.string();
+  }
+  // Serves play requests with `player` (on this thread), answers APs when
+  // `answer`, until job `id` is terminal.
+  nlohmann::json run_until_done(Peer& peer, const std::string& id, const std::function<void(const std::string&)>& player,
+                                bool answer = true) {
+    nlohmann::json last;
+    const bool done = eventually([&] {
+      std::vector<std::string> sessions;
+      if (peer.play) peer.play->serve([&](const pbd_msgs_srv_dds__Play_Request_& req, pbd_msgs_srv_dds__Play_Response_& rep) {
+        sessions.push_back(common::str(req.session));
+        rep.status = 0;
+        rep.message = const_cast<char*>("");
+        rep.field = const_cast<char*>("");
+      });
+      for (const auto& s : sessions) player(s);
+      if (answer) peer.answer_aps();
+      peer.take_jobs();
+      if (peer.jobs.count(id) == 0) return false;
+      last = peer.jobs.at(id);
+      return last.at("state") == "succeeded" || last.at("state") == "failed";
+    }, kGuard);
+    EXPECT_TRUE(done) << "job " << id << " never ended; last status " << last.dump();
+    return last;
+  }
+
+  std::filesystem::path dir_;
+};
+
+TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
+  Peer peer;
+  auto learning = start_learning("main");
+  ASSERT_TRUE(peer.start_job.wait_for_service(kGuard)) << learning->err();
+
+  // Refused, naming the field, nothing queued.
+  EXPECT_EQ(peer.submit("bad id!", job_dir("x")), (std::pair<int, std::string>{1, "job_id"}));
+  EXPECT_EQ(peer.submit("job-nodir", (dir_ / "missing").string()), (std::pair<int, std::string>{1, "job_dir"}));
+  EXPECT_EQ(peer.submit("job-rate", job_dir("job-rate"), -1), (std::pair<int, std::string>{1, "rate"}));
+
+  ASSERT_EQ(peer.submit("job-1", job_dir("job-1")), (std::pair<int, std::string>{0, ""}));
+  const auto done = run_until_done(peer, "job-1", [&](const std::string& s) { peer.play_pour(s); });
+  ASSERT_EQ(done.at("state"), "succeeded") << done.dump(2) << learning->err();
+  EXPECT_EQ(done.at("model_id"), "pour");
+  EXPECT_EQ(done.at("model_version"), 1);
+  EXPECT_EQ(done.at("progress"), 1.0);
+  const auto& detail = done.at("detail");
+  EXPECT_GE(detail.at("attention_points").get<int>(), 2) << detail.dump(2);
+  EXPECT_EQ(detail.at("recognised"), detail.at("attention_points")) << detail.dump(2);
+
+  // The stored model is the one the job describes: both objects, the pour.
+  auto store = learning::open_store("sqlite:" + (dir_ / "models.db").string());
+  auto got = store->get("pour");
+  ASSERT_TRUE(got) << got.error().message;
+  const auto& m = got.value();
+  EXPECT_EQ(m.provenance.demonstration_id, "job-1");
+  std::set<std::string> labels;
+  for (const auto& o : m.objects) labels.insert(o.label);
+  EXPECT_TRUE(labels.count("cup") == 1 && labels.count("bottle") == 1) << api::to_json(m).dump(1);
+  const bool pours = std::any_of(m.actions.begin(), m.actions.end(),
+                                 [](const api::HandAction& a) { return a.action_symbol.value == api::ActionSymbol::kPour; });
+  EXPECT_TRUE(pours) << api::to_json(m).dump(1);
+  EXPECT_EQ(detail.at("description").size(), m.steps.size());
+
+  // The report and the record are on disk.
+  std::ifstream report(dir_ / "jobs" / "job-1" / "report.html");
+  std::stringstream html;
+  html << report.rdbuf();
+  EXPECT_NE(html.str().find("<h2>The task</h2>"), std::string::npos);
+  EXPECT_NE(html.str().find("bottle"), std::string::npos);
+  std::ifstream record(dir_ / "jobs" / "job-1" / "job.json");
+  EXPECT_EQ(nlohmann::json::parse(record).at("state"), "succeeded");
+
+  // The same demonstration again: a second version of the model.
+  ASSERT_EQ(peer.submit("job-2", job_dir("job-2")).first, 0);
+  EXPECT_EQ(run_until_done(peer, "job-2", [&](const std::string& s) { peer.play_pour(s); }).at("model_version"), 2);
+
+  learning->signal(SIGTERM);
+  EXPECT_EQ(learning->wait(kGuard), 0) << learning->err();
+}
+
+TEST_F(LearningServiceTest, FailuresOfTheOtherServicesEndTheJobWithAClearMessage) {
+  Peer peer;
+  auto learning = start_learning("failures");
+  ASSERT_TRUE(peer.start_job.wait_for_service(kGuard)) << learning->err();
+
+  // The player stops half way (pbd-devices killed): the job fails, naming devices.
+  ASSERT_EQ(peer.submit("job-cut", job_dir("job-cut")).first, 0);
+  auto st = run_until_done(peer, "job-cut", [&](const std::string& s) { peer.play_pour(s, 0.5); });
+  EXPECT_EQ(st.at("state"), "failed");
+  EXPECT_NE(st.at("message").get<std::string>().find("pbd-devices"), std::string::npos) << st.dump();
+
+  // Perception never answers: the job fails, naming perception; nothing stored.
+  ASSERT_EQ(peer.submit("job-silent", job_dir("job-silent")).first, 0);
+  st = run_until_done(peer, "job-silent", [&](const std::string& s) { peer.play_pour(s); }, false);
+  EXPECT_EQ(st.at("state"), "failed");
+  EXPECT_NE(st.at("message").get<std::string>().find("pbd-perception"), std::string::npos) << st.dump();
+  auto store = learning::open_store("sqlite:" + (dir_ / "models.db").string());
+  EXPECT_TRUE(store->list().empty());
+
+  // Nobody plays (no pbd-devices at all): the job fails, naming devices.
+  peer.play.reset();
+  ASSERT_EQ(peer.submit("job-nodevices", job_dir("job-nodevices")).first, 0);
+  st = run_until_done(peer, "job-nodevices", [](const std::string&) {});
+  EXPECT_EQ(st.at("state"), "failed");
+  EXPECT_NE(st.at("message").get<std::string>().find("pbd-devices is not running"), std::string::npos) << st.dump();
+  learning->signal(SIGTERM);
+  EXPECT_EQ(learning->wait(kGuard), 0) << learning->err();
+}
+
+TEST_F(LearningServiceTest, AJobInterruptedBySigkillCompletesAfterARestart) {
+  Peer peer;
+  auto learning = start_learning("killed");
+  ASSERT_TRUE(peer.start_job.wait_for_service(kGuard)) << learning->err();
+  ASSERT_EQ(peer.submit("job-k", job_dir("job-k")).first, 0);
+  // Half the stream, then pbd-learning dies.
+  ASSERT_TRUE(eventually([&] {
+    std::string session;
+    peer.play->serve([&](const pbd_msgs_srv_dds__Play_Request_& req, pbd_msgs_srv_dds__Play_Response_& rep) {
+      session = common::str(req.session);
+      rep.message = const_cast<char*>("");
+      rep.field = const_cast<char*>("");
+    });
+    if (!session.empty()) peer.play_pour(session, 0.5);  // after the reply, as pbd-devices plays
+    return !session.empty();
+  }, kGuard));
+  learning->signal(SIGKILL);
+  learning->wait(kGuard);
+  std::ifstream record(dir_ / "jobs" / "job-k" / "job.json");
+  EXPECT_EQ(nlohmann::json::parse(record).at("state"), "playing") << "the record shows the job unfinished";
+
+  auto restarted = start_learning("restarted");
+  const auto st = run_until_done(peer, "job-k", [&](const std::string& s) { peer.play_pour(s); });
+  EXPECT_EQ(st.at("state"), "succeeded") << st.dump(2) << restarted->err();
+  EXPECT_EQ(st.at("model_id"), "pour");
+  std::ifstream again(dir_ / "jobs" / "job-k" / "job.json");
+  EXPECT_EQ(nlohmann::json::parse(again).at("attempts"), 2);
+  restarted->signal(SIGTERM);
+  EXPECT_EQ(restarted->wait(kGuard), 0) << restarted->err();
+}
+
+}  // namespace
+}  // namespace pbd::test
