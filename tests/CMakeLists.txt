@@ -4,7 +4,7 @@
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 
-add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp support/json_schema.cpp)
+add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp support/json_schema.cpp support/netns.cpp)
 target_include_directories(pbd_test_support PUBLIC support)
 target_link_libraries(pbd_test_support PUBLIC yaml-cpp nlohmann_json::nlohmann_json)
 pbd_target_defaults(pbd_test_support)
