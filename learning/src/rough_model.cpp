@@ -1,9 +1,11 @@
 #include "pbd/learning/rough_model.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 
 #include "pbd/api/error.hpp"
+#include "pbd/learning/glove_features.hpp"
 
 namespace pbd::learning {
 
@@ -52,6 +54,20 @@ std::optional<AttentionPoint> before_grasp_attention(const SpottedGesture& g,
                         gesture_position(g, stream, options), g.hand, -1};
 }
 
+double forearm_turn(const std::vector<api::GloveSample>& stream, double start_s, double end_s) {
+  const auto first = std::lower_bound(stream.begin(), stream.end(), start_s,
+                                      [](const api::GloveSample& s, double v) { return s.stamp_s < v; });
+  if (first == stream.end() || first->stamp_s > end_s) return 0.0;
+  const Eigen::Matrix3d r0t = glove_rotation(first->euler).transpose();
+  double turn = 0;
+  for (auto it = first; it != stream.end() && it->stamp_s <= end_s; ++it) {
+    // The relative rotation's angle about y, as a rotation about y alone.
+    const Eigen::Matrix3d r = r0t * glove_rotation(it->euler);
+    turn = std::max(turn, std::abs(std::atan2(r(0, 2), r(2, 2))));
+  }
+  return turn;
+}
+
 api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
                                  const std::array<std::vector<api::GloveSample>, 2>& samples, const std::string& id,
                                  const api::Provenance& provenance, const RoughModelOptions& options) {
@@ -66,14 +82,19 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
     std::optional<AttentionPoint> before_grasp;
   };
   std::vector<Built> built;
-  for (const auto& g : gestures) {
-    const auto symbol = api::action_symbol_for(g.gesture);
-    if (!symbol) continue;
+  for (const auto& spotted : gestures) {
+    SpottedGesture g = spotted;
     const auto& stream = samples[static_cast<std::size_t>(g.hand)];
     if (stream.empty()) {
       throw api::InputError("samples", std::string(api::to_string(g.hand)),
                             "a gesture of this hand was spotted but its glove stream is empty");
     }
+    if (g.gesture == api::Gesture::kPour && options.min_pour_turn_rad > 0 &&
+        forearm_turn(stream, g.start_s, g.end_s) < options.min_pour_turn_rad) {
+      g.gesture = api::Gesture::kPowerGrasp;
+    }
+    const auto symbol = api::action_symbol_for(g.gesture);
+    if (!symbol) continue;
     HandAction a;
     a.time_stamp.value = {g.start_s, std::max(g.start_s, g.end_s)};
     a.action_symbol.value = *symbol;

@@ -445,7 +445,7 @@ struct TaskScore {
   }
 };
 
-int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string& models) {
+int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string& models, double min_pour_turn_rad) {
   // As for gestures: held-out subjects 0..kHeldOut-1 with their own simulator.
   const int total = kHeldOut + o.train_subjects;
   const auto subjects = sim::make_glove_subjects(total, o.seed);
@@ -471,6 +471,7 @@ int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string
   }();
   learning::RoughModelOptions rough;
   rough.world_to_table = sim::world_to_table();
+  rough.min_pour_turn_rad = min_pour_turn_rad;
   std::mt19937_64 rng(o.seed + 2);
   std::array<TaskScore, 2> spotted, oracle, merged_spotted, merged_oracle;
   std::array<std::string, 2> example;
@@ -611,6 +612,10 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(0, 100));
   ta->add_option("--demos", demos, "demonstrations of each task per held-out subject")->check(CLI::Range(1, 100));
   ta->add_option("--latency", ta_options.latency, "spotter decision lag, frames")->check(CLI::Range(0, 100000));
+  double min_pour_turn = learning::RoughModelOptions{}.min_pour_turn_rad;
+  ta->add_option("--min-pour-turn", min_pour_turn,
+                 "a spotted pour that turns the wrist less than this is a power grasp, rad (0: no check)")
+      ->check(CLI::Range(0.0, 3.2));
   ta->add_option("--models", models_path, "the spotter from this file (--save-models) instead of training");
   ta->add_option("--save-models", ta_options.save_path,
                  "write the trained spotter (primitives and network options) to this file (pbd.hmm JSON)");
@@ -645,7 +650,7 @@ int run(int argc, char** argv) {
     options.model_per_robot_grasp = !per_human;
     options.normalise_hand_size = !metres;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
-    if (ta->parsed()) return eval_tasks(ta_options, task_reps, demos, models_path);
+    if (ta->parsed()) return eval_tasks(ta_options, task_reps, demos, models_path, min_pour_turn);
     stereo.occluder = !no_occluder;
     if (st->parsed()) return pbd::eval::eval_stereo(stereo);
     if (ca->parsed()) return pbd::eval::eval_calibration(calib_dir, calib_out);

@@ -26,18 +26,26 @@ using api::Gesture;
 using api::Hand;
 using api::RelationKind;
 
-// A still-then-moving glove stream: the hand is at `at(t)` (world frame).
-std::vector<api::GloveSample> stream(double duration_s, const std::function<Eigen::Vector3d(double)>& at) {
+// A still-then-moving glove stream: the hand is at `at(t)` (world frame)
+// with Euler angles `turn(t)` (zero by default).
+std::vector<api::GloveSample> stream(double duration_s, const std::function<Eigen::Vector3d(double)>& at,
+                                     const std::function<Eigen::Vector3d(double)>& turn = nullptr) {
   std::vector<api::GloveSample> out;
   for (double t = 0; t <= duration_s; t += 1.0 / 30) {
     api::GloveSample s;
     s.stamp_s = t;
     s.joints.setZero();
     s.position = at(t);
-    s.euler.setZero();
+    s.euler = turn ? turn(t) : Eigen::Vector3d::Zero();
     out.push_back(s);
   }
   return out;
+}
+
+// The wrist turning about the forearm axis by 1.2 rad between 3 and 4.5 s, and back after 6 s.
+Eigen::Vector3d pouring(double t) {
+  const double a = t < 3 ? 0 : t < 4.5 ? 1.2 * (t - 3) / 1.5 : t < 6 ? 1.2 : 0;
+  return {0, a, 0};
 }
 
 api::Provenance provenance(const std::string& demo) {
@@ -208,6 +216,24 @@ TEST(AbstractionTest, TableOne) {
   EXPECT_EQ(describe(m.steps[2], m), "Move rice with power grasp, to the right of plate");
 }
 
+// A pour the wrist did not turn for is the power grasp of a held transport
+// (the spotter's roll also fits that); the check can be turned off.
+TEST(RoughModelTest, APourWithoutAWristTurnIsAPowerGrasp) {
+  EXPECT_NEAR(forearm_turn(stream(8, [](double) { return Eigen::Vector3d::Zero(); }, pouring), 3.0, 4.5), 1.2, 0.03);  // one 30 Hz step
+  EXPECT_NEAR(forearm_turn(stream(8, [](double) { return Eigen::Vector3d::Zero(); }, pouring), 0.0, 2.9), 0.0, 1e-12);
+  const auto still = [](double) { return Eigen::Vector3d(0.2, 0.4, 0.1); };
+  const std::vector<SpottedGesture> pour = {{Hand::kRight, Gesture::kPour, 3.0, 4.5, 0}};
+  const auto symbol = [&](const std::vector<api::GloveSample>& right, double min_turn) {
+    RoughModelOptions o;
+    o.min_pour_turn_rad = min_turn;
+    const std::array<std::vector<api::GloveSample>, 2> samples = {stream(8, still), right};
+    return build_rough_model(pour, samples, "p", provenance("d"), o).actions.at(0).action_symbol.value;
+  };
+  EXPECT_EQ(symbol(stream(8, still, pouring), 0.5), ActionSymbol::kPour);
+  EXPECT_EQ(symbol(stream(8, still), 0.5), ActionSymbol::kPowerGrasp);
+  EXPECT_EQ(symbol(stream(8, still), 0.0), ActionSymbol::kPour);
+}
+
 TEST(AbstractionTest, ClassifyPlacement) {
   const Eigen::Vector3d ref(0, 0, 0.06), none = Eigen::Vector3d::Zero();
   EXPECT_EQ(classify_placement({0.02, 0.2, 0.06}, ref, none), RelationKind::kBehind);
@@ -224,7 +250,7 @@ TEST(AbstractionTest, ClassifyPlacement) {
 TEST(AbstractionTest, PourIntoTheHeldContainer) {
   const std::array<std::vector<api::GloveSample>, 2> samples = {
       stream(20, [](double) { return Eigen::Vector3d(-0.2, 0.4, 0.1); }),
-      stream(20, [](double) { return Eigen::Vector3d(0.2, 0.4, 0.1); })};
+      stream(20, [](double) { return Eigen::Vector3d(0.2, 0.4, 0.1); }, pouring)};
   const std::vector<SpottedGesture> gestures = {
       {Hand::kLeft, Gesture::kPowerGrasp, 1.0, 1.6, 0},
       {Hand::kRight, Gesture::kPour, 3.0, 4.5, 0},

@@ -37,10 +37,22 @@ struct RoughModelOptions {
   /// A hand-over gesture and the other hand's precision grasp count as one
   /// two-hand hand-over when they overlap within this slack, s.
   double hand_over_slack_s = 1.0;
+  /// A pour turns the wrist about the forearm axis (Table 2's roll); a
+  /// spotted pour whose hand turned less than this between its start and
+  /// end is a power grasp followed by a held transport, which the spotter's
+  /// roll primitive also fits, rad. 0 turns the check off.
+  double min_pour_turn_rad = 0.5;
 };
 
+/// Largest turn of the hand about its forearm axis (the sensor's y, see
+/// api::GloveSample) between `start_s` and `end_s`, relative to its
+/// orientation at `start_s`, rad (>= 0). 0 when no sample lies in the span.
+[[nodiscard]] double forearm_turn(const std::vector<api::GloveSample>& stream, double start_s, double end_s);
+
 /// Builds the rough task model of one demonstration: one HandAction per
-/// spotted gesture (the OK sign is left out: it only trains the spotter),
+/// spotted gesture (the OK sign is left out: it only trains the spotter; a
+/// pour that turned the wrist less than options.min_pour_turn_rad is a
+/// power grasp),
 /// ordered by start time, with the Table 1 default priorities. Position: the
 /// hand at the end of the gesture (where it closed, opened or poured), in the
 /// table frame. A hand-over whose taker's precision grasp was spotted has hand
