@@ -24,12 +24,14 @@ std::chrono::nanoseconds seconds(double s) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(s));
 }
 
-// A model id from the demonstration's name ("pour", "table setting" ->
-// "table-setting"); the job id when nothing usable is left.
+// A model id from the demonstration's task ("pour", "table_setting"), else
+// its name (other characters become '-'): demonstrations of one task are
+// versions of one model. The job id when nothing usable is left.
 std::string model_id_for(const nlohmann::json& manifest, const std::string& job_id) {
   std::string out;
-  if (manifest.contains("name") && manifest.at("name").is_string()) {
-    for (const char c : manifest.at("name").get<std::string>()) {
+  const char* key = manifest.contains("task") && manifest.at("task").is_string() ? "task" : "name";
+  if (manifest.contains(key) && manifest.at(key).is_string()) {
+    for (const char c : manifest.at(key).get<std::string>()) {
       const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
       out += ok ? c : '-';
     }

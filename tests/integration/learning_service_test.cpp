@@ -98,7 +98,7 @@ struct Peer {
   // in device time; "end" only for a whole playback.
   void play_pour(const std::string& session, double fraction = 1.0) {
     const auto& rec = pour();
-    const nlohmann::json manifest = {{"format", "pbd.bundle"}, {"name", "pour"},
+    const nlohmann::json manifest = {{"format", "pbd.bundle"}, {"name", "pour, subject 777"}, {"task", "pour"},
                                      {"world_to_table", api::to_json(sim::world_to_table())},
                                      {"duration_s", rec.glove.samples[1].back().stamp_s}};
     event(session, "start", manifest.dump());
