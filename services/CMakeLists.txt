@@ -8,4 +8,4 @@ pbd_executable(pbd-gateway SOURCES gateway/main.cpp gateway/http_api.cpp
   DEPS pbd::common nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
 pbd_executable(pbdctl SOURCES pbdctl/main.cpp
   DEPS pbd::api CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
-pbd_executable(pbd-eval SOURCES eval/main.cpp eval/stereo_eval.cpp eval/objects_eval.cpp DEPS pbd::learning pbd::perception pbd::sim CLI11::CLI11)
+pbd_executable(pbd-eval SOURCES eval/main.cpp eval/stereo_eval.cpp eval/objects_eval.cpp eval/bundle_cmd.cpp DEPS pbd::learning pbd::perception pbd::sim CLI11::CLI11)

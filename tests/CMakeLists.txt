@@ -145,3 +145,5 @@ target_include_directories(template_matching_bench SYSTEM PRIVATE ${PCL_INCLUDE_
 pbd_target_defaults(template_matching_bench)
 # (PCL registration headers inlined through Eigen trip GCC 12's -Warray-bounds)
 target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
+# Demonstration bundles (issue 9): format, reader, writer, tar; pbd-devices playback.
+pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)

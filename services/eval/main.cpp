@@ -6,6 +6,7 @@
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
 //   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10] [--pictures DIR]
+//   pbd-eval bundle --task pour|table --out DIR [--seed 901] [--fps 5] [--tar]  (bundle_cmd.cpp)
 //   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
 //   (--help lists every option)
 //
@@ -56,6 +57,7 @@
 #include "pbd/sim/glove.hpp"
 #include "pbd/sim/task_script.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "bundle_cmd.hpp"
 #include "objects_eval.hpp"
 #include "stereo_eval.hpp"
 
@@ -630,6 +632,8 @@ int run(int argc, char** argv) {
   ob->add_option("--first-seed", objects.test_first_seed, "seed of the first held-out scene (training 5000 on, validation 7000 on)");
   ob->add_option("--colours", objects.colours, "k-means palette size")->check(CLI::Range(1, 16));
   ob->add_option("--pictures", objects.pictures_dir, "write PNG pictures of the first held-out views to this folder");
+  pbd::eval::BundleCmdOptions bundle_options;
+  auto* bu = pbd::eval::add_bundle_command(app, bundle_options);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -644,6 +648,7 @@ int run(int argc, char** argv) {
     if (st->parsed()) return pbd::eval::eval_stereo(stereo);
     if (ca->parsed()) return pbd::eval::eval_calibration(calib_dir, calib_out);
     if (ob->parsed()) return pbd::eval::eval_objects(objects);
+    if (bu->parsed()) return pbd::eval::run_bundle(bundle_options);
     if (ge->parsed()) {
       ge_options.correct_boundaries = !raw_boundaries;
       return eval_gestures(ge_options);

@@ -76,7 +76,8 @@ struct Material {
 Vec3 to_unit(const std::array<std::uint8_t, 3>& c) { return Vec3(c[0], c[1], c[2]) / 255.0; }
 
 // Albedo of a material at point p of its texture frame.
-Vec3 albedo(const Material& m, const Vec3& p) {
+// `detail` scales the fine component (RenderOptions::texture_detail).
+Vec3 albedo(const Material& m, const Vec3& p, double detail) {
   if (m.chessboard) {
     const double s = m.square;
     const double x = p.x(), y = p.y();
@@ -95,7 +96,8 @@ Vec3 albedo(const Material& m, const Vec3& p) {
   }
   const double blend = std::clamp((coarse - 0.38) * 4.0, 0.0, 1.0);
   const Vec3 base = m.colour + (m.pattern - m.colour) * blend;
-  return base * (0.82 + 0.36 * fine);
+  if (detail == 1.0) return base * (0.82 + 0.36 * fine);  // the images every earlier test and figure used
+  return base * (1.0 - 0.18 * detail + 0.36 * detail * fine);
 }
 
 // --------------------------------------------------------------- primitives
@@ -502,7 +504,7 @@ void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primi
               tp = p.texture_from_table * hit;
             }
             const double lambert = std::abs(nrm.dot(light));  // two-sided surfaces (chessboard)
-            c = albedo(*m, tp) * (amb + (1 - amb) * lambert);
+            c = albedo(*m, tp, options.texture_detail) * (amb + (1 - amb) * lambert);
           }
           acc += c;
           if (sx == centre && sy == centre) {

@@ -39,6 +39,13 @@ Eigen::Isometry3d head_camera_pose() {
   return t;
 }
 
+Eigen::Isometry3d level_camera_pose(const Eigen::Vector3d& position, const Eigen::Vector3d& forward) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = position;
+  t.linear() = look_rotation(forward);
+  return t;
+}
+
 api::StereoRig head_stereo_rig(int width, int height) {
   if (width <= 0 || height <= 0) {
     throw api::InputError("width", std::to_string(width) + "x" + std::to_string(height), "image size must be positive");

@@ -61,6 +61,10 @@ struct RenderOptions {
   /// tests and the benchmark compare with (same images, bit for bit).
   bool screen_bounds = true;
   int threads = 2;  ///< 2: the two cameras render on two threads; 1: on the caller's
+  /// Weight of the fine (pixel-scale) component of the surface textures,
+  /// 0-1: 1 as always; lower values keep the coarse pattern stereo matches
+  /// on but let PNG frames compress several times better (bundles).
+  double texture_detail = 1.0;
 };
 
 /// Pose of one object in a rendered frame.

@@ -29,6 +29,10 @@ inline constexpr double kHeadHorizontalFovRad = 1.0207;
 /// working area lies in the paper's valid range of 510-1010 mm.
 [[nodiscard]] Eigen::Isometry3d head_camera_pose();
 
+/// Pose in the table frame of a level camera (its x axis parallel to the
+/// table top, to the table's +x) at `position` looking along `forward`, m.
+[[nodiscard]] Eigen::Isometry3d level_camera_pose(const Eigen::Vector3d& position, const Eigen::Vector3d& forward);
+
 /// The head's rectified stereo pair at `width` x `height` pixels (280x200
 /// is the paper's depth resolution; 640x480 the full one): square pixels,
 /// horizontal field of view kHeadHorizontalFovRad, principal point at the

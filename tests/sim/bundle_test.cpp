@@ -1,0 +1,452 @@
+// Demonstration bundles (sim/bundle.hpp): writer -> reader round trip,
+// every bad-input case of issue 9 as a BundleError naming the problem, safe
+// tar unpacking, and rendered frames showing the objects where the truth
+// says.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "pbd/api/error.hpp"
+#include "pbd/sim/bundle.hpp"
+#include "pbd/sim/tracker.hpp"
+
+namespace pbd::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("pbd_bundle_test_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  return d;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void spit(const fs::path& p, const std::string& data) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  out << data;
+}
+
+// Replaces the first occurrence of `from` in file `p`.
+void replace_in(const fs::path& p, const std::string& from, const std::string& to) {
+  std::string s = slurp(p);
+  const auto at = s.find(from);
+  ASSERT_NE(at, std::string::npos) << from;
+  s.replace(at, from.size(), to);
+  spit(p, s);
+}
+
+// A small synthetic bundle: 40 glove samples per hand, a tracker stream, 4
+// noise-image pairs of 32x24.
+BundleStreams small_streams() {
+  BundleStreams s;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n;
+  for (std::size_t h = 0; h < 2; ++h) {
+    for (int i = 0; i < 40; ++i) {
+      api::GloveSample g;
+      g.stamp_s = i / 30.0 + 0.001 * static_cast<double>(h);
+      for (int j = 0; j < api::kGloveJoints; ++j) g.joints[j] = n(rng);
+      g.position = {n(rng), n(rng), n(rng)};
+      g.euler = {n(rng), n(rng), n(rng)};
+      s.glove[h].push_back(g);
+    }
+  }
+  s.tracker.emplace();
+  for (std::size_t h = 0; h < 2; ++h) {
+    for (int i = 0; i < 20; ++i) {
+      api::TrackerSample t;
+      t.stamp_s = i / 15.0;
+      t.reference_position = {n(rng), n(rng), n(rng)};
+      t.reference_euler = {n(rng), n(rng), n(rng)};
+      for (auto& tip : t.tips) tip = {n(rng), n(rng), n(rng)};
+      (*s.tracker)[h].push_back(t);
+    }
+  }
+  return s;
+}
+
+BundleInfo small_info() {
+  BundleInfo info;
+  info.name = "small";
+  info.task = "test";
+  info.devices.glove_rate_hz = 30;
+  info.devices.tracker_rate_hz = 15;
+  info.devices.stereo_fps = 3;
+  info.devices.image_width = 32;
+  info.devices.image_height = 24;
+  info.calibration = head_stereo_rig(32, 24);
+  info.world_to_table = world_to_table();
+  return info;
+}
+
+api::ImageRgb8 noise_image(std::uint64_t seed) {
+  api::ImageRgb8 img(32, 24, 3);
+  std::mt19937_64 rng(seed);
+  for (auto& v : img.data) v = static_cast<std::uint8_t>(rng());
+  return img;
+}
+
+fs::path write_small(const std::string& name) {
+  const fs::path d = fresh_dir(name);
+  BundleWriter w(d, small_info());
+  for (int i = 0; i < 4; ++i) w.add_frame(i / 3.0, noise_image(2 * i), noise_image(2 * i + 1));
+  w.finish(small_streams());
+  return d;
+}
+
+// The message of the BundleError that `f` throws ("" if none).
+template <class F>
+std::string bundle_error(F&& f) {
+  try {
+    f();
+  } catch (const BundleError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void expect_near(double a, double b, const std::string& what) {
+  EXPECT_LE(std::abs(a - b), 1e-8 * std::max(1.0, std::abs(b))) << what;
+}
+
+TEST(BundleTest, WriterReaderRoundTripKeepsStreamsAndFrames) {
+  const fs::path d = write_small("round_trip");
+  const BundleStreams want = small_streams();
+  const BundleReader r(d);
+  const auto& got = r.streams();
+  const auto& mf = r.manifest();
+  EXPECT_EQ(mf.name, "small");
+  EXPECT_EQ(mf.devices.image_width, 32);
+  ASSERT_TRUE(mf.devices.tracker_rate_hz.has_value());
+  EXPECT_EQ(*mf.devices.tracker_rate_hz, 15);
+  EXPECT_NEAR((mf.world_to_table.translation() - world_to_table().translation()).norm(), 0, 1e-12);
+  EXPECT_NEAR(mf.calibration.left.fx, head_stereo_rig(32, 24).left.fx, 1e-9);
+  EXPECT_EQ(mf.glove_samples[0], 40u);
+  EXPECT_EQ(mf.tracker_samples[1], 20u);
+  for (std::size_t h = 0; h < 2; ++h) {
+    ASSERT_EQ(got.glove[h].size(), want.glove[h].size());
+    for (std::size_t i = 0; i < want.glove[h].size(); ++i) {
+      const auto& a = got.glove[h][i];
+      const auto& b = want.glove[h][i];
+      expect_near(a.stamp_s, b.stamp_s, "stamp");
+      for (int j = 0; j < api::kGloveJoints; ++j) expect_near(a.joints[j], b.joints[j], "joint");
+      for (int k = 0; k < 3; ++k) {
+        expect_near(a.position[k], b.position[k], "position");
+        expect_near(a.euler[k], b.euler[k], "euler");
+      }
+    }
+    ASSERT_TRUE(got.tracker.has_value());
+    ASSERT_EQ((*got.tracker)[h].size(), (*want.tracker)[h].size());
+    for (std::size_t i = 0; i < (*want.tracker)[h].size(); ++i) {
+      const auto& a = (*got.tracker)[h][i];
+      const auto& b = (*want.tracker)[h][i];
+      expect_near(a.stamp_s, b.stamp_s, "tracker stamp");
+      for (int k = 0; k < 3; ++k) {
+        expect_near(a.reference_position[k], b.reference_position[k], "ref");
+        expect_near(a.reference_euler[k], b.reference_euler[k], "euler");
+        for (std::size_t t = 0; t < 3; ++t) expect_near(a.tips[t][k], b.tips[t][k], "tip");
+      }
+    }
+  }
+  ASSERT_EQ(r.frame_count(), 4u);
+  api::ImageRgb8 left, right;
+  const std::uint8_t* buffer = nullptr;
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_NEAR(r.frame_stamp(i), static_cast<double>(i) / 3.0, 1e-8);
+    r.read_frame(i, left, right);
+    if (i == 0) buffer = left.data.data();
+    EXPECT_EQ(left.data.data(), buffer) << "the image buffer is reused";
+    EXPECT_EQ(left.data, noise_image(2 * i).data) << "left " << i;
+    EXPECT_EQ(right.data, noise_image(2 * i + 1).data) << "right " << i;
+  }
+  // The manifest text is what the reader keeps for publishing.
+  EXPECT_EQ(mf.json, slurp(d / "manifest.json"));
+}
+
+TEST(BundleTest, TarRoundTripAndValidation) {
+  const fs::path d = write_small("tar_src");
+  const fs::path tar = fresh_dir("tar_file");
+  fs::create_directories(tar);
+  write_bundle_tar(d, tar / "b.tar");
+  const fs::path root = unpack_bundle_tar(tar / "b.tar", fresh_dir("tar_dest"), 10'000'000);
+  const BundleManifest mf = validate_bundle(root, true);
+  EXPECT_EQ(mf.frames, 4u);
+  EXPECT_EQ(slurp(root / "glove_right.csv"), slurp(d / "glove_right.csv"));
+  EXPECT_EQ(slurp(root / "frames/left/000003.png"), slurp(d / "frames/left/000003.png"));
+}
+
+TEST(BundleTest, UnknownFormatVersionIsNamed) {
+  const fs::path d = write_small("version");
+  replace_in(d / "manifest.json", "\"format_version\": 1", "\"format_version\": 7");
+  EXPECT_EQ(bundle_error([&] { BundleReader r(d); }), "manifest.json: format_version 7 is not supported (1)");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d); }), "manifest.json: format_version 7 is not supported (1)");
+}
+
+TEST(BundleTest, MalformedManifestIsNamed) {
+  const fs::path d = write_small("malformed");
+  std::string m = slurp(d / "manifest.json");
+  spit(d / "manifest.json", m.substr(0, m.size() / 2));
+  const std::string e = bundle_error([&] { validate_bundle(d); });
+  EXPECT_EQ(e.rfind("manifest.json: malformed JSON", 0), 0u) << e;
+
+  const fs::path d2 = write_small("missing_field");
+  replace_in(d2 / "manifest.json", "\"stereo_fps\"", "\"stereo_fps_x\"");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d2); }), "manifest.json: devices.stereo_fps is missing");
+
+  const fs::path d3 = write_small("bad_count");
+  replace_in(d3 / "manifest.json", "\"frames\": 4", "\"frames\": 5");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }),
+            "manifest.json: counts.frames 5 but frames/index.csv lists 4 frames");
+
+  const fs::path d4 = write_small("escape");
+  replace_in(d4 / "manifest.json", "\"glove_left.csv\"", "\"../glove_left.csv\"");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d4); }),
+            "manifest.json: files.glove.left '../glove_left.csv' is not a plain relative path inside the bundle");
+
+  const fs::path d5 = write_small("no_manifest");
+  fs::remove(d5 / "manifest.json");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d5); }), "manifest.json: missing or unreadable");
+}
+
+TEST(BundleTest, BadCsvRowIsNamedWithItsLine) {
+  const fs::path d = write_small("csv");
+  // Line 33 = sample 31 (line 1 is the header): keep 17 of its 25 values.
+  std::istringstream in(slurp(d / "glove_right.csv"));
+  std::string out, line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (n == 33) {
+      std::size_t at = 0;
+      for (int k = 0; k < 17; ++k) at = line.find(',', at) + 1;
+      line = line.substr(0, at - 1);
+    }
+    out += line + "\n";
+  }
+  spit(d / "glove_right.csv", out);
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d); }), "glove_right.csv line 33: 17 values, expected 25");
+
+  const fs::path d2 = write_small("csv_nan");
+  replace_in(d2 / "tracker_left.csv", "\n0,", "\n0,abc");
+  const std::string e2 = bundle_error([&] { validate_bundle(d2); });
+  EXPECT_EQ(e2.rfind("tracker_left.csv line 2: value 2 'abc", 0), 0u) << e2;
+
+  const fs::path d3 = write_small("csv_back");
+  std::string g = slurp(d3 / "glove_left.csv");
+  const auto l3 = g.find('\n', g.find('\n', g.find('\n') + 1) + 1) + 1;  // start of line 4
+  g.replace(l3, g.find(',', l3) - l3, "0.01");                          // before line 3's 1/30
+  spit(d3 / "glove_left.csv", g);
+  const std::string e3 = bundle_error([&] { validate_bundle(d3); });
+  EXPECT_EQ(e3.rfind("glove_left.csv line 4: stamp_s 0.010000 goes back in time", 0), 0u) << e3;
+}
+
+TEST(BundleTest, TruncatedFilesAreNamed) {
+  const fs::path d = write_small("trunc_csv");
+  std::string g = slurp(d / "glove_left.csv");
+  spit(d / "glove_left.csv", g.substr(0, g.size() - 10));
+  const std::string e = bundle_error([&] { validate_bundle(d); });
+  EXPECT_EQ(e, "glove_left.csv line 41: truncated file (last line has no newline)") << e;
+
+  const fs::path d2 = write_small("trunc_png");
+  const std::string png = slurp(d2 / "frames/left/000002.png");
+  spit(d2 / "frames/left/000002.png", png.substr(0, png.size() / 2));
+  // The cheap check reads headers only; a full decode finds the cut.
+  EXPECT_NO_THROW(validate_bundle(d2));
+  const std::string e2 = bundle_error([&] { validate_bundle(d2, true); });
+  EXPECT_EQ(e2.rfind("frames/left/000002.png: truncated or corrupt PNG", 0), 0u) << e2;
+  const BundleReader r(d2);
+  api::ImageRgb8 left, right;
+  r.read_frame(1, left, right);
+  EXPECT_EQ(bundle_error([&] { r.read_frame(2, left, right); }), e2);
+
+  const fs::path d3 = write_small("trunc_header");
+  spit(d3 / "frames/right/000001.png", png.substr(0, 20));
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }), "frames/right/000001.png: truncated PNG (no IHDR chunk)");
+  spit(d3 / "frames/right/000001.png", "not a png at all, really not");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }), "frames/right/000001.png: not a PNG (bad signature)");
+}
+
+TEST(BundleTest, MissingFrameIsNamed) {
+  const fs::path d = write_small("missing_frame");
+  fs::remove(d / "frames/right/000002.png");
+  EXPECT_EQ(bundle_error([&] { BundleReader r(d); }),
+            "frames/right/000002.png: missing frame (listed in frames/index.csv)");
+}
+
+// --- tar archives built by hand (ustar), to make entries no writer would.
+
+std::string ustar_entry(const std::string& name, char type, const std::string& data, const std::string& link = "") {
+  std::string h(512, '\0');
+  const auto put = [&](std::size_t at, std::size_t len, const std::string& v) { h.replace(at, std::min(len, v.size()), v.substr(0, len)); };
+  char num[16];
+  put(0, 100, name);
+  put(100, 8, "0000644");
+  put(108, 8, "0000000");
+  put(116, 8, "0000000");
+  std::snprintf(num, sizeof num, "%011o", static_cast<unsigned>(data.size()));
+  put(124, 12, num);
+  put(136, 12, "00000000000");
+  h[156] = type;
+  put(157, 100, link);
+  put(257, 6, std::string("ustar\0", 6));
+  put(263, 2, "00");
+  h.replace(148, 8, "        ");
+  unsigned sum = 0;
+  for (unsigned char c : h) sum += c;
+  std::snprintf(num, sizeof num, "%06o", sum);
+  h.replace(148, 7, std::string(num, 6) + '\0');
+  std::string out = h + data;
+  out.resize((out.size() + 511) / 512 * 512, '\0');
+  return out;
+}
+
+fs::path make_tar(const std::string& name, const std::string& entries) {
+  const fs::path d = fresh_dir(name);
+  fs::create_directories(d);
+  spit(d / "b.tar", entries + std::string(1024, '\0'));
+  return d / "b.tar";
+}
+
+TEST(BundleTest, TarWithDotDotPathIsRefusedAndNothingEscapes) {
+  const fs::path tar = make_tar("dotdot", ustar_entry("manifest.json", '0', "{}") + ustar_entry("../evil.txt", '0', "x"));
+  const fs::path dest = fresh_dir("dotdot_dest");
+  const std::string e = bundle_error([&] { unpack_bundle_tar(tar, dest, 1'000'000); });
+  EXPECT_EQ(e, "../evil.txt: path with '..' in the archive (refused: it could escape the bundle)");
+  EXPECT_FALSE(fs::exists(dest.parent_path() / "evil.txt"));
+  EXPECT_FALSE(fs::exists(dest)) << "what was unpacked is removed";
+
+  const fs::path tar2 = make_tar("abs", ustar_entry("/tmp/pbd_evil.txt", '0', "x"));
+  EXPECT_EQ(bundle_error([&] { unpack_bundle_tar(tar2, fresh_dir("abs_dest"), 1'000'000); }),
+            "/tmp/pbd_evil.txt: absolute path in the archive (refused)");
+}
+
+TEST(BundleTest, TarWithLinksIsRefused) {
+  const fs::path tar = make_tar("symlink", ustar_entry("frames", '2', "", "/etc"));
+  EXPECT_EQ(bundle_error([&] { unpack_bundle_tar(tar, fresh_dir("symlink_dest"), 1'000'000); }),
+            "frames: symbolic link in the archive (refused)");
+  const fs::path tar2 = make_tar("hardlink", ustar_entry("a", '0', "x") + ustar_entry("b", '1', "", "a"));
+  EXPECT_EQ(bundle_error([&] { unpack_bundle_tar(tar2, fresh_dir("hardlink_dest"), 1'000'000); }),
+            "b: hard link in the archive (refused)");
+}
+
+TEST(BundleTest, TarOverTheLimitIsRefused) {
+  const fs::path d = write_small("limit_src");
+  const fs::path tar = fresh_dir("limit_tar");
+  fs::create_directories(tar);
+  write_bundle_tar(d, tar / "b.tar");
+  std::uintmax_t total = 0;
+  for (const auto& e : fs::recursive_directory_iterator(d)) total += e.is_regular_file() ? e.file_size() : 0;
+  const fs::path dest = fresh_dir("limit_dest");
+  const std::string e = bundle_error([&] { unpack_bundle_tar(tar / "b.tar", dest, total - 1); });
+  EXPECT_NE(e.find("archive unpacks to more than the limit of " + std::to_string(total - 1) + " bytes"),
+            std::string::npos)
+      << e;
+  EXPECT_FALSE(fs::exists(dest));
+  EXPECT_NO_THROW(unpack_bundle_tar(tar / "b.tar", dest, total));
+
+  // A truncated archive is named too.
+  const std::string t = slurp(tar / "b.tar");
+  spit(tar / "cut.tar", t.substr(0, 3000));
+  const std::string e2 = bundle_error([&] { unpack_bundle_tar(tar / "cut.tar", fresh_dir("cut_dest"), 10'000'000); });
+  EXPECT_NE(e2.find("truncated or corrupt archive"), std::string::npos) << e2;
+}
+
+// --- rendered demonstrations
+
+// The label the left camera sees at the projection of table point p.
+std::uint16_t label_at(const StereoFrame& f, const api::StereoRig& rig, const Eigen::Vector3d& p) {
+  const Eigen::Vector2d uv = rig.left.project(rig.table_from_left.inverse() * p);
+  const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+  if (u < 0 || v < 0 || u >= f.ids.width || v >= f.ids.height) return 0xffff;
+  return f.ids.at(u, v);
+}
+
+TEST(BundleTest, RenderedFramesShowObjectsWhereTheTruthSays) {
+  const TaskRecording rec = simulate_demonstration("pour", 77);
+  DemonstrationRenderOptions o;
+  o.fps = 2;
+  const DemonstrationRenderer r(rec, o);
+  ASSERT_GT(r.frame_count(), 10u);
+  StereoFrame f;
+  const auto check_at_rest = [&](std::size_t i) {
+    r.render(i, f);
+    const double t = r.frame_stamp(i);
+    for (std::size_t k = 0; k < rec.objects.size(); ++k) {
+      std::optional<Eigen::Vector3d> at;
+      for (const auto& s : rec.objects[k]) {
+        if (s.from_s <= t) at = s.position;
+      }
+      if (!at) continue;
+      // The middle of the object's front face (towards the camera).
+      const double h = rec.script.objects[k].dimensions.z() / 2;
+      const Eigen::Vector3d mid = *at + Eigen::Vector3d(0, 0, h);
+      EXPECT_EQ(label_at(f, r.rig(), mid), kFirstObjectId + k)
+          << rec.script.objects[k].label << " at frame " << i << " (t " << t << ")";
+    }
+  };
+  check_at_rest(0);
+  check_at_rest(r.frame_count() - 1);
+  // While the cup (object 0) is held, it moves with the left hand: its pose
+  // in the scene is the hand's position less the grip offset, rotated with it.
+  const auto& track = rec.objects[0];
+  ASSERT_GE(track.size(), 3u);
+  ASSERT_FALSE(track[1].position.has_value());
+  const double lifted = track[1].from_s, put_down = track[2].from_s;
+  const double mid_t = (lifted + put_down) / 2;
+  const Scene s = r.scene_at(mid_t);
+  const Eigen::Vector3d cup = s.objects[0].pose.translation();
+  // Carried to where it is put down: just before the release it is there.
+  const Eigen::Vector3d place = *track[2].position;
+  ASSERT_GT((place - rec.script.objects[0].position).norm(), 0.04);
+  EXPECT_LT((r.scene_at(put_down - 0.05).objects[0].pose.translation() - place).norm(), 0.03);
+
+  // The hand sensor at mid_t (nearest sample of the left glove), table frame.
+  const auto& left = rec.glove.samples[0];
+  const auto near = std::min_element(left.begin(), left.end(), [&](const auto& a, const auto& b) {
+    return std::abs(a.stamp_s - mid_t) < std::abs(b.stamp_s - mid_t);
+  });
+  const Eigen::Vector3d hand = world_to_table() * near->position;
+  EXPECT_LT((cup - hand).norm(), kGripHeight + 0.05) << "the cup is in the left hand";
+  // The render shows it there.
+  r.render(static_cast<std::size_t>(std::floor(mid_t * o.fps)), f);
+  std::size_t cup_pixels = 0;
+  for (auto id : f.ids.data) cup_pixels += id == kFirstObjectId;
+  EXPECT_GT(cup_pixels, 100u);
+  // And the occluder (the hand and arm) is in view.
+  std::size_t occ = 0;
+  for (auto id : f.ids.data) occ += id == kOccluderId;
+  EXPECT_GT(occ, 50u);
+}
+
+TEST(BundleTest, DemonstrationBundleCarriesTruthAndValidates) {
+  const TaskRecording rec = simulate_demonstration("pour", 78);
+  DemonstrationRenderOptions o;
+  o.fps = 1;
+  o.width = 140;
+  o.height = 100;
+  const fs::path d = fresh_dir("demo");
+  const BundleManifest mf = write_demonstration_bundle(d, rec, "pour test", "pour", o);
+  EXPECT_TRUE(mf.has_truth);
+  EXPECT_FALSE(mf.devices.tracker_rate_hz.has_value());
+  EXPECT_EQ(mf.glove_samples[0], rec.glove.samples[0].size());
+  EXPECT_EQ(mf.frames, static_cast<std::size_t>(std::floor(mf.duration_s)) + 1);
+  const BundleManifest v = validate_bundle(d, true);
+  EXPECT_EQ(v.json, mf.json);
+  EXPECT_NE(mf.json.find("\"expected\""), std::string::npos);
+  EXPECT_NE(mf.json.find("\"bottle\""), std::string::npos);
+  EXPECT_THROW(simulate_demonstration("juggling", 1), api::InputError);
+}
+
+}  // namespace
+}  // namespace pbd::sim
