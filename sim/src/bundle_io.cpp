@@ -1,5 +1,6 @@
 // Bundle reader, validator and writer (docs/bundle.md).
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -444,9 +445,12 @@ void BundleWriter::add_frame(double stamp_s, const api::ImageRgb8& left, const a
   ++m.frames;
 }
 
-BundleManifest BundleWriter::finish(const BundleStreams& streams) {
-  Impl& m = *impl_;
-  double duration = m.last_stamp;
+namespace {
+
+// The manifest of a bundle (files at the writer's fixed names); checks the
+// streams' stamps.
+json make_manifest(const BundleInfo& info, const BundleStreams& streams, std::size_t frames, double last_frame_stamp) {
+  double duration = last_frame_stamp;
   const auto check = [&](const auto& samples, const std::string& field) {
     double last = 0;
     for (const auto& s : samples) {
@@ -459,49 +463,23 @@ BundleManifest BundleWriter::finish(const BundleStreams& streams) {
   };
   json files, counts;
   for (std::size_t h = 0; h < 2; ++h) {
-    const std::string rel = std::string("glove_") + kHandNames[h] + ".csv";
     check(streams.glove[h], "glove." + std::string(kHandNames[h]));
-    std::string out = glove_header() + "\n";
-    for (const auto& s : streams.glove[h]) {
-      put(out, s.stamp_s);
-      for (int j = 0; j < api::kGloveJoints; ++j) {
-        out += ',';
-        put(out, s.joints[j]);
-      }
-      for (int k = 0; k < 3; ++k) out += ',', put(out, s.position[k]);
-      for (int k = 0; k < 3; ++k) out += ',', put(out, s.euler[k]);
-      out += '\n';
-    }
-    write_text(m.dir, rel, out);
-    files["glove"][kHandNames[h]] = rel;
+    files["glove"][kHandNames[h]] = std::string("glove_") + kHandNames[h] + ".csv";
     counts["glove"][kHandNames[h]] = streams.glove[h].size();
   }
   if (streams.tracker) {
-    if (!m.info.devices.tracker_rate_hz) throw api::InputError("devices.tracker_rate_hz", "", "a tracker stream needs its rate");
+    if (!info.devices.tracker_rate_hz) throw api::InputError("devices.tracker_rate_hz", "", "a tracker stream needs its rate");
     for (std::size_t h = 0; h < 2; ++h) {
-      const std::string rel = std::string("tracker_") + kHandNames[h] + ".csv";
-      const auto& ts = (*streams.tracker)[h];
-      check(ts, "tracker." + std::string(kHandNames[h]));
-      std::string out = tracker_header() + "\n";
-      for (const auto& s : ts) {
-        put(out, s.stamp_s);
-        for (int k = 0; k < 3; ++k) out += ',', put(out, s.reference_position[k]);
-        for (int k = 0; k < 3; ++k) out += ',', put(out, s.reference_euler[k]);
-        for (const auto& t : s.tips)
-          for (int k = 0; k < 3; ++k) out += ',', put(out, t[k]);
-        out += '\n';
-      }
-      write_text(m.dir, rel, out);
-      files["tracker"][kHandNames[h]] = rel;
-      counts["tracker"][kHandNames[h]] = ts.size();
+      check((*streams.tracker)[h], "tracker." + std::string(kHandNames[h]));
+      files["tracker"][kHandNames[h]] = std::string("tracker_") + kHandNames[h] + ".csv";
+      counts["tracker"][kHandNames[h]] = (*streams.tracker)[h].size();
     }
-  } else if (m.info.devices.tracker_rate_hz) {
-    throw api::InputError("devices.tracker_rate_hz", std::to_string(*m.info.devices.tracker_rate_hz),
+  } else if (info.devices.tracker_rate_hz) {
+    throw api::InputError("devices.tracker_rate_hz", std::to_string(*info.devices.tracker_rate_hz),
                           "given, but there is no tracker stream");
   }
-  write_text(m.dir, "frames/index.csv", m.index);
   files["frames"] = {{"index", "frames/index.csv"}, {"left", "frames/left"}, {"right", "frames/right"}};
-  counts["frames"] = m.frames;
+  counts["frames"] = frames;
 
   char created[32];
   const std::time_t now = std::time(nullptr);
@@ -511,24 +489,85 @@ BundleManifest BundleWriter::finish(const BundleStreams& streams) {
   json j;
   j["format"] = kBundleFormat;
   j["format_version"] = kBundleFormatVersion;
-  j["name"] = m.info.name;
-  j["task"] = m.info.task;
+  j["name"] = info.name;
+  j["task"] = info.task;
   j["created"] = created;
   j["pbd_version"] = api::kVersion;
-  const auto& d = m.info.devices;
+  const auto& d = info.devices;
   j["devices"] = {{"glove_rate_hz", d.glove_rate_hz},
                   {"stereo_fps", d.stereo_fps},
                   {"image_width", d.image_width},
                   {"image_height", d.image_height}};
   if (d.tracker_rate_hz) j["devices"]["tracker_rate_hz"] = *d.tracker_rate_hz;
-  j["calibration"] = api::to_json(m.info.calibration);
-  j["world_to_table"] = api::to_json(m.info.world_to_table);
+  j["calibration"] = api::to_json(info.calibration);
+  j["world_to_table"] = api::to_json(info.world_to_table);
   j["files"] = files;
   j["counts"] = counts;
   j["duration_s"] = duration;
-  if (!m.info.truth_json.empty()) j["truth"] = json::parse(m.info.truth_json);
+  if (!info.truth_json.empty()) j["truth"] = json::parse(info.truth_json);
+  return j;
+}
+
+}  // namespace
+
+std::string bundle_manifest_json(const BundleInfo& info, const BundleStreams& streams,
+                                 const std::vector<double>& frame_stamps) {
+  return make_manifest(info, streams, frame_stamps.size(), frame_stamps.empty() ? 0.0 : frame_stamps.back()).dump(2) + "\n";
+}
+
+BundleManifest BundleWriter::finish(const BundleStreams& streams) {
+  Impl& m = *impl_;
+  const json j = make_manifest(m.info, streams, m.frames, m.last_stamp);  // checks the streams first
+  for (std::size_t h = 0; h < 2; ++h) {
+    std::string out = glove_header() + "\n";
+    for (const auto& s : streams.glove[h]) {
+      put(out, s.stamp_s);
+      for (int k = 0; k < api::kGloveJoints; ++k) out += ',', put(out, s.joints[k]);
+      for (int k = 0; k < 3; ++k) out += ',', put(out, s.position[k]);
+      for (int k = 0; k < 3; ++k) out += ',', put(out, s.euler[k]);
+      out += '\n';
+    }
+    write_text(m.dir, std::string("glove_") + kHandNames[h] + ".csv", out);
+  }
+  if (streams.tracker) {
+    for (std::size_t h = 0; h < 2; ++h) {
+      std::string out = tracker_header() + "\n";
+      for (const auto& s : (*streams.tracker)[h]) {
+        put(out, s.stamp_s);
+        for (int k = 0; k < 3; ++k) out += ',', put(out, s.reference_position[k]);
+        for (int k = 0; k < 3; ++k) out += ',', put(out, s.reference_euler[k]);
+        for (const auto& t : s.tips)
+          for (int k = 0; k < 3; ++k) out += ',', put(out, t[k]);
+        out += '\n';
+      }
+      write_text(m.dir, std::string("tracker_") + kHandNames[h] + ".csv", out);
+    }
+  }
+  write_text(m.dir, "frames/index.csv", m.index);
   write_text(m.dir, kManifest, j.dump(2) + "\n");
   return BundleReader(m.dir).manifest();
+}
+
+std::vector<PlaybackItem> playback_order(const BundleStreams& streams, const std::vector<double>& frame_stamps) {
+  std::vector<PlaybackItem> out;
+  const auto add = [&](const auto& samples, PlaybackKind kind, api::Hand hand) {
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      out.push_back({samples[i].stamp_s, kind, hand, static_cast<std::uint32_t>(i)});
+    }
+  };
+  add(streams.glove[0], PlaybackKind::kGlove, api::Hand::kLeft);
+  add(streams.glove[1], PlaybackKind::kGlove, api::Hand::kRight);
+  if (streams.tracker) {
+    add((*streams.tracker)[0], PlaybackKind::kTracker, api::Hand::kLeft);
+    add((*streams.tracker)[1], PlaybackKind::kTracker, api::Hand::kRight);
+  }
+  for (std::size_t i = 0; i < frame_stamps.size(); ++i) {
+    out.push_back({frame_stamps[i], PlaybackKind::kStereo, api::Hand::kLeft, static_cast<std::uint32_t>(i)});
+  }
+  // Stable: at equal stamps the order of insertion above (glove, tracker,
+  // stereo; left, right; each stream in its own order) is kept.
+  std::stable_sort(out.begin(), out.end(), [](const PlaybackItem& a, const PlaybackItem& b) { return a.stamp_s < b.stamp_s; });
+  return out;
 }
 
 }  // namespace pbd::sim

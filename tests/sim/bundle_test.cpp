@@ -450,3 +450,41 @@ TEST(BundleTest, DemonstrationBundleCarriesTruthAndValidates) {
 
 }  // namespace
 }  // namespace pbd::sim
+
+namespace pbd::sim {
+namespace {
+
+TEST(BundleTest, PlaybackOrderMergesStreamsByDeviceTime) {
+  BundleStreams s;
+  const auto glove = [](double t) {
+    api::GloveSample g;
+    g.joints.setZero();
+    g.position.setZero();
+    g.euler.setZero();
+    g.stamp_s = t;
+    return g;
+  };
+  s.glove[0] = {glove(0.0), glove(0.5), glove(1.0)};
+  s.glove[1] = {glove(0.25), glove(0.5)};
+  s.tracker.emplace();
+  api::TrackerSample t;
+  t.reference_position.setZero();
+  t.reference_euler.setZero();
+  for (auto& tip : t.tips) tip.setZero();
+  t.stamp_s = 0.5;
+  (*s.tracker)[1].push_back(t);
+  const std::vector<double> frames = {0.0, 0.5, 0.75};
+  const auto order = playback_order(s, frames);
+  ASSERT_EQ(order.size(), 9u);
+  std::vector<std::string> got;
+  for (const auto& i : order) {
+    got.push_back(std::to_string(static_cast<int>(i.kind)) + (i.hand == api::Hand::kLeft ? "L" : "R") +
+                  std::to_string(i.index) + "@" + std::to_string(i.stamp_s).substr(0, 4));
+  }
+  // At equal stamps: glove before tracker before stereo, left before right.
+  EXPECT_EQ(got, (std::vector<std::string>{"0L0@0.00", "2L0@0.00", "0R0@0.25", "0L1@0.50", "0R1@0.50", "1R0@0.50",
+                                           "2L1@0.50", "2L2@0.75", "0L2@1.00"}));
+}
+
+}  // namespace
+}  // namespace pbd::sim

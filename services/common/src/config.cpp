@@ -136,6 +136,8 @@ const std::vector<ConfigKey>& config_keys() {
       string_key("jobs.dir", "pbd-jobs", "directory of the jobs' bundles, reports and pictures"),
       // gateway keys
       // devices keys
+      int_key("devices.max_queue", "8",
+              "playbacks that may wait behind the running one (more: the play request is refused)", 0, 1000),
       // learning keys
       // perception keys
       // motion keys

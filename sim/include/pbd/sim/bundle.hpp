@@ -195,6 +195,30 @@ class BundleWriter {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The manifest.json text a BundleWriter writes for `info`, `streams` and
+/// pairs at `frame_stamps` (what pbd-devices publishes for a live
+/// simulation, which has no files). Throws api::InputError as
+/// BundleWriter::finish() does.
+[[nodiscard]] std::string bundle_manifest_json(const BundleInfo& info, const BundleStreams& streams,
+                                               const std::vector<double>& frame_stamps);
+
+/// What one playback step writes.
+enum class PlaybackKind : std::uint8_t { kGlove = 0, kTracker = 1, kStereo = 2 };
+
+/// One sample of a demonstration in the playback order.
+struct PlaybackItem {
+  double stamp_s = 0;        ///< device stamp, s
+  PlaybackKind kind = PlaybackKind::kGlove;
+  api::Hand hand = api::Hand::kLeft;  ///< glove and tracker: whose sample
+  std::uint32_t index = 0;   ///< into streams.glove[hand], (*streams.tracker)[hand] or the frames
+};
+
+/// Every sample of `streams` and every pair at `frame_stamps`, in
+/// device-time order; at equal stamps glove before tracker before stereo,
+/// left before right (a stable merge: each stream keeps its own order).
+[[nodiscard]] std::vector<PlaybackItem> playback_order(const BundleStreams& streams,
+                                                       const std::vector<double>& frame_stamps);
+
 /// How a performed task script is turned into frames.
 struct DemonstrationRenderOptions {
   double fps = 5;                 ///< stereo pairs per second
