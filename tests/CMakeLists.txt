@@ -150,3 +150,7 @@ target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
 pbd_test(integration_learning_service_test SOURCES integration/learning_service_test.cpp
   DEPS pbd::common pbd::learning pbd::sim TIMEOUT 600)
 add_dependencies(integration_learning_service_test pbd-learning)
+# Demonstration bundles (issue 9): format, reader, writer, tar; pbd-devices playback.
+pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)
+pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::common pbd::sim TIMEOUT 300)
+add_dependencies(integration_devices_test pbd-devices)
