@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <tuple>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -484,6 +486,50 @@ TEST(BundleTest, PlaybackOrderMergesStreamsByDeviceTime) {
   // At equal stamps: glove before tracker before stereo, left before right.
   EXPECT_EQ(got, (std::vector<std::string>{"0L0@0.00", "2L0@0.00", "0R0@0.25", "0L1@0.50", "0R1@0.50", "1R0@0.50",
                                            "2L1@0.50", "2L2@0.75", "0L2@1.00"}));
+}
+
+}  // namespace
+}  // namespace pbd::sim
+
+namespace pbd::sim {
+namespace {
+
+// GNU tar's archives ("./" entries, a top directory) unpack too: what a
+// user makes with `tar -cf demo.tar -C data/bundles/pour .`.
+TEST(BundleTest, TarToolArchivesUnpack) {
+  if (std::system("tar --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "no tar tool";
+  const fs::path d = write_small("tool_src");
+  const fs::path t = fresh_dir("tool_tar");
+  fs::create_directories(t);
+  ASSERT_EQ(std::system(("tar -C " + d.string() + " -cf " + (t / "dot.tar").string() + " .").c_str()), 0);
+  ASSERT_EQ(std::system(("tar -C " + d.parent_path().string() + " -czf " + (t / "top.tar.gz").string() + " tool_src").c_str()), 0);
+  const fs::path dot_dest = fresh_dir("tool_dot");
+  const fs::path a = unpack_bundle_tar(t / "dot.tar", dot_dest, 10'000'000);
+  EXPECT_EQ(a, dot_dest) << "manifest at the top: the destination";
+  EXPECT_EQ(validate_bundle(a).frames, 4u);
+  const fs::path b = unpack_bundle_tar(t / "top.tar.gz", fresh_dir("tool_top"), 10'000'000);
+  EXPECT_EQ(b.filename(), "tool_src") << "one top-level directory: the bundle root inside it";
+  EXPECT_EQ(validate_bundle(b, true).frames, 4u);
+}
+
+// The bundled demonstrations of data/bundles/ are valid bundles of their tasks.
+TEST(BundleTest, DataBundlesAreValid) {
+  for (const auto& [dir, task, objects] : {std::tuple<std::string, std::string, int>{"pour", "pour", 2},
+                                           std::tuple<std::string, std::string, int>{"table-setting", "table_setting", 5}}) {
+    SCOPED_TRACE(dir);
+    const fs::path d = fs::path(PBD_DATA_DIR) / "bundles" / dir;
+    const BundleManifest mf = validate_bundle(d, true);
+    EXPECT_EQ(mf.task, task);
+    EXPECT_TRUE(mf.has_truth);
+    EXPECT_GT(mf.frames, 10u);
+    EXPECT_GT(mf.glove_samples[0], 100u);
+    EXPECT_GT(mf.glove_samples[1], 100u);
+    const auto truth = mf.json.find("\"truth\"");
+    ASSERT_NE(truth, std::string::npos);
+    int labels = 0;
+    for (auto at = mf.json.find("\"label\"", truth); at != std::string::npos; at = mf.json.find("\"label\"", at + 1)) ++labels;
+    EXPECT_EQ(labels, objects);
+  }
 }
 
 }  // namespace
