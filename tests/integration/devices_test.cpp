@@ -326,6 +326,39 @@ TEST(DevicesTest, QueuedPlaybacksRunOneAfterAnother) {
   EXPECT_EQ(devices.wait(kGuard), 0) << devices.err();
 }
 
+TEST(DevicesTest, FrameGoneBadMidwayAbortsAndTheServiceKeepsPlaying) {
+  const fs::path d = write_bundle("bad_frame");
+  {
+    std::ifstream in(d / "frames/left/000003.png", std::ios::binary);
+    std::string png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream(d / "frames/left/000003.png", std::ios::binary | std::ios::trunc) << png.substr(0, png.size() / 2);
+  }
+  Process devices = start_devices("bad_frame");
+  Peer peer;
+  ASSERT_TRUE(peer.wait_matched()) << devices.err();
+  const auto r = peer.play("cut", d.string(), 0);
+  ASSERT_EQ(r.status, 0) << "the cheap checks pass: the cut shows only when the frame is decoded";
+  ASSERT_TRUE(peer.wait_done("cut", 1)) << devices.err();
+  auto ev = peer.events("cut");
+  ASSERT_EQ(ev.size(), 2u);
+  EXPECT_EQ(ev[0].kind, "start");
+  EXPECT_EQ(ev[1].kind, "aborted");
+  EXPECT_EQ(ev[1].message.rfind("frames/left/000003.png: truncated or corrupt PNG", 0), 0u) << ev[1].message;
+  // Frames 0-2 (and the samples before frame 3's stamp) went out first.
+  EXPECT_TRUE(eventually([&] { peer.poll(); return peer.samples("cut").size() >= ev[1].samples; }, kGuard));
+  const auto got = peer.samples("cut");
+  EXPECT_EQ(got.size(), ev[1].samples);
+  EXPECT_EQ(std::count_if(got.begin(), got.end(), [](const Got& g) { return g.topic == 's'; }), 3);
+  for (const auto& g : got) EXPECT_LT(g.device_stamp_s, 1.0 + 1e-9);
+  // Still serving.
+  const fs::path good = write_bundle("after_bad_frame");
+  ASSERT_EQ(peer.play("after", good.string(), 0).status, 0);
+  ASSERT_TRUE(peer.wait_done("after", 1)) << devices.err();
+  EXPECT_EQ(peer.events("after").back().kind, "end");
+  devices.signal(SIGTERM);
+  EXPECT_EQ(devices.wait(kGuard), 0) << devices.err();
+}
+
 TEST(DevicesTest, LiveSimulationAndSigtermMidPlaybackAborts) {
   Process devices = start_devices("sigterm");
   Peer peer;
