@@ -145,3 +145,7 @@ target_include_directories(template_matching_bench SYSTEM PRIVATE ${PCL_INCLUDE_
 pbd_target_defaults(template_matching_bench)
 # (PCL registration headers inlined through Eigen trip GCC 12's -Warray-bounds)
 target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
+# Attention-point analysis and scene tracker (issue 9, pbd-perception), with the service's rendered object library.
+pbd_test(perception_attention_test SOURCES perception/attention_test.cpp ../services/perception/object_library.cpp
+  DEPS pbd::perception pbd::sim TIMEOUT 600)
+target_include_directories(perception_attention_test PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)

@@ -1,0 +1,192 @@
+#pragma once
+
+// The detailed analysis at an attention point (Ogawara et al. §3.2, §3.4;
+// Ekvall & Kragic §IV.B): the rough analysis of the glove stream says when
+// and where a hand is about to grasp; this turns the stereo pair taken just
+// before it into the model of the object there. Depth -> table removal ->
+// the object region nearest the hand -> its position and extent, 12-bin hue
+// histogram, shape histogram by 3D template matching against every
+// template, colour co-occurrence histogram -> recognition against the
+// object library -> an api::ObjectModel, plus the pictures a person looks at
+// (mask, histograms, vote matrix) as PNG files.
+//
+// The object library (stored models to label against) is trained from
+// labelled views (train_object_library); the service trains it at startup
+// from seeded renders (services/perception/object_library.hpp).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pbd/api/camera.hpp"
+#include "pbd/api/image.hpp"
+#include "pbd/api/object_model.hpp"
+#include "pbd/api/objects.hpp"
+#include "pbd/api/result.hpp"
+#include "pbd/perception/colour_histograms.hpp"
+#include "pbd/perception/depth.hpp"
+#include "pbd/perception/error.hpp"
+#include "pbd/perception/object_recognition.hpp"
+#include "pbd/perception/table.hpp"
+#include "pbd/perception/template_matching.hpp"
+
+namespace pbd::perception {
+
+/// One labelled training view: the pixels of `mask` (1 channel, 255 on the
+/// object) of image `image` (an index into the images given with it) show
+/// an object of catalogue name `label`.
+struct TrainingView {
+  std::size_t image = 0;
+  api::ImageGray8 mask;
+  std::string label;
+};
+
+/// How the object library is trained.
+struct ObjectLibraryOptions {
+  int colours = 10;           ///< k-means palette size (1-16)
+  std::uint64_t seed = 5000;  ///< k-means seed
+  DescribeOptions describe;   ///< hue thresholds and the CCH's d_max
+  /// "Unknown" threshold: this factor times the largest distance of a
+  /// training view to its own label's model (> 0).
+  double unknown_factor = 0.5;
+  double min_margin = 2.0;    ///< RecognitionOptions::min_margin (>= 1)
+};
+
+/// Stored object models and the palette their CCHs are over.
+struct ObjectLibrary {
+  std::vector<Eigen::Vector3d> palette;  ///< RGB in [0, 1]
+  ObjectRecogniser recogniser;           ///< one model per label, thresholds set
+  DescribeOptions describe;              ///< how candidates must be described to compare
+  int views = 0;                         ///< training views it was built from
+};
+
+/// Trains a library from `views` of `images` (RGB, all the same size): a
+/// palette over all views' object pixels, one averaged model per label, and
+/// the "unknown" threshold from the training views' distances to their own
+/// models. `exclude` names labels to leave out (tests of unknown objects).
+/// Throws PerceptionError kBadOption (no view, a view's image index out of
+/// range, options out of range) and what describe_region() throws.
+[[nodiscard]] ObjectLibrary train_object_library(const std::vector<const api::ImageRgb8*>& images, const std::vector<TrainingView>& views,
+                                                 const ObjectLibraryOptions& options = {},
+                                                 const std::vector<std::string>& exclude = {});
+
+/// Settings of the attention-point analysis.
+struct AttentionOptions {
+  DepthOptions depth;
+  TableOptions table;
+  /// The nearest object region must come this close to the attention point
+  /// (distance from the AP to the region's nearest point that is not the
+  /// hand, the vertical offset weighted 0.3: the hand is above what it takes), m.
+  double max_region_distance_m = 0.12;
+  /// The attention point is the hand: region pixels whose point lies within
+  /// this of it are the hand (or stereo smear between hand and object), not
+  /// the object, and are left out of the mask and the histograms, m (>= 0).
+  double hand_radius_m = 0.06;
+  /// The forearm rises from the hand: region points higher than the AP's
+  /// height minus this are left out too (an object taller than the hand
+  /// loses its top there), m; < 0 turns it off.
+  double hand_below_m = 0.02;
+  /// Shape check of recognition: a colour match the shape histogram agrees
+  /// with (its best template) is accepted up to this factor times the
+  /// library's "unknown" distance (>= 1; 1 turns the relaxation off) ...
+  double shape_relax = 3.0;
+  /// ... and a colour match whose template's likelihood is more than this
+  /// factor worse than the best template's is rejected as "unknown" (>= 1).
+  double shape_veto = 2.0;
+  TemplateMatchOptions templates;
+  int max_template_points = 400;  ///< region points 3D template matching uses (evenly subsampled), >= 10
+  ScanOptions scan{24, 24, 4};    ///< CCH vote matrix search window (over the whole left image)
+  double grow_fraction = 0.6;     ///< localise()'s region-growing threshold
+};
+
+/// Why an analysis gave no object model.
+enum class AttentionFailure {
+  kBadFrame = 0,     ///< the frame is unusable (wrong size or type, no disparity, no table): FrameError-like
+  kNoObject = 1,     ///< no object region near the attention point
+};
+
+/// A failed analysis.
+struct AttentionError {
+  AttentionFailure kind = AttentionFailure::kNoObject;
+  ErrorCode code = ErrorCode::kEmptyRegion;  ///< kBadFrame: the perception error
+  std::string message;                       ///< one line naming the problem
+};
+
+/// What one analysis found.
+struct AttentionResult {
+  /// The model: label (or "unknown"), hue histogram, CCH, shape histogram
+  /// over every template (likelihood, m, lower is better) with their names,
+  /// dimensions (table-frame bounding box of the region from the table plane up, m).
+  /// `id` is left empty for the caller.
+  api::ObjectModel model;
+  /// Where the object stands: centre of its bottom face, table frame, m:
+  /// the recognised label's template pose when recognised, else the centre
+  /// of the region's bounding box on the table plane.
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double yaw = 0;                 ///< rotation about the table's z, rad (0 when unknown)
+  double distance_m = 0;          ///< distance from the AP to the region's nearest (non-hand) point, vertical weighted 0.3, m
+  ObjectRegion region;            ///< the chosen region (mask in the left image, extent, centroid)
+  Recognition recognition;        ///< ranked distances to every stored label
+  std::size_t best_shape = 0;     ///< index of the template with the best (lowest) likelihood
+  /// Vote matrix of the recognised label's CCH model over the left image, and the
+  /// localisation from it (empty / zero when "unknown").
+  VoteMatrix votes;
+  Localisation localisation;
+  int regions = 0;                ///< object regions the frame had
+};
+
+/// File names (relative to the directory) write_attention_pictures() writes.
+struct AttentionPictures {
+  std::vector<std::string> files;
+};
+
+/// Analyses attention points of one rig. Keeps its matcher, cloud and
+/// scanner between calls (no allocation once sized, except the result and
+/// PCL's per-region k-d tree); not thread-safe: one per worker thread.
+class AttentionAnalyser {
+ public:
+  /// `catalog` gives the templates, `library` the stored models (both
+  /// copied). Throws PerceptionError: kCalibrationInconsistent for a rig
+  /// that is not rectified, kBadOption for options out of range or an empty
+  /// catalogue or library.
+  AttentionAnalyser(const api::StereoRig& rig, const api::ObjectCatalog& catalog, ObjectLibrary library,
+                    const AttentionOptions& options = {});
+  ~AttentionAnalyser();
+  AttentionAnalyser(AttentionAnalyser&&) noexcept;
+  AttentionAnalyser& operator=(AttentionAnalyser&&) noexcept;
+  AttentionAnalyser(const AttentionAnalyser&) = delete;
+  AttentionAnalyser& operator=(const AttentionAnalyser&) = delete;
+
+  /// Analyses the rectified pair `left`, `right` (RGB, the rig's size) for
+  /// the object nearest `ap_position` (the hand, table frame, m). A bad
+  /// frame or no object near the AP is an AttentionError (never thrown).
+  [[nodiscard]] api::Result<AttentionResult, AttentionError> analyse(const api::ImageRgb8& left, const api::ImageRgb8& right,
+                                                                     const Eigen::Vector3d& ap_position);
+
+  /// Writes the pictures of `result` into `dir` (created if missing):
+  /// frame.png (the left image), mask.png, hue.png, cch.png, shape.png (the
+  /// shape histogram as bars, best template darkest) and, when recognised,
+  /// votes.png. Returns the file names. Throws PerceptionError kIo if a
+  /// file cannot be written.
+  [[nodiscard]] AttentionPictures write_pictures(const AttentionResult& result, const api::ImageRgb8& left, const std::string& dir) const;
+
+  [[nodiscard]] const api::StereoRig& rig() const noexcept;
+  [[nodiscard]] const ObjectLibrary& library() const noexcept;
+  [[nodiscard]] const AttentionOptions& options() const noexcept;
+  /// Catalogue names of the templates, in shape-histogram order.
+  [[nodiscard]] const std::vector<std::string>& template_names() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The shape histogram as bars (one per template, `bar_width` pixels wide,
+/// height proportional to 1 - likelihood / max likelihood, the best bar
+/// darkest). Throws PerceptionError kBadOption for an empty histogram or bar_width/height < 1.
+[[nodiscard]] api::ImageRgb8 shape_histogram_picture(const std::vector<double>& histogram, int bar_width = 20, int height = 100);
+
+}  // namespace pbd::perception

@@ -1,0 +1,254 @@
+// The attention-point analysis and the scene tracker on held-out rendered
+// scenes (seeds 9000 on; the object library is trained on seeds 5000-5039,
+// object_library.hpp). Figures are printed; the assertions are the goals.
+
+#include "pbd/perception/attention.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+#include "object_library.hpp"
+#include "pbd/perception/scene_tracker.hpp"
+#include "pbd/sim/stereo_renderer.hpp"
+#include "pbd/sim/stereo_scene.hpp"
+
+namespace pbd::perception {
+namespace {
+
+struct Fixture {
+  api::StereoRig rig = sim::head_stereo_rig(280, 200);
+  api::ObjectCatalog cat = api::load_object_catalog(api::default_object_catalog_path());
+  sim::StereoRenderer renderer{rig, cat};
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+const ObjectLibrary& full_library() {
+  static const ObjectLibrary lib = [] {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto l = perception_service::render_object_library(fixture().rig, fixture().cat);
+    std::printf("object library: %d training views, %zu labels, trained in %.2f s\n", l.views, l.recogniser.models().size(),
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    return l;
+  }();
+  return lib;
+}
+
+// A held-out scene with a hand reaching for object `target` from the
+// demonstrator's side (+y), and the hand's position as the attention point.
+struct ApScene {
+  sim::Scene scene;
+  std::size_t target = 0;
+  Eigen::Vector3d ap;
+};
+
+ApScene ap_scene(std::uint64_t seed, bool with_hand = true) {
+  auto& f = fixture();
+  sim::SceneSamplerOptions so;
+  so.occluder_probability = 0;
+  ApScene s;
+  s.scene = sim::sample_scene(f.cat, seed, so);
+  s.target = static_cast<std::size_t>(seed % s.scene.objects.size());
+  const auto& o = s.scene.objects[s.target];
+  const double top = f.cat.objects[o.model].bounds().max().z();
+  const Eigen::Vector3d pos = o.pose.translation();
+  s.ap = pos + Eigen::Vector3d(0, 0.03, top + 0.07);  // the hand's centre, over the far side of the object
+  if (with_hand) {
+    sim::Occluder hand;
+    hand.hand = s.ap;
+    hand.elbow = hand.hand + Eigen::Vector3d(0.05, 0.3, 0.15);
+    s.scene.occluder = hand;
+  }
+  return s;
+}
+
+TEST(AttentionAnalysis, LabelsTheObjectAtTheAttentionPointOnHeldOutScenes) {
+  auto& f = fixture();
+  AttentionAnalyser analyser(f.rig, f.cat, full_library());
+  constexpr int kScenes = 40;
+  int correct = 0, wrong = 0, unknown = 0, failed = 0;
+  std::vector<double> err_mm;
+  double seconds = 0;
+  for (int i = 0; i < kScenes; ++i) {
+    const auto s = ap_scene(9000 + static_cast<std::uint64_t>(i));
+    const auto frame = f.renderer.render(s.scene, 9000 + static_cast<std::uint64_t>(i));
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto r = analyser.analyse(frame.left, frame.right, s.ap);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto& truth = f.cat.objects[s.scene.objects[s.target].model].name;
+    if (!r) {
+      ++failed;
+      std::printf("  scene %d (%s): %s\n", i, truth.c_str(), r.error().message.c_str());
+      continue;
+    }
+    const auto& res = r.value();
+    if (std::getenv("PBD_ATTENTION_DEBUG")) {
+      const auto& h = res.model.shape_histogram;
+      const auto tk = s.scene.objects[s.target].model;
+      std::printf("  dbg %d %s -> %s (colour first %s d/max %.2f, second %.2f) shape best %s, truth/best %.2f\n", i, truth.c_str(), res.model.label.c_str(),
+                  res.recognition.ranked[0].label.c_str(), res.recognition.ranked[0].distance / analyser.library().recogniser.options().max_distance,
+                  res.recognition.ranked[1].distance / analyser.library().recogniser.options().max_distance,
+                  f.cat.objects[res.best_shape].name.c_str(), h[tk] / h[res.best_shape]);
+    }
+    EXPECT_EQ(res.model.shape_histogram.size(), f.cat.objects.size());
+    if (res.model.label == truth) {
+      ++correct;
+      err_mm.push_back(1000 * (res.position - s.scene.objects[s.target].pose.translation()).head<2>().norm());
+    } else if (res.model.label == kUnknownLabel) {
+      ++unknown;
+    } else {
+      ++wrong;
+      std::printf("  scene %d: %s labelled %s\n", i, truth.c_str(), res.model.label.c_str());
+    }
+  }
+  std::sort(err_mm.begin(), err_mm.end());
+  const double median = err_mm.empty() ? 0 : err_mm[err_mm.size() / 2], worst = err_mm.empty() ? 0 : err_mm.back();
+  std::printf("AP analysis on %d held-out scenes (seeds 9000-%d, hand over the object): correct %d (%.0f %%), wrong %d, unknown %d, "
+              "no object %d; position error of the correct ones median %.1f mm, max %.1f mm; %.0f ms per AP\n",
+              kScenes, 9000 + kScenes - 1, correct, 100.0 * correct / kScenes, wrong, unknown, failed, median, worst, 1000 * seconds / kScenes);
+  EXPECT_GE(correct, kScenes * 8 / 10);
+  EXPECT_LE(wrong, kScenes / 20);
+  EXPECT_LT(median, 15.0);
+}
+
+TEST(AttentionAnalysis, SaysUnknownForAnObjectNotInTheLibrary) {
+  auto& f = fixture();
+  int unknown = 0, labelled = 0, no_object = 0;
+  for (const std::string left_out : {"cup", "dish", "bottle"}) {
+    AttentionAnalyser analyser(f.rig, f.cat, perception_service::render_object_library(f.rig, f.cat, {}, {left_out}));
+    int n = 0;
+    for (std::uint64_t seed = 9100; seed < 9400 && n < 6; ++seed) {
+      auto s = ap_scene(seed);
+      if (f.cat.objects[s.scene.objects[s.target].model].name != left_out) continue;
+      ++n;
+      const auto frame = f.renderer.render(s.scene, seed);
+      const auto r = analyser.analyse(frame.left, frame.right, s.ap);
+      if (!r) {
+        ++no_object;
+        std::printf("  %s seed %llu: %s\n", left_out.c_str(), static_cast<unsigned long long>(seed), r.error().message.c_str());
+        ASSERT_EQ(r.error().kind, AttentionFailure::kNoObject);
+        continue;
+      }
+      if (r.value().model.label == kUnknownLabel) ++unknown;
+      else ++labelled, std::printf("  %s (not stored) labelled %s\n", left_out.c_str(), r.value().model.label.c_str());
+    }
+    EXPECT_EQ(n, 6) << left_out;
+  }
+  std::printf("objects not in the library (cup, dish, bottle left out in turn; 18 APs): %d answered \"unknown\", %d a (wrong) label, "
+              "%d no object found\n", unknown, labelled, no_object);
+  EXPECT_GE(unknown, 14);
+  EXPECT_LE(labelled, 2);
+}
+
+TEST(AttentionAnalysis, WritesPicturesAndReportsBadFramesAndEmptyPlaces) {
+  auto& f = fixture();
+  AttentionAnalyser analyser(f.rig, f.cat, full_library());
+  const auto s = ap_scene(9001);
+  const auto frame = f.renderer.render(s.scene, 9001);
+  const auto r = analyser.analyse(frame.left, frame.right, s.ap);
+  ASSERT_TRUE(r) << r.error().message;
+  const auto dir = std::filesystem::temp_directory_path() / "pbd-attention-test";
+  std::filesystem::remove_all(dir);
+  const auto pics = analyser.write_pictures(r.value(), frame.left, dir.string());
+  EXPECT_GE(pics.files.size(), 5U);
+  for (const auto& p : pics.files) EXPECT_GT(std::filesystem::file_size(dir / p), 100U) << p;
+  // The mask covers the target's pixels more than any other label's.
+  const auto& mask = r.value().region.mask;
+  std::size_t on_target = 0, on_mask = 0;
+  for (std::size_t p = 0; p < mask.data.size(); ++p) {
+    if (mask.data[p] == 0) continue;
+    ++on_mask;
+    on_target += frame.ids.data[p] == sim::kFirstObjectId + s.target ? 1 : 0;
+  }
+  EXPECT_GT(on_target, on_mask * 8 / 10);
+
+  // A frame of another size: a bad frame, not an exception.
+  const api::ImageRgb8 small(100, 80, 3, 128);
+  const auto bad = analyser.analyse(small, small, s.ap);
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.error().kind, AttentionFailure::kBadFrame);
+  EXPECT_EQ(bad.error().code, ErrorCode::kImageSize);
+  // An attention point over bare table far from every object.
+  const auto none = analyser.analyse(frame.left, frame.right, Eigen::Vector3d(0.55, -0.35, 0.1));
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().kind, AttentionFailure::kNoObject);
+}
+
+TEST(SceneTracker, ObjectsMatchTheTruthAndAMovedObjectIsCleared) {
+  auto& f = fixture();
+  constexpr double kTolM = 0.02;  // horizontal position tolerance
+  int matched = 0, truths = 0, extra = 0, labelled_right = 0;
+  for (std::uint64_t seed = 9500; seed < 9510; ++seed) {
+    SceneTracker tracker(f.rig, f.cat, full_library());
+    sim::SceneSamplerOptions so;
+    so.occluder_probability = 0;
+    const auto scene = sim::sample_scene(f.cat, seed, so);
+    api::SceneDescription got;
+    for (int k = 0; k < 2; ++k) {
+      const auto frame = f.renderer.render(scene, seed * 10 + static_cast<std::uint64_t>(k));
+      auto r = tracker.update(frame.left, frame.right, 0.5 * k);
+      ASSERT_TRUE(r) << r.error().message;
+      got = r.value();
+    }
+    EXPECT_EQ(got.revision, 2U);
+    EXPECT_DOUBLE_EQ(got.stamp_s, 0.5);
+    std::vector<bool> used(got.objects.size(), false);
+    for (const auto& o : scene.objects) {
+      ++truths;
+      for (std::size_t j = 0; j < got.objects.size(); ++j) {
+        if (used[j] || (got.objects[j].position - o.pose.translation()).head<2>().norm() > kTolM) continue;
+        used[j] = true;
+        ++matched;
+        labelled_right += got.objects[j].label == f.cat.objects[o.model].name ? 1 : 0;
+        break;
+      }
+    }
+    extra += static_cast<int>(std::count(used.begin(), used.end(), false));
+  }
+  std::printf("scene tracker on 10 held-out scenes: %d of %d objects found within %.0f mm (%d with the right label), %d extra\n", matched,
+              truths, 1000 * kTolM, labelled_right, extra);
+  EXPECT_GE(matched, truths * 8 / 10);
+  EXPECT_GE(labelled_right, matched * 8 / 10);
+  EXPECT_LE(extra, truths / 10);
+
+  // Move one object away: its old place is free in the map after the next update.
+  SceneTracker tracker(f.rig, f.cat, full_library());
+  sim::Scene scene;
+  sim::PlacedObject box;
+  box.model = f.cat.index_of("pack");
+  box.pose.translation() = Eigen::Vector3d(-0.1, 0.1, 0);
+  scene.objects.push_back(box);
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(tracker.update(f.renderer.render(scene, 1 + static_cast<std::uint64_t>(k)).left,
+                                                         f.renderer.render(scene, 1 + static_cast<std::uint64_t>(k)).right, k));
+  const Eigen::Vector3d old_top(-0.1, 0.1, f.cat.objects[box.model].bounds().max().z() - 0.005);
+  const Eigen::AlignedBox3d old_box(old_top - Eigen::Vector3d(0.02, 0.02, 0.02), old_top + Eigen::Vector3d(0.02, 0.02, 0.01));
+  EXPECT_TRUE(tracker.map().any_occupied(old_box));
+  ASSERT_EQ(tracker.scene().objects.size(), 1U);
+  scene.objects[0].pose.translation() = Eigen::Vector3d(0.15, 0.05, 0);
+  const auto moved = f.renderer.render(scene, 7);
+  const auto r = tracker.update(moved.left, moved.right, 3);
+  ASSERT_TRUE(r);
+  EXPECT_FALSE(tracker.map().any_occupied(old_box)) << "the pack's old place is cleared";
+  ASSERT_EQ(r.value().objects.size(), 1U);
+  EXPECT_LT((r.value().objects[0].position - scene.objects[0].pose.translation()).head<2>().norm(), kTolM);
+  // The octomap file the scene refers to.
+  const auto bt = (std::filesystem::temp_directory_path() / "pbd-scene-tracker-test.bt").string();
+  tracker.save_map(bt);
+  EXPECT_EQ(tracker.scene().octomap_path, bt);
+  EXPECT_EQ(TableMap::load(bt).occupied_count(), tracker.map().occupied_count());
+  // A bad frame is counted, the scene stays.
+  const api::ImageRgb8 small(100, 80, 3, 128);
+  EXPECT_FALSE(tracker.update(small, small, 4));
+  EXPECT_EQ(tracker.frames_failed(), 1U);
+  EXPECT_EQ(tracker.scene().revision, 4U);
+}
+
+}  // namespace
+}  // namespace pbd::perception
