@@ -1,6 +1,7 @@
 add_subdirectory(common)
 
-pbd_executable(pbd-perception SOURCES perception/main.cpp DEPS pbd::common pbd::perception)
+pbd_executable(pbd-perception SOURCES perception/main.cpp perception/perception_node.cpp perception/frame_ring.cpp perception/object_library.cpp
+  DEPS pbd::common pbd::perception pbd::sim nlohmann_json::nlohmann_json)
 pbd_executable(pbd-learning SOURCES learning/main.cpp DEPS pbd::common pbd::learning)
 pbd_executable(pbd-motion SOURCES motion/main.cpp DEPS pbd::common pbd::planning)
 pbd_executable(pbd-devices SOURCES devices/main.cpp DEPS pbd::common pbd::sim)

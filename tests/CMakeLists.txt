@@ -149,3 +149,7 @@ target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
 pbd_test(perception_attention_test SOURCES perception/attention_test.cpp ../services/perception/object_library.cpp
   DEPS pbd::perception pbd::sim TIMEOUT 600)
 target_include_directories(perception_attention_test PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
+pbd_test(integration_perception_test SOURCES integration/perception_test.cpp DEPS pbd::common pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
+add_dependencies(integration_perception_test pbd-perception)
+pbd_test(perception_frame_ring_test SOURCES perception/frame_ring_test.cpp ../services/perception/frame_ring.cpp DEPS pbd::api)
+target_include_directories(perception_frame_ring_test PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)

@@ -138,6 +138,15 @@ const std::vector<ConfigKey>& config_keys() {
       // devices keys
       // learning keys
       // perception keys
+      double_key("perception.ring_buffer_s", "10", "device time of stereo frames kept per session, s", 0.5, 600),
+      double_key("perception.frame_rate_hz", "15",
+                 "stereo frame rate the ring is sized for (slots = ring_buffer_s * this + 1), Hz", 1, 120),
+      int_key("perception.max_sessions", "4", "sessions whose frame buffers are kept (oldest ended dropped first)", 1, 64),
+      double_key("perception.ap_wait_s", "2",
+                 "how long an attention point waits for the frame just before its stamp, wall-clock s", 0, 60),
+      double_key("perception.scene_period_s", "1", "device time between two scene updates, s", 0.05, 3600),
+      string_key("perception.octomap_path", "pbd-octomap.bt",
+                 "where the table's octomap is saved (.bt or .ot) for the published scene; empty: not saved"),
       // motion keys
   };
   return kKeys;
