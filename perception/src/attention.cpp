@@ -130,23 +130,36 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   // vertical offsets weighted down: the hand is above what it takes, and a
   // taller neighbour's top must not win over the object under the hand.
   constexpr double kVerticalWeight = 0.3;
+  constexpr double kBackDepth = 0.05;  // m
+  const Eigen::Vector3d camera = s.rig.table_from_left.translation();
   const double standing_z = s.options.table.min_height_m + 0.03;
   const double r2 = s.options.hand_radius_m * s.options.hand_radius_m;
   auto is_hand = [&](const Eigen::Vector3d& p) {
-    return (p - ap).squaredNorm() < r2 || (s.options.hand_below_m >= 0 && p.z() > ap.z() - s.options.hand_below_m);
+    return (r2 > 0 && (p - ap).squaredNorm() < r2) || (s.options.hand_below_m >= 0 && p.z() > ap.z() - s.options.hand_below_m);
   };
   const ObjectRegion* best = nullptr;
   double best_d2 = std::numeric_limits<double>::infinity();
   for (const auto& r : scene.objects) {
     if (scene.table.height(r.extent.min()) > standing_z) continue;
     const Eigen::Vector3d gap = (r.extent.min() - ap).cwiseMax(ap - r.extent.max()).cwiseMax(0.0);
-    if (gap.head<2>().squaredNorm() + kVerticalWeight * kVerticalWeight * gap.z() * gap.z() >= best_d2) continue;
+    const double gap_xy = std::max(0.0, gap.head<2>().norm() - kBackDepth);
+    if (gap_xy * gap_xy + kVerticalWeight * kVerticalWeight * gap.z() * gap.z() >= best_d2) continue;
     for (int v = r.pixels.min().y(); v <= r.pixels.max().y(); ++v) {
       for (int u = r.pixels.min().x(); u <= r.pixels.max().x(); ++u) {
         if (r.mask.at(u, v) == 0 || !s.cloud.valid(u, v)) continue;
         const Eigen::Vector3d p = s.cloud.point(u, v).cast<double>();
         if (is_hand(p)) continue;
-        const Eigen::Vector3d d = p - ap;
+        // The camera sees the object's front; its back, up to kBackDepth
+        // farther along the horizontal line of sight, is where a hand from
+        // the other side closes.
+        Eigen::Vector3d view(p.x() - camera.x(), p.y() - camera.y(), 0);
+        const double vn = view.norm();
+        Eigen::Vector3d q = p;
+        if (vn > 1e-9) {
+          view /= vn;
+          q += std::clamp((ap - p).dot(view), 0.0, kBackDepth) * view;
+        }
+        const Eigen::Vector3d d = q - ap;
         const double d2 = d.head<2>().squaredNorm() + kVerticalWeight * kVerticalWeight * d.z() * d.z();
         if (d2 < best_d2) best_d2 = d2, best = &r;
       }
@@ -164,8 +177,8 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   res.regions = static_cast<int>(scene.objects.size());
   res.distance_m = best_d;
   res.region = *best;
-  // Leave the hand out: pixels within hand_radius_m of the AP. The extent,
-  // centroid and pixel box are those of what is left.
+  // Leave the hand out (when hand_radius_m / hand_below_m are set). The
+  // extent, centroid and pixel box are those of what is left.
   {
     auto& r = res.region;
     Eigen::AlignedBox3d extent;

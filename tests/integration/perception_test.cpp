@@ -187,9 +187,12 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   }
   const Eigen::Vector3d soda = placed.at("soda");
   const double soda_top = cat.objects[cat.index_of("soda")].bounds().max().z();
-  const Eigen::Vector3d hand = soda + Eigen::Vector3d(0, 0.03, soda_top + 0.07);
+  // Where the hand will close on the soda (the AP), and the hand on its way there.
+  const double soda_radius = cat.objects[cat.index_of("soda")].footprint_radius();
+  const Eigen::Vector3d hand = soda + Eigen::Vector3d(0, soda_radius + 0.02, 0.5 * soda_top);
+  const Eigen::Vector3d approaching = hand + Eigen::Vector3d(0, 0.1, 0.08);
   sim::Scene with_hand = scene;
-  with_hand.occluder = sim::Occluder{hand, hand + Eigen::Vector3d(0.05, 0.3, 0.15), 0.035};
+  with_hand.occluder = sim::Occluder{approaching, approaching + Eigen::Vector3d(0.05, 0.3, 0.15), 0.035};
 
   peer.start("s1", rig);
   ASSERT_TRUE(eventually([&] { return perception.err().find("session s1 started") != std::string::npos; }, kGuard)) << perception.err();
@@ -198,7 +201,7 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
     const auto f = renderer.render(k < 4 ? scene : with_hand, 9700 + static_cast<std::uint64_t>(k));
     peer.frame("s1", seq++, 0.1 * k, f.left, f.right);
   }
-  // The attention point at t = 0.65 s: the frame of t = 0.6 s (the hand over the soda).
+  // The attention point at t = 0.65 s: the frame of t = 0.6 s (the hand approaching the soda).
   peer.attention("s1", 0, 0.65, hand, job_dir.string());
   const auto r0 = peer.report("s1", 0);
   ASSERT_TRUE(r0) << perception.err();

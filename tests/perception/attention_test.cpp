@@ -41,8 +41,10 @@ const ObjectLibrary& full_library() {
   return lib;
 }
 
-// A held-out scene with a hand reaching for object `target` from the
-// demonstrator's side (+y), and the hand's position as the attention point.
+// A held-out scene and an attention point as pbd-learning sets it before a
+// grasp: where the hand will close on object `target` (beside it on the
+// demonstrator's side, +y, at half its height); the frame is taken a moment
+// before, with the hand on its way there (10 cm behind and 8 cm above).
 struct ApScene {
   sim::Scene scene;
   std::size_t target = 0;
@@ -57,12 +59,12 @@ ApScene ap_scene(std::uint64_t seed, bool with_hand = true) {
   s.scene = sim::sample_scene(f.cat, seed, so);
   s.target = static_cast<std::size_t>(seed % s.scene.objects.size());
   const auto& o = s.scene.objects[s.target];
-  const double top = f.cat.objects[o.model].bounds().max().z();
+  const auto& t = f.cat.objects[o.model];
   const Eigen::Vector3d pos = o.pose.translation();
-  s.ap = pos + Eigen::Vector3d(0, 0.03, top + 0.07);  // the hand's centre, over the far side of the object
+  s.ap = pos + Eigen::Vector3d(0, std::min(t.footprint_radius(), 0.05) + 0.02, 0.5 * t.bounds().max().z());
   if (with_hand) {
     sim::Occluder hand;
-    hand.hand = s.ap;
+    hand.hand = s.ap + Eigen::Vector3d(0, 0.10, 0.08);
     hand.elbow = hand.hand + Eigen::Vector3d(0.05, 0.3, 0.15);
     s.scene.occluder = hand;
   }
@@ -110,7 +112,7 @@ TEST(AttentionAnalysis, LabelsTheObjectAtTheAttentionPointOnHeldOutScenes) {
   }
   std::sort(err_mm.begin(), err_mm.end());
   const double median = err_mm.empty() ? 0 : err_mm[err_mm.size() / 2], worst = err_mm.empty() ? 0 : err_mm.back();
-  std::printf("AP analysis on %d held-out scenes (seeds 9000-%d, hand over the object): correct %d (%.0f %%), wrong %d, unknown %d, "
+  std::printf("AP analysis on %d held-out scenes (seeds 9000-%d, the hand approaching): correct %d (%.0f %%), wrong %d, unknown %d, "
               "no object %d; position error of the correct ones median %.1f mm, max %.1f mm; %.0f ms per AP\n",
               kScenes, 9000 + kScenes - 1, correct, 100.0 * correct / kScenes, wrong, unknown, failed, median, worst, 1000 * seconds / kScenes);
   EXPECT_GE(correct, kScenes * 8 / 10);

@@ -78,17 +78,19 @@ struct AttentionOptions {
   DepthOptions depth;
   TableOptions table;
   /// The nearest object region must come this close to the attention point
-  /// (distance from the AP to the region's nearest point that is not the
-  /// hand, the vertical offset weighted 0.3: the hand is above what it takes), m.
+  /// (distance from the AP to the region's nearest point, each point standing
+  /// for the segment up to 5 cm behind it along the horizontal line of sight,
+  /// the unseen back of the object; vertical offsets weighted 0.3), m.
   double max_region_distance_m = 0.12;
-  /// The attention point is the hand: region pixels whose point lies within
-  /// this of it are the hand (or stereo smear between hand and object), not
-  /// the object, and are left out of the mask and the histograms, m (>= 0).
-  double hand_radius_m = 0.06;
-  /// The forearm rises from the hand: region points higher than the AP's
-  /// height minus this are left out too (an object taller than the hand
-  /// loses its top there), m; < 0 turns it off.
-  double hand_below_m = 0.02;
+  /// pbd-learning sets a before_grasp AP where the hand will close, a moment
+  /// before it gets there, so the frame shows the hand on its way. When the
+  /// frame shows the hand at the AP instead (a later frame), region pixels
+  /// whose point lies within this of the AP are taken for the hand and left
+  /// out of the mask and the histograms, m; 0 (the default) turns it off.
+  double hand_radius_m = 0;
+  /// With a hand at the AP, its forearm rises from it: region points higher
+  /// than the AP's height minus this are left out too, m; < 0 (the default) turns it off.
+  double hand_below_m = -1;
   /// Shape check of recognition: a colour match the shape histogram agrees
   /// with (its best template) is accepted up to this factor times the
   /// library's "unknown" distance (>= 1; 1 turns the relaxation off) ...
