@@ -153,3 +153,7 @@ pbd_test(integration_perception_test SOURCES integration/perception_test.cpp DEP
 add_dependencies(integration_perception_test pbd-perception)
 pbd_test(perception_frame_ring_test SOURCES perception/frame_ring_test.cpp ../services/perception/frame_ring.cpp DEPS pbd::api)
 target_include_directories(perception_frame_ring_test PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
+add_executable(attention_bench bench/attention_bench.cpp ../services/perception/object_library.cpp)
+target_link_libraries(attention_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark)
+target_include_directories(attention_bench PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
+pbd_target_defaults(attention_bench)

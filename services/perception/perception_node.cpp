@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -171,7 +172,7 @@ struct PerceptionNode::Impl {
   void take_frames() {
     stereo_reader.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const dds_sample_info_t& info) {
       if (!info.valid_data) return;
-      const std::string id = common::str(m.header.session);
+      const std::string_view id = m.header.session != nullptr ? std::string_view(m.header.session) : std::string_view();
       std::lock_guard lock(mu);
       auto it = sessions.find(id);
       if (it == sessions.end() || !it->second.ring) {
@@ -199,7 +200,7 @@ struct PerceptionNode::Impl {
       if (!why.empty()) {
         ++s.bad_frames;
         ++bad_frames;
-        const std::string msg = "bad frame: session " + id + " seq " + std::to_string(m.header.seq) + ": " + why + " (bad frames: " +
+        const std::string msg = "bad frame: session " + std::string(id) + " seq " + std::to_string(m.header.seq) + ": " + why + " (bad frames: " +
                                 std::to_string(bad_frames) + ")";
         log->warn("{}", msg);
         // last_error carries the count; the service stays ready.
@@ -449,7 +450,7 @@ struct PerceptionNode::Impl {
   // Shared between the DDS thread and the worker, under mu.
   std::mutex mu;
   std::condition_variable cv;
-  std::map<std::string, Session> sessions;
+  std::map<std::string, Session, std::less<>> sessions;  // transparent: frames look up without a string
   std::string current_session;
   std::uint64_t session_counter = 0, bad_frames = 0, unknown_session_frames = 0;
   std::deque<ApJob> aps;

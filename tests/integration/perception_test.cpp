@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -117,6 +119,9 @@ class Peer {
     if (!got_.count(key)) return std::nullopt;
     return got_.at(key);
   }
+
+  /// Forgets a received report (before asking again with the same index).
+  void forget(const std::string& session, std::uint32_t index) { got_.erase(session + "#" + std::to_string(index)); }
 
   /// The latest scene with at least `min_objects` objects (hang guard).
   std::optional<api::SceneDescription> scene(std::size_t min_objects) {
@@ -260,6 +265,35 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   EXPECT_GT(sc->revision, 0U);
   EXPECT_EQ(sc->octomap_path, octomap.string());
   EXPECT_TRUE(std::filesystem::exists(octomap));
+
+  // Frames are taken off the DDS thread while the worker analyses: a burst
+  // of 400 frames (more than the 256 a sensor_replay reader queues) of a new
+  // session goes through while an attention point of s1 (still buffered) is
+  // analysed. The time is printed, not asserted.
+  peer.start("burst", rig);
+  ASSERT_TRUE(eventually([&] { return perception.err().find("session burst started") != std::string::npos; }, kGuard));
+  const auto fb = renderer.render(with_hand, 9720);
+  peer.attention("s1", 3, 0.65, hand, "");
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::uint64_t k = 0; k < 400; ++k) peer.frame("burst", k, k / 30.0, fb.left, fb.right);
+  const double burst_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("burst: 400 frames of 280x200 written in %.2f s (%.0f frames/s) while perception analysed an attention point\n", burst_s,
+              400 / burst_s);
+  const auto rs = peer.report("s1", 3);
+  ASSERT_TRUE(rs);
+  EXPECT_EQ(rs->status, 0) << rs->message;
+  // 400 frames at 30 Hz span 13.3 s: the first ones left the 10 s ring.
+  ASSERT_TRUE(eventually([&] {
+    peer.forget("burst", 99);
+    peer.attention("burst", 99, 13.3, hand, "");  // a probe: answered once the burst's last frame is in
+    const auto r = peer.report("burst", 99);
+    return r && r->message.find("seq 399") != std::string::npos;
+  }, kGuard));
+  peer.attention("burst", 0, 0.5, hand, "");
+  const auto re = peer.report("burst", 0);
+  ASSERT_TRUE(re);
+  EXPECT_EQ(re->status, 2) << re->message;
+  EXPECT_NE(re->message.find("evicted"), std::string::npos) << re->message;
 
   perception.signal(SIGTERM);
   EXPECT_EQ(perception.wait(kGuard), 0) << perception.err();
