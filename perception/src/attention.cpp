@@ -113,13 +113,7 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   auto& s = *impl_;
   TableScene scene;
   try {
-    if (left.channels != 3 || right.channels != 3) {
-      throw PerceptionError(ErrorCode::kImageType, "left", std::to_string(left.channels) + "/" + std::to_string(right.channels) + " channels",
-                            "need an RGB pair");
-    }
-    s.depth.compute(left, right, s.frame);
-    depth_to_cloud(s.frame.depth, left, s.rig, s.cloud, s.options.depth.max_range_m);
-    scene = s.segmenter.segment(s.cloud);
+    scene = detail::segment_frame(s.depth, s.segmenter, s.rig, s.options.depth.max_range_m, left, right, s.frame, s.cloud);
   } catch (const PerceptionError& e) {
     return R::fail(AttentionError{AttentionFailure::kBadFrame, e.code(), e.what()});
   }
@@ -217,7 +211,7 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   }
   const Eigen::Vector3d lo = res.region.extent.min(), hi = res.region.extent.max();
   const Eigen::Vector2d centre = (lo.head<2>() + hi.head<2>()) / 2;
-  const double plane_z = -(scene.table.normal.x() * centre.x() + scene.table.normal.y() * centre.y() + scene.table.offset) / scene.table.normal.z();
+  const double plane_z = detail::on_plane(scene.table, centre).z();
   res.model.dimensions = Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), std::max(0.0, hi.z() - plane_z));
 
   // Shape histogram: every template aligned to the region's points.

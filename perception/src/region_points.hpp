@@ -1,16 +1,39 @@
 #pragma once
 
-// Private: the points of an object region, evenly subsampled, for 3D
-// template matching (shared by the attention analysis and the scene tracker).
+// Private, shared by the attention analysis and the scene tracker: one
+// frame to its object regions, and the points of a region evenly subsampled
+// for 3D template matching.
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "pbd/perception/cloud.hpp"
+#include "pbd/perception/depth.hpp"
+#include "pbd/perception/error.hpp"
 #include "pbd/perception/table.hpp"
 
 namespace pbd::perception::detail {
+
+/// Depth -> cloud (table frame) -> table plane and object regions of an RGB
+/// pair, into the caller's `frame` and `cloud`. Throws PerceptionError
+/// (kImageType for a pair that is not RGB, and what the stages throw).
+inline TableScene segment_frame(StereoDepth& depth, const TableSegmenter& segmenter, const api::StereoRig& rig, double far_range_m,
+                                const api::ImageRgb8& left, const api::ImageRgb8& right, DepthFrame& frame, PointCloud& cloud) {
+  if (left.channels != 3 || right.channels != 3) {
+    throw PerceptionError(ErrorCode::kImageType, "left", std::to_string(left.channels) + "/" + std::to_string(right.channels) + " channels",
+                          "need an RGB pair");
+  }
+  depth.compute(left, right, frame);
+  depth_to_cloud(frame.depth, left, rig, cloud, far_range_m);
+  return segmenter.segment(cloud);
+}
+
+/// The point of the table plane below (x, y), table frame, m.
+inline Eigen::Vector3d on_plane(const TablePlane& table, const Eigen::Vector2d& xy) {
+  return {xy.x(), xy.y(), -(table.normal.x() * xy.x() + table.normal.y() * xy.y() + table.offset) / table.normal.z()};
+}
 
 /// Fills `out` (cleared, capacity kept) with at most `max_points` of the
 /// valid cloud points under `region`'s mask (table frame, m), every n-th in

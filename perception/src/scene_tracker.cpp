@@ -67,13 +67,7 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
   auto& s = *impl_;
   TableScene seg;
   try {
-    if (left.channels != 3 || right.channels != 3) {
-      throw PerceptionError(ErrorCode::kImageType, "left", std::to_string(left.channels) + "/" + std::to_string(right.channels) + " channels",
-                            "need an RGB pair");
-    }
-    s.depth.compute(left, right, s.frame);
-    depth_to_cloud(s.frame.depth, left, s.rig, s.cloud, s.options.depth.max_range_m);
-    seg = s.segmenter.segment(s.cloud);
+    seg = detail::segment_frame(s.depth, s.segmenter, s.rig, s.options.depth.max_range_m, left, right, s.frame, s.cloud);
   } catch (const PerceptionError& e) {
     ++s.failed;
     return R::fail(FrameError{e.code(), e.field(), e.what()});
@@ -89,7 +83,7 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
     api::SceneObjectEntry e;
     const Eigen::Vector3d lo = r.extent.min(), hi = r.extent.max();
     const Eigen::Vector2d centre = (lo.head<2>() + hi.head<2>()) / 2;
-    const double plane_z = -(seg.table.normal.x() * centre.x() + seg.table.normal.y() * centre.y() + seg.table.offset) / seg.table.normal.z();
+    const double plane_z = detail::on_plane(seg.table, centre).z();
     e.position = Eigen::Vector3d(centre.x(), centre.y(), plane_z);
     e.dimensions = Eigen::Vector3d(std::max(1e-3, hi.x() - lo.x()), std::max(1e-3, hi.y() - lo.y()), std::max(1e-3, hi.z() - plane_z));
     e.label = kUnknownLabel;

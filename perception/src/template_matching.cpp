@@ -287,11 +287,8 @@ TemplateMatch TemplateMatcher::match(std::size_t index, const std::vector<Eigen:
 
 std::vector<double> TemplateMatcher::shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
                                                      const Eigen::Vector3d& camera) const {
-  check_region(region);
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setInputCloud(to_pcl(region));
   std::vector<double> h;
-  for (std::size_t k = 0; k < impl_->templates.size(); ++k) h.push_back(impl_->match(k, region, tree, start, camera).likelihood);
+  for (const auto& m : match_all(region, start, camera)) h.push_back(m.likelihood);
   return h;
 }
 

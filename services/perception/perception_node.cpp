@@ -350,7 +350,8 @@ struct PerceptionNode::Impl {
       }
       auto r = tracker->update(scene_left, scene_right, stamp);
       if (!r) {
-        log->warn("scene update at t = {:.3f} s: {}", stamp, r.error().message);
+        log->warn("unusable frame for the scene: session {} t = {:.3f} s: {} (unusable frames: {})", scene_session_worker, stamp,
+                  r.error().message, ++unusable_frames);
         return;
       }
       if (!octomap_path.empty()) tracker->save_map(octomap_path);
@@ -407,6 +408,7 @@ struct PerceptionNode::Impl {
             const std::string key = it->second.rig_key;
             scene_stamp = stamp;
             scene_session = it->first;
+            scene_session_worker = it->first;
             lock.unlock();
             update_scene(rig, key, stamp);
             lock.lock();
@@ -464,6 +466,8 @@ struct PerceptionNode::Impl {
   std::unique_ptr<perception::SceneTracker> tracker;
   std::string tracker_key;
   std::uint64_t scene_revision = 0;
+  std::uint64_t unusable_frames = 0;  // frames the scene tracker could not use (no disparity, no table)
+  std::string scene_session_worker;
   api::ImageRgb8 left, right, scene_left, scene_right;
   std::thread worker;
 };

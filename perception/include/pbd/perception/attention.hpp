@@ -145,9 +145,11 @@ struct AttentionPictures {
   std::vector<std::string> files;
 };
 
-/// Analyses attention points of one rig. Keeps its matcher, cloud and
-/// scanner between calls (no allocation once sized, except the result and
-/// PCL's per-region k-d tree); not thread-safe: one per worker thread.
+/// Analyses attention points of one rig. Keeps its depth matcher and
+/// buffers, cloud, template matcher (templates sampled once), CCH scanner
+/// and point workspace between calls; what still allocates per call is the
+/// segmentation's TableScene (region masks), the result and PCL's k-d tree
+/// of the region. Not thread-safe: one per worker thread.
 class AttentionAnalyser {
  public:
   /// `catalog` gives the templates, `library` the stored models (both

@@ -3,8 +3,8 @@
 // Recognition of an object region against stored object models by the mean
 // square distance between their histograms (Ogawara et al. §3.4): here the
 // 12-bin hue histogram and the colour co-occurrence histogram (the shape
-// histogram of 3D template matching is not computed yet). Below a
-// confidence threshold the answer is "unknown".
+// histogram of 3D template matching checks the answer in AttentionAnalyser,
+// attention.hpp). Below a confidence threshold the answer is "unknown".
 
 #include <string>
 #include <vector>
