@@ -172,3 +172,25 @@ json ExportBuilder::finish() {
 }
 
 }  // namespace pbd::learning::detail
+
+namespace pbd::learning {
+
+std::unique_ptr<ModelStore> open_store(const std::string& url, const StoreOptions& options, const std::string& field) {
+  constexpr std::string_view kSqlite = "sqlite:", kPostgres = "postgresql:";
+  const std::string_view u(url);
+  if (u.starts_with(kSqlite)) {
+    const std::string file(u.substr(kSqlite.size()));
+    if (file.empty()) throw api::InputError(field, url, "sqlite: needs a file name, e.g. sqlite:pbd-models.db");
+    return open_sqlite_store(file, options);
+  }
+  if (u.starts_with(kPostgres)) {
+    const std::string conn(u.substr(kPostgres.size()));
+    if (conn.empty()) {
+      throw api::InputError(field, url, "postgresql: needs a libpq connection string, e.g. postgresql:host=127.0.0.1 dbname=pbd");
+    }
+    return open_postgres_store(conn, options);
+  }
+  throw api::InputError(field, url, "expected sqlite:<file> or postgresql:<libpq connection string>");
+}
+
+}  // namespace pbd::learning

@@ -558,6 +558,31 @@ TEST_F(SqliteStoreTest, ConcurrentProcessesShareOneFile) {
   EXPECT_EQ(*versions.rbegin(), 90);
 }
 
+TEST_P(StoreTest, OpensByStoreUrl) {
+  // store.url as the services give it: the scheme picks the back end.
+  const std::string url = (GetParam() == "postgres" ? "postgresql:" : "sqlite:") + location_;
+  {
+    auto store = open_store(url);
+    ASSERT_TRUE(store->put(sample_model(3, 2, "by-url")));
+  }
+  auto again = open(); // the same database opened directly
+  const auto got = again->get("by-url");
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got.value().version, 1);
+}
+
+TEST(StoreUrlTest, OtherSchemesAndEmptyLocationsNameTheField) {
+  for (const std::string url : {"mysql:pbd", "pbd-models.db", "sqlite:", "postgresql:"}) {
+    try {
+      (void)open_store(url);
+      ADD_FAILURE() << url << " opened";
+    } catch (const api::InputError& e) {
+      EXPECT_EQ(e.field(), "store.url") << url;
+      EXPECT_EQ(e.value(), url);
+    }
+  }
+}
+
 TEST(PostgresStoreTest, UnreachableServerIsAnOpenError) {
   PBD_REQUIRE_POSTGRES(test::postgres_bin_dir().empty() ? no_postgres_message() : std::string());
   const int port = test::free_port();

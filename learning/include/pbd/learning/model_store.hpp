@@ -165,4 +165,13 @@ std::unique_ptr<ModelStore> open_sqlite_store(const std::filesystem::path& file,
 /// StoreOpenError when the server is unreachable or its schema is newer.
 std::unique_ptr<ModelStore> open_postgres_store(const std::string& connection, const StoreOptions& options = {});
 
+/// Opens the store a `store.url` config value names: "sqlite:<file>"
+/// (open_sqlite_store) or "postgresql:<libpq connection string>"
+/// (open_postgres_store). The one place that parses store URLs: every
+/// service that opens the store calls this. Throws api::InputError on
+/// `field` (default "store.url") for another scheme or an empty file or
+/// connection string, and what the back end's opener throws.
+std::unique_ptr<ModelStore> open_store(const std::string& url, const StoreOptions& options = {},
+                                       const std::string& field = "store.url");
+
 }  // namespace pbd::learning
