@@ -9,7 +9,7 @@ find_package(ompl REQUIRED)
 pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
 
 pbd_library(planning
-  SOURCES src/error.cpp src/geometry.cpp src/robot_model.cpp src/kinematics.cpp src/grasp.cpp src/scene.cpp src/collision.cpp src/trajectory.cpp src/planner.cpp src/fallback.cpp src/task_planner.cpp src/guarded_move.cpp
-  DEPS pbd::api Eigen3::Eigen
+  SOURCES src/error.cpp src/geometry.cpp src/robot_model.cpp src/kinematics.cpp src/grasp.cpp src/scene.cpp src/collision.cpp src/trajectory.cpp src/planner.cpp src/fallback.cpp src/task_planner.cpp src/guarded_move.cpp src/task_scene.cpp src/plan_json.cpp src/plan_request.cpp
+  DEPS pbd::api Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS urdfdom::urdfdom_model PkgConfig::TINYXML2 fcl ${OCTOMAP_LIBRARIES} ${OMPL_LIBRARIES})
 target_include_directories(pbd_planning SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${OMPL_INCLUDE_DIRS})

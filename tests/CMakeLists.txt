@@ -145,3 +145,7 @@ target_include_directories(template_matching_bench SYSTEM PRIVATE ${PCL_INCLUDE_
 pbd_target_defaults(template_matching_bench)
 # (PCL registration headers inlined through Eigen trip GCC 12's -Warray-bounds)
 target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
+# Task requests as pbd-motion serves them (issue 9): scene building, object
+# matching, the plan document and its schema, the bundled pour in a new scene.
+pbd_planning_test(task_request_test pbd::learning pbd::sim)
+target_compile_definitions(task_request_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -133,6 +133,12 @@ GraspActionResult plan_grasp_action(MotionPlanner& planner, const RobotModel& m,
             std::find(tried.begin(), tried.end(), std::make_pair(h, true)) != tried.end())
           continue;
         tried.emplace_back(h, keep_position);
+        if (const auto busy = o.holding.find(h); busy != o.holding.end()) {
+          const std::string why = "the " + std::string(api::to_string(h)) + " hand holds the " + busy->second;
+          log.push_back(why);
+          reasons += (reasons.empty() ? "" : "; ") + why;
+          continue;
+        }
         Attempt a = try_hand(planner, m, scene, obj, h, type, start, o, log);
         if (a.plan) {
           a.plan->dropped = dropped;

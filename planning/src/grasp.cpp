@@ -23,10 +23,13 @@ struct Finger {
 
 // Radius of a finger's phalanges (data/robot/generate.py), m.
 constexpr double kFingerRadius = 0.009;
+// Gap kept between a wrap-grasping palm's lower edge and the object's base, m.
+constexpr double kWrapBaseClearance = 0.015;
 
 struct HandGeometry {
   std::vector<Finger> fingers;
   double palm_depth = 0;  // tool z of the palm face (negative: behind the tcp)
+  double palm_half_x = 0; // half extent of the palm along tool x (up and down in a wrap grasp), m
 };
 
 HandGeometry hand_geometry(const RobotModel& m, api::Hand hand) {
@@ -69,6 +72,8 @@ HandGeometry hand_geometry(const RobotModel& m, api::Hand hand) {
   }
   // The palm face is where the fingers start.
   h.palm_depth = h.fingers.empty() ? 0 : h.fingers.front().base_z;
+  for (const auto& g : m.links()[static_cast<std::size_t>(palm)].collision)
+    if (g.shape.type == Shape::Type::kBox) h.palm_half_x = std::max(h.palm_half_x, g.shape.size.x() / 2);
   return h;
 }
 
@@ -187,8 +192,14 @@ std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand
     if (!fits) continue;
     Eigen::Vector3d position;
     if (type == api::RobotGrasp::kWrap) {
-      // Palm face against the object's side at mid-height.
-      position = -approach * (h.palm_depth + extent(approach) + o.clearance);
+      // Palm face against the object's side at mid-height, or higher on a
+      // short object so that the palm's lower edge stays above its base
+      // (the table), up to just below its top.
+      // (Not a sphere: its side is vertical only at the equator.)
+      const double lift = shape.type == Shape::Type::kSphere
+                              ? 0.0
+                              : std::clamp(h.palm_half_x + kWrapBaseClearance - top, 0.0, std::max(0.0, top - kFingerRadius));
+      position = -approach * (h.palm_depth + extent(approach) + o.clearance) + Eigen::Vector3d(0, 0, lift);
     } else {
       // Fingertips at the contact height.
       position = Eigen::Vector3d(0, 0, contact_z) - approach * tip_depth;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <array>
 #include <numbers>
 
 #include "pbd/planning/collision.hpp"
@@ -40,6 +41,20 @@ struct Work {
   Eigen::VectorXd q;
   std::map<api::Hand, std::string> holding;
   std::vector<TaskMotion> motions;
+  // Where each object stood (table frame) when it was taken, and where the
+  // demonstration took it (the grasp action's position), so that a release
+  // may put it down as far from where it was taken as the demonstration did.
+  std::map<std::string, Eigen::Vector3d> taken_at, demo_taken_at;
+  // The object each hand let go of last: the open hand may still touch it
+  // (when its retreat could not be planned, it stays there).
+  std::map<api::Hand, std::string> released;
+
+  [[nodiscard]] PlannerOptions planner_options() const {
+    PlannerOptions po = o->grasp.planner;
+    for (const auto& [h, obj] : released)
+      if (scene.has_object(obj)) po.allowed_contacts.push_back({obj, m->hand_links(h)});
+    return po;
+  }
 
   [[nodiscard]] Eigen::Isometry3d tool(api::Hand h) const {
     return forward_kinematics(*m, q)[static_cast<std::size_t>(m->tool_link(h))];
@@ -52,7 +67,7 @@ struct Work {
   // Plans the arm of `h` from q to a tool pose; the hand may touch `touch`
   // (an object it just let go of, or one the other hand now holds).
   PlanResult move(api::Hand h, const Eigen::Isometry3d& target, const std::string& touch = "") {
-    PlannerOptions po = o->grasp.planner;
+    PlannerOptions po = planner_options();
     if (!touch.empty() && scene.has_object(touch))
       po.allowed_contacts.push_back({touch, m->hand_links(h)});
     return planner->plan_to_pose(scene, side(h) + "_arm", q, target, po);
@@ -97,12 +112,22 @@ ActionReport report(int i, const api::HandAction& a) {
   return r;
 }
 
-void grasp(Work& w, int i, const api::HandAction& a, const std::string& obj, ActionReport& rep) {
-  const auto r = plan_grasp_action(*w.planner, *w.m, w.scene, a, obj, *w.table, w.q, w.o->grasp);
+// Grasps and lifts `obj` for action i (a grasp, or a pour or hand-over of
+// an object not yet held), with the grasp fallbacks; hands that hold
+// something are not used. Adds the dropped attributes to rep; returns the
+// hand on success.
+std::optional<api::Hand> take(Work& w, int i, const api::HandAction& a, const std::string& obj, ActionReport& rep) {
+  GraspActionOptions go = w.o->grasp;
+  go.planner = w.planner_options();
+  go.holding = w.holding;
+  api::HandAction as_grasp = a;
+  if (!api::is_grasp(as_grasp.action_symbol.value)) as_grasp.action_symbol.value = api::ActionSymbol::kPowerGrasp;
+  const Eigen::Vector3d stood = w.table->inverse() * w.scene.object(obj).pose.translation();
+  const auto r = plan_grasp_action(*w.planner, *w.m, w.scene, as_grasp, obj, *w.table, w.q, go);
   if (!r) {
-    rep.dropped = r.error().dropped;
+    for (const auto& d : r.error().dropped) rep.dropped.push_back(d);
     rep.explanation = r.error().reason + ".";
-    return;
+    return std::nullopt;
   }
   const GraspActionPlan& g = r.value();
   w.add(MotionKind::kApproach, i, g.hand, obj, g.approach);
@@ -113,15 +138,33 @@ void grasp(Work& w, int i, const api::HandAction& a, const std::string& obj, Act
   const int tcp = w.m->tool_link(g.hand);
   w.scene.attach(obj, tcp, w.tool(g.hand), w.m->hand_links(g.hand));
   w.holding[g.hand] = obj;
-  rep.dropped = g.dropped;
+  w.released.erase(g.hand);
+  w.taken_at[obj] = stood;
+  w.demo_taken_at[obj] = a.position.value;
+  for (const auto& d : g.dropped) rep.dropped.push_back(d);
   auto lift = w.move(g.hand, raised(w.tool(g.hand), w.o->lift));
   if (!lift) {
     rep.explanation = explain(g, obj) + " But the " + obj + " could not be lifted: " + lift.error().message + ".";
-    return;
+    return std::nullopt;
   }
   w.add(MotionKind::kLift, i, g.hand, obj, std::move(lift.value()));
-  rep.done = true;
   rep.explanation = explain(g, obj);
+  return g.hand;
+}
+
+void grasp(Work& w, int i, const api::HandAction& a, const std::string& obj, ActionReport& rep) {
+  rep.done = take(w, i, a, obj, rep).has_value();
+}
+
+// The pose of a scene object now, free or held (root frame).
+Eigen::Isometry3d pose_now(const Work& w, const std::string& name) {
+  if (const AttachedObject* held = w.scene.attached_object(name))
+    return forward_kinematics(*w.m, w.q)[static_cast<std::size_t>(held->link)] * held->object.pose;
+  return w.scene.object(name).pose;
+}
+const Shape& shape_of(const Work& w, const std::string& name) {
+  if (const AttachedObject* held = w.scene.attached_object(name)) return held->object.shape;
+  return w.scene.object(name).shape;
 }
 
 void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, int i, const api::HandAction& a,
@@ -157,10 +200,28 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
   };
   // Exact first; with Position dropped, free spots around it, nearest first.
   std::vector<Eigen::Vector2d> spots{xy};
+  std::vector<std::string> spot_words{where};
   const bool may_drop_position = a.priority(api::AttributeKind::kPosition) < a.priority(api::AttributeKind::kActionSymbol);
-  if (may_drop_position)
-    for (const double r : {0.06, 0.12})
-      for (int k = 0; k < 8; ++k) spots.push_back(xy + r * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4), std::sin(k * std::numbers::pi / 4)));
+  auto ring = [&](const Eigen::Vector2d& c, double r, const std::string& words) {
+    for (int k = 0; k < 8; ++k) {
+      spots.push_back(c + r * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4), std::sin(k * std::numbers::pi / 4)));
+      spot_words.push_back(words);
+    }
+  };
+  if (may_drop_position) {
+    // Without a reference, in a rearranged scene: as far from where it was
+    // taken here as the demonstration put it from where it was taken there.
+    if (!(step && step->relation.reference) && w.taken_at.count(obj) && w.demo_taken_at.count(obj)) {
+      const Eigen::Vector2d moved = w.taken_at.at(obj).head<2>() + (a.position.value - w.demo_taken_at.at(obj)).head<2>();
+      if ((moved - xy).norm() > 0.03) {
+        const std::string words = "as far from where it was taken as in the demonstration";
+        spots.push_back(moved);
+        spot_words.push_back(words);
+        ring(moved, 0.06, "near where it was taken");
+      }
+    }
+    for (const double r : {0.06, 0.12}) ring(xy, r, "near " + where);
+  }
   std::string why;
   for (std::size_t s = 0; s < spots.size(); ++s) {
     const Eigen::Isometry3d put = tool_for(spots[s]);
@@ -181,7 +242,7 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
     if (s > 0) {
       std::string reason = "the " + obj;
       reason += " could not be put " + where;
-      reason += " (" + why + "), so it was put ";
+      reason += " (" + why + "), so it was put " + spot_words[s] + ", ";
       reason += std::to_string(std::lround(100 * (spots[s] - xy).norm())) + " cm from there";
       rep.dropped.push_back({api::AttributeKind::kPosition, std::move(reason)});
     }
@@ -197,10 +258,11 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
     w.motions.push_back(std::move(open));
     w.scene.detach(obj, w.tool(*hand));
     w.holding.erase(*hand);
+    w.released[*hand] = obj;
     auto retreat = w.move(*hand, raised(w.tool(*hand), w.o->retreat), obj);
     if (retreat) w.add(MotionKind::kRetreat, i, *hand, obj, std::move(retreat.value()));
     rep.done = true;
-    rep.explanation = "Put the " + obj + " down with the " + side(*hand) + " hand, " + (s == 0 ? where : "near " + where) + ".";
+    rep.explanation = "Put the " + obj + " down with the " + side(*hand) + " hand, " + spot_words[s] + ".";
     for (const auto& d : rep.dropped) rep.explanation += " Dropped " + std::string(api::to_string(d.attribute)) + ": " + d.reason + ".";
     if (!retreat) rep.explanation += " The hand could not back off: " + retreat.error().message + ".";
     return;
@@ -208,52 +270,149 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
   rep.explanation = "Gave up putting the " + obj + " down " + where + ": " + why + ".";
 }
 
+// Brings the held `src` over `tgt` (free or in the other hand) and tilts
+// it; commits the motions to w. Returns why not, or nullopt when done.
+std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::string& src, const std::string& tgt);
+
+std::optional<std::string> pour_held(Work& w, int i, api::Hand hand, const std::string& src, const std::string& tgt) {
+  auto why = pour_over(w, i, hand, src, tgt);
+  const auto holder = w.holder(tgt);
+  if (!why || !holder) return why;
+  // The other hand holds the target: it brings it over the table's middle,
+  // towards the robot, where both arms reach, and the pour is tried there.
+  const Eigen::Isometry3d now = w.tool(*holder);
+  const Eigen::Vector3d held_at = pose_now(w, tgt).translation();
+  for (const Eigen::Vector3d& offset : std::array<Eigen::Vector3d, 4>{Eigen::Vector3d(-0.15, 0, 0.10), Eigen::Vector3d(-0.20, 0, 0.05),
+                                                                      Eigen::Vector3d(-0.10, 0, 0.15), Eigen::Vector3d(-0.25, 0, 0.10)}) {
+    const Eigen::Vector3d at = w.table->translation() + offset;
+    // The target moves to the meeting point (its centre there), turned
+    // about its vertical axis as the holding arm can; the hand keeps its hold.
+    for (const double yaw : {0.0, 0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142}) {
+      const Eigen::Isometry3d meet = Eigen::Translation3d(at) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                                     Eigen::Translation3d(-held_at) * now;
+      auto bring = w.move(*holder, meet);
+      if (!bring) continue;
+      Work trial = w;
+      trial.add(MotionKind::kTransport, i, *holder, tgt, std::move(bring.value()));
+      if (!pour_over(trial, i, hand, src, tgt)) {
+        w = std::move(trial);
+        return std::nullopt;
+      }
+      break;  // reached, but no pour from here: the next meeting point
+    }
+  }
+  return *why + ", nor with the " + side(*holder) + " hand bringing the " + tgt + " to the middle of the table";
+}
+
+std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::string& src, const std::string& tgt) {
+  const AttachedObject held = *w.scene.attached_object(src);  // copies: w changes below
+  const Eigen::Isometry3d into = pose_now(w, tgt);
+  const double into_top = shape_of(w, tgt).half_extents().z();
+  // Container upright over the target, its bottom clear of the target's top.
+  Eigen::Isometry3d over = w.tool(hand) * held.object.pose;
+  over.translation() = into.translation() + Eigen::Vector3d(0, 0, into_top + held.object.shape.half_extents().z() + 0.06);
+  std::string why = "the " + side(hand) + " hand could not bring the " + src + " over the " + tgt;
+  std::string first_error;
+  // The hand may come round the container's vertical axis (turning a round
+  // container about it changes nothing but the arm's posture).
+  for (const double yaw : {0.0, 0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142}) {
+    const Eigen::Isometry3d turned = Eigen::Translation3d(over.translation()) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                                     Eigen::Translation3d(-over.translation()) * over;
+    const Eigen::Isometry3d tool_over = turned * held.object.pose.inverse();
+    auto transport = w.move(hand, tool_over);
+    if (!transport) {
+      if (first_error.empty()) first_error = transport.error().message;
+      continue;
+    }
+    why = "the " + side(hand) + " hand could not tilt the " + src + " over the " + tgt;
+    Work trial = w;
+    trial.add(MotionKind::kTransport, i, hand, src, std::move(transport.value()));
+    // Tilt the container about a horizontal axis through its centre, towards
+    // any side, whichever the arm can do.
+    for (const Eigen::Vector3d& axis : std::array<Eigen::Vector3d, 4>{Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, -1, 0)}) {
+      Eigen::Isometry3d tilted = Eigen::Translation3d(turned.translation()) *
+                                 Eigen::AngleAxisd(w.o->pour_tilt, axis) *
+                                 Eigen::Translation3d(-turned.translation()) * tool_over;
+      auto tilt = trial.move(hand, tilted);
+      if (!tilt) continue;
+      Work poured = trial;
+      poured.add(MotionKind::kPour, i, hand, src, std::move(tilt.value()));
+      auto back = poured.move(hand, tool_over);
+      if (!back) continue;
+      poured.add(MotionKind::kPour, i, hand, src, std::move(back.value()));
+      w = std::move(poured);
+      return std::nullopt;
+    }
+  }
+  return first_error.empty() ? why : why + " (" + first_error + ")";
+}
+
 void pour(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a, ActionReport& rep) {
   const api::Hand wanted = a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
   std::string src;
   if (a.object_model.value) src = bound(binding, w.scene, *a.object_model.value, "action[" + std::to_string(i) + "].object_model");
   else if (w.holding.count(wanted)) src = w.holding.at(wanted);
-  const auto hand = src.empty() ? std::nullopt : w.holder(src);
-  if (!hand || !a.target_object) {
-    rep.explanation = !hand ? "Nothing to pour from: no container is held." : "Nothing to pour into: the action has no target object.";
+  if (src.empty()) {
+    rep.explanation = "Nothing to pour from: no container is held.";
+    return;
+  }
+  if (!a.target_object) {
+    rep.explanation = "Nothing to pour into: the action has no target object.";
     return;
   }
   const std::string& tgt = bound(binding, w.scene, *a.target_object, "action[" + std::to_string(i) + "].target_object");
-  const AttachedObject held = *w.scene.attached_object(src);  // copies: w changes below
-  const SceneObject into = w.scene.object(tgt);
-  // Container upright over the target, its bottom clear of the target's top.
-  Eigen::Isometry3d over = w.tool(*hand) * held.object.pose;
-  over.translation() = into.pose.translation() +
-                       Eigen::Vector3d(0, 0, into.shape.half_extents().z() + held.object.shape.half_extents().z() + 0.06);
-  const Eigen::Isometry3d tool_over = over * held.object.pose.inverse();
-  auto transport = w.move(*hand, tool_over);
-  if (!transport) {
-    rep.explanation = "Could not bring the " + src + " over the " + tgt + ": " + transport.error().message + ".";
-    return;
-  }
-  Work trial = w;
-  trial.add(MotionKind::kTransport, i, *hand, src, std::move(transport.value()));
-  // Tilt the container about a horizontal axis through its centre, towards
-  // either side, whichever the arm can do.
-  for (const double sign : {1.0, -1.0}) {
-    Eigen::Isometry3d tilted = Eigen::Translation3d(over.translation()) *
-                               Eigen::AngleAxisd(sign * w.o->pour_tilt, Eigen::Vector3d::UnitX()) *
-                               Eigen::Translation3d(-over.translation()) * tool_over;
-    auto tilt = trial.move(*hand, tilted);
-    if (!tilt) continue;
-    Work poured = trial;
-    poured.add(MotionKind::kPour, i, *hand, src, std::move(tilt.value()));
-    auto back = poured.move(*hand, tool_over);
-    if (!back) continue;
-    poured.add(MotionKind::kPour, i, *hand, src, std::move(back.value()));
-    w = std::move(poured);
+  const auto done = [&](api::Hand h, const std::string& before) {
     rep.done = true;
-    rep.explanation = "Poured from the " + src;
-    rep.explanation += " into the " + tgt;
-    rep.explanation += " with the " + side(*hand) + " hand.";
+    rep.explanation = before + (before.empty() ? "" : " ") + "Poured from the " + src + " into the " + tgt + " with the " + side(h) + " hand.";
+    if (a.hand.value != api::action_hand(h) && a.hand.value != api::ActionHand::kBoth &&
+        std::none_of(rep.dropped.begin(), rep.dropped.end(), [](const DroppedAttribute& d) { return d.attribute == api::AttributeKind::kHand; }))
+      rep.dropped.push_back({api::AttributeKind::kHand, "the " + side(h) + " hand holds the " + src + " since its grasp"});
+  };
+  if (const auto hand = w.holder(src)) {
+    const auto why = pour_held(w, i, *hand, src, tgt);
+    if (!why) return done(*hand, "");
+    rep.explanation = "Could not pour: " + *why + ".";
     return;
   }
-  rep.explanation = "Could not tilt the " + src + " over the " + tgt + ".";
+  // The gesture took the container too: grasp it first, with the grasp's
+  // fallbacks (Position, then Hand: the other arm).
+  const Work before = w;
+  const ActionReport first = rep;
+  const auto hand = take(w, i, a, src, rep);
+  if (!hand) {
+    rep.explanation = "Could not take the " + src + " to pour from it: " + rep.explanation;
+    return;
+  }
+  auto why = pour_held(w, i, *hand, src, tgt);
+  if (!why) return done(*hand, rep.explanation);
+  // The hand that took it cannot pour: with Hand dropped, the other arm
+  // takes it and pours, if it is free and has not failed already.
+  const api::Hand o = other(*hand);
+  const bool hand_dropped = std::any_of(rep.dropped.begin(), rep.dropped.end(), [](const DroppedAttribute& d) { return d.attribute == api::AttributeKind::kHand; });
+  if (!hand_dropped && !before.holding.count(o) && a.priority(api::AttributeKind::kHand) < a.priority(api::AttributeKind::kActionSymbol)) {
+    Work retry = before;
+    ActionReport r2 = first;
+    r2.dropped.push_back({api::AttributeKind::kHand, *why});
+    api::HandAction forced = a;
+    forced.hand.value = api::action_hand(o);
+    forced.set_priority(api::AttributeKind::kHand, api::kMaxPriority);  // this time the hand stays
+    if (const auto h2 = take(retry, i, forced, src, r2)) {
+      const auto why2 = pour_held(retry, i, *h2, src, tgt);
+      if (!why2) {
+        w = std::move(retry);
+        rep = std::move(r2);
+        return done(*h2, rep.explanation);
+      }
+      why = *why + "; " + *why2;
+    } else {
+      why = *why + "; " + r2.explanation;
+    }
+  }
+  w = before;  // nothing of this action happens
+  const auto kept = rep.dropped;
+  rep = first;
+  rep.dropped = kept;
+  rep.explanation = "Could not pour from the " + src + " into the " + tgt + ": " + *why + ".";
 }
 
 void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a, ActionReport& rep) {
@@ -263,7 +422,16 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
     const api::Hand h = a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
     if (w.holding.count(h)) obj = w.holding.at(h);
   }
-  const auto giver = obj.empty() ? std::nullopt : w.holder(obj);
+  auto giver = obj.empty() ? std::nullopt : w.holder(obj);
+  if (!giver && !obj.empty()) {
+    // Not held yet: the giver takes it first, with the grasp's fallbacks
+    // (Position, then Hand: the other arm).
+    giver = take(w, i, a, obj, rep);
+    if (!giver) {
+      rep.explanation = "Could not take the " + obj + " to hand it over: " + rep.explanation;
+      return;
+    }
+  }
   if (!giver) {
     rep.explanation = "Nothing to hand over: the object is not held.";
     return;
@@ -276,6 +444,7 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
   const Group& both = w.m->group("both_arms");
   CollisionChecker check(*w.m, w.scene);
   check.allow_contact(obj, w.m->hand_links(receiver));
+  for (const auto& c : w.planner_options().allowed_contacts) check.allow_contact(c.object, c.links);
   std::string why = "no place above the table where both hands meet";
   // Meeting points: above the table, towards the robot (root frame offsets
   // from the table's centre).
@@ -295,7 +464,7 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
     if (!ql) continue;
     Eigen::VectorXd goal(static_cast<Eigen::Index>(both.variables.size()));
     for (std::size_t k = 0; k < both.variables.size(); ++k) goal[static_cast<Eigen::Index>(k)] = ql.value()[both.variables[k]];
-    PlannerOptions po = w.o->grasp.planner;
+    PlannerOptions po = w.planner_options();
     po.allowed_contacts.push_back({obj, w.m->hand_links(receiver)});
     auto meet = w.planner->plan(w.scene, "both_arms", w.q, goal, po);
     if (!meet) {
@@ -336,7 +505,7 @@ TaskPlan plan_task(MotionPlanner& planner, const RobotModel& model, const api::T
     if (a.object_model.value) (void)bound(binding, scene, *a.object_model.value, "action[" + std::to_string(i) + "].object_model");
     if (a.target_object) (void)bound(binding, scene, *a.target_object, "action[" + std::to_string(i) + "].target_object");
   }
-  Work w{&planner, &model, &table, &options, scene, start, {}, {}};
+  Work w{&planner, &model, &table, &options, scene, start, {}, {}, {}, {}, {}};
   TaskPlan plan;
   for (std::size_t idx = 0; idx < task.actions.size(); ++idx) {
     const int i = static_cast<int>(idx);
@@ -369,6 +538,14 @@ ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, con
   out.scene = scene;
   Eigen::VectorXd q = start;
   auto tool = [&](api::Hand h) { return forward_kinematics(model, q)[static_cast<std::size_t>(model.tool_link(h))]; };
+  auto where = [&](const std::string& name) {
+    if (const AttachedObject* held = out.scene.attached_object(name))
+      return Eigen::Vector3d((forward_kinematics(model, q)[static_cast<std::size_t>(held->link)] * held->object.pose).translation());
+    return Eigen::Vector3d(out.scene.object(name).pose.translation());
+  };
+  // Pours: the container's centre relative to the target's at the end of
+  // the tilt (the first pour motion of the action), table frame.
+  std::map<int, Eigen::Vector3d> poured;
   for (const TaskMotion& m : plan.motions) {
     if (m.plan) {
       // Every point of the trajectory, in order; held objects are attached
@@ -376,6 +553,14 @@ ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, con
       const Group& g = model.group(m.plan->group);
       for (const auto& p : m.plan->trajectory.points)
         for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = p.positions[k];
+    }
+    if (m.kind == MotionKind::kPour && !poured.count(m.action)) {
+      const auto& a = task.actions.at(static_cast<std::size_t>(m.action));
+      if (a.target_object) {
+        const auto it = binding.find(*a.target_object);
+        if (it != binding.end() && out.scene.has_object(it->second))
+          poured[m.action] = table.linear().transpose() * (where(m.object) - where(it->second));
+      }
     }
     apply_fingers(m.fingers, q);
     if (m.attach) out.scene.attach(m.object, model.tool_link(m.hand), tool(m.hand), model.hand_links(m.hand));
@@ -394,7 +579,17 @@ ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, con
     c.object = bound(binding, out.scene, step.object, "step.object");
     c.reference = bound(binding, out.scene, *step.relation.reference, "step.relation.reference");
     c.expected = step.relation.offset_m;
-    if (!out.scene.attached_object(c.object) && !out.scene.attached_object(c.reference)) {
+    if (step.kind == api::StepKind::kPour) {
+      // Poured into the reference: the container was over it when tilted.
+      c.expected = Eigen::Vector3d::Zero();
+      c.error = INFINITY;  // never poured
+      for (const int a : step.actions)
+        if (poured.count(a)) {
+          c.actual = poured.at(a);
+          c.error = c.actual.head<2>().norm();
+          c.ok = c.error <= tolerance;
+        }
+    } else if (!out.scene.attached_object(c.object) && !out.scene.attached_object(c.reference)) {
       c.actual = table.linear().transpose() * (out.scene.object(c.object).pose.translation() - out.scene.object(c.reference).pose.translation());
       c.error = (c.actual - c.expected).head<2>().norm();
       c.ok = c.error <= tolerance;

@@ -96,6 +96,34 @@ TEST(Grasp, EveryTypeOnEveryShape) {
   }
 }
 
+TEST(Grasp, AWrapOfAShortObjectKeepsThePalmAboveItsBase) {
+  // The catalogue's cup: 9.5 cm high. At mid-height the 10 cm palm would
+  // reach below the cup's base, into the table it stands on.
+  const RobotModel& m = robot();
+  const Shape cup = Shape::cylinder(0.04, 0.095);
+  for (const Hand h : {Hand::kLeft, Hand::kRight}) {
+    const auto cs = grasp_candidates(m, h, RobotGrasp::kWrap, cup);
+    ASSERT_FALSE(cs.empty());
+    Eigen::VectorXd q = m.default_state();
+    const LinkPoses p = forward_kinematics(m, q);
+    const int palm = m.link_index(std::string(api::to_string(h)) + "_palm");
+    for (const auto& c : cs) {
+      // Lowest corner of the palm box in the object frame.
+      const Eigen::Isometry3d palm_in_object = c.tcp_in_object * p[static_cast<std::size_t>(m.tool_link(h))].inverse() * p[static_cast<std::size_t>(palm)];
+      const auto& g = m.links()[static_cast<std::size_t>(palm)].collision.front();
+      double lowest = INFINITY;
+      for (int corner = 0; corner < 8; ++corner) {
+        const Eigen::Vector3d local((corner & 1 ? 0.5 : -0.5) * g.shape.size.x(), (corner & 2 ? 0.5 : -0.5) * g.shape.size.y(),
+                                    (corner & 4 ? 0.5 : -0.5) * g.shape.size.z());
+        lowest = std::min(lowest, (palm_in_object * g.origin * local).z());
+      }
+      EXPECT_GT(lowest, -0.095 / 2 + 0.01) << "palm below the base";
+      // Still a grasp of the side, below the top.
+      EXPECT_LT(c.tcp_in_object.translation().z(), 0.095 / 2);
+    }
+  }
+}
+
 TEST(Grasp, RoundObjectsGetOneGraspPerStepBoxesFour) {
   const RobotModel& m = robot();
   EXPECT_EQ(grasp_candidates(m, Hand::kRight, RobotGrasp::kWrap, Shape::cylinder(0.03, 0.1)).size(), 12u);

@@ -12,6 +12,7 @@
 // approach and grasp motions; task_planner.hpp plans whole tasks with it.
 
 #include <Eigen/Geometry>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,10 @@ struct GraspActionOptions {
   double position_tolerance = 0.05;
   PlannerOptions planner;  ///< for each motion; its time_budget bounds each motion
   GraspOptions grasp;
+  /// Hands that hold an object (the scene object's name) and so cannot
+  /// grasp: a grasp by such a hand fails with that as the reason (and, with
+  /// Hand dropped, the other hand is tried).
+  std::map<api::Hand, std::string> holding;
 };
 
 /// An attribute that was dropped, and why.

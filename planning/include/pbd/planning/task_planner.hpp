@@ -73,7 +73,15 @@ struct TaskPlannerOptions {
   double place_clearance = 0.002;///< m between a placed object and the table
 };
 
-/// Plans every action of `task` in order. An action that cannot be planned
+/// Plans every action of `task` in order. A pour or hand-over of an object
+/// no hand holds yet grasps it first, with the grasp's fallbacks (hands that
+/// hold something are not used); a pour whose grasping hand cannot then
+/// pour drops Hand and has the other arm take and pour (when Hand's
+/// priority is below the action symbol's). A pour into an object the other
+/// hand holds pours over it where that hand holds it. A release without a
+/// reference object that cannot be done at the demonstrated place tries,
+/// with Position dropped, the place as far from where the object was taken
+/// in this scene as the demonstration put it. An action that cannot be planned
 /// is reported and skipped (with the actions that depend on it: the release
 /// of an object never grasped). Throws PlanningError kEmptyTask (no
 /// actions), kUnknownObject (an action's object model not in `binding`, or
@@ -83,7 +91,9 @@ struct TaskPlannerOptions {
                                  const Scene& scene, const ObjectBinding& binding, const Eigen::Isometry3d& table,
                                  const Eigen::VectorXd& start, const TaskPlannerOptions& options = {});
 
-/// Where a step's object should be relative to its reference, and where it is.
+/// Where a step's object should be relative to its reference, and where it
+/// is. For a pour step: the container's centre relative to the target's at
+/// the end of the tilt (expected zero: over it).
 struct GoalCheck {
   int step = -1;                 ///< index into TaskModel::steps
   std::string object, reference; ///< scene objects

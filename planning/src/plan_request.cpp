@@ -1,0 +1,44 @@
+#include "pbd/planning/plan_request.hpp"
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+
+#include "pbd/planning/error.hpp"
+
+namespace pbd::planning {
+
+api::Result<PlanOutcome, MatchFailure> plan_request(MotionPlanner& planner, const MotionSetup& setup, const api::TaskModel& task,
+                                                    const api::SceneDescription& scene, const std::string& plan_id,
+                                                    const std::string& scene_source) {
+  using R = api::Result<PlanOutcome, MatchFailure>;
+  if (task.actions.empty()) throw PlanningError(ErrorKind::kEmptyTask, "model.actions", task.id, "the task model has no actions");
+  const Scene planning_scene = build_scene(scene, *setup.catalog, setup.table);
+  auto match = match_objects(task, scene, *setup.catalog, setup.match);
+  if (!match) return R::fail(match.error());
+  const auto t0 = std::chrono::steady_clock::now();
+  const TaskPlan plan = plan_task(planner, *setup.robot, task, planning_scene, match.value().binding, setup.table.pose,
+                                  setup.start, setup.planner);
+  const double planning_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const ExecutionResult run = execute(*setup.robot, task, planning_scene, match.value().binding, setup.table.pose, setup.start,
+                                      plan, setup.goal_tolerance);
+  PlanRecord rec;
+  rec.plan_id = plan_id;
+  rec.task = &task;
+  rec.match = &match.value();
+  rec.plan = &plan;
+  rec.execution = &run;
+  rec.table = setup.table.pose;
+  rec.start = setup.start;
+  rec.planning_time_s = planning_s;
+  rec.scene_source = scene_source;
+  PlanOutcome out;
+  out.plan_json = plan_to_json(rec, *setup.robot, setup.json).dump();
+  out.complete = plan.complete;
+  out.goal_reached = run.goal_reached;
+  out.fallbacks = fallback_sentences(task, plan);
+  for (const auto& a : plan.actions) out.explanations.push_back(a.explanation);
+  out.planning_time_s = planning_s;
+  return R::ok(std::move(out));
+}
+
+}  // namespace pbd::planning
