@@ -2,7 +2,7 @@ add_subdirectory(common)
 
 pbd_executable(pbd-perception SOURCES perception/main.cpp DEPS pbd::common pbd::perception)
 pbd_executable(pbd-learning SOURCES learning/main.cpp DEPS pbd::common pbd::learning)
-pbd_executable(pbd-motion SOURCES motion/main.cpp DEPS pbd::common pbd::planning)
+pbd_executable(pbd-motion SOURCES motion/main.cpp DEPS pbd::common pbd::planning pbd::learning nlohmann_json::nlohmann_json)
 pbd_executable(pbd-devices SOURCES devices/main.cpp DEPS pbd::common pbd::sim)
 pbd_executable(pbd-gateway SOURCES gateway/main.cpp gateway/http_api.cpp
   DEPS pbd::common nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)

@@ -149,3 +149,9 @@ target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
 # matching, the plan document and its schema, the bundled pour in a new scene.
 pbd_planning_test(task_request_test pbd::learning pbd::sim)
 target_compile_definitions(task_request_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# pbd-motion alone on DDS (issue 9): plan_task by stored model id, inline
+# model, bad input, the current scene.
+pbd_test(integration_motion_test SOURCES integration/motion_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
+target_compile_definitions(integration_motion_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+add_dependencies(integration_motion_test pbd-motion)

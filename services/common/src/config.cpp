@@ -139,6 +139,22 @@ const std::vector<ConfigKey>& config_keys() {
       // learning keys
       // perception keys
       // motion keys
+      string_key("motion.robot_urdf", "",
+                 "robot URDF file; empty: robot/pbd_dual_pa10.urdf of the data folder ($PBD_DATA_DIR or the source tree's data/)"),
+      string_key("motion.robot_srdf", "", "robot SRDF-style file; empty: robot/pbd_dual_pa10.srdf of the data folder"),
+      string_key("motion.objects_file", "", "object catalogue; empty: objects/objects.json of the data folder"),
+      string_key("motion.planner", "RRTConnect", "OMPL planner of every motion (RRTConnect, RRT, PRM, ...)"),
+      double_key("motion.time_budget_s", "1.0", "time budget of each planned motion, s (a task plans tens of motions)", 0.05, 60.0),
+      string_key("motion.start_state", "home", "SRDF group state every plan starts from (\"home\")"),
+      double_key("motion.table_x", "0.75", "table-top centre ahead of the robot's base (base_link x), m", -5.0, 5.0),
+      double_key("motion.table_y", "0.0", "table-top centre to the robot's left (base_link y), m", -5.0, 5.0),
+      double_key("motion.table_height", "0.75", "table top above the robot's base (base_link z), m", 0.0, 3.0),
+      double_key("motion.table_yaw", "-1.5707963",
+                 "yaw of the task model's table frame in base_link, rad (-pi/2: the robot stands where the demonstrator stood)",
+                 -6.3, 6.3),
+      int_key("motion.queue_limit", "8", "plan requests waiting at most; more are answered status 2 (busy)", 1, 1000),
+      int_key("motion.max_points", "20", "points kept per trajectory in a plan document (0: all)", 0, 100000),
+      double_key("motion.goal_tolerance_m", "0.03", "horizontal error the execution check accepts per goal, m", 0.001, 1.0),
   };
   return kKeys;
 }
