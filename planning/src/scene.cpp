@@ -6,6 +6,7 @@
 #include <cmath>
 #include <optional>
 
+#include "octomap_voxels.hpp"
 #include "pbd/planning/error.hpp"
 
 namespace pbd::planning {
@@ -113,29 +114,18 @@ void Scene::set_octomap(const std::shared_ptr<const octomap::OcTree>& map, const
   // each of their voxels is judged on its own.
   auto kept = std::make_shared<octomap::OcTree>(map->getResolution());
   kept->setOccupancyThres(map->getOccupancyThres());
-  const double res = map->getResolution();
   std::optional<Shape> slab;
   Eigen::Isometry3d slab_pose = Eigen::Isometry3d::Identity();
   if (table_) {
     slab = Shape::box(table_->size.x(), table_->size.y(), table_->thickness);
     slab_pose = table_->pose * Eigen::Translation3d(0, 0, -table_->thickness / 2);
   }
-  for (auto it = map->begin_leafs(); it != map->end_leafs(); ++it) {
-    if (!map->isNodeOccupied(*it)) continue;
-    const double size = it.getSize();
-    const int n = std::max(1, static_cast<int>(std::lround(size / res)));
-    const Eigen::Vector3d corner = Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - Eigen::Vector3d::Constant(size / 2 - res / 2);
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k) {
-          const Eigen::Vector3d p = corner + res * Eigen::Vector3d(i, j, k);
-          bool known = slab && inside(*slab, slab_pose, p, options.padding);
-          for (const auto& o : objects_) known = known || inside(o.shape, o.pose, p, options.padding);
-          if (!known)
-            kept->setNodeValue(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())),
-                               it->getLogOdds());
-        }
-  }
+  detail::for_each_occupied_voxel(*map, [&](const Eigen::Vector3d& p, float log_odds) {
+    bool known = slab && inside(*slab, slab_pose, p, options.padding);
+    for (const auto& o : objects_) known = known || inside(o.shape, o.pose, p, options.padding);
+    if (!known)
+      kept->setNodeValue(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), log_odds);
+  });
   kept->updateInnerOccupancy();
   octomap_ = std::move(kept);
 }

@@ -10,6 +10,7 @@
 #include <memory>
 #include <numbers>
 
+#include "octomap_voxels.hpp"
 #include "pbd/api/error.hpp"
 
 namespace pbd::planning {
@@ -165,22 +166,13 @@ Scene build_scene(const api::SceneDescription& d, const api::ObjectCatalog& cata
       }
     }
     if (!in) throw api::InputError("scene.octomap_path", d.octomap_path, "not an OctoMap OcTree file (.bt binary or .ot)");
-    // Into the root frame, voxel by voxel (a pruned leaf is many voxels).
-    const double res = in->getResolution();
-    auto out = std::make_shared<octomap::OcTree>(res);
+    // Into the root frame, voxel by voxel.
+    auto out = std::make_shared<octomap::OcTree>(in->getResolution());
     out->setOccupancyThres(in->getOccupancyThres());
-    for (auto it = in->begin_leafs(); it != in->end_leafs(); ++it) {
-      if (!in->isNodeOccupied(*it)) continue;
-      const double size = it.getSize();
-      const int n = std::max(1, static_cast<int>(std::lround(size / res)));
-      const Eigen::Vector3d corner = Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - Eigen::Vector3d::Constant(size / 2 - res / 2);
-      for (int a = 0; a < n; ++a)
-        for (int b = 0; b < n; ++b)
-          for (int c = 0; c < n; ++c) {
-            const Eigen::Vector3d p = table.pose * (corner + res * Eigen::Vector3d(a, b, c));
-            out->updateNode(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), true);
-          }
-    }
+    detail::for_each_occupied_voxel(*in, [&](const Eigen::Vector3d& v, float) {
+      const Eigen::Vector3d p = table.pose * v;
+      out->updateNode(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), true);
+    });
     out->updateInnerOccupancy();
     s.set_octomap(out);
   }

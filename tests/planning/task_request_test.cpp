@@ -238,6 +238,7 @@ TEST(PourDemo, TheOtherArmsInTheNewScene) {
   const PlanOutcome& o = p.outcome;
   for (const auto& e : o.explanations) std::printf("  %s\n", e.c_str());
   for (const auto& f : o.fallbacks) std::printf("  fallback: %s\n", f.c_str());
+  std::printf("plan_task: %.2f s (this run; budgets 1 s a motion), plan document %zu bytes\n", o.planning_time_s, o.plan_json.size());
   ASSERT_TRUE(o.complete);
   EXPECT_TRUE(o.goal_reached);
   const auto doc = nlohmann::json::parse(o.plan_json);
