@@ -3,6 +3,7 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
+#include "pbd/api/error.hpp"
 #include "pbd/planning/error.hpp"
 
 namespace pbd::planning {
@@ -12,6 +13,9 @@ api::Result<PlanOutcome, MatchFailure> plan_request(MotionPlanner& planner, cons
                                                     const std::string& scene_source) {
   using R = api::Result<PlanOutcome, MatchFailure>;
   if (task.actions.empty()) throw PlanningError(ErrorKind::kEmptyTask, "model.actions", task.id, "the task model has no actions");
+  if (task.actions.size() > setup.max_actions)
+    throw api::InputError("model.actions", std::to_string(task.actions.size()) + " actions",
+                          "a plan request may have at most " + std::to_string(setup.max_actions) + " actions");
   const Scene planning_scene = build_scene(scene, *setup.catalog, setup.table);
   auto match = match_objects(task, scene, *setup.catalog, setup.match);
   if (!match) return R::fail(match.error());

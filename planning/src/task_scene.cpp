@@ -85,11 +85,33 @@ void search(const std::vector<std::vector<double>>& cost, std::size_t row, std::
     used[c] = false;
   }
 }
+// Assignments an exhaustive search may visit; past that (a request with
+// dozens of same-label objects), each model object in turn takes its
+// cheapest free candidate.
+constexpr double kMaxSearch = 200000;
+
 Assignment assign(const std::vector<std::vector<double>>& cost, std::size_t cols, std::pair<int, int> forbid = {-1, -1}) {
   Assignment best;
   std::vector<int> cur(cost.size(), -1);
   std::vector<bool> used(cols, false);
-  search(cost, 0, cur, used, 0, forbid, best);
+  double size = 1;
+  for (std::size_t k = 0; k < cost.size(); ++k) size *= static_cast<double>(cols - k);
+  if (size <= kMaxSearch) {
+    search(cost, 0, cur, used, 0, forbid, best);
+    return best;
+  }
+  best.cost = 0;
+  for (std::size_t r = 0; r < cost.size(); ++r) {
+    int pick = -1;
+    for (std::size_t c = 0; c < cols; ++c) {
+      if (used[c] || (forbid.first == static_cast<int>(r) && forbid.second == static_cast<int>(c))) continue;
+      if (pick < 0 || cost[r][c] < cost[r][static_cast<std::size_t>(pick)]) pick = static_cast<int>(c);
+    }
+    if (pick < 0) return Assignment{};  // cannot happen: cols >= rows + 1 when forbidding
+    used[static_cast<std::size_t>(pick)] = true;
+    best.col.push_back(pick);
+    best.cost += cost[r][static_cast<std::size_t>(pick)];
+  }
   return best;
 }
 

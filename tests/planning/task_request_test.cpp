@@ -121,6 +121,31 @@ TEST(Matching, LookAlikesAreAmbiguous) {
   EXPECT_TRUE(match_objects(task, s, catalog()));
 }
 
+std::string numbered(const char* prefix, int i) {
+  std::string s(prefix);
+  s += std::to_string(i);
+  return s;
+}
+
+TEST(Matching, ManyLookAlikeLabelsStayFast) {
+  // 30 cups in the model and 31 in the scene, each a hue of its own but
+  // one: 31!/1! assignments are too many to search; the greedy pass binds
+  // each to the cup of its hue (a request like this must not hold the planner).
+  api::TaskModel task;
+  api::SceneDescription s;
+  for (int i = 0; i < 31; ++i) {
+    api::ObjectModel o = model_object(numbered("m", i), "cup", 0, {0.08, 0.08, 0.1});
+    o.hue_histogram = hue(i % 12, 0.5 * (i / 12) / 3.0, (i + 5) % 12);
+    if (i < 30) task.objects.push_back(o);
+    api::SceneObjectEntry e = entry(numbered("s", i), "cup", 0.01 * i, 0);
+    e.hue_histogram = o.hue_histogram;
+    s.objects.push_back(e);
+  }
+  const auto r = match_objects(task, s, catalog());
+  ASSERT_TRUE(r) << r.error().message;
+  for (int i = 0; i < 30; ++i) EXPECT_EQ(r.value().binding.at(numbered("m", i)), numbered("s", i));
+}
+
 TEST(SceneBuilding, CatalogueGeometryOnTheTableInTheRobotFrame) {
   api::SceneDescription d;
   d.objects = {entry("b", "bottle", 0.2, -0.1), entry("box", "unknown", -0.3, 0.1)};
@@ -339,6 +364,15 @@ TEST(PlanRequest, BadInput) {
   empty.id = "empty";
   try {
     (void)plan_request(planner, setup, empty, pour_scene(), "p");
+    ADD_FAILURE() << "no error";
+  } catch (const api::InputError& e) {
+    EXPECT_EQ(e.field(), "model.actions");
+  }
+  // Too many actions for one request.
+  api::TaskModel huge = pbd::test::pour_model();
+  while (huge.actions.size() <= setup.max_actions) huge.actions.push_back(huge.actions.back());
+  try {
+    (void)plan_request(planner, setup, huge, pour_scene(), "p");
     ADD_FAILURE() << "no error";
   } catch (const api::InputError& e) {
     EXPECT_EQ(e.field(), "model.actions");

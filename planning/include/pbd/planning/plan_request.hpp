@@ -30,6 +30,9 @@ struct MotionSetup {
   MatchOptions match;
   PlanJsonOptions json;
   double goal_tolerance = 0.03;               ///< m, horizontal, for the execution check
+  /// Most actions a request may plan (each takes up to a few motion
+  /// budgets): a bound on how long one request can hold the planner.
+  std::size_t max_actions = 100;
 };
 
 /// A plan that was made (complete or not: see `complete`).
@@ -44,8 +47,9 @@ struct PlanOutcome {
 
 /// Plans `task` in `scene`. A scene without the model's objects is the
 /// expected failure MatchFailure. Throws api::InputError naming the field
-/// for a bad scene (build_scene) and PlanningError for bad input to the
-/// planner (an empty task: "model.actions", a start in collision).
+/// for a bad scene (build_scene), "model.actions" for more than
+/// max_actions actions, and PlanningError for bad input to the planner (an
+/// empty task: "model.actions", a start in collision).
 [[nodiscard]] api::Result<PlanOutcome, MatchFailure> plan_request(MotionPlanner& planner, const MotionSetup& setup,
                                                                   const api::TaskModel& task,
                                                                   const api::SceneDescription& scene,

@@ -101,7 +101,8 @@ struct MatchResult {
 /// Binds every object model of `task` to a distinct object of `scene` with
 /// the same label, choosing among same-label objects the assignment of
 /// least total cost (hue histogram distance plus size_weight times size
-/// difference; every assignment is searched). Scene objects without
+/// difference; every assignment is searched, or, past 200000 assignments
+/// of one label, each model object takes its cheapest free one in turn). Scene objects without
 /// dimensions take their catalogue template's. Fails when a label has
 /// fewer scene objects than model objects, or when another assignment is
 /// within ambiguity_margin of the best and binds a model object elsewhere
