@@ -4,7 +4,7 @@ pbd_executable(pbd-learning SOURCES learning/main.cpp learning/job.cpp learning/
   DEPS pbd::common pbd::learning nlohmann_json::nlohmann_json)
 pbd_executable(pbd-perception SOURCES perception/main.cpp perception/perception_node.cpp perception/frame_ring.cpp perception/object_library.cpp
   DEPS pbd::common pbd::perception pbd::sim nlohmann_json::nlohmann_json)
-pbd_executable(pbd-motion SOURCES motion/main.cpp DEPS pbd::common pbd::planning)
+pbd_executable(pbd-motion SOURCES motion/main.cpp DEPS pbd::common pbd::planning pbd::learning nlohmann_json::nlohmann_json)
 pbd_executable(pbd-devices SOURCES devices/main.cpp devices/player.cpp DEPS pbd::common pbd::sim)
 pbd_executable(pbd-gateway SOURCES gateway/main.cpp gateway/http_api.cpp
   DEPS pbd::common nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)

@@ -173,3 +173,13 @@ add_executable(attention_bench bench/attention_bench.cpp ../services/perception/
 target_link_libraries(attention_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark)
 target_include_directories(attention_bench PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
 pbd_target_defaults(attention_bench)
+# Task requests as pbd-motion serves them (issue 9): scene building, object
+# matching, the plan document and its schema, the bundled pour in a new scene.
+pbd_planning_test(task_request_test pbd::learning pbd::sim)
+target_compile_definitions(task_request_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# pbd-motion alone on DDS (issue 9): plan_task by stored model id, inline
+# model, bad input, the current scene.
+pbd_test(integration_motion_test SOURCES integration/motion_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
+target_compile_definitions(integration_motion_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+add_dependencies(integration_motion_test pbd-motion)
