@@ -30,6 +30,7 @@ case "$what" in
     "$build_dir/tests/octomap_bench"
     "$build_dir/tests/cch_bench"
     "$build_dir/tests/template_matching_bench"
-    "$build_dir/tests/model_store_bench" ;;
+    "$build_dir/tests/model_store_bench"
+    "$build_dir/tests/gateway_wrk_bench" ;;
   build) ;;
 esac

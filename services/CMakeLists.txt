@@ -4,8 +4,9 @@ pbd_executable(pbd-perception SOURCES perception/main.cpp DEPS pbd::common pbd::
 pbd_executable(pbd-learning SOURCES learning/main.cpp DEPS pbd::common pbd::learning)
 pbd_executable(pbd-motion SOURCES motion/main.cpp DEPS pbd::common pbd::planning)
 pbd_executable(pbd-devices SOURCES devices/main.cpp devices/player.cpp DEPS pbd::common pbd::sim)
-pbd_executable(pbd-gateway SOURCES gateway/main.cpp gateway/http_api.cpp
-  DEPS pbd::common nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
+pbd_executable(pbd-gateway SOURCES gateway/main.cpp gateway/http_api.cpp gateway/auth.cpp
+  gateway/board.cpp gateway/metrics.cpp gateway/bundle_intake.cpp
+  DEPS pbd::common pbd::learning pbd::sim nlohmann_json::nlohmann_json PkgConfig::HTTPLIB prometheus-cpp::core)
 pbd_executable(pbdctl SOURCES pbdctl/main.cpp
-  DEPS pbd::api CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
+  DEPS pbd::api pbd::sim CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
 pbd_executable(pbd-eval SOURCES eval/main.cpp eval/stereo_eval.cpp eval/objects_eval.cpp eval/bundle_cmd.cpp DEPS pbd::learning pbd::perception pbd::sim CLI11::CLI11)

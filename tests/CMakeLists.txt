@@ -49,6 +49,11 @@ pbd_test(integration_services_test SOURCES integration/services_test.cpp
   DEPS PkgConfig::HTTPLIB TIMEOUT 600)
 add_dependencies(integration_services_test
   pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway)
+# The gateway alone, with the test as the other services' DDS side, and pbdctl.
+pbd_test(integration_gateway_test SOURCES integration/gateway_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim PkgConfig::HTTPLIB TIMEOUT 600)
+target_compile_definitions(integration_gateway_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
+add_dependencies(integration_gateway_test pbd-gateway pbdctl)
 
 # Benchmarks: run with `build/tests/dds_round_trip_bench` (not part of ctest:
 # they measure, they do not assert).
@@ -149,3 +154,11 @@ target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
 pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)
 pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::common pbd::sim TIMEOUT 300)
 add_dependencies(integration_devices_test pbd-devices)
+
+# GET /v1/models/{id} with wrk against a cpp-httplib hello world (not part of
+# ctest: it measures). Starts the real pbd-gateway.
+add_executable(gateway_wrk_bench bench/gateway_wrk_bench.cpp)
+target_link_libraries(gateway_wrk_bench PRIVATE pbd::learning pbd_test_support PkgConfig::HTTPLIB)
+pbd_target_defaults(gateway_wrk_bench)
+target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services")
+add_dependencies(gateway_wrk_bench pbd-gateway)

@@ -98,6 +98,7 @@ ListQuery list_query(const ModelFilter& f, std::string (*placeholder)(int n, boo
   };
   std::string where = " WHERE 1=1";
   if (!f.all_versions) where += " AND m.version = (SELECT MAX(x.version) FROM models x WHERE x.id = m.id)";
+  if (f.id) where += " AND m.id = " + param(*f.id);
   if (f.created_after) where += " AND m.created_at_us > " + param(to_us(*f.created_after));
   if (f.action_symbol || f.object_label || f.hand) {
     where += " AND EXISTS (SELECT 1 FROM model_actions a WHERE a.id = m.id AND a.version = m.version";

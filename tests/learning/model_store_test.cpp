@@ -224,6 +224,15 @@ TEST_P(StoreTest, ListFilters) {
   demo.demonstration = "demo-7";
   EXPECT_EQ(ids(store->list(demo)), (std::set<std::string>{"model-7@1"}));
 
+  // One id: its latest version, or with all_versions its history.
+  ModelFilter one;
+  one.id = "model-0";
+  EXPECT_EQ(ids(store->list(one)), (std::set<std::string>{"model-0@2"}));
+  one.all_versions = true;
+  EXPECT_EQ(ids(store->list(one)), (std::set<std::string>{"model-0@1", "model-0@2"}));
+  one.id = "model-99";
+  EXPECT_TRUE(store->list(one).empty());
+
   ModelFilter after;
   after.created_after = t_mid;
   for (const auto& r : store->list(after)) EXPECT_GT(r.created_at, t_mid);

@@ -128,13 +128,26 @@ const std::vector<ConfigKey>& config_keys() {
       double_key("gateway.down_after_s", "2.0",
                  "a service whose last heartbeat is older than this is reported down, seconds",
                  0.1, 60.0),
-      int_key("gateway.threads", "4", "HTTP worker threads of the gateway", 1, 64),
+      int_key("gateway.threads", "16", "HTTP worker threads of the gateway", 1, 64),
       // Shared by learning (writes), gateway and motion (read).
       string_key("store.url", "sqlite:pbd-models.db",
                  "model store: sqlite:<file>, or postgresql:<libpq connection string>"),
       // Shared by gateway (uploads), learning (reports) and perception (pictures).
       string_key("jobs.dir", "pbd-jobs", "directory of the jobs' bundles, reports and pictures"),
       // gateway keys
+      int_key("gateway.upload_limit_bytes", "1073741824",
+              "largest demonstration bundle (POST /v1/demonstrations body, and its unpacked size), bytes; "
+              "larger: HTTP 413", 1024, 1099511627776.0),
+      string_key("gateway.auth", "tokens",
+                 "tokens: bearer tokens from gateway.token_file; off: no authentication (explicitly)",
+                 {"tokens", "off"}),
+      string_key("gateway.token_file", "",
+                 "file of '<token> <scope>[,<scope>]' lines (scopes read, submit); empty with auth tokens: "
+                 "every protected route answers 401"),
+      double_key("gateway.start_job_timeout_s", "10", "wait for pbd-learning's start_job reply, seconds", 0.1, 600),
+      double_key("gateway.plan_timeout_s", "120", "wait for pbd-motion's plan_task reply, seconds", 1, 3600),
+      double_key("gateway.job_rate", "0",
+                 "default playback rate of a job's bundle: 1 real time, 0 as fast as possible", 0, 1000),
       // devices keys
       int_key("devices.max_queue", "8",
               "playbacks that may wait behind the running one (more: the play request is refused)", 0, 1000),

@@ -80,6 +80,8 @@ struct ModelFilter {
   std::optional<std::chrono::system_clock::time_point> created_after;
   /// The model's own demonstration or one it was merged from.
   std::optional<std::string> demonstration;
+  /// Only this model id (with all_versions: its version history).
+  std::optional<std::string> id;
   /// Every version, not only the latest one of each id.
   bool all_versions = false;
   std::size_t limit = 1000;  ///< at most this many rows

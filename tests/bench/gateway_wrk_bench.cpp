@@ -1,0 +1,149 @@
+// GET /v1/models/{id} requests per second of the real pbd-gateway, measured
+// with wrk (Debian's package), against a cpp-httplib hello-world server
+// started in the same run with the same worker threads, keep-alive and
+// TCP_NODELAY settings; prints each round and the median ratio (goal >= 0.8).
+//
+//   build/tests/gateway_wrk_bench [--seconds S] [--rounds N] [--connections C]
+//
+// Not a Google Benchmark program: the load comes from wrk, an external
+// process, against servers on 127.0.0.1 only; every run is bounded (rounds
+// x seconds). The gateway serves a real SQLite store holding one model of 6
+// hand actions (latest version fetched each request), with bearer tokens
+// on and its default logging (one info line per request).
+
+// Eigen (through pbd headers) before httplib: <resolv.h>'s `_res` macro breaks Eigen.
+#include "pbd/api/model_json.hpp"
+#include "pbd/learning/model_store.hpp"
+
+#include <httplib.h>
+#include <signal.h>
+
+#include <algorithm>
+#include <array>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "process.hpp"
+#include "sample_models.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+constexpr int kThreads = 16;          // gateway.threads default
+constexpr int kKeepAliveMax = 100;    // the gateway's keep-alive request count
+const std::string kToken = "bench-token-0123456789abcdef";
+
+/// Runs wrk against `url`; returns requests per second (0 if wrk failed).
+double wrk(const std::string& url, int seconds, int connections) {
+  const std::string cmd = "wrk -t2 -c" + std::to_string(connections) + " -d" + std::to_string(seconds) +
+                          "s -H 'Authorization: Bearer " + kToken + "' " + url + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return 0;
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
+  const int rc = pclose(p);
+  std::smatch m;
+  static const std::regex kRate(R"(Requests/sec:\s+([0-9.]+))");
+  if (rc != 0 || !std::regex_search(out, m, kRate)) {
+    std::cerr << "wrk failed (" << rc << "):\n" << out;
+    return 0;
+  }
+  if (out.find("Non-2xx") != std::string::npos) {
+    std::cerr << "wrk saw error answers:\n" << out;
+    return 0;
+  }
+  return std::stod(m[1].str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::signal(SIGPIPE, SIG_IGN);  // wrk closes connections the hello server writes to
+  int seconds = 5;
+  int rounds = 3;
+  int connections = 8;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--seconds") seconds = std::stoi(argv[i + 1]);
+    if (a == "--rounds") rounds = std::stoi(argv[i + 1]);
+    if (a == "--connections") connections = std::stoi(argv[i + 1]);
+  }
+  if (std::system("command -v wrk >/dev/null 2>&1") != 0) {
+    std::cerr << "gateway_wrk_bench: wrk not found; install Debian's wrk (deploy/debian-packages.txt)\n";
+    return 2;
+  }
+  std::string tmpl = (fs::temp_directory_path() / "pbd-wrk-XXXXXX").string();
+  if (mkdtemp(tmpl.data()) == nullptr) return 2;
+  const fs::path dir = tmpl;
+  {
+    auto store = pbd::learning::open_sqlite_store(dir / "models.db");
+    if (!store->put(pbd::test::sample_model(1, 3, "bench-model"))) return 2;
+  }
+  std::ofstream(dir / "tokens") << kToken << " read\n";
+
+  // The baseline: hello world, same library, threads and keep-alive.
+  httplib::Server hello;
+  hello.new_task_queue = [] { return new httplib::ThreadPool(kThreads); };
+  hello.set_keep_alive_max_count(kKeepAliveMax);
+  hello.set_tcp_nodelay(true);  // as the gateway
+  hello.Get("/hello", [](const httplib::Request&, httplib::Response& res) { res.set_content("hello", "text/plain"); });
+  const int hello_port = hello.bind_to_any_port("127.0.0.1");
+  std::thread hello_thread([&] { hello.listen_after_bind(); });
+
+  const int gw_port = pbd::test::free_port();
+  pbd::test::Process gw("gateway", {std::string(PBD_BIN_DIR) + "/pbd-gateway"},
+                        {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(gw_port)},
+                         {"PBD_GATEWAY_TOKEN_FILE", (dir / "tokens").string()},
+                         {"PBD_GATEWAY_THREADS", std::to_string(kThreads)},
+                         {"PBD_STORE_URL", "sqlite:" + (dir / "models.db").string()},
+                         {"PBD_JOBS_DIR", (dir / "jobs").string()}},
+                        dir / "logs");
+  httplib::Client probe("127.0.0.1", gw_port);
+  const bool up = pbd::test::eventually(
+      [&] {
+        auto r = probe.Get("/v1/models/bench-model", {{"Authorization", "Bearer " + kToken}});
+        return r && r->status == 200;
+      },
+      30s);
+  if (!up) {
+    std::cerr << "gateway did not serve the model:\n" << gw.err();
+    hello.stop();
+    hello_thread.join();
+    return 2;
+  }
+
+  const std::string hello_url = "http://127.0.0.1:" + std::to_string(hello_port) + "/hello";
+  const std::string gw_url = "http://127.0.0.1:" + std::to_string(gw_port) + "/v1/models/bench-model";
+  std::vector<double> ratios;
+  std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests\n", connections, seconds, kThreads,
+              kKeepAliveMax);
+  for (int r = 0; r < rounds; ++r) {
+    const double base = wrk(hello_url, seconds, connections);
+    const double rate = wrk(gw_url, seconds, connections);
+    const double ratio = base > 0 ? rate / base : 0;
+    ratios.push_back(ratio);
+    std::printf("round %d: hello-world %.0f req/s, GET /v1/models/{id} %.0f req/s, ratio %.3f\n", r + 1, base, rate,
+                ratio);
+    std::fflush(stdout);
+  }
+  std::sort(ratios.begin(), ratios.end());
+  const double median = ratios[ratios.size() / 2];
+  std::printf("gateway GET /v1/models/{id} / httplib hello-world: median ratio %.3f (goal >= 0.8)\n", median);
+
+  gw.signal(SIGTERM);
+  (void)gw.wait(30s);
+  hello.stop();
+  hello_thread.join();
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  return median > 0 ? 0 : 1;
+}
