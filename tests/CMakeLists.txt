@@ -49,6 +49,11 @@ pbd_test(integration_services_test SOURCES integration/services_test.cpp
   DEPS PkgConfig::HTTPLIB TIMEOUT 600)
 add_dependencies(integration_services_test
   pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway)
+# The gateway's plain-C++ parts (token file, state boards), compiled in.
+pbd_test(gateway_units_test SOURCES gateway/gateway_units_test.cpp
+  ${PROJECT_SOURCE_DIR}/services/gateway/auth.cpp ${PROJECT_SOURCE_DIR}/services/gateway/board.cpp
+  DEPS pbd::api nlohmann_json::nlohmann_json)
+target_include_directories(gateway_units_test PRIVATE ${PROJECT_SOURCE_DIR}/services/gateway)
 # The gateway alone, with the test as the other services' DDS side, and pbdctl.
 pbd_test(integration_gateway_test SOURCES integration/gateway_test.cpp
   DEPS pbd::common pbd::learning pbd::sim PkgConfig::HTTPLIB TIMEOUT 600)

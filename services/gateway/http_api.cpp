@@ -6,6 +6,7 @@
 
 #include <httplib.h>
 
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <cmath>
@@ -155,22 +156,33 @@ struct HttpApi::Impl {
   std::thread thread;
   std::atomic<bool> stopping{false};
 
+  // Store connections: a few, so that request threads do not all queue on
+  // one store's lock (SQLite in WAL mode reads concurrently); each request
+  // thread uses one of them. Opened on first use, and again after a failure.
+  static constexpr std::size_t kStoreConnections = 4;
   std::mutex store_mu;
-  std::unique_ptr<learning::ModelStore> store;
+  std::array<std::shared_ptr<learning::ModelStore>, kStoreConnections> stores;
+  std::atomic<std::size_t> next_thread{0};
 
   using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
 
-  /// The model store, opened on first use (and again after a failure).
-  learning::ModelStore& model_store() {
+  std::size_t store_slot() {
+    thread_local const std::size_t slot = next_thread.fetch_add(1) % kStoreConnections;
+    return slot;
+  }
+
+  /// This thread's store connection (kept alive by the pointer while in use).
+  std::shared_ptr<learning::ModelStore> model_store() {
+    const std::size_t slot = store_slot();
     std::lock_guard lock(store_mu);
-    if (!store) {
+    if (!stores[slot]) {
       try {
-        store = learning::open_store(settings.store_url);
+        stores[slot] = learning::open_store(settings.store_url);
       } catch (const std::exception& e) {
         throw HttpError{503, "store_unavailable", std::string("model store unavailable: ") + e.what(), ""};
       }
     }
-    return *store;
+    return stores[slot];
   }
 
   /// Checks the bearer token for `scope`; answers 401/403 and returns false
@@ -213,7 +225,7 @@ struct HttpApi::Impl {
         send_error(res, 400, "bad_request", e.what(), e.field());
       } catch (const learning::StoreFailure& e) {
         std::lock_guard lock(store_mu);
-        store.reset();  // reopen on the next request
+        stores[store_slot()].reset();  // reopen on the next request
         send_error(res, 503, "store_unavailable", e.what());
       }
     };
@@ -488,7 +500,7 @@ struct HttpApi::Impl {
     count("limit", 1, 1000, f.limit);
     count("offset", 0, 1'000'000'000, f.offset);
     json models = json::array();
-    for (const auto& s : model_store().list(f)) models.push_back(summary_json(s));
+    for (const auto& s : model_store()->list(f)) models.push_back(summary_json(s));
     send_json(res, 200, {{"models", models}, {"limit", f.limit}, {"offset", f.offset}});
   }
 
@@ -519,11 +531,11 @@ struct HttpApi::Impl {
       if (k != "version") throw HttpError{400, "bad_request", "unknown query parameter '" + k + "'; known: version", k};
     }
     const auto version = version_param(req);
-    auto& store = model_store();
+    const auto store = model_store();
     learning::ModelFilter f;
     f.id = id;
     f.all_versions = version.has_value();
-    const auto rows = store.list(f);
+    const auto rows = store->list(f);
     int found = 0;
     for (const auto& r : rows) {
       if (!version || r.version == *version) found = r.version;
@@ -540,7 +552,7 @@ struct HttpApi::Impl {
       if (auto it = model_cache.find(key); it != model_cache.end()) text = it->second;
     }
     if (!text) {
-      auto got = store.get(id, found);
+      auto got = store->get(id, found);
       if (!got) {
         const auto& e = got.error();  // deleted between the two calls
         throw HttpError{404, "not_found", e.message, e.field.empty() ? "id" : e.field};
@@ -563,7 +575,7 @@ struct HttpApi::Impl {
     f.id = id;
     f.all_versions = true;
     json versions = json::array();
-    for (const auto& s : model_store().list(f)) versions.push_back(summary_json(s));
+    for (const auto& s : model_store()->list(f)) versions.push_back(summary_json(s));
     if (versions.empty()) throw HttpError{404, "not_found", "no model '" + id + "'", "id"};
     send_json(res, 200, {{"id", id}, {"versions", versions}});
   }
@@ -613,7 +625,7 @@ struct HttpApi::Impl {
       }
       // The gateway reads the same store motion does: an unknown model is
       // told here, without a round trip.
-      auto got = model_store().get(id.get<std::string>(), version);
+      auto got = model_store()->get(id.get<std::string>(), version);
       if (!got) {
         throw HttpError{400, "unknown_model", got.error().message,
                         got.error().field == "version" ? "version" : "model_id"};
