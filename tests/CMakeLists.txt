@@ -49,6 +49,16 @@ pbd_test(integration_services_test SOURCES integration/services_test.cpp
   DEPS PkgConfig::HTTPLIB TIMEOUT 600)
 add_dependencies(integration_services_test
   pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway)
+# The gateway's plain-C++ parts (token file, state boards), compiled in.
+pbd_test(gateway_units_test SOURCES gateway/gateway_units_test.cpp
+  ${PROJECT_SOURCE_DIR}/services/gateway/auth.cpp ${PROJECT_SOURCE_DIR}/services/gateway/board.cpp
+  DEPS pbd::api nlohmann_json::nlohmann_json)
+target_include_directories(gateway_units_test PRIVATE ${PROJECT_SOURCE_DIR}/services/gateway)
+# The gateway alone, with the test as the other services' DDS side, and pbdctl.
+pbd_test(integration_gateway_test SOURCES integration/gateway_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim PkgConfig::HTTPLIB TIMEOUT 600)
+target_compile_definitions(integration_gateway_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
+add_dependencies(integration_gateway_test pbd-gateway pbdctl)
 
 # Benchmarks: run with `build/tests/dds_round_trip_bench` (not part of ctest:
 # they measure, they do not assert).
@@ -183,3 +193,11 @@ pbd_test(integration_motion_test SOURCES integration/motion_test.cpp
   DEPS pbd::common pbd::learning pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
 target_compile_definitions(integration_motion_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 add_dependencies(integration_motion_test pbd-motion)
+
+# GET /v1/models/{id} with wrk against a cpp-httplib hello world (not part of
+# ctest: it measures). Starts the real pbd-gateway.
+add_executable(gateway_wrk_bench bench/gateway_wrk_bench.cpp)
+target_link_libraries(gateway_wrk_bench PRIVATE pbd::learning pbd_test_support PkgConfig::HTTPLIB)
+pbd_target_defaults(gateway_wrk_bench)
+target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services")
+add_dependencies(gateway_wrk_bench pbd-gateway)
