@@ -201,3 +201,7 @@ target_link_libraries(gateway_wrk_bench PRIVATE pbd::learning pbd_test_support P
 pbd_target_defaults(gateway_wrk_bench)
 target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services")
 add_dependencies(gateway_wrk_bench pbd-gateway)
+# End to end (issue 9): the five services in one network namespace, pbdctl and curl in another.
+pbd_test(e2e_test SOURCES e2e/e2e_test.cpp DEPS pbd::learning TIMEOUT 1200)
+target_compile_definitions(e2e_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+add_dependencies(e2e_test pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway pbdctl)

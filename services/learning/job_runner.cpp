@@ -261,6 +261,7 @@ void JobRunner::run_job(Job& job) {
   auto last_data = Clock::now();
   auto next_progress = Clock::now();
   std::string aborted;
+  std::string analysis_failure;  // the first AP perception could not analyse
 
   const auto send_requests = [&] {
     for (const auto& r : requests) {
@@ -294,6 +295,12 @@ void JobRunner::run_job(Job& job) {
         }
       } else {
         report_notes[index] = common::str(m.message);
+        // Status 2 (frames not available) and 3 (analysis error): the model
+        // would lack an object the demonstration had, so the job fails.
+        if (m.status >= 2 && analysis_failure.empty()) {
+          analysis_failure = "pbd-perception could not analyse attention point " + std::to_string(index) + ": " +
+                             common::str(m.message);
+        }
       }
       try {
         learner->set_object(index, std::move(object));
@@ -397,6 +404,7 @@ void JobRunner::run_job(Job& job) {
     s.wake.take();
     take_reports();
   }
+  if (!analysis_failure.empty()) return fail(job, analysis_failure);
   if (const auto missing = learner->unanswered(); !missing.empty()) {
     std::string list;
     for (int i : missing) list += (list.empty() ? "" : ", ") + std::to_string(i);

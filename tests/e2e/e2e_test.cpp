@@ -1,0 +1,271 @@
+// End to end: the five real services on DDS inside one network namespace
+// (the robot's machine), pbdctl and curl inside another joined to it by a
+// veth pair (a lab machine), talking to the gateway's address on that link
+// only. Both bundled demonstrations are learned and checked against the
+// truth their manifests carry; the learned pour is planned in a new scene
+// from the other machine, with its fallbacks; a service killed with SIGKILL
+// in the middle of a job; bad uploads refused with nothing stored.
+//
+// Needs root for the namespaces (CI runs as root); PBD_SKIP_NETNS=1 skips
+// it on a machine without them, on purpose.
+
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "netns.hpp"
+#include "pbd/learning/model_store.hpp"
+#include "process.hpp"
+
+namespace pbd::test {
+namespace {
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+constexpr auto kGuard = 240s;  // hang guard only
+const std::string kToken = "e2e-test-token-0123456789abcdef";
+const std::vector<std::string> kServices = {"perception", "learning", "motion", "devices", "gateway"};
+
+std::filesystem::path log_dir() {
+  return std::filesystem::path(PBD_TEST_LOG_DIR) / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+}
+std::string data(const std::string& rel) { return std::string(PBD_DATA_DIR) + "/" + rel; }
+
+struct Run {
+  int code = -1;
+  std::string out, err;
+  /// The last line of stdout as JSON (pbdctl --json prints one document a line).
+  [[nodiscard]] json last_json() const {
+    std::istringstream in(out);
+    std::string line, last;
+    while (std::getline(in, line)) {
+      if (!line.empty()) last = line;
+    }
+    return json::parse(last, nullptr, false);
+  }
+};
+
+class EndToEnd : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (const char* skip = std::getenv("PBD_SKIP_NETNS"); skip != nullptr && std::string(skip) == "1") {
+      GTEST_SKIP() << "PBD_SKIP_NETNS=1";
+    }
+    std::string why;
+    ns_ = NamespacePair::create("e2e", why);
+    ASSERT_TRUE(ns_) << why << " (set PBD_SKIP_NETNS=1 to skip this test on purpose)";
+    dir_ = std::filesystem::temp_directory_path() / ("pbd-e2e-" + std::to_string(getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_ / "jobs");
+    std::ofstream(dir_ / "tokens") << kToken << " read,submit\n";
+    for (const auto& s : kServices) start(s);
+    ASSERT_TRUE(eventually([&] { return ctl({"health"}).code == 0; }, kGuard)) << ctl({"health"}).out;
+  }
+  void TearDown() override {
+    for (auto& [name, p] : procs_) p->signal(SIGTERM);
+    for (auto& [name, p] : procs_) {
+      const auto code = p->wait(30s);
+      EXPECT_EQ(code, 0) << "pbd-" << name << " did not stop cleanly: " << p->err();
+    }
+    procs_.clear();
+    std::filesystem::remove_all(dir_);
+  }
+
+  void start(const std::string& service) {
+    procs_.erase(service);
+    const std::map<std::string, std::string> env = {
+        {"PBD_STORE_URL", "sqlite:" + (dir_ / "models.db").string()},
+        {"PBD_JOBS_DIR", (dir_ / "jobs").string()},
+        {"PBD_GATEWAY_LISTEN_ADDRESS", ns_->server_address()},
+        {"PBD_GATEWAY_LISTEN_PORT", "8080"},
+        {"PBD_GATEWAY_TOKEN_FILE", (dir_ / "tokens").string()},
+        {"PBD_GATEWAY_UPLOAD_LIMIT_BYTES", std::to_string(40 << 20)},
+        {"PBD_PERCEPTION_OCTOMAP_PATH", (dir_ / "octomap.bt").string()},
+    };
+    procs_.emplace(service, std::make_unique<Process>(
+                                service, ns_->in_server({std::string(PBD_BIN_DIR) + "/pbd-" + service}), env, log_dir()));
+  }
+  Process& proc(const std::string& s) { return *procs_.at(s); }
+
+  // pbdctl on the client machine.
+  Run ctl(std::vector<std::string> args, bool json_out = true) {
+    std::vector<std::string> argv = {std::string(PBD_BIN_DIR) + "/pbdctl", "--gateway", url(), "--token", kToken};
+    if (json_out) argv.push_back("--json");
+    argv.insert(argv.end(), args.begin(), args.end());
+    return run("pbdctl", argv);
+  }
+  // curl on the client machine: the status code on the last line of stdout.
+  Run curl(std::vector<std::string> args) {
+    std::vector<std::string> argv = {"/usr/bin/curl", "-sS", "-H", "Authorization: Bearer " + kToken, "-w", "\n%{http_code}"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return run("curl", argv);
+  }
+  Run run(const std::string& tag, const std::vector<std::string>& argv) {
+    Process p(tag + "-" + std::to_string(++runs_), ns_->in_client(argv), {}, log_dir());
+    Run r;
+    r.code = p.wait(kGuard).value_or(-1);
+    r.out = p.out();
+    r.err = p.err();
+    return r;
+  }
+  std::string url() const { return "http://" + ns_->server_address() + ":8080"; }
+
+  std::optional<NamespacePair> ns_;
+  std::filesystem::path dir_;
+  std::map<std::string, std::unique_ptr<Process>> procs_;
+  int runs_ = 0;
+};
+
+json manifest_truth(const std::string& bundle) {
+  std::ifstream f(data("bundles/" + bundle + "/manifest.json"));
+  return json::parse(f).at("truth");
+}
+
+std::string label_of(const json& model, const json& id) {
+  if (id.is_null()) return "";
+  for (const auto& o : model.at("objects")) {
+    if (o.at("id") == id) return o.at("label");
+  }
+  return "?";
+}
+
+// The learned model's abstraction against the truth in the manifest: every
+// expected step (kind, object, relation, reference, grasp) is in the model.
+void expect_steps_as_in_truth(const json& model, const json& truth) {
+  std::vector<bool> used(model.at("steps").size(), false);
+  for (const auto& e : truth.at("expected")) {
+    bool found = false;
+    for (std::size_t i = 0; i < model.at("steps").size() && !found; ++i) {
+      const auto& s = model.at("steps")[i];
+      if (used[i] || s.at("kind") != e.at("kind") || label_of(model, s.at("object")) != e.at("object")) continue;
+      used[i] = true;
+      found = true;
+      EXPECT_EQ(s.at("relation").at("kind"), e.at("relation")) << e.dump();
+      EXPECT_EQ(label_of(model, s.at("relation").at("reference")), e.at("reference").get<std::string>()) << e.dump();
+      if (!e.at("grasp").is_null()) EXPECT_EQ(s.at("grasp_symbol"), e.at("grasp")) << e.dump();
+    }
+    EXPECT_TRUE(found) << "no step " << e.dump() << " in " << model.at("steps").dump(1);
+  }
+  EXPECT_EQ(model.at("steps").size(), truth.at("expected").size()) << model.at("steps").dump(1);
+}
+
+TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnotherMachine) {
+  for (const std::string bundle : {"pour", "table-setting"}) {
+    const Run sub = ctl({"submit", data("bundles/" + bundle)});
+    const json job = sub.last_json();
+    ASSERT_EQ(sub.code, 0) << sub.out << sub.err;
+    ASSERT_EQ(job.at("state"), "succeeded") << job.dump(2);
+    const std::string id = job.at("model_id");
+    const Run show = ctl({"models", "show", id});
+    ASSERT_EQ(show.code, 0) << show.err;
+    const json model = show.last_json();
+    std::set<std::string> labels, truth_labels;
+    for (const auto& o : model.at("objects")) labels.insert(o.at("label"));
+    const json truth = manifest_truth(bundle);
+    for (const auto& o : truth.at("objects")) truth_labels.insert(o.at("label"));
+    EXPECT_EQ(labels, truth_labels) << bundle;
+    expect_steps_as_in_truth(model, truth);
+    // The report and its pictures are served.
+    const Run report = curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/"});
+    EXPECT_NE(report.out.find("<h2>The task</h2>"), std::string::npos) << report.out.substr(0, 400);
+  }
+
+  // A task from the other machine: the learned pour in a new scene.
+  const Run task = ctl({"task", "run", "--model", "pour", "--scene", data("scenes/pour-new-scene.json")});
+  ASSERT_EQ(task.code, 0) << task.out << task.err;
+  const json plan = task.last_json();
+  const json& p = plan.contains("plan") ? plan.at("plan") : plan;
+  EXPECT_TRUE(p.at("complete").get<bool>()) << p.at("fallbacks").dump(1);
+  bool hand_dropped = false;
+  for (const auto& f : p.at("fallbacks")) hand_dropped = hand_dropped || f.get<std::string>().find("dropped hand") != std::string::npos;
+  EXPECT_TRUE(hand_dropped) << p.at("fallbacks").dump(1);
+  EXPECT_TRUE(p.at("execution").at("goal_reached").get<bool>());
+}
+
+TEST_F(EndToEnd, AServiceKilledInTheMiddleOfAJob) {
+  // pbd-learning killed while it plays the pour (real time, 10.5 s): the
+  // restarted one runs the job again to the end.
+  Run sub = ctl({"submit", "--no-wait", "--rate", "1", data("bundles/pour")});
+  ASSERT_EQ(sub.code, 0) << sub.out << sub.err;
+  const std::string job = sub.last_json().at("id");
+  ASSERT_TRUE(eventually([&] { return ctl({"jobs", "show", job}).last_json().value("state", "") == "playing"; }, kGuard));
+  std::this_thread::sleep_for(2s);  // into the stream (not a timing assertion: any moment of playing will do)
+  proc("learning").signal(SIGKILL);
+  proc("learning").wait(kGuard);
+  // The gateway keeps answering meanwhile.
+  EXPECT_EQ(ctl({"models", "list"}).code, 0);
+  start("learning");
+  json last;
+  ASSERT_TRUE(eventually([&] {
+    last = ctl({"jobs", "show", job}).last_json();
+    const std::string st = last.value("state", "");
+    return st == "succeeded" || st == "failed";
+  }, kGuard)) << last.dump(2);
+  EXPECT_EQ(last.at("state"), "succeeded") << last.dump(2);
+
+  // pbd-perception killed during a job: the job fails saying so, or completes.
+  sub = ctl({"submit", "--no-wait", "--rate", "1", data("bundles/pour")});
+  ASSERT_EQ(sub.code, 0) << sub.out << sub.err;
+  const std::string job2 = sub.last_json().at("id");
+  ASSERT_TRUE(eventually([&] { return ctl({"jobs", "show", job2}).last_json().value("state", "") == "playing"; }, kGuard));
+  proc("perception").signal(SIGKILL);
+  proc("perception").wait(kGuard);
+  ASSERT_TRUE(eventually([&] {
+    last = ctl({"jobs", "show", job2}).last_json();
+    const std::string st = last.value("state", "");
+    return st == "succeeded" || st == "failed";
+  }, kGuard)) << last.dump(2);
+  if (last.at("state") == "failed") {
+    EXPECT_NE(last.at("message").get<std::string>().find("pbd-perception"), std::string::npos) << last.dump(2);
+  }
+  start("perception");
+  EXPECT_TRUE(eventually([&] { return ctl({"health"}).code == 0; }, kGuard));
+
+  // The store passes its integrity check (opening checks it) and holds what the jobs stored.
+  auto store = learning::open_store("sqlite:" + (dir_ / "models.db").string());
+  EXPECT_FALSE(store->list().empty());
+  EXPECT_EQ(ctl({"models", "show", "pour"}).code, 0);
+}
+
+TEST_F(EndToEnd, BadUploadsAreRefusedAndNothingIsStored) {
+  const auto tar = dir_ / "pour.tar";
+  ASSERT_EQ(std::system(("tar -C " + data("bundles/pour") + " -cf " + tar.string() + " .").c_str()), 0);
+  const auto size = std::filesystem::file_size(tar);
+  // Truncated.
+  std::filesystem::resize_file(tar, size / 2);
+  Run r = curl({"-X", "POST", "-H", "Content-Type: application/x-tar", "--data-binary", "@" + tar.string(), url() + "/v1/demonstrations"});
+  EXPECT_EQ(r.out.substr(r.out.rfind('\n') + 1), "400") << r.out;
+  EXPECT_NE(r.out.find("\"field\""), std::string::npos) << r.out;
+  // An unknown manifest version.
+  const auto bad = dir_ / "bad";
+  std::filesystem::copy(data("bundles/pour"), bad, std::filesystem::copy_options::recursive);
+  {
+    std::ifstream in(bad / "manifest.json");
+    json m = json::parse(in);
+    m["format_version"] = 99;
+    std::ofstream(bad / "manifest.json") << m.dump();
+  }
+  r = ctl({"submit", bad.string()});
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE((r.out + r.err).find("format_version"), std::string::npos) << r.out << r.err;
+  // Over the size limit (40 MB here).
+  const auto big = dir_ / "big.tar";
+  std::ofstream(big, std::ios::binary).seekp((41 << 20) - 1).put('\0');
+  r = curl({"-X", "POST", "-H", "Content-Type: application/x-tar", "--data-binary", "@" + big.string(), url() + "/v1/demonstrations"});
+  EXPECT_EQ(r.out.substr(r.out.rfind('\n') + 1), "413") << r.out;
+  // Nothing stored, no job directory left, every service still up.
+  EXPECT_TRUE(learning::open_store("sqlite:" + (dir_ / "models.db").string())->list().empty());
+  EXPECT_TRUE(std::filesystem::is_empty(dir_ / "jobs"));
+  EXPECT_EQ(ctl({"health"}).code, 0);
+}
+
+}  // namespace
+}  // namespace pbd::test
