@@ -252,8 +252,14 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
     mf.devices.tracker_rate_hz = number(dev, "tracker_rate_hz", "devices", 1e-3, 1e5);
   }
   mf.devices.stereo_fps = number(dev, "stereo_fps", "devices", 1e-3, 1e4);
-  mf.devices.image_width = static_cast<int>(number(dev, "image_width", "devices", 1, 16384));
-  mf.devices.image_height = static_cast<int>(number(dev, "image_height", "devices", 1, 16384));
+  for (const char* key : {"image_width", "image_height"}) {
+    const double v = number(dev, key, "devices", 1, 16384);
+    if (v != std::floor(v)) {
+      throw BundleError(kManifest, std::string("devices.") + key,
+                        std::string("devices.") + key + " " + dev.at(key).dump() + " is not a whole number of pixels");
+    }
+    (std::string(key) == "image_width" ? mf.devices.image_width : mf.devices.image_height) = static_cast<int>(v);
+  }
   try {
     mf.calibration = api::stereo_rig_from_json(member(j, "calibration", ""), "calibration");
     mf.world_to_table = api::pose_from_json(member(j, "world_to_table", ""), "world_to_table");

@@ -17,6 +17,7 @@
 #include "pbd/common/request_reply.hpp"
 #include "pbd/sim/bundle.hpp"
 #include "process.hpp"
+#include "sample_bundle.hpp"
 
 namespace pbd::test {
 namespace {
@@ -41,50 +42,11 @@ std::uint32_t domain() {
   return d != nullptr ? static_cast<std::uint32_t>(std::stoul(d)) : 0;
 }
 
-// A small bundle: both gloves at 30 Hz, a tracker at 15 Hz, pairs at 3 fps
-// of 40x30 noise images, over ~1.5 s.
+// A small bundle: both gloves at 30 Hz, a tracker at 15 Hz, 5 pairs at 3 fps
+// of 40x30 noise images, over 1.5 s.
 fs::path write_bundle(const std::string& name) {
   const fs::path d = work_dir(name);
-  sim::BundleInfo info;
-  info.name = name;
-  info.task = "test";
-  info.devices.glove_rate_hz = 30;
-  info.devices.tracker_rate_hz = 15;
-  info.devices.stereo_fps = 3;
-  info.devices.image_width = 40;
-  info.devices.image_height = 30;
-  info.calibration = sim::head_stereo_rig(40, 30);
-  info.world_to_table = sim::world_to_table();
-  sim::BundleWriter w(d, info);
-  std::mt19937_64 rng(3);
-  std::normal_distribution<double> n;
-  for (int i = 0; i < 5; ++i) {
-    api::ImageRgb8 l(40, 30, 3), r(40, 30, 3);
-    for (auto& v : l.data) v = static_cast<std::uint8_t>(rng());
-    for (auto& v : r.data) v = static_cast<std::uint8_t>(rng());
-    w.add_frame(i / 3.0, l, r);
-  }
-  sim::BundleStreams s;
-  s.tracker.emplace();
-  for (std::size_t h = 0; h < 2; ++h) {
-    for (int i = 0; i < 45; ++i) {
-      api::GloveSample g;
-      g.stamp_s = i / 30.0 + 0.002 * static_cast<double>(h);
-      for (int j = 0; j < api::kGloveJoints; ++j) g.joints[j] = n(rng);
-      g.position = {n(rng), n(rng), n(rng)};
-      g.euler = {n(rng), n(rng), n(rng)};
-      s.glove[h].push_back(g);
-    }
-    for (int i = 0; i < 22; ++i) {
-      api::TrackerSample t;
-      t.stamp_s = i / 15.0 + 0.001;
-      t.reference_position = {n(rng), n(rng), n(rng)};
-      t.reference_euler = {n(rng), n(rng), n(rng)};
-      for (auto& tip : t.tips) tip = {n(rng), n(rng), n(rng)};
-      (*s.tracker)[h].push_back(t);
-    }
-  }
-  w.finish(s);
+  write_sample_bundle(d, 5, 40, 30, 45, 22);
   return d;
 }
 

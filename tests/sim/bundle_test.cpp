@@ -17,6 +17,7 @@
 #include "pbd/api/error.hpp"
 #include "pbd/sim/bundle.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "sample_bundle.hpp"
 
 namespace pbd::sim {
 namespace {
@@ -52,60 +53,12 @@ void replace_in(const fs::path& p, const std::string& from, const std::string& t
 
 // A small synthetic bundle: 40 glove samples per hand, a tracker stream, 4
 // noise-image pairs of 32x24.
-BundleStreams small_streams() {
-  BundleStreams s;
-  std::mt19937_64 rng(7);
-  std::normal_distribution<double> n;
-  for (std::size_t h = 0; h < 2; ++h) {
-    for (int i = 0; i < 40; ++i) {
-      api::GloveSample g;
-      g.stamp_s = i / 30.0 + 0.001 * static_cast<double>(h);
-      for (int j = 0; j < api::kGloveJoints; ++j) g.joints[j] = n(rng);
-      g.position = {n(rng), n(rng), n(rng)};
-      g.euler = {n(rng), n(rng), n(rng)};
-      s.glove[h].push_back(g);
-    }
-  }
-  s.tracker.emplace();
-  for (std::size_t h = 0; h < 2; ++h) {
-    for (int i = 0; i < 20; ++i) {
-      api::TrackerSample t;
-      t.stamp_s = i / 15.0;
-      t.reference_position = {n(rng), n(rng), n(rng)};
-      t.reference_euler = {n(rng), n(rng), n(rng)};
-      for (auto& tip : t.tips) tip = {n(rng), n(rng), n(rng)};
-      (*s.tracker)[h].push_back(t);
-    }
-  }
-  return s;
-}
-
-BundleInfo small_info() {
-  BundleInfo info;
-  info.name = "small";
-  info.task = "test";
-  info.devices.glove_rate_hz = 30;
-  info.devices.tracker_rate_hz = 15;
-  info.devices.stereo_fps = 3;
-  info.devices.image_width = 32;
-  info.devices.image_height = 24;
-  info.calibration = head_stereo_rig(32, 24);
-  info.world_to_table = world_to_table();
-  return info;
-}
-
-api::ImageRgb8 noise_image(std::uint64_t seed) {
-  api::ImageRgb8 img(32, 24, 3);
-  std::mt19937_64 rng(seed);
-  for (auto& v : img.data) v = static_cast<std::uint8_t>(rng());
-  return img;
-}
+BundleStreams small_streams() { return test::sample_streams(40, 20, 7); }
+api::ImageRgb8 noise_image(std::uint64_t seed) { return test::noise_image(32, 24, seed); }
 
 fs::path write_small(const std::string& name) {
   const fs::path d = fresh_dir(name);
-  BundleWriter w(d, small_info());
-  for (int i = 0; i < 4; ++i) w.add_frame(i / 3.0, noise_image(2 * i), noise_image(2 * i + 1));
-  w.finish(small_streams());
+  test::write_sample_bundle(d, 4, 32, 24, 40, 20);
   return d;
 }
 
@@ -130,7 +83,7 @@ TEST(BundleTest, WriterReaderRoundTripKeepsStreamsAndFrames) {
   const BundleReader r(d);
   const auto& got = r.streams();
   const auto& mf = r.manifest();
-  EXPECT_EQ(mf.name, "small");
+  EXPECT_EQ(mf.name, "round_trip");
   EXPECT_EQ(mf.devices.image_width, 32);
   ASSERT_TRUE(mf.devices.tracker_rate_hz.has_value());
   EXPECT_EQ(*mf.devices.tracker_rate_hz, 15);
