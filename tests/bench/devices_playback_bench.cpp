@@ -20,6 +20,7 @@
 #include "pbd/common/msgs.hpp"
 #include "player.hpp"
 #include "ratio_reporter.hpp"
+#include "sensor_readers.hpp"
 
 namespace {
 
@@ -37,20 +38,7 @@ std::uint32_t domain() {
 class Sink {
  public:
   explicit Sink(const dds::Participant& p)
-      : glove_topic_(p, common::kGloveTopic),
-        tracker_topic_(p, common::kTrackerTopic),
-        stereo_topic_(p, common::kStereoTopic),
-        session_topic_(p, common::kSessionTopic),
-        glove_(p, glove_topic_, dds::Qos::sensor_replay()),
-        tracker_(p, tracker_topic_, dds::Qos::sensor_replay()),
-        stereo_(p, stereo_topic_, dds::Qos::sensor_replay()),
-        session_(p, session_topic_, dds::Qos::command()),
-        cg_(glove_),
-        ct_(tracker_),
-        cs_(stereo_),
-        ce_(session_),
-        ws_(p),
-        guard_(p) {
+      : r_(p), cg_(r_.glove), ct_(r_.tracker), cs_(r_.stereo), ce_(r_.session), ws_(p), guard_(p) {
     ws_.attach(cg_, 1);
     ws_.attach(ct_, 2);
     ws_.attach(cs_, 3);
@@ -68,36 +56,27 @@ class Sink {
   std::atomic<std::uint64_t> ends{0};
   std::atomic<std::uint64_t> bytes{0};
 
-  bool matched(std::uint32_t writers) const {
-    return glove_.matched_writers() >= writers && stereo_.matched_writers() >= writers && session_.matched_writers() >= 1;
-  }
+  bool matched(std::uint32_t writers) const { return r_.matched(writers); }
 
  private:
   void run() {
     while (!stop_) {
       ws_.wait(std::chrono::milliseconds(100));
       guard_.take();
-      glove_.take_each([&](const auto&, const auto& i) { samples += i.valid_data; });
-      tracker_.take_each([&](const auto&, const auto& i) { samples += i.valid_data; });
-      stereo_.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const auto& i) {
+      r_.glove.take_each([&](const auto&, const auto& i) { samples += i.valid_data; });
+      r_.tracker.take_each([&](const auto&, const auto& i) { samples += i.valid_data; });
+      r_.stereo.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const auto& i) {
         if (!i.valid_data) return;
         bytes += m.left._length + m.right._length;
         ++frames;
         ++samples;
       });
-      session_.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const auto& i) {
+      r_.session.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const auto& i) {
         if (i.valid_data && std::string(m.kind) == "end") ++ends;
       });
     }
   }
-  dds::Topic<pbd_msgs_msg_dds__GloveSample_> glove_topic_;
-  dds::Topic<pbd_msgs_msg_dds__TrackerSample_> tracker_topic_;
-  dds::Topic<pbd_msgs_msg_dds__StereoFrame_> stereo_topic_;
-  dds::Topic<pbd_msgs_msg_dds__SessionEvent_> session_topic_;
-  dds::Reader<pbd_msgs_msg_dds__GloveSample_> glove_;
-  dds::Reader<pbd_msgs_msg_dds__TrackerSample_> tracker_;
-  dds::Reader<pbd_msgs_msg_dds__StereoFrame_> stereo_;
-  dds::Reader<pbd_msgs_msg_dds__SessionEvent_> session_;
+  test::SensorReaders r_;
   dds::ReadCondition cg_, ct_, cs_, ce_;
   dds::WaitSet ws_;
   dds::GuardCondition guard_;

@@ -18,6 +18,7 @@
 #include "pbd/sim/bundle.hpp"
 #include "process.hpp"
 #include "sample_bundle.hpp"
+#include "sensor_readers.hpp"
 
 namespace pbd::test {
 namespace {
@@ -71,23 +72,10 @@ struct SessionEv {
 // The test's DDS peer.
 class Peer {
  public:
-  Peer()
-      : participant_(domain()),
-        glove_topic_(participant_, common::kGloveTopic),
-        tracker_topic_(participant_, common::kTrackerTopic),
-        stereo_topic_(participant_, common::kStereoTopic),
-        session_topic_(participant_, common::kSessionTopic),
-        glove_(participant_, glove_topic_, dds::Qos::sensor_replay()),
-        tracker_(participant_, tracker_topic_, dds::Qos::sensor_replay()),
-        stereo_(participant_, stereo_topic_, dds::Qos::sensor_replay()),
-        session_(participant_, session_topic_, dds::Qos::command()),
-        play_(participant_, common::kPlayService) {}
+  Peer() : participant_(domain()), r_(participant_), play_(participant_, common::kPlayService) {}
 
   bool wait_matched() {
-    return play_.wait_for_service(kGuard) && eventually([&] {
-      return glove_.matched_writers() > 0 && tracker_.matched_writers() > 0 && stereo_.matched_writers() > 0 &&
-             session_.matched_writers() > 0;
-    }, kGuard);
+    return play_.wait_for_service(kGuard) && eventually([&] { return r_.matched(); }, kGuard);
   }
 
   struct Reply {
@@ -106,13 +94,13 @@ class Peer {
 
   // Takes whatever arrived.
   void poll() {
-    glove_.take_each([&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& i) {
+    r_.glove.take_each([&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& i) {
       if (i.valid_data) got_.push_back({'g', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), m.hand, m.joints[0]});
     });
-    tracker_.take_each([&](const pbd_msgs_msg_dds__TrackerSample_& m, const dds_sample_info_t& i) {
+    r_.tracker.take_each([&](const pbd_msgs_msg_dds__TrackerSample_& m, const dds_sample_info_t& i) {
       if (i.valid_data) got_.push_back({'t', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), m.hand, m.reference_position[0]});
     });
-    stereo_.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const dds_sample_info_t& i) {
+    r_.stereo.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const dds_sample_info_t& i) {
       if (!i.valid_data) return;
       EXPECT_EQ(m.left._length, m.width * m.height * 3);
       EXPECT_EQ(m.right._length, m.width * m.height * 3);
@@ -120,7 +108,7 @@ class Peer {
       got_.push_back({'s', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), 0,
                       m.left._length > 0 ? static_cast<double>(m.left._buffer[0]) : -1.0});
     });
-    session_.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const dds_sample_info_t& i) {
+    r_.session.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const dds_sample_info_t& i) {
       if (i.valid_data) events_.push_back({common::str(m.session), common::str(m.kind), common::str(m.manifest_json), common::str(m.message), m.samples});
     });
   }
@@ -155,14 +143,7 @@ class Peer {
 
  private:
   dds::Participant participant_;
-  dds::Topic<pbd_msgs_msg_dds__GloveSample_> glove_topic_;
-  dds::Topic<pbd_msgs_msg_dds__TrackerSample_> tracker_topic_;
-  dds::Topic<pbd_msgs_msg_dds__StereoFrame_> stereo_topic_;
-  dds::Topic<pbd_msgs_msg_dds__SessionEvent_> session_topic_;
-  dds::Reader<pbd_msgs_msg_dds__GloveSample_> glove_;
-  dds::Reader<pbd_msgs_msg_dds__TrackerSample_> tracker_;
-  dds::Reader<pbd_msgs_msg_dds__StereoFrame_> stereo_;
-  dds::Reader<pbd_msgs_msg_dds__SessionEvent_> session_;
+  SensorReaders r_;
   dds::Requester<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_> play_;
   std::vector<Got> got_;
   std::vector<SessionEv> events_;
