@@ -322,6 +322,16 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
     check_stamp(where, v[1], last);
     m.stamps.push_back(v[1]);
   });
+  double last_stamp = m.stamps.empty() ? 0.0 : m.stamps.back();
+  for (const auto& g : m.streams.glove) last_stamp = std::max(last_stamp, g.empty() ? 0.0 : g.back().stamp_s);
+  if (m.streams.tracker) {
+    for (const auto& t : *m.streams.tracker) last_stamp = std::max(last_stamp, t.empty() ? 0.0 : t.back().stamp_s);
+  }
+  if (mf.duration_s + 1e-6 < last_stamp) {
+    throw BundleError(kManifest, "duration_s",
+                      "duration_s " + std::to_string(mf.duration_s) + " is before the last sample's stamp " +
+                          std::to_string(last_stamp));
+  }
   if (m.stamps.size() != mf.frames) {
     throw BundleError(kManifest, "counts.frames",
                       "counts.frames " + std::to_string(mf.frames) + " but " + index_rel + " lists " +

@@ -166,6 +166,17 @@ TEST(BundleTest, MalformedManifestIsNamed) {
   EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }),
             "manifest.json: counts.frames 5 but frames/index.csv lists 4 frames");
 
+  const fs::path d6 = write_small("duration");
+  {
+    // The last sample is the right glove's 40th, at 39 / 30 + 0.001 s.
+    std::string m = slurp(d6 / "manifest.json");
+    const auto at = m.find("\"duration_s\": ") + 14;
+    m.replace(at, m.find_first_of(",\n", at) - at, "0.5");
+    spit(d6 / "manifest.json", m);
+  }
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d6); }),
+            "manifest.json: duration_s 0.500000 is before the last sample's stamp 1.301000");
+
   const fs::path d4 = write_small("escape");
   replace_in(d4 / "manifest.json", "\"glove_left.csv\"", "\"../glove_left.csv\"");
   EXPECT_EQ(bundle_error([&] { validate_bundle(d4); }),
