@@ -146,7 +146,7 @@ pbd_target_defaults(template_matching_bench)
 # (PCL registration headers inlined through Eigen trip GCC 12's -Warray-bounds)
 target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
 # Demonstration bundles (issue 9): format, reader, writer, tar; pbd-devices playback.
-pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)
+pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim pbd::learning nlohmann_json::nlohmann_json)
 pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::common pbd::sim TIMEOUT 300)
 add_dependencies(integration_devices_test pbd-devices)
 target_compile_definitions(sim_bundle_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -50,6 +50,7 @@ class SimSource final : public Source {
   static sim::DemonstrationRenderOptions options(std::uint64_t seed, const std::string& task) {
     sim::DemonstrationRenderOptions o;  // the bundled demonstrations' settings (data/README.md)
     o.noise_seed = seed * 1000;
+    o.tracker_seed = seed;
     if (task != "pour") o.camera_pose = sim::wide_camera_pose();
     return o;
   }

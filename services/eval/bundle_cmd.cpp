@@ -49,16 +49,18 @@ int run_bundle(const BundleCmdOptions& o) {
   ro.height = o.height;
   ro.noise.sigma = o.noise_sigma;
   ro.noise_seed = o.seed * 1000;
+  ro.tracker_seed = o.seed;
   ro.supersample = o.supersample;
   // The table setting spans the whole table: the head pair moved back.
   if (task == "table_setting") ro.camera_pose = sim::wide_camera_pose();
   ro.texture_detail = o.texture_detail;
   const std::string name = (task == "pour" ? "pour" : "table-setting") + std::string(", seed ") + std::to_string(o.seed);
   const sim::BundleManifest mf = sim::write_demonstration_bundle(o.out, rec, name, task, ro);
-  std::printf("bundle %s: task %s, glove subject %d (held out: subject 0 of seed %llu), %.1f s\n", o.out.c_str(),
-              task.c_str(), rec.glove.subject, static_cast<unsigned long long>(o.seed), mf.duration_s);
-  std::printf("  glove samples left %zu right %zu, tracker: none, frames %zu at %.1f fps, %dx%d\n", mf.glove_samples[0],
-              mf.glove_samples[1], mf.frames, mf.devices.stereo_fps, mf.devices.image_width, mf.devices.image_height);
+  std::printf("bundle %s: task %s, glove and tracker subject 0 of seed %llu (held out), %.1f s\n", o.out.c_str(),
+              task.c_str(), static_cast<unsigned long long>(o.seed), mf.duration_s);
+  std::printf("  glove samples left %zu right %zu, tracker samples left %zu right %zu, frames %zu at %.1f fps, %dx%d\n",
+              mf.glove_samples[0], mf.glove_samples[1], mf.tracker_samples[0], mf.tracker_samples[1], mf.frames,
+              mf.devices.stereo_fps, mf.devices.image_width, mf.devices.image_height);
   std::printf("  size %.2f MB\n", static_cast<double>(tree_bytes(o.out)) / 1e6);
   // What the first frame shows of each object (left camera's labels).
   const sim::DemonstrationRenderer r(rec, ro);

@@ -62,7 +62,74 @@ struct DemonstrationRenderer::Impl {
   std::size_t frames = 0;
   std::unique_ptr<StereoRenderer> renderer;
   Eigen::Isometry3d w2t = world_to_table();
+  std::optional<std::array<std::vector<api::TrackerSample>, 2>> tracker;
+  struct TrackedGrasp {
+    std::size_t object;
+    api::Hand hand;
+    FollowedGrasp grasp;
+    double object_moves_s;
+  };
+  std::vector<TrackedGrasp> tracked;
+
+  void simulate_tracker(const DemonstrationRenderOptions& options, double end_s);
 };
+
+// The tracker's grasps of each hand from the glove truth: each hold of an
+// object closes with the hand's last "cls" before the lift and opens with its
+// first "opn" after the release gesture starts.
+void DemonstrationRenderer::Impl::simulate_tracker(const DemonstrationRenderOptions& options, double end_s) {
+  Impl& m = *this;
+  const auto& segs = m.rec.glove.segments;
+  std::array<std::vector<FollowedGrasp>, 2> per_hand;
+  for (std::size_t o = 0; o < m.holds.size(); ++o) {
+    for (const auto& h : m.holds[o]) {
+      FollowedGrasp g;
+      g.closing_s = h.from_s - 0.5;
+      g.closed_s = h.from_s;
+      for (const auto& sg : segs) {
+        if (sg.hand == h.hand && sg.primitive == Primitive::kCls && sg.end_s <= h.from_s + 0.05) {
+          g.closing_s = sg.start_s;
+          g.closed_s = sg.end_s;
+        }
+      }
+      g.open_s = std::min(h.to_s, end_s);
+      g.opened_s = g.open_s + 0.4;
+      for (auto it = segs.rbegin(); it != segs.rend(); ++it) {
+        if (it->hand == h.hand && it->primitive == Primitive::kOpn && it->start_s >= h.to_s - 0.05) {
+          g.open_s = it->start_s;
+          g.opened_s = it->end_s;
+        }
+      }
+      g.reach_s = g.closing_s - 1.0;
+      // The gesture that took it: the script step of this hold.
+      api::Gesture gesture = api::Gesture::kPowerGrasp;
+      std::size_t k = 0;
+      for (const auto& st : m.rec.script.steps) {
+        if (st.object != static_cast<int>(o) || st.gesture == api::Gesture::kRelease) continue;
+        if (k++ == static_cast<std::size_t>(&h - m.holds[o].data())) gesture = st.gesture;
+      }
+      g.grasp = human_grasp_for(m.rec.script.objects[o].label, gesture);
+      per_hand[static_cast<std::size_t>(h.hand)].push_back(g);
+      m.tracked.push_back({o, h.hand, g, h.from_s});
+    }
+  }
+  const auto subject = make_subjects(4, options.tracker_seed)[0];
+  TrackerSimulator sim(options.tracker_seed + 1);
+  m.tracker.emplace();
+  for (std::size_t h = 0; h < 2; ++h) {
+    auto& g = per_hand[h];
+    std::sort(g.begin(), g.end(), [](const FollowedGrasp& a, const FollowedGrasp& b) { return a.closing_s < b.closing_s; });
+    for (std::size_t i = 1; i < g.size(); ++i) g[i].reach_s = std::max(g[i].reach_s, g[i - 1].opened_s);
+    (*m.tracker)[h] = sim.follow(subject, m.rec.glove.samples[h], g, end_s);
+  }
+}
+
+api::HumanGrasp human_grasp_for(const std::string& label, api::Gesture gesture) {
+  if (label == "orange") return api::HumanGrasp::kPowerSphere;
+  if (gesture == api::Gesture::kPrecisionGrasp) return api::HumanGrasp::kTripod;
+  if (label == "soda" || label == "bottle") return api::HumanGrasp::kMediumWrap;
+  return api::HumanGrasp::kLargeWrap;
+}
 
 DemonstrationRenderer::DemonstrationRenderer(const TaskRecording& recording, const DemonstrationRenderOptions& options)
     : impl_(std::make_unique<Impl>()) {
@@ -100,6 +167,7 @@ DemonstrationRenderer::DemonstrationRenderer(const TaskRecording& recording, con
     if (!s.empty()) end = std::max(end, s.back().stamp_s);
   }
   m.frames = static_cast<std::size_t>(std::floor(end * options.fps)) + 1;
+  if (options.tracker) m.simulate_tracker(options, end);
   RenderOptions ro;
   ro.noise = options.noise;
   ro.add_noise = options.noise.sigma > 0;
@@ -187,6 +255,7 @@ BundleInfo DemonstrationRenderer::info(const std::string& name, const std::strin
   b.name = name;
   b.task = task;
   b.devices.glove_rate_hz = 30;
+  if (m.tracker) b.devices.tracker_rate_hz = TrackerSimOptions{}.rate_hz;
   b.devices.stereo_fps = m.options.fps;
   b.devices.image_width = m.options.width;
   b.devices.image_height = m.options.height;
@@ -217,6 +286,16 @@ BundleInfo DemonstrationRenderer::info(const std::string& name, const std::strin
     truth["gestures"].push_back(
         {{"hand", api::to_string(g.hand)}, {"gesture", api::to_string(g.gesture)}, {"start_s", g.start_s}, {"end_s", g.end_s}});
   }
+  for (const auto& t : m.tracked) {
+    truth["tracker_grasps"].push_back({{"hand", api::to_string(t.hand)},
+                                       {"object", m.rec.script.objects[t.object].label},
+                                       {"human_grasp", api::to_string(t.grasp.grasp)},
+                                       {"robot_grasp", api::to_string(robot_grasp_for(t.grasp.grasp))},
+                                       {"closing_s", t.grasp.closing_s},
+                                       {"closed_s", t.grasp.closed_s},
+                                       {"object_moves_s", t.object_moves_s},
+                                       {"open_s", t.grasp.open_s}});
+  }
   for (const auto& e : m.rec.script.expected) {
     json s = {{"kind", api::to_string(e.kind)},
               {"object", e.object},
@@ -232,6 +311,7 @@ BundleInfo DemonstrationRenderer::info(const std::string& name, const std::strin
 BundleStreams DemonstrationRenderer::streams() const {
   BundleStreams s;
   s.glove = impl_->rec.glove.samples;
+  s.tracker = impl_->tracker;
   return s;
 }
 

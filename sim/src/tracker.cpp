@@ -1,5 +1,6 @@
 #include "pbd/sim/tracker.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -158,6 +159,84 @@ GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGr
     demo.samples.push_back(s);
   }
   return demo;
+}
+
+std::vector<api::TrackerSample> TrackerSimulator::follow(const Subject& subject, const std::vector<api::GloveSample>& glove,
+                                                         const std::vector<FollowedGrasp>& grasps, double duration_s) {
+  if (glove.empty()) throw api::InputError("glove", "[]", "no glove samples to follow");
+  if (!(duration_s > 0) || !std::isfinite(duration_s)) {
+    throw api::InputError("duration_s", std::to_string(duration_s), "must be > 0 s");
+  }
+  std::normal_distribution<double> unit(0, 1);
+  std::uniform_real_distribution<double> u(0.97, 1.03);
+  // The tracker's hand frame in the glove sensor's: x along the fingers
+  // (glove y), y towards the thumb (glove -x), z out of the back (glove z).
+  Eigen::Matrix3d glove_from_tracker;
+  glove_from_tracker << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  Tips wander{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  std::vector<double> amplitude;
+  for (std::size_t g = 0; g < grasps.size(); ++g) amplitude.push_back(subject.amplitude * u(rng_));
+  std::vector<api::TrackerSample> out;
+  std::size_t gi = 0;  // the glove sample at or after t
+  const double dt = 1.0 / options_.rate_hz;
+  for (double t = 0; t <= duration_s; t += dt) {
+    while (gi + 1 < glove.size() && glove[gi].stamp_s < t) ++gi;
+    const auto& b = glove[gi];
+    const auto& a = gi > 0 ? glove[gi - 1] : b;
+    const double span = b.stamp_s - a.stamp_s;
+    const double k = span > 0 ? std::clamp((t - a.stamp_s) / span, 0.0, 1.0) : 0.0;
+    const Eigen::Vector3d ref = a.position + k * (b.position - a.position);
+    const Eigen::Vector3d ge = a.euler + k * (b.euler - a.euler);
+    const Eigen::Matrix3d world_from_glove =
+        (Eigen::AngleAxisd(ge.z(), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(ge.y(), Eigen::Vector3d::UnitY()) *
+         Eigen::AngleAxisd(ge.x(), Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
+    // tracker_rotation(e) is the sensor-to-world rotation, = (Rz Ry Rx)^T of e.
+    const Eigen::Matrix3d m = world_from_glove * glove_from_tracker;
+    const Eigen::Vector3d zyx = m.transpose().eulerAngles(2, 1, 0);
+    const Eigen::Vector3d euler(zyx(0), zyx(1), zyx(2));
+    // The grasp in progress (or the open hand).
+    const FollowedGrasp* g = nullptr;
+    std::size_t which = 0;
+    for (std::size_t i = 0; i < grasps.size(); ++i) {
+      if (t >= grasps[i].reach_s && t <= grasps[i].opened_s) {
+        g = &grasps[i];
+        which = i;
+      }
+    }
+    Tips p;
+    bool holding = false;
+    for (std::size_t f = 0; f < 3; ++f) {
+      double c = 0;
+      Eigen::Vector3d closed = kOpen[f];
+      if (g != nullptr) {
+        const GraspShape gs = shape(g->grasp);
+        const double close = std::max(g->closed_s - g->closing_s, 1e-3);
+        const double reach_u = detail::min_jerk((t - g->reach_s) / std::max(g->closing_s - g->reach_s, 1e-3));
+        const double lead = gs.lead[f];
+        const double close_u = detail::min_jerk((t - g->closing_s + lead * close) / (close * (1 - lead) + 1e-9));
+        const double open_u = detail::min_jerk((t - g->open_s) / std::max(g->opened_s - g->open_s, 1e-3));
+        c = amplitude[which] * (gs.preshape * reach_u + (1 - gs.preshape) * close_u) * (1 - open_u);
+        closed = gs.closed[f];
+        holding = t >= g->closed_s && t < g->open_s;
+      }
+      p[f] = subject.hand_scale * (kOpen[f] + c * (closed - kOpen[f])) + subject.tip_offset[f];
+    }
+    const double wander_sd = holding ? options_.hold_noise_m : 0.002;
+    for (auto& w : wander) {
+      for (int j = 0; j < 3; ++j) w(j) = 0.8 * w(j) + wander_sd * unit(rng_) * 0.6;
+    }
+    api::TrackerSample s;
+    s.stamp_s = t;
+    s.reference_position = ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    s.reference_euler = euler;
+    const Eigen::Matrix3d mm = api::tracker_rotation(euler);
+    for (std::size_t f = 0; f < 3; ++f) {
+      s.tips[f] = ref + mm * (p[f] + wander[f]) + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    }
+    out.push_back(s);
+  }
+  return out;
 }
 
 std::vector<api::TrackerSample> TrackerSimulator::calibration(const Subject& subject, double duration_s) {

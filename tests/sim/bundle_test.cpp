@@ -404,7 +404,10 @@ TEST(BundleTest, DemonstrationBundleCarriesTruthAndValidates) {
   const fs::path d = fresh_dir("demo");
   const BundleManifest mf = write_demonstration_bundle(d, rec, "pour test", "pour", o);
   EXPECT_TRUE(mf.has_truth);
-  EXPECT_FALSE(mf.devices.tracker_rate_hz.has_value());
+  ASSERT_TRUE(mf.devices.tracker_rate_hz.has_value());
+  EXPECT_EQ(*mf.devices.tracker_rate_hz, 30);
+  EXPECT_GT(mf.tracker_samples[0], 0u);
+  EXPECT_NE(mf.json.find("\"tracker_grasps\""), std::string::npos);
   EXPECT_EQ(mf.glove_samples[0], rec.glove.samples[0].size());
   EXPECT_EQ(mf.frames, static_cast<std::size_t>(std::floor(mf.duration_s)) + 1);
   const BundleManifest v = validate_bundle(d, true);
@@ -493,6 +496,73 @@ TEST(BundleTest, DataBundlesAreValid) {
     int labels = 0;
     for (auto at = mf.json.find("\"label\"", truth); at != std::string::npos; at = mf.json.find("\"label\"", at + 1)) ++labels;
     EXPECT_EQ(labels, objects);
+  }
+}
+
+}  // namespace
+}  // namespace pbd::sim
+
+#include <nlohmann/json.hpp>
+
+#include "pbd/learning/grasp.hpp"
+
+namespace pbd::sim {
+namespace {
+
+// The tracker stream of a simulated demonstration is consistent with its
+// scripted grasps: a grasp recogniser trained on the tracker simulator's
+// isolated demonstrations (other subjects) names the robot grasp of Table I
+// for each grasp, from the stream up to the moment the object moves; and the
+// reference sensor is where the glove's hand sensor is.
+TEST(BundleTest, TrackerStreamFollowsTheScriptedGrasps) {
+  const auto subjects = make_subjects(12, 21);
+  TrackerSimulator trainer(22);
+  std::vector<learning::GraspExample> examples;
+  for (int i = 0; i < 84; ++i) {
+    const auto& subject = subjects[static_cast<std::size_t>(4 + i % 8)];
+    const auto d = trainer.demonstrate(subject, static_cast<api::HumanGrasp>(i % api::kHumanGraspCount));
+    examples.push_back({until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot,
+                        learning::open_hand_size(trainer.calibration(subject))});
+  }
+  const auto recognizer = learning::GraspRecognizer::train(examples);
+
+  const TaskRecording rec = simulate_demonstration("table", 901);
+  DemonstrationRenderOptions o;
+  o.fps = 1;
+  o.tracker_seed = 5;
+  const DemonstrationRenderer r(rec, o);
+  const BundleStreams s = r.streams();
+  ASSERT_TRUE(s.tracker.has_value());
+  const auto truth = nlohmann::json::parse(r.info("t", "table_setting").truth_json);
+  ASSERT_EQ(truth.at("tracker_grasps").size(), 5u);
+  TrackerSimulator calib(99);
+  const double hand = learning::open_hand_size(calib.calibration(make_subjects(4, o.tracker_seed)[0]));
+  int right = 0;
+  std::vector<std::string> got;
+  for (const auto& g : truth.at("tracker_grasps")) {
+    const auto h = g.at("hand") == "left" ? 0u : 1u;
+    const double moves = g.at("object_moves_s").get<double>();
+    std::vector<api::TrackerSample> history;
+    for (const auto& t : (*s.tracker)[h]) {
+      if (t.stamp_s <= moves) history.push_back(t);
+    }
+    const auto res = recognizer.segment_and_classify(history, hand);
+    ASSERT_TRUE(res.has_value()) << res.error();
+    got.push_back(g.at("object").get<std::string>() + ": " + std::string(api::to_string(res.value().robot)));
+    right += api::to_string(res.value().robot) == g.at("robot_grasp").get<std::string>();
+  }
+  // Table I: plate wrap, cup precision, rice wrap, orange sphere, soda wrap.
+  EXPECT_EQ(right, 5) << ::testing::PrintToString(got);
+  // The back-of-hand sensor follows the glove's hand sensor (within the sensors' noise).
+  for (std::size_t h = 0; h < 2; ++h) {
+    const auto& glove = s.glove[h];
+    for (const auto& t : (*s.tracker)[h]) {
+      const auto near = std::min_element(glove.begin(), glove.end(), [&](const auto& a, const auto& b) {
+        return std::abs(a.stamp_s - t.stamp_s) < std::abs(b.stamp_s - t.stamp_s);
+      });
+      if (std::abs(near->stamp_s - t.stamp_s) > 0.02) continue;  // a dropped glove sample
+      ASSERT_LT((near->position - t.reference_position).norm(), 0.03) << "hand " << h << " at " << t.stamp_s;
+    }
   }
 }
 

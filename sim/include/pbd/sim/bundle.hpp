@@ -29,6 +29,7 @@
 #include "pbd/api/image.hpp"
 #include "pbd/sim/stereo_renderer.hpp"
 #include "pbd/sim/task_script.hpp"
+#include "pbd/sim/tracker.hpp"
 
 namespace pbd::sim {
 
@@ -230,6 +231,13 @@ struct DemonstrationRenderOptions {
   std::uint64_t noise_seed = 1;   ///< frame i uses noise_seed + i
   /// Rays per pixel along each axis for the colour images (RenderOptions::supersample).
   int supersample = 1;
+  /// Also simulate the fingertip tracker on both hands, following the
+  /// gloves' hand sensors and doing each scripted grasp (TrackerSimulator::follow)
+  /// with the human grasp of Ekvall & Kragic Table I for its object.
+  bool tracker = true;
+  /// Tracker subject 0 of make_subjects(4, tracker_seed) (held out) and
+  /// TrackerSimulator(tracker_seed + 1).
+  std::uint64_t tracker_seed = 1;
   /// RenderOptions::texture_detail: 0.25 keeps frames about 4x smaller as PNG.
   double texture_detail = 0.25;
   std::string catalog_path;       ///< object catalogue; empty: api::default_object_catalog_path()
@@ -260,10 +268,10 @@ class DemonstrationRenderer {
   /// The rig (head_stereo_rig of the options' size).
   [[nodiscard]] const api::StereoRig& rig() const noexcept;
   /// Manifest fields of this demonstration (devices, calibration,
-  /// world_to_table, truth: the script's objects, object tracks, steps and
-  /// expected abstraction); `name` and `task` as given.
+  /// world_to_table, truth: the script's objects, object tracks, steps,
+  /// gestures, tracker grasps and expected abstraction); `name` and `task` as given.
   [[nodiscard]] BundleInfo info(const std::string& name, const std::string& task) const;
-  /// The recording's glove streams (no tracker: see docs/bundle.md).
+  /// The recording's glove streams and, with DemonstrationRenderOptions::tracker, the tracker's.
   [[nodiscard]] BundleStreams streams() const;
 
  private:
@@ -281,6 +289,12 @@ class DemonstrationRenderer {
 BundleManifest write_demonstration_bundle(const std::filesystem::path& dir, const TaskRecording& recording,
                                           const std::string& name, const std::string& task,
                                           const DemonstrationRenderOptions& options = {});
+
+/// The human grasp a demonstrator uses for a catalogue object (Ekvall &
+/// Kragic Table I: plate, rice and soda wrap, cup precision, orange sphere;
+/// the pour's bottle a medium wrap and its cup, taken with a power grasp, a
+/// large wrap). `gesture` is the glove gesture that takes it.
+[[nodiscard]] api::HumanGrasp human_grasp_for(const std::string& label, api::Gesture gesture);
 
 /// A simulated demonstration of a task ("pour" or "table"/"table_setting")
 /// by held-out glove subject 0 of make_glove_subjects(4, seed) with

@@ -58,12 +58,34 @@ struct TrackerSimOptions {
   double transport_s = 1.0;       ///< how long the sample stream goes on after the object moves
 };
 
+/// One grasp of a hand that follow() animates: the fingers preshape from
+/// `reach_s`, close over [closing_s, closed_s] (with the same finger model as
+/// demonstrate()), hold with posture wander, and open over [open_s, opened_s].
+struct FollowedGrasp {
+  api::HumanGrasp grasp = api::HumanGrasp::kLargeWrap;
+  double reach_s = 0;
+  double closing_s = 0;
+  double closed_s = 0;
+  double open_s = 0;
+  double opened_s = 0;
+};
+
 /// Generates grasp demonstrations. Not thread-safe (one random engine).
 class TrackerSimulator {
  public:
   TrackerSimulator(std::uint64_t seed, TrackerSimOptions options = {});
   /// One demonstration of `grasp` by `subject`.
   GraspDemonstration demonstrate(const Subject& subject, api::HumanGrasp grasp);
+  /// A stream of one hand of `subject` from 0 to `duration_s` at the
+  /// options' rate whose back-of-hand sensor follows a data glove's hand
+  /// sensor (`glove`: position, and its roll/pitch/yaw turned into this
+  /// tracker's hand frame and Euler angles: x along the fingers = the glove's
+  /// y), and whose fingertips do `grasps` (in time order, not overlapping),
+  /// open in between. For a tracker stream consistent with a scripted glove
+  /// demonstration (bundle.hpp). Throws api::InputError for an empty
+  /// `glove` or duration_s <= 0.
+  std::vector<api::TrackerSample> follow(const Subject& subject, const std::vector<api::GloveSample>& glove,
+                                         const std::vector<FollowedGrasp>& grasps, double duration_s);
   /// A calibration recording: `subject` holds the hand open and still for
   /// `duration_s` at a random pose (sensor noise and a little fidgeting, as
   /// before a demonstration). Throws api::InputError for duration_s <= 0.
