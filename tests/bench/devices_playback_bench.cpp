@@ -5,6 +5,9 @@
 // checks). Also PNG decoding alone. Reader and writers are two participants
 // of this process on the loopback configuration.
 //
+// Also validate_bundle() (the gateway's check of an upload), cheap and with
+// full decoding.
+//
 //   build/tests/devices_playback_bench [PBD_DDS_DOMAIN=228] [bundle dir, default data/bundles/pour]
 
 #include <benchmark/benchmark.h>
@@ -195,6 +198,12 @@ void BM_DecodeFrames(benchmark::State& state) {
   set_counters(state, b.frame_count(), b.frame_count());
 }
 
+// What the gateway runs on an upload: validate_bundle() (headers only) and with full decoding.
+void BM_ValidateBundle(benchmark::State& state) {
+  for (auto _ : state) benchmark::DoNotOptimize(sim::validate_bundle(g_bundle, state.range(0) != 0).frames);
+}
+
+BENCHMARK(BM_ValidateBundle)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PlayerRate0)->UseRealTime()->MinTime(3.0)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RawWritesFromMemory)->UseRealTime()->MinTime(3.0)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DecodeFrames)->UseRealTime()->MinTime(2.0)->Unit(benchmark::kMillisecond);
