@@ -62,12 +62,12 @@ struct TrackerSimOptions {
 /// `reach_s`, close over [closing_s, closed_s] (with the same finger model as
 /// demonstrate()), hold with posture wander, and open over [open_s, opened_s].
 struct FollowedGrasp {
-  api::HumanGrasp grasp = api::HumanGrasp::kLargeWrap;
-  double reach_s = 0;
-  double closing_s = 0;
-  double closed_s = 0;
-  double open_s = 0;
-  double opened_s = 0;
+  api::HumanGrasp grasp = api::HumanGrasp::kLargeWrap;  ///< the grasp's finger shape
+  double reach_s = 0;    ///< preshaping starts, s (stream time)
+  double closing_s = 0;  ///< closing starts, s
+  double closed_s = 0;   ///< fingers on the object, s
+  double open_s = 0;     ///< opening starts, s
+  double opened_s = 0;   ///< hand open again, s
 };
 
 /// Generates grasp demonstrations. Not thread-safe (one random engine).
