@@ -161,13 +161,13 @@ pbd_test(integration_learning_service_test SOURCES integration/learning_service_
   DEPS pbd::common pbd::learning pbd::sim TIMEOUT 600)
 add_dependencies(integration_learning_service_test pbd-learning)
 # Demonstration bundles (issue 9): format, reader, writer, tar; pbd-devices playback.
-pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)
+pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim pbd::learning nlohmann_json::nlohmann_json)
 pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::common pbd::sim TIMEOUT 300)
 add_dependencies(integration_devices_test pbd-devices)
 target_compile_definitions(sim_bundle_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # pbd-devices playback speed (rate 0, reader attached) against plain DDS writes.
 add_executable(devices_playback_bench bench/devices_playback_bench.cpp ../services/devices/player.cpp)
-target_include_directories(devices_playback_bench PRIVATE ../services/devices bench)
+target_include_directories(devices_playback_bench PRIVATE ../services/devices bench support)
 target_link_libraries(devices_playback_bench PRIVATE pbd::common pbd::sim benchmark::benchmark)
 pbd_target_defaults(devices_playback_bench)
 target_compile_definitions(devices_playback_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

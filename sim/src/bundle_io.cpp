@@ -252,8 +252,14 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
     mf.devices.tracker_rate_hz = number(dev, "tracker_rate_hz", "devices", 1e-3, 1e5);
   }
   mf.devices.stereo_fps = number(dev, "stereo_fps", "devices", 1e-3, 1e4);
-  mf.devices.image_width = static_cast<int>(number(dev, "image_width", "devices", 1, 16384));
-  mf.devices.image_height = static_cast<int>(number(dev, "image_height", "devices", 1, 16384));
+  for (const char* key : {"image_width", "image_height"}) {
+    const double v = number(dev, key, "devices", 1, 16384);
+    if (v != std::floor(v)) {
+      throw BundleError(kManifest, std::string("devices.") + key,
+                        std::string("devices.") + key + " " + dev.at(key).dump() + " is not a whole number of pixels");
+    }
+    (std::string(key) == "image_width" ? mf.devices.image_width : mf.devices.image_height) = static_cast<int>(v);
+  }
   try {
     mf.calibration = api::stereo_rig_from_json(member(j, "calibration", ""), "calibration");
     mf.world_to_table = api::pose_from_json(member(j, "world_to_table", ""), "world_to_table");
@@ -316,6 +322,16 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
     check_stamp(where, v[1], last);
     m.stamps.push_back(v[1]);
   });
+  double last_stamp = m.stamps.empty() ? 0.0 : m.stamps.back();
+  for (const auto& g : m.streams.glove) last_stamp = std::max(last_stamp, g.empty() ? 0.0 : g.back().stamp_s);
+  if (m.streams.tracker) {
+    for (const auto& t : *m.streams.tracker) last_stamp = std::max(last_stamp, t.empty() ? 0.0 : t.back().stamp_s);
+  }
+  if (mf.duration_s + 1e-6 < last_stamp) {
+    throw BundleError(kManifest, "duration_s",
+                      "duration_s " + std::to_string(mf.duration_s) + " is before the last sample's stamp " +
+                          std::to_string(last_stamp));
+  }
   if (m.stamps.size() != mf.frames) {
     throw BundleError(kManifest, "counts.frames",
                       "counts.frames " + std::to_string(mf.frames) + " but " + index_rel + " lists " +

@@ -5,6 +5,9 @@
 // checks). Also PNG decoding alone. Reader and writers are two participants
 // of this process on the loopback configuration.
 //
+// Also validate_bundle() (the gateway's check of an upload), cheap and with
+// full decoding.
+//
 //   build/tests/devices_playback_bench [PBD_DDS_DOMAIN=228] [bundle dir, default data/bundles/pour]
 
 #include <benchmark/benchmark.h>
@@ -20,6 +23,7 @@
 #include "pbd/common/msgs.hpp"
 #include "player.hpp"
 #include "ratio_reporter.hpp"
+#include "sensor_readers.hpp"
 
 namespace {
 
@@ -37,20 +41,7 @@ std::uint32_t domain() {
 class Sink {
  public:
   explicit Sink(const dds::Participant& p)
-      : glove_topic_(p, common::kGloveTopic),
-        tracker_topic_(p, common::kTrackerTopic),
-        stereo_topic_(p, common::kStereoTopic),
-        session_topic_(p, common::kSessionTopic),
-        glove_(p, glove_topic_, dds::Qos::sensor_replay()),
-        tracker_(p, tracker_topic_, dds::Qos::sensor_replay()),
-        stereo_(p, stereo_topic_, dds::Qos::sensor_replay()),
-        session_(p, session_topic_, dds::Qos::command()),
-        cg_(glove_),
-        ct_(tracker_),
-        cs_(stereo_),
-        ce_(session_),
-        ws_(p),
-        guard_(p) {
+      : r_(p), cg_(r_.glove), ct_(r_.tracker), cs_(r_.stereo), ce_(r_.session), ws_(p), guard_(p) {
     ws_.attach(cg_, 1);
     ws_.attach(ct_, 2);
     ws_.attach(cs_, 3);
@@ -68,36 +59,27 @@ class Sink {
   std::atomic<std::uint64_t> ends{0};
   std::atomic<std::uint64_t> bytes{0};
 
-  bool matched(std::uint32_t writers) const {
-    return glove_.matched_writers() >= writers && stereo_.matched_writers() >= writers && session_.matched_writers() >= 1;
-  }
+  bool matched(std::uint32_t writers) const { return r_.matched(writers); }
 
  private:
   void run() {
     while (!stop_) {
       ws_.wait(std::chrono::milliseconds(100));
       guard_.take();
-      glove_.take_each([&](const auto&, const auto& i) { samples += i.valid_data; });
-      tracker_.take_each([&](const auto&, const auto& i) { samples += i.valid_data; });
-      stereo_.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const auto& i) {
+      r_.glove.take_each([&](const auto&, const auto& i) { samples += i.valid_data; });
+      r_.tracker.take_each([&](const auto&, const auto& i) { samples += i.valid_data; });
+      r_.stereo.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const auto& i) {
         if (!i.valid_data) return;
         bytes += m.left._length + m.right._length;
         ++frames;
         ++samples;
       });
-      session_.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const auto& i) {
+      r_.session.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const auto& i) {
         if (i.valid_data && std::string(m.kind) == "end") ++ends;
       });
     }
   }
-  dds::Topic<pbd_msgs_msg_dds__GloveSample_> glove_topic_;
-  dds::Topic<pbd_msgs_msg_dds__TrackerSample_> tracker_topic_;
-  dds::Topic<pbd_msgs_msg_dds__StereoFrame_> stereo_topic_;
-  dds::Topic<pbd_msgs_msg_dds__SessionEvent_> session_topic_;
-  dds::Reader<pbd_msgs_msg_dds__GloveSample_> glove_;
-  dds::Reader<pbd_msgs_msg_dds__TrackerSample_> tracker_;
-  dds::Reader<pbd_msgs_msg_dds__StereoFrame_> stereo_;
-  dds::Reader<pbd_msgs_msg_dds__SessionEvent_> session_;
+  test::SensorReaders r_;
   dds::ReadCondition cg_, ct_, cs_, ce_;
   dds::WaitSet ws_;
   dds::GuardCondition guard_;
@@ -216,6 +198,12 @@ void BM_DecodeFrames(benchmark::State& state) {
   set_counters(state, b.frame_count(), b.frame_count());
 }
 
+// What the gateway runs on an upload: validate_bundle() (headers only) and with full decoding.
+void BM_ValidateBundle(benchmark::State& state) {
+  for (auto _ : state) benchmark::DoNotOptimize(sim::validate_bundle(g_bundle, state.range(0) != 0).frames);
+}
+
+BENCHMARK(BM_ValidateBundle)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PlayerRate0)->UseRealTime()->MinTime(3.0)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RawWritesFromMemory)->UseRealTime()->MinTime(3.0)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DecodeFrames)->UseRealTime()->MinTime(2.0)->Unit(benchmark::kMillisecond);

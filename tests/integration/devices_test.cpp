@@ -17,6 +17,8 @@
 #include "pbd/common/request_reply.hpp"
 #include "pbd/sim/bundle.hpp"
 #include "process.hpp"
+#include "sample_bundle.hpp"
+#include "sensor_readers.hpp"
 
 namespace pbd::test {
 namespace {
@@ -41,50 +43,11 @@ std::uint32_t domain() {
   return d != nullptr ? static_cast<std::uint32_t>(std::stoul(d)) : 0;
 }
 
-// A small bundle: both gloves at 30 Hz, a tracker at 15 Hz, pairs at 3 fps
-// of 40x30 noise images, over ~1.5 s.
+// A small bundle: both gloves at 30 Hz, a tracker at 15 Hz, 5 pairs at 3 fps
+// of 40x30 noise images, over 1.5 s.
 fs::path write_bundle(const std::string& name) {
   const fs::path d = work_dir(name);
-  sim::BundleInfo info;
-  info.name = name;
-  info.task = "test";
-  info.devices.glove_rate_hz = 30;
-  info.devices.tracker_rate_hz = 15;
-  info.devices.stereo_fps = 3;
-  info.devices.image_width = 40;
-  info.devices.image_height = 30;
-  info.calibration = sim::head_stereo_rig(40, 30);
-  info.world_to_table = sim::world_to_table();
-  sim::BundleWriter w(d, info);
-  std::mt19937_64 rng(3);
-  std::normal_distribution<double> n;
-  for (int i = 0; i < 5; ++i) {
-    api::ImageRgb8 l(40, 30, 3), r(40, 30, 3);
-    for (auto& v : l.data) v = static_cast<std::uint8_t>(rng());
-    for (auto& v : r.data) v = static_cast<std::uint8_t>(rng());
-    w.add_frame(i / 3.0, l, r);
-  }
-  sim::BundleStreams s;
-  s.tracker.emplace();
-  for (std::size_t h = 0; h < 2; ++h) {
-    for (int i = 0; i < 45; ++i) {
-      api::GloveSample g;
-      g.stamp_s = i / 30.0 + 0.002 * static_cast<double>(h);
-      for (int j = 0; j < api::kGloveJoints; ++j) g.joints[j] = n(rng);
-      g.position = {n(rng), n(rng), n(rng)};
-      g.euler = {n(rng), n(rng), n(rng)};
-      s.glove[h].push_back(g);
-    }
-    for (int i = 0; i < 22; ++i) {
-      api::TrackerSample t;
-      t.stamp_s = i / 15.0 + 0.001;
-      t.reference_position = {n(rng), n(rng), n(rng)};
-      t.reference_euler = {n(rng), n(rng), n(rng)};
-      for (auto& tip : t.tips) tip = {n(rng), n(rng), n(rng)};
-      (*s.tracker)[h].push_back(t);
-    }
-  }
-  w.finish(s);
+  write_sample_bundle(d, 5, 40, 30, 45, 22);
   return d;
 }
 
@@ -109,23 +72,10 @@ struct SessionEv {
 // The test's DDS peer.
 class Peer {
  public:
-  Peer()
-      : participant_(domain()),
-        glove_topic_(participant_, common::kGloveTopic),
-        tracker_topic_(participant_, common::kTrackerTopic),
-        stereo_topic_(participant_, common::kStereoTopic),
-        session_topic_(participant_, common::kSessionTopic),
-        glove_(participant_, glove_topic_, dds::Qos::sensor_replay()),
-        tracker_(participant_, tracker_topic_, dds::Qos::sensor_replay()),
-        stereo_(participant_, stereo_topic_, dds::Qos::sensor_replay()),
-        session_(participant_, session_topic_, dds::Qos::command()),
-        play_(participant_, common::kPlayService) {}
+  Peer() : participant_(domain()), r_(participant_), play_(participant_, common::kPlayService) {}
 
   bool wait_matched() {
-    return play_.wait_for_service(kGuard) && eventually([&] {
-      return glove_.matched_writers() > 0 && tracker_.matched_writers() > 0 && stereo_.matched_writers() > 0 &&
-             session_.matched_writers() > 0;
-    }, kGuard);
+    return play_.wait_for_service(kGuard) && eventually([&] { return r_.matched(); }, kGuard);
   }
 
   struct Reply {
@@ -144,13 +94,13 @@ class Peer {
 
   // Takes whatever arrived.
   void poll() {
-    glove_.take_each([&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& i) {
+    r_.glove.take_each([&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& i) {
       if (i.valid_data) got_.push_back({'g', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), m.hand, m.joints[0]});
     });
-    tracker_.take_each([&](const pbd_msgs_msg_dds__TrackerSample_& m, const dds_sample_info_t& i) {
+    r_.tracker.take_each([&](const pbd_msgs_msg_dds__TrackerSample_& m, const dds_sample_info_t& i) {
       if (i.valid_data) got_.push_back({'t', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), m.hand, m.reference_position[0]});
     });
-    stereo_.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const dds_sample_info_t& i) {
+    r_.stereo.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const dds_sample_info_t& i) {
       if (!i.valid_data) return;
       EXPECT_EQ(m.left._length, m.width * m.height * 3);
       EXPECT_EQ(m.right._length, m.width * m.height * 3);
@@ -158,7 +108,7 @@ class Peer {
       got_.push_back({'s', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), 0,
                       m.left._length > 0 ? static_cast<double>(m.left._buffer[0]) : -1.0});
     });
-    session_.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const dds_sample_info_t& i) {
+    r_.session.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const dds_sample_info_t& i) {
       if (i.valid_data) events_.push_back({common::str(m.session), common::str(m.kind), common::str(m.manifest_json), common::str(m.message), m.samples});
     });
   }
@@ -193,14 +143,7 @@ class Peer {
 
  private:
   dds::Participant participant_;
-  dds::Topic<pbd_msgs_msg_dds__GloveSample_> glove_topic_;
-  dds::Topic<pbd_msgs_msg_dds__TrackerSample_> tracker_topic_;
-  dds::Topic<pbd_msgs_msg_dds__StereoFrame_> stereo_topic_;
-  dds::Topic<pbd_msgs_msg_dds__SessionEvent_> session_topic_;
-  dds::Reader<pbd_msgs_msg_dds__GloveSample_> glove_;
-  dds::Reader<pbd_msgs_msg_dds__TrackerSample_> tracker_;
-  dds::Reader<pbd_msgs_msg_dds__StereoFrame_> stereo_;
-  dds::Reader<pbd_msgs_msg_dds__SessionEvent_> session_;
+  SensorReaders r_;
   dds::Requester<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_> play_;
   std::vector<Got> got_;
   std::vector<SessionEv> events_;
