@@ -14,6 +14,7 @@
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -241,7 +242,8 @@ class MotionService {
         return bad("model_id", "model_id must be a non-empty string");
       std::optional<int> version;
       if (req.contains("version") && !req.at("version").is_null()) {
-        if (!req.at("version").is_number_integer() || req.at("version").get<long long>() < 1)
+        if (!req.at("version").is_number_integer() || req.at("version").get<long long>() < 1 ||
+            req.at("version").get<long long>() > std::numeric_limits<int>::max())
           return bad("version", "version must be an integer >= 1");
         version = req.at("version").get<int>();
       }

@@ -160,6 +160,10 @@ TEST_F(MotionServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsAnswering) {
   EXPECT_EQ(a.status, 1);
   EXPECT_EQ(a.field, "model_id");
 
+  a = call("bad-version", json{{"model_id", "pour-demo"}, {"version", 0}, {"scene", new_scene()}});
+  EXPECT_EQ(a.status, 1);
+  EXPECT_EQ(a.field, "version");
+
   a = call("no-scene", json{{"model_id", "pour-demo"}});
   EXPECT_EQ(a.status, 1);
   EXPECT_EQ(a.field, "scene");

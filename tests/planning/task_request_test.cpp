@@ -354,6 +354,44 @@ TEST(PourFallback, TheOtherArmPoursWhenTheBottleIsOutOfTheRightHandsReach) {
   for (const auto& m : a.at("motions")) EXPECT_EQ(m.at("hand"), "left");
 }
 
+TEST(HandOverFallback, TheOtherArmTakesWhatItHandsOver) {
+  // A hand-over of a bottle nobody holds yet, by the right hand as the
+  // model says; the bottle stands far on the left, out of the right hand's
+  // reach: the left arm takes it and hands it to the right.
+  api::TaskModel task;
+  task.id = "hand-over-only";
+  task.objects = {model_object("bottle-m", "bottle", 4, {0.07, 0.07, 0.2})};
+  api::HandAction give;
+  give.action_symbol.value = api::ActionSymbol::kHandOver;
+  give.hand.value = api::ActionHand::kRight;
+  give.position.value = {0.25, -0.1, 0.06};
+  give.object_model.value = "bottle-m";
+  task.actions = {give};
+  api::SceneDescription s;
+  s.objects = {entry("bottle", "bottle", -0.3, -0.1, 4)};
+  MotionSetup setup;
+  setup.robot = &robot();
+  setup.catalog = &catalog();
+  setup.start = robot().default_state();
+  MotionPlanner planner(robot());
+  const auto r = plan_request(planner, setup, task, s, "h");
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_TRUE(r.value().complete) << r.value().explanations.front();
+  const auto doc = nlohmann::json::parse(r.value().plan_json);
+  const auto& a = doc.at("actions").at(0);
+  EXPECT_EQ(a.at("hand_used"), "left");
+  ASSERT_FALSE(a.at("dropped").empty());
+  EXPECT_EQ(a.at("dropped").back().at("attribute"), "hand");
+  bool handed = false;
+  for (const auto& m : a.at("motions"))
+    if (m.at("kind") == "hand_over") {
+      handed = true;
+      EXPECT_EQ(m.at("hand"), "left");
+      EXPECT_EQ(m.at("receiver"), "right");
+    }
+  EXPECT_TRUE(handed);
+}
+
 TEST(PlanRequest, BadInput) {
   MotionSetup setup;
   setup.robot = &robot();
