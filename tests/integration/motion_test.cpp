@@ -9,6 +9,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <latch>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/model_json.hpp"
@@ -193,6 +195,55 @@ TEST_F(MotionServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsAnswering) {
   EXPECT_FALSE(motion_->wait(0ms).has_value()) << motion_->err();
   a = call("after-bad", json{{"model_id", "pour-demo"}, {"scene", new_scene()}});
   EXPECT_EQ(a.status, 0) << a.field << ": " << a.message;
+}
+
+TEST_F(MotionServiceTest, RequestsBeyondTheQueueLimitAreBusyNotLost) {
+  // 12 clients at once against one worker and a queue of 8 (the default
+  // motion.queue_limit): the first is planned, 8 wait, the rest are told
+  // "busy" at once; every client gets an answer.
+  constexpr int kClients = 12;
+  api::TaskModel grasp_only;
+  grasp_only.id = "grasp-only";
+  grasp_only.objects = {model_->objects.at(1)};  // the bottle
+  grasp_only.actions = {model_->actions.at(1)};
+  grasp_only.actions[0].action_symbol.value = api::ActionSymbol::kPowerGrasp;
+  grasp_only.actions[0].target_object.reset();
+  grasp_only.provenance = model_->provenance;
+  const std::string request = json{{"model", api::to_json(grasp_only)}, {"scene", new_scene()}}.dump();
+  std::vector<std::unique_ptr<common::dds::Requester<Request, Response>>> clients;
+  for (int i = 0; i < kClients; ++i) {
+    clients.push_back(std::make_unique<common::dds::Requester<Request, Response>>(*participant_, common::kPlanTaskService));
+    ASSERT_TRUE(clients.back()->wait_for_service(30s));
+  }
+  std::vector<int> status(kClients, -1);
+  std::vector<std::string> message(kClients);
+  std::latch go(kClients);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kClients; ++i)
+    threads.emplace_back([&, i] {
+      const std::string id = "queued-" + std::to_string(i);
+      Request req{};
+      req.plan_id = const_cast<char*>(id.c_str());
+      req.request_json = const_cast<char*>(request.c_str());
+      go.arrive_and_wait();
+      auto r = clients[static_cast<std::size_t>(i)]->call(req, kGuard);
+      if (r) {
+        status[static_cast<std::size_t>(i)] = r.value()->status;
+        message[static_cast<std::size_t>(i)] = common::str(r.value()->message);
+      }
+    });
+  for (auto& t : threads) t.join();
+  int ok = 0, busy = 0;
+  for (int i = 0; i < kClients; ++i) {
+    ok += status[static_cast<std::size_t>(i)] == 0;
+    if (status[static_cast<std::size_t>(i)] == 2) {
+      ++busy;
+      EXPECT_NE(message[static_cast<std::size_t>(i)].find("busy"), std::string::npos) << message[static_cast<std::size_t>(i)];
+    }
+  }
+  EXPECT_EQ(ok + busy, kClients) << "every client answered, planned or busy";
+  EXPECT_GE(busy, kClients - 9);
+  EXPECT_GE(ok, 1);
 }
 
 TEST_F(MotionServiceTest, CurrentSceneFromPerception) {
