@@ -333,6 +333,7 @@ void JobRunner::run_job(Job& job) {
           manifest = nlohmann::json::parse(common::str(ev.manifest_json));
           learning::SessionOptions options;
           options.latency_frames = settings_.latency_frames;
+          options.rough.grasp_lead_s = settings_.grasp_lead_s;
           options.rough.world_to_table = api::pose_from_json(manifest.at("world_to_table"), "manifest.world_to_table");
           if (manifest.contains("duration_s") && manifest.at("duration_s").is_number()) {
             duration_s = manifest.at("duration_s").get<double>();

@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
     ctx.log().info("spotter {} ({} primitives); store {}", spotter_file, spotter.primitives.size(), store->describe());
     ls::RunnerSettings settings;
     settings.latency_frames = static_cast<int>(cfg.get_int("learning.latency_frames"));
+    settings.grasp_lead_s = cfg.get_double("learning.grasp_lead_s");
     settings.stream_timeout_s = cfg.get_double("learning.stream_timeout_s");
     settings.report_timeout_s = cfg.get_double("learning.report_timeout_s");
     settings.play_timeout_s = cfg.get_double("learning.play_timeout_s");

@@ -23,6 +23,9 @@
 
 // Eigen (through sim/bundle.hpp) before httplib: httplib pulls in
 // <resolv.h>, whose `_res` macro breaks Eigen's parameter names.
+#include "pbd/api/error.hpp"
+#include "pbd/api/model_json.hpp"
+#include "pbd/learning/abstraction.hpp"
 #include "pbd/sim/bundle.hpp"
 
 #include <httplib.h>
@@ -382,6 +385,16 @@ int models_show(const Options& o, const std::string& id, int version) {
   std::printf("\n%zu objects:", m.at("objects").size());
   for (const auto& obj : m.at("objects")) std::printf(" %s", obj.value("label", "?").c_str());
   std::printf("\n");
+  // The abstract task, as Table I of the second paper states it, in the
+  // words pbd-learning's job report uses (learning::describe).
+  try {
+    const auto model = pbd::api::task_model_from_json(m);
+    std::printf("\nthe task:\n");
+    for (const auto& line : pbd::learning::describe(model)) std::printf("  %s\n", line.c_str());
+  } catch (const pbd::api::InputError& e) {
+    std::fprintf(stderr, "pbdctl: the model does not read back as a task model: %s\n", e.what());
+    return kNotOk;
+  }
   return kOk;
 }
 

@@ -39,11 +39,14 @@ std::filesystem::path log_dir() {
 }
 std::string data(const std::string& rel) { return std::string(PBD_DATA_DIR) + "/" + rel; }
 
-struct Run {
+struct CmdResult {
   int code = -1;
   std::string out, err;
-  /// The last line of stdout as JSON (pbdctl --json prints one document a line).
+  /// stdout as JSON, or, when it holds several documents one a line (pbdctl
+  /// --json following a job), the last one.
   [[nodiscard]] json last_json() const {
+    json whole = json::parse(out, nullptr, false);
+    if (!whole.is_discarded()) return whole;
     std::istringstream in(out);
     std::string line, last;
     while (std::getline(in, line)) {
@@ -60,7 +63,8 @@ class EndToEnd : public ::testing::Test {
       GTEST_SKIP() << "PBD_SKIP_NETNS=1";
     }
     std::string why;
-    ns_ = NamespacePair::create("e2e", why);
+    auto created = NamespacePair::create("e2e", why);
+    if (created) ns_.emplace(std::move(*created));
     ASSERT_TRUE(ns_) << why << " (set PBD_SKIP_NETNS=1 to skip this test on purpose)";
     dir_ = std::filesystem::temp_directory_path() / ("pbd-e2e-" + std::to_string(getpid()));
     std::filesystem::remove_all(dir_);
@@ -96,27 +100,38 @@ class EndToEnd : public ::testing::Test {
   Process& proc(const std::string& s) { return *procs_.at(s); }
 
   // pbdctl on the client machine.
-  Run ctl(std::vector<std::string> args, bool json_out = true) {
+  CmdResult ctl(std::vector<std::string> args, bool json_out = true) {
     std::vector<std::string> argv = {std::string(PBD_BIN_DIR) + "/pbdctl", "--gateway", url(), "--token", kToken};
     if (json_out) argv.push_back("--json");
     argv.insert(argv.end(), args.begin(), args.end());
     return run("pbdctl", argv);
   }
   // curl on the client machine: the status code on the last line of stdout.
-  Run curl(std::vector<std::string> args) {
+  CmdResult curl(std::vector<std::string> args) {
     std::vector<std::string> argv = {"/usr/bin/curl", "-sS", "-H", "Authorization: Bearer " + kToken, "-w", "\n%{http_code}"};
     argv.insert(argv.end(), args.begin(), args.end());
     return run("curl", argv);
   }
-  Run run(const std::string& tag, const std::vector<std::string>& argv) {
+  CmdResult run(const std::string& tag, const std::vector<std::string>& argv) {
     Process p(tag + "-" + std::to_string(++runs_), ns_->in_client(argv), {}, log_dir());
-    Run r;
+    CmdResult r;
     r.code = p.wait(kGuard).value_or(-1);
     r.out = p.out();
     r.err = p.err();
     return r;
   }
   std::string url() const { return "http://" + ns_->server_address() + ":8080"; }
+  // POST /v1/demonstrations of a tar file with curl; returns the HTTP status and the body in `body`.
+  std::string upload(const std::filesystem::path& tar, std::string& body) {
+    std::string data = "@";
+    data += tar.string();
+    std::string target = url();
+    target += "/v1/demonstrations";
+    const CmdResult r = curl({"-X", "POST", "-H", "Content-Type: application/x-tar", "--data-binary", data, target});
+    const auto nl = r.out.rfind('\n');
+    body = nl == std::string::npos ? r.out : r.out.substr(0, nl);
+    return nl == std::string::npos ? std::string() : r.out.substr(nl + 1);
+  }
 
   std::optional<NamespacePair> ns_;
   std::filesystem::path dir_;
@@ -150,7 +165,9 @@ void expect_steps_as_in_truth(const json& model, const json& truth) {
       found = true;
       EXPECT_EQ(s.at("relation").at("kind"), e.at("relation")) << e.dump();
       EXPECT_EQ(label_of(model, s.at("relation").at("reference")), e.at("reference").get<std::string>()) << e.dump();
-      if (!e.at("grasp").is_null()) EXPECT_EQ(s.at("grasp_symbol"), e.at("grasp")) << e.dump();
+      if (!e.at("grasp").is_null()) {
+        EXPECT_EQ(s.at("grasp_symbol"), e.at("grasp")) << e.dump();
+      }
     }
     EXPECT_TRUE(found) << "no step " << e.dump() << " in " << model.at("steps").dump(1);
   }
@@ -159,12 +176,12 @@ void expect_steps_as_in_truth(const json& model, const json& truth) {
 
 TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnotherMachine) {
   for (const std::string bundle : {"pour", "table-setting"}) {
-    const Run sub = ctl({"submit", data("bundles/" + bundle)});
+    const CmdResult sub = ctl({"submit", data("bundles/" + bundle)});
     const json job = sub.last_json();
     ASSERT_EQ(sub.code, 0) << sub.out << sub.err;
     ASSERT_EQ(job.at("state"), "succeeded") << job.dump(2);
-    const std::string id = job.at("model_id");
-    const Run show = ctl({"models", "show", id});
+    const std::string id = job.at("model").at("id");
+    const CmdResult show = ctl({"models", "show", id});
     ASSERT_EQ(show.code, 0) << show.err;
     const json model = show.last_json();
     std::set<std::string> labels, truth_labels;
@@ -174,12 +191,12 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
     EXPECT_EQ(labels, truth_labels) << bundle;
     expect_steps_as_in_truth(model, truth);
     // The report and its pictures are served.
-    const Run report = curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/"});
+    const CmdResult report = curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/"});
     EXPECT_NE(report.out.find("<h2>The task</h2>"), std::string::npos) << report.out.substr(0, 400);
   }
 
   // A task from the other machine: the learned pour in a new scene.
-  const Run task = ctl({"task", "run", "--model", "pour", "--scene", data("scenes/pour-new-scene.json")});
+  const CmdResult task = ctl({"task", "run", "--model", "pour", "--scene", data("scenes/pour-new-scene.json")});
   ASSERT_EQ(task.code, 0) << task.out << task.err;
   const json plan = task.last_json();
   const json& p = plan.contains("plan") ? plan.at("plan") : plan;
@@ -193,7 +210,7 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
 TEST_F(EndToEnd, AServiceKilledInTheMiddleOfAJob) {
   // pbd-learning killed while it plays the pour (real time, 10.5 s): the
   // restarted one runs the job again to the end.
-  Run sub = ctl({"submit", "--no-wait", "--rate", "1", data("bundles/pour")});
+  CmdResult sub = ctl({"submit", "--no-wait", "--rate", "1", data("bundles/pour")});
   ASSERT_EQ(sub.code, 0) << sub.out << sub.err;
   const std::string job = sub.last_json().at("id");
   ASSERT_TRUE(eventually([&] { return ctl({"jobs", "show", job}).last_json().value("state", "") == "playing"; }, kGuard));
@@ -241,9 +258,9 @@ TEST_F(EndToEnd, BadUploadsAreRefusedAndNothingIsStored) {
   const auto size = std::filesystem::file_size(tar);
   // Truncated.
   std::filesystem::resize_file(tar, size / 2);
-  Run r = curl({"-X", "POST", "-H", "Content-Type: application/x-tar", "--data-binary", "@" + tar.string(), url() + "/v1/demonstrations"});
-  EXPECT_EQ(r.out.substr(r.out.rfind('\n') + 1), "400") << r.out;
-  EXPECT_NE(r.out.find("\"field\""), std::string::npos) << r.out;
+  std::string body;
+  EXPECT_EQ(upload(tar, body), "400") << body;
+  EXPECT_NE(body.find("\"field\""), std::string::npos) << body;
   // An unknown manifest version.
   const auto bad = dir_ / "bad";
   std::filesystem::copy(data("bundles/pour"), bad, std::filesystem::copy_options::recursive);
@@ -253,14 +270,13 @@ TEST_F(EndToEnd, BadUploadsAreRefusedAndNothingIsStored) {
     m["format_version"] = 99;
     std::ofstream(bad / "manifest.json") << m.dump();
   }
-  r = ctl({"submit", bad.string()});
+  CmdResult r = ctl({"submit", bad.string()});
   EXPECT_NE(r.code, 0);
   EXPECT_NE((r.out + r.err).find("format_version"), std::string::npos) << r.out << r.err;
   // Over the size limit (40 MB here).
   const auto big = dir_ / "big.tar";
   std::ofstream(big, std::ios::binary).seekp((41 << 20) - 1).put('\0');
-  r = curl({"-X", "POST", "-H", "Content-Type: application/x-tar", "--data-binary", "@" + big.string(), url() + "/v1/demonstrations"});
-  EXPECT_EQ(r.out.substr(r.out.rfind('\n') + 1), "413") << r.out;
+  EXPECT_EQ(upload(big, body), "413") << body;
   // Nothing stored, no job directory left, every service still up.
   EXPECT_TRUE(learning::open_store("sqlite:" + (dir_ / "models.db").string())->list().empty());
   EXPECT_TRUE(std::filesystem::is_empty(dir_ / "jobs"));

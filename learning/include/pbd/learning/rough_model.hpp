@@ -32,8 +32,11 @@ struct RoughModelOptions {
   /// api/task_model.hpp): p_table = world_to_table * p_world.
   Eigen::Isometry3d world_to_table = Eigen::Isometry3d::Identity();
   /// How long before a grasp starts its AP is set, s: the hand is near the
-  /// object but does not yet cover it.
-  double grasp_lead_s = 0.3;
+  /// object but does not yet cover it. In the simulated demonstrations the
+  /// reach ends about half a second before the fingers start to close, with
+  /// the hand already over the object, so 0.3 s (the first choice) showed
+  /// perception a covered object; 0.8 s shows it with the hand approaching.
+  double grasp_lead_s = 0.8;
   /// A hand-over gesture and the other hand's precision grasp count as one
   /// two-hand hand-over when they overlap within this slack, s.
   double hand_over_slack_s = 1.0;
