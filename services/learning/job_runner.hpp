@@ -28,7 +28,7 @@ namespace pbd::learning_service {
 /// Settings (keys learning.* in docs/configuration.md).
 struct RunnerSettings {
   int latency_frames = 30;            ///< spotter decision lag, frames
-  double grasp_lead_s = 0.8;          ///< APs this long before each grasp, s
+  double grasp_lead_s = 1.5;          ///< APs this long before each grasp, s
   double stream_timeout_s = 5;        ///< no sample for this long while playing: the job fails
   double report_timeout_s = 10;       ///< wait this long after the stream for object reports
   double play_timeout_s = 10;         ///< pbd-devices must start playing within this

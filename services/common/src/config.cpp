@@ -155,7 +155,7 @@ const std::vector<ConfigKey>& config_keys() {
       string_key("learning.spotter_file", "",
                  "trained gesture spotter (pbd-eval tasks --save-models); empty: <data dir>/models/spotter.hmm"),
       int_key("learning.latency_frames", "30", "frames between a gesture's end and the spotter's decision", 1, 3000),
-      double_key("learning.grasp_lead_s", "0.8",
+      double_key("learning.grasp_lead_s", "1.5",
                  "an attention point is set this long before each grasp starts (the hand not yet over the object), s",
                  0.0, 10.0),
       double_key("learning.stream_timeout_s", "5",

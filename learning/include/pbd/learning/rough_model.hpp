@@ -33,10 +33,12 @@ struct RoughModelOptions {
   Eigen::Isometry3d world_to_table = Eigen::Isometry3d::Identity();
   /// How long before a grasp starts its AP is set, s: the hand is near the
   /// object but does not yet cover it. In the simulated demonstrations the
-  /// reach ends about half a second before the fingers start to close, with
-  /// the hand already over the object, so 0.3 s (the first choice) showed
-  /// perception a covered object; 0.8 s shows it with the hand approaching.
-  double grasp_lead_s = 0.8;
+  /// reach ends about a second before the fingers start to close, with the
+  /// hand hovering over the object meanwhile: 0.3 s (the first choice)
+  /// showed perception a covered object, 1.5 s shows it with the hand still
+  /// approaching. The object stays where it is until the grasp, so an early
+  /// AP costs nothing but the risk of an object placed just before.
+  double grasp_lead_s = 1.5;
   /// A hand-over gesture and the other hand's precision grasp count as one
   /// two-hand hand-over when they overlap within this slack, s.
   double hand_over_slack_s = 1.0;
