@@ -8,13 +8,12 @@
 
 namespace pbd::perception_service {
 
-FrameRing::FrameRing(int width, int height, std::size_t slots, double length_s)
-    : width_(width), height_(height), frame_bytes_(0), length_s_(length_s) {
+FrameRing::FrameRing(int width, int height, std::size_t slots)
+    : width_(width), height_(height), frame_bytes_(0) {
   if (width <= 0 || height <= 0) {
     throw api::InputError("calibration.left", std::to_string(width) + "x" + std::to_string(height), "frame size must be positive");
   }
   if (slots == 0) throw api::InputError("slots", "0", "a ring needs at least one slot");
-  if (!(length_s > 0)) throw api::InputError("perception.ring_buffer_s", std::to_string(length_s), "must be > 0");
   frame_bytes_ = static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 3;
   slots_.resize(slots);
   for (auto& s : slots_) {
@@ -34,9 +33,6 @@ void FrameRing::push(double stamp_s, std::uint64_t seq, const std::uint8_t* left
   next_ = (next_ + 1) % slots_.size();
   ++pushed_;
   newest_stamp_ = pushed_ == 1 ? stamp_s : std::max(newest_stamp_, stamp_s);
-  for (auto& o : slots_) {
-    if (o.used && o.stamp < newest_stamp_ - length_s_) o.used = false, ++evicted_;
-  }
 }
 
 FrameRing::Lookup FrameRing::find(double t, std::size_t& index) const {

@@ -2,8 +2,11 @@
 
 // The ring buffer of one session's stereo frames, keyed by device time:
 // preallocated slots of the calibrated size (no allocation per frame), the
-// oldest overwritten when full, frames older than the length dropped. Plain
-// C++; the service guards it with its own mutex.
+// oldest overwritten when full. Frames are not dropped for their age: a
+// recording played faster than real time runs far ahead in device time of
+// the attention points, which come after a wall-clock delay, and would lose
+// exactly the frames they ask for. Plain C++; the service guards it with its
+// own mutex.
 
 #include <cstddef>
 #include <cstdint>
@@ -16,14 +19,13 @@ namespace pbd::perception_service {
 /// Recent frames of one session.
 class FrameRing {
  public:
-  /// `slots` frames of `width` x `height` RGB pairs, covering at most
-  /// `length_s` of device time. Throws api::InputError for a non-positive
-  /// size, no slot or a non-positive length.
-  FrameRing(int width, int height, std::size_t slots, double length_s);
+  /// `slots` frames of `width` x `height` RGB pairs. Throws api::InputError
+  /// for a non-positive size or no slot.
+  FrameRing(int width, int height, std::size_t slots);
 
   /// Copies a frame in (`left`, `right`: width * height * 3 bytes each, RGB
   /// row-major), taken at device time `stamp_s`. Overwrites the oldest frame
-  /// when full; forgets frames more than length_s older than the newest.
+  /// when full.
   void push(double stamp_s, std::uint64_t seq, const std::uint8_t* left, const std::uint8_t* right);
 
   /// Answer of find().
@@ -66,7 +68,6 @@ class FrameRing {
   };
   int width_, height_;
   std::size_t frame_bytes_;
-  double length_s_;
   std::vector<Slot> slots_;
   std::size_t next_ = 0;
   std::uint64_t evicted_ = 0, pushed_ = 0;

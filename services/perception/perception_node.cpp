@@ -138,7 +138,7 @@ struct PerceptionNode::Impl {
       s.rig = api::stereo_rig_from_json(j.at("calibration"), "manifest.calibration");
       s.rig_key = rig_key(*s.rig);
       const auto slots = static_cast<std::size_t>(std::ceil(ring_s * frame_rate_hz)) + 1;
-      s.ring = std::make_unique<FrameRing>(s.rig->left.width, s.rig->left.height, slots, ring_s);
+      s.ring = std::make_unique<FrameRing>(s.rig->left.width, s.rig->left.height, slots);
       log->info("session {} started: {}x{} frames, ring of {} slots ({:.1f} s at {:.0f} Hz, {:.1f} MB)", id, s.rig->left.width,
                 s.rig->left.height, slots, ring_s, frame_rate_hz, s.ring->bytes() / 1048576.0);
     } catch (const std::exception& e) {  // nlohmann::json::exception or api::InputError
@@ -286,8 +286,9 @@ struct PerceptionNode::Impl {
     const bool waited = std::chrono::duration<double>(Clock::now() - j.received).count() >= ap_wait_s;
     switch (found) {
       case FrameRing::Lookup::kEvicted:
-        report.message = "frames not available: the frames before t = " + std::to_string(j.stamp_s) + " s were evicted from the " +
-                         std::to_string(ring_s) + " s buffer";
+        report.message = "frames not available: the frames before t = " + std::to_string(j.stamp_s) +
+                         " s were overwritten in the buffer of " + std::to_string(s.ring->capacity()) +
+                         " frames (perception.ring_buffer_s x perception.frame_rate_hz)";
         return Ready::kAnswer;
       case FrameRing::Lookup::kNone:
         // Frames come in device-time order: with later frames here, the one before will not come.

@@ -13,7 +13,7 @@ namespace {
 std::vector<std::uint8_t> bytes(int w, int h, std::uint8_t v) { return std::vector<std::uint8_t>(static_cast<std::size_t>(w * h * 3), v); }
 
 TEST(FrameRing, FindsTheFrameJustBeforeATime) {
-  FrameRing ring(4, 3, 8, 10.0);
+  FrameRing ring(4, 3, 8);
   EXPECT_EQ(ring.bytes(), 8U * 2 * 4 * 3 * 3);
   std::size_t i = 0;
   EXPECT_EQ(ring.find(1.0, i), FrameRing::Lookup::kNone);
@@ -35,8 +35,8 @@ TEST(FrameRing, FindsTheFrameJustBeforeATime) {
   EXPECT_EQ(ring.find(-1.0, i), FrameRing::Lookup::kNone);
 }
 
-TEST(FrameRing, EvictsTheOldestWhenFullAndFramesOlderThanItsLength) {
-  FrameRing ring(2, 2, 3, 1.0);
+TEST(FrameRing, EvictsTheOldestWhenFullButNotForItsAge) {
+  FrameRing ring(2, 2, 3);
   const auto l = bytes(2, 2, 1);
   for (int k = 0; k < 5; ++k) ring.push(0.1 * k, static_cast<std::uint64_t>(k), l.data(), l.data());
   EXPECT_EQ(ring.size(), 3U);
@@ -45,11 +45,17 @@ TEST(FrameRing, EvictsTheOldestWhenFullAndFramesOlderThanItsLength) {
   EXPECT_EQ(ring.find(0.15, i), FrameRing::Lookup::kEvicted);
   ASSERT_EQ(ring.find(0.25, i), FrameRing::Lookup::kFound);
   EXPECT_EQ(ring.seq(i), 2U);
-  ring.push(5.0, 5, l.data(), l.data());  // 4.6 s later: the others are too old
-  EXPECT_EQ(ring.size(), 1U);
-  EXPECT_EQ(ring.find(0.45, i), FrameRing::Lookup::kEvicted);
-  EXPECT_THROW(FrameRing(0, 2, 3, 1.0), api::InputError);
-  EXPECT_THROW(FrameRing(2, 2, 0, 1.0), api::InputError);
+  // Far ahead in device time (a fast playback): the older frames stay until
+  // their slots are needed.
+  ring.push(500.0, 5, l.data(), l.data());
+  EXPECT_EQ(ring.size(), 3U);
+  ASSERT_EQ(ring.find(0.45, i), FrameRing::Lookup::kFound);
+  EXPECT_EQ(ring.seq(i), 4U);
+  ASSERT_EQ(ring.find(0.35, i), FrameRing::Lookup::kFound);
+  EXPECT_EQ(ring.seq(i), 3U);
+  EXPECT_EQ(ring.find(0.25, i), FrameRing::Lookup::kEvicted);  // the slot frame 5 took
+  EXPECT_THROW(FrameRing(0, 2, 3), api::InputError);
+  EXPECT_THROW(FrameRing(2, 2, 0), api::InputError);
 }
 
 }  // namespace

@@ -167,7 +167,7 @@ const std::vector<ConfigKey>& config_keys() {
       int_key("learning.max_attempts", "3", "runs of one job across restarts of pbd-learning before it fails", 1, 100),
       int_key("learning.max_queue", "16", "jobs waiting beyond this are refused", 1, 100000),
       // perception keys
-      double_key("perception.ring_buffer_s", "10", "device time of stereo frames kept per session, s", 0.5, 600),
+      double_key("perception.ring_buffer_s", "10", "device time of stereo frames kept per session at perception.frame_rate_hz (the ring's size), s", 0.5, 600),
       double_key("perception.frame_rate_hz", "15",
                  "stereo frame rate the ring is sized for (slots = ring_buffer_s * this + 1), Hz", 1, 120),
       int_key("perception.max_sessions", "4", "sessions whose frame buffers are kept (oldest ended dropped first)", 1, 64),
