@@ -1,5 +1,7 @@
 #include "pbd/sim/task_script.hpp"
 
+#include "pbd/api/error.hpp"
+
 #include <algorithm>
 #include <array>
 
@@ -89,6 +91,17 @@ TaskScript pour_script(std::mt19937_64& rng) {
   s.expected.push_back({StepKind::kMove, "cup", RelationKind::kCentre, "", ActionSymbol::kPowerGrasp});
   s.expected.push_back({StepKind::kPour, "bottle", RelationKind::kInto, "cup", ActionSymbol::kPowerGrasp});
   return s;
+}
+
+TaskScript repeated(const TaskScript& script, int times) {
+  if (times < 1) throw api::InputError("times", std::to_string(times), "expected at least 1");
+  TaskScript out = script;
+  if (times > 1) out.name = script.name + " x" + std::to_string(times);
+  for (int k = 1; k < times; ++k) {
+    out.steps.insert(out.steps.end(), script.steps.begin(), script.steps.end());
+    out.expected.insert(out.expected.end(), script.expected.begin(), script.expected.end());
+  }
+  return out;
 }
 
 int steps_as_expected(const api::TaskModel& m, const TaskScript& script) {

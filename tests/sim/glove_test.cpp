@@ -2,7 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
+#include <random>
+
+#include "pbd/api/error.hpp"
+#include "pbd/sim/task_script.hpp"
 
 namespace pbd::sim {
 namespace {
@@ -66,3 +71,41 @@ TEST(GloveSimulator, DeterministicForASeed) {
 
 }  // namespace
 }  // namespace pbd::sim
+
+namespace {
+
+// A script done twice: twice the gestures and expected steps, and the
+// second time each object is taken from where the first put it down.
+TEST(TaskScript, RepeatedTakesEachObjectFromWhereTheLastRepetitionPutIt) {
+  std::mt19937_64 rng(5);
+  const auto once = pbd::sim::pour_script(rng);
+  const auto twice = pbd::sim::repeated(once, 2);
+  EXPECT_EQ(twice.steps.size(), 2 * once.steps.size());
+  EXPECT_EQ(twice.expected.size(), 2 * once.expected.size());
+  EXPECT_THROW((void)pbd::sim::repeated(once, 0), pbd::api::InputError);
+  pbd::sim::GloveSimulator simulator(6);
+  const auto subject = pbd::sim::make_glove_subjects(1, 7)[0];
+  const auto rec = pbd::sim::perform(simulator, subject, twice);
+  EXPECT_EQ(rec.glove.gestures.size(), twice.steps.size());
+  // Each object: at rest, held, put down, held again, put down again.
+  for (const auto& track : rec.objects) {
+    ASSERT_EQ(track.size(), 5u);
+    ASSERT_TRUE(track[2].position && track[4].position);
+    EXPECT_FALSE(track[3].position.has_value());
+    EXPECT_LT(track[2].from_s, track[3].from_s);
+  }
+  // The second grasp of the cup closes where the first release put it.
+  const auto& cup = rec.objects[0];
+  const auto second_grasp = std::find_if(rec.glove.gestures.begin() + static_cast<long>(once.steps.size()),
+                                         rec.glove.gestures.end(), [](const auto& g) {
+                                           return g.gesture == pbd::api::Gesture::kPowerGrasp;
+                                         });
+  ASSERT_NE(second_grasp, rec.glove.gestures.end());
+  const auto& left = rec.glove.samples[0];
+  const auto at = std::find_if(left.begin(), left.end(), [&](const auto& s) { return s.stamp_s >= second_grasp->end_s; });
+  ASSERT_NE(at, left.end());
+  const Eigen::Vector3d hand_on_table = at->position - pbd::sim::kTableCentreInWorld;
+  EXPECT_LT((hand_on_table.head<2>() - cup[2].position->head<2>()).norm(), 0.05);
+}
+
+}  // namespace

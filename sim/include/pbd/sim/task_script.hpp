@@ -81,6 +81,13 @@ TaskScript table_setting_script(std::mt19937_64& rng,
 /// cup, puts the bottle down, and the left hand puts the cup down.
 TaskScript pour_script(std::mt19937_64& rng);
 
+/// `script` done `times` times in a row (times >= 1): its steps and expected
+/// steps repeated, each object taken from where the repetition before put
+/// it down (perform() follows the objects). For long demonstrations, e.g.
+/// the end-to-end benchmark's 60 s of two-hand work. Throws api::InputError
+/// on "times" below 1.
+[[nodiscard]] TaskScript repeated(const TaskScript& script, int times);
+
 /// How many of the script's expected steps `model`'s abstraction has right:
 /// each expected step is paired with the first unpaired step of the model
 /// of the same kind and object label, and counts when that step's relation,
