@@ -91,6 +91,7 @@ struct AttentionAnalyser::Impl {
   DepthFrame frame;
   PointCloud cloud;
   std::vector<Eigen::Vector3d> points;
+  api::ImageGray8 eroded;
 };
 
 AttentionAnalyser::AttentionAnalyser(const api::StereoRig& rig, const api::ObjectCatalog& catalog, ObjectLibrary library,
@@ -205,7 +206,8 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
     r.points = n;
   }
   try {
-    res.model = describe_region(left, res.region.mask, s.library.palette, s.library.describe);
+    const bool eroded = s.options.erode_px > 0 && detail::erode_mask(res.region.mask, s.options.erode_px, s.eroded) >= 50;
+    res.model = describe_region(left, eroded ? s.eroded : res.region.mask, s.library.palette, s.library.describe);
   } catch (const PerceptionError& e) {
     return R::fail(AttentionError{AttentionFailure::kNoObject, e.code(), e.what()});
   }
@@ -231,23 +233,22 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   // Recognition by the colour histograms against the stored models.
   res.recognition = s.library.recogniser.recognise(res.model);
   res.model.label = res.recognition.label;
-  // Shape check: the colour's nearest label must not be a much worse shape
-  // than the best template, and may pass a looser colour threshold when the
-  // shape agrees with it.
-  if (!res.recognition.ranked.empty()) {
-    const auto& first = res.recognition.ranked.front();
-    const auto sit = std::find(s.names.begin(), s.names.end(), first.label);
-    if (sit != s.names.end()) {
-      const auto k = static_cast<std::size_t>(sit - s.names.begin());
-      const double best_like = matches[res.best_shape].likelihood;
-      const double max_d = s.library.recogniser.options().max_distance;
-      const double second = res.recognition.ranked.size() > 1 ? res.recognition.ranked[1].distance : std::numeric_limits<double>::infinity();
-      const bool margin = second >= s.library.recogniser.options().min_margin * first.distance;
-      if (res.model.label != kUnknownLabel && matches[k].likelihood > s.options.shape_veto * best_like) {
-        res.model.label = kUnknownLabel;
-      } else if (res.model.label == kUnknownLabel && k == res.best_shape && first.distance <= s.options.shape_relax * max_d && margin) {
-        res.model.label = first.label;
-      }
+  // Shape check: the colour's label must not be a much worse shape than the
+  // best template; an "unknown" becomes the best template's label when that
+  // label is one of the two nearest in colour and within shape_relax times
+  // the colour threshold.
+  const auto& ranked = res.recognition.ranked;
+  const double best_like = matches[res.best_shape].likelihood;
+  const double max_d = s.library.recogniser.options().max_distance;
+  if (res.model.label != kUnknownLabel) {
+    const auto sit = std::find(s.names.begin(), s.names.end(), res.model.label);
+    if (sit != s.names.end() && matches[static_cast<std::size_t>(sit - s.names.begin())].likelihood > s.options.shape_veto * best_like) {
+      res.model.label = kUnknownLabel;
+    }
+  } else {
+    const std::string& shape_label = s.names[res.best_shape];
+    for (std::size_t r = 0; r < std::min<std::size_t>(2, ranked.size()); ++r) {
+      if (ranked[r].label == shape_label && ranked[r].distance <= s.options.shape_relax * max_d) res.model.label = shape_label;
     }
   }
   res.recognition.label = res.model.label;

@@ -30,6 +30,26 @@ inline TableScene segment_frame(StereoDepth& depth, const TableSegmenter& segmen
   return segmenter.segment(cloud);
 }
 
+/// `mask` (0/255) eroded by `radius` pixels (a pixel stays when its whole
+/// (2 radius + 1)^2 square is in the mask) into `out` (resized once, then
+/// reused): stereo matching fattens a region's outline with background
+/// pixels, which would colour its histograms. Returns the pixels left.
+inline std::size_t erode_mask(const api::ImageGray8& mask, int radius, api::ImageGray8& out) {
+  out.width = mask.width, out.height = mask.height, out.channels = 1;
+  out.data.assign(mask.data.size(), 0);
+  std::size_t n = 0;
+  for (int v = radius; v < mask.height - radius; ++v) {
+    for (int u = radius; u < mask.width - radius; ++u) {
+      bool all = true;
+      for (int dv = -radius; dv <= radius && all; ++dv) {
+        for (int du = -radius; du <= radius && all; ++du) all = mask.at(u + du, v + dv) != 0;
+      }
+      if (all) out.at(u, v) = 255, ++n;
+    }
+  }
+  return n;
+}
+
 /// The point of the table plane below (x, y), table frame, m.
 inline Eigen::Vector3d on_plane(const TablePlane& table, const Eigen::Vector2d& xy) {
   return {xy.x(), xy.y(), -(table.normal.x() * xy.x() + table.normal.y() * xy.y() + table.offset) / table.normal.z()};

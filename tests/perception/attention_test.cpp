@@ -1,11 +1,12 @@
 // The attention-point analysis and the scene tracker on held-out rendered
-// scenes (seeds 9000 on; the object library is trained on seeds 5000-5039,
+// scenes (the object library is trained on seeds 5000-5039,
 // object_library.hpp). Figures are printed; the assertions are the goals.
 
 #include "pbd/perception/attention.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -42,7 +43,7 @@ const ObjectLibrary& full_library() {
 }
 
 // A held-out scene and an attention point as pbd-learning sets it before a
-// grasp: where the hand will close on object `target` (beside it on the
+// grasp of a visible object: where the hand will close on object `target` (beside it on the
 // demonstrator's side, +y, at half its height); the frame is taken a moment
 // before, with the hand on its way there (10 cm behind and 8 cm above).
 struct ApScene {
@@ -57,7 +58,19 @@ ApScene ap_scene(std::uint64_t seed, bool with_hand = true) {
   so.occluder_probability = 0;
   ApScene s;
   s.scene = sim::sample_scene(f.cat, seed, so);
-  s.target = static_cast<std::size_t>(seed % s.scene.objects.size());
+  // The target: the first object from seed % n on that the camera sees
+  // (at least 300 pixels without the hand; a hidden one cannot be labelled).
+  const auto plain = f.renderer.render(s.scene, seed);
+  const std::size_t n = s.scene.objects.size();
+  s.target = static_cast<std::size_t>(seed % n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t c = (static_cast<std::size_t>(seed) + k) % n;
+    const auto id = static_cast<std::uint16_t>(sim::kFirstObjectId + c);
+    if (std::count(plain.ids.data.begin(), plain.ids.data.end(), id) >= 300) {
+      s.target = c;
+      break;
+    }
+  }
   const auto& o = s.scene.objects[s.target];
   const auto& t = f.cat.objects[o.model];
   const Eigen::Vector3d pos = o.pose.translation();
@@ -71,16 +84,21 @@ ApScene ap_scene(std::uint64_t seed, bool with_hand = true) {
   return s;
 }
 
+// The analysis's choices (region choice, shape check, mask erosion,
+// template-matching settings) were made looking at seeds 9000-9039 and
+// 12000-12039; the figure is measured on seeds 15000-15099, which nothing
+// was tuned on.
 TEST(AttentionAnalysis, LabelsTheObjectAtTheAttentionPointOnHeldOutScenes) {
   auto& f = fixture();
+  constexpr std::uint64_t kFirst = 15000;
   AttentionAnalyser analyser(f.rig, f.cat, full_library());
-  constexpr int kScenes = 40;
+  constexpr int kScenes = 100;
   int correct = 0, wrong = 0, unknown = 0, failed = 0;
   std::vector<double> err_mm;
   double seconds = 0;
   for (int i = 0; i < kScenes; ++i) {
-    const auto s = ap_scene(9000 + static_cast<std::uint64_t>(i));
-    const auto frame = f.renderer.render(s.scene, 9000 + static_cast<std::uint64_t>(i));
+    const auto s = ap_scene(kFirst + static_cast<std::uint64_t>(i));
+    const auto frame = f.renderer.render(s.scene, kFirst + static_cast<std::uint64_t>(i));
     const auto t0 = std::chrono::steady_clock::now();
     const auto r = analyser.analyse(frame.left, frame.right, s.ap);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -112,9 +130,10 @@ TEST(AttentionAnalysis, LabelsTheObjectAtTheAttentionPointOnHeldOutScenes) {
   }
   std::sort(err_mm.begin(), err_mm.end());
   const double median = err_mm.empty() ? 0 : err_mm[err_mm.size() / 2], worst = err_mm.empty() ? 0 : err_mm.back();
-  std::printf("AP analysis on %d held-out scenes (seeds 9000-%d, the hand approaching): correct %d (%.0f %%), wrong %d, unknown %d, "
-              "no object %d; position error of the correct ones median %.1f mm, max %.1f mm; %.0f ms per AP\n",
-              kScenes, 9000 + kScenes - 1, correct, 100.0 * correct / kScenes, wrong, unknown, failed, median, worst, 1000 * seconds / kScenes);
+  const double p90 = err_mm.empty() ? 0 : err_mm[std::min(err_mm.size() - 1, err_mm.size() * 9 / 10)];
+  std::printf("AP analysis on %d held-out scenes (seeds %d-%d, the hand approaching): correct %d (%.0f %%), wrong %d, unknown %d, "
+              "no object %d; position error of the correct ones median %.1f mm, p90 %.1f mm, max %.1f mm; %.0f ms per AP\n",
+              kScenes, static_cast<int>(kFirst), static_cast<int>(kFirst) + kScenes - 1, correct, 100.0 * correct / kScenes, wrong, unknown, failed, median, p90, worst, 1000 * seconds / kScenes);
   EXPECT_GE(correct, kScenes * 8 / 10);
   EXPECT_LE(wrong, kScenes / 20);
   EXPECT_LT(median, 15.0);

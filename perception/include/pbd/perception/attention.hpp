@@ -91,15 +91,26 @@ struct AttentionOptions {
   /// With a hand at the AP, its forearm rises from it: region points higher
   /// than the AP's height minus this are left out too, m; < 0 (the default) turns it off.
   double hand_below_m = -1;
-  /// Shape check of recognition: a colour match the shape histogram agrees
-  /// with (its best template) is accepted up to this factor times the
-  /// library's "unknown" distance (>= 1; 1 turns the relaxation off) ...
+  /// The colour histograms are taken over the region's mask eroded by this
+  /// many pixels (stereo fattens outlines with background), unless fewer than
+  /// 50 pixels would be left; 0: the mask as it is.
+  int erode_px = 2;
+  /// Shape check of recognition: an "unknown" colour answer becomes the
+  /// best template's label when that label is one of the two nearest stored
+  /// models in colour and within this factor times the library's "unknown"
+  /// distance (>= 1) ...
   double shape_relax = 3.0;
   /// ... and a colour match whose template's likelihood is more than this
   /// factor worse than the best template's is rejected as "unknown" (>= 1).
   double shape_veto = 2.0;
-  TemplateMatchOptions templates;
-  int max_template_points = 400;  ///< region points 3D template matching uses (evenly subsampled), >= 10
+  /// 3D template matching; 20 iterations (the template-matching test's
+  /// setting) instead of 30: the same labels on the held-out scenes, less time.
+  TemplateMatchOptions templates = [] {
+    TemplateMatchOptions o;
+    o.iterations = 20;
+    return o;
+  }();
+  int max_template_points = 250;  ///< region points 3D template matching uses (evenly subsampled), >= 10
   ScanOptions scan{24, 24, 4};    ///< CCH vote matrix search window (over the whole left image)
   double grow_fraction = 0.6;     ///< localise()'s region-growing threshold
 };
