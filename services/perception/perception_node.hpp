@@ -7,8 +7,11 @@
 // so that taking frames never waits for an analysis; writers of object
 // reports and the scene.
 //
-// ObjectReport status: 0 analysed (object_json = api::to_json(ObjectModel),
-// label possibly "unknown"), 1 no object region near the attention point,
+// ObjectReport status: 0 analysed (object_json = api::to_json(ObjectModel)
+// with id "ap-<index>", label possibly "unknown"; pictures = file names
+// relative to the AP's job_dir, "ap-<index>/frame.png", mask.png, hue.png,
+// cch.png, shape.png and, when recognised, votes.png; none when job_dir is
+// empty), 1 no object region near the attention point,
 // 2 frames not available (unknown session, no calibration, the frame before
 // stamp_s evicted or never received), 3 analysis error (a frame without
 // disparity or table, a picture that cannot be written).
