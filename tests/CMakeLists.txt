@@ -4,7 +4,7 @@
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 
-add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp support/json_schema.cpp)
+add_library(pbd_test_support STATIC support/process.cpp support/openapi.cpp support/json_schema.cpp support/netns.cpp)
 target_include_directories(pbd_test_support PUBLIC support)
 target_link_libraries(pbd_test_support PUBLIC yaml-cpp nlohmann_json::nlohmann_json)
 pbd_target_defaults(pbd_test_support)
@@ -49,6 +49,16 @@ pbd_test(integration_services_test SOURCES integration/services_test.cpp
   DEPS PkgConfig::HTTPLIB TIMEOUT 600)
 add_dependencies(integration_services_test
   pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway)
+# The gateway's plain-C++ parts (token file, state boards), compiled in.
+pbd_test(gateway_units_test SOURCES gateway/gateway_units_test.cpp
+  ${PROJECT_SOURCE_DIR}/services/gateway/auth.cpp ${PROJECT_SOURCE_DIR}/services/gateway/board.cpp
+  DEPS pbd::api nlohmann_json::nlohmann_json)
+target_include_directories(gateway_units_test PRIVATE ${PROJECT_SOURCE_DIR}/services/gateway)
+# The gateway alone, with the test as the other services' DDS side, and pbdctl.
+pbd_test(integration_gateway_test SOURCES integration/gateway_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim PkgConfig::HTTPLIB TIMEOUT 600)
+target_compile_definitions(integration_gateway_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
+add_dependencies(integration_gateway_test pbd-gateway pbdctl)
 
 # Benchmarks: run with `build/tests/dds_round_trip_bench` (not part of ctest:
 # they measure, they do not assert).
@@ -122,6 +132,8 @@ pbd_target_defaults(pbd_test_postgres)
 pbd_test(learning_model_store_test SOURCES learning/model_store_test.cpp
   DEPS pbd::learning pbd_test_postgres SQLite::SQLite3 TIMEOUT 600)
 pbd_test(learning_task_model_test SOURCES learning/task_model_test.cpp DEPS pbd::learning pbd::sim)
+pbd_test(learning_session_test SOURCES learning/session_test.cpp DEPS pbd::learning pbd::sim)
+target_compile_definitions(learning_session_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 add_executable(model_store_bench bench/model_store_bench.cpp)
 target_link_libraries(model_store_bench PRIVATE pbd::learning pbd_test_postgres benchmark::benchmark SQLite::SQLite3 PkgConfig::PQXX)
 pbd_target_defaults(model_store_bench)
@@ -145,6 +157,20 @@ target_include_directories(template_matching_bench SYSTEM PRIVATE ${PCL_INCLUDE_
 pbd_target_defaults(template_matching_bench)
 # (PCL registration headers inlined through Eigen trip GCC 12's -Warray-bounds)
 target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
+pbd_test(integration_learning_service_test SOURCES integration/learning_service_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim TIMEOUT 600)
+add_dependencies(integration_learning_service_test pbd-learning)
+# Demonstration bundles (issue 9): format, reader, writer, tar; pbd-devices playback.
+pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)
+pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::common pbd::sim TIMEOUT 300)
+add_dependencies(integration_devices_test pbd-devices)
+target_compile_definitions(sim_bundle_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# pbd-devices playback speed (rate 0, reader attached) against plain DDS writes.
+add_executable(devices_playback_bench bench/devices_playback_bench.cpp ../services/devices/player.cpp)
+target_include_directories(devices_playback_bench PRIVATE ../services/devices bench)
+target_link_libraries(devices_playback_bench PRIVATE pbd::common pbd::sim benchmark::benchmark)
+pbd_target_defaults(devices_playback_bench)
+target_compile_definitions(devices_playback_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # Attention-point analysis and scene tracker (issue 9, pbd-perception), with the service's rendered object library.
 pbd_test(perception_attention_test SOURCES perception/attention_test.cpp ../services/perception/object_library.cpp
   DEPS pbd::perception pbd::sim TIMEOUT 600)
@@ -157,3 +183,21 @@ add_executable(attention_bench bench/attention_bench.cpp ../services/perception/
 target_link_libraries(attention_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark)
 target_include_directories(attention_bench PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
 pbd_target_defaults(attention_bench)
+# Task requests as pbd-motion serves them (issue 9): scene building, object
+# matching, the plan document and its schema, the bundled pour in a new scene.
+pbd_planning_test(task_request_test pbd::learning pbd::sim)
+target_compile_definitions(task_request_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# pbd-motion alone on DDS (issue 9): plan_task by stored model id, inline
+# model, bad input, the current scene.
+pbd_test(integration_motion_test SOURCES integration/motion_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
+target_compile_definitions(integration_motion_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+add_dependencies(integration_motion_test pbd-motion)
+
+# GET /v1/models/{id} with wrk against a cpp-httplib hello world (not part of
+# ctest: it measures). Starts the real pbd-gateway.
+add_executable(gateway_wrk_bench bench/gateway_wrk_bench.cpp)
+target_link_libraries(gateway_wrk_bench PRIVATE pbd::learning pbd_test_support PkgConfig::HTTPLIB)
+pbd_target_defaults(gateway_wrk_bench)
+target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services")
+add_dependencies(gateway_wrk_bench pbd-gateway)

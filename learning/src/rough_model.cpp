@@ -1,9 +1,11 @@
 #include "pbd/learning/rough_model.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 
 #include "pbd/api/error.hpp"
+#include "pbd/learning/glove_features.hpp"
 
 namespace pbd::learning {
 
@@ -32,6 +34,40 @@ Eigen::Vector3d hand_position_at(const std::vector<api::GloveSample>& samples, d
   return a.position + u * (b.position - a.position);
 }
 
+namespace {
+
+// Where the hand closed, opened or poured: at the end of the gesture, table frame.
+Eigen::Vector3d gesture_position(const SpottedGesture& g, const std::vector<api::GloveSample>& stream,
+                                 const RoughModelOptions& options) {
+  return options.world_to_table * hand_position_at(stream, std::max(g.start_s, g.end_s));
+}
+
+}  // namespace
+
+std::optional<AttentionPoint> before_grasp_attention(const SpottedGesture& g,
+                                                     const std::vector<api::GloveSample>& stream,
+                                                     const RoughModelOptions& options) {
+  const auto symbol = api::action_symbol_for(g.gesture);
+  if (!symbol || !takes_object(*symbol)) return std::nullopt;
+  // Look where the hand will close, a moment before it gets there.
+  return AttentionPoint{AttentionKind::kBeforeGrasp, g.start_s - options.grasp_lead_s,
+                        gesture_position(g, stream, options), g.hand, -1};
+}
+
+double forearm_turn(const std::vector<api::GloveSample>& stream, double start_s, double end_s) {
+  const auto first = std::lower_bound(stream.begin(), stream.end(), start_s,
+                                      [](const api::GloveSample& s, double v) { return s.stamp_s < v; });
+  if (first == stream.end() || first->stamp_s > end_s) return 0.0;
+  const Eigen::Matrix3d r0t = glove_rotation(first->euler).transpose();
+  double turn = 0;
+  for (auto it = first; it != stream.end() && it->stamp_s <= end_s; ++it) {
+    // The relative rotation's angle about y, as a rotation about y alone.
+    const Eigen::Matrix3d r = r0t * glove_rotation(it->euler);
+    turn = std::max(turn, std::abs(std::atan2(r(0, 2), r(2, 2))));
+  }
+  return turn;
+}
+
 api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
                                  const std::array<std::vector<api::GloveSample>, 2>& samples, const std::string& id,
                                  const api::Provenance& provenance, const RoughModelOptions& options) {
@@ -43,16 +79,22 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
   struct Built {
     HandAction action;
     Hand hand;  // the hand that performed the gesture (the giver of a two-hand hand-over)
+    std::optional<AttentionPoint> before_grasp;
   };
   std::vector<Built> built;
-  for (const auto& g : gestures) {
-    const auto symbol = api::action_symbol_for(g.gesture);
-    if (!symbol) continue;
+  for (const auto& spotted : gestures) {
+    SpottedGesture g = spotted;
     const auto& stream = samples[static_cast<std::size_t>(g.hand)];
     if (stream.empty()) {
       throw api::InputError("samples", std::string(api::to_string(g.hand)),
                             "a gesture of this hand was spotted but its glove stream is empty");
     }
+    if (g.gesture == api::Gesture::kPour && options.min_pour_turn_rad > 0 &&
+        forearm_turn(stream, g.start_s, g.end_s) < options.min_pour_turn_rad) {
+      g.gesture = api::Gesture::kPowerGrasp;
+    }
+    const auto symbol = api::action_symbol_for(g.gesture);
+    if (!symbol) continue;
     HandAction a;
     a.time_stamp.value = {g.start_s, std::max(g.start_s, g.end_s)};
     a.action_symbol.value = *symbol;
@@ -64,22 +106,21 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
         }
       }
     }
-    a.position.value = options.world_to_table * hand_position_at(stream, a.time_stamp.value.stop_s);
-    built.push_back({a, g.hand});
+    a.position.value = gesture_position(g, stream, options);
+    built.push_back({a, g.hand, before_grasp_attention(g, stream, options)});
   }
   std::stable_sort(built.begin(), built.end(), [](const Built& x, const Built& y) {
     return x.action.time_stamp.value.start_s < y.action.time_stamp.value.start_s;
   });
   for (std::size_t i = 0; i < built.size(); ++i) {
-    const auto& [a, hand] = built[i];
+    const auto& [a, hand, before_grasp] = built[i];
     m.actions.push_back(a);
     const int index = static_cast<int>(i);
     const auto& stream = samples[static_cast<std::size_t>(hand)];
     const auto& t = a.time_stamp.value;
-    if (takes_object(a.action_symbol.value)) {
-      // Look where the hand will close, a moment before it gets there.
-      m.attention_points.push_back({AttentionKind::kBeforeGrasp, t.start_s - options.grasp_lead_s, a.position.value,
-                                    hand, index});
+    if (before_grasp) {
+      m.attention_points.push_back(*before_grasp);
+      m.attention_points.back().action_index = index;
     } else {
       m.attention_points.push_back({AttentionKind::kSegmentStart, t.start_s,
                                     options.world_to_table * hand_position_at(stream, t.start_s), hand, index});

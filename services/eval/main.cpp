@@ -6,6 +6,7 @@
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
 //   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10] [--pictures DIR]
+//   pbd-eval bundle --task pour|table --out DIR [--seed 901] [--fps 5] [--tar]  (bundle_cmd.cpp)
 //   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
 //   (--help lists every option)
 //
@@ -56,6 +57,7 @@
 #include "pbd/sim/glove.hpp"
 #include "pbd/sim/task_script.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "bundle_cmd.hpp"
 #include "objects_eval.hpp"
 #include "stereo_eval.hpp"
 
@@ -262,10 +264,6 @@ TrainedSpotter train_spotter(const GestureEval& o, const std::vector<sim::GloveS
   TrainedSpotter out;
   out.utterances = train.size();
   out.primitives = learning::train_spotter_primitives(train, o.training, &out.skipped);
-  if (!o.save_path.empty()) {
-    learning::save_models(o.save_path, out.primitives);
-    std::printf("trained primitives written to %s\n", o.save_path.c_str());
-  }
   // The boundary correction from the training sessions, decoded without one.
   out.network = o.network;
   if (o.correct_boundaries) {
@@ -281,6 +279,10 @@ TrainedSpotter train_spotter(const GestureEval& o, const std::vector<sim::GloveS
       found.insert(found.end(), f.begin(), f.end());
     }
     out.network.boundaries = learning::fit_boundary_correction(truth, found);
+  }
+  if (!o.save_path.empty()) {
+    learning::save_spotter(o.save_path, {out.primitives, out.network});
+    std::printf("trained spotter (primitives and network options) written to %s\n", o.save_path.c_str());
   }
   return out;
 }
@@ -445,13 +447,16 @@ struct TaskScore {
   }
 };
 
-int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string& models) {
+int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string& models, double min_pour_turn_rad) {
   // As for gestures: held-out subjects 0..kHeldOut-1 with their own simulator.
   const int total = kHeldOut + o.train_subjects;
   const auto subjects = sim::make_glove_subjects(total, o.seed);
   sim::GloveSimulator simulator(o.seed + 1), held_out_simulator(o.seed + 3);
   learning::GestureNetwork net = [&] {
-    if (!models.empty()) return learning::GestureNetwork(learning::load_gmm_models(models), o.network);
+    if (!models.empty()) {
+      auto m = learning::load_spotter(models);
+      return learning::GestureNetwork(std::move(m.primitives), m.network);
+    }
     // The training subjects perform the scripted tasks too.
     std::vector<sim::GloveRecording> scripted;
     std::mt19937_64 script_rng(o.seed + 4);
@@ -468,6 +473,7 @@ int eval_tasks(const GestureEval& o, int task_reps, int demos, const std::string
   }();
   learning::RoughModelOptions rough;
   rough.world_to_table = sim::world_to_table();
+  rough.min_pour_turn_rad = min_pour_turn_rad;
   std::mt19937_64 rng(o.seed + 2);
   std::array<TaskScore, 2> spotted, oracle, merged_spotted, merged_oracle;
   std::array<std::string, 2> example;
@@ -575,7 +581,8 @@ int run(int argc, char** argv) {
   ge->add_option("--minutes", ge_options.minutes, "held-out recording length per subject")->check(CLI::Range(0.2, 600.0));
   ge->add_option("--continuous", ge_options.continuous_s, "seconds of continuous training motion per training subject")
       ->check(CLI::Range(0.0, 3600.0));
-  ge->add_option("--save-models", ge_options.save_path, "write the trained primitives to this file (pbd.hmm JSON)");
+  ge->add_option("--save-models", ge_options.save_path,
+                 "write the trained spotter (primitives and network options) to this file (pbd.hmm JSON)");
   ge->add_option("--latency", ge_options.latency, "frames between a gesture's end and its decision")
       ->check(CLI::Range(0, 100000));
   bool raw_boundaries = false;
@@ -607,7 +614,13 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(0, 100));
   ta->add_option("--demos", demos, "demonstrations of each task per held-out subject")->check(CLI::Range(1, 100));
   ta->add_option("--latency", ta_options.latency, "spotter decision lag, frames")->check(CLI::Range(0, 100000));
-  ta->add_option("--models", models_path, "spotter primitives from this file (gestures --save-models) instead of training");
+  double min_pour_turn = learning::RoughModelOptions{}.min_pour_turn_rad;
+  ta->add_option("--min-pour-turn", min_pour_turn,
+                 "a spotted pour that turns the wrist less than this is a power grasp, rad (0: no check)")
+      ->check(CLI::Range(0.0, 3.2));
+  ta->add_option("--models", models_path, "the spotter from this file (--save-models) instead of training");
+  ta->add_option("--save-models", ta_options.save_path,
+                 "write the trained spotter (primitives and network options) to this file (pbd.hmm JSON)");
   pbd::eval::StereoEvalOptions stereo;
   auto* st = app.add_subcommand("stereo", "stereo depth, table segmentation and octomap on held-out rendered scenes");
   st->add_option("--scenes", stereo.scenes, "held-out scenes")->check(CLI::Range(1, 100000));
@@ -630,6 +643,8 @@ int run(int argc, char** argv) {
   ob->add_option("--first-seed", objects.test_first_seed, "seed of the first held-out scene (training 5000 on, validation 7000 on)");
   ob->add_option("--colours", objects.colours, "k-means palette size")->check(CLI::Range(1, 16));
   ob->add_option("--pictures", objects.pictures_dir, "write PNG pictures of the first held-out views to this folder");
+  pbd::eval::BundleCmdOptions bundle_options;
+  auto* bu = pbd::eval::add_bundle_command(app, bundle_options);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -639,11 +654,12 @@ int run(int argc, char** argv) {
     options.model_per_robot_grasp = !per_human;
     options.normalise_hand_size = !metres;
     if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
-    if (ta->parsed()) return eval_tasks(ta_options, task_reps, demos, models_path);
+    if (ta->parsed()) return eval_tasks(ta_options, task_reps, demos, models_path, min_pour_turn);
     stereo.occluder = !no_occluder;
     if (st->parsed()) return pbd::eval::eval_stereo(stereo);
     if (ca->parsed()) return pbd::eval::eval_calibration(calib_dir, calib_out);
     if (ob->parsed()) return pbd::eval::eval_objects(objects);
+    if (bu->parsed()) return pbd::eval::run_bundle(bundle_options);
     if (ge->parsed()) {
       ge_options.correct_boundaries = !raw_boundaries;
       return eval_gestures(ge_options);

@@ -224,6 +224,15 @@ TEST_P(StoreTest, ListFilters) {
   demo.demonstration = "demo-7";
   EXPECT_EQ(ids(store->list(demo)), (std::set<std::string>{"model-7@1"}));
 
+  // One id: its latest version, or with all_versions its history.
+  ModelFilter one;
+  one.id = "model-0";
+  EXPECT_EQ(ids(store->list(one)), (std::set<std::string>{"model-0@2"}));
+  one.all_versions = true;
+  EXPECT_EQ(ids(store->list(one)), (std::set<std::string>{"model-0@1", "model-0@2"}));
+  one.id = "model-99";
+  EXPECT_TRUE(store->list(one).empty());
+
   ModelFilter after;
   after.created_after = t_mid;
   for (const auto& r : store->list(after)) EXPECT_GT(r.created_at, t_mid);
@@ -556,6 +565,31 @@ TEST_F(SqliteStoreTest, ConcurrentProcessesShareOneFile) {
   for (const auto& r : rows) versions.insert(r.version);
   EXPECT_EQ(versions.size(), 90U);
   EXPECT_EQ(*versions.rbegin(), 90);
+}
+
+TEST_P(StoreTest, OpensByStoreUrl) {
+  // store.url as the services give it: the scheme picks the back end.
+  const std::string url = (GetParam() == "postgres" ? "postgresql:" : "sqlite:") + location_;
+  {
+    auto store = open_store(url);
+    ASSERT_TRUE(store->put(sample_model(3, 2, "by-url")));
+  }
+  auto again = open(); // the same database opened directly
+  const auto got = again->get("by-url");
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got.value().version, 1);
+}
+
+TEST(StoreUrlTest, OtherSchemesAndEmptyLocationsNameTheField) {
+  for (const std::string url : {"mysql:pbd", "pbd-models.db", "sqlite:", "postgresql:"}) {
+    try {
+      (void)open_store(url);
+      ADD_FAILURE() << url << " opened";
+    } catch (const api::InputError& e) {
+      EXPECT_EQ(e.field(), "store.url") << url;
+      EXPECT_EQ(e.value(), url);
+    }
+  }
 }
 
 TEST(PostgresStoreTest, UnreachableServerIsAnOpenError) {
