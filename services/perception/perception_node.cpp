@@ -83,6 +83,7 @@ struct PerceptionNode::Impl {
         log(c.log_ptr()),
         ring_s(c.config().get_double("perception.ring_buffer_s")),
         frame_rate_hz(c.config().get_double("perception.frame_rate_hz")),
+        ring_max_mb(c.config().get_double("perception.ring_buffer_max_mb")),
         ap_wait_s(c.config().get_double("perception.ap_wait_s")),
         scene_period_s(c.config().get_double("perception.scene_period_s")),
         max_sessions(static_cast<std::size_t>(c.config().get_int("perception.max_sessions"))),
@@ -137,10 +138,20 @@ struct PerceptionNode::Impl {
       if (!j.is_object() || !j.contains("calibration")) throw api::InputError("manifest.calibration", "", "missing");
       s.rig = api::stereo_rig_from_json(j.at("calibration"), "manifest.calibration");
       s.rig_key = rig_key(*s.rig);
-      const auto slots = static_cast<std::size_t>(std::ceil(ring_s * frame_rate_hz)) + 1;
+      // The manifest's stereo rate sizes the ring when it has one (docs/bundle.md: devices.stereo_fps).
+      double fps = frame_rate_hz;
+      if (j.contains("devices") && j.at("devices").is_object() && j.at("devices").contains("stereo_fps") &&
+          j.at("devices").at("stereo_fps").is_number() && j.at("devices").at("stereo_fps").get<double>() > 0) {
+        fps = std::min(120.0, j.at("devices").at("stereo_fps").get<double>());
+      }
+      const double slot_bytes = 2.0 * 3.0 * s.rig->left.width * s.rig->left.height;
+      const auto by_time = static_cast<std::size_t>(std::ceil(ring_s * fps)) + 1;
+      const auto by_memory = static_cast<std::size_t>(std::max(1.0, std::floor(ring_max_mb * 1048576.0 / slot_bytes)));
+      const std::size_t slots = std::min(by_time, by_memory);
       s.ring = std::make_unique<FrameRing>(s.rig->left.width, s.rig->left.height, slots, ring_s);
-      log->info("session {} started: {}x{} frames, ring of {} slots ({:.1f} s at {:.0f} Hz, {:.1f} MB)", id, s.rig->left.width,
-                s.rig->left.height, slots, ring_s, frame_rate_hz, s.ring->bytes() / 1048576.0);
+      log->info("session {} started: {}x{} frames, ring of {} slots ({:.1f} s at {:.1f} Hz{}, {:.1f} MB)", id, s.rig->left.width,
+                s.rig->left.height, slots, ring_s, fps, by_memory < by_time ? ", capped by perception.ring_buffer_max_mb" : "",
+                s.ring->bytes() / 1048576.0);
     } catch (const std::exception& e) {  // nlohmann::json::exception or api::InputError
       s.rig.reset();
       s.ring.reset();
@@ -432,7 +443,7 @@ struct PerceptionNode::Impl {
 
   common::ServiceContext& ctx;
   std::shared_ptr<spdlog::logger> log;
-  double ring_s, frame_rate_hz, ap_wait_s, scene_period_s;
+  double ring_s, frame_rate_hz, ring_max_mb, ap_wait_s, scene_period_s;
   std::size_t max_sessions;
   std::string octomap_path;
   api::ObjectCatalog catalog;

@@ -173,7 +173,8 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   const auto octomap = dir / "octomap.bt";
   const auto job_dir = dir / "job";
   Process perception("perception", {std::string(PBD_BIN_DIR) + "/pbd-perception"},
-                     {{"PBD_PERCEPTION_OCTOMAP_PATH", octomap.string()}, {"PBD_PERCEPTION_SCENE_PERIOD_S", "0.3"}}, dir);
+                     {{"PBD_PERCEPTION_OCTOMAP_PATH", octomap.string()}, {"PBD_PERCEPTION_SCENE_PERIOD_S", "0.3"},
+                      {"PBD_PERCEPTION_RING_BUFFER_S", "10"}}, dir);
   Peer peer;
   ASSERT_TRUE(eventually([&] { return peer.matched(); }, kGuard)) << perception.err();
 
