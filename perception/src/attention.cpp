@@ -127,15 +127,18 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   constexpr double kVerticalWeight = 0.3;
   constexpr double kBackDepth = 0.05;  // m
   const Eigen::Vector3d camera = s.rig.table_from_left.translation();
-  const double standing_z = s.options.table.min_height_m + 0.03;
   const double r2 = s.options.hand_radius_m * s.options.hand_radius_m;
   auto is_hand = [&](const Eigen::Vector3d& p) {
     return (r2 > 0 && (p - ap).squaredNorm() < r2) || (s.options.hand_below_m >= 0 && p.z() > ap.z() - s.options.hand_below_m);
   };
+  // Standing regions first; a floating one only when no standing region is
+  // near (an object whose foot the hand already hides, merged with the hand).
   const ObjectRegion* best = nullptr;
   double best_d2 = std::numeric_limits<double>::infinity();
+  const double limit2 = s.options.max_region_distance_m * s.options.max_region_distance_m;
+  for (int pass = 0; pass < 2 && (best == nullptr || best_d2 > limit2); ++pass) {
   for (const auto& r : scene.objects) {
-    if (scene.table.height(r.extent.min()) > standing_z) continue;
+    if (detail::standing(r, scene.table, s.options.table.min_height_m, left.height) != (pass == 0)) continue;
     const Eigen::Vector3d gap = (r.extent.min() - ap).cwiseMax(ap - r.extent.max()).cwiseMax(0.0);
     const double gap_xy = std::max(0.0, gap.head<2>().norm() - kBackDepth);
     if (gap_xy * gap_xy + kVerticalWeight * kVerticalWeight * gap.z() * gap.z() >= best_d2) continue;
@@ -159,6 +162,7 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
         if (d2 < best_d2) best_d2 = d2, best = &r;
       }
     }
+  }
   }
   const double best_d = std::sqrt(best_d2);
   if (best == nullptr || best_d > s.options.max_region_distance_m) {

@@ -50,6 +50,14 @@ inline std::size_t erode_mask(const api::ImageGray8& mask, int radius, api::Imag
   return n;
 }
 
+/// True when `r` stands on the table: its lowest point is within 3 cm of
+/// the objects' least height, or its foot is out of view (the region
+/// reaches the image's bottom edge, where an object near the robot is cut
+/// off). A region floating above the table is a hand or an arm.
+inline bool standing(const ObjectRegion& r, const TablePlane& table, double min_height_m, int image_height) {
+  return table.height(r.extent.min()) <= min_height_m + 0.03 || r.pixels.max().y() >= image_height - 3;
+}
+
 /// The point of the table plane below (x, y), table frame, m.
 inline Eigen::Vector3d on_plane(const TablePlane& table, const Eigen::Vector2d& xy) {
   return {xy.x(), xy.y(), -(table.normal.x() * xy.x() + table.normal.y() * xy.y() + table.offset) / table.normal.z()};

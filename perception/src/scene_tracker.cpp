@@ -74,12 +74,13 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
   }
 
   // This frame's objects: regions standing on the table, recognised.
-  const double standing_z = s.options.table.min_height_m + 0.03;
   std::vector<api::SceneObjectEntry> found;
   std::vector<Eigen::AlignedBox3d> found_boxes;
   std::map<std::string, int> used;
   for (const auto& r : seg.objects) {
-    if (static_cast<int>(r.points) < s.options.min_object_points || seg.table.height(r.extent.min()) > standing_z) continue;
+    if (static_cast<int>(r.points) < s.options.min_object_points || !detail::standing(r, seg.table, s.options.table.min_height_m, left.height)) {
+      continue;
+    }
     api::SceneObjectEntry e;
     const Eigen::Vector3d lo = r.extent.min(), hi = r.extent.max();
     const Eigen::Vector2d centre = (lo.head<2>() + hi.head<2>()) / 2;

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
@@ -87,6 +88,7 @@ struct PerceptionNode::Impl {
         ap_wait_s(c.config().get_double("perception.ap_wait_s")),
         scene_period_s(c.config().get_double("perception.scene_period_s")),
         max_sessions(static_cast<std::size_t>(c.config().get_int("perception.max_sessions"))),
+        ap_frames(static_cast<std::size_t>(c.config().get_int("perception.ap_frames"))),
         octomap_path(c.config().get_string("perception.octomap_path")),
         session_topic(c.participant(), common::kSessionTopic),
         stereo_topic(c.participant(), common::kStereoTopic),
@@ -107,6 +109,7 @@ struct PerceptionNode::Impl {
       throw common::StartupError(std::string("object catalogue: ") + e.what());
     }
     if (!octomap_path.empty()) octomap_path = std::filesystem::absolute(octomap_path).string();
+    ap_frames_buf.resize(ap_frames);
     ctx.on_condition(session_cond, [this] { take_sessions(); });
     ctx.on_condition(stereo_cond, [this] { take_frames(); });
     ctx.on_condition(attention_cond, [this] { take_attention(); });
@@ -313,37 +316,69 @@ struct PerceptionNode::Impl {
       case FrameRing::Lookup::kFound:
         break;
     }
-    s.ring->copy(index, left, right);
-    frame_stamp = s.ring->stamp(index);
-    frame_seq = s.ring->seq(index);
+    // The frame just before stamp_s and up to ap_frames - 1 older ones: at a
+    // low frame rate the last one may already show the hand on the object.
+    frames_used = 0;
+    for (std::size_t k = 0; k < ap_frames; ++k) {
+      if (k > 0) {
+        std::size_t older = 0;
+        if (s.ring->find(std::nextafter(s.ring->stamp(index), -1e300), older) != FrameRing::Lookup::kFound) break;
+        index = older;
+      }
+      auto& f = ap_frames_buf[k];
+      s.ring->copy(index, f.left, f.right);
+      f.stamp = s.ring->stamp(index);
+      f.seq = s.ring->seq(index);
+      ++frames_used;
+    }
+    frame_stamp = ap_frames_buf[0].stamp;
+    frame_seq = ap_frames_buf[0].seq;
     rig = *s.rig;
     rig_key = s.rig_key;
     return Ready::kAnalyse;
   }
 
-  void analyse(const ApJob& j, const api::StereoRig& rig, const std::string& rig_key, double frame_stamp, std::uint64_t frame_seq) {
+  // Analyses the copied frames, newest first, and keeps the best answer: a
+  // recognised label nearest its stored model, else the newest frame's.
+  void analyse(const ApJob& j, const api::StereoRig& rig, const std::string& rig_key, double, std::uint64_t) {
     Report rep{j.session, j.index, 3, "", "", {}};
     try {
       auto& analyser = analyser_for(rig, rig_key);
       const auto t0 = Clock::now();
-      auto r = analyser.analyse(left, right, j.position);
+      const double max_d = std::max(1e-12, analyser.library().recogniser.options().max_distance);
+      std::optional<perception::AttentionResult> best;
+      std::size_t best_k = 0;
+      double best_score = std::numeric_limits<double>::infinity();
+      std::optional<perception::AttentionError> first_error;
+      for (std::size_t k = 0; k < frames_used; ++k) {
+        auto r = analyser.analyse(ap_frames_buf[k].left, ap_frames_buf[k].right, j.position);
+        if (!r) {
+          if (!first_error) first_error = r.error();
+          continue;
+        }
+        const auto& res = r.value();
+        const bool known = res.model.label != perception::kUnknownLabel;
+        const double score = (known ? 0.0 : 1e6) + (res.recognition.ranked.empty() ? 1e3 : res.recognition.ranked[0].distance / max_d);
+        if (!best || score < best_score) best = std::move(r).value(), best_k = k, best_score = score;
+      }
       const double ms = 1000 * std::chrono::duration<double>(Clock::now() - t0).count();
-      if (!r) {
-        rep.status = r.error().kind == perception::AttentionFailure::kNoObject ? 1 : 3;
-        rep.message = r.error().message + " (frame seq " + std::to_string(frame_seq) + ")";
+      if (!best) {
+        rep.status = first_error && first_error->kind == perception::AttentionFailure::kNoObject ? 1 : 3;
+        rep.message = (first_error ? first_error->message : std::string("no frame")) + " (frame seq " + std::to_string(ap_frames_buf[0].seq) + ")";
       } else {
-        auto& res = r.value();
+        auto& res = *best;
+        const auto& f = ap_frames_buf[best_k];
         res.model.id = "ap-" + std::to_string(j.index);
         rep.status = 0;
         rep.object_json = api::to_json(res.model).dump();
-        char buf[200];
-        std::snprintf(buf, sizeof buf, "%s at (%.3f, %.3f, %.3f) m, frame seq %llu at t = %.3f s, %.0f ms", res.model.label.c_str(),
-                      res.position.x(), res.position.y(), res.position.z(), static_cast<unsigned long long>(frame_seq), frame_stamp, ms);
+        char buf[240];
+        std::snprintf(buf, sizeof buf, "%s at (%.3f, %.3f, %.3f) m, frame seq %llu at t = %.3f s (best of %zu), %.0f ms", res.model.label.c_str(),
+                      res.position.x(), res.position.y(), res.position.z(), static_cast<unsigned long long>(f.seq), f.stamp, frames_used, ms);
         rep.message = buf;
         if (!j.job_dir.empty()) {
           const std::string sub = "ap-" + std::to_string(j.index);
-          const auto pics = analyser.write_pictures(res, left, (std::filesystem::path(j.job_dir) / sub).string());
-          for (const auto& f : pics.files) rep.pictures.push_back(sub + "/" + f);
+          const auto pics = analyser.write_pictures(res, f.left, (std::filesystem::path(j.job_dir) / sub).string());
+          for (const auto& name : pics.files) rep.pictures.push_back(sub + "/" + name);
         }
       }
     } catch (const std::exception& e) {
@@ -445,6 +480,7 @@ struct PerceptionNode::Impl {
   std::shared_ptr<spdlog::logger> log;
   double ring_s, frame_rate_hz, ring_max_mb, ap_wait_s, scene_period_s;
   std::size_t max_sessions;
+  std::size_t ap_frames;
   std::string octomap_path;
   api::ObjectCatalog catalog;
 
@@ -479,7 +515,14 @@ struct PerceptionNode::Impl {
   std::uint64_t scene_revision = 0;
   std::uint64_t unusable_frames = 0;  // frames the scene tracker could not use (no disparity, no table)
   std::string scene_session_worker;
-  api::ImageRgb8 left, right, scene_left, scene_right;
+  struct ApFrame {
+    api::ImageRgb8 left, right;
+    double stamp = 0;
+    std::uint64_t seq = 0;
+  };
+  std::vector<ApFrame> ap_frames_buf;  // ap_frames of them, reused
+  std::size_t frames_used = 0;
+  api::ImageRgb8 scene_left, scene_right;
   std::thread worker;
 };
 

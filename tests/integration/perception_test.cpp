@@ -236,7 +236,7 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   ASSERT_TRUE(r1) << perception.err();
   EXPECT_EQ(r1->status, 0) << r1->message;
   EXPECT_TRUE(r1->pictures.empty()) << "no job_dir: no pictures";
-  EXPECT_NE(r1->message.find("seq 9"), std::string::npos) << r1->message;
+  EXPECT_NE(r1->message.find("best of 3"), std::string::npos) << r1->message;  // perception.ap_frames: 0.9, 0.7, 0.6 s
 
   // An attention point of a session perception never saw: frames not available.
   peer.attention("nope", 7, 0.5, hand, "");

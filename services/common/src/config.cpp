@@ -169,6 +169,8 @@ const std::vector<ConfigKey>& config_keys() {
                  "stereo frame rate the ring is sized for when the manifest gives none (slots = ring_buffer_s * rate + 1), Hz", 1, 120),
       double_key("perception.ring_buffer_max_mb", "128", "most image memory one session's ring preallocates, MiB", 1, 65536),
       int_key("perception.max_sessions", "4", "sessions whose frame buffers are kept (oldest ended dropped first)", 1, 64),
+      int_key("perception.ap_frames", "3",
+              "frames an attention point analyses (the one just before its stamp and older ones); the best answer wins", 1, 10),
       double_key("perception.ap_wait_s", "2",
                  "how long an attention point waits for the frame just before its stamp, wall-clock s", 0, 60),
       double_key("perception.scene_period_s", "1", "device time between two scene updates, s", 0.05, 3600),
