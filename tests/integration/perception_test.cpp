@@ -173,7 +173,8 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   const auto octomap = dir / "octomap.bt";
   const auto job_dir = dir / "job";
   Process perception("perception", {std::string(PBD_BIN_DIR) + "/pbd-perception"},
-                     {{"PBD_PERCEPTION_OCTOMAP_PATH", octomap.string()}, {"PBD_PERCEPTION_SCENE_PERIOD_S", "0.3"}}, dir);
+                     {{"PBD_PERCEPTION_OCTOMAP_PATH", octomap.string()}, {"PBD_PERCEPTION_SCENE_PERIOD_S", "0.3"},
+                      {"PBD_PERCEPTION_RING_BUFFER_S", "10"}}, dir);
   Peer peer;
   ASSERT_TRUE(eventually([&] { return peer.matched(); }, kGuard)) << perception.err();
 
@@ -235,7 +236,7 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   ASSERT_TRUE(r1) << perception.err();
   EXPECT_EQ(r1->status, 0) << r1->message;
   EXPECT_TRUE(r1->pictures.empty()) << "no job_dir: no pictures";
-  EXPECT_NE(r1->message.find("seq 9"), std::string::npos) << r1->message;
+  EXPECT_NE(r1->message.find("best of 3"), std::string::npos) << r1->message;  // perception.ap_frames: 0.9, 0.7, 0.6 s
 
   // An attention point of a session perception never saw: frames not available.
   peer.attention("nope", 7, 0.5, hand, "");
