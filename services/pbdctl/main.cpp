@@ -166,15 +166,18 @@ void print_job(const json& j) {
   std::printf("report    %s\n", j.at("links").at("report").get<std::string>().c_str());
 }
 
-int jobs_show(const Options& o, const std::string& id) {
-  const json j = get_json(o, "/v1/jobs/" + url_encode(id));
+/// GETs `path` and prints it with `print`, or as JSON with --json.
+int show(const Options& o, const std::string& path, void (*print)(const json&)) {
+  const json j = get_json(o, path);
   if (o.json) {
     std::cout << j.dump(2) << "\n";
   } else {
-    print_job(j);
+    print(j);
   }
   return kOk;
 }
+
+int jobs_show(const Options& o, const std::string& id) { return show(o, "/v1/jobs/" + url_encode(id), print_job); }
 
 /// One progress line: a bar when stderr is a terminal (redrawn in place),
 /// else one line per change.
@@ -419,14 +422,25 @@ void print_plan(const json& p) {
   }
   if (p.at("plan").is_object()) {
     const auto& plan = p.at("plan");
-    // The plan's own shape is pbd-motion's (api/schemas/plan.schema.json):
-    // show its top-level scalars and the fallbacks, and the rest as JSON.
+    // The plan's shape is pbd-motion's (api/schemas/plan.schema.json): its
+    // scalars, the binding of model objects to scene objects, the fallbacks
+    // taken and the execution check; the trajectories only with --json.
     for (const auto& [k, v] : plan.items()) {
-      if (v.is_primitive()) std::printf("%-9s %s\n", k.c_str(), v.is_string() ? v.get<std::string>().c_str() : v.dump().c_str());
+      if (v.is_primitive()) std::printf("%-16s %s\n", k.c_str(), v.is_string() ? v.get<std::string>().c_str() : v.dump().c_str());
+    }
+    if (plan.contains("binding") && plan.at("binding").is_array()) {
+      std::printf("binding:\n");
+      for (const auto& b : plan.at("binding")) {
+        std::printf("  %s (%s) -> %s\n", b.value("model_object", "?").c_str(), b.value("label", "?").c_str(),
+                    b.value("scene_object", "?").c_str());
+      }
     }
     if (plan.contains("fallbacks") && plan.at("fallbacks").is_array()) {
       std::printf("fallbacks taken: %zu\n", plan.at("fallbacks").size());
       for (const auto& f : plan.at("fallbacks")) std::printf("  - %s\n", f.is_string() ? f.get<std::string>().c_str() : f.dump().c_str());
+    }
+    if (plan.contains("execution") && plan.at("execution").is_object()) {
+      std::printf("execution: goal %s\n", plan.at("execution").value("goal_reached", false) ? "reached" : "NOT reached");
     }
   }
 }
@@ -456,15 +470,7 @@ int task_run(const Options& o, const std::string& model_id, int version, const s
   return kOk;
 }
 
-int plan_show(const Options& o, const std::string& id) {
-  const json p = get_json(o, "/v1/plans/" + url_encode(id));
-  if (o.json) {
-    std::cout << p.dump(2) << "\n";
-  } else {
-    print_plan(p);
-  }
-  return kOk;
-}
+int plan_show(const Options& o, const std::string& id) { return show(o, "/v1/plans/" + url_encode(id), print_plan); }
 
 int run(int argc, char** argv) {
   CLI::App app("pbdctl: command-line client of the pbd gateway");

@@ -910,7 +910,12 @@ TEST_F(PbdctlTest, ModelsListShowAndErrors) {
 }
 
 TEST_F(PbdctlTest, TaskRunAndPlanShow) {
-  std::string reply_json = json{{"arm", "left"}, {"fallbacks", {"used the other arm"}}}.dump();
+  // Shaped like pbd-motion's plans (api/schemas/plan.schema.json), in part.
+  std::string reply_json = json{{"complete", true},
+                                {"binding", {{{"model_object", "obj0"}, {"label", "cup"}, {"scene_object", "cup-1"}}}},
+                                {"fallbacks", {"used the other arm"}},
+                                {"execution", {{"goal_reached", true}, {"goals", json::array()}}}}
+                               .dump();
   PlanTaskPeer motion(participant_, common::kPlanTaskService,
                       [&](const pbd_msgs_srv_dds__PlanTask_Request_&, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
                         rp.message = const_cast<char*>("");
@@ -925,6 +930,8 @@ TEST_F(PbdctlTest, TaskRunAndPlanShow) {
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("state     planned"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("used the other arm"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("obj0 (cup) -> cup-1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("execution: goal reached"), std::string::npos) << r.out;
   // A scene file and an inline model file.
   std::ofstream(dir_ / "scene.json") << json{{"objects", json::array()}}.dump();
   std::ofstream(dir_ / "model.json") << api::to_json(sample_model(12)).dump();
