@@ -20,7 +20,8 @@ info:
     as `model.actions[2].hand.value`, a bundle file such as
     `manifest.json:format_version`, or `Authorization`): 400 bad input, 401,
     403, 404 for a path or an id that does not exist, 405 for a method a
-    path does not take, 413 for a body over gateway.body_limit_bytes (an
+    path does not take, 411 for a chunked body anywhere but POST
+    /v1/demonstrations, 413 for a body over gateway.body_limit_bytes (an
     upload: gateway.upload_limit_bytes), 415 for a wrong Content-Type, 422
     for a task pbd-motion refused, 500 internal, 502 another service failed,
     503 another service (or the model store) is not available, 504 it did
@@ -511,6 +512,12 @@ paths:
                 $ref: "#/components/schemas/Error"
         "403":
           description: The token lacks the scope
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Error"
+        "411":
+          description: The body came chunked; send a Content-Length
           content:
             application/json:
               schema:

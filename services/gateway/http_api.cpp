@@ -42,6 +42,7 @@ std::string code_for_status(int status) {
     case 405: return "method_not_allowed";
     case 413: return "payload_too_large";
     case 414: return "uri_too_long";
+    case 411: return "length_required";
     case 415: return "unsupported_media_type";
     case 500: return "internal";
     case 503: return "unavailable";
@@ -780,6 +781,17 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
   srv.set_pre_routing_handler([p](const httplib::Request& req, httplib::Response& res) {
     t_request_start = std::chrono::steady_clock::now();
     t_route = nullptr;
+    const bool upload_route = req.path == "/v1/demonstrations" && req.method == "POST";
+    // A body without a length is read whole before a handler sees it,
+    // bounded only by the upload limit: only the upload (read as a stream,
+    // with its own limit) may come chunked.
+    if (!upload_route && req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
+      t_route = "unmatched";
+      res.set_header("Connection", "close");
+      send_error(res, 411, "length_required", "send a Content-Length (chunked bodies are taken by POST /v1/demonstrations only)",
+                 "Content-Length");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if (!req.has_header("Content-Length")) return httplib::Server::HandlerResponse::Unhandled;
     const auto length = std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10);
     const bool upload = req.path == "/v1/demonstrations" && req.method == "POST";

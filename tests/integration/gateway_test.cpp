@@ -757,6 +757,17 @@ TEST_F(GatewayTest, TasksArePlannedByMotion) {
                400, "bad_request", "body");
   expect_error(client().Post("/v1/tasks", bearer(kSubmitToken), std::string(70000, ' '), "application/json"),
                "/v1/tasks", "post", 413, "payload_too_large", "body");
+  const std::string chunked = json{{"model_id", "model-3"}, {"scene", "current"}}.dump();
+  char size_line[16];
+  std::snprintf(size_line, sizeof size_line, "%zx\r\n", chunked.size());
+  const RawAnswer raw = raw_http(port_, "POST /v1/tasks HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " +
+                                            kSubmitToken +
+                                            "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n" +
+                                            size_line + chunked + "\r\n0\r\n\r\n");
+  EXPECT_EQ(raw.status, 411) << raw.head;
+  const json length_required = json::parse(raw.body, nullptr, false);
+  EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/tasks", "post", 411), length_required), std::vector<std::string>{});
+  EXPECT_EQ(length_required.at("error").at("field"), "Content-Length") << raw.body;
   EXPECT_EQ(requests.size(), 2U) << "none of these reached motion";
 
   // Motion refusing the task: 422 with its field; the plan shows as failed.
