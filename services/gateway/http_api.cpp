@@ -725,6 +725,12 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
   srv.set_tcp_nodelay(true);
 
   Impl* p = impl_.get();
+  // httplib tries the patterns in order (std::regex each): the model
+  // routes, the ones clients poll most, first. The patterns do not overlap.
+  im.route("GET", "/v1/models", "/v1/models", kScopeRead, [p](const auto& q, auto& r) { p->list_models(q, r); });
+  im.route("GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_model(q, r); });
+  im.route("GET", R"(/v1/models/([^/]+)/versions)", "/v1/models/{id}/versions", kScopeRead,
+           [p](const auto& q, auto& r) { p->model_versions(q, r); });
   // Public (no token): health for liveness probes, metrics for the scraper.
   im.route("GET", "/v1/health", "/v1/health", 0,
            [p](const httplib::Request&, httplib::Response& res) { send_json(res, 200, p->backends.health()); });
@@ -740,10 +746,6 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
            });
   im.route("GET", R"(/v1/jobs/([^/]+)/report/(.*))", "/v1/jobs/{id}/report/{path}", kScopeRead,
            [p](const auto& q, auto& r) { p->job_report(q, r); });
-  im.route("GET", "/v1/models", "/v1/models", kScopeRead, [p](const auto& q, auto& r) { p->list_models(q, r); });
-  im.route("GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_model(q, r); });
-  im.route("GET", R"(/v1/models/([^/]+)/versions)", "/v1/models/{id}/versions", kScopeRead,
-           [p](const auto& q, auto& r) { p->model_versions(q, r); });
   im.route("POST", "/v1/tasks", "/v1/tasks", kScopeSubmit, [p](const auto& q, auto& r) { p->post_task(q, r); });
   im.route("GET", R"(/v1/plans/([^/]+))", "/v1/plans/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_plan(q, r); });
   im.route("GET", "/v1/scene", "/v1/scene", kScopeRead, [p](const auto& q, auto& r) { p->get_scene(q, r); });

@@ -6,7 +6,9 @@
 #include <prometheus/registry.h>
 #include <prometheus/text_serializer.h>
 
+#include <map>
 #include <mutex>
+#include <tuple>
 #include <sstream>
 
 namespace pbd::gateway {
@@ -46,8 +48,27 @@ void Metrics::observe_request(const std::string& route, const std::string& metho
   static const prometheus::Histogram::BucketBoundaries kBuckets = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05,
                                                                    0.1,    0.25,  0.5,    1.0,   2.5,   5.0,  10.0,
                                                                    30.0,   60.0};
-  impl_->requests.Add({{"route", route}, {"method", method}, {"status", std::to_string(status)}}).Increment();
-  impl_->latency.Add({{"route", route}}, kBuckets).Observe(seconds);
+  // Family::Add hashes the labels under the family's lock; each request
+  // thread keeps the series it used, so that the hot path is two atomics.
+  struct Series {
+    prometheus::Counter* count;
+    prometheus::Histogram* latency;
+  };
+  thread_local std::map<std::tuple<std::string, std::string, int>, Series> t_series;
+  thread_local const Impl* t_owner = nullptr;
+  if (t_owner != impl_.get()) {  // another Metrics object (tests): start over
+    t_series.clear();
+    t_owner = impl_.get();
+  }
+  auto key = std::make_tuple(route, method, status);
+  auto it = t_series.find(key);
+  if (it == t_series.end()) {
+    Series s{&impl_->requests.Add({{"route", route}, {"method", method}, {"status", std::to_string(status)}}),
+             &impl_->latency.Add({{"route", route}}, kBuckets)};
+    it = t_series.emplace(std::move(key), s).first;
+  }
+  it->second.count->Increment();
+  it->second.latency->Observe(seconds);
 }
 
 void Metrics::add_upload_bytes(double bytes) { impl_->upload_bytes.Increment(bytes); }

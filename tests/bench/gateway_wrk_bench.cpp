@@ -68,8 +68,8 @@ double wrk(const std::string& url, int seconds, int connections) {
 
 int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);  // wrk closes connections the hello server writes to
-  int seconds = 3;
-  int rounds = 7;
+  int seconds = 1;
+  int rounds = 15;
   int connections = 8;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
