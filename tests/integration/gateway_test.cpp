@@ -825,6 +825,15 @@ TEST_F(GatewayTest, MetricsCountRequestsAndJobs) {
   for (int i = 0; i < 5; ++i) (void)get("/v1/models/model-1");
   (void)get("/v1/models/no-such");
   (void)get("/v1/models", "");
+  // A request is counted after its answer went out: wait for the last one.
+  std::string body;
+  ASSERT_TRUE(eventually([&] {
+    auto r = get("/metrics", "");
+    body = r ? r->body : "";
+    return body.find(R"(route="/v1/models",status="401"} 1)") != std::string::npos &&
+           body.find(R"(route="/v1/models/{id}",status="404"} 1)") != std::string::npos &&
+           body.find(R"(route="/v1/models/{id}",status="200"} 5)") != std::string::npos;
+  }, kGuard)) << body;
   const auto res = get("/metrics", "");
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 200);
