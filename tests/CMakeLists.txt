@@ -156,9 +156,16 @@ pbd_target_defaults(template_matching_bench)
 # (PCL registration headers inlined through Eigen trip GCC 12's -Warray-bounds)
 target_compile_options(template_matching_bench PRIVATE -Wno-array-bounds)
 # Demonstration bundles (issue 9): format, reader, writer, tar; pbd-devices playback.
-pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)
+pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim pbd::learning nlohmann_json::nlohmann_json)
 pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::common pbd::sim TIMEOUT 300)
 add_dependencies(integration_devices_test pbd-devices)
+target_compile_definitions(sim_bundle_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# pbd-devices playback speed (rate 0, reader attached) against plain DDS writes.
+add_executable(devices_playback_bench bench/devices_playback_bench.cpp ../services/devices/player.cpp)
+target_include_directories(devices_playback_bench PRIVATE ../services/devices bench support)
+target_link_libraries(devices_playback_bench PRIVATE pbd::common pbd::sim benchmark::benchmark)
+pbd_target_defaults(devices_playback_bench)
+target_compile_definitions(devices_playback_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 
 # GET /v1/models/{id} with wrk against a cpp-httplib hello world (not part of
 # ctest: it measures). Starts the real pbd-gateway.

@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <tuple>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -15,6 +17,7 @@
 #include "pbd/api/error.hpp"
 #include "pbd/sim/bundle.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "sample_bundle.hpp"
 
 namespace pbd::sim {
 namespace {
@@ -50,60 +53,12 @@ void replace_in(const fs::path& p, const std::string& from, const std::string& t
 
 // A small synthetic bundle: 40 glove samples per hand, a tracker stream, 4
 // noise-image pairs of 32x24.
-BundleStreams small_streams() {
-  BundleStreams s;
-  std::mt19937_64 rng(7);
-  std::normal_distribution<double> n;
-  for (std::size_t h = 0; h < 2; ++h) {
-    for (int i = 0; i < 40; ++i) {
-      api::GloveSample g;
-      g.stamp_s = i / 30.0 + 0.001 * static_cast<double>(h);
-      for (int j = 0; j < api::kGloveJoints; ++j) g.joints[j] = n(rng);
-      g.position = {n(rng), n(rng), n(rng)};
-      g.euler = {n(rng), n(rng), n(rng)};
-      s.glove[h].push_back(g);
-    }
-  }
-  s.tracker.emplace();
-  for (std::size_t h = 0; h < 2; ++h) {
-    for (int i = 0; i < 20; ++i) {
-      api::TrackerSample t;
-      t.stamp_s = i / 15.0;
-      t.reference_position = {n(rng), n(rng), n(rng)};
-      t.reference_euler = {n(rng), n(rng), n(rng)};
-      for (auto& tip : t.tips) tip = {n(rng), n(rng), n(rng)};
-      (*s.tracker)[h].push_back(t);
-    }
-  }
-  return s;
-}
-
-BundleInfo small_info() {
-  BundleInfo info;
-  info.name = "small";
-  info.task = "test";
-  info.devices.glove_rate_hz = 30;
-  info.devices.tracker_rate_hz = 15;
-  info.devices.stereo_fps = 3;
-  info.devices.image_width = 32;
-  info.devices.image_height = 24;
-  info.calibration = head_stereo_rig(32, 24);
-  info.world_to_table = world_to_table();
-  return info;
-}
-
-api::ImageRgb8 noise_image(std::uint64_t seed) {
-  api::ImageRgb8 img(32, 24, 3);
-  std::mt19937_64 rng(seed);
-  for (auto& v : img.data) v = static_cast<std::uint8_t>(rng());
-  return img;
-}
+BundleStreams small_streams() { return test::sample_streams(40, 20, 7); }
+api::ImageRgb8 noise_image(std::uint64_t seed) { return test::noise_image(32, 24, seed); }
 
 fs::path write_small(const std::string& name) {
   const fs::path d = fresh_dir(name);
-  BundleWriter w(d, small_info());
-  for (int i = 0; i < 4; ++i) w.add_frame(i / 3.0, noise_image(2 * i), noise_image(2 * i + 1));
-  w.finish(small_streams());
+  test::write_sample_bundle(d, 4, 32, 24, 40, 20);
   return d;
 }
 
@@ -128,7 +83,7 @@ TEST(BundleTest, WriterReaderRoundTripKeepsStreamsAndFrames) {
   const BundleReader r(d);
   const auto& got = r.streams();
   const auto& mf = r.manifest();
-  EXPECT_EQ(mf.name, "small");
+  EXPECT_EQ(mf.name, "round_trip");
   EXPECT_EQ(mf.devices.image_width, 32);
   ASSERT_TRUE(mf.devices.tracker_rate_hz.has_value());
   EXPECT_EQ(*mf.devices.tracker_rate_hz, 15);
@@ -210,6 +165,17 @@ TEST(BundleTest, MalformedManifestIsNamed) {
   replace_in(d3 / "manifest.json", "\"frames\": 4", "\"frames\": 5");
   EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }),
             "manifest.json: counts.frames 5 but frames/index.csv lists 4 frames");
+
+  const fs::path d6 = write_small("duration");
+  {
+    // The last sample is the right glove's 40th, at 39 / 30 + 0.001 s.
+    std::string m = slurp(d6 / "manifest.json");
+    const auto at = m.find("\"duration_s\": ") + 14;
+    m.replace(at, m.find_first_of(",\n", at) - at, "0.5");
+    spit(d6 / "manifest.json", m);
+  }
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d6); }),
+            "manifest.json: duration_s 0.500000 is before the last sample's stamp 1.301000");
 
   const fs::path d4 = write_small("escape");
   replace_in(d4 / "manifest.json", "\"glove_left.csv\"", "\"../glove_left.csv\"");
@@ -438,7 +404,10 @@ TEST(BundleTest, DemonstrationBundleCarriesTruthAndValidates) {
   const fs::path d = fresh_dir("demo");
   const BundleManifest mf = write_demonstration_bundle(d, rec, "pour test", "pour", o);
   EXPECT_TRUE(mf.has_truth);
-  EXPECT_FALSE(mf.devices.tracker_rate_hz.has_value());
+  ASSERT_TRUE(mf.devices.tracker_rate_hz.has_value());
+  EXPECT_EQ(*mf.devices.tracker_rate_hz, 30);
+  EXPECT_GT(mf.tracker_samples[0], 0u);
+  EXPECT_NE(mf.json.find("\"tracker_grasps\""), std::string::npos);
   EXPECT_EQ(mf.glove_samples[0], rec.glove.samples[0].size());
   EXPECT_EQ(mf.frames, static_cast<std::size_t>(std::floor(mf.duration_s)) + 1);
   const BundleManifest v = validate_bundle(d, true);
@@ -484,6 +453,117 @@ TEST(BundleTest, PlaybackOrderMergesStreamsByDeviceTime) {
   // At equal stamps: glove before tracker before stereo, left before right.
   EXPECT_EQ(got, (std::vector<std::string>{"0L0@0.00", "2L0@0.00", "0R0@0.25", "0L1@0.50", "0R1@0.50", "1R0@0.50",
                                            "2L1@0.50", "2L2@0.75", "0L2@1.00"}));
+}
+
+}  // namespace
+}  // namespace pbd::sim
+
+namespace pbd::sim {
+namespace {
+
+// GNU tar's archives ("./" entries, a top directory) unpack too: what a
+// user makes with `tar -cf demo.tar -C data/bundles/pour .`.
+TEST(BundleTest, TarToolArchivesUnpack) {
+  if (std::system("tar --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "no tar tool";
+  const fs::path d = write_small("tool_src");
+  const fs::path t = fresh_dir("tool_tar");
+  fs::create_directories(t);
+  ASSERT_EQ(std::system(("tar -C " + d.string() + " -cf " + (t / "dot.tar").string() + " .").c_str()), 0);
+  ASSERT_EQ(std::system(("tar -C " + d.parent_path().string() + " -czf " + (t / "top.tar.gz").string() + " tool_src").c_str()), 0);
+  const fs::path dot_dest = fresh_dir("tool_dot");
+  const fs::path a = unpack_bundle_tar(t / "dot.tar", dot_dest, 10'000'000);
+  EXPECT_EQ(a, dot_dest) << "manifest at the top: the destination";
+  EXPECT_EQ(validate_bundle(a).frames, 4u);
+  const fs::path b = unpack_bundle_tar(t / "top.tar.gz", fresh_dir("tool_top"), 10'000'000);
+  EXPECT_EQ(b.filename(), "tool_src") << "one top-level directory: the bundle root inside it";
+  EXPECT_EQ(validate_bundle(b, true).frames, 4u);
+}
+
+// The bundled demonstrations of data/bundles/ are valid bundles of their tasks.
+TEST(BundleTest, DataBundlesAreValid) {
+  for (const auto& [dir, task, objects] : {std::tuple<std::string, std::string, int>{"pour", "pour", 2},
+                                           std::tuple<std::string, std::string, int>{"table-setting", "table_setting", 5}}) {
+    SCOPED_TRACE(dir);
+    const fs::path d = fs::path(PBD_DATA_DIR) / "bundles" / dir;
+    const BundleManifest mf = validate_bundle(d, true);
+    EXPECT_EQ(mf.task, task);
+    EXPECT_TRUE(mf.has_truth);
+    EXPECT_GT(mf.frames, 10u);
+    EXPECT_GT(mf.glove_samples[0], 100u);
+    EXPECT_GT(mf.glove_samples[1], 100u);
+    const auto truth = mf.json.find("\"truth\"");
+    ASSERT_NE(truth, std::string::npos);
+    int labels = 0;
+    for (auto at = mf.json.find("\"label\"", truth); at != std::string::npos; at = mf.json.find("\"label\"", at + 1)) ++labels;
+    EXPECT_EQ(labels, objects);
+  }
+}
+
+}  // namespace
+}  // namespace pbd::sim
+
+#include <nlohmann/json.hpp>
+
+#include "pbd/learning/grasp.hpp"
+
+namespace pbd::sim {
+namespace {
+
+// The tracker stream of a simulated demonstration is consistent with its
+// scripted grasps: a grasp recogniser trained on the tracker simulator's
+// isolated demonstrations (other subjects) names the robot grasp of Table I
+// for each grasp, from the stream up to the moment the object moves; and the
+// reference sensor is where the glove's hand sensor is.
+TEST(BundleTest, TrackerStreamFollowsTheScriptedGrasps) {
+  const auto subjects = make_subjects(12, 21);
+  TrackerSimulator trainer(22);
+  std::vector<learning::GraspExample> examples;
+  for (int i = 0; i < 84; ++i) {
+    const auto& subject = subjects[static_cast<std::size_t>(4 + i % 8)];
+    const auto d = trainer.demonstrate(subject, static_cast<api::HumanGrasp>(i % api::kHumanGraspCount));
+    examples.push_back({until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot,
+                        learning::open_hand_size(trainer.calibration(subject))});
+  }
+  const auto recognizer = learning::GraspRecognizer::train(examples);
+
+  const TaskRecording rec = simulate_demonstration("table", 901);
+  DemonstrationRenderOptions o;
+  o.fps = 1;
+  o.tracker_seed = 5;
+  const DemonstrationRenderer r(rec, o);
+  const BundleStreams s = r.streams();
+  ASSERT_TRUE(s.tracker.has_value());
+  const auto truth = nlohmann::json::parse(r.info("t", "table_setting").truth_json);
+  ASSERT_EQ(truth.at("tracker_grasps").size(), 5u);
+  TrackerSimulator calib(99);
+  const double hand = learning::open_hand_size(calib.calibration(make_subjects(4, o.tracker_seed)[0]));
+  int right = 0;
+  std::vector<std::string> got;
+  for (const auto& g : truth.at("tracker_grasps")) {
+    const auto h = g.at("hand") == "left" ? 0u : 1u;
+    const double moves = g.at("object_moves_s").get<double>();
+    std::vector<api::TrackerSample> history;
+    for (const auto& t : (*s.tracker)[h]) {
+      if (t.stamp_s <= moves) history.push_back(t);
+    }
+    const auto res = recognizer.segment_and_classify(history, hand);
+    ASSERT_TRUE(res.has_value()) << res.error();
+    got.push_back(g.at("object").get<std::string>() + ": " + std::string(api::to_string(res.value().robot)));
+    right += api::to_string(res.value().robot) == g.at("robot_grasp").get<std::string>();
+  }
+  // Table I: plate wrap, cup precision, rice wrap, orange sphere, soda wrap.
+  EXPECT_EQ(right, 5) << ::testing::PrintToString(got);
+  // The back-of-hand sensor follows the glove's hand sensor (within the sensors' noise).
+  for (std::size_t h = 0; h < 2; ++h) {
+    const auto& glove = s.glove[h];
+    for (const auto& t : (*s.tracker)[h]) {
+      const auto near = std::min_element(glove.begin(), glove.end(), [&](const auto& a, const auto& b) {
+        return std::abs(a.stamp_s - t.stamp_s) < std::abs(b.stamp_s - t.stamp_s);
+      });
+      if (std::abs(near->stamp_s - t.stamp_s) > 0.02) continue;  // a dropped glove sample
+      ASSERT_LT((near->position - t.reference_position).norm(), 0.03) << "hand " << h << " at " << t.stamp_s;
+    }
+  }
 }
 
 }  // namespace
