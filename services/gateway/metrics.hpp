@@ -18,8 +18,10 @@
 
 namespace pbd::gateway {
 
+/// The gateway's metric registry. Thread-safe; one per HttpApi.
 class Metrics {
  public:
+  /// Registers the families above (no series yet).
   Metrics();
   ~Metrics();
   Metrics(const Metrics&) = delete;
