@@ -166,15 +166,19 @@ void print_job(const json& j) {
   std::printf("report    %s\n", j.at("links").at("report").get<std::string>().c_str());
 }
 
-/// GETs `path` and prints it with `print`, or as JSON with --json.
-int show(const Options& o, const std::string& path, void (*print)(const json&)) {
-  const json j = get_json(o, path);
+/// Prints `j` with `print`, or as JSON with --json.
+int print_doc(const Options& o, const json& j, void (*print)(const json&)) {
   if (o.json) {
     std::cout << j.dump(2) << "\n";
   } else {
     print(j);
   }
   return kOk;
+}
+
+/// GETs `path` and prints it.
+int show(const Options& o, const std::string& path, void (*print)(const json&)) {
+  return print_doc(o, get_json(o, path), print);
 }
 
 int jobs_show(const Options& o, const std::string& id) { return show(o, "/v1/jobs/" + url_encode(id), print_job); }
@@ -462,12 +466,7 @@ int task_run(const Options& o, const std::string& model_id, int version, const s
   if (!res || res->status != 201) fail_answer(o, res);
   const json p = json::parse(res->body, nullptr, false);
   if (p.is_discarded()) throw Failure{kNoGateway, "the gateway's plan is not JSON"};
-  if (o.json) {
-    std::cout << p.dump(2) << "\n";
-  } else {
-    print_plan(p);
-  }
-  return kOk;
+  return print_doc(o, p, print_plan);
 }
 
 int plan_show(const Options& o, const std::string& id) { return show(o, "/v1/plans/" + url_encode(id), print_plan); }
