@@ -217,6 +217,7 @@ class SqliteStore final : public ModelStore {
   api::Result<StoredKey, StoreError> put(const api::TaskModel& model, std::optional<int> expected_latest) override {
     api::validate(model);
     std::lock_guard lock(mutex_);
+    ++own_writes_;
     const ResetAll reset(db_);
     Transaction txn(db_);
     int last = 0;
@@ -265,6 +266,7 @@ class SqliteStore final : public ModelStore {
 
   int remove(const std::string& id, std::optional<int> version) override {
     std::lock_guard lock(mutex_);
+    ++own_writes_;
     const ResetAll reset(db_);
     Transaction txn(db_);
     const std::string cond = version ? " WHERE id = ?1 AND version = ?2" : " WHERE id = ?1";
@@ -290,6 +292,7 @@ class SqliteStore final : public ModelStore {
   api::Result<int, StoreError> import_json(const nlohmann::json& doc) override {
     const auto entries = detail::read_import(doc);
     std::lock_guard lock(mutex_);
+    ++own_writes_;
     const ResetAll reset(db_);
     Transaction txn(db_);
     int added = 0;
@@ -314,6 +317,17 @@ class SqliteStore final : public ModelStore {
     hook("commit");
     txn.commit();
     return api::Result<int, StoreError>::ok(added);
+  }
+
+  std::optional<std::uint64_t> change_token() override {
+    std::lock_guard lock(mutex_);
+    const ResetAll reset(db_);
+    // data_version changes with every commit of another connection; this
+    // connection's own writes are counted apart.
+    auto& s = db_.cached("PRAGMA data_version");
+    const auto version = s.step() ? static_cast<std::uint64_t>(s.integer(0)) : 0;
+    s.reset();
+    return (version << 32) | (own_writes_ & 0xffffffffULL);
   }
 
   int schema_version() override {
@@ -457,6 +471,7 @@ class SqliteStore final : public ModelStore {
   StoreOptions options_;
   Db db_;
   std::mutex mutex_;
+  std::uint64_t own_writes_ = 0;  ///< put/remove/import calls of this object (change_token)
   int schema_ = 0;
 };
 

@@ -6,6 +6,7 @@
 
 #include <httplib.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cerrno>
@@ -517,10 +518,39 @@ struct HttpApi::Impl {
   }
 
   // Stored versions never change (the store gives out a version once and
-  // never overwrites it), so the JSON text of (id, version) is kept; each
-  // request still asks the store which versions exist (a cheap query of
-  // the index, no body), so a new latest version or a deleted one is seen
-  // at once.
+  // never overwrites it), so the JSON text of (id, version) is kept. Which
+  // versions of an id exist is kept per store connection together with the
+  // connection's change token (learning::ModelStore::change_token), and
+  // asked again whenever the token moved: a new latest version or a deleted
+  // one is seen at once. Without a token (PostgreSQL) every request asks.
+  struct VersionsCache {
+    std::mutex mu;
+    std::map<std::string, std::pair<std::uint64_t, std::vector<int>>> by_id;
+  };
+  std::array<VersionsCache, kStoreConnections> versions_cache;
+
+  /// The stored versions of `id`, ascending (empty: no such model).
+  std::vector<int> stored_versions(learning::ModelStore& store, const std::string& id) {
+    auto& cache = versions_cache[store_slot()];
+    const auto token = store.change_token();  // before the query: a commit in between moves it again
+    if (token) {
+      std::lock_guard lock(cache.mu);
+      if (auto it = cache.by_id.find(id); it != cache.by_id.end() && it->second.first == *token) return it->second.second;
+    }
+    learning::ModelFilter f;
+    f.id = id;
+    f.all_versions = true;
+    std::vector<int> versions;
+    for (const auto& r : store.list(f)) versions.push_back(r.version);
+    std::sort(versions.begin(), versions.end());
+    if (token) {
+      std::lock_guard lock(cache.mu);
+      if (cache.by_id.size() > 10000) cache.by_id.clear();
+      cache.by_id[id] = {*token, versions};
+    }
+    return versions;
+  }
+
   std::mutex cache_mu;
   std::map<std::pair<std::string, int>, std::shared_ptr<const std::string>> model_cache;
   std::size_t model_cache_bytes = 0;
@@ -533,18 +563,14 @@ struct HttpApi::Impl {
     }
     const auto version = version_param(req);
     const auto store = model_store();
-    learning::ModelFilter f;
-    f.id = id;
-    f.all_versions = version.has_value();
-    const auto rows = store->list(f);
-    int found = 0;
-    for (const auto& r : rows) {
-      if (!version || r.version == *version) found = r.version;
-    }
-    if (found == 0) {
-      if (rows.empty() && !version) throw HttpError{404, "not_found", "no model '" + id + "'", "id"};
-      if (rows.empty()) throw HttpError{404, "not_found", "no model '" + id + "'", "id"};
-      throw HttpError{404, "not_found", "model '" + id + "' has no version " + std::to_string(*version), "version"};
+    const auto versions = stored_versions(*store, id);
+    if (versions.empty()) throw HttpError{404, "not_found", "no model '" + id + "'", "id"};
+    int found = versions.back();
+    if (version) {
+      if (!std::binary_search(versions.begin(), versions.end(), *version)) {
+        throw HttpError{404, "not_found", "model '" + id + "' has no version " + std::to_string(*version), "version"};
+      }
+      found = *version;
     }
     const auto key = std::make_pair(id, found);
     std::shared_ptr<const std::string> text;

@@ -442,6 +442,16 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   EXPECT_EQ(versions.at("versions")[0].at("version"), 1);
   EXPECT_EQ(versions.at("versions")[1].at("version"), 2);
   expect_error(get("/v1/models/no-such-model/versions"), "/v1/models/{id}/versions", "get", 404, "not_found", "id");
+  // The gateway keeps what it served; a version stored by another process
+  // shows at once.
+  for (int i = 0; i < 3; ++i) (void)get("/v1/models/model-3");
+  {
+    auto store = learning::open_sqlite_store(dir_ / "models.db");
+    ASSERT_TRUE(store->put(sample_model(3, 1)));  // model-3 version 3, one step
+  }
+  json v3 = expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200);
+  EXPECT_EQ(v3.at("version"), 3);
+  EXPECT_EQ(v3.at("actions").size(), 2U);
   // Wrong methods are 405 naming the allowed ones.
   auto res = client().Delete("/v1/models/model-3", bearer(kBothToken));
   ASSERT_TRUE(res);

@@ -472,6 +472,27 @@ class SqliteStoreTest : public ::testing::Test {
   std::filesystem::path dir_;
 };
 
+TEST_F(SqliteStoreTest, ChangeTokenChangesWithEveryCommit) {
+  const auto file = dir_ / "token.db";
+  auto a = open_sqlite_store(file);
+  auto b = open_sqlite_store(file);
+  ASSERT_TRUE(a->put(sample_model(1)));
+  const auto t0 = b->change_token();
+  ASSERT_TRUE(t0.has_value());
+  EXPECT_EQ(b->change_token(), t0) << "no commit, same token";
+  (void)b->list({});
+  EXPECT_EQ(b->change_token(), t0) << "reads change nothing";
+  ASSERT_TRUE(a->put(sample_model(2)));
+  const auto t1 = b->change_token();
+  EXPECT_NE(t1, t0) << "another connection's commit";
+  const auto own = b->change_token();
+  ASSERT_TRUE(b->put(sample_model(3)));
+  EXPECT_NE(b->change_token(), own) << "this connection's own commit";
+  const auto before_remove = b->change_token();
+  EXPECT_EQ(a->remove("model-1"), 1);
+  EXPECT_NE(b->change_token(), before_remove) << "a delete";
+}
+
 TEST_F(SqliteStoreTest, UsesWalMode) {
   const auto file = dir_ / "wal.db";
   auto store = open_sqlite_store(file);

@@ -146,6 +146,12 @@ class ModelStore {
   /// of versions added. Throws api::InputError naming the JSON path
   /// ("models[2].model.actions[0].hand.value") for a bad document.
   virtual api::Result<int, StoreError> import_json(const nlohmann::json& doc) = 0;
+  /// A token that changes whenever what this store object reads may have
+  /// changed: a commit to the database by any connection, this one's
+  /// included. nullopt when the back end cannot tell cheaply (PostgreSQL):
+  /// then every read must ask the database. Lets a reader cache what it read
+  /// (the gateway's model routes). Tokens of two store objects do not compare.
+  [[nodiscard]] virtual std::optional<std::uint64_t> change_token() { return std::nullopt; }
   /// Schema version of the open database (the latest after migration).
   [[nodiscard]] virtual int schema_version() = 0;
   /// "sqlite:<file>" or "postgresql:<host>:<port>/<db>", for messages.
