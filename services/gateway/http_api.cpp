@@ -158,10 +158,12 @@ struct HttpApi::Impl {
   std::thread thread;
   std::atomic<bool> stopping{false};
 
-  // Store connections: a few, so that request threads do not all queue on
-  // one store's lock (SQLite in WAL mode reads concurrently); each request
-  // thread uses one of them. Opened on first use, and again after a failure.
-  static constexpr std::size_t kStoreConnections = 4;
+  // Store connections, opened on first use and again after a failure; each
+  // request thread uses one of them. One: with two SQLite store objects on
+  // one file in this process, a delete committed by another process stayed
+  // unseen by both (reproduced, cause not found; a put was seen), so the
+  // pool stays at one until that is understood.
+  static constexpr std::size_t kStoreConnections = 1;
   std::mutex store_mu;
   std::array<std::shared_ptr<learning::ModelStore>, kStoreConnections> stores;
   std::atomic<std::size_t> next_thread{0};

@@ -442,8 +442,8 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   EXPECT_EQ(versions.at("versions")[0].at("version"), 1);
   EXPECT_EQ(versions.at("versions")[1].at("version"), 2);
   expect_error(get("/v1/models/no-such-model/versions"), "/v1/models/{id}/versions", "get", 404, "not_found", "id");
-  // The gateway keeps what it served; a version stored by another process
-  // shows at once.
+  // The gateway keeps what it served; a version stored or deleted by another
+  // process shows at once.
   for (int i = 0; i < 3; ++i) (void)get("/v1/models/model-3");
   {
     auto store = learning::open_sqlite_store(dir_ / "models.db");
@@ -452,6 +452,12 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   json v3 = expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200);
   EXPECT_EQ(v3.at("version"), 3);
   EXPECT_EQ(v3.at("actions").size(), 2U);
+  {
+    auto store = learning::open_sqlite_store(dir_ / "models.db");
+    ASSERT_EQ(store->remove("model-3", 3), 1);
+  }
+  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
+  expect_error(get("/v1/models/model-3?version=3"), "/v1/models/{id}", "get", 404, "not_found", "version");
   // Wrong methods are 405 naming the allowed ones.
   auto res = client().Delete("/v1/models/model-3", bearer(kBothToken));
   ASSERT_TRUE(res);
