@@ -24,6 +24,9 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <iterator>
+#include <sstream>
+#include <unistd.h>
 #include <regex>
 #include <string>
 #include <thread>
@@ -41,8 +44,25 @@ constexpr int kThreads = 16;          // gateway.threads default
 constexpr int kKeepAliveMax = 100;    // the gateway's keep-alive request count
 const std::string kToken = "bench-token-0123456789abcdef";
 
-/// Runs wrk against `url`; returns requests per second (0 if wrk failed).
-double wrk(const std::string& url, int seconds, int connections) {
+/// CPU time (user + system) of process `pid`, s; of this process for 0.
+double cpu_seconds(pid_t pid) {
+  std::ifstream in(pid == 0 ? std::string("/proc/self/stat") : "/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::istringstream rest(text.substr(text.rfind(')') + 2));  // after "pid (comm) "
+  std::vector<std::string> f((std::istream_iterator<std::string>(rest)), std::istream_iterator<std::string>());
+  if (f.size() < 13) return 0;
+  return (std::stod(f[11]) + std::stod(f[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));  // utime, stime
+}
+
+/// One wrk run: requests per second and the server's CPU microseconds per request.
+struct Load {
+  double rate = 0;
+  double cpu_us = 0;
+};
+
+/// Runs wrk against `url`; returns requests per second (0 if wrk failed)
+/// and, in `requests`, how many were answered.
+double wrk(const std::string& url, int seconds, int connections, double& requests) {
   const std::string cmd = "wrk -t2 -c" + std::to_string(connections) + " -d" + std::to_string(seconds) +
                           "s -H 'Authorization: Bearer " + kToken + "' " + url + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
@@ -61,7 +81,21 @@ double wrk(const std::string& url, int seconds, int connections) {
     std::cerr << "wrk saw error answers:\n" << out;
     return 0;
   }
+  static const std::regex kCount(R"(([0-9]+) requests in)");
+  std::smatch c;
+  requests = std::regex_search(out, c, kCount) ? std::stod(c[1].str()) : 0;
   return std::stod(m[1].str());
+}
+
+/// wrk against `url` with the server's CPU time measured around it.
+Load measure(const std::string& url, int seconds, int connections, pid_t server) {
+  const double cpu0 = cpu_seconds(server);
+  double requests = 0;
+  Load l;
+  l.rate = wrk(url, seconds, connections, requests);
+  const double cpu1 = cpu_seconds(server);
+  l.cpu_us = requests > 0 ? (cpu1 - cpu0) * 1e6 / requests : 0;
+  return l;
 }
 
 }  // namespace
@@ -124,20 +158,27 @@ int main(int argc, char** argv) {
   const std::string hello_url = "http://127.0.0.1:" + std::to_string(hello_port) + "/hello";
   const std::string gw_url = "http://127.0.0.1:" + std::to_string(gw_port) + "/v1/models/bench-model";
   std::vector<double> ratios;
+  std::vector<double> cpu_ratios;
   std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests\n", connections, seconds, kThreads,
               kKeepAliveMax);
   for (int r = 0; r < rounds; ++r) {
-    const double base = wrk(hello_url, seconds, connections);
-    const double rate = wrk(gw_url, seconds, connections);
-    const double ratio = base > 0 ? rate / base : 0;
+    // The hello server runs in this process (whose main thread waits for
+    // wrk meanwhile), the gateway in its own.
+    const Load base = measure(hello_url, seconds, connections, 0);
+    const Load gate = measure(gw_url, seconds, connections, gw.pid());
+    const double ratio = base.rate > 0 ? gate.rate / base.rate : 0;
     ratios.push_back(ratio);
-    std::printf("round %d: hello-world %.0f req/s, GET /v1/models/{id} %.0f req/s, ratio %.3f\n", r + 1, base, rate,
-                ratio);
+    cpu_ratios.push_back(gate.cpu_us > 0 ? base.cpu_us / gate.cpu_us : 0);
+    std::printf("round %d: hello-world %.0f req/s (%.1f us CPU each), GET /v1/models/{id} %.0f req/s (%.1f us), ratio %.3f\n",
+                r + 1, base.rate, base.cpu_us, gate.rate, gate.cpu_us, ratio);
     std::fflush(stdout);
   }
   std::sort(ratios.begin(), ratios.end());
+  std::sort(cpu_ratios.begin(), cpu_ratios.end());
   const double median = ratios[ratios.size() / 2];
   std::printf("gateway GET /v1/models/{id} / httplib hello-world: median ratio %.3f (goal >= 0.8)\n", median);
+  std::printf("server CPU per request, hello-world / gateway: median %.3f (less sensitive to other load)\n",
+              cpu_ratios[cpu_ratios.size() / 2]);
 
   gw.signal(SIGTERM);
   (void)gw.wait(30s);
