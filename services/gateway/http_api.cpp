@@ -6,6 +6,7 @@
 
 #include <httplib.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cerrno>
@@ -42,6 +43,7 @@ std::string code_for_status(int status) {
     case 405: return "method_not_allowed";
     case 413: return "payload_too_large";
     case 414: return "uri_too_long";
+    case 411: return "length_required";
     case 415: return "unsupported_media_type";
     case 500: return "internal";
     case 503: return "unavailable";
@@ -156,10 +158,12 @@ struct HttpApi::Impl {
   std::thread thread;
   std::atomic<bool> stopping{false};
 
-  // Store connections: a few, so that request threads do not all queue on
-  // one store's lock (SQLite in WAL mode reads concurrently); each request
-  // thread uses one of them. Opened on first use, and again after a failure.
-  static constexpr std::size_t kStoreConnections = 4;
+  // Store connections, opened on first use and again after a failure; each
+  // request thread uses one of them. One: with two SQLite store objects on
+  // one file in this process, a delete committed by another process stayed
+  // unseen by both (reproduced, cause not found; a put was seen), so the
+  // pool stays at one until that is understood.
+  static constexpr std::size_t kStoreConnections = 1;
   std::mutex store_mu;
   std::array<std::shared_ptr<learning::ModelStore>, kStoreConnections> stores;
   std::atomic<std::size_t> next_thread{0};
@@ -516,10 +520,39 @@ struct HttpApi::Impl {
   }
 
   // Stored versions never change (the store gives out a version once and
-  // never overwrites it), so the JSON text of (id, version) is kept; each
-  // request still asks the store which versions exist (a cheap query of
-  // the index, no body), so a new latest version or a deleted one is seen
-  // at once.
+  // never overwrites it), so the JSON text of (id, version) is kept. Which
+  // versions of an id exist is kept per store connection together with the
+  // connection's change token (learning::ModelStore::change_token), and
+  // asked again whenever the token moved: a new latest version or a deleted
+  // one is seen at once. Without a token (PostgreSQL) every request asks.
+  struct VersionsCache {
+    std::mutex mu;
+    std::map<std::string, std::pair<std::uint64_t, std::vector<int>>> by_id;
+  };
+  std::array<VersionsCache, kStoreConnections> versions_cache;
+
+  /// The stored versions of `id`, ascending (empty: no such model).
+  std::vector<int> stored_versions(learning::ModelStore& store, const std::string& id) {
+    auto& cache = versions_cache[store_slot()];
+    const auto token = store.change_token();  // before the query: a commit in between moves it again
+    if (token) {
+      std::lock_guard lock(cache.mu);
+      if (auto it = cache.by_id.find(id); it != cache.by_id.end() && it->second.first == *token) return it->second.second;
+    }
+    learning::ModelFilter f;
+    f.id = id;
+    f.all_versions = true;
+    std::vector<int> versions;
+    for (const auto& r : store.list(f)) versions.push_back(r.version);
+    std::sort(versions.begin(), versions.end());
+    if (token) {
+      std::lock_guard lock(cache.mu);
+      if (cache.by_id.size() > 10000) cache.by_id.clear();
+      cache.by_id[id] = {*token, versions};
+    }
+    return versions;
+  }
+
   std::mutex cache_mu;
   std::map<std::pair<std::string, int>, std::shared_ptr<const std::string>> model_cache;
   std::size_t model_cache_bytes = 0;
@@ -532,18 +565,14 @@ struct HttpApi::Impl {
     }
     const auto version = version_param(req);
     const auto store = model_store();
-    learning::ModelFilter f;
-    f.id = id;
-    f.all_versions = version.has_value();
-    const auto rows = store->list(f);
-    int found = 0;
-    for (const auto& r : rows) {
-      if (!version || r.version == *version) found = r.version;
-    }
-    if (found == 0) {
-      if (rows.empty() && !version) throw HttpError{404, "not_found", "no model '" + id + "'", "id"};
-      if (rows.empty()) throw HttpError{404, "not_found", "no model '" + id + "'", "id"};
-      throw HttpError{404, "not_found", "model '" + id + "' has no version " + std::to_string(*version), "version"};
+    const auto versions = stored_versions(*store, id);
+    if (versions.empty()) throw HttpError{404, "not_found", "no model '" + id + "'", "id"};
+    int found = versions.back();
+    if (version) {
+      if (!std::binary_search(versions.begin(), versions.end(), *version)) {
+        throw HttpError{404, "not_found", "model '" + id + "' has no version " + std::to_string(*version), "version"};
+      }
+      found = *version;
     }
     const auto key = std::make_pair(id, found);
     std::shared_ptr<const std::string> text;
@@ -724,6 +753,12 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
   srv.set_tcp_nodelay(true);
 
   Impl* p = impl_.get();
+  // httplib tries the patterns in order (std::regex each): the model
+  // routes, the ones clients poll most, first. The patterns do not overlap.
+  im.route("GET", "/v1/models", "/v1/models", kScopeRead, [p](const auto& q, auto& r) { p->list_models(q, r); });
+  im.route("GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_model(q, r); });
+  im.route("GET", R"(/v1/models/([^/]+)/versions)", "/v1/models/{id}/versions", kScopeRead,
+           [p](const auto& q, auto& r) { p->model_versions(q, r); });
   // Public (no token): health for liveness probes, metrics for the scraper.
   im.route("GET", "/v1/health", "/v1/health", 0,
            [p](const httplib::Request&, httplib::Response& res) { send_json(res, 200, p->backends.health()); });
@@ -739,10 +774,6 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
            });
   im.route("GET", R"(/v1/jobs/([^/]+)/report/(.*))", "/v1/jobs/{id}/report/{path}", kScopeRead,
            [p](const auto& q, auto& r) { p->job_report(q, r); });
-  im.route("GET", "/v1/models", "/v1/models", kScopeRead, [p](const auto& q, auto& r) { p->list_models(q, r); });
-  im.route("GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_model(q, r); });
-  im.route("GET", R"(/v1/models/([^/]+)/versions)", "/v1/models/{id}/versions", kScopeRead,
-           [p](const auto& q, auto& r) { p->model_versions(q, r); });
   im.route("POST", "/v1/tasks", "/v1/tasks", kScopeSubmit, [p](const auto& q, auto& r) { p->post_task(q, r); });
   im.route("GET", R"(/v1/plans/([^/]+))", "/v1/plans/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_plan(q, r); });
   im.route("GET", "/v1/scene", "/v1/scene", kScopeRead, [p](const auto& q, auto& r) { p->get_scene(q, r); });
@@ -780,6 +811,17 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
   srv.set_pre_routing_handler([p](const httplib::Request& req, httplib::Response& res) {
     t_request_start = std::chrono::steady_clock::now();
     t_route = nullptr;
+    const bool upload_route = req.path == "/v1/demonstrations" && req.method == "POST";
+    // A body without a length is read whole before a handler sees it,
+    // bounded only by the upload limit: only the upload (read as a stream,
+    // with its own limit) may come chunked.
+    if (!upload_route && req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
+      t_route = "unmatched";
+      res.set_header("Connection", "close");
+      send_error(res, 411, "length_required", "send a Content-Length (chunked bodies are taken by POST /v1/demonstrations only)",
+                 "Content-Length");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if (!req.has_header("Content-Length")) return httplib::Server::HandlerResponse::Unhandled;
     const auto length = std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10);
     const bool upload = req.path == "/v1/demonstrations" && req.method == "POST";

@@ -442,6 +442,22 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   EXPECT_EQ(versions.at("versions")[0].at("version"), 1);
   EXPECT_EQ(versions.at("versions")[1].at("version"), 2);
   expect_error(get("/v1/models/no-such-model/versions"), "/v1/models/{id}/versions", "get", 404, "not_found", "id");
+  // The gateway keeps what it served; a version stored or deleted by another
+  // process shows at once.
+  for (int i = 0; i < 3; ++i) (void)get("/v1/models/model-3");
+  {
+    auto store = learning::open_sqlite_store(dir_ / "models.db");
+    ASSERT_TRUE(store->put(sample_model(3, 1)));  // model-3 version 3, one step
+  }
+  json v3 = expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200);
+  EXPECT_EQ(v3.at("version"), 3);
+  EXPECT_EQ(v3.at("actions").size(), 2U);
+  {
+    auto store = learning::open_sqlite_store(dir_ / "models.db");
+    ASSERT_EQ(store->remove("model-3", 3), 1);
+  }
+  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
+  expect_error(get("/v1/models/model-3?version=3"), "/v1/models/{id}", "get", 404, "not_found", "version");
   // Wrong methods are 405 naming the allowed ones.
   auto res = client().Delete("/v1/models/model-3", bearer(kBothToken));
   ASSERT_TRUE(res);
@@ -757,6 +773,17 @@ TEST_F(GatewayTest, TasksArePlannedByMotion) {
                400, "bad_request", "body");
   expect_error(client().Post("/v1/tasks", bearer(kSubmitToken), std::string(70000, ' '), "application/json"),
                "/v1/tasks", "post", 413, "payload_too_large", "body");
+  const std::string chunked = json{{"model_id", "model-3"}, {"scene", "current"}}.dump();
+  char size_line[16];
+  std::snprintf(size_line, sizeof size_line, "%zx\r\n", chunked.size());
+  const RawAnswer raw = raw_http(port_, "POST /v1/tasks HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " +
+                                            kSubmitToken +
+                                            "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n" +
+                                            size_line + chunked + "\r\n0\r\n\r\n");
+  EXPECT_EQ(raw.status, 411) << raw.head;
+  const json length_required = json::parse(raw.body, nullptr, false);
+  EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/tasks", "post", 411), length_required), std::vector<std::string>{});
+  EXPECT_EQ(length_required.at("error").at("field"), "Content-Length") << raw.body;
   EXPECT_EQ(requests.size(), 2U) << "none of these reached motion";
 
   // Motion refusing the task: 422 with its field; the plan shows as failed.
@@ -814,6 +841,15 @@ TEST_F(GatewayTest, MetricsCountRequestsAndJobs) {
   for (int i = 0; i < 5; ++i) (void)get("/v1/models/model-1");
   (void)get("/v1/models/no-such");
   (void)get("/v1/models", "");
+  // A request is counted after its answer went out: wait for the last one.
+  std::string body;
+  ASSERT_TRUE(eventually([&] {
+    auto r = get("/metrics", "");
+    body = r ? r->body : "";
+    return body.find(R"(route="/v1/models",status="401"} 1)") != std::string::npos &&
+           body.find(R"(route="/v1/models/{id}",status="404"} 1)") != std::string::npos &&
+           body.find(R"(route="/v1/models/{id}",status="200"} 5)") != std::string::npos;
+  }, kGuard)) << body;
   const auto res = get("/metrics", "");
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 200);
@@ -910,7 +946,12 @@ TEST_F(PbdctlTest, ModelsListShowAndErrors) {
 }
 
 TEST_F(PbdctlTest, TaskRunAndPlanShow) {
-  std::string reply_json = json{{"arm", "left"}, {"fallbacks", {"used the other arm"}}}.dump();
+  // Shaped like pbd-motion's plans (api/schemas/plan.schema.json), in part.
+  std::string reply_json = json{{"complete", true},
+                                {"binding", {{{"model_object", "obj0"}, {"label", "cup"}, {"scene_object", "cup-1"}}}},
+                                {"fallbacks", {"used the other arm"}},
+                                {"execution", {{"goal_reached", true}, {"goals", json::array()}}}}
+                               .dump();
   PlanTaskPeer motion(participant_, common::kPlanTaskService,
                       [&](const pbd_msgs_srv_dds__PlanTask_Request_&, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
                         rp.message = const_cast<char*>("");
@@ -925,6 +966,8 @@ TEST_F(PbdctlTest, TaskRunAndPlanShow) {
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("state     planned"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("used the other arm"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("obj0 (cup) -> cup-1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("execution: goal reached"), std::string::npos) << r.out;
   // A scene file and an inline model file.
   std::ofstream(dir_ / "scene.json") << json{{"objects", json::array()}}.dump();
   std::ofstream(dir_ / "model.json") << api::to_json(sample_model(12)).dump();
