@@ -31,6 +31,9 @@ case "$what" in
     "$build_dir/tests/cch_bench"
     "$build_dir/tests/template_matching_bench"
     "$build_dir/tests/model_store_bench"
-    "$build_dir/tests/gateway_wrk_bench" ;;
+    "$build_dir/tests/devices_playback_bench"
+    "$build_dir/tests/attention_bench"
+    "$build_dir/tests/gateway_wrk_bench"
+    "$build_dir/tests/e2e_bench" ;;
   build) ;;
 esac

@@ -254,6 +254,15 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
     for (std::size_t r = 0; r < std::min<std::size_t>(2, ranked.size()); ++r) {
       if (ranked[r].label == shape_label && ranked[r].distance <= s.options.shape_relax * max_d) res.model.label = shape_label;
     }
+    if (res.model.label == kUnknownLabel && s.options.clear_winner_ratio > 0 && ranked.size() >= 2 &&
+        ranked[0].distance <= s.options.shape_relax * max_d &&
+        ranked[0].distance <= s.options.clear_winner_ratio * ranked[1].distance) {
+      const auto sit = std::find(s.names.begin(), s.names.end(), ranked[0].label);
+      if (sit != s.names.end() &&
+          matches[static_cast<std::size_t>(sit - s.names.begin())].likelihood <= s.options.shape_veto * best_like) {
+        res.model.label = ranked[0].label;
+      }
+    }
   }
   res.recognition.label = res.model.label;
   res.position = Eigen::Vector3d(centre.x(), centre.y(), plane_z);

@@ -301,7 +301,7 @@ struct PerceptionNode::Impl {
     switch (found) {
       case FrameRing::Lookup::kEvicted:
         report.message = "frames not available: the frames before t = " + std::to_string(j.stamp_s) +
-                         " s were overwritten in the buffer of " + std::to_string(s.ring->capacity()) +
+                         " s were evicted (overwritten) from the buffer of " + std::to_string(s.ring->capacity()) +
                          " frames (perception.ring_buffer_s x perception.frame_rate_hz)";
         return Ready::kAnswer;
       case FrameRing::Lookup::kNone:
@@ -376,6 +376,16 @@ struct PerceptionNode::Impl {
         std::snprintf(buf, sizeof buf, "%s at (%.3f, %.3f, %.3f) m, frame seq %llu at t = %.3f s (best of %zu), %.0f ms", res.model.label.c_str(),
                       res.position.x(), res.position.y(), res.position.z(), static_cast<unsigned long long>(f.seq), f.stamp, frames_used, ms);
         rep.message = buf;
+        // Why this label: the nearest stored colour models and the best-fitting template.
+        const auto& ranked = res.recognition.ranked;
+        std::string why = "; colour:";
+        for (std::size_t r = 0; r < std::min<std::size_t>(3, ranked.size()); ++r) {
+          std::snprintf(buf, sizeof buf, " %s %.3g", ranked[r].label.c_str(), ranked[r].distance);
+          why += buf;
+        }
+        std::snprintf(buf, sizeof buf, " (limit %.3g); shape: %s", max_d,
+                      res.model.shape_templates.empty() ? "-" : res.model.shape_templates[res.best_shape].c_str());
+        rep.message += why + buf;
         if (!j.job_dir.empty()) {
           const std::string sub = "ap-" + std::to_string(j.index);
           const auto pics = analyser.write_pictures(res, f.left, (std::filesystem::path(j.job_dir) / sub).string());

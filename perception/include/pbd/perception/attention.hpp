@@ -103,6 +103,15 @@ struct AttentionOptions {
   /// ... and a colour match whose template's likelihood is more than this
   /// factor worse than the best template's is rejected as "unknown" (>= 1).
   double shape_veto = 2.0;
+  /// An "unknown" colour answer also becomes the nearest stored model's
+  /// label when that one is within shape_relax times the "unknown" distance,
+  /// at most this fraction of the second nearest's distance (a clear
+  /// winner, the ratio test of nearest-neighbour matching), and its
+  /// template passes the shape veto. A weakly coloured object (the white
+  /// cup: its hue histogram has few saturated pixels) lands a little beyond
+  /// the distance threshold but far nearer its own model than any other.
+  /// 0 turns it off.
+  double clear_winner_ratio = 0.25;
   /// 3D template matching; 20 iterations (the template-matching test's
   /// setting) instead of 30: the same labels on the held-out scenes, less time.
   TemplateMatchOptions templates = [] {
