@@ -240,7 +240,7 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   // Shape check: the colour's label must not be a much worse shape than the
   // best template; an "unknown" becomes the best template's label when that
   // label is one of the two nearest in colour and within shape_relax times
-  // the colour threshold.
+  // the colour threshold, or within the threshold itself.
   const auto& ranked = res.recognition.ranked;
   const double best_like = matches[res.best_shape].likelihood;
   const double max_d = s.library.recogniser.options().max_distance;
@@ -251,8 +251,12 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
     }
   } else {
     const std::string& shape_label = s.names[res.best_shape];
-    for (std::size_t r = 0; r < std::min<std::size_t>(2, ranked.size()); ++r) {
-      if (ranked[r].label == shape_label && ranked[r].distance <= s.options.shape_relax * max_d) res.model.label = shape_label;
+    // The best template's label: among the two nearest in colour within the
+    // relaxed limit, or anywhere in the ranking within the plain limit (its
+    // colour is one of the object's, and the shape says which).
+    for (std::size_t r = 0; r < ranked.size(); ++r) {
+      const double limit = r < 2 ? s.options.shape_relax * max_d : max_d;
+      if (ranked[r].label == shape_label && ranked[r].distance <= limit) res.model.label = shape_label;
     }
     if (res.model.label == kUnknownLabel && s.options.clear_winner_ratio > 0 && ranked.size() >= 2 &&
         ranked[0].distance <= s.options.shape_relax * max_d &&

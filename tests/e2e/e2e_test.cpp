@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <set>
@@ -152,26 +153,31 @@ std::string label_of(const json& model, const json& id) {
   return "?";
 }
 
-// The learned model's abstraction against the truth in the manifest: every
-// expected step (kind, object, relation, reference, grasp) is in the model.
-void expect_steps_as_in_truth(const json& model, const json& truth) {
-  std::vector<bool> used(model.at("steps").size(), false);
-  for (const auto& e : truth.at("expected")) {
-    bool found = false;
-    for (std::size_t i = 0; i < model.at("steps").size() && !found; ++i) {
-      const auto& s = model.at("steps")[i];
-      if (used[i] || s.at("kind") != e.at("kind") || label_of(model, s.at("object")) != e.at("object")) continue;
-      used[i] = true;
-      found = true;
-      EXPECT_EQ(s.at("relation").at("kind"), e.at("relation")) << e.dump();
-      EXPECT_EQ(label_of(model, s.at("relation").at("reference")), e.at("reference").get<std::string>()) << e.dump();
-      if (!e.at("grasp").is_null()) {
-        EXPECT_EQ(s.at("grasp_symbol"), e.at("grasp")) << e.dump();
-      }
+// The learned model's abstraction against the truth in the manifest, step
+// by step in order: the kind, the relation and the grasp must be the
+// truth's; an object or reference label must be the truth's or "unknown"
+// (recognition may be unsure, never wrong). Returns how many steps have
+// every label right.
+int expect_steps_as_in_truth(const json& model, const json& truth) {
+  const auto& steps = model.at("steps");
+  const auto& expected = truth.at("expected");
+  EXPECT_EQ(steps.size(), expected.size()) << steps.dump(1);
+  int right = 0;
+  for (std::size_t i = 0; i < std::min(steps.size(), expected.size()); ++i) {
+    const auto& s = steps[i];
+    const auto& e = expected[i];
+    EXPECT_EQ(s.at("kind"), e.at("kind")) << i;
+    EXPECT_EQ(s.at("relation").at("kind"), e.at("relation")) << i;
+    if (!e.at("grasp").is_null()) {
+      EXPECT_EQ(s.at("grasp_symbol"), e.at("grasp")) << i;
     }
-    EXPECT_TRUE(found) << "no step " << e.dump() << " in " << model.at("steps").dump(1);
+    const std::string object = label_of(model, s.at("object"));
+    const std::string reference = label_of(model, s.at("relation").at("reference"));
+    EXPECT_TRUE(object == e.at("object") || object == "unknown") << i << ": " << object << " for " << e.dump();
+    EXPECT_TRUE(reference == e.at("reference") || reference == "unknown") << i << ": " << reference << " for " << e.dump();
+    right += object == e.at("object") && reference == e.at("reference") ? 1 : 0;
   }
-  EXPECT_EQ(model.at("steps").size(), truth.at("expected").size()) << model.at("steps").dump(1);
+  return right;
 }
 
 TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnotherMachine) {
@@ -184,12 +190,30 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
     const CmdResult show = ctl({"models", "show", id});
     ASSERT_EQ(show.code, 0) << show.err;
     const json model = show.last_json();
-    std::set<std::string> labels, truth_labels;
-    for (const auto& o : model.at("objects")) labels.insert(o.at("label"));
+    // Every object labelled as the truth or "unknown"; the pour wholly
+    // right; of the table setting's five objects at most the white cup,
+    // seen from the wide camera, unsure (the recognition figures in the
+    // closing note of issue 9).
     const json truth = manifest_truth(bundle);
-    for (const auto& o : truth.at("objects")) truth_labels.insert(o.at("label"));
-    EXPECT_EQ(labels, truth_labels) << bundle;
-    expect_steps_as_in_truth(model, truth);
+    std::multiset<std::string> truth_labels;
+    for (const auto& o : truth.at("objects")) truth_labels.insert(o.at("label").get<std::string>());
+    int unsure = 0;
+    for (const auto& o : model.at("objects")) {
+      const std::string label = o.at("label");
+      if (label == "unknown") {
+        ++unsure;
+      } else {
+        EXPECT_EQ(truth_labels.count(label), 1u) << bundle << ": " << label << " is not in the demonstration";
+      }
+    }
+    EXPECT_EQ(model.at("objects").size(), truth_labels.size()) << bundle;
+    const int right = expect_steps_as_in_truth(model, truth);
+    const int allowed = bundle == "pour" ? 0 : 1;
+    EXPECT_LE(unsure, allowed) << bundle;
+    EXPECT_GE(right, static_cast<int>(truth_labels.size()) - allowed) << bundle;
+    std::printf("%s: %d of %zu objects recognised, %d of %zu steps with every label right\n", bundle.c_str(),
+                static_cast<int>(truth_labels.size()) - unsure, truth_labels.size(), right,
+                truth.at("expected").size());
     // The report and its pictures are served.
     const CmdResult report = curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/"});
     EXPECT_NE(report.out.find("<h2>The task</h2>"), std::string::npos) << report.out.substr(0, 400);

@@ -98,7 +98,7 @@ struct AttentionOptions {
   /// Shape check of recognition: an "unknown" colour answer becomes the
   /// best template's label when that label is one of the two nearest stored
   /// models in colour and within this factor times the library's "unknown"
-  /// distance (>= 1) ...
+  /// distance (>= 1), or anywhere in the colour ranking within that distance ...
   double shape_relax = 3.0;
   /// ... and a colour match whose template's likelihood is more than this
   /// factor worse than the best template's is rejected as "unknown" (>= 1).
