@@ -154,3 +154,6 @@ add_dependencies(integration_learning_service_test pbd-learning)
 pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)
 pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::common pbd::sim TIMEOUT 300)
 add_dependencies(integration_devices_test pbd-devices)
+
+pbd_test(integration_health_check_test SOURCES integration/health_check_test.cpp TIMEOUT 120)
+add_dependencies(integration_health_check_test pbd-motion pbd-learning pbd-devices)

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <iostream>
@@ -74,6 +75,22 @@ void publish(const dds::Writer<pbd_msgs_msg_dds__ServiceHealth_>& writer,
   writer.write(msg);
 }
 
+// A startup failure is one line (a container's last log line, a health
+// check's message): libraries' messages (libpq's, for one) may span several.
+std::string one_line(std::string text) {
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\t' || text.back() == ' ')) text.pop_back();
+  std::string out;
+  out.reserve(text.size());
+  for (char c : text) {
+    if (c == '\n' || c == '\r' || c == '\t') {
+      if (!out.empty() && out.back() != ' ') out += ' ';
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 // Tokens of the service loop's waitset: 0 is the stop guard, handler i gets
 // kFirstHandlerToken + i.
 constexpr dds_attach_t kStopToken = 0;
@@ -120,6 +137,44 @@ api::ServiceHealth ServiceContext::health() const {
   return h;
 }
 
+ProbeResult probe_service(dds::Participant& participant, const std::string& name,
+                          const std::string& host, std::chrono::milliseconds timeout) {
+  using Clock = std::chrono::steady_clock;
+  const auto deadline = Clock::now() + timeout;
+  const auto left = [&] {
+    return std::max(std::chrono::milliseconds(0),
+                    std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()));
+  };
+  dds::Topic<pbd_msgs_msg_dds__ServiceHealth_> topic(participant, kHealthTopic);
+  dds::Reader<pbd_msgs_msg_dds__ServiceHealth_> beats(participant, topic, dds::Qos::state());
+  dds::Requester<pbd_msgs_srv_dds__Ping_Request_, pbd_msgs_srv_dds__Ping_Response_> ping(
+      participant, ping_service_name(name));
+  const std::string where = host.empty() ? "" : " on host " + host;
+  const auto secs = std::to_string(timeout.count() / 1000.0).substr(0, 4) + " s";
+  if (!ping.wait_for_service(left())) {
+    return {false, "no " + name + " service answers on DDS domain " +
+                       std::to_string(participant.domain()) + " within " + secs};
+  }
+  pbd_msgs_srv_dds__Ping_Request_ rq{};
+  auto reply = ping.call(rq, left());
+  if (!reply) return {false, reply.error().message};
+
+  std::optional<api::ServiceHealth> newest;
+  while (Clock::now() < deadline) {
+    beats.take_each([&](const pbd_msgs_msg_dds__ServiceHealth_& msg, const dds_sample_info_t& info) {
+      if (!info.valid_data || msg.service == nullptr || name != msg.service) return;
+      auto h = from_msg(msg);
+      if (h && (host.empty() || h->host == host)) newest = std::move(*h);
+    });
+    if (newest && newest->state == api::ServiceState::kReady) return {true, "ready"};
+    dds_sleepfor(DDS_MSECS(20));
+  }
+  if (!newest) return {false, "no heartbeat from " + name + where + " within " + secs};
+  std::string msg(api::to_string(newest->state));
+  if (!newest->last_error.empty()) msg += ": " + newest->last_error;
+  return {false, msg};
+}
+
 int run_service(int argc, char** argv, const std::string& name,
                 const std::function<void(ServiceContext&)>& setup) {
   const std::string prog = "pbd-" + name;
@@ -133,9 +188,15 @@ int run_service(int argc, char** argv, const std::string& name,
   std::string config_file;
   std::optional<std::string> log_format;
   bool print_config = false;
+  bool health_check = false;
+  double health_timeout_s = 5.0;
   app.add_option("--config", config_file, "YAML config file (default: $PBD_CONFIG, else built-in defaults)");
   app.add_option("--log-format", log_format, "log line format: text or json (overrides log.format)");
   app.add_flag("--print-config", print_config, "print the effective configuration and exit");
+  app.add_flag("--health-check", health_check,
+               "ask the running service on this host over DDS whether it is ready; exit 0 if so, else 1");
+  app.add_option("--health-timeout", health_timeout_s, "seconds --health-check waits for an answer")
+      ->check(CLI::PositiveNumber);
   app.set_version_flag("--version", std::string(api::kVersion));
   try {
     app.parse(argc, argv);
@@ -166,10 +227,23 @@ int run_service(int argc, char** argv, const std::string& name,
     std::cout << config->describe();
     return kExitOk;
   }
+  if (health_check) {
+    // One line and 0/1, nothing else: the output of a container health check.
+    try {
+      dds::Participant participant(static_cast<std::uint32_t>(config->get_int("dds.domain")));
+      const auto timeout = std::chrono::milliseconds(static_cast<std::int64_t>(health_timeout_s * 1000));
+      const ProbeResult r = probe_service(participant, name, host_name(), timeout);
+      std::printf("%s: %s\n", prog.c_str(), r.message.c_str());
+      return r.healthy ? kExitOk : 1;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s: health check: %s\n", prog.c_str(), e.what());
+      return 1;
+    }
+  }
 
   auto log = make_logger(prog, config->get_string("log.format"), config->get_string("log.level"));
   const auto fatal = [&](ExitCode code, const std::string& what) {
-    log->critical("{}", what);
+    log->critical("{}", one_line(what));
     log->flush();
     return static_cast<int>(code);
   };

@@ -93,9 +93,31 @@ class ServiceContext {
 
 /// Runs service `name` ("perception", ...) until SIGINT or SIGTERM.
 /// Command line: --config FILE (else $PBD_CONFIG, else defaults),
-/// --log-format text|json, --print-config, --version. Every startup failure
-/// is one line on stderr and a non-zero ExitCode; nothing throws out of here.
+/// --log-format text|json, --print-config, --version, and
+/// --health-check [--health-timeout S]: instead of running, asks the running
+/// service `name` on the configured DDS domain whether it is healthy (see
+/// probe_service()) and exits 0 (ready) or 1 (anything else), printing one
+/// line; a container health check or Kubernetes exec probe. Every startup
+/// failure is one line on stderr and a non-zero ExitCode; nothing throws out
+/// of here.
 int run_service(int argc, char** argv, const std::string& name,
                 const std::function<void(ServiceContext&)>& setup);
+
+/// Outcome of probe_service().
+struct ProbeResult {
+  bool healthy = false;  ///< answered its ping and its newest heartbeat says ready
+  std::string message;   ///< one line: "ready", the state and last error, or why there was no answer
+};
+
+/// Asks service `name` on `participant`'s domain whether it is healthy:
+/// calls its ping service ("pbd/<name>/ping") and reads its heartbeats on
+/// rt/pbd/health, taking only those whose host is `host` when `host` is not
+/// empty (the probe's own host name: in a container, the service beside it,
+/// not a replica elsewhere). Healthy when the ping is answered and the newest
+/// such heartbeat within `timeout` says "ready". Never throws for an absent
+/// or unhealthy service (that is the result); throws dds::DdsError only when
+/// its own DDS entities cannot be created.
+ProbeResult probe_service(dds::Participant& participant, const std::string& name,
+                          const std::string& host, std::chrono::milliseconds timeout);
 
 }  // namespace pbd::common
