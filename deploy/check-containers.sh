@@ -18,7 +18,7 @@
 # Environment: PBD_CHECK_PORT (host port of the gateway, default 18215),
 # PBD_CHECK_DOMAIN (DDS domain of the stack, default 215), PBD_CHECK_BUNDLE
 # (bundle directory, default data/bundles/pour), PBD_CHECK_KEEP=1 (leave the
-# stack up), PBD_PODMAN_HOST_CONF=0 (do not use deploy/podman-host.conf:
+# stack up), PBD_CHECK_UNICAST=1 (DDS by unicast peers, compose.unicast.yaml), PBD_PODMAN_HOST_CONF=0 (do not use deploy/podman-host.conf:
 # runc and lower ulimits, which this kind of machine needs).
 # Needs root or rootful-capable podman, runc, podman-compose, debootstrap
 # (installed when missing). Prints the time of every phase and the total.
@@ -66,6 +66,8 @@ POSTGRES_PASSWORD="$(head -c 12 /dev/urandom | od -An -tx1 | tr -d ' \n')"
 export PBD_DDS_DOMAIN="$domain" PBD_GATEWAY_PORT="$port" PBD_TOKEN_FILE="$work/tokens"
 export PBD_IMAGE_PREFIX=localhost/ PBD_BASE_IMAGE=localhost/debian:bookworm
 compose=(podman-compose -p "$project" -f "$repo/deploy/compose.yaml")
+# PBD_CHECK_UNICAST=1: DDS by unicast peers (deploy/compose.unicast.yaml), as across hosts.
+if [ "${PBD_CHECK_UNICAST:-0}" = 1 ]; then compose+=(-f "$repo/deploy/compose.unicast.yaml"); fi
 api="http://127.0.0.1:$port"
 auth=(-H "Authorization: Bearer $token")
 

@@ -12,6 +12,8 @@
 #   PBD_IMAGE_PREFIX   image names' prefix (default localhost/)
 #   PBD_BASE_IMAGE     base image of the builds (default the public Debian 12)
 # Across several machines see deploy/README.md (unicast DDS peers).
+# Health checks are CMD-SHELL strings: podman-compose 1.0 (Debian 12) runs a
+# multi-word CMD list as one word.
 x-pbd-service: &pbd-service
   restart: on-failure
   environment: &pbd-env
@@ -40,7 +42,7 @@ services:
     volumes:
       - pbd-store:/var/lib/postgresql/data
     healthcheck:
-      test: ["CMD", "pg_isready", "-q", "-h", "127.0.0.1", "-U", "pbd", "-d", "pbd"]
+      test: ["CMD-SHELL", "pg_isready -q -h 127.0.0.1 -U pbd -d pbd"]
       interval: 5s
       timeout: 5s
       retries: 5
@@ -53,7 +55,7 @@ services:
     volumes:
       - pbd-jobs:/var/lib/pbd/jobs
     healthcheck: &pbd-health
-      test: ["CMD", "pbd-perception", "--health-check"]
+      test: ["CMD-SHELL", "pbd-perception --health-check"]
       interval: 10s
       timeout: 8s
       retries: 3
@@ -68,7 +70,7 @@ services:
       - pbd-jobs:/var/lib/pbd/jobs
     healthcheck:
       <<: *pbd-health
-      test: ["CMD", "pbd-learning", "--health-check"]
+      test: ["CMD-SHELL", "pbd-learning --health-check"]
 
   motion:
     <<: *pbd-service
@@ -77,7 +79,7 @@ services:
     depends_on: [store]
     healthcheck:
       <<: *pbd-health
-      test: ["CMD", "pbd-motion", "--health-check"]
+      test: ["CMD-SHELL", "pbd-motion --health-check"]
 
   devices:
     <<: *pbd-service
@@ -88,7 +90,7 @@ services:
       - pbd-jobs:/var/lib/pbd/jobs:ro
     healthcheck:
       <<: *pbd-health
-      test: ["CMD", "pbd-devices", "--health-check"]
+      test: ["CMD-SHELL", "pbd-devices --health-check"]
 
   gateway:
     <<: *pbd-service
@@ -106,7 +108,7 @@ services:
       - pbd-jobs:/var/lib/pbd/jobs
       - "${PBD_TOKEN_FILE:-./tokens}:/etc/pbd/tokens:ro"
     healthcheck:
-      test: ["CMD", "curl", "-fsS", "-o", "/dev/null", "http://127.0.0.1:8080/v1/health"]
+      test: ["CMD-SHELL", "curl -fsS -o /dev/null http://127.0.0.1:8080/v1/health"]
       interval: 10s
       timeout: 5s
       retries: 3

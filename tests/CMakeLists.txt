@@ -157,3 +157,4 @@ add_dependencies(integration_devices_test pbd-devices)
 
 pbd_test(integration_health_check_test SOURCES integration/health_check_test.cpp TIMEOUT 120)
 add_dependencies(integration_health_check_test pbd-motion pbd-learning pbd-devices)
+target_compile_definitions(integration_health_check_test PRIVATE PBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
