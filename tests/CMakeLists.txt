@@ -49,6 +49,16 @@ pbd_test(integration_services_test SOURCES integration/services_test.cpp
   DEPS PkgConfig::HTTPLIB TIMEOUT 600)
 add_dependencies(integration_services_test
   pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway)
+# The gateway's plain-C++ parts (token file, state boards), compiled in.
+pbd_test(gateway_units_test SOURCES gateway/gateway_units_test.cpp
+  ${PROJECT_SOURCE_DIR}/services/gateway/auth.cpp ${PROJECT_SOURCE_DIR}/services/gateway/board.cpp
+  DEPS pbd::api nlohmann_json::nlohmann_json)
+target_include_directories(gateway_units_test PRIVATE ${PROJECT_SOURCE_DIR}/services/gateway)
+# The gateway alone, with the test as the other services' DDS side, and pbdctl.
+pbd_test(integration_gateway_test SOURCES integration/gateway_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim PkgConfig::HTTPLIB TIMEOUT 600)
+target_compile_definitions(integration_gateway_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
+add_dependencies(integration_gateway_test pbd-gateway pbdctl)
 
 # Benchmarks: run with `build/tests/dds_round_trip_bench` (not part of ctest:
 # they measure, they do not assert).
@@ -154,6 +164,43 @@ add_dependencies(integration_learning_service_test pbd-learning)
 pbd_test(sim_bundle_test SOURCES sim/bundle_test.cpp DEPS pbd::sim)
 pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::common pbd::sim TIMEOUT 300)
 add_dependencies(integration_devices_test pbd-devices)
+target_compile_definitions(sim_bundle_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# pbd-devices playback speed (rate 0, reader attached) against plain DDS writes.
+add_executable(devices_playback_bench bench/devices_playback_bench.cpp ../services/devices/player.cpp)
+target_include_directories(devices_playback_bench PRIVATE ../services/devices bench)
+target_link_libraries(devices_playback_bench PRIVATE pbd::common pbd::sim benchmark::benchmark)
+pbd_target_defaults(devices_playback_bench)
+target_compile_definitions(devices_playback_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# Attention-point analysis and scene tracker (issue 9, pbd-perception), with the service's rendered object library.
+pbd_test(perception_attention_test SOURCES perception/attention_test.cpp ../services/perception/object_library.cpp
+  DEPS pbd::perception pbd::sim TIMEOUT 600)
+target_include_directories(perception_attention_test PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
+pbd_test(integration_perception_test SOURCES integration/perception_test.cpp DEPS pbd::common pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
+add_dependencies(integration_perception_test pbd-perception)
+pbd_test(perception_frame_ring_test SOURCES perception/frame_ring_test.cpp ../services/perception/frame_ring.cpp DEPS pbd::api)
+target_include_directories(perception_frame_ring_test PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
+add_executable(attention_bench bench/attention_bench.cpp ../services/perception/object_library.cpp)
+target_link_libraries(attention_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark)
+target_include_directories(attention_bench PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
+pbd_target_defaults(attention_bench)
+# Task requests as pbd-motion serves them (issue 9): scene building, object
+# matching, the plan document and its schema, the bundled pour in a new scene.
+pbd_planning_test(task_request_test pbd::learning pbd::sim)
+target_compile_definitions(task_request_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# pbd-motion alone on DDS (issue 9): plan_task by stored model id, inline
+# model, bad input, the current scene.
+pbd_test(integration_motion_test SOURCES integration/motion_test.cpp
+  DEPS pbd::common pbd::learning pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
+target_compile_definitions(integration_motion_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+add_dependencies(integration_motion_test pbd-motion)
+
+# GET /v1/models/{id} with wrk against a cpp-httplib hello world (not part of
+# ctest: it measures). Starts the real pbd-gateway.
+add_executable(gateway_wrk_bench bench/gateway_wrk_bench.cpp)
+target_link_libraries(gateway_wrk_bench PRIVATE pbd::learning pbd_test_support PkgConfig::HTTPLIB)
+pbd_target_defaults(gateway_wrk_bench)
+target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services")
+add_dependencies(gateway_wrk_bench pbd-gateway)
 
 pbd_test(integration_health_check_test SOURCES integration/health_check_test.cpp TIMEOUT 120)
 add_dependencies(integration_health_check_test pbd-motion pbd-learning pbd-devices)

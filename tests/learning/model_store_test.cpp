@@ -105,9 +105,9 @@ class StoreTest : public ::testing::TestWithParam<std::string> {
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
-  // Through open_store(), the way the services open it from store.url.
   std::unique_ptr<ModelStore> open(const StoreOptions& options = {}) {
-    return open_store((GetParam() == "postgres" ? "postgresql:" : "sqlite:") + location_, options);
+    if (GetParam() == "postgres") return open_postgres_store(location_, options);
+    return open_sqlite_store(location_, options);
   }
 
   std::filesystem::path dir_;
@@ -223,6 +223,15 @@ TEST_P(StoreTest, ListFilters) {
   ModelFilter demo;
   demo.demonstration = "demo-7";
   EXPECT_EQ(ids(store->list(demo)), (std::set<std::string>{"model-7@1"}));
+
+  // One id: its latest version, or with all_versions its history.
+  ModelFilter one;
+  one.id = "model-0";
+  EXPECT_EQ(ids(store->list(one)), (std::set<std::string>{"model-0@2"}));
+  one.all_versions = true;
+  EXPECT_EQ(ids(store->list(one)), (std::set<std::string>{"model-0@1", "model-0@2"}));
+  one.id = "model-99";
+  EXPECT_TRUE(store->list(one).empty());
 
   ModelFilter after;
   after.created_after = t_mid;
@@ -558,13 +567,27 @@ TEST_F(SqliteStoreTest, ConcurrentProcessesShareOneFile) {
   EXPECT_EQ(*versions.rbegin(), 90);
 }
 
-TEST(OpenStoreTest, AnUnknownUrlIsAnInputErrorOnStoreUrl) {
-  for (const std::string url : {"", "sqlite:", "mysql:db", "/tmp/models.db", "postgresql:"}) {
+TEST_P(StoreTest, OpensByStoreUrl) {
+  // store.url as the services give it: the scheme picks the back end.
+  const std::string url = (GetParam() == "postgres" ? "postgresql:" : "sqlite:") + location_;
+  {
+    auto store = open_store(url);
+    ASSERT_TRUE(store->put(sample_model(3, 2, "by-url")));
+  }
+  auto again = open(); // the same database opened directly
+  const auto got = again->get("by-url");
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got.value().version, 1);
+}
+
+TEST(StoreUrlTest, OtherSchemesAndEmptyLocationsNameTheField) {
+  for (const std::string url : {"mysql:pbd", "pbd-models.db", "sqlite:", "postgresql:"}) {
     try {
       (void)open_store(url);
-      ADD_FAILURE() << "accepted '" << url << "'";
-    } catch (const pbd::api::InputError& e) {
+      ADD_FAILURE() << url << " opened";
+    } catch (const api::InputError& e) {
       EXPECT_EQ(e.field(), "store.url") << url;
+      EXPECT_EQ(e.value(), url);
     }
   }
 }

@@ -128,13 +128,26 @@ const std::vector<ConfigKey>& config_keys() {
       double_key("gateway.down_after_s", "2.0",
                  "a service whose last heartbeat is older than this is reported down, seconds",
                  0.1, 60.0),
-      int_key("gateway.threads", "4", "HTTP worker threads of the gateway", 1, 64),
+      int_key("gateway.threads", "16", "HTTP worker threads of the gateway", 1, 64),
       // Shared by learning (writes), gateway and motion (read).
       string_key("store.url", "sqlite:pbd-models.db",
                  "model store: sqlite:<file>, or postgresql:<libpq connection string>"),
       // Shared by gateway (uploads), learning (reports) and perception (pictures).
       string_key("jobs.dir", "pbd-jobs", "directory of the jobs' bundles, reports and pictures"),
       // gateway keys
+      int_key("gateway.upload_limit_bytes", "1073741824",
+              "largest demonstration bundle (POST /v1/demonstrations body, and its unpacked size), bytes; "
+              "larger: HTTP 413", 1024, 1099511627776.0),
+      string_key("gateway.auth", "tokens",
+                 "tokens: bearer tokens from gateway.token_file; off: no authentication (explicitly)",
+                 {"tokens", "off"}),
+      string_key("gateway.token_file", "",
+                 "file of '<token> <scope>[,<scope>]' lines (scopes read, submit); empty with auth tokens: "
+                 "every protected route answers 401"),
+      double_key("gateway.start_job_timeout_s", "10", "wait for pbd-learning's start_job reply, seconds", 0.1, 600),
+      double_key("gateway.plan_timeout_s", "120", "wait for pbd-motion's plan_task reply, seconds", 1, 3600),
+      double_key("gateway.job_rate", "0",
+                 "default playback rate of a job's bundle: 1 real time, 0 as fast as possible", 0, 1000),
       // devices keys
       int_key("devices.max_queue", "8",
               "playbacks that may wait behind the running one (more: the play request is refused)", 0, 1000),
@@ -151,7 +164,32 @@ const std::vector<ConfigKey>& config_keys() {
       int_key("learning.max_attempts", "3", "runs of one job across restarts of pbd-learning before it fails", 1, 100),
       int_key("learning.max_queue", "16", "jobs waiting beyond this are refused", 1, 100000),
       // perception keys
+      double_key("perception.ring_buffer_s", "10", "device time of stereo frames kept per session, s", 0.5, 600),
+      double_key("perception.frame_rate_hz", "15",
+                 "stereo frame rate the ring is sized for (slots = ring_buffer_s * this + 1), Hz", 1, 120),
+      int_key("perception.max_sessions", "4", "sessions whose frame buffers are kept (oldest ended dropped first)", 1, 64),
+      double_key("perception.ap_wait_s", "2",
+                 "how long an attention point waits for the frame just before its stamp, wall-clock s", 0, 60),
+      double_key("perception.scene_period_s", "1", "device time between two scene updates, s", 0.05, 3600),
+      string_key("perception.octomap_path", "pbd-octomap.bt",
+                 "where the table's octomap is saved (.bt or .ot) for the published scene; empty: not saved"),
       // motion keys
+      string_key("motion.robot_urdf", "",
+                 "robot URDF file; empty: robot/pbd_dual_pa10.urdf of the data folder ($PBD_DATA_DIR or the source tree's data/)"),
+      string_key("motion.robot_srdf", "", "robot SRDF-style file; empty: robot/pbd_dual_pa10.srdf of the data folder"),
+      string_key("motion.objects_file", "", "object catalogue; empty: objects/objects.json of the data folder"),
+      string_key("motion.planner", "RRTConnect", "OMPL planner of every motion (RRTConnect, RRT, PRM, ...)"),
+      double_key("motion.time_budget_s", "1.0", "time budget of each planned motion, s (a task plans tens of motions)", 0.05, 60.0),
+      string_key("motion.start_state", "home", "SRDF group state every plan starts from (\"home\")"),
+      double_key("motion.table_x", "0.75", "table-top centre ahead of the robot's base (base_link x), m", -5.0, 5.0),
+      double_key("motion.table_y", "0.0", "table-top centre to the robot's left (base_link y), m", -5.0, 5.0),
+      double_key("motion.table_height", "0.75", "table top above the robot's base (base_link z), m", 0.0, 3.0),
+      double_key("motion.table_yaw", "-1.5707963",
+                 "yaw of the task model's table frame in base_link, rad (-pi/2: the robot stands where the demonstrator stood)",
+                 -6.3, 6.3),
+      int_key("motion.queue_limit", "8", "plan requests waiting at most; more are answered status 2 (busy)", 1, 1000),
+      int_key("motion.max_points", "20", "points kept per trajectory in a plan document (0: all)", 0, 100000),
+      double_key("motion.goal_tolerance_m", "0.03", "horizontal error the execution check accepts per goal, m", 0.001, 1.0),
   };
   return kKeys;
 }

@@ -80,6 +80,8 @@ struct ModelFilter {
   std::optional<std::chrono::system_clock::time_point> created_after;
   /// The model's own demonstration or one it was merged from.
   std::optional<std::string> demonstration;
+  /// Only this model id (with all_versions: its version history).
+  std::optional<std::string> id;
   /// Every version, not only the latest one of each id.
   bool all_versions = false;
   std::size_t limit = 1000;  ///< at most this many rows
@@ -165,10 +167,13 @@ std::unique_ptr<ModelStore> open_sqlite_store(const std::filesystem::path& file,
 /// StoreOpenError when the server is unreachable or its schema is newer.
 std::unique_ptr<ModelStore> open_postgres_store(const std::string& connection, const StoreOptions& options = {});
 
-/// Opens the store a URL names (config key store.url): "sqlite:<file>"
+/// Opens the store a `store.url` config value names: "sqlite:<file>"
 /// (open_sqlite_store) or "postgresql:<libpq connection string>"
-/// (open_postgres_store). Throws api::InputError on "store.url" for any
-/// other form, StoreOpenError when the store cannot be opened.
-std::unique_ptr<ModelStore> open_store(const std::string& url, const StoreOptions& options = {});
+/// (open_postgres_store). The one place that parses store URLs: every
+/// service that opens the store calls this. Throws api::InputError on
+/// `field` (default "store.url") for another scheme or an empty file or
+/// connection string, and what the back end's opener throws.
+std::unique_ptr<ModelStore> open_store(const std::string& url, const StoreOptions& options = {},
+                                       const std::string& field = "store.url");
 
 }  // namespace pbd::learning
