@@ -203,5 +203,5 @@ target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINA
 add_dependencies(gateway_wrk_bench pbd-gateway)
 
 pbd_test(integration_health_check_test SOURCES integration/health_check_test.cpp TIMEOUT 120)
-add_dependencies(integration_health_check_test pbd-motion pbd-learning pbd-devices)
+add_dependencies(integration_health_check_test pbd-motion pbd-learning pbd-devices pbd-gateway)
 target_compile_definitions(integration_health_check_test PRIVATE PBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -14,6 +14,7 @@
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
 #include "pbd/common/service.hpp"
+#include "pbd/learning/model_store.hpp"
 
 namespace {
 
@@ -230,6 +231,13 @@ int main(int argc, char** argv) {
     http.threads = static_cast<int>(cfg.get_int("gateway.threads"));
     http.jobs_dir = cfg.get_string("jobs.dir");
     http.store_url = cfg.get_string("store.url");
+    // A store that cannot be opened stops the gateway at start with one line
+    // (a container exits and says why), not at its first model request.
+    try {
+      (void)pbd::learning::open_store(http.store_url);
+    } catch (const std::exception& e) {
+      throw pbd::common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
+    }
     http.start_job_timeout = std::chrono::milliseconds(static_cast<long>(cfg.get_double("gateway.start_job_timeout_s") * 1000));
     http.plan_timeout = std::chrono::milliseconds(static_cast<long>(cfg.get_double("gateway.plan_timeout_s") * 1000));
     http.job_rate = cfg.get_double("gateway.job_rate");

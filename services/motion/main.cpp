@@ -104,6 +104,13 @@ class MotionService {
     setup_.goal_tolerance = c.get_double("motion.goal_tolerance_m");
     queue_limit_ = static_cast<std::size_t>(c.get_int("motion.queue_limit"));
     store_url_ = c.get_string("store.url");
+    // A store that cannot be opened stops the service at start with one line
+    // (a container exits and says why), not at its first stored-model request.
+    try {
+      store_ = learning::open_store(store_url_);
+    } catch (const std::exception& e) {
+      throw common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
+    }
 
     ctx.on_condition(req_cond_, [this] { take_requests(); });
     ctx.on_condition(scene_cond_, [this] { take_scenes(); });
@@ -307,7 +314,7 @@ class MotionService {
   planning::MotionSetup setup_;
   std::size_t queue_limit_ = 8;
   std::string store_url_;
-  std::unique_ptr<learning::ModelStore> store_;  // worker thread only
+  std::unique_ptr<learning::ModelStore> store_;  // opened at start, then worker thread only
 
   std::mutex mu_;
   std::condition_variable cv_;

@@ -73,16 +73,21 @@ TEST(HealthCheck, RunningServiceIsReadyAndOnlyThatService) {
 
 TEST(HealthCheck, UnreachablePostgresStoreIsOneLineAndExitFour) {
   const int closed = free_port();  // nothing listens: connection refused
-  Process learning("learning", {binary("learning")},
-                   {{"PBD_STORE_URL", "postgresql:host=127.0.0.1 port=" + std::to_string(closed) +
-                                          " dbname=pbd connect_timeout=2"}},
-                   log_dir());
-  ASSERT_EQ(learning.wait(kGuard), 4);
-  const std::string err = learning.err();
-  EXPECT_EQ(lines(err), 1u) << err;  // libpq's message spans two lines: joined
-  EXPECT_NE(err.find("cannot open the model store (store.url)"), std::string::npos) << err;
-  EXPECT_NE(err.find("port=" + std::to_string(closed)), std::string::npos) << err;
-  EXPECT_EQ(learning.out().find("ready on DDS domain"), std::string::npos);
+  // Every service that uses the store opens it at start.
+  for (const std::string service : {"learning", "motion", "gateway"}) {
+    SCOPED_TRACE(service);
+    Process p(service, {binary(service)},
+              {{"PBD_STORE_URL", "postgresql:host=127.0.0.1 port=" + std::to_string(closed) +
+                                     " dbname=pbd connect_timeout=2"},
+               {"PBD_GATEWAY_LISTEN_PORT", std::to_string(free_port())}},
+              log_dir());
+    ASSERT_EQ(p.wait(kGuard), 4);
+    const std::string err = p.err();
+    EXPECT_EQ(lines(err), 1u) << err;  // libpq's message spans two lines: joined
+    EXPECT_NE(err.find("cannot open the model store (store.url)"), std::string::npos) << err;
+    EXPECT_NE(err.find("port=" + std::to_string(closed)), std::string::npos) << err;
+    EXPECT_EQ(p.out().find("ready on DDS domain"), std::string::npos);
+  }
 }
 
 /// The interface of `ns` that holds `address` ("" if none): what
