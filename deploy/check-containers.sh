@@ -110,7 +110,7 @@ for s in perception learning motion devices gateway; do
   fi
 done
 ok "6 images built in $((SECONDS - build_t0)) s"
-podman images --format '{{.Repository}} {{.Size}}' | grep -E 'localhost/pbd-(store|perception|learning|motion|devices|gateway)$' \
+podman images --format '{{.Repository}} {{.Size}}' | grep -E '^localhost/pbd-(store|perception|learning|motion|devices|gateway) ' \
   | sed 's/^/  /' || true
 
 phase "compose up"
