@@ -212,3 +212,7 @@ target_include_directories(e2e_bench PRIVATE bench)
 pbd_target_defaults(e2e_bench)
 target_compile_definitions(e2e_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services" PBD_DDS_URI="${PBD_DDS_URI}")
 add_dependencies(e2e_bench pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway)
+
+pbd_test(integration_health_check_test SOURCES integration/health_check_test.cpp TIMEOUT 120)
+add_dependencies(integration_health_check_test pbd-motion pbd-learning pbd-devices pbd-gateway)
+target_compile_definitions(integration_health_check_test PRIVATE PBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
