@@ -1,5 +1,5 @@
 // Issue 9's end-to-end speed: from a bundle upload to the stored model, for
-// a 60 s two-hand demonstration (the pour done six times in a row by a
+// a 60 s two-hand demonstration (the pour done eight times in a row by a
 // held-out glove subject, stereo at 3 fps), through the five real services
 // on the loopback DDS configuration and the gateway's HTTP API, as fast as
 // the services go (rate 0). Goal: at most 5 s on this machine.
@@ -49,18 +49,18 @@ struct World {
     dir = fs::temp_directory_path() / ("pbd-e2e-bench-" + std::to_string(getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir / "jobs");
-    // Six pours in a row: about a minute of two-hand work.
+    // Eight pours in a row: a little over a minute of two-hand work.
     std::mt19937_64 rng(903);
     const auto subject = pbd::sim::make_glove_subjects(4, 901)[0];
     pbd::sim::GloveSimulator simulator(902);
-    const auto rec = pbd::sim::perform(simulator, subject, pbd::sim::repeated(pbd::sim::pour_script(rng), 6));
+    const auto rec = pbd::sim::perform(simulator, subject, pbd::sim::repeated(pbd::sim::pour_script(rng), 8));
     pbd::sim::DemonstrationRenderOptions options;
     options.fps = 3;
-    bundle = dir / "pour-x6";
-    const auto manifest = pbd::sim::write_demonstration_bundle(bundle, rec, "pour x6, seed 901", "pour", options);
+    bundle = dir / "pour-x8";
+    const auto manifest = pbd::sim::write_demonstration_bundle(bundle, rec, "pour x8, seed 901", "pour", options);
     duration_s = manifest.duration_s;
     frames = manifest.frames;
-    tar = dir / "pour-x6.tar";
+    tar = dir / "pour-x8.tar";
     pbd::sim::write_bundle_tar(bundle, tar);
     std::ofstream(dir / "tokens") << kToken << " read,submit\n";
     port = pbd::test::free_port();
