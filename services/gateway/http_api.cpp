@@ -221,16 +221,28 @@ struct HttpApi::Impl {
     return [this, route, scope, h = std::move(h)](const httplib::Request& req, httplib::Response& res) {
       t_route = route;
       if (scope != 0 && !authorize(req, res, static_cast<Scope>(scope))) return;
-      try {
-        h(req, res);
-      } catch (const HttpError& e) {
-        send_error(res, e.status, e.code, e.message, e.field);
-      } catch (const api::InputError& e) {
-        send_error(res, 400, "bad_request", e.what(), e.field());
-      } catch (const learning::StoreFailure& e) {
-        std::lock_guard lock(store_mu);
-        stores[store_slot()].reset();  // reopen on the next request
-        send_error(res, 503, "store_unavailable", e.what());
+      for (int attempt = 0;; ++attempt) {
+        try {
+          h(req, res);
+        } catch (const HttpError& e) {
+          send_error(res, e.status, e.code, e.message, e.field);
+        } catch (const api::InputError& e) {
+          send_error(res, 400, "bad_request", e.what(), e.field());
+        } catch (const learning::StoreFailure& e) {
+          {
+            std::lock_guard lock(store_mu);
+            stores[store_slot()].reset();
+          }
+          // A connection the store's restart broke fails once: the handlers
+          // only read the store before they change anything, so the request
+          // is tried again on a new connection before it is a 503.
+          if (attempt == 0) {
+            res = httplib::Response();
+            continue;
+          }
+          send_error(res, 503, "store_unavailable", e.what());
+        }
+        return;
       }
     };
   }
