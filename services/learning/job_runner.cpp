@@ -225,7 +225,11 @@ void JobRunner::run_job(Job& job) {
   ++job.attempts;
   job.message.clear();
   job.detail = nlohmann::json::object();
-  log_->info("job {}: playing {} (attempt {})", job.id, job.bundle_path, job.attempts);
+  // Each run plays as its own session: after a restart, the playback a
+  // killed pbd-learning had asked for may still be running under the old
+  // one, and its samples must not mix with the new run's.
+  const std::string session = job.attempts == 1 ? job.id : job.id + ".run" + std::to_string(job.attempts);
+  log_->info("job {}: playing {} as session {} (attempt {})", job.id, job.bundle_path, session, job.attempts);
   publish(job, kPlaying, 0.02, "asking pbd-devices to play the demonstration");
 
   // Ask pbd-devices to play it.
@@ -233,7 +237,7 @@ void JobRunner::run_job(Job& job) {
     return fail(job, "pbd-devices is not running (no replier for " + std::string(common::kPlayService) + ")");
   }
   pbd_msgs_srv_dds__Play_Request_ req{};
-  req.session = const_cast<char*>(job.id.c_str());
+  req.session = const_cast<char*>(session.c_str());
   req.source = const_cast<char*>(job.bundle_path.c_str());
   req.rate = job.rate;
   auto reply = s.play.call(req, seconds(settings_.play_timeout_s));
@@ -266,7 +270,7 @@ void JobRunner::run_job(Job& job) {
   const auto send_requests = [&] {
     for (const auto& r : requests) {
       pbd_msgs_msg_dds__AttentionPointEvent_ ev{};
-      ev.session = const_cast<char*>(job.id.c_str());
+      ev.session = const_cast<char*>(session.c_str());
       ev.index = static_cast<std::uint32_t>(r.index);
       ev.action_index = r.ap.action_index;
       ev.kind = const_cast<char*>("before_grasp");
@@ -281,7 +285,7 @@ void JobRunner::run_job(Job& job) {
   };
   const auto take_reports = [&] {
     s.report_reader.take_each([&](const pbd_msgs_msg_dds__ObjectReport_& m, const dds_sample_info_t& info) {
-      if (!info.valid_data || common::str(m.session) != job.id || !learner) return;
+      if (!info.valid_data || common::str(m.session) != session || !learner) return;
       const int index = static_cast<int>(m.index);
       auto& pics = pictures[index];
       for (std::uint32_t i = 0; i < m.pictures._length; ++i) pics.push_back(common::str(m.pictures._buffer[i]));
@@ -326,7 +330,7 @@ void JobRunner::run_job(Job& job) {
     s.waitset.wait(std::chrono::milliseconds(100));
     s.wake.take();
     s.session_reader.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& ev, const dds_sample_info_t& info) {
-      if (!info.valid_data || common::str(ev.session) != job.id) return;
+      if (!info.valid_data || common::str(ev.session) != session) return;
       const std::string kind = common::str(ev.kind);
       if (kind == "start" && !learner) {
         try {
@@ -339,6 +343,7 @@ void JobRunner::run_job(Job& job) {
             duration_s = manifest.at("duration_s").get<double>();
           }
           learner.emplace(network_, options);
+          last_data = Clock::now();  // the stream's watchdog starts with the session
         } catch (const std::exception& e) {
           aborted = std::string("the session's manifest is unusable: ") + e.what();
         }
@@ -350,7 +355,7 @@ void JobRunner::run_job(Job& job) {
     });
     s.glove_reader.take_each([&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& info) {
       if (!info.valid_data) return;
-      if (common::str(m.header.session) != job.id) {
+      if (common::str(m.header.session) != session) {
         ++s.foreign_samples;
         return;
       }
@@ -376,7 +381,12 @@ void JobRunner::run_job(Job& job) {
       take_reports();
     }
     const auto now = Clock::now();
-    if (!ended && now - last_data > seconds(settings_.stream_timeout_s)) {
+    if (!learner && now - last_data > seconds(settings_.start_timeout_s)) {
+      return fail(job, "pbd-devices did not start the playback within " +
+                           std::to_string(static_cast<int>(settings_.start_timeout_s)) +
+                           " s (it plays one bundle at a time: is another one still playing?)");
+    }
+    if (learner && !ended && now - last_data > seconds(settings_.stream_timeout_s)) {
       return fail(job, "no samples from pbd-devices for " + std::to_string(static_cast<int>(settings_.stream_timeout_s)) +
                            " s: the playback stopped (is pbd-devices running?)");
     }

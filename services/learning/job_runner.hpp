@@ -30,6 +30,7 @@ struct RunnerSettings {
   int latency_frames = 30;            ///< spotter decision lag, frames
   double grasp_lead_s = 1.5;          ///< APs this long before each grasp, s
   double stream_timeout_s = 5;        ///< no sample for this long while playing: the job fails
+  double start_timeout_s = 60;        ///< the session must start within this (playbacks queue in pbd-devices)
   double report_timeout_s = 10;       ///< wait this long after the stream for object reports
   double play_timeout_s = 10;         ///< pbd-devices must start playing within this
   int max_attempts = 3;               ///< runs of one job across restarts

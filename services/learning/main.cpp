@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
     settings.latency_frames = static_cast<int>(cfg.get_int("learning.latency_frames"));
     settings.grasp_lead_s = cfg.get_double("learning.grasp_lead_s");
     settings.stream_timeout_s = cfg.get_double("learning.stream_timeout_s");
+    settings.start_timeout_s = cfg.get_double("learning.start_timeout_s");
     settings.report_timeout_s = cfg.get_double("learning.report_timeout_s");
     settings.play_timeout_s = cfg.get_double("learning.play_timeout_s");
     settings.max_attempts = static_cast<int>(cfg.get_int("learning.max_attempts"));

@@ -160,6 +160,10 @@ const std::vector<ConfigKey>& config_keys() {
                  0.0, 10.0),
       double_key("learning.stream_timeout_s", "5",
                  "a job fails when no sample of its playback arrives for this long, seconds", 0.5, 3600),
+      double_key("learning.start_timeout_s", "60",
+                 "a job fails when its playback has not started this long after pbd-devices accepted it (it plays "
+                 "one bundle at a time), seconds",
+                 0.5, 3600),
       double_key("learning.report_timeout_s", "10",
                  "how long a job waits after the stream for perception's object reports, seconds", 0.5, 3600),
       double_key("learning.play_timeout_s", "10", "how long a job waits for pbd-devices to start playing, seconds",
