@@ -25,6 +25,7 @@
 #include "netns.hpp"
 #include "pbd/learning/model_store.hpp"
 #include "process.hpp"
+#include "test_env.hpp"
 
 namespace pbd::test {
 namespace {
@@ -35,9 +36,6 @@ constexpr auto kGuard = 240s;  // hang guard only
 const std::string kToken = "e2e-test-token-0123456789abcdef";
 const std::vector<std::string> kServices = {"perception", "learning", "motion", "devices", "gateway"};
 
-std::filesystem::path log_dir() {
-  return std::filesystem::path(PBD_TEST_LOG_DIR) / ::testing::UnitTest::GetInstance()->current_test_info()->name();
-}
 std::string data(const std::string& rel) { return std::string(PBD_DATA_DIR) + "/" + rel; }
 
 struct CmdResult {

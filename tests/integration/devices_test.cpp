@@ -17,6 +17,7 @@
 #include "pbd/common/request_reply.hpp"
 #include "pbd/sim/bundle.hpp"
 #include "process.hpp"
+#include "test_env.hpp"
 #include "sample_bundle.hpp"
 #include "sensor_readers.hpp"
 
@@ -36,11 +37,6 @@ fs::path work_dir(const std::string& name) {
   const fs::path d = fs::path(PBD_TEST_LOG_DIR) / "bundles" / name;
   fs::remove_all(d);
   return d;
-}
-
-std::uint32_t domain() {
-  const char* d = std::getenv("PBD_DDS_DOMAIN");
-  return d != nullptr ? static_cast<std::uint32_t>(std::stoul(d)) : 0;
 }
 
 // A small bundle: both gloves at 30 Hz, a tracker at 15 Hz, 5 pairs at 3 fps

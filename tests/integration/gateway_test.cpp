@@ -42,6 +42,7 @@
 #include "pbd/common/request_reply.hpp"
 #include "pbd/learning/model_store.hpp"
 #include "process.hpp"
+#include "test_env.hpp"
 #include "sample_models.hpp"
 
 namespace pbd::test {
@@ -58,10 +59,6 @@ constexpr auto kGuard = 30s;  // hang guard only
 const std::string kReadToken = "read-token-0123456789abcdef";
 const std::string kSubmitToken = "submit-token-0123456789abcdef";
 const std::string kBothToken = "both-token-0123456789abcdef";
-
-std::filesystem::path log_dir() {
-  return fs::path(PBD_TEST_LOG_DIR) / ::testing::UnitTest::GetInstance()->current_test_info()->name();
-}
 
 std::uint32_t test_domain() {
   return static_cast<std::uint32_t>(

@@ -18,17 +18,13 @@
 
 #include "netns.hpp"
 #include "process.hpp"
+#include "test_env.hpp"
 
 namespace pbd::test {
 namespace {
 
 using namespace std::chrono_literals;
 constexpr auto kGuard = 30s;  // hang guard only
-
-std::filesystem::path log_dir() {
-  return std::filesystem::path(PBD_TEST_LOG_DIR) /
-         ::testing::UnitTest::GetInstance()->current_test_info()->name();
-}
 
 std::string binary(const std::string& service) { return std::string(PBD_BIN_DIR) + "/pbd-" + service; }
 

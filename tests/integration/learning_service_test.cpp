@@ -27,6 +27,7 @@
 #include "pbd/learning/model_store.hpp"
 #include "pbd/sim/task_script.hpp"
 #include "process.hpp"
+#include "test_env.hpp"
 
 namespace pbd::test {
 namespace {
@@ -34,12 +35,6 @@ namespace {
 using namespace std::chrono_literals;
 namespace dds = common::dds;
 constexpr auto kGuard = 60s;  // hang guard only
-
-std::filesystem::path log_dir() {
-  return std::filesystem::path(PBD_TEST_LOG_DIR) / ::testing::UnitTest::GetInstance()->current_test_info()->name();
-}
-
-std::uint32_t domain() { return static_cast<std::uint32_t>(std::stoi(std::getenv("PBD_DDS_DOMAIN"))); }
 
 // The pour, performed by a subject the committed spotter was not trained on.
 const sim::TaskRecording& pour() {

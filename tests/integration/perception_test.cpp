@@ -23,6 +23,7 @@
 #include "pbd/sim/stereo_renderer.hpp"
 #include "pbd/sim/stereo_scene.hpp"
 #include "process.hpp"
+#include "test_env.hpp"
 
 namespace pbd::test {
 namespace {
@@ -30,15 +31,6 @@ namespace {
 using namespace std::chrono_literals;
 namespace dds = common::dds;
 constexpr auto kGuard = 60s;  // hang guard only
-
-std::filesystem::path log_dir() {
-  return std::filesystem::path(PBD_TEST_LOG_DIR) / ::testing::UnitTest::GetInstance()->current_test_info()->name();
-}
-
-std::uint32_t domain() {
-  const char* d = std::getenv("PBD_DDS_DOMAIN");
-  return d ? static_cast<std::uint32_t>(std::stoul(d)) : 0;
-}
 
 struct Received {
   std::int32_t status = -1;
