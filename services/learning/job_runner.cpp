@@ -84,7 +84,6 @@ struct JobRunner::Streams {
   dds::GuardCondition wake;
   dds::WaitSet waitset;
   PlayRequester play;
-  std::uint64_t foreign_samples = 0;  // samples of sessions no job of ours plays
 };
 
 JobRunner::JobRunner(dds::Participant& participant, std::shared_ptr<spdlog::logger> log,
@@ -214,7 +213,7 @@ void JobRunner::run() {
     // learns from (a live simulation someone watches) never blocks pbd-devices.
     streams_->waitset.wait(std::chrono::milliseconds(200));
     streams_->wake.take();
-    streams_->glove_reader.take_each([&](const auto&, const auto& info) { streams_->foreign_samples += info.valid_data; });
+    streams_->glove_reader.take_each([](const auto&, const auto&) {});
     streams_->session_reader.take_each([](const auto&, const auto&) {});
     streams_->report_reader.take_each([](const auto&, const auto&) {});
   }
@@ -355,10 +354,7 @@ void JobRunner::run_job(Job& job) {
     });
     s.glove_reader.take_each([&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& info) {
       if (!info.valid_data) return;
-      if (common::str(m.header.session) != session) {
-        ++s.foreign_samples;
-        return;
-      }
+      if (common::str(m.header.session) != session) return;  // another session: not this job's
       last_data = Clock::now();
       api::Hand hand{};
       const auto sample = common::from_msg(m, hand);
