@@ -641,7 +641,7 @@ components:
     Job:
       type: object
       additionalProperties: false
-      required: [id, state, progress, stage, message, model, detail, updated_at, links]
+      required: [id, state, progress, stage, message, model, detail, updated_at, learning_alive, links]
       properties:
         id:
           type: string
@@ -678,6 +678,12 @@ components:
         updated_at:
           type: string
           description: ISO 8601 UTC time of the status
+        learning_alive:
+          type: boolean
+          description: >-
+            false while the job is not final and the pbd-learning that ran it is gone (killed, its
+            DDS lease ran out, or it stopped); a restarted pbd-learning resumes the job from its job
+            record and this turns true with its next status. True otherwise.
         links:
           $ref: "#/components/schemas/JobLinks"
     JobLinks:

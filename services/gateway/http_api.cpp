@@ -433,7 +433,7 @@ struct HttpApi::Impl {
     json job = {{"id", id},         {"state", "queued"}, {"progress", 0.0},
                 {"stage", "bundle accepted; handing it to pbd-learning"}, {"message", ""},
                 {"model", nullptr}, {"detail", {{"bundle", checked.value().summary}, {"bytes", received}}},
-                {"updated_at", now_utc()}};
+                {"updated_at", now_utc()}, {"learning_alive", true}};
     // On the board before the call: learning may publish the job's first
     // status before its reply arrives, and that status must win.
     backends.jobs->put(id, job);

@@ -53,7 +53,7 @@ json job_json(const pbd_msgs_msg_dds__JobStatus_& m) {
   if (!str(m.model_id).empty()) model = {{"id", str(m.model_id)}, {"version", m.model_version}};
   return {{"id", str(m.job_id)},   {"state", str(m.state)},     {"progress", m.progress},
           {"stage", str(m.stage)}, {"message", str(m.message)}, {"model", model},
-          {"detail", detail},      {"updated_at", utc(m.stamp)}};
+          {"detail", detail},      {"updated_at", utc(m.stamp)}, {"learning_alive", true}};
 }
 
 /// A typed reader with its read condition.
@@ -182,7 +182,21 @@ int main(int argc, char** argv) {
     st.jobs = std::make_unique<Subscription<pbd_msgs_msg_dds__JobStatus_>>(part, pbd::common::kJobTopic, dds::Qos::state());
     ctx.on_condition(st.jobs->cond, [&st] {
       st.jobs->reader.take_each([&](const pbd_msgs_msg_dds__JobStatus_& msg, const dds_sample_info_t& info) {
-        if (info.valid_data && !str(msg.job_id).empty()) st.job_board.put(str(msg.job_id), job_json(msg));
+        const std::string id = str(msg.job_id);
+        if (id.empty()) return;
+        if (info.valid_data) st.job_board.put(id, job_json(msg));
+        // No writer left (pbd-learning killed, its lease ran out, or it
+        // stopped): the key names the job on invalid samples too. A job that
+        // is not final shows that nobody runs it until a restarted
+        // pbd-learning resumes it from its job record and publishes again.
+        if (info.instance_state != DDS_IST_ALIVE) {
+          auto cur = st.job_board.get(id);
+          if (cur && !pbd::gateway::is_terminal_job_state(cur->doc.value("state", "")) && cur->doc.value("learning_alive", true)) {
+            cur->doc["learning_alive"] = false;
+            cur->doc["updated_at"] = pbd::api::format_utc(std::chrono::system_clock::now());
+            st.job_board.put(id, std::move(cur->doc));
+          }
+        }
       });
     });
     st.plans = std::make_unique<Subscription<pbd_msgs_msg_dds__PlanState_>>(part, pbd::common::kPlanTopic, dds::Qos::state());

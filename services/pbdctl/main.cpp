@@ -155,11 +155,15 @@ int health(const Options& o) {
 
 // ---- jobs ------------------------------------------------------------------
 
+/// Shown while a job's pbd-learning is gone (the Job's learning_alive false).
+constexpr const char* kLearningGone = "not running: the job waits for a restarted pbd-learning to resume it";
+
 void print_job(const json& j) {
   std::printf("job       %s\n", j.at("id").get<std::string>().c_str());
   std::printf("state     %s (%s%%)\n", j.at("state").get<std::string>().c_str(),
               fixed(100.0 * j.at("progress").get<double>(), 0).c_str());
   std::printf("stage     %s\n", j.at("stage").get<std::string>().c_str());
+  if (!j.value("learning_alive", true)) std::printf("learning  %s\n", kLearningGone);
   if (!j.at("message").get<std::string>().empty()) std::printf("message   %s\n", j.at("message").get<std::string>().c_str());
   if (j.at("model").is_object()) {
     std::printf("model     %s version %d\n", j.at("model").at("id").get<std::string>().c_str(),
@@ -193,7 +197,8 @@ void show_progress(const json& j, bool tty) {
   const int width = 30;
   const int filled = static_cast<int>(std::lround(p * width));
   const std::string bar = std::string(static_cast<std::size_t>(filled), '#') + std::string(static_cast<std::size_t>(width - filled), '-');
-  const std::string line = "[" + bar + "] " + fixed(100 * p, 0) + "% " + j.value("state", "") + ": " + j.value("stage", "");
+  const std::string line = "[" + bar + "] " + fixed(100 * p, 0) + "% " + j.value("state", "") + ": " + j.value("stage", "") +
+                           (j.value("learning_alive", true) ? "" : std::string(" (pbd-learning ") + kLearningGone + ")");
   if (tty) {
     std::fprintf(stderr, "\r\033[K%s", line.c_str());
   } else {

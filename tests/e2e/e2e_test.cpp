@@ -239,8 +239,10 @@ TEST_F(EndToEnd, AServiceKilledInTheMiddleOfAJob) {
   std::this_thread::sleep_for(2s);  // into the stream (not a timing assertion: any moment of playing will do)
   proc("learning").signal(SIGKILL);
   proc("learning").wait(kGuard);
-  // The gateway keeps answering meanwhile.
+  // The gateway keeps answering meanwhile, and shows that nobody runs the job.
   EXPECT_EQ(ctl({"models", "list"}).code, 0);
+  EXPECT_TRUE(eventually([&] { return !ctl({"jobs", "show", job}).last_json().value("learning_alive", true); }, kGuard));
+  EXPECT_NE(ctl({"jobs", "show", job}, false).out.find("learning  not running"), std::string::npos);
   start("learning");
   json last;
   ASSERT_TRUE(eventually([&] {

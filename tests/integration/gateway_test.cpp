@@ -536,6 +536,33 @@ TEST_F(GatewayTest, JobStatusAndItsEventStream) {
   EXPECT_NE(res->body.find("\"succeeded\""), std::string::npos);
 }
 
+TEST_F(GatewayTest, JobsOfAGoneLearningAreMarkedUntilItPublishesAgain) {
+  auto pub = std::make_unique<StatePublisher>(participant_);
+  pub->job("job-k", "analysing", 0.5, "analysing attention point 1");
+  pub->job("job-f", "succeeded", 1.0, "stored", "model-k", 1);
+  const auto job = [&](const std::string& id) {
+    auto r = get("/v1/jobs/" + id);
+    return r && r->status == 200 ? json::parse(r->body) : json::object();
+  };
+  ASSERT_TRUE(eventually([&] { return job("job-k").value("state", "") == "analysing" && !job("job-f").empty(); }, kGuard));
+  EXPECT_TRUE(job("job-k").at("learning_alive").get<bool>());
+
+  // The writer goes as it would with pbd-learning's process: the unfinished
+  // job is marked, its state and stage kept; the finished one is left alone.
+  pub.reset();
+  ASSERT_TRUE(eventually([&] { return !job("job-k").value("learning_alive", true); }, kGuard));
+  const json gone = expect_response(get("/v1/jobs/job-k"), "/v1/jobs/{id}", "get", 200);
+  EXPECT_EQ(gone.at("state"), "analysing");
+  EXPECT_EQ(gone.at("stage"), "analysing attention point 1");
+  EXPECT_TRUE(job("job-f").at("learning_alive").get<bool>());
+
+  // A restarted learning resumes the job.
+  pub = std::make_unique<StatePublisher>(participant_);
+  pub->job("job-k", "analysing", 0.7, "analysing attention point 2");
+  ASSERT_TRUE(eventually([&] { return job("job-k").value("progress", 0.0) > 0.65; }, kGuard));
+  EXPECT_TRUE(job("job-k").at("learning_alive").get<bool>());
+}
+
 TEST_F(GatewayTest, ReportIsServedWithoutPathTraversal) {
   const fs::path job = jobs_dir_ / "job-r";
   fs::create_directories(job / "ap-0");
