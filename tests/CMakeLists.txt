@@ -52,6 +52,7 @@ add_dependencies(integration_services_test
 # The gateway's plain-C++ parts (token file, state boards), compiled in.
 pbd_test(gateway_units_test SOURCES gateway/gateway_units_test.cpp
   ${PROJECT_SOURCE_DIR}/services/gateway/auth.cpp ${PROJECT_SOURCE_DIR}/services/gateway/board.cpp
+  ${PROJECT_SOURCE_DIR}/services/gateway/plan_report.cpp
   DEPS pbd::api nlohmann_json::nlohmann_json)
 target_include_directories(gateway_units_test PRIVATE ${PROJECT_SOURCE_DIR}/services/gateway)
 # The gateway alone, with the test as the other services' DDS side, and pbdctl.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "pbd/perception/error.hpp"
 
@@ -105,6 +106,73 @@ api::ImageRgb8 cch_picture(const api::ColourCooccurrence& cch, int cell) {
     for (std::size_t j = 0; j < n; ++j) {
       const std::uint8_t g = byte(cch.counts[k * n + j] / peak);
       square(static_cast<int>(k) + 1, static_cast<int>(j) + 1, g, g, g);
+    }
+  }
+  return im;
+}
+
+api::ImageRgb8 octomap_picture(const TableMap& map, int px_per_voxel) {
+  if (px_per_voxel < 1) throw PerceptionError(ErrorCode::kBadOption, "px_per_voxel", std::to_string(px_per_voxel), "must be at least 1");
+  const auto voxels = map.occupied_voxels();
+  if (voxels.empty()) return api::ImageRgb8(1, 1, 3, 128);
+  Eigen::Vector3i lo = voxels.front(), hi = voxels.front();
+  for (const auto& v : voxels) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  lo -= Eigen::Vector3i::Ones(), hi += Eigen::Vector3i::Ones();
+  const Eigen::Vector3i n = hi - lo + Eigen::Vector3i::Ones();
+  const int gap = 4 * px_per_voxel;
+  const long width = static_cast<long>(n.x()) * px_per_voxel;
+  const long height = static_cast<long>(n.y() + n.z()) * px_per_voxel + gap;
+  if (width > 4096 || height > 4096) {
+    throw PerceptionError(ErrorCode::kBadOption, "px_per_voxel", std::to_string(px_per_voxel),
+                          "the picture would be " + std::to_string(width) + "x" + std::to_string(height) + " pixels (at most 4096)");
+  }
+  api::ImageRgb8 im(static_cast<int>(width), static_cast<int>(height), 3, 255);
+  const int top_h = n.y() * px_per_voxel;
+  const int front_y0 = top_h + gap;
+  // Grid lines every 10 cm (table frame) in both views.
+  const double res = map.resolution();
+  const auto grid = [&](int voxel, int lo_voxel) {
+    const double a = voxel * res, b = (voxel + 1) * res;
+    return std::floor(a / 0.1) != std::floor(b / 0.1) || voxel == lo_voxel;
+  };
+  for (int i = 0; i < n.x(); ++i) {
+    if (!grid(lo.x() + i, lo.x())) continue;
+    for (int v = 0; v < im.height; ++v) put(im, (i + 1) * px_per_voxel - 1, v, 215, 215, 215);
+  }
+  for (int j = 0; j < n.y(); ++j) {
+    if (!grid(lo.y() + j, lo.y())) continue;
+    for (int u = 0; u < im.width; ++u) put(im, u, top_h - (j + 1) * px_per_voxel, 215, 215, 215);
+  }
+  for (int k = 0; k < n.z(); ++k) {
+    if (!grid(lo.z() + k, lo.z())) continue;
+    for (int u = 0; u < im.width; ++u) put(im, u, front_y0 + (n.z() - 1 - k) * px_per_voxel, 215, 215, 215);
+  }
+  // Highest voxel per column (top view) and per (x, z) cell (front view).
+  std::vector<int> top(static_cast<std::size_t>(n.x()) * n.y(), -1);
+  std::vector<std::uint8_t> front(static_cast<std::size_t>(n.x()) * n.z(), 0);
+  for (const auto& v : voxels) {
+    const Eigen::Vector3i r = v - lo;
+    int& t = top[static_cast<std::size_t>(r.y()) * n.x() + r.x()];
+    t = std::max(t, r.z());
+    front[static_cast<std::size_t>(r.z()) * n.x() + r.x()] = 1;
+  }
+  const auto fill = [&](int u0, int v0, double h) {
+    // Dark blue (low) to yellow (high).
+    const std::uint8_t r = byte(h), g = byte(0.15 + 0.75 * h), b = byte(0.55 * (1 - h));
+    for (int dv = 0; dv < px_per_voxel; ++dv) {
+      for (int du = 0; du < px_per_voxel; ++du) put(im, u0 + du, v0 + dv, r, g, b);
+    }
+  };
+  const double z_span = std::max(1, n.z() - 1);
+  for (int j = 0; j < n.y(); ++j) {
+    for (int i = 0; i < n.x(); ++i) {
+      const int t = top[static_cast<std::size_t>(j) * n.x() + i];
+      if (t >= 0) fill(i * px_per_voxel, top_h - (j + 1) * px_per_voxel, t / z_span);
+    }
+  }
+  for (int k = 0; k < n.z(); ++k) {
+    for (int i = 0; i < n.x(); ++i) {
+      if (front[static_cast<std::size_t>(k) * n.x() + i]) fill(i * px_per_voxel, front_y0 + (n.z() - 1 - k) * px_per_voxel, k / z_span);
     }
   }
   return im;

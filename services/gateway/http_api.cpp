@@ -26,6 +26,7 @@
 #include "pbd/api/scene.hpp"
 #include "pbd/common/service.hpp"
 #include "pbd/learning/model_store.hpp"
+#include "plan_report.hpp"
 
 namespace pbd::gateway {
 
@@ -358,9 +359,22 @@ struct HttpApi::Impl {
     std::ifstream in(target, std::ios::binary);
     std::stringstream ss;
     ss << in.rdbuf();
+    std::string body = ss.str();
+    // The page itself gets the plans made from the job's model since it
+    // was written (learning writes it before any plan exists).
+    if (file == fs::path("report.html")) {
+      const auto job = backends.jobs->get(id);
+      const json& model = job ? job->doc.value("model", json()) : json();
+      if (model.is_object()) {
+        body = insert_before_body_end(std::move(body),
+                                      plans_section_html(plans_of_model(backends.plans->all(), model.value("id", ""),
+                                                                        model.value("version", 0))));
+        res.set_header("Cache-Control", "no-cache");
+      }
+    }
     res.status = 200;
     res.set_header("X-Content-Type-Options", "nosniff");
-    res.set_content(ss.str(), content_type_for(target));
+    res.set_content(body, content_type_for(target));
   }
 
   void post_demonstration(const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "pbd/api/html.hpp"
 #include "pbd/learning/abstraction.hpp"
 
 namespace pbd::learning_service {
@@ -48,25 +49,9 @@ std::string relative_to(const std::string& file, const std::filesystem::path& di
 
 }  // namespace
 
-std::string html_escape(const std::string& text) {
-  std::string out;
-  out.reserve(text.size());
-  for (const char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
-
 void write_report(const Job& job, const api::TaskModel& model, const std::vector<learning::AttentionRequest>& aps,
                   const std::map<int, std::vector<std::string>>& pictures, const std::map<int, std::string>& notes) {
-  const auto e = html_escape;
+  const auto e = api::html_escape;
   std::ostringstream h;
   h << "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>pbd job " << e(job.id) << "</title>"
     << "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"

@@ -5,7 +5,10 @@
 // task in words (Ekvall & Kragic Table I style), the hand actions with
 // their attribute priorities (Ogawara et al. Table 1), the objects with
 // their hue and shape histograms, and each attention point with the
-// pictures pbd-perception wrote for it. No DDS here.
+// pictures pbd-perception wrote for it (frame, mask, hue, CCH, shape, vote
+// matrix, the octomap at that moment). The gateway adds the plans made from
+// the model when it serves the page (services/gateway/plan_report.hpp). No
+// DDS here.
 
 #include <map>
 #include <string>
@@ -23,8 +26,5 @@ namespace pbd::learning_service {
 /// std::runtime_error naming the file when it cannot be written.
 void write_report(const Job& job, const api::TaskModel& model, const std::vector<learning::AttentionRequest>& aps,
                   const std::map<int, std::vector<std::string>>& pictures, const std::map<int, std::string>& notes);
-
-/// `text` with &, <, >, " and ' escaped for HTML.
-[[nodiscard]] std::string html_escape(const std::string& text);
 
 }  // namespace pbd::learning_service

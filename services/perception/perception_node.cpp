@@ -23,6 +23,8 @@
 #include "pbd/api/scene.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/perception/attention.hpp"
+#include "pbd/perception/calibration.hpp"
+#include "pbd/perception/pictures.hpp"
 #include "pbd/perception/scene_tracker.hpp"
 #include "pbd/sim/stereo_scene.hpp"
 
@@ -390,6 +392,18 @@ struct PerceptionNode::Impl {
           const std::string sub = "ap-" + std::to_string(j.index);
           const auto pics = analyser.write_pictures(res, f.left, (std::filesystem::path(j.job_dir) / sub).string());
           for (const auto& name : pics.files) rep.pictures.push_back(sub + "/" + name);
+          // The table's octomap as it stands when this AP is analysed (the
+          // scene worker runs on this thread, so the map is not changing).
+          // A picture that cannot be written costs the picture, not the AP.
+          if (tracker && tracker->frames_ok() > 0) {
+            try {
+              perception::write_image(perception::octomap_picture(tracker->map(), 3),
+                                      (std::filesystem::path(j.job_dir) / sub / "octomap.png").string());
+              rep.pictures.push_back(sub + "/octomap.png");
+            } catch (const std::exception& e) {
+              log->warn("session {} AP {}: octomap picture: {}", j.session, j.index, e.what());
+            }
+          }
         }
       }
     } catch (const std::exception& e) {
@@ -433,6 +447,9 @@ struct PerceptionNode::Impl {
     }
     std::unique_lock lock(mu);
     while (!stopping) {
+      // 0. A new session's first scene comes before its attention points, so
+      // that the octomap their pictures show has seen the session.
+      if (scene_session != current_session && update_scene_if_due(lock)) continue;
       // 1. An attention point that can be answered now.
       bool did = false;
       for (auto it = aps.begin(); it != aps.end(); ++it) {
@@ -454,27 +471,32 @@ struct PerceptionNode::Impl {
       }
       if (did) continue;
       // 2. The scene, from the newest frame of the current session.
-      if (auto it = sessions.find(current_session); it != sessions.end() && it->second.ring) {
-        std::size_t index = 0;
-        if (it->second.ring->newest(index)) {
-          const double stamp = it->second.ring->stamp(index);
-          const bool due = !scene_stamp || it->first != scene_session || stamp >= *scene_stamp + scene_period_s || stamp < *scene_stamp;
-          if (due) {
-            it->second.ring->copy(index, scene_left, scene_right);
-            const api::StereoRig rig = *it->second.rig;
-            const std::string key = it->second.rig_key;
-            scene_stamp = stamp;
-            scene_session = it->first;
-            scene_session_worker = it->first;
-            lock.unlock();
-            update_scene(rig, key, stamp);
-            lock.lock();
-            continue;
-          }
-        }
-      }
+      if (update_scene_if_due(lock)) continue;
       cv.wait_for(lock, std::chrono::milliseconds(50));
     }
+  }
+
+  /// Updates the scene from the current session's newest frame when one is
+  /// due (every scene_period_s of device time, or first in a session);
+  /// called and returns with `lock` held, unlocked while updating.
+  bool update_scene_if_due(std::unique_lock<std::mutex>& lock) {
+    const auto it = sessions.find(current_session);
+    if (it == sessions.end() || !it->second.ring) return false;
+    std::size_t index = 0;
+    if (!it->second.ring->newest(index)) return false;
+    const double stamp = it->second.ring->stamp(index);
+    const bool due = !scene_stamp || it->first != scene_session || stamp >= *scene_stamp + scene_period_s || stamp < *scene_stamp;
+    if (!due) return false;
+    it->second.ring->copy(index, scene_left, scene_right);
+    const api::StereoRig rig = *it->second.rig;
+    const std::string key = it->second.rig_key;
+    scene_stamp = stamp;
+    scene_session = it->first;
+    scene_session_worker = it->first;
+    lock.unlock();
+    update_scene(rig, key, stamp);
+    lock.lock();
+    return true;
   }
 
   void stop() {

@@ -1,6 +1,6 @@
 // The gateway's plain-C++ parts, driven directly: the token file and its
 // checks (services/gateway/auth.hpp), the state boards the event streams
-// wait on (board.hpp).
+// wait on (board.hpp), the plans section of a served report (plan_report.hpp).
 
 #include <gtest/gtest.h>
 
@@ -8,6 +8,7 @@
 
 #include "auth.hpp"
 #include "board.hpp"
+#include "plan_report.hpp"
 #include "pbd/api/error.hpp"
 
 namespace pbd::gateway {
@@ -107,6 +108,59 @@ TEST(Board, WaitNewerWakesOnPutAndOnClose) {
   EXPECT_FALSE(b.wait_newer("j", 2, 10s)) << "close() ends the wait";
   closer.join();
   EXPECT_TRUE(b.closed());
+}
+
+// A Plan resource as the gateway keeps it, for model `id` version `v`.
+nlohmann::json plan_doc(const std::string& plan_id, const std::string& id, int v, bool reached) {
+  using nlohmann::json;
+  json motion = {{"kind", "approach"},
+                 {"trajectory", {{"points", json::array({{{"time_from_start", {{"sec", 2}, {"nanosec", 500000000}}}}})}}}};
+  json plan = {{"model", {{"id", id}, {"version", v}, {"name", "pour"}}},
+               {"scene_source", "request"},
+               {"complete", true},
+               {"planning_time_s", 0.42},
+               {"duration_s", 12.5},
+               {"fallbacks", json::array({"action 0 (power_grasp, left hand): dropped hand: the left hand cannot reach <cup-1>"})},
+               {"binding", json::array({{{"model_object", "cup"}, {"label", "cup"}, {"scene_object", "cup-1"},
+                                         {"hue_distance", 0.01}, {"size_difference", 0.02}}})},
+               {"actions", json::array({{{"index", 0}, {"symbol", "power_grasp"}, {"hand", "left"}, {"hand_used", "right"},
+                                         {"object_model", "cup"}, {"done", true},
+                                         {"dropped", json::array({{{"attribute", "hand"}, {"reason", "out of reach"}}})},
+                                         {"motions", json::array({motion})}}})},
+               {"execution", {{"goal_reached", reached},
+                              {"goals", json::array({{{"step", 0}, {"object", "cup-1"}, {"reference", "table"},
+                                                      {"expected", {0.0, 0.1, 0.0}}, {"actual", {0.004, 0.1, 0.0}},
+                                                      {"error_m", 0.004}, {"ok", reached}}})}}}};
+  return {{"id", plan_id}, {"state", "planned"}, {"plan", plan}, {"error", nullptr}};
+}
+
+TEST(PlanReport, TheModelsPlansInOrderWithFallbacksMotionsAndTheCheck) {
+  const std::vector<nlohmann::json> docs = {plan_doc("plan-b", "pour", 2, true), plan_doc("plan-x", "pour", 1, true),
+                                            plan_doc("plan-a", "pour", 2, false), plan_doc("plan-y", "other", 2, true),
+                                            {{"id", "plan-z"}, {"state", "planning"}, {"plan", nullptr}}};
+  const auto mine = plans_of_model(docs, "pour", 2);
+  ASSERT_EQ(mine.size(), 2U);
+  EXPECT_EQ(mine[0].at("id"), "plan-a");
+  EXPECT_EQ(mine[1].at("id"), "plan-b");
+
+  const std::string html = plans_section_html(mine);
+  EXPECT_NE(html.find("<h2>Plans made from this task</h2>"), std::string::npos);
+  EXPECT_NE(html.find("href='/v1/plans/plan-a'"), std::string::npos);
+  // Texts from the documents are escaped, never markup.
+  EXPECT_NE(html.find("cannot reach &lt;cup-1&gt;"), std::string::npos) << html;
+  EXPECT_EQ(html.find("<cup-1>"), std::string::npos);
+  EXPECT_NE(html.find("left → right"), std::string::npos);
+  EXPECT_NE(html.find("<b>hand</b>: out of reach"), std::string::npos);
+  EXPECT_NE(html.find("approach 2.5"), std::string::npos) << "the motion and how long it lasts";
+  EXPECT_NE(html.find("the goal is <b>not</b> reached"), std::string::npos);
+  EXPECT_NE(html.find("the goal is reached"), std::string::npos);
+  EXPECT_NE(html.find("<svg"), std::string::npos);
+  EXPECT_NE(html.find("<td>4</td>"), std::string::npos) << "the 4 mm error";
+  EXPECT_NE(plans_section_html({}).find("None yet"), std::string::npos);
+
+  EXPECT_EQ(insert_before_body_end("<html><body><p>a</p></body></html>", "<h2>P</h2>"),
+            "<html><body><p>a</p><h2>P</h2></body></html>");
+  EXPECT_EQ(insert_before_body_end("<p>a</p>", "<h2>P</h2>"), "<p>a</p><h2>P</h2>");
 }
 
 }  // namespace

@@ -563,6 +563,40 @@ TEST_F(GatewayTest, JobsOfAGoneLearningAreMarkedUntilItPublishesAgain) {
   EXPECT_TRUE(job("job-k").at("learning_alive").get<bool>());
 }
 
+TEST_F(GatewayTest, ServedReportCarriesThePlansOfItsModel) {
+  const fs::path job = jobs_dir_ / "job-p";
+  fs::create_directories(job);
+  std::ofstream(job / "report.html") << "<html><body><h1>Job job-p</h1></body></html>";
+  StatePublisher pub(participant_);
+  pub.job("job-p", "succeeded", 1.0, "stored", "model-p", 2);
+  ASSERT_TRUE(eventually([&] {
+    auto r = get("/v1/jobs/job-p");
+    return r && r->status == 200 && json::parse(r->body).at("model").is_object();
+  }, kGuard));
+  auto res = get("/v1/jobs/job-p/report/");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_NE(res->body.find("Plans made from this task</h2>\n<p>None yet"), std::string::npos) << res->body;
+
+  const json plan = {{"model", {{"id", "model-p"}, {"version", 2}, {"name", "pour"}}},
+                     {"scene_source", "request"}, {"complete", true}, {"fallbacks", {"dropped hand: out of reach"}},
+                     {"binding", json::array()}, {"actions", json::array()}, {"execution", nullptr}};
+  pub.plan("plan-p1", plan);
+  json other = plan;
+  other["model"]["version"] = 1;
+  pub.plan("plan-old", other);
+  ASSERT_TRUE(eventually([&] {
+    auto r = get("/v1/plans/plan-old");
+    return r && r->status == 200 && get("/v1/plans/plan-p1")->status == 200;
+  }, kGuard));
+  res = get("/v1/jobs/job-p/report/");
+  ASSERT_TRUE(res);
+  EXPECT_NE(res->body.find("href='/v1/plans/plan-p1'"), std::string::npos) << res->body;
+  EXPECT_NE(res->body.find("dropped hand: out of reach"), std::string::npos);
+  EXPECT_EQ(res->body.find("plan-old"), std::string::npos) << "a plan of another version is not this job's";
+  EXPECT_EQ(res->body.rfind("</body></html>"), res->body.size() - 14) << "the section goes inside the page";
+}
+
 TEST_F(GatewayTest, ReportIsServedWithoutPathTraversal) {
   const fs::path job = jobs_dir_ / "job-r";
   fs::create_directories(job / "ap-0");

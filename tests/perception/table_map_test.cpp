@@ -11,6 +11,7 @@
 #include "pbd/perception/error.hpp"
 #include "pbd/perception/evaluation.hpp"
 #include "pbd/perception/octree_access.hpp"
+#include "pbd/perception/pictures.hpp"
 #include "pbd/sim/stereo_renderer.hpp"
 #include "pbd/sim/stereo_scene.hpp"
 
@@ -106,6 +107,38 @@ TEST(TableMap, OccupiedVoxelsAreWhereTheObjectsAre) {
   EXPECT_TRUE(map.any_occupied(Eigen::AlignedBox3d(Eigen::Vector3d(-0.05, -0.25, 0.28), Eigen::Vector3d(0.05, -0.15, 0.32)), true) ||
               map.occupancy(Eigen::Vector3d(0, -0.2, 0.3)) == Occupancy::kFree);
   EXPECT_EQ(map.occupancy(Eigen::Vector3d(0, 0, -0.3)), Occupancy::kUnknown);  // under the table
+}
+
+TEST(TableMap, PictureShowsTheOccupiedColumnsFromAboveAndTheFront) {
+  // A 10 cm table patch at z = 0 and a 2 cm block 4 cm high on it, at 1 cm.
+  std::vector<Eigen::Vector3f> pts;
+  for (float x = 0.0005f; x < 0.1f; x += 0.005f) {
+    for (float y = 0.0005f; y < 0.1f; y += 0.005f) pts.emplace_back(x, y, 0.0005f);
+  }
+  for (float x = 0.0405f; x < 0.06f; x += 0.005f) {
+    for (float y = 0.0405f; y < 0.06f; y += 0.005f) pts.emplace_back(x, y, 0.0405f);
+  }
+  TableMap map;
+  map.insert(pts, Eigen::Vector3d(0.05, 0.05, 0.5));
+  const int px = 3;
+  const auto im = octomap_picture(map, px);
+  // Occupied voxels span x, y in [0, 9] and z in [0, 4]: one voxel of margin each side.
+  ASSERT_EQ(im.width, 12 * px);
+  ASSERT_EQ(im.height, (12 + 7) * px + 4 * px);
+  const auto rgb = [&](int u, int v) { return Eigen::Vector3i(im.at(u, v, 0), im.at(u, v, 1), im.at(u, v, 2)); };
+  // Top view: voxel (i, j) is at column (i + 1), row (11 - (j + 1)) of voxels.
+  const auto top = [&](int i, int j) { return rgb((i + 1) * px + 1, (11 - (j + 1)) * px + 1); };
+  const Eigen::Vector3i table = top(1, 8), block = top(4, 4), outside = rgb(1, 1);
+  EXPECT_EQ(outside, Eigen::Vector3i(255, 255, 255));
+  EXPECT_LT(table.x(), 60) << "the table is drawn dark (low)";
+  EXPECT_GT(block.x(), 200) << "the block's top is drawn yellow (the highest)";
+  // Front view: the block's voxel column at z = 4 is filled, the air above the table at x = 1 is not.
+  const int front0 = 12 * px + 4 * px;
+  const auto front = [&](int i, int k) { return rgb((i + 1) * px + 1, front0 + (6 - (k + 1)) * px + 1); };
+  EXPECT_NE(front(4, 4), Eigen::Vector3i(255, 255, 255));
+  EXPECT_EQ(front(1, 4), Eigen::Vector3i(255, 255, 255));
+  EXPECT_THROW((void)octomap_picture(map, 0), PerceptionError);
+  EXPECT_EQ(octomap_picture(TableMap()).width, 1);
 }
 
 TEST(TableMap, AnObjectThatMovesIsClearedFromWhereItWas) {

@@ -10,6 +10,7 @@
 #include "pbd/api/image.hpp"
 #include "pbd/api/object_model.hpp"
 #include "pbd/perception/colour_histograms.hpp"
+#include "pbd/perception/table_map.hpp"
 
 namespace pbd::perception {
 
@@ -34,5 +35,15 @@ namespace pbd::perception {
 /// along the top row and left column. Throws PerceptionError kBadOption for an
 /// empty CCH, a palette that does not fit it or cell < 1.
 [[nodiscard]] api::ImageRgb8 cch_picture(const api::ColourCooccurrence& cch, int cell = 16);
+
+/// The occupied voxels of `map` seen from above (top: x to the right, y
+/// up, each column coloured by its highest occupied voxel, from dark blue at
+/// the lowest to yellow at the highest) and from the front (below it: x to
+/// the right, z up), `px_per_voxel` pixels a voxel, over the occupied
+/// voxels' bounding box plus one voxel; a grey grid line every 10 cm of the
+/// table frame. An empty map gives a 1 x 1 grey picture. Throws
+/// PerceptionError kBadOption for px_per_voxel < 1 or a picture wider or
+/// higher than 4096 pixels.
+[[nodiscard]] api::ImageRgb8 octomap_picture(const TableMap& map, int px_per_voxel = 2);
 
 }  // namespace pbd::perception
