@@ -53,6 +53,11 @@ struct CmdResult {
     }
     return json::parse(last, nullptr, false);
   }
+  /// What follows the last newline of stdout (curl's status code, see curl()).
+  [[nodiscard]] std::string last_line() const {
+    const auto nl = out.rfind('\n');
+    return nl == std::string::npos ? std::string() : out.substr(nl + 1);
+  }
 };
 
 class EndToEnd : public ::testing::Test {
@@ -129,7 +134,7 @@ class EndToEnd : public ::testing::Test {
     const CmdResult r = curl({"-X", "POST", "-H", "Content-Type: application/x-tar", "--data-binary", data, target});
     const auto nl = r.out.rfind('\n');
     body = nl == std::string::npos ? r.out : r.out.substr(0, nl);
-    return nl == std::string::npos ? std::string() : r.out.substr(nl + 1);
+    return r.last_line();
   }
 
   std::optional<NamespacePair> ns_;
@@ -179,6 +184,7 @@ int expect_steps_as_in_truth(const json& model, const json& truth) {
 }
 
 TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnotherMachine) {
+  std::string pour_job;
   for (const std::string bundle : {"pour", "table-setting"}) {
     const CmdResult sub = ctl({"submit", data("bundles/" + bundle)});
     const json job = sub.last_json();
@@ -215,6 +221,9 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
     // The report and its pictures are served.
     const CmdResult report = curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/"});
     EXPECT_NE(report.out.find("<h2>The task</h2>"), std::string::npos) << report.out.substr(0, 400);
+    EXPECT_NE(report.out.find("ap-0/octomap.png"), std::string::npos) << "the octomap at the first AP";
+    EXPECT_EQ(curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/ap-0/octomap.png"}).last_line(), "200");
+    if (bundle == "pour") pour_job = job.at("id");
   }
 
   // A task from the other machine: the learned pour in a new scene.
@@ -227,6 +236,10 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
   for (const auto& f : p.at("fallbacks")) hand_dropped = hand_dropped || f.get<std::string>().find("dropped hand") != std::string::npos;
   EXPECT_TRUE(hand_dropped) << p.at("fallbacks").dump(1);
   EXPECT_TRUE(p.at("execution").at("goal_reached").get<bool>());
+  // The pour's report now shows that plan with its fallbacks.
+  const CmdResult report = curl({url() + "/v1/jobs/" + pour_job + "/report/"});
+  EXPECT_NE(report.out.find("href='/v1/plans/" + p.at("plan_id").get<std::string>() + "'"), std::string::npos);
+  EXPECT_NE(report.out.find("dropped hand"), std::string::npos);
 }
 
 TEST_F(EndToEnd, AServiceKilledInTheMiddleOfAJob) {
