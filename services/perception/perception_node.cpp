@@ -60,6 +60,13 @@ struct Session {
   std::uint64_t bad_frames = 0;
 };
 
+/// A stereo pair copied out of a session's ring for an attention point.
+struct ApFrame {
+  api::ImageRgb8 left, right;
+  double stamp = 0;
+  std::uint64_t seq = 0;
+};
+
 struct ApJob {
   std::string session;
   std::uint32_t index = 0;
@@ -67,6 +74,10 @@ struct ApJob {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   std::string job_dir;
   Clock::time_point received;
+  /// The frame just before stamp_s and older ones, newest first, copied out
+  /// of the ring as soon as they are known (pinned), so that the ring may
+  /// overwrite them while earlier APs are analysed; empty until then.
+  std::vector<ApFrame> frames;
 };
 
 struct Report {
@@ -111,7 +122,6 @@ struct PerceptionNode::Impl {
       throw common::StartupError(std::string("object catalogue: ") + e.what());
     }
     if (!octomap_path.empty()) octomap_path = std::filesystem::absolute(octomap_path).string();
-    ap_frames_buf.resize(ap_frames);
     ctx.on_condition(session_cond, [this] { take_sessions(); });
     ctx.on_condition(stereo_cond, [this] { take_frames(); });
     ctx.on_condition(attention_cond, [this] { take_attention(); });
@@ -225,6 +235,10 @@ struct PerceptionNode::Impl {
         return;
       }
       s.ring->push(m.header.device_stamp_s, m.header.seq, m.left._buffer, m.right._buffer);
+      // A frame after an AP's time: the AP's frames are all here now.
+      for (auto& ap : aps) {
+        if (ap.frames.empty() && ap.session == id) (void)pin(ap, s, false);
+      }
       cv.notify_all();
     });
   }
@@ -242,6 +256,7 @@ struct PerceptionNode::Impl {
       log->info("attention point {} of session {} ({}, t = {:.3f} s, at {:.3f} {:.3f} {:.3f})", j.index, j.session, common::str(m.kind),
                 j.stamp_s, j.position.x(), j.position.y(), j.position.z());
       std::lock_guard lock(mu);
+      if (auto it = sessions.find(j.session); it != sessions.end() && it->second.ring) (void)pin(j, it->second, false);
       aps.push_back(std::move(j));
       cv.notify_all();
     });
@@ -281,11 +296,11 @@ struct PerceptionNode::Impl {
     return analysers.emplace(key, perception::AttentionAnalyser(rig, catalog, library_for(rig, key))).first->second;
   }
 
-  // Under `lock`: is `j` ready to answer (its frame here, gone, or waited
-  // long enough)? Fills `report` when it is to be answered without analysis,
-  // else copies the frame out into the worker's images.
+  // Under `lock`: is `j` ready to answer (its frames pinned or here, gone,
+  // or waited long enough)? Fills `report` when it is to be answered without
+  // analysis, else pins its frames (j.frames) and gives the session's rig.
   enum class Ready { kWait, kAnswer, kAnalyse };
-  Ready check(const ApJob& j, Report& report, api::StereoRig& rig, std::string& rig_key, double& frame_stamp, std::uint64_t& frame_seq) {
+  Ready check(ApJob& j, Report& report, api::StereoRig& rig, std::string& rig_key) {
     report = Report{j.session, j.index, 2, "", "", {}};
     auto it = sessions.find(j.session);
     if (it == sessions.end()) {
@@ -297,6 +312,9 @@ struct PerceptionNode::Impl {
       report.message = "frames not available: session has no usable calibration (" + s.calibration_error + ")";
       return Ready::kAnswer;
     }
+    rig = *s.rig;
+    rig_key = s.rig_key;
+    if (!j.frames.empty()) return Ready::kAnalyse;
     std::size_t index = 0;
     const auto found = s.ring->find(j.stamp_s, index);
     const bool waited = std::chrono::duration<double>(Clock::now() - j.received).count() >= ap_wait_s;
@@ -315,36 +333,51 @@ struct PerceptionNode::Impl {
         return Ready::kWait;
       case FrameRing::Lookup::kNotYet:
         if (!s.ended && !waited) return Ready::kWait;
-        break;  // settle for the newest frame before stamp_s
+        (void)pin(j, s, true);  // settle for the newest frame before stamp_s
+        break;
       case FrameRing::Lookup::kFound:
+        (void)pin(j, s, false);
         break;
     }
-    // The frame just before stamp_s and up to ap_frames - 1 older ones: at a
-    // low frame rate the last one may already show the hand on the object.
-    frames_used = 0;
+    return Ready::kAnalyse;
+  }
+
+  // Under the lock: copies the frame just before `j`'s time and up to
+  // ap_frames - 1 older ones out of `s`'s ring into j.frames (at a low frame
+  // rate the last one may already show the hand on the object). Only once
+  // the frame before is known to be the last one before stamp_s: a later
+  // frame is here, or `settle` (the session ended or the wait ran out).
+  // Returns whether j.frames is filled.
+  bool pin(ApJob& j, const Session& s, bool settle) {
+    if (!j.frames.empty()) return true;
+    std::size_t index = 0;
+    const auto found = s.ring->find(j.stamp_s, index);
+    if (found != FrameRing::Lookup::kFound && !(settle && found == FrameRing::Lookup::kNotYet)) return false;
+    j.frames.reserve(ap_frames);
     for (std::size_t k = 0; k < ap_frames; ++k) {
       if (k > 0) {
         std::size_t older = 0;
         if (s.ring->find(std::nextafter(s.ring->stamp(index), -1e300), older) != FrameRing::Lookup::kFound) break;
         index = older;
       }
-      auto& f = ap_frames_buf[k];
+      ApFrame& f = j.frames.emplace_back();
       s.ring->copy(index, f.left, f.right);
       f.stamp = s.ring->stamp(index);
       f.seq = s.ring->seq(index);
-      ++frames_used;
     }
-    frame_stamp = ap_frames_buf[0].stamp;
-    frame_seq = ap_frames_buf[0].seq;
-    rig = *s.rig;
-    rig_key = s.rig_key;
-    return Ready::kAnalyse;
+    return true;
   }
 
   // Analyses the copied frames, newest first, and keeps the best answer: a
   // recognised label nearest its stored model, else the newest frame's.
-  void analyse(const ApJob& j, const api::StereoRig& rig, const std::string& rig_key, double, std::uint64_t) {
+  void analyse(const ApJob& j, const api::StereoRig& rig, const std::string& rig_key) {
     Report rep{j.session, j.index, 3, "", "", {}};
+    if (j.frames.empty()) {  // check() pins before it says kAnalyse
+      rep.status = 2;
+      rep.message = "frames not available: none pinned for t = " + std::to_string(j.stamp_s) + " s";
+      publish(rep);
+      return;
+    }
     try {
       auto& analyser = analyser_for(rig, rig_key);
       const auto t0 = Clock::now();
@@ -353,8 +386,8 @@ struct PerceptionNode::Impl {
       std::size_t best_k = 0;
       double best_score = std::numeric_limits<double>::infinity();
       std::optional<perception::AttentionError> first_error;
-      for (std::size_t k = 0; k < frames_used; ++k) {
-        auto r = analyser.analyse(ap_frames_buf[k].left, ap_frames_buf[k].right, j.position);
+      for (std::size_t k = 0; k < j.frames.size(); ++k) {
+        auto r = analyser.analyse(j.frames[k].left, j.frames[k].right, j.position);
         if (!r) {
           if (!first_error) first_error = r.error();
           continue;
@@ -367,16 +400,16 @@ struct PerceptionNode::Impl {
       const double ms = 1000 * std::chrono::duration<double>(Clock::now() - t0).count();
       if (!best) {
         rep.status = first_error && first_error->kind == perception::AttentionFailure::kNoObject ? 1 : 3;
-        rep.message = (first_error ? first_error->message : std::string("no frame")) + " (frame seq " + std::to_string(ap_frames_buf[0].seq) + ")";
+        rep.message = (first_error ? first_error->message : std::string("no frame")) + " (frame seq " + std::to_string(j.frames[0].seq) + ")";
       } else {
         auto& res = *best;
-        const auto& f = ap_frames_buf[best_k];
+        const auto& f = j.frames[best_k];
         res.model.id = "ap-" + std::to_string(j.index);
         rep.status = 0;
         rep.object_json = api::to_json(res.model).dump();
         char buf[240];
         std::snprintf(buf, sizeof buf, "%s at (%.3f, %.3f, %.3f) m, frame seq %llu at t = %.3f s (best of %zu), %.0f ms", res.model.label.c_str(),
-                      res.position.x(), res.position.y(), res.position.z(), static_cast<unsigned long long>(f.seq), f.stamp, frames_used, ms);
+                      res.position.x(), res.position.y(), res.position.z(), static_cast<unsigned long long>(f.seq), f.stamp, j.frames.size(), ms);
         rep.message = buf;
         // Why this label: the nearest stored colour models and the best-fitting template.
         const auto& ranked = res.recognition.ranked;
@@ -456,15 +489,13 @@ struct PerceptionNode::Impl {
         Report rep;
         api::StereoRig rig;
         std::string key;
-        double stamp = 0;
-        std::uint64_t seq = 0;
-        const Ready ready = check(*it, rep, rig, key, stamp, seq);
+        const Ready ready = check(*it, rep, rig, key);
         if (ready == Ready::kWait) continue;
-        const ApJob job = *it;
+        const ApJob job = std::move(*it);
         aps.erase(it);
         lock.unlock();
         if (ready == Ready::kAnswer) publish(rep);
-        else analyse(job, rig, key, stamp, seq);
+        else analyse(job, rig, key);
         lock.lock();
         did = true;
         break;
@@ -548,13 +579,6 @@ struct PerceptionNode::Impl {
   std::uint64_t scene_revision = 0;
   std::uint64_t unusable_frames = 0;  // frames the scene tracker could not use (no disparity, no table)
   std::string scene_session_worker;
-  struct ApFrame {
-    api::ImageRgb8 left, right;
-    double stamp = 0;
-    std::uint64_t seq = 0;
-  };
-  std::vector<ApFrame> ap_frames_buf;  // ap_frames of them, reused
-  std::size_t frames_used = 0;
   api::ImageRgb8 scene_left, scene_right;
   std::thread worker;
 };

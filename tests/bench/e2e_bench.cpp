@@ -115,10 +115,22 @@ void BM_UploadToStoredModel(benchmark::State& state) {
       const auto j = cli.Get("/v1/jobs/" + id, auth);
       if (j && j->status == 200) st = nlohmann::json::parse(j->body).at("state");
     }
-    if (st == "failed") {
-      state.SkipWithError(("the job failed: " + cli.Get("/v1/jobs/" + id, auth)->body).c_str());
+    const auto job = cli.Get("/v1/jobs/" + id, auth);
+    if (st == "failed" || !job) {
+      state.SkipWithError(("the job failed: " + (job ? job->body : std::string("no answer"))).c_str());
       return;
     }
+    // Every attention point had its frames (none overwritten in the ring
+    // before it was analysed): fast playback must lose nothing.
+    const auto detail = nlohmann::json::parse(job->body).at("detail");
+    for (const auto& [index, note] : detail.at("attention_point_notes").items()) {
+      if (note.get<std::string>().find("frames not available") != std::string::npos) {
+        state.SkipWithError(("attention point " + index + ": " + note.get<std::string>()).c_str());
+        return;
+      }
+    }
+    state.counters["attention_points"] = detail.at("attention_points").get<double>();
+    state.counters["recognised"] = detail.at("recognised").get<double>();
   }
 }
 

@@ -288,6 +288,32 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   EXPECT_EQ(re->status, 2) << re->message;
   EXPECT_NE(re->message.find("evicted"), std::string::npos) << re->message;
 
+  // Frames are pinned for their attention points: a session with a rig
+  // perception has no object library for yet (its head 1 mm higher), so
+  // the first AP's analysis starts by training one (seconds). Meanwhile the
+  // second AP waits, and a burst overwrites its frames in the 10 s ring. It
+  // is still analysed from them: they were copied out when they were known.
+  api::StereoRig raised = rig;
+  raised.table_from_left.translation().z() += 0.001;
+  const sim::StereoRenderer raised_renderer(raised, cat);
+  peer.start("pinned", raised);
+  ASSERT_TRUE(eventually([&] { return perception.err().find("session pinned started") != std::string::npos; }, kGuard));
+  for (int k = 0; k < 8; ++k) {
+    const auto f = raised_renderer.render(k < 4 ? scene : with_hand, 9730 + static_cast<std::uint64_t>(k));
+    peer.frame("pinned", static_cast<std::uint64_t>(k), 0.1 * k, f.left, f.right);
+  }
+  peer.attention("pinned", 0, 0.65, hand, "");
+  peer.attention("pinned", 1, 0.65, hand, "");
+  const auto fr = raised_renderer.render(with_hand, 9740);
+  for (std::uint64_t k = 0; k < 400; ++k) peer.frame("pinned", 8 + k, 0.8 + k / 30.0, fr.left, fr.right);
+  for (std::uint32_t i : {0U, 1U}) {
+    const auto r = peer.report("pinned", i);
+    ASSERT_TRUE(r) << perception.err();
+    EXPECT_EQ(r->status, 0) << i << ": " << r->message;
+    EXPECT_NE(r->message.find("frame seq 6 at t = 0.600 s"), std::string::npos) << i << ": " << r->message;
+  }
+  EXPECT_NE(perception.err().find("object library for a 280x200 rig"), std::string::npos);
+
   perception.signal(SIGTERM);
   EXPECT_EQ(perception.wait(kGuard), 0) << perception.err();
 }

@@ -171,7 +171,7 @@ const std::vector<ConfigKey>& config_keys() {
       int_key("learning.max_attempts", "3", "runs of one job across restarts of pbd-learning before it fails", 1, 100),
       int_key("learning.max_queue", "16", "jobs waiting beyond this are refused", 1, 100000),
       // perception keys
-      double_key("perception.ring_buffer_s", "120", "device time of stereo frames kept per session (the ring's size at the stream's frame rate), s", 0.5, 600),
+      double_key("perception.ring_buffer_s", "30", "device time of stereo frames kept per session (the ring's size at the stream's frame rate), s", 0.5, 600),
       double_key("perception.frame_rate_hz", "15",
                  "stereo frame rate the ring is sized for when the manifest gives none (slots = ring_buffer_s * rate + 1), Hz", 1, 120),
       double_key("perception.ring_buffer_max_mb", "128", "most image memory one session's ring preallocates, MiB", 1, 65536),
