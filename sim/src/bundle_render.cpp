@@ -75,8 +75,10 @@ struct DemonstrationRenderer::Impl {
 };
 
 // The tracker's grasps of each hand from the glove truth: each hold of an
-// object closes with the hand's last "cls" before the lift and opens with its
-// first "opn" after the release gesture starts.
+// object closes with the hand's last closing primitive ("cls" of a power
+// grasp or pour, "prc" of a precision grasp) before the lift and after the
+// hand's previous hold ended, and opens with its first "opn" after the
+// release gesture starts.
 void DemonstrationRenderer::Impl::simulate_tracker(const DemonstrationRenderOptions& options, double end_s) {
   Impl& m = *this;
   const auto& segs = m.rec.glove.segments;
@@ -86,8 +88,15 @@ void DemonstrationRenderer::Impl::simulate_tracker(const DemonstrationRenderOpti
       FollowedGrasp g;
       g.closing_s = h.from_s - 0.5;
       g.closed_s = h.from_s;
+      double previous_s = -1;  // the end of this hand's previous hold
+      for (const auto& other : m.holds) {
+        for (const auto& p : other) {
+          if (p.hand == h.hand && p.to_s <= h.from_s) previous_s = std::max(previous_s, p.to_s);
+        }
+      }
       for (const auto& sg : segs) {
-        if (sg.hand == h.hand && sg.primitive == Primitive::kCls && sg.end_s <= h.from_s + 0.05) {
+        if (sg.hand == h.hand && (sg.primitive == Primitive::kCls || sg.primitive == Primitive::kPrc) &&
+            sg.start_s >= previous_s && sg.end_s <= h.from_s + 0.05) {
           g.closing_s = sg.start_s;
           g.closed_s = sg.end_s;
         }
