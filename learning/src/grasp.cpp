@@ -1,7 +1,9 @@
 #include "pbd/learning/grasp.hpp"
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 
 #include "pbd/api/error.hpp"
 
@@ -183,6 +185,166 @@ api::Result<GraspResult, std::string> GraspRecognizer::segment_and_classify(
   window.symbols.assign(all.symbols.end() - best_len, all.symbols.end());
   window.stamps.assign(all.stamps.end() - best_len, all.stamps.end());
   return classify(window);  // eq. 6
+}
+
+namespace {
+
+using nlohmann::json;
+
+// A model's grasp label as its name in the file, and back.
+std::string label_name(int label, bool per_robot) {
+  return std::string(per_robot ? api::to_string(static_cast<api::RobotGrasp>(label))
+                               : api::to_string(static_cast<api::HumanGrasp>(label)));
+}
+
+// Member `key` of the object `j` at `where`, of the type `ok` checks.
+const json& need(const json& j, const std::string& where, const char* key, bool (json::*ok)() const noexcept,
+                 const char* expected) {
+  const std::string field = where + "." + key;
+  if (!j.is_object() || !j.contains(key)) throw ModelFormatError(field, "missing", std::string("required: ") + expected);
+  const json& v = j.at(key);
+  if (!(v.*ok)()) throw ModelFormatError(field, v.dump().substr(0, 40), std::string("expected ") + expected);
+  return v;
+}
+
+int need_int(const json& j, const std::string& where, const char* key, int lo, int hi) {
+  const json& v = need(j, where, key, &json::is_number_integer, "an integer");
+  const auto x = v.get<long long>();
+  if (x < lo || x > hi) {
+    throw ModelFormatError(where + "." + key, v.dump(),
+                           "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  return static_cast<int>(x);
+}
+
+}  // namespace
+
+void GraspRecognizer::save(const std::filesystem::path& path, const std::string& trained_on) const {
+  const auto& o = options_;
+  json counts = json::object();
+  for (int h = 0; h < api::kHumanGraspCount; ++h) {
+    json row = json::object();
+    for (int r = 0; r < api::kRobotGraspCount; ++r) {
+      const int n = label_counts_[static_cast<std::size_t>(h)][static_cast<std::size_t>(r)];
+      if (n > 0) row[label_name(r, true)] = n;
+    }
+    if (!row.empty()) counts[label_name(h, false)] = row;
+  }
+  json centres = json::array();
+  for (Eigen::Index k = 0; k < clusters_.centres().cols(); ++k) {
+    const Eigen::VectorXd c = clusters_.centres().col(k);
+    centres.push_back(std::vector<double>(c.data(), c.data() + c.size()));
+  }
+  const json grasp = {{"version", kGraspFormatVersion},
+                      {"options",
+                       {{"clusters", o.clusters},
+                        {"states", o.states},
+                        {"min_seq", o.min_seq},
+                        {"max_seq", o.max_seq},
+                        {"seed", o.seed},
+                        {"emission_floor", o.emission_floor},
+                        {"min_dwell", o.min_dwell},
+                        {"model_per_robot_grasp", o.model_per_robot_grasp},
+                        {"normalise_hand_size", o.normalise_hand_size}}},
+                      {"centres", centres},
+                      {"label_counts", counts},
+                      {"trained_on", trained_on}};
+  std::vector<NamedHmm<DiscreteEmission>> named;
+  for (std::size_t m = 0; m < models_.size(); ++m) {
+    named.push_back({label_name(model_label_[m], o.model_per_robot_grasp), models_[m]});
+  }
+  save_models(path, named, json{{"grasp", grasp}});
+}
+
+GraspRecognizer GraspRecognizer::load(const std::filesystem::path& path) {
+  try {
+    json extra;
+    auto models = load_discrete_models(path, &extra);
+    const json& g = need(extra, "file", "grasp", &json::is_object, "an object (a grasp model file, pbd-eval grasps --save-model)");
+    const int version = need_int(g, "grasp", "version", 0, 1 << 30);
+    if (version != kGraspFormatVersion) {
+      throw ModelFormatError("grasp.version", std::to_string(version),
+                             "this build reads version " + std::to_string(kGraspFormatVersion));
+    }
+    const json& jo = need(g, "grasp", "options", &json::is_object, "an object");
+    GraspRecognizerOptions o;
+    o.clusters = need_int(jo, "grasp.options", "clusters", 1, 100000);
+    o.states = need_int(jo, "grasp.options", "states", 1, 1000);
+    o.min_seq = need_int(jo, "grasp.options", "min_seq", 1, 100000);
+    o.max_seq = need_int(jo, "grasp.options", "max_seq", o.min_seq, 100000);
+    o.seed = need(jo, "grasp.options", "seed", &json::is_number_unsigned, "an unsigned integer").get<std::uint64_t>();
+    o.emission_floor = need(jo, "grasp.options", "emission_floor", &json::is_number, "a number").get<double>();
+    o.min_dwell = need_int(jo, "grasp.options", "min_dwell", 1, 1000);
+    o.model_per_robot_grasp = need(jo, "grasp.options", "model_per_robot_grasp", &json::is_boolean, "true or false").get<bool>();
+    o.normalise_hand_size = need(jo, "grasp.options", "normalise_hand_size", &json::is_boolean, "true or false").get<bool>();
+
+    const json& jc = need(g, "grasp", "centres", &json::is_array, "an array of clusters");
+    if (static_cast<int>(jc.size()) != o.clusters) {
+      throw ModelFormatError("grasp.centres", std::to_string(jc.size()) + " rows",
+                             "expected grasp.options.clusters = " + std::to_string(o.clusters));
+    }
+    Eigen::MatrixXd centres(9, o.clusters);
+    for (std::size_t k = 0; k < jc.size(); ++k) {
+      const std::string field = "grasp.centres[" + std::to_string(k) + "]";
+      if (!jc[k].is_array() || jc[k].size() != 9) {
+        throw ModelFormatError(field, jc[k].dump().substr(0, 40), "expected 9 numbers (3 fingertips, xyz)");
+      }
+      for (std::size_t d = 0; d < 9; ++d) {
+        if (!jc[k][d].is_number() || !std::isfinite(jc[k][d].get<double>())) {
+          throw ModelFormatError(field + "[" + std::to_string(d) + "]", jc[k][d].dump(), "expected a finite number");
+        }
+        centres(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(k)) = jc[k][d].get<double>();
+      }
+    }
+    GraspRecognizer r(o, KMeans(centres));
+
+    const json& jl = need(g, "grasp", "label_counts", &json::is_object, "an object");
+    for (const auto& [human, row] : jl.items()) {
+      const std::string field = "grasp.label_counts." + human;
+      const auto h = api::human_grasp_from_string(human);
+      if (!h) throw ModelFormatError(field, human, "not a human grasp name");
+      if (!row.is_object()) throw ModelFormatError(field, row.dump().substr(0, 40), "expected an object");
+      for (const auto& [robot, n] : row.items()) {
+        const auto rg = api::robot_grasp_from_string(robot);
+        if (!rg) throw ModelFormatError(field + "." + robot, robot, "not a robot grasp name (wrap, precision, sphere)");
+        if (!n.is_number_unsigned()) throw ModelFormatError(field + "." + robot, n.dump(), "expected a count");
+        r.label_counts_[static_cast<std::size_t>(*h)][static_cast<std::size_t>(*rg)] = n.get<int>();
+      }
+    }
+    if (models.empty()) throw ModelFormatError("models", "[]", "a grasp recogniser needs at least one model");
+    std::set<int> seen;
+    for (std::size_t m = 0; m < models.size(); ++m) {
+      const std::string field = "models[" + std::to_string(m) + "]";
+      const auto& name = models[m].name;
+      std::optional<int> label;
+      if (o.model_per_robot_grasp) {
+        if (const auto rg = api::robot_grasp_from_string(name)) label = static_cast<int>(*rg);
+      } else if (const auto h = api::human_grasp_from_string(name)) {
+        label = static_cast<int>(*h);
+        if (!r.robot_for(*h)) throw ModelFormatError(field + ".name", name, "no grasp.label_counts for this human grasp");
+      }
+      if (!label) {
+        throw ModelFormatError(field + ".name", name,
+                               o.model_per_robot_grasp ? "expected a robot grasp name" : "expected a human grasp name");
+      }
+      if (!seen.insert(*label).second) throw ModelFormatError(field + ".name", name, "two models of one grasp");
+      const auto& e = models[m].model.emission;
+      if (e.states() != o.states || e.symbols() != o.clusters) {
+        throw ModelFormatError(field + ".emission.prob", std::to_string(e.states()) + "x" + std::to_string(e.symbols()),
+                               "expected grasp.options states x clusters = " + std::to_string(o.states) + "x" +
+                                   std::to_string(o.clusters));
+      }
+      r.models_.push_back(std::move(models[m].model));
+      r.model_label_.push_back(*label);
+    }
+    return r;
+  } catch (const ModelFormatError& e) {
+    // The message names the file; field() stays the member's name.
+    const std::string prefix = e.field() + " = '" + e.value() + "': ";
+    const std::string what = e.what();
+    const std::string reason = what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what;
+    throw ModelFormatError(e.field(), e.value(), reason + " (grasp model file " + path.string() + ")");
+  }
 }
 
 }  // namespace pbd::learning

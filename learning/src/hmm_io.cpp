@@ -198,13 +198,18 @@ void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<D
 void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models) {
   save(path, models, "diag_gmm");
 }
-std::vector<NamedHmm<DiscreteEmission>> load_discrete_models(const std::filesystem::path& path) {
-  return load<DiscreteEmission>(path, "discrete");
+std::vector<NamedHmm<DiscreteEmission>> load_discrete_models(const std::filesystem::path& path, json* extra) {
+  return load<DiscreteEmission>(path, "discrete", extra);
 }
 void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models,
                  const json& extra) {
   if (!extra.is_object()) throw std::invalid_argument("save_models: extra must be a JSON object");
   save(path, models, "diag_gmm", extra);
+}
+void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiscreteEmission>>& models,
+                 const json& extra) {
+  if (!extra.is_object()) throw std::invalid_argument("save_models: extra must be a JSON object");
+  save(path, models, "discrete", extra);
 }
 std::vector<NamedHmm<DiagGmmEmission>> load_gmm_models(const std::filesystem::path& path, json* extra) {
   return load<DiagGmmEmission>(path, "diag_gmm", extra);

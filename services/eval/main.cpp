@@ -3,7 +3,8 @@
 //
 //   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] [--save-models F] ...
 //   pbd-eval tasks [--seed N] [--demos 3] [--task-reps 2] [--models F]
-//   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
+//   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50] [--save-model F]
+//   pbd-eval session-grasps [--grasps F] [--spotter F] [--first-seed 1001] [--demos 10]  (session_grasps_eval.cpp)
 //   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
 //   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10] [--pictures DIR]
 //   pbd-eval bundle --task pour|table --out DIR [--seed 901] [--fps 5] [--tar]  (bundle_cmd.cpp)
@@ -37,7 +38,11 @@
 // demonstrations per robot grasp; held-out subjects never seen in training.
 // Prints the robot-grasp confusion matrix and error rate with the known
 // grasp segment and with the segmentation of eq. 5-6 at the moment the
-// object moves, and the error of the found grasp start.
+// object moves, and the error of the found grasp start; --save-model writes
+// the trained recogniser (data/models/grasp.json, what pbd-learning uses).
+// session-grasps: that file through the session learner pbd-learning runs,
+// on simulated pour and table-setting demonstrations with their tracker
+// streams (glove and tracker subjects held out).
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -59,6 +64,7 @@
 #include "pbd/sim/tracker.hpp"
 #include "bundle_cmd.hpp"
 #include "objects_eval.hpp"
+#include "session_grasps_eval.hpp"
 #include "stereo_eval.hpp"
 
 namespace {
@@ -100,7 +106,7 @@ struct Confusion {
 };
 
 int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
-                const pbd::learning::GraspRecognizerOptions& options) {
+                const pbd::learning::GraspRecognizerOptions& options, const std::string& save_path) {
   const auto subjects = pbd::sim::make_subjects(kSubjects, seed);
   pbd::sim::TrackerSimulator sim(seed + 1);
   // Every subject's hand size from a one-second open-hand calibration.
@@ -169,6 +175,18 @@ int eval_grasps(std::uint64_t seed, int train_per_grasp, int test_per_grasp,
   }
   std::printf("grasp start found within %.0f ms of the truth on average\n",
               start_err_n > 0 ? 1000 * start_err_sum / start_err_n : NAN);
+  if (!save_path.empty()) {
+    char error[32];
+    std::snprintf(error, sizeof error, "%.1f", 100 * segmented.error_rate());
+    const std::string trained_on =
+        "pbd-eval grasps --seed " + std::to_string(seed) + " --train-per-grasp " + std::to_string(train_per_grasp) +
+        ": tracker simulator subjects 0-" + std::to_string(kSubjects - kHeldOut - 1) + " of make_subjects(" +
+        std::to_string(kSubjects) + ", " + std::to_string(seed) + "); held-out error (eq. 5-6) " + error +
+        " % on subjects " +
+        std::to_string(kSubjects - kHeldOut) + "-" + std::to_string(kSubjects - 1);
+    recognizer.save(save_path, trained_on);
+    std::printf("wrote %s\n", save_path.c_str());
+  }
   return 0;
 }
 
@@ -571,6 +589,12 @@ int run(int argc, char** argv) {
   g->add_flag("--metres", metres, "fingertip features in metres, as the paper, not divided by the hand size");
   g->add_flag("--per-human-grasp", per_human,
               "one HMM per human grasp instead of one per robot grasp (as the paper trains)");
+  std::string grasp_save;
+  g->add_option("--save-model", grasp_save,
+                "write the trained recogniser to this file (pbd.hmm JSON with the posture clusters; pbd-learning's "
+                "learning.grasp_file)");
+  pbd::eval::SessionGraspsOptions sg_options;
+  auto* sg = pbd::eval::add_session_grasps_command(app, sg_options);
   GestureEval ge_options;
   auto* ge = app.add_subcommand("gestures", "gesture spotting from the data gloves (Ogawara et al.)");
   ge->add_option("--seed", ge_options.seed, "simulation seed");
@@ -653,7 +677,8 @@ int run(int argc, char** argv) {
   try {
     options.model_per_robot_grasp = !per_human;
     options.normalise_hand_size = !metres;
-    if (g->parsed()) return eval_grasps(seed, train_per, test_per, options);
+    if (g->parsed()) return eval_grasps(seed, train_per, test_per, options, grasp_save);
+    if (sg->parsed()) return pbd::eval::eval_session_grasps(sg_options);
     if (ta->parsed()) return eval_tasks(ta_options, task_reps, demos, models_path, min_pour_turn);
     stereo.occluder = !no_occluder;
     if (st->parsed()) return pbd::eval::eval_stereo(stereo);

@@ -40,6 +40,25 @@ std::string model_id_for(const nlohmann::json& manifest, const std::string& job_
   return out;
 }
 
+// What the job's detail says about the grasps: how many were recognised
+// and why the others were not.
+nlohmann::json grasp_detail(const learning::SessionLearner& learner, bool have_recogniser) {
+  const auto c = learner.counts();
+  nlohmann::json notes = nlohmann::json::array();
+  for (const auto& o : learner.grasps()) {
+    if (o.result) continue;
+    const auto& g = learner.gestures()[o.gesture];
+    notes.push_back(fmt::format("{} {} at {:.2f} s: {}", api::to_string(g.hand), api::to_string(g.gesture), g.start_s, o.note));
+  }
+  std::string source = "fingertip tracker";
+  if (!have_recogniser) {
+    source = "none (no grasp recogniser loaded)";
+  } else if (c.tracker_samples[0] + c.tracker_samples[1] == 0) {
+    source = "none (the session has no tracker stream)";
+  }
+  return {{"source", source}, {"recognised", c.grasps_recognised}, {"unrecognised", c.grasps_unrecognised}, {"notes", notes}};
+}
+
 }  // namespace
 
 // The worker's DDS entities: created once, so that readers are matched with
@@ -48,16 +67,19 @@ struct JobRunner::Streams {
   explicit Streams(const dds::Participant& p)
       : session_topic(p, common::kSessionTopic),
         glove_topic(p, common::kGloveTopic),
+        tracker_topic(p, common::kTrackerTopic),
         attention_topic(p, common::kAttentionTopic),
         report_topic(p, common::kObjectReportTopic),
         job_topic(p, common::kJobTopic),
         session_reader(p, session_topic, dds::Qos::command()),
         glove_reader(p, glove_topic, dds::Qos::sensor_replay()),
+        tracker_reader(p, tracker_topic, dds::Qos::sensor_replay()),
         report_reader(p, report_topic, dds::Qos::command()),
         attention_writer(p, attention_topic, dds::Qos::command()),
         job_writer(p, job_topic, dds::Qos::state()),
         session_cond(session_reader),
         glove_cond(glove_reader),
+        tracker_cond(tracker_reader),
         report_cond(report_reader),
         wake(p),
         waitset(p),
@@ -66,20 +88,24 @@ struct JobRunner::Streams {
     waitset.attach(glove_cond, 2);
     waitset.attach(report_cond, 3);
     waitset.attach(wake, 4);
+    waitset.attach(tracker_cond, 5);
   }
 
   dds::Topic<pbd_msgs_msg_dds__SessionEvent_> session_topic;
   dds::Topic<pbd_msgs_msg_dds__GloveSample_> glove_topic;
+  dds::Topic<pbd_msgs_msg_dds__TrackerSample_> tracker_topic;
   dds::Topic<pbd_msgs_msg_dds__AttentionPointEvent_> attention_topic;
   dds::Topic<pbd_msgs_msg_dds__ObjectReport_> report_topic;
   dds::Topic<pbd_msgs_msg_dds__JobStatus_> job_topic;
   dds::Reader<pbd_msgs_msg_dds__SessionEvent_> session_reader;
   dds::Reader<pbd_msgs_msg_dds__GloveSample_> glove_reader;
+  dds::Reader<pbd_msgs_msg_dds__TrackerSample_> tracker_reader;
   dds::Reader<pbd_msgs_msg_dds__ObjectReport_> report_reader;
   dds::Writer<pbd_msgs_msg_dds__AttentionPointEvent_> attention_writer;
   dds::Writer<pbd_msgs_msg_dds__JobStatus_> job_writer;
   dds::ReadCondition session_cond;
   dds::ReadCondition glove_cond;
+  dds::ReadCondition tracker_cond;
   dds::ReadCondition report_cond;
   dds::GuardCondition wake;
   dds::WaitSet waitset;
@@ -87,11 +113,12 @@ struct JobRunner::Streams {
 };
 
 JobRunner::JobRunner(dds::Participant& participant, std::shared_ptr<spdlog::logger> log,
-                     learning::SpotterModel spotter, std::unique_ptr<learning::ModelStore> store,
-                     RunnerSettings settings)
+                     learning::SpotterModel spotter, std::optional<learning::GraspRecognizer> grasps,
+                     std::unique_ptr<learning::ModelStore> store, RunnerSettings settings)
     : participant_(participant),
       log_(std::move(log)),
       network_(std::move(spotter.primitives), spotter.network),
+      grasps_(std::move(grasps)),
       store_(std::move(store)),
       settings_(settings),
       streams_(std::make_unique<Streams>(participant)) {}
@@ -214,6 +241,7 @@ void JobRunner::run() {
     streams_->waitset.wait(std::chrono::milliseconds(200));
     streams_->wake.take();
     streams_->glove_reader.take_each([](const auto&, const auto&) {});
+    streams_->tracker_reader.take_each([](const auto&, const auto&) {});
     streams_->session_reader.take_each([](const auto&, const auto&) {});
     streams_->report_reader.take_each([](const auto&, const auto&) {});
   }
@@ -251,6 +279,9 @@ void JobRunner::run_job(Job& job) {
   std::optional<learning::SessionLearner> learner;
   nlohmann::json manifest;
   std::vector<std::pair<api::Hand, api::GloveSample>> early;  // samples before "start" arrived
+  std::vector<std::pair<api::Hand, api::TrackerSample>> early_tracker;
+  // Tracker messages with a non-finite value or no such hand: dropped before the learner.
+  std::uint64_t tracker_malformed = 0;
   std::vector<learning::AttentionRequest> requests;
   std::map<int, std::vector<std::string>> pictures;
   std::map<int, std::string> report_notes;
@@ -320,6 +351,13 @@ void JobRunner::run_job(Job& job) {
     latest_s = std::max(latest_s, sample.stamp_s);
     learner->push(hand, sample, requests);
   };
+  const auto push_tracker = [&](api::Hand hand, const api::TrackerSample& sample) {
+    if (learner->finished()) {
+      ++late;
+      return;
+    }
+    learner->push_tracker(hand, sample);
+  };
 
   while (!ended) {
     {
@@ -338,10 +376,11 @@ void JobRunner::run_job(Job& job) {
           options.latency_frames = settings_.latency_frames;
           options.rough.grasp_lead_s = settings_.grasp_lead_s;
           options.rough.world_to_table = api::pose_from_json(manifest.at("world_to_table"), "manifest.world_to_table");
+          options.hand_calibration_s = settings_.hand_calibration_s;
           if (manifest.contains("duration_s") && manifest.at("duration_s").is_number()) {
             duration_s = manifest.at("duration_s").get<double>();
           }
-          learner.emplace(network_, options);
+          learner.emplace(network_, options, grasps_ ? &*grasps_ : nullptr);
           last_data = Clock::now();  // the stream's watchdog starts with the session
         } catch (const std::exception& e) {
           aborted = std::string("the session's manifest is unusable: ") + e.what();
@@ -365,9 +404,29 @@ void JobRunner::run_job(Job& job) {
       }
       push(hand, *sample);
     });
+    s.tracker_reader.take_each([&](const pbd_msgs_msg_dds__TrackerSample_& m, const dds_sample_info_t& info) {
+      if (!info.valid_data) return;
+      if (common::str(m.header.session) != session) return;
+      last_data = Clock::now();
+      api::Hand hand{};
+      const auto sample = common::from_msg(m, hand);
+      if (!sample) {
+        ++tracker_malformed;
+        return;
+      }
+      if (!learner) {
+        if (early_tracker.size() < 100000) early_tracker.emplace_back(hand, *sample);
+        return;
+      }
+      push_tracker(hand, *sample);
+    });
     if (learner && !early.empty()) {
       for (const auto& [hand, sample] : early) push(hand, sample);
       early.clear();
+    }
+    if (learner && !early_tracker.empty()) {
+      for (const auto& [hand, sample] : early_tracker) push_tracker(hand, sample);
+      early_tracker.clear();
     }
     if (!aborted.empty()) return fail(job, aborted);
     if (end_seen && Clock::now() - std::max(*end_seen, last_data) > kEndGrace) ended = true;
@@ -397,7 +456,11 @@ void JobRunner::run_job(Job& job) {
     }
   }
   if (!learner) return fail(job, "the playback ended without a start event");
-  if (late > 0) log_->warn("job {}: {} glove samples came after the end of the stream and were not used", job.id, late);
+  if (late > 0) log_->warn("job {}: {} samples came after the end of the stream and were not used", job.id, late);
+  if (tracker_malformed > 0) {
+    log_->warn("job {}: {} tracker samples were malformed (non-finite value or no such hand) and dropped", job.id,
+               tracker_malformed);
+  }
 
   // Wait for perception's answers.
   publish(job, kAnalysing, 0.7, "waiting for the object models at the attention points");
@@ -438,10 +501,14 @@ void JobRunner::run_job(Job& job) {
                            {"objects", model.objects.size()},
                            {"samples", {{"left", c.samples[0]}, {"right", c.samples[1]}}},
                            {"rejected_samples", {{"left", c.rejected[0]}, {"right", c.rejected[1]}}},
+                           {"tracker_samples", {{"left", c.tracker_samples[0]}, {"right", c.tracker_samples[1]}}},
+                           {"rejected_tracker_samples",
+                            {{"left", c.tracker_rejected[0]}, {"right", c.tracker_rejected[1]}, {"malformed", tracker_malformed}}},
                            {"description", learning::describe(model)}};
   nlohmann::json notes = nlohmann::json::object();
   for (const auto& [index, note] : report_notes) notes[std::to_string(index)] = note;
   detail["attention_point_notes"] = notes;
+  detail["grasps"] = grasp_detail(*learner, grasps_.has_value());
   job.detail = detail;
   if (model.actions.empty()) return fail(job, "no hand action was recognised in the demonstration");
   try {

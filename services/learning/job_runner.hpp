@@ -2,7 +2,8 @@
 
 // pbd-learning's worker: runs the queued jobs one after the other on its own
 // thread (the service thread keeps answering start_job and beating), each by
-// having pbd-devices play the bundle, spotting gestures online, asking
+// having pbd-devices play the bundle, spotting gestures online, recognising
+// each grasp's robot grasp from the fingertip tracker, asking
 // pbd-perception for the object at each attention point, and storing the
 // task model. Progress goes out on rt/pbd/jobs and into <job_dir>/job.json.
 
@@ -11,6 +12,7 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -20,6 +22,7 @@
 #include "job.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
+#include "pbd/learning/grasp.hpp"
 #include "pbd/learning/model_store.hpp"
 #include "pbd/learning/spotter.hpp"
 
@@ -29,6 +32,7 @@ namespace pbd::learning_service {
 struct RunnerSettings {
   int latency_frames = 30;            ///< spotter decision lag, frames
   double grasp_lead_s = 1.5;          ///< APs this long before each grasp, s
+  double hand_calibration_s = 1.0;    ///< open-hand start of each tracker stream calibrating the hand size, s
   double stream_timeout_s = 5;        ///< no sample for this long while playing: the job fails
   double start_timeout_s = 60;        ///< the session must start within this (playbacks queue in pbd-devices)
   double report_timeout_s = 10;       ///< wait this long after the stream for object reports
@@ -40,8 +44,11 @@ struct RunnerSettings {
 /// The worker. Create after the participant; destroy before it.
 class JobRunner {
  public:
+  /// `grasps`: the grasp recogniser for the tracker stream (nullopt: no
+  /// robot grasps are learned; tracker samples are drained).
   JobRunner(common::dds::Participant& participant, std::shared_ptr<spdlog::logger> log,
-            learning::SpotterModel spotter, std::unique_ptr<learning::ModelStore> store, RunnerSettings settings);
+            learning::SpotterModel spotter, std::optional<learning::GraspRecognizer> grasps,
+            std::unique_ptr<learning::ModelStore> store, RunnerSettings settings);
   ~JobRunner();
   JobRunner(const JobRunner&) = delete;
   JobRunner& operator=(const JobRunner&) = delete;
@@ -74,6 +81,7 @@ class JobRunner {
   common::dds::Participant& participant_;
   std::shared_ptr<spdlog::logger> log_;
   learning::GestureNetwork network_;
+  std::optional<learning::GraspRecognizer> grasps_;
   std::unique_ptr<learning::ModelStore> store_;
   RunnerSettings settings_;
   std::unique_ptr<Streams> streams_;

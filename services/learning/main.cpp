@@ -1,5 +1,6 @@
 // pbd-learning: learns task models from demonstrations. On start_job it has
 // pbd-devices play the bundle, spots the gestures of both hands online,
+// recognises each grasp's robot grasp from the fingertip tracker,
 // sends an attention point to pbd-perception before each grasp, attaches
 // the object models that come back, abstracts the task and stores it
 // (store.url); progress on rt/pbd/jobs, a report in <job_dir>/report.html.
@@ -40,23 +41,35 @@ int main(int argc, char** argv) {
       throw pbd::common::StartupError("cannot load the gesture spotter (learning.spotter_file) " + spotter_file +
                                       ": " + e.what());
     }
+    std::string grasp_file = cfg.get_string("learning.grasp_file");
+    if (grasp_file.empty()) grasp_file = pbd::api::default_data_dir() + "/models/grasp.json";
+    std::optional<pbd::learning::GraspRecognizer> grasps;
+    try {
+      grasps = pbd::learning::GraspRecognizer::load(grasp_file);
+    } catch (const pbd::api::InputError& e) {
+      throw pbd::common::StartupError("cannot load the grasp recogniser (learning.grasp_file) " + grasp_file + ": " +
+                                      e.what());
+    }
     std::unique_ptr<pbd::learning::ModelStore> store;
     try {
       store = pbd::learning::open_store(cfg.get_string("store.url"));
     } catch (const std::exception& e) {
       throw pbd::common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
     }
-    ctx.log().info("spotter {} ({} primitives); store {}", spotter_file, spotter.primitives.size(), store->describe());
+    ctx.log().info("spotter {} ({} primitives); grasp recogniser {}; store {}", spotter_file, spotter.primitives.size(),
+                   grasp_file, store->describe());
     ls::RunnerSettings settings;
     settings.latency_frames = static_cast<int>(cfg.get_int("learning.latency_frames"));
     settings.grasp_lead_s = cfg.get_double("learning.grasp_lead_s");
+    settings.hand_calibration_s = cfg.get_double("learning.hand_calibration_s");
     settings.stream_timeout_s = cfg.get_double("learning.stream_timeout_s");
     settings.start_timeout_s = cfg.get_double("learning.start_timeout_s");
     settings.report_timeout_s = cfg.get_double("learning.report_timeout_s");
     settings.play_timeout_s = cfg.get_double("learning.play_timeout_s");
     settings.max_attempts = static_cast<int>(cfg.get_int("learning.max_attempts"));
     settings.max_queue = static_cast<std::size_t>(cfg.get_int("learning.max_queue"));
-    st.runner = std::make_unique<ls::JobRunner>(ctx.participant(), ctx.log_ptr(), std::move(spotter), std::move(store),
+    st.runner = std::make_unique<ls::JobRunner>(ctx.participant(), ctx.log_ptr(), std::move(spotter), std::move(grasps),
+                                                std::move(store),
                                                 settings);
     const std::filesystem::path jobs_dir = cfg.get_string("jobs.dir");
     st.runner->recover(jobs_dir);

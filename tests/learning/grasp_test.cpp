@@ -7,6 +7,10 @@
 
 #include <Eigen/LU>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "pbd/api/error.hpp"
 #include "pbd/sim/tracker.hpp"
@@ -175,6 +179,84 @@ TEST_F(GraspRecognition, TooFewPostureChangesIsAResultNotAThrow) {
   const auto r = recognizer()->segment_and_classify(one, size(d));
   ASSERT_FALSE(r.has_value());
   EXPECT_NE(r.error().find("posture changes"), std::string::npos);
+}
+
+// A saved recogniser loads to one that decides every held-out grasp as the
+// original does, for both model kinds.
+TEST_F(GraspRecognition, SavedAndLoadedRecognisesTheSame) {
+  const auto dir = std::filesystem::temp_directory_path() / ("pbd-grasp-io-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const auto per_human = GraspRecognizer::train(examples(), {.model_per_robot_grasp = false});
+  for (const GraspRecognizer* r : {static_cast<const GraspRecognizer*>(recognizer().get()), &per_human}) {
+    const auto path = dir / "grasp.json";
+    r->save(path, "test");
+    const auto loaded = GraspRecognizer::load(path);
+    EXPECT_EQ(loaded.options().model_per_robot_grasp, r->options().model_per_robot_grasp);
+    EXPECT_EQ(loaded.options().clusters, r->options().clusters);
+    for (int g = 0; g < api::kHumanGraspCount; ++g) {
+      EXPECT_EQ(loaded.robot_for(static_cast<HumanGrasp>(g)), r->robot_for(static_cast<HumanGrasp>(g)));
+    }
+    for (const auto& d : held_out()) {
+      const auto history = sim::until_object_moves(d, 0.0);
+      const auto a = r->segment_and_classify(history, size(d));
+      const auto b = loaded.segment_and_classify(history, size(d));
+      ASSERT_EQ(a.has_value(), b.has_value());
+      if (!a) continue;
+      EXPECT_EQ(a.value().robot, b.value().robot);
+      EXPECT_EQ(a.value().human, b.value().human);
+      EXPECT_EQ(a.value().window, b.value().window);
+      EXPECT_NEAR(a.value().log_likelihood, b.value().log_likelihood, 1e-6 * std::abs(a.value().log_likelihood));
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// A damaged or foreign file is refused with the member and the file named.
+TEST_F(GraspRecognition, LoadErrorsNameTheFileAndTheField) {
+  const auto dir = std::filesystem::temp_directory_path() / ("pbd-grasp-bad-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const auto good = dir / "good.json";
+  recognizer()->save(good);
+  const nlohmann::json original = nlohmann::json::parse(std::ifstream(good));
+  const auto expect_refused = [&](const std::function<void(nlohmann::json&)>& damage, const std::string& field) {
+    nlohmann::json j = original;
+    damage(j);
+    const auto path = dir / "bad.json";
+    std::ofstream(path) << j.dump();
+    try {
+      (void)GraspRecognizer::load(path);
+      ADD_FAILURE() << "accepted a file with a bad " << field;
+    } catch (const ModelFormatError& e) {
+      EXPECT_EQ(e.field(), field) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+    }
+  };
+  expect_refused([](auto& j) { j["grasp"]["version"] = 99; }, "grasp.version");
+  expect_refused([](auto& j) { j.erase("grasp"); }, "file.grasp");
+  expect_refused([](auto& j) { j["grasp"]["centres"][3].erase(0); }, "grasp.centres[3]");
+  expect_refused([](auto& j) { j["grasp"]["centres"].erase(0); }, "grasp.centres");
+  expect_refused([](auto& j) { j["grasp"]["options"]["clusters"] = "fifty"; }, "grasp.options.clusters");
+  expect_refused([](auto& j) { j["grasp"]["label_counts"]["claw"] = {{"wrap", 1}}; }, "grasp.label_counts.claw");
+  expect_refused([](auto& j) { j["models"][1]["name"] = "wrap"; }, "models[1].name");
+  expect_refused([](auto& j) { j["models"][0]["name"] = "pinch"; }, "models[0].name");
+  expect_refused([](auto& j) { j["models"][2]["emission"]["prob"][0].erase(0); }, "models[2].emission.prob[1]");
+  expect_refused([](auto& j) { j["version"] = 7; }, "version");
+  EXPECT_THROW((void)GraspRecognizer::load(dir / "missing.json"), ModelFormatError);
+  std::filesystem::remove_all(dir);
+}
+
+// The committed recogniser pbd-learning loads: the paper's structure.
+TEST(GraspRecognizerFile, TheCommittedFileIsThePapersRecogniser) {
+  const auto r = GraspRecognizer::load(std::string(PBD_DATA_DIR) + "/models/grasp.json");
+  EXPECT_EQ(r.options().clusters, 50);
+  EXPECT_EQ(r.options().states, 5);
+  EXPECT_EQ(r.options().min_seq, 5);
+  EXPECT_EQ(r.options().max_seq, 20);
+  EXPECT_TRUE(r.options().model_per_robot_grasp);
+  for (int g = 0; g < api::kHumanGraspCount; ++g) {
+    const auto h = static_cast<HumanGrasp>(g);
+    EXPECT_EQ(r.robot_for(h), sim::robot_grasp_for(h)) << api::to_string(h);
+  }
 }
 
 TEST(GraspRecognizerTraining, BadSamplesAreNamed) {

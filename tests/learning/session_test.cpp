@@ -14,6 +14,7 @@
 #include "pbd/api/model_json.hpp"
 #include "pbd/learning/session.hpp"
 #include "pbd/learning/spotter_training.hpp"
+#include "pbd/sim/bundle.hpp"
 #include "pbd/sim/task_script.hpp"
 
 namespace {
@@ -36,6 +37,14 @@ std::vector<std::pair<api::Hand, const api::GloveSample*>> merged(const sim::Tas
   }
   std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second->stamp_s < b.second->stamp_s; });
   return out;
+}
+
+// The committed grasp recogniser (data/models/grasp.json, trained on tracker
+// subjects 0-7 of make_subjects(12, 1)).
+const learning::GraspRecognizer& grasps() {
+  static const learning::GraspRecognizer r =
+      learning::GraspRecognizer::load(std::string(PBD_DATA_DIR) + "/models/grasp.json");
+  return r;
 }
 
 class SessionTest : public ::testing::TestWithParam<int> {};
@@ -134,6 +143,125 @@ TEST(SessionLearnerTest, BadSamplesAndAnswersAreRefusedByName) {
   }
   learner.finish(out);
   EXPECT_THROW(learner.push(api::Hand::kLeft, s, out), std::logic_error);
+}
+
+// With the tracker stream of a simulated demonstration by held-out glove and
+// tracker subjects (seed 2024: subject 0 of make_glove_subjects(4, 2024) and
+// of make_subjects(4, 2024); the committed models train on seed 1), every
+// grasp of the truth is an action of the learned model with the truth's
+// robot grasp (Table I: plate, rice, soda wrap; cup precision; orange
+// sphere), and the abstract steps carry them. Without the tracker stream
+// the same gestures give the same model without robot grasps.
+class SessionGraspTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(SessionGraspTest, LearnedActionsGetTheTrueRobotGrasps) {
+  const std::uint64_t seed = 2024;
+  const sim::TaskRecording rec = sim::simulate_demonstration(GetParam(), seed);
+  sim::DemonstrationRenderOptions ro;
+  ro.fps = 1;
+  ro.tracker_seed = seed;
+  const sim::DemonstrationRenderer renderer(rec, ro);
+  const sim::BundleStreams streams = renderer.streams();
+  ASSERT_TRUE(streams.tracker.has_value());
+  const auto truth = nlohmann::json::parse(renderer.info("t", GetParam()).truth_json).at("tracker_grasps");
+  ASSERT_GE(truth.size(), 2u);
+
+  learning::SessionOptions options;
+  options.rough.world_to_table = sim::world_to_table();
+  const api::Provenance prov{"demo", std::chrono::system_clock::time_point{}, "subject", "test"};
+  const auto learn = [&](bool with_tracker, learning::SessionCounts& counts) {
+    learning::SessionLearner learner(network(), options, &grasps());
+    std::vector<learning::AttentionRequest> requests;
+    for (const auto& item : sim::playback_order(streams, {})) {
+      const auto h = static_cast<std::size_t>(item.hand);
+      if (item.kind == sim::PlaybackKind::kGlove) learner.push(item.hand, streams.glove[h][item.index], requests);
+      if (item.kind == sim::PlaybackKind::kTracker && with_tracker) {
+        learner.push_tracker(item.hand, (*streams.tracker)[h][item.index]);
+      }
+    }
+    learner.finish(requests);
+    for (const auto& r : requests) learner.set_object(r.index, rec.seen_at(r.ap.stamp_s, r.ap.position));
+    counts = learner.counts();
+    return learner.build("demo", prov);
+  };
+  learning::SessionCounts counts;
+  const api::TaskModel model = learn(true, counts);
+  EXPECT_EQ(counts.tracker_samples[0], (*streams.tracker)[0].size());
+  EXPECT_EQ(counts.tracker_rejected[0] + counts.tracker_rejected[1], 0u);
+  EXPECT_EQ(counts.grasps_unrecognised, 0u);
+
+  const auto hands = learning::acting_hands(model);
+  for (const auto& g : truth) {
+    SCOPED_TRACE(g.dump());
+    const auto hand = g.at("hand") == "left" ? api::Hand::kLeft : api::Hand::kRight;
+    const double closing = g.at("closing_s").get<double>();
+    const api::HandAction* found = nullptr;
+    for (std::size_t i = 0; i < model.actions.size(); ++i) {
+      const auto& a = model.actions[i];
+      const auto& t = a.time_stamp.value;
+      if (hands[i] == hand && learning::takes_object(a.action_symbol.value) && t.start_s < closing + 0.5 &&
+          t.stop_s > closing - 0.5) {
+        found = &a;
+      }
+    }
+    ASSERT_NE(found, nullptr) << "no learned action took the object";
+    ASSERT_TRUE(found->robot_grasp.has_value());
+    EXPECT_EQ(api::to_string(*found->robot_grasp), g.at("robot_grasp").get<std::string>());
+  }
+  // The steps carry the grasps to the planner (TaskStep::grasp).
+  std::map<std::string, std::string> step_grasp;
+  for (const auto& st : model.steps) {
+    const auto* o = model.find_object(st.object);
+    ASSERT_NE(o, nullptr);
+    ASSERT_TRUE(st.grasp.has_value()) << o->label;
+    step_grasp[o->label] = std::string(api::to_string(*st.grasp));
+  }
+  for (const auto& g : truth) {
+    if (step_grasp.count(g.at("object").get<std::string>()) != 0) {
+      EXPECT_EQ(step_grasp.at(g.at("object").get<std::string>()), g.at("robot_grasp").get<std::string>());
+    }
+  }
+  EXPECT_EQ(step_grasp.size(), truth.size()) << ::testing::PrintToString(step_grasp);
+
+  // No tracker stream: the same actions, no robot grasps.
+  const api::TaskModel plain = learn(false, counts);
+  ASSERT_EQ(plain.actions.size(), model.actions.size());
+  for (std::size_t i = 0; i < plain.actions.size(); ++i) {
+    EXPECT_FALSE(plain.actions[i].robot_grasp.has_value());
+    EXPECT_EQ(plain.actions[i].action_symbol.value, model.actions[i].action_symbol.value);
+  }
+  EXPECT_EQ(counts.tracker_samples[0] + counts.tracker_samples[1], 0u);
+  EXPECT_EQ(counts.grasps_recognised, 0u);
+  EXPECT_EQ(counts.grasps_unrecognised, counts.attention_points);
+}
+
+INSTANTIATE_TEST_SUITE_P(PourAndTableSetting, SessionGraspTest, ::testing::Values("pour", "table"));
+
+TEST(SessionLearnerTest, BadTrackerSamplesAreCountedAndDropped) {
+  learning::SessionLearner learner(network(), {}, &grasps());
+  api::TrackerSample t;
+  t.stamp_s = 0.5;
+  t.reference_position = Eigen::Vector3d(0, 0.4, 0.1);
+  t.reference_euler.setZero();
+  t.tips = {Eigen::Vector3d(0.05, 0.5, 0.1), Eigen::Vector3d(0.0, 0.55, 0.1), Eigen::Vector3d(-0.05, 0.5, 0.1)};
+  learner.push_tracker(api::Hand::kRight, t);
+  learner.push_tracker(api::Hand::kRight, t);  // same stamp
+  t.stamp_s = 0.6;
+  t.tips[2].y() = std::nan("");
+  learner.push_tracker(api::Hand::kRight, t);
+  t.tips[2].y() = 0.5;
+  t.reference_euler.z() = std::numeric_limits<double>::infinity();
+  learner.push_tracker(api::Hand::kRight, t);
+  t.reference_euler.z() = 0;
+  t.stamp_s = std::nan("");
+  learner.push_tracker(api::Hand::kRight, t);
+  const auto c = learner.counts();
+  EXPECT_EQ(c.tracker_samples[1], 5u);
+  EXPECT_EQ(c.tracker_rejected[1], 4u);
+  EXPECT_EQ(c.tracker_samples[0], 0u);
+  std::vector<learning::AttentionRequest> out;
+  learner.finish(out);
+  EXPECT_THROW(learner.push_tracker(api::Hand::kLeft, t), std::logic_error);
 }
 
 }  // namespace

@@ -154,6 +154,12 @@ const std::vector<ConfigKey>& config_keys() {
       // learning keys
       string_key("learning.spotter_file", "",
                  "trained gesture spotter (pbd-eval tasks --save-models); empty: <data dir>/models/spotter.hmm"),
+      string_key("learning.grasp_file", "",
+                 "trained grasp recogniser (pbd-eval grasps --save-model); empty: <data dir>/models/grasp.json"),
+      double_key("learning.hand_calibration_s", "1.0",
+                 "the first this-many seconds of each hand's tracker stream (the open hand) calibrate its size for the "
+                 "grasp recogniser, s",
+                 0.05, 10.0),
       int_key("learning.latency_frames", "30", "frames between a gesture's end and the spotter's decision", 1, 3000),
       double_key("learning.grasp_lead_s", "1.5",
                  "an attention point is set this long before each grasp starts (the hand not yet over the object), s",

@@ -11,12 +11,14 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "pbd/api/hand.hpp"
 #include "pbd/api/result.hpp"
+#include "pbd/learning/hmm_io.hpp"
 #include "pbd/learning/kmeans.hpp"
 #include "pbd/learning/training.hpp"
 
@@ -93,6 +95,9 @@ struct GraspResult {
   double start_s = 0;                ///< stamp where the chosen window starts: the grasp's start
 };
 
+/// Version of the "grasp" member of a grasp model file (GraspRecognizer::save).
+inline constexpr int kGraspFormatVersion = 1;
+
 class GraspRecognizer {
  public:
   /// Trains on `examples`. Throws api::InputError for no examples, bad
@@ -120,6 +125,23 @@ class GraspRecognizer {
   /// label); nullopt for a human grasp never seen in training.
   [[nodiscard]] std::optional<api::RobotGrasp> robot_for(api::HumanGrasp g) const;
   [[nodiscard]] const GraspRecognizerOptions& options() const noexcept { return options_; }
+
+  /// Writes the trained recogniser to `path` atomically: a pbd.hmm file
+  /// (hmm_io.hpp, discrete emissions) whose models are named by their grasp
+  /// label ("wrap", ... or "large_wrap", ...), with a top-level "grasp"
+  /// member {"version": kGraspFormatVersion, "options": {clusters, states,
+  /// min_seq, max_seq, seed, emission_floor, min_dwell,
+  /// model_per_robot_grasp, normalise_hand_size}, "centres": L rows of 9
+  /// (the posture clusters, in the units of the features: divided by the
+  /// hand size when normalise_hand_size), "label_counts": {human grasp:
+  /// {robot grasp: count}}, "trained_on": `trained_on`}. Throws
+  /// std::runtime_error if it cannot be written.
+  void save(const std::filesystem::path& path, const std::string& trained_on = "") const;
+
+  /// Reads a file written by save(). Throws ModelFormatError whose field()
+  /// names the bad member ("grasp.version", "grasp.centres[3]",
+  /// "models[1].emission.prob", ...) and whose message names the file.
+  static GraspRecognizer load(const std::filesystem::path& path);
 
  private:
   GraspRecognizer(GraspRecognizerOptions o, KMeans k) : options_(o), clusters_(std::move(k)) {}

@@ -41,15 +41,19 @@ void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<D
 void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models);
 
 /// As above, with `extra`'s members (an object) added at the top level of
-/// the file, e.g. the "network" of a trained spotter (spotter.hpp).
+/// the file, e.g. the "network" of a trained spotter (spotter.hpp) or the
+/// posture clusters of a grasp recogniser (grasp.hpp).
 void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models,
+                 const nlohmann::json& extra);
+void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiscreteEmission>>& models,
                  const nlohmann::json& extra);
 
 /// Reads a model set written by save_models. Throws ModelFormatError.
-std::vector<NamedHmm<DiscreteEmission>> load_discrete_models(const std::filesystem::path& path);
 /// With `extra`, the file's top-level members other than the models' own
 /// (format, version, emission, models) are copied there (an empty object
 /// when there are none).
+std::vector<NamedHmm<DiscreteEmission>> load_discrete_models(const std::filesystem::path& path,
+                                                             nlohmann::json* extra = nullptr);
 std::vector<NamedHmm<DiagGmmEmission>> load_gmm_models(const std::filesystem::path& path,
                                                        nlohmann::json* extra = nullptr);
 
