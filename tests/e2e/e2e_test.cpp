@@ -152,13 +152,17 @@ std::string label_of(const json& model, const json& id) {
 }
 
 // The learned model's abstraction against the truth in the manifest, step
-// by step in order: the kind, the relation and the grasp must be the
-// truth's; an object or reference label must be the truth's or "unknown"
-// (recognition may be unsure, never wrong). Returns how many steps have
-// every label right.
+// by step in order: the kind, the relation, the glove's grasp symbol and
+// the robot grasp recognised from the fingertip tracker (the truth's
+// tracker_grasps for the step's object: Table I's wrap, precision, sphere)
+// must be the truth's; an object or reference label must be the truth's or
+// "unknown" (recognition may be unsure, never wrong). Returns how many steps
+// have every label right.
 int expect_steps_as_in_truth(const json& model, const json& truth) {
   const auto& steps = model.at("steps");
   const auto& expected = truth.at("expected");
+  std::map<std::string, std::string> robot_grasp;  // object label -> robot grasp
+  for (const auto& g : truth.at("tracker_grasps")) robot_grasp[g.at("object")] = g.at("robot_grasp");
   EXPECT_EQ(steps.size(), expected.size()) << steps.dump(1);
   int right = 0;
   for (std::size_t i = 0; i < std::min(steps.size(), expected.size()); ++i) {
@@ -168,6 +172,12 @@ int expect_steps_as_in_truth(const json& model, const json& truth) {
     EXPECT_EQ(s.at("relation").at("kind"), e.at("relation")) << i;
     if (!e.at("grasp").is_null()) {
       EXPECT_EQ(s.at("grasp_symbol"), e.at("grasp")) << i;
+    }
+    const auto want = robot_grasp.find(e.at("object").get<std::string>());
+    if (want != robot_grasp.end()) {
+      EXPECT_EQ(s.value("grasp", json()), want->second) << i << ": the robot grasp of the " << want->first;
+    } else {
+      ADD_FAILURE() << i << ": the truth has no tracker grasp of the " << e.at("object");
     }
     const std::string object = label_of(model, s.at("object"));
     const std::string reference = label_of(model, s.at("relation").at("reference"));

@@ -4,7 +4,9 @@
 // topics as pbd-devices does (its own player is tested in its own test),
 // and answers the attention points on rt/pbd/perception/objects as
 // pbd-perception does, from the simulator's truth. Checked: the job's
-// progress on rt/pbd/jobs, the stored model, the report, refused requests,
+// progress on rt/pbd/jobs, the stored model with the robot grasps recognised
+// from the fingertip-tracker topic (and without them when a session has no
+// tracker stream; malformed tracker messages counted), the report, refused requests,
 // and the failures a user must see (devices stops mid-stream, perception
 // silent, pbd-learning killed with SIGKILL and restarted).
 
@@ -25,6 +27,7 @@
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
 #include "pbd/learning/model_store.hpp"
+#include "pbd/sim/bundle.hpp"
 #include "pbd/sim/task_script.hpp"
 #include "process.hpp"
 #include "test_env.hpp"
@@ -47,16 +50,36 @@ const sim::TaskRecording& pour() {
   return rec;
 }
 
+// Its glove streams and the fingertip tracker following them (a tracker
+// subject the committed grasp recogniser was not trained on: seed 777),
+// and the tracker's truth.
+struct PourStreams {
+  sim::BundleStreams streams;
+  nlohmann::json tracker_grasps;
+};
+const PourStreams& pour_streams() {
+  static const PourStreams s = [] {
+    sim::DemonstrationRenderOptions o;
+    o.fps = 1;
+    o.tracker_seed = 777;
+    const sim::DemonstrationRenderer r(pour(), o);
+    return PourStreams{r.streams(), nlohmann::json::parse(r.info("pour", "pour").truth_json).at("tracker_grasps")};
+  }();
+  return s;
+}
+
 struct Peer {
   Peer()
       : participant(domain()),
         session_topic(participant, common::kSessionTopic),
         glove_topic(participant, common::kGloveTopic),
+        tracker_topic(participant, common::kTrackerTopic),
         attention_topic(participant, common::kAttentionTopic),
         report_topic(participant, common::kObjectReportTopic),
         job_topic(participant, common::kJobTopic),
         session_writer(participant, session_topic, dds::Qos::command()),
         glove_writer(participant, glove_topic, dds::Qos::sensor_replay()),
+        tracker_writer(participant, tracker_topic, dds::Qos::sensor_replay()),
         report_writer(participant, report_topic, dds::Qos::command()),
         attention_reader(participant, attention_topic, dds::Qos::command()),
         job_reader(participant, job_topic, dds::Qos::state()),
@@ -66,11 +89,13 @@ struct Peer {
   dds::Participant participant;
   dds::Topic<pbd_msgs_msg_dds__SessionEvent_> session_topic;
   dds::Topic<pbd_msgs_msg_dds__GloveSample_> glove_topic;
+  dds::Topic<pbd_msgs_msg_dds__TrackerSample_> tracker_topic;
   dds::Topic<pbd_msgs_msg_dds__AttentionPointEvent_> attention_topic;
   dds::Topic<pbd_msgs_msg_dds__ObjectReport_> report_topic;
   dds::Topic<pbd_msgs_msg_dds__JobStatus_> job_topic;
   dds::Writer<pbd_msgs_msg_dds__SessionEvent_> session_writer;
   dds::Writer<pbd_msgs_msg_dds__GloveSample_> glove_writer;
+  dds::Writer<pbd_msgs_msg_dds__TrackerSample_> tracker_writer;
   dds::Writer<pbd_msgs_msg_dds__ObjectReport_> report_writer;
   dds::Reader<pbd_msgs_msg_dds__AttentionPointEvent_> attention_reader;
   dds::Reader<pbd_msgs_msg_dds__JobStatus_> job_reader;
@@ -89,26 +114,43 @@ struct Peer {
     session_writer.write(ev);
   }
 
-  // Plays the first `fraction` of the pour as `session`, both hands merged
-  // in device time; "end" only for a whole playback.
-  void play_pour(const std::string& session, double fraction = 1.0) {
-    const auto& rec = pour();
+  // Plays the first `fraction` of the pour as `session`, both hands' glove
+  // and (with `tracker`) tracker samples merged in device time as
+  // pbd-devices plays them; "end" only for a whole playback. With
+  // `malformed`, two broken tracker messages early on: a NaN fingertip and
+  // a hand that does not exist.
+  void play_pour(const std::string& session, double fraction = 1.0, bool tracker = true, bool malformed = false) {
+    const auto& ps = pour_streams();
     const nlohmann::json manifest = {{"format", "pbd.bundle"}, {"name", "pour, subject 777"}, {"task", "pour"},
                                      {"world_to_table", api::to_json(sim::world_to_table())},
-                                     {"duration_s", rec.glove.samples[1].back().stamp_s}};
+                                     {"duration_s", ps.streams.glove[1].back().stamp_s}};
     event(session, "start", manifest.dump());
-    std::vector<std::pair<int, const api::GloveSample*>> all;
-    for (int h = 0; h < 2; ++h) {
-      for (const auto& s : rec.glove.samples[static_cast<std::size_t>(h)]) all.emplace_back(h, &s);
-    }
-    std::stable_sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.second->stamp_s < b.second->stamp_s; });
+    std::vector<sim::PlaybackItem> all = sim::playback_order(ps.streams, {});
     const auto n = static_cast<std::size_t>(fraction * static_cast<double>(all.size()));
-    std::uint64_t seq = 0;
+    std::uint64_t glove_seq = 0, tracker_seq = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      pbd_msgs_msg_dds__GloveSample_ m{};
-      common::fill_header(m.header, session, seq++, all[i].second->stamp_s);
-      common::to_msg(*all[i].second, static_cast<api::Hand>(all[i].first), m);
-      glove_writer.write(m);
+      const auto& item = all[i];
+      const auto h = static_cast<std::size_t>(item.hand);
+      if (item.kind == sim::PlaybackKind::kGlove) {
+        pbd_msgs_msg_dds__GloveSample_ m{};
+        common::fill_header(m.header, session, glove_seq++, item.stamp_s);
+        common::to_msg(ps.streams.glove[h][item.index], item.hand, m);
+        glove_writer.write(m);
+      } else if (item.kind == sim::PlaybackKind::kTracker && tracker) {
+        pbd_msgs_msg_dds__TrackerSample_ m{};
+        common::fill_header(m.header, session, tracker_seq++, item.stamp_s);
+        common::to_msg((*ps.streams.tracker)[h][item.index], item.hand, m);
+        tracker_writer.write(m);
+        if (malformed && tracker_seq == 10) {
+          m.tips[4] = std::nan("");
+          common::fill_header(m.header, session, tracker_seq++, item.stamp_s);
+          tracker_writer.write(m);
+          m.tips[4] = 0;
+          m.hand = 5;
+          common::fill_header(m.header, session, tracker_seq++, item.stamp_s);
+          tracker_writer.write(m);
+        }
+      }
     }
     if (fraction >= 1.0) event(session, "end");
   }
@@ -218,7 +260,7 @@ TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
   EXPECT_EQ(peer.submit("job-rate", job_dir("job-rate"), -1), (std::pair<int, std::string>{1, "rate"}));
 
   ASSERT_EQ(peer.submit("job-1", job_dir("job-1")), (std::pair<int, std::string>{0, ""}));
-  const auto done = run_until_done(peer, "job-1", [&](const std::string& s) { peer.play_pour(s); });
+  const auto done = run_until_done(peer, "job-1", [&](const std::string& s) { peer.play_pour(s, 1.0, true, true); });
   ASSERT_EQ(done.at("state"), "succeeded") << done.dump(2) << learning->err();
   EXPECT_EQ(done.at("model_id"), "pour");
   EXPECT_EQ(done.at("model_version"), 1);
@@ -226,6 +268,14 @@ TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
   const auto& detail = done.at("detail");
   EXPECT_GE(detail.at("attention_points").get<int>(), 2) << detail.dump(2);
   EXPECT_EQ(detail.at("recognised"), detail.at("attention_points")) << detail.dump(2);
+  // Every tracker sample arrived; the two malformed ones were counted and dropped.
+  const auto& tracker = *pour_streams().streams.tracker;
+  EXPECT_EQ(detail.at("tracker_samples").at("left"), tracker[0].size()) << detail.dump(2);
+  EXPECT_EQ(detail.at("tracker_samples").at("right"), tracker[1].size()) << detail.dump(2);
+  EXPECT_EQ(detail.at("rejected_tracker_samples").at("malformed"), 2) << detail.dump(2);
+  EXPECT_EQ(detail.at("grasps").at("source"), "fingertip tracker") << detail.dump(2);
+  EXPECT_EQ(detail.at("grasps").at("recognised"), detail.at("attention_points")) << detail.dump(2);
+  EXPECT_EQ(detail.at("grasps").at("unrecognised"), 0) << detail.dump(2);
 
   // The stored model is the one the job describes: both objects, the pour.
   auto store = learning::open_store("sqlite:" + (dir_ / "models.db").string());
@@ -240,6 +290,17 @@ TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
                                  [](const api::HandAction& a) { return a.action_symbol.value == api::ActionSymbol::kPour; });
   EXPECT_TRUE(pours) << api::to_json(m).dump(1);
   EXPECT_EQ(detail.at("description").size(), m.steps.size());
+  // Each step names the robot grasp the tracker's truth has for its object
+  // (the pour: both wraps), recognised from the tracker topic.
+  std::map<std::string, std::string> truth;
+  for (const auto& g : pour_streams().tracker_grasps) truth[g.at("object")] = g.at("robot_grasp");
+  ASSERT_EQ(truth.size(), 2u);
+  for (const auto& st : m.steps) {
+    const auto* o = m.find_object(st.object);
+    ASSERT_NE(o, nullptr) << api::to_json(m).dump(1);
+    ASSERT_TRUE(st.grasp.has_value()) << o->label;
+    EXPECT_EQ(api::to_string(*st.grasp), truth.at(o->label)) << o->label;
+  }
 
   // The report and the record are on disk.
   std::ifstream report(dir_ / "jobs" / "job-1" / "report.html");
@@ -250,9 +311,17 @@ TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
   std::ifstream record(dir_ / "jobs" / "job-1" / "job.json");
   EXPECT_EQ(nlohmann::json::parse(record).at("state"), "succeeded");
 
-  // The same demonstration again: a second version of the model.
+  // The same demonstration again without its tracker stream: a second
+  // version of the model, the same actions, no robot grasps.
   ASSERT_EQ(peer.submit("job-2", job_dir("job-2")).first, 0);
-  EXPECT_EQ(run_until_done(peer, "job-2", [&](const std::string& s) { peer.play_pour(s); }).at("model_version"), 2);
+  const auto plain = run_until_done(peer, "job-2", [&](const std::string& s) { peer.play_pour(s, 1.0, false); });
+  EXPECT_EQ(plain.at("model_version"), 2);
+  EXPECT_NE(plain.at("detail").at("grasps").at("source").get<std::string>().find("no tracker stream"), std::string::npos)
+      << plain.dump(2);
+  auto second = store->get("pour", 2);
+  ASSERT_TRUE(second) << second.error().message;
+  EXPECT_EQ(second.value().actions.size(), m.actions.size());
+  for (const auto& a : second.value().actions) EXPECT_FALSE(a.robot_grasp.has_value());
 
   learning->signal(SIGTERM);
   EXPECT_EQ(learning->wait(kGuard), 0) << learning->err();

@@ -145,6 +145,53 @@ TEST(SessionLearnerTest, BadSamplesAndAnswersAreRefusedByName) {
   EXPECT_THROW(learner.push(api::Hand::kLeft, s, out), std::logic_error);
 }
 
+// Glove and tracker streams of a demonstration through a session learner
+// with the committed grasp recogniser (without `with_tracker`, the glove
+// streams alone), APs answered by `rec`'s truth when given.
+api::TaskModel learn_with_grasps(const sim::BundleStreams& streams, bool with_tracker, const sim::TaskRecording* rec,
+                                 learning::SessionCounts& counts) {
+  learning::SessionOptions options;
+  options.rough.world_to_table = sim::world_to_table();
+  learning::SessionLearner learner(network(), options, &grasps());
+  std::vector<learning::AttentionRequest> requests;
+  for (const auto& item : sim::playback_order(streams, {})) {
+    const auto h = static_cast<std::size_t>(item.hand);
+    if (item.kind == sim::PlaybackKind::kGlove) learner.push(item.hand, streams.glove[h][item.index], requests);
+    if (item.kind == sim::PlaybackKind::kTracker && with_tracker) {
+      learner.push_tracker(item.hand, (*streams.tracker)[h][item.index]);
+    }
+  }
+  learner.finish(requests);
+  if (rec != nullptr) {
+    for (const auto& r : requests) learner.set_object(r.index, rec->seen_at(r.ap.stamp_s, r.ap.position));
+  }
+  counts = learner.counts();
+  return learner.build("demo", {"demo", std::chrono::system_clock::time_point{}, "subject", "test"});
+}
+
+// Every grasp of the truth's tracker_grasps is an action of `model` (its
+// hand's object-taking action over the closing) with the truth's robot grasp.
+void expect_true_robot_grasps(const api::TaskModel& model, const nlohmann::json& truth) {
+  const auto hands = learning::acting_hands(model);
+  for (const auto& g : truth) {
+    SCOPED_TRACE(g.dump());
+    const auto hand = g.at("hand") == "left" ? api::Hand::kLeft : api::Hand::kRight;
+    const double closing = g.at("closing_s").get<double>();
+    const api::HandAction* found = nullptr;
+    for (std::size_t i = 0; i < model.actions.size(); ++i) {
+      const auto& a = model.actions[i];
+      const auto& t = a.time_stamp.value;
+      if (hands[i] == hand && learning::takes_object(a.action_symbol.value) && t.start_s < closing + 0.5 &&
+          t.stop_s > closing - 0.5) {
+        found = &a;
+      }
+    }
+    ASSERT_NE(found, nullptr) << "no learned action took the object";
+    ASSERT_TRUE(found->robot_grasp.has_value());
+    EXPECT_EQ(api::to_string(*found->robot_grasp), g.at("robot_grasp").get<std::string>());
+  }
+}
+
 // With the tracker stream of a simulated demonstration by held-out glove and
 // tracker subjects (seed 2024: subject 0 of make_glove_subjects(4, 2024) and
 // of make_subjects(4, 2024); the committed models train on seed 1), every
@@ -166,48 +213,12 @@ TEST_P(SessionGraspTest, LearnedActionsGetTheTrueRobotGrasps) {
   const auto truth = nlohmann::json::parse(renderer.info("t", GetParam()).truth_json).at("tracker_grasps");
   ASSERT_GE(truth.size(), 2u);
 
-  learning::SessionOptions options;
-  options.rough.world_to_table = sim::world_to_table();
-  const api::Provenance prov{"demo", std::chrono::system_clock::time_point{}, "subject", "test"};
-  const auto learn = [&](bool with_tracker, learning::SessionCounts& counts) {
-    learning::SessionLearner learner(network(), options, &grasps());
-    std::vector<learning::AttentionRequest> requests;
-    for (const auto& item : sim::playback_order(streams, {})) {
-      const auto h = static_cast<std::size_t>(item.hand);
-      if (item.kind == sim::PlaybackKind::kGlove) learner.push(item.hand, streams.glove[h][item.index], requests);
-      if (item.kind == sim::PlaybackKind::kTracker && with_tracker) {
-        learner.push_tracker(item.hand, (*streams.tracker)[h][item.index]);
-      }
-    }
-    learner.finish(requests);
-    for (const auto& r : requests) learner.set_object(r.index, rec.seen_at(r.ap.stamp_s, r.ap.position));
-    counts = learner.counts();
-    return learner.build("demo", prov);
-  };
   learning::SessionCounts counts;
-  const api::TaskModel model = learn(true, counts);
+  const api::TaskModel model = learn_with_grasps(streams, true, &rec, counts);
   EXPECT_EQ(counts.tracker_samples[0], (*streams.tracker)[0].size());
   EXPECT_EQ(counts.tracker_rejected[0] + counts.tracker_rejected[1], 0u);
   EXPECT_EQ(counts.grasps_unrecognised, 0u);
-
-  const auto hands = learning::acting_hands(model);
-  for (const auto& g : truth) {
-    SCOPED_TRACE(g.dump());
-    const auto hand = g.at("hand") == "left" ? api::Hand::kLeft : api::Hand::kRight;
-    const double closing = g.at("closing_s").get<double>();
-    const api::HandAction* found = nullptr;
-    for (std::size_t i = 0; i < model.actions.size(); ++i) {
-      const auto& a = model.actions[i];
-      const auto& t = a.time_stamp.value;
-      if (hands[i] == hand && learning::takes_object(a.action_symbol.value) && t.start_s < closing + 0.5 &&
-          t.stop_s > closing - 0.5) {
-        found = &a;
-      }
-    }
-    ASSERT_NE(found, nullptr) << "no learned action took the object";
-    ASSERT_TRUE(found->robot_grasp.has_value());
-    EXPECT_EQ(api::to_string(*found->robot_grasp), g.at("robot_grasp").get<std::string>());
-  }
+  expect_true_robot_grasps(model, truth);
   // The steps carry the grasps to the planner (TaskStep::grasp).
   std::map<std::string, std::string> step_grasp;
   for (const auto& st : model.steps) {
@@ -224,7 +235,7 @@ TEST_P(SessionGraspTest, LearnedActionsGetTheTrueRobotGrasps) {
   EXPECT_EQ(step_grasp.size(), truth.size()) << ::testing::PrintToString(step_grasp);
 
   // No tracker stream: the same actions, no robot grasps.
-  const api::TaskModel plain = learn(false, counts);
+  const api::TaskModel plain = learn_with_grasps(streams, false, &rec, counts);
   ASSERT_EQ(plain.actions.size(), model.actions.size());
   for (std::size_t i = 0; i < plain.actions.size(); ++i) {
     EXPECT_FALSE(plain.actions[i].robot_grasp.has_value());
@@ -236,6 +247,20 @@ TEST_P(SessionGraspTest, LearnedActionsGetTheTrueRobotGrasps) {
 }
 
 INSTANTIATE_TEST_SUITE_P(PourAndTableSetting, SessionGraspTest, ::testing::Values("pour", "table"));
+
+// The bundled demonstrations (data/bundles, tracker subject of seed 901):
+// the truth's robot grasps, from the streams as pbd-devices plays them.
+TEST(SessionGraspBundles, TheBundledDemonstrationsGetTheirTrueRobotGrasps) {
+  for (const char* name : {"pour", "table-setting"}) {
+    SCOPED_TRACE(name);
+    const sim::BundleReader bundle(std::string(PBD_DATA_DIR) + "/bundles/" + name);
+    ASSERT_TRUE(bundle.streams().tracker.has_value());
+    const auto truth = nlohmann::json::parse(bundle.manifest().json).at("truth").at("tracker_grasps");
+    learning::SessionCounts counts;
+    expect_true_robot_grasps(learn_with_grasps(bundle.streams(), true, nullptr, counts), truth);
+    EXPECT_EQ(counts.grasps_recognised, truth.size());
+  }
+}
 
 TEST(SessionLearnerTest, BadTrackerSamplesAreCountedAndDropped) {
   learning::SessionLearner learner(network(), {}, &grasps());
