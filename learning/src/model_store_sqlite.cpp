@@ -7,9 +7,11 @@
 #include <sqlite3.h>
 
 #include <array>
+#include <chrono>
 #include <cstring>
 #include <fstream>
 #include <mutex>
+#include <thread>
 
 #include "model_store_common.hpp"
 #include "pbd/api/model_json.hpp"
@@ -431,9 +433,23 @@ class SqliteStore final : public ModelStore {
                            std::to_string(kStoreSchemaVersion) + "); the file was left unchanged");
     }
     {
-      auto& s = db_.cached("PRAGMA journal_mode = WAL");
-      const std::string mode = s.step() ? s.text(0) : "";
-      s.reset();
+      // Switching takes an exclusive lock, and SQLite answers SQLITE_BUSY at
+      // once, without calling the busy handler, while another connection
+      // holds the file (seen when three services open one new store at the
+      // same moment): retried here for up to busy_timeout_ms.
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.busy_timeout_ms);
+      std::string mode;
+      for (;;) {
+        try {
+          auto& s = db_.cached("PRAGMA journal_mode = WAL");
+          mode = s.step() ? s.text(0) : "";
+          s.reset();
+          break;
+        } catch (const StoreFailure&) {
+          if ((sqlite3_errcode(db_.get()) & 0xff) != SQLITE_BUSY || std::chrono::steady_clock::now() >= give_up) throw;
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+      }
       if (mode != "wal") throw StoreOpenError(db_.where() + ": cannot switch to WAL mode (got '" + mode + "')");
     }
     db_.exec("PRAGMA synchronous = NORMAL");

@@ -464,8 +464,13 @@ void JobRunner::run_job(Job& job) {
 
   // Wait for perception's answers.
   publish(job, kAnalysing, 0.7, "waiting for the object models at the attention points");
-  const auto deadline = Clock::now() + seconds(settings_.report_timeout_s);
-  while (!learner->unanswered().empty() && Clock::now() < deadline) {
+  // Perception answers the APs one after the other, each in about a second
+  // (more under load, plus seconds to train an object library for a new
+  // rig): the wait is for the next answer, not for all of them, so that a
+  // long task is not cut short while perception is still at work.
+  auto deadline = Clock::now() + seconds(settings_.report_timeout_s);
+  std::size_t left = learner->unanswered().size();
+  while (left > 0 && Clock::now() < deadline) {
     {
       std::lock_guard lock(mu_);
       if (stopping_) return fail(job, "pbd-learning was stopped during the job");
@@ -473,6 +478,10 @@ void JobRunner::run_job(Job& job) {
     s.waitset.wait(std::chrono::milliseconds(100));
     s.wake.take();
     take_reports();
+    if (const std::size_t now_left = learner->unanswered().size(); now_left < left) {
+      left = now_left;
+      deadline = Clock::now() + seconds(settings_.report_timeout_s);
+    }
   }
   if (!analysis_failure.empty()) return fail(job, analysis_failure);
   if (const auto missing = learner->unanswered(); !missing.empty()) {
@@ -480,7 +489,7 @@ void JobRunner::run_job(Job& job) {
     for (int i : missing) list += (list.empty() ? "" : ", ") + std::to_string(i);
     return fail(job, "no object report from pbd-perception for attention point(s) " + list + " within " +
                          std::to_string(static_cast<int>(settings_.report_timeout_s)) +
-                         " s (is pbd-perception running?)");
+                         " s of the stream's end or its last report (is pbd-perception running?)");
   }
 
   // Build, store, report.

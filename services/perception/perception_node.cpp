@@ -122,6 +122,14 @@ struct PerceptionNode::Impl {
       throw common::StartupError(std::string("object catalogue: ") + e.what());
     }
     if (!octomap_path.empty()) octomap_path = std::filesystem::absolute(octomap_path).string();
+    // The head rig's object library is trained before the service says it
+    // is ready (seconds): an attention point of the first job must not wait
+    // behind it, past learning.report_timeout_s. Other rigs train on first use.
+    try {
+      (void)library_for(sim::head_stereo_rig(280, 200), rig_key(sim::head_stereo_rig(280, 200)));
+    } catch (const std::exception& e) {
+      throw common::StartupError(std::string("object library: ") + e.what());
+    }
     ctx.on_condition(session_cond, [this] { take_sessions(); });
     ctx.on_condition(stereo_cond, [this] { take_frames(); });
     ctx.on_condition(attention_cond, [this] { take_attention(); });
@@ -473,11 +481,6 @@ struct PerceptionNode::Impl {
   }
 
   void work() {
-    try {
-      (void)library_for(sim::head_stereo_rig(280, 200), rig_key(sim::head_stereo_rig(280, 200)));
-    } catch (const std::exception& e) {
-      log->error("object library: {}", e.what());
-    }
     std::unique_lock lock(mu);
     while (!stopping) {
       // 0. A new session's first scene comes before its attention points, so

@@ -601,6 +601,59 @@ TEST_P(StoreTest, OpensByStoreUrl) {
   EXPECT_EQ(got.value().version, 1);
 }
 
+// Services start together and open one new store file at the same moment
+// (the e2e test's five processes): every opener succeeds, none gets
+// "database is locked" from the switch to WAL mode.
+TEST(SqliteStoreOpenTest, OpenersOfOneNewFileAtOnceAllSucceed) {
+  const auto dir = std::filesystem::temp_directory_path() / ("pbd-store-open-" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  constexpr int kRounds = 20, kOpeners = 6;
+  int failures = 0;
+  std::string first_error;
+  for (int round = 0; round < kRounds; ++round) {
+    const auto file = dir / ("models-" + std::to_string(round) + ".db");
+    std::vector<pid_t> children;
+    for (int k = 0; k < kOpeners; ++k) {
+      const pid_t pid = fork();
+      if (pid == 0) {
+        try {
+          (void)open_sqlite_store(file);
+          _exit(0);
+        } catch (const std::exception& e) {
+          std::fprintf(stderr, "opener %d of round %d: %s\n", k, round, e.what());
+          _exit(1);
+        }
+      }
+      children.push_back(pid);
+    }
+    for (const pid_t pid : children) {
+      int status = 0;
+      waitpid(pid, &status, 0);
+      if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) ++failures;
+    }
+    EXPECT_EQ(open_sqlite_store(file)->list().size(), 0U);
+  }
+  EXPECT_EQ(failures, 0) << "of " << kRounds * kOpeners << " openers (their errors are on stderr)";
+
+  // The same, made certain: another connection holds the new file's lock
+  // for writing (as an opener creating its tables) for 300 ms; the switch
+  // to WAL reads first, then needs that lock, and SQLite answers such an
+  // upgrade SQLITE_BUSY at once, without its busy handler.
+  const auto held = dir / "held.db";
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(held.c_str(), &other), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE; CREATE TABLE t(x); ", nullptr, nullptr, nullptr), SQLITE_OK);
+  std::thread release([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    sqlite3_exec(other, "COMMIT", nullptr, nullptr, nullptr);
+  });
+  EXPECT_NO_THROW((void)open_sqlite_store(held));
+  release.join();
+  sqlite3_close(other);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(StoreUrlTest, OtherSchemesAndEmptyLocationsNameTheField) {
   for (const std::string url : {"mysql:pbd", "pbd-models.db", "sqlite:", "postgresql:"}) {
     try {
