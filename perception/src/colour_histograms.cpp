@@ -241,13 +241,21 @@ void CchScanner::set_scan(const ScanOptions& scan) {
   scan_ = scan;
 }
 
-void CchScanner::set_image(const api::ImageRgb8& image) {
+void CchScanner::set_image(const api::ImageRgb8& image, const api::ImageGray8* mask) {
   check_rgb(image, "image");
+  if (mask != nullptr) check_mask(image, *mask);
   if (image.width < scan_.window_width || image.height < scan_.window_height) {
     throw PerceptionError(ErrorCode::kImageSize, "image", std::to_string(image.width) + "x" + std::to_string(image.height),
                           "smaller than the search window");
   }
   quantise(image, palette_, index_);
+  // Pixels outside the mask take an index no colour has: they count
+  // neither as a pair's first pixel nor as a neighbour.
+  if (mask != nullptr) {
+    for (std::size_t i = 0; i < index_.data.size(); ++i) {
+      if (mask->data[i] == 0) index_.data[i] = kOutside;
+    }
+  }
   const int w = image.width, h = image.height;
   const int r = static_cast<int>(half_width_.size() / 2);
   const std::size_t nc = palette_.size(), nc2 = nc * nc, W1 = static_cast<std::size_t>(w) + 1;
@@ -291,11 +299,15 @@ void CchScanner::set_image(const api::ImageRgb8& image) {
     std::fill(out_row, out_row + nc2, 0);
     const std::uint8_t* src = index_.row(v);
     for (int u = 0; u < w; ++u) {
-      const std::size_t ci = src[u];
-      for (std::size_t j = 0; j < nc; ++j) row_sum[ci * nc + j] += neighbours_[(j * H + static_cast<std::size_t>(v)) * W + static_cast<std::size_t>(u)];
-      row_sum[ci * nc + ci] -= 1;  // not the pixel with itself
       std::int32_t* out = out_row + (static_cast<std::size_t>(u) + 1) * nc2;
       const std::int32_t* up = up_row + (static_cast<std::size_t>(u) + 1) * nc2;
+      const std::size_t ci = src[u];
+      if (ci == kOutside) {
+        for (std::size_t k = 0; k < nc2; ++k) out[k] = up[k] + row_sum[k];
+        continue;
+      }
+      for (std::size_t j = 0; j < nc; ++j) row_sum[ci * nc + j] += neighbours_[(j * H + static_cast<std::size_t>(v)) * W + static_cast<std::size_t>(u)];
+      row_sum[ci * nc + ci] -= 1;  // not the pixel with itself
       for (std::size_t k = 0; k < nc2; ++k) out[k] = up[k] + row_sum[k];
     }
   }
@@ -348,12 +360,13 @@ void CchScanner::votes_naive(const api::ColourCooccurrence& model, VoteMatrix& o
       for (int v = r * scan_.step; v < r * scan_.step + scan_.window_height; ++v) {
         for (int u = c * scan_.step; u < c * scan_.step + scan_.window_width; ++u) {
           const std::size_t ci = index_.at(u, v);
+          if (ci == kOutside) continue;
           for (int dy = -rad; dy <= rad; ++dy) {
             const int y = v + dy;
             if (y < 0 || y >= h) continue;
             const int hw = half_width_[static_cast<std::size_t>(dy + rad)];
             for (int x = std::max(0, u - hw); x <= std::min(w - 1, u + hw); ++x) {
-              if (x == u && dy == 0) continue;
+              if ((x == u && dy == 0) || index_.at(x, y) == kOutside) continue;
               counts[ci * nc + index_.at(x, y)] += 1;
               total += 1;
             }

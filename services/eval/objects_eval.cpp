@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 
 #include "pbd/perception/calibration.hpp"
 #include "pbd/perception/evaluation.hpp"
+#include "pbd/perception/object_localisation.hpp"
 #include "pbd/perception/object_recognition.hpp"
 #include "pbd/perception/pipeline.hpp"
 #include "pbd/perception/pictures.hpp"
@@ -30,15 +32,6 @@ std::vector<std::pair<std::size_t, std::uint16_t>> visible(const sim::Scene& sce
     if (n >= min_pixels) out.emplace_back(scene.objects[i].model, id);
   }
   return out;
-}
-
-// Screen -> table homography of the plane z = z_m (eq. 4 with four correspondences at that height).
-Eigen::Matrix3d plane_homography(const api::StereoRig& rig, double z_m) {
-  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
-  const std::array<Eigen::Vector2d, 4> table{{{-0.3, -0.12}, {0.3, -0.12}, {0.3, 0.3}, {-0.3, 0.3}}};
-  std::array<Eigen::Vector2d, 4> px;
-  for (std::size_t i = 0; i < 4; ++i) px[i] = rig.left.project(left_from_table * Eigen::Vector3d(table[i].x(), table[i].y(), z_m));
-  return perception::homography_from_points(px, table);
 }
 
 }  // namespace
@@ -115,17 +108,22 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
   sim::SceneSamplerOptions test_sampler;
   test_sampler.occluder_probability = o.occluder_probability;
   perception::CchScanner scanner(palette, 10.0, o.scan);
+
   perception::VoteMatrix votes;
   double localise_s = 0;
   perception::PipelineOptions popt;
   popt.update_map = false;
   perception::StereoPipeline pipeline(rig, popt);
+  perception::TemplateMatchOptions tmo;
+  tmo.iterations = 20;  // as the attention analysis
+  const perception::TemplateMatcher matcher(cat.objects, tmo);
   for (int i = 0; i < o.test_scenes; ++i) {
     const std::uint64_t seed = o.test_first_seed + static_cast<std::uint64_t>(i);
     const auto scene = sim::sample_scene(cat, seed, test_sampler);
     const auto f = renderer.render(scene, seed);
+    const auto frame = pipeline.process(f.left, f.right);
+    const auto candidates = frame.has_value() ? perception::candidate_mask(frame.value().scene, o.width, o.height, o.localisation) : api::ImageGray8{};
     if (o.stereo_regions) {
-      const auto frame = pipeline.process(f.left, f.right);
       if (frame.has_value()) {
         for (const auto& region : frame.value().scene.objects) {
           double best = 0;
@@ -172,15 +170,58 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
         scanner.set_scan(perception::ScanOptions{side, side, o.scan.step});
       }
       scanner.votes(it->cch, votes);
-      const auto loc = perception::localise(votes, o.grow_fraction);
-      localise_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double mid_height = cat.objects[model].bounds().max().z() / 2;
-      const Eigen::Vector2d est = perception::apply_homography(plane_homography(rig, mid_height), loc.pixel);
+      const Eigen::Matrix3d h_mid = perception::plane_homography(rig, mid_height);
+      const auto whole = perception::localise(votes, o.grow_fraction);
+      perception::Localisation loc = whole;
+      Eigen::Vector2d est = perception::apply_homography(h_mid, whole.pixel);
+      if (o.region_localisation && frame.has_value()) {
+        scanner.set_image(f.left, &candidates);
+        scanner.votes(it->cch, votes);
+        const auto at = perception::locate_object(votes, frame.value().scene, frame.value().cloud, rig, matcher, model, o.localisation);
+        loc = at.image;
+        est = at.position.head<2>();
+        ++(at.source == perception::LocationSource::kRegionTemplate ? res.from_region : res.from_image);
+        if (std::getenv("PBD_DEBUG_LOC")) {
+          const auto tm = perception::label_mask(f.ids, id);
+          std::string ious;
+          for (std::size_t k = 0; k < frame.value().scene.objects.size(); ++k) {
+            const auto& rg = frame.value().scene.objects[k];
+            const double iou = perception::mask_iou(rg.mask, tm);
+            if (iou > 0.05) ious += " r" + std::to_string(k) + ":" + std::to_string(iou).substr(0, 4) + "/" + std::to_string(rg.points);
+          }
+          const Eigen::Vector2d tr = f.objects[id - sim::kFirstObjectId].table_from_object.translation().head<2>();
+          const Eigen::Vector2d st = perception::apply_homography(h_mid, at.image.pixel);
+          const auto& rg = frame.value().scene.objects[std::max(0, at.region)];
+          const Eigen::Vector2d bc = (rg.extent.min().head<2>() + rg.extent.max().head<2>()) / 2;
+          std::printf("DBG start %.1f bbox %.1f cen %.1f yaw %.2f ", 1000 * (st - tr).norm(), 1000 * (bc - tr).norm(), 1000 * (rg.centroid.head<2>() - tr).norm(), at.yaw);
+          std::printf("DBG seed %llu %s err %.1f chosen r%d vote %.4f peak %.3f overlaps%s occl %d\n", (unsigned long long)seed, name.c_str(),
+                      1000 * (est - tr).norm(), at.region, at.image.peak_vote, whole.peak_vote, ious.c_str(), (int)scene.occluder.has_value());
+        }
+      } else {
+        ++res.from_image;
+      }
+      localise_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const Eigen::Vector2d truth = f.objects[id - sim::kFirstObjectId].table_from_object.translation().head<2>();
       res.localisation_error_mm.push_back(1000 * (est - truth).norm());
+      res.image_localisation_error_mm.push_back(1000 * (perception::apply_homography(h_mid, whole.pixel) - truth).norm());
+      // Eq. 4 itself: the image of the true mid-height centre maps back
+      // exactly; the true mask's pixel centroid (what a perfect vote
+      // localisation would give) does not, by the visible side's offset.
+      const Eigen::Vector3d centre(truth.x(), truth.y(), mid_height);
+      const Eigen::Vector2d centre_px = rig.left.project(rig.table_from_left.inverse() * centre);
+      res.homography_error_mm.push_back(1000 * (perception::apply_homography(h_mid, centre_px) - truth).norm());
+      const auto mask = perception::label_mask(f.ids, id);
+      Eigen::Vector2d mask_px = Eigen::Vector2d::Zero();
+      double n = 0;
+      for (int v = 0; v < mask.height; ++v) {
+        for (int u = 0; u < mask.width; ++u) {
+          if (mask.at(u, v)) mask_px += Eigen::Vector2d(u, v), n += 1;
+        }
+      }
+      res.mask_centroid_error_mm.push_back(1000 * (perception::apply_homography(h_mid, mask_px / n) - truth).norm());
       if (!o.pictures_dir.empty() && static_cast<int>(res.localisation_error_mm.size()) <= o.pictures) {
         const std::string stem = o.pictures_dir + "/view" + std::to_string(res.localisation_error_mm.size()) + "_" + name;
-        const auto mask = perception::label_mask(f.ids, id);
         perception::write_image(perception::mask_picture(f.left, mask), stem + "_mask.png");
         perception::write_image(perception::vote_matrix_picture(votes, o.width, o.height, &loc.pixel), stem + "_votes.png");
         perception::write_image(perception::hue_histogram_picture(features.hue_histogram), stem + "_hue.png");
@@ -194,7 +235,6 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
 
 int eval_objects(const ObjectEvalOptions& o) {
   const auto r = evaluate_objects(o);
-  const auto q = quantiles(r.localisation_error_mm);
   std::printf("objects: %d training views (seeds %llu-%llu, no hand), %d held-out views (seeds %llu-%llu, hand over %.0f %% of scenes), %dx%d\n",
               r.train_views, static_cast<unsigned long long>(o.train_first_seed),
               static_cast<unsigned long long>(o.train_first_seed + static_cast<std::uint64_t>(o.train_scenes) - 1), r.test_views,
@@ -205,9 +245,19 @@ int eval_objects(const ObjectEvalOptions& o) {
               o.colours, r.correct, r.wrong, 100 * r.error_rate(), r.unknown, 100 * r.unknown_rate(), r.max_distance);
   std::printf("  leave-one-label-out: %d of %d views of an unstored label got a label (%.1f %%), the rest \"unknown\"\n", r.novel_wrong,
               r.novel_views, r.novel_views ? 100.0 * r.novel_wrong / r.novel_views : 0.0);
-  std::printf("  localisation (CCH vote matrix, eq. 4 at mid-height): median %.1f mm, p90 %.1f mm, max %.1f mm; within 20 mm %.1f %%, "
-              "within 50 mm %.1f %%; %.2f ms per view\n",
-              q[0], q[1], q[2], 100 * r.localised_within(20), 100 * r.localised_within(50), r.localise_ms);
+  auto line = [](const char* what, const std::vector<double>& e) {
+    const auto q = quantiles(e);
+    std::printf("  %s: median %.1f mm, p90 %.1f mm, max %.1f mm; within 10 mm %.1f %%, within 20 mm %.1f %%, within 50 mm %.1f %%\n", what, q[0], q[1],
+                q[2], 100 * ObjectEvalResult::fraction_within(e, 10), 100 * ObjectEvalResult::fraction_within(e, 20),
+                100 * ObjectEvalResult::fraction_within(e, 50));
+  };
+  line(o.region_localisation ? "localisation (CCH votes in the stereo regions, template matching)" : "localisation (CCH votes, eq. 4 at mid-height)",
+       r.localisation_error_mm);
+  std::printf("    %d views placed from a stereo region, %d from the whole image's votes; %.2f ms per view (votes + localisation, "
+              "stereo not counted)\n", r.from_region, r.from_image, r.localise_ms);
+  line("baseline: whole-image CCH votes, eq. 4 at mid-height", r.image_localisation_error_mm);
+  line("eq. 4 check: true centre's image through eq. 4", r.homography_error_mm);
+  line("eq. 4 check: true mask's pixel centroid through eq. 4", r.mask_centroid_error_mm);
   if (o.stereo_regions) {
     std::printf("  stereo regions (depth + table segmentation): %d matched to an object (IoU >= %.2f): correct %d, wrong %d (%.2f %%), "
                 "unknown %d; %d unmatched regions, %d of them labelled\n",

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "pbd/perception/colour_histograms.hpp"
+#include "pbd/perception/object_localisation.hpp"
 
 namespace pbd::eval {
 
@@ -33,7 +34,12 @@ struct ObjectEvalOptions {
   /// image size at 0.75 m, 8-80 pixels.
   bool object_windows = true;
   double window_fraction = 0.5;
-  double grow_fraction = 0.6;             ///< localisation's region-growing threshold (fraction of peak - median above the median)
+  double grow_fraction = 0.6;             ///< whole-image localisation's region-growing threshold (fraction of peak - median above the median)
+  /// Localise in the stereo regions (perception::locate_object: the region
+  /// with the strongest vote, placed by template matching) instead of
+  /// through the whole image's votes and the homography alone.
+  bool region_localisation = true;
+  perception::ObjectLocalisationOptions localisation;
   /// "Unknown" threshold: this factor times the largest distance of a
   /// training view to its own label's model.
   double unknown_factor = 0.5;
@@ -59,6 +65,11 @@ struct ObjectEvalResult {
   int novel_views = 0;   ///< leave-one-label-out: held-out views whose label is not stored
   int novel_wrong = 0;   ///< ... given a (necessarily wrong) label
   std::vector<double> localisation_error_mm;  ///< per held-out view: |estimated - true| table position, mm
+  std::vector<double> image_localisation_error_mm;  ///< ... of the whole image's votes through eq. 4 (the baseline)
+  std::vector<double> homography_error_mm;     ///< ... of eq. 4 applied to the image of the true mid-height centre (its own error)
+  std::vector<double> mask_centroid_error_mm;  ///< ... of eq. 4 applied to the true mask's pixel centroid (a perfect vote localisation)
+  int from_region = 0;  ///< views placed from a stereo region (template matching)
+  int from_image = 0;   ///< views placed from the whole image's votes (no region won)
   double localise_ms = 0;  ///< mean time of set_image + votes + localise per view, ms
   int region_views = 0;     ///< stereo regions matched to a true object (stereo_regions)
   int region_correct = 0;   ///< ... recognised with its label
@@ -70,11 +81,13 @@ struct ObjectEvalResult {
   [[nodiscard]] double error_rate() const noexcept { return test_views ? double(wrong) / test_views : 0; }
   [[nodiscard]] double unknown_rate() const noexcept { return test_views ? double(unknown) / test_views : 0; }
   /// Fraction of localisation errors <= `mm`.
-  [[nodiscard]] double localised_within(double mm) const noexcept {
-    if (localisation_error_mm.empty()) return 0;
+  [[nodiscard]] double localised_within(double mm) const noexcept { return fraction_within(localisation_error_mm, mm); }
+  /// Fraction of `errors` <= `mm` (0 for none).
+  [[nodiscard]] static double fraction_within(const std::vector<double>& errors, double mm) noexcept {
+    if (errors.empty()) return 0;
     std::size_t n = 0;
-    for (double e : localisation_error_mm) n += e <= mm ? 1 : 0;
-    return double(n) / double(localisation_error_mm.size());
+    for (double e : errors) n += e <= mm ? 1 : 0;
+    return double(n) / double(errors.size());
   }
 };
 

@@ -104,9 +104,12 @@ class CchScanner {
   CchScanner(std::vector<Eigen::Vector3d> palette, double max_distance_px = 10.0, ScanOptions scan = {});
 
   /// Prepares the integral images of `image` (RGB); after it, votes() for
-  /// any model is cheap. Throws PerceptionError kImageType, kImageSize if the
-  /// image is smaller than the window.
-  void set_image(const api::ImageRgb8& image);
+  /// any model is cheap. With `mask` (1 channel, the image's size), only
+  /// its non-zero pixels count, as a pair's pixel and as its neighbour: the
+  /// scan sees only the object regions (a window over none of them votes 0).
+  /// Throws PerceptionError kImageType, kImageSize if the image is smaller
+  /// than the window or the mask's size differs.
+  void set_image(const api::ImageRgb8& image, const api::ImageGray8* mask = nullptr);
   /// Vote matrix of `model` (a CCH over this scanner's palette) over the last
   /// set_image(), into `out`. Throws PerceptionError kBadOption if the
   /// model's size does not fit the palette, or no image was set.
@@ -126,6 +129,7 @@ class CchScanner {
 
  private:
   void check_model(const api::ColourCooccurrence& model, VoteMatrix& out) const;
+  static constexpr std::uint8_t kOutside = 255;  // index_ of a pixel outside set_image()'s mask (palettes have <= 16 colours)
 
   std::vector<Eigen::Vector3d> palette_;
   double max_distance_;

@@ -1,0 +1,89 @@
+#pragma once
+
+// Where a known object is in a new scene (Ekvall & Kragic §IV.B.3, with the
+// stereo regions of Ogawara et al. §3.4): the stereo pipeline's object
+// regions are the candidates, the localisation of the object's CCH votes
+// inside the winning region gives its image position, and 3D template matching of
+// the object's template against the region's points, started there, gives
+// its table position. The image is scanned only where the candidate
+// regions (standing on the table) are, and the region holding the
+// strongest vote is the object's. Without a region that wins (no stereo, the object
+// not segmented), the whole-image localisation goes through the
+// screen-to-table homography of eq. 4 at the object's mid-height.
+//
+// Scanning the whole image lets a similar-coloured distractor, the table's
+// colour or the hand win the vote; restricting the vote to regions that
+// stand on the table and taking the position from depth removes most of
+// those errors (figures: pbd-eval objects).
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <vector>
+
+#include "pbd/api/camera.hpp"
+#include "pbd/perception/cloud.hpp"
+#include "pbd/api/object_model.hpp"
+#include "pbd/perception/colour_histograms.hpp"
+#include "pbd/perception/table.hpp"
+#include "pbd/perception/template_matching.hpp"
+
+namespace pbd::perception {
+
+/// Screen -> table homography of the horizontal plane z = `z_m` (table
+/// frame, m) for the rig's left camera, from the images of four points of
+/// that plane (eq. 4): H * (u, v, 1) ~ (x, y, 1), x and y in m.
+[[nodiscard]] Eigen::Matrix3d plane_homography(const api::StereoRig& rig, double z_m);
+
+/// How an object is localised.
+struct ObjectLocalisationOptions {
+  double grow_fraction = 0.6;  ///< localise()'s region-growing threshold, (0, 1]
+  /// A region takes part when it stands on the table (a floating region is
+  /// the hand or arm) and has at least this many points.
+  int min_region_points = 30;
+  double min_height_m = 0.012;  ///< the segmentation's TableOptions::min_height_m (what "stands on the table" is measured from), m
+  /// Template matching is given the region's points within the template's
+  /// footprint radius plus this of the start (horizontally) and at most this
+  /// above its top: a neighbour merged into the region and the hand over it
+  /// stay out, m (> 0).
+  double crop_margin_m = 0.02;
+  int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
+};
+
+/// The union of the masks of `scene`'s regions that take part in
+/// localisation (standing, at least min_region_points; 255 on their
+/// pixels), `width` x `height`: the mask to scan the image with
+/// (CchScanner::set_image()). Throws PerceptionError kImageSize when a
+/// region's mask is not that size.
+[[nodiscard]] api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& options = {});
+
+/// Where the position came from.
+enum class LocationSource {
+  kRegionTemplate = 0,  ///< a stereo region, placed by template matching
+  kImageVotes = 1,      ///< the votes' localisation through the homography (no region won, or too few of its points near it)
+};
+
+/// A localised object.
+struct ObjectLocation {
+  LocationSource source = LocationSource::kImageVotes;
+  int region = -1;                 ///< index of the winning region in TableScene::objects, -1 for none
+  Localisation image;              ///< localisation of the votes (inside the region when one won), pixels
+  /// The object's position: centre of the face it stands on, table frame, m
+  /// (z on the table plane for kImageVotes).
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double yaw = 0;                  ///< rotation about the table's z from template matching, rad (0 for kImageVotes)
+};
+
+/// Localises the object whose template is `template_index` of `matcher` in
+/// one frame: `votes` is its CCH vote matrix over the frame's left image
+/// (scanned with candidate_mask(), or over the whole image), `scene` and
+/// `cloud` the frame's segmentation and organised cloud, `rig` the frame's
+/// rig. The winning region is the candidate holding the strongest cell (a
+/// cell belongs to the region its window centre falls in). Throws
+/// PerceptionError kBadOption for an empty vote matrix, options out of
+/// range or a bad template index, kImageSize when the cloud and the region
+/// masks differ in size.
+[[nodiscard]] ObjectLocation locate_object(const VoteMatrix& votes, const TableScene& scene, const PointCloud& cloud,
+                                           const api::StereoRig& rig, const TemplateMatcher& matcher, std::size_t template_index,
+                                           const ObjectLocalisationOptions& options = {});
+
+}  // namespace pbd::perception

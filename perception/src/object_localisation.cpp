@@ -1,0 +1,136 @@
+#include "pbd/perception/object_localisation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "pbd/perception/error.hpp"
+#include "region_points.hpp"
+
+namespace pbd::perception {
+
+Eigen::Matrix3d plane_homography(const api::StereoRig& rig, double z_m) {
+  // Four points of the plane spread over the view (the table's working
+  // area); any four in general position give the same H.
+  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
+  const std::array<Eigen::Vector2d, 4> table{{{-0.3, -0.12}, {0.3, -0.12}, {0.3, 0.3}, {-0.3, 0.3}}};
+  std::array<Eigen::Vector2d, 4> px;
+  for (std::size_t i = 0; i < 4; ++i) px[i] = rig.left.project(left_from_table * Eigen::Vector3d(table[i].x(), table[i].y(), z_m));
+  return homography_from_points(px, table);
+}
+
+namespace {
+
+bool candidate(const ObjectRegion& r, const TableScene& scene, const ObjectLocalisationOptions& o) {
+  return static_cast<int>(r.points) >= o.min_region_points && detail::standing(r, scene.table, o.min_height_m, r.mask.height);
+}
+
+void check_size(const TableScene& scene, int width, int height) {
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    const auto& m = scene.objects[k].mask;
+    if (m.width != width || m.height != height || m.data.size() != m.pixels()) {
+      throw PerceptionError(ErrorCode::kImageSize, "scene.objects[" + std::to_string(k) + "].mask",
+                            std::to_string(m.width) + "x" + std::to_string(m.height),
+                            "need " + std::to_string(width) + "x" + std::to_string(height));
+    }
+  }
+}
+
+}  // namespace
+
+api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& o) {
+  check_size(scene, width, height);
+  api::ImageGray8 out(width, height, 1, 0);
+  for (const auto& r : scene.objects) {
+    if (!candidate(r, scene, o)) continue;
+    for (std::size_t i = 0; i < out.data.size(); ++i) out.data[i] |= r.mask.data[i];
+  }
+  return out;
+}
+
+ObjectLocation locate_object(const VoteMatrix& votes, const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+                             const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
+  if (votes.votes.empty()) throw PerceptionError(ErrorCode::kBadOption, "votes", "empty", "the vote matrix has no cell");
+  if (!(o.crop_margin_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "crop_margin_m", std::to_string(o.crop_margin_m), "must be > 0");
+  if (o.max_template_points < 10) {
+    throw PerceptionError(ErrorCode::kBadOption, "max_template_points", std::to_string(o.max_template_points), "must be >= 10");
+  }
+  if (template_index >= matcher.templates().size()) {
+    throw PerceptionError(ErrorCode::kBadOption, "template_index", std::to_string(template_index),
+                          "only " + std::to_string(matcher.templates().size()) + " templates");
+  }
+  check_size(scene, cloud.width(), cloud.height());
+  // The template's height and footprint radius, from its surface samples.
+  double top = 0, radius = 0;
+  for (const auto& p : matcher.templates()[template_index].points) top = std::max(top, p.z()), radius = std::max(radius, p.head<2>().norm());
+  const Eigen::Matrix3d h_mid = plane_homography(rig, top / 2);
+  auto cell_in = [&](const ObjectRegion& r, int col, int row) {
+    const Eigen::Vector2d c = votes.window_centre(col, row);
+    const int u = static_cast<int>(std::lround(c.x())), v = static_cast<int>(std::lround(c.y()));
+    return u >= 0 && v >= 0 && u < r.mask.width && v < r.mask.height && r.mask.at(u, v) != 0;
+  };
+
+  ObjectLocation out;
+  double best = 0;
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    const auto& r = scene.objects[k];
+    if (!candidate(r, scene, o)) continue;
+    for (int row = 0; row < votes.rows; ++row) {
+      for (int col = 0; col < votes.cols; ++col) {
+        if (votes.at(col, row) > best && cell_in(r, col, row)) best = votes.at(col, row), out.region = static_cast<int>(k);
+      }
+    }
+  }
+  if (out.region < 0) {
+    out.image = localise(votes, o.grow_fraction);
+    out.position = detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
+    return out;
+  }
+
+  // Votes inside the winning region only, localised there; the region's
+  // points near that place fitted by the object's template, started there.
+  const auto& region = scene.objects[static_cast<std::size_t>(out.region)];
+  VoteMatrix inside = votes;
+  for (int row = 0; row < votes.rows; ++row) {
+    for (int col = 0; col < votes.cols; ++col) {
+      if (!cell_in(region, col, row)) inside.votes[static_cast<std::size_t>(row) * static_cast<std::size_t>(votes.cols) + static_cast<std::size_t>(col)] = 0;
+    }
+  }
+  out.image = localise(inside, o.grow_fraction);
+  const Eigen::Vector3d vote_start = detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
+  out.position = vote_start;
+  // Two starts: where the votes put the object, and the middle of the
+  // region's extent (the object itself when the region is that object
+  // alone; the votes' place is the better one when the region merges
+  // several). The template's fit with the lower likelihood wins.
+  const Eigen::Vector3d box_start =
+      detail::on_plane(scene.table, (region.extent.min().head<2>() + region.extent.max().head<2>()) / 2);
+  std::vector<Eigen::Vector3d> points;
+  detail::region_points(cloud, region, std::numeric_limits<std::size_t>::max(), points);
+  const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
+  std::vector<Eigen::Vector3d> near;
+  double best_like = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& start : {vote_start, box_start}) {
+    near.clear();
+    for (const auto& p : points) {
+      if ((p - start).head<2>().squaredNorm() <= reach2 && scene.table.height(p) <= top + o.crop_margin_m) near.push_back(p);
+    }
+    if (near.size() < 10) continue;
+    const std::size_t stride =
+        (near.size() + static_cast<std::size_t>(o.max_template_points) - 1) / static_cast<std::size_t>(o.max_template_points);
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
+    near.resize(kept);
+    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation());
+    if (m.likelihood >= best_like) continue;
+    best_like = m.likelihood;
+    out.source = LocationSource::kRegionTemplate;
+    out.position = m.table_from_object.translation();
+    const Eigen::Matrix3d rot = m.table_from_object.linear();
+    out.yaw = std::atan2(rot(1, 0), rot(0, 0));
+  }
+  return out;
+}
+
+}  // namespace pbd::perception
