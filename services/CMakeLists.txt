@@ -11,4 +11,4 @@ pbd_executable(pbd-gateway SOURCES gateway/main.cpp gateway/http_api.cpp gateway
   DEPS pbd::common pbd::learning pbd::sim nlohmann_json::nlohmann_json PkgConfig::HTTPLIB prometheus-cpp::core)
 pbd_executable(pbdctl SOURCES pbdctl/main.cpp
   DEPS pbd::api pbd::learning pbd::sim CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
-pbd_executable(pbd-eval SOURCES eval/main.cpp eval/stereo_eval.cpp eval/objects_eval.cpp eval/bundle_cmd.cpp DEPS pbd::learning pbd::perception pbd::sim CLI11::CLI11)
+pbd_executable(pbd-eval SOURCES eval/main.cpp eval/stereo_eval.cpp eval/objects_eval.cpp eval/bundle_cmd.cpp eval/photos_eval.cpp DEPS pbd::learning pbd::perception pbd::sim CLI11::CLI11 nlohmann_json::nlohmann_json)

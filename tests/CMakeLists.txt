@@ -147,6 +147,10 @@ pbd_test(perception_object_recognition_test SOURCES perception/object_recognitio
 add_executable(cch_bench bench/cch_bench.cpp)
 target_link_libraries(cch_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark)
 pbd_target_defaults(cch_bench)
+pbd_test(perception_photos_eval_test SOURCES perception/photos_eval_test.cpp ../services/eval/photos_eval.cpp ../services/eval/objects_eval.cpp
+  DEPS pbd::perception pbd::sim nlohmann_json::nlohmann_json)
+target_include_directories(perception_photos_eval_test PRIVATE ${PROJECT_SOURCE_DIR}/services/eval)
+target_compile_definitions(perception_photos_eval_test PRIVATE PBD_OPENCV_SAMPLES_DIR="/usr/share/doc/opencv-doc/examples/data")
 pbd_test(perception_motion_test SOURCES perception/motion_test.cpp DEPS pbd::perception pbd::sim)
 pbd_test(perception_template_matching_test SOURCES perception/template_matching_test.cpp DEPS pbd::perception pbd::sim)
 # 3D template matching against pcl::IterativeClosestPoint (the baseline uses PCL's registration directly).

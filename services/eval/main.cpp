@@ -6,6 +6,7 @@
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
 //   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
 //   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10] [--pictures DIR]
+//   pbd-eval photos [--annotations F] [--dir /usr/share/doc/opencv-doc/examples/data] [--pictures DIR]
 //   pbd-eval bundle --task pour|table --out DIR [--seed 901] [--fps 5] [--tar]  (bundle_cmd.cpp)
 //   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
 //   (--help lists every option)
@@ -59,6 +60,7 @@
 #include "pbd/sim/tracker.hpp"
 #include "bundle_cmd.hpp"
 #include "objects_eval.hpp"
+#include "photos_eval.hpp"
 #include "stereo_eval.hpp"
 
 namespace {
@@ -643,6 +645,12 @@ int run(int argc, char** argv) {
   ob->add_option("--first-seed", objects.test_first_seed, "seed of the first held-out scene (training 5000 on, validation 7000 on)");
   ob->add_option("--colours", objects.colours, "k-means palette size")->check(CLI::Range(1, 16));
   ob->add_option("--pictures", objects.pictures_dir, "write PNG pictures of the first held-out views to this folder");
+  pbd::eval::PhotoEvalOptions photos;
+  auto* ph = app.add_subcommand("photos", "CCH localisation and colour recognition on real colour photographs (opencv-doc's graffiti and Aloe pairs)");
+  ph->add_option("--annotations", photos.annotations, "annotation file (default: data/photos/opencv_samples.json)");
+  ph->add_option("--dir", photos.images_dir, "folder of the photographs (Debian's opencv-doc by default)");
+  ph->add_option("--colours", photos.colours, "k-means palette size")->check(CLI::Range(1, 16));
+  ph->add_option("--pictures", photos.pictures_dir, "write PNG pictures (vote matrices, model boxes, true scene regions) to this folder");
   pbd::eval::BundleCmdOptions bundle_options;
   auto* bu = pbd::eval::add_bundle_command(app, bundle_options);
   try {
@@ -659,6 +667,7 @@ int run(int argc, char** argv) {
     if (st->parsed()) return pbd::eval::eval_stereo(stereo);
     if (ca->parsed()) return pbd::eval::eval_calibration(calib_dir, calib_out);
     if (ob->parsed()) return pbd::eval::eval_objects(objects);
+    if (ph->parsed()) return pbd::eval::eval_photos(photos);
     if (bu->parsed()) return pbd::eval::run_bundle(bundle_options);
     if (ge->parsed()) {
       ge_options.correct_boundaries = !raw_boundaries;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
 
 #include "pbd/perception/calibration.hpp"
 #include "pbd/perception/evaluation.hpp"
@@ -160,7 +159,7 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       else ++res.wrong;
       ++res.novel_views;
       if (leave_one_out[model].recognise(features).label != perception::kUnknownLabel) ++res.novel_wrong;
-      // Localisation of the true object's model in the whole image.
+      // Localisation of the true object's model: the whole image (the baseline) and the stereo regions.
       const auto t0 = std::chrono::steady_clock::now();
       scanner.set_image(f.left);
       const auto it = std::find_if(rec.models().begin(), rec.models().end(), [&](const api::ObjectModel& m) { return m.label == name; });
@@ -182,22 +181,6 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
         loc = at.image;
         est = at.position.head<2>();
         ++(at.source == perception::LocationSource::kRegionTemplate ? res.from_region : res.from_image);
-        if (std::getenv("PBD_DEBUG_LOC")) {
-          const auto tm = perception::label_mask(f.ids, id);
-          std::string ious;
-          for (std::size_t k = 0; k < frame.value().scene.objects.size(); ++k) {
-            const auto& rg = frame.value().scene.objects[k];
-            const double iou = perception::mask_iou(rg.mask, tm);
-            if (iou > 0.05) ious += " r" + std::to_string(k) + ":" + std::to_string(iou).substr(0, 4) + "/" + std::to_string(rg.points);
-          }
-          const Eigen::Vector2d tr = f.objects[id - sim::kFirstObjectId].table_from_object.translation().head<2>();
-          const Eigen::Vector2d st = perception::apply_homography(h_mid, at.image.pixel);
-          const auto& rg = frame.value().scene.objects[std::max(0, at.region)];
-          const Eigen::Vector2d bc = (rg.extent.min().head<2>() + rg.extent.max().head<2>()) / 2;
-          std::printf("DBG start %.1f bbox %.1f cen %.1f yaw %.2f ", 1000 * (st - tr).norm(), 1000 * (bc - tr).norm(), 1000 * (rg.centroid.head<2>() - tr).norm(), at.yaw);
-          std::printf("DBG seed %llu %s err %.1f chosen r%d vote %.4f peak %.3f overlaps%s occl %d\n", (unsigned long long)seed, name.c_str(),
-                      1000 * (est - tr).norm(), at.region, at.image.peak_vote, whole.peak_vote, ious.c_str(), (int)scene.occluder.has_value());
-        }
       } else {
         ++res.from_image;
       }

@@ -135,6 +135,42 @@ TEST(KmeansPalette, FindsTheColoursOfAnImage) {
   EXPECT_EQ(code_of([&] { (void)kmeans_palette({&im}, {&none}, 0, 3); }), ErrorCode::kBadOption);
 }
 
+TEST(CchScanner, MaskedScanCountsOnlyMaskPixels) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  const auto f = renderer.render(sim::sample_scene(cat, 31), 31);
+  const api::ImageGray8 none;
+  const auto palette = kmeans_palette({&f.left}, {&none}, 6, 1);
+  const auto object = label_mask(f.ids, sim::kFirstObjectId);
+  const auto model = region_cch(f.left, object, palette);
+  CchScanner scan(palette, 10, ScanOptions{24, 20, 7});
+  scan.set_image(f.left, &object);
+  VoteMatrix fast, slow;
+  scan.votes(model, fast);
+  scan.votes_naive(model, slow);
+  ASSERT_EQ(fast.votes.size(), slow.votes.size());
+  double peak = 0;
+  for (int r = 0; r < fast.rows; ++r) {
+    for (int c = 0; c < fast.cols; ++c) {
+      EXPECT_NEAR(fast.at(c, r), slow.at(c, r), 1e-9);
+      peak = std::max(peak, fast.at(c, r));
+      // A window over no mask pixel has no pair: vote 0.
+      bool any = false;
+      for (int v = r * 7; v < r * 7 + 20 && !any; ++v) {
+        for (int u = c * 7; u < c * 7 + 24 && !any; ++u) any = object.at(u, v) != 0;
+      }
+      if (!any) {
+        EXPECT_EQ(fast.at(c, r), 0.0);
+      }
+    }
+  }
+  // A window inside the object sees only the object's pairs.
+  EXPECT_GT(peak, 0.7);
+  const api::ImageGray8 small(10, 10, 1, 255);
+  EXPECT_EQ(code_of([&] { scan.set_image(f.left, &small); }), ErrorCode::kImageSize);
+}
+
 TEST(CchScanner, IncrementalVotesEqualTheNaiveOnes) {
   const auto rig = sim::head_stereo_rig(280, 200);
   const auto cat = api::load_object_catalog(api::default_object_catalog_path());

@@ -60,8 +60,14 @@ TEST(ObjectEvaluation, RecognisesAndLocalisesHeldOutObjects) {
   // Colour alone cannot tell a missing white-and-blue pack from the plate:
   // leave-one-label-out views are often given the look-alike's label.
   EXPECT_LE(static_cast<double>(r.novel_wrong) / r.novel_views, 0.3);
-  EXPECT_LT(q[0], 25.0);
-  EXPECT_GT(r.localised_within(50), 0.6);
+  // In the stereo regions with template matching: far better than the
+  // whole image's votes through eq. 4 (the baseline, measured alongside).
+  EXPECT_LT(q[0], 10.0);
+  EXPECT_GT(r.localised_within(20), 0.8);
+  EXPECT_GT(r.localised_within(20), eval::ObjectEvalResult::fraction_within(r.image_localisation_error_mm, 20) + 0.1);
+  EXPECT_GT(r.from_region, r.test_views / 2);
+  // Eq. 4 maps the image of the true mid-height centre back onto it.
+  EXPECT_LT(eval::quantiles(r.homography_error_mm)[2], 1e-3);
   // Regions of the stereo pipeline (not ground-truth masks).
   std::printf("stereo regions %d: correct %d, wrong %d, unknown %d; unmatched %d, labelled %d\n", r.region_views, r.region_correct,
               r.region_wrong, r.region_unknown, r.region_unmatched, r.region_unmatched_labelled);

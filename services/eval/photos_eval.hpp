@@ -1,0 +1,51 @@
+#pragma once
+
+// pbd-eval photos: CCH localisation and colour recognition on real colour
+// photographs. Each annotated pair (data/photos/opencv_samples.json) is a
+// model photograph, where a person marked object boxes by hand, and a scene
+// photograph of the same objects from another viewpoint, whose true
+// positions come from the pair's published ground truth (the Oxford
+// graffiti pair's homography, the Middlebury Aloe pair's disparity map),
+// not from pbd. A CCH model (palette by k-means over the model photograph)
+// is learnt from each box and localised in the scene photograph by the
+// scanned vote matrix; the error is in scene pixels (no metric scale is
+// known for these photographs, so no mm).
+
+#include <string>
+#include <vector>
+
+namespace pbd::eval {
+
+/// What the photographs evaluation reads.
+struct PhotoEvalOptions {
+  std::string annotations;  ///< annotation file (JSON); empty: <data dir>/photos/opencv_samples.json
+  std::string images_dir = "/usr/share/doc/opencv-doc/examples/data";  ///< where the photographs are (Debian's opencv-doc)
+  int colours = 10;          ///< k-means palette size (1-16)
+  double grow_fraction = 0.6;
+  int step = 2;              ///< scan step, pixels of the shrunk image
+  std::string pictures_dir;  ///< when set: vote matrices with the localisation, and the boxes, as PNG
+};
+
+/// One annotated object's result.
+struct PhotoObjectResult {
+  std::string pair;    ///< pair name
+  std::string object;  ///< object name
+  double box_px = 0;   ///< the model box's diagonal, model pixels
+  double error_px = 0;  ///< |localised - true| in the scene photograph, pixels at full resolution
+  std::string recognised;  ///< nearest model's label for the object's true scene region
+  /// Truth check: mean absolute RGB difference (0-255) between the model
+  /// box's pixels and the scene pixels the ground truth maps them to, and
+  /// the same with the mapping shifted by a quarter box (a wrong truth shows
+  /// as no smaller than the shifted one).
+  double truth_residual = 0;
+  double shifted_residual = 0;
+};
+
+/// Runs the evaluation. Throws api::InputError for an unreadable or bad
+/// annotation file, PerceptionError for unreadable photographs.
+[[nodiscard]] std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& options);
+
+/// pbd-eval photos: runs evaluate_photos() and prints per-object and overall figures; returns 0.
+int eval_photos(const PhotoEvalOptions& options);
+
+}  // namespace pbd::eval
