@@ -49,7 +49,24 @@ api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, c
   return out;
 }
 
-ObjectLocation locate_object(const VoteMatrix& votes, const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, const TableScene& scene,
+                                               const std::vector<Eigen::Vector3d>& palette, const DescribeOptions& options, int erode_px) {
+  std::vector<api::ObjectModel> out(scene.objects.size());
+  api::ImageGray8 eroded;
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    const auto& mask = scene.objects[k].mask;
+    const bool use_eroded = erode_px > 0 && detail::erode_mask(mask, erode_px, eroded) >= 50;
+    try {
+      out[k] = describe_region(image, use_eroded ? eroded : mask, palette, options);
+    } catch (const PerceptionError& e) {
+      if (e.code() != ErrorCode::kEmptyRegion) throw;
+    }
+  }
+  return out;
+}
+
+ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,
+                             const std::vector<api::ObjectModel>& region_models, const PointCloud& cloud, const api::StereoRig& rig,
                              const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
   if (votes.votes.empty()) throw PerceptionError(ErrorCode::kBadOption, "votes", "empty", "the vote matrix has no cell");
   if (!(o.crop_margin_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "crop_margin_m", std::to_string(o.crop_margin_m), "must be > 0");
@@ -59,6 +76,11 @@ ObjectLocation locate_object(const VoteMatrix& votes, const TableScene& scene, c
   if (template_index >= matcher.templates().size()) {
     throw PerceptionError(ErrorCode::kBadOption, "template_index", std::to_string(template_index),
                           "only " + std::to_string(matcher.templates().size()) + " templates");
+  }
+  if (!(o.vote_tie >= 0 && o.vote_tie < 1)) throw PerceptionError(ErrorCode::kBadOption, "vote_tie", std::to_string(o.vote_tie), "must be in [0, 1)");
+  if (region_models.size() != scene.objects.size()) {
+    throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
+                          "need one per region (" + std::to_string(scene.objects.size()) + ")");
   }
   check_size(scene, cloud.width(), cloud.height());
   // The template's height and footprint radius, from its surface samples.
@@ -72,15 +94,24 @@ ObjectLocation locate_object(const VoteMatrix& votes, const TableScene& scene, c
   };
 
   ObjectLocation out;
+  std::vector<double> peak(scene.objects.size(), 0.0);
   double best = 0;
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     const auto& r = scene.objects[k];
     if (!candidate(r, scene, o)) continue;
     for (int row = 0; row < votes.rows; ++row) {
       for (int col = 0; col < votes.cols; ++col) {
-        if (votes.at(col, row) > best && cell_in(r, col, row)) best = votes.at(col, row), out.region = static_cast<int>(k);
+        if (votes.at(col, row) > peak[k] && cell_in(r, col, row)) peak[k] = votes.at(col, row);
       }
     }
+    best = std::max(best, peak[k]);
+  }
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    if (best <= 0 || peak[k] < (1 - o.vote_tie) * best) continue;
+    const bool described = !region_models[k].cch.counts.empty() && region_models[k].cch.counts.size() == object.cch.counts.size();
+    const double d = described ? model_distance(region_models[k], object, o.distance) : std::numeric_limits<double>::max();
+    if (d < nearest || out.region < 0) nearest = d, out.region = static_cast<int>(k);
   }
   if (out.region < 0) {
     out.image = localise(votes, o.grow_fraction);
@@ -111,7 +142,30 @@ ObjectLocation locate_object(const VoteMatrix& votes, const TableScene& scene, c
   const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
   std::vector<Eigen::Vector3d> near;
   double best_like = std::numeric_limits<double>::infinity();
-  for (const Eigen::Vector3d& start : {vote_start, box_start}) {
+  // A region narrower than the template's footprint may be the object cut
+  // short (by an occluder, or the image columns the right camera does not
+  // see): starts with the footprint flush with each side of the extent too.
+  std::vector<Eigen::Vector3d> starts{vote_start, box_start};
+  for (int axis = 0; axis < 2; ++axis) {
+    if (region.extent.sizes()(axis) >= 2 * radius) continue;
+    for (const double edge : {region.extent.min()(axis) + radius, region.extent.max()(axis) - radius}) {
+      Eigen::Vector2d xy = box_start.head<2>();
+      xy(axis) = edge;
+      starts.push_back(detail::on_plane(scene.table, xy));
+    }
+  }
+  // A template point counts as seen only where the depth image could show
+  // it: inside the image, with depth there, and not behind something nearer.
+  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
+  const auto observable = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d c = left_from_table * p;
+    if (c.z() <= 0) return false;
+    const Eigen::Vector2d px = rig.left.project(c);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= cloud.width() || v >= cloud.height() || !cloud.valid(u, v)) return false;
+    return (left_from_table * cloud.point(u, v).cast<double>()).z() > c.z() - o.crop_margin_m;
+  };
+  for (const Eigen::Vector3d& start : starts) {
     near.clear();
     for (const auto& p : points) {
       if ((p - start).head<2>().squaredNorm() <= reach2 && scene.table.height(p) <= top + o.crop_margin_m) near.push_back(p);
@@ -122,7 +176,7 @@ ObjectLocation locate_object(const VoteMatrix& votes, const TableScene& scene, c
     std::size_t kept = 0;
     for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
     near.resize(kept);
-    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation());
+    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), observable);
     if (m.likelihood >= best_like) continue;
     best_like = m.likelihood;
     out.source = LocationSource::kRegionTemplate;

@@ -181,7 +181,7 @@ struct TemplateMatcher::Impl {
   std::vector<NearestGrid> grids;
 
   TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
-                      const Eigen::Vector3d& start, const Eigen::Vector3d& camera) const {
+                      const Eigen::Vector3d& start, const Eigen::Vector3d& camera, const Observable& observable) const {
     const auto& tpl = templates[index];
     const auto& tree = trees[index];
     const auto& grid = grids[index];
@@ -231,7 +231,7 @@ struct TemplateMatcher::Impl {
       std::size_t visible = 0;
       for (std::size_t k = 0; k < tpl.points.size(); ++k) {
         const Eigen::Vector3d p = pose * tpl.points[k];
-        if (p.z() < 0.005 || (pose.linear() * tpl.normals[k]).dot(camera - p) <= 0) continue;
+        if (p.z() < 0.005 || (pose.linear() * tpl.normals[k]).dot(camera - p) <= 0 || (observable && !observable(p))) continue;
         region_tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), 1, idx, d2);
         sum_b += std::min(std::sqrt(static_cast<double>(d2[0])), cap);
         ++visible;
@@ -277,12 +277,12 @@ void check_region(const std::vector<Eigen::Vector3d>& region) {
 }  // namespace
 
 TemplateMatch TemplateMatcher::match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                     const Eigen::Vector3d& camera) const {
+                                     const Eigen::Vector3d& camera, const Observable& observable) const {
   check_region(region);
   if (index >= impl_->templates.size()) throw PerceptionError(ErrorCode::kBadOption, "index", std::to_string(index), "no such template");
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(to_pcl(region));
-  return impl_->match(index, region, tree, start, camera);
+  return impl_->match(index, region, tree, start, camera, observable);
 }
 
 std::vector<double> TemplateMatcher::shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
@@ -303,7 +303,7 @@ std::vector<TemplateMatch> TemplateMatcher::match_all(const std::vector<Eigen::V
   tree.setInputCloud(to_pcl(region));
   std::vector<TemplateMatch> out;
   out.reserve(impl_->templates.size());
-  for (std::size_t k = 0; k < impl_->templates.size(); ++k) out.push_back(impl_->match(k, region, tree, start, camera));
+  for (std::size_t k = 0; k < impl_->templates.size(); ++k) out.push_back(impl_->match(k, region, tree, start, camera, {}));
   return out;
 }
 

@@ -644,6 +644,8 @@ int run(int argc, char** argv) {
   ob->add_option("--test-scenes", objects.test_scenes, "held-out scenes")->check(CLI::Range(1, 100000));
   ob->add_option("--first-seed", objects.test_first_seed, "seed of the first held-out scene (training 5000 on, validation 7000 on)");
   ob->add_option("--colours", objects.colours, "k-means palette size")->check(CLI::Range(1, 16));
+  ob->add_option("--vote-tie", objects.localisation.vote_tie, "regions within this fraction of the strongest vote compete on colour")
+      ->check(CLI::Range(0.0, 0.99));
   ob->add_option("--pictures", objects.pictures_dir, "write PNG pictures of the first held-out views to this folder");
   pbd::eval::PhotoEvalOptions photos;
   auto* ph = app.add_subcommand("photos", "CCH localisation and colour recognition on real colour photographs (opencv-doc's graffiti and Aloe pairs)");

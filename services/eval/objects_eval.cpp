@@ -107,6 +107,8 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
   sim::SceneSamplerOptions test_sampler;
   test_sampler.occluder_probability = o.occluder_probability;
   perception::CchScanner scanner(palette, 10.0, o.scan);
+  perception::ObjectLocalisationOptions localisation = o.localisation;
+  localisation.distance = ropt;
 
   perception::VoteMatrix votes;
   double localise_s = 0;
@@ -121,6 +123,8 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
     const auto scene = sim::sample_scene(cat, seed, test_sampler);
     const auto f = renderer.render(scene, seed);
     const auto frame = pipeline.process(f.left, f.right);
+    const auto region_models =
+        frame.has_value() ? perception::describe_regions(f.left, frame.value().scene, palette) : std::vector<api::ObjectModel>{};
     const auto candidates = frame.has_value() ? perception::candidate_mask(frame.value().scene, o.width, o.height, o.localisation) : api::ImageGray8{};
     if (o.stereo_regions) {
       if (frame.has_value()) {
@@ -177,7 +181,8 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       if (o.region_localisation && frame.has_value()) {
         scanner.set_image(f.left, &candidates);
         scanner.votes(it->cch, votes);
-        const auto at = perception::locate_object(votes, frame.value().scene, frame.value().cloud, rig, matcher, model, o.localisation);
+        const auto at =
+            perception::locate_object(votes, *it, frame.value().scene, region_models, frame.value().cloud, rig, matcher, model, localisation);
         loc = at.image;
         est = at.position.head<2>();
         ++(at.source == perception::LocationSource::kRegionTemplate ? res.from_region : res.from_image);

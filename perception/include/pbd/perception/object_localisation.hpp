@@ -7,7 +7,8 @@
 // the object's template against the region's points, started there, gives
 // its table position. The image is scanned only where the candidate
 // regions (standing on the table) are, and the region holding the
-// strongest vote is the object's. Without a region that wins (no stereo, the object
+// strongest vote is the object's (regions whose votes come close compete
+// on the colour model of their whole mask). Without a region that wins (no stereo, the object
 // not segmented), the whole-image localisation goes through the
 // screen-to-table homography of eq. 4 at the object's mid-height.
 //
@@ -24,6 +25,7 @@
 #include "pbd/perception/cloud.hpp"
 #include "pbd/api/object_model.hpp"
 #include "pbd/perception/colour_histograms.hpp"
+#include "pbd/perception/object_recognition.hpp"
 #include "pbd/perception/table.hpp"
 #include "pbd/perception/template_matching.hpp"
 
@@ -46,6 +48,11 @@ struct ObjectLocalisationOptions {
   /// above its top: a neighbour merged into the region and the hand over it
   /// stay out, m (> 0).
   double crop_margin_m = 0.02;
+  /// Regions whose strongest vote is within this fraction of the best
+  /// region's compete on the colour model of their whole mask: the nearest
+  /// to the object's (model_distance()) wins; in [0, 1), 0: the strongest vote alone.
+  double vote_tie = 0.15;
+  RecognitionOptions distance;  ///< weights of model_distance()
   int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
 };
 
@@ -55,6 +62,16 @@ struct ObjectLocalisationOptions {
 /// (CchScanner::set_image()). Throws PerceptionError kImageSize when a
 /// region's mask is not that size.
 [[nodiscard]] api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& options = {});
+
+/// The colour model of each region of `scene` over `palette`, as
+/// locate_object() takes them: describe_region() of the region's mask
+/// eroded by `erode_px` pixels (stereo fattens outlines with background;
+/// the mask as it is when fewer than 50 pixels would be left). A region
+/// with no pixel pair gets an empty model (no CCH counts). Throws
+/// PerceptionError as describe_region() for a bad image or palette.
+[[nodiscard]] std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, const TableScene& scene,
+                                                             const std::vector<Eigen::Vector3d>& palette,
+                                                             const DescribeOptions& options = {}, int erode_px = 2);
 
 /// Where the position came from.
 enum class LocationSource {
@@ -73,16 +90,19 @@ struct ObjectLocation {
   double yaw = 0;                  ///< rotation about the table's z from template matching, rad (0 for kImageVotes)
 };
 
-/// Localises the object whose template is `template_index` of `matcher` in
-/// one frame: `votes` is its CCH vote matrix over the frame's left image
-/// (scanned with candidate_mask(), or over the whole image), `scene` and
-/// `cloud` the frame's segmentation and organised cloud, `rig` the frame's
-/// rig. The winning region is the candidate holding the strongest cell (a
-/// cell belongs to the region its window centre falls in). Throws
-/// PerceptionError kBadOption for an empty vote matrix, options out of
-/// range or a bad template index, kImageSize when the cloud and the region
-/// masks differ in size.
-[[nodiscard]] ObjectLocation locate_object(const VoteMatrix& votes, const TableScene& scene, const PointCloud& cloud,
+/// Localises the object `object` (its stored colour model; its template is
+/// `template_index` of `matcher`) in one frame: `votes` is its CCH vote
+/// matrix over the frame's left image (scanned with candidate_mask(), or
+/// over the whole image), `scene` and `cloud` the frame's segmentation and
+/// organised cloud, `region_models` describe_regions() of the frame, `rig`
+/// the frame's rig. The winning region is the candidate holding the
+/// strongest cell (a cell belongs to the region its window centre falls
+/// in), or among candidates within vote_tie of it the one nearest in
+/// colour. Throws PerceptionError kBadOption for an empty vote matrix,
+/// options out of range, a bad template index or region_models not one per
+/// region, kImageSize when the cloud and the region masks differ in size.
+[[nodiscard]] ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,
+                                           const std::vector<api::ObjectModel>& region_models, const PointCloud& cloud,
                                            const api::StereoRig& rig, const TemplateMatcher& matcher, std::size_t template_index,
                                            const ObjectLocalisationOptions& options = {});
 

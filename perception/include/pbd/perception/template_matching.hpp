@@ -8,6 +8,7 @@
 // templates. PCL stays in the source (pimpl).
 
 #include <Eigen/Geometry>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -66,13 +67,20 @@ class TemplateMatcher {
   TemplateMatcher(TemplateMatcher&&) noexcept;
   TemplateMatcher& operator=(TemplateMatcher&&) noexcept;
 
+  /// Whether the camera could have seen a point (table frame, m) at all.
+  using Observable = std::function<bool(const Eigen::Vector3d&)>;
+
   /// Aligns template `index` to `region` (points of one object, table frame,
   /// m), started standing on the table at `start` (x, y of the attention
   /// point; z is ignored), seen from `camera` (table frame, m; decides which
-  /// template points are visible). Throws PerceptionError kEmptyCloud for
-  /// fewer than 10 region points, kBadOption for a bad index.
+  /// template points are visible). When `observable` is given, template
+  /// points it rejects (outside the depth image, hidden behind something
+  /// nearer) do not count against a pose in its likelihood either: a region
+  /// cut short by an occluder or the stereo's blind columns is not taken
+  /// for a smaller object. Throws PerceptionError kEmptyCloud for fewer
+  /// than 10 region points, kBadOption for a bad index.
   [[nodiscard]] TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                    const Eigen::Vector3d& camera) const;
+                                    const Eigen::Vector3d& camera, const Observable& observable = {}) const;
   /// Shape histogram: likelihood of every template, in template order. Throws as match().
   [[nodiscard]] std::vector<double> shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
                                                     const Eigen::Vector3d& camera) const;
