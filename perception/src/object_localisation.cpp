@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <utility>
 #include <string>
 
 #include "pbd/perception/error.hpp"
@@ -37,6 +39,24 @@ void check_size(const TableScene& scene, int width, int height) {
   }
 }
 
+// Height and footprint radius of a template, from its surface samples, m.
+std::pair<double, double> template_size(const TemplateSurface& t) {
+  double top = 0, radius = 0;
+  for (const auto& p : t.points) top = std::max(top, p.z()), radius = std::max(radius, p.head<2>().norm());
+  return {top, radius};
+}
+
+void check_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
+  if (template_index >= matcher.templates().size()) {
+    throw PerceptionError(ErrorCode::kBadOption, "template_index", std::to_string(template_index),
+                          "only " + std::to_string(matcher.templates().size()) + " templates");
+  }
+  if (!(o.crop_margin_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "crop_margin_m", std::to_string(o.crop_margin_m), "must be > 0");
+  if (o.max_template_points < 10) {
+    throw PerceptionError(ErrorCode::kBadOption, "max_template_points", std::to_string(o.max_template_points), "must be >= 10");
+  }
+}
+
 }  // namespace
 
 api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& o) {
@@ -65,28 +85,66 @@ std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, cons
   return out;
 }
 
+std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
+                                          const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+                                          const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
+  check_fit(matcher, template_index, o);
+  if (region.mask.width != cloud.width() || region.mask.height != cloud.height()) {
+    throw PerceptionError(ErrorCode::kImageSize, "region.mask", std::to_string(region.mask.width) + "x" + std::to_string(region.mask.height),
+                          "differs from the cloud's " + std::to_string(cloud.width()) + "x" + std::to_string(cloud.height()));
+  }
+  const auto [top, radius] = template_size(matcher.templates()[template_index]);
+  // The middle of the region's extent is the object itself when the region
+  // is that object alone. A region narrower than the template's footprint
+  // may be the object cut short (by an occluder, or the image columns the
+  // right camera does not see): starts with the footprint flush with each
+  // side of the extent too.
+  std::vector<Eigen::Vector3d> all = starts;
+  const Eigen::Vector3d box_start = detail::on_plane(scene.table, (region.extent.min().head<2>() + region.extent.max().head<2>()) / 2);
+  all.push_back(box_start);
+  for (int axis = 0; axis < 2; ++axis) {
+    if (region.extent.sizes()(axis) >= 2 * radius) continue;
+    for (const double edge : {region.extent.min()(axis) + radius, region.extent.max()(axis) - radius}) {
+      Eigen::Vector2d xy = box_start.head<2>();
+      xy(axis) = edge;
+      all.push_back(detail::on_plane(scene.table, xy));
+    }
+  }
+  std::vector<Eigen::Vector3d> points, near;
+  detail::region_points(cloud, region, std::numeric_limits<std::size_t>::max(), points);
+  const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
+  // A template point counts as seen only where the depth image could show it.
+  const auto seen = detail::observable(rig, cloud, o.crop_margin_m);
+  std::optional<TemplateMatch> best;
+  for (const Eigen::Vector3d& start : all) {
+    near.clear();
+    for (const auto& p : points) {
+      if ((p - start).head<2>().squaredNorm() <= reach2 && scene.table.height(p) <= top + o.crop_margin_m) near.push_back(p);
+    }
+    if (near.size() < 10) continue;
+    const std::size_t stride =
+        (near.size() + static_cast<std::size_t>(o.max_template_points) - 1) / static_cast<std::size_t>(o.max_template_points);
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
+    near.resize(kept);
+    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), seen);
+    if (!best || m.likelihood < best->likelihood) best = m;
+  }
+  return best;
+}
+
 ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,
                              const std::vector<api::ObjectModel>& region_models, const PointCloud& cloud, const api::StereoRig& rig,
                              const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
   if (votes.votes.empty()) throw PerceptionError(ErrorCode::kBadOption, "votes", "empty", "the vote matrix has no cell");
-  if (!(o.crop_margin_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "crop_margin_m", std::to_string(o.crop_margin_m), "must be > 0");
-  if (o.max_template_points < 10) {
-    throw PerceptionError(ErrorCode::kBadOption, "max_template_points", std::to_string(o.max_template_points), "must be >= 10");
-  }
-  if (template_index >= matcher.templates().size()) {
-    throw PerceptionError(ErrorCode::kBadOption, "template_index", std::to_string(template_index),
-                          "only " + std::to_string(matcher.templates().size()) + " templates");
-  }
+  check_fit(matcher, template_index, o);
   if (!(o.vote_tie >= 0 && o.vote_tie < 1)) throw PerceptionError(ErrorCode::kBadOption, "vote_tie", std::to_string(o.vote_tie), "must be in [0, 1)");
   if (region_models.size() != scene.objects.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
   }
   check_size(scene, cloud.width(), cloud.height());
-  // The template's height and footprint radius, from its surface samples.
-  double top = 0, radius = 0;
-  for (const auto& p : matcher.templates()[template_index].points) top = std::max(top, p.z()), radius = std::max(radius, p.head<2>().norm());
-  const Eigen::Matrix3d h_mid = plane_homography(rig, top / 2);
+  const Eigen::Matrix3d h_mid = plane_homography(rig, template_size(matcher.templates()[template_index]).first / 2);
   auto cell_in = [&](const ObjectRegion& r, int col, int row) {
     const Eigen::Vector2d c = votes.window_centre(col, row);
     const int u = static_cast<int>(std::lround(c.x())), v = static_cast<int>(std::lround(c.y()));
@@ -131,57 +189,10 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   out.image = localise(inside, o.grow_fraction);
   const Eigen::Vector3d vote_start = detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
   out.position = vote_start;
-  // Two starts: where the votes put the object, and the middle of the
-  // region's extent (the object itself when the region is that object
-  // alone; the votes' place is the better one when the region merges
-  // several). The template's fit with the lower likelihood wins.
-  const Eigen::Vector3d box_start =
-      detail::on_plane(scene.table, (region.extent.min().head<2>() + region.extent.max().head<2>()) / 2);
-  std::vector<Eigen::Vector3d> points;
-  detail::region_points(cloud, region, std::numeric_limits<std::size_t>::max(), points);
-  const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
-  std::vector<Eigen::Vector3d> near;
-  double best_like = std::numeric_limits<double>::infinity();
-  // A region narrower than the template's footprint may be the object cut
-  // short (by an occluder, or the image columns the right camera does not
-  // see): starts with the footprint flush with each side of the extent too.
-  std::vector<Eigen::Vector3d> starts{vote_start, box_start};
-  for (int axis = 0; axis < 2; ++axis) {
-    if (region.extent.sizes()(axis) >= 2 * radius) continue;
-    for (const double edge : {region.extent.min()(axis) + radius, region.extent.max()(axis) - radius}) {
-      Eigen::Vector2d xy = box_start.head<2>();
-      xy(axis) = edge;
-      starts.push_back(detail::on_plane(scene.table, xy));
-    }
-  }
-  // A template point counts as seen only where the depth image could show
-  // it: inside the image, with depth there, and not behind something nearer.
-  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
-  const auto observable = [&](const Eigen::Vector3d& p) {
-    const Eigen::Vector3d c = left_from_table * p;
-    if (c.z() <= 0) return false;
-    const Eigen::Vector2d px = rig.left.project(c);
-    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
-    if (u < 0 || v < 0 || u >= cloud.width() || v >= cloud.height() || !cloud.valid(u, v)) return false;
-    return (left_from_table * cloud.point(u, v).cast<double>()).z() > c.z() - o.crop_margin_m;
-  };
-  for (const Eigen::Vector3d& start : starts) {
-    near.clear();
-    for (const auto& p : points) {
-      if ((p - start).head<2>().squaredNorm() <= reach2 && scene.table.height(p) <= top + o.crop_margin_m) near.push_back(p);
-    }
-    if (near.size() < 10) continue;
-    const std::size_t stride =
-        (near.size() + static_cast<std::size_t>(o.max_template_points) - 1) / static_cast<std::size_t>(o.max_template_points);
-    std::size_t kept = 0;
-    for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
-    near.resize(kept);
-    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), observable);
-    if (m.likelihood >= best_like) continue;
-    best_like = m.likelihood;
+  if (const auto m = fit_template(matcher, template_index, region, scene, cloud, rig, {vote_start}, o)) {
     out.source = LocationSource::kRegionTemplate;
-    out.position = m.table_from_object.translation();
-    const Eigen::Matrix3d rot = m.table_from_object.linear();
+    out.position = m->table_from_object.translation();
+    const Eigen::Matrix3d rot = m->table_from_object.linear();
     out.yaw = std::atan2(rot(1, 0), rot(0, 0));
   }
   return out;

@@ -5,7 +5,9 @@
 // for 3D template matching.
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstddef>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -84,6 +86,23 @@ inline void region_points(const PointCloud& cloud, const ObjectRegion& region, s
   each([&](int u, int v) {
     if (i++ % stride == 0) out.push_back(cloud.point(u, v).cast<double>());
   });
+}
+
+/// Whether the depth image of `cloud` (organised, from `rig`'s left
+/// camera) could show a point (table frame, m): it projects inside the
+/// image onto a pixel with depth, and that pixel's point is not nearer the
+/// camera by more than `margin_m` (then something in front hides it). For
+/// TemplateMatcher::match(): template points hidden by a hand or another
+/// object, or in the columns the right camera does not see, are not missing.
+inline std::function<bool(const Eigen::Vector3d&)> observable(const api::StereoRig& rig, const PointCloud& cloud, double margin_m) {
+  return [left_from_table = rig.table_from_left.inverse(), camera = rig.left, &cloud, margin_m](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d c = left_from_table * p;
+    if (c.z() <= 0) return false;
+    const Eigen::Vector2d px = camera.project(c);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= cloud.width() || v >= cloud.height() || !cloud.valid(u, v)) return false;
+    return (left_from_table * cloud.point(u, v).cast<double>()).z() > c.z() - margin_m;
+  };
 }
 
 }  // namespace pbd::perception::detail

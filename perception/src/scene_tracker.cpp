@@ -6,6 +6,7 @@
 #include <map>
 
 #include "pbd/perception/cloud.hpp"
+#include "pbd/perception/object_localisation.hpp"
 #include "region_points.hpp"
 
 namespace pbd::perception {
@@ -18,7 +19,6 @@ struct SceneTracker::Impl {
       throw PerceptionError(ErrorCode::kBadOption, "max_template_points", std::to_string(o.max_template_points), "must be >= 10");
     }
     if (library.recogniser.models().empty()) throw PerceptionError(ErrorCode::kBadOption, "library", "empty", "no stored object model");
-    points.reserve(static_cast<std::size_t>(o.max_template_points) + 1);
   }
 
   // True when the frame sees the table (not an object, not nothing) where
@@ -42,7 +42,6 @@ struct SceneTracker::Impl {
   TemplateMatcher matcher;
   DepthFrame frame;
   PointCloud cloud;
-  std::vector<Eigen::Vector3d> points;
   api::SceneDescription scene;
   std::vector<Eigen::AlignedBox3d> boxes;  // per scene object: its region's extent
   std::uint64_t ok = 0, failed = 0;
@@ -97,16 +96,14 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
     }
     const auto it = std::find(s.names.begin(), s.names.end(), e.label);
     if (it != s.names.end()) {
-      detail::region_points(s.cloud, r, static_cast<std::size_t>(s.options.max_template_points), s.points);
-      try {
-        const auto m = s.matcher.match(static_cast<std::size_t>(it - s.names.begin()), s.points, e.position, s.rig.table_from_left.translation());
-        e.position = m.table_from_object.translation();
-        const Eigen::Matrix3d rot = m.table_from_object.linear();
+      ObjectLocalisationOptions fit;
+      fit.max_template_points = s.options.max_template_points;
+      if (const auto m = fit_template(s.matcher, static_cast<std::size_t>(it - s.names.begin()), r, seg, s.cloud, s.rig, {}, fit)) {
+        e.position = m->table_from_object.translation();
+        const Eigen::Matrix3d rot = m->table_from_object.linear();
         e.yaw = std::atan2(rot(1, 0), rot(0, 0));
         e.dimensions = Eigen::Vector3d::Zero();  // the catalogue's geometry
-      } catch (const PerceptionError&) {
-        // (too few points to match: keep the box)
-      }
+      }  // (else too few points to match: keep the box)
     }
     const int n = used[e.label]++;
     e.id = (e.label == kUnknownLabel ? std::string("unknown-") + std::to_string(n) : n == 0 ? e.label : e.label + "-" + std::to_string(n));

@@ -297,13 +297,13 @@ std::vector<double> TemplateMatcher::shape_histogram(const std::vector<Eigen::Ve
 namespace pbd::perception {
 
 std::vector<TemplateMatch> TemplateMatcher::match_all(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                                      const Eigen::Vector3d& camera) const {
+                                                      const Eigen::Vector3d& camera, const Observable& observable) const {
   check_region(region);
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(to_pcl(region));
   std::vector<TemplateMatch> out;
   out.reserve(impl_->templates.size());
-  for (std::size_t k = 0; k < impl_->templates.size(); ++k) out.push_back(impl_->match(k, region, tree, start, camera, {}));
+  for (std::size_t k = 0; k < impl_->templates.size(); ++k) out.push_back(impl_->match(k, region, tree, start, camera, observable));
   return out;
 }
 

@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <optional>
 #include <vector>
 
 #include "pbd/api/camera.hpp"
@@ -89,6 +90,21 @@ struct ObjectLocation {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   double yaw = 0;                  ///< rotation about the table's z from template matching, rad (0 for kImageVotes)
 };
+
+/// Fits template `template_index` of `matcher` to the points of `region`
+/// (of `scene`, over `cloud`, from `rig`): started at each of `starts`
+/// (table frame, m), the middle of the region's extent and, for a region
+/// narrower than the template's footprint, with the footprint flush with
+/// each side of it; each time given only the region's points within the
+/// footprint radius + crop_margin_m of the start and at most crop_margin_m
+/// above the template's top, and with template points the depth image
+/// could not show (detail: outside it, no depth, behind something nearer
+/// by crop_margin_m) not counted against it. The fit with the lowest
+/// likelihood, or none when no start had 10 points. Throws PerceptionError
+/// kBadOption for a bad index or options, kImageSize for a mask not the cloud's size.
+[[nodiscard]] std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
+                                                        const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+                                                        const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {});
 
 /// Localises the object `object` (its stored colour model; its template is
 /// `template_index` of `matcher`) in one frame: `votes` is its CCH vote

@@ -85,10 +85,10 @@ class TemplateMatcher {
   [[nodiscard]] std::vector<double> shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
                                                     const Eigen::Vector3d& camera) const;
   /// Every template's match (pose and likelihood), in template order, over
-  /// one k-d tree of `region`: the shape histogram together with the poses.
-  /// Throws as match().
+  /// one k-d tree of `region`: the shape histogram together with the
+  /// poses; `observable` as in match(). Throws as match().
   [[nodiscard]] std::vector<TemplateMatch> match_all(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                                     const Eigen::Vector3d& camera) const;
+                                                     const Eigen::Vector3d& camera, const Observable& observable = {}) const;
   [[nodiscard]] const std::vector<TemplateSurface>& templates() const noexcept;
 
  private:
