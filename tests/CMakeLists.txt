@@ -147,6 +147,7 @@ pbd_test(perception_object_recognition_test SOURCES perception/object_recognitio
 add_executable(cch_bench bench/cch_bench.cpp)
 target_link_libraries(cch_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark)
 pbd_target_defaults(cch_bench)
+pbd_test(perception_object_localisation_test SOURCES perception/object_localisation_test.cpp DEPS pbd::perception pbd::sim)
 pbd_test(perception_photos_eval_test SOURCES perception/photos_eval_test.cpp ../services/eval/photos_eval.cpp ../services/eval/objects_eval.cpp
   DEPS pbd::perception pbd::sim nlohmann_json::nlohmann_json)
 target_include_directories(perception_photos_eval_test PRIVATE ${PROJECT_SOURCE_DIR}/services/eval)

@@ -1,0 +1,96 @@
+#include "pbd/perception/object_localisation.hpp"
+
+#include <gtest/gtest.h>
+
+#include "pbd/perception/error.hpp"
+#include "pbd/perception/evaluation.hpp"
+#include "pbd/perception/pipeline.hpp"
+#include "pbd/sim/stereo_renderer.hpp"
+#include "pbd/sim/stereo_scene.hpp"
+
+namespace pbd::perception {
+namespace {
+
+template <class F>
+ErrorCode code_of(F&& f) {
+  try {
+    f();
+  } catch (const PerceptionError& e) {
+    return e.code();
+  }
+  return ErrorCode::kIo;  // (nothing thrown: fails the EXPECT_EQ below)
+}
+
+// One rendered scene (no hand): each visible object's CCH, learnt from its
+// true mask in another render of it, is localised in the stereo regions.
+TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  sim::SceneSamplerOptions so;
+  so.occluder_probability = 0;
+  const auto scene = sim::sample_scene(cat, 4242, so);
+  const auto model_frame = renderer.render(scene, 1);  // the models' view: other noise
+  const auto f = renderer.render(scene, 2);
+  const api::ImageGray8 all;
+  const auto palette = kmeans_palette({&model_frame.left}, {&all}, 10, 3);
+  PipelineOptions po;
+  po.update_map = false;
+  StereoPipeline pipeline(rig, po);
+  const auto frame = pipeline.process(f.left, f.right);
+  ASSERT_TRUE(frame) << frame.error().message;
+  const auto& seg = frame.value().scene;
+  const auto region_models = describe_regions(f.left, seg, palette);
+  ASSERT_EQ(region_models.size(), seg.objects.size());
+  const auto mask = candidate_mask(seg, f.left.width, f.left.height);
+  TemplateMatchOptions tmo;
+  tmo.iterations = 20;
+  const TemplateMatcher matcher(cat.objects, tmo);
+  CchScanner scanner(palette, 10, ScanOptions{24, 24, 4});
+  scanner.set_image(f.left, &mask);
+  VoteMatrix votes;
+  int placed = 0, near = 0;
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    const auto id = static_cast<std::uint16_t>(sim::kFirstObjectId + k);
+    const auto truth_mask = label_mask(model_frame.ids, id);
+    if (std::count(truth_mask.data.begin(), truth_mask.data.end(), 255) < 300) continue;
+    auto object = describe_region(model_frame.left, truth_mask, palette);
+    scanner.votes(object.cch, votes);
+    const auto at = locate_object(votes, object, seg, region_models, frame.value().cloud, rig, matcher, scene.objects[k].model);
+    ++placed;
+    const double err = (at.position - f.objects[k].table_from_object.translation()).head<2>().norm();
+    near += err <= 0.02 ? 1 : 0;
+    if (at.source == LocationSource::kRegionTemplate) {
+      EXPECT_GE(at.region, 0);
+      EXPECT_LT(static_cast<std::size_t>(at.region), seg.objects.size());
+    }
+  }
+  ASSERT_GE(placed, 3);
+  EXPECT_GE(near, placed - 1);
+
+  // Bad input: typed errors naming the field.
+  EXPECT_EQ(code_of([&] { (void)locate_object(VoteMatrix{}, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0); }),
+            ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, {}, frame.value().cloud, rig, matcher, 0); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 99); }),
+            ErrorCode::kBadOption);
+  ObjectLocalisationOptions bad;
+  bad.vote_tie = 1.0;
+  EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, bad); }),
+            ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)candidate_mask(seg, 10, 10); }), ErrorCode::kImageSize);
+}
+
+TEST(PlaneHomography, MapsTheImageOfAPlanePointBackOntoIt) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  for (const double z : {0.0, 0.05, 0.1}) {
+    const Eigen::Matrix3d h = plane_homography(rig, z);
+    for (const Eigen::Vector2d& xy : {Eigen::Vector2d(0.1, 0.2), Eigen::Vector2d(-0.25, 0.0), Eigen::Vector2d(0.0, 0.35)}) {
+      const Eigen::Vector2d px = rig.left.project(rig.table_from_left.inverse() * Eigen::Vector3d(xy.x(), xy.y(), z));
+      EXPECT_LT((apply_homography(h, px) - xy).norm(), 1e-9);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace pbd::perception
