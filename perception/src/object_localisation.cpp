@@ -1,11 +1,12 @@
 #include "pbd/perception/object_localisation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
-#include <utility>
 #include <string>
+#include <utility>
 
 #include "pbd/perception/error.hpp"
 #include "region_points.hpp"

@@ -1,21 +1,17 @@
 #pragma once
 
 // Where a known object is in a new scene (Ekvall & Kragic §IV.B.3, with the
-// stereo regions of Ogawara et al. §3.4): the stereo pipeline's object
-// regions are the candidates, the localisation of the object's CCH votes
-// inside the winning region gives its image position, and 3D template matching of
-// the object's template against the region's points, started there, gives
-// its table position. The image is scanned only where the candidate
-// regions (standing on the table) are, and the region holding the
+// stereo regions of Ogawara et al. §3.4). Scanning the whole image lets a
+// similar-coloured distractor, the table's colour or the hand win the vote,
+// so the object's CCH is scanned only over the stereo pipeline's regions
+// that stand on the table (candidate_mask()); the region holding the
 // strongest vote is the object's (regions whose votes come close compete
-// on the colour model of their whole mask). Without a region that wins (no stereo, the object
-// not segmented), the whole-image localisation goes through the
-// screen-to-table homography of eq. 4 at the object's mid-height.
-//
-// Scanning the whole image lets a similar-coloured distractor, the table's
-// colour or the hand win the vote; restricting the vote to regions that
-// stand on the table and taking the position from depth removes most of
-// those errors (figures: pbd-eval objects).
+// on the colour model of their whole mask); the votes localised inside it,
+// through the screen-to-table homography of eq. 4 at the object's
+// mid-height, start 3D template matching of the object's template against
+// the region's points, which gives the table position. Without a winning
+// region the votes' localisation through eq. 4 is the answer. Figures:
+// pbd-eval objects.
 
 #include <Eigen/Core>
 #include <cstddef>
@@ -23,8 +19,8 @@
 #include <vector>
 
 #include "pbd/api/camera.hpp"
-#include "pbd/perception/cloud.hpp"
 #include "pbd/api/object_model.hpp"
+#include "pbd/perception/cloud.hpp"
 #include "pbd/perception/colour_histograms.hpp"
 #include "pbd/perception/object_recognition.hpp"
 #include "pbd/perception/table.hpp"
