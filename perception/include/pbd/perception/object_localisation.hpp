@@ -1,0 +1,121 @@
+#pragma once
+
+// Where a known object is in a new scene (Ekvall & Kragic §IV.B.3, with the
+// stereo regions of Ogawara et al. §3.4). Scanning the whole image lets a
+// similar-coloured distractor, the table's colour or the hand win the vote,
+// so the object's CCH is scanned only over the stereo pipeline's regions
+// that stand on the table (candidate_mask()); the region holding the
+// strongest vote is the object's (regions whose votes come close compete
+// on the colour model of their whole mask); the votes localised inside it,
+// through the screen-to-table homography of eq. 4 at the object's
+// mid-height, start 3D template matching of the object's template against
+// the region's points, which gives the table position. Without a winning
+// region the votes' localisation through eq. 4 is the answer. Figures:
+// pbd-eval objects.
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <optional>
+#include <vector>
+
+#include "pbd/api/camera.hpp"
+#include "pbd/api/object_model.hpp"
+#include "pbd/perception/cloud.hpp"
+#include "pbd/perception/colour_histograms.hpp"
+#include "pbd/perception/object_recognition.hpp"
+#include "pbd/perception/table.hpp"
+#include "pbd/perception/template_matching.hpp"
+
+namespace pbd::perception {
+
+/// Screen -> table homography of the horizontal plane z = `z_m` (table
+/// frame, m) for the rig's left camera, from the images of four points of
+/// that plane (eq. 4): H * (u, v, 1) ~ (x, y, 1), x and y in m.
+[[nodiscard]] Eigen::Matrix3d plane_homography(const api::StereoRig& rig, double z_m);
+
+/// How an object is localised.
+struct ObjectLocalisationOptions {
+  double grow_fraction = 0.6;  ///< localise()'s region-growing threshold, (0, 1]
+  /// A region takes part when it stands on the table (a floating region is
+  /// the hand or arm) and has at least this many points.
+  int min_region_points = 30;
+  double min_height_m = 0.012;  ///< the segmentation's TableOptions::min_height_m (what "stands on the table" is measured from), m
+  /// Template matching is given the region's points within the template's
+  /// footprint radius plus this of the start (horizontally) and at most this
+  /// above its top: a neighbour merged into the region and the hand over it
+  /// stay out, m (> 0).
+  double crop_margin_m = 0.02;
+  /// Regions whose strongest vote is within this fraction of the best
+  /// region's compete on the colour model of their whole mask: the nearest
+  /// to the object's (model_distance()) wins; in [0, 1), 0: the strongest vote alone.
+  double vote_tie = 0.15;
+  RecognitionOptions distance;  ///< weights of model_distance()
+  int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
+};
+
+/// The union of the masks of `scene`'s regions that take part in
+/// localisation (standing, at least min_region_points; 255 on their
+/// pixels), `width` x `height`: the mask to scan the image with
+/// (CchScanner::set_image()). Throws PerceptionError kImageSize when a
+/// region's mask is not that size.
+[[nodiscard]] api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& options = {});
+
+/// The colour model of each region of `scene` over `palette`, as
+/// locate_object() takes them: describe_region() of the region's mask
+/// eroded by `erode_px` pixels (stereo fattens outlines with background;
+/// the mask as it is when fewer than 50 pixels would be left). A region
+/// with no pixel pair gets an empty model (no CCH counts). Throws
+/// PerceptionError as describe_region() for a bad image or palette.
+[[nodiscard]] std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, const TableScene& scene,
+                                                             const std::vector<Eigen::Vector3d>& palette,
+                                                             const DescribeOptions& options = {}, int erode_px = 2);
+
+/// Where the position came from.
+enum class LocationSource {
+  kRegionTemplate = 0,  ///< a stereo region, placed by template matching
+  kImageVotes = 1,      ///< the votes' localisation through the homography (no region won, or too few of its points near it)
+};
+
+/// A localised object.
+struct ObjectLocation {
+  LocationSource source = LocationSource::kImageVotes;
+  int region = -1;                 ///< index of the winning region in TableScene::objects, -1 for none
+  Localisation image;              ///< localisation of the votes (inside the region when one won), pixels
+  /// The object's position: centre of the face it stands on, table frame, m
+  /// (z on the table plane for kImageVotes).
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double yaw = 0;                  ///< rotation about the table's z from template matching, rad (0 for kImageVotes)
+};
+
+/// Fits template `template_index` of `matcher` to the points of `region`
+/// (of `scene`, over `cloud`, from `rig`): started at each of `starts`
+/// (table frame, m), the middle of the region's extent and, for a region
+/// narrower than the template's footprint, with the footprint flush with
+/// each side of it; each time given only the region's points within the
+/// footprint radius + crop_margin_m of the start and at most crop_margin_m
+/// above the template's top, and with template points the depth image
+/// could not show (detail: outside it, no depth, behind something nearer
+/// by crop_margin_m) not counted against it. The fit with the lowest
+/// likelihood, or none when no start had 10 points. Throws PerceptionError
+/// kBadOption for a bad index or options, kImageSize for a mask not the cloud's size.
+[[nodiscard]] std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
+                                                        const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+                                                        const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {});
+
+/// Localises the object `object` (its stored colour model; its template is
+/// `template_index` of `matcher`) in one frame: `votes` is its CCH vote
+/// matrix over the frame's left image (scanned with candidate_mask(), or
+/// over the whole image), `scene` and `cloud` the frame's segmentation and
+/// organised cloud, `region_models` describe_regions() of the frame, `rig`
+/// the frame's rig. The winning region is the candidate holding the
+/// strongest cell (a cell belongs to the region its window centre falls
+/// in), or among candidates within vote_tie of it the one nearest in
+/// colour. Throws PerceptionError kBadOption for an empty vote matrix,
+/// options out of range, a bad template index or region_models not one per
+/// region, kImageSize when the cloud and the region masks differ in size.
+[[nodiscard]] ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,
+                                           const std::vector<api::ObjectModel>& region_models, const PointCloud& cloud,
+                                           const api::StereoRig& rig, const TemplateMatcher& matcher, std::size_t template_index,
+                                           const ObjectLocalisationOptions& options = {});
+
+}  // namespace pbd::perception

@@ -1,0 +1,202 @@
+#include "pbd/perception/object_localisation.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+#include <utility>
+
+#include "pbd/perception/error.hpp"
+#include "region_points.hpp"
+
+namespace pbd::perception {
+
+Eigen::Matrix3d plane_homography(const api::StereoRig& rig, double z_m) {
+  // Four points of the plane spread over the view (the table's working
+  // area); any four in general position give the same H.
+  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
+  const std::array<Eigen::Vector2d, 4> table{{{-0.3, -0.12}, {0.3, -0.12}, {0.3, 0.3}, {-0.3, 0.3}}};
+  std::array<Eigen::Vector2d, 4> px;
+  for (std::size_t i = 0; i < 4; ++i) px[i] = rig.left.project(left_from_table * Eigen::Vector3d(table[i].x(), table[i].y(), z_m));
+  return homography_from_points(px, table);
+}
+
+namespace {
+
+bool candidate(const ObjectRegion& r, const TableScene& scene, const ObjectLocalisationOptions& o) {
+  return static_cast<int>(r.points) >= o.min_region_points && detail::standing(r, scene.table, o.min_height_m, r.mask.height);
+}
+
+void check_size(const TableScene& scene, int width, int height) {
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    const auto& m = scene.objects[k].mask;
+    if (m.width != width || m.height != height || m.data.size() != m.pixels()) {
+      throw PerceptionError(ErrorCode::kImageSize, "scene.objects[" + std::to_string(k) + "].mask",
+                            std::to_string(m.width) + "x" + std::to_string(m.height),
+                            "need " + std::to_string(width) + "x" + std::to_string(height));
+    }
+  }
+}
+
+// Height and footprint radius of a template, from its surface samples, m.
+std::pair<double, double> template_size(const TemplateSurface& t) {
+  double top = 0, radius = 0;
+  for (const auto& p : t.points) top = std::max(top, p.z()), radius = std::max(radius, p.head<2>().norm());
+  return {top, radius};
+}
+
+void check_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
+  if (template_index >= matcher.templates().size()) {
+    throw PerceptionError(ErrorCode::kBadOption, "template_index", std::to_string(template_index),
+                          "only " + std::to_string(matcher.templates().size()) + " templates");
+  }
+  if (!(o.crop_margin_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "crop_margin_m", std::to_string(o.crop_margin_m), "must be > 0");
+  if (o.max_template_points < 10) {
+    throw PerceptionError(ErrorCode::kBadOption, "max_template_points", std::to_string(o.max_template_points), "must be >= 10");
+  }
+}
+
+}  // namespace
+
+api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& o) {
+  check_size(scene, width, height);
+  api::ImageGray8 out(width, height, 1, 0);
+  for (const auto& r : scene.objects) {
+    if (!candidate(r, scene, o)) continue;
+    for (std::size_t i = 0; i < out.data.size(); ++i) out.data[i] |= r.mask.data[i];
+  }
+  return out;
+}
+
+std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, const TableScene& scene,
+                                               const std::vector<Eigen::Vector3d>& palette, const DescribeOptions& options, int erode_px) {
+  std::vector<api::ObjectModel> out(scene.objects.size());
+  api::ImageGray8 eroded;
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    const auto& mask = scene.objects[k].mask;
+    const bool use_eroded = erode_px > 0 && detail::erode_mask(mask, erode_px, eroded) >= 50;
+    try {
+      out[k] = describe_region(image, use_eroded ? eroded : mask, palette, options);
+    } catch (const PerceptionError& e) {
+      if (e.code() != ErrorCode::kEmptyRegion) throw;
+    }
+  }
+  return out;
+}
+
+std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
+                                          const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+                                          const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
+  check_fit(matcher, template_index, o);
+  if (region.mask.width != cloud.width() || region.mask.height != cloud.height()) {
+    throw PerceptionError(ErrorCode::kImageSize, "region.mask", std::to_string(region.mask.width) + "x" + std::to_string(region.mask.height),
+                          "differs from the cloud's " + std::to_string(cloud.width()) + "x" + std::to_string(cloud.height()));
+  }
+  const auto [top, radius] = template_size(matcher.templates()[template_index]);
+  // The middle of the region's extent is the object itself when the region
+  // is that object alone. A region narrower than the template's footprint
+  // may be the object cut short (by an occluder, or the image columns the
+  // right camera does not see): starts with the footprint flush with each
+  // side of the extent too.
+  std::vector<Eigen::Vector3d> all = starts;
+  const Eigen::Vector3d box_start = detail::on_plane(scene.table, (region.extent.min().head<2>() + region.extent.max().head<2>()) / 2);
+  all.push_back(box_start);
+  for (int axis = 0; axis < 2; ++axis) {
+    if (region.extent.sizes()(axis) >= 2 * radius) continue;
+    for (const double edge : {region.extent.min()(axis) + radius, region.extent.max()(axis) - radius}) {
+      Eigen::Vector2d xy = box_start.head<2>();
+      xy(axis) = edge;
+      all.push_back(detail::on_plane(scene.table, xy));
+    }
+  }
+  std::vector<Eigen::Vector3d> points, near;
+  detail::region_points(cloud, region, std::numeric_limits<std::size_t>::max(), points);
+  const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
+  // A template point counts as seen only where the depth image could show it.
+  const auto seen = detail::observable(rig, cloud, o.crop_margin_m);
+  std::optional<TemplateMatch> best;
+  for (const Eigen::Vector3d& start : all) {
+    near.clear();
+    for (const auto& p : points) {
+      if ((p - start).head<2>().squaredNorm() <= reach2 && scene.table.height(p) <= top + o.crop_margin_m) near.push_back(p);
+    }
+    if (near.size() < 10) continue;
+    const std::size_t stride =
+        (near.size() + static_cast<std::size_t>(o.max_template_points) - 1) / static_cast<std::size_t>(o.max_template_points);
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
+    near.resize(kept);
+    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), seen);
+    if (!best || m.likelihood < best->likelihood) best = m;
+  }
+  return best;
+}
+
+ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,
+                             const std::vector<api::ObjectModel>& region_models, const PointCloud& cloud, const api::StereoRig& rig,
+                             const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
+  if (votes.votes.empty()) throw PerceptionError(ErrorCode::kBadOption, "votes", "empty", "the vote matrix has no cell");
+  check_fit(matcher, template_index, o);
+  if (!(o.vote_tie >= 0 && o.vote_tie < 1)) throw PerceptionError(ErrorCode::kBadOption, "vote_tie", std::to_string(o.vote_tie), "must be in [0, 1)");
+  if (region_models.size() != scene.objects.size()) {
+    throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
+                          "need one per region (" + std::to_string(scene.objects.size()) + ")");
+  }
+  check_size(scene, cloud.width(), cloud.height());
+  const Eigen::Matrix3d h_mid = plane_homography(rig, template_size(matcher.templates()[template_index]).first / 2);
+  auto cell_in = [&](const ObjectRegion& r, int col, int row) {
+    const Eigen::Vector2d c = votes.window_centre(col, row);
+    const int u = static_cast<int>(std::lround(c.x())), v = static_cast<int>(std::lround(c.y()));
+    return u >= 0 && v >= 0 && u < r.mask.width && v < r.mask.height && r.mask.at(u, v) != 0;
+  };
+
+  ObjectLocation out;
+  std::vector<double> peak(scene.objects.size(), 0.0);
+  double best = 0;
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    const auto& r = scene.objects[k];
+    if (!candidate(r, scene, o)) continue;
+    for (int row = 0; row < votes.rows; ++row) {
+      for (int col = 0; col < votes.cols; ++col) {
+        if (votes.at(col, row) > peak[k] && cell_in(r, col, row)) peak[k] = votes.at(col, row);
+      }
+    }
+    best = std::max(best, peak[k]);
+  }
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    if (best <= 0 || peak[k] < (1 - o.vote_tie) * best) continue;
+    const bool described = !region_models[k].cch.counts.empty() && region_models[k].cch.counts.size() == object.cch.counts.size();
+    const double d = described ? model_distance(region_models[k], object, o.distance) : std::numeric_limits<double>::max();
+    if (d < nearest || out.region < 0) nearest = d, out.region = static_cast<int>(k);
+  }
+  if (out.region < 0) {
+    out.image = localise(votes, o.grow_fraction);
+    out.position = detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
+    return out;
+  }
+
+  // Votes inside the winning region only, localised there; the region's
+  // points near that place fitted by the object's template, started there.
+  const auto& region = scene.objects[static_cast<std::size_t>(out.region)];
+  VoteMatrix inside = votes;
+  for (int row = 0; row < votes.rows; ++row) {
+    for (int col = 0; col < votes.cols; ++col) {
+      if (!cell_in(region, col, row)) inside.votes[static_cast<std::size_t>(row) * static_cast<std::size_t>(votes.cols) + static_cast<std::size_t>(col)] = 0;
+    }
+  }
+  out.image = localise(inside, o.grow_fraction);
+  const Eigen::Vector3d vote_start = detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
+  out.position = vote_start;
+  if (const auto m = fit_template(matcher, template_index, region, scene, cloud, rig, {vote_start}, o)) {
+    out.source = LocationSource::kRegionTemplate;
+    out.position = m->table_from_object.translation();
+    const Eigen::Matrix3d rot = m->table_from_object.linear();
+    out.yaw = std::atan2(rot(1, 0), rot(0, 0));
+  }
+  return out;
+}
+
+}  // namespace pbd::perception
