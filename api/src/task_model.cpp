@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <sstream>
 
 #include "pbd/api/error.hpp"
 
@@ -122,6 +124,33 @@ std::optional<StepKind> step_kind_from_string(std::string_view s) noexcept {
 std::string_view to_string(SubSkillKind k) noexcept { return kSubSkillNames[static_cast<std::size_t>(k)]; }
 std::optional<SubSkillKind> sub_skill_kind_from_string(std::string_view s) noexcept {
   return parse_enum<SubSkillKind>(kSubSkillNames, s);
+}
+
+std::string_view to_string(GuardStop s) noexcept { return s == GuardStop::kContact ? "contact" : "state_change"; }
+
+std::vector<GuardedMove> guarded_moves(const BehaviourModel& model, double travel_margin, double min_travel) {
+  std::vector<GuardedMove> out;
+  for (std::size_t i = 0; i < model.sub_skills.size(); ++i) {
+    const auto& s = model.sub_skills[i];
+    if (!s.direction.allFinite() || std::abs(s.direction.norm() - 1) > 1e-6) {
+      std::ostringstream v;
+      v << s.direction.transpose();
+      throw InputError("sub_skills[" + std::to_string(i) + "].direction", v.str(), "expected a unit vector");
+    }
+    GuardedMove g;
+    g.rotation = s.kind == SubSkillKind::kMakeContactRotation || s.kind == SubSkillKind::kSlideRotation;
+    g.direction = s.direction;
+    g.axis_point = s.axis_point;
+    g.stop = (s.kind == SubSkillKind::kSlideTranslation || s.kind == SubSkillKind::kSlideRotation)
+                 ? GuardStop::kStateChange
+                 : GuardStop::kContact;
+    g.max_travel = std::max(min_travel, s.distance * travel_margin);
+    g.moved_object = s.moved_object;
+    g.environment_object = s.environment_object;
+    g.sub_skill = static_cast<int>(i);
+    out.push_back(std::move(g));
+  }
+  return out;
 }
 
 const ObjectModel* TaskModel::find_object(std::string_view object_id) const noexcept {

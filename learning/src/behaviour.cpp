@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <sstream>
 
@@ -200,29 +201,78 @@ BehaviourAnalysis analyse_behaviour(const ContactDemonstration& input, const Beh
   return out;
 }
 
-std::vector<GuardedMove> guarded_moves(const api::BehaviourModel& model, double travel_margin, double min_travel) {
-  std::vector<GuardedMove> out;
-  for (std::size_t i = 0; i < model.sub_skills.size(); ++i) {
-    const auto& s = model.sub_skills[i];
-    if (!s.direction.allFinite() || std::abs(s.direction.norm() - 1) > 1e-6) {
-      std::ostringstream v;
-      v << s.direction.transpose();
-      throw api::InputError("sub_skills[" + std::to_string(i) + "].direction", v.str(), "expected a unit vector");
+namespace {
+
+// One hold of an object: from the action that took it to its release.
+struct Hold {
+  std::string object;
+  double start_s = 0, stop_s = 0;
+  int release = -1;
+};
+
+std::vector<Hold> holds(const api::TaskModel& task) {
+  std::vector<Hold> out;
+  std::map<api::Hand, std::size_t> open;  // hand -> index into out of the hold it has
+  const auto holder = [&](const std::string& obj) -> std::optional<api::Hand> {
+    for (const auto& [h, k] : open)
+      if (out[k].object == obj) return h;
+    return std::nullopt;
+  };
+  for (std::size_t i = 0; i < task.actions.size(); ++i) {
+    const api::HandAction& a = task.actions[i];
+    const api::Hand hand = a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
+    const std::optional<std::string>& obj = a.object_model.value;
+    const api::ActionSymbol sym = a.action_symbol.value;
+    if (sym == api::ActionSymbol::kRelease) {
+      std::optional<api::Hand> h = obj ? holder(*obj) : std::optional<api::Hand>();
+      if (!obj && open.count(hand)) h = hand;
+      if (!h) continue;
+      Hold& hold = out[open.at(*h)];
+      hold.stop_s = a.time_stamp.value.stop_s;
+      hold.release = static_cast<int>(i);
+      open.erase(*h);
+      continue;
     }
-    GuardedMove g;
-    g.rotation = s.kind == api::SubSkillKind::kMakeContactRotation || s.kind == api::SubSkillKind::kSlideRotation;
-    g.direction = s.direction;
-    g.axis_point = s.axis_point;
-    g.stop = (s.kind == api::SubSkillKind::kSlideTranslation || s.kind == api::SubSkillKind::kSlideRotation)
-                 ? GuardStop::kStateChange
-                 : GuardStop::kContact;
-    g.max_travel = std::max(min_travel, s.distance * travel_margin);
-    g.moved_object = s.moved_object;
-    g.environment_object = s.environment_object;
-    g.sub_skill = static_cast<int>(i);
-    out.push_back(std::move(g));
+    // A grasp takes its object; a pour or hand-over takes it if no hand has it.
+    if (!obj) continue;
+    std::optional<api::Hand> h = holder(*obj);
+    if (!h) {
+      if (open.count(hand)) continue;  // that hand is busy: the model is inconsistent here
+      out.push_back({*obj, a.time_stamp.value.start_s, 0, -1});
+      open[hand] = out.size() - 1;
+      h = hand;
+    }
+    if (sym == api::ActionSymbol::kHandOver) {
+      const api::Hand to = *h == api::Hand::kLeft ? api::Hand::kRight : api::Hand::kLeft;
+      if (!open.count(to)) {
+        open[to] = open.at(*h);
+        open.erase(*h);
+      }
+    }
   }
+  std::erase_if(out, [](const Hold& h) { return h.release < 0; });
   return out;
+}
+
+}  // namespace
+
+std::optional<int> refined_action(const api::TaskModel& task, const api::SubSkill& s, double slack_s) {
+  for (const Hold& h : holds(task)) {
+    if (h.object == s.moved_object && s.start_s >= h.start_s - slack_s && s.stop_s <= h.stop_s + slack_s) {
+      return h.release;
+    }
+  }
+  return std::nullopt;
+}
+
+int attach_behaviour(api::TaskModel& task, api::BehaviourModel behaviour, double slack_s) {
+  int refined = 0;
+  for (auto& s : behaviour.sub_skills) {
+    s.action_index = refined_action(task, s, slack_s);
+    if (s.action_index) ++refined;
+  }
+  task.behaviour = std::move(behaviour);
+  return refined;
 }
 
 }  // namespace pbd::learning

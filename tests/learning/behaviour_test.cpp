@@ -455,6 +455,65 @@ TEST(Behaviour, StoredWithItsTaskModel) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Behaviour, AttachedSubSkillsRefineTheReleaseOfTheirHold) {
+  // The peg-in-hole's analysed sub-skills both happen while the peg is held
+  // (grasp 0 .. release 1): both refine the release.
+  const auto rec = sim::record_assembly(sim::AssemblyTask::kPegInHole, {0.3e-3, 3e-3}, 3);
+  const api::TaskModel peg = test::assembly_task(rec);
+  ASSERT_TRUE(peg.behaviour);
+  ASSERT_EQ(peg.behaviour->sub_skills.size(), 2u);
+  for (const auto& s : peg.behaviour->sub_skills) EXPECT_EQ(s.action_index, std::optional<int>(1));
+  // Through the task-model codec with the indices.
+  const api::TaskModel back = api::task_model_from_json(api::to_json(peg));
+  ASSERT_TRUE(back.behaviour);
+  EXPECT_EQ(back.behaviour->sub_skills.at(1).action_index, std::optional<int>(1));
+
+  // The rule, case by case, on a hand-made task: cup taken and released by
+  // the right hand (the release names no object), the peg taken by the left
+  // hand, handed over, released by the right; a box taken and never released.
+  const auto act = [](api::ActionSymbol sym, api::ActionHand h, std::optional<std::string> obj, double a, double b) {
+    api::HandAction x;
+    x.action_symbol.value = sym;
+    x.hand.value = h;
+    x.object_model.value = std::move(obj);
+    x.time_stamp.value = {a, b};
+    return x;
+  };
+  using S = api::ActionSymbol;
+  using H = api::ActionHand;
+  api::TaskModel t;
+  t.id = "rule";
+  t.actions = {act(S::kPowerGrasp, H::kRight, "cup", 1, 1.5),    act(S::kRelease, H::kRight, std::nullopt, 4, 4.5),
+               act(S::kPrecisionGrasp, H::kLeft, "peg", 5, 5.5), act(S::kHandOver, H::kLeft, "peg", 6, 7),
+               act(S::kRelease, H::kRight, "peg", 9, 9.5),       act(S::kPowerGrasp, H::kRight, "box", 10, 10.5)};
+  const auto skill = [](const std::string& obj, double a, double b) {
+    api::SubSkill s;
+    s.moved_object = obj;
+    s.start_s = a;
+    s.stop_s = b;
+    s.action_index = 5;  // stale: attach_behaviour replaces it
+    return s;
+  };
+  api::BehaviourModel b;
+  b.sub_skills = {skill("cup", 2, 3.8),     // in the cup's hold -> its release, 1
+                  skill("cup", 4.2, 4.54),  // ends within the 0.05 s slack after the release -> 1
+                  skill("cup", 4.6, 4.8),   // after the release: the cup is not held -> none
+                  skill("cup", 0.5, 2),     // starts before the grasp -> none
+                  skill("peg", 7.5, 8.5),   // the hold passes through the hand-over -> release 4
+                  skill("peg", 2, 3),       // the peg is not held yet -> none
+                  skill("box", 11, 12),     // held, never released: nothing is put down -> none
+                  skill("bottle", 2, 3)};   // an object no action names -> none
+  const std::vector<std::optional<int>> expected = {1, 1, std::nullopt, std::nullopt, 4, std::nullopt, std::nullopt, std::nullopt};
+  for (std::size_t i = 0; i < b.sub_skills.size(); ++i)
+    EXPECT_EQ(learning::refined_action(t, b.sub_skills[i]), expected[i]) << "sub-skill " << i;
+  EXPECT_EQ(learning::attach_behaviour(t, b), 3);
+  ASSERT_TRUE(t.behaviour);
+  for (std::size_t i = 0; i < expected.size(); ++i)
+    EXPECT_EQ(t.behaviour->sub_skills[i].action_index, expected[i]) << "sub-skill " << i;
+  // Without slack the one just after the release refines nothing.
+  EXPECT_EQ(learning::refined_action(t, b.sub_skills[1], 0.0), std::nullopt);
+}
+
 TEST(Behaviour, BadInputNamesObjectAndStep) {
   auto d = test::to_demonstration(sim::record_assembly(sim::AssemblyTask::kPegInHole, {}, 2));
   {

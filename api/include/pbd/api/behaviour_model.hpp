@@ -5,8 +5,9 @@
 // pbd::learning::analyse_behaviour (learning/behaviour.hpp) fills it from
 // object trajectories; it is carried through the task-model codecs and the
 // model store, so that a task model and its behaviour model are stored
-// together, learning::guarded_moves() turns it into GuardedMoves and
-// planning::plan_guarded_move() into a Cartesian segment of the arm's plan.
+// together, guarded_moves() below turns it into GuardedMoves and
+// planning::plan_guarded_move() into a Cartesian segment of the arm's plan
+// (planning::plan_task() does both for the sub-skills that refine a release).
 
 #include <Eigen/Core>
 #include <optional>
@@ -60,6 +61,8 @@ enum class GuardStop {
   kContact = 0,       ///< stop when a new contact with the environment object is felt (make-contact)
   kStateChange = 1,   ///< keep the current contact and stop when the next contact state is reached (slide)
 };
+/// "contact", "state_change".
+[[nodiscard]] std::string_view to_string(GuardStop s) noexcept;
 
 /// A planning-independent motion segment for one sub-skill: a Cartesian
 /// move of the held object along a direction (or about an axis) that stops
@@ -75,5 +78,15 @@ struct GuardedMove {
   std::string environment_object;  ///< SubSkill::environment_object (the contact partner)
   int sub_skill = 0;  ///< index into BehaviourModel::sub_skills
 };
+
+/// One guarded move per sub-skill, in order: rotation for the rotational
+/// kinds, stop on a contact for a make-contact and on the next contact state
+/// for a slide. max_travel is the demonstrated travel times `travel_margin`
+/// (at least `min_travel` m or rad, so that a sub-skill with no recorded
+/// distance still moves). Here rather than in learning so that planning,
+/// which may not depend on learning, maps a task model's sub-skills itself.
+/// @throws InputError naming "sub_skills[i].direction" if a direction is not a unit vector.
+[[nodiscard]] std::vector<GuardedMove> guarded_moves(const BehaviourModel& model, double travel_margin = 1.5,
+                                                     double min_travel = 0.01);
 
 }  // namespace pbd::api

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "pbd/api/behaviour_model.hpp"
+#include "pbd/api/task_model.hpp"
 #include "pbd/learning/contact.hpp"
 
 namespace pbd::learning {
@@ -72,16 +73,40 @@ struct BehaviourAnalysis {
 [[nodiscard]] std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before, const DofAnalysis& after,
                                                                 bool rotational, int axis);
 
-// The guarded moves are api types (api/behaviour_model.hpp), so that
-// planning, which may not depend on learning, can plan them.
+/// How far a sub-skill may reach outside the hold it belongs to, s: the
+/// glove's and the tracker's clocks and the segmentation's action
+/// boundaries differ by a frame or two (a glove frame is 33 ms at 30 Hz).
+inline constexpr double kRefineSlackS = 0.05;
+
+/// The hand action of `task` a sub-skill refines: the release that ends the
+/// hold of its moved object during which it happened. A hold of an object
+/// (matched by ObjectModel::id: SubSkill::moved_object against the actions'
+/// object_model) starts with the action that takes it (a grasp, or a pour or
+/// hand-over of an object not yet held) and ends with the release of it (its
+/// object_model, or, without one, what the releasing hand holds; a hand-over
+/// passes the hold to the other hand). The sub-skill refines that release
+/// when [start_s, stop_s] lies within [take start, release stop] widened by
+/// `slack_s` on both sides: the contacts of an assembly step are made while
+/// the object is put down, so the release's place motion is what they refine
+/// (the task planner plans them there). nullopt, and the sub-skill refines no
+/// action, when no hold of its object contains it: it happened while the
+/// object was not held, its object is in no action, or the hold never ends
+/// in a release (nothing is put down for it to refine).
+[[nodiscard]] std::optional<int> refined_action(const api::TaskModel& task, const api::SubSkill& sub_skill,
+                                                double slack_s = kRefineSlackS);
+
+/// Stores `behaviour` (the sub-skills of the same demonstration, e.g.
+/// analyse_behaviour(...).model) with `task` as task.behaviour, every
+/// sub-skill's action_index set by refined_action() (an index given before
+/// is replaced; nullopt where none matches). Returns how many sub-skills
+/// refine an action.
+int attach_behaviour(api::TaskModel& task, api::BehaviourModel behaviour, double slack_s = kRefineSlackS);
+
+// The guarded moves and their mapping from sub-skills are api's
+// (api/behaviour_model.hpp), so that planning, which may not depend on
+// learning, can plan them.
 using api::GuardedMove;
 using api::GuardStop;
-
-/// One guarded move per sub-skill, in order. max_travel is the demonstrated
-/// travel times `travel_margin` (at least `min_travel` m or rad so that a
-/// sub-skill with no recorded distance still moves).
-/// @throws api::InputError naming "sub_skills[i].direction" if a direction is not a unit vector.
-[[nodiscard]] std::vector<GuardedMove> guarded_moves(const api::BehaviourModel& model, double travel_margin = 1.5,
-                                                     double min_travel = 0.01);
+using api::guarded_moves;
 
 }  // namespace pbd::learning
