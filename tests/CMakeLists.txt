@@ -114,7 +114,8 @@ pbd_planning_test(collision_test)
 pbd_planning_test(trajectory_test)
 pbd_planning_test(planner_test)
 pbd_planning_test(fallback_test)
-pbd_planning_test(task_planner_test)
+pbd_planning_test(task_planner_test pbd::learning pbd::sim)
+target_compile_definitions(task_planner_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
 pbd_planning_test(guarded_move_test pbd::learning pbd::sim)
 # pbd's planner against plain OMPL RRTConnect + FCL defaults (the baseline
 # uses OMPL directly, so it links OMPL itself).

@@ -44,6 +44,21 @@ Eigen::Vector3d contact_centre(const ContactDemonstration& demo, const ContactSt
   return c / static_cast<double>(st.contacts.size());
 }
 
+// The centre of the contacts of `st` that a movement along `dir` runs into
+// (a normal against it: the contact that stops it), or of all of them when
+// none does (a slide reaches a contact that guides it).
+Eigen::Vector3d reached_centre(const ContactDemonstration& demo, const ContactState& st, const Eigen::Vector3d& dir) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (const auto& k : st.contacts) {
+    if (std::any_of(k.normals.begin(), k.normals.end(), [&](const Eigen::Vector3d& v) { return v.dot(dir) < -0.5; })) {
+      c += k.point;
+      ++n;
+    }
+  }
+  return n > 0 ? Eigen::Vector3d(c / n) : contact_centre(demo, st);
+}
+
 std::string environment_name(const ContactDemonstration& demo, const ContactState& before, const ContactState& after) {
   // The parts touched after and not before; if none is new, all touched after.
   std::vector<int> fresh;
@@ -191,7 +206,7 @@ BehaviourAnalysis analyse_behaviour(const ContactDemonstration& input, const Beh
     m.cwiseAbs().maxCoeff(&axis);  // a slide whose kind the restricted DOF chose
     s.direction = Eigen::Vector3d::Unit(axis) * (m[axis] >= 0 ? 1.0 : -1.0);
     s.distance = std::abs(m[axis]);
-    s.axis_point = rot_skill ? c : contact_centre(demo, b);
+    s.axis_point = rot_skill ? c : reached_centre(demo, b, s.direction);
     s.start_s = demo.stamps_s[static_cast<std::size_t>(a.first_step)];
     s.stop_s = demo.stamps_s[static_cast<std::size_t>(b.first_step)];
     s.moved_object = demo.moved.model.empty() ? demo.moved.id : demo.moved.model;

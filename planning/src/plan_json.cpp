@@ -80,7 +80,20 @@ json motion(const TaskMotion& t, const RobotModel& m, const PlanJsonOptions& o) 
          {"attach", t.attach},
          {"detach", t.detach},
          {"receiver", t.receiver ? json(std::string(api::to_string(*t.receiver))) : json(nullptr)},
-         {"fingers", fingers(m, t.fingers)}};
+         {"fingers", fingers(m, t.fingers)},
+         {"sub_skill", nullptr}};
+  if (t.guarded) {
+    const GuardedMotion& g = *t.guarded;
+    j["sub_skill"] = {{"index", g.sub_skill},
+                      {"kind", std::string(api::to_string(g.kind))},
+                      {"rotation", g.move.rotation},
+                      {"direction", vec3(g.move.direction)},
+                      {"axis_point", vec3(g.move.axis_point)},
+                      {"stop", std::string(api::to_string(g.move.stop))},
+                      {"travel", round_to(g.travel, 1e5)},
+                      {"max_travel", round_to(g.move.max_travel, 1e5)},
+                      {"environment_object", g.move.environment_object}};
+  }
   if (t.plan) {
     j["group"] = t.plan->group;
     j["planner"] = t.plan->planner;
@@ -108,6 +121,8 @@ std::vector<std::string> fallback_sentences(const api::TaskModel& task, const Ta
     for (const auto& d : r.dropped)
       out.push_back("action " + std::to_string(r.action) + " (" + symbol_and_hand(a) + "): dropped " +
                     std::string(api::to_string(d.attribute)) + ": " + d.reason);
+    if (r.behaviour_fallback)
+      out.push_back("action " + std::to_string(r.action) + " (" + symbol_and_hand(a) + "): " + *r.behaviour_fallback);
   }
   return out;
 }
@@ -142,6 +157,7 @@ json plan_to_json(const PlanRecord& rec, const RobotModel& m, const PlanJsonOpti
                        {"done", r.done},
                        {"dropped", std::move(dropped)},
                        {"explanation", r.explanation},
+                       {"behaviour_fallback", r.behaviour_fallback ? json(*r.behaviour_fallback) : json(nullptr)},
                        {"motions", std::move(motions)}});
   }
   json execution = nullptr;

@@ -1,8 +1,10 @@
 #include "pbd/planning/task_planner.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <array>
+#include <chrono>
 #include <numbers>
 
 #include "pbd/planning/collision.hpp"
@@ -22,6 +24,7 @@ std::string_view to_string(MotionKind k) noexcept {
     case MotionKind::kRetreat: return "retreat";
     case MotionKind::kPour: return "pour";
     case MotionKind::kHandOver: return "hand_over";
+    case MotionKind::kGuardedMove: return "guarded_move";
   }
   return "unknown";
 }
@@ -48,6 +51,9 @@ struct Work {
   // The object each hand let go of last: the open hand may still touch it
   // (when its retreat could not be planned, it stays there).
   std::map<api::Hand, std::string> released;
+  // The guarded move of every sub-skill of the task's behaviour (index =
+  // sub-skill).
+  std::vector<api::GuardedMove> moves;
 
   [[nodiscard]] PlannerOptions planner_options() const {
     PlannerOptions po = o->grasp.planner;
@@ -167,6 +173,133 @@ const Shape& shape_of(const Work& w, const std::string& name) {
   return w.scene.object(name).shape;
 }
 
+std::string words(const api::SubSkill& s) {
+  std::string d;
+  for (int k = 0; k < 3; ++k)
+    if (std::abs(s.direction[k]) > 0.5) d = std::string(s.direction[k] < 0 ? "-" : "+") + "xyz"[k];
+  return std::string(api::to_string(s.kind)) + (d.empty() ? "" : " along " + d);
+}
+
+// `s` as a sentence: capitalised, with a full stop.
+std::string sentence(std::string s) {
+  if (!s.empty()) s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
+  return s + ".";
+}
+
+// "slide_translation along -z, make_contact_translation along -z".
+std::string chain_words(const api::TaskModel& task, const std::vector<int>& chain) {
+  std::string names;
+  for (const int k : chain) names += (names.empty() ? "" : ", ") + words(task.behaviour->sub_skills[static_cast<std::size_t>(k)]);
+  return names;
+}
+
+// The first step of `t` (a trajectory of group `g` from the full state q)
+// at which `check` finds a collision, described; nullopt when none.
+std::optional<std::string> first_collision(CollisionChecker& check, const Group& g, Eigen::VectorXd q, const JointTrajectory& t) {
+  for (const auto& p : t.points) {
+    for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = p.positions[k];
+    if (check.in_collision(q)) {
+      const auto c = check.contacts(q, 1);
+      return c.empty() ? std::string("a collision") : to_string(c.front());
+    }
+  }
+  return std::nullopt;
+}
+
+// Puts the held `obj` down at `xy` (table frame) by the sub-skills `chain`
+// (indices into the task's sub-skills) that refine release i: a transport
+// to where they start, then one guarded move each. Commits the motions to w;
+// returns why not, or nullopt when done.
+std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, int i, api::Hand hand, const std::string& obj,
+                                         const Eigen::Vector2d& xy, const std::vector<int>& chain) {
+  const auto& skills = task.behaviour->sub_skills;
+  const AttachedObject held = *w.scene.attached_object(obj);  // a copy: w changes below
+  const Eigen::Isometry3d& table = *w.table;
+  // Where the chain ends: at xy, turned as held, the bottom on the contact
+  // the last downward translation reached (else on the table).
+  double bottom = w.o->place_clearance;
+  for (const int k : chain) {
+    const api::SubSkill& s = skills[static_cast<std::size_t>(k)];
+    if (!w.moves[static_cast<std::size_t>(k)].rotation && s.direction.z() < -0.5) bottom = s.axis_point.z();
+  }
+  Eigen::Isometry3d object = w.tool(hand) * held.object.pose;
+  object.translation() = table * Eigen::Vector3d(xy.x(), xy.y(), bottom + held.object.shape.half_extents().z());
+  // Rotation axes move with the place, from the demonstrated one.
+  const Eigen::Vector2d demo_xy = task.actions[static_cast<std::size_t>(i)].position.value.head<2>();
+  const Eigen::Vector3d shift((xy - demo_xy).x(), (xy - demo_xy).y(), 0);
+  std::vector<GuardedMotion> motions;
+  for (const int k : chain) {
+    const api::SubSkill& s = skills[static_cast<std::size_t>(k)];
+    GuardedMotion g;
+    g.sub_skill = k;
+    g.kind = s.kind;
+    g.move = w.moves[static_cast<std::size_t>(k)];
+    g.move.axis_point += shift;
+    g.travel = s.distance > 0 ? s.distance : g.move.max_travel;
+    motions.push_back(g);
+  }
+  // Back from the end, by the inverse of each move, to where the chain starts.
+  for (auto g = motions.rbegin(); g != motions.rend(); ++g) {
+    const Eigen::Vector3d dir = table.linear() * g->move.direction;
+    if (g->move.rotation) {
+      const Eigen::Vector3d point = table * g->move.axis_point;
+      object = Eigen::Translation3d(point) * Eigen::AngleAxisd(-g->travel, dir) * Eigen::Translation3d(-point) * object;
+    } else {
+      object.translation() -= g->travel * dir;
+    }
+  }
+  auto transport = w.move(hand, object * held.object.pose.inverse());
+  if (!transport)
+    return "the " + side(hand) + " hand could not bring the " + obj + " to where its sub-skills start (" + transport.error().message + ")";
+  Work trial = w;
+  trial.add(MotionKind::kTransport, i, hand, obj, std::move(transport.value()));
+  // The robot may not touch anything along the chain but the object it
+  // holds, which is meant to touch its environment: checked without it.
+  Scene without = trial.scene;
+  without.detach(obj, trial.tool(hand));
+  without.remove_object(obj);
+  CollisionChecker check(*w.m, without);
+  for (const auto& c : trial.planner_options().allowed_contacts)
+    if (without.has_object(c.object)) check.allow_contact(c.object, c.links);
+  const std::string group = side(hand) + "_arm";
+  const Group& arm = w.m->group(group);
+  GuardedMoveOptions go = w.o->guarded;
+  go.table = table;
+  for (const GuardedMotion& g : motions) {
+    const std::string what = "sub-skill " + std::to_string(g.sub_skill) + " (" + words(skills[static_cast<std::size_t>(g.sub_skill)]) + ")";
+    api::GuardedMove planned = g.move;
+    planned.max_travel = g.travel;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto seg = plan_guarded_move(*w.m, group, trial.q, planned, go);
+    if (!seg) return what + " could not be planned: " + seg.error().message;
+    if (const auto hit = first_collision(check, arm, trial.q, seg.value().trajectory))
+      return what + " would bring the robot into collision (" + *hit + ")";
+    Plan plan;
+    plan.group = group;
+    plan.trajectory = std::move(seg.value().trajectory);
+    plan.goal_state = seg.value().end_state;
+    plan.planner = "guarded_move";
+    plan.planning_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    trial.add(MotionKind::kGuardedMove, i, hand, obj, std::move(plan));
+    trial.motions.back().guarded = g;
+  }
+  // The hand opens where the chain ends: free of everything but the object.
+  Scene placed = trial.scene;
+  placed.detach(obj, trial.tool(hand));
+  CollisionChecker open_check(*w.m, placed);
+  open_check.allow_contact(obj, w.m->hand_links(hand));
+  for (const auto& c : trial.planner_options().allowed_contacts)
+    if (placed.has_object(c.object)) open_check.allow_contact(c.object, c.links);
+  Eigen::VectorXd opened = trial.q;
+  apply_fingers(open_fingers(*w.m, hand), opened);
+  if (open_check.in_collision(opened)) {
+    const auto c = open_check.contacts(opened, 1);
+    return "the " + side(hand) + " hand could not open where the sub-skills end (" + (c.empty() ? std::string("a collision") : to_string(c.front())) + ")";
+  }
+  w = std::move(trial);
+  return std::nullopt;
+}
+
 void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, int i, const api::HandAction& a,
              ActionReport& rep) {
   const api::Hand wanted = a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
@@ -222,23 +355,41 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
     }
     for (const double r : {0.06, 0.12}) ring(xy, r, "near " + where);
   }
+  // The sub-skills that refine this release, in order.
+  std::vector<int> chain;
+  if (task.behaviour)
+    for (std::size_t k = 0; k < task.behaviour->sub_skills.size(); ++k)
+      if (task.behaviour->sub_skills[k].action_index == i) chain.push_back(static_cast<int>(k));
   std::string why;
   for (std::size_t s = 0; s < spots.size(); ++s) {
     const Eigen::Isometry3d put = tool_for(spots[s]);
-    auto transport = w.move(*hand, raised(put, w.o->lift));
-    if (!transport) {
-      if (s == 0) why = transport.error().message;
-      continue;
+    bool guarded = false;
+    if (s == 0 && !chain.empty()) {
+      const auto not_guarded = guarded_place(w, task, i, *hand, obj, spots[s], chain);
+      guarded = !not_guarded;
+      if (not_guarded) {
+        rep.behaviour_fallback = "the " + obj + "'s sub-skills (" + chain_words(task, chain) + ") could not be planned as guarded moves: " + *not_guarded;
+      }
     }
-    Work trial = w;  // place from where the transport ends
-    trial.add(MotionKind::kTransport, i, *hand, obj, std::move(transport.value()));
-    auto place = trial.move(*hand, put);
-    if (!place) {
-      if (s == 0) why = place.error().message;
-      continue;
-    }
-    trial.add(MotionKind::kPlace, i, *hand, obj, std::move(place.value()));
-    w = std::move(trial);
+    // Without sub-skills: above the place, then down onto the table.
+    const auto plain = [&] {
+      auto transport = w.move(*hand, raised(put, w.o->lift));
+      if (!transport) {
+        if (s == 0) why = transport.error().message;
+        return false;
+      }
+      Work trial = w;  // place from where the transport ends
+      trial.add(MotionKind::kTransport, i, *hand, obj, std::move(transport.value()));
+      auto place = trial.move(*hand, put);
+      if (!place) {
+        if (s == 0) why = place.error().message;
+        return false;
+      }
+      trial.add(MotionKind::kPlace, i, *hand, obj, std::move(place.value()));
+      w = std::move(trial);
+      return true;
+    };
+    if (!guarded && !plain()) continue;
     if (s > 0) {
       std::string reason = "the " + obj;
       reason += " could not be put " + where;
@@ -262,12 +413,18 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
     auto retreat = w.move(*hand, raised(w.tool(*hand), w.o->retreat), obj);
     if (retreat) w.add(MotionKind::kRetreat, i, *hand, obj, std::move(retreat.value()));
     rep.done = true;
-    rep.explanation = "Put the " + obj + " down with the " + side(*hand) + " hand, " + spot_words[s] + ".";
+    rep.explanation = "Put the " + obj + " down with the " + side(*hand) + " hand, " + spot_words[s];
+    if (guarded) {
+      rep.explanation += ", by " + std::string(chain.size() == 1 ? "its sub-skill" : "its sub-skills") + " as guarded moves (" + chain_words(task, chain) + ")";
+    }
+    rep.explanation += ".";
     for (const auto& d : rep.dropped) rep.explanation += " Dropped " + std::string(api::to_string(d.attribute)) + ": " + d.reason + ".";
+    if (rep.behaviour_fallback) rep.explanation += " " + sentence(*rep.behaviour_fallback);
     if (!retreat) rep.explanation += " The hand could not back off: " + retreat.error().message + ".";
     return;
   }
   rep.explanation = "Gave up putting the " + obj + " down " + where + ": " + why + ".";
+  if (rep.behaviour_fallback) rep.explanation += " " + sentence(*rep.behaviour_fallback);
 }
 
 // Brings the held `src` over `tgt` (free or in the other hand) and tilts
@@ -505,7 +662,21 @@ TaskPlan plan_task(MotionPlanner& planner, const RobotModel& model, const api::T
     if (a.object_model.value) (void)bound(binding, scene, *a.object_model.value, "action[" + std::to_string(i) + "].object_model");
     if (a.target_object) (void)bound(binding, scene, *a.target_object, "action[" + std::to_string(i) + "].target_object");
   }
-  Work w{&planner, &model, &table, &options, scene, start, {}, {}, {}, {}, {}};
+  Work w{&planner, &model, &table, &options, scene, start, {}, {}, {}, {}, {}, {}};
+  if (task.behaviour) {
+    const auto& skills = task.behaviour->sub_skills;
+    try {
+      w.moves = api::guarded_moves(*task.behaviour);
+    } catch (const api::InputError& e) {
+      throw PlanningError(ErrorKind::kBadRequest, "task.behaviour." + e.field(), e.value(), "expected a unit vector");
+    }
+    for (std::size_t k = 0; k < skills.size(); ++k) {
+      const auto& ix = skills[k].action_index;
+      if (ix && (*ix < 0 || *ix >= static_cast<int>(task.actions.size())))
+        throw PlanningError(ErrorKind::kBadRequest, "task.behaviour.sub_skills[" + std::to_string(k) + "].action_index",
+                            std::to_string(*ix), "expected an index into task.actions");
+    }
+  }
   TaskPlan plan;
   for (std::size_t idx = 0; idx < task.actions.size(); ++idx) {
     const int i = static_cast<int>(idx);

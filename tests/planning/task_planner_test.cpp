@@ -1,7 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "../learning/assembly_demo.hpp"
+#include "json_schema.hpp"
 #include "pbd/planning/error.hpp"
 #include "pbd/planning/kinematics.hpp"
+#include "pbd/planning/plan_json.hpp"
 #include "pbd/planning/task_planner.hpp"
 #include "robot_fixture.hpp"
 #include "scene_fixture.hpp"
@@ -197,6 +205,237 @@ TEST(TaskPlanner, BadInput) {
     EXPECT_EQ(e.kind(), ErrorKind::kUnknownObject);
     EXPECT_EQ(e.value(), "saucer-m");
   }
+}
+
+// The peg-in-hole of Ogawara et al. §6.2: the simulator's demonstration
+// (seed 3, tracker noise 0.3 mm / 3 mrad) moved into the task's table frame,
+// analysed by the behaviour level and attached to its task model (grasp the
+// peg, release it into the hole), planned in a new scene where the hole
+// stands elsewhere: the same 3 x 3 x 6 cm peg and the same hole (4 cm deep,
+// rim 5 cm above the table, 2 cm walls, a flush fit).
+constexpr double kHoleHalf = 0.015, kWall = 0.02, kRim = 0.05;
+
+struct PegScene {
+  api::TaskModel task;
+  Scene scene;
+  ObjectBinding binding{{"peg", "peg"}, {"hole", "hole"}};
+};
+
+PegScene peg_scene(double rim = kRim) {
+  PegScene p;
+  p.task = ::pbd::test::assembly_task(::pbd::test::moved_by(
+      sim::record_assembly(sim::AssemblyTask::kPegInHole, {0.3e-3, 3e-3}, 3), Eigen::Vector3d(-0.3, -0.1, 0)));
+  p.scene.set_table(test::table());
+  const Eigen::Vector3d hole(0.68, -0.10, 0.75);  // root frame, on the table top
+  const auto part = [&](const std::string& name, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+    Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
+    at.translation() = hole + (lo + hi) / 2;
+    const Eigen::Vector3d size = hi - lo;
+    p.scene.add_object({name, Shape::box(size.x(), size.y(), size.z()), at});
+  };
+  const double w = kHoleHalf, t = kWall;
+  part("hole", {-w - t, -w - t, 0}, {w + t, w + t, 0.01});  // the bottom: what the model's "hole" binds to
+  part("hole.wall_px", {w, -w - t, 0.01}, {w + t, w + t, rim});
+  part("hole.wall_nx", {-w - t, -w - t, 0.01}, {-w, w + t, rim});
+  part("hole.wall_py", {-w, w, 0.01}, {w, w + t, rim});
+  part("hole.wall_ny", {-w, -w - t, 0.01}, {w, -w, rim});
+  p.scene.add_object({"peg", Shape::box(2 * w, 2 * w, 0.06), on_table(0.60, -0.30, 0.06)});
+  return p;
+}
+
+struct PlannedPeg {
+  PegScene s;
+  TaskPlan plan;
+  ExecutionResult run;
+};
+
+// Planned once for the tests below.
+const PlannedPeg& planned_peg() {
+  static const PlannedPeg p = [] {
+    PlannedPeg out{peg_scene(), {}, {}};
+    MotionPlanner planner(robot());
+    out.plan = plan_task(planner, robot(), out.s.task, out.s.scene, out.s.binding, table_frame(), robot().default_state());
+    out.run = execute(robot(), out.s.task, out.s.scene, out.s.binding, table_frame(), robot().default_state(), out.plan);
+    return out;
+  }();
+  return p;
+}
+
+Eigen::Isometry3d tool_at(const Eigen::VectorXd& q) {
+  return forward_kinematics(robot(), q)[static_cast<std::size_t>(robot().tool_link(Hand::kRight))];
+}
+
+TEST(TaskPlanner, PegInHoleSubSkillsBecomeGuardedMovesOfThePlace) {
+  const PlannedPeg& p = planned_peg();
+  const auto& skills = p.s.task.behaviour->sub_skills;
+  ASSERT_EQ(skills.size(), 2u);
+  for (const auto& a : p.plan.actions) EXPECT_TRUE(a.done) << a.explanation;
+  ASSERT_TRUE(p.plan.complete);
+  EXPECT_FALSE(p.plan.actions[1].behaviour_fallback) << *p.plan.actions[1].behaviour_fallback;
+  EXPECT_NE(p.plan.actions[1].explanation.find("as guarded moves (slide_translation along -z, make_contact_translation along -z)"),
+            std::string::npos) << p.plan.actions[1].explanation;
+  // The release: a transport to where the sub-skills start, their guarded
+  // moves in order in place of the place motion, the release, the retreat.
+  std::vector<MotionKind> release_kinds;
+  std::vector<const TaskMotion*> guarded;
+  for (const auto& m : p.plan.motions)
+    if (m.action == 1) {
+      release_kinds.push_back(m.kind);
+      if (m.kind == MotionKind::kGuardedMove) guarded.push_back(&m);
+    }
+  EXPECT_EQ(release_kinds, (std::vector<MotionKind>{MotionKind::kTransport, MotionKind::kGuardedMove, MotionKind::kGuardedMove,
+                                                     MotionKind::kRelease, MotionKind::kRetreat}));
+  ASSERT_EQ(guarded.size(), 2u);
+  EXPECT_EQ(guarded[0]->guarded->kind, api::SubSkillKind::kSlideTranslation);
+  EXPECT_EQ(guarded[1]->guarded->kind, api::SubSkillKind::kMakeContactTranslation);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const GuardedMotion& g = *guarded[k]->guarded;
+    EXPECT_EQ(g.sub_skill, static_cast<int>(k));
+    EXPECT_TRUE(g.move.direction.isApprox(-Eigen::Vector3d::UnitZ()));
+    EXPECT_DOUBLE_EQ(g.travel, skills[k].distance);  // the demonstrated travel
+    EXPECT_NEAR(g.move.max_travel, 1.5 * skills[k].distance, 1e-12);
+    EXPECT_EQ(guarded[k]->hand, Hand::kRight);  // the arm that holds the peg
+    EXPECT_EQ(guarded[k]->plan->group, "right_arm");
+  }
+  // The tool follows each sub-skill's line and travel: between the steps
+  // too (every trajectory point), off the line and at the end.
+  const Group& arm = robot().group("right_arm");
+  double off_line = 0, end_error = 0, turn = 0;
+  for (const TaskMotion* m : guarded) {
+    const auto it = std::find_if(p.plan.motions.begin(), p.plan.motions.end(), [&](const TaskMotion& x) { return &x == m; });
+    ASSERT_NE(it, p.plan.motions.begin());
+    const Eigen::VectorXd from = std::prev(it)->plan->goal_state;
+    const Eigen::Isometry3d t0 = tool_at(from);
+    const Eigen::Vector3d dir = table_frame().linear() * m->guarded->move.direction;
+    Eigen::VectorXd q = from;
+    for (const auto& pt : m->plan->trajectory.points) {
+      for (std::size_t k = 0; k < arm.variables.size(); ++k) q[arm.variables[k]] = pt.positions[k];
+      const Eigen::Isometry3d t = tool_at(q);
+      const Eigen::Vector3d d = t.translation() - t0.translation();
+      off_line = std::max(off_line, (d - d.dot(dir) * dir).norm());
+      turn = std::max(turn, Eigen::AngleAxisd(t0.linear().transpose() * t.linear()).angle());
+    }
+    const Eigen::Vector3d want = t0.translation() + m->guarded->travel * dir;
+    end_error = std::max(end_error, (tool_at(m->plan->goal_state).translation() - want).norm());
+  }
+  std::cout << "guarded moves: tool off its line at most " << off_line * 1e3 << " mm, end error " << end_error * 1e3
+            << " mm, turn " << turn * 1e3 << " mrad\n";
+  EXPECT_LT(off_line, 1e-3);
+  EXPECT_LT(end_error, 1e-3);
+  EXPECT_LT(turn, 2e-3);
+  // Executed: the peg stands in the hole, its bottom on the contact the
+  // make-contact reached (the hole's bottom, 1 cm above the table), centred.
+  ASSERT_EQ(p.run.goals.size(), 1u);
+  EXPECT_TRUE(p.run.goal_reached) << "error " << p.run.goals[0].error << " m";
+  const Eigen::Vector3d peg = table_frame().inverse() * p.run.scene.object("peg").pose.translation();
+  const Eigen::Vector3d hole = table_frame().inverse() * p.s.scene.object("hole").pose.translation();
+  const double bottom = peg.z() - 0.03;
+  std::cout << "peg in the hole: bottom " << bottom * 1e3 << " mm above the table (sub-skill's contact "
+            << skills[1].axis_point.z() * 1e3 << " mm), " << (peg - hole).head<2>().norm() * 1e3
+            << " mm off the hole's axis; the hole is "
+            << (hole.head<2>() - (p.s.task.actions[1].position.value - p.s.task.steps[0].relation.offset_m).head<2>()).norm() * 100
+            << " cm from where it was in the demonstration\n";
+  EXPECT_NEAR(bottom, skills[1].axis_point.z(), 1e-3);
+  EXPECT_NEAR(bottom, 0.01, 2e-3);
+  EXPECT_LT((peg - hole).head<2>().norm(), 2e-3);  // the flush fit leaves none
+  EXPECT_FALSE(p.run.scene.attached_object("peg"));
+}
+
+TEST(TaskPlanner, GuardedMovesThatCollideFallBackToAPlainPlace) {
+  // Walls 12 cm high: the hand holding the peg's top would hit them on the
+  // way down, so the sub-skills are not planned; the peg is put down as
+  // without them (next to the hole: the hole itself is no free place on the
+  // table) and the report says why.
+  MotionPlanner planner(robot());
+  const PegScene s = peg_scene(0.12);
+  const TaskPlan plan = plan_task(planner, robot(), s.task, s.scene, s.binding, table_frame(), robot().default_state());
+  ASSERT_EQ(plan.actions.size(), 2u);
+  const ActionReport& r = plan.actions[1];
+  ASSERT_TRUE(r.behaviour_fallback) << r.explanation;
+  EXPECT_TRUE(r.done) << r.explanation;
+  ASSERT_EQ(r.dropped.size(), 1u) << r.explanation;
+  EXPECT_EQ(r.dropped[0].attribute, api::AttributeKind::kPosition);
+  EXPECT_NE(r.behaviour_fallback->find("the peg's sub-skills (slide_translation along -z, make_contact_translation "
+                                       "along -z) could not be planned as guarded moves: "),
+            std::string::npos) << *r.behaviour_fallback;
+  EXPECT_NE(r.behaviour_fallback->find("collision"), std::string::npos) << *r.behaviour_fallback;
+  EXPECT_NE(r.explanation.find(" The peg's sub-skills"), std::string::npos) << r.explanation;
+  for (const auto& m : plan.motions) EXPECT_NE(m.kind, MotionKind::kGuardedMove);
+  const auto sentences = fallback_sentences(s.task, plan);
+  EXPECT_NE(std::find_if(sentences.begin(), sentences.end(),
+                         [](const std::string& x) { return x.find("could not be planned as guarded moves") != std::string::npos; }),
+            sentences.end());
+}
+
+TEST(TaskPlanner, BadSubSkillsAreNamed) {
+  MotionPlanner planner(robot());
+  PegScene s = peg_scene();
+  s.task.behaviour->sub_skills[1].direction = Eigen::Vector3d(0, 0, -2);
+  try {
+    (void)plan_task(planner, robot(), s.task, s.scene, s.binding, table_frame(), robot().default_state());
+    ADD_FAILURE() << "no error";
+  } catch (const PlanningError& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadRequest);
+    EXPECT_EQ(e.field(), "task.behaviour.sub_skills[1].direction");
+  }
+  s = peg_scene();
+  s.task.behaviour->sub_skills[0].action_index = 7;
+  try {
+    (void)plan_task(planner, robot(), s.task, s.scene, s.binding, table_frame(), robot().default_state());
+    ADD_FAILURE() << "no error";
+  } catch (const PlanningError& e) {
+    EXPECT_EQ(e.field(), "task.behaviour.sub_skills[0].action_index");
+  }
+}
+
+TEST(PlanDocument, GuardedMovesAreMotionsWithTheirSubSkill) {
+  const PlannedPeg& p = planned_peg();
+  MatchResult match;
+  match.binding = p.s.binding;
+  match.objects = {{"peg", "peg", "peg", 0, 0}, {"hole", "hole", "hole", 0, 0}};
+  PlanRecord rec;
+  rec.plan_id = "peg-1";
+  rec.task = &p.s.task;
+  rec.match = &match;
+  rec.plan = &p.plan;
+  rec.execution = &p.run;
+  rec.table = table_frame();
+  rec.start = robot().default_state();
+  rec.scene_source = "request";
+  // Through text and back, then against the schema.
+  const nlohmann::json doc = nlohmann::json::parse(plan_to_json(rec, robot()).dump());
+  const ::pbd::test::JsonSchema schema(std::string(PBD_SCHEMA_DIR) + "/plan.schema.json");
+  EXPECT_EQ(schema.validate(doc), std::vector<std::string>{});
+  const auto& motions = doc.at("actions").at(1).at("motions");
+  EXPECT_TRUE(doc.at("actions").at(1).at("behaviour_fallback").is_null());
+  std::vector<std::string> kinds;
+  for (const auto& m : motions) kinds.push_back(m.at("kind"));
+  EXPECT_EQ(kinds, (std::vector<std::string>{"transport", "guarded_move", "guarded_move", "release", "retreat"}));
+  const auto& skills = p.s.task.behaviour->sub_skills;
+  for (std::size_t k = 0; k < 2; ++k) {
+    const auto& m = motions.at(k + 1);
+    const auto& g = m.at("sub_skill");
+    const GuardedMotion& want = *std::find_if(p.plan.motions.begin(), p.plan.motions.end(), [&](const TaskMotion& x) {
+                                   return x.guarded && x.guarded->sub_skill == static_cast<int>(k);
+                                 })->guarded;
+    EXPECT_EQ(g.at("index"), static_cast<int>(k));
+    EXPECT_EQ(g.at("kind"), std::string(api::to_string(skills[k].kind)));
+    EXPECT_EQ(g.at("direction"), nlohmann::json::array({0.0, 0.0, -1.0}));
+    EXPECT_EQ(g.at("stop"), k == 0 ? "state_change" : "contact");
+    EXPECT_NEAR(g.at("travel").get<double>(), want.travel, 1e-5);
+    EXPECT_NEAR(g.at("max_travel").get<double>(), want.move.max_travel, 1e-5);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(g.at("axis_point")[c].get<double>(), want.move.axis_point[c], 1e-5);
+    EXPECT_EQ(g.at("environment_object"), "hole");
+    EXPECT_EQ(m.at("planner"), "guarded_move");
+    EXPECT_GT(m.at("trajectory").at("duration_s").get<double>(), 0.0);
+  }
+  // Every other motion says it performs no sub-skill.
+  EXPECT_TRUE(motions.at(0).at("sub_skill").is_null());
+  EXPECT_TRUE(doc.at("execution").at("goal_reached").get<bool>());
+  // The schema knows the shape: a guarded move without its direction is caught.
+  auto bad = doc;
+  bad["actions"][1]["motions"][1]["sub_skill"].erase("direction");
+  EXPECT_EQ(schema.validate(bad).size(), 1u);
 }
 
 }  // namespace

@@ -46,7 +46,9 @@ struct SubSkill {
   /// rotation (>= 0). 0 when unknown (JSON without it).
   double distance = 0;
   /// Rotation: a point on the rotation axis; translation: the centre of the
-  /// contact reached. Table frame, m.
+  /// contact reached (of the contacts there whose normal is against
+  /// `direction`, those that stop the motion; of all of them when none is).
+  /// Table frame, m.
   Eigen::Vector3d axis_point = Eigen::Vector3d::Zero();
 };
 

@@ -3,7 +3,8 @@
 // The plan document: what plan_task() and execute() give for one task
 // request, as JSON (schema api/schemas/plan.schema.json, schema Plan of
 // api/openapi.yaml). Per action: the motions (kind, hand, object,
-// trajectory shaped like ROS 2 trajectory_msgs/JointTrajectory), the
+// trajectory shaped like ROS 2 trajectory_msgs/JointTrajectory; a
+// guarded_move also its sub-skill: kind, direction, stop, travel), the
 // attributes dropped and why in words, success; the object binding; the
 // check by kinematic execution with its goal errors. Trajectories are
 // thinned to at most PlanJsonOptions::max_points points each so that a plan
@@ -53,12 +54,15 @@ struct PlanRecord {
 /// The plan document of `record` (every pointer but `execution` must be
 /// set). `model` gives the joint names of the start state. See
 /// api/schemas/plan.schema.json for the shape; "fallbacks" lists, one
-/// sentence each, every attribute any action dropped.
+/// sentence each, every attribute any action dropped and every action whose
+/// sub-skills were not planned as guarded moves.
 [[nodiscard]] nlohmann::json plan_to_json(const PlanRecord& record, const RobotModel& model,
                                           const PlanJsonOptions& options = {});
 
 /// The "fallbacks" sentences of a plan, for printing: "action 1 (pour,
-/// right hand): dropped hand: the right hand holds the cup".
+/// right hand): dropped hand: the right hand holds the cup", "action 1
+/// (release, right hand): the peg's sub-skills (...) could not be planned as
+/// guarded moves: ...".
 [[nodiscard]] std::vector<std::string> fallback_sentences(const api::TaskModel& task, const TaskPlan& plan);
 
 }  // namespace pbd::planning
