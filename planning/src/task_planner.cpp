@@ -173,6 +173,7 @@ const Shape& shape_of(const Work& w, const std::string& name) {
   return w.scene.object(name).shape;
 }
 
+// "make_contact_translation along -z": the kind and the direction's axis.
 std::string words(const api::SubSkill& s) {
   std::string d;
   for (int k = 0; k < 3; ++k)
@@ -193,15 +194,29 @@ std::string chain_words(const api::TaskModel& task, const std::vector<int>& chai
   return names;
 }
 
-// The first step of `t` (a trajectory of group `g` from the full state q)
-// at which `check` finds a collision, described; nullopt when none.
+// A checker of `scene` that, like the planner, lets the hands touch what
+// they let go of last (planner_options()).
+CollisionChecker checker(const Work& w, const Scene& scene) {
+  CollisionChecker check(*w.m, scene);
+  for (const auto& c : w.planner_options().allowed_contacts)
+    if (scene.has_object(c.object)) check.allow_contact(c.object, c.links);
+  return check;
+}
+
+// The first pair `check` finds in collision at the full state q, described;
+// nullopt when none.
+std::optional<std::string> collision_at(CollisionChecker& check, const Eigen::VectorXd& q) {
+  if (!check.in_collision(q)) return std::nullopt;
+  const auto c = check.contacts(q, 1);
+  return c.empty() ? std::string("a collision") : to_string(c.front());
+}
+
+// The first point of `t` (a trajectory of group `g` from the full state q)
+// in collision, described; nullopt when none.
 std::optional<std::string> first_collision(CollisionChecker& check, const Group& g, Eigen::VectorXd q, const JointTrajectory& t) {
   for (const auto& p : t.points) {
     for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = p.positions[k];
-    if (check.in_collision(q)) {
-      const auto c = check.contacts(q, 1);
-      return c.empty() ? std::string("a collision") : to_string(c.front());
-    }
+    if (auto hit = collision_at(check, q)) return hit;
   }
   return std::nullopt;
 }
@@ -258,9 +273,7 @@ std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, in
   Scene without = trial.scene;
   without.detach(obj, trial.tool(hand));
   without.remove_object(obj);
-  CollisionChecker check(*w.m, without);
-  for (const auto& c : trial.planner_options().allowed_contacts)
-    if (without.has_object(c.object)) check.allow_contact(c.object, c.links);
+  CollisionChecker check = checker(trial, without);
   const std::string group = side(hand) + "_arm";
   const Group& arm = w.m->group(group);
   GuardedMoveOptions go = w.o->guarded;
@@ -286,16 +299,12 @@ std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, in
   // The hand opens where the chain ends: free of everything but the object.
   Scene placed = trial.scene;
   placed.detach(obj, trial.tool(hand));
-  CollisionChecker open_check(*w.m, placed);
+  CollisionChecker open_check = checker(trial, placed);
   open_check.allow_contact(obj, w.m->hand_links(hand));
-  for (const auto& c : trial.planner_options().allowed_contacts)
-    if (placed.has_object(c.object)) open_check.allow_contact(c.object, c.links);
   Eigen::VectorXd opened = trial.q;
   apply_fingers(open_fingers(*w.m, hand), opened);
-  if (open_check.in_collision(opened)) {
-    const auto c = open_check.contacts(opened, 1);
-    return "the " + side(hand) + " hand could not open where the sub-skills end (" + (c.empty() ? std::string("a collision") : to_string(c.front())) + ")";
-  }
+  if (const auto hit = collision_at(open_check, opened))
+    return "the " + side(hand) + " hand could not open where the sub-skills end (" + *hit + ")";
   w = std::move(trial);
   return std::nullopt;
 }

@@ -136,7 +136,8 @@ struct TaskPlannerOptions {
 /// the object. Failing that, the place is planned as without sub-skills
 /// and ActionReport::behaviour_fallback says why; the Position fallback's
 /// nearby places are always plain (the sub-skills' contacts belong to the
-/// demonstrated place).
+/// demonstrated place). Sub-skills whose action_index names another kind of
+/// action are not planned (only a release puts an object down).
 ///
 /// Throws PlanningError kEmptyTask (no
 /// actions), kUnknownObject (an action's object model not in `binding`, or
