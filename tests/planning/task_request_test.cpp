@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../learning/assembly_demo.hpp"
 #include "json_schema.hpp"
 #include "pbd/api/error.hpp"
 #include "pbd/planning/plan_request.hpp"
@@ -390,6 +391,52 @@ TEST(HandOverFallback, TheOtherArmTakesWhatItHandsOver) {
       EXPECT_EQ(m.at("receiver"), "right");
     }
   EXPECT_TRUE(handed);
+}
+
+TEST(PlanRequest, PegInHoleCarriesItsGuardedMoves) {
+  // What pbd-motion answers for a task model with a behaviour: the §6.2
+  // peg-in-hole (its analysed sub-skills attached to the release) in a scene
+  // as perception describes it, two 'unknown' boxes, with the default table
+  // frame (turned by -90 degrees about z in the root frame). The hole is a
+  // solid box to the planner (perception gives no cavities): the guarded
+  // moves do not check the held peg against it, but they do check the hand,
+  // so this scene's peg is 10 cm long (the hand holds its top 5 cm above
+  // the hole; with the demonstration's 6 cm peg the fingertips would touch
+  // the box, and the place falls back to a plain one).
+  api::TaskModel task = ::pbd::test::assembly_task(::pbd::test::moved_by(
+      sim::record_assembly(sim::AssemblyTask::kPegInHole, {0.3e-3, 3e-3}, 3), Eigen::Vector3d(-0.3, -0.1, 0)));
+  task.objects[0].label = task.objects[1].label = "unknown";
+  task.objects[0].dimensions = {0.03, 0.03, 0.06};
+  task.objects[1].dimensions = {0.07, 0.07, 0.05};
+  api::SceneDescription s;
+  s.objects = {entry("peg-1", "unknown", 0.25, -0.20), entry("hole-1", "unknown", 0.10, -0.07)};
+  s.objects[0].dimensions = {0.03, 0.03, 0.10};
+  s.objects[1].dimensions = {0.07, 0.07, 0.05};
+  MotionSetup setup;
+  setup.robot = &robot();
+  setup.catalog = &catalog();
+  setup.start = robot().default_state();
+  MotionPlanner planner(robot());
+  const auto r = plan_request(planner, setup, task, s, "peg");
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_TRUE(r.value().complete) << r.value().explanations.back();
+  const auto doc = nlohmann::json::parse(r.value().plan_json);
+  const pbd::test::JsonSchema schema(std::string(PBD_SCHEMA_DIR) + "/plan.schema.json");
+  EXPECT_EQ(schema.validate(doc), std::vector<std::string>{});
+  const auto& release = doc.at("actions").at(1);
+  EXPECT_TRUE(release.at("behaviour_fallback").is_null()) << release.at("behaviour_fallback");
+  std::vector<std::string> kinds;
+  for (const auto& m : release.at("motions")) {
+    kinds.push_back(m.at("kind"));
+    if (m.at("kind") == "guarded_move") {
+      EXPECT_EQ(m.at("group"), "right_arm");
+      EXPECT_EQ(m.at("sub_skill").at("direction"), nlohmann::json::array({0.0, 0.0, -1.0}));  // table frame
+    }
+  }
+  EXPECT_EQ(kinds, (std::vector<std::string>{"transport", "guarded_move", "guarded_move", "release", "retreat"}));
+  EXPECT_EQ(release.at("motions").at(1).at("sub_skill").at("kind"), "slide_translation");
+  EXPECT_EQ(release.at("motions").at(2).at("sub_skill").at("kind"), "make_contact_translation");
+  EXPECT_TRUE(doc.at("execution").at("goal_reached").get<bool>()) << doc.at("execution").dump();
 }
 
 TEST(PlanRequest, BadInput) {
