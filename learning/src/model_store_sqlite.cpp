@@ -323,7 +323,9 @@ class SqliteStore final : public ModelStore {
 
   std::optional<std::uint64_t> change_token() override {
     std::lock_guard lock(mutex_);
-    const ResetAll reset(db_);
+    // No ResetAll: every other method leaves all statements reset, so none
+    // holds a read snapshot that would make data_version stale, and this
+    // one resets its own (the gateway asks on every model request).
     // data_version changes with every commit of another connection; this
     // connection's own writes are counted apart.
     auto& s = db_.cached("PRAGMA data_version");

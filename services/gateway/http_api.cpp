@@ -918,8 +918,12 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
   srv.set_logger([p](const httplib::Request& req, const httplib::Response& res) {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_request_start).count();
     p->metrics.observe_request(t_route != nullptr ? t_route : "unmatched", req.method, res.status, s);
-    p->log->info("{} {} {} from {} ({} bytes in, {} out)", req.method, req.path, res.status, req.remote_addr,
-                 req.body.size(), res.body.size());
+    // Every submission and every refusal is an info line; a successful read
+    // is a debug line (about 10 % of a read's cost at the rates a client can
+    // reach; the reads are counted in pbd_gateway_requests_total).
+    const bool read_ok = (req.method == "GET" || req.method == "HEAD") && res.status < 400;
+    p->log->log(read_ok ? spdlog::level::debug : spdlog::level::info, "{} {} {} from {} ({} bytes in, {} out)", req.method,
+                req.path, res.status, req.remote_addr, req.body.size(), res.body.size());
   });
 }
 

@@ -55,7 +55,7 @@ class Cluster {
   }
   Process& proc(const std::string& s) { return *procs_.at(s); }
   std::map<std::string, std::string> env() const {
-    return {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(port_)}, {"PBD_LOG_FORMAT", "json"}};
+    return {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(port_)}, {"PBD_LOG_FORMAT", "json"}, {"PBD_LOG_LEVEL", "debug"}};
   }
   int port() const { return port_; }
 
@@ -134,7 +134,7 @@ TEST_F(ServicesTest, HealthShowsKilledServiceDownAndRestartedServiceReady) {
   }
 
   // PBD_LOG_FORMAT=json: every log line is one JSON object, and the gateway
-  // logged each request.
+  // logged each request (a successful read at debug level).
   std::istringstream lines(c.proc("gateway").err());
   std::string line;
   int requests = 0;
@@ -142,7 +142,10 @@ TEST_F(ServicesTest, HealthShowsKilledServiceDownAndRestartedServiceReady) {
     const auto j = nlohmann::json::parse(line, nullptr, false);
     ASSERT_FALSE(j.is_discarded()) << "not JSON: " << line;
     EXPECT_EQ(j.at("logger"), "pbd-gateway");
-    if (j.at("msg").get<std::string>().rfind("GET /v1/health 200 from 127.0.0.1", 0) == 0) ++requests;
+    if (j.at("msg").get<std::string>().rfind("GET /v1/health 200 from 127.0.0.1", 0) == 0) {
+      ++requests;
+      EXPECT_EQ(j.value("level", ""), "debug") << line;
+    }
   }
   EXPECT_GT(requests, 3);
 }
