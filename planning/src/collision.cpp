@@ -25,6 +25,96 @@ namespace {
 
 enum class BodyKind { kLink, kAttached, kObject, kTable, kOctomap };
 
+// The sphere model (VAMP-style): every robot body (link primitive or held
+// object) is covered by at most kMaxSpheres spheres, generated once from its
+// primitive, that hold all of it. A sphere's distance to a box, cylinder or
+// sphere has a closed form, so the union's distance to a fixed body is
+// exact and only ever smaller than the body's own: sphere-free is
+// collision-free, and a sphere clearance is a true lower bound. Where the
+// spheres reach too close (they overhang a shape by up to about a
+// centimetre at box edges and cylinder caps) FCL decides.
+constexpr int kMaxSpheres = 64;
+// How far a long cylinder's spheres may reach beyond its side (m).
+constexpr double kCoverTolerance = 0.003;
+// Sphere clearances at least this large are taken as they are; smaller
+// ones are measured exactly with FCL, so that the overhang of the cover
+// never makes a near miss look like contact (m).
+constexpr double kTrust = 0.01;
+
+// Sphere centres (3 x n, one row per axis: structure of arrays, so that
+// Eigen vectorises along the spheres) and radii, in fixed-capacity storage:
+// queries never allocate.
+using Centres = Eigen::Array<double, 3, Eigen::Dynamic, Eigen::RowMajor, 3, kMaxSpheres>;
+using Row = Eigen::Array<double, 1, Eigen::Dynamic, Eigen::RowMajor, 1, kMaxSpheres>;
+
+struct Spheres {
+  Centres centres;  // shape frame
+  Row radii;
+  Row outside;      // 0 where the centre lies in the shape, +inf where not
+};
+
+// Cells of a grid over the box [-h, h] (cells about `edge` long, at most
+// kMaxSpheres of them), each in the sphere through its corners, where
+// `keep(centre, half)` says the cell meets the shape.
+template <class Keep>
+void cover_grid(const Eigen::Vector3d& h, double edge, Keep&& keep, std::vector<Eigen::Vector4d>& out) {
+  Eigen::Array3i n;
+  for (;; edge *= 1.25) {
+    for (int i = 0; i < 3; ++i) n[i] = std::max(1, static_cast<int>(std::ceil(2 * h[i] / edge - 1e-9)));
+    if (n.prod() <= kMaxSpheres) break;
+  }
+  const Eigen::Vector3d a = h.array() / n.cast<double>();
+  for (int i = 0; i < n[0]; ++i)
+    for (int j = 0; j < n[1]; ++j)
+      for (int k = 0; k < n[2]; ++k) {
+        const Eigen::Vector3d c = -h + Eigen::Vector3d((2 * i + 1) * a.x(), (2 * j + 1) * a.y(), (2 * k + 1) * a.z());
+        if (keep(c, a)) out.emplace_back(c.x(), c.y(), c.z(), a.norm());
+      }
+}
+
+Spheres cover(const Shape& s) {
+  std::vector<Eigen::Vector4d> out;  // centre, radius
+  const Eigen::Vector3d h = s.half_extents();
+  switch (s.type) {
+    case Shape::Type::kSphere: out.emplace_back(0, 0, 0, s.size.x()); break;
+    case Shape::Type::kCylinder: {
+      const double r = s.size.x();
+      if (2 * h.z() >= r) {
+        // Long: spheres on the axis, each through the rims of its slice.
+        const double most = std::sqrt((r + kCoverTolerance) * (r + kCoverTolerance) - r * r);
+        const int k = std::clamp(static_cast<int>(std::ceil(h.z() / most)), 1, kMaxSpheres);
+        const double p = h.z() / k;
+        for (int i = 0; i < k; ++i) out.emplace_back(0, 0, -h.z() + (2 * i + 1) * p, std::hypot(r, p));
+      } else {
+        // Flat (a disc): one layer of square cells, those that meet the disc.
+        cover_grid(h, std::max(2 * h.z(), 0.01),
+                   [r](const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
+                     const double dx = std::max(std::abs(c.x()) - a.x(), 0.0), dy = std::max(std::abs(c.y()) - a.y(), 0.0);
+                     return dx * dx + dy * dy < r * r;
+                   },
+                   out);
+      }
+      break;
+    }
+    case Shape::Type::kBox:
+      cover_grid(h, std::clamp(h.minCoeff(), 0.01, 0.04), [](const Eigen::Vector3d&, const Eigen::Vector3d&) { return true; }, out);
+      break;
+  }
+  Spheres sp;
+  const auto n = static_cast<Eigen::Index>(out.size());
+  sp.centres.resize(3, n);
+  sp.radii.resize(n);
+  sp.outside.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d c = out[static_cast<std::size_t>(i)].head<3>();
+    sp.centres.col(i) = c;
+    sp.radii[i] = out[static_cast<std::size_t>(i)].w();
+    const bool in = s.type != Shape::Type::kCylinder || std::hypot(c.x(), c.y()) <= s.size.x();
+    sp.outside[i] = in ? 0.0 : std::numeric_limits<double>::infinity();
+  }
+  return sp;
+}
+
 // One collision primitive (or the octomap) with the link it moves with.
 struct Body {
   BodyKind kind = BodyKind::kLink;
@@ -33,16 +123,18 @@ struct Body {
   int link = -1;            // robot link it moves with; -1: fixed in the world
   Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();  // in the link frame, or the world pose
   std::unique_ptr<fcl::CollisionObjectd> fcl;
+  bool primitive = false;   // `shape` holds its geometry (all but the octomap)
+  Shape shape;
   double radius = std::numeric_limits<double>::infinity();   // bounding sphere about the shape origin
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();          // of the sphere, root frame
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // world AABB (fixed bodies)
   std::vector<int> touch_links;                              // kAttached
-  // A tighter cover than the one bounding sphere for long shapes: spheres
-  // of radius `piece_radius` at these points of the shape frame (and, for
-  // a moving body, where they are now).
-  std::vector<Eigen::Vector3d> pieces, piece_centres;
-  double piece_radius = 0;
-  bool fixed = true;  // not moved by the current query's variables: culled by lo/hi
+  Spheres cover;                 // robot bodies, shape frame
+  Centres spheres;               // the cover where the body is now, root frame (moving bodies)
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();     // of the shape, root frame
+  Eigen::Isometry3d to_shape = Eigen::Isometry3d::Identity(); // root frame -> shape frame (fixed bodies)
+  bool fcl_stale = false;  // `fcl` not yet moved to `pose`
+  bool fixed = true;       // not moved by the current query's variables: culled by lo/hi
   [[nodiscard]] bool robot() const noexcept { return kind == BodyKind::kLink || kind == BodyKind::kAttached; }
 };
 
@@ -55,50 +147,39 @@ std::shared_ptr<fcl::CollisionGeometryd> make_geometry(const Shape& s) {
   return nullptr;
 }
 
-// Spheres covering a shape: a long box or cylinder is cut along its long
-// axis into pieces about as long as they are wide, each in the sphere
-// through its corners.
-void cover(const Shape& s, std::vector<Eigen::Vector3d>& centres, double& radius) {
-  centres.clear();
-  Eigen::Vector3d h = s.half_extents();
-  int axis = 2;
-  if (s.type == Shape::Type::kBox) h.maxCoeff(&axis);
-  Eigen::Vector3d across = h;
-  across[axis] = 0;
-  const double width = std::max(across.maxCoeff(), 1e-6);
-  const int k = s.type == Shape::Type::kSphere ? 1 : std::max(1, static_cast<int>(std::ceil(h[axis] / width)));
-  Eigen::Vector3d piece = h;
-  piece[axis] = h[axis] / k;
-  radius = s.type == Shape::Type::kSphere ? s.size.x()
-           : s.type == Shape::Type::kCylinder ? std::hypot(s.size.x(), piece[axis])
-                                             : piece.norm();
-  for (int i = 0; i < k; ++i) {
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    c[axis] = -h[axis] + (2 * i + 1) * piece[axis];
-    centres.push_back(c);
-  }
+void sync_fcl(Body& b) {
+  if (!b.fcl_stale) return;
+  b.fcl->setTransform(fcl::Transform3d(b.pose));
+  b.fcl_stale = false;
+}
+
+// Fixed from now on at `pose`: culled by its world AABB, measured exactly
+// as a primitive.
+void set_fixed(Body& b, const Eigen::Isometry3d& pose) {
+  b.pose = pose;
+  b.fcl_stale = true;
+  sync_fcl(b);
+  b.fcl->computeAABB();
+  b.lo = b.fcl->getAABB().min_;
+  b.hi = b.fcl->getAABB().max_;
+  b.centre = pose.translation();
+  b.to_shape = pose.inverse();
+  b.fixed = true;
 }
 
 Body make_body(BodyKind kind, std::string name, int link, const Shape& shape, const Eigen::Isometry3d& offset) {
   Body b;
-  cover(shape, b.pieces, b.piece_radius);
-  b.piece_centres = b.pieces;
   b.kind = kind;
   b.name = std::move(name);
   b.link = link;
   b.offset = offset;
-  b.fixed = link < 0;
+  b.primitive = true;
+  b.shape = shape;
   b.radius = shape.bounding_radius();
+  if (b.robot()) b.cover = cover(shape);
   b.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(shape), fcl::Transform3d(offset));
+  if (link < 0) set_fixed(b, offset);
   return b;
-}
-
-void set_fixed(Body& b) {
-  b.fcl->setTransform(fcl::Transform3d(b.offset));
-  b.fcl->computeAABB();
-  b.lo = b.fcl->getAABB().min_;
-  b.hi = b.fcl->getAABB().max_;
-  b.centre = b.offset.translation();
 }
 
 std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
@@ -114,15 +195,12 @@ std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
   }
   if (scene.table()) {
     const Table& t = *scene.table();
-    Body b = make_body(BodyKind::kTable, "table", -1, Shape::box(t.size.x(), t.size.y(), t.thickness),
-                       t.pose * Eigen::Translation3d(0, 0, -t.thickness / 2));
-    set_fixed(b);
-    bodies.push_back(std::move(b));
+    bodies.push_back(make_body(BodyKind::kTable, "table", -1, Shape::box(t.size.x(), t.size.y(), t.thickness),
+                               t.pose * Eigen::Translation3d(0, 0, -t.thickness / 2)));
   }
   for (const auto& o : scene.objects()) {
     Body b = make_body(BodyKind::kObject, "object " + o.name, -1, o.shape, o.pose);
     b.object = o.name;
-    set_fixed(b);
     bodies.push_back(std::move(b));
   }
   if (scene.octomap()) {
@@ -130,7 +208,7 @@ std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
     b.kind = BodyKind::kOctomap;
     b.name = "octomap";
     b.fcl = std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::OcTreed>(scene.octomap()), fcl::Transform3d::Identity());
-    set_fixed(b);
+    set_fixed(b, Eigen::Isometry3d::Identity());
     bodies.push_back(std::move(b));
   }
   return bodies;
@@ -151,112 +229,317 @@ bool pair_checked(const RobotModel& model, const Body& a, const Body& b) {
 }
 
 // Distance between two bodies (FCL's GJK), <= 0 when they touch.
-double exact_distance(const Body& a, const Body& b) {
+double exact_distance(Body& a, Body& b) {
+  sync_fcl(a);
+  sync_fcl(b);
   fcl::DistanceRequestd request;
   fcl::DistanceResultd result;
   const double d = fcl::distance(a.fcl.get(), b.fcl.get(), request, result);
   return d <= 0 ? -1.0 : d;
 }
 
-bool narrow_phase(const Body& a, const Body& b) {
+bool narrow_phase(Body& a, Body& b) {
+  sync_fcl(a);
+  sync_fcl(b);
   fcl::CollisionRequestd request;  // one contact, no contact details
   fcl::CollisionResultd result;
   fcl::collide(a.fcl.get(), b.fcl.get(), request, result);
   return result.isCollision();
 }
 
-void pose_body(Body& b, const LinkPoses& poses) {
-  const Eigen::Isometry3d t = poses[static_cast<std::size_t>(b.link)] * b.offset;
-  b.fcl->setTransform(fcl::Transform3d(t));
-  b.centre = t.translation();
-  for (std::size_t i = 0; i < b.pieces.size(); ++i) b.piece_centres[i] = t * b.pieces[i];
+// Centres `c` moved by `t`, one row at a time (coefficient-wise: vectorised).
+void transform(const Eigen::Isometry3d& t, const Centres& c, Centres& out) {
+  const auto& R = t.linear();
+  const auto& p = t.translation();
+  out.resize(3, c.cols());
+  for (int k = 0; k < 3; ++k) out.row(k) = R(k, 0) * c.row(0) + R(k, 1) * c.row(1) + R(k, 2) * c.row(2) + p[k];
 }
 
-// Squared distance from a point to a box.
-double squared_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  return (lo - p).cwiseMax(p - hi).cwiseMax(0).squaredNorm();
+// Moves a robot body (and its spheres) to `pose` (of its shape);
+// its FCL object follows only when FCL is asked about it.
+void pose_body(Body& b, const Eigen::Isometry3d& pose) {
+  b.pose = pose;
+  b.centre = b.pose.translation();
+  transform(pose, b.cover.centres, b.spheres);
+  b.fcl_stale = true;
+}
+
+// How deep (m) a sphere centre inside its own body must be inside another
+// body for the two to be in contact without asking FCL: well beyond FCL's
+// own tolerances, so that both always agree.
+constexpr double kDeep = 1e-5;
+
+// What the spheres of a moving body say about it and another body.
+struct Fine {
+  double lower;  // lower bound on the distance
+  bool deep;     // a point of the body is inside the other: certain contact
+};
+
+// The spheres of moving body `m` against primitive `s` (`to_shape`: root
+// frame -> shape frame): each centre's exact signed distance to the shape,
+// less its radius; the least. A centre that lies in m's own shape and
+// inside `s` proves contact.
+Fine spheres_to_shape(const Body& m, const Shape& s, const Eigen::Isometry3d& to_shape) {
+  Centres p;
+  transform(to_shape, m.spheres, p);
+  Row d;
+  switch (s.type) {
+    case Shape::Type::kBox: {
+      const Row qx = p.row(0).abs() - s.size.x() / 2, qy = p.row(1).abs() - s.size.y() / 2, qz = p.row(2).abs() - s.size.z() / 2;
+      d = (qx.max(0.0).square() + qy.max(0.0).square() + qz.max(0.0).square()).sqrt() + qx.max(qy).max(qz).min(0.0);
+      break;
+    }
+    case Shape::Type::kCylinder: {
+      const Row radial = (p.row(0).square() + p.row(1).square()).sqrt() - s.size.x();
+      const Row axial = p.row(2).abs() - s.size.y() / 2;
+      d = (radial.max(0.0).square() + axial.max(0.0).square()).sqrt() + radial.max(axial).min(0.0);
+      break;
+    }
+    case Shape::Type::kSphere: d = (p.row(0).square() + p.row(1).square() + p.row(2).square()).sqrt() - s.size.x(); break;
+  }
+  return {(d - m.cover.radii).minCoeff(), (d + m.cover.outside).minCoeff() < -kDeep};
 }
 
 }  // namespace
 
 struct CollisionChecker::Impl {
+  // One joint of the reduced chain: a variable that queries change. The
+  // links between two such joints, and the bodies on them, move rigidly
+  // with the nearer one, so a query poses only these joints' frames.
+  struct Node {
+    int parent = -1;                                        // node; -1: `rel` is from the root frame
+    Eigen::Isometry3d rel = Eigen::Isometry3d::Identity();  // parent node frame -> this joint at zero
+    Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+    int variable = -1;
+    bool prismatic = false;
+  };
+
   const RobotModel* model = nullptr;
   std::vector<Body> bodies;
   std::vector<std::pair<int, int>> all_pairs;  // every pair ever checked
-  std::vector<std::pair<int, int>> pairs;      // the pairs checked now
-  std::vector<int> moving;                     // bodies posed per query
   std::vector<std::pair<int, int>> allowed;
-  LinkPoses poses;
   std::size_t calls = 0;
+
+  // Compiled by compile() for the variables queries change.
+  std::vector<Node> nodes;
+  std::vector<Eigen::Isometry3d> node_poses;
+  std::vector<int> moving;                    // moving bodies
+  std::vector<int> moving_node;               // their nodes
+  std::vector<Eigen::Isometry3d> moving_offset;  // their shape frames in the node frames
+  std::vector<int> partners;                  // fixed bodies paired with a moving one
+  std::vector<char> mf, mm;                   // checked: [moving * partners + partner], [moving * moving + moving]
+  std::vector<std::pair<int, int>> fixed_pairs;  // of two fixed bodies, checked on every query
+  // Bounding volumes, structure of arrays: the partners' world boxes and
+  // the moving bodies' spheres (root frame).
+  Eigen::ArrayXd lo[3], hi[3], mc[3], mr, gap;
 
   bool is_allowed(int i, int j) const {
     return std::find(allowed.begin(), allowed.end(), std::make_pair(std::min(i, j), std::max(i, j))) != allowed.end();
   }
 
-  void reset_pairs() {
-    pairs.clear();
-    for (const auto& p : all_pairs)
-      if (!is_allowed(p.first, p.second)) pairs.push_back(p);
-    moving.clear();
-    for (std::size_t i = 0; i < bodies.size(); ++i) {
-      bodies[i].fixed = bodies[i].link < 0;
-      if (!bodies[i].fixed) moving.push_back(static_cast<int>(i));
+  // Sets up queries that change only the variables marked in `active`, the
+  // others staying as in `q0`. With `restricted`, pairs that no active
+  // variable can change are dropped, and so are pairs of two bodies moved
+  // rigidly together (q0 was checked in full).
+  void compile(const std::vector<bool>& active, const Eigen::VectorXd& q0, bool restricted) {
+    const RobotModel& m = *model;
+    LinkPoses poses;
+    forward_kinematics(m, q0, poses);
+    std::vector<int> anchor(m.links().size(), -1);
+    std::vector<Eigen::Isometry3d> at_q0;  // node frames at q0
+    nodes.clear();
+    for (std::size_t l = 1; l < m.links().size(); ++l) {
+      const Joint& j = m.joints()[static_cast<std::size_t>(m.links()[l].parent_joint)];
+      const int a = anchor[static_cast<std::size_t>(j.parent_link)];
+      if (j.variable < 0 || !active[static_cast<std::size_t>(j.variable)]) {
+        anchor[l] = a;
+        continue;
+      }
+      Node n;
+      n.parent = a;
+      n.rel = (a < 0 ? Eigen::Isometry3d::Identity() : at_q0[static_cast<std::size_t>(a)].inverse()) *
+              poses[static_cast<std::size_t>(j.parent_link)] * j.origin;
+      n.axis = j.axis;
+      n.variable = j.variable;
+      n.prismatic = j.type == JointType::kPrismatic;
+      anchor[l] = static_cast<int>(nodes.size());
+      nodes.push_back(n);
+      at_q0.push_back(poses[l]);
     }
+    node_poses = at_q0;
+    moving.clear();
+    moving_node.clear();
+    moving_offset.clear();
+    std::vector<int> index(bodies.size(), -1);  // moving or partner index
+    for (std::size_t i = 0; i < bodies.size(); ++i) {
+      Body& b = bodies[i];
+      if (b.link < 0) continue;
+      const int a = anchor[static_cast<std::size_t>(b.link)];
+      const Eigen::Isometry3d pose = poses[static_cast<std::size_t>(b.link)] * b.offset;
+      if (a < 0) {
+        set_fixed(b, pose);
+        continue;
+      }
+      b.fixed = false;
+      index[i] = static_cast<int>(moving.size());
+      moving.push_back(static_cast<int>(i));
+      moving_node.push_back(a);
+      moving_offset.push_back(at_q0[static_cast<std::size_t>(a)].inverse() * pose);
+    }
+    const std::size_t nm = moving.size();
+    partners.clear();
+    fixed_pairs.clear();
+    std::vector<std::pair<int, int>> mf_pairs;
+    mm.assign(nm * nm, 0);
+    for (const auto& [i, j] : all_pairs) {
+      if (is_allowed(i, j)) continue;
+      const Body& a = bodies[static_cast<std::size_t>(i)];
+      const Body& b = bodies[static_cast<std::size_t>(j)];
+      if (a.fixed && b.fixed) {
+        if (!restricted) fixed_pairs.emplace_back(i, j);
+      } else if (!a.fixed && !b.fixed) {
+        const int x = index[static_cast<std::size_t>(i)], y = index[static_cast<std::size_t>(j)];
+        if (restricted && moving_node[static_cast<std::size_t>(x)] == moving_node[static_cast<std::size_t>(y)]) continue;
+        mm[static_cast<std::size_t>(std::min(x, y)) * nm + static_cast<std::size_t>(std::max(x, y))] = 1;
+      } else {
+        const int f = a.fixed ? i : j;
+        if (index[static_cast<std::size_t>(f)] < 0) {
+          index[static_cast<std::size_t>(f)] = static_cast<int>(partners.size());
+          partners.push_back(f);
+        }
+        mf_pairs.emplace_back(index[static_cast<std::size_t>(a.fixed ? j : i)], index[static_cast<std::size_t>(f)]);
+      }
+    }
+    const std::size_t np = partners.size();
+    mf.assign(nm * np, 0);
+    for (const auto& [x, y] : mf_pairs) mf[static_cast<std::size_t>(x) * np + static_cast<std::size_t>(y)] = 1;
+    for (int k = 0; k < 3; ++k) {
+      lo[k].resize(static_cast<Eigen::Index>(np));
+      hi[k].resize(static_cast<Eigen::Index>(np));
+      mc[k].resize(static_cast<Eigen::Index>(nm));
+      for (std::size_t p = 0; p < np; ++p) {
+        lo[k][static_cast<Eigen::Index>(p)] = bodies[static_cast<std::size_t>(partners[p])].lo[k];
+        hi[k][static_cast<Eigen::Index>(p)] = bodies[static_cast<std::size_t>(partners[p])].hi[k];
+      }
+    }
+    mr.resize(static_cast<Eigen::Index>(nm));
+    for (std::size_t x = 0; x < nm; ++x) mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
+    gap.resize(static_cast<Eigen::Index>(std::max(np, nm)));
   }
 
-  // Bounding-volume test: false when the pair cannot touch.
-  bool may_touch(const Body& a, const Body& b) const { return bound(a, b, 0) <= 0; }
-
-  // Lower bound on the distance between two bodies from their bounding
-  // spheres (moving) and boxes (fixed); -inf for two fixed bodies. The
-  // finer sphere covers are looked at only when the one sphere gives less
-  // than `need`.
-  double bound(const Body& a, const Body& b, double need) const {
-    const bool fa = a.fixed, fb = b.fixed;
-    if (fa && fb) return -std::numeric_limits<double>::infinity();
-    if (!fa && !fb) {
-      const double coarse = (a.centre - b.centre).norm() - a.radius - b.radius;
-      if (coarse > need || (a.pieces.size() == 1 && b.pieces.size() == 1)) return coarse;
-      double fine = std::numeric_limits<double>::infinity();
-      for (const auto& ca : a.piece_centres)
-        for (const auto& cb : b.piece_centres) fine = std::min(fine, (ca - cb).norm());
-      return std::max(coarse, fine - a.piece_radius - b.piece_radius);
-    }
-    const Body& m = fa ? b : a;
-    const Body& f = fa ? a : b;
-    const double coarse = std::sqrt(squared_distance(m.centre, f.lo, f.hi)) - m.radius;
-    if (coarse > need || m.pieces.size() == 1) return coarse;
-    double fine = std::numeric_limits<double>::infinity();
-    for (const auto& c : m.piece_centres) fine = std::min(fine, squared_distance(c, f.lo, f.hi));
-    return std::max(coarse, std::sqrt(fine) - m.piece_radius);
+  void reset() {
+    std::vector<bool> all(static_cast<std::size_t>(model->variable_count()), true);
+    compile(all, model->default_state(), false);
   }
 
   void pose(const Eigen::VectorXd& q) {
-    forward_kinematics(*model, q, poses);
-    for (const int i : moving) pose_body(bodies[static_cast<std::size_t>(i)], poses);
+    for (std::size_t k = 0; k < nodes.size(); ++k) {
+      const Node& n = nodes[k];
+      Eigen::Isometry3d t = n.parent < 0 ? n.rel : node_poses[static_cast<std::size_t>(n.parent)] * n.rel;
+      if (n.prismatic) t.translation() += t.linear() * (n.axis * q[n.variable]);
+      else t.linear() = t.linear() * Eigen::AngleAxisd(q[n.variable], n.axis).toRotationMatrix();
+      node_poses[k] = t;
+    }
+    for (std::size_t x = 0; x < moving.size(); ++x) {
+      Body& b = bodies[static_cast<std::size_t>(moving[x])];
+      pose_body(b, node_poses[static_cast<std::size_t>(moving_node[x])] * moving_offset[x]);
+      for (int k = 0; k < 3; ++k) mc[k][static_cast<Eigen::Index>(x)] = b.centre[k];
+    }
   }
 
-  template <class F>
-  void scan(F&& on_contact) {
-    for (const auto& [i, j] : pairs) {
-      const Body& a = bodies[static_cast<std::size_t>(i)];
-      const Body& b = bodies[static_cast<std::size_t>(j)];
-      if (!may_touch(a, b)) continue;
-      ++calls;
-      if (narrow_phase(a, b) && !on_contact(a, b)) return;
+  // What the spheres say about a checked pair; `coarse` is the bounding
+  // volumes' bound.
+  static Fine fine(const Body& a, const Body& b, double coarse) {
+    if (!a.fixed && !b.fixed) {
+      double lower = std::numeric_limits<double>::infinity();
+      for (Eigen::Index i = 0; i < a.spheres.cols(); ++i) {
+        const Row d = ((b.spheres.row(0) - a.spheres(0, i)).square() + (b.spheres.row(1) - a.spheres(1, i)).square() +
+                       (b.spheres.row(2) - a.spheres(2, i)).square()).sqrt() - b.cover.radii;
+        lower = std::min(lower, d.minCoeff() - a.cover.radii[i]);
+      }
+      const bool deep = lower <= 0 && (spheres_to_shape(a, b.shape, b.pose.inverse()).deep ||
+                                       spheres_to_shape(b, a.shape, a.pose.inverse()).deep);
+      return {std::max(lower, coarse), deep};
     }
+    const Body& m = a.fixed ? b : a;
+    const Body& f = a.fixed ? a : b;
+    if (!f.primitive) return {coarse, false};
+    const Fine r = spheres_to_shape(m, f.shape, f.to_shape);
+    return {std::max(r.lower, coarse), r.deep};
+  }
+
+  // Calls visit(a, b, coarse) for every checked pair whose bounding volumes
+  // come within need() of each other (need is asked again per moving body:
+  // it may shrink), until visit returns false. coarse is -inf for two fixed
+  // bodies.
+  template <class Need, class Visit>
+  void scan(Need&& need, Visit&& visit) {
+    for (const auto& [i, j] : fixed_pairs)
+      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity())) return;
+    const auto nm = static_cast<Eigen::Index>(moving.size());
+    const auto np = static_cast<Eigen::Index>(partners.size());
+    for (Eigen::Index x = 0; x < nm; ++x) {
+      Body& a = bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(x)])];
+      const double cx = mc[0][x], cy = mc[1][x], cz = mc[2][x], r = mr[x];
+      double reach = r + need();
+      if (np > 0) {
+        gap.head(np) = (lo[0] - cx).max(cx - hi[0]).max(0.0).square() + (lo[1] - cy).max(cy - hi[1]).max(0.0).square() +
+                       (lo[2] - cz).max(cz - hi[2]).max(0.0).square();
+        const char* checked = &mf[static_cast<std::size_t>(x * np)];
+        for (Eigen::Index p = 0; p < np; ++p) {
+          if (!checked[p] || gap[p] > reach * reach) continue;
+          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], std::sqrt(gap[p]) - r)) return;
+          reach = r + need();
+        }
+      }
+      const char* checked = &mm[static_cast<std::size_t>(x * nm)];
+      for (Eigen::Index y = x + 1; y < nm; ++y) {
+        if (!checked[y]) continue;
+        const double d = std::sqrt((mc[0][y] - cx) * (mc[0][y] - cx) + (mc[1][y] - cy) * (mc[1][y] - cy) + (mc[2][y] - cz) * (mc[2][y] - cz)) - r - mr[y];
+        if (d > need()) continue;
+        if (!visit(a, bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(y)])], d)) return;
+      }
+    }
+  }
+
+  // Contact decisions: spheres apart, or a point certainly inside, settle
+  // it; FCL decides the rest.
+  template <class F>
+  void contacts(F&& on_contact) {
+    scan([] { return 0.0; }, [&](Body& a, Body& b, double coarse) {
+      if (coarse > 0) return true;
+      if (a.fixed && b.fixed) {
+        ++calls;
+        return !narrow_phase(a, b) || on_contact(a, b);
+      }
+      const Fine f = fine(a, b, coarse);
+      if (f.lower > 0) return true;
+      if (!f.deep) {
+        ++calls;
+        if (!narrow_phase(a, b)) return true;
+      }
+      return on_contact(a, b);
+    });
   }
 };
 
 CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) : impl_(std::make_unique<Impl>()) {
-  impl_->model = &model;
-  impl_->bodies = make_bodies(model, scene);
-  const auto n = static_cast<int>(impl_->bodies.size());
+  Impl& m = *impl_;
+  m.model = &model;
+  m.bodies = make_bodies(model, scene);
+  m.reset();  // fixes the bodies no variable moves
+  const auto n = static_cast<int>(m.bodies.size());
   for (int i = 0; i < n; ++i)
-    for (int j = i + 1; j < n; ++j)
-      if (pair_checked(model, impl_->bodies[static_cast<std::size_t>(i)], impl_->bodies[static_cast<std::size_t>(j)]))
-        impl_->all_pairs.emplace_back(i, j);
-  impl_->reset_pairs();
+    for (int j = i + 1; j < n; ++j) {
+      Body& a = m.bodies[static_cast<std::size_t>(i)];
+      Body& b = m.bodies[static_cast<std::size_t>(j)];
+      if (!pair_checked(model, a, b)) continue;
+      // Two bodies that never move: their contact cannot change, and is
+      // checked on every query only if they touch (a broken model).
+      if (a.fixed && b.fixed && !narrow_phase(a, b)) continue;
+      m.all_pairs.emplace_back(i, j);
+    }
+  m.reset();
 }
 
 CollisionChecker::~CollisionChecker() = default;
@@ -274,49 +557,23 @@ void CollisionChecker::allow_contact(const std::string& object, const std::vecto
         impl_->allowed.emplace_back(std::min(i, j), std::max(i, j));
   }
   if (!found) throw PlanningError(ErrorKind::kUnknownObject, "allow_contact.object", object, "no object of that name in the scene");
-  impl_->reset_pairs();
+  impl_->reset();
 }
 
 void CollisionChecker::restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q) {
-  impl_->reset_pairs();
-  if (variables.empty()) return;
-  const RobotModel& m = *impl_->model;
-  // A link moves when a joint on its path from the root is one of `variables`.
-  std::vector<bool> link_moves(m.links().size(), false);
-  for (std::size_t l = 1; l < m.links().size(); ++l) {
-    const Joint& j = m.joints()[static_cast<std::size_t>(m.links()[l].parent_joint)];
-    link_moves[l] = link_moves[static_cast<std::size_t>(j.parent_link)] ||
-                    (j.variable >= 0 && std::find(variables.begin(), variables.end(), j.variable) != variables.end());
+  if (variables.empty()) {
+    impl_->reset();
+    return;
   }
-  impl_->pose(q);
-  std::vector<bool> moves(impl_->bodies.size(), false);
-  impl_->moving.clear();
-  for (std::size_t i = 0; i < impl_->bodies.size(); ++i) {
-    Body& b = impl_->bodies[i];
-    if (b.link >= 0 && link_moves[static_cast<std::size_t>(b.link)]) {
-      moves[i] = true;
-      impl_->moving.push_back(static_cast<int>(i));
-    }
-  }
-  std::vector<std::pair<int, int>> kept;
-  for (const auto& p : impl_->pairs)
-    if (moves[static_cast<std::size_t>(p.first)] || moves[static_cast<std::size_t>(p.second)]) kept.push_back(p);
-  impl_->pairs = std::move(kept);
-  // Robot bodies that stay put are culled as fixed boxes from now on.
-  for (std::size_t i = 0; i < impl_->bodies.size(); ++i) {
-    Body& b = impl_->bodies[i];
-    if (b.link < 0 || moves[i]) continue;
-    b.fixed = true;
-    b.fcl->computeAABB();
-    b.lo = b.fcl->getAABB().min_;
-    b.hi = b.fcl->getAABB().max_;
-  }
+  std::vector<bool> active(static_cast<std::size_t>(impl_->model->variable_count()), false);
+  for (const int v : variables) active.at(static_cast<std::size_t>(v)) = true;
+  impl_->compile(active, q, true);
 }
 
 bool CollisionChecker::in_collision(const Eigen::VectorXd& q) {
   impl_->pose(q);
   bool hit = false;
-  impl_->scan([&](const Body&, const Body&) {
+  impl_->contacts([&](const Body&, const Body&) {
     hit = true;
     return false;
   });
@@ -326,7 +583,7 @@ bool CollisionChecker::in_collision(const Eigen::VectorXd& q) {
 std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::size_t max) {
   impl_->pose(q);
   std::vector<Contact> out;
-  impl_->scan([&](const Body& a, const Body& b) {
+  impl_->contacts([&](const Body& a, const Body& b) {
     out.push_back({a.name, b.name});
     return out.size() < max;
   });
@@ -334,19 +591,46 @@ std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::s
 }
 
 double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
-  impl_->pose(q);
+  Impl& m = *impl_;
+  m.pose(q);
   double c = enough;
-  for (const auto& [i, j] : impl_->pairs) {
-    const Body& a = impl_->bodies[static_cast<std::size_t>(i)];
-    const Body& b = impl_->bodies[static_cast<std::size_t>(j)];
-    // Two moving bodies close at up to twice the speed of either.
+  // Two moving bodies close at up to twice the speed of either: their
+  // distance counts half. The bounding volumes are asked for the most that
+  // can matter, 2c.
+  m.scan([&] { return 2 * c; }, [&](Body& a, Body& b, double coarse) {
     const double share = !a.fixed && !b.fixed ? 0.5 : 1.0;
-    if (impl_->bound(a, b, c / share) * share >= c) continue;
-    ++impl_->calls;
+    if (coarse * share >= c) return true;
+    Fine f{coarse, false};
+    if (!(a.fixed && b.fixed)) f = Impl::fine(a, b, coarse);
+    if (f.lower * share >= c) return true;
+    if (f.deep) {
+      c = -1;
+      return false;
+    }
+    if (f.lower >= kTrust) {
+      c = f.lower * share;
+      return true;
+    }
+    ++m.calls;
     const double d = exact_distance(a, b);
-    if (d <= 0) return d;
+    if (d <= 0) {
+      c = d;
+      return false;
+    }
     c = std::min(c, d * share);
-  }
+    return true;
+  });
+  return c;
+}
+
+double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
+  Impl& m = *impl_;
+  m.pose(q);
+  double c = std::numeric_limits<double>::infinity();
+  m.scan([] { return std::numeric_limits<double>::infinity(); }, [&](Body& a, Body& b, double coarse) {
+    c = std::min(c, a.fixed && b.fixed ? coarse : Impl::fine(a, b, coarse).lower);
+    return true;
+  });
   return c;
 }
 
@@ -382,7 +666,8 @@ struct CollisionChecker::Impl {
     forward_kinematics(*model, q, poses);
     for (auto& b : bodies)
       if (b.link >= 0) {
-        pose_body(b, poses);
+        pose_body(b, poses[static_cast<std::size_t>(b.link)] * b.offset);
+        sync_fcl(b);
         b.fcl->computeAABB();
       }
     robot.update();

@@ -33,6 +33,8 @@
 #include <ompl/util/Console.h>
 
 #include <chrono>
+#include <cstring>
+#include <unordered_set>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -147,7 +149,7 @@ Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::v
 
 // Certified motion checks: clearances under this count as contact (m), and
 // clearances are measured exactly only up to kEnough (m), which bounds the
-// step length of one advancement.
+// stretch of a motion one measured state can clear.
 constexpr double kContact = 1e-4;
 constexpr double kEnough = 0.10;
 
@@ -155,11 +157,12 @@ constexpr double kEnough = 0.10;
 class GroupChecker {
  public:
   GroupChecker(const RobotModel& m, const Scene& scene, const std::vector<int>& vars, const Eigen::VectorXd& start,
-               double max_displacement, std::unique_ptr<CollisionChecker> checker, Clock::time_point deadline)
+               double max_displacement, bool certify, std::unique_ptr<CollisionChecker> checker, Clock::time_point deadline)
       : vars_(vars),
         state_(start),
         lever_(lever_arms(m, scene, vars)),
         step_(max_displacement),
+        certify_(certify),
         checker_(std::move(checker)),
         deadline_(deadline) {}
 
@@ -175,11 +178,16 @@ class GroupChecker {
   }
   bool valid(const Eigen::VectorXd& g) { return valid(g.data()); }
 
+  // The straight line a -> b (a valid): certified, or discrete checks only.
+  bool motion(const Eigen::VectorXd& a, const Eigen::VectorXd& b) { return certify_ ? certified(a, b) : discrete(a, b); }
+  [[nodiscard]] bool certifies() const { return certify_; }
+
   // Discrete check of the straight line a -> b (a valid): `b`, then
   // interior points coarse to fine (bisection order, so that a blocked
   // motion fails early), spaced so that no point of the robot moves more
-  // than the step between two of them.
-  bool motion(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  // than the step between two of them. A thin obstacle or a corner can
+  // slip between two checks.
+  bool discrete(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     if (!valid(b)) return false;
     const int n = segments(a, b);
     if (n < 2) return true;
@@ -198,31 +206,50 @@ class GroupChecker {
     return true;
   }
 
-  // Certified check of the straight line a -> b (a valid): conservative
-  // advancement from both ends. At a state with clearance c no point can
-  // reach an obstacle while it moves less than c, and along the line no
-  // point moves more than lever . |b - a| per unit of the line parameter, so
-  // the next state to look at is c / that further on. The line is free when
-  // the two ends meet; a clearance under kContact is taken as contact.
-  // Exact up to kContact, but it measures distances (FCL's GJK), which
-  // costs several times a discrete check: the planner uses it on its final
-  // path only.
+  // Certified check of the straight line a -> b (a valid), by bisection
+  // on clearances. Along the line no point of the robot moves more than
+  // L = lever . |b - a| per unit of the line parameter, and no point can
+  // reach an obstacle while it moves less than the clearance c of the state
+  // it left; so a stretch [s0, s1] whose ends have clearances c0, c1 is free
+  // when L (s1 - s0) <= c0 + c1. Stretches that are not are halved, coarse
+  // to fine (a blocked motion fails early); a clearance under kContact is
+  // taken as contact. Exact up to kContact: the clearances are the sphere
+  // model's where it is clear of everything by a centimetre, FCL's nearer.
   bool certified(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const std::uint64_t key = motion_key(a, b);
+    if (passed_.count(key)) return true;
+    if (!certify_line(a, b)) return false;
+    passed_.insert(key);
+    return true;
+  }
+
+  bool certify_line(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     const double L = lever_.dot((b - a).cwiseAbs());
     if (L <= 0) return valid(b);
-    double lo = 0, hi = 1;
     Eigen::VectorXd p(a.size());
-    bool from_lo = true;
-    while (lo < hi) {
-      const double s = from_lo ? lo : hi;
+    auto at = [&](double s, double need) {
       p = a + (b - a) * s;
-      double c = clearance(p);
-      // The ends were checked and may touch an obstacle (a hand at the
-      // object it grasps): step off them by kContact.
-      if (c < kContact && (s == 0 || s == 1) && c > 0) c = kContact;
+      return clearance(p, std::min(need, kEnough));
+    };
+    // The ends were checked and may touch an obstacle (a hand at the
+    // object it grasps): step off them by kContact.
+    auto end = [&](double s) {
+      const double c = at(s, L / 2);
+      return c > 0 ? std::max(c, kContact) : c;
+    };
+    const double cb = end(1);
+    if (cb < kContact) return false;
+    spans_.clear();
+    spans_.push_back({0, 1, end(0), cb});
+    for (std::size_t k = 0; k < spans_.size(); ++k) {
+      const Span sp = spans_[k];
+      if (L * (sp.s1 - sp.s0) <= sp.c0 + sp.c1) continue;
+      const double mid = (sp.s0 + sp.s1) / 2;
+      // Enough clearance at the middle clears both halves at once.
+      const double c = at(mid, L * (sp.s1 - sp.s0) / 2);
       if (c < kContact) return false;
-      (from_lo ? lo : hi) += (from_lo ? 1 : -1) * c / L;
-      from_lo = !from_lo;
+      spans_.push_back({sp.s0, mid, sp.c0, c});
+      spans_.push_back({mid, sp.s1, c, sp.c1});
     }
     return true;
   }
@@ -234,17 +261,13 @@ class GroupChecker {
     return checker_->contacts(state_);
   }
 
-  /// Halves the discrete check spacing (after a path failed certification).
-  void refine() { step_ /= 2; }
-  [[nodiscard]] double step() const { return step_; }
-
-  // Clearance of a state (see CollisionChecker::clearance); below kContact
-  // past the deadline.
-  double clearance(const Eigen::VectorXd& g) {
+  // Clearance of a state (see CollisionChecker::clearance), measured up
+  // to `enough`; below kContact past the deadline.
+  double clearance(const Eigen::VectorXd& g, double enough) {
     if (Clock::now() >= deadline_) return 0;
     const std::lock_guard lock(mutex_);
     for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
-    return checker_->clearance(state_, kEnough);
+    return checker_->clearance(state_, enough);
   }
 
   // Number of pieces so that no point moves more than the step in any one.
@@ -257,6 +280,27 @@ class GroupChecker {
   Eigen::VectorXd state_;
   Eigen::VectorXd lever_;
   double step_;
+  bool certify_;
+  struct Span {
+    double s0, s1, c0, c1;  // stretch of the line parameter, clearances at its ends
+  };
+  std::vector<Span> spans_;  // certified()'s work list, kept to save allocations
+  std::unordered_set<std::uint64_t> passed_;  // motion_key() of every motion certified
+
+  // A hash of the motion's end values (FNV-1a over their bits).
+  static std::uint64_t motion_key(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    std::uint64_t h = 1469598103934665603ull;
+    auto mix = [&h](const Eigen::VectorXd& v) {
+      for (Eigen::Index i = 0; i < v.size(); ++i) {
+        std::uint64_t bits;
+        std::memcpy(&bits, &v[i], sizeof bits);
+        h = (h ^ bits) * 1099511628211ull;
+      }
+    };
+    mix(a);
+    mix(b);
+    return h;
+  }
   std::unique_ptr<CollisionChecker> checker_;
   Clock::time_point deadline_;
   std::mutex mutex_;
@@ -274,7 +318,8 @@ class Validator : public ob::MotionValidator {
   }
   bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last) const override {
     // Only some planners (LazyRRT's relatives) ask where a motion stops;
-    // report the last valid point at the check spacing.
+    // report the last valid point at the check spacing (a motion all of
+    // whose points pass is then certified, if the checker certifies).
     const Eigen::VectorXd a = vec(s1), b = vec(s2);
     const int n = c_->segments(a, b);
     for (int k = 1; k <= n; ++k) {
@@ -285,6 +330,13 @@ class Validator : public ob::MotionValidator {
         ++invalid_;
         return false;
       }
+    }
+    if (c_->certifies() && !c_->certified(a, b)) {
+      // Blocked between two checks: the start is the last point known good.
+      if (last.first) si_->copyState(last.first, s1);
+      last.second = 0;
+      ++invalid_;
+      return false;
     }
     ++valid_;
     return true;
@@ -374,7 +426,7 @@ Request prepare(Clock::time_point t0, const RobotModel& m, const Scene& scene, c
   // path still has to be timed.
   const auto reserve = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::min(0.05, 0.1 * o.time_budget)));
   r.plan_deadline = r.deadline - reserve;
-  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, start, o.max_displacement, std::move(checker), r.plan_deadline);
+  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, start, o.max_displacement, o.certify, std::move(checker), r.plan_deadline);
   return r;
 }
 
@@ -469,10 +521,11 @@ PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions
     if (o.simplify) shortcut(path, *r.checker, plan_deadline, o.seed);
     return std::nullopt;
   };
-  // Discrete checks can step over a thin obstacle or a graze: the final
-  // path is certified segment by segment; if a segment fails, the search
-  // runs again with half the check spacing (this also re-checks the paths
-  // of lazy planners, which do not check every motion they keep).
+  // With certify, every motion the planner and the shortcuts checked is
+  // certified; the final path is checked once more segment by segment
+  // (certified() remembers what it passed, so that costs nothing for the
+  // motions already checked) for lazy planners, which need not check every
+  // motion they keep. If a segment fails, the search runs again.
   for (;;) {
     if (auto failure = find()) return std::move(*failure);
     if (!o.certify) break;
@@ -480,7 +533,6 @@ PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions
     for (std::size_t k = 0; k + 1 < path.size() && certified; ++k) certified = r.checker->certified(path[k], path[k + 1]);
     if (certified) break;
     if (Clock::now() >= plan_deadline) return out_of_time();
-    r.checker->refine();
   }
 
   Plan plan;

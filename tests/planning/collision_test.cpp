@@ -88,8 +88,10 @@ TEST(Collision, RestrictedCheckerAgreesWithTheFullOne) {
     hits += a ? 1 : 0;
   }
   EXPECT_GT(hits, 100);
-  // The restricted checker calls FCL less often for the same answers.
-  EXPECT_LT(arm.narrow_phase_calls(), full.narrow_phase_calls());
+  // Pairs the arm cannot change are the same in both: the restricted
+  // checker drops them unmeasured, and the full one separates them by
+  // their spheres, so neither calls FCL more than the other.
+  EXPECT_EQ(arm.narrow_phase_calls(), full.narrow_phase_calls());
 }
 
 TEST(Collision, NamesTheBodiesInContact) {

@@ -4,9 +4,13 @@
 // disabled pairs), the table, the scene's objects, objects held in a hand,
 // and the octomap (fcl::OcTree). FCL stays behind a pimpl.
 //
-// CollisionChecker is the planner's: it culls pairs by bounding spheres
-// before FCL, and restrict_to() drops every pair that a planning query
-// cannot change (the other arm, the torso, the table). The reference
+// CollisionChecker is the planner's: every robot body (link primitive or
+// held object) is covered by a few spheres generated from its primitive
+// (VAMP-style), whose distances to boxes, cylinders, spheres and each other
+// have closed forms; FCL is asked only about the pairs whose spheres cannot
+// be told apart, so every answer stays FCL's. restrict_to() drops every pair
+// that a planning query cannot change (the other arm, the torso, the table)
+// and turns the bodies that stay put into fixed primitives. The reference
 // checker is plain FCL with its default broad phase (a dynamic AABB tree of
 // every body), for cross-checks and as the benchmark's baseline. Neither is
 // thread-safe: use one per thread.
@@ -60,6 +64,11 @@ class CollisionChecker {
   /// every robot body. This is what certified (continuous) motion checks
   /// step by.
   [[nodiscard]] double clearance(const Eigen::VectorXd& q, double enough);
+  /// The sphere model's lower bound, in metres, on the distance between any
+  /// two checked bodies at `q` (the octomap counts by its bounding box): > 0
+  /// proves `q` collision-free without FCL; <= 0 says nothing. For tests of
+  /// the model's conservativeness and diagnostics.
+  [[nodiscard]] double sphere_clearance(const Eigen::VectorXd& q);
   /// The colliding pairs at `q`, at most `max` of them.
   [[nodiscard]] std::vector<Contact> contacts(const Eigen::VectorXd& q, std::size_t max = 8);
   /// Number of narrow-phase (FCL) calls since construction.
