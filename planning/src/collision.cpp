@@ -332,6 +332,11 @@ struct CollisionChecker::Impl {
   // Bounding volumes, structure of arrays: the partners' world boxes and
   // the moving bodies' spheres (root frame).
   Eigen::ArrayXd lo[3], hi[3], mc[3], mr, gap;
+  // Per moving body, (variable, lever) for every active variable that
+  // moves it, by variable: a step dq of the variable moves no point of the
+  // body further than lever * |dq|.
+  std::vector<std::vector<std::pair<int, double>>> levers;
+  Eigen::ArrayXd ones, speed;  // per moving body, scratch
 
   bool is_allowed(int i, int j) const {
     return std::find(allowed.begin(), allowed.end(), std::make_pair(std::min(i, j), std::max(i, j))) != allowed.end();
@@ -370,6 +375,7 @@ struct CollisionChecker::Impl {
     moving.clear();
     moving_node.clear();
     moving_offset.clear();
+    levers.clear();
     std::vector<int> index(bodies.size(), -1);  // moving or partner index
     for (std::size_t i = 0; i < bodies.size(); ++i) {
       Body& b = bodies[i];
@@ -385,6 +391,19 @@ struct CollisionChecker::Impl {
       moving.push_back(static_cast<int>(i));
       moving_node.push_back(a);
       moving_offset.push_back(at_q0[static_cast<std::size_t>(a)].inverse() * pose);
+      // Up the chain: the distance from each joint's axis to the body is at
+      // most the lengths of the joint offsets below it, plus the body's.
+      std::vector<std::pair<int, double>> lv;
+      double below = b.offset.translation().norm() + b.radius;
+      for (int l = b.link; l > 0;) {
+        const Joint& j = m.joints()[static_cast<std::size_t>(m.links()[static_cast<std::size_t>(l)].parent_joint)];
+        if (j.variable >= 0 && active[static_cast<std::size_t>(j.variable)])
+          lv.emplace_back(j.variable, j.type == JointType::kPrismatic ? 1.0 : below);
+        below += j.origin.translation().norm();
+        l = j.parent_link;
+      }
+      std::sort(lv.begin(), lv.end());
+      levers.push_back(std::move(lv));
     }
     const std::size_t nm = moving.size();
     partners.clear();
@@ -468,45 +487,79 @@ struct CollisionChecker::Impl {
     return {std::max(r.lower, coarse), r.deep};
   }
 
-  // Calls visit(a, b, coarse) for every checked pair whose bounding volumes
-  // come within need() of each other (need is asked again per moving body:
-  // it may shrink), until visit returns false. coarse is -inf for two fixed
-  // bodies.
-  template <class Need, class Visit>
-  void scan(Need&& need, Visit&& visit) {
+  // Calls visit(a, b, coarse, speed) for every checked pair whose bounding
+  // volumes could meet within a stretch t() of the motion parameter
+  // (asked again as it shrinks), until visit returns false. Moving body x
+  // moves at most speed[x] per unit of the parameter, and a pair closes
+  // at most at pair_speed(x, y) (y -1: a fixed body) <= speed[x] + speed[y].
+  // coarse is -inf (and speed 0) for two fixed bodies.
+  template <class T, class PairSpeed, class Visit>
+  void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit) {
     for (const auto& [i, j] : fixed_pairs)
-      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity())) return;
+      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0)) return;
     const auto nm = static_cast<Eigen::Index>(moving.size());
     const auto np = static_cast<Eigen::Index>(partners.size());
     for (Eigen::Index x = 0; x < nm; ++x) {
       Body& a = bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(x)])];
       const double cx = mc[0][x], cy = mc[1][x], cz = mc[2][x], r = mr[x];
-      double reach = r + need();
       if (np > 0) {
+        double reach = r + t() * speed[x];
         gap.head(np) = (lo[0] - cx).max(cx - hi[0]).max(0.0).square() + (lo[1] - cy).max(cy - hi[1]).max(0.0).square() +
                        (lo[2] - cz).max(cz - hi[2]).max(0.0).square();
         const char* checked = &mf[static_cast<std::size_t>(x * np)];
         for (Eigen::Index p = 0; p < np; ++p) {
           if (!checked[p] || gap[p] > reach * reach) continue;
-          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], std::sqrt(gap[p]) - r)) return;
-          reach = r + need();
+          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], std::sqrt(gap[p]) - r, pair_speed(x, Eigen::Index{-1}))) return;
+          reach = r + t() * speed[x];
         }
       }
       const char* checked = &mm[static_cast<std::size_t>(x * nm)];
       for (Eigen::Index y = x + 1; y < nm; ++y) {
         if (!checked[y]) continue;
         const double d = std::sqrt((mc[0][y] - cx) * (mc[0][y] - cx) + (mc[1][y] - cy) * (mc[1][y] - cy) + (mc[2][y] - cz) * (mc[2][y] - cz)) - r - mr[y];
-        if (d > need()) continue;
-        if (!visit(a, bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(y)])], d)) return;
+        if (d > t() * (speed[x] + speed[y])) continue;
+        if (!visit(a, bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(y)])], d, pair_speed(x, y))) return;
       }
     }
+  }
+
+  // The least stretch of the motion parameter before a checked pair could
+  // touch, at most `enough`; <= 0 in contact. Each pair's sphere bound is
+  // taken where it is at least kTrust, FCL's distance nearer.
+  template <class PairSpeed>
+  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed) {
+    double t = enough;
+    scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v) {
+      if (coarse >= t * v) return true;
+      Fine f{coarse, false};
+      if (!(a.fixed && b.fixed)) f = fine(a, b, coarse);
+      if (f.lower >= t * v) return true;
+      if (f.deep) {
+        t = -1;
+        return false;
+      }
+      if (f.lower >= kTrust) {
+        t = f.lower / v;
+        return true;
+      }
+      ++calls;
+      const double d = exact_distance(a, b);
+      if (d <= 0) {
+        t = d;
+        return false;
+      }
+      if (v > 0) t = std::min(t, d / v);
+      return true;
+    });
+    return t;
   }
 
   // Contact decisions: spheres apart, or a point certainly inside, settle
   // it; FCL decides the rest.
   template <class F>
   void contacts(F&& on_contact) {
-    scan([] { return 0.0; }, [&](Body& a, Body& b, double coarse) {
+    ones.setOnes(static_cast<Eigen::Index>(moving.size()));
+    scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double) {
       if (coarse > 0) return true;
       if (a.fixed && b.fixed) {
         ++calls;
@@ -593,44 +646,56 @@ std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::s
 double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
   Impl& m = *impl_;
   m.pose(q);
-  double c = enough;
-  // Two moving bodies close at up to twice the speed of either: their
-  // distance counts half. The bounding volumes are asked for the most that
-  // can matter, 2c.
-  m.scan([&] { return 2 * c; }, [&](Body& a, Body& b, double coarse) {
-    const double share = !a.fixed && !b.fixed ? 0.5 : 1.0;
-    if (coarse * share >= c) return true;
-    Fine f{coarse, false};
-    if (!(a.fixed && b.fixed)) f = Impl::fine(a, b, coarse);
-    if (f.lower * share >= c) return true;
-    if (f.deep) {
-      c = -1;
-      return false;
+  // Every moving body moves one metre per metre; two of them close at up
+  // to twice that.
+  m.ones.setOnes(static_cast<Eigen::Index>(m.moving.size()));
+  return m.advance(m.ones, enough, [](Eigen::Index, Eigen::Index y) { return y < 0 ? 1.0 : 2.0; });
+}
+
+double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate, double enough) {
+  Impl& m = *impl_;
+  m.pose(q);
+  const auto nm = static_cast<Eigen::Index>(m.moving.size());
+  m.speed.resize(nm);
+  for (Eigen::Index x = 0; x < nm; ++x) {
+    double v = 0;
+    for (const auto& [var, lever] : m.levers[static_cast<std::size_t>(x)]) v += lever * std::abs(rate[var]);
+    m.speed[x] = v;
+  }
+  // Joints that carry both bodies of a pair move them rigidly together,
+  // which leaves their distance as it is: only the others count.
+  return m.advance(m.speed, enough, [&m, &rate](Eigen::Index x, Eigen::Index y) {
+    if (y < 0) return m.speed[x];
+    const auto& a = m.levers[static_cast<std::size_t>(x)];
+    const auto& b = m.levers[static_cast<std::size_t>(y)];
+    double v = 0;
+    std::size_t i = 0, j = 0;
+    while (i < a.size() || j < b.size()) {
+      if (j == b.size() || (i < a.size() && a[i].first < b[j].first)) {
+        v += a[i].second * std::abs(rate[a[i].first]);
+        ++i;
+      } else if (i == a.size() || b[j].first < a[i].first) {
+        v += b[j].second * std::abs(rate[b[j].first]);
+        ++j;
+      } else {
+        ++i;
+        ++j;
+      }
     }
-    if (f.lower >= kTrust) {
-      c = f.lower * share;
-      return true;
-    }
-    ++m.calls;
-    const double d = exact_distance(a, b);
-    if (d <= 0) {
-      c = d;
-      return false;
-    }
-    c = std::min(c, d * share);
-    return true;
+    return v;
   });
-  return c;
 }
 
 double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
   Impl& m = *impl_;
   m.pose(q);
   double c = std::numeric_limits<double>::infinity();
-  m.scan([] { return std::numeric_limits<double>::infinity(); }, [&](Body& a, Body& b, double coarse) {
-    c = std::min(c, a.fixed && b.fixed ? coarse : Impl::fine(a, b, coarse).lower);
-    return true;
-  });
+  m.ones.setOnes(static_cast<Eigen::Index>(m.moving.size()));
+  m.scan(m.ones, [] { return std::numeric_limits<double>::infinity(); }, [](Eigen::Index, Eigen::Index) { return 1.0; },
+         [&](Body& a, Body& b, double coarse, double) {
+           c = std::min(c, a.fixed && b.fixed ? coarse : Impl::fine(a, b, coarse).lower);
+           return true;
+         });
   return c;
 }
 

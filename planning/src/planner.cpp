@@ -147,9 +147,9 @@ Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::v
   return r;
 }
 
-// Certified motion checks: clearances under this count as contact (m), and
-// clearances are measured exactly only up to kEnough (m), which bounds the
-// stretch of a motion one measured state can clear.
+// Certified motion checks: robot motion under this counts as contact (m),
+// and distances are measured only up to kEnough (m) of robot motion, which
+// bounds the stretch of a motion one measured state can clear.
 constexpr double kContact = 1e-4;
 constexpr double kEnough = 0.10;
 
@@ -163,6 +163,7 @@ class GroupChecker {
         lever_(lever_arms(m, scene, vars)),
         step_(max_displacement),
         certify_(certify),
+        rate_(Eigen::VectorXd::Zero(start.size())),
         checker_(std::move(checker)),
         deadline_(deadline) {}
 
@@ -207,14 +208,14 @@ class GroupChecker {
   }
 
   // Certified check of the straight line a -> b (a valid), by bisection
-  // on clearances. Along the line no point of the robot moves more than
-  // L = lever . |b - a| per unit of the line parameter, and no point can
-  // reach an obstacle while it moves less than the clearance c of the state
-  // it left; so a stretch [s0, s1] whose ends have clearances c0, c1 is free
-  // when L (s1 - s0) <= c0 + c1. Stretches that are not are halved, coarse
-  // to fine (a blocked motion fails early); a clearance under kContact is
-  // taken as contact. Exact up to kContact: the clearances are the sphere
-  // model's where it is clear of everything by a centimetre, FCL's nearer.
+  // on stretches of the line parameter s in [0, 1]. From a state, no two
+  // bodies can touch within the stretch CollisionChecker::time_to_contact
+  // gives for the line's joint rates; so [s0, s1] is free when those
+  // stretches t0, t1 at its ends cover it: s1 - s0 <= t0 + t1. Stretches
+  // that are not are halved, coarse to fine (a blocked motion fails early);
+  // a stretch under kContact of robot motion is taken as contact. Exact up
+  // to kContact: distances are the sphere model's where it is clear of
+  // everything by a centimetre, FCL's nearer.
   bool certified(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     const std::uint64_t key = motion_key(a, b);
     if (passed_.count(key)) return true;
@@ -224,32 +225,34 @@ class GroupChecker {
   }
 
   bool certify_line(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-    const double L = lever_.dot((b - a).cwiseAbs());
+    const double L = lever_.dot((b - a).cwiseAbs());  // most any point moves per unit of s
     if (L <= 0) return valid(b);
+    const double contact = kContact / L;
+    for (std::size_t i = 0; i < vars_.size(); ++i) rate_[vars_[i]] = std::abs(b[static_cast<Eigen::Index>(i)] - a[static_cast<Eigen::Index>(i)]);
     Eigen::VectorXd p(a.size());
     auto at = [&](double s, double need) {
       p = a + (b - a) * s;
-      return clearance(p, std::min(need, kEnough));
+      return time_to_contact(p, std::min(need, kEnough / L));
     };
     // The ends were checked and may touch an obstacle (a hand at the
     // object it grasps): step off them by kContact.
     auto end = [&](double s) {
-      const double c = at(s, L / 2);
-      return c > 0 ? std::max(c, kContact) : c;
+      const double t = at(s, 0.5);
+      return t > 0 ? std::max(t, contact) : t;
     };
-    const double cb = end(1);
-    if (cb < kContact) return false;
+    const double tb = end(1);
+    if (tb < contact) return false;
     spans_.clear();
-    spans_.push_back({0, 1, end(0), cb});
+    spans_.push_back({0, 1, end(0), tb});
     for (std::size_t k = 0; k < spans_.size(); ++k) {
       const Span sp = spans_[k];
-      if (L * (sp.s1 - sp.s0) <= sp.c0 + sp.c1) continue;
+      if (sp.s1 - sp.s0 <= sp.t0 + sp.t1) continue;
       const double mid = (sp.s0 + sp.s1) / 2;
-      // Enough clearance at the middle clears both halves at once.
-      const double c = at(mid, L * (sp.s1 - sp.s0) / 2);
-      if (c < kContact) return false;
-      spans_.push_back({sp.s0, mid, sp.c0, c});
-      spans_.push_back({mid, sp.s1, c, sp.c1});
+      // Enough at the middle clears both halves at once.
+      const double t = at(mid, (sp.s1 - sp.s0) / 2);
+      if (t < contact) return false;
+      spans_.push_back({sp.s0, mid, sp.t0, t});
+      spans_.push_back({mid, sp.s1, t, sp.t1});
     }
     return true;
   }
@@ -261,13 +264,13 @@ class GroupChecker {
     return checker_->contacts(state_);
   }
 
-  // Clearance of a state (see CollisionChecker::clearance), measured up
-  // to `enough`; below kContact past the deadline.
-  double clearance(const Eigen::VectorXd& g, double enough) {
+  // CollisionChecker::time_to_contact at the group values `g` for the
+  // joint rates in rate_; below any contact threshold past the deadline.
+  double time_to_contact(const Eigen::VectorXd& g, double enough) {
     if (Clock::now() >= deadline_) return 0;
     const std::lock_guard lock(mutex_);
     for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
-    return checker_->clearance(state_, enough);
+    return checker_->time_to_contact(state_, rate_, enough);
   }
 
   // Number of pieces so that no point moves more than the step in any one.
@@ -282,8 +285,9 @@ class GroupChecker {
   double step_;
   bool certify_;
   struct Span {
-    double s0, s1, c0, c1;  // stretch of the line parameter, clearances at its ends
+    double s0, s1, t0, t1;  // stretch of the line parameter, time_to_contact at its ends
   };
+  Eigen::VectorXd rate_;     // full state: |b - a| of the motion certified
   std::vector<Span> spans_;  // certified()'s work list, kept to save allocations
   std::unordered_set<std::uint64_t> passed_;  // motion_key() of every motion certified
 
