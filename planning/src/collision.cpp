@@ -327,11 +327,23 @@ struct CollisionChecker::Impl {
   std::vector<int> moving_node;               // their nodes
   std::vector<Eigen::Isometry3d> moving_offset;  // their shape frames in the node frames
   std::vector<int> partners;                  // fixed bodies paired with a moving one
-  std::vector<char> mf, mm;                   // checked: [moving * partners + partner], [moving * moving + moving]
+  std::vector<char> mf;                       // checked: [moving * partners + partner]
+  std::vector<std::pair<int, int>> mm;        // checked pairs of moving bodies (moving indices)
   std::vector<std::pair<int, int>> fixed_pairs;  // of two fixed bodies, checked on every query
-  // Bounding volumes, structure of arrays: the partners' world boxes and
-  // the moving bodies' spheres (root frame).
-  Eigen::ArrayXd lo[3], hi[3], mc[3], mr, gap;
+  // The moving bodies of each node, and a sphere about all of them (centre
+  // in the node frame): bounding volumes are culled node by node first.
+  std::vector<std::vector<int>> members;
+  std::vector<Eigen::Vector3d> node_centre;
+  std::vector<double> node_radius;
+  // Bounding volumes, structure of arrays: the partners' world boxes, the
+  // nodes' spheres and the moving bodies' spheres (root frame, where
+  // posed).
+  Eigen::ArrayXd lo[3], hi[3], nc[3], mc[3], mr, gap;
+  std::vector<int> near;  // partners near one node, scratch
+  // Moving bodies are posed on demand: posed[x] == epoch once they are for
+  // this query.
+  std::vector<unsigned> posed;
+  unsigned epoch = 0;
   // Per moving body, (variable, lever) for every active variable that
   // moves it, by variable: a step dq of the variable moves no point of the
   // body further than lever * |dq|.
@@ -409,7 +421,7 @@ struct CollisionChecker::Impl {
     partners.clear();
     fixed_pairs.clear();
     std::vector<std::pair<int, int>> mf_pairs;
-    mm.assign(nm * nm, 0);
+    mm.clear();
     for (const auto& [i, j] : all_pairs) {
       if (is_allowed(i, j)) continue;
       const Body& a = bodies[static_cast<std::size_t>(i)];
@@ -419,7 +431,7 @@ struct CollisionChecker::Impl {
       } else if (!a.fixed && !b.fixed) {
         const int x = index[static_cast<std::size_t>(i)], y = index[static_cast<std::size_t>(j)];
         if (restricted && moving_node[static_cast<std::size_t>(x)] == moving_node[static_cast<std::size_t>(y)]) continue;
-        mm[static_cast<std::size_t>(std::min(x, y)) * nm + static_cast<std::size_t>(std::max(x, y))] = 1;
+        mm.emplace_back(std::min(x, y), std::max(x, y));
       } else {
         const int f = a.fixed ? i : j;
         if (index[static_cast<std::size_t>(f)] < 0) {
@@ -443,7 +455,28 @@ struct CollisionChecker::Impl {
     }
     mr.resize(static_cast<Eigen::Index>(nm));
     for (std::size_t x = 0; x < nm; ++x) mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
-    gap.resize(static_cast<Eigen::Index>(std::max(np, nm)));
+    gap.resize(static_cast<Eigen::Index>(np));
+    std::sort(mm.begin(), mm.end());
+    members.assign(nodes.size(), {});
+    for (std::size_t x = 0; x < nm; ++x) members[static_cast<std::size_t>(moving_node[x])].push_back(static_cast<int>(x));
+    node_centre.assign(nodes.size(), Eigen::Vector3d::Zero());
+    node_radius.assign(nodes.size(), 0.0);
+    for (std::size_t k = 0; k < nodes.size(); ++k) {
+      if (members[k].empty()) continue;
+      Eigen::Vector3d lo_k = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi_k = -lo_k;
+      for (const int x : members[k]) {
+        const Eigen::Vector3d c = moving_offset[static_cast<std::size_t>(x)].translation();
+        lo_k = lo_k.cwiseMin(c);
+        hi_k = hi_k.cwiseMax(c);
+      }
+      node_centre[k] = (lo_k + hi_k) / 2;
+      for (const int x : members[k])
+        node_radius[k] = std::max(node_radius[k], (moving_offset[static_cast<std::size_t>(x)].translation() - node_centre[k]).norm() + mr[x]);
+    }
+    for (int k = 0; k < 3; ++k) nc[k].resize(static_cast<Eigen::Index>(nodes.size()));
+    posed.assign(nm, epoch);
+    ++epoch;
+    near.reserve(np);
   }
 
   void reset() {
@@ -459,11 +492,21 @@ struct CollisionChecker::Impl {
       else t.linear() = t.linear() * Eigen::AngleAxisd(q[n.variable], n.axis).toRotationMatrix();
       node_poses[k] = t;
     }
-    for (std::size_t x = 0; x < moving.size(); ++x) {
-      Body& b = bodies[static_cast<std::size_t>(moving[x])];
-      pose_body(b, node_poses[static_cast<std::size_t>(moving_node[x])] * moving_offset[x]);
-      for (int k = 0; k < 3; ++k) mc[k][static_cast<Eigen::Index>(x)] = b.centre[k];
+    for (std::size_t k = 0; k < nodes.size(); ++k) {
+      const Eigen::Vector3d c = node_poses[k] * node_centre[k];
+      for (int i = 0; i < 3; ++i) nc[i][static_cast<Eigen::Index>(k)] = c[i];
     }
+    ++epoch;
+  }
+
+  Body& posed_body(Eigen::Index x) {
+    Body& b = bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(x)])];
+    if (posed[static_cast<std::size_t>(x)] != epoch) {
+      pose_body(b, node_poses[static_cast<std::size_t>(moving_node[static_cast<std::size_t>(x)])] * moving_offset[static_cast<std::size_t>(x)]);
+      for (int k = 0; k < 3; ++k) mc[k][x] = b.centre[k];
+      posed[static_cast<std::size_t>(x)] = epoch;
+    }
+    return b;
   }
 
   // What the spheres say about a checked pair; `coarse` is the bounding
@@ -497,29 +540,48 @@ struct CollisionChecker::Impl {
   void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit) {
     for (const auto& [i, j] : fixed_pairs)
       if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0)) return;
-    const auto nm = static_cast<Eigen::Index>(moving.size());
     const auto np = static_cast<Eigen::Index>(partners.size());
-    for (Eigen::Index x = 0; x < nm; ++x) {
-      Body& a = bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(x)])];
-      const double cx = mc[0][x], cy = mc[1][x], cz = mc[2][x], r = mr[x];
-      if (np > 0) {
-        double reach = r + t() * speed[x];
-        gap.head(np) = (lo[0] - cx).max(cx - hi[0]).max(0.0).square() + (lo[1] - cy).max(cy - hi[1]).max(0.0).square() +
-                       (lo[2] - cz).max(cz - hi[2]).max(0.0).square();
-        const char* checked = &mf[static_cast<std::size_t>(x * np)];
-        for (Eigen::Index p = 0; p < np; ++p) {
-          if (!checked[p] || gap[p] > reach * reach) continue;
-          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], std::sqrt(gap[p]) - r, pair_speed(x, Eigen::Index{-1}))) return;
-          reach = r + t() * speed[x];
+    // Per node: the partners near its sphere, then its bodies against those.
+    for (std::size_t k = 0; k < members.size() && np > 0; ++k) {
+      if (members[k].empty()) continue;
+      double fastest = 0;
+      for (const int x : members[k]) fastest = std::max(fastest, speed[x]);
+      const auto kk = static_cast<Eigen::Index>(k);
+      const double cx = nc[0][kk], cy = nc[1][kk], cz = nc[2][kk];
+      const double reach = node_radius[k] + t() * fastest;
+      gap = (lo[0] - cx).max(cx - hi[0]).max(0.0).square() + (lo[1] - cy).max(cy - hi[1]).max(0.0).square() +
+            (lo[2] - cz).max(cz - hi[2]).max(0.0).square();
+      near.clear();
+      for (Eigen::Index p = 0; p < np; ++p)
+        if (gap[p] <= reach * reach) near.push_back(static_cast<int>(p));
+      for (const int x : members[k]) {
+        if (near.empty()) break;
+        Body& a = posed_body(x);
+        const char* checked = &mf[static_cast<std::size_t>(x) * static_cast<std::size_t>(np)];
+        const double r = mr[x];
+        for (const int p : near) {
+          if (!checked[p]) continue;
+          const Body& f = bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])];
+          const double d = std::sqrt((f.lo - a.centre).cwiseMax(a.centre - f.hi).cwiseMax(0).squaredNorm()) - r;
+          if (d > t() * speed[x]) continue;
+          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}))) return;
         }
       }
-      const char* checked = &mm[static_cast<std::size_t>(x * nm)];
-      for (Eigen::Index y = x + 1; y < nm; ++y) {
-        if (!checked[y]) continue;
-        const double d = std::sqrt((mc[0][y] - cx) * (mc[0][y] - cx) + (mc[1][y] - cy) * (mc[1][y] - cy) + (mc[2][y] - cz) * (mc[2][y] - cz)) - r - mr[y];
-        if (d > t() * (speed[x] + speed[y])) continue;
-        if (!visit(a, bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(y)])], d, pair_speed(x, y))) return;
+    }
+    for (const auto& [x, y] : mm) {
+      const auto kx = static_cast<std::size_t>(moving_node[static_cast<std::size_t>(x)]), ky = static_cast<std::size_t>(moving_node[static_cast<std::size_t>(y)]);
+      const double v = t() * (speed[x] + speed[y]);
+      if (kx != ky) {
+        const auto ix = static_cast<Eigen::Index>(kx), iy = static_cast<Eigen::Index>(ky);
+        const double dn = std::sqrt((nc[0][ix] - nc[0][iy]) * (nc[0][ix] - nc[0][iy]) + (nc[1][ix] - nc[1][iy]) * (nc[1][ix] - nc[1][iy]) +
+                                    (nc[2][ix] - nc[2][iy]) * (nc[2][ix] - nc[2][iy])) - node_radius[kx] - node_radius[ky];
+        if (dn > v) continue;
       }
+      Body& a = posed_body(x);
+      Body& b = posed_body(y);
+      const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
+      if (d > v) continue;
+      if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}))) return;
     }
   }
 
