@@ -30,16 +30,19 @@ enum class BodyKind { kLink, kAttached, kObject, kTable, kOctomap };
 // primitive, that hold all of it. A sphere's distance to a box, cylinder or
 // sphere has a closed form, so the union's distance to a fixed body is
 // exact and only ever smaller than the body's own: sphere-free is
-// collision-free, and a sphere clearance is a true lower bound. Where the
-// spheres reach too close (they overhang a shape by up to about a
-// centimetre at box edges and cylinder caps) FCL decides.
+// collision-free, and a sphere clearance is a true lower bound. The spheres
+// overhang a shape by up to about a centimetre at box edges and cylinder
+// caps, so against a fixed primitive the bound from its face planes is
+// taken too (exact where the nearest points are on a face); where neither
+// tells, FCL decides.
 constexpr int kMaxSpheres = 64;
 // How far a long cylinder's spheres may reach beyond its side (m).
 constexpr double kCoverTolerance = 0.003;
-// Sphere clearances at least this large are taken as they are; smaller
-// ones are measured exactly with FCL, so that the overhang of the cover
-// never makes a near miss look like contact (m).
-constexpr double kTrust = 0.01;
+// Distance bounds (spheres, planes) at least this large are taken as they
+// are; smaller ones are measured with FCL, so that the overhang of the
+// cover never makes a near miss look like contact, nor makes certified
+// motions step needlessly short next to an obstacle (m).
+constexpr double kTrust = 0.004;
 
 // Sphere centres (3 x n, one row per axis: structure of arrays, so that
 // Eigen vectorises along the spheres) and radii, in fixed-capacity storage:
@@ -300,6 +303,53 @@ Fine spheres_to_shape(const Body& m, const Shape& s, const Eigen::Isometry3d& to
   return {(d - m.cover.radii).minCoeff(), (d + m.cover.outside).minCoeff() < -kDeep};
 }
 
+// Half the width of body `m` along unit direction `n` (root frame).
+double half_width(const Body& m, const Eigen::Vector3d& n) {
+  const Eigen::Matrix3d& R = m.pose.linear();
+  switch (m.shape.type) {
+    case Shape::Type::kBox:
+      return (m.shape.size.x() * std::abs(n.dot(R.col(0))) + m.shape.size.y() * std::abs(n.dot(R.col(1))) +
+              m.shape.size.z() * std::abs(n.dot(R.col(2)))) / 2;
+    case Shape::Type::kCylinder: {
+      const double along = n.dot(R.col(2));
+      return m.shape.size.y() / 2 * std::abs(along) + m.shape.size.x() * std::sqrt(std::max(0.0, 1 - along * along));
+    }
+    case Shape::Type::kSphere: return m.shape.size.x();
+  }
+  return 0;
+}
+
+// A lower bound on the distance between moving body `m` and fixed
+// primitive `f` from planes that hold f on one side (its faces, and for a
+// cylinder the tangent plane facing m): how far all of m lies beyond the
+// best of them. Exact where the nearest points are on a face (a held cup
+// over the table), where the sphere cover overhangs most.
+double plane_bound(const Body& m, const Body& f) {
+  const Eigen::Vector3d d = m.pose.translation() - f.pose.translation();
+  const Eigen::Matrix3d& F = f.pose.linear();
+  switch (f.shape.type) {
+    case Shape::Type::kBox: {
+      double best = -std::numeric_limits<double>::infinity();
+      for (int i = 0; i < 3; ++i) best = std::max(best, std::abs(F.col(i).dot(d)) - f.shape.size[i] / 2 - half_width(m, F.col(i)));
+      return best;
+    }
+    case Shape::Type::kCylinder: {
+      const Eigen::Vector3d axis = F.col(2);
+      const double along = axis.dot(d);
+      double best = std::abs(along) - f.shape.size.y() / 2 - half_width(m, axis);
+      const Eigen::Vector3d radial = d - along * axis;
+      const double r = radial.norm();
+      if (r > 1e-9) best = std::max(best, r - f.shape.size.x() - half_width(m, radial / r));
+      return best;
+    }
+    case Shape::Type::kSphere: {
+      const double r = d.norm();
+      return r > 1e-9 ? r - f.shape.size.x() - half_width(m, d / r) : -f.shape.size.x();
+    }
+  }
+  return -std::numeric_limits<double>::infinity();
+}
+
 }  // namespace
 
 struct CollisionChecker::Impl {
@@ -403,18 +453,9 @@ struct CollisionChecker::Impl {
       moving.push_back(static_cast<int>(i));
       moving_node.push_back(a);
       moving_offset.push_back(at_q0[static_cast<std::size_t>(a)].inverse() * pose);
-      // Up the chain: the distance from each joint's axis to the body is at
-      // most the lengths of the joint offsets below it, plus the body's.
       std::vector<std::pair<int, double>> lv;
-      double below = b.offset.translation().norm() + b.radius;
-      for (int l = b.link; l > 0;) {
-        const Joint& j = m.joints()[static_cast<std::size_t>(m.links()[static_cast<std::size_t>(l)].parent_joint)];
-        if (j.variable >= 0 && active[static_cast<std::size_t>(j.variable)])
-          lv.emplace_back(j.variable, j.type == JointType::kPrismatic ? 1.0 : below);
-        below += j.origin.translation().norm();
-        l = j.parent_link;
-      }
-      std::sort(lv.begin(), lv.end());
+      for (const auto& jl : joint_levers(m, b.link, b.offset.translation().norm() + b.radius))
+        if (active[static_cast<std::size_t>(jl.first)]) lv.push_back(jl);
       levers.push_back(std::move(lv));
     }
     const std::size_t nm = moving.size();
@@ -527,7 +568,7 @@ struct CollisionChecker::Impl {
     const Body& f = a.fixed ? a : b;
     if (!f.primitive) return {coarse, false};
     const Fine r = spheres_to_shape(m, f.shape, f.to_shape);
-    return {std::max(r.lower, coarse), r.deep};
+    return {std::max({r.lower, coarse, plane_bound(m, f)}), r.deep};
   }
 
   // Calls visit(a, b, coarse, speed) for every checked pair whose bounding

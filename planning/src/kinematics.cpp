@@ -27,6 +27,19 @@ void forward_kinematics(const RobotModel& model, const Eigen::VectorXd& q, LinkP
   }
 }
 
+std::vector<std::pair<int, double>> joint_levers(const RobotModel& model, int link, double extent) {
+  std::vector<std::pair<int, double>> out;
+  double below = extent;
+  for (int l = link; l > 0;) {
+    const Joint& j = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)];
+    if (j.variable >= 0) out.emplace_back(j.variable, j.type == JointType::kPrismatic ? 1.0 : below);
+    below += j.origin.translation().norm();
+    l = j.parent_link;
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 LinkPoses forward_kinematics(const RobotModel& model, const Eigen::VectorXd& q) {
   model.check_state(q, "q");
   LinkPoses p;

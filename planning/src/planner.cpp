@@ -103,47 +103,20 @@ const std::map<std::string, Allocator>& allocators() {
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-bool descends_from(const RobotModel& m, int link, int ancestor) {
-  for (int l = link; l >= 0;) {
-    if (l == ancestor) return true;
-    const int pj = m.links()[static_cast<std::size_t>(l)].parent_joint;
-    l = pj < 0 ? -1 : m.joints()[static_cast<std::size_t>(pj)].parent_link;
-  }
-  return false;
-}
-
-// Length of the kinematic chain from the frame of `ancestor` to the frame of `link`.
-double chain_length(const RobotModel& m, int link, int ancestor) {
-  double len = 0;
-  for (int l = link; l != ancestor;) {
-    const Joint& j = m.joints()[static_cast<std::size_t>(m.links()[static_cast<std::size_t>(l)].parent_joint)];
-    len += j.origin.translation().norm();
-    l = j.parent_link;
-  }
-  return len;
-}
-
 // For each variable of the group: the farthest any body it moves (links
 // below it and objects they hold) can be from its axis, in any state: a
 // joint step of dq moves no point further than lever * |dq|.
 Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::vector<int>& vars) {
+  std::vector<int> index(static_cast<std::size_t>(m.variable_count()), -1);
+  for (std::size_t i = 0; i < vars.size(); ++i) index[static_cast<std::size_t>(vars[i])] = static_cast<int>(i);
   Eigen::VectorXd r = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(vars.size()));
-  for (std::size_t i = 0; i < vars.size(); ++i) {
-    const Joint& j = m.variable_joint(vars[i]);
-    if (j.type == JointType::kPrismatic) {
-      r[static_cast<Eigen::Index>(i)] = 1;
-      continue;
-    }
-    double best = 0;
-    auto consider = [&](int link, const Eigen::Isometry3d& offset, double radius) {
-      if (descends_from(m, link, j.child_link))
-        best = std::max(best, chain_length(m, link, j.child_link) + offset.translation().norm() + radius);
-    };
-    for (std::size_t l = 0; l < m.links().size(); ++l)
-      for (const auto& g : m.links()[l].collision) consider(static_cast<int>(l), g.origin, g.shape.bounding_radius());
-    for (const auto& a : scene.attached()) consider(a.link, a.object.pose, a.object.shape.bounding_radius());
-    r[static_cast<Eigen::Index>(i)] = best;
-  }
+  auto consider = [&](int link, const Eigen::Isometry3d& offset, double radius) {
+    for (const auto& [v, lever] : joint_levers(m, link, offset.translation().norm() + radius))
+      if (const int i = index[static_cast<std::size_t>(v)]; i >= 0) r[i] = std::max(r[i], lever);
+  };
+  for (std::size_t l = 0; l < m.links().size(); ++l)
+    for (const auto& g : m.links()[l].collision) consider(static_cast<int>(l), g.origin, g.shape.bounding_radius());
+  for (const auto& a : scene.attached()) consider(a.link, a.object.pose, a.object.shape.bounding_radius());
   return r;
 }
 

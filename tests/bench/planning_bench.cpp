@@ -23,9 +23,11 @@
 // motion (a path that clips an obstacle between the planner's checks fails).
 // Printed: per problem and overall success rate and median planning time
 // (failed runs count with the time they took), and the ratio
-// pbd median / baseline median, for pbd as configured by default (final
-// path certified) and with discrete checks only (certify = false). Goal:
-// success >= 99 % and >= the baseline's, median ratio <= 0.2.
+// pbd median / baseline median, for pbd as configured by default (every
+// motion certified: the sphere model's distances, FCL's within 4 mm) and
+// with discrete checks only (certify = false, 2 cm apart). Goal: success
+// >= 99 % and >= the baseline's, median ratio <= 0.2. Wall time by default;
+// PBD_BENCH_CPU_TIME=1 times by thread CPU time instead (loaded machines).
 
 #include <benchmark/benchmark.h>
 
@@ -38,6 +40,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <map>
 #include <string>
 #include <vector>
@@ -53,6 +56,19 @@ using pbd::api::Hand;
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
 using Clock = std::chrono::steady_clock;
+
+// Seconds since `t0` (Clock) or `c0` (this thread's CPU time): with
+// PBD_BENCH_CPU_TIME set, runs are timed by CPU time, which a machine shared
+// with other work inflates less than wall time (both planners run in this
+// thread).
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+double elapsed(Clock::time_point t0, double c0) {
+  return std::getenv("PBD_BENCH_CPU_TIME") ? cpu_seconds() - c0 : std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 constexpr int kRuns = 10;         // per problem and planner
 constexpr double kBudget = 5.0;   // s, both planners
@@ -240,8 +256,9 @@ void BM_Pbd(benchmark::State& state, std::size_t index, bool certify) {
     o.time_budget = kBudget;
     o.seed = static_cast<std::uint64_t>(run++);
     const auto t0 = Clock::now();
+    const double c0 = cpu_seconds();
     const auto r = planner.plan(p.scene, p.group, p.start, p.goal, o);
-    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double s = elapsed(t0, c0);
     state.SetIterationTime(s);
     const bool ok = r && trajectory_collision_free(robot(), p.scene, p.group, p.start, r.value().path);
     if (!ok && std::getenv("PBD_BENCH_VERBOSE")) {
@@ -300,8 +317,9 @@ void BM_Baseline(benchmark::State& state, std::size_t index) {
   for (auto _ : state) {
     ss.clear();
     const auto t0 = Clock::now();
+    const double c0 = cpu_seconds();
     const ob::PlannerStatus status = ss.solve(kBudget);
-    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double s = elapsed(t0, c0);
     state.SetIterationTime(s);
     const bool ok = status == ob::PlannerStatus::EXACT_SOLUTION &&
                     trajectory_collision_free(robot(), p.scene, p.group, p.start, baseline_path(ss.getSolutionPath(), n));

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "pbd/planning/collision.hpp"
@@ -71,6 +73,74 @@ TEST(Collision, AgreesWithPlainFcl) {
   }
   EXPECT_GT(hits, n / 10);
   EXPECT_LT(hits, n * 9 / 10);
+}
+
+// The sphere model is conservative: a state its spheres call free is free
+// for plain FCL, on random states of both arms and hands with the table,
+// objects and a held can. How often the spheres cannot tell a free state
+// (their overhang) is printed: it is what FCL is still asked about.
+TEST(Collision, SphereModelIsConservative) {
+  const RobotModel& m = robot();
+  Scene scene = test::table_scene();
+  scene.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
+  Eigen::Isometry3d held = Eigen::Isometry3d::Identity();
+  held.translation() = Eigen::Vector3d(0, 0, 0.06);
+  scene.attach("can", m.tool_link(Hand::kLeft), held.inverse(), m.hand_links(Hand::kLeft));
+  CollisionChecker fast(m, scene);
+  reference::CollisionChecker plain(m, scene);
+  std::mt19937_64 rng(17);
+  int free = 0, proved = 0;
+  const int n = 4000;
+  for (int i = 0; i < n; ++i) {
+    const Hand h = i % 2 ? Hand::kLeft : Hand::kRight;
+    Eigen::VectorXd q = random_arms(m, m.default_state(), m.arm(h).variables, rng);
+    for (const int v : m.hand(h).variables) q[v] = std::uniform_real_distribution<double>(0, 0.5)(rng);
+    const bool spheres_free = fast.sphere_clearance(q) > 0, fcl_free = !plain.in_collision(q);
+    ASSERT_TRUE(!spheres_free || fcl_free) << "state " << i << ": the spheres miss a contact";
+    free += fcl_free ? 1 : 0;
+    proved += spheres_free ? 1 : 0;
+  }
+  std::printf("sphere model: %d of %d states free by FCL, %d of them (%.1f %%) proved free by the spheres alone\n", free, n, proved,
+              100.0 * proved / std::max(1, free));
+  EXPECT_GT(free, n / 10);
+  EXPECT_GT(proved, free / 2);  // the model settles most free states without FCL
+}
+
+// Every point of every link's collision primitive lies in its spheres: a
+// speck of an object anywhere inside a link is seen by the sphere model.
+TEST(Collision, SpheresCoverEveryPrimitive) {
+  const RobotModel& m = robot();
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  const Eigen::VectorXd q = m.default_state();
+  const LinkPoses poses = forward_kinematics(m, q);
+  int looked = 0;
+  for (std::size_t l = 0; l < m.links().size(); ++l)
+    for (const auto& g : m.links()[l].collision)
+      for (int k = 0; k < 40; ++k) {
+        // A point inside the shape, often on its boundary (corners and rims
+        // are where spheres overhang least).
+        Eigen::Vector3d p = g.shape.half_extents();
+        for (int i = 0; i < 3; ++i) p[i] *= k % 4 == 0 ? (unit(rng) < 0 ? -1 : 1) : unit(rng);
+        if (g.shape.type != Shape::Type::kBox) {
+          const double r = g.shape.size.x(), a = std::atan2(p.y(), p.x());
+          const double rho = k % 4 == 0 ? r : r * std::sqrt(std::abs(unit(rng)));
+          p.x() = rho * std::cos(a);
+          p.y() = rho * std::sin(a);
+          if (g.shape.type == Shape::Type::kSphere) p = p.normalized() * rho;
+        }
+        Scene scene;
+        Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
+        at.translation() = poses[l] * g.origin * (p * (1 - 1e-6));
+        scene.add_object({"speck", Shape::sphere(1e-5), at});
+        CollisionChecker c(m, scene);
+        // Only pairs the model checks: the speck against moving links.
+        if (reference::CollisionChecker(m, scene).in_collision(q)) {
+          ++looked;
+          EXPECT_LE(c.sphere_clearance(q), 0) << m.links()[l].name << " " << to_string(g.shape.type) << " point " << p.transpose();
+        }
+      }
+  EXPECT_GT(looked, 500);
 }
 
 TEST(Collision, RestrictedCheckerAgreesWithTheFullOne) {

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pbd/api/result.hpp"
@@ -29,6 +30,14 @@ using LinkPoses = std::vector<Eigen::Isometry3d>;
 void forward_kinematics(const RobotModel& model, const Eigen::VectorXd& q, LinkPoses& poses);
 /// As above, returning the poses; throws PlanningError kBadState for a bad `q`.
 [[nodiscard]] LinkPoses forward_kinematics(const RobotModel& model, const Eigen::VectorXd& q);
+
+/// Lever arms of the movable joints above `link`, for a body whose points
+/// lie within `extent` (m) of the link's origin: (variable, lever) for each
+/// such joint, by variable, where a step dq of the variable moves no point
+/// of the body further than lever * |dq| in any state (for a revolute
+/// joint the joint offsets between it and the link plus `extent`; 1 for a
+/// prismatic joint). What certified motion checks bound motions by.
+[[nodiscard]] std::vector<std::pair<int, double>> joint_levers(const RobotModel& model, int link, double extent);
 
 /// Geometric Jacobian of the origin of `link` with respect to the
 /// variables of `group` (6 x group size): rows 0-2 linear velocity, rows

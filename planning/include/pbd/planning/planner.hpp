@@ -10,11 +10,10 @@
 //
 // What the planner adds to plain OMPL + FCL (see tests/bench/planning_bench):
 // the straight joint-space line is tried first; collision checks only cover
-// pairs the moving joints can change, culled by bounding volumes; motions
-// are checked at a spacing that bounds how far any point of the robot moves
-// between two checks (max_displacement) rather than a fraction of the joint
-// space; the path is shortened before it is timed; and the final path is
-// certified collision-free between its checks (PlannerOptions::certify).
+// pairs the moving joints can change, and are answered by a sphere model of
+// the robot where it can (FCL where it cannot); every motion is certified
+// collision-free, not sampled (PlannerOptions::certify); and the path is
+// shortened before it is timed.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -44,15 +43,17 @@ struct PlannerOptions {
   /// OMPL's uninterruptible steps and the timing of the path fit.
   double time_budget = 1.0;
   double range = 0;                    ///< planner step, rad in joint space; 0: OMPL's default
-  /// m: no point of the robot (or of an object it holds) moves further
-  /// than this between two collision checks along a motion.
+  /// m: with certify off (and for planners that ask where a motion stops),
+  /// no point of the robot (or of an object it holds) moves further than
+  /// this between two collision checks along a motion.
   double max_displacement = 0.02;
-  /// Certify the final path: every segment checked by conservative
-  /// advancement on exact distances (no point of the robot can touch an
-  /// obstacle between two looked-at states), re-planning with half the
-  /// check spacing if a segment fails. Several times slower than the
-  /// discrete checks alone; without it, a path may graze an obstacle
-  /// thinner than max_displacement or clip a corner between two checks.
+  /// Certify every motion the planner and the shortcuts check: the line is
+  /// bisected until the distances at the looked-at states prove that no
+  /// point of the robot can reach an obstacle between them (CollisionChecker
+  /// ::time_to_contact), so a path is collision-free everywhere, not just
+  /// at its checks; the final path is checked once more for lazy planners.
+  /// Without it motions are checked at max_displacement spacing only, and a
+  /// path may graze an obstacle thinner than that or clip a corner.
   bool certify = true;
   bool try_direct = true;   ///< try the straight line to the goal before planning
   bool simplify = true;     ///< shortcut the planner's path
