@@ -33,9 +33,8 @@
 #include <ompl/util/Console.h>
 
 #include <chrono>
-#include <cstring>
-#include <unordered_set>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -43,6 +42,7 @@
 #include <queue>
 #include <random>
 #include <sstream>
+#include <unordered_set>
 
 #include "pbd/planning/collision.hpp"
 #include "pbd/planning/error.hpp"
@@ -187,9 +187,12 @@ class GroupChecker {
   // stretches t0, t1 at its ends cover it: s1 - s0 <= t0 + t1. Stretches
   // that are not are halved, coarse to fine (a blocked motion fails early);
   // a stretch under kContact of robot motion is taken as contact. Exact up
-  // to kContact: distances are the sphere model's where it is clear of
-  // everything by a centimetre, FCL's nearer.
+  // to kContact: distances are the sphere model's (or face planes') where
+  // those show 4 mm or more, FCL's nearer.
   bool certified(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    // The work list, the rates and the memory of passed motions are shared
+    // (see valid() on threads).
+    const std::lock_guard lock(line_mutex_);
     const std::uint64_t key = motion_key(a, b);
     if (passed_.count(key)) return true;
     if (!certify_line(a, b)) return false;
@@ -215,8 +218,10 @@ class GroupChecker {
     };
     const double tb = end(1);
     if (tb < contact) return false;
+    const double ta = end(0);
+    if (ta < contact) return false;
     spans_.clear();
-    spans_.push_back({0, 1, end(0), tb});
+    spans_.push_back({0, 1, ta, tb});
     for (std::size_t k = 0; k < spans_.size(); ++k) {
       const Span sp = spans_[k];
       if (sp.s1 - sp.s0 <= sp.t0 + sp.t1) continue;
@@ -280,7 +285,7 @@ class GroupChecker {
   }
   std::unique_ptr<CollisionChecker> checker_;
   Clock::time_point deadline_;
-  std::mutex mutex_;
+  std::mutex mutex_, line_mutex_;
 };
 
 class Validator : public ob::MotionValidator {
