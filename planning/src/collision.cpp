@@ -385,10 +385,9 @@ struct CollisionChecker::Impl {
   std::vector<std::vector<int>> members;
   std::vector<Eigen::Vector3d> node_centre;
   std::vector<double> node_radius;
-  // Bounding volumes, structure of arrays: the partners' world boxes, the
-  // nodes' spheres and the moving bodies' spheres (root frame, where
-  // posed).
-  Eigen::ArrayXd lo[3], hi[3], nc[3], mc[3], mr, gap;
+  // Bounding volumes, structure of arrays: the partners' world boxes and
+  // the nodes' sphere centres (root frame), the moving bodies' sphere radii.
+  Eigen::ArrayXd lo[3], hi[3], nc[3], mr, gap;
   std::vector<int> near;  // partners near one node, scratch
   // Moving bodies are posed on demand: posed[x] == epoch once they are for
   // this query.
@@ -488,7 +487,6 @@ struct CollisionChecker::Impl {
     for (int k = 0; k < 3; ++k) {
       lo[k].resize(static_cast<Eigen::Index>(np));
       hi[k].resize(static_cast<Eigen::Index>(np));
-      mc[k].resize(static_cast<Eigen::Index>(nm));
       for (std::size_t p = 0; p < np; ++p) {
         lo[k][static_cast<Eigen::Index>(p)] = bodies[static_cast<std::size_t>(partners[p])].lo[k];
         hi[k][static_cast<Eigen::Index>(p)] = bodies[static_cast<std::size_t>(partners[p])].hi[k];
@@ -544,7 +542,6 @@ struct CollisionChecker::Impl {
     Body& b = bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(x)])];
     if (posed[static_cast<std::size_t>(x)] != epoch) {
       pose_body(b, node_poses[static_cast<std::size_t>(moving_node[static_cast<std::size_t>(x)])] * moving_offset[static_cast<std::size_t>(x)]);
-      for (int k = 0; k < 3; ++k) mc[k][x] = b.centre[k];
       posed[static_cast<std::size_t>(x)] = epoch;
     }
     return b;
