@@ -34,6 +34,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -41,6 +42,7 @@
 #include <queue>
 #include <random>
 #include <sstream>
+#include <unordered_set>
 
 #include "pbd/planning/collision.hpp"
 #include "pbd/planning/error.hpp"
@@ -101,53 +103,26 @@ const std::map<std::string, Allocator>& allocators() {
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-bool descends_from(const RobotModel& m, int link, int ancestor) {
-  for (int l = link; l >= 0;) {
-    if (l == ancestor) return true;
-    const int pj = m.links()[static_cast<std::size_t>(l)].parent_joint;
-    l = pj < 0 ? -1 : m.joints()[static_cast<std::size_t>(pj)].parent_link;
-  }
-  return false;
-}
-
-// Length of the kinematic chain from the frame of `ancestor` to the frame of `link`.
-double chain_length(const RobotModel& m, int link, int ancestor) {
-  double len = 0;
-  for (int l = link; l != ancestor;) {
-    const Joint& j = m.joints()[static_cast<std::size_t>(m.links()[static_cast<std::size_t>(l)].parent_joint)];
-    len += j.origin.translation().norm();
-    l = j.parent_link;
-  }
-  return len;
-}
-
 // For each variable of the group: the farthest any body it moves (links
 // below it and objects they hold) can be from its axis, in any state: a
 // joint step of dq moves no point further than lever * |dq|.
 Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::vector<int>& vars) {
+  std::vector<int> index(static_cast<std::size_t>(m.variable_count()), -1);
+  for (std::size_t i = 0; i < vars.size(); ++i) index[static_cast<std::size_t>(vars[i])] = static_cast<int>(i);
   Eigen::VectorXd r = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(vars.size()));
-  for (std::size_t i = 0; i < vars.size(); ++i) {
-    const Joint& j = m.variable_joint(vars[i]);
-    if (j.type == JointType::kPrismatic) {
-      r[static_cast<Eigen::Index>(i)] = 1;
-      continue;
-    }
-    double best = 0;
-    auto consider = [&](int link, const Eigen::Isometry3d& offset, double radius) {
-      if (descends_from(m, link, j.child_link))
-        best = std::max(best, chain_length(m, link, j.child_link) + offset.translation().norm() + radius);
-    };
-    for (std::size_t l = 0; l < m.links().size(); ++l)
-      for (const auto& g : m.links()[l].collision) consider(static_cast<int>(l), g.origin, g.shape.bounding_radius());
-    for (const auto& a : scene.attached()) consider(a.link, a.object.pose, a.object.shape.bounding_radius());
-    r[static_cast<Eigen::Index>(i)] = best;
-  }
+  auto consider = [&](int link, const Eigen::Isometry3d& offset, double radius) {
+    for (const auto& [v, lever] : joint_levers(m, link, offset.translation().norm() + radius))
+      if (const int i = index[static_cast<std::size_t>(v)]; i >= 0) r[i] = std::max(r[i], lever);
+  };
+  for (std::size_t l = 0; l < m.links().size(); ++l)
+    for (const auto& g : m.links()[l].collision) consider(static_cast<int>(l), g.origin, g.shape.bounding_radius());
+  for (const auto& a : scene.attached()) consider(a.link, a.object.pose, a.object.shape.bounding_radius());
   return r;
 }
 
-// Certified motion checks: clearances under this count as contact (m), and
-// clearances are measured exactly only up to kEnough (m), which bounds the
-// step length of one advancement.
+// Certified motion checks: robot motion under this counts as contact (m),
+// and distances are measured only up to kEnough (m) of robot motion, which
+// bounds the stretch of a motion one measured state can clear.
 constexpr double kContact = 1e-4;
 constexpr double kEnough = 0.10;
 
@@ -155,11 +130,13 @@ constexpr double kEnough = 0.10;
 class GroupChecker {
  public:
   GroupChecker(const RobotModel& m, const Scene& scene, const std::vector<int>& vars, const Eigen::VectorXd& start,
-               double max_displacement, std::unique_ptr<CollisionChecker> checker, Clock::time_point deadline)
+               double max_displacement, bool certify, std::unique_ptr<CollisionChecker> checker, Clock::time_point deadline)
       : vars_(vars),
         state_(start),
         lever_(lever_arms(m, scene, vars)),
         step_(max_displacement),
+        certify_(certify),
+        rate_(Eigen::VectorXd::Zero(start.size())),
         checker_(std::move(checker)),
         deadline_(deadline) {}
 
@@ -175,11 +152,16 @@ class GroupChecker {
   }
   bool valid(const Eigen::VectorXd& g) { return valid(g.data()); }
 
+  // The straight line a -> b (a valid): certified, or discrete checks only.
+  bool motion(const Eigen::VectorXd& a, const Eigen::VectorXd& b) { return certify_ ? certified(a, b) : discrete(a, b); }
+  [[nodiscard]] bool certifies() const { return certify_; }
+
   // Discrete check of the straight line a -> b (a valid): `b`, then
   // interior points coarse to fine (bisection order, so that a blocked
   // motion fails early), spaced so that no point of the robot moves more
-  // than the step between two of them.
-  bool motion(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  // than the step between two of them. A thin obstacle or a corner can
+  // slip between two checks.
+  bool discrete(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     if (!valid(b)) return false;
     const int n = segments(a, b);
     if (n < 2) return true;
@@ -198,31 +180,57 @@ class GroupChecker {
     return true;
   }
 
-  // Certified check of the straight line a -> b (a valid): conservative
-  // advancement from both ends. At a state with clearance c no point can
-  // reach an obstacle while it moves less than c, and along the line no
-  // point moves more than lever . |b - a| per unit of the line parameter, so
-  // the next state to look at is c / that further on. The line is free when
-  // the two ends meet; a clearance under kContact is taken as contact.
-  // Exact up to kContact, but it measures distances (FCL's GJK), which
-  // costs several times a discrete check: the planner uses it on its final
-  // path only.
+  // Certified check of the straight line a -> b (a valid), by bisection
+  // on stretches of the line parameter s in [0, 1]. From a state, no two
+  // bodies can touch within the stretch CollisionChecker::time_to_contact
+  // gives for the line's joint rates; so [s0, s1] is free when those
+  // stretches t0, t1 at its ends cover it: s1 - s0 <= t0 + t1. Stretches
+  // that are not are halved, coarse to fine (a blocked motion fails early);
+  // a stretch under kContact of robot motion is taken as contact. Exact up
+  // to kContact: distances are the sphere model's (or face planes') where
+  // those show 4 mm or more, FCL's nearer.
   bool certified(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-    const double L = lever_.dot((b - a).cwiseAbs());
+    // The work list, the rates and the memory of passed motions are shared
+    // (see valid() on threads).
+    const std::lock_guard lock(line_mutex_);
+    const std::uint64_t key = motion_key(a, b);
+    if (passed_.count(key)) return true;
+    if (!certify_line(a, b)) return false;
+    passed_.insert(key);
+    return true;
+  }
+
+  bool certify_line(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const double L = lever_.dot((b - a).cwiseAbs());  // most any point moves per unit of s
     if (L <= 0) return valid(b);
-    double lo = 0, hi = 1;
+    const double contact = kContact / L;
+    for (std::size_t i = 0; i < vars_.size(); ++i) rate_[vars_[i]] = std::abs(b[static_cast<Eigen::Index>(i)] - a[static_cast<Eigen::Index>(i)]);
     Eigen::VectorXd p(a.size());
-    bool from_lo = true;
-    while (lo < hi) {
-      const double s = from_lo ? lo : hi;
+    auto at = [&](double s, double need) {
       p = a + (b - a) * s;
-      double c = clearance(p);
-      // The ends were checked and may touch an obstacle (a hand at the
-      // object it grasps): step off them by kContact.
-      if (c < kContact && (s == 0 || s == 1) && c > 0) c = kContact;
-      if (c < kContact) return false;
-      (from_lo ? lo : hi) += (from_lo ? 1 : -1) * c / L;
-      from_lo = !from_lo;
+      return time_to_contact(p, std::min(need, kEnough / L));
+    };
+    // The ends were checked and may touch an obstacle (a hand at the
+    // object it grasps): step off them by kContact.
+    auto end = [&](double s) {
+      const double t = at(s, 0.5);
+      return t > 0 ? std::max(t, contact) : t;
+    };
+    const double tb = end(1);
+    if (tb < contact) return false;
+    const double ta = end(0);
+    if (ta < contact) return false;
+    spans_.clear();
+    spans_.push_back({0, 1, ta, tb});
+    for (std::size_t k = 0; k < spans_.size(); ++k) {
+      const Span sp = spans_[k];
+      if (sp.s1 - sp.s0 <= sp.t0 + sp.t1) continue;
+      const double mid = (sp.s0 + sp.s1) / 2;
+      // Enough at the middle clears both halves at once.
+      const double t = at(mid, (sp.s1 - sp.s0) / 2);
+      if (t < contact) return false;
+      spans_.push_back({sp.s0, mid, sp.t0, t});
+      spans_.push_back({mid, sp.s1, t, sp.t1});
     }
     return true;
   }
@@ -234,17 +242,13 @@ class GroupChecker {
     return checker_->contacts(state_);
   }
 
-  /// Halves the discrete check spacing (after a path failed certification).
-  void refine() { step_ /= 2; }
-  [[nodiscard]] double step() const { return step_; }
-
-  // Clearance of a state (see CollisionChecker::clearance); below kContact
-  // past the deadline.
-  double clearance(const Eigen::VectorXd& g) {
+  // CollisionChecker::time_to_contact at the group values `g` for the
+  // joint rates in rate_; below any contact threshold past the deadline.
+  double time_to_contact(const Eigen::VectorXd& g, double enough) {
     if (Clock::now() >= deadline_) return 0;
     const std::lock_guard lock(mutex_);
     for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
-    return checker_->clearance(state_, kEnough);
+    return checker_->time_to_contact(state_, rate_, enough);
   }
 
   // Number of pieces so that no point moves more than the step in any one.
@@ -257,9 +261,31 @@ class GroupChecker {
   Eigen::VectorXd state_;
   Eigen::VectorXd lever_;
   double step_;
+  bool certify_;
+  struct Span {
+    double s0, s1, t0, t1;  // stretch of the line parameter, time_to_contact at its ends
+  };
+  Eigen::VectorXd rate_;     // full state: |b - a| of the motion certified
+  std::vector<Span> spans_;  // certified()'s work list, kept to save allocations
+  std::unordered_set<std::uint64_t> passed_;  // motion_key() of every motion certified
+
+  // A hash of the motion's end values (FNV-1a over their bits).
+  static std::uint64_t motion_key(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    std::uint64_t h = 1469598103934665603ull;
+    auto mix = [&h](const Eigen::VectorXd& v) {
+      for (Eigen::Index i = 0; i < v.size(); ++i) {
+        std::uint64_t bits;
+        std::memcpy(&bits, &v[i], sizeof bits);
+        h = (h ^ bits) * 1099511628211ull;
+      }
+    };
+    mix(a);
+    mix(b);
+    return h;
+  }
   std::unique_ptr<CollisionChecker> checker_;
   Clock::time_point deadline_;
-  std::mutex mutex_;
+  std::mutex mutex_, line_mutex_;
 };
 
 class Validator : public ob::MotionValidator {
@@ -274,7 +300,8 @@ class Validator : public ob::MotionValidator {
   }
   bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last) const override {
     // Only some planners (LazyRRT's relatives) ask where a motion stops;
-    // report the last valid point at the check spacing.
+    // report the last valid point at the check spacing (a motion all of
+    // whose points pass is then certified, if the checker certifies).
     const Eigen::VectorXd a = vec(s1), b = vec(s2);
     const int n = c_->segments(a, b);
     for (int k = 1; k <= n; ++k) {
@@ -285,6 +312,13 @@ class Validator : public ob::MotionValidator {
         ++invalid_;
         return false;
       }
+    }
+    if (c_->certifies() && !c_->certified(a, b)) {
+      // Blocked between two checks: the start is the last point known good.
+      if (last.first) si_->copyState(last.first, s1);
+      last.second = 0;
+      ++invalid_;
+      return false;
     }
     ++valid_;
     return true;
@@ -374,7 +408,7 @@ Request prepare(Clock::time_point t0, const RobotModel& m, const Scene& scene, c
   // path still has to be timed.
   const auto reserve = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::min(0.05, 0.1 * o.time_budget)));
   r.plan_deadline = r.deadline - reserve;
-  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, start, o.max_displacement, std::move(checker), r.plan_deadline);
+  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, start, o.max_displacement, o.certify, std::move(checker), r.plan_deadline);
   return r;
 }
 
@@ -469,10 +503,11 @@ PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions
     if (o.simplify) shortcut(path, *r.checker, plan_deadline, o.seed);
     return std::nullopt;
   };
-  // Discrete checks can step over a thin obstacle or a graze: the final
-  // path is certified segment by segment; if a segment fails, the search
-  // runs again with half the check spacing (this also re-checks the paths
-  // of lazy planners, which do not check every motion they keep).
+  // With certify, every motion the planner and the shortcuts checked is
+  // certified; the final path is checked once more segment by segment
+  // (certified() remembers what it passed, so that costs nothing for the
+  // motions already checked) for lazy planners, which need not check every
+  // motion they keep. If a segment fails, the search runs again.
   for (;;) {
     if (auto failure = find()) return std::move(*failure);
     if (!o.certify) break;
@@ -480,7 +515,6 @@ PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions
     for (std::size_t k = 0; k + 1 < path.size() && certified; ++k) certified = r.checker->certified(path[k], path[k + 1]);
     if (certified) break;
     if (Clock::now() >= plan_deadline) return out_of_time();
-    r.checker->refine();
   }
 
   Plan plan;
