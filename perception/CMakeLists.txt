@@ -10,7 +10,7 @@ find_package(PCL 1.13 REQUIRED COMPONENTS common search kdtree sample_consensus 
 find_package(octomap REQUIRED)
 
 pbd_library(perception
-  SOURCES src/error.cpp src/calibration.cpp src/depth.cpp src/evaluation.cpp src/cloud.cpp src/table.cpp src/table_map.cpp src/pipeline.cpp src/colour_histograms.cpp src/object_recognition.cpp src/motion.cpp src/pictures.cpp src/template_matching.cpp src/attention.cpp src/scene_tracker.cpp
+  SOURCES src/error.cpp src/calibration.cpp src/depth.cpp src/range_sgm.cpp src/evaluation.cpp src/cloud.cpp src/table.cpp src/table_map.cpp src/pipeline.cpp src/colour_histograms.cpp src/object_recognition.cpp src/motion.cpp src/pictures.cpp src/template_matching.cpp src/attention.cpp src/scene_tracker.cpp
   DEPS pbd::api Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs ${PCL_LIBRARIES} octomap octomath)
 # PCL's include folders as SYSTEM (its headers do not build with -Werror), public

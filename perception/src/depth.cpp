@@ -7,9 +7,16 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cv_image.hpp"
+#include "range_sgm.hpp"
 #include "pbd/perception/error.hpp"
 
 namespace pbd::perception {
+namespace {
+// Matcher::kRangeSgm's penalties when DepthOptions leaves them at 0 (tuned on
+// training scenes, seeds below 1000).
+constexpr int kRangeSgmP1 = 12;
+constexpr int kRangeSgmP2 = 16;
+}  // namespace
 
 void check_rectified(const api::StereoRig& rig) {
   const auto& l = rig.left;
@@ -40,8 +47,9 @@ struct StereoDepth::Impl {
   api::StereoRig rig;
   DepthOptions opt;
   int min_d = 0, num_d = 16;
-  cv::Ptr<cv::StereoMatcher> matcher;
-  cv::Mat grey_l, grey_r, disp;
+  cv::Ptr<cv::StereoMatcher> matcher;      // the OpenCV matchers
+  std::unique_ptr<detail::RangeSgm> sgm;  // Matcher::kRangeSgm
+  cv::Mat grey_l, grey_r, disp, disp_med, speckle_buf;
   std::vector<std::int16_t> best;  // per right-image column: largest disparity (x16) that lands there
   float fb = 0;
 };
@@ -76,6 +84,25 @@ StereoDepth::StereoDepth(const api::StereoRig& rig, DepthOptions options) : impl
     m.min_d = 0;
     m.num_d = ((static_cast<int>(std::ceil(d_near)) + 2 + 15) / 16) * 16;
     m.matcher = cv::StereoSGBM::create(0, m.num_d);
+  } else if (options.matcher == Matcher::kRangeSgm) {
+    detail::RangeSgmParams sp;
+    sp.min_d = m.min_d;
+    sp.num_d = m.num_d;
+    sp.p1 = options.p1 > 0 ? options.p1 : kRangeSgmP1;
+    sp.p2 = options.p2 > 0 ? options.p2 : kRangeSgmP2;
+    sp.uniqueness_percent = options.uniqueness_percent;
+    sp.prefilter_cap = options.prefilter_cap;
+    sp.lr_max_diff = options.lr_max_diff_px;
+    if (sp.p2 < sp.p1 || sp.p2 > 2000) {
+      throw PerceptionError(ErrorCode::kBadOption, "p2", std::to_string(sp.p2), "must be p1-2000 for the range SGM");
+    }
+    if (sp.prefilter_cap < 1 || sp.prefilter_cap > 63) {
+      throw PerceptionError(ErrorCode::kBadOption, "prefilter_cap", std::to_string(sp.prefilter_cap), "must be 1-63");
+    }
+    if (sp.uniqueness_percent < 0 || sp.uniqueness_percent > 99) {
+      throw PerceptionError(ErrorCode::kBadOption, "uniqueness_percent", std::to_string(sp.uniqueness_percent), "must be 0-99");
+    }
+    m.sgm = std::make_unique<detail::RangeSgm>(rig.left.width, rig.left.height, sp);
   } else if (bm) {
     auto b = cv::StereoBM::create(m.num_d, bs);
     b->setMinDisparity(m.min_d);
@@ -121,7 +148,18 @@ void StereoDepth::compute(const api::Image<std::uint8_t>& left, const api::Image
     m.grey_l = l;
     m.grey_r = r;
   }
-  m.matcher->compute(m.grey_l, m.grey_r, m.disp);  // CV_16S, disparity * 16
+  if (m.sgm) {
+    m.sgm->compute(m.grey_l, m.grey_r, m.disp);
+    // A 3x3 median of the disparities, as OpenCV's SGBM does after matching:
+    // lone wrong matches go, edges stay.
+    cv::medianBlur(m.disp, m.disp_med, 3);
+    std::swap(m.disp, m.disp_med);
+    if (m.opt.speckle_window_px > 0) {
+      cv::filterSpeckles(m.disp, (m.min_d - 1) * 16, m.opt.speckle_window_px, 16 * m.opt.speckle_range_px, m.speckle_buf);
+    }
+  } else {
+    m.matcher->compute(m.grey_l, m.grey_r, m.disp);  // CV_16S, disparity * 16
+  }
 
   const int w = left.width, h = left.height;
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();

@@ -4,7 +4,7 @@
 //   pbd-eval gestures [--seed N] [--reps 3] [--minutes 2] [--continuous 60] [--latency 30] [--save-models F] ...
 //   pbd-eval tasks [--seed N] [--demos 3] [--task-reps 2] [--models F]
 //   pbd-eval grasps [--seed N] [--train-per-grasp 30] [--test-per-grasp 100] [--clusters 50]
-//   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher sgbm|bm|opencv-default] ...
+//   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher range-sgm|sgbm|bm|opencv-default] ...
 //   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10] [--pictures DIR]
 //   pbd-eval bundle --task pour|table --out DIR [--seed 901] [--fps 5] [--tar]  (bundle_cmd.cpp)
 //   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
@@ -627,7 +627,7 @@ int run(int argc, char** argv) {
   st->add_option("--first-seed", stereo.first_seed, "seed of the first held-out scene (tests and tuning use seeds below 1000)");
   st->add_option("--width", stereo.width, "image width")->check(CLI::Range(64, 4096));
   st->add_option("--height", stereo.height, "image height")->check(CLI::Range(48, 4096));
-  st->add_option("--matcher", stereo.matcher, "sgbm, bm or opencv-default");
+  st->add_option("--matcher", stereo.matcher, "range-sgm (default), sgbm, bm or opencv-default");
   st->add_option("--table", stereo.table, "ransac or known");
   st->add_option("--resolution", stereo.resolution_m, "octomap resolution, m")->check(CLI::Range(0.002, 0.1));
   bool no_occluder = false;

@@ -32,10 +32,11 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 perception::Matcher matcher_of(const std::string& s) {
+  if (s == "range-sgm") return perception::Matcher::kRangeSgm;
   if (s == "sgbm") return perception::Matcher::kSemiGlobal;
   if (s == "bm") return perception::Matcher::kBlock;
   if (s == "opencv-default") return perception::Matcher::kOpenCvDefault;
-  throw api::InputError("--matcher", s, "must be sgbm, bm or opencv-default");
+  throw api::InputError("--matcher", s, "must be range-sgm, sgbm, bm or opencv-default");
 }
 
 }  // namespace

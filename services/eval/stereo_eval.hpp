@@ -12,7 +12,7 @@ struct StereoEvalOptions {
   int scenes = 20;
   int width = 280;
   int height = 200;
-  std::string matcher = "sgbm";   ///< sgbm, bm, opencv-default
+  std::string matcher = "range-sgm";  ///< range-sgm (the pipeline's default), sgbm (OpenCV's 3-way), bm, opencv-default
   std::string table = "ransac";   ///< ransac, known
   double resolution_m = 0.01;
   bool occluder = true;           ///< let the sampler put a hand and arm over some scenes
