@@ -21,14 +21,18 @@ struct Fixture {
   StereoDepth depth{rig};
 };
 
-// Best IoU of any region's mask with the object's ground-truth mask (pixels in range only).
-double best_iou(const TableScene& s, const sim::StereoFrame& f, std::uint16_t id) {
+// The region whose mask best overlaps the object's ground-truth mask (pixels
+// in range only), and that IoU.
+std::pair<const ObjectRegion*, double> best_region(const TableScene& s, const sim::StereoFrame& f, std::uint16_t id) {
   api::ImageGray8 truth = label_mask(f.ids, id);
   for (std::size_t i = 0; i < truth.data.size(); ++i) {
     if (!(f.depth.data[i] >= 0.51f && f.depth.data[i] <= 1.01f)) truth.data[i] = 0;
   }
-  double best = 0;
-  for (const auto& r : s.objects) best = std::max(best, mask_iou(r.mask, truth));
+  std::pair<const ObjectRegion*, double> best{nullptr, 0.0};
+  for (const auto& r : s.objects) {
+    const double iou = mask_iou(r.mask, truth);
+    if (iou > best.second) best = {&r, iou};
+  }
   return best;
 }
 
@@ -58,22 +62,15 @@ TEST(TableSegmenter, FindsTheTableAndOneRegionPerObject) {
         for (std::size_t p = 0; p < f.ids.data.size(); ++p) px += f.ids.data[p] == id && f.depth.data[p] >= 0.51f ? 1 : 0;
         if (px < 150) continue;  // hardly in view
         ++objects;
-        const double iou = best_iou(s, f, id);
+        const auto [best, iou] = best_region(s, f, id);
         iou_sum += iou;
         EXPECT_GT(iou, 0.5) << model.name << " seed " << seed;
-        // The region nearest to the object: its centroid lies over the object's footprint.
-        const Eigen::Vector3d at = scene.objects[i].pose.translation();
-        double nearest = 1e9;
-        const ObjectRegion* best = nullptr;
-        for (const auto& r : s.objects) {
-          const double dxy = (r.centroid - at).head<2>().norm();
-          if (dxy < nearest) {
-            nearest = dxy;
-            best = &r;
-          }
-        }
+        // The object's region (the one that best overlaps its true mask, not the
+        // one nearest to its pose: a small piece of a neighbour seen past it can
+        // lie nearer): its centroid lies over the object's footprint.
         ASSERT_NE(best, nullptr);
-        EXPECT_LT(nearest, model.footprint_radius() + 0.01) << model.name;
+        const Eigen::Vector3d at = scene.objects[i].pose.translation();
+        EXPECT_LT((best->centroid - at).head<2>().norm(), model.footprint_radius() + 0.01) << model.name;
         // Stereo fattens silhouettes by a pixel or two (bleed above a top edge) and
         // misses thin tops (the bottle's neck): the height is right to a few cm.
         EXPECT_LE(best->extent.max().z(), model.bounds().max().z() + 0.035) << model.name;
