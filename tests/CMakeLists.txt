@@ -89,6 +89,7 @@ pbd_test(perception_depth_test SOURCES perception/depth_test.cpp DEPS pbd::perce
 pbd_test(perception_table_test SOURCES perception/table_test.cpp DEPS pbd::perception pbd::sim)
 # Perception benchmarks (OpenCV and OctoMap used directly for the baselines).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d)
+target_link_libraries(perception_depth_test PRIVATE opencv_core)  # cv::setNumThreads: the same depth on any thread count
 find_package(octomap REQUIRED)
 add_executable(depth_bench bench/depth_bench.cpp)
 target_link_libraries(depth_bench PRIVATE pbd::perception pbd::sim benchmark::benchmark opencv_core opencv_imgproc opencv_calib3d)

@@ -8,10 +8,10 @@ namespace {
 
 using I16 = std::int16_t;
 constexpr I16 kSentinel = 0x3FFF;  // beyond the band: never the cheaper neighbour (+p1 stays in 16 bits)
-constexpr int kPad = 8;
+constexpr int kPad = 8;            // a slot's band starts here (sentinel at kPad - 1 and kPad + num_d)
 // Rows a stripe's paths from above start before its first row, so that its
 // top row is matched almost as it would be with one stripe.
-constexpr int kStripeOverlap = 8;            // a slot's band starts here (sentinel at kPad - 1 and kPad + num_d)
+constexpr int kStripeOverlap = 8;
 
 #define PBD_INLINE inline __attribute__((always_inline))
 
@@ -253,8 +253,8 @@ RangeSgm::RangeSgm(int width, int height, const RangeSgmParams& params) {
   if (width <= 0 || height <= 0 || params.num_d <= 0 || params.num_d > 256 || params.min_d < 0) {
     throw std::invalid_argument("RangeSgm: size must be positive, the band 1-256 disparities");
   }
-  // A path's cost stays below max cost + p2; five of them must fit in 16 bits.
-  if (params.p1 <= 0 || params.p2 < params.p1 || 5 * (2 * params.prefilter_cap + 64 + params.p2) > 0x7FFF ||
+  // A path's cost stays below max cost + p2; the three paths' sum must fit in 16 bits.
+  if (params.p1 <= 0 || params.p2 < params.p1 || 3 * (2 * params.prefilter_cap + 64 + params.p2) > 0x7FFF ||
       params.prefilter_cap < 1 || params.prefilter_cap > 63 || params.uniqueness_percent < 0 || params.uniqueness_percent > 99) {
     throw std::invalid_argument("RangeSgm: penalties, prefilter cap or uniqueness out of range");
   }

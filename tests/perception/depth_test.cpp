@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <opencv2/core/utility.hpp>
 
 #include "pbd/perception/cloud.hpp"
 #include "pbd/perception/error.hpp"
@@ -85,6 +87,35 @@ TEST(StereoDepth, LeftRightCheckAndSpeckleFilterRemoveBadMatches) {
   EXPECT_LT(a.bad, b.bad);
   EXPECT_LT(a.spurious, b.spurious);
   EXPECT_LT(a.bad_rate(), b.bad_rate());
+}
+
+TEST(StereoDepth, OpenCvsSemiGlobalMatchingIsAnOption) {
+  const Fixture f{280, 200};
+  DepthOptions sgbm;
+  sgbm.matcher = Matcher::kSemiGlobal;
+  StereoDepth sd(f.rig, sgbm);
+  const DepthScore s = score(sd, f, 120, 2);
+  EXPECT_GT(s.density(), 0.75);
+  EXPECT_LT(s.bad_rate(), 0.015);
+}
+
+TEST(StereoDepth, RangeSgmGivesTheSameDisparitiesOnAnyNumberOfThreads) {
+  const Fixture f{280, 200};
+  StereoDepth sd(f.rig);
+  ASSERT_EQ(sd.options().matcher, Matcher::kRangeSgm);
+  const auto fr = f.frame(5);
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  const DepthFrame one = sd.compute(fr.left, fr.right);
+  cv::setNumThreads(std::max(threads, 2));
+  const DepthFrame two = sd.compute(fr.left, fr.right);
+  cv::setNumThreads(threads);
+  ASSERT_EQ(one.valid, two.valid);
+  ASSERT_GT(one.valid, 10000U);
+  for (std::size_t i = 0; i < one.disparity.data.size(); ++i) {
+    const float a = one.disparity.data[i], b = two.disparity.data[i];
+    ASSERT_TRUE(std::isnan(a) ? std::isnan(b) : a == b) << i;
+  }
 }
 
 TEST(StereoDepth, BlockMatchingIsAnOption) {
