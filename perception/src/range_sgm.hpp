@@ -15,7 +15,7 @@
 // sampling-insensitive difference of the x-derivative image clamped to
 // +-prefilter_cap, plus a quarter of that of the intensities; paths from the
 // left, the right and above (the diagonals of OpenCV's 5-path mode made the
-// training scenes' depth no better and cost 40% more); winner-takes-all with
+// training scenes' depth worse and the pipeline about 15% slower); winner-takes-all with
 // the uniqueness margin; a parabola through the neighbours for sub-pixel
 // disparity; a left-right check against the right image's disparities taken
 // from the same sums. Output as OpenCV's: CV_16S, disparity x 16,
