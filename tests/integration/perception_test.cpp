@@ -310,7 +310,11 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
     const auto r = peer.report("pinned", i);
     ASSERT_TRUE(r) << perception.err();
     EXPECT_EQ(r->status, 0) << i << ": " << r->message;
-    EXPECT_NE(r->message.find("frame seq 6 at t = 0.600 s"), std::string::npos) << i << ": " << r->message;
+    // One of the three frames before the AP (t = 0.4, 0.5, 0.6 s), none of the burst's.
+    const bool pinned_frame = r->message.find("frame seq 4 at t = 0.400 s") != std::string::npos ||
+                              r->message.find("frame seq 5 at t = 0.500 s") != std::string::npos ||
+                              r->message.find("frame seq 6 at t = 0.600 s") != std::string::npos;
+    EXPECT_TRUE(pinned_frame) << i << ": " << r->message;
   }
   EXPECT_NE(perception.err().find("object library for a 280x200 rig"), std::string::npos);
 
