@@ -1,6 +1,7 @@
 #include "pbd/perception/depth.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <opencv2/calib3d.hpp>
@@ -50,7 +51,7 @@ struct StereoDepth::Impl {
   cv::Ptr<cv::StereoMatcher> matcher;      // the OpenCV matchers
   std::unique_ptr<detail::RangeSgm> sgm;  // Matcher::kRangeSgm
   cv::Mat grey_l, grey_r, disp, disp_med, speckle_buf;
-  std::vector<std::int16_t> best;  // per right-image column: largest disparity (x16) that lands there
+  std::vector<std::int16_t> best;  // per stripe, per right-image column: largest disparity (x16) that lands there
   float fb = 0;
 };
 
@@ -180,43 +181,55 @@ void StereoDepth::compute(const api::Image<std::uint8_t>& left, const api::Image
   // comparing, for a fraction of the cost.
   const bool lr = m.opt.lr_max_diff_px >= 0 && m.opt.matcher != Matcher::kOpenCvDefault;
   const int tol16 = m.opt.lr_max_diff_px * 16;
-  m.best.resize(static_cast<std::size_t>(w));
+  // Rows are independent: two stripes on OpenCV's pool (as the matcher),
+  // each with its own column buffer and count.
+  constexpr int kStripes = 2;
+  m.best.resize(static_cast<std::size_t>(w) * kStripes);
+  std::array<std::size_t, kStripes> valid_in{};
+  cv::parallel_for_(cv::Range(0, kStripes), [&](const cv::Range& range) {
+    for (int k = range.start; k < range.end; ++k) {
+      std::int16_t* best = m.best.data() + static_cast<std::size_t>(k) * static_cast<std::size_t>(w);
+      std::size_t valid = 0;
+      for (int v = h * k / kStripes; v < h * (k + 1) / kStripes; ++v) {
+        const auto* src = m.disp.ptr<std::int16_t>(v);
+        if (lr) {
+          std::fill(best, best + w, std::int16_t{0});
+          for (int u = 0; u < w; ++u) {
+            const std::int16_t raw = src[u];
+            if (raw <= invalid_raw) continue;
+            const int ur = u - ((raw + 8) >> 4);
+            if (ur >= 0 && raw > best[ur]) best[ur] = raw;
+          }
+        }
+        float* dd = out.disparity.row(v);
+        float* zz = out.depth.row(v);
+        for (int u = 0; u < w; ++u) {
+          const std::int16_t raw = src[u];
+          bool ok = raw > invalid_raw;
+          if (ok && lr) {
+            const int ur = u - ((raw + 8) >> 4);
+            ok = ur >= 0 && raw + tol16 >= best[ur];
+          }
+          const float d = static_cast<float>(raw) * (1.0f / 16.0f);
+          const float z = ok ? m.fb / d : 0.0f;
+          if (!ok || z < zmin || z > zmax) {
+            dd[u] = kNaN;
+            // Seen, but beyond the range: +inf, so that the octomap can still
+            // clear the free space up to the range along this pixel's ray.
+            zz[u] = kNaN;
+            if (ok && z > zmax) zz[u] = kInf;
+            continue;
+          }
+          dd[u] = d;
+          zz[u] = z;
+          ++valid;
+        }
+      }
+      valid_in[static_cast<std::size_t>(k)] = valid;
+    }
+  });
   std::size_t valid = 0;
-  for (int v = 0; v < h; ++v) {
-    const auto* src = m.disp.ptr<std::int16_t>(v);
-    if (lr) {
-      std::fill(m.best.begin(), m.best.end(), std::int16_t{0});
-      for (int u = 0; u < w; ++u) {
-        const std::int16_t raw = src[u];
-        if (raw <= invalid_raw) continue;
-        const int ur = u - ((raw + 8) >> 4);
-        if (ur >= 0 && raw > m.best[static_cast<std::size_t>(ur)]) m.best[static_cast<std::size_t>(ur)] = raw;
-      }
-    }
-    float* dd = out.disparity.row(v);
-    float* zz = out.depth.row(v);
-    for (int u = 0; u < w; ++u) {
-      const std::int16_t raw = src[u];
-      bool ok = raw > invalid_raw;
-      if (ok && lr) {
-        const int ur = u - ((raw + 8) >> 4);
-        ok = ur >= 0 && raw + tol16 >= m.best[static_cast<std::size_t>(ur)];
-      }
-      const float d = static_cast<float>(raw) * (1.0f / 16.0f);
-      const float z = ok ? m.fb / d : 0.0f;
-      if (!ok || z < zmin || z > zmax) {
-        dd[u] = kNaN;
-        // Seen, but beyond the range: +inf, so that the octomap can still
-        // clear the free space up to the range along this pixel's ray.
-        zz[u] = kNaN;
-        if (ok && z > zmax) zz[u] = kInf;
-        continue;
-      }
-      dd[u] = d;
-      zz[u] = z;
-      ++valid;
-    }
-  }
+  for (const std::size_t n : valid_in) valid += n;
   out.valid = valid;
   if (valid == 0) {
     throw PerceptionError(ErrorCode::kNoValidDisparity, "right", std::to_string(w) + "x" + std::to_string(h),
