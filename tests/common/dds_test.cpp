@@ -12,6 +12,7 @@
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
 #include "process.hpp"
+#include "service_peer.hpp"
 
 namespace pbd::common::dds {
 namespace {
@@ -199,36 +200,13 @@ TEST_F(DdsTest, GuardConditionWakesWaitSet) {
 }
 
 // Serves Ping on its own thread until stopped; answers only while `serving`.
-class EchoServer {
+class EchoServer : public test::ServicePeer<PingReq, PingRep> {
  public:
   EchoServer(const Participant& p, const std::string& service)
-      : replier_(p, service), guard_(p), ws_(p), thread_([this] { run(); }) {}
-  ~EchoServer() {
-    stop_ = true;
-    guard_.trigger();
-    thread_.join();
-  }
-  std::atomic<bool> serving{true};
-  std::atomic<int> answered{0};
-
- private:
-  void run() {
-    ws_.attach(guard_, 0);
-    ws_.attach(replier_.condition(), 1);
-    while (!stop_) {
-      ws_.wait(std::chrono::milliseconds(20));
-      if (!serving) continue;
-      answered += static_cast<int>(replier_.serve([](const PingReq& rq, PingRep& rp) {
-        rp.payload = rq.payload;
-        rp.responder = const_cast<char*>("echo");
-      }));
-    }
-  }
-  Replier<PingReq, PingRep> replier_;
-  GuardCondition guard_;
-  WaitSet ws_;
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
+      : ServicePeer(p, service, [](const PingReq& rq, PingRep& rp) {
+          rp.payload = rq.payload;
+          rp.responder = const_cast<char*>("echo");
+        }) {}
 };
 
 PingReq request_with(std::vector<std::uint8_t>& bytes) {

@@ -44,6 +44,7 @@
 #include "process.hpp"
 #include "test_env.hpp"
 #include "sample_models.hpp"
+#include "service_peer.hpp"
 
 namespace pbd::test {
 namespace {
@@ -130,38 +131,6 @@ RawAnswer raw_http(int port, const std::string& request) {
   if (a.head.size() > 12) a.status = std::stoi(a.head.substr(9, 3));
   return a;
 }
-
-/// Answers one DDS service on its own thread (a waitset loop) with
-/// `handler`; `answered` counts requests.
-template <class Req, class Rep>
-class ServicePeer {
- public:
-  using Handler = std::function<void(const Req&, Rep&)>;
-  ServicePeer(const dds::Participant& p, const char* service, Handler handler)
-      : handler_(std::move(handler)), replier_(p, service), guard_(p), ws_(p), thread_([this] { run(); }) {}
-  ~ServicePeer() {
-    stop_ = true;
-    guard_.trigger();
-    thread_.join();
-  }
-  std::atomic<int> answered{0};
-
- private:
-  void run() {
-    ws_.attach(guard_, 0);
-    ws_.attach(replier_.condition(), 1);
-    while (!stop_) {
-      ws_.wait(std::chrono::milliseconds(50));
-      answered += static_cast<int>(replier_.serve(handler_));
-    }
-  }
-  Handler handler_;
-  dds::Replier<Req, Rep> replier_;
-  dds::GuardCondition guard_;
-  dds::WaitSet ws_;
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
 
 using StartJobPeer = ServicePeer<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_>;
 using PlanTaskPeer = ServicePeer<pbd_msgs_srv_dds__PlanTask_Request_, pbd_msgs_srv_dds__PlanTask_Response_>;
