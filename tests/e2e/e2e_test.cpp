@@ -205,9 +205,10 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
     ASSERT_EQ(show.code, 0) << show.err;
     const json model = show.last_json();
     // Every object labelled as the truth or "unknown"; the pour wholly
-    // right; of the table setting's five objects at most the white cup,
-    // seen from the wide camera, unsure (the recognition figures in the
-    // closing note of issue 9).
+    // right; of the table setting's five objects, seen from the wide
+    // camera, at most one unsure (with the range-SGM depth the rice packet,
+    // whose shape match says bottle; before it, the white cup: the
+    // recognition figures in the closing notes of issue 9).
     const json truth = manifest_truth(bundle);
     std::multiset<std::string> truth_labels;
     for (const auto& o : truth.at("objects")) truth_labels.insert(o.at("label").get<std::string>());
