@@ -51,6 +51,15 @@ api::ObjectModel model_object(const std::string& id, const std::string& label, i
   return o;
 }
 
+// pbd-motion's set-up in these tests: the robot, its catalogue, its default state as start.
+MotionSetup default_setup() {
+  MotionSetup setup;
+  setup.robot = &robot();
+  setup.catalog = &catalog();
+  setup.start = robot().default_state();
+  return setup;
+}
+
 api::SceneDescription pour_scene() {
   std::ifstream in(std::string(PBD_DATA_DIR) + "/scenes/pour-new-scene.json");
   return api::scene_from_json(nlohmann::json::parse(in), "scene");
@@ -241,10 +250,7 @@ const Planned& planned_pour() {
   static const Planned p = [] {
     Planned out;
     out.task = pbd::test::pour_model();
-    MotionSetup setup;
-    setup.robot = &robot();
-    setup.catalog = &catalog();
-    setup.start = robot().default_state();
+    const MotionSetup setup = default_setup();
     MotionPlanner planner(robot());
     auto r = plan_request(planner, setup, out.task, pour_scene(), "pour-demo-plan");
     if (!r) throw std::runtime_error(r.error().message);
@@ -337,10 +343,7 @@ TEST(PourFallback, TheOtherArmPoursWhenTheBottleIsOutOfTheRightHandsReach) {
   task.actions = {pour};
   api::SceneDescription s;
   s.objects = {entry("cup", "cup", -0.05, -0.2, 6), entry("bottle", "bottle", -0.3, -0.1, 4)};
-  MotionSetup setup;
-  setup.robot = &robot();
-  setup.catalog = &catalog();
-  setup.start = robot().default_state();
+  const MotionSetup setup = default_setup();
   MotionPlanner planner(robot());
   const auto r = plan_request(planner, setup, task, s, "p");
   ASSERT_TRUE(r) << r.error().message;
@@ -370,10 +373,7 @@ TEST(HandOverFallback, TheOtherArmTakesWhatItHandsOver) {
   task.actions = {give};
   api::SceneDescription s;
   s.objects = {entry("bottle", "bottle", -0.3, -0.1, 4)};
-  MotionSetup setup;
-  setup.robot = &robot();
-  setup.catalog = &catalog();
-  setup.start = robot().default_state();
+  const MotionSetup setup = default_setup();
   MotionPlanner planner(robot());
   const auto r = plan_request(planner, setup, task, s, "h");
   ASSERT_TRUE(r) << r.error().message;
@@ -412,10 +412,7 @@ TEST(PlanRequest, PegInHoleCarriesItsGuardedMoves) {
   s.objects = {entry("peg-1", "unknown", 0.25, -0.20), entry("hole-1", "unknown", 0.10, -0.07)};
   s.objects[0].dimensions = {0.03, 0.03, 0.10};
   s.objects[1].dimensions = {0.07, 0.07, 0.05};
-  MotionSetup setup;
-  setup.robot = &robot();
-  setup.catalog = &catalog();
-  setup.start = robot().default_state();
+  const MotionSetup setup = default_setup();
   MotionPlanner planner(robot());
   const auto r = plan_request(planner, setup, task, s, "peg");
   ASSERT_TRUE(r) << r.error().message;
@@ -440,10 +437,7 @@ TEST(PlanRequest, PegInHoleCarriesItsGuardedMoves) {
 }
 
 TEST(PlanRequest, BadInput) {
-  MotionSetup setup;
-  setup.robot = &robot();
-  setup.catalog = &catalog();
-  setup.start = robot().default_state();
+  const MotionSetup setup = default_setup();
   MotionPlanner planner(robot());
   api::TaskModel empty;
   empty.id = "empty";
