@@ -135,13 +135,23 @@ TEST(KmeansPalette, FindsTheColoursOfAnImage) {
   EXPECT_EQ(code_of([&] { (void)kmeans_palette({&im}, {&none}, 0, 3); }), ErrorCode::kBadOption);
 }
 
-TEST(CchScanner, MaskedScanCountsOnlyMaskPixels) {
-  const auto rig = sim::head_stereo_rig(280, 200);
+// The scans' test image: sampled scene 31 rendered at 280x200, and a
+// 6-colour palette of it.
+struct ScanScene {
+  sim::StereoFrame frame;
+  std::vector<Eigen::Vector3d> palette;
+};
+ScanScene scan_scene() {
   const auto cat = api::load_object_catalog(api::default_object_catalog_path());
-  const sim::StereoRenderer renderer(rig, cat);
-  const auto f = renderer.render(sim::sample_scene(cat, 31), 31);
+  const sim::StereoRenderer renderer(sim::head_stereo_rig(280, 200), cat);
+  ScanScene s{renderer.render(sim::sample_scene(cat, 31), 31), {}};
   const api::ImageGray8 none;
-  const auto palette = kmeans_palette({&f.left}, {&none}, 6, 1);
+  s.palette = kmeans_palette({&s.frame.left}, {&none}, 6, 1);
+  return s;
+}
+
+TEST(CchScanner, MaskedScanCountsOnlyMaskPixels) {
+  const auto [f, palette] = scan_scene();
   const auto object = label_mask(f.ids, sim::kFirstObjectId);
   const auto model = region_cch(f.left, object, palette);
   CchScanner scan(palette, 10, ScanOptions{24, 20, 7});
@@ -172,12 +182,7 @@ TEST(CchScanner, MaskedScanCountsOnlyMaskPixels) {
 }
 
 TEST(CchScanner, IncrementalVotesEqualTheNaiveOnes) {
-  const auto rig = sim::head_stereo_rig(280, 200);
-  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
-  const sim::StereoRenderer renderer(rig, cat);
-  const auto f = renderer.render(sim::sample_scene(cat, 31), 31);
-  const api::ImageGray8 none;
-  const auto palette = kmeans_palette({&f.left}, {&none}, 6, 1);
+  const auto [f, palette] = scan_scene();
   const auto model = region_cch(f.left, label_mask(f.ids, sim::kFirstObjectId), palette);
   CchScanner scan(palette, 10, ScanOptions{24, 20, 7});
   scan.set_image(f.left);
