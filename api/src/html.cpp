@@ -1,5 +1,7 @@
 #include "pbd/api/html.hpp"
 
+#include <cstdio>
+
 namespace pbd::api {
 
 std::string html_escape(const std::string& text) {
@@ -16,6 +18,12 @@ std::string html_escape(const std::string& text) {
     }
   }
   return out;
+}
+
+std::string format_number(const char* format, double value) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, value);
+  return buf;
 }
 
 }  // namespace pbd::api

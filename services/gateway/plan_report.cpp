@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <sstream>
 
 #include "pbd/api/html.hpp"
@@ -12,12 +11,6 @@ namespace pbd::gateway {
 using nlohmann::json;
 
 namespace {
-
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 std::string e(const std::string& s) { return api::html_escape(s); }
 
@@ -31,8 +24,8 @@ double number(const json& j, const char* key) {
 
 std::string mm(const json& v) {
   if (!v.is_array() || v.size() != 3) return "–";
-  return fmt("%.0f", v[0].get<double>() * 1000) + ", " + fmt("%.0f", v[1].get<double>() * 1000) + ", " +
-         fmt("%.0f", v[2].get<double>() * 1000);
+  return api::format_number("%.0f", v[0].get<double>() * 1000) + ", " + api::format_number("%.0f", v[1].get<double>() * 1000) + ", " +
+         api::format_number("%.0f", v[2].get<double>() * 1000);
 }
 
 /// Seconds the motion's trajectory lasts (its last point's time_from_start).
@@ -58,14 +51,14 @@ std::string goals_svg(const json& goals) {
     }
   }
   const int size = 220, half = size / 2;
-  const auto px = [&](double x) { return fmt("%.1f", half + x / r * (half - 10)); };
-  const auto py = [&](double y) { return fmt("%.1f", half - y / r * (half - 10)); };
+  const auto px = [&](double x) { return api::format_number("%.1f", half + x / r * (half - 10)); };
+  const auto py = [&](double y) { return api::format_number("%.1f", half - y / r * (half - 10)); };
   std::ostringstream s;
   s << "<svg width='" << size << "' height='" << size << "' role='img' aria-label='execution check'"
     << " style='border:1px solid #ddd;margin:2px'>"
     << "<line x1='" << half - 6 << "' y1='" << half << "' x2='" << half + 6 << "' y2='" << half << "' stroke='#444'/>"
     << "<line x1='" << half << "' y1='" << half - 6 << "' x2='" << half << "' y2='" << half + 6 << "' stroke='#444'/>"
-    << "<text x='4' y='14' font-size='11'>±" << fmt("%.0f", r * 1000) << " mm around the reference</text>";
+    << "<text x='4' y='14' font-size='11'>±" << api::format_number("%.0f", r * 1000) << " mm around the reference</text>";
   for (const auto& g : goals) {
     const json& ex = g.value("expected", json());
     const json& ac = g.value("actual", json());
@@ -96,7 +89,7 @@ void plan_block(std::ostringstream& h, const json& doc) {
     return;
   }
   h << "<p>Scene: " << text(p.value("scene_source", json())) << ". " << (p.value("complete", false) ? "Every action planned" : "Not every action planned")
-    << "; planned in " << fmt("%.2f", number(p, "planning_time_s")) << " s, the motion lasts " << fmt("%.1f", number(p, "duration_s"))
+    << "; planned in " << api::format_number("%.2f", number(p, "planning_time_s")) << " s, the motion lasts " << api::format_number("%.1f", number(p, "duration_s"))
     << " s.</p>\n";
   const json& fallbacks = p.value("fallbacks", json::array());
   if (fallbacks.empty()) {
@@ -109,15 +102,15 @@ void plan_block(std::ostringstream& h, const json& doc) {
   h << "<table><tr><th>model object</th><th>label</th><th>scene object</th><th>hue distance</th><th>size difference</th></tr>\n";
   for (const auto& b : p.value("binding", json::array())) {
     h << "<tr><td>" << text(b.value("model_object", json())) << "</td><td>" << text(b.value("label", json())) << "</td><td>"
-      << text(b.value("scene_object", json())) << "</td><td>" << fmt("%.3f", number(b, "hue_distance")) << "</td><td>"
-      << fmt("%.3f", number(b, "size_difference")) << "</td></tr>\n";
+      << text(b.value("scene_object", json())) << "</td><td>" << api::format_number("%.3f", number(b, "hue_distance")) << "</td><td>"
+      << api::format_number("%.3f", number(b, "size_difference")) << "</td></tr>\n";
   }
   h << "</table>\n<table><tr><th>#</th><th>action</th><th>hand: model → used</th><th>object</th><th>done</th>"
        "<th>motions (s)</th><th>dropped</th></tr>\n";
   for (const auto& a : p.value("actions", json::array())) {
     std::string motions;
     for (const auto& m : a.value("motions", json::array())) {
-      motions += (motions.empty() ? "" : ", ") + e(m.value("kind", "")) + " " + fmt("%.1f", motion_duration(m));
+      motions += (motions.empty() ? "" : ", ") + e(m.value("kind", "")) + " " + api::format_number("%.1f", motion_duration(m));
     }
     std::string dropped;
     for (const auto& d : a.value("dropped", json::array())) {
@@ -141,7 +134,7 @@ void plan_block(std::ostringstream& h, const json& doc) {
       const json& err = g.value("error_m", json());
       h << "<tr><td>" << g.value("step", -1) << "</td><td>" << text(g.value("object", json())) << "</td><td>"
         << text(g.value("reference", json())) << "</td><td>" << mm(g.value("expected", json())) << "</td><td>"
-        << mm(g.value("actual", json())) << "</td><td>" << (err.is_number() ? fmt("%.0f", err.get<double>() * 1000) : "–")
+        << mm(g.value("actual", json())) << "</td><td>" << (err.is_number() ? api::format_number("%.0f", err.get<double>() * 1000) : "–")
         << "</td><td>" << (g.value("ok", false) ? "yes" : "no") << "</td></tr>\n";
     }
     h << "</table>\n";

@@ -1,7 +1,6 @@
 #include "report.hpp"
 
 #include <algorithm>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -14,14 +13,8 @@ namespace pbd::learning_service {
 
 namespace {
 
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
 std::string mm(const Eigen::Vector3d& p) {
-  return fmt("%.0f", p.x() * 1000) + ", " + fmt("%.0f", p.y() * 1000) + ", " + fmt("%.0f", p.z() * 1000);
+  return api::format_number("%.0f", p.x() * 1000) + ", " + api::format_number("%.0f", p.y() * 1000) + ", " + api::format_number("%.0f", p.z() * 1000);
 }
 
 // The 12 hue bins as bars, each in its own hue.
@@ -30,9 +23,9 @@ std::string hue_svg(const std::array<double, api::kHueBins>& h) {
   s << "<svg width='180' height='50' role='img' aria-label='hue histogram'>";
   for (int i = 0; i < api::kHueBins; ++i) {
     const double v = std::clamp(h[static_cast<std::size_t>(i)], 0.0, 1.0);
-    s << "<rect x='" << i * 15 << "' y='" << fmt("%.1f", 48 - 46 * v) << "' width='13' height='"
-      << fmt("%.1f", 46 * v + 1) << "' fill='hsl(" << (i * 30 + 15) << ",80%,50%)'><title>bin " << i << ": "
-      << fmt("%.3f", v) << "</title></rect>";
+    s << "<rect x='" << i * 15 << "' y='" << api::format_number("%.1f", 48 - 46 * v) << "' width='13' height='"
+      << api::format_number("%.1f", 46 * v + 1) << "' fill='hsl(" << (i * 30 + 15) << ",80%,50%)'><title>bin " << i << ": "
+      << api::format_number("%.3f", v) << "</title></rect>";
   }
   s << "</svg>";
   return s.str();
@@ -72,8 +65,8 @@ void write_report(const Job& job, const api::TaskModel& model, const std::vector
   for (std::size_t i = 0; i < model.actions.size(); ++i) {
     const auto& a = model.actions[i];
     const auto* obj = a.object_model.value ? model.find_object(*a.object_model.value) : nullptr;
-    h << "<tr><td>" << i << "</td><td>" << fmt("%.2f", a.time_stamp.value.start_s) << "–"
-      << fmt("%.2f", a.time_stamp.value.stop_s) << "</td><td>" << e(std::string(api::to_string(a.action_symbol.value)))
+    h << "<tr><td>" << i << "</td><td>" << api::format_number("%.2f", a.time_stamp.value.start_s) << "–"
+      << api::format_number("%.2f", a.time_stamp.value.stop_s) << "</td><td>" << e(std::string(api::to_string(a.action_symbol.value)))
       << "</td><td>" << e(std::string(api::to_string(a.hand.value))) << "</td><td>"
       << (obj != nullptr ? e(obj->id + " (" + obj->label + ")") : std::string("–")) << "</td><td>"
       << mm(a.position.value) << "</td><td>" << a.time_stamp.priority << " / " << a.action_symbol.priority << " / "
@@ -91,7 +84,7 @@ void write_report(const Job& job, const api::TaskModel& model, const std::vector
     for (std::size_t k = 0; k < std::min<std::size_t>(3, order.size()); ++k) {
       const std::size_t j = order[k];
       const std::string name = j < o.shape_templates.size() ? o.shape_templates[j] : std::to_string(j);
-      shapes += (shapes.empty() ? "" : ", ") + name + " " + fmt("%.2f", o.shape_histogram[j]);
+      shapes += (shapes.empty() ? "" : ", ") + name + " " + api::format_number("%.2f", o.shape_histogram[j]);
     }
     h << "<tr><td>" << e(o.id) << "</td><td>" << e(o.label) << "</td><td>" << mm(o.dimensions) << "</td><td>"
       << hue_svg(o.hue_histogram) << "</td><td>" << (shapes.empty() ? "–" : e(shapes)) << "</td></tr>\n";
@@ -101,7 +94,7 @@ void write_report(const Job& job, const api::TaskModel& model, const std::vector
   h << "<h2>Attention points</h2>\n";
   const std::filesystem::path dir(job.job_dir);
   for (const auto& r : aps) {
-    h << "<div class='ap'><h3>AP " << r.index << ": " << fmt("%.2f", r.ap.stamp_s) << " s, "
+    h << "<div class='ap'><h3>AP " << r.index << ": " << api::format_number("%.2f", r.ap.stamp_s) << " s, "
       << e(std::string(api::to_string(r.ap.hand))) << " hand at " << mm(r.ap.position) << " mm</h3>\n";
     if (const auto it = notes.find(r.index); it != notes.end()) h << "<p>" << e(it->second) << "</p>\n";
     if (const auto it = pictures.find(r.index); it != pictures.end()) {
