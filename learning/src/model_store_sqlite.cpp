@@ -214,6 +214,7 @@ class SqliteStore final : public ModelStore {
     } catch (const StoreFailure& e) {
       throw StoreOpenError(e.what());
     }
+    map_wal_index();
   }
 
   api::Result<StoredKey, StoreError> put(const api::TaskModel& model, std::optional<int> expected_latest) override {
@@ -322,16 +323,9 @@ class SqliteStore final : public ModelStore {
   }
 
   std::optional<std::uint64_t> change_token() override {
+    if (wal_index_ != nullptr) return wal_index_token();  // see map_wal_index()
     std::lock_guard lock(mutex_);
-    // No ResetAll: every other method leaves all statements reset, so none
-    // holds a read snapshot that would make data_version stale, and this
-    // one resets its own (the gateway asks on every model request).
-    // data_version changes with every commit of another connection; this
-    // connection's own writes are counted apart.
-    auto& s = db_.cached("PRAGMA data_version");
-    const auto version = s.step() ? static_cast<std::uint64_t>(s.integer(0)) : 0;
-    s.reset();
-    return (version << 32) | (own_writes_ & 0xffffffffULL);
+    return change_token_from_pragma();
   }
 
   int schema_version() override {
@@ -486,11 +480,107 @@ class SqliteStore final : public ModelStore {
     }
   }
 
+  // The change token from the wal-index header, read without a lock or a
+  // system call (the gateway asks on every GET /v1/models/{id}: PRAGMA
+  // data_version there, with its read transaction, two fcntl locks and this
+  // object's mutex, was about 13 % of the gateway's CPU).
+  //
+  // The wal-index (the "-shm" file, https://www.sqlite.org/walformat.html)
+  // starts with two copies of a 48-byte header, in machine byte order. A
+  // committing writer, in any process, writes copy 1, a memory barrier, then
+  // copy 0, before its COMMIT returns; a new read transaction reads copy 0,
+  // a barrier, copy 1, and trusts them only when they are equal (SQLite's
+  // walIndexTryHdr). The same read here gives the guarantee PRAGMA
+  // data_version gives: every commit that returned before change_token() was
+  // called is reflected in the token. What the token is made of: salt-1,
+  // which a WAL restart (the only way back to frame 0) increments, and
+  // mxFrame, the last committed frame, which every commit moves forward (a
+  // commit appends at least its commit frame). So (salt-1, mxFrame) names
+  // one committed state: equal tokens, same data, as long as this connection
+  // is open (it holds its SHARED lock on the database, so the WAL is never
+  // deleted and started afresh with random salts under it) and salt-1 does
+  // not wrap (2^32 WAL restarts). A checkpoint that restarts the WAL moves
+  // the token without a change of data: one needless re-read.
+  struct WalIndexHeader {
+    std::uint32_t version;  // iVersion: 3007000
+    std::uint32_t unused;
+    std::uint32_t change;  // iChange
+    std::uint8_t is_init;
+    std::uint8_t big_endian_checksum;
+    std::uint16_t page_size;
+    std::uint32_t max_frame;  // mxFrame
+    std::uint32_t pages;
+    std::uint32_t frame_checksum[2];
+    std::uint32_t salt[2];
+    std::uint32_t checksum[2];
+  };
+  static_assert(sizeof(WalIndexHeader) == 48, "the wal-index header is 48 bytes");
+  static constexpr std::uint32_t kWalIndexVersion = 3007000;
+  static constexpr int kWalIndexRegionBytes = 32768;  // SQLite's WALINDEX_PGSZ
+
+  // SQLite's own mapping of the wal-index (region 0), through the VFS's
+  // xShmMap on this connection's database file: the memory SQLite's readers
+  // and writers use, valid until the connection closes. Left null (tokens
+  // then come from PRAGMA data_version) when the VFS has no shared memory or
+  // the WAL index lives in heap memory (locking_mode=EXCLUSIVE, which this
+  // store never sets: there the file would not be the one SQLite updates).
+  void map_wal_index() {
+    std::lock_guard lock(mutex_);
+    {
+      auto& s = db_.cached("PRAGMA locking_mode");
+      const std::string mode = s.step() ? s.text(0) : "";
+      s.reset();
+      if (mode != "normal") return;
+    }
+    (void)change_token_from_pragma();  // a read transaction: the WAL and its index are open and mapped
+    sqlite3_file* file = nullptr;
+    if (sqlite3_file_control(db_.get(), "main", SQLITE_FCNTL_FILE_POINTER, &file) != SQLITE_OK || file == nullptr ||
+        file->pMethods == nullptr || file->pMethods->iVersion < 2 || file->pMethods->xShmMap == nullptr) {
+      return;
+    }
+    void volatile* region = nullptr;
+    if (file->pMethods->xShmMap(file, 0, kWalIndexRegionBytes, 0, &region) != SQLITE_OK || region == nullptr) return;
+    const auto* header = static_cast<const WalIndexHeader*>(const_cast<const void*>(region));
+    wal_index_ = header;
+    if (!wal_index_token()) wal_index_ = nullptr;  // not a header this code knows
+  }
+
+  // nullopt while a commit is writing the header (after a few tries) or if
+  // the header is not one of this format: the caller then asks the database.
+  [[nodiscard]] std::optional<std::uint64_t> wal_index_token() const {
+    constexpr std::size_t kWords = sizeof(WalIndexHeader) / sizeof(std::uint32_t);
+    const auto* words = reinterpret_cast<const std::uint32_t*>(wal_index_);
+    for (int attempt = 0; attempt < 4; ++attempt) {
+      std::array<std::uint32_t, 2 * kWords> copy{};
+      // Acquire loads, copy 0 first: copy 1 is then at least as new.
+      for (std::size_t i = 0; i < copy.size(); ++i) copy[i] = __atomic_load_n(words + i, __ATOMIC_ACQUIRE);
+      if (std::memcmp(copy.data(), copy.data() + kWords, sizeof(WalIndexHeader)) != 0) continue;
+      WalIndexHeader h{};
+      std::memcpy(&h, copy.data(), sizeof h);
+      if (h.version != kWalIndexVersion || h.is_init == 0) return std::nullopt;
+      return (static_cast<std::uint64_t>(h.salt[0]) << 32) | h.max_frame;
+    }
+    return std::nullopt;
+  }
+
+  // PRAGMA data_version (commits of other connections) and this object's
+  // own writes; the caller holds mutex_.
+  std::uint64_t change_token_from_pragma() {
+    // No ResetAll: every other method leaves all statements reset, so none
+    // holds a read snapshot that would make data_version stale, and this
+    // one resets its own.
+    auto& s = db_.cached("PRAGMA data_version");
+    const auto version = s.step() ? static_cast<std::uint64_t>(s.integer(0)) : 0;
+    s.reset();
+    return (version << 32) | (own_writes_ & 0xffffffffULL);
+  }
+
   StoreOptions options_;
   Db db_;
   std::mutex mutex_;
-  std::uint64_t own_writes_ = 0;  ///< put/remove/import calls of this object (change_token)
+  std::uint64_t own_writes_ = 0;  ///< put/remove/import calls of this object (change_token without wal_index_)
   int schema_ = 0;
+  const WalIndexHeader* wal_index_ = nullptr;  ///< set once in the constructor
 };
 
 }  // namespace

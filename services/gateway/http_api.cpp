@@ -549,8 +549,15 @@ struct HttpApi::Impl {
   // never overwrites it), so the JSON text of (id, version) is kept. Which
   // versions of an id exist is kept per store connection together with the
   // connection's change token (learning::ModelStore::change_token), and
-  // asked again whenever the token moved: a new latest version or a deleted
-  // one is seen at once. Without a token (PostgreSQL) every request asks.
+  // asked again whenever the token moved. The guarantee kept: a request
+  // answers with what the store held at some moment after the request
+  // arrived (the token is read after that, and reflects every commit that
+  // returned before it is read), never older: a version stored or deleted by
+  // pbd-learning, pbdctl or another gateway is seen by the next request.
+  // There is no time window: a token is read on every request (SQLite: from
+  // the WAL index in shared memory, no lock, no system call). Without a
+  // token (PostgreSQL; SQLite while a commit writes its header) the request
+  // asks the store.
   struct VersionsCache {
     std::mutex mu;
     std::map<std::string, std::pair<std::uint64_t, std::vector<int>>> by_id;

@@ -13,6 +13,8 @@
 
 #include <atomic>
 #include <fstream>
+#include <map>
+#include <random>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -491,6 +493,84 @@ TEST_F(SqliteStoreTest, ChangeTokenChangesWithEveryCommit) {
   const auto before_remove = b->change_token();
   EXPECT_EQ(a->remove("model-1"), 1);
   EXPECT_NE(b->change_token(), before_remove) << "a delete";
+}
+
+// What the gateway relies on: whenever a token repeats one seen before, a
+// read gives what it gave then. Seeded random commits, deletes (some that
+// match nothing) and checkpoints that restart the WAL (back to frame 0,
+// where a token made of the frame count alone would repeat).
+TEST_F(SqliteStoreTest, EqualChangeTokensMeanEqualContents) {
+  const auto file = dir_ / "token-restart.db";
+  auto writer = open_sqlite_store(file);
+  auto reader = open_sqlite_store(file);
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(file.c_str(), &raw), SQLITE_OK);
+  sqlite3_busy_timeout(raw, 10000);
+  // A connection that has read nothing yet does not know the file is in
+  // WAL mode; its checkpoints would do nothing.
+  ASSERT_EQ(sqlite3_exec(raw, "SELECT count(*) FROM models", nullptr, nullptr, nullptr), SQLITE_OK);
+  ModelFilter every;
+  every.all_versions = true;
+  const auto contents = [&] {
+    std::string out;
+    for (const auto& m : reader->list(every)) out += m.id + "@" + std::to_string(m.version) + " ";
+    return out;
+  };
+  std::map<std::uint64_t, std::string> seen;
+  std::mt19937 rng(17);
+  int restarts = 0;
+  for (int step = 0; step < 150; ++step) {
+    const auto token = reader->change_token();
+    ASSERT_TRUE(token.has_value()) << "no writer is committing";
+    const std::string now = contents();
+    const auto [it, fresh] = seen.emplace(*token, now);
+    if (!fresh) {
+      EXPECT_EQ(it->second, now) << "step " << step << ": token " << *token << " came back with other contents";
+    }
+    switch (rng() % 5) {
+      case 0:
+      case 1: ASSERT_TRUE(writer->put(sample_model(static_cast<int>(rng() % 4) + 1))); break;
+      case 2: (void)writer->remove("model-" + std::to_string(rng() % 6 + 1), 1 + static_cast<int>(rng() % 3)); break;
+      case 3: {
+        int log = -1;
+        int done = -1;
+        ASSERT_EQ(sqlite3_wal_checkpoint_v2(raw, nullptr, SQLITE_CHECKPOINT_TRUNCATE, &log, &done), SQLITE_OK);
+        ASSERT_EQ(log, 0) << "the WAL was truncated: the next commit starts again at frame 1";
+        ++restarts;
+        break;
+      }
+      default: break;  // no change: the same token must come back
+    }
+  }
+  sqlite3_close(raw);
+  EXPECT_GT(restarts, 10);
+  EXPECT_GT(seen.size(), 50U);
+}
+
+// Another process's commit moves the token of an open store object.
+TEST_F(SqliteStoreTest, ChangeTokenSeesAnotherProcessCommit) {
+  const auto file = dir_ / "token-process.db";
+  auto reader = open_sqlite_store(file);
+  const auto t0 = reader->change_token();
+  ASSERT_TRUE(t0.has_value());
+  for (int round = 0; round < 3; ++round) {
+    const auto before = reader->change_token();
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      int code = 1;
+      try {
+        code = open_sqlite_store(file)->put(sample_model(round + 1)) ? 0 : 1;
+      } catch (...) {
+      }
+      _exit(code);
+    }
+    int status = 0;
+    ASSERT_EQ(waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    EXPECT_NE(reader->change_token(), before) << "round " << round;
+    EXPECT_EQ(reader->list({}).size(), static_cast<std::size_t>(round + 1));
+  }
 }
 
 TEST_F(SqliteStoreTest, UsesWalMode) {

@@ -147,10 +147,16 @@ class ModelStore {
   /// ("models[2].model.actions[0].hand.value") for a bad document.
   virtual api::Result<int, StoreError> import_json(const nlohmann::json& doc) = 0;
   /// A token that changes whenever what this store object reads may have
-  /// changed: a commit to the database by any connection, this one's
-  /// included. nullopt when the back end cannot tell cheaply (PostgreSQL):
-  /// then every read must ask the database. Lets a reader cache what it read
-  /// (the gateway's model routes). Tokens of two store objects do not compare.
+  /// changed: a commit to the database by any connection in any process,
+  /// this one's included. Guarantee: every commit that returned before the
+  /// call is reflected, so a reader that got token T, then read, may serve
+  /// what it read for as long as later calls return T, and never serves
+  /// data older than the call. nullopt when the back end cannot tell now
+  /// (PostgreSQL always; SQLite while a commit is writing its header): then
+  /// the reader must ask the database. Lets a reader cache what it read (the
+  /// gateway's model routes). Tokens of two store objects do not compare.
+  /// SQLite: read from the WAL index in shared memory, no lock and no
+  /// system call (model_store_sqlite.cpp says why that is exact).
   [[nodiscard]] virtual std::optional<std::uint64_t> change_token() { return std::nullopt; }
   /// Schema version of the open database (the latest after migration).
   [[nodiscard]] virtual int schema_version() = 0;
