@@ -165,8 +165,16 @@ struct HttpApi::Impl {
   // unseen by both (reproduced, cause not found; a put was seen), so the
   // pool stays at one until that is understood.
   static constexpr std::size_t kStoreConnections = 1;
+  /// A store connection and the number this gateway gave it when it opened
+  /// it (1, 2, ...): change tokens of two connections do not compare, so the
+  /// versions cache keeps the number with each token.
+  struct StoreConnection {
+    std::shared_ptr<learning::ModelStore> store;
+    std::uint64_t serial = 0;
+  };
   std::mutex store_mu;
-  std::array<std::shared_ptr<learning::ModelStore>, kStoreConnections> stores;
+  std::array<StoreConnection, kStoreConnections> stores;
+  std::uint64_t stores_opened = 0;  ///< under store_mu
   std::atomic<std::size_t> next_thread{0};
 
   using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
@@ -177,18 +185,20 @@ struct HttpApi::Impl {
   }
 
   /// This thread's store connection (kept alive by the pointer while in use).
-  std::shared_ptr<learning::ModelStore> model_store() {
+  StoreConnection store_connection() {
     const std::size_t slot = store_slot();
     std::lock_guard lock(store_mu);
-    if (!stores[slot]) {
+    if (!stores[slot].store) {
       try {
-        stores[slot] = learning::open_store(settings.store_url);
+        stores[slot].store = learning::open_store(settings.store_url);
       } catch (const std::exception& e) {
         throw HttpError{503, "store_unavailable", std::string("model store unavailable: ") + e.what(), ""};
       }
+      stores[slot].serial = ++stores_opened;
     }
     return stores[slot];
   }
+  std::shared_ptr<learning::ModelStore> model_store() { return store_connection().store; }
 
   /// Checks the bearer token for `scope`; answers 401/403 and returns false
   /// when it does not pass.
@@ -232,7 +242,7 @@ struct HttpApi::Impl {
         } catch (const learning::StoreFailure& e) {
           {
             std::lock_guard lock(store_mu);
-            stores[store_slot()].reset();
+            stores[store_slot()].store.reset();
           }
           // A connection the store's restart broke fails once: the handlers
           // only read the store before they change anything, so the request
@@ -557,31 +567,40 @@ struct HttpApi::Impl {
   // There is no time window: a token is read on every request (SQLite: from
   // the WAL index in shared memory, no lock, no system call). Without a
   // token (PostgreSQL; SQLite while a commit writes its header) the request
-  // asks the store.
+  // asks the store. A token is only compared with tokens of the connection
+  // it came from (a reconnect after a store failure starts afresh).
+  struct KnownVersions {
+    std::uint64_t connection = 0;  ///< StoreConnection::serial of the token
+    std::uint64_t token = 0;
+    std::vector<int> versions;
+  };
   struct VersionsCache {
     std::mutex mu;
-    std::map<std::string, std::pair<std::uint64_t, std::vector<int>>> by_id;
+    std::map<std::string, KnownVersions> by_id;
   };
   std::array<VersionsCache, kStoreConnections> versions_cache;
 
   /// The stored versions of `id`, ascending (empty: no such model).
-  std::vector<int> stored_versions(learning::ModelStore& store, const std::string& id) {
+  std::vector<int> stored_versions(const StoreConnection& conn, const std::string& id) {
     auto& cache = versions_cache[store_slot()];
-    const auto token = store.change_token();  // before the query: a commit in between moves it again
+    const auto token = conn.store->change_token();  // before the query: a commit in between moves it again
     if (token) {
       std::lock_guard lock(cache.mu);
-      if (auto it = cache.by_id.find(id); it != cache.by_id.end() && it->second.first == *token) return it->second.second;
+      if (auto it = cache.by_id.find(id);
+          it != cache.by_id.end() && it->second.token == *token && it->second.connection == conn.serial) {
+        return it->second.versions;
+      }
     }
     learning::ModelFilter f;
     f.id = id;
     f.all_versions = true;
     std::vector<int> versions;
-    for (const auto& r : store.list(f)) versions.push_back(r.version);
+    for (const auto& r : conn.store->list(f)) versions.push_back(r.version);
     std::sort(versions.begin(), versions.end());
     if (token) {
       std::lock_guard lock(cache.mu);
       if (cache.by_id.size() > 10000) cache.by_id.clear();
-      cache.by_id[id] = {*token, versions};
+      cache.by_id[id] = {conn.serial, *token, versions};
     }
     return versions;
   }
@@ -597,8 +616,8 @@ struct HttpApi::Impl {
       if (k != "version") throw HttpError{400, "bad_request", "unknown query parameter '" + k + "'; known: version", k};
     }
     const auto version = version_param(req);
-    const auto store = model_store();
-    const auto versions = stored_versions(*store, id);
+    const auto conn = store_connection();
+    const auto versions = stored_versions(conn, id);
     if (versions.empty()) throw HttpError{404, "not_found", "no model '" + id + "'", "id"};
     int found = versions.back();
     if (version) {
@@ -614,7 +633,7 @@ struct HttpApi::Impl {
       if (auto it = model_cache.find(key); it != model_cache.end()) text = it->second;
     }
     if (!text) {
-      auto got = store->get(id, found);
+      auto got = conn.store->get(id, found);
       if (!got) {
         const auto& e = got.error();  // deleted between the two calls
         throw HttpError{404, "not_found", e.message, e.field.empty() ? "id" : e.field};

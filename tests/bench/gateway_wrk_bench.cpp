@@ -9,7 +9,12 @@
 // process, against servers on 127.0.0.1 only; every run is bounded (rounds
 // x seconds). The gateway serves a real SQLite store holding one model of 6
 // hand actions (latest version fetched each request), with bearer tokens
-// on and its default logging (one info line per request).
+// on and its default logging (level info: a successful read is a debug
+// line, not written; every request is counted in its metrics). Both servers
+// get the same request (wrk sends the Authorization header to both); the
+// answers differ in size (5 bytes of "hello" against the model's 2.9 kB of
+// JSON), printed at the start. The order of the two within a round
+// alternates, so that neither is always the one measured first.
 
 // Eigen (through pbd headers) before httplib: <resolv.h>'s `_res` macro breaks Eigen.
 #include "pbd/api/model_json.hpp"
@@ -161,11 +166,25 @@ int main(int argc, char** argv) {
   std::vector<double> cpu_ratios;
   std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests\n", connections, seconds, kThreads,
               kKeepAliveMax);
+  {
+    httplib::Client hello_probe("127.0.0.1", hello_port);
+    const auto h = hello_probe.Get("/hello", {{"Authorization", "Bearer " + kToken}});
+    const auto g = probe.Get("/v1/models/bench-model", {{"Authorization", "Bearer " + kToken}});
+    std::printf("answer bodies: hello-world %zu bytes, GET /v1/models/{id} %zu bytes\n", h ? h->body.size() : 0,
+                g ? g->body.size() : 0);
+  }
   for (int r = 0; r < rounds; ++r) {
     // The hello server runs in this process (whose main thread waits for
     // wrk meanwhile), the gateway in its own.
-    const Load base = measure(hello_url, seconds, connections, 0);
-    const Load gate = measure(gw_url, seconds, connections, gw.pid());
+    Load base;
+    Load gate;
+    if (r % 2 == 0) {
+      base = measure(hello_url, seconds, connections, 0);
+      gate = measure(gw_url, seconds, connections, gw.pid());
+    } else {
+      gate = measure(gw_url, seconds, connections, gw.pid());
+      base = measure(hello_url, seconds, connections, 0);
+    }
     const double ratio = base.rate > 0 ? gate.rate / base.rate : 0;
     ratios.push_back(ratio);
     cpu_ratios.push_back(gate.cpu_us > 0 ? base.cpu_us / gate.cpu_us : 0);
