@@ -89,6 +89,7 @@ double wrk(const std::string& url, int seconds, int connections, double& request
   static const std::regex kCount(R"(([0-9]+) requests in)");
   std::smatch c;
   requests = std::regex_search(out, c, kCount) ? std::stod(c[1].str()) : 0;
+  if (requests == 0) std::cerr << "wrk got no answer in " << seconds << " s:\n" << out;
   return std::stod(m[1].str());
 }
 
