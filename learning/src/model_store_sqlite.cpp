@@ -9,7 +9,6 @@
 #include <array>
 #include <chrono>
 #include <cstring>
-#include <fstream>
 #include <mutex>
 #include <thread>
 
@@ -187,26 +186,40 @@ std::string sqlite_placeholder(int n, bool /*is_int*/) {
   return s;
 }
 
-// Refuses what is not a healthy SQLite database before anything writes to it.
-void check_existing_file(const std::filesystem::path& file) {
-  std::error_code ec;
-  if (!std::filesystem::exists(file, ec)) return;
-  const auto size = std::filesystem::file_size(file, ec);
-  if (ec || size == 0) return;  // an empty file is a new database
-  const std::string where = "sqlite:" + file.string();
-  std::ifstream in(file, std::ios::binary);
+// Refuses what is not a healthy SQLite database before anything writes to
+// it. Read through the connection's own file handle (SQLite opens the file
+// without reading or writing it): a descriptor of its own, opened and
+// closed here, would drop every POSIX lock this process holds on the file
+// (fcntl locks belong to the process, and any close of the file releases
+// them), among them the SHARED lock of another store object in this
+// process; without it, another process closing its connection deletes the
+// WAL and the -shm file under that object, which then reads the old ones
+// for ever (seen in the gateway with two store connections: a put was
+// seen, a later delete never).
+void check_existing_file(Db& db) {
+  sqlite3_file* f = nullptr;
+  if (sqlite3_file_control(db.get(), "main", SQLITE_FCNTL_FILE_POINTER, &f) != SQLITE_OK || f == nullptr ||
+      f->pMethods == nullptr) {
+    throw StoreOpenError(db.where() + ": cannot read the file header; the file was left unchanged");
+  }
+  sqlite3_int64 size = 0;
+  if (f->pMethods->xFileSize(f, &size) != SQLITE_OK) {
+    throw StoreOpenError(db.where() + ": cannot read the file size; the file was left unchanged");
+  }
+  if (size == 0) return;  // an empty (or new) file is a new database
   std::array<char, 16> header{};
-  in.read(header.data(), header.size());
   // The 16-byte header string: "SQLite format 3" and a NUL.
-  if (!in || size < 100 || std::memcmp(header.data(), "SQLite format 3", header.size()) != 0) {
-    throw StoreOpenError(where + ": not a SQLite database (bad file header); the file was left unchanged");
+  if (size < 100 || f->pMethods->xRead(f, header.data(), static_cast<int>(header.size()), 0) != SQLITE_OK ||
+      std::memcmp(header.data(), "SQLite format 3", header.size()) != 0) {
+    throw StoreOpenError(db.where() + ": not a SQLite database (bad file header); the file was left unchanged");
   }
 }
 
 class SqliteStore final : public ModelStore {
  public:
   SqliteStore(const std::filesystem::path& file, const StoreOptions& options)
-      : options_(options), db_((check_existing_file(file), file), options.busy_timeout_ms) {
+      : options_(options), db_(file, options.busy_timeout_ms) {
+    check_existing_file(db_);
     try {
       open();
     } catch (const StoreOpenError&) {

@@ -160,10 +160,12 @@ struct HttpApi::Impl {
   std::atomic<bool> stopping{false};
 
   // Store connections, opened on first use and again after a failure; each
-  // request thread uses one of them. One: with two SQLite store objects on
-  // one file in this process, a delete committed by another process stayed
-  // unseen by both (reproduced, cause not found; a put was seen), so the
-  // pool stays at one until that is understood.
+  // request thread uses one of them. One is enough: the hot path (a model
+  // already served, its change token unmoved) takes no store lock. (Two
+  // once made a delete by another process unseen for ever: opening the
+  // second SQLite store dropped the process's POSIX locks on the file, so
+  // the deleting process's close removed the WAL under both; fixed in the
+  // store, see check_existing_file in model_store_sqlite.cpp.)
   static constexpr std::size_t kStoreConnections = 1;
   /// A store connection and the number this gateway gave it when it opened
   /// it (1, 2, ...): change tokens of two connections do not compare, so the

@@ -13,6 +13,7 @@
 
 #include <atomic>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 #include <set>
@@ -571,6 +572,44 @@ TEST_F(SqliteStoreTest, ChangeTokenSeesAnotherProcessCommit) {
     EXPECT_NE(reader->change_token(), before) << "round " << round;
     EXPECT_EQ(reader->list({}).size(), static_cast<std::size_t>(round + 1));
   }
+}
+
+// Two store objects on one file in this process, writes by other
+// processes that close their connections: both objects see every commit,
+// deletes included. (The failure this guards against, the WAL and -shm
+// deleted under a process whose second store object had dropped its POSIX
+// locks, showed in integration_gateway_test with two gateway store
+// connections; this set-up passed before the fix as well.)
+TEST_F(SqliteStoreTest, TwoStoreObjectsSeeOtherProcessesCommits) {
+  const auto file = dir_ / "two-objects.db";
+  ASSERT_TRUE(open_sqlite_store(file)->put(sample_model(1)));
+  auto a = open_sqlite_store(file);
+  (void)a->list({});
+  auto b = open_sqlite_store(file);
+  (void)a->list({});
+  (void)b->list({});
+  const auto in_child = [&](const std::function<bool(ModelStore&)>& write) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      int code = 1;
+      try {
+        code = write(*open_sqlite_store(file)) ? 0 : 1;
+      } catch (...) {
+      }
+      _exit(code);
+    }
+    int status = 0;
+    return pid > 0 && waitpid(pid, &status, 0) == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  };
+  ASSERT_TRUE(in_child([](ModelStore& s) { return static_cast<bool>(s.put(sample_model(2))); }));
+  EXPECT_EQ(a->list({}).size(), 2U);
+  EXPECT_EQ(b->list({}).size(), 2U);
+  ASSERT_TRUE(in_child([](ModelStore& s) { return s.remove("model-2") == 1; }));
+  EXPECT_EQ(a->list({}).size(), 1U) << "a delete by another process";
+  EXPECT_EQ(b->list({}).size(), 1U) << "a delete by another process";
+  ASSERT_TRUE(in_child([](ModelStore& s) { return static_cast<bool>(s.put(sample_model(3))); }));
+  EXPECT_EQ(a->list({}).size(), 2U);
+  EXPECT_EQ(b->list({}).size(), 2U);
 }
 
 TEST_F(SqliteStoreTest, UsesWalMode) {
