@@ -208,7 +208,7 @@ add_dependencies(integration_motion_test pbd-motion)
 add_executable(gateway_wrk_bench bench/gateway_wrk_bench.cpp)
 target_link_libraries(gateway_wrk_bench PRIVATE pbd::learning pbd_test_support PkgConfig::HTTPLIB)
 pbd_target_defaults(gateway_wrk_bench)
-target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services")
+target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services" PBD_DDS_URI="${PBD_DDS_URI}")
 add_dependencies(gateway_wrk_bench pbd-gateway)
 # End to end (issue 9): the five services in one network namespace, pbdctl and curl in another.
 pbd_test(e2e_test SOURCES e2e/e2e_test.cpp DEPS pbd::learning TIMEOUT 1200)

@@ -27,6 +27,7 @@
 #include <array>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -117,6 +118,12 @@ int main(int argc, char** argv) {
     if (a == "--rounds") rounds = std::stoi(argv[i + 1]);
     if (a == "--connections") connections = std::stoi(argv[i + 1]);
   }
+  // The gateway's DDS side on loopback and a domain of its own (not the
+  // default 0 that services started by hand join), so that no other pbd
+  // process on this host sends it heartbeats or job states to handle while
+  // it is measured; the hello-world server has no DDS side at all.
+  if (std::getenv("CYCLONEDDS_URI") == nullptr) setenv("CYCLONEDDS_URI", PBD_DDS_URI, 1);
+  if (std::getenv("PBD_DDS_DOMAIN") == nullptr) setenv("PBD_DDS_DOMAIN", "230", 1);
   if (std::system("command -v wrk >/dev/null 2>&1") != 0) {
     std::cerr << "gateway_wrk_bench: wrk not found; install Debian's wrk (deploy/debian-packages.txt)\n";
     return 2;
@@ -165,8 +172,8 @@ int main(int argc, char** argv) {
   const std::string gw_url = "http://127.0.0.1:" + std::to_string(gw_port) + "/v1/models/bench-model";
   std::vector<double> ratios;
   std::vector<double> cpu_ratios;
-  std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests\n", connections, seconds, kThreads,
-              kKeepAliveMax);
+  std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests, gateway on DDS domain %s\n",
+              connections, seconds, kThreads, kKeepAliveMax, std::getenv("PBD_DDS_DOMAIN"));
   {
     httplib::Client hello_probe("127.0.0.1", hello_port);
     const auto h = hello_probe.Get("/hello", {{"Authorization", "Bearer " + kToken}});
