@@ -9,7 +9,12 @@
 // process, against servers on 127.0.0.1 only; every run is bounded (rounds
 // x seconds). The gateway serves a real SQLite store holding one model of 6
 // hand actions (latest version fetched each request), with bearer tokens
-// on and its default logging (one info line per request).
+// on and its default logging (level info: a successful read is a debug
+// line, not written; every request is counted in its metrics). Both servers
+// get the same request (wrk sends the Authorization header to both); the
+// answers differ in size (5 bytes of "hello" against the model's 2.9 kB of
+// JSON), printed at the start. The order of the two within a round
+// alternates, so that neither is always the one measured first.
 
 // Eigen (through pbd headers) before httplib: <resolv.h>'s `_res` macro breaks Eigen.
 #include "pbd/api/model_json.hpp"
@@ -22,6 +27,7 @@
 #include <array>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -84,6 +90,7 @@ double wrk(const std::string& url, int seconds, int connections, double& request
   static const std::regex kCount(R"(([0-9]+) requests in)");
   std::smatch c;
   requests = std::regex_search(out, c, kCount) ? std::stod(c[1].str()) : 0;
+  if (requests == 0) std::cerr << "wrk got no answer in " << seconds << " s:\n" << out;
   return std::stod(m[1].str());
 }
 
@@ -111,6 +118,12 @@ int main(int argc, char** argv) {
     if (a == "--rounds") rounds = std::stoi(argv[i + 1]);
     if (a == "--connections") connections = std::stoi(argv[i + 1]);
   }
+  // The gateway's DDS side on loopback and a domain of its own (not the
+  // default 0 that services started by hand join), so that no other pbd
+  // process on this host sends it heartbeats or job states to handle while
+  // it is measured; the hello-world server has no DDS side at all.
+  if (std::getenv("CYCLONEDDS_URI") == nullptr) setenv("CYCLONEDDS_URI", PBD_DDS_URI, 1);
+  if (std::getenv("PBD_DDS_DOMAIN") == nullptr) setenv("PBD_DDS_DOMAIN", "230", 1);
   if (std::system("command -v wrk >/dev/null 2>&1") != 0) {
     std::cerr << "gateway_wrk_bench: wrk not found; install Debian's wrk (deploy/debian-packages.txt)\n";
     return 2;
@@ -159,13 +172,27 @@ int main(int argc, char** argv) {
   const std::string gw_url = "http://127.0.0.1:" + std::to_string(gw_port) + "/v1/models/bench-model";
   std::vector<double> ratios;
   std::vector<double> cpu_ratios;
-  std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests\n", connections, seconds, kThreads,
-              kKeepAliveMax);
+  std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests, gateway on DDS domain %s\n",
+              connections, seconds, kThreads, kKeepAliveMax, std::getenv("PBD_DDS_DOMAIN"));
+  {
+    httplib::Client hello_probe("127.0.0.1", hello_port);
+    const auto h = hello_probe.Get("/hello", {{"Authorization", "Bearer " + kToken}});
+    const auto g = probe.Get("/v1/models/bench-model", {{"Authorization", "Bearer " + kToken}});
+    std::printf("answer bodies: hello-world %zu bytes, GET /v1/models/{id} %zu bytes\n", h ? h->body.size() : 0,
+                g ? g->body.size() : 0);
+  }
   for (int r = 0; r < rounds; ++r) {
     // The hello server runs in this process (whose main thread waits for
     // wrk meanwhile), the gateway in its own.
-    const Load base = measure(hello_url, seconds, connections, 0);
-    const Load gate = measure(gw_url, seconds, connections, gw.pid());
+    Load base;
+    Load gate;
+    if (r % 2 == 0) {
+      base = measure(hello_url, seconds, connections, 0);
+      gate = measure(gw_url, seconds, connections, gw.pid());
+    } else {
+      gate = measure(gw_url, seconds, connections, gw.pid());
+      base = measure(hello_url, seconds, connections, 0);
+    }
     const double ratio = base.rate > 0 ? gate.rate / base.rate : 0;
     ratios.push_back(ratio);
     cpu_ratios.push_back(gate.cpu_us > 0 ? base.cpu_us / gate.cpu_us : 0);
