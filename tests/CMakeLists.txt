@@ -182,8 +182,9 @@ pbd_target_defaults(devices_playback_bench)
 target_compile_definitions(devices_playback_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # Attention-point analysis and scene tracker (issue 9, pbd-perception), with the service's rendered object library.
 pbd_test(perception_attention_test SOURCES perception/attention_test.cpp ../services/perception/object_library.cpp
-  DEPS pbd::perception pbd::sim TIMEOUT 600)
+  DEPS pbd::perception pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
 target_include_directories(perception_attention_test PRIVATE ${PROJECT_SOURCE_DIR}/services/perception)
+target_compile_definitions(perception_attention_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 pbd_test(integration_perception_test SOURCES integration/perception_test.cpp DEPS pbd::common pbd::sim nlohmann_json::nlohmann_json TIMEOUT 600)
 add_dependencies(integration_perception_test pbd-perception)
 pbd_test(perception_frame_ring_test SOURCES perception/frame_ring_test.cpp ../services/perception/frame_ring.cpp DEPS pbd::api)

@@ -7,6 +7,7 @@
 
 #include "pbd/perception/calibration.hpp"
 #include "pbd/perception/cloud.hpp"
+#include "pbd/perception/object_localisation.hpp"
 #include "pbd/perception/pictures.hpp"
 #include "region_points.hpp"
 
@@ -77,7 +78,6 @@ struct AttentionAnalyser::Impl {
       throw PerceptionError(ErrorCode::kBadOption, "max_region_distance_m", std::to_string(o.max_region_distance_m), "must be > 0");
     }
     if (library.recogniser.models().empty()) throw PerceptionError(ErrorCode::kBadOption, "library", "empty", "no stored object model");
-    points.reserve(static_cast<std::size_t>(o.max_template_points) + 1);
   }
 
   api::StereoRig rig;
@@ -90,7 +90,6 @@ struct AttentionAnalyser::Impl {
   CchScanner scanner;
   DepthFrame frame;
   PointCloud cloud;
-  std::vector<Eigen::Vector3d> points;
   api::ImageGray8 eroded;
 };
 
@@ -221,10 +220,12 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   res.model.dimensions = Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), std::max(0.0, hi.z() - plane_z));
 
   // Shape histogram: every template aligned to the region's points.
-  detail::region_points(s.cloud, res.region, static_cast<std::size_t>(s.options.max_template_points), s.points);
   std::vector<TemplateMatch> matches;
   try {
-    matches = s.matcher.match_all(s.points, Eigen::Vector3d(centre.x(), centre.y(), plane_z), s.rig.table_from_left.translation());
+    ObjectLocalisationOptions fit;
+    fit.max_template_points = s.options.max_template_points;
+    fit.min_height_m = s.options.table.min_height_m;
+    matches = shape_matches(s.matcher, res.region, scene, s.cloud, s.rig, fit);
   } catch (const PerceptionError& e) {
     return R::fail(AttentionError{AttentionFailure::kNoObject, e.code(), e.what()});
   }

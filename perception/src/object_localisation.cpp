@@ -47,6 +47,33 @@ std::pair<double, double> template_size(const TemplateSurface& t) {
   return {top, radius};
 }
 
+// Starts of a template of footprint `radius` on `region`: the middle of the
+// region's extent is the object itself when the region is that object
+// alone. A region narrower than the template's footprint may be the object
+// cut short (by an occluder, the image border or the image columns the
+// right camera does not see): starts with the footprint flush with each
+// side of the extent too.
+std::vector<Eigen::Vector3d> region_starts(const ObjectRegion& region, const TableScene& scene, double radius) {
+  const Eigen::Vector3d box_start = detail::on_plane(scene.table, (region.extent.min().head<2>() + region.extent.max().head<2>()) / 2);
+  std::vector<Eigen::Vector3d> out{box_start};
+  for (int axis = 0; axis < 2; ++axis) {
+    if (region.extent.sizes()(axis) >= 2 * radius) continue;
+    for (const double edge : {region.extent.min()(axis) + radius, region.extent.max()(axis) - radius}) {
+      Eigen::Vector2d xy = box_start.head<2>();
+      xy(axis) = edge;
+      out.push_back(detail::on_plane(scene.table, xy));
+    }
+  }
+  return out;
+}
+
+void check_mask(const api::ImageGray8& mask, const PointCloud& cloud, const char* field) {
+  if (mask.width != cloud.width() || mask.height != cloud.height()) {
+    throw PerceptionError(ErrorCode::kImageSize, field, std::to_string(mask.width) + "x" + std::to_string(mask.height),
+                          "differs from the cloud's " + std::to_string(cloud.width()) + "x" + std::to_string(cloud.height()));
+  }
+}
+
 void check_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
   if (template_index >= matcher.templates().size()) {
     throw PerceptionError(ErrorCode::kBadOption, "template_index", std::to_string(template_index),
@@ -90,27 +117,11 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
                                           const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
                                           const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
   check_fit(matcher, template_index, o);
-  if (region.mask.width != cloud.width() || region.mask.height != cloud.height()) {
-    throw PerceptionError(ErrorCode::kImageSize, "region.mask", std::to_string(region.mask.width) + "x" + std::to_string(region.mask.height),
-                          "differs from the cloud's " + std::to_string(cloud.width()) + "x" + std::to_string(cloud.height()));
-  }
+  check_mask(region.mask, cloud, "region.mask");
   const auto [top, radius] = template_size(matcher.templates()[template_index]);
-  // The middle of the region's extent is the object itself when the region
-  // is that object alone. A region narrower than the template's footprint
-  // may be the object cut short (by an occluder, or the image columns the
-  // right camera does not see): starts with the footprint flush with each
-  // side of the extent too.
   std::vector<Eigen::Vector3d> all = starts;
-  const Eigen::Vector3d box_start = detail::on_plane(scene.table, (region.extent.min().head<2>() + region.extent.max().head<2>()) / 2);
-  all.push_back(box_start);
-  for (int axis = 0; axis < 2; ++axis) {
-    if (region.extent.sizes()(axis) >= 2 * radius) continue;
-    for (const double edge : {region.extent.min()(axis) + radius, region.extent.max()(axis) - radius}) {
-      Eigen::Vector2d xy = box_start.head<2>();
-      xy(axis) = edge;
-      all.push_back(detail::on_plane(scene.table, xy));
-    }
-  }
+  const auto extent_starts = region_starts(region, scene, radius);
+  all.insert(all.end(), extent_starts.begin(), extent_starts.end());
   std::vector<Eigen::Vector3d> points, near;
   detail::region_points(cloud, region, std::numeric_limits<std::size_t>::max(), points);
   const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
@@ -132,6 +143,38 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
     if (!best || m.likelihood < best->likelihood) best = m;
   }
   return best;
+}
+
+std::vector<TemplateMatch> shape_matches(const TemplateMatcher& matcher, const ObjectRegion& region, const TableScene& scene,
+                                         const PointCloud& cloud, const api::StereoRig& rig, const ObjectLocalisationOptions& o) {
+  check_fit(matcher, 0, o);
+  check_mask(region.mask, cloud, "region.mask");
+  std::vector<Eigen::Vector3d> points;
+  detail::region_points(cloud, region, static_cast<std::size_t>(o.max_template_points), points);
+  std::vector<std::vector<Eigen::Vector3d>> starts;
+  for (const auto& t : matcher.templates()) starts.push_back(region_starts(region, scene, template_size(t).second));
+  return matcher.match_all(points, starts, rig.table_from_left.translation(), detail::observable(rig, cloud, o.crop_margin_m));
+}
+
+ObjectRegion mask_region(const api::ImageGray8& mask, const TableScene& scene, const PointCloud& cloud, const ObjectLocalisationOptions& o) {
+  check_mask(mask, cloud, "mask");
+  ObjectRegion r;
+  r.mask = api::ImageGray8(mask.width, mask.height, 1, 0);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int v = 0; v < mask.height; ++v) {
+    for (int u = 0; u < mask.width; ++u) {
+      if (mask.at(u, v) == 0 || !cloud.valid(u, v)) continue;
+      const Eigen::Vector3d p = cloud.point(u, v).cast<double>();
+      if (scene.table.height(p) < o.min_height_m) continue;
+      r.mask.at(u, v) = 255;
+      r.extent.extend(p);
+      r.pixels.extend(Eigen::Vector2i(u, v));
+      sum += p;
+      ++r.points;
+    }
+  }
+  if (r.points > 0) r.centroid = sum / static_cast<double>(r.points);
+  return r;
 }
 
 ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,

@@ -307,4 +307,28 @@ std::vector<TemplateMatch> TemplateMatcher::match_all(const std::vector<Eigen::V
   return out;
 }
 
+std::vector<TemplateMatch> TemplateMatcher::match_all(const std::vector<Eigen::Vector3d>& region,
+                                                      const std::vector<std::vector<Eigen::Vector3d>>& starts, const Eigen::Vector3d& camera,
+                                                      const Observable& observable) const {
+  check_region(region);
+  const bool one_each = starts.size() == impl_->templates.size() &&
+                        std::none_of(starts.begin(), starts.end(), [](const std::vector<Eigen::Vector3d>& s) { return s.empty(); });
+  if (!one_each) {
+    throw PerceptionError(ErrorCode::kBadOption, "starts", std::to_string(starts.size()) + " lists",
+                          "need one non-empty list per template (" + std::to_string(impl_->templates.size()) + ")");
+  }
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_pcl(region));
+  std::vector<TemplateMatch> out;
+  out.reserve(impl_->templates.size());
+  for (std::size_t k = 0; k < impl_->templates.size(); ++k) {
+    for (const auto& start : starts[k]) {
+      auto m = impl_->match(k, region, tree, start, camera, observable);
+      if (out.size() == k) out.push_back(m);
+      else if (m.likelihood < out[k].likelihood) out[k] = m;
+    }
+  }
+  return out;
+}
+
 }  // namespace pbd::perception

@@ -11,9 +11,16 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
+
+#include <nlohmann/json.hpp>
 
 #include "object_library.hpp"
+#include "pbd/perception/cloud.hpp"
+#include "pbd/perception/calibration.hpp"
+#include "pbd/perception/pictures.hpp"
 #include "pbd/perception/scene_tracker.hpp"
+#include "pbd/sim/bundle.hpp"
 #include "pbd/sim/stereo_renderer.hpp"
 #include "pbd/sim/stereo_scene.hpp"
 
@@ -200,6 +207,66 @@ TEST(AttentionAnalysis, WritesPicturesAndReportsBadFramesAndEmptyPlaces) {
   const auto none = analyser.analyse(frame.left, frame.right, Eigen::Vector3d(0.55, -0.35, 0.1));
   ASSERT_FALSE(none);
   EXPECT_EQ(none.error().kind, AttentionFailure::kNoObject);
+}
+
+// The bundled table-setting demonstration (data/bundles/table-setting, the
+// e2e test's, seen by the wide camera): at each grasp of the truth, the
+// attention point pbd-learning sets (the hand's position where it closes,
+// learning.grasp_lead_s = 1.5 s before the grasp starts) analysed on the
+// frame just before it and the two older ones, the answer kept as
+// pbd-perception keeps it (a recognised label nearest its stored model).
+// Every object must come out as itself. The rice packet stands at the
+// image's right border, cut short by it: its template is started flush with
+// the region's sides, and its points beyond the border do not count
+// against it (shape_matches()); started at the region's middle alone it
+// fitted worse than the bottle's and the pack's, and the shape check made
+// it "unknown".
+TEST(AttentionAnalysis, LabelsTheTableSettingBundlesObjects) {
+  const sim::BundleReader bundle(std::filesystem::path(PBD_DATA_DIR) / "bundles/table-setting");
+  const auto truth = nlohmann::json::parse(bundle.manifest().json).at("truth");
+  const auto& rig = bundle.manifest().calibration;
+  auto& f = fixture();
+  AttentionAnalyser analyser(rig, f.cat, perception_service::render_object_library(rig, f.cat));
+  constexpr double kLeadS = 1.5;
+  std::vector<std::string> objects;
+  for (const auto& e : truth.at("expected")) objects.push_back(e.at("object"));
+  std::size_t step = 0;
+  int right = 0;
+  api::ImageRgb8 left, right_image;
+  for (const auto& g : truth.at("gestures")) {
+    if (g.at("gesture") == "release" || step >= objects.size()) continue;
+    const auto& stream = bundle.streams().glove[g.at("hand") == "left" ? 0 : 1];
+    const double close_s = std::max(g.at("start_s").get<double>(), g.at("end_s").get<double>());
+    const auto at = std::lower_bound(stream.begin(), stream.end(), close_s, [](const api::GloveSample& s, double t) { return s.stamp_s < t; });
+    ASSERT_NE(at, stream.end());
+    const Eigen::Vector3d ap = bundle.manifest().world_to_table * at->position;
+    const double ap_s = g.at("start_s").get<double>() - kLeadS;
+    std::size_t newest = 0;
+    while (newest + 1 < bundle.frame_count() && bundle.frame_stamp(newest + 1) <= ap_s) ++newest;
+    std::string label = "(no object)";
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < 3 && k <= newest; ++k) {
+      bundle.read_frame(newest - k, left, right_image);
+      const auto r = analyser.analyse(left, right_image, ap);
+      if (!r) continue;
+      const auto& res = r.value();
+      const double score = (res.model.label != kUnknownLabel ? 0.0 : 1e6) + res.recognition.ranked[0].distance;
+      std::printf("  %s, frame %zu: %s (nearest %s %.3g, %s %.3g; limit %.3g; best template %s; shape histogram, mm:", objects[step].c_str(),
+                  newest - k, res.model.label.c_str(), res.recognition.ranked[0].label.c_str(), res.recognition.ranked[0].distance,
+                  res.recognition.ranked[1].label.c_str(), res.recognition.ranked[1].distance,
+                  analyser.library().recogniser.options().max_distance, f.cat.objects[res.best_shape].name.c_str());
+      for (double h : res.model.shape_histogram) std::printf(" %.1f", 1000 * h);
+      std::printf(")\n");
+      if (score < best) best = score, label = res.model.label;
+    }
+    std::printf("table setting, grasp %zu (%s): %s\n", step, objects[step].c_str(), label.c_str());
+    EXPECT_TRUE(label == objects[step] || label == kUnknownLabel) << objects[step] << " labelled " << label;
+    right += label == objects[step] ? 1 : 0;
+    ++step;
+  }
+  EXPECT_EQ(step, objects.size());
+  EXPECT_EQ(right, static_cast<int>(objects.size()));
+  std::printf("table setting: %d of %zu objects recognised\n", right, objects.size());
 }
 
 TEST(SceneTracker, ObjectsMatchTheTruthAndAMovedObjectIsCleared) {

@@ -166,10 +166,10 @@ struct AttentionPictures {
 };
 
 /// Analyses attention points of one rig. Keeps its depth matcher and
-/// buffers, cloud, template matcher (templates sampled once), CCH scanner
-/// and point workspace between calls; what still allocates per call is the
-/// segmentation's TableScene (region masks), the result and PCL's k-d tree
-/// of the region. Not thread-safe: one per worker thread.
+/// buffers, cloud, template matcher (templates sampled once) and CCH
+/// scanner between calls; what still allocates per call is the
+/// segmentation's TableScene (region masks), the region's points, the
+/// result and PCL's k-d tree of the region. Not thread-safe: one per worker thread.
 class AttentionAnalyser {
  public:
   /// `catalog` gives the templates, `library` the stored models (both

@@ -102,6 +102,30 @@ struct ObjectLocation {
                                                         const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
                                                         const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {});
 
+/// Shape histogram of `region` (of `scene`, over `cloud`, from `rig`;
+/// Ogawara et al. §3.4, Table 3): every template of `matcher` fitted to the
+/// region's points (at most max_template_points, evenly subsampled; the
+/// whole region for every template, so that a small template cannot fit a
+/// patch of a large region), started at the middle of the region's extent
+/// on the table and, for a template whose footprint is wider than the
+/// region, flush with each side of it as fit_template() does (a region cut
+/// short by the image border, the stereo's blind columns or an occluder),
+/// with template points the depth image could not show not counted against
+/// a pose. The matches in template order; their likelihoods are the shape
+/// histogram. Throws PerceptionError kEmptyCloud for fewer than 10 region
+/// points, kImageSize for a mask not the cloud's size, kBadOption for bad options.
+[[nodiscard]] std::vector<TemplateMatch> shape_matches(const TemplateMatcher& matcher, const ObjectRegion& region, const TableScene& scene,
+                                                       const PointCloud& cloud, const api::StereoRig& rig,
+                                                       const ObjectLocalisationOptions& options = {});
+
+/// The region of an object given by its image mask (255 on its pixels, the
+/// cloud's size; a labelled training view, a ground-truth mask): its pixels
+/// with a point at least min_height_m above `scene`'s table, their extent,
+/// centroid and pixel box. Throws PerceptionError kImageSize for a mask not
+/// the cloud's size.
+[[nodiscard]] ObjectRegion mask_region(const api::ImageGray8& mask, const TableScene& scene, const PointCloud& cloud,
+                                       const ObjectLocalisationOptions& options = {});
+
 /// Localises the object `object` (its stored colour model; its template is
 /// `template_index` of `matcher`) in one frame: `votes` is its CCH vote
 /// matrix over the frame's left image (scanned with candidate_mask(), or

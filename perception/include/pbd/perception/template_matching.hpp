@@ -89,6 +89,14 @@ class TemplateMatcher {
   /// poses; `observable` as in match(). Throws as match().
   [[nodiscard]] std::vector<TemplateMatch> match_all(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
                                                      const Eigen::Vector3d& camera, const Observable& observable = {}) const;
+  /// As match_all() above, template k started from each of `starts[k]`
+  /// (x, y on the table; one entry per template, each with at least one
+  /// start), its best (lowest likelihood) start kept. Throws as match(), and
+  /// PerceptionError kBadOption when `starts` does not have one non-empty
+  /// list per template.
+  [[nodiscard]] std::vector<TemplateMatch> match_all(const std::vector<Eigen::Vector3d>& region,
+                                                     const std::vector<std::vector<Eigen::Vector3d>>& starts,
+                                                     const Eigen::Vector3d& camera, const Observable& observable = {}) const;
   [[nodiscard]] const std::vector<TemplateSurface>& templates() const noexcept;
 
  private:
