@@ -33,12 +33,18 @@ ObjectLibrary train_object_library(const std::vector<const api::ImageRgb8*>& ima
     masks.push_back(&views[i].mask);
   }
   if (ims.empty()) throw PerceptionError(ErrorCode::kBadOption, "views", "0", "no training view to build a library from");
-  ObjectLibrary lib{kmeans_palette(ims, masks, options.colours, options.seed), ObjectRecogniser{}, options.describe, 0};
+  ObjectLibrary lib{kmeans_palette(ims, masks, options.colours, options.seed), ObjectRecogniser{options.distance}, options.describe, 0};
   std::vector<api::ObjectModel> described;
   for (const auto& v : views) {
     if (excluded(v.label)) continue;
+    if (v.shape_histogram.size() != v.shape_templates.size()) {
+      throw PerceptionError(ErrorCode::kBadOption, "views.shape_templates", std::to_string(v.shape_templates.size()),
+                            "need one per shape histogram bin (" + std::to_string(v.shape_histogram.size()) + ")");
+    }
     described.push_back(describe_region(*images[v.image], v.mask, lib.palette, options.describe));
     described.back().label = v.label;
+    described.back().shape_histogram = v.shape_histogram;
+    described.back().shape_templates = v.shape_templates;
     lib.recogniser.add_view(described.back());
   }
   lib.views = static_cast<int>(described.size());
@@ -78,6 +84,11 @@ struct AttentionAnalyser::Impl {
       throw PerceptionError(ErrorCode::kBadOption, "max_region_distance_m", std::to_string(o.max_region_distance_m), "must be > 0");
     }
     if (library.recogniser.models().empty()) throw PerceptionError(ErrorCode::kBadOption, "library", "empty", "no stored object model");
+    for (const auto& m : library.recogniser.models()) {
+      if (!m.shape_templates.empty() && m.shape_templates != names) {
+        throw PerceptionError(ErrorCode::kBadOption, "library", m.label, "its shape histogram is over other templates than the catalogue's");
+      }
+    }
   }
 
   api::StereoRig rig;

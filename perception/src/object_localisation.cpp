@@ -156,11 +156,11 @@ std::vector<TemplateMatch> shape_matches(const TemplateMatcher& matcher, const O
   return matcher.match_all(points, starts, rig.table_from_left.translation(), detail::observable(rig, cloud, o.crop_margin_m));
 }
 
-ObjectRegion mask_region(const api::ImageGray8& mask, const TableScene& scene, const PointCloud& cloud, const ObjectLocalisationOptions& o) {
+std::vector<double> mask_shape_histogram(const TemplateMatcher& matcher, const api::ImageGray8& mask, const TableScene& scene,
+                                         const PointCloud& cloud, const api::StereoRig& rig, const ObjectLocalisationOptions& o) {
   check_mask(mask, cloud, "mask");
   ObjectRegion r;
   r.mask = api::ImageGray8(mask.width, mask.height, 1, 0);
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (int v = 0; v < mask.height; ++v) {
     for (int u = 0; u < mask.width; ++u) {
       if (mask.at(u, v) == 0 || !cloud.valid(u, v)) continue;
@@ -169,12 +169,13 @@ ObjectRegion mask_region(const api::ImageGray8& mask, const TableScene& scene, c
       r.mask.at(u, v) = 255;
       r.extent.extend(p);
       r.pixels.extend(Eigen::Vector2i(u, v));
-      sum += p;
       ++r.points;
     }
   }
-  if (r.points > 0) r.centroid = sum / static_cast<double>(r.points);
-  return r;
+  std::vector<double> h;
+  if (r.points < 10) return h;
+  for (const auto& m : shape_matches(matcher, r, scene, cloud, rig, o)) h.push_back(m.likelihood);
+  return h;
 }
 
 ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,

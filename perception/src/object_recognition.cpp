@@ -11,9 +11,19 @@ namespace {
 void check(const RecognitionOptions& o) {
   if (!(o.max_distance >= 0)) throw PerceptionError(ErrorCode::kBadOption, "max_distance", std::to_string(o.max_distance), "must be >= 0");
   if (!(o.min_margin >= 1)) throw PerceptionError(ErrorCode::kBadOption, "min_margin", std::to_string(o.min_margin), "must be >= 1");
-  if (!(o.hue_weight >= 0) || !(o.cch_weight >= 0)) {
-    throw PerceptionError(ErrorCode::kBadOption, "hue_weight", std::to_string(o.hue_weight) + ", " + std::to_string(o.cch_weight),
+  if (!(o.hue_weight >= 0) || !(o.cch_weight >= 0) || !(o.shape_weight >= 0)) {
+    throw PerceptionError(ErrorCode::kBadOption, "hue_weight, cch_weight, shape_weight",
+                          std::to_string(o.hue_weight) + ", " + std::to_string(o.cch_weight) + ", " + std::to_string(o.shape_weight),
                           "weights must be >= 0");
+  }
+  if (!(o.shape_scale_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "shape_scale_m", std::to_string(o.shape_scale_m), "must be > 0");
+}
+
+void check_shapes(const api::ObjectModel& a, const api::ObjectModel& b) {
+  if (!a.shape_histogram.empty() && !b.shape_histogram.empty() && a.shape_histogram.size() != b.shape_histogram.size()) {
+    throw PerceptionError(ErrorCode::kBadOption, "shape_histogram",
+                          std::to_string(a.shape_histogram.size()) + " vs " + std::to_string(b.shape_histogram.size()),
+                          "shape histograms over different templates");
   }
 }
 
@@ -49,7 +59,17 @@ double model_distance(const api::ObjectModel& a, const api::ObjectModel& b, cons
     cch += d * d;
   }
   cch /= api::kHueBins;  // same normaliser as the hue term, whatever the palette size
-  return options.hue_weight * hue + options.cch_weight * cch;
+  check_shapes(a, b);
+  double shape = 0;
+  if (!a.shape_histogram.empty() && !b.shape_histogram.empty()) {
+    // Likelihoods in units of the matcher's cap: bins in [0, 1] like the hue bins.
+    for (std::size_t i = 0; i < a.shape_histogram.size(); ++i) {
+      const double d = (a.shape_histogram[i] - b.shape_histogram[i]) / options.shape_scale_m;
+      shape += d * d;
+    }
+    shape /= static_cast<double>(a.shape_histogram.size());
+  }
+  return options.shape_weight * shape + options.hue_weight * hue + options.cch_weight * cch;
 }
 
 ObjectRecogniser::ObjectRecogniser(RecognitionOptions options) : options_(options) { check(options_); }
@@ -65,13 +85,27 @@ void ObjectRecogniser::add_view(const api::ObjectModel& model) {
   if (it == models_.end()) {
     models_.push_back(model);
     views_.push_back(1);
+    shape_views_.push_back(model.shape_histogram.empty() ? 0 : 1);
     return;
   }
   auto& m = *it;
   if (m.cch.counts.size() != model.cch.counts.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "cch.counts", std::to_string(model.cch.counts.size()), "CCH of a different palette");
   }
-  int& n = views_[static_cast<std::size_t>(it - models_.begin())];
+  check_shapes(m, model);
+  const auto k = static_cast<std::size_t>(it - models_.begin());
+  if (!model.shape_histogram.empty()) {
+    // The mean over the views that have a shape histogram (a view with too
+    // few depth points has none).
+    int& ns = shape_views_[k];
+    if (ns++ == 0) {
+      m.shape_histogram = model.shape_histogram;
+      m.shape_templates = model.shape_templates;
+    } else {
+      for (std::size_t i = 0; i < m.shape_histogram.size(); ++i) m.shape_histogram[i] += (model.shape_histogram[i] - m.shape_histogram[i]) / ns;
+    }
+  }
+  int& n = views_[k];
   ++n;
   const double w = 1.0 / n;
   for (int i = 0; i < api::kHueBins; ++i) {

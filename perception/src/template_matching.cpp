@@ -134,6 +134,7 @@ TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing) {
 struct NearestGrid {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   double cell = 0;
+  double margin = 0;  // around the template's bounds: a point outside is at least this far from its surface, m
   int nx = 0, ny = 0, nz = 0;
   std::vector<std::int32_t> nearest;
   // Index of the nearest template point to q, or -1 outside the grid.
@@ -151,7 +152,8 @@ NearestGrid build_grid(const TemplateSurface& t, const pcl::KdTreeFLANN<pcl::Poi
   if (cell <= 0) return g;
   Eigen::AlignedBox3d box;
   for (const auto& p : t.points) box.extend(p);
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.04);
+  g.margin = 0.04;
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(g.margin);
   g.origin = box.min() - margin;
   g.cell = cell;
   const Eigen::Vector3d size = box.sizes() + 2 * margin;
@@ -174,11 +176,35 @@ NearestGrid build_grid(const TemplateSurface& t, const pcl::KdTreeFLANN<pcl::Poi
   return g;
 }
 
+// Number of distinct yaw starts of a template among `n` (2 pi k / n): a
+// start that differs from an earlier one by a turn the template is
+// symmetric under (a cylinder under any, a square box under a quarter, a
+// box under a half turn) would repeat it. The least k whose turn maps every
+// surface sample within `tolerance` of another one.
+int distinct_yaw_starts(const TemplateSurface& t, const pcl::KdTreeFLANN<pcl::PointXYZ>& tree, int n, double tolerance) {
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  const auto t2 = static_cast<float>(tolerance * tolerance);
+  for (int k = 1; k < n; ++k) {
+    if (n % k != 0) continue;  // a symmetry of the starts' grid divides n
+    const Eigen::Matrix3d turn = Eigen::AngleAxisd(2 * kPi * k / n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    bool symmetric = true;
+    for (std::size_t i = 0; i < t.points.size() && symmetric; ++i) {
+      const Eigen::Vector3d q = turn * t.points[i];
+      tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
+      symmetric = d2[0] <= t2;
+    }
+    if (symmetric) return k;
+  }
+  return n;
+}
+
 struct TemplateMatcher::Impl {
   TemplateMatchOptions options;
   std::vector<TemplateSurface> templates;
   std::vector<pcl::KdTreeFLANN<pcl::PointXYZ>> trees;
   std::vector<NearestGrid> grids;
+  std::vector<int> yaw_starts;  // distinct yaw starts per template
 
   TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
                       const Eigen::Vector3d& start, const Eigen::Vector3d& camera, const Observable& observable) const {
@@ -192,31 +218,54 @@ struct TemplateMatcher::Impl {
     std::vector<double> w(region.size());
     TemplateMatch best;
     best.likelihood = std::numeric_limits<double>::infinity();
-    for (int s = 0; s < options.yaw_starts; ++s) {
+    for (int s = 0; s < yaw_starts[index]; ++s) {
       Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
       pose.translation() = Eigen::Vector3d(start.x(), start.y(), 0);
       pose.linear() = Eigen::AngleAxisd(2 * kPi * s / options.yaw_starts, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-      int it = 0;
-      for (; it < options.iterations; ++it) {
-        const double scale = options.scale_m * std::max(1.0, 4 * std::pow(0.8, it));  // wide first, then the set scale
-        const Eigen::Isometry3d inv = pose.inverse();
+      // Correspondences of the region's points at `pose` and their weights
+      // at `scale`: the M-estimator's, or with `support` 1 within the scale
+      // and 0 beyond it.
+      auto correspond = [&](const Eigen::Isometry3d& at, double scale, bool support) {
+        // (The final step's correspondences come from the k-d tree: the
+        // grid's nearest point to a cell's centre is up to half a cell off.)
+        const Eigen::Isometry3d inv = at.inverse();
+        // Outside the grid a point is at least its margin from the surface:
+        // past a scale no larger, weight 0 whichever template point is nearest.
+        const bool zero_outside = (support || options.estimator == MEstimator::kTukey) && scale <= grid.margin;
         for (std::size_t i = 0; i < region.size(); ++i) {
           const Eigen::Vector3d q = inv * region[i];
-          int n = grid.find(q);
+          const int cell = grid.find(q);
+          if (cell < 0 && zero_outside && !grid.nearest.empty()) {
+            a[i] = b[i] = region[i];
+            w[i] = 0;
+            continue;
+          }
+          int n = support ? -1 : cell;
           if (n < 0) {
             tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
             n = idx[0];
           }
           a[i] = tpl.points[static_cast<std::size_t>(n)];
           b[i] = region[i];
-          w[i] = weight(options.estimator, (pose * a[i] - b[i]).norm(), scale);
+          const double r = (at * a[i] - b[i]).norm();
+          w[i] = support ? (r < scale ? 1.0 : 0.0) : weight(options.estimator, r, scale);
         }
+        return !w.empty() && *std::max_element(w.begin(), w.end()) > 0;
+      };
+      int it = 0;
+      for (; it < options.iterations; ++it) {
+        const double scale = options.scale_m * std::max(1.0, 4 * std::pow(0.8, it));  // wide first, then the set scale
+        if (!correspond(pose, scale, false)) break;
         const Eigen::Isometry3d next = kabsch(a, b, w);
         const double moved = (next.translation() - pose.translation()).norm() + Eigen::AngleAxisd(next.linear() * pose.linear().transpose()).angle() * 0.05;
-        if (w.empty() || *std::max_element(w.begin(), w.end()) <= 0) break;
         pose = next;
         if (moved < 1e-5 && it > 5) break;
       }
+      // One least-squares step on the M-estimator's support (residuals under
+      // scale_m weighted 1, the rest 0): the robust weights also discount the
+      // noisy inliers, so the robust optimum is not the least-squares one on
+      // them; this moves the pose there (ICP's plain RMSE), outliers staying out.
+      for (int k = 0; k < options.final_steps && correspond(pose, options.scale_m, true); ++k) pose = kabsch(a, b, w);
       // Score: region -> template and visible template -> region, distances capped at 3 scales.
       const Eigen::Isometry3d inv = pose.inverse();
       double sum_a = 0, sq = 0;
@@ -227,9 +276,12 @@ struct TemplateMatcher::Impl {
         sum_a += std::min(r, cap);
         sq += r * r;
       }
+      // Visible template -> region over an even subsample of the template
+      // (the mean of a few hundred samples is as good; a plate has thousands).
       double sum_b = 0;
       std::size_t visible = 0;
-      for (std::size_t k = 0; k < tpl.points.size(); ++k) {
+      const std::size_t stride = options.score_points > 0 ? std::max<std::size_t>(1, tpl.points.size() / static_cast<std::size_t>(options.score_points)) : 1;
+      for (std::size_t k = 0; k < tpl.points.size(); k += stride) {
         const Eigen::Vector3d p = pose * tpl.points[k];
         if (p.z() < 0.005 || (pose.linear() * tpl.normals[k]).dot(camera - p) <= 0 || (observable && !observable(p))) continue;
         region_tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), 1, idx, d2);
@@ -254,6 +306,8 @@ TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templat
   if (!(options.scale_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "scale_m", std::to_string(options.scale_m), "must be > 0");
   if (options.iterations < 1) throw PerceptionError(ErrorCode::kBadOption, "iterations", std::to_string(options.iterations), "must be >= 1");
   if (!(options.grid_m >= 0)) throw PerceptionError(ErrorCode::kBadOption, "grid_m", std::to_string(options.grid_m), "must be >= 0");
+  if (options.final_steps < 0) throw PerceptionError(ErrorCode::kBadOption, "final_steps", std::to_string(options.final_steps), "must be >= 0");
+  if (options.score_points < 0) throw PerceptionError(ErrorCode::kBadOption, "score_points", std::to_string(options.score_points), "must be >= 0");
   if (options.yaw_starts < 1) throw PerceptionError(ErrorCode::kBadOption, "yaw_starts", std::to_string(options.yaw_starts), "must be >= 1");
   impl_->options = options;
   for (const auto& t : templates) {
@@ -261,6 +315,7 @@ TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templat
     impl_->trees.emplace_back();
     impl_->trees.back().setInputCloud(to_pcl(impl_->templates.back().points));
     impl_->grids.push_back(build_grid(impl_->templates.back(), impl_->trees.back(), options.grid_m));
+    impl_->yaw_starts.push_back(distinct_yaw_starts(impl_->templates.back(), impl_->trees.back(), options.yaw_starts, options.spacing_m));
   }
 }
 

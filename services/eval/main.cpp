@@ -7,6 +7,7 @@
 //   pbd-eval session-grasps [--grasps F] [--spotter F] [--first-seed 1001] [--demos 10]  (session_grasps_eval.cpp)
 //   pbd-eval stereo [--scenes 20] [--first-seed 1000] [--width 280 --height 200] [--matcher range-sgm|sgbm|bm|opencv-default] ...
 //   pbd-eval objects [--train-scenes 40] [--test-scenes 40] [--first-seed 9000] [--colours 10] [--pictures DIR]
+//                    [--no-shape] [--shape-weight W] [--print-failures]
 //   pbd-eval photos [--annotations F] [--dir /usr/share/doc/opencv-doc/examples/data] [--pictures DIR]
 //   pbd-eval bundle --task pour|table --out DIR [--seed 901] [--fps 5] [--tar]  (bundle_cmd.cpp)
 //   pbd-eval calibration [--dir /usr/share/doc/opencv-doc/examples/data] [--out calib.yml]
@@ -663,7 +664,7 @@ int run(int argc, char** argv) {
   ca->add_option("--dir", calib_dir, "folder of the photographs (Debian's opencv-doc by default)");
   ca->add_option("--out", calib_out, "write the calibration here (OpenCV FileStorage, .yml or .xml)");
   pbd::eval::ObjectEvalOptions objects;
-  auto* ob = app.add_subcommand("objects", "object recognition (hue + CCH) and CCH localisation on held-out rendered scenes");
+  auto* ob = app.add_subcommand("objects", "object recognition (shape + hue + CCH) and CCH localisation on held-out rendered scenes");
   ob->add_option("--train-scenes", objects.train_scenes, "training scenes (seeds 5000 on)")->check(CLI::Range(1, 10000));
   ob->add_option("--test-scenes", objects.test_scenes, "held-out scenes")->check(CLI::Range(1, 100000));
   ob->add_option("--first-seed", objects.test_first_seed, "seed of the first held-out scene (training 5000 on, validation 7000 on)");
@@ -671,6 +672,9 @@ int run(int argc, char** argv) {
   ob->add_option("--vote-tie", objects.localisation.vote_tie, "regions within this fraction of the strongest vote compete on colour")
       ->check(CLI::Range(0.0, 0.99));
   ob->add_option("--pictures", objects.pictures_dir, "write PNG pictures of the first held-out views to this folder");
+  ob->add_flag("!--no-shape", objects.shape, "recognise by hue + CCH alone (no shape histogram)");
+  ob->add_option("--shape-weight", objects.distance.shape_weight, "weight of the shape histogram's mean square distance")->check(CLI::Range(0.0, 100.0));
+  ob->add_flag("--print-failures", objects.print_failures, "print every misrecognised view and every one placed over 20 mm off");
   pbd::eval::PhotoEvalOptions photos;
   auto* ph = app.add_subcommand("photos", "CCH localisation and colour recognition on real colour photographs (opencv-doc's graffiti and Aloe pairs)");
   ph->add_option("--annotations", photos.annotations, "annotation file (default: data/photos/opencv_samples.json)");

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "pbd/perception/attention.hpp"
 #include "pbd/perception/calibration.hpp"
 #include "pbd/perception/evaluation.hpp"
 #include "pbd/perception/object_localisation.hpp"
@@ -15,6 +16,8 @@
 
 namespace pbd::eval {
 namespace {
+
+using FrameOrError = api::Result<perception::FrameResult, perception::FrameError>;
 
 struct View {
   std::size_t model = 0;         // catalogue index
@@ -68,17 +71,40 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
     masks.push_back(&object_masks[k]);
   }
   const auto palette = perception::kmeans_palette(ims, masks, o.colours, o.train_first_seed);
+  // Shape histograms as the attention analysis takes them: its depth, table and template settings.
+  const perception::AttentionOptions attention;
+  perception::PipelineOptions popt;
+  popt.depth = attention.depth;
+  popt.table = attention.table;
+  popt.update_map = false;
+  perception::StereoPipeline pipeline(rig, popt);
+  const perception::TemplateMatcher shape_matcher(cat.objects, attention.templates);
+  perception::ObjectLocalisationOptions shape_fit;
+  shape_fit.max_template_points = attention.max_template_points;
+  shape_fit.min_height_m = attention.table.min_height_m;
+  std::vector<std::string> names;
+  for (const auto& t : cat.objects) names.push_back(t.name);
+  // The view's colour model and, with o.shape, its shape histogram on the frame's stereo depth under its mask.
+  auto describe = [&](const api::ImageRgb8& left, const api::ImageGray8& mask, const FrameOrError& frame) {
+    auto m = perception::describe_region(left, mask, palette);
+    if (o.shape && frame.has_value()) {
+      m.shape_histogram = perception::mask_shape_histogram(shape_matcher, mask, frame.value().scene, frame.value().cloud, rig, shape_fit);
+      if (!m.shape_histogram.empty()) m.shape_templates = names;
+    }
+    return m;
+  };
   std::vector<View> train_views;
   for (std::size_t k = 0; k < train.size(); ++k) {
+    const auto frame = pipeline.process(train[k].left, train[k].right);
     for (const auto& [model, id] : visible(train_scenes[k], train[k], o.min_pixels)) {
-      View v{model, id, perception::describe_region(train[k].left, perception::label_mask(train[k].ids, id), palette)};
+      View v{model, id, describe(train[k].left, perception::label_mask(train[k].ids, id), frame)};
       v.features.label = cat.objects[model].name;
       train_views.push_back(std::move(v));
     }
   }
   res.train_views = static_cast<int>(train_views.size());
   auto build = [&](const std::string& leave_out) {
-    perception::ObjectRecogniser r;
+    perception::ObjectRecogniser r(o.distance);
     for (const auto& v : train_views) {
       if (v.features.label != leave_out) r.add_view(v.features);
     }
@@ -112,12 +138,7 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
 
   perception::VoteMatrix votes;
   double localise_s = 0;
-  perception::PipelineOptions popt;
-  popt.update_map = false;
-  perception::StereoPipeline pipeline(rig, popt);
-  perception::TemplateMatchOptions tmo;
-  tmo.iterations = 20;  // as the attention analysis
-  const perception::TemplateMatcher matcher(cat.objects, tmo);
+  const perception::TemplateMatcher& matcher = shape_matcher;
   for (int i = 0; i < o.test_scenes; ++i) {
     const std::uint64_t seed = o.test_first_seed + static_cast<std::uint64_t>(i);
     const auto scene = sim::sample_scene(cat, seed, test_sampler);
@@ -137,7 +158,14 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
           }
           std::string label = perception::kUnknownLabel;
           try {
-            label = rec.recognise(perception::describe_region(f.left, region.mask, palette)).label;
+            auto m = perception::describe_region(f.left, region.mask, palette);
+            if (o.shape && region.points >= 10) {
+              for (const auto& t : perception::shape_matches(shape_matcher, region, frame.value().scene, frame.value().cloud, rig, shape_fit)) {
+                m.shape_histogram.push_back(t.likelihood);
+              }
+              m.shape_templates = names;
+            }
+            label = rec.recognise(m).label;
           } catch (const perception::PerceptionError&) {
             // (a region with no pixel pair: unknown)
           }
@@ -155,8 +183,13 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
     }
     for (const auto& [model, id] : visible(scene, f, o.min_pixels)) {
       const auto& name = cat.objects[model].name;
-      const auto features = perception::describe_region(f.left, perception::label_mask(f.ids, id), palette);
+      const auto features = describe(f.left, perception::label_mask(f.ids, id), frame);
       const auto r = rec.recognise(features);
+      if (r.label != name && o.print_failures) {
+        std::printf("  view %d (seed %llu): %s recognised as %s (nearest %s %.3g, then %s %.3g; limit %.3g)\n", res.test_views,
+                    static_cast<unsigned long long>(seed), name.c_str(), r.label.c_str(), r.ranked[0].label.c_str(), r.ranked[0].distance,
+                    r.ranked[1].label.c_str(), r.ranked[1].distance, ropt.max_distance);
+      }
       ++res.test_views;
       if (r.label == name) ++res.correct;
       else if (r.label == perception::kUnknownLabel) ++res.unknown;
@@ -192,6 +225,11 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       localise_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const Eigen::Vector2d truth = f.objects[id - sim::kFirstObjectId].table_from_object.translation().head<2>();
       res.localisation_error_mm.push_back(1000 * (est - truth).norm());
+      if (o.print_failures && res.localisation_error_mm.back() > 20) {
+        std::printf("  view %d (seed %llu): %s placed %.1f mm off (at %.3f, %.3f; truth %.3f, %.3f) from %s\n", res.test_views,
+                    static_cast<unsigned long long>(seed), name.c_str(), res.localisation_error_mm.back(), est.x(), est.y(), truth.x(), truth.y(),
+                    o.region_localisation && frame.has_value() ? "a stereo region" : "the whole image's votes");
+      }
       res.image_localisation_error_mm.push_back(1000 * (perception::apply_homography(h_mid, whole.pixel) - truth).norm());
       // Eq. 4 itself: the image of the true mid-height centre maps back
       // exactly; the true mask's pixel centroid (what a perfect vote
@@ -229,8 +267,8 @@ int eval_objects(const ObjectEvalOptions& o) {
               static_cast<unsigned long long>(o.test_first_seed),
               static_cast<unsigned long long>(o.test_first_seed + static_cast<std::uint64_t>(o.test_scenes) - 1), 100 * o.occluder_probability,
               o.width, o.height);
-  std::printf("  recognition (hue + CCH, %d colours): correct %d, wrong %d (error %.2f %%, goal <= 2 %%), unknown %d (%.2f %%); threshold %.3g\n",
-              o.colours, r.correct, r.wrong, 100 * r.error_rate(), r.unknown, 100 * r.unknown_rate(), r.max_distance);
+  std::printf("  recognition (%s, %d colours): correct %d, wrong %d (error %.2f %%, goal <= 2 %%), unknown %d (%.2f %%); threshold %.3g\n",
+              o.shape ? "shape + hue + CCH" : "hue + CCH", o.colours, r.correct, r.wrong, 100 * r.error_rate(), r.unknown, 100 * r.unknown_rate(), r.max_distance);
   std::printf("  leave-one-label-out: %d of %d views of an unstored label got a label (%.1f %%), the rest \"unknown\"\n", r.novel_wrong,
               r.novel_views, r.novel_views ? 100.0 * r.novel_wrong / r.novel_views : 0.0);
   auto line = [](const char* what, const std::vector<double>& e) {

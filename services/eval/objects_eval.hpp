@@ -1,9 +1,9 @@
 #pragma once
 
 // pbd-eval objects: recognition and localisation of the catalogue's objects
-// from their colour features (hue histogram + CCH, perception/
-// object_recognition.hpp; CCH vote matrix and localisation, perception/
-// colour_histograms.hpp) on held-out rendered scenes with clutter, a hand
+// from their shape and colour features (shape histogram of 3D template
+// matching, hue histogram, CCH: perception/object_recognition.hpp; CCH vote
+// matrix and localisation, perception/colour_histograms.hpp) on held-out rendered scenes with clutter, a hand
 // occluding part of the view and similar-coloured distractors. Training and
 // held-out scenes come from disjoint seed ranges.
 
@@ -13,6 +13,7 @@
 
 #include "pbd/perception/colour_histograms.hpp"
 #include "pbd/perception/object_localisation.hpp"
+#include "pbd/perception/object_recognition.hpp"
 
 namespace pbd::eval {
 
@@ -44,6 +45,12 @@ struct ObjectEvalOptions {
   /// training view to its own label's model.
   double unknown_factor = 0.5;
   double min_margin = 2.0;                ///< RecognitionOptions::min_margin
+  /// Recognition by shape + hue + CCH: every view's shape histogram by 3D
+  /// template matching of the stereo depth under its mask (the attention
+  /// analysis's settings); false: hue + CCH alone.
+  bool shape = true;
+  perception::RecognitionOptions distance;  ///< weights of the distance (its thresholds are calibrated)
+  bool print_failures = false;            ///< print every misrecognised view and every one placed over 20 mm off
   /// When not empty: PNG pictures of the first `pictures` held-out views
   /// (scene, mask, vote matrix with the localisation, hue histogram, CCH) go to this folder.
   std::string pictures_dir;

@@ -4,9 +4,11 @@
 // seeded renders of the catalogue's objects (sim's stereo renderer; the
 // same recipe as pbd-eval objects): `scenes` table scenes without a hand,
 // seeds first_seed.., every object view of at least 300 pixels, its
-// true-label mask. Training scenes use seeds 5000-5039 by default; tests
-// and evaluations hold out other seeds (9000 on). Takes about a second at
-// 280x200 on this machine (measured by the tests' log line).
+// true-label mask for the colour histograms and, for the shape histogram,
+// 3D template matching of the stereo depth under that mask (the analysis's
+// depth, table and template settings). Training scenes use seeds 5000-5039
+// by default; tests and evaluations hold out other seeds (9000 on). Takes a
+// few seconds at 280x200 on this machine (measured by the tests' log line).
 
 #include <cstdint>
 #include <string>
@@ -24,6 +26,15 @@ struct RenderedLibraryOptions {
   std::uint64_t first_seed = 5000;  ///< their seeds: first_seed + i
   int min_pixels = 300;             ///< least visible pixels of a training view
   perception::ObjectLibraryOptions library;
+  /// Depth, table and template-matching settings of the shape histograms:
+  /// those of the analysis that will use the library.
+  perception::AttentionOptions attention;
+  /// Views per label that get a shape histogram (the first in seed order;
+  /// the label's stored shape histogram is their mean): 3D template
+  /// matching against every template costs tens of ms per view, and a
+  /// session with a new rig waits for its library at its first attention
+  /// point. 0: colour only.
+  int shape_views_per_label = 8;
 };
 
 /// Renders training scenes seen by `rig` and trains the library on them,

@@ -204,11 +204,11 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
     const CmdResult show = ctl({"models", "show", id});
     ASSERT_EQ(show.code, 0) << show.err;
     const json model = show.last_json();
-    // Every object labelled as the truth or "unknown"; the pour wholly
-    // right; of the table setting's five objects, seen from the wide
-    // camera, at most one unsure (with the range-SGM depth the rice packet,
-    // whose shape match says bottle; before it, the white cup: the
-    // recognition figures in the closing notes of issue 9).
+    // Every object labelled as the truth or "unknown", and both wholly
+    // right: the table setting's rice packet, cut short by the wide
+    // camera's right border, was "unknown" until its template was started
+    // flush with the region's sides (perception's shape_matches(); the
+    // perception attention test's LabelsTheTableSettingBundlesObjects).
     const json truth = manifest_truth(bundle);
     std::multiset<std::string> truth_labels;
     for (const auto& o : truth.at("objects")) truth_labels.insert(o.at("label").get<std::string>());
@@ -223,7 +223,7 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
     }
     EXPECT_EQ(model.at("objects").size(), truth_labels.size()) << bundle;
     const int right = expect_steps_as_in_truth(model, truth);
-    const int allowed = bundle == "pour" ? 0 : 1;
+    const int allowed = 0;
     EXPECT_LE(unsure, allowed) << bundle;
     EXPECT_GE(right, static_cast<int>(truth_labels.size()) - allowed) << bundle;
     std::printf("%s: %d of %zu objects recognised, %d of %zu steps with every label right\n", bundle.c_str(),

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "../../services/eval/objects_eval.hpp"
 #include "pbd/perception/error.hpp"
 
@@ -42,6 +44,43 @@ TEST(ObjectRecogniser, RanksByMeanSquareDistanceAndAnswersUnknownWhenFar) {
   EXPECT_THROW(r.add_view(model("", 0, {1, 0, 0, 0})), PerceptionError);
   EXPECT_THROW((void)r.recognise(model("", 0, {1, 0, 0, 0, 0})), PerceptionError);
   EXPECT_THROW((void)ObjectRecogniser().recognise(model("", 0, {1, 0, 0, 0})), PerceptionError);
+}
+
+TEST(ObjectRecogniser, TheShapeHistogramTellsApartObjectsOfOneColour) {
+  // Two labels of the same colour; their shape histograms (likelihoods, m,
+  // over two templates) differ: each one's template fits it best.
+  auto shaped = [](const std::string& label, std::vector<double> shape) {
+    auto m = model(label, 3, {0.5, 0.5});
+    m.shape_histogram = std::move(shape);
+    m.shape_templates = {"box", "can"};
+    return m;
+  };
+  RecognitionOptions o{1.0, 1.0, 0.05, 1.2};
+  o.shape_weight = 1.0;
+  ObjectRecogniser r(o);
+  r.add_view(shaped("box", {0.004, 0.020}));
+  r.add_view(shaped("box", {0.006, 0.024}));  // averaged: {0.005, 0.022}
+  r.add_view(model("box", 3, {0.5, 0.5}));    // no depth: counts for the colour only
+  r.add_view(shaped("can", {0.018, 0.005}));
+  ASSERT_EQ(r.models().size(), 2U);
+  EXPECT_NEAR(r.models()[0].shape_histogram[0], 0.005, 1e-12);
+  EXPECT_NEAR(r.models()[0].shape_histogram[1], 0.022, 1e-12);
+  // The shape term: likelihood differences over shape_scale_m, squared, mean over the templates.
+  const double d = model_distance(shaped("", {0.005, 0.022}), r.models()[1], o);
+  EXPECT_NEAR(d, 0.5 * (std::pow(0.013 / 0.045, 2) + std::pow(0.017 / 0.045, 2)), 1e-12);
+  EXPECT_EQ(r.recognise(shaped("", {0.006, 0.019})).label, "box");
+  EXPECT_EQ(r.recognise(shaped("", {0.017, 0.007})).label, "can");
+  // Without a shape histogram, or with weight 0, only the colour counts: a tie.
+  const auto no_depth = r.recognise(model("", 3, {0.5, 0.5}));
+  EXPECT_DOUBLE_EQ(no_depth.ranked[0].distance, no_depth.ranked[1].distance);
+  o.shape_weight = 0;
+  r.set_options(o);
+  const auto colour_only = r.recognise(shaped("", {0.006, 0.019}));
+  EXPECT_DOUBLE_EQ(colour_only.ranked[0].distance, colour_only.ranked[1].distance);
+  EXPECT_THROW((void)model_distance(shaped("", {0.1}), r.models()[1]), PerceptionError);
+  EXPECT_THROW(r.add_view(shaped("can", {0.1, 0.2, 0.3})), PerceptionError);
+  o.shape_scale_m = 0;
+  EXPECT_THROW(r.set_options(o), PerceptionError);
 }
 
 // Held-out rendered scenes (clutter, a hand over half of them): recognition

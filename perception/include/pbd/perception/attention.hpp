@@ -42,6 +42,11 @@ struct TrainingView {
   std::size_t image = 0;
   api::ImageGray8 mask;
   std::string label;
+  /// The view's shape histogram (shape_matches() of the object's depth
+  /// region: likelihoods, m, in the order of `shape_templates`), or empty
+  /// (colour only: a view with too few depth points).
+  std::vector<double> shape_histogram;
+  std::vector<std::string> shape_templates;  ///< template names, one per bin of shape_histogram
 };
 
 /// How the object library is trained.
@@ -53,6 +58,9 @@ struct ObjectLibraryOptions {
   /// training view to its own label's model (> 0).
   double unknown_factor = 0.5;
   double min_margin = 2.0;    ///< RecognitionOptions::min_margin (>= 1)
+  /// Weights of the recognition distance (model_distance()); its thresholds
+  /// are set by training.
+  RecognitionOptions distance;
 };
 
 /// Stored object models and the palette their CCHs are over.
@@ -64,8 +72,9 @@ struct ObjectLibrary {
 };
 
 /// Trains a library from `views` of `images` (RGB, all the same size): a
-/// palette over all views' object pixels, one averaged model per label, and
-/// the "unknown" threshold from the training views' distances to their own
+/// palette over all views' object pixels, one averaged model per label
+/// (shape histograms averaged over the views that have one), and the
+/// "unknown" threshold from the training views' distances to their own
 /// models. `exclude` names labels to leave out (tests of unknown objects).
 /// Throws PerceptionError kBadOption (no view, a view's image index out of
 /// range, options out of range) and what describe_region() throws.
@@ -174,8 +183,9 @@ class AttentionAnalyser {
  public:
   /// `catalog` gives the templates, `library` the stored models (both
   /// copied). Throws PerceptionError: kCalibrationInconsistent for a rig
-  /// that is not rectified, kBadOption for options out of range or an empty
-  /// catalogue or library.
+  /// that is not rectified, kBadOption for options out of range, an empty
+  /// catalogue or library, or a stored shape histogram over other templates
+  /// than the catalogue's.
   AttentionAnalyser(const api::StereoRig& rig, const api::ObjectCatalog& catalog, ObjectLibrary library,
                     const AttentionOptions& options = {});
   ~AttentionAnalyser();

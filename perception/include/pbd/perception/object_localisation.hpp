@@ -118,13 +118,15 @@ struct ObjectLocation {
                                                        const PointCloud& cloud, const api::StereoRig& rig,
                                                        const ObjectLocalisationOptions& options = {});
 
-/// The region of an object given by its image mask (255 on its pixels, the
-/// cloud's size; a labelled training view, a ground-truth mask): its pixels
-/// with a point at least min_height_m above `scene`'s table, their extent,
-/// centroid and pixel box. Throws PerceptionError kImageSize for a mask not
-/// the cloud's size.
-[[nodiscard]] ObjectRegion mask_region(const api::ImageGray8& mask, const TableScene& scene, const PointCloud& cloud,
-                                       const ObjectLocalisationOptions& options = {});
+/// The shape histogram of an object given by its image mask (255 on its
+/// pixels, the cloud's size: a labelled training view, a ground-truth
+/// mask): shape_matches() of the region of its pixels with a point at least
+/// min_height_m above `scene`'s table; the likelihoods in template order,
+/// m, or empty when fewer than 10 such pixels. Throws PerceptionError
+/// kImageSize for a mask not the cloud's size.
+[[nodiscard]] std::vector<double> mask_shape_histogram(const TemplateMatcher& matcher, const api::ImageGray8& mask, const TableScene& scene,
+                                                       const PointCloud& cloud, const api::StereoRig& rig,
+                                                       const ObjectLocalisationOptions& options = {});
 
 /// Localises the object `object` (its stored colour model; its template is
 /// `template_index` of `matcher`) in one frame: `votes` is its CCH vote

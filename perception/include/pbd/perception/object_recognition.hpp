@@ -1,10 +1,11 @@
 #pragma once
 
 // Recognition of an object region against stored object models by the mean
-// square distance between their histograms (Ogawara et al. §3.4): here the
-// 12-bin hue histogram and the colour co-occurrence histogram (the shape
-// histogram of 3D template matching checks the answer in AttentionAnalyser,
-// attention.hpp). Below a confidence threshold the answer is "unknown".
+// square distance between their histograms (Ogawara et al. §3.4): the shape
+// histogram of 3D template matching (template_matching.hpp, one likelihood
+// per template), the 12-bin hue histogram and the colour co-occurrence
+// histogram, each term weighted. Below a confidence threshold the answer is
+// "unknown".
 
 #include <string>
 #include <vector>
@@ -34,12 +35,23 @@ struct DescribeOptions {
 
 /// Weights of the distance and the thresholds of "unknown".
 struct RecognitionOptions {
-  double hue_weight = 1.0;   ///< weight of the hue histogram's mean square distance
-  double cch_weight = 1.0;   ///< weight of the CCH's squared distance (summed over its palette^2 bins, divided by kHueBins)
+  double hue_weight = 1.0;   ///< weight of the hue histogram's mean square distance (>= 0)
+  double cch_weight = 1.0;   ///< weight of the CCH's squared distance (summed over its palette^2 bins, divided by kHueBins; >= 0)
   /// Largest distance of an accepted match (>= 0); farther: "unknown".
   double max_distance = 0.01;
   /// Least ratio second-best / best distance of an accepted match (>= 1); closer: "unknown".
   double min_margin = 1.2;
+  /// Weight of the shape histogram's mean square distance (>= 0; 0: colour
+  /// alone). The term is left out when either model has no shape histogram.
+  double shape_weight = 0.01;
+  /// Unit the shape histogram's likelihoods are divided by before they are
+  /// compared, m (> 0). A likelihood is a mean distance capped at 3
+  /// M-estimator scales (TemplateMatchOptions::scale_m, 15 mm), so over this
+  /// cap, 45 mm, every bin lies in [0, 1] as the hue histogram's bins do
+  /// (they sum to 1): the two mean square terms are on one scale and
+  /// shape_weight says how much a shape difference counts against a colour
+  /// difference.
+  double shape_scale_m = 0.045;
 };
 
 /// One stored model's distance to a candidate.
@@ -54,16 +66,25 @@ struct Recognition {
   std::vector<Match> ranked;   ///< every stored label, nearest first
 };
 
-/// Weighted mean square distance between two models' hue histograms (mean
-/// over the 12 bins) and CCHs (squared differences summed, divided by 12). Throws PerceptionError kBadOption if their CCHs differ in size.
+/// Weighted mean square distance between two models' shape histograms
+/// (likelihoods divided by shape_scale_m, mean over the templates; left out
+/// when either has none), hue histograms (mean over the 12 bins) and CCHs
+/// (squared differences summed, divided by 12). Throws PerceptionError
+/// kBadOption if their CCHs differ in size or both have shape histograms of
+/// different sizes.
 [[nodiscard]] double model_distance(const api::ObjectModel& a, const api::ObjectModel& b, const RecognitionOptions& options = {});
 
-/// Stored object models (one per label: views of the same label are averaged) and recognition against them.
+/// Stored object models (one per label: views of the same label are
+/// averaged, the shape histogram over the views that have one) and
+/// recognition against them.
 class ObjectRecogniser {
  public:
-  /// Throws PerceptionError kBadOption for negative max_distance or min_margin < 1.
+  /// Throws PerceptionError kBadOption for negative max_distance or
+  /// weights, min_margin < 1 or shape_scale_m <= 0.
   explicit ObjectRecogniser(RecognitionOptions options = {});
-  /// Adds a training view of `model.label` (non-empty; else kBadOption).
+  /// Adds a training view of `model.label` (non-empty; else kBadOption;
+  /// also for a CCH or shape histogram of another size than the label's
+  /// earlier views').
   void add_view(const api::ObjectModel& model);
   /// Ranked matches and the label (or "unknown"). Throws PerceptionError
   /// kBadOption when no model is stored.
@@ -77,6 +98,7 @@ class ObjectRecogniser {
   RecognitionOptions options_;
   std::vector<api::ObjectModel> models_;  // running means
   std::vector<int> views_;
+  std::vector<int> shape_views_;  // views with a shape histogram, per model
 };
 
 }  // namespace pbd::perception

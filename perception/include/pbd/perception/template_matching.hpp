@@ -26,12 +26,25 @@ struct TemplateMatchOptions {
   double scale_m = 0.015;     ///< M-estimator scale (Huber's k, Tukey's c, Lorentzian's sigma), m (> 0)
   int iterations = 30;        ///< most alignment iterations per start (>= 1)
   double spacing_m = 0.006;   ///< template surface sampling spacing, m (> 0)
-  int yaw_starts = 4;         ///< starts at yaw 0, 2 pi / n, ...: the attention point fixes only the position (>= 1)
+  /// Starts at yaw 0, 2 pi / n, ...: the attention point fixes only the
+  /// position (>= 1). A template symmetric under a turn of the starts (a
+  /// cylinder, a square box) skips the starts that repeat an earlier one.
+  int yaw_starts = 4;
   /// Correspondences during alignment from a precomputed grid of each
   /// template's nearest surface point (cell size, m; 0: kd-tree queries
   /// only). Queries outside the grid (template bounds + 4 cm) and the final
   /// score use the kd-tree.
   double grid_m = 0.004;
+  /// The likelihood's template -> region term over about this many of the
+  /// template's surface samples (every n-th; its visible ones count), >= 0;
+  /// 0: all of them.
+  int score_points = 600;
+  /// After the robust iterations, this many least-squares steps over the
+  /// region points within scale_m of the template (weight 1, the rest 0;
+  /// exact nearest points from the k-d tree), >= 0: the M-estimator also
+  /// discounts noisy inliers and the grid's correspondences are up to half
+  /// a cell off, which left the plain RMSE a little above ICP's.
+  int final_steps = 2;
 };
 
 /// A template's surface samples in its object frame (z up, origin at the
