@@ -104,15 +104,17 @@ struct AttentionOptions {
   /// many pixels (stereo fattens outlines with background), unless fewer than
   /// 50 pixels would be left; 0: the mask as it is.
   int erode_px = 2;
-  /// Shape check of recognition: an "unknown" colour answer becomes the
-  /// best template's label when that label is one of the two nearest stored
-  /// models in colour and within this factor times the library's "unknown"
-  /// distance (>= 1), or anywhere in the colour ranking within that distance ...
+  /// Shape check of recognition (the distance, model_distance(), weighs the
+  /// shape histogram lightly, RecognitionOptions::shape_weight; this checks
+  /// the best template itself): an "unknown" answer becomes the best
+  /// template's label when that label is one of the two nearest stored
+  /// models and within this factor times the library's "unknown" distance
+  /// (>= 1), or anywhere in the ranking within that distance ...
   double shape_relax = 3.0;
-  /// ... and a colour match whose template's likelihood is more than this
-  /// factor worse than the best template's is rejected as "unknown" (>= 1).
+  /// ... and a match whose template's likelihood is more than this factor
+  /// worse than the best template's is rejected as "unknown" (>= 1).
   double shape_veto = 2.0;
-  /// An "unknown" colour answer also becomes the nearest stored model's
+  /// An "unknown" answer also becomes the nearest stored model's
   /// label when that one is within shape_relax times the "unknown" distance,
   /// at most this fraction of the second nearest's distance (a clear
   /// winner, the ratio test of nearest-neighbour matching), and its
