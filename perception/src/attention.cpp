@@ -7,6 +7,7 @@
 
 #include "pbd/perception/calibration.hpp"
 #include "pbd/perception/cloud.hpp"
+#include "pbd/perception/object_localisation.hpp"
 #include "pbd/perception/pictures.hpp"
 #include "region_points.hpp"
 
@@ -32,12 +33,18 @@ ObjectLibrary train_object_library(const std::vector<const api::ImageRgb8*>& ima
     masks.push_back(&views[i].mask);
   }
   if (ims.empty()) throw PerceptionError(ErrorCode::kBadOption, "views", "0", "no training view to build a library from");
-  ObjectLibrary lib{kmeans_palette(ims, masks, options.colours, options.seed), ObjectRecogniser{}, options.describe, 0};
+  ObjectLibrary lib{kmeans_palette(ims, masks, options.colours, options.seed), ObjectRecogniser{options.distance}, options.describe, 0};
   std::vector<api::ObjectModel> described;
   for (const auto& v : views) {
     if (excluded(v.label)) continue;
+    if (v.shape_histogram.size() != v.shape_templates.size()) {
+      throw PerceptionError(ErrorCode::kBadOption, "views.shape_templates", std::to_string(v.shape_templates.size()),
+                            "need one per shape histogram bin (" + std::to_string(v.shape_histogram.size()) + ")");
+    }
     described.push_back(describe_region(*images[v.image], v.mask, lib.palette, options.describe));
     described.back().label = v.label;
+    described.back().shape_histogram = v.shape_histogram;
+    described.back().shape_templates = v.shape_templates;
     lib.recogniser.add_view(described.back());
   }
   lib.views = static_cast<int>(described.size());
@@ -77,7 +84,11 @@ struct AttentionAnalyser::Impl {
       throw PerceptionError(ErrorCode::kBadOption, "max_region_distance_m", std::to_string(o.max_region_distance_m), "must be > 0");
     }
     if (library.recogniser.models().empty()) throw PerceptionError(ErrorCode::kBadOption, "library", "empty", "no stored object model");
-    points.reserve(static_cast<std::size_t>(o.max_template_points) + 1);
+    for (const auto& m : library.recogniser.models()) {
+      if (!m.shape_templates.empty() && m.shape_templates != names) {
+        throw PerceptionError(ErrorCode::kBadOption, "library", m.label, "its shape histogram is over other templates than the catalogue's");
+      }
+    }
   }
 
   api::StereoRig rig;
@@ -90,7 +101,6 @@ struct AttentionAnalyser::Impl {
   CchScanner scanner;
   DepthFrame frame;
   PointCloud cloud;
-  std::vector<Eigen::Vector3d> points;
   api::ImageGray8 eroded;
 };
 
@@ -221,10 +231,12 @@ api::Result<AttentionResult, AttentionError> AttentionAnalyser::analyse(const ap
   res.model.dimensions = Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), std::max(0.0, hi.z() - plane_z));
 
   // Shape histogram: every template aligned to the region's points.
-  detail::region_points(s.cloud, res.region, static_cast<std::size_t>(s.options.max_template_points), s.points);
   std::vector<TemplateMatch> matches;
   try {
-    matches = s.matcher.match_all(s.points, Eigen::Vector3d(centre.x(), centre.y(), plane_z), s.rig.table_from_left.translation());
+    ObjectLocalisationOptions fit;
+    fit.max_template_points = s.options.max_template_points;
+    fit.min_height_m = s.options.table.min_height_m;
+    matches = shape_matches(s.matcher, res.region, scene, s.cloud, s.rig, fit);
   } catch (const PerceptionError& e) {
     return R::fail(AttentionError{AttentionFailure::kNoObject, e.code(), e.what()});
   }

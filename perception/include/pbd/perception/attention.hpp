@@ -42,6 +42,11 @@ struct TrainingView {
   std::size_t image = 0;
   api::ImageGray8 mask;
   std::string label;
+  /// The view's shape histogram (shape_matches() of the object's depth
+  /// region: likelihoods, m, in the order of `shape_templates`), or empty
+  /// (colour only: a view with too few depth points).
+  std::vector<double> shape_histogram;
+  std::vector<std::string> shape_templates;  ///< template names, one per bin of shape_histogram
 };
 
 /// How the object library is trained.
@@ -53,6 +58,9 @@ struct ObjectLibraryOptions {
   /// training view to its own label's model (> 0).
   double unknown_factor = 0.5;
   double min_margin = 2.0;    ///< RecognitionOptions::min_margin (>= 1)
+  /// Weights of the recognition distance (model_distance()); its thresholds
+  /// are set by training.
+  RecognitionOptions distance;
 };
 
 /// Stored object models and the palette their CCHs are over.
@@ -64,8 +72,9 @@ struct ObjectLibrary {
 };
 
 /// Trains a library from `views` of `images` (RGB, all the same size): a
-/// palette over all views' object pixels, one averaged model per label, and
-/// the "unknown" threshold from the training views' distances to their own
+/// palette over all views' object pixels, one averaged model per label
+/// (shape histograms averaged over the views that have one), and the
+/// "unknown" threshold from the training views' distances to their own
 /// models. `exclude` names labels to leave out (tests of unknown objects).
 /// Throws PerceptionError kBadOption (no view, a view's image index out of
 /// range, options out of range) and what describe_region() throws.
@@ -95,15 +104,17 @@ struct AttentionOptions {
   /// many pixels (stereo fattens outlines with background), unless fewer than
   /// 50 pixels would be left; 0: the mask as it is.
   int erode_px = 2;
-  /// Shape check of recognition: an "unknown" colour answer becomes the
-  /// best template's label when that label is one of the two nearest stored
-  /// models in colour and within this factor times the library's "unknown"
-  /// distance (>= 1), or anywhere in the colour ranking within that distance ...
+  /// Shape check of recognition (the distance, model_distance(), weighs the
+  /// shape histogram lightly, RecognitionOptions::shape_weight; this checks
+  /// the best template itself): an "unknown" answer becomes the best
+  /// template's label when that label is one of the two nearest stored
+  /// models and within this factor times the library's "unknown" distance
+  /// (>= 1), or anywhere in the ranking within that distance ...
   double shape_relax = 3.0;
-  /// ... and a colour match whose template's likelihood is more than this
-  /// factor worse than the best template's is rejected as "unknown" (>= 1).
+  /// ... and a match whose template's likelihood is more than this factor
+  /// worse than the best template's is rejected as "unknown" (>= 1).
   double shape_veto = 2.0;
-  /// An "unknown" colour answer also becomes the nearest stored model's
+  /// An "unknown" answer also becomes the nearest stored model's
   /// label when that one is within shape_relax times the "unknown" distance,
   /// at most this fraction of the second nearest's distance (a clear
   /// winner, the ratio test of nearest-neighbour matching), and its
@@ -166,16 +177,17 @@ struct AttentionPictures {
 };
 
 /// Analyses attention points of one rig. Keeps its depth matcher and
-/// buffers, cloud, template matcher (templates sampled once), CCH scanner
-/// and point workspace between calls; what still allocates per call is the
-/// segmentation's TableScene (region masks), the result and PCL's k-d tree
-/// of the region. Not thread-safe: one per worker thread.
+/// buffers, cloud, template matcher (templates sampled once) and CCH
+/// scanner between calls; what still allocates per call is the
+/// segmentation's TableScene (region masks), the region's points, the
+/// result and PCL's k-d tree of the region. Not thread-safe: one per worker thread.
 class AttentionAnalyser {
  public:
   /// `catalog` gives the templates, `library` the stored models (both
   /// copied). Throws PerceptionError: kCalibrationInconsistent for a rig
-  /// that is not rectified, kBadOption for options out of range or an empty
-  /// catalogue or library.
+  /// that is not rectified, kBadOption for options out of range, an empty
+  /// catalogue or library, or a stored shape histogram over other templates
+  /// than the catalogue's.
   AttentionAnalyser(const api::StereoRig& rig, const api::ObjectCatalog& catalog, ObjectLibrary library,
                     const AttentionOptions& options = {});
   ~AttentionAnalyser();
