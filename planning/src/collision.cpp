@@ -18,7 +18,6 @@
 #include "pbd/planning/kinematics.hpp"
 
 namespace pbd::planning {
-
 std::string to_string(const Contact& c) { return c.first + " and " + c.second; }
 
 namespace {
@@ -132,10 +131,14 @@ struct Body {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();          // of the sphere, root frame
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // world AABB (fixed bodies)
   std::vector<int> touch_links;                              // kAttached
-  Spheres cover;                 // robot bodies, shape frame
-  Centres spheres;               // the cover where the body is now, root frame (moving bodies)
+  std::shared_ptr<const Spheres> cover;  // robot bodies, shape frame (shared by copies)
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();     // of the shape, root frame
   Eigen::Isometry3d to_shape = Eigen::Isometry3d::Identity(); // root frame -> shape frame (fixed bodies)
+  // A moving body's pose is found only once a query looks past its
+  // bounding sphere: until then `pose` is stale and is `*node * in_node`.
+  const Eigen::Isometry3d* node = nullptr;
+  Eigen::Isometry3d in_node = Eigen::Isometry3d::Identity();
+  bool pose_stale = false;
   bool fcl_stale = false;  // `fcl` not yet moved to `pose`
   bool fixed = true;       // not moved by the current query's variables: culled by lo/hi
   [[nodiscard]] bool robot() const noexcept { return kind == BodyKind::kLink || kind == BodyKind::kAttached; }
@@ -150,7 +153,23 @@ std::shared_ptr<fcl::CollisionGeometryd> make_geometry(const Shape& s) {
   return nullptr;
 }
 
+// Moves a robot body to `pose` (of its shape); its FCL object follows only
+// when FCL is asked about it.
+void pose_body(Body& b, const Eigen::Isometry3d& pose) {
+  b.pose = pose;
+  b.centre = b.pose.translation();
+  b.pose_stale = false;
+  b.fcl_stale = true;
+}
+
+// The body's pose, once a query needs more than its bounding sphere.
+Body& with_pose(Body& b) {
+  if (b.pose_stale) pose_body(b, *b.node * b.in_node);
+  return b;
+}
+
 void sync_fcl(Body& b) {
+  with_pose(b);
   if (!b.fcl_stale) return;
   b.fcl->setTransform(fcl::Transform3d(b.pose));
   b.fcl_stale = false;
@@ -160,6 +179,7 @@ void sync_fcl(Body& b) {
 // as a primitive.
 void set_fixed(Body& b, const Eigen::Isometry3d& pose) {
   b.pose = pose;
+  b.pose_stale = false;
   b.fcl_stale = true;
   sync_fcl(b);
   b.fcl->computeAABB();
@@ -179,17 +199,48 @@ Body make_body(BodyKind kind, std::string name, int link, const Shape& shape, co
   b.primitive = true;
   b.shape = shape;
   b.radius = shape.bounding_radius();
-  if (b.robot()) b.cover = cover(shape);
+  if (b.robot()) b.cover = std::make_shared<const Spheres>(cover(shape));
   b.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(shape), fcl::Transform3d(offset));
   if (link < 0) set_fixed(b, offset);
   return b;
 }
 
-std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
+// A copy of robot link body `b` with its own FCL object (and geometry:
+// primitives are cheap to make, and FCL's objects update their geometry's
+// bounds) and the same sphere cover.
+Body copy_body(const Body& b) {
+  Body c;
+  c.kind = b.kind;
+  c.name = b.name;
+  c.object = b.object;
+  c.link = b.link;
+  c.offset = b.offset;
+  c.primitive = b.primitive;
+  c.shape = b.shape;
+  c.radius = b.radius;
+  c.centre = b.centre;
+  c.lo = b.lo;
+  c.hi = b.hi;
+  c.touch_links = b.touch_links;
+  c.cover = b.cover;
+  c.pose = b.pose;
+  c.to_shape = b.to_shape;
+  c.fixed = b.fixed;
+  c.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(b.shape), fcl::Transform3d(b.pose));
+  return c;
+}
+
+// One body per collision primitive of the robot's links.
+std::vector<Body> make_link_bodies(const RobotModel& model) {
   std::vector<Body> bodies;
   for (std::size_t l = 0; l < model.links().size(); ++l)
     for (const auto& g : model.links()[l].collision)
       bodies.push_back(make_body(BodyKind::kLink, "link " + model.links()[l].name, static_cast<int>(l), g.shape, g.origin));
+  return bodies;
+}
+
+// The scene's bodies (held objects, table, objects, octomap) after `bodies`.
+void add_scene_bodies(const Scene& scene, std::vector<Body>& bodies) {
   for (const auto& a : scene.attached()) {
     Body b = make_body(BodyKind::kAttached, "attached " + a.object.name, a.link, a.object.shape, a.object.pose);
     b.object = a.object.name;
@@ -214,6 +265,11 @@ std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
     set_fixed(b, Eigen::Isometry3d::Identity());
     bodies.push_back(std::move(b));
   }
+}
+
+std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
+  std::vector<Body> bodies = make_link_bodies(model);
+  add_scene_bodies(scene, bodies);
   return bodies;
 }
 
@@ -258,15 +314,6 @@ void transform(const Eigen::Isometry3d& t, const Centres& c, Centres& out) {
   for (int k = 0; k < 3; ++k) out.row(k) = R(k, 0) * c.row(0) + R(k, 1) * c.row(1) + R(k, 2) * c.row(2) + p[k];
 }
 
-// Moves a robot body (and its spheres) to `pose` (of its shape);
-// its FCL object follows only when FCL is asked about it.
-void pose_body(Body& b, const Eigen::Isometry3d& pose) {
-  b.pose = pose;
-  b.centre = b.pose.translation();
-  transform(pose, b.cover.centres, b.spheres);
-  b.fcl_stale = true;
-}
-
 // How deep (m) a sphere centre inside its own body must be inside another
 // body for the two to be in contact without asking FCL: well beyond FCL's
 // own tolerances, so that both always agree.
@@ -278,13 +325,13 @@ struct Fine {
   bool deep;     // a point of the body is inside the other: certain contact
 };
 
-// The spheres of moving body `m` against primitive `s` (`to_shape`: root
-// frame -> shape frame): each centre's exact signed distance to the shape,
-// less its radius; the least. A centre that lies in m's own shape and
-// inside `s` proves contact.
+// The spheres of moving body `m` (posed) against primitive `s` (`to_shape`:
+// root frame -> shape frame): each centre's exact signed distance to the
+// shape, less its radius; the least. A centre that lies in m's own shape
+// and inside `s` proves contact.
 Fine spheres_to_shape(const Body& m, const Shape& s, const Eigen::Isometry3d& to_shape) {
   Centres p;
-  transform(to_shape, m.spheres, p);
+  transform(to_shape * m.pose, m.cover->centres, p);
   Row d;
   switch (s.type) {
     case Shape::Type::kBox: {
@@ -300,7 +347,7 @@ Fine spheres_to_shape(const Body& m, const Shape& s, const Eigen::Isometry3d& to
     }
     case Shape::Type::kSphere: d = (p.row(0).square() + p.row(1).square() + p.row(2).square()).sqrt() - s.size.x(); break;
   }
-  return {(d - m.cover.radii).minCoeff(), (d + m.cover.outside).minCoeff() < -kDeep};
+  return {(d - m.cover->radii).minCoeff(), (d + m.cover->outside).minCoeff() < -kDeep};
 }
 
 // Half the width of body `m` along unit direction `n` (root frame).
@@ -452,6 +499,9 @@ struct CollisionChecker::Impl {
       moving.push_back(static_cast<int>(i));
       moving_node.push_back(a);
       moving_offset.push_back(at_q0[static_cast<std::size_t>(a)].inverse() * pose);
+      b.node = &node_poses[static_cast<std::size_t>(a)];
+      b.in_node = moving_offset.back();
+      pose_body(b, pose);
       std::vector<std::pair<int, double>> lv;
       for (const auto& jl : joint_levers(m, b.link, b.offset.translation().norm() + b.radius))
         if (active[static_cast<std::size_t>(jl.first)]) lv.push_back(jl);
@@ -514,13 +564,20 @@ struct CollisionChecker::Impl {
     }
     for (int k = 0; k < 3; ++k) nc[k].resize(static_cast<Eigen::Index>(nodes.size()));
     posed.assign(nm, epoch);
+    stale = false;
     ++epoch;
     near.reserve(np);
   }
 
+  // Full checking (every variable may change), compiled when a query
+  // comes; `stale` until then.
+  bool stale = true;
   void reset() {
     std::vector<bool> all(static_cast<std::size_t>(model->variable_count()), true);
     compile(all, model->default_state(), false);
+  }
+  void ready() {
+    if (stale) reset();
   }
 
   void pose(const Eigen::VectorXd& q) {
@@ -538,10 +595,13 @@ struct CollisionChecker::Impl {
     ++epoch;
   }
 
-  Body& posed_body(Eigen::Index x) {
+  // Moving body x with its bounding sphere's centre where the query puts
+  // it; its pose follows when asked for (with_pose()).
+  Body& placed_body(Eigen::Index x) {
     Body& b = bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(x)])];
     if (posed[static_cast<std::size_t>(x)] != epoch) {
-      pose_body(b, node_poses[static_cast<std::size_t>(moving_node[static_cast<std::size_t>(x)])] * moving_offset[static_cast<std::size_t>(x)]);
+      b.centre = *b.node * b.in_node.translation();
+      b.pose_stale = true;
       posed[static_cast<std::size_t>(x)] = epoch;
     }
     return b;
@@ -549,13 +609,19 @@ struct CollisionChecker::Impl {
 
   // What the spheres say about a checked pair; `coarse` is the bounding
   // volumes' bound.
-  static Fine fine(const Body& a, const Body& b, double coarse) {
+  static Fine fine(Body& a, Body& b, double coarse) {
+    with_pose(a);
+    with_pose(b);
     if (!a.fixed && !b.fixed) {
+      // b's spheres in a's shape frame, against a's own.
+      Centres bs;
+      transform(a.pose.inverse() * b.pose, b.cover->centres, bs);
+      const Centres& as = a.cover->centres;
       double lower = std::numeric_limits<double>::infinity();
-      for (Eigen::Index i = 0; i < a.spheres.cols(); ++i) {
-        const Row d = ((b.spheres.row(0) - a.spheres(0, i)).square() + (b.spheres.row(1) - a.spheres(1, i)).square() +
-                       (b.spheres.row(2) - a.spheres(2, i)).square()).sqrt() - b.cover.radii;
-        lower = std::min(lower, d.minCoeff() - a.cover.radii[i]);
+      for (Eigen::Index i = 0; i < as.cols(); ++i) {
+        const Row d = ((bs.row(0) - as(0, i)).square() + (bs.row(1) - as(1, i)).square() +
+                       (bs.row(2) - as(2, i)).square()).sqrt() - b.cover->radii;
+        lower = std::min(lower, d.minCoeff() - a.cover->radii[i]);
       }
       const bool deep = lower <= 0 && (spheres_to_shape(a, b.shape, b.pose.inverse()).deep ||
                                        spheres_to_shape(b, a.shape, a.pose.inverse()).deep);
@@ -594,7 +660,7 @@ struct CollisionChecker::Impl {
         if (gap[p] <= reach * reach) near.push_back(static_cast<int>(p));
       for (const int x : members[k]) {
         if (near.empty()) break;
-        Body& a = posed_body(x);
+        Body& a = placed_body(x);
         const char* checked = &mf[static_cast<std::size_t>(x) * static_cast<std::size_t>(np)];
         const double r = mr[x];
         for (const int p : near) {
@@ -615,8 +681,8 @@ struct CollisionChecker::Impl {
                                     (nc[2][ix] - nc[2][iy]) * (nc[2][ix] - nc[2][iy])) - node_radius[kx] - node_radius[ky];
         if (dn > v) continue;
       }
-      Body& a = posed_body(x);
-      Body& b = posed_body(y);
+      Body& a = placed_body(x);
+      Body& b = placed_body(y);
       const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
       if (d > v) continue;
       if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}))) return;
@@ -676,23 +742,79 @@ struct CollisionChecker::Impl {
   }
 };
 
-CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) : impl_(std::make_unique<Impl>()) {
-  Impl& m = *impl_;
-  m.model = &model;
-  m.bodies = make_bodies(model, scene);
-  m.reset();  // fixes the bodies no variable moves
-  const auto n = static_cast<int>(m.bodies.size());
+struct RobotCollisionModel::Impl {
+  const RobotModel* model = nullptr;
+  std::vector<Body> links;  // one per link primitive; those no joint moves fixed at their pose
+  std::vector<std::pair<int, int>> pairs;  // checked pairs of them (i < j)
+};
+
+namespace {
+
+// Whether any joint variable moves `link` (the root frame does not move).
+bool link_moves(const RobotModel& model, int link) {
+  for (int l = link; l > 0;) {
+    const Joint& j = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)];
+    if (j.variable >= 0) return true;
+    l = j.parent_link;
+  }
+  return false;
+}
+
+// Whether pair (a, b) is checked on queries: two bodies that never move
+// cannot change their contact, and are checked only if they touch (a
+// broken model or scene).
+bool pair_kept(const RobotModel& model, Body& a, Body& b) {
+  if (!pair_checked(model, a, b)) return false;
+  if (!(a.fixed && b.fixed)) return true;
+  if ((a.lo.array() > b.hi.array()).any() || (b.lo.array() > a.hi.array()).any()) return false;
+  return narrow_phase(a, b);
+}
+
+}  // namespace
+
+RobotCollisionModel::RobotCollisionModel(const RobotModel& model) : impl_(std::make_unique<Impl>()) {
+  Impl& r = *impl_;
+  r.model = &model;
+  r.links = make_link_bodies(model);
+  const LinkPoses poses = forward_kinematics(model, model.default_state());
+  for (Body& b : r.links) {
+    if (link_moves(model, b.link)) b.fixed = false;
+    else set_fixed(b, poses[static_cast<std::size_t>(b.link)] * b.offset);
+  }
+  const auto n = static_cast<int>(r.links.size());
   for (int i = 0; i < n; ++i)
-    for (int j = i + 1; j < n; ++j) {
-      Body& a = m.bodies[static_cast<std::size_t>(i)];
-      Body& b = m.bodies[static_cast<std::size_t>(j)];
-      if (!pair_checked(model, a, b)) continue;
-      // Two bodies that never move: their contact cannot change, and is
-      // checked on every query only if they touch (a broken model).
-      if (a.fixed && b.fixed && !narrow_phase(a, b)) continue;
-      m.all_pairs.emplace_back(i, j);
+    for (int j = i + 1; j < n; ++j)
+      if (pair_kept(model, r.links[static_cast<std::size_t>(i)], r.links[static_cast<std::size_t>(j)])) r.pairs.emplace_back(i, j);
+}
+
+RobotCollisionModel::~RobotCollisionModel() = default;
+RobotCollisionModel::RobotCollisionModel(RobotCollisionModel&&) noexcept = default;
+RobotCollisionModel& RobotCollisionModel::operator=(RobotCollisionModel&&) noexcept = default;
+
+const RobotModel& RobotCollisionModel::model() const noexcept { return *impl_->model; }
+
+CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) : CollisionChecker(RobotCollisionModel(model), scene) {}
+
+CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene& scene) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  const RobotModel& model = robot.model();
+  m.model = &model;
+  const auto& links = robot.impl_->links;
+  m.bodies.reserve(links.size() + scene.attached().size() + scene.objects().size() + 2);
+  for (const Body& b : links) m.bodies.push_back(copy_body(b));
+  add_scene_bodies(scene, m.bodies);
+  m.all_pairs = robot.impl_->pairs;
+  const auto nl = static_cast<int>(links.size()), n = static_cast<int>(m.bodies.size());
+  for (int j = nl; j < n; ++j) {
+    Body& b = m.bodies[static_cast<std::size_t>(j)];
+    if (b.link >= 0) {  // a held object
+      if (link_moves(model, b.link)) b.fixed = false;
+      else set_fixed(b, forward_kinematics(model, model.default_state())[static_cast<std::size_t>(b.link)] * b.offset);
     }
-  m.reset();
+    for (int i = 0; i < j; ++i)
+      if (pair_kept(model, m.bodies[static_cast<std::size_t>(i)], b)) m.all_pairs.emplace_back(i, j);
+  }
+  std::sort(m.all_pairs.begin(), m.all_pairs.end());
 }
 
 CollisionChecker::~CollisionChecker() = default;
@@ -710,12 +832,12 @@ void CollisionChecker::allow_contact(const std::string& object, const std::vecto
         impl_->allowed.emplace_back(std::min(i, j), std::max(i, j));
   }
   if (!found) throw PlanningError(ErrorKind::kUnknownObject, "allow_contact.object", object, "no object of that name in the scene");
-  impl_->reset();
+  impl_->stale = true;
 }
 
 void CollisionChecker::restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q) {
   if (variables.empty()) {
-    impl_->reset();
+    impl_->stale = true;
     return;
   }
   std::vector<bool> active(static_cast<std::size_t>(impl_->model->variable_count()), false);
@@ -724,6 +846,7 @@ void CollisionChecker::restrict_to(const std::vector<int>& variables, const Eige
 }
 
 bool CollisionChecker::in_collision(const Eigen::VectorXd& q) {
+  impl_->ready();
   impl_->pose(q);
   bool hit = false;
   impl_->contacts([&](const Body&, const Body&) {
@@ -734,6 +857,7 @@ bool CollisionChecker::in_collision(const Eigen::VectorXd& q) {
 }
 
 std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::size_t max) {
+  impl_->ready();
   impl_->pose(q);
   std::vector<Contact> out;
   impl_->contacts([&](const Body& a, const Body& b) {
@@ -745,6 +869,7 @@ std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::s
 
 double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
   Impl& m = *impl_;
+  m.ready();
   m.pose(q);
   // Every moving body moves one metre per metre; two of them close at up
   // to twice that.
@@ -754,6 +879,7 @@ double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
 
 double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate, double enough) {
   Impl& m = *impl_;
+  m.ready();
   m.pose(q);
   const auto nm = static_cast<Eigen::Index>(m.moving.size());
   m.speed.resize(nm);
@@ -788,6 +914,7 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
 
 double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
   Impl& m = *impl_;
+  m.ready();
   m.pose(q);
   double c = std::numeric_limits<double>::infinity();
   m.ones.setOnes(static_cast<Eigen::Index>(m.moving.size()));

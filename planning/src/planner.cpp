@@ -288,12 +288,18 @@ class GroupChecker {
   std::mutex mutex_, line_mutex_;
 };
 
+// The checker of the request being planned, for the validity checks a
+// group's space information was set up with once (setting new ones would
+// make OMPL set the space up again on every request, a tenth of a
+// millisecond).
+using CheckerSlot = std::shared_ptr<GroupChecker*>;
+
 class Validator : public ob::MotionValidator {
  public:
-  Validator(const ob::SpaceInformationPtr& si, GroupChecker* c, int n) : ob::MotionValidator(si), c_(c), n_(n) {}
+  Validator(const ob::SpaceInformationPtr& si, CheckerSlot c, int n) : ob::MotionValidator(si), slot_(std::move(c)), n_(n) {}
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const Eigen::VectorXd a = vec(s1), b = vec(s2);
-    const bool ok = c_->motion(a, b);
+    const bool ok = (*slot_)->motion(a, b);
     if (ok) ++valid_;
     else ++invalid_;
     return ok;
@@ -302,18 +308,19 @@ class Validator : public ob::MotionValidator {
     // Only some planners (LazyRRT's relatives) ask where a motion stops;
     // report the last valid point at the check spacing (a motion all of
     // whose points pass is then certified, if the checker certifies).
+    GroupChecker* c = *slot_;
     const Eigen::VectorXd a = vec(s1), b = vec(s2);
-    const int n = c_->segments(a, b);
+    const int n = c->segments(a, b);
     for (int k = 1; k <= n; ++k) {
       const Eigen::VectorXd next = a + (b - a) * (static_cast<double>(k) / n);
-      if (!c_->valid(next)) {
+      if (!c->valid(next)) {
         if (last.first) si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(k - 1) / n, last.first);
         last.second = static_cast<double>(k - 1) / n;
         ++invalid_;
         return false;
       }
     }
-    if (c_->certifies() && !c_->certified(a, b)) {
+    if (c->certifies() && !c->certified(a, b)) {
       // Blocked between two checks: the start is the last point known good.
       if (last.first) si_->copyState(last.first, s1);
       last.second = 0;
@@ -328,7 +335,7 @@ class Validator : public ob::MotionValidator {
   [[nodiscard]] Eigen::VectorXd vec(const ob::State* s) const {
     return Eigen::Map<const Eigen::VectorXd>(s->as<ob::RealVectorStateSpace::StateType>()->values, n_);
   }
-  GroupChecker* c_;
+  CheckerSlot slot_;
   Eigen::Index n_;
 };
 
@@ -357,10 +364,16 @@ struct Request {
   Clock::time_point t0, deadline, plan_deadline;
   std::unique_ptr<GroupChecker> checker;
   Allocator allocate;
-  const ob::SpaceInformationPtr* space = nullptr;  // the group's, set up
 };
 
-ob::SpaceInformationPtr make_space(const RobotModel& m, const Group& g) {
+// A group's OMPL space information, set up once with validity checks that
+// ask the checker in `slot`.
+struct GroupSpace {
+  ob::SpaceInformationPtr si;
+  CheckerSlot slot = std::make_shared<GroupChecker*>(nullptr);
+};
+
+GroupSpace make_space(const RobotModel& m, const Group& g) {
   const auto n = static_cast<unsigned>(g.variables.size());
   auto space = std::make_shared<ob::RealVectorStateSpace>(n);
   ob::RealVectorBounds bounds(n);
@@ -369,14 +382,17 @@ ob::SpaceInformationPtr make_space(const RobotModel& m, const Group& g) {
     bounds.setHigh(i, m.upper()[g.variables[i]]);
   }
   space->setBounds(bounds);
-  auto si = std::make_shared<ob::SpaceInformation>(space);
-  si->setStateValidityChecker([](const ob::State*) { return true; });
-  si->setup();
-  return si;
+  GroupSpace gs;
+  gs.si = std::make_shared<ob::SpaceInformation>(space);
+  gs.si->setStateValidityChecker([slot = gs.slot](const ob::State* s) { return (*slot)->valid(s->as<ob::RealVectorStateSpace::StateType>()->values); });
+  gs.si->setMotionValidator(std::make_shared<Validator>(gs.si, gs.slot, static_cast<int>(n)));
+  gs.si->setup();
+  return gs;
 }
 
-Request prepare(Clock::time_point t0, const RobotModel& m, const Scene& scene, const std::string& group,
+Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Scene& scene, const std::string& group,
                 const Eigen::VectorXd& start, const PlannerOptions& o) {
+  const RobotModel& m = robot.model();
   Request r;
   r.t0 = t0;
   r.model = &m;
@@ -397,7 +413,7 @@ Request prepare(Clock::time_point t0, const RobotModel& m, const Scene& scene, c
   }
   r.allocate = it->second;
   r.start = start;
-  auto checker = std::make_unique<CollisionChecker>(m, scene);
+  auto checker = std::make_unique<CollisionChecker>(robot, scene);
   for (const auto& a : o.allowed_contacts) checker->allow_contact(a.object, a.links);
   const auto cs = checker->contacts(start);
   if (!cs.empty()) bad(ErrorKind::kStartInCollision, "start", "", "the start state is in collision: " + describe(cs));
@@ -442,7 +458,7 @@ void shortcut(std::vector<Eigen::VectorXd>& path, GroupChecker& c, Clock::time_p
   path = std::move(out);
 }
 
-PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions& o) {
+PlanResult plan_in(Request& r, const GroupSpace& space, const Eigen::VectorXd& goal, const PlannerOptions& o) {
   const RobotModel& m = *r.model;
   const std::vector<int>& vars = r.group->variables;
   const auto n = static_cast<Eigen::Index>(vars.size());
@@ -469,14 +485,15 @@ PlanResult plan_in(Request& r, const Eigen::VectorXd& goal, const PlannerOptions
       return std::nullopt;
     }
     // The space and its information are made once per group (their set-up
-    // samples the space and costs about a millisecond); each request brings
-    // its own validity checks.
-    const ob::SpaceInformationPtr& si = *r.space;
-    const auto space = si->getStateSpace();
-    GroupChecker* c = r.checker.get();
-    si->setStateValidityChecker([c](const ob::State* s) { return c->valid(s->as<ob::RealVectorStateSpace::StateType>()->values); });
-    si->setMotionValidator(std::make_shared<Validator>(si, c, static_cast<int>(n)));
-    ob::ScopedState<ob::RealVectorStateSpace> s(space), g(space);
+    // samples the space and costs about a millisecond); this request's
+    // checker answers their validity checks while it plans.
+    const ob::SpaceInformationPtr& si = space.si;
+    struct Use {
+      GroupChecker** slot;
+      ~Use() { *slot = nullptr; }
+    } use{space.slot.get()};
+    *use.slot = r.checker.get();
+    ob::ScopedState<ob::RealVectorStateSpace> s(si->getStateSpace()), g(si->getStateSpace());
     for (Eigen::Index i = 0; i < n; ++i) {
       s[static_cast<unsigned>(i)] = from[i];
       g[static_cast<unsigned>(i)] = goal[i];
@@ -555,18 +572,20 @@ void check_goal(const RobotModel& m, const Group& g, const Eigen::VectorXd& goal
 }  // namespace
 
 struct MotionPlanner::Impl {
-  std::map<std::string, ob::SpaceInformationPtr> spaces;
+  explicit Impl(const RobotModel& model) : robot(model) {}
+  RobotCollisionModel robot;  // the checkers' robot part, for every request
+  std::map<std::string, GroupSpace> spaces;
 };
 
-MotionPlanner::MotionPlanner(const RobotModel& model) : model_(&model), impl_(std::make_unique<Impl>()) {
+MotionPlanner::MotionPlanner(const RobotModel& model) : model_(&model), impl_(std::make_unique<Impl>(model)) {
   // OMPL's informational output would go to stdout on every request.
   ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
   for (const auto& [name, g] : model.groups()) impl_->spaces[name] = make_space(model, g);
   // The first use of a planner pays one-time costs (code, allocators): pay
   // them here rather than in the first request's budget.
   if (!impl_->spaces.empty()) {
-    ob::PlannerPtr warm = std::make_shared<og::RRTConnect>(impl_->spaces.begin()->second);
-    auto pdef = std::make_shared<ob::ProblemDefinition>(impl_->spaces.begin()->second);
+    ob::PlannerPtr warm = std::make_shared<og::RRTConnect>(impl_->spaces.begin()->second.si);
+    auto pdef = std::make_shared<ob::ProblemDefinition>(impl_->spaces.begin()->second.si);
     warm->setProblemDefinition(pdef);
     warm->setup();
   }
@@ -586,19 +605,17 @@ PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group, con
                                const Eigen::VectorXd& goal, const PlannerOptions& o) {
   const auto t0 = Clock::now();
   check_goal(*model_, model_->group(group), goal);
-  Request r = prepare(t0, *model_, scene, group, start, o);
-  r.space = &impl_->spaces.at(group);
+  Request r = prepare(t0, impl_->robot, scene, group, start, o);
   // The start was checked in full: what the goal changes, the restricted
   // checker sees.
   const auto cs = r.checker->contacts(goal);
   if (!cs.empty()) bad(ErrorKind::kGoalInCollision, "goal", "", "the goal state is in collision: " + describe(cs));
-  return plan_in(r, goal, o);
+  return plan_in(r, impl_->spaces.at(group), goal, o);
 }
 
 PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
                                        const Eigen::Isometry3d& target, const PlannerOptions& o) {
-  Request r = prepare(Clock::now(), *model_, scene, group, start, o);
-  r.space = &impl_->spaces.at(group);
+  Request r = prepare(Clock::now(), impl_->robot, scene, group, start, o);
   if (r.group->tip_link < 0) bad(ErrorKind::kBadRequest, "group", group, "a pose goal needs a group that is one chain");
   IkOptions ik;
   ik.seed = o.seed;
@@ -617,7 +634,7 @@ PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& gr
   }
   Eigen::VectorXd goal(static_cast<Eigen::Index>(vars.size()));
   for (std::size_t i = 0; i < vars.size(); ++i) goal[static_cast<Eigen::Index>(i)] = sol.value()[vars[i]];
-  return plan_in(r, goal, o);
+  return plan_in(r, impl_->spaces.at(group), goal, o);
 }
 
 bool trajectory_collision_free(const RobotModel& m, const Scene& scene, const std::string& group, const Eigen::VectorXd& state,

@@ -75,6 +75,33 @@ TEST(Collision, AgreesWithPlainFcl) {
   EXPECT_LT(hits, n * 9 / 10);
 }
 
+// One robot part (built once, as a planner keeps it) serves checkers for
+// different scenes, one after the other and side by side: each agrees with
+// plain FCL on its own scene, and none sees the other's objects.
+TEST(Collision, OneRobotPartServesManyScenes) {
+  const RobotModel& m = robot();
+  const RobotCollisionModel part(m);
+  Scene held = test::table_scene();
+  held.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
+  Eigen::Isometry3d grip = Eigen::Isometry3d::Identity();
+  grip.translation() = Eigen::Vector3d(0, 0, 0.06);
+  held.attach("can", m.tool_link(Hand::kRight), grip.inverse(), m.hand_links(Hand::kRight));
+  Scene walled = test::table_scene();
+  walled.add_object({"wall", Shape::box(0.40, 0.02, 0.40), Eigen::Isometry3d(Eigen::Translation3d(0.6, -0.16, 0.952))});
+  CollisionChecker a(part, held), b(part, walled);
+  reference::CollisionChecker plain_a(m, held), plain_b(m, walled);
+  std::mt19937_64 rng(23);
+  int differ = 0;
+  for (int i = 0; i < 1500; ++i) {
+    const Eigen::VectorXd q = random_arms(m, m.default_state(), m.arm(Hand::kRight).variables, rng);
+    const bool in_a = a.in_collision(q), in_b = b.in_collision(q);
+    ASSERT_EQ(in_a, plain_a.in_collision(q)) << "state " << i;
+    ASSERT_EQ(in_b, plain_b.in_collision(q)) << "state " << i;
+    differ += in_a != in_b ? 1 : 0;
+  }
+  EXPECT_GT(differ, 0);  // the scenes' own objects count, each in its own checker
+}
+
 // The sphere model is conservative: a state its spheres call free is free
 // for plain FCL, on random states of both arms and hands with the table,
 // objects and a held can. How often the spheres cannot tell a free state

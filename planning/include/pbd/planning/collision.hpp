@@ -33,10 +33,39 @@ struct Contact {
 /// "first and second".
 [[nodiscard]] std::string to_string(const Contact& c);
 
+class CollisionChecker;
+
+/// The robot's part of a CollisionChecker: a body per link primitive with
+/// its sphere cover, and the pairs of them that are checked (minus the
+/// SRDF's disabled pairs and pairs of bodies no joint moves). The robot
+/// does not change between scenes, so a planner builds this once and every
+/// checker it makes copies it instead of building it again. `model` must
+/// outlive it and every checker made from it.
+class RobotCollisionModel {
+ public:
+  explicit RobotCollisionModel(const RobotModel& model);
+  ~RobotCollisionModel();
+  RobotCollisionModel(RobotCollisionModel&&) noexcept;
+  RobotCollisionModel& operator=(RobotCollisionModel&&) noexcept;
+  RobotCollisionModel(const RobotCollisionModel&) = delete;
+  RobotCollisionModel& operator=(const RobotCollisionModel&) = delete;
+
+  [[nodiscard]] const RobotModel& model() const noexcept;
+
+ private:
+  friend class CollisionChecker;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 class CollisionChecker {
  public:
-  /// Copies what it needs from both (the scene may change afterwards).
+  /// Copies what it needs from both (the scene may change afterwards);
+  /// `model` must outlive the checker.
   CollisionChecker(const RobotModel& model, const Scene& scene);
+  /// The same, from a robot part built before (cheaper: only the scene's
+  /// bodies and their pairs are new).
+  CollisionChecker(const RobotCollisionModel& robot, const Scene& scene);
   ~CollisionChecker();
   CollisionChecker(CollisionChecker&&) noexcept;
   CollisionChecker& operator=(CollisionChecker&&) noexcept;
