@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "pbd/planning/error.hpp"
@@ -409,6 +410,11 @@ struct CollisionChecker::Impl {
     Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
     int variable = -1;
     bool prismatic = false;
+    // A revolute axis along a frame axis (URDF's usual z): 0, 1, 2 with
+    // `sign` +-1, so that a query turns two columns instead of multiplying
+    // by a rotation matrix; -1 for any other axis.
+    int frame_axis = -1;
+    double sign = 1;
   };
 
   const RobotModel* model = nullptr;
@@ -425,7 +431,14 @@ struct CollisionChecker::Impl {
   std::vector<Eigen::Isometry3d> moving_offset;  // their shape frames in the node frames
   std::vector<int> partners;                  // fixed bodies paired with a moving one
   std::vector<char> mf;                       // checked: [moving * partners + partner]
-  std::vector<std::pair<int, int>> mm;        // checked pairs of moving bodies (moving indices)
+  std::vector<std::pair<int, int>> mm;        // checked pairs of moving bodies (moving indices), by node pair
+  // The node pairs of mm: nodes a <= b, their pairs mm[begin, end).
+  struct NodePair {
+    int a, b;
+    std::size_t begin, end;
+  };
+  std::vector<NodePair> node_pairs;
+  std::vector<double> node_fast;  // per node, the fastest of its bodies (scratch)
   std::vector<std::pair<int, int>> fixed_pairs;  // of two fixed bodies, checked on every query
   // The moving bodies of each node, and a sphere about all of them (centre
   // in the node frame): bounding volumes are culled node by node first.
@@ -473,6 +486,11 @@ struct CollisionChecker::Impl {
       n.rel = (a < 0 ? Eigen::Isometry3d::Identity() : at_q0[static_cast<std::size_t>(a)].inverse()) *
               poses[static_cast<std::size_t>(j.parent_link)] * j.origin;
       n.axis = j.axis;
+      for (int k = 0; k < 3; ++k)
+        if (std::abs(std::abs(j.axis[k]) - 1) < 1e-12) {
+          n.frame_axis = k;
+          n.sign = j.axis[k] > 0 ? 1 : -1;
+        }
       n.variable = j.variable;
       n.prismatic = j.type == JointType::kPrismatic;
       anchor[l] = static_cast<int>(nodes.size());
@@ -545,7 +563,23 @@ struct CollisionChecker::Impl {
     mr.resize(static_cast<Eigen::Index>(nm));
     for (std::size_t x = 0; x < nm; ++x) mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
     gap.resize(static_cast<Eigen::Index>(np));
-    std::sort(mm.begin(), mm.end());
+    // Sorted by (node a, node b, x, y), packed 16 bits each into one key.
+    std::vector<std::uint64_t> keys;
+    keys.reserve(mm.size());
+    for (const auto& [x, y] : mm) {
+      const auto a = static_cast<std::uint64_t>(moving_node[static_cast<std::size_t>(x)]), b = static_cast<std::uint64_t>(moving_node[static_cast<std::size_t>(y)]);
+      keys.push_back(std::min(a, b) << 48 | std::max(a, b) << 32 | static_cast<std::uint64_t>(x) << 16 | static_cast<std::uint64_t>(y));
+    }
+    std::sort(keys.begin(), keys.end());
+    node_pairs.clear();
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      const auto k = keys[i];
+      mm[i] = {static_cast<int>(k >> 16 & 0xffff), static_cast<int>(k & 0xffff)};
+      const int a = static_cast<int>(k >> 48), b = static_cast<int>(k >> 32 & 0xffff);
+      if (node_pairs.empty() || node_pairs.back().a != a || node_pairs.back().b != b) node_pairs.push_back({a, b, i, i});
+      node_pairs.back().end = i + 1;
+    }
+    node_fast.assign(nodes.size(), 0.0);
     members.assign(nodes.size(), {});
     for (std::size_t x = 0; x < nm; ++x) members[static_cast<std::size_t>(moving_node[x])].push_back(static_cast<int>(x));
     node_centre.assign(nodes.size(), Eigen::Vector3d::Zero());
@@ -584,8 +618,18 @@ struct CollisionChecker::Impl {
     for (std::size_t k = 0; k < nodes.size(); ++k) {
       const Node& n = nodes[k];
       Eigen::Isometry3d t = n.parent < 0 ? n.rel : node_poses[static_cast<std::size_t>(n.parent)] * n.rel;
-      if (n.prismatic) t.translation() += t.linear() * (n.axis * q[n.variable]);
-      else t.linear() = t.linear() * Eigen::AngleAxisd(q[n.variable], n.axis).toRotationMatrix();
+      if (n.prismatic) {
+        t.translation() += t.linear() * (n.axis * q[n.variable]);
+      } else if (n.frame_axis >= 0) {
+        // R * rotation about frame axis k: the two other columns turn.
+        const double a = n.sign * q[n.variable], c = std::cos(a), sn = std::sin(a);
+        const int i = (n.frame_axis + 1) % 3, j = (n.frame_axis + 2) % 3;
+        const Eigen::Vector3d ci = t.linear().col(i), cj = t.linear().col(j);
+        t.linear().col(i) = c * ci + sn * cj;
+        t.linear().col(j) = c * cj - sn * ci;
+      } else {
+        t.linear() = t.linear() * Eigen::AngleAxisd(q[n.variable], n.axis).toRotationMatrix();
+      }
       node_poses[k] = t;
     }
     for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -645,11 +689,15 @@ struct CollisionChecker::Impl {
     for (const auto& [i, j] : fixed_pairs)
       if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0)) return;
     const auto np = static_cast<Eigen::Index>(partners.size());
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      double fastest = 0;
+      for (const int x : members[k]) fastest = std::max(fastest, speed[x]);
+      node_fast[k] = fastest;
+    }
     // Per node: the partners near its sphere, then its bodies against those.
     for (std::size_t k = 0; k < members.size() && np > 0; ++k) {
       if (members[k].empty()) continue;
-      double fastest = 0;
-      for (const int x : members[k]) fastest = std::max(fastest, speed[x]);
+      const double fastest = node_fast[k];
       const auto kk = static_cast<Eigen::Index>(k);
       const double cx = nc[0][kk], cy = nc[1][kk], cz = nc[2][kk];
       const double reach = node_radius[k] + t() * fastest;
@@ -672,20 +720,25 @@ struct CollisionChecker::Impl {
         }
       }
     }
-    for (const auto& [x, y] : mm) {
-      const auto kx = static_cast<std::size_t>(moving_node[static_cast<std::size_t>(x)]), ky = static_cast<std::size_t>(moving_node[static_cast<std::size_t>(y)]);
-      const double v = t() * (speed[x] + speed[y]);
-      if (kx != ky) {
-        const auto ix = static_cast<Eigen::Index>(kx), iy = static_cast<Eigen::Index>(ky);
-        const double dn = std::sqrt((nc[0][ix] - nc[0][iy]) * (nc[0][ix] - nc[0][iy]) + (nc[1][ix] - nc[1][iy]) * (nc[1][ix] - nc[1][iy]) +
-                                    (nc[2][ix] - nc[2][iy]) * (nc[2][ix] - nc[2][iy])) - node_radius[kx] - node_radius[ky];
-        if (dn > v) continue;
+    // Pairs of moving bodies, node pair by node pair: the nodes' spheres
+    // first (pairs within one node move apart only with a hand's joints).
+    for (const NodePair& g : node_pairs) {
+      const auto ka = static_cast<std::size_t>(g.a), kb = static_cast<std::size_t>(g.b);
+      if (ka != kb) {
+        const auto ia = static_cast<Eigen::Index>(ka), ib = static_cast<Eigen::Index>(kb);
+        const double dn = std::sqrt((nc[0][ia] - nc[0][ib]) * (nc[0][ia] - nc[0][ib]) + (nc[1][ia] - nc[1][ib]) * (nc[1][ia] - nc[1][ib]) +
+                                    (nc[2][ia] - nc[2][ib]) * (nc[2][ia] - nc[2][ib])) - node_radius[ka] - node_radius[kb];
+        if (dn > t() * (node_fast[ka] + node_fast[kb])) continue;
       }
-      Body& a = placed_body(x);
-      Body& b = placed_body(y);
-      const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
-      if (d > v) continue;
-      if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}))) return;
+      for (std::size_t i = g.begin; i < g.end; ++i) {
+        const auto [x, y] = mm[i];
+        const double v = t() * (speed[x] + speed[y]);
+        Body& a = placed_body(x);
+        Body& b = placed_body(y);
+        const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
+        if (d > v) continue;
+        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}))) return;
+      }
     }
   }
 

@@ -124,7 +124,7 @@ Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::v
 // and distances are measured only up to kEnough (m) of robot motion, which
 // bounds the stretch of a motion one measured state can clear.
 constexpr double kContact = 1e-4;
-constexpr double kEnough = 0.10;
+constexpr double kEnough = 0.30;
 
 // State and motion validity for one group, on a full-state scratch vector.
 class GroupChecker {
