@@ -856,7 +856,6 @@ CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene
   m.bodies.reserve(links.size() + scene.attached().size() + scene.objects().size() + 2);
   for (const Body& b : links) m.bodies.push_back(copy_body(b));
   add_scene_bodies(scene, m.bodies);
-  m.all_pairs = robot.impl_->pairs;
   const auto nl = static_cast<int>(links.size()), n = static_cast<int>(m.bodies.size());
   for (int j = nl; j < n; ++j) {
     Body& b = m.bodies[static_cast<std::size_t>(j)];
@@ -864,10 +863,17 @@ CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene
       if (link_moves(model, b.link)) b.fixed = false;
       else set_fixed(b, forward_kinematics(model, model.default_state())[static_cast<std::size_t>(b.link)] * b.offset);
     }
-    for (int i = 0; i < j; ++i)
-      if (pair_kept(model, m.bodies[static_cast<std::size_t>(i)], b)) m.all_pairs.emplace_back(i, j);
   }
-  std::sort(m.all_pairs.begin(), m.all_pairs.end());
+  // In (i, j) order: the robot's pairs of body i (sorted), then i with
+  // each scene body.
+  const auto& robot_pairs = robot.impl_->pairs;
+  m.all_pairs.reserve(robot_pairs.size() + static_cast<std::size_t>(n * (n - nl)));
+  std::size_t next = 0;
+  for (int i = 0; i < n; ++i) {
+    for (; next < robot_pairs.size() && robot_pairs[next].first == i; ++next) m.all_pairs.push_back(robot_pairs[next]);
+    for (int j = std::max(i + 1, nl); j < n; ++j)
+      if (pair_kept(model, m.bodies[static_cast<std::size_t>(i)], m.bodies[static_cast<std::size_t>(j)])) m.all_pairs.emplace_back(i, j);
+  }
 }
 
 CollisionChecker::~CollisionChecker() = default;
