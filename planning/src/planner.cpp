@@ -122,7 +122,9 @@ Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::v
 
 // Certified motion checks: robot motion under this counts as contact (m),
 // and distances are measured only up to kEnough (m) of robot motion, which
-// bounds the stretch of a motion one measured state can clear.
+// bounds the stretch of a motion one measured state can clear. Larger
+// clears free space with fewer states but measures more pairs per state;
+// 0.3 m took about a third less time over planning_bench than 0.1 m.
 constexpr double kContact = 1e-4;
 constexpr double kEnough = 0.30;
 
