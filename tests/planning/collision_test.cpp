@@ -102,6 +102,45 @@ TEST(Collision, OneRobotPartServesManyScenes) {
   EXPECT_GT(differ, 0);  // the scenes' own objects count, each in its own checker
 }
 
+// time_to_contact is what certified motions step by: along a line from a
+// free state, moving each joint at its rate (either way), plain FCL finds
+// no contact anywhere within the stretch it gives, on random states of the
+// restricted right arm (a held can, the table, objects).
+TEST(Collision, TimeToContactIsALowerBound) {
+  const RobotModel& m = robot();
+  Scene scene = test::table_scene();
+  scene.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
+  Eigen::Isometry3d grip = Eigen::Isometry3d::Identity();
+  grip.translation() = Eigen::Vector3d(0, 0, 0.06);
+  scene.attach("can", m.tool_link(Hand::kRight), grip.inverse(), m.hand_links(Hand::kRight));
+  const std::vector<int>& vars = m.arm(Hand::kRight).variables;
+  CollisionChecker fast(m, scene);
+  fast.restrict_to(vars, m.default_state());
+  reference::CollisionChecker plain(m, scene);
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> unit(0, 1);
+  int measured = 0, near = 0;
+  for (int i = 0; i < 400; ++i) {
+    const Eigen::VectorXd q = random_arms(m, m.default_state(), vars, rng);
+    if (plain.in_collision(q)) continue;
+    Eigen::VectorXd rate = Eigen::VectorXd::Zero(q.size()), dir = rate;
+    for (const int v : vars) {
+      rate[v] = unit(rng);
+      dir[v] = unit(rng) < 0.5 ? -rate[v] : rate[v];
+    }
+    const double t = fast.time_to_contact(q, rate, 1.0);
+    if (t <= 0) continue;
+    ++measured;
+    near += t < 1.0 ? 1 : 0;
+    for (int k = 1; k <= 40; ++k) {
+      const double s = t * k / 40;
+      ASSERT_FALSE(plain.in_collision(q + dir * s)) << "state " << i << ": contact at " << s << " of a stretch of " << t;
+    }
+  }
+  EXPECT_GT(measured, 100);
+  EXPECT_GT(near, 50);  // most stretches end at a body, not at the cap
+}
+
 // The sphere model is conservative: a state its spheres call free is free
 // for plain FCL, on random states of both arms and hands with the table,
 // objects and a held can. How often the spheres cannot tell a free state
