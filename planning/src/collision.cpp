@@ -457,6 +457,11 @@ struct CollisionChecker::Impl {
   // moves it, by variable: a step dq of the variable moves no point of the
   // body further than lever * |dq|.
   std::vector<std::vector<std::pair<int, double>>> levers;
+  // Per moving body, the node of each of its levers' variables, and each
+  // lever's share of the body's speed on the current query (scratch).
+  std::vector<std::vector<int>> lever_nodes;
+  std::vector<std::vector<double>> lever_speed;
+  std::vector<double> axis_gap;  // [node * nodes + ancestor node]: node sphere centre to the ancestor's axis (scratch)
   Eigen::ArrayXd ones, speed;  // per moving body, scratch
 
   bool is_allowed(int i, int j) const {
@@ -502,6 +507,11 @@ struct CollisionChecker::Impl {
     moving_node.clear();
     moving_offset.clear();
     levers.clear();
+    lever_nodes.clear();
+    lever_speed.clear();
+    std::vector<int> var_node(static_cast<std::size_t>(m.variable_count()), -1);
+    for (std::size_t k = 0; k < nodes.size(); ++k) var_node[static_cast<std::size_t>(nodes[k].variable)] = static_cast<int>(k);
+    axis_gap.assign(nodes.size() * nodes.size(), 0.0);
     std::vector<int> index(bodies.size(), -1);  // moving or partner index
     for (std::size_t i = 0; i < bodies.size(); ++i) {
       Body& b = bodies[i];
@@ -523,6 +533,10 @@ struct CollisionChecker::Impl {
       std::vector<std::pair<int, double>> lv;
       for (const auto& jl : joint_levers(m, b.link, b.offset.translation().norm() + b.radius))
         if (active[static_cast<std::size_t>(jl.first)]) lv.push_back(jl);
+      std::vector<int> ln;
+      for (const auto& [var, lever] : lv) ln.push_back(var_node[static_cast<std::size_t>(var)]);
+      lever_nodes.push_back(std::move(ln));
+      lever_speed.emplace_back(lv.size(), 0.0);
       levers.push_back(std::move(lv));
     }
     const std::size_t nm = moving.size();
@@ -942,26 +956,56 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
   m.pose(q);
   const auto nm = static_cast<Eigen::Index>(m.moving.size());
   m.speed.resize(nm);
+  // How far each node's sphere is from the axis of every joint above it
+  // (revolute ones; the node's own included), now.
+  const std::size_t nn = m.nodes.size();
+  for (std::size_t k = 0; k < nn; ++k) {
+    if (m.members[k].empty()) continue;
+    const auto kk = static_cast<Eigen::Index>(k);
+    const Eigen::Vector3d c(m.nc[0][kk], m.nc[1][kk], m.nc[2][kk]);
+    for (int j = static_cast<int>(k); j >= 0; j = m.nodes[static_cast<std::size_t>(j)].parent) {
+      const auto& t = m.node_poses[static_cast<std::size_t>(j)];
+      const Eigen::Vector3d d = c - t.translation(), a = t.linear() * m.nodes[static_cast<std::size_t>(j)].axis;
+      m.axis_gap[k * nn + static_cast<std::size_t>(j)] = (d - d.dot(a) * a).norm() + m.node_radius[k];
+    }
+  }
   for (Eigen::Index x = 0; x < nm; ++x) {
+    const auto ux = static_cast<std::size_t>(x);
+    const auto& lv = m.levers[ux];
+    // A joint moves a point at most its distance from the joint's axis
+    // per radian. Over the stretch the distance grows by at most how far
+    // the joints below move the point, which the chain levers bound by
+    // enough * (their speed): so each lever is at most the node sphere's
+    // distance from the axis now, plus that.
+    double chain = 0;
+    for (const auto& [var, lever] : lv) chain += lever * std::abs(rate[var]);
+    const double slack = enough * chain;
+    const std::size_t k = static_cast<std::size_t>(m.moving_node[ux]);
     double v = 0;
-    for (const auto& [var, lever] : m.levers[static_cast<std::size_t>(x)]) v += lever * std::abs(rate[var]);
+    for (std::size_t i = 0; i < lv.size(); ++i) {
+      const auto [var, lever] = lv[i];
+      const std::size_t j = static_cast<std::size_t>(m.lever_nodes[ux][i]);
+      const double arm = m.nodes[j].prismatic ? lever : std::min(lever, m.axis_gap[k * nn + j] + slack);
+      m.lever_speed[ux][i] = arm * std::abs(rate[var]);
+      v += m.lever_speed[ux][i];
+    }
     m.speed[x] = v;
   }
   // Joints that carry both bodies of a pair move them rigidly together,
   // which leaves their distance as it is: only the others count.
-  return m.advance(m.speed, enough, [&m, &rate](Eigen::Index x, Eigen::Index y) {
+  return m.advance(m.speed, enough, [&m](Eigen::Index x, Eigen::Index y) {
     if (y < 0) return m.speed[x];
     const auto& a = m.levers[static_cast<std::size_t>(x)];
     const auto& b = m.levers[static_cast<std::size_t>(y)];
+    const auto& sa = m.lever_speed[static_cast<std::size_t>(x)];
+    const auto& sb = m.lever_speed[static_cast<std::size_t>(y)];
     double v = 0;
     std::size_t i = 0, j = 0;
     while (i < a.size() || j < b.size()) {
       if (j == b.size() || (i < a.size() && a[i].first < b[j].first)) {
-        v += a[i].second * std::abs(rate[a[i].first]);
-        ++i;
+        v += sa[i++];
       } else if (i == a.size() || b[j].first < a[i].first) {
-        v += b[j].second * std::abs(rate[b[j].first]);
-        ++j;
+        v += sb[j++];
       } else {
         ++i;
         ++j;
