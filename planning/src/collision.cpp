@@ -12,13 +12,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "pbd/planning/error.hpp"
 #include "pbd/planning/kinematics.hpp"
 
 namespace pbd::planning {
-
 std::string to_string(const Contact& c) { return c.first + " and " + c.second; }
 
 namespace {
@@ -132,10 +132,14 @@ struct Body {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();          // of the sphere, root frame
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // world AABB (fixed bodies)
   std::vector<int> touch_links;                              // kAttached
-  Spheres cover;                 // robot bodies, shape frame
-  Centres spheres;               // the cover where the body is now, root frame (moving bodies)
+  std::shared_ptr<const Spheres> cover;  // robot bodies, shape frame (shared by copies)
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();     // of the shape, root frame
   Eigen::Isometry3d to_shape = Eigen::Isometry3d::Identity(); // root frame -> shape frame (fixed bodies)
+  // A moving body's pose is found only once a query looks past its
+  // bounding sphere: until then `pose` is stale and is `*node * in_node`.
+  const Eigen::Isometry3d* node = nullptr;
+  Eigen::Isometry3d in_node = Eigen::Isometry3d::Identity();
+  bool pose_stale = false;
   bool fcl_stale = false;  // `fcl` not yet moved to `pose`
   bool fixed = true;       // not moved by the current query's variables: culled by lo/hi
   [[nodiscard]] bool robot() const noexcept { return kind == BodyKind::kLink || kind == BodyKind::kAttached; }
@@ -150,7 +154,23 @@ std::shared_ptr<fcl::CollisionGeometryd> make_geometry(const Shape& s) {
   return nullptr;
 }
 
+// Moves a robot body to `pose` (of its shape); its FCL object follows only
+// when FCL is asked about it.
+void pose_body(Body& b, const Eigen::Isometry3d& pose) {
+  b.pose = pose;
+  b.centre = b.pose.translation();
+  b.pose_stale = false;
+  b.fcl_stale = true;
+}
+
+// The body's pose, once a query needs more than its bounding sphere.
+Body& with_pose(Body& b) {
+  if (b.pose_stale) pose_body(b, *b.node * b.in_node);
+  return b;
+}
+
 void sync_fcl(Body& b) {
+  with_pose(b);
   if (!b.fcl_stale) return;
   b.fcl->setTransform(fcl::Transform3d(b.pose));
   b.fcl_stale = false;
@@ -160,6 +180,7 @@ void sync_fcl(Body& b) {
 // as a primitive.
 void set_fixed(Body& b, const Eigen::Isometry3d& pose) {
   b.pose = pose;
+  b.pose_stale = false;
   b.fcl_stale = true;
   sync_fcl(b);
   b.fcl->computeAABB();
@@ -179,17 +200,48 @@ Body make_body(BodyKind kind, std::string name, int link, const Shape& shape, co
   b.primitive = true;
   b.shape = shape;
   b.radius = shape.bounding_radius();
-  if (b.robot()) b.cover = cover(shape);
+  if (b.robot()) b.cover = std::make_shared<const Spheres>(cover(shape));
   b.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(shape), fcl::Transform3d(offset));
   if (link < 0) set_fixed(b, offset);
   return b;
 }
 
-std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
+// A copy of robot link body `b` with its own FCL object (and geometry:
+// primitives are cheap to make, and FCL's objects update their geometry's
+// bounds) and the same sphere cover.
+Body copy_body(const Body& b) {
+  Body c;
+  c.kind = b.kind;
+  c.name = b.name;
+  c.object = b.object;
+  c.link = b.link;
+  c.offset = b.offset;
+  c.primitive = b.primitive;
+  c.shape = b.shape;
+  c.radius = b.radius;
+  c.centre = b.centre;
+  c.lo = b.lo;
+  c.hi = b.hi;
+  c.touch_links = b.touch_links;
+  c.cover = b.cover;
+  c.pose = b.pose;
+  c.to_shape = b.to_shape;
+  c.fixed = b.fixed;
+  c.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(b.shape), fcl::Transform3d(b.pose));
+  return c;
+}
+
+// One body per collision primitive of the robot's links.
+std::vector<Body> make_link_bodies(const RobotModel& model) {
   std::vector<Body> bodies;
   for (std::size_t l = 0; l < model.links().size(); ++l)
     for (const auto& g : model.links()[l].collision)
       bodies.push_back(make_body(BodyKind::kLink, "link " + model.links()[l].name, static_cast<int>(l), g.shape, g.origin));
+  return bodies;
+}
+
+// The scene's bodies (held objects, table, objects, octomap) after `bodies`.
+void add_scene_bodies(const Scene& scene, std::vector<Body>& bodies) {
   for (const auto& a : scene.attached()) {
     Body b = make_body(BodyKind::kAttached, "attached " + a.object.name, a.link, a.object.shape, a.object.pose);
     b.object = a.object.name;
@@ -214,6 +266,11 @@ std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
     set_fixed(b, Eigen::Isometry3d::Identity());
     bodies.push_back(std::move(b));
   }
+}
+
+std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
+  std::vector<Body> bodies = make_link_bodies(model);
+  add_scene_bodies(scene, bodies);
   return bodies;
 }
 
@@ -258,15 +315,6 @@ void transform(const Eigen::Isometry3d& t, const Centres& c, Centres& out) {
   for (int k = 0; k < 3; ++k) out.row(k) = R(k, 0) * c.row(0) + R(k, 1) * c.row(1) + R(k, 2) * c.row(2) + p[k];
 }
 
-// Moves a robot body (and its spheres) to `pose` (of its shape);
-// its FCL object follows only when FCL is asked about it.
-void pose_body(Body& b, const Eigen::Isometry3d& pose) {
-  b.pose = pose;
-  b.centre = b.pose.translation();
-  transform(pose, b.cover.centres, b.spheres);
-  b.fcl_stale = true;
-}
-
 // How deep (m) a sphere centre inside its own body must be inside another
 // body for the two to be in contact without asking FCL: well beyond FCL's
 // own tolerances, so that both always agree.
@@ -278,13 +326,13 @@ struct Fine {
   bool deep;     // a point of the body is inside the other: certain contact
 };
 
-// The spheres of moving body `m` against primitive `s` (`to_shape`: root
-// frame -> shape frame): each centre's exact signed distance to the shape,
-// less its radius; the least. A centre that lies in m's own shape and
-// inside `s` proves contact.
+// The spheres of moving body `m` (posed) against primitive `s` (`to_shape`:
+// root frame -> shape frame): each centre's exact signed distance to the
+// shape, less its radius; the least. A centre that lies in m's own shape
+// and inside `s` proves contact.
 Fine spheres_to_shape(const Body& m, const Shape& s, const Eigen::Isometry3d& to_shape) {
   Centres p;
-  transform(to_shape, m.spheres, p);
+  transform(to_shape * m.pose, m.cover->centres, p);
   Row d;
   switch (s.type) {
     case Shape::Type::kBox: {
@@ -300,7 +348,7 @@ Fine spheres_to_shape(const Body& m, const Shape& s, const Eigen::Isometry3d& to
     }
     case Shape::Type::kSphere: d = (p.row(0).square() + p.row(1).square() + p.row(2).square()).sqrt() - s.size.x(); break;
   }
-  return {(d - m.cover.radii).minCoeff(), (d + m.cover.outside).minCoeff() < -kDeep};
+  return {(d - m.cover->radii).minCoeff(), (d + m.cover->outside).minCoeff() < -kDeep};
 }
 
 // Half the width of body `m` along unit direction `n` (root frame).
@@ -362,6 +410,11 @@ struct CollisionChecker::Impl {
     Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
     int variable = -1;
     bool prismatic = false;
+    // A revolute axis along a frame axis (URDF's usual z): 0, 1, 2 with
+    // `sign` +-1, so that a query turns two columns instead of multiplying
+    // by a rotation matrix; -1 for any other axis.
+    int frame_axis = -1;
+    double sign = 1;
   };
 
   const RobotModel* model = nullptr;
@@ -378,7 +431,14 @@ struct CollisionChecker::Impl {
   std::vector<Eigen::Isometry3d> moving_offset;  // their shape frames in the node frames
   std::vector<int> partners;                  // fixed bodies paired with a moving one
   std::vector<char> mf;                       // checked: [moving * partners + partner]
-  std::vector<std::pair<int, int>> mm;        // checked pairs of moving bodies (moving indices)
+  std::vector<std::pair<int, int>> mm;        // checked pairs of moving bodies (moving indices), by node pair
+  // The node pairs of mm: nodes a <= b, their pairs mm[begin, end).
+  struct NodePair {
+    int a, b;
+    std::size_t begin, end;
+  };
+  std::vector<NodePair> node_pairs;
+  std::vector<double> node_fast;  // per node, the fastest of its bodies (scratch)
   std::vector<std::pair<int, int>> fixed_pairs;  // of two fixed bodies, checked on every query
   // The moving bodies of each node, and a sphere about all of them (centre
   // in the node frame): bounding volumes are culled node by node first.
@@ -397,6 +457,11 @@ struct CollisionChecker::Impl {
   // moves it, by variable: a step dq of the variable moves no point of the
   // body further than lever * |dq|.
   std::vector<std::vector<std::pair<int, double>>> levers;
+  // Per moving body, the node of each of its levers' variables, and each
+  // lever's share of the body's speed on the current query (scratch).
+  std::vector<std::vector<int>> lever_nodes;
+  std::vector<std::vector<double>> lever_speed;
+  std::vector<double> axis_gap;  // [node * nodes + ancestor node]: node sphere centre to the ancestor's axis (scratch)
   Eigen::ArrayXd ones, speed;  // per moving body, scratch
 
   bool is_allowed(int i, int j) const {
@@ -426,6 +491,11 @@ struct CollisionChecker::Impl {
       n.rel = (a < 0 ? Eigen::Isometry3d::Identity() : at_q0[static_cast<std::size_t>(a)].inverse()) *
               poses[static_cast<std::size_t>(j.parent_link)] * j.origin;
       n.axis = j.axis;
+      for (int k = 0; k < 3; ++k)
+        if (std::abs(std::abs(j.axis[k]) - 1) < 1e-12) {
+          n.frame_axis = k;
+          n.sign = j.axis[k] > 0 ? 1 : -1;
+        }
       n.variable = j.variable;
       n.prismatic = j.type == JointType::kPrismatic;
       anchor[l] = static_cast<int>(nodes.size());
@@ -437,6 +507,11 @@ struct CollisionChecker::Impl {
     moving_node.clear();
     moving_offset.clear();
     levers.clear();
+    lever_nodes.clear();
+    lever_speed.clear();
+    std::vector<int> var_node(static_cast<std::size_t>(m.variable_count()), -1);
+    for (std::size_t k = 0; k < nodes.size(); ++k) var_node[static_cast<std::size_t>(nodes[k].variable)] = static_cast<int>(k);
+    axis_gap.assign(nodes.size() * nodes.size(), 0.0);
     std::vector<int> index(bodies.size(), -1);  // moving or partner index
     for (std::size_t i = 0; i < bodies.size(); ++i) {
       Body& b = bodies[i];
@@ -452,9 +527,16 @@ struct CollisionChecker::Impl {
       moving.push_back(static_cast<int>(i));
       moving_node.push_back(a);
       moving_offset.push_back(at_q0[static_cast<std::size_t>(a)].inverse() * pose);
+      b.node = &node_poses[static_cast<std::size_t>(a)];
+      b.in_node = moving_offset.back();
+      pose_body(b, pose);
       std::vector<std::pair<int, double>> lv;
       for (const auto& jl : joint_levers(m, b.link, b.offset.translation().norm() + b.radius))
         if (active[static_cast<std::size_t>(jl.first)]) lv.push_back(jl);
+      std::vector<int> ln;
+      for (const auto& [var, lever] : lv) ln.push_back(var_node[static_cast<std::size_t>(var)]);
+      lever_nodes.push_back(std::move(ln));
+      lever_speed.emplace_back(lv.size(), 0.0);
       levers.push_back(std::move(lv));
     }
     const std::size_t nm = moving.size();
@@ -495,7 +577,23 @@ struct CollisionChecker::Impl {
     mr.resize(static_cast<Eigen::Index>(nm));
     for (std::size_t x = 0; x < nm; ++x) mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
     gap.resize(static_cast<Eigen::Index>(np));
-    std::sort(mm.begin(), mm.end());
+    // Sorted by (node a, node b, x, y), packed 16 bits each into one key.
+    std::vector<std::uint64_t> keys;
+    keys.reserve(mm.size());
+    for (const auto& [x, y] : mm) {
+      const auto a = static_cast<std::uint64_t>(moving_node[static_cast<std::size_t>(x)]), b = static_cast<std::uint64_t>(moving_node[static_cast<std::size_t>(y)]);
+      keys.push_back(std::min(a, b) << 48 | std::max(a, b) << 32 | static_cast<std::uint64_t>(x) << 16 | static_cast<std::uint64_t>(y));
+    }
+    std::sort(keys.begin(), keys.end());
+    node_pairs.clear();
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      const auto k = keys[i];
+      mm[i] = {static_cast<int>(k >> 16 & 0xffff), static_cast<int>(k & 0xffff)};
+      const int a = static_cast<int>(k >> 48), b = static_cast<int>(k >> 32 & 0xffff);
+      if (node_pairs.empty() || node_pairs.back().a != a || node_pairs.back().b != b) node_pairs.push_back({a, b, i, i});
+      node_pairs.back().end = i + 1;
+    }
+    node_fast.assign(nodes.size(), 0.0);
     members.assign(nodes.size(), {});
     for (std::size_t x = 0; x < nm; ++x) members[static_cast<std::size_t>(moving_node[x])].push_back(static_cast<int>(x));
     node_centre.assign(nodes.size(), Eigen::Vector3d::Zero());
@@ -514,21 +612,38 @@ struct CollisionChecker::Impl {
     }
     for (int k = 0; k < 3; ++k) nc[k].resize(static_cast<Eigen::Index>(nodes.size()));
     posed.assign(nm, epoch);
+    stale = false;
     ++epoch;
     near.reserve(np);
   }
 
+  // Full checking (every variable may change), compiled when a query
+  // comes; `stale` until then.
+  bool stale = true;
   void reset() {
     std::vector<bool> all(static_cast<std::size_t>(model->variable_count()), true);
     compile(all, model->default_state(), false);
+  }
+  void ready() {
+    if (stale) reset();
   }
 
   void pose(const Eigen::VectorXd& q) {
     for (std::size_t k = 0; k < nodes.size(); ++k) {
       const Node& n = nodes[k];
       Eigen::Isometry3d t = n.parent < 0 ? n.rel : node_poses[static_cast<std::size_t>(n.parent)] * n.rel;
-      if (n.prismatic) t.translation() += t.linear() * (n.axis * q[n.variable]);
-      else t.linear() = t.linear() * Eigen::AngleAxisd(q[n.variable], n.axis).toRotationMatrix();
+      if (n.prismatic) {
+        t.translation() += t.linear() * (n.axis * q[n.variable]);
+      } else if (n.frame_axis >= 0) {
+        // R * rotation about frame axis k: the two other columns turn.
+        const double a = n.sign * q[n.variable], c = std::cos(a), sn = std::sin(a);
+        const int i = (n.frame_axis + 1) % 3, j = (n.frame_axis + 2) % 3;
+        const Eigen::Vector3d ci = t.linear().col(i), cj = t.linear().col(j);
+        t.linear().col(i) = c * ci + sn * cj;
+        t.linear().col(j) = c * cj - sn * ci;
+      } else {
+        t.linear() = t.linear() * Eigen::AngleAxisd(q[n.variable], n.axis).toRotationMatrix();
+      }
       node_poses[k] = t;
     }
     for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -538,10 +653,13 @@ struct CollisionChecker::Impl {
     ++epoch;
   }
 
-  Body& posed_body(Eigen::Index x) {
+  // Moving body x with its bounding sphere's centre where the query puts
+  // it; its pose follows when asked for (with_pose()).
+  Body& placed_body(Eigen::Index x) {
     Body& b = bodies[static_cast<std::size_t>(moving[static_cast<std::size_t>(x)])];
     if (posed[static_cast<std::size_t>(x)] != epoch) {
-      pose_body(b, node_poses[static_cast<std::size_t>(moving_node[static_cast<std::size_t>(x)])] * moving_offset[static_cast<std::size_t>(x)]);
+      b.centre = *b.node * b.in_node.translation();
+      b.pose_stale = true;
       posed[static_cast<std::size_t>(x)] = epoch;
     }
     return b;
@@ -549,13 +667,19 @@ struct CollisionChecker::Impl {
 
   // What the spheres say about a checked pair; `coarse` is the bounding
   // volumes' bound.
-  static Fine fine(const Body& a, const Body& b, double coarse) {
+  static Fine fine(Body& a, Body& b, double coarse) {
+    with_pose(a);
+    with_pose(b);
     if (!a.fixed && !b.fixed) {
+      // b's spheres in a's shape frame, against a's own.
+      Centres bs;
+      transform(a.pose.inverse() * b.pose, b.cover->centres, bs);
+      const Centres& as = a.cover->centres;
       double lower = std::numeric_limits<double>::infinity();
-      for (Eigen::Index i = 0; i < a.spheres.cols(); ++i) {
-        const Row d = ((b.spheres.row(0) - a.spheres(0, i)).square() + (b.spheres.row(1) - a.spheres(1, i)).square() +
-                       (b.spheres.row(2) - a.spheres(2, i)).square()).sqrt() - b.cover.radii;
-        lower = std::min(lower, d.minCoeff() - a.cover.radii[i]);
+      for (Eigen::Index i = 0; i < as.cols(); ++i) {
+        const Row d = ((bs.row(0) - as(0, i)).square() + (bs.row(1) - as(1, i)).square() +
+                       (bs.row(2) - as(2, i)).square()).sqrt() - b.cover->radii;
+        lower = std::min(lower, d.minCoeff() - a.cover->radii[i]);
       }
       const bool deep = lower <= 0 && (spheres_to_shape(a, b.shape, b.pose.inverse()).deep ||
                                        spheres_to_shape(b, a.shape, a.pose.inverse()).deep);
@@ -579,11 +703,15 @@ struct CollisionChecker::Impl {
     for (const auto& [i, j] : fixed_pairs)
       if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0)) return;
     const auto np = static_cast<Eigen::Index>(partners.size());
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      double fastest = 0;
+      for (const int x : members[k]) fastest = std::max(fastest, speed[x]);
+      node_fast[k] = fastest;
+    }
     // Per node: the partners near its sphere, then its bodies against those.
     for (std::size_t k = 0; k < members.size() && np > 0; ++k) {
       if (members[k].empty()) continue;
-      double fastest = 0;
-      for (const int x : members[k]) fastest = std::max(fastest, speed[x]);
+      const double fastest = node_fast[k];
       const auto kk = static_cast<Eigen::Index>(k);
       const double cx = nc[0][kk], cy = nc[1][kk], cz = nc[2][kk];
       const double reach = node_radius[k] + t() * fastest;
@@ -594,7 +722,7 @@ struct CollisionChecker::Impl {
         if (gap[p] <= reach * reach) near.push_back(static_cast<int>(p));
       for (const int x : members[k]) {
         if (near.empty()) break;
-        Body& a = posed_body(x);
+        Body& a = placed_body(x);
         const char* checked = &mf[static_cast<std::size_t>(x) * static_cast<std::size_t>(np)];
         const double r = mr[x];
         for (const int p : near) {
@@ -606,20 +734,25 @@ struct CollisionChecker::Impl {
         }
       }
     }
-    for (const auto& [x, y] : mm) {
-      const auto kx = static_cast<std::size_t>(moving_node[static_cast<std::size_t>(x)]), ky = static_cast<std::size_t>(moving_node[static_cast<std::size_t>(y)]);
-      const double v = t() * (speed[x] + speed[y]);
-      if (kx != ky) {
-        const auto ix = static_cast<Eigen::Index>(kx), iy = static_cast<Eigen::Index>(ky);
-        const double dn = std::sqrt((nc[0][ix] - nc[0][iy]) * (nc[0][ix] - nc[0][iy]) + (nc[1][ix] - nc[1][iy]) * (nc[1][ix] - nc[1][iy]) +
-                                    (nc[2][ix] - nc[2][iy]) * (nc[2][ix] - nc[2][iy])) - node_radius[kx] - node_radius[ky];
-        if (dn > v) continue;
+    // Pairs of moving bodies, node pair by node pair: the nodes' spheres
+    // first (pairs within one node move apart only with a hand's joints).
+    for (const NodePair& g : node_pairs) {
+      const auto ka = static_cast<std::size_t>(g.a), kb = static_cast<std::size_t>(g.b);
+      if (ka != kb) {
+        const auto ia = static_cast<Eigen::Index>(ka), ib = static_cast<Eigen::Index>(kb);
+        const double dn = std::sqrt((nc[0][ia] - nc[0][ib]) * (nc[0][ia] - nc[0][ib]) + (nc[1][ia] - nc[1][ib]) * (nc[1][ia] - nc[1][ib]) +
+                                    (nc[2][ia] - nc[2][ib]) * (nc[2][ia] - nc[2][ib])) - node_radius[ka] - node_radius[kb];
+        if (dn > t() * (node_fast[ka] + node_fast[kb])) continue;
       }
-      Body& a = posed_body(x);
-      Body& b = posed_body(y);
-      const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
-      if (d > v) continue;
-      if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}))) return;
+      for (std::size_t i = g.begin; i < g.end; ++i) {
+        const auto [x, y] = mm[i];
+        const double v = t() * (speed[x] + speed[y]);
+        Body& a = placed_body(x);
+        Body& b = placed_body(y);
+        const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
+        if (d > v) continue;
+        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}))) return;
+      }
     }
   }
 
@@ -676,23 +809,85 @@ struct CollisionChecker::Impl {
   }
 };
 
-CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) : impl_(std::make_unique<Impl>()) {
-  Impl& m = *impl_;
-  m.model = &model;
-  m.bodies = make_bodies(model, scene);
-  m.reset();  // fixes the bodies no variable moves
-  const auto n = static_cast<int>(m.bodies.size());
+struct RobotCollisionModel::Impl {
+  const RobotModel* model = nullptr;
+  std::vector<Body> links;  // one per link primitive; those no joint moves fixed at their pose
+  std::vector<std::pair<int, int>> pairs;  // checked pairs of them (i < j)
+};
+
+namespace {
+
+// Whether any joint variable moves `link` (the root frame does not move).
+bool link_moves(const RobotModel& model, int link) {
+  for (int l = link; l > 0;) {
+    const Joint& j = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)];
+    if (j.variable >= 0) return true;
+    l = j.parent_link;
+  }
+  return false;
+}
+
+// Whether pair (a, b) is checked on queries: two bodies that never move
+// cannot change their contact, and are checked only if they touch (a
+// broken model or scene).
+bool pair_kept(const RobotModel& model, Body& a, Body& b) {
+  if (!pair_checked(model, a, b)) return false;
+  if (!(a.fixed && b.fixed)) return true;
+  if ((a.lo.array() > b.hi.array()).any() || (b.lo.array() > a.hi.array()).any()) return false;
+  return narrow_phase(a, b);
+}
+
+}  // namespace
+
+RobotCollisionModel::RobotCollisionModel(const RobotModel& model) : impl_(std::make_unique<Impl>()) {
+  Impl& r = *impl_;
+  r.model = &model;
+  r.links = make_link_bodies(model);
+  const LinkPoses poses = forward_kinematics(model, model.default_state());
+  for (Body& b : r.links) {
+    if (link_moves(model, b.link)) b.fixed = false;
+    else set_fixed(b, poses[static_cast<std::size_t>(b.link)] * b.offset);
+  }
+  const auto n = static_cast<int>(r.links.size());
   for (int i = 0; i < n; ++i)
-    for (int j = i + 1; j < n; ++j) {
-      Body& a = m.bodies[static_cast<std::size_t>(i)];
-      Body& b = m.bodies[static_cast<std::size_t>(j)];
-      if (!pair_checked(model, a, b)) continue;
-      // Two bodies that never move: their contact cannot change, and is
-      // checked on every query only if they touch (a broken model).
-      if (a.fixed && b.fixed && !narrow_phase(a, b)) continue;
-      m.all_pairs.emplace_back(i, j);
+    for (int j = i + 1; j < n; ++j)
+      if (pair_kept(model, r.links[static_cast<std::size_t>(i)], r.links[static_cast<std::size_t>(j)])) r.pairs.emplace_back(i, j);
+}
+
+RobotCollisionModel::~RobotCollisionModel() = default;
+RobotCollisionModel::RobotCollisionModel(RobotCollisionModel&&) noexcept = default;
+RobotCollisionModel& RobotCollisionModel::operator=(RobotCollisionModel&&) noexcept = default;
+
+const RobotModel& RobotCollisionModel::model() const noexcept { return *impl_->model; }
+
+CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) : CollisionChecker(RobotCollisionModel(model), scene) {}
+
+CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene& scene) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  const RobotModel& model = robot.model();
+  m.model = &model;
+  const auto& links = robot.impl_->links;
+  m.bodies.reserve(links.size() + scene.attached().size() + scene.objects().size() + 2);
+  for (const Body& b : links) m.bodies.push_back(copy_body(b));
+  add_scene_bodies(scene, m.bodies);
+  const auto nl = static_cast<int>(links.size()), n = static_cast<int>(m.bodies.size());
+  for (int j = nl; j < n; ++j) {
+    Body& b = m.bodies[static_cast<std::size_t>(j)];
+    if (b.link >= 0) {  // a held object
+      if (link_moves(model, b.link)) b.fixed = false;
+      else set_fixed(b, forward_kinematics(model, model.default_state())[static_cast<std::size_t>(b.link)] * b.offset);
     }
-  m.reset();
+  }
+  // In (i, j) order: the robot's pairs of body i (sorted), then i with
+  // each scene body.
+  const auto& robot_pairs = robot.impl_->pairs;
+  m.all_pairs.reserve(robot_pairs.size() + static_cast<std::size_t>(n * (n - nl)));
+  std::size_t next = 0;
+  for (int i = 0; i < n; ++i) {
+    for (; next < robot_pairs.size() && robot_pairs[next].first == i; ++next) m.all_pairs.push_back(robot_pairs[next]);
+    for (int j = std::max(i + 1, nl); j < n; ++j)
+      if (pair_kept(model, m.bodies[static_cast<std::size_t>(i)], m.bodies[static_cast<std::size_t>(j)])) m.all_pairs.emplace_back(i, j);
+  }
 }
 
 CollisionChecker::~CollisionChecker() = default;
@@ -710,12 +905,12 @@ void CollisionChecker::allow_contact(const std::string& object, const std::vecto
         impl_->allowed.emplace_back(std::min(i, j), std::max(i, j));
   }
   if (!found) throw PlanningError(ErrorKind::kUnknownObject, "allow_contact.object", object, "no object of that name in the scene");
-  impl_->reset();
+  impl_->stale = true;
 }
 
 void CollisionChecker::restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q) {
   if (variables.empty()) {
-    impl_->reset();
+    impl_->stale = true;
     return;
   }
   std::vector<bool> active(static_cast<std::size_t>(impl_->model->variable_count()), false);
@@ -724,6 +919,7 @@ void CollisionChecker::restrict_to(const std::vector<int>& variables, const Eige
 }
 
 bool CollisionChecker::in_collision(const Eigen::VectorXd& q) {
+  impl_->ready();
   impl_->pose(q);
   bool hit = false;
   impl_->contacts([&](const Body&, const Body&) {
@@ -734,6 +930,7 @@ bool CollisionChecker::in_collision(const Eigen::VectorXd& q) {
 }
 
 std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::size_t max) {
+  impl_->ready();
   impl_->pose(q);
   std::vector<Contact> out;
   impl_->contacts([&](const Body& a, const Body& b) {
@@ -745,6 +942,7 @@ std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::s
 
 double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
   Impl& m = *impl_;
+  m.ready();
   m.pose(q);
   // Every moving body moves one metre per metre; two of them close at up
   // to twice that.
@@ -754,29 +952,60 @@ double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
 
 double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate, double enough) {
   Impl& m = *impl_;
+  m.ready();
   m.pose(q);
   const auto nm = static_cast<Eigen::Index>(m.moving.size());
   m.speed.resize(nm);
+  // How far each node's sphere is from the axis of every joint above it
+  // (revolute ones; the node's own included), now.
+  const std::size_t nn = m.nodes.size();
+  for (std::size_t k = 0; k < nn; ++k) {
+    if (m.members[k].empty()) continue;
+    const auto kk = static_cast<Eigen::Index>(k);
+    const Eigen::Vector3d c(m.nc[0][kk], m.nc[1][kk], m.nc[2][kk]);
+    for (int j = static_cast<int>(k); j >= 0; j = m.nodes[static_cast<std::size_t>(j)].parent) {
+      const auto& t = m.node_poses[static_cast<std::size_t>(j)];
+      const Eigen::Vector3d d = c - t.translation(), a = t.linear() * m.nodes[static_cast<std::size_t>(j)].axis;
+      m.axis_gap[k * nn + static_cast<std::size_t>(j)] = (d - d.dot(a) * a).norm() + m.node_radius[k];
+    }
+  }
   for (Eigen::Index x = 0; x < nm; ++x) {
+    const auto ux = static_cast<std::size_t>(x);
+    const auto& lv = m.levers[ux];
+    // A joint moves a point at most its distance from the joint's axis
+    // per radian. Over the stretch the distance grows by at most how far
+    // the joints below move the point, which the chain levers bound by
+    // enough * (their speed): so each lever is at most the node sphere's
+    // distance from the axis now, plus that.
+    double chain = 0;
+    for (const auto& [var, lever] : lv) chain += lever * std::abs(rate[var]);
+    const double slack = enough * chain;
+    const std::size_t k = static_cast<std::size_t>(m.moving_node[ux]);
     double v = 0;
-    for (const auto& [var, lever] : m.levers[static_cast<std::size_t>(x)]) v += lever * std::abs(rate[var]);
+    for (std::size_t i = 0; i < lv.size(); ++i) {
+      const auto [var, lever] = lv[i];
+      const std::size_t j = static_cast<std::size_t>(m.lever_nodes[ux][i]);
+      const double arm = m.nodes[j].prismatic ? lever : std::min(lever, m.axis_gap[k * nn + j] + slack);
+      m.lever_speed[ux][i] = arm * std::abs(rate[var]);
+      v += m.lever_speed[ux][i];
+    }
     m.speed[x] = v;
   }
   // Joints that carry both bodies of a pair move them rigidly together,
   // which leaves their distance as it is: only the others count.
-  return m.advance(m.speed, enough, [&m, &rate](Eigen::Index x, Eigen::Index y) {
+  return m.advance(m.speed, enough, [&m](Eigen::Index x, Eigen::Index y) {
     if (y < 0) return m.speed[x];
     const auto& a = m.levers[static_cast<std::size_t>(x)];
     const auto& b = m.levers[static_cast<std::size_t>(y)];
+    const auto& sa = m.lever_speed[static_cast<std::size_t>(x)];
+    const auto& sb = m.lever_speed[static_cast<std::size_t>(y)];
     double v = 0;
     std::size_t i = 0, j = 0;
     while (i < a.size() || j < b.size()) {
       if (j == b.size() || (i < a.size() && a[i].first < b[j].first)) {
-        v += a[i].second * std::abs(rate[a[i].first]);
-        ++i;
+        v += sa[i++];
       } else if (i == a.size() || b[j].first < a[i].first) {
-        v += b[j].second * std::abs(rate[b[j].first]);
-        ++j;
+        v += sb[j++];
       } else {
         ++i;
         ++j;
@@ -788,6 +1017,7 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
 
 double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
   Impl& m = *impl_;
+  m.ready();
   m.pose(q);
   double c = std::numeric_limits<double>::infinity();
   m.ones.setOnes(static_cast<Eigen::Index>(m.moving.size()));

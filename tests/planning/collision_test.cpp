@@ -75,6 +75,72 @@ TEST(Collision, AgreesWithPlainFcl) {
   EXPECT_LT(hits, n * 9 / 10);
 }
 
+// One robot part (built once, as a planner keeps it) serves checkers for
+// different scenes, one after the other and side by side: each agrees with
+// plain FCL on its own scene, and none sees the other's objects.
+TEST(Collision, OneRobotPartServesManyScenes) {
+  const RobotModel& m = robot();
+  const RobotCollisionModel part(m);
+  Scene held = test::table_scene();
+  held.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
+  Eigen::Isometry3d grip = Eigen::Isometry3d::Identity();
+  grip.translation() = Eigen::Vector3d(0, 0, 0.06);
+  held.attach("can", m.tool_link(Hand::kRight), grip.inverse(), m.hand_links(Hand::kRight));
+  Scene walled = test::table_scene();
+  walled.add_object({"wall", Shape::box(0.40, 0.02, 0.40), Eigen::Isometry3d(Eigen::Translation3d(0.6, -0.16, 0.952))});
+  CollisionChecker a(part, held), b(part, walled);
+  reference::CollisionChecker plain_a(m, held), plain_b(m, walled);
+  std::mt19937_64 rng(23);
+  int differ = 0;
+  for (int i = 0; i < 1500; ++i) {
+    const Eigen::VectorXd q = random_arms(m, m.default_state(), m.arm(Hand::kRight).variables, rng);
+    const bool in_a = a.in_collision(q), in_b = b.in_collision(q);
+    ASSERT_EQ(in_a, plain_a.in_collision(q)) << "state " << i;
+    ASSERT_EQ(in_b, plain_b.in_collision(q)) << "state " << i;
+    differ += in_a != in_b ? 1 : 0;
+  }
+  EXPECT_GT(differ, 0);  // the scenes' own objects count, each in its own checker
+}
+
+// time_to_contact is what certified motions step by: along a line from a
+// free state, moving each joint at its rate (either way), plain FCL finds
+// no contact anywhere within the stretch it gives, on random states of the
+// restricted right arm (a held can, the table, objects).
+TEST(Collision, TimeToContactIsALowerBound) {
+  const RobotModel& m = robot();
+  Scene scene = test::table_scene();
+  scene.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
+  Eigen::Isometry3d grip = Eigen::Isometry3d::Identity();
+  grip.translation() = Eigen::Vector3d(0, 0, 0.06);
+  scene.attach("can", m.tool_link(Hand::kRight), grip.inverse(), m.hand_links(Hand::kRight));
+  const std::vector<int>& vars = m.arm(Hand::kRight).variables;
+  CollisionChecker fast(m, scene);
+  fast.restrict_to(vars, m.default_state());
+  reference::CollisionChecker plain(m, scene);
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> unit(0, 1);
+  int measured = 0, near = 0;
+  for (int i = 0; i < 400; ++i) {
+    const Eigen::VectorXd q = random_arms(m, m.default_state(), vars, rng);
+    if (plain.in_collision(q)) continue;
+    Eigen::VectorXd rate = Eigen::VectorXd::Zero(q.size()), dir = rate;
+    for (const int v : vars) {
+      rate[v] = unit(rng);
+      dir[v] = unit(rng) < 0.5 ? -rate[v] : rate[v];
+    }
+    const double t = fast.time_to_contact(q, rate, 1.0);
+    if (t <= 0) continue;
+    ++measured;
+    near += t < 1.0 ? 1 : 0;
+    for (int k = 1; k <= 40; ++k) {
+      const double s = t * k / 40;
+      ASSERT_FALSE(plain.in_collision(q + dir * s)) << "state " << i << ": contact at " << s << " of a stretch of " << t;
+    }
+  }
+  EXPECT_GT(measured, 100);
+  EXPECT_GT(near, 50);  // most stretches end at a body, not at the cap
+}
+
 // The sphere model is conservative: a state its spheres call free is free
 // for plain FCL, on random states of both arms and hands with the table,
 // objects and a held can. How often the spheres cannot tell a free state
