@@ -25,8 +25,30 @@ Eigen::Matrix3d plane_homography(const api::StereoRig& rig, double z_m) {
 
 namespace {
 
-bool candidate(const ObjectRegion& r, const TableScene& scene, const ObjectLocalisationOptions& o) {
-  return static_cast<int>(r.points) >= o.min_region_points && detail::standing(r, scene.table, o.min_height_m, r.mask.height);
+// True when the camera could not have seen the table under the lowest
+// points of `r`: most of their feet (dropped to the plane) are behind
+// something nearer, outside the image or without depth. An object behind a
+// nearer one shows only its upper part and floats in the cloud; a hand or
+// arm over the bare table does not hide the table under it.
+bool foot_hidden(const ObjectRegion& r, const TableScene& scene, const PointCloud& cloud, const TemplateMatcher::Observable& seen) {
+  std::vector<Eigen::Vector3d> points;
+  detail::region_points(cloud, r, 2000, points);
+  const double low = scene.table.height(r.extent.min()) + 0.01;
+  int feet = 0, hidden = 0;
+  for (const auto& p : points) {
+    if (scene.table.height(p) > low) continue;
+    ++feet;
+    hidden += seen(detail::on_plane(scene.table, p.head<2>())) ? 0 : 1;
+  }
+  return feet > 0 && 2 * hidden > feet;
+}
+
+// A region that stands on the table or has its foot hidden is an object
+// seen whole or behind another; a floating one may be the hand or the arm
+// (detail::standing, foot_hidden()).
+bool on_table(const ObjectRegion& r, const TableScene& scene, const PointCloud& cloud, const TemplateMatcher::Observable& seen,
+              const ObjectLocalisationOptions& o) {
+  return detail::standing(r, scene.table, o.min_height_m, r.mask.height) || foot_hidden(r, scene, cloud, seen);
 }
 
 void check_size(const TableScene& scene, int width, int height) {
@@ -91,7 +113,7 @@ api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, c
   check_size(scene, width, height);
   api::ImageGray8 out(width, height, 1, 0);
   for (const auto& r : scene.objects) {
-    if (!candidate(r, scene, o)) continue;
+    if (static_cast<int>(r.points) < o.min_region_points) continue;
     for (std::size_t i = 0; i < out.data.size(); ++i) out.data[i] |= r.mask.data[i];
   }
   return out;
@@ -127,7 +149,14 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
   const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
   // A template point counts as seen only where the depth image could show it.
   const auto seen = detail::observable(rig, cloud, o.crop_margin_m);
+  // A fit counts only when its footprint overlaps the region's extent: fits
+  // from different starts see different crops of the region, and a crop
+  // of a few points lets the template slide off the object at a low
+  // likelihood.
+  Eigen::AlignedBox2d on_region(region.extent.min().head<2>(), region.extent.max().head<2>());
+  on_region.min().array() -= radius, on_region.max().array() += radius;
   std::optional<TemplateMatch> best;
+  bool best_on = false;
   for (const Eigen::Vector3d& start : all) {
     near.clear();
     for (const auto& p : points) {
@@ -140,7 +169,8 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
     for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
     near.resize(kept);
     const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), seen);
-    if (!best || m.likelihood < best->likelihood) best = m;
+    const bool on = on_region.contains(m.table_from_object.translation().head<2>());
+    if (!best || (on && !best_on) || (on == best_on && m.likelihood < best->likelihood)) best = m, best_on = on;
   }
   return best;
 }
@@ -184,6 +214,12 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   if (votes.votes.empty()) throw PerceptionError(ErrorCode::kBadOption, "votes", "empty", "the vote matrix has no cell");
   check_fit(matcher, template_index, o);
   if (!(o.vote_tie >= 0 && o.vote_tie < 1)) throw PerceptionError(ErrorCode::kBadOption, "vote_tie", std::to_string(o.vote_tie), "must be in [0, 1)");
+  if (!(o.max_colour_distance >= 0)) {
+    throw PerceptionError(ErrorCode::kBadOption, "max_colour_distance", std::to_string(o.max_colour_distance), "must be >= 0");
+  }
+  if (!(o.floating_colour_distance >= 0)) {
+    throw PerceptionError(ErrorCode::kBadOption, "floating_colour_distance", std::to_string(o.floating_colour_distance), "must be >= 0");
+  }
   if (region_models.size() != scene.objects.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
@@ -197,11 +233,19 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   };
 
   ObjectLocation out;
-  std::vector<double> peak(scene.objects.size(), 0.0);
+  // A region can win when its colour model is near the object's and it
+  // stands on the table, its foot is hidden, or (a floating region: the
+  // hand, or an object whose foot the stereo lost) its colour is nearer still.
+  std::vector<double> peak(scene.objects.size(), 0.0), colour(scene.objects.size(), std::numeric_limits<double>::infinity());
   double best = 0;
+  const auto seen = detail::observable(rig, cloud, o.crop_margin_m);
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     const auto& r = scene.objects[k];
-    if (!candidate(r, scene, o)) continue;
+    if (static_cast<int>(r.points) < o.min_region_points) continue;
+    if (!region_models[k].cch.counts.empty() && region_models[k].cch.counts.size() == object.cch.counts.size()) {
+      colour[k] = model_distance(region_models[k], object, o.distance);
+    }
+    if (!(colour[k] <= o.max_colour_distance) || (colour[k] > o.floating_colour_distance && !on_table(r, scene, cloud, seen, o))) continue;
     for (int row = 0; row < votes.rows; ++row) {
       for (int col = 0; col < votes.cols; ++col) {
         if (votes.at(col, row) > peak[k] && cell_in(r, col, row)) peak[k] = votes.at(col, row);
@@ -211,10 +255,8 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   }
   double nearest = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
-    if (best <= 0 || peak[k] < (1 - o.vote_tie) * best) continue;
-    const bool described = !region_models[k].cch.counts.empty() && region_models[k].cch.counts.size() == object.cch.counts.size();
-    const double d = described ? model_distance(region_models[k], object, o.distance) : std::numeric_limits<double>::max();
-    if (d < nearest || out.region < 0) nearest = d, out.region = static_cast<int>(k);
+    if (best <= 0 || peak[k] <= 0 || peak[k] < (1 - o.vote_tie) * best) continue;
+    if (colour[k] < nearest || out.region < 0) nearest = colour[k], out.region = static_cast<int>(k);
   }
   if (out.region < 0) {
     out.image = localise(votes, o.grow_fraction);

@@ -78,6 +78,12 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   bad.vote_tie = 1.0;
   EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, bad); }),
             ErrorCode::kBadOption);
+  for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::max_colour_distance, &ObjectLocalisationOptions::floating_colour_distance}) {
+    ObjectLocalisationOptions negative;
+    negative.*field = -0.1;
+    EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, negative); }),
+              ErrorCode::kBadOption);
+  }
   EXPECT_EQ(code_of([&] { (void)candidate_mask(seg, 10, 10); }), ErrorCode::kImageSize);
 }
 

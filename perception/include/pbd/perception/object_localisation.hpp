@@ -4,14 +4,19 @@
 // stereo regions of Ogawara et al. §3.4). Scanning the whole image lets a
 // similar-coloured distractor, the table's colour or the hand win the vote,
 // so the object's CCH is scanned only over the stereo pipeline's regions
-// that stand on the table (candidate_mask()); the region holding the
-// strongest vote is the object's (regions whose votes come close compete
-// on the colour model of their whole mask); the votes localised inside it,
-// through the screen-to-table homography of eq. 4 at the object's
-// mid-height, start 3D template matching of the object's template against
-// the region's points, which gives the table position. Without a winning
-// region the votes' localisation through eq. 4 is the answer. Figures:
-// pbd-eval objects.
+// (candidate_mask()). A region can win only when the colour model of its
+// whole mask is near the object's (max_colour_distance: another object's
+// region that holds the strongest vote is not the object) and it stands on
+// the table or its foot is hidden behind something nearer (an object behind
+// another floats in the cloud); a floating region (the hand, the arm, an
+// object whose lower part the stereo lost) only when its colour is nearer
+// still (floating_colour_distance). Of those, the region holding the
+// strongest vote is the object's (regions whose votes come close compete on
+// colour); the votes localised inside it, through the screen-to-table
+// homography of eq. 4 at the object's mid-height, start 3D template
+// matching of the object's template against the region's points, which
+// gives the table position. Without a winning region the votes'
+// localisation through eq. 4 is the answer. Figures: pbd-eval objects.
 
 #include <Eigen/Core>
 #include <cstddef>
@@ -36,8 +41,7 @@ namespace pbd::perception {
 /// How an object is localised.
 struct ObjectLocalisationOptions {
   double grow_fraction = 0.6;  ///< localise()'s region-growing threshold, (0, 1]
-  /// A region takes part when it stands on the table (a floating region is
-  /// the hand or arm) and has at least this many points.
+  /// A region takes part when it has at least this many points.
   int min_region_points = 30;
   double min_height_m = 0.012;  ///< the segmentation's TableOptions::min_height_m (what "stands on the table" is measured from), m
   /// Template matching is given the region's points within the template's
@@ -49,13 +53,25 @@ struct ObjectLocalisationOptions {
   /// region's compete on the colour model of their whole mask: the nearest
   /// to the object's (model_distance()) wins; in [0, 1), 0: the strongest vote alone.
   double vote_tie = 0.15;
+  /// A region farther than this from the object's colour model
+  /// (model_distance() of its whole mask, describe_regions()) never wins:
+  /// it is another object's, whatever its votes (>= 0; chosen on the
+  /// validation seeds 7000-7079, where correctly placed views reach 0.10
+  /// and hand regions lie over 0.10).
+  double max_colour_distance = 0.13;
+  /// A region that neither stands on the table nor has its foot hidden
+  /// (most of its lowest points' feet on the table out of the camera's
+  /// view) wins only when its colour model is within this of the object's:
+  /// the hand or the arm stays out, an object whose lower part the stereo
+  /// lost does not (>= 0).
+  double floating_colour_distance = 0.05;
   RecognitionOptions distance;  ///< weights of model_distance()
   int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
 };
 
 /// The union of the masks of `scene`'s regions that take part in
-/// localisation (standing, at least min_region_points; 255 on their
-/// pixels), `width` x `height`: the mask to scan the image with
+/// localisation (at least min_region_points; 255 on their pixels),
+/// `width` x `height`: the mask to scan the image with
 /// (CchScanner::set_image()). Throws PerceptionError kImageSize when a
 /// region's mask is not that size.
 [[nodiscard]] api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& options = {});
@@ -96,7 +112,10 @@ struct ObjectLocation {
 /// above the template's top, and with template points the depth image
 /// could not show (detail: outside it, no depth, behind something nearer
 /// by crop_margin_m) not counted against it. The fit with the lowest
-/// likelihood, or none when no start had 10 points. Throws PerceptionError
+/// likelihood among those whose centre lies within the footprint radius of
+/// the region's extent (the starts see different crops of the region, and
+/// a crop of a few points lets the template slide off it; any fit when
+/// none does), or none when no start had 10 points. Throws PerceptionError
 /// kBadOption for a bad index or options, kImageSize for a mask not the cloud's size.
 [[nodiscard]] std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
                                                         const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
@@ -133,10 +152,11 @@ struct ObjectLocation {
 /// matrix over the frame's left image (scanned with candidate_mask(), or
 /// over the whole image), `scene` and `cloud` the frame's segmentation and
 /// organised cloud, `region_models` describe_regions() of the frame, `rig`
-/// the frame's rig. The winning region is the candidate holding the
+/// the frame's rig. The winning region is, of the regions that may win
+/// (max_colour_distance, floating_colour_distance), the one holding the
 /// strongest cell (a cell belongs to the region its window centre falls
-/// in), or among candidates within vote_tie of it the one nearest in
-/// colour. Throws PerceptionError kBadOption for an empty vote matrix,
+/// in), or among those within vote_tie of it the one nearest in colour.
+/// Throws PerceptionError kBadOption for an empty vote matrix,
 /// options out of range, a bad template index or region_models not one per
 /// region, kImageSize when the cloud and the region masks differ in size.
 [[nodiscard]] ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,
