@@ -268,7 +268,12 @@ void JobRunner::run_job(Job& job) {
   req.source = const_cast<char*>(job.bundle_path.c_str());
   req.rate = job.rate;
   auto reply = s.play.call(req, seconds(settings_.play_timeout_s));
-  if (!reply) return fail(job, "pbd-devices did not start playing: " + reply.error().message);
+  if (!reply) {
+    if (reply.error().code == common::dds::RequestErrorCode::kNoService) {
+      return fail(job, "pbd-devices is not running (" + reply.error().message + ")");
+    }
+    return fail(job, "pbd-devices did not start playing: " + reply.error().message);
+  }
   if (reply.value()->status != 0) {
     const std::string field = common::str(reply.value()->field);
     return fail(job, "pbd-devices refused the bundle: " + common::str(reply.value()->message) +

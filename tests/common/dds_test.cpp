@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <memory>
 #include <thread>
 
 #include "pbd/common/config.hpp"
@@ -239,6 +240,30 @@ TEST_F(DdsTest, RequestWithoutReplierFailsAsNoService) {
   auto r = client.call(rq, 100ms);
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().code, RequestErrorCode::kNoService);
+}
+
+// A replier that goes away while a call waits for it (its process killed)
+// ends the call as kNoService, not as a timeout at the deadline: the caller
+// can say the service is down.
+TEST_F(DdsTest, ReplierGoneDuringACallFailsAsNoService) {
+  const std::string svc = topic_name("vanishing").substr(3);
+  auto server = std::make_unique<EchoServer>(p_, svc);
+  server->serving = false;
+  Requester<PingReq, PingRep> client(p_, svc);
+  ASSERT_TRUE(client.wait_for_service(kGuard));
+  // Gone a little after the request was sent (before it, the call fails as
+  // kNoService too: either way the code must not be kTimeout).
+  std::thread killer([&] {
+    std::this_thread::sleep_for(200ms);
+    server.reset();
+  });
+  std::vector<std::uint8_t> bytes = {7};
+  PingReq rq = request_with(bytes);
+  auto r = client.call(rq, kGuard);
+  killer.join();
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, RequestErrorCode::kNoService) << r.error().message;
+  EXPECT_NE(r.error().message.find(svc), std::string::npos) << r.error().message;
 }
 
 TEST_F(DdsTest, SilentReplierTimesOutThenStaleReplyIsDiscarded) {

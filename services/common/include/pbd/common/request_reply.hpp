@@ -7,6 +7,7 @@
 // client id and a per-request sequence number; a requester keeps only the
 // reply with its own id and number, so many requesters share one service.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <functional>
@@ -77,7 +78,9 @@ class Requester {
 
   /// Sends `request` (its header is overwritten) and waits up to `timeout`
   /// for the matching reply. Replies to other requesters or to earlier,
-  /// timed-out requests are discarded.
+  /// timed-out requests are discarded. Fails with kNoService when no replier
+  /// is matched, before sending or while waiting (noticed within
+  /// kMatchCheckInterval of DDS reporting the replier gone), else kTimeout.
   api::Result<Owned<Rep>, RequestError> call(Req& request, std::chrono::nanoseconds timeout) {
     using Clock = std::chrono::steady_clock;
     const auto deadline = Clock::now() + timeout;
@@ -97,9 +100,16 @@ class Requester {
           return api::Result<Owned<Rep>, RequestError>::ok(std::move(reply));
         }
       }
+      // A replier that is gone (its process killed, or stopped) will not
+      // answer: say so at once instead of waiting out the deadline. The
+      // waitset wakes only for replies, so the wait is cut into slices.
+      if (!service_matched()) {
+        return api::Result<Owned<Rep>, RequestError>::fail(
+            {RequestErrorCode::kNoService, "the replier of service '" + service_ + "' went away before it replied"});
+      }
       const auto left = deadline - Clock::now();
       if (left <= Clock::duration::zero()) break;
-      waitset_.wait(left);
+      waitset_.wait(std::min<Clock::duration>(left, kMatchCheckInterval));
     }
     return api::Result<Owned<Rep>, RequestError>::fail(
         {RequestErrorCode::kTimeout,
@@ -112,6 +122,9 @@ class Requester {
   [[nodiscard]] std::uint64_t client_id() const noexcept { return client_id_; }
 
  private:
+  /// How often a waiting call() checks that its replier is still matched.
+  static constexpr std::chrono::milliseconds kMatchCheckInterval{100};
+
   std::string service_;
   ServiceTopicNames names_;
   Topic<Req> req_topic_;
