@@ -471,8 +471,10 @@ struct CollisionChecker::Impl {
   // Sets up queries that change only the variables marked in `active`, the
   // others staying as in `q0`. With `restricted`, pairs that no active
   // variable can change are dropped, and so are pairs of two bodies moved
-  // rigidly together (q0 was checked in full).
-  void compile(const std::vector<bool>& active, const Eigen::VectorXd& q0, bool restricted) {
+  // rigidly together: those go to `dropped` (if given), for a check of q0
+  // itself, every body being posed at q0 when this returns.
+  void compile(const std::vector<bool>& active, const Eigen::VectorXd& q0, bool restricted,
+               std::vector<std::pair<int, int>>* dropped = nullptr) {
     const RobotModel& m = *model;
     LinkPoses poses;
     forward_kinematics(m, q0, poses);
@@ -550,9 +552,13 @@ struct CollisionChecker::Impl {
       const Body& b = bodies[static_cast<std::size_t>(j)];
       if (a.fixed && b.fixed) {
         if (!restricted) fixed_pairs.emplace_back(i, j);
+        else if (dropped) dropped->emplace_back(i, j);
       } else if (!a.fixed && !b.fixed) {
         const int x = index[static_cast<std::size_t>(i)], y = index[static_cast<std::size_t>(j)];
-        if (restricted && moving_node[static_cast<std::size_t>(x)] == moving_node[static_cast<std::size_t>(y)]) continue;
+        if (restricted && moving_node[static_cast<std::size_t>(x)] == moving_node[static_cast<std::size_t>(y)]) {
+          if (dropped) dropped->emplace_back(i, j);
+          continue;
+        }
         mm.emplace_back(std::min(x, y), std::max(x, y));
       } else {
         const int f = a.fixed ? i : j;
@@ -685,8 +691,11 @@ struct CollisionChecker::Impl {
                                        spheres_to_shape(b, a.shape, a.pose.inverse()).deep);
       return {std::max(lower, coarse), deep};
     }
-    const Body& m = a.fixed ? b : a;
-    const Body& f = a.fixed ? a : b;
+    // The moving one's spheres (of two fixed ones, a robot body's) against
+    // the other's shape.
+    const bool a_covers = !a.fixed || (b.fixed && a.cover);
+    const Body& m = a_covers ? a : b;
+    const Body& f = a_covers ? b : a;
     if (!f.primitive) return {coarse, false};
     const Fine r = spheres_to_shape(m, f.shape, f.to_shape);
     return {std::max({r.lower, coarse, plane_bound(m, f)}), r.deep};
@@ -787,25 +796,44 @@ struct CollisionChecker::Impl {
     return t;
   }
 
-  // Contact decisions: spheres apart, or a point certainly inside, settle
-  // it; FCL decides the rest.
+  // A contact decision for one pair whose bounding volumes are `coarse`
+  // apart: spheres apart, or a point certainly inside, settle it; FCL
+  // decides the rest.
+  bool touching(Body& a, Body& b, double coarse) {
+    if (coarse > 0) return false;
+    const Fine f = fine(a, b, coarse);
+    if (f.lower > 0) return false;
+    if (f.deep) return true;
+    ++calls;
+    return narrow_phase(a, b);
+  }
+
   template <class F>
   void contacts(F&& on_contact) {
     ones.setOnes(static_cast<Eigen::Index>(moving.size()));
     scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double) {
-      if (coarse > 0) return true;
-      if (a.fixed && b.fixed) {
-        ++calls;
-        return !narrow_phase(a, b) || on_contact(a, b);
-      }
-      const Fine f = fine(a, b, coarse);
-      if (f.lower > 0) return true;
-      if (!f.deep) {
-        ++calls;
-        if (!narrow_phase(a, b)) return true;
-      }
-      return on_contact(a, b);
+      return !touching(a, b, coarse) || on_contact(a, b);
     });
+  }
+
+  // The colliding pairs among `pairs` where the bodies are posed now (at
+  // most `max`), each culled by its bounding volumes first: world boxes for
+  // two fixed bodies, bounding spheres otherwise.
+  std::vector<Contact> contacts_among(const std::vector<std::pair<int, int>>& pairs, std::size_t max) {
+    std::vector<Contact> out;
+    for (const auto& [i, j] : pairs) {
+      if (out.size() >= max) break;
+      Body& a = bodies[static_cast<std::size_t>(i)];
+      Body& b = bodies[static_cast<std::size_t>(j)];
+      double coarse = -std::numeric_limits<double>::infinity();
+      if (a.fixed && b.fixed) {
+        if ((a.lo.array() > b.hi.array()).any() || (b.lo.array() > a.hi.array()).any()) continue;
+      } else {
+        coarse = (with_pose(a).centre - with_pose(b).centre).norm() - a.radius - b.radius;
+      }
+      if (touching(a, b, coarse)) out.push_back({a.name, b.name});
+    }
+    return out;
   }
 };
 
@@ -908,14 +936,16 @@ void CollisionChecker::allow_contact(const std::string& object, const std::vecto
   impl_->stale = true;
 }
 
-void CollisionChecker::restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q) {
+std::vector<Contact> CollisionChecker::restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q, std::size_t max) {
   if (variables.empty()) {
     impl_->stale = true;
-    return;
+    return {};
   }
   std::vector<bool> active(static_cast<std::size_t>(impl_->model->variable_count()), false);
   for (const int v : variables) active.at(static_cast<std::size_t>(v)) = true;
-  impl_->compile(active, q, true);
+  std::vector<std::pair<int, int>> dropped;
+  impl_->compile(active, q, true, &dropped);
+  return impl_->contacts_among(dropped, max);
 }
 
 bool CollisionChecker::in_collision(const Eigen::VectorXd& q) {

@@ -417,9 +417,13 @@ Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Sc
   r.start = start;
   auto checker = std::make_unique<CollisionChecker>(robot, scene);
   for (const auto& a : o.allowed_contacts) checker->allow_contact(a.object, a.links);
-  const auto cs = checker->contacts(start);
+  // The start in full: the pairs the restriction drops (what stays put,
+  // what moves rigidly together), then the restricted checker's, rather
+  // than compiling a checker for every joint only for this one state.
+  auto cs = checker->restrict_to(r.group->variables, start);
+  if (cs.size() < 8)
+    for (auto& c : checker->contacts(start, 8 - cs.size())) cs.push_back(std::move(c));
   if (!cs.empty()) bad(ErrorKind::kStartInCollision, "start", "", "the start state is in collision: " + describe(cs));
-  checker->restrict_to(r.group->variables, start);
   // Planning ends before the budget does (at 90 % of it, at most 50 ms
   // early): OMPL does some work that cannot be interrupted (rebuilding its
   // nearest-neighbour structure in a large tree takes milliseconds), and the

@@ -214,7 +214,8 @@ TEST(Collision, RestrictedCheckerAgreesWithTheFullOne) {
   const Scene scene = test::table_scene();
   CollisionChecker full(m, scene), arm(m, scene);
   const std::vector<int>& vars = m.arm(Hand::kRight).variables;
-  arm.restrict_to(vars, m.default_state());
+  EXPECT_TRUE(arm.restrict_to(vars, m.default_state()).empty());
+  const std::size_t restricting = arm.narrow_phase_calls();  // its check of the dropped pairs
   std::mt19937_64 rng(9);
   int hits = 0;
   for (int i = 0; i < 2000; ++i) {
@@ -227,7 +228,32 @@ TEST(Collision, RestrictedCheckerAgreesWithTheFullOne) {
   // Pairs the arm cannot change are the same in both: the restricted
   // checker drops them unmeasured, and the full one separates them by
   // their spheres, so neither calls FCL more than the other.
-  EXPECT_EQ(arm.narrow_phase_calls(), full.narrow_phase_calls());
+  EXPECT_EQ(arm.narrow_phase_calls() - restricting, full.narrow_phase_calls());
+}
+
+// restrict_to() names the contacts at its state among the pairs it drops
+// (the other arm, the torso, the table; links moved rigidly together), so
+// that with the restricted checker's own contacts it is the full check.
+TEST(Collision, RestrictingReportsTheContactsItDrops) {
+  const RobotModel& m = robot();
+  const Scene scene = test::table_scene();
+  CollisionChecker full(m, scene);
+  const std::vector<int>& right = m.arm(Hand::kRight).variables;
+  std::vector<int> both = right;
+  for (const int v : m.arm(Hand::kLeft).variables) both.push_back(v);
+  std::mt19937_64 rng(31);
+  int hits = 0, dropped_only = 0;
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::VectorXd q = random_arms(m, m.default_state(), both, rng);
+    CollisionChecker arm(m, scene);
+    const auto dropped = arm.restrict_to(right, q);
+    const bool own = arm.in_collision(q);
+    ASSERT_EQ(!dropped.empty() || own, full.in_collision(q)) << "state " << i;
+    hits += full.in_collision(q) ? 1 : 0;
+    dropped_only += !dropped.empty() && !own ? 1 : 0;
+  }
+  EXPECT_GT(hits, 50);
+  EXPECT_GT(dropped_only, 10);  // the left arm alone in contact
 }
 
 TEST(Collision, NamesTheBodiesInContact) {

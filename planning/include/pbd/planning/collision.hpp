@@ -77,10 +77,13 @@ class CollisionChecker {
   void allow_contact(const std::string& object, const std::vector<int>& links);
 
   /// From now on only `variables` change between queries: bodies that no
-  /// variable moves stay where `q` puts them, and pairs of two such bodies
-  /// are no longer checked (check `q` itself in full first). An empty list
-  /// restores full checking.
-  void restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q);
+  /// variable moves stay where `q` puts them, and pairs of two such bodies,
+  /// or of two bodies the variables move rigidly together, are no longer
+  /// checked. Returns the colliding pairs at `q` among those dropped (at
+  /// most `max`): with contacts(q) on the restricted checker, that is the
+  /// full check of `q`. An empty list restores full checking (and returns
+  /// nothing).
+  std::vector<Contact> restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q, std::size_t max = 8);
 
   /// True when state `q` (full state vector, unchecked) is in collision.
   [[nodiscard]] bool in_collision(const Eigen::VectorXd& q);
