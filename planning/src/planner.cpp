@@ -36,6 +36,7 @@
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -49,7 +50,6 @@
 #include "pbd/planning/kinematics.hpp"
 
 namespace pbd::planning {
-
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
 using Clock = std::chrono::steady_clock;
@@ -213,9 +213,16 @@ class GroupChecker {
       return time_to_contact(p, std::min(need, kEnough / L));
     };
     // The ends were checked and may touch an obstacle (a hand at the
-    // object it grasps): step off them by kContact.
+    // object it grasps): step off them by kContact. An end measured for
+    // an earlier motion in (nearly) the same direction, as RRTConnect's
+    // steps towards one target are, is not measured again.
     auto end = [&](double s) {
-      const double t = at(s, 0.5);
+      const Eigen::VectorXd& q = s > 0 ? b : a;
+      double t = recall(q);
+      if (!(t >= 0)) {
+        t = at(s, 0.5);
+        remember(q, t);
+      }
       return t > 0 ? std::max(t, contact) : t;
     };
     const double tb = end(1);
@@ -227,14 +234,58 @@ class GroupChecker {
     for (std::size_t k = 0; k < spans_.size(); ++k) {
       const Span sp = spans_[k];
       if (sp.s1 - sp.s0 <= sp.t0 + sp.t1) continue;
-      const double mid = (sp.s0 + sp.s1) / 2;
-      // Enough at the middle clears both halves at once.
-      const double t = at(mid, (sp.s1 - sp.s0) / 2);
+      // The middle of the part the ends leave uncovered: enough there
+      // clears both halves at once, and that asks no more of it than the
+      // span's middle would (a contact's worth more, for rounding).
+      const double lo = sp.s0 + sp.t0, hi = sp.s1 - sp.t1, mid = (lo + hi) / 2;
+      const double t = at(mid, (hi - lo) / 2 + contact);
       if (t < contact) return false;
       spans_.push_back({sp.s0, mid, sp.t0, t});
       spans_.push_back({mid, sp.s1, t, sp.t1});
     }
     return true;
+  }
+
+  // Ends measured before, with the rates they were measured for (group
+  // values) and time_to_contact's stretch.
+  struct End {
+    Eigen::VectorXd q, rate;
+    double t = 0;
+  };
+  static constexpr std::size_t kEnds = 4;
+
+  // The stretch a remembered end `q` gives for the current rates, or -1.
+  // The bound holds for any motion whose joint speeds are at most its
+  // rates, so with k the largest ratio rate_ / remembered rate, the current
+  // motion is one of those at k times the remembered rates: its stretch is
+  // the remembered one over k. Taken only when the directions agree to
+  // 0.1 % (k is then hardly larger than the smallest ratio).
+  double recall(const Eigen::VectorXd& q) const {
+    for (const End& e : ends_) {
+      if (e.q.size() != q.size() || e.q != q) continue;
+      double most = 0, least = std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i < vars_.size(); ++i) {
+        const double now = rate_[vars_[i]], then = e.rate[static_cast<Eigen::Index>(i)];
+        if (then <= 0) {
+          if (now > 0) return -1;
+          continue;
+        }
+        most = std::max(most, now / then);
+        least = std::min(least, now / then);
+      }
+      if (!(most > 0) || least < 0.999 * most) continue;
+      return e.t <= 0 ? e.t : e.t / most;
+    }
+    return -1;
+  }
+  void remember(const Eigen::VectorXd& q, double t) {
+    if (ends_.size() < kEnds) ends_.emplace_back();
+    End& e = ends_[next_end_];
+    next_end_ = (next_end_ + 1) % kEnds;
+    e.q = q;
+    e.rate.resize(static_cast<Eigen::Index>(vars_.size()));
+    for (std::size_t i = 0; i < vars_.size(); ++i) e.rate[static_cast<Eigen::Index>(i)] = rate_[vars_[i]];
+    e.t = t;
   }
 
   /// The colliding pairs at the group values `g` (input checks: no deadline).
@@ -270,6 +321,8 @@ class GroupChecker {
   Eigen::VectorXd rate_;     // full state: |b - a| of the motion certified
   std::vector<Span> spans_;  // certified()'s work list, kept to save allocations
   std::unordered_set<std::uint64_t> passed_;  // motion_key() of every motion certified
+  std::vector<End> ends_;  // the last kEnds ends certify_line() measured
+  std::size_t next_end_ = 0;
 
   // A hash of the motion's end values (FNV-1a over their bits).
   static std::uint64_t motion_key(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
