@@ -50,6 +50,7 @@
 #include "pbd/planning/kinematics.hpp"
 
 namespace pbd::planning {
+
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
 using Clock = std::chrono::steady_clock;
