@@ -222,12 +222,12 @@ class SqliteStore final : public ModelStore {
     check_existing_file(db_);
     try {
       open();
+      map_wal_index();
     } catch (const StoreOpenError&) {
       throw;
     } catch (const StoreFailure& e) {
       throw StoreOpenError(e.what());
     }
-    map_wal_index();
   }
 
   api::Result<StoredKey, StoreError> put(const api::TaskModel& model, std::optional<int> expected_latest) override {
@@ -499,7 +499,9 @@ class SqliteStore final : public ModelStore {
   // object's mutex, was about 13 % of the gateway's CPU).
   //
   // The wal-index (the "-shm" file, https://www.sqlite.org/walformat.html)
-  // starts with two copies of a 48-byte header, in machine byte order. A
+  // starts with two copies of a 48-byte header, its counters in machine
+  // byte order (the salts are the WAL file header's bytes, big-endian, read
+  // here as machine words: still a different value after each restart). A
   // committing writer, in any process, writes copy 1, a memory barrier, then
   // copy 0, before its COMMIT returns; a new read transaction reads copy 0,
   // a barrier, copy 1, and trusts them only when they are equal (SQLite's

@@ -93,6 +93,12 @@ class Requester {
     writer_.write(request);
     Owned<Rep> reply;
     for (;;) {
+      // A replier that is gone (its process killed, or stopped) will not
+      // answer: say so at once instead of waiting out the deadline. Asked
+      // before the take, so that a reply it sent before it went away is
+      // still taken. The waitset wakes only for replies, so the wait is cut
+      // into slices.
+      const bool gone = !service_matched();
       bool valid = false;
       while (reader_.take_one(reply, valid)) {
         if (valid && reply->header.client_id == client_id_ &&
@@ -100,10 +106,7 @@ class Requester {
           return api::Result<Owned<Rep>, RequestError>::ok(std::move(reply));
         }
       }
-      // A replier that is gone (its process killed, or stopped) will not
-      // answer: say so at once instead of waiting out the deadline. The
-      // waitset wakes only for replies, so the wait is cut into slices.
-      if (!service_matched()) {
+      if (gone) {
         return api::Result<Owned<Rep>, RequestError>::fail(
             {RequestErrorCode::kNoService, "the replier of service '" + service_ + "' went away before it replied"});
       }
