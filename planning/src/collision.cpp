@@ -145,6 +145,11 @@ struct Body {
   [[nodiscard]] bool robot() const noexcept { return kind == BodyKind::kLink || kind == BodyKind::kAttached; }
 };
 
+// Whether the world AABBs of two fixed bodies are apart (then they cannot touch).
+bool boxes_apart(const Body& a, const Body& b) {
+  return (a.lo.array() > b.hi.array()).any() || (b.lo.array() > a.hi.array()).any();
+}
+
 std::shared_ptr<fcl::CollisionGeometryd> make_geometry(const Shape& s) {
   switch (s.type) {
     case Shape::Type::kBox: return std::make_shared<fcl::Boxd>(s.size.x(), s.size.y(), s.size.z());
@@ -827,7 +832,7 @@ struct CollisionChecker::Impl {
       Body& b = bodies[static_cast<std::size_t>(j)];
       double coarse = -std::numeric_limits<double>::infinity();
       if (a.fixed && b.fixed) {
-        if ((a.lo.array() > b.hi.array()).any() || (b.lo.array() > a.hi.array()).any()) continue;
+        if (boxes_apart(a, b)) continue;
       } else {
         coarse = (with_pose(a).centre - with_pose(b).centre).norm() - a.radius - b.radius;
       }
@@ -861,7 +866,7 @@ bool link_moves(const RobotModel& model, int link) {
 bool pair_kept(const RobotModel& model, Body& a, Body& b) {
   if (!pair_checked(model, a, b)) return false;
   if (!(a.fixed && b.fixed)) return true;
-  if ((a.lo.array() > b.hi.array()).any() || (b.lo.array() > a.hi.array()).any()) return false;
+  if (boxes_apart(a, b)) return false;
   return narrow_phase(a, b);
 }
 
