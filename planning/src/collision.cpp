@@ -846,6 +846,7 @@ struct RobotCollisionModel::Impl {
   const RobotModel* model = nullptr;
   std::vector<Body> links;  // one per link primitive; those no joint moves fixed at their pose
   std::vector<std::pair<int, int>> pairs;  // checked pairs of them (i < j)
+  LinkPoses default_poses;  // every link at the model's default state (where unmoved bodies stay)
 };
 
 namespace {
@@ -858,6 +859,14 @@ bool link_moves(const RobotModel& model, int link) {
     l = j.parent_link;
   }
   return false;
+}
+
+// Marks `b` (a link primitive or a held object, on link b.link) moving when
+// a joint variable moves its link, else fixes it where the default state
+// puts it: no joint moves it, so every state does.
+void place_on_link(const RobotModel& model, const LinkPoses& default_poses, Body& b) {
+  if (link_moves(model, b.link)) b.fixed = false;
+  else set_fixed(b, default_poses[static_cast<std::size_t>(b.link)] * b.offset);
 }
 
 // Whether pair (a, b) is checked on queries: two bodies that never move
@@ -876,11 +885,8 @@ RobotCollisionModel::RobotCollisionModel(const RobotModel& model) : impl_(std::m
   Impl& r = *impl_;
   r.model = &model;
   r.links = make_link_bodies(model);
-  const LinkPoses poses = forward_kinematics(model, model.default_state());
-  for (Body& b : r.links) {
-    if (link_moves(model, b.link)) b.fixed = false;
-    else set_fixed(b, poses[static_cast<std::size_t>(b.link)] * b.offset);
-  }
+  r.default_poses = forward_kinematics(model, model.default_state());
+  for (Body& b : r.links) place_on_link(model, r.default_poses, b);
   const auto n = static_cast<int>(r.links.size());
   for (int i = 0; i < n; ++i)
     for (int j = i + 1; j < n; ++j)
@@ -906,10 +912,7 @@ CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene
   const auto nl = static_cast<int>(links.size()), n = static_cast<int>(m.bodies.size());
   for (int j = nl; j < n; ++j) {
     Body& b = m.bodies[static_cast<std::size_t>(j)];
-    if (b.link >= 0) {  // a held object
-      if (link_moves(model, b.link)) b.fixed = false;
-      else set_fixed(b, forward_kinematics(model, model.default_state())[static_cast<std::size_t>(b.link)] * b.offset);
-    }
+    if (b.link >= 0) place_on_link(model, robot.impl_->default_poses, b);  // a held object
   }
   // In (i, j) order: the robot's pairs of body i (sorted), then i with
   // each scene body.
