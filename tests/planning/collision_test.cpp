@@ -28,6 +28,17 @@ Eigen::VectorXd random_arms(const RobotModel& m, const Eigen::VectorXd& base, co
   return q;
 }
 
+// The table scene with a 10 cm can held by `hand`, its centre 6 cm out
+// from the tool along the tool's z axis.
+Scene table_with_held_can(const RobotModel& m, Hand hand) {
+  Scene scene = test::table_scene();
+  scene.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
+  Eigen::Isometry3d grip = Eigen::Isometry3d::Identity();
+  grip.translation() = Eigen::Vector3d(0, 0, 0.06);
+  scene.attach("can", m.tool_link(hand), grip.inverse(), m.hand_links(hand));
+  return scene;
+}
+
 // The right tcp at `p` pointing down, by IK from home.
 Eigen::VectorXd right_hand_at(const Eigen::Vector3d& p) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
@@ -81,11 +92,7 @@ TEST(Collision, AgreesWithPlainFcl) {
 TEST(Collision, OneRobotPartServesManyScenes) {
   const RobotModel& m = robot();
   const RobotCollisionModel part(m);
-  Scene held = test::table_scene();
-  held.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
-  Eigen::Isometry3d grip = Eigen::Isometry3d::Identity();
-  grip.translation() = Eigen::Vector3d(0, 0, 0.06);
-  held.attach("can", m.tool_link(Hand::kRight), grip.inverse(), m.hand_links(Hand::kRight));
+  const Scene held = table_with_held_can(m, Hand::kRight);
   Scene walled = test::table_scene();
   walled.add_object({"wall", Shape::box(0.40, 0.02, 0.40), Eigen::Isometry3d(Eigen::Translation3d(0.6, -0.16, 0.952))});
   CollisionChecker a(part, held), b(part, walled);
@@ -108,11 +115,7 @@ TEST(Collision, OneRobotPartServesManyScenes) {
 // restricted right arm (a held can, the table, objects).
 TEST(Collision, TimeToContactIsALowerBound) {
   const RobotModel& m = robot();
-  Scene scene = test::table_scene();
-  scene.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
-  Eigen::Isometry3d grip = Eigen::Isometry3d::Identity();
-  grip.translation() = Eigen::Vector3d(0, 0, 0.06);
-  scene.attach("can", m.tool_link(Hand::kRight), grip.inverse(), m.hand_links(Hand::kRight));
+  const Scene scene = table_with_held_can(m, Hand::kRight);
   const std::vector<int>& vars = m.arm(Hand::kRight).variables;
   CollisionChecker fast(m, scene);
   fast.restrict_to(vars, m.default_state());
@@ -147,11 +150,7 @@ TEST(Collision, TimeToContactIsALowerBound) {
 // (their overhang) is printed: it is what FCL is still asked about.
 TEST(Collision, SphereModelIsConservative) {
   const RobotModel& m = robot();
-  Scene scene = test::table_scene();
-  scene.add_object({"can", Shape::cylinder(0.03, 0.10), Eigen::Isometry3d::Identity()});
-  Eigen::Isometry3d held = Eigen::Isometry3d::Identity();
-  held.translation() = Eigen::Vector3d(0, 0, 0.06);
-  scene.attach("can", m.tool_link(Hand::kLeft), held.inverse(), m.hand_links(Hand::kLeft));
+  const Scene scene = table_with_held_can(m, Hand::kLeft);
   CollisionChecker fast(m, scene);
   reference::CollisionChecker plain(m, scene);
   std::mt19937_64 rng(17);
