@@ -3,8 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <typeinfo>
+
 #include <nlohmann/json.hpp>
 
+#include "json_mutations.hpp"
 #include "json_schema.hpp"
 #include "pbd/api/error.hpp"
 #include "pbd/api/scene.hpp"
@@ -86,6 +90,30 @@ TEST(SceneCodecTest, ErrorsNameTheField) {
   EXPECT_EQ(with([](json& k) { k["objects"][0]["colour"] = "red"; }), "scene.objects[0].colour");
   EXPECT_EQ(with([](json& k) { k["revision"] = -1; }), "scene.revision");
   EXPECT_EQ(with([](json& k) { k["objects"][0]["label"] = ""; }), "scene.objects[0].label");
+}
+
+// Seeded mutations of a valid scene: read, or refused with an InputError
+// naming a field; never another exception (which a service would answer 500).
+TEST(SceneCodecTest, MutatedScenesAreReadOrRefusedByName) {
+  pbd::test::JsonMutations mutations(pbd::api::to_json(sample()), 1213);
+  int accepted = 0, refused = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const std::string input = mutations.next();
+    try {
+      (void)pbd::api::scene_from_json(json::parse(input), "scene");
+      ++accepted;
+    } catch (const json::parse_error&) {
+      ++refused;  // not JSON at all: the services' body parsing answers that before the codec
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field().rfind("scene", 0), 0u) << "trial " << trial << ": " << e.what();
+      ++refused;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what() << "\n" << input;
+    }
+  }
+  std::printf("%d accepted, %d refused\n", accepted, refused);
+  EXPECT_GT(accepted, 50);
+  EXPECT_GT(refused, 500);
 }
 
 TEST(SceneSchemaTest, WriterOutputConformsAndBadInputIsRejected) {

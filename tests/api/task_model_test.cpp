@@ -4,14 +4,17 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <functional>
+#include <typeinfo>
 
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/error.hpp"
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/task_model.hpp"
+#include "json_mutations.hpp"
 #include "json_schema.hpp"
 
 namespace pbd::api {
@@ -274,6 +277,34 @@ TEST(TaskModelSchemaTest, RejectsWhatTheReaderRejects) {
     EXPECT_THROW((void)task_model_from_json(j), InputError) << i;
     EXPECT_FALSE(schema.validate(j).empty()) << "schema accepts edit " << i;
   }
+}
+
+// Seeded structural and textual mutations of a valid document: the reader
+// either accepts the result (and then writes it back so that it reads again the
+// same) or refuses it with an InputError naming a field. Any other exception
+// (a JSON library type error, an out-of-range index) would reach a service as
+// a 500 instead of a 400 naming the field.
+TEST(TaskModelJsonTest, MutatedDocumentsAreReadOrRefusedByName) {
+  test::JsonMutations mutations(to_json(sample_model()), 20261213);
+  int accepted = 0, refused = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const std::string input = mutations.next();
+    try {
+      const TaskModel m = task_model_from_json_text(input);
+      const json written = to_json(m);
+      EXPECT_EQ(to_json(task_model_from_json(written)), written) << "trial " << trial << ": " << input;
+      ++accepted;
+    } catch (const InputError& e) {
+      EXPECT_FALSE(e.field().empty()) << "trial " << trial << ": " << e.what();
+      ++refused;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what() << "\n" << input;
+    }
+  }
+  // Both outcomes occur: the mutations reach the reader's checks, and some are harmless.
+  std::printf("%d accepted, %d refused\n", accepted, refused);
+  EXPECT_GT(accepted, 100);
+  EXPECT_GT(refused, 1000);
 }
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include <csignal>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <mutex>
 #include <regex>
 #include <sstream>
@@ -34,6 +35,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "json_mutations.hpp"
 #include "json_schema.hpp"
 #include "openapi.hpp"
 #include "pbd/api/model_json.hpp"
@@ -830,6 +832,39 @@ TEST_F(GatewayTest, TasksArePlannedByMotion) {
   json ext = expect_response(get("/v1/plans/plan-ext"), "/v1/plans/{id}", "get", 200);
   EXPECT_EQ(ext.at("plan").at("arm"), "right");
   expect_error(get("/v1/plans/plan-none"), "/v1/plans/{id}", "get", 404, "not_found", "id");
+}
+
+// Seeded mutations of a valid task request (an inline model plus a scene
+// description): each is answered 201 (planned) or 400 with the spec's error
+// body naming a field, never 500, and the gateway keeps answering.
+TEST_F(GatewayTest, MutatedTaskRequestsAreAnsweredByName) {
+  std::string reply_json;
+  PlanTaskPeer motion(participant_, common::kPlanTaskService,
+                      [&](const pbd_msgs_srv_dds__PlanTask_Request_& rq, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
+                        reply_json = json{{"plan_id", common::str(rq.plan_id)}, {"arm", "left"}}.dump();
+                        rp.message = const_cast<char*>("");
+                        rp.field = const_cast<char*>("");
+                        rp.plan_json = const_cast<char*>(reply_json.c_str());
+                      });
+  const json request = {
+      {"model", api::to_json(sample_model(11))},
+      {"scene", {{"objects", {{{"id", "cup-1"}, {"label", "cup"}, {"position", {0.1, 0.2, 0.0}}}}}}}};
+  test::JsonMutations mutations(request, 1215);
+  std::map<int, int> statuses;
+  for (int trial = 0; trial < 300; ++trial) {
+    const std::string body = mutations.next();
+    const auto res = client().Post("/v1/tasks", bearer(kSubmitToken), body, "application/json");
+    ASSERT_TRUE(res) << "trial " << trial << ": no answer to " << body;
+    ++statuses[res->status];
+    if (res->status == 201) continue;
+    const json answer = expect_response(res, "/v1/tasks", "post", 400);
+    if (answer.is_null()) continue;
+    EXPECT_TRUE(answer.at("error").at("field").is_string()) << "trial " << trial << ": " << answer.dump();
+  }
+  EXPECT_GT(statuses[201], 10);
+  EXPECT_GT(statuses[400], 150);
+  EXPECT_EQ(statuses[201] + statuses[400], 300);
+  expect_response(get("/v1/models"), "/v1/models", "get", 200);
 }
 
 TEST_F(GatewayTest, TaskWhileMotionIsDownIs503) {

@@ -13,10 +13,14 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <typeinfo>
+
+#include <nlohmann/json.hpp>
 
 #include "pbd/api/error.hpp"
 #include "pbd/sim/bundle.hpp"
 #include "pbd/sim/tracker.hpp"
+#include "json_mutations.hpp"
 #include "sample_bundle.hpp"
 
 namespace pbd::sim {
@@ -185,6 +189,36 @@ TEST(BundleTest, MalformedManifestIsNamed) {
   const fs::path d5 = write_small("no_manifest");
   fs::remove(d5 / "manifest.json");
   EXPECT_EQ(bundle_error([&] { validate_bundle(d5); }), "manifest.json: missing or unreadable");
+}
+
+// Seeded mutations of a valid manifest: validated, or refused with a
+// BundleError naming the file at fault; never another exception (which the
+// gateway would answer 500 instead of 400).
+TEST(BundleTest, MutatedManifestsAreReadOrRefusedByName) {
+  const fs::path d = write_small("mutated");
+  const std::string good = slurp(d / "manifest.json");
+  test::JsonMutations mutations(nlohmann::json::parse(good), 1214);
+  int accepted = 0, refused = 0, refused_manifest = 0;
+  for (int trial = 0; trial < 600; ++trial) {
+    const std::string input = mutations.next();
+    spit(d / "manifest.json", input);
+    try {
+      (void)validate_bundle(d);
+      BundleReader r(d);
+      ++accepted;
+    } catch (const BundleError& e) {
+      // Mostly the manifest itself; a mangled file name is the named file that is missing.
+      EXPECT_FALSE(e.file().empty()) << "trial " << trial << ": " << e.what();
+      if (e.file() == "manifest.json") ++refused_manifest;
+      ++refused;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what() << "\n" << input;
+    }
+  }
+  std::printf("%d accepted, %d refused (%d naming manifest.json)\n", accepted, refused, refused_manifest);
+  EXPECT_GT(accepted, 10);
+  EXPECT_GT(refused, 300);
+  EXPECT_GT(refused_manifest, 250);
 }
 
 TEST(BundleTest, BadCsvRowIsNamedWithItsLine) {
