@@ -221,6 +221,49 @@ TEST(BundleTest, MutatedManifestsAreReadOrRefusedByName) {
   EXPECT_GT(refused_manifest, 250);
 }
 
+// Seeded damage to an uploaded archive and its CSV streams (bytes changed,
+// cut short): unpacked and validated with its frames decoded, or refused with
+// a BundleError; never another exception, and a refused unpack leaves nothing.
+TEST(BundleTest, DamagedArchivesAreReadOrRefused) {
+  const fs::path d = write_small("damaged_src");
+  const fs::path tar = fresh_dir("damaged_tar");
+  fs::create_directories(tar);
+  write_bundle_tar(d, tar / "b.tar");
+  const std::string good = slurp(tar / "b.tar");
+  std::mt19937_64 rng(1216);
+  int accepted = 0, refused = 0;
+  for (int trial = 0; trial < 150; ++trial) {
+    std::string t = good;
+    if (trial % 3 == 0) {
+      t.resize(std::uniform_int_distribution<std::size_t>(0, good.size() - 1)(rng));
+    } else {  // a few bytes changed: headers, CSV text or PNG data, where they land
+      const int n = trial % 3 == 1 ? 1 : 8;
+      for (int k = 0; k < n; ++k)
+        t[std::uniform_int_distribution<std::size_t>(0, t.size() - 1)(rng)] =
+            static_cast<char>(std::uniform_int_distribution<int>(0, 255)(rng));
+    }
+    spit(tar / "damaged.tar", t);
+    const fs::path dest = fresh_dir("damaged_dest");
+    bool unpacked = false;
+    try {
+      const fs::path root = unpack_bundle_tar(tar / "damaged.tar", dest, 10'000'000);
+      unpacked = true;
+      (void)validate_bundle(root, true);
+      ++accepted;
+    } catch (const BundleError& e) {
+      EXPECT_FALSE(e.file().empty()) << "trial " << trial << ": " << e.what();
+      if (!unpacked) {
+        EXPECT_FALSE(fs::exists(dest)) << "trial " << trial << ": " << e.what();
+      }
+      ++refused;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what();
+    }
+  }
+  std::printf("%d accepted, %d refused\n", accepted, refused);
+  EXPECT_GT(refused, 50);
+}
+
 TEST(BundleTest, BadCsvRowIsNamedWithItsLine) {
   const fs::path d = write_small("csv");
   // Line 33 = sample 31 (line 1 is the header): keep 17 of its 25 values.
