@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <initializer_list>
 #include <limits>
 #include <set>
@@ -643,11 +644,24 @@ SceneDescription scene_from_json(const json& j, const std::string& path) {
     const In label = oi.at("label");
     o.label = label.string();
     if (o.label.empty()) fail(label.path(), label.raw(), "expected a catalogue name or \"unknown\"");
-    o.position = oi.at("position").vec3();
+    const auto within_extent = [](const In& v) {
+      const Eigen::Vector3d xyz = v.vec3();
+      const auto xyz_in = v.array(3);
+      for (int k = 0; k < 3; ++k) {
+        if (std::abs(xyz[k]) > kMaxSceneExtent_m) {
+          char limit[32];
+          std::snprintf(limit, sizeof limit, "%g", kMaxSceneExtent_m);
+          fail(xyz_in[static_cast<std::size_t>(k)].path(), xyz_in[static_cast<std::size_t>(k)].raw(),
+               std::string("expected a value within ±") + limit + " m (the table frame's extent)");
+        }
+      }
+      return xyz;
+    };
+    o.position = within_extent(oi.at("position"));
     if (oi.has("yaw")) o.yaw = oi.at("yaw").number();
     if (oi.has("dimensions")) {
       const In d = oi.at("dimensions");
-      o.dimensions = d.vec3();
+      o.dimensions = within_extent(d);
       if ((o.dimensions.array() < 0).any()) fail(d.path(), d.raw(), "expected dimensions >= 0");
     }
     if (oi.has("hue_histogram")) {

@@ -4,9 +4,33 @@
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/error.hpp"
+#include "pbd/planning/collision.hpp"
 #include "pbd/planning/error.hpp"
 
 namespace pbd::planning {
+
+namespace {
+
+// An object the scene puts where the robot stands at its start state is the
+// scene's fault, not the planner's: throws naming the entry
+// ("scene.objects[1]") rather than the planner's "start".
+void check_objects_clear_of_start(const RobotModel& robot, const Scene& planning_scene, const api::SceneDescription& scene,
+                                  const Eigen::VectorXd& start) {
+  CollisionChecker checker(robot, planning_scene);
+  for (const Contact& c : checker.contacts(start, 8)) {
+    for (const std::string* body : {&c.first, &c.second}) {
+      if (body->rfind("object ", 0) != 0) continue;
+      const std::string id = body->substr(7);
+      for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+        if (scene.objects[i].id != id) continue;
+        throw PlanningError(ErrorKind::kStartInCollision, "scene.objects[" + std::to_string(i) + "]", id,
+                            "the object overlaps the robot where it stands (" + to_string(c) + ")");
+      }
+    }
+  }
+}
+
+}  // namespace
 
 api::Result<PlanOutcome, MatchFailure> plan_request(MotionPlanner& planner, const MotionSetup& setup, const api::TaskModel& task,
                                                     const api::SceneDescription& scene, const std::string& plan_id,
@@ -17,6 +41,7 @@ api::Result<PlanOutcome, MatchFailure> plan_request(MotionPlanner& planner, cons
     throw api::InputError("model.actions", std::to_string(task.actions.size()) + " actions",
                           "a plan request may have at most " + std::to_string(setup.max_actions) + " actions");
   const Scene planning_scene = build_scene(scene, *setup.catalog, setup.table);
+  check_objects_clear_of_start(*setup.robot, planning_scene, scene, setup.start);
   auto match = match_objects(task, scene, *setup.catalog, setup.match);
   if (!match) return R::fail(match.error());
   const auto t0 = std::chrono::steady_clock::now();

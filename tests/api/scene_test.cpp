@@ -86,6 +86,11 @@ TEST(SceneCodecTest, ErrorsNameTheField) {
   EXPECT_EQ(with([](json& k) { k["objects"][0]["position"] = {0.0, 1.0}; }), "scene.objects[0].position");
   EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][1] = "x"; }), "scene.objects[0].position[1]");
   EXPECT_EQ(with([](json& k) { k["objects"][1]["dimensions"][2] = -0.1; }), "scene.objects[1].dimensions");
+  // Beyond the table frame's extent (api::kMaxSceneExtent_m); the limit itself is accepted.
+  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][0] = 1e308; }), "scene.objects[0].position[0]");
+  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][2] = -10.01; }), "scene.objects[0].position[2]");
+  EXPECT_EQ(with([](json& k) { k["objects"][1]["dimensions"][1] = 1e300; }), "scene.objects[1].dimensions[1]");
+  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][1] = -10.0; }), "(accepted)");
   EXPECT_EQ(with([](json& k) { k["objects"][0]["hue_histogram"][4] = 2.0; }), "scene.objects[0].hue_histogram[4]");
   EXPECT_EQ(with([](json& k) { k["objects"][0]["colour"] = "red"; }), "scene.objects[0].colour");
   EXPECT_EQ(with([](json& k) { k["revision"] = -1; }), "scene.revision");
@@ -125,6 +130,12 @@ TEST(SceneSchemaTest, WriterOutputConformsAndBadInputIsRejected) {
   bad = pbd::api::to_json(sample());
   bad["objects"][0]["extra"] = 1;
   EXPECT_FALSE(schema.validate(bad).empty());
+  bad = pbd::api::to_json(sample());
+  bad["objects"][1]["dimensions"][0] = 10.5;
+  EXPECT_FALSE(schema.validate(bad).empty()) << "the codec's extent limit is the schema's";
+  bad = pbd::api::to_json(sample());
+  bad["objects"][1]["position"][0] = -10.5;
+  EXPECT_FALSE(schema.validate(bad).empty()) << "the codec's extent limit is the schema's";
 }
 
 }  // namespace

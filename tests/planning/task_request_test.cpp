@@ -7,6 +7,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <typeinfo>
 #include <nlohmann/json.hpp>
 
 #include "../learning/assembly_demo.hpp"
@@ -462,6 +464,49 @@ TEST(PlanRequest, BadInput) {
   const auto r = plan_request(planner, setup, pbd::test::pour_model(), no_bottle, "p");
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().message, "the task needs a 'bottle' (obj1) and the scene has none");
+}
+
+// Numbers the scene codec accepts but no table holds: positions and sizes at
+// its ±10 m limit (api::kMaxSceneExtent_m), sizes of 1e-300 m, a yaw of
+// 1e300 rad. Each is refused naming the entry ("scene.objects[1]..."), or
+// planned (an action may fail as expected); never a crash, a hang or another
+// exception.
+TEST(PlanRequest, ExtremeSceneNumbers) {
+  const MotionSetup setup = default_setup();
+  MotionPlanner planner(robot());
+  const auto model = pbd::test::pour_model();
+  struct Edit {
+    std::string what;
+    std::function<void(api::SceneObjectEntry&)> edit;
+  };
+  const std::vector<Edit> edits = {
+      {"x 10", [](api::SceneObjectEntry& o) { o.position.x() = api::kMaxSceneExtent_m; }},
+      {"y -10", [](api::SceneObjectEntry& o) { o.position.y() = -api::kMaxSceneExtent_m; }},
+      {"z 10", [](api::SceneObjectEntry& o) { o.position.z() = api::kMaxSceneExtent_m; }},
+      {"yaw 1e300", [](api::SceneObjectEntry& o) { o.yaw = 1e300; }},
+      {"size 10", [](api::SceneObjectEntry& o) { o.dimensions.setConstant(api::kMaxSceneExtent_m); }},
+      {"size 1e-300", [](api::SceneObjectEntry& o) { o.dimensions = {1e-300, 1e-300, 1e-300}; }},
+  };
+  int refused = 0;
+  for (std::size_t k = 0; k < edits.size(); ++k) {
+    const auto& e = edits[k];
+    const std::size_t i = k % pour_scene().objects.size();  // each edit on another of the scene's objects
+    api::SceneDescription scene = pour_scene();
+    e.edit(scene.objects[i]);
+    try {
+      const auto r = plan_request(planner, setup, model, scene, "p");
+      if (!r) {
+        EXPECT_FALSE(r.error().message.empty()) << e.what << ", object " << i;
+      }
+    } catch (const api::InputError& err) {
+      EXPECT_EQ(err.field().rfind("scene.objects[" + std::to_string(i) + "]", 0), 0u)
+          << e.what << ", object " << i << ": " << err.what();
+      ++refused;
+    } catch (const std::exception& err) {
+      ADD_FAILURE() << e.what << ", object " << i << " threw " << typeid(err).name() << ": " << err.what();
+    }
+  }
+  EXPECT_GE(refused, 1) << "a 10 m object overlaps the robot";
 }
 
 }  // namespace

@@ -23,6 +23,11 @@
 
 namespace pbd::api {
 
+/// Largest table-frame coordinate and object size a scene may carry, m.
+/// No table is that large; beyond it the planning geometry's bounding boxes
+/// lose their precision (a 1e300 m box swallows the robot).
+inline constexpr double kMaxSceneExtent_m = 10.0;
+
 /// One object standing on the table.
 struct SceneObjectEntry {
   /// Unique within the scene ("cup", "obj3"); [A-Za-z0-9_.:-], 1-64 characters.
@@ -58,8 +63,9 @@ struct SceneDescription {
 [[nodiscard]] nlohmann::json to_json(const SceneDescription& s);
 /// Reads a scene; `path` prefixes field names in errors. Throws InputError
 /// naming the field (e.g. "scene.objects[2].position") for a missing or
-/// mistyped member, a non-finite number, a bad or duplicate id, a negative
-/// dimension or a hue histogram that is not 12 values in [0, 1].
+/// mistyped member, a non-finite number, a bad or duplicate id, a position
+/// coordinate or dimension beyond ±kMaxSceneExtent_m, a negative dimension
+/// or a hue histogram that is not 12 values in [0, 1].
 /// "dimensions", "yaw", "hue_histogram", "octomap_path", "revision" and
 /// "stamp_s" may be left out.
 [[nodiscard]] SceneDescription scene_from_json(const nlohmann::json& j, const std::string& path = "");

@@ -49,7 +49,8 @@ struct PlanOutcome {
 /// expected failure MatchFailure. Throws api::InputError naming the field
 /// for a bad scene (build_scene), "model.actions" for more than
 /// max_actions actions, and PlanningError for bad input to the planner (an
-/// empty task: "model.actions", a start in collision).
+/// empty task: "model.actions"; a scene object that overlaps the robot at
+/// `setup.start`: "scene.objects[i]"; a start in collision).
 [[nodiscard]] api::Result<PlanOutcome, MatchFailure> plan_request(MotionPlanner& planner, const MotionSetup& setup,
                                                                   const api::TaskModel& task,
                                                                   const api::SceneDescription& scene,
