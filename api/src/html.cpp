@@ -1,6 +1,5 @@
 #include "pbd/api/html.hpp"
 
-#include <cstdio>
 
 namespace pbd::api {
 
@@ -18,12 +17,6 @@ std::string html_escape(const std::string& text) {
     }
   }
   return out;
-}
-
-std::string format_number(const char* format, double value) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, format, value);
-  return buf;
 }
 
 }  // namespace pbd::api

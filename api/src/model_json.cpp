@@ -2,7 +2,6 @@
 
 #include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <initializer_list>
 #include <limits>
 #include <set>
@@ -10,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/error.hpp"
+#include "pbd/api/format.hpp"
 #include "pbd/api/scene.hpp"
 
 namespace pbd::api {
@@ -342,7 +342,7 @@ void check_priority(int p, const std::string& field) {
 }
 
 void check_unit_interval(double v, const std::string& field) {
-  if (!(v >= 0 && v <= 1)) throw InputError(field, std::to_string(v), "expected a fraction in [0, 1]");
+  if (!(v >= 0 && v <= 1)) throw InputError(field, format_number("%g", v), "expected a fraction in [0, 1]");
 }
 
 }  // namespace
@@ -514,7 +514,7 @@ void validate(const TaskModel& m) {
     }
     for (std::size_t k = 0; k < o.hue_histogram.size(); ++k) {
       if (!(o.hue_histogram[k] >= 0)) {
-        throw InputError(index(p + ".hue_histogram", k), std::to_string(o.hue_histogram[k]), "expected >= 0");
+        throw InputError(index(p + ".hue_histogram", k), format_number("%g", o.hue_histogram[k]), "expected >= 0");
       }
     }
     const std::size_t n = o.cch.palette.size();
@@ -523,10 +523,10 @@ void validate(const TaskModel& m) {
                        "expected palette size squared (" + std::to_string(n * n) + ") values");
     }
     for (std::size_t k = 0; k < o.cch.counts.size(); ++k) {
-      if (!(o.cch.counts[k] >= 0)) throw InputError(index(p + ".cch.counts", k), std::to_string(o.cch.counts[k]), "expected >= 0");
+      if (!(o.cch.counts[k] >= 0)) throw InputError(index(p + ".cch.counts", k), format_number("%g", o.cch.counts[k]), "expected >= 0");
     }
     if (!(o.cch.max_distance_px > 0)) {
-      throw InputError(p + ".cch.max_distance_px", std::to_string(o.cch.max_distance_px), "expected > 0");
+      throw InputError(p + ".cch.max_distance_px", format_number("%g", o.cch.max_distance_px), "expected > 0");
     }
     check_finite(o.dimensions, p + ".dimensions");
     if ((o.dimensions.array() < 0).any()) throw InputError(p + ".dimensions", "negative", "expected sizes >= 0");
@@ -540,12 +540,12 @@ void validate(const TaskModel& m) {
       throw InputError(p + ".time_stamp.value", "non-finite", "expected finite times");
     }
     if (t.stop_s < t.start_s) {
-      throw InputError(p + ".time_stamp.value.stop_s", std::to_string(t.stop_s),
-                       "stop before start (" + std::to_string(t.start_s) + ")");
+      throw InputError(p + ".time_stamp.value.stop_s", format_number("%g", t.stop_s),
+                       "stop before start (" + format_number("%g", t.start_s) + ")");
     }
     if (t.start_s < last_start) {
-      throw InputError(p + ".time_stamp.value.start_s", std::to_string(t.start_s),
-                       "actions must be ordered by start time (previous starts at " + std::to_string(last_start) + ")");
+      throw InputError(p + ".time_stamp.value.start_s", format_number("%g", t.start_s),
+                       "actions must be ordered by start time (previous starts at " + format_number("%g", last_start) + ")");
     }
     last_start = t.start_s;
     for (int k = 0; k < kAttributeKindCount; ++k) {
@@ -601,10 +601,10 @@ void validate(const TaskModel& m) {
     for (std::size_t i = 0; i < m.behaviour->sub_skills.size(); ++i) {
       const auto& s = m.behaviour->sub_skills[i];
       const std::string p = index("behaviour.sub_skills", i);
-      if (s.stop_s < s.start_s) throw InputError(p + ".stop_s", std::to_string(s.stop_s), "stop before start");
+      if (s.stop_s < s.start_s) throw InputError(p + ".stop_s", format_number("%g", s.stop_s), "stop before start");
       check_finite(s.direction, p + ".direction");
       check_finite(s.axis_point, p + ".axis_point");
-      if (!(s.distance >= 0)) throw InputError(p + ".distance", std::to_string(s.distance), "expected >= 0");
+      if (!(s.distance >= 0)) throw InputError(p + ".distance", format_number("%g", s.distance), "expected >= 0");
       if (s.action_index && (*s.action_index < 0 || *s.action_index >= n_actions)) {
         throw InputError(p + ".action_index", std::to_string(*s.action_index), "expected an index into actions");
       }
@@ -649,10 +649,8 @@ SceneDescription scene_from_json(const json& j, const std::string& path) {
       const auto xyz_in = v.array(3);
       for (int k = 0; k < 3; ++k) {
         if (std::abs(xyz[k]) > kMaxSceneExtent_m) {
-          char limit[32];
-          std::snprintf(limit, sizeof limit, "%g", kMaxSceneExtent_m);
           fail(xyz_in[static_cast<std::size_t>(k)].path(), xyz_in[static_cast<std::size_t>(k)].raw(),
-               std::string("expected a value within ±") + limit + " m (the table frame's extent)");
+               "expected a value within ±" + format_number("%g", kMaxSceneExtent_m) + " m (the table frame's extent)");
         }
       }
       return xyz;

@@ -8,12 +8,15 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <regex>
+#include <set>
 #include <typeinfo>
 #include <nlohmann/json.hpp>
 
 #include "../learning/assembly_demo.hpp"
 #include "json_schema.hpp"
 #include "pbd/api/error.hpp"
+#include "pbd/api/model_json.hpp"
 #include "pbd/planning/plan_request.hpp"
 #include "pour_model.hpp"
 #include "robot_fixture.hpp"
@@ -507,6 +510,45 @@ TEST(PlanRequest, ExtremeSceneNumbers) {
     }
   }
   EXPECT_GE(refused, 1) << "a 10 m object overlaps the robot";
+}
+
+// A number of each kind (its path with the indices left out) in the pour
+// model's actions, steps and attention points at 1e300 in turn (finite, so the codec reads it): refused naming a field of
+// the model (never a planner-internal one such as "ik.target"), or planned;
+// never a crash or another exception.
+TEST(PlanRequest, ExtremeModelNumbers) {
+  const MotionSetup setup = default_setup();
+  MotionPlanner planner(robot());
+  const nlohmann::json good = api::to_json(pbd::test::pour_model());
+  std::vector<nlohmann::json::json_pointer> numbers;
+  std::set<std::string> kinds;
+  const std::function<void(const nlohmann::json&, const nlohmann::json::json_pointer&)> collect =
+      [&](const nlohmann::json& j, const nlohmann::json::json_pointer& at) {
+        const std::string kind = std::regex_replace(at.to_string(), std::regex("/[0-9]+"), "/*");
+        if (j.is_number_float() && kind.rfind("/objects", 0) != 0 && kinds.insert(kind).second) numbers.push_back(at);
+        if (j.is_object())
+          for (const auto& [key, value] : j.items()) collect(value, at / key);
+        if (j.is_array())
+          for (std::size_t i = 0; i < j.size(); ++i) collect(j[i], at / i);
+      };
+  collect(good, nlohmann::json::json_pointer());
+  for (const auto& at : numbers) {
+    nlohmann::json j = good;
+    j[at] = 1e300;
+    try {
+      const api::TaskModel m = api::task_model_from_json(j);
+      const auto r = plan_request(planner, setup, m, pour_scene(), "p");
+      if (!r) {
+        EXPECT_FALSE(r.error().message.empty()) << at;
+      }
+    } catch (const api::InputError& err) {
+      const std::string member = err.field().substr(0, err.field().find_first_of(".["));
+      EXPECT_TRUE(good.contains(member)) << at << ": " << err.what();
+      EXPECT_LT(std::string(err.what()).size(), 300u) << "numbers are printed short: " << err.what();
+    } catch (const std::exception& err) {
+      ADD_FAILURE() << at << " threw " << typeid(err).name() << ": " << err.what();
+    }
+  }
 }
 
 }  // namespace
