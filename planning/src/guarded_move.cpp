@@ -2,17 +2,14 @@
 
 #include <cmath>
 
+#include "pbd/api/format.hpp"
 #include "pbd/planning/error.hpp"
 
 namespace pbd::planning {
 
 namespace {
 
-std::string number(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", x);
-  return buf;
-}
+std::string number(double x) { return api::format_number("%g", x); }
 
 }  // namespace
 
