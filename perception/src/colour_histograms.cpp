@@ -425,6 +425,32 @@ Localisation localise(const VoteMatrix& votes, double grow_fraction) {
   return out;
 }
 
+Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurrence& model, const ScanOptions& window,
+                                  const std::vector<double>& scales, double grow_fraction, VoteMatrix& votes) {
+  if (scales.empty()) throw PerceptionError(ErrorCode::kBadOption, "scales", "(none)", "need at least one window scale");
+  Localisation best;
+  VoteMatrix trial;
+  ScanOptions best_scan = window;
+  bool first = true;
+  for (const double s : scales) {
+    if (!(s > 0)) throw PerceptionError(ErrorCode::kBadOption, "scales", std::to_string(s), "window scales must be > 0");
+    ScanOptions scan = window;
+    scan.window_width = std::clamp(static_cast<int>(std::lround(s * window.window_width)), 1, std::max(1, scanner.image_width()));
+    scan.window_height = std::clamp(static_cast<int>(std::lround(s * window.window_height)), 1, std::max(1, scanner.image_height()));
+    scanner.set_scan(scan);
+    scanner.votes(model, trial);
+    const Localisation l = localise(trial, grow_fraction);
+    if (first || l.peak_vote > best.peak_vote) {
+      best = l;
+      best_scan = scan;
+      std::swap(votes, trial);
+      first = false;
+    }
+  }
+  scanner.set_scan(best_scan);
+  return best;
+}
+
 Eigen::Matrix3d homography_from_points(const std::array<Eigen::Vector2d, 4>& screen, const std::array<Eigen::Vector2d, 4>& table) {
   for (int a = 0; a < 4; ++a) {
     for (int b = a + 1; b < 4; ++b) {

@@ -680,6 +680,9 @@ int run(int argc, char** argv) {
   ph->add_option("--annotations", photos.annotations, "annotation file (default: data/photos/opencv_samples.json)");
   ph->add_option("--dir", photos.images_dir, "folder of the photographs (Debian's opencv-doc by default)");
   ph->add_option("--colours", photos.colours, "k-means palette size")->check(CLI::Range(1, 16));
+  ph->add_option("--scales", photos.scales, "search windows: the model box's size times each of these");
+  ph->add_option("--grow-fraction", photos.grow_fraction, "region-growing threshold")->check(CLI::Range(0.01, 1.0));
+  ph->add_option("--step", photos.step, "scan step")->check(CLI::Range(1, 64));
   ph->add_option("--pictures", photos.pictures_dir, "write PNG pictures (vote matrices, model boxes, true scene regions) to this folder");
   pbd::eval::BundleCmdOptions bundle_options;
   auto* bu = pbd::eval::add_bundle_command(app, bundle_options);

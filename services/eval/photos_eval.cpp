@@ -177,9 +177,9 @@ std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
       r.pair = pair;
       r.object = b.name;
       r.box_px = std::hypot(b.x1 - b.x0, b.y1 - b.y0);
-      scanner.set_scan(perception::ScanOptions{std::min(scene.width, (b.x1 - b.x0) / f), std::min(scene.height, (b.y1 - b.y0) / f), o.step});
-      scanner.votes(models[k].cch, votes);
-      const auto loc = perception::localise(votes, o.grow_fraction);
+      const perception::ScanOptions box_window{(b.x1 - b.x0) / f, (b.y1 - b.y0) / f, o.step};
+      const auto loc = perception::localise_over_scales(scanner, models[k].cch, box_window, o.scales, o.grow_fraction, votes);
+      r.window_scale = static_cast<double>(votes.scan.window_width) / box_window.window_width;
       const Eigen::Vector2d full = (loc.pixel.array() + 0.5) * f - 0.5;
       const Eigen::Vector2d truth_px = true_position(truth, b);
       r.error_px = (full - truth_px).norm();
@@ -215,8 +215,8 @@ int eval_photos(const PhotoEvalOptions& o) {
   int right = 0;
   std::vector<double> errors, relative;
   for (const auto& r : rs) {
-    std::printf("  %-9s %-14s error %6.1f px (%.2f of its box diagonal %.0f px); recognised as %-14s truth check: residual %.0f vs %.0f shifted\n",
-                r.pair.c_str(), r.object.c_str(), r.error_px, r.error_px / r.box_px, r.box_px, r.recognised.c_str(), r.truth_residual,
+    std::printf("  %-9s %-14s error %6.1f px (%.2f of its box diagonal %.0f px, window %.2f x box); recognised as %-14s truth check: residual %.0f vs %.0f shifted\n",
+                r.pair.c_str(), r.object.c_str(), r.error_px, r.error_px / r.box_px, r.box_px, r.window_scale, r.recognised.c_str(), r.truth_residual,
                 r.shifted_residual);
     right += r.recognised == r.object ? 1 : 0;
     errors.push_back(r.error_px);

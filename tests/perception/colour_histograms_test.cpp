@@ -224,6 +224,38 @@ TEST(Localise, GrowsFromThePeakAndTakesTheWeightedMean) {
   EXPECT_EQ(code_of([&] { (void)localise(VoteMatrix{}, 0.5); }), ErrorCode::kBadOption);
 }
 
+TEST(Localise, SearchWindowsOfSeveralSizesFindAnObjectSeenSmaller) {
+  // Grey scene with a 20x20 yellow object and, elsewhere, a 40x40 patch of
+  // yellow and grey stripes 4 pixels wide. The model was taken from a 40x40
+  // all-yellow view: a 40x40 window votes more for the stripes (half
+  // yellow) than for the object (a quarter yellow), a 20x20 window most for the object.
+  api::ImageRgb8 im = solid(160, 100, 128, 128, 128);
+  auto paint = [&](int u0, int v0, int size, int stripe) {
+    for (int v = v0; v < v0 + size; ++v) {
+      for (int u = u0; u < u0 + size; ++u) {
+        if (stripe == 0 || (u / stripe) % 2 == 0) im.at(u, v, 0) = 230, im.at(u, v, 1) = 200, im.at(u, v, 2) = 20;
+      }
+    }
+  };
+  paint(20, 30, 20, 0);
+  paint(100, 40, 40, 4);
+  const std::vector<Eigen::Vector3d> palette{{0.5, 0.5, 0.5}, {0.9, 0.78, 0.08}};
+  const auto model = region_cch(solid(40, 40, 230, 200, 20), api::ImageGray8(40, 40, 1, 255), palette);
+  CchScanner scanner(palette, 10);
+  scanner.set_image(im);
+  const ScanOptions window{40, 40, 2};
+  VoteMatrix votes;
+  const auto one = localise_over_scales(scanner, model, window, {1.0}, 0.6, votes);
+  EXPECT_GT(one.pixel.x(), 100);  // the stripes
+  const auto many = localise_over_scales(scanner, model, window, {0.5, 0.71, 1.0, 1.41, 2.0}, 0.6, votes);
+  EXPECT_LT((many.pixel - Eigen::Vector2d(29.5, 39.5)).norm(), 2.0);
+  EXPECT_EQ(votes.scan.window_width, 20);
+  EXPECT_EQ(scanner.scan().window_width, 20);
+  EXPECT_GT(many.peak_vote, one.peak_vote);
+  EXPECT_EQ(code_of([&] { (void)localise_over_scales(scanner, model, window, {}, 0.6, votes); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)localise_over_scales(scanner, model, window, {1.0, -0.5}, 0.6, votes); }), ErrorCode::kBadOption);
+}
+
 TEST(Homography, MapsTheTablePlaneThroughFourCorrespondences) {
   const auto rig = sim::head_stereo_rig(280, 200);
   const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();

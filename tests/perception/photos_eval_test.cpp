@@ -27,7 +27,10 @@ TEST(PhotoEvaluation, LocalisesHandMarkedObjectsInRealPhotographs) {
     near += r.error_px <= 0.25 * r.box_px ? 1 : 0;
   }
   EXPECT_GE(right, static_cast<int>(rs.size()) - 1);
-  EXPECT_GE(2 * near, static_cast<int>(rs.size()));
+  // Search windows of several sizes: 7 of 8 within a quarter of the box
+  // diagonal with 10 colours, 6-7 of 8 with 11-16 (4 of 8 with the box's
+  // window alone); at least 3 in 4 leaves one object of margin.
+  EXPECT_GE(4 * near, 3 * static_cast<int>(rs.size()));
 }
 
 TEST(PhotoEvaluation, BadAnnotationsAreTypedErrors) {

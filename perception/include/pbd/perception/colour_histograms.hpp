@@ -126,6 +126,9 @@ class CchScanner {
   [[nodiscard]] const std::vector<Eigen::Vector3d>& palette() const noexcept { return palette_; }
   [[nodiscard]] double max_distance_px() const noexcept { return max_distance_; }
   [[nodiscard]] const ScanOptions& scan() const noexcept { return scan_; }
+  /// Size of the last set_image()'s image, pixels (0 before the first).
+  [[nodiscard]] int image_width() const noexcept { return index_.width; }
+  [[nodiscard]] int image_height() const noexcept { return index_.height; }
 
  private:
   void check_model(const api::ColourCooccurrence& model, VoteMatrix& out) const;
@@ -155,6 +158,19 @@ struct Localisation {
 /// window centres. Throws PerceptionError kBadOption for an empty matrix or
 /// grow_fraction outside (0, 1].
 [[nodiscard]] Localisation localise(const VoteMatrix& votes, double grow_fraction = 0.5);
+
+/// Localisation with search windows of several sizes, for an object whose
+/// image size is not known (a viewpoint change foreshortens it, distance
+/// scales it): `window`'s width and height times each of `scales` (rounded,
+/// clamped to 1 and the image's size; step as `window`'s), the vote matrix
+/// of each over the scanner's last set_image(), localise() of each; the
+/// window whose strongest cell votes highest wins (histogram intersections
+/// of normalised CCHs are comparable across window sizes). Its vote matrix
+/// goes to `votes`; the scanner keeps the winning window. Throws
+/// PerceptionError kBadOption for no scale or a scale that is not positive,
+/// and what CchScanner::set_scan(), votes() and localise() throw.
+[[nodiscard]] Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurrence& model, const ScanOptions& window,
+                                                const std::vector<double>& scales, double grow_fraction, VoteMatrix& votes);
 
 /// Homography H (3x3, H(2, 2) = 1) with H * (screen_i, 1) ~ (table_i, 1) for
 /// four correspondences of screen pixels and table-plane points (eq. 4).
