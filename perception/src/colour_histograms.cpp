@@ -402,6 +402,7 @@ Localisation localise(const VoteMatrix& votes, double grow_fraction) {
   seen[peak] = 1;
   Localisation out;
   out.peak_vote = *peak_it;
+  out.background_vote = base;
   double wsum = 0;
   Eigen::Vector2d acc = Eigen::Vector2d::Zero();
   const auto cols = static_cast<std::size_t>(votes.cols);
@@ -432,6 +433,7 @@ Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurr
   VoteMatrix trial;
   ScanOptions best_scan = window;
   bool first = true;
+  double best_score = 0;
   for (const double s : scales) {
     if (!(s > 0)) throw PerceptionError(ErrorCode::kBadOption, "scales", std::to_string(s), "window scales must be > 0");
     ScanOptions scan = window;
@@ -440,7 +442,12 @@ Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurr
     scanner.set_scan(scan);
     scanner.votes(model, trial);
     const Localisation l = localise(trial, grow_fraction);
-    if (first || l.peak_vote > best.peak_vote) {
+    // How far the peak stands above this window size's background level,
+    // as a fraction of the room above it: larger windows average more of
+    // the image, which raises every vote, the background's too.
+    const double score = l.background_vote < 1 ? (l.peak_vote - l.background_vote) / (1 - l.background_vote) : 0;
+    if (first || score > best_score) {
+      best_score = score;
       best = l;
       best_scan = scan;
       std::swap(votes, trial);

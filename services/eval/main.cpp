@@ -671,6 +671,7 @@ int run(int argc, char** argv) {
   ob->add_option("--colours", objects.colours, "k-means palette size")->check(CLI::Range(1, 16));
   ob->add_option("--vote-tie", objects.localisation.vote_tie, "regions within this fraction of the strongest vote compete on colour")
       ->check(CLI::Range(0.0, 0.99));
+  ob->add_option("--window-scales", objects.window_scales, "whole-image localisation: search windows of the object's size times each of these");
   ob->add_option("--pictures", objects.pictures_dir, "write PNG pictures of the first held-out views to this folder");
   ob->add_flag("!--no-shape", objects.shape, "recognise by hue + CCH alone (no shape histogram)");
   ob->add_option("--shape-weight", objects.distance.shape_weight, "weight of the shape histogram's mean square distance")->check(CLI::Range(0.0, 100.0));

@@ -201,18 +201,19 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       scanner.set_image(f.left);
       const auto it = std::find_if(rec.models().begin(), rec.models().end(), [&](const api::ObjectModel& m) { return m.label == name; });
       if (it == rec.models().end()) continue;
+      perception::ScanOptions window = o.scan;
       if (o.object_windows) {
         const int side = std::clamp(static_cast<int>(o.window_fraction * rig.left.fx * 2 * cat.objects[model].footprint_radius() / 0.75), 8, 80);
-        scanner.set_scan(perception::ScanOptions{side, side, o.scan.step});
+        window = perception::ScanOptions{side, side, o.scan.step};
       }
-      scanner.votes(it->cch, votes);
+      const auto whole = perception::localise_over_scales(scanner, it->cch, window, o.window_scales, o.grow_fraction, votes);
       const double mid_height = cat.objects[model].bounds().max().z() / 2;
       const Eigen::Matrix3d h_mid = perception::plane_homography(rig, mid_height);
-      const auto whole = perception::localise(votes, o.grow_fraction);
       perception::Localisation loc = whole;
       Eigen::Vector2d est = perception::apply_homography(h_mid, whole.pixel);
       if (o.region_localisation && frame.has_value()) {
         scanner.set_image(f.left, &candidates);
+        scanner.set_scan(window);  // the object's window, whatever size won the whole image
         scanner.votes(it->cch, votes);
         const auto at =
             perception::locate_object(votes, *it, frame.value().scene, region_models, frame.value().cloud, rig, matcher, model, localisation);

@@ -36,6 +36,9 @@ struct ObjectEvalOptions {
   bool object_windows = true;
   double window_fraction = 0.5;
   double grow_fraction = 0.6;             ///< whole-image localisation's region-growing threshold (fraction of peak - median above the median)
+  /// Whole-image localisation's search windows: the object's window times
+  /// each of these (perception::localise_over_scales; {1}: that window alone).
+  std::vector<double> window_scales{1.0};
   /// Localise in the stereo regions (perception::locate_object: the region
   /// with the strongest vote, placed by template matching) instead of
   /// through the whole image's votes and the homography alone.

@@ -247,6 +247,11 @@ TEST(Localise, SearchWindowsOfSeveralSizesFindAnObjectSeenSmaller) {
   VoteMatrix votes;
   const auto one = localise_over_scales(scanner, model, window, {1.0}, 0.6, votes);
   EXPECT_GT(one.pixel.x(), 100);  // the stripes
+  VoteMatrix plain;
+  scanner.set_scan(window);
+  scanner.votes(model, plain);
+  EXPECT_EQ(plain.votes, votes.votes);  // one scale: the window's own vote matrix
+  EXPECT_EQ(localise(plain, 0.6).pixel, one.pixel);
   const auto many = localise_over_scales(scanner, model, window, {0.5, 0.71, 1.0, 1.41, 2.0}, 0.6, votes);
   EXPECT_LT((many.pixel - Eigen::Vector2d(29.5, 39.5)).norm(), 2.0);
   EXPECT_EQ(votes.scan.window_width, 20);

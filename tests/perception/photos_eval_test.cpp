@@ -28,7 +28,7 @@ TEST(PhotoEvaluation, LocalisesHandMarkedObjectsInRealPhotographs) {
   }
   EXPECT_GE(right, static_cast<int>(rs.size()) - 1);
   // Search windows of several sizes: 7 of 8 within a quarter of the box
-  // diagonal with 10 colours, 6-7 of 8 with 11-16 (4 of 8 with the box's
+  // diagonal with each palette of 10-16 colours (4 of 8 with the box's
   // window alone); at least 3 in 4 leaves one object of margin.
   EXPECT_GE(4 * near, 3 * static_cast<int>(rs.size()));
 }

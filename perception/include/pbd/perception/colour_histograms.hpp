@@ -148,6 +148,7 @@ class CchScanner {
 struct Localisation {
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  ///< vote-weighted mean of the grown cells' window centres, pixels
   double peak_vote = 0;  ///< strongest cell's vote
+  double background_vote = 0;  ///< the matrix's median vote (the background's level)
   int cells = 0;         ///< cells in the grown region
 };
 
@@ -164,8 +165,10 @@ struct Localisation {
 /// scales it): `window`'s width and height times each of `scales` (rounded,
 /// clamped to 1 and the image's size; step as `window`'s), the vote matrix
 /// of each over the scanner's last set_image(), localise() of each; the
-/// window whose strongest cell votes highest wins (histogram intersections
-/// of normalised CCHs are comparable across window sizes). Its vote matrix
+/// window whose peak stands highest above its matrix's background level
+/// wins, (peak - median) / (1 - median) (intersections of normalised CCHs
+/// lie in [0, 1] for any window size, but larger windows average more of
+/// the image and raise every vote, the background's too). Its vote matrix
 /// goes to `votes`; the scanner keeps the winning window. Throws
 /// PerceptionError kBadOption for no scale or a scale that is not positive,
 /// and what CchScanner::set_scan(), votes() and localise() throw.
