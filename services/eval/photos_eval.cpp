@@ -180,9 +180,13 @@ std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
       const perception::ScanOptions box_window{(b.x1 - b.x0) / f, (b.y1 - b.y0) / f, o.step};
       const auto loc = perception::localise_over_scales(scanner, models[k].cch, box_window, o.scales, o.grow_fraction, votes);
       r.window_scale = static_cast<double>(votes.scan.window_width) / box_window.window_width;
-      const Eigen::Vector2d full = (loc.pixel.array() + 0.5) * f - 0.5;
       const Eigen::Vector2d truth_px = true_position(truth, b);
-      r.error_px = (full - truth_px).norm();
+      auto error = [&](const perception::Localisation& l) { return ((l.pixel.array() + 0.5) * f - 0.5 - truth_px.array()).matrix().norm(); };
+      r.error_px = error(loc);
+      {
+        perception::VoteMatrix box_votes;
+        r.box_window_error_px = error(perception::localise_over_scales(scanner, models[k].cch, box_window, {1.0}, o.grow_fraction, box_votes));
+      }
       // The object's true region in the scene: the box's pixels mapped by the truth.
       api::ImageGray8 scene_mask(scene.width, scene.height, 1, 0);
       for (int y = b.y0; y < b.y1; ++y) {
@@ -213,10 +217,12 @@ int eval_photos(const PhotoEvalOptions& o) {
   std::printf("photos: real colour photographs (%s), CCH of a hand-marked box in the model photograph localised in the scene photograph\n",
               o.images_dir.c_str());
   int right = 0;
-  std::vector<double> errors, relative;
+  std::vector<double> errors, relative, box_errors, box_relative;
   for (const auto& r : rs) {
-    std::printf("  %-9s %-14s error %6.1f px (%.2f of its box diagonal %.0f px, window %.2f x box); recognised as %-14s truth check: residual %.0f vs %.0f shifted\n",
-                r.pair.c_str(), r.object.c_str(), r.error_px, r.error_px / r.box_px, r.box_px, r.window_scale, r.recognised.c_str(), r.truth_residual,
+    box_errors.push_back(r.box_window_error_px);
+    box_relative.push_back(r.box_window_error_px / r.box_px);
+    std::printf("  %-9s %-14s error %6.1f px (%.2f of its box diagonal %.0f px, window %.2f x box; box window alone %.1f px); recognised as %-14s truth check: residual %.0f vs %.0f shifted\n",
+                r.pair.c_str(), r.object.c_str(), r.error_px, r.error_px / r.box_px, r.box_px, r.window_scale, r.box_window_error_px, r.recognised.c_str(), r.truth_residual,
                 r.shifted_residual);
     right += r.recognised == r.object ? 1 : 0;
     errors.push_back(r.error_px);
@@ -225,6 +231,9 @@ int eval_photos(const PhotoEvalOptions& o) {
   const auto q = quantiles(errors);
   std::printf("  localisation: %zu objects, median %.1f px, p90 %.1f px, max %.1f px; within a quarter of the box diagonal %.0f %%\n", rs.size(), q[0],
               q[1], q[2], 100 * ObjectEvalResult::fraction_within(relative, 0.25));
+  const auto bq = quantiles(box_errors);
+  std::printf("  baseline: the model box's window alone: median %.1f px, p90 %.1f px, max %.1f px; within a quarter of the box diagonal %.0f %%\n",
+              bq[0], bq[1], bq[2], 100 * ObjectEvalResult::fraction_within(box_relative, 0.25));
   std::printf("  recognition of the true scene regions (nearest of the pair's models): %d of %zu right\n", right, rs.size());
   return 0;
 }

@@ -38,6 +38,7 @@ struct PhotoObjectResult {
   double box_px = 0;   ///< the model box's diagonal, model pixels
   double error_px = 0;  ///< |localised - true| in the scene photograph, pixels at full resolution
   double window_scale = 1;  ///< the winning search window's width over the model box's
+  double box_window_error_px = 0;  ///< the baseline: error_px with the model box's window alone
   std::string recognised;  ///< nearest model's label for the object's true scene region
   /// Truth check: mean absolute RGB difference (0-255) between the model
   /// box's pixels and the scene pixels the ground truth maps them to, and

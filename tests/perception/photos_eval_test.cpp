@@ -17,7 +17,7 @@ TEST(PhotoEvaluation, LocalisesHandMarkedObjectsInRealPhotographs) {
   o.images_dir = PBD_OPENCV_SAMPLES_DIR;
   const auto rs = eval::evaluate_photos(o);
   ASSERT_GE(rs.size(), 8U);
-  int right = 0, near = 0;
+  int right = 0, near = 0, box_near = 0;
   for (const auto& r : rs) {
     // The truth maps each box onto the same pixels in the scene photograph:
     // much closer than a quarter-box shift of it (a wrong box, a box on
@@ -25,12 +25,14 @@ TEST(PhotoEvaluation, LocalisesHandMarkedObjectsInRealPhotographs) {
     EXPECT_LT(r.truth_residual, 0.5 * r.shifted_residual) << r.pair << " " << r.object;
     right += r.recognised == r.object ? 1 : 0;
     near += r.error_px <= 0.25 * r.box_px ? 1 : 0;
+    box_near += r.box_window_error_px <= 0.25 * r.box_px ? 1 : 0;
   }
   EXPECT_GE(right, static_cast<int>(rs.size()) - 1);
   // Search windows of several sizes: 7 of 8 within a quarter of the box
   // diagonal with each palette of 10-16 colours (4 of 8 with the box's
   // window alone); at least 3 in 4 leaves one object of margin.
   EXPECT_GE(4 * near, 3 * static_cast<int>(rs.size()));
+  EXPECT_GT(near, box_near);
 }
 
 TEST(PhotoEvaluation, BadAnnotationsAreTypedErrors) {
