@@ -9,8 +9,8 @@
 // not from pbd. A CCH model (palette by k-means over the model photograph)
 // is learnt from each box and localised in the scene photograph by the
 // scanned vote matrix, with search windows of several sizes around the
-// box's (the viewpoint change foreshortens the objects); the error is in scene pixels (no metric scale is
-// known for these photographs, so no mm).
+// box's (the viewpoint change foreshortens the objects); the error is in
+// scene pixels (no metric scale is known for these photographs, so no mm).
 
 #include <string>
 #include <vector>
