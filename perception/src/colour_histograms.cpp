@@ -402,6 +402,7 @@ Localisation localise(const VoteMatrix& votes, double grow_fraction) {
   seen[peak] = 1;
   Localisation out;
   out.peak_vote = *peak_it;
+  out.background_vote = base;
   double wsum = 0;
   Eigen::Vector2d acc = Eigen::Vector2d::Zero();
   const auto cols = static_cast<std::size_t>(votes.cols);
@@ -423,6 +424,38 @@ Localisation localise(const VoteMatrix& votes, double grow_fraction) {
   }
   out.pixel = wsum > 0 ? Eigen::Vector2d(acc / wsum) : votes.window_centre(static_cast<int>(peak % cols), static_cast<int>(peak / cols));
   return out;
+}
+
+Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurrence& model, const ScanOptions& window,
+                                  const std::vector<double>& scales, double grow_fraction, VoteMatrix& votes) {
+  if (scales.empty()) throw PerceptionError(ErrorCode::kBadOption, "scales", "(none)", "need at least one window scale");
+  Localisation best;
+  VoteMatrix trial;
+  ScanOptions best_scan = window;
+  bool first = true;
+  double best_score = 0;
+  for (const double s : scales) {
+    if (!(s > 0)) throw PerceptionError(ErrorCode::kBadOption, "scales", std::to_string(s), "window scales must be > 0");
+    ScanOptions scan = window;
+    scan.window_width = std::clamp(static_cast<int>(std::lround(s * window.window_width)), 1, std::max(1, scanner.image_width()));
+    scan.window_height = std::clamp(static_cast<int>(std::lround(s * window.window_height)), 1, std::max(1, scanner.image_height()));
+    scanner.set_scan(scan);
+    scanner.votes(model, trial);
+    const Localisation l = localise(trial, grow_fraction);
+    // How far the peak stands above this window size's background level,
+    // as a fraction of the room above it: larger windows average more of
+    // the image, which raises every vote, the background's too.
+    const double score = l.background_vote < 1 ? (l.peak_vote - l.background_vote) / (1 - l.background_vote) : 0;
+    if (first || score > best_score) {
+      best_score = score;
+      best = l;
+      best_scan = scan;
+      std::swap(votes, trial);
+      first = false;
+    }
+  }
+  scanner.set_scan(best_scan);
+  return best;
 }
 
 Eigen::Matrix3d homography_from_points(const std::array<Eigen::Vector2d, 4>& screen, const std::array<Eigen::Vector2d, 4>& table) {

@@ -671,6 +671,7 @@ int run(int argc, char** argv) {
   ob->add_option("--colours", objects.colours, "k-means palette size")->check(CLI::Range(1, 16));
   ob->add_option("--vote-tie", objects.localisation.vote_tie, "regions within this fraction of the strongest vote compete on colour")
       ->check(CLI::Range(0.0, 0.99));
+  ob->add_option("--window-scales", objects.window_scales, "whole-image localisation: search windows of the object's size times each of these");
   ob->add_option("--pictures", objects.pictures_dir, "write PNG pictures of the first held-out views to this folder");
   ob->add_flag("!--no-shape", objects.shape, "recognise by hue + CCH alone (no shape histogram)");
   ob->add_option("--shape-weight", objects.distance.shape_weight, "weight of the shape histogram's mean square distance")->check(CLI::Range(0.0, 100.0));
@@ -680,6 +681,9 @@ int run(int argc, char** argv) {
   ph->add_option("--annotations", photos.annotations, "annotation file (default: data/photos/opencv_samples.json)");
   ph->add_option("--dir", photos.images_dir, "folder of the photographs (Debian's opencv-doc by default)");
   ph->add_option("--colours", photos.colours, "k-means palette size")->check(CLI::Range(1, 16));
+  ph->add_option("--scales", photos.scales, "search windows: the model box's size times each of these");
+  ph->add_option("--grow-fraction", photos.grow_fraction, "region-growing threshold")->check(CLI::Range(0.01, 1.0));
+  ph->add_option("--step", photos.step, "scan step")->check(CLI::Range(1, 64));
   ph->add_option("--pictures", photos.pictures_dir, "write PNG pictures (vote matrices, model boxes, true scene regions) to this folder");
   pbd::eval::BundleCmdOptions bundle_options;
   auto* bu = pbd::eval::add_bundle_command(app, bundle_options);
