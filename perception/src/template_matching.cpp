@@ -7,8 +7,11 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
+#include <tuple>
+#include <utility>
 
 #include "pbd/perception/error.hpp"
 
@@ -54,6 +57,49 @@ Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a, const std::vecto
   t.linear() = svd.matrixV() * d * svd.matrixU().transpose();
   t.translation() = cb - t.linear() * ca;
   return t;
+}
+
+// Weighted step towards the samples' surface: the pose that moves the
+// region's points `b` (table frame), seen from the template's frame at
+// `pose`, onto their samples `a` (normals `n`, template frame), minimising
+// sum w ((q - a) . n)^2 + tangent |(q - a) off n|^2, linearised in a small
+// turn about the points' weighted centroid. With a small tangent weight a
+// flat face pulls mostly along its normal, so the pose slides along it as
+// far as the other faces and edges ask in a few steps instead of crawling
+// as point-to-point steps do (tangent 1), while a view of one face alone
+// still holds the pose near its samples. A turn or shift the surface cannot
+// tell (a sphere's turns, a cylinder's yaw) is damped to none.
+Eigen::Isometry3d surface_step(const Eigen::Isometry3d& pose, const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& n,
+                               const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w, double tangent) {
+  const Eigen::Isometry3d inv = pose.inverse();
+  double ws = 0;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < b.size(); ++i) ws += w[i], c += w[i] * (inv * b[i]);
+  if (ws <= 1e-12) return pose;
+  c /= ws;
+  Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Matrix<double, 3, 6> j;
+  j.rightCols<3>().setIdentity();
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    if (w[i] <= 0) continue;
+    const Eigen::Vector3d q = inv * b[i], v = q - c;
+    // d(q + omega x v + t) / d(omega, t)
+    j.leftCols<3>() << 0, v.z(), -v.y(), -v.z(), 0, v.x(), v.y(), -v.x(), 0;
+    const Eigen::Matrix3d m = tangent * Eigen::Matrix3d::Identity() + (1 - tangent) * n[i] * n[i].transpose();
+    const Eigen::Matrix<double, 6, 3> jm = j.transpose() * m;
+    h += w[i] * jm * j;
+    g += w[i] * jm * (q - a[i]);
+  }
+  // Damping far below a determined direction's curvature (per point: about
+  // the object's size squared for turns, 1 for shifts).
+  h.diagonal().array() += 1e-6 * ws;
+  const Eigen::Matrix<double, 6, 1> x = h.ldlt().solve(-g);
+  const Eigen::Vector3d omega = x.head<3>();
+  Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+  if (omega.norm() > 0) step.linear() = Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix();
+  step.translation() = c + x.tail<3>() - step.linear() * c;
+  return (step * inv).inverse();
 }
 
 void add_disc(TemplateSurface& s, const Eigen::Isometry3d& pose, double radius, double z, double sign, double spacing) {
@@ -130,29 +176,56 @@ TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing) {
   return out;
 }
 
-// Nearest template point of each cell centre of a grid around the template.
-struct NearestGrid {
+// The template's surface samples nearest to points of a grid's cells, for
+// correspondences without a k-d tree query (template frame). Cells within
+// `band` of the surface (at their centre) list every sample that can be the
+// nearest one to some point of the cell, so a query there is exact: a
+// sample p can be nearest to a point q of the cell only if it is within
+// d_c + 2 h of the cell's centre (d_c: the centre's nearest distance, h:
+// half the cell's diagonal) and, for some q of the cell, no farther than
+// the centre's nearest sample p0 (the half-space of points nearer p than
+// p0 meets the cell). Beyond the band a cell keeps one sample propagated
+// from its neighbours (about the centre's nearest; good enough while the
+// alignment is still far off), and a point there is more than band - h
+// from the surface.
+struct SurfaceGrid {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   double cell = 0;
-  double margin = 0;  // around the template's bounds: a point outside is at least this far from its surface, m
+  double margin = 0;  // around the template's bounds: a point outside the grid is at least this far from the surface, m
+  double band = 0;    // cells whose centre is within this of the surface answer exactly, m
   int nx = 0, ny = 0, nz = 0;
-  std::vector<std::int32_t> nearest;
-  // Index of the nearest template point to q, or -1 outside the grid.
-  [[nodiscard]] int find(const Eigen::Vector3d& q) const {
+  std::vector<std::int32_t> nearest;   // per cell: nearest sample to its centre (exact in the band), -1 none
+  std::vector<std::uint32_t> first;    // per cell + 1: the band cell k's candidates are candidates[first[k], first[k + 1])
+  std::vector<std::int32_t> candidates;
+
+  // Cell of q, or -1 outside the grid.
+  [[nodiscard]] std::ptrdiff_t cell_of(const Eigen::Vector3d& q) const {
     if (nearest.empty()) return -1;
     const Eigen::Vector3d g = (q - origin) / cell;
     const int x = static_cast<int>(std::floor(g.x())), y = static_cast<int>(std::floor(g.y())), z = static_cast<int>(std::floor(g.z()));
     if (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz) return -1;
-    return nearest[(static_cast<std::size_t>(z) * static_cast<std::size_t>(ny) + static_cast<std::size_t>(y)) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x)];
+    return (static_cast<std::ptrdiff_t>(z) * ny + y) * nx + x;
+  }
+  [[nodiscard]] bool exact(std::ptrdiff_t k) const { return k >= 0 && first[static_cast<std::size_t>(k) + 1] > first[static_cast<std::size_t>(k)]; }
+  // Exact nearest of `points` to q in band cell k: its index and squared distance.
+  [[nodiscard]] std::pair<int, double> nearest_in(std::ptrdiff_t k, const Eigen::Vector3d& q, const std::vector<Eigen::Vector3d>& points) const {
+    int best = -1;
+    double best_d2 = std::numeric_limits<double>::infinity();
+    for (auto c = first[static_cast<std::size_t>(k)], e = first[static_cast<std::size_t>(k) + 1]; c < e; ++c) {
+      const double d2 = (points[static_cast<std::size_t>(candidates[c])] - q).squaredNorm();
+      if (d2 < best_d2) best_d2 = d2, best = candidates[c];
+    }
+    return {best, best_d2};
   }
 };
 
-NearestGrid build_grid(const TemplateSurface& t, const pcl::KdTreeFLANN<pcl::PointXYZ>& tree, double cell) {
-  NearestGrid g;
+SurfaceGrid build_grid(const TemplateSurface& t, double cell, double band) {
+  SurfaceGrid g;
   if (cell <= 0) return g;
   Eigen::AlignedBox3d box;
   for (const auto& p : t.points) box.extend(p);
   g.margin = 0.04;
+  g.band = band;
   const Eigen::Vector3d margin = Eigen::Vector3d::Constant(g.margin);
   g.origin = box.min() - margin;
   g.cell = cell;
@@ -160,17 +233,89 @@ NearestGrid build_grid(const TemplateSurface& t, const pcl::KdTreeFLANN<pcl::Poi
   g.nx = static_cast<int>(std::ceil(size.x() / cell));
   g.ny = static_cast<int>(std::ceil(size.y() / cell));
   g.nz = static_cast<int>(std::ceil(size.z() / cell));
-  g.nearest.resize(static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) * static_cast<std::size_t>(g.nz));
-  std::vector<int> idx(1);
-  std::vector<float> d2(1);
-  std::size_t k = 0;
-  for (int z = 0; z < g.nz; ++z) {
-    for (int y = 0; y < g.ny; ++y) {
-      for (int x = 0; x < g.nx; ++x) {
-        const Eigen::Vector3d c = g.origin + cell * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5);
-        tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z())), 1, idx, d2);
-        g.nearest[k++] = idx[0];
+  const std::size_t n = static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) * static_cast<std::size_t>(g.nz);
+  g.nearest.assign(n, -1);
+  std::vector<double> d2(n, std::numeric_limits<double>::infinity());
+  auto centre = [&](int x, int y, int z) { return Eigen::Vector3d(g.origin + cell * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5)); };
+  auto index = [&](int x, int y, int z) { return (static_cast<std::size_t>(z) * static_cast<std::size_t>(g.ny) + static_cast<std::size_t>(y)) * static_cast<std::size_t>(g.nx) + static_cast<std::size_t>(x); };
+  // Calls f(x, y, z, centre) for the cells whose centre is within r of p.
+  auto near_cells = [&](const Eigen::Vector3d& p, double r, auto&& f) {
+    const Eigen::Vector3d lo = (p - g.origin) / cell - Eigen::Vector3d::Constant(r / cell + 0.5);
+    const Eigen::Vector3d hi = (p - g.origin) / cell + Eigen::Vector3d::Constant(r / cell - 0.5);
+    const int x0 = std::max(0, static_cast<int>(std::ceil(lo.x()))), x1 = std::min(g.nx - 1, static_cast<int>(std::floor(hi.x())));
+    const int y0 = std::max(0, static_cast<int>(std::ceil(lo.y()))), y1 = std::min(g.ny - 1, static_cast<int>(std::floor(hi.y())));
+    const int z0 = std::max(0, static_cast<int>(std::ceil(lo.z()))), z1 = std::min(g.nz - 1, static_cast<int>(std::floor(hi.z())));
+    for (int z = z0; z <= z1; ++z) {
+      for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+          const Eigen::Vector3d c = centre(x, y, z);
+          if ((c - p).squaredNorm() <= r * r) f(index(x, y, z), c);
+        }
       }
+    }
+  };
+  // Exact nearest sample of every centre within the band: each sample
+  // offers itself to the cells within the band of it.
+  for (std::size_t j = 0; j < t.points.size(); ++j) {
+    near_cells(t.points[j], band, [&](std::size_t k, const Eigen::Vector3d& c) {
+      const double e = (c - t.points[j]).squaredNorm();
+      if (e < d2[k]) d2[k] = e, g.nearest[k] = static_cast<std::int32_t>(j);
+    });
+  }
+  // Beyond the band: each cell takes the best of its neighbours' samples,
+  // one raster pass forward (the 13 neighbours before it) and one back.
+  const std::vector<std::uint8_t> in_band = [&] {
+    std::vector<std::uint8_t> b(n);
+    for (std::size_t k = 0; k < n; ++k) b[k] = g.nearest[k] >= 0 ? 1 : 0;
+    return b;
+  }();
+  for (int pass = 0; pass < 2; ++pass) {
+    const int step = pass == 0 ? 1 : -1;
+    for (int z = pass == 0 ? 0 : g.nz - 1; z >= 0 && z < g.nz; z += step) {
+      for (int y = pass == 0 ? 0 : g.ny - 1; y >= 0 && y < g.ny; y += step) {
+        for (int x = pass == 0 ? 0 : g.nx - 1; x >= 0 && x < g.nx; x += step) {
+          const std::size_t k = index(x, y, z);
+          if (in_band[k] != 0) continue;
+          const Eigen::Vector3d c = centre(x, y, z);
+          for (int dz = -1; dz <= 0; ++dz) {
+            for (int dy = -1; dy <= 1; ++dy) {
+              for (int dx = -1; dx <= 1; ++dx) {
+                if (dz == 0 && (dy > 0 || (dy == 0 && dx >= 0))) continue;  // only the cells already visited
+                const int ax = x + step * dx, ay = y + step * dy, az = z + step * dz;
+                if (ax < 0 || ay < 0 || az < 0 || ax >= g.nx || ay >= g.ny || az >= g.nz) continue;
+                const std::int32_t s = g.nearest[index(ax, ay, az)];
+                if (s < 0) continue;
+                const double e = (c - t.points[static_cast<std::size_t>(s)]).squaredNorm();
+                if (e < d2[k]) d2[k] = e, g.nearest[k] = s;
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+  // The band cells' candidates (counted, then filled).
+  const double h = cell * std::sqrt(3.0) / 2;
+  std::vector<std::uint32_t> count(n + 1, 0);
+  for (int fill = 0; fill < 2; ++fill) {
+    for (std::size_t j = 0; j < t.points.size(); ++j) {
+      const Eigen::Vector3d& p = t.points[j];
+      near_cells(p, band + 2 * h, [&](std::size_t k, const Eigen::Vector3d& c) {
+        if (in_band[k] == 0) return;
+        const double r = std::sqrt(d2[k]) + 2 * h;
+        if ((c - p).squaredNorm() > r * r) return;
+        const Eigen::Vector3d& p0 = t.points[static_cast<std::size_t>(g.nearest[k])];
+        const Eigen::Vector3d v = p0 - p;
+        if (2 * (c.dot(v) - 0.5 * cell * v.cwiseAbs().sum()) + p.squaredNorm() - p0.squaredNorm() > 1e-12) return;
+        if (fill == 0) ++count[k + 1];
+        else g.candidates[g.first[k] + count[k]++] = static_cast<std::int32_t>(j);
+      });
+    }
+    if (fill == 0) {
+      g.first.assign(n + 1, 0);
+      for (std::size_t k = 0; k < n; ++k) g.first[k + 1] = g.first[k] + count[k + 1];
+      g.candidates.resize(g.first[n]);
+      std::fill(count.begin(), count.end(), 0);
     }
   }
   return g;
@@ -203,18 +348,29 @@ struct TemplateMatcher::Impl {
   TemplateMatchOptions options;
   std::vector<TemplateSurface> templates;
   std::vector<pcl::KdTreeFLANN<pcl::PointXYZ>> trees;
-  std::vector<NearestGrid> grids;
+  std::vector<SurfaceGrid> grids;
   std::vector<int> yaw_starts;  // distinct yaw starts per template
+
+  // Nearest sample of template `index` to q (template frame): its index
+  // and distance, m. Exact; from the grid in its band, else the k-d tree.
+  std::pair<int, double> nearest(std::size_t index, const Eigen::Vector3d& q, std::ptrdiff_t cell, std::vector<int>& idx, std::vector<float>& d2) const {
+    const auto& grid = grids[index];
+    if (grid.exact(cell)) {
+      const auto [n, e] = grid.nearest_in(cell, q, templates[index].points);
+      return {n, std::sqrt(e)};
+    }
+    trees[index].nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
+    return {idx[0], (q - templates[index].points[static_cast<std::size_t>(idx[0])]).norm()};
+  }
 
   TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
                       const Eigen::Vector3d& start, const Eigen::Vector3d& camera, const Observable& observable) const {
     const auto& tpl = templates[index];
-    const auto& tree = trees[index];
     const auto& grid = grids[index];
     const double cap = 3 * options.scale_m;
     std::vector<int> idx(1);
     std::vector<float> d2(1);
-    std::vector<Eigen::Vector3d> a(region.size()), b(region.size());
+    std::vector<Eigen::Vector3d> a(region.size()), b(region.size()), normal(region.size(), Eigen::Vector3d::UnitZ());
     std::vector<double> w(region.size());
     TemplateMatch best;
     best.likelihood = std::numeric_limits<double>::infinity();
@@ -224,55 +380,61 @@ struct TemplateMatcher::Impl {
       pose.linear() = Eigen::AngleAxisd(2 * kPi * s / options.yaw_starts, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       // Correspondences of the region's points at `pose` and their weights
       // at `scale`: the M-estimator's, or with `support` 1 within the scale
-      // and 0 beyond it.
+      // and 0 beyond it (exact nearest samples then; the robust iterations
+      // take a far point's propagated grid sample).
       auto correspond = [&](const Eigen::Isometry3d& at, double scale, bool support) {
-        // (The final step's correspondences come from the k-d tree: the
-        // grid's nearest point to a cell's centre is up to half a cell off.)
         const Eigen::Isometry3d inv = at.inverse();
-        // Outside the grid a point is at least its margin from the surface:
-        // past a scale no larger, weight 0 whichever template point is nearest.
+        // Outside the grid a point is at least its margin from the surface,
+        // outside the band more than the band less half a cell's diagonal:
+        // past a scale no larger, weight 0 whichever sample is nearest.
         const bool zero_outside = (support || options.estimator == MEstimator::kTukey) && scale <= grid.margin;
+        const bool zero_beyond_band = (support || options.estimator == MEstimator::kTukey) && scale <= grid.band - grid.cell * std::sqrt(3.0) / 2;
+        bool any = false;
         for (std::size_t i = 0; i < region.size(); ++i) {
           const Eigen::Vector3d q = inv * region[i];
-          const int cell = grid.find(q);
-          if (cell < 0 && zero_outside && !grid.nearest.empty()) {
-            a[i] = b[i] = region[i];
+          const std::ptrdiff_t cell = grid.cell_of(q);
+          b[i] = region[i];
+          if (!grid.nearest.empty() && !grid.exact(cell) && (cell < 0 ? zero_outside : zero_beyond_band)) {
+            a[i] = region[i];
             w[i] = 0;
             continue;
           }
-          int n = support ? -1 : cell;
-          if (n < 0) {
-            tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
-            n = idx[0];
+          int n = 0;
+          double r = 0;
+          if (support || cell < 0 || grid.exact(cell)) {
+            std::tie(n, r) = nearest(index, q, cell, idx, d2);
+          } else {
+            n = grid.nearest[static_cast<std::size_t>(cell)];
+            r = (q - tpl.points[static_cast<std::size_t>(n)]).norm();
           }
           a[i] = tpl.points[static_cast<std::size_t>(n)];
-          b[i] = region[i];
-          const double r = (at * a[i] - b[i]).norm();
+          normal[i] = tpl.normals[static_cast<std::size_t>(n)];
           w[i] = support ? (r < scale ? 1.0 : 0.0) : weight(options.estimator, r, scale);
+          any = any || w[i] > 0;
         }
-        return !w.empty() && *std::max_element(w.begin(), w.end()) > 0;
+        return any;
       };
       int it = 0;
       for (; it < options.iterations; ++it) {
         const double scale = options.scale_m * std::max(1.0, 4 * std::pow(0.8, it));  // wide first, then the set scale
         if (!correspond(pose, scale, false)) break;
-        const Eigen::Isometry3d next = kabsch(a, b, w);
+        const Eigen::Isometry3d next = surface_step(pose, a, normal, b, w, options.tangent_weight);
         const double moved = (next.translation() - pose.translation()).norm() + Eigen::AngleAxisd(next.linear() * pose.linear().transpose()).angle() * 0.05;
         pose = next;
         if (moved < 1e-5 && it > 5) break;
       }
-      // One least-squares step on the M-estimator's support (residuals under
-      // scale_m weighted 1, the rest 0): the robust weights also discount the
-      // noisy inliers, so the robust optimum is not the least-squares one on
-      // them; this moves the pose there (ICP's plain RMSE), outliers staying out.
+      // Point-to-point least-squares steps on the M-estimator's support
+      // (residuals under scale_m weighted 1, the rest 0): the robust weights
+      // also discount the noisy inliers, so the robust optimum is not the
+      // least-squares one on them; this moves the pose there (the plain
+      // RMSE to the samples), outliers staying out.
       for (int k = 0; k < options.final_steps && correspond(pose, options.scale_m, true); ++k) pose = kabsch(a, b, w);
       // Score: region -> template and visible template -> region, distances capped at 3 scales.
       const Eigen::Isometry3d inv = pose.inverse();
       double sum_a = 0, sq = 0;
       for (const auto& p : region) {
         const Eigen::Vector3d q = inv * p;
-        tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
-        const double r = (q - tpl.points[static_cast<std::size_t>(idx[0])]).norm();
+        const double r = nearest(index, q, grid.cell_of(q), idx, d2).second;
         sum_a += std::min(r, cap);
         sq += r * r;
       }
@@ -307,6 +469,9 @@ TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templat
   if (options.iterations < 1) throw PerceptionError(ErrorCode::kBadOption, "iterations", std::to_string(options.iterations), "must be >= 1");
   if (!(options.grid_m >= 0)) throw PerceptionError(ErrorCode::kBadOption, "grid_m", std::to_string(options.grid_m), "must be >= 0");
   if (options.final_steps < 0) throw PerceptionError(ErrorCode::kBadOption, "final_steps", std::to_string(options.final_steps), "must be >= 0");
+  if (!(options.tangent_weight >= 0 && options.tangent_weight <= 1)) {
+    throw PerceptionError(ErrorCode::kBadOption, "tangent_weight", std::to_string(options.tangent_weight), "must be in [0, 1]");
+  }
   if (options.score_points < 0) throw PerceptionError(ErrorCode::kBadOption, "score_points", std::to_string(options.score_points), "must be >= 0");
   if (options.yaw_starts < 1) throw PerceptionError(ErrorCode::kBadOption, "yaw_starts", std::to_string(options.yaw_starts), "must be >= 1");
   impl_->options = options;
@@ -314,7 +479,7 @@ TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templat
     impl_->templates.push_back(sample_template(t, options.spacing_m));
     impl_->trees.emplace_back();
     impl_->trees.back().setInputCloud(to_pcl(impl_->templates.back().points));
-    impl_->grids.push_back(build_grid(impl_->templates.back(), impl_->trees.back(), options.grid_m));
+    impl_->grids.push_back(build_grid(impl_->templates.back(), options.grid_m, options.scale_m + options.grid_m * std::sqrt(3.0) / 2));
     impl_->yaw_starts.push_back(distinct_yaw_starts(impl_->templates.back(), impl_->trees.back(), options.yaw_starts, options.spacing_m));
   }
 }

@@ -11,6 +11,7 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
 
+#include <chrono>
 #include <cstdio>
 #include <random>
 
@@ -24,6 +25,8 @@ namespace {
 using namespace pbd;
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 
+constexpr int kIcpIterations = 20;  // ICP's iterations, the matcher's most
+
 Cloud::Ptr to_pcl(const std::vector<Eigen::Vector3d>& pts) {
   auto c = std::make_shared<Cloud>();
   for (const auto& p : pts) c->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
@@ -34,6 +37,7 @@ struct Pair {
   std::size_t model = 0;
   std::vector<Eigen::Vector3d> region;  // table frame
   Eigen::Vector3d start;
+  Eigen::Isometry3d truth;  // the object's pose, table frame
 };
 
 struct Data {
@@ -41,10 +45,10 @@ struct Data {
   api::StereoRig rig = sim::head_stereo_rig(280, 200);
   Eigen::Vector3d camera;
   std::vector<Pair> pairs;
+  perception::TemplateMatchOptions opt;
   std::unique_ptr<perception::TemplateMatcher> matcher;
   Data() {
-    perception::TemplateMatchOptions opt;
-    opt.iterations = 20;
+    opt.iterations = kIcpIterations;
     opt.yaw_starts = 1;  // the same single start as ICP
     matcher = std::make_unique<perception::TemplateMatcher>(cat.objects, opt);
     camera = rig.table_from_left.translation();
@@ -70,6 +74,7 @@ struct Data {
       }
       const std::size_t stride = std::max<std::size_t>(1, all.size() / 400);
       for (std::size_t i = 0; i < all.size(); i += stride) p.region.push_back(all[i]);
+      p.truth = o.pose;
       p.start = o.pose.translation() + Eigen::Vector3d(off(rng), off(rng), 0);
       pairs.push_back(std::move(p));
     }
@@ -108,7 +113,7 @@ void BM_TemplateMatching(benchmark::State& state) {
 BENCHMARK(BM_TemplateMatching)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void configure(pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>& icp) {
-  icp.setMaximumIterations(20);
+  icp.setMaximumIterations(kIcpIterations);
   icp.setMaxCorrespondenceDistance(0.06);
   icp.setTransformationEpsilon(1e-10);
 }
@@ -152,27 +157,51 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
   const auto& d = data();
   const auto pairs = icp_pairs();
-  double ours_sq = 0, icp_sq = 0;
+  // Both RMSEs the same way: the region's points moved into the template's
+  // frame by the fitted pose, each to its nearest template sample (the
+  // samples both methods fit to), over the same k-d tree. ICP's RMSE after
+  // more iterations and that of the true pose show how far 20 iterations
+  // leave each from converged.
+  double ours_sq = 0, icp_sq = 0, icp_long_sq = 0, true_sq = 0;
+  std::printf("\nRMSE per pair (mm): pbd, PCL ICP 20 / 60 iterations, true pose\n");
   for (std::size_t i = 0; i < pairs.size(); ++i) {
-    const auto m = d.matcher->match(d.pairs[i].model, d.pairs[i].region, d.pairs[i].start, d.camera);
-    ours_sq += m.rmse_m * m.rmse_m;
-    pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
-    configure(icp);
-    icp.setInputTarget(pairs[i].target);
-    icp.setInputSource(pairs[i].source);
-    Cloud out;
-    icp.align(out);
+    const auto& p = d.pairs[i];
     pcl::KdTreeFLANN<pcl::PointXYZ> tree;
     tree.setInputCloud(pairs[i].target);
-    const double r = rms(out, tree);
-    icp_sq += r * r;
+    auto rmse_at = [&](const Eigen::Isometry3d& table_from_object) {
+      std::vector<Eigen::Vector3d> local;
+      for (const auto& q : p.region) local.push_back(table_from_object.inverse() * q);
+      return rms(*to_pcl(local), tree);
+    };
+    auto icp_rmse = [&](int iterations) {
+      pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+      configure(icp);
+      icp.setMaximumIterations(iterations);
+      icp.setInputTarget(pairs[i].target);
+      icp.setInputSource(pairs[i].source);
+      Cloud out;
+      icp.align(out);
+      Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
+      start.translation() = Eigen::Vector3d(p.start.x(), p.start.y(), 0);
+      return rmse_at(start * Eigen::Isometry3d(icp.getFinalTransformation().cast<double>()).inverse());
+    };
+    const auto m = d.matcher->match(p.model, p.region, p.start, d.camera);
+    const double ours = rmse_at(m.table_from_object), icp = icp_rmse(kIcpIterations), icp_long = icp_rmse(3 * kIcpIterations), truth = rmse_at(p.truth);
+    std::printf("  %-7s %.2f (%2d iterations)  %.2f / %.2f  %.2f\n", d.cat.objects[p.model].name.c_str(), 1000 * ours, m.iterations, 1000 * icp,
+                1000 * icp_long, 1000 * truth);
+    ours_sq += ours * ours, icp_sq += icp * icp, icp_long_sq += icp_long * icp_long, true_sq += truth * truth;
   }
+  const auto built = std::chrono::steady_clock::now();
+  const perception::TemplateMatcher again(d.cat.objects, d.opt);
+  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - built).count();
   const double n = static_cast<double>(pairs.size());
   const double ours = rec.time("BM_TemplateMatching/real_time"), base = rec.time("BM_PclIcp/real_time");
-  std::printf("\n3D template matching vs pcl::IterativeClosestPoint, 8 template/region pairs (<= 400 points, 20 iterations, one start):\n");
+  std::printf("\n3D template matching vs pcl::IterativeClosestPoint, 8 template/region pairs (<= 400 points, at most 20 iterations, one start):\n");
   if (ours > 0 && base > 0) {
-    std::printf("  pbd %.2f ms, PCL ICP %.2f ms: ratio %.2f (goal <= 0.3); RMSE %.2f mm vs %.2f mm\n", ours, base, ours / base,
-                1000 * std::sqrt(ours_sq / n), 1000 * std::sqrt(icp_sq / n));
+    std::printf("  pbd %.2f ms, PCL ICP %.2f ms: ratio %.2f (goal <= 0.3); RMSE %.2f mm vs %.2f mm (ICP after 60 iterations %.2f mm; true poses %.2f mm)\n",
+                ours, base, ours / base, 1000 * std::sqrt(ours_sq / n), 1000 * std::sqrt(icp_sq / n), 1000 * std::sqrt(icp_long_sq / n),
+                1000 * std::sqrt(true_sq / n));
   }
+  std::printf("  (the matcher's %zu templates sampled and their grids built in %.3f s)\n", d.cat.objects.size(), build_s);
   return 0;
 }

@@ -30,20 +30,30 @@ struct TemplateMatchOptions {
   /// position (>= 1). A template symmetric under a turn of the starts (a
   /// cylinder, a square box) skips the starts that repeat an earlier one.
   int yaw_starts = 4;
-  /// Correspondences during alignment from a precomputed grid of each
-  /// template's nearest surface point (cell size, m; 0: kd-tree queries
-  /// only). Queries outside the grid (template bounds + 4 cm) and the final
-  /// score use the kd-tree.
+  /// Correspondences from a precomputed grid around each template (cell
+  /// size, m; 0: k-d tree queries only). Its cells within scale_m + half a
+  /// cell's diagonal of the surface list the samples that can be nearest to
+  /// a point in them, so a query there is exact; farther out a cell holds
+  /// about its centre's nearest sample for the robust iterations, and an
+  /// exact query (final steps, score) there or outside the grid (template
+  /// bounds + 4 cm) asks the k-d tree. Building it costs about 0.1 s for
+  /// the catalogue's eight templates.
   double grid_m = 0.004;
   /// The likelihood's template -> region term over about this many of the
   /// template's surface samples (every n-th; its visible ones count), >= 0;
   /// 0: all of them.
   int score_points = 600;
-  /// After the robust iterations, this many least-squares steps over the
-  /// region points within scale_m of the template (weight 1, the rest 0;
-  /// exact nearest points from the k-d tree), >= 0: the M-estimator also
-  /// discounts noisy inliers and the grid's correspondences are up to half
-  /// a cell off, which left the plain RMSE a little above ICP's.
+  /// Weight of a residual's part along the tangent plane of its nearest
+  /// sample against its part along the sample's normal in the robust
+  /// iterations, in [0, 1]: 0 point-to-plane, 1 point-to-point (Kabsch)
+  /// steps, which slide along a flat face only a little per iteration;
+  /// point-to-plane alone lets a view of one face slide off its edges.
+  double tangent_weight = 0.2;
+  /// After the robust iterations, this many point-to-point least-squares
+  /// steps over the region points within scale_m of the template (weight
+  /// 1, the rest 0; exact nearest samples), >= 0: the M-estimator also
+  /// discounts noisy inliers, so the robust optimum is not the plain
+  /// least-squares one of the RMSE.
   int final_steps = 2;
 };
 
