@@ -77,20 +77,28 @@ Eigen::Isometry3d surface_step(const Eigen::Isometry3d& pose, const std::vector<
   for (std::size_t i = 0; i < b.size(); ++i) ws += w[i], c += w[i] * (inv * b[i]);
   if (ws <= 1e-12) return pose;
   c /= ws;
+  // With v = q - c, J = d(q + omega x v + t) / d(omega, t) and
+  // M = tangent I + (1 - tangent) n n^T: J^T M J = tangent J^T J + (1 -
+  // tangent) u u^T with u = (v x n, n), J^T J = [|v|^2 I - v v^T, [v]x;
+  // -[v]x, I], whose off-diagonal blocks sum to 0 about the centroid.
   Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-  Eigen::Matrix<double, 3, 6> j;
-  j.rightCols<3>().setIdentity();
+  Eigen::Matrix3d vv = Eigen::Matrix3d::Zero();
+  double sum_v2 = 0;
   for (std::size_t i = 0; i < b.size(); ++i) {
     if (w[i] <= 0) continue;
-    const Eigen::Vector3d q = inv * b[i], v = q - c;
-    // d(q + omega x v + t) / d(omega, t)
-    j.leftCols<3>() << 0, v.z(), -v.y(), -v.z(), 0, v.x(), v.y(), -v.x(), 0;
-    const Eigen::Matrix3d m = tangent * Eigen::Matrix3d::Identity() + (1 - tangent) * n[i] * n[i].transpose();
-    const Eigen::Matrix<double, 6, 3> jm = j.transpose() * m;
-    h += w[i] * jm * j;
-    g += w[i] * jm * (q - a[i]);
+    const Eigen::Vector3d q = inv * b[i], v = q - c, e = q - a[i];
+    Eigen::Matrix<double, 6, 1> u;
+    u << v.cross(n[i]), n[i];
+    h.selfadjointView<Eigen::Lower>().rankUpdate(u, w[i] * (1 - tangent));
+    vv.selfadjointView<Eigen::Lower>().rankUpdate(v, w[i]);
+    sum_v2 += w[i] * v.squaredNorm();
+    g.head<3>() += w[i] * (tangent * v.cross(e) + (1 - tangent) * e.dot(n[i]) * v.cross(n[i]));
+    g.tail<3>() += w[i] * (tangent * e + (1 - tangent) * e.dot(n[i]) * n[i]);
   }
+  h.topLeftCorner<3, 3>() += tangent * (sum_v2 * Eigen::Matrix3d::Identity() - Eigen::Matrix3d(vv.selfadjointView<Eigen::Lower>()));
+  h.bottomRightCorner<3, 3>() += tangent * ws * Eigen::Matrix3d::Identity();
+  h = Eigen::Matrix<double, 6, 6>(h.selfadjointView<Eigen::Lower>());
   // Damping far below a determined direction's curvature (per point: about
   // the object's size squared for turns, 1 for shifts).
   h.diagonal().array() += 1e-6 * ws;
@@ -238,19 +246,24 @@ SurfaceGrid build_grid(const TemplateSurface& t, double cell, double band) {
   std::vector<double> d2(n, std::numeric_limits<double>::infinity());
   auto centre = [&](int x, int y, int z) { return Eigen::Vector3d(g.origin + cell * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5)); };
   auto index = [&](int x, int y, int z) { return (static_cast<std::size_t>(z) * static_cast<std::size_t>(g.ny) + static_cast<std::size_t>(y)) * static_cast<std::size_t>(g.nx) + static_cast<std::size_t>(x); };
-  // Calls f(x, y, z, centre) for the cells whose centre is within r of p.
+  // Calls f(cell index, centre) for the cells whose centre is within r of
+  // p, each row of the ball's cells from its ends.
   auto near_cells = [&](const Eigen::Vector3d& p, double r, auto&& f) {
-    const Eigen::Vector3d lo = (p - g.origin) / cell - Eigen::Vector3d::Constant(r / cell + 0.5);
-    const Eigen::Vector3d hi = (p - g.origin) / cell + Eigen::Vector3d::Constant(r / cell - 0.5);
-    const int x0 = std::max(0, static_cast<int>(std::ceil(lo.x()))), x1 = std::min(g.nx - 1, static_cast<int>(std::floor(hi.x())));
-    const int y0 = std::max(0, static_cast<int>(std::ceil(lo.y()))), y1 = std::min(g.ny - 1, static_cast<int>(std::floor(hi.y())));
-    const int z0 = std::max(0, static_cast<int>(std::ceil(lo.z()))), z1 = std::min(g.nz - 1, static_cast<int>(std::floor(hi.z())));
+    const Eigen::Vector3d g0 = (p - g.origin) / cell - Eigen::Vector3d::Constant(0.5);  // p in cell-centre coordinates
+    const double rc = r / cell;
+    const int z0 = std::max(0, static_cast<int>(std::ceil(g0.z() - rc))), z1 = std::min(g.nz - 1, static_cast<int>(std::floor(g0.z() + rc)));
     for (int z = z0; z <= z1; ++z) {
+      const double rz = rc * rc - (z - g0.z()) * (z - g0.z());
+      if (rz < 0) continue;
+      const double sy = std::sqrt(rz);
+      const int y0 = std::max(0, static_cast<int>(std::ceil(g0.y() - sy))), y1 = std::min(g.ny - 1, static_cast<int>(std::floor(g0.y() + sy)));
       for (int y = y0; y <= y1; ++y) {
-        for (int x = x0; x <= x1; ++x) {
-          const Eigen::Vector3d c = centre(x, y, z);
-          if ((c - p).squaredNorm() <= r * r) f(index(x, y, z), c);
-        }
+        const double ry = rz - (y - g0.y()) * (y - g0.y());
+        if (ry < 0) continue;
+        const double sx = std::sqrt(ry);
+        const int x0 = std::max(0, static_cast<int>(std::ceil(g0.x() - sx))), x1 = std::min(g.nx - 1, static_cast<int>(std::floor(g0.x() + sx)));
+        std::size_t k = index(x0, y, z);
+        for (int x = x0; x <= x1; ++x, ++k) f(k, centre(x, y, z));
       }
     }
   };
@@ -284,7 +297,7 @@ SurfaceGrid build_grid(const TemplateSurface& t, double cell, double band) {
                 const int ax = x + step * dx, ay = y + step * dy, az = z + step * dz;
                 if (ax < 0 || ay < 0 || az < 0 || ax >= g.nx || ay >= g.ny || az >= g.nz) continue;
                 const std::int32_t s = g.nearest[index(ax, ay, az)];
-                if (s < 0) continue;
+                if (s < 0 || s == g.nearest[k]) continue;
                 const double e = (c - t.points[static_cast<std::size_t>(s)]).squaredNorm();
                 if (e < d2[k]) d2[k] = e, g.nearest[k] = s;
               }
@@ -294,29 +307,33 @@ SurfaceGrid build_grid(const TemplateSurface& t, double cell, double band) {
       }
     }
   }
-  // The band cells' candidates (counted, then filled).
+  // The band cells' candidates: each sample offers itself to the band
+  // cells within d_c + 2 h of it (pairs sorted by cell, counting).
   const double h = cell * std::sqrt(3.0) / 2;
-  std::vector<std::uint32_t> count(n + 1, 0);
-  for (int fill = 0; fill < 2; ++fill) {
-    for (std::size_t j = 0; j < t.points.size(); ++j) {
-      const Eigen::Vector3d& p = t.points[j];
-      near_cells(p, band + 2 * h, [&](std::size_t k, const Eigen::Vector3d& c) {
-        if (in_band[k] == 0) return;
-        const double r = std::sqrt(d2[k]) + 2 * h;
-        if ((c - p).squaredNorm() > r * r) return;
-        const Eigen::Vector3d& p0 = t.points[static_cast<std::size_t>(g.nearest[k])];
-        const Eigen::Vector3d v = p0 - p;
-        if (2 * (c.dot(v) - 0.5 * cell * v.cwiseAbs().sum()) + p.squaredNorm() - p0.squaredNorm() > 1e-12) return;
-        if (fill == 0) ++count[k + 1];
-        else g.candidates[g.first[k] + count[k]++] = static_cast<std::int32_t>(j);
-      });
-    }
-    if (fill == 0) {
-      g.first.assign(n + 1, 0);
-      for (std::size_t k = 0; k < n; ++k) g.first[k + 1] = g.first[k] + count[k + 1];
-      g.candidates.resize(g.first[n]);
-      std::fill(count.begin(), count.end(), 0);
-    }
+  std::vector<double> reach2(n, -1);  // (d_c + 2 h)^2 of a band cell, -1 elsewhere
+  for (std::size_t k = 0; k < n; ++k) {
+    if (in_band[k] != 0) reach2[k] = (std::sqrt(d2[k]) + 2 * h) * (std::sqrt(d2[k]) + 2 * h);
+  }
+  std::vector<std::pair<std::uint32_t, std::int32_t>> pairs;
+  for (std::size_t j = 0; j < t.points.size(); ++j) {
+    const Eigen::Vector3d& p = t.points[j];
+    const double pp = p.squaredNorm();
+    near_cells(p, band + 2 * h, [&](std::size_t k, const Eigen::Vector3d& c) {
+      if ((c - p).squaredNorm() > reach2[k]) return;
+      // p is no nearer than p0 to any point of the cell: never the nearest there.
+      const Eigen::Vector3d& p0 = t.points[static_cast<std::size_t>(g.nearest[k])];
+      const Eigen::Vector3d v = p0 - p;
+      if (2 * (c.dot(v) - 0.5 * cell * v.cwiseAbs().sum()) + pp - p0.squaredNorm() > 1e-12) return;
+      pairs.emplace_back(static_cast<std::uint32_t>(k), static_cast<std::int32_t>(j));
+    });
+  }
+  g.first.assign(n + 1, 0);
+  for (const auto& [k, j] : pairs) ++g.first[k + 1];
+  for (std::size_t k = 0; k < n; ++k) g.first[k + 1] += g.first[k];
+  g.candidates.resize(pairs.size());
+  {
+    std::vector<std::uint32_t> fill(g.first.begin(), g.first.end() - 1);
+    for (const auto& [k, j] : pairs) g.candidates[fill[k]++] = j;
   }
   return g;
 }
