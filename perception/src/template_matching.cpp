@@ -9,6 +9,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -90,15 +92,14 @@ Eigen::Isometry3d surface_step(const Eigen::Isometry3d& pose, const std::vector<
     const Eigen::Vector3d q = inv * b[i], v = q - c, e = q - a[i];
     Eigen::Matrix<double, 6, 1> u;
     u << v.cross(n[i]), n[i];
-    h.selfadjointView<Eigen::Lower>().rankUpdate(u, w[i] * (1 - tangent));
-    vv.selfadjointView<Eigen::Lower>().rankUpdate(v, w[i]);
+    h.noalias() += (w[i] * (1 - tangent)) * u * u.transpose();
+    vv.noalias() += w[i] * v * v.transpose();
     sum_v2 += w[i] * v.squaredNorm();
     g.head<3>() += w[i] * (tangent * v.cross(e) + (1 - tangent) * e.dot(n[i]) * v.cross(n[i]));
     g.tail<3>() += w[i] * (tangent * e + (1 - tangent) * e.dot(n[i]) * n[i]);
   }
-  h.topLeftCorner<3, 3>() += tangent * (sum_v2 * Eigen::Matrix3d::Identity() - Eigen::Matrix3d(vv.selfadjointView<Eigen::Lower>()));
+  h.topLeftCorner<3, 3>() += tangent * (sum_v2 * Eigen::Matrix3d::Identity() - vv);
   h.bottomRightCorner<3, 3>() += tangent * ws * Eigen::Matrix3d::Identity();
-  h = Eigen::Matrix<double, 6, 6>(h.selfadjointView<Eigen::Lower>());
   // Damping far below a determined direction's curvature (per point: about
   // the object's size squared for turns, 1 for shifts).
   h.diagonal().array() += 1e-6 * ws;
@@ -338,6 +339,30 @@ SurfaceGrid build_grid(const TemplateSurface& t, double cell, double band) {
   return g;
 }
 
+// A grid is a function of a template's samples, the cell and the band
+// alone, and takes a while to build: the matchers of one process share it
+// while any of them holds it (the perception service trains its library
+// with one matcher, analyses attention points with another and tracks the
+// scene with a third, all over the same catalogue).
+std::shared_ptr<const SurfaceGrid> shared_grid(const TemplateSurface& t, double cell, double band) {
+  struct Entry {
+    std::vector<Eigen::Vector3d> points;
+    double cell, band;
+    std::weak_ptr<const SurfaceGrid> grid;
+  };
+  static std::mutex mutex;
+  static std::vector<Entry> cache;
+  const std::lock_guard lock(mutex);
+  cache.erase(std::remove_if(cache.begin(), cache.end(), [](const Entry& e) { return e.grid.expired(); }), cache.end());
+  for (const auto& e : cache) {
+    if (e.cell != cell || e.band != band || e.points != t.points) continue;
+    if (auto g = e.grid.lock()) return g;
+  }
+  auto g = std::make_shared<const SurfaceGrid>(build_grid(t, cell, band));
+  cache.push_back({t.points, cell, band, g});
+  return g;
+}
+
 // Number of distinct yaw starts of a template among `n` (2 pi k / n): a
 // start that differs from an earlier one by a turn the template is
 // symmetric under (a cylinder under any, a square box under a quarter, a
@@ -365,13 +390,13 @@ struct TemplateMatcher::Impl {
   TemplateMatchOptions options;
   std::vector<TemplateSurface> templates;
   std::vector<pcl::KdTreeFLANN<pcl::PointXYZ>> trees;
-  std::vector<SurfaceGrid> grids;
+  std::vector<std::shared_ptr<const SurfaceGrid>> grids;
   std::vector<int> yaw_starts;  // distinct yaw starts per template
 
   // Nearest sample of template `index` to q (template frame): its index
   // and distance, m. Exact; from the grid in its band, else the k-d tree.
   std::pair<int, double> nearest(std::size_t index, const Eigen::Vector3d& q, std::ptrdiff_t cell, std::vector<int>& idx, std::vector<float>& d2) const {
-    const auto& grid = grids[index];
+    const auto& grid = *grids[index];
     if (grid.exact(cell)) {
       const auto [n, e] = grid.nearest_in(cell, q, templates[index].points);
       return {n, std::sqrt(e)};
@@ -383,7 +408,7 @@ struct TemplateMatcher::Impl {
   TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
                       const Eigen::Vector3d& start, const Eigen::Vector3d& camera, const Observable& observable) const {
     const auto& tpl = templates[index];
-    const auto& grid = grids[index];
+    const auto& grid = *grids[index];
     const double cap = 3 * options.scale_m;
     std::vector<int> idx(1);
     std::vector<float> d2(1);
@@ -496,7 +521,7 @@ TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templat
     impl_->templates.push_back(sample_template(t, options.spacing_m));
     impl_->trees.emplace_back();
     impl_->trees.back().setInputCloud(to_pcl(impl_->templates.back().points));
-    impl_->grids.push_back(build_grid(impl_->templates.back(), options.grid_m, options.scale_m + options.grid_m * std::sqrt(3.0) / 2));
+    impl_->grids.push_back(shared_grid(impl_->templates.back(), options.grid_m, options.scale_m + options.grid_m * std::sqrt(3.0) / 2));
     impl_->yaw_starts.push_back(distinct_yaw_starts(impl_->templates.back(), impl_->trees.back(), options.yaw_starts, options.spacing_m));
   }
 }

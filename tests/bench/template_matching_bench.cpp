@@ -45,12 +45,15 @@ struct Data {
   api::StereoRig rig = sim::head_stereo_rig(280, 200);
   Eigen::Vector3d camera;
   std::vector<Pair> pairs;
-  perception::TemplateMatchOptions opt;
   std::unique_ptr<perception::TemplateMatcher> matcher;
+  double build_s = 0;  // the matcher's construction (the process's first), s
   Data() {
+    perception::TemplateMatchOptions opt;
     opt.iterations = kIcpIterations;
     opt.yaw_starts = 1;  // the same single start as ICP
+    const auto t0 = std::chrono::steady_clock::now();
     matcher = std::make_unique<perception::TemplateMatcher>(cat.objects, opt);
+    build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     camera = rig.table_from_left.translation();
     const sim::StereoRenderer renderer(rig, cat);
     std::mt19937_64 rng(21);
@@ -191,9 +194,6 @@ int main(int argc, char** argv) {
                 1000 * icp_long, 1000 * truth);
     ours_sq += ours * ours, icp_sq += icp * icp, icp_long_sq += icp_long * icp_long, true_sq += truth * truth;
   }
-  const auto built = std::chrono::steady_clock::now();
-  const perception::TemplateMatcher again(d.cat.objects, d.opt);
-  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - built).count();
   const double n = static_cast<double>(pairs.size());
   const double ours = rec.time("BM_TemplateMatching/real_time"), base = rec.time("BM_PclIcp/real_time");
   std::printf("\n3D template matching vs pcl::IterativeClosestPoint, 8 template/region pairs (<= 400 points, at most 20 iterations, one start):\n");
@@ -202,6 +202,6 @@ int main(int argc, char** argv) {
                 ours, base, ours / base, 1000 * std::sqrt(ours_sq / n), 1000 * std::sqrt(icp_sq / n), 1000 * std::sqrt(icp_long_sq / n),
                 1000 * std::sqrt(true_sq / n));
   }
-  std::printf("  (the matcher's %zu templates sampled and their grids built in %.3f s)\n", d.cat.objects.size(), build_s);
+  std::printf("  (the matcher's %zu templates sampled and their grids built in %.3f s)\n", d.cat.objects.size(), d.build_s);
   return 0;
 }

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "pbd/perception/error.hpp"
@@ -78,6 +80,43 @@ TEST(TemplateMatching, ShapeHistogramDiagonalComesOutBest) {
   }
   EXPECT_EQ(right, total);
   EXPECT_THROW((void)matcher.shape_histogram({}, camera, camera), PerceptionError);
+}
+
+// The grid's lookups are exact near the surface and the k-d tree's beyond:
+// the reported RMSE is the plain one, each region point to its nearest
+// template sample by brute force at the fitted pose, for every template
+// (good fits and bad ones, whose points lie far from the surface). A second
+// matcher over the same catalogue (sharing the grids) gives the same match.
+TEST(TemplateMatching, RmseIsThePlainNearestSampleDistance) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  const TemplateMatcher matcher(cat.objects);
+  const Eigen::Vector3d camera = rig.table_from_left.translation();
+  std::mt19937_64 rng(12);
+  for (std::size_t k : {cat.index_of("pack"), cat.index_of("cup"), cat.index_of("plate")}) {
+    sim::Scene scene;
+    sim::PlacedObject o;
+    o.model = k;
+    o.pose.translation() = Eigen::Vector3d(0.05, 0.1, 0);
+    scene.objects.push_back(o);
+    const auto region = region_points(renderer.render(scene, 400 + k), rig, rng);
+    const auto matches = matcher.match_all(region, o.pose.translation() + Eigen::Vector3d(0.01, -0.01, 0), camera);
+    for (std::size_t t = 0; t < matches.size(); ++t) {
+      const auto& points = matcher.templates()[t].points;
+      double sq = 0;
+      for (const auto& p : region) {
+        const Eigen::Vector3d q = matches[t].table_from_object.inverse() * p;
+        double best = std::numeric_limits<double>::infinity();
+        for (const auto& s : points) best = std::min(best, (s - q).squaredNorm());
+        sq += best;
+      }
+      EXPECT_NEAR(matches[t].rmse_m, std::sqrt(sq / static_cast<double>(region.size())), 1e-9) << cat.objects[k].name << " / " << cat.objects[t].name;
+    }
+    const TemplateMatcher again(cat.objects);
+    EXPECT_EQ(again.match(k, region, o.pose.translation(), camera).table_from_object.matrix(),
+              matcher.match(k, region, o.pose.translation(), camera).table_from_object.matrix());
+  }
 }
 
 }  // namespace
