@@ -36,8 +36,9 @@ struct TemplateMatchOptions {
   /// a point in them, so a query there is exact; farther out a cell holds
   /// about its centre's nearest sample for the robust iterations, and an
   /// exact query (final steps, score) there or outside the grid (template
-  /// bounds + 4 cm) asks the k-d tree. Building it costs about 0.1 s for
-  /// the catalogue's eight templates.
+  /// bounds + 4 cm) asks the k-d tree. Building the grids of the
+  /// catalogue's eight templates takes a few tenths of a second; matchers
+  /// over the same templates and options share them.
   double grid_m = 0.004;
   /// The likelihood's template -> region term over about this many of the
   /// template's surface samples (every n-th; its visible ones count), >= 0;
