@@ -198,9 +198,14 @@ class GroupChecker {
     const std::lock_guard lock(line_mutex_);
     const std::uint64_t key = motion_key(a, b);
     if (passed_.count(key)) return true;
-    if (!certify_line(a, b)) return false;
-    passed_.insert(key);
-    return true;
+    // A motion that failed fails again: the shortcuts' random picks and
+    // their greedy pass ask about the same few pairs of waypoints again
+    // and again (on planning_bench, most of their certifications were of
+    // motions that had already failed).
+    if (failed_.count(key)) return false;
+    const bool ok = certify_line(a, b);
+    (ok ? passed_ : failed_).insert(key);
+    return ok;
   }
 
   bool certify_line(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
@@ -322,6 +327,7 @@ class GroupChecker {
   Eigen::VectorXd rate_;     // full state: |b - a| of the motion certified
   std::vector<Span> spans_;  // certified()'s work list, kept to save allocations
   std::unordered_set<std::uint64_t> passed_;  // motion_key() of every motion certified
+  std::unordered_set<std::uint64_t> failed_;  // and of every one that was not
   std::vector<End> ends_;  // the last kEnds ends certify_line() measured
   std::size_t next_end_ = 0;
 
