@@ -125,7 +125,7 @@ struct Body {
   std::string object;       // scene object name (kObject, kAttached)
   int link = -1;            // robot link it moves with; -1: fixed in the world
   Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();  // in the link frame, or the world pose
-  std::unique_ptr<fcl::CollisionObjectd> fcl;
+  std::unique_ptr<fcl::CollisionObjectd> fcl;  // primitives: made when FCL is first asked (sync_fcl())
   bool primitive = false;   // `shape` holds its geometry (all but the octomap)
   Shape shape;
   double radius = std::numeric_limits<double>::infinity();   // bounding sphere about the shape origin
@@ -174,11 +174,35 @@ Body& with_pose(Body& b) {
   return b;
 }
 
+// A primitive's FCL object is made when FCL is first asked about it: most
+// bodies of a checker are settled by their spheres and face planes on every
+// query, and a checker is made (and its robot part copied) per request.
 void sync_fcl(Body& b) {
   with_pose(b);
+  if (!b.fcl) {
+    b.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(b.shape), fcl::Transform3d(b.pose));
+    b.fcl_stale = false;
+    return;
+  }
   if (!b.fcl_stale) return;
   b.fcl->setTransform(fcl::Transform3d(b.pose));
   b.fcl_stale = false;
+}
+
+// Half the extent along each root-frame axis of primitive `s` turned by `R`
+// (exact: a box's corners, a cylinder's rims), with a nanometre to spare
+// for rounding.
+Eigen::Vector3d turned_half_extents(const Shape& s, const Eigen::Matrix3d& R) {
+  Eigen::Vector3d h = Eigen::Vector3d::Zero();
+  switch (s.type) {
+    case Shape::Type::kBox: h = R.cwiseAbs() * s.half_extents(); break;
+    case Shape::Type::kCylinder:
+      for (int i = 0; i < 3; ++i)
+        h[i] = std::abs(R(i, 2)) * s.size.y() / 2 + s.size.x() * std::sqrt(std::max(0.0, 1 - R(i, 2) * R(i, 2)));
+      break;
+    case Shape::Type::kSphere: h.setConstant(s.size.x()); break;
+  }
+  return h.array() + 1e-9;
 }
 
 // Fixed from now on at `pose`: culled by its world AABB, measured exactly
@@ -187,10 +211,16 @@ void set_fixed(Body& b, const Eigen::Isometry3d& pose) {
   b.pose = pose;
   b.pose_stale = false;
   b.fcl_stale = true;
-  sync_fcl(b);
-  b.fcl->computeAABB();
-  b.lo = b.fcl->getAABB().min_;
-  b.hi = b.fcl->getAABB().max_;
+  if (b.primitive) {
+    const Eigen::Vector3d h = turned_half_extents(b.shape, pose.linear());
+    b.lo = pose.translation() - h;
+    b.hi = pose.translation() + h;
+  } else {
+    sync_fcl(b);
+    b.fcl->computeAABB();
+    b.lo = b.fcl->getAABB().min_;
+    b.hi = b.fcl->getAABB().max_;
+  }
   b.centre = pose.translation();
   b.to_shape = pose.inverse();
   b.fixed = true;
@@ -206,14 +236,15 @@ Body make_body(BodyKind kind, std::string name, int link, const Shape& shape, co
   b.shape = shape;
   b.radius = shape.bounding_radius();
   if (b.robot()) b.cover = std::make_shared<const Spheres>(cover(shape));
-  b.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(shape), fcl::Transform3d(offset));
+  b.pose = offset;
+  b.fcl_stale = true;
   if (link < 0) set_fixed(b, offset);
   return b;
 }
 
-// A copy of robot link body `b` with its own FCL object (and geometry:
-// primitives are cheap to make, and FCL's objects update their geometry's
-// bounds) and the same sphere cover.
+// A copy of robot link body `b` with the same sphere cover; its own FCL
+// object (and geometry: FCL's objects update their geometry's bounds) is
+// made if FCL is asked about it.
 Body copy_body(const Body& b) {
   Body c;
   c.kind = b.kind;
@@ -232,7 +263,7 @@ Body copy_body(const Body& b) {
   c.pose = b.pose;
   c.to_shape = b.to_shape;
   c.fixed = b.fixed;
-  c.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(b.shape), fcl::Transform3d(b.pose));
+  c.fcl_stale = true;
   return c;
 }
 
@@ -1116,6 +1147,7 @@ CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) 
   impl_->model = &model;
   impl_->bodies = make_bodies(model, scene);
   for (auto& b : impl_->bodies) {
+    sync_fcl(b);
     b.fcl->setUserData(&b);
     (b.robot() ? impl_->robot : impl_->world).registerObject(b.fcl.get());
   }
