@@ -499,6 +499,13 @@ struct CollisionChecker::Impl {
   std::vector<std::vector<double>> lever_speed;
   std::vector<double> axis_gap;  // [node * nodes + ancestor node]: node sphere centre to the ancestor's axis (scratch)
   Eigen::ArrayXd ones, speed;  // per moving body, scratch
+  // Per moving body, its levers' indices from the root down the chain (by
+  // node: nodes are numbered parents first); for time_to_contact (scratch):
+  // how fast the levers move the body (any point, any state), and the
+  // line bound's terms (line_at == epoch once they are for this query).
+  std::vector<std::vector<std::size_t>> lever_order;
+  std::vector<double> chain_speed, line_speed, line_accel;
+  std::vector<unsigned> line_at;
 
   bool is_allowed(int i, int j) const {
     return std::find(allowed.begin(), allowed.end(), std::make_pair(std::min(i, j), std::max(i, j))) != allowed.end();
@@ -546,6 +553,7 @@ struct CollisionChecker::Impl {
     moving_offset.clear();
     levers.clear();
     lever_nodes.clear();
+    lever_order.clear();
     lever_speed.clear();
     std::vector<int> var_node(static_cast<std::size_t>(m.variable_count()), -1);
     for (std::size_t k = 0; k < nodes.size(); ++k) var_node[static_cast<std::size_t>(nodes[k].variable)] = static_cast<int>(k);
@@ -573,6 +581,10 @@ struct CollisionChecker::Impl {
         if (active[static_cast<std::size_t>(jl.first)]) lv.push_back(jl);
       std::vector<int> ln;
       for (const auto& [var, lever] : lv) ln.push_back(var_node[static_cast<std::size_t>(var)]);
+      std::vector<std::size_t> order(lv.size());
+      for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+      std::sort(order.begin(), order.end(), [&ln](std::size_t u, std::size_t w) { return ln[u] < ln[w]; });
+      lever_order.push_back(std::move(order));
       lever_nodes.push_back(std::move(ln));
       lever_speed.emplace_back(lv.size(), 0.0);
       levers.push_back(std::move(lv));
@@ -654,6 +666,10 @@ struct CollisionChecker::Impl {
     }
     for (int k = 0; k < 3; ++k) nc[k].resize(static_cast<Eigen::Index>(nodes.size()));
     posed.assign(nm, epoch);
+    chain_speed.assign(nm, 0.0);
+    line_speed.assign(nm, 0.0);
+    line_accel.assign(nm, 0.0);
+    line_at.assign(nm, epoch);
     stale = false;
     ++epoch;
     near.reserve(np);
@@ -737,16 +753,17 @@ struct CollisionChecker::Impl {
     return {std::max({r.lower, coarse, plane_bound(m, f)}), r.deep};
   }
 
-  // Calls visit(a, b, coarse, speed) for every checked pair whose bounding
-  // volumes could meet within a stretch t() of the motion parameter
-  // (asked again as it shrinks), until visit returns false. Moving body x
-  // moves at most speed[x] per unit of the parameter, and a pair closes
-  // at most at pair_speed(x, y) (y -1: a fixed body) <= speed[x] + speed[y].
-  // coarse is -inf (and speed 0) for two fixed bodies.
+  // Calls visit(a, b, coarse, speed, x) for every checked pair whose
+  // bounding volumes could meet within a stretch t() of the motion
+  // parameter (asked again as it shrinks), until visit returns false.
+  // Moving body x moves at most speed[x] per unit of the parameter, and a
+  // pair closes at most at pair_speed(x, y) (y -1: a fixed body) <=
+  // speed[x] + speed[y]. x is the moving body of a pair with a fixed one,
+  // else -1. coarse is -inf (and speed 0) for two fixed bodies.
   template <class T, class PairSpeed, class Visit>
   void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit) {
     for (const auto& [i, j] : fixed_pairs)
-      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0)) return;
+      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0, Eigen::Index{-1})) return;
     const auto np = static_cast<Eigen::Index>(partners.size());
     for (std::size_t k = 0; k < members.size(); ++k) {
       double fastest = 0;
@@ -775,7 +792,7 @@ struct CollisionChecker::Impl {
           const Body& f = bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])];
           const double d = std::sqrt((f.lo - a.centre).cwiseMax(a.centre - f.hi).cwiseMax(0).squaredNorm()) - r;
           if (d > t() * speed[x]) continue;
-          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}))) return;
+          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}), Eigen::Index{x})) return;
         }
       }
     }
@@ -796,7 +813,7 @@ struct CollisionChecker::Impl {
         Body& b = placed_body(y);
         const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
         if (d > v) continue;
-        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}))) return;
+        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}), Eigen::Index{-1})) return;
       }
     }
   }
@@ -804,11 +821,16 @@ struct CollisionChecker::Impl {
   // The least stretch of the motion parameter before a checked pair could
   // touch, at most `enough`; <= 0 in contact. Each pair's sphere bound is
   // taken where it is at least kTrust, FCL's distance nearer.
-  template <class PairSpeed>
-  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed) {
+  // `stretch(x, d, v)` is how far the parameter may go before moving body
+  // x, at most v fast, has moved d (at least d / v).
+  template <class PairSpeed, class Stretch>
+  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed, Stretch&& stretch) {
     double t = enough;
-    scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v) {
+    scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v, Eigen::Index x) {
       if (coarse >= t * v) return true;
+      // The bounds below are at least d / v: a pair that does not limit t
+      // by that does not limit it.
+      auto upto = [&](double d) { return x >= 0 ? stretch(x, d, v) : d / v; };
       Fine f{coarse, false};
       if (!(a.fixed && b.fixed)) f = fine(a, b, coarse);
       if (f.lower >= t * v) return true;
@@ -817,7 +839,7 @@ struct CollisionChecker::Impl {
         return false;
       }
       if (f.lower >= kTrust) {
-        t = f.lower / v;
+        t = std::min(t, upto(f.lower));
         return true;
       }
       ++calls;
@@ -826,10 +848,14 @@ struct CollisionChecker::Impl {
         t = d;
         return false;
       }
-      if (v > 0) t = std::min(t, d / v);
+      if (v > 0) t = std::min(t, upto(d));
       return true;
     });
     return t;
+  }
+  template <class PairSpeed>
+  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed) {
+    return advance(speed, enough, pair_speed, [](Eigen::Index, double d, double v) { return d / v; });
   }
 
   // A contact decision for one pair whose bounding volumes are `coarse`
@@ -847,7 +873,7 @@ struct CollisionChecker::Impl {
   template <class F>
   void contacts(F&& on_contact) {
     ones.setOnes(static_cast<Eigen::Index>(moving.size()));
-    scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double) {
+    scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double, Eigen::Index) {
       return !touching(a, b, coarse) || on_contact(a, b);
     });
   }
@@ -1048,6 +1074,7 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     // distance from the axis now, plus that.
     double chain = 0;
     for (const auto& [var, lever] : lv) chain += lever * std::abs(rate[var]);
+    m.chain_speed[ux] = chain;
     const double slack = enough * chain;
     const std::size_t k = static_cast<std::size_t>(m.moving_node[ux]);
     double v = 0;
@@ -1060,9 +1087,39 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     }
     m.speed[x] = v;
   }
+  // The line bound of moving body x (see below), once a pair needs it.
+  auto line = [&](Eigen::Index x) {
+    const auto ux = static_cast<std::size_t>(x);
+    if (m.line_at[ux] == m.epoch) return;
+    m.line_at[ux] = m.epoch;
+    const Body& b = m.placed_body(x);
+    const auto& lv = m.levers[ux];
+    const double slack = enough * m.chain_speed[ux];
+    Eigen::Vector3d v = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
+    double above = 0, below = m.chain_speed[ux], accel = 0, turn = 0;
+    for (const std::size_t i : m.lever_order[ux]) {
+      const auto [var, lever] = lv[i];
+      const Impl::Node& n = m.nodes[static_cast<std::size_t>(m.lever_nodes[ux][i])];
+      if (n.prismatic) {  // not covered: the chain bound alone
+        m.line_speed[ux] = std::numeric_limits<double>::infinity();
+        return;
+      }
+      const auto& t = m.node_poses[static_cast<std::size_t>(m.lever_nodes[ux][i])];
+      const Eigen::Vector3d a = t.linear() * n.axis, e = b.centre - t.translation();
+      const double r = rate[var], ar = std::abs(r);
+      v += r * a.cross(e);
+      w += r * a;
+      accel += ar * (2 * above * (e.norm() + slack) + below);
+      turn += ar * above;
+      above += ar;
+      below -= ar * lever;
+    }
+    m.line_speed[ux] = v.norm() + w.norm() * b.radius;
+    m.line_accel[ux] = accel + turn * b.radius;
+  };
   // Joints that carry both bodies of a pair move them rigidly together,
   // which leaves their distance as it is: only the others count.
-  return m.advance(m.speed, enough, [&m](Eigen::Index x, Eigen::Index y) {
+  auto pair_speed = [&m](Eigen::Index x, Eigen::Index y) {
     if (y < 0) return m.speed[x];
     const auto& a = m.levers[static_cast<std::size_t>(x)];
     const auto& b = m.levers[static_cast<std::size_t>(y)];
@@ -1081,7 +1138,28 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
       }
     }
     return v;
-  });
+  };
+  // Along the line q + s rate (either way), a point p of body x moves at
+  // |v_c + w x (p - c)| <= |v_c| + |w| radius, with c the body's origin, v_c
+  // its velocity (the sum of r_j a_j x (c - o_j) over the joints j moving
+  // it, a_j the axis through o_j) and w the sum of r_j a_j: as vectors,
+  // which joints turning against each other cancel in, where speed[x] adds
+  // their magnitudes. Over the stretch both change: a_j turns at most at
+  // the rates of the joints above j (Om_j), |c - o_j| changes only by the
+  // joints below j (at most chain * enough, the chain bound), and c moves
+  // against o_j at most at Om_j |c - o_j| + (the chain bound of j and the
+  // joints below). So |dv_c/ds| <= sum |r_j| (2 Om_j |c - o_j| + below_j)
+  // and |dw/ds| <= sum |r_j| Om_j, and within s a point moves at most
+  // line_speed s + line_accel s^2 / 2: d is reached no sooner than the
+  // root of that, nor than d / v.
+  auto stretch = [&](Eigen::Index x, double d, double v) {
+    line(x);
+    const auto ux = static_cast<std::size_t>(x);
+    const double w = m.line_speed[ux], c = m.line_accel[ux];
+    const double by_line = std::isfinite(w) ? 2 * d / (w + std::sqrt(w * w + 2 * c * d)) : 0;
+    return std::max(d / v, by_line);
+  };
+  return m.advance(m.speed, enough, pair_speed, stretch);
 }
 
 double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
@@ -1091,7 +1169,7 @@ double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
   double c = std::numeric_limits<double>::infinity();
   m.ones.setOnes(static_cast<Eigen::Index>(m.moving.size()));
   m.scan(m.ones, [] { return std::numeric_limits<double>::infinity(); }, [](Eigen::Index, Eigen::Index) { return 1.0; },
-         [&](Body& a, Body& b, double coarse, double) {
+         [&](Body& a, Body& b, double coarse, double, Eigen::Index) {
            c = std::min(c, a.fixed && b.fixed ? coarse : Impl::fine(a, b, coarse).lower);
            return true;
          });

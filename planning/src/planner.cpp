@@ -212,7 +212,7 @@ class GroupChecker {
     const double L = lever_.dot((b - a).cwiseAbs());  // most any point moves per unit of s
     if (L <= 0) return valid(b);
     const double contact = kContact / L;
-    for (std::size_t i = 0; i < vars_.size(); ++i) rate_[vars_[i]] = std::abs(b[static_cast<Eigen::Index>(i)] - a[static_cast<Eigen::Index>(i)]);
+    for (std::size_t i = 0; i < vars_.size(); ++i) rate_[vars_[i]] = b[static_cast<Eigen::Index>(i)] - a[static_cast<Eigen::Index>(i)];
     Eigen::VectorXd p(a.size());
     auto at = [&](double s, double need) {
       p = a + (b - a) * s;
@@ -261,25 +261,31 @@ class GroupChecker {
   static constexpr std::size_t kEnds = 4;
 
   // The stretch a remembered end `q` gives for the current rates, or -1.
-  // The bound holds for any motion whose joint speeds are at most its
-  // rates, so with k the largest ratio rate_ / remembered rate, the current
-  // motion is one of those at k times the remembered rates: its stretch is
-  // the remembered one over k. Taken only when the directions agree to
-  // 0.1 % (k is then hardly larger than the smallest ratio).
+  // The bound holds for the line through q along its rates, either way, so
+  // for rates k times the remembered ones (or -k times) the stretch is the
+  // remembered one over k. Taken only when the lines agree to 1e-9 (as
+  // RRTConnect's steps towards one target do up to rounding): k is the
+  // largest ratio, and the rest of the difference moves a point by under
+  // 1e-9 of the chain bound, a nanometre over the 0.3 m a state clears at
+  // most, far within kContact.
   double recall(const Eigen::VectorXd& q) const {
     for (const End& e : ends_) {
       if (e.q.size() != q.size() || e.q != q) continue;
-      double most = 0, least = std::numeric_limits<double>::infinity();
-      for (std::size_t i = 0; i < vars_.size(); ++i) {
+      double most = 0, least = std::numeric_limits<double>::infinity(), sign = 0;
+      bool same = true;
+      for (std::size_t i = 0; i < vars_.size() && same; ++i) {
         const double now = rate_[vars_[i]], then = e.rate[static_cast<Eigen::Index>(i)];
-        if (then <= 0) {
-          if (now > 0) return -1;
+        if (then == 0) {
+          same = now == 0;
           continue;
         }
-        most = std::max(most, now / then);
-        least = std::min(least, now / then);
+        const double k = now / then;
+        if (sign == 0) sign = k > 0 ? 1 : -1;
+        same = k * sign > 0;
+        most = std::max(most, k * sign);
+        least = std::min(least, k * sign);
       }
-      if (!(most > 0) || least < 0.999 * most) continue;
+      if (!same || !(most > 0) || least < (1 - 1e-9) * most) continue;
       return e.t <= 0 ? e.t : e.t / most;
     }
     return -1;
@@ -324,7 +330,7 @@ class GroupChecker {
   struct Span {
     double s0, s1, t0, t1;  // stretch of the line parameter, time_to_contact at its ends
   };
-  Eigen::VectorXd rate_;     // full state: |b - a| of the motion certified
+  Eigen::VectorXd rate_;     // full state: b - a of the motion certified
   std::vector<Span> spans_;  // certified()'s work list, kept to save allocations
   std::unordered_set<std::uint64_t> passed_;  // motion_key() of every motion certified
   std::unordered_set<std::uint64_t> failed_;  // and of every one that was not

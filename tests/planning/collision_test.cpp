@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "pbd/planning/collision.hpp"
@@ -109,10 +110,13 @@ TEST(Collision, OneRobotPartServesManyScenes) {
   EXPECT_GT(differ, 0);  // the scenes' own objects count, each in its own checker
 }
 
-// time_to_contact is what certified motions step by: along a line from a
-// free state, moving each joint at its rate (either way), plain FCL finds
+// time_to_contact is what certified motions step by: along the line
+// through a free state along the joint rates (either way), plain FCL finds
 // no contact anywhere within the stretch it gives, on random states of the
-// restricted right arm (a held can, the table, objects).
+// restricted right arm (a held can, the table, objects). The test can
+// tell a bound too loose: on some lines FCL finds a contact within three
+// times the stretch, so a bound three times larger (tried: the line bound
+// of time_to_contact tripled) fails it.
 TEST(Collision, TimeToContactIsALowerBound) {
   const RobotModel& m = robot();
   const Scene scene = table_with_held_can(m, Hand::kRight);
@@ -121,27 +125,39 @@ TEST(Collision, TimeToContactIsALowerBound) {
   fast.restrict_to(vars, m.default_state());
   reference::CollisionChecker plain(m, scene);
   std::mt19937_64 rng(29);
-  std::uniform_real_distribution<double> unit(0, 1);
-  int measured = 0, near = 0;
+  std::uniform_real_distribution<double> unit(-1, 1);
+  int measured = 0, near = 0, tight = 0;
+  double closest = std::numeric_limits<double>::infinity();  // first contact / stretch
   for (int i = 0; i < 400; ++i) {
     const Eigen::VectorXd q = random_arms(m, m.default_state(), vars, rng);
     if (plain.in_collision(q)) continue;
-    Eigen::VectorXd rate = Eigen::VectorXd::Zero(q.size()), dir = rate;
-    for (const int v : vars) {
-      rate[v] = unit(rng);
-      dir[v] = unit(rng) < 0.5 ? -rate[v] : rate[v];
-    }
+    Eigen::VectorXd rate = Eigen::VectorXd::Zero(q.size());
+    for (const int v : vars) rate[v] = unit(rng);
     const double t = fast.time_to_contact(q, rate, 1.0);
     if (t <= 0) continue;
     ++measured;
     near += t < 1.0 ? 1 : 0;
-    for (int k = 1; k <= 40; ++k) {
-      const double s = t * k / 40;
-      ASSERT_FALSE(plain.in_collision(q + dir * s)) << "state " << i << ": contact at " << s << " of a stretch of " << t;
+    bool hit = false;
+    for (int k = 1; k <= 240 && !hit; ++k) {
+      const double s = 3 * t * k / 240;
+      for (const double way : {1.0, -1.0}) {
+        const bool in = plain.in_collision(q + way * s * rate);
+        if (s <= t) {
+          ASSERT_FALSE(in) << "state " << i << ": contact at " << way * s << " of a stretch of " << t;
+        }
+        if (in && t < 1.0) {
+          hit = true;
+          closest = std::min(closest, s / t);
+        }
+      }
     }
+    tight += hit ? 1 : 0;
   }
+  std::printf("time_to_contact: %d lines measured, %d end at a body, %d of them at a contact FCL finds within three times the stretch (nearest at %.2f x)\n",
+              measured, near, tight, closest);
   EXPECT_GT(measured, 100);
   EXPECT_GT(near, 50);  // most stretches end at a body, not at the cap
+  EXPECT_GT(tight, 0);
 }
 
 // The sphere model is conservative: a state its spheres call free is free

@@ -96,14 +96,16 @@ class CollisionChecker {
   /// every robot body. This is what certified (continuous) motion checks
   /// step by.
   [[nodiscard]] double clearance(const Eigen::VectorXd& q, double enough);
-  /// How far along a motion from `q` no two checked bodies can touch: the
-  /// motion moves every variable v at most rate[v] (rad or m; full state
-  /// vector) per unit of its parameter, and the result is a lower bound,
-  /// in units of that parameter, on the stretch before a contact, at most
-  /// `enough`; <= 0 in collision. Finer than clearance() / speed: each body
-  /// counts only the joints that move it, and a pair of bodies only the
-  /// joints that move one of them and not the other (the others move both
-  /// rigidly). For certified (continuous) motion checks.
+  /// How far along the line q + s rate (either way: s of either sign) no
+  /// two checked bodies can touch: `rate` is the change of every variable
+  /// (rad or m; full state vector) per unit of s, and the result is a
+  /// lower bound on |s| before a contact, at most `enough`; <= 0 in
+  /// collision. Finer than clearance() / speed: each body counts only the
+  /// joints that move it, and a pair of bodies only the joints that move
+  /// one of them and not the other (the others move both rigidly); against
+  /// a fixed body, a body's speed is also bounded by its velocity along
+  /// the line (joints turning against each other cancel) and how fast that
+  /// can change within `enough`. For certified (continuous) motion checks.
   [[nodiscard]] double time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate, double enough);
   /// The sphere model's lower bound, in metres, on the distance between any
   /// two checked bodies at `q` (the octomap counts by its bounding box): > 0
