@@ -36,6 +36,9 @@ enum class BodyKind { kLink, kAttached, kObject, kTable, kOctomap };
 // taken too (exact where the nearest points are on a face); where neither
 // tells, FCL decides.
 constexpr int kMaxSpheres = 64;
+// Most robot bodies (link primitives and held objects) and joint variables
+// a checker takes: compile() sorts pairs by keys of four 16-bit indices.
+constexpr std::size_t kMaxMoving = 0xffff;
 // How far a long cylinder's spheres may reach beyond its side (m).
 constexpr double kCoverTolerance = 0.003;
 // Distance bounds (spheres, planes) at least this large are taken as they
@@ -631,7 +634,8 @@ struct CollisionChecker::Impl {
     mr.resize(static_cast<Eigen::Index>(nm));
     for (std::size_t x = 0; x < nm; ++x) mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
     gap.resize(static_cast<Eigen::Index>(np));
-    // Sorted by (node a, node b, x, y), packed 16 bits each into one key.
+    // Sorted by (node a, node b, x, y), packed 16 bits each into one key
+    // (the constructor keeps both counts within kMaxMoving).
     std::vector<std::uint64_t> keys;
     keys.reserve(mm.size());
     for (const auto& [x, y] : mm) {
@@ -961,6 +965,15 @@ CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) 
 CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene& scene) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   const RobotModel& model = robot.model();
+  // compile() packs moving-body and joint indices into 16 bits each.
+  const std::size_t robot_bodies = robot.impl_->links.size() + scene.attached().size();
+  if (robot_bodies > kMaxMoving)
+    throw PlanningError(ErrorKind::kBadRequest, "scene.attached", std::to_string(scene.attached().size()) + " held objects",
+                        "the robot's " + std::to_string(robot.impl_->links.size()) + " link primitives and the held objects may be at most " +
+                            std::to_string(kMaxMoving) + " bodies");
+  if (static_cast<std::size_t>(model.variable_count()) > kMaxMoving)
+    throw PlanningError(ErrorKind::kRobotFile, "robot.joints", std::to_string(model.variable_count()),
+                        "a collision checker handles at most " + std::to_string(kMaxMoving) + " joint variables");
   m.model = &model;
   const auto& links = robot.impl_->links;
   m.bodies.reserve(links.size() + scene.attached().size() + scene.objects().size() + 2);

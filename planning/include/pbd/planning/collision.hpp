@@ -64,7 +64,9 @@ class CollisionChecker {
   /// `model` must outlive the checker.
   CollisionChecker(const RobotModel& model, const Scene& scene);
   /// The same, from a robot part built before (cheaper: only the scene's
-  /// bodies and their pairs are new).
+  /// bodies and their pairs are new). Both throw PlanningError kBadRequest
+  /// when the robot's link primitives and the held objects are more than
+  /// 65535 bodies (kRobotFile for more than 65535 joint variables).
   CollisionChecker(const RobotCollisionModel& robot, const Scene& scene);
   ~CollisionChecker();
   CollisionChecker(CollisionChecker&&) noexcept;
