@@ -67,19 +67,29 @@ JointTrajectory time_parameterise(const std::vector<std::string>& joint_names, c
   const Eigen::VectorXd amax = max_acceleration * o.acceleration_scale;
   JointTrajectory traj;
   traj.joint_names = joint_names;
-  auto push = [&](double t, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& a) {
-    JointTrajectoryPoint p;
-    p.positions.assign(q.data(), q.data() + n);
-    p.velocities.assign(v.data(), v.data() + n);
-    p.accelerations.assign(a.data(), a.data() + n);
+  // Each point is written in place (no Eigen temporaries): a plan's
+  // trajectory has a few hundred points, and timing them was about a tenth
+  // of a short plan's time.
+  auto push = [&](double t, const Eigen::VectorXd& q, const Eigen::VectorXd& d, const Eigen::Vector3d& s) {
+    JointTrajectoryPoint& p = traj.points.emplace_back();
+    p.positions.resize(static_cast<std::size_t>(n));
+    p.velocities.resize(static_cast<std::size_t>(n));
+    p.accelerations.resize(static_cast<std::size_t>(n));
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const auto u = static_cast<std::size_t>(j);
+      p.positions[u] = q[j] + s[0] * d[j];
+      p.velocities[u] = s[1] * d[j];
+      p.accelerations[u] = s[2] * d[j];
+    }
     p.time_from_start = t;
-    traj.points.push_back(std::move(p));
   };
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
-  push(0, waypoints.front(), zero, zero);
-  double t0 = 0;
+  const Eigen::Vector3d at_rest = Eigen::Vector3d::Zero();
+  std::vector<Profile> profiles(waypoints.size());
+  std::size_t points = 1;
+  Eigen::VectorXd d(n);
   for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
-    const Eigen::VectorXd d = waypoints[k + 1] - waypoints[k];
+    d = waypoints[k + 1] - waypoints[k];
     if (d.cwiseAbs().maxCoeff() <= 0) continue;
     // Along q = w_k + s d the joint limits bound ds/dt and d2s/dt2.
     double v = INFINITY, a = INFINITY;
@@ -88,14 +98,20 @@ JointTrajectory time_parameterise(const std::vector<std::string>& joint_names, c
       v = std::min(v, vmax[j] / std::abs(d[j]));
       a = std::min(a, amax[j] / std::abs(d[j]));
     }
-    const Profile p = profile(v, a);
+    profiles[k] = profile(v, a);
+    points += static_cast<std::size_t>(profiles[k].duration() / o.sample_period) + 2;
+  }
+  traj.points.reserve(points);
+  push(0, waypoints.front(), zero, at_rest);
+  double t0 = 0;
+  for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
+    const Profile& p = profiles[k];
+    if (!(p.accel > 0)) continue;  // a segment of no length
+    d = waypoints[k + 1] - waypoints[k];
     const double T = p.duration();
-    for (double t = o.sample_period; t < T - 1e-9; t += o.sample_period) {
-      const Eigen::Vector3d s = p.at(t);
-      push(t0 + t, waypoints[k] + s[0] * d, s[1] * d, s[2] * d);
-    }
+    for (double t = o.sample_period; t < T - 1e-9; t += o.sample_period) push(t0 + t, waypoints[k], d, p.at(t));
     t0 += T;
-    push(t0, waypoints[k + 1], zero, zero);
+    push(t0, waypoints[k + 1], zero, at_rest);
   }
   return traj;
 }
