@@ -766,6 +766,12 @@ struct CollisionChecker::Impl {
   // else -1. coarse is -inf (and speed 0) for two fixed bodies.
   template <class T, class PairSpeed, class Visit>
   void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit) {
+    scan(speed, t, pair_speed, visit, [&speed](Eigen::Index x, double within) { return within * speed[x]; });
+  }
+  // The same, a moving body's pairs with fixed ones culled by moved(x, t),
+  // how far body x may move within t (at most t speed[x]).
+  template <class T, class PairSpeed, class Visit, class Moved>
+  void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit, Moved&& moved) {
     for (const auto& [i, j] : fixed_pairs)
       if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0, Eigen::Index{-1})) return;
     const auto np = static_cast<Eigen::Index>(partners.size());
@@ -795,7 +801,7 @@ struct CollisionChecker::Impl {
           if (!checked[p]) continue;
           const Body& f = bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])];
           const double d = std::sqrt((f.lo - a.centre).cwiseMax(a.centre - f.hi).cwiseMax(0).squaredNorm()) - r;
-          if (d > t() * speed[x]) continue;
+          if (d > t() * speed[x] || d > moved(Eigen::Index{x}, t())) continue;
           if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}), Eigen::Index{x})) return;
         }
       }
@@ -827,17 +833,18 @@ struct CollisionChecker::Impl {
   // taken where it is at least kTrust, FCL's distance nearer.
   // `stretch(x, d, v)` is how far the parameter may go before moving body
   // x, at most v fast, has moved d (at least d / v).
-  template <class PairSpeed, class Stretch>
-  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed, Stretch&& stretch) {
+  // `moved(x, t)` how far it may move within t (at most t v).
+  template <class PairSpeed, class Stretch, class Moved>
+  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed, Stretch&& stretch, Moved&& moved) {
     double t = enough;
     scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v, Eigen::Index x) {
-      if (coarse >= t * v) return true;
-      // The bounds below are at least d / v: a pair that does not limit t
-      // by that does not limit it.
+      // A pair with a fixed body is bounded by moved(), others by v.
+      auto apart = [&](double d) { return d >= t * v || (x >= 0 && d >= moved(x, t)); };
+      if (apart(coarse)) return true;
       auto upto = [&](double d) { return x >= 0 ? stretch(x, d, v) : d / v; };
       Fine f{coarse, false};
       if (!(a.fixed && b.fixed)) f = fine(a, b, coarse);
-      if (f.lower >= t * v) return true;
+      if (apart(f.lower)) return true;
       if (f.deep) {
         t = -1;
         return false;
@@ -854,12 +861,13 @@ struct CollisionChecker::Impl {
       }
       if (v > 0) t = std::min(t, upto(d));
       return true;
-    });
+    }, moved);
     return t;
   }
   template <class PairSpeed>
   double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed) {
-    return advance(speed, enough, pair_speed, [](Eigen::Index, double d, double v) { return d / v; });
+    return advance(speed, enough, pair_speed, [](Eigen::Index, double d, double v) { return d / v; },
+                   [&speed](Eigen::Index x, double within) { return within * speed[x]; });
   }
 
   // A contact decision for one pair whose bounding volumes are `coarse`
@@ -1172,7 +1180,13 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     const double by_line = std::isfinite(w) ? 2 * d / (w + std::sqrt(w * w + 2 * c * d)) : 0;
     return std::max(d / v, by_line);
   };
-  return m.advance(m.speed, enough, pair_speed, stretch);
+  auto moved = [&](Eigen::Index x, double within) {
+    line(x);
+    const auto ux = static_cast<std::size_t>(x);
+    const double w = m.line_speed[ux], c = m.line_accel[ux];
+    return std::min(within * m.speed[x], w * within + c * within * within / 2);
+  };
+  return m.advance(m.speed, enough, pair_speed, stretch, moved);
 }
 
 double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
