@@ -486,7 +486,7 @@ struct CollisionChecker::Impl {
   std::vector<double> node_radius;
   // Bounding volumes, structure of arrays: the partners' world boxes and
   // the nodes' sphere centres (root frame), the moving bodies' sphere radii.
-  Eigen::ArrayXd lo[3], hi[3], nc[3], mr, gap;
+  Eigen::ArrayXd lo[3], hi[3], nc[3], mr;
   std::vector<int> near;  // partners near one node, scratch
   // Moving bodies are posed on demand: posed[x] == epoch once they are for
   // this query.
@@ -633,7 +633,6 @@ struct CollisionChecker::Impl {
     }
     mr.resize(static_cast<Eigen::Index>(nm));
     for (std::size_t x = 0; x < nm; ++x) mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
-    gap.resize(static_cast<Eigen::Index>(np));
     // Sorted by (node a, node b, x, y), packed 16 bits each into one key
     // (the constructor keeps both counts within kMaxMoving).
     std::vector<std::uint64_t> keys;
@@ -787,11 +786,21 @@ struct CollisionChecker::Impl {
       const auto kk = static_cast<Eigen::Index>(k);
       const double cx = nc[0][kk], cy = nc[1][kk], cz = nc[2][kk];
       const double reach = node_radius[k] + t() * fastest;
-      gap = (lo[0] - cx).max(cx - hi[0]).max(0.0).square() + (lo[1] - cy).max(cy - hi[1]).max(0.0).square() +
-            (lo[2] - cz).max(cz - hi[2]).max(0.0).square();
+      // Axis by axis, most partners are out of reach after the first or
+      // second (a fused loop: whole-array expressions were a tenth of
+      // plan()'s instructions).
+      const double r2 = reach * reach;
       near.clear();
-      for (Eigen::Index p = 0; p < np; ++p)
-        if (gap[p] <= reach * reach) near.push_back(static_cast<int>(p));
+      for (Eigen::Index p = 0; p < np; ++p) {
+        const double dx = std::max({lo[0][p] - cx, cx - hi[0][p], 0.0});
+        double g = dx * dx;
+        if (g > r2) continue;
+        const double dy = std::max({lo[1][p] - cy, cy - hi[1][p], 0.0});
+        g += dy * dy;
+        if (g > r2) continue;
+        const double dz = std::max({lo[2][p] - cz, cz - hi[2][p], 0.0});
+        if (g + dz * dz <= r2) near.push_back(static_cast<int>(p));
+      }
       for (const int x : members[k]) {
         if (near.empty()) break;
         Body& a = placed_body(x);
