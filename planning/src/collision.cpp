@@ -36,6 +36,9 @@ enum class BodyKind { kLink, kAttached, kObject, kTable, kOctomap };
 // taken too (exact where the nearest points are on a face); where neither
 // tells, FCL decides.
 constexpr int kMaxSpheres = 64;
+// Most robot bodies (link primitives and held objects) and joint variables
+// a checker takes: compile() sorts pairs by keys of four 16-bit indices.
+constexpr std::size_t kMaxMoving = 0xffff;
 // How far a long cylinder's spheres may reach beyond its side (m).
 constexpr double kCoverTolerance = 0.003;
 // Distance bounds (spheres, planes) at least this large are taken as they
@@ -125,7 +128,7 @@ struct Body {
   std::string object;       // scene object name (kObject, kAttached)
   int link = -1;            // robot link it moves with; -1: fixed in the world
   Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();  // in the link frame, or the world pose
-  std::unique_ptr<fcl::CollisionObjectd> fcl;
+  std::unique_ptr<fcl::CollisionObjectd> fcl;  // primitives: made when FCL is first asked (sync_fcl())
   bool primitive = false;   // `shape` holds its geometry (all but the octomap)
   Shape shape;
   double radius = std::numeric_limits<double>::infinity();   // bounding sphere about the shape origin
@@ -174,11 +177,35 @@ Body& with_pose(Body& b) {
   return b;
 }
 
+// A primitive's FCL object is made when FCL is first asked about it: most
+// bodies of a checker are settled by their spheres and face planes on every
+// query, and a checker is made (and its robot part copied) per request.
 void sync_fcl(Body& b) {
   with_pose(b);
+  if (!b.fcl) {
+    b.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(b.shape), fcl::Transform3d(b.pose));
+    b.fcl_stale = false;
+    return;
+  }
   if (!b.fcl_stale) return;
   b.fcl->setTransform(fcl::Transform3d(b.pose));
   b.fcl_stale = false;
+}
+
+// Half the extent along each root-frame axis of primitive `s` turned by `R`
+// (exact: a box's corners, a cylinder's rims), with a nanometre to spare
+// for rounding.
+Eigen::Vector3d turned_half_extents(const Shape& s, const Eigen::Matrix3d& R) {
+  Eigen::Vector3d h = Eigen::Vector3d::Zero();
+  switch (s.type) {
+    case Shape::Type::kBox: h = R.cwiseAbs() * s.half_extents(); break;
+    case Shape::Type::kCylinder:
+      for (int i = 0; i < 3; ++i)
+        h[i] = std::abs(R(i, 2)) * s.size.y() / 2 + s.size.x() * std::sqrt(std::max(0.0, 1 - R(i, 2) * R(i, 2)));
+      break;
+    case Shape::Type::kSphere: h.setConstant(s.size.x()); break;
+  }
+  return h.array() + 1e-9;
 }
 
 // Fixed from now on at `pose`: culled by its world AABB, measured exactly
@@ -187,10 +214,16 @@ void set_fixed(Body& b, const Eigen::Isometry3d& pose) {
   b.pose = pose;
   b.pose_stale = false;
   b.fcl_stale = true;
-  sync_fcl(b);
-  b.fcl->computeAABB();
-  b.lo = b.fcl->getAABB().min_;
-  b.hi = b.fcl->getAABB().max_;
+  if (b.primitive) {
+    const Eigen::Vector3d h = turned_half_extents(b.shape, pose.linear());
+    b.lo = pose.translation() - h;
+    b.hi = pose.translation() + h;
+  } else {
+    sync_fcl(b);
+    b.fcl->computeAABB();
+    b.lo = b.fcl->getAABB().min_;
+    b.hi = b.fcl->getAABB().max_;
+  }
   b.centre = pose.translation();
   b.to_shape = pose.inverse();
   b.fixed = true;
@@ -206,14 +239,15 @@ Body make_body(BodyKind kind, std::string name, int link, const Shape& shape, co
   b.shape = shape;
   b.radius = shape.bounding_radius();
   if (b.robot()) b.cover = std::make_shared<const Spheres>(cover(shape));
-  b.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(shape), fcl::Transform3d(offset));
+  b.pose = offset;
+  b.fcl_stale = true;
   if (link < 0) set_fixed(b, offset);
   return b;
 }
 
-// A copy of robot link body `b` with its own FCL object (and geometry:
-// primitives are cheap to make, and FCL's objects update their geometry's
-// bounds) and the same sphere cover.
+// A copy of robot link body `b` with the same sphere cover; its own FCL
+// object (and geometry: FCL's objects update their geometry's bounds) is
+// made if FCL is asked about it.
 Body copy_body(const Body& b) {
   Body c;
   c.kind = b.kind;
@@ -232,7 +266,7 @@ Body copy_body(const Body& b) {
   c.pose = b.pose;
   c.to_shape = b.to_shape;
   c.fixed = b.fixed;
-  c.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(b.shape), fcl::Transform3d(b.pose));
+  c.fcl_stale = true;
   return c;
 }
 
@@ -452,7 +486,7 @@ struct CollisionChecker::Impl {
   std::vector<double> node_radius;
   // Bounding volumes, structure of arrays: the partners' world boxes and
   // the nodes' sphere centres (root frame), the moving bodies' sphere radii.
-  Eigen::ArrayXd lo[3], hi[3], nc[3], mr, gap;
+  Eigen::ArrayXd lo[3], hi[3], nc[3], mr;
   std::vector<int> near;  // partners near one node, scratch
   // Moving bodies are posed on demand: posed[x] == epoch once they are for
   // this query.
@@ -468,6 +502,13 @@ struct CollisionChecker::Impl {
   std::vector<std::vector<double>> lever_speed;
   std::vector<double> axis_gap;  // [node * nodes + ancestor node]: node sphere centre to the ancestor's axis (scratch)
   Eigen::ArrayXd ones, speed;  // per moving body, scratch
+  // Per moving body, its levers' indices from the root down the chain (by
+  // node: nodes are numbered parents first); for time_to_contact (scratch):
+  // how fast the levers move the body (any point, any state), and the
+  // line bound's terms (line_at == epoch once they are for this query).
+  std::vector<std::vector<std::size_t>> lever_order;
+  std::vector<double> chain_speed, line_speed, line_accel;
+  std::vector<unsigned> line_at;
 
   bool is_allowed(int i, int j) const {
     return std::find(allowed.begin(), allowed.end(), std::make_pair(std::min(i, j), std::max(i, j))) != allowed.end();
@@ -515,6 +556,7 @@ struct CollisionChecker::Impl {
     moving_offset.clear();
     levers.clear();
     lever_nodes.clear();
+    lever_order.clear();
     lever_speed.clear();
     std::vector<int> var_node(static_cast<std::size_t>(m.variable_count()), -1);
     for (std::size_t k = 0; k < nodes.size(); ++k) var_node[static_cast<std::size_t>(nodes[k].variable)] = static_cast<int>(k);
@@ -542,6 +584,10 @@ struct CollisionChecker::Impl {
         if (active[static_cast<std::size_t>(jl.first)]) lv.push_back(jl);
       std::vector<int> ln;
       for (const auto& [var, lever] : lv) ln.push_back(var_node[static_cast<std::size_t>(var)]);
+      std::vector<std::size_t> order(lv.size());
+      for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+      std::sort(order.begin(), order.end(), [&ln](std::size_t u, std::size_t w) { return ln[u] < ln[w]; });
+      lever_order.push_back(std::move(order));
       lever_nodes.push_back(std::move(ln));
       lever_speed.emplace_back(lv.size(), 0.0);
       levers.push_back(std::move(lv));
@@ -587,8 +633,8 @@ struct CollisionChecker::Impl {
     }
     mr.resize(static_cast<Eigen::Index>(nm));
     for (std::size_t x = 0; x < nm; ++x) mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
-    gap.resize(static_cast<Eigen::Index>(np));
-    // Sorted by (node a, node b, x, y), packed 16 bits each into one key.
+    // Sorted by (node a, node b, x, y), packed 16 bits each into one key
+    // (the constructor keeps both counts within kMaxMoving).
     std::vector<std::uint64_t> keys;
     keys.reserve(mm.size());
     for (const auto& [x, y] : mm) {
@@ -623,6 +669,10 @@ struct CollisionChecker::Impl {
     }
     for (int k = 0; k < 3; ++k) nc[k].resize(static_cast<Eigen::Index>(nodes.size()));
     posed.assign(nm, epoch);
+    chain_speed.assign(nm, 0.0);
+    line_speed.assign(nm, 0.0);
+    line_accel.assign(nm, 0.0);
+    line_at.assign(nm, epoch);
     stale = false;
     ++epoch;
     near.reserve(np);
@@ -706,16 +756,23 @@ struct CollisionChecker::Impl {
     return {std::max({r.lower, coarse, plane_bound(m, f)}), r.deep};
   }
 
-  // Calls visit(a, b, coarse, speed) for every checked pair whose bounding
-  // volumes could meet within a stretch t() of the motion parameter
-  // (asked again as it shrinks), until visit returns false. Moving body x
-  // moves at most speed[x] per unit of the parameter, and a pair closes
-  // at most at pair_speed(x, y) (y -1: a fixed body) <= speed[x] + speed[y].
-  // coarse is -inf (and speed 0) for two fixed bodies.
+  // Calls visit(a, b, coarse, speed, x) for every checked pair whose
+  // bounding volumes could meet within a stretch t() of the motion
+  // parameter (asked again as it shrinks), until visit returns false.
+  // Moving body x moves at most speed[x] per unit of the parameter, and a
+  // pair closes at most at pair_speed(x, y) (y -1: a fixed body) <=
+  // speed[x] + speed[y]. x is the moving body of a pair with a fixed one,
+  // else -1. coarse is -inf (and speed 0) for two fixed bodies.
   template <class T, class PairSpeed, class Visit>
   void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit) {
+    scan(speed, t, pair_speed, visit, [&speed](Eigen::Index x, double within) { return within * speed[x]; });
+  }
+  // The same, a moving body's pairs with fixed ones culled by moved(x, t),
+  // how far body x may move within t (at most t speed[x]).
+  template <class T, class PairSpeed, class Visit, class Moved>
+  void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit, Moved&& moved) {
     for (const auto& [i, j] : fixed_pairs)
-      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0)) return;
+      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0, Eigen::Index{-1})) return;
     const auto np = static_cast<Eigen::Index>(partners.size());
     for (std::size_t k = 0; k < members.size(); ++k) {
       double fastest = 0;
@@ -729,11 +786,21 @@ struct CollisionChecker::Impl {
       const auto kk = static_cast<Eigen::Index>(k);
       const double cx = nc[0][kk], cy = nc[1][kk], cz = nc[2][kk];
       const double reach = node_radius[k] + t() * fastest;
-      gap = (lo[0] - cx).max(cx - hi[0]).max(0.0).square() + (lo[1] - cy).max(cy - hi[1]).max(0.0).square() +
-            (lo[2] - cz).max(cz - hi[2]).max(0.0).square();
+      // Axis by axis, most partners are out of reach after the first or
+      // second (a fused loop: whole-array expressions were a tenth of
+      // plan()'s instructions).
+      const double r2 = reach * reach;
       near.clear();
-      for (Eigen::Index p = 0; p < np; ++p)
-        if (gap[p] <= reach * reach) near.push_back(static_cast<int>(p));
+      for (Eigen::Index p = 0; p < np; ++p) {
+        const double dx = std::max({lo[0][p] - cx, cx - hi[0][p], 0.0});
+        double g = dx * dx;
+        if (g > r2) continue;
+        const double dy = std::max({lo[1][p] - cy, cy - hi[1][p], 0.0});
+        g += dy * dy;
+        if (g > r2) continue;
+        const double dz = std::max({lo[2][p] - cz, cz - hi[2][p], 0.0});
+        if (g + dz * dz <= r2) near.push_back(static_cast<int>(p));
+      }
       for (const int x : members[k]) {
         if (near.empty()) break;
         Body& a = placed_body(x);
@@ -743,8 +810,8 @@ struct CollisionChecker::Impl {
           if (!checked[p]) continue;
           const Body& f = bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])];
           const double d = std::sqrt((f.lo - a.centre).cwiseMax(a.centre - f.hi).cwiseMax(0).squaredNorm()) - r;
-          if (d > t() * speed[x]) continue;
-          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}))) return;
+          if (d > t() * speed[x] || d > moved(Eigen::Index{x}, t())) continue;
+          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}), Eigen::Index{x})) return;
         }
       }
     }
@@ -765,7 +832,7 @@ struct CollisionChecker::Impl {
         Body& b = placed_body(y);
         const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
         if (d > v) continue;
-        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}))) return;
+        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}), Eigen::Index{-1})) return;
       }
     }
   }
@@ -773,20 +840,26 @@ struct CollisionChecker::Impl {
   // The least stretch of the motion parameter before a checked pair could
   // touch, at most `enough`; <= 0 in contact. Each pair's sphere bound is
   // taken where it is at least kTrust, FCL's distance nearer.
-  template <class PairSpeed>
-  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed) {
+  // `stretch(x, d, v)` is how far the parameter may go before moving body
+  // x, at most v fast, has moved d (at least d / v).
+  // `moved(x, t)` how far it may move within t (at most t v).
+  template <class PairSpeed, class Stretch, class Moved>
+  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed, Stretch&& stretch, Moved&& moved) {
     double t = enough;
-    scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v) {
-      if (coarse >= t * v) return true;
+    scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v, Eigen::Index x) {
+      // A pair with a fixed body is bounded by moved(), others by v.
+      auto apart = [&](double d) { return d >= t * v || (x >= 0 && d >= moved(x, t)); };
+      if (apart(coarse)) return true;
+      auto upto = [&](double d) { return x >= 0 ? stretch(x, d, v) : d / v; };
       Fine f{coarse, false};
       if (!(a.fixed && b.fixed)) f = fine(a, b, coarse);
-      if (f.lower >= t * v) return true;
+      if (apart(f.lower)) return true;
       if (f.deep) {
         t = -1;
         return false;
       }
       if (f.lower >= kTrust) {
-        t = f.lower / v;
+        t = std::min(t, upto(f.lower));
         return true;
       }
       ++calls;
@@ -795,10 +868,15 @@ struct CollisionChecker::Impl {
         t = d;
         return false;
       }
-      if (v > 0) t = std::min(t, d / v);
+      if (v > 0) t = std::min(t, upto(d));
       return true;
-    });
+    }, moved);
     return t;
+  }
+  template <class PairSpeed>
+  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed) {
+    return advance(speed, enough, pair_speed, [](Eigen::Index, double d, double v) { return d / v; },
+                   [&speed](Eigen::Index x, double within) { return within * speed[x]; });
   }
 
   // A contact decision for one pair whose bounding volumes are `coarse`
@@ -816,7 +894,7 @@ struct CollisionChecker::Impl {
   template <class F>
   void contacts(F&& on_contact) {
     ones.setOnes(static_cast<Eigen::Index>(moving.size()));
-    scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double) {
+    scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double, Eigen::Index) {
       return !touching(a, b, coarse) || on_contact(a, b);
     });
   }
@@ -904,6 +982,15 @@ CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) 
 CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene& scene) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   const RobotModel& model = robot.model();
+  // compile() packs moving-body and joint indices into 16 bits each.
+  const std::size_t robot_bodies = robot.impl_->links.size() + scene.attached().size();
+  if (robot_bodies > kMaxMoving)
+    throw PlanningError(ErrorKind::kBadRequest, "scene.attached", std::to_string(scene.attached().size()) + " held objects",
+                        "the robot's " + std::to_string(robot.impl_->links.size()) + " link primitives and the held objects may be at most " +
+                            std::to_string(kMaxMoving) + " bodies");
+  if (static_cast<std::size_t>(model.variable_count()) > kMaxMoving)
+    throw PlanningError(ErrorKind::kRobotFile, "robot.joints", std::to_string(model.variable_count()),
+                        "a collision checker handles at most " + std::to_string(kMaxMoving) + " joint variables");
   m.model = &model;
   const auto& links = robot.impl_->links;
   m.bodies.reserve(links.size() + scene.attached().size() + scene.objects().size() + 2);
@@ -1017,6 +1104,7 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     // distance from the axis now, plus that.
     double chain = 0;
     for (const auto& [var, lever] : lv) chain += lever * std::abs(rate[var]);
+    m.chain_speed[ux] = chain;
     const double slack = enough * chain;
     const std::size_t k = static_cast<std::size_t>(m.moving_node[ux]);
     double v = 0;
@@ -1029,9 +1117,39 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     }
     m.speed[x] = v;
   }
+  // The line bound of moving body x (see below), once a pair needs it.
+  auto line = [&](Eigen::Index x) {
+    const auto ux = static_cast<std::size_t>(x);
+    if (m.line_at[ux] == m.epoch) return;
+    m.line_at[ux] = m.epoch;
+    const Body& b = m.placed_body(x);
+    const auto& lv = m.levers[ux];
+    const double slack = enough * m.chain_speed[ux];
+    Eigen::Vector3d v = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
+    double above = 0, below = m.chain_speed[ux], accel = 0, turn = 0;
+    for (const std::size_t i : m.lever_order[ux]) {
+      const auto [var, lever] = lv[i];
+      const Impl::Node& n = m.nodes[static_cast<std::size_t>(m.lever_nodes[ux][i])];
+      if (n.prismatic) {  // not covered: the chain bound alone
+        m.line_speed[ux] = std::numeric_limits<double>::infinity();
+        return;
+      }
+      const auto& t = m.node_poses[static_cast<std::size_t>(m.lever_nodes[ux][i])];
+      const Eigen::Vector3d a = t.linear() * n.axis, e = b.centre - t.translation();
+      const double r = rate[var], ar = std::abs(r);
+      v += r * a.cross(e);
+      w += r * a;
+      accel += ar * (2 * above * (e.norm() + slack) + below);
+      turn += ar * above;
+      above += ar;
+      below -= ar * lever;
+    }
+    m.line_speed[ux] = v.norm() + w.norm() * b.radius;
+    m.line_accel[ux] = accel + turn * b.radius;
+  };
   // Joints that carry both bodies of a pair move them rigidly together,
   // which leaves their distance as it is: only the others count.
-  return m.advance(m.speed, enough, [&m](Eigen::Index x, Eigen::Index y) {
+  auto pair_speed = [&m](Eigen::Index x, Eigen::Index y) {
     if (y < 0) return m.speed[x];
     const auto& a = m.levers[static_cast<std::size_t>(x)];
     const auto& b = m.levers[static_cast<std::size_t>(y)];
@@ -1050,7 +1168,34 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
       }
     }
     return v;
-  });
+  };
+  // Along the line q + s rate (either way), a point p of body x moves at
+  // |v_c + w x (p - c)| <= |v_c| + |w| radius, with c the body's origin, v_c
+  // its velocity (the sum of r_j a_j x (c - o_j) over the joints j moving
+  // it, a_j the axis through o_j) and w the sum of r_j a_j: as vectors,
+  // which joints turning against each other cancel in, where speed[x] adds
+  // their magnitudes. Over the stretch both change: a_j turns at most at
+  // the rates of the joints above j (Om_j), |c - o_j| changes only by the
+  // joints below j (at most chain * enough, the chain bound), and c moves
+  // against o_j at most at Om_j |c - o_j| + (the chain bound of j and the
+  // joints below). So |dv_c/ds| <= sum |r_j| (2 Om_j |c - o_j| + below_j)
+  // and |dw/ds| <= sum |r_j| Om_j, and within s a point moves at most
+  // line_speed s + line_accel s^2 / 2: d is reached no sooner than the
+  // root of that, nor than d / v.
+  auto stretch = [&](Eigen::Index x, double d, double v) {
+    line(x);
+    const auto ux = static_cast<std::size_t>(x);
+    const double w = m.line_speed[ux], c = m.line_accel[ux];
+    const double by_line = std::isfinite(w) ? 2 * d / (w + std::sqrt(w * w + 2 * c * d)) : 0;
+    return std::max(d / v, by_line);
+  };
+  auto moved = [&](Eigen::Index x, double within) {
+    line(x);
+    const auto ux = static_cast<std::size_t>(x);
+    const double w = m.line_speed[ux], c = m.line_accel[ux];
+    return std::min(within * m.speed[x], w * within + c * within * within / 2);
+  };
+  return m.advance(m.speed, enough, pair_speed, stretch, moved);
 }
 
 double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
@@ -1060,7 +1205,7 @@ double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
   double c = std::numeric_limits<double>::infinity();
   m.ones.setOnes(static_cast<Eigen::Index>(m.moving.size()));
   m.scan(m.ones, [] { return std::numeric_limits<double>::infinity(); }, [](Eigen::Index, Eigen::Index) { return 1.0; },
-         [&](Body& a, Body& b, double coarse, double) {
+         [&](Body& a, Body& b, double coarse, double, Eigen::Index) {
            c = std::min(c, a.fixed && b.fixed ? coarse : Impl::fine(a, b, coarse).lower);
            return true;
          });
@@ -1116,6 +1261,7 @@ CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) 
   impl_->model = &model;
   impl_->bodies = make_bodies(model, scene);
   for (auto& b : impl_->bodies) {
+    sync_fcl(b);
     b.fcl->setUserData(&b);
     (b.robot() ? impl_->robot : impl_->world).registerObject(b.fcl.get());
   }
