@@ -473,7 +473,18 @@ void JobRunner::run_job(Job& job) {
   // (more under load, plus seconds to train an object library for a new
   // rig): the wait is for the next answer, not for all of them, so that a
   // long task is not cut short while perception is still at work.
+  //
+  // A perception that went away is told at once: its report writer is
+  // unmatched when it stops, or when its DDS lease runs out after a crash
+  // (2 s in deploy/dds/). report_timeout_s bounds the wait on one that is
+  // there but does not answer.
+  const auto missing_list = [&] {
+    std::string list;
+    for (int i : learner->unanswered()) list += (list.empty() ? "" : ", ") + std::to_string(i);
+    return list;
+  };
   auto deadline = Clock::now() + seconds(settings_.report_timeout_s);
+  auto perception_seen = Clock::now();  // last time its report writer was matched
   std::size_t left = learner->unanswered().size();
   while (left > 0 && Clock::now() < deadline) {
     {
@@ -487,14 +498,18 @@ void JobRunner::run_job(Job& job) {
       left = now_left;
       deadline = Clock::now() + seconds(settings_.report_timeout_s);
     }
+    if (left == 0) break;
+    if (s.report_reader.matched_writers() > 0) {
+      perception_seen = Clock::now();
+    } else if (Clock::now() - perception_seen > seconds(1)) {  // not a writer between two of its lives
+      return fail(job, "pbd-perception is not running: attention point(s) " + missing_list() + " were not answered");
+    }
   }
   if (!analysis_failure.empty()) return fail(job, analysis_failure);
-  if (const auto missing = learner->unanswered(); !missing.empty()) {
-    std::string list;
-    for (int i : missing) list += (list.empty() ? "" : ", ") + std::to_string(i);
-    return fail(job, "no object report from pbd-perception for attention point(s) " + list + " within " +
+  if (!learner->unanswered().empty()) {
+    return fail(job, "no object report from pbd-perception for attention point(s) " + missing_list() + " within " +
                          std::to_string(static_cast<int>(settings_.report_timeout_s)) +
-                         " s of the stream's end or its last report (is pbd-perception running?)");
+                         " s of the stream's end or its last report (pbd-perception is running but did not answer)");
   }
 
   // Build, store, report.

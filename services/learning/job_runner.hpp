@@ -35,7 +35,9 @@ struct RunnerSettings {
   double hand_calibration_s = 1.0;    ///< open-hand start of each tracker stream calibrating the hand size, s
   double stream_timeout_s = 5;        ///< no sample for this long while playing: the job fails
   double start_timeout_s = 60;        ///< the session must start within this (playbacks queue in pbd-devices)
-  double report_timeout_s = 10;       ///< wait this long after the stream, and after each object report, for the next one
+  /// Wait this long after the stream, and after each object report, for a
+  /// running perception's next one, s (a perception that is gone fails the job at once).
+  double report_timeout_s = 30;
   double play_timeout_s = 10;         ///< pbd-devices must start playing within this
   int max_attempts = 3;               ///< runs of one job across restarts
   std::size_t max_queue = 16;         ///< queued jobs beyond this are refused

@@ -80,7 +80,8 @@ struct Peer {
         session_writer(participant, session_topic, dds::Qos::command()),
         glove_writer(participant, glove_topic, dds::Qos::sensor_replay()),
         tracker_writer(participant, tracker_topic, dds::Qos::sensor_replay()),
-        report_writer(participant, report_topic, dds::Qos::command()),
+        report_writer(std::make_unique<dds::Writer<pbd_msgs_msg_dds__ObjectReport_>>(participant, report_topic,
+                                                                                     dds::Qos::command())),
         attention_reader(participant, attention_topic, dds::Qos::command()),
         job_reader(participant, job_topic, dds::Qos::state()),
         play(std::make_unique<PlayReplier>(participant, common::kPlayService)),
@@ -96,7 +97,7 @@ struct Peer {
   dds::Writer<pbd_msgs_msg_dds__SessionEvent_> session_writer;
   dds::Writer<pbd_msgs_msg_dds__GloveSample_> glove_writer;
   dds::Writer<pbd_msgs_msg_dds__TrackerSample_> tracker_writer;
-  dds::Writer<pbd_msgs_msg_dds__ObjectReport_> report_writer;
+  std::unique_ptr<dds::Writer<pbd_msgs_msg_dds__ObjectReport_>> report_writer;  // reset: no pbd-perception
   dds::Reader<pbd_msgs_msg_dds__AttentionPointEvent_> attention_reader;
   dds::Reader<pbd_msgs_msg_dds__JobStatus_> job_reader;
   using PlayReplier = dds::Replier<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_>;
@@ -155,9 +156,11 @@ struct Peer {
     if (fraction >= 1.0) event(session, "end");
   }
 
-  // Answers every waiting AP as perception would, from the simulator's truth.
+  // Answers every waiting AP as perception would, from the simulator's truth
+  // (none without a report writer).
   int answer_aps() {
     int n = 0;
+    if (!report_writer) return n;
     attention_reader.take_each([&](const pbd_msgs_msg_dds__AttentionPointEvent_& ap, const dds_sample_info_t& info) {
       if (!info.valid_data) return;
       const Eigen::Vector3d p(ap.position[0], ap.position[1], ap.position[2]);
@@ -170,7 +173,7 @@ struct Peer {
       r.status = seen ? 0 : 1;
       r.message = const_cast<char*>(seen ? "" : "nothing on the table there");
       r.object_json = const_cast<char*>(json.c_str());
-      report_writer.write(r);
+      report_writer->write(r);
       ++n;
     });
     return n;
@@ -338,12 +341,21 @@ TEST_F(LearningServiceTest, FailuresOfTheOtherServicesEndTheJobWithAClearMessage
   EXPECT_EQ(st.at("state"), "failed");
   EXPECT_NE(st.at("message").get<std::string>().find("pbd-devices"), std::string::npos) << st.dump();
 
-  // Perception never answers: the job fails, naming perception; nothing stored.
+  // Perception there but never answering: the job fails after the timeout, naming perception; nothing stored.
   ASSERT_EQ(peer.submit("job-silent", job_dir("job-silent")).first, 0);
   st = run_until_done(peer, "job-silent", [&](const std::string& s) { peer.play_pour(s); }, false);
   EXPECT_EQ(st.at("state"), "failed");
-  EXPECT_NE(st.at("message").get<std::string>().find("pbd-perception"), std::string::npos) << st.dump();
+  EXPECT_NE(st.at("message").get<std::string>().find("pbd-perception is running but did not answer"), std::string::npos)
+      << st.dump();
   auto store = learning::open_store("sqlite:" + (dir_ / "models.db").string());
+  EXPECT_TRUE(store->list().empty());
+
+  // No perception at all (its report writer gone): the job fails saying so, not waiting out the timeout.
+  peer.report_writer.reset();
+  ASSERT_EQ(peer.submit("job-noperception", job_dir("job-noperception")).first, 0);
+  st = run_until_done(peer, "job-noperception", [&](const std::string& s) { peer.play_pour(s); }, false);
+  EXPECT_EQ(st.at("state"), "failed");
+  EXPECT_NE(st.at("message").get<std::string>().find("pbd-perception is not running"), std::string::npos) << st.dump();
   EXPECT_TRUE(store->list().empty());
 
   // Nobody plays (no pbd-devices at all): the job fails, naming devices.

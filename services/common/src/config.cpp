@@ -170,8 +170,9 @@ const std::vector<ConfigKey>& config_keys() {
                  "a job fails when its playback has not started this long after pbd-devices accepted it (it plays "
                  "one bundle at a time), seconds",
                  0.5, 3600),
-      double_key("learning.report_timeout_s", "10",
-                 "how long a job waits for perception's next object report, after the stream and after each report, seconds", 0.5, 3600),
+      double_key("learning.report_timeout_s", "30",
+                 "how long a job waits for a running perception's next object report, after the stream and after each report, seconds "
+                 "(a perception that is gone fails the job at once)", 0.5, 3600),
       double_key("learning.play_timeout_s", "10", "how long a job waits for pbd-devices to start playing, seconds",
                  0.5, 600),
       int_key("learning.max_attempts", "3", "runs of one job across restarts of pbd-learning before it fails", 1, 100),
