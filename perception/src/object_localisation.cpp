@@ -225,7 +225,8 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
   }
   check_size(scene, cloud.width(), cloud.height());
-  const Eigen::Matrix3d h_mid = plane_homography(rig, template_size(matcher.templates()[template_index]).first / 2);
+  const double top = template_size(matcher.templates()[template_index]).first;
+  const Eigen::Matrix3d h_mid = plane_homography(rig, top / 2);
   auto cell_in = [&](const ObjectRegion& r, int col, int row) {
     const Eigen::Vector2d c = votes.window_centre(col, row);
     const int u = static_cast<int>(std::lround(c.x())), v = static_cast<int>(std::lround(c.y()));
@@ -241,7 +242,10 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   const auto seen = detail::observable(rig, cloud, o.crop_margin_m);
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     const auto& r = scene.objects[k];
-    if (static_cast<int>(r.points) < o.min_region_points) continue;
+    // An object stands on the table: a region whose lowest point is above
+    // the object's top (the arm over the scene, an object stacked on
+    // another) is not it, however its foot is hidden.
+    if (static_cast<int>(r.points) < o.min_region_points || scene.table.height(r.extent.min()) > top + o.crop_margin_m) continue;
     if (!region_models[k].cch.counts.empty() && region_models[k].cch.counts.size() == object.cch.counts.size()) {
       colour[k] = model_distance(region_models[k], object, o.distance);
     }

@@ -153,7 +153,9 @@ struct ObjectLocation {
 /// over the whole image), `scene` and `cloud` the frame's segmentation and
 /// organised cloud, `region_models` describe_regions() of the frame, `rig`
 /// the frame's rig. The winning region is, of the regions that may win
-/// (max_colour_distance, floating_colour_distance), the one holding the
+/// (max_colour_distance, floating_colour_distance; never one whose lowest
+/// point is more than crop_margin_m above the template's top: the arm over
+/// the scene, whose foot is hidden too, is not the object), the one holding the
 /// strongest cell (a cell belongs to the region its window centre falls
 /// in), or among those within vote_tie of it the one nearest in colour.
 /// Throws PerceptionError kBadOption for an empty vote matrix,
