@@ -107,7 +107,54 @@ void check_fit(const TemplateMatcher& matcher, std::size_t template_index, const
   }
 }
 
+void check_doubt_options(const ObjectLocalisationOptions& o) {
+  if (!(o.support_tolerance_m > 0)) {
+    throw PerceptionError(ErrorCode::kBadOption, "support_tolerance_m", std::to_string(o.support_tolerance_m), "must be > 0");
+  }
+  for (const auto& [name, value] : {std::pair<const char*, double>{"min_seen_fraction", o.min_seen_fraction}, std::pair<const char*, double>{"max_through_fraction", o.max_through_fraction}}) {
+    if (!(value >= 0 && value <= 1)) throw PerceptionError(ErrorCode::kBadOption, name, std::to_string(value), "must be in [0, 1]");
+  }
+  if (!(o.max_fit_rmse_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "max_fit_rmse_m", std::to_string(o.max_fit_rmse_m), "must be > 0");
+}
+
 }  // namespace
+
+FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_from_object, const api::StereoRig& rig, const PointCloud& cloud,
+                       double tolerance_m) {
+  if (!(tolerance_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "tolerance_m", std::to_string(tolerance_m), "must be > 0");
+  if (t.normals.size() != t.points.size()) {
+    throw PerceptionError(ErrorCode::kBadOption, "template.normals", std::to_string(t.normals.size()),
+                          "need one per point (" + std::to_string(t.points.size()) + ")");
+  }
+  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
+  const Eigen::Vector3d camera = rig.table_from_left.translation();
+  // About as many samples as the likelihood scores (TemplateMatchOptions::score_points).
+  const std::size_t stride = std::max<std::size_t>(1, t.points.size() / 600);
+  FitSupport s;
+  for (std::size_t k = 0; k < t.points.size(); k += stride) {
+    const Eigen::Vector3d p = table_from_object * t.points[k];
+    if (p.z() < 0.005 || (table_from_object.linear() * t.normals[k]).dot(camera - p) <= 0) continue;
+    const Eigen::Vector3d c = left_from_table * p;
+    if (c.z() <= 0) continue;
+    const Eigen::Vector2d px = rig.left.project(c);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= cloud.width() || v >= cloud.height() || !cloud.valid(u, v)) continue;
+    ++s.facing;
+    const double z = (left_from_table * cloud.point(u, v).cast<double>()).z();
+    if (z < c.z() - tolerance_m) ++s.hidden;
+    else if (z > c.z() + tolerance_m) ++s.through;
+    else ++s.seen;
+  }
+  return s;
+}
+
+LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& o) {
+  check_doubt_options(o);
+  if (s.through_fraction() > o.max_through_fraction) return LocationDoubt::kContradicted;
+  if (s.seen_fraction() < o.min_seen_fraction) return LocationDoubt::kHidden;
+  if (m.rmse_m > o.max_fit_rmse_m) return LocationDoubt::kLooseFit;
+  return LocationDoubt::kNone;
+}
 
 api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& o) {
   check_size(scene, width, height);
@@ -220,6 +267,7 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   if (!(o.floating_colour_distance >= 0)) {
     throw PerceptionError(ErrorCode::kBadOption, "floating_colour_distance", std::to_string(o.floating_colour_distance), "must be >= 0");
   }
+  check_doubt_options(o);
   if (region_models.size() != scene.objects.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
@@ -285,6 +333,8 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     out.position = m->table_from_object.translation();
     const Eigen::Matrix3d rot = m->table_from_object.linear();
     out.yaw = std::atan2(rot(1, 0), rot(0, 0));
+    out.support = fit_support(matcher.templates()[template_index], m->table_from_object, rig, cloud, o.support_tolerance_m);
+    out.doubt = fit_doubt(*m, out.support, o);
   }
   return out;
 }

@@ -36,6 +36,17 @@ std::vector<std::pair<std::size_t, std::uint16_t>> visible(const sim::Scene& sce
   return out;
 }
 
+const char* doubt_name(perception::LocationDoubt d) {
+  switch (d) {
+    case perception::LocationDoubt::kNone: return "sure";
+    case perception::LocationDoubt::kNoRegion: return "in doubt: no template fit";
+    case perception::LocationDoubt::kHidden: return "in doubt: template mostly hidden";
+    case perception::LocationDoubt::kContradicted: return "in doubt: template seen through";
+    case perception::LocationDoubt::kLooseFit: return "in doubt: loose fit";
+  }
+  return "?";
+}
+
 }  // namespace
 
 std::vector<double> quantiles(std::vector<double> v) {
@@ -211,6 +222,7 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       const auto whole = perception::localise(votes, o.grow_fraction);
       perception::Localisation loc = whole;
       Eigen::Vector2d est = perception::apply_homography(h_mid, whole.pixel);
+      perception::LocationDoubt doubt = perception::LocationDoubt::kNoRegion;
       if (o.region_localisation && frame.has_value()) {
         scanner.set_image(f.left, &candidates);
         scanner.votes(it->cch, votes);
@@ -218,6 +230,7 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
             perception::locate_object(votes, *it, frame.value().scene, region_models, frame.value().cloud, rig, matcher, model, localisation);
         loc = at.image;
         est = at.position.head<2>();
+        doubt = at.doubt;
         ++(at.source == perception::LocationSource::kRegionTemplate ? res.from_region : res.from_image);
       } else {
         ++res.from_image;
@@ -225,10 +238,12 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       localise_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const Eigen::Vector2d truth = f.objects[id - sim::kFirstObjectId].table_from_object.translation().head<2>();
       res.localisation_error_mm.push_back(1000 * (est - truth).norm());
-      if (o.print_failures && res.localisation_error_mm.back() > 20) {
-        std::printf("  view %d (seed %llu): %s placed %.1f mm off (at %.3f, %.3f; truth %.3f, %.3f) from %s\n", res.test_views,
+      res.localisation_sure.push_back(doubt == perception::LocationDoubt::kNone);
+      ++res.doubts[static_cast<std::size_t>(doubt)];
+      if (o.print_failures && (res.localisation_error_mm.back() > 20 || doubt != perception::LocationDoubt::kNone)) {
+        std::printf("  view %d (seed %llu): %s placed %.1f mm off (at %.3f, %.3f; truth %.3f, %.3f) from %s, %s\n", res.test_views,
                     static_cast<unsigned long long>(seed), name.c_str(), res.localisation_error_mm.back(), est.x(), est.y(), truth.x(), truth.y(),
-                    o.region_localisation && frame.has_value() ? "a stereo region" : "the whole image's votes");
+                    o.region_localisation && frame.has_value() ? "a stereo region" : "the whole image's votes", doubt_name(doubt));
       }
       res.image_localisation_error_mm.push_back(1000 * (perception::apply_homography(h_mid, whole.pixel) - truth).norm());
       // Eq. 4 itself: the image of the true mid-height centre maps back
@@ -281,6 +296,17 @@ int eval_objects(const ObjectEvalOptions& o) {
        r.localisation_error_mm);
   std::printf("    %d views placed from a stereo region, %d from the whole image's votes; %.2f ms per view (votes + localisation, "
               "stereo not counted)\n", r.from_region, r.from_image, r.localise_ms);
+  const auto sure = r.errors_where(true), unsure = r.errors_where(false);
+  line("  of them sure (ObjectLocation::sure())", sure);
+  std::printf("    %zu of %zu views in doubt (%.1f %%; %zu of them within 20 mm): %d no template fit, %d template mostly hidden, "
+              "%d seen through, %d loose fit; %zu sure views over 20 mm off\n",
+              unsure.size(), r.localisation_error_mm.size(),
+              r.localisation_error_mm.empty() ? 0.0 : 100.0 * static_cast<double>(unsure.size()) / static_cast<double>(r.localisation_error_mm.size()),
+              static_cast<std::size_t>(std::count_if(unsure.begin(), unsure.end(), [](double e) { return e <= 20; })),
+              r.doubts[static_cast<std::size_t>(perception::LocationDoubt::kNoRegion)], r.doubts[static_cast<std::size_t>(perception::LocationDoubt::kHidden)],
+              r.doubts[static_cast<std::size_t>(perception::LocationDoubt::kContradicted)],
+              r.doubts[static_cast<std::size_t>(perception::LocationDoubt::kLooseFit)],
+              static_cast<std::size_t>(std::count_if(sure.begin(), sure.end(), [](double e) { return e > 20; })));
   line("baseline: whole-image CCH votes, eq. 4 at mid-height", r.image_localisation_error_mm);
   line("eq. 4 check: true centre's image through eq. 4", r.homography_error_mm);
   line("eq. 4 check: true mask's pixel centroid through eq. 4", r.mask_centroid_error_mm);

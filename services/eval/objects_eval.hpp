@@ -7,6 +7,7 @@
 // occluding part of the view and similar-coloured distractors. Training and
 // held-out scenes come from disjoint seed ranges.
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -50,7 +51,7 @@ struct ObjectEvalOptions {
   /// analysis's settings); false: hue + CCH alone.
   bool shape = true;
   perception::RecognitionOptions distance;  ///< weights of the distance (its thresholds are calibrated)
-  bool print_failures = false;            ///< print every misrecognised view and every one placed over 20 mm off
+  bool print_failures = false;            ///< print every misrecognised view, every one placed over 20 mm off and every one in doubt
   /// When not empty: PNG pictures of the first `pictures` held-out views
   /// (scene, mask, vote matrix with the localisation, hue histogram, CCH) go to this folder.
   std::string pictures_dir;
@@ -77,6 +78,11 @@ struct ObjectEvalResult {
   std::vector<double> mask_centroid_error_mm;  ///< ... of eq. 4 applied to the true mask's pixel centroid (a perfect vote localisation)
   int from_region = 0;  ///< views placed from a stereo region (template matching)
   int from_image = 0;   ///< views placed from the whole image's votes (no region won)
+  /// Per held-out view: whether locate_object() was sure of its position
+  /// (ObjectLocation::sure(); false for the whole image's votes).
+  std::vector<bool> localisation_sure;
+  /// Views in doubt by reason, indexed by perception::LocationDoubt.
+  std::array<int, 5> doubts{};
   double localise_ms = 0;  ///< mean time of set_image + votes + localise per view, ms
   int region_views = 0;     ///< stereo regions matched to a true object (stereo_regions)
   int region_correct = 0;   ///< ... recognised with its label
@@ -89,6 +95,14 @@ struct ObjectEvalResult {
   [[nodiscard]] double unknown_rate() const noexcept { return test_views ? double(unknown) / test_views : 0; }
   /// Fraction of localisation errors <= `mm`.
   [[nodiscard]] double localised_within(double mm) const noexcept { return fraction_within(localisation_error_mm, mm); }
+  /// Localisation errors of the views whose position was sure (`sure`) or in doubt (!`sure`), mm.
+  [[nodiscard]] std::vector<double> errors_where(bool sure) const {
+    std::vector<double> out;
+    for (std::size_t i = 0; i < localisation_error_mm.size() && i < localisation_sure.size(); ++i) {
+      if (localisation_sure[i] == sure) out.push_back(localisation_error_mm[i]);
+    }
+    return out;
+  }
   /// Fraction of `errors` <= `mm` (0 for none).
   [[nodiscard]] static double fraction_within(const std::vector<double>& errors, double mm) noexcept {
     if (errors.empty()) return 0;

@@ -49,7 +49,7 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   CchScanner scanner(palette, 10, ScanOptions{24, 24, 4});
   scanner.set_image(f.left, &mask);
   VoteMatrix votes;
-  int placed = 0, near = 0;
+  int placed = 0, near = 0, sure = 0, sure_near = 0;
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     const auto id = static_cast<std::uint16_t>(sim::kFirstObjectId + k);
     const auto truth_mask = label_mask(model_frame.ids, id);
@@ -63,10 +63,18 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
     if (at.source == LocationSource::kRegionTemplate) {
       EXPECT_GE(at.region, 0);
       EXPECT_LT(static_cast<std::size_t>(at.region), seg.objects.size());
+      EXPECT_GT(at.support.facing, 0);
+    } else {
+      EXPECT_EQ(at.doubt, LocationDoubt::kNoRegion) << "a position from the votes alone is never sure";
     }
+    sure += at.sure() ? 1 : 0;
+    sure_near += at.sure() && err <= 0.02 ? 1 : 0;
   }
   ASSERT_GE(placed, 3);
   EXPECT_GE(near, placed - 1);
+  // No hand in the scene: the fits are seen, and a sure position is right.
+  EXPECT_GE(sure, placed - 1);
+  EXPECT_EQ(sure_near, sure);
 
   // Bad input: typed errors naming the field.
   EXPECT_EQ(code_of([&] { (void)locate_object(VoteMatrix{}, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0); }),
@@ -85,6 +93,68 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
               ErrorCode::kBadOption);
   }
   EXPECT_EQ(code_of([&] { (void)candidate_mask(seg, 10, 10); }), ErrorCode::kImageSize);
+  for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::support_tolerance_m, &ObjectLocalisationOptions::min_seen_fraction,
+                                                   &ObjectLocalisationOptions::max_through_fraction, &ObjectLocalisationOptions::max_fit_rmse_m}) {
+    ObjectLocalisationOptions out_of_range;
+    out_of_range.*field = field == &ObjectLocalisationOptions::support_tolerance_m || field == &ObjectLocalisationOptions::max_fit_rmse_m ? 0.0 : 1.5;
+    EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, out_of_range); }),
+              ErrorCode::kBadOption);
+  }
+}
+
+// The template of a rendered object at its true pose is seen; moved beside
+// it onto bare table the image sees through it; pushed behind a nearer
+// object it is hidden. fit_doubt() names each.
+TEST(FitSupport, TellsASeenFitFromOneSeenThroughOrHidden) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  sim::Scene scene;
+  sim::PlacedObject front, back;
+  front.model = cat.index_of("rice");
+  front.pose.translation() = Eigen::Vector3d(0.0, 0.10, 0);
+  back.model = cat.index_of("soda");
+  back.pose.translation() = Eigen::Vector3d(0.0, 0.25, 0);  // behind the rice packet, seen from the head
+  scene.objects = {front, back};
+  const auto f = renderer.render(scene, 5);
+  PipelineOptions po;
+  po.update_map = false;
+  StereoPipeline pipeline(rig, po);
+  const auto frame = pipeline.process(f.left, f.right);
+  ASSERT_TRUE(frame) << frame.error().message;
+  const auto& cloud = frame.value().cloud;
+  const TemplateMatcher matcher(cat.objects);
+  const auto& rice = matcher.templates()[front.model];
+  const ObjectLocalisationOptions o;
+
+  const auto at_truth = fit_support(rice, f.objects[0].table_from_object, rig, cloud, o.support_tolerance_m);
+  EXPECT_GT(at_truth.facing, 50);
+  EXPECT_GE(at_truth.seen_fraction(), 0.7);
+  EXPECT_LE(at_truth.through_fraction(), 0.1);
+  TemplateMatch fit;
+  fit.table_from_object = f.objects[0].table_from_object;
+  fit.rmse_m = 0.004;
+  EXPECT_EQ(fit_doubt(fit, at_truth, o), LocationDoubt::kNone);
+  fit.rmse_m = 0.03;
+  EXPECT_EQ(fit_doubt(fit, at_truth, o), LocationDoubt::kLooseFit);
+  fit.rmse_m = 0.004;
+
+  Eigen::Isometry3d beside = f.objects[0].table_from_object;
+  beside.translation().x() += 0.25;  // bare table there
+  const auto off = fit_support(rice, beside, rig, cloud, o.support_tolerance_m);
+  EXPECT_GE(off.through_fraction(), 0.6);
+  EXPECT_EQ(fit_doubt(fit, off, o), LocationDoubt::kContradicted);
+
+  // The soda can's lower part is behind the rice packet.
+  const auto& soda = matcher.templates()[back.model];
+  const auto behind = fit_support(soda, f.objects[1].table_from_object, rig, cloud, o.support_tolerance_m);
+  EXPECT_GE(static_cast<double>(behind.hidden) / std::max(1, behind.facing), 0.5);
+  EXPECT_EQ(fit_doubt(fit, behind, o), LocationDoubt::kHidden);
+
+  EXPECT_EQ(code_of([&] { (void)fit_support(rice, beside, rig, cloud, 0.0); }), ErrorCode::kBadOption);
+  TemplateSurface broken = rice;
+  broken.normals.pop_back();
+  EXPECT_EQ(code_of([&] { (void)fit_support(broken, beside, rig, cloud, 0.015); }), ErrorCode::kBadOption);
 }
 
 TEST(PlaneHomography, MapsTheImageOfAPlanePointBackOntoIt) {

@@ -16,7 +16,10 @@
 // homography of eq. 4 at the object's mid-height, start 3D template
 // matching of the object's template against the region's points, which
 // gives the table position. Without a winning region the votes'
-// localisation through eq. 4 is the answer. Figures: pbd-eval objects.
+// localisation through eq. 4 is the answer. Either way the result says
+// whether it can be trusted (LocationDoubt): the fitted template must be
+// seen, not seen through, and fit closely; otherwise it is a guess the
+// caller must not act on as if it were sure. Figures: pbd-eval objects.
 
 #include <Eigen/Core>
 #include <cstddef>
@@ -65,6 +68,26 @@ struct ObjectLocalisationOptions {
   /// the hand or the arm stays out, an object whose lower part the stereo
   /// lost does not (>= 0).
   double floating_colour_distance = 0.05;
+  /// A fitted template sample counts as seen where the depth image's point
+  /// at its pixel lies within this of its depth along the camera's axis
+  /// (fit_support()), m (> 0).
+  double support_tolerance_m = 0.015;
+  /// A location is in doubt (LocationDoubt) when less than this fraction of
+  /// the fitted template's samples facing the camera are seen (the rest
+  /// hidden behind something nearer or seen through): an object mostly
+  /// hidden by the hand or another object, or cut by the image border, lets
+  /// the template slide along the hidden part; in [0, 1].
+  double min_seen_fraction = 0.4;
+  /// ... or when more than this fraction of them are seen through (the
+  /// image shows what lies behind where the template's surface would be:
+  /// the template was placed where the object is not); in [0, 1].
+  double max_through_fraction = 0.3;
+  /// ... or when the fit's RMSE (TemplateMatch::rmse_m) is over this: the
+  /// region merged the object with a neighbour or the hand, and the crop
+  /// did not separate them, m (> 0). The three chosen on validation seeds
+  /// 7000-7159 (correctly placed views: a seen fraction mostly over 0.5,
+  /// seen-through rarely over 0.3, RMSE 3-8 mm).
+  double max_fit_rmse_m = 0.012;
   RecognitionOptions distance;  ///< weights of model_distance()
   int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
 };
@@ -92,9 +115,39 @@ enum class LocationSource {
   kImageVotes = 1,      ///< the votes' localisation through the homography (no region won, or too few of its points near it)
 };
 
+/// How the depth image bears out a template at a pose (fit_support()):
+/// counts of its surface samples that face the camera, above the table, and
+/// project inside the image onto a pixel with depth.
+struct FitSupport {
+  int facing = 0;   ///< such samples
+  int seen = 0;     ///< ... whose pixel's point lies at their depth (within the tolerance)
+  int hidden = 0;   ///< ... whose pixel's point is nearer the camera (an occluder in front)
+  int through = 0;  ///< ... whose pixel's point is farther (the image sees past where the surface would be)
+  /// seen / facing (0 when nothing faces the camera).
+  [[nodiscard]] double seen_fraction() const noexcept { return facing > 0 ? double(seen) / facing : 0.0; }
+  /// through / facing (0 when nothing faces the camera).
+  [[nodiscard]] double through_fraction() const noexcept { return facing > 0 ? double(through) / facing : 0.0; }
+};
+
+/// Whether a location can be trusted, and if not, why: a caller that acts
+/// on the position (grasps there, reports it) must check this. A position
+/// in doubt is still the best guess, but a demanding caller treats it as
+/// "not found".
+enum class LocationDoubt {
+  kNone = 0,          ///< a region won and the template fitted it well: trust the position
+  kNoRegion = 1,      ///< no template fit (LocationSource::kImageVotes): the votes through eq. 4 only
+  kHidden = 2,        ///< under min_seen_fraction of the fitted template is seen (mostly hidden or cut off)
+  kContradicted = 3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
+  kLooseFit = 4,      ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
+};
+
 /// A localised object.
 struct ObjectLocation {
   LocationSource source = LocationSource::kImageVotes;
+  LocationDoubt doubt = LocationDoubt::kNoRegion;  ///< kNone only for a well-supported template fit
+  FitSupport support;              ///< of the template at the position (kRegionTemplate), else empty
+  /// True when the position can be trusted (doubt == kNone).
+  [[nodiscard]] bool sure() const noexcept { return doubt == LocationDoubt::kNone; }
   int region = -1;                 ///< index of the winning region in TableScene::objects, -1 for none
   Localisation image;              ///< localisation of the votes (inside the region when one won), pixels
   /// The object's position: centre of the face it stands on, table frame, m
@@ -120,6 +173,22 @@ struct ObjectLocation {
 [[nodiscard]] std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
                                                         const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
                                                         const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {});
+
+/// How the depth image of `cloud` (organised, from `rig`'s left camera)
+/// bears out template `t` at `table_from_object` (table frame): of about
+/// 600 of its samples (every n-th), those facing the camera, above the
+/// table and inside the image on a pixel with depth, counted as seen (the
+/// pixel's point within `tolerance_m` of the sample's depth along the
+/// camera's axis), hidden (nearer) or seen through (farther). Throws
+/// PerceptionError kBadOption for tolerance_m <= 0 or normals not one per point.
+[[nodiscard]] FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_from_object, const api::StereoRig& rig,
+                                     const PointCloud& cloud, double tolerance_m);
+
+/// The doubt about fit `m` with support `s` (fit_support()): kContradicted
+/// over max_through_fraction seen through, else kHidden under
+/// min_seen_fraction seen, else kLooseFit for an RMSE over max_fit_rmse_m,
+/// else kNone. Throws PerceptionError kBadOption for those options out of range.
+[[nodiscard]] LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& options = {});
 
 /// Shape histogram of `region` (of `scene`, over `cloud`, from `rig`;
 /// Ogawara et al. §3.4, Table 3): every template of `matcher` fitted to the
@@ -157,7 +226,9 @@ struct ObjectLocation {
 /// point is more than crop_margin_m above the template's top: the arm over
 /// the scene, whose foot is hidden too, is not the object), the one holding the
 /// strongest cell (a cell belongs to the region its window centre falls
-/// in), or among those within vote_tie of it the one nearest in colour.
+/// in), or among those within vote_tie of it the one nearest in colour. The
+/// result's doubt says whether the position can be trusted (fit_doubt() of
+/// the template fit; kNoRegion without one).
 /// Throws PerceptionError kBadOption for an empty vote matrix,
 /// options out of range, a bad template index or region_models not one per
 /// region, kImageSize when the cloud and the region masks differ in size.
