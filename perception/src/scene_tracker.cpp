@@ -98,12 +98,19 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
     if (it != s.names.end()) {
       ObjectLocalisationOptions fit;
       fit.max_template_points = s.options.max_template_points;
-      if (const auto m = fit_template(s.matcher, static_cast<std::size_t>(it - s.names.begin()), r, seg, s.cloud, s.rig, {}, fit)) {
+      const auto index = static_cast<std::size_t>(it - s.names.begin());
+      const auto m = fit_template(s.matcher, index, r, seg, s.cloud, s.rig, {}, fit);
+      // A fit the depth image does not bear out (the object mostly hidden,
+      // the template where the image sees through it, a loose fit) would
+      // put the catalogue's geometry where the object may not be: keep the
+      // region's box, which is what was seen (as when too few points match).
+      if (m && fit_doubt(*m, fit_support(s.matcher.templates()[index], m->table_from_object, s.rig, s.cloud, fit.support_tolerance_m), fit) ==
+                   LocationDoubt::kNone) {
         e.position = m->table_from_object.translation();
         const Eigen::Matrix3d rot = m->table_from_object.linear();
         e.yaw = std::atan2(rot(1, 0), rot(0, 0));
         e.dimensions = Eigen::Vector3d::Zero();  // the catalogue's geometry
-      }  // (else too few points to match: keep the box)
+      }
     }
     const int n = used[e.label]++;
     e.id = (e.label == kUnknownLabel ? std::string("unknown-") + std::to_string(n) : n == 0 ? e.label : e.label + "-" + std::to_string(n));

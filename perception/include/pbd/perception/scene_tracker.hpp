@@ -4,8 +4,9 @@
 // (table_map.hpp: rays from the sensor origin clear free space; an object
 // that moved is cleared from where it was) and the objects on the table
 // (table regions, recognised against the object library, placed by 3D
-// template matching of their label) as an api::SceneDescription that refers
-// to the octomap saved as a .bt file.
+// template matching of their label; a fit the depth image does not bear
+// out, fit_doubt(), keeps the region's box instead) as an
+// api::SceneDescription that refers to the octomap saved as a .bt file.
 
 #include <cstdint>
 #include <memory>
