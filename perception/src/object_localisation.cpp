@@ -115,6 +115,10 @@ void check_doubt_options(const ObjectLocalisationOptions& o) {
     if (!(value >= 0 && value <= 1)) throw PerceptionError(ErrorCode::kBadOption, name, std::to_string(value), "must be in [0, 1]");
   }
   if (!(o.max_fit_rmse_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "max_fit_rmse_m", std::to_string(o.max_fit_rmse_m), "must be > 0");
+  if (!(o.rival_vote_tie >= 0 && o.rival_vote_tie < 1)) {
+    throw PerceptionError(ErrorCode::kBadOption, "rival_vote_tie", std::to_string(o.rival_vote_tie), "must be in [0, 1)");
+  }
+  if (!(o.rival_colour_tie >= 0)) throw PerceptionError(ErrorCode::kBadOption, "rival_colour_tie", std::to_string(o.rival_colour_tie), "must be >= 0");
 }
 
 }  // namespace
@@ -335,6 +339,15 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     out.yaw = std::atan2(rot(1, 0), rot(0, 0));
     out.support = fit_support(matcher.templates()[template_index], m->table_from_object, rig, cloud, o.support_tolerance_m);
     out.doubt = fit_doubt(*m, out.support, o);
+    // Another region whose votes and colour come as close lies away from
+    // the fit: the colour model cannot tell which is the object.
+    const double radius = template_size(matcher.templates()[template_index]).second;
+    const std::size_t w = static_cast<std::size_t>(out.region);
+    for (std::size_t k = 0; k < scene.objects.size() && out.doubt == LocationDoubt::kNone; ++k) {
+      if (k == w || peak[k] <= 0 || peak[k] < (1 - o.rival_vote_tie) * peak[w] || colour[k] > colour[w] + o.rival_colour_tie) continue;
+      const Eigen::AlignedBox2d box(scene.objects[k].extent.min().head<2>(), scene.objects[k].extent.max().head<2>());
+      if (box.exteriorDistance(out.position.head<2>()) > radius) out.doubt = LocationDoubt::kRival;
+    }
   }
   return out;
 }

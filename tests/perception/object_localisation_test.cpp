@@ -86,7 +86,8 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   bad.vote_tie = 1.0;
   EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, bad); }),
             ErrorCode::kBadOption);
-  for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::max_colour_distance, &ObjectLocalisationOptions::floating_colour_distance}) {
+  for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::max_colour_distance, &ObjectLocalisationOptions::floating_colour_distance,
+                                                   &ObjectLocalisationOptions::rival_colour_tie}) {
     ObjectLocalisationOptions negative;
     negative.*field = -0.1;
     EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, negative); }),
@@ -94,7 +95,8 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   }
   EXPECT_EQ(code_of([&] { (void)candidate_mask(seg, 10, 10); }), ErrorCode::kImageSize);
   for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::support_tolerance_m, &ObjectLocalisationOptions::min_seen_fraction,
-                                                   &ObjectLocalisationOptions::max_through_fraction, &ObjectLocalisationOptions::max_fit_rmse_m}) {
+                                                   &ObjectLocalisationOptions::max_through_fraction, &ObjectLocalisationOptions::max_fit_rmse_m,
+                                                   &ObjectLocalisationOptions::rival_vote_tie}) {
     ObjectLocalisationOptions out_of_range;
     out_of_range.*field = field == &ObjectLocalisationOptions::support_tolerance_m || field == &ObjectLocalisationOptions::max_fit_rmse_m ? 0.0 : 1.5;
     EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, out_of_range); }),

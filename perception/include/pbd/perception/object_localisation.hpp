@@ -88,6 +88,15 @@ struct ObjectLocalisationOptions {
   /// 7000-7159 (correctly placed views: a seen fraction mostly over 0.5,
   /// seen-through rarely over 0.3, RMSE 3-8 mm).
   double max_fit_rmse_m = 0.012;
+  /// ... or when another region that may win has a strongest vote within
+  /// rival_vote_tie of the winner's and a colour model within
+  /// rival_colour_tie of the winner's distance to the object's, and lies
+  /// farther than the footprint radius from the position (kRival: two
+  /// objects of one colour, the object itself barely seen); rival_vote_tie
+  /// in [0, 1), rival_colour_tie >= 0. Chosen on validation seeds 7000-7159
+  /// (1 wrong view of 31 flagged, 1 right one).
+  double rival_vote_tie = 0.10;
+  double rival_colour_tie = 0.005;
   RecognitionOptions distance;  ///< weights of model_distance()
   int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
 };
@@ -139,6 +148,7 @@ enum class LocationDoubt {
   kHidden = 2,        ///< under min_seen_fraction of the fitted template is seen (mostly hidden or cut off)
   kContradicted = 3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
   kLooseFit = 4,      ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
+  kRival = 5,         ///< another region as near in votes and colour lies away from it (rival_vote_tie, rival_colour_tie)
 };
 
 /// A localised object.
@@ -228,7 +238,7 @@ struct ObjectLocation {
 /// strongest cell (a cell belongs to the region its window centre falls
 /// in), or among those within vote_tie of it the one nearest in colour. The
 /// result's doubt says whether the position can be trusted (fit_doubt() of
-/// the template fit; kNoRegion without one).
+/// the template fit, then kRival; kNoRegion without a fit).
 /// Throws PerceptionError kBadOption for an empty vote matrix,
 /// options out of range, a bad template index or region_models not one per
 /// region, kImageSize when the cloud and the region masks differ in size.
