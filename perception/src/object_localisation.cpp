@@ -111,7 +111,8 @@ void check_doubt_options(const ObjectLocalisationOptions& o) {
   if (!(o.support_tolerance_m > 0)) {
     throw PerceptionError(ErrorCode::kBadOption, "support_tolerance_m", std::to_string(o.support_tolerance_m), "must be > 0");
   }
-  for (const auto& [name, value] : {std::pair<const char*, double>{"min_seen_fraction", o.min_seen_fraction}, std::pair<const char*, double>{"max_through_fraction", o.max_through_fraction}}) {
+  using Field = std::pair<const char*, double>;
+  for (const auto& [name, value] : {Field{"min_seen_fraction", o.min_seen_fraction}, Field{"max_through_fraction", o.max_through_fraction}}) {
     if (!(value >= 0 && value <= 1)) throw PerceptionError(ErrorCode::kBadOption, name, std::to_string(value), "must be in [0, 1]");
   }
   if (!(o.max_fit_rmse_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "max_fit_rmse_m", std::to_string(o.max_fit_rmse_m), "must be > 0");
