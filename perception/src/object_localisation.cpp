@@ -107,7 +107,59 @@ void check_fit(const TemplateMatcher& matcher, std::size_t template_index, const
   }
 }
 
+void check_doubt_options(const ObjectLocalisationOptions& o) {
+  if (!(o.support_tolerance_m > 0)) {
+    throw PerceptionError(ErrorCode::kBadOption, "support_tolerance_m", std::to_string(o.support_tolerance_m), "must be > 0");
+  }
+  using Field = std::pair<const char*, double>;
+  for (const auto& [name, value] : {Field{"min_seen_fraction", o.min_seen_fraction}, Field{"max_through_fraction", o.max_through_fraction}}) {
+    if (!(value >= 0 && value <= 1)) throw PerceptionError(ErrorCode::kBadOption, name, std::to_string(value), "must be in [0, 1]");
+  }
+  if (!(o.max_fit_rmse_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "max_fit_rmse_m", std::to_string(o.max_fit_rmse_m), "must be > 0");
+  if (!(o.rival_vote_tie >= 0 && o.rival_vote_tie < 1)) {
+    throw PerceptionError(ErrorCode::kBadOption, "rival_vote_tie", std::to_string(o.rival_vote_tie), "must be in [0, 1)");
+  }
+  if (!(o.rival_colour_tie >= 0)) throw PerceptionError(ErrorCode::kBadOption, "rival_colour_tie", std::to_string(o.rival_colour_tie), "must be >= 0");
+}
+
 }  // namespace
+
+FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_from_object, const api::StereoRig& rig, const PointCloud& cloud,
+                       double tolerance_m) {
+  if (!(tolerance_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "tolerance_m", std::to_string(tolerance_m), "must be > 0");
+  if (t.normals.size() != t.points.size()) {
+    throw PerceptionError(ErrorCode::kBadOption, "template.normals", std::to_string(t.normals.size()),
+                          "need one per point (" + std::to_string(t.points.size()) + ")");
+  }
+  const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
+  const Eigen::Vector3d camera = rig.table_from_left.translation();
+  // About as many samples as the likelihood scores (TemplateMatchOptions::score_points).
+  const std::size_t stride = std::max<std::size_t>(1, t.points.size() / 600);
+  FitSupport s;
+  for (std::size_t k = 0; k < t.points.size(); k += stride) {
+    const Eigen::Vector3d p = table_from_object * t.points[k];
+    if (p.z() < 0.005 || (table_from_object.linear() * t.normals[k]).dot(camera - p) <= 0) continue;
+    const Eigen::Vector3d c = left_from_table * p;
+    if (c.z() <= 0) continue;
+    const Eigen::Vector2d px = rig.left.project(c);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= cloud.width() || v >= cloud.height() || !cloud.valid(u, v)) continue;
+    ++s.facing;
+    const double z = (left_from_table * cloud.point(u, v).cast<double>()).z();
+    if (z < c.z() - tolerance_m) ++s.hidden;
+    else if (z > c.z() + tolerance_m) ++s.through;
+    else ++s.seen;
+  }
+  return s;
+}
+
+LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& o) {
+  check_doubt_options(o);
+  if (s.through_fraction() > o.max_through_fraction) return LocationDoubt::kContradicted;
+  if (s.seen_fraction() < o.min_seen_fraction) return LocationDoubt::kHidden;
+  if (m.rmse_m > o.max_fit_rmse_m) return LocationDoubt::kLooseFit;
+  return LocationDoubt::kNone;
+}
 
 api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& o) {
   check_size(scene, width, height);
@@ -220,12 +272,14 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   if (!(o.floating_colour_distance >= 0)) {
     throw PerceptionError(ErrorCode::kBadOption, "floating_colour_distance", std::to_string(o.floating_colour_distance), "must be >= 0");
   }
+  check_doubt_options(o);
   if (region_models.size() != scene.objects.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
   }
   check_size(scene, cloud.width(), cloud.height());
-  const Eigen::Matrix3d h_mid = plane_homography(rig, template_size(matcher.templates()[template_index]).first / 2);
+  const double top = template_size(matcher.templates()[template_index]).first;
+  const Eigen::Matrix3d h_mid = plane_homography(rig, top / 2);
   auto cell_in = [&](const ObjectRegion& r, int col, int row) {
     const Eigen::Vector2d c = votes.window_centre(col, row);
     const int u = static_cast<int>(std::lround(c.x())), v = static_cast<int>(std::lround(c.y()));
@@ -241,7 +295,10 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   const auto seen = detail::observable(rig, cloud, o.crop_margin_m);
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     const auto& r = scene.objects[k];
-    if (static_cast<int>(r.points) < o.min_region_points) continue;
+    // An object stands on the table: a region whose lowest point is above
+    // the object's top (the arm over the scene, an object stacked on
+    // another) is not it, however its foot is hidden.
+    if (static_cast<int>(r.points) < o.min_region_points || scene.table.height(r.extent.min()) > top + o.crop_margin_m) continue;
     if (!region_models[k].cch.counts.empty() && region_models[k].cch.counts.size() == object.cch.counts.size()) {
       colour[k] = model_distance(region_models[k], object, o.distance);
     }
@@ -281,6 +338,17 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     out.position = m->table_from_object.translation();
     const Eigen::Matrix3d rot = m->table_from_object.linear();
     out.yaw = std::atan2(rot(1, 0), rot(0, 0));
+    out.support = fit_support(matcher.templates()[template_index], m->table_from_object, rig, cloud, o.support_tolerance_m);
+    out.doubt = fit_doubt(*m, out.support, o);
+    // Another region whose votes and colour come as close lies away from
+    // the fit: the colour model cannot tell which is the object.
+    const double radius = template_size(matcher.templates()[template_index]).second;
+    const std::size_t w = static_cast<std::size_t>(out.region);
+    for (std::size_t k = 0; k < scene.objects.size() && out.doubt == LocationDoubt::kNone; ++k) {
+      if (k == w || peak[k] <= 0 || peak[k] < (1 - o.rival_vote_tie) * peak[w] || colour[k] > colour[w] + o.rival_colour_tie) continue;
+      const Eigen::AlignedBox2d box(scene.objects[k].extent.min().head<2>(), scene.objects[k].extent.max().head<2>());
+      if (box.exteriorDistance(out.position.head<2>()) > radius) out.doubt = LocationDoubt::kRival;
+    }
   }
   return out;
 }
