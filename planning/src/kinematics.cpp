@@ -29,6 +29,10 @@ void forward_kinematics(const RobotModel& model, const Eigen::VectorXd& q, LinkP
 
 std::vector<std::pair<int, double>> joint_levers(const RobotModel& model, int link, double extent) {
   std::vector<std::pair<int, double>> out;
+  // One allocation: planning asks for every body of a checker per request.
+  std::size_t depth = 0;
+  for (int l = link; l > 0; l = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)].parent_link) ++depth;
+  out.reserve(depth);
   double below = extent;
   for (int l = link; l > 0;) {
     const Joint& j = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)];

@@ -107,18 +107,30 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 // For each variable of the group: the farthest any body it moves (links
 // below it and objects they hold) can be from its axis, in any state: a
 // joint step of dq moves no point further than lever * |dq|.
-Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::vector<int>& vars) {
-  std::vector<int> index(static_cast<std::size_t>(m.variable_count()), -1);
-  for (std::size_t i = 0; i < vars.size(); ++i) index[static_cast<std::size_t>(vars[i])] = static_cast<int>(i);
+// raise_levers() takes in one body on `link` within `extent` of its origin.
+void raise_levers(const RobotModel& m, const std::vector<int>& vars, int link, double extent, Eigen::VectorXd& r) {
+  for (const auto& [v, lever] : joint_levers(m, link, extent))
+    if (const auto it = std::find(vars.begin(), vars.end(), v); it != vars.end()) {
+      const auto i = static_cast<Eigen::Index>(it - vars.begin());
+      r[i] = std::max(r[i], lever);
+    }
+}
+
+// The robot's link primitives' levers: the same on every request, so set up
+// once per group (GroupSpace::link_levers).
+Eigen::VectorXd link_lever_arms(const RobotModel& m, const std::vector<int>& vars) {
   Eigen::VectorXd r = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(vars.size()));
-  auto consider = [&](int link, const Eigen::Isometry3d& offset, double radius) {
-    for (const auto& [v, lever] : joint_levers(m, link, offset.translation().norm() + radius))
-      if (const int i = index[static_cast<std::size_t>(v)]; i >= 0) r[i] = std::max(r[i], lever);
-  };
   for (std::size_t l = 0; l < m.links().size(); ++l)
-    for (const auto& g : m.links()[l].collision) consider(static_cast<int>(l), g.origin, g.shape.bounding_radius());
-  for (const auto& a : scene.attached()) consider(a.link, a.object.pose, a.object.shape.bounding_radius());
+    for (const auto& g : m.links()[l].collision) raise_levers(m, vars, static_cast<int>(l), g.origin.translation().norm() + g.shape.bounding_radius(), r);
   return r;
+}
+
+// The links' levers `links` (link_lever_arms()) and the objects the scene's
+// robot holds.
+Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::vector<int>& vars, Eigen::VectorXd links) {
+  for (const auto& a : scene.attached())
+    raise_levers(m, vars, a.link, a.object.pose.translation().norm() + a.object.shape.bounding_radius(), links);
+  return links;
 }
 
 // Certified motion checks: robot motion under this counts as contact (m),
@@ -132,11 +144,11 @@ constexpr double kEnough = 0.30;
 // State and motion validity for one group, on a full-state scratch vector.
 class GroupChecker {
  public:
-  GroupChecker(const RobotModel& m, const Scene& scene, const std::vector<int>& vars, const Eigen::VectorXd& start,
-               double max_displacement, bool certify, std::unique_ptr<CollisionChecker> checker, Clock::time_point deadline)
+  GroupChecker(const RobotModel& m, const Scene& scene, const std::vector<int>& vars, const Eigen::VectorXd& link_levers,
+               const Eigen::VectorXd& start, double max_displacement, bool certify, std::unique_ptr<CollisionChecker> checker, Clock::time_point deadline)
       : vars_(vars),
         state_(start),
-        lever_(lever_arms(m, scene, vars)),
+        lever_(lever_arms(m, scene, vars, link_levers)),
         step_(max_displacement),
         certify_(certify),
         rate_(Eigen::VectorXd::Zero(start.size())),
@@ -438,6 +450,7 @@ struct Request {
 // ask the checker in `slot`.
 struct GroupSpace {
   ob::SpaceInformationPtr si;
+  Eigen::VectorXd link_levers;  // link_lever_arms() of the group's variables
   CheckerSlot slot = std::make_shared<GroupChecker*>(nullptr);
 };
 
@@ -452,6 +465,7 @@ GroupSpace make_space(const RobotModel& m, const Group& g) {
   space->setBounds(bounds);
   GroupSpace gs;
   gs.si = std::make_shared<ob::SpaceInformation>(space);
+  gs.link_levers = link_lever_arms(m, g.variables);
   gs.si->setStateValidityChecker([slot = gs.slot](const ob::State* s) { return (*slot)->valid(s->as<ob::RealVectorStateSpace::StateType>()->values); });
   gs.si->setMotionValidator(std::make_shared<Validator>(gs.si, gs.slot, static_cast<int>(n)));
   gs.si->setup();
@@ -459,7 +473,7 @@ GroupSpace make_space(const RobotModel& m, const Group& g) {
 }
 
 Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Scene& scene, const std::string& group,
-                const Eigen::VectorXd& start, const PlannerOptions& o) {
+                const GroupSpace& space, const Eigen::VectorXd& start, const PlannerOptions& o) {
   const RobotModel& m = robot.model();
   Request r;
   r.t0 = t0;
@@ -496,7 +510,7 @@ Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Sc
   // path still has to be timed.
   const auto reserve = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::min(0.05, 0.1 * o.time_budget)));
   r.plan_deadline = r.deadline - reserve;
-  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, start, o.max_displacement, o.certify, std::move(checker), r.plan_deadline);
+  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, space.link_levers, start, o.max_displacement, o.certify, std::move(checker), r.plan_deadline);
   return r;
 }
 
@@ -647,6 +661,11 @@ struct MotionPlanner::Impl {
   explicit Impl(const RobotModel& model) : robot(model) {}
   RobotCollisionModel robot;  // the checkers' robot part, for every request
   std::map<std::string, GroupSpace> spaces;
+  // The group's space; an unknown group is the model's PlanningError.
+  const GroupSpace& space(const std::string& group) {
+    static_cast<void>(robot.model().group(group));
+    return spaces.at(group);
+  }
 };
 
 MotionPlanner::MotionPlanner(const RobotModel& model) : model_(&model), impl_(std::make_unique<Impl>(model)) {
@@ -677,17 +696,20 @@ PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group, con
                                const Eigen::VectorXd& goal, const PlannerOptions& o) {
   const auto t0 = Clock::now();
   check_goal(*model_, model_->group(group), goal);
-  Request r = prepare(t0, impl_->robot, scene, group, start, o);
+  const GroupSpace& space = impl_->space(group);
+  Request r = prepare(t0, impl_->robot, scene, group, space, start, o);
   // The start was checked in full: what the goal changes, the restricted
   // checker sees.
   const auto cs = r.checker->contacts(goal);
   if (!cs.empty()) bad(ErrorKind::kGoalInCollision, "goal", "", "the goal state is in collision: " + describe(cs));
-  return plan_in(r, impl_->spaces.at(group), goal, o);
+  return plan_in(r, space, goal, o);
 }
 
 PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
                                        const Eigen::Isometry3d& target, const PlannerOptions& o) {
-  Request r = prepare(Clock::now(), impl_->robot, scene, group, start, o);
+  const auto t0 = Clock::now();
+  const GroupSpace& space = impl_->space(group);
+  Request r = prepare(t0, impl_->robot, scene, group, space, start, o);
   if (r.group->tip_link < 0) bad(ErrorKind::kBadRequest, "group", group, "a pose goal needs a group that is one chain");
   IkOptions ik;
   ik.seed = o.seed;
@@ -706,14 +728,14 @@ PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& gr
   }
   Eigen::VectorXd goal(static_cast<Eigen::Index>(vars.size()));
   for (std::size_t i = 0; i < vars.size(); ++i) goal[static_cast<Eigen::Index>(i)] = sol.value()[vars[i]];
-  return plan_in(r, impl_->spaces.at(group), goal, o);
+  return plan_in(r, space, goal, o);
 }
 
 bool trajectory_collision_free(const RobotModel& m, const Scene& scene, const std::string& group, const Eigen::VectorXd& state,
                                const std::vector<Eigen::VectorXd>& path, double max_displacement) {
   const Group& g = m.group(group);
   reference::CollisionChecker c(m, scene);
-  const Eigen::VectorXd lever = lever_arms(m, scene, g.variables);
+  const Eigen::VectorXd lever = lever_arms(m, scene, g.variables, link_lever_arms(m, g.variables));
   Eigen::VectorXd q = state;
   auto free = [&](const Eigen::VectorXd& p) {
     for (std::size_t i = 0; i < g.variables.size(); ++i) q[g.variables[i]] = p[static_cast<Eigen::Index>(i)];
