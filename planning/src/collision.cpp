@@ -488,6 +488,7 @@ struct CollisionChecker::Impl {
   // the nodes' sphere centres (root frame), the moving bodies' sphere radii.
   Eigen::ArrayXd lo[3], hi[3], nc[3], mr;
   std::vector<int> near;  // partners near one node, scratch
+  std::vector<int> reachable;  // partners near any node's reach, scratch
   // Moving bodies are posed on demand: posed[x] == epoch once they are for
   // this query.
   std::vector<unsigned> posed;
@@ -676,6 +677,7 @@ struct CollisionChecker::Impl {
     stale = false;
     ++epoch;
     near.reserve(np);
+    reachable.reserve(np);
   }
 
   // Full checking (every variable may change), compiled when a query
@@ -779,8 +781,33 @@ struct CollisionChecker::Impl {
       for (const int x : members[k]) fastest = std::max(fastest, speed[x]);
       node_fast[k] = fastest;
     }
+    // The partners whose boxes meet the box about every node's reach (at
+    // the stretch asked for, which only shrinks): an arm reaching forward
+    // leaves the other arm's bodies and much of the scene out of it.
+    reachable.clear();
+    if (np > 0) {
+      const double t0 = t();
+      double ulo[3], uhi[3];
+      for (int i = 0; i < 3; ++i) {
+        ulo[i] = std::numeric_limits<double>::infinity();
+        uhi[i] = -ulo[i];
+      }
+      for (std::size_t k = 0; k < members.size(); ++k) {
+        if (members[k].empty()) continue;
+        const auto kk = static_cast<Eigen::Index>(k);
+        double reach = node_radius[k] + t0 * node_fast[k];
+        if (std::isnan(reach)) reach = std::numeric_limits<double>::infinity();  // an unbounded stretch of a still node
+        for (int i = 0; i < 3; ++i) {
+          ulo[i] = std::min(ulo[i], nc[i][kk] - reach);
+          uhi[i] = std::max(uhi[i], nc[i][kk] + reach);
+        }
+      }
+      for (Eigen::Index p = 0; p < np; ++p)
+        if (lo[0][p] <= uhi[0] && hi[0][p] >= ulo[0] && lo[1][p] <= uhi[1] && hi[1][p] >= ulo[1] && lo[2][p] <= uhi[2] && hi[2][p] >= ulo[2])
+          reachable.push_back(static_cast<int>(p));
+    }
     // Per node: the partners near its sphere, then its bodies against those.
-    for (std::size_t k = 0; k < members.size() && np > 0; ++k) {
+    for (std::size_t k = 0; k < members.size() && !reachable.empty(); ++k) {
       if (members[k].empty()) continue;
       const double fastest = node_fast[k];
       const auto kk = static_cast<Eigen::Index>(k);
@@ -791,7 +818,7 @@ struct CollisionChecker::Impl {
       // plan()'s instructions).
       const double r2 = reach * reach;
       near.clear();
-      for (Eigen::Index p = 0; p < np; ++p) {
+      for (const int p : reachable) {
         const double dx = std::max({lo[0][p] - cx, cx - hi[0][p], 0.0});
         double g = dx * dx;
         if (g > r2) continue;
@@ -799,7 +826,7 @@ struct CollisionChecker::Impl {
         g += dy * dy;
         if (g > r2) continue;
         const double dz = std::max({lo[2][p] - cz, cz - hi[2][p], 0.0});
-        if (g + dz * dz <= r2) near.push_back(static_cast<int>(p));
+        if (g + dz * dz <= r2) near.push_back(p);
       }
       for (const int x : members[k]) {
         if (near.empty()) break;
