@@ -502,6 +502,7 @@ void JobRunner::run_job(Job& job) {
     if (s.report_reader.matched_writers() > 0) {
       perception_seen = Clock::now();
     } else if (Clock::now() - perception_seen > seconds(1)) {  // not a writer between two of its lives
+      if (!analysis_failure.empty()) return fail(job, analysis_failure);  // what it said before it went
       return fail(job, "pbd-perception is not running: attention point(s) " + missing_list() + " were not answered");
     }
   }
