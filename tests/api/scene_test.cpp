@@ -3,8 +3,6 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdio>
-#include <typeinfo>
 
 #include <nlohmann/json.hpp>
 
@@ -101,24 +99,17 @@ TEST(SceneCodecTest, ErrorsNameTheField) {
 // naming a field; never another exception (which a service would answer 500).
 TEST(SceneCodecTest, MutatedScenesAreReadOrRefusedByName) {
   pbd::test::JsonMutations mutations(pbd::api::to_json(sample()), 1213);
-  int accepted = 0, refused = 0;
-  for (int trial = 0; trial < 2000; ++trial) {
-    const std::string input = mutations.next();
-    try {
-      (void)pbd::api::scene_from_json(json::parse(input), "scene");
-      ++accepted;
-    } catch (const json::parse_error&) {
-      ++refused;  // not JSON at all: the services' body parsing answers that before the codec
-    } catch (const InputError& e) {
-      EXPECT_EQ(e.field().rfind("scene", 0), 0u) << "trial " << trial << ": " << e.what();
-      ++refused;
-    } catch (const std::exception& e) {
-      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what() << "\n" << input;
-    }
-  }
-  std::printf("%d accepted, %d refused\n", accepted, refused);
-  EXPECT_GT(accepted, 50);
-  EXPECT_GT(refused, 500);
+  const auto out = pbd::test::read_mutations<InputError>(
+      mutations, 2000,
+      [](const std::string& input) {
+        // Text that is not JSON at all the services' body parsing refuses before the codec.
+        const json j = json::parse(input, nullptr, false);
+        if (j.is_discarded()) throw InputError("scene", input, "not JSON");
+        (void)pbd::api::scene_from_json(j, "scene");
+      },
+      [](const InputError& e, int trial) { EXPECT_EQ(e.field().rfind("scene", 0), 0u) << "trial " << trial << ": " << e.what(); });
+  EXPECT_GT(out.accepted, 50);
+  EXPECT_GT(out.refused, 500);
 }
 
 TEST(SceneSchemaTest, WriterOutputConformsAndBadInputIsRejected) {

@@ -4,10 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
-#include <cstdio>
 #include <fstream>
 #include <functional>
-#include <typeinfo>
 
 #include <nlohmann/json.hpp>
 
@@ -286,25 +284,16 @@ TEST(TaskModelSchemaTest, RejectsWhatTheReaderRejects) {
 // a 500 instead of a 400 naming the field.
 TEST(TaskModelJsonTest, MutatedDocumentsAreReadOrRefusedByName) {
   test::JsonMutations mutations(to_json(sample_model()), 20261213);
-  int accepted = 0, refused = 0;
-  for (int trial = 0; trial < 3000; ++trial) {
-    const std::string input = mutations.next();
-    try {
-      const TaskModel m = task_model_from_json_text(input);
-      const json written = to_json(m);
-      EXPECT_EQ(to_json(task_model_from_json(written)), written) << "trial " << trial << ": " << input;
-      ++accepted;
-    } catch (const InputError& e) {
-      EXPECT_FALSE(e.field().empty()) << "trial " << trial << ": " << e.what();
-      ++refused;
-    } catch (const std::exception& e) {
-      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what() << "\n" << input;
-    }
-  }
+  const auto out = test::read_mutations<InputError>(
+      mutations, 3000,
+      [](const std::string& input) {
+        const json written = to_json(task_model_from_json_text(input));
+        EXPECT_EQ(to_json(task_model_from_json(written)), written) << input;
+      },
+      [](const InputError& e, int trial) { EXPECT_FALSE(e.field().empty()) << "trial " << trial << ": " << e.what(); });
   // Both outcomes occur: the mutations reach the reader's checks, and some are harmless.
-  std::printf("%d accepted, %d refused\n", accepted, refused);
-  EXPECT_GT(accepted, 100);
-  EXPECT_GT(refused, 1000);
+  EXPECT_GT(out.accepted, 100);
+  EXPECT_GT(out.refused, 1000);
 }
 
 }  // namespace

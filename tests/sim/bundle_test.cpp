@@ -196,29 +196,23 @@ TEST(BundleTest, MalformedManifestIsNamed) {
 // gateway would answer 500 instead of 400).
 TEST(BundleTest, MutatedManifestsAreReadOrRefusedByName) {
   const fs::path d = write_small("mutated");
-  const std::string good = slurp(d / "manifest.json");
-  test::JsonMutations mutations(nlohmann::json::parse(good), 1214);
-  int accepted = 0, refused = 0, refused_manifest = 0;
-  for (int trial = 0; trial < 600; ++trial) {
-    const std::string input = mutations.next();
-    spit(d / "manifest.json", input);
-    try {
-      (void)validate_bundle(d);
-      BundleReader r(d);
-      ++accepted;
-    } catch (const BundleError& e) {
-      // Mostly the manifest itself; a mangled file name is the named file that is missing.
-      EXPECT_FALSE(e.file().empty()) << "trial " << trial << ": " << e.what();
-      if (e.file() == "manifest.json") ++refused_manifest;
-      ++refused;
-    } catch (const std::exception& e) {
-      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what() << "\n" << input;
-    }
-  }
-  std::printf("%d accepted, %d refused (%d naming manifest.json)\n", accepted, refused, refused_manifest);
-  EXPECT_GT(accepted, 10);
-  EXPECT_GT(refused, 300);
-  EXPECT_GT(refused_manifest, 250);
+  test::JsonMutations mutations(nlohmann::json::parse(slurp(d / "manifest.json")), 1214);
+  int refused_manifest = 0;
+  const auto out = test::read_mutations<BundleError>(
+      mutations, 600,
+      [&](const std::string& input) {
+        spit(d / "manifest.json", input);
+        (void)validate_bundle(d);
+        BundleReader r(d);
+      },
+      [&](const BundleError& e, int trial) {
+        // Mostly the manifest itself; a mangled file name is the named file that is missing.
+        EXPECT_FALSE(e.file().empty()) << "trial " << trial << ": " << e.what();
+        if (e.file() == "manifest.json") ++refused_manifest;
+      });
+  EXPECT_GT(out.accepted, 10);
+  EXPECT_GT(out.refused, 300);
+  EXPECT_GT(refused_manifest, 250) << "of " << out.refused << " refused";
 }
 
 // Seeded damage to an uploaded archive and its CSV streams (bytes changed,

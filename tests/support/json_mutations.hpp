@@ -4,9 +4,13 @@
 // check a reader refuses every malformed input with its own typed error (and
 // never with a JSON library exception, which a service would turn into a 500).
 
+#include <gtest/gtest.h>
+
 #include <cstddef>
+#include <cstdio>
 #include <random>
 #include <string>
+#include <typeinfo>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -69,5 +73,34 @@ class JsonMutations {
   std::vector<nlohmann::json::json_pointer> nodes_;
   int count_ = 0;
 };
+
+/// What a reader made of a run of mutations.
+struct MutationOutcome {
+  int accepted = 0;  ///< read without an error
+  int refused = 0;   ///< refused with the reader's own error type
+};
+
+/// Feeds `trials` mutations to `read(text)`. Counts those it reads and those
+/// it refuses with an `Error`, which goes to `check(error, trial)` for the
+/// test's own assertions; any other exception fails the test, naming the
+/// trial and the input. Prints the counts.
+template <class Error, class Read, class Check>
+MutationOutcome read_mutations(JsonMutations& mutations, int trials, Read&& read, Check&& check) {
+  MutationOutcome out;
+  for (int trial = 0; trial < trials; ++trial) {
+    const std::string input = mutations.next();
+    try {
+      read(input);
+      ++out.accepted;
+    } catch (const Error& e) {
+      check(e, trial);
+      ++out.refused;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what() << "\n" << input;
+    }
+  }
+  std::printf("%d mutations: %d read, %d refused\n", trials, out.accepted, out.refused);
+  return out;
+}
 
 }  // namespace pbd::test
