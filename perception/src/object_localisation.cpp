@@ -278,7 +278,7 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
   }
   check_size(scene, cloud.width(), cloud.height());
-  const double top = template_size(matcher.templates()[template_index]).first;
+  const auto [top, radius] = template_size(matcher.templates()[template_index]);
   const Eigen::Matrix3d h_mid = plane_homography(rig, top / 2);
   auto cell_in = [&](const ObjectRegion& r, int col, int row) {
     const Eigen::Vector2d c = votes.window_centre(col, row);
@@ -342,7 +342,6 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     out.doubt = fit_doubt(*m, out.support, o);
     // Another region whose votes and colour come as close lies away from
     // the fit: the colour model cannot tell which is the object.
-    const double radius = template_size(matcher.templates()[template_index]).second;
     const std::size_t w = static_cast<std::size_t>(out.region);
     for (std::size_t k = 0; k < scene.objects.size() && out.doubt == LocationDoubt::kNone; ++k) {
       if (k == w || peak[k] <= 0 || peak[k] < (1 - o.rival_vote_tie) * peak[w] || colour[k] > colour[w] + o.rival_colour_tie) continue;
