@@ -233,6 +233,41 @@ TEST_F(DdsTest, RequestReplyEchoesPayload) {
   EXPECT_EQ(r.value()->header.client_id, client.client_id());
 }
 
+// A replier writes a reply only once its reply writer has matched the
+// requester's reply reader (known by the client id in its USER_DATA): across
+// processes the requester can see the replier before the replier sees it,
+// and a volatile reply written then is lost (seen in CI as a 30 s timeout on
+// the first call to pbd-devices). It does not wait for a requester gone.
+TEST_F(DdsTest, ReplyWaitsForTheRequestersReaderAndNotForOneGone) {
+  Topic<PingReq> rq_topic(p_, topic_name("rq"));
+  Topic<PingRep> rp_topic(p_, topic_name("rp"));
+  Reader<PingReq> request_reader(p_, rq_topic, Qos::command());
+  auto request_writer = std::make_unique<Writer<PingReq>>(p_, rq_topic, Qos::command());
+  Writer<PingRep> reply_writer(p_, rp_topic, Qos::command());
+  Reader<PingRep> reply_reader(p_, rp_topic, reply_reader_qos(42));
+
+  std::vector<std::uint8_t> none;
+  PingReq rq = request_with(none);
+  request_writer->write(rq);
+  dds_instance_handle_t sender = 0;
+  ASSERT_TRUE(eventually([&] {
+    request_reader.take_each([&](const PingReq&, const dds_sample_info_t& i) { sender = i.publication_handle; });
+    return sender != 0;
+  }, kGuard));
+
+  ReplyReaders readers;
+  EXPECT_TRUE(readers.await(reply_writer.handle(), request_reader.handle(), sender, 42));
+  // A reader that came later is found too.
+  Reader<PingRep> later(p_, rp_topic, reply_reader_qos(43));
+  EXPECT_TRUE(readers.await(reply_writer.handle(), request_reader.handle(), sender, 43));
+  EXPECT_EQ(readers.unmatched_replies(), 0u);
+  // A client id no reader carries, from a sender that went away: not
+  // matched, and counted as a reply written unmatched.
+  request_writer.reset();
+  EXPECT_FALSE(readers.await(reply_writer.handle(), request_reader.handle(), sender, 44));
+  EXPECT_EQ(readers.unmatched_replies(), 1u);
+}
+
 TEST_F(DdsTest, RequestWithoutReplierFailsAsNoService) {
   Requester<PingReq, PingRep> client(p_, topic_name("nobody").substr(3));
   std::vector<std::uint8_t> none;

@@ -6,6 +6,13 @@
 // pbd_msgs::msg::RequestHeader (`header` member) with the requester's random
 // client id and a per-request sequence number; a requester keeps only the
 // reply with its own id and number, so many requesters share one service.
+//
+// Matching is discovered by each side on its own: a requester can see the
+// replier's endpoints before the replier has seen the requester's reply
+// reader, and a volatile reply written then is lost. So the requester's reply
+// reader carries its client id in USER_DATA, and a replier writes a reply only
+// once its reply writer has matched that reader (or the requester is gone),
+// as rmw_cyclonedds does for ROS 2 services.
 
 #include <algorithm>
 #include <atomic>
@@ -15,6 +22,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "pbd/api/result.hpp"
 #include "pbd/common/dds.hpp"
@@ -44,6 +52,37 @@ ServiceTopicNames service_topic_names(std::string_view service);
 /// A fresh random client id (never 0).
 std::uint64_t random_client_id();
 
+/// The reply reader's QoS for requester `client_id`: Qos::command() with the
+/// id in USER_DATA, so that a replier can tell when it has matched that reader.
+Qos reply_reader_qos(std::uint64_t client_id);
+
+/// Which requesters' reply readers a replier's reply writer has matched.
+/// Not thread-safe: used by one serving thread.
+class ReplyReaders {
+ public:
+  /// How long a reply waits for its requester's reader to be matched.
+  static constexpr std::chrono::milliseconds kMatchTimeout{5000};
+
+  /// True once `reply_writer` has matched the reply reader of `client_id`.
+  /// Waits up to kMatchTimeout, but only while `request_reader` still matches
+  /// `request_writer` (the request's sender, from its sample info): a
+  /// requester that went away will not match. False when the wait ran out;
+  /// the reply is written anyway and counted.
+  bool await(dds_entity_t reply_writer, dds_entity_t request_reader, dds_instance_handle_t request_writer,
+             std::uint64_t client_id);
+
+  /// Replies written before their requester's reader was matched.
+  [[nodiscard]] std::uint64_t unmatched_replies() const noexcept { return unmatched_.load(); }
+
+ private:
+  /// Re-reads the client ids of every reader `reply_writer` matches.
+  void refresh(dds_entity_t reply_writer);
+
+  std::vector<std::uint64_t> ids_;  ///< matched reply readers' client ids
+  std::vector<dds_instance_handle_t> handles_;
+  std::atomic<std::uint64_t> unmatched_{0};  // read from other threads
+};
+
 /// Calls a service. Not thread-safe: one caller thread per Requester.
 template <class Req, class Rep>
 class Requester {
@@ -53,11 +92,11 @@ class Requester {
         names_(service_topic_names(service)),
         req_topic_(participant, names_.request),
         rep_topic_(participant, names_.reply),
+        client_id_(random_client_id()),
         writer_(participant, req_topic_, Qos::command()),
-        reader_(participant, rep_topic_, Qos::command()),
+        reader_(participant, rep_topic_, reply_reader_qos(client_id_)),
         cond_(reader_, DDS_ANY_STATE),
-        waitset_(participant),
-        client_id_(random_client_id()) {
+        waitset_(participant) {
     waitset_.attach(cond_, 0);
   }
 
@@ -132,11 +171,11 @@ class Requester {
   ServiceTopicNames names_;
   Topic<Req> req_topic_;
   Topic<Rep> rep_topic_;
+  std::uint64_t client_id_;  // before reader_, whose QoS carries it
   Writer<Req> writer_;
   Reader<Rep> reader_;
   ReadCondition cond_;
   WaitSet waitset_;
-  std::uint64_t client_id_;
   std::int64_t sequence_ = 0;
 };
 
@@ -166,7 +205,8 @@ class Replier {
   /// Takes every waiting request and answers it: `handler(const Req&, Rep&)`
   /// fills the reply (whose header is then set from the request); pointers it
   /// stores in the reply must stay valid until handler returns to serve().
-  /// Returns the number of requests answered.
+  /// Each reply waits for its requester's reader to be matched
+  /// (ReplyReaders::await). Returns the number of requests answered.
   template <class F>
   std::size_t serve(F&& handler) {
     std::size_t answered = 0;
@@ -175,6 +215,8 @@ class Replier {
       Rep reply{};
       handler(req, reply);
       reply.header = req.header;
+      // Written even when the wait ran out: the requester may yet match.
+      readers_.await(writer_.handle(), reader_.handle(), info.publication_handle, req.header.client_id);
       writer_.write(reply);
       ++answered;
     }) == Reader<Req>::kMaxBatch) {
@@ -208,6 +250,10 @@ class Replier {
   /// Replies that could not be written from serve_on_arrival().
   [[nodiscard]] std::uint64_t failed_replies() const noexcept { return failed_replies_.load(); }
 
+  /// Replies written before their requester's reply reader was matched (it
+  /// went away, or discovery took over ReplyReaders::kMatchTimeout).
+  [[nodiscard]] std::uint64_t unmatched_replies() const noexcept { return readers_.unmatched_replies(); }
+
  private:
   // Declared first so that it outlives the reader whose listener calls it
   // (deleting the reader waits for a running callback).
@@ -219,6 +265,7 @@ class Replier {
   Reader<Req> reader_;
   Writer<Rep> writer_;
   ReadCondition cond_;
+  ReplyReaders readers_;
 };
 
 }  // namespace pbd::common::dds
