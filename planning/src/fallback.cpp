@@ -3,21 +3,16 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
-#include <sstream>
 
 #include "pbd/planning/error.hpp"
 #include "pbd/planning/kinematics.hpp"
+#include "words.hpp"
 
 namespace pbd::planning {
 namespace {
 
-std::string cm(double metres) {
-  std::ostringstream o;
-  o << std::lround(metres * 100) << " cm";
-  return o.str();
-}
-
-api::Hand other(api::Hand h) { return h == api::Hand::kLeft ? api::Hand::kRight : api::Hand::kLeft; }
+using detail::cm;
+using detail::other;
 
 // The grasp type of an action: the recognised robot grasp, else the one
 // its symbol suggests (power -> wrap, precision -> precision).

@@ -10,6 +10,7 @@
 #include "pbd/planning/collision.hpp"
 #include "pbd/planning/error.hpp"
 #include "pbd/planning/kinematics.hpp"
+#include "words.hpp"
 
 namespace pbd::planning {
 
@@ -31,7 +32,8 @@ std::string_view to_string(MotionKind k) noexcept {
 
 namespace {
 
-api::Hand other(api::Hand h) { return h == api::Hand::kLeft ? api::Hand::kRight : api::Hand::kLeft; }
+using detail::cm;
+using detail::other;
 std::string side(api::Hand h) { return std::string(api::to_string(h)); }
 
 // State of the plan as it is built: the scene as the motions leave it.
@@ -46,7 +48,7 @@ struct Work {
   std::vector<TaskMotion> motions;
   // Where each object stood (table frame) when it was taken, and where the
   // demonstration took it (the grasp action's position), so that a release
-  // may put it down as far from where it was taken as the demonstration did.
+  // may move it from where it was taken by the demonstration's offset.
   std::map<std::string, Eigen::Vector3d> taken_at, demo_taken_at;
   // The object each hand let go of last: the open hand may still touch it
   // (when its retreat could not be planned, it stays there).
@@ -354,9 +356,12 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
     // Without a reference, in a rearranged scene: as far from where it was
     // taken here as the demonstration put it from where it was taken there.
     if (!(step && step->relation.reference) && w.taken_at.count(obj) && w.demo_taken_at.count(obj)) {
-      const Eigen::Vector2d moved = w.taken_at.at(obj).head<2>() + (a.position.value - w.demo_taken_at.at(obj)).head<2>();
+      const Eigen::Vector2d offset = (a.position.value - w.demo_taken_at.at(obj)).head<2>();
+      const Eigen::Vector2d moved = w.taken_at.at(obj).head<2>() + offset;
       if ((moved - xy).norm() > 0.03) {
-        const std::string words = "as far from where it was taken as in the demonstration";
+        const std::string words = offset.norm() < 0.005
+                                      ? "back where it was taken here, as the demonstration put it back where it took it"
+                                      : "where it was taken here, moved " + cm(offset.norm()) + " as in the demonstration";
         spots.push_back(moved);
         spot_words.push_back(words);
         ring(moved, 0.06, "near where it was taken");
@@ -403,7 +408,7 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
       std::string reason = "the " + obj;
       reason += " could not be put " + where;
       reason += " (" + why + "), so it was put " + spot_words[s] + ", ";
-      reason += std::to_string(std::lround(100 * (spots[s] - xy).norm())) + " cm from there";
+      reason += cm((spots[s] - xy).norm()) + " from the place it could not reach";
       rep.dropped.push_back({api::AttributeKind::kPosition, std::move(reason)});
     }
     // Open the hand and let go.

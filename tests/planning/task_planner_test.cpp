@@ -136,6 +136,33 @@ TEST(TaskPlanner, PutsTheCupNearbyWhenItsPlaceIsTaken) {
   EXPECT_LT(e.goals[0].error, 0.13);
 }
 
+// A release without a reference object whose demonstrated place is taken,
+// in a rearranged scene: the cup goes where it was taken here, moved by the
+// demonstration's offset (10 cm to the left), and the reason says so.
+TEST(TaskPlanner, ARearrangedCupIsMovedByTheDemonstratedOffset) {
+  MotionPlanner planner(robot());
+  Scene s = scene(0.60, -0.32, 0.45, 0.30);
+  Eigen::Isometry3d taken = Eigen::Isometry3d::Identity();
+  taken.translation() = Eigen::Vector3d(0.65, -0.05, 0.75 + 0.002 + 0.05);
+  s.add_object({"taken", Shape::box(0.05, 0.05, 0.10), taken});
+  const Eigen::Vector3d grasped{0.65, -0.15, 0.812}, released{0.65, -0.05, 0.812};
+  api::TaskModel task;
+  task.id = "nudge-cup";
+  task.actions.push_back(action(ActionSymbol::kPrecisionGrasp, ActionHand::kRight, grasped, "cup-m"));
+  task.actions.push_back(action(ActionSymbol::kRelease, ActionHand::kRight, released, "cup-m"));
+  const TaskPlan p = plan_task(planner, robot(), task, s, kBinding, table_frame(), robot().default_state());
+  ASSERT_TRUE(p.complete) << p.actions[1].explanation;
+  ASSERT_EQ(p.actions[1].dropped.size(), 1u) << p.actions[1].explanation;
+  EXPECT_EQ(p.actions[1].dropped[0].attribute, api::AttributeKind::kPosition);
+  EXPECT_NE(p.actions[1].dropped[0].reason.find("where it was taken here, moved 10 cm as in the demonstration"),
+            std::string::npos)
+      << p.actions[1].dropped[0].reason;
+  const ExecutionResult e = execute(robot(), task, s, kBinding, table_frame(), robot().default_state(), p);
+  const Eigen::Vector3d want = in_table(s.object("cup").pose.translation()) + in_table(released) - in_table(grasped);
+  const Eigen::Vector3d got = in_table(e.scene.object("cup").pose.translation());
+  EXPECT_LT((got - want).head<2>().norm(), 0.01) << got.transpose() << " want " << want.transpose();
+}
+
 TEST(TaskPlanner, HandOverThenPutDown) {
   MotionPlanner planner(robot());
   const Scene s = scene(0.62, -0.25, 0.60, -0.45);

@@ -116,8 +116,8 @@ struct TaskPlannerOptions {
 /// priority is below the action symbol's). A pour into an object the other
 /// hand holds pours over it where that hand holds it. A release without a
 /// reference object that cannot be done at the demonstrated place tries,
-/// with Position dropped, the place as far from where the object was taken
-/// in this scene as the demonstration put it. An action that cannot be planned
+/// with Position dropped, the place where the object was taken in this
+/// scene moved by the same offset as the demonstration moved it. An action that cannot be planned
 /// is reported and skipped (with the actions that depend on it: the release
 /// of an object never grasped).
 ///
