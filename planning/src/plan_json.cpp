@@ -1,5 +1,6 @@
 #include "pbd/planning/plan_json.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -27,7 +28,14 @@ json duration(double t) {
   return {{"sec", ns / 1'000'000'000}, {"nanosec", ns % 1'000'000'000}};
 }
 
-// Indices of the points kept: evenly spread in time, first and last always.
+// A waypoint of the planned path: time_parameterise() comes to rest there.
+bool at_rest(const JointTrajectoryPoint& p) {
+  return std::all_of(p.velocities.begin(), p.velocities.end(), [](double v) { return v == 0; });
+}
+
+// Indices of the points kept, ascending: `max_points` evenly spread in time
+// (first and last always) and every waypoint, so that the straight
+// joint-space segments between the kept waypoints are the planned path.
 std::vector<std::size_t> kept_points(const JointTrajectory& t, int max_points) {
   const std::size_t n = t.points.size();
   std::vector<std::size_t> keep;
@@ -45,6 +53,10 @@ std::vector<std::size_t> kept_points(const JointTrajectory& t, int max_points) {
     if (keep.empty() || i != keep.back()) keep.push_back(i);
     next = i + 1 < n ? i + 1 : i;
   }
+  for (std::size_t i = 0; i < n; ++i)
+    if (at_rest(t.points[i])) keep.push_back(i);
+  std::sort(keep.begin(), keep.end());
+  keep.erase(std::unique(keep.begin(), keep.end()), keep.end());
   return keep;
 }
 

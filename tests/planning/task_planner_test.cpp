@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 
@@ -413,6 +414,55 @@ TEST(TaskPlanner, BadSubSkillsAreNamed) {
   } catch (const PlanningError& e) {
     EXPECT_EQ(e.field(), "task.behaviour.sub_skills[0].action_index");
   }
+}
+
+// A thinned trajectory keeps every waypoint (where the motion comes to
+// rest): between two waypoints the planned motion is a straight joint-space
+// line, so the path through the kept waypoints is the certified one. Evenly
+// spread points alone cut the corners.
+TEST(PlanDocument, ThinnedTrajectoriesKeepEveryWaypoint) {
+  const PlannedPeg& p = planned_peg();
+  MatchResult match;
+  match.binding = p.s.binding;
+  PlanRecord rec;
+  rec.plan_id = "peg-thin";
+  rec.task = &p.s.task;
+  rec.match = &match;
+  rec.plan = &p.plan;
+  rec.start = robot().default_state();
+  PlanJsonOptions o;
+  o.max_points = 4;
+  const nlohmann::json doc = plan_to_json(rec, robot(), o);
+  std::size_t checked = 0, thinned = 0, inner_waypoints = 0;
+  for (const auto& a : doc.at("actions")) {
+    std::vector<const TaskMotion*> planned;
+    for (const auto& m : p.plan.motions)
+      if (m.action == a.at("index").get<int>()) planned.push_back(&m);
+    ASSERT_EQ(planned.size(), a.at("motions").size());
+    for (std::size_t k = 0; k < planned.size(); ++k) {
+      if (!planned[k]->plan) continue;
+      const auto& full = planned[k]->plan->trajectory.points;
+      const auto& kept = a.at("motions").at(k).at("trajectory").at("points");
+      std::vector<double> times;
+      for (const auto& pt : kept)
+        times.push_back(pt.at("time_from_start").at("sec").get<double>() + pt.at("time_from_start").at("nanosec").get<double>() * 1e-9);
+      std::size_t rest = 0;
+      for (std::size_t i = 0; i < full.size(); ++i) {
+        const bool at_rest = std::all_of(full[i].velocities.begin(), full[i].velocities.end(), [](double v) { return v == 0; });
+        if (!at_rest) continue;
+        ++rest;
+        inner_waypoints += i > 0 && i + 1 < full.size();
+        EXPECT_TRUE(std::any_of(times.begin(), times.end(), [&](double t) { return std::abs(t - full[i].time_from_start) < 1e-6; }))
+            << "waypoint at " << full[i].time_from_start << " s dropped";
+      }
+      EXPECT_LE(kept.size(), 4 + rest);
+      thinned += kept.size() < full.size();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 0u);
+  EXPECT_GT(thinned, 0u);
+  EXPECT_GT(inner_waypoints, 0u) << "no trajectory with a waypoint between its ends: the test would not see one dropped";
 }
 
 TEST(PlanDocument, GuardedMovesAreMotionsWithTheirSubSkill) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -318,7 +319,13 @@ TEST(PlanDocument, ValidatesAgainstItsSchemaAndStaysCompact) {
     for (const auto& m : a.at("motions")) {
       if (m.at("trajectory").is_null()) continue;
       const auto& t = m.at("trajectory");
-      EXPECT_LE(t.at("points").size(), 20u);
+      // 20 evenly spread points and the waypoints (at rest: every velocity 0).
+      std::size_t at_rest = 0;
+      for (const auto& pt : t.at("points")) {
+        const auto& v = pt.at("velocities");
+        at_rest += std::all_of(v.begin(), v.end(), [](const auto& x) { return x.template get<double>() == 0; });
+      }
+      EXPECT_LE(t.at("points").size(), 20u + at_rest);
       EXPECT_GE(t.at("points").size(), 2u);
       thinned += t.at("total_points").get<std::size_t>() > t.at("points").size();
       // The last point kept is the trajectory's end.

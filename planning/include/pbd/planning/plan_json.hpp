@@ -30,9 +30,12 @@ inline constexpr int kPlanFormatVersion = 1;
 struct PlanJsonOptions {
   /// Points per trajectory in the document, >= 2: a longer trajectory is
   /// thinned to this many points evenly spread in time, always keeping the
-  /// first and the last (the thinned points keep their exact positions,
-  /// velocities and times, so a client interpolating them follows the
-  /// planned path up to the cubic between the kept points). 0: every point.
+  /// first and the last, plus every waypoint (a point where the trajectory
+  /// is at rest: all velocities 0). The kept points keep their exact
+  /// positions, velocities and times; between two waypoints the planned
+  /// motion is a straight line in joint space, so the path through the kept
+  /// waypoints is exactly the certified one and only the timing between them
+  /// is coarser. 0: every point.
   int max_points = 20;
   /// Decimal digits of positions and velocities (rad, rad/s).
   int digits = 5;
