@@ -7,4 +7,4 @@ pbd_library(learning
     src/rough_model.cpp src/session.cpp src/abstraction.cpp src/merge.cpp
     src/polyhedron.cpp src/contact.cpp src/dof.cpp src/behaviour.cpp
   DEPS pbd::api Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE_DEPS nlohmann_json::nlohmann_json SQLite::SQLite3 PkgConfig::PQXX)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json SQLite::SQLite3 PkgConfig::PQXX PkgConfig::PQ)

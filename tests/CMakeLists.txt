@@ -134,7 +134,7 @@ target_include_directories(pbd_test_postgres PUBLIC support)
 target_link_libraries(pbd_test_postgres PUBLIC pbd_test_support PRIVATE PkgConfig::PQXX)
 pbd_target_defaults(pbd_test_postgres)
 pbd_test(learning_model_store_test SOURCES learning/model_store_test.cpp
-  DEPS pbd::learning pbd_test_postgres SQLite::SQLite3 TIMEOUT 600)
+  DEPS pbd::learning pbd_test_postgres SQLite::SQLite3 PkgConfig::PQXX TIMEOUT 600)
 pbd_test(learning_task_model_test SOURCES learning/task_model_test.cpp DEPS pbd::learning pbd::sim)
 pbd_test(learning_session_test SOURCES learning/session_test.cpp DEPS pbd::learning pbd::sim)
 target_compile_definitions(learning_session_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
@@ -207,7 +207,7 @@ add_dependencies(integration_motion_test pbd-motion)
 # GET /v1/models/{id} with wrk against a cpp-httplib hello world (not part of
 # ctest: it measures). Starts the real pbd-gateway.
 add_executable(gateway_wrk_bench bench/gateway_wrk_bench.cpp)
-target_link_libraries(gateway_wrk_bench PRIVATE pbd::learning pbd_test_support PkgConfig::HTTPLIB)
+target_link_libraries(gateway_wrk_bench PRIVATE pbd::learning pbd_test_support pbd_test_postgres PkgConfig::HTTPLIB)
 pbd_target_defaults(gateway_wrk_bench)
 target_compile_definitions(gateway_wrk_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/services" PBD_DDS_URI="${PBD_DDS_URI}")
 add_dependencies(gateway_wrk_bench pbd-gateway)

@@ -3,10 +3,29 @@
 // (SELECT ... FOR UPDATE), so concurrent puts from several machines get
 // distinct versions; every write is one transaction; schema migrations run
 // under a transaction-scoped advisory lock.
+//
+// Change token: a trigger on `models` (installed by migrate()) sends
+// NOTIFY pbd_store at the commit of any statement that changes it, from any
+// client; a second connection of this store object only LISTENs, on a
+// thread that moves the token as notifications arrive, and change_token()
+// reads it (no round trip, no lock, no system call). So a commit by another
+// connection is reflected once its notification has arrived, which
+// PostgreSQL sends when the commit is done: a short window (under a
+// millisecond on one host), not none as with SQLite. This object's own
+// commits are reflected at once.
+
+#include <libpq-fe.h>
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
 
 #include <pqxx/pqxx>
 
+#include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <mutex>
+#include <thread>
 
 #include "model_store_common.hpp"
 #include "pbd/api/model_json.hpp"
@@ -30,6 +49,108 @@ std::string param_text(const detail::Param& p) {
   return std::to_string(std::get<std::int64_t>(p));
 }
 
+// The channel of the commit notifications, and the trigger that sends them.
+constexpr const char* kChannel = "pbd_store";
+constexpr const char* kNotifyFunction =
+    "CREATE OR REPLACE FUNCTION pbd_store_changed() RETURNS trigger LANGUAGE plpgsql AS "
+    "$$ BEGIN PERFORM pg_notify('pbd_store', ''); RETURN NULL; END $$";
+constexpr const char* kNotifyTrigger =
+    "CREATE TRIGGER pbd_store_changed AFTER INSERT OR UPDATE OR DELETE OR TRUNCATE ON models "
+    "FOR EACH STATEMENT EXECUTE FUNCTION pbd_store_changed()";
+
+// A libpq connection that only LISTENs on kChannel, served by a thread of
+// its own that sleeps in poll() until a notification (or a loss) arrives,
+// so that change_token() reads two atomics: no lock, no system call. libpq,
+// not libpqxx: libpqxx 6 reopens a broken connection behind its receivers'
+// back, and a listener must know when it missed notifications. TCP
+// keepalives unless the connection string sets its own, so that a server
+// gone without a word is noticed in about 11 s rather than the system's
+// two hours. A lost connection is opened again at once, then once a second.
+class CommitListener {
+ public:
+  /// Connects once before returning (a failure is retried by the thread);
+  /// moves `changes` for each batch of notifications and each new
+  /// connection (one may have missed notifications).
+  CommitListener(std::string connection, std::atomic<std::uint64_t>& changes)
+      : connection_(std::move(connection)), changes_(changes), stop_fd_(eventfd(0, EFD_CLOEXEC)) {
+    if (stop_fd_ < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
+    (void)connect();
+    thread_ = std::thread([this] { run(); });
+  }
+  ~CommitListener() {
+    const std::uint64_t one = 1;
+    (void)!write(stop_fd_, &one, sizeof one);
+    thread_.join();
+    if (conn_ != nullptr) PQfinish(conn_);
+    close(stop_fd_);
+  }
+  CommitListener(const CommitListener&) = delete;
+  CommitListener& operator=(const CommitListener&) = delete;
+
+  /// True while the connection is up: every notification that reached it
+  /// has moved `changes` (up to the thread's wake-up).
+  [[nodiscard]] bool listening() const noexcept { return listening_.load(std::memory_order_acquire); }
+
+ private:
+  bool connect() {
+    const char* keys[] = {"keepalives", "keepalives_idle", "keepalives_interval", "keepalives_count", "dbname", nullptr};
+    const char* values[] = {"1", "5", "2", "3", connection_.c_str(), nullptr};
+    conn_ = PQconnectdbParams(keys, values, 1);  // the string, expanded last, overrides the defaults before it
+    bool ok = conn_ != nullptr && PQstatus(conn_) == CONNECTION_OK;
+    if (ok) {
+      // The server's notices here ("terminating connection due to
+      // administrator command") would go to stderr; a loss is handled.
+      PQsetNoticeProcessor(conn_, [](void*, const char*) {}, nullptr);
+      PGresult* r = PQexec(conn_, (std::string("LISTEN ") + kChannel).c_str());
+      ok = PQresultStatus(r) == PGRES_COMMAND_OK && PQsetnonblocking(conn_, 1) == 0;
+      PQclear(r);
+    }
+    if (!ok) {
+      PQfinish(conn_);
+      conn_ = nullptr;
+      return false;
+    }
+    changes_.fetch_add(1, std::memory_order_release);  // before listening_: no reader pairs the old token with it
+    listening_.store(true, std::memory_order_release);
+    return true;
+  }
+
+  void run() {
+    for (;;) {
+      pollfd fds[2] = {{stop_fd_, POLLIN, 0}, {conn_ != nullptr ? PQsocket(conn_) : -1, POLLIN, 0}};
+      // Without a connection: the stop event, or a second until the next try.
+      const int n = poll(fds, conn_ != nullptr ? 2 : 1, conn_ != nullptr ? -1 : 1000);
+      if (n < 0 && errno != EINTR) return;
+      if (fds[0].revents != 0) return;
+      if (conn_ == nullptr) {
+        (void)connect();
+        continue;
+      }
+      if (fds[1].revents == 0) continue;
+      if (PQconsumeInput(conn_) == 0 || PQstatus(conn_) != CONNECTION_OK) {
+        listening_.store(false, std::memory_order_release);
+        PQfinish(conn_);
+        conn_ = nullptr;
+        (void)connect();  // at once; after a failed try, once a second
+        continue;
+      }
+      int notes = 0;
+      while (PGnotify* note = PQnotifies(conn_)) {
+        PQfreemem(note);
+        ++notes;
+      }
+      if (notes > 0) changes_.fetch_add(1, std::memory_order_release);
+    }
+  }
+
+  std::string connection_;
+  std::atomic<std::uint64_t>& changes_;
+  int stop_fd_;
+  PGconn* conn_ = nullptr;  ///< the thread's after the constructor
+  std::atomic<bool> listening_{false};
+  std::thread thread_;
+};
+
 class PostgresStore final : public ModelStore {
  public:
   PostgresStore(const std::string& connection, const StoreOptions& options) : options_(options) {
@@ -43,6 +164,13 @@ class PostgresStore final : public ModelStore {
     } catch (const std::exception& e) {
       throw StoreOpenError("postgresql (" + redact(connection) + "): cannot open the store: " + e.what());
     }
+    listener_ = std::make_unique<CommitListener>(connection, changes_);
+  }
+
+  /// See the file comment. nullopt while the listening connection is lost.
+  std::optional<std::uint64_t> change_token() override {
+    if (!listener_->listening()) return std::nullopt;
+    return changes_.load(std::memory_order_acquire);
   }
 
   api::Result<StoredKey, StoreError> put(const api::TaskModel& model, std::optional<int> expected_latest) override {
@@ -64,6 +192,7 @@ class PostgresStore final : public ModelStore {
       insert(txn, model, version, detail::body_text(model, version), detail::to_us(now));
       hook("commit");
       txn.commit();
+      changes_.fetch_add(1);
       return api::Result<StoredKey, StoreError>::ok({model.id, version, now});
     });
   }
@@ -109,6 +238,7 @@ class PostgresStore final : public ModelStore {
       const pqxx::result r = version ? txn.exec_params("DELETE FROM models WHERE id = $1 AND version = $2", id, *version)
                                      : txn.exec_params("DELETE FROM models WHERE id = $1", id);
       txn.commit();
+      changes_.fetch_add(1);
       return static_cast<int>(r.affected_rows());  // index rows go by ON DELETE CASCADE
     });
   }
@@ -151,6 +281,7 @@ class PostgresStore final : public ModelStore {
       }
       hook("commit");
       txn.commit();
+      changes_.fetch_add(1);
       if (added > 1000) {
         // A bulk change: fresh planner statistics now rather than at autovacuum's next round.
         pqxx::nontransaction(*conn_).exec0("ANALYZE models, model_actions, model_demonstrations");
@@ -263,6 +394,14 @@ class PostgresStore final : public ModelStore {
       txn.exec_params0("UPDATE pbd_schema SET version = $1", v);
       schema_ = v;
     }
+    // The commit notifications of change_token(), whatever the schema
+    // version (a trigger, not a schema change: a pbd without it just asks the
+    // database).
+    if (schema_ >= 1 &&
+        txn.exec("SELECT 1 FROM pg_trigger WHERE tgrelid = 'models'::regclass AND tgname = 'pbd_store_changed'").empty()) {
+      txn.exec0(kNotifyFunction);
+      txn.exec0(kNotifyTrigger);
+    }
     txn.commit();
   }
 
@@ -271,6 +410,8 @@ class PostgresStore final : public ModelStore {
   std::string where_;
   std::mutex mutex_;
   int schema_ = 0;
+  std::atomic<std::uint64_t> changes_{0};  ///< the token: own commits, notification batches, new listeners
+  std::unique_ptr<CommitListener> listener_;  ///< after changes_, which its thread moves
 };
 
 }  // namespace

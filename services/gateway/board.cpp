@@ -11,6 +11,7 @@ void Board::put(const std::string& key, nlohmann::json doc) {
     e.doc = std::move(doc);
     ++e.revision;
     e.order = ++puts_;
+    changes_.fetch_add(1, std::memory_order_release);
     if (entries_.size() > capacity_) {
       auto oldest = std::min_element(entries_.begin(), entries_.end(),
                                      [](const auto& a, const auto& b) { return a.second.order < b.second.order; });
@@ -24,6 +25,7 @@ void Board::erase(const std::string& key) {
   {
     std::lock_guard lock(mu_);
     entries_.erase(key);
+    changes_.fetch_add(1, std::memory_order_release);
   }
   cv_.notify_all();
 }

@@ -7,6 +7,7 @@
 // topics (and by the HTTP layer for what it starts itself), read by the
 // HTTP handlers. Thread-safe. No DDS or HTTP header here.
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -48,6 +49,10 @@ class Board {
   void close();
   /// True after close().
   [[nodiscard]] bool closed() const;
+  /// Puts and erases so far: a reader that saw a document (get) and then
+  /// reads this sees the count of that put or later. The model routes use
+  /// it as a change token of what the job board has told clients.
+  [[nodiscard]] std::uint64_t changes() const noexcept { return changes_.load(std::memory_order_acquire); }
 
  private:
   struct Entry {
@@ -60,6 +65,7 @@ class Board {
   mutable std::condition_variable cv_;
   std::map<std::string, Entry> entries_;
   std::uint64_t puts_ = 0;
+  std::atomic<std::uint64_t> changes_{0};  ///< moved under mu_, read without it
   bool closed_ = false;
 };
 

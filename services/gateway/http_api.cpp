@@ -560,20 +560,26 @@ struct HttpApi::Impl {
   // Stored versions never change (the store gives out a version once and
   // never overwrites it), so the JSON text of (id, version) is kept. Which
   // versions of an id exist is kept per store connection together with the
-  // connection's change token (learning::ModelStore::change_token), and
-  // asked again whenever the token moved. The guarantee kept: a request
-  // answers with what the store held at some moment after the request
-  // arrived (the token is read after that, and reflects every commit that
-  // returned before it is read), never older: a version stored or deleted by
-  // pbd-learning, pbdctl or another gateway is seen by the next request.
-  // There is no time window: a token is read on every request (SQLite: from
-  // the WAL index in shared memory, no lock, no system call). Without a
-  // token (PostgreSQL; SQLite while a commit writes its header) the request
-  // asks the store. A token is only compared with tokens of the connection
-  // it came from (a reconnect after a store failure starts afresh).
+  // connection's change token (learning::ModelStore::change_token) and the
+  // job board's change count, and asked again whenever either moved. The
+  // guarantee kept: a request answers with what the store held at some
+  // moment after the request arrived, never older, with SQLite (its token
+  // reflects every commit that returned before it is read: no window; read
+  // from the WAL index in shared memory, no lock, no system call). With
+  // PostgreSQL a commit by another process is seen once its notification
+  // has reached the store's listening connection (normally well under a
+  // millisecond); what a client can have learnt of through this gateway is
+  // seen at once all the same: this gateway's own writes (they move its
+  // token), and a model a job reports stored (the job's state reaches the
+  // job board before any client can read it, and moves its count). Without
+  // a token (SQLite while a commit writes its header, PostgreSQL while its
+  // listener is lost) the request asks the store. A token is only compared
+  // with tokens of the connection it came from (a reconnect after a store
+  // failure starts afresh).
   struct KnownVersions {
     std::uint64_t connection = 0;  ///< StoreConnection::serial of the token
     std::uint64_t token = 0;
+    std::uint64_t job_changes = 0;  ///< Board::changes() of the job board
     std::vector<int> versions;
   };
   struct VersionsCache {
@@ -585,11 +591,13 @@ struct HttpApi::Impl {
   /// The stored versions of `id`, ascending (empty: no such model).
   std::vector<int> stored_versions(const StoreConnection& conn, const std::string& id) {
     auto& cache = versions_cache[store_slot()];
-    const auto token = conn.store->change_token();  // before the query: a commit in between moves it again
+    // Both before the query: a change in between moves them again.
+    const std::uint64_t job_changes = backends.jobs != nullptr ? backends.jobs->changes() : 0;
+    const auto token = conn.store->change_token();
     if (token) {
       std::lock_guard lock(cache.mu);
-      if (auto it = cache.by_id.find(id);
-          it != cache.by_id.end() && it->second.token == *token && it->second.connection == conn.serial) {
+      if (auto it = cache.by_id.find(id); it != cache.by_id.end() && it->second.token == *token &&
+                                          it->second.connection == conn.serial && it->second.job_changes == job_changes) {
         return it->second.versions;
       }
     }
@@ -602,7 +610,7 @@ struct HttpApi::Impl {
     if (token) {
       std::lock_guard lock(cache.mu);
       if (cache.by_id.size() > 10000) cache.by_id.clear();
-      cache.by_id[id] = {conn.serial, *token, versions};
+      cache.by_id[id] = {conn.serial, *token, job_changes, versions};
     }
     return versions;
   }

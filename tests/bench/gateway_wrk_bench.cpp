@@ -4,11 +4,14 @@
 // TCP_NODELAY settings; prints each round and the median ratio (goal >= 0.8).
 //
 //   build/tests/gateway_wrk_bench [--seconds S] [--rounds N] [--connections C]
+//                                 [--store sqlite|postgresql]
 //
 // Not a Google Benchmark program: the load comes from wrk, an external
 // process, against servers on 127.0.0.1 only; every run is bounded (rounds
-// x seconds). The gateway serves a real SQLite store holding one model of 6
-// hand actions (latest version fetched each request), with bearer tokens
+// x seconds). The gateway serves a real store holding one model of 6 hand
+// actions (latest version fetched each request): SQLite by default, or with
+// --store postgresql a PostgreSQL server started for the run on 127.0.0.1
+// (tests/support/postgres_server.hpp), as the containers deploy it, with bearer tokens
 // on and its default logging (level info: a successful read is a debug
 // line, not written; every request is counted in its metrics). Both servers
 // get the same request (wrk sends the Authorization header to both); the
@@ -38,6 +41,7 @@
 #include <thread>
 #include <vector>
 
+#include "postgres_server.hpp"
 #include "process.hpp"
 #include "sample_models.hpp"
 
@@ -112,11 +116,17 @@ int main(int argc, char** argv) {
   int seconds = 1;
   int rounds = 15;
   int connections = 8;
+  std::string store_kind = "sqlite";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--seconds") seconds = std::stoi(argv[i + 1]);
     if (a == "--rounds") rounds = std::stoi(argv[i + 1]);
     if (a == "--connections") connections = std::stoi(argv[i + 1]);
+    if (a == "--store") store_kind = argv[i + 1];
+  }
+  if (store_kind != "sqlite" && store_kind != "postgresql") {
+    std::cerr << "gateway_wrk_bench: --store is sqlite or postgresql, not '" << store_kind << "'\n";
+    return 2;
   }
   // The gateway's DDS side on loopback and a domain of its own (not the
   // default 0 that services started by hand join), so that no other pbd
@@ -131,8 +141,19 @@ int main(int argc, char** argv) {
   std::string tmpl = (fs::temp_directory_path() / "pbd-wrk-XXXXXX").string();
   if (mkdtemp(tmpl.data()) == nullptr) return 2;
   const fs::path dir = tmpl;
+  std::unique_ptr<pbd::test::PostgresServer> postgres;
+  std::string store_url = "sqlite:" + (dir / "models.db").string();
+  if (store_kind == "postgresql") {
+    const auto bin = pbd::test::postgres_bin_dir();
+    if (bin.empty()) {
+      std::cerr << "gateway_wrk_bench: no PostgreSQL server binaries (Debian's postgresql package)\n";
+      return 2;
+    }
+    postgres = std::make_unique<pbd::test::PostgresServer>(bin);
+    store_url = "postgresql:" + postgres->create_database();
+  }
   {
-    auto store = pbd::learning::open_sqlite_store(dir / "models.db");
+    auto store = pbd::learning::open_store(store_url);
     if (!store->put(pbd::test::sample_model(1, 3, "bench-model"))) return 2;
   }
   std::ofstream(dir / "tokens") << kToken << " read\n";
@@ -151,7 +172,7 @@ int main(int argc, char** argv) {
                         {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(gw_port)},
                          {"PBD_GATEWAY_TOKEN_FILE", (dir / "tokens").string()},
                          {"PBD_GATEWAY_THREADS", std::to_string(kThreads)},
-                         {"PBD_STORE_URL", "sqlite:" + (dir / "models.db").string()},
+                         {"PBD_STORE_URL", store_url},
                          {"PBD_JOBS_DIR", (dir / "jobs").string()}},
                         dir / "logs");
   httplib::Client probe("127.0.0.1", gw_port);
@@ -172,8 +193,8 @@ int main(int argc, char** argv) {
   const std::string gw_url = "http://127.0.0.1:" + std::to_string(gw_port) + "/v1/models/bench-model";
   std::vector<double> ratios;
   std::vector<double> cpu_ratios;
-  std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests, gateway on DDS domain %s\n",
-              connections, seconds, kThreads, kKeepAliveMax, std::getenv("PBD_DDS_DOMAIN"));
+  std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests, gateway on DDS domain %s, store %s\n",
+              connections, seconds, kThreads, kKeepAliveMax, std::getenv("PBD_DDS_DOMAIN"), store_kind.c_str());
   {
     httplib::Client hello_probe("127.0.0.1", hello_port);
     const auto h = hello_probe.Get("/hello", {{"Authorization", "Bearer " + kToken}});

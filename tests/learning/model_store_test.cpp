@@ -21,6 +21,7 @@
 #include <thread>
 
 #include <nlohmann/json.hpp>
+#include <pqxx/pqxx>
 
 #include "pbd/api/error.hpp"
 #include "pbd/api/model_json.hpp"
@@ -440,6 +441,124 @@ TEST_P(StoreTest, MigratesOlderSchema) {
   demo.demonstration = "demo-3";
   EXPECT_EQ(store->list(demo).size(), 1U);
   EXPECT_EQ(store->get("model-4").value().version, 1);
+}
+
+// PostgreSQL's change token (model_store_postgres.cpp): own commits move it
+// at once, another connection's once its notification arrived (waited for
+// with a hang guard: delivery is asynchronous), reads never.
+class PostgresTokenTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto& pg = Postgres::instance();
+    PBD_REQUIRE_POSTGRES(pg.skip_reason());
+    location_ = pg.server().create_database();
+  }
+  // True once `store`'s token is no longer `before` (nullopt counts: the
+  // reader then asks the database).
+  static bool moves(ModelStore& store, std::optional<std::uint64_t> before) {
+    return test::eventually([&] { return store.change_token() != before; }, std::chrono::seconds(10));
+  }
+  std::string location_;
+};
+
+TEST_F(PostgresTokenTest, ChangesWithEveryCommitAndNotWithReads) {
+  auto a = open_postgres_store(location_);
+  auto b = open_postgres_store(location_);
+  // Each commit below sends one notification, waited for before the next
+  // step: none is still on its way when a token is compared for equality.
+  const auto t_empty = b->change_token();
+  ASSERT_TRUE(t_empty.has_value()) << "b listens from its opening";
+  ASSERT_TRUE(a->put(sample_model(1)));
+  ASSERT_TRUE(moves(*b, t_empty)) << "another connection's commit";
+  const auto t0 = b->change_token();
+  ASSERT_TRUE(t0.has_value());
+  (void)b->list({});
+  (void)b->get("model-1");
+  EXPECT_EQ(b->change_token(), t0) << "reads change nothing";
+  ASSERT_TRUE(a->put(sample_model(2)));
+  EXPECT_TRUE(moves(*b, t0)) << "another connection's second commit";
+  const auto before_own = b->change_token();
+  ASSERT_TRUE(b->put(sample_model(3)));
+  EXPECT_NE(b->change_token(), before_own) << "this connection's own commit, at once";
+  const auto before_remove = b->change_token();
+  EXPECT_EQ(a->remove("model-1"), 1);
+  EXPECT_TRUE(moves(*b, before_remove)) << "a delete";
+  // A write that bypasses the store (plain SQL) notifies too: the trigger.
+  const auto before_sql = b->change_token();
+  test::PostgresServer::execute(location_, "DELETE FROM models WHERE id = 'model-2'");
+  EXPECT_TRUE(moves(*b, before_sql)) << "a plain SQL delete";
+}
+
+// What the gateway relies on: once the notifications of the commits so far
+// have arrived, a token seen before means the contents seen then. Seeded
+// random puts, deletes (some matching nothing) and pauses, against a
+// reader whose listening connection is killed now and then (it missed
+// notifications then: its token must move anyway).
+TEST_F(PostgresTokenTest, EqualTokensMeanEqualContentsThroughListenerLoss) {
+  auto writer = open_postgres_store(location_);
+  auto reader = open_postgres_store(location_);
+  ModelFilter every;
+  every.all_versions = true;
+  const auto contents = [&] {
+    std::string out;
+    for (const auto& m : reader->list(every)) out += m.id + "@" + std::to_string(m.version) + " ";
+    return out;
+  };
+  // Backend pids of this database's listening connections.
+  const auto listeners = [&] {
+    pqxx::connection c(location_);
+    pqxx::nontransaction n(c);
+    std::set<int> pids;
+    for (const auto& row : n.exec("SELECT pid FROM pg_stat_activity WHERE query = 'LISTEN pbd_store' "
+                                  "AND datname = current_database()")) {
+      pids.insert(row[0].as<int>());
+    }
+    return pids;
+  };
+  std::map<std::uint64_t, std::string> seen;
+  std::mt19937 rng(23);
+  int losses = 0;
+  auto token = reader->change_token();
+  for (int step = 0; step < 80; ++step) {
+    const std::string now = contents();
+    if (token) {
+      const auto [it, fresh] = seen.emplace(*token, now);
+      if (!fresh) {
+        EXPECT_EQ(it->second, now) << "step " << step << ": token " << *token << " came back with other contents";
+      }
+    }
+    const auto before = token;
+    switch (rng() % 5) {
+      case 0:
+      case 1: ASSERT_TRUE(writer->put(sample_model(static_cast<int>(rng() % 4) + 1))); break;
+      case 2: (void)writer->remove("model-" + std::to_string(rng() % 6 + 1), 1 + static_cast<int>(rng() % 3)); break;
+      case 3: {
+        // The listeners' backends end (as in a server restart), then a
+        // commit they may not hear of; then both stores listen again.
+        const auto old = listeners();
+        ASSERT_EQ(old.size(), 2U);
+        test::PostgresServer::execute(location_,
+                                      "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+                                      "WHERE query = 'LISTEN pbd_store' AND datname = current_database()");
+        ASSERT_TRUE(writer->put(sample_model(static_cast<int>(rng() % 4) + 1)));
+        ASSERT_TRUE(test::eventually([&] {
+          const auto now = listeners();
+          return now.size() == 2 && std::none_of(now.begin(), now.end(), [&](int pid) { return old.count(pid) > 0; });
+        }, std::chrono::seconds(10))) << "step " << step << ": the listeners did not come back";
+        ++losses;
+        break;
+      }
+      default:  // no change: nothing to wait for
+        EXPECT_EQ(reader->change_token(), before) << "step " << step << ": no commit, same token";
+        continue;
+    }
+    ASSERT_TRUE(moves(*reader, before)) << "step " << step;
+    // Until the listener is back the reader asks the database (nullopt).
+    ASSERT_TRUE(test::eventually([&] { return reader->change_token().has_value(); }, std::chrono::seconds(10)));
+    token = reader->change_token();
+  }
+  EXPECT_GT(losses, 5);
+  EXPECT_GT(seen.size(), 30U);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, StoreTest, ::testing::Values("sqlite", "postgres"),

@@ -148,15 +148,21 @@ class ModelStore {
   virtual api::Result<int, StoreError> import_json(const nlohmann::json& doc) = 0;
   /// A token that changes whenever what this store object reads may have
   /// changed: a commit to the database by any connection in any process,
-  /// this one's included. Guarantee: every commit that returned before the
-  /// call is reflected, so a reader that got token T, then read, may serve
-  /// what it read for as long as later calls return T, and never serves
-  /// data older than the call. nullopt when the back end cannot tell now
-  /// (PostgreSQL always; SQLite while a commit is writing its header): then
-  /// the reader must ask the database. Lets a reader cache what it read (the
-  /// gateway's model routes). Tokens of two store objects do not compare.
-  /// SQLite: read from the WAL index in shared memory, no lock and no
-  /// system call (model_store_sqlite.cpp says why that is exact).
+  /// this one's included. A reader that got token T, then read, may serve
+  /// what it read for as long as later calls return T. Lets a reader cache
+  /// what it read (the gateway's model routes). Tokens of two store objects
+  /// do not compare. nullopt when the back end cannot tell now: then the
+  /// reader must ask the database.
+  /// SQLite: every commit that returned before the call is reflected (no
+  /// window); read from the WAL index in shared memory, no lock and no
+  /// system call (model_store_sqlite.cpp says why that is exact); nullopt
+  /// while a commit is writing its header.
+  /// PostgreSQL: this object's own commits are reflected at once, another
+  /// connection's once its commit notification (NOTIFY pbd_store, sent by a
+  /// trigger on `models`) has reached this object's listening connection,
+  /// normally well under a millisecond after the commit on one host; one
+  /// non-blocking recv, no round trip; nullopt while that connection is
+  /// lost (model_store_postgres.cpp).
   [[nodiscard]] virtual std::optional<std::uint64_t> change_token() { return std::nullopt; }
   /// Schema version of the open database (the latest after migration).
   [[nodiscard]] virtual int schema_version() = 0;
