@@ -57,7 +57,7 @@ pbd_test(gateway_units_test SOURCES gateway/gateway_units_test.cpp
 target_include_directories(gateway_units_test PRIVATE ${PROJECT_SOURCE_DIR}/services/gateway)
 # The gateway alone, with the test as the other services' DDS side, and pbdctl.
 pbd_test(integration_gateway_test SOURCES integration/gateway_test.cpp
-  DEPS pbd::common pbd::learning pbd::sim PkgConfig::HTTPLIB TIMEOUT 600)
+  DEPS pbd::common pbd::learning pbd::sim pbd_test_postgres PkgConfig::PQXX PkgConfig::HTTPLIB TIMEOUT 600)
 target_compile_definitions(integration_gateway_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
 add_dependencies(integration_gateway_test pbd-gateway pbdctl)
 

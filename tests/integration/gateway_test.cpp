@@ -34,6 +34,7 @@
 #include <thread>
 
 #include <nlohmann/json.hpp>
+#include <pqxx/pqxx>
 
 #include "json_mutations.hpp"
 #include "json_schema.hpp"
@@ -43,6 +44,7 @@
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
 #include "pbd/learning/model_store.hpp"
+#include "postgres_server.hpp"
 #include "process.hpp"
 #include "test_env.hpp"
 #include "sample_models.hpp"
@@ -219,14 +221,17 @@ class GatewayTest : public ::testing::Test {
                                    << kReadToken << " read\n"
                                    << kSubmitToken << " submit   # upload only\n\n"
                                    << kBothToken << " read,submit\n";
+    store_url_ = make_store();
     {
-      auto store = learning::open_sqlite_store(dir_ / "models.db");
+      auto store = learning::open_store(store_url_);
       // sample_model(n): hand right for even n, left for odd; a pour in n % 5 == 0.
       for (int n = 0; n < 8; ++n) ASSERT_TRUE(store->put(sample_model(n)));
       ASSERT_TRUE(store->put(sample_model(3)));  // model-3 version 2
     }
     start_gateway();
   }
+  /// The store the gateway serves, as a store URL: a fresh SQLite file.
+  virtual std::string make_store() { return "sqlite:" + (dir_ / "models.db").string(); }
   void TearDown() override {
     if (gw_) stop_gateway();
     std::error_code ec;
@@ -238,7 +243,7 @@ class GatewayTest : public ::testing::Test {
     std::map<std::string, std::string> env = {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(port_)},
                                               {"PBD_GATEWAY_TOKEN_FILE", (dir_ / "tokens").string()},
                                               {"PBD_JOBS_DIR", jobs_dir_.string()},
-                                              {"PBD_STORE_URL", "sqlite:" + (dir_ / "models.db").string()},
+                                              {"PBD_STORE_URL", store_url_},
                                               {"PBD_GATEWAY_UPLOAD_LIMIT_BYTES", std::to_string(kUploadLimit)},
                                               {"PBD_GATEWAY_BODY_LIMIT_BYTES", "65536"},
                                               {"PBD_GATEWAY_PLAN_TIMEOUT_S", "3"},
@@ -307,6 +312,7 @@ class GatewayTest : public ::testing::Test {
   dds::Participant participant_{test_domain()};
   fs::path dir_;
   fs::path jobs_dir_;
+  std::string store_url_;
   int port_ = 0;
   std::unique_ptr<Process> gw_;
 };
@@ -431,6 +437,81 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 405);
   EXPECT_EQ(res->get_header_value("Allow"), "GET");
+}
+
+// The gateway on a real PostgreSQL store (as the containers deploy it),
+// whose change token comes from commit notifications (ARCHITECTURE.md,
+// model store). A server for the whole program, started on first use.
+class GatewayPostgresTest : public GatewayTest {
+ protected:
+  static PostgresServer* server() {
+    static std::unique_ptr<PostgresServer> s = [] {
+      const auto bin = postgres_bin_dir();
+      return bin.empty() ? nullptr : std::make_unique<PostgresServer>(bin);
+    }();
+    return s.get();
+  }
+  void SetUp() override {
+    if (server() == nullptr) {
+      const char* allow = std::getenv("PBD_SKIP_POSTGRES");
+      if (allow != nullptr && std::string(allow) == "1") GTEST_SKIP() << "no PostgreSQL server binaries";
+      FAIL() << "no PostgreSQL server binaries; set PBD_SKIP_POSTGRES=1 to skip the PostgreSQL tests";
+    }
+    GatewayTest::SetUp();
+  }
+  std::string make_store() override {
+    connection_ = server()->create_database();
+    return "postgresql:" + connection_;
+  }
+  /// Backend pids of the connections that LISTEN for the store's commits.
+  std::vector<int> listeners() const {
+    pqxx::connection c(connection_);
+    pqxx::nontransaction n(c);
+    std::vector<int> pids;
+    for (const auto& row : n.exec("SELECT pid FROM pg_stat_activity WHERE query = 'LISTEN pbd_store' AND datname = current_database()"))
+      pids.push_back(row[0].as<int>());
+    return pids;
+  }
+  std::string connection_;
+};
+
+// A version stored or deleted by another process shows (once its commit
+// notification reached the gateway); a model a job reports stored shows at
+// once even when that notification has not arrived: here the gateway's
+// listening backend is stopped (SIGSTOP), so no notification reaches it,
+// and only the job board's change count can tell the gateway.
+TEST_F(GatewayPostgresTest, StoredModelsShowAndAJobsModelShowsAtOnce) {
+  StatePublisher pub(participant_);
+  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
+  const auto gateway_listener = listeners();  // before this test opens a store of its own
+  ASSERT_EQ(gateway_listener.size(), 1U) << "the gateway's one store connection listens";
+  auto store = learning::open_store(store_url_);
+  ASSERT_TRUE(store->put(sample_model(3, 1)));  // model-3 version 3
+  ASSERT_TRUE(eventually([&] {
+    auto r = get("/v1/models/model-3");
+    return r && r->status == 200 && json::parse(r->body).at("version") == 3;
+  }, kGuard)) << "another process's version";
+  ASSERT_EQ(store->remove("model-3", 3), 1);
+  ASSERT_TRUE(eventually([&] {
+    auto r = get("/v1/models/model-3?version=3");
+    return r && r->status == 404;
+  }, kGuard)) << "another process's delete";
+  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
+
+  ASSERT_EQ(::kill(gateway_listener[0], SIGSTOP), 0) << std::strerror(errno);
+  ASSERT_TRUE(store->put(sample_model(3, 2)));  // model-3 version 4, unheard of
+  const bool unheard = get("/v1/models/model-3") && json::parse(get("/v1/models/model-3")->body).at("version") == 2;
+  pub.job("job-pg", "succeeded", 1.0, "stored model-3 version 4", "model-3", 4);
+  const bool reported = eventually([&] {
+    auto r = get("/v1/jobs/job-pg");
+    return r && r->status == 200;
+  }, kGuard);
+  const auto after_job = get("/v1/models/model-3");
+  ASSERT_EQ(::kill(gateway_listener[0], SIGCONT), 0) << std::strerror(errno);
+  EXPECT_TRUE(unheard) << "with its listener stopped the gateway still served version 2 (else this test shows nothing)";
+  ASSERT_TRUE(reported);
+  ASSERT_TRUE(after_job);
+  EXPECT_EQ(json::parse(after_job->body).at("version"), 4) << "the job said version 4 was stored";
 }
 
 TEST_F(GatewayTest, JobStatusAndItsEventStream) {
