@@ -499,7 +499,8 @@ TEST_F(GatewayPostgresTest, StoredModelsShowAndAJobsModelShowsAtOnce) {
   EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
 
   ASSERT_EQ(::kill(gateway_listener[0], SIGSTOP), 0) << std::strerror(errno);
-  ASSERT_TRUE(store->put(sample_model(3, 2)));  // model-3 version 4, unheard of
+  // No ASSERT until SIGCONT: a stopped backend would hold up the server's shutdown.
+  EXPECT_TRUE(store->put(sample_model(3, 2)));  // model-3 version 4, unheard of
   const bool unheard = get("/v1/models/model-3") && json::parse(get("/v1/models/model-3")->body).at("version") == 2;
   pub.job("job-pg", "succeeded", 1.0, "stored model-3 version 4", "model-3", 4);
   const bool reported = eventually([&] {
