@@ -34,6 +34,7 @@ case "$what" in
     "$build_dir/tests/devices_playback_bench"
     "$build_dir/tests/attention_bench"
     "$build_dir/tests/gateway_wrk_bench"
+    "$build_dir/tests/gateway_wrk_bench" --store postgresql
     "$build_dir/tests/e2e_bench" ;;
   build) ;;
 esac
