@@ -63,9 +63,9 @@ constexpr const char* kNotifyTrigger =
 // so that change_token() reads two atomics: no lock, no system call. libpq,
 // not libpqxx: libpqxx 6 reopens a broken connection behind its receivers'
 // back, and a listener must know when it missed notifications. TCP
-// keepalives unless the connection string sets its own, so that a server
-// gone without a word is noticed in about 11 s rather than the system's
-// two hours. A lost connection is opened again at once, then once a second.
+// keepalives and a connect timeout unless the connection string sets its
+// own, so that a server gone without a word is noticed in about 11 s rather
+// than the system's two hours. A lost connection is opened again at once, then once a second.
 class CommitListener {
  public:
   /// Connects once before returning (a failure is retried by the thread);
@@ -93,8 +93,11 @@ class CommitListener {
 
  private:
   bool connect() {
-    const char* keys[] = {"keepalives", "keepalives_idle", "keepalives_interval", "keepalives_count", "dbname", nullptr};
-    const char* values[] = {"1", "5", "2", "3", connection_.c_str(), nullptr};
+    // A connect that cannot reach the server gives up after 10 s (the
+    // destructor waits for a connect in progress).
+    const char* keys[] = {"connect_timeout", "keepalives", "keepalives_idle", "keepalives_interval", "keepalives_count",
+                          "dbname", nullptr};
+    const char* values[] = {"10", "1", "5", "2", "3", connection_.c_str(), nullptr};
     conn_ = PQconnectdbParams(keys, values, 1);  // the string, expanded last, overrides the defaults before it
     bool ok = conn_ != nullptr && PQstatus(conn_) == CONNECTION_OK;
     if (ok) {
