@@ -223,12 +223,12 @@ class GroupChecker {
   bool certify_line(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     const double L = lever_.dot((b - a).cwiseAbs());  // most any point moves per unit of s
     if (L <= 0) return valid(b);
-    const double contact = kContact / L;
+    const double contact = kContact / L, most = kEnough / L;  // the most one state may clear either way
     for (std::size_t i = 0; i < vars_.size(); ++i) rate_[vars_[i]] = b[static_cast<Eigen::Index>(i)] - a[static_cast<Eigen::Index>(i)];
     Eigen::VectorXd p(a.size());
     auto at = [&](double s, double need) {
       p = a + (b - a) * s;
-      return time_to_contact(p, std::min(need, kEnough / L));
+      return time_to_contact(p, std::min(need, most));
     };
     // The ends were checked and may touch an obstacle (a hand at the
     // object it grasps): step off them by kContact. An end measured for
@@ -252,11 +252,18 @@ class GroupChecker {
     for (std::size_t k = 0; k < spans_.size(); ++k) {
       const Span sp = spans_[k];
       if (sp.s1 - sp.s0 <= sp.t0 + sp.t1) continue;
-      // The middle of the part the ends leave uncovered: enough there
-      // clears both halves at once, and that asks no more of it than the
-      // span's middle would (a contact's worth more, for rounding).
-      const double lo = sp.s0 + sp.t0, hi = sp.s1 - sp.t1, mid = (lo + hi) / 2;
-      const double t = at(mid, (hi - lo) / 2 + contact);
+      // The part the ends leave uncovered takes at least n states, each
+      // clearing at most `most` either way: cut into n equal pieces, the
+      // middle piece's centre is looked at first (coarse to fine: a
+      // blocked motion fails early), asked to clear its piece (a
+      // contact's worth more, for rounding). Where every state clears all
+      // it is asked, the pieces' centres are where the rest go, n states
+      // in all; the plain middle of the uncovered part (a state clearing
+      // `most` leaves a gap on each side) took up to twice as many.
+      const double lo = sp.s0 + sp.t0, hi = sp.s1 - sp.t1;
+      const double n = std::max(1.0, std::ceil((hi - lo) / (2 * (most - contact))));
+      const double piece = (hi - lo) / n, mid = lo + (std::floor(n / 2) + 0.5) * piece;
+      const double t = at(mid, piece / 2 + contact);
       if (t < contact) return false;
       spans_.push_back({sp.s0, mid, sp.t0, t});
       spans_.push_back({mid, sp.s1, t, sp.t1});
