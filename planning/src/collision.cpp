@@ -758,13 +758,14 @@ struct CollisionChecker::Impl {
     return {std::max({r.lower, coarse, plane_bound(m, f)}), r.deep};
   }
 
-  // Calls visit(a, b, coarse, speed, x) for every checked pair whose
+  // Calls visit(a, b, coarse, speed, x, y) for every checked pair whose
   // bounding volumes could meet within a stretch t() of the motion
   // parameter (asked again as it shrinks), until visit returns false.
   // Moving body x moves at most speed[x] per unit of the parameter, and a
   // pair closes at most at pair_speed(x, y) (y -1: a fixed body) <=
-  // speed[x] + speed[y]. x is the moving body of a pair with a fixed one,
-  // else -1. coarse is -inf (and speed 0) for two fixed bodies.
+  // speed[x] + speed[y]. x, y are the moving bodies of the pair (a and b),
+  // y -1 for a pair with a fixed one, both -1 for two fixed bodies (coarse
+  // -inf and speed 0).
   template <class T, class PairSpeed, class Visit>
   void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit) {
     scan(speed, t, pair_speed, visit, [&speed](Eigen::Index x, double within) { return within * speed[x]; });
@@ -774,7 +775,7 @@ struct CollisionChecker::Impl {
   template <class T, class PairSpeed, class Visit, class Moved>
   void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit, Moved&& moved) {
     for (const auto& [i, j] : fixed_pairs)
-      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0, Eigen::Index{-1})) return;
+      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0, Eigen::Index{-1}, Eigen::Index{-1})) return;
     const auto np = static_cast<Eigen::Index>(partners.size());
     for (std::size_t k = 0; k < members.size(); ++k) {
       double fastest = 0;
@@ -838,7 +839,7 @@ struct CollisionChecker::Impl {
           const Body& f = bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])];
           const double d = std::sqrt((f.lo - a.centre).cwiseMax(a.centre - f.hi).cwiseMax(0).squaredNorm()) - r;
           if (d > t() * speed[x] || d > moved(Eigen::Index{x}, t())) continue;
-          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}), Eigen::Index{x})) return;
+          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}), Eigen::Index{x}, Eigen::Index{-1})) return;
         }
       }
     }
@@ -859,25 +860,45 @@ struct CollisionChecker::Impl {
         Body& b = placed_body(y);
         const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
         if (d > v) continue;
-        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}), Eigen::Index{-1})) return;
+        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}), Eigen::Index{x}, Eigen::Index{y})) return;
       }
     }
   }
 
   // The least stretch of the motion parameter before a checked pair could
   // touch, at most `enough`; <= 0 in contact. Each pair's sphere bound is
-  // taken where it is at least kTrust, FCL's distance nearer.
-  // `stretch(x, d, v)` is how far the parameter may go before moving body
-  // x, at most v fast, has moved d (at least d / v).
-  // `moved(x, t)` how far it may move within t (at most t v).
-  template <class PairSpeed, class Stretch, class Moved>
-  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed, Stretch&& stretch, Moved&& moved) {
+  // taken where it is at least kTrust, FCL's distance nearer. A pair of
+  // moving bodies x, y (y -1: x's with a fixed body) closes at most at v;
+  // line(x, y) is {w, c}: within a stretch s it also closes by at most
+  // w s + c s^2 / 2 (w +inf: no such bound). `moved(x, t)` is line(x, -1)'s
+  // bound within t, at most t speed[x], for scan().
+  struct Line {
+    double w, c;
+  };
+  template <class PairSpeed, class LineBound, class Moved>
+  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed, LineBound&& line, Moved&& moved) {
     double t = enough;
-    scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v, Eigen::Index x) {
-      // A pair with a fixed body is bounded by moved(), others by v.
-      auto apart = [&](double d) { return d >= t * v || (x >= 0 && d >= moved(x, t)); };
+    scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v, Eigen::Index x, Eigen::Index y) {
+      // The line bound once the speed bound does not settle the pair.
+      Line l{std::numeric_limits<double>::infinity(), 0};
+      bool lined = x < 0;
+      auto bound = [&]() -> const Line& {
+        if (!lined) l = line(x, y);
+        lined = true;
+        return l;
+      };
+      auto apart = [&](double d) {
+        if (d >= t * v) return true;
+        const Line& ln = bound();
+        return std::isfinite(ln.w) && d >= ln.w * t + ln.c * t * t / 2;
+      };
       if (apart(coarse)) return true;
-      auto upto = [&](double d) { return x >= 0 ? stretch(x, d, v) : d / v; };
+      // d is reached no sooner than d / v, nor than the root of
+      // w s + c s^2 / 2 = d.
+      auto upto = [&](double d) {
+        const Line& ln = bound();
+        return std::max(d / v, std::isfinite(ln.w) ? 2 * d / (ln.w + std::sqrt(ln.w * ln.w + 2 * ln.c * d)) : 0.0);
+      };
       Fine f{coarse, false};
       if (!(a.fixed && b.fixed)) f = fine(a, b, coarse);
       if (apart(f.lower)) return true;
@@ -902,7 +923,7 @@ struct CollisionChecker::Impl {
   }
   template <class PairSpeed>
   double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed) {
-    return advance(speed, enough, pair_speed, [](Eigen::Index, double d, double v) { return d / v; },
+    return advance(speed, enough, pair_speed, [](Eigen::Index, Eigen::Index) { return Line{std::numeric_limits<double>::infinity(), 0}; },
                    [&speed](Eigen::Index x, double within) { return within * speed[x]; });
   }
 
@@ -921,7 +942,7 @@ struct CollisionChecker::Impl {
   template <class F>
   void contacts(F&& on_contact) {
     ones.setOnes(static_cast<Eigen::Index>(moving.size()));
-    scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double, Eigen::Index) {
+    scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double, Eigen::Index, Eigen::Index) {
       return !touching(a, b, coarse) || on_contact(a, b);
     });
   }
@@ -1144,11 +1165,11 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     }
     m.speed[x] = v;
   }
-  // The line bound of moving body x (see below), once a pair needs it.
-  auto line = [&](Eigen::Index x) {
+  // The line bound (see below) of moving body x in the frame of the
+  // joints it shares with moving body y (y -1: none, the root frame):
+  // shared joints move both rigidly, and are the first of x's chain.
+  auto line_in = [&](Eigen::Index x, Eigen::Index y) -> Impl::Line {
     const auto ux = static_cast<std::size_t>(x);
-    if (m.line_at[ux] == m.epoch) return;
-    m.line_at[ux] = m.epoch;
     const Body& b = m.placed_body(x);
     const auto& lv = m.levers[ux];
     const double slack = enough * m.chain_speed[ux];
@@ -1156,14 +1177,19 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     double above = 0, below = m.chain_speed[ux], accel = 0, turn = 0;
     for (const std::size_t i : m.lever_order[ux]) {
       const auto [var, lever] = lv[i];
-      const Impl::Node& n = m.nodes[static_cast<std::size_t>(m.lever_nodes[ux][i])];
-      if (n.prismatic) {  // not covered: the chain bound alone
-        m.line_speed[ux] = std::numeric_limits<double>::infinity();
-        return;
-      }
-      const auto& t = m.node_poses[static_cast<std::size_t>(m.lever_nodes[ux][i])];
-      const Eigen::Vector3d a = t.linear() * n.axis, e = b.centre - t.translation();
+      const int node = m.lever_nodes[ux][i];
       const double r = rate[var], ar = std::abs(r);
+      if (y >= 0) {
+        const auto& yn = m.lever_nodes[static_cast<std::size_t>(y)];
+        if (std::find(yn.begin(), yn.end(), node) != yn.end()) {
+          below -= ar * lever;
+          continue;
+        }
+      }
+      const Impl::Node& n = m.nodes[static_cast<std::size_t>(node)];
+      if (n.prismatic) return {std::numeric_limits<double>::infinity(), 0};  // not covered: the chain bound alone
+      const auto& t = m.node_poses[static_cast<std::size_t>(node)];
+      const Eigen::Vector3d a = t.linear() * n.axis, e = b.centre - t.translation();
       v += r * a.cross(e);
       w += r * a;
       accel += ar * (2 * above * (e.norm() + slack) + below);
@@ -1171,8 +1197,24 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
       above += ar;
       below -= ar * lever;
     }
-    m.line_speed[ux] = v.norm() + w.norm() * b.radius;
-    m.line_accel[ux] = accel + turn * b.radius;
+    return {v.norm() + w.norm() * b.radius, accel + turn * b.radius};
+  };
+  // Against a fixed body, x's own (once a pair needs it); two moving
+  // bodies close at most at the sum of theirs, each in the frame of the
+  // joints they share.
+  auto line = [&](Eigen::Index x, Eigen::Index y) -> Impl::Line {
+    if (y >= 0) {
+      const Impl::Line a = line_in(x, y), b = line_in(y, x);
+      return {a.w + b.w, a.c + b.c};
+    }
+    const auto ux = static_cast<std::size_t>(x);
+    if (m.line_at[ux] != m.epoch) {
+      m.line_at[ux] = m.epoch;
+      const Impl::Line l = line_in(x, -1);
+      m.line_speed[ux] = l.w;
+      m.line_accel[ux] = l.c;
+    }
+    return {m.line_speed[ux], m.line_accel[ux]};
   };
   // Joints that carry both bodies of a pair move them rigidly together,
   // which leaves their distance as it is: only the others count.
@@ -1207,22 +1249,16 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
   // against o_j at most at Om_j |c - o_j| + (the chain bound of j and the
   // joints below). So |dv_c/ds| <= sum |r_j| (2 Om_j |c - o_j| + below_j)
   // and |dw/ds| <= sum |r_j| Om_j, and within s a point moves at most
-  // line_speed s + line_accel s^2 / 2: d is reached no sooner than the
-  // root of that, nor than d / v.
-  auto stretch = [&](Eigen::Index x, double d, double v) {
-    line(x);
-    const auto ux = static_cast<std::size_t>(x);
-    const double w = m.line_speed[ux], c = m.line_accel[ux];
-    const double by_line = std::isfinite(w) ? 2 * d / (w + std::sqrt(w * w + 2 * c * d)) : 0;
-    return std::max(d / v, by_line);
-  };
+  // line_speed s + line_accel s^2 / 2. For a pair of moving bodies the
+  // same holds in the frame of the joints they share (their common
+  // chain): there each is moved only by its own other joints, the axes of
+  // those turned only by the others above them, and the distance between
+  // the two is the same in every frame.
   auto moved = [&](Eigen::Index x, double within) {
-    line(x);
-    const auto ux = static_cast<std::size_t>(x);
-    const double w = m.line_speed[ux], c = m.line_accel[ux];
-    return std::min(within * m.speed[x], w * within + c * within * within / 2);
+    const Impl::Line l = line(x, -1);
+    return std::min(within * m.speed[x], l.w * within + l.c * within * within / 2);
   };
-  return m.advance(m.speed, enough, pair_speed, stretch, moved);
+  return m.advance(m.speed, enough, pair_speed, line, moved);
 }
 
 double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
@@ -1232,7 +1268,7 @@ double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
   double c = std::numeric_limits<double>::infinity();
   m.ones.setOnes(static_cast<Eigen::Index>(m.moving.size()));
   m.scan(m.ones, [] { return std::numeric_limits<double>::infinity(); }, [](Eigen::Index, Eigen::Index) { return 1.0; },
-         [&](Body& a, Body& b, double coarse, double, Eigen::Index) {
+         [&](Body& a, Body& b, double coarse, double, Eigen::Index, Eigen::Index) {
            c = std::min(c, a.fixed && b.fixed ? coarse : Impl::fine(a, b, coarse).lower);
            return true;
          });

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -157,6 +158,70 @@ TEST(Collision, TimeToContactIsALowerBound) {
               measured, near, tight, closest);
   EXPECT_GT(measured, 100);
   EXPECT_GT(near, 50);  // most stretches end at a body, not at the cap
+  EXPECT_GT(tight, 0);
+}
+
+// The same for pairs of bodies on two chains: both arms restricted, the
+// palms 14 cm apart as for a hand-over (random joint offsets of up to
+// 0.15 rad from there), no scene, so that what ends a stretch is mostly
+// one arm against the other (each moved by joints the other does not
+// share: the bound adds both arms' motion). A bound three times larger
+// fails it, and so does one that counts only one of the two arms (tried:
+// both; the one-arm test above fails the second too).
+TEST(Collision, TimeToContactIsALowerBoundBetweenTwoArms) {
+  const RobotModel& m = robot();
+  const Scene scene;
+  std::vector<int> vars = m.arm(Hand::kRight).variables;
+  for (const int v : m.arm(Hand::kLeft).variables) vars.push_back(v);
+  auto hand_at = [&](Hand h, const Eigen::Vector3d& p, const Eigen::Matrix3d& R, const Eigen::VectorXd& seed) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = R;
+    t.translation() = p;
+    const auto r = solve_ik(m, m.arm(h), t, seed);
+    EXPECT_TRUE(r) << r.error().message;
+    return r ? r.value() : seed;
+  };
+  const Eigen::Matrix3d to_left = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, 1, 0, -1, 0).finished();
+  const Eigen::Matrix3d to_right = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, -1, 0, 1, 0).finished();
+  Eigen::VectorXd meet = hand_at(Hand::kRight, {0.62, -0.07, 1.05}, to_left, m.default_state());
+  meet = hand_at(Hand::kLeft, {0.62, 0.07, 1.05}, to_right, meet);
+  CollisionChecker fast(m, scene);
+  fast.restrict_to(vars, meet);
+  reference::CollisionChecker plain(m, scene);
+  std::mt19937_64 rng(37);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  int measured = 0, near = 0, tight = 0;
+  double closest = std::numeric_limits<double>::infinity();  // first contact / stretch
+  for (int i = 0; i < 400; ++i) {
+    Eigen::VectorXd q = meet;
+    for (const int v : vars) q[v] = std::clamp(q[v] + 0.15 * unit(rng), m.lower()[v], m.upper()[v]);
+    if (plain.in_collision(q)) continue;
+    Eigen::VectorXd rate = Eigen::VectorXd::Zero(q.size());
+    for (const int v : vars) rate[v] = unit(rng);
+    const double t = fast.time_to_contact(q, rate, 1.0);
+    if (t <= 0) continue;
+    ++measured;
+    near += t < 1.0 ? 1 : 0;
+    bool hit = false;
+    for (int k = 1; k <= 240 && !hit; ++k) {
+      const double s = 3 * t * k / 240;
+      for (const double way : {1.0, -1.0}) {
+        const bool in = plain.in_collision(q + way * s * rate);
+        if (s <= t) {
+          ASSERT_FALSE(in) << "state " << i << ": contact at " << way * s << " of a stretch of " << t;
+        }
+        if (in && t < 1.0) {
+          hit = true;
+          closest = std::min(closest, s / t);
+        }
+      }
+    }
+    tight += hit ? 1 : 0;
+  }
+  std::printf("time_to_contact, two arms: %d lines measured, %d end at a body, %d of them at a contact FCL finds within three times the stretch (nearest at %.2f x)\n",
+              measured, near, tight, closest);
+  EXPECT_GT(measured, 100);
+  EXPECT_GT(near, 50);
   EXPECT_GT(tight, 0);
 }
 

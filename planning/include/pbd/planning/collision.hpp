@@ -104,10 +104,13 @@ class CollisionChecker {
   /// lower bound on |s| before a contact, at most `enough`; <= 0 in
   /// collision. Finer than clearance() / speed: each body counts only the
   /// joints that move it, and a pair of bodies only the joints that move
-  /// one of them and not the other (the others move both rigidly); against
-  /// a fixed body, a body's speed is also bounded by its velocity along
-  /// the line (joints turning against each other cancel) and how fast that
-  /// can change within `enough`. For certified (continuous) motion checks.
+  /// one of them and not the other (the others move both rigidly); a
+  /// body's motion is also bounded by its velocity along the line (joints
+  /// turning against each other cancel) and how fast that can change
+  /// within `enough`: against a fixed body in the root frame, against
+  /// another moving body in the frame of the joints the two share (each
+  /// moved by its own other joints only). For certified (continuous)
+  /// motion checks.
   [[nodiscard]] double time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate, double enough);
   /// The sphere model's lower bound, in metres, on the distance between any
   /// two checked bodies at `q` (the octomap counts by its bounding box): > 0
