@@ -111,33 +111,28 @@ TEST(Collision, OneRobotPartServesManyScenes) {
   EXPECT_GT(differ, 0);  // the scenes' own objects count, each in its own checker
 }
 
-// time_to_contact is what certified motions step by: along the line
-// through a free state along the joint rates (either way), plain FCL finds
-// no contact anywhere within the stretch it gives, on random states of the
-// restricted right arm (a held can, the table, objects). The test can
-// tell a bound too loose: on some lines FCL finds a contact within three
-// times the stretch, so a bound three times larger (tried: the line bound
-// of time_to_contact tripled) fails it.
-TEST(Collision, TimeToContactIsALowerBound) {
-  const RobotModel& m = robot();
-  const Scene scene = table_with_held_can(m, Hand::kRight);
-  const std::vector<int>& vars = m.arm(Hand::kRight).variables;
-  CollisionChecker fast(m, scene);
-  fast.restrict_to(vars, m.default_state());
-  reference::CollisionChecker plain(m, scene);
-  std::mt19937_64 rng(29);
-  std::uniform_real_distribution<double> unit(-1, 1);
-  int measured = 0, near = 0, tight = 0;
+// Lines through free states along random joint rates, checked by plain
+// FCL (either way, 240 points out to three times the stretch), for the
+// tests of time_to_contact below.
+struct Lines {
+  int measured = 0, near = 0, tight = 0;  // lines; stretches under the cap; of those, with a contact within 3x
   double closest = std::numeric_limits<double>::infinity();  // first contact / stretch
-  for (int i = 0; i < 400; ++i) {
-    const Eigen::VectorXd q = random_arms(m, m.default_state(), vars, rng);
+};
+// `draw()` gives a state; free ones are measured with random rates of
+// `vars`: no contact may lie within the stretch.
+template <class Draw>
+void check_lines(CollisionChecker& fast, reference::CollisionChecker& plain, const std::vector<int>& vars, int n, std::mt19937_64& rng,
+                 Draw&& draw, Lines& out) {
+  std::uniform_real_distribution<double> unit(-1, 1);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::VectorXd q = draw();
     if (plain.in_collision(q)) continue;
     Eigen::VectorXd rate = Eigen::VectorXd::Zero(q.size());
     for (const int v : vars) rate[v] = unit(rng);
     const double t = fast.time_to_contact(q, rate, 1.0);
     if (t <= 0) continue;
-    ++measured;
-    near += t < 1.0 ? 1 : 0;
+    ++out.measured;
+    out.near += t < 1.0 ? 1 : 0;
     bool hit = false;
     for (int k = 1; k <= 240 && !hit; ++k) {
       const double s = 3 * t * k / 240;
@@ -148,17 +143,37 @@ TEST(Collision, TimeToContactIsALowerBound) {
         }
         if (in && t < 1.0) {
           hit = true;
-          closest = std::min(closest, s / t);
+          out.closest = std::min(out.closest, s / t);
         }
       }
     }
-    tight += hit ? 1 : 0;
+    out.tight += hit ? 1 : 0;
   }
+}
+
+// time_to_contact is what certified motions step by: along the line
+// through a free state along the joint rates (either way), plain FCL finds
+// no contact anywhere within the stretch it gives, on random states of the
+// restricted right arm (a held can, the table, objects). The test can
+// tell a bound too loose: on some lines FCL finds a contact within three
+// times the stretch, so a bound three times larger (tried: the line bound
+// of time_to_contact tripled, against fixed bodies and between moving
+// ones) fails it.
+TEST(Collision, TimeToContactIsALowerBound) {
+  const RobotModel& m = robot();
+  const Scene scene = table_with_held_can(m, Hand::kRight);
+  const std::vector<int>& vars = m.arm(Hand::kRight).variables;
+  CollisionChecker fast(m, scene);
+  fast.restrict_to(vars, m.default_state());
+  reference::CollisionChecker plain(m, scene);
+  std::mt19937_64 rng(29);
+  Lines l;
+  check_lines(fast, plain, vars, 400, rng, [&] { return random_arms(m, m.default_state(), vars, rng); }, l);
   std::printf("time_to_contact: %d lines measured, %d end at a body, %d of them at a contact FCL finds within three times the stretch (nearest at %.2f x)\n",
-              measured, near, tight, closest);
-  EXPECT_GT(measured, 100);
-  EXPECT_GT(near, 50);  // most stretches end at a body, not at the cap
-  EXPECT_GT(tight, 0);
+              l.measured, l.near, l.tight, l.closest);
+  EXPECT_GT(l.measured, 100);
+  EXPECT_GT(l.near, 50);  // most stretches end at a body, not at the cap
+  EXPECT_GT(l.tight, 0);
 }
 
 // The same for pairs of bodies on two chains: both arms restricted, the
@@ -190,39 +205,17 @@ TEST(Collision, TimeToContactIsALowerBoundBetweenTwoArms) {
   reference::CollisionChecker plain(m, scene);
   std::mt19937_64 rng(37);
   std::uniform_real_distribution<double> unit(-1, 1);
-  int measured = 0, near = 0, tight = 0;
-  double closest = std::numeric_limits<double>::infinity();  // first contact / stretch
-  for (int i = 0; i < 400; ++i) {
+  Lines l;
+  check_lines(fast, plain, vars, 400, rng, [&] {
     Eigen::VectorXd q = meet;
     for (const int v : vars) q[v] = std::clamp(q[v] + 0.15 * unit(rng), m.lower()[v], m.upper()[v]);
-    if (plain.in_collision(q)) continue;
-    Eigen::VectorXd rate = Eigen::VectorXd::Zero(q.size());
-    for (const int v : vars) rate[v] = unit(rng);
-    const double t = fast.time_to_contact(q, rate, 1.0);
-    if (t <= 0) continue;
-    ++measured;
-    near += t < 1.0 ? 1 : 0;
-    bool hit = false;
-    for (int k = 1; k <= 240 && !hit; ++k) {
-      const double s = 3 * t * k / 240;
-      for (const double way : {1.0, -1.0}) {
-        const bool in = plain.in_collision(q + way * s * rate);
-        if (s <= t) {
-          ASSERT_FALSE(in) << "state " << i << ": contact at " << way * s << " of a stretch of " << t;
-        }
-        if (in && t < 1.0) {
-          hit = true;
-          closest = std::min(closest, s / t);
-        }
-      }
-    }
-    tight += hit ? 1 : 0;
-  }
+    return q;
+  }, l);
   std::printf("time_to_contact, two arms: %d lines measured, %d end at a body, %d of them at a contact FCL finds within three times the stretch (nearest at %.2f x)\n",
-              measured, near, tight, closest);
-  EXPECT_GT(measured, 100);
-  EXPECT_GT(near, 50);
-  EXPECT_GT(tight, 0);
+              l.measured, l.near, l.tight, l.closest);
+  EXPECT_GT(l.measured, 100);
+  EXPECT_GT(l.near, 50);
+  EXPECT_GT(l.tight, 0);
 }
 
 // The sphere model is conservative: a state its spheres call free is free
