@@ -220,7 +220,7 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
     std::size_t kept = 0;
     for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
     near.resize(kept);
-    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), seen);
+    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), seen, true);
     const bool on = on_region.contains(m.table_from_object.translation().head<2>());
     if (!best || (on && !best_on) || (on == best_on && m.likelihood < best->likelihood)) best = m, best_on = on;
   }

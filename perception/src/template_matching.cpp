@@ -42,8 +42,10 @@ double weight(MEstimator e, double r, double s) {
   return 1.0;
 }
 
-// Weighted rigid fit: T minimising sum w |T a_i - b_i|^2.
-Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w) {
+// Weighted rigid fit: T minimising sum w |T a_i - b_i|^2; `upright`: T
+// turns about z only (the object frame's z stays the table's).
+Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w,
+                         bool upright) {
   double ws = 0;
   Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < a.size(); ++i) ws += w[i], ca += w[i] * a[i], cb += w[i] * b[i];
@@ -51,6 +53,18 @@ Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a, const std::vecto
   if (ws <= 1e-12) return t;
   ca /= ws;
   cb /= ws;
+  if (upright) {
+    // The planar Procrustes turn of the points' x, y about their centroids.
+    double c = 0, sn = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const Eigen::Vector3d p = a[i] - ca, q = b[i] - cb;
+      c += w[i] * (p.x() * q.x() + p.y() * q.y());
+      sn += w[i] * (p.x() * q.y() - p.y() * q.x());
+    }
+    t.linear() = Eigen::AngleAxisd(std::atan2(sn, c), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    t.translation() = cb - t.linear() * ca;
+    return t;
+  }
   Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
   for (std::size_t i = 0; i < a.size(); ++i) h += w[i] * (a[i] - ca) * (b[i] - cb).transpose();
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -70,9 +84,10 @@ Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a, const std::vecto
 // far as the other faces and edges ask in a few steps instead of crawling
 // as point-to-point steps do (tangent 1), while a view of one face alone
 // still holds the pose near its samples. A turn or shift the surface cannot
-// tell (a sphere's turns, a cylinder's yaw) is damped to none.
+// tell (a sphere's turns, a cylinder's yaw) is damped to none. `upright`:
+// the turn is about the template's z alone (an upright pose stays upright).
 Eigen::Isometry3d surface_step(const Eigen::Isometry3d& pose, const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& n,
-                               const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w, double tangent) {
+                               const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w, double tangent, bool upright) {
   const Eigen::Isometry3d inv = pose.inverse();
   double ws = 0;
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
@@ -103,7 +118,12 @@ Eigen::Isometry3d surface_step(const Eigen::Isometry3d& pose, const std::vector<
   // Damping far below a determined direction's curvature (per point: about
   // the object's size squared for turns, 1 for shifts).
   h.diagonal().array() += 1e-6 * ws;
-  const Eigen::Matrix<double, 6, 1> x = h.ldlt().solve(-g);
+  Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Zero();
+  if (upright) {
+    x.tail<4>() = h.bottomRightCorner<4, 4>().ldlt().solve(-g.tail<4>());  // (omega_z, t)
+  } else {
+    x = h.ldlt().solve(-g);
+  }
   const Eigen::Vector3d omega = x.head<3>();
   Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
   if (omega.norm() > 0) step.linear() = Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix();
@@ -406,7 +426,7 @@ struct TemplateMatcher::Impl {
   }
 
   TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
-                      const Eigen::Vector3d& start, const Eigen::Vector3d& camera, const Observable& observable) const {
+                      const Eigen::Vector3d& start, const Eigen::Vector3d& camera, const Observable& observable, bool upright = false) const {
     const auto& tpl = templates[index];
     const auto& grid = *grids[index];
     const double cap = 3 * options.scale_m;
@@ -460,7 +480,7 @@ struct TemplateMatcher::Impl {
       for (; it < options.iterations; ++it) {
         const double scale = options.scale_m * std::max(1.0, 4 * std::pow(0.8, it));  // wide first, then the set scale
         if (!correspond(pose, scale, false)) break;
-        const Eigen::Isometry3d next = surface_step(pose, a, normal, b, w, options.tangent_weight);
+        const Eigen::Isometry3d next = surface_step(pose, a, normal, b, w, options.tangent_weight, upright);
         const double moved = (next.translation() - pose.translation()).norm() + Eigen::AngleAxisd(next.linear() * pose.linear().transpose()).angle() * 0.05;
         pose = next;
         if (moved < 1e-5 && it > 5) break;
@@ -470,7 +490,7 @@ struct TemplateMatcher::Impl {
       // also discount the noisy inliers, so the robust optimum is not the
       // least-squares one on them; this moves the pose there (the plain
       // RMSE to the samples), outliers staying out.
-      for (int k = 0; k < options.final_steps && correspond(pose, options.scale_m, true); ++k) pose = kabsch(a, b, w);
+      for (int k = 0; k < options.final_steps && correspond(pose, options.scale_m, true); ++k) pose = kabsch(a, b, w, upright);
       // Score: region -> template and visible template -> region, distances capped at 3 scales.
       const Eigen::Isometry3d inv = pose.inverse();
       double sum_a = 0, sq = 0;
@@ -539,12 +559,12 @@ void check_region(const std::vector<Eigen::Vector3d>& region) {
 }  // namespace
 
 TemplateMatch TemplateMatcher::match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                     const Eigen::Vector3d& camera, const Observable& observable) const {
+                                     const Eigen::Vector3d& camera, const Observable& observable, bool upright) const {
   check_region(region);
   if (index >= impl_->templates.size()) throw PerceptionError(ErrorCode::kBadOption, "index", std::to_string(index), "no such template");
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(to_pcl(region));
-  return impl_->match(index, region, tree, start, camera, observable);
+  return impl_->match(index, region, tree, start, camera, observable, upright);
 }
 
 std::vector<double> TemplateMatcher::shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,

@@ -166,7 +166,10 @@ struct ObjectLocation {
   double yaw = 0;                  ///< rotation about the table's z from template matching, rad (0 for kImageVotes)
 };
 
-/// Fits template `template_index` of `matcher` to the points of `region`
+/// Fits template `template_index` of `matcher` upright (the object stands
+/// on the table: yaw and position only, TemplateMatcher::match()'s
+/// `upright`; a free tilt let a sphere's fit turn its origin, the centre
+/// of its foot, 20-30 mm off) to the points of `region`
 /// (of `scene`, over `cloud`, from `rig`): started at each of `starts`
 /// (table frame, m), the middle of the region's extent and, for a region
 /// narrower than the template's footprint, with the footprint flush with

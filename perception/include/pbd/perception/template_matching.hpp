@@ -101,10 +101,14 @@ class TemplateMatcher {
   /// points it rejects (outside the depth image, hidden behind something
   /// nearer) do not count against a pose in its likelihood either: a region
   /// cut short by an occluder or the stereo's blind columns is not taken
-  /// for a smaller object. Throws PerceptionError kEmptyCloud for fewer
-  /// than 10 region points, kBadOption for a bad index.
+  /// for a smaller object. With `upright` the pose turns about the
+  /// table's z only (4 DOF: yaw and position): an object standing on the
+  /// table, whose roll and pitch a partial view (or a sphere's surface)
+  /// cannot fix and whose turned origin would then move off its foot.
+  /// Throws PerceptionError kEmptyCloud for fewer than 10 region points,
+  /// kBadOption for a bad index.
   [[nodiscard]] TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                    const Eigen::Vector3d& camera, const Observable& observable = {}) const;
+                                    const Eigen::Vector3d& camera, const Observable& observable = {}, bool upright = false) const;
   /// Shape histogram: likelihood of every template, in template order. Throws as match().
   [[nodiscard]] std::vector<double> shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
                                                     const Eigen::Vector3d& camera) const;
