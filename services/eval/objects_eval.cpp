@@ -224,6 +224,7 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       perception::Localisation loc = whole;
       Eigen::Vector2d est = perception::apply_homography(h_mid, whole.pixel);
       perception::LocationDoubt doubt = perception::LocationDoubt::kNoRegion;
+      perception::FitSupport support;
       if (o.region_localisation && frame.has_value()) {
         scanner.set_image(f.left, &candidates);
         scanner.set_scan(window);  // the object's window, whatever size won the whole image
@@ -233,6 +234,7 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
         loc = at.image;
         est = at.position.head<2>();
         doubt = at.doubt;
+        support = at.support;
         ++(at.source == perception::LocationSource::kRegionTemplate ? res.from_region : res.from_image);
       } else {
         ++res.from_image;
@@ -243,9 +245,11 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
       res.localisation_sure.push_back(doubt == perception::LocationDoubt::kNone);
       ++res.doubts[static_cast<std::size_t>(doubt)];
       if (o.print_failures && (res.localisation_error_mm.back() > 20 || doubt != perception::LocationDoubt::kNone)) {
-        std::printf("  view %d (seed %llu): %s placed %.1f mm off (at %.3f, %.3f; truth %.3f, %.3f) from %s, %s\n", res.test_views,
+        std::printf("  view %d (seed %llu): %s placed %.1f mm off (at %.3f, %.3f; truth %.3f, %.3f) from %s, %s (template seen %.2f, "
+                    "seen through %.2f of %d samples)\n", res.test_views,
                     static_cast<unsigned long long>(seed), name.c_str(), res.localisation_error_mm.back(), est.x(), est.y(), truth.x(), truth.y(),
-                    o.region_localisation && frame.has_value() ? "a stereo region" : "the whole image's votes", doubt_name(doubt));
+                    o.region_localisation && frame.has_value() ? "a stereo region" : "the whole image's votes", doubt_name(doubt),
+                    support.seen_fraction(), support.through_fraction(), support.facing);
       }
       res.image_localisation_error_mm.push_back(1000 * (perception::apply_homography(h_mid, whole.pixel) - truth).norm());
       // Eq. 4 itself: the image of the true mid-height centre maps back

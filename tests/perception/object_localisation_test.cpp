@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "pbd/perception/attention.hpp"
 #include "pbd/perception/error.hpp"
 #include "pbd/perception/evaluation.hpp"
 #include "pbd/perception/pipeline.hpp"
@@ -157,6 +158,51 @@ TEST(FitSupport, TellsASeenFitFromOneSeenThroughOrHidden) {
   TemplateSurface broken = rice;
   broken.normals.pop_back();
   EXPECT_EQ(code_of([&] { (void)fit_support(broken, beside, rig, cloud, 0.015); }), ErrorCode::kBadOption);
+}
+
+// Oranges of validation scenes whose free (6-DOF) fit turned the sphere by
+// 30-37 degrees about its centre: a good-looking fit whose origin, the
+// centre of its foot, lay 21-24 mm off. Fitted upright, each lies within
+// 10 mm and stands straight.
+TEST(FitTemplate, FitsAnOrangeUprightSoItsFootStaysUnderIt) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  const AttentionOptions attention;
+  PipelineOptions po;
+  po.depth = attention.depth;
+  po.table = attention.table;
+  po.update_map = false;
+  StereoPipeline pipeline(rig, po);
+  const TemplateMatcher matcher(cat.objects, attention.templates);
+  const std::size_t orange = cat.index_of("orange");
+  sim::SceneSamplerOptions so;
+  so.occluder_probability = 0.5;  // as pbd-eval objects' held-out and validation scenes
+  int fitted = 0;
+  for (const std::uint64_t seed : {7105, 7118, 7132}) {
+    const auto scene = sim::sample_scene(cat, seed, so);
+    const auto f = renderer.render(scene, seed);
+    const auto frame = pipeline.process(f.left, f.right);
+    ASSERT_TRUE(frame) << frame.error().message;
+    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+      if (scene.objects[k].model != orange) continue;
+      const auto truth = label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k));
+      const ObjectRegion* region = nullptr;
+      double best_iou = 0.5;
+      for (const auto& r : frame.value().scene.objects) {
+        const double iou = mask_iou(r.mask, truth);
+        if (iou > best_iou) best_iou = iou, region = &r;
+      }
+      ASSERT_NE(region, nullptr) << "seed " << seed << ": no stereo region of the orange";
+      const auto m = fit_template(matcher, orange, *region, frame.value().scene, frame.value().cloud, rig, {});
+      ASSERT_TRUE(m.has_value());
+      const Eigen::Vector3d at = m->table_from_object.translation(), real = f.objects[k].table_from_object.translation();
+      EXPECT_LT((at - real).head<2>().norm(), 0.010) << "seed " << seed;
+      EXPECT_NEAR(m->table_from_object.linear()(2, 2), 1.0, 1e-9) << "seed " << seed << ": the fit tilts";
+      ++fitted;
+    }
+  }
+  EXPECT_EQ(fitted, 3);
 }
 
 TEST(PlaneHomography, MapsTheImageOfAPlanePointBackOntoIt) {
