@@ -136,6 +136,15 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
   // About as many samples as the likelihood scores (TemplateMatchOptions::score_points).
   const std::size_t stride = std::max<std::size_t>(1, t.points.size() / 600);
   FitSupport s;
+  double top = 0;
+  for (const auto& p : t.points) top = std::max(top, p.z());
+  const Eigen::Vector3d middle = left_from_table * (table_from_object * Eigen::Vector3d(0, 0, top / 2));
+  if (middle.z() > 0) {
+    const Eigen::Vector2d px = rig.left.project(middle);
+    const int u = static_cast<int>(std::lround(px.x()));
+    for (int v = 0; u >= 0 && u < cloud.width() && v < cloud.height() && !s.middle_shown; ++v) s.middle_shown = cloud.valid(u, v);
+    s.middle_shown = s.middle_shown && px.y() >= 0 && px.y() <= cloud.height() - 1;
+  }
   for (std::size_t k = 0; k < t.points.size(); k += stride) {
     const Eigen::Vector3d p = table_from_object * t.points[k];
     if (p.z() < 0.005 || (table_from_object.linear() * t.normals[k]).dot(camera - p) <= 0) continue;
@@ -156,7 +165,7 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
 LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& o) {
   check_doubt_options(o);
   if (s.through_fraction() > o.max_through_fraction) return LocationDoubt::kContradicted;
-  if (s.seen_fraction() < o.min_seen_fraction) return LocationDoubt::kHidden;
+  if (s.seen_fraction() < o.min_seen_fraction || !s.middle_shown) return LocationDoubt::kHidden;
   if (m.rmse_m > o.max_fit_rmse_m) return LocationDoubt::kLooseFit;
   return LocationDoubt::kNone;
 }

@@ -132,6 +132,11 @@ struct FitSupport {
   int seen = 0;     ///< ... whose pixel's point lies at their depth (within the tolerance)
   int hidden = 0;   ///< ... whose pixel's point is nearer the camera (an occluder in front)
   int through = 0;  ///< ... whose pixel's point is farther (the image sees past where the surface would be)
+  /// Whether the template's middle (on its axis at half its height)
+  /// projects inside the image onto a column with depth: otherwise the
+  /// object's middle is cut off (the image border, the stereo's blind
+  /// columns) and the fit may slide along what the image cannot show.
+  bool middle_shown = false;
   /// seen / facing (0 when nothing faces the camera).
   [[nodiscard]] double seen_fraction() const noexcept { return facing > 0 ? double(seen) / facing : 0.0; }
   /// through / facing (0 when nothing faces the camera).
@@ -145,7 +150,7 @@ struct FitSupport {
 enum class LocationDoubt {
   kNone = 0,          ///< a region won and the template fitted it well: trust the position
   kNoRegion = 1,      ///< no template fit (LocationSource::kImageVotes): the votes through eq. 4 only
-  kHidden = 2,        ///< under min_seen_fraction of the fitted template is seen (mostly hidden or cut off)
+  kHidden = 2,        ///< under min_seen_fraction of the fitted template is seen (mostly hidden), or its middle is cut off (FitSupport::middle_shown)
   kContradicted = 3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
   kLooseFit = 4,      ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
   kRival = 5,         ///< another region as near in votes and colour lies away from it (rival_vote_tie, rival_colour_tie)
@@ -192,14 +197,15 @@ struct ObjectLocation {
 /// 600 of its samples (every n-th), those facing the camera, above the
 /// table and inside the image on a pixel with depth, counted as seen (the
 /// pixel's point within `tolerance_m` of the sample's depth along the
-/// camera's axis), hidden (nearer) or seen through (farther). Throws
+/// camera's axis), hidden (nearer) or seen through (farther); and whether
+/// its middle is shown (FitSupport::middle_shown). Throws
 /// PerceptionError kBadOption for tolerance_m <= 0 or normals not one per point.
 [[nodiscard]] FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_from_object, const api::StereoRig& rig,
                                      const PointCloud& cloud, double tolerance_m);
 
 /// The doubt about fit `m` with support `s` (fit_support()): kContradicted
 /// over max_through_fraction seen through, else kHidden under
-/// min_seen_fraction seen, else kLooseFit for an RMSE over max_fit_rmse_m,
+/// min_seen_fraction seen or with its middle not shown, else kLooseFit for an RMSE over max_fit_rmse_m,
 /// else kNone. Throws PerceptionError kBadOption for those options out of range.
 [[nodiscard]] LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& options = {});
 
