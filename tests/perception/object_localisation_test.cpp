@@ -205,6 +205,57 @@ TEST(FitTemplate, FitsAnOrangeUprightSoItsFootStaysUnderIt) {
   EXPECT_EQ(fitted, 3);
 }
 
+// Validation seed 7080: a plate mostly behind a rice packet and cut by the
+// stereo's blind left columns. Its fit slides into the blind band (the
+// image cannot show it there) and looked sure, 142 mm off; its middle is
+// not shown, so it is in doubt.
+TEST(FitSupport, AFitWhoseMiddleTheDepthImageCannotShowIsInDoubt) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  const AttentionOptions attention;
+  PipelineOptions po;
+  po.depth = attention.depth;
+  po.table = attention.table;
+  po.update_map = false;
+  StereoPipeline pipeline(rig, po);
+  const TemplateMatcher matcher(cat.objects, attention.templates);
+  const std::size_t plate = cat.index_of("plate");
+  sim::SceneSamplerOptions so;
+  so.occluder_probability = 0.5;
+  const auto scene = sim::sample_scene(cat, 7080, so);
+  const auto f = renderer.render(scene, 7080);
+  const auto frame = pipeline.process(f.left, f.right);
+  ASSERT_TRUE(frame) << frame.error().message;
+  const auto& cloud = frame.value().cloud;
+  const ObjectLocalisationOptions o;
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    if (scene.objects[k].model != plate) continue;
+    const auto truth = label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k));
+    int fits = 0;
+    for (const auto& r : frame.value().scene.objects) {
+      if (mask_iou(r.mask, truth) < 0.2) continue;
+      const auto m = fit_template(matcher, plate, r, frame.value().scene, cloud, rig, {});
+      ASSERT_TRUE(m.has_value());
+      const auto s = fit_support(matcher.templates()[plate], m->table_from_object, rig, cloud, o.support_tolerance_m);
+      const double err = (m->table_from_object.translation() - f.objects[k].table_from_object.translation()).head<2>().norm();
+      std::printf("plate fit %.1f mm off, seen %.2f, through %.2f, middle shown %d\n", 1000 * err, s.seen_fraction(), s.through_fraction(),
+                  s.middle_shown ? 1 : 0);
+      if (err > 0.02) {
+        EXPECT_NE(fit_doubt(*m, s, o), LocationDoubt::kNone) << "sure and " << 1000 * err << " mm off";
+      }
+      ++fits;
+    }
+    EXPECT_GE(fits, 1);
+  }
+  // At the true pose of an object in full view the middle is shown.
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    if (scene.objects[k].model == cat.index_of("bottle")) {
+      EXPECT_TRUE(fit_support(matcher.templates()[scene.objects[k].model], f.objects[k].table_from_object, rig, cloud, o.support_tolerance_m).middle_shown);
+    }
+  }
+}
+
 TEST(PlaneHomography, MapsTheImageOfAPlanePointBackOntoIt) {
   const auto rig = sim::head_stereo_rig(280, 200);
   for (const double z : {0.0, 0.05, 0.1}) {
