@@ -342,7 +342,30 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   out.image = localise(inside, o.grow_fraction);
   const Eigen::Vector3d vote_start = detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
   out.position = vote_start;
-  if (const auto m = fit_template(matcher, template_index, region, scene, cloud, rig, {vote_start}, o)) {
+  auto m = fit_template(matcher, template_index, region, scene, cloud, rig, {vote_start}, o);
+  // An object the hand or another object cuts in two is two regions, and
+  // a fit of one part may slide along where the other is: the regions that
+  // may win and reach into the fitted footprint join the winner's and the
+  // template is fitted again over them.
+  if (m) {
+    ObjectRegion joined = region;
+    bool any = false;
+    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+      const auto& r = scene.objects[k];
+      if (static_cast<int>(k) == out.region || peak[k] <= 0) continue;
+      const Eigen::AlignedBox2d box(r.extent.min().head<2>(), r.extent.max().head<2>());
+      if (box.exteriorDistance(m->table_from_object.translation().head<2>()) > radius) continue;
+      for (std::size_t i = 0; i < joined.mask.data.size(); ++i) joined.mask.data[i] |= r.mask.data[i];
+      joined.extent.extend(r.extent);
+      joined.pixels.extend(r.pixels);
+      joined.points += r.points;
+      any = true;
+    }
+    if (any) {
+      if (auto again = fit_template(matcher, template_index, joined, scene, cloud, rig, {vote_start, m->table_from_object.translation()}, o)) m = again;
+    }
+  }
+  if (m) {
     out.source = LocationSource::kRegionTemplate;
     out.position = m->table_from_object.translation();
     const Eigen::Matrix3d rot = m->table_from_object.linear();
