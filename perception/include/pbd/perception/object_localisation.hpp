@@ -245,7 +245,9 @@ struct ObjectLocation {
 /// point is more than crop_margin_m above the template's top: the arm over
 /// the scene, whose foot is hidden too, is not the object), the one holding the
 /// strongest cell (a cell belongs to the region its window centre falls
-/// in), or among those within vote_tie of it the one nearest in colour. The
+/// in), or among those within vote_tie of it the one nearest in colour;
+/// its template fit is redone over it joined with the regions that may win
+/// and reach into the fitted footprint (an object cut in two). The
 /// result's doubt says whether the position can be trusted (fit_doubt() of
 /// the template fit, then kRival; kNoRegion without a fit).
 /// Throws PerceptionError kBadOption for an empty vote matrix,
