@@ -136,6 +136,15 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
   // About as many samples as the likelihood scores (TemplateMatchOptions::score_points).
   const std::size_t stride = std::max<std::size_t>(1, t.points.size() / 600);
   FitSupport s;
+  double top = 0;
+  for (const auto& p : t.points) top = std::max(top, p.z());
+  const Eigen::Vector3d middle = left_from_table * (table_from_object * Eigen::Vector3d(0, 0, top / 2));
+  if (middle.z() > 0) {
+    const Eigen::Vector2d px = rig.left.project(middle);
+    const int u = static_cast<int>(std::lround(px.x()));
+    for (int v = 0; u >= 0 && u < cloud.width() && v < cloud.height() && !s.middle_shown; ++v) s.middle_shown = cloud.valid(u, v);
+    s.middle_shown = s.middle_shown && px.y() >= 0 && px.y() <= cloud.height() - 1;
+  }
   for (std::size_t k = 0; k < t.points.size(); k += stride) {
     const Eigen::Vector3d p = table_from_object * t.points[k];
     if (p.z() < 0.005 || (table_from_object.linear() * t.normals[k]).dot(camera - p) <= 0) continue;
@@ -156,7 +165,7 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
 LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& o) {
   check_doubt_options(o);
   if (s.through_fraction() > o.max_through_fraction) return LocationDoubt::kContradicted;
-  if (s.seen_fraction() < o.min_seen_fraction) return LocationDoubt::kHidden;
+  if (s.seen_fraction() < o.min_seen_fraction || !s.middle_shown) return LocationDoubt::kHidden;
   if (m.rmse_m > o.max_fit_rmse_m) return LocationDoubt::kLooseFit;
   return LocationDoubt::kNone;
 }
@@ -220,7 +229,7 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
     std::size_t kept = 0;
     for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
     near.resize(kept);
-    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), seen);
+    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), seen, true);
     const bool on = on_region.contains(m.table_from_object.translation().head<2>());
     if (!best || (on && !best_on) || (on == best_on && m.likelihood < best->likelihood)) best = m, best_on = on;
   }
@@ -333,7 +342,30 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   out.image = localise(inside, o.grow_fraction);
   const Eigen::Vector3d vote_start = detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
   out.position = vote_start;
-  if (const auto m = fit_template(matcher, template_index, region, scene, cloud, rig, {vote_start}, o)) {
+  auto m = fit_template(matcher, template_index, region, scene, cloud, rig, {vote_start}, o);
+  // An object the hand or another object cuts in two is two regions, and
+  // a fit of one part may slide along where the other is: the regions that
+  // may win and reach into the fitted footprint join the winner's and the
+  // template is fitted again over them.
+  if (m) {
+    ObjectRegion joined = region;
+    bool any = false;
+    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+      const auto& r = scene.objects[k];
+      if (static_cast<int>(k) == out.region || peak[k] <= 0) continue;
+      const Eigen::AlignedBox2d box(r.extent.min().head<2>(), r.extent.max().head<2>());
+      if (box.exteriorDistance(m->table_from_object.translation().head<2>()) > radius) continue;
+      for (std::size_t i = 0; i < joined.mask.data.size(); ++i) joined.mask.data[i] |= r.mask.data[i];
+      joined.extent.extend(r.extent);
+      joined.pixels.extend(r.pixels);
+      joined.points += r.points;
+      any = true;
+    }
+    if (any) {
+      if (auto again = fit_template(matcher, template_index, joined, scene, cloud, rig, {vote_start, m->table_from_object.translation()}, o)) m = again;
+    }
+  }
+  if (m) {
     out.source = LocationSource::kRegionTemplate;
     out.position = m->table_from_object.translation();
     const Eigen::Matrix3d rot = m->table_from_object.linear();
