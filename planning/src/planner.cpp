@@ -328,6 +328,9 @@ class GroupChecker {
     return checker_->time_to_contact(state_, rate_, enough);
   }
 
+  // The collision checker, for the next request of the group (CheckerCache).
+  std::unique_ptr<CollisionChecker> release_checker() { return std::move(checker_); }
+
   // Number of pieces so that no point moves more than the step in any one.
   [[nodiscard]] int segments(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
     return std::max(1, static_cast<int>(std::ceil(lever_.dot((b - a).cwiseAbs()) / step_)));
@@ -436,7 +439,57 @@ std::string fmt(double v) {
   return o.str();
 }
 
-// Everything one request needs, validated.
+bool same_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) { return a.matrix() == b.matrix(); }
+bool same_object(const SceneObject& a, const SceneObject& b) {
+  return a.name == b.name && a.shape.type == b.shape.type && a.shape.size == b.shape.size && same_pose(a.pose, b.pose);
+}
+
+// Whether two scenes give the same collision bodies: the same table, objects
+// and held objects (in the same order), and the same octomap (by identity:
+// the checker reads the map it was given).
+bool same_scene(const Scene& a, const Scene& b) {
+  if (a.table().has_value() != b.table().has_value()) return false;
+  if (a.table() && (!same_pose(a.table()->pose, b.table()->pose) || a.table()->size != b.table()->size || a.table()->thickness != b.table()->thickness))
+    return false;
+  if (a.objects().size() != b.objects().size() || a.attached().size() != b.attached().size() || a.octomap() != b.octomap()) return false;
+  for (std::size_t i = 0; i < a.objects().size(); ++i)
+    if (!same_object(a.objects()[i], b.objects()[i])) return false;
+  for (std::size_t i = 0; i < a.attached().size(); ++i) {
+    const AttachedObject &x = a.attached()[i], &y = b.attached()[i];
+    if (!same_object(x.object, y.object) || x.link != y.link || x.touch_links != y.touch_links) return false;
+  }
+  return true;
+}
+
+// The restricted collision checker of a group's last request, with what it
+// was made from. A request that has all of it equal takes the checker
+// instead of making one and compiling it again (about a sixth of a short
+// plan's time): the grasp fallbacks and a task's motions plan many goals
+// from one start in one scene. The checker's bodies, pairs, joint chain
+// and levers are a function of the robot (the planner's), the group, the
+// scene, the allowed contacts and the start's values of the joints outside
+// the group (what stays put, and where the group's chain hangs); the
+// group's own start values only pose it, and every request checks its own
+// start and goal against it. Queries leave nothing behind in a checker that
+// a later answer depends on (poses and FCL objects follow every query).
+struct CheckerCache {
+  std::unique_ptr<CollisionChecker> checker;  // null: none yet, or lent to a request
+  Scene scene;
+  std::vector<AllowedContact> allowed;
+  Eigen::VectorXd start;  // full state; only the variables outside the group count
+
+  [[nodiscard]] bool matches(const Scene& s, const std::vector<AllowedContact>& a, const Eigen::VectorXd& q, const std::vector<int>& others) const {
+    if (!checker || a.size() != allowed.size()) return false;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (a[i].object != allowed[i].object || a[i].links != allowed[i].links) return false;
+    for (const int v : others)
+      if (q[v] != start[v]) return false;
+    return same_scene(s, scene);
+  }
+};
+
+// Everything one request needs, validated. Its collision checker goes back
+// to the group's cache when the request ends, however it ends.
 struct Request {
   const RobotModel* model = nullptr;
   const Group* group = nullptr;
@@ -444,14 +497,24 @@ struct Request {
   Clock::time_point t0, deadline, plan_deadline;
   std::unique_ptr<GroupChecker> checker;
   Allocator allocate;
+  CheckerCache* cache = nullptr;
+
+  Request() = default;
+  Request(Request&&) = default;
+  Request& operator=(Request&&) = delete;
+  ~Request() {
+    if (cache && checker) cache->checker = checker->release_checker();
+  }
 };
 
 // A group's OMPL space information, set up once with validity checks that
-// ask the checker in `slot`.
+// ask the checker in `slot`, and its cached collision checker.
 struct GroupSpace {
   ob::SpaceInformationPtr si;
   Eigen::VectorXd link_levers;  // link_lever_arms() of the group's variables
+  std::vector<int> others;      // the variables outside the group
   CheckerSlot slot = std::make_shared<GroupChecker*>(nullptr);
+  CheckerCache cache;
 };
 
 GroupSpace make_space(const RobotModel& m, const Group& g) {
@@ -466,6 +529,8 @@ GroupSpace make_space(const RobotModel& m, const Group& g) {
   GroupSpace gs;
   gs.si = std::make_shared<ob::SpaceInformation>(space);
   gs.link_levers = link_lever_arms(m, g.variables);
+  for (int v = 0; v < m.variable_count(); ++v)
+    if (std::find(g.variables.begin(), g.variables.end(), v) == g.variables.end()) gs.others.push_back(v);
   gs.si->setStateValidityChecker([slot = gs.slot](const ob::State* s) { return (*slot)->valid(s->as<ob::RealVectorStateSpace::StateType>()->values); });
   gs.si->setMotionValidator(std::make_shared<Validator>(gs.si, gs.slot, static_cast<int>(n)));
   gs.si->setup();
@@ -473,7 +538,7 @@ GroupSpace make_space(const RobotModel& m, const Group& g) {
 }
 
 Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Scene& scene, const std::string& group,
-                const GroupSpace& space, const Eigen::VectorXd& start, const PlannerOptions& o) {
+                GroupSpace& space, const Eigen::VectorXd& start, const PlannerOptions& o) {
   const RobotModel& m = robot.model();
   Request r;
   r.t0 = t0;
@@ -495,15 +560,34 @@ Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Sc
   }
   r.allocate = it->second;
   r.start = start;
-  auto checker = std::make_unique<CollisionChecker>(robot, scene);
-  for (const auto& a : o.allowed_contacts) checker->allow_contact(a.object, a.links);
-  // The start in full: the pairs the restriction drops (what stays put,
-  // what moves rigidly together), then the restricted checker's, rather
-  // than compiling a checker for every joint only for this one state.
-  auto cs = checker->restrict_to(r.group->variables, start);
+  CheckerCache& cache = space.cache;
+  std::unique_ptr<CollisionChecker> checker;
+  std::vector<Contact> cs;  // the start's contacts
+  if (cache.matches(scene, o.allowed_contacts, start, space.others)) {
+    // The pairs restrict_to() dropped were free at the cached start, and
+    // what they are made of is where it was then.
+    checker = std::move(cache.checker);
+  } else {
+    cache.checker.reset();
+    checker = std::make_unique<CollisionChecker>(robot, scene);
+    for (const auto& a : o.allowed_contacts) checker->allow_contact(a.object, a.links);
+    // The start in full: the pairs the restriction drops (what stays put,
+    // what moves rigidly together), then the restricted checker's, rather
+    // than compiling a checker for every joint only for this one state.
+    cs = checker->restrict_to(r.group->variables, start);
+    if (cs.empty()) {
+      cache.scene = scene;
+      cache.allowed = o.allowed_contacts;
+      cache.start = start;
+    }
+  }
+  const bool keep = cs.empty();  // a cached checker's dropped pairs are free
   if (cs.size() < 8)
     for (auto& c : checker->contacts(start, 8 - cs.size())) cs.push_back(std::move(c));
-  if (!cs.empty()) bad(ErrorKind::kStartInCollision, "start", "", "the start state is in collision: " + describe(cs));
+  if (!cs.empty()) {
+    if (keep) cache.checker = std::move(checker);
+    bad(ErrorKind::kStartInCollision, "start", "", "the start state is in collision: " + describe(cs));
+  }
   // Planning ends before the budget does (at 90 % of it, at most 50 ms
   // early): OMPL does some work that cannot be interrupted (rebuilding its
   // nearest-neighbour structure in a large tree takes milliseconds), and the
@@ -511,6 +595,7 @@ Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Sc
   const auto reserve = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::min(0.05, 0.1 * o.time_budget)));
   r.plan_deadline = r.deadline - reserve;
   r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, space.link_levers, start, o.max_displacement, o.certify, std::move(checker), r.plan_deadline);
+  r.cache = &cache;
   return r;
 }
 
@@ -662,7 +747,7 @@ struct MotionPlanner::Impl {
   RobotCollisionModel robot;  // the checkers' robot part, for every request
   std::map<std::string, GroupSpace> spaces;
   // The group's space; an unknown group is the model's PlanningError.
-  const GroupSpace& space(const std::string& group) {
+  GroupSpace& space(const std::string& group) {
     static_cast<void>(robot.model().group(group));
     return spaces.at(group);
   }
@@ -696,7 +781,7 @@ PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group, con
                                const Eigen::VectorXd& goal, const PlannerOptions& o) {
   const auto t0 = Clock::now();
   check_goal(*model_, model_->group(group), goal);
-  const GroupSpace& space = impl_->space(group);
+  GroupSpace& space = impl_->space(group);
   Request r = prepare(t0, impl_->robot, scene, group, space, start, o);
   // The start was checked in full: what the goal changes, the restricted
   // checker sees.
@@ -708,7 +793,7 @@ PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group, con
 PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
                                        const Eigen::Isometry3d& target, const PlannerOptions& o) {
   const auto t0 = Clock::now();
-  const GroupSpace& space = impl_->space(group);
+  GroupSpace& space = impl_->space(group);
   Request r = prepare(t0, impl_->robot, scene, group, space, start, o);
   if (r.group->tip_link < 0) bad(ErrorKind::kBadRequest, "group", group, "a pose goal needs a group that is one chain");
   IkOptions ik;

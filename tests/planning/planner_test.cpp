@@ -198,6 +198,84 @@ TEST(Planner, BadInputIsATypedError) {
   expect_error(ErrorKind::kUnknownObject, "saucer", [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
 }
 
+// What a request comes to: a plan (checked with plain FCL unless contacts
+// are allowed) or the kind of failure or input error.
+std::string outcome(MotionPlanner& planner, const Scene& scene, const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                    const PlannerOptions& o = {}) {
+  try {
+    const auto r = planner.plan(scene, "right_arm", start, goal, o);
+    if (!r) return std::string(to_string(r.error().status));
+    const bool free = !o.allowed_contacts.empty() || trajectory_collision_free(robot(), scene, "right_arm", start, r.value().path);
+    return free ? "planned" : "collides";
+  } catch (const PlanningError& e) {
+    return std::string(to_string(e.kind()));
+  }
+}
+
+Eigen::VectorXd with_arm(Eigen::VectorXd q, Hand h, const Eigen::VectorXd& arm) {
+  for (int i = 0; i < 7; ++i) q[robot().arm(h).variables[static_cast<std::size_t>(i)]] = arm[i];
+  return q;
+}
+
+// A planner keeps the last request's compiled collision checker per group
+// (see planner.cpp, CheckerCache). Every input it is made from changes
+// here in turn, back and forth, and one planner must answer each request
+// as a new planner does: a block between the fingers at the goal added,
+// moved away, and contact with it allowed; a rod held in the hand; the
+// other arm moved into the way (joints outside the group). The start's
+// own group values are not an input (the raised start shares the home
+// start's checker).
+TEST(Planner, ReusesItsCollisionCheckerOnlyForTheSameInputs) {
+  const Scene base = test::table_scene();
+  const Eigen::VectorXd home = robot().default_state();
+  const Eigen::VectorXd goal = arm_goal(base, Hand::kRight, down_at({0.60, -0.05, 1.00}), home);
+  const int tcp = robot().tool_link(Hand::kRight);
+  const Eigen::Isometry3d hand = forward_kinematics(robot(), with_arm(home, Hand::kRight, goal))[static_cast<std::size_t>(tcp)];
+
+  Scene blocked = base;
+  blocked.add_object({"block", Shape::sphere(0.045), hand});
+  Scene moved = blocked;
+  moved.move_object("block", down_at({1.60, 0.0, 1.00}));
+  PlannerOptions allow;
+  allow.allowed_contacts.push_back({"block", robot().hand_links(Hand::kRight)});
+  // A rod in the raised hand, 0.3 m down the tool axis from the tool
+  // point: at the goal it reaches through the table top.
+  const Eigen::VectorXd raised = with_arm(home, Hand::kRight, arm_goal(base, Hand::kRight, down_at({0.55, -0.30, 1.12}), home));
+  const Eigen::Isometry3d raised_hand = forward_kinematics(robot(), raised)[static_cast<std::size_t>(tcp)];
+  Scene holding = base;
+  holding.add_object({"rod", Shape::cylinder(0.01, 0.30), raised_hand * Eigen::Translation3d(0, 0, 0.15)});
+  holding.attach("rod", tcp, raised_hand, robot().hand_links(Hand::kRight));
+  // The left arm where the right one goes.
+  const Eigen::VectorXd in_the_way = with_arm(home, Hand::kLeft, arm_goal(base, Hand::kLeft, down_at({0.60, 0.04, 1.00}), home));
+
+  struct Case {
+    const char* what;
+    const Scene& scene;
+    const Eigen::VectorXd& start;
+    PlannerOptions options;
+  };
+  const std::vector<Case> cases = {{"base", base, home, {}},
+                                   {"blocked", blocked, home, {}},
+                                   {"block moved", moved, home, {}},
+                                   {"contact allowed", blocked, home, allow},
+                                   {"raised", base, raised, {}},
+                                   {"holding", holding, raised, {}},
+                                   {"left arm in the way", base, in_the_way, {}}};
+  std::vector<std::string> fresh;
+  for (const Case& c : cases) {
+    MotionPlanner planner(robot());
+    fresh.push_back(outcome(planner, c.scene, c.start, goal, c.options));
+  }
+  // Each change matters: it changes the outcome of the case before it.
+  EXPECT_EQ(fresh, (std::vector<std::string>{"planned", "goal_in_collision", "planned", "planned", "planned", "goal_in_collision",
+                                             "goal_in_collision"}));
+  MotionPlanner planner(robot());
+  for (const std::size_t k : {0, 0, 1, 1, 2, 1, 3, 1, 0, 4, 5, 5, 4, 0, 6, 0, 6, 3, 2}) {
+    const Case& c = cases[k];
+    EXPECT_EQ(outcome(planner, c.scene, c.start, goal, c.options), fresh[k]) << c.what;
+  }
+}
+
 constexpr double kSlack = 0.25;  // s, see NeverRunsPastItsBudget
 
 TEST(Planner, NeverRunsPastItsBudget) {
