@@ -12,7 +12,7 @@ using nlohmann::json;
 
 double round_to(double v, double scale) { return std::round(v * scale) / scale; }
 
-json numbers(const std::vector<double>& v, double scale) {
+json numbers(const Eigen::Ref<const Eigen::VectorXd>& v, double scale) {
   json a = json::array();
   for (const double x : v) a.push_back(round_to(x, scale));
   return a;
@@ -29,7 +29,7 @@ json duration(double t) {
 
 // Indices of the points kept: evenly spread in time, first and last always.
 std::vector<std::size_t> kept_points(const JointTrajectory& t, int max_points) {
-  const std::size_t n = t.points.size();
+  const std::size_t n = t.size();
   std::vector<std::size_t> keep;
   if (max_points <= 0 || n <= static_cast<std::size_t>(max_points)) {
     for (std::size_t i = 0; i < n; ++i) keep.push_back(i);
@@ -40,7 +40,7 @@ std::vector<std::size_t> kept_points(const JointTrajectory& t, int max_points) {
   for (int k = 0; k < max_points; ++k) {
     const double target = total * k / (max_points - 1);
     std::size_t i = next;
-    while (i + 1 < n && t.points[i + 1].time_from_start <= target) ++i;
+    while (i + 1 < n && t.time_from_start[i + 1] <= target) ++i;
     if (k == max_points - 1) i = n - 1;
     if (keep.empty() || i != keep.back()) keep.push_back(i);
     next = i + 1 < n ? i + 1 : i;
@@ -52,15 +52,15 @@ json trajectory(const JointTrajectory& t, const PlanJsonOptions& o) {
   const double scale = std::pow(10.0, o.digits);
   json points = json::array();
   for (const std::size_t i : kept_points(t, o.max_points)) {
-    const auto& p = t.points[i];
-    points.push_back({{"positions", numbers(p.positions, scale)},
-                      {"velocities", numbers(p.velocities, scale)},
-                      {"time_from_start", duration(p.time_from_start)}});
+    const auto c = static_cast<Eigen::Index>(i);
+    points.push_back({{"positions", numbers(t.positions.col(c), scale)},
+                      {"velocities", numbers(t.velocities.col(c), scale)},
+                      {"time_from_start", duration(t.time_from_start[i])}});
   }
   return {{"header", {{"frame_id", t.frame_id}}},
           {"joint_names", t.joint_names},
           {"points", std::move(points)},
-          {"total_points", t.points.size()},
+          {"total_points", t.size()},
           {"duration_s", round_to(t.duration(), 1e4)}};
 }
 
@@ -173,8 +173,6 @@ json plan_to_json(const PlanRecord& rec, const RobotModel& m, const PlanJsonOpti
                        {"ok", g.ok}});
     execution = {{"goal_reached", rec.execution->goal_reached}, {"goals", std::move(goals)}};
   }
-  std::vector<double> start(static_cast<std::size_t>(rec.start.size()));
-  for (Eigen::Index i = 0; i < rec.start.size(); ++i) start[static_cast<std::size_t>(i)] = rec.start[i];
   double duration = 0;
   for (const auto& t : plan.motions)
     if (t.plan) duration += t.plan->trajectory.duration();
@@ -183,7 +181,7 @@ json plan_to_json(const PlanRecord& rec, const RobotModel& m, const PlanJsonOpti
           {"plan_id", rec.plan_id},
           {"model", {{"id", task.id}, {"version", task.version}, {"name", task.name}}},
           {"scene_source", rec.scene_source},
-          {"robot", {{"name", m.name()}, {"frame_id", "base_link"}, {"start_state", {{"joint_names", m.variable_names()}, {"positions", numbers(start, 1e5)}}}}},
+          {"robot", {{"name", m.name()}, {"frame_id", "base_link"}, {"start_state", {{"joint_names", m.variable_names()}, {"positions", numbers(rec.start, 1e5)}}}}},
           {"table_pose", api::to_json(rec.table)},
           {"binding", std::move(binding)},
           {"complete", plan.complete},

@@ -214,8 +214,8 @@ std::optional<std::string> collision_at(CollisionChecker& check, const Eigen::Ve
 // The first point of `t` (a trajectory of group `g` from the full state q)
 // in collision, described; nullopt when none.
 std::optional<std::string> first_collision(CollisionChecker& check, const Group& g, Eigen::VectorXd q, const JointTrajectory& t) {
-  for (const auto& p : t.points) {
-    for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = p.positions[k];
+  for (Eigen::Index c = 0; c < t.positions.cols(); ++c) {
+    for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = t.positions(static_cast<Eigen::Index>(k), c);
     if (auto hit = collision_at(check, q)) return hit;
   }
   return std::nullopt;
@@ -731,8 +731,9 @@ ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, con
       // Every point of the trajectory, in order; held objects are attached
       // to their link and so move with it.
       const Group& g = model.group(m.plan->group);
-      for (const auto& p : m.plan->trajectory.points)
-        for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = p.positions[k];
+      const Eigen::MatrixXd& positions = m.plan->trajectory.positions;
+      for (Eigen::Index c = 0; c < positions.cols(); ++c)
+        for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = positions(static_cast<Eigen::Index>(k), c);
     }
     if (m.kind == MotionKind::kPour && !poured.count(m.action)) {
       const auto& a = task.actions.at(static_cast<std::size_t>(m.action));

@@ -67,31 +67,15 @@ JointTrajectory time_parameterise(const std::vector<std::string>& joint_names, c
   const Eigen::VectorXd amax = max_acceleration * o.acceleration_scale;
   JointTrajectory traj;
   traj.joint_names = joint_names;
-  // Each point is written in place (no Eigen temporaries): a plan's
-  // trajectory has a few hundred points, and timing them was about a tenth
-  // of a short plan's time.
-  auto push = [&](double t, const Eigen::VectorXd& q, const Eigen::VectorXd& d, const Eigen::Vector3d& s) {
-    JointTrajectoryPoint& p = traj.points.emplace_back();
-    p.positions.resize(static_cast<std::size_t>(n));
-    p.velocities.resize(static_cast<std::size_t>(n));
-    p.accelerations.resize(static_cast<std::size_t>(n));
-    for (Eigen::Index j = 0; j < n; ++j) {
-      const auto u = static_cast<std::size_t>(j);
-      p.positions[u] = q[j] + s[0] * d[j];
-      p.velocities[u] = s[1] * d[j];
-      p.accelerations[u] = s[2] * d[j];
-    }
-    p.time_from_start = t;
-  };
-  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
-  const Eigen::Vector3d at_rest = Eigen::Vector3d::Zero();
+  // Along q = w_k + s d the joint limits bound ds/dt and d2s/dt2; a segment
+  // of no length has no profile (accel 0) and no points.
   std::vector<Profile> profiles(waypoints.size());
-  std::size_t points = 1;
+  std::vector<int> samples(waypoints.size(), 0);  // points inside segment k
+  Eigen::Index points = 1;
   Eigen::VectorXd d(n);
   for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
     d = waypoints[k + 1] - waypoints[k];
     if (d.cwiseAbs().maxCoeff() <= 0) continue;
-    // Along q = w_k + s d the joint limits bound ds/dt and d2s/dt2.
     double v = INFINITY, a = INFINITY;
     for (Eigen::Index j = 0; j < n; ++j) {
       if (d[j] == 0) continue;
@@ -99,38 +83,47 @@ JointTrajectory time_parameterise(const std::vector<std::string>& joint_names, c
       a = std::min(a, amax[j] / std::abs(d[j]));
     }
     profiles[k] = profile(v, a);
-    points += static_cast<std::size_t>(profiles[k].duration() / o.sample_period) + 2;
+    const double T = profiles[k].duration();
+    while ((samples[k] + 1) * o.sample_period < T - 1e-9) ++samples[k];
+    points += samples[k] + 1;
   }
-  traj.points.reserve(points);
-  push(0, waypoints.front(), zero, at_rest);
+  traj.positions.resize(n, points);
+  traj.velocities.resize(n, points);
+  traj.accelerations.resize(n, points);
+  traj.time_from_start.resize(static_cast<std::size_t>(points));
+  Eigen::Index c = 0;  // the next point
+  auto put = [&](double t, const Eigen::VectorXd& q, const Eigen::VectorXd& d, const Eigen::Vector3d& s) {
+    traj.positions.col(c) = q + s[0] * d;
+    traj.velocities.col(c) = s[1] * d;
+    traj.accelerations.col(c) = s[2] * d;
+    traj.time_from_start[static_cast<std::size_t>(c++)] = t;
+  };
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+  const Eigen::Vector3d at_rest = Eigen::Vector3d::Zero();
+  put(0, waypoints.front(), zero, at_rest);
   double t0 = 0;
   for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
     const Profile& p = profiles[k];
     if (!(p.accel > 0)) continue;  // a segment of no length
     d = waypoints[k + 1] - waypoints[k];
-    const double T = p.duration();
-    for (double t = o.sample_period; t < T - 1e-9; t += o.sample_period) push(t0 + t, waypoints[k], d, p.at(t));
-    t0 += T;
-    push(t0, waypoints[k + 1], zero, at_rest);
+    for (int i = 1; i <= samples[k]; ++i) put(t0 + i * o.sample_period, waypoints[k], d, p.at(i * o.sample_period));
+    t0 += p.duration();
+    put(t0, waypoints[k + 1], zero, at_rest);
   }
   return traj;
 }
 
 Eigen::VectorXd positions_at(const JointTrajectory& traj, double t) {
-  if (traj.points.empty()) return {};
-  const auto& pts = traj.points;
-  const auto n = static_cast<Eigen::Index>(pts.front().positions.size());
-  auto vec = [&](const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), n); };
-  if (t <= pts.front().time_from_start) return vec(pts.front().positions);
-  if (t >= pts.back().time_from_start) return vec(pts.back().positions);
-  const auto it = std::upper_bound(pts.begin(), pts.end(), t, [](double x, const JointTrajectoryPoint& p) { return x < p.time_from_start; });
-  const JointTrajectoryPoint& b = *it;
-  const JointTrajectoryPoint& a = *(it - 1);
-  const double h = b.time_from_start - a.time_from_start;
-  const double s = (t - a.time_from_start) / h;
+  if (traj.empty()) return {};
+  const auto& ts = traj.time_from_start;
+  if (t <= ts.front()) return traj.positions.col(0);
+  if (t >= ts.back()) return traj.positions.col(static_cast<Eigen::Index>(ts.size()) - 1);
+  const auto b = static_cast<Eigen::Index>(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin()), a = b - 1;
+  const double h = ts[static_cast<std::size_t>(b)] - ts[static_cast<std::size_t>(a)];
+  const double s = (t - ts[static_cast<std::size_t>(a)]) / h;
   const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s, h01 = -2 * s * s * s + 3 * s * s,
                h11 = s * s * s - s * s;
-  return h00 * vec(a.positions) + h10 * h * vec(a.velocities) + h01 * vec(b.positions) + h11 * h * vec(b.velocities);
+  return h00 * traj.positions.col(a) + h10 * h * traj.velocities.col(a) + h01 * traj.positions.col(b) + h11 * h * traj.velocities.col(b);
 }
 
 }  // namespace pbd::planning

@@ -53,12 +53,12 @@ TEST(GuardedMove, TranslationKeepsTheToolOnTheLine) {
     EXPECT_LE(p.dot(m.direction), 0.05 + 1e-3);
   }
   // Within the joint limits, slowly (the default timing scale).
-  for (const auto& pt : seg.trajectory.points) {
-    for (std::size_t i = 0; i < pt.velocities.size(); ++i) {
-      const int v = robot().group("right_arm").variables[i];
-      EXPECT_LE(std::abs(pt.velocities[i]), 0.2 * robot().max_velocity()(v) + 1e-9);
+  const Eigen::MatrixXd& velocities = seg.trajectory.velocities;
+  for (Eigen::Index c = 0; c < velocities.cols(); ++c)
+    for (Eigen::Index i = 0; i < velocities.rows(); ++i) {
+      const int v = robot().group("right_arm").variables[static_cast<std::size_t>(i)];
+      EXPECT_LE(std::abs(velocities(i, c)), 0.2 * robot().max_velocity()(v) + 1e-9);
     }
-  }
 }
 
 TEST(GuardedMove, RotationTurnsTheToolAboutTheAxis) {

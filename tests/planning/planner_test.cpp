@@ -35,7 +35,6 @@ Eigen::VectorXd arm_goal(const Scene& scene, Hand h, const Eigen::Isometry3d& ta
   return g;
 }
 
-Eigen::VectorXd vec(const std::vector<double>& x) { return Eigen::Map<const Eigen::VectorXd>(x.data(), static_cast<Eigen::Index>(x.size())); }
 
 void expect_good_plan(const Scene& scene, const Plan& p, const Eigen::VectorXd& start, const Eigen::VectorXd& goal) {
   const Group& g = robot().group(p.group);
@@ -44,16 +43,19 @@ void expect_good_plan(const Scene& scene, const Plan& p, const Eigen::VectorXd& 
   for (std::size_t i = 0; i < g.variables.size(); ++i) from[static_cast<Eigen::Index>(i)] = start[g.variables[i]];
   EXPECT_TRUE(p.path.front().isApprox(from, 1e-9));
   EXPECT_TRUE(p.path.back().isApprox(goal, 1e-9));
-  EXPECT_TRUE(vec(p.trajectory.points.front().positions).isApprox(from, 1e-9));
-  EXPECT_TRUE(vec(p.trajectory.points.back().positions).isApprox(goal, 1e-9));
+  const JointTrajectory& t = p.trajectory;
+  ASSERT_FALSE(t.empty());
+  EXPECT_TRUE(t.positions.col(0).isApprox(from, 1e-9));
+  EXPECT_TRUE(t.positions.col(t.positions.cols() - 1).isApprox(goal, 1e-9));
   EXPECT_EQ(p.trajectory.joint_names.size(), g.variables.size());
   // The plain FCL checker, at a finer spacing than the planner's, agrees.
   EXPECT_TRUE(trajectory_collision_free(robot(), scene, p.group, start, p.path)) << p.planner << " path of " << p.path.size();
-  for (const auto& pt : p.trajectory.points)
+  for (Eigen::Index c = 0; c < t.positions.cols(); ++c)
     for (std::size_t i = 0; i < g.variables.size(); ++i) {
-      EXPECT_LE(std::abs(pt.velocities[i]), robot().max_velocity()[g.variables[i]] * (1 + 1e-9));
-      EXPECT_GE(pt.positions[i], robot().lower()[g.variables[i]] - 1e-9);
-      EXPECT_LE(pt.positions[i], robot().upper()[g.variables[i]] + 1e-9);
+      const auto j = static_cast<Eigen::Index>(i);
+      EXPECT_LE(std::abs(t.velocities(j, c)), robot().max_velocity()[g.variables[i]] * (1 + 1e-9));
+      EXPECT_GE(t.positions(j, c), robot().lower()[g.variables[i]] - 1e-9);
+      EXPECT_LE(t.positions(j, c), robot().upper()[g.variables[i]] + 1e-9);
     }
 }
 

@@ -308,8 +308,9 @@ TEST(TaskPlanner, PegInHoleSubSkillsBecomeGuardedMovesOfThePlace) {
     const Eigen::Isometry3d t0 = tool_at(from);
     const Eigen::Vector3d dir = table_frame().linear() * m->guarded->move.direction;
     Eigen::VectorXd q = from;
-    for (const auto& pt : m->plan->trajectory.points) {
-      for (std::size_t k = 0; k < arm.variables.size(); ++k) q[arm.variables[k]] = pt.positions[k];
+    const Eigen::MatrixXd& positions = m->plan->trajectory.positions;
+    for (Eigen::Index c = 0; c < positions.cols(); ++c) {
+      for (std::size_t k = 0; k < arm.variables.size(); ++k) q[arm.variables[k]] = positions(static_cast<Eigen::Index>(k), c);
       const Eigen::Isometry3d t = tool_at(q);
       const Eigen::Vector3d d = t.translation() - t0.translation();
       off_line = std::max(off_line, (d - d.dot(dir) * dir).norm());

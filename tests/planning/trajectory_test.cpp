@@ -34,8 +34,6 @@ double single_joint_time(double d, double v, double a) {
   return d * a >= v * v ? d / v + v / a : 2 * std::sqrt(d / a);
 }
 
-Eigen::VectorXd vec(const std::vector<double>& x) { return Eigen::Map<const Eigen::VectorXd>(x.data(), static_cast<Eigen::Index>(x.size())); }
-
 TEST(Trajectory, RespectsVelocityAndAccelerationLimits) {
   const Limits l = arm_limits();
   std::mt19937_64 rng(2);
@@ -49,11 +47,15 @@ TEST(Trajectory, RespectsVelocityAndAccelerationLimits) {
     const JointTrajectory t = time_parameterise(l.names, w, l.v, l.a, o);
     const Eigen::VectorXd vmax = l.v * o.velocity_scale, amax = l.a;
     ASSERT_EQ(t.joint_names, l.names);
-    ASSERT_GE(t.points.size(), 5u);
+    ASSERT_GE(t.size(), 5u);
+    ASSERT_EQ(t.positions.rows(), 7);
+    ASSERT_EQ(t.positions.cols(), static_cast<Eigen::Index>(t.size()));
+    ASSERT_EQ(t.velocities.cols(), t.positions.cols());
+    ASSERT_EQ(t.accelerations.cols(), t.positions.cols());
     std::size_t next_waypoint = 0;
-    for (std::size_t i = 0; i < t.points.size(); ++i) {
-      const auto& p = t.points[i];
-      const Eigen::VectorXd q = vec(p.positions), v = vec(p.velocities), a = vec(p.accelerations);
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      const Eigen::VectorXd q = t.positions.col(c), v = t.velocities.col(c), a = t.accelerations.col(c);
       EXPECT_TRUE((v.cwiseAbs().array() <= vmax.array() * (1 + 1e-9)).all()) << "velocity at point " << i;
       EXPECT_TRUE((a.cwiseAbs().array() <= amax.array() * (1 + 1e-9)).all()) << "acceleration at point " << i;
       if (next_waypoint < w.size() && q.isApprox(w[next_waypoint], 1e-12)) {
@@ -61,12 +63,11 @@ TEST(Trajectory, RespectsVelocityAndAccelerationLimits) {
         ++next_waypoint;
       }
       if (i == 0) continue;
-      const auto& prev = t.points[i - 1];
-      const double dt = p.time_from_start - prev.time_from_start;
+      const double dt = t.time_from_start[i] - t.time_from_start[i - 1];
       ASSERT_GT(dt, 0);
       // Finite differences stay within the limits too (the profile is exact).
-      EXPECT_TRUE(((q - vec(prev.positions)).cwiseAbs().array() <= vmax.array() * dt * (1 + 1e-6)).all()) << i;
-      EXPECT_TRUE(((v - vec(prev.velocities)).cwiseAbs().array() <= amax.array() * dt * (1 + 1e-6)).all()) << i;
+      EXPECT_TRUE(((q - t.positions.col(c - 1)).cwiseAbs().array() <= vmax.array() * dt * (1 + 1e-6)).all()) << i;
+      EXPECT_TRUE(((v - t.velocities.col(c - 1)).cwiseAbs().array() <= amax.array() * dt * (1 + 1e-6)).all()) << i;
     }
     EXPECT_EQ(next_waypoint, w.size()) << "every waypoint is a point of the trajectory";
     // Each segment takes at least as long as its slowest joint alone would,
@@ -79,10 +80,9 @@ TEST(Trajectory, RespectsVelocityAndAccelerationLimits) {
     }
     EXPECT_GE(t.duration(), lower_bound * (1 - 1e-9));
     bool saturated = false;
-    for (const auto& p : t.points)
+    for (Eigen::Index c = 0; c < t.positions.cols(); ++c)
       for (Eigen::Index j = 0; j < 7; ++j)
-        saturated = saturated || std::abs(p.velocities[static_cast<std::size_t>(j)]) >= vmax[j] * (1 - 1e-9) ||
-                    std::abs(p.accelerations[static_cast<std::size_t>(j)]) >= amax[j] * (1 - 1e-9);
+        saturated = saturated || std::abs(t.velocities(j, c)) >= vmax[j] * (1 - 1e-9) || std::abs(t.accelerations(j, c)) >= amax[j] * (1 - 1e-9);
     EXPECT_TRUE(saturated);
   }
 }
@@ -100,11 +100,12 @@ TEST(Trajectory, InterpolationPassesThroughPoints) {
   const Limits l = arm_limits();
   std::vector<Eigen::VectorXd> w{Eigen::VectorXd::Zero(7), Eigen::VectorXd::Constant(7, 0.3), Eigen::VectorXd::Constant(7, -0.2)};
   const JointTrajectory t = time_parameterise(l.names, w, l.v, l.a);
-  for (const auto& p : t.points) EXPECT_TRUE(positions_at(t, p.time_from_start).isApprox(vec(p.positions), 1e-9));
+  for (std::size_t i = 0; i < t.size(); ++i)
+    EXPECT_TRUE(positions_at(t, t.time_from_start[i]).isApprox(t.positions.col(static_cast<Eigen::Index>(i)), 1e-9));
   EXPECT_TRUE(positions_at(t, -1).isApprox(w.front()));
   EXPECT_TRUE(positions_at(t, 1e9).isApprox(w.back()));
   // Merged duplicates; a single waypoint is a trajectory of one point.
-  EXPECT_EQ(time_parameterise(l.names, {w[0], w[0]}, l.v, l.a).points.size(), 1u);
+  EXPECT_EQ(time_parameterise(l.names, {w[0], w[0]}, l.v, l.a).size(), 1u);
 }
 
 TEST(Trajectory, BadInput) {

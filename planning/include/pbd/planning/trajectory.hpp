@@ -1,9 +1,10 @@
 #pragma once
 
-// Trajectories shaped like ROS 2's trajectory_msgs/msg/JointTrajectory
+// Trajectories with the content of ROS 2's trajectory_msgs/msg/JointTrajectory
 // (joint names plus points with positions, velocities, accelerations and
-// time from start), and the time parameterisation that makes one from a
-// collision-checked piecewise-linear joint path.
+// time from start, here one matrix column per point), and the time
+// parameterisation that makes one from a collision-checked piecewise-linear
+// joint path.
 //
 // Time parameterisation: each segment of the path is followed on the
 // straight line between its waypoints with a synchronised trapezoidal
@@ -20,19 +21,25 @@
 
 namespace pbd::planning {
 
-struct JointTrajectoryPoint {
-  std::vector<double> positions;      ///< rad or m, one per joint name
-  std::vector<double> velocities;     ///< rad/s or m/s
-  std::vector<double> accelerations;  ///< rad/s^2 or m/s^2
-  double time_from_start = 0;         ///< s
-};
-
+/// A timed joint trajectory. Its points are columns: point k (ROS 2's
+/// points[k]) is positions.col(k), velocities.col(k), accelerations.col(k)
+/// and time_from_start[k]; row j is joint_names[j]. Stored as matrices
+/// rather than one object per point because a plan has hundreds of points
+/// and three small allocations per point were a tenth of a short plan's
+/// time; the plan document (plan_json.hpp) writes the ROS 2 shape.
 struct JointTrajectory {
   std::string frame_id = "base_link";  ///< as header.frame_id
   std::vector<std::string> joint_names;
-  std::vector<JointTrajectoryPoint> points;
+  Eigen::MatrixXd positions;      ///< rad or m: joint_names.size() x size()
+  Eigen::MatrixXd velocities;     ///< rad/s or m/s: joint_names.size() x size()
+  Eigen::MatrixXd accelerations;  ///< rad/s^2 or m/s^2: joint_names.size() x size()
+  std::vector<double> time_from_start;  ///< s, one per point, increasing from 0
+
+  /// Number of points.
+  [[nodiscard]] std::size_t size() const noexcept { return time_from_start.size(); }
+  [[nodiscard]] bool empty() const noexcept { return time_from_start.empty(); }
   /// time_from_start of the last point, s (0 when empty).
-  [[nodiscard]] double duration() const noexcept { return points.empty() ? 0 : points.back().time_from_start; }
+  [[nodiscard]] double duration() const noexcept { return time_from_start.empty() ? 0 : time_from_start.back(); }
 };
 
 struct TimingOptions {
