@@ -508,13 +508,36 @@ struct Request {
 };
 
 // A group's OMPL space information, set up once with validity checks that
-// ask the checker in `slot`, and its cached collision checker.
+// ask the checker in `slot`, its cached collision checker, and the OMPL
+// planner of its last request (with the name and range it was made for):
+// an OMPL planner is made for one space information and cleared between
+// problems, as SimpleSetup does; making and setting one up (its parameters,
+// nearest-neighbour structures, random generator) per request cost about
+// 5 % of a short plan. It keeps the last search's tree until the next one.
 struct GroupSpace {
   ob::SpaceInformationPtr si;
   Eigen::VectorXd link_levers;  // link_lever_arms() of the group's variables
   std::vector<int> others;      // the variables outside the group
   CheckerSlot slot = std::make_shared<GroupChecker*>(nullptr);
   CheckerCache cache;
+  ob::PlannerPtr planner;
+  std::string planner_name;
+  double range = 0;
+
+  // The planner `o` asks for, cleared, for the problem `pdef`.
+  ob::Planner& planner_for(const PlannerOptions& o, const Allocator& allocate, const ob::ProblemDefinitionPtr& pdef) {
+    if (!planner || planner_name != o.planner || range != o.range) {
+      planner = allocate(si);
+      if (o.range > 0 && planner->params().hasParam("range")) planner->params().setParam("range", fmt(o.range));
+      planner_name = o.planner;
+      range = o.range;
+    } else {
+      planner->clear();
+    }
+    planner->setProblemDefinition(pdef);
+    if (!planner->isSetup()) planner->setup();
+    return *planner;
+  }
 };
 
 GroupSpace make_space(const RobotModel& m, const Group& g) {
@@ -629,7 +652,7 @@ void shortcut(std::vector<Eigen::VectorXd>& path, GroupChecker& c, Clock::time_p
   path = std::move(out);
 }
 
-PlanResult plan_in(Request& r, const GroupSpace& space, const Eigen::VectorXd& goal, const PlannerOptions& o) {
+PlanResult plan_in(Request& r, GroupSpace& space, const Eigen::VectorXd& goal, const PlannerOptions& o) {
   const RobotModel& m = *r.model;
   const std::vector<int>& vars = r.group->variables;
   const auto n = static_cast<Eigen::Index>(vars.size());
@@ -671,13 +694,10 @@ PlanResult plan_in(Request& r, const GroupSpace& space, const Eigen::VectorXd& g
     }
     auto pdef = std::make_shared<ob::ProblemDefinition>(si);
     pdef->setStartAndGoalStates(s, g);
-    ob::PlannerPtr planner = r.allocate(si);
-    if (o.range > 0 && planner->params().hasParam("range")) planner->params().setParam("range", fmt(o.range));
-    planner->setProblemDefinition(pdef);
-    planner->setup();
+    ob::Planner& planner = space.planner_for(o, r.allocate, pdef);
     if (Clock::now() >= plan_deadline) return out_of_time();
     const ob::PlannerTerminationCondition ptc([plan_deadline] { return Clock::now() >= plan_deadline; });
-    const ob::PlannerStatus status = planner->solve(ptc);
+    const ob::PlannerStatus status = planner.solve(ptc);
     if (status != ob::PlannerStatus::EXACT_SOLUTION) {
       if (Clock::now() >= plan_deadline)
         return fail(r, PlanStatus::kTimeout, o.planner + " found no path for " + r.group->name + " within the time budget of " + fmt(o.time_budget) + " s");
@@ -756,14 +776,14 @@ struct MotionPlanner::Impl {
 MotionPlanner::MotionPlanner(const RobotModel& model) : model_(&model), impl_(std::make_unique<Impl>(model)) {
   // OMPL's informational output would go to stdout on every request.
   ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
-  for (const auto& [name, g] : model.groups()) impl_->spaces[name] = make_space(model, g);
-  // The first use of a planner pays one-time costs (code, allocators): pay
-  // them here rather than in the first request's budget.
-  if (!impl_->spaces.empty()) {
-    ob::PlannerPtr warm = std::make_shared<og::RRTConnect>(impl_->spaces.begin()->second.si);
-    auto pdef = std::make_shared<ob::ProblemDefinition>(impl_->spaces.begin()->second.si);
-    warm->setProblemDefinition(pdef);
-    warm->setup();
+  // Each group's default planner is made here rather than in its first
+  // request's budget (and so are the one-time costs of a first use: code,
+  // allocators).
+  PlannerOptions defaults;
+  const Allocator& allocate = allocators().at(defaults.planner);
+  for (const auto& [name, g] : model.groups()) {
+    GroupSpace& space = impl_->spaces[name] = make_space(model, g);
+    static_cast<void>(space.planner_for(defaults, allocate, std::make_shared<ob::ProblemDefinition>(space.si)));
   }
 }
 

@@ -94,7 +94,9 @@ TEST(Planner, DirectWhenTheLineIsFree) {
 TEST(Planner, AroundAWallWithEveryPlannerAsked) {
   const WallProblem w;
   MotionPlanner planner(robot());
-  for (const char* name : {"RRTConnect", "BiTRRT", "PRM", "KPIECE1", "BiEST"}) {
+  // Each twice: the second time the planner's OMPL planner is cleared and
+  // used again (MotionPlanner keeps it per group).
+  for (const char* name : {"RRTConnect", "RRTConnect", "BiTRRT", "BiTRRT", "PRM", "PRM", "KPIECE1", "KPIECE1", "BiEST", "BiEST"}) {
     PlannerOptions o;
     o.planner = name;
     o.time_budget = 5;
