@@ -87,8 +87,14 @@ struct Plan {
 
 using PlanResult = api::Result<Plan, PlanFailure>;
 
-/// Plans for one robot model. Not thread-safe (it keeps OMPL's per-group
-/// state spaces between requests): use one planner per thread.
+/// Plans for one robot model. Not thread-safe: it keeps per group, between
+/// requests, OMPL's state space, the last request's OMPL planner and its
+/// compiled collision checker (taken again by a request of that group
+/// with the same scene, allowed contacts and start values of the joints
+/// outside the group; the scene's octomap is compared by identity, so a
+/// map changed in place is not seen). plan() and plan_to_pose() must not
+/// run concurrently on one planner: use one planner per thread (they share
+/// nothing but the const RobotModel).
 class MotionPlanner {
  public:
   /// `model` must outlive the planner. Sets up a state space for every
