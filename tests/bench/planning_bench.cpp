@@ -28,6 +28,9 @@
 // with discrete checks only (certify = false, 2 cm apart). Goal: success
 // >= 99 % and >= the baseline's, median ratio <= 0.2. Wall time by default;
 // PBD_BENCH_CPU_TIME=1 times by thread CPU time instead (loaded machines).
+// PBD_BENCH_RANGE=<rad> sets pbd's PlannerOptions::range (the planner's
+// step; 0, the default, is OMPL's: a fifth of the space's extent, about
+// 3.5 rad for one arm), for trying other steps; the baseline keeps OMPL's.
 
 #include <benchmark/benchmark.h>
 
@@ -255,6 +258,7 @@ void BM_Pbd(benchmark::State& state, std::size_t index, bool certify) {
     o.certify = certify;
     o.time_budget = kBudget;
     o.seed = static_cast<std::uint64_t>(run++);
+    if (const char* range = std::getenv("PBD_BENCH_RANGE")) o.range = std::atof(range);
     const auto t0 = Clock::now();
     const double c0 = cpu_seconds();
     const auto r = planner.plan(p.scene, p.group, p.start, p.goal, o);
