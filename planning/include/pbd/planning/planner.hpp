@@ -92,9 +92,10 @@ using PlanResult = api::Result<Plan, PlanFailure>;
 /// compiled collision checker (taken again by a request of that group
 /// with the same scene, allowed contacts and start values of the joints
 /// outside the group; the scene's octomap is compared by identity, so a
-/// map changed in place is not seen). plan() and plan_to_pose() must not
-/// run concurrently on one planner: use one planner per thread (they share
-/// nothing but the const RobotModel).
+/// map changed in place is not seen, and kept alive with the checker's
+/// copy of the scene until another scene replaces it). plan() and
+/// plan_to_pose() must not run concurrently on one planner: use one
+/// planner per thread (they share nothing but the const RobotModel).
 class MotionPlanner {
  public:
   /// `model` must outlive the planner. Sets up a state space for every
