@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 
@@ -134,6 +135,33 @@ TEST(TaskPlanner, PutsTheCupNearbyWhenItsPlaceIsTaken) {
   EXPECT_FALSE(e.goal_reached);
   EXPECT_GT(e.goals[0].error, 0.05);
   EXPECT_LT(e.goals[0].error, 0.13);
+}
+
+// A release without a reference object whose demonstrated place is taken,
+// in a rearranged scene: the cup goes where it was taken here, moved by the
+// demonstration's offset (10 cm to the left), and the reason says so.
+TEST(TaskPlanner, ARearrangedCupIsMovedByTheDemonstratedOffset) {
+  MotionPlanner planner(robot());
+  Scene s = scene(0.60, -0.32, 0.45, 0.30);
+  Eigen::Isometry3d taken = Eigen::Isometry3d::Identity();
+  taken.translation() = Eigen::Vector3d(0.65, -0.05, 0.75 + 0.002 + 0.05);
+  s.add_object({"taken", Shape::box(0.05, 0.05, 0.10), taken});
+  const Eigen::Vector3d grasped{0.65, -0.15, 0.812}, released{0.65, -0.05, 0.812};
+  api::TaskModel task;
+  task.id = "nudge-cup";
+  task.actions.push_back(action(ActionSymbol::kPrecisionGrasp, ActionHand::kRight, grasped, "cup-m"));
+  task.actions.push_back(action(ActionSymbol::kRelease, ActionHand::kRight, released, "cup-m"));
+  const TaskPlan p = plan_task(planner, robot(), task, s, kBinding, table_frame(), robot().default_state());
+  ASSERT_TRUE(p.complete) << p.actions[1].explanation;
+  ASSERT_EQ(p.actions[1].dropped.size(), 1u) << p.actions[1].explanation;
+  EXPECT_EQ(p.actions[1].dropped[0].attribute, api::AttributeKind::kPosition);
+  EXPECT_NE(p.actions[1].dropped[0].reason.find("where it was taken here, moved 10 cm as in the demonstration"),
+            std::string::npos)
+      << p.actions[1].dropped[0].reason;
+  const ExecutionResult e = execute(robot(), task, s, kBinding, table_frame(), robot().default_state(), p);
+  const Eigen::Vector3d want = in_table(s.object("cup").pose.translation()) + in_table(released) - in_table(grasped);
+  const Eigen::Vector3d got = in_table(e.scene.object("cup").pose.translation());
+  EXPECT_LT((got - want).head<2>().norm(), 0.01) << got.transpose() << " want " << want.transpose();
 }
 
 TEST(TaskPlanner, HandOverThenPutDown) {
@@ -387,6 +415,55 @@ TEST(TaskPlanner, BadSubSkillsAreNamed) {
   } catch (const PlanningError& e) {
     EXPECT_EQ(e.field(), "task.behaviour.sub_skills[0].action_index");
   }
+}
+
+// A thinned trajectory keeps every waypoint (where the motion comes to
+// rest): between two waypoints the planned motion is a straight joint-space
+// line, so the path through the kept waypoints is the certified one. Evenly
+// spread points alone cut the corners.
+TEST(PlanDocument, ThinnedTrajectoriesKeepEveryWaypoint) {
+  const PlannedPeg& p = planned_peg();
+  MatchResult match;
+  match.binding = p.s.binding;
+  PlanRecord rec;
+  rec.plan_id = "peg-thin";
+  rec.task = &p.s.task;
+  rec.match = &match;
+  rec.plan = &p.plan;
+  rec.start = robot().default_state();
+  PlanJsonOptions o;
+  o.max_points = 4;
+  const nlohmann::json doc = plan_to_json(rec, robot(), o);
+  std::size_t checked = 0, thinned = 0, inner_waypoints = 0;
+  for (const auto& a : doc.at("actions")) {
+    std::vector<const TaskMotion*> planned;
+    for (const auto& m : p.plan.motions)
+      if (m.action == a.at("index").get<int>()) planned.push_back(&m);
+    ASSERT_EQ(planned.size(), a.at("motions").size());
+    for (std::size_t k = 0; k < planned.size(); ++k) {
+      if (!planned[k]->plan) continue;
+      const auto& full = planned[k]->plan->trajectory.points;
+      const auto& kept = a.at("motions").at(k).at("trajectory").at("points");
+      std::vector<double> times;
+      for (const auto& pt : kept)
+        times.push_back(pt.at("time_from_start").at("sec").get<double>() + pt.at("time_from_start").at("nanosec").get<double>() * 1e-9);
+      std::size_t rest = 0;
+      for (std::size_t i = 0; i < full.size(); ++i) {
+        const bool at_rest = std::all_of(full[i].velocities.begin(), full[i].velocities.end(), [](double v) { return v == 0; });
+        if (!at_rest) continue;
+        ++rest;
+        inner_waypoints += i > 0 && i + 1 < full.size();
+        EXPECT_TRUE(std::any_of(times.begin(), times.end(), [&](double t) { return std::abs(t - full[i].time_from_start) < 1e-6; }))
+            << "waypoint at " << full[i].time_from_start << " s dropped";
+      }
+      EXPECT_LE(kept.size(), 4 + rest);
+      thinned += kept.size() < full.size();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 0u);
+  EXPECT_GT(thinned, 0u);
+  EXPECT_GT(inner_waypoints, 0u) << "no trajectory with a waypoint between its ends: the test would not see one dropped";
 }
 
 TEST(PlanDocument, GuardedMovesAreMotionsWithTheirSubSkill) {
