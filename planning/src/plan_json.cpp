@@ -28,10 +28,9 @@ json duration(double t) {
   return {{"sec", ns / 1'000'000'000}, {"nanosec", ns % 1'000'000'000}};
 }
 
-// A waypoint of the planned path: time_parameterise() comes to rest there.
-bool at_rest(const JointTrajectoryPoint& p) {
-  return std::all_of(p.velocities.begin(), p.velocities.end(), [](double v) { return v == 0; });
-}
+// Whether point i is a waypoint of the planned path: time_parameterise()
+// comes to rest there.
+bool at_rest(const JointTrajectory& t, std::size_t i) { return (t.velocities.col(static_cast<Eigen::Index>(i)).array() == 0).all(); }
 
 // Indices of the points kept, ascending: `max_points` evenly spread in time
 // (first and last always) and every waypoint, so that the straight
@@ -54,7 +53,7 @@ std::vector<std::size_t> kept_points(const JointTrajectory& t, int max_points) {
     next = i + 1 < n ? i + 1 : i;
   }
   for (std::size_t i = 0; i < n; ++i)
-    if (at_rest(t.points[i])) keep.push_back(i);
+    if (at_rest(t, i)) keep.push_back(i);
   std::sort(keep.begin(), keep.end());
   keep.erase(std::unique(keep.begin(), keep.end()), keep.end());
   return keep;

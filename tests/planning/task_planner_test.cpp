@@ -442,19 +442,19 @@ TEST(PlanDocument, ThinnedTrajectoriesKeepEveryWaypoint) {
     ASSERT_EQ(planned.size(), a.at("motions").size());
     for (std::size_t k = 0; k < planned.size(); ++k) {
       if (!planned[k]->plan) continue;
-      const auto& full = planned[k]->plan->trajectory.points;
+      const JointTrajectory& full = planned[k]->plan->trajectory;
       const auto& kept = a.at("motions").at(k).at("trajectory").at("points");
       std::vector<double> times;
       for (const auto& pt : kept)
         times.push_back(pt.at("time_from_start").at("sec").get<double>() + pt.at("time_from_start").at("nanosec").get<double>() * 1e-9);
       std::size_t rest = 0;
       for (std::size_t i = 0; i < full.size(); ++i) {
-        const bool at_rest = std::all_of(full[i].velocities.begin(), full[i].velocities.end(), [](double v) { return v == 0; });
+        const bool at_rest = (full.velocities.col(static_cast<Eigen::Index>(i)).array() == 0).all();
         if (!at_rest) continue;
         ++rest;
         inner_waypoints += i > 0 && i + 1 < full.size();
-        EXPECT_TRUE(std::any_of(times.begin(), times.end(), [&](double t) { return std::abs(t - full[i].time_from_start) < 1e-6; }))
-            << "waypoint at " << full[i].time_from_start << " s dropped";
+        EXPECT_TRUE(std::any_of(times.begin(), times.end(), [&](double t) { return std::abs(t - full.time_from_start[i]) < 1e-6; }))
+            << "waypoint at " << full.time_from_start[i] << " s dropped";
       }
       EXPECT_LE(kept.size(), 4 + rest);
       thinned += kept.size() < full.size();
