@@ -491,8 +491,8 @@ struct CollisionChecker::Impl {
   std::vector<int> reachable;  // partners near any node's reach, scratch
   // Moving bodies are posed on demand: posed[x] == epoch once they are for
   // this query.
-  std::vector<unsigned> posed;
-  unsigned epoch = 0;
+  std::vector<std::uint64_t> posed;
+  std::uint64_t epoch = 0;  // 64 bits: a kept checker (planner.cpp) may answer queries without end
   // Per moving body, (variable, lever) for every active variable that
   // moves it, by variable: a step dq of the variable moves no point of the
   // body further than lever * |dq|.
@@ -509,7 +509,7 @@ struct CollisionChecker::Impl {
   // line bound's terms (line_at == epoch once they are for this query).
   std::vector<std::vector<std::size_t>> lever_order;
   std::vector<double> chain_speed, line_speed, line_accel;
-  std::vector<unsigned> line_at;
+  std::vector<std::uint64_t> line_at;
 
   bool is_allowed(int i, int j) const {
     return std::find(allowed.begin(), allowed.end(), std::make_pair(std::min(i, j), std::max(i, j))) != allowed.end();
