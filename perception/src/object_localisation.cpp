@@ -124,6 +124,12 @@ void check_doubt_options(const ObjectLocalisationOptions& o) {
 
 }  // namespace
 
+// A template this much longer than wide (horizontally) can slide along its
+// long side where the image does not show an end; each end must show this
+// many seen samples.
+constexpr double kElongated = 1.5;
+constexpr int kEndSeen = 4;
+
 FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_from_object, const api::StereoRig& rig, const PointCloud& cloud,
                        double tolerance_m) {
   if (!(tolerance_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "tolerance_m", std::to_string(tolerance_m), "must be > 0");
@@ -145,6 +151,17 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
     for (int v = 0; u >= 0 && u < cloud.width() && v < cloud.height() && !s.middle_shown; ++v) s.middle_shown = cloud.valid(u, v);
     s.middle_shown = s.middle_shown && px.y() >= 0 && px.y() <= cloud.height() - 1;
   }
+  // An elongated template's long horizontal axis (object frame), and its
+  // ends: the outer quarters along it.
+  Eigen::Vector2d lo(INFINITY, INFINITY), hi(-INFINITY, -INFINITY);
+  for (const auto& p : t.points) {
+    lo = lo.cwiseMin(p.head<2>());
+    hi = hi.cwiseMax(p.head<2>());
+  }
+  const Eigen::Vector2d extent = hi - lo;
+  const int axis = extent.x() >= extent.y() ? 0 : 1;
+  const bool elongated = extent[axis] >= kElongated * extent[1 - axis];
+  int end_seen[2] = {0, 0};
   for (std::size_t k = 0; k < t.points.size(); k += stride) {
     const Eigen::Vector3d p = table_from_object * t.points[k];
     if (p.z() < 0.005 || (table_from_object.linear() * t.normals[k]).dot(camera - p) <= 0) continue;
@@ -157,15 +174,21 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
     const double z = (left_from_table * cloud.point(u, v).cast<double>()).z();
     if (z < c.z() - tolerance_m) ++s.hidden;
     else if (z > c.z() + tolerance_m) ++s.through;
-    else ++s.seen;
+    else {
+      ++s.seen;
+      const double along = (t.points[k][axis] - lo[axis]) / extent[axis];
+      if (along < 0.25) ++end_seen[0];
+      if (along > 0.75) ++end_seen[1];
+    }
   }
+  s.ends_seen = !elongated || (end_seen[0] >= kEndSeen && end_seen[1] >= kEndSeen);
   return s;
 }
 
 LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& o) {
   check_doubt_options(o);
   if (s.through_fraction() > o.max_through_fraction) return LocationDoubt::kContradicted;
-  if (s.seen_fraction() < o.min_seen_fraction || !s.middle_shown) return LocationDoubt::kHidden;
+  if (s.seen_fraction() < o.min_seen_fraction || !s.middle_shown || !s.ends_seen) return LocationDoubt::kHidden;
   if (m.rmse_m > o.max_fit_rmse_m) return LocationDoubt::kLooseFit;
   return LocationDoubt::kNone;
 }

@@ -256,6 +256,61 @@ TEST(FitSupport, AFitWhoseMiddleTheDepthImageCannotShowIsInDoubt) {
   }
 }
 
+// A rice packet (a box 1.5 times longer than wide) whose end the image
+// does not show can slide along its long side or turn 90 degrees with a
+// good-looking fit: validation seeds 7045 (turned, 57.7 mm off) and 7156
+// (slid along the image border, 37.9 mm off) were sure. Each end (outer
+// quarter) must show seen samples (FitSupport::ends_seen).
+TEST(FitSupport, AnElongatedFitWhoseEndIsNotSeenIsInDoubt) {
+  const auto rig = sim::head_stereo_rig(280, 200);
+  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
+  const sim::StereoRenderer renderer(rig, cat);
+  const AttentionOptions attention;
+  PipelineOptions po;
+  po.depth = attention.depth;
+  po.table = attention.table;
+  po.update_map = false;
+  StereoPipeline pipeline(rig, po);
+  const TemplateMatcher matcher(cat.objects, attention.templates);
+  const std::size_t rice = cat.index_of("rice");
+  const ObjectLocalisationOptions o;
+  int wrong = 0, ends_unseen = 0;
+  for (const std::uint64_t seed : {7045u, 7156u}) {
+    sim::SceneSamplerOptions so;
+    so.occluder_probability = 0.5;
+    const auto scene = sim::sample_scene(cat, seed, so);
+    const auto f = renderer.render(scene, seed);
+    const auto frame = pipeline.process(f.left, f.right);
+    ASSERT_TRUE(frame) << frame.error().message;
+    const auto& cloud = frame.value().cloud;
+    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+      if (scene.objects[k].model != rice) continue;
+      // At the true pose of a packet the image shows whole, both ends are seen.
+      const auto at_truth = fit_support(matcher.templates()[rice], f.objects[k].table_from_object, rig, cloud, o.support_tolerance_m);
+      const auto truth = label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k));
+      for (const auto& r : frame.value().scene.objects) {
+        if (mask_iou(r.mask, truth) < 0.2) continue;
+        const auto m = fit_template(matcher, rice, r, frame.value().scene, cloud, rig, {});
+        ASSERT_TRUE(m.has_value());
+        const auto s = fit_support(matcher.templates()[rice], m->table_from_object, rig, cloud, o.support_tolerance_m);
+        const double err = (m->table_from_object.translation() - f.objects[k].table_from_object.translation()).head<2>().norm();
+        std::printf("seed %llu rice fit %.1f mm off, seen %.2f, through %.2f, ends seen %d (at the truth %d)\n",
+                    static_cast<unsigned long long>(seed), 1000 * err, s.seen_fraction(), s.through_fraction(), s.ends_seen ? 1 : 0,
+                    at_truth.ends_seen ? 1 : 0);
+        if (err > 0.02) {
+          ++wrong;
+          ends_unseen += !s.ends_seen;
+          EXPECT_NE(fit_doubt(*m, s, o), LocationDoubt::kNone) << "seed " << seed << ": sure and " << 1000 * err << " mm off";
+        } else if (at_truth.seen_fraction() > 0.9) {
+          EXPECT_TRUE(s.ends_seen) << "seed " << seed << ": a fit within 20 mm of a packet in full view";
+        }
+      }
+    }
+  }
+  EXPECT_GE(wrong, 1) << "the seeds no longer give a wrong fit: the test shows nothing";
+  EXPECT_GE(ends_unseen, 1);
+}
+
 TEST(PlaneHomography, MapsTheImageOfAPlanePointBackOntoIt) {
   const auto rig = sim::head_stereo_rig(280, 200);
   for (const double z : {0.0, 0.05, 0.1}) {

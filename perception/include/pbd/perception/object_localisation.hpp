@@ -137,6 +137,11 @@ struct FitSupport {
   /// object's middle is cut off (the image border, the stereo's blind
   /// columns) and the fit may slide along what the image cannot show.
   bool middle_shown = false;
+  /// For a template at least 1.5 times longer than wide horizontally (the
+  /// rice packet): whether both its ends (the outer quarters along its long
+  /// side) show a seen sample. Otherwise an end is hidden or off the image
+  /// and the fit may slide along the long side. Always true for others.
+  bool ends_seen = true;
   /// seen / facing (0 when nothing faces the camera).
   [[nodiscard]] double seen_fraction() const noexcept { return facing > 0 ? double(seen) / facing : 0.0; }
   /// through / facing (0 when nothing faces the camera).
@@ -150,7 +155,7 @@ struct FitSupport {
 enum class LocationDoubt {
   kNone = 0,          ///< a region won and the template fitted it well: trust the position
   kNoRegion = 1,      ///< no template fit (LocationSource::kImageVotes): the votes through eq. 4 only
-  kHidden = 2,        ///< under min_seen_fraction of the fitted template is seen (mostly hidden), or its middle is cut off (FitSupport::middle_shown)
+  kHidden = 2,        ///< under min_seen_fraction of the fitted template is seen (mostly hidden), its middle is cut off (FitSupport::middle_shown), or an elongated one's end is not seen (FitSupport::ends_seen)
   kContradicted = 3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
   kLooseFit = 4,      ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
   kRival = 5,         ///< another region as near in votes and colour lies away from it (rival_vote_tie, rival_colour_tie)
