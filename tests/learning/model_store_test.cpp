@@ -93,6 +93,16 @@ std::string file_bytes(const std::filesystem::path& p) {
   return ss.str();
 }
 
+// Every stored version, as "id@version id@version ...": what the change-token
+// tests compare.
+std::string contents(ModelStore& store) {
+  ModelFilter every;
+  every.all_versions = true;
+  std::string out;
+  for (const auto& m : store.list(every)) out += m.id + "@" + std::to_string(m.version) + " ";
+  return out;
+}
+
 // A fresh, empty database of one back end: a new SQLite file, or a new
 // PostgreSQL database on the shared server.
 class StoreTest : public ::testing::TestWithParam<std::string> {
@@ -497,13 +507,6 @@ TEST_F(PostgresTokenTest, ChangesWithEveryCommitAndNotWithReads) {
 TEST_F(PostgresTokenTest, EqualTokensMeanEqualContentsThroughListenerLoss) {
   auto writer = open_postgres_store(location_);
   auto reader = open_postgres_store(location_);
-  ModelFilter every;
-  every.all_versions = true;
-  const auto contents = [&] {
-    std::string out;
-    for (const auto& m : reader->list(every)) out += m.id + "@" + std::to_string(m.version) + " ";
-    return out;
-  };
   // Backend pids of this database's listening connections.
   const auto listeners = [&] {
     pqxx::connection c(location_);
@@ -520,7 +523,7 @@ TEST_F(PostgresTokenTest, EqualTokensMeanEqualContentsThroughListenerLoss) {
   int losses = 0;
   auto token = reader->change_token();
   for (int step = 0; step < 80; ++step) {
-    const std::string now = contents();
+    const std::string now = contents(*reader);
     if (token) {
       const auto [it, fresh] = seen.emplace(*token, now);
       if (!fresh) {
@@ -629,20 +632,13 @@ TEST_F(SqliteStoreTest, EqualChangeTokensMeanEqualContents) {
   // A connection that has read nothing yet does not know the file is in
   // WAL mode; its checkpoints would do nothing.
   ASSERT_EQ(sqlite3_exec(raw, "SELECT count(*) FROM models", nullptr, nullptr, nullptr), SQLITE_OK);
-  ModelFilter every;
-  every.all_versions = true;
-  const auto contents = [&] {
-    std::string out;
-    for (const auto& m : reader->list(every)) out += m.id + "@" + std::to_string(m.version) + " ";
-    return out;
-  };
   std::map<std::uint64_t, std::string> seen;
   std::mt19937 rng(17);
   int restarts = 0;
   for (int step = 0; step < 150; ++step) {
     const auto token = reader->change_token();
     ASSERT_TRUE(token.has_value()) << "no writer is committing";
-    const std::string now = contents();
+    const std::string now = contents(*reader);
     const auto [it, fresh] = seen.emplace(*token, now);
     if (!fresh) {
       EXPECT_EQ(it->second, now) << "step " << step << ": token " << *token << " came back with other contents";

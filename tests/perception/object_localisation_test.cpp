@@ -160,29 +160,44 @@ TEST(FitSupport, TellsASeenFitFromOneSeenThroughOrHidden) {
   EXPECT_EQ(code_of([&] { (void)fit_support(broken, beside, rig, cloud, 0.015); }), ErrorCode::kBadOption);
 }
 
+// What pbd-eval objects' validation and held-out scenes are seen with: the
+// head rig, the catalogue, the attention analysis's depth and table options
+// and templates; scenes sampled with a hand over half of them.
+struct EvalScenes {
+  api::StereoRig rig = sim::head_stereo_rig(280, 200);
+  api::ObjectCatalog cat = api::load_object_catalog(api::default_object_catalog_path());
+  sim::StereoRenderer renderer{rig, cat};
+  AttentionOptions attention;
+  StereoPipeline pipeline{rig, options(attention)};
+  TemplateMatcher matcher{cat.objects, attention.templates};
+  sim::SceneSamplerOptions so = sampler();
+
+  static PipelineOptions options(const AttentionOptions& a) {
+    PipelineOptions po;
+    po.depth = a.depth;
+    po.table = a.table;
+    po.update_map = false;
+    return po;
+  }
+  static sim::SceneSamplerOptions sampler() {
+    sim::SceneSamplerOptions o;
+    o.occluder_probability = 0.5;
+    return o;
+  }
+};
+
 // Oranges of validation scenes whose free (6-DOF) fit turned the sphere by
 // 30-37 degrees about its centre: a good-looking fit whose origin, the
 // centre of its foot, lay 21-24 mm off. Fitted upright, each lies within
 // 10 mm and stands straight.
 TEST(FitTemplate, FitsAnOrangeUprightSoItsFootStaysUnderIt) {
-  const auto rig = sim::head_stereo_rig(280, 200);
-  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
-  const sim::StereoRenderer renderer(rig, cat);
-  const AttentionOptions attention;
-  PipelineOptions po;
-  po.depth = attention.depth;
-  po.table = attention.table;
-  po.update_map = false;
-  StereoPipeline pipeline(rig, po);
-  const TemplateMatcher matcher(cat.objects, attention.templates);
-  const std::size_t orange = cat.index_of("orange");
-  sim::SceneSamplerOptions so;
-  so.occluder_probability = 0.5;  // as pbd-eval objects' held-out and validation scenes
+  EvalScenes e;
+  const std::size_t orange = e.cat.index_of("orange");
   int fitted = 0;
   for (const std::uint64_t seed : {7105, 7118, 7132}) {
-    const auto scene = sim::sample_scene(cat, seed, so);
-    const auto f = renderer.render(scene, seed);
-    const auto frame = pipeline.process(f.left, f.right);
+    const auto scene = sim::sample_scene(e.cat, seed, e.so);
+    const auto f = e.renderer.render(scene, seed);
+    const auto frame = e.pipeline.process(f.left, f.right);
     ASSERT_TRUE(frame) << frame.error().message;
     for (std::size_t k = 0; k < scene.objects.size(); ++k) {
       if (scene.objects[k].model != orange) continue;
@@ -194,7 +209,7 @@ TEST(FitTemplate, FitsAnOrangeUprightSoItsFootStaysUnderIt) {
         if (iou > best_iou) best_iou = iou, region = &r;
       }
       ASSERT_NE(region, nullptr) << "seed " << seed << ": no stereo region of the orange";
-      const auto m = fit_template(matcher, orange, *region, frame.value().scene, frame.value().cloud, rig, {});
+      const auto m = fit_template(e.matcher, orange, *region, frame.value().scene, frame.value().cloud, e.rig, {});
       ASSERT_TRUE(m.has_value());
       const Eigen::Vector3d at = m->table_from_object.translation(), real = f.objects[k].table_from_object.translation();
       EXPECT_LT((at - real).head<2>().norm(), 0.010) << "seed " << seed;
@@ -210,22 +225,11 @@ TEST(FitTemplate, FitsAnOrangeUprightSoItsFootStaysUnderIt) {
 // image cannot show it there) and looked sure, 142 mm off; its middle is
 // not shown, so it is in doubt.
 TEST(FitSupport, AFitWhoseMiddleTheDepthImageCannotShowIsInDoubt) {
-  const auto rig = sim::head_stereo_rig(280, 200);
-  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
-  const sim::StereoRenderer renderer(rig, cat);
-  const AttentionOptions attention;
-  PipelineOptions po;
-  po.depth = attention.depth;
-  po.table = attention.table;
-  po.update_map = false;
-  StereoPipeline pipeline(rig, po);
-  const TemplateMatcher matcher(cat.objects, attention.templates);
-  const std::size_t plate = cat.index_of("plate");
-  sim::SceneSamplerOptions so;
-  so.occluder_probability = 0.5;
-  const auto scene = sim::sample_scene(cat, 7080, so);
-  const auto f = renderer.render(scene, 7080);
-  const auto frame = pipeline.process(f.left, f.right);
+  EvalScenes e;
+  const std::size_t plate = e.cat.index_of("plate");
+  const auto scene = sim::sample_scene(e.cat, 7080, e.so);
+  const auto f = e.renderer.render(scene, 7080);
+  const auto frame = e.pipeline.process(f.left, f.right);
   ASSERT_TRUE(frame) << frame.error().message;
   const auto& cloud = frame.value().cloud;
   const ObjectLocalisationOptions o;
@@ -235,9 +239,9 @@ TEST(FitSupport, AFitWhoseMiddleTheDepthImageCannotShowIsInDoubt) {
     int fits = 0;
     for (const auto& r : frame.value().scene.objects) {
       if (mask_iou(r.mask, truth) < 0.2) continue;
-      const auto m = fit_template(matcher, plate, r, frame.value().scene, cloud, rig, {});
+      const auto m = fit_template(e.matcher, plate, r, frame.value().scene, cloud, e.rig, {});
       ASSERT_TRUE(m.has_value());
-      const auto s = fit_support(matcher.templates()[plate], m->table_from_object, rig, cloud, o.support_tolerance_m);
+      const auto s = fit_support(e.matcher.templates()[plate], m->table_from_object, e.rig, cloud, o.support_tolerance_m);
       const double err = (m->table_from_object.translation() - f.objects[k].table_from_object.translation()).head<2>().norm();
       std::printf("plate fit %.1f mm off, seen %.2f, through %.2f, middle shown %d\n", 1000 * err, s.seen_fraction(), s.through_fraction(),
                   s.middle_shown ? 1 : 0);
@@ -250,8 +254,8 @@ TEST(FitSupport, AFitWhoseMiddleTheDepthImageCannotShowIsInDoubt) {
   }
   // At the true pose of an object in full view the middle is shown.
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
-    if (scene.objects[k].model == cat.index_of("bottle")) {
-      EXPECT_TRUE(fit_support(matcher.templates()[scene.objects[k].model], f.objects[k].table_from_object, rig, cloud, o.support_tolerance_m).middle_shown);
+    if (scene.objects[k].model == e.cat.index_of("bottle")) {
+      EXPECT_TRUE(fit_support(e.matcher.templates()[scene.objects[k].model], f.objects[k].table_from_object, e.rig, cloud, o.support_tolerance_m).middle_shown);
     }
   }
 }
@@ -262,37 +266,26 @@ TEST(FitSupport, AFitWhoseMiddleTheDepthImageCannotShowIsInDoubt) {
 // (slid along the image border, 37.9 mm off) were sure. Each end (outer
 // quarter) must show seen samples (FitSupport::ends_seen).
 TEST(FitSupport, AnElongatedFitWhoseEndIsNotSeenIsInDoubt) {
-  const auto rig = sim::head_stereo_rig(280, 200);
-  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
-  const sim::StereoRenderer renderer(rig, cat);
-  const AttentionOptions attention;
-  PipelineOptions po;
-  po.depth = attention.depth;
-  po.table = attention.table;
-  po.update_map = false;
-  StereoPipeline pipeline(rig, po);
-  const TemplateMatcher matcher(cat.objects, attention.templates);
-  const std::size_t rice = cat.index_of("rice");
+  EvalScenes e;
+  const std::size_t rice = e.cat.index_of("rice");
   const ObjectLocalisationOptions o;
   int wrong = 0, ends_unseen = 0;
   for (const std::uint64_t seed : {7045u, 7156u}) {
-    sim::SceneSamplerOptions so;
-    so.occluder_probability = 0.5;
-    const auto scene = sim::sample_scene(cat, seed, so);
-    const auto f = renderer.render(scene, seed);
-    const auto frame = pipeline.process(f.left, f.right);
+    const auto scene = sim::sample_scene(e.cat, seed, e.so);
+    const auto f = e.renderer.render(scene, seed);
+    const auto frame = e.pipeline.process(f.left, f.right);
     ASSERT_TRUE(frame) << frame.error().message;
     const auto& cloud = frame.value().cloud;
     for (std::size_t k = 0; k < scene.objects.size(); ++k) {
       if (scene.objects[k].model != rice) continue;
       // At the true pose of a packet the image shows whole, both ends are seen.
-      const auto at_truth = fit_support(matcher.templates()[rice], f.objects[k].table_from_object, rig, cloud, o.support_tolerance_m);
+      const auto at_truth = fit_support(e.matcher.templates()[rice], f.objects[k].table_from_object, e.rig, cloud, o.support_tolerance_m);
       const auto truth = label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k));
       for (const auto& r : frame.value().scene.objects) {
         if (mask_iou(r.mask, truth) < 0.2) continue;
-        const auto m = fit_template(matcher, rice, r, frame.value().scene, cloud, rig, {});
+        const auto m = fit_template(e.matcher, rice, r, frame.value().scene, cloud, e.rig, {});
         ASSERT_TRUE(m.has_value());
-        const auto s = fit_support(matcher.templates()[rice], m->table_from_object, rig, cloud, o.support_tolerance_m);
+        const auto s = fit_support(e.matcher.templates()[rice], m->table_from_object, e.rig, cloud, o.support_tolerance_m);
         const double err = (m->table_from_object.translation() - f.objects[k].table_from_object.translation()).head<2>().norm();
         std::printf("seed %llu rice fit %.1f mm off, seen %.2f, through %.2f, ends seen %d (at the truth %d)\n",
                     static_cast<unsigned long long>(seed), 1000 * err, s.seen_fraction(), s.through_fraction(), s.ends_seen ? 1 : 0,
