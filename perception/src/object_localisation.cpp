@@ -342,10 +342,18 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     }
     best = std::max(best, peak[k]);
   }
-  double nearest = std::numeric_limits<double>::infinity();
+  // Of the regions whose votes tie, one recognised as another object
+  // (region_models' labels) loses to one that is not; then the nearest in
+  // colour wins.
+  auto other = [&](std::size_t k) {
+    const auto& l = region_models[k].label;
+    return !l.empty() && l != kUnknownLabel && l != object.label;
+  };
+  std::pair<bool, double> nearest{true, std::numeric_limits<double>::infinity()};
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     if (best <= 0 || peak[k] <= 0 || peak[k] < (1 - o.vote_tie) * best) continue;
-    if (colour[k] < nearest || out.region < 0) nearest = colour[k], out.region = static_cast<int>(k);
+    const std::pair<bool, double> key{other(k), colour[k]};
+    if (key < nearest || out.region < 0) nearest = key, out.region = static_cast<int>(k);
   }
   if (out.region < 0) {
     out.image = localise(votes, o.grow_fraction);
@@ -396,7 +404,9 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     out.support = fit_support(matcher.templates()[template_index], m->table_from_object, rig, cloud, o.support_tolerance_m);
     out.doubt = fit_doubt(*m, out.support, o);
     // Another region whose votes and colour come as close lies away from
-    // the fit: the colour model cannot tell which is the object.
+    // the fit: the colour model cannot tell which is the object (even when
+    // recognition names that region another object: on validation seed
+    // 7044 a cup's region was named so).
     const std::size_t w = static_cast<std::size_t>(out.region);
     for (std::size_t k = 0; k < scene.objects.size() && out.doubt == LocationDoubt::kNone; ++k) {
       if (k == w || peak[k] <= 0 || peak[k] < (1 - o.rival_vote_tie) * peak[w] || colour[k] > colour[w] + o.rival_colour_tie) continue;

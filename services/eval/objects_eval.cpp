@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 
 #include "pbd/perception/attention.hpp"
 #include "pbd/perception/calibration.hpp"
@@ -58,6 +59,7 @@ std::vector<double> quantiles(std::vector<double> v) {
 }
 
 ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
+  if (!o.pictures_dir.empty()) std::filesystem::create_directories(o.pictures_dir);
   const auto rig = sim::head_stereo_rig(o.width, o.height);
   const auto cat = api::load_object_catalog(api::default_object_catalog_path());
   const sim::StereoRenderer renderer(rig, cat);
@@ -156,41 +158,45 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
     const auto scene = sim::sample_scene(cat, seed, test_sampler);
     const auto f = renderer.render(scene, seed);
     const auto frame = pipeline.process(f.left, f.right);
-    const auto region_models =
+    auto region_models =
         frame.has_value() ? perception::describe_regions(f.left, frame.value().scene, palette) : std::vector<api::ObjectModel>{};
     const auto candidates = frame.has_value() ? perception::candidate_mask(frame.value().scene, o.width, o.height, o.localisation) : api::ImageGray8{};
-    if (o.stereo_regions) {
-      if (frame.has_value()) {
-        for (const auto& region : frame.value().scene.objects) {
-          double best = 0;
-          std::size_t best_model = 0;
-          for (std::size_t k = 0; k < scene.objects.size(); ++k) {
-            const double iou = perception::mask_iou(region.mask, perception::label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k)));
-            if (iou > best) best = iou, best_model = scene.objects[k].model;
-          }
-          std::string label = perception::kUnknownLabel;
-          try {
-            auto m = perception::describe_region(f.left, region.mask, palette);
-            if (o.shape && region.points >= 10) {
-              for (const auto& t : perception::shape_matches(shape_matcher, region, frame.value().scene, frame.value().cloud, rig, shape_fit)) {
-                m.shape_histogram.push_back(t.likelihood);
-              }
-              m.shape_templates = names;
+    // Each region recognised (shape + hue + CCH): locate_object() does not
+    // let a region recognised as another object win a tie of votes.
+    if (frame.has_value()) {
+      const auto& regions = frame.value().scene.objects;
+      for (std::size_t r = 0; r < regions.size(); ++r) {
+        const auto& region = regions[r];
+        std::string label = perception::kUnknownLabel;
+        try {
+          auto m = perception::describe_region(f.left, region.mask, palette);
+          if (o.shape && region.points >= 10) {
+            for (const auto& t : perception::shape_matches(shape_matcher, region, frame.value().scene, frame.value().cloud, rig, shape_fit)) {
+              m.shape_histogram.push_back(t.likelihood);
             }
-            label = rec.recognise(m).label;
-          } catch (const perception::PerceptionError&) {
-            // (a region with no pixel pair: unknown)
+            m.shape_templates = names;
           }
-          if (best < o.min_iou) {
-            ++res.region_unmatched;
-            if (label != perception::kUnknownLabel) ++res.region_unmatched_labelled;
-            continue;
-          }
-          ++res.region_views;
-          if (label == cat.objects[best_model].name) ++res.region_correct;
-          else if (label == perception::kUnknownLabel) ++res.region_unknown;
-          else ++res.region_wrong;
+          label = rec.recognise(m).label;
+        } catch (const perception::PerceptionError&) {
+          // (a region with no pixel pair: unknown)
         }
+        region_models[r].label = label;
+        if (!o.stereo_regions) continue;
+        double best = 0;
+        std::size_t best_model = 0;
+        for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+          const double iou = perception::mask_iou(region.mask, perception::label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k)));
+          if (iou > best) best = iou, best_model = scene.objects[k].model;
+        }
+        if (best < o.min_iou) {
+          ++res.region_unmatched;
+          if (label != perception::kUnknownLabel) ++res.region_unmatched_labelled;
+          continue;
+        }
+        ++res.region_views;
+        if (label == cat.objects[best_model].name) ++res.region_correct;
+        else if (label == perception::kUnknownLabel) ++res.region_unknown;
+        else ++res.region_wrong;
       }
     }
     for (const auto& [model, id] : visible(scene, f, o.min_pixels)) {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -117,6 +118,7 @@ double residual(const api::ImageRgb8& model, const api::ImageRgb8& scene, const 
 }  // namespace
 
 std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
+  if (!o.pictures_dir.empty()) std::filesystem::create_directories(o.pictures_dir);
   const std::string path = o.annotations.empty() ? api::default_data_dir() + "/photos/opencv_samples.json" : o.annotations;
   std::ifstream in(path);
   if (!in) throw api::InputError("annotations", path, "cannot be read");

@@ -186,6 +186,61 @@ struct EvalScenes {
   }
 };
 
+// Two cups, one colour: their regions tie in votes and colour. A region
+// recognised as another object (region_models' labels) loses the tie to
+// one that is not; a region named the object itself, or not recognised,
+// keeps it. Either way the other cup is a rival, so the position is in
+// doubt (recognition may have named a cup's region wrongly).
+TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
+  EvalScenes e;
+  sim::Scene scene;
+  for (const double x : {-0.12, 0.12}) {
+    sim::PlacedObject cup;
+    cup.model = e.cat.index_of("cup");
+    cup.pose.translation() = Eigen::Vector3d(x, 0.15, 0);
+    scene.objects.push_back(cup);
+  }
+  const auto model_frame = e.renderer.render(scene, 1);
+  const auto f = e.renderer.render(scene, 2);
+  const api::ImageGray8 all;
+  const auto palette = kmeans_palette({&model_frame.left}, {&all}, 10, 3);
+  const auto frame = e.pipeline.process(f.left, f.right);
+  ASSERT_TRUE(frame) << frame.error().message;
+  const auto& seg = frame.value().scene;
+  auto region_models = describe_regions(f.left, seg, palette);
+  auto object = describe_region(model_frame.left, label_mask(model_frame.ids, sim::kFirstObjectId), palette);
+  object.label = "cup";
+  const auto mask = candidate_mask(seg, f.left.width, f.left.height);
+  CchScanner scanner(palette, 10, ScanOptions{24, 24, 4});
+  scanner.set_image(f.left, &mask);
+  VoteMatrix votes;
+  scanner.votes(object.cch, votes);
+  const auto& cloud = frame.value().cloud;
+  // The cup nearest a position, by index into scene.objects.
+  auto cup_at = [&](const Eigen::Vector3d& p) {
+    const double d0 = (p - f.objects[0].table_from_object.translation()).head<2>().norm();
+    const double d1 = (p - f.objects[1].table_from_object.translation()).head<2>().norm();
+    EXPECT_LT(std::min(d0, d1), 0.02) << "placed on neither cup";
+    return d0 < d1 ? 0 : 1;
+  };
+
+  const auto plain = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
+  ASSERT_GE(plain.region, 0);
+  EXPECT_EQ(plain.doubt, LocationDoubt::kRival);
+  const int first = cup_at(plain.position);
+
+  region_models[static_cast<std::size_t>(plain.region)].label = "cup";
+  const auto named = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
+  EXPECT_EQ(named.region, plain.region);
+
+  region_models[static_cast<std::size_t>(plain.region)].label = "pack";
+  const auto other = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
+  ASSERT_GE(other.region, 0);
+  EXPECT_NE(other.region, plain.region);
+  EXPECT_EQ(cup_at(other.position), 1 - first);
+  EXPECT_EQ(other.doubt, LocationDoubt::kRival);
+}
+
 // Oranges of validation scenes whose free (6-DOF) fit turned the sphere by
 // 30-37 degrees about its centre: a good-looking fit whose origin, the
 // centre of its foot, lay 21-24 mm off. Fitted upright, each lies within

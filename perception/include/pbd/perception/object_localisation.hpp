@@ -12,7 +12,7 @@
 // object whose lower part the stereo lost) only when its colour is nearer
 // still (floating_colour_distance). Of those, the region holding the
 // strongest vote is the object's (regions whose votes come close compete on
-// colour); the votes localised inside it, through the screen-to-table
+// colour, and one recognised as another object loses); the votes localised inside it, through the screen-to-table
 // homography of eq. 4 at the object's mid-height, start 3D template
 // matching of the object's template against the region's points, which
 // gives the table position. Without a winning region the votes'
@@ -244,13 +244,16 @@ struct ObjectLocation {
 /// `template_index` of `matcher`) in one frame: `votes` is its CCH vote
 /// matrix over the frame's left image (scanned with candidate_mask(), or
 /// over the whole image), `scene` and `cloud` the frame's segmentation and
-/// organised cloud, `region_models` describe_regions() of the frame, `rig`
-/// the frame's rig. The winning region is, of the regions that may win
+/// organised cloud, `region_models` describe_regions() of the frame (each
+/// model's `label` what recognition made of its region, shape included:
+/// empty or kUnknownLabel when not recognised), `rig` the frame's rig. The winning region is, of the regions that may win
 /// (max_colour_distance, floating_colour_distance; never one whose lowest
 /// point is more than crop_margin_m above the template's top: the arm over
 /// the scene, whose foot is hidden too, is not the object), the one holding the
 /// strongest cell (a cell belongs to the region its window centre falls
-/// in), or among those within vote_tie of it the one nearest in colour;
+/// in), or among those within vote_tie of it the one nearest in colour of
+/// those not recognised as another object (a region labelled so loses the
+/// tie: another object of the object's colour lies beside the object);
 /// its template fit is redone over it joined with the regions that may win
 /// and reach into the fitted footprint (an object cut in two). The
 /// result's doubt says whether the position can be trusted (fit_doubt() of
