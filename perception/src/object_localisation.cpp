@@ -221,13 +221,15 @@ std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, cons
 
 std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
                                           const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
-                                          const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
+                                          const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o, bool extent_starts_too) {
   check_fit(matcher, template_index, o);
   check_mask(region.mask, cloud, "region.mask");
   const auto [top, radius] = template_size(matcher.templates()[template_index]);
   std::vector<Eigen::Vector3d> all = starts;
-  const auto extent_starts = region_starts(region, scene, radius);
-  all.insert(all.end(), extent_starts.begin(), extent_starts.end());
+  if (extent_starts_too) {
+    const auto extent_starts = region_starts(region, scene, radius);
+    all.insert(all.end(), extent_starts.begin(), extent_starts.end());
+  }
   std::vector<Eigen::Vector3d> points, near;
   detail::region_points(cloud, region, std::numeric_limits<std::size_t>::max(), points);
   const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
@@ -305,6 +307,10 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     throw PerceptionError(ErrorCode::kBadOption, "floating_colour_distance", std::to_string(o.floating_colour_distance), "must be >= 0");
   }
   check_doubt_options(o);
+  if (!(o.slide_start > 0 && o.slide_start <= 1)) {
+    throw PerceptionError(ErrorCode::kBadOption, "slide_start", std::to_string(o.slide_start), "must be in (0, 1]");
+  }
+  if (!(o.slide_gain >= 0)) throw PerceptionError(ErrorCode::kBadOption, "slide_gain", std::to_string(o.slide_gain), "must be >= 0 (infinity: no search)");
   if (region_models.size() != scene.objects.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
@@ -378,8 +384,8 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   // a fit of one part may slide along where the other is: the regions that
   // may win and reach into the fitted footprint join the winner's and the
   // template is fitted again over them.
+  ObjectRegion joined = region;
   if (m) {
-    ObjectRegion joined = region;
     bool any = false;
     for (std::size_t k = 0; k < scene.objects.size(); ++k) {
       const auto& r = scene.objects[k];
@@ -397,12 +403,39 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     }
   }
   if (m) {
+    const auto& t = matcher.templates()[template_index];
     out.source = LocationSource::kRegionTemplate;
+    out.support = fit_support(t, m->table_from_object, rig, cloud, o.support_tolerance_m);
+    out.doubt = fit_doubt(*m, out.support, o);
+    // A fit may slide along the object, most where the region merges it
+    // with a neighbour, to where more of the template is hidden or seen
+    // through: started slide_start of a footprint radius off along each of
+    // its axes, a fit within a radius of it that the depth image bears out
+    // clearly better (seen minus seen-through fraction slide_gain higher,
+    // over at least half as many facing samples, no looser) replaces it. Picking the best of five
+    // inflates that score, so the first fit's doubt, if any, stays.
+    const Eigen::Isometry3d first = m->table_from_object;
+    double best_score = out.support.seen_fraction() - out.support.through_fraction() + o.slide_gain;
+    const double loosest = std::max(o.max_fit_rmse_m, m->rmse_m);
+    for (int axis = 0; axis < 2 && std::isfinite(o.slide_gain); ++axis) {
+      for (const double sign : {-1.0, 1.0}) {
+        const Eigen::Vector3d d = first.linear().col(axis) * (sign * o.slide_start * radius);
+        const auto f = fit_template(matcher, template_index, joined, scene, cloud, rig,
+                                    {detail::on_plane(scene.table, (first.translation() + d).head<2>())}, o, false);
+        if (!f || f->rmse_m > loosest || (f->table_from_object.translation() - first.translation()).head<2>().norm() > radius) continue;
+        const auto sf = fit_support(t, f->table_from_object, rig, cloud, o.support_tolerance_m);
+        if (2 * sf.facing < out.support.facing || sf.seen_fraction() - sf.through_fraction() <= best_score) continue;
+        best_score = sf.seen_fraction() - sf.through_fraction(), m = f;
+      }
+    }
+    if (!m->table_from_object.isApprox(first)) {
+      const auto s = fit_support(t, m->table_from_object, rig, cloud, o.support_tolerance_m);
+      if (out.doubt == LocationDoubt::kNone) out.doubt = fit_doubt(*m, s, o);
+      out.support = s;
+    }
     out.position = m->table_from_object.translation();
     const Eigen::Matrix3d rot = m->table_from_object.linear();
     out.yaw = std::atan2(rot(1, 0), rot(0, 0));
-    out.support = fit_support(matcher.templates()[template_index], m->table_from_object, rig, cloud, o.support_tolerance_m);
-    out.doubt = fit_doubt(*m, out.support, o);
     // Another region whose votes and colour come as close lies away from
     // the fit: the colour model cannot tell which is the object (even when
     // recognition names that region another object: on validation seed

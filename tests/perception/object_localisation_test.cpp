@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "pbd/perception/attention.hpp"
 #include "pbd/perception/error.hpp"
 #include "pbd/perception/evaluation.hpp"
@@ -88,7 +90,7 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, bad); }),
             ErrorCode::kBadOption);
   for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::max_colour_distance, &ObjectLocalisationOptions::floating_colour_distance,
-                                                   &ObjectLocalisationOptions::rival_colour_tie}) {
+                                                   &ObjectLocalisationOptions::rival_colour_tie, &ObjectLocalisationOptions::slide_gain}) {
     ObjectLocalisationOptions negative;
     negative.*field = -0.1;
     EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, negative); }),
@@ -97,7 +99,7 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   EXPECT_EQ(code_of([&] { (void)candidate_mask(seg, 10, 10); }), ErrorCode::kImageSize);
   for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::support_tolerance_m, &ObjectLocalisationOptions::min_seen_fraction,
                                                    &ObjectLocalisationOptions::max_through_fraction, &ObjectLocalisationOptions::max_fit_rmse_m,
-                                                   &ObjectLocalisationOptions::rival_vote_tie}) {
+                                                   &ObjectLocalisationOptions::rival_vote_tie, &ObjectLocalisationOptions::slide_start}) {
     ObjectLocalisationOptions out_of_range;
     out_of_range.*field = field == &ObjectLocalisationOptions::support_tolerance_m || field == &ObjectLocalisationOptions::max_fit_rmse_m ? 0.0 : 1.5;
     EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, out_of_range); }),
@@ -239,6 +241,49 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   EXPECT_NE(other.region, plain.region);
   EXPECT_EQ(cup_at(other.position), 1 - first);
   EXPECT_EQ(other.doubt, LocationDoubt::kRival);
+}
+
+// Validation views (seeds 7024, 7077, 7078) whose fit slid 40-50 mm along a region that merged the
+// object with a neighbour: started half a footprint radius off, a fit the
+// depth image bears out better lies within 20 mm of the truth. The first
+// fit's doubt stays (the search must not make a doubtful view sure).
+TEST(LocateObject, AFitSlidAlongAMergedRegionIsFoundAgain) {
+  EvalScenes e;
+  ObjectLocalisationOptions no_search;
+  no_search.slide_gain = std::numeric_limits<double>::infinity();
+  int slid = 0;
+  for (const auto& [seed, label] : {std::pair<std::uint64_t, const char*>{7024, "rice"}, {7077, "dish"}, {7078, "rice"}}) {
+    const auto scene = sim::sample_scene(e.cat, seed, e.so);
+    const auto model_frame = e.renderer.render(scene, seed + 1);  // the models' view: other noise
+    const auto f = e.renderer.render(scene, seed);
+    const api::ImageGray8 all;
+    const auto palette = kmeans_palette({&model_frame.left}, {&all}, 10, 3);
+    const auto frame = e.pipeline.process(f.left, f.right);
+    ASSERT_TRUE(frame) << frame.error().message;
+    const auto& seg = frame.value().scene;
+    const auto region_models = describe_regions(f.left, seg, palette);
+    const auto mask = candidate_mask(seg, f.left.width, f.left.height);
+    CchScanner scanner(palette, 10, ScanOptions{24, 24, 4});
+    scanner.set_image(f.left, &mask);
+    VoteMatrix votes;
+    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+      if (scene.objects[k].model != e.cat.index_of(label)) continue;
+      auto object = describe_region(model_frame.left, label_mask(model_frame.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k)), palette);
+      object.label = label;
+      scanner.votes(object.cch, votes);
+      const auto before = locate_object(votes, object, seg, region_models, frame.value().cloud, e.rig, e.matcher, scene.objects[k].model, no_search);
+      const auto after = locate_object(votes, object, seg, region_models, frame.value().cloud, e.rig, e.matcher, scene.objects[k].model);
+      const Eigen::Vector2d truth = f.objects[k].table_from_object.translation().head<2>();
+      const double e0 = (before.position.head<2>() - truth).norm(), e1 = (after.position.head<2>() - truth).norm();
+      std::printf("seed %llu %s: %.1f mm off without the search, %.1f mm with it\n", static_cast<unsigned long long>(seed), label, 1000 * e0, 1000 * e1);
+      if (e0 > 0.02 && e1 <= 0.02) ++slid;
+      EXPECT_LE(e1, std::max(e0, 0.02)) << "seed " << seed;
+      if (!before.sure()) {
+        EXPECT_EQ(after.doubt, before.doubt) << "seed " << seed;
+      }
+    }
+  }
+  EXPECT_EQ(slid, 3);
 }
 
 // Oranges of validation scenes whose free (6-DOF) fit turned the sphere by

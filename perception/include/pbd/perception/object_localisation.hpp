@@ -97,6 +97,16 @@ struct ObjectLocalisationOptions {
   /// (1 wrong view of 31 flagged, 1 right one).
   double rival_vote_tie = 0.10;
   double rival_colour_tie = 0.005;
+  /// locate_object()'s search for a fit slid along the object (most where
+  /// the region merges it with a neighbour): fits started this fraction of
+  /// the footprint radius off the first one along each of its axes, in (0, 1] ...
+  double slide_start = 0.5;
+  /// ... replace it when one within a footprint radius of it, no looser
+  /// (RMSE within max_fit_rmse_m or the first's) and over at least half as
+  /// many facing samples, has a seen minus seen-through fraction
+  /// (FitSupport) this much higher; >= 0, infinity: no search. Both chosen
+  /// on validation seeds 7000-7159 (0.3 and 0.05 did no better).
+  double slide_gain = 0.1;
   RecognitionOptions distance;  ///< weights of model_distance()
   int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
 };
@@ -165,7 +175,10 @@ enum class LocationDoubt {
 struct ObjectLocation {
   LocationSource source = LocationSource::kImageVotes;
   LocationDoubt doubt = LocationDoubt::kNoRegion;  ///< kNone only for a well-supported template fit
-  FitSupport support;              ///< of the template at the position (kRegionTemplate), else empty
+  /// Of the template at the position (kRegionTemplate), else empty. A fit
+  /// that replaced a first fit in doubt keeps that doubt (locate_object()),
+  /// so the support may look better than the doubt says.
+  FitSupport support;
   /// True when the position can be trusted (doubt == kNone).
   [[nodiscard]] bool sure() const noexcept { return doubt == LocationDoubt::kNone; }
   int region = -1;                 ///< index of the winning region in TableScene::objects, -1 for none
@@ -181,9 +194,9 @@ struct ObjectLocation {
 /// `upright`; a free tilt let a sphere's fit turn its origin, the centre
 /// of its foot, 20-30 mm off) to the points of `region`
 /// (of `scene`, over `cloud`, from `rig`): started at each of `starts`
-/// (table frame, m), the middle of the region's extent and, for a region
-/// narrower than the template's footprint, with the footprint flush with
-/// each side of it; each time given only the region's points within the
+/// (table frame, m) and, with `extent_starts_too`, the middle of the
+/// region's extent and, for a region narrower than the template's
+/// footprint, with the footprint flush with each side of it; each time given only the region's points within the
 /// footprint radius + crop_margin_m of the start and at most crop_margin_m
 /// above the template's top, and with template points the depth image
 /// could not show (detail: outside it, no depth, behind something nearer
@@ -195,7 +208,8 @@ struct ObjectLocation {
 /// kBadOption for a bad index or options, kImageSize for a mask not the cloud's size.
 [[nodiscard]] std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
                                                         const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
-                                                        const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {});
+                                                        const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {},
+                                                        bool extent_starts_too = true);
 
 /// How the depth image of `cloud` (organised, from `rig`'s left camera)
 /// bears out template `t` at `table_from_object` (table frame): of about
@@ -255,7 +269,11 @@ struct ObjectLocation {
 /// those not recognised as another object (a region labelled so loses the
 /// tie: another object of the object's colour lies beside the object);
 /// its template fit is redone over it joined with the regions that may win
-/// and reach into the fitted footprint (an object cut in two). The
+/// and reach into the fitted footprint (an object cut in two), then again
+/// from slide_start of a footprint radius off along each of the fit's
+/// axes: a fit that the depth image bears out clearly better (slide_gain)
+/// replaces it (a fit slid along a merged region), keeping the first
+/// fit's doubt. The
 /// result's doubt says whether the position can be trusted (fit_doubt() of
 /// the template fit, then kRival; kNoRegion without a fit).
 /// Throws PerceptionError kBadOption for an empty vote matrix,
