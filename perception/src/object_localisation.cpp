@@ -310,6 +310,7 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   if (!(o.slide_start > 0 && o.slide_start <= 1)) {
     throw PerceptionError(ErrorCode::kBadOption, "slide_start", std::to_string(o.slide_start), "must be in (0, 1]");
   }
+  if (!(o.ambiguity_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "ambiguity_m", std::to_string(o.ambiguity_m), "must be > 0");
   if (!(o.slide_gain >= 0)) throw PerceptionError(ErrorCode::kBadOption, "slide_gain", std::to_string(o.slide_gain), "must be >= 0 (infinity: no search)");
   if (region_models.size() != scene.objects.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
@@ -413,10 +414,12 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     // its axes, a fit within a radius of it that the depth image bears out
     // clearly better (seen minus seen-through fraction slide_gain higher,
     // over at least half as many facing samples, no looser) replaces it. Picking the best of five
-    // inflates that score, so the first fit's doubt, if any, stays.
+    // inflates that score, so the first fit's doubt, if any, stays. A
+    // search fit as good away from the result leaves it ambiguous.
     const Eigen::Isometry3d first = m->table_from_object;
     double best_score = out.support.seen_fraction() - out.support.through_fraction() + o.slide_gain;
     const double loosest = std::max(o.max_fit_rmse_m, m->rmse_m);
+    std::vector<std::pair<Eigen::Vector2d, double>> others;  // each fit found: position, score
     for (int axis = 0; axis < 2 && std::isfinite(o.slide_gain); ++axis) {
       for (const double sign : {-1.0, 1.0}) {
         const Eigen::Vector3d d = first.linear().col(axis) * (sign * o.slide_start * radius);
@@ -424,14 +427,24 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
                                     {detail::on_plane(scene.table, (first.translation() + d).head<2>())}, o, false);
         if (!f || f->rmse_m > loosest || (f->table_from_object.translation() - first.translation()).head<2>().norm() > radius) continue;
         const auto sf = fit_support(t, f->table_from_object, rig, cloud, o.support_tolerance_m);
-        if (2 * sf.facing < out.support.facing || sf.seen_fraction() - sf.through_fraction() <= best_score) continue;
-        best_score = sf.seen_fraction() - sf.through_fraction(), m = f;
+        if (2 * sf.facing < out.support.facing) continue;
+        const double score = sf.seen_fraction() - sf.through_fraction();
+        others.emplace_back(f->table_from_object.translation().head<2>(), score);
+        if (score > best_score) best_score = score, m = f;
       }
     }
     if (!m->table_from_object.isApprox(first)) {
       const auto s = fit_support(t, m->table_from_object, rig, cloud, o.support_tolerance_m);
       if (out.doubt == LocationDoubt::kNone) out.doubt = fit_doubt(*m, s, o);
       out.support = s;
+    }
+    // Another of those fits, away from this one, that the image bears out
+    // as well: what is seen does not fix the position.
+    const double score = out.support.seen_fraction() - out.support.through_fraction();
+    for (const auto& [at, other_score] : others) {
+      if (out.doubt == LocationDoubt::kNone && other_score >= score && (at - m->table_from_object.translation().head<2>()).norm() > o.ambiguity_m) {
+        out.doubt = LocationDoubt::kAmbiguous;
+      }
     }
     out.position = m->table_from_object.translation();
     const Eigen::Matrix3d rot = m->table_from_object.linear();

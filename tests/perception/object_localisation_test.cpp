@@ -99,9 +99,12 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   EXPECT_EQ(code_of([&] { (void)candidate_mask(seg, 10, 10); }), ErrorCode::kImageSize);
   for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::support_tolerance_m, &ObjectLocalisationOptions::min_seen_fraction,
                                                    &ObjectLocalisationOptions::max_through_fraction, &ObjectLocalisationOptions::max_fit_rmse_m,
-                                                   &ObjectLocalisationOptions::rival_vote_tie, &ObjectLocalisationOptions::slide_start}) {
+                                                   &ObjectLocalisationOptions::rival_vote_tie, &ObjectLocalisationOptions::slide_start,
+                                                   &ObjectLocalisationOptions::ambiguity_m}) {
     ObjectLocalisationOptions out_of_range;
-    out_of_range.*field = field == &ObjectLocalisationOptions::support_tolerance_m || field == &ObjectLocalisationOptions::max_fit_rmse_m ? 0.0 : 1.5;
+    const bool positive = field == &ObjectLocalisationOptions::support_tolerance_m || field == &ObjectLocalisationOptions::max_fit_rmse_m ||
+                          field == &ObjectLocalisationOptions::ambiguity_m;
+    out_of_range.*field = positive ? 0.0 : 1.5;
     EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, out_of_range); }),
               ErrorCode::kBadOption);
   }
@@ -243,47 +246,82 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   EXPECT_EQ(other.doubt, LocationDoubt::kRival);
 }
 
-// Validation views (seeds 7024, 7077, 7078) whose fit slid 40-50 mm along a region that merged the
-// object with a neighbour: started half a footprint radius off, a fit the
-// depth image bears out better lies within 20 mm of the truth. The first
-// fit's doubt stays (the search must not make a doubtful view sure).
+// Each `label` object of the scene of `seed` (EvalScenes' sampler) located
+// with each of `options`, its colour model from another render of the scene
+// (other noise): per object, the locations and the true position.
+struct Located {
+  std::vector<ObjectLocation> at;  ///< one per option set
+  Eigen::Vector2d truth;           ///< table frame, m
+};
+std::vector<Located> locate_each(EvalScenes& e, std::uint64_t seed, const char* label, const std::vector<ObjectLocalisationOptions>& options) {
+  const auto scene = sim::sample_scene(e.cat, seed, e.so);
+  const auto model_frame = e.renderer.render(scene, seed + 1);
+  const auto f = e.renderer.render(scene, seed);
+  const api::ImageGray8 all;
+  const auto palette = kmeans_palette({&model_frame.left}, {&all}, 10, 3);
+  const auto frame = e.pipeline.process(f.left, f.right);
+  std::vector<Located> out;
+  EXPECT_TRUE(frame) << frame.error().message;
+  if (!frame) return out;
+  const auto& seg = frame.value().scene;
+  const auto region_models = describe_regions(f.left, seg, palette);
+  const auto mask = candidate_mask(seg, f.left.width, f.left.height);
+  CchScanner scanner(palette, 10, ScanOptions{24, 24, 4});
+  scanner.set_image(f.left, &mask);
+  VoteMatrix votes;
+  for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+    if (scene.objects[k].model != e.cat.index_of(label)) continue;
+    auto object = describe_region(model_frame.left, label_mask(model_frame.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k)), palette);
+    object.label = label;
+    scanner.votes(object.cch, votes);
+    Located l;
+    for (const auto& o : options) l.at.push_back(locate_object(votes, object, seg, region_models, frame.value().cloud, e.rig, e.matcher, scene.objects[k].model, o));
+    l.truth = f.objects[k].table_from_object.translation().head<2>();
+    out.push_back(std::move(l));
+  }
+  return out;
+}
+
+// Validation views (seeds 7024, 7077, 7078) whose fit slid 40-50 mm along
+// a region that merged the object with a neighbour: started half a
+// footprint radius off, a fit the depth image bears out better lies within
+// 20 mm of the truth. The first fit's doubt stays (the search must not
+// make a doubtful view sure).
 TEST(LocateObject, AFitSlidAlongAMergedRegionIsFoundAgain) {
   EvalScenes e;
   ObjectLocalisationOptions no_search;
   no_search.slide_gain = std::numeric_limits<double>::infinity();
   int slid = 0;
   for (const auto& [seed, label] : {std::pair<std::uint64_t, const char*>{7024, "rice"}, {7077, "dish"}, {7078, "rice"}}) {
-    const auto scene = sim::sample_scene(e.cat, seed, e.so);
-    const auto model_frame = e.renderer.render(scene, seed + 1);  // the models' view: other noise
-    const auto f = e.renderer.render(scene, seed);
-    const api::ImageGray8 all;
-    const auto palette = kmeans_palette({&model_frame.left}, {&all}, 10, 3);
-    const auto frame = e.pipeline.process(f.left, f.right);
-    ASSERT_TRUE(frame) << frame.error().message;
-    const auto& seg = frame.value().scene;
-    const auto region_models = describe_regions(f.left, seg, palette);
-    const auto mask = candidate_mask(seg, f.left.width, f.left.height);
-    CchScanner scanner(palette, 10, ScanOptions{24, 24, 4});
-    scanner.set_image(f.left, &mask);
-    VoteMatrix votes;
-    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
-      if (scene.objects[k].model != e.cat.index_of(label)) continue;
-      auto object = describe_region(model_frame.left, label_mask(model_frame.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k)), palette);
-      object.label = label;
-      scanner.votes(object.cch, votes);
-      const auto before = locate_object(votes, object, seg, region_models, frame.value().cloud, e.rig, e.matcher, scene.objects[k].model, no_search);
-      const auto after = locate_object(votes, object, seg, region_models, frame.value().cloud, e.rig, e.matcher, scene.objects[k].model);
-      const Eigen::Vector2d truth = f.objects[k].table_from_object.translation().head<2>();
-      const double e0 = (before.position.head<2>() - truth).norm(), e1 = (after.position.head<2>() - truth).norm();
+    for (const auto& l : locate_each(e, seed, label, {no_search, {}})) {
+      const double e0 = (l.at[0].position.head<2>() - l.truth).norm(), e1 = (l.at[1].position.head<2>() - l.truth).norm();
       std::printf("seed %llu %s: %.1f mm off without the search, %.1f mm with it\n", static_cast<unsigned long long>(seed), label, 1000 * e0, 1000 * e1);
       if (e0 > 0.02 && e1 <= 0.02) ++slid;
       EXPECT_LE(e1, std::max(e0, 0.02)) << "seed " << seed;
-      if (!before.sure()) {
-        EXPECT_EQ(after.doubt, before.doubt) << "seed " << seed;
+      if (!l.at[0].sure()) {
+        EXPECT_EQ(l.at[1].doubt, l.at[0].doubt) << "seed " << seed;
       }
     }
   }
   EXPECT_EQ(slid, 3);
+}
+
+// Seed 9154 (an earlier held-out set): a plate whose right side the pack
+// hides. Its fit slides 28 mm along what is hidden and looked sure; a fit
+// of the slide search 44 mm away looks as good, so it is ambiguous.
+TEST(LocateObject, APlateThatSlidesWithAsGoodALookIsAmbiguous) {
+  EvalScenes e;
+  ObjectLocalisationOptions unchecked;
+  unchecked.ambiguity_m = 1e9;
+  const auto located = locate_each(e, 9154, "plate", {unchecked, {}});
+  ASSERT_EQ(located.size(), 1u);
+  const auto& l = located[0];
+  const double err = (l.at[1].position.head<2>() - l.truth).norm();
+  std::printf("plate %.1f mm off, %s\n", 1000 * err, l.at[0].sure() ? "sure unchecked" : "in doubt unchecked");
+  EXPECT_TRUE(l.at[0].sure());
+  EXPECT_GT(err, 0.02);
+  EXPECT_EQ(l.at[1].doubt, LocationDoubt::kAmbiguous);
+  EXPECT_TRUE(l.at[1].position.isApprox(l.at[0].position));
 }
 
 // Oranges of validation scenes whose free (6-DOF) fit turned the sphere by

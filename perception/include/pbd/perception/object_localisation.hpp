@@ -107,6 +107,13 @@ struct ObjectLocalisationOptions {
   /// (FitSupport) this much higher; >= 0, infinity: no search. Both chosen
   /// on validation seeds 7000-7159 (0.3 and 0.05 did no better).
   double slide_gain = 0.1;
+  /// ... and a fit of that search (with those limits, whatever its gain)
+  /// farther than this from the result, that the depth image bears out at
+  /// least as well, leaves the position ambiguous (LocationDoubt::kAmbiguous):
+  /// a flat disc whose sides are hidden slides 30-50 mm with as good a
+  /// look, m (> 0). On validation seeds 7000-7159 it flagged 4 of 660
+  /// views that were sure and right.
+  double ambiguity_m = 0.02;
   RecognitionOptions distance;  ///< weights of model_distance()
   int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
 };
@@ -169,6 +176,7 @@ enum class LocationDoubt {
   kContradicted = 3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
   kLooseFit = 4,      ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
   kRival = 5,         ///< another region as near in votes and colour lies away from it (rival_vote_tie, rival_colour_tie)
+  kAmbiguous = 6,     ///< another fit of the slide search, over ambiguity_m away, is borne out as well (ObjectLocalisationOptions::ambiguity_m)
 };
 
 /// A localised object.
@@ -273,9 +281,9 @@ struct ObjectLocation {
 /// from slide_start of a footprint radius off along each of the fit's
 /// axes: a fit that the depth image bears out clearly better (slide_gain)
 /// replaces it (a fit slid along a merged region), keeping the first
-/// fit's doubt. The
+/// fit's doubt; one as good farther than ambiguity_m leaves it kAmbiguous. The
 /// result's doubt says whether the position can be trusted (fit_doubt() of
-/// the template fit, then kRival; kNoRegion without a fit).
+/// the template fit, then kAmbiguous, then kRival; kNoRegion without a fit).
 /// Throws PerceptionError kBadOption for an empty vote matrix,
 /// options out of range, a bad template index or region_models not one per
 /// region, kImageSize when the cloud and the region masks differ in size.
