@@ -122,6 +122,14 @@ void check_doubt_options(const ObjectLocalisationOptions& o) {
   if (!(o.rival_colour_tie >= 0)) throw PerceptionError(ErrorCode::kBadOption, "rival_colour_tie", std::to_string(o.rival_colour_tie), "must be >= 0");
 }
 
+void check_slide_options(const ObjectLocalisationOptions& o) {
+  if (!(o.slide_start > 0 && o.slide_start <= 1)) {
+    throw PerceptionError(ErrorCode::kBadOption, "slide_start", std::to_string(o.slide_start), "must be in (0, 1]");
+  }
+  if (!(o.ambiguity_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "ambiguity_m", std::to_string(o.ambiguity_m), "must be > 0");
+  if (!(o.slide_gain >= 0)) throw PerceptionError(ErrorCode::kBadOption, "slide_gain", std::to_string(o.slide_gain), "must be >= 0 (infinity: no search)");
+}
+
 }  // namespace
 
 // A template this much longer than wide (horizontally) can slide along its
@@ -261,6 +269,51 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
   return best;
 }
 
+SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region, const TableScene& scene,
+                      const PointCloud& cloud, const api::StereoRig& rig, const TemplateMatch& first, const ObjectLocalisationOptions& o) {
+  check_fit(matcher, template_index, o);
+  check_doubt_options(o);
+  check_slide_options(o);
+  const auto& t = matcher.templates()[template_index];
+  const double radius = template_size(t).second;
+  SettledFit out{first, fit_support(t, first.table_from_object, rig, cloud, o.support_tolerance_m), LocationDoubt::kNone};
+  out.doubt = fit_doubt(first, out.support, o);
+  // A fit may slide along the object, most where the region merges it with
+  // a neighbour, to where more of the template is hidden or seen through.
+  // Picking the best of five inflates the score, so the first fit's doubt,
+  // if any, stays; a search fit as good away from the result leaves it
+  // ambiguous.
+  const Eigen::Isometry3d& pose = first.table_from_object;
+  double best_score = out.support.seen_fraction() - out.support.through_fraction() + o.slide_gain;
+  const double loosest = std::max(o.max_fit_rmse_m, first.rmse_m);
+  std::vector<std::pair<Eigen::Vector2d, double>> found;  // each search fit: position, score
+  FitSupport best_support = out.support;
+  for (int axis = 0; axis < 2 && std::isfinite(o.slide_gain); ++axis) {
+    for (const double sign : {-1.0, 1.0}) {
+      const Eigen::Vector3d d = pose.linear().col(axis) * (sign * o.slide_start * radius);
+      const auto f =
+          fit_template(matcher, template_index, region, scene, cloud, rig, {detail::on_plane(scene.table, (pose.translation() + d).head<2>())}, o, false);
+      if (!f || f->rmse_m > loosest || (f->table_from_object.translation() - pose.translation()).head<2>().norm() > radius) continue;
+      const auto sf = fit_support(t, f->table_from_object, rig, cloud, o.support_tolerance_m);
+      if (2 * sf.facing < out.support.facing) continue;
+      const double score = sf.seen_fraction() - sf.through_fraction();
+      found.emplace_back(f->table_from_object.translation().head<2>(), score);
+      if (score > best_score) best_score = score, out.match = *f, best_support = sf;
+    }
+  }
+  if (!out.match.table_from_object.isApprox(pose)) {
+    if (out.doubt == LocationDoubt::kNone) out.doubt = fit_doubt(out.match, best_support, o);
+    out.support = best_support;
+  }
+  const double score = out.support.seen_fraction() - out.support.through_fraction();
+  for (const auto& [at, other_score] : found) {
+    if (out.doubt == LocationDoubt::kNone && other_score >= score && (at - out.match.table_from_object.translation().head<2>()).norm() > o.ambiguity_m) {
+      out.doubt = LocationDoubt::kAmbiguous;
+    }
+  }
+  return out;
+}
+
 std::vector<TemplateMatch> shape_matches(const TemplateMatcher& matcher, const ObjectRegion& region, const TableScene& scene,
                                          const PointCloud& cloud, const api::StereoRig& rig, const ObjectLocalisationOptions& o) {
   check_fit(matcher, 0, o);
@@ -307,11 +360,7 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     throw PerceptionError(ErrorCode::kBadOption, "floating_colour_distance", std::to_string(o.floating_colour_distance), "must be >= 0");
   }
   check_doubt_options(o);
-  if (!(o.slide_start > 0 && o.slide_start <= 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "slide_start", std::to_string(o.slide_start), "must be in (0, 1]");
-  }
-  if (!(o.ambiguity_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "ambiguity_m", std::to_string(o.ambiguity_m), "must be > 0");
-  if (!(o.slide_gain >= 0)) throw PerceptionError(ErrorCode::kBadOption, "slide_gain", std::to_string(o.slide_gain), "must be >= 0 (infinity: no search)");
+  check_slide_options(o);
   if (region_models.size() != scene.objects.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
@@ -404,48 +453,11 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     }
   }
   if (m) {
-    const auto& t = matcher.templates()[template_index];
+    const auto settled = settle_fit(matcher, template_index, joined, scene, cloud, rig, *m, o);
     out.source = LocationSource::kRegionTemplate;
-    out.support = fit_support(t, m->table_from_object, rig, cloud, o.support_tolerance_m);
-    out.doubt = fit_doubt(*m, out.support, o);
-    // A fit may slide along the object, most where the region merges it
-    // with a neighbour, to where more of the template is hidden or seen
-    // through: started slide_start of a footprint radius off along each of
-    // its axes, a fit within a radius of it that the depth image bears out
-    // clearly better (seen minus seen-through fraction slide_gain higher,
-    // over at least half as many facing samples, no looser) replaces it. Picking the best of five
-    // inflates that score, so the first fit's doubt, if any, stays. A
-    // search fit as good away from the result leaves it ambiguous.
-    const Eigen::Isometry3d first = m->table_from_object;
-    double best_score = out.support.seen_fraction() - out.support.through_fraction() + o.slide_gain;
-    const double loosest = std::max(o.max_fit_rmse_m, m->rmse_m);
-    std::vector<std::pair<Eigen::Vector2d, double>> others;  // each fit found: position, score
-    for (int axis = 0; axis < 2 && std::isfinite(o.slide_gain); ++axis) {
-      for (const double sign : {-1.0, 1.0}) {
-        const Eigen::Vector3d d = first.linear().col(axis) * (sign * o.slide_start * radius);
-        const auto f = fit_template(matcher, template_index, joined, scene, cloud, rig,
-                                    {detail::on_plane(scene.table, (first.translation() + d).head<2>())}, o, false);
-        if (!f || f->rmse_m > loosest || (f->table_from_object.translation() - first.translation()).head<2>().norm() > radius) continue;
-        const auto sf = fit_support(t, f->table_from_object, rig, cloud, o.support_tolerance_m);
-        if (2 * sf.facing < out.support.facing) continue;
-        const double score = sf.seen_fraction() - sf.through_fraction();
-        others.emplace_back(f->table_from_object.translation().head<2>(), score);
-        if (score > best_score) best_score = score, m = f;
-      }
-    }
-    if (!m->table_from_object.isApprox(first)) {
-      const auto s = fit_support(t, m->table_from_object, rig, cloud, o.support_tolerance_m);
-      if (out.doubt == LocationDoubt::kNone) out.doubt = fit_doubt(*m, s, o);
-      out.support = s;
-    }
-    // Another of those fits, away from this one, that the image bears out
-    // as well: what is seen does not fix the position.
-    const double score = out.support.seen_fraction() - out.support.through_fraction();
-    for (const auto& [at, other_score] : others) {
-      if (out.doubt == LocationDoubt::kNone && other_score >= score && (at - m->table_from_object.translation().head<2>()).norm() > o.ambiguity_m) {
-        out.doubt = LocationDoubt::kAmbiguous;
-      }
-    }
+    m = settled.match;
+    out.support = settled.support;
+    out.doubt = settled.doubt;
     out.position = m->table_from_object.translation();
     const Eigen::Matrix3d rot = m->table_from_object.linear();
     out.yaw = std::atan2(rot(1, 0), rot(0, 0));

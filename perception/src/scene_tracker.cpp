@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include "pbd/perception/cloud.hpp"
 #include "pbd/perception/object_localisation.hpp"
@@ -99,15 +100,17 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
       ObjectLocalisationOptions fit;
       fit.max_template_points = s.options.max_template_points;
       const auto index = static_cast<std::size_t>(it - s.names.begin());
-      const auto m = fit_template(s.matcher, index, r, seg, s.cloud, s.rig, {}, fit);
+      const auto first = fit_template(s.matcher, index, r, seg, s.cloud, s.rig, {}, fit);
       // A fit the depth image does not bear out (the object mostly hidden,
-      // the template where the image sees through it, a loose fit) would
-      // put the catalogue's geometry where the object may not be: keep the
-      // region's box, which is what was seen (as when too few points match).
-      if (m && fit_doubt(*m, fit_support(s.matcher.templates()[index], m->table_from_object, s.rig, s.cloud, fit.support_tolerance_m), fit) ==
-                   LocationDoubt::kNone) {
-        e.position = m->table_from_object.translation();
-        const Eigen::Matrix3d rot = m->table_from_object.linear();
+      // the template where the image sees through it, a loose fit, another
+      // fit as good away from it) would put the catalogue's geometry where
+      // the object may not be: keep the region's box, which is what was
+      // seen (as when too few points match). A fit slid along a merged
+      // region is found again (settle_fit()).
+      const auto m = first ? std::optional<SettledFit>(settle_fit(s.matcher, index, r, seg, s.cloud, s.rig, *first, fit)) : std::nullopt;
+      if (m && m->doubt == LocationDoubt::kNone) {
+        e.position = m->match.table_from_object.translation();
+        const Eigen::Matrix3d rot = m->match.table_from_object.linear();
         e.yaw = std::atan2(rot(1, 0), rot(0, 0));
         e.dimensions = Eigen::Vector3d::Zero();  // the catalogue's geometry
       }

@@ -97,7 +97,7 @@ struct ObjectLocalisationOptions {
   /// (1 wrong view of 31 flagged, 1 right one).
   double rival_vote_tie = 0.10;
   double rival_colour_tie = 0.005;
-  /// locate_object()'s search for a fit slid along the object (most where
+  /// settle_fit()'s search for a fit slid along the object (most where
   /// the region merges it with a neighbour): fits started this fraction of
   /// the footprint radius off the first one along each of its axes, in (0, 1] ...
   double slide_start = 0.5;
@@ -184,7 +184,7 @@ struct ObjectLocation {
   LocationSource source = LocationSource::kImageVotes;
   LocationDoubt doubt = LocationDoubt::kNoRegion;  ///< kNone only for a well-supported template fit
   /// Of the template at the position (kRegionTemplate), else empty. A fit
-  /// that replaced a first fit in doubt keeps that doubt (locate_object()),
+  /// that replaced a first fit in doubt keeps that doubt (settle_fit()),
   /// so the support may look better than the doubt says.
   FitSupport support;
   /// True when the position can be trusted (doubt == kNone).
@@ -236,6 +236,32 @@ struct ObjectLocation {
 /// else kNone. Throws PerceptionError kBadOption for those options out of range.
 [[nodiscard]] LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& options = {});
 
+/// A template fit judged against the depth image (settle_fit()).
+struct SettledFit {
+  TemplateMatch match;  ///< the fit kept: the first, or a search fit that replaced it
+  FitSupport support;   ///< fit_support() of `match`
+  /// fit_doubt() of the first fit when it was in doubt, else of `match`,
+  /// then kAmbiguous when another search fit as good lies over ambiguity_m away.
+  LocationDoubt doubt = LocationDoubt::kNone;
+};
+
+/// Settles fit `first` of template `template_index` to `region` (of
+/// `scene`, over `cloud`, from `rig`; fit_template()): a fit slides along
+/// the object, most where the region merges it with a neighbour, to where
+/// more of the template is hidden or seen through. It is fitted again from
+/// slide_start of its footprint radius off along each of its horizontal
+/// axes; a search fit within a footprint radius, no looser (RMSE within
+/// max_fit_rmse_m or the first's) and over at least half as many facing
+/// samples, whose seen minus seen-through fraction (FitSupport) is
+/// slide_gain higher, replaces it. The doubt: the first fit's fit_doubt()
+/// if any (the best of five inflates that score), else the kept fit's,
+/// else kAmbiguous when another such search fit farther than ambiguity_m
+/// from it is borne out at least as well. Throws PerceptionError
+/// kBadOption for a bad index or options out of range.
+[[nodiscard]] SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region, const TableScene& scene,
+                                    const PointCloud& cloud, const api::StereoRig& rig, const TemplateMatch& first,
+                                    const ObjectLocalisationOptions& options = {});
+
 /// Shape histogram of `region` (of `scene`, over `cloud`, from `rig`;
 /// Ogawara et al. §3.4, Table 3): every template of `matcher` fitted to the
 /// region's points (at most max_template_points, evenly subsampled; the
@@ -277,13 +303,11 @@ struct ObjectLocation {
 /// those not recognised as another object (a region labelled so loses the
 /// tie: another object of the object's colour lies beside the object);
 /// its template fit is redone over it joined with the regions that may win
-/// and reach into the fitted footprint (an object cut in two), then again
-/// from slide_start of a footprint radius off along each of the fit's
-/// axes: a fit that the depth image bears out clearly better (slide_gain)
-/// replaces it (a fit slid along a merged region), keeping the first
-/// fit's doubt; one as good farther than ambiguity_m leaves it kAmbiguous. The
-/// result's doubt says whether the position can be trusted (fit_doubt() of
-/// the template fit, then kAmbiguous, then kRival; kNoRegion without a fit).
+/// and reach into the fitted footprint (an object cut in two), and
+/// settled (settle_fit(): a fit slid along a merged region is found again,
+/// one with as good a rival fit is kAmbiguous). The
+/// result's doubt says whether the position can be trusted (settle_fit()'s,
+/// then kRival; kNoRegion without a fit).
 /// Throws PerceptionError kBadOption for an empty vote matrix,
 /// options out of range, a bad template index or region_models not one per
 /// region, kImageSize when the cloud and the region masks differ in size.
