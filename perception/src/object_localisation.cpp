@@ -227,22 +227,50 @@ std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, cons
   return out;
 }
 
-std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
-                                          const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
-                                          const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o, bool extent_starts_too) {
-  check_fit(matcher, template_index, o);
-  check_mask(region.mask, cloud, "region.mask");
+namespace {
+
+// The upright fit of template `template_index` from each of `starts` (see
+// fit_template()), none for a start with under 10 points in its crop.
+std::vector<std::optional<TemplateMatch>> fits_from(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
+                                                    const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+                                                    const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
   const auto [top, radius] = template_size(matcher.templates()[template_index]);
-  std::vector<Eigen::Vector3d> all = starts;
-  if (extent_starts_too) {
-    const auto extent_starts = region_starts(region, scene, radius);
-    all.insert(all.end(), extent_starts.begin(), extent_starts.end());
-  }
   std::vector<Eigen::Vector3d> points, near;
   detail::region_points(cloud, region, std::numeric_limits<std::size_t>::max(), points);
   const double reach = radius + o.crop_margin_m, reach2 = reach * reach;
   // A template point counts as seen only where the depth image could show it.
   const auto seen = detail::observable(rig, cloud, o.crop_margin_m);
+  std::vector<std::optional<TemplateMatch>> out;
+  for (const Eigen::Vector3d& start : starts) {
+    near.clear();
+    for (const auto& p : points) {
+      if ((p - start).head<2>().squaredNorm() <= reach2 && scene.table.height(p) <= top + o.crop_margin_m) near.push_back(p);
+    }
+    if (near.size() < 10) {
+      out.emplace_back();
+      continue;
+    }
+    const std::size_t stride =
+        (near.size() + static_cast<std::size_t>(o.max_template_points) - 1) / static_cast<std::size_t>(o.max_template_points);
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
+    near.resize(kept);
+    out.emplace_back(matcher.match(template_index, near, start, rig.table_from_left.translation(), seen, true));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
+                                          const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+                                          const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
+  check_fit(matcher, template_index, o);
+  check_mask(region.mask, cloud, "region.mask");
+  const double radius = template_size(matcher.templates()[template_index]).second;
+  std::vector<Eigen::Vector3d> all = starts;
+  const auto extent_starts = region_starts(region, scene, radius);
+  all.insert(all.end(), extent_starts.begin(), extent_starts.end());
   // A fit counts only when its footprint overlaps the region's extent: fits
   // from different starts see different crops of the region, and a crop
   // of a few points lets the template slide off the object at a low
@@ -251,20 +279,10 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
   on_region.min().array() -= radius, on_region.max().array() += radius;
   std::optional<TemplateMatch> best;
   bool best_on = false;
-  for (const Eigen::Vector3d& start : all) {
-    near.clear();
-    for (const auto& p : points) {
-      if ((p - start).head<2>().squaredNorm() <= reach2 && scene.table.height(p) <= top + o.crop_margin_m) near.push_back(p);
-    }
-    if (near.size() < 10) continue;
-    const std::size_t stride =
-        (near.size() + static_cast<std::size_t>(o.max_template_points) - 1) / static_cast<std::size_t>(o.max_template_points);
-    std::size_t kept = 0;
-    for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
-    near.resize(kept);
-    const auto m = matcher.match(template_index, near, start, rig.table_from_left.translation(), seen, true);
-    const bool on = on_region.contains(m.table_from_object.translation().head<2>());
-    if (!best || (on && !best_on) || (on == best_on && m.likelihood < best->likelihood)) best = m, best_on = on;
+  for (const auto& m : fits_from(matcher, template_index, region, scene, cloud, rig, all, o)) {
+    if (!m) continue;
+    const bool on = on_region.contains(m->table_from_object.translation().head<2>());
+    if (!best || (on && !best_on) || (on == best_on && m->likelihood < best->likelihood)) best = m, best_on = on;
   }
   return best;
 }
@@ -272,42 +290,45 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
 SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region, const TableScene& scene,
                       const PointCloud& cloud, const api::StereoRig& rig, const TemplateMatch& first, const ObjectLocalisationOptions& o) {
   check_fit(matcher, template_index, o);
+  check_mask(region.mask, cloud, "region.mask");
   check_doubt_options(o);
   check_slide_options(o);
   const auto& t = matcher.templates()[template_index];
   const double radius = template_size(t).second;
-  SettledFit out{first, fit_support(t, first.table_from_object, rig, cloud, o.support_tolerance_m), LocationDoubt::kNone};
-  out.doubt = fit_doubt(first, out.support, o);
+  const FitSupport first_support = fit_support(t, first.table_from_object, rig, cloud, o.support_tolerance_m);
+  SettledFit out{first, first_support, fit_doubt(first, first_support, o)};
+  if (!std::isfinite(o.slide_gain)) return out;
   // A fit may slide along the object, most where the region merges it with
   // a neighbour, to where more of the template is hidden or seen through.
   // Picking the best of five inflates the score, so the first fit's doubt,
-  // if any, stays; a search fit as good away from the result leaves it
-  // ambiguous.
+  // if any, stays; another search fit as good away from the kept one
+  // leaves it ambiguous (the first fit, replaced, scored slide_gain lower).
   const Eigen::Isometry3d& pose = first.table_from_object;
-  double best_score = out.support.seen_fraction() - out.support.through_fraction() + o.slide_gain;
-  const double loosest = std::max(o.max_fit_rmse_m, first.rmse_m);
-  std::vector<std::pair<Eigen::Vector2d, double>> found;  // each search fit: position, score
-  FitSupport best_support = out.support;
-  for (int axis = 0; axis < 2 && std::isfinite(o.slide_gain); ++axis) {
+  std::vector<Eigen::Vector3d> starts;
+  for (int axis = 0; axis < 2; ++axis) {
     for (const double sign : {-1.0, 1.0}) {
       const Eigen::Vector3d d = pose.linear().col(axis) * (sign * o.slide_start * radius);
-      const auto f =
-          fit_template(matcher, template_index, region, scene, cloud, rig, {detail::on_plane(scene.table, (pose.translation() + d).head<2>())}, o, false);
-      if (!f || f->rmse_m > loosest || (f->table_from_object.translation() - pose.translation()).head<2>().norm() > radius) continue;
-      const auto sf = fit_support(t, f->table_from_object, rig, cloud, o.support_tolerance_m);
-      if (2 * sf.facing < out.support.facing) continue;
-      const double score = sf.seen_fraction() - sf.through_fraction();
-      found.emplace_back(f->table_from_object.translation().head<2>(), score);
-      if (score > best_score) best_score = score, out.match = *f, best_support = sf;
+      starts.push_back(detail::on_plane(scene.table, (pose.translation() + d).head<2>()));
     }
   }
-  if (!out.match.table_from_object.isApprox(pose)) {
-    if (out.doubt == LocationDoubt::kNone) out.doubt = fit_doubt(out.match, best_support, o);
-    out.support = best_support;
+  double best_score = first_support.balance() + o.slide_gain;
+  const double loosest = std::max(o.max_fit_rmse_m, first.rmse_m);
+  std::vector<std::pair<Eigen::Vector2d, double>> found;  // each search fit: position, balance
+  bool replaced = false;
+  for (const auto& f : fits_from(matcher, template_index, region, scene, cloud, rig, starts, o)) {
+    if (!f || f->rmse_m > loosest || (f->table_from_object.translation() - pose.translation()).head<2>().norm() > radius) continue;
+    const auto sf = fit_support(t, f->table_from_object, rig, cloud, o.support_tolerance_m);
+    if (2 * sf.facing < first_support.facing) continue;
+    found.emplace_back(f->table_from_object.translation().head<2>(), sf.balance());
+    if (sf.balance() <= best_score) continue;
+    best_score = sf.balance(), replaced = true;
+    out.match = *f;
+    out.support = sf;
   }
-  const double score = out.support.seen_fraction() - out.support.through_fraction();
-  for (const auto& [at, other_score] : found) {
-    if (out.doubt == LocationDoubt::kNone && other_score >= score && (at - out.match.table_from_object.translation().head<2>()).norm() > o.ambiguity_m) {
+  if (replaced && out.doubt == LocationDoubt::kNone) out.doubt = fit_doubt(out.match, out.support, o);
+  for (const auto& [at, balance] : found) {
+    if (out.doubt == LocationDoubt::kNone && balance >= out.support.balance() &&
+        (at - out.match.table_from_object.translation().head<2>()).norm() > o.ambiguity_m) {
       out.doubt = LocationDoubt::kAmbiguous;
     }
   }
@@ -403,7 +424,7 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   // colour wins.
   auto other = [&](std::size_t k) {
     const auto& l = region_models[k].label;
-    return !l.empty() && l != kUnknownLabel && l != object.label;
+    return !object.label.empty() && !l.empty() && l != kUnknownLabel && l != object.label;
   };
   std::pair<bool, double> nearest{true, std::numeric_limits<double>::infinity()};
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {

@@ -164,7 +164,7 @@ ObjectEvalResult evaluate_objects(const ObjectEvalOptions& o) {
     const auto candidates = frame.has_value() ? perception::candidate_mask(frame.value().scene, o.width, o.height, o.localisation) : api::ImageGray8{};
     // Each region recognised (shape + hue + CCH): locate_object() does not
     // let a region recognised as another object win a tie of votes.
-    if (frame.has_value()) {
+    if (frame.has_value() && (o.region_localisation || o.stereo_regions)) {
       const auto& regions = frame.value().scene.objects;
       for (std::size_t r = 0; r < regions.size(); ++r) {
         const auto& region = regions[r];

@@ -59,8 +59,10 @@ struct ObjectEvalOptions {
   /// (scene, mask, vote matrix with the localisation, hue histogram, CCH) go to this folder.
   std::string pictures_dir;
   int pictures = 4;
-  /// Also recognise the regions of the stereo pipeline (depth + table
-  /// segmentation) of each held-out scene, matched to true objects by mask IoU.
+  /// Also count how the regions of the stereo pipeline (depth + table
+  /// segmentation) of each held-out scene are recognised, matched to true
+  /// objects by mask IoU (region_localisation recognises them anyway: a
+  /// region named another object loses a tie of votes).
   bool stereo_regions = true;
   double min_iou = 0.5;  ///< least IoU of a stereo region with a true object's mask to count as that object
 };
@@ -85,8 +87,8 @@ struct ObjectEvalResult {
   /// (ObjectLocation::sure(); false for the whole image's votes).
   std::vector<bool> localisation_sure;
   /// Views in doubt by reason, indexed by perception::LocationDoubt.
-  std::array<int, 7> doubts{};
-  double localise_ms = 0;  ///< mean time of set_image + votes + localise per view, ms
+  std::array<int, static_cast<std::size_t>(perception::LocationDoubt::kAmbiguous) + 1> doubts{};
+  double localise_ms = 0;  ///< mean time of set_image + votes + localise per view, ms (the regions' recognition not counted)
   int region_views = 0;     ///< stereo regions matched to a true object (stereo_regions)
   int region_correct = 0;   ///< ... recognised with its label
   int region_wrong = 0;     ///< ... given another label

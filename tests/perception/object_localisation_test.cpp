@@ -234,9 +234,11 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   EXPECT_EQ(plain.doubt, LocationDoubt::kRival);
   const int first = cup_at(plain.position);
 
-  region_models[static_cast<std::size_t>(plain.region)].label = "cup";
-  const auto named = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
-  EXPECT_EQ(named.region, plain.region);
+  for (const char* label : {"cup", kUnknownLabel}) {
+    region_models[static_cast<std::size_t>(plain.region)].label = label;
+    const auto named = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
+    EXPECT_EQ(named.region, plain.region) << label;
+  }
 
   region_models[static_cast<std::size_t>(plain.region)].label = "pack";
   const auto other = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
@@ -244,6 +246,43 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   EXPECT_NE(other.region, plain.region);
   EXPECT_EQ(cup_at(other.position), 1 - first);
   EXPECT_EQ(other.doubt, LocationDoubt::kRival);
+  // An object without a label ignores the regions' labels.
+  auto unnamed = object;
+  unnamed.label.clear();
+  EXPECT_EQ(locate_object(votes, unnamed, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model).region, plain.region);
+
+  // settle_fit() without the search: the first fit and its fit_doubt().
+  const auto& region = seg.objects[static_cast<std::size_t>(plain.region)];
+  const auto fit = fit_template(e.matcher, scene.objects[0].model, region, seg, cloud, e.rig, {});
+  ASSERT_TRUE(fit.has_value());
+  ObjectLocalisationOptions no_search;
+  no_search.slide_gain = std::numeric_limits<double>::infinity();
+  const auto kept = settle_fit(e.matcher, scene.objects[0].model, region, seg, cloud, e.rig, *fit, no_search);
+  EXPECT_TRUE(kept.match.table_from_object.isApprox(fit->table_from_object));
+  const auto support = fit_support(e.matcher.templates()[scene.objects[0].model], fit->table_from_object, e.rig, cloud, no_search.support_tolerance_m);
+  EXPECT_EQ(kept.support.seen, support.seen);
+  EXPECT_EQ(kept.doubt, fit_doubt(*fit, support, no_search));
+  // Bad input names the field.
+  auto field_of = [&](const ObjectLocalisationOptions& o, std::size_t index) {
+    try {
+      (void)settle_fit(e.matcher, index, region, seg, cloud, e.rig, *fit, o);
+    } catch (const PerceptionError& err) {
+      return std::string(err.field());
+    }
+    return std::string("(nothing thrown)");
+  };
+  EXPECT_EQ(field_of({}, 99), "template_index");
+  for (const double bad : {0.0, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
+    ObjectLocalisationOptions o;
+    o.slide_start = bad;
+    EXPECT_EQ(field_of(o, 0), "slide_start") << bad;
+  }
+  ObjectLocalisationOptions o;
+  o.slide_gain = -0.1;
+  EXPECT_EQ(field_of(o, 0), "slide_gain");
+  o = {};
+  o.ambiguity_m = 0;
+  EXPECT_EQ(field_of(o, 0), "ambiguity_m");
 }
 
 // Each `label` object of the scene of `seed` (EvalScenes' sampler) located
@@ -291,19 +330,22 @@ TEST(LocateObject, AFitSlidAlongAMergedRegionIsFoundAgain) {
   EvalScenes e;
   ObjectLocalisationOptions no_search;
   no_search.slide_gain = std::numeric_limits<double>::infinity();
-  int slid = 0;
+  int slid = 0, kept_doubt = 0;
   for (const auto& [seed, label] : {std::pair<std::uint64_t, const char*>{7024, "rice"}, {7077, "dish"}, {7078, "rice"}}) {
     for (const auto& l : locate_each(e, seed, label, {no_search, {}})) {
       const double e0 = (l.at[0].position.head<2>() - l.truth).norm(), e1 = (l.at[1].position.head<2>() - l.truth).norm();
       std::printf("seed %llu %s: %.1f mm off without the search, %.1f mm with it\n", static_cast<unsigned long long>(seed), label, 1000 * e0, 1000 * e1);
       if (e0 > 0.02 && e1 <= 0.02) ++slid;
       EXPECT_LE(e1, std::max(e0, 0.02)) << "seed " << seed;
-      if (!l.at[0].sure()) {
+      // A doubt of the fit itself (not kRival, which comes after it) stays.
+      if (l.at[0].doubt != LocationDoubt::kNone && l.at[0].doubt != LocationDoubt::kRival) {
         EXPECT_EQ(l.at[1].doubt, l.at[0].doubt) << "seed " << seed;
+        ++kept_doubt;
       }
     }
   }
   EXPECT_EQ(slid, 3);
+  EXPECT_GE(kept_doubt, 1) << "no view in doubt before the search: the doubt rule went untested";
 }
 
 // Seed 9154 (an earlier held-out set): a plate whose right side the pack

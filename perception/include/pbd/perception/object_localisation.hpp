@@ -163,6 +163,9 @@ struct FitSupport {
   [[nodiscard]] double seen_fraction() const noexcept { return facing > 0 ? double(seen) / facing : 0.0; }
   /// through / facing (0 when nothing faces the camera).
   [[nodiscard]] double through_fraction() const noexcept { return facing > 0 ? double(through) / facing : 0.0; }
+  /// seen_fraction() - through_fraction(), in [-1, 1]: how well the depth
+  /// image bears the pose out, as settle_fit() compares fits.
+  [[nodiscard]] double balance() const noexcept { return seen_fraction() - through_fraction(); }
 };
 
 /// Whether a location can be trusted, and if not, why: a caller that acts
@@ -176,7 +179,7 @@ enum class LocationDoubt {
   kContradicted = 3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
   kLooseFit = 4,      ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
   kRival = 5,         ///< another region as near in votes and colour lies away from it (rival_vote_tie, rival_colour_tie)
-  kAmbiguous = 6,     ///< another fit of the slide search, over ambiguity_m away, is borne out as well (ObjectLocalisationOptions::ambiguity_m)
+  kAmbiguous = 6,     ///< another fit of the slide search, over ambiguity_m away, is borne out as well (ObjectLocalisationOptions::ambiguity_m); the last value
 };
 
 /// A localised object.
@@ -202,9 +205,9 @@ struct ObjectLocation {
 /// `upright`; a free tilt let a sphere's fit turn its origin, the centre
 /// of its foot, 20-30 mm off) to the points of `region`
 /// (of `scene`, over `cloud`, from `rig`): started at each of `starts`
-/// (table frame, m) and, with `extent_starts_too`, the middle of the
-/// region's extent and, for a region narrower than the template's
-/// footprint, with the footprint flush with each side of it; each time given only the region's points within the
+/// (table frame, m), the middle of the region's extent and, for a region
+/// narrower than the template's footprint, with the footprint flush with
+/// each side of it; each time given only the region's points within the
 /// footprint radius + crop_margin_m of the start and at most crop_margin_m
 /// above the template's top, and with template points the depth image
 /// could not show (detail: outside it, no depth, behind something nearer
@@ -216,8 +219,7 @@ struct ObjectLocation {
 /// kBadOption for a bad index or options, kImageSize for a mask not the cloud's size.
 [[nodiscard]] std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
                                                         const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
-                                                        const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {},
-                                                        bool extent_starts_too = true);
+                                                        const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {});
 
 /// How the depth image of `cloud` (organised, from `rig`'s left camera)
 /// bears out template `t` at `table_from_object` (table frame): of about
@@ -248,16 +250,19 @@ struct SettledFit {
 /// Settles fit `first` of template `template_index` to `region` (of
 /// `scene`, over `cloud`, from `rig`; fit_template()): a fit slides along
 /// the object, most where the region merges it with a neighbour, to where
-/// more of the template is hidden or seen through. It is fitted again from
-/// slide_start of its footprint radius off along each of its horizontal
-/// axes; a search fit within a footprint radius, no looser (RMSE within
-/// max_fit_rmse_m or the first's) and over at least half as many facing
-/// samples, whose seen minus seen-through fraction (FitSupport) is
-/// slide_gain higher, replaces it. The doubt: the first fit's fit_doubt()
-/// if any (the best of five inflates that score), else the kept fit's,
-/// else kAmbiguous when another such search fit farther than ambiguity_m
-/// from it is borne out at least as well. Throws PerceptionError
-/// kBadOption for a bad index or options out of range.
+/// more of the template is hidden or seen through. It is fitted again (4
+/// more template fits) from slide_start of its footprint radius (the
+/// template's largest horizontal distance from its origin, m) off along
+/// each of its horizontal axes; a search fit within a footprint radius of
+/// it, no looser (RMSE within max_fit_rmse_m or the first's) and over at
+/// least half as many facing samples, whose FitSupport::balance() is
+/// slide_gain higher, replaces it (the best such). The doubt: the first
+/// fit's fit_doubt() if any (the best of five inflates the balance), else
+/// the kept fit's, else kAmbiguous when another such search fit farther
+/// than ambiguity_m from it is borne out at least as well. With slide_gain
+/// infinite, `first` with its fit_doubt(). Throws PerceptionError
+/// kBadOption for a bad index or options out of range, kImageSize for a
+/// mask not the cloud's size.
 [[nodiscard]] SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region, const TableScene& scene,
                                     const PointCloud& cloud, const api::StereoRig& rig, const TemplateMatch& first,
                                     const ObjectLocalisationOptions& options = {});
@@ -294,7 +299,8 @@ struct SettledFit {
 /// over the whole image), `scene` and `cloud` the frame's segmentation and
 /// organised cloud, `region_models` describe_regions() of the frame (each
 /// model's `label` what recognition made of its region, shape included:
-/// empty or kUnknownLabel when not recognised), `rig` the frame's rig. The winning region is, of the regions that may win
+/// empty or kUnknownLabel when not recognised; an `object` without a label
+/// ignores them), `rig` the frame's rig. The winning region is, of the regions that may win
 /// (max_colour_distance, floating_colour_distance; never one whose lowest
 /// point is more than crop_margin_m above the template's top: the arm over
 /// the scene, whose foot is hidden too, is not the object), the one holding the
