@@ -120,6 +120,12 @@ void check_doubt_options(const ObjectLocalisationOptions& o) {
     throw PerceptionError(ErrorCode::kBadOption, "rival_vote_tie", std::to_string(o.rival_vote_tie), "must be in [0, 1)");
   }
   if (!(o.rival_colour_tie >= 0)) throw PerceptionError(ErrorCode::kBadOption, "rival_colour_tie", std::to_string(o.rival_colour_tie), "must be >= 0");
+  if (!(o.rival_colour_ratio >= 0 && o.rival_colour_ratio <= 1)) {
+    throw PerceptionError(ErrorCode::kBadOption, "rival_colour_ratio", std::to_string(o.rival_colour_ratio), "must be in [0, 1]");
+  }
+  if (!(o.rival_near_vote_tie >= 0 && o.rival_near_vote_tie < 1)) {
+    throw PerceptionError(ErrorCode::kBadOption, "rival_near_vote_tie", std::to_string(o.rival_near_vote_tie), "must be in [0, 1)");
+  }
 }
 
 void check_slide_options(const ObjectLocalisationOptions& o) {
@@ -482,13 +488,23 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     out.position = m->table_from_object.translation();
     const Eigen::Matrix3d rot = m->table_from_object.linear();
     out.yaw = std::atan2(rot(1, 0), rot(0, 0));
+    // The winning region recognised as another object: on validation seeds
+    // 7213 and 7295 a cup in the hand took a bottle's and a soda can's
+    // regions, within max_colour_distance and without a tie.
+    const std::size_t w = static_cast<std::size_t>(out.region);
+    if (out.doubt == LocationDoubt::kNone && other(w)) out.doubt = LocationDoubt::kOtherObject;
     // Another region whose votes and colour come as close lies away from
     // the fit: the colour model cannot tell which is the object (even when
     // recognition names that region another object: on validation seed
-    // 7044 a cup's region was named so).
-    const std::size_t w = static_cast<std::size_t>(out.region);
+    // 7044 a cup's region was named so). So does a region much nearer in
+    // colour whose votes come near, unless named another object (an
+    // object lifted by the hand or mostly hidden, whose small region of its
+    // very colour lost the votes to a merged region of a near colour).
     for (std::size_t k = 0; k < scene.objects.size() && out.doubt == LocationDoubt::kNone; ++k) {
-      if (k == w || peak[k] <= 0 || peak[k] < (1 - o.rival_vote_tie) * peak[w] || colour[k] > colour[w] + o.rival_colour_tie) continue;
+      if (k == w || peak[k] <= 0) continue;
+      const bool as_near = peak[k] >= (1 - o.rival_vote_tie) * peak[w] && colour[k] <= colour[w] + o.rival_colour_tie;
+      const bool nearer = !other(k) && peak[k] >= (1 - o.rival_near_vote_tie) * peak[w] && colour[k] < o.rival_colour_ratio * colour[w];
+      if (!as_near && !nearer) continue;
       const Eigen::AlignedBox2d box(scene.objects[k].extent.min().head<2>(), scene.objects[k].extent.max().head<2>());
       if (box.exteriorDistance(out.position.head<2>()) > radius) out.doubt = LocationDoubt::kRival;
     }

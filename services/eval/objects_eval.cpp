@@ -46,6 +46,7 @@ const char* doubt_name(perception::LocationDoubt d) {
     case perception::LocationDoubt::kLooseFit: return "in doubt: loose fit";
     case perception::LocationDoubt::kRival: return "in doubt: a rival region";
     case perception::LocationDoubt::kAmbiguous: return "in doubt: ambiguous fit";
+    case perception::LocationDoubt::kOtherObject: return "in doubt: region recognised as another object";
   }
   return "?";
 }
@@ -312,7 +313,7 @@ int eval_objects(const ObjectEvalOptions& o) {
   const auto sure = r.errors_where(true), unsure = r.errors_where(false);
   line("  of them sure (ObjectLocation::sure())", sure);
   std::printf("    %zu of %zu views in doubt (%.1f %%; %zu of them within 20 mm): %d no template fit, %d template mostly hidden, "
-              "%d seen through, %d loose fit, %d a rival region, %d ambiguous; %zu sure views over 20 mm off\n",
+              "%d seen through, %d loose fit, %d a rival region, %d ambiguous, %d another object's region; %zu sure views over 20 mm off\n",
               unsure.size(), r.localisation_error_mm.size(),
               r.localisation_error_mm.empty() ? 0.0 : 100.0 * static_cast<double>(unsure.size()) / static_cast<double>(r.localisation_error_mm.size()),
               static_cast<std::size_t>(std::count_if(unsure.begin(), unsure.end(), [](double e) { return e <= 20; })),
@@ -321,6 +322,7 @@ int eval_objects(const ObjectEvalOptions& o) {
               r.doubts[static_cast<std::size_t>(perception::LocationDoubt::kLooseFit)],
               r.doubts[static_cast<std::size_t>(perception::LocationDoubt::kRival)],
               r.doubts[static_cast<std::size_t>(perception::LocationDoubt::kAmbiguous)],
+              r.doubts[static_cast<std::size_t>(perception::LocationDoubt::kOtherObject)],
               static_cast<std::size_t>(std::count_if(sure.begin(), sure.end(), [](double e) { return e > 20; })));
   line("baseline: whole-image CCH votes, eq. 4 at mid-height", r.image_localisation_error_mm);
   line("eq. 4 check: true centre's image through eq. 4", r.homography_error_mm);

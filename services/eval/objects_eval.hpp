@@ -87,7 +87,7 @@ struct ObjectEvalResult {
   /// (ObjectLocation::sure(); false for the whole image's votes).
   std::vector<bool> localisation_sure;
   /// Views in doubt by reason, indexed by perception::LocationDoubt.
-  std::array<int, static_cast<std::size_t>(perception::LocationDoubt::kAmbiguous) + 1> doubts{};
+  std::array<int, static_cast<std::size_t>(perception::LocationDoubt::kOtherObject) + 1> doubts{};
   double localise_ms = 0;  ///< mean time of set_image + votes + localise per view, ms (the regions' recognition not counted)
   int region_views = 0;     ///< stereo regions matched to a true object (stereo_regions)
   int region_correct = 0;   ///< ... recognised with its label

@@ -90,7 +90,8 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, bad); }),
             ErrorCode::kBadOption);
   for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::max_colour_distance, &ObjectLocalisationOptions::floating_colour_distance,
-                                                   &ObjectLocalisationOptions::rival_colour_tie, &ObjectLocalisationOptions::slide_gain}) {
+                                                   &ObjectLocalisationOptions::rival_colour_tie, &ObjectLocalisationOptions::slide_gain,
+                                                   &ObjectLocalisationOptions::rival_colour_ratio, &ObjectLocalisationOptions::rival_near_vote_tie}) {
     ObjectLocalisationOptions negative;
     negative.*field = -0.1;
     EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, negative); }),
@@ -100,7 +101,8 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::support_tolerance_m, &ObjectLocalisationOptions::min_seen_fraction,
                                                    &ObjectLocalisationOptions::max_through_fraction, &ObjectLocalisationOptions::max_fit_rmse_m,
                                                    &ObjectLocalisationOptions::rival_vote_tie, &ObjectLocalisationOptions::slide_start,
-                                                   &ObjectLocalisationOptions::ambiguity_m}) {
+                                                   &ObjectLocalisationOptions::ambiguity_m, &ObjectLocalisationOptions::rival_colour_ratio,
+                                                   &ObjectLocalisationOptions::rival_near_vote_tie}) {
     ObjectLocalisationOptions out_of_range;
     const bool positive = field == &ObjectLocalisationOptions::support_tolerance_m || field == &ObjectLocalisationOptions::max_fit_rmse_m ||
                           field == &ObjectLocalisationOptions::ambiguity_m;
@@ -195,7 +197,9 @@ struct EvalScenes {
 // recognised as another object (region_models' labels) loses the tie to
 // one that is not; a region named the object itself, or not recognised,
 // keeps it. Either way the other cup is a rival, so the position is in
-// doubt (recognition may have named a cup's region wrongly).
+// doubt (recognition may have named a cup's region wrongly). A winner named
+// another object is kOtherObject; a region much nearer in colour with
+// votes not far below the winner's is a rival.
 TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   EvalScenes e;
   sim::Scene scene;
@@ -246,6 +250,41 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   EXPECT_NE(other.region, plain.region);
   EXPECT_EQ(cup_at(other.position), 1 - first);
   EXPECT_EQ(other.doubt, LocationDoubt::kRival);
+  // Both regions named another object: the winner is another object's.
+  for (auto& m : region_models) m.label = "pack";
+  EXPECT_EQ(locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model).doubt, LocationDoubt::kOtherObject);
+  for (auto& m : region_models) m.label.clear();
+  region_models[static_cast<std::size_t>(plain.region)].label = "pack";
+
+  // The other cup's region with votes 78 % of the winner's (no tie) but the
+  // object's very colour model: a rival much nearer in colour.
+  {
+    std::size_t loser = 0;
+    while (static_cast<int>(loser) == plain.region || seg.objects[loser].points < 30) ++loser;
+    auto weaker = votes;
+    for (int row = 0; row < votes.rows; ++row) {
+      for (int col = 0; col < votes.cols; ++col) {
+        const Eigen::Vector2d c = votes.window_centre(col, row);
+        const int u = static_cast<int>(std::lround(c.x())), v = static_cast<int>(std::lround(c.y()));
+        if (u >= 0 && v >= 0 && u < f.left.width && v < f.left.height && seg.objects[loser].mask.at(u, v) != 0) {
+          weaker.votes[static_cast<std::size_t>(row * votes.cols + col)] *= 0.78;
+        }
+      }
+    }
+    auto models = region_models;
+    for (auto& m : models) m.label.clear();
+    models[loser] = object;
+    models[loser].label.clear();
+    const auto near = locate_object(weaker, object, seg, models, cloud, e.rig, e.matcher, scene.objects[0].model);
+    EXPECT_EQ(near.region, plain.region);
+    EXPECT_EQ(near.doubt, LocationDoubt::kRival);
+    ObjectLocalisationOptions no_ratio;
+    no_ratio.rival_colour_ratio = 0;
+    const auto unchecked = locate_object(weaker, object, seg, models, cloud, e.rig, e.matcher, scene.objects[0].model, no_ratio);
+    EXPECT_EQ(unchecked.region, plain.region);
+    EXPECT_NE(unchecked.doubt, LocationDoubt::kRival) << "the 78 % votes alone made it a rival";
+  }
+
   // An object without a label ignores the regions' labels.
   auto unnamed = object;
   unnamed.label.clear();

@@ -97,6 +97,15 @@ struct ObjectLocalisationOptions {
   /// (1 wrong view of 31 flagged, 1 right one).
   double rival_vote_tie = 0.10;
   double rival_colour_tie = 0.005;
+  /// ... or when such a region, not recognised as another object, has a
+  /// colour distance under rival_colour_ratio of the winner's (0: never) and a
+  /// strongest vote within rival_near_vote_tie of the winner's (an object
+  /// lifted by the hand or mostly hidden shows a small region of its very
+  /// colour, and a merged region of a near colour takes the votes): in
+  /// [0, 1] and [0, 1). Chosen on validation seeds 7160-7399 (1 sure view
+  /// flagged of 1630 on 7000-7399, a cup 160 mm off).
+  double rival_colour_ratio = 0.5;
+  double rival_near_vote_tie = 0.3;
   /// settle_fit()'s search for a fit slid along the object (most where
   /// the region merges it with a neighbour): fits started this fraction of
   /// the footprint radius off the first one along each of its axes, in (0, 1] ...
@@ -178,8 +187,9 @@ enum class LocationDoubt {
   kHidden = 2,        ///< under min_seen_fraction of the fitted template is seen (mostly hidden), its middle is cut off (FitSupport::middle_shown), or an elongated one's end is not seen (FitSupport::ends_seen)
   kContradicted = 3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
   kLooseFit = 4,      ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
-  kRival = 5,         ///< another region as near in votes and colour lies away from it (rival_vote_tie, rival_colour_tie)
-  kAmbiguous = 6,     ///< another fit of the slide search, over ambiguity_m away, is borne out as well (ObjectLocalisationOptions::ambiguity_m); the last value
+  kRival = 5,         ///< another region as near in votes and colour, or much nearer in colour, lies away from it (rival_vote_tie, rival_colour_tie, rival_colour_ratio, rival_near_vote_tie)
+  kAmbiguous = 6,     ///< another fit of the slide search, over ambiguity_m away, is borne out as well (ObjectLocalisationOptions::ambiguity_m)
+  kOtherObject = 7,   ///< the winning region is recognised as another object (region_models' labels); the last value
 };
 
 /// A localised object.
@@ -313,7 +323,7 @@ struct SettledFit {
 /// settled (settle_fit(): a fit slid along a merged region is found again,
 /// one with as good a rival fit is kAmbiguous). The
 /// result's doubt says whether the position can be trusted (settle_fit()'s,
-/// then kRival; kNoRegion without a fit).
+/// then kOtherObject, then kRival; kNoRegion without a fit).
 /// Throws PerceptionError kBadOption for an empty vote matrix,
 /// options out of range, a bad template index or region_models not one per
 /// region, kImageSize when the cloud and the region masks differ in size.
