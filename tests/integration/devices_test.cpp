@@ -139,7 +139,7 @@ class Peer {
 
  private:
   dds::Participant participant_;
-  SensorReaders r_;
+  SensorReaders r_;  // before play_, as pbd-learning's (job_runner.cpp): no first sample lost to discovery
   dds::Requester<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_> play_;
   std::vector<Got> got_;
   std::vector<SessionEv> events_;
