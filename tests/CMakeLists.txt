@@ -224,5 +224,6 @@ target_compile_definitions(e2e_bench PRIVATE PBD_BIN_DIR="${PROJECT_BINARY_DIR}/
 add_dependencies(e2e_bench pbd-perception pbd-learning pbd-motion pbd-devices pbd-gateway)
 
 pbd_test(integration_health_check_test SOURCES integration/health_check_test.cpp TIMEOUT 120)
+pbd_test(support_process_test SOURCES support/process_test.cpp)
 add_dependencies(integration_health_check_test pbd-motion pbd-learning pbd-devices pbd-gateway)
 target_compile_definitions(integration_health_check_test PRIVATE PBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -4,11 +4,12 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -44,26 +45,58 @@ Process::Process(const std::string& name, const std::vector<std::string>& argv,
 
   const std::string out_path = out_path_.string();
   const std::string err_path = err_path_.string();
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  // The test runner may block signals; children must start with none blocked
-  // and default dispositions so that SIGTERM reaches their own handling.
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  sigset_t none;
-  sigemptyset(&none);
-  sigset_t all;
-  sigfillset(&all);
-  posix_spawnattr_setsigmask(&attr, &none);
-  posix_spawnattr_setsigdefault(&attr, &all);
-  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
-  const int rc = posix_spawn(&pid_, argp[0], &fa, &attr, argp.data(), envp.data());
-  posix_spawn_file_actions_destroy(&fa);
-  posix_spawnattr_destroy(&attr);
-  if (rc != 0) throw std::runtime_error("posix_spawn " + argv[0] + ": " + std::strerror(rc));
+  // fork + exec rather than posix_spawn, for PR_SET_PDEATHSIG: a test binary
+  // that crashes, or that ctest kills at its timeout (SIGKILL: no destructor
+  // runs), takes its services with it instead of leaving them on the DDS
+  // domain. The child runs only async-signal-safe calls until execve. A
+  // close-on-exec pipe carries execve's errno back, so a binary that cannot
+  // start still throws here. (The signal follows the forking thread's exit:
+  // start processes from a thread that outlives them, as the tests do from
+  // the main thread.)
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error(std::string("pipe2: ") + std::strerror(errno));
+  const pid_t parent = getpid();
+  pid_ = fork();
+  if (pid_ < 0) {
+    const int e = errno;
+    close(fds[0]), close(fds[1]);
+    throw std::runtime_error("fork " + argv[0] + ": " + std::strerror(e));
+  }
+  if (pid_ == 0) {
+    auto fail = [&](int e) {
+      const ssize_t w = write(fds[1], &e, sizeof e);
+      (void)w;
+      _exit(127);
+    };
+    if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0) fail(errno);
+    if (getppid() != parent) _exit(127);  // the test died before prctl
+    // The test runner may block signals; children must start with none
+    // blocked and default dispositions so that SIGTERM reaches their own handling.
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr);
+    for (int sig = 1; sig < NSIG; ++sig) {
+      if (sig != SIGKILL && sig != SIGSTOP) ::signal(sig, SIG_DFL);
+    }
+    const int in = open("/dev/null", O_RDONLY), out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644),
+              err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (in < 0 || out < 0 || err < 0 || dup2(in, 0) < 0 || dup2(out, 1) < 0 || dup2(err, 2) < 0) fail(errno);
+    execve(argp[0], argp.data(), envp.data());
+    fail(errno);
+  }
+  close(fds[1]);
+  int child_errno = 0;
+  ssize_t n;
+  do {
+    n = read(fds[0], &child_errno, sizeof child_errno);
+  } while (n < 0 && errno == EINTR);
+  close(fds[0]);
+  if (n > 0) {
+    int st = 0;
+    waitpid(pid_, &st, 0);
+    pid_ = -1;
+    throw std::runtime_error("exec " + argv[0] + ": " + std::strerror(child_errno));
+  }
 }
 
 Process::Process(Process&& other) noexcept

@@ -14,8 +14,9 @@
 
 namespace pbd::test {
 
-/// A child process started with posix_spawn; killed (SIGKILL) and reaped on
-/// destruction if still running. stdout and stderr go to files.
+/// A child process (fork + exec); killed (SIGKILL) and reaped on
+/// destruction if still running, and killed by the kernel when the test
+/// process dies (PR_SET_PDEATHSIG). stdout and stderr go to files.
 class Process {
  public:
   /// Starts `argv[0]` with `argv`, the current environment plus `env`
