@@ -33,7 +33,11 @@ function(pbd_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
-  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT}
+  # Labelled by the folder of its first source (api, perception, planning,
+  # integration, e2e, ...): `ctest --test-dir build -L planning` runs one area.
+  list(GET ARG_SOURCES 0 first_source)
+  get_filename_component(area "${first_source}" DIRECTORY)
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${area}"
     ENVIRONMENT "PBD_DDS_DOMAIN=${domain};CYCLONEDDS_URI=${PBD_DDS_URI}")
 endfunction()
 
