@@ -53,6 +53,7 @@ struct Job {
   pbd_msgs_msg_dds__RequestHeader_ header{};
   std::string plan_id;
   std::string request_json;
+  dds_instance_handle_t sender = 0;  ///< the request's writer (sample info): ReplyReaders::await
 };
 
 struct Reply {
@@ -129,7 +130,7 @@ class MotionService {
   void take_requests() {
     while (req_reader_.take_each([&](const Request& r, const dds_sample_info_t& info) {
       if (!info.valid_data) return;
-      Job j{r.header, common::str(r.plan_id), common::str(r.request_json)};
+      Job j{r.header, common::str(r.plan_id), common::str(r.request_json), info.publication_handle};
       std::unique_lock lock(mu_);
       if (stopping_) {
         lock.unlock();
@@ -210,7 +211,14 @@ class MotionService {
     }
   }
 
-  void reply(const Job& j, const Reply& r) const {
+  // Service thread (busy, stopping) and worker thread. As the common
+  // Replier does, a reply waits (up to ReplyReaders::kMatchTimeout) for the
+  // requester's reply reader to be matched: each side discovers the other
+  // on its own, and a volatile reply written before the match is lost (a
+  // fresh requester's fast "bad request" waited out its deadline).
+  void reply(const Job& j, const Reply& r) {
+    std::lock_guard lock(reply_mu_);
+    (void)readers_.await(rep_writer_.handle(), req_reader_.handle(), j.sender, j.header.client_id);
     Response rep{};
     rep.header = j.header;
     rep.status = r.status;
@@ -305,6 +313,8 @@ class MotionService {
   common::dds::Reader<Request> req_reader_;
   common::dds::Writer<Response> rep_writer_;
   common::dds::ReadCondition req_cond_;
+  std::mutex reply_mu_;                 // reply() from two threads
+  common::dds::ReplyReaders readers_;  // under reply_mu_
   common::dds::Topic<pbd_msgs_msg_dds__PlanState_> plan_topic_;
   common::dds::Writer<pbd_msgs_msg_dds__PlanState_> plan_writer_;
   common::dds::Topic<pbd_msgs_msg_dds__SceneState_> scene_topic_;
