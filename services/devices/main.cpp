@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
   return common::run_service(argc, argv, "devices", [&devices](common::ServiceContext& ctx) {
     devices = std::make_unique<Devices>(ctx);
     Devices* d = devices.get();
+    ctx.watch_count("play replies written before the requester's reader was matched", [d] { return d->replier.unmatched_replies(); });
     ctx.on_condition(d->replier.condition(), [d, &ctx] {
       d->replier.serve([d, &ctx](const auto& req, auto& rep) { d->answer(ctx, req, rep); });
     });

@@ -114,6 +114,10 @@ class MotionService {
       throw common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
     }
 
+    ctx.watch_count("plan_task replies written before the requester's reader was matched", [this] {
+      std::lock_guard lock(reply_mu_);
+      return readers_.unmatched_replies();
+    });
     ctx.on_condition(req_cond_, [this] { take_requests(); });
     ctx.on_condition(scene_cond_, [this] { take_scenes(); });
     ctx.on_drain([this] { stop(); });

@@ -12,6 +12,7 @@
 #include "pbd/common/config.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
+#include "pbd/common/service.hpp"
 #include "process.hpp"
 #include "service_peer.hpp"
 
@@ -342,6 +343,28 @@ TEST_F(DdsTest, TwoRequestersGetOnlyTheirOwnReplies) {
     EXPECT_EQ(xa.value()->payload._buffer[0], i);
     EXPECT_EQ(xb.value()->payload._buffer[0], 100 + i);
   }
+}
+
+// A watched count that grows shows in the next heartbeat's last_error,
+// with its value; the state stays as it was; a count that stays puts nothing.
+TEST(ServiceContextTest, AGrownWatchedCountShowsInLastErrorAndTheStateStays) {
+  Participant p(test_domain());
+  const Config config = Config::load(std::nullopt, [](const std::string&) -> std::optional<std::string> { return std::nullopt; });
+  auto log = std::make_shared<spdlog::logger>("watch-test");
+  ServiceContext ctx("watch-test", config, log, p);
+  std::uint64_t lost = 0;
+  ctx.watch_count("replies written before the requester's reader was matched", [&lost] { return lost; });
+  ctx.set_ready();
+  ctx.check_counts();
+  EXPECT_EQ(ctx.health().last_error, "");
+  lost = 2;
+  ctx.check_counts();
+  EXPECT_EQ(ctx.health().last_error, "replies written before the requester's reader was matched: 2");
+  EXPECT_EQ(ctx.health().state, api::ServiceState::kReady);
+  ctx.set_degraded("disk full");
+  ctx.check_counts();  // unchanged: the other error stays
+  EXPECT_EQ(ctx.health().last_error, "disk full");
+  EXPECT_EQ(ctx.health().state, api::ServiceState::kDegraded);
 }
 
 }  // namespace

@@ -125,6 +125,22 @@ void ServiceContext::set_degraded(const std::string& error) {
 
 void ServiceContext::set_ready() { set_state(api::ServiceState::kReady); }
 
+void ServiceContext::watch_count(std::string what, std::function<std::uint64_t()> count) {
+  watches_.push_back({std::move(what), std::move(count), 0});
+}
+
+void ServiceContext::check_counts() {
+  for (auto& w : watches_) {
+    const std::uint64_t n = w.count();
+    if (n <= w.last) continue;
+    w.last = n;
+    const std::string msg = w.what + ": " + std::to_string(n);
+    log_->warn("{}", msg);
+    std::lock_guard lock(mu_);
+    health_.last_error = msg;
+  }
+}
+
 void ServiceContext::set_state(api::ServiceState state) {
   std::lock_guard lock(mu_);
   health_.state = state;
@@ -278,6 +294,7 @@ int run_service(int argc, char** argv, const std::string& name,
                                                                 dds::Qos::liveliness(lease));
     std::uint64_t sequence = 0;
     const auto beat = [&] {
+      ctx.check_counts();
       api::ServiceHealth h = ctx.health();
       h.sequence = sequence++;
       publish(health_writer, h);
@@ -292,6 +309,8 @@ int run_service(int argc, char** argv, const std::string& name,
       rep.payload = req.payload;  // shallow: written before `req` is returned
       rep.responder = const_cast<char*>(name.c_str());
     });
+    ctx.watch_count("ping replies written before the prober's reader was matched", [&ping] { return ping.unmatched_replies(); });
+    ctx.watch_count("ping replies that could not be written", [&ping] { return ping.failed_replies(); });
     dds::GuardCondition stop_guard(*participant);
     dds::WaitSet waitset(*participant);
     waitset.attach(stop_guard, kStopToken);

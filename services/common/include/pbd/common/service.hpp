@@ -71,6 +71,16 @@ class ServiceContext {
   /// Current health as the next heartbeat will carry it (thread-safe).
   [[nodiscard]] api::ServiceHealth health() const;
 
+  /// Watches a count of events an operator should hear of that do not stop
+  /// the service (replies written before their requester's reader was
+  /// matched: DDS discovery slower than 5 s): whenever check_counts() finds
+  /// `count()` grown, it logs a warning and puts "<what>: <count>" in
+  /// last_error; the state stays as it is. `count` is called on the service
+  /// thread and must stay valid until run_service() returns.
+  void watch_count(std::string what, std::function<std::uint64_t()> count);
+  /// Checks the watched counts (run_service() does before every heartbeat).
+  void check_counts();
+
  private:
   friend int run_service(int, char**, const std::string&,
                          const std::function<void(ServiceContext&)>&);
@@ -86,6 +96,12 @@ class ServiceContext {
   dds::Participant& participant_;
   std::vector<Handler> handlers_;
   std::vector<std::function<void()>> drains_;
+  struct Watch {
+    std::string what;
+    std::function<std::uint64_t()> count;
+    std::uint64_t last = 0;
+  };
+  std::vector<Watch> watches_;
   mutable std::mutex mu_;
   api::ServiceHealth health_;
   std::chrono::steady_clock::time_point started_;
