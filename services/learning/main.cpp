@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
 
     st.start_job = std::make_unique<StartJobReplier>(ctx.participant(), pbd::common::kStartJobService);
     ctx.watch_count("start_job replies written before the requester's reader was matched",
-                    [&st] { return st.start_job->unmatched_replies(); });
+                    [&st] { return st.start_job ? st.start_job->unmatched_replies() : 0; });  // (reset by the drain)
     ctx.on_condition(st.start_job->condition(), [&st, &ctx] {
       st.start_job->serve([&](const pbd_msgs_srv_dds__StartJob_Request_& req, pbd_msgs_srv_dds__StartJob_Response_& rep) {
         ls::Job job;
