@@ -4,6 +4,13 @@
 # headers (included as SYSTEM) are left alone.
 function(pbd_target_defaults target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  if(PBD_SANITIZE)
+    # GCC 12's -Wmaybe-uninitialized misfires inside libstdc++'s std::regex
+    # (std::function in _NFA) under -fsanitize=address: a false positive
+    # that stops the sanitizer build of tests/support/json_schema.cpp. The
+    # normal build keeps the warning as an error.
+    target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+  endif()
   target_compile_features(${target} PUBLIC cxx_std_20)
 endfunction()
 
