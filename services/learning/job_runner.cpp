@@ -111,10 +111,10 @@ struct JobRunner::Streams {
   dds::WaitSet waitset;
   // Declared (so created) after the sample readers: Cyclone announces a
   // participant's readers in creation order over one reliable discovery
-  // writer, so once pbd-devices' reply to a play request has matched this
-  // requester's reply reader (ReplyReaders::await) its sample writers have
-  // matched the readers above, and a playback's first samples are not lost
-  // to discovery (volatile topics keep nothing for a late reader).
+  // writer, so once pbd-devices has matched this requester's reply reader
+  // (ReplyReaders::await, before it starts the playback) its sample writers
+  // have matched the readers above, and a playback's first samples are not
+  // lost to discovery (volatile topics keep nothing for a late reader).
   PlayRequester play;
 };
 

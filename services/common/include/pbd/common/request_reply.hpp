@@ -205,18 +205,22 @@ class Replier {
   /// Takes every waiting request and answers it: `handler(const Req&, Rep&)`
   /// fills the reply (whose header is then set from the request); pointers it
   /// stores in the reply must stay valid until handler returns to serve().
-  /// Each reply waits for its requester's reader to be matched
-  /// (ReplyReaders::await). Returns the number of requests answered.
+  /// Each request is handled once its requester's reply reader is matched
+  /// (ReplyReaders::await): Cyclone announces a participant's readers in
+  /// creation order, so the readers the requester made before its
+  /// Requester are matched too, and what the handler starts publishing on
+  /// volatile topics (a playback's first session event) reaches them.
+  /// Returns the number of requests answered.
   template <class F>
   std::size_t serve(F&& handler) {
     std::size_t answered = 0;
     while (reader_.take_each([&](const Req& req, const dds_sample_info_t& info) {
       if (!info.valid_data) return;
+      // Handled and answered even when the wait ran out: the requester may yet match.
+      readers_.await(writer_.handle(), reader_.handle(), info.publication_handle, req.header.client_id);
       Rep reply{};
       handler(req, reply);
       reply.header = req.header;
-      // Written even when the wait ran out: the requester may yet match.
-      readers_.await(writer_.handle(), reader_.handle(), info.publication_handle, req.header.client_id);
       writer_.write(reply);
       ++answered;
     }) == Reader<Req>::kMaxBatch) {
