@@ -114,10 +114,10 @@ class MotionService {
       throw common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
     }
 
-    ctx.watch_count("plan_task replies written before the requester's reader was matched", [this] {
-      std::lock_guard lock(reply_mu_);
-      return readers_.unmatched_replies();
-    });
+    // The count is atomic: no reply_mu_, which a reply holds while it
+    // waits for discovery (up to 5 s) and the heartbeat must not wait on.
+    ctx.watch_count("plan_task replies written before the requester's reader was matched",
+                    [this] { return readers_.unmatched_replies(); });
     ctx.on_condition(req_cond_, [this] { take_requests(); });
     ctx.on_condition(scene_cond_, [this] { take_scenes(); });
     ctx.on_drain([this] { stop(); });
@@ -318,7 +318,7 @@ class MotionService {
   common::dds::Writer<Response> rep_writer_;
   common::dds::ReadCondition req_cond_;
   std::mutex reply_mu_;                 // reply() from two threads
-  common::dds::ReplyReaders readers_;  // under reply_mu_
+  common::dds::ReplyReaders readers_;  // await() under reply_mu_
   common::dds::Topic<pbd_msgs_msg_dds__PlanState_> plan_topic_;
   common::dds::Writer<pbd_msgs_msg_dds__PlanState_> plan_writer_;
   common::dds::Topic<pbd_msgs_msg_dds__SceneState_> scene_topic_;
