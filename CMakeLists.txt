@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(pbd VERSION 0.1.0 LANGUAGES C CXX)
 
-# pbd: programming by demonstration backend. See ../shared/DESIGN.md and docs/ARCHITECTURE.md.
+# pbd: programming by demonstration backend. docs/ARCHITECTURE.md maps the folders.
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -41,8 +41,11 @@ pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
 pkg_check_modules(PQ REQUIRED IMPORTED_TARGET libpq)
 find_package(prometheus-cpp REQUIRED)
 
-# Dependency order (DESIGN.md): api <- perception, learning, planning, sim <- services.
+# Dependency order (docs/ARCHITECTURE.md, the library map):
+# api <- bundle, store, perception/*, learning/*, planning/*, sim/* <- services.
 add_subdirectory(api)
+add_subdirectory(bundle)
+add_subdirectory(store)
 add_subdirectory(perception)
 add_subdirectory(learning)
 add_subdirectory(planning)

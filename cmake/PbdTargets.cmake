@@ -14,13 +14,16 @@ function(pbd_target_defaults target)
   target_compile_features(${target} PUBLIC cxx_std_20)
 endfunction()
 
-# pbd_library(<folder-name> SOURCES ... DEPS ...): the one library target of a
-# folder, named pbd_<name> with the alias pbd::<name>; public headers live in
-# <folder>/include/pbd/<name>/.
+# pbd_library(<name> SOURCES ... DEPS ... PRIVATE_DEPS ...): the one library
+# target of a folder. <name> is the folder's path with '_' for '/'
+# (learning_hmm for learning/hmm/); the target is pbd_<name> with the alias
+# pbd::<lib>::<part> (pbd::learning::hmm), or pbd::<name> for a top-level
+# folder (pbd::api). Public headers live in <folder>/include/pbd/<lib>/<part>/.
 function(pbd_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(pbd_${name} ${ARG_SOURCES})
-  add_library(pbd::${name} ALIAS pbd_${name})
+  string(REGEX REPLACE "^([a-z]+)_" "\\1::" alias "${name}")
+  add_library(pbd::${alias} ALIAS pbd_${name})
   target_include_directories(pbd_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(pbd_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   pbd_target_defaults(pbd_${name})

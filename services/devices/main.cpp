@@ -50,7 +50,7 @@ struct Devices {
         rep.status = 0;
         message = ahead == 0 ? "playback started" : "playback queued behind " + std::to_string(ahead);
       }
-    } catch (const sim::BundleError& e) {
+    } catch (const bundle::BundleError& e) {
       field = e.field().empty() ? "source" : "source:" + e.file() + ":" + e.field();
       message = std::string("bad bundle: ") + e.what();
     } catch (const api::InputError& e) {

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "pbd/api/error.hpp"
+#include "pbd/sim/demonstration/demonstration.hpp"
 
 namespace pbd::devices {
 
@@ -18,12 +19,12 @@ class BundleSource final : public Source {
     for (std::size_t i = 0; i < reader_.frame_count(); ++i) stamps_.push_back(reader_.frame_stamp(i));
   }
   const std::string& manifest_json() const override { return reader_.manifest().json; }
-  const sim::BundleStreams& streams() const override { return reader_.streams(); }
+  const bundle::BundleStreams& streams() const override { return reader_.streams(); }
   const std::vector<double>& frame_stamps() const override { return stamps_; }
   void frame(std::size_t i, api::ImageRgb8& left, api::ImageRgb8& right) override { reader_.read_frame(i, left, right); }
 
  private:
-  sim::BundleReader reader_;
+  bundle::BundleReader reader_;
   std::vector<double> stamps_;
 };
 
@@ -33,10 +34,10 @@ class SimSource final : public Source {
       : renderer_(sim::simulate_demonstration(task, seed), options(seed, task)), streams_(renderer_.streams()) {
     for (std::size_t i = 0; i < renderer_.frame_count(); ++i) stamps_.push_back(renderer_.frame_stamp(i));
     const std::string name = "live " + task + ", seed " + std::to_string(seed);
-    manifest_ = sim::bundle_manifest_json(renderer_.info(name, task == "pour" ? "pour" : "table_setting"), streams_, stamps_);
+    manifest_ = bundle::bundle_manifest_json(renderer_.info(name, task == "pour" ? "pour" : "table_setting"), streams_, stamps_);
   }
   const std::string& manifest_json() const override { return manifest_; }
-  const sim::BundleStreams& streams() const override { return streams_; }
+  const bundle::BundleStreams& streams() const override { return streams_; }
   const std::vector<double>& frame_stamps() const override { return stamps_; }
   void frame(std::size_t i, api::ImageRgb8& left, api::ImageRgb8& right) override {
     renderer_.render(i, frame_);
@@ -55,7 +56,7 @@ class SimSource final : public Source {
     return o;
   }
   sim::DemonstrationRenderer renderer_;
-  sim::BundleStreams streams_;
+  bundle::BundleStreams streams_;
   std::vector<double> stamps_;
   std::string manifest_;
   sim::StereoFrame frame_;
@@ -170,7 +171,7 @@ void Player::play(Playback& p) {
   Source& src = *p.source;
   std::uint64_t written = 0;
   try {
-    const std::vector<sim::PlaybackItem> order = sim::playback_order(src.streams(), src.frame_stamps());
+    const std::vector<bundle::PlaybackItem> order = bundle::playback_order(src.streams(), src.frame_stamps());
     session_event(p.session, "start", src.manifest_json(), "", 0);
     log_->info("session {}: playing {} ({} samples, rate {})", p.session, p.source_name, order.size(), p.rate);
     const auto& st = src.streams();
@@ -191,17 +192,17 @@ void Player::play(Playback& p) {
       }
       const auto k = static_cast<std::size_t>(item.kind);
       switch (item.kind) {
-        case sim::PlaybackKind::kGlove:
+        case bundle::PlaybackKind::kGlove:
           common::to_msg(st.glove[static_cast<std::size_t>(item.hand)][item.index], item.hand, glove);
           common::fill_header(glove.header, p.session, seq[k]++, item.stamp_s);
           glove_.write(glove);
           break;
-        case sim::PlaybackKind::kTracker:
+        case bundle::PlaybackKind::kTracker:
           common::to_msg((*st.tracker)[static_cast<std::size_t>(item.hand)][item.index], item.hand, tracker);
           common::fill_header(tracker.header, p.session, seq[k]++, item.stamp_s);
           tracker_.write(tracker);
           break;
-        case sim::PlaybackKind::kStereo:
+        case bundle::PlaybackKind::kStereo:
           src.frame(item.index, left, right);
           common::fill_header(stereo.header, p.session, seq[k]++, item.stamp_s);
           stereo.width = static_cast<std::uint32_t>(left.width);

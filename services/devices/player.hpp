@@ -21,7 +21,8 @@
 #include "pbd/api/image.hpp"
 #include "pbd/common/dds.hpp"
 #include "pbd/common/msgs.hpp"
-#include "pbd/sim/bundle.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "pbd/sim/demonstration/demonstration.hpp"
 
 namespace pbd::devices {
 
@@ -31,16 +32,16 @@ class Source {
   virtual ~Source() = default;
   /// The manifest text published on "start".
   [[nodiscard]] virtual const std::string& manifest_json() const = 0;
-  [[nodiscard]] virtual const sim::BundleStreams& streams() const = 0;
+  [[nodiscard]] virtual const bundle::BundleStreams& streams() const = 0;
   [[nodiscard]] virtual const std::vector<double>& frame_stamps() const = 0;
-  /// Fills pair `i` (RGB), reusing the images' buffers. Throws sim::BundleError
+  /// Fills pair `i` (RGB), reusing the images' buffers. Throws bundle::BundleError
   /// for a frame file that turns out bad.
   virtual void frame(std::size_t i, api::ImageRgb8& left, api::ImageRgb8& right) = 0;
 };
 
 /// Opens `source`: "sim:pour:<seed>" or "sim:table:<seed>" (performed and
 /// rendered on the fly, sim::simulate_demonstration, 5 fps), else a bundle
-/// directory (sim::BundleReader). Throws sim::BundleError for a bad bundle,
+/// directory (bundle::BundleReader). Throws bundle::BundleError for a bad bundle,
 /// api::InputError("source", ...) for a missing directory or a bad sim: spec.
 std::unique_ptr<Source> open_source(const std::string& source);
 

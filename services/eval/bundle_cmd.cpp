@@ -6,7 +6,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "pbd/sim/bundle.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "pbd/sim/demonstration/demonstration.hpp"
 
 namespace pbd::eval {
 
@@ -55,7 +56,7 @@ int run_bundle(const BundleCmdOptions& o) {
   if (task == "table_setting") ro.camera_pose = sim::wide_camera_pose();
   ro.texture_detail = o.texture_detail;
   const std::string name = (task == "pour" ? "pour" : "table-setting") + std::string(", seed ") + std::to_string(o.seed);
-  const sim::BundleManifest mf = sim::write_demonstration_bundle(o.out, rec, name, task, ro);
+  const bundle::BundleManifest mf = sim::write_demonstration_bundle(o.out, rec, name, task, ro);
   std::printf("bundle %s: task %s, glove and tracker subject 0 of seed %llu (held out), %.1f s\n", o.out.c_str(),
               task.c_str(), static_cast<unsigned long long>(o.seed), mf.duration_s);
   std::printf("  glove samples left %zu right %zu, tracker samples left %zu right %zu, frames %zu at %.1f fps, %dx%d\n",
@@ -77,7 +78,7 @@ int run_bundle(const BundleCmdOptions& o) {
   }
   if (o.tar) {
     const fs::path tar = fs::path(o.out).string() + ".tar";
-    sim::write_bundle_tar(o.out, tar);
+    bundle::write_bundle_tar(o.out, tar);
     std::printf("  tar %s: %.2f MB\n", tar.c_str(), static_cast<double>(fs::file_size(tar)) / 1e6);
   }
   return 0;

@@ -5,15 +5,15 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "pbd/perception/attention.hpp"
-#include "pbd/perception/calibration.hpp"
-#include "pbd/perception/evaluation.hpp"
-#include "pbd/perception/object_localisation.hpp"
-#include "pbd/perception/object_recognition.hpp"
-#include "pbd/perception/pipeline.hpp"
-#include "pbd/perception/pictures.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/perception/attention/attention.hpp"
+#include "pbd/perception/stereo/calibration.hpp"
+#include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/perception/objects/object_localisation.hpp"
+#include "pbd/perception/objects/object_recognition.hpp"
+#include "pbd/perception/scene/pipeline.hpp"
+#include "pbd/perception/objects/pictures.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 
 namespace pbd::eval {
 namespace {

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "pbd/perception/colour_histograms.hpp"
-#include "pbd/perception/object_localisation.hpp"
-#include "pbd/perception/object_recognition.hpp"
+#include "pbd/perception/objects/colour_histograms.hpp"
+#include "pbd/perception/objects/object_localisation.hpp"
+#include "pbd/perception/objects/object_recognition.hpp"
 
 namespace pbd::eval {
 

@@ -12,10 +12,10 @@
 #include "objects_eval.hpp"
 #include "pbd/api/error.hpp"
 #include "pbd/api/objects.hpp"
-#include "pbd/perception/calibration.hpp"
-#include "pbd/perception/colour_histograms.hpp"
-#include "pbd/perception/object_recognition.hpp"
-#include "pbd/perception/pictures.hpp"
+#include "pbd/perception/stereo/calibration.hpp"
+#include "pbd/perception/objects/colour_histograms.hpp"
+#include "pbd/perception/objects/object_recognition.hpp"
+#include "pbd/perception/objects/pictures.hpp"
 
 namespace pbd::eval {
 namespace {

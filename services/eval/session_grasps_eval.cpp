@@ -5,10 +5,11 @@
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/objects.hpp"
-#include "pbd/learning/rough_model.hpp"
-#include "pbd/learning/session.hpp"
-#include "pbd/sim/bundle.hpp"
-#include "pbd/sim/task_script.hpp"
+#include "pbd/learning/tasks/rough_model.hpp"
+#include "pbd/learning/session/session.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "pbd/sim/demonstration/demonstration.hpp"
+#include "pbd/sim/devices/task_script.hpp"
 
 namespace pbd::eval {
 
@@ -47,7 +48,7 @@ int eval_session_grasps(const SessionGraspsOptions& o) {
     ro.fps = 1;  // frames are not used
     ro.tracker_seed = seed;
     const sim::DemonstrationRenderer renderer(rec, ro);
-    const sim::BundleStreams streams = renderer.streams();
+    const bundle::BundleStreams streams = renderer.streams();
     const auto truth = nlohmann::json::parse(renderer.info("eval", task).truth_json);
 
     learning::SessionOptions so;
@@ -55,10 +56,10 @@ int eval_session_grasps(const SessionGraspsOptions& o) {
     so.hand_calibration_s = o.hand_calibration_s;
     learning::SessionLearner learner(network, so, &recognizer);
     std::vector<learning::AttentionRequest> requests;
-    for (const auto& item : sim::playback_order(streams, {})) {
+    for (const auto& item : bundle::playback_order(streams, {})) {
       const auto h = static_cast<std::size_t>(item.hand);
-      if (item.kind == sim::PlaybackKind::kGlove) learner.push(item.hand, streams.glove[h][item.index], requests);
-      if (item.kind == sim::PlaybackKind::kTracker) learner.push_tracker(item.hand, (*streams.tracker)[h][item.index]);
+      if (item.kind == bundle::PlaybackKind::kGlove) learner.push(item.hand, streams.glove[h][item.index], requests);
+      if (item.kind == bundle::PlaybackKind::kTracker) learner.push_tracker(item.hand, (*streams.tracker)[h][item.index]);
     }
     learner.finish(requests);
     const api::TaskModel model = learner.build("eval", {"eval", {}, "eval", "eval"});

@@ -12,15 +12,15 @@
 #include <map>
 
 #include "pbd/api/error.hpp"
-#include "pbd/perception/calibration.hpp"
-#include "pbd/perception/cloud.hpp"
-#include "pbd/perception/depth.hpp"
-#include "pbd/perception/error.hpp"
-#include "pbd/perception/evaluation.hpp"
-#include "pbd/perception/table.hpp"
-#include "pbd/perception/table_map.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/perception/stereo/calibration.hpp"
+#include "pbd/perception/scene/cloud.hpp"
+#include "pbd/perception/stereo/depth.hpp"
+#include "pbd/perception/error/error.hpp"
+#include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/perception/scene/table.hpp"
+#include "pbd/perception/scene/table_map.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 
 namespace pbd::eval {
 

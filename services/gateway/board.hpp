@@ -3,7 +3,7 @@
 // What the gateway knows of other services' state, as JSON documents keyed
 // by id (a job id, a plan id, "current" for the scene): the latest document
 // of each key and a revision number per key, so that a server-sent event
-// stream can wait for the next change. Filled by main.cpp from the DDS
+// stream can wait for the next change. Filled by gateway_node.cpp from the DDS
 // topics (and by the HTTP layer for what it starts itself), read by the
 // HTTP handlers. Thread-safe. No DDS or HTTP header here.
 

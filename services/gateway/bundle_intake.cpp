@@ -1,6 +1,6 @@
 #include "bundle_intake.hpp"
 
-#include "pbd/sim/bundle.hpp"
+#include "pbd/bundle/bundle.hpp"
 
 namespace pbd::gateway {
 
@@ -9,12 +9,12 @@ api::Result<AcceptedBundle, BundleProblem> unpack_and_validate(const std::filesy
                                                                std::uint64_t max_unpacked_bytes) {
   using R = api::Result<AcceptedBundle, BundleProblem>;
   try {
-    const auto root = sim::unpack_bundle_tar(tar, dir, max_unpacked_bytes);
-    const sim::BundleManifest m = sim::validate_bundle(root);
+    const auto root = bundle::unpack_bundle_tar(tar, dir, max_unpacked_bytes);
+    const bundle::BundleManifest m = bundle::validate_bundle(root);
     nlohmann::json summary = {
         {"name", m.name},
         {"task", m.task},
-        {"format_version", sim::kBundleFormatVersion},
+        {"format_version", bundle::kBundleFormatVersion},
         {"duration_s", m.duration_s},
         {"frames", m.frames},
         {"glove_samples", {m.glove_samples[0], m.glove_samples[1]}},
@@ -23,7 +23,7 @@ api::Result<AcceptedBundle, BundleProblem> unpack_and_validate(const std::filesy
         {"stereo_fps", m.devices.stereo_fps},
     };
     return R::ok(AcceptedBundle{root, std::move(summary)});
-  } catch (const sim::BundleError& e) {
+  } catch (const bundle::BundleError& e) {
     std::error_code ec;
     std::filesystem::remove_all(dir, ec);
     // The file names the part at fault, the field narrows it down; a

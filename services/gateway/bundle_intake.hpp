@@ -26,9 +26,9 @@ struct AcceptedBundle {
 };
 
 /// Unpacks `tar` (plain, gzip or xz) into `dir` (created; must not exist)
-/// with sim::unpack_bundle_tar, at most `max_unpacked_bytes` in all, and
-/// checks it with sim::validate_bundle. On failure `dir` is removed and the
-/// problem returned (a sim::BundleError's file and field). Throws only for
+/// with bundle::unpack_bundle_tar, at most `max_unpacked_bytes` in all, and
+/// checks it with bundle::validate_bundle. On failure `dir` is removed and the
+/// problem returned (a bundle::BundleError's file and field). Throws only for
 /// failures of the gateway's own disk (std::filesystem::filesystem_error).
 api::Result<AcceptedBundle, BundleProblem> unpack_and_validate(const std::filesystem::path& tar,
                                                                const std::filesystem::path& dir,

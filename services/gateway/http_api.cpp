@@ -25,7 +25,7 @@
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/scene.hpp"
 #include "pbd/common/service.hpp"
-#include "pbd/learning/model_store.hpp"
+#include "pbd/store/model_store.hpp"
 #include "plan_report.hpp"
 
 namespace pbd::gateway {
@@ -113,7 +113,7 @@ json with_plan_links(json plan) {
   return plan;
 }
 
-json summary_json(const learning::ModelSummary& s) {
+json summary_json(const store::ModelSummary& s) {
   return {{"id", s.id},
           {"version", s.version},
           {"name", s.name},
@@ -171,7 +171,7 @@ struct HttpApi::Impl {
   /// it (1, 2, ...): change tokens of two connections do not compare, so the
   /// versions cache keeps the number with each token.
   struct StoreConnection {
-    std::shared_ptr<learning::ModelStore> store;
+    std::shared_ptr<store::ModelStore> store;
     std::uint64_t serial = 0;
   };
   std::mutex store_mu;
@@ -192,7 +192,7 @@ struct HttpApi::Impl {
     std::lock_guard lock(store_mu);
     if (!stores[slot].store) {
       try {
-        stores[slot].store = learning::open_store(settings.store_url);
+        stores[slot].store = store::open_store(settings.store_url);
       } catch (const std::exception& e) {
         throw HttpError{503, "store_unavailable", std::string("model store unavailable: ") + e.what(), ""};
       }
@@ -200,7 +200,7 @@ struct HttpApi::Impl {
     }
     return stores[slot];
   }
-  std::shared_ptr<learning::ModelStore> model_store() { return store_connection().store; }
+  std::shared_ptr<store::ModelStore> model_store() { return store_connection().store; }
 
   /// Checks the bearer token for `scope`; answers 401/403 and returns false
   /// when it does not pass.
@@ -241,7 +241,7 @@ struct HttpApi::Impl {
           send_error(res, e.status, e.code, e.message, e.field);
         } catch (const api::InputError& e) {
           send_error(res, 400, "bad_request", e.what(), e.field());
-        } catch (const learning::StoreFailure& e) {
+        } catch (const store::StoreFailure& e) {
           {
             std::lock_guard lock(store_mu);
             stores[store_slot()].store.reset();
@@ -499,7 +499,7 @@ struct HttpApi::Impl {
                         k};
       }
     }
-    learning::ModelFilter f;
+    store::ModelFilter f;
     f.limit = 100;
     const auto param = [&](const char* k) -> std::optional<std::string> {
       if (!req.has_param(k)) return std::nullopt;
@@ -560,7 +560,7 @@ struct HttpApi::Impl {
   // Stored versions never change (the store gives out a version once and
   // never overwrites it), so the JSON text of (id, version) is kept. Which
   // versions of an id exist is kept per store connection together with the
-  // connection's change token (learning::ModelStore::change_token) and the
+  // connection's change token (store::ModelStore::change_token) and the
   // job board's change count, and asked again whenever either moved. The
   // guarantee kept: a request answers with what the store held at some
   // moment after the request arrived, never older, with SQLite (its token
@@ -601,7 +601,7 @@ struct HttpApi::Impl {
         return it->second.versions;
       }
     }
-    learning::ModelFilter f;
+    store::ModelFilter f;
     f.id = id;
     f.all_versions = true;
     std::vector<int> versions;
@@ -662,7 +662,7 @@ struct HttpApi::Impl {
 
   void model_versions(const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
-    learning::ModelFilter f;
+    store::ModelFilter f;
     f.id = id;
     f.all_versions = true;
     json versions = json::array();

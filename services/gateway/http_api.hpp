@@ -1,9 +1,9 @@
 #pragma once
 
 // The gateway's HTTP/JSON server: pbd's one network API (api/openapi.yaml,
-// docs/gateway.md). Kept apart from main.cpp so that no DDS header meets
+// docs/gateway.md). Kept apart from gateway_node.cpp so that no DDS header meets
 // httplib's: what it needs from the other services comes in as Backends
-// (functions and boards that main.cpp fills from DDS).
+// (functions and boards that gateway_node.cpp fills from DDS).
 
 #include <chrono>
 #include <filesystem>
@@ -62,7 +62,7 @@ struct StartJobArgs {
   double rate = 0.0;                  ///< playback speed: 1 real time, 0 as fast as possible
 };
 
-/// What the HTTP layer needs from the rest of pbd; main.cpp provides it.
+/// What the HTTP layer needs from the rest of pbd; gateway_node.cpp provides it.
 struct Backends {
   HealthSource health;
   /// Calls pbd/learning/start_job, waiting at most `timeout`.

@@ -8,8 +8,8 @@
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/scene.hpp"
 #include "pbd/api/version.hpp"
-#include "pbd/learning/abstraction.hpp"
-#include "pbd/learning/session.hpp"
+#include "pbd/learning/tasks/abstraction.hpp"
+#include "pbd/learning/session/session.hpp"
 #include "report.hpp"
 
 namespace pbd::learning_service {
@@ -120,7 +120,7 @@ struct JobRunner::Streams {
 
 JobRunner::JobRunner(dds::Participant& participant, std::shared_ptr<spdlog::logger> log,
                      learning::SpotterModel spotter, std::optional<learning::GraspRecognizer> grasps,
-                     std::unique_ptr<learning::ModelStore> store, RunnerSettings settings)
+                     std::unique_ptr<store::ModelStore> store, RunnerSettings settings)
     : participant_(participant),
       log_(std::move(log)),
       network_(std::move(spotter.primitives), spotter.network),
@@ -555,7 +555,7 @@ void JobRunner::run_job(Job& job) {
     model.version = stored.value().version;
   } catch (const api::InputError& e) {
     return fail(job, std::string("the learned model is invalid: ") + e.what());
-  } catch (const learning::StoreFailure& e) {
+  } catch (const store::StoreFailure& e) {
     return fail(job, std::string("the model store failed: ") + e.what());
   }
   try {

@@ -22,9 +22,9 @@
 #include "job.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
-#include "pbd/learning/grasp.hpp"
-#include "pbd/learning/model_store.hpp"
-#include "pbd/learning/spotter.hpp"
+#include "pbd/learning/grasps/grasp.hpp"
+#include "pbd/store/model_store.hpp"
+#include "pbd/learning/gestures/spotter.hpp"
 
 namespace pbd::learning_service {
 
@@ -50,7 +50,7 @@ class JobRunner {
   /// robot grasps are learned; tracker samples are drained).
   JobRunner(common::dds::Participant& participant, std::shared_ptr<spdlog::logger> log,
             learning::SpotterModel spotter, std::optional<learning::GraspRecognizer> grasps,
-            std::unique_ptr<learning::ModelStore> store, RunnerSettings settings);
+            std::unique_ptr<store::ModelStore> store, RunnerSettings settings);
   ~JobRunner();
   JobRunner(const JobRunner&) = delete;
   JobRunner& operator=(const JobRunner&) = delete;
@@ -84,7 +84,7 @@ class JobRunner {
   std::shared_ptr<spdlog::logger> log_;
   learning::GestureNetwork network_;
   std::optional<learning::GraspRecognizer> grasps_;
-  std::unique_ptr<learning::ModelStore> store_;
+  std::unique_ptr<store::ModelStore> store_;
   RunnerSettings settings_;
   std::unique_ptr<Streams> streams_;
 

@@ -50,9 +50,9 @@ int main(int argc, char** argv) {
       throw pbd::common::StartupError("cannot load the grasp recogniser (learning.grasp_file) " + grasp_file + ": " +
                                       e.what());
     }
-    std::unique_ptr<pbd::learning::ModelStore> store;
+    std::unique_ptr<pbd::store::ModelStore> store;
     try {
-      store = pbd::learning::open_store(cfg.get_string("store.url"));
+      store = pbd::store::open_store(cfg.get_string("store.url"));
     } catch (const std::exception& e) {
       throw pbd::common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
     }

@@ -7,7 +7,7 @@
 #include <stdexcept>
 
 #include "pbd/api/html.hpp"
-#include "pbd/learning/abstraction.hpp"
+#include "pbd/learning/tasks/abstraction.hpp"
 
 namespace pbd::learning_service {
 

@@ -16,7 +16,7 @@
 
 #include "job.hpp"
 #include "pbd/api/task_model.hpp"
-#include "pbd/learning/session.hpp"
+#include "pbd/learning/session/session.hpp"
 
 namespace pbd::learning_service {
 

@@ -25,8 +25,8 @@
 // <resolv.h>, whose `_res` macro breaks Eigen's parameter names.
 #include "pbd/api/error.hpp"
 #include "pbd/api/model_json.hpp"
-#include "pbd/learning/abstraction.hpp"
-#include "pbd/sim/bundle.hpp"
+#include "pbd/learning/tasks/abstraction.hpp"
+#include "pbd/bundle/bundle.hpp"
 
 #include <httplib.h>
 #include <unistd.h>
@@ -264,7 +264,7 @@ int submit(const Options& o, const fs::path& input, double rate, bool rate_given
     // Tar the directory with the bundle code's own writer (manifest.json on top).
     temp = fs::temp_directory_path() / ("pbdctl-" + std::to_string(getpid()) + ".tar");
     try {
-      pbd::sim::write_bundle_tar(input, *temp);
+      pbd::bundle::write_bundle_tar(input, *temp);
     } catch (const std::exception& e) {
       throw Failure{kUsage, std::string("cannot tar ") + input.string() + ": " + e.what()};
     }

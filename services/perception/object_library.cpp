@@ -4,11 +4,11 @@
 #include <map>
 #include <optional>
 
-#include "pbd/perception/evaluation.hpp"
-#include "pbd/perception/object_localisation.hpp"
-#include "pbd/perception/pipeline.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/perception/objects/object_localisation.hpp"
+#include "pbd/perception/scene/pipeline.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 
 namespace pbd::perception_service {
 

@@ -16,7 +16,7 @@
 
 #include "pbd/api/camera.hpp"
 #include "pbd/api/objects.hpp"
-#include "pbd/perception/attention.hpp"
+#include "pbd/perception/attention/attention.hpp"
 
 namespace pbd::perception_service {
 

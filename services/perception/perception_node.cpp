@@ -22,11 +22,11 @@
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/scene.hpp"
 #include "pbd/common/msgs.hpp"
-#include "pbd/perception/attention.hpp"
-#include "pbd/perception/calibration.hpp"
-#include "pbd/perception/pictures.hpp"
-#include "pbd/perception/scene_tracker.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/perception/attention/attention.hpp"
+#include "pbd/perception/stereo/calibration.hpp"
+#include "pbd/perception/objects/pictures.hpp"
+#include "pbd/perception/tracking/scene_tracker.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 
 namespace pbd::perception_service {
 namespace {

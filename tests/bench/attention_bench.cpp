@@ -11,11 +11,11 @@
 #include <memory>
 
 #include "object_library.hpp"
-#include "pbd/perception/attention.hpp"
-#include "pbd/perception/pipeline.hpp"
-#include "pbd/perception/scene_tracker.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/perception/attention/attention.hpp"
+#include "pbd/perception/scene/pipeline.hpp"
+#include "pbd/perception/tracking/scene_tracker.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 #include "ratio_reporter.hpp"
 
 namespace {

@@ -8,10 +8,10 @@
 #include <cmath>
 #include <cstdio>
 
-#include "pbd/perception/colour_histograms.hpp"
-#include "pbd/perception/evaluation.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/perception/objects/colour_histograms.hpp"
+#include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 #include "ratio_reporter.hpp"
 
 namespace {

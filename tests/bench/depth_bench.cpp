@@ -22,10 +22,10 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "pbd/perception/cloud.hpp"
-#include "pbd/perception/depth.hpp"
-#include "pbd/perception/evaluation.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
+#include "pbd/perception/scene/cloud.hpp"
+#include "pbd/perception/stereo/depth.hpp"
+#include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "ratio_reporter.hpp"
 
 namespace {

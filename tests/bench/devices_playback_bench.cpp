@@ -92,7 +92,7 @@ struct World {
   dds::Participant reader_side{domain()};
   Sink sink{reader_side};
   devices::Player player{writer_side, 4, std::make_shared<spdlog::logger>("bench", std::make_shared<spdlog::sinks::null_sink_mt>())};
-  sim::BundleReader bundle{g_bundle};
+  bundle::BundleReader bundle{g_bundle};
 };
 
 World& world() {
@@ -104,7 +104,7 @@ void wait_for(const std::atomic<std::uint64_t>& v, std::uint64_t at_least) {
   while (v.load() < at_least) std::this_thread::sleep_for(std::chrono::microseconds(50));
 }
 
-std::size_t bundle_samples(const sim::BundleReader& b) {
+std::size_t bundle_samples(const bundle::BundleReader& b) {
   const auto& m = b.manifest();
   return m.glove_samples[0] + m.glove_samples[1] + m.tracker_samples[0] + m.tracker_samples[1] + m.frames;
 }
@@ -146,7 +146,7 @@ void BM_RawWritesFromMemory(benchmark::State& state) {
   for (std::size_t i = 0; i < b.frame_count(); ++i) b.read_frame(i, lefts[i], rights[i]);
   std::vector<double> stamps;
   for (std::size_t i = 0; i < b.frame_count(); ++i) stamps.push_back(b.frame_stamp(i));
-  const auto order = sim::playback_order(b.streams(), stamps);
+  const auto order = bundle::playback_order(b.streams(), stamps);
   const std::string session = "raw";
   const std::size_t n = order.size();
   char enc[] = "rgb8";
@@ -158,17 +158,17 @@ void BM_RawWritesFromMemory(benchmark::State& state) {
     pbd_msgs_msg_dds__StereoFrame_ s{};
     for (const auto& it : order) {
       switch (it.kind) {
-        case sim::PlaybackKind::kGlove:
+        case bundle::PlaybackKind::kGlove:
           common::to_msg(b.streams().glove[static_cast<std::size_t>(it.hand)][it.index], it.hand, g);
           common::fill_header(g.header, session, seq++, it.stamp_s);
           gw.write(g);
           break;
-        case sim::PlaybackKind::kTracker:
+        case bundle::PlaybackKind::kTracker:
           common::to_msg((*b.streams().tracker)[static_cast<std::size_t>(it.hand)][it.index], it.hand, t);
           common::fill_header(t.header, session, seq++, it.stamp_s);
           tw.write(t);
           break;
-        case sim::PlaybackKind::kStereo: {
+        case bundle::PlaybackKind::kStereo: {
           auto& l = lefts[it.index];
           auto& r = rights[it.index];
           common::fill_header(s.header, session, seq++, it.stamp_s);
@@ -189,7 +189,7 @@ void BM_RawWritesFromMemory(benchmark::State& state) {
 
 // PNG decoding alone (BundleReader::read_frame into reused images).
 void BM_DecodeFrames(benchmark::State& state) {
-  const sim::BundleReader b(g_bundle);
+  const bundle::BundleReader b(g_bundle);
   api::ImageRgb8 l, r;
   for (auto _ : state) {
     for (std::size_t i = 0; i < b.frame_count(); ++i) b.read_frame(i, l, r);
@@ -200,7 +200,7 @@ void BM_DecodeFrames(benchmark::State& state) {
 
 // What the gateway runs on an upload: validate_bundle() (headers only) and with full decoding.
 void BM_ValidateBundle(benchmark::State& state) {
-  for (auto _ : state) benchmark::DoNotOptimize(sim::validate_bundle(g_bundle, state.range(0) != 0).frames);
+  for (auto _ : state) benchmark::DoNotOptimize(bundle::validate_bundle(g_bundle, state.range(0) != 0).frames);
 }
 
 BENCHMARK(BM_ValidateBundle)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);

@@ -11,8 +11,9 @@
 //
 //   build/tests/e2e_bench   (starts and stops the services itself)
 
-#include "pbd/sim/bundle.hpp"
-#include "pbd/sim/task_script.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "pbd/sim/demonstration/demonstration.hpp"
+#include "pbd/sim/devices/task_script.hpp"
 
 #include <benchmark/benchmark.h>
 #include <httplib.h>
@@ -61,7 +62,7 @@ struct World {
     duration_s = manifest.duration_s;
     frames = manifest.frames;
     tar = dir / "pour-x8.tar";
-    pbd::sim::write_bundle_tar(bundle, tar);
+    pbd::bundle::write_bundle_tar(bundle, tar);
     std::ofstream(dir / "tokens") << kToken << " read,submit\n";
     port = pbd::test::free_port();
     const std::map<std::string, std::string> env = {
@@ -139,7 +140,7 @@ void BM_ReadBundleInProcess(benchmark::State& state) {
   World& w = world();
   pbd::api::ImageRgb8 left, right;
   for (auto _ : state) {
-    const pbd::sim::BundleReader reader(w.bundle);
+    const pbd::bundle::BundleReader reader(w.bundle);
     for (std::size_t i = 0; i < reader.frame_count(); ++i) reader.read_frame(i, left, right);
     benchmark::DoNotOptimize(left.data.data());
   }

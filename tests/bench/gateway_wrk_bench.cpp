@@ -21,7 +21,7 @@
 
 // Eigen (through pbd headers) before httplib: <resolv.h>'s `_res` macro breaks Eigen.
 #include "pbd/api/model_json.hpp"
-#include "pbd/learning/model_store.hpp"
+#include "pbd/store/model_store.hpp"
 
 #include <httplib.h>
 #include <signal.h>
@@ -153,7 +153,7 @@ int main(int argc, char** argv) {
     store_url = "postgresql:" + postgres->create_database();
   }
   {
-    auto store = pbd::learning::open_store(store_url);
+    auto store = pbd::store::open_store(store_url);
     if (!store->put(pbd::test::sample_model(1, 3, "bench-model"))) return 2;
   }
   std::ofstream(dir / "tokens") << kToken << " read\n";

@@ -12,7 +12,7 @@
 #include <random>
 #include <string>
 
-#include "pbd/learning/hmm.hpp"
+#include "pbd/learning/hmm/hmm.hpp"
 
 namespace {
 

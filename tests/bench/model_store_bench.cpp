@@ -23,15 +23,15 @@
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/model_json.hpp"
-#include "pbd/learning/model_store.hpp"
+#include "pbd/store/model_store.hpp"
 #include "postgres_server.hpp"
 #include "ratio_reporter.hpp"
 #include "sample_models.hpp"
 
 namespace {
 
-using pbd::learning::ModelFilter;
-using pbd::learning::ModelStore;
+using pbd::store::ModelFilter;
+using pbd::store::ModelStore;
 
 constexpr int kModels = 10000;
 
@@ -81,9 +81,9 @@ Backend& backend(const std::string& name) {
   if (it != all.end()) return it->second;
   Backend b;
   if (name == "sqlite") {
-    b.store = pbd::learning::open_sqlite_store(temp_dir() / "bench.db");
+    b.store = pbd::store::open_sqlite_store(temp_dir() / "bench.db");
   } else {
-    b.store = pbd::learning::open_postgres_store(pg_connection());
+    b.store = pbd::store::open_postgres_store(pg_connection());
   }
   if (!b.store->import_json(fill_document())) throw std::runtime_error("fill failed");
   return all.emplace(name, std::move(b)).first->second;

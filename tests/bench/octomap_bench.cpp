@@ -10,11 +10,11 @@
 #include <cstdio>
 #include <octomap/OcTree.h>
 
-#include "pbd/perception/cloud.hpp"
-#include "pbd/perception/depth.hpp"
-#include "pbd/perception/evaluation.hpp"
-#include "pbd/perception/table_map.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
+#include "pbd/perception/scene/cloud.hpp"
+#include "pbd/perception/stereo/depth.hpp"
+#include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/perception/scene/table_map.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "ratio_reporter.hpp"
 
 namespace {

@@ -48,9 +48,9 @@
 #include <string>
 #include <vector>
 
-#include "pbd/planning/collision.hpp"
-#include "pbd/planning/kinematics.hpp"
-#include "pbd/planning/planner.hpp"
+#include "pbd/planning/collision/collision.hpp"
+#include "pbd/planning/robot/kinematics.hpp"
+#include "pbd/planning/motion/planner.hpp"
 
 namespace {
 

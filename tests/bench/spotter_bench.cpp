@@ -12,9 +12,9 @@
 #include <cstdio>
 #include <memory>
 
-#include "pbd/learning/spotter.hpp"
-#include "pbd/learning/spotter_training.hpp"
-#include "pbd/sim/glove.hpp"
+#include "pbd/learning/gestures/spotter.hpp"
+#include "pbd/learning/gestures/spotter_training.hpp"
+#include "pbd/sim/devices/glove.hpp"
 
 namespace {
 

@@ -7,8 +7,8 @@
 
 #include <cstdio>
 
-#include "pbd/sim/stereo_renderer.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 #include "ratio_reporter.hpp"
 
 namespace {

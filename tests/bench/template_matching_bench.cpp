@@ -15,9 +15,9 @@
 #include <cstdio>
 #include <random>
 
-#include "pbd/perception/template_matching.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/perception/objects/template_matching.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 #include "ratio_reporter.hpp"
 
 namespace {

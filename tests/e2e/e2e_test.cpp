@@ -23,7 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "netns.hpp"
-#include "pbd/learning/model_store.hpp"
+#include "pbd/store/model_store.hpp"
 #include "process.hpp"
 #include "test_env.hpp"
 
@@ -295,7 +295,7 @@ TEST_F(EndToEnd, AServiceKilledInTheMiddleOfAJob) {
   EXPECT_TRUE(eventually([&] { return ctl({"health"}).code == 0; }, kGuard));
 
   // The store passes its integrity check (opening checks it) and holds what the jobs stored.
-  auto store = learning::open_store("sqlite:" + (dir_ / "models.db").string());
+  auto store = store::open_store("sqlite:" + (dir_ / "models.db").string());
   EXPECT_FALSE(store->list().empty());
   EXPECT_EQ(ctl({"models", "show", "pour"}).code, 0);
 }
@@ -326,7 +326,7 @@ TEST_F(EndToEnd, BadUploadsAreRefusedAndNothingIsStored) {
   std::ofstream(big, std::ios::binary).seekp((41 << 20) - 1).put('\0');
   EXPECT_EQ(upload(big, body), "413") << body;
   // Nothing stored, no job directory left, every service still up.
-  EXPECT_TRUE(learning::open_store("sqlite:" + (dir_ / "models.db").string())->list().empty());
+  EXPECT_TRUE(store::open_store("sqlite:" + (dir_ / "models.db").string())->list().empty());
   EXPECT_TRUE(std::filesystem::is_empty(dir_ / "jobs"));
   EXPECT_EQ(ctl({"health"}).code, 0);
 }

@@ -15,7 +15,7 @@
 
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
-#include "pbd/sim/bundle.hpp"
+#include "pbd/bundle/bundle.hpp"
 #include "process.hpp"
 #include "test_env.hpp"
 #include "sample_bundle.hpp"
@@ -151,7 +151,7 @@ Process start_devices(const std::string& tag) {
 
 TEST(DevicesTest, PlaysABundleInDeviceTimeOrderAndRefusesABadOne) {
   const fs::path good = write_bundle("good");
-  const sim::BundleReader bundle(good);
+  const bundle::BundleReader bundle(good);
   const auto& mf = bundle.manifest();
   const std::size_t n_glove = mf.glove_samples[0] + mf.glove_samples[1];
   const std::size_t n_tracker = mf.tracker_samples[0] + mf.tracker_samples[1];

@@ -12,7 +12,8 @@
 // the test fills through learning's store.
 
 // Eigen (sim/bundle.hpp) before httplib: <resolv.h>'s `_res` macro breaks Eigen.
-#include "pbd/sim/bundle.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "pbd/sim/demonstration/demonstration.hpp"
 
 #include <arpa/inet.h>
 #include <httplib.h>
@@ -43,7 +44,7 @@
 #include "pbd/common/config.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
-#include "pbd/learning/model_store.hpp"
+#include "pbd/store/model_store.hpp"
 #include "postgres_server.hpp"
 #include "process.hpp"
 #include "test_env.hpp"
@@ -203,7 +204,7 @@ const TestBundle& test_bundle() {
     opt.height = 64;
     TestBundle t{root / "pour", root / "pour.tar"};
     (void)sim::write_demonstration_bundle(t.dir, sim::simulate_demonstration("pour", 7), "gateway test pour", "pour", opt);
-    sim::write_bundle_tar(t.dir, t.tar);
+    bundle::write_bundle_tar(t.dir, t.tar);
     return t;
   }();
   return b;
@@ -223,7 +224,7 @@ class GatewayTest : public ::testing::Test {
                                    << kBothToken << " read,submit\n";
     store_url_ = make_store();
     {
-      auto store = learning::open_store(store_url_);
+      auto store = store::open_store(store_url_);
       // sample_model(n): hand right for even n, left for odd; a pour in n % 5 == 0.
       for (int n = 0; n < 8; ++n) ASSERT_TRUE(store->put(sample_model(n)));
       ASSERT_TRUE(store->put(sample_model(3)));  // model-3 version 2
@@ -420,14 +421,14 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   // process shows at once.
   for (int i = 0; i < 3; ++i) (void)get("/v1/models/model-3");
   {
-    auto store = learning::open_sqlite_store(dir_ / "models.db");
+    auto store = store::open_sqlite_store(dir_ / "models.db");
     ASSERT_TRUE(store->put(sample_model(3, 1)));  // model-3 version 3, one step
   }
   json v3 = expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200);
   EXPECT_EQ(v3.at("version"), 3);
   EXPECT_EQ(v3.at("actions").size(), 2U);
   {
-    auto store = learning::open_sqlite_store(dir_ / "models.db");
+    auto store = store::open_sqlite_store(dir_ / "models.db");
     ASSERT_EQ(store->remove("model-3", 3), 1);
   }
   EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
@@ -485,7 +486,7 @@ TEST_F(GatewayPostgresTest, StoredModelsShowAndAJobsModelShowsAtOnce) {
   EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
   const auto gateway_listener = listeners();  // before this test opens a store of its own
   ASSERT_EQ(gateway_listener.size(), 1U) << "the gateway's one store connection listens";
-  auto store = learning::open_store(store_url_);
+  auto store = store::open_store(store_url_);
   ASSERT_TRUE(store->put(sample_model(3, 1)));  // model-3 version 3
   ASSERT_TRUE(eventually([&] {
     auto r = get("/v1/models/model-3");
@@ -752,7 +753,7 @@ TEST_F(GatewayTest, BadUploadsAreRefusedAndNothingIsStored) {
   json manifest = json::parse(file_text(edited / "manifest.json"));
   manifest["format_version"] = 7;
   std::ofstream(edited / "manifest.json") << manifest.dump();
-  sim::write_bundle_tar(edited, dir_ / "v7.tar");
+  bundle::write_bundle_tar(edited, dir_ / "v7.tar");
   res = post_tar(file_text(dir_ / "v7.tar"));
   expect_error(res, "/v1/demonstrations", "post", 400, "bad_bundle", "manifest.json:format_version");
   EXPECT_NE(json::parse(res->body).at("error").at("message").get<std::string>().find("7"), std::string::npos);

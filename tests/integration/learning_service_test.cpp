@@ -26,9 +26,10 @@
 #include "pbd/api/scene.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
-#include "pbd/learning/model_store.hpp"
-#include "pbd/sim/bundle.hpp"
-#include "pbd/sim/task_script.hpp"
+#include "pbd/store/model_store.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "pbd/sim/demonstration/demonstration.hpp"
+#include "pbd/sim/devices/task_script.hpp"
 #include "process.hpp"
 #include "test_env.hpp"
 
@@ -54,7 +55,7 @@ const sim::TaskRecording& pour() {
 // subject the committed grasp recogniser was not trained on: seed 777),
 // and the tracker's truth.
 struct PourStreams {
-  sim::BundleStreams streams;
+  bundle::BundleStreams streams;
   nlohmann::json tracker_grasps;
 };
 const PourStreams& pour_streams() {
@@ -126,18 +127,18 @@ struct Peer {
                                      {"world_to_table", api::to_json(sim::world_to_table())},
                                      {"duration_s", ps.streams.glove[1].back().stamp_s}};
     event(session, "start", manifest.dump());
-    std::vector<sim::PlaybackItem> all = sim::playback_order(ps.streams, {});
+    std::vector<bundle::PlaybackItem> all = bundle::playback_order(ps.streams, {});
     const auto n = static_cast<std::size_t>(fraction * static_cast<double>(all.size()));
     std::uint64_t glove_seq = 0, tracker_seq = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const auto& item = all[i];
       const auto h = static_cast<std::size_t>(item.hand);
-      if (item.kind == sim::PlaybackKind::kGlove) {
+      if (item.kind == bundle::PlaybackKind::kGlove) {
         pbd_msgs_msg_dds__GloveSample_ m{};
         common::fill_header(m.header, session, glove_seq++, item.stamp_s);
         common::to_msg(ps.streams.glove[h][item.index], item.hand, m);
         glove_writer.write(m);
-      } else if (item.kind == sim::PlaybackKind::kTracker && tracker) {
+      } else if (item.kind == bundle::PlaybackKind::kTracker && tracker) {
         pbd_msgs_msg_dds__TrackerSample_ m{};
         common::fill_header(m.header, session, tracker_seq++, item.stamp_s);
         common::to_msg((*ps.streams.tracker)[h][item.index], item.hand, m);
@@ -281,7 +282,7 @@ TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
   EXPECT_EQ(detail.at("grasps").at("unrecognised"), 0) << detail.dump(2);
 
   // The stored model is the one the job describes: both objects, the pour.
-  auto store = learning::open_store("sqlite:" + (dir_ / "models.db").string());
+  auto store = store::open_store("sqlite:" + (dir_ / "models.db").string());
   auto got = store->get("pour");
   ASSERT_TRUE(got) << got.error().message;
   const auto& m = got.value();
@@ -347,7 +348,7 @@ TEST_F(LearningServiceTest, FailuresOfTheOtherServicesEndTheJobWithAClearMessage
   EXPECT_EQ(st.at("state"), "failed");
   EXPECT_NE(st.at("message").get<std::string>().find("pbd-perception is running but did not answer"), std::string::npos)
       << st.dump();
-  auto store = learning::open_store("sqlite:" + (dir_ / "models.db").string());
+  auto store = store::open_store("sqlite:" + (dir_ / "models.db").string());
   EXPECT_TRUE(store->list().empty());
 
   // No perception at all (its report writer gone): the job fails saying so, not waiting out the timeout.

@@ -17,7 +17,7 @@
 #include "pbd/common/config.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
-#include "pbd/learning/model_store.hpp"
+#include "pbd/store/model_store.hpp"
 #include "pour_model.hpp"
 #include "process.hpp"
 
@@ -52,7 +52,7 @@ class MotionServiceTest : public ::testing::Test {
     dir_ = new std::filesystem::path(std::filesystem::temp_directory_path() / ("pbd-motion-it-" + std::to_string(getpid())));
     std::filesystem::create_directories(*dir_);
     model_ = new api::TaskModel(pour_model(1, "pour-demo"));
-    auto store = learning::open_store("sqlite:" + (*dir_ / "models.db").string());
+    auto store = store::open_store("sqlite:" + (*dir_ / "models.db").string());
     ASSERT_TRUE(store->put(*model_));
     const auto logs = std::filesystem::path(PBD_TEST_LOG_DIR);
     motion_ = new Process("motion", {std::string(PBD_BIN_DIR) + "/pbd-motion"},

@@ -20,8 +20,8 @@
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/scene.hpp"
 #include "pbd/common/msgs.hpp"
-#include "pbd/sim/stereo_renderer.hpp"
-#include "pbd/sim/stereo_scene.hpp"
+#include "pbd/sim/stereo/stereo_renderer.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 #include "process.hpp"
 #include "test_env.hpp"
 

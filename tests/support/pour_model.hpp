@@ -12,10 +12,10 @@
 #include <string>
 
 #include "pbd/api/version.hpp"
-#include "pbd/learning/abstraction.hpp"
-#include "pbd/learning/rough_model.hpp"
-#include "pbd/sim/glove.hpp"
-#include "pbd/sim/task_script.hpp"
+#include "pbd/learning/tasks/abstraction.hpp"
+#include "pbd/learning/tasks/rough_model.hpp"
+#include "pbd/sim/devices/glove.hpp"
+#include "pbd/sim/devices/task_script.hpp"
 
 namespace pbd::test {
 

@@ -1,22 +1,24 @@
 #pragma once
 
-// Test support: small synthetic demonstration bundles (sim/bundle.hpp) with
+// Test support: small synthetic demonstration bundles (bundle/bundle.hpp) with
 // random streams and noise images, for the bundle and pbd-devices tests.
-// Header-only so that only the tests that use it link pbd::sim.
+// Header-only so that only the tests that use it link pbd::sim::stereo and pbd::sim::devices.
 
 #include <filesystem>
 #include <random>
 #include <string>
 
-#include "pbd/sim/bundle.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "pbd/sim/devices/task_script.hpp"
+#include "pbd/sim/stereo/stereo_scene.hpp"
 
 namespace pbd::test {
 
 /// Streams of random values: `glove_per_hand` glove samples per hand at
 /// 30 Hz (the right hand 1 ms after the left) and `tracker_per_hand` tracker
 /// samples per hand at 15 Hz (stamps i / 15 s), drawn from `seed`.
-inline sim::BundleStreams sample_streams(int glove_per_hand, int tracker_per_hand, std::uint64_t seed) {
-  sim::BundleStreams s;
+inline bundle::BundleStreams sample_streams(int glove_per_hand, int tracker_per_hand, std::uint64_t seed) {
+  bundle::BundleStreams s;
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n;
   s.tracker.emplace();
@@ -43,8 +45,8 @@ inline sim::BundleStreams sample_streams(int glove_per_hand, int tracker_per_han
 
 /// Manifest fields of a sample bundle of `width` x `height` pairs at 3 fps
 /// (glove 30 Hz, tracker 15 Hz, the head rig, sim::world_to_table()).
-inline sim::BundleInfo sample_info(const std::string& name, int width, int height) {
-  sim::BundleInfo info;
+inline bundle::BundleInfo sample_info(const std::string& name, int width, int height) {
+  bundle::BundleInfo info;
   info.name = name;
   info.task = "test";
   info.devices.glove_rate_hz = 30;
@@ -70,7 +72,7 @@ inline api::ImageRgb8 noise_image(int width, int height, std::uint64_t seed) {
 /// tracker_per_hand, 7).
 inline void write_sample_bundle(const std::filesystem::path& dir, int frames, int width, int height,
                                 int glove_per_hand, int tracker_per_hand) {
-  sim::BundleWriter w(dir, sample_info(dir.filename().string(), width, height));
+  bundle::BundleWriter w(dir, sample_info(dir.filename().string(), width, height));
   for (int i = 0; i < frames; ++i) {
     w.add_frame(i / 3.0, noise_image(width, height, 2 * static_cast<std::uint64_t>(i)),
                 noise_image(width, height, 2 * static_cast<std::uint64_t>(i) + 1));

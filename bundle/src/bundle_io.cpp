@@ -1,0 +1,589 @@
+// Bundle reader, validator and writer (docs/bundle.md).
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+#include <nlohmann/json.hpp>
+
+#include "pbd/api/error.hpp"
+#include "pbd/api/scene.hpp"
+#include "pbd/api/version.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "png_io.hpp"
+
+namespace pbd::bundle {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+BundleError::BundleError(std::string file, std::string field, const std::string& message)
+    : std::runtime_error(file + ": " + message), file_(std::move(file)), field_(std::move(field)) {}
+
+namespace {
+
+constexpr const char* kManifest = "manifest.json";
+constexpr std::array<const char*, 2> kHandNames = {"left", "right"};
+
+std::string glove_header() {
+  std::string h = "stamp_s";
+  for (int j = 0; j < api::kGloveJoints; ++j) h += ",j" + std::to_string(j);
+  return h + ",x,y,z,roll,pitch,yaw";
+}
+
+std::string tracker_header() {
+  return "stamp_s,ref_x,ref_y,ref_z,ref_phi,ref_theta,ref_gamma,thumb_x,thumb_y,thumb_z,index_x,index_y,index_z,"
+         "little_x,little_y,little_z";
+}
+
+constexpr const char* kIndexHeader = "index,stamp_s";
+
+std::string read_text(const fs::path& root, const std::string& rel) {
+  std::ifstream in(root / rel, std::ios::binary);
+  if (!in) throw BundleError(rel, "", "missing or unreadable");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A bundle-relative path from the manifest: relative, no "..", no empty parts.
+std::string safe_rel(const json& v, const std::string& field) {
+  if (!v.is_string()) throw BundleError(kManifest, field, field + " must be a string (a bundle-relative path)");
+  const std::string s = v.get<std::string>();
+  const fs::path p(s);
+  bool ok = !s.empty() && p.is_relative();
+  for (const auto& part : p) ok = ok && part != ".." && part != "." && !part.empty();
+  if (!ok) throw BundleError(kManifest, field, field + " '" + s + "' is not a plain relative path inside the bundle");
+  return s;
+}
+
+const json& member(const json& j, const char* key, const std::string& path) {
+  const std::string field = path.empty() ? key : path + "." + key;
+  if (!j.is_object() || !j.contains(key)) throw BundleError(kManifest, field, field + " is missing");
+  return j.at(key);
+}
+
+double number(const json& j, const char* key, const std::string& path, double lo, double hi) {
+  const std::string field = path.empty() ? key : path + "." + key;
+  const json& v = member(j, key, path);
+  if (!v.is_number()) throw BundleError(kManifest, field, field + " must be a number, not " + v.dump());
+  const double d = v.get<double>();
+  if (!std::isfinite(d) || d < lo || d > hi) {
+    throw BundleError(kManifest, field, field + " " + v.dump() + " is out of range [" + std::to_string(lo) + ", " +
+                                            std::to_string(hi) + "]");
+  }
+  return d;
+}
+
+std::size_t count(const json& j, const char* key, const std::string& path) {
+  const std::string field = path.empty() ? key : path + "." + key;
+  const json& v = member(j, key, path);
+  if (!v.is_number_unsigned()) throw BundleError(kManifest, field, field + " must be a count (integer >= 0), not " + v.dump());
+  return v.get<std::size_t>();
+}
+
+std::string text(const json& j, const char* key, const std::string& path) {
+  const std::string field = path.empty() ? key : path + "." + key;
+  const json& v = member(j, key, path);
+  if (!v.is_string()) throw BundleError(kManifest, field, field + " must be a string, not " + v.dump());
+  return v.get<std::string>();
+}
+
+// Splits `data` into rows of doubles; checks the header line and the number
+// of values per row; calls row(line_no, values).
+template <class F>
+void parse_csv(const std::string& file, const std::string& data, const std::string& header, int values, F&& row) {
+  std::vector<double> vals(static_cast<std::size_t>(values));
+  std::size_t pos = 0;
+  int line_no = 0;
+  while (pos < data.size()) {
+    std::size_t end = data.find('\n', pos);
+    const bool last_without_newline = end == std::string::npos;
+    if (last_without_newline) end = data.size();
+    std::string_view line(data.data() + pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    const std::string where = file + " line " + std::to_string(line_no);
+    if (line_no == 1) {
+      if (line != header) throw BundleError(where, "header", "header is '" + std::string(line) + "', expected '" + header + "'");
+      continue;
+    }
+    if (line.empty()) {
+      if (pos >= data.size()) break;  // trailing newline
+      throw BundleError(where, "", "empty line");
+    }
+    if (last_without_newline) throw BundleError(where, "", "truncated file (last line has no newline)");
+    int n = 0;
+    std::size_t p = 0;
+    for (;;) {
+      const std::size_t comma = line.find(',', p);
+      const std::string_view cell = line.substr(p, comma == std::string_view::npos ? std::string_view::npos : comma - p);
+      if (n < values) {
+        double d = 0;
+        const auto r = std::from_chars(cell.data(), cell.data() + cell.size(), d);
+        if (r.ec != std::errc() || r.ptr != cell.data() + cell.size() || !std::isfinite(d)) {
+          throw BundleError(where, "value " + std::to_string(n + 1),
+                            "value " + std::to_string(n + 1) + " '" + std::string(cell) + "' is not a finite number");
+        }
+        vals[static_cast<std::size_t>(n)] = d;
+      }
+      ++n;
+      if (comma == std::string_view::npos) break;
+      p = comma + 1;
+    }
+    if (n != values) {
+      throw BundleError(where, "", std::to_string(n) + " values, expected " + std::to_string(values));
+    }
+    row(where, vals);
+  }
+}
+
+void check_stamp(const std::string& where, double stamp, double& last) {
+  if (stamp < 0 || stamp < last) {
+    throw BundleError(where, "stamp_s",
+                      "stamp_s " + std::to_string(stamp) + " goes back in time (previous " + std::to_string(last) + ")");
+  }
+  last = stamp;
+}
+
+std::vector<api::GloveSample> read_glove(const fs::path& root, const std::string& rel) {
+  std::vector<api::GloveSample> out;
+  double last = 0;
+  parse_csv(rel, read_text(root, rel), glove_header(), kGloveCsvValues,
+            [&](const std::string& where, const std::vector<double>& v) {
+              api::GloveSample s;
+              s.stamp_s = v[0];
+              check_stamp(where, s.stamp_s, last);
+              for (int j = 0; j < api::kGloveJoints; ++j) s.joints[j] = v[static_cast<std::size_t>(1 + j)];
+              const std::size_t o = 1 + api::kGloveJoints;
+              s.position = {v[o], v[o + 1], v[o + 2]};
+              s.euler = {v[o + 3], v[o + 4], v[o + 5]};
+              out.push_back(s);
+            });
+  return out;
+}
+
+std::vector<api::TrackerSample> read_tracker(const fs::path& root, const std::string& rel) {
+  std::vector<api::TrackerSample> out;
+  double last = 0;
+  parse_csv(rel, read_text(root, rel), tracker_header(), kTrackerCsvValues,
+            [&](const std::string& where, const std::vector<double>& v) {
+              api::TrackerSample s;
+              s.stamp_s = v[0];
+              check_stamp(where, s.stamp_s, last);
+              s.reference_position = {v[1], v[2], v[3]};
+              s.reference_euler = {v[4], v[5], v[6]};
+              for (std::size_t t = 0; t < 3; ++t) s.tips[t] = {v[7 + 3 * t], v[8 + 3 * t], v[9 + 3 * t]};
+              out.push_back(s);
+            });
+  return out;
+}
+
+void put(std::string& out, double v) {
+  char buf[32];
+  const int n = std::snprintf(buf, sizeof buf, "%.9g", v);
+  out.append(buf, static_cast<std::size_t>(n));
+}
+
+void write_text(const fs::path& root, const std::string& rel, const std::string& data) {
+  std::ofstream f(root / rel, std::ios::binary | std::ios::trunc);
+  f << data;
+  f.close();
+  if (!f) throw BundleError(rel, "", "cannot write (disk full or not writable)");
+}
+
+std::string frame_name(std::size_t i) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%06zu.png", i);
+  return buf;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+
+struct BundleReader::Impl {
+  fs::path dir;
+  BundleManifest manifest;
+  BundleStreams streams;
+  std::vector<double> stamps;
+  std::string left_dir;
+  std::string right_dir;
+};
+
+BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.dir = dir;
+  if (!fs::is_directory(dir)) throw BundleError(dir.string(), "", "not a bundle directory (missing or not a directory)");
+  const std::string text_manifest = read_text(dir, kManifest);
+  json j;
+  try {
+    j = json::parse(text_manifest);
+  } catch (const json::parse_error& e) {
+    throw BundleError(kManifest, "", std::string("malformed JSON (") + e.what() + ")");
+  }
+  if (!j.is_object()) throw BundleError(kManifest, "", "must be a JSON object");
+  BundleManifest& mf = m.manifest;
+  mf.json = text_manifest;
+  if (text(j, "format", "") != kBundleFormat) {
+    throw BundleError(kManifest, "format", "format '" + j.at("format").get<std::string>() + "' is not '" + kBundleFormat + "'");
+  }
+  {
+    const json& v = member(j, "format_version", "");
+    if (!v.is_number_integer()) throw BundleError(kManifest, "format_version", "format_version must be an integer, not " + v.dump());
+    if (v.get<long long>() != kBundleFormatVersion) {
+      throw BundleError(kManifest, "format_version",
+                        "format_version " + v.dump() + " is not supported (" + std::to_string(kBundleFormatVersion) + ")");
+    }
+  }
+  mf.name = text(j, "name", "");
+  mf.task = text(j, "task", "");
+  mf.created = text(j, "created", "");
+  mf.pbd_version = text(j, "pbd_version", "");
+  const json& dev = member(j, "devices", "");
+  mf.devices.glove_rate_hz = number(dev, "glove_rate_hz", "devices", 1e-3, 1e5);
+  if (dev.is_object() && dev.contains("tracker_rate_hz")) {
+    mf.devices.tracker_rate_hz = number(dev, "tracker_rate_hz", "devices", 1e-3, 1e5);
+  }
+  mf.devices.stereo_fps = number(dev, "stereo_fps", "devices", 1e-3, 1e4);
+  for (const char* key : {"image_width", "image_height"}) {
+    const double v = number(dev, key, "devices", 1, 16384);
+    if (v != std::floor(v)) {
+      throw BundleError(kManifest, std::string("devices.") + key,
+                        std::string("devices.") + key + " " + dev.at(key).dump() + " is not a whole number of pixels");
+    }
+    (std::string(key) == "image_width" ? mf.devices.image_width : mf.devices.image_height) = static_cast<int>(v);
+  }
+  try {
+    mf.calibration = api::stereo_rig_from_json(member(j, "calibration", ""), "calibration");
+    mf.world_to_table = api::pose_from_json(member(j, "world_to_table", ""), "world_to_table");
+  } catch (const api::InputError& e) {
+    throw BundleError(kManifest, e.field(), e.what());
+  }
+  if (mf.calibration.left.width != mf.devices.image_width || mf.calibration.left.height != mf.devices.image_height) {
+    throw BundleError(kManifest, "calibration.left.width",
+                      "calibration image size " + std::to_string(mf.calibration.left.width) + "x" +
+                          std::to_string(mf.calibration.left.height) + " differs from devices.image_width/height " +
+                          std::to_string(mf.devices.image_width) + "x" + std::to_string(mf.devices.image_height));
+  }
+  mf.duration_s = number(j, "duration_s", "", 0, 1e7);
+  mf.has_truth = j.contains("truth");
+
+  const json& files = member(j, "files", "");
+  const json& counts = member(j, "counts", "");
+  const json& gf = member(files, "glove", "files");
+  const json& gc = member(counts, "glove", "counts");
+  for (std::size_t h = 0; h < 2; ++h) {
+    const std::string rel = safe_rel(member(gf, kHandNames[h], "files.glove"), std::string("files.glove.") + kHandNames[h]);
+    m.streams.glove[h] = read_glove(dir, rel);
+    mf.glove_samples[h] = count(gc, kHandNames[h], "counts.glove");
+    if (mf.glove_samples[h] != m.streams.glove[h].size()) {
+      throw BundleError(kManifest, std::string("counts.glove.") + kHandNames[h],
+                        std::string("counts.glove.") + kHandNames[h] + " " + std::to_string(mf.glove_samples[h]) + " but " +
+                            rel + " has " + std::to_string(m.streams.glove[h].size()) + " samples");
+    }
+  }
+  if (files.contains("tracker")) {
+    if (!mf.devices.tracker_rate_hz) throw BundleError(kManifest, "devices.tracker_rate_hz", "devices.tracker_rate_hz is missing but files.tracker is given");
+    const json& tf = files.at("tracker");
+    const json& tc = member(counts, "tracker", "counts");
+    m.streams.tracker.emplace();
+    for (std::size_t h = 0; h < 2; ++h) {
+      const std::string rel =
+          safe_rel(member(tf, kHandNames[h], "files.tracker"), std::string("files.tracker.") + kHandNames[h]);
+      (*m.streams.tracker)[h] = read_tracker(dir, rel);
+      mf.tracker_samples[h] = count(tc, kHandNames[h], "counts.tracker");
+      if (mf.tracker_samples[h] != (*m.streams.tracker)[h].size()) {
+        throw BundleError(kManifest, std::string("counts.tracker.") + kHandNames[h],
+                          std::string("counts.tracker.") + kHandNames[h] + " " + std::to_string(mf.tracker_samples[h]) +
+                              " but " + rel + " has " + std::to_string((*m.streams.tracker)[h].size()) + " samples");
+      }
+    }
+  } else if (mf.devices.tracker_rate_hz) {
+    throw BundleError(kManifest, "files.tracker", "files.tracker is missing but devices.tracker_rate_hz is given");
+  }
+
+  const json& ff = member(files, "frames", "files");
+  const std::string index_rel = safe_rel(member(ff, "index", "files.frames"), "files.frames.index");
+  m.left_dir = safe_rel(member(ff, "left", "files.frames"), "files.frames.left");
+  m.right_dir = safe_rel(member(ff, "right", "files.frames"), "files.frames.right");
+  mf.frames = count(counts, "frames", "counts");
+  double last = 0;
+  parse_csv(index_rel, read_text(dir, index_rel), kIndexHeader, 2, [&](const std::string& where, const std::vector<double>& v) {
+    if (v[0] != static_cast<double>(m.stamps.size())) {
+      throw BundleError(where, "index", "index " + std::to_string(v[0]) + ", expected " + std::to_string(m.stamps.size()));
+    }
+    check_stamp(where, v[1], last);
+    m.stamps.push_back(v[1]);
+  });
+  double last_stamp = m.stamps.empty() ? 0.0 : m.stamps.back();
+  for (const auto& g : m.streams.glove) last_stamp = std::max(last_stamp, g.empty() ? 0.0 : g.back().stamp_s);
+  if (m.streams.tracker) {
+    for (const auto& t : *m.streams.tracker) last_stamp = std::max(last_stamp, t.empty() ? 0.0 : t.back().stamp_s);
+  }
+  if (mf.duration_s + 1e-6 < last_stamp) {
+    throw BundleError(kManifest, "duration_s",
+                      "duration_s " + std::to_string(mf.duration_s) + " is before the last sample's stamp " +
+                          std::to_string(last_stamp));
+  }
+  if (m.stamps.size() != mf.frames) {
+    throw BundleError(kManifest, "counts.frames",
+                      "counts.frames " + std::to_string(mf.frames) + " but " + index_rel + " lists " +
+                          std::to_string(m.stamps.size()) + " frames");
+  }
+  for (std::size_t i = 0; i < m.stamps.size(); ++i) {
+    for (const std::string& rel : {left_path(i), right_path(i)}) {
+      std::error_code ec;
+      if (!fs::is_regular_file(dir / rel, ec)) throw BundleError(rel, "", "missing frame (listed in " + index_rel + ")");
+    }
+  }
+}
+
+BundleReader::~BundleReader() = default;
+BundleReader::BundleReader(BundleReader&&) noexcept = default;
+BundleReader& BundleReader::operator=(BundleReader&&) noexcept = default;
+
+const fs::path& BundleReader::dir() const noexcept { return impl_->dir; }
+const BundleManifest& BundleReader::manifest() const noexcept { return impl_->manifest; }
+const BundleStreams& BundleReader::streams() const noexcept { return impl_->streams; }
+std::size_t BundleReader::frame_count() const noexcept { return impl_->stamps.size(); }
+double BundleReader::frame_stamp(std::size_t i) const { return impl_->stamps.at(i); }
+std::string BundleReader::left_path(std::size_t i) const { return impl_->left_dir + "/" + frame_name(i); }
+std::string BundleReader::right_path(std::size_t i) const { return impl_->right_dir + "/" + frame_name(i); }
+
+void BundleReader::read_frame(std::size_t i, api::ImageRgb8& left, api::ImageRgb8& right) const {
+  if (i >= impl_->stamps.size()) throw std::out_of_range("frame " + std::to_string(i) + " of " + std::to_string(impl_->stamps.size()));
+  const int w = impl_->manifest.devices.image_width;
+  const int h = impl_->manifest.devices.image_height;
+  char name[32];
+  std::snprintf(name, sizeof name, "%06zu.png", i);
+  // Paths are built in a fixed buffer: no allocation per frame.
+  for (int side = 0; side < 2; ++side) {
+    const std::string& d = side == 0 ? impl_->left_dir : impl_->right_dir;
+    api::ImageRgb8& img = side == 0 ? left : right;
+    char path[4096];
+    std::snprintf(path, sizeof path, "%s/%s/%s", impl_->dir.c_str(), d.c_str(), name);
+    const std::string err = png::read_rgb(path, img);
+    if (!err.empty()) throw BundleError(d + "/" + name, "", err);
+    if (img.width != w || img.height != h) {
+      throw BundleError(d + "/" + name, "", "image is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+                                                ", manifest says " + std::to_string(w) + "x" + std::to_string(h));
+    }
+  }
+}
+
+BundleManifest validate_bundle(const fs::path& dir, bool decode_frames) {
+  const BundleReader r(dir);
+  const auto& mf = r.manifest();
+  api::ImageRgb8 left, right;
+  for (std::size_t i = 0; i < r.frame_count(); ++i) {
+    if (decode_frames) {
+      r.read_frame(i, left, right);
+      continue;
+    }
+    for (const std::string& rel : {r.left_path(i), r.right_path(i)}) {
+      png::Header h;
+      const std::string err = png::read_header(dir / rel, h);
+      if (!err.empty()) throw BundleError(rel, "", err);
+      if (h.width != mf.devices.image_width || h.height != mf.devices.image_height) {
+        throw BundleError(rel, "", "image is " + std::to_string(h.width) + "x" + std::to_string(h.height) +
+                                       ", manifest says " + std::to_string(mf.devices.image_width) + "x" +
+                                       std::to_string(mf.devices.image_height));
+      }
+      if (h.bit_depth != 8 || h.colour_type != 2) {
+        throw BundleError(rel, "", "PNG is not 8-bit RGB (bit depth " + std::to_string(h.bit_depth) + ", colour type " +
+                                       std::to_string(h.colour_type) + ")");
+      }
+    }
+  }
+  return mf;
+}
+
+// ---------------------------------------------------------------------------
+
+struct BundleWriter::Impl {
+  fs::path dir;
+  BundleInfo info;
+  std::size_t frames = 0;
+  std::string index = std::string(kIndexHeader) + "\n";
+  double last_stamp = 0;
+};
+
+BundleWriter::BundleWriter(const fs::path& dir, BundleInfo info) : impl_(std::make_unique<Impl>()) {
+  const auto& d = info.devices;
+  if (!(d.glove_rate_hz > 0) || !(d.stereo_fps > 0) || (d.tracker_rate_hz && !(*d.tracker_rate_hz > 0))) {
+    throw api::InputError("devices", std::to_string(d.glove_rate_hz) + "/" + std::to_string(d.stereo_fps),
+                          "rates must be positive");
+  }
+  if (d.image_width <= 0 || d.image_height <= 0) {
+    throw api::InputError("devices.image_width", std::to_string(d.image_width) + "x" + std::to_string(d.image_height),
+                          "image size must be positive");
+  }
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) throw BundleError(dir.string(), "", "exists and is not empty");
+  fs::create_directories(dir / "frames" / "left", ec);
+  if (!ec) fs::create_directories(dir / "frames" / "right", ec);
+  if (ec) throw BundleError(dir.string(), "", "cannot create the bundle directory: " + ec.message());
+  impl_->dir = dir;
+  impl_->info = std::move(info);
+}
+
+BundleWriter::~BundleWriter() = default;
+
+void BundleWriter::add_frame(double stamp_s, const api::ImageRgb8& left, const api::ImageRgb8& right) {
+  Impl& m = *impl_;
+  for (const auto* img : {&left, &right}) {
+    if (img->channels != 3 || img->width != m.info.devices.image_width || img->height != m.info.devices.image_height) {
+      throw api::InputError("frame", std::to_string(img->width) + "x" + std::to_string(img->height) + "x" + std::to_string(img->channels),
+                            "expected RGB " + std::to_string(m.info.devices.image_width) + "x" +
+                                std::to_string(m.info.devices.image_height));
+    }
+  }
+  if (!std::isfinite(stamp_s) || stamp_s < m.last_stamp) {
+    throw api::InputError("stamp_s", std::to_string(stamp_s), "frame stamps must be finite and non-decreasing");
+  }
+  const std::string name = frame_name(m.frames);
+  for (int side = 0; side < 2; ++side) {
+    const std::string rel = std::string("frames/") + (side == 0 ? "left/" : "right/") + name;
+    const std::string err = png::write_rgb(m.dir / rel, side == 0 ? left : right);
+    if (!err.empty()) throw BundleError(rel, "", err);
+  }
+  m.index += std::to_string(m.frames) + ",";
+  put(m.index, stamp_s);
+  m.index += "\n";
+  m.last_stamp = stamp_s;
+  ++m.frames;
+}
+
+namespace {
+
+// The manifest of a bundle (files at the writer's fixed names); checks the
+// streams' stamps.
+json make_manifest(const BundleInfo& info, const BundleStreams& streams, std::size_t frames, double last_frame_stamp) {
+  double duration = last_frame_stamp;
+  const auto check = [&](const auto& samples, const std::string& field) {
+    double last = 0;
+    for (const auto& s : samples) {
+      if (!std::isfinite(s.stamp_s) || s.stamp_s < last) {
+        throw api::InputError(field, std::to_string(s.stamp_s), "stamps must be finite, >= 0 and non-decreasing");
+      }
+      last = s.stamp_s;
+    }
+    duration = std::max(duration, last);
+  };
+  json files, counts;
+  for (std::size_t h = 0; h < 2; ++h) {
+    check(streams.glove[h], "glove." + std::string(kHandNames[h]));
+    files["glove"][kHandNames[h]] = std::string("glove_") + kHandNames[h] + ".csv";
+    counts["glove"][kHandNames[h]] = streams.glove[h].size();
+  }
+  if (streams.tracker) {
+    if (!info.devices.tracker_rate_hz) throw api::InputError("devices.tracker_rate_hz", "", "a tracker stream needs its rate");
+    for (std::size_t h = 0; h < 2; ++h) {
+      check((*streams.tracker)[h], "tracker." + std::string(kHandNames[h]));
+      files["tracker"][kHandNames[h]] = std::string("tracker_") + kHandNames[h] + ".csv";
+      counts["tracker"][kHandNames[h]] = (*streams.tracker)[h].size();
+    }
+  } else if (info.devices.tracker_rate_hz) {
+    throw api::InputError("devices.tracker_rate_hz", std::to_string(*info.devices.tracker_rate_hz),
+                          "given, but there is no tracker stream");
+  }
+  files["frames"] = {{"index", "frames/index.csv"}, {"left", "frames/left"}, {"right", "frames/right"}};
+  counts["frames"] = frames;
+
+  char created[32];
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  std::strftime(created, sizeof created, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  json j;
+  j["format"] = kBundleFormat;
+  j["format_version"] = kBundleFormatVersion;
+  j["name"] = info.name;
+  j["task"] = info.task;
+  j["created"] = created;
+  j["pbd_version"] = api::kVersion;
+  const auto& d = info.devices;
+  j["devices"] = {{"glove_rate_hz", d.glove_rate_hz},
+                  {"stereo_fps", d.stereo_fps},
+                  {"image_width", d.image_width},
+                  {"image_height", d.image_height}};
+  if (d.tracker_rate_hz) j["devices"]["tracker_rate_hz"] = *d.tracker_rate_hz;
+  j["calibration"] = api::to_json(info.calibration);
+  j["world_to_table"] = api::to_json(info.world_to_table);
+  j["files"] = files;
+  j["counts"] = counts;
+  j["duration_s"] = duration;
+  if (!info.truth_json.empty()) j["truth"] = json::parse(info.truth_json);
+  return j;
+}
+
+}  // namespace
+
+std::string bundle_manifest_json(const BundleInfo& info, const BundleStreams& streams,
+                                 const std::vector<double>& frame_stamps) {
+  return make_manifest(info, streams, frame_stamps.size(), frame_stamps.empty() ? 0.0 : frame_stamps.back()).dump(2) + "\n";
+}
+
+BundleManifest BundleWriter::finish(const BundleStreams& streams) {
+  Impl& m = *impl_;
+  const json j = make_manifest(m.info, streams, m.frames, m.last_stamp);  // checks the streams first
+  for (std::size_t h = 0; h < 2; ++h) {
+    std::string out = glove_header() + "\n";
+    for (const auto& s : streams.glove[h]) {
+      put(out, s.stamp_s);
+      for (int k = 0; k < api::kGloveJoints; ++k) out += ',', put(out, s.joints[k]);
+      for (int k = 0; k < 3; ++k) out += ',', put(out, s.position[k]);
+      for (int k = 0; k < 3; ++k) out += ',', put(out, s.euler[k]);
+      out += '\n';
+    }
+    write_text(m.dir, std::string("glove_") + kHandNames[h] + ".csv", out);
+  }
+  if (streams.tracker) {
+    for (std::size_t h = 0; h < 2; ++h) {
+      std::string out = tracker_header() + "\n";
+      for (const auto& s : (*streams.tracker)[h]) {
+        put(out, s.stamp_s);
+        for (int k = 0; k < 3; ++k) out += ',', put(out, s.reference_position[k]);
+        for (int k = 0; k < 3; ++k) out += ',', put(out, s.reference_euler[k]);
+        for (const auto& t : s.tips)
+          for (int k = 0; k < 3; ++k) out += ',', put(out, t[k]);
+        out += '\n';
+      }
+      write_text(m.dir, std::string("tracker_") + kHandNames[h] + ".csv", out);
+    }
+  }
+  write_text(m.dir, "frames/index.csv", m.index);
+  write_text(m.dir, kManifest, j.dump(2) + "\n");
+  return BundleReader(m.dir).manifest();
+}
+
+std::vector<PlaybackItem> playback_order(const BundleStreams& streams, const std::vector<double>& frame_stamps) {
+  std::vector<PlaybackItem> out;
+  const auto add = [&](const auto& samples, PlaybackKind kind, api::Hand hand) {
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      out.push_back({samples[i].stamp_s, kind, hand, static_cast<std::uint32_t>(i)});
+    }
+  };
+  add(streams.glove[0], PlaybackKind::kGlove, api::Hand::kLeft);
+  add(streams.glove[1], PlaybackKind::kGlove, api::Hand::kRight);
+  if (streams.tracker) {
+    add((*streams.tracker)[0], PlaybackKind::kTracker, api::Hand::kLeft);
+    add((*streams.tracker)[1], PlaybackKind::kTracker, api::Hand::kRight);
+  }
+  for (std::size_t i = 0; i < frame_stamps.size(); ++i) {
+    out.push_back({frame_stamps[i], PlaybackKind::kStereo, api::Hand::kLeft, static_cast<std::uint32_t>(i)});
+  }
+  // Stable: at equal stamps the order of insertion above (glove, tracker,
+  // stereo; left, right; each stream in its own order) is kept.
+  std::stable_sort(out.begin(), out.end(), [](const PlaybackItem& a, const PlaybackItem& b) { return a.stamp_s < b.stamp_s; });
+  return out;
+}
+
+}  // namespace pbd::bundle
