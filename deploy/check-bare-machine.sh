@@ -19,7 +19,9 @@ if [ ${#need[@]} -gt 0 ]; then
   apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${need[@]}"
 fi
 
-# Runtime flags this host needs (../shared/containers.md): runc, lower ulimits.
+# Runtime flags hosts like the CI machine need: runc, because crun fails with
+# cgroups in hybrid mode; lower ulimits, because the host's hard limits are
+# below podman's defaults and cannot be raised.
 pod=(podman --runtime /usr/sbin/runc)
 limits=(--ulimit nofile=4096:4096 --ulimit nproc=4096:4096)
 

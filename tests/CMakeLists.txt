@@ -238,3 +238,8 @@ pbd_test(integration_health_check_test SOURCES integration/health_check_test.cpp
 pbd_test(support_process_test SOURCES support/process_test.cpp)
 add_dependencies(integration_health_check_test pbd-motion pbd-learning pbd-devices pbd-gateway)
 target_compile_definitions(integration_health_check_test PRIVATE PBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The docs in step with the tree: the paper-section table's folders, every
+# repository path the architecture and results documents name, no reference
+# to files outside the repository.
+pbd_test(docs_test SOURCES docs/docs_test.cpp)
+target_compile_definitions(docs_test PRIVATE PBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
