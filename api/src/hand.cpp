@@ -5,9 +5,11 @@
 namespace pbd::api {
 
 namespace {
-constexpr std::array<std::string_view, kRobotGraspCount> kRobotNames = {"wrap", "precision", "sphere"};
+constexpr std::array<std::string_view, kRobotGraspCount> kRobotNames = {"wrap", "precision",
+                                                                        "sphere"};
 constexpr std::array<std::string_view, kHumanGraspCount> kHumanNames = {
-    "large_wrap", "medium_wrap", "small_wrap", "thumb_index_pinch", "tripod", "power_sphere", "precision_sphere"};
+    "large_wrap", "medium_wrap",  "small_wrap",      "thumb_index_pinch",
+    "tripod",     "power_sphere", "precision_sphere"};
 }  // namespace
 
 Eigen::Matrix3d tracker_rotation(const Eigen::Vector3d& e) {
@@ -29,8 +31,12 @@ std::string_view to_string(Gesture g) noexcept {
 
 std::string_view to_string(Hand h) noexcept { return h == Hand::kLeft ? "left" : "right"; }
 
-std::string_view to_string(RobotGrasp g) noexcept { return kRobotNames[static_cast<std::size_t>(g)]; }
-std::string_view to_string(HumanGrasp g) noexcept { return kHumanNames[static_cast<std::size_t>(g)]; }
+std::string_view to_string(RobotGrasp g) noexcept {
+  return kRobotNames[static_cast<std::size_t>(g)];
+}
+std::string_view to_string(HumanGrasp g) noexcept {
+  return kHumanNames[static_cast<std::size_t>(g)];
+}
 
 std::optional<RobotGrasp> robot_grasp_from_string(std::string_view s) noexcept {
   for (std::size_t i = 0; i < kRobotNames.size(); ++i) {

@@ -6,10 +6,14 @@ namespace pbd::api {
 
 std::string_view to_string(ServiceState state) noexcept {
   switch (state) {
-    case ServiceState::kStarting: return "starting";
-    case ServiceState::kReady: return "ready";
-    case ServiceState::kDegraded: return "degraded";
-    case ServiceState::kStopping: return "stopping";
+    case ServiceState::kStarting:
+      return "starting";
+    case ServiceState::kReady:
+      return "ready";
+    case ServiceState::kDegraded:
+      return "degraded";
+    case ServiceState::kStopping:
+      return "stopping";
   }
   return "unknown";
 }

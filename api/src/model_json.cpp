@@ -21,7 +21,9 @@ namespace {
 std::string join(const std::string& path, const std::string& key) {
   return path.empty() ? key : path + "." + key;
 }
-std::string index(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
+std::string index(const std::string& path, std::size_t i) {
+  return path + "[" + std::to_string(i) + "]";
+}
 
 std::string shown(const json& j) {
   std::string s = j.is_string() ? j.get<std::string>() : j.dump();
@@ -65,11 +67,14 @@ class In {
     if (it == j_.end()) throw InputError(join(path_, key), "", "required field is missing");
     return {*it, join(path_, key)};
   }
-  [[nodiscard]] bool has(const char* key) const { return j_.contains(key) && !j_.at(key).is_null(); }
+  [[nodiscard]] bool has(const char* key) const {
+    return j_.contains(key) && !j_.at(key).is_null();
+  }
   [[nodiscard]] std::vector<In> array(std::optional<std::size_t> size = std::nullopt) const {
     if (!j_.is_array()) fail(path_, j_, "expected an array, got " + type_name(j_));
     if (size && j_.size() != *size) {
-      fail(path_, j_, "expected " + std::to_string(*size) + " elements, got " + std::to_string(j_.size()));
+      fail(path_, j_,
+           "expected " + std::to_string(*size) + " elements, got " + std::to_string(j_.size()));
     }
     std::vector<In> out;
     out.reserve(j_.size());
@@ -97,7 +102,8 @@ class In {
     return {a[0].number(), a[1].number(), a[2].number()};
   }
   template <class E, class Parse>
-  [[nodiscard]] E name(Parse parse, const char* what, std::initializer_list<std::string_view> names) const {
+  [[nodiscard]] E name(Parse parse, const char* what,
+                       std::initializer_list<std::string_view> names) const {
     const std::string s = string();
     const auto v = parse(s);
     if (!v) {
@@ -143,12 +149,13 @@ Hand read_hand(const In& in) {
       "hand", {"left", "right"});
 }
 RobotGrasp read_robot_grasp(const In& in) {
-  return in.name<RobotGrasp>(robot_grasp_from_string, "robot grasp", {"wrap", "precision", "sphere"});
+  return in.name<RobotGrasp>(robot_grasp_from_string, "robot grasp",
+                             {"wrap", "precision", "sphere"});
 }
 HumanGrasp read_human_grasp(const In& in) {
   return in.name<HumanGrasp>(human_grasp_from_string, "human grasp",
-                             {"large_wrap", "medium_wrap", "small_wrap", "thumb_index_pinch", "tripod",
-                              "power_sphere", "precision_sphere"});
+                             {"large_wrap", "medium_wrap", "small_wrap", "thumb_index_pinch",
+                              "tripod", "power_sphere", "precision_sphere"});
 }
 std::optional<std::string> read_opt_str(const In& in, const char* key) {
   if (!in.has(key)) return std::nullopt;
@@ -168,7 +175,8 @@ Attribute<T> read_attribute(const In& parent, AttributeKind kind, ReadValue read
     a.priority = p.integer();
     if (a.priority < kMinPriority || a.priority > kMaxPriority) {
       fail(p.path(), p.raw(),
-           "priority must be in [" + std::to_string(kMinPriority) + ", " + std::to_string(kMaxPriority) + "]");
+           "priority must be in [" + std::to_string(kMinPriority) + ", " +
+               std::to_string(kMaxPriority) + "]");
     }
   }
   return a;
@@ -198,7 +206,8 @@ Provenance read_provenance(const In& in) {
 }
 
 ObjectModel read_object(const In& in) {
-  in.object({"id", "label", "shape_histogram", "shape_templates", "hue_histogram", "cch", "dimensions"});
+  in.object(
+      {"id", "label", "shape_histogram", "shape_templates", "hue_histogram", "cch", "dimensions"});
   ObjectModel m;
   m.id = in.at("id").string();
   m.label = in.at("label").string();
@@ -216,8 +225,8 @@ ObjectModel read_object(const In& in) {
 }
 
 ActionSpread read_spread(const In& in) {
-  in.object({"support", "demonstrations", "start_sd_s", "duration_sd_s", "position_sd_m", "hand_agreement",
-             "object_agreement"});
+  in.object({"support", "demonstrations", "start_sd_s", "duration_sd_s", "position_sd_m",
+             "hand_agreement", "object_agreement"});
   ActionSpread s;
   s.support = in.at("support").integer();
   s.demonstrations = in.at("demonstrations").integer();
@@ -230,8 +239,8 @@ ActionSpread read_spread(const In& in) {
 }
 
 HandAction read_action(const In& in) {
-  in.object({"time_stamp", "action_symbol", "hand", "position", "object_model", "robot_grasp", "human_grasp",
-             "target_object", "spread"});
+  in.object({"time_stamp", "action_symbol", "hand", "position", "object_model", "robot_grasp",
+             "human_grasp", "target_object", "spread"});
   HandAction a;
   a.time_stamp = read_attribute<TimeSpan>(in, AttributeKind::kTimeStamp, [](const In& v) {
     v.object({"start_s", "stop_s"});
@@ -239,7 +248,8 @@ HandAction read_action(const In& in) {
   });
   a.action_symbol = read_attribute<ActionSymbol>(in, AttributeKind::kActionSymbol, read_symbol);
   a.hand = read_attribute<ActionHand>(in, AttributeKind::kHand, read_action_hand);
-  a.position = read_attribute<Eigen::Vector3d>(in, AttributeKind::kPosition, [](const In& v) { return v.vec3(); });
+  a.position = read_attribute<Eigen::Vector3d>(in, AttributeKind::kPosition,
+                                               [](const In& v) { return v.vec3(); });
   a.object_model = read_attribute<std::optional<std::string>>(
       in, AttributeKind::kObjectModel, [](const In& v) -> std::optional<std::string> {
         if (v.raw().is_null()) return std::nullopt;
@@ -253,8 +263,8 @@ HandAction read_action(const In& in) {
 }
 
 SubSkill read_sub_skill(const In& in) {
-  in.object({"kind", "start_s", "stop_s", "direction", "moved_object", "environment_object", "action_index",
-             "distance", "axis_point"});
+  in.object({"kind", "start_s", "stop_s", "direction", "moved_object", "environment_object",
+             "action_index", "distance", "axis_point"});
   SubSkill s;
   s.kind = in.at("kind").name<SubSkillKind>(
       sub_skill_kind_from_string, "sub-skill",
@@ -292,7 +302,8 @@ AttentionPoint read_ap(const In& in) {
 TaskStep read_step(const In& in) {
   in.object({"kind", "object", "grasp", "grasp_symbol", "relation", "actions"});
   TaskStep s;
-  s.kind = in.at("kind").name<StepKind>(step_kind_from_string, "step kind", {"move", "pour", "hand_over"});
+  s.kind = in.at("kind").name<StepKind>(step_kind_from_string, "step kind",
+                                        {"move", "pour", "hand_over"});
   s.object = in.at("object").string();
   if (in.has("grasp")) s.grasp = read_robot_grasp(in.at("grasp"));
   if (in.has("grasp_symbol")) s.grasp_symbol = read_symbol(in.at("grasp_symbol"));
@@ -318,7 +329,8 @@ json migrate(json j, int from_version) {
 bool valid_id(const std::string& id) {
   if (id.empty() || id.size() > 128) return false;
   for (const char c : id) {
-    const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == ':' || c == '-';
+    const bool ok =
+        std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == ':' || c == '-';
     if (!ok) return false;
   }
   return true;
@@ -337,12 +349,14 @@ void check_object_ref(const TaskModel& m, const std::string& ref, const std::str
 void check_priority(int p, const std::string& field) {
   if (p < kMinPriority || p > kMaxPriority) {
     throw InputError(field, std::to_string(p),
-                     "priority must be in [" + std::to_string(kMinPriority) + ", " + std::to_string(kMaxPriority) + "]");
+                     "priority must be in [" + std::to_string(kMinPriority) + ", " +
+                         std::to_string(kMaxPriority) + "]");
   }
 }
 
 void check_unit_interval(double v, const std::string& field) {
-  if (!(v >= 0 && v <= 1)) throw InputError(field, format_number("%g", v), "expected a fraction in [0, 1]");
+  if (!(v >= 0 && v <= 1))
+    throw InputError(field, format_number("%g", v), "expected a fraction in [0, 1]");
 }
 
 }  // namespace
@@ -355,21 +369,25 @@ json to_json(const ObjectModel& m) {
               {"shape_histogram", m.shape_histogram},
               {"shape_templates", m.shape_templates},
               {"hue_histogram", m.hue_histogram},
-              {"cch", {{"palette", palette}, {"counts", m.cch.counts}, {"max_distance_px", m.cch.max_distance_px}}},
+              {"cch",
+               {{"palette", palette},
+                {"counts", m.cch.counts},
+                {"max_distance_px", m.cch.max_distance_px}}},
               {"dimensions", vec(m.dimensions)}};
 }
 
 json to_json(const HandAction& a) {
-  json j{{"time_stamp", attribute(a.time_stamp, {{"start_s", a.time_stamp.value.start_s},
-                                                 {"stop_s", a.time_stamp.value.stop_s}})},
-         {"action_symbol", attribute(a.action_symbol, std::string(to_string(a.action_symbol.value)))},
-         {"hand", attribute(a.hand, std::string(to_string(a.hand.value)))},
-         {"position", attribute(a.position, vec(a.position.value))},
-         {"object_model", attribute(a.object_model, opt_str(a.object_model.value))},
-         {"robot_grasp", opt_name(a.robot_grasp)},
-         {"human_grasp", opt_name(a.human_grasp)},
-         {"target_object", opt_str(a.target_object)},
-         {"spread", nullptr}};
+  json j{
+      {"time_stamp", attribute(a.time_stamp, {{"start_s", a.time_stamp.value.start_s},
+                                              {"stop_s", a.time_stamp.value.stop_s}})},
+      {"action_symbol", attribute(a.action_symbol, std::string(to_string(a.action_symbol.value)))},
+      {"hand", attribute(a.hand, std::string(to_string(a.hand.value)))},
+      {"position", attribute(a.position, vec(a.position.value))},
+      {"object_model", attribute(a.object_model, opt_str(a.object_model.value))},
+      {"robot_grasp", opt_name(a.robot_grasp)},
+      {"human_grasp", opt_name(a.human_grasp)},
+      {"target_object", opt_str(a.target_object)},
+      {"spread", nullptr}};
   if (a.spread) {
     const auto& s = *a.spread;
     j["spread"] = {{"support", s.support},
@@ -441,8 +459,12 @@ json to_json(const TaskModel& m) {
               {"behaviour", m.behaviour ? to_json(*m.behaviour) : json(nullptr)}};
 }
 
-ObjectModel object_model_from_json(const json& j, const std::string& path) { return read_object(In(j, path)); }
-HandAction hand_action_from_json(const json& j, const std::string& path) { return read_action(In(j, path)); }
+ObjectModel object_model_from_json(const json& j, const std::string& path) {
+  return read_object(In(j, path));
+}
+HandAction hand_action_from_json(const json& j, const std::string& path) {
+  return read_action(In(j, path));
+}
 BehaviourModel behaviour_model_from_json(const json& j, const std::string& path) {
   return read_behaviour(In(j, path));
 }
@@ -453,14 +475,14 @@ TaskModel task_model_from_json(const json& doc) {
   const int schema = top.at("schema_version").integer();
   if (schema > kTaskModelSchemaVersion) {
     fail("schema_version", doc.at("schema_version"),
-         "written by a newer pbd (this one reads schema versions 1 to " + std::to_string(kTaskModelSchemaVersion) +
-             ")");
+         "written by a newer pbd (this one reads schema versions 1 to " +
+             std::to_string(kTaskModelSchemaVersion) + ")");
   }
   if (schema < 1) fail("schema_version", doc.at("schema_version"), "schema versions start at 1");
   const json j = schema < kTaskModelSchemaVersion ? migrate(doc, schema) : json();
   const In in(schema < kTaskModelSchemaVersion ? j : doc, "");
-  in.object({"schema_version", "id", "version", "name", "provenance", "merged_from", "actions", "objects",
-             "attention_points", "reference_object", "steps", "behaviour"});
+  in.object({"schema_version", "id", "version", "name", "provenance", "merged_from", "actions",
+             "objects", "attention_points", "reference_object", "steps", "behaviour"});
   TaskModel m;
   m.schema_version = kTaskModelSchemaVersion;
   m.id = in.at("id").string();
@@ -493,7 +515,8 @@ void validate(const TaskModel& m) {
     throw InputError("schema_version", std::to_string(m.schema_version),
                      "expected " + std::to_string(kTaskModelSchemaVersion));
   }
-  if (!valid_id(m.id)) throw InputError("id", m.id, "expected 1-128 characters of A-Z a-z 0-9 . _ : -");
+  if (!valid_id(m.id))
+    throw InputError("id", m.id, "expected 1-128 characters of A-Z a-z 0-9 . _ : -");
   if (m.version < 0) throw InputError("version", std::to_string(m.version), "expected >= 0");
   if (m.provenance.demonstration_id.empty()) {
     throw InputError("provenance.demonstration_id", "", "expected a non-empty demonstration id");
@@ -510,11 +533,13 @@ void validate(const TaskModel& m) {
                            std::to_string(o.shape_histogram.size()) + ")");
     }
     for (std::size_t k = 0; k < o.shape_histogram.size(); ++k) {
-      if (!std::isfinite(o.shape_histogram[k])) throw InputError(index(p + ".shape_histogram", k), "", "non-finite");
+      if (!std::isfinite(o.shape_histogram[k]))
+        throw InputError(index(p + ".shape_histogram", k), "", "non-finite");
     }
     for (std::size_t k = 0; k < o.hue_histogram.size(); ++k) {
       if (!(o.hue_histogram[k] >= 0)) {
-        throw InputError(index(p + ".hue_histogram", k), format_number("%g", o.hue_histogram[k]), "expected >= 0");
+        throw InputError(index(p + ".hue_histogram", k), format_number("%g", o.hue_histogram[k]),
+                         "expected >= 0");
       }
     }
     const std::size_t n = o.cch.palette.size();
@@ -523,13 +548,17 @@ void validate(const TaskModel& m) {
                        "expected palette size squared (" + std::to_string(n * n) + ") values");
     }
     for (std::size_t k = 0; k < o.cch.counts.size(); ++k) {
-      if (!(o.cch.counts[k] >= 0)) throw InputError(index(p + ".cch.counts", k), format_number("%g", o.cch.counts[k]), "expected >= 0");
+      if (!(o.cch.counts[k] >= 0))
+        throw InputError(index(p + ".cch.counts", k), format_number("%g", o.cch.counts[k]),
+                         "expected >= 0");
     }
     if (!(o.cch.max_distance_px > 0)) {
-      throw InputError(p + ".cch.max_distance_px", format_number("%g", o.cch.max_distance_px), "expected > 0");
+      throw InputError(p + ".cch.max_distance_px", format_number("%g", o.cch.max_distance_px),
+                       "expected > 0");
     }
     check_finite(o.dimensions, p + ".dimensions");
-    if ((o.dimensions.array() < 0).any()) throw InputError(p + ".dimensions", "negative", "expected sizes >= 0");
+    if ((o.dimensions.array() < 0).any())
+      throw InputError(p + ".dimensions", "negative", "expected sizes >= 0");
   }
   double last_start = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < m.actions.size(); ++i) {
@@ -545,7 +574,8 @@ void validate(const TaskModel& m) {
     }
     if (t.start_s < last_start) {
       throw InputError(p + ".time_stamp.value.start_s", format_number("%g", t.start_s),
-                       "actions must be ordered by start time (previous starts at " + format_number("%g", last_start) + ")");
+                       "actions must be ordered by start time (previous starts at " +
+                           format_number("%g", last_start) + ")");
     }
     last_start = t.start_s;
     for (int k = 0; k < kAttributeKindCount; ++k) {
@@ -557,9 +587,12 @@ void validate(const TaskModel& m) {
     if (a.target_object) check_object_ref(m, *a.target_object, p + ".target_object");
     if (a.spread) {
       const auto& s = *a.spread;
-      if (s.demonstrations < 1) throw InputError(p + ".spread.demonstrations", std::to_string(s.demonstrations), "expected >= 1");
+      if (s.demonstrations < 1)
+        throw InputError(p + ".spread.demonstrations", std::to_string(s.demonstrations),
+                         "expected >= 1");
       if (s.support < 1 || s.support > s.demonstrations) {
-        throw InputError(p + ".spread.support", std::to_string(s.support), "expected 1..demonstrations");
+        throw InputError(p + ".spread.support", std::to_string(s.support),
+                         "expected 1..demonstrations");
       }
       check_finite(s.position_sd_m, p + ".spread.position_sd_m");
       check_unit_interval(s.hand_agreement, p + ".spread.hand_agreement");
@@ -574,7 +607,8 @@ void validate(const TaskModel& m) {
       throw InputError(p + ".action_index", std::to_string(ap.action_index),
                        "expected an index into actions (0.." + std::to_string(n_actions - 1) + ")");
     }
-    if (!std::isfinite(ap.stamp_s)) throw InputError(p + ".stamp_s", "non-finite", "expected a finite time");
+    if (!std::isfinite(ap.stamp_s))
+      throw InputError(p + ".stamp_s", "non-finite", "expected a finite time");
     check_finite(ap.position, p + ".position");
   }
   if (m.reference_object) check_object_ref(m, *m.reference_object, "reference_object");
@@ -588,12 +622,14 @@ void validate(const TaskModel& m) {
                        "a relation other than centre needs a reference object");
     }
     if (s.grasp_symbol && !is_grasp(*s.grasp_symbol)) {
-      throw InputError(p + ".grasp_symbol", std::string(to_string(*s.grasp_symbol)), "expected power_grasp or precision_grasp");
+      throw InputError(p + ".grasp_symbol", std::string(to_string(*s.grasp_symbol)),
+                       "expected power_grasp or precision_grasp");
     }
     check_finite(s.relation.offset_m, p + ".relation.offset_m");
     for (std::size_t k = 0; k < s.actions.size(); ++k) {
       if (s.actions[k] < 0 || s.actions[k] >= n_actions) {
-        throw InputError(index(p + ".actions", k), std::to_string(s.actions[k]), "expected an index into actions");
+        throw InputError(index(p + ".actions", k), std::to_string(s.actions[k]),
+                         "expected an index into actions");
       }
     }
   }
@@ -601,12 +637,15 @@ void validate(const TaskModel& m) {
     for (std::size_t i = 0; i < m.behaviour->sub_skills.size(); ++i) {
       const auto& s = m.behaviour->sub_skills[i];
       const std::string p = index("behaviour.sub_skills", i);
-      if (s.stop_s < s.start_s) throw InputError(p + ".stop_s", format_number("%g", s.stop_s), "stop before start");
+      if (s.stop_s < s.start_s)
+        throw InputError(p + ".stop_s", format_number("%g", s.stop_s), "stop before start");
       check_finite(s.direction, p + ".direction");
       check_finite(s.axis_point, p + ".axis_point");
-      if (!(s.distance >= 0)) throw InputError(p + ".distance", format_number("%g", s.distance), "expected >= 0");
+      if (!(s.distance >= 0))
+        throw InputError(p + ".distance", format_number("%g", s.distance), "expected >= 0");
       if (s.action_index && (*s.action_index < 0 || *s.action_index >= n_actions)) {
-        throw InputError(p + ".action_index", std::to_string(*s.action_index), "expected an index into actions");
+        throw InputError(p + ".action_index", std::to_string(*s.action_index),
+                         "expected an index into actions");
       }
     }
   }
@@ -626,7 +665,10 @@ json to_json(const SceneDescription& s) {
                        {"dimensions", vec(o.dimensions)},
                        {"hue_histogram", o.hue_histogram}});
   }
-  return {{"objects", objects}, {"octomap_path", s.octomap_path}, {"revision", s.revision}, {"stamp_s", s.stamp_s}};
+  return {{"objects", objects},
+          {"octomap_path", s.octomap_path},
+          {"revision", s.revision},
+          {"stamp_s", s.stamp_s}};
 }
 
 SceneDescription scene_from_json(const json& j, const std::string& path) {
@@ -639,18 +681,22 @@ SceneDescription scene_from_json(const json& j, const std::string& path) {
     SceneObjectEntry o;
     const In id = oi.at("id");
     o.id = id.string();
-    if (!valid_id(o.id) || o.id.size() > 64) fail(id.path(), id.raw(), "expected 1-64 characters of [A-Za-z0-9_.:-]");
+    if (!valid_id(o.id) || o.id.size() > 64)
+      fail(id.path(), id.raw(), "expected 1-64 characters of [A-Za-z0-9_.:-]");
     if (!ids.insert(o.id).second) fail(id.path(), id.raw(), "duplicate object id");
     const In label = oi.at("label");
     o.label = label.string();
-    if (o.label.empty()) fail(label.path(), label.raw(), "expected a catalogue name or \"unknown\"");
+    if (o.label.empty())
+      fail(label.path(), label.raw(), "expected a catalogue name or \"unknown\"");
     const auto within_extent = [](const In& v) {
       const Eigen::Vector3d xyz = v.vec3();
       const auto xyz_in = v.array(3);
       for (int k = 0; k < 3; ++k) {
         if (std::abs(xyz[k]) > kMaxSceneExtent_m) {
-          fail(xyz_in[static_cast<std::size_t>(k)].path(), xyz_in[static_cast<std::size_t>(k)].raw(),
-               "expected a value within ±" + format_number("%g", kMaxSceneExtent_m) + " m (the table frame's extent)");
+          fail(xyz_in[static_cast<std::size_t>(k)].path(),
+               xyz_in[static_cast<std::size_t>(k)].raw(),
+               "expected a value within ±" + format_number("%g", kMaxSceneExtent_m) +
+                   " m (the table frame's extent)");
         }
       }
       return xyz;
@@ -666,7 +712,8 @@ SceneDescription scene_from_json(const json& j, const std::string& path) {
       const auto hue = oi.at("hue_histogram").array(kHueBins);
       for (std::size_t i = 0; i < hue.size(); ++i) {
         o.hue_histogram[i] = hue[i].number();
-        if (o.hue_histogram[i] < 0 || o.hue_histogram[i] > 1) fail(hue[i].path(), hue[i].raw(), "expected a value in [0, 1]");
+        if (o.hue_histogram[i] < 0 || o.hue_histogram[i] > 1)
+          fail(hue[i].path(), hue[i].raw(), "expected a value in [0, 1]");
       }
     }
     s.objects.push_back(std::move(o));
@@ -674,7 +721,8 @@ SceneDescription scene_from_json(const json& j, const std::string& path) {
   if (in.has("octomap_path")) s.octomap_path = in.at("octomap_path").string();
   if (in.has("revision")) {
     const In r = in.at("revision");
-    if (!r.raw().is_number_unsigned() && !(r.raw().is_number_integer() && r.raw().get<long long>() >= 0)) {
+    if (!r.raw().is_number_unsigned() &&
+        !(r.raw().is_number_integer() && r.raw().get<long long>() >= 0)) {
       fail(r.path(), r.raw(), "expected an integer >= 0");
     }
     s.revision = r.raw().get<std::uint64_t>();
@@ -685,7 +733,8 @@ SceneDescription scene_from_json(const json& j, const std::string& path) {
 
 json to_json(const Eigen::Isometry3d& pose) {
   const Eigen::Quaterniond q(pose.linear());
-  return {{"translation", vec(pose.translation())}, {"rotation_xyzw", json::array({q.x(), q.y(), q.z(), q.w()})}};
+  return {{"translation", vec(pose.translation())},
+          {"rotation_xyzw", json::array({q.x(), q.y(), q.z(), q.w()})}};
 }
 
 Eigen::Isometry3d pose_from_json(const json& j, const std::string& path) {
@@ -693,7 +742,8 @@ Eigen::Isometry3d pose_from_json(const json& j, const std::string& path) {
   in.object({"translation", "rotation_xyzw"});
   const auto r = in.at("rotation_xyzw").array(4);
   Eigen::Quaterniond q(r[3].number(), r[0].number(), r[1].number(), r[2].number());
-  if (std::abs(q.norm() - 1.0) > 1e-3) fail(join(path, "rotation_xyzw"), j.at("rotation_xyzw"), "expected a unit quaternion");
+  if (std::abs(q.norm() - 1.0) > 1e-3)
+    fail(join(path, "rotation_xyzw"), j.at("rotation_xyzw"), "expected a unit quaternion");
   q.normalize();
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   pose.linear() = q.toRotationMatrix();
@@ -704,7 +754,8 @@ Eigen::Isometry3d pose_from_json(const json& j, const std::string& path) {
 namespace {
 
 json camera_json(const PinholeCamera& c) {
-  return {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}};
+  return {{"width", c.width}, {"height", c.height}, {"fx", c.fx},
+          {"fy", c.fy},       {"cx", c.cx},         {"cy", c.cy}};
 }
 
 PinholeCamera read_camera(const In& in) {
@@ -746,9 +797,12 @@ StereoRig stereo_rig_from_json(const json& j, const std::string& path) {
   StereoRig rig;
   rig.left = read_camera(in.at("left"));
   rig.right = read_camera(in.at("right"));
-  rig.left_from_right = pose_from_json(in.at("left_from_right").raw(), join(path, "left_from_right"));
-  rig.table_from_left = pose_from_json(in.at("table_from_left").raw(), join(path, "table_from_left"));
-  if (rig.baseline_m() <= 0) fail(join(path, "left_from_right"), j.at("left_from_right"), "expected a non-zero baseline");
+  rig.left_from_right =
+      pose_from_json(in.at("left_from_right").raw(), join(path, "left_from_right"));
+  rig.table_from_left =
+      pose_from_json(in.at("table_from_left").raw(), join(path, "table_from_left"));
+  if (rig.baseline_m() <= 0)
+    fail(join(path, "left_from_right"), j.at("left_from_right"), "expected a non-zero baseline");
   return rig;
 }
 

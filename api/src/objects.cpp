@@ -18,9 +18,12 @@ namespace pbd::api {
 
 std::string_view to_string(Shape s) noexcept {
   switch (s) {
-    case Shape::kBox: return "box";
-    case Shape::kCylinder: return "cylinder";
-    case Shape::kSphere: return "sphere";
+    case Shape::kBox:
+      return "box";
+    case Shape::kCylinder:
+      return "cylinder";
+    case Shape::kSphere:
+      return "sphere";
   }
   return "?";
 }
@@ -30,7 +33,8 @@ Eigen::AlignedBox3d ObjectTemplate::bounds() const {
   for (const auto& p : parts) {
     const Eigen::Vector3d h = p.size / 2;
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d corner((c & 1) ? h.x() : -h.x(), (c & 2) ? h.y() : -h.y(), (c & 4) ? h.z() : -h.z());
+      const Eigen::Vector3d corner((c & 1) ? h.x() : -h.x(), (c & 2) ? h.y() : -h.y(),
+                                   (c & 4) ? h.z() : -h.z());
       box.extend(p.pose * corner);
     }
   }
@@ -47,7 +51,8 @@ double ObjectTemplate::footprint_radius() const {
       continue;
     }
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d corner((c & 1) ? h.x() : -h.x(), (c & 2) ? h.y() : -h.y(), (c & 4) ? h.z() : -h.z());
+      const Eigen::Vector3d corner((c & 1) ? h.x() : -h.x(), (c & 2) ? h.y() : -h.y(),
+                                   (c & 4) ? h.z() : -h.z());
       r = std::max(r, (p.pose * corner).head<2>().norm());
     }
   }
@@ -60,7 +65,8 @@ bool ObjectTemplate::contains(const Eigen::Vector3d& p) const {
     const Eigen::Vector3d h = part.size / 2;
     switch (part.shape) {
       case Shape::kBox:
-        if (std::abs(q.x()) <= h.x() && std::abs(q.y()) <= h.y() && std::abs(q.z()) <= h.z()) return true;
+        if (std::abs(q.x()) <= h.x() && std::abs(q.y()) <= h.y() && std::abs(q.z()) <= h.z())
+          return true;
         break;
       case Shape::kCylinder:
         if (q.head<2>().squaredNorm() <= h.x() * h.x() && std::abs(q.z()) <= h.z()) return true;
@@ -105,17 +111,20 @@ double positive(const json& j, const std::string& key, const std::string& field)
 }
 
 Eigen::Vector3d vec3(const json& j, const std::string& field) {
-  if (!j.is_array() || j.size() != 3) throw InputError(field, j.dump(), "must be an array of 3 numbers");
+  if (!j.is_array() || j.size() != 3)
+    throw InputError(field, j.dump(), "must be an array of 3 numbers");
   Eigen::Vector3d v;
   for (int i = 0; i < 3; ++i) {
-    if (!j[static_cast<std::size_t>(i)].is_number()) throw InputError(field, j.dump(), "must be an array of 3 numbers");
+    if (!j[static_cast<std::size_t>(i)].is_number())
+      throw InputError(field, j.dump(), "must be an array of 3 numbers");
     v[i] = j[static_cast<std::size_t>(i)].get<double>();
   }
   return v;
 }
 
 std::array<std::uint8_t, 3> rgb(const json& j, const std::string& field) {
-  if (!j.is_array() || j.size() != 3) throw InputError(field, j.dump(), "must be [r, g, b] with values 0-255");
+  if (!j.is_array() || j.size() != 3)
+    throw InputError(field, j.dump(), "must be [r, g, b] with values 0-255");
   std::array<std::uint8_t, 3> c{};
   for (std::size_t i = 0; i < 3; ++i) {
     if (!j[i].is_number_integer() || j[i].get<int>() < 0 || j[i].get<int>() > 255) {
@@ -128,11 +137,13 @@ std::array<std::uint8_t, 3> rgb(const json& j, const std::string& field) {
 
 ObjectPart parse_part(const json& j, const std::string& field) {
   ObjectPart p;
-  const std::string shape = need(j, "shape", field).is_string() ? j.at("shape").get<std::string>() : j.at("shape").dump();
+  const std::string shape =
+      need(j, "shape", field).is_string() ? j.at("shape").get<std::string>() : j.at("shape").dump();
   if (shape == "box") {
     p.shape = Shape::kBox;
     p.size = vec3(need(j, "size", field), field + ".size");
-    if ((p.size.array() <= 0).any()) throw InputError(field + ".size", j.at("size").dump(), "edges must be positive, m");
+    if ((p.size.array() <= 0).any())
+      throw InputError(field + ".size", j.at("size").dump(), "edges must be positive, m");
   } else if (shape == "cylinder") {
     p.shape = Shape::kCylinder;
     const double r = positive(j, "radius", field);
@@ -170,7 +181,8 @@ ObjectCatalog parse_object_catalog(const std::string& json_text) {
   const json& version = need(root, "version", "catalogue");
   if (version != 1) throw InputError("version", version.dump(), "this build reads version 1");
   const json& objects = need(root, "objects", "catalogue");
-  if (!objects.is_array() || objects.empty()) throw InputError("objects", objects.dump(), "must be a non-empty array");
+  if (!objects.is_array() || objects.empty())
+    throw InputError("objects", objects.dump(), "must be a non-empty array");
   ObjectCatalog cat;
   std::set<std::string> names;
   for (std::size_t i = 0; i < objects.size(); ++i) {
@@ -178,15 +190,20 @@ ObjectCatalog parse_object_catalog(const std::string& json_text) {
     const json& o = objects[i];
     ObjectTemplate m;
     const json& name = need(o, "name", field);
-    if (!name.is_string() || name.get<std::string>().empty()) throw InputError(field + ".name", name.dump(), "must be a non-empty string");
+    if (!name.is_string() || name.get<std::string>().empty())
+      throw InputError(field + ".name", name.dump(), "must be a non-empty string");
     m.name = name.get<std::string>();
-    if (!names.insert(m.name).second) throw InputError(field + ".name", m.name, "duplicate object name");
+    if (!names.insert(m.name).second)
+      throw InputError(field + ".name", m.name, "duplicate object name");
     m.description = o.value("description", "");
     m.colour = rgb(need(o, "colour", field), field + ".colour");
-    m.pattern_colour = o.contains("pattern_colour") ? rgb(o.at("pattern_colour"), field + ".pattern_colour") : m.colour;
+    m.pattern_colour = o.contains("pattern_colour")
+                           ? rgb(o.at("pattern_colour"), field + ".pattern_colour")
+                           : m.colour;
     m.pattern_scale_m = o.contains("pattern_scale") ? positive(o, "pattern_scale", field) : 0.01;
     const json& parts = need(o, "parts", field);
-    if (!parts.is_array() || parts.empty()) throw InputError(field + ".parts", parts.dump(), "must be a non-empty array");
+    if (!parts.is_array() || parts.empty())
+      throw InputError(field + ".parts", parts.dump(), "must be a non-empty array");
     for (std::size_t k = 0; k < parts.size(); ++k) {
       m.parts.push_back(parse_part(parts[k], field + ".parts[" + std::to_string(k) + "]"));
     }

@@ -14,7 +14,8 @@ namespace pbd::api {
 namespace {
 
 template <std::size_t N>
-std::optional<std::size_t> index_of(const std::array<std::string_view, N>& names, std::string_view s) {
+std::optional<std::size_t> index_of(const std::array<std::string_view, N>& names,
+                                    std::string_view s) {
   for (std::size_t i = 0; i < N; ++i) {
     if (names[i] == s) return i;
   }
@@ -43,18 +44,26 @@ std::optional<E> parse_enum(const std::array<std::string_view, N>& names, std::s
 
 }  // namespace
 
-std::string_view to_string(ActionSymbol s) noexcept { return kSymbolNames[static_cast<std::size_t>(s)]; }
+std::string_view to_string(ActionSymbol s) noexcept {
+  return kSymbolNames[static_cast<std::size_t>(s)];
+}
 std::optional<ActionSymbol> action_symbol_from_string(std::string_view s) noexcept {
   return parse_enum<ActionSymbol>(kSymbolNames, s);
 }
 std::optional<ActionSymbol> action_symbol_for(Gesture g) noexcept {
   switch (g) {
-    case Gesture::kPowerGrasp: return ActionSymbol::kPowerGrasp;
-    case Gesture::kPrecisionGrasp: return ActionSymbol::kPrecisionGrasp;
-    case Gesture::kPour: return ActionSymbol::kPour;
-    case Gesture::kHandOver: return ActionSymbol::kHandOver;
-    case Gesture::kRelease: return ActionSymbol::kRelease;
-    case Gesture::kOkSign: return std::nullopt;
+    case Gesture::kPowerGrasp:
+      return ActionSymbol::kPowerGrasp;
+    case Gesture::kPrecisionGrasp:
+      return ActionSymbol::kPrecisionGrasp;
+    case Gesture::kPour:
+      return ActionSymbol::kPour;
+    case Gesture::kHandOver:
+      return ActionSymbol::kHandOver;
+    case Gesture::kRelease:
+      return ActionSymbol::kRelease;
+    case Gesture::kOkSign:
+      return std::nullopt;
   }
   return std::nullopt;
 }
@@ -62,22 +71,35 @@ bool is_grasp(ActionSymbol s) noexcept {
   return s == ActionSymbol::kPowerGrasp || s == ActionSymbol::kPrecisionGrasp;
 }
 
-std::string_view to_string(ActionHand h) noexcept { return kActionHandNames[static_cast<std::size_t>(h)]; }
+std::string_view to_string(ActionHand h) noexcept {
+  return kActionHandNames[static_cast<std::size_t>(h)];
+}
 std::optional<ActionHand> action_hand_from_string(std::string_view s) noexcept {
   return parse_enum<ActionHand>(kActionHandNames, s);
 }
-ActionHand action_hand(Hand h) noexcept { return h == Hand::kLeft ? ActionHand::kLeft : ActionHand::kRight; }
-bool involves(ActionHand a, Hand h) noexcept { return a == ActionHand::kBoth || a == action_hand(h); }
+ActionHand action_hand(Hand h) noexcept {
+  return h == Hand::kLeft ? ActionHand::kLeft : ActionHand::kRight;
+}
+bool involves(ActionHand a, Hand h) noexcept {
+  return a == ActionHand::kBoth || a == action_hand(h);
+}
 
-std::string_view to_string(AttributeKind k) noexcept { return kAttributeNames[static_cast<std::size_t>(k)]; }
+std::string_view to_string(AttributeKind k) noexcept {
+  return kAttributeNames[static_cast<std::size_t>(k)];
+}
 
 int HandAction::priority(AttributeKind k) const noexcept {
   switch (k) {
-    case AttributeKind::kTimeStamp: return time_stamp.priority;
-    case AttributeKind::kActionSymbol: return action_symbol.priority;
-    case AttributeKind::kHand: return hand.priority;
-    case AttributeKind::kPosition: return position.priority;
-    case AttributeKind::kObjectModel: return object_model.priority;
+    case AttributeKind::kTimeStamp:
+      return time_stamp.priority;
+    case AttributeKind::kActionSymbol:
+      return action_symbol.priority;
+    case AttributeKind::kHand:
+      return hand.priority;
+    case AttributeKind::kPosition:
+      return position.priority;
+    case AttributeKind::kObjectModel:
+      return object_model.priority;
   }
   return 0;
 }
@@ -89,11 +111,21 @@ void HandAction::set_priority(AttributeKind k, int p) {
                          std::to_string(kMinPriority) + ", " + std::to_string(kMaxPriority) + "]");
   }
   switch (k) {
-    case AttributeKind::kTimeStamp: time_stamp.priority = p; break;
-    case AttributeKind::kActionSymbol: action_symbol.priority = p; break;
-    case AttributeKind::kHand: hand.priority = p; break;
-    case AttributeKind::kPosition: position.priority = p; break;
-    case AttributeKind::kObjectModel: object_model.priority = p; break;
+    case AttributeKind::kTimeStamp:
+      time_stamp.priority = p;
+      break;
+    case AttributeKind::kActionSymbol:
+      action_symbol.priority = p;
+      break;
+    case AttributeKind::kHand:
+      hand.priority = p;
+      break;
+    case AttributeKind::kPosition:
+      position.priority = p;
+      break;
+    case AttributeKind::kObjectModel:
+      object_model.priority = p;
+      break;
   }
 }
 
@@ -106,12 +138,16 @@ std::array<AttributeKind, kAttributeKindCount> HandAction::drop_order() const no
   return order;
 }
 
-std::string_view to_string(AttentionKind k) noexcept { return kAttentionNames[static_cast<std::size_t>(k)]; }
+std::string_view to_string(AttentionKind k) noexcept {
+  return kAttentionNames[static_cast<std::size_t>(k)];
+}
 std::optional<AttentionKind> attention_kind_from_string(std::string_view s) noexcept {
   return parse_enum<AttentionKind>(kAttentionNames, s);
 }
 
-std::string_view to_string(RelationKind k) noexcept { return kRelationNames[static_cast<std::size_t>(k)]; }
+std::string_view to_string(RelationKind k) noexcept {
+  return kRelationNames[static_cast<std::size_t>(k)];
+}
 std::optional<RelationKind> relation_kind_from_string(std::string_view s) noexcept {
   return parse_enum<RelationKind>(kRelationNames, s);
 }
@@ -121,24 +157,31 @@ std::optional<StepKind> step_kind_from_string(std::string_view s) noexcept {
   return parse_enum<StepKind>(kStepNames, s);
 }
 
-std::string_view to_string(SubSkillKind k) noexcept { return kSubSkillNames[static_cast<std::size_t>(k)]; }
+std::string_view to_string(SubSkillKind k) noexcept {
+  return kSubSkillNames[static_cast<std::size_t>(k)];
+}
 std::optional<SubSkillKind> sub_skill_kind_from_string(std::string_view s) noexcept {
   return parse_enum<SubSkillKind>(kSubSkillNames, s);
 }
 
-std::string_view to_string(GuardStop s) noexcept { return s == GuardStop::kContact ? "contact" : "state_change"; }
+std::string_view to_string(GuardStop s) noexcept {
+  return s == GuardStop::kContact ? "contact" : "state_change";
+}
 
-std::vector<GuardedMove> guarded_moves(const BehaviourModel& model, double travel_margin, double min_travel) {
+std::vector<GuardedMove> guarded_moves(const BehaviourModel& model, double travel_margin,
+                                       double min_travel) {
   std::vector<GuardedMove> out;
   for (std::size_t i = 0; i < model.sub_skills.size(); ++i) {
     const auto& s = model.sub_skills[i];
     if (!s.direction.allFinite() || std::abs(s.direction.norm() - 1) > 1e-6) {
       std::ostringstream v;
       v << s.direction.transpose();
-      throw InputError("sub_skills[" + std::to_string(i) + "].direction", v.str(), "expected a unit vector");
+      throw InputError("sub_skills[" + std::to_string(i) + "].direction", v.str(),
+                       "expected a unit vector");
     }
     GuardedMove g;
-    g.rotation = s.kind == SubSkillKind::kMakeContactRotation || s.kind == SubSkillKind::kSlideRotation;
+    g.rotation =
+        s.kind == SubSkillKind::kMakeContactRotation || s.kind == SubSkillKind::kSlideRotation;
     g.direction = s.direction;
     g.axis_point = s.axis_point;
     g.stop = (s.kind == SubSkillKind::kSlideTranslation || s.kind == SubSkillKind::kSlideRotation)
@@ -169,27 +212,31 @@ std::string format_utc(std::chrono::system_clock::time_point t) {
   std::tm tm{};
   gmtime_r(&tt, &tm);
   char buf[96];
-  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1,
-                tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(frac));
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
+                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
+                static_cast<int>(frac));
   return buf;
 }
 
 std::chrono::system_clock::time_point parse_utc(const std::string& text, const std::string& field) {
   const auto bad = [&](const std::string& why) {
-    return InputError(field, text, "expected an ISO 8601 time such as 2024-05-01T12:00:00Z: " + why);
+    return InputError(field, text,
+                      "expected an ISO 8601 time such as 2024-05-01T12:00:00Z: " + why);
   };
   std::size_t pos = 0;
   const auto digits = [&](int n) {
     if (pos + static_cast<std::size_t>(n) > text.size()) throw bad("too short");
     int v = 0;
     for (int i = 0; i < n; ++i, ++pos) {
-      if (!std::isdigit(static_cast<unsigned char>(text[pos]))) throw bad("digit expected at " + std::to_string(pos));
+      if (!std::isdigit(static_cast<unsigned char>(text[pos])))
+        throw bad("digit expected at " + std::to_string(pos));
       v = v * 10 + (text[pos] - '0');
     }
     return v;
   };
   const auto expect = [&](char c) {
-    if (pos >= text.size() || text[pos] != c) throw bad(std::string("'") + c + "' expected at " + std::to_string(pos));
+    if (pos >= text.size() || text[pos] != c)
+      throw bad(std::string("'") + c + "' expected at " + std::to_string(pos));
     ++pos;
   };
   std::tm tm{};

@@ -37,7 +37,8 @@ std::string glove_header() {
 }
 
 std::string tracker_header() {
-  return "stamp_s,ref_x,ref_y,ref_z,ref_phi,ref_theta,ref_gamma,thumb_x,thumb_y,thumb_z,index_x,index_y,index_z,"
+  return "stamp_s,ref_x,ref_y,ref_z,ref_phi,ref_theta,ref_gamma,thumb_x,thumb_y,thumb_z,index_x,"
+         "index_y,index_z,"
          "little_x,little_y,little_z";
 }
 
@@ -53,29 +54,35 @@ std::string read_text(const fs::path& root, const std::string& rel) {
 
 // A bundle-relative path from the manifest: relative, no "..", no empty parts.
 std::string safe_rel(const json& v, const std::string& field) {
-  if (!v.is_string()) throw BundleError(kManifest, field, field + " must be a string (a bundle-relative path)");
+  if (!v.is_string())
+    throw BundleError(kManifest, field, field + " must be a string (a bundle-relative path)");
   const std::string s = v.get<std::string>();
   const fs::path p(s);
   bool ok = !s.empty() && p.is_relative();
   for (const auto& part : p) ok = ok && part != ".." && part != "." && !part.empty();
-  if (!ok) throw BundleError(kManifest, field, field + " '" + s + "' is not a plain relative path inside the bundle");
+  if (!ok)
+    throw BundleError(kManifest, field,
+                      field + " '" + s + "' is not a plain relative path inside the bundle");
   return s;
 }
 
 const json& member(const json& j, const char* key, const std::string& path) {
   const std::string field = path.empty() ? key : path + "." + key;
-  if (!j.is_object() || !j.contains(key)) throw BundleError(kManifest, field, field + " is missing");
+  if (!j.is_object() || !j.contains(key))
+    throw BundleError(kManifest, field, field + " is missing");
   return j.at(key);
 }
 
 double number(const json& j, const char* key, const std::string& path, double lo, double hi) {
   const std::string field = path.empty() ? key : path + "." + key;
   const json& v = member(j, key, path);
-  if (!v.is_number()) throw BundleError(kManifest, field, field + " must be a number, not " + v.dump());
+  if (!v.is_number())
+    throw BundleError(kManifest, field, field + " must be a number, not " + v.dump());
   const double d = v.get<double>();
   if (!std::isfinite(d) || d < lo || d > hi) {
-    throw BundleError(kManifest, field, field + " " + v.dump() + " is out of range [" + std::to_string(lo) + ", " +
-                                            std::to_string(hi) + "]");
+    throw BundleError(kManifest, field,
+                      field + " " + v.dump() + " is out of range [" + std::to_string(lo) + ", " +
+                          std::to_string(hi) + "]");
   }
   return d;
 }
@@ -83,21 +90,24 @@ double number(const json& j, const char* key, const std::string& path, double lo
 std::size_t count(const json& j, const char* key, const std::string& path) {
   const std::string field = path.empty() ? key : path + "." + key;
   const json& v = member(j, key, path);
-  if (!v.is_number_unsigned()) throw BundleError(kManifest, field, field + " must be a count (integer >= 0), not " + v.dump());
+  if (!v.is_number_unsigned())
+    throw BundleError(kManifest, field, field + " must be a count (integer >= 0), not " + v.dump());
   return v.get<std::size_t>();
 }
 
 std::string text(const json& j, const char* key, const std::string& path) {
   const std::string field = path.empty() ? key : path + "." + key;
   const json& v = member(j, key, path);
-  if (!v.is_string()) throw BundleError(kManifest, field, field + " must be a string, not " + v.dump());
+  if (!v.is_string())
+    throw BundleError(kManifest, field, field + " must be a string, not " + v.dump());
   return v.get<std::string>();
 }
 
 // Splits `data` into rows of doubles; checks the header line and the number
 // of values per row; calls row(line_no, values).
 template <class F>
-void parse_csv(const std::string& file, const std::string& data, const std::string& header, int values, F&& row) {
+void parse_csv(const std::string& file, const std::string& data, const std::string& header,
+               int values, F&& row) {
   std::vector<double> vals(static_cast<std::size_t>(values));
   std::size_t pos = 0;
   int line_no = 0;
@@ -111,25 +121,30 @@ void parse_csv(const std::string& file, const std::string& data, const std::stri
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     const std::string where = file + " line " + std::to_string(line_no);
     if (line_no == 1) {
-      if (line != header) throw BundleError(where, "header", "header is '" + std::string(line) + "', expected '" + header + "'");
+      if (line != header)
+        throw BundleError(where, "header",
+                          "header is '" + std::string(line) + "', expected '" + header + "'");
       continue;
     }
     if (line.empty()) {
       if (pos >= data.size()) break;  // trailing newline
       throw BundleError(where, "", "empty line");
     }
-    if (last_without_newline) throw BundleError(where, "", "truncated file (last line has no newline)");
+    if (last_without_newline)
+      throw BundleError(where, "", "truncated file (last line has no newline)");
     int n = 0;
     std::size_t p = 0;
     for (;;) {
       const std::size_t comma = line.find(',', p);
-      const std::string_view cell = line.substr(p, comma == std::string_view::npos ? std::string_view::npos : comma - p);
+      const std::string_view cell =
+          line.substr(p, comma == std::string_view::npos ? std::string_view::npos : comma - p);
       if (n < values) {
         double d = 0;
         const auto r = std::from_chars(cell.data(), cell.data() + cell.size(), d);
         if (r.ec != std::errc() || r.ptr != cell.data() + cell.size() || !std::isfinite(d)) {
           throw BundleError(where, "value " + std::to_string(n + 1),
-                            "value " + std::to_string(n + 1) + " '" + std::string(cell) + "' is not a finite number");
+                            "value " + std::to_string(n + 1) + " '" + std::string(cell) +
+                                "' is not a finite number");
         }
         vals[static_cast<std::size_t>(n)] = d;
       }
@@ -138,7 +153,8 @@ void parse_csv(const std::string& file, const std::string& data, const std::stri
       p = comma + 1;
     }
     if (n != values) {
-      throw BundleError(where, "", std::to_string(n) + " values, expected " + std::to_string(values));
+      throw BundleError(where, "",
+                        std::to_string(n) + " values, expected " + std::to_string(values));
     }
     row(where, vals);
   }
@@ -147,7 +163,8 @@ void parse_csv(const std::string& file, const std::string& data, const std::stri
 void check_stamp(const std::string& where, double stamp, double& last) {
   if (stamp < 0 || stamp < last) {
     throw BundleError(where, "stamp_s",
-                      "stamp_s " + std::to_string(stamp) + " goes back in time (previous " + std::to_string(last) + ")");
+                      "stamp_s " + std::to_string(stamp) + " goes back in time (previous " +
+                          std::to_string(last) + ")");
   }
   last = stamp;
 }
@@ -160,7 +177,8 @@ std::vector<api::GloveSample> read_glove(const fs::path& root, const std::string
               api::GloveSample s;
               s.stamp_s = v[0];
               check_stamp(where, s.stamp_s, last);
-              for (int j = 0; j < api::kGloveJoints; ++j) s.joints[j] = v[static_cast<std::size_t>(1 + j)];
+              for (int j = 0; j < api::kGloveJoints; ++j)
+                s.joints[j] = v[static_cast<std::size_t>(1 + j)];
               const std::size_t o = 1 + api::kGloveJoints;
               s.position = {v[o], v[o + 1], v[o + 2]};
               s.euler = {v[o + 3], v[o + 4], v[o + 5]};
@@ -179,7 +197,8 @@ std::vector<api::TrackerSample> read_tracker(const fs::path& root, const std::st
               check_stamp(where, s.stamp_s, last);
               s.reference_position = {v[1], v[2], v[3]};
               s.reference_euler = {v[4], v[5], v[6]};
-              for (std::size_t t = 0; t < 3; ++t) s.tips[t] = {v[7 + 3 * t], v[8 + 3 * t], v[9 + 3 * t]};
+              for (std::size_t t = 0; t < 3; ++t)
+                s.tips[t] = {v[7 + 3 * t], v[8 + 3 * t], v[9 + 3 * t]};
               out.push_back(s);
             });
   return out;
@@ -220,7 +239,8 @@ struct BundleReader::Impl {
 BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.dir = dir;
-  if (!fs::is_directory(dir)) throw BundleError(dir.string(), "", "not a bundle directory (missing or not a directory)");
+  if (!fs::is_directory(dir))
+    throw BundleError(dir.string(), "", "not a bundle directory (missing or not a directory)");
   const std::string text_manifest = read_text(dir, kManifest);
   json j;
   try {
@@ -232,14 +252,19 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
   BundleManifest& mf = m.manifest;
   mf.json = text_manifest;
   if (text(j, "format", "") != kBundleFormat) {
-    throw BundleError(kManifest, "format", "format '" + j.at("format").get<std::string>() + "' is not '" + kBundleFormat + "'");
+    throw BundleError(
+        kManifest, "format",
+        "format '" + j.at("format").get<std::string>() + "' is not '" + kBundleFormat + "'");
   }
   {
     const json& v = member(j, "format_version", "");
-    if (!v.is_number_integer()) throw BundleError(kManifest, "format_version", "format_version must be an integer, not " + v.dump());
+    if (!v.is_number_integer())
+      throw BundleError(kManifest, "format_version",
+                        "format_version must be an integer, not " + v.dump());
     if (v.get<long long>() != kBundleFormatVersion) {
       throw BundleError(kManifest, "format_version",
-                        "format_version " + v.dump() + " is not supported (" + std::to_string(kBundleFormatVersion) + ")");
+                        "format_version " + v.dump() + " is not supported (" +
+                            std::to_string(kBundleFormatVersion) + ")");
     }
   }
   mf.name = text(j, "name", "");
@@ -256,9 +281,11 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
     const double v = number(dev, key, "devices", 1, 16384);
     if (v != std::floor(v)) {
       throw BundleError(kManifest, std::string("devices.") + key,
-                        std::string("devices.") + key + " " + dev.at(key).dump() + " is not a whole number of pixels");
+                        std::string("devices.") + key + " " + dev.at(key).dump() +
+                            " is not a whole number of pixels");
     }
-    (std::string(key) == "image_width" ? mf.devices.image_width : mf.devices.image_height) = static_cast<int>(v);
+    (std::string(key) == "image_width" ? mf.devices.image_width : mf.devices.image_height) =
+        static_cast<int>(v);
   }
   try {
     mf.calibration = api::stereo_rig_from_json(member(j, "calibration", ""), "calibration");
@@ -266,11 +293,14 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
   } catch (const api::InputError& e) {
     throw BundleError(kManifest, e.field(), e.what());
   }
-  if (mf.calibration.left.width != mf.devices.image_width || mf.calibration.left.height != mf.devices.image_height) {
+  if (mf.calibration.left.width != mf.devices.image_width ||
+      mf.calibration.left.height != mf.devices.image_height) {
     throw BundleError(kManifest, "calibration.left.width",
                       "calibration image size " + std::to_string(mf.calibration.left.width) + "x" +
-                          std::to_string(mf.calibration.left.height) + " differs from devices.image_width/height " +
-                          std::to_string(mf.devices.image_width) + "x" + std::to_string(mf.devices.image_height));
+                          std::to_string(mf.calibration.left.height) +
+                          " differs from devices.image_width/height " +
+                          std::to_string(mf.devices.image_width) + "x" +
+                          std::to_string(mf.devices.image_height));
   }
   mf.duration_s = number(j, "duration_s", "", 0, 1e7);
   mf.has_truth = j.contains("truth");
@@ -280,33 +310,39 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
   const json& gf = member(files, "glove", "files");
   const json& gc = member(counts, "glove", "counts");
   for (std::size_t h = 0; h < 2; ++h) {
-    const std::string rel = safe_rel(member(gf, kHandNames[h], "files.glove"), std::string("files.glove.") + kHandNames[h]);
+    const std::string rel = safe_rel(member(gf, kHandNames[h], "files.glove"),
+                                     std::string("files.glove.") + kHandNames[h]);
     m.streams.glove[h] = read_glove(dir, rel);
     mf.glove_samples[h] = count(gc, kHandNames[h], "counts.glove");
     if (mf.glove_samples[h] != m.streams.glove[h].size()) {
       throw BundleError(kManifest, std::string("counts.glove.") + kHandNames[h],
-                        std::string("counts.glove.") + kHandNames[h] + " " + std::to_string(mf.glove_samples[h]) + " but " +
-                            rel + " has " + std::to_string(m.streams.glove[h].size()) + " samples");
+                        std::string("counts.glove.") + kHandNames[h] + " " +
+                            std::to_string(mf.glove_samples[h]) + " but " + rel + " has " +
+                            std::to_string(m.streams.glove[h].size()) + " samples");
     }
   }
   if (files.contains("tracker")) {
-    if (!mf.devices.tracker_rate_hz) throw BundleError(kManifest, "devices.tracker_rate_hz", "devices.tracker_rate_hz is missing but files.tracker is given");
+    if (!mf.devices.tracker_rate_hz)
+      throw BundleError(kManifest, "devices.tracker_rate_hz",
+                        "devices.tracker_rate_hz is missing but files.tracker is given");
     const json& tf = files.at("tracker");
     const json& tc = member(counts, "tracker", "counts");
     m.streams.tracker.emplace();
     for (std::size_t h = 0; h < 2; ++h) {
-      const std::string rel =
-          safe_rel(member(tf, kHandNames[h], "files.tracker"), std::string("files.tracker.") + kHandNames[h]);
+      const std::string rel = safe_rel(member(tf, kHandNames[h], "files.tracker"),
+                                       std::string("files.tracker.") + kHandNames[h]);
       (*m.streams.tracker)[h] = read_tracker(dir, rel);
       mf.tracker_samples[h] = count(tc, kHandNames[h], "counts.tracker");
       if (mf.tracker_samples[h] != (*m.streams.tracker)[h].size()) {
         throw BundleError(kManifest, std::string("counts.tracker.") + kHandNames[h],
-                          std::string("counts.tracker.") + kHandNames[h] + " " + std::to_string(mf.tracker_samples[h]) +
-                              " but " + rel + " has " + std::to_string((*m.streams.tracker)[h].size()) + " samples");
+                          std::string("counts.tracker.") + kHandNames[h] + " " +
+                              std::to_string(mf.tracker_samples[h]) + " but " + rel + " has " +
+                              std::to_string((*m.streams.tracker)[h].size()) + " samples");
       }
     }
   } else if (mf.devices.tracker_rate_hz) {
-    throw BundleError(kManifest, "files.tracker", "files.tracker is missing but devices.tracker_rate_hz is given");
+    throw BundleError(kManifest, "files.tracker",
+                      "files.tracker is missing but devices.tracker_rate_hz is given");
   }
 
   const json& ff = member(files, "frames", "files");
@@ -315,32 +351,38 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
   m.right_dir = safe_rel(member(ff, "right", "files.frames"), "files.frames.right");
   mf.frames = count(counts, "frames", "counts");
   double last = 0;
-  parse_csv(index_rel, read_text(dir, index_rel), kIndexHeader, 2, [&](const std::string& where, const std::vector<double>& v) {
-    if (v[0] != static_cast<double>(m.stamps.size())) {
-      throw BundleError(where, "index", "index " + std::to_string(v[0]) + ", expected " + std::to_string(m.stamps.size()));
-    }
-    check_stamp(where, v[1], last);
-    m.stamps.push_back(v[1]);
-  });
+  parse_csv(index_rel, read_text(dir, index_rel), kIndexHeader, 2,
+            [&](const std::string& where, const std::vector<double>& v) {
+              if (v[0] != static_cast<double>(m.stamps.size())) {
+                throw BundleError(where, "index",
+                                  "index " + std::to_string(v[0]) + ", expected " +
+                                      std::to_string(m.stamps.size()));
+              }
+              check_stamp(where, v[1], last);
+              m.stamps.push_back(v[1]);
+            });
   double last_stamp = m.stamps.empty() ? 0.0 : m.stamps.back();
-  for (const auto& g : m.streams.glove) last_stamp = std::max(last_stamp, g.empty() ? 0.0 : g.back().stamp_s);
+  for (const auto& g : m.streams.glove)
+    last_stamp = std::max(last_stamp, g.empty() ? 0.0 : g.back().stamp_s);
   if (m.streams.tracker) {
-    for (const auto& t : *m.streams.tracker) last_stamp = std::max(last_stamp, t.empty() ? 0.0 : t.back().stamp_s);
+    for (const auto& t : *m.streams.tracker)
+      last_stamp = std::max(last_stamp, t.empty() ? 0.0 : t.back().stamp_s);
   }
   if (mf.duration_s + 1e-6 < last_stamp) {
     throw BundleError(kManifest, "duration_s",
-                      "duration_s " + std::to_string(mf.duration_s) + " is before the last sample's stamp " +
-                          std::to_string(last_stamp));
+                      "duration_s " + std::to_string(mf.duration_s) +
+                          " is before the last sample's stamp " + std::to_string(last_stamp));
   }
   if (m.stamps.size() != mf.frames) {
     throw BundleError(kManifest, "counts.frames",
-                      "counts.frames " + std::to_string(mf.frames) + " but " + index_rel + " lists " +
-                          std::to_string(m.stamps.size()) + " frames");
+                      "counts.frames " + std::to_string(mf.frames) + " but " + index_rel +
+                          " lists " + std::to_string(m.stamps.size()) + " frames");
   }
   for (std::size_t i = 0; i < m.stamps.size(); ++i) {
     for (const std::string& rel : {left_path(i), right_path(i)}) {
       std::error_code ec;
-      if (!fs::is_regular_file(dir / rel, ec)) throw BundleError(rel, "", "missing frame (listed in " + index_rel + ")");
+      if (!fs::is_regular_file(dir / rel, ec))
+        throw BundleError(rel, "", "missing frame (listed in " + index_rel + ")");
     }
   }
 }
@@ -354,11 +396,17 @@ const BundleManifest& BundleReader::manifest() const noexcept { return impl_->ma
 const BundleStreams& BundleReader::streams() const noexcept { return impl_->streams; }
 std::size_t BundleReader::frame_count() const noexcept { return impl_->stamps.size(); }
 double BundleReader::frame_stamp(std::size_t i) const { return impl_->stamps.at(i); }
-std::string BundleReader::left_path(std::size_t i) const { return impl_->left_dir + "/" + frame_name(i); }
-std::string BundleReader::right_path(std::size_t i) const { return impl_->right_dir + "/" + frame_name(i); }
+std::string BundleReader::left_path(std::size_t i) const {
+  return impl_->left_dir + "/" + frame_name(i);
+}
+std::string BundleReader::right_path(std::size_t i) const {
+  return impl_->right_dir + "/" + frame_name(i);
+}
 
 void BundleReader::read_frame(std::size_t i, api::ImageRgb8& left, api::ImageRgb8& right) const {
-  if (i >= impl_->stamps.size()) throw std::out_of_range("frame " + std::to_string(i) + " of " + std::to_string(impl_->stamps.size()));
+  if (i >= impl_->stamps.size())
+    throw std::out_of_range("frame " + std::to_string(i) + " of " +
+                            std::to_string(impl_->stamps.size()));
   const int w = impl_->manifest.devices.image_width;
   const int h = impl_->manifest.devices.image_height;
   char name[32];
@@ -372,8 +420,9 @@ void BundleReader::read_frame(std::size_t i, api::ImageRgb8& left, api::ImageRgb
     const std::string err = png::read_rgb(path, img);
     if (!err.empty()) throw BundleError(d + "/" + name, "", err);
     if (img.width != w || img.height != h) {
-      throw BundleError(d + "/" + name, "", "image is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
-                                                ", manifest says " + std::to_string(w) + "x" + std::to_string(h));
+      throw BundleError(d + "/" + name, "",
+                        "image is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+                            ", manifest says " + std::to_string(w) + "x" + std::to_string(h));
     }
   }
 }
@@ -392,13 +441,15 @@ BundleManifest validate_bundle(const fs::path& dir, bool decode_frames) {
       const std::string err = png::read_header(dir / rel, h);
       if (!err.empty()) throw BundleError(rel, "", err);
       if (h.width != mf.devices.image_width || h.height != mf.devices.image_height) {
-        throw BundleError(rel, "", "image is " + std::to_string(h.width) + "x" + std::to_string(h.height) +
-                                       ", manifest says " + std::to_string(mf.devices.image_width) + "x" +
-                                       std::to_string(mf.devices.image_height));
+        throw BundleError(rel, "",
+                          "image is " + std::to_string(h.width) + "x" + std::to_string(h.height) +
+                              ", manifest says " + std::to_string(mf.devices.image_width) + "x" +
+                              std::to_string(mf.devices.image_height));
       }
       if (h.bit_depth != 8 || h.colour_type != 2) {
-        throw BundleError(rel, "", "PNG is not 8-bit RGB (bit depth " + std::to_string(h.bit_depth) + ", colour type " +
-                                       std::to_string(h.colour_type) + ")");
+        throw BundleError(rel, "",
+                          "PNG is not 8-bit RGB (bit depth " + std::to_string(h.bit_depth) +
+                              ", colour type " + std::to_string(h.colour_type) + ")");
       }
     }
   }
@@ -417,36 +468,46 @@ struct BundleWriter::Impl {
 
 BundleWriter::BundleWriter(const fs::path& dir, BundleInfo info) : impl_(std::make_unique<Impl>()) {
   const auto& d = info.devices;
-  if (!(d.glove_rate_hz > 0) || !(d.stereo_fps > 0) || (d.tracker_rate_hz && !(*d.tracker_rate_hz > 0))) {
-    throw api::InputError("devices", std::to_string(d.glove_rate_hz) + "/" + std::to_string(d.stereo_fps),
+  if (!(d.glove_rate_hz > 0) || !(d.stereo_fps > 0) ||
+      (d.tracker_rate_hz && !(*d.tracker_rate_hz > 0))) {
+    throw api::InputError("devices",
+                          std::to_string(d.glove_rate_hz) + "/" + std::to_string(d.stereo_fps),
                           "rates must be positive");
   }
   if (d.image_width <= 0 || d.image_height <= 0) {
-    throw api::InputError("devices.image_width", std::to_string(d.image_width) + "x" + std::to_string(d.image_height),
+    throw api::InputError("devices.image_width",
+                          std::to_string(d.image_width) + "x" + std::to_string(d.image_height),
                           "image size must be positive");
   }
   std::error_code ec;
-  if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) throw BundleError(dir.string(), "", "exists and is not empty");
+  if (fs::exists(dir, ec) && !fs::is_empty(dir, ec))
+    throw BundleError(dir.string(), "", "exists and is not empty");
   fs::create_directories(dir / "frames" / "left", ec);
   if (!ec) fs::create_directories(dir / "frames" / "right", ec);
-  if (ec) throw BundleError(dir.string(), "", "cannot create the bundle directory: " + ec.message());
+  if (ec)
+    throw BundleError(dir.string(), "", "cannot create the bundle directory: " + ec.message());
   impl_->dir = dir;
   impl_->info = std::move(info);
 }
 
 BundleWriter::~BundleWriter() = default;
 
-void BundleWriter::add_frame(double stamp_s, const api::ImageRgb8& left, const api::ImageRgb8& right) {
+void BundleWriter::add_frame(double stamp_s, const api::ImageRgb8& left,
+                             const api::ImageRgb8& right) {
   Impl& m = *impl_;
   for (const auto* img : {&left, &right}) {
-    if (img->channels != 3 || img->width != m.info.devices.image_width || img->height != m.info.devices.image_height) {
-      throw api::InputError("frame", std::to_string(img->width) + "x" + std::to_string(img->height) + "x" + std::to_string(img->channels),
+    if (img->channels != 3 || img->width != m.info.devices.image_width ||
+        img->height != m.info.devices.image_height) {
+      throw api::InputError("frame",
+                            std::to_string(img->width) + "x" + std::to_string(img->height) + "x" +
+                                std::to_string(img->channels),
                             "expected RGB " + std::to_string(m.info.devices.image_width) + "x" +
                                 std::to_string(m.info.devices.image_height));
     }
   }
   if (!std::isfinite(stamp_s) || stamp_s < m.last_stamp) {
-    throw api::InputError("stamp_s", std::to_string(stamp_s), "frame stamps must be finite and non-decreasing");
+    throw api::InputError("stamp_s", std::to_string(stamp_s),
+                          "frame stamps must be finite and non-decreasing");
   }
   const std::string name = frame_name(m.frames);
   for (int side = 0; side < 2; ++side) {
@@ -465,13 +526,15 @@ namespace {
 
 // The manifest of a bundle (files at the writer's fixed names); checks the
 // streams' stamps.
-json make_manifest(const BundleInfo& info, const BundleStreams& streams, std::size_t frames, double last_frame_stamp) {
+json make_manifest(const BundleInfo& info, const BundleStreams& streams, std::size_t frames,
+                   double last_frame_stamp) {
   double duration = last_frame_stamp;
   const auto check = [&](const auto& samples, const std::string& field) {
     double last = 0;
     for (const auto& s : samples) {
       if (!std::isfinite(s.stamp_s) || s.stamp_s < last) {
-        throw api::InputError(field, std::to_string(s.stamp_s), "stamps must be finite, >= 0 and non-decreasing");
+        throw api::InputError(field, std::to_string(s.stamp_s),
+                              "stamps must be finite, >= 0 and non-decreasing");
       }
       last = s.stamp_s;
     }
@@ -484,7 +547,8 @@ json make_manifest(const BundleInfo& info, const BundleStreams& streams, std::si
     counts["glove"][kHandNames[h]] = streams.glove[h].size();
   }
   if (streams.tracker) {
-    if (!info.devices.tracker_rate_hz) throw api::InputError("devices.tracker_rate_hz", "", "a tracker stream needs its rate");
+    if (!info.devices.tracker_rate_hz)
+      throw api::InputError("devices.tracker_rate_hz", "", "a tracker stream needs its rate");
     for (std::size_t h = 0; h < 2; ++h) {
       check((*streams.tracker)[h], "tracker." + std::string(kHandNames[h]));
       files["tracker"][kHandNames[h]] = std::string("tracker_") + kHandNames[h] + ".csv";
@@ -494,7 +558,8 @@ json make_manifest(const BundleInfo& info, const BundleStreams& streams, std::si
     throw api::InputError("devices.tracker_rate_hz", std::to_string(*info.devices.tracker_rate_hz),
                           "given, but there is no tracker stream");
   }
-  files["frames"] = {{"index", "frames/index.csv"}, {"left", "frames/left"}, {"right", "frames/right"}};
+  files["frames"] = {
+      {"index", "frames/index.csv"}, {"left", "frames/left"}, {"right", "frames/right"}};
   counts["frames"] = frames;
 
   char created[32];
@@ -528,12 +593,16 @@ json make_manifest(const BundleInfo& info, const BundleStreams& streams, std::si
 
 std::string bundle_manifest_json(const BundleInfo& info, const BundleStreams& streams,
                                  const std::vector<double>& frame_stamps) {
-  return make_manifest(info, streams, frame_stamps.size(), frame_stamps.empty() ? 0.0 : frame_stamps.back()).dump(2) + "\n";
+  return make_manifest(info, streams, frame_stamps.size(),
+                       frame_stamps.empty() ? 0.0 : frame_stamps.back())
+             .dump(2) +
+         "\n";
 }
 
 BundleManifest BundleWriter::finish(const BundleStreams& streams) {
   Impl& m = *impl_;
-  const json j = make_manifest(m.info, streams, m.frames, m.last_stamp);  // checks the streams first
+  const json j =
+      make_manifest(m.info, streams, m.frames, m.last_stamp);  // checks the streams first
   for (std::size_t h = 0; h < 2; ++h) {
     std::string out = glove_header() + "\n";
     for (const auto& s : streams.glove[h]) {
@@ -564,7 +633,8 @@ BundleManifest BundleWriter::finish(const BundleStreams& streams) {
   return BundleReader(m.dir).manifest();
 }
 
-std::vector<PlaybackItem> playback_order(const BundleStreams& streams, const std::vector<double>& frame_stamps) {
+std::vector<PlaybackItem> playback_order(const BundleStreams& streams,
+                                         const std::vector<double>& frame_stamps) {
   std::vector<PlaybackItem> out;
   const auto add = [&](const auto& samples, PlaybackKind kind, api::Hand hand) {
     for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -578,11 +648,14 @@ std::vector<PlaybackItem> playback_order(const BundleStreams& streams, const std
     add((*streams.tracker)[1], PlaybackKind::kTracker, api::Hand::kRight);
   }
   for (std::size_t i = 0; i < frame_stamps.size(); ++i) {
-    out.push_back({frame_stamps[i], PlaybackKind::kStereo, api::Hand::kLeft, static_cast<std::uint32_t>(i)});
+    out.push_back(
+        {frame_stamps[i], PlaybackKind::kStereo, api::Hand::kLeft, static_cast<std::uint32_t>(i)});
   }
   // Stable: at equal stamps the order of insertion above (glove, tracker,
   // stereo; left, right; each stream in its own order) is kept.
-  std::stable_sort(out.begin(), out.end(), [](const PlaybackItem& a, const PlaybackItem& b) { return a.stamp_s < b.stamp_s; });
+  std::stable_sort(out.begin(), out.end(), [](const PlaybackItem& a, const PlaybackItem& b) {
+    return a.stamp_s < b.stamp_s;
+  });
   return out;
 }
 

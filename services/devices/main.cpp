@@ -27,7 +27,9 @@ struct Devices {
 
   Devices(common::ServiceContext& ctx)
       : replier(ctx.participant(), common::kPlayService),
-        player(ctx.participant(), static_cast<std::size_t>(ctx.config().get_int("devices.max_queue")), ctx.log_ptr()) {}
+        player(ctx.participant(),
+               static_cast<std::size_t>(ctx.config().get_int("devices.max_queue")), ctx.log_ptr()) {
+  }
 
   void answer(common::ServiceContext& ctx, const pbd_msgs_srv_dds__Play_Request_& req,
               pbd_msgs_srv_dds__Play_Response_& rep) {
@@ -38,17 +40,20 @@ struct Devices {
     try {
       if (session.empty()) throw api::InputError("session", session, "a session id is required");
       if (!std::isfinite(req.rate) || req.rate < 0) {
-        throw api::InputError("rate", std::to_string(req.rate), "must be 0 (as fast as possible) or positive (1 = real time)");
+        throw api::InputError("rate", std::to_string(req.rate),
+                              "must be 0 (as fast as possible) or positive (1 = real time)");
       }
       devices::Playback p{session, source, req.rate, devices::open_source(source)};
       const int ahead = player.enqueue(std::move(p));
       if (ahead < 0) {
         field = "session";
-        message = "playback queue full (devices.max_queue = " + std::to_string(ctx.config().get_int("devices.max_queue")) +
+        message = "playback queue full (devices.max_queue = " +
+                  std::to_string(ctx.config().get_int("devices.max_queue")) +
                   ") or pbd-devices stopping";
       } else {
         rep.status = 0;
-        message = ahead == 0 ? "playback started" : "playback queued behind " + std::to_string(ahead);
+        message =
+            ahead == 0 ? "playback started" : "playback queued behind " + std::to_string(ahead);
       }
     } catch (const bundle::BundleError& e) {
       field = e.field().empty() ? "source" : "source:" + e.file() + ":" + e.field();
@@ -69,11 +74,13 @@ struct Devices {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::unique_ptr<Devices> devices;  // its DDS entities die with the participant, inside run_service
+  std::unique_ptr<Devices>
+      devices;  // its DDS entities die with the participant, inside run_service
   return common::run_service(argc, argv, "devices", [&devices](common::ServiceContext& ctx) {
     devices = std::make_unique<Devices>(ctx);
     Devices* d = devices.get();
-    ctx.watch_count("play replies written before the requester's reader was matched", [d] { return d->replier.unmatched_replies(); });
+    ctx.watch_count("play replies written before the requester's reader was matched",
+                    [d] { return d->replier.unmatched_replies(); });
     ctx.on_condition(d->replier.condition(), [d, &ctx] {
       d->replier.serve([d, &ctx](const auto& req, auto& rep) { d->answer(ctx, req, rep); });
     });

@@ -16,12 +16,15 @@ namespace {
 class BundleSource final : public Source {
  public:
   explicit BundleSource(const std::string& dir) : reader_(dir) {
-    for (std::size_t i = 0; i < reader_.frame_count(); ++i) stamps_.push_back(reader_.frame_stamp(i));
+    for (std::size_t i = 0; i < reader_.frame_count(); ++i)
+      stamps_.push_back(reader_.frame_stamp(i));
   }
   const std::string& manifest_json() const override { return reader_.manifest().json; }
   const bundle::BundleStreams& streams() const override { return reader_.streams(); }
   const std::vector<double>& frame_stamps() const override { return stamps_; }
-  void frame(std::size_t i, api::ImageRgb8& left, api::ImageRgb8& right) override { reader_.read_frame(i, left, right); }
+  void frame(std::size_t i, api::ImageRgb8& left, api::ImageRgb8& right) override {
+    reader_.read_frame(i, left, right);
+  }
 
  private:
   bundle::BundleReader reader_;
@@ -31,10 +34,13 @@ class BundleSource final : public Source {
 class SimSource final : public Source {
  public:
   SimSource(const std::string& task, std::uint64_t seed)
-      : renderer_(sim::simulate_demonstration(task, seed), options(seed, task)), streams_(renderer_.streams()) {
-    for (std::size_t i = 0; i < renderer_.frame_count(); ++i) stamps_.push_back(renderer_.frame_stamp(i));
+      : renderer_(sim::simulate_demonstration(task, seed), options(seed, task)),
+        streams_(renderer_.streams()) {
+    for (std::size_t i = 0; i < renderer_.frame_count(); ++i)
+      stamps_.push_back(renderer_.frame_stamp(i));
     const std::string name = "live " + task + ", seed " + std::to_string(seed);
-    manifest_ = bundle::bundle_manifest_json(renderer_.info(name, task == "pour" ? "pour" : "table_setting"), streams_, stamps_);
+    manifest_ = bundle::bundle_manifest_json(
+        renderer_.info(name, task == "pour" ? "pour" : "table_setting"), streams_, stamps_);
   }
   const std::string& manifest_json() const override { return manifest_; }
   const bundle::BundleStreams& streams() const override { return streams_; }
@@ -67,9 +73,11 @@ class SimSource final : public Source {
 std::unique_ptr<Source> open_source(const std::string& source) {
   if (source.rfind("sim:", 0) == 0) {
     const auto colon = source.find(':', 4);
-    const std::string task = source.substr(4, colon == std::string::npos ? std::string::npos : colon - 4);
+    const std::string task =
+        source.substr(4, colon == std::string::npos ? std::string::npos : colon - 4);
     if ((task != "pour" && task != "table") || colon == std::string::npos) {
-      throw api::InputError("source", source, "a live simulation is sim:pour:<seed> or sim:table:<seed>");
+      throw api::InputError("source", source,
+                            "a live simulation is sim:pour:<seed> or sim:table:<seed>");
     }
     const std::string seed_text = source.substr(colon + 1);
     std::uint64_t seed = 0;
@@ -81,12 +89,14 @@ std::unique_ptr<Source> open_source(const std::string& source) {
   }
   std::error_code ec;
   if (source.empty() || !std::filesystem::is_directory(source, ec)) {
-    throw api::InputError("source", source, "no such bundle directory (or sim:pour:<seed>, sim:table:<seed>)");
+    throw api::InputError("source", source,
+                          "no such bundle directory (or sim:pour:<seed>, sim:table:<seed>)");
   }
   return std::make_unique<BundleSource>(source);
 }
 
-Player::Player(const dds::Participant& participant, std::size_t max_queue, std::shared_ptr<spdlog::logger> log)
+Player::Player(const dds::Participant& participant, std::size_t max_queue,
+               std::shared_ptr<spdlog::logger> log)
     : log_(std::move(log)),
       max_queue_(max_queue),
       glove_topic_(participant, common::kGloveTopic),
@@ -126,8 +136,9 @@ bool Player::wait_until(std::chrono::steady_clock::time_point deadline) {
   return !cv_.wait_until(lock, deadline, [this] { return stopping_.load(); });
 }
 
-void Player::session_event(const std::string& session, const char* kind, const std::string& manifest,
-                           const std::string& message, std::uint64_t samples) {
+void Player::session_event(const std::string& session, const char* kind,
+                           const std::string& manifest, const std::string& message,
+                           std::uint64_t samples) {
   pbd_msgs_msg_dds__SessionEvent_ ev{};
   ev.session = const_cast<char*>(session.c_str());
   ev.kind = const_cast<char*>(kind);
@@ -171,9 +182,11 @@ void Player::play(Playback& p) {
   Source& src = *p.source;
   std::uint64_t written = 0;
   try {
-    const std::vector<bundle::PlaybackItem> order = bundle::playback_order(src.streams(), src.frame_stamps());
+    const std::vector<bundle::PlaybackItem> order =
+        bundle::playback_order(src.streams(), src.frame_stamps());
     session_event(p.session, "start", src.manifest_json(), "", 0);
-    log_->info("session {}: playing {} ({} samples, rate {})", p.session, p.source_name, order.size(), p.rate);
+    log_->info("session {}: playing {} ({} samples, rate {})", p.session, p.source_name,
+               order.size(), p.rate);
     const auto& st = src.streams();
     std::array<std::uint64_t, 3> seq{};
     pbd_msgs_msg_dds__GloveSample_ glove{};
@@ -193,12 +206,14 @@ void Player::play(Playback& p) {
       const auto k = static_cast<std::size_t>(item.kind);
       switch (item.kind) {
         case bundle::PlaybackKind::kGlove:
-          common::to_msg(st.glove[static_cast<std::size_t>(item.hand)][item.index], item.hand, glove);
+          common::to_msg(st.glove[static_cast<std::size_t>(item.hand)][item.index], item.hand,
+                         glove);
           common::fill_header(glove.header, p.session, seq[k]++, item.stamp_s);
           glove_.write(glove);
           break;
         case bundle::PlaybackKind::kTracker:
-          common::to_msg((*st.tracker)[static_cast<std::size_t>(item.hand)][item.index], item.hand, tracker);
+          common::to_msg((*st.tracker)[static_cast<std::size_t>(item.hand)][item.index], item.hand,
+                         tracker);
           common::fill_header(tracker.header, p.session, seq[k]++, item.stamp_s);
           tracker_.write(tracker);
           break;
@@ -212,7 +227,8 @@ void Player::play(Playback& p) {
           stereo.left._length = stereo.left._maximum = static_cast<std::uint32_t>(left.data.size());
           stereo.left._release = false;
           stereo.right._buffer = right.data.data();
-          stereo.right._length = stereo.right._maximum = static_cast<std::uint32_t>(right.data.size());
+          stereo.right._length = stereo.right._maximum =
+              static_cast<std::uint32_t>(right.data.size());
           stereo.right._release = false;
           stereo_.write(stereo);
           break;

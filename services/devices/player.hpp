@@ -19,9 +19,9 @@
 #include <spdlog/logger.h>
 
 #include "pbd/api/image.hpp"
+#include "pbd/bundle/bundle.hpp"
 #include "pbd/common/dds.hpp"
 #include "pbd/common/msgs.hpp"
-#include "pbd/bundle/bundle.hpp"
 #include "pbd/sim/demonstration/demonstration.hpp"
 
 namespace pbd::devices {
@@ -57,7 +57,8 @@ struct Playback {
 class Player {
  public:
   /// `max_queue`: playbacks that may wait behind the running one.
-  Player(const common::dds::Participant& participant, std::size_t max_queue, std::shared_ptr<spdlog::logger> log);
+  Player(const common::dds::Participant& participant, std::size_t max_queue,
+         std::shared_ptr<spdlog::logger> log);
   /// Stops (as stop()).
   ~Player();
   Player(const Player&) = delete;

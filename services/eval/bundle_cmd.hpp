@@ -12,16 +12,17 @@ class App;
 namespace pbd::eval {
 
 struct BundleCmdOptions {
-  std::string task = "pour";   ///< pour, table
-  std::uint64_t seed = 901;    ///< simulation seed (glove subject 0 of it: held out)
-  std::string out;             ///< bundle directory to write
+  std::string task = "pour";  ///< pour, table
+  std::uint64_t seed = 901;   ///< simulation seed (glove subject 0 of it: held out)
+  std::string out;            ///< bundle directory to write
   double fps = 5;
   int width = 280;
   int height = 200;
-  double noise_sigma = 1.0;    ///< camera noise, grey levels
+  double noise_sigma = 1.0;  ///< camera noise, grey levels
   int supersample = 1;
-  double texture_detail = 0.25;  ///< RenderOptions::texture_detail         ///< rays per pixel along each axis
-  bool tar = false;            ///< also write <out>.tar
+  double texture_detail =
+      0.25;          ///< RenderOptions::texture_detail         ///< rays per pixel along each axis
+  bool tar = false;  ///< also write <out>.tar
 };
 
 /// Adds the "bundle" subcommand to `app`, filling `o`.

@@ -12,10 +12,10 @@
 #include "objects_eval.hpp"
 #include "pbd/api/error.hpp"
 #include "pbd/api/objects.hpp"
-#include "pbd/perception/stereo/calibration.hpp"
 #include "pbd/perception/objects/colour_histograms.hpp"
 #include "pbd/perception/objects/object_recognition.hpp"
 #include "pbd/perception/objects/pictures.hpp"
+#include "pbd/perception/stereo/calibration.hpp"
 
 namespace pbd::eval {
 namespace {
@@ -47,11 +47,13 @@ Eigen::Matrix3d read_cv_matrix(const std::string& path) {
   ss << in.rdbuf();
   const std::string text = ss.str();
   const auto a = text.find("<data>"), b = text.find("</data>");
-  if (a == std::string::npos || b == std::string::npos) throw api::InputError("homography_file", path, "no <data> element");
+  if (a == std::string::npos || b == std::string::npos)
+    throw api::InputError("homography_file", path, "no <data> element");
   std::istringstream nums(text.substr(a + 6, b - a - 6));
   Eigen::Matrix3d h;
   for (int i = 0; i < 9; ++i) {
-    if (!(nums >> h(i / 3, i % 3))) throw api::InputError("homography_file", path, "fewer than 9 numbers");
+    if (!(nums >> h(i / 3, i % 3)))
+      throw api::InputError("homography_file", path, "fewer than 9 numbers");
   }
   return h;
 }
@@ -69,7 +71,8 @@ struct Truth {
       return true;
     }
     const int u = static_cast<int>(std::lround(x)), v = static_cast<int>(std::lround(y));
-    if (u < 0 || v < 0 || u >= disparity.width || v >= disparity.height || disparity.at(u, v) == 0) return false;
+    if (u < 0 || v < 0 || u >= disparity.width || v >= disparity.height || disparity.at(u, v) == 0)
+      return false;
     out = Eigen::Vector2d(x - disparity.at(u, v) * scale, y);
     return true;
   }
@@ -93,12 +96,14 @@ Eigen::Vector2d true_position(const Truth& t, const Box& b) {
     }
   }
   if (shifts.empty()) throw api::InputError("box", b.name, "no known disparity inside the box");
-  std::nth_element(shifts.begin(), shifts.begin() + static_cast<std::ptrdiff_t>(shifts.size() / 2), shifts.end());
+  std::nth_element(shifts.begin(), shifts.begin() + static_cast<std::ptrdiff_t>(shifts.size() / 2),
+                   shifts.end());
   return c - Eigen::Vector2d(shifts[shifts.size() / 2], 0);
 }
 
 // Mean |model(p) - scene(T(p) + offset)| over the box (every 2nd pixel).
-double residual(const api::ImageRgb8& model, const api::ImageRgb8& scene, const Truth& t, const Box& b, const Eigen::Vector2d& offset) {
+double residual(const api::ImageRgb8& model, const api::ImageRgb8& scene, const Truth& t,
+                const Box& b, const Eigen::Vector2d& offset) {
   double sum = 0;
   std::size_t n = 0;
   for (int y = b.y0; y < b.y1; y += 2) {
@@ -119,7 +124,9 @@ double residual(const api::ImageRgb8& model, const api::ImageRgb8& scene, const 
 
 std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
   if (!o.pictures_dir.empty()) std::filesystem::create_directories(o.pictures_dir);
-  const std::string path = o.annotations.empty() ? api::default_data_dir() + "/photos/opencv_samples.json" : o.annotations;
+  const std::string path = o.annotations.empty()
+                               ? api::default_data_dir() + "/photos/opencv_samples.json"
+                               : o.annotations;
   std::ifstream in(path);
   if (!in) throw api::InputError("annotations", path, "cannot be read");
   nlohmann::json doc;
@@ -131,8 +138,10 @@ std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
   std::vector<PhotoObjectResult> out;
   for (const auto& pj : doc.at("pairs")) {
     const std::string pair = pj.at("name");
-    const auto model_full = perception::read_image(o.images_dir + "/" + pj.at("model_image").get<std::string>());
-    const auto scene_full = perception::read_image(o.images_dir + "/" + pj.at("scene_image").get<std::string>());
+    const auto model_full =
+        perception::read_image(o.images_dir + "/" + pj.at("model_image").get<std::string>());
+    const auto scene_full =
+        perception::read_image(o.images_dir + "/" + pj.at("scene_image").get<std::string>());
     const int f = pj.value("shrink", 1);
     if (f < 1 || f > 16) throw api::InputError("shrink", std::to_string(f), "must be 1-16");
     const auto model = shrink(model_full, f), scene = shrink(scene_full, f);
@@ -142,13 +151,15 @@ std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
       truth.h = read_cv_matrix(o.images_dir + "/" + tj.at("homography_file").get<std::string>());
     } else {
       truth.homography = false;
-      truth.disparity = perception::read_image(o.images_dir + "/" + tj.at("disparity_file").get<std::string>(), true);
+      truth.disparity = perception::read_image(
+          o.images_dir + "/" + tj.at("disparity_file").get<std::string>(), true);
       truth.scale = tj.value("disparity_scale", 1.0);
     }
     std::vector<Box> boxes;
     for (const auto& bj : pj.at("objects")) {
       Box b{bj.at("name"), bj.at("box")[0], bj.at("box")[1], bj.at("box")[2], bj.at("box")[3]};
-      if (b.x0 < 0 || b.y0 < 0 || b.x1 > model_full.width || b.y1 > model_full.height || b.x1 - b.x0 < 2 * f || b.y1 - b.y0 < 2 * f) {
+      if (b.x0 < 0 || b.y0 < 0 || b.x1 > model_full.width || b.y1 > model_full.height ||
+          b.x1 - b.x0 < 2 * f || b.y1 - b.y0 < 2 * f) {
         throw api::InputError("box", b.name, "outside the model photograph or too small");
       }
       boxes.push_back(b);
@@ -180,14 +191,18 @@ std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
       r.object = b.name;
       r.box_px = std::hypot(b.x1 - b.x0, b.y1 - b.y0);
       const perception::ScanOptions box_window{(b.x1 - b.x0) / f, (b.y1 - b.y0) / f, o.step};
-      const auto loc = perception::localise_over_scales(scanner, models[k].cch, box_window, o.scales, o.grow_fraction, votes);
+      const auto loc = perception::localise_over_scales(scanner, models[k].cch, box_window,
+                                                        o.scales, o.grow_fraction, votes);
       r.window_scale = static_cast<double>(votes.scan.window_width) / box_window.window_width;
       const Eigen::Vector2d truth_px = true_position(truth, b);
-      auto error = [&](const perception::Localisation& l) { return ((l.pixel.array() + 0.5) * f - 0.5 - truth_px.array()).matrix().norm(); };
+      auto error = [&](const perception::Localisation& l) {
+        return ((l.pixel.array() + 0.5) * f - 0.5 - truth_px.array()).matrix().norm();
+      };
       r.error_px = error(loc);
       {
         perception::VoteMatrix box_votes;
-        r.box_window_error_px = error(perception::localise_over_scales(scanner, models[k].cch, box_window, {1.0}, o.grow_fraction, box_votes));
+        r.box_window_error_px = error(perception::localise_over_scales(
+            scanner, models[k].cch, box_window, {1.0}, o.grow_fraction, box_votes));
       }
       // The object's true region in the scene: the box's pixels mapped by the truth.
       api::ImageGray8 scene_mask(scene.width, scene.height, 1, 0);
@@ -201,12 +216,16 @@ std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
       }
       r.recognised = rec.recognise(perception::describe_region(scene, scene_mask, palette)).label;
       r.truth_residual = residual(model_full, scene_full, truth, b, Eigen::Vector2d::Zero());
-      r.shifted_residual = residual(model_full, scene_full, truth, b, Eigen::Vector2d((b.x1 - b.x0) / 4.0, 0));
+      r.shifted_residual =
+          residual(model_full, scene_full, truth, b, Eigen::Vector2d((b.x1 - b.x0) / 4.0, 0));
       if (!o.pictures_dir.empty()) {
         const std::string stem = o.pictures_dir + "/" + pair + "_" + b.name;
-        perception::write_image(perception::vote_matrix_picture(votes, scene.width, scene.height, &loc.pixel), stem + "_votes.png");
+        perception::write_image(
+            perception::vote_matrix_picture(votes, scene.width, scene.height, &loc.pixel),
+            stem + "_votes.png");
         perception::write_image(perception::mask_picture(model, box_mask(b)), stem + "_model.png");
-        perception::write_image(perception::mask_picture(scene, scene_mask), stem + "_scene_truth.png");
+        perception::write_image(perception::mask_picture(scene, scene_mask),
+                                stem + "_scene_truth.png");
       }
       out.push_back(r);
     }
@@ -216,27 +235,38 @@ std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
 
 int eval_photos(const PhotoEvalOptions& o) {
   const auto rs = evaluate_photos(o);
-  std::printf("photos: real colour photographs (%s), CCH of a hand-marked box in the model photograph localised in the scene photograph\n",
-              o.images_dir.c_str());
+  std::printf(
+      "photos: real colour photographs (%s), CCH of a hand-marked box in the model photograph "
+      "localised in the scene photograph\n",
+      o.images_dir.c_str());
   int right = 0;
   std::vector<double> errors, relative, box_errors, box_relative;
   for (const auto& r : rs) {
     box_errors.push_back(r.box_window_error_px);
     box_relative.push_back(r.box_window_error_px / r.box_px);
-    std::printf("  %-9s %-14s error %6.1f px (%.2f of its box diagonal %.0f px, window %.2f x box; box window alone %.1f px); recognised as %-14s truth check: residual %.0f vs %.0f shifted\n",
-                r.pair.c_str(), r.object.c_str(), r.error_px, r.error_px / r.box_px, r.box_px, r.window_scale, r.box_window_error_px, r.recognised.c_str(), r.truth_residual,
-                r.shifted_residual);
+    std::printf(
+        "  %-9s %-14s error %6.1f px (%.2f of its box diagonal %.0f px, window %.2f x box; box "
+        "window alone %.1f px); recognised as %-14s truth check: residual %.0f vs %.0f shifted\n",
+        r.pair.c_str(), r.object.c_str(), r.error_px, r.error_px / r.box_px, r.box_px,
+        r.window_scale, r.box_window_error_px, r.recognised.c_str(), r.truth_residual,
+        r.shifted_residual);
     right += r.recognised == r.object ? 1 : 0;
     errors.push_back(r.error_px);
     relative.push_back(r.error_px / r.box_px);
   }
   const auto q = quantiles(errors);
-  std::printf("  localisation: %zu objects, median %.1f px, p90 %.1f px, max %.1f px; within a quarter of the box diagonal %.0f %%\n", rs.size(), q[0],
-              q[1], q[2], 100 * ObjectEvalResult::fraction_within(relative, 0.25));
+  std::printf(
+      "  localisation: %zu objects, median %.1f px, p90 %.1f px, max %.1f px; within a quarter of "
+      "the box diagonal %.0f %%\n",
+      rs.size(), q[0], q[1], q[2], 100 * ObjectEvalResult::fraction_within(relative, 0.25));
   const auto bq = quantiles(box_errors);
-  std::printf("  baseline: the model box's window alone: median %.1f px, p90 %.1f px, max %.1f px; within a quarter of the box diagonal %.0f %%\n",
-              bq[0], bq[1], bq[2], 100 * ObjectEvalResult::fraction_within(box_relative, 0.25));
-  std::printf("  recognition of the true scene regions (nearest of the pair's models): %d of %zu right\n", right, rs.size());
+  std::printf(
+      "  baseline: the model box's window alone: median %.1f px, p90 %.1f px, max %.1f px; within "
+      "a quarter of the box diagonal %.0f %%\n",
+      bq[0], bq[1], bq[2], 100 * ObjectEvalResult::fraction_within(box_relative, 0.25));
+  std::printf(
+      "  recognition of the true scene regions (nearest of the pair's models): %d of %zu right\n",
+      right, rs.size());
   return 0;
 }
 

@@ -15,11 +15,12 @@ class App;
 namespace pbd::eval {
 
 struct SessionGraspsOptions {
-  std::string grasps;                ///< grasp recogniser file; empty: <data dir>/models/grasp.json
-  std::string spotter;               ///< gesture spotter file; empty: <data dir>/models/spotter.hmm
-  std::uint64_t first_seed = 1001;   ///< demonstration d uses seed first_seed + d (glove and tracker subject 0 of it)
-  int demos = 10;                    ///< demonstrations, pour and table setting in turn
-  double hand_calibration_s = 1.0;   ///< SessionOptions::hand_calibration_s
+  std::string grasps;   ///< grasp recogniser file; empty: <data dir>/models/grasp.json
+  std::string spotter;  ///< gesture spotter file; empty: <data dir>/models/spotter.hmm
+  std::uint64_t first_seed =
+      1001;        ///< demonstration d uses seed first_seed + d (glove and tracker subject 0 of it)
+  int demos = 10;  ///< demonstrations, pour and table setting in turn
+  double hand_calibration_s = 1.0;  ///< SessionOptions::hand_calibration_s
 };
 
 /// Adds the "session-grasps" subcommand to `app`, filling `o`.

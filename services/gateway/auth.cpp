@@ -34,8 +34,10 @@ std::string trim(std::string_view s) {
 
 std::string_view scope_name(Scope s) noexcept {
   switch (s) {
-    case kScopeRead: return "read";
-    case kScopeSubmit: return "submit";
+    case kScopeRead:
+      return "read";
+    case kScopeSubmit:
+      return "submit";
   }
   return "?";
 }
@@ -73,14 +75,17 @@ TokenSet TokenSet::parse(std::string_view text, const std::string& where) {
     std::string extra;
     words >> token >> scopes >> extra;
     if (scopes.empty() || !extra.empty()) {
-      throw api::InputError(at, line.substr(0, 8) + "...", "expected '<token> <scope>[,<scope>...]'");
+      throw api::InputError(at, line.substr(0, 8) + "...",
+                            "expected '<token> <scope>[,<scope>...]'");
     }
     if (token.size() < kMinTokenLength || token.size() > kMaxTokenLength) {
-      throw api::InputError(at, token.substr(0, 4) + "...",
-                            "a token must be 16 to 256 characters long (e.g. `openssl rand -hex 24`)");
+      throw api::InputError(
+          at, token.substr(0, 4) + "...",
+          "a token must be 16 to 256 characters long (e.g. `openssl rand -hex 24`)");
     }
     for (const char c : token) {
-      if (c < 0x21 || c > 0x7e) throw api::InputError(at, token.substr(0, 4) + "...", "a token must be printable ASCII");
+      if (c < 0x21 || c > 0x7e)
+        throw api::InputError(at, token.substr(0, 4) + "...", "a token must be printable ASCII");
     }
     Token t{token, 0};
     std::istringstream list(scopes);
@@ -95,7 +100,8 @@ TokenSet TokenSet::parse(std::string_view text, const std::string& where) {
       }
     }
     for (const auto& other : set.tokens_) {
-      if (other.value == t.value) throw api::InputError(at, token.substr(0, 4) + "...", "token listed twice");
+      if (other.value == t.value)
+        throw api::InputError(at, token.substr(0, 4) + "...", "token listed twice");
     }
     set.tokens_.push_back(std::move(t));
   }
@@ -107,7 +113,8 @@ AuthOutcome TokenSet::check(const std::optional<std::string>& authorization, Sco
   if (!authorization) return AuthOutcome::kMissing;
   const std::string_view h = *authorization;
   constexpr std::string_view kBearer = "Bearer ";
-  if (h.size() <= kBearer.size() || h.substr(0, kBearer.size()) != kBearer) return AuthOutcome::kMissing;
+  if (h.size() <= kBearer.size() || h.substr(0, kBearer.size()) != kBearer)
+    return AuthOutcome::kMissing;
   const std::string_view presented = h.substr(kBearer.size());
   const Token* found = nullptr;
   for (const auto& t : tokens_) {

@@ -29,10 +29,10 @@ enum Scope : unsigned {
 
 /// Outcome of checking an Authorization header.
 enum class AuthOutcome {
-  kOk,             ///< known token with the scope
-  kMissing,        ///< no Authorization header, or not "Bearer <token>" (HTTP 401)
-  kInvalidToken,   ///< a bearer token that is not in the file (HTTP 401)
-  kMissingScope,   ///< known token without the scope (HTTP 403)
+  kOk,            ///< known token with the scope
+  kMissing,       ///< no Authorization header, or not "Bearer <token>" (HTTP 401)
+  kInvalidToken,  ///< a bearer token that is not in the file (HTTP 401)
+  kMissingScope,  ///< known token without the scope (HTTP 403)
 };
 
 /// The tokens of a token file, or "authentication off".
@@ -50,7 +50,8 @@ class TokenSet {
   /// Checks an Authorization header value (nullopt: no header) for `scope`.
   /// Compares every known token in constant time per byte, so that the
   /// answer's timing does not tell how much of a guess was right.
-  [[nodiscard]] AuthOutcome check(const std::optional<std::string>& authorization, Scope scope) const;
+  [[nodiscard]] AuthOutcome check(const std::optional<std::string>& authorization,
+                                  Scope scope) const;
   /// False when authentication is off.
   [[nodiscard]] bool enabled() const noexcept { return enabled_; }
   /// Number of tokens loaded.

@@ -13,8 +13,9 @@ void Board::put(const std::string& key, nlohmann::json doc) {
     e.order = ++puts_;
     changes_.fetch_add(1, std::memory_order_release);
     if (entries_.size() > capacity_) {
-      auto oldest = std::min_element(entries_.begin(), entries_.end(),
-                                     [](const auto& a, const auto& b) { return a.second.order < b.second.order; });
+      auto oldest = std::min_element(
+          entries_.begin(), entries_.end(),
+          [](const auto& a, const auto& b) { return a.second.order < b.second.order; });
       entries_.erase(oldest);
     }
   }

@@ -52,7 +52,9 @@ class Board {
   /// Puts and erases so far: a reader that saw a document (get) and then
   /// reads this sees the count of that put or later. The model routes use
   /// it as a change token of what the job board has told clients.
-  [[nodiscard]] std::uint64_t changes() const noexcept { return changes_.load(std::memory_order_acquire); }
+  [[nodiscard]] std::uint64_t changes() const noexcept {
+    return changes_.load(std::memory_order_acquire);
+  }
 
  private:
   struct Entry {

@@ -16,13 +16,14 @@ namespace pbd::gateway {
 /// Why a bundle was refused (an HTTP 400 body: code "bad_bundle").
 struct BundleProblem {
   std::string message;  ///< what is wrong, for a human
-  std::string field;    ///< the part at fault: "manifest.version", "glove.csv", "frames/000012.png", ...
+  std::string
+      field;  ///< the part at fault: "manifest.version", "glove.csv", "frames/000012.png", ...
 };
 
 /// An unpacked, validated bundle.
 struct AcceptedBundle {
   std::filesystem::path root;  ///< the bundle directory (holds manifest.json)
-  nlohmann::json summary;      ///< name, task, duration_s, frames, glove/tracker samples, device rates
+  nlohmann::json summary;  ///< name, task, duration_s, frames, glove/tracker samples, device rates
 };
 
 /// Unpacks `tar` (plain, gzip or xz) into `dir` (created; must not exist)

@@ -37,19 +37,32 @@ namespace {
 
 std::string code_for_status(int status) {
   switch (status) {
-    case 400: return "bad_request";
-    case 401: return "unauthorized";
-    case 403: return "forbidden";
-    case 404: return "not_found";
-    case 405: return "method_not_allowed";
-    case 413: return "payload_too_large";
-    case 414: return "uri_too_long";
-    case 411: return "length_required";
-    case 415: return "unsupported_media_type";
-    case 500: return "internal";
-    case 503: return "unavailable";
-    case 504: return "timeout";
-    default: return status >= 500 ? "internal" : "bad_request";
+    case 400:
+      return "bad_request";
+    case 401:
+      return "unauthorized";
+    case 403:
+      return "forbidden";
+    case 404:
+      return "not_found";
+    case 405:
+      return "method_not_allowed";
+    case 413:
+      return "payload_too_large";
+    case 414:
+      return "uri_too_long";
+    case 411:
+      return "length_required";
+    case 415:
+      return "unsupported_media_type";
+    case 500:
+      return "internal";
+    case 503:
+      return "unavailable";
+    case 504:
+      return "timeout";
+    default:
+      return status >= 500 ? "internal" : "bad_request";
   }
 }
 
@@ -58,8 +71,8 @@ void send_json(httplib::Response& res, int status, const json& body) {
   res.set_content(body.dump(), "application/json");
 }
 
-void send_error(httplib::Response& res, int status, const std::string& code, const std::string& message,
-                const std::string& field = "") {
+void send_error(httplib::Response& res, int status, const std::string& code,
+                const std::string& message, const std::string& field = "") {
   send_json(res, status, error_body(code, message, field));
 }
 
@@ -92,8 +105,8 @@ std::string new_id(const std::string& prefix) {
   std::tm tm{};
   gmtime_r(&t, &tm);
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%s-%04d%02d%02dT%02d%02d%02d-%08llx", prefix.c_str(), tm.tm_year + 1900,
-                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
+  std::snprintf(buf, sizeof buf, "%s-%04d%02d%02dT%02d%02d%02d-%08llx", prefix.c_str(),
+                tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
                 static_cast<unsigned long long>(r & 0xffffffffULL));
   return buf;
 }
@@ -124,12 +137,19 @@ json summary_json(const store::ModelSummary& s) {
 }
 
 std::string content_type_for(const fs::path& p) {
-  static const std::map<std::string, std::string> kTypes = {
-      {".html", "text/html; charset=utf-8"}, {".htm", "text/html; charset=utf-8"}, {".png", "image/png"},
-      {".jpg", "image/jpeg"},  {".jpeg", "image/jpeg"}, {".svg", "image/svg+xml"},
-      {".css", "text/css"},    {".js", "text/javascript"}, {".json", "application/json"},
-      {".txt", "text/plain; charset=utf-8"}, {".csv", "text/csv"}, {".bt", "application/octet-stream"},
-      {".ot", "application/octet-stream"}};
+  static const std::map<std::string, std::string> kTypes = {{".html", "text/html; charset=utf-8"},
+                                                            {".htm", "text/html; charset=utf-8"},
+                                                            {".png", "image/png"},
+                                                            {".jpg", "image/jpeg"},
+                                                            {".jpeg", "image/jpeg"},
+                                                            {".svg", "image/svg+xml"},
+                                                            {".css", "text/css"},
+                                                            {".js", "text/javascript"},
+                                                            {".json", "application/json"},
+                                                            {".txt", "text/plain; charset=utf-8"},
+                                                            {".csv", "text/csv"},
+                                                            {".bt", "application/octet-stream"},
+                                                            {".ot", "application/octet-stream"}};
   const auto it = kTypes.find(p.extension().string());
   return it == kTypes.end() ? "application/octet-stream" : it->second;
 }
@@ -147,7 +167,9 @@ json error_body(const std::string& code, const std::string& message, const std::
   return {{"error", e}};
 }
 
-bool is_terminal_job_state(const std::string& state) { return state == "succeeded" || state == "failed"; }
+bool is_terminal_job_state(const std::string& state) {
+  return state == "succeeded" || state == "failed";
+}
 
 struct HttpApi::Impl {
   HttpSettings settings;
@@ -194,7 +216,8 @@ struct HttpApi::Impl {
       try {
         stores[slot].store = store::open_store(settings.store_url);
       } catch (const std::exception& e) {
-        throw HttpError{503, "store_unavailable", std::string("model store unavailable: ") + e.what(), ""};
+        throw HttpError{503, "store_unavailable",
+                        std::string("model store unavailable: ") + e.what(), ""};
       }
       stores[slot].serial = ++stores_opened;
     }
@@ -208,20 +231,25 @@ struct HttpApi::Impl {
     std::optional<std::string> header;
     if (req.has_header("Authorization")) header = req.get_header_value("Authorization");
     switch (tokens.check(header, scope)) {
-      case AuthOutcome::kOk: return true;
+      case AuthOutcome::kOk:
+        return true;
       case AuthOutcome::kMissing:
         res.set_header("WWW-Authenticate", "Bearer realm=\"pbd\"");
-        send_error(res, 401, "unauthorized", "this route needs 'Authorization: Bearer <token>'", "Authorization");
+        send_error(res, 401, "unauthorized", "this route needs 'Authorization: Bearer <token>'",
+                   "Authorization");
         return false;
       case AuthOutcome::kInvalidToken:
         res.set_header("WWW-Authenticate", "Bearer realm=\"pbd\", error=\"invalid_token\"");
-        send_error(res, 401, "unauthorized", "the bearer token is not known to this gateway", "Authorization");
+        send_error(res, 401, "unauthorized", "the bearer token is not known to this gateway",
+                   "Authorization");
         return false;
       case AuthOutcome::kMissingScope: {
         const std::string name(scope_name(scope));
-        res.set_header("WWW-Authenticate",
-                       "Bearer realm=\"pbd\", error=\"insufficient_scope\", scope=\"" + name + "\"");
-        send_error(res, 403, "forbidden", "the token lacks the '" + name + "' scope", "Authorization");
+        res.set_header(
+            "WWW-Authenticate",
+            "Bearer realm=\"pbd\", error=\"insufficient_scope\", scope=\"" + name + "\"");
+        send_error(res, 403, "forbidden", "the token lacks the '" + name + "' scope",
+                   "Authorization");
         return false;
       }
     }
@@ -231,7 +259,8 @@ struct HttpApi::Impl {
   /// Wraps a handler: route name for the metrics, the scope check (0: no
   /// authentication) and HttpError/InputError to JSON.
   Handler wrap(const char* route, unsigned scope, Handler h) {
-    return [this, route, scope, h = std::move(h)](const httplib::Request& req, httplib::Response& res) {
+    return [this, route, scope, h = std::move(h)](const httplib::Request& req,
+                                                  httplib::Response& res) {
       t_route = route;
       if (scope != 0 && !authorize(req, res, static_cast<Scope>(scope))) return;
       for (int attempt = 0;; ++attempt) {
@@ -261,7 +290,8 @@ struct HttpApi::Impl {
   }
 
   /// Registers `h` for `method` on `pattern`; other methods get 405 via allow().
-  void route(const std::string& method, const std::string& pattern, const char* name, unsigned scope, Handler h) {
+  void route(const std::string& method, const std::string& pattern, const char* name,
+             unsigned scope, Handler h) {
     auto w = wrap(name, scope, std::move(h));
     if (method == "GET") server.Get(pattern, w);
     if (method == "POST") server.Post(pattern, w);
@@ -280,7 +310,8 @@ struct HttpApi::Impl {
       const auto not_allowed = [name, allow](const httplib::Request& req, httplib::Response& res) {
         t_route = name;
         res.set_header("Allow", allow);
-        send_error(res, 405, "method_not_allowed", req.method + " is not allowed on " + req.path + " (allowed: " + allow + ")");
+        send_error(res, 405, "method_not_allowed",
+                   req.method + " is not allowed on " + req.path + " (allowed: " + allow + ")");
       };
       if (methods.count("GET") == 0) server.Get(pattern, not_allowed);
       if (methods.count("POST") == 0) server.Post(pattern, not_allowed);
@@ -308,30 +339,31 @@ struct HttpApi::Impl {
     // reached succeeded or failed, or when the gateway stops.
     auto seen = std::make_shared<std::uint64_t>(0);
     auto idle = std::make_shared<int>(0);
-    res.set_chunked_content_provider("text/event-stream", [this, id, seen, idle](std::size_t, httplib::DataSink& sink) {
-      if (stopping.load()) return false;
-      const auto rev = backends.jobs->wait_newer(id, *seen, std::chrono::milliseconds(1000));
-      if (!rev) {
-        if (stopping.load() || !backends.jobs->get(id)) {
-          sink.done();
-          return true;
-        }
-        if (++*idle >= 15) {
+    res.set_chunked_content_provider(
+        "text/event-stream", [this, id, seen, idle](std::size_t, httplib::DataSink& sink) {
+          if (stopping.load()) return false;
+          const auto rev = backends.jobs->wait_newer(id, *seen, std::chrono::milliseconds(1000));
+          if (!rev) {
+            if (stopping.load() || !backends.jobs->get(id)) {
+              sink.done();
+              return true;
+            }
+            if (++*idle >= 15) {
+              *idle = 0;
+              const std::string ping = ": keep-alive\n\n";
+              if (!sink.write(ping.data(), ping.size())) return false;
+            }
+            return sink.is_writable();
+          }
           *idle = 0;
-          const std::string ping = ": keep-alive\n\n";
-          if (!sink.write(ping.data(), ping.size())) return false;
-        }
-        return sink.is_writable();
-      }
-      *idle = 0;
-      *seen = rev->revision;
-      const json job = with_job_links(rev->doc);
-      const std::string event =
-          "id: " + std::to_string(rev->revision) + "\nevent: job\ndata: " + job.dump() + "\n\n";
-      if (!sink.write(event.data(), event.size())) return false;
-      if (is_terminal_job_state(job.value("state", ""))) sink.done();
-      return true;
-    });
+          *seen = rev->revision;
+          const json job = with_job_links(rev->doc);
+          const std::string event =
+              "id: " + std::to_string(rev->revision) + "\nevent: job\ndata: " + job.dump() + "\n\n";
+          if (!sink.write(event.data(), event.size())) return false;
+          if (is_terminal_job_state(job.value("state", ""))) sink.done();
+          return true;
+        });
   }
 
   void job_report(const httplib::Request& req, httplib::Response& res) {
@@ -365,7 +397,8 @@ struct HttpApi::Impl {
     const fs::path target = fs::canonical(root / file, ec);
     const auto [end, _] = std::mismatch(root.begin(), root.end(), target.begin(), target.end());
     if (ec || end != root.end() || !fs::is_regular_file(target)) {
-      if (rel.empty()) throw HttpError{404, "not_found", "job '" + id + "' has no report yet", "id"};
+      if (rel.empty())
+        throw HttpError{404, "not_found", "job '" + id + "' has no report yet", "id"};
       throw HttpError{404, "not_found", "no report file '" + rel + "'", "path"};
     }
     std::ifstream in(target, std::ios::binary);
@@ -378,9 +411,10 @@ struct HttpApi::Impl {
       const auto job = backends.jobs->get(id);
       const json& model = job ? job->doc.value("model", json()) : json();
       if (model.is_object()) {
-        body = insert_before_body_end(std::move(body),
-                                      plans_section_html(plans_of_model(backends.plans->all(), model.value("id", ""),
-                                                                        model.value("version", 0))));
+        body = insert_before_body_end(
+            std::move(body),
+            plans_section_html(plans_of_model(backends.plans->all(), model.value("id", ""),
+                                              model.value("version", 0))));
         res.set_header("Cache-Control", "no-cache");
       }
     }
@@ -389,12 +423,15 @@ struct HttpApi::Impl {
     res.set_content(body, content_type_for(target));
   }
 
-  void post_demonstration(const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+  void post_demonstration(const httplib::Request& req, httplib::Response& res,
+                          const httplib::ContentReader& reader) {
     const std::string type = req.get_header_value("Content-Type");
     if (type.rfind("application/x-tar", 0) != 0) {
-      throw HttpError{415, "unsupported_media_type",
-                      "a demonstration bundle is uploaded as 'Content-Type: application/x-tar', not '" + type + "'",
-                      "Content-Type"};
+      throw HttpError{
+          415, "unsupported_media_type",
+          "a demonstration bundle is uploaded as 'Content-Type: application/x-tar', not '" + type +
+              "'",
+          "Content-Type"};
     }
     double rate = settings.job_rate;
     if (req.has_param("rate")) {
@@ -402,8 +439,10 @@ struct HttpApi::Impl {
       char* end = nullptr;
       rate = std::strtod(text.c_str(), &end);
       if (text.empty() || *end != '\0' || !std::isfinite(rate) || rate < 0 || rate > 1000) {
-        throw HttpError{400, "bad_request", "rate must be a number in [0, 1000] (0: as fast as possible), not '" + text + "'",
-                        "rate"};
+        throw HttpError{
+            400, "bad_request",
+            "rate must be a number in [0, 1000] (0: as fast as possible), not '" + text + "'",
+            "rate"};
       }
     }
     const std::string id = new_id("job");
@@ -445,26 +484,39 @@ struct HttpApi::Impl {
                             std::to_string(settings.upload_limit_bytes) + " bytes)",
                         "body"};
       }
-      if (write_failed) throw HttpError{500, "internal", "cannot write the upload under " + job_dir.string(), ""};
-      if (!ok) throw HttpError{400, "bad_request", "the upload ended early (" + std::to_string(received) + " bytes read)", "body"};
+      if (write_failed)
+        throw HttpError{500, "internal", "cannot write the upload under " + job_dir.string(), ""};
+      if (!ok)
+        throw HttpError{400, "bad_request",
+                        "the upload ended early (" + std::to_string(received) + " bytes read)",
+                        "body"};
     }
     metrics.add_upload_bytes(static_cast<double>(received));
-    if (received == 0) throw HttpError{400, "bad_bundle", "the request body is empty; send the bundle as a .tar", "body"};
+    if (received == 0)
+      throw HttpError{400, "bad_bundle", "the request body is empty; send the bundle as a .tar",
+                      "body"};
 
     auto checked = unpack_and_validate(tar, job_dir / "bundle", settings.upload_limit_bytes);
     fs::remove(tar);
-    if (!checked) throw HttpError{400, "bad_bundle", checked.error().message, checked.error().field};
+    if (!checked)
+      throw HttpError{400, "bad_bundle", checked.error().message, checked.error().field};
     const fs::path bundle_root = checked.value().root;
 
-    json job = {{"id", id},         {"state", "queued"}, {"progress", 0.0},
-                {"stage", "bundle accepted; handing it to pbd-learning"}, {"message", ""},
-                {"model", nullptr}, {"detail", {{"bundle", checked.value().summary}, {"bytes", received}}},
-                {"updated_at", now_utc()}, {"learning_alive", true}};
+    json job = {{"id", id},
+                {"state", "queued"},
+                {"progress", 0.0},
+                {"stage", "bundle accepted; handing it to pbd-learning"},
+                {"message", ""},
+                {"model", nullptr},
+                {"detail", {{"bundle", checked.value().summary}, {"bytes", received}}},
+                {"updated_at", now_utc()},
+                {"learning_alive", true}};
     // On the board before the call: learning may publish the job's first
     // status before its reply arrives, and that status must win.
     backends.jobs->put(id, job);
-    const auto out = backends.start_job(StartJobArgs{id, fs::absolute(bundle_root), fs::absolute(job_dir), rate},
-                                        settings.start_job_timeout);
+    const auto out =
+        backends.start_job(StartJobArgs{id, fs::absolute(bundle_root), fs::absolute(job_dir), rate},
+                           settings.start_job_timeout);
     switch (out.kind) {
       case CallOutcome::Kind::kOk: {
         cleanup.keep = true;
@@ -475,27 +527,33 @@ struct HttpApi::Impl {
       case CallOutcome::Kind::kTimeout:
         // pbd-learning may still take the job: keep it, say so.
         cleanup.keep = true;
-        throw HttpError{504, "timeout", out.message + "; job '" + id + "' may still start (GET /v1/jobs/" + id + ")", ""};
+        throw HttpError{
+            504, "timeout",
+            out.message + "; job '" + id + "' may still start (GET /v1/jobs/" + id + ")", ""};
       case CallOutcome::Kind::kRejected:
         backends.jobs->erase(id);
-        throw HttpError{400, "bad_bundle", "pbd-learning refused the job: " + out.message, out.field};
+        throw HttpError{400, "bad_bundle", "pbd-learning refused the job: " + out.message,
+                        out.field};
       case CallOutcome::Kind::kUnavailable:
         backends.jobs->erase(id);
         throw HttpError{503, "unavailable", "pbd-learning is not running: " + out.message, ""};
       case CallOutcome::Kind::kInternal:
         backends.jobs->erase(id);
-        throw HttpError{502, "upstream_error", "pbd-learning failed to start the job: " + out.message, out.field};
+        throw HttpError{502, "upstream_error",
+                        "pbd-learning failed to start the job: " + out.message, out.field};
     }
   }
 
   void list_models(const httplib::Request& req, httplib::Response& res) {
-    static const std::set<std::string> kKnown = {"action", "object", "hand", "created_after", "demonstration",
-                                                 "all_versions", "limit", "offset"};
+    static const std::set<std::string> kKnown = {"action",        "object",        "hand",
+                                                 "created_after", "demonstration", "all_versions",
+                                                 "limit",         "offset"};
     for (const auto& [k, v] : req.params) {
       if (kKnown.count(k) == 0) {
         throw HttpError{400, "bad_request",
                         "unknown query parameter '" + k +
-                            "'; known: action, object, hand, created_after, demonstration, all_versions, limit, offset",
+                            "'; known: action, object, hand, created_after, demonstration, "
+                            "all_versions, limit, offset",
                         k};
       }
     }
@@ -508,32 +566,41 @@ struct HttpApi::Impl {
     if (auto v = param("action")) {
       f.action_symbol = api::action_symbol_from_string(*v);
       if (!f.action_symbol) {
-        throw HttpError{400, "bad_request",
-                        "action '" + *v + "' is not one of power_grasp, precision_grasp, release, pour, hand_over",
-                        "action"};
+        throw HttpError{
+            400, "bad_request",
+            "action '" + *v +
+                "' is not one of power_grasp, precision_grasp, release, pour, hand_over",
+            "action"};
       }
     }
     if (auto v = param("object")) f.object_label = *v;
     if (auto v = param("hand")) {
-      if (*v == "left") f.hand = api::ActionHand::kLeft;
-      else if (*v == "right") f.hand = api::ActionHand::kRight;
-      else if (*v == "both") f.hand = api::ActionHand::kBoth;
-      else throw HttpError{400, "bad_request", "hand '" + *v + "' is not one of left, right, both", "hand"};
+      if (*v == "left")
+        f.hand = api::ActionHand::kLeft;
+      else if (*v == "right")
+        f.hand = api::ActionHand::kRight;
+      else if (*v == "both")
+        f.hand = api::ActionHand::kBoth;
+      else
+        throw HttpError{400, "bad_request", "hand '" + *v + "' is not one of left, right, both",
+                        "hand"};
     }
     if (auto v = param("created_after")) f.created_after = api::parse_utc(*v, "created_after");
     if (auto v = param("demonstration")) f.demonstration = *v;
     if (auto v = param("all_versions")) {
-      if (*v != "true" && *v != "false") throw HttpError{400, "bad_request", "all_versions must be true or false", "all_versions"};
+      if (*v != "true" && *v != "false")
+        throw HttpError{400, "bad_request", "all_versions must be true or false", "all_versions"};
       f.all_versions = *v == "true";
     }
     const auto count = [&](const char* k, std::size_t lo, std::size_t hi, std::size_t& out) {
       if (auto v = param(k)) {
         char* end = nullptr;
         const long long n = std::strtoll(v->c_str(), &end, 10);
-        if (v->empty() || *end != '\0' || n < static_cast<long long>(lo) || n > static_cast<long long>(hi)) {
+        if (v->empty() || *end != '\0' || n < static_cast<long long>(lo) ||
+            n > static_cast<long long>(hi)) {
           throw HttpError{400, "bad_request",
-                          std::string(k) + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                              "], not '" + *v + "'",
+                          std::string(k) + " must be an integer in [" + std::to_string(lo) + ", " +
+                              std::to_string(hi) + "], not '" + *v + "'",
                           k};
         }
         out = static_cast<std::size_t>(n);
@@ -552,7 +619,8 @@ struct HttpApi::Impl {
     char* end = nullptr;
     const long n = std::strtol(v.c_str(), &end, 10);
     if (v.empty() || *end != '\0' || n < 1 || n > 1'000'000'000) {
-      throw HttpError{400, "bad_request", "version must be a positive integer, not '" + v + "'", "version"};
+      throw HttpError{400, "bad_request", "version must be a positive integer, not '" + v + "'",
+                      "version"};
     }
     return static_cast<int>(n);
   }
@@ -597,7 +665,8 @@ struct HttpApi::Impl {
     if (token) {
       std::lock_guard lock(cache.mu);
       if (auto it = cache.by_id.find(id); it != cache.by_id.end() && it->second.token == *token &&
-                                          it->second.connection == conn.serial && it->second.job_changes == job_changes) {
+                                          it->second.connection == conn.serial &&
+                                          it->second.job_changes == job_changes) {
         return it->second.versions;
       }
     }
@@ -623,7 +692,9 @@ struct HttpApi::Impl {
   void get_model(const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
     for (const auto& [k, v] : req.params) {
-      if (k != "version") throw HttpError{400, "bad_request", "unknown query parameter '" + k + "'; known: version", k};
+      if (k != "version")
+        throw HttpError{400, "bad_request", "unknown query parameter '" + k + "'; known: version",
+                        k};
     }
     const auto version = version_param(req);
     const auto conn = store_connection();
@@ -632,7 +703,8 @@ struct HttpApi::Impl {
     int found = versions.back();
     if (version) {
       if (!std::binary_search(versions.begin(), versions.end(), *version)) {
-        throw HttpError{404, "not_found", "model '" + id + "' has no version " + std::to_string(*version), "version"};
+        throw HttpError{404, "not_found",
+                        "model '" + id + "' has no version " + std::to_string(*version), "version"};
       }
       found = *version;
     }
@@ -676,8 +748,8 @@ struct HttpApi::Impl {
   static json json_body(const httplib::Request& req) {
     const std::string type = req.get_header_value("Content-Type");
     if (type.rfind("application/json", 0) != 0) {
-      throw HttpError{415, "unsupported_media_type", "send 'Content-Type: application/json', not '" + type + "'",
-                      "Content-Type"};
+      throw HttpError{415, "unsupported_media_type",
+                      "send 'Content-Type: application/json', not '" + type + "'", "Content-Type"};
     }
     try {
       return json::parse(req.body);
@@ -688,16 +760,19 @@ struct HttpApi::Impl {
 
   void post_task(const httplib::Request& req, httplib::Response& res) {
     const json body = json_body(req);
-    if (!body.is_object()) throw HttpError{400, "bad_request", "the body must be a JSON object", "body"};
+    if (!body.is_object())
+      throw HttpError{400, "bad_request", "the body must be a JSON object", "body"};
     for (const auto& [k, v] : body.items()) {
       if (k != "model_id" && k != "version" && k != "model" && k != "scene") {
-        throw HttpError{400, "bad_request", "unknown field '" + k + "'; known: model_id, version, model, scene", k};
+        throw HttpError{400, "bad_request",
+                        "unknown field '" + k + "'; known: model_id, version, model, scene", k};
       }
     }
     const bool by_id = body.contains("model_id");
     const bool inline_model = body.contains("model");
     if (by_id == inline_model) {
-      throw HttpError{400, "bad_request", "give exactly one of model_id (a stored model) and model (a task model)",
+      throw HttpError{400, "bad_request",
+                      "give exactly one of model_id (a stored model) and model (a task model)",
                       "model_id"};
     }
     json request;
@@ -724,17 +799,23 @@ struct HttpApi::Impl {
       request["model_id"] = id;
       if (version) request["version"] = *version;
     } else {
-      if (body.contains("version")) throw HttpError{400, "bad_request", "version goes with model_id only", "version"};
+      if (body.contains("version"))
+        throw HttpError{400, "bad_request", "version goes with model_id only", "version"};
       try {
         request["model"] = api::to_json(api::task_model_from_json(body.at("model")));
       } catch (const api::InputError& e) {
-        throw HttpError{400, "bad_model", e.what(), e.field().empty() ? "model" : "model." + e.field()};
+        throw HttpError{400, "bad_model", e.what(),
+                        e.field().empty() ? "model" : "model." + e.field()};
       }
     }
-    if (!body.contains("scene")) throw HttpError{400, "bad_request", "scene is missing: \"current\" or a scene description", "scene"};
+    if (!body.contains("scene"))
+      throw HttpError{400, "bad_request", "scene is missing: \"current\" or a scene description",
+                      "scene"};
     const auto& scene = body.at("scene");
     if (scene.is_string()) {
-      if (scene != "current") throw HttpError{400, "bad_request", "scene must be \"current\" or a scene description", "scene"};
+      if (scene != "current")
+        throw HttpError{400, "bad_request", "scene must be \"current\" or a scene description",
+                        "scene"};
       request["scene"] = "current";
     } else {
       try {
@@ -745,30 +826,47 @@ struct HttpApi::Impl {
     }
 
     const std::string plan_id = new_id("plan");
-    backends.plans->put(plan_id, {{"id", plan_id}, {"state", "planning"}, {"plan", nullptr}, {"error", nullptr},
-                                  {"request", request}, {"updated_at", now_utc()}});
+    backends.plans->put(plan_id, {{"id", plan_id},
+                                  {"state", "planning"},
+                                  {"plan", nullptr},
+                                  {"error", nullptr},
+                                  {"request", request},
+                                  {"updated_at", now_utc()}});
     const auto out = backends.plan_task(plan_id, request.dump(), settings.plan_timeout);
-    const auto fail = [&](int status, const std::string& code, const std::string& message, const std::string& field) {
-      backends.plans->put(plan_id, {{"id", plan_id}, {"state", "failed"}, {"plan", nullptr},
+    const auto fail = [&](int status, const std::string& code, const std::string& message,
+                          const std::string& field) {
+      backends.plans->put(plan_id, {{"id", plan_id},
+                                    {"state", "failed"},
+                                    {"plan", nullptr},
                                     {"error", error_body(code, message, field).at("error")},
-                                    {"request", request}, {"updated_at", now_utc()}});
+                                    {"request", request},
+                                    {"updated_at", now_utc()}});
       throw HttpError{status, code, message, field};
     };
     switch (out.kind) {
       case CallOutcome::Kind::kOk: {
         json plan = json::parse(out.body, nullptr, false);
-        if (plan.is_discarded()) fail(502, "upstream_error", "pbd-motion answered a plan that is not JSON", "");
-        json resource = {{"id", plan_id}, {"state", "planned"}, {"plan", plan}, {"error", nullptr},
-                         {"request", request}, {"updated_at", now_utc()}};
+        if (plan.is_discarded())
+          fail(502, "upstream_error", "pbd-motion answered a plan that is not JSON", "");
+        json resource = {{"id", plan_id},    {"state", "planned"}, {"plan", plan},
+                         {"error", nullptr}, {"request", request}, {"updated_at", now_utc()}};
         backends.plans->put(plan_id, resource);
         res.set_header("Location", "/v1/plans/" + plan_id);
         send_json(res, 201, with_plan_links(resource));
         return;
       }
-      case CallOutcome::Kind::kRejected: fail(422, "bad_task", out.message, out.field); return;
-      case CallOutcome::Kind::kInternal: fail(502, "upstream_error", "pbd-motion failed: " + out.message, out.field); return;
-      case CallOutcome::Kind::kUnavailable: fail(503, "unavailable", "pbd-motion is not running: " + out.message, ""); return;
-      case CallOutcome::Kind::kTimeout: fail(504, "timeout", out.message, ""); return;
+      case CallOutcome::Kind::kRejected:
+        fail(422, "bad_task", out.message, out.field);
+        return;
+      case CallOutcome::Kind::kInternal:
+        fail(502, "upstream_error", "pbd-motion failed: " + out.message, out.field);
+        return;
+      case CallOutcome::Kind::kUnavailable:
+        fail(503, "unavailable", "pbd-motion is not running: " + out.message, "");
+        return;
+      case CallOutcome::Kind::kTimeout:
+        fail(504, "timeout", out.message, "");
+        return;
     }
   }
 
@@ -790,13 +888,15 @@ struct HttpApi::Impl {
     for (const auto& j : backends.jobs->all()) ++by_state[j.value("state", "unknown")];
     std::vector<std::pair<std::string, bool>> up;
     const json h = backends.health();
-    for (const auto& s : h.at("services")) up.emplace_back(s.at("name").get<std::string>(), s.at("up").get<bool>());
+    for (const auto& s : h.at("services"))
+      up.emplace_back(s.at("name").get<std::string>(), s.at("up").get<bool>());
     res.status = 200;
     res.set_content(metrics.render(by_state, up), "text/plain; version=0.0.4; charset=utf-8");
   }
 };
 
-HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std::shared_ptr<spdlog::logger> log)
+HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends,
+                 std::shared_ptr<spdlog::logger> log)
     : impl_(std::make_unique<Impl>()) {
   auto& im = *impl_;
   im.settings = std::move(settings);
@@ -806,7 +906,8 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
   auto& srv = im.server;
   const int threads = im.settings.threads;
   srv.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
-  srv.set_payload_max_length(std::max(im.settings.body_limit_bytes, im.settings.upload_limit_bytes));
+  srv.set_payload_max_length(
+      std::max(im.settings.body_limit_bytes, im.settings.upload_limit_bytes));
   // A client may send this many requests on one connection (httplib's
   // default is 5, which makes clients reconnect all the time).
   srv.set_keep_alive_max_count(100);
@@ -817,16 +918,21 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
   Impl* p = impl_.get();
   // httplib tries the patterns in order (std::regex each): the model
   // routes, the ones clients poll most, first. The patterns do not overlap.
-  im.route("GET", "/v1/models", "/v1/models", kScopeRead, [p](const auto& q, auto& r) { p->list_models(q, r); });
-  im.route("GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_model(q, r); });
+  im.route("GET", "/v1/models", "/v1/models", kScopeRead,
+           [p](const auto& q, auto& r) { p->list_models(q, r); });
+  im.route("GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", kScopeRead,
+           [p](const auto& q, auto& r) { p->get_model(q, r); });
   im.route("GET", R"(/v1/models/([^/]+)/versions)", "/v1/models/{id}/versions", kScopeRead,
            [p](const auto& q, auto& r) { p->model_versions(q, r); });
   // Public (no token): health for liveness probes, metrics for the scraper.
   im.route("GET", "/v1/health", "/v1/health", 0,
-           [p](const httplib::Request&, httplib::Response& res) { send_json(res, 200, p->backends.health()); });
+           [p](const httplib::Request&, httplib::Response& res) {
+             send_json(res, 200, p->backends.health());
+           });
   im.route("GET", "/metrics", "/metrics", 0, [p](const auto& q, auto& r) { p->get_metrics(q, r); });
 
-  im.route("GET", R"(/v1/jobs/([^/]+))", "/v1/jobs/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_job(q, r); });
+  im.route("GET", R"(/v1/jobs/([^/]+))", "/v1/jobs/{id}", kScopeRead,
+           [p](const auto& q, auto& r) { p->get_job(q, r); });
   im.route("GET", R"(/v1/jobs/([^/]+)/events)", "/v1/jobs/{id}/events", kScopeRead,
            [p](const auto& q, auto& r) { p->job_events(q, r); });
   im.route("GET", R"(/v1/jobs/([^/]+)/report)", "/v1/jobs/{id}/report", kScopeRead,
@@ -836,15 +942,19 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
            });
   im.route("GET", R"(/v1/jobs/([^/]+)/report/(.*))", "/v1/jobs/{id}/report/{path}", kScopeRead,
            [p](const auto& q, auto& r) { p->job_report(q, r); });
-  im.route("POST", "/v1/tasks", "/v1/tasks", kScopeSubmit, [p](const auto& q, auto& r) { p->post_task(q, r); });
-  im.route("GET", R"(/v1/plans/([^/]+))", "/v1/plans/{id}", kScopeRead, [p](const auto& q, auto& r) { p->get_plan(q, r); });
-  im.route("GET", "/v1/scene", "/v1/scene", kScopeRead, [p](const auto& q, auto& r) { p->get_scene(q, r); });
+  im.route("POST", "/v1/tasks", "/v1/tasks", kScopeSubmit,
+           [p](const auto& q, auto& r) { p->post_task(q, r); });
+  im.route("GET", R"(/v1/plans/([^/]+))", "/v1/plans/{id}", kScopeRead,
+           [p](const auto& q, auto& r) { p->get_plan(q, r); });
+  im.route("GET", "/v1/scene", "/v1/scene", kScopeRead,
+           [p](const auto& q, auto& r) { p->get_scene(q, r); });
 
   // The upload streams through a ContentReader (never whole in memory); a
   // POST without a body comes to the plain handler.
   im.route("POST", "/v1/demonstrations", "/v1/demonstrations", kScopeSubmit,
            [](const httplib::Request&, httplib::Response&) {
-             throw HttpError{400, "bad_bundle", "the request body is empty; send the bundle as a .tar", "body"};
+             throw HttpError{400, "bad_bundle",
+                             "the request body is empty; send the bundle as a .tar", "body"};
            });
   srv.Post("/v1/demonstrations", [p](const httplib::Request& req, httplib::Response& res,
                                      const httplib::ContentReader& reader) {
@@ -858,9 +968,10 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
           read = true;
           return reader(std::move(header), std::move(receiver));
         });
-    auto h = p->wrap("/v1/demonstrations", kScopeSubmit, [p, &counted](const httplib::Request& q, httplib::Response& r) {
-      p->post_demonstration(q, r, counted);
-    });
+    auto h = p->wrap("/v1/demonstrations", kScopeSubmit,
+                     [p, &counted](const httplib::Request& q, httplib::Response& r) {
+                       p->post_demonstration(q, r, counted);
+                     });
     h(req, res);
     // Refused before reading the body: the rest of it is no next request.
     if (!read) res.set_header("Connection", "close");
@@ -877,23 +988,27 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
     // A body without a length is read whole before a handler sees it,
     // bounded only by the upload limit: only the upload (read as a stream,
     // with its own limit) may come chunked.
-    if (!upload_route && req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
+    if (!upload_route &&
+        req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
       t_route = "unmatched";
       res.set_header("Connection", "close");
-      send_error(res, 411, "length_required", "send a Content-Length (chunked bodies are taken by POST /v1/demonstrations only)",
+      send_error(res, 411, "length_required",
+                 "send a Content-Length (chunked bodies are taken by POST /v1/demonstrations only)",
                  "Content-Length");
       return httplib::Server::HandlerResponse::Handled;
     }
     if (!req.has_header("Content-Length")) return httplib::Server::HandlerResponse::Unhandled;
     const auto length = std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10);
     const bool upload = req.path == "/v1/demonstrations" && req.method == "POST";
-    const std::size_t limit = upload ? p->settings.upload_limit_bytes : p->settings.body_limit_bytes;
+    const std::size_t limit =
+        upload ? p->settings.upload_limit_bytes : p->settings.body_limit_bytes;
     if (length <= limit) return httplib::Server::HandlerResponse::Unhandled;
     t_route = upload ? "/v1/demonstrations" : "unmatched";
     res.set_header("Connection", "close");
     send_error(res, 413, "payload_too_large",
                "request body of " + std::to_string(length) + " bytes is larger than " +
-                   (upload ? "gateway.upload_limit_bytes (" : "gateway.body_limit_bytes (") + std::to_string(limit) + ")",
+                   (upload ? "gateway.upload_limit_bytes (" : "gateway.body_limit_bytes (") +
+                   std::to_string(limit) + ")",
                "body");
     return httplib::Server::HandlerResponse::Handled;
   });
@@ -904,12 +1019,14 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
   srv.set_expect_100_continue_handler([p](const httplib::Request& req, httplib::Response& res) {
     t_request_start = std::chrono::steady_clock::now();
     const bool upload = req.path == "/v1/demonstrations" && req.method == "POST";
-    const std::size_t limit = upload ? p->settings.upload_limit_bytes : p->settings.body_limit_bytes;
+    const std::size_t limit =
+        upload ? p->settings.upload_limit_bytes : p->settings.body_limit_bytes;
     if (req.has_header("Content-Length") &&
         std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10) > limit) {
       send_error(res, 413, "payload_too_large",
                  std::string("request body is larger than ") +
-                     (upload ? "gateway.upload_limit_bytes (" : "gateway.body_limit_bytes (") + std::to_string(limit) + ")",
+                     (upload ? "gateway.upload_limit_bytes (" : "gateway.body_limit_bytes (") +
+                     std::to_string(limit) + ")",
                  "body");
       res.set_header("Content-Length", std::to_string(res.body.size()));
       return 413;
@@ -920,8 +1037,8 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
         return res.status;
       }
       if (req.get_header_value("Content-Type").rfind("application/x-tar", 0) != 0) {
-        send_error(res, 415, "unsupported_media_type", "a demonstration bundle is uploaded as application/x-tar",
-                   "Content-Type");
+        send_error(res, 415, "unsupported_media_type",
+                   "a demonstration bundle is uploaded as application/x-tar", "Content-Type");
         res.set_header("Content-Length", std::to_string(res.body.size()));
         return 415;
       }
@@ -931,35 +1048,40 @@ HttpApi::HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std:
 
   // Any error response without a body (no route, bad request line) gets the
   // JSON error body of the API.
-  srv.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
-    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-    std::string message = "HTTP " + std::to_string(res.status);
-    if (res.status == 400) message = "malformed HTTP request";
-    if (res.status == 404) message = "no route for " + req.method + " " + req.path;
-    if (res.status == 413) message = "request body is larger than gateway.body_limit_bytes";
-    send_json(res, res.status, error_body(code_for_status(res.status), message));
-    return httplib::Server::HandlerResponse::Handled;
-  }));
-  srv.set_exception_handler([p](const httplib::Request& req, httplib::Response& res, const std::exception_ptr& ep) {
-    std::string what = "unknown error";
-    try {
-      if (ep) std::rethrow_exception(ep);
-    } catch (const std::exception& e) {
-      what = e.what();
-    } catch (...) {
-    }
-    p->log->error("{} {}: {}", req.method, req.path, what);
-    send_json(res, 500, error_body("internal", what));
-  });
+  srv.set_error_handler(
+      httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
+        if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+        std::string message = "HTTP " + std::to_string(res.status);
+        if (res.status == 400) message = "malformed HTTP request";
+        if (res.status == 404) message = "no route for " + req.method + " " + req.path;
+        if (res.status == 413) message = "request body is larger than gateway.body_limit_bytes";
+        send_json(res, res.status, error_body(code_for_status(res.status), message));
+        return httplib::Server::HandlerResponse::Handled;
+      }));
+  srv.set_exception_handler(
+      [p](const httplib::Request& req, httplib::Response& res, const std::exception_ptr& ep) {
+        std::string what = "unknown error";
+        try {
+          if (ep) std::rethrow_exception(ep);
+        } catch (const std::exception& e) {
+          what = e.what();
+        } catch (...) {
+        }
+        p->log->error("{} {}: {}", req.method, req.path, what);
+        send_json(res, 500, error_body("internal", what));
+      });
   srv.set_logger([p](const httplib::Request& req, const httplib::Response& res) {
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_request_start).count();
-    p->metrics.observe_request(t_route != nullptr ? t_route : "unmatched", req.method, res.status, s);
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_request_start).count();
+    p->metrics.observe_request(t_route != nullptr ? t_route : "unmatched", req.method, res.status,
+                               s);
     // Every submission and every refusal is an info line; a successful read
     // is a debug line (about 10 % of a read's cost at the rates a client can
     // reach; the reads are counted in pbd_gateway_requests_total).
     const bool read_ok = (req.method == "GET" || req.method == "HEAD") && res.status < 400;
-    p->log->log(read_ok ? spdlog::level::debug : spdlog::level::info, "{} {} {} from {} ({} bytes in, {} out)", req.method,
-                req.path, res.status, req.remote_addr, req.body.size(), res.body.size());
+    p->log->log(read_ok ? spdlog::level::debug : spdlog::level::info,
+                "{} {} {} from {} ({} bytes in, {} out)", req.method, req.path, res.status,
+                req.remote_addr, req.body.size(), res.body.size());
   });
 }
 
@@ -969,9 +1091,10 @@ void HttpApi::start() {
   const auto& s = impl_->settings;
   if (!impl_->server.bind_to_port(s.address, s.port)) {
     const int err = errno;
-    throw common::StartupError("cannot listen on " + s.address + ":" + std::to_string(s.port) + " (" +
-                               (err != 0 ? std::strerror(err) : "bind failed") +
-                               "); free the port or set gateway.listen_port / PBD_GATEWAY_LISTEN_PORT");
+    throw common::StartupError(
+        "cannot listen on " + s.address + ":" + std::to_string(s.port) + " (" +
+        (err != 0 ? std::strerror(err) : "bind failed") +
+        "); free the port or set gateway.listen_port / PBD_GATEWAY_LISTEN_PORT");
   }
   impl_->thread = std::thread([this] { impl_->server.listen_after_bind(); });
   impl_->log->info("HTTP API on http://{}:{}", s.address, s.port);

@@ -12,8 +12,8 @@
 #include <string>
 #include <thread>
 
-#include <nlohmann/json.hpp>
 #include <spdlog/logger.h>
+#include <nlohmann/json.hpp>
 
 #include "auth.hpp"
 #include "board.hpp"
@@ -23,17 +23,17 @@ namespace pbd::gateway {
 /// Settings of the HTTP server (keys gateway.*, store.url and jobs.dir in
 /// docs/configuration.md).
 struct HttpSettings {
-  std::string address = "127.0.0.1";  ///< address to bind
-  int port = 8080;                    ///< TCP port
+  std::string address = "127.0.0.1";       ///< address to bind
+  int port = 8080;                         ///< TCP port
   std::size_t body_limit_bytes = 1 << 20;  ///< larger JSON request bodies get HTTP 413
   /// Larger demonstration uploads (POST /v1/demonstrations) get HTTP 413.
   std::size_t upload_limit_bytes = std::size_t{1} << 30;
-  int threads = 16;                   ///< worker threads (an event stream holds one while open)
-  std::filesystem::path jobs_dir = "pbd-jobs";  ///< <jobs_dir>/<job id>/ per job
-  std::string store_url = "sqlite:pbd-models.db";  ///< model store the model routes read
+  int threads = 16;  ///< worker threads (an event stream holds one while open)
+  std::filesystem::path jobs_dir = "pbd-jobs";         ///< <jobs_dir>/<job id>/ per job
+  std::string store_url = "sqlite:pbd-models.db";      ///< model store the model routes read
   std::chrono::milliseconds start_job_timeout{10000};  ///< wait for pbd-learning's start_job reply
   std::chrono::milliseconds plan_timeout{120000};      ///< wait for pbd-motion's plan_task reply
-  double job_rate = 0.0;              ///< default playback rate of a job (0: as fast as possible)
+  double job_rate = 0.0;  ///< default playback rate of a job (0: as fast as possible)
 };
 
 /// Produces the body of GET /v1/health (schema HealthReport).
@@ -92,7 +92,8 @@ class HttpApi {
  public:
   /// Takes the settings, the token set (TokenSet::disabled() for no
   /// authentication) and the back ends (their boards must outlive this).
-  HttpApi(HttpSettings settings, TokenSet tokens, Backends backends, std::shared_ptr<spdlog::logger> log);
+  HttpApi(HttpSettings settings, TokenSet tokens, Backends backends,
+          std::shared_ptr<spdlog::logger> log);
   ~HttpApi();
   HttpApi(const HttpApi&) = delete;
   HttpApi& operator=(const HttpApi&) = delete;

@@ -13,9 +13,10 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   // Outlives run_service(): the waitset refers to the readers' conditions.
   std::unique_ptr<pbd::gateway::GatewayNode> node;
-  const int code = pbd::common::run_service(argc, argv, "gateway", [&node](pbd::common::ServiceContext& ctx) {
-    node = std::make_unique<pbd::gateway::GatewayNode>(ctx);
-  });
+  const int code =
+      pbd::common::run_service(argc, argv, "gateway", [&node](pbd::common::ServiceContext& ctx) {
+        node = std::make_unique<pbd::gateway::GatewayNode>(ctx);
+      });
   node.reset();
   return code;
 }

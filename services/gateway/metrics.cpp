@@ -8,8 +8,8 @@
 
 #include <map>
 #include <mutex>
-#include <tuple>
 #include <sstream>
+#include <tuple>
 
 namespace pbd::gateway {
 
@@ -30,8 +30,10 @@ struct Metrics::Impl {
           .Name("pbd_gateway_upload_bytes_total")
           .Help("bytes of demonstration bundles written to disk")
           .Register(*registry);
-  prometheus::Family<prometheus::Gauge>& jobs =
-      prometheus::BuildGauge().Name("pbd_gateway_jobs").Help("jobs the gateway knows, by state").Register(*registry);
+  prometheus::Family<prometheus::Gauge>& jobs = prometheus::BuildGauge()
+                                                    .Name("pbd_gateway_jobs")
+                                                    .Help("jobs the gateway knows, by state")
+                                                    .Register(*registry);
   prometheus::Family<prometheus::Gauge>& up =
       prometheus::BuildGauge()
           .Name("pbd_service_up")
@@ -44,10 +46,11 @@ struct Metrics::Impl {
 Metrics::Metrics() : impl_(std::make_unique<Impl>()) {}
 Metrics::~Metrics() = default;
 
-void Metrics::observe_request(const std::string& route, const std::string& method, int status, double seconds) {
-  static const prometheus::Histogram::BucketBoundaries kBuckets = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05,
-                                                                   0.1,    0.25,  0.5,    1.0,   2.5,   5.0,  10.0,
-                                                                   30.0,   60.0};
+void Metrics::observe_request(const std::string& route, const std::string& method, int status,
+                              double seconds) {
+  static const prometheus::Histogram::BucketBoundaries kBuckets = {
+      0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1,
+      0.25,   0.5,   1.0,    2.5,   5.0,  10.0,  30.0, 60.0};
   // Family::Add hashes the labels under the family's lock; each request
   // thread keeps the series it used, so that the hot path is two atomics.
   struct Series {
@@ -63,7 +66,8 @@ void Metrics::observe_request(const std::string& route, const std::string& metho
   auto key = std::make_tuple(route, method, status);
   auto it = t_series.find(key);
   if (it == t_series.end()) {
-    Series s{&impl_->requests.Add({{"route", route}, {"method", method}, {"status", std::to_string(status)}}),
+    Series s{&impl_->requests.Add(
+                 {{"route", route}, {"method", method}, {"status", std::to_string(status)}}),
              &impl_->latency.Add({{"route", route}}, kBuckets)};
     it = t_series.emplace(std::move(key), s).first;
   }
@@ -76,10 +80,12 @@ void Metrics::add_upload_bytes(double bytes) { impl_->upload_bytes.Increment(byt
 std::string Metrics::render(const std::map<std::string, int>& jobs_by_state,
                             const std::vector<std::pair<std::string, bool>>& services_up) {
   std::lock_guard lock(impl_->render_mu);
-  static const char* kStates[] = {"queued", "playing", "analysing", "storing", "succeeded", "failed"};
+  static const char* kStates[] = {"queued",  "playing",   "analysing",
+                                  "storing", "succeeded", "failed"};
   for (const char* s : kStates) impl_->jobs.Add({{"state", s}}).Set(0);
   for (const auto& [state, n] : jobs_by_state) impl_->jobs.Add({{"state", state}}).Set(n);
-  for (const auto& [service, is_up] : services_up) impl_->up.Add({{"service", service}}).Set(is_up ? 1 : 0);
+  for (const auto& [service, is_up] : services_up)
+    impl_->up.Add({{"service", service}}).Set(is_up ? 1 : 0);
   std::ostringstream out;
   prometheus::TextSerializer().Serialize(out, impl_->registry->Collect());
   return out.str();

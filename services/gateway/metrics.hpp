@@ -29,7 +29,8 @@ class Metrics {
 
   /// Counts one answered request and its latency (`seconds`, from the end
   /// of the request headers to the end of the response). Thread-safe.
-  void observe_request(const std::string& route, const std::string& method, int status, double seconds);
+  void observe_request(const std::string& route, const std::string& method, int status,
+                       double seconds);
   /// Counts `bytes` of demonstration upload written to disk. Thread-safe.
   void add_upload_bytes(double bytes);
   /// The text exposition, with the gauges set from these snapshots first:

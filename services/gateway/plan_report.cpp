@@ -15,7 +15,9 @@ namespace {
 std::string e(const std::string& s) { return api::html_escape(s); }
 
 /// A JSON string, or "–" for null or another type.
-std::string text(const json& j) { return j.is_string() ? e(j.get<std::string>()) : std::string("–"); }
+std::string text(const json& j) {
+  return j.is_string() ? e(j.get<std::string>()) : std::string("–");
+}
 
 double number(const json& j, const char* key) {
   const auto it = j.find(key);
@@ -24,7 +26,8 @@ double number(const json& j, const char* key) {
 
 std::string mm(const json& v) {
   if (!v.is_array() || v.size() != 3) return "–";
-  return api::format_number("%.0f", v[0].get<double>() * 1000) + ", " + api::format_number("%.0f", v[1].get<double>() * 1000) + ", " +
+  return api::format_number("%.0f", v[0].get<double>() * 1000) + ", " +
+         api::format_number("%.0f", v[1].get<double>() * 1000) + ", " +
          api::format_number("%.0f", v[2].get<double>() * 1000);
 }
 
@@ -47,7 +50,8 @@ std::string goals_svg(const json& goals) {
   for (const auto& g : goals) {
     for (const char* k : {"expected", "actual"}) {
       const json& v = g.value(k, json());
-      if (v.is_array() && v.size() == 3) r = std::max({r, std::abs(v[0].get<double>()) * 1.2, std::abs(v[1].get<double>()) * 1.2});
+      if (v.is_array() && v.size() == 3)
+        r = std::max({r, std::abs(v[0].get<double>()) * 1.2, std::abs(v[1].get<double>()) * 1.2});
     }
   }
   const int size = 220, half = size / 2;
@@ -56,21 +60,27 @@ std::string goals_svg(const json& goals) {
   std::ostringstream s;
   s << "<svg width='" << size << "' height='" << size << "' role='img' aria-label='execution check'"
     << " style='border:1px solid #ddd;margin:2px'>"
-    << "<line x1='" << half - 6 << "' y1='" << half << "' x2='" << half + 6 << "' y2='" << half << "' stroke='#444'/>"
-    << "<line x1='" << half << "' y1='" << half - 6 << "' x2='" << half << "' y2='" << half + 6 << "' stroke='#444'/>"
-    << "<text x='4' y='14' font-size='11'>±" << api::format_number("%.0f", r * 1000) << " mm around the reference</text>";
+    << "<line x1='" << half - 6 << "' y1='" << half << "' x2='" << half + 6 << "' y2='" << half
+    << "' stroke='#444'/>"
+    << "<line x1='" << half << "' y1='" << half - 6 << "' x2='" << half << "' y2='" << half + 6
+    << "' stroke='#444'/>"
+    << "<text x='4' y='14' font-size='11'>±" << api::format_number("%.0f", r * 1000)
+    << " mm around the reference</text>";
   for (const auto& g : goals) {
     const json& ex = g.value("expected", json());
     const json& ac = g.value("actual", json());
-    const std::string title = "step " + std::to_string(g.value("step", -1)) + ": " + e(g.value("object", "")) +
-                              " relative to " + e(g.value("reference", ""));
+    const std::string title = "step " + std::to_string(g.value("step", -1)) + ": " +
+                              e(g.value("object", "")) + " relative to " +
+                              e(g.value("reference", ""));
     if (ex.is_array() && ex.size() == 3) {
       s << "<circle cx='" << px(ex[0].get<double>()) << "' cy='" << py(ex[1].get<double>())
-        << "' r='7' fill='none' stroke='#2a5db0' stroke-width='2'><title>" << title << ": expected</title></circle>";
+        << "' r='7' fill='none' stroke='#2a5db0' stroke-width='2'><title>" << title
+        << ": expected</title></circle>";
     }
     if (ac.is_array() && ac.size() == 3) {
-      s << "<circle cx='" << px(ac[0].get<double>()) << "' cy='" << py(ac[1].get<double>()) << "' r='4' fill='"
-        << (g.value("ok", false) ? "#2e9d3a" : "#d33") << "'><title>" << title << ": after execution</title></circle>";
+      s << "<circle cx='" << px(ac[0].get<double>()) << "' cy='" << py(ac[1].get<double>())
+        << "' r='4' fill='" << (g.value("ok", false) ? "#2e9d3a" : "#d33") << "'><title>" << title
+        << ": after execution</title></circle>";
     }
   }
   s << "</svg>";
@@ -79,8 +89,8 @@ std::string goals_svg(const json& goals) {
 
 void plan_block(std::ostringstream& h, const json& doc) {
   const std::string id = doc.value("id", "");
-  h << "<div class='plan'><h3>Plan <a href='/v1/plans/" << e(id) << "'>" << e(id) << "</a>: " << e(doc.value("state", ""))
-    << "</h3>\n";
+  h << "<div class='plan'><h3>Plan <a href='/v1/plans/" << e(id) << "'>" << e(id)
+    << "</a>: " << e(doc.value("state", "")) << "</h3>\n";
   const json& p = doc.value("plan", json());
   if (!p.is_object()) {
     const json& err = doc.value("error", json());
@@ -88,8 +98,10 @@ void plan_block(std::ostringstream& h, const json& doc) {
     h << "</div>\n";
     return;
   }
-  h << "<p>Scene: " << text(p.value("scene_source", json())) << ". " << (p.value("complete", false) ? "Every action planned" : "Not every action planned")
-    << "; planned in " << api::format_number("%.2f", number(p, "planning_time_s")) << " s, the motion lasts " << api::format_number("%.1f", number(p, "duration_s"))
+  h << "<p>Scene: " << text(p.value("scene_source", json())) << ". "
+    << (p.value("complete", false) ? "Every action planned" : "Not every action planned")
+    << "; planned in " << api::format_number("%.2f", number(p, "planning_time_s"))
+    << " s, the motion lasts " << api::format_number("%.1f", number(p, "duration_s"))
     << " s.</p>\n";
   const json& fallbacks = p.value("fallbacks", json::array());
   if (fallbacks.empty()) {
@@ -99,42 +111,52 @@ void plan_block(std::ostringstream& h, const json& doc) {
     for (const auto& f : fallbacks) h << "<li>" << text(f) << "</li>\n";
     h << "</ul>\n";
   }
-  h << "<table><tr><th>model object</th><th>label</th><th>scene object</th><th>hue distance</th><th>size difference</th></tr>\n";
+  h << "<table><tr><th>model object</th><th>label</th><th>scene object</th><th>hue "
+       "distance</th><th>size difference</th></tr>\n";
   for (const auto& b : p.value("binding", json::array())) {
-    h << "<tr><td>" << text(b.value("model_object", json())) << "</td><td>" << text(b.value("label", json())) << "</td><td>"
-      << text(b.value("scene_object", json())) << "</td><td>" << api::format_number("%.3f", number(b, "hue_distance")) << "</td><td>"
+    h << "<tr><td>" << text(b.value("model_object", json())) << "</td><td>"
+      << text(b.value("label", json())) << "</td><td>" << text(b.value("scene_object", json()))
+      << "</td><td>" << api::format_number("%.3f", number(b, "hue_distance")) << "</td><td>"
       << api::format_number("%.3f", number(b, "size_difference")) << "</td></tr>\n";
   }
-  h << "</table>\n<table><tr><th>#</th><th>action</th><th>hand: model → used</th><th>object</th><th>done</th>"
+  h << "</table>\n<table><tr><th>#</th><th>action</th><th>hand: model → "
+       "used</th><th>object</th><th>done</th>"
        "<th>motions (s)</th><th>dropped</th></tr>\n";
   for (const auto& a : p.value("actions", json::array())) {
     std::string motions;
     for (const auto& m : a.value("motions", json::array())) {
-      motions += (motions.empty() ? "" : ", ") + e(m.value("kind", "")) + " " + api::format_number("%.1f", motion_duration(m));
+      motions += (motions.empty() ? "" : ", ") + e(m.value("kind", "")) + " " +
+                 api::format_number("%.1f", motion_duration(m));
     }
     std::string dropped;
     for (const auto& d : a.value("dropped", json::array())) {
-      dropped += (dropped.empty() ? "" : "<br>") + std::string("<b>") + text(d.value("attribute", json())) + "</b>: " +
-                 text(d.value("reason", json()));
+      dropped += (dropped.empty() ? "" : "<br>") + std::string("<b>") +
+                 text(d.value("attribute", json())) + "</b>: " + text(d.value("reason", json()));
     }
-    h << "<tr><td>" << a.value("index", -1) << "</td><td>" << text(a.value("symbol", json())) << "</td><td>"
-      << text(a.value("hand", json())) << " → " << text(a.value("hand_used", json())) << "</td><td>"
-      << text(a.value("object_model", json())) << "</td><td>" << (a.value("done", false) ? "yes" : "no") << "</td><td>"
-      << (motions.empty() ? "–" : motions) << "</td><td>" << (dropped.empty() ? "–" : dropped) << "</td></tr>\n";
+    h << "<tr><td>" << a.value("index", -1) << "</td><td>" << text(a.value("symbol", json()))
+      << "</td><td>" << text(a.value("hand", json())) << " → " << text(a.value("hand_used", json()))
+      << "</td><td>" << text(a.value("object_model", json())) << "</td><td>"
+      << (a.value("done", false) ? "yes" : "no") << "</td><td>" << (motions.empty() ? "–" : motions)
+      << "</td><td>" << (dropped.empty() ? "–" : dropped) << "</td></tr>\n";
   }
   h << "</table>\n";
   const json& ex = p.value("execution", json());
   if (ex.is_object()) {
-    h << "<p>Kinematic execution: " << (ex.value("goal_reached", false) ? "the goal is reached" : "the goal is <b>not</b> reached")
+    h << "<p>Kinematic execution: "
+      << (ex.value("goal_reached", false) ? "the goal is reached"
+                                          : "the goal is <b>not</b> reached")
       << ".</p>\n";
     const json& goals = ex.value("goals", json::array());
-    h << goals_svg(goals) << "\n<table><tr><th>step</th><th>object</th><th>reference</th><th>expected, mm</th>"
+    h << goals_svg(goals)
+      << "\n<table><tr><th>step</th><th>object</th><th>reference</th><th>expected, mm</th>"
          "<th>after execution, mm</th><th>error, mm</th><th>ok</th></tr>\n";
     for (const auto& g : goals) {
       const json& err = g.value("error_m", json());
-      h << "<tr><td>" << g.value("step", -1) << "</td><td>" << text(g.value("object", json())) << "</td><td>"
-        << text(g.value("reference", json())) << "</td><td>" << mm(g.value("expected", json())) << "</td><td>"
-        << mm(g.value("actual", json())) << "</td><td>" << (err.is_number() ? api::format_number("%.0f", err.get<double>() * 1000) : "–")
+      h << "<tr><td>" << g.value("step", -1) << "</td><td>" << text(g.value("object", json()))
+        << "</td><td>" << text(g.value("reference", json())) << "</td><td>"
+        << mm(g.value("expected", json())) << "</td><td>" << mm(g.value("actual", json()))
+        << "</td><td>"
+        << (err.is_number() ? api::format_number("%.0f", err.get<double>() * 1000) : "–")
         << "</td><td>" << (g.value("ok", false) ? "yes" : "no") << "</td></tr>\n";
     }
     h << "</table>\n";
@@ -144,7 +166,8 @@ void plan_block(std::ostringstream& h, const json& doc) {
 
 }  // namespace
 
-std::vector<json> plans_of_model(const std::vector<json>& plan_docs, const std::string& model_id, int version) {
+std::vector<json> plans_of_model(const std::vector<json>& plan_docs, const std::string& model_id,
+                                 int version) {
   std::vector<json> out;
   for (const auto& d : plan_docs) {
     const json& p = d.value("plan", json());
@@ -152,7 +175,8 @@ std::vector<json> plans_of_model(const std::vector<json>& plan_docs, const std::
     const json& m = p.at("model");
     if (m.value("id", "") == model_id && m.value("version", -1) == version) out.push_back(d);
   }
-  std::sort(out.begin(), out.end(), [](const json& a, const json& b) { return a.value("id", "") < b.value("id", ""); });
+  std::sort(out.begin(), out.end(),
+            [](const json& a, const json& b) { return a.value("id", "") < b.value("id", ""); });
   return out;
 }
 
@@ -160,7 +184,8 @@ std::string plans_section_html(const std::vector<json>& plans) {
   std::ostringstream h;
   h << "<h2>Plans made from this task</h2>\n";
   if (plans.empty()) {
-    h << "<p>None yet: <code>POST /v1/tasks</code> (or <code>pbdctl task run</code>) with this model and a scene plans it; "
+    h << "<p>None yet: <code>POST /v1/tasks</code> (or <code>pbdctl task run</code>) with this "
+         "model and a scene plans it; "
          "each plan then appears here.</p>\n";
   }
   for (const auto& d : plans) plan_block(h, d);

@@ -17,8 +17,8 @@ namespace pbd::gateway {
 /// Plan documents (the Plan resource of api/openapi.yaml: {id, state,
 /// plan, error, ...}) whose plan was made from model `model_id` version
 /// `version`, oldest id first.
-[[nodiscard]] std::vector<nlohmann::json> plans_of_model(const std::vector<nlohmann::json>& plan_docs,
-                                                         const std::string& model_id, int version);
+[[nodiscard]] std::vector<nlohmann::json> plans_of_model(
+    const std::vector<nlohmann::json>& plan_docs, const std::string& model_id, int version);
 
 /// An HTML section ("<h2>Plans …</h2>" and one block per plan) for
 /// `plans` (Plan resources as from plans_of_model()); says so when there

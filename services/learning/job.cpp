@@ -11,17 +11,27 @@ bool terminal(const std::string& state) { return state == kSucceeded || state ==
 bool valid_job_id(const std::string& id) {
   if (id.empty() || id.size() > 64) return false;
   for (const char c : id) {
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '.' && c != '-') return false;
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '.' && c != '-')
+      return false;
   }
   return id != "." && id != "..";
 }
 
 void save_record(const Job& job) {
-  const nlohmann::json j = {{"format", "pbd.job"},     {"format_version", 1},        {"id", job.id},
-                            {"bundle_path", job.bundle_path}, {"job_dir", job.job_dir}, {"rate", job.rate},
-                            {"attempts", job.attempts}, {"state", job.state},         {"progress", job.progress},
-                            {"stage", job.stage},       {"message", job.message},     {"model_id", job.model_id},
-                            {"model_version", job.model_version}, {"detail", job.detail}};
+  const nlohmann::json j = {{"format", "pbd.job"},
+                            {"format_version", 1},
+                            {"id", job.id},
+                            {"bundle_path", job.bundle_path},
+                            {"job_dir", job.job_dir},
+                            {"rate", job.rate},
+                            {"attempts", job.attempts},
+                            {"state", job.state},
+                            {"progress", job.progress},
+                            {"stage", job.stage},
+                            {"message", job.message},
+                            {"model_id", job.model_id},
+                            {"model_version", job.model_version},
+                            {"detail", job.detail}};
   const std::filesystem::path file = std::filesystem::path(job.job_dir) / "job.json";
   const std::filesystem::path tmp = file.string() + ".tmp";
   {

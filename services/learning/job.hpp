@@ -31,9 +31,9 @@ struct Job {
   double rate = 0;          ///< playback speed, 0 = as fast as possible
   int attempts = 0;         ///< runs started (a restart of pbd-learning adds one)
   std::string state = kQueued;
-  double progress = 0;      ///< 0..1
-  std::string stage;        ///< what is being done, for people
-  std::string message;      ///< why it failed
+  double progress = 0;  ///< 0..1
+  std::string stage;    ///< what is being done, for people
+  std::string message;  ///< why it failed
   std::string model_id;
   int model_version = 0;
   nlohmann::json detail = nlohmann::json::object();  ///< counts and the task in words

@@ -8,15 +8,16 @@
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/scene.hpp"
 #include "pbd/api/version.hpp"
-#include "pbd/learning/tasks/abstraction.hpp"
 #include "pbd/learning/session/session.hpp"
+#include "pbd/learning/tasks/abstraction.hpp"
 #include "report.hpp"
 
 namespace pbd::learning_service {
 
 namespace dds = common::dds;
 using Clock = std::chrono::steady_clock;
-using PlayRequester = dds::Requester<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_>;
+using PlayRequester =
+    dds::Requester<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_>;
 
 namespace {
 
@@ -32,7 +33,8 @@ std::string model_id_for(const nlohmann::json& manifest, const std::string& job_
   const char* key = manifest.contains("task") && manifest.at("task").is_string() ? "task" : "name";
   if (manifest.contains(key) && manifest.at(key).is_string()) {
     for (const char c : manifest.at(key).get<std::string>()) {
-      const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
+      const bool ok =
+          std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
       out += ok ? c : '-';
     }
   }
@@ -48,7 +50,8 @@ nlohmann::json grasp_detail(const learning::SessionLearner& learner, bool have_r
   for (const auto& o : learner.grasps()) {
     if (o.result) continue;
     const auto& g = learner.gestures()[o.gesture];
-    notes.push_back(fmt::format("{} {} at {:.2f} s: {}", api::to_string(g.hand), api::to_string(g.gesture), g.start_s, o.note));
+    notes.push_back(fmt::format("{} {} at {:.2f} s: {}", api::to_string(g.hand),
+                                api::to_string(g.gesture), g.start_s, o.note));
   }
   std::string source = "fingertip tracker";
   if (!have_recogniser) {
@@ -56,7 +59,10 @@ nlohmann::json grasp_detail(const learning::SessionLearner& learner, bool have_r
   } else if (c.tracker_samples[0] + c.tracker_samples[1] == 0) {
     source = "none (the session has no tracker stream)";
   }
-  return {{"source", source}, {"recognised", c.grasps_recognised}, {"unrecognised", c.grasps_unrecognised}, {"notes", notes}};
+  return {{"source", source},
+          {"recognised", c.grasps_recognised},
+          {"unrecognised", c.grasps_unrecognised},
+          {"notes", notes}};
 }
 
 }  // namespace
@@ -119,7 +125,8 @@ struct JobRunner::Streams {
 };
 
 JobRunner::JobRunner(dds::Participant& participant, std::shared_ptr<spdlog::logger> log,
-                     learning::SpotterModel spotter, std::optional<learning::GraspRecognizer> grasps,
+                     learning::SpotterModel spotter,
+                     std::optional<learning::GraspRecognizer> grasps,
                      std::unique_ptr<store::ModelStore> store, RunnerSettings settings)
     : participant_(participant),
       log_(std::move(log)),
@@ -131,7 +138,8 @@ JobRunner::JobRunner(dds::Participant& participant, std::shared_ptr<spdlog::logg
 
 JobRunner::~JobRunner() { stop(); }
 
-void JobRunner::publish(Job& job, const std::string& state, double progress, const std::string& stage) {
+void JobRunner::publish(Job& job, const std::string& state, double progress,
+                        const std::string& stage) {
   job.state = state;
   job.progress = std::clamp(progress, 0.0, 1.0);
   job.stage = stage;
@@ -198,7 +206,8 @@ void JobRunner::recover(const std::filesystem::path& jobs_dir) {
   std::sort(found.begin(), found.end(), [](const Job& a, const Job& b) { return a.id < b.id; });
   for (auto& job : found) {
     if (job.attempts >= settings_.max_attempts) {
-      fail(job, "gave up after " + std::to_string(job.attempts) + " attempts (pbd-learning stopped during each)");
+      fail(job, "gave up after " + std::to_string(job.attempts) +
+                    " attempts (pbd-learning stopped during each)");
       continue;
     }
     log_->info("job {} was {} when pbd-learning stopped: running it again", job.id, job.state);
@@ -208,7 +217,9 @@ void JobRunner::recover(const std::filesystem::path& jobs_dir) {
   }
 }
 
-void JobRunner::start() { thread_ = std::thread([this] { run(); }); }
+void JobRunner::start() {
+  thread_ = std::thread([this] { run(); });
+}
 
 void JobRunner::stop() {
   {
@@ -261,13 +272,17 @@ void JobRunner::run_job(Job& job) {
   // Each run plays as its own session: after a restart, the playback a
   // killed pbd-learning had asked for may still be running under the old
   // one, and its samples must not mix with the new run's.
-  const std::string session = job.attempts == 1 ? job.id : job.id + ".run" + std::to_string(job.attempts);
-  log_->info("job {}: playing {} as session {} (attempt {})", job.id, job.bundle_path, session, job.attempts);
+  const std::string session =
+      job.attempts == 1 ? job.id : job.id + ".run" + std::to_string(job.attempts);
+  log_->info("job {}: playing {} as session {} (attempt {})", job.id, job.bundle_path, session,
+             job.attempts);
   publish(job, kPlaying, 0.02, "asking pbd-devices to play the demonstration");
 
   // Ask pbd-devices to play it.
-  if (!s.play.wait_for_service(std::chrono::milliseconds(static_cast<int>(settings_.play_timeout_s * 1000)))) {
-    return fail(job, "pbd-devices is not running (no replier for " + std::string(common::kPlayService) + ")");
+  if (!s.play.wait_for_service(
+          std::chrono::milliseconds(static_cast<int>(settings_.play_timeout_s * 1000)))) {
+    return fail(job, "pbd-devices is not running (no replier for " +
+                         std::string(common::kPlayService) + ")");
   }
   pbd_msgs_srv_dds__Play_Request_ req{};
   req.session = const_cast<char*>(session.c_str());
@@ -320,39 +335,43 @@ void JobRunner::run_job(Job& job) {
       ev.hand = static_cast<std::uint8_t>(r.ap.hand);
       ev.job_dir = const_cast<char*>(job.job_dir.c_str());
       s.attention_writer.write(ev);
-      log_->debug("job {}: AP {} at {:.2f} s, hand {}", job.id, r.index, r.ap.stamp_s, api::to_string(r.ap.hand));
+      log_->debug("job {}: AP {} at {:.2f} s, hand {}", job.id, r.index, r.ap.stamp_s,
+                  api::to_string(r.ap.hand));
     }
     requests.clear();
   };
   const auto take_reports = [&] {
-    s.report_reader.take_each([&](const pbd_msgs_msg_dds__ObjectReport_& m, const dds_sample_info_t& info) {
-      if (!info.valid_data || common::str(m.session) != session || !learner) return;
-      const int index = static_cast<int>(m.index);
-      auto& pics = pictures[index];
-      for (std::uint32_t i = 0; i < m.pictures._length; ++i) pics.push_back(common::str(m.pictures._buffer[i]));
-      std::optional<api::ObjectModel> object;
-      if (m.status == 0) {
-        try {
-          object = api::object_model_from_json(nlohmann::json::parse(common::str(m.object_json)), "object_json");
-          object->id = "seen";  // the task model assigns ids
-        } catch (const std::exception& e) {
-          report_notes[index] = std::string("unreadable object model: ") + e.what();
-        }
-      } else {
-        report_notes[index] = common::str(m.message);
-        // Status 2 (frames not available) and 3 (analysis error): the model
-        // would lack an object the demonstration had, so the job fails.
-        if (m.status >= 2 && analysis_failure.empty()) {
-          analysis_failure = "pbd-perception could not analyse attention point " + std::to_string(index) + ": " +
-                             common::str(m.message);
-        }
-      }
-      try {
-        learner->set_object(index, std::move(object));
-      } catch (const api::InputError& e) {
-        log_->warn("job {}: object report for an AP never asked for: {}", job.id, e.what());
-      }
-    });
+    s.report_reader.take_each(
+        [&](const pbd_msgs_msg_dds__ObjectReport_& m, const dds_sample_info_t& info) {
+          if (!info.valid_data || common::str(m.session) != session || !learner) return;
+          const int index = static_cast<int>(m.index);
+          auto& pics = pictures[index];
+          for (std::uint32_t i = 0; i < m.pictures._length; ++i)
+            pics.push_back(common::str(m.pictures._buffer[i]));
+          std::optional<api::ObjectModel> object;
+          if (m.status == 0) {
+            try {
+              object = api::object_model_from_json(
+                  nlohmann::json::parse(common::str(m.object_json)), "object_json");
+              object->id = "seen";  // the task model assigns ids
+            } catch (const std::exception& e) {
+              report_notes[index] = std::string("unreadable object model: ") + e.what();
+            }
+          } else {
+            report_notes[index] = common::str(m.message);
+            // Status 2 (frames not available) and 3 (analysis error): the model
+            // would lack an object the demonstration had, so the job fails.
+            if (m.status >= 2 && analysis_failure.empty()) {
+              analysis_failure = "pbd-perception could not analyse attention point " +
+                                 std::to_string(index) + ": " + common::str(m.message);
+            }
+          }
+          try {
+            learner->set_object(index, std::move(object));
+          } catch (const api::InputError& e) {
+            log_->warn("job {}: object report for an AP never asked for: {}", job.id, e.what());
+          }
+        });
   };
   const auto push = [&](api::Hand hand, const api::GloveSample& sample) {
     if (learner->finished()) {
@@ -377,60 +396,64 @@ void JobRunner::run_job(Job& job) {
     }
     s.waitset.wait(std::chrono::milliseconds(100));
     s.wake.take();
-    s.session_reader.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& ev, const dds_sample_info_t& info) {
-      if (!info.valid_data || common::str(ev.session) != session) return;
-      const std::string kind = common::str(ev.kind);
-      if (kind == "start" && !learner) {
-        try {
-          manifest = nlohmann::json::parse(common::str(ev.manifest_json));
-          learning::SessionOptions options;
-          options.latency_frames = settings_.latency_frames;
-          options.rough.grasp_lead_s = settings_.grasp_lead_s;
-          options.rough.world_to_table = api::pose_from_json(manifest.at("world_to_table"), "manifest.world_to_table");
-          options.hand_calibration_s = settings_.hand_calibration_s;
-          if (manifest.contains("duration_s") && manifest.at("duration_s").is_number()) {
-            duration_s = manifest.at("duration_s").get<double>();
+    s.session_reader.take_each(
+        [&](const pbd_msgs_msg_dds__SessionEvent_& ev, const dds_sample_info_t& info) {
+          if (!info.valid_data || common::str(ev.session) != session) return;
+          const std::string kind = common::str(ev.kind);
+          if (kind == "start" && !learner) {
+            try {
+              manifest = nlohmann::json::parse(common::str(ev.manifest_json));
+              learning::SessionOptions options;
+              options.latency_frames = settings_.latency_frames;
+              options.rough.grasp_lead_s = settings_.grasp_lead_s;
+              options.rough.world_to_table =
+                  api::pose_from_json(manifest.at("world_to_table"), "manifest.world_to_table");
+              options.hand_calibration_s = settings_.hand_calibration_s;
+              if (manifest.contains("duration_s") && manifest.at("duration_s").is_number()) {
+                duration_s = manifest.at("duration_s").get<double>();
+              }
+              learner.emplace(network_, options, grasps_ ? &*grasps_ : nullptr);
+              last_data = Clock::now();  // the stream's watchdog starts with the session
+            } catch (const std::exception& e) {
+              aborted = std::string("the session's manifest is unusable: ") + e.what();
+            }
+          } else if (kind == "end") {
+            end_seen = Clock::now();
+          } else if (kind == "aborted") {
+            aborted = "pbd-devices aborted the playback: " + common::str(ev.message);
           }
-          learner.emplace(network_, options, grasps_ ? &*grasps_ : nullptr);
-          last_data = Clock::now();  // the stream's watchdog starts with the session
-        } catch (const std::exception& e) {
-          aborted = std::string("the session's manifest is unusable: ") + e.what();
-        }
-      } else if (kind == "end") {
-        end_seen = Clock::now();
-      } else if (kind == "aborted") {
-        aborted = "pbd-devices aborted the playback: " + common::str(ev.message);
-      }
-    });
-    s.glove_reader.take_each([&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& info) {
-      if (!info.valid_data) return;
-      if (common::str(m.header.session) != session) return;  // another session: not this job's
-      last_data = Clock::now();
-      api::Hand hand{};
-      const auto sample = common::from_msg(m, hand);
-      if (!sample) return;  // counted by nobody: a corrupt message; the spotter never sees it
-      if (!learner) {
-        if (early.size() < 100000) early.emplace_back(hand, *sample);
-        return;
-      }
-      push(hand, *sample);
-    });
-    s.tracker_reader.take_each([&](const pbd_msgs_msg_dds__TrackerSample_& m, const dds_sample_info_t& info) {
-      if (!info.valid_data) return;
-      if (common::str(m.header.session) != session) return;
-      last_data = Clock::now();
-      api::Hand hand{};
-      const auto sample = common::from_msg(m, hand);
-      if (!sample) {
-        ++tracker_malformed;
-        return;
-      }
-      if (!learner) {
-        if (early_tracker.size() < 100000) early_tracker.emplace_back(hand, *sample);
-        return;
-      }
-      push_tracker(hand, *sample);
-    });
+        });
+    s.glove_reader.take_each(
+        [&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          if (common::str(m.header.session) != session) return;  // another session: not this job's
+          last_data = Clock::now();
+          api::Hand hand{};
+          const auto sample = common::from_msg(m, hand);
+          if (!sample) return;  // counted by nobody: a corrupt message; the spotter never sees it
+          if (!learner) {
+            if (early.size() < 100000) early.emplace_back(hand, *sample);
+            return;
+          }
+          push(hand, *sample);
+        });
+    s.tracker_reader.take_each(
+        [&](const pbd_msgs_msg_dds__TrackerSample_& m, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          if (common::str(m.header.session) != session) return;
+          last_data = Clock::now();
+          api::Hand hand{};
+          const auto sample = common::from_msg(m, hand);
+          if (!sample) {
+            ++tracker_malformed;
+            return;
+          }
+          if (!learner) {
+            if (early_tracker.size() < 100000) early_tracker.emplace_back(hand, *sample);
+            return;
+          }
+          push_tracker(hand, *sample);
+        });
     if (learner && !early.empty()) {
       for (const auto& [hand, sample] : early) push(hand, sample);
       early.clear();
@@ -453,13 +476,16 @@ void JobRunner::run_job(Job& job) {
                            " s (it plays one bundle at a time: is another one still playing?)");
     }
     if (learner && !ended && now - last_data > seconds(settings_.stream_timeout_s)) {
-      return fail(job, "no samples from pbd-devices for " + std::to_string(static_cast<int>(settings_.stream_timeout_s)) +
+      return fail(job, "no samples from pbd-devices for " +
+                           std::to_string(static_cast<int>(settings_.stream_timeout_s)) +
                            " s: the playback stopped (is pbd-devices running?)");
     }
     if (now >= next_progress && learner) {
       const double f = duration_s > 0 ? std::min(1.0, latest_s / duration_s) : 0.5;
       const auto c = learner->counts();
-      job.detail = {{"gestures", c.gestures}, {"attention_points", c.attention_points}, {"device_time_s", latest_s}};
+      job.detail = {{"gestures", c.gestures},
+                    {"attention_points", c.attention_points},
+                    {"device_time_s", latest_s}};
       publish(job, kPlaying, 0.05 + 0.6 * f,
               "spotting gestures: " + std::to_string(c.gestures) + " so far at " +
                   std::to_string(static_cast<int>(latest_s)) + " s of the demonstration");
@@ -467,10 +493,13 @@ void JobRunner::run_job(Job& job) {
     }
   }
   if (!learner) return fail(job, "the playback ended without a start event");
-  if (late > 0) log_->warn("job {}: {} samples came after the end of the stream and were not used", job.id, late);
+  if (late > 0)
+    log_->warn("job {}: {} samples came after the end of the stream and were not used", job.id,
+               late);
   if (tracker_malformed > 0) {
-    log_->warn("job {}: {} tracker samples were malformed (non-finite value or no such hand) and dropped", job.id,
-               tracker_malformed);
+    log_->warn(
+        "job {}: {} tracker samples were malformed (non-finite value or no such hand) and dropped",
+        job.id, tracker_malformed);
   }
 
   // Wait for perception's answers.
@@ -507,16 +536,21 @@ void JobRunner::run_job(Job& job) {
     if (left == 0) break;
     if (s.report_reader.matched_writers() > 0) {
       perception_seen = Clock::now();
-    } else if (Clock::now() - perception_seen > seconds(1)) {  // not a writer between two of its lives
-      if (!analysis_failure.empty()) return fail(job, analysis_failure);  // what it said before it went
-      return fail(job, "pbd-perception is not running: attention point(s) " + missing_list() + " were not answered");
+    } else if (Clock::now() - perception_seen >
+               seconds(1)) {  // not a writer between two of its lives
+      if (!analysis_failure.empty())
+        return fail(job, analysis_failure);  // what it said before it went
+      return fail(job, "pbd-perception is not running: attention point(s) " + missing_list() +
+                           " were not answered");
     }
   }
   if (!analysis_failure.empty()) return fail(job, analysis_failure);
   if (!learner->unanswered().empty()) {
-    return fail(job, "no object report from pbd-perception for attention point(s) " + missing_list() + " within " +
+    return fail(job, "no object report from pbd-perception for attention point(s) " +
+                         missing_list() + " within " +
                          std::to_string(static_cast<int>(settings_.report_timeout_s)) +
-                         " s of the stream's end or its last report (pbd-perception is running but did not answer)");
+                         " s of the stream's end or its last report (pbd-perception is running but "
+                         "did not answer)");
   }
 
   // Build, store, report.
@@ -528,19 +562,23 @@ void JobRunner::run_job(Job& job) {
   prov.software_version = api::kVersion;
   learning::AttachReport attach;
   api::TaskModel model = learner->build(model_id_for(manifest, job.id), prov, &attach);
-  if (manifest.contains("name") && manifest.at("name").is_string()) model.name = manifest.at("name").get<std::string>();
+  if (manifest.contains("name") && manifest.at("name").is_string())
+    model.name = manifest.at("name").get<std::string>();
   const auto c = learner->counts();
-  nlohmann::json detail = {{"gestures", c.gestures},
-                           {"attention_points", c.attention_points},
-                           {"recognised", c.recognised},
-                           {"actions", model.actions.size()},
-                           {"objects", model.objects.size()},
-                           {"samples", {{"left", c.samples[0]}, {"right", c.samples[1]}}},
-                           {"rejected_samples", {{"left", c.rejected[0]}, {"right", c.rejected[1]}}},
-                           {"tracker_samples", {{"left", c.tracker_samples[0]}, {"right", c.tracker_samples[1]}}},
-                           {"rejected_tracker_samples",
-                            {{"left", c.tracker_rejected[0]}, {"right", c.tracker_rejected[1]}, {"malformed", tracker_malformed}}},
-                           {"description", learning::describe(model)}};
+  nlohmann::json detail = {
+      {"gestures", c.gestures},
+      {"attention_points", c.attention_points},
+      {"recognised", c.recognised},
+      {"actions", model.actions.size()},
+      {"objects", model.objects.size()},
+      {"samples", {{"left", c.samples[0]}, {"right", c.samples[1]}}},
+      {"rejected_samples", {{"left", c.rejected[0]}, {"right", c.rejected[1]}}},
+      {"tracker_samples", {{"left", c.tracker_samples[0]}, {"right", c.tracker_samples[1]}}},
+      {"rejected_tracker_samples",
+       {{"left", c.tracker_rejected[0]},
+        {"right", c.tracker_rejected[1]},
+        {"malformed", tracker_malformed}}},
+      {"description", learning::describe(model)}};
   nlohmann::json notes = nlohmann::json::object();
   for (const auto& [index, note] : report_notes) notes[std::to_string(index)] = note;
   detail["attention_point_notes"] = notes;
@@ -564,9 +602,10 @@ void JobRunner::run_job(Job& job) {
   } catch (const std::exception& e) {
     log_->error("job {}: the report could not be written: {}", job.id, e.what());
   }
-  log_->info("job {}: stored {} version {} ({} actions, {} objects)", job.id, job.model_id, job.model_version,
-             model.actions.size(), model.objects.size());
-  publish(job, kSucceeded, 1.0, "stored " + job.model_id + " version " + std::to_string(job.model_version));
+  log_->info("job {}: stored {} version {} ({} actions, {} objects)", job.id, job.model_id,
+             job.model_version, model.actions.size(), model.objects.size());
+  publish(job, kSucceeded, 1.0,
+          "stored " + job.model_id + " version " + std::to_string(job.model_version));
 }
 
 }  // namespace pbd::learning_service

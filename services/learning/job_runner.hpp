@@ -22,25 +22,27 @@
 #include "job.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
+#include "pbd/learning/gestures/spotter.hpp"
 #include "pbd/learning/grasps/grasp.hpp"
 #include "pbd/store/model_store.hpp"
-#include "pbd/learning/gestures/spotter.hpp"
 
 namespace pbd::learning_service {
 
 /// Settings (keys learning.* in docs/configuration.md).
 struct RunnerSettings {
-  int latency_frames = 30;            ///< spotter decision lag, frames
-  double grasp_lead_s = 1.5;          ///< APs this long before each grasp, s
-  double hand_calibration_s = 1.0;    ///< open-hand start of each tracker stream calibrating the hand size, s
-  double stream_timeout_s = 5;        ///< no sample for this long while playing: the job fails
-  double start_timeout_s = 60;        ///< the session must start within this (playbacks queue in pbd-devices)
+  int latency_frames = 30;    ///< spotter decision lag, frames
+  double grasp_lead_s = 1.5;  ///< APs this long before each grasp, s
+  double hand_calibration_s =
+      1.0;  ///< open-hand start of each tracker stream calibrating the hand size, s
+  double stream_timeout_s = 5;  ///< no sample for this long while playing: the job fails
+  double start_timeout_s =
+      60;  ///< the session must start within this (playbacks queue in pbd-devices)
   /// Wait this long after the stream, and after each object report, for a
   /// running perception's next one, s (a perception that is gone fails the job at once).
   double report_timeout_s = 30;
-  double play_timeout_s = 10;         ///< pbd-devices must start playing within this
-  int max_attempts = 3;               ///< runs of one job across restarts
-  std::size_t max_queue = 16;         ///< queued jobs beyond this are refused
+  double play_timeout_s = 10;  ///< pbd-devices must start playing within this
+  int max_attempts = 3;        ///< runs of one job across restarts
+  std::size_t max_queue = 16;  ///< queued jobs beyond this are refused
 };
 
 /// The worker. Create after the participant; destroy before it.

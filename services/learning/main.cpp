@@ -18,7 +18,8 @@ namespace {
 
 namespace dds = pbd::common::dds;
 namespace ls = pbd::learning_service;
-using StartJobReplier = dds::Replier<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_>;
+using StartJobReplier =
+    dds::Replier<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_>;
 
 }  // namespace
 
@@ -38,8 +39,8 @@ int main(int argc, char** argv) {
     try {
       spotter = pbd::learning::load_spotter(spotter_file);
     } catch (const pbd::api::InputError& e) {
-      throw pbd::common::StartupError("cannot load the gesture spotter (learning.spotter_file) " + spotter_file +
-                                      ": " + e.what());
+      throw pbd::common::StartupError("cannot load the gesture spotter (learning.spotter_file) " +
+                                      spotter_file + ": " + e.what());
     }
     std::string grasp_file = cfg.get_string("learning.grasp_file");
     if (grasp_file.empty()) grasp_file = pbd::api::default_data_dir() + "/models/grasp.json";
@@ -47,17 +48,18 @@ int main(int argc, char** argv) {
     try {
       grasps = pbd::learning::GraspRecognizer::load(grasp_file);
     } catch (const pbd::api::InputError& e) {
-      throw pbd::common::StartupError("cannot load the grasp recogniser (learning.grasp_file) " + grasp_file + ": " +
-                                      e.what());
+      throw pbd::common::StartupError("cannot load the grasp recogniser (learning.grasp_file) " +
+                                      grasp_file + ": " + e.what());
     }
     std::unique_ptr<pbd::store::ModelStore> store;
     try {
       store = pbd::store::open_store(cfg.get_string("store.url"));
     } catch (const std::exception& e) {
-      throw pbd::common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
+      throw pbd::common::StartupError(std::string("cannot open the model store (store.url): ") +
+                                      e.what());
     }
-    ctx.log().info("spotter {} ({} primitives); grasp recogniser {}; store {}", spotter_file, spotter.primitives.size(),
-                   grasp_file, store->describe());
+    ctx.log().info("spotter {} ({} primitives); grasp recogniser {}; store {}", spotter_file,
+                   spotter.primitives.size(), grasp_file, store->describe());
     ls::RunnerSettings settings;
     settings.latency_frames = static_cast<int>(cfg.get_int("learning.latency_frames"));
     settings.grasp_lead_s = cfg.get_double("learning.grasp_lead_s");
@@ -68,18 +70,21 @@ int main(int argc, char** argv) {
     settings.play_timeout_s = cfg.get_double("learning.play_timeout_s");
     settings.max_attempts = static_cast<int>(cfg.get_int("learning.max_attempts"));
     settings.max_queue = static_cast<std::size_t>(cfg.get_int("learning.max_queue"));
-    st.runner = std::make_unique<ls::JobRunner>(ctx.participant(), ctx.log_ptr(), std::move(spotter), std::move(grasps),
-                                                std::move(store),
-                                                settings);
+    st.runner =
+        std::make_unique<ls::JobRunner>(ctx.participant(), ctx.log_ptr(), std::move(spotter),
+                                        std::move(grasps), std::move(store), settings);
     const std::filesystem::path jobs_dir = cfg.get_string("jobs.dir");
     st.runner->recover(jobs_dir);
     st.runner->start();
 
-    st.start_job = std::make_unique<StartJobReplier>(ctx.participant(), pbd::common::kStartJobService);
-    ctx.watch_count("start_job replies written before the requester's reader was matched",
-                    [&st] { return st.start_job ? st.start_job->unmatched_replies() : 0; });  // (reset by the drain)
+    st.start_job =
+        std::make_unique<StartJobReplier>(ctx.participant(), pbd::common::kStartJobService);
+    ctx.watch_count("start_job replies written before the requester's reader was matched", [&st] {
+      return st.start_job ? st.start_job->unmatched_replies() : 0;
+    });  // (reset by the drain)
     ctx.on_condition(st.start_job->condition(), [&st, &ctx] {
-      st.start_job->serve([&](const pbd_msgs_srv_dds__StartJob_Request_& req, pbd_msgs_srv_dds__StartJob_Response_& rep) {
+      st.start_job->serve([&](const pbd_msgs_srv_dds__StartJob_Request_& req,
+                              pbd_msgs_srv_dds__StartJob_Response_& rep) {
         ls::Job job;
         job.id = pbd::common::str(req.job_id);
         job.bundle_path = pbd::common::str(req.bundle_path);

@@ -24,7 +24,9 @@ namespace pbd::learning_service {
 /// perception listed per AP index (absolute, or relative to job_dir);
 /// `notes` what it said about an AP where it had no object. Throws
 /// std::runtime_error naming the file when it cannot be written.
-void write_report(const Job& job, const api::TaskModel& model, const std::vector<learning::AttentionRequest>& aps,
-                  const std::map<int, std::vector<std::string>>& pictures, const std::map<int, std::string>& notes);
+void write_report(const Job& job, const api::TaskModel& model,
+                  const std::vector<learning::AttentionRequest>& aps,
+                  const std::map<int, std::vector<std::string>>& pictures,
+                  const std::map<int, std::string>& notes);
 
 }  // namespace pbd::learning_service

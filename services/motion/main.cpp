@@ -6,9 +6,10 @@
 
 int main(int argc, char** argv) {
   std::unique_ptr<pbd::motion_service::MotionService> service;
-  const int code = pbd::common::run_service(argc, argv, "motion", [&](pbd::common::ServiceContext& ctx) {
-    service = std::make_unique<pbd::motion_service::MotionService>(ctx);
-  });
+  const int code =
+      pbd::common::run_service(argc, argv, "motion", [&](pbd::common::ServiceContext& ctx) {
+        service = std::make_unique<pbd::motion_service::MotionService>(ctx);
+      });
   service.reset();
   return code;
 }

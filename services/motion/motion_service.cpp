@@ -31,8 +31,8 @@
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
 #include "pbd/common/service.hpp"
-#include "pbd/store/model_store.hpp"
 #include "pbd/planning/tasks/plan_request.hpp"
+#include "pbd/store/model_store.hpp"
 
 namespace pbd::motion_service::detail {
 
@@ -61,7 +61,9 @@ struct Reply {
   int status = 0;  // 0 ok, 1 bad request, 2 internal
   std::string message, field, plan_json;
 };
-Reply bad(std::string field, std::string message) { return {1, std::move(message), std::move(field), ""}; }
+Reply bad(std::string field, std::string message) {
+  return {1, std::move(message), std::move(field), ""};
+}
 
 class MotionNode {
  public:
@@ -80,11 +82,14 @@ class MotionNode {
         scene_cond_(scene_reader_) {
     const auto& c = ctx.config();
     try {
-      robot_.emplace(planning::RobotModel::load(or_default(c.get_string("motion.robot_urdf"), data_dir() / "robot/pbd_dual_pa10.urdf"),
-                                                or_default(c.get_string("motion.robot_srdf"), data_dir() / "robot/pbd_dual_pa10.srdf")));
-      catalog_ = api::load_object_catalog(or_default(c.get_string("motion.objects_file"), data_dir() / "objects/objects.json"));
+      robot_.emplace(planning::RobotModel::load(
+          or_default(c.get_string("motion.robot_urdf"), data_dir() / "robot/pbd_dual_pa10.urdf"),
+          or_default(c.get_string("motion.robot_srdf"), data_dir() / "robot/pbd_dual_pa10.srdf")));
+      catalog_ = api::load_object_catalog(
+          or_default(c.get_string("motion.objects_file"), data_dir() / "objects/objects.json"));
     } catch (const api::InputError& e) {
-      throw common::StartupError(std::string("cannot load the robot or the object catalogue: ") + e.what());
+      throw common::StartupError(std::string("cannot load the robot or the object catalogue: ") +
+                                 e.what());
     }
     const auto planners = planning::MotionPlanner::planner_names();
     const std::string planner = c.get_string("motion.planner");
@@ -93,11 +98,15 @@ class MotionNode {
     setup_.robot = &*robot_;
     setup_.catalog = &catalog_;
     Eigen::Isometry3d table = Eigen::Isometry3d::Identity();
-    table.linear() = Eigen::AngleAxisd(c.get_double("motion.table_yaw"), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    table.translation() = Eigen::Vector3d(c.get_double("motion.table_x"), c.get_double("motion.table_y"), c.get_double("motion.table_height"));
+    table.linear() = Eigen::AngleAxisd(c.get_double("motion.table_yaw"), Eigen::Vector3d::UnitZ())
+                         .toRotationMatrix();
+    table.translation() =
+        Eigen::Vector3d(c.get_double("motion.table_x"), c.get_double("motion.table_y"),
+                        c.get_double("motion.table_height"));
     setup_.table.pose = table;
     try {
-      setup_.start = robot_->named_state(c.get_string("motion.start_state"), robot_->default_state());
+      setup_.start =
+          robot_->named_state(c.get_string("motion.start_state"), robot_->default_state());
     } catch (const api::InputError& e) {
       throw common::StartupError(std::string("motion.start_state: ") + e.what());
     }
@@ -112,7 +121,8 @@ class MotionNode {
     try {
       store_ = store::open_store(store_url_);
     } catch (const std::exception& e) {
-      throw common::StartupError(std::string("cannot open the model store (store.url): ") + e.what());
+      throw common::StartupError(std::string("cannot open the model store (store.url): ") +
+                                 e.what());
     }
 
     // The count is atomic: no reply_mu_, which a reply holds while it
@@ -123,8 +133,9 @@ class MotionNode {
     ctx.on_condition(scene_cond_, [this] { take_scenes(); });
     ctx.on_drain([this] { stop(); });
     worker_ = std::thread([this] { work(); });
-    ctx.log().info("plan_task ready: robot {}, planner {}, {} s a motion, queue limit {}, store {}", robot_->name(), planner,
-                   setup_.planner.grasp.planner.time_budget, queue_limit_, store_url_);
+    ctx.log().info("plan_task ready: robot {}, planner {}, {} s a motion, queue limit {}, store {}",
+                   robot_->name(), planner, setup_.planner.grasp.planner.time_budget, queue_limit_,
+                   store_url_);
   }
   MotionNode(const MotionNode&) = delete;
   MotionNode& operator=(const MotionNode&) = delete;
@@ -143,7 +154,10 @@ class MotionNode {
       } else if (queue_.size() >= queue_limit_) {
         lock.unlock();
         ctx_.log().warn("plan {}: busy, {} requests queued", j.plan_id, queue_limit_);
-        reply(j, {2, "motion is busy: " + std::to_string(queue_limit_) + " plan requests are waiting (motion.queue_limit)", "", ""});
+        reply(j, {2,
+                  "motion is busy: " + std::to_string(queue_limit_) +
+                      " plan requests are waiting (motion.queue_limit)",
+                  "", ""});
       } else {
         queue_.push_back(std::move(j));
         cv_.notify_one();
@@ -153,7 +167,8 @@ class MotionNode {
   }
 
   void take_scenes() {
-    while (scene_reader_.take_each([&](const pbd_msgs_msg_dds__SceneState_& s, const dds_sample_info_t& info) {
+    while (scene_reader_.take_each([&](const pbd_msgs_msg_dds__SceneState_& s,
+                                       const dds_sample_info_t& info) {
       if (!info.valid_data) return;
       try {
         auto scene = api::scene_from_json(json::parse(common::str(s.scene_json)), "scene");
@@ -161,7 +176,8 @@ class MotionNode {
         current_ = std::move(scene);
         current_revision_ = s.revision;
       } catch (const std::exception& e) {
-        ctx_.log().warn("ignoring a current scene (revision {}) that does not parse: {}", s.revision, e.what());
+        ctx_.log().warn("ignoring a current scene (revision {}) that does not parse: {}",
+                        s.revision, e.what());
       }
     }) == common::dds::Reader<pbd_msgs_msg_dds__SceneState_>::kMaxBatch) {
     }
@@ -200,7 +216,8 @@ class MotionNode {
       if (r.status == 0) {
         ctx_.log().info("plan {}: {}", job.plan_id, r.message);
       } else {
-        ctx_.log().warn("plan {}: status {}: {}{}", job.plan_id, r.status, r.field.empty() ? "" : r.field + ": ", r.message);
+        ctx_.log().warn("plan {}: status {}: {}{}", job.plan_id, r.status,
+                        r.field.empty() ? "" : r.field + ": ", r.message);
       }
       try {
         reply(job, r);
@@ -247,11 +264,13 @@ class MotionNode {
     } catch (const json::parse_error& e) {
       return bad("request_json", std::string("not JSON: ") + e.what());
     }
-    if (!req.is_object()) return bad("request_json", "expected an object {\"model_id\"|\"model\", \"scene\"}");
+    if (!req.is_object())
+      return bad("request_json", "expected an object {\"model_id\"|\"model\", \"scene\"}");
     // The model.
     api::TaskModel task;
     if (req.contains("model")) {
-      if (req.contains("model_id")) return bad("model_id", "give either model_id or model, not both");
+      if (req.contains("model_id"))
+        return bad("model_id", "give either model_id or model, not both");
       try {
         task = api::task_model_from_json(req.at("model"));
       } catch (const api::InputError& e) {
@@ -278,15 +297,18 @@ class MotionNode {
       if (!*got) return bad(version ? "version" : "model_id", got->error().message);
       task = std::move(got->value());
     } else {
-      return bad("model_id", "a plan request needs model_id (a stored model) or model (a task model)");
+      return bad("model_id",
+                 "a plan request needs model_id (a stored model) or model (a task model)");
     }
     // The scene.
-    if (!req.contains("scene")) return bad("scene", "a plan request needs a scene: \"current\" or a scene description");
+    if (!req.contains("scene"))
+      return bad("scene", "a plan request needs a scene: \"current\" or a scene description");
     api::SceneDescription scene;
     std::string source = "request";
     const json& s = req.at("scene");
     if (s.is_string()) {
-      if (s.get<std::string>() != "current") return bad("scene", "the only scene name is \"current\"; else give a scene description");
+      if (s.get<std::string>() != "current")
+        return bad("scene", "the only scene name is \"current\"; else give a scene description");
       std::lock_guard lock(mu_);
       if (!current_) return bad("scene", "no current scene: perception has published none");
       scene = *current_;
@@ -303,8 +325,10 @@ class MotionNode {
       auto r = planning::plan_request(planner, setup_, task, scene, job.plan_id, source);
       if (!r) return bad(r.error().field, r.error().message);
       const auto& o = r.value();
-      std::string msg = std::string(o.complete ? "planned" : "planned in part") + " in " + std::to_string(o.planning_time_s) + " s, " +
-                        std::to_string(o.fallbacks.size()) + " attributes dropped, goal " + (o.goal_reached ? "reached" : "not reached");
+      std::string msg = std::string(o.complete ? "planned" : "planned in part") + " in " +
+                        std::to_string(o.planning_time_s) + " s, " +
+                        std::to_string(o.fallbacks.size()) + " attributes dropped, goal " +
+                        (o.goal_reached ? "reached" : "not reached");
       return {0, std::move(msg), "", o.plan_json};
     } catch (const api::InputError& e) {
       return bad(e.field(), e.what());
@@ -318,7 +342,7 @@ class MotionNode {
   common::dds::Reader<Request> req_reader_;
   common::dds::Writer<Response> rep_writer_;
   common::dds::ReadCondition req_cond_;
-  std::mutex reply_mu_;                 // reply() from two threads
+  std::mutex reply_mu_;                // reply() from two threads
   common::dds::ReplyReaders readers_;  // await() under reply_mu_
   common::dds::Topic<pbd_msgs_msg_dds__PlanState_> plan_topic_;
   common::dds::Writer<pbd_msgs_msg_dds__PlanState_> plan_writer_;
@@ -346,7 +370,8 @@ class MotionNode {
 
 namespace pbd::motion_service {
 
-MotionService::MotionService(common::ServiceContext& ctx) : node_(std::make_unique<detail::MotionNode>(ctx)) {}
+MotionService::MotionService(common::ServiceContext& ctx)
+    : node_(std::make_unique<detail::MotionNode>(ctx)) {}
 MotionService::~MotionService() = default;
 
 }  // namespace pbd::motion_service

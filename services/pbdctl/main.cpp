@@ -25,8 +25,8 @@
 // <resolv.h>, whose `_res` macro breaks Eigen's parameter names.
 #include "pbd/api/error.hpp"
 #include "pbd/api/model_json.hpp"
-#include "pbd/learning/tasks/abstraction.hpp"
 #include "pbd/bundle/bundle.hpp"
+#include "pbd/learning/tasks/abstraction.hpp"
 
 #include <httplib.h>
 #include <unistd.h>
@@ -82,16 +82,20 @@ std::unique_ptr<httplib::Client> client(const Options& o, int read_timeout_s = 3
 /// Turns a failed or non-2xx answer into a Failure naming the error and field.
 [[noreturn]] void fail_answer(const Options& o, const httplib::Result& res) {
   if (!res) {
-    throw Failure{kNoGateway, "cannot reach the gateway at " + o.gateway + ": " + httplib::to_string(res.error())};
+    throw Failure{kNoGateway, "cannot reach the gateway at " + o.gateway + ": " +
+                                  httplib::to_string(res.error())};
   }
   const json body = json::parse(res->body, nullptr, false);
   std::string what = res->body.substr(0, 200);
   if (!body.is_discarded() && body.contains("error")) {
     const auto& e = body.at("error");
     what = e.value("code", "") + ": " + e.value("message", "");
-    if (e.contains("field") && e.at("field").is_string()) what += " (field " + e.at("field").get<std::string>() + ")";
+    if (e.contains("field") && e.at("field").is_string())
+      what += " (field " + e.at("field").get<std::string>() + ")";
   }
-  const int code = res->status == 401 || res->status == 403 ? kAuth : res->status >= 500 ? kNoGateway : kRefused;
+  const int code = res->status == 401 || res->status == 403 ? kAuth
+                   : res->status >= 500                     ? kNoGateway
+                                                            : kRefused;
   std::string hint;
   if (res->status == 401 && o.token.empty()) hint = "; give a token with --token or $PBD_TOKEN";
   throw Failure{code, "gateway answered HTTP " + std::to_string(res->status) + " " + what + hint};
@@ -102,7 +106,8 @@ json get_json(const Options& o, const std::string& path) {
   auto res = cli->Get(path, headers(o));
   if (!res || res->status != 200) fail_answer(o, res);
   json body = json::parse(res->body, nullptr, false);
-  if (body.is_discarded()) throw Failure{kNoGateway, "the gateway's answer to " + path + " is not JSON"};
+  if (body.is_discarded())
+    throw Failure{kNoGateway, "the gateway's answer to " + path + " is not JSON"};
   return body;
 }
 
@@ -137,16 +142,20 @@ int health(const Options& o) {
   if (o.json) {
     std::cout << body.dump(2) << "\n";
   } else {
-    std::printf("%-12s %-10s %-9s %-9s %-8s %s\n", "SERVICE", "STATE", "HEARTBEAT", "UPTIME", "PID", "LAST ERROR");
+    std::printf("%-12s %-10s %-9s %-9s %-8s %s\n", "SERVICE", "STATE", "HEARTBEAT", "UPTIME", "PID",
+                "LAST ERROR");
     for (const auto& s : body.at("services")) {
       const auto age = s.at("heartbeat_age_s");
-      const std::string age_s = age.is_null() ? "never" : std::to_string(age.get<double>()).substr(0, 5) + "s";
+      const std::string age_s =
+          age.is_null() ? "never" : std::to_string(age.get<double>()).substr(0, 5) + "s";
       const std::string up_s =
-          s.contains("uptime_s") ? std::to_string(s.at("uptime_s").get<double>()).substr(0, 7) + "s" : "-";
+          s.contains("uptime_s") ? std::to_string(s.at("uptime_s").get<double>()).substr(0, 7) + "s"
+                                 : "-";
       const std::string pid = s.contains("pid") ? std::to_string(s.at("pid").get<int>()) : "-";
       const std::string err = s.contains("last_error") ? s.at("last_error").get<std::string>() : "";
       std::printf("%-12s %-10s %-9s %-9s %-8s %s\n", s.at("name").get<std::string>().c_str(),
-                  s.at("state").get<std::string>().c_str(), age_s.c_str(), up_s.c_str(), pid.c_str(), err.c_str());
+                  s.at("state").get<std::string>().c_str(), age_s.c_str(), up_s.c_str(),
+                  pid.c_str(), err.c_str());
     }
     std::printf("overall: %s\n", body.at("status").get<std::string>().c_str());
   }
@@ -156,7 +165,8 @@ int health(const Options& o) {
 // ---- jobs ------------------------------------------------------------------
 
 /// Shown while a job's pbd-learning is gone (the Job's learning_alive false).
-constexpr const char* kLearningGone = "not running: the job waits for a restarted pbd-learning to resume it";
+constexpr const char* kLearningGone =
+    "not running: the job waits for a restarted pbd-learning to resume it";
 
 void print_job(const json& j) {
   std::printf("job       %s\n", j.at("id").get<std::string>().c_str());
@@ -164,7 +174,8 @@ void print_job(const json& j) {
               fixed(100.0 * j.at("progress").get<double>(), 0).c_str());
   std::printf("stage     %s\n", j.at("stage").get<std::string>().c_str());
   if (!j.value("learning_alive", true)) std::printf("learning  %s\n", kLearningGone);
-  if (!j.at("message").get<std::string>().empty()) std::printf("message   %s\n", j.at("message").get<std::string>().c_str());
+  if (!j.at("message").get<std::string>().empty())
+    std::printf("message   %s\n", j.at("message").get<std::string>().c_str());
   if (j.at("model").is_object()) {
     std::printf("model     %s version %d\n", j.at("model").at("id").get<std::string>().c_str(),
                 j.at("model").at("version").get<int>());
@@ -188,7 +199,9 @@ int show(const Options& o, const std::string& path, void (*print)(const json&)) 
   return print_doc(o, get_json(o, path), print);
 }
 
-int jobs_show(const Options& o, const std::string& id) { return show(o, "/v1/jobs/" + url_encode(id), print_job); }
+int jobs_show(const Options& o, const std::string& id) {
+  return show(o, "/v1/jobs/" + url_encode(id), print_job);
+}
 
 /// One progress line: a bar when stderr is a terminal (redrawn in place),
 /// else one line per change.
@@ -196,9 +209,12 @@ void show_progress(const json& j, bool tty) {
   const double p = std::clamp(j.value("progress", 0.0), 0.0, 1.0);
   const int width = 30;
   const int filled = static_cast<int>(std::lround(p * width));
-  const std::string bar = std::string(static_cast<std::size_t>(filled), '#') + std::string(static_cast<std::size_t>(width - filled), '-');
-  const std::string line = "[" + bar + "] " + fixed(100 * p, 0) + "% " + j.value("state", "") + ": " + j.value("stage", "") +
-                           (j.value("learning_alive", true) ? "" : std::string(" (pbd-learning ") + kLearningGone + ")");
+  const std::string bar = std::string(static_cast<std::size_t>(filled), '#') +
+                          std::string(static_cast<std::size_t>(width - filled), '-');
+  const std::string line =
+      "[" + bar + "] " + fixed(100 * p, 0) + "% " + j.value("state", "") + ": " +
+      j.value("stage", "") +
+      (j.value("learning_alive", true) ? "" : std::string(" (pbd-learning ") + kLearningGone + ")");
   if (tty) {
     std::fprintf(stderr, "\r\033[K%s", line.c_str());
   } else {
@@ -252,7 +268,8 @@ json follow_job(const Options& o, const std::string& id) {
     res->body = buffer;
     fail_answer(o, res);
   }
-  if (last.is_null()) throw Failure{kNoGateway, "the event stream of job " + id + " ended without an event"};
+  if (last.is_null())
+    throw Failure{kNoGateway, "the event stream of job " + id + " ended without an event"};
   return last;
 }
 
@@ -306,7 +323,8 @@ int submit(const Options& o, const fs::path& input, double rate, bool rate_given
   if (!o.json && tty) std::fprintf(stderr, "\n");
   if (!res || res->status != 202) fail_answer(o, res);
   const json job = json::parse(res->body, nullptr, false);
-  if (job.is_discarded()) throw Failure{kNoGateway, "the gateway's answer to the upload is not JSON"};
+  if (job.is_discarded())
+    throw Failure{kNoGateway, "the gateway's answer to the upload is not JSON"};
   const std::string id = job.at("id").get<std::string>();
   if (no_wait) {
     if (o.json) {
@@ -350,11 +368,13 @@ int models_list(const Options& o, const ListFilters& f) {
     std::cout << list.dump(2) << "\n";
     return kOk;
   }
-  std::printf("%-24s %7s %-24s %-20s %7s %s\n", "ID", "VERSION", "NAME", "DEMONSTRATION", "ACTIONS", "CREATED");
+  std::printf("%-24s %7s %-24s %-20s %7s %s\n", "ID", "VERSION", "NAME", "DEMONSTRATION", "ACTIONS",
+              "CREATED");
   for (const auto& m : list.at("models")) {
-    std::printf("%-24s %7d %-24s %-20s %7d %s\n", m.at("id").get<std::string>().c_str(), m.at("version").get<int>(),
-                m.at("name").get<std::string>().c_str(), m.at("demonstration_id").get<std::string>().c_str(),
-                m.at("actions").get<int>(), m.at("created_at").get<std::string>().c_str());
+    std::printf("%-24s %7d %-24s %-20s %7d %s\n", m.at("id").get<std::string>().c_str(),
+                m.at("version").get<int>(), m.at("name").get<std::string>().c_str(),
+                m.at("demonstration_id").get<std::string>().c_str(), m.at("actions").get<int>(),
+                m.at("created_at").get<std::string>().c_str());
   }
   std::printf("%zu models\n", list.at("models").size());
   return kOk;
@@ -377,17 +397,21 @@ int models_show(const Options& o, const std::string& id, int version) {
     std::cout << m.dump(2) << "\n";
     return kOk;
   }
-  std::printf("model     %s version %d\n", m.at("id").get<std::string>().c_str(), m.at("version").get<int>());
+  std::printf("model     %s version %d\n", m.at("id").get<std::string>().c_str(),
+              m.at("version").get<int>());
   std::printf("name      %s\n", m.at("name").get<std::string>().c_str());
   std::printf("from      %s\n", m.at("provenance").value("demonstration_id", "").c_str());
   // The hand actions as Table I of the first paper lays them out.
-  std::printf("\n%3s %-15s %-16s %-6s %-14s %s\n", "#", "TIME [s]", "ACTION", "HAND", "OBJECT", "POSITION (table, m)");
+  std::printf("\n%3s %-15s %-16s %-6s %-14s %s\n", "#", "TIME [s]", "ACTION", "HAND", "OBJECT",
+              "POSITION (table, m)");
   int n = 0;
   for (const auto& a : m.at("actions")) {
     const auto& t = a.at("time_stamp").at("value");
     const auto& p = a.at("position").at("value");
-    const std::string time = fixed(t.at("start_s").get<double>(), 2) + "-" + fixed(t.at("stop_s").get<double>(), 2);
-    const std::string pos = "(" + fixed(p.at(0).get<double>(), 3) + ", " + fixed(p.at(1).get<double>(), 3) + ", " +
+    const std::string time =
+        fixed(t.at("start_s").get<double>(), 2) + "-" + fixed(t.at("stop_s").get<double>(), 2);
+    const std::string pos = "(" + fixed(p.at(0).get<double>(), 3) + ", " +
+                            fixed(p.at(1).get<double>(), 3) + ", " +
                             fixed(p.at(2).get<double>(), 3) + ")";
     std::printf("%3d %-15s %-16s %-6s %-14s %s\n", n++, time.c_str(),
                 a.at("action_symbol").at("value").get<std::string>().c_str(),
@@ -418,8 +442,9 @@ int models_versions(const Options& o, const std::string& id) {
   }
   std::printf("%7s %-24s %7s %s\n", "VERSION", "NAME", "ACTIONS", "CREATED");
   for (const auto& m : v.at("versions")) {
-    std::printf("%7d %-24s %7d %s\n", m.at("version").get<int>(), m.at("name").get<std::string>().c_str(),
-                m.at("actions").get<int>(), m.at("created_at").get<std::string>().c_str());
+    std::printf("%7d %-24s %7d %s\n", m.at("version").get<int>(),
+                m.at("name").get<std::string>().c_str(), m.at("actions").get<int>(),
+                m.at("created_at").get<std::string>().c_str());
   }
   return kOk;
 }
@@ -440,7 +465,9 @@ void print_plan(const json& p) {
   if (p.at("error").is_object()) {
     const auto& e = p.at("error");
     std::printf("error     %s: %s%s\n", e.value("code", "").c_str(), e.value("message", "").c_str(),
-                e.at("field").is_string() ? (" (field " + e.at("field").get<std::string>() + ")").c_str() : "");
+                e.at("field").is_string()
+                    ? (" (field " + e.at("field").get<std::string>() + ")").c_str()
+                    : "");
   }
   if (p.at("plan").is_object()) {
     const auto& plan = p.at("plan");
@@ -448,27 +475,31 @@ void print_plan(const json& p) {
     // scalars, the binding of model objects to scene objects, the fallbacks
     // taken and the execution check; the trajectories only with --json.
     for (const auto& [k, v] : plan.items()) {
-      if (v.is_primitive()) std::printf("%-16s %s\n", k.c_str(), v.is_string() ? v.get<std::string>().c_str() : v.dump().c_str());
+      if (v.is_primitive())
+        std::printf("%-16s %s\n", k.c_str(),
+                    v.is_string() ? v.get<std::string>().c_str() : v.dump().c_str());
     }
     if (plan.contains("binding") && plan.at("binding").is_array()) {
       std::printf("binding:\n");
       for (const auto& b : plan.at("binding")) {
-        std::printf("  %s (%s) -> %s\n", b.value("model_object", "?").c_str(), b.value("label", "?").c_str(),
-                    b.value("scene_object", "?").c_str());
+        std::printf("  %s (%s) -> %s\n", b.value("model_object", "?").c_str(),
+                    b.value("label", "?").c_str(), b.value("scene_object", "?").c_str());
       }
     }
     if (plan.contains("fallbacks") && plan.at("fallbacks").is_array()) {
       std::printf("fallbacks taken: %zu\n", plan.at("fallbacks").size());
-      for (const auto& f : plan.at("fallbacks")) std::printf("  - %s\n", f.is_string() ? f.get<std::string>().c_str() : f.dump().c_str());
+      for (const auto& f : plan.at("fallbacks"))
+        std::printf("  - %s\n", f.is_string() ? f.get<std::string>().c_str() : f.dump().c_str());
     }
     if (plan.contains("execution") && plan.at("execution").is_object()) {
-      std::printf("execution: goal %s\n", plan.at("execution").value("goal_reached", false) ? "reached" : "NOT reached");
+      std::printf("execution: goal %s\n",
+                  plan.at("execution").value("goal_reached", false) ? "reached" : "NOT reached");
     }
   }
 }
 
-int task_run(const Options& o, const std::string& model_id, int version, const std::string& model_file,
-             const std::string& scene) {
+int task_run(const Options& o, const std::string& model_id, int version,
+             const std::string& model_file, const std::string& scene) {
   json body;
   if (!model_id.empty()) {
     body["model_id"] = model_id;
@@ -487,26 +518,32 @@ int task_run(const Options& o, const std::string& model_id, int version, const s
   return print_doc(o, p, print_plan);
 }
 
-int plan_show(const Options& o, const std::string& id) { return show(o, "/v1/plans/" + url_encode(id), print_plan); }
+int plan_show(const Options& o, const std::string& id) {
+  return show(o, "/v1/plans/" + url_encode(id), print_plan);
+}
 
 int run(int argc, char** argv) {
   CLI::App app("pbdctl: command-line client of the pbd gateway");
   Options o;
-  if (const char* env = std::getenv("PBD_GATEWAY_URL"); env != nullptr && *env != '\0') o.gateway = env;
+  if (const char* env = std::getenv("PBD_GATEWAY_URL"); env != nullptr && *env != '\0')
+    o.gateway = env;
   if (const char* env = std::getenv("PBD_TOKEN"); env != nullptr) o.token = env;
-  app.add_option("--gateway", o.gateway, "gateway base URL (default $PBD_GATEWAY_URL or http://127.0.0.1:8080)");
+  app.add_option("--gateway", o.gateway,
+                 "gateway base URL (default $PBD_GATEWAY_URL or http://127.0.0.1:8080)");
   app.add_option("--token", o.token, "bearer token (default $PBD_TOKEN)");
   app.add_flag("--json", o.json, "print the gateway's JSON instead of tables");
   app.require_subcommand(1);
 
   auto* h = app.add_subcommand("health", "show every service's state and heartbeat age");
 
-  auto* sub = app.add_subcommand("submit", "upload a demonstration bundle and follow the learning job");
+  auto* sub =
+      app.add_subcommand("submit", "upload a demonstration bundle and follow the learning job");
   std::string bundle;
   double rate = 0;
   bool no_wait = false;
   sub->add_option("bundle", bundle, "bundle directory or .tar")->required();
-  auto* rate_opt = sub->add_option("--rate", rate, "playback rate: 1 real time, 0 as fast as possible");
+  auto* rate_opt =
+      sub->add_option("--rate", rate, "playback rate: 1 real time, 0 as fast as possible");
   sub->add_flag("--no-wait", no_wait, "print the job and return without following it");
 
   auto* jobs = app.add_subcommand("jobs", "learning jobs");
@@ -519,7 +556,8 @@ int run(int argc, char** argv) {
   models->require_subcommand(1);
   auto* list = models->add_subcommand("list", "list models (latest versions)");
   ListFilters f;
-  list->add_option("--action", f.action, "an action symbol: power_grasp, precision_grasp, release, pour, hand_over");
+  list->add_option("--action", f.action,
+                   "an action symbol: power_grasp, precision_grasp, release, pour, hand_over");
   list->add_option("--object", f.object, "an object label an action manipulates");
   list->add_option("--hand", f.hand, "left, right or both");
   list->add_option("--created-after", f.created_after, "ISO 8601 time");
@@ -541,10 +579,13 @@ int run(int argc, char** argv) {
   std::string task_model, task_model_file, scene;
   int task_version = 0;
   auto* m_opt = task_run_cmd->add_option("--model", task_model, "a stored model's id");
-  auto* mf_opt = task_run_cmd->add_option("--model-file", task_model_file, "a task model JSON file (from another machine)");
+  auto* mf_opt = task_run_cmd->add_option("--model-file", task_model_file,
+                                          "a task model JSON file (from another machine)");
   m_opt->excludes(mf_opt);
-  task_run_cmd->add_option("--version", task_version, "with --model: a version (default the latest)");
-  task_run_cmd->add_option("--scene", scene, "a scene description JSON file, or current")->required();
+  task_run_cmd->add_option("--version", task_version,
+                           "with --model: a version (default the latest)");
+  task_run_cmd->add_option("--scene", scene, "a scene description JSON file, or current")
+      ->required();
 
   auto* plan = app.add_subcommand("plan", "plans");
   plan->require_subcommand(1);
@@ -567,7 +608,8 @@ int run(int argc, char** argv) {
     if (list->parsed()) return models_list(o, f);
     if (show->parsed()) return models_show(o, model_id, version);
     if (versions->parsed()) return models_versions(o, model_id);
-    if (task_run_cmd->parsed()) return task_run(o, task_model, task_version, task_model_file, scene);
+    if (task_run_cmd->parsed())
+      return task_run(o, task_model, task_version, task_model_file, scene);
     if (plan_show_cmd->parsed()) return plan_show(o, plan_id);
   } catch (const Failure& e) {
     std::fprintf(stderr, "pbdctl: %s\n", e.message.c_str());

@@ -11,7 +11,8 @@ namespace pbd::perception_service {
 FrameRing::FrameRing(int width, int height, std::size_t slots)
     : width_(width), height_(height), frame_bytes_(0) {
   if (width <= 0 || height <= 0) {
-    throw api::InputError("calibration.left", std::to_string(width) + "x" + std::to_string(height), "frame size must be positive");
+    throw api::InputError("calibration.left", std::to_string(width) + "x" + std::to_string(height),
+                          "frame size must be positive");
   }
   if (slots == 0) throw api::InputError("slots", "0", "a ring needs at least one slot");
   frame_bytes_ = static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 3;
@@ -22,7 +23,8 @@ FrameRing::FrameRing(int width, int height, std::size_t slots)
   }
 }
 
-void FrameRing::push(double stamp_s, std::uint64_t seq, const std::uint8_t* left, const std::uint8_t* right) {
+void FrameRing::push(double stamp_s, std::uint64_t seq, const std::uint8_t* left,
+                     const std::uint8_t* right) {
   Slot& s = slots_[next_];
   if (s.used) ++evicted_;
   s.used = true;
@@ -74,7 +76,8 @@ bool FrameRing::newest(std::size_t& index) const {
 }
 
 std::size_t FrameRing::size() const noexcept {
-  return static_cast<std::size_t>(std::count_if(slots_.begin(), slots_.end(), [](const Slot& s) { return s.used; }));
+  return static_cast<std::size_t>(
+      std::count_if(slots_.begin(), slots_.end(), [](const Slot& s) { return s.used; }));
 }
 
 }  // namespace pbd::perception_service

@@ -6,15 +6,16 @@
 
 #include <memory>
 
-#include "perception_node.hpp"
 #include "pbd/common/service.hpp"
+#include "perception_node.hpp"
 
 int main(int argc, char** argv) {
   std::unique_ptr<pbd::perception_service::PerceptionNode> node;
-  const int code = pbd::common::run_service(argc, argv, "perception", [&node](pbd::common::ServiceContext& ctx) {
-    node = std::make_unique<pbd::perception_service::PerceptionNode>(ctx);
-    ctx.on_drain([&node] { node->stop(); });
-  });
+  const int code =
+      pbd::common::run_service(argc, argv, "perception", [&node](pbd::common::ServiceContext& ctx) {
+        node = std::make_unique<pbd::perception_service::PerceptionNode>(ctx);
+        ctx.on_drain([&node] { node->stop(); });
+      });
   node.reset();
   return code;
 }

@@ -4,16 +4,18 @@
 #include <map>
 #include <optional>
 
-#include "pbd/perception/scene/evaluation.hpp"
 #include "pbd/perception/objects/object_localisation.hpp"
+#include "pbd/perception/scene/evaluation.hpp"
 #include "pbd/perception/scene/pipeline.hpp"
 #include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "pbd/sim/stereo/stereo_scene.hpp"
 
 namespace pbd::perception_service {
 
-perception::ObjectLibrary render_object_library(const api::StereoRig& rig, const api::ObjectCatalog& catalog,
-                                                const RenderedLibraryOptions& o, const std::vector<std::string>& exclude) {
+perception::ObjectLibrary render_object_library(const api::StereoRig& rig,
+                                                const api::ObjectCatalog& catalog,
+                                                const RenderedLibraryOptions& o,
+                                                const std::vector<std::string>& exclude) {
   const sim::StereoRenderer renderer(rig, catalog);
   sim::SceneSamplerOptions sampler;
   sampler.occluder_probability = 0;
@@ -40,11 +42,16 @@ perception::ObjectLibrary render_object_library(const api::StereoRig& rig, const
     for (std::size_t k = 0; k < scene.objects.size(); ++k) {
       const auto id = static_cast<std::uint16_t>(sim::kFirstObjectId + k);
       if (std::count(frame.ids.data.begin(), frame.ids.data.end(), id) < o.min_pixels) continue;
-      perception::TrainingView v{images.size(), perception::label_mask(frame.ids, id), catalog.objects[scene.objects[k].model].name, {}, {}};
+      perception::TrainingView v{images.size(),
+                                 perception::label_mask(frame.ids, id),
+                                 catalog.objects[scene.objects[k].model].name,
+                                 {},
+                                 {}};
       if (shaped[v.label] < o.shape_views_per_label) {
         if (!stereo) stereo = pipeline.process(frame.left, frame.right);
         if (*stereo) {
-          v.shape_histogram = perception::mask_shape_histogram(matcher, v.mask, stereo->value().scene, stereo->value().cloud, rig, fit);
+          v.shape_histogram = perception::mask_shape_histogram(
+              matcher, v.mask, stereo->value().scene, stereo->value().cloud, rig, fit);
           if (!v.shape_histogram.empty()) v.shape_templates = names, ++shaped[v.label];
         }
       }

@@ -40,8 +40,8 @@ struct RenderedLibraryOptions {
 /// Renders training scenes seen by `rig` and trains the library on them,
 /// leaving out the labels in `exclude`. Throws what the renderer and
 /// train_object_library() throw.
-[[nodiscard]] perception::ObjectLibrary render_object_library(const api::StereoRig& rig, const api::ObjectCatalog& catalog,
-                                                              const RenderedLibraryOptions& options = {},
-                                                              const std::vector<std::string>& exclude = {});
+[[nodiscard]] perception::ObjectLibrary render_object_library(
+    const api::StereoRig& rig, const api::ObjectCatalog& catalog,
+    const RenderedLibraryOptions& options = {}, const std::vector<std::string>& exclude = {});
 
 }  // namespace pbd::perception_service

@@ -4,10 +4,10 @@
 
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -23,8 +23,8 @@
 #include "pbd/api/scene.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/perception/attention/attention.hpp"
-#include "pbd/perception/stereo/calibration.hpp"
 #include "pbd/perception/objects/pictures.hpp"
+#include "pbd/perception/stereo/calibration.hpp"
 #include "pbd/perception/tracking/scene_tracker.hpp"
 #include "pbd/sim/stereo/stereo_scene.hpp"
 
@@ -44,7 +44,8 @@ std::string rig_key(const api::StereoRig& rig) {
     std::snprintf(buf, sizeof buf, " %.6f", v + 0.0);
     key += buf;
   };
-  for (double v : {c.fx, c.fy, c.cx, c.cy, rig.right.fx, rig.right.fy, rig.right.cx, rig.right.cy}) add(v);
+  for (double v : {c.fx, c.fy, c.cx, c.cy, rig.right.fx, rig.right.fy, rig.right.cx, rig.right.cy})
+    add(v);
   for (int i = 0; i < 12; ++i) add(a(i / 4, i % 4)), add(b(i / 4, i % 4));
   return key;
 }
@@ -56,7 +57,7 @@ struct Session {
   std::string calibration_error;
   std::unique_ptr<FrameRing> ring;
   bool ended = false;
-  std::uint64_t started = 0;          // order of start
+  std::uint64_t started = 0;  // order of start
   std::uint64_t bad_frames = 0;
 };
 
@@ -139,18 +140,19 @@ struct PerceptionNode::Impl {
   // ------------------------------------------------------------ DDS thread
 
   void take_sessions() {
-    session_reader.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const dds_sample_info_t& info) {
-      if (!info.valid_data) return;
-      const std::string id = common::str(m.session), kind = common::str(m.kind);
-      if (kind == "start") {
-        start_session(id, common::str(m.manifest_json));
-      } else if (kind == "end" || kind == "aborted") {
-        std::lock_guard lock(mu);
-        if (auto it = sessions.find(id); it != sessions.end()) it->second.ended = true;
-        log->info("session {} {}", id, kind);
-        cv.notify_all();
-      }
-    });
+    session_reader.take_each(
+        [&](const pbd_msgs_msg_dds__SessionEvent_& m, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const std::string id = common::str(m.session), kind = common::str(m.kind);
+          if (kind == "start") {
+            start_session(id, common::str(m.manifest_json));
+          } else if (kind == "end" || kind == "aborted") {
+            std::lock_guard lock(mu);
+            if (auto it = sessions.find(id); it != sessions.end()) it->second.ended = true;
+            log->info("session {} {}", id, kind);
+            cv.notify_all();
+          }
+        });
   }
 
   void start_session(const std::string& id, const std::string& manifest) {
@@ -158,23 +160,29 @@ struct PerceptionNode::Impl {
     s.id = id;
     try {
       const auto j = nlohmann::json::parse(manifest);
-      if (!j.is_object() || !j.contains("calibration")) throw api::InputError("manifest.calibration", "", "missing");
+      if (!j.is_object() || !j.contains("calibration"))
+        throw api::InputError("manifest.calibration", "", "missing");
       s.rig = api::stereo_rig_from_json(j.at("calibration"), "manifest.calibration");
       s.rig_key = rig_key(*s.rig);
-      // The manifest's stereo rate sizes the ring when it has one (docs/bundle.md: devices.stereo_fps).
+      // The manifest's stereo rate sizes the ring when it has one (docs/bundle.md:
+      // devices.stereo_fps).
       double fps = frame_rate_hz;
-      if (j.contains("devices") && j.at("devices").is_object() && j.at("devices").contains("stereo_fps") &&
-          j.at("devices").at("stereo_fps").is_number() && j.at("devices").at("stereo_fps").get<double>() > 0) {
+      if (j.contains("devices") && j.at("devices").is_object() &&
+          j.at("devices").contains("stereo_fps") && j.at("devices").at("stereo_fps").is_number() &&
+          j.at("devices").at("stereo_fps").get<double>() > 0) {
         fps = std::min(120.0, j.at("devices").at("stereo_fps").get<double>());
       }
       const double slot_bytes = 2.0 * 3.0 * s.rig->left.width * s.rig->left.height;
       const auto by_time = static_cast<std::size_t>(std::ceil(ring_s * fps)) + 1;
-      const auto by_memory = static_cast<std::size_t>(std::max(1.0, std::floor(ring_max_mb * 1048576.0 / slot_bytes)));
+      const auto by_memory =
+          static_cast<std::size_t>(std::max(1.0, std::floor(ring_max_mb * 1048576.0 / slot_bytes)));
       const std::size_t slots = std::min(by_time, by_memory);
       s.ring = std::make_unique<FrameRing>(s.rig->left.width, s.rig->left.height, slots);
-      log->info("session {} started: {}x{} frames, ring of {} slots ({:.1f} s at {:.1f} Hz{}, {:.1f} MB)", id, s.rig->left.width,
-                s.rig->left.height, slots, ring_s, fps, by_memory < by_time ? ", capped by perception.ring_buffer_max_mb" : "",
-                s.ring->bytes() / 1048576.0);
+      log->info(
+          "session {} started: {}x{} frames, ring of {} slots ({:.1f} s at {:.1f} Hz{}, {:.1f} MB)",
+          id, s.rig->left.width, s.rig->left.height, slots, ring_s, fps,
+          by_memory < by_time ? ", capped by perception.ring_buffer_max_mb" : "",
+          s.ring->bytes() / 1048576.0);
     } catch (const std::exception& e) {  // nlohmann::json::exception or api::InputError
       s.rig.reset();
       s.ring.reset();
@@ -191,8 +199,10 @@ struct PerceptionNode::Impl {
       auto victim = sessions.end();
       for (auto it = sessions.begin(); it != sessions.end(); ++it) {
         if (it->first == id) continue;
-        const bool better = victim == sessions.end() || (it->second.ended && !victim->second.ended) ||
-                            (it->second.ended == victim->second.ended && it->second.started < victim->second.started);
+        const bool better = victim == sessions.end() ||
+                            (it->second.ended && !victim->second.ended) ||
+                            (it->second.ended == victim->second.ended &&
+                             it->second.started < victim->second.started);
         if (better) victim = it;
       }
       if (victim == sessions.end()) break;
@@ -204,38 +214,44 @@ struct PerceptionNode::Impl {
   }
 
   void take_frames() {
-    stereo_reader.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const dds_sample_info_t& info) {
+    stereo_reader.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m,
+                                const dds_sample_info_t& info) {
       if (!info.valid_data) return;
-      const std::string_view id = m.header.session != nullptr ? std::string_view(m.header.session) : std::string_view();
+      const std::string_view id =
+          m.header.session != nullptr ? std::string_view(m.header.session) : std::string_view();
       std::lock_guard lock(mu);
       auto it = sessions.find(id);
       if (it == sessions.end() || !it->second.ring) {
         if (unknown_session_frames++ % 100 == 0) {
-          log->warn("frame seq {} of session '{}' dropped: {} ({} such frames so far)", m.header.seq, id,
-                    it == sessions.end() ? "no session start seen" : "session has no calibration", unknown_session_frames);
+          log->warn("frame seq {} of session '{}' dropped: {} ({} such frames so far)",
+                    m.header.seq, id,
+                    it == sessions.end() ? "no session start seen" : "session has no calibration",
+                    unknown_session_frames);
         }
         return;
       }
       Session& s = it->second;
-      const auto w = static_cast<std::uint32_t>(s.ring->width()), h = static_cast<std::uint32_t>(s.ring->height());
+      const auto w = static_cast<std::uint32_t>(s.ring->width()),
+                 h = static_cast<std::uint32_t>(s.ring->height());
       const std::size_t bytes = static_cast<std::size_t>(w) * h * 3;
       std::string why;
       if (m.width != w || m.height != h) {
-        why = "size " + std::to_string(m.width) + "x" + std::to_string(m.height) + " differs from the calibration's " + std::to_string(w) +
-              "x" + std::to_string(h);
+        why = "size " + std::to_string(m.width) + "x" + std::to_string(m.height) +
+              " differs from the calibration's " + std::to_string(w) + "x" + std::to_string(h);
       } else if (common::str(m.encoding) != "rgb8") {
         why = "encoding '" + common::str(m.encoding) + "' is not rgb8";
       } else if (m.left._length != bytes || m.right._length != bytes) {
-        why = "left/right hold " + std::to_string(m.left._length) + "/" + std::to_string(m.right._length) + " bytes, expected " +
-              std::to_string(bytes);
+        why = "left/right hold " + std::to_string(m.left._length) + "/" +
+              std::to_string(m.right._length) + " bytes, expected " + std::to_string(bytes);
       } else if (!std::isfinite(m.header.device_stamp_s)) {
         why = "device_stamp_s is not finite";
       }
       if (!why.empty()) {
         ++s.bad_frames;
         ++bad_frames;
-        const std::string msg = "bad frame: session " + std::string(id) + " seq " + std::to_string(m.header.seq) + ": " + why + " (bad frames: " +
-                                std::to_string(bad_frames) + ")";
+        const std::string msg = "bad frame: session " + std::string(id) + " seq " +
+                                std::to_string(m.header.seq) + ": " + why +
+                                " (bad frames: " + std::to_string(bad_frames) + ")";
         log->warn("{}", msg);
         // last_error carries the count; the service stays ready.
         ctx.set_degraded(msg);
@@ -252,22 +268,25 @@ struct PerceptionNode::Impl {
   }
 
   void take_attention() {
-    attention_reader.take_each([&](const pbd_msgs_msg_dds__AttentionPointEvent_& m, const dds_sample_info_t& info) {
-      if (!info.valid_data) return;
-      ApJob j;
-      j.session = common::str(m.session);
-      j.index = m.index;
-      j.stamp_s = m.stamp_s;
-      j.position = Eigen::Vector3d(m.position[0], m.position[1], m.position[2]);
-      j.job_dir = common::str(m.job_dir);
-      j.received = Clock::now();
-      log->info("attention point {} of session {} ({}, t = {:.3f} s, at {:.3f} {:.3f} {:.3f})", j.index, j.session, common::str(m.kind),
-                j.stamp_s, j.position.x(), j.position.y(), j.position.z());
-      std::lock_guard lock(mu);
-      if (auto it = sessions.find(j.session); it != sessions.end() && it->second.ring) (void)pin(j, it->second, false);
-      aps.push_back(std::move(j));
-      cv.notify_all();
-    });
+    attention_reader.take_each(
+        [&](const pbd_msgs_msg_dds__AttentionPointEvent_& m, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          ApJob j;
+          j.session = common::str(m.session);
+          j.index = m.index;
+          j.stamp_s = m.stamp_s;
+          j.position = Eigen::Vector3d(m.position[0], m.position[1], m.position[2]);
+          j.job_dir = common::str(m.job_dir);
+          j.received = Clock::now();
+          log->info("attention point {} of session {} ({}, t = {:.3f} s, at {:.3f} {:.3f} {:.3f})",
+                    j.index, j.session, common::str(m.kind), j.stamp_s, j.position.x(),
+                    j.position.y(), j.position.z());
+          std::lock_guard lock(mu);
+          if (auto it = sessions.find(j.session); it != sessions.end() && it->second.ring)
+            (void)pin(j, it->second, false);
+          aps.push_back(std::move(j));
+          cv.notify_all();
+        });
   }
 
   // --------------------------------------------------------------- worker
@@ -285,7 +304,8 @@ struct PerceptionNode::Impl {
     msg.pictures._buffer = pics.empty() ? nullptr : pics.data();
     msg.pictures._release = false;
     report_writer.write(msg);
-    log->info("object report {} of session {}: status {} {}", r.index, r.session, r.status, r.message);
+    log->info("object report {} of session {}: status {} {}", r.index, r.session, r.status,
+              r.message);
   }
 
   const perception::ObjectLibrary& library_for(const api::StereoRig& rig, const std::string& key) {
@@ -293,15 +313,18 @@ struct PerceptionNode::Impl {
     if (it != libraries.end()) return it->second;
     const auto t0 = Clock::now();
     auto lib = render_object_library(rig, catalog);
-    log->info("object library for a {}x{} rig: {} training views, {} labels, trained in {:.2f} s", rig.left.width, rig.left.height, lib.views,
-              lib.recogniser.models().size(), std::chrono::duration<double>(Clock::now() - t0).count());
+    log->info("object library for a {}x{} rig: {} training views, {} labels, trained in {:.2f} s",
+              rig.left.width, rig.left.height, lib.views, lib.recogniser.models().size(),
+              std::chrono::duration<double>(Clock::now() - t0).count());
     return libraries.emplace(key, std::move(lib)).first->second;
   }
 
   perception::AttentionAnalyser& analyser_for(const api::StereoRig& rig, const std::string& key) {
     auto it = analysers.find(key);
     if (it != analysers.end()) return it->second;
-    return analysers.emplace(key, perception::AttentionAnalyser(rig, catalog, library_for(rig, key))).first->second;
+    return analysers
+        .emplace(key, perception::AttentionAnalyser(rig, catalog, library_for(rig, key)))
+        .first->second;
   }
 
   // Under `lock`: is `j` ready to answer (its frames pinned or here, gone,
@@ -317,7 +340,8 @@ struct PerceptionNode::Impl {
     }
     Session& s = it->second;
     if (!s.rig) {
-      report.message = "frames not available: session has no usable calibration (" + s.calibration_error + ")";
+      report.message =
+          "frames not available: session has no usable calibration (" + s.calibration_error + ")";
       return Ready::kAnswer;
     }
     rig = *s.rig;
@@ -325,17 +349,21 @@ struct PerceptionNode::Impl {
     if (!j.frames.empty()) return Ready::kAnalyse;
     std::size_t index = 0;
     const auto found = s.ring->find(j.stamp_s, index);
-    const bool waited = std::chrono::duration<double>(Clock::now() - j.received).count() >= ap_wait_s;
+    const bool waited =
+        std::chrono::duration<double>(Clock::now() - j.received).count() >= ap_wait_s;
     switch (found) {
       case FrameRing::Lookup::kEvicted:
-        report.message = "frames not available: the frames before t = " + std::to_string(j.stamp_s) +
-                         " s were evicted (overwritten) from the buffer of " + std::to_string(s.ring->capacity()) +
-                         " frames (perception.ring_buffer_s x perception.frame_rate_hz)";
+        report.message =
+            "frames not available: the frames before t = " + std::to_string(j.stamp_s) +
+            " s were evicted (overwritten) from the buffer of " +
+            std::to_string(s.ring->capacity()) +
+            " frames (perception.ring_buffer_s x perception.frame_rate_hz)";
         return Ready::kAnswer;
       case FrameRing::Lookup::kNone:
         // Frames come in device-time order: with later frames here, the one before will not come.
         if (s.ended || waited || s.ring->size() > 0) {
-          report.message = "frames not available: no frame at or before t = " + std::to_string(j.stamp_s) + " s";
+          report.message =
+              "frames not available: no frame at or before t = " + std::to_string(j.stamp_s) + " s";
           return Ready::kAnswer;
         }
         return Ready::kWait;
@@ -360,12 +388,15 @@ struct PerceptionNode::Impl {
     if (!j.frames.empty()) return true;
     std::size_t index = 0;
     const auto found = s.ring->find(j.stamp_s, index);
-    if (found != FrameRing::Lookup::kFound && !(settle && found == FrameRing::Lookup::kNotYet)) return false;
+    if (found != FrameRing::Lookup::kFound && !(settle && found == FrameRing::Lookup::kNotYet))
+      return false;
     j.frames.reserve(ap_frames);
     for (std::size_t k = 0; k < ap_frames; ++k) {
       if (k > 0) {
         std::size_t older = 0;
-        if (s.ring->find(std::nextafter(s.ring->stamp(index), -1e300), older) != FrameRing::Lookup::kFound) break;
+        if (s.ring->find(std::nextafter(s.ring->stamp(index), -1e300), older) !=
+            FrameRing::Lookup::kFound)
+          break;
         index = older;
       }
       ApFrame& f = j.frames.emplace_back();
@@ -402,13 +433,18 @@ struct PerceptionNode::Impl {
         }
         const auto& res = r.value();
         const bool known = res.model.label != perception::kUnknownLabel;
-        const double score = (known ? 0.0 : 1e6) + (res.recognition.ranked.empty() ? 1e3 : res.recognition.ranked[0].distance / max_d);
-        if (!best || score < best_score) best = std::move(r).value(), best_k = k, best_score = score;
+        const double score =
+            (known ? 0.0 : 1e6) +
+            (res.recognition.ranked.empty() ? 1e3 : res.recognition.ranked[0].distance / max_d);
+        if (!best || score < best_score)
+          best = std::move(r).value(), best_k = k, best_score = score;
       }
       const double ms = 1000 * std::chrono::duration<double>(Clock::now() - t0).count();
       if (!best) {
-        rep.status = first_error && first_error->kind == perception::AttentionFailure::kNoObject ? 1 : 3;
-        rep.message = (first_error ? first_error->message : std::string("no frame")) + " (frame seq " + std::to_string(j.frames[0].seq) + ")";
+        rep.status =
+            first_error && first_error->kind == perception::AttentionFailure::kNoObject ? 1 : 3;
+        rep.message = (first_error ? first_error->message : std::string("no frame")) +
+                      " (frame seq " + std::to_string(j.frames[0].seq) + ")";
       } else {
         auto& res = *best;
         const auto& f = j.frames[best_k];
@@ -416,8 +452,11 @@ struct PerceptionNode::Impl {
         rep.status = 0;
         rep.object_json = api::to_json(res.model).dump();
         char buf[240];
-        std::snprintf(buf, sizeof buf, "%s at (%.3f, %.3f, %.3f) m, frame seq %llu at t = %.3f s (best of %zu), %.0f ms", res.model.label.c_str(),
-                      res.position.x(), res.position.y(), res.position.z(), static_cast<unsigned long long>(f.seq), f.stamp, j.frames.size(), ms);
+        std::snprintf(
+            buf, sizeof buf,
+            "%s at (%.3f, %.3f, %.3f) m, frame seq %llu at t = %.3f s (best of %zu), %.0f ms",
+            res.model.label.c_str(), res.position.x(), res.position.y(), res.position.z(),
+            static_cast<unsigned long long>(f.seq), f.stamp, j.frames.size(), ms);
         rep.message = buf;
         // Why this label: the nearest stored colour models and the best-fitting template.
         const auto& ranked = res.recognition.ranked;
@@ -427,19 +466,23 @@ struct PerceptionNode::Impl {
           why += buf;
         }
         std::snprintf(buf, sizeof buf, " (limit %.3g); shape: %s", max_d,
-                      res.model.shape_templates.empty() ? "-" : res.model.shape_templates[res.best_shape].c_str());
+                      res.model.shape_templates.empty()
+                          ? "-"
+                          : res.model.shape_templates[res.best_shape].c_str());
         rep.message += why + buf;
         if (!j.job_dir.empty()) {
           const std::string sub = "ap-" + std::to_string(j.index);
-          const auto pics = analyser.write_pictures(res, f.left, (std::filesystem::path(j.job_dir) / sub).string());
+          const auto pics = analyser.write_pictures(
+              res, f.left, (std::filesystem::path(j.job_dir) / sub).string());
           for (const auto& name : pics.files) rep.pictures.push_back(sub + "/" + name);
           // The table's octomap as it stands when this AP is analysed (the
           // scene worker runs on this thread, so the map is not changing).
           // A picture that cannot be written costs the picture, not the AP.
           if (tracker && tracker->frames_ok() > 0) {
             try {
-              perception::write_image(perception::octomap_picture(tracker->map(), 3),
-                                      (std::filesystem::path(j.job_dir) / sub / "octomap.png").string());
+              perception::write_image(
+                  perception::octomap_picture(tracker->map(), 3),
+                  (std::filesystem::path(j.job_dir) / sub / "octomap.png").string());
               rep.pictures.push_back(sub + "/octomap.png");
             } catch (const std::exception& e) {
               log->warn("session {} AP {}: octomap picture: {}", j.session, j.index, e.what());
@@ -457,13 +500,14 @@ struct PerceptionNode::Impl {
   void update_scene(const api::StereoRig& rig, const std::string& rig_key, double stamp) {
     try {
       if (!tracker || tracker_key != rig_key) {
-        tracker = std::make_unique<perception::SceneTracker>(rig, catalog, library_for(rig, rig_key));
+        tracker =
+            std::make_unique<perception::SceneTracker>(rig, catalog, library_for(rig, rig_key));
         tracker_key = rig_key;
       }
       auto r = tracker->update(scene_left, scene_right, stamp);
       if (!r) {
-        log->warn("unusable frame for the scene: session {} t = {:.3f} s: {} (unusable frames: {})", scene_session_worker, stamp,
-                  r.error().message, ++unusable_frames);
+        log->warn("unusable frame for the scene: session {} t = {:.3f} s: {} (unusable frames: {})",
+                  scene_session_worker, stamp, r.error().message, ++unusable_frames);
         return;
       }
       if (!octomap_path.empty()) tracker->save_map(octomap_path);
@@ -474,7 +518,8 @@ struct PerceptionNode::Impl {
       msg.scene_json = const_cast<char*>(json.c_str());
       msg.revision = scene.revision;
       scene_writer.write(msg);
-      log->debug("scene revision {} at t = {:.3f} s: {} objects", scene.revision, stamp, scene.objects.size());
+      log->debug("scene revision {} at t = {:.3f} s: {} objects", scene.revision, stamp,
+                 scene.objects.size());
     } catch (const std::exception& e) {
       log->error("scene update at t = {:.3f} s: {}", stamp, e.what());
     }
@@ -497,8 +542,10 @@ struct PerceptionNode::Impl {
         const ApJob job = std::move(*it);
         aps.erase(it);
         lock.unlock();
-        if (ready == Ready::kAnswer) publish(rep);
-        else analyse(job, rig, key);
+        if (ready == Ready::kAnswer)
+          publish(rep);
+        else
+          analyse(job, rig, key);
         lock.lock();
         did = true;
         break;
@@ -519,7 +566,8 @@ struct PerceptionNode::Impl {
     std::size_t index = 0;
     if (!it->second.ring->newest(index)) return false;
     const double stamp = it->second.ring->stamp(index);
-    const bool due = !scene_stamp || it->first != scene_session || stamp >= *scene_stamp + scene_period_s || stamp < *scene_stamp;
+    const bool due = !scene_stamp || it->first != scene_session ||
+                     stamp >= *scene_stamp + scene_period_s || stamp < *scene_stamp;
     if (!due) return false;
     it->second.ring->copy(index, scene_left, scene_right);
     const api::StereoRig rig = *it->second.rig;
@@ -566,7 +614,8 @@ struct PerceptionNode::Impl {
   // Shared between the DDS thread and the worker, under mu.
   std::mutex mu;
   std::condition_variable cv;
-  std::map<std::string, Session, std::less<>> sessions;  // transparent: frames look up without a string
+  std::map<std::string, Session, std::less<>>
+      sessions;  // transparent: frames look up without a string
   std::string current_session;
   std::uint64_t session_counter = 0, bad_frames = 0, unknown_session_frames = 0;
   std::deque<ApJob> aps;
@@ -580,7 +629,8 @@ struct PerceptionNode::Impl {
   std::unique_ptr<perception::SceneTracker> tracker;
   std::string tracker_key;
   std::uint64_t scene_revision = 0;
-  std::uint64_t unusable_frames = 0;  // frames the scene tracker could not use (no disparity, no table)
+  std::uint64_t unusable_frames =
+      0;  // frames the scene tracker could not use (no disparity, no table)
   std::string scene_session_worker;
   api::ImageRgb8 scene_left, scene_right;
   std::thread worker;

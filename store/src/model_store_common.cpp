@@ -14,7 +14,8 @@ std::int64_t to_us(std::chrono::system_clock::time_point t) {
 }
 std::chrono::system_clock::time_point from_us(std::int64_t us) {
   return std::chrono::system_clock::time_point(
-      std::chrono::duration_cast<std::chrono::system_clock::duration>(std::chrono::microseconds(us)));
+      std::chrono::duration_cast<std::chrono::system_clock::duration>(
+          std::chrono::microseconds(us)));
 }
 
 IndexRows index_rows(const api::TaskModel& m) {
@@ -45,12 +46,13 @@ std::string body_text(const api::TaskModel& m, int version) {
   return j.dump();
 }
 
-api::TaskModel parse_body(const std::string& body, const std::string& where, const std::string& id, int version) {
+api::TaskModel parse_body(const std::string& body, const std::string& where, const std::string& id,
+                          int version) {
   try {
     return api::task_model_from_json_text(body);
   } catch (const api::InputError& e) {
-    throw StoreFailure(where + ": stored body of model " + id + " version " + std::to_string(version) +
-                       " is invalid: " + e.what());
+    throw StoreFailure(where + ": stored body of model " + id + " version " +
+                       std::to_string(version) + " is invalid: " + e.what());
   }
 }
 
@@ -58,7 +60,9 @@ std::vector<std::string> schema_statements(int version, const std::string& big_i
   if (version == 1) {
     const std::string models =
         "CREATE TABLE models (id TEXT NOT NULL, version INTEGER NOT NULL, name TEXT NOT NULL, "
-        "demonstration_id TEXT NOT NULL, created_at_us " + big_int + " NOT NULL, n_actions INTEGER NOT NULL, "
+        "demonstration_id TEXT NOT NULL, created_at_us " +
+        big_int +
+        " NOT NULL, n_actions INTEGER NOT NULL, "
         "body TEXT NOT NULL, PRIMARY KEY (id, version))";
     return {"CREATE TABLE model_heads (id TEXT PRIMARY KEY, last_version INTEGER NOT NULL)", models,
             "CREATE INDEX models_created ON models (created_at_us)"};
@@ -66,8 +70,10 @@ std::vector<std::string> schema_statements(int version, const std::string& big_i
   if (version == 2) {
     // The filter tables of list(); filled from the stored bodies by the migration.
     const std::string actions =
-        "CREATE TABLE model_actions (id TEXT NOT NULL, version INTEGER NOT NULL, idx INTEGER NOT NULL, "
-        "action_symbol TEXT NOT NULL, hand TEXT NOT NULL, object_label TEXT, PRIMARY KEY (id, version, idx), "
+        "CREATE TABLE model_actions (id TEXT NOT NULL, version INTEGER NOT NULL, idx INTEGER NOT "
+        "NULL, "
+        "action_symbol TEXT NOT NULL, hand TEXT NOT NULL, object_label TEXT, PRIMARY KEY (id, "
+        "version, idx), "
         "FOREIGN KEY (id, version) REFERENCES models (id, version) ON DELETE CASCADE)";
     const std::string demonstrations =
         "CREATE TABLE model_demonstrations (id TEXT NOT NULL, version INTEGER NOT NULL, "
@@ -97,37 +103,49 @@ ListQuery list_query(const ModelFilter& f, std::string (*placeholder)(int n, boo
     return placeholder(static_cast<int>(q.params.size()), is_int);
   };
   std::string where = " WHERE 1=1";
-  if (!f.all_versions) where += " AND m.version = (SELECT MAX(x.version) FROM models x WHERE x.id = m.id)";
+  if (!f.all_versions)
+    where += " AND m.version = (SELECT MAX(x.version) FROM models x WHERE x.id = m.id)";
   if (f.id) where += " AND m.id = " + param(*f.id);
   if (f.created_after) where += " AND m.created_at_us > " + param(to_us(*f.created_after));
   if (f.action_symbol || f.object_label || f.hand) {
-    where += " AND EXISTS (SELECT 1 FROM model_actions a WHERE a.id = m.id AND a.version = m.version";
-    if (f.action_symbol) where += " AND a.action_symbol = " + param(std::string(api::to_string(*f.action_symbol)));
+    where +=
+        " AND EXISTS (SELECT 1 FROM model_actions a WHERE a.id = m.id AND a.version = m.version";
+    if (f.action_symbol)
+      where += " AND a.action_symbol = " + param(std::string(api::to_string(*f.action_symbol)));
     if (f.object_label) where += " AND a.object_label = " + param(*f.object_label);
     if (f.hand) {
       if (*f.hand == api::ActionHand::kBoth) {
         where += " AND a.hand = 'both'";
       } else {
-        where += " AND (a.hand = " + param(std::string(api::to_string(*f.hand))) + " OR a.hand = 'both')";
+        where += " AND (a.hand = " + param(std::string(api::to_string(*f.hand))) +
+                 " OR a.hand = 'both')";
       }
     }
     where += ")";
   }
   if (f.demonstration) {
-    where += " AND EXISTS (SELECT 1 FROM model_demonstrations d WHERE d.id = m.id AND d.version = m.version"
-             " AND d.demonstration_id = " + param(*f.demonstration) + ")";
+    where +=
+        " AND EXISTS (SELECT 1 FROM model_demonstrations d WHERE d.id = m.id AND d.version = "
+        "m.version"
+        " AND d.demonstration_id = " +
+        param(*f.demonstration) + ")";
   }
-  q.sql = "SELECT m.id, m.version, m.name, m.demonstration_id, m.created_at_us, m.n_actions FROM models m" + where +
-          " ORDER BY m.created_at_us, m.id, m.version LIMIT " + param(static_cast<std::int64_t>(f.limit)) +
-          " OFFSET " + param(static_cast<std::int64_t>(f.offset));
+  q.sql =
+      "SELECT m.id, m.version, m.name, m.demonstration_id, m.created_at_us, m.n_actions FROM "
+      "models m" +
+      where + " ORDER BY m.created_at_us, m.id, m.version LIMIT " +
+      param(static_cast<std::int64_t>(f.limit)) + " OFFSET " +
+      param(static_cast<std::int64_t>(f.offset));
   return q;
 }
 
 std::vector<ImportEntry> read_import(const json& doc) {
-  if (!doc.is_object()) throw api::InputError("(document)", doc.dump().substr(0, 40), "expected an object");
+  if (!doc.is_object())
+    throw api::InputError("(document)", doc.dump().substr(0, 40), "expected an object");
   const auto format = doc.find("format");
   if (format == doc.end() || *format != "pbd.model_store") {
-    throw api::InputError("format", format == doc.end() ? "" : format->dump(), "expected \"pbd.model_store\"");
+    throw api::InputError("format", format == doc.end() ? "" : format->dump(),
+                          "expected \"pbd.model_store\"");
   }
   const auto fv = doc.find("format_version");
   if (fv == doc.end() || !fv->is_number_integer() || fv->get<int>() != 1) {
@@ -135,27 +153,32 @@ std::vector<ImportEntry> read_import(const json& doc) {
   }
   const auto models = doc.find("models");
   if (models == doc.end() || !models->is_array()) {
-    throw api::InputError("models", models == doc.end() ? "" : models->dump().substr(0, 40), "expected an array");
+    throw api::InputError("models", models == doc.end() ? "" : models->dump().substr(0, 40),
+                          "expected an array");
   }
   std::vector<ImportEntry> out;
   for (std::size_t i = 0; i < models->size(); ++i) {
     const std::string path = "models[" + std::to_string(i) + "]";
     const json& e = (*models)[i];
-    if (!e.is_object() || !e.contains("model") || !e.contains("created_at") || !e["created_at"].is_string()) {
-      throw api::InputError(path, e.dump().substr(0, 40), "expected {\"created_at\": time, \"model\": task model}");
+    if (!e.is_object() || !e.contains("model") || !e.contains("created_at") ||
+        !e["created_at"].is_string()) {
+      throw api::InputError(path, e.dump().substr(0, 40),
+                            "expected {\"created_at\": time, \"model\": task model}");
     }
     ImportEntry entry;
     try {
       entry.model = api::task_model_from_json(e["model"]);
     } catch (const api::InputError& err) {
-      const std::string field = err.field() == "(document)" ? path + ".model" : path + ".model." + err.field();
+      const std::string field =
+          err.field() == "(document)" ? path + ".model" : path + ".model." + err.field();
       // InputError's message is "<field> = '<value>': <reason>"; keep the reason.
       const std::string what = err.what();
       const std::size_t prefix = err.field().size() + 4 + err.value().size() + 3;
       throw api::InputError(field, err.value(), what.size() > prefix ? what.substr(prefix) : what);
     }
     if (entry.model.version < 1) {
-      throw api::InputError(path + ".model.version", std::to_string(entry.model.version), "expected a stored version >= 1");
+      throw api::InputError(path + ".model.version", std::to_string(entry.model.version),
+                            "expected a stored version >= 1");
     }
     entry.created_at = api::parse_utc(e["created_at"].get<std::string>(), path + ".created_at");
     entry.body = body_text(entry.model, entry.model.version);
@@ -165,7 +188,8 @@ std::vector<ImportEntry> read_import(const json& doc) {
 }
 
 void ExportBuilder::add(std::int64_t created_at_us, const std::string& body) {
-  models_.push_back({{"created_at", api::format_utc(from_us(created_at_us))}, {"model", json::parse(body)}});
+  models_.push_back(
+      {{"created_at", api::format_utc(from_us(created_at_us))}, {"model", json::parse(body)}});
 }
 
 json ExportBuilder::finish() {
@@ -176,22 +200,27 @@ json ExportBuilder::finish() {
 
 namespace pbd::store {
 
-std::unique_ptr<ModelStore> open_store(const std::string& url, const StoreOptions& options, const std::string& field) {
+std::unique_ptr<ModelStore> open_store(const std::string& url, const StoreOptions& options,
+                                       const std::string& field) {
   constexpr std::string_view kSqlite = "sqlite:", kPostgres = "postgresql:";
   const std::string_view u(url);
   if (u.starts_with(kSqlite)) {
     const std::string file(u.substr(kSqlite.size()));
-    if (file.empty()) throw api::InputError(field, url, "sqlite: needs a file name, e.g. sqlite:pbd-models.db");
+    if (file.empty())
+      throw api::InputError(field, url, "sqlite: needs a file name, e.g. sqlite:pbd-models.db");
     return open_sqlite_store(file, options);
   }
   if (u.starts_with(kPostgres)) {
     const std::string conn(u.substr(kPostgres.size()));
     if (conn.empty()) {
-      throw api::InputError(field, url, "postgresql: needs a libpq connection string, e.g. postgresql:host=127.0.0.1 dbname=pbd");
+      throw api::InputError(
+          field, url,
+          "postgresql: needs a libpq connection string, e.g. postgresql:host=127.0.0.1 dbname=pbd");
     }
     return open_postgres_store(conn, options);
   }
-  throw api::InputError(field, url, "expected sqlite:<file> or postgresql:<libpq connection string>");
+  throw api::InputError(field, url,
+                        "expected sqlite:<file> or postgresql:<libpq connection string>");
 }
 
 }  // namespace pbd::store

@@ -37,7 +37,8 @@ IndexRows index_rows(const api::TaskModel& m);
 /// The stored body: the model's JSON with `version` set.
 std::string body_text(const api::TaskModel& m, int version);
 /// Parses a stored body; throws StoreFailure naming `where`, id and version.
-api::TaskModel parse_body(const std::string& body, const std::string& where, const std::string& id, int version);
+api::TaskModel parse_body(const std::string& body, const std::string& where, const std::string& id,
+                          int version);
 
 /// DDL of one schema version (1-based), for both back ends. `big_int` is the
 /// 64-bit integer type name.
@@ -73,16 +74,18 @@ class ExportBuilder {
   nlohmann::json models_ = nlohmann::json::array();
 };
 
-inline api::Result<StoredKey, StoreError> conflict(const std::string& id, int expected, int actual) {
+inline api::Result<StoredKey, StoreError> conflict(const std::string& id, int expected,
+                                                   int actual) {
   return api::Result<StoredKey, StoreError>::fail(
       {StoreErrorKind::kVersionConflict, "version",
-       "model " + id + ": expected latest version " + std::to_string(expected) + ", the store has " +
-           std::to_string(actual)});
+       "model " + id + ": expected latest version " + std::to_string(expected) +
+           ", the store has " + std::to_string(actual)});
 }
 
 inline StoreError not_found(const std::string& id, std::optional<int> version) {
-  return {StoreErrorKind::kNotFound, version ? "version" : "id",
-          version ? "model " + id + " has no version " + std::to_string(*version) : "no model " + id};
+  return {
+      StoreErrorKind::kNotFound, version ? "version" : "id",
+      version ? "model " + id + " has no version " + std::to_string(*version) : "no model " + id};
 }
 
 }  // namespace pbd::store::detail

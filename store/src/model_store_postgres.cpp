@@ -89,21 +89,30 @@ class CommitListener {
 
   /// True while the connection is up: every notification that reached it
   /// has moved `changes` (up to the thread's wake-up).
-  [[nodiscard]] bool listening() const noexcept { return listening_.load(std::memory_order_acquire); }
+  [[nodiscard]] bool listening() const noexcept {
+    return listening_.load(std::memory_order_acquire);
+  }
 
  private:
   bool connect() {
     // A connect that cannot reach the server gives up after 10 s (the
     // destructor waits for a connect in progress).
-    const char* keys[] = {"connect_timeout", "keepalives", "keepalives_idle", "keepalives_interval", "keepalives_count",
-                          "dbname", nullptr};
+    const char* keys[] = {"connect_timeout",
+                          "keepalives",
+                          "keepalives_idle",
+                          "keepalives_interval",
+                          "keepalives_count",
+                          "dbname",
+                          nullptr};
     const char* values[] = {"10", "1", "5", "2", "3", connection_.c_str(), nullptr};
-    conn_ = PQconnectdbParams(keys, values, 1);  // the string, expanded last, overrides the defaults before it
+    conn_ = PQconnectdbParams(keys, values,
+                              1);  // the string, expanded last, overrides the defaults before it
     bool ok = conn_ != nullptr && PQstatus(conn_) == CONNECTION_OK;
     if (ok) {
       // The server's notices here ("terminating connection due to
       // administrator command") would go to stderr; a loss is handled.
-      PQsetNoticeProcessor(conn_, [](void*, const char*) {}, nullptr);
+      PQsetNoticeProcessor(
+          conn_, [](void*, const char*) {}, nullptr);
       PGresult* r = PQexec(conn_, (std::string("LISTEN ") + kChannel).c_str());
       ok = PQresultStatus(r) == PGRES_COMMAND_OK && PQsetnonblocking(conn_, 1) == 0;
       PQclear(r);
@@ -113,7 +122,8 @@ class CommitListener {
       conn_ = nullptr;
       return false;
     }
-    changes_.fetch_add(1, std::memory_order_release);  // before listening_: no reader pairs the old token with it
+    changes_.fetch_add(
+        1, std::memory_order_release);  // before listening_: no reader pairs the old token with it
     listening_.store(true, std::memory_order_release);
     return true;
   }
@@ -165,7 +175,8 @@ class PostgresStore final : public ModelStore {
     } catch (const StoreOpenError&) {
       throw;
     } catch (const std::exception& e) {
-      throw StoreOpenError("postgresql (" + redact(connection) + "): cannot open the store: " + e.what());
+      throw StoreOpenError("postgresql (" + redact(connection) +
+                           "): cannot open the store: " + e.what());
     }
     listener_ = std::make_unique<CommitListener>(connection, changes_);
   }
@@ -176,7 +187,8 @@ class PostgresStore final : public ModelStore {
     return changes_.load(std::memory_order_acquire);
   }
 
-  api::Result<StoredKey, StoreError> put(const api::TaskModel& model, std::optional<int> expected_latest) override {
+  api::Result<StoredKey, StoreError> put(const api::TaskModel& model,
+                                         std::optional<int> expected_latest) override {
     api::validate(model);
     std::lock_guard lock(mutex_);
     return guarded([&] {
@@ -189,9 +201,11 @@ class PostgresStore final : public ModelStore {
           model.id);
       const int last = head[0].as<int>();
       const int latest = head[1].is_null() ? 0 : head[1].as<int>();
-      if (expected_latest && *expected_latest != latest) return detail::conflict(model.id, *expected_latest, latest);
+      if (expected_latest && *expected_latest != latest)
+        return detail::conflict(model.id, *expected_latest, latest);
       const int version = last + 1;
-      const auto now = std::chrono::floor<std::chrono::milliseconds>(std::chrono::system_clock::now());
+      const auto now =
+          std::chrono::floor<std::chrono::milliseconds>(std::chrono::system_clock::now());
       insert(txn, model, version, detail::body_text(model, version), detail::to_us(now));
       hook("commit");
       txn.commit();
@@ -200,14 +214,20 @@ class PostgresStore final : public ModelStore {
     });
   }
 
-  api::Result<api::TaskModel, StoreError> get(const std::string& id, std::optional<int> version) override {
+  api::Result<api::TaskModel, StoreError> get(const std::string& id,
+                                              std::optional<int> version) override {
     std::lock_guard lock(mutex_);
     return guarded([&] {
       pqxx::nontransaction txn(*conn_);  // one statement: no BEGIN/COMMIT round trips
       const pqxx::result r =
-          version ? txn.exec_params("SELECT body, version FROM models WHERE id = $1 AND version = $2", id, *version)
-                  : txn.exec_params("SELECT body, version FROM models WHERE id = $1 ORDER BY version DESC LIMIT 1", id);
-      if (r.empty()) return api::Result<api::TaskModel, StoreError>::fail(detail::not_found(id, version));
+          version
+              ? txn.exec_params("SELECT body, version FROM models WHERE id = $1 AND version = $2",
+                                id, *version)
+              : txn.exec_params(
+                    "SELECT body, version FROM models WHERE id = $1 ORDER BY version DESC LIMIT 1",
+                    id);
+      if (r.empty())
+        return api::Result<api::TaskModel, StoreError>::fail(detail::not_found(id, version));
       return api::Result<api::TaskModel, StoreError>::ok(
           detail::parse_body(r[0][0].as<std::string>(), where_, id, r[0][1].as<int>()));
     });
@@ -225,8 +245,9 @@ class PostgresStore final : public ModelStore {
       std::vector<ModelSummary> out;
       out.reserve(r.size());
       for (const auto& row : r) {
-        out.push_back({row[0].as<std::string>(), row[1].as<int>(), row[2].as<std::string>(), row[3].as<std::string>(),
-                       detail::from_us(row[4].as<std::int64_t>()), row[5].as<int>()});
+        out.push_back({row[0].as<std::string>(), row[1].as<int>(), row[2].as<std::string>(),
+                       row[3].as<std::string>(), detail::from_us(row[4].as<std::int64_t>()),
+                       row[5].as<int>()});
       }
       return out;
     });
@@ -238,8 +259,10 @@ class PostgresStore final : public ModelStore {
       pqxx::work txn(*conn_);
       // Under the head lock, so that a delete and a put of one id do not interleave.
       txn.exec_params("SELECT last_version FROM model_heads WHERE id = $1 FOR UPDATE", id);
-      const pqxx::result r = version ? txn.exec_params("DELETE FROM models WHERE id = $1 AND version = $2", id, *version)
-                                     : txn.exec_params("DELETE FROM models WHERE id = $1", id);
+      const pqxx::result r =
+          version
+              ? txn.exec_params("DELETE FROM models WHERE id = $1 AND version = $2", id, *version)
+              : txn.exec_params("DELETE FROM models WHERE id = $1", id);
       txn.commit();
       changes_.fetch_add(1);
       return static_cast<int>(r.affected_rows());  // index rows go by ON DELETE CASCADE
@@ -250,9 +273,11 @@ class PostgresStore final : public ModelStore {
     std::lock_guard lock(mutex_);
     return guarded([&] {
       // One snapshot for the whole export.
-      pqxx::transaction<pqxx::isolation_level::repeatable_read, pqxx::readwrite_policy::read_only> txn(*conn_);
+      pqxx::transaction<pqxx::isolation_level::repeatable_read, pqxx::readwrite_policy::read_only>
+          txn(*conn_);
       detail::ExportBuilder b;
-      for (const auto& row : txn.exec("SELECT created_at_us, body FROM models ORDER BY id, version")) {
+      for (const auto& row :
+           txn.exec("SELECT created_at_us, body FROM models ORDER BY id, version")) {
         b.add(row[0].as<std::int64_t>(), row[1].as<std::string>());
       }
       return b.finish();
@@ -267,11 +292,13 @@ class PostgresStore final : public ModelStore {
       int added = 0;
       for (std::size_t i = 0; i < entries.size(); ++i) {
         const auto& e = entries[i];
-        txn.exec_params0("INSERT INTO model_heads (id, last_version) VALUES ($1, 0) ON CONFLICT (id) DO NOTHING",
+        txn.exec_params0(
+            "INSERT INTO model_heads (id, last_version) VALUES ($1, 0) ON CONFLICT (id) DO NOTHING",
+            e.model.id);
+        txn.exec_params1("SELECT last_version FROM model_heads WHERE id = $1 FOR UPDATE",
                          e.model.id);
-        txn.exec_params1("SELECT last_version FROM model_heads WHERE id = $1 FOR UPDATE", e.model.id);
-        const auto r = txn.exec_params("SELECT body FROM models WHERE id = $1 AND version = $2", e.model.id,
-                                       e.model.version);
+        const auto r = txn.exec_params("SELECT body FROM models WHERE id = $1 AND version = $2",
+                                       e.model.id, e.model.version);
         if (!r.empty()) {
           if (r[0][0].as<std::string>() == e.body) continue;
           return api::Result<int, StoreError>::fail(
@@ -323,22 +350,27 @@ class PostgresStore final : public ModelStore {
     if (options_.fault_hook) options_.fault_hook(stage);
   }
 
-  void insert(pqxx::work& txn, const api::TaskModel& m, int version, const std::string& body, std::int64_t created_us) {
+  void insert(pqxx::work& txn, const api::TaskModel& m, int version, const std::string& body,
+              std::int64_t created_us) {
     txn.exec_params0(
         "INSERT INTO models (id, version, name, demonstration_id, created_at_us, n_actions, body) "
         "VALUES ($1, $2, $3, $4, $5, $6, $7)",
-        m.id, version, m.name, m.provenance.demonstration_id, created_us, static_cast<int>(m.actions.size()), body);
+        m.id, version, m.name, m.provenance.demonstration_id, created_us,
+        static_cast<int>(m.actions.size()), body);
     hook("model");
     if (schema_ >= 2) insert_index(txn, m, version);
     hook("index");
-    txn.exec_params0("UPDATE model_heads SET last_version = GREATEST(last_version, $2) WHERE id = $1", m.id, version);
+    txn.exec_params0(
+        "UPDATE model_heads SET last_version = GREATEST(last_version, $2) WHERE id = $1", m.id,
+        version);
   }
 
   // One multi-row INSERT per table (one round trip each, however many actions).
   static void insert_index(pqxx::work& txn, const api::TaskModel& m, int version) {
     const auto rows = detail::index_rows(m);
     if (!rows.actions.empty()) {
-      std::string sql = "INSERT INTO model_actions (id, version, idx, action_symbol, hand, object_label) VALUES ";
+      std::string sql =
+          "INSERT INTO model_actions (id, version, idx, action_symbol, hand, object_label) VALUES ";
       std::vector<const char*> params;  // nullptr is SQL NULL
       const std::string version_text = std::to_string(version);
       std::vector<std::string> indices;
@@ -350,10 +382,12 @@ class PostgresStore final : public ModelStore {
         sql += (i == 0 ? "(" : ", (") + pg_placeholder(static_cast<int>(b + 1), false) + ", " +
                pg_placeholder(static_cast<int>(b + 2), false) + "::integer, " +
                pg_placeholder(static_cast<int>(b + 3), false) + "::integer, " +
-               pg_placeholder(static_cast<int>(b + 4), false) + ", " + pg_placeholder(static_cast<int>(b + 5), false) +
-               ", " + pg_placeholder(static_cast<int>(b + 6), false) + ")";
-        params.insert(params.end(), {m.id.c_str(), version_text.c_str(), indices[i].c_str(), a.symbol.c_str(),
-                                     a.hand.c_str(), a.object_label ? a.object_label->c_str() : nullptr});
+               pg_placeholder(static_cast<int>(b + 4), false) + ", " +
+               pg_placeholder(static_cast<int>(b + 5), false) + ", " +
+               pg_placeholder(static_cast<int>(b + 6), false) + ")";
+        params.insert(params.end(),
+                      {m.id.c_str(), version_text.c_str(), indices[i].c_str(), a.symbol.c_str(),
+                       a.hand.c_str(), a.object_label ? a.object_label->c_str() : nullptr});
       }
       txn.exec_params0(sql, pqxx::prepare::make_dynamic_params(params));
     }
@@ -365,7 +399,8 @@ class PostgresStore final : public ModelStore {
       sql += (i == 0 ? "(" : ", (") + pg_placeholder(static_cast<int>(b + 1), false) + ", " +
              pg_placeholder(static_cast<int>(b + 2), false) + "::integer, " +
              pg_placeholder(static_cast<int>(b + 3), false) + ")";
-      params.insert(params.end(), {m.id.c_str(), version_text.c_str(), rows.demonstrations[i].c_str()});
+      params.insert(params.end(),
+                    {m.id.c_str(), version_text.c_str(), rows.demonstrations[i].c_str()});
     }
     txn.exec_params0(sql, pqxx::prepare::make_dynamic_params(params));
   }
@@ -391,7 +426,8 @@ class PostgresStore final : public ModelStore {
         for (const auto& row : txn.exec("SELECT id, version, body FROM models")) {
           const auto id = row[0].as<std::string>();
           const int version = row[1].as<int>();
-          insert_index(txn, detail::parse_body(row[2].as<std::string>(), where_, id, version), version);
+          insert_index(txn, detail::parse_body(row[2].as<std::string>(), where_, id, version),
+                       version);
         }
       }
       txn.exec_params0("UPDATE pbd_schema SET version = $1", v);
@@ -400,8 +436,9 @@ class PostgresStore final : public ModelStore {
     // The commit notifications of change_token(), whatever the schema
     // version (a trigger, not a schema change: a pbd without it just asks the
     // database).
-    if (schema_ >= 1 &&
-        txn.exec("SELECT 1 FROM pg_trigger WHERE tgrelid = 'models'::regclass AND tgname = 'pbd_store_changed'").empty()) {
+    if (schema_ >= 1 && txn.exec("SELECT 1 FROM pg_trigger WHERE tgrelid = 'models'::regclass AND "
+                                 "tgname = 'pbd_store_changed'")
+                            .empty()) {
       txn.exec0(kNotifyFunction);
       txn.exec0(kNotifyTrigger);
     }
@@ -413,13 +450,15 @@ class PostgresStore final : public ModelStore {
   std::string where_;
   std::mutex mutex_;
   int schema_ = 0;
-  std::atomic<std::uint64_t> changes_{0};  ///< the token: own commits, notification batches, new listeners
+  std::atomic<std::uint64_t> changes_{
+      0};  ///< the token: own commits, notification batches, new listeners
   std::unique_ptr<CommitListener> listener_;  ///< after changes_, which its thread moves
 };
 
 }  // namespace
 
-std::unique_ptr<ModelStore> open_postgres_store(const std::string& connection, const StoreOptions& options) {
+std::unique_ptr<ModelStore> open_postgres_store(const std::string& connection,
+                                                const StoreOptions& options) {
   return std::make_unique<PostgresStore>(connection, options);
 }
 

@@ -65,7 +65,8 @@ class Stmt {
   [[nodiscard]] bool is_null(int col) const { return sqlite3_column_type(s_, col) == SQLITE_NULL; }
   [[nodiscard]] std::string text(int col) const {
     const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(s_, col));
-    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, col))) : std::string();
+    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, col)))
+             : std::string();
   }
 
  private:
@@ -77,8 +78,9 @@ class Stmt {
 class Db {
  public:
   Db(const std::filesystem::path& file, int busy_timeout_ms) : file_(file) {
-    const int rc = sqlite3_open_v2(file.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
-                                   nullptr);
+    const int rc =
+        sqlite3_open_v2(file.c_str(), &db_,
+                        SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
     if (rc != SQLITE_OK) {
       const std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
       sqlite3_close(db_);
@@ -97,7 +99,8 @@ class Db {
   [[nodiscard]] sqlite3* get() const { return db_; }
   [[nodiscard]] std::string where() const { return "sqlite:" + file_.string(); }
   [[noreturn]] void fail(int rc, const std::string& what) const {
-    throw StoreFailure(where() + ": " + what + ": " + sqlite3_errmsg(db_) + " (" + sqlite3_errstr(rc) + ")");
+    throw StoreFailure(where() + ": " + what + ": " + sqlite3_errmsg(db_) + " (" +
+                       sqlite3_errstr(rc) + ")");
   }
   void exec(const std::string& sql) {
     char* err = nullptr;
@@ -130,7 +133,8 @@ class Db {
 };
 
 Stmt::Stmt(Db& db, const std::string& sql) : db_(db) {
-  const int rc = sqlite3_prepare_v2(db.get(), sql.c_str(), static_cast<int>(sql.size()), &s_, nullptr);
+  const int rc =
+      sqlite3_prepare_v2(db.get(), sql.c_str(), static_cast<int>(sql.size()), &s_, nullptr);
   if (rc != SQLITE_OK) db.fail(rc, "prepare " + sql.substr(0, 60));
 }
 void Stmt::check(int rc) {
@@ -198,8 +202,8 @@ std::string sqlite_placeholder(int n, bool /*is_int*/) {
 // seen, a later delete never).
 void check_existing_file(Db& db) {
   sqlite3_file* f = nullptr;
-  if (sqlite3_file_control(db.get(), "main", SQLITE_FCNTL_FILE_POINTER, &f) != SQLITE_OK || f == nullptr ||
-      f->pMethods == nullptr) {
+  if (sqlite3_file_control(db.get(), "main", SQLITE_FCNTL_FILE_POINTER, &f) != SQLITE_OK ||
+      f == nullptr || f->pMethods == nullptr) {
     throw StoreOpenError(db.where() + ": cannot read the file header; the file was left unchanged");
   }
   sqlite3_int64 size = 0;
@@ -209,9 +213,11 @@ void check_existing_file(Db& db) {
   if (size == 0) return;  // an empty (or new) file is a new database
   std::array<char, 16> header{};
   // The 16-byte header string: "SQLite format 3" and a NUL.
-  if (size < 100 || f->pMethods->xRead(f, header.data(), static_cast<int>(header.size()), 0) != SQLITE_OK ||
+  if (size < 100 ||
+      f->pMethods->xRead(f, header.data(), static_cast<int>(header.size()), 0) != SQLITE_OK ||
       std::memcmp(header.data(), "SQLite format 3", header.size()) != 0) {
-    throw StoreOpenError(db.where() + ": not a SQLite database (bad file header); the file was left unchanged");
+    throw StoreOpenError(db.where() +
+                         ": not a SQLite database (bad file header); the file was left unchanged");
   }
 }
 
@@ -230,7 +236,8 @@ class SqliteStore final : public ModelStore {
     }
   }
 
-  api::Result<StoredKey, StoreError> put(const api::TaskModel& model, std::optional<int> expected_latest) override {
+  api::Result<StoredKey, StoreError> put(const api::TaskModel& model,
+                                         std::optional<int> expected_latest) override {
     api::validate(model);
     std::lock_guard lock(mutex_);
     ++own_writes_;
@@ -242,28 +249,36 @@ class SqliteStore final : public ModelStore {
       if (s.step()) last = static_cast<int>(s.integer(0));
     }
     const int latest = latest_version(model.id);
-    if (expected_latest && *expected_latest != latest) return detail::conflict(model.id, *expected_latest, latest);
+    if (expected_latest && *expected_latest != latest)
+      return detail::conflict(model.id, *expected_latest, latest);
     const int version = last + 1;
-    const auto now = std::chrono::floor<std::chrono::milliseconds>(std::chrono::system_clock::now());
+    const auto now =
+        std::chrono::floor<std::chrono::milliseconds>(std::chrono::system_clock::now());
     insert(model, version, detail::body_text(model, version), detail::to_us(now));
     hook("commit");
     txn.commit();
     return api::Result<StoredKey, StoreError>::ok({model.id, version, now});
   }
 
-  api::Result<api::TaskModel, StoreError> get(const std::string& id, std::optional<int> version) override {
+  api::Result<api::TaskModel, StoreError> get(const std::string& id,
+                                              std::optional<int> version) override {
     std::lock_guard lock(mutex_);
     const ResetAll reset(db_);
-    auto& s = version ? db_.cached("SELECT body, version FROM models WHERE id = ?1 AND version = ?2")
-                            .bind(1, id)
-                            .bind(2, static_cast<std::int64_t>(*version))
-                      : db_.cached("SELECT body, version FROM models WHERE id = ?1 ORDER BY version DESC LIMIT 1")
-                            .bind(1, id);
-    if (!s.step()) return api::Result<api::TaskModel, StoreError>::fail(detail::not_found(id, version));
+    auto& s =
+        version
+            ? db_.cached("SELECT body, version FROM models WHERE id = ?1 AND version = ?2")
+                  .bind(1, id)
+                  .bind(2, static_cast<std::int64_t>(*version))
+            : db_.cached(
+                     "SELECT body, version FROM models WHERE id = ?1 ORDER BY version DESC LIMIT 1")
+                  .bind(1, id);
+    if (!s.step())
+      return api::Result<api::TaskModel, StoreError>::fail(detail::not_found(id, version));
     const std::string body = s.text(0);
     const int v = static_cast<int>(s.integer(1));
     s.reset();
-    return api::Result<api::TaskModel, StoreError>::ok(detail::parse_body(body, db_.where(), id, v));
+    return api::Result<api::TaskModel, StoreError>::ok(
+        detail::parse_body(body, db_.where(), id, v));
   }
 
   std::vector<ModelSummary> list(const ModelFilter& filter) override {
@@ -274,8 +289,8 @@ class SqliteStore final : public ModelStore {
     for (std::size_t i = 0; i < q.params.size(); ++i) s.bind(static_cast<int>(i + 1), q.params[i]);
     std::vector<ModelSummary> out;
     while (s.step()) {
-      out.push_back({s.text(0), static_cast<int>(s.integer(1)), s.text(2), s.text(3), detail::from_us(s.integer(4)),
-                     static_cast<int>(s.integer(5))});
+      out.push_back({s.text(0), static_cast<int>(s.integer(1)), s.text(2), s.text(3),
+                     detail::from_us(s.integer(4)), static_cast<int>(s.integer(5))});
     }
     return out;
   }
@@ -369,9 +384,12 @@ class SqliteStore final : public ModelStore {
   }
 
   // The rows of one model version, inside the caller's transaction.
-  void insert(const api::TaskModel& m, int version, const std::string& body, std::int64_t created_us) {
-    db_.cached("INSERT INTO models (id, version, name, demonstration_id, created_at_us, n_actions, body) "
-               "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)")
+  void insert(const api::TaskModel& m, int version, const std::string& body,
+              std::int64_t created_us) {
+    db_.cached(
+           "INSERT INTO models (id, version, name, demonstration_id, created_at_us, n_actions, "
+           "body) "
+           "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)")
         .bind(1, m.id)
         .bind(2, static_cast<std::int64_t>(version))
         .bind(3, m.name)
@@ -383,8 +401,9 @@ class SqliteStore final : public ModelStore {
     hook("model");
     if (schema_ >= 2) insert_index(m, version);
     hook("index");
-    db_.cached("INSERT INTO model_heads (id, last_version) VALUES (?1, ?2) "
-               "ON CONFLICT (id) DO UPDATE SET last_version = MAX(last_version, excluded.last_version)")
+    db_.cached(
+           "INSERT INTO model_heads (id, last_version) VALUES (?1, ?2) "
+           "ON CONFLICT (id) DO UPDATE SET last_version = MAX(last_version, excluded.last_version)")
         .bind(1, m.id)
         .bind(2, static_cast<std::int64_t>(version))
         .run();
@@ -393,13 +412,15 @@ class SqliteStore final : public ModelStore {
   void insert_index(const api::TaskModel& m, int version) {
     const auto rows = detail::index_rows(m);
     for (const auto& a : rows.actions) {
-      auto& s = db_.cached("INSERT INTO model_actions (id, version, idx, action_symbol, hand, object_label) "
-                           "VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
-                    .bind(1, m.id)
-                    .bind(2, static_cast<std::int64_t>(version))
-                    .bind(3, static_cast<std::int64_t>(a.index))
-                    .bind(4, a.symbol)
-                    .bind(5, a.hand);
+      auto& s =
+          db_.cached(
+                 "INSERT INTO model_actions (id, version, idx, action_symbol, hand, object_label) "
+                 "VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
+              .bind(1, m.id)
+              .bind(2, static_cast<std::int64_t>(version))
+              .bind(3, static_cast<std::int64_t>(a.index))
+              .bind(4, a.symbol)
+              .bind(5, a.hand);
       if (a.object_label) {
         s.bind(6, *a.object_label);
       } else {
@@ -408,7 +429,8 @@ class SqliteStore final : public ModelStore {
       s.run();
     }
     for (const auto& d : rows.demonstrations) {
-      db_.cached("INSERT INTO model_demonstrations (id, version, demonstration_id) VALUES (?1, ?2, ?3)")
+      db_.cached(
+             "INSERT INTO model_demonstrations (id, version, demonstration_id) VALUES (?1, ?2, ?3)")
           .bind(1, m.id)
           .bind(2, static_cast<std::int64_t>(version))
           .bind(3, d)
@@ -423,10 +445,12 @@ class SqliteStore final : public ModelStore {
       std::string problems;
       while (s.step()) {
         const std::string line = s.text(0);
-        if (line != "ok" && problems.size() < 300) problems += (problems.empty() ? "" : "; ") + line;
+        if (line != "ok" && problems.size() < 300)
+          problems += (problems.empty() ? "" : "; ") + line;
       }
       if (!problems.empty()) {
-        throw StoreOpenError(db_.where() + ": the database is corrupt (" + problems + "); the file was left unchanged");
+        throw StoreOpenError(db_.where() + ": the database is corrupt (" + problems +
+                             "); the file was left unchanged");
       }
     } catch (const StoreOpenError&) {
       throw;
@@ -446,7 +470,8 @@ class SqliteStore final : public ModelStore {
       // once, without calling the busy handler, while another connection
       // holds the file (seen when three services open one new store at the
       // same moment): retried here for up to busy_timeout_ms.
-      const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.busy_timeout_ms);
+      const auto give_up =
+          std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.busy_timeout_ms);
       std::string mode;
       for (;;) {
         try {
@@ -455,11 +480,14 @@ class SqliteStore final : public ModelStore {
           s.reset();
           break;
         } catch (const StoreFailure&) {
-          if ((sqlite3_errcode(db_.get()) & 0xff) != SQLITE_BUSY || std::chrono::steady_clock::now() >= give_up) throw;
+          if ((sqlite3_errcode(db_.get()) & 0xff) != SQLITE_BUSY ||
+              std::chrono::steady_clock::now() >= give_up)
+            throw;
           std::this_thread::sleep_for(std::chrono::milliseconds(5));
         }
       }
-      if (mode != "wal") throw StoreOpenError(db_.where() + ": cannot switch to WAL mode (got '" + mode + "')");
+      if (mode != "wal")
+        throw StoreOpenError(db_.where() + ": cannot switch to WAL mode (got '" + mode + "')");
     }
     db_.exec("PRAGMA synchronous = NORMAL");
     db_.exec("PRAGMA foreign_keys = ON");
@@ -547,14 +575,18 @@ class SqliteStore final : public ModelStore {
       s.reset();
       if (mode != "normal") return;
     }
-    (void)change_token_from_pragma();  // a read transaction: the WAL and its index are open and mapped
+    (void)change_token_from_pragma();  // a read transaction: the WAL and its index are open and
+                                       // mapped
     sqlite3_file* file = nullptr;
-    if (sqlite3_file_control(db_.get(), "main", SQLITE_FCNTL_FILE_POINTER, &file) != SQLITE_OK || file == nullptr ||
-        file->pMethods == nullptr || file->pMethods->iVersion < 2 || file->pMethods->xShmMap == nullptr) {
+    if (sqlite3_file_control(db_.get(), "main", SQLITE_FCNTL_FILE_POINTER, &file) != SQLITE_OK ||
+        file == nullptr || file->pMethods == nullptr || file->pMethods->iVersion < 2 ||
+        file->pMethods->xShmMap == nullptr) {
       return;
     }
     void volatile* region = nullptr;
-    if (file->pMethods->xShmMap(file, 0, kWalIndexRegionBytes, 0, &region) != SQLITE_OK || region == nullptr) return;
+    if (file->pMethods->xShmMap(file, 0, kWalIndexRegionBytes, 0, &region) != SQLITE_OK ||
+        region == nullptr)
+      return;
     const auto* header = static_cast<const WalIndexHeader*>(const_cast<const void*>(region));
     wal_index_ = header;
     if (!wal_index_token()) wal_index_ = nullptr;  // not a header this code knows
@@ -568,7 +600,8 @@ class SqliteStore final : public ModelStore {
     for (int attempt = 0; attempt < 4; ++attempt) {
       std::array<std::uint32_t, 2 * kWords> copy{};
       // Acquire loads, copy 0 first: copy 1 is then at least as new.
-      for (std::size_t i = 0; i < copy.size(); ++i) copy[i] = __atomic_load_n(words + i, __ATOMIC_ACQUIRE);
+      for (std::size_t i = 0; i < copy.size(); ++i)
+        copy[i] = __atomic_load_n(words + i, __ATOMIC_ACQUIRE);
       if (std::memcmp(copy.data(), copy.data() + kWords, sizeof(WalIndexHeader)) != 0) continue;
       WalIndexHeader h{};
       std::memcpy(&h, copy.data(), sizeof h);
@@ -593,14 +626,16 @@ class SqliteStore final : public ModelStore {
   StoreOptions options_;
   Db db_;
   std::mutex mutex_;
-  std::uint64_t own_writes_ = 0;  ///< put/remove/import calls of this object (change_token without wal_index_)
+  std::uint64_t own_writes_ =
+      0;  ///< put/remove/import calls of this object (change_token without wal_index_)
   int schema_ = 0;
   const WalIndexHeader* wal_index_ = nullptr;  ///< set once in the constructor
 };
 
 }  // namespace
 
-std::unique_ptr<ModelStore> open_sqlite_store(const std::filesystem::path& file, const StoreOptions& options) {
+std::unique_ptr<ModelStore> open_sqlite_store(const std::filesystem::path& file,
+                                              const StoreOptions& options) {
   return std::make_unique<SqliteStore>(file, options);
 }
 

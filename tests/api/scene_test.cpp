@@ -3,7 +3,6 @@
 
 #include <gtest/gtest.h>
 
-
 #include <nlohmann/json.hpp>
 
 #include "json_mutations.hpp"
@@ -81,15 +80,24 @@ TEST(SceneCodecTest, ErrorsNameTheField) {
   EXPECT_EQ(with([](json& k) { k.erase("objects"); }), "scene.objects");
   EXPECT_EQ(with([](json& k) { k["objects"][1]["id"] = "cup"; }), "scene.objects[1].id");
   EXPECT_EQ(with([](json& k) { k["objects"][0]["id"] = "a b"; }), "scene.objects[0].id");
-  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"] = {0.0, 1.0}; }), "scene.objects[0].position");
-  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][1] = "x"; }), "scene.objects[0].position[1]");
-  EXPECT_EQ(with([](json& k) { k["objects"][1]["dimensions"][2] = -0.1; }), "scene.objects[1].dimensions");
+  EXPECT_EQ(with([](json& k) {
+              k["objects"][0]["position"] = {0.0, 1.0};
+            }),
+            "scene.objects[0].position");
+  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][1] = "x"; }),
+            "scene.objects[0].position[1]");
+  EXPECT_EQ(with([](json& k) { k["objects"][1]["dimensions"][2] = -0.1; }),
+            "scene.objects[1].dimensions");
   // Beyond the table frame's extent (api::kMaxSceneExtent_m); the limit itself is accepted.
-  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][0] = 1e308; }), "scene.objects[0].position[0]");
-  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][2] = -10.01; }), "scene.objects[0].position[2]");
-  EXPECT_EQ(with([](json& k) { k["objects"][1]["dimensions"][1] = 1e300; }), "scene.objects[1].dimensions[1]");
+  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][0] = 1e308; }),
+            "scene.objects[0].position[0]");
+  EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][2] = -10.01; }),
+            "scene.objects[0].position[2]");
+  EXPECT_EQ(with([](json& k) { k["objects"][1]["dimensions"][1] = 1e300; }),
+            "scene.objects[1].dimensions[1]");
   EXPECT_EQ(with([](json& k) { k["objects"][0]["position"][1] = -10.0; }), "(accepted)");
-  EXPECT_EQ(with([](json& k) { k["objects"][0]["hue_histogram"][4] = 2.0; }), "scene.objects[0].hue_histogram[4]");
+  EXPECT_EQ(with([](json& k) { k["objects"][0]["hue_histogram"][4] = 2.0; }),
+            "scene.objects[0].hue_histogram[4]");
   EXPECT_EQ(with([](json& k) { k["objects"][0]["colour"] = "red"; }), "scene.objects[0].colour");
   EXPECT_EQ(with([](json& k) { k["revision"] = -1; }), "scene.revision");
   EXPECT_EQ(with([](json& k) { k["objects"][0]["label"] = ""; }), "scene.objects[0].label");
@@ -107,7 +115,9 @@ TEST(SceneCodecTest, MutatedScenesAreReadOrRefusedByName) {
         if (j.is_discarded()) throw InputError("scene", input, "not JSON");
         (void)pbd::api::scene_from_json(j, "scene");
       },
-      [](const InputError& e, int trial) { EXPECT_EQ(e.field().rfind("scene", 0), 0u) << "trial " << trial << ": " << e.what(); });
+      [](const InputError& e, int trial) {
+        EXPECT_EQ(e.field().rfind("scene", 0), 0u) << "trial " << trial << ": " << e.what();
+      });
   EXPECT_GT(out.accepted, 50);
   EXPECT_GT(out.refused, 500);
 }
@@ -149,7 +159,8 @@ TEST(GeometryCodecTest, PoseAndRigRoundTrip) {
 
 TEST(GeometryCodecTest, BadRigsNameTheField) {
   pbd::api::PinholeCamera cam{280, 200, 300.0, 300.0, 139.5, 99.5};
-  const json good = pbd::api::to_json(pbd::api::StereoRig::rectified(cam, 0.12, Eigen::Isometry3d::Identity()));
+  const json good =
+      pbd::api::to_json(pbd::api::StereoRig::rectified(cam, 0.12, Eigen::Isometry3d::Identity()));
   auto field = [&](auto edit) {
     json k = good;
     edit(k);
@@ -163,9 +174,14 @@ TEST(GeometryCodecTest, BadRigsNameTheField) {
   EXPECT_EQ(field([](json&) {}), "(accepted)");
   EXPECT_EQ(field([](json& k) { k["left"]["fx"] = 0; }), "calibration.left.fx");
   EXPECT_EQ(field([](json& k) { k["right"]["width"] = -3; }), "calibration.right.width");
-  EXPECT_EQ(field([](json& k) { k["table_from_left"]["rotation_xyzw"] = {0, 0, 0, 2}; }),
+  EXPECT_EQ(field([](json& k) {
+              k["table_from_left"]["rotation_xyzw"] = {0, 0, 0, 2};
+            }),
             "calibration.table_from_left.rotation_xyzw");
-  EXPECT_EQ(field([](json& k) { k["left_from_right"]["translation"] = {0, 0, 0}; }), "calibration.left_from_right");
+  EXPECT_EQ(field([](json& k) {
+              k["left_from_right"]["translation"] = {0, 0, 0};
+            }),
+            "calibration.left_from_right");
   EXPECT_EQ(field([](json& k) { k.erase("left"); }), "calibration.left");
 }
 

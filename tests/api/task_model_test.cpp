@@ -9,11 +9,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "json_mutations.hpp"
+#include "json_schema.hpp"
 #include "pbd/api/error.hpp"
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/task_model.hpp"
-#include "json_mutations.hpp"
-#include "json_schema.hpp"
 
 namespace pbd::api {
 namespace {
@@ -128,8 +128,12 @@ TEST(TaskModelTest, UtcTimes) {
   const auto t = parse_utc("2024-05-01T12:00:00.250Z", "t");
   EXPECT_EQ(format_utc(t), "2024-05-01T12:00:00.250Z");
   EXPECT_EQ(parse_utc("2024-05-01T14:00:00.250+02:00", "t"), t);
-  EXPECT_EQ(std::chrono::duration_cast<std::chrono::seconds>(parse_utc("1970-01-01T00:01:00Z", "t").time_since_epoch()).count(), 60);
-  EXPECT_EQ(error_field([] { (void)parse_utc("yesterday", "provenance.recorded_at"); }), "provenance.recorded_at");
+  EXPECT_EQ(std::chrono::duration_cast<std::chrono::seconds>(
+                parse_utc("1970-01-01T00:01:00Z", "t").time_since_epoch())
+                .count(),
+            60);
+  EXPECT_EQ(error_field([] { (void)parse_utc("yesterday", "provenance.recorded_at"); }),
+            "provenance.recorded_at");
   EXPECT_THROW((void)parse_utc("2024-05-01T12:00:00", "t"), InputError);
   EXPECT_THROW((void)parse_utc("2024-13-01T12:00:00Z", "t"), InputError);
 }
@@ -167,37 +171,54 @@ TEST(TaskModelJsonTest, ErrorsNameTheJsonPath) {
   };
   EXPECT_EQ(field_of([](json& j) { j["actions"][1]["action_symbol"]["value"] = "juggle"; }),
             "actions[1].action_symbol.value");
-  EXPECT_EQ(field_of([](json& j) { j["actions"][0]["hand"]["value"] = "third"; }), "actions[0].hand.value");
-  EXPECT_EQ(field_of([](json& j) { j["actions"][0]["position"]["value"] = {1, 2}; }), "actions[0].position.value");
+  EXPECT_EQ(field_of([](json& j) { j["actions"][0]["hand"]["value"] = "third"; }),
+            "actions[0].hand.value");
+  EXPECT_EQ(field_of([](json& j) {
+              j["actions"][0]["position"]["value"] = {1, 2};
+            }),
+            "actions[0].position.value");
   EXPECT_EQ(field_of([](json& j) { j["actions"][0]["position"]["value"][2] = "x"; }),
             "actions[0].position.value[2]");
   EXPECT_EQ(field_of([](json& j) { j["actions"][0]["time_stamp"].erase("value"); }),
             "actions[0].time_stamp.value");
-  EXPECT_EQ(field_of([](json& j) { j["actions"][0]["hand"]["priority"] = 42; }), "actions[0].hand.priority");
+  EXPECT_EQ(field_of([](json& j) { j["actions"][0]["hand"]["priority"] = 42; }),
+            "actions[0].hand.priority");
   EXPECT_EQ(field_of([](json& j) { j["actions"][0]["object_model"]["value"] = "teapot"; }),
             "actions[0].object_model.value");
-  EXPECT_EQ(field_of([](json& j) { j["actions"][0]["robot_grasp"] = "claw"; }), "actions[0].robot_grasp");
+  EXPECT_EQ(field_of([](json& j) { j["actions"][0]["robot_grasp"] = "claw"; }),
+            "actions[0].robot_grasp");
   EXPECT_EQ(field_of([](json& j) { j["actions"][0]["colour"] = "red"; }), "actions[0].colour");
   EXPECT_EQ(field_of([](json& j) { j["actions"][1]["time_stamp"]["value"]["stop_s"] = 2.0; }),
             "actions[1].time_stamp.value.stop_s");
-  EXPECT_EQ(field_of([](json& j) { j["actions"][1]["time_stamp"]["value"] = {{"start_s", 0.5}, {"stop_s", 0.6}}; }),
+  EXPECT_EQ(field_of([](json& j) {
+              j["actions"][1]["time_stamp"]["value"] = {{"start_s", 0.5}, {"stop_s", 0.6}};
+            }),
             "actions[1].time_stamp.value.start_s");
-  EXPECT_EQ(field_of([](json& j) { j["objects"][1]["hue_histogram"] = json::array({1, 2}); }),
+  EXPECT_EQ(field_of([](json& j) {
+              j["objects"][1]["hue_histogram"] = json::array({1, 2});
+            }),
             "objects[1].hue_histogram");
   EXPECT_EQ(field_of([](json& j) { j["objects"][1]["id"] = "plate"; }), "objects[1].id");
-  EXPECT_EQ(field_of([](json& j) { j["objects"][0]["cch"]["counts"] = json::array({1}); }), "objects[0].cch.counts");
+  EXPECT_EQ(field_of([](json& j) { j["objects"][0]["cch"]["counts"] = json::array({1}); }),
+            "objects[0].cch.counts");
   EXPECT_EQ(field_of([](json& j) { j["objects"][0].erase("label"); }), "objects[0].label");
-  EXPECT_EQ(field_of([](json& j) { j["steps"][0]["relation"]["kind"] = "above"; }), "steps[0].relation.kind");
-  EXPECT_EQ(field_of([](json& j) { j["steps"][0]["relation"]["kind"] = "behind"; }), "steps[0].relation.reference");
+  EXPECT_EQ(field_of([](json& j) { j["steps"][0]["relation"]["kind"] = "above"; }),
+            "steps[0].relation.kind");
+  EXPECT_EQ(field_of([](json& j) { j["steps"][0]["relation"]["kind"] = "behind"; }),
+            "steps[0].relation.reference");
   EXPECT_EQ(field_of([](json& j) { j["steps"][0]["actions"][1] = 7; }), "steps[0].actions[1]");
   EXPECT_EQ(field_of([](json& j) { j["attention_points"][0]["action_index"] = 2; }),
             "attention_points[0].action_index");
-  EXPECT_EQ(field_of([](json& j) { j["attention_points"][0]["hand"] = "both"; }), "attention_points[0].hand");
+  EXPECT_EQ(field_of([](json& j) { j["attention_points"][0]["hand"] = "both"; }),
+            "attention_points[0].hand");
   EXPECT_EQ(field_of([](json& j) { j["reference_object"] = "table"; }), "reference_object");
-  EXPECT_EQ(field_of([](json& j) { j["provenance"]["recorded_at"] = "noon"; }), "provenance.recorded_at");
-  EXPECT_EQ(field_of([](json& j) { j["provenance"]["demonstration_id"] = ""; }), "provenance.demonstration_id");
+  EXPECT_EQ(field_of([](json& j) { j["provenance"]["recorded_at"] = "noon"; }),
+            "provenance.recorded_at");
+  EXPECT_EQ(field_of([](json& j) { j["provenance"]["demonstration_id"] = ""; }),
+            "provenance.demonstration_id");
   EXPECT_EQ(field_of([](json& j) { j["id"] = "has space"; }), "id");
-  EXPECT_EQ(field_of([](json& j) { j["schema_version"] = kTaskModelSchemaVersion + 1; }), "schema_version");
+  EXPECT_EQ(field_of([](json& j) { j["schema_version"] = kTaskModelSchemaVersion + 1; }),
+            "schema_version");
   EXPECT_EQ(field_of([](json& j) { j["schema_version"] = "1"; }), "schema_version");
   EXPECT_EQ(field_of([](json& j) { j.erase("actions"); }), "actions");
   EXPECT_EQ(field_of([](json& j) { j["behaviour"]["sub_skills"][0]["kind"] = "wiggle"; }),
@@ -225,7 +246,10 @@ TEST(TaskModelJsonTest, PartsRoundTrip) {
   EXPECT_EQ(to_json(object_model_from_json(to_json(m.objects[0]))), to_json(m.objects[0]));
   EXPECT_EQ(to_json(hand_action_from_json(to_json(m.actions[1]))), to_json(m.actions[1]));
   EXPECT_EQ(to_json(behaviour_model_from_json(to_json(*m.behaviour))), to_json(*m.behaviour));
-  EXPECT_EQ(error_field([] { (void)hand_action_from_json(json{{"hand", 1}}, "x"); }), "x.time_stamp");
+  EXPECT_EQ(error_field([] {
+              (void)hand_action_from_json(json{{"hand", 1}}, "x");
+            }),
+            "x.time_stamp");
 }
 
 TEST(TaskModelJsonTest, MinimalModel) {
@@ -256,11 +280,15 @@ TEST(TaskModelSchemaTest, RejectsWhatTheReaderRejects) {
   const std::vector<std::function<void(json&)>> edits = {
       [](json& j) { j["actions"][1]["action_symbol"]["value"] = "juggle"; },
       [](json& j) { j["actions"][0]["hand"]["value"] = "third"; },
-      [](json& j) { j["actions"][0]["position"]["value"] = {1, 2}; },
+      [](json& j) {
+        j["actions"][0]["position"]["value"] = {1, 2};
+      },
       [](json& j) { j["actions"][0]["hand"]["priority"] = 42; },
       [](json& j) { j["actions"][0]["colour"] = "red"; },
       [](json& j) { j["actions"][0]["robot_grasp"] = "claw"; },
-      [](json& j) { j["objects"][1]["hue_histogram"] = json::array({1, 2}); },
+      [](json& j) {
+        j["objects"][1]["hue_histogram"] = json::array({1, 2});
+      },
       [](json& j) { j["objects"][0].erase("label"); },
       [](json& j) { j["steps"][0]["relation"]["kind"] = "above"; },
       [](json& j) { j["attention_points"][0]["hand"] = "both"; },
@@ -290,7 +318,9 @@ TEST(TaskModelJsonTest, MutatedDocumentsAreReadOrRefusedByName) {
         const json written = to_json(task_model_from_json_text(input));
         EXPECT_EQ(to_json(task_model_from_json(written)), written) << input;
       },
-      [](const InputError& e, int trial) { EXPECT_FALSE(e.field().empty()) << "trial " << trial << ": " << e.what(); });
+      [](const InputError& e, int trial) {
+        EXPECT_FALSE(e.field().empty()) << "trial " << trial << ": " << e.what();
+      });
   // Both outcomes occur: the mutations reach the reader's checks, and some are harmless.
   EXPECT_GT(out.accepted, 100);
   EXPECT_GT(out.refused, 1000);

@@ -42,7 +42,9 @@ struct Data {
       const auto scene = sim::sample_scene(cat, seed, so);
       const auto& o = scene.objects[seed % scene.objects.size()];
       const auto& t = cat.objects[o.model];
-      const Eigen::Vector3d ap = o.pose.translation() + Eigen::Vector3d(0, std::min(t.footprint_radius(), 0.05) + 0.02, 0.5 * t.bounds().max().z());
+      const Eigen::Vector3d ap =
+          o.pose.translation() + Eigen::Vector3d(0, std::min(t.footprint_radius(), 0.05) + 0.02,
+                                                 0.5 * t.bounds().max().z());
       frames.push_back({renderer.render(scene, seed), ap});
     }
     const auto lib = perception_service::render_object_library(rig, cat);
@@ -99,10 +101,16 @@ int main(int argc, char** argv) {
   pbd::bench::RatioReporter rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
   benchmark::Shutdown();
-  const double base = rec.time("BM_DepthAndTable/real_time"), ap = rec.time("BM_AttentionAnalysis/real_time"),
+  const double base = rec.time("BM_DepthAndTable/real_time"),
+               ap = rec.time("BM_AttentionAnalysis/real_time"),
                scene = rec.time("BM_SceneUpdate/real_time");
   std::printf("\n280x200, 8 held-out frames (seeds 9800-9807):\n");
-  if (base > 0 && ap > 0) std::printf("  attention-point analysis %.1f ms = %.2f x depth + table removal alone (%.1f ms)\n", ap, ap / base, base);
-  if (base > 0 && scene > 0) std::printf("  scene-tracker update %.1f ms = %.2f x depth + table removal alone\n", scene, scene / base);
+  if (base > 0 && ap > 0)
+    std::printf(
+        "  attention-point analysis %.1f ms = %.2f x depth + table removal alone (%.1f ms)\n", ap,
+        ap / base, base);
+  if (base > 0 && scene > 0)
+    std::printf("  scene-tracker update %.1f ms = %.2f x depth + table removal alone\n", scene,
+                scene / base);
   return 0;
 }

@@ -29,7 +29,8 @@ struct Data {
     frame = renderer.render(sim::sample_scene(cat, 1200), 1200);
     const api::ImageGray8 none;
     palette = perception::kmeans_palette({&frame.left}, {&none}, 10, 1);
-    model = perception::region_cch(frame.left, perception::label_mask(frame.ids, sim::kFirstObjectId), palette);
+    model = perception::region_cch(frame.left,
+                                   perception::label_mask(frame.ids, sim::kFirstObjectId), palette);
   }
 };
 
@@ -81,11 +82,16 @@ int main(int argc, char** argv) {
   scanner.votes(d.model, a);
   scanner.votes_naive(d.model, b);
   double diff = 0;
-  for (std::size_t i = 0; i < a.votes.size(); ++i) diff = std::max(diff, std::abs(a.votes[i] - b.votes[i]));
-  std::printf("\nCCH vote matrix, 280x200, 10 colours, d_max 10, window 24x24 step 4 (%dx%d cells):\n", a.cols, a.rows);
+  for (std::size_t i = 0; i < a.votes.size(); ++i)
+    diff = std::max(diff, std::abs(a.votes[i] - b.votes[i]));
+  std::printf(
+      "\nCCH vote matrix, 280x200, 10 colours, d_max 10, window 24x24 step 4 (%dx%d cells):\n",
+      a.cols, a.rows);
   if (ours > 0 && base > 0) {
-    std::printf("  incremental (set_image + votes) %.2f ms, naive per-window %.1f ms: ratio %.4f (goal <= 0.02); max |vote difference| %.1e\n",
-                ours, base, ours / base, diff);
+    std::printf(
+        "  incremental (set_image + votes) %.2f ms, naive per-window %.1f ms: ratio %.4f (goal <= "
+        "0.02); max |vote difference| %.1e\n",
+        ours, base, ours / base, diff);
   }
   return 0;
 }

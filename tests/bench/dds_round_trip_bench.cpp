@@ -175,8 +175,9 @@ int main(int argc, char** argv) {
   const double pbd_us = g_pbd_total_s / static_cast<double>(g_pbd_calls) * 1e6;
   std::printf("\nround trip (mean, closed loop, two processes on loopback):\n");
   std::printf("  pbd Requester::call -> Replier:  %.1f us\n", pbd_us);
-  std::printf("  ddsperf ping/pong round trip:    %.1f us  (2 x its one-way figure; cycle %.1f us)\n",
-              baseline.rtt_us, baseline.cycle_us);
+  std::printf(
+      "  ddsperf ping/pong round trip:    %.1f us  (2 x its one-way figure; cycle %.1f us)\n",
+      baseline.rtt_us, baseline.cycle_us);
   std::printf("ratio pbd/ddsperf: %.2f (goal <= 1.2)\n", pbd_us / baseline.rtt_us);
   return 0;
 }

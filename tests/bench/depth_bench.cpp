@@ -23,8 +23,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "pbd/perception/scene/cloud.hpp"
-#include "pbd/perception/stereo/depth.hpp"
 #include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/perception/stereo/depth.hpp"
 #include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "ratio_reporter.hpp"
 
@@ -45,7 +45,8 @@ const Data& data(int w, int h) {
   d.rig = sim::head_stereo_rig(w, h);
   const auto cat = api::load_object_catalog(api::default_object_catalog_path());
   const sim::StereoRenderer r(d.rig, cat);
-  for (std::uint64_t seed = 1000; seed < 1008; ++seed) d.frames.push_back(r.render(sim::sample_scene(cat, seed), seed));
+  for (std::uint64_t seed = 1000; seed < 1008; ++seed)
+    d.frames.push_back(r.render(sim::sample_scene(cat, seed), seed));
   return cache.emplace(w, std::move(d)).first->second;
 }
 
@@ -54,9 +55,12 @@ int baseline_disparities(const api::StereoRig& rig) {
 }
 
 /// The baseline's work on one frame: grey conversion and StereoSGBM::compute.
-void baseline_frame(cv::StereoSGBM& sgbm, const sim::StereoFrame& f, cv::Mat& gl, cv::Mat& gr, cv::Mat& disp) {
-  const cv::Mat l(f.left.height, f.left.width, CV_8UC3, const_cast<std::uint8_t*>(f.left.data.data()));
-  const cv::Mat r(f.right.height, f.right.width, CV_8UC3, const_cast<std::uint8_t*>(f.right.data.data()));
+void baseline_frame(cv::StereoSGBM& sgbm, const sim::StereoFrame& f, cv::Mat& gl, cv::Mat& gr,
+                    cv::Mat& disp) {
+  const cv::Mat l(f.left.height, f.left.width, CV_8UC3,
+                  const_cast<std::uint8_t*>(f.left.data.data()));
+  const cv::Mat r(f.right.height, f.right.width, CV_8UC3,
+                  const_cast<std::uint8_t*>(f.right.data.data()));
   cv::cvtColor(l, gl, cv::COLOR_RGB2GRAY);
   cv::cvtColor(r, gr, cv::COLOR_RGB2GRAY);
   sgbm.compute(gl, gr, disp);
@@ -115,7 +119,8 @@ void BM_DepthPipeline(benchmark::State& state) {
     perception::depth_to_cloud(out.depth, f.left, d.rig, cloud);
     benchmark::DoNotOptimize(cloud.valid_count());
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 void BM_OpenCvDefaultSgbm(benchmark::State& state) {
@@ -128,12 +133,26 @@ void BM_OpenCvDefaultSgbm(benchmark::State& state) {
     baseline_frame(*sgbm, d.frames[i++ % d.frames.size()], gl, gr, disp);
     benchmark::DoNotOptimize(disp.data);
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
-BENCHMARK(BM_Paired)->Args({280, 200})->Args({640, 480})->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
-BENCHMARK(BM_DepthPipeline)->Args({280, 200})->Args({640, 480})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_OpenCvDefaultSgbm)->Args({280, 200})->Args({640, 480})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Paired)
+    ->Args({280, 200})
+    ->Args({640, 480})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
+BENCHMARK(BM_DepthPipeline)
+    ->Args({280, 200})
+    ->Args({640, 480})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_OpenCvDefaultSgbm)
+    ->Args({280, 200})
+    ->Args({640, 480})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 perception::DepthScore accuracy(int w, int h, perception::Matcher m) {
   const Data& d = data(w, h);
@@ -141,7 +160,8 @@ perception::DepthScore accuracy(int w, int h, perception::Matcher m) {
   o.matcher = m;  // the pipeline's default options otherwise
   perception::StereoDepth sd(d.rig, o);
   perception::DepthScore s;
-  for (const auto& f : d.frames) s += perception::score_depth(sd.compute(f.left, f.right), f.depth, d.rig, 0.51, 1.01);
+  for (const auto& f : d.frames)
+    s += perception::score_depth(sd.compute(f.left, f.right), f.depth, d.rig, 0.51, 1.01);
   return s;
 }
 
@@ -152,8 +172,10 @@ int main(int argc, char** argv) {
   pbd::bench::RatioReporter rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
   benchmark::Shutdown();
-  std::printf("\ndepth pipeline vs OpenCV StereoSGBM defaults (8 held-out scenes, seeds 1000-1007; OpenCV threads: %d):\n",
-              cv::getNumThreads());
+  std::printf(
+      "\ndepth pipeline vs OpenCV StereoSGBM defaults (8 held-out scenes, seeds 1000-1007; OpenCV "
+      "threads: %d):\n",
+      cv::getNumThreads());
   for (const auto& [w, h] : {std::pair{280, 200}, std::pair{640, 480}}) {
     char ours_name[64], base_name[64];  // (snprintf: GCC 12 warns falsely on std::string + here)
     std::snprintf(ours_name, sizeof ours_name, "BM_DepthPipeline/%d/%d/real_time", w, h);
@@ -164,17 +186,24 @@ int main(int argc, char** argv) {
     std::printf("  %dx%d:", w, h);
     if (it != paired.end()) {
       const Paired& p = it->second;
-      std::printf(" paired: pipeline %.2f ms (%.0f frames/s%s), OpenCV default %.2f ms: ratio %.2f (goal <= 0.5)\n", p.ours_ms,
-                  1000 / p.ours_ms, w == 280 ? ", goal >= 60" : "", p.base_ms, p.ours_ms / p.base_ms);
+      std::printf(
+          " paired: pipeline %.2f ms (%.0f frames/s%s), OpenCV default %.2f ms: ratio %.2f (goal "
+          "<= 0.5)\n",
+          p.ours_ms, 1000 / p.ours_ms, w == 280 ? ", goal >= 60" : "", p.base_ms,
+          p.ours_ms / p.base_ms);
     }
     if (ours > 0 && base > 0) {
-      std::printf("           separate runs: pipeline %.2f ms, OpenCV default %.2f ms: ratio %.2f\n", ours, base, ours / base);
+      std::printf(
+          "           separate runs: pipeline %.2f ms, OpenCV default %.2f ms: ratio %.2f\n", ours,
+          base, ours / base);
     }
     const auto a = accuracy(w, h, pbd::perception::DepthOptions{}.matcher);
     const auto b = accuracy(w, h, pbd::perception::Matcher::kOpenCvDefault);
-    std::printf("           bad pixels > 2 px %.2f %% vs %.2f %%, mean |depth error| %.2f vs %.2f mm, density %.1f %% vs %.1f %%\n",
-                100 * a.bad_rate(), 100 * b.bad_rate(), a.mean_abs_error_mm(), b.mean_abs_error_mm(), 100 * a.density(),
-                100 * b.density());
+    std::printf(
+        "           bad pixels > 2 px %.2f %% vs %.2f %%, mean |depth error| %.2f vs %.2f mm, "
+        "density %.1f %% vs %.1f %%\n",
+        100 * a.bad_rate(), 100 * b.bad_rate(), a.mean_abs_error_mm(), b.mean_abs_error_mm(),
+        100 * a.density(), 100 * b.density());
   }
   return 0;
 }

@@ -91,7 +91,9 @@ struct World {
   dds::Participant writer_side{domain()};
   dds::Participant reader_side{domain()};
   Sink sink{reader_side};
-  devices::Player player{writer_side, 4, std::make_shared<spdlog::logger>("bench", std::make_shared<spdlog::sinks::null_sink_mt>())};
+  devices::Player player{
+      writer_side, 4,
+      std::make_shared<spdlog::logger>("bench", std::make_shared<spdlog::sinks::null_sink_mt>())};
   bundle::BundleReader bundle{g_bundle};
 };
 
@@ -106,12 +108,15 @@ void wait_for(const std::atomic<std::uint64_t>& v, std::uint64_t at_least) {
 
 std::size_t bundle_samples(const bundle::BundleReader& b) {
   const auto& m = b.manifest();
-  return m.glove_samples[0] + m.glove_samples[1] + m.tracker_samples[0] + m.tracker_samples[1] + m.frames;
+  return m.glove_samples[0] + m.glove_samples[1] + m.tracker_samples[0] + m.tracker_samples[1] +
+         m.frames;
 }
 
 void set_counters(benchmark::State& state, std::size_t samples, std::size_t frames) {
-  state.counters["samples/s"] = benchmark::Counter(static_cast<double>(samples), benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["samples/s"] = benchmark::Counter(static_cast<double>(samples),
+                                                   benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames),
+                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
 
 // The player: open the bundle, merge, decode each PNG, write; the sink takes it all.
@@ -123,7 +128,8 @@ void BM_PlayerRate0(benchmark::State& state) {
   for (auto _ : state) {
     const std::uint64_t target = w.sink.samples.load() + n;
     const std::uint64_t ends = w.sink.ends.load() + 1;
-    devices::Playback p{"bench-" + std::to_string(k++), g_bundle, 0.0, devices::open_source(g_bundle)};
+    devices::Playback p{"bench-" + std::to_string(k++), g_bundle, 0.0,
+                        devices::open_source(g_bundle)};
     if (w.player.enqueue(std::move(p)) < 0) state.SkipWithError("queue full");
     wait_for(w.sink.samples, target);
     wait_for(w.sink.ends, ends);
@@ -159,12 +165,14 @@ void BM_RawWritesFromMemory(benchmark::State& state) {
     for (const auto& it : order) {
       switch (it.kind) {
         case bundle::PlaybackKind::kGlove:
-          common::to_msg(b.streams().glove[static_cast<std::size_t>(it.hand)][it.index], it.hand, g);
+          common::to_msg(b.streams().glove[static_cast<std::size_t>(it.hand)][it.index], it.hand,
+                         g);
           common::fill_header(g.header, session, seq++, it.stamp_s);
           gw.write(g);
           break;
         case bundle::PlaybackKind::kTracker:
-          common::to_msg((*b.streams().tracker)[static_cast<std::size_t>(it.hand)][it.index], it.hand, t);
+          common::to_msg((*b.streams().tracker)[static_cast<std::size_t>(it.hand)][it.index],
+                         it.hand, t);
           common::fill_header(t.header, session, seq++, it.stamp_s);
           tw.write(t);
           break;
@@ -175,8 +183,10 @@ void BM_RawWritesFromMemory(benchmark::State& state) {
           s.width = static_cast<std::uint32_t>(l.width);
           s.height = static_cast<std::uint32_t>(l.height);
           s.encoding = enc;
-          s.left = {static_cast<std::uint32_t>(l.data.size()), static_cast<std::uint32_t>(l.data.size()), l.data.data(), false};
-          s.right = {static_cast<std::uint32_t>(r.data.size()), static_cast<std::uint32_t>(r.data.size()), r.data.data(), false};
+          s.left = {static_cast<std::uint32_t>(l.data.size()),
+                    static_cast<std::uint32_t>(l.data.size()), l.data.data(), false};
+          s.right = {static_cast<std::uint32_t>(r.data.size()),
+                     static_cast<std::uint32_t>(r.data.size()), r.data.data(), false};
           sw.write(s);
           break;
         }
@@ -200,7 +210,8 @@ void BM_DecodeFrames(benchmark::State& state) {
 
 // What the gateway runs on an upload: validate_bundle() (headers only) and with full decoding.
 void BM_ValidateBundle(benchmark::State& state) {
-  for (auto _ : state) benchmark::DoNotOptimize(bundle::validate_bundle(g_bundle, state.range(0) != 0).frames);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(bundle::validate_bundle(g_bundle, state.range(0) != 0).frames);
 }
 
 BENCHMARK(BM_ValidateBundle)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
@@ -222,14 +233,20 @@ int main(int argc, char** argv) {
   const double n = static_cast<double>(bundle_samples(w.bundle));
   const double frames = static_cast<double>(w.bundle.frame_count());
   if (player > 0 && raw > 0) {
-    std::printf("\n%s: %.0f samples (%.0f stereo pairs of %dx%d) per playback\n", g_bundle.c_str(), n, frames,
-                w.bundle.manifest().devices.image_width, w.bundle.manifest().devices.image_height);
-    std::printf("player, rate 0, reader attached: %.1f ms per playback = %.0f samples/s, %.0f pairs/s\n", player,
-                n / player * 1e3, frames / player * 1e3);
-    std::printf("plain DDS writes from memory:    %.1f ms per playback = %.0f samples/s, %.0f pairs/s\n", raw,
-                n / raw * 1e3, frames / raw * 1e3);
-    std::printf("ratio player/plain writes (time): %.2f; real time of the recording: %.1f s (%.0fx faster)\n",
-                player / raw, w.bundle.manifest().duration_s, w.bundle.manifest().duration_s * 1e3 / player);
+    std::printf("\n%s: %.0f samples (%.0f stereo pairs of %dx%d) per playback\n", g_bundle.c_str(),
+                n, frames, w.bundle.manifest().devices.image_width,
+                w.bundle.manifest().devices.image_height);
+    std::printf(
+        "player, rate 0, reader attached: %.1f ms per playback = %.0f samples/s, %.0f pairs/s\n",
+        player, n / player * 1e3, frames / player * 1e3);
+    std::printf(
+        "plain DDS writes from memory:    %.1f ms per playback = %.0f samples/s, %.0f pairs/s\n",
+        raw, n / raw * 1e3, frames / raw * 1e3);
+    std::printf(
+        "ratio player/plain writes (time): %.2f; real time of the recording: %.1f s (%.0fx "
+        "faster)\n",
+        player / raw, w.bundle.manifest().duration_s,
+        w.bundle.manifest().duration_s * 1e3 / player);
   }
   benchmark::Shutdown();
   return 0;

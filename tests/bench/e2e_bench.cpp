@@ -36,7 +36,8 @@ namespace {
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 const std::string kToken = "e2e-bench-token-0123456789abcdef";
-const std::vector<std::string> kServices = {"perception", "learning", "motion", "devices", "gateway"};
+const std::vector<std::string> kServices = {"perception", "learning", "motion", "devices",
+                                            "gateway"};
 
 struct World {
   fs::path dir;
@@ -54,11 +55,13 @@ struct World {
     std::mt19937_64 rng(903);
     const auto subject = pbd::sim::make_glove_subjects(4, 901)[0];
     pbd::sim::GloveSimulator simulator(902);
-    const auto rec = pbd::sim::perform(simulator, subject, pbd::sim::repeated(pbd::sim::pour_script(rng), 8));
+    const auto rec =
+        pbd::sim::perform(simulator, subject, pbd::sim::repeated(pbd::sim::pour_script(rng), 8));
     pbd::sim::DemonstrationRenderOptions options;
     options.fps = 3;
     bundle = dir / "pour-x8";
-    const auto manifest = pbd::sim::write_demonstration_bundle(bundle, rec, "pour x8, seed 901", "pour", options);
+    const auto manifest =
+        pbd::sim::write_demonstration_bundle(bundle, rec, "pour x8, seed 901", "pour", options);
     duration_s = manifest.duration_s;
     frames = manifest.frames;
     tar = dir / "pour-x8.tar";
@@ -74,14 +77,18 @@ struct World {
     };
     for (const auto& s : kServices) {
       procs.emplace(s, std::make_unique<pbd::test::Process>(
-                           s, std::vector<std::string>{std::string(PBD_BIN_DIR) + "/pbd-" + s}, env, dir / "logs"));
+                           s, std::vector<std::string>{std::string(PBD_BIN_DIR) + "/pbd-" + s}, env,
+                           dir / "logs"));
     }
     httplib::Client cli("127.0.0.1", port);
-    const bool up = pbd::test::eventually([&] {
-      auto r = cli.Get("/v1/health");
-      return r && r->status == 200 && nlohmann::json::parse(r->body).at("status") == "ok";
-    }, 60s);
-    if (!up) throw std::runtime_error("the services did not come up; logs in " + (dir / "logs").string());
+    const bool up = pbd::test::eventually(
+        [&] {
+          auto r = cli.Get("/v1/health");
+          return r && r->status == 200 && nlohmann::json::parse(r->body).at("status") == "ok";
+        },
+        60s);
+    if (!up)
+      throw std::runtime_error("the services did not come up; logs in " + (dir / "logs").string());
   }
   ~World() {
     for (auto& [n, p] : procs) p->signal(SIGTERM);
@@ -106,7 +113,8 @@ void BM_UploadToStoredModel(benchmark::State& state) {
   for (auto _ : state) {
     const auto res = cli.Post("/v1/demonstrations?rate=0", auth, body, "application/x-tar");
     if (!res || res->status != 202) {
-      state.SkipWithError(("upload failed: " + (res ? res->body : std::string("no answer"))).c_str());
+      state.SkipWithError(
+          ("upload failed: " + (res ? res->body : std::string("no answer"))).c_str());
       return;
     }
     const std::string id = nlohmann::json::parse(res->body).at("id");
@@ -118,7 +126,8 @@ void BM_UploadToStoredModel(benchmark::State& state) {
     }
     const auto job = cli.Get("/v1/jobs/" + id, auth);
     if (st == "failed" || !job) {
-      state.SkipWithError(("the job failed: " + (job ? job->body : std::string("no answer"))).c_str());
+      state.SkipWithError(
+          ("the job failed: " + (job ? job->body : std::string("no answer"))).c_str());
       return;
     }
     // Every attention point had its frames (none overwritten in the ring
@@ -161,10 +170,12 @@ int main(int argc, char** argv) {
   const double floor = reporter.time("BM_ReadBundleInProcess/iterations:3/real_time");
   if (pipeline > 0 && floor > 0) {
     const World& w = world();
-    std::printf("\n%.1f s two-hand demonstration (%zu stereo pairs, %.1f MB tar): upload to stored model %.2f s "
-                "(goal <= 5 s: %s); reading it in-process %.2f s; ratio %.2f\n",
-                w.duration_s, w.frames, static_cast<double>(fs::file_size(w.tar)) / 1e6, pipeline / 1e3,
-                pipeline <= 5000 ? "met" : "not met", floor / 1e3, pipeline / floor);
+    std::printf(
+        "\n%.1f s two-hand demonstration (%zu stereo pairs, %.1f MB tar): upload to stored model "
+        "%.2f s "
+        "(goal <= 5 s: %s); reading it in-process %.2f s; ratio %.2f\n",
+        w.duration_s, w.frames, static_cast<double>(fs::file_size(w.tar)) / 1e6, pipeline / 1e3,
+        pipeline <= 5000 ? "met" : "not met", floor / 1e3, pipeline / floor);
   }
   benchmark::Shutdown();
   return 0;

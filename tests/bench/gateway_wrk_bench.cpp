@@ -26,6 +26,7 @@
 #include <httplib.h>
 #include <signal.h>
 
+#include <unistd.h>
 #include <algorithm>
 #include <array>
 #include <csignal>
@@ -34,9 +35,8 @@
 #include <fstream>
 #include <iostream>
 #include <iterator>
-#include <sstream>
-#include <unistd.h>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -50,18 +50,21 @@ namespace {
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-constexpr int kThreads = 16;          // gateway.threads default
-constexpr int kKeepAliveMax = 100;    // the gateway's keep-alive request count
+constexpr int kThreads = 16;        // gateway.threads default
+constexpr int kKeepAliveMax = 100;  // the gateway's keep-alive request count
 const std::string kToken = "bench-token-0123456789abcdef";
 
 /// CPU time (user + system) of process `pid`, s; of this process for 0.
 double cpu_seconds(pid_t pid) {
-  std::ifstream in(pid == 0 ? std::string("/proc/self/stat") : "/proc/" + std::to_string(pid) + "/stat");
+  std::ifstream in(pid == 0 ? std::string("/proc/self/stat")
+                            : "/proc/" + std::to_string(pid) + "/stat");
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::istringstream rest(text.substr(text.rfind(')') + 2));  // after "pid (comm) "
-  std::vector<std::string> f((std::istream_iterator<std::string>(rest)), std::istream_iterator<std::string>());
+  std::vector<std::string> f((std::istream_iterator<std::string>(rest)),
+                             std::istream_iterator<std::string>());
   if (f.size() < 13) return 0;
-  return (std::stod(f[11]) + std::stod(f[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));  // utime, stime
+  return (std::stod(f[11]) + std::stod(f[12])) /
+         static_cast<double>(sysconf(_SC_CLK_TCK));  // utime, stime
 }
 
 /// One wrk run: requests per second and the server's CPU microseconds per request.
@@ -73,8 +76,9 @@ struct Load {
 /// Runs wrk against `url`; returns requests per second (0 if wrk failed)
 /// and, in `requests`, how many were answered.
 double wrk(const std::string& url, int seconds, int connections, double& requests) {
-  const std::string cmd = "wrk -t2 -c" + std::to_string(connections) + " -d" + std::to_string(seconds) +
-                          "s -H 'Authorization: Bearer " + kToken + "' " + url + " 2>&1";
+  const std::string cmd = "wrk -t2 -c" + std::to_string(connections) + " -d" +
+                          std::to_string(seconds) + "s -H 'Authorization: Bearer " + kToken + "' " +
+                          url + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) return 0;
   std::string out;
@@ -135,7 +139,8 @@ int main(int argc, char** argv) {
   if (std::getenv("CYCLONEDDS_URI") == nullptr) setenv("CYCLONEDDS_URI", PBD_DDS_URI, 1);
   if (std::getenv("PBD_DDS_DOMAIN") == nullptr) setenv("PBD_DDS_DOMAIN", "230", 1);
   if (std::system("command -v wrk >/dev/null 2>&1") != 0) {
-    std::cerr << "gateway_wrk_bench: wrk not found; install Debian's wrk (deploy/debian-packages.txt)\n";
+    std::cerr
+        << "gateway_wrk_bench: wrk not found; install Debian's wrk (deploy/debian-packages.txt)\n";
     return 2;
   }
   std::string tmpl = (fs::temp_directory_path() / "pbd-wrk-XXXXXX").string();
@@ -146,7 +151,8 @@ int main(int argc, char** argv) {
   if (store_kind == "postgresql") {
     const auto bin = pbd::test::postgres_bin_dir();
     if (bin.empty()) {
-      std::cerr << "gateway_wrk_bench: no PostgreSQL server binaries (Debian's postgresql package)\n";
+      std::cerr
+          << "gateway_wrk_bench: no PostgreSQL server binaries (Debian's postgresql package)\n";
       return 2;
     }
     postgres = std::make_unique<pbd::test::PostgresServer>(bin);
@@ -163,7 +169,9 @@ int main(int argc, char** argv) {
   hello.new_task_queue = [] { return new httplib::ThreadPool(kThreads); };
   hello.set_keep_alive_max_count(kKeepAliveMax);
   hello.set_tcp_nodelay(true);  // as the gateway
-  hello.Get("/hello", [](const httplib::Request&, httplib::Response& res) { res.set_content("hello", "text/plain"); });
+  hello.Get("/hello", [](const httplib::Request&, httplib::Response& res) {
+    res.set_content("hello", "text/plain");
+  });
   const int hello_port = hello.bind_to_any_port("127.0.0.1");
   std::thread hello_thread([&] { hello.listen_after_bind(); });
 
@@ -190,17 +198,21 @@ int main(int argc, char** argv) {
   }
 
   const std::string hello_url = "http://127.0.0.1:" + std::to_string(hello_port) + "/hello";
-  const std::string gw_url = "http://127.0.0.1:" + std::to_string(gw_port) + "/v1/models/bench-model";
+  const std::string gw_url =
+      "http://127.0.0.1:" + std::to_string(gw_port) + "/v1/models/bench-model";
   std::vector<double> ratios;
   std::vector<double> cpu_ratios;
-  std::printf("wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests, gateway on DDS domain %s, store %s\n",
-              connections, seconds, kThreads, kKeepAliveMax, std::getenv("PBD_DDS_DOMAIN"), store_kind.c_str());
+  std::printf(
+      "wrk -t2 -c%d -d%ds, %d server threads, keep-alive max %d requests, gateway on DDS domain "
+      "%s, store %s\n",
+      connections, seconds, kThreads, kKeepAliveMax, std::getenv("PBD_DDS_DOMAIN"),
+      store_kind.c_str());
   {
     httplib::Client hello_probe("127.0.0.1", hello_port);
     const auto h = hello_probe.Get("/hello", {{"Authorization", "Bearer " + kToken}});
     const auto g = probe.Get("/v1/models/bench-model", {{"Authorization", "Bearer " + kToken}});
-    std::printf("answer bodies: hello-world %zu bytes, GET /v1/models/{id} %zu bytes\n", h ? h->body.size() : 0,
-                g ? g->body.size() : 0);
+    std::printf("answer bodies: hello-world %zu bytes, GET /v1/models/{id} %zu bytes\n",
+                h ? h->body.size() : 0, g ? g->body.size() : 0);
   }
   for (int r = 0; r < rounds; ++r) {
     // The hello server runs in this process (whose main thread waits for
@@ -217,16 +229,21 @@ int main(int argc, char** argv) {
     const double ratio = base.rate > 0 ? gate.rate / base.rate : 0;
     ratios.push_back(ratio);
     cpu_ratios.push_back(gate.cpu_us > 0 ? base.cpu_us / gate.cpu_us : 0);
-    std::printf("round %d: hello-world %.0f req/s (%.1f us CPU each), GET /v1/models/{id} %.0f req/s (%.1f us), ratio %.3f\n",
-                r + 1, base.rate, base.cpu_us, gate.rate, gate.cpu_us, ratio);
+    std::printf(
+        "round %d: hello-world %.0f req/s (%.1f us CPU each), GET /v1/models/{id} %.0f req/s (%.1f "
+        "us), ratio %.3f\n",
+        r + 1, base.rate, base.cpu_us, gate.rate, gate.cpu_us, ratio);
     std::fflush(stdout);
   }
   std::sort(ratios.begin(), ratios.end());
   std::sort(cpu_ratios.begin(), cpu_ratios.end());
   const double median = ratios[ratios.size() / 2];
-  std::printf("gateway GET /v1/models/{id} / httplib hello-world: median ratio %.3f (goal >= 0.8)\n", median);
-  std::printf("server CPU per request, hello-world / gateway: median %.3f (less sensitive to other load)\n",
-              cpu_ratios[cpu_ratios.size() / 2]);
+  std::printf(
+      "gateway GET /v1/models/{id} / httplib hello-world: median ratio %.3f (goal >= 0.8)\n",
+      median);
+  std::printf(
+      "server CPU per request, hello-world / gateway: median %.3f (less sensitive to other load)\n",
+      cpu_ratios[cpu_ratios.size() / 2]);
 
   gw.signal(SIGTERM);
   (void)gw.wait(30s);

@@ -75,7 +75,6 @@ BENCHMARK(BM_ForwardReference)->Arg(1)->Arg(9);
 BENCHMARK(BM_Viterbi)->Arg(1)->Arg(9);
 BENCHMARK(BM_ViterbiReference)->Arg(1)->Arg(9);
 
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -83,8 +82,9 @@ int main(int argc, char** argv) {
   pbd::bench::RatioReporter rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
   benchmark::Shutdown();
-  std::printf("\nspeed-up of the optimised algorithms over the dense log-space references (%d frames):\n",
-              kFrames);
+  std::printf(
+      "\nspeed-up of the optimised algorithms over the dense log-space references (%d frames):\n",
+      kFrames);
   for (const char* algo : {"Forward", "Viterbi"}) {
     for (const char* n : {"1", "9"}) {
       const std::string fast = std::string("BM_") + algo + "/" + n;

@@ -15,9 +15,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <pqxx/pqxx>
-#include <map>
 #include <random>
 
 #include <nlohmann/json.hpp>
@@ -92,7 +92,8 @@ Backend& backend(const std::string& name) {
 bool have_postgres() { return !pg_connection().empty(); }
 
 void BM_Put(benchmark::State& state, const std::string& name) {
-  if (name == "postgres" && !have_postgres()) return state.SkipWithError("no PostgreSQL server binaries");
+  if (name == "postgres" && !have_postgres())
+    return state.SkipWithError("no PostgreSQL server binaries");
   auto& b = backend(name);
   for (auto _ : state) {
     auto k = b.store->put(pbd::test::sample_model(b.next++, 3));
@@ -102,7 +103,8 @@ void BM_Put(benchmark::State& state, const std::string& name) {
 }
 
 void BM_Get(benchmark::State& state, const std::string& name) {
-  if (name == "postgres" && !have_postgres()) return state.SkipWithError("no PostgreSQL server binaries");
+  if (name == "postgres" && !have_postgres())
+    return state.SkipWithError("no PostgreSQL server binaries");
   auto& b = backend(name);
   std::uniform_int_distribution<int> pick(0, kModels - 1);
   for (auto _ : state) {
@@ -114,7 +116,8 @@ void BM_Get(benchmark::State& state, const std::string& name) {
 }
 
 void BM_ListFiltered(benchmark::State& state, const std::string& name) {
-  if (name == "postgres" && !have_postgres()) return state.SkipWithError("no PostgreSQL server binaries");
+  if (name == "postgres" && !have_postgres())
+    return state.SkipWithError("no PostgreSQL server binaries");
   auto& b = backend(name);
   ModelFilter f;
   f.action_symbol = pbd::api::ActionSymbol::kPour;
@@ -140,8 +143,10 @@ struct BareSqlite {
   int next = 0;
   BareSqlite() {
     sqlite3_open((temp_dir() / "bare.db").c_str(), &db);
-    sqlite3_exec(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;"
-                     "CREATE TABLE bare (id TEXT PRIMARY KEY, body TEXT NOT NULL)", nullptr, nullptr, nullptr);
+    sqlite3_exec(db,
+                 "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;"
+                 "CREATE TABLE bare (id TEXT PRIMARY KEY, body TEXT NOT NULL)",
+                 nullptr, nullptr, nullptr);
     sqlite3_prepare_v2(db, "INSERT INTO bare (id, body) VALUES (?1, ?2)", -1, &ins, nullptr);
     sqlite3_prepare_v2(db, "SELECT body FROM bare WHERE id = ?1", -1, &sel, nullptr);
     body = pbd::api::to_json(pbd::test::sample_model(0, 3)).dump();
@@ -198,7 +203,9 @@ struct BarePostgres {
     body = pbd::api::to_json(pbd::test::sample_model(0, 3)).dump();
     pqxx::work w(*c);
     w.exec0("CREATE TABLE bare (id TEXT PRIMARY KEY, body TEXT NOT NULL)");
-    for (; next < kModels; ++next) w.exec_params0("INSERT INTO bare (id, body) VALUES ($1, $2)", "model-" + std::to_string(next), body);
+    for (; next < kModels; ++next)
+      w.exec_params0("INSERT INTO bare (id, body) VALUES ($1, $2)", "model-" + std::to_string(next),
+                     body);
     w.commit();
   }
 };
@@ -213,7 +220,8 @@ void BM_BarePut_postgres(benchmark::State& state) {
   auto& b = bare_postgres();
   for (auto _ : state) {
     pqxx::work w(*b.c);
-    w.exec_params0("INSERT INTO bare (id, body) VALUES ($1, $2)", "model-" + std::to_string(++b.next), b.body);
+    w.exec_params0("INSERT INTO bare (id, body) VALUES ($1, $2)",
+                   "model-" + std::to_string(++b.next), b.body);
     w.commit();
   }
   state.SetItemsProcessed(state.iterations());
@@ -226,7 +234,8 @@ void BM_BareGet_postgres(benchmark::State& state) {
   std::uniform_int_distribution<int> pick(0, kModels - 1);
   for (auto _ : state) {
     pqxx::read_transaction t(*b.c);
-    const auto r = t.exec_params("SELECT body FROM bare WHERE id = $1", "model-" + std::to_string(pick(rng)));
+    const auto r =
+        t.exec_params("SELECT body FROM bare WHERE id = $1", "model-" + std::to_string(pick(rng)));
     if (r.empty()) state.SkipWithError("bare get failed");
     std::string body = r[0][0].as<std::string>();
     benchmark::DoNotOptimize(body);
@@ -246,29 +255,40 @@ int main(int argc, char** argv) {
     std::printf("PostgreSQL server binaries not found: the postgres benchmarks are skipped\n");
   }
   for (const std::string name : {"sqlite", "postgres"}) {
-    benchmark::RegisterBenchmark(("BM_Put/" + name).c_str(), BM_Put, name)->Unit(benchmark::kMicrosecond);
-    benchmark::RegisterBenchmark(("BM_Get/" + name).c_str(), BM_Get, name)->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("BM_Put/" + name).c_str(), BM_Put, name)
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("BM_Get/" + name).c_str(), BM_Get, name)
+        ->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("BM_ListFiltered/" + name).c_str(), BM_ListFiltered, name)
         ->Unit(benchmark::kMicrosecond);
   }
-  benchmark::RegisterBenchmark("BM_BarePut/sqlite", BM_BarePut_sqlite)->Unit(benchmark::kMicrosecond);
-  benchmark::RegisterBenchmark("BM_BareGet/sqlite", BM_BareGet_sqlite)->Unit(benchmark::kMicrosecond);
-  benchmark::RegisterBenchmark("BM_BarePut/postgres", BM_BarePut_postgres)->Unit(benchmark::kMicrosecond);
-  benchmark::RegisterBenchmark("BM_BareGet/postgres", BM_BareGet_postgres)->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark("BM_BarePut/sqlite", BM_BarePut_sqlite)
+      ->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark("BM_BareGet/sqlite", BM_BareGet_sqlite)
+      ->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark("BM_BarePut/postgres", BM_BarePut_postgres)
+      ->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark("BM_BareGet/postgres", BM_BareGet_postgres)
+      ->Unit(benchmark::kMicrosecond);
   pbd::bench::RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   std::printf("\n%d models stored before timing (3 grasp/release pairs each)\n", kModels);
   for (const std::string name : {"sqlite", "postgres"}) {
-    const double put = reporter.time("BM_Put/" + name), bare_put = reporter.time("BM_BarePut/" + name);
-    const double get = reporter.time("BM_Get/" + name), bare_get = reporter.time("BM_BareGet/" + name);
+    const double put = reporter.time("BM_Put/" + name),
+                 bare_put = reporter.time("BM_BarePut/" + name);
+    const double get = reporter.time("BM_Get/" + name),
+                 bare_get = reporter.time("BM_BareGet/" + name);
     const double list = reporter.time("BM_ListFiltered/" + name);
     if (put > 0 && bare_put > 0) {
-      std::printf("%-8s put: %6.0f /s, store / bare-driver time %.2f\n", name.c_str(), 1e6 / put, put / bare_put);
+      std::printf("%-8s put: %6.0f /s, store / bare-driver time %.2f\n", name.c_str(), 1e6 / put,
+                  put / bare_put);
     }
     if (get > 0 && bare_get > 0) {
-      std::printf("%-8s get: %6.0f /s, store / bare-driver time %.2f\n", name.c_str(), 1e6 / get, get / bare_get);
+      std::printf("%-8s get: %6.0f /s, store / bare-driver time %.2f\n", name.c_str(), 1e6 / get,
+                  get / bare_get);
     }
-    if (list > 0) std::printf("%-8s filtered list (100 rows): %6.0f /s\n", name.c_str(), 1e6 / list);
+    if (list > 0)
+      std::printf("%-8s filtered list (100 rows): %6.0f /s\n", name.c_str(), 1e6 / list);
   }
   benchmark::Shutdown();
   pg_server().reset();

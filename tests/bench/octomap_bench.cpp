@@ -7,13 +7,13 @@
 
 #include <benchmark/benchmark.h>
 
-#include <cstdio>
 #include <octomap/OcTree.h>
+#include <cstdio>
 
 #include "pbd/perception/scene/cloud.hpp"
-#include "pbd/perception/stereo/depth.hpp"
 #include "pbd/perception/scene/evaluation.hpp"
 #include "pbd/perception/scene/table_map.hpp"
+#include "pbd/perception/stereo/depth.hpp"
 #include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "ratio_reporter.hpp"
 
@@ -34,7 +34,8 @@ const Data& data() {
     perception::StereoDepth sd(rig);
     sim::Scene scene = sim::sample_scene(cat, 1003);
     for (int i = 0; i < 6; ++i) {
-      if (!scene.objects.empty()) scene.objects[0].pose.translation().x() += 0.03;  // the first object slides
+      if (!scene.objects.empty())
+        scene.objects[0].pose.translation().x() += 0.03;  // the first object slides
       const auto f = r.render(scene, static_cast<std::uint64_t>(i));
       perception::PointCloud c;
       perception::depth_to_cloud(sd.compute(f.left, f.right).depth, f.left, rig, c);
@@ -45,7 +46,9 @@ const Data& data() {
   return d;
 }
 
-double resolution(const benchmark::State& state) { return static_cast<double>(state.range(0)) / 1000.0; }
+double resolution(const benchmark::State& state) {
+  return static_cast<double>(state.range(0)) / 1000.0;
+}
 
 void BM_TableMapInsert(benchmark::State& state) {
   const auto& c = data().clouds[0];
@@ -69,7 +72,8 @@ void BM_InsertPointCloud(benchmark::State& state) {
   const auto& c = data().clouds[0];
   octomap::Pointcloud pc;
   for (const auto& p : c.valid_points()) pc.push_back(p.x(), p.y(), p.z());
-  const octomap::point3d origin(static_cast<float>(c.sensor_origin().x()), static_cast<float>(c.sensor_origin().y()),
+  const octomap::point3d origin(static_cast<float>(c.sensor_origin().x()),
+                                static_cast<float>(c.sensor_origin().y()),
                                 static_cast<float>(c.sensor_origin().z()));
   const bool steady = state.range(1) != 0;
   for (auto _ : state) {
@@ -84,8 +88,20 @@ void BM_InsertPointCloud(benchmark::State& state) {
   }
 }
 
-BENCHMARK(BM_TableMapInsert)->Args({10, 0})->Args({10, 1})->Args({5, 0})->Args({5, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_InsertPointCloud)->Args({10, 0})->Args({10, 1})->Args({5, 0})->Args({5, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TableMapInsert)
+    ->Args({10, 0})
+    ->Args({10, 1})
+    ->Args({5, 0})
+    ->Args({5, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_InsertPointCloud)
+    ->Args({10, 0})
+    ->Args({10, 1})
+    ->Args({5, 0})
+    ->Args({5, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 perception::VoxelAgreement agreement(double res) {
   perception::TableMapOptions o;
@@ -106,8 +122,9 @@ int main(int argc, char** argv) {
   pbd::bench::RatioReporter rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
   benchmark::Shutdown();
-  std::printf("\noctomap update of one 280x200 frame (%zu points) vs plain OcTree::insertPointCloud:\n",
-              data().clouds[0].valid_count());
+  std::printf(
+      "\noctomap update of one 280x200 frame (%zu points) vs plain OcTree::insertPointCloud:\n",
+      data().clouds[0].valid_count());
   for (int mm : {10, 5}) {
     for (int steady : {0, 1}) {
       char ours_name[64], base_name[64];  // (snprintf: GCC 12 warns falsely on std::string + here)
@@ -115,13 +132,15 @@ int main(int argc, char** argv) {
       std::snprintf(base_name, sizeof base_name, "BM_InsertPointCloud/%d/%d/real_time", mm, steady);
       const double ours = rec.time(ours_name), base = rec.time(base_name);
       if (ours <= 0 || base <= 0) continue;
-      std::printf("  %2d mm, %-12s: %.2f ms vs %.2f ms: ratio %.3f (goal <= 0.2)\n", mm, steady ? "steady state" : "empty tree",
-                  ours, base, ours / base);
+      std::printf("  %2d mm, %-12s: %.2f ms vs %.2f ms: ratio %.3f (goal <= 0.2)\n", mm,
+                  steady ? "steady state" : "empty tree", ours, base, ours / base);
     }
     const auto a = agreement(mm / 1000.0);
-    std::printf("  %2d mm: occupied voxels after %zu frames (an object moving): %zu vs %zu; %.2f %% of ours are the "
-                "plain map's, %.2f %% of its are ours (goal >= 99 %%)\n",
-                mm, data().clouds.size(), a.estimated, a.truth, 100 * a.precision(), 100 * a.recall());
+    std::printf(
+        "  %2d mm: occupied voxels after %zu frames (an object moving): %zu vs %zu; %.2f %% of "
+        "ours are the "
+        "plain map's, %.2f %% of its are ours (goal >= 99 %%)\n",
+        mm, data().clouds.size(), a.estimated, a.truth, 100 * a.precision(), 100 * a.recall());
   }
   return 0;
 }

@@ -49,8 +49,8 @@
 #include <vector>
 
 #include "pbd/planning/collision/collision.hpp"
-#include "pbd/planning/robot/kinematics.hpp"
 #include "pbd/planning/motion/planner.hpp"
+#include "pbd/planning/robot/kinematics.hpp"
 
 namespace {
 
@@ -70,14 +70,17 @@ double cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 double elapsed(Clock::time_point t0, double c0) {
-  return std::getenv("PBD_BENCH_CPU_TIME") ? cpu_seconds() - c0 : std::chrono::duration<double>(Clock::now() - t0).count();
+  return std::getenv("PBD_BENCH_CPU_TIME")
+             ? cpu_seconds() - c0
+             : std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-constexpr int kRuns = 10;         // per problem and planner
-constexpr double kBudget = 5.0;   // s, both planners
+constexpr int kRuns = 10;        // per problem and planner
+constexpr double kBudget = 5.0;  // s, both planners
 
 const RobotModel& robot() {
-  static const RobotModel m = RobotModel::load(PBD_ROBOT_DIR "/pbd_dual_pa10.urdf", PBD_ROBOT_DIR "/pbd_dual_pa10.srdf");
+  static const RobotModel m =
+      RobotModel::load(PBD_ROBOT_DIR "/pbd_dual_pa10.urdf", PBD_ROBOT_DIR "/pbd_dual_pa10.srdf");
   return m;
 }
 
@@ -119,7 +122,8 @@ struct Problem {
 
 // Collision-free IK for `h` reaching `target` in `scene`, the other joints
 // from `seed`; aborts the program if there is none (a broken problem).
-Eigen::VectorXd ik(const Scene& scene, Hand h, const Eigen::Isometry3d& target, const Eigen::VectorXd& seed) {
+Eigen::VectorXd ik(const Scene& scene, Hand h, const Eigen::Isometry3d& target,
+                   const Eigen::VectorXd& seed) {
   CollisionChecker c(robot(), scene);
   IkOptions o;
   o.max_attempts = 300;
@@ -129,8 +133,9 @@ Eigen::VectorXd ik(const Scene& scene, Hand h, const Eigen::Isometry3d& target, 
   o.accept = [&](const Eigen::VectorXd& q) { return c.clearance(q, 0.001) >= 0.001; };
   const auto r = solve_ik(robot(), robot().arm(h), target, seed, o);
   if (!r) {
-    std::fprintf(stderr, "benchmark problem unreachable: %s at (%.2f %.2f %.2f)\n", r.error().message.c_str(),
-                 target.translation().x(), target.translation().y(), target.translation().z());
+    std::fprintf(stderr, "benchmark problem unreachable: %s at (%.2f %.2f %.2f)\n",
+                 r.error().message.c_str(), target.translation().x(), target.translation().y(),
+                 target.translation().z());
     std::exit(1);
   }
   return r.value();
@@ -143,9 +148,14 @@ Eigen::VectorXd group_values(const std::string& group, const Eigen::VectorXd& fu
   return g;
 }
 
-Problem reach(const std::string& name, Hand h, const Eigen::Isometry3d& target, Scene scene = table_scene(),
-              const std::string& category = "reach") {
-  Problem p{name, category, std::string(pbd::api::to_string(h)) + "_arm", std::move(scene), robot().default_state(), {}};
+Problem reach(const std::string& name, Hand h, const Eigen::Isometry3d& target,
+              Scene scene = table_scene(), const std::string& category = "reach") {
+  Problem p{name,
+            category,
+            std::string(pbd::api::to_string(h)) + "_arm",
+            std::move(scene),
+            robot().default_state(),
+            {}};
   p.goal = group_values(p.group, ik(p.scene, h, target, p.start));
   return p;
 }
@@ -157,15 +167,18 @@ Problem place(const std::string& name, const Eigen::Vector2d& from, const Eigen:
   const double h = 0.12;
   const Eigen::Isometry3d cup = on_table(from.x(), from.y(), h);
   // Tool 1 cm below the cup's top, lifted 8 cm.
-  const Eigen::Isometry3d grasp = pose(cup.translation() + Eigen::Vector3d(0, 0, h / 2 - 0.01), down());
+  const Eigen::Isometry3d grasp =
+      pose(cup.translation() + Eigen::Vector3d(0, 0, h / 2 - 0.01), down());
   const Eigen::Isometry3d lifted = pose(grasp.translation() + Eigen::Vector3d(0, 0, 0.08), down());
   Problem p{name, "place", "right_arm", scene, {}, {}};
   p.start = ik(scene, Hand::kRight, lifted, robot().default_state());
   scene.add_object({"cup", Shape::cylinder(0.04, h), cup * Eigen::Translation3d(0, 0, 0.08)});
   const int tcp = robot().tool_link(Hand::kRight);
-  scene.attach("cup", tcp, forward_kinematics(robot(), p.start)[static_cast<std::size_t>(tcp)], robot().hand_links(Hand::kRight));
+  scene.attach("cup", tcp, forward_kinematics(robot(), p.start)[static_cast<std::size_t>(tcp)],
+               robot().hand_links(Hand::kRight));
   p.scene = scene;
-  const Eigen::Isometry3d put = pose(Eigen::Vector3d(to.x(), to.y(), grasp.translation().z() + 0.005), down());
+  const Eigen::Isometry3d put =
+      pose(Eigen::Vector3d(to.x(), to.y(), grasp.translation().z() + 0.005), down());
   p.goal = group_values(p.group, ik(scene, Hand::kRight, put, p.start));
   return p;
 }
@@ -174,7 +187,8 @@ Problem hand_over(const std::string& name, const Eigen::Vector3d& at) {
   Problem p{name, "hand-over", "both_arms", table_scene(), robot().default_state(), {}};
   const Eigen::Matrix3d to_left = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, 1, 0, -1, 0).finished();
   const Eigen::Matrix3d to_right = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, -1, 0, 1, 0).finished();
-  Eigen::VectorXd q = ik(p.scene, Hand::kRight, pose(at - Eigen::Vector3d(0, 0.09, 0), to_left), p.start);
+  Eigen::VectorXd q =
+      ik(p.scene, Hand::kRight, pose(at - Eigen::Vector3d(0, 0.09, 0), to_left), p.start);
   q = ik(p.scene, Hand::kLeft, pose(at + Eigen::Vector3d(0, 0.09, 0), to_right), q);
   p.goal = group_values(p.group, q);
   return p;
@@ -244,7 +258,9 @@ std::vector<Problem>& problems() {
 std::vector<Eigen::VectorXd> baseline_path(const og::PathGeometric& geo, unsigned n) {
   std::vector<Eigen::VectorXd> path;
   for (std::size_t k = 0; k < geo.getStateCount(); ++k)
-    path.emplace_back(Eigen::Map<const Eigen::VectorXd>(geo.getState(static_cast<unsigned>(k))->as<ob::RealVectorStateSpace::StateType>()->values, n));
+    path.emplace_back(Eigen::Map<const Eigen::VectorXd>(
+        geo.getState(static_cast<unsigned>(k))->as<ob::RealVectorStateSpace::StateType>()->values,
+        n));
   return path;
 }
 
@@ -264,9 +280,11 @@ void BM_Pbd(benchmark::State& state, std::size_t index, bool certify) {
     const auto r = planner.plan(p.scene, p.group, p.start, p.goal, o);
     const double s = elapsed(t0, c0);
     state.SetIterationTime(s);
-    const bool ok = r && trajectory_collision_free(robot(), p.scene, p.group, p.start, r.value().path);
+    const bool ok =
+        r && trajectory_collision_free(robot(), p.scene, p.group, p.start, r.value().path);
     if (!ok && std::getenv("PBD_BENCH_VERBOSE")) {
-      std::fprintf(stderr, "%s failed on %s: %s\n", who.c_str(), p.name.c_str(), r ? "path collides (plain FCL, 5 mm)" : r.error().message.c_str());
+      std::fprintf(stderr, "%s failed on %s: %s\n", who.c_str(), p.name.c_str(),
+                   r ? "path collides (plain FCL, 5 mm)" : r.error().message.c_str());
       if (r) {
         reference::CollisionChecker ref(robot(), p.scene);
         CollisionChecker fast(robot(), p.scene);
@@ -276,11 +294,13 @@ void BM_Pbd(benchmark::State& state, std::size_t index, bool certify) {
           for (int i = 0; i <= 400; ++i) {
             Eigen::VectorXd q = p.start;
             const Eigen::VectorXd g = path[k] + (path[k + 1] - path[k]) * (i / 400.0);
-            for (std::size_t j = 0; j < vars.size(); ++j) q[vars[j]] = g[static_cast<Eigen::Index>(j)];
+            for (std::size_t j = 0; j < vars.size(); ++j)
+              q[vars[j]] = g[static_cast<Eigen::Index>(j)];
             const auto cs = ref.contacts(q);
             if (!cs.empty()) {
-              std::fprintf(stderr, "  segment %zu/%zu at %.4f: %s; fast checker says %d\n", k, path.size() - 1, i / 400.0,
-                           to_string(cs.front()).c_str(), fast.in_collision(q) ? 1 : 0);
+              std::fprintf(stderr, "  segment %zu/%zu at %.4f: %s; fast checker says %d\n", k,
+                           path.size() - 1, i / 400.0, to_string(cs.front()).c_str(),
+                           fast.in_collision(q) ? 1 : 0);
               i = 401;
               k = path.size();
             }
@@ -326,7 +346,8 @@ void BM_Baseline(benchmark::State& state, std::size_t index) {
     const double s = elapsed(t0, c0);
     state.SetIterationTime(s);
     const bool ok = status == ob::PlannerStatus::EXACT_SOLUTION &&
-                    trajectory_collision_free(robot(), p.scene, p.group, p.start, baseline_path(ss.getSolutionPath(), n));
+                    trajectory_collision_free(robot(), p.scene, p.group, p.start,
+                                              baseline_path(ss.getSolutionPath(), n));
     outcomes["baseline/" + p.name].push_back({ok, s});
   }
 }
@@ -361,40 +382,71 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   for (std::size_t i = 0; i < problems().size(); ++i) {
     const std::string name = problems()[i].name;
-    benchmark::RegisterBenchmark(("pbd/" + name).c_str(), BM_Pbd, i, true)->Iterations(kRuns)->UseManualTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("pbd-discrete/" + name).c_str(), BM_Pbd, i, false)->Iterations(kRuns)->UseManualTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("baseline/" + name).c_str(), BM_Baseline, i)->Iterations(kRuns)->UseManualTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("pbd/" + name).c_str(), BM_Pbd, i, true)
+        ->Iterations(kRuns)
+        ->UseManualTime()
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("pbd-discrete/" + name).c_str(), BM_Pbd, i, false)
+        ->Iterations(kRuns)
+        ->UseManualTime()
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("baseline/" + name).c_str(), BM_Baseline, i)
+        ->Iterations(kRuns)
+        ->UseManualTime()
+        ->Unit(benchmark::kMillisecond);
   }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
 
-  std::printf("\n%-24s %-11s %9s %11s %9s %11s %9s %11s %7s %7s\n", "problem", "category", "pbd ok", "median", "discr ok",
-              "median", "base ok", "median", "ratio", "d ratio");
+  std::printf("\n%-24s %-11s %9s %11s %9s %11s %9s %11s %7s %7s\n", "problem", "category", "pbd ok",
+              "median", "discr ok", "median", "base ok", "median", "ratio", "d ratio");
   std::vector<const Problem*> all;
   std::map<std::string, std::vector<const Problem*>> by_category;
   auto pct = [](const Summary& x) { return 100.0 * x.ok / std::max(1, x.runs); };
   for (const Problem& p : problems()) {
     all.push_back(&p);
     by_category[p.category].push_back(&p);
-    const Summary a = summarise("pbd", {&p}), d = summarise("pbd-discrete", {&p}), b = summarise("baseline", {&p});
-    std::printf("%-24s %-11s %5d/%-3d %8.2f ms %5d/%-3d %8.2f ms %5d/%-3d %8.2f ms %7.3f %7.3f\n", p.name.c_str(), p.category.c_str(),
-                a.ok, a.runs, median(a.times) * 1e3, d.ok, d.runs, median(d.times) * 1e3, b.ok, b.runs, median(b.times) * 1e3,
+    const Summary a = summarise("pbd", {&p}), d = summarise("pbd-discrete", {&p}),
+                  b = summarise("baseline", {&p});
+    std::printf("%-24s %-11s %5d/%-3d %8.2f ms %5d/%-3d %8.2f ms %5d/%-3d %8.2f ms %7.3f %7.3f\n",
+                p.name.c_str(), p.category.c_str(), a.ok, a.runs, median(a.times) * 1e3, d.ok,
+                d.runs, median(d.times) * 1e3, b.ok, b.runs, median(b.times) * 1e3,
                 median(a.times) / median(b.times), median(d.times) / median(b.times));
   }
   std::printf("\n");
   for (const auto& [cat, ps] : by_category) {
-    const Summary a = summarise("pbd", ps), d = summarise("pbd-discrete", ps), b = summarise("baseline", ps);
-    std::printf("%-11s pbd %5.1f %% %8.2f ms  discrete %5.1f %% %8.2f ms  baseline %5.1f %% %8.2f ms  ratios %.3f %.3f\n", cat.c_str(),
-                pct(a), median(a.times) * 1e3, pct(d), median(d.times) * 1e3, pct(b), median(b.times) * 1e3,
-                median(a.times) / median(b.times), median(d.times) / median(b.times));
+    const Summary a = summarise("pbd", ps), d = summarise("pbd-discrete", ps),
+                  b = summarise("baseline", ps);
+    std::printf(
+        "%-11s pbd %5.1f %% %8.2f ms  discrete %5.1f %% %8.2f ms  baseline %5.1f %% %8.2f ms  "
+        "ratios %.3f %.3f\n",
+        cat.c_str(), pct(a), median(a.times) * 1e3, pct(d), median(d.times) * 1e3, pct(b),
+        median(b.times) * 1e3, median(a.times) / median(b.times),
+        median(d.times) / median(b.times));
   }
-  const Summary a = summarise("pbd", all), d = summarise("pbd-discrete", all), b = summarise("baseline", all);
-  const double ratio = median(a.times) / median(b.times), dratio = median(d.times) / median(b.times);
-  std::printf("\n%zu problems x %d runs (success = exact path within %.0f s that plain FCL finds free every 5 mm):\n", all.size(), kRuns, kBudget);
-  std::printf("  pbd (certified)          success %5.1f %%, median %8.2f ms, median ratio to baseline %.3f\n", pct(a), median(a.times) * 1e3, ratio);
-  std::printf("  pbd (discrete checks)    success %5.1f %%, median %8.2f ms, median ratio to baseline %.3f\n", pct(d), median(d.times) * 1e3, dratio);
-  std::printf("  baseline (OMPL RRTConnect + FCL defaults) success %5.1f %%, median %8.2f ms\n", pct(b), median(b.times) * 1e3);
-  auto verdict = [&](const Summary& x, double r) { return pct(x) >= 99.0 && pct(x) >= pct(b) && r <= 0.2 ? "met" : "NOT met"; };
-  std::printf("goal (success >= 99 %% and >= baseline, median ratio <= 0.2): pbd %s, pbd discrete %s\n", verdict(a, ratio), verdict(d, dratio));
+  const Summary a = summarise("pbd", all), d = summarise("pbd-discrete", all),
+                b = summarise("baseline", all);
+  const double ratio = median(a.times) / median(b.times),
+               dratio = median(d.times) / median(b.times);
+  std::printf(
+      "\n%zu problems x %d runs (success = exact path within %.0f s that plain FCL finds free "
+      "every 5 mm):\n",
+      all.size(), kRuns, kBudget);
+  std::printf(
+      "  pbd (certified)          success %5.1f %%, median %8.2f ms, median ratio to baseline "
+      "%.3f\n",
+      pct(a), median(a.times) * 1e3, ratio);
+  std::printf(
+      "  pbd (discrete checks)    success %5.1f %%, median %8.2f ms, median ratio to baseline "
+      "%.3f\n",
+      pct(d), median(d.times) * 1e3, dratio);
+  std::printf("  baseline (OMPL RRTConnect + FCL defaults) success %5.1f %%, median %8.2f ms\n",
+              pct(b), median(b.times) * 1e3);
+  auto verdict = [&](const Summary& x, double r) {
+    return pct(x) >= 99.0 && pct(x) >= pct(b) && r <= 0.2 ? "met" : "NOT met";
+  };
+  std::printf(
+      "goal (success >= 99 %% and >= baseline, median ratio <= 0.2): pbd %s, pbd discrete %s\n",
+      verdict(a, ratio), verdict(d, dratio));
   return 0;
 }

@@ -37,18 +37,27 @@ Fixture& fixture() {
     const auto add = [&](const sim::GloveRecording& rec, api::Hand hand) {
       std::vector<learning::LabelSpan> spans;
       for (const auto& s : rec.segments)
-        if (s.hand == hand) spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
-      for (auto& u : learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], hand, spans)) train.push_back(std::move(u));
+        if (s.hand == hand)
+          spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
+      for (auto& u :
+           learning::label_utterances(rec.samples[static_cast<std::size_t>(hand)], hand, spans))
+        train.push_back(std::move(u));
     };
     for (int s = 0; s < 4; ++s) {
-      for (int g = 0; g < api::kGestureCount; ++g) add(simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g)), api::Hand::kRight);
+      for (int g = 0; g < api::kGestureCount; ++g)
+        add(simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g)),
+            api::Hand::kRight);
       const auto session = simulator.record(subjects[static_cast<std::size_t>(s)], 30);
       add(session, api::Hand::kLeft);
       add(session, api::Hand::kRight);
     }
-    x.net = std::make_unique<learning::GestureNetwork>(learning::train_spotter_primitives(train, {.embedded_iterations = 3}));
+    x.net = std::make_unique<learning::GestureNetwork>(
+        learning::train_spotter_primitives(train, {.embedded_iterations = 3}));
     const auto held_out = simulator.record(subjects[4], kSeconds);
-    for (int h = 0; h < 2; ++h) learning::glove_features(held_out.samples[static_cast<std::size_t>(h)], static_cast<api::Hand>(h), x.frames[static_cast<std::size_t>(h)], x.stamps[static_cast<std::size_t>(h)]);
+    for (int h = 0; h < 2; ++h)
+      learning::glove_features(held_out.samples[static_cast<std::size_t>(h)],
+                               static_cast<api::Hand>(h), x.frames[static_cast<std::size_t>(h)],
+                               x.stamps[static_cast<std::size_t>(h)]);
     return x;
   }();
   return f;
@@ -69,23 +78,26 @@ void BM_StreamingTwoHands(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(out.data());
   }
-  state.counters["x_real_time"] = benchmark::Counter(kSeconds * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["x_real_time"] = benchmark::Counter(
+      kSeconds * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 void BM_OfflineViterbiTwoHands(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
     for (int h = 0; h < 2; ++h) {
-      auto r = learning::spot_offline(*f.net, static_cast<api::Hand>(h), f.frames[static_cast<std::size_t>(h)], f.stamps[static_cast<std::size_t>(h)]);
+      auto r = learning::spot_offline(*f.net, static_cast<api::Hand>(h),
+                                      f.frames[static_cast<std::size_t>(h)],
+                                      f.stamps[static_cast<std::size_t>(h)]);
       benchmark::DoNotOptimize(r.data());
     }
   }
-  state.counters["x_real_time"] = benchmark::Counter(kSeconds * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["x_real_time"] = benchmark::Counter(
+      kSeconds * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 BENCHMARK(BM_StreamingTwoHands)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_OfflineViterbiTwoHands)->Unit(benchmark::kMillisecond)->UseRealTime();
-
 
 }  // namespace
 

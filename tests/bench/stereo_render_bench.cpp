@@ -31,14 +31,23 @@ void render(benchmark::State& state, bool screen_bounds) {
     r.render(scene, ++seed, f);
     benchmark::DoNotOptimize(f.left.data.data());
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 void BM_Render(benchmark::State& state) { render(state, true); }
 void BM_RenderPlain(benchmark::State& state) { render(state, false); }
 
-BENCHMARK(BM_Render)->Args({280, 200})->Args({640, 480})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_RenderPlain)->Args({280, 200})->Args({640, 480})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Render)
+    ->Args({280, 200})
+    ->Args({640, 480})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_RenderPlain)
+    ->Args({280, 200})
+    ->Args({640, 480})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 
@@ -47,13 +56,16 @@ int main(int argc, char** argv) {
   pbd::bench::RatioReporter rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
   benchmark::Shutdown();
-  std::printf("\nstereo renderer (6 objects and a hand and arm; left + right colour, depth, labels):\n");
+  std::printf(
+      "\nstereo renderer (6 objects and a hand and arm; left + right colour, depth, labels):\n");
   for (const char* size : {"280/200", "640/480"}) {
     const double fast = rec.time(std::string("BM_Render/") + size + "/real_time"),
                  plain = rec.time(std::string("BM_RenderPlain/") + size + "/real_time");
     if (fast <= 0) continue;
-    std::printf("  %s: %.0f frames/s%s", size, 1000.0 / fast, std::string(size) == "280/200" ? " (goal: >= 30)" : "");
-    if (plain > 0) std::printf(", %.1fx the plain ray caster's %.0f frames/s", plain / fast, 1000.0 / plain);
+    std::printf("  %s: %.0f frames/s%s", size, 1000.0 / fast,
+                std::string(size) == "280/200" ? " (goal: >= 30)" : "");
+    if (plain > 0)
+      std::printf(", %.1fx the plain ray caster's %.0f frames/s", plain / fast, 1000.0 / plain);
     std::printf("\n");
   }
   return 0;

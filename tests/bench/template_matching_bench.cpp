@@ -29,7 +29,9 @@ constexpr int kIcpIterations = 20;  // ICP's iterations, the matcher's most
 
 Cloud::Ptr to_pcl(const std::vector<Eigen::Vector3d>& pts) {
   auto c = std::make_shared<Cloud>();
-  for (const auto& p : pts) c->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
+  for (const auto& p : pts)
+    c->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                               static_cast<float>(p.z())));
   return c;
 }
 
@@ -57,7 +59,8 @@ struct Data {
     camera = rig.table_from_left.translation();
     const sim::StereoRenderer renderer(rig, cat);
     std::mt19937_64 rng(21);
-    std::uniform_real_distribution<double> ux(-0.2, 0.2), uy(-0.05, 0.25), yaw(-0.3, 0.3), off(-0.015, 0.015);
+    std::uniform_real_distribution<double> ux(-0.2, 0.2), uy(-0.05, 0.25), yaw(-0.3, 0.3),
+        off(-0.015, 0.015);
     std::normal_distribution<double> noise(0, 0.002);
     for (std::size_t k = 0; k < cat.objects.size(); ++k) {
       sim::Scene scene;
@@ -72,7 +75,9 @@ struct Data {
       std::vector<Eigen::Vector3d> all;
       for (int v = 0; v < f.ids.height; ++v) {
         for (int u = 0; u < f.ids.width; ++u) {
-          if (f.ids.at(u, v) == sim::kFirstObjectId) all.push_back(rig.table_from_left * rig.left.unproject(u, v, f.depth.at(u, v) + noise(rng)));
+          if (f.ids.at(u, v) == sim::kFirstObjectId)
+            all.push_back(rig.table_from_left *
+                          rig.left.unproject(u, v, f.depth.at(u, v) + noise(rng)));
         }
       }
       const std::size_t stride = std::max<std::size_t>(1, all.size() / 400);
@@ -89,7 +94,8 @@ const Data& data() {
   return d;
 }
 
-// ICP set-up per pair: source = region moved into the start's object frame, target = template (object frame).
+// ICP set-up per pair: source = region moved into the start's object frame, target = template
+// (object frame).
 struct IcpPair {
   Cloud::Ptr source, target;
 };
@@ -110,7 +116,8 @@ std::vector<IcpPair> icp_pairs() {
 void BM_TemplateMatching(benchmark::State& state) {
   const auto& d = data();
   for (auto _ : state) {
-    for (const auto& p : d.pairs) benchmark::DoNotOptimize(d.matcher->match(p.model, p.region, p.start, d.camera).likelihood);
+    for (const auto& p : d.pairs)
+      benchmark::DoNotOptimize(d.matcher->match(p.model, p.region, p.start, d.camera).likelihood);
   }
 }
 BENCHMARK(BM_TemplateMatching)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -186,22 +193,32 @@ int main(int argc, char** argv) {
       icp.align(out);
       Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
       start.translation() = Eigen::Vector3d(p.start.x(), p.start.y(), 0);
-      return rmse_at(start * Eigen::Isometry3d(icp.getFinalTransformation().cast<double>()).inverse());
+      return rmse_at(start *
+                     Eigen::Isometry3d(icp.getFinalTransformation().cast<double>()).inverse());
     };
     const auto m = d.matcher->match(p.model, p.region, p.start, d.camera);
-    const double ours = rmse_at(m.table_from_object), icp = icp_rmse(kIcpIterations), icp_long = icp_rmse(3 * kIcpIterations), truth = rmse_at(p.truth);
-    std::printf("  %-7s %.2f (%2d iterations)  %.2f / %.2f  %.2f\n", d.cat.objects[p.model].name.c_str(), 1000 * ours, m.iterations, 1000 * icp,
+    const double ours = rmse_at(m.table_from_object), icp = icp_rmse(kIcpIterations),
+                 icp_long = icp_rmse(3 * kIcpIterations), truth = rmse_at(p.truth);
+    std::printf("  %-7s %.2f (%2d iterations)  %.2f / %.2f  %.2f\n",
+                d.cat.objects[p.model].name.c_str(), 1000 * ours, m.iterations, 1000 * icp,
                 1000 * icp_long, 1000 * truth);
-    ours_sq += ours * ours, icp_sq += icp * icp, icp_long_sq += icp_long * icp_long, true_sq += truth * truth;
+    ours_sq += ours * ours, icp_sq += icp * icp, icp_long_sq += icp_long * icp_long,
+        true_sq += truth * truth;
   }
   const double n = static_cast<double>(pairs.size());
-  const double ours = rec.time("BM_TemplateMatching/real_time"), base = rec.time("BM_PclIcp/real_time");
-  std::printf("\n3D template matching vs pcl::IterativeClosestPoint, 8 template/region pairs (<= 400 points, at most 20 iterations, one start):\n");
+  const double ours = rec.time("BM_TemplateMatching/real_time"),
+               base = rec.time("BM_PclIcp/real_time");
+  std::printf(
+      "\n3D template matching vs pcl::IterativeClosestPoint, 8 template/region pairs (<= 400 "
+      "points, at most 20 iterations, one start):\n");
   if (ours > 0 && base > 0) {
-    std::printf("  pbd %.2f ms, PCL ICP %.2f ms: ratio %.2f (goal <= 0.3); RMSE %.2f mm vs %.2f mm (ICP after 60 iterations %.2f mm; true poses %.2f mm)\n",
-                ours, base, ours / base, 1000 * std::sqrt(ours_sq / n), 1000 * std::sqrt(icp_sq / n), 1000 * std::sqrt(icp_long_sq / n),
-                1000 * std::sqrt(true_sq / n));
+    std::printf(
+        "  pbd %.2f ms, PCL ICP %.2f ms: ratio %.2f (goal <= 0.3); RMSE %.2f mm vs %.2f mm (ICP "
+        "after 60 iterations %.2f mm; true poses %.2f mm)\n",
+        ours, base, ours / base, 1000 * std::sqrt(ours_sq / n), 1000 * std::sqrt(icp_sq / n),
+        1000 * std::sqrt(icp_long_sq / n), 1000 * std::sqrt(true_sq / n));
   }
-  std::printf("  (the matcher's %zu templates sampled and their grids built in %.3f s)\n", d.cat.objects.size(), d.build_s);
+  std::printf("  (the matcher's %zu templates sampled and their grids built in %.3f s)\n",
+              d.cat.objects.size(), d.build_s);
   return 0;
 }

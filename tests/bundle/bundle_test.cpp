@@ -9,19 +9,19 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <tuple>
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <tuple>
 #include <typeinfo>
 
 #include <nlohmann/json.hpp>
 
+#include "json_mutations.hpp"
 #include "pbd/api/error.hpp"
 #include "pbd/bundle/bundle.hpp"
 #include "pbd/sim/demonstration/demonstration.hpp"
 #include "pbd/sim/devices/tracker.hpp"
-#include "json_mutations.hpp"
 #include "sample_bundle.hpp"
 
 namespace pbd::sim {
@@ -32,7 +32,8 @@ using namespace pbd::bundle;
 namespace fs = std::filesystem;
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("pbd_bundle_test_" + std::to_string(::getpid())) / name;
+  const fs::path d =
+      fs::path(::testing::TempDir()) / ("pbd_bundle_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(d);
   return d;
 }
@@ -153,8 +154,10 @@ TEST(BundleTest, TarRoundTripAndValidation) {
 TEST(BundleTest, UnknownFormatVersionIsNamed) {
   const fs::path d = write_small("version");
   replace_in(d / "manifest.json", "\"format_version\": 1", "\"format_version\": 7");
-  EXPECT_EQ(bundle_error([&] { BundleReader r(d); }), "manifest.json: format_version 7 is not supported (1)");
-  EXPECT_EQ(bundle_error([&] { validate_bundle(d); }), "manifest.json: format_version 7 is not supported (1)");
+  EXPECT_EQ(bundle_error([&] { BundleReader r(d); }),
+            "manifest.json: format_version 7 is not supported (1)");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d); }),
+            "manifest.json: format_version 7 is not supported (1)");
 }
 
 TEST(BundleTest, MalformedManifestIsNamed) {
@@ -166,7 +169,8 @@ TEST(BundleTest, MalformedManifestIsNamed) {
 
   const fs::path d2 = write_small("missing_field");
   replace_in(d2 / "manifest.json", "\"stereo_fps\"", "\"stereo_fps_x\"");
-  EXPECT_EQ(bundle_error([&] { validate_bundle(d2); }), "manifest.json: devices.stereo_fps is missing");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d2); }),
+            "manifest.json: devices.stereo_fps is missing");
 
   const fs::path d3 = write_small("bad_count");
   replace_in(d3 / "manifest.json", "\"frames\": 4", "\"frames\": 5");
@@ -187,7 +191,8 @@ TEST(BundleTest, MalformedManifestIsNamed) {
   const fs::path d4 = write_small("escape");
   replace_in(d4 / "manifest.json", "\"glove_left.csv\"", "\"../glove_left.csv\"");
   EXPECT_EQ(bundle_error([&] { validate_bundle(d4); }),
-            "manifest.json: files.glove.left '../glove_left.csv' is not a plain relative path inside the bundle");
+            "manifest.json: files.glove.left '../glove_left.csv' is not a plain relative path "
+            "inside the bundle");
 
   const fs::path d5 = write_small("no_manifest");
   fs::remove(d5 / "manifest.json");
@@ -275,7 +280,8 @@ TEST(BundleTest, BadCsvRowIsNamedWithItsLine) {
     out += line + "\n";
   }
   spit(d / "glove_right.csv", out);
-  EXPECT_EQ(bundle_error([&] { validate_bundle(d); }), "glove_right.csv line 33: 17 values, expected 25");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d); }),
+            "glove_right.csv line 33: 17 values, expected 25");
 
   const fs::path d2 = write_small("csv_nan");
   replace_in(d2 / "tracker_left.csv", "\n0,", "\n0,abc");
@@ -285,7 +291,7 @@ TEST(BundleTest, BadCsvRowIsNamedWithItsLine) {
   const fs::path d3 = write_small("csv_back");
   std::string g = slurp(d3 / "glove_left.csv");
   const auto l3 = g.find('\n', g.find('\n', g.find('\n') + 1) + 1) + 1;  // start of line 4
-  g.replace(l3, g.find(',', l3) - l3, "0.01");                          // before line 3's 1/30
+  g.replace(l3, g.find(',', l3) - l3, "0.01");                           // before line 3's 1/30
   spit(d3 / "glove_left.csv", g);
   const std::string e3 = bundle_error([&] { validate_bundle(d3); });
   EXPECT_EQ(e3.rfind("glove_left.csv line 4: stamp_s 0.010000 goes back in time", 0), 0u) << e3;
@@ -312,9 +318,11 @@ TEST(BundleTest, TruncatedFilesAreNamed) {
 
   const fs::path d3 = write_small("trunc_header");
   spit(d3 / "frames/right/000001.png", png.substr(0, 20));
-  EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }), "frames/right/000001.png: truncated PNG (no IHDR chunk)");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }),
+            "frames/right/000001.png: truncated PNG (no IHDR chunk)");
   spit(d3 / "frames/right/000001.png", "not a png at all, really not");
-  EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }), "frames/right/000001.png: not a PNG (bad signature)");
+  EXPECT_EQ(bundle_error([&] { validate_bundle(d3); }),
+            "frames/right/000001.png: not a PNG (bad signature)");
 }
 
 TEST(BundleTest, MissingFrameIsNamed) {
@@ -326,9 +334,12 @@ TEST(BundleTest, MissingFrameIsNamed) {
 
 // --- tar archives built by hand (ustar), to make entries no writer would.
 
-std::string ustar_entry(const std::string& name, char type, const std::string& data, const std::string& link = "") {
+std::string ustar_entry(const std::string& name, char type, const std::string& data,
+                        const std::string& link = "") {
   std::string h(512, '\0');
-  const auto put = [&](std::size_t at, std::size_t len, const std::string& v) { h.replace(at, std::min(len, v.size()), v.substr(0, len)); };
+  const auto put = [&](std::size_t at, std::size_t len, const std::string& v) {
+    h.replace(at, std::min(len, v.size()), v.substr(0, len));
+  };
   char num[16];
   put(0, 100, name);
   put(100, 8, "0000644");
@@ -359,7 +370,8 @@ fs::path make_tar(const std::string& name, const std::string& entries) {
 }
 
 TEST(BundleTest, TarWithDotDotPathIsRefusedAndNothingEscapes) {
-  const fs::path tar = make_tar("dotdot", ustar_entry("manifest.json", '0', "{}") + ustar_entry("../evil.txt", '0', "x"));
+  const fs::path tar = make_tar(
+      "dotdot", ustar_entry("manifest.json", '0', "{}") + ustar_entry("../evil.txt", '0', "x"));
   const fs::path dest = fresh_dir("dotdot_dest");
   const std::string e = bundle_error([&] { unpack_bundle_tar(tar, dest, 1'000'000); });
   EXPECT_EQ(e, "../evil.txt: path with '..' in the archive (refused: it could escape the bundle)");
@@ -375,7 +387,8 @@ TEST(BundleTest, TarWithLinksIsRefused) {
   const fs::path tar = make_tar("symlink", ustar_entry("frames", '2', "", "/etc"));
   EXPECT_EQ(bundle_error([&] { unpack_bundle_tar(tar, fresh_dir("symlink_dest"), 1'000'000); }),
             "frames: symbolic link in the archive (refused)");
-  const fs::path tar2 = make_tar("hardlink", ustar_entry("a", '0', "x") + ustar_entry("b", '1', "", "a"));
+  const fs::path tar2 =
+      make_tar("hardlink", ustar_entry("a", '0', "x") + ustar_entry("b", '1', "", "a"));
   EXPECT_EQ(bundle_error([&] { unpack_bundle_tar(tar2, fresh_dir("hardlink_dest"), 1'000'000); }),
             "b: hard link in the archive (refused)");
 }
@@ -386,11 +399,13 @@ TEST(BundleTest, TarOverTheLimitIsRefused) {
   fs::create_directories(tar);
   write_bundle_tar(d, tar / "b.tar");
   std::uintmax_t total = 0;
-  for (const auto& e : fs::recursive_directory_iterator(d)) total += e.is_regular_file() ? e.file_size() : 0;
+  for (const auto& e : fs::recursive_directory_iterator(d))
+    total += e.is_regular_file() ? e.file_size() : 0;
   const fs::path dest = fresh_dir("limit_dest");
   const std::string e = bundle_error([&] { unpack_bundle_tar(tar / "b.tar", dest, total - 1); });
-  EXPECT_NE(e.find("archive unpacks to more than the limit of " + std::to_string(total - 1) + " bytes"),
-            std::string::npos)
+  EXPECT_NE(
+      e.find("archive unpacks to more than the limit of " + std::to_string(total - 1) + " bytes"),
+      std::string::npos)
       << e;
   EXPECT_FALSE(fs::exists(dest));
   EXPECT_NO_THROW(unpack_bundle_tar(tar / "b.tar", dest, total));
@@ -398,7 +413,8 @@ TEST(BundleTest, TarOverTheLimitIsRefused) {
   // A truncated archive is named too.
   const std::string t = slurp(tar / "b.tar");
   spit(tar / "cut.tar", t.substr(0, 3000));
-  const std::string e2 = bundle_error([&] { unpack_bundle_tar(tar / "cut.tar", fresh_dir("cut_dest"), 10'000'000); });
+  const std::string e2 =
+      bundle_error([&] { unpack_bundle_tar(tar / "cut.tar", fresh_dir("cut_dest"), 10'000'000); });
   EXPECT_NE(e2.find("truncated or corrupt archive"), std::string::npos) << e2;
 }
 
@@ -523,12 +539,14 @@ TEST(BundleTest, PlaybackOrderMergesStreamsByDeviceTime) {
   ASSERT_EQ(order.size(), 9u);
   std::vector<std::string> got;
   for (const auto& i : order) {
-    got.push_back(std::to_string(static_cast<int>(i.kind)) + (i.hand == api::Hand::kLeft ? "L" : "R") +
-                  std::to_string(i.index) + "@" + std::to_string(i.stamp_s).substr(0, 4));
+    got.push_back(std::to_string(static_cast<int>(i.kind)) +
+                  (i.hand == api::Hand::kLeft ? "L" : "R") + std::to_string(i.index) + "@" +
+                  std::to_string(i.stamp_s).substr(0, 4));
   }
   // At equal stamps: glove before tracker before stereo, left before right.
-  EXPECT_EQ(got, (std::vector<std::string>{"0L0@0.00", "2L0@0.00", "0R0@0.25", "0L1@0.50", "0R1@0.50", "1R0@0.50",
-                                           "2L1@0.50", "2L2@0.75", "0L2@1.00"}));
+  EXPECT_EQ(got,
+            (std::vector<std::string>{"0L0@0.00", "2L0@0.00", "0R0@0.25", "0L1@0.50", "0R1@0.50",
+                                      "1R0@0.50", "2L1@0.50", "2L2@0.75", "0L2@1.00"}));
 }
 
 }  // namespace
@@ -546,8 +564,12 @@ TEST(BundleTest, TarToolArchivesUnpack) {
   const fs::path d = write_small("tool_src");
   const fs::path t = fresh_dir("tool_tar");
   fs::create_directories(t);
-  ASSERT_EQ(std::system(("tar -C " + d.string() + " -cf " + (t / "dot.tar").string() + " .").c_str()), 0);
-  ASSERT_EQ(std::system(("tar -C " + d.parent_path().string() + " -czf " + (t / "top.tar.gz").string() + " tool_src").c_str()), 0);
+  ASSERT_EQ(
+      std::system(("tar -C " + d.string() + " -cf " + (t / "dot.tar").string() + " .").c_str()), 0);
+  ASSERT_EQ(std::system(("tar -C " + d.parent_path().string() + " -czf " +
+                         (t / "top.tar.gz").string() + " tool_src")
+                            .c_str()),
+            0);
   const fs::path dot_dest = fresh_dir("tool_dot");
   const fs::path a = unpack_bundle_tar(t / "dot.tar", dot_dest, 10'000'000);
   EXPECT_EQ(a, dot_dest) << "manifest at the top: the destination";
@@ -559,8 +581,9 @@ TEST(BundleTest, TarToolArchivesUnpack) {
 
 // The bundled demonstrations of data/bundles/ are valid bundles of their tasks.
 TEST(BundleTest, DataBundlesAreValid) {
-  for (const auto& [dir, task, objects] : {std::tuple<std::string, std::string, int>{"pour", "pour", 2},
-                                           std::tuple<std::string, std::string, int>{"table-setting", "table_setting", 5}}) {
+  for (const auto& [dir, task, objects] :
+       {std::tuple<std::string, std::string, int>{"pour", "pour", 2},
+        std::tuple<std::string, std::string, int>{"table-setting", "table_setting", 5}}) {
     SCOPED_TRACE(dir);
     const fs::path d = fs::path(PBD_DATA_DIR) / "bundles" / dir;
     const BundleManifest mf = validate_bundle(d, true);
@@ -572,7 +595,9 @@ TEST(BundleTest, DataBundlesAreValid) {
     const auto truth = mf.json.find("\"truth\"");
     ASSERT_NE(truth, std::string::npos);
     int labels = 0;
-    for (auto at = mf.json.find("\"label\"", truth); at != std::string::npos; at = mf.json.find("\"label\"", at + 1)) ++labels;
+    for (auto at = mf.json.find("\"label\"", truth); at != std::string::npos;
+         at = mf.json.find("\"label\"", at + 1))
+      ++labels;
     EXPECT_EQ(labels, objects);
   }
 }
@@ -600,7 +625,8 @@ TEST(BundleTest, TrackerStreamFollowsTheScriptedGrasps) {
   std::vector<learning::GraspExample> examples;
   for (int i = 0; i < 84; ++i) {
     const auto& subject = subjects[static_cast<std::size_t>(4 + i % 8)];
-    const auto d = trainer.demonstrate(subject, static_cast<api::HumanGrasp>(i % api::kHumanGraspCount));
+    const auto d =
+        trainer.demonstrate(subject, static_cast<api::HumanGrasp>(i % api::kHumanGraspCount));
     examples.push_back({until_object_moves(d, d.grasp_start_s - 0.2), d.human, d.robot,
                         learning::open_hand_size(trainer.calibration(subject))});
   }
@@ -616,7 +642,8 @@ TEST(BundleTest, TrackerStreamFollowsTheScriptedGrasps) {
   const auto truth = nlohmann::json::parse(r.info("t", "table_setting").truth_json);
   ASSERT_EQ(truth.at("tracker_grasps").size(), 5u);
   TrackerSimulator calib(99);
-  const double hand = learning::open_hand_size(calib.calibration(make_subjects(4, o.tracker_seed)[0]));
+  const double hand =
+      learning::open_hand_size(calib.calibration(make_subjects(4, o.tracker_seed)[0]));
   int right = 0;
   std::vector<std::string> got;
   for (const auto& g : truth.at("tracker_grasps")) {
@@ -628,7 +655,8 @@ TEST(BundleTest, TrackerStreamFollowsTheScriptedGrasps) {
     }
     const auto res = recognizer.segment_and_classify(history, hand);
     ASSERT_TRUE(res.has_value()) << res.error();
-    got.push_back(g.at("object").get<std::string>() + ": " + std::string(api::to_string(res.value().robot)));
+    got.push_back(g.at("object").get<std::string>() + ": " +
+                  std::string(api::to_string(res.value().robot)));
     right += api::to_string(res.value().robot) == g.at("robot_grasp").get<std::string>();
   }
   // Table I: plate wrap, cup precision, rice wrap, orange sphere, soda wrap.
@@ -637,11 +665,13 @@ TEST(BundleTest, TrackerStreamFollowsTheScriptedGrasps) {
   for (std::size_t h = 0; h < 2; ++h) {
     const auto& glove = s.glove[h];
     for (const auto& t : (*s.tracker)[h]) {
-      const auto near = std::min_element(glove.begin(), glove.end(), [&](const auto& a, const auto& b) {
-        return std::abs(a.stamp_s - t.stamp_s) < std::abs(b.stamp_s - t.stamp_s);
-      });
+      const auto near =
+          std::min_element(glove.begin(), glove.end(), [&](const auto& a, const auto& b) {
+            return std::abs(a.stamp_s - t.stamp_s) < std::abs(b.stamp_s - t.stamp_s);
+          });
       if (std::abs(near->stamp_s - t.stamp_s) > 0.02) continue;  // a dropped glove sample
-      ASSERT_LT((near->position - t.reference_position).norm(), 0.03) << "hand " << h << " at " << t.stamp_s;
+      ASSERT_LT((near->position - t.reference_position).norm(), 0.03)
+          << "hand " << h << " at " << t.stamp_s;
     }
   }
 }

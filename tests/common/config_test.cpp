@@ -57,7 +57,8 @@ TEST_F(ConfigTest, FileThenEnvironmentOverride) {
   EXPECT_EQ(c.get_int("dds.domain"), 7);
   EXPECT_EQ(c.get_int("gateway.listen_port"), 9100);
   EXPECT_DOUBLE_EQ(c.get_double("gateway.down_after_s"), 1.5);
-  EXPECT_NE(c.describe().find("gateway.listen_port = 9100    # PBD_GATEWAY_LISTEN_PORT"), std::string::npos);
+  EXPECT_NE(c.describe().find("gateway.listen_port = 9100    # PBD_GATEWAY_LISTEN_PORT"),
+            std::string::npos);
   EXPECT_NE(c.describe().find("dds.domain = 7    # " + p.string()), std::string::npos);
 }
 
@@ -84,7 +85,8 @@ TEST_F(ConfigTest, UnknownKeyIsNamedWithItsLine) {
   EXPECT_EQ(e.field(), "gateway.listen_prot");
   EXPECT_EQ(e.value(), "80");
   EXPECT_NE(std::string(e.what()).find("line 4"), std::string::npos);
-  EXPECT_NE(std::string(e.what()).find("gateway.listen_port"), std::string::npos) << "lists known keys";
+  EXPECT_NE(std::string(e.what()).find("gateway.listen_port"), std::string::npos)
+      << "lists known keys";
 }
 
 TEST_F(ConfigTest, UnknownSectionIsAnError) {
@@ -127,7 +129,9 @@ TEST(ConfigKeys, EveryKeyIsDocumented) {
   ASSERT_TRUE(in) << PBD_CONFIG_DOC;
   const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   // Table cells as the doc writes them: `key` and `ENV_NAME`.
-  const auto cell = [](const std::string& text) { return std::string(1, '`').append(text).append(1, '`'); };
+  const auto cell = [](const std::string& text) {
+    return std::string(1, '`').append(text).append(1, '`');
+  };
   for (const auto& k : config_keys()) {
     EXPECT_NE(doc.find(cell(k.key)), std::string::npos) << k.key << " missing in docs";
     EXPECT_NE(doc.find(cell(env_name(k.key))), std::string::npos) << env_name(k.key);

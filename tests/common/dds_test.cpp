@@ -28,13 +28,14 @@ using test::eventually;
 constexpr auto kGuard = 10s;  // hang guard for discovery, never a timing assertion
 
 std::uint32_t test_domain() {
-  return static_cast<std::uint32_t>(Config::load(std::nullopt, process_env()).get_int("dds.domain"));
+  return static_cast<std::uint32_t>(
+      Config::load(std::nullopt, process_env()).get_int("dds.domain"));
 }
 
 // Topic names unique per test so that tests in one binary do not meet.
 std::string topic_name(const std::string& what) {
-  return "rt/pbd/test/" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-         "/" + what;
+  return "rt/pbd/test/" +
+         std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "/" + what;
 }
 
 Health sample(const char* service, std::uint64_t count) {
@@ -90,7 +91,8 @@ TEST_F(DdsTest, BestEffortReaderMatchesReliableWriter) {
   Topic<Health> t(p_, topic_name("t"));
   Writer<Health> w(p_, t, Qos::command());
   Reader<Health> r(p_, t, Qos::sensor_stream());
-  EXPECT_TRUE(eventually([&] { return r.matched_writers() == 1 && w.matched_readers() == 1; }, kGuard));
+  EXPECT_TRUE(
+      eventually([&] { return r.matched_writers() == 1 && w.matched_readers() == 1; }, kGuard));
 }
 
 TEST_F(DdsTest, TransientLocalStateReachesLateJoiner) {
@@ -251,10 +253,13 @@ TEST_F(DdsTest, ReplyWaitsForTheRequestersReaderAndNotForOneGone) {
   PingReq rq = request_with(none);
   request_writer->write(rq);
   dds_instance_handle_t sender = 0;
-  ASSERT_TRUE(eventually([&] {
-    request_reader.take_each([&](const PingReq&, const dds_sample_info_t& i) { sender = i.publication_handle; });
-    return sender != 0;
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        request_reader.take_each(
+            [&](const PingReq&, const dds_sample_info_t& i) { sender = i.publication_handle; });
+        return sender != 0;
+      },
+      kGuard));
 
   ReplyReaders readers;
   EXPECT_TRUE(readers.await(reply_writer.handle(), request_reader.handle(), sender, 42));
@@ -349,17 +354,20 @@ TEST_F(DdsTest, TwoRequestersGetOnlyTheirOwnReplies) {
 // with its value; the state stays as it was; a count that stays puts nothing.
 TEST(ServiceContextTest, AGrownWatchedCountShowsInLastErrorAndTheStateStays) {
   Participant p(test_domain());
-  const Config config = Config::load(std::nullopt, [](const std::string&) -> std::optional<std::string> { return std::nullopt; });
+  const Config config = Config::load(
+      std::nullopt, [](const std::string&) -> std::optional<std::string> { return std::nullopt; });
   auto log = std::make_shared<spdlog::logger>("watch-test");
   ServiceContext ctx("watch-test", config, log, p);
   std::uint64_t lost = 0;
-  ctx.watch_count("replies written before the requester's reader was matched", [&lost] { return lost; });
+  ctx.watch_count("replies written before the requester's reader was matched",
+                  [&lost] { return lost; });
   ctx.set_ready();
   ctx.check_counts();
   EXPECT_EQ(ctx.health().last_error, "");
   lost = 2;
   ctx.check_counts();
-  EXPECT_EQ(ctx.health().last_error, "replies written before the requester's reader was matched: 2");
+  EXPECT_EQ(ctx.health().last_error,
+            "replies written before the requester's reader was matched: 2");
   EXPECT_EQ(ctx.health().state, api::ServiceState::kReady);
   ctx.set_degraded("disk full");
   ctx.check_counts();  // unchanged: the other error stays

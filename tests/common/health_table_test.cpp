@@ -8,7 +8,8 @@ namespace {
 using namespace std::chrono_literals;
 using Clock = HealthTable::Clock;
 
-api::ServiceHealth beat(const std::string& name, api::ServiceState state = api::ServiceState::kReady) {
+api::ServiceHealth beat(const std::string& name,
+                        api::ServiceState state = api::ServiceState::kReady) {
   api::ServiceHealth h;
   h.service = name;
   h.state = state;

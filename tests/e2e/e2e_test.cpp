@@ -34,7 +34,8 @@ using namespace std::chrono_literals;
 using nlohmann::json;
 constexpr auto kGuard = 240s;  // hang guard only
 const std::string kToken = "e2e-test-token-0123456789abcdef";
-const std::vector<std::string> kServices = {"perception", "learning", "motion", "devices", "gateway"};
+const std::vector<std::string> kServices = {"perception", "learning", "motion", "devices",
+                                            "gateway"};
 
 std::string data(const std::string& rel) { return std::string(PBD_DATA_DIR) + "/" + rel; }
 
@@ -63,7 +64,8 @@ struct CmdResult {
 class EndToEnd : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (const char* skip = std::getenv("PBD_SKIP_NETNS"); skip != nullptr && std::string(skip) == "1") {
+    if (const char* skip = std::getenv("PBD_SKIP_NETNS");
+        skip != nullptr && std::string(skip) == "1") {
       GTEST_SKIP() << "PBD_SKIP_NETNS=1";
     }
     std::string why;
@@ -75,7 +77,8 @@ class EndToEnd : public ::testing::Test {
     std::filesystem::create_directories(dir_ / "jobs");
     std::ofstream(dir_ / "tokens") << kToken << " read,submit\n";
     for (const auto& s : kServices) start(s);
-    ASSERT_TRUE(eventually([&] { return ctl({"health"}).code == 0; }, kGuard)) << ctl({"health"}).out;
+    ASSERT_TRUE(eventually([&] { return ctl({"health"}).code == 0; }, kGuard))
+        << ctl({"health"}).out;
   }
   void TearDown() override {
     for (auto& [name, p] : procs_) p->signal(SIGTERM);
@@ -98,21 +101,25 @@ class EndToEnd : public ::testing::Test {
         {"PBD_GATEWAY_UPLOAD_LIMIT_BYTES", std::to_string(40 << 20)},
         {"PBD_PERCEPTION_OCTOMAP_PATH", (dir_ / "octomap.bt").string()},
     };
-    procs_.emplace(service, std::make_unique<Process>(
-                                service, ns_->in_server({std::string(PBD_BIN_DIR) + "/pbd-" + service}), env, log_dir()));
+    procs_.emplace(service,
+                   std::make_unique<Process>(
+                       service, ns_->in_server({std::string(PBD_BIN_DIR) + "/pbd-" + service}), env,
+                       log_dir()));
   }
   Process& proc(const std::string& s) { return *procs_.at(s); }
 
   // pbdctl on the client machine.
   CmdResult ctl(std::vector<std::string> args, bool json_out = true) {
-    std::vector<std::string> argv = {std::string(PBD_BIN_DIR) + "/pbdctl", "--gateway", url(), "--token", kToken};
+    std::vector<std::string> argv = {std::string(PBD_BIN_DIR) + "/pbdctl", "--gateway", url(),
+                                     "--token", kToken};
     if (json_out) argv.push_back("--json");
     argv.insert(argv.end(), args.begin(), args.end());
     return run("pbdctl", argv);
   }
   // curl on the client machine: the status code on the last line of stdout.
   CmdResult curl(std::vector<std::string> args) {
-    std::vector<std::string> argv = {"/usr/bin/curl", "-sS", "-H", "Authorization: Bearer " + kToken, "-w", "\n%{http_code}"};
+    std::vector<std::string> argv = {
+        "/usr/bin/curl", "-sS", "-H", "Authorization: Bearer " + kToken, "-w", "\n%{http_code}"};
     argv.insert(argv.end(), args.begin(), args.end());
     return run("curl", argv);
   }
@@ -125,13 +132,15 @@ class EndToEnd : public ::testing::Test {
     return r;
   }
   std::string url() const { return "http://" + ns_->server_address() + ":8080"; }
-  // POST /v1/demonstrations of a tar file with curl; returns the HTTP status and the body in `body`.
+  // POST /v1/demonstrations of a tar file with curl; returns the HTTP status and the body in
+  // `body`.
   std::string upload(const std::filesystem::path& tar, std::string& body) {
     std::string data = "@";
     data += tar.string();
     std::string target = url();
     target += "/v1/demonstrations";
-    const CmdResult r = curl({"-X", "POST", "-H", "Content-Type: application/x-tar", "--data-binary", data, target});
+    const CmdResult r = curl(
+        {"-X", "POST", "-H", "Content-Type: application/x-tar", "--data-binary", data, target});
     const auto nl = r.out.rfind('\n');
     body = nl == std::string::npos ? r.out : r.out.substr(0, nl);
     return r.last_line();
@@ -167,7 +176,8 @@ int expect_steps_as_in_truth(const json& model, const json& truth) {
   const auto& steps = model.at("steps");
   const auto& expected = truth.at("expected");
   std::map<std::string, std::string> robot_grasp;  // object label -> robot grasp
-  for (const auto& g : truth.at("tracker_grasps")) robot_grasp[g.at("object")] = g.at("robot_grasp");
+  for (const auto& g : truth.at("tracker_grasps"))
+    robot_grasp[g.at("object")] = g.at("robot_grasp");
   EXPECT_EQ(steps.size(), expected.size()) << steps.dump(1);
   int right = 0;
   for (std::size_t i = 0; i < std::min(steps.size(), expected.size()); ++i) {
@@ -180,14 +190,17 @@ int expect_steps_as_in_truth(const json& model, const json& truth) {
     }
     const auto want = robot_grasp.find(e.at("object").get<std::string>());
     if (want != robot_grasp.end()) {
-      EXPECT_EQ(s.value("grasp", json()), want->second) << i << ": the robot grasp of the " << want->first;
+      EXPECT_EQ(s.value("grasp", json()), want->second)
+          << i << ": the robot grasp of the " << want->first;
     } else {
       ADD_FAILURE() << i << ": the truth has no tracker grasp of the " << e.at("object");
     }
     const std::string object = label_of(model, s.at("object"));
     const std::string reference = label_of(model, s.at("relation").at("reference"));
-    EXPECT_TRUE(object == e.at("object") || object == "unknown") << i << ": " << object << " for " << e.dump();
-    EXPECT_TRUE(reference == e.at("reference") || reference == "unknown") << i << ": " << reference << " for " << e.dump();
+    EXPECT_TRUE(object == e.at("object") || object == "unknown")
+        << i << ": " << object << " for " << e.dump();
+    EXPECT_TRUE(reference == e.at("reference") || reference == "unknown")
+        << i << ": " << reference << " for " << e.dump();
     right += object == e.at("object") && reference == e.at("reference") ? 1 : 0;
   }
   return right;
@@ -218,7 +231,8 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
       if (label == "unknown") {
         ++unsure;
       } else {
-        EXPECT_EQ(truth_labels.count(label), 1u) << bundle << ": " << label << " is not in the demonstration";
+        EXPECT_EQ(truth_labels.count(label), 1u)
+            << bundle << ": " << label << " is not in the demonstration";
       }
     }
     EXPECT_EQ(model.at("objects").size(), truth_labels.size()) << bundle;
@@ -226,30 +240,38 @@ TEST_F(EndToEnd, BothBundledDemonstrationsAreLearnedAndThePourIsPlannedFromAnoth
     const int allowed = 0;
     EXPECT_LE(unsure, allowed) << bundle;
     EXPECT_GE(right, static_cast<int>(truth_labels.size()) - allowed) << bundle;
-    std::printf("%s: %d of %zu objects recognised, %d of %zu steps with every label right\n", bundle.c_str(),
-                static_cast<int>(truth_labels.size()) - unsure, truth_labels.size(), right,
-                truth.at("expected").size());
+    std::printf("%s: %d of %zu objects recognised, %d of %zu steps with every label right\n",
+                bundle.c_str(), static_cast<int>(truth_labels.size()) - unsure, truth_labels.size(),
+                right, truth.at("expected").size());
     // The report and its pictures are served.
-    const CmdResult report = curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/"});
+    const CmdResult report =
+        curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/"});
     EXPECT_NE(report.out.find("<h2>The task</h2>"), std::string::npos) << report.out.substr(0, 400);
-    EXPECT_NE(report.out.find("ap-0/octomap.png"), std::string::npos) << "the octomap at the first AP";
-    EXPECT_EQ(curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/ap-0/octomap.png"}).last_line(), "200");
+    EXPECT_NE(report.out.find("ap-0/octomap.png"), std::string::npos)
+        << "the octomap at the first AP";
+    EXPECT_EQ(
+        curl({url() + "/v1/jobs/" + job.at("id").get<std::string>() + "/report/ap-0/octomap.png"})
+            .last_line(),
+        "200");
     if (bundle == "pour") pour_job = job.at("id");
   }
 
   // A task from the other machine: the learned pour in a new scene.
-  const CmdResult task = ctl({"task", "run", "--model", "pour", "--scene", data("scenes/pour-new-scene.json")});
+  const CmdResult task =
+      ctl({"task", "run", "--model", "pour", "--scene", data("scenes/pour-new-scene.json")});
   ASSERT_EQ(task.code, 0) << task.out << task.err;
   const json plan = task.last_json();
   const json& p = plan.contains("plan") ? plan.at("plan") : plan;
   EXPECT_TRUE(p.at("complete").get<bool>()) << p.at("fallbacks").dump(1);
   bool hand_dropped = false;
-  for (const auto& f : p.at("fallbacks")) hand_dropped = hand_dropped || f.get<std::string>().find("dropped hand") != std::string::npos;
+  for (const auto& f : p.at("fallbacks"))
+    hand_dropped = hand_dropped || f.get<std::string>().find("dropped hand") != std::string::npos;
   EXPECT_TRUE(hand_dropped) << p.at("fallbacks").dump(1);
   EXPECT_TRUE(p.at("execution").at("goal_reached").get<bool>());
   // The pour's report now shows that plan with its fallbacks.
   const CmdResult report = curl({url() + "/v1/jobs/" + pour_job + "/report/"});
-  EXPECT_NE(report.out.find("href='/v1/plans/" + p.at("plan_id").get<std::string>() + "'"), std::string::npos);
+  EXPECT_NE(report.out.find("href='/v1/plans/" + p.at("plan_id").get<std::string>() + "'"),
+            std::string::npos);
   EXPECT_NE(report.out.find("dropped hand"), std::string::npos);
 }
 
@@ -259,37 +281,57 @@ TEST_F(EndToEnd, AServiceKilledInTheMiddleOfAJob) {
   CmdResult sub = ctl({"submit", "--no-wait", "--rate", "1", data("bundles/pour")});
   ASSERT_EQ(sub.code, 0) << sub.out << sub.err;
   const std::string job = sub.last_json().at("id");
-  ASSERT_TRUE(eventually([&] { return ctl({"jobs", "show", job}).last_json().value("state", "") == "playing"; }, kGuard));
-  std::this_thread::sleep_for(2s);  // into the stream (not a timing assertion: any moment of playing will do)
+  ASSERT_TRUE(eventually(
+      [&] {
+        return ctl({"jobs", "show", job}).last_json().value("state", "") == "playing";
+      },
+      kGuard));
+  std::this_thread::sleep_for(
+      2s);  // into the stream (not a timing assertion: any moment of playing will do)
   proc("learning").signal(SIGKILL);
   proc("learning").wait(kGuard);
   // The gateway keeps answering meanwhile, and shows that nobody runs the job.
   EXPECT_EQ(ctl({"models", "list"}).code, 0);
-  EXPECT_TRUE(eventually([&] { return !ctl({"jobs", "show", job}).last_json().value("learning_alive", true); }, kGuard));
+  EXPECT_TRUE(eventually(
+      [&] {
+        return !ctl({"jobs", "show", job}).last_json().value("learning_alive", true);
+      },
+      kGuard));
   EXPECT_NE(ctl({"jobs", "show", job}, false).out.find("learning  not running"), std::string::npos);
   start("learning");
   json last;
-  ASSERT_TRUE(eventually([&] {
-    last = ctl({"jobs", "show", job}).last_json();
-    const std::string st = last.value("state", "");
-    return st == "succeeded" || st == "failed";
-  }, kGuard)) << last.dump(2);
+  ASSERT_TRUE(eventually(
+      [&] {
+        last = ctl({"jobs", "show", job}).last_json();
+        const std::string st = last.value("state", "");
+        return st == "succeeded" || st == "failed";
+      },
+      kGuard))
+      << last.dump(2);
   EXPECT_EQ(last.at("state"), "succeeded") << last.dump(2);
 
   // pbd-perception killed during a job: the job fails saying so, or completes.
   sub = ctl({"submit", "--no-wait", "--rate", "1", data("bundles/pour")});
   ASSERT_EQ(sub.code, 0) << sub.out << sub.err;
   const std::string job2 = sub.last_json().at("id");
-  ASSERT_TRUE(eventually([&] { return ctl({"jobs", "show", job2}).last_json().value("state", "") == "playing"; }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        return ctl({"jobs", "show", job2}).last_json().value("state", "") == "playing";
+      },
+      kGuard));
   proc("perception").signal(SIGKILL);
   proc("perception").wait(kGuard);
-  ASSERT_TRUE(eventually([&] {
-    last = ctl({"jobs", "show", job2}).last_json();
-    const std::string st = last.value("state", "");
-    return st == "succeeded" || st == "failed";
-  }, kGuard)) << last.dump(2);
+  ASSERT_TRUE(eventually(
+      [&] {
+        last = ctl({"jobs", "show", job2}).last_json();
+        const std::string st = last.value("state", "");
+        return st == "succeeded" || st == "failed";
+      },
+      kGuard))
+      << last.dump(2);
   if (last.at("state") == "failed") {
-    EXPECT_NE(last.at("message").get<std::string>().find("pbd-perception"), std::string::npos) << last.dump(2);
+    EXPECT_NE(last.at("message").get<std::string>().find("pbd-perception"), std::string::npos)
+        << last.dump(2);
   }
   start("perception");
   EXPECT_TRUE(eventually([&] { return ctl({"health"}).code == 0; }, kGuard));
@@ -302,7 +344,8 @@ TEST_F(EndToEnd, AServiceKilledInTheMiddleOfAJob) {
 
 TEST_F(EndToEnd, BadUploadsAreRefusedAndNothingIsStored) {
   const auto tar = dir_ / "pour.tar";
-  ASSERT_EQ(std::system(("tar -C " + data("bundles/pour") + " -cf " + tar.string() + " .").c_str()), 0);
+  ASSERT_EQ(std::system(("tar -C " + data("bundles/pour") + " -cf " + tar.string() + " .").c_str()),
+            0);
   const auto size = std::filesystem::file_size(tar);
   // Truncated.
   std::filesystem::resize_file(tar, size / 2);

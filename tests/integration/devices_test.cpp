@@ -13,13 +13,13 @@
 #include <random>
 #include <sstream>
 
+#include "pbd/bundle/bundle.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
-#include "pbd/bundle/bundle.hpp"
 #include "process.hpp"
-#include "test_env.hpp"
 #include "sample_bundle.hpp"
 #include "sensor_readers.hpp"
+#include "test_env.hpp"
 
 namespace pbd::test {
 namespace {
@@ -30,7 +30,8 @@ namespace fs = std::filesystem;
 constexpr auto kGuard = 60s;  // hang guard only
 
 fs::path log_dir() {
-  return fs::path(PBD_TEST_LOG_DIR) / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  return fs::path(PBD_TEST_LOG_DIR) /
+         ::testing::UnitTest::GetInstance()->current_test_info()->name();
 }
 
 fs::path work_dir(const std::string& name) {
@@ -58,7 +59,9 @@ struct Got {
   double first_value;  // glove joint 0 / tracker ref x / first left pixel
 };
 
-std::int64_t ns(const builtin_interfaces_msg_dds__Time_& t) { return std::int64_t{t.sec} * 1'000'000'000 + t.nanosec; }
+std::int64_t ns(const builtin_interfaces_msg_dds__Time_& t) {
+  return std::int64_t{t.sec} * 1'000'000'000 + t.nanosec;
+}
 
 struct SessionEv {
   std::string session, kind, manifest, message;
@@ -91,21 +94,29 @@ class Peer {
   // Takes whatever arrived.
   void poll() {
     r_.glove.take_each([&](const pbd_msgs_msg_dds__GloveSample_& m, const dds_sample_info_t& i) {
-      if (i.valid_data) got_.push_back({'g', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), m.hand, m.joints[0]});
+      if (i.valid_data)
+        got_.push_back({'g', common::str(m.header.session), m.header.seq, m.header.device_stamp_s,
+                        ns(m.header.stamp), m.hand, m.joints[0]});
     });
-    r_.tracker.take_each([&](const pbd_msgs_msg_dds__TrackerSample_& m, const dds_sample_info_t& i) {
-      if (i.valid_data) got_.push_back({'t', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), m.hand, m.reference_position[0]});
+    r_.tracker.take_each([&](const pbd_msgs_msg_dds__TrackerSample_& m,
+                             const dds_sample_info_t& i) {
+      if (i.valid_data)
+        got_.push_back({'t', common::str(m.header.session), m.header.seq, m.header.device_stamp_s,
+                        ns(m.header.stamp), m.hand, m.reference_position[0]});
     });
     r_.stereo.take_each([&](const pbd_msgs_msg_dds__StereoFrame_& m, const dds_sample_info_t& i) {
       if (!i.valid_data) return;
       EXPECT_EQ(m.left._length, m.width * m.height * 3);
       EXPECT_EQ(m.right._length, m.width * m.height * 3);
       EXPECT_EQ(common::str(m.encoding), "rgb8");
-      got_.push_back({'s', common::str(m.header.session), m.header.seq, m.header.device_stamp_s, ns(m.header.stamp), 0,
+      got_.push_back({'s', common::str(m.header.session), m.header.seq, m.header.device_stamp_s,
+                      ns(m.header.stamp), 0,
                       m.left._length > 0 ? static_cast<double>(m.left._buffer[0]) : -1.0});
     });
     r_.session.take_each([&](const pbd_msgs_msg_dds__SessionEvent_& m, const dds_sample_info_t& i) {
-      if (i.valid_data) events_.push_back({common::str(m.session), common::str(m.kind), common::str(m.manifest_json), common::str(m.message), m.samples});
+      if (i.valid_data)
+        events_.push_back({common::str(m.session), common::str(m.kind),
+                           common::str(m.manifest_json), common::str(m.message), m.samples});
     });
   }
 
@@ -129,24 +140,30 @@ class Peer {
   // Polls until `session` has an "end" or "aborted" event and `samples`
   // samples arrived (or the guard).
   bool wait_done(const std::string& session, std::size_t samples) {
-    return eventually([&] {
-      poll();
-      const auto ev = events(session);
-      const bool done = std::any_of(ev.begin(), ev.end(), [](const SessionEv& e) { return e.kind == "end" || e.kind == "aborted"; });
-      return done && this->samples(session).size() >= samples;
-    }, kGuard);
+    return eventually(
+        [&] {
+          poll();
+          const auto ev = events(session);
+          const bool done = std::any_of(ev.begin(), ev.end(), [](const SessionEv& e) {
+            return e.kind == "end" || e.kind == "aborted";
+          });
+          return done && this->samples(session).size() >= samples;
+        },
+        kGuard);
   }
 
  private:
   dds::Participant participant_;
-  SensorReaders r_;  // before play_, as pbd-learning's (job_runner.cpp): no first sample lost to discovery
+  SensorReaders
+      r_;  // before play_, as pbd-learning's (job_runner.cpp): no first sample lost to discovery
   dds::Requester<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_> play_;
   std::vector<Got> got_;
   std::vector<SessionEv> events_;
 };
 
 Process start_devices(const std::string& tag) {
-  return Process("devices-" + tag, {std::string(PBD_BIN_DIR) + "/pbd-devices"}, {{"PBD_LOG_FORMAT", "json"}}, log_dir());
+  return Process("devices-" + tag, {std::string(PBD_BIN_DIR) + "/pbd-devices"},
+                 {{"PBD_LOG_FORMAT", "json"}}, log_dir());
 }
 
 TEST(DevicesTest, PlaysABundleInDeviceTimeOrderAndRefusesABadOne) {
@@ -174,7 +191,9 @@ TEST(DevicesTest, PlaysABundleInDeviceTimeOrderAndRefusesABadOne) {
   }
   const auto r_bad = peer.play("bad-1", bad.string(), 0);
   EXPECT_EQ(r_bad.status, 1);
-  EXPECT_NE(r_bad.message.find("manifest.json: format_version 7 is not supported (1)"), std::string::npos) << r_bad.message;
+  EXPECT_NE(r_bad.message.find("manifest.json: format_version 7 is not supported (1)"),
+            std::string::npos)
+      << r_bad.message;
   EXPECT_EQ(r_bad.field, "source:manifest.json:format_version");
   const auto r_missing = peer.play("bad-2", (good / "nope").string(), 0);
   EXPECT_EQ(r_missing.status, 1);
@@ -214,12 +233,15 @@ TEST(DevicesTest, PlaysABundleInDeviceTimeOrderAndRefusesABadOne) {
     }
     std::array<std::size_t, 2> gi{}, ti{};
     for (const auto& g : by['g']) {
-      const auto& s = bundle.streams().glove[static_cast<std::size_t>(g.hand)][gi[static_cast<std::size_t>(g.hand)]++];
+      const auto& s =
+          bundle.streams()
+              .glove[static_cast<std::size_t>(g.hand)][gi[static_cast<std::size_t>(g.hand)]++];
       EXPECT_EQ(g.device_stamp_s, s.stamp_s);
       EXPECT_EQ(g.first_value, s.joints[0]);
     }
     for (const auto& t : by['t']) {
-      const auto& s = (*bundle.streams().tracker)[static_cast<std::size_t>(t.hand)][ti[static_cast<std::size_t>(t.hand)]++];
+      const auto& s = (*bundle.streams().tracker)[static_cast<std::size_t>(t.hand)]
+                                                 [ti[static_cast<std::size_t>(t.hand)]++];
       EXPECT_EQ(t.device_stamp_s, s.stamp_s);
       EXPECT_EQ(t.first_value, s.reference_position[0]);
     }
@@ -232,15 +254,19 @@ TEST(DevicesTest, PlaysABundleInDeviceTimeOrderAndRefusesABadOne) {
     // Device-time order over all topics: written one after another by one
     // thread, so a sample written later never has an earlier device stamp.
     std::sort(got.begin(), got.end(), [](const Got& a, const Got& b) {
-      return a.written_ns != b.written_ns ? a.written_ns < b.written_ns : a.device_stamp_s < b.device_stamp_s;
+      return a.written_ns != b.written_ns ? a.written_ns < b.written_ns
+                                          : a.device_stamp_s < b.device_stamp_s;
     });
     for (std::size_t i = 1; i < got.size(); ++i) {
-      EXPECT_LE(got[i - 1].device_stamp_s, got[i].device_stamp_s) << "sample " << i << " written out of device-time order";
+      EXPECT_LE(got[i - 1].device_stamp_s, got[i].device_stamp_s)
+          << "sample " << i << " written out of device-time order";
     }
   }
   // Nothing was ever published for the refused requests.
-  for (const auto& e : peer.all_events()) EXPECT_EQ(e.session.rfind("bad-", 0), std::string::npos) << e.session;
-  for (const auto& g : peer.all_samples()) EXPECT_EQ(g.session.rfind("bad-", 0), std::string::npos) << g.session;
+  for (const auto& e : peer.all_events())
+    EXPECT_EQ(e.session.rfind("bad-", 0), std::string::npos) << e.session;
+  for (const auto& g : peer.all_samples())
+    EXPECT_EQ(g.session.rfind("bad-", 0), std::string::npos) << g.session;
 
   devices.signal(SIGTERM);
   EXPECT_EQ(devices.wait(kGuard), 0) << devices.err();
@@ -270,7 +296,8 @@ TEST(DevicesTest, FrameGoneBadMidwayAbortsAndTheServiceKeepsPlaying) {
   {
     std::ifstream in(d / "frames/left/000003.png", std::ios::binary);
     std::string png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    std::ofstream(d / "frames/left/000003.png", std::ios::binary | std::ios::trunc) << png.substr(0, png.size() / 2);
+    std::ofstream(d / "frames/left/000003.png", std::ios::binary | std::ios::trunc)
+        << png.substr(0, png.size() / 2);
   }
   Process devices = start_devices("bad_frame");
   Peer peer;
@@ -282,9 +309,15 @@ TEST(DevicesTest, FrameGoneBadMidwayAbortsAndTheServiceKeepsPlaying) {
   ASSERT_EQ(ev.size(), 2u);
   EXPECT_EQ(ev[0].kind, "start");
   EXPECT_EQ(ev[1].kind, "aborted");
-  EXPECT_EQ(ev[1].message.rfind("frames/left/000003.png: truncated or corrupt PNG", 0), 0u) << ev[1].message;
+  EXPECT_EQ(ev[1].message.rfind("frames/left/000003.png: truncated or corrupt PNG", 0), 0u)
+      << ev[1].message;
   // Frames 0-2 (and the samples before frame 3's stamp) went out first.
-  EXPECT_TRUE(eventually([&] { peer.poll(); return peer.samples("cut").size() >= ev[1].samples; }, kGuard));
+  EXPECT_TRUE(eventually(
+      [&] {
+        peer.poll();
+        return peer.samples("cut").size() >= ev[1].samples;
+      },
+      kGuard));
   const auto got = peer.samples("cut");
   EXPECT_EQ(got.size(), ev[1].samples);
   EXPECT_EQ(std::count_if(got.begin(), got.end(), [](const Got& g) { return g.topic == 's'; }), 3);
@@ -308,11 +341,14 @@ TEST(DevicesTest, LiveSimulationAndSigtermMidPlaybackAborts) {
   // The live pour plays in real time (about 10 s); stop the service after a few frames.
   const auto r = peer.play("live", "sim:pour:5", 1);
   ASSERT_EQ(r.status, 0) << r.message;
-  ASSERT_TRUE(eventually([&] {
-    peer.poll();
-    const auto s = peer.samples("live");
-    return std::count_if(s.begin(), s.end(), [](const Got& g) { return g.topic == 's'; }) >= 3;
-  }, kGuard)) << devices.err();
+  ASSERT_TRUE(eventually(
+      [&] {
+        peer.poll();
+        const auto s = peer.samples("live");
+        return std::count_if(s.begin(), s.end(), [](const Got& g) { return g.topic == 's'; }) >= 3;
+      },
+      kGuard))
+      << devices.err();
   const auto ev0 = peer.events("live");
   ASSERT_FALSE(ev0.empty());
   EXPECT_EQ(ev0[0].kind, "start");
@@ -325,7 +361,12 @@ TEST(DevicesTest, LiveSimulationAndSigtermMidPlaybackAborts) {
   EXPECT_EQ(ev[1].kind, "aborted");
   EXPECT_EQ(ev[1].message, "pbd-devices stopping");
   // "aborted" counts what was written: exactly what arrives.
-  EXPECT_TRUE(eventually([&] { peer.poll(); return peer.samples("live").size() >= ev[1].samples; }, kGuard));
+  EXPECT_TRUE(eventually(
+      [&] {
+        peer.poll();
+        return peer.samples("live").size() >= ev[1].samples;
+      },
+      kGuard));
   EXPECT_EQ(peer.samples("live").size(), ev[1].samples);
   EXPECT_GT(ev[1].samples, 0u);
   EXPECT_EQ(devices.wait(kGuard), 0) << devices.err();

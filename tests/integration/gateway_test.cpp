@@ -47,9 +47,9 @@
 #include "pbd/store/model_store.hpp"
 #include "postgres_server.hpp"
 #include "process.hpp"
-#include "test_env.hpp"
 #include "sample_models.hpp"
 #include "service_peer.hpp"
+#include "test_env.hpp"
 
 namespace pbd::test {
 namespace {
@@ -137,8 +137,10 @@ RawAnswer raw_http(int port, const std::string& request) {
   return a;
 }
 
-using StartJobPeer = ServicePeer<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_>;
-using PlanTaskPeer = ServicePeer<pbd_msgs_srv_dds__PlanTask_Request_, pbd_msgs_srv_dds__PlanTask_Response_>;
+using StartJobPeer =
+    ServicePeer<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_>;
+using PlanTaskPeer =
+    ServicePeer<pbd_msgs_srv_dds__PlanTask_Request_, pbd_msgs_srv_dds__PlanTask_Response_>;
 
 /// Writers of the state topics learning, perception and motion publish.
 class StatePublisher {
@@ -151,8 +153,9 @@ class StatePublisher {
         plan_topic_(p, common::kPlanTopic),
         plan_writer_(p, plan_topic_, dds::Qos::state()) {}
 
-  void job(const std::string& id, const std::string& state, double progress, const std::string& stage,
-           const std::string& model_id = "", int version = 0, const std::string& message = "") {
+  void job(const std::string& id, const std::string& state, double progress,
+           const std::string& stage, const std::string& model_id = "", int version = 0,
+           const std::string& message = "") {
     const std::string detail = json{{"gestures", 4}}.dump();
     pbd_msgs_msg_dds__JobStatus_ m{};
     m.job_id = const_cast<char*>(id.c_str());
@@ -203,7 +206,8 @@ const TestBundle& test_bundle() {
     opt.width = 96;
     opt.height = 64;
     TestBundle t{root / "pour", root / "pour.tar"};
-    (void)sim::write_demonstration_bundle(t.dir, sim::simulate_demonstration("pour", 7), "gateway test pour", "pour", opt);
+    (void)sim::write_demonstration_bundle(t.dir, sim::simulate_demonstration("pour", 7),
+                                          "gateway test pour", "pour", opt);
     bundle::write_bundle_tar(t.dir, t.tar);
     return t;
   }();
@@ -241,19 +245,22 @@ class GatewayTest : public ::testing::Test {
 
   void start_gateway(const std::map<std::string, std::string>& extra = {}) {
     port_ = free_port();
-    std::map<std::string, std::string> env = {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(port_)},
-                                              {"PBD_GATEWAY_TOKEN_FILE", (dir_ / "tokens").string()},
-                                              {"PBD_JOBS_DIR", jobs_dir_.string()},
-                                              {"PBD_STORE_URL", store_url_},
-                                              {"PBD_GATEWAY_UPLOAD_LIMIT_BYTES", std::to_string(kUploadLimit)},
-                                              {"PBD_GATEWAY_BODY_LIMIT_BYTES", "65536"},
-                                              {"PBD_GATEWAY_PLAN_TIMEOUT_S", "3"},
-                                              {"PBD_GATEWAY_START_JOB_TIMEOUT_S", "3"}};
+    std::map<std::string, std::string> env = {
+        {"PBD_GATEWAY_LISTEN_PORT", std::to_string(port_)},
+        {"PBD_GATEWAY_TOKEN_FILE", (dir_ / "tokens").string()},
+        {"PBD_JOBS_DIR", jobs_dir_.string()},
+        {"PBD_STORE_URL", store_url_},
+        {"PBD_GATEWAY_UPLOAD_LIMIT_BYTES", std::to_string(kUploadLimit)},
+        {"PBD_GATEWAY_BODY_LIMIT_BYTES", "65536"},
+        {"PBD_GATEWAY_PLAN_TIMEOUT_S", "3"},
+        {"PBD_GATEWAY_START_JOB_TIMEOUT_S", "3"}};
     for (const auto& [k, v] : extra) env[k] = v;
-    gw_ = std::make_unique<Process>("gateway", std::vector<std::string>{std::string(PBD_BIN_DIR) + "/pbd-gateway"},
-                                    env, log_dir());
+    gw_ = std::make_unique<Process>(
+        "gateway", std::vector<std::string>{std::string(PBD_BIN_DIR) + "/pbd-gateway"}, env,
+        log_dir());
     httplib::Client cli("127.0.0.1", port_);
-    ASSERT_TRUE(eventually([&] { return static_cast<bool>(cli.Get("/v1/health")); }, kGuard)) << gw_->err();
+    ASSERT_TRUE(eventually([&] { return static_cast<bool>(cli.Get("/v1/health")); }, kGuard))
+        << gw_->err();
   }
   void stop_gateway() {
     gw_->signal(SIGTERM);
@@ -266,11 +273,14 @@ class GatewayTest : public ::testing::Test {
     cli.set_read_timeout(read_timeout_s);
     return cli;
   }
-  static httplib::Headers bearer(const std::string& token) { return {{"Authorization", "Bearer " + token}}; }
+  static httplib::Headers bearer(const std::string& token) {
+    return {{"Authorization", "Bearer " + token}};
+  }
   httplib::Result get(const std::string& path, const std::string& token = kReadToken) const {
     return client().Get(path, token.empty() ? httplib::Headers{} : bearer(token));
   }
-  httplib::Result post_json(const std::string& path, const json& body, const std::string& token = kSubmitToken) const {
+  httplib::Result post_json(const std::string& path, const json& body,
+                            const std::string& token = kSubmitToken) const {
     return client(30).Post(path, bearer(token), body.dump(), "application/json");
   }
   httplib::Result post_tar(const std::string& data, const std::string& token = kSubmitToken) const {
@@ -279,7 +289,8 @@ class GatewayTest : public ::testing::Test {
 
   /// Checks status, JSON type and the body against the spec's schema for
   /// `spec_path` `method` `status`; returns the body.
-  json expect_response(const httplib::Result& res, const std::string& spec_path, const std::string& method, int status) {
+  json expect_response(const httplib::Result& res, const std::string& spec_path,
+                       const std::string& method, int status) {
     if (!res) {
       ADD_FAILURE() << "no answer: " << httplib::to_string(res.error());
       return nullptr;
@@ -289,13 +300,15 @@ class GatewayTest : public ::testing::Test {
     const json body = json::parse(res->body, nullptr, false);
     EXPECT_FALSE(body.is_discarded()) << res->body;
     if (body.is_discarded()) return nullptr;
-    EXPECT_EQ(spec_.validate(spec_.response_schema(spec_path, method, res->status), body), std::vector<std::string>{})
+    EXPECT_EQ(spec_.validate(spec_.response_schema(spec_path, method, res->status), body),
+              std::vector<std::string>{})
         << method << " " << spec_path << " " << res->status << ": " << body.dump();
     return body;
   }
   /// An Error response with `code` and `field` (empty: null).
-  void expect_error(const httplib::Result& res, const std::string& spec_path, const std::string& method, int status,
-                    const std::string& code, const std::string& field) {
+  void expect_error(const httplib::Result& res, const std::string& spec_path,
+                    const std::string& method, int status, const std::string& code,
+                    const std::string& field) {
     const json body = expect_response(res, spec_path, method, status);
     if (body.is_null()) return;
     EXPECT_EQ(body.at("error").at("code"), code) << body.dump();
@@ -348,7 +361,8 @@ TEST_F(GatewayTest, TokensAndScopes) {
 TEST_F(GatewayTest, AuthOffIsExplicitAndAMissingTokenFileRefusesEveryone) {
   stop_gateway();
   start_gateway({{"PBD_GATEWAY_TOKEN_FILE", ""}});
-  expect_error(get("/v1/models", kBothToken), "/v1/models", "get", 401, "unauthorized", "Authorization");
+  expect_error(get("/v1/models", kBothToken), "/v1/models", "get", 401, "unauthorized",
+               "Authorization");
   (void)expect_response(get("/v1/health", ""), "/v1/health", "get", 200);
   stop_gateway();
   start_gateway({{"PBD_GATEWAY_TOKEN_FILE", ""}, {"PBD_GATEWAY_AUTH", "off"}});
@@ -367,7 +381,8 @@ TEST_F(GatewayTest, AuthOffIsExplicitAndAMissingTokenFileRefusesEveryone) {
 TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   const auto ids = [](const json& list) {
     std::set<std::string> s;
-    for (const auto& m : list.at("models")) s.insert(m.at("id").get<std::string>() + "@" + std::to_string(m.at("version").get<int>()));
+    for (const auto& m : list.at("models"))
+      s.insert(m.at("id").get<std::string>() + "@" + std::to_string(m.at("version").get<int>()));
     return s;
   };
   json all = expect_response(get("/v1/models"), "/v1/models", "get", 200);
@@ -380,10 +395,13 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   EXPECT_EQ(every.at("models").size(), 9U);
   EXPECT_EQ(ids(expect_response(get("/v1/models?action=pour"), "/v1/models", "get", 200)),
             (std::set<std::string>{"model-0@1", "model-5@1"}));
-  EXPECT_EQ(expect_response(get("/v1/models?hand=left"), "/v1/models", "get", 200).at("models").size(), 4U);
+  EXPECT_EQ(
+      expect_response(get("/v1/models?hand=left"), "/v1/models", "get", 200).at("models").size(),
+      4U);
   // "rice" is object 0 of n = 2, 7 and object 1 of n = 1, 6; taken by the right hand in 2 and 6.
-  EXPECT_EQ(ids(expect_response(get("/v1/models?object=rice&hand=right"), "/v1/models", "get", 200)),
-            (std::set<std::string>{"model-2@1", "model-6@1"}));
+  EXPECT_EQ(
+      ids(expect_response(get("/v1/models?object=rice&hand=right"), "/v1/models", "get", 200)),
+      (std::set<std::string>{"model-2@1", "model-6@1"}));
   EXPECT_EQ(ids(expect_response(get("/v1/models?demonstration=demo-7"), "/v1/models", "get", 200)),
             (std::set<std::string>{"model-7@1"}));
   json page = expect_response(get("/v1/models?limit=3&offset=2"), "/v1/models", "get", 200);
@@ -398,25 +416,31 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   expect_error(get("/v1/models?action=juggle"), "/v1/models", "get", 400, "bad_request", "action");
   expect_error(get("/v1/models?hand=third"), "/v1/models", "get", 400, "bad_request", "hand");
   expect_error(get("/v1/models?limit=0"), "/v1/models", "get", 400, "bad_request", "limit");
-  expect_error(get("/v1/models?created_after=yesterday"), "/v1/models", "get", 400, "bad_request", "created_after");
+  expect_error(get("/v1/models?created_after=yesterday"), "/v1/models", "get", 400, "bad_request",
+               "created_after");
   expect_error(get("/v1/models?colour=red"), "/v1/models", "get", 400, "bad_request", "colour");
 
   // One model: latest, a version, its versions; each a valid task model.
   json latest = expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200);
   EXPECT_EQ(latest.at("version"), 2);
   EXPECT_EQ(task_schema_.validate(latest), std::vector<std::string>{});
-  EXPECT_EQ(api::to_json(api::task_model_from_json(latest)), latest) << "the codec reads it back unchanged";
+  EXPECT_EQ(api::to_json(api::task_model_from_json(latest)), latest)
+      << "the codec reads it back unchanged";
   json v1 = expect_response(get("/v1/models/model-3?version=1"), "/v1/models/{id}", "get", 200);
   EXPECT_EQ(v1.at("version"), 1);
   EXPECT_EQ(v1.at("name"), sample_model(3).name);
-  expect_error(get("/v1/models/model-3?version=7"), "/v1/models/{id}", "get", 404, "not_found", "version");
-  expect_error(get("/v1/models/model-3?version=x"), "/v1/models/{id}", "get", 400, "bad_request", "version");
+  expect_error(get("/v1/models/model-3?version=7"), "/v1/models/{id}", "get", 404, "not_found",
+               "version");
+  expect_error(get("/v1/models/model-3?version=x"), "/v1/models/{id}", "get", 400, "bad_request",
+               "version");
   expect_error(get("/v1/models/no-such-model"), "/v1/models/{id}", "get", 404, "not_found", "id");
-  json versions = expect_response(get("/v1/models/model-3/versions"), "/v1/models/{id}/versions", "get", 200);
+  json versions =
+      expect_response(get("/v1/models/model-3/versions"), "/v1/models/{id}/versions", "get", 200);
   ASSERT_EQ(versions.at("versions").size(), 2U);
   EXPECT_EQ(versions.at("versions")[0].at("version"), 1);
   EXPECT_EQ(versions.at("versions")[1].at("version"), 2);
-  expect_error(get("/v1/models/no-such-model/versions"), "/v1/models/{id}/versions", "get", 404, "not_found", "id");
+  expect_error(get("/v1/models/no-such-model/versions"), "/v1/models/{id}/versions", "get", 404,
+               "not_found", "id");
   // The gateway keeps what it served; a version stored or deleted by another
   // process shows at once.
   for (int i = 0; i < 3; ++i) (void)get("/v1/models/model-3");
@@ -431,8 +455,10 @@ TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
     auto store = store::open_sqlite_store(dir_ / "models.db");
     ASSERT_EQ(store->remove("model-3", 3), 1);
   }
-  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
-  expect_error(get("/v1/models/model-3?version=3"), "/v1/models/{id}", "get", 404, "not_found", "version");
+  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"),
+            2);
+  expect_error(get("/v1/models/model-3?version=3"), "/v1/models/{id}", "get", 404, "not_found",
+               "version");
   // Wrong methods are 405 naming the allowed ones.
   auto res = client().Delete("/v1/models/model-3", bearer(kBothToken));
   ASSERT_TRUE(res);
@@ -455,8 +481,10 @@ class GatewayPostgresTest : public GatewayTest {
   void SetUp() override {
     if (server() == nullptr) {
       const char* allow = std::getenv("PBD_SKIP_POSTGRES");
-      if (allow != nullptr && std::string(allow) == "1") GTEST_SKIP() << "no PostgreSQL server binaries";
-      FAIL() << "no PostgreSQL server binaries; set PBD_SKIP_POSTGRES=1 to skip the PostgreSQL tests";
+      if (allow != nullptr && std::string(allow) == "1")
+        GTEST_SKIP() << "no PostgreSQL server binaries";
+      FAIL()
+          << "no PostgreSQL server binaries; set PBD_SKIP_POSTGRES=1 to skip the PostgreSQL tests";
     }
     GatewayTest::SetUp();
   }
@@ -469,7 +497,8 @@ class GatewayPostgresTest : public GatewayTest {
     pqxx::connection c(connection_);
     pqxx::nontransaction n(c);
     std::vector<int> pids;
-    for (const auto& row : n.exec("SELECT pid FROM pg_stat_activity WHERE query = 'LISTEN pbd_store' AND datname = current_database()"))
+    for (const auto& row : n.exec("SELECT pid FROM pg_stat_activity WHERE query = 'LISTEN "
+                                  "pbd_store' AND datname = current_database()"))
       pids.push_back(row[0].as<int>());
     return pids;
   }
@@ -483,34 +512,46 @@ class GatewayPostgresTest : public GatewayTest {
 // and only the job board's change count can tell the gateway.
 TEST_F(GatewayPostgresTest, StoredModelsShowAndAJobsModelShowsAtOnce) {
   StatePublisher pub(participant_);
-  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
+  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"),
+            2);
   const auto gateway_listener = listeners();  // before this test opens a store of its own
   ASSERT_EQ(gateway_listener.size(), 1U) << "the gateway's one store connection listens";
   auto store = store::open_store(store_url_);
   ASSERT_TRUE(store->put(sample_model(3, 1)));  // model-3 version 3
-  ASSERT_TRUE(eventually([&] {
-    auto r = get("/v1/models/model-3");
-    return r && r->status == 200 && json::parse(r->body).at("version") == 3;
-  }, kGuard)) << "another process's version";
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/models/model-3");
+        return r && r->status == 200 && json::parse(r->body).at("version") == 3;
+      },
+      kGuard))
+      << "another process's version";
   ASSERT_EQ(store->remove("model-3", 3), 1);
-  ASSERT_TRUE(eventually([&] {
-    auto r = get("/v1/models/model-3?version=3");
-    return r && r->status == 404;
-  }, kGuard)) << "another process's delete";
-  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"), 2);
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/models/model-3?version=3");
+        return r && r->status == 404;
+      },
+      kGuard))
+      << "another process's delete";
+  EXPECT_EQ(expect_response(get("/v1/models/model-3"), "/v1/models/{id}", "get", 200).at("version"),
+            2);
 
   ASSERT_EQ(::kill(gateway_listener[0], SIGSTOP), 0) << std::strerror(errno);
   // No ASSERT until SIGCONT: a stopped backend would hold up the server's shutdown.
   EXPECT_TRUE(store->put(sample_model(3, 2)));  // model-3 version 4, unheard of
-  const bool unheard = get("/v1/models/model-3") && json::parse(get("/v1/models/model-3")->body).at("version") == 2;
+  const bool unheard =
+      get("/v1/models/model-3") && json::parse(get("/v1/models/model-3")->body).at("version") == 2;
   pub.job("job-pg", "succeeded", 1.0, "stored model-3 version 4", "model-3", 4);
-  const bool reported = eventually([&] {
-    auto r = get("/v1/jobs/job-pg");
-    return r && r->status == 200;
-  }, kGuard);
+  const bool reported = eventually(
+      [&] {
+        auto r = get("/v1/jobs/job-pg");
+        return r && r->status == 200;
+      },
+      kGuard);
   const auto after_job = get("/v1/models/model-3");
   ASSERT_EQ(::kill(gateway_listener[0], SIGCONT), 0) << std::strerror(errno);
-  EXPECT_TRUE(unheard) << "with its listener stopped the gateway still served version 2 (else this test shows nothing)";
+  EXPECT_TRUE(unheard) << "with its listener stopped the gateway still served version 2 (else this "
+                          "test shows nothing)";
   ASSERT_TRUE(reported);
   ASSERT_TRUE(after_job);
   EXPECT_EQ(json::parse(after_job->body).at("version"), 4) << "the job said version 4 was stored";
@@ -522,10 +563,12 @@ TEST_F(GatewayTest, JobStatusAndItsEventStream) {
   expect_error(get("/v1/jobs/job-a/events"), "/v1/jobs/{id}/events", "get", 404, "not_found", "id");
   pub.job("job-a", "playing", 0.25, "playing the bundle");
   json job;
-  ASSERT_TRUE(eventually([&] {
-    auto r = get("/v1/jobs/job-a");
-    return r && r->status == 200;
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/jobs/job-a");
+        return r && r->status == 200;
+      },
+      kGuard));
   job = expect_response(get("/v1/jobs/job-a"), "/v1/jobs/{id}", "get", 200);
   EXPECT_EQ(job.at("state"), "playing");
   EXPECT_DOUBLE_EQ(job.at("progress").get<double>(), 0.25);
@@ -549,7 +592,8 @@ TEST_F(GatewayTest, JobStatusAndItsEventStream) {
         },
         [&](const char* data, std::size_t len) {
           buffer.append(data, len);
-          for (auto end = buffer.find("\n\n"); end != std::string::npos; end = buffer.find("\n\n")) {
+          for (auto end = buffer.find("\n\n"); end != std::string::npos;
+               end = buffer.find("\n\n")) {
             std::istringstream lines(buffer.substr(0, end));
             buffer.erase(0, end + 2);
             std::string line;
@@ -569,18 +613,30 @@ TEST_F(GatewayTest, JobStatusAndItsEventStream) {
     EXPECT_TRUE(res) << httplib::to_string(res.error());
     ended = true;
   });
-  ASSERT_TRUE(eventually([&] { std::lock_guard lock(mu); return !events.empty(); }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        std::lock_guard lock(mu);
+        return !events.empty();
+      },
+      kGuard));
   pub.job("job-a", "analysing", 0.6, "analysing attention point 2");
-  ASSERT_TRUE(eventually([&] { std::lock_guard lock(mu); return events.size() >= 2; }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        std::lock_guard lock(mu);
+        return events.size() >= 2;
+      },
+      kGuard));
   pub.job("job-a", "succeeded", 1.0, "stored", "model-pour", 3);
-  ASSERT_TRUE(eventually([&] { return ended.load(); }, kGuard)) << "the stream ends after succeeded";
+  ASSERT_TRUE(eventually([&] { return ended.load(); }, kGuard))
+      << "the stream ends after succeeded";
   reader.join();
   EXPECT_EQ(content_type, "text/event-stream");
   ASSERT_EQ(events.size(), 3U);
   EXPECT_EQ(events[0].at("state"), "playing");
   EXPECT_EQ(events[1].at("state"), "analysing");
   EXPECT_EQ(events[2].at("state"), "succeeded");
-  for (const auto& e : events) EXPECT_EQ(spec_.validate(spec_.schema("Job"), e), std::vector<std::string>{}) << e.dump();
+  for (const auto& e : events)
+    EXPECT_EQ(spec_.validate(spec_.schema("Job"), e), std::vector<std::string>{}) << e.dump();
   EXPECT_EQ(events[2].at("model"), (json{{"id", "model-pour"}, {"version", 3}}));
 
   // A finished job's stream is its last status, then the end.
@@ -598,7 +654,9 @@ TEST_F(GatewayTest, JobsOfAGoneLearningAreMarkedUntilItPublishesAgain) {
     auto r = get("/v1/jobs/" + id);
     return r && r->status == 200 ? json::parse(r->body) : json::object();
   };
-  ASSERT_TRUE(eventually([&] { return job("job-k").value("state", "") == "analysing" && !job("job-f").empty(); }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] { return job("job-k").value("state", "") == "analysing" && !job("job-f").empty(); },
+      kGuard));
   EXPECT_TRUE(job("job-k").at("learning_alive").get<bool>());
 
   // The writer goes as it would with pbd-learning's process: the unfinished
@@ -623,32 +681,43 @@ TEST_F(GatewayTest, ServedReportCarriesThePlansOfItsModel) {
   std::ofstream(job / "report.html") << "<html><body><h1>Job job-p</h1></body></html>";
   StatePublisher pub(participant_);
   pub.job("job-p", "succeeded", 1.0, "stored", "model-p", 2);
-  ASSERT_TRUE(eventually([&] {
-    auto r = get("/v1/jobs/job-p");
-    return r && r->status == 200 && json::parse(r->body).at("model").is_object();
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/jobs/job-p");
+        return r && r->status == 200 && json::parse(r->body).at("model").is_object();
+      },
+      kGuard));
   auto res = get("/v1/jobs/job-p/report/");
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 200);
-  EXPECT_NE(res->body.find("Plans made from this task</h2>\n<p>None yet"), std::string::npos) << res->body;
+  EXPECT_NE(res->body.find("Plans made from this task</h2>\n<p>None yet"), std::string::npos)
+      << res->body;
 
   const json plan = {{"model", {{"id", "model-p"}, {"version", 2}, {"name", "pour"}}},
-                     {"scene_source", "request"}, {"complete", true}, {"fallbacks", {"dropped hand: out of reach"}},
-                     {"binding", json::array()}, {"actions", json::array()}, {"execution", nullptr}};
+                     {"scene_source", "request"},
+                     {"complete", true},
+                     {"fallbacks", {"dropped hand: out of reach"}},
+                     {"binding", json::array()},
+                     {"actions", json::array()},
+                     {"execution", nullptr}};
   pub.plan("plan-p1", plan);
   json other = plan;
   other["model"]["version"] = 1;
   pub.plan("plan-old", other);
-  ASSERT_TRUE(eventually([&] {
-    auto r = get("/v1/plans/plan-old");
-    return r && r->status == 200 && get("/v1/plans/plan-p1")->status == 200;
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/plans/plan-old");
+        return r && r->status == 200 && get("/v1/plans/plan-p1")->status == 200;
+      },
+      kGuard));
   res = get("/v1/jobs/job-p/report/");
   ASSERT_TRUE(res);
   EXPECT_NE(res->body.find("href='/v1/plans/plan-p1'"), std::string::npos) << res->body;
   EXPECT_NE(res->body.find("dropped hand: out of reach"), std::string::npos);
-  EXPECT_EQ(res->body.find("plan-old"), std::string::npos) << "a plan of another version is not this job's";
-  EXPECT_EQ(res->body.rfind("</body></html>"), res->body.size() - 14) << "the section goes inside the page";
+  EXPECT_EQ(res->body.find("plan-old"), std::string::npos)
+      << "a plan of another version is not this job's";
+  EXPECT_EQ(res->body.rfind("</body></html>"), res->body.size() - 14)
+      << "the section goes inside the page";
 }
 
 TEST_F(GatewayTest, ReportIsServedWithoutPathTraversal) {
@@ -675,10 +744,11 @@ TEST_F(GatewayTest, ReportIsServedWithoutPathTraversal) {
   EXPECT_EQ(res->status, 200);
   EXPECT_EQ(res->get_header_value("Content-Type"), "image/png");
   EXPECT_EQ(res->body, png);
-  for (const std::string bad : {"/v1/jobs/job-r/report/%2e%2e/secret.txt", "/v1/jobs/job-r/report/..%2fsecret.txt",
-                                "/v1/jobs/job-r/report/../secret.txt", "/v1/jobs/job-r/report/leak.txt",
-                                "/v1/jobs/job-r/report/.hidden", "/v1/jobs/job-r/report/ap-0/missing.png",
-                                "/v1/jobs/job-r/report/%2fetc%2fpasswd"}) {
+  for (const std::string bad :
+       {"/v1/jobs/job-r/report/%2e%2e/secret.txt", "/v1/jobs/job-r/report/..%2fsecret.txt",
+        "/v1/jobs/job-r/report/../secret.txt", "/v1/jobs/job-r/report/leak.txt",
+        "/v1/jobs/job-r/report/.hidden", "/v1/jobs/job-r/report/ap-0/missing.png",
+        "/v1/jobs/job-r/report/%2fetc%2fpasswd"}) {
     res = get(bad);
     ASSERT_TRUE(res) << bad;
     EXPECT_EQ(res->status, 404) << bad << ": " << res->body;
@@ -687,25 +757,30 @@ TEST_F(GatewayTest, ReportIsServedWithoutPathTraversal) {
   res = get("/v1/jobs/..%2f..%2fetc/report/passwd");
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 404) << res->body;
-  expect_error(get("/v1/jobs/job..r/report/"), "/v1/jobs/{id}/report/{path}", "get", 404, "not_found", "id");
-  expect_error(get("/v1/jobs/job-none/report/"), "/v1/jobs/{id}/report/{path}", "get", 404, "not_found", "id");
-  expect_error(get("/v1/jobs/job-r/report/", ""), "/v1/jobs/{id}/report/{path}", "get", 401, "unauthorized",
-               "Authorization");
+  expect_error(get("/v1/jobs/job..r/report/"), "/v1/jobs/{id}/report/{path}", "get", 404,
+               "not_found", "id");
+  expect_error(get("/v1/jobs/job-none/report/"), "/v1/jobs/{id}/report/{path}", "get", 404,
+               "not_found", "id");
+  expect_error(get("/v1/jobs/job-r/report/", ""), "/v1/jobs/{id}/report/{path}", "get", 401,
+               "unauthorized", "Authorization");
 }
 
 TEST_F(GatewayTest, UploadStartsAJob) {
   const auto& bundle = test_bundle();
   std::mutex mu;
   std::vector<std::array<std::string, 3>> requests;  // job_id, bundle_path, job_dir
-  StartJobPeer learning(participant_, common::kStartJobService,
-                        [&](const pbd_msgs_srv_dds__StartJob_Request_& rq, pbd_msgs_srv_dds__StartJob_Response_& rp) {
-                          std::lock_guard lock(mu);
-                          requests.push_back({common::str(rq.job_id), common::str(rq.bundle_path), common::str(rq.job_dir)});
-                          rp.status = 0;
-                          rp.message = const_cast<char*>("");
-                          rp.field = const_cast<char*>("");
-                        });
-  const json job = expect_response(post_tar(file_text(bundle.tar)), "/v1/demonstrations", "post", 202);
+  StartJobPeer learning(
+      participant_, common::kStartJobService,
+      [&](const pbd_msgs_srv_dds__StartJob_Request_& rq, pbd_msgs_srv_dds__StartJob_Response_& rp) {
+        std::lock_guard lock(mu);
+        requests.push_back(
+            {common::str(rq.job_id), common::str(rq.bundle_path), common::str(rq.job_dir)});
+        rp.status = 0;
+        rp.message = const_cast<char*>("");
+        rp.field = const_cast<char*>("");
+      });
+  const json job =
+      expect_response(post_tar(file_text(bundle.tar)), "/v1/demonstrations", "post", 202);
   ASSERT_FALSE(job.is_null());
   const std::string id = job.at("id");
   EXPECT_EQ(job.at("state"), "queued");
@@ -714,35 +789,42 @@ TEST_F(GatewayTest, UploadStartsAJob) {
   EXPECT_EQ(requests[0][0], id);
   EXPECT_EQ(fs::path(requests[0][2]), fs::absolute(jobs_dir_ / id));
   EXPECT_TRUE(fs::exists(fs::path(requests[0][1]) / "manifest.json")) << requests[0][1];
-  EXPECT_EQ(file_text(fs::path(requests[0][1]) / "manifest.json"), file_text(bundle.dir / "manifest.json"));
+  EXPECT_EQ(file_text(fs::path(requests[0][1]) / "manifest.json"),
+            file_text(bundle.dir / "manifest.json"));
   EXPECT_FALSE(fs::exists(jobs_dir_ / id / "upload.tar")) << "the upload is removed once unpacked";
   // The job shows learning's status once it publishes one.
   StatePublisher pub(participant_);
   pub.job(id, "playing", 0.1, "playing");
-  ASSERT_TRUE(eventually([&] {
-    auto r = get("/v1/jobs/" + id);
-    return r && r->status == 200 && json::parse(r->body).at("state") == "playing";
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/jobs/" + id);
+        return r && r->status == 200 && json::parse(r->body).at("state") == "playing";
+      },
+      kGuard));
   (void)expect_response(get("/v1/jobs/" + id), "/v1/jobs/{id}", "get", 200);
 }
 
 TEST_F(GatewayTest, BadUploadsAreRefusedAndNothingIsStored) {
   const auto& bundle = test_bundle();
   std::atomic<int> started{0};
-  StartJobPeer learning(participant_, common::kStartJobService,
-                        [&](const pbd_msgs_srv_dds__StartJob_Request_&, pbd_msgs_srv_dds__StartJob_Response_& rp) {
-                          ++started;
-                          rp.message = const_cast<char*>("");
-                          rp.field = const_cast<char*>("");
-                        });
+  StartJobPeer learning(
+      participant_, common::kStartJobService,
+      [&](const pbd_msgs_srv_dds__StartJob_Request_&, pbd_msgs_srv_dds__StartJob_Response_& rp) {
+        ++started;
+        rp.message = const_cast<char*>("");
+        rp.field = const_cast<char*>("");
+      });
   const std::string tar = file_text(bundle.tar);
   // Truncated archive.
   auto res = post_tar(tar.substr(0, tar.size() / 2));
   json body = expect_response(res, "/v1/demonstrations", "post", 400);
   EXPECT_EQ(body.at("error").at("code"), "bad_bundle");
-  EXPECT_TRUE(body.at("error").at("field").is_string()) << "names the entry where the archive breaks off";
-  EXPECT_NE(body.at("error").at("message").get<std::string>().find("runcated"), std::string::npos) << body.dump();
-  EXPECT_EQ(res->body.find(jobs_dir_.string()), std::string::npos) << "no server paths in errors: " << res->body;
+  EXPECT_TRUE(body.at("error").at("field").is_string())
+      << "names the entry where the archive breaks off";
+  EXPECT_NE(body.at("error").at("message").get<std::string>().find("runcated"), std::string::npos)
+      << body.dump();
+  EXPECT_EQ(res->body.find(jobs_dir_.string()), std::string::npos)
+      << "no server paths in errors: " << res->body;
   EXPECT_TRUE(entries(jobs_dir_).empty());
   // Not a tar at all.
   expect_response(post_tar(std::string(4096, 'z')), "/v1/demonstrations", "post", 400);
@@ -755,8 +837,10 @@ TEST_F(GatewayTest, BadUploadsAreRefusedAndNothingIsStored) {
   std::ofstream(edited / "manifest.json") << manifest.dump();
   bundle::write_bundle_tar(edited, dir_ / "v7.tar");
   res = post_tar(file_text(dir_ / "v7.tar"));
-  expect_error(res, "/v1/demonstrations", "post", 400, "bad_bundle", "manifest.json:format_version");
-  EXPECT_NE(json::parse(res->body).at("error").at("message").get<std::string>().find("7"), std::string::npos);
+  expect_error(res, "/v1/demonstrations", "post", 400, "bad_bundle",
+               "manifest.json:format_version");
+  EXPECT_NE(json::parse(res->body).at("error").at("message").get<std::string>().find("7"),
+            std::string::npos);
   EXPECT_TRUE(entries(jobs_dir_).empty());
   // Over the size limit, with a Content-Length: refused before the body is
   // read (the client has sent only part of it) ...
@@ -765,16 +849,18 @@ TEST_F(GatewayTest, BadUploadsAreRefusedAndNothingIsStored) {
     EXPECT_EQ(spec_.validate(spec_.schema("Error"), body), std::vector<std::string>{}) << a.body;
     return body.is_discarded() ? json() : body.at("error");
   };
-  const std::string upload_head = "POST /v1/demonstrations HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/x-tar\r\n";
+  const std::string upload_head =
+      "POST /v1/demonstrations HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/x-tar\r\n";
   RawAnswer raw = raw_http(port_, upload_head + "Authorization: Bearer " + kSubmitToken +
-                                      "\r\nContent-Length: " + std::to_string(kUploadLimit + 1) + "\r\n\r\n" +
-                                      std::string(65536, 'x'));
+                                      "\r\nContent-Length: " + std::to_string(kUploadLimit + 1) +
+                                      "\r\n\r\n" + std::string(65536, 'x'));
   EXPECT_EQ(raw.status, 413) << raw.head;
   EXPECT_EQ(error_of(raw).value("field", ""), "body");
   EXPECT_TRUE(entries(jobs_dir_).empty());
   // ... and with "Expect: 100-continue" (curl's way), before the client sends it.
-  raw = raw_http(port_, upload_head + "Authorization: Bearer " + kSubmitToken + "\r\nContent-Length: " +
-                            std::to_string(kUploadLimit + 1) + "\r\nExpect: 100-continue\r\n\r\n");
+  raw = raw_http(port_, upload_head + "Authorization: Bearer " + kSubmitToken +
+                            "\r\nContent-Length: " + std::to_string(kUploadLimit + 1) +
+                            "\r\nExpect: 100-continue\r\n\r\n");
   EXPECT_EQ(raw.status, 413) << raw.head;
   raw = raw_http(port_, upload_head + "Content-Length: 1000\r\nExpect: 100-continue\r\n\r\n");
   EXPECT_EQ(raw.status, 401) << raw.head;
@@ -783,16 +869,17 @@ TEST_F(GatewayTest, BadUploadsAreRefusedAndNothingIsStored) {
   // ... and chunked, without one (refused while streaming).
   const std::string big(kUploadLimit + 1, 'x');
   auto cli = client(60);
-  res = cli.Post("/v1/demonstrations", bearer(kSubmitToken),
-                 [&](std::size_t offset, httplib::DataSink& sink) {
-                   if (offset >= big.size()) {
-                     sink.done();
-                     return true;
-                   }
-                   const std::size_t n = std::min<std::size_t>(1 << 16, big.size() - offset);
-                   return sink.write(big.data() + offset, n);
-                 },
-                 "application/x-tar");
+  res = cli.Post(
+      "/v1/demonstrations", bearer(kSubmitToken),
+      [&](std::size_t offset, httplib::DataSink& sink) {
+        if (offset >= big.size()) {
+          sink.done();
+          return true;
+        }
+        const std::size_t n = std::min<std::size_t>(1 << 16, big.size() - offset);
+        return sink.write(big.data() + offset, n);
+      },
+      "application/x-tar");
   if (res) {  // the gateway may close before the client has read the answer
     expect_error(res, "/v1/demonstrations", "post", 413, "payload_too_large", "body");
   }
@@ -802,7 +889,8 @@ TEST_F(GatewayTest, BadUploadsAreRefusedAndNothingIsStored) {
   expect_error(client().Post("/v1/demonstrations", bearer(kSubmitToken), small, "application/json"),
                "/v1/demonstrations", "post", 415, "unsupported_media_type", "Content-Type");
   expect_error(post_tar(""), "/v1/demonstrations", "post", 400, "bad_bundle", "body");
-  expect_error(client().Post("/v1/demonstrations?rate=fast", bearer(kSubmitToken), small, "application/x-tar"),
+  expect_error(client().Post("/v1/demonstrations?rate=fast", bearer(kSubmitToken), small,
+                             "application/x-tar"),
                "/v1/demonstrations", "post", 400, "bad_request", "rate");
   EXPECT_TRUE(entries(jobs_dir_).empty());
   EXPECT_EQ(started.load(), 0) << "no bad bundle reached learning";
@@ -815,13 +903,15 @@ TEST_F(GatewayTest, UploadWhileLearningIsDownIs503AndStoresNothing) {
   expect_error(res, "/v1/demonstrations", "post", 503, "unavailable", "");
   EXPECT_TRUE(entries(jobs_dir_).empty());
   // Learning refusing the job: its field comes back.
-  StartJobPeer learning(participant_, common::kStartJobService,
-                        [](const pbd_msgs_srv_dds__StartJob_Request_&, pbd_msgs_srv_dds__StartJob_Response_& rp) {
-                          rp.status = 1;
-                          rp.message = const_cast<char*>("rate 0 is not allowed here");
-                          rp.field = const_cast<char*>("rate");
-                        });
-  expect_error(post_tar(file_text(test_bundle().tar)), "/v1/demonstrations", "post", 400, "bad_bundle", "rate");
+  StartJobPeer learning(
+      participant_, common::kStartJobService,
+      [](const pbd_msgs_srv_dds__StartJob_Request_&, pbd_msgs_srv_dds__StartJob_Response_& rp) {
+        rp.status = 1;
+        rp.message = const_cast<char*>("rate 0 is not allowed here");
+        rp.field = const_cast<char*>("rate");
+      });
+  expect_error(post_tar(file_text(test_bundle().tar)), "/v1/demonstrations", "post", 400,
+               "bad_bundle", "rate");
   EXPECT_TRUE(entries(jobs_dir_).empty());
 }
 
@@ -830,33 +920,44 @@ TEST_F(GatewayTest, TasksArePlannedByMotion) {
   std::vector<std::pair<std::string, json>> requests;
   std::string reply_json;  // must outlive the handler (the reply points into it)
   std::atomic<int> status{0};
-  PlanTaskPeer motion(participant_, common::kPlanTaskService,
-                      [&](const pbd_msgs_srv_dds__PlanTask_Request_& rq, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
-                        std::lock_guard lock(mu);
-                        requests.emplace_back(common::str(rq.plan_id), json::parse(common::str(rq.request_json)));
-                        reply_json = json{{"plan_id", common::str(rq.plan_id)}, {"arm", "left"},
-                                          {"fallbacks", {"other_arm"}}}.dump();
-                        rp.status = status.load();
-                        rp.message = const_cast<char*>(status == 0 ? "" : "the scene has no cup");
-                        rp.field = const_cast<char*>(status == 0 ? "" : "scene.objects");
-                        rp.plan_json = const_cast<char*>(status == 0 ? reply_json.c_str() : "");
-                      });
+  PlanTaskPeer motion(
+      participant_, common::kPlanTaskService,
+      [&](const pbd_msgs_srv_dds__PlanTask_Request_& rq, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
+        std::lock_guard lock(mu);
+        requests.emplace_back(common::str(rq.plan_id), json::parse(common::str(rq.request_json)));
+        reply_json =
+            json{
+                {"plan_id", common::str(rq.plan_id)}, {"arm", "left"}, {"fallbacks", {"other_arm"}}}
+                .dump();
+        rp.status = status.load();
+        rp.message = const_cast<char*>(status == 0 ? "" : "the scene has no cup");
+        rp.field = const_cast<char*>(status == 0 ? "" : "scene.objects");
+        rp.plan_json = const_cast<char*>(status == 0 ? reply_json.c_str() : "");
+      });
   // A stored model in the current scene.
-  json plan = expect_response(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}}), "/v1/tasks",
-                              "post", 201);
+  json plan =
+      expect_response(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}}),
+                      "/v1/tasks", "post", 201);
   ASSERT_FALSE(plan.is_null());
   ASSERT_EQ(requests.size(), 1U);
   EXPECT_EQ(requests[0].first, plan.at("id"));
   EXPECT_EQ(requests[0].second, (json{{"model_id", "model-3"}, {"scene", "current"}}));
   EXPECT_EQ(plan.at("state"), "planned");
   EXPECT_EQ(plan.at("plan").at("arm"), "left");
-  json again = expect_response(get("/v1/plans/" + plan.at("id").get<std::string>()), "/v1/plans/{id}", "get", 200);
+  json again = expect_response(get("/v1/plans/" + plan.at("id").get<std::string>()),
+                               "/v1/plans/{id}", "get", 200);
   EXPECT_EQ(again.at("plan"), plan.at("plan"));
 
   // An inline model (from another machine) and a scene description.
   const json model = api::to_json(sample_model(11));
-  const json scene = {{"objects", {{{"id", "cup-1"}, {"label", "cup"}, {"position", {0.1, 0.2, 0.0}}}}}};
-  plan = expect_response(post_json("/v1/tasks", {{"model", model}, {"scene", scene}, }), "/v1/tasks", "post", 201);
+  const json scene = {
+      {"objects", {{{"id", "cup-1"}, {"label", "cup"}, {"position", {0.1, 0.2, 0.0}}}}}};
+  plan = expect_response(post_json("/v1/tasks",
+                                   {
+                                       {"model", model},
+                                       {"scene", scene},
+                                   }),
+                         "/v1/tasks", "post", 201);
   ASSERT_EQ(requests.size(), 2U);
   EXPECT_EQ(requests[1].second.at("model").at("id"), "model-11");
   EXPECT_EQ(scene_schema_.validate(requests[1].second.at("scene")), std::vector<std::string>{});
@@ -864,44 +965,51 @@ TEST_F(GatewayTest, TasksArePlannedByMotion) {
   // Bad requests are told by the gateway, without asking motion.
   json bad_model = model;
   bad_model["actions"][0]["hand"]["value"] = "third";
-  expect_error(post_json("/v1/tasks", {{"model", bad_model}, {"scene", "current"}}), "/v1/tasks", "post", 400,
-               "bad_model", "model.actions[0].hand.value");
-  expect_error(post_json("/v1/tasks", {{"model_id", "no-such-model"}, {"scene", "current"}}), "/v1/tasks", "post", 400,
-               "unknown_model", "model_id");
-  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"version", 9}, {"scene", "current"}}), "/v1/tasks",
-               "post", 400, "unknown_model", "version");
-  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"model", model}, {"scene", "current"}}), "/v1/tasks",
-               "post", 400, "bad_request", "model_id");
-  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}}), "/v1/tasks", "post", 400, "bad_request", "scene");
-  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "yesterday"}}), "/v1/tasks", "post", 400,
+  expect_error(post_json("/v1/tasks", {{"model", bad_model}, {"scene", "current"}}), "/v1/tasks",
+               "post", 400, "bad_model", "model.actions[0].hand.value");
+  expect_error(post_json("/v1/tasks", {{"model_id", "no-such-model"}, {"scene", "current"}}),
+               "/v1/tasks", "post", 400, "unknown_model", "model_id");
+  expect_error(
+      post_json("/v1/tasks", {{"model_id", "model-3"}, {"version", 9}, {"scene", "current"}}),
+      "/v1/tasks", "post", 400, "unknown_model", "version");
+  expect_error(
+      post_json("/v1/tasks", {{"model_id", "model-3"}, {"model", model}, {"scene", "current"}}),
+      "/v1/tasks", "post", 400, "bad_request", "model_id");
+  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}}), "/v1/tasks", "post", 400,
                "bad_request", "scene");
+  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "yesterday"}}),
+               "/v1/tasks", "post", 400, "bad_request", "scene");
   json bad_scene = scene;
   bad_scene["objects"][0]["position"] = {0.1, 0.2};
-  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", bad_scene}}), "/v1/tasks", "post", 400,
-               "bad_scene", "scene.objects[0].position");
-  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}, {"speed", 2}}), "/v1/tasks",
-               "post", 400, "bad_request", "speed");
-  expect_error(client().Post("/v1/tasks", bearer(kSubmitToken), "{not json", "application/json"), "/v1/tasks", "post",
-               400, "bad_request", "body");
-  expect_error(client().Post("/v1/tasks", bearer(kSubmitToken), std::string(70000, ' '), "application/json"),
-               "/v1/tasks", "post", 413, "payload_too_large", "body");
+  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", bad_scene}}), "/v1/tasks",
+               "post", 400, "bad_scene", "scene.objects[0].position");
+  expect_error(
+      post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}, {"speed", 2}}),
+      "/v1/tasks", "post", 400, "bad_request", "speed");
+  expect_error(client().Post("/v1/tasks", bearer(kSubmitToken), "{not json", "application/json"),
+               "/v1/tasks", "post", 400, "bad_request", "body");
+  expect_error(
+      client().Post("/v1/tasks", bearer(kSubmitToken), std::string(70000, ' '), "application/json"),
+      "/v1/tasks", "post", 413, "payload_too_large", "body");
   const std::string chunked = json{{"model_id", "model-3"}, {"scene", "current"}}.dump();
   char size_line[16];
   std::snprintf(size_line, sizeof size_line, "%zx\r\n", chunked.size());
-  const RawAnswer raw = raw_http(port_, "POST /v1/tasks HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " +
-                                            kSubmitToken +
-                                            "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n" +
-                                            size_line + chunked + "\r\n0\r\n\r\n");
+  const RawAnswer raw = raw_http(
+      port_, "POST /v1/tasks HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + kSubmitToken +
+                 "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n" +
+                 size_line + chunked + "\r\n0\r\n\r\n");
   EXPECT_EQ(raw.status, 411) << raw.head;
   const json length_required = json::parse(raw.body, nullptr, false);
-  EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/tasks", "post", 411), length_required), std::vector<std::string>{});
+  EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/tasks", "post", 411), length_required),
+            std::vector<std::string>{});
   EXPECT_EQ(length_required.at("error").at("field"), "Content-Length") << raw.body;
   EXPECT_EQ(requests.size(), 2U) << "none of these reached motion";
 
   // Motion refusing the task: 422 with its field; the plan shows as failed.
   status = 1;
-  const json refused = expect_response(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}}),
-                                       "/v1/tasks", "post", 422);
+  const json refused =
+      expect_response(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}}),
+                      "/v1/tasks", "post", 422);
   EXPECT_EQ(refused.at("error").at("field"), "scene.objects");
   const std::string failed_id = requests.back().first;
   json failed = expect_response(get("/v1/plans/" + failed_id), "/v1/plans/{id}", "get", 200);
@@ -911,7 +1019,12 @@ TEST_F(GatewayTest, TasksArePlannedByMotion) {
   // A plan motion published on its topic (e.g. before this gateway started).
   StatePublisher pub(participant_);
   pub.plan("plan-ext", {{"arm", "right"}});
-  ASSERT_TRUE(eventually([&] { auto r = get("/v1/plans/plan-ext"); return r && r->status == 200; }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/plans/plan-ext");
+        return r && r->status == 200;
+      },
+      kGuard));
   json ext = expect_response(get("/v1/plans/plan-ext"), "/v1/plans/{id}", "get", 200);
   EXPECT_EQ(ext.at("plan").at("arm"), "right");
   expect_error(get("/v1/plans/plan-none"), "/v1/plans/{id}", "get", 404, "not_found", "id");
@@ -922,16 +1035,18 @@ TEST_F(GatewayTest, TasksArePlannedByMotion) {
 // body naming a field, never 500, and the gateway keeps answering.
 TEST_F(GatewayTest, MutatedTaskRequestsAreAnsweredByName) {
   std::string reply_json;
-  PlanTaskPeer motion(participant_, common::kPlanTaskService,
-                      [&](const pbd_msgs_srv_dds__PlanTask_Request_& rq, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
-                        reply_json = json{{"plan_id", common::str(rq.plan_id)}, {"arm", "left"}}.dump();
-                        rp.message = const_cast<char*>("");
-                        rp.field = const_cast<char*>("");
-                        rp.plan_json = const_cast<char*>(reply_json.c_str());
-                      });
+  PlanTaskPeer motion(
+      participant_, common::kPlanTaskService,
+      [&](const pbd_msgs_srv_dds__PlanTask_Request_& rq, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
+        reply_json = json{{"plan_id", common::str(rq.plan_id)}, {"arm", "left"}}.dump();
+        rp.message = const_cast<char*>("");
+        rp.field = const_cast<char*>("");
+        rp.plan_json = const_cast<char*>(reply_json.c_str());
+      });
   const json request = {
       {"model", api::to_json(sample_model(11))},
-      {"scene", {{"objects", {{{"id", "cup-1"}, {"label", "cup"}, {"position", {0.1, 0.2, 0.0}}}}}}}};
+      {"scene",
+       {{"objects", {{{"id", "cup-1"}, {"label", "cup"}, {"position", {0.1, 0.2, 0.0}}}}}}}};
   test::JsonMutations mutations(request, 1215);
   std::map<int, int> statuses;
   for (int trial = 0; trial < 300; ++trial) {
@@ -942,7 +1057,8 @@ TEST_F(GatewayTest, MutatedTaskRequestsAreAnsweredByName) {
     if (res->status == 201) continue;
     const json answer = expect_response(res, "/v1/tasks", "post", 400);
     if (answer.is_null()) continue;
-    EXPECT_TRUE(answer.at("error").at("field").is_string()) << "trial " << trial << ": " << answer.dump();
+    EXPECT_TRUE(answer.at("error").at("field").is_string())
+        << "trial " << trial << ": " << answer.dump();
   }
   EXPECT_GT(statuses[201], 10);
   EXPECT_GT(statuses[400], 150);
@@ -951,27 +1067,35 @@ TEST_F(GatewayTest, MutatedTaskRequestsAreAnsweredByName) {
 }
 
 TEST_F(GatewayTest, TaskWhileMotionIsDownIs503) {
-  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}}), "/v1/tasks", "post", 503,
-               "unavailable", "");
+  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}}), "/v1/tasks",
+               "post", 503, "unavailable", "");
   // A motion that answers too late: 504 after gateway.plan_timeout_s (3 s here).
-  PlanTaskPeer slow(participant_, common::kPlanTaskService,
-                    [](const pbd_msgs_srv_dds__PlanTask_Request_&, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
-                      std::this_thread::sleep_for(5s);
-                      rp.message = const_cast<char*>("");
-                      rp.field = const_cast<char*>("");
-                      rp.plan_json = const_cast<char*>("{}");
-                    });
-  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}}), "/v1/tasks", "post", 504,
-               "timeout", "");
+  PlanTaskPeer slow(
+      participant_, common::kPlanTaskService,
+      [](const pbd_msgs_srv_dds__PlanTask_Request_&, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
+        std::this_thread::sleep_for(5s);
+        rp.message = const_cast<char*>("");
+        rp.field = const_cast<char*>("");
+        rp.plan_json = const_cast<char*>("{}");
+      });
+  expect_error(post_json("/v1/tasks", {{"model_id", "model-3"}, {"scene", "current"}}), "/v1/tasks",
+               "post", 504, "timeout", "");
 }
 
 TEST_F(GatewayTest, SceneFromPerception) {
   expect_error(get("/v1/scene"), "/v1/scene", "get", 404, "not_found", "");
   StatePublisher pub(participant_);
-  const json scene = {{"objects", {{{"id", "cup-1"}, {"label", "cup"}, {"position", {0.1, 0.2, 0.0}}, {"yaw", 0.5}}}},
-                      {"revision", 4}};
+  const json scene = {
+      {"objects",
+       {{{"id", "cup-1"}, {"label", "cup"}, {"position", {0.1, 0.2, 0.0}}, {"yaw", 0.5}}}},
+      {"revision", 4}};
   pub.scene(scene, 4);
-  ASSERT_TRUE(eventually([&] { auto r = get("/v1/scene"); return r && r->status == 200; }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/scene");
+        return r && r->status == 200;
+      },
+      kGuard));
   const json got = expect_response(get("/v1/scene"), "/v1/scene", "get", 200);
   EXPECT_EQ(got.at("scene"), scene);
   EXPECT_EQ(got.at("revision"), 4);
@@ -982,19 +1106,27 @@ TEST_F(GatewayTest, MetricsCountRequestsAndJobs) {
   StatePublisher pub(participant_);
   pub.job("job-m1", "succeeded", 1.0, "stored", "model-x", 1);
   pub.job("job-m2", "failed", 0.4, "", "", 0, "glove stream ended early");
-  ASSERT_TRUE(eventually([&] { auto r = get("/v1/jobs/job-m2"); return r && r->status == 200; }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/v1/jobs/job-m2");
+        return r && r->status == 200;
+      },
+      kGuard));
   for (int i = 0; i < 5; ++i) (void)get("/v1/models/model-1");
   (void)get("/v1/models/no-such");
   (void)get("/v1/models", "");
   // A request is counted after its answer went out: wait for the last one.
   std::string body;
-  ASSERT_TRUE(eventually([&] {
-    auto r = get("/metrics", "");
-    body = r ? r->body : "";
-    return body.find(R"(route="/v1/models",status="401"} 1)") != std::string::npos &&
-           body.find(R"(route="/v1/models/{id}",status="404"} 1)") != std::string::npos &&
-           body.find(R"(route="/v1/models/{id}",status="200"} 5)") != std::string::npos;
-  }, kGuard)) << body;
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto r = get("/metrics", "");
+        body = r ? r->body : "";
+        return body.find(R"(route="/v1/models",status="401"} 1)") != std::string::npos &&
+               body.find(R"(route="/v1/models/{id}",status="404"} 1)") != std::string::npos &&
+               body.find(R"(route="/v1/models/{id}",status="200"} 5)") != std::string::npos;
+      },
+      kGuard))
+      << body;
   const auto res = get("/metrics", "");
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 200);
@@ -1016,19 +1148,30 @@ TEST_F(GatewayTest, MetricsCountRequestsAndJobs) {
     ASSERT_TRUE(std::regex_match(line, m, sample)) << line;
     values[m[1].str() + m[2].str()] = std::stod(m[3].str());
   }
-  for (const char* t : {"pbd_gateway_http_requests_total", "pbd_gateway_http_request_duration_seconds",
-                        "pbd_gateway_jobs", "pbd_service_up", "pbd_gateway_upload_bytes_total"}) {
+  for (const char* t :
+       {"pbd_gateway_http_requests_total", "pbd_gateway_http_request_duration_seconds",
+        "pbd_gateway_jobs", "pbd_service_up", "pbd_gateway_upload_bytes_total"}) {
     EXPECT_EQ(types.count(t), 1U) << t;
   }
-  EXPECT_EQ(values[R"(pbd_gateway_http_requests_total{method="GET",route="/v1/models/{id}",status="200"})"], 5);
-  EXPECT_EQ(values[R"(pbd_gateway_http_requests_total{method="GET",route="/v1/models/{id}",status="404"})"], 1);
-  EXPECT_EQ(values[R"(pbd_gateway_http_requests_total{method="GET",route="/v1/models",status="401"})"], 1);
-  EXPECT_EQ(values[R"(pbd_gateway_http_request_duration_seconds_count{route="/v1/models/{id}"})"], 6);
+  EXPECT_EQ(
+      values
+          [R"(pbd_gateway_http_requests_total{method="GET",route="/v1/models/{id}",status="200"})"],
+      5);
+  EXPECT_EQ(
+      values
+          [R"(pbd_gateway_http_requests_total{method="GET",route="/v1/models/{id}",status="404"})"],
+      1);
+  EXPECT_EQ(
+      values[R"(pbd_gateway_http_requests_total{method="GET",route="/v1/models",status="401"})"],
+      1);
+  EXPECT_EQ(values[R"(pbd_gateway_http_request_duration_seconds_count{route="/v1/models/{id}"})"],
+            6);
   EXPECT_EQ(values[R"(pbd_gateway_jobs{state="succeeded"})"], 1);
   EXPECT_EQ(values[R"(pbd_gateway_jobs{state="failed"})"], 1);
   EXPECT_EQ(values[R"(pbd_gateway_jobs{state="playing"})"], 0);
   EXPECT_EQ(values.count(R"(pbd_service_up{service="gateway"})"), 1U);
-  EXPECT_EQ(values[R"(pbd_service_up{service="motion"})"], 0) << "motion is not running in this test";
+  EXPECT_EQ(values[R"(pbd_service_up{service="motion"})"], 0)
+      << "motion is not running in this test";
 }
 
 // ---- pbdctl against the real gateway ---------------------------------------
@@ -1065,7 +1208,8 @@ TEST_F(PbdctlTest, ModelsListShowAndErrors) {
   r = ctl({"models", "show", "model-3", "--version", "1"});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("model     model-3 version 1"), std::string::npos) << r.out;
-  // sample_model(3) step 0: a precision grasp ((3 + 0) % 3 == 0) by the left hand (odd n) of "orange".
+  // sample_model(3) step 0: a precision grasp ((3 + 0) % 3 == 0) by the left hand (odd n) of
+  // "orange".
   EXPECT_NE(r.out.find("precision_grasp  left   orange"), std::string::npos) << r.out;
   r = ctl({"--json", "models", "show", "model-3"});
   EXPECT_EQ(json::parse(r.out).at("version"), 2);
@@ -1092,17 +1236,19 @@ TEST_F(PbdctlTest, ModelsListShowAndErrors) {
 
 TEST_F(PbdctlTest, TaskRunAndPlanShow) {
   // Shaped like pbd-motion's plans (api/schemas/plan.schema.json), in part.
-  std::string reply_json = json{{"complete", true},
-                                {"binding", {{{"model_object", "obj0"}, {"label", "cup"}, {"scene_object", "cup-1"}}}},
-                                {"fallbacks", {"used the other arm"}},
-                                {"execution", {{"goal_reached", true}, {"goals", json::array()}}}}
-                               .dump();
-  PlanTaskPeer motion(participant_, common::kPlanTaskService,
-                      [&](const pbd_msgs_srv_dds__PlanTask_Request_&, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
-                        rp.message = const_cast<char*>("");
-                        rp.field = const_cast<char*>("");
-                        rp.plan_json = const_cast<char*>(reply_json.c_str());
-                      });
+  std::string reply_json =
+      json{{"complete", true},
+           {"binding", {{{"model_object", "obj0"}, {"label", "cup"}, {"scene_object", "cup-1"}}}},
+           {"fallbacks", {"used the other arm"}},
+           {"execution", {{"goal_reached", true}, {"goals", json::array()}}}}
+          .dump();
+  PlanTaskPeer motion(
+      participant_, common::kPlanTaskService,
+      [&](const pbd_msgs_srv_dds__PlanTask_Request_&, pbd_msgs_srv_dds__PlanTask_Response_& rp) {
+        rp.message = const_cast<char*>("");
+        rp.field = const_cast<char*>("");
+        rp.plan_json = const_cast<char*>(reply_json.c_str());
+      });
   CtlRun r = ctl({"--json", "task", "run", "--model", "model-3", "--scene", "current"});
   ASSERT_EQ(r.code, 0) << r.err;
   const json plan = json::parse(r.out);
@@ -1116,7 +1262,8 @@ TEST_F(PbdctlTest, TaskRunAndPlanShow) {
   // A scene file and an inline model file.
   std::ofstream(dir_ / "scene.json") << json{{"objects", json::array()}}.dump();
   std::ofstream(dir_ / "model.json") << api::to_json(sample_model(12)).dump();
-  r = ctl({"task", "run", "--model-file", (dir_ / "model.json").string(), "--scene", (dir_ / "scene.json").string()});
+  r = ctl({"task", "run", "--model-file", (dir_ / "model.json").string(), "--scene",
+           (dir_ / "scene.json").string()});
   EXPECT_EQ(r.code, 0) << r.err;
   r = ctl({"task", "run", "--model", "model-3", "--scene", (dir_ / "missing.json").string()});
   EXPECT_EQ(r.code, 3);
@@ -1128,19 +1275,20 @@ TEST_F(PbdctlTest, SubmitFollowsTheJobToTheEnd) {
   std::mutex mu;
   std::vector<std::thread> workers;
   // Learning's DDS side: accept, then report progress and success.
-  StartJobPeer learning(participant_, common::kStartJobService,
-                        [&](const pbd_msgs_srv_dds__StartJob_Request_& rq, pbd_msgs_srv_dds__StartJob_Response_& rp) {
-                          const std::string id = common::str(rq.job_id);
-                          std::lock_guard lock(mu);
-                          workers.emplace_back([&pub, id] {
-                            std::this_thread::sleep_for(300ms);
-                            pub.job(id, "playing", 0.3, "playing the bundle");
-                            std::this_thread::sleep_for(300ms);
-                            pub.job(id, "succeeded", 1.0, "stored", "model-pour", 1);
-                          });
-                          rp.message = const_cast<char*>("");
-                          rp.field = const_cast<char*>("");
-                        });
+  StartJobPeer learning(
+      participant_, common::kStartJobService,
+      [&](const pbd_msgs_srv_dds__StartJob_Request_& rq, pbd_msgs_srv_dds__StartJob_Response_& rp) {
+        const std::string id = common::str(rq.job_id);
+        std::lock_guard lock(mu);
+        workers.emplace_back([&pub, id] {
+          std::this_thread::sleep_for(300ms);
+          pub.job(id, "playing", 0.3, "playing the bundle");
+          std::this_thread::sleep_for(300ms);
+          pub.job(id, "succeeded", 1.0, "stored", "model-pour", 1);
+        });
+        rp.message = const_cast<char*>("");
+        rp.field = const_cast<char*>("");
+      });
   CtlRun r = ctl({"submit", test_bundle().dir.string()}, kBothToken);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("accepted; following its progress"), std::string::npos) << r.err;

@@ -26,7 +26,9 @@ namespace {
 using namespace std::chrono_literals;
 constexpr auto kGuard = 30s;  // hang guard only
 
-std::string binary(const std::string& service) { return std::string(PBD_BIN_DIR) + "/pbd-" + service; }
+std::string binary(const std::string& service) {
+  return std::string(PBD_BIN_DIR) + "/pbd-" + service;
+}
 
 struct ProbeRun {
   int code;
@@ -34,20 +36,24 @@ struct ProbeRun {
   std::string err;
 };
 
-ProbeRun health_check(const std::string& service, const std::string& tag, const std::string& timeout_s = "3") {
-  Process p("check-" + service + "-" + tag, {binary(service), "--health-check", "--health-timeout", timeout_s},
-            {}, log_dir());
+ProbeRun health_check(const std::string& service, const std::string& tag,
+                      const std::string& timeout_s = "3") {
+  Process p("check-" + service + "-" + tag,
+            {binary(service), "--health-check", "--health-timeout", timeout_s}, {}, log_dir());
   const auto code = p.wait(kGuard);
   return {code.value_or(-1), p.out(), p.err()};
 }
 
-std::size_t lines(const std::string& s) { return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')); }
+std::size_t lines(const std::string& s) {
+  return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n'));
+}
 
 TEST(HealthCheck, NoServiceIsExitOneWithOneLine) {
   const ProbeRun r = health_check("motion", "absent", "1");
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(lines(r.out), 1u) << r.out;
-  EXPECT_NE(r.out.find("pbd-motion: no motion service answers on DDS domain"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("pbd-motion: no motion service answers on DDS domain"), std::string::npos)
+      << r.out;
 }
 
 TEST(HealthCheck, RunningServiceIsReadyAndOnlyThatService) {
@@ -110,7 +116,8 @@ TEST(UnicastDds, ServiceOnOneHostIsSeenFromTheOtherThroughThePeerList) {
   const std::string client_if = interface_with(hosts->client_namespace(), hosts->client_address());
   ASSERT_FALSE(server_if.empty());
   ASSERT_FALSE(client_if.empty());
-  const std::string xml = "file://" + std::string(PBD_SOURCE_DIR) + "/deploy/dds/cyclonedds-unicast.xml";
+  const std::string xml =
+      "file://" + std::string(PBD_SOURCE_DIR) + "/deploy/dds/cyclonedds-unicast.xml";
   // The server lists only itself: what the client finds, it finds through
   // its own peer list.
   const auto env = [&](const std::string& iface, const std::string& peer2) {
@@ -119,11 +126,12 @@ TEST(UnicastDds, ServiceOnOneHostIsSeenFromTheOtherThroughThePeerList) {
                                               {"PBD_DDS_PEER_1", hosts->server_address()},
                                               {"PBD_DDS_PEER_2", peer2}};
   };
-  Process motion("motion", hosts->in_server({binary("motion")}), env(server_if, hosts->server_address()),
-                 log_dir());
+  Process motion("motion", hosts->in_server({binary("motion")}),
+                 env(server_if, hosts->server_address()), log_dir());
   const auto probe = [&](const std::string& tag, const std::map<std::string, std::string>& e) {
     Process p("check-" + tag,
-              hosts->in_client({binary("motion"), "--health-check", "--health-timeout", "2"}), e, log_dir());
+              hosts->in_client({binary("motion"), "--health-check", "--health-timeout", "2"}), e,
+              log_dir());
     const auto code = p.wait(kGuard);
     return ProbeRun{code.value_or(-1), p.out(), p.err()};
   };
@@ -133,12 +141,14 @@ TEST(UnicastDds, ServiceOnOneHostIsSeenFromTheOtherThroughThePeerList) {
   auto alone = env(client_if, hosts->client_address());
   alone["PBD_DDS_PEER_1"] = hosts->client_address();
   // The service is up before the probe asks.
-  ASSERT_TRUE(eventually([&] { return motion.err().find("ready on DDS domain") != std::string::npos; }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] { return motion.err().find("ready on DDS domain") != std::string::npos; }, kGuard));
   const ProbeRun lonely = probe("no-peer", alone);
   EXPECT_EQ(lonely.code, 1) << lonely.out;
   ProbeRun r{};
-  ASSERT_TRUE(eventually([&] { return (r = probe("peers", env(client_if, hosts->client_address()))).code == 0; },
-                         kGuard))
+  ASSERT_TRUE(eventually(
+      [&] { return (r = probe("peers", env(client_if, hosts->client_address()))).code == 0; },
+      kGuard))
       << r.out << r.err << motion.err();
   EXPECT_EQ(r.out, "pbd-motion: ready\n");
 }

@@ -24,12 +24,12 @@
 
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/scene.hpp"
+#include "pbd/bundle/bundle.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
-#include "pbd/store/model_store.hpp"
-#include "pbd/bundle/bundle.hpp"
 #include "pbd/sim/demonstration/demonstration.hpp"
 #include "pbd/sim/devices/task_script.hpp"
+#include "pbd/store/model_store.hpp"
 #include "process.hpp"
 #include "test_env.hpp"
 
@@ -64,7 +64,8 @@ const PourStreams& pour_streams() {
     o.fps = 1;
     o.tracker_seed = 777;
     const sim::DemonstrationRenderer r(pour(), o);
-    return PourStreams{r.streams(), nlohmann::json::parse(r.info("pour", "pour").truth_json).at("tracker_grasps")};
+    return PourStreams{
+        r.streams(), nlohmann::json::parse(r.info("pour", "pour").truth_json).at("tracker_grasps")};
   }();
   return s;
 }
@@ -81,8 +82,8 @@ struct Peer {
         session_writer(participant, session_topic, dds::Qos::command()),
         glove_writer(participant, glove_topic, dds::Qos::sensor_replay()),
         tracker_writer(participant, tracker_topic, dds::Qos::sensor_replay()),
-        report_writer(std::make_unique<dds::Writer<pbd_msgs_msg_dds__ObjectReport_>>(participant, report_topic,
-                                                                                     dds::Qos::command())),
+        report_writer(std::make_unique<dds::Writer<pbd_msgs_msg_dds__ObjectReport_>>(
+            participant, report_topic, dds::Qos::command())),
         attention_reader(participant, attention_topic, dds::Qos::command()),
         job_reader(participant, job_topic, dds::Qos::state()),
         play(std::make_unique<PlayReplier>(participant, common::kPlayService)),
@@ -98,12 +99,15 @@ struct Peer {
   dds::Writer<pbd_msgs_msg_dds__SessionEvent_> session_writer;
   dds::Writer<pbd_msgs_msg_dds__GloveSample_> glove_writer;
   dds::Writer<pbd_msgs_msg_dds__TrackerSample_> tracker_writer;
-  std::unique_ptr<dds::Writer<pbd_msgs_msg_dds__ObjectReport_>> report_writer;  // reset: no pbd-perception
+  std::unique_ptr<dds::Writer<pbd_msgs_msg_dds__ObjectReport_>>
+      report_writer;  // reset: no pbd-perception
   dds::Reader<pbd_msgs_msg_dds__AttentionPointEvent_> attention_reader;
   dds::Reader<pbd_msgs_msg_dds__JobStatus_> job_reader;
-  using PlayReplier = dds::Replier<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_>;
+  using PlayReplier =
+      dds::Replier<pbd_msgs_srv_dds__Play_Request_, pbd_msgs_srv_dds__Play_Response_>;
   std::unique_ptr<PlayReplier> play;  // reset: no pbd-devices
-  dds::Requester<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_> start_job;
+  dds::Requester<pbd_msgs_srv_dds__StartJob_Request_, pbd_msgs_srv_dds__StartJob_Response_>
+      start_job;
 
   std::map<std::string, nlohmann::json> jobs;  // latest status per job
 
@@ -121,9 +125,12 @@ struct Peer {
   // pbd-devices plays them; "end" only for a whole playback. With
   // `malformed`, two broken tracker messages early on: a NaN fingertip and
   // a hand that does not exist.
-  void play_pour(const std::string& session, double fraction = 1.0, bool tracker = true, bool malformed = false) {
+  void play_pour(const std::string& session, double fraction = 1.0, bool tracker = true,
+                 bool malformed = false) {
     const auto& ps = pour_streams();
-    const nlohmann::json manifest = {{"format", "pbd.bundle"}, {"name", "pour, subject 777"}, {"task", "pour"},
+    const nlohmann::json manifest = {{"format", "pbd.bundle"},
+                                     {"name", "pour, subject 777"},
+                                     {"task", "pour"},
                                      {"world_to_table", api::to_json(sim::world_to_table())},
                                      {"duration_s", ps.streams.glove[1].back().stamp_s}};
     event(session, "start", manifest.dump());
@@ -162,36 +169,42 @@ struct Peer {
   int answer_aps() {
     int n = 0;
     if (!report_writer) return n;
-    attention_reader.take_each([&](const pbd_msgs_msg_dds__AttentionPointEvent_& ap, const dds_sample_info_t& info) {
-      if (!info.valid_data) return;
-      const Eigen::Vector3d p(ap.position[0], ap.position[1], ap.position[2]);
-      const auto seen = pour().seen_at(ap.stamp_s, p);
-      const std::string json = seen ? api::to_json(*seen).dump() : "";
-      const std::string session = common::str(ap.session);
-      pbd_msgs_msg_dds__ObjectReport_ r{};
-      r.session = const_cast<char*>(session.c_str());
-      r.index = ap.index;
-      r.status = seen ? 0 : 1;
-      r.message = const_cast<char*>(seen ? "" : "nothing on the table there");
-      r.object_json = const_cast<char*>(json.c_str());
-      report_writer->write(r);
-      ++n;
-    });
+    attention_reader.take_each(
+        [&](const pbd_msgs_msg_dds__AttentionPointEvent_& ap, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const Eigen::Vector3d p(ap.position[0], ap.position[1], ap.position[2]);
+          const auto seen = pour().seen_at(ap.stamp_s, p);
+          const std::string json = seen ? api::to_json(*seen).dump() : "";
+          const std::string session = common::str(ap.session);
+          pbd_msgs_msg_dds__ObjectReport_ r{};
+          r.session = const_cast<char*>(session.c_str());
+          r.index = ap.index;
+          r.status = seen ? 0 : 1;
+          r.message = const_cast<char*>(seen ? "" : "nothing on the table there");
+          r.object_json = const_cast<char*>(json.c_str());
+          report_writer->write(r);
+          ++n;
+        });
     return n;
   }
 
   void take_jobs() {
     job_reader.take_each([&](const pbd_msgs_msg_dds__JobStatus_& m, const dds_sample_info_t& info) {
       if (!info.valid_data) return;
-      jobs[common::str(m.job_id)] = {{"state", common::str(m.state)},      {"progress", m.progress},
-                                     {"message", common::str(m.message)},  {"model_id", common::str(m.model_id)},
-                                     {"model_version", m.model_version},   {"stage", common::str(m.stage)},
-                                     {"detail", nlohmann::json::parse(common::str(m.detail_json), nullptr, false)}};
+      jobs[common::str(m.job_id)] = {
+          {"state", common::str(m.state)},
+          {"progress", m.progress},
+          {"message", common::str(m.message)},
+          {"model_id", common::str(m.model_id)},
+          {"model_version", m.model_version},
+          {"stage", common::str(m.stage)},
+          {"detail", nlohmann::json::parse(common::str(m.detail_json), nullptr, false)}};
     });
   }
 
   // start_job; returns (status, field).
-  std::pair<int, std::string> submit(const std::string& id, const std::string& job_dir, double rate = 0) {
+  std::pair<int, std::string> submit(const std::string& id, const std::string& job_dir,
+                                     double rate = 0) {
     pbd_msgs_srv_dds__StartJob_Request_ req{};
     req.job_id = const_cast<char*>(id.c_str());
     req.bundle_path = const_cast<char*>("test-bundle");
@@ -206,20 +219,24 @@ struct Peer {
 class LearningServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() / ("pbd-learning-test-" + std::to_string(getpid()));
+    dir_ =
+        std::filesystem::temp_directory_path() / ("pbd-learning-test-" + std::to_string(getpid()));
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_ / "jobs");
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
-  std::unique_ptr<Process> start_learning(const std::string& tag, std::map<std::string, std::string> extra = {}) {
-    std::map<std::string, std::string> env = {{"PBD_STORE_URL", "sqlite:" + (dir_ / "models.db").string()},
-                                              {"PBD_JOBS_DIR", (dir_ / "jobs").string()},
-                                              {"PBD_LEARNING_STREAM_TIMEOUT_S", "2"},
-                                              {"PBD_LEARNING_REPORT_TIMEOUT_S", "2"}};
+  std::unique_ptr<Process> start_learning(const std::string& tag,
+                                          std::map<std::string, std::string> extra = {}) {
+    std::map<std::string, std::string> env = {
+        {"PBD_STORE_URL", "sqlite:" + (dir_ / "models.db").string()},
+        {"PBD_JOBS_DIR", (dir_ / "jobs").string()},
+        {"PBD_LEARNING_STREAM_TIMEOUT_S", "2"},
+        {"PBD_LEARNING_REPORT_TIMEOUT_S", "2"}};
     for (auto& [k, v] : extra) env[k] = v;
-    return std::make_unique<Process>("learning-" + tag, std::vector<std::string>{std::string(PBD_BIN_DIR) + "/pbd-learning"},
-                                     env, log_dir());
+    return std::make_unique<Process>(
+        "learning-" + tag, std::vector<std::string>{std::string(PBD_BIN_DIR) + "/pbd-learning"},
+        env, log_dir());
   }
   std::string job_dir(const std::string& id) {
     const auto d = dir_ / "jobs" / id;
@@ -228,24 +245,29 @@ class LearningServiceTest : public ::testing::Test {
   }
   // Serves play requests with `player` (on this thread), answers APs when
   // `answer`, until job `id` is terminal.
-  nlohmann::json run_until_done(Peer& peer, const std::string& id, const std::function<void(const std::string&)>& player,
+  nlohmann::json run_until_done(Peer& peer, const std::string& id,
+                                const std::function<void(const std::string&)>& player,
                                 bool answer = true) {
     nlohmann::json last;
-    const bool done = eventually([&] {
-      std::vector<std::string> sessions;
-      if (peer.play) peer.play->serve([&](const pbd_msgs_srv_dds__Play_Request_& req, pbd_msgs_srv_dds__Play_Response_& rep) {
-        sessions.push_back(common::str(req.session));
-        rep.status = 0;
-        rep.message = const_cast<char*>("");
-        rep.field = const_cast<char*>("");
-      });
-      for (const auto& s : sessions) player(s);
-      if (answer) peer.answer_aps();
-      peer.take_jobs();
-      if (peer.jobs.count(id) == 0) return false;
-      last = peer.jobs.at(id);
-      return last.at("state") == "succeeded" || last.at("state") == "failed";
-    }, kGuard);
+    const bool done = eventually(
+        [&] {
+          std::vector<std::string> sessions;
+          if (peer.play)
+            peer.play->serve([&](const pbd_msgs_srv_dds__Play_Request_& req,
+                                 pbd_msgs_srv_dds__Play_Response_& rep) {
+              sessions.push_back(common::str(req.session));
+              rep.status = 0;
+              rep.message = const_cast<char*>("");
+              rep.field = const_cast<char*>("");
+            });
+          for (const auto& s : sessions) player(s);
+          if (answer) peer.answer_aps();
+          peer.take_jobs();
+          if (peer.jobs.count(id) == 0) return false;
+          last = peer.jobs.at(id);
+          return last.at("state") == "succeeded" || last.at("state") == "failed";
+        },
+        kGuard);
     EXPECT_TRUE(done) << "job " << id << " never ended; last status " << last.dump();
     return last;
   }
@@ -260,11 +282,14 @@ TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
 
   // Refused, naming the field, nothing queued.
   EXPECT_EQ(peer.submit("bad id!", job_dir("x")), (std::pair<int, std::string>{1, "job_id"}));
-  EXPECT_EQ(peer.submit("job-nodir", (dir_ / "missing").string()), (std::pair<int, std::string>{1, "job_dir"}));
-  EXPECT_EQ(peer.submit("job-rate", job_dir("job-rate"), -1), (std::pair<int, std::string>{1, "rate"}));
+  EXPECT_EQ(peer.submit("job-nodir", (dir_ / "missing").string()),
+            (std::pair<int, std::string>{1, "job_dir"}));
+  EXPECT_EQ(peer.submit("job-rate", job_dir("job-rate"), -1),
+            (std::pair<int, std::string>{1, "rate"}));
 
   ASSERT_EQ(peer.submit("job-1", job_dir("job-1")), (std::pair<int, std::string>{0, ""}));
-  const auto done = run_until_done(peer, "job-1", [&](const std::string& s) { peer.play_pour(s, 1.0, true, true); });
+  const auto done = run_until_done(
+      peer, "job-1", [&](const std::string& s) { peer.play_pour(s, 1.0, true, true); });
   ASSERT_EQ(done.at("state"), "succeeded") << done.dump(2) << learning->err();
   EXPECT_EQ(done.at("model_id"), "pour");
   EXPECT_EQ(done.at("model_version"), 1);
@@ -290,8 +315,9 @@ TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
   std::set<std::string> labels;
   for (const auto& o : m.objects) labels.insert(o.label);
   EXPECT_TRUE(labels.count("cup") == 1 && labels.count("bottle") == 1) << api::to_json(m).dump(1);
-  const bool pours = std::any_of(m.actions.begin(), m.actions.end(),
-                                 [](const api::HandAction& a) { return a.action_symbol.value == api::ActionSymbol::kPour; });
+  const bool pours = std::any_of(m.actions.begin(), m.actions.end(), [](const api::HandAction& a) {
+    return a.action_symbol.value == api::ActionSymbol::kPour;
+  });
   EXPECT_TRUE(pours) << api::to_json(m).dump(1);
   EXPECT_EQ(detail.at("description").size(), m.steps.size());
   // Each step names the robot grasp the tracker's truth has for its object
@@ -318,9 +344,12 @@ TEST_F(LearningServiceTest, LearnsAndStoresThePourAndRefusesBadRequests) {
   // The same demonstration again without its tracker stream: a second
   // version of the model, the same actions, no robot grasps.
   ASSERT_EQ(peer.submit("job-2", job_dir("job-2")).first, 0);
-  const auto plain = run_until_done(peer, "job-2", [&](const std::string& s) { peer.play_pour(s, 1.0, false); });
+  const auto plain =
+      run_until_done(peer, "job-2", [&](const std::string& s) { peer.play_pour(s, 1.0, false); });
   EXPECT_EQ(plain.at("model_version"), 2);
-  EXPECT_NE(plain.at("detail").at("grasps").at("source").get<std::string>().find("no tracker stream"), std::string::npos)
+  EXPECT_NE(
+      plain.at("detail").at("grasps").at("source").get<std::string>().find("no tracker stream"),
+      std::string::npos)
       << plain.dump(2);
   auto second = store->get("pour", 2);
   ASSERT_TRUE(second) << second.error().message;
@@ -340,23 +369,32 @@ TEST_F(LearningServiceTest, FailuresOfTheOtherServicesEndTheJobWithAClearMessage
   ASSERT_EQ(peer.submit("job-cut", job_dir("job-cut")).first, 0);
   auto st = run_until_done(peer, "job-cut", [&](const std::string& s) { peer.play_pour(s, 0.5); });
   EXPECT_EQ(st.at("state"), "failed");
-  EXPECT_NE(st.at("message").get<std::string>().find("pbd-devices"), std::string::npos) << st.dump();
+  EXPECT_NE(st.at("message").get<std::string>().find("pbd-devices"), std::string::npos)
+      << st.dump();
 
-  // Perception there but never answering: the job fails after the timeout, naming perception; nothing stored.
+  // Perception there but never answering: the job fails after the timeout, naming perception;
+  // nothing stored.
   ASSERT_EQ(peer.submit("job-silent", job_dir("job-silent")).first, 0);
-  st = run_until_done(peer, "job-silent", [&](const std::string& s) { peer.play_pour(s); }, false);
+  st = run_until_done(
+      peer, "job-silent", [&](const std::string& s) { peer.play_pour(s); }, false);
   EXPECT_EQ(st.at("state"), "failed");
-  EXPECT_NE(st.at("message").get<std::string>().find("pbd-perception is running but did not answer"), std::string::npos)
+  EXPECT_NE(
+      st.at("message").get<std::string>().find("pbd-perception is running but did not answer"),
+      std::string::npos)
       << st.dump();
   auto store = store::open_store("sqlite:" + (dir_ / "models.db").string());
   EXPECT_TRUE(store->list().empty());
 
-  // No perception at all (its report writer gone): the job fails saying so, not waiting out the timeout.
+  // No perception at all (its report writer gone): the job fails saying so, not waiting out the
+  // timeout.
   peer.report_writer.reset();
   ASSERT_EQ(peer.submit("job-noperception", job_dir("job-noperception")).first, 0);
-  st = run_until_done(peer, "job-noperception", [&](const std::string& s) { peer.play_pour(s); }, false);
+  st = run_until_done(
+      peer, "job-noperception", [&](const std::string& s) { peer.play_pour(s); }, false);
   EXPECT_EQ(st.at("state"), "failed");
-  EXPECT_NE(st.at("message").get<std::string>().find("pbd-perception is not running"), std::string::npos) << st.dump();
+  EXPECT_NE(st.at("message").get<std::string>().find("pbd-perception is not running"),
+            std::string::npos)
+      << st.dump();
   EXPECT_TRUE(store->list().empty());
 
   // Nobody plays (no pbd-devices at all): the job fails, naming devices.
@@ -364,7 +402,9 @@ TEST_F(LearningServiceTest, FailuresOfTheOtherServicesEndTheJobWithAClearMessage
   ASSERT_EQ(peer.submit("job-nodevices", job_dir("job-nodevices")).first, 0);
   st = run_until_done(peer, "job-nodevices", [](const std::string&) {});
   EXPECT_EQ(st.at("state"), "failed");
-  EXPECT_NE(st.at("message").get<std::string>().find("pbd-devices is not running"), std::string::npos) << st.dump();
+  EXPECT_NE(st.at("message").get<std::string>().find("pbd-devices is not running"),
+            std::string::npos)
+      << st.dump();
   learning->signal(SIGTERM);
   EXPECT_EQ(learning->wait(kGuard), 0) << learning->err();
 }
@@ -375,20 +415,25 @@ TEST_F(LearningServiceTest, AJobInterruptedBySigkillCompletesAfterARestart) {
   ASSERT_TRUE(peer.start_job.wait_for_service(kGuard)) << learning->err();
   ASSERT_EQ(peer.submit("job-k", job_dir("job-k")).first, 0);
   // Half the stream, then pbd-learning dies.
-  ASSERT_TRUE(eventually([&] {
-    std::string session;
-    peer.play->serve([&](const pbd_msgs_srv_dds__Play_Request_& req, pbd_msgs_srv_dds__Play_Response_& rep) {
-      session = common::str(req.session);
-      rep.message = const_cast<char*>("");
-      rep.field = const_cast<char*>("");
-    });
-    if (!session.empty()) peer.play_pour(session, 0.5);  // after the reply, as pbd-devices plays
-    return !session.empty();
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        std::string session;
+        peer.play->serve(
+            [&](const pbd_msgs_srv_dds__Play_Request_& req, pbd_msgs_srv_dds__Play_Response_& rep) {
+              session = common::str(req.session);
+              rep.message = const_cast<char*>("");
+              rep.field = const_cast<char*>("");
+            });
+        if (!session.empty())
+          peer.play_pour(session, 0.5);  // after the reply, as pbd-devices plays
+        return !session.empty();
+      },
+      kGuard));
   learning->signal(SIGKILL);
   learning->wait(kGuard);
   std::ifstream record(dir_ / "jobs" / "job-k" / "job.json");
-  EXPECT_EQ(nlohmann::json::parse(record).at("state"), "playing") << "the record shows the job unfinished";
+  EXPECT_EQ(nlohmann::json::parse(record).at("state"), "playing")
+      << "the record shows the job unfinished";
 
   auto restarted = start_learning("restarted");
   const auto st = run_until_done(peer, "job-k", [&](const std::string& s) { peer.play_pour(s); });

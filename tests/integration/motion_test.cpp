@@ -10,8 +10,8 @@
 #include <filesystem>
 #include <fstream>
 #include <latch>
-#include <thread>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "pbd/api/model_json.hpp"
 #include "pbd/common/config.hpp"
@@ -32,7 +32,8 @@ using Response = pbd_msgs_srv_dds__PlanTask_Response_;
 constexpr auto kGuard = 120s;  // hang guard only: a plan takes seconds
 
 std::uint32_t test_domain() {
-  return static_cast<std::uint32_t>(common::Config::load(std::nullopt, common::process_env()).get_int("dds.domain"));
+  return static_cast<std::uint32_t>(
+      common::Config::load(std::nullopt, common::process_env()).get_int("dds.domain"));
 }
 
 json new_scene() {
@@ -49,16 +50,20 @@ struct Answer {
 class MotionServiceTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new std::filesystem::path(std::filesystem::temp_directory_path() / ("pbd-motion-it-" + std::to_string(getpid())));
+    dir_ = new std::filesystem::path(std::filesystem::temp_directory_path() /
+                                     ("pbd-motion-it-" + std::to_string(getpid())));
     std::filesystem::create_directories(*dir_);
     model_ = new api::TaskModel(pour_model(1, "pour-demo"));
     auto store = store::open_store("sqlite:" + (*dir_ / "models.db").string());
     ASSERT_TRUE(store->put(*model_));
     const auto logs = std::filesystem::path(PBD_TEST_LOG_DIR);
-    motion_ = new Process("motion", {std::string(PBD_BIN_DIR) + "/pbd-motion"},
-                          {{"PBD_STORE_URL", "sqlite:" + (*dir_ / "models.db").string()}, {"PBD_LOG_FORMAT", "json"}}, logs);
+    motion_ = new Process(
+        "motion", {std::string(PBD_BIN_DIR) + "/pbd-motion"},
+        {{"PBD_STORE_URL", "sqlite:" + (*dir_ / "models.db").string()}, {"PBD_LOG_FORMAT", "json"}},
+        logs);
     participant_ = new common::dds::Participant(test_domain());
-    requester_ = new common::dds::Requester<Request, Response>(*participant_, common::kPlanTaskService);
+    requester_ =
+        new common::dds::Requester<Request, Response>(*participant_, common::kPlanTaskService);
     ASSERT_TRUE(requester_->wait_for_service(30s)) << motion_->err();
   }
   static void TearDownTestSuite() {
@@ -89,7 +94,9 @@ class MotionServiceTest : public ::testing::Test {
     if (!plan.empty()) a.plan = json::parse(plan);
     return a;
   }
-  static Answer call(const std::string& plan_id, const json& request) { return call(plan_id, request.dump()); }
+  static Answer call(const std::string& plan_id, const json& request) {
+    return call(plan_id, request.dump());
+  }
 
   static std::filesystem::path* dir_;
   static api::TaskModel* model_;
@@ -104,7 +111,9 @@ common::dds::Participant* MotionServiceTest::participant_ = nullptr;
 common::dds::Requester<Request, Response>* MotionServiceTest::requester_ = nullptr;
 
 // The hand each action used, and whether an action dropped its Hand.
-std::string hand_used(const json& plan, std::size_t action) { return plan.at("actions").at(action).at("hand_used").get<std::string>(); }
+std::string hand_used(const json& plan, std::size_t action) {
+  return plan.at("actions").at(action).at("hand_used").get<std::string>();
+}
 bool dropped(const json& plan, std::size_t action, const std::string& attribute) {
   for (const auto& d : plan.at("actions").at(action).at("dropped"))
     if (d.at("attribute") == attribute) return true;
@@ -115,7 +124,8 @@ TEST_F(MotionServiceTest, StoredModelInANewSceneTakesTheOtherArms) {
   // Plans are published too (transient-local: a reader that comes later gets them).
   common::dds::Topic<pbd_msgs_msg_dds__PlanState_> topic(*participant_, common::kPlanTopic);
   common::dds::Reader<pbd_msgs_msg_dds__PlanState_> plans(*participant_, topic, Qos::state());
-  const Answer a = call("plan-stored", json{{"model_id", "pour-demo"}, {"version", 1}, {"scene", new_scene()}});
+  const Answer a =
+      call("plan-stored", json{{"model_id", "pour-demo"}, {"version", 1}, {"scene", new_scene()}});
   ASSERT_EQ(a.status, 0) << a.field << ": " << a.message;
   EXPECT_EQ(a.plan.at("plan_id"), "plan-stored");
   EXPECT_EQ(a.plan.at("model").at("id"), "pour-demo");
@@ -129,17 +139,21 @@ TEST_F(MotionServiceTest, StoredModelInANewSceneTakesTheOtherArms) {
   EXPECT_TRUE(dropped(a.plan, 1, "hand"));
   EXPECT_TRUE(a.plan.at("execution").at("goal_reached").get<bool>());
   std::optional<json> published;
-  ASSERT_TRUE(eventually([&] {
-    plans.take_each([&](const pbd_msgs_msg_dds__PlanState_& s, const dds_sample_info_t& info) {
-      if (info.valid_data && common::str(s.plan_id) == "plan-stored") published = json::parse(common::str(s.plan_json));
-    });
-    return published.has_value();
-  }, 30s));
+  ASSERT_TRUE(eventually(
+      [&] {
+        plans.take_each([&](const pbd_msgs_msg_dds__PlanState_& s, const dds_sample_info_t& info) {
+          if (info.valid_data && common::str(s.plan_id) == "plan-stored")
+            published = json::parse(common::str(s.plan_json));
+        });
+        return published.has_value();
+      },
+      30s));
   EXPECT_EQ(*published, a.plan);
 }
 
 TEST_F(MotionServiceTest, InlineModel) {
-  const Answer a = call("plan-inline", json{{"model", api::to_json(*model_)}, {"scene", new_scene()}});
+  const Answer a =
+      call("plan-inline", json{{"model", api::to_json(*model_)}, {"scene", new_scene()}});
   ASSERT_EQ(a.status, 0) << a.field << ": " << a.message;
   EXPECT_EQ(a.plan.at("model").at("version"), 0);
   EXPECT_EQ(a.plan.at("scene_source"), "request");
@@ -209,10 +223,12 @@ TEST_F(MotionServiceTest, RequestsBeyondTheQueueLimitAreBusyNotLost) {
   grasp_only.actions[0].action_symbol.value = api::ActionSymbol::kPowerGrasp;
   grasp_only.actions[0].target_object.reset();
   grasp_only.provenance = model_->provenance;
-  const std::string request = json{{"model", api::to_json(grasp_only)}, {"scene", new_scene()}}.dump();
+  const std::string request =
+      json{{"model", api::to_json(grasp_only)}, {"scene", new_scene()}}.dump();
   std::vector<std::unique_ptr<common::dds::Requester<Request, Response>>> clients;
   for (int i = 0; i < kClients; ++i) {
-    clients.push_back(std::make_unique<common::dds::Requester<Request, Response>>(*participant_, common::kPlanTaskService));
+    clients.push_back(std::make_unique<common::dds::Requester<Request, Response>>(
+        *participant_, common::kPlanTaskService));
     ASSERT_TRUE(clients.back()->wait_for_service(30s));
   }
   std::vector<int> status(kClients, -1);
@@ -238,7 +254,8 @@ TEST_F(MotionServiceTest, RequestsBeyondTheQueueLimitAreBusyNotLost) {
     ok += status[static_cast<std::size_t>(i)] == 0;
     if (status[static_cast<std::size_t>(i)] == 2) {
       ++busy;
-      EXPECT_NE(message[static_cast<std::size_t>(i)].find("busy"), std::string::npos) << message[static_cast<std::size_t>(i)];
+      EXPECT_NE(message[static_cast<std::size_t>(i)].find("busy"), std::string::npos)
+          << message[static_cast<std::size_t>(i)];
     }
   }
   EXPECT_EQ(ok + busy, kClients) << "every client answered, planned or busy";
@@ -268,10 +285,12 @@ TEST_F(MotionServiceTest, CurrentSceneFromPerception) {
   writer.write(msg);
   // The service reads it on its own thread: ask until it has it.
   Answer a;
-  ASSERT_TRUE(eventually([&] {
-    a = call("current", json{{"model_id", "pour-demo"}, {"scene", "current"}});
-    return a.status != 1 || a.message.find("no current scene") == std::string::npos;
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        a = call("current", json{{"model_id", "pour-demo"}, {"scene", "current"}});
+        return a.status != 1 || a.message.find("no current scene") == std::string::npos;
+      },
+      kGuard));
   ASSERT_EQ(a.status, 0) << a.field << ": " << a.message;
   EXPECT_EQ(a.plan.at("scene_source"), "current (revision 7)");
   EXPECT_EQ(hand_used(a.plan, 0), "right");

@@ -57,11 +57,13 @@ class Peer {
         health_(p_, health_topic_, dds::Qos::state()) {}
 
   bool matched() const {
-    return session_.matched_readers() > 0 && stereo_.matched_readers() > 0 && attention_.matched_readers() > 0 && reports_.matched_writers() > 0;
+    return session_.matched_readers() > 0 && stereo_.matched_readers() > 0 &&
+           attention_.matched_readers() > 0 && reports_.matched_writers() > 0;
   }
 
   void start(const std::string& session, const api::StereoRig& rig) {
-    const std::string manifest = nlohmann::json{{"format", "pbd.bundle"}, {"calibration", api::to_json(rig)}}.dump();
+    const std::string manifest =
+        nlohmann::json{{"format", "pbd.bundle"}, {"calibration", api::to_json(rig)}}.dump();
     pbd_msgs_msg_dds__SessionEvent_ m{};
     m.session = const_cast<char*>(session.c_str());
     m.kind = const_cast<char*>("start");
@@ -70,7 +72,8 @@ class Peer {
     session_.write(m);
   }
 
-  void frame(const std::string& session, std::uint64_t seq, double t, const api::ImageRgb8& left, const api::ImageRgb8& right) {
+  void frame(const std::string& session, std::uint64_t seq, double t, const api::ImageRgb8& left,
+             const api::ImageRgb8& right) {
     pbd_msgs_msg_dds__StereoFrame_ m{};
     common::fill_header(m.header, session, seq, t);
     m.width = static_cast<std::uint32_t>(left.width);
@@ -83,7 +86,8 @@ class Peer {
     stereo_.write(m);
   }
 
-  void attention(const std::string& session, std::uint32_t index, double t, const Eigen::Vector3d& p, const std::string& job_dir) {
+  void attention(const std::string& session, std::uint32_t index, double t,
+                 const Eigen::Vector3d& p, const std::string& job_dir) {
     pbd_msgs_msg_dds__AttentionPointEvent_ m{};
     m.session = const_cast<char*>(session.c_str());
     m.index = index;
@@ -99,45 +103,58 @@ class Peer {
   /// The report of (session, index), waiting for it (hang guard).
   std::optional<Received> report(const std::string& session, std::uint32_t index) {
     const std::string key = session + "#" + std::to_string(index);
-    eventually([&] {
-      reports_.take_each([&](const pbd_msgs_msg_dds__ObjectReport_& m, const dds_sample_info_t& info) {
-        if (!info.valid_data) return;
-        Received r{m.status, common::str(m.message), common::str(m.object_json), {}};
-        for (std::uint32_t i = 0; i < m.pictures._length; ++i) r.pictures.push_back(common::str(m.pictures._buffer[i]));
-        got_[common::str(m.session) + "#" + std::to_string(m.index)] = r;
-      });
-      return got_.count(key) > 0;
-    }, kGuard);
+    eventually(
+        [&] {
+          reports_.take_each(
+              [&](const pbd_msgs_msg_dds__ObjectReport_& m, const dds_sample_info_t& info) {
+                if (!info.valid_data) return;
+                Received r{m.status, common::str(m.message), common::str(m.object_json), {}};
+                for (std::uint32_t i = 0; i < m.pictures._length; ++i)
+                  r.pictures.push_back(common::str(m.pictures._buffer[i]));
+                got_[common::str(m.session) + "#" + std::to_string(m.index)] = r;
+              });
+          return got_.count(key) > 0;
+        },
+        kGuard);
     if (!got_.count(key)) return std::nullopt;
     return got_.at(key);
   }
 
   /// Forgets a received report (before asking again with the same index).
-  void forget(const std::string& session, std::uint32_t index) { got_.erase(session + "#" + std::to_string(index)); }
+  void forget(const std::string& session, std::uint32_t index) {
+    got_.erase(session + "#" + std::to_string(index));
+  }
 
   /// The latest scene with at least `min_objects` objects (hang guard).
   std::optional<api::SceneDescription> scene(std::size_t min_objects) {
     std::optional<api::SceneDescription> s;
-    eventually([&] {
-      scenes_.take_each([&](const pbd_msgs_msg_dds__SceneState_& m, const dds_sample_info_t& info) {
-        if (info.valid_data) s = api::scene_from_json(nlohmann::json::parse(common::str(m.scene_json)));
-      });
-      return s && s->objects.size() >= min_objects;
-    }, kGuard);
+    eventually(
+        [&] {
+          scenes_.take_each(
+              [&](const pbd_msgs_msg_dds__SceneState_& m, const dds_sample_info_t& info) {
+                if (info.valid_data)
+                  s = api::scene_from_json(nlohmann::json::parse(common::str(m.scene_json)));
+              });
+          return s && s->objects.size() >= min_objects;
+        },
+        kGuard);
     return s;
   }
 
   /// perception's last_error once it contains `text` (hang guard); empty if never.
   std::string health_error_containing(const std::string& text) {
     std::string last;
-    eventually([&] {
-      health_.take_each([&](const pbd_msgs_msg_dds__ServiceHealth_& m, const dds_sample_info_t& info) {
-        if (!info.valid_data) return;
-        const auto h = common::from_msg(m);
-        if (h && h->service == "perception") last = h->last_error;
-      });
-      return last.find(text) != std::string::npos;
-    }, kGuard);
+    eventually(
+        [&] {
+          health_.take_each(
+              [&](const pbd_msgs_msg_dds__ServiceHealth_& m, const dds_sample_info_t& info) {
+                if (!info.valid_data) return;
+                const auto h = common::from_msg(m);
+                if (h && h->service == "perception") last = h->last_error;
+              });
+          return last.find(text) != std::string::npos;
+        },
+        kGuard);
     return last.find(text) != std::string::npos ? last : std::string();
   }
 
@@ -165,8 +182,10 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   const auto octomap = dir / "octomap.bt";
   const auto job_dir = dir / "job";
   Process perception("perception", {std::string(PBD_BIN_DIR) + "/pbd-perception"},
-                     {{"PBD_PERCEPTION_OCTOMAP_PATH", octomap.string()}, {"PBD_PERCEPTION_SCENE_PERIOD_S", "0.3"},
-                      {"PBD_PERCEPTION_RING_BUFFER_S", "10"}}, dir);
+                     {{"PBD_PERCEPTION_OCTOMAP_PATH", octomap.string()},
+                      {"PBD_PERCEPTION_SCENE_PERIOD_S", "0.3"},
+                      {"PBD_PERCEPTION_RING_BUFFER_S", "10"}},
+                     dir);
   Peer peer;
   ASSERT_TRUE(eventually([&] { return peer.matched(); }, kGuard)) << perception.err();
 
@@ -190,10 +209,13 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   const Eigen::Vector3d hand = soda + Eigen::Vector3d(0, soda_radius + 0.02, 0.5 * soda_top);
   const Eigen::Vector3d approaching = hand + Eigen::Vector3d(0, 0.1, 0.08);
   sim::Scene with_hand = scene;
-  with_hand.occluder = sim::Occluder{approaching, approaching + Eigen::Vector3d(0.05, 0.3, 0.15), 0.035};
+  with_hand.occluder =
+      sim::Occluder{approaching, approaching + Eigen::Vector3d(0.05, 0.3, 0.15), 0.035};
 
   peer.start("s1", rig);
-  ASSERT_TRUE(eventually([&] { return perception.err().find("session s1 started") != std::string::npos; }, kGuard)) << perception.err();
+  ASSERT_TRUE(eventually(
+      [&] { return perception.err().find("session s1 started") != std::string::npos; }, kGuard))
+      << perception.err();
   std::uint64_t seq = 0;
   for (int k = 0; k < 8; ++k) {
     const auto f = renderer.render(k < 4 ? scene : with_hand, 9700 + static_cast<std::uint64_t>(k));
@@ -221,14 +243,16 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   peer.frame("s1", seq++, 0.9, f9.left, f9.right);
   const std::string error = peer.health_error_containing("bad frames: 1");
   EXPECT_NE(error.find("session s1 seq 8"), std::string::npos) << error;
-  EXPECT_NE(perception.err().find("bad frame: session s1 seq 8: size 100x80"), std::string::npos) << perception.err();
+  EXPECT_NE(perception.err().find("bad frame: session s1 seq 8: size 100x80"), std::string::npos)
+      << perception.err();
   // ... and the next attention point is answered (from the good frame at 0.9 s).
   peer.attention("s1", 1, 0.95, hand, "");
   const auto r1 = peer.report("s1", 1);
   ASSERT_TRUE(r1) << perception.err();
   EXPECT_EQ(r1->status, 0) << r1->message;
   EXPECT_TRUE(r1->pictures.empty()) << "no job_dir: no pictures";
-  EXPECT_NE(r1->message.find("best of 3"), std::string::npos) << r1->message;  // perception.ap_frames: 0.9, 0.7, 0.6 s
+  EXPECT_NE(r1->message.find("best of 3"), std::string::npos)
+      << r1->message;  // perception.ap_frames: 0.9, 0.7, 0.6 s
 
   // An attention point of a session perception never saw: frames not available.
   peer.attention("nope", 7, 0.5, hand, "");
@@ -249,9 +273,9 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   const auto sc = peer.scene(3);
   ASSERT_TRUE(sc) << perception.err();
   for (const auto& [name, pos] : placed) {
-    const auto it = std::find_if(sc->objects.begin(), sc->objects.end(), [&](const api::SceneObjectEntry& o) {
-      return (o.position - pos).head<2>().norm() < 0.03;
-    });
+    const auto it = std::find_if(
+        sc->objects.begin(), sc->objects.end(),
+        [&](const api::SceneObjectEntry& o) { return (o.position - pos).head<2>().norm() < 0.03; });
     ASSERT_NE(it, sc->objects.end()) << name << " in " << api::to_json(*sc).dump();
     EXPECT_EQ(it->label, name);
   }
@@ -264,24 +288,31 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   // session goes through while an attention point of s1 (still buffered) is
   // analysed. The time is printed, not asserted.
   peer.start("burst", rig);
-  ASSERT_TRUE(eventually([&] { return perception.err().find("session burst started") != std::string::npos; }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] { return perception.err().find("session burst started") != std::string::npos; }, kGuard));
   const auto fb = renderer.render(with_hand, 9720);
   peer.attention("s1", 3, 0.65, hand, "");
   const auto t0 = std::chrono::steady_clock::now();
   for (std::uint64_t k = 0; k < 400; ++k) peer.frame("burst", k, k / 30.0, fb.left, fb.right);
-  const double burst_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("burst: 400 frames of 280x200 written in %.2f s (%.0f frames/s) while perception analysed an attention point\n", burst_s,
-              400 / burst_s);
+  const double burst_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf(
+      "burst: 400 frames of 280x200 written in %.2f s (%.0f frames/s) while perception analysed an "
+      "attention point\n",
+      burst_s, 400 / burst_s);
   const auto rs = peer.report("s1", 3);
   ASSERT_TRUE(rs);
   EXPECT_EQ(rs->status, 0) << rs->message;
   // 400 frames at 30 Hz span 13.3 s: the first ones left the 10 s ring.
-  ASSERT_TRUE(eventually([&] {
-    peer.forget("burst", 99);
-    peer.attention("burst", 99, 13.3, hand, "");  // a probe: answered once the burst's last frame is in
-    const auto r = peer.report("burst", 99);
-    return r && r->message.find("seq 399") != std::string::npos;
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        peer.forget("burst", 99);
+        peer.attention("burst", 99, 13.3, hand,
+                       "");  // a probe: answered once the burst's last frame is in
+        const auto r = peer.report("burst", 99);
+        return r && r->message.find("seq 399") != std::string::npos;
+      },
+      kGuard));
   peer.attention("burst", 0, 0.5, hand, "");
   const auto re = peer.report("burst", 0);
   ASSERT_TRUE(re);
@@ -297,15 +328,19 @@ TEST(PerceptionService, AnswersAttentionPointsCountsBadFramesAndPublishesTheScen
   raised.table_from_left.translation().z() += 0.001;
   const sim::StereoRenderer raised_renderer(raised, cat);
   peer.start("pinned", raised);
-  ASSERT_TRUE(eventually([&] { return perception.err().find("session pinned started") != std::string::npos; }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] { return perception.err().find("session pinned started") != std::string::npos; },
+      kGuard));
   for (int k = 0; k < 8; ++k) {
-    const auto f = raised_renderer.render(k < 4 ? scene : with_hand, 9730 + static_cast<std::uint64_t>(k));
+    const auto f =
+        raised_renderer.render(k < 4 ? scene : with_hand, 9730 + static_cast<std::uint64_t>(k));
     peer.frame("pinned", static_cast<std::uint64_t>(k), 0.1 * k, f.left, f.right);
   }
   peer.attention("pinned", 0, 0.65, hand, "");
   peer.attention("pinned", 1, 0.65, hand, "");
   const auto fr = raised_renderer.render(with_hand, 9740);
-  for (std::uint64_t k = 0; k < 400; ++k) peer.frame("pinned", 8 + k, 0.8 + k / 30.0, fr.left, fr.right);
+  for (std::uint64_t k = 0; k < 400; ++k)
+    peer.frame("pinned", 8 + k, 0.8 + k / 30.0, fr.left, fr.right);
   for (std::uint32_t i : {0U, 1U}) {
     const auto r = peer.report("pinned", i);
     ASSERT_TRUE(r) << perception.err();

@@ -11,9 +11,9 @@
 #include <algorithm>
 #include <fstream>
 #include <map>
-#include <sstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "openapi.hpp"
 #include "process.hpp"
@@ -25,9 +25,12 @@ namespace {
 using namespace std::chrono_literals;
 constexpr auto kGuard = 30s;  // hang guard only
 
-const std::vector<std::string> kServices = {"perception", "learning", "motion", "devices", "gateway"};
+const std::vector<std::string> kServices = {"perception", "learning", "motion", "devices",
+                                            "gateway"};
 
-std::string binary(const std::string& service) { return std::string(PBD_BIN_DIR) + "/pbd-" + service; }
+std::string binary(const std::string& service) {
+  return std::string(PBD_BIN_DIR) + "/pbd-" + service;
+}
 
 struct CtlRun {
   int code;
@@ -37,8 +40,9 @@ struct CtlRun {
 
 /// Runs `pbdctl health` against the gateway on `port`.
 CtlRun pbdctl_health(int port, const std::string& tag) {
-  Process p("pbdctl-" + tag, {std::string(PBD_BIN_DIR) + "/pbdctl", "--gateway",
-                             "http://127.0.0.1:" + std::to_string(port), "health"},
+  Process p("pbdctl-" + tag,
+            {std::string(PBD_BIN_DIR) + "/pbdctl", "--gateway",
+             "http://127.0.0.1:" + std::to_string(port), "health"},
             {}, log_dir());
   const auto code = p.wait(kGuard);
   return {code.value_or(-1), p.out(), p.err()};
@@ -51,11 +55,14 @@ class Cluster {
   }
   void start(const std::string& s) {
     procs_.erase(s);
-    procs_.emplace(s, std::make_unique<Process>(s, std::vector<std::string>{binary(s)}, env(), log_dir()));
+    procs_.emplace(
+        s, std::make_unique<Process>(s, std::vector<std::string>{binary(s)}, env(), log_dir()));
   }
   Process& proc(const std::string& s) { return *procs_.at(s); }
   std::map<std::string, std::string> env() const {
-    return {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(port_)}, {"PBD_LOG_FORMAT", "json"}, {"PBD_LOG_LEVEL", "debug"}};
+    return {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(port_)},
+            {"PBD_LOG_FORMAT", "json"},
+            {"PBD_LOG_LEVEL", "debug"}};
   }
   int port() const { return port_; }
 
@@ -87,9 +94,15 @@ class ServicesTest : public ::testing::Test {
 TEST_F(ServicesTest, HealthShowsKilledServiceDownAndRestartedServiceReady) {
   Cluster c;
   nlohmann::json h;
-  ASSERT_TRUE(eventually([&] { h = c.health(); return !h.is_null() && h.at("status") == "ok"; }, kGuard))
+  ASSERT_TRUE(eventually(
+      [&] {
+        h = c.health();
+        return !h.is_null() && h.at("status") == "ok";
+      },
+      kGuard))
       << (h.is_null() ? "gateway never answered" : h.dump(2));
-  EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/health", "get", 200), h), std::vector<std::string>{});
+  EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/health", "get", 200), h),
+            std::vector<std::string>{});
   ASSERT_EQ(h.at("services").size(), kServices.size());
   for (const auto& s : kServices) {
     const auto* st = Cluster::service(h, s);
@@ -103,31 +116,41 @@ TEST_F(ServicesTest, HealthShowsKilledServiceDownAndRestartedServiceReady) {
   EXPECT_NE(ok.out.find("motion       ready"), std::string::npos) << ok.out;
 
   c.proc("motion").signal(SIGKILL);
-  ASSERT_TRUE(eventually([&] {
-    h = c.health();
-    return !h.is_null() && !Cluster::service(h, "motion")->at("up").get<bool>();
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        h = c.health();
+        return !h.is_null() && !Cluster::service(h, "motion")->at("up").get<bool>();
+      },
+      kGuard));
   EXPECT_EQ(Cluster::service(h, "motion")->at("state"), "down");
   EXPECT_EQ(Cluster::service(h, "motion")->at("reported_state"), "ready");
   EXPECT_EQ(h.at("status"), "down");
   EXPECT_TRUE(Cluster::service(h, "learning")->at("up").get<bool>()) << "others unaffected";
-  EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/health", "get", 200), h), std::vector<std::string>{});
+  EXPECT_EQ(spec_.validate(spec_.response_schema("/v1/health", "get", 200), h),
+            std::vector<std::string>{});
   const CtlRun down = pbdctl_health(c.port(), "down");
   EXPECT_EQ(down.code, 1) << "pbdctl tells scripts that a service is down";
   EXPECT_NE(down.out.find("motion       down"), std::string::npos) << down.out;
 
   c.start("motion");
-  ASSERT_TRUE(eventually([&] { h = c.health(); return !h.is_null() && h.at("status") == "ok"; }, kGuard))
+  ASSERT_TRUE(eventually(
+      [&] {
+        h = c.health();
+        return !h.is_null() && h.at("status") == "ok";
+      },
+      kGuard))
       << h.dump(2);
   EXPECT_EQ(Cluster::service(h, "motion")->at("pid"), c.proc("motion").pid()) << "the new process";
 
   // Clean stop: SIGTERM drains and exits 0, and the gateway sees it go.
   c.proc("learning").signal(SIGTERM);
   EXPECT_EQ(c.proc("learning").wait(kGuard), 0) << c.proc("learning").err();
-  ASSERT_TRUE(eventually([&] {
-    h = c.health();
-    return !h.is_null() && !Cluster::service(h, "learning")->at("up").get<bool>();
-  }, kGuard));
+  ASSERT_TRUE(eventually(
+      [&] {
+        h = c.health();
+        return !h.is_null() && !Cluster::service(h, "learning")->at("up").get<bool>();
+      },
+      kGuard));
   for (const auto& s : {"perception", "motion", "devices", "gateway"}) {
     c.proc(s).signal(SIGTERM);
     EXPECT_EQ(c.proc(s).wait(kGuard), 0) << s << ": " << c.proc(s).err();
@@ -152,11 +175,13 @@ TEST_F(ServicesTest, HealthShowsKilledServiceDownAndRestartedServiceReady) {
 
 TEST_F(ServicesTest, GatewayErrorsAreJsonAsTheSpecSays) {
   const int port = free_port();
-  Process gw("gateway", {binary("gateway")},
-             {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(port)}, {"PBD_GATEWAY_BODY_LIMIT_BYTES", "1024"}},
-             log_dir());
+  Process gw(
+      "gateway", {binary("gateway")},
+      {{"PBD_GATEWAY_LISTEN_PORT", std::to_string(port)}, {"PBD_GATEWAY_BODY_LIMIT_BYTES", "1024"}},
+      log_dir());
   httplib::Client cli("127.0.0.1", port);
-  ASSERT_TRUE(eventually([&] { return static_cast<bool>(cli.Get("/v1/health")); }, kGuard)) << gw.err();
+  ASSERT_TRUE(eventually([&] { return static_cast<bool>(cli.Get("/v1/health")); }, kGuard))
+      << gw.err();
   const auto error_schema = spec_.schema("Error");
   const auto expect_error = [&](const httplib::Result& res, int status, const std::string& code) {
     ASSERT_TRUE(res);
@@ -204,13 +229,16 @@ TEST_P(BadInputTest, ExitsNonZeroWithOneClearLine) {
     if (at != std::string::npos) a.replace(at, 5, dir.string());
     argv.push_back(a);
   }
-  auto write = [&](const std::string& file, const std::string& text) { std::ofstream(dir / file) << text; };
+  auto write = [&](const std::string& file, const std::string& text) {
+    std::ofstream(dir / file) << text;
+  };
   write("malformed.yaml", "dds:\n  domain: [1,\n");
   write("unknown.yaml", "dds:\n  domian: 3\n");
 
   std::map<std::string, std::string> env = b.env;
   std::optional<ListeningSocket> blocker;  // holds the port for the port-in-use case
-  if (b.name == "port_in_use") env["PBD_GATEWAY_LISTEN_PORT"] = std::to_string(blocker.emplace().port());
+  if (b.name == "port_in_use")
+    env["PBD_GATEWAY_LISTEN_PORT"] = std::to_string(blocker.emplace().port());
   Process p(b.name, argv, env, dir);
   const auto code = p.wait(kGuard);
   ASSERT_TRUE(code.has_value()) << "hung";
@@ -218,23 +246,34 @@ TEST_P(BadInputTest, ExitsNonZeroWithOneClearLine) {
   std::string err = p.err();
   while (!err.empty() && err.back() == '\n') err.pop_back();
   EXPECT_EQ(err.find('\n'), std::string::npos) << "one line only:\n" << err;
-  for (const auto& word : b.must_say) EXPECT_NE(err.find(word), std::string::npos) << word << " in: " << err;
+  for (const auto& word : b.must_say)
+    EXPECT_NE(err.find(word), std::string::npos) << word << " in: " << err;
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Services, BadInputTest,
     ::testing::Values(
-        BadStart{"missing_config", {"--config", "@DIR@/nope.yaml"}, {}, 2, {"cannot open", "nope.yaml"}},
-        BadStart{"malformed_config", {"--config", "@DIR@/malformed.yaml"}, {}, 2, {"malformed YAML", "line"}},
-        BadStart{"unknown_key", {"--config", "@DIR@/unknown.yaml"}, {}, 2, {"dds.domian", "unknown key"}},
-        BadStart{"domain_out_of_range", {}, {{"PBD_DDS_DOMAIN", "300"}}, 2, {"dds.domain", "300"}},
-        BadStart{"domain_cannot_be_joined",
+        BadStart{
+            "missing_config", {"--config", "@DIR@/nope.yaml"}, {}, 2, {"cannot open", "nope.yaml"}},
+        BadStart{"malformed_config",
+                 {"--config", "@DIR@/malformed.yaml"},
                  {},
-                 {{"CYCLONEDDS_URI",
-                   "<CycloneDDS><Domain><General><Interfaces><NetworkInterface name=\"pbd-no-such-if\"/>"
-                   "</Interfaces></General></Domain></CycloneDDS>"}},
-                 3,
-                 {"cannot join DDS domain"}},
+                 2,
+                 {"malformed YAML", "line"}},
+        BadStart{"unknown_key",
+                 {"--config", "@DIR@/unknown.yaml"},
+                 {},
+                 2,
+                 {"dds.domian", "unknown key"}},
+        BadStart{"domain_out_of_range", {}, {{"PBD_DDS_DOMAIN", "300"}}, 2, {"dds.domain", "300"}},
+        BadStart{
+            "domain_cannot_be_joined",
+            {},
+            {{"CYCLONEDDS_URI",
+              "<CycloneDDS><Domain><General><Interfaces><NetworkInterface name=\"pbd-no-such-if\"/>"
+              "</Interfaces></General></Domain></CycloneDDS>"}},
+            3,
+            {"cannot join DDS domain"}},
         BadStart{"port_in_use", {}, {}, 4, {"cannot listen on 127.0.0.1", "gateway.listen_port"}}),
     [](const auto& info) { return info.param.name; });
 

@@ -5,8 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <sqlite3.h>
+#include <cstdlib>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -37,18 +37,19 @@ using nlohmann::json;
 using test::sample_model;
 
 std::string no_postgres_message() {
-  return "PostgreSQL server binaries not found (no /usr/lib/postgresql/<major>/bin/initdb, PBD_PG_BIN unset)";
+  return "PostgreSQL server binaries not found (no /usr/lib/postgresql/<major>/bin/initdb, "
+         "PBD_PG_BIN unset)";
 }
 
 // Skips (PBD_SKIP_POSTGRES=1) or fails the current test when PostgreSQL is
 // missing; see Postgres::skip_reason().
-#define PBD_REQUIRE_POSTGRES(reason)                                                   \
-  do {                                                                                 \
-    if (!(reason).empty()) {                                                           \
-      const char* allow = std::getenv("PBD_SKIP_POSTGRES");                            \
-      if (allow != nullptr && std::string(allow) == "1") GTEST_SKIP() << (reason);     \
-      FAIL() << (reason) << "; set PBD_SKIP_POSTGRES=1 to skip the PostgreSQL tests";  \
-    }                                                                                  \
+#define PBD_REQUIRE_POSTGRES(reason)                                                  \
+  do {                                                                                \
+    if (!(reason).empty()) {                                                          \
+      const char* allow = std::getenv("PBD_SKIP_POSTGRES");                           \
+      if (allow != nullptr && std::string(allow) == "1") GTEST_SKIP() << (reason);    \
+      FAIL() << (reason) << "; set PBD_SKIP_POSTGRES=1 to skip the PostgreSQL tests"; \
+    }                                                                                 \
   } while (false)
 
 // One PostgreSQL server for the whole program, started on first use.
@@ -72,7 +73,8 @@ class Postgres {
       skip_ = no_postgres_message();
       return;
     }
-    server_ = std::make_unique<test::PostgresServer>(bin);  // throws with the server log if it fails
+    server_ =
+        std::make_unique<test::PostgresServer>(bin);  // throws with the server log if it fails
   }
   std::string skip_;
   std::unique_ptr<test::PostgresServer> server_;
@@ -229,7 +231,8 @@ TEST_P(StoreTest, ListFilters) {
   // "rice" is object 0 of n = 2, 7 and object 1 of n = 1, 6.
   ModelFilter rice;
   rice.object_label = "rice";
-  EXPECT_EQ(ids(store->list(rice)), (std::set<std::string>{"model-1@1", "model-2@1", "model-6@1", "model-7@1"}));
+  EXPECT_EQ(ids(store->list(rice)),
+            (std::set<std::string>{"model-1@1", "model-2@1", "model-6@1", "model-7@1"}));
   // Conjunction on one action: rice taken by the right hand (n even).
   rice.hand = api::ActionHand::kRight;
   EXPECT_EQ(ids(store->list(rice)), (std::set<std::string>{"model-2@1", "model-6@1"}));
@@ -364,10 +367,11 @@ TEST_P(StoreTest, FailureInTheMiddleOfAWriteLeavesNothing) {
     f.demonstration = m.provenance.demonstration_id;
     f.all_versions = true;
     EXPECT_TRUE(store->list(f).empty());
-    EXPECT_THROW((void)store->import_json(json{{"format", "pbd.model_store"},
-                                               {"format_version", 1},
-                                               {"models", json::array({{{"created_at", "2024-01-01T00:00:00.000Z"},
-                                                                        {"model", versioned(m)}}})}}),
+    EXPECT_THROW((void)store->import_json(
+                     json{{"format", "pbd.model_store"},
+                          {"format_version", 1},
+                          {"models", json::array({{{"created_at", "2024-01-01T00:00:00.000Z"},
+                                                   {"model", versioned(m)}}})}}),
                  std::runtime_error);
     EXPECT_FALSE(store->get(m.id));
     // The store still works, and the failed put gave out no version.
@@ -466,7 +470,8 @@ class PostgresTokenTest : public ::testing::Test {
   // True once `store`'s token is no longer `before` (nullopt counts: the
   // reader then asks the database).
   static bool moves(ModelStore& store, std::optional<std::uint64_t> before) {
-    return test::eventually([&] { return store.change_token() != before; }, std::chrono::seconds(10));
+    return test::eventually([&] { return store.change_token() != before; },
+                            std::chrono::seconds(10));
   }
   std::string location_;
 };
@@ -512,8 +517,9 @@ TEST_F(PostgresTokenTest, EqualTokensMeanEqualContentsThroughListenerLoss) {
     pqxx::connection c(location_);
     pqxx::nontransaction n(c);
     std::set<int> pids;
-    for (const auto& row : n.exec("SELECT pid FROM pg_stat_activity WHERE query = 'LISTEN pbd_store' "
-                                  "AND datname = current_database()")) {
+    for (const auto& row :
+         n.exec("SELECT pid FROM pg_stat_activity WHERE query = 'LISTEN pbd_store' "
+                "AND datname = current_database()")) {
       pids.insert(row[0].as<int>());
     }
     return pids;
@@ -527,27 +533,38 @@ TEST_F(PostgresTokenTest, EqualTokensMeanEqualContentsThroughListenerLoss) {
     if (token) {
       const auto [it, fresh] = seen.emplace(*token, now);
       if (!fresh) {
-        EXPECT_EQ(it->second, now) << "step " << step << ": token " << *token << " came back with other contents";
+        EXPECT_EQ(it->second, now)
+            << "step " << step << ": token " << *token << " came back with other contents";
       }
     }
     const auto before = token;
     switch (rng() % 5) {
       case 0:
-      case 1: ASSERT_TRUE(writer->put(sample_model(static_cast<int>(rng() % 4) + 1))); break;
-      case 2: (void)writer->remove("model-" + std::to_string(rng() % 6 + 1), 1 + static_cast<int>(rng() % 3)); break;
+      case 1:
+        ASSERT_TRUE(writer->put(sample_model(static_cast<int>(rng() % 4) + 1)));
+        break;
+      case 2:
+        (void)writer->remove("model-" + std::to_string(rng() % 6 + 1),
+                             1 + static_cast<int>(rng() % 3));
+        break;
       case 3: {
         // The listeners' backends end (as in a server restart), then a
         // commit they may not hear of; then both stores listen again.
         const auto old = listeners();
         ASSERT_EQ(old.size(), 2U);
-        test::PostgresServer::execute(location_,
-                                      "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
-                                      "WHERE query = 'LISTEN pbd_store' AND datname = current_database()");
+        test::PostgresServer::execute(
+            location_,
+            "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+            "WHERE query = 'LISTEN pbd_store' AND datname = current_database()");
         ASSERT_TRUE(writer->put(sample_model(static_cast<int>(rng() % 4) + 1)));
-        ASSERT_TRUE(test::eventually([&] {
-          const auto now = listeners();
-          return now.size() == 2 && std::none_of(now.begin(), now.end(), [&](int pid) { return old.count(pid) > 0; });
-        }, std::chrono::seconds(10))) << "step " << step << ": the listeners did not come back";
+        ASSERT_TRUE(test::eventually(
+            [&] {
+              const auto now = listeners();
+              return now.size() == 2 && std::none_of(now.begin(), now.end(),
+                                                     [&](int pid) { return old.count(pid) > 0; });
+            },
+            std::chrono::seconds(10)))
+            << "step " << step << ": the listeners did not come back";
         ++losses;
         break;
       }
@@ -557,7 +574,8 @@ TEST_F(PostgresTokenTest, EqualTokensMeanEqualContentsThroughListenerLoss) {
     }
     ASSERT_TRUE(moves(*reader, before)) << "step " << step;
     // Until the listener is back the reader asks the database (nullopt).
-    ASSERT_TRUE(test::eventually([&] { return reader->change_token().has_value(); }, std::chrono::seconds(10)));
+    ASSERT_TRUE(test::eventually([&] { return reader->change_token().has_value(); },
+                                 std::chrono::seconds(10)));
     token = reader->change_token();
   }
   EXPECT_GT(losses, 5);
@@ -641,21 +659,29 @@ TEST_F(SqliteStoreTest, EqualChangeTokensMeanEqualContents) {
     const std::string now = contents(*reader);
     const auto [it, fresh] = seen.emplace(*token, now);
     if (!fresh) {
-      EXPECT_EQ(it->second, now) << "step " << step << ": token " << *token << " came back with other contents";
+      EXPECT_EQ(it->second, now) << "step " << step << ": token " << *token
+                                 << " came back with other contents";
     }
     switch (rng() % 5) {
       case 0:
-      case 1: ASSERT_TRUE(writer->put(sample_model(static_cast<int>(rng() % 4) + 1))); break;
-      case 2: (void)writer->remove("model-" + std::to_string(rng() % 6 + 1), 1 + static_cast<int>(rng() % 3)); break;
+      case 1:
+        ASSERT_TRUE(writer->put(sample_model(static_cast<int>(rng() % 4) + 1)));
+        break;
+      case 2:
+        (void)writer->remove("model-" + std::to_string(rng() % 6 + 1),
+                             1 + static_cast<int>(rng() % 3));
+        break;
       case 3: {
         int log = -1;
         int done = -1;
-        ASSERT_EQ(sqlite3_wal_checkpoint_v2(raw, nullptr, SQLITE_CHECKPOINT_TRUNCATE, &log, &done), SQLITE_OK);
+        ASSERT_EQ(sqlite3_wal_checkpoint_v2(raw, nullptr, SQLITE_CHECKPOINT_TRUNCATE, &log, &done),
+                  SQLITE_OK);
         ASSERT_EQ(log, 0) << "the WAL was truncated: the next commit starts again at frame 1";
         ++restarts;
         break;
       }
-      default: break;  // no change: the same token must come back
+      default:
+        break;  // no change: the same token must come back
     }
   }
   sqlite3_close(raw);
@@ -714,7 +740,8 @@ TEST_F(SqliteStoreTest, TwoStoreObjectsSeeOtherProcessesCommits) {
       _exit(code);
     }
     int status = 0;
-    return pid > 0 && waitpid(pid, &status, 0) == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    return pid > 0 && waitpid(pid, &status, 0) == pid && WIFEXITED(status) &&
+           WEXITSTATUS(status) == 0;
   };
   ASSERT_TRUE(in_child([](ModelStore& s) { return static_cast<bool>(s.put(sample_model(2))); }));
   EXPECT_EQ(a->list({}).size(), 2U);
@@ -829,7 +856,7 @@ TEST_P(StoreTest, OpensByStoreUrl) {
     auto store = open_store(url);
     ASSERT_TRUE(store->put(sample_model(3, 2, "by-url")));
   }
-  auto again = open(); // the same database opened directly
+  auto again = open();  // the same database opened directly
   const auto got = again->get("by-url");
   ASSERT_TRUE(got);
   EXPECT_EQ(got.value().version, 1);
@@ -839,7 +866,8 @@ TEST_P(StoreTest, OpensByStoreUrl) {
 // (the e2e test's five processes): every opener succeeds, none gets
 // "database is locked" from the switch to WAL mode.
 TEST(SqliteStoreOpenTest, OpenersOfOneNewFileAtOnceAllSucceed) {
-  const auto dir = std::filesystem::temp_directory_path() / ("pbd-store-open-" + std::to_string(getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("pbd-store-open-" + std::to_string(getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   constexpr int kRounds = 20, kOpeners = 6;
@@ -877,7 +905,8 @@ TEST(SqliteStoreOpenTest, OpenersOfOneNewFileAtOnceAllSucceed) {
   const auto held = dir / "held.db";
   sqlite3* other = nullptr;
   ASSERT_EQ(sqlite3_open(held.c_str(), &other), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE; CREATE TABLE t(x); ", nullptr, nullptr, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE; CREATE TABLE t(x); ", nullptr, nullptr, nullptr),
+            SQLITE_OK);
   std::thread release([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     sqlite3_exec(other, "COMMIT", nullptr, nullptr, nullptr);

@@ -12,7 +12,8 @@
 namespace pbd::test {
 
 inline learning::ObjectTrack to_track(const sim::TrackedObject& o) {
-  return {o.id, o.model, learning::Polyhedron::make(o.id, o.shape.vertices, o.shape.faces), o.poses};
+  return {o.id, o.model, learning::Polyhedron::make(o.id, o.shape.vertices, o.shape.faces),
+          o.poses};
 }
 
 inline learning::ContactDemonstration to_demonstration(const sim::AssemblyRecording& r) {
@@ -40,7 +41,8 @@ inline sim::AssemblyRecording moved_by(sim::AssemblyRecording r, const Eigen::Ve
 /// (within 0.2 s before and 0.3 s after the last stamp); one step "move it
 /// into `reference`" (offset: its end minus the reference's position), and
 /// the recording's analysed behaviour attached (learning::attach_behaviour).
-inline api::TaskModel assembly_task(const sim::AssemblyRecording& r, const std::string& reference = "hole") {
+inline api::TaskModel assembly_task(const sim::AssemblyRecording& r,
+                                    const std::string& reference = "hole") {
   api::TaskModel t;
   t.id = "assembly";
   t.name = "assembly";

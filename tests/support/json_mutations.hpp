@@ -25,7 +25,8 @@ namespace pbd::test {
 class JsonMutations {
  public:
   /// @param good a document the reader accepts; @param seed the generator's seed.
-  JsonMutations(nlohmann::json good, std::uint64_t seed) : good_(std::move(good)), text_(good_.dump()), rng_(seed) {
+  JsonMutations(nlohmann::json good, std::uint64_t seed)
+      : good_(std::move(good)), text_(good_.dump()), rng_(seed) {
     collect(good_, nlohmann::json::json_pointer());
   }
 
@@ -40,8 +41,10 @@ class JsonMutations {
         j[at] = replacements()[pick(0, replacements().size() - 1)];
       } else {
         json& parent = j[at.parent_pointer()];
-        if (parent.is_object()) parent.erase(at.back());
-        else parent.erase(static_cast<std::size_t>(std::stoul(at.back())));
+        if (parent.is_object())
+          parent.erase(at.back());
+        else
+          parent.erase(static_cast<std::size_t>(std::stoul(at.back())));
       }
       return j.dump();
     }
@@ -53,12 +56,25 @@ class JsonMutations {
 
  private:
   static const std::vector<nlohmann::json>& replacements() {
-    static const std::vector<nlohmann::json> r = {
-        nullptr,       "x",  "",   -1, 0, 3.5, 1e308, -1e308, 4294967297LL, true, nlohmann::json::array(),
-        nlohmann::json::array({1, 2, 3}), nlohmann::json::object(), nlohmann::json{{"value", nullptr}}};
+    static const std::vector<nlohmann::json> r = {nullptr,
+                                                  "x",
+                                                  "",
+                                                  -1,
+                                                  0,
+                                                  3.5,
+                                                  1e308,
+                                                  -1e308,
+                                                  4294967297LL,
+                                                  true,
+                                                  nlohmann::json::array(),
+                                                  nlohmann::json::array({1, 2, 3}),
+                                                  nlohmann::json::object(),
+                                                  nlohmann::json{{"value", nullptr}}};
     return r;
   }
-  std::size_t pick(std::size_t lo, std::size_t hi) { return std::uniform_int_distribution<std::size_t>(lo, hi)(rng_); }
+  std::size_t pick(std::size_t lo, std::size_t hi) {
+    return std::uniform_int_distribution<std::size_t>(lo, hi)(rng_);
+  }
   void collect(const nlohmann::json& j, const nlohmann::json::json_pointer& at) {
     nodes_.push_back(at);
     if (j.is_object())
@@ -96,7 +112,9 @@ MutationOutcome read_mutations(JsonMutations& mutations, int trials, Read&& read
       check(e, trial);
       ++out.refused;
     } catch (const std::exception& e) {
-      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what() << "\n" << input;
+      ADD_FAILURE() << "trial " << trial << " threw " << typeid(e).name() << ": " << e.what()
+                    << "\n"
+                    << input;
     }
   }
   std::printf("%d mutations: %d read, %d refused\n", trials, out.accepted, out.refused);

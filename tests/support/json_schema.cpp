@@ -47,9 +47,10 @@ void JsonSchema::check(const json& schema_in, const json& doc, const std::string
     check(defs.at(name), doc, where, errors);
   }
   static const std::set<std::string> kKnown = {
-      "$ref", "type", "enum", "required", "properties", "additionalProperties", "items", "minItems",
-      "maxItems", "minimum", "maximum", "exclusiveMinimum", "minLength", "pattern", "oneOf",
-      "description", "title", "format", "$schema", "$id", "$defs"};
+      "$ref",      "type",     "enum",     "required",    "properties", "additionalProperties",
+      "items",     "minItems", "maxItems", "minimum",     "maximum",    "exclusiveMinimum",
+      "minLength", "pattern",  "oneOf",    "description", "title",      "format",
+      "$schema",   "$id",      "$defs"};
   for (const auto& [key, value] : s->items()) {
     if (kKnown.count(key) == 0) errors.push_back(where + ": unsupported schema keyword " + key);
   }
@@ -78,12 +79,15 @@ void JsonSchema::check(const json& schema_in, const json& doc, const std::string
       check(alt, doc, where, e);
       if (e.empty()) ++matches;
     }
-    if (matches != 1) errors.push_back(where + ": matches " + std::to_string(matches) + " of oneOf, not 1");
+    if (matches != 1)
+      errors.push_back(where + ": matches " + std::to_string(matches) + " of oneOf, not 1");
   }
   if (doc.is_number()) {
     const double v = doc.get<double>();
-    if (s->contains("minimum") && v < (*s)["minimum"].get<double>()) errors.push_back(where + ": below minimum");
-    if (s->contains("maximum") && v > (*s)["maximum"].get<double>()) errors.push_back(where + ": above maximum");
+    if (s->contains("minimum") && v < (*s)["minimum"].get<double>())
+      errors.push_back(where + ": below minimum");
+    if (s->contains("maximum") && v > (*s)["maximum"].get<double>())
+      errors.push_back(where + ": above maximum");
     if (s->contains("exclusiveMinimum") && v <= (*s)["exclusiveMinimum"].get<double>()) {
       errors.push_back(where + ": not above exclusiveMinimum");
     }
@@ -93,14 +97,16 @@ void JsonSchema::check(const json& schema_in, const json& doc, const std::string
     if (s->contains("minLength") && text.size() < (*s)["minLength"].get<std::size_t>()) {
       errors.push_back(where + ": shorter than minLength");
     }
-    if (s->contains("pattern") && !std::regex_search(text, std::regex((*s)["pattern"].get<std::string>()))) {
+    if (s->contains("pattern") &&
+        !std::regex_search(text, std::regex((*s)["pattern"].get<std::string>()))) {
       errors.push_back(where + ": does not match pattern");
     }
   }
   if (doc.is_object()) {
     if (s->contains("required")) {
       for (const auto& r : (*s)["required"]) {
-        if (!doc.contains(r.get<std::string>())) errors.push_back(where + ": missing " + r.get<std::string>());
+        if (!doc.contains(r.get<std::string>()))
+          errors.push_back(where + ": missing " + r.get<std::string>());
       }
     }
     const json props = s->value("properties", json::object());

@@ -35,12 +35,15 @@ std::optional<NamespacePair> NamespacePair::create(const std::string& tag, std::
   const std::string s = "ip netns exec " + p.server_ + " ";
   const std::string c = "ip netns exec " + p.client_ + " ";
   const bool ok = run("ip netns add " + p.server_) && run("ip netns add " + p.client_) &&
-                  run("ip link add " + vs + " netns " + p.server_ + " type veth peer name " + vc + " netns " + p.client_) &&
+                  run("ip link add " + vs + " netns " + p.server_ + " type veth peer name " + vc +
+                      " netns " + p.client_) &&
                   run(s + "ip addr add " + p.server_ip_ + "/30 dev " + vs) &&
-                  run(c + "ip addr add " + p.client_ip_ + "/30 dev " + vc) && run(s + "ip link set " + vs + " up") &&
-                  run(c + "ip link set " + vc + " up") && run(s + "ip link set lo up") && run(c + "ip link set lo up");
+                  run(c + "ip addr add " + p.client_ip_ + "/30 dev " + vc) &&
+                  run(s + "ip link set " + vs + " up") && run(c + "ip link set " + vc + " up") &&
+                  run(s + "ip link set lo up") && run(c + "ip link set lo up");
   if (!ok) {
-    why_not = "could not set up network namespaces " + p.server_ + " and " + p.client_ + " with a veth pair";
+    why_not = "could not set up network namespaces " + p.server_ + " and " + p.client_ +
+              " with a veth pair";
     return std::nullopt;  // the destructor of `p` removes what was made
   }
   return p;

@@ -67,7 +67,8 @@ std::string PostgresServer::run_as_prefix() const {
 PostgresServer::PostgresServer(const std::filesystem::path& bin_dir) : bin_(bin_dir) {
   // As root the server runs as `postgres`, which must reach the directory:
   // /tmp rather than a $TMPDIR that may be private to root.
-  const std::filesystem::path base = geteuid() == 0 ? "/tmp" : std::filesystem::temp_directory_path();
+  const std::filesystem::path base =
+      geteuid() == 0 ? "/tmp" : std::filesystem::temp_directory_path();
   std::string tmpl = (base / "pbd-pg-XXXXXX").string();
   std::vector<char> buf(tmpl.begin(), tmpl.end());
   buf.push_back('\0');
@@ -76,15 +77,18 @@ PostgresServer::PostgresServer(const std::filesystem::path& bin_dir) : bin_(bin_
   if (geteuid() == 0) {
     const passwd* pw = getpwnam("postgres");
     if (pw == nullptr) {
-      throw std::runtime_error("running as root, and there is no 'postgres' user to run the server as");
+      throw std::runtime_error(
+          "running as root, and there is no 'postgres' user to run the server as");
     }
-    if (chown(dir_.c_str(), pw->pw_uid, pw->pw_gid) != 0) throw std::runtime_error("chown " + dir_.string());
+    if (chown(dir_.c_str(), pw->pw_uid, pw->pw_gid) != 0)
+      throw std::runtime_error("chown " + dir_.string());
   }
   const std::string as = "cd / && " + run_as_prefix();
   const auto data = dir_ / "data";
   const auto initdb_log = dir_ / "initdb.log";
-  const std::string initdb = as + quote((bin_ / "initdb").string()) + " -D " + quote(data.string()) +
-                             " -U postgres -A trust -E UTF8 --no-sync > " + quote(initdb_log.string()) + " 2>&1";
+  const std::string initdb = as + quote((bin_ / "initdb").string()) + " -D " +
+                             quote(data.string()) + " -U postgres -A trust -E UTF8 --no-sync > " +
+                             quote(initdb_log.string()) + " 2>&1";
   if (std::system(initdb.c_str()) != 0) {
     throw std::runtime_error("initdb failed: " + read_file(initdb_log));
   }
@@ -92,11 +96,13 @@ PostgresServer::PostgresServer(const std::filesystem::path& bin_dir) : bin_(bin_
   const auto log = dir_ / "server.log";
   for (int attempt = 0; attempt < 5 && !started_; ++attempt) {
     port_ = free_port();
-    const std::string options = "-c listen_addresses=127.0.0.1 -p " + std::to_string(port_) +
-                                " -c unix_socket_directories= -c fsync=off -c synchronous_commit=off"
-                                " -c full_page_writes=off -c max_connections=60";
-    const std::string start = as + quote((bin_ / "pg_ctl").string()) + " -D " + quote(data.string()) + " -l " +
-                              quote(log.string()) + " -w -t 60 -o " + quote(options) + " start > /dev/null 2>&1";
+    const std::string options =
+        "-c listen_addresses=127.0.0.1 -p " + std::to_string(port_) +
+        " -c unix_socket_directories= -c fsync=off -c synchronous_commit=off"
+        " -c full_page_writes=off -c max_connections=60";
+    const std::string start = as + quote((bin_ / "pg_ctl").string()) + " -D " +
+                              quote(data.string()) + " -l " + quote(log.string()) +
+                              " -w -t 60 -o " + quote(options) + " start > /dev/null 2>&1";
     started_ = std::system(start.c_str()) == 0;
   }
   if (!started_) {
@@ -108,8 +114,9 @@ PostgresServer::PostgresServer(const std::filesystem::path& bin_dir) : bin_(bin_
 
 PostgresServer::~PostgresServer() {
   if (started_) {
-    const std::string stop = "cd / && " + run_as_prefix() + quote((bin_ / "pg_ctl").string()) + " -D " +
-                             quote((dir_ / "data").string()) + " -m fast -w -t 60 stop > /dev/null 2>&1";
+    const std::string stop = "cd / && " + run_as_prefix() + quote((bin_ / "pg_ctl").string()) +
+                             " -D " + quote((dir_ / "data").string()) +
+                             " -m fast -w -t 60 stop > /dev/null 2>&1";
     if (std::system(stop.c_str()) != 0) {
       // Leave nothing running: kill the postmaster by the pid it wrote.
       std::ifstream pid_file(dir_ / "data" / "postmaster.pid");
@@ -122,7 +129,8 @@ PostgresServer::~PostgresServer() {
 }
 
 std::string PostgresServer::connection(const std::string& db) const {
-  return "host=127.0.0.1 port=" + std::to_string(port_) + " dbname=" + db + " user=postgres connect_timeout=10";
+  return "host=127.0.0.1 port=" + std::to_string(port_) + " dbname=" + db +
+         " user=postgres connect_timeout=10";
 }
 
 std::string PostgresServer::create_database() {

@@ -30,16 +30,20 @@ inline api::TaskModel pour_model(std::uint64_t seed = 1, const std::string& id =
   if (script != nullptr) *script = s;
   const sim::TaskRecording rec = sim::perform(simulator, subjects.front(), s);
   std::vector<learning::SpottedGesture> truth;
-  for (const auto& g : rec.glove.gestures) truth.push_back({g.hand, g.gesture, g.start_s, g.end_s, 0.0});
+  for (const auto& g : rec.glove.gestures)
+    truth.push_back({g.hand, g.gesture, g.start_s, g.end_s, 0.0});
   learning::RoughModelOptions rough;
   rough.world_to_table = sim::world_to_table();
-  api::Provenance prov{"demo-pour-" + std::to_string(seed), std::chrono::system_clock::time_point(std::chrono::seconds(1700000000)),
+  api::Provenance prov{"demo-pour-" + std::to_string(seed),
+                       std::chrono::system_clock::time_point(std::chrono::seconds(1700000000)),
                        "subject-0", std::string(api::kVersion)};
   api::TaskModel m = learning::build_rough_model(truth, rec.glove.samples, id, prov, rough);
   m.name = "pour";
   struct Camera : learning::DetailedAnalysis {
     explicit Camera(const sim::TaskRecording& r) : rec(r) {}
-    std::optional<api::ObjectModel> analyse(const api::AttentionPoint& ap) override { return rec.seen_at(ap.stamp_s, ap.position); }
+    std::optional<api::ObjectModel> analyse(const api::AttentionPoint& ap) override {
+      return rec.seen_at(ap.stamp_s, ap.position);
+    }
     const sim::TaskRecording& rec;
   } camera(rec);
   learning::attach_object_models(m, camera);

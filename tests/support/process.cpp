@@ -54,7 +54,8 @@ Process::Process(const std::string& name, const std::vector<std::string>& argv,
   // start processes from a thread that outlives them, as the tests do from
   // the main thread.)
   int fds[2];
-  if (pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error(std::string("pipe2: ") + std::strerror(errno));
+  if (pipe2(fds, O_CLOEXEC) != 0)
+    throw std::runtime_error(std::string("pipe2: ") + std::strerror(errno));
   const pid_t parent = getpid();
   pid_ = fork();
   if (pid_ < 0) {
@@ -78,9 +79,11 @@ Process::Process(const std::string& name, const std::vector<std::string>& argv,
     for (int sig = 1; sig < NSIG; ++sig) {
       if (sig != SIGKILL && sig != SIGSTOP) ::signal(sig, SIG_DFL);
     }
-    const int in = open("/dev/null", O_RDONLY), out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644),
+    const int in = open("/dev/null", O_RDONLY),
+              out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644),
               err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (in < 0 || out < 0 || err < 0 || dup2(in, 0) < 0 || dup2(out, 1) < 0 || dup2(err, 2) < 0) fail(errno);
+    if (in < 0 || out < 0 || err < 0 || dup2(in, 0) < 0 || dup2(out, 1) < 0 || dup2(err, 2) < 0)
+      fail(errno);
     execve(argp[0], argp.data(), envp.data());
     fail(errno);
   }

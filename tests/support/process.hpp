@@ -71,7 +71,9 @@ bool eventually(Pred&& pred, std::chrono::milliseconds timeout) {
   for (;;) {
     if (pred()) return true;
     if (std::chrono::steady_clock::now() >= deadline) return false;
-    struct timespec ts{0, 50'000'000};
+    struct timespec ts {
+      0, 50'000'000
+    };
     nanosleep(&ts, nullptr);
   }
 }

@@ -63,7 +63,8 @@ TEST(Process, DiesWithTheTestProcess) {
   // Gone within a hang guard (the kernel kills it as its parent exits; its
   // new parent reaps it).
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (running(sleeper) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  while (running(sleeper) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   const bool still = running(sleeper);
   if (still) ::kill(sleeper, SIGKILL);
   EXPECT_FALSE(still) << "the child outlived the test process";

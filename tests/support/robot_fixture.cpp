@@ -6,7 +6,8 @@
 namespace pbd::planning::test {
 
 const RobotModel& robot() {
-  static const RobotModel model = RobotModel::load(PBD_ROBOT_DIR "/pbd_dual_pa10.urdf", PBD_ROBOT_DIR "/pbd_dual_pa10.srdf");
+  static const RobotModel model =
+      RobotModel::load(PBD_ROBOT_DIR "/pbd_dual_pa10.urdf", PBD_ROBOT_DIR "/pbd_dual_pa10.srdf");
   return model;
 }
 

@@ -17,7 +17,8 @@ namespace pbd::test {
 /// Streams of random values: `glove_per_hand` glove samples per hand at
 /// 30 Hz (the right hand 1 ms after the left) and `tracker_per_hand` tracker
 /// samples per hand at 15 Hz (stamps i / 15 s), drawn from `seed`.
-inline bundle::BundleStreams sample_streams(int glove_per_hand, int tracker_per_hand, std::uint64_t seed) {
+inline bundle::BundleStreams sample_streams(int glove_per_hand, int tracker_per_hand,
+                                            std::uint64_t seed) {
   bundle::BundleStreams s;
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n;

@@ -23,12 +23,17 @@ Scene table_scene() {
 
 std::shared_ptr<octomap::OcTree> table_octomap(const Scene& scene, const Eigen::Vector3d& block) {
   auto map = std::make_shared<octomap::OcTree>(0.02);
-  auto mark = [&](const Eigen::Vector3d& p) { map->updateNode(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), true); };
+  auto mark = [&](const Eigen::Vector3d& p) {
+    map->updateNode(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                     static_cast<float>(p.z())),
+                    true);
+  };
   for (const auto& o : scene.objects()) {
     const Eigen::Vector3d h = o.shape.half_extents();
     for (double x = -h.x(); x <= h.x() + 1e-9; x += 0.01)
       for (double y = -h.y(); y <= h.y() + 1e-9; y += 0.01)
-        for (double z = -h.z(); z <= h.z() + 1e-9; z += 0.01) mark(o.pose * Eigen::Vector3d(x, y, z));
+        for (double z = -h.z(); z <= h.z() + 1e-9; z += 0.01)
+          mark(o.pose * Eigen::Vector3d(x, y, z));
   }
   for (double x = -0.03; x <= 0.03 + 1e-9; x += 0.01)
     for (double y = -0.03; y <= 0.03 + 1e-9; y += 0.01)

@@ -25,7 +25,9 @@ class ServicePeer {
  public:
   using Handler = std::function<void(const Req&, Rep&)>;
   ServicePeer(const common::dds::Participant& p, const std::string& service, Handler handler)
-      : handler_(std::move(handler)), replier_(p, service), guard_(p), ws_(p), thread_([this] { run(); }) {}
+      : handler_(std::move(handler)), replier_(p, service), guard_(p), ws_(p), thread_([this] {
+          run();
+        }) {}
   ~ServicePeer() {
     stop_ = true;
     guard_.trigger();

@@ -16,7 +16,8 @@ namespace pbd::test {
 /// <PBD_TEST_LOG_DIR>/<name of the running test>: the log folder of the
 /// processes the current test starts.
 inline std::filesystem::path log_dir() {
-  return std::filesystem::path(PBD_TEST_LOG_DIR) / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  return std::filesystem::path(PBD_TEST_LOG_DIR) /
+         ::testing::UnitTest::GetInstance()->current_test_info()->name();
 }
 
 /// The DDS domain CTest gave this binary ($PBD_DDS_DOMAIN), 0 when unset.

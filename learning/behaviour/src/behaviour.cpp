@@ -21,7 +21,8 @@ void check_input(const ContactDemonstration& demo) {
     if (!std::isfinite(s[i]) || (i > 0 && !(s[i] > s[i - 1]))) {
       std::ostringstream v;
       v << s[i];
-      throw BehaviourInputError(demo.moved.id, static_cast<int>(i), "stamp_s", v.str(), "stamps must increase");
+      throw BehaviourInputError(demo.moved.id, static_cast<int>(i), "stamp_s", v.str(),
+                                "stamps must increase");
     }
   }
   const auto count = [&](const ObjectTrack& o) {
@@ -47,11 +48,13 @@ Eigen::Vector3d contact_centre(const ContactDemonstration& demo, const ContactSt
 // The centre of the contacts of `st` that a movement along `dir` runs into
 // (a normal against it: the contact that stops it), or of all of them when
 // none does (a slide reaches a contact that guides it).
-Eigen::Vector3d reached_centre(const ContactDemonstration& demo, const ContactState& st, const Eigen::Vector3d& dir) {
+Eigen::Vector3d reached_centre(const ContactDemonstration& demo, const ContactState& st,
+                               const Eigen::Vector3d& dir) {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   int n = 0;
   for (const auto& k : st.contacts) {
-    if (std::any_of(k.normals.begin(), k.normals.end(), [&](const Eigen::Vector3d& v) { return v.dot(dir) < -0.5; })) {
+    if (std::any_of(k.normals.begin(), k.normals.end(),
+                    [&](const Eigen::Vector3d& v) { return v.dot(dir) < -0.5; })) {
       c += k.point;
       ++n;
     }
@@ -59,11 +62,12 @@ Eigen::Vector3d reached_centre(const ContactDemonstration& demo, const ContactSt
   return n > 0 ? Eigen::Vector3d(c / n) : contact_centre(demo, st);
 }
 
-std::string environment_name(const ContactDemonstration& demo, const ContactState& before, const ContactState& after) {
+std::string environment_name(const ContactDemonstration& demo, const ContactState& before,
+                             const ContactState& after) {
   // The parts touched after and not before; if none is new, all touched after.
   std::vector<int> fresh;
-  std::set_difference(after.touching.begin(), after.touching.end(), before.touching.begin(), before.touching.end(),
-                      std::back_inserter(fresh));
+  std::set_difference(after.touching.begin(), after.touching.end(), before.touching.begin(),
+                      before.touching.end(), std::back_inserter(fresh));
   if (fresh.empty()) fresh = after.touching;
   std::vector<std::string> names;
   for (const int i : fresh) {
@@ -104,14 +108,16 @@ bool is_detaching(DofClass c) { return regular(c) == DofClass::kDetaching; }
 
 }  // namespace
 
-std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before, const DofAnalysis& after,
-                                                  bool rotational, int axis) {
+std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before,
+                                                  const DofAnalysis& after, bool rotational,
+                                                  int axis) {
   const auto i = static_cast<std::size_t>(axis);
   const DofClass from = rotational ? before.rotation.at(i) : before.translation.at(i);
   const DofClass to = rotational ? after.rotation.at(i) : after.translation.at(i);
   if (!is_maintaining(from)) return std::nullopt;
   if (is_detaching(to)) {
-    return rotational ? api::SubSkillKind::kMakeContactRotation : api::SubSkillKind::kMakeContactTranslation;
+    return rotational ? api::SubSkillKind::kMakeContactRotation
+                      : api::SubSkillKind::kMakeContactTranslation;
   }
   if (to != DofClass::kSingularMaintaining) return std::nullopt;
   const int dt = after.restricted_translation() - before.restricted_translation();
@@ -122,7 +128,8 @@ std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before, con
   return translation ? api::SubSkillKind::kSlideTranslation : api::SubSkillKind::kSlideRotation;
 }
 
-BehaviourAnalysis analyse_behaviour(const ContactDemonstration& input, const BehaviourOptions& options) {
+BehaviourAnalysis analyse_behaviour(const ContactDemonstration& input,
+                                    const BehaviourOptions& options) {
   check_input(input);
   for (const auto& o : input.environment) {
     for (std::size_t t = 0; t < o.poses.size(); ++t) {
@@ -170,7 +177,8 @@ BehaviourAnalysis analyse_behaviour(const ContactDemonstration& input, const Beh
       out.states.back().last_step = r.last_step;
       continue;
     }
-    if (!out.states.empty() && out.states.back().touching == r.touching && out.states.back().dof == r.dof) {
+    if (!out.states.empty() && out.states.back().touching == r.touching &&
+        out.states.back().dof == r.dof) {
       out.states.back().last_step = r.last_step;
       continue;
     }
@@ -200,8 +208,8 @@ BehaviourAnalysis analyse_behaviour(const ContactDemonstration& input, const Beh
     if (!kind) continue;
     api::SubSkill s;
     s.kind = *kind;
-    const bool rot_skill =
-        s.kind == api::SubSkillKind::kMakeContactRotation || s.kind == api::SubSkillKind::kSlideRotation;
+    const bool rot_skill = s.kind == api::SubSkillKind::kMakeContactRotation ||
+                           s.kind == api::SubSkillKind::kSlideRotation;
     const Eigen::Vector3d m = rot_skill ? Eigen::Vector3d(turn.axis() * turn.angle()) : moved;
     m.cwiseAbs().maxCoeff(&axis);  // a slide whose kind the restricted DOF chose
     s.direction = Eigen::Vector3d::Unit(axis) * (m[axis] >= 0 ? 1.0 : -1.0);
@@ -235,7 +243,8 @@ std::vector<Hold> holds(const api::TaskModel& task) {
   };
   for (std::size_t i = 0; i < task.actions.size(); ++i) {
     const api::HandAction& a = task.actions[i];
-    const api::Hand hand = a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
+    const api::Hand hand =
+        a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
     const std::optional<std::string>& obj = a.object_model.value;
     const api::ActionSymbol sym = a.action_symbol.value;
     if (sym == api::ActionSymbol::kRelease) {
@@ -271,9 +280,11 @@ std::vector<Hold> holds(const api::TaskModel& task) {
 
 }  // namespace
 
-std::optional<int> refined_action(const api::TaskModel& task, const api::SubSkill& s, double slack_s) {
+std::optional<int> refined_action(const api::TaskModel& task, const api::SubSkill& s,
+                                  double slack_s) {
   for (const Hold& h : holds(task)) {
-    if (h.object == s.moved_object && s.start_s >= h.start_s - slack_s && s.stop_s <= h.stop_s + slack_s) {
+    if (h.object == s.moved_object && s.start_s >= h.start_s - slack_s &&
+        s.stop_s <= h.stop_s + slack_s) {
       return h.release;
     }
   }

@@ -8,12 +8,18 @@ namespace pbd::learning {
 
 std::string_view to_string(ContactKind k) noexcept {
   switch (k) {
-    case ContactKind::kVertexFace: return "vertex_face";
-    case ContactKind::kFaceVertex: return "face_vertex";
-    case ContactKind::kEdgeEdge: return "edge_edge";
-    case ContactKind::kVertexVertex: return "vertex_vertex";
-    case ContactKind::kVertexEdge: return "vertex_edge";
-    case ContactKind::kParallelEdges: return "parallel_edges";
+    case ContactKind::kVertexFace:
+      return "vertex_face";
+    case ContactKind::kFaceVertex:
+      return "face_vertex";
+    case ContactKind::kEdgeEdge:
+      return "edge_edge";
+    case ContactKind::kVertexVertex:
+      return "vertex_vertex";
+    case ContactKind::kVertexEdge:
+      return "vertex_edge";
+    case ContactKind::kParallelEdges:
+      return "parallel_edges";
   }
   return "?";
 }
@@ -22,7 +28,8 @@ namespace {
 
 void check_pose(const ObjectTrack& o, int step) {
   if (step < 0 || static_cast<std::size_t>(step) >= o.poses.size()) {
-    throw BehaviourInputError(o.id, step, "poses", std::to_string(o.poses.size()) + " poses", "no pose for this step");
+    throw BehaviourInputError(o.id, step, "poses", std::to_string(o.poses.size()) + " poses",
+                              "no pose for this step");
   }
   const auto& m = o.poses[static_cast<std::size_t>(step)].matrix();
   if (!m.allFinite()) throw BehaviourInputError(o.id, step, "pose", "NaN", "pose is not finite");
@@ -30,15 +37,16 @@ void check_pose(const ObjectTrack& o, int step) {
   if (!(r.transpose() * r).isApprox(Eigen::Matrix3d::Identity(), 1e-6)) {
     std::ostringstream s;
     s << r.determinant();
-    throw BehaviourInputError(o.id, step, "pose.rotation", "det " + s.str(), "rotation is not orthonormal");
+    throw BehaviourInputError(o.id, step, "pose.rotation", "det " + s.str(),
+                              "rotation is not orthonormal");
   }
 }
 
 // A vertex (table frame) against a convex object posed at `pose`: the
 // active faces (within tol of the surface), or throws if it lies deeper than
 // tol inside.
-bool active_faces(const Polyhedron& shape, const Eigen::Isometry3d& pose, const Eigen::Vector3d& p, double tol,
-                  std::vector<int>& active, double& depth) {
+bool active_faces(const Polyhedron& shape, const Eigen::Isometry3d& pose, const Eigen::Vector3d& p,
+                  double tol, std::vector<int>& active, double& depth) {
   const Eigen::Vector3d q = pose.inverse() * p;
   double maxd = -1e300;
   const int nf = static_cast<int>(shape.faces().size());
@@ -56,7 +64,8 @@ bool active_faces(const Polyhedron& shape, const Eigen::Isometry3d& pose, const 
 int edge_of(const Polyhedron& shape, int f0, int f1) {
   const auto& e = shape.edges();
   for (std::size_t i = 0; i < e.size(); ++i) {
-    if ((e[i].faces[0] == f0 && e[i].faces[1] == f1) || (e[i].faces[0] == f1 && e[i].faces[1] == f0)) {
+    if ((e[i].faces[0] == f0 && e[i].faces[1] == f1) ||
+        (e[i].faces[0] == f1 && e[i].faces[1] == f0)) {
       return static_cast<int>(i);
     }
   }
@@ -71,8 +80,9 @@ std::string depth_text(double d) {
 
 // Vertex contacts of `from` (vertices) against `onto` (faces); `moved_side`
 // says whether `from` is the moved object.
-void vertex_contacts(const ObjectTrack& from, const ObjectTrack& onto, int env_index, bool moved_side, int step,
-                     const ContactOptions& o, std::vector<Contact>& out) {
+void vertex_contacts(const ObjectTrack& from, const ObjectTrack& onto, int env_index,
+                     bool moved_side, int step, const ContactOptions& o,
+                     std::vector<Contact>& out) {
   const Eigen::Isometry3d& pf = from.poses[static_cast<std::size_t>(step)];
   const Eigen::Isometry3d& po = onto.poses[static_cast<std::size_t>(step)];
   std::vector<int> active;
@@ -82,14 +92,16 @@ void vertex_contacts(const ObjectTrack& from, const ObjectTrack& onto, int env_i
     double depth = 0;
     if (!active_faces(onto.shape, po, p, o.distance_m, active, depth)) continue;
     if (active.empty()) {
-      throw BehaviourInputError(from.id, step, "vertices[" + std::to_string(v) + "]", depth_text(depth),
+      throw BehaviourInputError(from.id, step, "vertices[" + std::to_string(v) + "]",
+                                depth_text(depth),
                                 "interpenetrates '" + onto.id + "' beyond the contact tolerance");
     }
     if (!moved_side && active.size() >= 3) continue;  // vertex-vertex: found from the moved side
     Contact c;
     c.environment = env_index;
     c.point = p;
-    const double sign = moved_side ? 1.0 : -1.0;  // normals point from the environment into the moved object
+    const double sign =
+        moved_side ? 1.0 : -1.0;  // normals point from the environment into the moved object
     for (const int f : active) c.normals.push_back(sign * (po.linear() * onto.shape.normal(f)));
     const int vi = static_cast<int>(v);
     if (active.size() == 1) {
@@ -119,8 +131,8 @@ void vertex_contacts(const ObjectTrack& from, const ObjectTrack& onto, int env_i
   }
 }
 
-void edge_contacts(const ObjectTrack& a, const ObjectTrack& b, int env_index, int step, const ContactOptions& o,
-                   std::vector<Contact>& out) {
+void edge_contacts(const ObjectTrack& a, const ObjectTrack& b, int env_index, int step,
+                   const ContactOptions& o, std::vector<Contact>& out) {
   const Eigen::Isometry3d& pa = a.poses[static_cast<std::size_t>(step)];
   const Eigen::Isometry3d& pb = b.poses[static_cast<std::size_t>(step)];
   const Eigen::Vector3d cb = pb * b.shape.centroid();
@@ -168,7 +180,8 @@ void edge_contacts(const ObjectTrack& a, const ObjectTrack& b, int env_index, in
       const double den = 1 - bb * bb;
       const double s = (bb * e - d) / den;
       const double t = (e - bb * d) / den;
-      if (s <= tol || s >= la - tol || t <= tol || t >= lb - tol) continue;  // ends are vertex contacts
+      if (s <= tol || s >= la - tol || t <= tol || t >= lb - tol)
+        continue;  // ends are vertex contacts
       const Eigen::Vector3d pa_s = a0 + s * ua;
       const Eigen::Vector3d pb_t = b0 + t * ub;
       if ((pa_s - pb_t).norm() > tol) continue;
@@ -207,8 +220,10 @@ double penetration(const ObjectTrack& a, const ObjectTrack& b, int step) {
     }
     depth = std::min(depth, std::min(amax - bmin, bmax - amin));
   };
-  for (std::size_t f = 0; f < a.shape.faces().size(); ++f) overlap(pa.linear() * a.shape.normal(static_cast<int>(f)));
-  for (std::size_t f = 0; f < b.shape.faces().size(); ++f) overlap(pb.linear() * b.shape.normal(static_cast<int>(f)));
+  for (std::size_t f = 0; f < a.shape.faces().size(); ++f)
+    overlap(pa.linear() * a.shape.normal(static_cast<int>(f)));
+  for (std::size_t f = 0; f < b.shape.faces().size(); ++f)
+    overlap(pb.linear() * b.shape.normal(static_cast<int>(f)));
   for (const auto& ea : a.shape.edges()) {
     const Eigen::Vector3d ua = pa.linear() * (a.shape.vertices()[static_cast<std::size_t>(ea.b)] -
                                               a.shape.vertices()[static_cast<std::size_t>(ea.a)]);
@@ -224,7 +239,8 @@ double penetration(const ObjectTrack& a, const ObjectTrack& b, int step) {
 
 }  // namespace
 
-std::vector<Contact> find_contacts(const ContactDemonstration& demo, int step, const ContactOptions& options) {
+std::vector<Contact> find_contacts(const ContactDemonstration& demo, int step,
+                                   const ContactOptions& options) {
   check_pose(demo.moved, step);
   std::vector<Contact> out;
   for (std::size_t k = 0; k < demo.environment.size(); ++k) {
@@ -232,10 +248,11 @@ std::vector<Contact> find_contacts(const ContactDemonstration& demo, int step, c
     check_pose(env, step);
     const int ki = static_cast<int>(k);
     // Cheap reject: bounding spheres.
-    const double gap = (demo.moved.poses[static_cast<std::size_t>(step)] * demo.moved.shape.centroid() -
-                        env.poses[static_cast<std::size_t>(step)] * env.shape.centroid())
-                           .norm() -
-                       demo.moved.shape.radius() - env.shape.radius();
+    const double gap =
+        (demo.moved.poses[static_cast<std::size_t>(step)] * demo.moved.shape.centroid() -
+         env.poses[static_cast<std::size_t>(step)] * env.shape.centroid())
+            .norm() -
+        demo.moved.shape.radius() - env.shape.radius();
     if (gap > options.distance_m) continue;
     const double depth = penetration(demo.moved, env, step);
     if (depth > options.distance_m) {
@@ -257,15 +274,18 @@ std::vector<Contact> find_contacts(const ContactDemonstration& demo, int step, c
     for (auto& c : out) {
       if (!is_singular(c.kind)) continue;
       for (const auto& r : out) {
-        if (is_singular(r.kind) || r.environment == c.environment || (r.point - c.point).norm() > options.distance_m) {
+        if (is_singular(r.kind) || r.environment == c.environment ||
+            (r.point - c.point).norm() > options.distance_m) {
           continue;
         }
         const auto before = c.normals.size();
-        std::erase_if(c.normals, [&](const Eigen::Vector3d& g) { return g.dot(r.normals[0]) < cos_opposed; });
+        std::erase_if(c.normals,
+                      [&](const Eigen::Vector3d& g) { return g.dot(r.normals[0]) < cos_opposed; });
         changed = changed || c.normals.size() != before;
       }
       if (c.normals.size() == 1) {
-        c.kind = c.kind == ContactKind::kParallelEdges ? ContactKind::kEdgeEdge : ContactKind::kVertexFace;
+        c.kind = c.kind == ContactKind::kParallelEdges ? ContactKind::kEdgeEdge
+                                                       : ContactKind::kVertexFace;
         changed = true;
       }
     }
@@ -282,7 +302,8 @@ std::vector<Contact> find_contacts(const ContactDemonstration& demo, int step, c
     if (!is_singular(c.kind)) continue;
     for (const auto& r : out) {
       if (is_singular(r.kind) || (r.point - c.point).norm() > options.distance_m) continue;
-      for (const auto& g : c.normals) implied[i] = static_cast<char>(implied[i] || g.dot(r.normals[0]) > cos_same);
+      for (const auto& g : c.normals)
+        implied[i] = static_cast<char>(implied[i] || g.dot(r.normals[0]) > cos_same);
     }
   }
   std::vector<Contact> kept;

@@ -7,24 +7,32 @@ namespace pbd::learning {
 
 std::string_view to_string(DofClass c) noexcept {
   switch (c) {
-    case DofClass::kMaintaining: return "maintaining";
-    case DofClass::kDetaching: return "detaching";
-    case DofClass::kConstraining: return "constraining";
-    case DofClass::kSingularMaintaining: return "singular_maintaining";
-    case DofClass::kSingularDetaching: return "singular_detaching";
-    case DofClass::kSingularConstraining: return "singular_constraining";
+    case DofClass::kMaintaining:
+      return "maintaining";
+    case DofClass::kDetaching:
+      return "detaching";
+    case DofClass::kConstraining:
+      return "constraining";
+    case DofClass::kSingularMaintaining:
+      return "singular_maintaining";
+    case DofClass::kSingularDetaching:
+      return "singular_detaching";
+    case DofClass::kSingularConstraining:
+      return "singular_constraining";
   }
   return "?";
 }
 
 int DofAnalysis::restricted_translation() const noexcept {
-  return static_cast<int>(std::count_if(translation.begin(), translation.end(),
-                                        [](DofClass c) { return regular(c) != DofClass::kMaintaining; }));
+  return static_cast<int>(std::count_if(translation.begin(), translation.end(), [](DofClass c) {
+    return regular(c) != DofClass::kMaintaining;
+  }));
 }
 
 int DofAnalysis::restricted_rotation() const noexcept {
-  return static_cast<int>(std::count_if(rotation.begin(), rotation.end(),
-                                        [](DofClass c) { return regular(c) != DofClass::kMaintaining; }));
+  return static_cast<int>(std::count_if(rotation.begin(), rotation.end(), [](DofClass c) {
+    return regular(c) != DofClass::kMaintaining;
+  }));
 }
 
 namespace {
@@ -52,7 +60,8 @@ bool feasible(const std::vector<Row>& rows, double slack) {
         m.row(1) = rows[j].a.transpose();
         m.row(2) = rows[k].a.transpose();
         if (std::abs(m.determinant()) < 1e-9) continue;
-        const Eigen::Vector3d v = m.partialPivLu().solve(Eigen::Vector3d(rows[i].b, rows[j].b, rows[k].b));
+        const Eigen::Vector3d v =
+            m.partialPivLu().solve(Eigen::Vector3d(rows[i].b, rows[j].b, rows[k].b));
         bool ok = true;
         for (const auto& r : rows) {
           if (r.a.dot(v) < r.b - slack) {
@@ -93,7 +102,8 @@ DofClass classify(Motion plus, Motion minus, int& sign) {
 DofClass singular_of(DofClass c) { return static_cast<DofClass>(static_cast<int>(c) + 3); }
 
 // Motion of a pure translation u against the contacts (regular only or all).
-Motion translate(const std::vector<Contact>& contacts, const Eigen::Vector3d& u, bool with_singular, double tol) {
+Motion translate(const std::vector<Contact>& contacts, const Eigen::Vector3d& u, bool with_singular,
+                 double tol) {
   std::vector<double> a;
   for (const auto& c : contacts) {
     if (is_singular(c.kind) && !with_singular) continue;
@@ -107,8 +117,9 @@ Motion translate(const std::vector<Contact>& contacts, const Eigen::Vector3d& u,
 // Motion of a rotation w (unit) with free linear part against the regular
 // contacts: can some axis placement keep every contact (maintain), or at
 // least break none by penetration (detach)?
-Motion rotate(const std::vector<Eigen::Vector3d>& normals, const std::vector<Eigen::Vector3d>& points,
-              const Eigen::Vector3d& w, const DofOptions& o) {
+Motion rotate(const std::vector<Eigen::Vector3d>& normals,
+              const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& w,
+              const DofOptions& o) {
   if (normals.empty()) return Motion::kMaintains;
   const double tol = o.length_tol_m;
   const double bound = o.length_m;
@@ -122,7 +133,8 @@ Motion rotate(const std::vector<Eigen::Vector3d>& normals, const std::vector<Eig
   std::vector<Group> groups;
   const double cos_same = std::cos(o.angle_tol_rad);
   for (std::size_t i = 0; i < normals.size(); ++i) {
-    auto it = std::find_if(groups.begin(), groups.end(), [&](const Group& g) { return g.n.dot(normals[i]) > cos_same; });
+    auto it = std::find_if(groups.begin(), groups.end(),
+                           [&](const Group& g) { return g.n.dot(normals[i]) > cos_same; });
     if (it == groups.end()) {
       groups.push_back({normals[i], -1e300, 1e300});
       it = groups.end() - 1;
@@ -170,14 +182,17 @@ DofAnalysis analyse_dof(const std::vector<Contact>& contacts, const DofOptions& 
   for (auto& p : points) p -= centre;
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector3d u = Eigen::Vector3d::Unit(k);
-    const DofClass all = classify(translate(contacts, u, true, tol), translate(contacts, -u, true, tol),
-                                  out.translation_sign[static_cast<std::size_t>(k)]);
+    const DofClass all =
+        classify(translate(contacts, u, true, tol), translate(contacts, -u, true, tol),
+                 out.translation_sign[static_cast<std::size_t>(k)]);
     int ignored = 0;
-    const DofClass reg = classify(translate(contacts, u, false, tol), translate(contacts, -u, false, tol), ignored);
+    const DofClass reg =
+        classify(translate(contacts, u, false, tol), translate(contacts, -u, false, tol), ignored);
     out.translation[static_cast<std::size_t>(k)] =
         any_singular && (all != reg || all == DofClass::kMaintaining) ? singular_of(all) : all;
-    const DofClass rot = classify(rotate(normals, points, u, options), rotate(normals, points, -u, options),
-                                  out.rotation_sign[static_cast<std::size_t>(k)]);
+    const DofClass rot =
+        classify(rotate(normals, points, u, options), rotate(normals, points, -u, options),
+                 out.rotation_sign[static_cast<std::size_t>(k)]);
     out.rotation[static_cast<std::size_t>(k)] = any_singular ? singular_of(rot) : rot;
   }
   return out;

@@ -6,7 +6,8 @@
 namespace pbd::learning {
 
 Eigen::Matrix3d glove_rotation(const Eigen::Vector3d& e) {
-  return (Eigen::AngleAxisd(e(2), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(e(1), Eigen::Vector3d::UnitY()) *
+  return (Eigen::AngleAxisd(e(2), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(e(1), Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(e(0), Eigen::Vector3d::UnitX()))
       .toRotationMatrix();
 }
@@ -15,8 +16,8 @@ GloveFeatureExtractor::GloveFeatureExtractor(api::Hand hand, double max_gap_s)
     : mirror_(hand == api::Hand::kLeft), max_gap_s_(max_gap_s) {}
 
 FeatureStatus GloveFeatureExtractor::push(const api::GloveSample& s, GloveFeature& out) {
-  if (!std::isfinite(s.stamp_s) || !s.joints.allFinite() || !s.position.allFinite() || !s.euler.allFinite() ||
-      (have_prev_ && s.stamp_s <= prev_stamp_)) {
+  if (!std::isfinite(s.stamp_s) || !s.joints.allFinite() || !s.position.allFinite() ||
+      !s.euler.allFinite() || (have_prev_ && s.stamp_s <= prev_stamp_)) {
     ++rejected_;
     return FeatureStatus::kRejected;
   }
@@ -45,7 +46,8 @@ FeatureStatus GloveFeatureExtractor::push(const api::GloveSample& s, GloveFeatur
     base(23) = -base(23);
   }
   out.head<24>() = base;
-  out.tail<24>() = have_prev_base_ ? ((base - prev_base_) / dt).eval() : Eigen::Matrix<double, 24, 1>::Zero();
+  out.tail<24>() =
+      have_prev_base_ ? ((base - prev_base_) / dt).eval() : Eigen::Matrix<double, 24, 1>::Zero();
   prev_base_ = base;
   have_prev_base_ = true;
   remember(s, r);

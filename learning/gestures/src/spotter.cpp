@@ -12,29 +12,38 @@ namespace pbd::learning {
 
 std::vector<std::string> gesture_primitive_names(api::Gesture g) {
   switch (g) {
-    case api::Gesture::kPowerGrasp: return {"cls", "sp"};
-    case api::Gesture::kPrecisionGrasp: return {"prc", "sp"};
-    case api::Gesture::kPour: return {"cls", "roll", "sp"};
-    case api::Gesture::kHandOver: return {"prc", "forw", "sp"};
-    case api::Gesture::kRelease: return {"opn", "sp"};
-    case api::Gesture::kOkSign: return {"ok", "sp"};
+    case api::Gesture::kPowerGrasp:
+      return {"cls", "sp"};
+    case api::Gesture::kPrecisionGrasp:
+      return {"prc", "sp"};
+    case api::Gesture::kPour:
+      return {"cls", "roll", "sp"};
+    case api::Gesture::kHandOver:
+      return {"prc", "forw", "sp"};
+    case api::Gesture::kRelease:
+      return {"opn", "sp"};
+    case api::Gesture::kOkSign:
+      return {"ok", "sp"};
   }
   return {};
 }
 
-GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives, const NetworkOptions& options)
+GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives,
+                               const NetworkOptions& options)
     : primitives_(std::move(primitives)), internal_(left_right(1)) {
   std::map<std::string, int> index;
   for (std::size_t i = 0; i < primitives_.size(); ++i) {
     if (primitives_[i].model.emission.dims() != kGloveFeatureDims) {
-      throw api::InputError("primitives[" + std::to_string(i) + "]", primitives_[i].name,
-                            "needs " + std::to_string(kGloveFeatureDims) + "-dimensional emissions");
+      throw api::InputError(
+          "primitives[" + std::to_string(i) + "]", primitives_[i].name,
+          "needs " + std::to_string(kGloveFeatureDims) + "-dimensional emissions");
     }
     index[primitives_[i].name] = static_cast<int>(i);
   }
   const auto id = [&](const std::string& name) {
     auto it = index.find(name);
-    if (it == index.end()) throw api::InputError("primitives", name, "the gesture network needs this primitive");
+    if (it == index.end())
+      throw api::InputError("primitives", name, "the gesture network needs this primitive");
     return it->second;
   };
   struct Spec {
@@ -47,14 +56,16 @@ GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives
   std::vector<Spec> specs;
   for (int g = 0; g < api::kGestureCount; ++g) {
     const auto ge = static_cast<api::Gesture>(g);
-    specs.push_back({std::string(api::to_string(ge)), true, ge, gesture_primitive_names(ge), options.gesture_log_prior});
+    specs.push_back({std::string(api::to_string(ge)), true, ge, gesture_primitive_names(ge),
+                     options.gesture_log_prior});
   }
   specs.push_back({"gb", false, api::Gesture::kPowerGrasp, {"gb"}, options.garbage_log_prior});
   specs.push_back({"sil", false, api::Gesture::kPowerGrasp, {"sil"}, options.silence_log_prior});
 
   // Branch weights from the log priors, normalised.
   Eigen::VectorXd w(static_cast<Eigen::Index>(specs.size()));
-  for (std::size_t b = 0; b < specs.size(); ++b) w(static_cast<Eigen::Index>(b)) = specs[b].log_prior;
+  for (std::size_t b = 0; b < specs.size(); ++b)
+    w(static_cast<Eigen::Index>(b)) = specs[b].log_prior;
   w = (w.array() - w.maxCoeff()).exp();
   w /= w.sum();
 
@@ -79,7 +90,8 @@ GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives
     const Composite& c = comps[b];
     const int k = c.transitions.size();
     if (c.transitions.initial.tail(1)(0) > 0 || c.transitions.exit(0) > 0) {
-      throw api::InputError("primitives", specs[b].name, "a branch must not enter at its exit state (use >= 2 states)");
+      throw api::InputError("primitives", specs[b].name,
+                            "a branch must not enter at its exit state (use >= 2 states)");
     }
     internal.a.block(base, base, k, k) = c.transitions.a;
     internal.initial.segment(base, k) = w(static_cast<Eigen::Index>(b)) * c.transitions.initial;
@@ -90,7 +102,8 @@ GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives
       state_model_state_.push_back(c.state[static_cast<std::size_t>(i)]);
       const auto seg = static_cast<std::size_t>(c.segment[static_cast<std::size_t>(i)]);
       const bool last_motion = specs[b].is_gesture && seg + 2 == specs[b].parts.size() &&
-                               (i + 1 == k || c.segment[static_cast<std::size_t>(i) + 1] != c.segment[static_cast<std::size_t>(i)]);
+                               (i + 1 == k || c.segment[static_cast<std::size_t>(i) + 1] !=
+                                                  c.segment[static_cast<std::size_t>(i)]);
       info_.push_back({static_cast<int>(b), c.transitions.initial(i) > 0, last_motion});
     }
     base += k;
@@ -113,7 +126,8 @@ GestureNetwork::GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives
   frame_.resize(kGloveFeatureDims, 1);
 }
 
-SpottedGesture GestureNetwork::report(api::Hand hand, int branch, double start_s, double end_s, double score) const {
+SpottedGesture GestureNetwork::report(api::Hand hand, int branch, double start_s, double end_s,
+                                      double score) const {
   const api::Gesture g = branches_[static_cast<std::size_t>(branch)].gesture;
   const auto k = static_cast<std::size_t>(g);
   start_s += boundaries_.start_s[k];
@@ -128,13 +142,15 @@ void GestureNetwork::frame_log_likelihoods(const GloveFeature& x, Eigen::VectorX
   for (std::size_t m = 0; m < primitives_.size(); ++m) {
     if (model_states_[m].empty()) continue;
     primitives_[m].model.emission.log_likelihoods(frame_, model_ll_);
-    for (int j : model_states_[m]) out(j) = model_ll_(0, state_model_state_[static_cast<std::size_t>(j)]);
+    for (int j : model_states_[m])
+      out(j) = model_ll_(0, state_model_state_[static_cast<std::size_t>(j)]);
   }
 }
 
 // ---------------------------------------------------------------- streaming
 
-StreamingSpotter::StreamingSpotter(const GestureNetwork& network, api::Hand hand, int latency_frames)
+StreamingSpotter::StreamingSpotter(const GestureNetwork& network, api::Hand hand,
+                                   int latency_frames)
     : net_(network), hand_(hand), latency_(latency_frames) {
   const auto n = static_cast<std::size_t>(net_.states());
   cur_.assign(n, {kLogZero, kLogZero, 0, -1});
@@ -145,7 +161,8 @@ StreamingSpotter::StreamingSpotter(const GestureNetwork& network, api::Hand hand
   ll_.resize(net_.states());
 }
 
-void StreamingSpotter::push(const GloveFeature& x, double stamp_s, std::vector<SpottedGesture>& out) {
+void StreamingSpotter::push(const GloveFeature& x, double stamp_s,
+                            std::vector<SpottedGesture>& out) {
   if (!x.allFinite() || !std::isfinite(stamp_s) || (frames_ > 0 && stamp_s <= last_stamp_)) {
     ++rejected_;
     return;
@@ -196,15 +213,17 @@ void StreamingSpotter::push(const GloveFeature& x, double stamp_s, std::vector<S
     best.score += ll_(j);
     // Leaving a gesture's start posture: the gesture starts on this frame.
     if (best_from >= 0 && best_from != j && info[static_cast<std::size_t>(best_from)].entry &&
-        net_.branches()[static_cast<std::size_t>(info[static_cast<std::size_t>(j)].branch)].is_gesture) {
+        net_.branches()[static_cast<std::size_t>(info[static_cast<std::size_t>(j)].branch)]
+            .is_gesture) {
       best.entry_stamp = stamp_s;
     }
     // Reaching a gesture's end posture completes the gesture on this path:
     // record it now, so that the decision waits `latency_` frames after the
     // gesture, not after the still hand that follows it.
-    if (info[static_cast<std::size_t>(j)].final_posture && best_from != j && best.score > kLogZero) {
-      wlr_.push_back({info[static_cast<std::size_t>(j)].branch, best.entry_stamp, stamp_s, best.score - best.entry_score,
-                      static_cast<std::int64_t>(frames_), best.wlr});
+    if (info[static_cast<std::size_t>(j)].final_posture && best_from != j &&
+        best.score > kLogZero) {
+      wlr_.push_back({info[static_cast<std::size_t>(j)].branch, best.entry_stamp, stamp_s,
+                      best.score - best.entry_score, static_cast<std::int64_t>(frames_), best.wlr});
       best.wlr = static_cast<int>(wlr_.size()) - 1;
     }
     next_[static_cast<std::size_t>(j)] = best;
@@ -214,9 +233,11 @@ void StreamingSpotter::push(const GloveFeature& x, double stamp_s, std::vector<S
 
   int best_state = 0;
   for (int j = 1; j < n; ++j) {
-    if (cur_[static_cast<std::size_t>(j)].score > cur_[static_cast<std::size_t>(best_state)].score) best_state = j;
+    if (cur_[static_cast<std::size_t>(j)].score > cur_[static_cast<std::size_t>(best_state)].score)
+      best_state = j;
   }
-  decide(cur_[static_cast<std::size_t>(best_state)].wlr, static_cast<std::int64_t>(frames_) - 1 - latency_, out);
+  decide(cur_[static_cast<std::size_t>(best_state)].wlr,
+         static_cast<std::int64_t>(frames_) - 1 - latency_, out);
   if (wlr_.size() >= kCompactAt) compact();
 }
 
@@ -235,10 +256,12 @@ void StreamingSpotter::finish(std::vector<SpottedGesture>& out) {
   decide(head, static_cast<std::int64_t>(frames_), out);
 }
 
-void StreamingSpotter::decide(int head, std::int64_t up_to_frame, std::vector<SpottedGesture>& out) {
+void StreamingSpotter::decide(int head, std::int64_t up_to_frame,
+                              std::vector<SpottedGesture>& out) {
   if (up_to_frame <= decided_frame_) return;
   chain_.clear();
-  for (int r = head; r >= 0 && wlr_[static_cast<std::size_t>(r)].end_frame > decided_frame_; r = wlr_[static_cast<std::size_t>(r)].prev) {
+  for (int r = head; r >= 0 && wlr_[static_cast<std::size_t>(r)].end_frame > decided_frame_;
+       r = wlr_[static_cast<std::size_t>(r)].prev) {
     if (wlr_[static_cast<std::size_t>(r)].end_frame <= up_to_frame) chain_.push_back(r);
   }
   for (auto it = chain_.rbegin(); it != chain_.rend(); ++it) {
@@ -261,7 +284,8 @@ void StreamingSpotter::compact() {
   // older ones are cut from the chains.
   remap_.assign(wlr_.size(), -1);
   for (const Token& t : cur_) {
-    for (int r = t.wlr; r >= 0 && remap_[static_cast<std::size_t>(r)] == -1; r = wlr_[static_cast<std::size_t>(r)].prev) {
+    for (int r = t.wlr; r >= 0 && remap_[static_cast<std::size_t>(r)] == -1;
+         r = wlr_[static_cast<std::size_t>(r)].prev) {
       if (wlr_[static_cast<std::size_t>(r)].end_frame <= decided_frame_) break;
       remap_[static_cast<std::size_t>(r)] = -2;
     }
@@ -280,9 +304,11 @@ void StreamingSpotter::compact() {
 // ---------------------------------------------------------------- offline
 
 std::vector<SpottedGesture> spot_offline(const GestureNetwork& network, api::Hand hand,
-                                         const std::vector<GloveFeature>& frames, const std::vector<double>& stamps) {
+                                         const std::vector<GloveFeature>& frames,
+                                         const std::vector<double>& stamps) {
   if (frames.size() != stamps.size() || frames.empty()) {
-    throw api::InputError("frames", std::to_string(frames.size()), "need as many stamps as frames, and at least one");
+    throw api::InputError("frames", std::to_string(frames.size()),
+                          "need as many stamps as frames, and at least one");
   }
   const auto T = static_cast<Eigen::Index>(frames.size());
   Eigen::MatrixXd log_b(T, network.states());
@@ -302,7 +328,8 @@ std::vector<SpottedGesture> spot_offline(const GestureNetwork& network, api::Han
   const auto internal_edge = [&](int i, int j) { return network.internal_a()(i, j) > 0; };
   std::size_t seg_start = 0;
   for (std::size_t t = 1; t <= path.states.size(); ++t) {
-    const bool boundary = t == path.states.size() || !internal_edge(path.states[t - 1], path.states[t]);
+    const bool boundary =
+        t == path.states.size() || !internal_edge(path.states[t - 1], path.states[t]);
     if (!boundary) continue;
     const int b = info[static_cast<std::size_t>(path.states[seg_start])].branch;
     const auto& br = network.branches()[static_cast<std::size_t>(b)];
@@ -323,7 +350,8 @@ std::vector<SpottedGesture> spot_offline(const GestureNetwork& network, api::Han
   return out;
 }
 
-std::vector<TwoHandHandOver> combine_hand_overs(const std::vector<SpottedGesture>& gestures, double slack_s) {
+std::vector<TwoHandHandOver> combine_hand_overs(const std::vector<SpottedGesture>& gestures,
+                                                double slack_s) {
   std::vector<TwoHandHandOver> out;
   for (const auto& give : gestures) {
     if (give.gesture != api::Gesture::kHandOver) continue;
@@ -338,8 +366,8 @@ std::vector<TwoHandHandOver> combine_hand_overs(const std::vector<SpottedGesture
   return out;
 }
 
-std::vector<std::pair<std::size_t, std::size_t>> match_gestures(const std::vector<SpottedGesture>& truth,
-                                                                const std::vector<SpottedGesture>& spotted) {
+std::vector<std::pair<std::size_t, std::size_t>> match_gestures(
+    const std::vector<SpottedGesture>& truth, const std::vector<SpottedGesture>& spotted) {
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
   std::vector<bool> used(spotted.size(), false);
   for (std::size_t t = 0; t < truth.size(); ++t) {
@@ -410,12 +438,15 @@ NetworkOptions read_network(const nlohmann::json& j) {
     const auto& b = j.at("boundaries");
     const auto shifts = [&](const char* key, std::array<double, api::kGestureCount>& out) {
       const std::string field = std::string("network.boundaries.") + key;
-      if (!b.is_object() || !b.contains(key)) throw ModelFormatError(field, "(missing)", "required");
+      if (!b.is_object() || !b.contains(key))
+        throw ModelFormatError(field, "(missing)", "required");
       const auto& a = b.at(key);
       if (!a.is_array() || a.size() != out.size()) {
-        throw ModelFormatError(field, a.dump(), "expected " + std::to_string(out.size()) + " numbers");
+        throw ModelFormatError(field, a.dump(),
+                               "expected " + std::to_string(out.size()) + " numbers");
       }
-      for (std::size_t i = 0; i < out.size(); ++i) out[i] = network_number(a[i], field + "[" + std::to_string(i) + "]");
+      for (std::size_t i = 0; i < out.size(); ++i)
+        out[i] = network_number(a[i], field + "[" + std::to_string(i) + "]");
     };
     shifts("start_s", o.boundaries.start_s);
     shifts("end_s", o.boundaries.end_s);

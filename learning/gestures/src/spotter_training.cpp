@@ -3,13 +3,13 @@
 #include <map>
 
 #include "pbd/api/error.hpp"
-#include "pbd/learning/hmm/kmeans.hpp"
 #include "pbd/learning/gestures/spotter.hpp"
+#include "pbd/learning/hmm/kmeans.hpp"
 
 namespace pbd::learning {
 
-void glove_features(const std::vector<api::GloveSample>& samples, api::Hand hand, std::vector<GloveFeature>& frames,
-                    std::vector<double>& stamps) {
+void glove_features(const std::vector<api::GloveSample>& samples, api::Hand hand,
+                    std::vector<GloveFeature>& frames, std::vector<double>& stamps) {
   frames.clear();
   stamps.clear();
   GloveFeatureExtractor fx(hand);
@@ -22,8 +22,9 @@ void glove_features(const std::vector<api::GloveSample>& samples, api::Hand hand
   }
 }
 
-std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples, api::Hand hand,
-                                               const std::vector<LabelSpan>& spans, int max_frames) {
+std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples,
+                                               api::Hand hand, const std::vector<LabelSpan>& spans,
+                                               int max_frames) {
   std::vector<GloveFeature> frames;
   std::vector<double> stamps;
   glove_features(samples, hand, frames, stamps);
@@ -55,7 +56,8 @@ std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSampl
     SpotterUtterance u;
     const int last = runs[end - 1].last;
     u.features.resize(kGloveFeatureDims, last - first + 1);
-    for (int t = first; t <= last; ++t) u.features.col(t - first) = frames[static_cast<std::size_t>(t)];
+    for (int t = first; t <= last; ++t)
+      u.features.col(t - first) = frames[static_cast<std::size_t>(t)];
     for (std::size_t i = r; i < end; ++i) {
       u.labels.push_back(runs[i].label);
       u.spans.push_back({runs[i].first - first, runs[i].last - first});
@@ -71,8 +73,8 @@ namespace {
 // Starts gb's chains from clusters of its bootstrap stretches: K-means on
 // each stretch's mean joint angles and mean speeds (what kind of motion it
 // is), then a uniform cut in time within the chain of its cluster.
-void init_garbage_chains(DiagGmmEmission& emission, const std::vector<Eigen::MatrixXd>& stretches, int chains,
-                         int states_per_chain) {
+void init_garbage_chains(DiagGmmEmission& emission, const std::vector<Eigen::MatrixXd>& stretches,
+                         int chains, int states_per_chain) {
   Eigen::MatrixXd descriptors(24, static_cast<Eigen::Index>(stretches.size()));
   for (std::size_t q = 0; q < stretches.size(); ++q) {
     const auto& x = stretches[q];
@@ -82,7 +84,8 @@ void init_garbage_chains(DiagGmmEmission& emission, const std::vector<Eigen::Mat
   std::vector<int> chain(stretches.size(), 0);
   if (static_cast<int>(stretches.size()) >= chains) {
     const KMeans km = KMeans::fit(descriptors, chains, 1);
-    for (std::size_t q = 0; q < stretches.size(); ++q) chain[q] = km.nearest(descriptors.col(static_cast<Eigen::Index>(q)));
+    for (std::size_t q = 0; q < stretches.size(); ++q)
+      chain[q] = km.nearest(descriptors.col(static_cast<Eigen::Index>(q)));
   } else {
     for (std::size_t q = 0; q < stretches.size(); ++q) chain[q] = static_cast<int>(q) % chains;
   }
@@ -92,7 +95,8 @@ void init_garbage_chains(DiagGmmEmission& emission, const std::vector<Eigen::Mat
     states[q].resize(static_cast<std::size_t>(T));
     for (Eigen::Index t = 0; t < T; ++t) {
       states[q][static_cast<std::size_t>(t)] =
-          chain[q] * states_per_chain + static_cast<int>(std::min<Eigen::Index>(t * states_per_chain / T, states_per_chain - 1));
+          chain[q] * states_per_chain +
+          static_cast<int>(std::min<Eigen::Index>(t * states_per_chain / T, states_per_chain - 1));
     }
   }
   emission.init_segmentation(stretches, states);
@@ -100,8 +104,8 @@ void init_garbage_chains(DiagGmmEmission& emission, const std::vector<Eigen::Mat
 
 }  // namespace
 
-std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vector<SpotterUtterance>& data,
-                                                                const SpotterTrainingOptions& o, int* skipped) {
+std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(
+    const std::vector<SpotterUtterance>& data, const SpotterTrainingOptions& o, int* skipped) {
   if (data.empty()) throw api::InputError("data", "empty", "training needs utterances");
   std::vector<NamedHmm<DiagGmmEmission>> models;
   std::map<std::string, int> index;
@@ -120,13 +124,15 @@ std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vecto
     }
     index[n] = static_cast<int>(models.size());
     if (n == "gb") {
-      models.push_back({n, {parallel_chains(o.garbage_chains, states, 0.7),
-                            DiagGmmEmission(o.garbage_chains * states, comps, kGloveFeatureDims)}});
+      models.push_back({n,
+                        {parallel_chains(o.garbage_chains, states, 0.7),
+                         DiagGmmEmission(o.garbage_chains * states, comps, kGloveFeatureDims)}});
       continue;
     }
     // sil may skip a state: silent stretches can be short.
     const int skip = n == "sil" ? 1 : 0;
-    models.push_back({n, {left_right(states, skip, 0.7), DiagGmmEmission(states, comps, kGloveFeatureDims)}});
+    models.push_back(
+        {n, {left_right(states, skip, 0.7), DiagGmmEmission(states, comps, kGloveFeatureDims)}});
   }
 
   // Bootstrap: the labelled frames of each primitive.
@@ -135,13 +141,15 @@ std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vecto
   for (std::size_t u = 0; u < data.size(); ++u) {
     const auto& utt = data[u];
     if (utt.features.rows() != kGloveFeatureDims) {
-      throw api::InputError("data[" + std::to_string(u) + "].features", std::to_string(utt.features.rows()) + " rows",
+      throw api::InputError("data[" + std::to_string(u) + "].features",
+                            std::to_string(utt.features.rows()) + " rows",
                             "must have " + std::to_string(kGloveFeatureDims));
     }
     std::vector<int> ids;
     for (const auto& l : utt.labels) {
       auto it = index.find(l);
-      if (it == index.end()) throw api::InputError("data[" + std::to_string(u) + "].labels", l, "not a primitive");
+      if (it == index.end())
+        throw api::InputError("data[" + std::to_string(u) + "].labels", l, "not a primitive");
       ids.push_back(it->second);
     }
     for (std::size_t k = 0; k < utt.spans.size() && k < ids.size(); ++k) {
@@ -156,7 +164,8 @@ std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vecto
       throw api::InputError("data", models[m].name, "no bootstrap frames for this primitive");
     }
     if (models[m].name == "gb") {
-      init_garbage_chains(models[m].model.emission, segments[m], o.garbage_chains, o.garbage_states);
+      init_garbage_chains(models[m].model.emission, segments[m], o.garbage_chains,
+                          o.garbage_states);
     } else {
       models[m].model.emission.init_uniform_segmentation(segments[m]);
     }

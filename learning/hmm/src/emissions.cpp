@@ -18,7 +18,8 @@ void check_sequence_not_empty(std::size_t n) {
 
 void check_state(int state, int n) {
   if (state < 0 || state >= n) {
-    throw api::InputError("state", std::to_string(state), "must be in [0, " + std::to_string(n) + ")");
+    throw api::InputError("state", std::to_string(state),
+                          "must be in [0, " + std::to_string(n) + ")");
   }
 }
 
@@ -32,7 +33,8 @@ DiscreteEmission::DiscreteEmission(int n_states, int n_symbols)
 
 DiscreteEmission::DiscreteEmission(Eigen::MatrixXd prob) : prob_(std::move(prob)) {
   if (prob_.rows() < 1 || prob_.cols() < 1) {
-    throw api::InputError("emission.prob", std::to_string(prob_.rows()) + "x" + std::to_string(prob_.cols()),
+    throw api::InputError("emission.prob",
+                          std::to_string(prob_.rows()) + "x" + std::to_string(prob_.cols()),
                           "needs at least one state and one symbol");
   }
   for (Eigen::Index j = 0; j < prob_.rows(); ++j) {
@@ -44,7 +46,8 @@ DiscreteEmission::DiscreteEmission(Eigen::MatrixXd prob) : prob_(std::move(prob)
     }
     const double s = prob_.row(j).sum();
     if (std::abs(s - 1) > 1e-6) {
-      throw api::InputError("emission.prob[" + std::to_string(j) + "]", std::to_string(s), "must sum to 1");
+      throw api::InputError("emission.prob[" + std::to_string(j) + "]", std::to_string(s),
+                            "must sum to 1");
     }
   }
   log_prob_ = prob_.array().log().matrix();
@@ -79,7 +82,8 @@ DiscreteEmission::Accumulator DiscreteEmission::make_accumulator() const {
 void DiscreteEmission::accumulate(Accumulator& acc, int state, const Sequence& s,
                                   const Eigen::Ref<const Eigen::VectorXd>& gamma) const {
   check_state(state, states());
-  for (std::size_t t = 0; t < s.size(); ++t) acc.counts(state, s[t]) += gamma(static_cast<Eigen::Index>(t));
+  for (std::size_t t = 0; t < s.size(); ++t)
+    acc.counts(state, s[t]) += gamma(static_cast<Eigen::Index>(t));
 }
 
 void DiscreteEmission::update(const Accumulator& acc) {
@@ -105,7 +109,8 @@ void DiscreteEmission::set_floor(double floor) {
 DiagGmmEmission::DiagGmmEmission(int n_states, int n_components, int dims)
     : n_states_(n_states), n_components_(n_components), dims_(dims) {
   if (n_states < 1) throw api::InputError("n_states", std::to_string(n_states), "at least 1");
-  if (n_components < 1) throw api::InputError("n_components", std::to_string(n_components), "at least 1");
+  if (n_components < 1)
+    throw api::InputError("n_components", std::to_string(n_components), "at least 1");
   if (dims < 1) throw api::InputError("dims", std::to_string(dims), "at least 1");
   const int c = n_states * n_components;
   weights_ = Eigen::MatrixXd::Constant(n_components, n_states, 1.0 / n_components);
@@ -133,10 +138,13 @@ void DiagGmmEmission::refresh_constants() {
 void DiagGmmEmission::set_component(int j, int m, double weight, const Eigen::VectorXd& mean,
                                     const Eigen::VectorXd& variance) {
   check_state(j, n_states_);
-  if (m < 0 || m >= n_components_) throw api::InputError("component", std::to_string(m), "out of range");
-  if (!(weight >= 0 && weight <= 1)) throw api::InputError("weight", std::to_string(weight), "in [0, 1]");
+  if (m < 0 || m >= n_components_)
+    throw api::InputError("component", std::to_string(m), "out of range");
+  if (!(weight >= 0 && weight <= 1))
+    throw api::InputError("weight", std::to_string(weight), "in [0, 1]");
   if (mean.size() != dims_ || variance.size() != dims_) {
-    throw api::InputError("mean/variance", std::to_string(mean.size()) + "/" + std::to_string(variance.size()),
+    throw api::InputError("mean/variance",
+                          std::to_string(mean.size()) + "/" + std::to_string(variance.size()),
                           "must have " + std::to_string(dims_) + " entries");
   }
   if (!mean.allFinite()) throw api::InputError("mean", "non-finite", "all entries finite");
@@ -157,13 +165,16 @@ void DiagGmmEmission::set_variance_floor(const Eigen::VectorXd& floor) {
   var_floor_ = floor;
 }
 
-double DiagGmmEmission::component_log_density(int c, const Eigen::Ref<const Eigen::VectorXd>& x) const {
-  return log_const_(c) - 0.5 * ((x - means_.col(c)).array().square() * inv_vars_.col(c).array()).sum();
+double DiagGmmEmission::component_log_density(int c,
+                                              const Eigen::Ref<const Eigen::VectorXd>& x) const {
+  return log_const_(c) -
+         0.5 * ((x - means_.col(c)).array().square() * inv_vars_.col(c).array()).sum();
 }
 
 namespace {
 void check_frames(const Eigen::MatrixXd& s, int dims) {
-  if (s.cols() == 0) throw api::InputError("observations", "empty", "a sequence needs at least one frame");
+  if (s.cols() == 0)
+    throw api::InputError("observations", "empty", "a sequence needs at least one frame");
   if (s.rows() != dims) {
     throw api::InputError("observations", std::to_string(s.rows()) + " dimensions",
                           "frames must have " + std::to_string(dims) + " dimensions");
@@ -186,13 +197,15 @@ void DiagGmmEmission::init_uniform_segmentation(const std::vector<Sequence>& dat
     const Eigen::Index T = data[q].cols();
     states[q].resize(static_cast<std::size_t>(T));
     for (Eigen::Index t = 0; t < T; ++t) {
-      states[q][static_cast<std::size_t>(t)] = static_cast<int>(std::min<Eigen::Index>(t * n_states_ / T, n_states_ - 1));
+      states[q][static_cast<std::size_t>(t)] =
+          static_cast<int>(std::min<Eigen::Index>(t * n_states_ / T, n_states_ - 1));
     }
   }
   init_segmentation(data, states);
 }
 
-void DiagGmmEmission::init_segmentation(const std::vector<Sequence>& data, const std::vector<std::vector<int>>& states) {
+void DiagGmmEmission::init_segmentation(const std::vector<Sequence>& data,
+                                        const std::vector<std::vector<int>>& states) {
   if (data.empty()) throw api::InputError("data", "empty", "needs at least one sequence");
   if (states.size() != data.size()) {
     throw api::InputError("states", std::to_string(states.size()) + " sequences",
@@ -207,13 +220,15 @@ void DiagGmmEmission::init_segmentation(const std::vector<Sequence>& data, const
     check_frames(seq, dims_);
     const Eigen::Index T = seq.cols();
     if (static_cast<Eigen::Index>(states[q].size()) != T) {
-      throw api::InputError("states[" + std::to_string(q) + "]", std::to_string(states[q].size()) + " entries",
+      throw api::InputError("states[" + std::to_string(q) + "]",
+                            std::to_string(states[q].size()) + " entries",
                             "must have one per frame (" + std::to_string(T) + ")");
     }
     for (Eigen::Index t = 0; t < T; ++t) {
       const int state = states[q][static_cast<std::size_t>(t)];
       if (state < 0 || state >= n_states_) {
-        throw api::InputError("states[" + std::to_string(q) + "][" + std::to_string(t) + "]", std::to_string(state),
+        throw api::InputError("states[" + std::to_string(q) + "][" + std::to_string(t) + "]",
+                              std::to_string(state),
                               "must be in [0, " + std::to_string(n_states_) + ")");
       }
       const auto j = static_cast<std::size_t>(state);
@@ -231,7 +246,8 @@ void DiagGmmEmission::init_segmentation(const std::vector<Sequence>& data, const
     const auto& qs = owner_seq[static_cast<std::size_t>(j)];
     const auto& cs = owner_col[static_cast<std::size_t>(j)];
     Eigen::MatrixXd pts(dims_, static_cast<Eigen::Index>(qs.size()));
-    for (std::size_t i = 0; i < qs.size(); ++i) pts.col(static_cast<Eigen::Index>(i)) = data[static_cast<std::size_t>(qs[i])].col(cs[i]);
+    for (std::size_t i = 0; i < qs.size(); ++i)
+      pts.col(static_cast<Eigen::Index>(i)) = data[static_cast<std::size_t>(qs[i])].col(cs[i]);
     // Components from K-means on the state's frames (seeded by the state),
     // each with the mean and variance of its cluster; with too few frames,
     // every component starts from the global statistics.
@@ -240,7 +256,8 @@ void DiagGmmEmission::init_segmentation(const std::vector<Sequence>& data, const
     if (pts.cols() >= n_components_) {
       const KMeans km = KMeans::fit(pts, n_components_, static_cast<std::uint64_t>(j) + 1);
       centres = km.centres();
-      for (Eigen::Index p = 0; p < pts.cols(); ++p) assign[static_cast<std::size_t>(p)] = km.nearest(pts.col(p));
+      for (Eigen::Index p = 0; p < pts.cols(); ++p)
+        assign[static_cast<std::size_t>(p)] = km.nearest(pts.col(p));
     }
     for (int m = 0; m < n_components_; ++m) {
       Eigen::VectorXd sum = Eigen::VectorXd::Zero(dims_), sum2 = Eigen::VectorXd::Zero(dims_);
@@ -273,7 +290,8 @@ void DiagGmmEmission::log_likelihoods(const Sequence& s, Eigen::MatrixXd& out) c
   Eigen::VectorXd comp(n_components_);
   for (Eigen::Index t = 0; t < T; ++t) {
     for (int j = 0; j < n_states_; ++j) {
-      for (int m = 0; m < n_components_; ++m) comp(m) = component_log_density(index(j, m), s.col(t));
+      for (int m = 0; m < n_components_; ++m)
+        comp(m) = component_log_density(index(j, m), s.col(t));
       out(t, j) = n_components_ == 1 ? comp(0) : log_sum_exp(comp);
     }
   }
@@ -281,7 +299,8 @@ void DiagGmmEmission::log_likelihoods(const Sequence& s, Eigen::MatrixXd& out) c
 
 DiagGmmEmission::Accumulator DiagGmmEmission::make_accumulator() const {
   const int c = n_states_ * n_components_;
-  return {Eigen::VectorXd::Zero(c), Eigen::MatrixXd::Zero(dims_, c), Eigen::MatrixXd::Zero(dims_, c)};
+  return {Eigen::VectorXd::Zero(c), Eigen::MatrixXd::Zero(dims_, c),
+          Eigen::MatrixXd::Zero(dims_, c)};
 }
 
 void DiagGmmEmission::accumulate(Accumulator& acc, int state, const Sequence& s,
@@ -291,7 +310,8 @@ void DiagGmmEmission::accumulate(Accumulator& acc, int state, const Sequence& s,
   for (Eigen::Index t = 0; t < s.cols(); ++t) {
     const double g = gamma(t);
     if (g <= 0) continue;
-    for (int m = 0; m < n_components_; ++m) comp(m) = component_log_density(index(state, m), s.col(t));
+    for (int m = 0; m < n_components_; ++m)
+      comp(m) = component_log_density(index(state, m), s.col(t));
     const double total = log_sum_exp(comp);
     if (total == kLogZero) continue;
     for (int m = 0; m < n_components_; ++m) {

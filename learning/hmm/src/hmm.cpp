@@ -11,7 +11,9 @@ namespace {
 
 constexpr double kSumTolerance = 1e-6;
 
-std::string at(const char* name, int i) { return std::string(name) + "[" + std::to_string(i) + "]"; }
+std::string at(const char* name, int i) {
+  return std::string(name) + "[" + std::to_string(i) + "]";
+}
 std::string at(const char* name, int i, int j) {
   return std::string(name) + "[" + std::to_string(i) + "][" + std::to_string(j) + "]";
 }
@@ -26,7 +28,8 @@ double safe_log(double p) { return p > 0 ? std::log(p) : kLogZero; }
 
 // The best path from Viterbi scores `delta` (T x N), back-pointers `psi` and
 // the log exit probabilities; empty when no state can end the sequence.
-ViterbiPath backtrack(const Eigen::MatrixXd& delta, const Eigen::MatrixXi& psi, const Eigen::VectorXd& log_exit) {
+ViterbiPath backtrack(const Eigen::MatrixXd& delta, const Eigen::MatrixXi& psi,
+                      const Eigen::VectorXd& log_exit) {
   const Eigen::Index T = delta.rows();
   ViterbiPath path;
   int last = -1;
@@ -57,9 +60,11 @@ double log_sum_exp(const Eigen::Ref<const Eigen::VectorXd>& v) {
 
 void Transitions::validate() const {
   const int n = size();
-  if (n < 1) throw api::InputError("transitions.initial", "size 0", "an HMM needs at least one state");
+  if (n < 1)
+    throw api::InputError("transitions.initial", "size 0", "an HMM needs at least one state");
   if (a.rows() != n || a.cols() != n) {
-    throw api::InputError("transitions.a", std::to_string(a.rows()) + "x" + std::to_string(a.cols()),
+    throw api::InputError("transitions.a",
+                          std::to_string(a.rows()) + "x" + std::to_string(a.cols()),
                           "must be " + std::to_string(n) + "x" + std::to_string(n));
   }
   if (exit.size() != n) {
@@ -75,7 +80,8 @@ void Transitions::validate() const {
     check_prob(exit(i), at("transitions.exit", i));
     const double row = a.row(i).sum() + exit(i);
     if (std::abs(row - 1) > kSumTolerance) {
-      throw api::InputError(at("transitions.a", i), std::to_string(row), "row plus exit must sum to 1");
+      throw api::InputError(at("transitions.a", i), std::to_string(row),
+                            "row plus exit must sum to 1");
     }
   }
 }
@@ -141,7 +147,8 @@ TransitionGraph::TransitionGraph(const Transitions& t) : n_(t.size()) {
 }
 
 void check_log_likelihoods(const TransitionGraph& graph, const Eigen::MatrixXd& log_b) {
-  if (log_b.rows() == 0) throw api::InputError("observations", "empty", "a sequence needs at least one frame");
+  if (log_b.rows() == 0)
+    throw api::InputError("observations", "empty", "a sequence needs at least one frame");
   if (log_b.cols() != graph.size()) {
     throw api::InputError("log_b", std::to_string(log_b.cols()) + " columns",
                           "must have one column per state (" + std::to_string(graph.size()) + ")");
@@ -150,8 +157,8 @@ void check_log_likelihoods(const TransitionGraph& graph, const Eigen::MatrixXd& 
     for (Eigen::Index j = 0; j < log_b.cols(); ++j) {
       const double v = log_b(t, j);
       if (std::isnan(v) || v == std::numeric_limits<double>::infinity()) {
-        throw api::InputError(at("log_b", static_cast<int>(t), static_cast<int>(j)), std::to_string(v),
-                              "a log-likelihood is finite or -inf");
+        throw api::InputError(at("log_b", static_cast<int>(t), static_cast<int>(j)),
+                              std::to_string(v), "a log-likelihood is finite or -inf");
       }
     }
   }
@@ -194,7 +201,9 @@ double forward_scaled(const TransitionGraph& g, Workspace& ws) {
       if (t == 0) {
         s = g.initial()(j);
       } else {
-        for (int k = g.begin(j); k < g.begin(j + 1); ++k) s += ws.alpha(t - 1, from[static_cast<std::size_t>(k)]) * prob[static_cast<std::size_t>(k)];
+        for (int k = g.begin(j); k < g.begin(j + 1); ++k)
+          s += ws.alpha(t - 1, from[static_cast<std::size_t>(k)]) *
+               prob[static_cast<std::size_t>(k)];
       }
       const double v = s * ws.b(t, j);
       ws.alpha(t, j) = v;
@@ -259,7 +268,8 @@ double forward_backward(const TransitionGraph& graph, const Eigen::MatrixXd& log
     if (z > 0) {
       for (int j = 0; j < n; ++j) {
         for (int k = graph.begin(j); k < graph.begin(j + 1); ++k) {
-          out.xi_sum(from[static_cast<std::size_t>(k)], j) += ws.edge[static_cast<std::size_t>(k)] / z;
+          out.xi_sum(from[static_cast<std::size_t>(k)], j) +=
+              ws.edge[static_cast<std::size_t>(k)] / z;
         }
       }
     }

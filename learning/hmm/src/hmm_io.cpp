@@ -19,23 +19,28 @@ json mat(const Eigen::MatrixXd& m) {
 }
 
 Eigen::VectorXd read_vec(const json& j, const std::string& field) {
-  if (!j.is_array()) throw ModelFormatError(field, j.dump().substr(0, 40), "expected an array of numbers");
+  if (!j.is_array())
+    throw ModelFormatError(field, j.dump().substr(0, 40), "expected an array of numbers");
   Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
   for (std::size_t i = 0; i < j.size(); ++i) {
-    if (!j[i].is_number()) throw ModelFormatError(field + "[" + std::to_string(i) + "]", j[i].dump(), "expected a number");
+    if (!j[i].is_number())
+      throw ModelFormatError(field + "[" + std::to_string(i) + "]", j[i].dump(),
+                             "expected a number");
     v(static_cast<Eigen::Index>(i)) = j[i].get<double>();
   }
   return v;
 }
 
 Eigen::MatrixXd read_mat(const json& j, const std::string& field) {
-  if (!j.is_array() || j.empty()) throw ModelFormatError(field, j.dump().substr(0, 40), "expected an array of rows");
+  if (!j.is_array() || j.empty())
+    throw ModelFormatError(field, j.dump().substr(0, 40), "expected an array of rows");
   const Eigen::VectorXd first = read_vec(j[0], field + "[0]");
   Eigen::MatrixXd m(static_cast<Eigen::Index>(j.size()), first.size());
   for (std::size_t i = 0; i < j.size(); ++i) {
     const Eigen::VectorXd row = read_vec(j[i], field + "[" + std::to_string(i) + "]");
     if (row.size() != first.size()) {
-      throw ModelFormatError(field + "[" + std::to_string(i) + "]", std::to_string(row.size()) + " entries",
+      throw ModelFormatError(field + "[" + std::to_string(i) + "]",
+                             std::to_string(row.size()) + " entries",
                              "all rows must have " + std::to_string(first.size()));
     }
     m.row(static_cast<Eigen::Index>(i)) = row.transpose();
@@ -44,7 +49,8 @@ Eigen::MatrixXd read_mat(const json& j, const std::string& field) {
 }
 
 const json& member(const json& j, const char* key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key)) throw ModelFormatError(where + "." + key, "missing", "required");
+  if (!j.is_object() || !j.contains(key))
+    throw ModelFormatError(where + "." + key, "missing", "required");
   return j.at(key);
 }
 
@@ -73,11 +79,14 @@ json emission_json(const DiagGmmEmission& e) {
     json comps = json::array();
     const Eigen::VectorXd w = e.weights(j);
     for (int m = 0; m < e.components(); ++m) {
-      comps.push_back({{"weight", w(m)}, {"mean", vec(e.mean(j, m))}, {"variance", vec(e.variance(j, m))}});
+      comps.push_back(
+          {{"weight", w(m)}, {"mean", vec(e.mean(j, m))}, {"variance", vec(e.variance(j, m))}});
     }
     states.push_back(comps);
   }
-  return {{"dims", e.dims()}, {"components", e.components()}, {"variance_floor", vec(e.variance_floor())},
+  return {{"dims", e.dims()},
+          {"components", e.components()},
+          {"variance_floor", vec(e.variance_floor())},
           {"states", states}};
 }
 
@@ -103,12 +112,14 @@ DiagGmmEmission read_emission(const json& j, const std::string& where, const Dia
     for (std::size_t s = 0; s < states.size(); ++s) {
       const std::string sw = where + ".states[" + std::to_string(s) + "]";
       if (!states[s].is_array() || states[s].size() != comps.get<std::size_t>()) {
-        throw ModelFormatError(sw, states[s].dump().substr(0, 40), "expected one entry per component");
+        throw ModelFormatError(sw, states[s].dump().substr(0, 40),
+                               "expected one entry per component");
       }
       for (std::size_t m = 0; m < states[s].size(); ++m) {
         const std::string cw = sw + "[" + std::to_string(m) + "]";
         const json& c = states[s][m];
-        e.set_component(static_cast<int>(s), static_cast<int>(m), member(c, "weight", cw).get<double>(),
+        e.set_component(static_cast<int>(s), static_cast<int>(m),
+                        member(c, "weight", cw).get<double>(),
                         read_vec(member(c, "mean", cw), cw + ".mean"),
                         read_vec(member(c, "variance", cw), cw + ".variance"));
       }
@@ -125,8 +136,8 @@ DiagGmmEmission read_emission(const json& j, const std::string& where, const Dia
 }
 
 template <class E>
-void save(const std::filesystem::path& path, const std::vector<NamedHmm<E>>& models, const char* kind,
-          const json& extra = json::object()) {
+void save(const std::filesystem::path& path, const std::vector<NamedHmm<E>>& models,
+          const char* kind, const json& extra = json::object()) {
   json out = extra;
   out["format"] = "pbd.hmm";
   out["version"] = kHmmFormatVersion;
@@ -149,13 +160,15 @@ void save(const std::filesystem::path& path, const std::vector<NamedHmm<E>>& mod
 }
 
 template <class E>
-std::vector<NamedHmm<E>> load(const std::filesystem::path& path, const char* kind, json* extra = nullptr) {
+std::vector<NamedHmm<E>> load(const std::filesystem::path& path, const char* kind,
+                              json* extra = nullptr) {
   std::ifstream f(path);
   if (!f) throw ModelFormatError("path", path.string(), "cannot open the model file");
   const json j = json::parse(f, nullptr, false);
   if (j.is_discarded()) throw ModelFormatError("path", path.string(), "not valid JSON");
   if (!j.is_object() || j.value("format", "") != "pbd.hmm") {
-    throw ModelFormatError("format", j.is_object() ? j.value("format", "(missing)") : "(not an object)",
+    throw ModelFormatError("format",
+                           j.is_object() ? j.value("format", "(missing)") : "(not an object)",
                            "expected \"pbd.hmm\"");
   }
   const json& version = member(j, "version", "file");
@@ -164,17 +177,21 @@ std::vector<NamedHmm<E>> load(const std::filesystem::path& path, const char* kin
                            "this build reads version " + std::to_string(kHmmFormatVersion));
   }
   if (j.value("emission", "") != kind) {
-    throw ModelFormatError("emission", j.value("emission", "(missing)"), std::string("expected \"") + kind + "\"");
+    throw ModelFormatError("emission", j.value("emission", "(missing)"),
+                           std::string("expected \"") + kind + "\"");
   }
   const json& list = member(j, "models", "file");
-  if (!list.is_array()) throw ModelFormatError("models", list.dump().substr(0, 40), "expected an array");
+  if (!list.is_array())
+    throw ModelFormatError("models", list.dump().substr(0, 40), "expected an array");
   std::vector<NamedHmm<E>> out;
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string where = "models[" + std::to_string(i) + "]";
     const json& name = member(list[i], "name", where);
-    if (!name.is_string()) throw ModelFormatError(where + ".name", name.dump(), "expected a string");
+    if (!name.is_string())
+      throw ModelFormatError(where + ".name", name.dump(), "expected a string");
     Transitions t = read_transitions(list[i], where);
-    E e = read_emission(member(list[i], "emission", where), where + ".emission", static_cast<const E*>(nullptr));
+    E e = read_emission(member(list[i], "emission", where), where + ".emission",
+                        static_cast<const E*>(nullptr));
     if (e.states() != t.size()) {
       throw ModelFormatError(where + ".emission", std::to_string(e.states()) + " states",
                              "must match the " + std::to_string(t.size()) + " of the transitions");
@@ -192,26 +209,30 @@ std::vector<NamedHmm<E>> load(const std::filesystem::path& path, const char* kin
 
 }  // namespace
 
-void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiscreteEmission>>& models) {
+void save_models(const std::filesystem::path& path,
+                 const std::vector<NamedHmm<DiscreteEmission>>& models) {
   save(path, models, "discrete");
 }
-void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models) {
+void save_models(const std::filesystem::path& path,
+                 const std::vector<NamedHmm<DiagGmmEmission>>& models) {
   save(path, models, "diag_gmm");
 }
-std::vector<NamedHmm<DiscreteEmission>> load_discrete_models(const std::filesystem::path& path, json* extra) {
+std::vector<NamedHmm<DiscreteEmission>> load_discrete_models(const std::filesystem::path& path,
+                                                             json* extra) {
   return load<DiscreteEmission>(path, "discrete", extra);
 }
-void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models,
-                 const json& extra) {
+void save_models(const std::filesystem::path& path,
+                 const std::vector<NamedHmm<DiagGmmEmission>>& models, const json& extra) {
   if (!extra.is_object()) throw std::invalid_argument("save_models: extra must be a JSON object");
   save(path, models, "diag_gmm", extra);
 }
-void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiscreteEmission>>& models,
-                 const json& extra) {
+void save_models(const std::filesystem::path& path,
+                 const std::vector<NamedHmm<DiscreteEmission>>& models, const json& extra) {
   if (!extra.is_object()) throw std::invalid_argument("save_models: extra must be a JSON object");
   save(path, models, "discrete", extra);
 }
-std::vector<NamedHmm<DiagGmmEmission>> load_gmm_models(const std::filesystem::path& path, json* extra) {
+std::vector<NamedHmm<DiagGmmEmission>> load_gmm_models(const std::filesystem::path& path,
+                                                       json* extra) {
   return load<DiagGmmEmission>(path, "diag_gmm", extra);
 }
 

@@ -10,7 +10,8 @@ namespace pbd::learning {
 
 KMeans::KMeans(Eigen::MatrixXd centres) : centres_(std::move(centres)) {
   if (centres_.cols() < 1 || centres_.rows() < 1 || !centres_.allFinite()) {
-    throw api::InputError("centres", std::to_string(centres_.rows()) + "x" + std::to_string(centres_.cols()),
+    throw api::InputError("centres",
+                          std::to_string(centres_.rows()) + "x" + std::to_string(centres_.cols()),
                           "need at least one finite centre");
   }
 }
@@ -18,7 +19,9 @@ KMeans::KMeans(Eigen::MatrixXd centres) : centres_(std::move(centres)) {
 KMeans KMeans::fit(const Eigen::MatrixXd& points, int k, std::uint64_t seed, int max_iterations) {
   const Eigen::Index n = points.cols();
   if (k < 1) throw api::InputError("k", std::to_string(k), "at least 1");
-  if (n < k) throw api::InputError("points", std::to_string(n), "need at least k = " + std::to_string(k) + " points");
+  if (n < k)
+    throw api::InputError("points", std::to_string(n),
+                          "need at least k = " + std::to_string(k) + " points");
   if (!points.allFinite()) throw api::InputError("points", "non-finite", "all values finite");
   std::mt19937_64 rng(seed);
   Eigen::MatrixXd c(points.rows(), k);
@@ -51,7 +54,8 @@ KMeans KMeans::fit(const Eigen::MatrixXd& points, int k, std::uint64_t seed, int
       count(assign[static_cast<std::size_t>(p)]) += 1;
     }
     for (int j = 0; j < k; ++j) {
-      if (count(j) > 0) km.centres_.col(j) = sum.col(j) / count(j);  // an empty cluster keeps its centre
+      if (count(j) > 0)
+        km.centres_.col(j) = sum.col(j) / count(j);  // an empty cluster keeps its centre
     }
   }
   return km;

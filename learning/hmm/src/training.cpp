@@ -8,7 +8,8 @@
 namespace pbd::learning {
 
 Composite concatenate(const std::vector<const Transitions*>& parts, const std::vector<int>& ids) {
-  if (parts.empty()) throw api::InputError("models", "empty", "an utterance needs at least one model label");
+  if (parts.empty())
+    throw api::InputError("models", "empty", "an utterance needs at least one model label");
   int n = 0;
   for (const auto* p : parts) n += p->size();
   Composite c;
@@ -43,9 +44,9 @@ namespace {
 template <class E>
 struct Stats {
   typename E::Accumulator emission;
-  Eigen::MatrixXd a;       // N x N expected transitions
-  Eigen::VectorXd exit;    // N expected exits
-  Eigen::VectorXd entry;   // N expected entries
+  Eigen::MatrixXd a;      // N x N expected transitions
+  Eigen::VectorXd exit;   // N expected exits
+  Eigen::VectorXd entry;  // N expected entries
 };
 
 template <class E>
@@ -53,9 +54,10 @@ void check_models(const std::vector<Hmm<E>>& models) {
   for (std::size_t m = 0; m < models.size(); ++m) {
     models[m].transitions.validate();
     if (models[m].emission.states() != models[m].transitions.size()) {
-      throw api::InputError("models[" + std::to_string(m) + "].emission",
-                            std::to_string(models[m].emission.states()) + " states",
-                            "must match the transitions' " + std::to_string(models[m].transitions.size()));
+      throw api::InputError(
+          "models[" + std::to_string(m) + "].emission",
+          std::to_string(models[m].emission.states()) + " states",
+          "must match the transitions' " + std::to_string(models[m].transitions.size()));
     }
   }
 }
@@ -68,8 +70,8 @@ double e_step(const std::vector<Hmm<E>>& models, const std::vector<LabeledSequen
   stats.clear();
   for (const auto& m : models) {
     const int n = m.transitions.size();
-    stats.push_back({m.emission.make_accumulator(), Eigen::MatrixXd::Zero(n, n), Eigen::VectorXd::Zero(n),
-                     Eigen::VectorXd::Zero(n)});
+    stats.push_back({m.emission.make_accumulator(), Eigen::MatrixXd::Zero(n, n),
+                     Eigen::VectorXd::Zero(n), Eigen::VectorXd::Zero(n)});
   }
   skipped = 0;
   double total = 0;
@@ -92,13 +94,15 @@ double e_step(const std::vector<Hmm<E>>& models, const std::vector<LabeledSequen
     per_model.clear();
     for (int id : utt.models) {
       if (per_model.count(id) == 0) {
-        models[static_cast<std::size_t>(id)].emission.log_likelihoods(*utt.observations, per_model[id]);
+        models[static_cast<std::size_t>(id)].emission.log_likelihoods(*utt.observations,
+                                                                      per_model[id]);
       }
     }
     const auto T = static_cast<Eigen::Index>(E::length(*utt.observations));
     log_b.resize(T, graph.size());
     for (int c = 0; c < graph.size(); ++c) {
-      log_b.col(c) = per_model[comp.model[static_cast<std::size_t>(c)]].col(comp.state[static_cast<std::size_t>(c)]);
+      log_b.col(c) = per_model[comp.model[static_cast<std::size_t>(c)]].col(
+          comp.state[static_cast<std::size_t>(c)]);
     }
     const double ll = forward_backward(graph, log_b, ws, post);
     if (ll == kLogZero) {
@@ -115,7 +119,8 @@ double e_step(const std::vector<Hmm<E>>& models, const std::vector<LabeledSequen
         if (x <= 0) continue;
         const auto mj = static_cast<std::size_t>(comp.model[static_cast<std::size_t>(j)]);
         const int lj = comp.state[static_cast<std::size_t>(j)];
-        if (comp.segment[static_cast<std::size_t>(i)] == comp.segment[static_cast<std::size_t>(j)]) {
+        if (comp.segment[static_cast<std::size_t>(i)] ==
+            comp.segment[static_cast<std::size_t>(j)]) {
           stats[mi].a(li, lj) += x;
         } else {
           stats[mi].exit(li) += x;
@@ -131,7 +136,8 @@ double e_step(const std::vector<Hmm<E>>& models, const std::vector<LabeledSequen
 }
 
 template <class E>
-void m_step(std::vector<Hmm<E>>& models, const std::vector<Stats<E>>& stats, bool update_transitions) {
+void m_step(std::vector<Hmm<E>>& models, const std::vector<Stats<E>>& stats,
+            bool update_transitions) {
   for (std::size_t m = 0; m < models.size(); ++m) {
     const Stats<E>& s = stats[m];
     Transitions& t = models[m].transitions;
@@ -152,7 +158,8 @@ void m_step(std::vector<Hmm<E>>& models, const std::vector<Stats<E>>& stats, boo
 }  // namespace
 
 template <class E>
-TrainingReport train_embedded(std::vector<Hmm<E>>& models, const std::vector<LabeledSequence<E>>& data,
+TrainingReport train_embedded(std::vector<Hmm<E>>& models,
+                              const std::vector<LabeledSequence<E>>& data,
                               const TrainingOptions& options) {
   check_models(models);
   if (data.empty()) throw api::InputError("data", "empty", "training needs at least one utterance");
@@ -205,9 +212,11 @@ template TrainingReport train_embedded(std::vector<Hmm<DiscreteEmission>>&,
 template TrainingReport train_embedded(std::vector<Hmm<DiagGmmEmission>>&,
                                        const std::vector<LabeledSequence<DiagGmmEmission>>&,
                                        const TrainingOptions&);
-template TrainingReport baum_welch(Hmm<DiscreteEmission>&, const std::vector<DiscreteEmission::Sequence>&,
+template TrainingReport baum_welch(Hmm<DiscreteEmission>&,
+                                   const std::vector<DiscreteEmission::Sequence>&,
                                    const TrainingOptions&);
-template TrainingReport baum_welch(Hmm<DiagGmmEmission>&, const std::vector<DiagGmmEmission::Sequence>&,
+template TrainingReport baum_welch(Hmm<DiagGmmEmission>&,
+                                   const std::vector<DiagGmmEmission::Sequence>&,
                                    const TrainingOptions&);
 template double log_likelihood(const Hmm<DiscreteEmission>&, const DiscreteEmission::Sequence&);
 template double log_likelihood(const Hmm<DiagGmmEmission>&, const DiagGmmEmission::Sequence&);

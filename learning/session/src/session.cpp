@@ -35,7 +35,8 @@ class AnsweredAnalysis final : public DetailedAnalysis {
 
 }  // namespace
 
-SessionLearner::SessionLearner(const GestureNetwork& network, SessionOptions options, const GraspRecognizer* grasps)
+SessionLearner::SessionLearner(const GestureNetwork& network, SessionOptions options,
+                               const GraspRecognizer* grasps)
     : network_(network),
       options_(options),
       features_{GloveFeatureExtractor(api::Hand::kLeft), GloveFeatureExtractor(api::Hand::kRight)},
@@ -54,7 +55,8 @@ void SessionLearner::push_tracker(api::Hand hand, const api::TrackerSample& samp
   const auto h = static_cast<std::size_t>(hand);
   ++tracker_taken_[h];
   auto& stream = tracker_[h];
-  bool finite = std::isfinite(sample.stamp_s) && sample.reference_position.allFinite() && sample.reference_euler.allFinite();
+  bool finite = std::isfinite(sample.stamp_s) && sample.reference_position.allFinite() &&
+                sample.reference_euler.allFinite();
   for (const auto& tip : sample.tips) finite = finite && tip.allFinite();
   if (!finite || (!stream.empty() && !(sample.stamp_s > stream.back().stamp_s))) {
     ++tracker_rejected_[h];
@@ -105,8 +107,8 @@ GraspOutcome SessionLearner::recognise(std::size_t gesture) {
     }
     if (open.empty()) {
       out.note = "no open-hand calibration: the " + std::string(api::to_string(g.hand)) +
-                 " hand's first gesture starts within " + std::to_string(options_.rough.grasp_lead_s) +
-                 " s of its tracker stream";
+                 " hand's first gesture starts within " +
+                 std::to_string(options_.rough.grasp_lead_s) + " s of its tracker stream";
       return out;
     }
     hand_size_m_[h] = open_hand_size(open);
@@ -116,7 +118,8 @@ GraspOutcome SessionLearner::recognise(std::size_t gesture) {
   // the grasp in it.
   double from = -std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < gesture; ++k) {
-    if (gestures_[k].hand == g.hand && gestures_[k].end_s <= g.start_s) from = std::max(from, gestures_[k].end_s);
+    if (gestures_[k].hand == g.hand && gestures_[k].end_s <= g.start_s)
+      from = std::max(from, gestures_[k].end_s);
   }
   std::vector<api::TrackerSample> history;
   for (const auto& s : stream) {
@@ -132,7 +135,8 @@ GraspOutcome SessionLearner::recognise(std::size_t gesture) {
   return out;
 }
 
-void SessionLearner::push(api::Hand hand, const api::GloveSample& sample, std::vector<AttentionRequest>& out) {
+void SessionLearner::push(api::Hand hand, const api::GloveSample& sample,
+                          std::vector<AttentionRequest>& out) {
   if (finished_) throw std::logic_error("SessionLearner::push after finish");
   const auto h = static_cast<std::size_t>(hand);
   ++taken_[h];
@@ -168,8 +172,9 @@ void SessionLearner::take_new_gestures(std::size_t from, std::vector<AttentionRe
 
 void SessionLearner::set_object(int index, std::optional<api::ObjectModel> object) {
   if (index < 0 || index >= static_cast<int>(requests_.size())) {
-    throw api::InputError("index", std::to_string(index),
-                          "no such attention point (" + std::to_string(requests_.size()) + " requested)");
+    throw api::InputError(
+        "index", std::to_string(index),
+        "no such attention point (" + std::to_string(requests_.size()) + " requested)");
   }
   answers_[index] = std::move(object);
 }
@@ -213,7 +218,8 @@ SessionCounts SessionLearner::counts() const {
   }
   c.tracker_samples = tracker_taken_;
   c.tracker_rejected = tracker_rejected_;
-  for (const auto& o : grasp_outcomes_) (o.result ? c.grasps_recognised : c.grasps_unrecognised) += 1;
+  for (const auto& o : grasp_outcomes_)
+    (o.result ? c.grasps_recognised : c.grasps_unrecognised) += 1;
   c.gestures = gestures_.size();
   c.attention_points = requests_.size();
   c.answered = answers_.size();

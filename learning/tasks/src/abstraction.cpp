@@ -12,15 +12,18 @@ using api::RelationKind;
 using api::StepKind;
 using api::TaskStep;
 
-api::RelationKind classify_placement(const Eigen::Vector3d& placement, const Eigen::Vector3d& reference,
-                                     const Eigen::Vector3d& reference_dimensions, const AbstractionOptions& o) {
+api::RelationKind classify_placement(const Eigen::Vector3d& placement,
+                                     const Eigen::Vector3d& reference,
+                                     const Eigen::Vector3d& reference_dimensions,
+                                     const AbstractionOptions& o) {
   const Eigen::Vector3d d = placement - reference;
   const double half_x = std::max(o.footprint_m, 0.5 * reference_dimensions.x());
   const double half_y = std::max(o.footprint_m, 0.5 * reference_dimensions.y());
   if (std::abs(d.x()) <= half_x && std::abs(d.y()) <= half_y) {
     return d.z() >= o.stack_height_m ? RelationKind::kOn : RelationKind::kInto;
   }
-  if (std::abs(d.y()) >= std::abs(d.x())) return d.y() > 0 ? RelationKind::kBehind : RelationKind::kInFrontOf;
+  if (std::abs(d.y()) >= std::abs(d.x()))
+    return d.y() > 0 ? RelationKind::kBehind : RelationKind::kInFrontOf;
   return d.x() > 0 ? RelationKind::kRightOf : RelationKind::kLeftOf;
 }
 
@@ -86,8 +89,9 @@ void abstract_task(api::TaskModel& model, const AbstractionOptions& options) {
     }
   }
   // Steps in the order their objects were taken.
-  std::stable_sort(built.begin(), built.end(),
-                   [](const Built& x, const Built& y) { return x.step.actions.front() < y.step.actions.front(); });
+  std::stable_sort(built.begin(), built.end(), [](const Built& x, const Built& y) {
+    return x.step.actions.front() < y.step.actions.front();
+  });
   // The reference: the first object moved (Table I's "to center").
   const Built* ref = nullptr;
   for (const auto& b : built) {
@@ -104,7 +108,8 @@ void abstract_task(api::TaskModel& model, const AbstractionOptions& options) {
   for (auto& b : built) {
     auto& r = b.step.relation;
     if (b.step.kind == StepKind::kMove) {
-      if (ref == nullptr || &b == ref || b.step.object.empty() || b.step.object == ref->step.object) {
+      if (ref == nullptr || &b == ref || b.step.object.empty() ||
+          b.step.object == ref->step.object) {
         r.kind = RelationKind::kCentre;
         r.reference.reset();
         r.offset_m = Eigen::Vector3d(b.placement.x(), b.placement.y(), 0);
@@ -114,12 +119,15 @@ void abstract_task(api::TaskModel& model, const AbstractionOptions& options) {
         r.offset_m = b.placement - ref->placement;
       }
     } else if (b.step.kind == StepKind::kPour) {
-      if (!r.reference && ref != nullptr && ref->step.object != b.step.object) r.reference = ref->step.object;
+      if (!r.reference && ref != nullptr && ref->step.object != b.step.object)
+        r.reference = ref->step.object;
       const Built* target = nullptr;
       for (const auto& c : built) {
-        if (r.reference && c.step.kind == StepKind::kMove && c.step.object == *r.reference) target = &c;
+        if (r.reference && c.step.kind == StepKind::kMove && c.step.object == *r.reference)
+          target = &c;
       }
-      r.offset_m = target != nullptr ? Eigen::Vector3d(b.placement - target->placement) : Eigen::Vector3d::Zero();
+      r.offset_m = target != nullptr ? Eigen::Vector3d(b.placement - target->placement)
+                                     : Eigen::Vector3d::Zero();
       if (!r.reference) r.kind = RelationKind::kCentre;
     }
     r.distance_m = r.offset_m.head<2>().norm();
@@ -137,13 +145,20 @@ std::string label_of(const api::TaskModel& m, const std::string& id) {
 
 std::string relation_words(RelationKind k) {
   switch (k) {
-    case RelationKind::kCentre: return "to the centre";
-    case RelationKind::kBehind: return "behind";
-    case RelationKind::kInFrontOf: return "in front of";
-    case RelationKind::kLeftOf: return "to the left of";
-    case RelationKind::kRightOf: return "to the right of";
-    case RelationKind::kOn: return "on";
-    case RelationKind::kInto: return "into";
+    case RelationKind::kCentre:
+      return "to the centre";
+    case RelationKind::kBehind:
+      return "behind";
+    case RelationKind::kInFrontOf:
+      return "in front of";
+    case RelationKind::kLeftOf:
+      return "to the left of";
+    case RelationKind::kRightOf:
+      return "to the right of";
+    case RelationKind::kOn:
+      return "on";
+    case RelationKind::kInto:
+      return "into";
   }
   return "";
 }
@@ -163,11 +178,13 @@ std::string describe(const TaskStep& step, const api::TaskModel& model) {
     case StepKind::kMove: {
       std::string s = "Move " + object + (grasp.empty() ? "" : " with " + grasp);
       if (r.kind == RelationKind::kCentre) return s + " " + relation_words(r.kind);
-      return s + ", " + relation_words(r.kind) + " " + (r.reference ? label_of(model, *r.reference) : "object");
+      return s + ", " + relation_words(r.kind) + " " +
+             (r.reference ? label_of(model, *r.reference) : "object");
     }
     case StepKind::kPour:
       return "Pour " + object + (r.reference ? " into " + label_of(model, *r.reference) : "");
-    case StepKind::kHandOver: return "Hand over " + object;
+    case StepKind::kHandOver:
+      return "Hand over " + object;
   }
   return "";
 }

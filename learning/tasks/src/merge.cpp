@@ -19,7 +19,9 @@ namespace {
 
 constexpr double kNoMatch = -std::numeric_limits<double>::infinity();
 
-double first_start(const TaskModel& m) { return m.actions.empty() ? 0.0 : m.actions.front().time_stamp.value.start_s; }
+double first_start(const TaskModel& m) {
+  return m.actions.empty() ? 0.0 : m.actions.front().time_stamp.value.start_s;
+}
 
 std::string label(const TaskModel& m, const HandAction& a) {
   if (!a.object_model.value) return "";
@@ -28,13 +30,14 @@ std::string label(const TaskModel& m, const HandAction& a) {
 }
 
 // Similarity of two actions in (0, 2]; kNoMatch for different symbols.
-double similarity(const TaskModel& ma, const HandAction& a, const TaskModel& mb, const HandAction& b,
-                  const MergeOptions& o) {
+double similarity(const TaskModel& ma, const HandAction& a, const TaskModel& mb,
+                  const HandAction& b, const MergeOptions& o) {
   if (a.action_symbol.value != b.action_symbol.value) return kNoMatch;
   double s = 2.0;
   if (a.hand.value != b.hand.value) s -= 0.5;
   if (label(ma, a) != label(mb, b)) s -= 0.5;
-  const double dt = (a.time_stamp.value.start_s - first_start(ma)) - (b.time_stamp.value.start_s - first_start(mb));
+  const double dt = (a.time_stamp.value.start_s - first_start(ma)) -
+                    (b.time_stamp.value.start_s - first_start(mb));
   s -= 0.5 * std::min(1.0, std::abs(dt) / o.time_scale_s);
   s -= 0.5 * std::min(1.0, (a.position.value - b.position.value).norm() / o.position_scale_m);
   return s;
@@ -42,7 +45,8 @@ double similarity(const TaskModel& ma, const HandAction& a, const TaskModel& mb,
 
 // Needleman-Wunsch with zero gap cost: for each action of `a`, the index
 // of its partner in `b` or -1; and the total score.
-std::pair<std::vector<int>, double> align(const TaskModel& a, const TaskModel& b, const MergeOptions& o) {
+std::pair<std::vector<int>, double> align(const TaskModel& a, const TaskModel& b,
+                                          const MergeOptions& o) {
   const std::size_t n = a.actions.size(), m = b.actions.size();
   std::vector<std::vector<double>> score(n + 1, std::vector<double>(m + 1, 0.0));
   for (std::size_t i = 1; i <= n; ++i) {
@@ -93,12 +97,15 @@ struct Candidate {
 
 }  // namespace
 
-TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::string& id, const MergeOptions& o,
-                               MergeReport* report) {
+TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::string& id,
+                               const MergeOptions& o, MergeReport* report) {
   const int n = static_cast<int>(demos.size());
-  if (n < 2) throw api::InputError("demonstrations", std::to_string(n), "need at least two demonstrations to merge");
+  if (n < 2)
+    throw api::InputError("demonstrations", std::to_string(n),
+                          "need at least two demonstrations to merge");
   if (o.min_support < 1 || o.min_support > n) {
-    throw api::InputError("min_support", std::to_string(o.min_support), "expected 1.." + std::to_string(n));
+    throw api::InputError("min_support", std::to_string(o.min_support),
+                          "expected 1.." + std::to_string(n));
   }
   // The medoid: the demonstration most similar to all others.
   int pivot = 0;
@@ -106,7 +113,9 @@ TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::s
   for (int p = 0; p < n; ++p) {
     double total = 0;
     for (int q = 0; q < n; ++q) {
-      if (q != p) total += align(demos[static_cast<std::size_t>(p)], demos[static_cast<std::size_t>(q)], o).second;
+      if (q != p)
+        total +=
+            align(demos[static_cast<std::size_t>(p)], demos[static_cast<std::size_t>(q)], o).second;
     }
     if (total > best) {
       best = total;
@@ -115,7 +124,8 @@ TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::s
   }
   const TaskModel& pm = demos[static_cast<std::size_t>(pivot)];
   std::vector<Candidate> cands(pm.actions.size());
-  for (std::size_t k = 0; k < pm.actions.size(); ++k) cands[k].members.emplace_back(pivot, static_cast<int>(k));
+  for (std::size_t k = 0; k < pm.actions.size(); ++k)
+    cands[k].members.emplace_back(pivot, static_cast<int>(k));
   // Actions of other demonstrations with no partner in the pivot, by the
   // pivot slot they fall in (the index of the next matched pivot action) and symbol.
   std::map<std::pair<int, int>, std::vector<std::pair<int, int>>> extras;
@@ -139,7 +149,8 @@ TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::s
           break;
         }
       }
-      extras[{slot, static_cast<int>(qm.actions[j].action_symbol.value)}].emplace_back(q, static_cast<int>(j));
+      extras[{slot, static_cast<int>(qm.actions[j].action_symbol.value)}].emplace_back(
+          q, static_cast<int>(j));
     }
   }
   for (const auto& [key, members] : extras) {
@@ -171,7 +182,8 @@ TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::s
     c.order = sum / static_cast<double>(c.members.size());
     kept.push_back(c);
   }
-  std::stable_sort(kept.begin(), kept.end(), [](const Candidate& a, const Candidate& b) { return a.order < b.order; });
+  std::stable_sort(kept.begin(), kept.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.order < b.order; });
 
   TaskModel out;
   out.id = id;
@@ -188,9 +200,11 @@ TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::s
 
   // Merged objects, one per label.
   std::map<std::string, std::string> object_for_label;
-  const auto object_id = [&](const std::string& lbl, const TaskModel& src, const std::string& src_id) {
+  const auto object_id = [&](const std::string& lbl, const TaskModel& src,
+                             const std::string& src_id) {
     if (lbl.empty()) return std::optional<std::string>();
-    if (const auto it = object_for_label.find(lbl); it != object_for_label.end()) return std::optional(it->second);
+    if (const auto it = object_for_label.find(lbl); it != object_for_label.end())
+      return std::optional(it->second);
     api::ObjectModel obj = *src.find_object(src_id);
     std::string oid = obj.id;
     for (int k = 0; out.find_object(oid) != nullptr; ++k) oid = obj.id + "-" + std::to_string(k);
@@ -203,7 +217,8 @@ TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::s
   for (const auto& c : kept) {
     const auto& [q0, j0] = c.members.front();
     const TaskModel& m0 = demos[static_cast<std::size_t>(q0)];
-    HandAction a = m0.actions[static_cast<std::size_t>(j0)];  // priorities and symbol from the first member
+    HandAction a =
+        m0.actions[static_cast<std::size_t>(j0)];  // priorities and symbol from the first member
     const double k = static_cast<double>(c.members.size());
     std::vector<api::ActionHand> hands;
     std::vector<std::string> labels, targets;
@@ -234,7 +249,9 @@ TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::s
     mean_p /= k;
     mean_t /= k;
     mean_d /= k;
-    const auto sd = [&](double sq, double mean) { return std::sqrt(std::max(0.0, sq / k - mean * mean)); };
+    const auto sd = [&](double sq, double mean) {
+      return std::sqrt(std::max(0.0, sq / k - mean * mean));
+    };
     a.hand.value = majority(hands, a.hand.value);
     a.time_stamp.value = {mean_t, mean_t + mean_d};
     a.position.value = mean_p;
@@ -261,16 +278,19 @@ TaskModel merge_demonstrations(const std::vector<TaskModel>& demos, const std::s
       }
     }
     a.robot_grasp.reset();
-    if (!robot.empty()) a.robot_grasp = static_cast<api::RobotGrasp>(majority(robot, robot.front()));
+    if (!robot.empty())
+      a.robot_grasp = static_cast<api::RobotGrasp>(majority(robot, robot.front()));
     a.human_grasp.reset();
-    if (!human.empty()) a.human_grasp = static_cast<api::HumanGrasp>(majority(human, human.front()));
+    if (!human.empty())
+      a.human_grasp = static_cast<api::HumanGrasp>(majority(human, human.front()));
     api::ActionSpread s;
     s.support = static_cast<int>(c.members.size());
     s.demonstrations = n;
     s.start_sd_s = sd(sq_t, mean_t);
     s.duration_sd_s = sd(sq_d, mean_d);
     for (int ax = 0; ax < 3; ++ax) s.position_sd_m(ax) = sd(sq_p(ax), mean_p(ax));
-    s.hand_agreement = static_cast<double>(std::count(hands.begin(), hands.end(), a.hand.value)) / k;
+    s.hand_agreement =
+        static_cast<double>(std::count(hands.begin(), hands.end(), a.hand.value)) / k;
     s.object_agreement =
         lbl.empty() ? 1.0 : static_cast<double>(std::count(labels.begin(), labels.end(), lbl)) / k;
     a.spread = s;

@@ -17,16 +17,17 @@ using api::Hand;
 using api::HandAction;
 
 bool takes_object(ActionSymbol s) noexcept {
-  return s == ActionSymbol::kPowerGrasp || s == ActionSymbol::kPrecisionGrasp || s == ActionSymbol::kPour ||
-         s == ActionSymbol::kHandOver;
+  return s == ActionSymbol::kPowerGrasp || s == ActionSymbol::kPrecisionGrasp ||
+         s == ActionSymbol::kPour || s == ActionSymbol::kHandOver;
 }
 
 Eigen::Vector3d hand_position_at(const std::vector<api::GloveSample>& samples, double t) {
   if (samples.empty()) throw api::InputError("samples", "empty", "no glove samples for the hand");
   if (t <= samples.front().stamp_s) return samples.front().position;
   if (t >= samples.back().stamp_s) return samples.back().position;
-  const auto it = std::lower_bound(samples.begin(), samples.end(), t,
-                                   [](const api::GloveSample& s, double v) { return s.stamp_s < v; });
+  const auto it =
+      std::lower_bound(samples.begin(), samples.end(), t,
+                       [](const api::GloveSample& s, double v) { return s.stamp_s < v; });
   const auto& b = *it;
   const auto& a = *(it - 1);
   const double span = b.stamp_s - a.stamp_s;
@@ -37,7 +38,8 @@ Eigen::Vector3d hand_position_at(const std::vector<api::GloveSample>& samples, d
 namespace {
 
 // Where the hand closed, opened or poured: at the end of the gesture, table frame.
-Eigen::Vector3d gesture_position(const SpottedGesture& g, const std::vector<api::GloveSample>& stream,
+Eigen::Vector3d gesture_position(const SpottedGesture& g,
+                                 const std::vector<api::GloveSample>& stream,
                                  const RoughModelOptions& options) {
   return options.world_to_table * hand_position_at(stream, std::max(g.start_s, g.end_s));
 }
@@ -55,8 +57,9 @@ std::optional<AttentionPoint> before_grasp_attention(const SpottedGesture& g,
 }
 
 double forearm_turn(const std::vector<api::GloveSample>& stream, double start_s, double end_s) {
-  const auto first = std::lower_bound(stream.begin(), stream.end(), start_s,
-                                      [](const api::GloveSample& s, double v) { return s.stamp_s < v; });
+  const auto first =
+      std::lower_bound(stream.begin(), stream.end(), start_s,
+                       [](const api::GloveSample& s, double v) { return s.stamp_s < v; });
   if (first == stream.end() || first->stamp_s > end_s) return 0.0;
   const Eigen::Matrix3d r0t = glove_rotation(first->euler).transpose();
   double turn = 0;
@@ -69,8 +72,9 @@ double forearm_turn(const std::vector<api::GloveSample>& stream, double start_s,
 }
 
 api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
-                                 const std::array<std::vector<api::GloveSample>, 2>& samples, const std::string& id,
-                                 const api::Provenance& provenance, const RoughModelOptions& options) {
+                                 const std::array<std::vector<api::GloveSample>, 2>& samples,
+                                 const std::string& id, const api::Provenance& provenance,
+                                 const RoughModelOptions& options) {
   api::TaskModel m;
   m.id = id;
   m.name = id;
@@ -101,7 +105,8 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
     a.hand.value = api::action_hand(g.hand);
     if (*symbol == ActionSymbol::kHandOver) {
       for (const auto& ho : hand_overs) {
-        if (ho.giver == g.hand && ho.start_s <= g.end_s + options.hand_over_slack_s && ho.end_s >= g.start_s) {
+        if (ho.giver == g.hand && ho.start_s <= g.end_s + options.hand_over_slack_s &&
+            ho.end_s >= g.start_s) {
           a.hand.value = ActionHand::kBoth;
         }
       }
@@ -123,19 +128,23 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
       m.attention_points.back().action_index = index;
     } else {
       m.attention_points.push_back({AttentionKind::kSegmentStart, t.start_s,
-                                    options.world_to_table * hand_position_at(stream, t.start_s), hand, index});
+                                    options.world_to_table * hand_position_at(stream, t.start_s),
+                                    hand, index});
     }
-    m.attention_points.push_back({AttentionKind::kSegmentEnd, t.stop_s, a.position.value, hand, index});
+    m.attention_points.push_back(
+        {AttentionKind::kSegmentEnd, t.stop_s, a.position.value, hand, index});
   }
-  std::stable_sort(m.attention_points.begin(), m.attention_points.end(),
-                   [](const AttentionPoint& x, const AttentionPoint& y) { return x.stamp_s < y.stamp_s; });
+  std::stable_sort(
+      m.attention_points.begin(), m.attention_points.end(),
+      [](const AttentionPoint& x, const AttentionPoint& y) { return x.stamp_s < y.stamp_s; });
   return m;
 }
 
 std::vector<Hand> acting_hands(const api::TaskModel& model) {
   std::vector<Hand> out;
   out.reserve(model.actions.size());
-  for (const auto& a : model.actions) out.push_back(a.hand.value == ActionHand::kLeft ? Hand::kLeft : Hand::kRight);
+  for (const auto& a : model.actions)
+    out.push_back(a.hand.value == ActionHand::kLeft ? Hand::kLeft : Hand::kRight);
   for (const auto& ap : model.attention_points) {
     const auto i = static_cast<std::size_t>(ap.action_index);
     if (i < out.size() && model.actions[i].hand.value == ActionHand::kBoth) out[i] = ap.hand;
@@ -146,8 +155,9 @@ std::vector<Hand> acting_hands(const api::TaskModel& model) {
 std::string attach_object_model(api::TaskModel& model, int action_index, api::ObjectModel object,
                                 const std::optional<std::string>& reuse_id) {
   if (action_index < 0 || action_index >= static_cast<int>(model.actions.size())) {
-    throw api::InputError("action_index", std::to_string(action_index),
-                          "no such action (the model has " + std::to_string(model.actions.size()) + ")");
+    throw api::InputError(
+        "action_index", std::to_string(action_index),
+        "no such action (the model has " + std::to_string(model.actions.size()) + ")");
   }
   std::string id;
   if (reuse_id && model.find_object(*reuse_id) != nullptr) {
@@ -164,7 +174,8 @@ std::string attach_object_model(api::TaskModel& model, int action_index, api::Ob
   return id;
 }
 
-AttachReport attach_object_models(api::TaskModel& model, DetailedAnalysis& analysis, double same_place_m) {
+AttachReport attach_object_models(api::TaskModel& model, DetailedAnalysis& analysis,
+                                  double same_place_m) {
   AttachReport report;
   // The acting hand of each action and its before-grasp AP.
   const std::size_t n = model.actions.size();
@@ -185,8 +196,9 @@ AttachReport attach_object_models(api::TaskModel& model, DetailedAnalysis& analy
     const auto& other = held[1 - static_cast<std::size_t>(h)];
     const ActionSymbol s = a.action_symbol.value;
     if (takes_object(s)) {
-      const bool taking_over = s == ActionSymbol::kPrecisionGrasp && hand_over && hand_over->first != h &&
-                               other && a.time_stamp.value.start_s <= hand_over->second;
+      const bool taking_over = s == ActionSymbol::kPrecisionGrasp && hand_over &&
+                               hand_over->first != h && other &&
+                               a.time_stamp.value.start_s <= hand_over->second;
       if (mine) {
         a.object_model.value = mine;  // already holds it (e.g. a pour after a grasp)
         ++report.propagated;

@@ -14,30 +14,36 @@ namespace {
 
 void check_rgb(const api::ImageRgb8& image, const char* field) {
   if (image.empty() || image.channels != 3 || image.data.size() != image.pixels() * 3) {
-    throw PerceptionError(ErrorCode::kImageType, field, std::to_string(image.channels) + " channels",
+    throw PerceptionError(ErrorCode::kImageType, field,
+                          std::to_string(image.channels) + " channels",
                           "need a non-empty RGB image (3 channels)");
   }
 }
 
 void check_mask(const api::ImageRgb8& image, const api::ImageGray8& mask) {
   if (mask.empty() || mask.channels != 1 || mask.data.size() != mask.pixels()) {
-    throw PerceptionError(ErrorCode::kImageType, "mask", std::to_string(mask.channels) + " channels",
+    throw PerceptionError(ErrorCode::kImageType, "mask",
+                          std::to_string(mask.channels) + " channels",
                           "need a non-empty 1-channel mask");
   }
   if (mask.width != image.width || mask.height != image.height) {
-    throw PerceptionError(ErrorCode::kImageSize, "mask", std::to_string(mask.width) + "x" + std::to_string(mask.height),
-                          "mask size differs from the image's " + std::to_string(image.width) + "x" +
-                              std::to_string(image.height));
+    throw PerceptionError(ErrorCode::kImageSize, "mask",
+                          std::to_string(mask.width) + "x" + std::to_string(mask.height),
+                          "mask size differs from the image's " + std::to_string(image.width) +
+                              "x" + std::to_string(image.height));
   }
 }
 
 void check_distance(double d) {
-  if (!(d >= 1.0 && d <= 50.0)) throw PerceptionError(ErrorCode::kBadOption, "max_distance_px", std::to_string(d), "must be in [1, 50]");
+  if (!(d >= 1.0 && d <= 50.0))
+    throw PerceptionError(ErrorCode::kBadOption, "max_distance_px", std::to_string(d),
+                          "must be in [1, 50]");
 }
 
 void check_palette(const std::vector<Eigen::Vector3d>& palette, std::size_t max) {
   if (palette.empty() || palette.size() > max) {
-    throw PerceptionError(ErrorCode::kBadOption, "palette", std::to_string(palette.size()) + " colours",
+    throw PerceptionError(ErrorCode::kBadOption, "palette",
+                          std::to_string(palette.size()) + " colours",
                           "need 1-" + std::to_string(max) + " colours");
   }
 }
@@ -46,7 +52,9 @@ void check_palette(const std::vector<Eigen::Vector3d>& palette, std::size_t max)
 std::vector<int> disc_half_widths(double d) {
   const int r = static_cast<int>(std::floor(d));
   std::vector<int> w(static_cast<std::size_t>(2 * r + 1));
-  for (int dy = -r; dy <= r; ++dy) w[static_cast<std::size_t>(dy + r)] = static_cast<int>(std::floor(std::sqrt(d * d - dy * dy) + 1e-9));
+  for (int dy = -r; dy <= r; ++dy)
+    w[static_cast<std::size_t>(dy + r)] =
+        static_cast<int>(std::floor(std::sqrt(d * d - dy * dy) + 1e-9));
   return w;
 }
 
@@ -63,14 +71,18 @@ std::uint8_t nearest(const std::uint8_t* px, const std::vector<Eigen::Vector3d>&
 
 }  // namespace
 
-std::array<double, api::kHueBins> hue_histogram(const api::ImageRgb8& image, const api::ImageGray8& mask, const HueOptions& options) {
+std::array<double, api::kHueBins> hue_histogram(const api::ImageRgb8& image,
+                                                const api::ImageGray8& mask,
+                                                const HueOptions& options) {
   check_rgb(image, "image");
   check_mask(image, mask);
   if (!(options.min_saturation >= 0 && options.min_saturation <= 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "min_saturation", std::to_string(options.min_saturation), "must be in [0, 1]");
+    throw PerceptionError(ErrorCode::kBadOption, "min_saturation",
+                          std::to_string(options.min_saturation), "must be in [0, 1]");
   }
   if (!(options.min_value >= 0 && options.min_value <= 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "min_value", std::to_string(options.min_value), "must be in [0, 1]");
+    throw PerceptionError(ErrorCode::kBadOption, "min_value", std::to_string(options.min_value),
+                          "must be in [0, 1]");
   }
   std::array<double, api::kHueBins> h{};
   std::size_t in_region = 0, counted = 0;
@@ -82,27 +94,35 @@ std::array<double, api::kHueBins> hue_histogram(const api::ImageRgb8& image, con
     const double mx = std::max({r, g, b}), mn = std::min({r, g, b}), c = mx - mn;
     if (mx < options.min_value || mx <= 0 || c / mx < options.min_saturation || c <= 0) continue;
     double hue;  // degrees in [0, 360)
-    if (mx == r) hue = 60.0 * std::fmod((g - b) / c + 6.0, 6.0);
-    else if (mx == g) hue = 60.0 * ((b - r) / c + 2.0);
-    else hue = 60.0 * ((r - g) / c + 4.0);
+    if (mx == r)
+      hue = 60.0 * std::fmod((g - b) / c + 6.0, 6.0);
+    else if (mx == g)
+      hue = 60.0 * ((b - r) / c + 2.0);
+    else
+      hue = 60.0 * ((r - g) / c + 4.0);
     const int bin = std::min(api::kHueBins - 1, static_cast<int>(hue / (360.0 / api::kHueBins)));
     h[static_cast<std::size_t>(bin)] += 1;
     ++counted;
   }
-  if (in_region == 0) throw PerceptionError(ErrorCode::kEmptyRegion, "mask", "0 pixels", "the region has no pixel");
+  if (in_region == 0)
+    throw PerceptionError(ErrorCode::kEmptyRegion, "mask", "0 pixels", "the region has no pixel");
   if (counted == 0) {
-    throw PerceptionError(ErrorCode::kNoSaturatedPixels, "mask", std::to_string(in_region) + " pixels",
-                          "no region pixel has saturation >= " + std::to_string(options.min_saturation) + " and value >= " +
-                              std::to_string(options.min_value));
+    throw PerceptionError(
+        ErrorCode::kNoSaturatedPixels, "mask", std::to_string(in_region) + " pixels",
+        "no region pixel has saturation >= " + std::to_string(options.min_saturation) +
+            " and value >= " + std::to_string(options.min_value));
   }
   for (double& v : h) v /= static_cast<double>(counted);
   return h;
 }
 
 std::vector<Eigen::Vector3d> kmeans_palette(const std::vector<const api::ImageRgb8*>& images,
-                                            const std::vector<const api::ImageGray8*>& masks, int colours, std::uint64_t seed,
-                                            int iterations, std::size_t max_samples) {
-  if (colours < 1 || colours > 32) throw PerceptionError(ErrorCode::kBadOption, "colours", std::to_string(colours), "must be 1-32");
+                                            const std::vector<const api::ImageGray8*>& masks,
+                                            int colours, std::uint64_t seed, int iterations,
+                                            std::size_t max_samples) {
+  if (colours < 1 || colours > 32)
+    throw PerceptionError(ErrorCode::kBadOption, "colours", std::to_string(colours),
+                          "must be 1-32");
   if (images.size() != masks.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "masks", std::to_string(masks.size()),
                           "need one mask per image (" + std::to_string(images.size()) + ")");
@@ -111,12 +131,15 @@ std::vector<Eigen::Vector3d> kmeans_palette(const std::vector<const api::ImageRg
   for (std::size_t k = 0; k < images.size(); ++k) {
     check_rgb(*images[k], "images");
     if (!masks[k]->empty()) check_mask(*images[k], *masks[k]);
-    for (std::size_t i = 0; i < images[k]->pixels(); ++i) total += masks[k]->empty() || masks[k]->data[i] ? 1 : 0;
+    for (std::size_t i = 0; i < images[k]->pixels(); ++i)
+      total += masks[k]->empty() || masks[k]->data[i] ? 1 : 0;
   }
   if (total < static_cast<std::size_t>(colours)) {
-    throw PerceptionError(ErrorCode::kEmptyRegion, "masks", std::to_string(total) + " pixels", "fewer pixels than colours");
+    throw PerceptionError(ErrorCode::kEmptyRegion, "masks", std::to_string(total) + " pixels",
+                          "fewer pixels than colours");
   }
-  const std::size_t stride = std::max<std::size_t>(1, total / std::max<std::size_t>(1, max_samples));
+  const std::size_t stride =
+      std::max<std::size_t>(1, total / std::max<std::size_t>(1, max_samples));
   std::vector<Eigen::Vector3d> pts;
   pts.reserve(total / stride + 1);
   std::size_t n = 0;
@@ -135,7 +158,8 @@ std::vector<Eigen::Vector3d> kmeans_palette(const std::vector<const api::ImageRg
   std::vector<double> d2(pts.size(), std::numeric_limits<double>::infinity());
   while (centres.size() < static_cast<std::size_t>(colours)) {
     double sum = 0;
-    for (std::size_t i = 0; i < pts.size(); ++i) sum += d2[i] = std::min(d2[i], (pts[i] - centres.back()).squaredNorm());
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      sum += d2[i] = std::min(d2[i], (pts[i] - centres.back()).squaredNorm());
     std::size_t pick = 0;
     if (sum > 0) {
       double t = std::uniform_real_distribution<double>(0, sum)(rng);
@@ -167,16 +191,20 @@ std::vector<Eigen::Vector3d> kmeans_palette(const std::vector<const api::ImageRg
   return centres;
 }
 
-void quantise(const api::ImageRgb8& image, const std::vector<Eigen::Vector3d>& palette, api::ImageGray8& out) {
+void quantise(const api::ImageRgb8& image, const std::vector<Eigen::Vector3d>& palette,
+              api::ImageGray8& out) {
   check_rgb(image, "image");
   check_palette(palette, 255);
-  if (out.width != image.width || out.height != image.height || out.channels != 1 || out.data.size() != image.pixels()) {
+  if (out.width != image.width || out.height != image.height || out.channels != 1 ||
+      out.data.size() != image.pixels()) {
     out = api::ImageGray8(image.width, image.height, 1);
   }
-  for (std::size_t i = 0; i < image.pixels(); ++i) out.data[i] = nearest(&image.data[3 * i], palette);
+  for (std::size_t i = 0; i < image.pixels(); ++i)
+    out.data[i] = nearest(&image.data[3 * i], palette);
 }
 
-api::ColourCooccurrence region_cch(const api::ImageRgb8& image, const api::ImageGray8& mask, const std::vector<Eigen::Vector3d>& palette,
+api::ColourCooccurrence region_cch(const api::ImageRgb8& image, const api::ImageGray8& mask,
+                                   const std::vector<Eigen::Vector3d>& palette,
                                    double max_distance_px) {
   check_rgb(image, "image");
   check_mask(image, mask);
@@ -207,22 +235,27 @@ api::ColourCooccurrence region_cch(const api::ImageRgb8& image, const api::Image
       }
     }
   }
-  if (total == 0) throw PerceptionError(ErrorCode::kEmptyRegion, "mask", "0 pixel pairs", "the region has no pixel pair within d_max");
+  if (total == 0)
+    throw PerceptionError(ErrorCode::kEmptyRegion, "mask", "0 pixel pairs",
+                          "the region has no pixel pair within d_max");
   for (double& c : h.counts) c /= total;
   return h;
 }
 
 double cch_intersection(const api::ColourCooccurrence& a, const api::ColourCooccurrence& b) {
   if (a.counts.size() != b.counts.size()) {
-    throw PerceptionError(ErrorCode::kBadOption, "counts", std::to_string(a.counts.size()) + " vs " + std::to_string(b.counts.size()),
-                          "CCHs of different palettes");
+    throw PerceptionError(
+        ErrorCode::kBadOption, "counts",
+        std::to_string(a.counts.size()) + " vs " + std::to_string(b.counts.size()),
+        "CCHs of different palettes");
   }
   double s = 0;
   for (std::size_t i = 0; i < a.counts.size(); ++i) s += std::min(a.counts[i], b.counts[i]);
   return s;
 }
 
-CchScanner::CchScanner(std::vector<Eigen::Vector3d> palette, double max_distance_px, ScanOptions scan)
+CchScanner::CchScanner(std::vector<Eigen::Vector3d> palette, double max_distance_px,
+                       ScanOptions scan)
     : palette_(std::move(palette)), max_distance_(max_distance_px), scan_(scan) {
   check_palette(palette_, 16);
   check_distance(max_distance_);
@@ -231,12 +264,19 @@ CchScanner::CchScanner(std::vector<Eigen::Vector3d> palette, double max_distance
 }
 
 void CchScanner::set_scan(const ScanOptions& scan) {
-  if (scan.window_width < 1) throw PerceptionError(ErrorCode::kBadOption, "window_width", std::to_string(scan.window_width), "must be >= 1");
-  if (scan.window_height < 1) throw PerceptionError(ErrorCode::kBadOption, "window_height", std::to_string(scan.window_height), "must be >= 1");
-  if (scan.step < 1) throw PerceptionError(ErrorCode::kBadOption, "step", std::to_string(scan.step), "must be >= 1");
+  if (scan.window_width < 1)
+    throw PerceptionError(ErrorCode::kBadOption, "window_width", std::to_string(scan.window_width),
+                          "must be >= 1");
+  if (scan.window_height < 1)
+    throw PerceptionError(ErrorCode::kBadOption, "window_height",
+                          std::to_string(scan.window_height), "must be >= 1");
+  if (scan.step < 1)
+    throw PerceptionError(ErrorCode::kBadOption, "step", std::to_string(scan.step), "must be >= 1");
   if (!index_.empty() && (index_.width < scan.window_width || index_.height < scan.window_height)) {
-    throw PerceptionError(ErrorCode::kImageSize, "window_width", std::to_string(scan.window_width) + "x" + std::to_string(scan.window_height),
-                          "larger than the image set");
+    throw PerceptionError(
+        ErrorCode::kImageSize, "window_width",
+        std::to_string(scan.window_width) + "x" + std::to_string(scan.window_height),
+        "larger than the image set");
   }
   scan_ = scan;
 }
@@ -245,7 +285,8 @@ void CchScanner::set_image(const api::ImageRgb8& image, const api::ImageGray8* m
   check_rgb(image, "image");
   if (mask != nullptr) check_mask(image, *mask);
   if (image.width < scan_.window_width || image.height < scan_.window_height) {
-    throw PerceptionError(ErrorCode::kImageSize, "image", std::to_string(image.width) + "x" + std::to_string(image.height),
+    throw PerceptionError(ErrorCode::kImageSize, "image",
+                          std::to_string(image.width) + "x" + std::to_string(image.height),
                           "smaller than the search window");
   }
   quantise(image, palette_, index_);
@@ -288,7 +329,8 @@ void CchScanner::set_image(const api::ImageRgb8& image, const api::ImageGray8* m
       }
     }
   }
-  // Integral images of the per-pixel pair counts f_p(i, j) = [colour(p) = i] * #{q in disc(p), q != p, colour(q) = j}.
+  // Integral images of the per-pixel pair counts f_p(i, j) = [colour(p) = i] * #{q in disc(p), q !=
+  // p, colour(q) = j}.
   integral_.resize((H + 1) * W1 * nc2);
   std::fill(integral_.begin(), integral_.begin() + static_cast<std::ptrdiff_t>(W1 * nc2), 0);
   std::vector<std::int32_t> row_sum(nc2);
@@ -306,7 +348,9 @@ void CchScanner::set_image(const api::ImageRgb8& image, const api::ImageGray8* m
         for (std::size_t k = 0; k < nc2; ++k) out[k] = up[k] + row_sum[k];
         continue;
       }
-      for (std::size_t j = 0; j < nc; ++j) row_sum[ci * nc + j] += neighbours_[(j * H + static_cast<std::size_t>(v)) * W + static_cast<std::size_t>(u)];
+      for (std::size_t j = 0; j < nc; ++j)
+        row_sum[ci * nc + j] +=
+            neighbours_[(j * H + static_cast<std::size_t>(v)) * W + static_cast<std::size_t>(u)];
       row_sum[ci * nc + ci] -= 1;  // not the pixel with itself
       for (std::size_t k = 0; k < nc2; ++k) out[k] = up[k] + row_sum[k];
     }
@@ -316,10 +360,12 @@ void CchScanner::set_image(const api::ImageRgb8& image, const api::ImageGray8* m
 void CchScanner::check_model(const api::ColourCooccurrence& model, VoteMatrix& out) const {
   const std::size_t nc = palette_.size();
   if (model.counts.size() != nc * nc) {
-    throw PerceptionError(ErrorCode::kBadOption, "model.counts", std::to_string(model.counts.size()),
+    throw PerceptionError(ErrorCode::kBadOption, "model.counts",
+                          std::to_string(model.counts.size()),
                           "need palette^2 = " + std::to_string(nc * nc) + " counts");
   }
-  if (index_.empty()) throw PerceptionError(ErrorCode::kBadOption, "image", "(none)", "call set_image() first");
+  if (index_.empty())
+    throw PerceptionError(ErrorCode::kBadOption, "image", "(none)", "call set_image() first");
   out.scan = scan_;
   out.cols = (index_.width - scan_.window_width) / scan_.step + 1;
   out.rows = (index_.height - scan_.window_height) / scan_.step + 1;
@@ -328,11 +374,14 @@ void CchScanner::check_model(const api::ColourCooccurrence& model, VoteMatrix& o
 
 void CchScanner::votes(const api::ColourCooccurrence& model, VoteMatrix& out) const {
   check_model(model, out);
-  const std::size_t nc2 = palette_.size() * palette_.size(), W1 = static_cast<std::size_t>(index_.width) + 1;
+  const std::size_t nc2 = palette_.size() * palette_.size(),
+                    W1 = static_cast<std::size_t>(index_.width) + 1;
   for (int r = 0; r < out.rows; ++r) {
     for (int c = 0; c < out.cols; ++c) {
-      const std::size_t u0 = static_cast<std::size_t>(c * scan_.step), v0 = static_cast<std::size_t>(r * scan_.step);
-      const std::size_t u1 = u0 + static_cast<std::size_t>(scan_.window_width), v1 = v0 + static_cast<std::size_t>(scan_.window_height);
+      const std::size_t u0 = static_cast<std::size_t>(c * scan_.step),
+                        v0 = static_cast<std::size_t>(r * scan_.step);
+      const std::size_t u1 = u0 + static_cast<std::size_t>(scan_.window_width),
+                        v1 = v0 + static_cast<std::size_t>(scan_.window_height);
       const std::int32_t* a = &integral_[(v1 * W1 + u1) * nc2];
       const std::int32_t* b = &integral_[(v0 * W1 + u1) * nc2];
       const std::int32_t* d = &integral_[(v1 * W1 + u0) * nc2];
@@ -341,9 +390,11 @@ void CchScanner::votes(const api::ColourCooccurrence& model, VoteMatrix& out) co
       for (std::size_t k = 0; k < nc2; ++k) total += a[k] - b[k] - d[k] + e[k];
       double s = 0;
       if (total > 0) {
-        for (std::size_t k = 0; k < nc2; ++k) s += std::min(model.counts[k], (a[k] - b[k] - d[k] + e[k]) / total);
+        for (std::size_t k = 0; k < nc2; ++k)
+          s += std::min(model.counts[k], (a[k] - b[k] - d[k] + e[k]) / total);
       }
-      out.votes[static_cast<std::size_t>(r) * static_cast<std::size_t>(out.cols) + static_cast<std::size_t>(c)] = s;
+      out.votes[static_cast<std::size_t>(r) * static_cast<std::size_t>(out.cols) +
+                static_cast<std::size_t>(c)] = s;
     }
   }
 }
@@ -375,9 +426,11 @@ void CchScanner::votes_naive(const api::ColourCooccurrence& model, VoteMatrix& o
       }
       double s = 0;
       if (total > 0) {
-        for (std::size_t k = 0; k < counts.size(); ++k) s += std::min(model.counts[k], counts[k] / total);
+        for (std::size_t k = 0; k < counts.size(); ++k)
+          s += std::min(model.counts[k], counts[k] / total);
       }
-      out.votes[static_cast<std::size_t>(r) * static_cast<std::size_t>(out.cols) + static_cast<std::size_t>(c)] = s;
+      out.votes[static_cast<std::size_t>(r) * static_cast<std::size_t>(out.cols) +
+                static_cast<std::size_t>(c)] = s;
     }
   }
 }
@@ -387,14 +440,16 @@ Localisation localise(const VoteMatrix& votes, double grow_fraction) {
     throw PerceptionError(ErrorCode::kBadOption, "votes", "empty", "the vote matrix has no cell");
   }
   if (!(grow_fraction > 0 && grow_fraction <= 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "grow_fraction", std::to_string(grow_fraction), "must be in (0, 1]");
+    throw PerceptionError(ErrorCode::kBadOption, "grow_fraction", std::to_string(grow_fraction),
+                          "must be in (0, 1]");
   }
   const auto peak_it = std::max_element(votes.votes.begin(), votes.votes.end());
   const auto peak = static_cast<std::size_t>(peak_it - votes.votes.begin());
   // Threshold above the matrix's median vote (the background's level), so
   // that a model whose colours the background shares does not flood it.
   std::vector<double> sorted = votes.votes;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                   sorted.end());
   const double base = sorted[sorted.size() / 2];
   const double limit = base + grow_fraction * (*peak_it - base);
   std::vector<char> seen(votes.votes.size(), 0);
@@ -422,30 +477,40 @@ Localisation localise(const VoteMatrix& votes, double grow_fraction) {
       stack.push_back(q);
     }
   }
-  out.pixel = wsum > 0 ? Eigen::Vector2d(acc / wsum) : votes.window_centre(static_cast<int>(peak % cols), static_cast<int>(peak / cols));
+  out.pixel =
+      wsum > 0 ? Eigen::Vector2d(acc / wsum)
+               : votes.window_centre(static_cast<int>(peak % cols), static_cast<int>(peak / cols));
   return out;
 }
 
-Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurrence& model, const ScanOptions& window,
-                                  const std::vector<double>& scales, double grow_fraction, VoteMatrix& votes) {
-  if (scales.empty()) throw PerceptionError(ErrorCode::kBadOption, "scales", "(none)", "need at least one window scale");
+Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurrence& model,
+                                  const ScanOptions& window, const std::vector<double>& scales,
+                                  double grow_fraction, VoteMatrix& votes) {
+  if (scales.empty())
+    throw PerceptionError(ErrorCode::kBadOption, "scales", "(none)",
+                          "need at least one window scale");
   Localisation best;
   VoteMatrix trial;
   ScanOptions best_scan = window;
   bool first = true;
   double best_score = 0;
   for (const double s : scales) {
-    if (!(s > 0)) throw PerceptionError(ErrorCode::kBadOption, "scales", std::to_string(s), "window scales must be > 0");
+    if (!(s > 0))
+      throw PerceptionError(ErrorCode::kBadOption, "scales", std::to_string(s),
+                            "window scales must be > 0");
     ScanOptions scan = window;
-    scan.window_width = std::clamp(static_cast<int>(std::lround(s * window.window_width)), 1, std::max(1, scanner.image_width()));
-    scan.window_height = std::clamp(static_cast<int>(std::lround(s * window.window_height)), 1, std::max(1, scanner.image_height()));
+    scan.window_width = std::clamp(static_cast<int>(std::lround(s * window.window_width)), 1,
+                                   std::max(1, scanner.image_width()));
+    scan.window_height = std::clamp(static_cast<int>(std::lround(s * window.window_height)), 1,
+                                    std::max(1, scanner.image_height()));
     scanner.set_scan(scan);
     scanner.votes(model, trial);
     const Localisation l = localise(trial, grow_fraction);
     // How far the peak stands above this window size's background level,
     // as a fraction of the room above it: larger windows average more of
     // the image, which raises every vote, the background's too.
-    const double score = l.background_vote < 1 ? (l.peak_vote - l.background_vote) / (1 - l.background_vote) : 0;
+    const double score =
+        l.background_vote < 1 ? (l.peak_vote - l.background_vote) / (1 - l.background_vote) : 0;
     if (first || score > best_score) {
       best_score = score;
       best = l;
@@ -458,15 +523,21 @@ Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurr
   return best;
 }
 
-Eigen::Matrix3d homography_from_points(const std::array<Eigen::Vector2d, 4>& screen, const std::array<Eigen::Vector2d, 4>& table) {
+Eigen::Matrix3d homography_from_points(const std::array<Eigen::Vector2d, 4>& screen,
+                                       const std::array<Eigen::Vector2d, 4>& table) {
   for (int a = 0; a < 4; ++a) {
     for (int b = a + 1; b < 4; ++b) {
       for (int c = b + 1; c < 4; ++c) {
-        const Eigen::Vector2d p = screen[static_cast<std::size_t>(b)] - screen[static_cast<std::size_t>(a)];
-        const Eigen::Vector2d q = screen[static_cast<std::size_t>(c)] - screen[static_cast<std::size_t>(a)];
-        if (std::abs(p.x() * q.y() - p.y() * q.x()) < 1e-9 * (1 + p.squaredNorm() + q.squaredNorm())) {
-          throw PerceptionError(ErrorCode::kBadOption, "screen", "points " + std::to_string(a) + ", " + std::to_string(b) + ", " + std::to_string(c),
-                                "three of the four correspondences lie in a line");
+        const Eigen::Vector2d p =
+            screen[static_cast<std::size_t>(b)] - screen[static_cast<std::size_t>(a)];
+        const Eigen::Vector2d q =
+            screen[static_cast<std::size_t>(c)] - screen[static_cast<std::size_t>(a)];
+        if (std::abs(p.x() * q.y() - p.y() * q.x()) <
+            1e-9 * (1 + p.squaredNorm() + q.squaredNorm())) {
+          throw PerceptionError(
+              ErrorCode::kBadOption, "screen",
+              "points " + std::to_string(a) + ", " + std::to_string(b) + ", " + std::to_string(c),
+              "three of the four correspondences lie in a line");
         }
       }
     }
@@ -474,8 +545,10 @@ Eigen::Matrix3d homography_from_points(const std::array<Eigen::Vector2d, 4>& scr
   Eigen::Matrix<double, 8, 8> m = Eigen::Matrix<double, 8, 8>::Zero();
   Eigen::Matrix<double, 8, 1> rhs;
   for (int i = 0; i < 4; ++i) {
-    const double x = screen[static_cast<std::size_t>(i)].x(), y = screen[static_cast<std::size_t>(i)].y();
-    const double X = table[static_cast<std::size_t>(i)].x(), Y = table[static_cast<std::size_t>(i)].y();
+    const double x = screen[static_cast<std::size_t>(i)].x(),
+                 y = screen[static_cast<std::size_t>(i)].y();
+    const double X = table[static_cast<std::size_t>(i)].x(),
+                 Y = table[static_cast<std::size_t>(i)].y();
     m.row(2 * i) << x, y, 1, 0, 0, 0, -x * X, -y * X;
     m.row(2 * i + 1) << 0, 0, 0, x, y, 1, -x * Y, -y * Y;
     rhs(2 * i) = X;

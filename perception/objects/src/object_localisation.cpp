@@ -17,9 +17,11 @@ Eigen::Matrix3d plane_homography(const api::StereoRig& rig, double z_m) {
   // Four points of the plane spread over the view (the table's working
   // area); any four in general position give the same H.
   const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
-  const std::array<Eigen::Vector2d, 4> table{{{-0.3, -0.12}, {0.3, -0.12}, {0.3, 0.3}, {-0.3, 0.3}}};
+  const std::array<Eigen::Vector2d, 4> table{
+      {{-0.3, -0.12}, {0.3, -0.12}, {0.3, 0.3}, {-0.3, 0.3}}};
   std::array<Eigen::Vector2d, 4> px;
-  for (std::size_t i = 0; i < 4; ++i) px[i] = rig.left.project(left_from_table * Eigen::Vector3d(table[i].x(), table[i].y(), z_m));
+  for (std::size_t i = 0; i < 4; ++i)
+    px[i] = rig.left.project(left_from_table * Eigen::Vector3d(table[i].x(), table[i].y(), z_m));
   return homography_from_points(px, table);
 }
 
@@ -30,7 +32,8 @@ namespace {
 // something nearer, outside the image or without depth. An object behind a
 // nearer one shows only its upper part and floats in the cloud; a hand or
 // arm over the bare table does not hide the table under it.
-bool foot_hidden(const ObjectRegion& r, const TableScene& scene, const PointCloud& cloud, const TemplateMatcher::Observable& seen) {
+bool foot_hidden(const ObjectRegion& r, const TableScene& scene, const PointCloud& cloud,
+                 const TemplateMatcher::Observable& seen) {
   std::vector<Eigen::Vector3d> points;
   detail::region_points(cloud, r, 2000, points);
   const double low = scene.table.height(r.extent.min()) + 0.01;
@@ -46,9 +49,10 @@ bool foot_hidden(const ObjectRegion& r, const TableScene& scene, const PointClou
 // A region that stands on the table or has its foot hidden is an object
 // seen whole or behind another; a floating one may be the hand or the arm
 // (detail::standing, foot_hidden()).
-bool on_table(const ObjectRegion& r, const TableScene& scene, const PointCloud& cloud, const TemplateMatcher::Observable& seen,
-              const ObjectLocalisationOptions& o) {
-  return detail::standing(r, scene.table, o.min_height_m, r.mask.height) || foot_hidden(r, scene, cloud, seen);
+bool on_table(const ObjectRegion& r, const TableScene& scene, const PointCloud& cloud,
+              const TemplateMatcher::Observable& seen, const ObjectLocalisationOptions& o) {
+  return detail::standing(r, scene.table, o.min_height_m, r.mask.height) ||
+         foot_hidden(r, scene, cloud, seen);
 }
 
 void check_size(const TableScene& scene, int width, int height) {
@@ -65,7 +69,8 @@ void check_size(const TableScene& scene, int width, int height) {
 // Height and footprint radius of a template, from its surface samples, m.
 std::pair<double, double> template_size(const TemplateSurface& t) {
   double top = 0, radius = 0;
-  for (const auto& p : t.points) top = std::max(top, p.z()), radius = std::max(radius, p.head<2>().norm());
+  for (const auto& p : t.points)
+    top = std::max(top, p.z()), radius = std::max(radius, p.head<2>().norm());
   return {top, radius};
 }
 
@@ -75,12 +80,15 @@ std::pair<double, double> template_size(const TemplateSurface& t) {
 // cut short (by an occluder, the image border or the image columns the
 // right camera does not see): starts with the footprint flush with each
 // side of the extent too.
-std::vector<Eigen::Vector3d> region_starts(const ObjectRegion& region, const TableScene& scene, double radius) {
-  const Eigen::Vector3d box_start = detail::on_plane(scene.table, (region.extent.min().head<2>() + region.extent.max().head<2>()) / 2);
+std::vector<Eigen::Vector3d> region_starts(const ObjectRegion& region, const TableScene& scene,
+                                           double radius) {
+  const Eigen::Vector3d box_start = detail::on_plane(
+      scene.table, (region.extent.min().head<2>() + region.extent.max().head<2>()) / 2);
   std::vector<Eigen::Vector3d> out{box_start};
   for (int axis = 0; axis < 2; ++axis) {
     if (region.extent.sizes()(axis) >= 2 * radius) continue;
-    for (const double edge : {region.extent.min()(axis) + radius, region.extent.max()(axis) - radius}) {
+    for (const double edge :
+         {region.extent.min()(axis) + radius, region.extent.max()(axis) - radius}) {
       Eigen::Vector2d xy = box_start.head<2>();
       xy(axis) = edge;
       out.push_back(detail::on_plane(scene.table, xy));
@@ -91,49 +99,71 @@ std::vector<Eigen::Vector3d> region_starts(const ObjectRegion& region, const Tab
 
 void check_mask(const api::ImageGray8& mask, const PointCloud& cloud, const char* field) {
   if (mask.width != cloud.width() || mask.height != cloud.height()) {
-    throw PerceptionError(ErrorCode::kImageSize, field, std::to_string(mask.width) + "x" + std::to_string(mask.height),
-                          "differs from the cloud's " + std::to_string(cloud.width()) + "x" + std::to_string(cloud.height()));
+    throw PerceptionError(ErrorCode::kImageSize, field,
+                          std::to_string(mask.width) + "x" + std::to_string(mask.height),
+                          "differs from the cloud's " + std::to_string(cloud.width()) + "x" +
+                              std::to_string(cloud.height()));
   }
 }
 
-void check_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
+void check_fit(const TemplateMatcher& matcher, std::size_t template_index,
+               const ObjectLocalisationOptions& o) {
   if (template_index >= matcher.templates().size()) {
     throw PerceptionError(ErrorCode::kBadOption, "template_index", std::to_string(template_index),
                           "only " + std::to_string(matcher.templates().size()) + " templates");
   }
-  if (!(o.crop_margin_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "crop_margin_m", std::to_string(o.crop_margin_m), "must be > 0");
+  if (!(o.crop_margin_m > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "crop_margin_m", std::to_string(o.crop_margin_m),
+                          "must be > 0");
   if (o.max_template_points < 10) {
-    throw PerceptionError(ErrorCode::kBadOption, "max_template_points", std::to_string(o.max_template_points), "must be >= 10");
+    throw PerceptionError(ErrorCode::kBadOption, "max_template_points",
+                          std::to_string(o.max_template_points), "must be >= 10");
   }
 }
 
 void check_doubt_options(const ObjectLocalisationOptions& o) {
   if (!(o.support_tolerance_m > 0)) {
-    throw PerceptionError(ErrorCode::kBadOption, "support_tolerance_m", std::to_string(o.support_tolerance_m), "must be > 0");
+    throw PerceptionError(ErrorCode::kBadOption, "support_tolerance_m",
+                          std::to_string(o.support_tolerance_m), "must be > 0");
   }
   using Field = std::pair<const char*, double>;
-  for (const auto& [name, value] : {Field{"min_seen_fraction", o.min_seen_fraction}, Field{"max_through_fraction", o.max_through_fraction}}) {
-    if (!(value >= 0 && value <= 1)) throw PerceptionError(ErrorCode::kBadOption, name, std::to_string(value), "must be in [0, 1]");
+  for (const auto& [name, value] : {Field{"min_seen_fraction", o.min_seen_fraction},
+                                    Field{"max_through_fraction", o.max_through_fraction}}) {
+    if (!(value >= 0 && value <= 1))
+      throw PerceptionError(ErrorCode::kBadOption, name, std::to_string(value),
+                            "must be in [0, 1]");
   }
-  if (!(o.max_fit_rmse_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "max_fit_rmse_m", std::to_string(o.max_fit_rmse_m), "must be > 0");
+  if (!(o.max_fit_rmse_m > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "max_fit_rmse_m", std::to_string(o.max_fit_rmse_m),
+                          "must be > 0");
   if (!(o.rival_vote_tie >= 0 && o.rival_vote_tie < 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "rival_vote_tie", std::to_string(o.rival_vote_tie), "must be in [0, 1)");
+    throw PerceptionError(ErrorCode::kBadOption, "rival_vote_tie", std::to_string(o.rival_vote_tie),
+                          "must be in [0, 1)");
   }
-  if (!(o.rival_colour_tie >= 0)) throw PerceptionError(ErrorCode::kBadOption, "rival_colour_tie", std::to_string(o.rival_colour_tie), "must be >= 0");
+  if (!(o.rival_colour_tie >= 0))
+    throw PerceptionError(ErrorCode::kBadOption, "rival_colour_tie",
+                          std::to_string(o.rival_colour_tie), "must be >= 0");
   if (!(o.rival_colour_ratio >= 0 && o.rival_colour_ratio <= 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "rival_colour_ratio", std::to_string(o.rival_colour_ratio), "must be in [0, 1]");
+    throw PerceptionError(ErrorCode::kBadOption, "rival_colour_ratio",
+                          std::to_string(o.rival_colour_ratio), "must be in [0, 1]");
   }
   if (!(o.rival_near_vote_tie >= 0 && o.rival_near_vote_tie < 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "rival_near_vote_tie", std::to_string(o.rival_near_vote_tie), "must be in [0, 1)");
+    throw PerceptionError(ErrorCode::kBadOption, "rival_near_vote_tie",
+                          std::to_string(o.rival_near_vote_tie), "must be in [0, 1)");
   }
 }
 
 void check_slide_options(const ObjectLocalisationOptions& o) {
   if (!(o.slide_start > 0 && o.slide_start <= 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "slide_start", std::to_string(o.slide_start), "must be in (0, 1]");
+    throw PerceptionError(ErrorCode::kBadOption, "slide_start", std::to_string(o.slide_start),
+                          "must be in (0, 1]");
   }
-  if (!(o.ambiguity_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "ambiguity_m", std::to_string(o.ambiguity_m), "must be > 0");
-  if (!(o.slide_gain >= 0)) throw PerceptionError(ErrorCode::kBadOption, "slide_gain", std::to_string(o.slide_gain), "must be >= 0 (infinity: no search)");
+  if (!(o.ambiguity_m > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "ambiguity_m", std::to_string(o.ambiguity_m),
+                          "must be > 0");
+  if (!(o.slide_gain >= 0))
+    throw PerceptionError(ErrorCode::kBadOption, "slide_gain", std::to_string(o.slide_gain),
+                          "must be >= 0 (infinity: no search)");
 }
 
 }  // namespace
@@ -144,11 +174,14 @@ void check_slide_options(const ObjectLocalisationOptions& o) {
 constexpr double kElongated = 1.5;
 constexpr int kEndSeen = 4;
 
-FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_from_object, const api::StereoRig& rig, const PointCloud& cloud,
-                       double tolerance_m) {
-  if (!(tolerance_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "tolerance_m", std::to_string(tolerance_m), "must be > 0");
+FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_from_object,
+                       const api::StereoRig& rig, const PointCloud& cloud, double tolerance_m) {
+  if (!(tolerance_m > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "tolerance_m", std::to_string(tolerance_m),
+                          "must be > 0");
   if (t.normals.size() != t.points.size()) {
-    throw PerceptionError(ErrorCode::kBadOption, "template.normals", std::to_string(t.normals.size()),
+    throw PerceptionError(ErrorCode::kBadOption, "template.normals",
+                          std::to_string(t.normals.size()),
                           "need one per point (" + std::to_string(t.points.size()) + ")");
   }
   const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
@@ -158,11 +191,13 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
   FitSupport s;
   double top = 0;
   for (const auto& p : t.points) top = std::max(top, p.z());
-  const Eigen::Vector3d middle = left_from_table * (table_from_object * Eigen::Vector3d(0, 0, top / 2));
+  const Eigen::Vector3d middle =
+      left_from_table * (table_from_object * Eigen::Vector3d(0, 0, top / 2));
   if (middle.z() > 0) {
     const Eigen::Vector2d px = rig.left.project(middle);
     const int u = static_cast<int>(std::lround(px.x()));
-    for (int v = 0; u >= 0 && u < cloud.width() && v < cloud.height() && !s.middle_shown; ++v) s.middle_shown = cloud.valid(u, v);
+    for (int v = 0; u >= 0 && u < cloud.width() && v < cloud.height() && !s.middle_shown; ++v)
+      s.middle_shown = cloud.valid(u, v);
     s.middle_shown = s.middle_shown && px.y() >= 0 && px.y() <= cloud.height() - 1;
   }
   // An elongated template's long horizontal axis (object frame), and its
@@ -186,8 +221,10 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
     if (u < 0 || v < 0 || u >= cloud.width() || v >= cloud.height() || !cloud.valid(u, v)) continue;
     ++s.facing;
     const double z = (left_from_table * cloud.point(u, v).cast<double>()).z();
-    if (z < c.z() - tolerance_m) ++s.hidden;
-    else if (z > c.z() + tolerance_m) ++s.through;
+    if (z < c.z() - tolerance_m)
+      ++s.hidden;
+    else if (z > c.z() + tolerance_m)
+      ++s.through;
     else {
       ++s.seen;
       const double along = (t.points[k][axis] - lo[axis]) / extent[axis];
@@ -199,15 +236,18 @@ FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_
   return s;
 }
 
-LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& o) {
+LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s,
+                        const ObjectLocalisationOptions& o) {
   check_doubt_options(o);
   if (s.through_fraction() > o.max_through_fraction) return LocationDoubt::kContradicted;
-  if (s.seen_fraction() < o.min_seen_fraction || !s.middle_shown || !s.ends_seen) return LocationDoubt::kHidden;
+  if (s.seen_fraction() < o.min_seen_fraction || !s.middle_shown || !s.ends_seen)
+    return LocationDoubt::kHidden;
   if (m.rmse_m > o.max_fit_rmse_m) return LocationDoubt::kLooseFit;
   return LocationDoubt::kNone;
 }
 
-api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& o) {
+api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height,
+                               const ObjectLocalisationOptions& o) {
   check_size(scene, width, height);
   api::ImageGray8 out(width, height, 1, 0);
   for (const auto& r : scene.objects) {
@@ -218,7 +258,8 @@ api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, c
 }
 
 std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, const TableScene& scene,
-                                               const std::vector<Eigen::Vector3d>& palette, const DescribeOptions& options, int erode_px) {
+                                               const std::vector<Eigen::Vector3d>& palette,
+                                               const DescribeOptions& options, int erode_px) {
   std::vector<api::ObjectModel> out(scene.objects.size());
   api::ImageGray8 eroded;
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
@@ -237,9 +278,10 @@ namespace {
 
 // The upright fit of template `template_index` from each of `starts` (see
 // fit_template()), none for a start with under 10 points in its crop.
-std::vector<std::optional<TemplateMatch>> fits_from(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
-                                                    const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
-                                                    const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
+std::vector<std::optional<TemplateMatch>> fits_from(
+    const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
+    const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+    const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
   const auto [top, radius] = template_size(matcher.templates()[template_index]);
   std::vector<Eigen::Vector3d> points, near;
   detail::region_points(cloud, region, std::numeric_limits<std::size_t>::max(), points);
@@ -250,27 +292,33 @@ std::vector<std::optional<TemplateMatch>> fits_from(const TemplateMatcher& match
   for (const Eigen::Vector3d& start : starts) {
     near.clear();
     for (const auto& p : points) {
-      if ((p - start).head<2>().squaredNorm() <= reach2 && scene.table.height(p) <= top + o.crop_margin_m) near.push_back(p);
+      if ((p - start).head<2>().squaredNorm() <= reach2 &&
+          scene.table.height(p) <= top + o.crop_margin_m)
+        near.push_back(p);
     }
     if (near.size() < 10) {
       out.emplace_back();
       continue;
     }
-    const std::size_t stride =
-        (near.size() + static_cast<std::size_t>(o.max_template_points) - 1) / static_cast<std::size_t>(o.max_template_points);
+    const std::size_t stride = (near.size() + static_cast<std::size_t>(o.max_template_points) - 1) /
+                               static_cast<std::size_t>(o.max_template_points);
     std::size_t kept = 0;
     for (std::size_t i = 0; i < near.size(); i += stride) near[kept++] = near[i];
     near.resize(kept);
-    out.emplace_back(matcher.match(template_index, near, start, rig.table_from_left.translation(), seen, true));
+    out.emplace_back(
+        matcher.match(template_index, near, start, rig.table_from_left.translation(), seen, true));
   }
   return out;
 }
 
 }  // namespace
 
-std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
-                                          const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
-                                          const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& o) {
+std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher,
+                                          std::size_t template_index, const ObjectRegion& region,
+                                          const TableScene& scene, const PointCloud& cloud,
+                                          const api::StereoRig& rig,
+                                          const std::vector<Eigen::Vector3d>& starts,
+                                          const ObjectLocalisationOptions& o) {
   check_fit(matcher, template_index, o);
   check_mask(region.mask, cloud, "region.mask");
   const double radius = template_size(matcher.templates()[template_index]).second;
@@ -288,20 +336,24 @@ std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::s
   for (const auto& m : fits_from(matcher, template_index, region, scene, cloud, rig, all, o)) {
     if (!m) continue;
     const bool on = on_region.contains(m->table_from_object.translation().head<2>());
-    if (!best || (on && !best_on) || (on == best_on && m->likelihood < best->likelihood)) best = m, best_on = on;
+    if (!best || (on && !best_on) || (on == best_on && m->likelihood < best->likelihood))
+      best = m, best_on = on;
   }
   return best;
 }
 
-SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region, const TableScene& scene,
-                      const PointCloud& cloud, const api::StereoRig& rig, const TemplateMatch& first, const ObjectLocalisationOptions& o) {
+SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index,
+                      const ObjectRegion& region, const TableScene& scene, const PointCloud& cloud,
+                      const api::StereoRig& rig, const TemplateMatch& first,
+                      const ObjectLocalisationOptions& o) {
   check_fit(matcher, template_index, o);
   check_mask(region.mask, cloud, "region.mask");
   check_doubt_options(o);
   check_slide_options(o);
   const auto& t = matcher.templates()[template_index];
   const double radius = template_size(t).second;
-  const FitSupport first_support = fit_support(t, first.table_from_object, rig, cloud, o.support_tolerance_m);
+  const FitSupport first_support =
+      fit_support(t, first.table_from_object, rig, cloud, o.support_tolerance_m);
   SettledFit out{first, first_support, fit_doubt(first, first_support, o)};
   if (!std::isfinite(o.slide_gain)) return out;
   // A fit may slide along the object, most where the region merges it with
@@ -322,7 +374,9 @@ SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index
   std::vector<std::pair<Eigen::Vector2d, double>> found;  // each search fit: position, balance
   bool replaced = false;
   for (const auto& f : fits_from(matcher, template_index, region, scene, cloud, rig, starts, o)) {
-    if (!f || f->rmse_m > loosest || (f->table_from_object.translation() - pose.translation()).head<2>().norm() > radius) continue;
+    if (!f || f->rmse_m > loosest ||
+        (f->table_from_object.translation() - pose.translation()).head<2>().norm() > radius)
+      continue;
     const auto sf = fit_support(t, f->table_from_object, rig, cloud, o.support_tolerance_m);
     if (2 * sf.facing < first_support.facing) continue;
     found.emplace_back(f->table_from_object.translation().head<2>(), sf.balance());
@@ -331,7 +385,8 @@ SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index
     out.match = *f;
     out.support = sf;
   }
-  if (replaced && out.doubt == LocationDoubt::kNone) out.doubt = fit_doubt(out.match, out.support, o);
+  if (replaced && out.doubt == LocationDoubt::kNone)
+    out.doubt = fit_doubt(out.match, out.support, o);
   for (const auto& [at, balance] : found) {
     if (out.doubt == LocationDoubt::kNone && balance >= out.support.balance() &&
         (at - out.match.table_from_object.translation().head<2>()).norm() > o.ambiguity_m) {
@@ -341,19 +396,25 @@ SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index
   return out;
 }
 
-std::vector<TemplateMatch> shape_matches(const TemplateMatcher& matcher, const ObjectRegion& region, const TableScene& scene,
-                                         const PointCloud& cloud, const api::StereoRig& rig, const ObjectLocalisationOptions& o) {
+std::vector<TemplateMatch> shape_matches(const TemplateMatcher& matcher, const ObjectRegion& region,
+                                         const TableScene& scene, const PointCloud& cloud,
+                                         const api::StereoRig& rig,
+                                         const ObjectLocalisationOptions& o) {
   check_fit(matcher, 0, o);
   check_mask(region.mask, cloud, "region.mask");
   std::vector<Eigen::Vector3d> points;
   detail::region_points(cloud, region, static_cast<std::size_t>(o.max_template_points), points);
   std::vector<std::vector<Eigen::Vector3d>> starts;
-  for (const auto& t : matcher.templates()) starts.push_back(region_starts(region, scene, template_size(t).second));
-  return matcher.match_all(points, starts, rig.table_from_left.translation(), detail::observable(rig, cloud, o.crop_margin_m));
+  for (const auto& t : matcher.templates())
+    starts.push_back(region_starts(region, scene, template_size(t).second));
+  return matcher.match_all(points, starts, rig.table_from_left.translation(),
+                           detail::observable(rig, cloud, o.crop_margin_m));
 }
 
-std::vector<double> mask_shape_histogram(const TemplateMatcher& matcher, const api::ImageGray8& mask, const TableScene& scene,
-                                         const PointCloud& cloud, const api::StereoRig& rig, const ObjectLocalisationOptions& o) {
+std::vector<double> mask_shape_histogram(const TemplateMatcher& matcher,
+                                         const api::ImageGray8& mask, const TableScene& scene,
+                                         const PointCloud& cloud, const api::StereoRig& rig,
+                                         const ObjectLocalisationOptions& o) {
   check_mask(mask, cloud, "mask");
   ObjectRegion r;
   r.mask = api::ImageGray8(mask.width, mask.height, 1, 0);
@@ -374,22 +435,31 @@ std::vector<double> mask_shape_histogram(const TemplateMatcher& matcher, const a
   return h;
 }
 
-ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,
-                             const std::vector<api::ObjectModel>& region_models, const PointCloud& cloud, const api::StereoRig& rig,
-                             const TemplateMatcher& matcher, std::size_t template_index, const ObjectLocalisationOptions& o) {
-  if (votes.votes.empty()) throw PerceptionError(ErrorCode::kBadOption, "votes", "empty", "the vote matrix has no cell");
+ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object,
+                             const TableScene& scene,
+                             const std::vector<api::ObjectModel>& region_models,
+                             const PointCloud& cloud, const api::StereoRig& rig,
+                             const TemplateMatcher& matcher, std::size_t template_index,
+                             const ObjectLocalisationOptions& o) {
+  if (votes.votes.empty())
+    throw PerceptionError(ErrorCode::kBadOption, "votes", "empty", "the vote matrix has no cell");
   check_fit(matcher, template_index, o);
-  if (!(o.vote_tie >= 0 && o.vote_tie < 1)) throw PerceptionError(ErrorCode::kBadOption, "vote_tie", std::to_string(o.vote_tie), "must be in [0, 1)");
+  if (!(o.vote_tie >= 0 && o.vote_tie < 1))
+    throw PerceptionError(ErrorCode::kBadOption, "vote_tie", std::to_string(o.vote_tie),
+                          "must be in [0, 1)");
   if (!(o.max_colour_distance >= 0)) {
-    throw PerceptionError(ErrorCode::kBadOption, "max_colour_distance", std::to_string(o.max_colour_distance), "must be >= 0");
+    throw PerceptionError(ErrorCode::kBadOption, "max_colour_distance",
+                          std::to_string(o.max_colour_distance), "must be >= 0");
   }
   if (!(o.floating_colour_distance >= 0)) {
-    throw PerceptionError(ErrorCode::kBadOption, "floating_colour_distance", std::to_string(o.floating_colour_distance), "must be >= 0");
+    throw PerceptionError(ErrorCode::kBadOption, "floating_colour_distance",
+                          std::to_string(o.floating_colour_distance), "must be >= 0");
   }
   check_doubt_options(o);
   check_slide_options(o);
   if (region_models.size() != scene.objects.size()) {
-    throw PerceptionError(ErrorCode::kBadOption, "region_models", std::to_string(region_models.size()),
+    throw PerceptionError(ErrorCode::kBadOption, "region_models",
+                          std::to_string(region_models.size()),
                           "need one per region (" + std::to_string(scene.objects.size()) + ")");
   }
   check_size(scene, cloud.width(), cloud.height());
@@ -405,7 +475,8 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   // A region can win when its colour model is near the object's and it
   // stands on the table, its foot is hidden, or (a floating region: the
   // hand, or an object whose foot the stereo lost) its colour is nearer still.
-  std::vector<double> peak(scene.objects.size(), 0.0), colour(scene.objects.size(), std::numeric_limits<double>::infinity());
+  std::vector<double> peak(scene.objects.size(), 0.0),
+      colour(scene.objects.size(), std::numeric_limits<double>::infinity());
   double best = 0;
   const auto seen = detail::observable(rig, cloud, o.crop_margin_m);
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
@@ -413,11 +484,16 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     // An object stands on the table: a region whose lowest point is above
     // the object's top (the arm over the scene, an object stacked on
     // another) is not it, however its foot is hidden.
-    if (static_cast<int>(r.points) < o.min_region_points || scene.table.height(r.extent.min()) > top + o.crop_margin_m) continue;
-    if (!region_models[k].cch.counts.empty() && region_models[k].cch.counts.size() == object.cch.counts.size()) {
+    if (static_cast<int>(r.points) < o.min_region_points ||
+        scene.table.height(r.extent.min()) > top + o.crop_margin_m)
+      continue;
+    if (!region_models[k].cch.counts.empty() &&
+        region_models[k].cch.counts.size() == object.cch.counts.size()) {
       colour[k] = model_distance(region_models[k], object, o.distance);
     }
-    if (!(colour[k] <= o.max_colour_distance) || (colour[k] > o.floating_colour_distance && !on_table(r, scene, cloud, seen, o))) continue;
+    if (!(colour[k] <= o.max_colour_distance) ||
+        (colour[k] > o.floating_colour_distance && !on_table(r, scene, cloud, seen, o)))
+      continue;
     for (int row = 0; row < votes.rows; ++row) {
       for (int col = 0; col < votes.cols; ++col) {
         if (votes.at(col, row) > peak[k] && cell_in(r, col, row)) peak[k] = votes.at(col, row);
@@ -450,11 +526,14 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
   VoteMatrix inside = votes;
   for (int row = 0; row < votes.rows; ++row) {
     for (int col = 0; col < votes.cols; ++col) {
-      if (!cell_in(region, col, row)) inside.votes[static_cast<std::size_t>(row) * static_cast<std::size_t>(votes.cols) + static_cast<std::size_t>(col)] = 0;
+      if (!cell_in(region, col, row))
+        inside.votes[static_cast<std::size_t>(row) * static_cast<std::size_t>(votes.cols) +
+                     static_cast<std::size_t>(col)] = 0;
     }
   }
   out.image = localise(inside, o.grow_fraction);
-  const Eigen::Vector3d vote_start = detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
+  const Eigen::Vector3d vote_start =
+      detail::on_plane(scene.table, apply_homography(h_mid, out.image.pixel));
   out.position = vote_start;
   auto m = fit_template(matcher, template_index, region, scene, cloud, rig, {vote_start}, o);
   // An object the hand or another object cuts in two is two regions, and
@@ -469,14 +548,17 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
       if (static_cast<int>(k) == out.region || peak[k] <= 0) continue;
       const Eigen::AlignedBox2d box(r.extent.min().head<2>(), r.extent.max().head<2>());
       if (box.exteriorDistance(m->table_from_object.translation().head<2>()) > radius) continue;
-      for (std::size_t i = 0; i < joined.mask.data.size(); ++i) joined.mask.data[i] |= r.mask.data[i];
+      for (std::size_t i = 0; i < joined.mask.data.size(); ++i)
+        joined.mask.data[i] |= r.mask.data[i];
       joined.extent.extend(r.extent);
       joined.pixels.extend(r.pixels);
       joined.points += r.points;
       any = true;
     }
     if (any) {
-      if (auto again = fit_template(matcher, template_index, joined, scene, cloud, rig, {vote_start, m->table_from_object.translation()}, o)) m = again;
+      if (auto again = fit_template(matcher, template_index, joined, scene, cloud, rig,
+                                    {vote_start, m->table_from_object.translation()}, o))
+        m = again;
     }
   }
   if (m) {
@@ -502,10 +584,13 @@ ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& ob
     // very colour lost the votes to a merged region of a near colour).
     for (std::size_t k = 0; k < scene.objects.size() && out.doubt == LocationDoubt::kNone; ++k) {
       if (k == w || peak[k] <= 0) continue;
-      const bool as_near = peak[k] >= (1 - o.rival_vote_tie) * peak[w] && colour[k] <= colour[w] + o.rival_colour_tie;
-      const bool nearer = !other(k) && peak[k] >= (1 - o.rival_near_vote_tie) * peak[w] && colour[k] < o.rival_colour_ratio * colour[w];
+      const bool as_near = peak[k] >= (1 - o.rival_vote_tie) * peak[w] &&
+                           colour[k] <= colour[w] + o.rival_colour_tie;
+      const bool nearer = !other(k) && peak[k] >= (1 - o.rival_near_vote_tie) * peak[w] &&
+                          colour[k] < o.rival_colour_ratio * colour[w];
       if (!as_near && !nearer) continue;
-      const Eigen::AlignedBox2d box(scene.objects[k].extent.min().head<2>(), scene.objects[k].extent.max().head<2>());
+      const Eigen::AlignedBox2d box(scene.objects[k].extent.min().head<2>(),
+                                    scene.objects[k].extent.max().head<2>());
       if (box.exteriorDistance(out.position.head<2>()) > radius) out.doubt = LocationDoubt::kRival;
     }
   }

@@ -9,27 +9,37 @@ namespace pbd::perception {
 namespace {
 
 void check(const RecognitionOptions& o) {
-  if (!(o.max_distance >= 0)) throw PerceptionError(ErrorCode::kBadOption, "max_distance", std::to_string(o.max_distance), "must be >= 0");
-  if (!(o.min_margin >= 1)) throw PerceptionError(ErrorCode::kBadOption, "min_margin", std::to_string(o.min_margin), "must be >= 1");
+  if (!(o.max_distance >= 0))
+    throw PerceptionError(ErrorCode::kBadOption, "max_distance", std::to_string(o.max_distance),
+                          "must be >= 0");
+  if (!(o.min_margin >= 1))
+    throw PerceptionError(ErrorCode::kBadOption, "min_margin", std::to_string(o.min_margin),
+                          "must be >= 1");
   if (!(o.hue_weight >= 0) || !(o.cch_weight >= 0) || !(o.shape_weight >= 0)) {
     throw PerceptionError(ErrorCode::kBadOption, "hue_weight, cch_weight, shape_weight",
-                          std::to_string(o.hue_weight) + ", " + std::to_string(o.cch_weight) + ", " + std::to_string(o.shape_weight),
+                          std::to_string(o.hue_weight) + ", " + std::to_string(o.cch_weight) +
+                              ", " + std::to_string(o.shape_weight),
                           "weights must be >= 0");
   }
-  if (!(o.shape_scale_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "shape_scale_m", std::to_string(o.shape_scale_m), "must be > 0");
+  if (!(o.shape_scale_m > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "shape_scale_m", std::to_string(o.shape_scale_m),
+                          "must be > 0");
 }
 
 void check_shapes(const api::ObjectModel& a, const api::ObjectModel& b) {
-  if (!a.shape_histogram.empty() && !b.shape_histogram.empty() && a.shape_histogram.size() != b.shape_histogram.size()) {
+  if (!a.shape_histogram.empty() && !b.shape_histogram.empty() &&
+      a.shape_histogram.size() != b.shape_histogram.size()) {
     throw PerceptionError(ErrorCode::kBadOption, "shape_histogram",
-                          std::to_string(a.shape_histogram.size()) + " vs " + std::to_string(b.shape_histogram.size()),
+                          std::to_string(a.shape_histogram.size()) + " vs " +
+                              std::to_string(b.shape_histogram.size()),
                           "shape histograms over different templates");
   }
 }
 
 }  // namespace
 
-api::ObjectModel describe_region(const api::ImageRgb8& image, const api::ImageGray8& mask, const std::vector<Eigen::Vector3d>& palette,
+api::ObjectModel describe_region(const api::ImageRgb8& image, const api::ImageGray8& mask,
+                                 const std::vector<Eigen::Vector3d>& palette,
                                  const DescribeOptions& options) {
   api::ObjectModel m;
   try {
@@ -42,14 +52,18 @@ api::ObjectModel describe_region(const api::ImageRgb8& image, const api::ImageGr
   return m;
 }
 
-double model_distance(const api::ObjectModel& a, const api::ObjectModel& b, const RecognitionOptions& options) {
+double model_distance(const api::ObjectModel& a, const api::ObjectModel& b,
+                      const RecognitionOptions& options) {
   if (a.cch.counts.size() != b.cch.counts.size()) {
-    throw PerceptionError(ErrorCode::kBadOption, "cch.counts",
-                          std::to_string(a.cch.counts.size()) + " vs " + std::to_string(b.cch.counts.size()), "CCHs of different palettes");
+    throw PerceptionError(
+        ErrorCode::kBadOption, "cch.counts",
+        std::to_string(a.cch.counts.size()) + " vs " + std::to_string(b.cch.counts.size()),
+        "CCHs of different palettes");
   }
   double hue = 0;
   for (int i = 0; i < api::kHueBins; ++i) {
-    const double d = a.hue_histogram[static_cast<std::size_t>(i)] - b.hue_histogram[static_cast<std::size_t>(i)];
+    const double d =
+        a.hue_histogram[static_cast<std::size_t>(i)] - b.hue_histogram[static_cast<std::size_t>(i)];
     hue += d * d;
   }
   hue /= api::kHueBins;
@@ -72,7 +86,9 @@ double model_distance(const api::ObjectModel& a, const api::ObjectModel& b, cons
   return options.shape_weight * shape + options.hue_weight * hue + options.cch_weight * cch;
 }
 
-ObjectRecogniser::ObjectRecogniser(RecognitionOptions options) : options_(options) { check(options_); }
+ObjectRecogniser::ObjectRecogniser(RecognitionOptions options) : options_(options) {
+  check(options_);
+}
 
 void ObjectRecogniser::set_options(const RecognitionOptions& options) {
   check(options);
@@ -80,8 +96,10 @@ void ObjectRecogniser::set_options(const RecognitionOptions& options) {
 }
 
 void ObjectRecogniser::add_view(const api::ObjectModel& model) {
-  if (model.label.empty()) throw PerceptionError(ErrorCode::kBadOption, "label", "", "a training view needs a label");
-  auto it = std::find_if(models_.begin(), models_.end(), [&](const api::ObjectModel& m) { return m.label == model.label; });
+  if (model.label.empty())
+    throw PerceptionError(ErrorCode::kBadOption, "label", "", "a training view needs a label");
+  auto it = std::find_if(models_.begin(), models_.end(),
+                         [&](const api::ObjectModel& m) { return m.label == model.label; });
   if (it == models_.end()) {
     models_.push_back(model);
     views_.push_back(1);
@@ -90,7 +108,8 @@ void ObjectRecogniser::add_view(const api::ObjectModel& model) {
   }
   auto& m = *it;
   if (m.cch.counts.size() != model.cch.counts.size()) {
-    throw PerceptionError(ErrorCode::kBadOption, "cch.counts", std::to_string(model.cch.counts.size()), "CCH of a different palette");
+    throw PerceptionError(ErrorCode::kBadOption, "cch.counts",
+                          std::to_string(model.cch.counts.size()), "CCH of a different palette");
   }
   check_shapes(m, model);
   const auto k = static_cast<std::size_t>(it - models_.begin());
@@ -102,7 +121,8 @@ void ObjectRecogniser::add_view(const api::ObjectModel& model) {
       m.shape_histogram = model.shape_histogram;
       m.shape_templates = model.shape_templates;
     } else {
-      for (std::size_t i = 0; i < m.shape_histogram.size(); ++i) m.shape_histogram[i] += (model.shape_histogram[i] - m.shape_histogram[i]) / ns;
+      for (std::size_t i = 0; i < m.shape_histogram.size(); ++i)
+        m.shape_histogram[i] += (model.shape_histogram[i] - m.shape_histogram[i]) / ns;
     }
   }
   int& n = views_[k];
@@ -112,14 +132,18 @@ void ObjectRecogniser::add_view(const api::ObjectModel& model) {
     auto& h = m.hue_histogram[static_cast<std::size_t>(i)];
     h += w * (model.hue_histogram[static_cast<std::size_t>(i)] - h);
   }
-  for (std::size_t i = 0; i < m.cch.counts.size(); ++i) m.cch.counts[i] += w * (model.cch.counts[i] - m.cch.counts[i]);
+  for (std::size_t i = 0; i < m.cch.counts.size(); ++i)
+    m.cch.counts[i] += w * (model.cch.counts[i] - m.cch.counts[i]);
 }
 
 Recognition ObjectRecogniser::recognise(const api::ObjectModel& candidate) const {
-  if (models_.empty()) throw PerceptionError(ErrorCode::kBadOption, "models", "0", "no object model stored");
+  if (models_.empty())
+    throw PerceptionError(ErrorCode::kBadOption, "models", "0", "no object model stored");
   Recognition r;
-  for (const auto& m : models_) r.ranked.push_back({m.label, model_distance(candidate, m, options_)});
-  std::sort(r.ranked.begin(), r.ranked.end(), [](const Match& a, const Match& b) { return a.distance < b.distance; });
+  for (const auto& m : models_)
+    r.ranked.push_back({m.label, model_distance(candidate, m, options_)});
+  std::sort(r.ranked.begin(), r.ranked.end(),
+            [](const Match& a, const Match& b) { return a.distance < b.distance; });
   const double best = r.ranked.front().distance;
   const bool close = best <= options_.max_distance;
   const bool clear = r.ranked.size() < 2 || r.ranked[1].distance >= options_.min_margin * best;

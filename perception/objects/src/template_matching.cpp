@@ -25,26 +25,31 @@ constexpr double kPi = 3.14159265358979323846;
 pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3d>& pts) {
   auto c = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   c->reserve(pts.size());
-  for (const auto& p : pts) c->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
+  for (const auto& p : pts)
+    c->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                               static_cast<float>(p.z())));
   return c;
 }
 
 double weight(MEstimator e, double r, double s) {
   switch (e) {
-    case MEstimator::kHuber: return r <= s ? 1.0 : s / r;
+    case MEstimator::kHuber:
+      return r <= s ? 1.0 : s / r;
     case MEstimator::kTukey: {
       if (r >= s) return 0.0;
       const double u = r / s;
       return (1 - u * u) * (1 - u * u);
     }
-    case MEstimator::kLorentzian: return 1.0 / (1.0 + 0.5 * (r / s) * (r / s));
+    case MEstimator::kLorentzian:
+      return 1.0 / (1.0 + 0.5 * (r / s) * (r / s));
   }
   return 1.0;
 }
 
 // Weighted rigid fit: T minimising sum w |T a_i - b_i|^2; `upright`: T
 // turns about z only (the object frame's z stays the table's).
-Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w,
+Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a,
+                         const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w,
                          bool upright) {
   double ws = 0;
   Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
@@ -86,8 +91,10 @@ Eigen::Isometry3d kabsch(const std::vector<Eigen::Vector3d>& a, const std::vecto
 // still holds the pose near its samples. A turn or shift the surface cannot
 // tell (a sphere's turns, a cylinder's yaw) is damped to none. `upright`:
 // the turn is about the template's z alone (an upright pose stays upright).
-Eigen::Isometry3d surface_step(const Eigen::Isometry3d& pose, const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& n,
-                               const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w, double tangent, bool upright) {
+Eigen::Isometry3d surface_step(const Eigen::Isometry3d& pose, const std::vector<Eigen::Vector3d>& a,
+                               const std::vector<Eigen::Vector3d>& n,
+                               const std::vector<Eigen::Vector3d>& b, const std::vector<double>& w,
+                               double tangent, bool upright) {
   const Eigen::Isometry3d inv = pose.inverse();
   double ws = 0;
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
@@ -126,12 +133,14 @@ Eigen::Isometry3d surface_step(const Eigen::Isometry3d& pose, const std::vector<
   }
   const Eigen::Vector3d omega = x.head<3>();
   Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
-  if (omega.norm() > 0) step.linear() = Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix();
+  if (omega.norm() > 0)
+    step.linear() = Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix();
   step.translation() = c + x.tail<3>() - step.linear() * c;
   return (step * inv).inverse();
 }
 
-void add_disc(TemplateSurface& s, const Eigen::Isometry3d& pose, double radius, double z, double sign, double spacing) {
+void add_disc(TemplateSurface& s, const Eigen::Isometry3d& pose, double radius, double z,
+              double sign, double spacing) {
   for (double r = 0; r <= radius + 1e-12; r += spacing) {
     const int n = std::max(1, static_cast<int>(std::ceil(2 * kPi * r / spacing)));
     for (int k = 0; k < n; ++k) {
@@ -145,8 +154,11 @@ void add_disc(TemplateSurface& s, const Eigen::Isometry3d& pose, double radius, 
 }  // namespace
 
 TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing) {
-  if (!(spacing > 0)) throw PerceptionError(ErrorCode::kBadOption, "spacing_m", std::to_string(spacing), "must be > 0");
-  if (t.parts.empty()) throw PerceptionError(ErrorCode::kBadOption, "template", t.name, "has no part");
+  if (!(spacing > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "spacing_m", std::to_string(spacing),
+                          "must be > 0");
+  if (t.parts.empty())
+    throw PerceptionError(ErrorCode::kBadOption, "template", t.name, "has no part");
   TemplateSurface all;
   all.name = t.name;
   for (const auto& part : t.parts) {
@@ -175,7 +187,8 @@ TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing) {
           for (int k = 0; k < n; ++k) {
             const double a = 2 * kPi * k / n;
             all.points.push_back(part.pose * Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z));
-            all.normals.push_back(part.pose.linear() * Eigen::Vector3d(std::cos(a), std::sin(a), 0));
+            all.normals.push_back(part.pose.linear() *
+                                  Eigen::Vector3d(std::cos(a), std::sin(a), 0));
           }
         }
         add_disc(all, part.pose, r, h.z(), 1, spacing);
@@ -186,7 +199,8 @@ TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing) {
         const double r = part.radius();
         const int n = std::max(20, static_cast<int>(4 * kPi * r * r / (spacing * spacing)));
         for (int k = 0; k < n; ++k) {  // Fibonacci sphere
-          const double z = 1 - (2.0 * k + 1) / n, rho = std::sqrt(1 - z * z), a = k * kPi * (3 - std::sqrt(5.0));
+          const double z = 1 - (2.0 * k + 1) / n, rho = std::sqrt(1 - z * z),
+                       a = k * kPi * (3 - std::sqrt(5.0));
           const Eigen::Vector3d u(rho * std::cos(a), rho * std::sin(a), z);
           all.points.push_back(part.pose * (r * u));
           all.normals.push_back(part.pose.linear() * u);
@@ -220,27 +234,36 @@ TemplateSurface sample_template(const api::ObjectTemplate& t, double spacing) {
 struct SurfaceGrid {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   double cell = 0;
-  double margin = 0;  // around the template's bounds: a point outside the grid is at least this far from the surface, m
+  double margin = 0;  // around the template's bounds: a point outside the grid is at least this far
+                      // from the surface, m
   double band = 0;    // cells whose centre is within this of the surface answer exactly, m
   int nx = 0, ny = 0, nz = 0;
-  std::vector<std::int32_t> nearest;   // per cell: nearest sample to its centre (exact in the band), -1 none
-  std::vector<std::uint32_t> first;    // per cell + 1: the band cell k's candidates are candidates[first[k], first[k + 1])
+  std::vector<std::int32_t>
+      nearest;  // per cell: nearest sample to its centre (exact in the band), -1 none
+  std::vector<std::uint32_t>
+      first;  // per cell + 1: the band cell k's candidates are candidates[first[k], first[k + 1])
   std::vector<std::int32_t> candidates;
 
   // Cell of q, or -1 outside the grid.
   [[nodiscard]] std::ptrdiff_t cell_of(const Eigen::Vector3d& q) const {
     if (nearest.empty()) return -1;
     const Eigen::Vector3d g = (q - origin) / cell;
-    const int x = static_cast<int>(std::floor(g.x())), y = static_cast<int>(std::floor(g.y())), z = static_cast<int>(std::floor(g.z()));
+    const int x = static_cast<int>(std::floor(g.x())), y = static_cast<int>(std::floor(g.y())),
+              z = static_cast<int>(std::floor(g.z()));
     if (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz) return -1;
     return (static_cast<std::ptrdiff_t>(z) * ny + y) * nx + x;
   }
-  [[nodiscard]] bool exact(std::ptrdiff_t k) const { return k >= 0 && first[static_cast<std::size_t>(k) + 1] > first[static_cast<std::size_t>(k)]; }
+  [[nodiscard]] bool exact(std::ptrdiff_t k) const {
+    return k >= 0 && first[static_cast<std::size_t>(k) + 1] > first[static_cast<std::size_t>(k)];
+  }
   // Exact nearest of `points` to q in band cell k: its index and squared distance.
-  [[nodiscard]] std::pair<int, double> nearest_in(std::ptrdiff_t k, const Eigen::Vector3d& q, const std::vector<Eigen::Vector3d>& points) const {
+  [[nodiscard]] std::pair<int, double> nearest_in(
+      std::ptrdiff_t k, const Eigen::Vector3d& q,
+      const std::vector<Eigen::Vector3d>& points) const {
     int best = -1;
     double best_d2 = std::numeric_limits<double>::infinity();
-    for (auto c = first[static_cast<std::size_t>(k)], e = first[static_cast<std::size_t>(k) + 1]; c < e; ++c) {
+    for (auto c = first[static_cast<std::size_t>(k)], e = first[static_cast<std::size_t>(k) + 1];
+         c < e; ++c) {
       const double d2 = (points[static_cast<std::size_t>(candidates[c])] - q).squaredNorm();
       if (d2 < best_d2) best_d2 = d2, best = candidates[c];
     }
@@ -262,27 +285,39 @@ SurfaceGrid build_grid(const TemplateSurface& t, double cell, double band) {
   g.nx = static_cast<int>(std::ceil(size.x() / cell));
   g.ny = static_cast<int>(std::ceil(size.y() / cell));
   g.nz = static_cast<int>(std::ceil(size.z() / cell));
-  const std::size_t n = static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) * static_cast<std::size_t>(g.nz);
+  const std::size_t n = static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) *
+                        static_cast<std::size_t>(g.nz);
   g.nearest.assign(n, -1);
   std::vector<double> d2(n, std::numeric_limits<double>::infinity());
-  auto centre = [&](int x, int y, int z) { return Eigen::Vector3d(g.origin + cell * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5)); };
-  auto index = [&](int x, int y, int z) { return (static_cast<std::size_t>(z) * static_cast<std::size_t>(g.ny) + static_cast<std::size_t>(y)) * static_cast<std::size_t>(g.nx) + static_cast<std::size_t>(x); };
+  auto centre = [&](int x, int y, int z) {
+    return Eigen::Vector3d(g.origin + cell * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5));
+  };
+  auto index = [&](int x, int y, int z) {
+    return (static_cast<std::size_t>(z) * static_cast<std::size_t>(g.ny) +
+            static_cast<std::size_t>(y)) *
+               static_cast<std::size_t>(g.nx) +
+           static_cast<std::size_t>(x);
+  };
   // Calls f(cell index, centre) for the cells whose centre is within r of
   // p, each row of the ball's cells from its ends.
   auto near_cells = [&](const Eigen::Vector3d& p, double r, auto&& f) {
-    const Eigen::Vector3d g0 = (p - g.origin) / cell - Eigen::Vector3d::Constant(0.5);  // p in cell-centre coordinates
+    const Eigen::Vector3d g0 =
+        (p - g.origin) / cell - Eigen::Vector3d::Constant(0.5);  // p in cell-centre coordinates
     const double rc = r / cell;
-    const int z0 = std::max(0, static_cast<int>(std::ceil(g0.z() - rc))), z1 = std::min(g.nz - 1, static_cast<int>(std::floor(g0.z() + rc)));
+    const int z0 = std::max(0, static_cast<int>(std::ceil(g0.z() - rc))),
+              z1 = std::min(g.nz - 1, static_cast<int>(std::floor(g0.z() + rc)));
     for (int z = z0; z <= z1; ++z) {
       const double rz = rc * rc - (z - g0.z()) * (z - g0.z());
       if (rz < 0) continue;
       const double sy = std::sqrt(rz);
-      const int y0 = std::max(0, static_cast<int>(std::ceil(g0.y() - sy))), y1 = std::min(g.ny - 1, static_cast<int>(std::floor(g0.y() + sy)));
+      const int y0 = std::max(0, static_cast<int>(std::ceil(g0.y() - sy))),
+                y1 = std::min(g.ny - 1, static_cast<int>(std::floor(g0.y() + sy)));
       for (int y = y0; y <= y1; ++y) {
         const double ry = rz - (y - g0.y()) * (y - g0.y());
         if (ry < 0) continue;
         const double sx = std::sqrt(ry);
-        const int x0 = std::max(0, static_cast<int>(std::ceil(g0.x() - sx))), x1 = std::min(g.nx - 1, static_cast<int>(std::floor(g0.x() + sx)));
+        const int x0 = std::max(0, static_cast<int>(std::ceil(g0.x() - sx))),
+                  x1 = std::min(g.nx - 1, static_cast<int>(std::floor(g0.x() + sx)));
         std::size_t k = index(x0, y, z);
         for (int x = x0; x <= x1; ++x, ++k) f(k, centre(x, y, z));
       }
@@ -314,7 +349,8 @@ SurfaceGrid build_grid(const TemplateSurface& t, double cell, double band) {
           for (int dz = -1; dz <= 0; ++dz) {
             for (int dy = -1; dy <= 1; ++dy) {
               for (int dx = -1; dx <= 1; ++dx) {
-                if (dz == 0 && (dy > 0 || (dy == 0 && dx >= 0))) continue;  // only the cells already visited
+                if (dz == 0 && (dy > 0 || (dy == 0 && dx >= 0)))
+                  continue;  // only the cells already visited
                 const int ax = x + step * dx, ay = y + step * dy, az = z + step * dz;
                 if (ax < 0 || ay < 0 || az < 0 || ax >= g.nx || ay >= g.ny || az >= g.nz) continue;
                 const std::int32_t s = g.nearest[index(ax, ay, az)];
@@ -373,7 +409,9 @@ std::shared_ptr<const SurfaceGrid> shared_grid(const TemplateSurface& t, double 
   static std::mutex mutex;
   static std::vector<Entry> cache;
   const std::lock_guard lock(mutex);
-  cache.erase(std::remove_if(cache.begin(), cache.end(), [](const Entry& e) { return e.grid.expired(); }), cache.end());
+  cache.erase(
+      std::remove_if(cache.begin(), cache.end(), [](const Entry& e) { return e.grid.expired(); }),
+      cache.end());
   for (const auto& e : cache) {
     if (e.cell != cell || e.band != band || e.points != t.points) continue;
     if (auto g = e.grid.lock()) return g;
@@ -388,17 +426,21 @@ std::shared_ptr<const SurfaceGrid> shared_grid(const TemplateSurface& t, double 
 // symmetric under (a cylinder under any, a square box under a quarter, a
 // box under a half turn) would repeat it. The least k whose turn maps every
 // surface sample within `tolerance` of another one.
-int distinct_yaw_starts(const TemplateSurface& t, const pcl::KdTreeFLANN<pcl::PointXYZ>& tree, int n, double tolerance) {
+int distinct_yaw_starts(const TemplateSurface& t, const pcl::KdTreeFLANN<pcl::PointXYZ>& tree,
+                        int n, double tolerance) {
   std::vector<int> idx(1);
   std::vector<float> d2(1);
   const auto t2 = static_cast<float>(tolerance * tolerance);
   for (int k = 1; k < n; ++k) {
     if (n % k != 0) continue;  // a symmetry of the starts' grid divides n
-    const Eigen::Matrix3d turn = Eigen::AngleAxisd(2 * kPi * k / n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d turn =
+        Eigen::AngleAxisd(2 * kPi * k / n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     bool symmetric = true;
     for (std::size_t i = 0; i < t.points.size() && symmetric; ++i) {
       const Eigen::Vector3d q = turn * t.points[i];
-      tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
+      tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()),
+                                        static_cast<float>(q.z())),
+                          1, idx, d2);
       symmetric = d2[0] <= t2;
     }
     if (symmetric) return k;
@@ -415,31 +457,38 @@ struct TemplateMatcher::Impl {
 
   // Nearest sample of template `index` to q (template frame): its index
   // and distance, m. Exact; from the grid in its band, else the k-d tree.
-  std::pair<int, double> nearest(std::size_t index, const Eigen::Vector3d& q, std::ptrdiff_t cell, std::vector<int>& idx, std::vector<float>& d2) const {
+  std::pair<int, double> nearest(std::size_t index, const Eigen::Vector3d& q, std::ptrdiff_t cell,
+                                 std::vector<int>& idx, std::vector<float>& d2) const {
     const auto& grid = *grids[index];
     if (grid.exact(cell)) {
       const auto [n, e] = grid.nearest_in(cell, q, templates[index].points);
       return {n, std::sqrt(e)};
     }
-    trees[index].nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), 1, idx, d2);
+    trees[index].nearestKSearch(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()),
+                                              static_cast<float>(q.z())),
+                                1, idx, d2);
     return {idx[0], (q - templates[index].points[static_cast<std::size_t>(idx[0])]).norm()};
   }
 
-  TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
-                      const Eigen::Vector3d& start, const Eigen::Vector3d& camera, const Observable& observable, bool upright = false) const {
+  TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region,
+                      const pcl::KdTreeFLANN<pcl::PointXYZ>& region_tree,
+                      const Eigen::Vector3d& start, const Eigen::Vector3d& camera,
+                      const Observable& observable, bool upright = false) const {
     const auto& tpl = templates[index];
     const auto& grid = *grids[index];
     const double cap = 3 * options.scale_m;
     std::vector<int> idx(1);
     std::vector<float> d2(1);
-    std::vector<Eigen::Vector3d> a(region.size()), b(region.size()), normal(region.size(), Eigen::Vector3d::UnitZ());
+    std::vector<Eigen::Vector3d> a(region.size()), b(region.size()),
+        normal(region.size(), Eigen::Vector3d::UnitZ());
     std::vector<double> w(region.size());
     TemplateMatch best;
     best.likelihood = std::numeric_limits<double>::infinity();
     for (int s = 0; s < yaw_starts[index]; ++s) {
       Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
       pose.translation() = Eigen::Vector3d(start.x(), start.y(), 0);
-      pose.linear() = Eigen::AngleAxisd(2 * kPi * s / options.yaw_starts, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      pose.linear() = Eigen::AngleAxisd(2 * kPi * s / options.yaw_starts, Eigen::Vector3d::UnitZ())
+                          .toRotationMatrix();
       // Correspondences of the region's points at `pose` and their weights
       // at `scale`: the M-estimator's, or with `support` 1 within the scale
       // and 0 beyond it (exact nearest samples then; the robust iterations
@@ -449,14 +498,17 @@ struct TemplateMatcher::Impl {
         // Outside the grid a point is at least its margin from the surface,
         // outside the band more than the band less half a cell's diagonal:
         // past a scale no larger, weight 0 whichever sample is nearest.
-        const bool zero_outside = (support || options.estimator == MEstimator::kTukey) && scale <= grid.margin;
-        const bool zero_beyond_band = (support || options.estimator == MEstimator::kTukey) && scale <= grid.band - grid.cell * std::sqrt(3.0) / 2;
+        const bool zero_outside =
+            (support || options.estimator == MEstimator::kTukey) && scale <= grid.margin;
+        const bool zero_beyond_band = (support || options.estimator == MEstimator::kTukey) &&
+                                      scale <= grid.band - grid.cell * std::sqrt(3.0) / 2;
         bool any = false;
         for (std::size_t i = 0; i < region.size(); ++i) {
           const Eigen::Vector3d q = inv * region[i];
           const std::ptrdiff_t cell = grid.cell_of(q);
           b[i] = region[i];
-          if (!grid.nearest.empty() && !grid.exact(cell) && (cell < 0 ? zero_outside : zero_beyond_band)) {
+          if (!grid.nearest.empty() && !grid.exact(cell) &&
+              (cell < 0 ? zero_outside : zero_beyond_band)) {
             a[i] = region[i];
             w[i] = 0;
             continue;
@@ -478,10 +530,15 @@ struct TemplateMatcher::Impl {
       };
       int it = 0;
       for (; it < options.iterations; ++it) {
-        const double scale = options.scale_m * std::max(1.0, 4 * std::pow(0.8, it));  // wide first, then the set scale
+        const double scale =
+            options.scale_m *
+            std::max(1.0, 4 * std::pow(0.8, it));  // wide first, then the set scale
         if (!correspond(pose, scale, false)) break;
-        const Eigen::Isometry3d next = surface_step(pose, a, normal, b, w, options.tangent_weight, upright);
-        const double moved = (next.translation() - pose.translation()).norm() + Eigen::AngleAxisd(next.linear() * pose.linear().transpose()).angle() * 0.05;
+        const Eigen::Isometry3d next =
+            surface_step(pose, a, normal, b, w, options.tangent_weight, upright);
+        const double moved =
+            (next.translation() - pose.translation()).norm() +
+            Eigen::AngleAxisd(next.linear() * pose.linear().transpose()).angle() * 0.05;
         pose = next;
         if (moved < 1e-5 && it > 5) break;
       }
@@ -490,7 +547,8 @@ struct TemplateMatcher::Impl {
       // also discount the noisy inliers, so the robust optimum is not the
       // least-squares one on them; this moves the pose there (the plain
       // RMSE to the samples), outliers staying out.
-      for (int k = 0; k < options.final_steps && correspond(pose, options.scale_m, true); ++k) pose = kabsch(a, b, w, upright);
+      for (int k = 0; k < options.final_steps && correspond(pose, options.scale_m, true); ++k)
+        pose = kabsch(a, b, w, upright);
       // Score: region -> template and visible template -> region, distances capped at 3 scales.
       const Eigen::Isometry3d inv = pose.inverse();
       double sum_a = 0, sq = 0;
@@ -504,15 +562,25 @@ struct TemplateMatcher::Impl {
       // (the mean of a few hundred samples is as good; a plate has thousands).
       double sum_b = 0;
       std::size_t visible = 0;
-      const std::size_t stride = options.score_points > 0 ? std::max<std::size_t>(1, tpl.points.size() / static_cast<std::size_t>(options.score_points)) : 1;
+      const std::size_t stride =
+          options.score_points > 0
+              ? std::max<std::size_t>(
+                    1, tpl.points.size() / static_cast<std::size_t>(options.score_points))
+              : 1;
       for (std::size_t k = 0; k < tpl.points.size(); k += stride) {
         const Eigen::Vector3d p = pose * tpl.points[k];
-        if (p.z() < 0.005 || (pose.linear() * tpl.normals[k]).dot(camera - p) <= 0 || (observable && !observable(p))) continue;
-        region_tree.nearestKSearch(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), 1, idx, d2);
+        if (p.z() < 0.005 || (pose.linear() * tpl.normals[k]).dot(camera - p) <= 0 ||
+            (observable && !observable(p)))
+          continue;
+        region_tree.nearestKSearch(
+            pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                          static_cast<float>(p.z())),
+            1, idx, d2);
         sum_b += std::min(std::sqrt(static_cast<double>(d2[0])), cap);
         ++visible;
       }
-      const double lik = 0.5 * (sum_a / static_cast<double>(region.size()) + (visible ? sum_b / static_cast<double>(visible) : cap));
+      const double lik = 0.5 * (sum_a / static_cast<double>(region.size()) +
+                                (visible ? sum_b / static_cast<double>(visible) : cap));
       if (lik < best.likelihood) {
         best.likelihood = lik;
         best.table_from_object = pose;
@@ -524,25 +592,42 @@ struct TemplateMatcher::Impl {
   }
 };
 
-TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templates, TemplateMatchOptions options)
+TemplateMatcher::TemplateMatcher(const std::vector<api::ObjectTemplate>& templates,
+                                 TemplateMatchOptions options)
     : impl_(std::make_unique<Impl>()) {
-  if (templates.empty()) throw PerceptionError(ErrorCode::kBadOption, "templates", "0", "need at least one template");
-  if (!(options.scale_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "scale_m", std::to_string(options.scale_m), "must be > 0");
-  if (options.iterations < 1) throw PerceptionError(ErrorCode::kBadOption, "iterations", std::to_string(options.iterations), "must be >= 1");
-  if (!(options.grid_m >= 0)) throw PerceptionError(ErrorCode::kBadOption, "grid_m", std::to_string(options.grid_m), "must be >= 0");
-  if (options.final_steps < 0) throw PerceptionError(ErrorCode::kBadOption, "final_steps", std::to_string(options.final_steps), "must be >= 0");
+  if (templates.empty())
+    throw PerceptionError(ErrorCode::kBadOption, "templates", "0", "need at least one template");
+  if (!(options.scale_m > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "scale_m", std::to_string(options.scale_m),
+                          "must be > 0");
+  if (options.iterations < 1)
+    throw PerceptionError(ErrorCode::kBadOption, "iterations", std::to_string(options.iterations),
+                          "must be >= 1");
+  if (!(options.grid_m >= 0))
+    throw PerceptionError(ErrorCode::kBadOption, "grid_m", std::to_string(options.grid_m),
+                          "must be >= 0");
+  if (options.final_steps < 0)
+    throw PerceptionError(ErrorCode::kBadOption, "final_steps", std::to_string(options.final_steps),
+                          "must be >= 0");
   if (!(options.tangent_weight >= 0 && options.tangent_weight <= 1)) {
-    throw PerceptionError(ErrorCode::kBadOption, "tangent_weight", std::to_string(options.tangent_weight), "must be in [0, 1]");
+    throw PerceptionError(ErrorCode::kBadOption, "tangent_weight",
+                          std::to_string(options.tangent_weight), "must be in [0, 1]");
   }
-  if (options.score_points < 0) throw PerceptionError(ErrorCode::kBadOption, "score_points", std::to_string(options.score_points), "must be >= 0");
-  if (options.yaw_starts < 1) throw PerceptionError(ErrorCode::kBadOption, "yaw_starts", std::to_string(options.yaw_starts), "must be >= 1");
+  if (options.score_points < 0)
+    throw PerceptionError(ErrorCode::kBadOption, "score_points",
+                          std::to_string(options.score_points), "must be >= 0");
+  if (options.yaw_starts < 1)
+    throw PerceptionError(ErrorCode::kBadOption, "yaw_starts", std::to_string(options.yaw_starts),
+                          "must be >= 1");
   impl_->options = options;
   for (const auto& t : templates) {
     impl_->templates.push_back(sample_template(t, options.spacing_m));
     impl_->trees.emplace_back();
     impl_->trees.back().setInputCloud(to_pcl(impl_->templates.back().points));
-    impl_->grids.push_back(shared_grid(impl_->templates.back(), options.grid_m, options.scale_m + options.grid_m * std::sqrt(3.0) / 2));
-    impl_->yaw_starts.push_back(distinct_yaw_starts(impl_->templates.back(), impl_->trees.back(), options.yaw_starts, options.spacing_m));
+    impl_->grids.push_back(shared_grid(impl_->templates.back(), options.grid_m,
+                                       options.scale_m + options.grid_m * std::sqrt(3.0) / 2));
+    impl_->yaw_starts.push_back(distinct_yaw_starts(impl_->templates.back(), impl_->trees.back(),
+                                                    options.yaw_starts, options.spacing_m));
   }
 }
 
@@ -550,24 +635,32 @@ TemplateMatcher::~TemplateMatcher() = default;
 TemplateMatcher::TemplateMatcher(TemplateMatcher&&) noexcept = default;
 TemplateMatcher& TemplateMatcher::operator=(TemplateMatcher&&) noexcept = default;
 
-const std::vector<TemplateSurface>& TemplateMatcher::templates() const noexcept { return impl_->templates; }
+const std::vector<TemplateSurface>& TemplateMatcher::templates() const noexcept {
+  return impl_->templates;
+}
 
 namespace {
 void check_region(const std::vector<Eigen::Vector3d>& region) {
-  if (region.size() < 10) throw PerceptionError(ErrorCode::kEmptyCloud, "region", std::to_string(region.size()) + " points", "need at least 10 points");
+  if (region.size() < 10)
+    throw PerceptionError(ErrorCode::kEmptyCloud, "region",
+                          std::to_string(region.size()) + " points", "need at least 10 points");
 }
 }  // namespace
 
-TemplateMatch TemplateMatcher::match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                     const Eigen::Vector3d& camera, const Observable& observable, bool upright) const {
+TemplateMatch TemplateMatcher::match(std::size_t index, const std::vector<Eigen::Vector3d>& region,
+                                     const Eigen::Vector3d& start, const Eigen::Vector3d& camera,
+                                     const Observable& observable, bool upright) const {
   check_region(region);
-  if (index >= impl_->templates.size()) throw PerceptionError(ErrorCode::kBadOption, "index", std::to_string(index), "no such template");
+  if (index >= impl_->templates.size())
+    throw PerceptionError(ErrorCode::kBadOption, "index", std::to_string(index),
+                          "no such template");
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(to_pcl(region));
   return impl_->match(index, region, tree, start, camera, observable, upright);
 }
 
-std::vector<double> TemplateMatcher::shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
+std::vector<double> TemplateMatcher::shape_histogram(const std::vector<Eigen::Vector3d>& region,
+                                                     const Eigen::Vector3d& start,
                                                      const Eigen::Vector3d& camera) const {
   std::vector<double> h;
   for (const auto& m : match_all(region, start, camera)) h.push_back(m.likelihood);
@@ -578,26 +671,33 @@ std::vector<double> TemplateMatcher::shape_histogram(const std::vector<Eigen::Ve
 
 namespace pbd::perception {
 
-std::vector<TemplateMatch> TemplateMatcher::match_all(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                                      const Eigen::Vector3d& camera, const Observable& observable) const {
+std::vector<TemplateMatch> TemplateMatcher::match_all(const std::vector<Eigen::Vector3d>& region,
+                                                      const Eigen::Vector3d& start,
+                                                      const Eigen::Vector3d& camera,
+                                                      const Observable& observable) const {
   check_region(region);
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(to_pcl(region));
   std::vector<TemplateMatch> out;
   out.reserve(impl_->templates.size());
-  for (std::size_t k = 0; k < impl_->templates.size(); ++k) out.push_back(impl_->match(k, region, tree, start, camera, observable));
+  for (std::size_t k = 0; k < impl_->templates.size(); ++k)
+    out.push_back(impl_->match(k, region, tree, start, camera, observable));
   return out;
 }
 
-std::vector<TemplateMatch> TemplateMatcher::match_all(const std::vector<Eigen::Vector3d>& region,
-                                                      const std::vector<std::vector<Eigen::Vector3d>>& starts, const Eigen::Vector3d& camera,
-                                                      const Observable& observable) const {
+std::vector<TemplateMatch> TemplateMatcher::match_all(
+    const std::vector<Eigen::Vector3d>& region,
+    const std::vector<std::vector<Eigen::Vector3d>>& starts, const Eigen::Vector3d& camera,
+    const Observable& observable) const {
   check_region(region);
-  const bool one_each = starts.size() == impl_->templates.size() &&
-                        std::none_of(starts.begin(), starts.end(), [](const std::vector<Eigen::Vector3d>& s) { return s.empty(); });
+  const bool one_each =
+      starts.size() == impl_->templates.size() &&
+      std::none_of(starts.begin(), starts.end(),
+                   [](const std::vector<Eigen::Vector3d>& s) { return s.empty(); });
   if (!one_each) {
-    throw PerceptionError(ErrorCode::kBadOption, "starts", std::to_string(starts.size()) + " lists",
-                          "need one non-empty list per template (" + std::to_string(impl_->templates.size()) + ")");
+    throw PerceptionError(
+        ErrorCode::kBadOption, "starts", std::to_string(starts.size()) + " lists",
+        "need one non-empty list per template (" + std::to_string(impl_->templates.size()) + ")");
   }
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(to_pcl(region));
@@ -606,8 +706,10 @@ std::vector<TemplateMatch> TemplateMatcher::match_all(const std::vector<Eigen::V
   for (std::size_t k = 0; k < impl_->templates.size(); ++k) {
     for (const auto& start : starts[k]) {
       auto m = impl_->match(k, region, tree, start, camera, observable);
-      if (out.size() == k) out.push_back(m);
-      else if (m.likelihood < out[k].likelihood) out[k] = m;
+      if (out.size() == k)
+        out.push_back(m);
+      else if (m.likelihood < out[k].likelihood)
+        out[k] = m;
     }
   }
   return out;

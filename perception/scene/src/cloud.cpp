@@ -48,22 +48,31 @@ std::vector<Eigen::Vector3f> PointCloud::valid_points() const {
 const std::vector<Eigen::Vector3f>& PointCloud::far_points() const noexcept { return impl_->far; }
 const Eigen::Vector3d& PointCloud::sensor_origin() const noexcept { return impl_->origin; }
 
-const pcl::PointCloud<pcl::PointXYZRGB>& CloudAccess::pcl(const PointCloud& c) noexcept { return c.impl_->cloud; }
-pcl::PointCloud<pcl::PointXYZRGB>& CloudAccess::pcl(PointCloud& c) noexcept { return c.impl_->cloud; }
+const pcl::PointCloud<pcl::PointXYZRGB>& CloudAccess::pcl(const PointCloud& c) noexcept {
+  return c.impl_->cloud;
+}
+pcl::PointCloud<pcl::PointXYZRGB>& CloudAccess::pcl(PointCloud& c) noexcept {
+  return c.impl_->cloud;
+}
 
-void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour, const api::StereoRig& rig,
-                    PointCloud& out, double far_range_m) {
+void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour,
+                    const api::StereoRig& rig, PointCloud& out, double far_range_m) {
   const int w = rig.left.width, h = rig.left.height;
-  if (depth.width != w || depth.height != h || depth.channels != 1 || depth.data.size() != depth.pixels()) {
-    throw PerceptionError(ErrorCode::kImageSize, "depth", std::to_string(depth.width) + "x" + std::to_string(depth.height),
+  if (depth.width != w || depth.height != h || depth.channels != 1 ||
+      depth.data.size() != depth.pixels()) {
+    throw PerceptionError(ErrorCode::kImageSize, "depth",
+                          std::to_string(depth.width) + "x" + std::to_string(depth.height),
                           "the rig's images are " + std::to_string(w) + "x" + std::to_string(h));
   }
   if (colour.width != w || colour.height != h) {
-    throw PerceptionError(ErrorCode::kImageSize, "colour", std::to_string(colour.width) + "x" + std::to_string(colour.height),
-                          "differs from the depth image's " + std::to_string(w) + "x" + std::to_string(h));
+    throw PerceptionError(
+        ErrorCode::kImageSize, "colour",
+        std::to_string(colour.width) + "x" + std::to_string(colour.height),
+        "differs from the depth image's " + std::to_string(w) + "x" + std::to_string(h));
   }
   if (colour.channels != 3 || colour.data.size() != colour.pixels() * 3) {
-    throw PerceptionError(ErrorCode::kImageType, "colour.channels", std::to_string(colour.channels), "must be 3 (RGB)");
+    throw PerceptionError(ErrorCode::kImageType, "colour.channels", std::to_string(colour.channels),
+                          "must be 3 (RGB)");
   }
   auto& c = CloudAccess::pcl(out);
   c.width = static_cast<std::uint32_t>(w);
@@ -96,10 +105,13 @@ void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour, 
       const float zz = z[u];
       if (!std::isfinite(zz)) {
         p.x = p.y = p.z = kNaN;
-        if (zz > 0 && far_range_m > 0) far.push_back(r * Eigen::Vector3f((static_cast<float>(u) - cx) / fx * zfar, y0 * zfar, zfar) + t);
+        if (zz > 0 && far_range_m > 0)
+          far.push_back(
+              r * Eigen::Vector3f((static_cast<float>(u) - cx) / fx * zfar, y0 * zfar, zfar) + t);
         continue;
       }
-      const Eigen::Vector3f q = r * Eigen::Vector3f((static_cast<float>(u) - cx) / fx * zz, y0 * zz, zz) + t;
+      const Eigen::Vector3f q =
+          r * Eigen::Vector3f((static_cast<float>(u) - cx) / fx * zz, y0 * zz, zz) + t;
       p.x = q.x();
       p.y = q.y();
       p.z = q.z();
@@ -108,7 +120,8 @@ void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour, 
   }
   out.impl_->valid = valid;
   out.impl_->origin = rig.table_from_left.translation();
-  if (valid == 0) throw PerceptionError(ErrorCode::kEmptyCloud, "depth", "all NaN", "no pixel has a depth");
+  if (valid == 0)
+    throw PerceptionError(ErrorCode::kEmptyCloud, "depth", "all NaN", "no pixel has a depth");
 }
 
 }  // namespace pbd::perception

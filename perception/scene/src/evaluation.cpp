@@ -16,10 +16,12 @@ DepthScore& DepthScore::operator+=(const DepthScore& o) noexcept {
   return *this;
 }
 
-DepthScore score_depth(const DepthFrame& estimate, const api::DepthImage& truth, const api::StereoRig& rig,
-                       double min_range_m, double max_range_m, double threshold_px) {
+DepthScore score_depth(const DepthFrame& estimate, const api::DepthImage& truth,
+                       const api::StereoRig& rig, double min_range_m, double max_range_m,
+                       double threshold_px) {
   if (estimate.depth.width != truth.width || estimate.depth.height != truth.height) {
-    throw PerceptionError(ErrorCode::kImageSize, "truth", std::to_string(truth.width) + "x" + std::to_string(truth.height),
+    throw PerceptionError(ErrorCode::kImageSize, "truth",
+                          std::to_string(truth.width) + "x" + std::to_string(truth.height),
                           "differs from the estimate's size");
   }
   DepthScore s;
@@ -36,7 +38,8 @@ DepthScore score_depth(const DepthFrame& estimate, const api::DepthImage& truth,
     ++s.truth_pixels;
     if (!has) continue;
     ++s.estimated;
-    const double de = std::isfinite(estimate.disparity.data[i]) ? estimate.disparity.data[i] : fb / ze;
+    const double de =
+        std::isfinite(estimate.disparity.data[i]) ? estimate.disparity.data[i] : fb / ze;
     if (std::abs(de - fb / zt) > threshold_px) ++s.bad;
     s.abs_depth_error_sum_m += std::abs(static_cast<double>(ze) - zt);
   }
@@ -45,7 +48,9 @@ DepthScore score_depth(const DepthFrame& estimate, const api::DepthImage& truth,
 
 double mask_iou(const api::ImageGray8& a, const api::ImageGray8& b) {
   if (a.width != b.width || a.height != b.height) {
-    throw PerceptionError(ErrorCode::kImageSize, "b", std::to_string(b.width) + "x" + std::to_string(b.height), "masks differ in size");
+    throw PerceptionError(ErrorCode::kImageSize, "b",
+                          std::to_string(b.width) + "x" + std::to_string(b.height),
+                          "masks differ in size");
   }
   std::size_t inter = 0, uni = 0;
   for (std::size_t i = 0; i < a.data.size(); ++i) {
@@ -79,7 +84,8 @@ std::size_t near_count(const std::vector<Eigen::Vector3i>& from, const KeySet& t
     bool found = false;
     for (int dx = -tol; dx <= tol && !found; ++dx) {
       for (int dy = -tol; dy <= tol && !found; ++dy) {
-        for (int dz = -tol; dz <= tol && !found; ++dz) found = to.count(k + Eigen::Vector3i(dx, dy, dz)) > 0;
+        for (int dz = -tol; dz <= tol && !found; ++dz)
+          found = to.count(k + Eigen::Vector3i(dx, dy, dz)) > 0;
       }
     }
     n += found ? 1 : 0;
@@ -89,8 +95,8 @@ std::size_t near_count(const std::vector<Eigen::Vector3i>& from, const KeySet& t
 
 }  // namespace
 
-VoxelAgreement compare_voxels(const std::vector<Eigen::Vector3i>& estimated, const std::vector<Eigen::Vector3i>& truth,
-                              int tolerance) {
+VoxelAgreement compare_voxels(const std::vector<Eigen::Vector3i>& estimated,
+                              const std::vector<Eigen::Vector3i>& truth, int tolerance) {
   const KeySet e(estimated.begin(), estimated.end()), t(truth.begin(), truth.end());
   VoxelAgreement a;
   a.estimated = e.size();

@@ -5,10 +5,14 @@
 namespace pbd::perception {
 
 StereoPipeline::StereoPipeline(const api::StereoRig& rig, const PipelineOptions& options)
-    : rig_(rig), options_(options), depth_(rig, options.depth), segmenter_(options.table), map_(options.map) {}
+    : rig_(rig),
+      options_(options),
+      depth_(rig, options.depth),
+      segmenter_(options.table),
+      map_(options.map) {}
 
-api::Result<FrameResult, FrameError> StereoPipeline::process(const api::Image<std::uint8_t>& left,
-                                                             const api::Image<std::uint8_t>& right) {
+api::Result<FrameResult, FrameError> StereoPipeline::process(
+    const api::Image<std::uint8_t>& left, const api::Image<std::uint8_t>& right) {
   using R = api::Result<FrameResult, FrameError>;
   FrameResult out;
   try {
@@ -17,7 +21,8 @@ api::Result<FrameResult, FrameError> StereoPipeline::process(const api::Image<st
       depth_to_cloud(out.depth.depth, left, rig_, out.cloud, options_.depth.max_range_m);
     } else {  // grey cameras: grey colour
       api::ImageRgb8 rgb(left.width, left.height, 3);
-      for (std::size_t i = 0; i < left.data.size(); ++i) rgb.data[3 * i] = rgb.data[3 * i + 1] = rgb.data[3 * i + 2] = left.data[i];
+      for (std::size_t i = 0; i < left.data.size(); ++i)
+        rgb.data[3 * i] = rgb.data[3 * i + 1] = rgb.data[3 * i + 2] = left.data[i];
       depth_to_cloud(out.depth.depth, rgb, rig_, out.cloud, options_.depth.max_range_m);
     }
     out.scene = segmenter_.segment(out.cloud);

@@ -21,16 +21,20 @@ namespace {
 // Euclidean clustering of the candidate points through their image
 // neighbourhoods: union-find over links between candidates at most
 // image_window_px apart in the image and cluster_tolerance_m apart in space.
-std::vector<pcl::PointIndices> organised_clusters(const pcl::PointCloud<pcl::PointXYZ>& pts, const std::vector<int>& pixel_of,
-                                                  int w, int h, const TableOptions& o) {
+std::vector<pcl::PointIndices> organised_clusters(const pcl::PointCloud<pcl::PointXYZ>& pts,
+                                                  const std::vector<int>& pixel_of, int w, int h,
+                                                  const TableOptions& o) {
   const int n = static_cast<int>(pts.size());
-  std::vector<int> at(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), -1);  // pixel -> candidate
-  for (int i = 0; i < n; ++i) at[static_cast<std::size_t>(pixel_of[static_cast<std::size_t>(i)])] = i;
+  std::vector<int> at(static_cast<std::size_t>(w) * static_cast<std::size_t>(h),
+                      -1);  // pixel -> candidate
+  for (int i = 0; i < n; ++i)
+    at[static_cast<std::size_t>(pixel_of[static_cast<std::size_t>(i)])] = i;
   std::vector<int> parent(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) parent[static_cast<std::size_t>(i)] = i;
   const auto find = [&parent](int i) {
     while (parent[static_cast<std::size_t>(i)] != i) {
-      parent[static_cast<std::size_t>(i)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(i)])];
+      parent[static_cast<std::size_t>(i)] =
+          parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(i)])];
       i = parent[static_cast<std::size_t>(i)];
     }
     return i;
@@ -46,7 +50,8 @@ std::vector<pcl::PointIndices> organised_clusters(const pcl::PointCloud<pcl::Poi
       if (v + dv >= h) break;
       for (int du = -r; du <= r; ++du) {
         if ((dv == 0 && du <= 0) || u + du < 0 || u + du >= w) continue;
-        const int j = at[static_cast<std::size_t>(v + dv) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u + du)];
+        const int j = at[static_cast<std::size_t>(v + dv) * static_cast<std::size_t>(w) +
+                         static_cast<std::size_t>(u + du)];
         if (j < 0) continue;
         const auto& q = pts[static_cast<std::size_t>(j)];
         const float dx = p.x - q.x, dy = p.y - q.y, dz = p.z - q.z;
@@ -72,7 +77,8 @@ std::vector<pcl::PointIndices> organised_clusters(const pcl::PointCloud<pcl::Poi
     const auto size = static_cast<int>(c.indices.size());
     if (size >= o.min_cluster_points && size <= o.max_cluster_points) out.push_back(std::move(c));
   }
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.indices.size() > b.indices.size(); });
+  std::sort(out.begin(), out.end(),
+            [](const auto& a, const auto& b) { return a.indices.size() > b.indices.size(); });
   return out;
 }
 
@@ -80,21 +86,26 @@ std::vector<pcl::PointIndices> organised_clusters(const pcl::PointCloud<pcl::Poi
 
 TableSegmenter::TableSegmenter(TableOptions options) : options_(std::move(options)) {
   const auto& o = options_;
-  for (const auto& [name, v] : {std::pair{"plane_tolerance_m", o.plane_tolerance_m}, {"cluster_tolerance_m", o.cluster_tolerance_m},
+  for (const auto& [name, v] : {std::pair{"plane_tolerance_m", o.plane_tolerance_m},
+                                {"cluster_tolerance_m", o.cluster_tolerance_m},
                                 {"min_height_m", o.min_height_m}}) {
-    if (!(v > 0)) throw PerceptionError(ErrorCode::kBadOption, name, std::to_string(v), "must be positive");
+    if (!(v > 0))
+      throw PerceptionError(ErrorCode::kBadOption, name, std::to_string(v), "must be positive");
   }
   if (!(o.max_height_m > o.min_height_m)) {
-    throw PerceptionError(ErrorCode::kBadOption, "max_height_m", std::to_string(o.max_height_m), "must be above min_height_m");
+    throw PerceptionError(ErrorCode::kBadOption, "max_height_m", std::to_string(o.max_height_m),
+                          "must be above min_height_m");
   }
   if (o.ransac_iterations < 1 || o.ransac_stride < 1 || o.min_cluster_points < 1) {
-    throw PerceptionError(ErrorCode::kBadOption, "ransac_iterations", std::to_string(o.ransac_iterations),
+    throw PerceptionError(ErrorCode::kBadOption, "ransac_iterations",
+                          std::to_string(o.ransac_iterations),
                           "iterations, stride and min_cluster_points must be at least 1");
   }
   if (options_.method == TableMethod::kKnownGeometry) {
     const Eigen::Vector3d n = o.known_plane.head<3>();
     if (std::abs(n.norm() - 1) > 1e-6 || n.z() <= 0) {
-      throw PerceptionError(ErrorCode::kBadOption, "known_plane", "", "normal must be a unit vector pointing up");
+      throw PerceptionError(ErrorCode::kBadOption, "known_plane", "",
+                            "normal must be a unit vector pointing up");
     }
   }
 }
@@ -103,7 +114,8 @@ TableScene TableSegmenter::segment(const PointCloud& cloud) const {
   const auto& o = options_;
   const auto& pc = CloudAccess::pcl(cloud);
   if (cloud.valid_count() == 0 || pc.empty()) {
-    throw PerceptionError(ErrorCode::kEmptyCloud, "cloud", std::to_string(pc.width) + "x" + std::to_string(pc.height),
+    throw PerceptionError(ErrorCode::kEmptyCloud, "cloud",
+                          std::to_string(pc.width) + "x" + std::to_string(pc.height),
                           "no valid point");
   }
   TableScene scene;
@@ -120,7 +132,9 @@ TableScene TableSegmenter::segment(const PointCloud& cloud) const {
       if (!o.table_extent.contains(Eigen::Vector2d(p.x, p.y))) continue;
       sample->push_back(pcl::PointXYZ(p.x, p.y, p.z));
     }
-    if (sample->size() < 3) throw PerceptionError(ErrorCode::kNoTable, "cloud", std::to_string(sample->size()), "too few points over the table");
+    if (sample->size() < 3)
+      throw PerceptionError(ErrorCode::kNoTable, "cloud", std::to_string(sample->size()),
+                            "too few points over the table");
     pcl::SACSegmentation<pcl::PointXYZ> seg;
     seg.setOptimizeCoefficients(true);
     seg.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
@@ -134,8 +148,9 @@ TableScene TableSegmenter::segment(const PointCloud& cloud) const {
     pcl::ModelCoefficients coeff;
     seg.segment(inliers, coeff);
     if (inliers.indices.size() < 3 || coeff.values.size() != 4) {
-      throw PerceptionError(ErrorCode::kNoTable, "cloud", std::to_string(sample->size()) + " points",
-                            "no plane within " + std::to_string(o.max_tilt_rad) + " rad of the table's orientation");
+      throw PerceptionError(
+          ErrorCode::kNoTable, "cloud", std::to_string(sample->size()) + " points",
+          "no plane within " + std::to_string(o.max_tilt_rad) + " rad of the table's orientation");
     }
     Eigen::Vector4d c(coeff.values[0], coeff.values[1], coeff.values[2], coeff.values[3]);
     c /= c.head<3>().norm();
@@ -151,8 +166,9 @@ TableScene TableSegmenter::segment(const PointCloud& cloud) const {
   std::vector<int> pixel_of;  // index into the organised cloud
   const Eigen::Vector3f n = scene.table.normal.cast<float>();
   const auto off = static_cast<float>(scene.table.offset);
-  const Eigen::AlignedBox2f extent(o.table_extent.min().cast<float>() - Eigen::Vector2f::Constant(0.02f),
-                                   o.table_extent.max().cast<float>() + Eigen::Vector2f::Constant(0.02f));
+  const Eigen::AlignedBox2f extent(
+      o.table_extent.min().cast<float>() - Eigen::Vector2f::Constant(0.02f),
+      o.table_extent.max().cast<float>() + Eigen::Vector2f::Constant(0.02f));
   for (int i = 0; i < w * h; ++i) {
     const auto& p = pc.points[static_cast<std::size_t>(i)];
     if (!std::isfinite(p.x)) continue;
@@ -162,7 +178,8 @@ TableScene TableSegmenter::segment(const PointCloud& cloud) const {
       ++scene.table.inliers;
       continue;
     }
-    if (ht < o.min_height_m || ht > o.max_height_m || !extent.contains(Eigen::Vector2f(p.x, p.y))) continue;
+    if (ht < o.min_height_m || ht > o.max_height_m || !extent.contains(Eigen::Vector2f(p.x, p.y)))
+      continue;
     above->push_back(pcl::PointXYZ(p.x, p.y, p.z));
     pixel_of.push_back(i);
   }

@@ -33,13 +33,15 @@ struct UpdateGrid {
   Key3 dims = Key3::Zero();    // multiples of kTop
   std::vector<std::uint8_t> code;
   std::array<std::vector<std::uint32_t>, kLevels + 1> free_count, occ_count;  // [0] unused
-  std::vector<Key3> endpoints;  // unique endpoint keys of this frame
+  std::vector<Key3> endpoints;                    // unique endpoint keys of this frame
   std::vector<octomap::point3d> endpoint_points;  // the first point seen in each
 
   [[nodiscard]] std::size_t index(const Key3& k) const {
     const Key3 d = k - origin;
     return static_cast<std::size_t>(d.x()) +
-           static_cast<std::size_t>(dims.x()) * (static_cast<std::size_t>(d.y()) + static_cast<std::size_t>(dims.y()) * static_cast<std::size_t>(d.z()));
+           static_cast<std::size_t>(dims.x()) *
+               (static_cast<std::size_t>(d.y()) +
+                static_cast<std::size_t>(dims.y()) * static_cast<std::size_t>(d.z()));
   }
   [[nodiscard]] bool inside(const Key3& k) const {
     const Key3 d = k - origin;
@@ -57,7 +59,9 @@ struct UpdateGrid {
     const Key3 d = (k - origin) / (1 << level);
     const Key3 n = dims / (1 << level);
     return static_cast<std::size_t>(d.x()) +
-           static_cast<std::size_t>(n.x()) * (static_cast<std::size_t>(d.y()) + static_cast<std::size_t>(n.y()) * static_cast<std::size_t>(d.z()));
+           static_cast<std::size_t>(n.x()) *
+               (static_cast<std::size_t>(d.y()) +
+                static_cast<std::size_t>(n.y()) * static_cast<std::size_t>(d.z()));
   }
   void build_counts() {
     for (int l = 1; l <= kLevels; ++l) {
@@ -70,8 +74,14 @@ struct UpdateGrid {
       auto& oc = occ_count[static_cast<std::size_t>(l)];
       for (int z = 0; z < nb.z(); ++z) {
         for (int y = 0; y < nb.y(); ++y) {
-          const std::size_t row_out = static_cast<std::size_t>(n.x()) * (static_cast<std::size_t>(y / 2) + static_cast<std::size_t>(n.y()) * static_cast<std::size_t>(z / 2));
-          const std::size_t row_in = static_cast<std::size_t>(nb.x()) * (static_cast<std::size_t>(y) + static_cast<std::size_t>(nb.y()) * static_cast<std::size_t>(z));
+          const std::size_t row_out =
+              static_cast<std::size_t>(n.x()) *
+              (static_cast<std::size_t>(y / 2) +
+               static_cast<std::size_t>(n.y()) * static_cast<std::size_t>(z / 2));
+          const std::size_t row_in =
+              static_cast<std::size_t>(nb.x()) *
+              (static_cast<std::size_t>(y) +
+               static_cast<std::size_t>(nb.y()) * static_cast<std::size_t>(z));
           if (l == 1) {
             const std::uint8_t* c = &code[row_in];
             for (int x = 0; x < nb.x(); ++x) {
@@ -100,11 +110,13 @@ struct UpdateGrid {
     if (level <= kLevels) {
       if (!inside(base)) return {0, 0};
       const std::size_t i = level_index(level, base);
-      return {free_count[static_cast<std::size_t>(level)][i], occ_count[static_cast<std::size_t>(level)][i]};
+      return {free_count[static_cast<std::size_t>(level)][i],
+              occ_count[static_cast<std::size_t>(level)][i]};
     }
     // A cube bigger than a top block: add up the top blocks inside it.
     const int edge = 1 << level;
-    const Key3 lo = base.cwiseMax(origin), hi = (base + Key3::Constant(edge)).cwiseMin(origin + dims);
+    const Key3 lo = base.cwiseMax(origin),
+               hi = (base + Key3::Constant(edge)).cwiseMin(origin + dims);
     if ((hi.array() <= lo.array()).any()) return {0, 0};
     std::uint64_t f = 0, o = 0;
     for (int z = lo.z(); z < hi.z(); z += kTop) {
@@ -140,7 +152,8 @@ class MergeTree : public octomap::OcTree {
   }
 
  private:
-  void visit(octomap::OcTreeNode* node, int depth, const Key3& base, bool just_created, const UpdateGrid& g) {
+  void visit(octomap::OcTreeNode* node, int depth, const Key3& base, bool just_created,
+             const UpdateGrid& g) {
     const int level = static_cast<int>(this->tree_depth) - depth;
     const float hit = this->prob_hit_log, miss = this->prob_miss_log;
     if (level == 0) {
@@ -161,12 +174,14 @@ class MergeTree : public octomap::OcTree {
     }
     // A known leaf already clamped in the direction of all its updates does not change.
     if (leaf && !just_created &&
-        ((no == 0 && node->getLogOdds() <= this->clamping_thres_min) || (nf == 0 && node->getLogOdds() >= this->clamping_thres_max))) {
+        ((no == 0 && node->getLogOdds() <= this->clamping_thres_min) ||
+         (nf == 0 && node->getLogOdds() >= this->clamping_thres_max))) {
       return;
     }
     const int half = 1 << (level - 1);
     for (unsigned i = 0; i < 8; ++i) {
-      const Key3 child_base = base + Key3((i & 1U) ? half : 0, (i & 2U) ? half : 0, (i & 4U) ? half : 0);
+      const Key3 child_base =
+          base + Key3((i & 1U) ? half : 0, (i & 2U) ? half : 0, (i & 4U) ? half : 0);
       const auto [cf, co] = g.counts(level - 1, child_base);
       if (cf + co == 0) continue;
       bool child_new = false;
@@ -186,18 +201,22 @@ class MergeTree : public octomap::OcTree {
 
 Key3 key3(const octomap::OcTreeKey& k) { return {k[0], k[1], k[2]}; }
 octomap::OcTreeKey okey(const Key3& k) {
-  return octomap::OcTreeKey(static_cast<octomap::key_type>(k.x()), static_cast<octomap::key_type>(k.y()),
+  return octomap::OcTreeKey(static_cast<octomap::key_type>(k.x()),
+                            static_cast<octomap::key_type>(k.y()),
                             static_cast<octomap::key_type>(k.z()));
 }
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 void check_options(const TableMapOptions& o) {
-  if (!(o.resolution_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "resolution_m", std::to_string(o.resolution_m), "must be positive");
-  if (!(o.clamp_min > 0 && o.clamp_min < o.prob_miss && o.prob_miss < 0.5 && 0.5 < o.prob_hit && o.prob_hit < o.clamp_max &&
-        o.clamp_max < 1)) {
+  if (!(o.resolution_m > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "resolution_m", std::to_string(o.resolution_m),
+                          "must be positive");
+  if (!(o.clamp_min > 0 && o.clamp_min < o.prob_miss && o.prob_miss < 0.5 && 0.5 < o.prob_hit &&
+        o.prob_hit < o.clamp_max && o.clamp_max < 1)) {
     throw PerceptionError(ErrorCode::kBadOption, "prob_hit", std::to_string(o.prob_hit),
                           "need 0 < clamp_min < prob_miss < 0.5 < prob_hit < clamp_max < 1");
   }
@@ -231,18 +250,22 @@ TableMap::TableMap(TableMap&&) noexcept = default;
 TableMap& TableMap::operator=(TableMap&&) noexcept = default;
 
 void TableMap::insert(const PointCloud& cloud) {
-  if (cloud.valid_count() == 0) throw PerceptionError(ErrorCode::kEmptyCloud, "cloud", "0 points", "no valid point to insert");
+  if (cloud.valid_count() == 0)
+    throw PerceptionError(ErrorCode::kEmptyCloud, "cloud", "0 points", "no valid point to insert");
   insert(cloud.valid_points(), cloud.sensor_origin(), cloud.far_points());
 }
 
 void TableMap::insert(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& origin,
                       const std::vector<Eigen::Vector3f>& free_ends) {
-  if (points.empty()) throw PerceptionError(ErrorCode::kEmptyCloud, "points", "0 points", "no point to insert");
+  if (points.empty())
+    throw PerceptionError(ErrorCode::kEmptyCloud, "points", "0 points", "no point to insert");
   auto& m = *impl_;
   MergeTree& t = *m.tree;
-  const octomap::point3d o(static_cast<float>(origin.x()), static_cast<float>(origin.y()), static_cast<float>(origin.z()));
+  const octomap::point3d o(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
+                           static_cast<float>(origin.z()));
   octomap::OcTreeKey ko;
-  if (!t.coordToKeyChecked(o, ko)) throw PerceptionError(ErrorCode::kBadOption, "origin", "", "outside the map's key range");
+  if (!t.coordToKeyChecked(o, ko))
+    throw PerceptionError(ErrorCode::kBadOption, "origin", "", "outside the map's key range");
   const double max_range = m.opt.max_range_m;
   // Endpoints (or the ends of cut rays) and their bounding box with the origin.
   Key3 lo = key3(ko), hi = key3(ko);
@@ -272,7 +295,8 @@ void TableMap::insert(const std::vector<Eigen::Vector3f>& points, const Eigen::V
   // would need a huge grid: let OctoMap do it.
   const Eigen::Vector3d extent = (hi - lo).cast<double>() + Eigen::Vector3d::Constant(64);
   if (extent.prod() > 256e6) {
-    insert_reference(points, origin);  // (free_ends are dropped: a frame this spread is not a table frame)
+    insert_reference(points,
+                     origin);  // (free_ends are dropped: a frame this spread is not a table frame)
     return;
   }
   UpdateGrid& g = m.grid;
@@ -304,7 +328,8 @@ void TableMap::insert(const std::vector<Eigen::Vector3f>& points, const Eigen::V
     for (const auto& e : ends) {
       if (e.hit) continue;
       const std::size_t i = g.index(key3(t.coordToKey(e.p)));
-      if (g.code[i] != kNone) continue;  // an endpoint, or a far end already traced (or crossed: then free already)
+      if (g.code[i] != kNone)
+        continue;  // an endpoint, or a far end already traced (or crossed: then free already)
       g.code[i] = kFarEnd;
       marked.push_back(i);
       trace(e.p);
@@ -319,13 +344,18 @@ void TableMap::insert(const std::vector<Eigen::Vector3f>& points, const Eigen::V
   t.merge(g);
 }
 
-void TableMap::insert_reference(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& origin) {
-  if (points.empty()) throw PerceptionError(ErrorCode::kEmptyCloud, "points", "0 points", "no point to insert");
+void TableMap::insert_reference(const std::vector<Eigen::Vector3f>& points,
+                                const Eigen::Vector3d& origin) {
+  if (points.empty())
+    throw PerceptionError(ErrorCode::kEmptyCloud, "points", "0 points", "no point to insert");
   octomap::Pointcloud pc;
   pc.reserve(points.size());
   for (const auto& q : points) pc.push_back(q.x(), q.y(), q.z());
-  impl_->tree->insertPointCloud(pc, octomap::point3d(static_cast<float>(origin.x()), static_cast<float>(origin.y()), static_cast<float>(origin.z())),
-                                impl_->opt.max_range_m, false, false);
+  impl_->tree->insertPointCloud(
+      pc,
+      octomap::point3d(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
+                       static_cast<float>(origin.z())),
+      impl_->opt.max_range_m, false, false);
 }
 
 Occupancy TableMap::occupancy(const Eigen::Vector3d& p) const {
@@ -342,8 +372,10 @@ double TableMap::probability(const Eigen::Vector3d& p) const {
 bool TableMap::any_occupied(const Eigen::AlignedBox3d& box, bool unknown_is_occupied) const {
   if (box.isEmpty()) return false;
   const MergeTree& t = *impl_->tree;
-  const octomap::point3d lo(static_cast<float>(box.min().x()), static_cast<float>(box.min().y()), static_cast<float>(box.min().z()));
-  const octomap::point3d hi(static_cast<float>(box.max().x()), static_cast<float>(box.max().y()), static_cast<float>(box.max().z()));
+  const octomap::point3d lo(static_cast<float>(box.min().x()), static_cast<float>(box.min().y()),
+                            static_cast<float>(box.min().z()));
+  const octomap::point3d hi(static_cast<float>(box.max().x()), static_cast<float>(box.max().y()),
+                            static_cast<float>(box.max().z()));
   if (unknown_is_occupied) {
     // Every voxel of the box must be known and free.
     octomap::OcTreeKey kl, kh;
@@ -351,7 +383,8 @@ bool TableMap::any_occupied(const Eigen::AlignedBox3d& box, bool unknown_is_occu
     for (unsigned z = kl[2]; z <= kh[2]; ++z) {
       for (unsigned y = kl[1]; y <= kh[1]; ++y) {
         for (unsigned x = kl[0]; x <= kh[0]; ++x) {
-          const octomap::OcTreeNode* n = t.search(okey(Key3(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z))));
+          const octomap::OcTreeNode* n =
+              t.search(okey(Key3(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z))));
           if (n == nullptr || t.isNodeOccupied(n)) return true;
         }
       }
@@ -366,7 +399,8 @@ bool TableMap::any_occupied(const Eigen::AlignedBox3d& box, bool unknown_is_occu
     const double half = it.getSize() / 2;
     const Eigen::AlignedBox3d cube(Eigen::Vector3d(c.x() - half, c.y() - half, c.z() - half),
                                    Eigen::Vector3d(c.x() + half, c.y() + half, c.z() + half));
-    if (!cube.intersection(box).isEmpty() && (cube.intersection(box).sizes().array() > 1e-9).all()) return true;
+    if (!cube.intersection(box).isEmpty() && (cube.intersection(box).sizes().array() > 1e-9).all())
+      return true;
   }
   return false;
 }
@@ -402,7 +436,8 @@ std::vector<Eigen::Vector3d> TableMap::occupied_centres(const Eigen::AlignedBox3
 
 std::vector<Eigen::Vector3i> TableMap::occupied_voxels() const {
   std::vector<Eigen::Vector3i> out;
-  for_each_occupied_voxel(*impl_->tree, [&](const Key3& k) { out.push_back(k - Key3::Constant(kKeyOffset)); });
+  for_each_occupied_voxel(*impl_->tree,
+                          [&](const Key3& k) { out.push_back(k - Key3::Constant(kKeyOffset)); });
   return out;
 }
 
@@ -429,7 +464,8 @@ void TableMap::clear_box(const Eigen::AlignedBox3d& box) {
   for (unsigned z = kl[2]; z <= kh[2]; ++z) {
     for (unsigned y = kl[1]; y <= kh[1]; ++y) {
       for (unsigned x = kl[0]; x <= kh[0]; ++x) {
-        (void)t.setNodeValue(okey(Key3(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z))), lowest);
+        (void)t.setNodeValue(
+            okey(Key3(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z))), lowest);
       }
     }
   }
@@ -444,7 +480,8 @@ void TableMap::save(const std::string& path) const {
   } else if (ends_with(path, ".ot")) {
     ok = impl_->tree->write(path);
   } else {
-    throw PerceptionError(ErrorCode::kBadOption, "path", path, "must end in .bt (binary) or .ot (full)");
+    throw PerceptionError(ErrorCode::kBadOption, "path", path,
+                          "must end in .bt (binary) or .ot (full)");
   }
   if (!ok) throw PerceptionError(ErrorCode::kIo, "path", path, "cannot write the octomap");
 }
@@ -455,15 +492,18 @@ TableMap TableMap::load(const std::string& path, TableMapOptions options) {
   std::unique_ptr<octomap::OcTree> read;
   if (ends_with(path, ".bt")) {
     read = std::make_unique<octomap::OcTree>(options.resolution_m);
-    if (!read->readBinary(in)) throw PerceptionError(ErrorCode::kIo, "path", path, "not an OctoMap binary file");
+    if (!read->readBinary(in))
+      throw PerceptionError(ErrorCode::kIo, "path", path, "not an OctoMap binary file");
   } else if (ends_with(path, ".ot")) {
     std::unique_ptr<octomap::AbstractOcTree> any(octomap::AbstractOcTree::read(in));
     auto* tree = dynamic_cast<octomap::OcTree*>(any.get());
-    if (tree == nullptr) throw PerceptionError(ErrorCode::kIo, "path", path, "not an OctoMap OcTree file");
+    if (tree == nullptr)
+      throw PerceptionError(ErrorCode::kIo, "path", path, "not an OctoMap OcTree file");
     read.reset(tree);
     (void)any.release();
   } else {
-    throw PerceptionError(ErrorCode::kBadOption, "path", path, "must end in .bt (binary) or .ot (full)");
+    throw PerceptionError(ErrorCode::kBadOption, "path", path,
+                          "must end in .bt (binary) or .ot (full)");
   }
   options.resolution_m = read->getResolution();
   TableMap map(options);

@@ -24,7 +24,8 @@ cv::Mat grey_of(const api::Image<std::uint8_t>& im) {
 std::vector<cv::Point3f> board_points(const ChessboardSpec& b) {
   std::vector<cv::Point3f> p;
   for (int j = 0; j < b.rows; ++j) {
-    for (int i = 0; i < b.cols; ++i) p.emplace_back(static_cast<float>(i * b.square_m), static_cast<float>(j * b.square_m), 0.f);
+    for (int i = 0; i < b.cols; ++i)
+      p.emplace_back(static_cast<float>(i * b.square_m), static_cast<float>(j * b.square_m), 0.f);
   }
   return p;
 }
@@ -32,14 +33,16 @@ std::vector<cv::Point3f> board_points(const ChessboardSpec& b) {
 std::optional<std::vector<cv::Point2f>> corners_cv(const cv::Mat& grey, const ChessboardSpec& b) {
   std::vector<cv::Point2f> c;
   const cv::Size size(b.cols, b.rows);
-  if (!cv::findChessboardCorners(grey, size, c, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
+  if (!cv::findChessboardCorners(grey, size, c,
+                                 cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
     return std::nullopt;
   }
   // Refinement window: about a third of a square, at least 3 px, at most 11.
   double sq = 1e9;
   for (int j = 0; j < b.rows; ++j) {
     for (int i = 0; i + 1 < b.cols; ++i) {
-      const auto k = static_cast<std::size_t>(j) * static_cast<std::size_t>(b.cols) + static_cast<std::size_t>(i);
+      const auto k = static_cast<std::size_t>(j) * static_cast<std::size_t>(b.cols) +
+                     static_cast<std::size_t>(i);
       sq = std::min(sq, cv::norm(c[k + 1] - c[k]));
     }
   }
@@ -51,10 +54,14 @@ std::optional<std::vector<cv::Point2f>> corners_cv(const cv::Mat& grey, const Ch
 
 void check_board(const ChessboardSpec& b) {
   if (b.cols < 3 || b.rows < 3 || b.cols == b.rows) {
-    throw PerceptionError(ErrorCode::kBadOption, "board.cols", std::to_string(b.cols) + "x" + std::to_string(b.rows),
-                          "need at least 3x3 inner corners, and cols != rows so that the board's orientation is unique");
+    throw PerceptionError(ErrorCode::kBadOption, "board.cols",
+                          std::to_string(b.cols) + "x" + std::to_string(b.rows),
+                          "need at least 3x3 inner corners, and cols != rows so that the board's "
+                          "orientation is unique");
   }
-  if (!(b.square_m > 0)) throw PerceptionError(ErrorCode::kBadOption, "board.square_m", std::to_string(b.square_m), "must be positive");
+  if (!(b.square_m > 0))
+    throw PerceptionError(ErrorCode::kBadOption, "board.square_m", std::to_string(b.square_m),
+                          "must be positive");
 }
 
 template <class M>
@@ -66,8 +73,8 @@ cv::Mat to_cv(const M& m) {
 
 void rectify(StereoCalibration& c) {
   cv::Mat r1, r2, p1, p2, Q;
-  cv::stereoRectify(to_cv(c.K1), to_cv(c.D1), to_cv(c.K2), to_cv(c.D2), cv::Size(c.width, c.height), to_cv(c.R),
-                    to_cv(c.T), r1, r2, p1, p2, Q, cv::CALIB_ZERO_DISPARITY, 0);
+  cv::stereoRectify(to_cv(c.K1), to_cv(c.D1), to_cv(c.K2), to_cv(c.D2), cv::Size(c.width, c.height),
+                    to_cv(c.R), to_cv(c.T), r1, r2, p1, p2, Q, cv::CALIB_ZERO_DISPARITY, 0);
   cv::cv2eigen(r1, c.R1);
   cv::cv2eigen(r2, c.R2);
   cv::cv2eigen(p1, c.P1);
@@ -103,7 +110,8 @@ std::optional<std::vector<Eigen::Vector2f>> find_chessboard(const api::Image<std
 }
 
 StereoCalibration calibrate_stereo(
-    const std::vector<std::pair<api::Image<std::uint8_t>, api::Image<std::uint8_t>>>& pairs, const ChessboardSpec& board) {
+    const std::vector<std::pair<api::Image<std::uint8_t>, api::Image<std::uint8_t>>>& pairs,
+    const ChessboardSpec& board) {
   check_board(board);
   std::vector<std::vector<cv::Point3f>> object;
   std::vector<std::vector<cv::Point2f>> left, right;
@@ -117,9 +125,10 @@ StereoCalibration calibrate_stereo(
         w = im->width;
         h = im->height;
       } else if (im->width != w || im->height != h) {
-        throw PerceptionError(ErrorCode::kImageSize, f + (im == &pairs[i].first ? ".left" : ".right"),
-                              std::to_string(im->width) + "x" + std::to_string(im->height),
-                              "differs from the first image's " + std::to_string(w) + "x" + std::to_string(h));
+        throw PerceptionError(
+            ErrorCode::kImageSize, f + (im == &pairs[i].first ? ".left" : ".right"),
+            std::to_string(im->width) + "x" + std::to_string(im->height),
+            "differs from the first image's " + std::to_string(w) + "x" + std::to_string(h));
       }
     }
     const auto cl = corners_cv(grey_of(pairs[i].first), board);
@@ -131,7 +140,8 @@ StereoCalibration calibrate_stereo(
     right.push_back(*cr);
   }
   if (object.size() < 3) {
-    throw PerceptionError(ErrorCode::kBadOption, "pairs", std::to_string(object.size()) + " of " + std::to_string(pairs.size()),
+    throw PerceptionError(ErrorCode::kBadOption, "pairs",
+                          std::to_string(object.size()) + " of " + std::to_string(pairs.size()),
                           "the chessboard was found in both images of fewer than 3 pairs");
   }
   const cv::Size size(w, h);
@@ -141,9 +151,10 @@ StereoCalibration calibrate_stereo(
   cv::calibrateCamera(object, left, size, k1, d1, rv, tv, flags);
   cv::calibrateCamera(object, right, size, k2, d2, rv, tv, flags);
   StereoCalibration c;
-  c.rms_px = cv::stereoCalibrate(object, left, right, k1, d1, k2, d2, size, R, T, E, F,
-                                 cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
-                                 cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-6));
+  c.rms_px = cv::stereoCalibrate(
+      object, left, right, k1, d1, k2, d2, size, R, T, E, F,
+      cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
+      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-6));
   c.width = w;
   c.height = h;
   cv::cv2eigen(k1, c.K1);
@@ -167,12 +178,16 @@ void save_calibration(const StereoCalibration& c, const std::string& path) {
   } catch (const cv::Exception& e) {
     throw PerceptionError(ErrorCode::kIo, "path", path, std::string("cannot write: ") + e.what());
   }
-  if (!fs.isOpened()) throw PerceptionError(ErrorCode::kIo, "path", path, "cannot write the calibration file");
-  fs << "format" << "pbd.stereo_calibration" << "version" << 1;
+  if (!fs.isOpened())
+    throw PerceptionError(ErrorCode::kIo, "path", path, "cannot write the calibration file");
+  fs << "format"
+     << "pbd.stereo_calibration"
+     << "version" << 1;
   fs << "image_width" << c.width << "image_height" << c.height;
   fs << "K1" << to_cv(c.K1) << "D1" << to_cv(c.D1) << "K2" << to_cv(c.K2) << "D2" << to_cv(c.D2);
   fs << "R" << to_cv(c.R) << "T" << to_cv(c.T);
-  fs << "R1" << to_cv(c.R1) << "R2" << to_cv(c.R2) << "P1" << to_cv(c.P1) << "P2" << to_cv(c.P2) << "Q" << to_cv(c.Q);
+  fs << "R1" << to_cv(c.R1) << "R2" << to_cv(c.R2) << "P1" << to_cv(c.P1) << "P2" << to_cv(c.P2)
+     << "Q" << to_cv(c.Q);
   fs << "rms_px" << c.rms_px << "pairs_used" << c.pairs_used;
   fs.release();
 }
@@ -180,46 +195,60 @@ void save_calibration(const StereoCalibration& c, const std::string& path) {
 namespace {
 
 template <class M>
-void read_matrix(const cv::FileStorage& fs, const std::string& path, const char* key, M& out, bool required = true) {
+void read_matrix(const cv::FileStorage& fs, const std::string& path, const char* key, M& out,
+                 bool required = true) {
   const cv::FileNode n = fs[key];
   if (n.empty()) {
     if (!required) return;
-    throw PerceptionError(ErrorCode::kCalibrationMissing, key, path, "missing in the calibration file");
+    throw PerceptionError(ErrorCode::kCalibrationMissing, key, path,
+                          "missing in the calibration file");
   }
   cv::Mat m;
   n >> m;
-  constexpr auto kValues = static_cast<std::size_t>(M::RowsAtCompileTime) * static_cast<std::size_t>(M::ColsAtCompileTime);
+  constexpr auto kValues = static_cast<std::size_t>(M::RowsAtCompileTime) *
+                           static_cast<std::size_t>(M::ColsAtCompileTime);
   if (m.total() != kValues || (m.rows != M::RowsAtCompileTime && m.cols != M::RowsAtCompileTime)) {
-    throw PerceptionError(ErrorCode::kCalibrationInconsistent, key, std::to_string(m.rows) + "x" + std::to_string(m.cols),
-                          "must be " + std::to_string(M::RowsAtCompileTime) + "x" + std::to_string(M::ColsAtCompileTime));
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, key,
+                          std::to_string(m.rows) + "x" + std::to_string(m.cols),
+                          "must be " + std::to_string(M::RowsAtCompileTime) + "x" +
+                              std::to_string(M::ColsAtCompileTime));
   }
   m.convertTo(m, CV_64F);
   if (M::ColsAtCompileTime == 1) m = m.reshape(1, static_cast<int>(m.total()));
   cv::cv2eigen(m, out);
-  if (!out.allFinite()) throw PerceptionError(ErrorCode::kCalibrationInconsistent, key, "non-finite", "values must be finite");
+  if (!out.allFinite())
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, key, "non-finite",
+                          "values must be finite");
 }
 
 }  // namespace
 
 StereoCalibration load_calibration(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
-    throw PerceptionError(ErrorCode::kCalibrationMissing, "path", path, "no calibration file there");
+    throw PerceptionError(ErrorCode::kCalibrationMissing, "path", path,
+                          "no calibration file there");
   }
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
-    throw PerceptionError(ErrorCode::kCalibrationMissing, "path", path, std::string("not a calibration file: ") + e.what());
+    throw PerceptionError(ErrorCode::kCalibrationMissing, "path", path,
+                          std::string("not a calibration file: ") + e.what());
   }
-  if (!fs.isOpened()) throw PerceptionError(ErrorCode::kCalibrationMissing, "path", path, "cannot read the calibration file");
+  if (!fs.isOpened())
+    throw PerceptionError(ErrorCode::kCalibrationMissing, "path", path,
+                          "cannot read the calibration file");
   StereoCalibration c;
   for (const char* key : {"image_width", "image_height"}) {
-    if (fs[key].empty()) throw PerceptionError(ErrorCode::kCalibrationMissing, key, path, "missing in the calibration file");
+    if (fs[key].empty())
+      throw PerceptionError(ErrorCode::kCalibrationMissing, key, path,
+                            "missing in the calibration file");
   }
   fs["image_width"] >> c.width;
   fs["image_height"] >> c.height;
   if (c.width <= 0 || c.height <= 0) {
-    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "image_width", std::to_string(c.width) + "x" + std::to_string(c.height),
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "image_width",
+                          std::to_string(c.width) + "x" + std::to_string(c.height),
                           "image size must be positive");
   }
   read_matrix(fs, path, "K1", c.K1);
@@ -230,16 +259,20 @@ StereoCalibration load_calibration(const std::string& path) {
   read_matrix(fs, path, "T", c.T);
   if (!fs["rms_px"].empty()) fs["rms_px"] >> c.rms_px;
   if (!fs["pairs_used"].empty()) fs["pairs_used"] >> c.pairs_used;
-  for (const auto& [key, K] : {std::pair<const char*, const Eigen::Matrix3d*>{"K1", &c.K1}, {"K2", &c.K2}}) {
+  for (const auto& [key, K] :
+       {std::pair<const char*, const Eigen::Matrix3d*>{"K1", &c.K1}, {"K2", &c.K2}}) {
     if (!((*K)(0, 0) > 0) || !((*K)(1, 1) > 0) || std::abs((*K)(2, 2) - 1) > 1e-9) {
       throw PerceptionError(ErrorCode::kCalibrationInconsistent, key, std::to_string((*K)(0, 0)),
                             "focal lengths must be positive and K(2,2) = 1");
     }
   }
   if (!(c.R.transpose() * c.R).isIdentity(1e-6) || c.R.determinant() < 0) {
-    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "R", "det " + std::to_string(c.R.determinant()), "must be a rotation");
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "R",
+                          "det " + std::to_string(c.R.determinant()), "must be a rotation");
   }
-  if (!(c.T.norm() > 0)) throw PerceptionError(ErrorCode::kCalibrationInconsistent, "T", "0", "the cameras must be apart");
+  if (!(c.T.norm() > 0))
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "T", "0",
+                          "the cameras must be apart");
   if (fs["P1"].empty() || fs["P2"].empty() || fs["R1"].empty() || fs["R2"].empty()) {
     rectify(c);  // a file with the raw calibration only (as OpenCV's samples write it)
   } else {
@@ -248,9 +281,11 @@ StereoCalibration load_calibration(const std::string& path) {
     read_matrix(fs, path, "P1", c.P1);
     read_matrix(fs, path, "P2", c.P2);
     read_matrix(fs, path, "Q", c.Q, false);
-    if (std::abs(c.P1(1, 1) - c.P2(1, 1)) > 1e-6 * c.P1(1, 1) || std::abs(c.P1(1, 2) - c.P2(1, 2)) > 1e-6 ||
+    if (std::abs(c.P1(1, 1) - c.P2(1, 1)) > 1e-6 * c.P1(1, 1) ||
+        std::abs(c.P1(1, 2) - c.P2(1, 2)) > 1e-6 ||
         std::abs(c.P2(1, 3)) > 1e-9 * std::abs(c.P2(0, 3)) + 1e-12 || !(std::abs(c.P2(0, 3)) > 0)) {
-      throw PerceptionError(ErrorCode::kCalibrationInconsistent, "P2", "", "P1 and P2 are not a horizontally rectified pair");
+      throw PerceptionError(ErrorCode::kCalibrationInconsistent, "P2", "",
+                            "P1 and P2 are not a horizontally rectified pair");
     }
   }
   return c;
@@ -263,13 +298,16 @@ struct Rectifier::Impl {
 
 Rectifier::Rectifier(const StereoCalibration& c) : impl_(std::make_unique<Impl>()) {
   if (c.width <= 0 || c.height <= 0) {
-    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "width", std::to_string(c.width) + "x" + std::to_string(c.height),
+    throw PerceptionError(ErrorCode::kCalibrationInconsistent, "width",
+                          std::to_string(c.width) + "x" + std::to_string(c.height),
                           "image size must be positive");
   }
   impl_->c = c;
   const cv::Size size(c.width, c.height);
-  cv::initUndistortRectifyMap(to_cv(c.K1), to_cv(c.D1), to_cv(c.R1), to_cv(c.P1), size, CV_16SC2, impl_->map1l, impl_->map2l);
-  cv::initUndistortRectifyMap(to_cv(c.K2), to_cv(c.D2), to_cv(c.R2), to_cv(c.P2), size, CV_16SC2, impl_->map1r, impl_->map2r);
+  cv::initUndistortRectifyMap(to_cv(c.K1), to_cv(c.D1), to_cv(c.R1), to_cv(c.P1), size, CV_16SC2,
+                              impl_->map1l, impl_->map2l);
+  cv::initUndistortRectifyMap(to_cv(c.K2), to_cv(c.D2), to_cv(c.R2), to_cv(c.P2), size, CV_16SC2,
+                              impl_->map1r, impl_->map2r);
 }
 
 Rectifier::~Rectifier() = default;
@@ -277,11 +315,14 @@ Rectifier::Rectifier(Rectifier&&) noexcept = default;
 Rectifier& Rectifier::operator=(Rectifier&&) noexcept = default;
 
 void Rectifier::rectify(const api::Image<std::uint8_t>& left, const api::Image<std::uint8_t>& right,
-                        api::Image<std::uint8_t>& left_out, api::Image<std::uint8_t>& right_out) const {
+                        api::Image<std::uint8_t>& left_out,
+                        api::Image<std::uint8_t>& right_out) const {
   detail::check_pair(left, right, "left", "right");
   if (left.width != impl_->c.width || left.height != impl_->c.height) {
-    throw PerceptionError(ErrorCode::kImageSize, "left", std::to_string(left.width) + "x" + std::to_string(left.height),
-                          "calibrated for " + std::to_string(impl_->c.width) + "x" + std::to_string(impl_->c.height));
+    throw PerceptionError(
+        ErrorCode::kImageSize, "left",
+        std::to_string(left.width) + "x" + std::to_string(left.height),
+        "calibrated for " + std::to_string(impl_->c.width) + "x" + std::to_string(impl_->c.height));
   }
   for (auto [in, out, m1, m2] : {std::tuple{&left, &left_out, &impl_->map1l, &impl_->map2l},
                                  std::tuple{&right, &right_out, &impl_->map1r, &impl_->map2r}}) {
@@ -293,18 +334,21 @@ void Rectifier::rectify(const api::Image<std::uint8_t>& left, const api::Image<s
 
 Eigen::Vector2d Rectifier::rectify_left_point(const Eigen::Vector2d& raw) const {
   std::vector<cv::Point2d> in{{raw.x(), raw.y()}}, out;
-  cv::undistortPoints(in, out, to_cv(impl_->c.K1), to_cv(impl_->c.D1), to_cv(impl_->c.R1), to_cv(impl_->c.P1));
+  cv::undistortPoints(in, out, to_cv(impl_->c.K1), to_cv(impl_->c.D1), to_cv(impl_->c.R1),
+                      to_cv(impl_->c.P1));
   return {out[0].x, out[0].y};
 }
 
 Eigen::Vector2d Rectifier::rectify_right_point(const Eigen::Vector2d& raw) const {
   std::vector<cv::Point2d> in{{raw.x(), raw.y()}}, out;
-  cv::undistortPoints(in, out, to_cv(impl_->c.K2), to_cv(impl_->c.D2), to_cv(impl_->c.R2), to_cv(impl_->c.P2));
+  cv::undistortPoints(in, out, to_cv(impl_->c.K2), to_cv(impl_->c.D2), to_cv(impl_->c.R2),
+                      to_cv(impl_->c.P2));
   return {out[0].x, out[0].y};
 }
 
 api::Image<std::uint8_t> read_image(const std::string& path, bool grey) {
-  if (!std::filesystem::is_regular_file(path)) throw PerceptionError(ErrorCode::kIo, "path", path, "no image file there");
+  if (!std::filesystem::is_regular_file(path))
+    throw PerceptionError(ErrorCode::kIo, "path", path, "no image file there");
   cv::Mat m = cv::imread(path, grey ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
   if (m.empty()) throw PerceptionError(ErrorCode::kIo, "path", path, "cannot read the image");
   if (!grey) cv::cvtColor(m, m, cv::COLOR_BGR2RGB);

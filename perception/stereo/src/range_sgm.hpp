@@ -38,7 +38,8 @@ struct RangeSgmParams {
   /// starting the paths from above a few rows early; the output does not
   /// depend on how many threads run.
   int stripes = 2;
-  int lr_max_diff = 1;         ///< left-right check against the right disparity of the same sums, px; < 0: off
+  int lr_max_diff =
+      1;  ///< left-right check against the right disparity of the same sums, px; < 0: off
 };
 
 /// One image size and band; keeps its buffers between frames (no allocation
@@ -55,7 +56,8 @@ class RangeSgm {
   struct Buffers {
     int w = 0, h = 0;
     RangeSgmParams p;
-    int slot = 0;  // int16 per pixel in the path buffers: the band plus a sentinel either side, padded
+    int slot =
+        0;  // int16 per pixel in the path buffers: the band plus a sentinel either side, padded
     // One row of each image: x-derivative and intensity with their
     // Birchfield-Tomasi half-sample minimum and maximum; the right image's
     // columns reversed (and padded by the band), so that a left pixel's band
@@ -64,8 +66,10 @@ class RangeSgm {
     std::vector<std::int16_t> rf, rf_min, rf_max, rraw, rraw_min, rraw_max;
     std::vector<std::int16_t> cost;  // one row: w x num_d
     std::vector<std::int16_t> sum;   // one row: w x num_d, the paths' sum
-    std::vector<std::int16_t> up[2], up_min[2];  // the path from above: previous and current row, w slots each
-    std::vector<std::int16_t> right_cost, right_disp;  // one row: the right image's least sum and its disparity
+    std::vector<std::int16_t> up[2],
+        up_min[2];  // the path from above: previous and current row, w slots each
+    std::vector<std::int16_t> right_cost,
+        right_disp;                   // one row: the right image's least sum and its disparity
     std::vector<std::int16_t> along;  // two slots: the row path's previous and current pixel
     std::vector<std::int16_t> zero;   // one slot of zeros: the path before the image's edge
   };

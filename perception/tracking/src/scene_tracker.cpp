@@ -6,20 +6,29 @@
 #include <map>
 #include <optional>
 
-#include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/objects/object_localisation.hpp"
+#include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/scene/region_points.hpp"
 
 namespace pbd::perception {
 
 struct SceneTracker::Impl {
-  Impl(const api::StereoRig& r, const api::ObjectCatalog& catalog, ObjectLibrary lib, const SceneTrackerOptions& o)
-      : rig(r), library(std::move(lib)), options(o), depth(r, o.depth), segmenter(o.table), map(o.map), matcher(catalog.objects, o.templates) {
+  Impl(const api::StereoRig& r, const api::ObjectCatalog& catalog, ObjectLibrary lib,
+       const SceneTrackerOptions& o)
+      : rig(r),
+        library(std::move(lib)),
+        options(o),
+        depth(r, o.depth),
+        segmenter(o.table),
+        map(o.map),
+        matcher(catalog.objects, o.templates) {
     for (const auto& t : catalog.objects) names.push_back(t.name);
     if (o.max_template_points < 10) {
-      throw PerceptionError(ErrorCode::kBadOption, "max_template_points", std::to_string(o.max_template_points), "must be >= 10");
+      throw PerceptionError(ErrorCode::kBadOption, "max_template_points",
+                            std::to_string(o.max_template_points), "must be >= 10");
     }
-    if (library.recogniser.models().empty()) throw PerceptionError(ErrorCode::kBadOption, "library", "empty", "no stored object model");
+    if (library.recogniser.models().empty())
+      throw PerceptionError(ErrorCode::kBadOption, "library", "empty", "no stored object model");
   }
 
   // True when the frame sees the table (not an object, not nothing) where
@@ -48,9 +57,10 @@ struct SceneTracker::Impl {
   std::uint64_t ok = 0, failed = 0;
 };
 
-SceneTracker::SceneTracker(const api::StereoRig& rig, const api::ObjectCatalog& catalog, ObjectLibrary library,
-                           const SceneTrackerOptions& options) {
-  if (catalog.objects.empty()) throw PerceptionError(ErrorCode::kBadOption, "catalog", "empty", "no object template");
+SceneTracker::SceneTracker(const api::StereoRig& rig, const api::ObjectCatalog& catalog,
+                           ObjectLibrary library, const SceneTrackerOptions& options) {
+  if (catalog.objects.empty())
+    throw PerceptionError(ErrorCode::kBadOption, "catalog", "empty", "no object template");
   impl_ = std::make_unique<Impl>(rig, catalog, std::move(library), options);
 }
 SceneTracker::~SceneTracker() = default;
@@ -62,12 +72,15 @@ const TableMap& SceneTracker::map() const noexcept { return impl_->map; }
 std::uint64_t SceneTracker::frames_ok() const noexcept { return impl_->ok; }
 std::uint64_t SceneTracker::frames_failed() const noexcept { return impl_->failed; }
 
-api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::ImageRgb8& left, const api::ImageRgb8& right, double stamp_s) {
+api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::ImageRgb8& left,
+                                                                    const api::ImageRgb8& right,
+                                                                    double stamp_s) {
   using R = api::Result<api::SceneDescription, FrameError>;
   auto& s = *impl_;
   TableScene seg;
   try {
-    seg = detail::segment_frame(s.depth, s.segmenter, s.rig, s.options.depth.max_range_m, left, right, s.frame, s.cloud);
+    seg = detail::segment_frame(s.depth, s.segmenter, s.rig, s.options.depth.max_range_m, left,
+                                right, s.frame, s.cloud);
   } catch (const PerceptionError& e) {
     ++s.failed;
     return R::fail(FrameError{e.code(), e.field(), e.what()});
@@ -78,7 +91,8 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
   std::vector<Eigen::AlignedBox3d> found_boxes;
   std::map<std::string, int> used;
   for (const auto& r : seg.objects) {
-    if (static_cast<int>(r.points) < s.options.min_object_points || !detail::standing(r, seg.table, s.options.table.min_height_m, left.height)) {
+    if (static_cast<int>(r.points) < s.options.min_object_points ||
+        !detail::standing(r, seg.table, s.options.table.min_height_m, left.height)) {
       continue;
     }
     api::SceneObjectEntry e;
@@ -86,7 +100,8 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
     const Eigen::Vector2d centre = (lo.head<2>() + hi.head<2>()) / 2;
     const double plane_z = detail::on_plane(seg.table, centre).z();
     e.position = Eigen::Vector3d(centre.x(), centre.y(), plane_z);
-    e.dimensions = Eigen::Vector3d(std::max(1e-3, hi.x() - lo.x()), std::max(1e-3, hi.y() - lo.y()), std::max(1e-3, hi.z() - plane_z));
+    e.dimensions = Eigen::Vector3d(std::max(1e-3, hi.x() - lo.x()), std::max(1e-3, hi.y() - lo.y()),
+                                   std::max(1e-3, hi.z() - plane_z));
     e.label = kUnknownLabel;
     try {
       const auto model = describe_region(left, r.mask, s.library.palette, s.library.describe);
@@ -107,7 +122,9 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
       // the object may not be: keep the region's box, which is what was
       // seen (as when too few points match). A fit slid along a merged
       // region is found again (settle_fit()).
-      const auto m = first ? std::optional<SettledFit>(settle_fit(s.matcher, index, r, seg, s.cloud, s.rig, *first, fit)) : std::nullopt;
+      const auto m = first ? std::optional<SettledFit>(
+                                 settle_fit(s.matcher, index, r, seg, s.cloud, s.rig, *first, fit))
+                           : std::nullopt;
       if (m && m->doubt == LocationDoubt::kNone) {
         e.position = m->match.table_from_object.translation();
         const Eigen::Matrix3d rot = m->match.table_from_object.linear();
@@ -116,7 +133,9 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
       }
     }
     const int n = used[e.label]++;
-    e.id = (e.label == kUnknownLabel ? std::string("unknown-") + std::to_string(n) : n == 0 ? e.label : e.label + "-" + std::to_string(n));
+    e.id = (e.label == kUnknownLabel ? std::string("unknown-") + std::to_string(n)
+            : n == 0                 ? e.label
+                                     : e.label + "-" + std::to_string(n));
     found.push_back(std::move(e));
     found_boxes.push_back(r.extent);
   }
@@ -130,8 +149,10 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
       return (f.position.head<2>() - old.position.head<2>()).norm() < s.options.moved_m;
     });
     if (near) continue;
-    const Eigen::Vector3d mid = old.position + Eigen::Vector3d(0, 0, 0.5 * (s.boxes[i].max().z() - s.boxes[i].min().z()));
-    if (s.sees_table_at(old.position + Eigen::Vector3d(0, 0, 0.005), seg) || s.sees_table_at(mid, seg)) {
+    const Eigen::Vector3d mid =
+        old.position + Eigen::Vector3d(0, 0, 0.5 * (s.boxes[i].max().z() - s.boxes[i].min().z()));
+    if (s.sees_table_at(old.position + Eigen::Vector3d(0, 0, 0.005), seg) ||
+        s.sees_table_at(mid, seg)) {
       Eigen::AlignedBox3d b = s.boxes[i];
       b.min() -= Eigen::Vector3d::Constant(0.01);
       b.max() += Eigen::Vector3d::Constant(0.01);
@@ -140,7 +161,9 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
     } else {
       api::SceneObjectEntry kept = old;
       const int n = used[kept.label]++;
-      kept.id = (kept.label == kUnknownLabel ? std::string("unknown-") + std::to_string(n) : n == 0 ? kept.label : kept.label + "-" + std::to_string(n));
+      kept.id = (kept.label == kUnknownLabel ? std::string("unknown-") + std::to_string(n)
+                 : n == 0                    ? kept.label
+                                             : kept.label + "-" + std::to_string(n));
       found.push_back(std::move(kept));
       found_boxes.push_back(s.boxes[i]);
     }
@@ -161,11 +184,14 @@ api::Result<api::SceneDescription, FrameError> SceneTracker::update(const api::I
 
 void SceneTracker::save_map(const std::string& path) {
   const std::filesystem::path p(path);
-  const std::string tmp = (p.parent_path() / (p.stem().string() + ".tmp" + p.extension().string())).string();
+  const std::string tmp =
+      (p.parent_path() / (p.stem().string() + ".tmp" + p.extension().string())).string();
   impl_->map.save(tmp);
   std::error_code ec;
   std::filesystem::rename(tmp, p, ec);
-  if (ec) throw PerceptionError(ErrorCode::kIo, "octomap_path", path, "cannot rename " + tmp + ": " + ec.message());
+  if (ec)
+    throw PerceptionError(ErrorCode::kIo, "octomap_path", path,
+                          "cannot rename " + tmp + ": " + ec.message());
   impl_->scene.octomap_path = path;
 }
 

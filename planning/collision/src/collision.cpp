@@ -56,24 +56,27 @@ using Row = Eigen::Array<double, 1, Eigen::Dynamic, Eigen::RowMajor, 1, kMaxSphe
 struct Spheres {
   Centres centres;  // shape frame
   Row radii;
-  Row outside;      // 0 where the centre lies in the shape, +inf where not
+  Row outside;  // 0 where the centre lies in the shape, +inf where not
 };
 
 // Cells of a grid over the box [-h, h] (cells about `edge` long, at most
 // kMaxSpheres of them), each in the sphere through its corners, where
 // `keep(centre, half)` says the cell meets the shape.
 template <class Keep>
-void cover_grid(const Eigen::Vector3d& h, double edge, Keep&& keep, std::vector<Eigen::Vector4d>& out) {
+void cover_grid(const Eigen::Vector3d& h, double edge, Keep&& keep,
+                std::vector<Eigen::Vector4d>& out) {
   Eigen::Array3i n;
   for (;; edge *= 1.25) {
-    for (int i = 0; i < 3; ++i) n[i] = std::max(1, static_cast<int>(std::ceil(2 * h[i] / edge - 1e-9)));
+    for (int i = 0; i < 3; ++i)
+      n[i] = std::max(1, static_cast<int>(std::ceil(2 * h[i] / edge - 1e-9)));
     if (n.prod() <= kMaxSpheres) break;
   }
   const Eigen::Vector3d a = h.array() / n.cast<double>();
   for (int i = 0; i < n[0]; ++i)
     for (int j = 0; j < n[1]; ++j)
       for (int k = 0; k < n[2]; ++k) {
-        const Eigen::Vector3d c = -h + Eigen::Vector3d((2 * i + 1) * a.x(), (2 * j + 1) * a.y(), (2 * k + 1) * a.z());
+        const Eigen::Vector3d c =
+            -h + Eigen::Vector3d((2 * i + 1) * a.x(), (2 * j + 1) * a.y(), (2 * k + 1) * a.z());
         if (keep(c, a)) out.emplace_back(c.x(), c.y(), c.z(), a.norm());
       }
 }
@@ -82,7 +85,9 @@ Spheres cover(const Shape& s) {
   std::vector<Eigen::Vector4d> out;  // centre, radius
   const Eigen::Vector3d h = s.half_extents();
   switch (s.type) {
-    case Shape::Type::kSphere: out.emplace_back(0, 0, 0, s.size.x()); break;
+    case Shape::Type::kSphere:
+      out.emplace_back(0, 0, 0, s.size.x());
+      break;
     case Shape::Type::kCylinder: {
       const double r = s.size.x();
       if (2 * h.z() >= r) {
@@ -90,20 +95,25 @@ Spheres cover(const Shape& s) {
         const double most = std::sqrt((r + kCoverTolerance) * (r + kCoverTolerance) - r * r);
         const int k = std::clamp(static_cast<int>(std::ceil(h.z() / most)), 1, kMaxSpheres);
         const double p = h.z() / k;
-        for (int i = 0; i < k; ++i) out.emplace_back(0, 0, -h.z() + (2 * i + 1) * p, std::hypot(r, p));
+        for (int i = 0; i < k; ++i)
+          out.emplace_back(0, 0, -h.z() + (2 * i + 1) * p, std::hypot(r, p));
       } else {
         // Flat (a disc): one layer of square cells, those that meet the disc.
-        cover_grid(h, std::max(2 * h.z(), 0.01),
-                   [r](const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
-                     const double dx = std::max(std::abs(c.x()) - a.x(), 0.0), dy = std::max(std::abs(c.y()) - a.y(), 0.0);
-                     return dx * dx + dy * dy < r * r;
-                   },
-                   out);
+        cover_grid(
+            h, std::max(2 * h.z(), 0.01),
+            [r](const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
+              const double dx = std::max(std::abs(c.x()) - a.x(), 0.0),
+                           dy = std::max(std::abs(c.y()) - a.y(), 0.0);
+              return dx * dx + dy * dy < r * r;
+            },
+            out);
       }
       break;
     }
     case Shape::Type::kBox:
-      cover_grid(h, std::clamp(h.minCoeff(), 0.01, 0.04), [](const Eigen::Vector3d&, const Eigen::Vector3d&) { return true; }, out);
+      cover_grid(
+          h, std::clamp(h.minCoeff(), 0.01, 0.04),
+          [](const Eigen::Vector3d&, const Eigen::Vector3d&) { return true; }, out);
       break;
   }
   Spheres sp;
@@ -124,20 +134,24 @@ Spheres cover(const Shape& s) {
 // One collision primitive (or the octomap) with the link it moves with.
 struct Body {
   BodyKind kind = BodyKind::kLink;
-  std::string name;         // for contacts: "link right_link5", "object cup", ...
-  std::string object;       // scene object name (kObject, kAttached)
-  int link = -1;            // robot link it moves with; -1: fixed in the world
+  std::string name;    // for contacts: "link right_link5", "object cup", ...
+  std::string object;  // scene object name (kObject, kAttached)
+  int link = -1;       // robot link it moves with; -1: fixed in the world
   Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();  // in the link frame, or the world pose
-  std::unique_ptr<fcl::CollisionObjectd> fcl;  // primitives: made when FCL is first asked (sync_fcl())
-  bool primitive = false;   // `shape` holds its geometry (all but the octomap)
+  std::unique_ptr<fcl::CollisionObjectd>
+      fcl;                 // primitives: made when FCL is first asked (sync_fcl())
+  bool primitive = false;  // `shape` holds its geometry (all but the octomap)
   Shape shape;
-  double radius = std::numeric_limits<double>::infinity();   // bounding sphere about the shape origin
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();          // of the sphere, root frame
-  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // world AABB (fixed bodies)
-  std::vector<int> touch_links;                              // kAttached
-  std::shared_ptr<const Spheres> cover;  // robot bodies, shape frame (shared by copies)
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();     // of the shape, root frame
-  Eigen::Isometry3d to_shape = Eigen::Isometry3d::Identity(); // root frame -> shape frame (fixed bodies)
+  double radius =
+      std::numeric_limits<double>::infinity();       // bounding sphere about the shape origin
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // of the sphere, root frame
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(),
+                  hi = Eigen::Vector3d::Zero();  // world AABB (fixed bodies)
+  std::vector<int> touch_links;                  // kAttached
+  std::shared_ptr<const Spheres> cover;          // robot bodies, shape frame (shared by copies)
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // of the shape, root frame
+  Eigen::Isometry3d to_shape =
+      Eigen::Isometry3d::Identity();  // root frame -> shape frame (fixed bodies)
   // A moving body's pose is found only once a query looks past its
   // bounding sphere: until then `pose` is stale and is `*node * in_node`.
   const Eigen::Isometry3d* node = nullptr;
@@ -145,7 +159,9 @@ struct Body {
   bool pose_stale = false;
   bool fcl_stale = false;  // `fcl` not yet moved to `pose`
   bool fixed = true;       // not moved by the current query's variables: culled by lo/hi
-  [[nodiscard]] bool robot() const noexcept { return kind == BodyKind::kLink || kind == BodyKind::kAttached; }
+  [[nodiscard]] bool robot() const noexcept {
+    return kind == BodyKind::kLink || kind == BodyKind::kAttached;
+  }
 };
 
 // Whether the world AABBs of two fixed bodies are apart (then they cannot touch).
@@ -155,9 +171,12 @@ bool boxes_apart(const Body& a, const Body& b) {
 
 std::shared_ptr<fcl::CollisionGeometryd> make_geometry(const Shape& s) {
   switch (s.type) {
-    case Shape::Type::kBox: return std::make_shared<fcl::Boxd>(s.size.x(), s.size.y(), s.size.z());
-    case Shape::Type::kCylinder: return std::make_shared<fcl::Cylinderd>(s.size.x(), s.size.y());
-    case Shape::Type::kSphere: return std::make_shared<fcl::Sphered>(s.size.x());
+    case Shape::Type::kBox:
+      return std::make_shared<fcl::Boxd>(s.size.x(), s.size.y(), s.size.z());
+    case Shape::Type::kCylinder:
+      return std::make_shared<fcl::Cylinderd>(s.size.x(), s.size.y());
+    case Shape::Type::kSphere:
+      return std::make_shared<fcl::Sphered>(s.size.x());
   }
   return nullptr;
 }
@@ -183,7 +202,8 @@ Body& with_pose(Body& b) {
 void sync_fcl(Body& b) {
   with_pose(b);
   if (!b.fcl) {
-    b.fcl = std::make_unique<fcl::CollisionObjectd>(make_geometry(b.shape), fcl::Transform3d(b.pose));
+    b.fcl =
+        std::make_unique<fcl::CollisionObjectd>(make_geometry(b.shape), fcl::Transform3d(b.pose));
     b.fcl_stale = false;
     return;
   }
@@ -198,12 +218,17 @@ void sync_fcl(Body& b) {
 Eigen::Vector3d turned_half_extents(const Shape& s, const Eigen::Matrix3d& R) {
   Eigen::Vector3d h = Eigen::Vector3d::Zero();
   switch (s.type) {
-    case Shape::Type::kBox: h = R.cwiseAbs() * s.half_extents(); break;
+    case Shape::Type::kBox:
+      h = R.cwiseAbs() * s.half_extents();
+      break;
     case Shape::Type::kCylinder:
       for (int i = 0; i < 3; ++i)
-        h[i] = std::abs(R(i, 2)) * s.size.y() / 2 + s.size.x() * std::sqrt(std::max(0.0, 1 - R(i, 2) * R(i, 2)));
+        h[i] = std::abs(R(i, 2)) * s.size.y() / 2 +
+               s.size.x() * std::sqrt(std::max(0.0, 1 - R(i, 2) * R(i, 2)));
       break;
-    case Shape::Type::kSphere: h.setConstant(s.size.x()); break;
+    case Shape::Type::kSphere:
+      h.setConstant(s.size.x());
+      break;
   }
   return h.array() + 1e-9;
 }
@@ -229,7 +254,8 @@ void set_fixed(Body& b, const Eigen::Isometry3d& pose) {
   b.fixed = true;
 }
 
-Body make_body(BodyKind kind, std::string name, int link, const Shape& shape, const Eigen::Isometry3d& offset) {
+Body make_body(BodyKind kind, std::string name, int link, const Shape& shape,
+               const Eigen::Isometry3d& offset) {
   Body b;
   b.kind = kind;
   b.name = std::move(name);
@@ -275,21 +301,24 @@ std::vector<Body> make_link_bodies(const RobotModel& model) {
   std::vector<Body> bodies;
   for (std::size_t l = 0; l < model.links().size(); ++l)
     for (const auto& g : model.links()[l].collision)
-      bodies.push_back(make_body(BodyKind::kLink, "link " + model.links()[l].name, static_cast<int>(l), g.shape, g.origin));
+      bodies.push_back(make_body(BodyKind::kLink, "link " + model.links()[l].name,
+                                 static_cast<int>(l), g.shape, g.origin));
   return bodies;
 }
 
 // The scene's bodies (held objects, table, objects, octomap) after `bodies`.
 void add_scene_bodies(const Scene& scene, std::vector<Body>& bodies) {
   for (const auto& a : scene.attached()) {
-    Body b = make_body(BodyKind::kAttached, "attached " + a.object.name, a.link, a.object.shape, a.object.pose);
+    Body b = make_body(BodyKind::kAttached, "attached " + a.object.name, a.link, a.object.shape,
+                       a.object.pose);
     b.object = a.object.name;
     b.touch_links = a.touch_links;
     bodies.push_back(std::move(b));
   }
   if (scene.table()) {
     const Table& t = *scene.table();
-    bodies.push_back(make_body(BodyKind::kTable, "table", -1, Shape::box(t.size.x(), t.size.y(), t.thickness),
+    bodies.push_back(make_body(BodyKind::kTable, "table", -1,
+                               Shape::box(t.size.x(), t.size.y(), t.thickness),
                                t.pose * Eigen::Translation3d(0, 0, -t.thickness / 2)));
   }
   for (const auto& o : scene.objects()) {
@@ -301,7 +330,8 @@ void add_scene_bodies(const Scene& scene, std::vector<Body>& bodies) {
     Body b;
     b.kind = BodyKind::kOctomap;
     b.name = "octomap";
-    b.fcl = std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::OcTreed>(scene.octomap()), fcl::Transform3d::Identity());
+    b.fcl = std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::OcTreed>(scene.octomap()),
+                                                    fcl::Transform3d::Identity());
     set_fixed(b, Eigen::Isometry3d::Identity());
     bodies.push_back(std::move(b));
   }
@@ -318,11 +348,13 @@ bool pair_checked(const RobotModel& model, const Body& a, const Body& b) {
   if (!a.robot() && !b.robot()) return false;  // the world does not collide with itself
   if (a.robot() && b.robot()) {
     if (a.link == b.link) return false;
-    if (a.kind == BodyKind::kLink && b.kind == BodyKind::kLink) return !model.collision_disabled(a.link, b.link);
+    if (a.kind == BodyKind::kLink && b.kind == BodyKind::kLink)
+      return !model.collision_disabled(a.link, b.link);
     const Body& held = a.kind == BodyKind::kAttached ? a : b;
     const Body& other = a.kind == BodyKind::kAttached ? b : a;
     return other.kind == BodyKind::kAttached ||
-           std::find(held.touch_links.begin(), held.touch_links.end(), other.link) == held.touch_links.end();
+           std::find(held.touch_links.begin(), held.touch_links.end(), other.link) ==
+               held.touch_links.end();
   }
   return true;
 }
@@ -351,7 +383,8 @@ void transform(const Eigen::Isometry3d& t, const Centres& c, Centres& out) {
   const auto& R = t.linear();
   const auto& p = t.translation();
   out.resize(3, c.cols());
-  for (int k = 0; k < 3; ++k) out.row(k) = R(k, 0) * c.row(0) + R(k, 1) * c.row(1) + R(k, 2) * c.row(2) + p[k];
+  for (int k = 0; k < 3; ++k)
+    out.row(k) = R(k, 0) * c.row(0) + R(k, 1) * c.row(1) + R(k, 2) * c.row(2) + p[k];
 }
 
 // How deep (m) a sphere centre inside its own body must be inside another
@@ -375,8 +408,10 @@ Fine spheres_to_shape(const Body& m, const Shape& s, const Eigen::Isometry3d& to
   Row d;
   switch (s.type) {
     case Shape::Type::kBox: {
-      const Row qx = p.row(0).abs() - s.size.x() / 2, qy = p.row(1).abs() - s.size.y() / 2, qz = p.row(2).abs() - s.size.z() / 2;
-      d = (qx.max(0.0).square() + qy.max(0.0).square() + qz.max(0.0).square()).sqrt() + qx.max(qy).max(qz).min(0.0);
+      const Row qx = p.row(0).abs() - s.size.x() / 2, qy = p.row(1).abs() - s.size.y() / 2,
+                qz = p.row(2).abs() - s.size.z() / 2;
+      d = (qx.max(0.0).square() + qy.max(0.0).square() + qz.max(0.0).square()).sqrt() +
+          qx.max(qy).max(qz).min(0.0);
       break;
     }
     case Shape::Type::kCylinder: {
@@ -385,7 +420,9 @@ Fine spheres_to_shape(const Body& m, const Shape& s, const Eigen::Isometry3d& to
       d = (radial.max(0.0).square() + axial.max(0.0).square()).sqrt() + radial.max(axial).min(0.0);
       break;
     }
-    case Shape::Type::kSphere: d = (p.row(0).square() + p.row(1).square() + p.row(2).square()).sqrt() - s.size.x(); break;
+    case Shape::Type::kSphere:
+      d = (p.row(0).square() + p.row(1).square() + p.row(2).square()).sqrt() - s.size.x();
+      break;
   }
   return {(d - m.cover->radii).minCoeff(), (d + m.cover->outside).minCoeff() < -kDeep};
 }
@@ -395,13 +432,17 @@ double half_width(const Body& m, const Eigen::Vector3d& n) {
   const Eigen::Matrix3d& R = m.pose.linear();
   switch (m.shape.type) {
     case Shape::Type::kBox:
-      return (m.shape.size.x() * std::abs(n.dot(R.col(0))) + m.shape.size.y() * std::abs(n.dot(R.col(1))) +
-              m.shape.size.z() * std::abs(n.dot(R.col(2)))) / 2;
+      return (m.shape.size.x() * std::abs(n.dot(R.col(0))) +
+              m.shape.size.y() * std::abs(n.dot(R.col(1))) +
+              m.shape.size.z() * std::abs(n.dot(R.col(2)))) /
+             2;
     case Shape::Type::kCylinder: {
       const double along = n.dot(R.col(2));
-      return m.shape.size.y() / 2 * std::abs(along) + m.shape.size.x() * std::sqrt(std::max(0.0, 1 - along * along));
+      return m.shape.size.y() / 2 * std::abs(along) +
+             m.shape.size.x() * std::sqrt(std::max(0.0, 1 - along * along));
     }
-    case Shape::Type::kSphere: return m.shape.size.x();
+    case Shape::Type::kSphere:
+      return m.shape.size.x();
   }
   return 0;
 }
@@ -417,7 +458,9 @@ double plane_bound(const Body& m, const Body& f) {
   switch (f.shape.type) {
     case Shape::Type::kBox: {
       double best = -std::numeric_limits<double>::infinity();
-      for (int i = 0; i < 3; ++i) best = std::max(best, std::abs(F.col(i).dot(d)) - f.shape.size[i] / 2 - half_width(m, F.col(i)));
+      for (int i = 0; i < 3; ++i)
+        best = std::max(best,
+                        std::abs(F.col(i).dot(d)) - f.shape.size[i] / 2 - half_width(m, F.col(i)));
       return best;
     }
     case Shape::Type::kCylinder: {
@@ -444,8 +487,9 @@ struct CollisionChecker::Impl {
   // links between two such joints, and the bodies on them, move rigidly
   // with the nearer one, so a query poses only these joints' frames.
   struct Node {
-    int parent = -1;                                        // node; -1: `rel` is from the root frame
-    Eigen::Isometry3d rel = Eigen::Isometry3d::Identity();  // parent node frame -> this joint at zero
+    int parent = -1;  // node; -1: `rel` is from the root frame
+    Eigen::Isometry3d rel =
+        Eigen::Isometry3d::Identity();  // parent node frame -> this joint at zero
     Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
     int variable = -1;
     bool prismatic = false;
@@ -465,19 +509,20 @@ struct CollisionChecker::Impl {
   // Compiled by compile() for the variables queries change.
   std::vector<Node> nodes;
   std::vector<Eigen::Isometry3d> node_poses;
-  std::vector<int> moving;                    // moving bodies
-  std::vector<int> moving_node;               // their nodes
+  std::vector<int> moving;                       // moving bodies
+  std::vector<int> moving_node;                  // their nodes
   std::vector<Eigen::Isometry3d> moving_offset;  // their shape frames in the node frames
-  std::vector<int> partners;                  // fixed bodies paired with a moving one
-  std::vector<char> mf;                       // checked: [moving * partners + partner]
-  std::vector<std::pair<int, int>> mm;        // checked pairs of moving bodies (moving indices), by node pair
+  std::vector<int> partners;                     // fixed bodies paired with a moving one
+  std::vector<char> mf;                          // checked: [moving * partners + partner]
+  std::vector<std::pair<int, int>>
+      mm;  // checked pairs of moving bodies (moving indices), by node pair
   // The node pairs of mm: nodes a <= b, their pairs mm[begin, end).
   struct NodePair {
     int a, b;
     std::size_t begin, end;
   };
   std::vector<NodePair> node_pairs;
-  std::vector<double> node_fast;  // per node, the fastest of its bodies (scratch)
+  std::vector<double> node_fast;                 // per node, the fastest of its bodies (scratch)
   std::vector<std::pair<int, int>> fixed_pairs;  // of two fixed bodies, checked on every query
   // The moving bodies of each node, and a sphere about all of them (centre
   // in the node frame): bounding volumes are culled node by node first.
@@ -487,7 +532,7 @@ struct CollisionChecker::Impl {
   // Bounding volumes, structure of arrays: the partners' world boxes and
   // the nodes' sphere centres (root frame), the moving bodies' sphere radii.
   Eigen::ArrayXd lo[3], hi[3], nc[3], mr;
-  std::vector<int> near;  // partners near one node, scratch
+  std::vector<int> near;       // partners near one node, scratch
   std::vector<int> reachable;  // partners near any node's reach, scratch
   // Moving bodies are posed on demand: posed[x] == epoch once they are for
   // this query.
@@ -501,8 +546,9 @@ struct CollisionChecker::Impl {
   // lever's share of the body's speed on the current query (scratch).
   std::vector<std::vector<int>> lever_nodes;
   std::vector<std::vector<double>> lever_speed;
-  std::vector<double> axis_gap;  // [node * nodes + ancestor node]: node sphere centre to the ancestor's axis (scratch)
-  Eigen::ArrayXd ones, speed;  // per moving body, scratch
+  std::vector<double> axis_gap;  // [node * nodes + ancestor node]: node sphere centre to the
+                                 // ancestor's axis (scratch)
+  Eigen::ArrayXd ones, speed;    // per moving body, scratch
   // Per moving body, its levers' indices from the root down the chain (by
   // node: nodes are numbered parents first); for time_to_contact (scratch):
   // how fast the levers move the body (any point, any state), and the
@@ -512,7 +558,8 @@ struct CollisionChecker::Impl {
   std::vector<std::uint64_t> line_at;
 
   bool is_allowed(int i, int j) const {
-    return std::find(allowed.begin(), allowed.end(), std::make_pair(std::min(i, j), std::max(i, j))) != allowed.end();
+    return std::find(allowed.begin(), allowed.end(),
+                     std::make_pair(std::min(i, j), std::max(i, j))) != allowed.end();
   }
 
   // Sets up queries that change only the variables marked in `active`, the
@@ -537,8 +584,9 @@ struct CollisionChecker::Impl {
       }
       Node n;
       n.parent = a;
-      n.rel = (a < 0 ? Eigen::Isometry3d::Identity() : at_q0[static_cast<std::size_t>(a)].inverse()) *
-              poses[static_cast<std::size_t>(j.parent_link)] * j.origin;
+      n.rel =
+          (a < 0 ? Eigen::Isometry3d::Identity() : at_q0[static_cast<std::size_t>(a)].inverse()) *
+          poses[static_cast<std::size_t>(j.parent_link)] * j.origin;
       n.axis = j.axis;
       for (int k = 0; k < 3; ++k)
         if (std::abs(std::abs(j.axis[k]) - 1) < 1e-12) {
@@ -560,7 +608,8 @@ struct CollisionChecker::Impl {
     lever_order.clear();
     lever_speed.clear();
     std::vector<int> var_node(static_cast<std::size_t>(m.variable_count()), -1);
-    for (std::size_t k = 0; k < nodes.size(); ++k) var_node[static_cast<std::size_t>(nodes[k].variable)] = static_cast<int>(k);
+    for (std::size_t k = 0; k < nodes.size(); ++k)
+      var_node[static_cast<std::size_t>(nodes[k].variable)] = static_cast<int>(k);
     axis_gap.assign(nodes.size() * nodes.size(), 0.0);
     std::vector<int> index(bodies.size(), -1);  // moving or partner index
     for (std::size_t i = 0; i < bodies.size(); ++i) {
@@ -587,7 +636,8 @@ struct CollisionChecker::Impl {
       for (const auto& [var, lever] : lv) ln.push_back(var_node[static_cast<std::size_t>(var)]);
       std::vector<std::size_t> order(lv.size());
       for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-      std::sort(order.begin(), order.end(), [&ln](std::size_t u, std::size_t w) { return ln[u] < ln[w]; });
+      std::sort(order.begin(), order.end(),
+                [&ln](std::size_t u, std::size_t w) { return ln[u] < ln[w]; });
       lever_order.push_back(std::move(order));
       lever_nodes.push_back(std::move(ln));
       lever_speed.emplace_back(lv.size(), 0.0);
@@ -603,11 +653,14 @@ struct CollisionChecker::Impl {
       const Body& a = bodies[static_cast<std::size_t>(i)];
       const Body& b = bodies[static_cast<std::size_t>(j)];
       if (a.fixed && b.fixed) {
-        if (!restricted) fixed_pairs.emplace_back(i, j);
-        else if (dropped) dropped->emplace_back(i, j);
+        if (!restricted)
+          fixed_pairs.emplace_back(i, j);
+        else if (dropped)
+          dropped->emplace_back(i, j);
       } else if (!a.fixed && !b.fixed) {
         const int x = index[static_cast<std::size_t>(i)], y = index[static_cast<std::size_t>(j)];
-        if (restricted && moving_node[static_cast<std::size_t>(x)] == moving_node[static_cast<std::size_t>(y)]) {
+        if (restricted &&
+            moving_node[static_cast<std::size_t>(x)] == moving_node[static_cast<std::size_t>(y)]) {
           if (dropped) dropped->emplace_back(i, j);
           continue;
         }
@@ -618,12 +671,14 @@ struct CollisionChecker::Impl {
           index[static_cast<std::size_t>(f)] = static_cast<int>(partners.size());
           partners.push_back(f);
         }
-        mf_pairs.emplace_back(index[static_cast<std::size_t>(a.fixed ? j : i)], index[static_cast<std::size_t>(f)]);
+        mf_pairs.emplace_back(index[static_cast<std::size_t>(a.fixed ? j : i)],
+                              index[static_cast<std::size_t>(f)]);
       }
     }
     const std::size_t np = partners.size();
     mf.assign(nm * np, 0);
-    for (const auto& [x, y] : mf_pairs) mf[static_cast<std::size_t>(x) * np + static_cast<std::size_t>(y)] = 1;
+    for (const auto& [x, y] : mf_pairs)
+      mf[static_cast<std::size_t>(x) * np + static_cast<std::size_t>(y)] = 1;
     for (int k = 0; k < 3; ++k) {
       lo[k].resize(static_cast<Eigen::Index>(np));
       hi[k].resize(static_cast<Eigen::Index>(np));
@@ -633,14 +688,17 @@ struct CollisionChecker::Impl {
       }
     }
     mr.resize(static_cast<Eigen::Index>(nm));
-    for (std::size_t x = 0; x < nm; ++x) mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
+    for (std::size_t x = 0; x < nm; ++x)
+      mr[static_cast<Eigen::Index>(x)] = bodies[static_cast<std::size_t>(moving[x])].radius;
     // Sorted by (node a, node b, x, y), packed 16 bits each into one key
     // (the constructor keeps both counts within kMaxMoving).
     std::vector<std::uint64_t> keys;
     keys.reserve(mm.size());
     for (const auto& [x, y] : mm) {
-      const auto a = static_cast<std::uint64_t>(moving_node[static_cast<std::size_t>(x)]), b = static_cast<std::uint64_t>(moving_node[static_cast<std::size_t>(y)]);
-      keys.push_back(std::min(a, b) << 48 | std::max(a, b) << 32 | static_cast<std::uint64_t>(x) << 16 | static_cast<std::uint64_t>(y));
+      const auto a = static_cast<std::uint64_t>(moving_node[static_cast<std::size_t>(x)]),
+                 b = static_cast<std::uint64_t>(moving_node[static_cast<std::size_t>(y)]);
+      keys.push_back(std::min(a, b) << 48 | std::max(a, b) << 32 |
+                     static_cast<std::uint64_t>(x) << 16 | static_cast<std::uint64_t>(y));
     }
     std::sort(keys.begin(), keys.end());
     node_pairs.clear();
@@ -648,17 +706,20 @@ struct CollisionChecker::Impl {
       const auto k = keys[i];
       mm[i] = {static_cast<int>(k >> 16 & 0xffff), static_cast<int>(k & 0xffff)};
       const int a = static_cast<int>(k >> 48), b = static_cast<int>(k >> 32 & 0xffff);
-      if (node_pairs.empty() || node_pairs.back().a != a || node_pairs.back().b != b) node_pairs.push_back({a, b, i, i});
+      if (node_pairs.empty() || node_pairs.back().a != a || node_pairs.back().b != b)
+        node_pairs.push_back({a, b, i, i});
       node_pairs.back().end = i + 1;
     }
     node_fast.assign(nodes.size(), 0.0);
     members.assign(nodes.size(), {});
-    for (std::size_t x = 0; x < nm; ++x) members[static_cast<std::size_t>(moving_node[x])].push_back(static_cast<int>(x));
+    for (std::size_t x = 0; x < nm; ++x)
+      members[static_cast<std::size_t>(moving_node[x])].push_back(static_cast<int>(x));
     node_centre.assign(nodes.size(), Eigen::Vector3d::Zero());
     node_radius.assign(nodes.size(), 0.0);
     for (std::size_t k = 0; k < nodes.size(); ++k) {
       if (members[k].empty()) continue;
-      Eigen::Vector3d lo_k = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi_k = -lo_k;
+      Eigen::Vector3d lo_k = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
+                      hi_k = -lo_k;
       for (const int x : members[k]) {
         const Eigen::Vector3d c = moving_offset[static_cast<std::size_t>(x)].translation();
         lo_k = lo_k.cwiseMin(c);
@@ -666,7 +727,10 @@ struct CollisionChecker::Impl {
       }
       node_centre[k] = (lo_k + hi_k) / 2;
       for (const int x : members[k])
-        node_radius[k] = std::max(node_radius[k], (moving_offset[static_cast<std::size_t>(x)].translation() - node_centre[k]).norm() + mr[x]);
+        node_radius[k] = std::max(
+            node_radius[k],
+            (moving_offset[static_cast<std::size_t>(x)].translation() - node_centre[k]).norm() +
+                mr[x]);
     }
     for (int k = 0; k < 3; ++k) nc[k].resize(static_cast<Eigen::Index>(nodes.size()));
     posed.assign(nm, epoch);
@@ -694,7 +758,8 @@ struct CollisionChecker::Impl {
   void pose(const Eigen::VectorXd& q) {
     for (std::size_t k = 0; k < nodes.size(); ++k) {
       const Node& n = nodes[k];
-      Eigen::Isometry3d t = n.parent < 0 ? n.rel : node_poses[static_cast<std::size_t>(n.parent)] * n.rel;
+      Eigen::Isometry3d t =
+          n.parent < 0 ? n.rel : node_poses[static_cast<std::size_t>(n.parent)] * n.rel;
       if (n.prismatic) {
         t.translation() += t.linear() * (n.axis * q[n.variable]);
       } else if (n.frame_axis >= 0) {
@@ -741,7 +806,9 @@ struct CollisionChecker::Impl {
       double lower = std::numeric_limits<double>::infinity();
       for (Eigen::Index i = 0; i < as.cols(); ++i) {
         const Row d = ((bs.row(0) - as(0, i)).square() + (bs.row(1) - as(1, i)).square() +
-                       (bs.row(2) - as(2, i)).square()).sqrt() - b.cover->radii;
+                       (bs.row(2) - as(2, i)).square())
+                          .sqrt() -
+                      b.cover->radii;
         lower = std::min(lower, d.minCoeff() - a.cover->radii[i]);
       }
       const bool deep = lower <= 0 && (spheres_to_shape(a, b.shape, b.pose.inverse()).deep ||
@@ -768,14 +835,18 @@ struct CollisionChecker::Impl {
   // -inf and speed 0).
   template <class T, class PairSpeed, class Visit>
   void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit) {
-    scan(speed, t, pair_speed, visit, [&speed](Eigen::Index x, double within) { return within * speed[x]; });
+    scan(speed, t, pair_speed, visit,
+         [&speed](Eigen::Index x, double within) { return within * speed[x]; });
   }
   // The same, a moving body's pairs with fixed ones culled by moved(x, t),
   // how far body x may move within t (at most t speed[x]).
   template <class T, class PairSpeed, class Visit, class Moved>
-  void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit, Moved&& moved) {
+  void scan(const Eigen::ArrayXd& speed, T&& t, PairSpeed&& pair_speed, Visit&& visit,
+            Moved&& moved) {
     for (const auto& [i, j] : fixed_pairs)
-      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)], -std::numeric_limits<double>::infinity(), 0.0, Eigen::Index{-1}, Eigen::Index{-1})) return;
+      if (!visit(bodies[static_cast<std::size_t>(i)], bodies[static_cast<std::size_t>(j)],
+                 -std::numeric_limits<double>::infinity(), 0.0, Eigen::Index{-1}, Eigen::Index{-1}))
+        return;
     const auto np = static_cast<Eigen::Index>(partners.size());
     for (std::size_t k = 0; k < members.size(); ++k) {
       double fastest = 0;
@@ -797,14 +868,16 @@ struct CollisionChecker::Impl {
         if (members[k].empty()) continue;
         const auto kk = static_cast<Eigen::Index>(k);
         double reach = node_radius[k] + t0 * node_fast[k];
-        if (std::isnan(reach)) reach = std::numeric_limits<double>::infinity();  // an unbounded stretch of a still node
+        if (std::isnan(reach))
+          reach = std::numeric_limits<double>::infinity();  // an unbounded stretch of a still node
         for (int i = 0; i < 3; ++i) {
           ulo[i] = std::min(ulo[i], nc[i][kk] - reach);
           uhi[i] = std::max(uhi[i], nc[i][kk] + reach);
         }
       }
       for (Eigen::Index p = 0; p < np; ++p)
-        if (lo[0][p] <= uhi[0] && hi[0][p] >= ulo[0] && lo[1][p] <= uhi[1] && hi[1][p] >= ulo[1] && lo[2][p] <= uhi[2] && hi[2][p] >= ulo[2])
+        if (lo[0][p] <= uhi[0] && hi[0][p] >= ulo[0] && lo[1][p] <= uhi[1] && hi[1][p] >= ulo[1] &&
+            lo[2][p] <= uhi[2] && hi[2][p] >= ulo[2])
           reachable.push_back(static_cast<int>(p));
     }
     // Per node: the partners near its sphere, then its bodies against those.
@@ -837,9 +910,13 @@ struct CollisionChecker::Impl {
         for (const int p : near) {
           if (!checked[p]) continue;
           const Body& f = bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])];
-          const double d = std::sqrt((f.lo - a.centre).cwiseMax(a.centre - f.hi).cwiseMax(0).squaredNorm()) - r;
+          const double d =
+              std::sqrt((f.lo - a.centre).cwiseMax(a.centre - f.hi).cwiseMax(0).squaredNorm()) - r;
           if (d > t() * speed[x] || d > moved(Eigen::Index{x}, t())) continue;
-          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d, pair_speed(Eigen::Index{x}, Eigen::Index{-1}), Eigen::Index{x}, Eigen::Index{-1})) return;
+          if (!visit(a, bodies[static_cast<std::size_t>(partners[static_cast<std::size_t>(p)])], d,
+                     pair_speed(Eigen::Index{x}, Eigen::Index{-1}), Eigen::Index{x},
+                     Eigen::Index{-1}))
+            return;
         }
       }
     }
@@ -849,8 +926,10 @@ struct CollisionChecker::Impl {
       const auto ka = static_cast<std::size_t>(g.a), kb = static_cast<std::size_t>(g.b);
       if (ka != kb) {
         const auto ia = static_cast<Eigen::Index>(ka), ib = static_cast<Eigen::Index>(kb);
-        const double dn = std::sqrt((nc[0][ia] - nc[0][ib]) * (nc[0][ia] - nc[0][ib]) + (nc[1][ia] - nc[1][ib]) * (nc[1][ia] - nc[1][ib]) +
-                                    (nc[2][ia] - nc[2][ib]) * (nc[2][ia] - nc[2][ib])) - node_radius[ka] - node_radius[kb];
+        const double dn = std::sqrt((nc[0][ia] - nc[0][ib]) * (nc[0][ia] - nc[0][ib]) +
+                                    (nc[1][ia] - nc[1][ib]) * (nc[1][ia] - nc[1][ib]) +
+                                    (nc[2][ia] - nc[2][ib]) * (nc[2][ia] - nc[2][ib])) -
+                          node_radius[ka] - node_radius[kb];
         if (dn > t() * (node_fast[ka] + node_fast[kb])) continue;
       }
       for (std::size_t i = g.begin; i < g.end; ++i) {
@@ -860,7 +939,9 @@ struct CollisionChecker::Impl {
         Body& b = placed_body(y);
         const double d = (a.centre - b.centre).norm() - mr[x] - mr[y];
         if (d > v) continue;
-        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}), Eigen::Index{x}, Eigen::Index{y})) return;
+        if (!visit(a, b, d, pair_speed(Eigen::Index{x}, Eigen::Index{y}), Eigen::Index{x},
+                   Eigen::Index{y}))
+          return;
       }
     }
   }
@@ -876,55 +957,65 @@ struct CollisionChecker::Impl {
     double w, c;
   };
   template <class PairSpeed, class LineBound, class Moved>
-  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed, LineBound&& line, Moved&& moved) {
+  double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed,
+                 LineBound&& line, Moved&& moved) {
     double t = enough;
-    scan(speed, [&] { return t; }, pair_speed, [&](Body& a, Body& b, double coarse, double v, Eigen::Index x, Eigen::Index y) {
-      // The line bound once the speed bound does not settle the pair.
-      Line l{std::numeric_limits<double>::infinity(), 0};
-      bool lined = x < 0;
-      auto bound = [&]() -> const Line& {
-        if (!lined) l = line(x, y);
-        lined = true;
-        return l;
-      };
-      auto apart = [&](double d) {
-        if (d >= t * v) return true;
-        const Line& ln = bound();
-        return std::isfinite(ln.w) && d >= ln.w * t + ln.c * t * t / 2;
-      };
-      if (apart(coarse)) return true;
-      // d is reached no sooner than d / v, nor than the root of
-      // w s + c s^2 / 2 = d.
-      auto upto = [&](double d) {
-        const Line& ln = bound();
-        return std::max(d / v, std::isfinite(ln.w) ? 2 * d / (ln.w + std::sqrt(ln.w * ln.w + 2 * ln.c * d)) : 0.0);
-      };
-      Fine f{coarse, false};
-      if (!(a.fixed && b.fixed)) f = fine(a, b, coarse);
-      if (apart(f.lower)) return true;
-      if (f.deep) {
-        t = -1;
-        return false;
-      }
-      if (f.lower >= kTrust) {
-        t = std::min(t, upto(f.lower));
-        return true;
-      }
-      ++calls;
-      const double d = exact_distance(a, b);
-      if (d <= 0) {
-        t = d;
-        return false;
-      }
-      if (v > 0) t = std::min(t, upto(d));
-      return true;
-    }, moved);
+    scan(
+        speed, [&] { return t; }, pair_speed,
+        [&](Body& a, Body& b, double coarse, double v, Eigen::Index x, Eigen::Index y) {
+          // The line bound once the speed bound does not settle the pair.
+          Line l{std::numeric_limits<double>::infinity(), 0};
+          bool lined = x < 0;
+          auto bound = [&]() -> const Line& {
+            if (!lined) l = line(x, y);
+            lined = true;
+            return l;
+          };
+          auto apart = [&](double d) {
+            if (d >= t * v) return true;
+            const Line& ln = bound();
+            return std::isfinite(ln.w) && d >= ln.w * t + ln.c * t * t / 2;
+          };
+          if (apart(coarse)) return true;
+          // d is reached no sooner than d / v, nor than the root of
+          // w s + c s^2 / 2 = d.
+          auto upto = [&](double d) {
+            const Line& ln = bound();
+            return std::max(d / v, std::isfinite(ln.w)
+                                       ? 2 * d / (ln.w + std::sqrt(ln.w * ln.w + 2 * ln.c * d))
+                                       : 0.0);
+          };
+          Fine f{coarse, false};
+          if (!(a.fixed && b.fixed)) f = fine(a, b, coarse);
+          if (apart(f.lower)) return true;
+          if (f.deep) {
+            t = -1;
+            return false;
+          }
+          if (f.lower >= kTrust) {
+            t = std::min(t, upto(f.lower));
+            return true;
+          }
+          ++calls;
+          const double d = exact_distance(a, b);
+          if (d <= 0) {
+            t = d;
+            return false;
+          }
+          if (v > 0) t = std::min(t, upto(d));
+          return true;
+        },
+        moved);
     return t;
   }
   template <class PairSpeed>
   double advance(const Eigen::ArrayXd& speed, double enough, PairSpeed&& pair_speed) {
-    return advance(speed, enough, pair_speed, [](Eigen::Index, Eigen::Index) { return Line{std::numeric_limits<double>::infinity(), 0}; },
-                   [&speed](Eigen::Index x, double within) { return within * speed[x]; });
+    return advance(
+        speed, enough, pair_speed,
+        [](Eigen::Index, Eigen::Index) {
+          return Line{std::numeric_limits<double>::infinity(), 0};
+        },
+        [&speed](Eigen::Index x, double within) { return within * speed[x]; });
   }
 
   // A contact decision for one pair whose bounding volumes are `coarse`
@@ -942,15 +1033,18 @@ struct CollisionChecker::Impl {
   template <class F>
   void contacts(F&& on_contact) {
     ones.setOnes(static_cast<Eigen::Index>(moving.size()));
-    scan(ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; }, [&](Body& a, Body& b, double coarse, double, Eigen::Index, Eigen::Index) {
-      return !touching(a, b, coarse) || on_contact(a, b);
-    });
+    scan(
+        ones, [] { return 0.0; }, [](Eigen::Index, Eigen::Index) { return 1.0; },
+        [&](Body& a, Body& b, double coarse, double, Eigen::Index, Eigen::Index) {
+          return !touching(a, b, coarse) || on_contact(a, b);
+        });
   }
 
   // The colliding pairs among `pairs` where the bodies are posed now (at
   // most `max`), each culled by its bounding volumes first: world boxes for
   // two fixed bodies, bounding spheres otherwise.
-  std::vector<Contact> contacts_among(const std::vector<std::pair<int, int>>& pairs, std::size_t max) {
+  std::vector<Contact> contacts_among(const std::vector<std::pair<int, int>>& pairs,
+                                      std::size_t max) {
     std::vector<Contact> out;
     for (const auto& [i, j] : pairs) {
       if (out.size() >= max) break;
@@ -980,7 +1074,8 @@ namespace {
 // Whether any joint variable moves `link` (the root frame does not move).
 bool link_moves(const RobotModel& model, int link) {
   for (int l = link; l > 0;) {
-    const Joint& j = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)];
+    const Joint& j = model.joints()[static_cast<std::size_t>(
+        model.links()[static_cast<std::size_t>(l)].parent_joint)];
     if (j.variable >= 0) return true;
     l = j.parent_link;
   }
@@ -991,8 +1086,10 @@ bool link_moves(const RobotModel& model, int link) {
 // a joint variable moves its link, else fixes it where the default state
 // puts it: no joint moves it, so every state does.
 void place_on_link(const RobotModel& model, const LinkPoses& default_poses, Body& b) {
-  if (link_moves(model, b.link)) b.fixed = false;
-  else set_fixed(b, default_poses[static_cast<std::size_t>(b.link)] * b.offset);
+  if (link_moves(model, b.link))
+    b.fixed = false;
+  else
+    set_fixed(b, default_poses[static_cast<std::size_t>(b.link)] * b.offset);
 }
 
 // Whether pair (a, b) is checked on queries: two bodies that never move
@@ -1007,7 +1104,8 @@ bool pair_kept(const RobotModel& model, Body& a, Body& b) {
 
 }  // namespace
 
-RobotCollisionModel::RobotCollisionModel(const RobotModel& model) : impl_(std::make_unique<Impl>()) {
+RobotCollisionModel::RobotCollisionModel(const RobotModel& model)
+    : impl_(std::make_unique<Impl>()) {
   Impl& r = *impl_;
   r.model = &model;
   r.links = make_link_bodies(model);
@@ -1016,7 +1114,9 @@ RobotCollisionModel::RobotCollisionModel(const RobotModel& model) : impl_(std::m
   const auto n = static_cast<int>(r.links.size());
   for (int i = 0; i < n; ++i)
     for (int j = i + 1; j < n; ++j)
-      if (pair_kept(model, r.links[static_cast<std::size_t>(i)], r.links[static_cast<std::size_t>(j)])) r.pairs.emplace_back(i, j);
+      if (pair_kept(model, r.links[static_cast<std::size_t>(i)],
+                    r.links[static_cast<std::size_t>(j)]))
+        r.pairs.emplace_back(i, j);
 }
 
 RobotCollisionModel::~RobotCollisionModel() = default;
@@ -1025,20 +1125,25 @@ RobotCollisionModel& RobotCollisionModel::operator=(RobotCollisionModel&&) noexc
 
 const RobotModel& RobotCollisionModel::model() const noexcept { return *impl_->model; }
 
-CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) : CollisionChecker(RobotCollisionModel(model), scene) {}
+CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene)
+    : CollisionChecker(RobotCollisionModel(model), scene) {}
 
-CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene& scene) : impl_(std::make_unique<Impl>()) {
+CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene& scene)
+    : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   const RobotModel& model = robot.model();
   // compile() packs moving-body and joint indices into 16 bits each.
   const std::size_t robot_bodies = robot.impl_->links.size() + scene.attached().size();
   if (robot_bodies > kMaxMoving)
-    throw PlanningError(ErrorKind::kBadRequest, "scene.attached", std::to_string(scene.attached().size()) + " held objects",
-                        "the robot's " + std::to_string(robot.impl_->links.size()) + " link primitives and the held objects may be at most " +
+    throw PlanningError(ErrorKind::kBadRequest, "scene.attached",
+                        std::to_string(scene.attached().size()) + " held objects",
+                        "the robot's " + std::to_string(robot.impl_->links.size()) +
+                            " link primitives and the held objects may be at most " +
                             std::to_string(kMaxMoving) + " bodies");
   if (static_cast<std::size_t>(model.variable_count()) > kMaxMoving)
-    throw PlanningError(ErrorKind::kRobotFile, "robot.joints", std::to_string(model.variable_count()),
-                        "a collision checker handles at most " + std::to_string(kMaxMoving) + " joint variables");
+    throw PlanningError(
+        ErrorKind::kRobotFile, "robot.joints", std::to_string(model.variable_count()),
+        "a collision checker handles at most " + std::to_string(kMaxMoving) + " joint variables");
   m.model = &model;
   const auto& links = robot.impl_->links;
   m.bodies.reserve(links.size() + scene.attached().size() + scene.objects().size() + 2);
@@ -1055,9 +1160,12 @@ CollisionChecker::CollisionChecker(const RobotCollisionModel& robot, const Scene
   m.all_pairs.reserve(robot_pairs.size() + static_cast<std::size_t>(n * (n - nl)));
   std::size_t next = 0;
   for (int i = 0; i < n; ++i) {
-    for (; next < robot_pairs.size() && robot_pairs[next].first == i; ++next) m.all_pairs.push_back(robot_pairs[next]);
+    for (; next < robot_pairs.size() && robot_pairs[next].first == i; ++next)
+      m.all_pairs.push_back(robot_pairs[next]);
     for (int j = std::max(i + 1, nl); j < n; ++j)
-      if (pair_kept(model, m.bodies[static_cast<std::size_t>(i)], m.bodies[static_cast<std::size_t>(j)])) m.all_pairs.emplace_back(i, j);
+      if (pair_kept(model, m.bodies[static_cast<std::size_t>(i)],
+                    m.bodies[static_cast<std::size_t>(j)]))
+        m.all_pairs.emplace_back(i, j);
   }
 }
 
@@ -1075,11 +1183,14 @@ void CollisionChecker::allow_contact(const std::string& object, const std::vecto
           std::find(links.begin(), links.end(), impl_->bodies[j].link) != links.end())
         impl_->allowed.emplace_back(std::min(i, j), std::max(i, j));
   }
-  if (!found) throw PlanningError(ErrorKind::kUnknownObject, "allow_contact.object", object, "no object of that name in the scene");
+  if (!found)
+    throw PlanningError(ErrorKind::kUnknownObject, "allow_contact.object", object,
+                        "no object of that name in the scene");
   impl_->stale = true;
 }
 
-std::vector<Contact> CollisionChecker::restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q, std::size_t max) {
+std::vector<Contact> CollisionChecker::restrict_to(const std::vector<int>& variables,
+                                                   const Eigen::VectorXd& q, std::size_t max) {
   if (variables.empty()) {
     impl_->stale = true;
     return {};
@@ -1123,7 +1234,8 @@ double CollisionChecker::clearance(const Eigen::VectorXd& q, double enough) {
   return m.advance(m.ones, enough, [](Eigen::Index, Eigen::Index y) { return y < 0 ? 1.0 : 2.0; });
 }
 
-double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate, double enough) {
+double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate,
+                                         double enough) {
   Impl& m = *impl_;
   m.ready();
   m.pose(q);
@@ -1138,8 +1250,10 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     const Eigen::Vector3d c(m.nc[0][kk], m.nc[1][kk], m.nc[2][kk]);
     for (int j = static_cast<int>(k); j >= 0; j = m.nodes[static_cast<std::size_t>(j)].parent) {
       const auto& t = m.node_poses[static_cast<std::size_t>(j)];
-      const Eigen::Vector3d d = c - t.translation(), a = t.linear() * m.nodes[static_cast<std::size_t>(j)].axis;
-      m.axis_gap[k * nn + static_cast<std::size_t>(j)] = (d - d.dot(a) * a).norm() + m.node_radius[k];
+      const Eigen::Vector3d d = c - t.translation(),
+                            a = t.linear() * m.nodes[static_cast<std::size_t>(j)].axis;
+      m.axis_gap[k * nn + static_cast<std::size_t>(j)] =
+          (d - d.dot(a) * a).norm() + m.node_radius[k];
     }
   }
   for (Eigen::Index x = 0; x < nm; ++x) {
@@ -1159,7 +1273,8 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
     for (std::size_t i = 0; i < lv.size(); ++i) {
       const auto [var, lever] = lv[i];
       const std::size_t j = static_cast<std::size_t>(m.lever_nodes[ux][i]);
-      const double arm = m.nodes[j].prismatic ? lever : std::min(lever, m.axis_gap[k * nn + j] + slack);
+      const double arm =
+          m.nodes[j].prismatic ? lever : std::min(lever, m.axis_gap[k * nn + j] + slack);
       m.lever_speed[ux][i] = arm * std::abs(rate[var]);
       v += m.lever_speed[ux][i];
     }
@@ -1187,7 +1302,8 @@ double CollisionChecker::time_to_contact(const Eigen::VectorXd& q, const Eigen::
         }
       }
       const Impl::Node& n = m.nodes[static_cast<std::size_t>(node)];
-      if (n.prismatic) return {std::numeric_limits<double>::infinity(), 0};  // not covered: the chain bound alone
+      if (n.prismatic)
+        return {std::numeric_limits<double>::infinity(), 0};  // not covered: the chain bound alone
       const auto& t = m.node_poses[static_cast<std::size_t>(node)];
       const Eigen::Vector3d a = t.linear() * n.axis, e = b.centre - t.translation();
       v += r * a.cross(e);
@@ -1267,11 +1383,13 @@ double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
   m.pose(q);
   double c = std::numeric_limits<double>::infinity();
   m.ones.setOnes(static_cast<Eigen::Index>(m.moving.size()));
-  m.scan(m.ones, [] { return std::numeric_limits<double>::infinity(); }, [](Eigen::Index, Eigen::Index) { return 1.0; },
-         [&](Body& a, Body& b, double coarse, double, Eigen::Index, Eigen::Index) {
-           c = std::min(c, a.fixed && b.fixed ? coarse : Impl::fine(a, b, coarse).lower);
-           return true;
-         });
+  m.scan(
+      m.ones, [] { return std::numeric_limits<double>::infinity(); },
+      [](Eigen::Index, Eigen::Index) { return 1.0; },
+      [&](Body& a, Body& b, double coarse, double, Eigen::Index, Eigen::Index) {
+        c = std::min(c, a.fixed && b.fixed ? coarse : Impl::fine(a, b, coarse).lower);
+        return true;
+      });
   return c;
 }
 
@@ -1320,7 +1438,8 @@ struct CollisionChecker::Impl {
   }
 };
 
-CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene) : impl_(std::make_unique<Impl>()) {
+CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene)
+    : impl_(std::make_unique<Impl>()) {
   impl_->model = &model;
   impl_->bodies = make_bodies(model, scene);
   for (auto& b : impl_->bodies) {
@@ -1338,7 +1457,9 @@ CollisionChecker& CollisionChecker::operator=(CollisionChecker&&) noexcept = def
 
 bool CollisionChecker::in_collision(const Eigen::VectorXd& q) { return !impl_->run(q, 1).empty(); }
 
-std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::size_t max) { return impl_->run(q, max); }
+std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::size_t max) {
+  return impl_->run(q, max);
+}
 
 }  // namespace reference
 }  // namespace pbd::planning

@@ -13,11 +13,13 @@ namespace pbd::planning {
 namespace {
 
 void check_pose(const Eigen::Isometry3d& pose, const std::string& field) {
-  if (!pose.matrix().allFinite()) throw PlanningError(ErrorKind::kBadRequest, field, "non-finite", "a pose must be finite");
+  if (!pose.matrix().allFinite())
+    throw PlanningError(ErrorKind::kBadRequest, field, "non-finite", "a pose must be finite");
 }
 
 [[noreturn]] void unknown(const std::string& name) {
-  throw PlanningError(ErrorKind::kUnknownObject, "object", name, "no object of that name in the scene");
+  throw PlanningError(ErrorKind::kUnknownObject, "object", name,
+                      "no object of that name in the scene");
 }
 
 // True when world point p lies inside the shape at `pose`, grown by `pad`
@@ -32,24 +34,30 @@ bool inside(const Shape& s, const Eigen::Isometry3d& pose, const Eigen::Vector3d
 void Scene::set_table(const Table& t) {
   check_pose(t.pose, "table.pose");
   if (!(t.size.minCoeff() > 0) || !(t.thickness > 0))
-    throw PlanningError(ErrorKind::kBadRequest, "table.size", std::to_string(t.size.minCoeff()), "table dimensions must be positive");
+    throw PlanningError(ErrorKind::kBadRequest, "table.size", std::to_string(t.size.minCoeff()),
+                        "table dimensions must be positive");
   table_ = t;
 }
 
 void Scene::add_object(const SceneObject& o) {
-  if (o.name.empty()) throw PlanningError(ErrorKind::kBadRequest, "object.name", "", "an object needs a name");
-  if (has_object(o.name)) throw PlanningError(ErrorKind::kBadRequest, "object.name", o.name, "the scene already has an object of that name");
+  if (o.name.empty())
+    throw PlanningError(ErrorKind::kBadRequest, "object.name", "", "an object needs a name");
+  if (has_object(o.name))
+    throw PlanningError(ErrorKind::kBadRequest, "object.name", o.name,
+                        "the scene already has an object of that name");
   check_pose(o.pose, "object[" + o.name + "].pose");
   objects_.push_back(o);
 }
 
 void Scene::remove_object(const std::string& name) {
-  const auto it = std::find_if(objects_.begin(), objects_.end(), [&](const SceneObject& o) { return o.name == name; });
+  const auto it = std::find_if(objects_.begin(), objects_.end(),
+                               [&](const SceneObject& o) { return o.name == name; });
   if (it != objects_.end()) {
     objects_.erase(it);
     return;
   }
-  const auto at = std::find_if(attached_.begin(), attached_.end(), [&](const AttachedObject& a) { return a.object.name == name; });
+  const auto at = std::find_if(attached_.begin(), attached_.end(),
+                               [&](const AttachedObject& a) { return a.object.name == name; });
   if (at == attached_.end()) unknown(name);
   attached_.erase(at);
 }
@@ -71,13 +79,16 @@ const SceneObject& Scene::object(const std::string& name) const {
 }
 
 bool Scene::has_object(const std::string& name) const noexcept {
-  return std::any_of(objects_.begin(), objects_.end(), [&](const SceneObject& o) { return o.name == name; }) ||
+  return std::any_of(objects_.begin(), objects_.end(),
+                     [&](const SceneObject& o) { return o.name == name; }) ||
          attached_object(name) != nullptr;
 }
 
-void Scene::attach(const std::string& name, int link, const Eigen::Isometry3d& link_pose, std::vector<int> touch_links) {
+void Scene::attach(const std::string& name, int link, const Eigen::Isometry3d& link_pose,
+                   std::vector<int> touch_links) {
   check_pose(link_pose, "attach.link_pose");
-  const auto it = std::find_if(objects_.begin(), objects_.end(), [&](const SceneObject& o) { return o.name == name; });
+  const auto it = std::find_if(objects_.begin(), objects_.end(),
+                               [&](const SceneObject& o) { return o.name == name; });
   if (it == objects_.end()) unknown(name);
   AttachedObject a;
   a.object = *it;
@@ -90,7 +101,8 @@ void Scene::attach(const std::string& name, int link, const Eigen::Isometry3d& l
 
 void Scene::detach(const std::string& name, const Eigen::Isometry3d& link_pose) {
   check_pose(link_pose, "detach.link_pose");
-  const auto it = std::find_if(attached_.begin(), attached_.end(), [&](const AttachedObject& a) { return a.object.name == name; });
+  const auto it = std::find_if(attached_.begin(), attached_.end(),
+                               [&](const AttachedObject& a) { return a.object.name == name; });
   if (it == attached_.end()) unknown(name);
   SceneObject o = it->object;
   o.pose = link_pose * it->object.pose;
@@ -104,7 +116,8 @@ const AttachedObject* Scene::attached_object(const std::string& name) const noex
   return nullptr;
 }
 
-void Scene::set_octomap(const std::shared_ptr<const octomap::OcTree>& map, const OctomapOptions& options) {
+void Scene::set_octomap(const std::shared_ptr<const octomap::OcTree>& map,
+                        const OctomapOptions& options) {
   if (!map || !options.clear_known_objects) {
     octomap_ = map;
     return;
@@ -124,7 +137,9 @@ void Scene::set_octomap(const std::shared_ptr<const octomap::OcTree>& map, const
     bool known = slab && inside(*slab, slab_pose, p, options.padding);
     for (const auto& o : objects_) known = known || inside(o.shape, o.pose, p, options.padding);
     if (!known)
-      kept->setNodeValue(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), log_odds);
+      kept->setNodeValue(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                          static_cast<float>(p.z())),
+                         log_odds);
   });
   kept->updateInnerOccupancy();
   octomap_ = std::move(kept);

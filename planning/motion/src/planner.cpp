@@ -57,9 +57,12 @@ using Clock = std::chrono::steady_clock;
 
 std::string_view to_string(PlanStatus s) noexcept {
   switch (s) {
-    case PlanStatus::kTimeout: return "timeout";
-    case PlanStatus::kNoPath: return "no_path";
-    case PlanStatus::kNoIkSolution: return "no_ik_solution";
+    case PlanStatus::kTimeout:
+      return "timeout";
+    case PlanStatus::kNoPath:
+      return "no_path";
+    case PlanStatus::kNoIkSolution:
+      return "no_ik_solution";
   }
   return "unknown";
 }
@@ -102,13 +105,16 @@ const std::map<std::string, Allocator>& allocators() {
   return kAllocators;
 }
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // For each variable of the group: the farthest any body it moves (links
 // below it and objects they hold) can be from its axis, in any state: a
 // joint step of dq moves no point further than lever * |dq|.
 // raise_levers() takes in one body on `link` within `extent` of its origin.
-void raise_levers(const RobotModel& m, const std::vector<int>& vars, int link, double extent, Eigen::VectorXd& r) {
+void raise_levers(const RobotModel& m, const std::vector<int>& vars, int link, double extent,
+                  Eigen::VectorXd& r) {
   for (const auto& [v, lever] : joint_levers(m, link, extent))
     if (const auto it = std::find(vars.begin(), vars.end(), v); it != vars.end()) {
       const auto i = static_cast<Eigen::Index>(it - vars.begin());
@@ -121,15 +127,19 @@ void raise_levers(const RobotModel& m, const std::vector<int>& vars, int link, d
 Eigen::VectorXd link_lever_arms(const RobotModel& m, const std::vector<int>& vars) {
   Eigen::VectorXd r = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(vars.size()));
   for (std::size_t l = 0; l < m.links().size(); ++l)
-    for (const auto& g : m.links()[l].collision) raise_levers(m, vars, static_cast<int>(l), g.origin.translation().norm() + g.shape.bounding_radius(), r);
+    for (const auto& g : m.links()[l].collision)
+      raise_levers(m, vars, static_cast<int>(l),
+                   g.origin.translation().norm() + g.shape.bounding_radius(), r);
   return r;
 }
 
 // The links' levers `links` (link_lever_arms()) and the objects the scene's
 // robot holds.
-Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::vector<int>& vars, Eigen::VectorXd links) {
+Eigen::VectorXd lever_arms(const RobotModel& m, const Scene& scene, const std::vector<int>& vars,
+                           Eigen::VectorXd links) {
   for (const auto& a : scene.attached())
-    raise_levers(m, vars, a.link, a.object.pose.translation().norm() + a.object.shape.bounding_radius(), links);
+    raise_levers(m, vars, a.link,
+                 a.object.pose.translation().norm() + a.object.shape.bounding_radius(), links);
   return links;
 }
 
@@ -144,8 +154,10 @@ constexpr double kEnough = 0.30;
 // State and motion validity for one group, on a full-state scratch vector.
 class GroupChecker {
  public:
-  GroupChecker(const RobotModel& m, const Scene& scene, const std::vector<int>& vars, const Eigen::VectorXd& link_levers,
-               const Eigen::VectorXd& start, double max_displacement, bool certify, std::unique_ptr<CollisionChecker> checker, Clock::time_point deadline)
+  GroupChecker(const RobotModel& m, const Scene& scene, const std::vector<int>& vars,
+               const Eigen::VectorXd& link_levers, const Eigen::VectorXd& start,
+               double max_displacement, bool certify, std::unique_ptr<CollisionChecker> checker,
+               Clock::time_point deadline)
       : vars_(vars),
         state_(start),
         lever_(lever_arms(m, scene, vars, link_levers)),
@@ -168,7 +180,9 @@ class GroupChecker {
   bool valid(const Eigen::VectorXd& g) { return valid(g.data()); }
 
   // The straight line a -> b (a valid): certified, or discrete checks only.
-  bool motion(const Eigen::VectorXd& a, const Eigen::VectorXd& b) { return certify_ ? certified(a, b) : discrete(a, b); }
+  bool motion(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    return certify_ ? certified(a, b) : discrete(a, b);
+  }
   [[nodiscard]] bool certifies() const { return certify_; }
 
   // Discrete check of the straight line a -> b (a valid): `b`, then
@@ -223,8 +237,10 @@ class GroupChecker {
   bool certify_line(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     const double L = lever_.dot((b - a).cwiseAbs());  // most any point moves per unit of s
     if (L <= 0) return valid(b);
-    const double contact = kContact / L, most = kEnough / L;  // the most one state may clear either way
-    for (std::size_t i = 0; i < vars_.size(); ++i) rate_[vars_[i]] = b[static_cast<Eigen::Index>(i)] - a[static_cast<Eigen::Index>(i)];
+    const double contact = kContact / L,
+                 most = kEnough / L;  // the most one state may clear either way
+    for (std::size_t i = 0; i < vars_.size(); ++i)
+      rate_[vars_[i]] = b[static_cast<Eigen::Index>(i)] - a[static_cast<Eigen::Index>(i)];
     Eigen::VectorXd p(a.size());
     auto at = [&](double s, double need) {
       p = a + (b - a) * s;
@@ -315,14 +331,16 @@ class GroupChecker {
     next_end_ = (next_end_ + 1) % kEnds;
     e.q = q;
     e.rate.resize(static_cast<Eigen::Index>(vars_.size()));
-    for (std::size_t i = 0; i < vars_.size(); ++i) e.rate[static_cast<Eigen::Index>(i)] = rate_[vars_[i]];
+    for (std::size_t i = 0; i < vars_.size(); ++i)
+      e.rate[static_cast<Eigen::Index>(i)] = rate_[vars_[i]];
     e.t = t;
   }
 
   /// The colliding pairs at the group values `g` (input checks: no deadline).
   std::vector<Contact> contacts(const Eigen::VectorXd& g) {
     const std::lock_guard lock(mutex_);
-    for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
+    for (std::size_t i = 0; i < vars_.size(); ++i)
+      state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
     return checker_->contacts(state_);
   }
 
@@ -331,7 +349,8 @@ class GroupChecker {
   double time_to_contact(const Eigen::VectorXd& g, double enough) {
     if (Clock::now() >= deadline_) return 0;
     const std::lock_guard lock(mutex_);
-    for (std::size_t i = 0; i < vars_.size(); ++i) state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
+    for (std::size_t i = 0; i < vars_.size(); ++i)
+      state_[vars_[i]] = g[static_cast<Eigen::Index>(i)];
     return checker_->time_to_contact(state_, rate_, enough);
   }
 
@@ -352,11 +371,11 @@ class GroupChecker {
   struct Span {
     double s0, s1, t0, t1;  // stretch of the line parameter, time_to_contact at its ends
   };
-  Eigen::VectorXd rate_;     // full state: b - a of the motion certified
-  std::vector<Span> spans_;  // certified()'s work list, kept to save allocations
+  Eigen::VectorXd rate_;                      // full state: b - a of the motion certified
+  std::vector<Span> spans_;                   // certified()'s work list, kept to save allocations
   std::unordered_set<std::uint64_t> passed_;  // motion_key() of every motion certified
   std::unordered_set<std::uint64_t> failed_;  // and of every one that was not
-  std::vector<End> ends_;  // the last kEnds ends certify_line() measured
+  std::vector<End> ends_;                     // the last kEnds ends certify_line() measured
   std::size_t next_end_ = 0;
 
   // A hash of the motion's end values (FNV-1a over their bits).
@@ -386,15 +405,19 @@ using CheckerSlot = std::shared_ptr<GroupChecker*>;
 
 class Validator : public ob::MotionValidator {
  public:
-  Validator(const ob::SpaceInformationPtr& si, CheckerSlot c, int n) : ob::MotionValidator(si), slot_(std::move(c)), n_(n) {}
+  Validator(const ob::SpaceInformationPtr& si, CheckerSlot c, int n)
+      : ob::MotionValidator(si), slot_(std::move(c)), n_(n) {}
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const Eigen::VectorXd a = vec(s1), b = vec(s2);
     const bool ok = (*slot_)->motion(a, b);
-    if (ok) ++valid_;
-    else ++invalid_;
+    if (ok)
+      ++valid_;
+    else
+      ++invalid_;
     return ok;
   }
-  bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last) const override {
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last) const override {
     // Only some planners (LazyRRT's relatives) ask where a motion stops;
     // report the last valid point at the check spacing (a motion all of
     // whose points pass is then certified, if the checker certifies).
@@ -404,7 +427,8 @@ class Validator : public ob::MotionValidator {
     for (int k = 1; k <= n; ++k) {
       const Eigen::VectorXd next = a + (b - a) * (static_cast<double>(k) / n);
       if (!c->valid(next)) {
-        if (last.first) si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(k - 1) / n, last.first);
+        if (last.first)
+          si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(k - 1) / n, last.first);
         last.second = static_cast<double>(k - 1) / n;
         ++invalid_;
         return false;
@@ -423,13 +447,15 @@ class Validator : public ob::MotionValidator {
 
  private:
   [[nodiscard]] Eigen::VectorXd vec(const ob::State* s) const {
-    return Eigen::Map<const Eigen::VectorXd>(s->as<ob::RealVectorStateSpace::StateType>()->values, n_);
+    return Eigen::Map<const Eigen::VectorXd>(s->as<ob::RealVectorStateSpace::StateType>()->values,
+                                             n_);
   }
   CheckerSlot slot_;
   Eigen::Index n_;
 };
 
-[[noreturn]] void bad(ErrorKind k, const std::string& field, const std::string& value, const std::string& why) {
+[[noreturn]] void bad(ErrorKind k, const std::string& field, const std::string& value,
+                      const std::string& why) {
   throw PlanningError(k, field, value, why);
 }
 
@@ -446,9 +472,12 @@ std::string fmt(double v) {
   return o.str();
 }
 
-bool same_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) { return a.matrix() == b.matrix(); }
+bool same_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return a.matrix() == b.matrix();
+}
 bool same_object(const SceneObject& a, const SceneObject& b) {
-  return a.name == b.name && a.shape.type == b.shape.type && a.shape.size == b.shape.size && same_pose(a.pose, b.pose);
+  return a.name == b.name && a.shape.type == b.shape.type && a.shape.size == b.shape.size &&
+         same_pose(a.pose, b.pose);
 }
 
 // Whether two scenes give the same collision bodies: the same table, objects
@@ -456,14 +485,19 @@ bool same_object(const SceneObject& a, const SceneObject& b) {
 // the checker reads the map it was given).
 bool same_scene(const Scene& a, const Scene& b) {
   if (a.table().has_value() != b.table().has_value()) return false;
-  if (a.table() && (!same_pose(a.table()->pose, b.table()->pose) || a.table()->size != b.table()->size || a.table()->thickness != b.table()->thickness))
+  if (a.table() &&
+      (!same_pose(a.table()->pose, b.table()->pose) || a.table()->size != b.table()->size ||
+       a.table()->thickness != b.table()->thickness))
     return false;
-  if (a.objects().size() != b.objects().size() || a.attached().size() != b.attached().size() || a.octomap() != b.octomap()) return false;
+  if (a.objects().size() != b.objects().size() || a.attached().size() != b.attached().size() ||
+      a.octomap() != b.octomap())
+    return false;
   for (std::size_t i = 0; i < a.objects().size(); ++i)
     if (!same_object(a.objects()[i], b.objects()[i])) return false;
   for (std::size_t i = 0; i < a.attached().size(); ++i) {
     const AttachedObject &x = a.attached()[i], &y = b.attached()[i];
-    if (!same_object(x.object, y.object) || x.link != y.link || x.touch_links != y.touch_links) return false;
+    if (!same_object(x.object, y.object) || x.link != y.link || x.touch_links != y.touch_links)
+      return false;
   }
   return true;
 }
@@ -485,7 +519,8 @@ struct CheckerCache {
   std::vector<AllowedContact> allowed;
   Eigen::VectorXd start;  // full state; only the variables outside the group count
 
-  [[nodiscard]] bool matches(const Scene& s, const std::vector<AllowedContact>& a, const Eigen::VectorXd& q, const std::vector<int>& others) const {
+  [[nodiscard]] bool matches(const Scene& s, const std::vector<AllowedContact>& a,
+                             const Eigen::VectorXd& q, const std::vector<int>& others) const {
     if (!checker || a.size() != allowed.size()) return false;
     for (std::size_t i = 0; i < a.size(); ++i)
       if (a[i].object != allowed[i].object || a[i].links != allowed[i].links) return false;
@@ -532,10 +567,12 @@ struct GroupSpace {
   double range = 0;
 
   // The planner `o` asks for, cleared, for the problem `pdef`.
-  ob::Planner& planner_for(const PlannerOptions& o, const Allocator& allocate, const ob::ProblemDefinitionPtr& pdef) {
+  ob::Planner& planner_for(const PlannerOptions& o, const Allocator& allocate,
+                           const ob::ProblemDefinitionPtr& pdef) {
     if (!planner || planner_name != o.planner || range != o.range) {
       planner = allocate(si);
-      if (o.range > 0 && planner->params().hasParam("range")) planner->params().setParam("range", fmt(o.range));
+      if (o.range > 0 && planner->params().hasParam("range"))
+        planner->params().setParam("range", fmt(o.range));
       planner_name = o.planner;
       range = o.range;
     } else {
@@ -560,22 +597,31 @@ GroupSpace make_space(const RobotModel& m, const Group& g) {
   gs.si = std::make_shared<ob::SpaceInformation>(space);
   gs.link_levers = link_lever_arms(m, g.variables);
   for (int v = 0; v < m.variable_count(); ++v)
-    if (std::find(g.variables.begin(), g.variables.end(), v) == g.variables.end()) gs.others.push_back(v);
-  gs.si->setStateValidityChecker([slot = gs.slot](const ob::State* s) { return (*slot)->valid(s->as<ob::RealVectorStateSpace::StateType>()->values); });
+    if (std::find(g.variables.begin(), g.variables.end(), v) == g.variables.end())
+      gs.others.push_back(v);
+  gs.si->setStateValidityChecker([slot = gs.slot](const ob::State* s) {
+    return (*slot)->valid(s->as<ob::RealVectorStateSpace::StateType>()->values);
+  });
   gs.si->setMotionValidator(std::make_shared<Validator>(gs.si, gs.slot, static_cast<int>(n)));
   gs.si->setup();
   return gs;
 }
 
-Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Scene& scene, const std::string& group,
-                GroupSpace& space, const Eigen::VectorXd& start, const PlannerOptions& o) {
+Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Scene& scene,
+                const std::string& group, GroupSpace& space, const Eigen::VectorXd& start,
+                const PlannerOptions& o) {
   const RobotModel& m = robot.model();
   Request r;
   r.t0 = t0;
   r.model = &m;
-  if (!(o.time_budget > 0) || !std::isfinite(o.time_budget)) bad(ErrorKind::kBadRequest, "planner.time_budget", fmt(o.time_budget), "must be a positive number of seconds");
-  if (!(o.max_displacement > 0)) bad(ErrorKind::kBadRequest, "planner.max_displacement", fmt(o.max_displacement), "must be positive (m)");
-  r.deadline = r.t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.time_budget));
+  if (!(o.time_budget > 0) || !std::isfinite(o.time_budget))
+    bad(ErrorKind::kBadRequest, "planner.time_budget", fmt(o.time_budget),
+        "must be a positive number of seconds");
+  if (!(o.max_displacement > 0))
+    bad(ErrorKind::kBadRequest, "planner.max_displacement", fmt(o.max_displacement),
+        "must be positive (m)");
+  r.deadline = r.t0 + std::chrono::duration_cast<Clock::duration>(
+                          std::chrono::duration<double>(o.time_budget));
   r.group = &m.group(group);
   m.check_state(start, "start");
   for (int v = 0; v < m.variable_count(); ++v)
@@ -616,15 +662,19 @@ Request prepare(Clock::time_point t0, const RobotCollisionModel& robot, const Sc
     for (auto& c : checker->contacts(start, 8 - cs.size())) cs.push_back(std::move(c));
   if (!cs.empty()) {
     if (keep) cache.checker = std::move(checker);
-    bad(ErrorKind::kStartInCollision, "start", "", "the start state is in collision: " + describe(cs));
+    bad(ErrorKind::kStartInCollision, "start", "",
+        "the start state is in collision: " + describe(cs));
   }
   // Planning ends before the budget does (at 90 % of it, at most 50 ms
   // early): OMPL does some work that cannot be interrupted (rebuilding its
   // nearest-neighbour structure in a large tree takes milliseconds), and the
   // path still has to be timed.
-  const auto reserve = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::min(0.05, 0.1 * o.time_budget)));
+  const auto reserve = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(std::min(0.05, 0.1 * o.time_budget)));
   r.plan_deadline = r.deadline - reserve;
-  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, space.link_levers, start, o.max_displacement, o.certify, std::move(checker), r.plan_deadline);
+  r.checker = std::make_unique<GroupChecker>(m, scene, r.group->variables, space.link_levers, start,
+                                             o.max_displacement, o.certify, std::move(checker),
+                                             r.plan_deadline);
   r.cache = &cache;
   return r;
 }
@@ -635,14 +685,17 @@ PlanResult fail(const Request& r, PlanStatus s, const std::string& why) {
 
 // Random shortcuts, then a greedy pass: drop every waypoint the straight
 // line can skip. Stops at the deadline with whatever it has (always valid).
-void shortcut(std::vector<Eigen::VectorXd>& path, GroupChecker& c, Clock::time_point deadline, std::uint64_t seed) {
+void shortcut(std::vector<Eigen::VectorXd>& path, GroupChecker& c, Clock::time_point deadline,
+              std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   const int tries = 3 * static_cast<int>(path.size());
   for (int t = 0; t < tries && path.size() > 2 && Clock::now() < deadline; ++t) {
     const auto n = path.size();
     std::size_t i = std::uniform_int_distribution<std::size_t>(0, n - 3)(rng);
     std::size_t j = std::uniform_int_distribution<std::size_t>(i + 2, n - 1)(rng);
-    if (c.motion(path[i], path[j])) path.erase(path.begin() + static_cast<std::ptrdiff_t>(i + 1), path.begin() + static_cast<std::ptrdiff_t>(j));
+    if (c.motion(path[i], path[j]))
+      path.erase(path.begin() + static_cast<std::ptrdiff_t>(i + 1),
+                 path.begin() + static_cast<std::ptrdiff_t>(j));
   }
   std::vector<Eigen::VectorXd> out{path.front()};
   std::size_t i = 0;
@@ -659,7 +712,8 @@ void shortcut(std::vector<Eigen::VectorXd>& path, GroupChecker& c, Clock::time_p
   path = std::move(out);
 }
 
-PlanResult plan_in(Request& r, GroupSpace& space, const Eigen::VectorXd& goal, const PlannerOptions& o) {
+PlanResult plan_in(Request& r, GroupSpace& space, const Eigen::VectorXd& goal,
+                   const PlannerOptions& o) {
   const RobotModel& m = *r.model;
   const std::vector<int>& vars = r.group->variables;
   const auto n = static_cast<Eigen::Index>(vars.size());
@@ -668,7 +722,9 @@ PlanResult plan_in(Request& r, GroupSpace& space, const Eigen::VectorXd& goal, c
   const auto plan_deadline = r.plan_deadline;
 
   auto out_of_time = [&] {
-    return fail(r, PlanStatus::kTimeout, "the time budget of " + fmt(o.time_budget) + " s ran out before " + r.group->name + " could be planned");
+    return fail(r, PlanStatus::kTimeout,
+                "the time budget of " + fmt(o.time_budget) + " s ran out before " + r.group->name +
+                    " could be planned");
   };
   if (Clock::now() >= plan_deadline) return out_of_time();
   std::vector<Eigen::VectorXd> path;
@@ -703,16 +759,22 @@ PlanResult plan_in(Request& r, GroupSpace& space, const Eigen::VectorXd& goal, c
     pdef->setStartAndGoalStates(s, g);
     ob::Planner& planner = space.planner_for(o, r.allocate, pdef);
     if (Clock::now() >= plan_deadline) return out_of_time();
-    const ob::PlannerTerminationCondition ptc([plan_deadline] { return Clock::now() >= plan_deadline; });
+    const ob::PlannerTerminationCondition ptc(
+        [plan_deadline] { return Clock::now() >= plan_deadline; });
     const ob::PlannerStatus status = planner.solve(ptc);
     if (status != ob::PlannerStatus::EXACT_SOLUTION) {
       if (Clock::now() >= plan_deadline)
-        return fail(r, PlanStatus::kTimeout, o.planner + " found no path for " + r.group->name + " within the time budget of " + fmt(o.time_budget) + " s");
-      return fail(r, PlanStatus::kNoPath, o.planner + " gave up without a path for " + r.group->name + " (" + status.asString() + ")");
+        return fail(r, PlanStatus::kTimeout,
+                    o.planner + " found no path for " + r.group->name +
+                        " within the time budget of " + fmt(o.time_budget) + " s");
+      return fail(r, PlanStatus::kNoPath,
+                  o.planner + " gave up without a path for " + r.group->name + " (" +
+                      status.asString() + ")");
     }
     const auto& geo = *pdef->getSolutionPath()->as<og::PathGeometric>();
     for (std::size_t k = 0; k < geo.getStateCount(); ++k) {
-      const double* x = geo.getState(static_cast<unsigned>(k))->as<ob::RealVectorStateSpace::StateType>()->values;
+      const double* x =
+          geo.getState(static_cast<unsigned>(k))->as<ob::RealVectorStateSpace::StateType>()->values;
       path.emplace_back(Eigen::Map<const Eigen::VectorXd>(x, n));
     }
     if (o.simplify) shortcut(path, *r.checker, plan_deadline, o.seed);
@@ -727,7 +789,8 @@ PlanResult plan_in(Request& r, GroupSpace& space, const Eigen::VectorXd& goal, c
     if (auto failure = find()) return std::move(*failure);
     if (!o.certify) break;
     bool certified = true;
-    for (std::size_t k = 0; k + 1 < path.size() && certified; ++k) certified = r.checker->certified(path[k], path[k + 1]);
+    for (std::size_t k = 0; k + 1 < path.size() && certified; ++k)
+      certified = r.checker->certified(path[k], path[k + 1]);
     if (certified) break;
     if (Clock::now() >= plan_deadline) return out_of_time();
   }
@@ -749,14 +812,18 @@ PlanResult plan_in(Request& r, GroupSpace& space, const Eigen::VectorXd& goal, c
   plan.direct = direct;
   plan.planner = used;
   plan.planning_time = seconds_since(r.t0);
-  if (Clock::now() > r.deadline)  // cannot happen unless the machine stalled: say so rather than pretend
-    return fail(r, PlanStatus::kTimeout, "the path for " + r.group->name + " was finished after the time budget of " + fmt(o.time_budget) + " s");
+  if (Clock::now() >
+      r.deadline)  // cannot happen unless the machine stalled: say so rather than pretend
+    return fail(r, PlanStatus::kTimeout,
+                "the path for " + r.group->name + " was finished after the time budget of " +
+                    fmt(o.time_budget) + " s");
   return PlanResult::ok(std::move(plan));
 }
 
 void check_goal(const RobotModel& m, const Group& g, const Eigen::VectorXd& goal) {
   if (goal.size() != static_cast<Eigen::Index>(g.variables.size()))
-    bad(ErrorKind::kBadState, "goal", std::to_string(goal.size()) + " values", "group " + g.name + " has " + std::to_string(g.variables.size()) + " joints");
+    bad(ErrorKind::kBadState, "goal", std::to_string(goal.size()) + " values",
+        "group " + g.name + " has " + std::to_string(g.variables.size()) + " joints");
   for (Eigen::Index i = 0; i < goal.size(); ++i) {
     const int v = g.variables[static_cast<std::size_t>(i)];
     const std::string field = "goal[" + m.variable_joint(v).name + "]";
@@ -780,7 +847,8 @@ struct MotionPlanner::Impl {
   }
 };
 
-MotionPlanner::MotionPlanner(const RobotModel& model) : model_(&model), impl_(std::make_unique<Impl>(model)) {
+MotionPlanner::MotionPlanner(const RobotModel& model)
+    : model_(&model), impl_(std::make_unique<Impl>(model)) {
   // OMPL's informational output would go to stdout on every request.
   ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
   // Each group's default planner is made here rather than in its first
@@ -790,7 +858,8 @@ MotionPlanner::MotionPlanner(const RobotModel& model) : model_(&model), impl_(st
   const Allocator& allocate = allocators().at(defaults.planner);
   for (const auto& [name, g] : model.groups()) {
     GroupSpace& space = impl_->spaces[name] = make_space(model, g);
-    static_cast<void>(space.planner_for(defaults, allocate, std::make_shared<ob::ProblemDefinition>(space.si)));
+    static_cast<void>(
+        space.planner_for(defaults, allocate, std::make_shared<ob::ProblemDefinition>(space.si)));
   }
 }
 
@@ -804,8 +873,9 @@ std::vector<std::string> MotionPlanner::planner_names() {
   return names;
 }
 
-PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
-                               const Eigen::VectorXd& goal, const PlannerOptions& o) {
+PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group,
+                               const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                               const PlannerOptions& o) {
   const auto t0 = Clock::now();
   check_goal(*model_, model_->group(group), goal);
   GroupSpace& space = impl_->space(group);
@@ -813,16 +883,19 @@ PlanResult MotionPlanner::plan(const Scene& scene, const std::string& group, con
   // The start was checked in full: what the goal changes, the restricted
   // checker sees.
   const auto cs = r.checker->contacts(goal);
-  if (!cs.empty()) bad(ErrorKind::kGoalInCollision, "goal", "", "the goal state is in collision: " + describe(cs));
+  if (!cs.empty())
+    bad(ErrorKind::kGoalInCollision, "goal", "", "the goal state is in collision: " + describe(cs));
   return plan_in(r, space, goal, o);
 }
 
-PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
+PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& group,
+                                       const Eigen::VectorXd& start,
                                        const Eigen::Isometry3d& target, const PlannerOptions& o) {
   const auto t0 = Clock::now();
   GroupSpace& space = impl_->space(group);
   Request r = prepare(t0, impl_->robot, scene, group, space, start, o);
-  if (r.group->tip_link < 0) bad(ErrorKind::kBadRequest, "group", group, "a pose goal needs a group that is one chain");
+  if (r.group->tip_link < 0)
+    bad(ErrorKind::kBadRequest, "group", group, "a pose goal needs a group that is one chain");
   IkOptions ik;
   ik.seed = o.seed;
   ik.deadline = r.plan_deadline;
@@ -835,27 +908,33 @@ PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& gr
   };
   const auto sol = solve_ik(*model_, *r.group, target, start, ik);
   if (!sol) {
-    const PlanStatus s = sol.error().status == IkStatus::kTimeout ? PlanStatus::kTimeout : PlanStatus::kNoIkSolution;
+    const PlanStatus s =
+        sol.error().status == IkStatus::kTimeout ? PlanStatus::kTimeout : PlanStatus::kNoIkSolution;
     return fail(r, s, sol.error().message);
   }
   Eigen::VectorXd goal(static_cast<Eigen::Index>(vars.size()));
-  for (std::size_t i = 0; i < vars.size(); ++i) goal[static_cast<Eigen::Index>(i)] = sol.value()[vars[i]];
+  for (std::size_t i = 0; i < vars.size(); ++i)
+    goal[static_cast<Eigen::Index>(i)] = sol.value()[vars[i]];
   return plan_in(r, space, goal, o);
 }
 
-bool trajectory_collision_free(const RobotModel& m, const Scene& scene, const std::string& group, const Eigen::VectorXd& state,
+bool trajectory_collision_free(const RobotModel& m, const Scene& scene, const std::string& group,
+                               const Eigen::VectorXd& state,
                                const std::vector<Eigen::VectorXd>& path, double max_displacement) {
   const Group& g = m.group(group);
   reference::CollisionChecker c(m, scene);
   const Eigen::VectorXd lever = lever_arms(m, scene, g.variables, link_lever_arms(m, g.variables));
   Eigen::VectorXd q = state;
   auto free = [&](const Eigen::VectorXd& p) {
-    for (std::size_t i = 0; i < g.variables.size(); ++i) q[g.variables[i]] = p[static_cast<Eigen::Index>(i)];
+    for (std::size_t i = 0; i < g.variables.size(); ++i)
+      q[g.variables[i]] = p[static_cast<Eigen::Index>(i)];
     return !c.in_collision(q);
   };
   if (path.empty() || !free(path.front())) return path.empty();
   for (std::size_t k = 0; k + 1 < path.size(); ++k) {
-    const int n = std::max(1, static_cast<int>(std::ceil(lever.dot((path[k + 1] - path[k]).cwiseAbs()) / max_displacement)));
+    const int n =
+        std::max(1, static_cast<int>(std::ceil(lever.dot((path[k + 1] - path[k]).cwiseAbs()) /
+                                               max_displacement)));
     for (int s = 1; s <= n; ++s)
       if (!free(path[k] + (path[k + 1] - path[k]) * (static_cast<double>(s) / n))) return false;
   }

@@ -46,22 +46,30 @@ Profile profile(double v, double a) {
 
 }  // namespace
 
-JointTrajectory time_parameterise(const std::vector<std::string>& joint_names, const std::vector<Eigen::VectorXd>& waypoints,
-                                  const Eigen::VectorXd& max_velocity, const Eigen::VectorXd& max_acceleration,
-                                  const TimingOptions& o) {
+JointTrajectory time_parameterise(const std::vector<std::string>& joint_names,
+                                  const std::vector<Eigen::VectorXd>& waypoints,
+                                  const Eigen::VectorXd& max_velocity,
+                                  const Eigen::VectorXd& max_acceleration, const TimingOptions& o) {
   const auto n = static_cast<Eigen::Index>(joint_names.size());
   if (max_velocity.size() != n || max_acceleration.size() != n)
-    bad("timing.limits", std::to_string(max_velocity.size()), "one velocity and one acceleration limit per joint");
+    bad("timing.limits", std::to_string(max_velocity.size()),
+        "one velocity and one acceleration limit per joint");
   for (Eigen::Index j = 0; j < n; ++j)
-    if (!(max_velocity[j] > 0) || !(max_acceleration[j] > 0) || !std::isfinite(max_velocity[j]) || !std::isfinite(max_acceleration[j]))
-      bad("timing.limits[" + joint_names[static_cast<std::size_t>(j)] + "]", std::to_string(max_velocity[j]), "limits must be positive and finite");
-  if (!(o.velocity_scale > 0 && o.velocity_scale <= 1)) bad("timing.velocity_scale", std::to_string(o.velocity_scale), "must be in (0, 1]");
-  if (!(o.acceleration_scale > 0 && o.acceleration_scale <= 1)) bad("timing.acceleration_scale", std::to_string(o.acceleration_scale), "must be in (0, 1]");
-  if (!(o.sample_period > 0)) bad("timing.sample_period", std::to_string(o.sample_period), "must be positive");
+    if (!(max_velocity[j] > 0) || !(max_acceleration[j] > 0) || !std::isfinite(max_velocity[j]) ||
+        !std::isfinite(max_acceleration[j]))
+      bad("timing.limits[" + joint_names[static_cast<std::size_t>(j)] + "]",
+          std::to_string(max_velocity[j]), "limits must be positive and finite");
+  if (!(o.velocity_scale > 0 && o.velocity_scale <= 1))
+    bad("timing.velocity_scale", std::to_string(o.velocity_scale), "must be in (0, 1]");
+  if (!(o.acceleration_scale > 0 && o.acceleration_scale <= 1))
+    bad("timing.acceleration_scale", std::to_string(o.acceleration_scale), "must be in (0, 1]");
+  if (!(o.sample_period > 0))
+    bad("timing.sample_period", std::to_string(o.sample_period), "must be positive");
   if (waypoints.empty()) bad("timing.waypoints", "0", "a trajectory needs at least one waypoint");
   for (std::size_t i = 0; i < waypoints.size(); ++i)
     if (waypoints[i].size() != n || !waypoints[i].allFinite())
-      bad("timing.waypoints[" + std::to_string(i) + "]", std::to_string(waypoints[i].size()) + " values", "needs one finite value per joint");
+      bad("timing.waypoints[" + std::to_string(i) + "]",
+          std::to_string(waypoints[i].size()) + " values", "needs one finite value per joint");
 
   const Eigen::VectorXd vmax = max_velocity * o.velocity_scale;
   const Eigen::VectorXd amax = max_acceleration * o.acceleration_scale;
@@ -92,7 +100,8 @@ JointTrajectory time_parameterise(const std::vector<std::string>& joint_names, c
   traj.accelerations.resize(n, points);
   traj.time_from_start.resize(static_cast<std::size_t>(points));
   Eigen::Index c = 0;  // the next point
-  auto put = [&](double t, const Eigen::VectorXd& q, const Eigen::VectorXd& d, const Eigen::Vector3d& s) {
+  auto put = [&](double t, const Eigen::VectorXd& q, const Eigen::VectorXd& d,
+                 const Eigen::Vector3d& s) {
     traj.positions.col(c) = q + s[0] * d;
     traj.velocities.col(c) = s[1] * d;
     traj.accelerations.col(c) = s[2] * d;
@@ -106,7 +115,8 @@ JointTrajectory time_parameterise(const std::vector<std::string>& joint_names, c
     const Profile& p = profiles[k];
     if (!(p.accel > 0)) continue;  // a segment of no length
     d = waypoints[k + 1] - waypoints[k];
-    for (int i = 1; i <= samples[k]; ++i) put(t0 + i * o.sample_period, waypoints[k], d, p.at(i * o.sample_period));
+    for (int i = 1; i <= samples[k]; ++i)
+      put(t0 + i * o.sample_period, waypoints[k], d, p.at(i * o.sample_period));
     t0 += p.duration();
     put(t0, waypoints[k + 1], zero, at_rest);
   }
@@ -118,12 +128,14 @@ Eigen::VectorXd positions_at(const JointTrajectory& traj, double t) {
   const auto& ts = traj.time_from_start;
   if (t <= ts.front()) return traj.positions.col(0);
   if (t >= ts.back()) return traj.positions.col(static_cast<Eigen::Index>(ts.size()) - 1);
-  const auto b = static_cast<Eigen::Index>(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin()), a = b - 1;
+  const auto b = static_cast<Eigen::Index>(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin()),
+             a = b - 1;
   const double h = ts[static_cast<std::size_t>(b)] - ts[static_cast<std::size_t>(a)];
   const double s = (t - ts[static_cast<std::size_t>(a)]) / h;
-  const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s, h01 = -2 * s * s * s + 3 * s * s,
-               h11 = s * s * s - s * s;
-  return h00 * traj.positions.col(a) + h10 * h * traj.velocities.col(a) + h01 * traj.positions.col(b) + h11 * h * traj.velocities.col(b);
+  const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s,
+               h01 = -2 * s * s * s + 3 * s * s, h11 = s * s * s - s * s;
+  return h00 * traj.positions.col(a) + h10 * h * traj.velocities.col(a) +
+         h01 * traj.positions.col(b) + h11 * h * traj.velocities.col(b);
 }
 
 }  // namespace pbd::planning

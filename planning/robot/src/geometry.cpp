@@ -9,7 +9,8 @@ namespace pbd::planning {
 namespace {
 
 void check_dim(const char* field, double v) {
-  if (!std::isfinite(v) || v <= 0) throw api::InputError(field, std::to_string(v), "must be a positive length in metres");
+  if (!std::isfinite(v) || v <= 0)
+    throw api::InputError(field, std::to_string(v), "must be a positive length in metres");
 }
 
 }  // namespace
@@ -34,27 +35,36 @@ Shape Shape::sphere(double radius) {
 
 double Shape::bounding_radius() const noexcept {
   switch (type) {
-    case Type::kBox: return (size / 2).norm();
-    case Type::kCylinder: return std::hypot(size.x(), size.y() / 2);
-    case Type::kSphere: return size.x();
+    case Type::kBox:
+      return (size / 2).norm();
+    case Type::kCylinder:
+      return std::hypot(size.x(), size.y() / 2);
+    case Type::kSphere:
+      return size.x();
   }
   return 0;
 }
 
 Eigen::Vector3d Shape::half_extents() const noexcept {
   switch (type) {
-    case Type::kBox: return size / 2;
-    case Type::kCylinder: return Eigen::Vector3d(size.x(), size.x(), size.y() / 2);
-    case Type::kSphere: return Eigen::Vector3d::Constant(size.x());
+    case Type::kBox:
+      return size / 2;
+    case Type::kCylinder:
+      return Eigen::Vector3d(size.x(), size.x(), size.y() / 2);
+    case Type::kSphere:
+      return Eigen::Vector3d::Constant(size.x());
   }
   return Eigen::Vector3d::Zero();
 }
 
 std::string_view to_string(Shape::Type t) noexcept {
   switch (t) {
-    case Shape::Type::kBox: return "box";
-    case Shape::Type::kCylinder: return "cylinder";
-    case Shape::Type::kSphere: return "sphere";
+    case Shape::Type::kBox:
+      return "box";
+    case Shape::Type::kCylinder:
+      return "cylinder";
+    case Shape::Type::kSphere:
+      return "sphere";
   }
   return "unknown";
 }

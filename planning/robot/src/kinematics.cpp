@@ -31,12 +31,18 @@ std::vector<std::pair<int, double>> joint_levers(const RobotModel& model, int li
   std::vector<std::pair<int, double>> out;
   // One allocation: planning asks for every body of a checker per request.
   std::size_t depth = 0;
-  for (int l = link; l > 0; l = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)].parent_link) ++depth;
+  for (int l = link; l > 0; l = model
+                                    .joints()[static_cast<std::size_t>(
+                                        model.links()[static_cast<std::size_t>(l)].parent_joint)]
+                                    .parent_link)
+    ++depth;
   out.reserve(depth);
   double below = extent;
   for (int l = link; l > 0;) {
-    const Joint& j = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)];
-    if (j.variable >= 0) out.emplace_back(j.variable, j.type == JointType::kPrismatic ? 1.0 : below);
+    const Joint& j = model.joints()[static_cast<std::size_t>(
+        model.links()[static_cast<std::size_t>(l)].parent_joint)];
+    if (j.variable >= 0)
+      out.emplace_back(j.variable, j.type == JointType::kPrismatic ? 1.0 : below);
     below += j.origin.translation().norm();
     l = j.parent_link;
   }
@@ -51,12 +57,14 @@ LinkPoses forward_kinematics(const RobotModel& model, const Eigen::VectorXd& q) 
   return p;
 }
 
-Eigen::Matrix<double, 6, Eigen::Dynamic> jacobian(const RobotModel& model, const LinkPoses& poses, const Group& group,
-                                                  int link) {
-  Eigen::Matrix<double, 6, Eigen::Dynamic> J = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, static_cast<Eigen::Index>(group.variables.size()));
+Eigen::Matrix<double, 6, Eigen::Dynamic> jacobian(const RobotModel& model, const LinkPoses& poses,
+                                                  const Group& group, int link) {
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(
+      6, static_cast<Eigen::Index>(group.variables.size()));
   const Eigen::Vector3d p = poses[static_cast<std::size_t>(link)].translation();
   for (int l = link; l > 0;) {
-    const Joint& j = model.joints()[static_cast<std::size_t>(model.links()[static_cast<std::size_t>(l)].parent_joint)];
+    const Joint& j = model.joints()[static_cast<std::size_t>(
+        model.links()[static_cast<std::size_t>(l)].parent_joint)];
     if (j.variable >= 0) {
       const auto it = std::find(group.variables.begin(), group.variables.end(), j.variable);
       if (it != group.variables.end()) {
@@ -75,7 +83,8 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> jacobian(const RobotModel& model, const
   return J;
 }
 
-Eigen::Matrix<double, 6, 1> pose_error(const Eigen::Isometry3d& target, const Eigen::Isometry3d& current) {
+Eigen::Matrix<double, 6, 1> pose_error(const Eigen::Isometry3d& target,
+                                       const Eigen::Isometry3d& current) {
   Eigen::Matrix<double, 6, 1> e;
   const Eigen::AngleAxisd aa(target.linear() * current.linear().transpose());
   e << target.translation() - current.translation(), aa.axis() * aa.angle();
@@ -94,23 +103,28 @@ constexpr int kNullSpaceIterations = 100;
 // that it does not fight the task).
 constexpr double kInLoopShare = 0.1;
 
-double limit_cost(const Eigen::VectorXd& g, const Eigen::VectorXd& mid, const Eigen::VectorXd& range) {
+double limit_cost(const Eigen::VectorXd& g, const Eigen::VectorXd& mid,
+                  const Eigen::VectorXd& range) {
   return (g - mid).cwiseQuotient(range).squaredNorm();
 }
 
 double weighted_norm(const Eigen::Matrix<double, 6, 1>& e) {
-  return std::sqrt(e.head<3>().squaredNorm() + kRotationWeight * kRotationWeight * e.tail<3>().squaredNorm());
+  return std::sqrt(e.head<3>().squaredNorm() +
+                   kRotationWeight * kRotationWeight * e.tail<3>().squaredNorm());
 }
 
 }  // namespace
 
 api::Result<Eigen::VectorXd, IkFailure> solve_ik(const RobotModel& model, const Group& group,
-                                                 const Eigen::Isometry3d& target, const Eigen::VectorXd& seed,
-                                                 const IkOptions& o) {
+                                                 const Eigen::Isometry3d& target,
+                                                 const Eigen::VectorXd& seed, const IkOptions& o) {
   model.check_state(seed, "ik.seed");
   if (group.tip_link < 0)
-    throw PlanningError(ErrorKind::kBadRequest, "ik.group", group.name, "inverse kinematics needs a group that is one chain");
-  if (!target.matrix().allFinite()) throw PlanningError(ErrorKind::kBadRequest, "ik.target", "non-finite", "the target pose must be finite");
+    throw PlanningError(ErrorKind::kBadRequest, "ik.group", group.name,
+                        "inverse kinematics needs a group that is one chain");
+  if (!target.matrix().allFinite())
+    throw PlanningError(ErrorKind::kBadRequest, "ik.target", "non-finite",
+                        "the target pose must be finite");
   const auto n = static_cast<Eigen::Index>(group.variables.size());
   Eigen::VectorXd lo(n), hi(n);
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -138,26 +152,33 @@ api::Result<Eigen::VectorXd, IkFailure> solve_ik(const RobotModel& model, const 
   Eigen::VectorXd g(n);
   for (int attempt = 0; attempt < o.max_attempts; ++attempt) {
     if (attempt == 0) {
-      for (Eigen::Index i = 0; i < n; ++i) g[i] = seed[group.variables[static_cast<std::size_t>(i)]];
+      for (Eigen::Index i = 0; i < n; ++i)
+        g[i] = seed[group.variables[static_cast<std::size_t>(i)]];
       g = g.cwiseMax(lo).cwiseMin(hi);
     } else {
-      for (Eigen::Index i = 0; i < n; ++i) g[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(rng);
+      for (Eigen::Index i = 0; i < n; ++i)
+        g[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(rng);
     }
     failure.attempts = attempt + 1;
     Eigen::Matrix<double, 6, 1> e = set(g);
     double err = weighted_norm(e);
     double lambda = 1e-2;
     for (int it = 0; it < o.max_iterations; ++it) {
-      if (e.head<3>().norm() <= o.position_tolerance && e.tail<3>().norm() <= o.orientation_tolerance) break;
+      if (e.head<3>().norm() <= o.position_tolerance &&
+          e.tail<3>().norm() <= o.orientation_tolerance)
+        break;
       if (std::chrono::steady_clock::now() >= o.deadline) {
         failure.status = IkStatus::kTimeout;
-        failure.message = "inverse kinematics for " + group.name + " ran out of time after " + std::to_string(attempt + 1) + " attempts";
+        failure.message = "inverse kinematics for " + group.name + " ran out of time after " +
+                          std::to_string(attempt + 1) + " attempts";
         return api::Result<Eigen::VectorXd, IkFailure>::fail(failure);
       }
-      const Eigen::Matrix<double, 6, Eigen::Dynamic> J = W * jacobian(model, poses, group, group.tip_link);
+      const Eigen::Matrix<double, 6, Eigen::Dynamic> J =
+          W * jacobian(model, poses, group, group.tip_link);
       const Eigen::Matrix<double, 6, 1> ew = W * e;
       // Damped least squares: dq = J^T (J J^T + lambda^2 I)^-1 e.
-      const Eigen::Matrix<double, 6, 6> A = J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
+      const Eigen::Matrix<double, 6, 6> A =
+          J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
       const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
       const Eigen::VectorXd dq_task = J.transpose() * ldlt.solve(ew);
       // Redundancy: the gradient of sum ((q - mid) / range)^2, projected into
@@ -186,30 +207,40 @@ api::Result<Eigen::VectorXd, IkFailure> solve_ik(const RobotModel& model, const 
       }
     }
     e = set(g);
-    const bool converged = e.head<3>().norm() <= o.position_tolerance && e.tail<3>().norm() <= o.orientation_tolerance;
+    const bool converged =
+        e.head<3>().norm() <= o.position_tolerance && e.tail<3>().norm() <= o.orientation_tolerance;
     if (converged && o.limit_avoidance_gain > 0) {
       // Redundancy resolution: move along the task's null space towards mid
       // range while a damped correction keeps the pose within tolerance.
       auto correct = [&](Eigen::VectorXd& c) {  // Gauss-Newton steps back onto the pose
         Eigen::Matrix<double, 6, 1> ec = set(c);
         for (int k = 0; k < 3; ++k) {
-          const Eigen::Matrix<double, 6, Eigen::Dynamic> jac = W * jacobian(model, poses, group, group.tip_link);
-          c = (c + jac.transpose() * (jac * jac.transpose() + 1e-8 * Eigen::Matrix<double, 6, 6>::Identity()).ldlt().solve(W * ec))
+          const Eigen::Matrix<double, 6, Eigen::Dynamic> jac =
+              W * jacobian(model, poses, group, group.tip_link);
+          c = (c + jac.transpose() *
+                       (jac * jac.transpose() + 1e-8 * Eigen::Matrix<double, 6, 6>::Identity())
+                           .ldlt()
+                           .solve(W * ec))
                   .cwiseMax(lo)
                   .cwiseMin(hi);
           ec = set(c);
         }
-        return ec.head<3>().norm() <= o.position_tolerance && ec.tail<3>().norm() <= o.orientation_tolerance;
+        return ec.head<3>().norm() <= o.position_tolerance &&
+               ec.tail<3>().norm() <= o.orientation_tolerance;
       };
       for (int it = 0; it < kNullSpaceIterations; ++it) {
         set(g);
-        const Eigen::Matrix<double, 6, Eigen::Dynamic> J = W * jacobian(model, poses, group, group.tip_link);
-        const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(J * J.transpose() + 1e-8 * Eigen::Matrix<double, 6, 6>::Identity());
+        const Eigen::Matrix<double, 6, Eigen::Dynamic> J =
+            W * jacobian(model, poses, group, group.tip_link);
+        const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(
+            J * J.transpose() + 1e-8 * Eigen::Matrix<double, 6, 6>::Identity());
         bool moved = false;
         // Backtracking: halve the step until the pose can be kept.
-        for (double share = o.limit_avoidance_gain; share > o.limit_avoidance_gain / 32 && !moved; share /= 2) {
+        for (double share = o.limit_avoidance_gain; share > o.limit_avoidance_gain / 32 && !moved;
+             share /= 2) {
           const Eigen::VectorXd grad = -(g - mid) * share;
-          Eigen::VectorXd cand = (g + grad - J.transpose() * ldlt.solve(J * grad)).cwiseMax(lo).cwiseMin(hi);
+          Eigen::VectorXd cand =
+              (g + grad - J.transpose() * ldlt.solve(J * grad)).cwiseMax(lo).cwiseMin(hi);
           if (correct(cand) && limit_cost(cand, mid, range) < limit_cost(g, mid, range) - 1e-9) {
             g = cand;
             moved = true;
@@ -224,19 +255,21 @@ api::Result<Eigen::VectorXd, IkFailure> solve_ik(const RobotModel& model, const 
       failure.best_position_error = e.head<3>().norm();
       failure.best_orientation_error = e.tail<3>().norm();
     }
-    if (e.head<3>().norm() <= o.position_tolerance && e.tail<3>().norm() <= o.orientation_tolerance) {
+    if (e.head<3>().norm() <= o.position_tolerance &&
+        e.tail<3>().norm() <= o.orientation_tolerance) {
       if (!o.accept || o.accept(full)) return api::Result<Eigen::VectorXd, IkFailure>::ok(full);
       ++rejected;
     }
   }
   if (rejected > 0) {
     failure.status = IkStatus::kRejected;
-    failure.message = "inverse kinematics for " + group.name + " found " + std::to_string(rejected) +
-                      " solutions but every one collides";
+    failure.message = "inverse kinematics for " + group.name + " found " +
+                      std::to_string(rejected) + " solutions but every one collides";
   } else {
     failure.status = IkStatus::kNoSolution;
-    failure.message = "no joint angles of " + group.name + " reach the pose (closest miss " +
-                      std::to_string(static_cast<int>(std::lround(failure.best_position_error * 1000))) + " mm)";
+    failure.message =
+        "no joint angles of " + group.name + " reach the pose (closest miss " +
+        std::to_string(static_cast<int>(std::lround(failure.best_position_error * 1000))) + " mm)";
   }
   return api::Result<Eigen::VectorXd, IkFailure>::fail(failure);
 }

@@ -30,7 +30,8 @@ class RobotModelBuilder {
 
 namespace {
 
-[[noreturn]] void fail(ErrorKind k, const std::string& field, const std::string& value, const std::string& why) {
+[[noreturn]] void fail(ErrorKind k, const std::string& field, const std::string& value,
+                       const std::string& why) {
   throw PlanningError(k, field, value, why);
 }
 
@@ -55,7 +56,8 @@ Eigen::Isometry3d to_eigen(const urdf::Pose& p) {
 // messages for the exception instead of printing them.
 class CaptureHandler : public console_bridge::OutputHandler {
  public:
-  void log(const std::string& text, console_bridge::LogLevel level, const char* /*file*/, int /*line*/) override {
+  void log(const std::string& text, console_bridge::LogLevel level, const char* /*file*/,
+           int /*line*/) override {
     if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) {
       if (!messages.empty()) messages += "; ";
       messages += text;
@@ -76,7 +78,8 @@ void RobotModelBuilder::prescan_urdf(const std::string& xml) {
   // scan names the joint and the link in a typed error first.
   tinyxml2::XMLDocument doc;
   if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS)
-    fail(ErrorKind::kRobotFile, "urdf", "", std::string("is not well-formed XML: ") + doc.ErrorStr());
+    fail(ErrorKind::kRobotFile, "urdf", "",
+         std::string("is not well-formed XML: ") + doc.ErrorStr());
   const auto* robot = doc.FirstChildElement("robot");
   if (!robot) fail(ErrorKind::kRobotFile, "urdf", "", "has no <robot> element");
   std::set<std::string> links;
@@ -142,7 +145,8 @@ void RobotModelBuilder::convert(const urdf::ModelInterface& u, RobotModel& m) {
           g.shape = Shape::sphere(static_cast<const urdf::Sphere&>(*c->geometry).radius);
           break;
         default:
-          fail(ErrorKind::kRobotFile, field, "mesh", "pbd's collision model takes primitives only (box, cylinder, sphere)");
+          fail(ErrorKind::kRobotFile, field, "mesh",
+               "pbd's collision model takes primitives only (box, cylinder, sphere)");
       }
       l.collision.push_back(g);
     }
@@ -158,32 +162,48 @@ void RobotModelBuilder::convert(const urdf::ModelInterface& u, RobotModel& m) {
     j.origin = to_eigen(uj->parent_to_joint_origin_transform);
     const std::string field = "urdf.joint[" + j.name + "]";
     switch (uj->type) {
-      case urdf::Joint::FIXED: j.type = JointType::kFixed; break;
+      case urdf::Joint::FIXED:
+        j.type = JointType::kFixed;
+        break;
       case urdf::Joint::REVOLUTE:
-      case urdf::Joint::CONTINUOUS: j.type = JointType::kRevolute; break;
-      case urdf::Joint::PRISMATIC: j.type = JointType::kPrismatic; break;
-      default: fail(ErrorKind::kRobotFile, field + ".type", "floating/planar", "pbd models fixed, revolute, continuous and prismatic joints only");
+      case urdf::Joint::CONTINUOUS:
+        j.type = JointType::kRevolute;
+        break;
+      case urdf::Joint::PRISMATIC:
+        j.type = JointType::kPrismatic;
+        break;
+      default:
+        fail(ErrorKind::kRobotFile, field + ".type", "floating/planar",
+             "pbd models fixed, revolute, continuous and prismatic joints only");
     }
     if (j.type != JointType::kFixed) {
       j.axis = Eigen::Vector3d(uj->axis.x, uj->axis.y, uj->axis.z);
-      if (!(j.axis.norm() > 0)) fail(ErrorKind::kRobotFile, field + ".axis", "0 0 0", "must be non-zero");
+      if (!(j.axis.norm() > 0))
+        fail(ErrorKind::kRobotFile, field + ".axis", "0 0 0", "must be non-zero");
       j.axis.normalize();
       if (uj->type == urdf::Joint::CONTINUOUS) {
         j.lower = -std::numbers::pi;
         j.upper = std::numbers::pi;
       } else {
-        if (!uj->limits) fail(ErrorKind::kRobotFile, field + ".limit", "", "a revolute or prismatic joint needs <limit>");
+        if (!uj->limits)
+          fail(ErrorKind::kRobotFile, field + ".limit", "",
+               "a revolute or prismatic joint needs <limit>");
         j.lower = uj->limits->lower;
         j.upper = uj->limits->upper;
       }
-      if (!(j.lower <= j.upper)) fail(ErrorKind::kRobotFile, field + ".limit", std::to_string(j.lower), "lower limit above upper limit");
+      if (!(j.lower <= j.upper))
+        fail(ErrorKind::kRobotFile, field + ".limit", std::to_string(j.lower),
+             "lower limit above upper limit");
       j.max_velocity = uj->limits ? uj->limits->velocity : 0;
-      if (!(j.max_velocity > 0)) fail(ErrorKind::kRobotFile, field + ".limit.velocity", std::to_string(j.max_velocity), "must be positive");
+      if (!(j.max_velocity > 0))
+        fail(ErrorKind::kRobotFile, field + ".limit.velocity", std::to_string(j.max_velocity),
+             "must be positive");
       j.max_acceleration = 2 * j.max_velocity;  // until the SRDF says otherwise
       j.variable = static_cast<int>(m.variable_joint_.size());
       m.variable_joint_.push_back(static_cast<int>(m.joints_.size()));
     }
-    m.links_[static_cast<std::size_t>(j.child_link)].parent_joint = static_cast<int>(m.joints_.size());
+    m.links_[static_cast<std::size_t>(j.child_link)].parent_joint =
+        static_cast<int>(m.joints_.size());
     m.joint_by_name_[j.name] = static_cast<int>(m.joints_.size());
     m.joints_.push_back(std::move(j));
   }
@@ -192,17 +212,20 @@ void RobotModelBuilder::convert(const urdf::ModelInterface& u, RobotModel& m) {
 void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
   tinyxml2::XMLDocument doc;
   if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS)
-    fail(ErrorKind::kRobotFile, "srdf", "", std::string("is not well-formed XML: ") + doc.ErrorStr());
+    fail(ErrorKind::kRobotFile, "srdf", "",
+         std::string("is not well-formed XML: ") + doc.ErrorStr());
   const auto* robot = doc.FirstChildElement("robot");
   if (!robot) fail(ErrorKind::kRobotFile, "srdf", "", "has no <robot> element");
   auto link = [&](const char* name, const std::string& field) {
     const auto it = m.link_by_name_.find(name);
-    if (it == m.link_by_name_.end()) fail(ErrorKind::kMissingLink, field, name, "no link of that name in the URDF");
+    if (it == m.link_by_name_.end())
+      fail(ErrorKind::kMissingLink, field, name, "no link of that name in the URDF");
     return it->second;
   };
   auto joint = [&](const char* name, const std::string& field) {
     const auto it = m.joint_by_name_.find(name);
-    if (it == m.joint_by_name_.end()) fail(ErrorKind::kMissingJoint, field, name, "no joint of that name in the URDF");
+    if (it == m.joint_by_name_.end())
+      fail(ErrorKind::kMissingJoint, field, name, "no joint of that name in the URDF");
     return it->second;
   };
 
@@ -219,7 +242,9 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
       int l = tip;
       while (l != base) {
         const int pj = m.links_[static_cast<std::size_t>(l)].parent_joint;
-        if (pj < 0) fail(ErrorKind::kRobotFile, field + ".chain", attr(c, "base_link"), "is not an ancestor of the tip link");
+        if (pj < 0)
+          fail(ErrorKind::kRobotFile, field + ".chain", attr(c, "base_link"),
+               "is not an ancestor of the tip link");
         const Joint& jt = m.joints_[static_cast<std::size_t>(pj)];
         if (jt.variable >= 0) vars.push_back(jt.variable);
         l = jt.parent_link;
@@ -230,7 +255,8 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
       group.tip_link = tip;
     }
     for (const auto* j = g->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
-      const Joint& jt = m.joints_[static_cast<std::size_t>(joint(attr(j, "name"), field + ".joint"))];
+      const Joint& jt =
+          m.joints_[static_cast<std::size_t>(joint(attr(j, "name"), field + ".joint"))];
       if (jt.variable >= 0) group.variables.push_back(jt.variable);
     }
     for (const auto* s = g->FirstChildElement("group"); s; s = s->NextSiblingElement("group"))
@@ -238,11 +264,15 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
     if (!m.groups_.emplace(group.name, group).second)
       fail(ErrorKind::kRobotFile, field, group.name, "group defined twice");
   }
-  std::function<std::vector<int>(const std::string&, int)> expand = [&](const std::string& name, int depth) {
-    if (depth > 16) fail(ErrorKind::kRobotFile, "srdf.group[" + name + "]", name, "subgroups form a cycle");
+  std::function<std::vector<int>(const std::string&, int)> expand = [&](const std::string& name,
+                                                                        int depth) {
+    if (depth > 16)
+      fail(ErrorKind::kRobotFile, "srdf.group[" + name + "]", name, "subgroups form a cycle");
     std::vector<int> vars = m.groups_.at(name).variables;
     for (const auto& s : subgroups[name]) {
-      if (!m.groups_.count(s)) fail(ErrorKind::kMissingGroup, "srdf.group[" + name + "].group", s, "no group of that name in the SRDF");
+      if (!m.groups_.count(s))
+        fail(ErrorKind::kMissingGroup, "srdf.group[" + name + "].group", s,
+             "no group of that name in the SRDF");
       const auto sub = expand(s, depth + 1);
       vars.insert(vars.end(), sub.begin(), sub.end());
     }
@@ -253,23 +283,29 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
       group.variables = expand(name, 0);
       group.tip_link = -1;  // several chains
     }
-    if (group.variables.empty()) fail(ErrorKind::kRobotFile, "srdf.group[" + name + "]", name, "has no movable joint");
+    if (group.variables.empty())
+      fail(ErrorKind::kRobotFile, "srdf.group[" + name + "]", name, "has no movable joint");
   }
 
-  for (const auto* s = robot->FirstChildElement("group_state"); s; s = s->NextSiblingElement("group_state")) {
+  for (const auto* s = robot->FirstChildElement("group_state"); s;
+       s = s->NextSiblingElement("group_state")) {
     const std::string field = std::string("srdf.group_state[") + attr(s, "name") + "]";
-    if (!m.groups_.count(attr(s, "group"))) fail(ErrorKind::kMissingGroup, field + ".group", attr(s, "group"), "no group of that name");
+    if (!m.groups_.count(attr(s, "group")))
+      fail(ErrorKind::kMissingGroup, field + ".group", attr(s, "group"), "no group of that name");
     auto& values = m.group_states_[attr(s, "name")];
     for (const auto* j = s->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
-      const Joint& jt = m.joints_[static_cast<std::size_t>(joint(attr(j, "name"), field + ".joint"))];
+      const Joint& jt =
+          m.joints_[static_cast<std::size_t>(joint(attr(j, "name"), field + ".joint"))];
       if (jt.variable < 0) continue;
       const double v = j->DoubleAttribute("value", std::nan(""));
       if (!(v >= jt.lower && v <= jt.upper))
-        fail(ErrorKind::kRobotFile, field + ".joint[" + jt.name + "]", attr(j, "value"), "missing or outside the joint limits");
+        fail(ErrorKind::kRobotFile, field + ".joint[" + jt.name + "]", attr(j, "value"),
+             "missing or outside the joint limits");
       values.emplace_back(jt.variable, v);
     }
   }
-  for (const auto* e = robot->FirstChildElement("end_effector"); e; e = e->NextSiblingElement("end_effector")) {
+  for (const auto* e = robot->FirstChildElement("end_effector"); e;
+       e = e->NextSiblingElement("end_effector")) {
     EndEffector ee;
     ee.name = attr(e, "name");
     const std::string field = "srdf.end_effector[" + ee.name + "]";
@@ -277,18 +313,23 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
     ee.group = attr(e, "group");
     ee.parent_group = attr(e, "parent_group");
     for (const auto& g : {ee.group, ee.parent_group})
-      if (!g.empty() && !m.groups_.count(g)) fail(ErrorKind::kMissingGroup, field, g, "no group of that name");
+      if (!g.empty() && !m.groups_.count(g))
+        fail(ErrorKind::kMissingGroup, field, g, "no group of that name");
     m.end_effectors_.push_back(ee);
   }
-  for (const auto* p = robot->FirstChildElement("joint_property"); p; p = p->NextSiblingElement("joint_property")) {
+  for (const auto* p = robot->FirstChildElement("joint_property"); p;
+       p = p->NextSiblingElement("joint_property")) {
     if (std::string(attr(p, "property_name")) != "max_acceleration") continue;
     const std::string field = std::string("srdf.joint_property[") + attr(p, "joint_name") + "]";
     Joint& jt = m.joints_[static_cast<std::size_t>(joint(attr(p, "joint_name"), field))];
     const double a = p->DoubleAttribute("value", std::nan(""));
-    if (!(a > 0)) fail(ErrorKind::kRobotFile, field + ".value", attr(p, "value"), "must be a positive acceleration");
+    if (!(a > 0))
+      fail(ErrorKind::kRobotFile, field + ".value", attr(p, "value"),
+           "must be a positive acceleration");
     jt.max_acceleration = a;
   }
-  for (const auto* d = robot->FirstChildElement("disable_collisions"); d; d = d->NextSiblingElement("disable_collisions")) {
+  for (const auto* d = robot->FirstChildElement("disable_collisions"); d;
+       d = d->NextSiblingElement("disable_collisions")) {
     const int a = link(attr(d, "link1"), "srdf.disable_collisions.link1");
     const int b = link(attr(d, "link2"), "srdf.disable_collisions.link2");
     m.disabled_.emplace(std::min(a, b), std::max(a, b));
@@ -333,19 +374,23 @@ std::vector<std::string> RobotModel::variable_names() const {
 
 int RobotModel::link_index(const std::string& name) const {
   const auto it = link_by_name_.find(name);
-  if (it == link_by_name_.end()) fail(ErrorKind::kMissingLink, "link", name, "no link of that name in robot '" + name_ + "'");
+  if (it == link_by_name_.end())
+    fail(ErrorKind::kMissingLink, "link", name, "no link of that name in robot '" + name_ + "'");
   return it->second;
 }
 
 int RobotModel::joint_index(const std::string& name) const {
   const auto it = joint_by_name_.find(name);
-  if (it == joint_by_name_.end()) fail(ErrorKind::kMissingJoint, "joint", name, "no joint of that name in robot '" + name_ + "'");
+  if (it == joint_by_name_.end())
+    fail(ErrorKind::kMissingJoint, "joint", name, "no joint of that name in robot '" + name_ + "'");
   return it->second;
 }
 
 const Group& RobotModel::group(const std::string& name) const {
   const auto it = groups_.find(name);
-  if (it == groups_.end()) fail(ErrorKind::kMissingGroup, "group", name, "no planning group of that name in robot '" + name_ + "'");
+  if (it == groups_.end())
+    fail(ErrorKind::kMissingGroup, "group", name,
+         "no planning group of that name in robot '" + name_ + "'");
   return it->second;
 }
 
@@ -358,7 +403,8 @@ Eigen::VectorXd RobotModel::default_state() const {
 Eigen::VectorXd RobotModel::named_state(const std::string& name, Eigen::VectorXd state) const {
   check_state(state, "state");
   const auto it = group_states_.find(name);
-  if (it == group_states_.end()) fail(ErrorKind::kBadRequest, "group_state", name, "no SRDF group state of that name");
+  if (it == group_states_.end())
+    fail(ErrorKind::kBadRequest, "group_state", name, "no SRDF group state of that name");
   for (const auto& [v, value] : it->second) state[v] = value;
   return state;
 }
@@ -367,11 +413,17 @@ bool RobotModel::collision_disabled(int a, int b) const noexcept {
   return disabled_.count({std::min(a, b), std::max(a, b)}) > 0;
 }
 
-const Group& RobotModel::arm(api::Hand h) const { return group(std::string(api::to_string(h)) + "_arm"); }
+const Group& RobotModel::arm(api::Hand h) const {
+  return group(std::string(api::to_string(h)) + "_arm");
+}
 
-int RobotModel::tool_link(api::Hand h) const { return link_index(std::string(api::to_string(h)) + "_tcp"); }
+int RobotModel::tool_link(api::Hand h) const {
+  return link_index(std::string(api::to_string(h)) + "_tcp");
+}
 
-const Group& RobotModel::hand(api::Hand h) const { return group(std::string(api::to_string(h)) + "_hand"); }
+const Group& RobotModel::hand(api::Hand h) const {
+  return group(std::string(api::to_string(h)) + "_hand");
+}
 
 std::vector<int> RobotModel::hand_links(api::Hand h) const {
   const int palm = link_index(std::string(api::to_string(h)) + "_palm");
@@ -381,7 +433,9 @@ std::vector<int> RobotModel::hand_links(api::Hand h) const {
   below[static_cast<std::size_t>(palm)] = true;
   for (std::size_t l = 0; l < links_.size(); ++l) {
     const int pj = links_[l].parent_joint;
-    if (pj >= 0 && below[static_cast<std::size_t>(joints_[static_cast<std::size_t>(pj)].parent_link)] && !below[l]) {
+    if (pj >= 0 &&
+        below[static_cast<std::size_t>(joints_[static_cast<std::size_t>(pj)].parent_link)] &&
+        !below[l]) {
       below[l] = true;
       out.push_back(static_cast<int>(l));
     }
@@ -394,7 +448,9 @@ void RobotModel::check_state(const Eigen::VectorXd& q, const std::string& field)
     fail(ErrorKind::kBadState, field, std::to_string(q.size()) + " values",
          "robot '" + name_ + "' has " + std::to_string(variable_count()) + " joint variables");
   for (int i = 0; i < q.size(); ++i)
-    if (!std::isfinite(q[i])) fail(ErrorKind::kBadState, field + "[" + variable_joint(i).name + "]", std::to_string(q[i]), "must be finite");
+    if (!std::isfinite(q[i]))
+      fail(ErrorKind::kBadState, field + "[" + variable_joint(i).name + "]", std::to_string(q[i]),
+           "must be finite");
 }
 
 }  // namespace pbd::planning

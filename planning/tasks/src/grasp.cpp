@@ -28,15 +28,16 @@ constexpr double kWrapBaseClearance = 0.015;
 
 struct HandGeometry {
   std::vector<Finger> fingers;
-  double palm_depth = 0;  // tool z of the palm face (negative: behind the tcp)
-  double palm_half_x = 0; // half extent of the palm along tool x (up and down in a wrap grasp), m
+  double palm_depth = 0;   // tool z of the palm face (negative: behind the tcp)
+  double palm_half_x = 0;  // half extent of the palm along tool x (up and down in a wrap grasp), m
 };
 
 HandGeometry hand_geometry(const RobotModel& m, api::Hand hand) {
   const Group& g = m.hand(hand);
   const int tcp = m.tool_link(hand);
   const int palm = m.link_index(std::string(api::to_string(hand)) + "_palm");
-  const LinkPoses poses = forward_kinematics(m, Eigen::VectorXd::Zero(m.variable_count()).cwiseMax(m.lower()).cwiseMin(m.upper()));
+  const LinkPoses poses = forward_kinematics(
+      m, Eigen::VectorXd::Zero(m.variable_count()).cwiseMax(m.lower()).cwiseMin(m.upper()));
   const Eigen::Isometry3d inv = poses[static_cast<std::size_t>(tcp)].inverse();
   HandGeometry h;
   for (const int v : g.variables) {
@@ -58,8 +59,10 @@ HandGeometry hand_geometry(const RobotModel& m, api::Hand hand) {
       int tip = -1;
       for (const Joint& c : m.joints())
         if (c.parent_link == link) {
-          if (c.variable >= 0) next = &c;
-          else tip = c.child_link;
+          if (c.variable >= 0)
+            next = &c;
+          else
+            tip = c.child_link;
         }
       const int end = next ? next->child_link : tip;
       const Eigen::Vector3d p = (inv * poses[static_cast<std::size_t>(end)]).translation();
@@ -73,13 +76,15 @@ HandGeometry hand_geometry(const RobotModel& m, api::Hand hand) {
   // The palm face is where the fingers start.
   h.palm_depth = h.fingers.empty() ? 0 : h.fingers.front().base_z;
   for (const auto& g : m.links()[static_cast<std::size_t>(palm)].collision)
-    if (g.shape.type == Shape::Type::kBox) h.palm_half_x = std::max(h.palm_half_x, g.shape.size.x() / 2);
+    if (g.shape.type == Shape::Type::kBox)
+      h.palm_half_x = std::max(h.palm_half_x, g.shape.size.x() / 2);
   return h;
 }
 
 // A point of a finger in the tool frame's (y, z) for base angle a and the
 // curls of the other joints: the end of its first `segments` segments.
-Eigen::Vector2d finger_point(const Finger& f, double a, const std::vector<double>& curl, std::size_t segments) {
+Eigen::Vector2d finger_point(const Finger& f, double a, const std::vector<double>& curl,
+                             std::size_t segments) {
   const double side = f.base_y > 0 ? 1 : -1;
   double y = f.base_y, z = f.base_z, angle = 0;
   for (std::size_t k = 0; k < std::min(segments, f.segments.size()); ++k) {
@@ -93,7 +98,8 @@ Eigen::Vector2d finger_point(const Finger& f, double a, const std::vector<double
 // Closes one finger until its contact point (the end of `segments`
 // segments) is `half_width` from the centre line; nullopt if it cannot.
 // Returns the base angle and the depth (tool z) of the fingertip.
-std::optional<std::pair<double, double>> close_finger(const Finger& f, double half_width, const std::vector<double>& curl,
+std::optional<std::pair<double, double>> close_finger(const Finger& f, double half_width,
+                                                      const std::vector<double>& curl,
                                                       std::size_t segments) {
   double lo = f.lower[0], hi = f.upper[0];
   // Distance of the contact from the centre line on the finger's own side
@@ -103,7 +109,8 @@ std::optional<std::pair<double, double>> close_finger(const Finger& f, double ha
   if (reach(lo) < half_width) return std::nullopt;  // the object is wider than the open hand
   // A finger beside the object (or an object thinner than the closed
   // fingers) closes fully without touching it.
-  if (reach(hi) > half_width) return std::make_pair(hi, finger_point(f, hi, curl, f.segments.size()).y());
+  if (reach(hi) > half_width)
+    return std::make_pair(hi, finger_point(f, hi, curl, f.segments.size()).y());
   for (int i = 0; i < 50; ++i) {
     const double m = (lo + hi) / 2;
     (reach(m) > half_width ? lo : hi) = m;
@@ -112,7 +119,8 @@ std::optional<std::pair<double, double>> close_finger(const Finger& f, double ha
 }
 
 // Tool frame with z along `approach` and y along `closing` (unit, orthogonal).
-Eigen::Isometry3d frame(const Eigen::Vector3d& position, const Eigen::Vector3d& approach, const Eigen::Vector3d& closing) {
+Eigen::Isometry3d frame(const Eigen::Vector3d& position, const Eigen::Vector3d& approach,
+                        const Eigen::Vector3d& closing) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.linear().col(2) = approach.normalized();
   t.linear().col(1) = closing.normalized();
@@ -123,7 +131,8 @@ Eigen::Isometry3d frame(const Eigen::Vector3d& position, const Eigen::Vector3d& 
 
 }  // namespace
 
-std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand, api::RobotGrasp type, const Shape& shape,
+std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand,
+                                             api::RobotGrasp type, const Shape& shape,
                                              const GraspOptions& o) {
   const HandGeometry h = hand_geometry(m, hand);
   const double top = shape.half_extents().z();
@@ -133,9 +142,15 @@ std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand
   // nearly straight fingers (fingertips), wrap curls them round the object.
   std::vector<double> curl;
   switch (type) {
-    case api::RobotGrasp::kPrecision: curl = {0.15, 0.15}; break;
-    case api::RobotGrasp::kWrap: curl = {0.7, 0.5}; break;
-    case api::RobotGrasp::kSphere: curl = {0.4, 0.3}; break;
+    case api::RobotGrasp::kPrecision:
+      curl = {0.15, 0.15};
+      break;
+    case api::RobotGrasp::kWrap:
+      curl = {0.7, 0.5};
+      break;
+    case api::RobotGrasp::kSphere:
+      curl = {0.4, 0.3};
+      break;
   }
   std::vector<GraspCandidate> out;
   for (int k = 0; k < steps; ++k) {
@@ -160,7 +175,9 @@ std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand
     if (shape.type == Shape::Type::kSphere) {
       const double r = shape.size.x();
       // Precision pinches high on the ball, sphere grasps near its equator.
-      contact_z = type == api::RobotGrasp::kPrecision ? 0.6 * r : type == api::RobotGrasp::kSphere ? 0.25 * r : 0;
+      contact_z = type == api::RobotGrasp::kPrecision ? 0.6 * r
+                  : type == api::RobotGrasp::kSphere  ? 0.25 * r
+                                                      : 0;
       width = 2 * std::sqrt(r * r - contact_z * contact_z);
     } else if (type == api::RobotGrasp::kPrecision) {
       contact_z = top - std::min(0.015, top);
@@ -175,11 +192,13 @@ std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand
     for (const Finger& f : h.fingers) {
       // Off the closing line (index and ring beside the middle finger), a
       // round object is narrower: the finger meets it at sqrt(R^2 - x^2).
-      const double half = round ? std::sqrt(std::max(width * width / 4 - f.base_x * f.base_x, 0.0)) : width / 2;
+      const double half =
+          round ? std::sqrt(std::max(width * width / 4 - f.base_x * f.base_x, 0.0)) : width / 2;
       // Precision and sphere grasps hold the object between the fingertips;
       // a wrap lays the first phalanx along its side and curls the rest round it.
-      const auto closed = type == api::RobotGrasp::kWrap ? close_finger(f, half + kFingerRadius, curl, 1)
-                                                         : close_finger(f, half, curl, f.segments.size());
+      const auto closed = type == api::RobotGrasp::kWrap
+                              ? close_finger(f, half + kFingerRadius, curl, 1)
+                              : close_finger(f, half, curl, f.segments.size());
       if (!closed) {
         fits = false;
         break;
@@ -187,7 +206,9 @@ std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand
       tip_depth = std::max(tip_depth, closed->second);
       c.closed_fingers.emplace_back(f.variables[0], closed->first);
       for (std::size_t j = 1; j < f.variables.size(); ++j)
-        c.closed_fingers.emplace_back(f.variables[j], std::clamp(curl[std::min(j - 1, curl.size() - 1)], f.lower[j], f.upper[j]));
+        c.closed_fingers.emplace_back(
+            f.variables[j],
+            std::clamp(curl[std::min(j - 1, curl.size() - 1)], f.lower[j], f.upper[j]));
     }
     if (!fits) continue;
     Eigen::Vector3d position;
@@ -198,8 +219,10 @@ std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand
       // (Not a sphere: its side is vertical only at the equator.)
       const double lift = shape.type == Shape::Type::kSphere
                               ? 0.0
-                              : std::clamp(h.palm_half_x + kWrapBaseClearance - top, 0.0, std::max(0.0, top - kFingerRadius));
-      position = -approach * (h.palm_depth + extent(approach) + o.clearance) + Eigen::Vector3d(0, 0, lift);
+                              : std::clamp(h.palm_half_x + kWrapBaseClearance - top, 0.0,
+                                           std::max(0.0, top - kFingerRadius));
+      position =
+          -approach * (h.palm_depth + extent(approach) + o.clearance) + Eigen::Vector3d(0, 0, lift);
     } else {
       // Fingertips at the contact height.
       position = Eigen::Vector3d(0, 0, contact_z) - approach * tip_depth;
@@ -216,7 +239,8 @@ void apply_fingers(const std::vector<std::pair<int, double>>& fingers, Eigen::Ve
 }
 
 std::vector<std::pair<int, double>> open_fingers(const RobotModel& model, api::Hand hand) {
-  Eigen::VectorXd q = Eigen::VectorXd::Zero(model.variable_count()).cwiseMax(model.lower()).cwiseMin(model.upper());
+  Eigen::VectorXd q =
+      Eigen::VectorXd::Zero(model.variable_count()).cwiseMax(model.lower()).cwiseMin(model.upper());
   try {
     q = model.named_state("open", q);
   } catch (const PlanningError&) {

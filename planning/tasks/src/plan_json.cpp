@@ -30,7 +30,9 @@ json duration(double t) {
 
 // Whether point i is a waypoint of the planned path: time_parameterise()
 // comes to rest there.
-bool at_rest(const JointTrajectory& t, std::size_t i) { return (t.velocities.col(static_cast<Eigen::Index>(i)).array() == 0).all(); }
+bool at_rest(const JointTrajectory& t, std::size_t i) {
+  return (t.velocities.col(static_cast<Eigen::Index>(i)).array() == 0).all();
+}
 
 // Indices of the points kept, ascending: `max_points` evenly spread in time
 // (first and last always) and every waypoint, so that the straight
@@ -120,7 +122,8 @@ json motion(const TaskMotion& t, const RobotModel& m, const PlanJsonOptions& o) 
 }
 
 std::string symbol_and_hand(const api::HandAction& a) {
-  return std::string(api::to_string(a.action_symbol.value)) + ", " + std::string(api::to_string(a.hand.value)) + " hand";
+  return std::string(api::to_string(a.action_symbol.value)) + ", " +
+         std::string(api::to_string(a.hand.value)) + " hand";
 }
 
 }  // namespace
@@ -130,10 +133,11 @@ std::vector<std::string> fallback_sentences(const api::TaskModel& task, const Ta
   for (const auto& r : plan.actions) {
     const auto& a = task.actions.at(static_cast<std::size_t>(r.action));
     for (const auto& d : r.dropped)
-      out.push_back("action " + std::to_string(r.action) + " (" + symbol_and_hand(a) + "): dropped " +
-                    std::string(api::to_string(d.attribute)) + ": " + d.reason);
+      out.push_back("action " + std::to_string(r.action) + " (" + symbol_and_hand(a) +
+                    "): dropped " + std::string(api::to_string(d.attribute)) + ": " + d.reason);
     if (r.behaviour_fallback)
-      out.push_back("action " + std::to_string(r.action) + " (" + symbol_and_hand(a) + "): " + *r.behaviour_fallback);
+      out.push_back("action " + std::to_string(r.action) + " (" + symbol_and_hand(a) +
+                    "): " + *r.behaviour_fallback);
   }
   return out;
 }
@@ -152,7 +156,9 @@ json plan_to_json(const PlanRecord& rec, const RobotModel& m, const PlanJsonOpti
   for (const auto& r : plan.actions) {
     const auto& a = task.actions.at(static_cast<std::size_t>(r.action));
     json dropped = json::array();
-    for (const auto& d : r.dropped) dropped.push_back({{"attribute", std::string(api::to_string(d.attribute))}, {"reason", d.reason}});
+    for (const auto& d : r.dropped)
+      dropped.push_back(
+          {{"attribute", std::string(api::to_string(d.attribute))}, {"reason", d.reason}});
     json motions = json::array();
     std::optional<api::Hand> used;
     for (const auto& t : plan.motions)
@@ -160,28 +166,30 @@ json plan_to_json(const PlanRecord& rec, const RobotModel& m, const PlanJsonOpti
         if (!used) used = t.hand;
         motions.push_back(motion(t, m, o));
       }
-    actions.push_back({{"index", r.action},
-                       {"symbol", std::string(api::to_string(r.symbol))},
-                       {"hand", std::string(api::to_string(a.hand.value))},
-                       {"hand_used", used ? json(std::string(api::to_string(*used))) : json(nullptr)},
-                       {"object_model", a.object_model.value ? json(*a.object_model.value) : json(nullptr)},
-                       {"done", r.done},
-                       {"dropped", std::move(dropped)},
-                       {"explanation", r.explanation},
-                       {"behaviour_fallback", r.behaviour_fallback ? json(*r.behaviour_fallback) : json(nullptr)},
-                       {"motions", std::move(motions)}});
+    actions.push_back(
+        {{"index", r.action},
+         {"symbol", std::string(api::to_string(r.symbol))},
+         {"hand", std::string(api::to_string(a.hand.value))},
+         {"hand_used", used ? json(std::string(api::to_string(*used))) : json(nullptr)},
+         {"object_model", a.object_model.value ? json(*a.object_model.value) : json(nullptr)},
+         {"done", r.done},
+         {"dropped", std::move(dropped)},
+         {"explanation", r.explanation},
+         {"behaviour_fallback", r.behaviour_fallback ? json(*r.behaviour_fallback) : json(nullptr)},
+         {"motions", std::move(motions)}});
   }
   json execution = nullptr;
   if (rec.execution != nullptr) {
     json goals = json::array();
     for (const auto& g : rec.execution->goals)
-      goals.push_back({{"step", g.step},
-                       {"object", g.object},
-                       {"reference", g.reference},
-                       {"expected", vec3(g.expected)},
-                       {"actual", vec3(g.actual)},
-                       {"error_m", std::isfinite(g.error) ? json(round_to(g.error, 1e5)) : json(nullptr)},
-                       {"ok", g.ok}});
+      goals.push_back(
+          {{"step", g.step},
+           {"object", g.object},
+           {"reference", g.reference},
+           {"expected", vec3(g.expected)},
+           {"actual", vec3(g.actual)},
+           {"error_m", std::isfinite(g.error) ? json(round_to(g.error, 1e5)) : json(nullptr)},
+           {"ok", g.ok}});
     execution = {{"goal_reached", rec.execution->goal_reached}, {"goals", std::move(goals)}};
   }
   double duration = 0;
@@ -192,7 +200,11 @@ json plan_to_json(const PlanRecord& rec, const RobotModel& m, const PlanJsonOpti
           {"plan_id", rec.plan_id},
           {"model", {{"id", task.id}, {"version", task.version}, {"name", task.name}}},
           {"scene_source", rec.scene_source},
-          {"robot", {{"name", m.name()}, {"frame_id", "base_link"}, {"start_state", {{"joint_names", m.variable_names()}, {"positions", numbers(rec.start, 1e5)}}}}},
+          {"robot",
+           {{"name", m.name()},
+            {"frame_id", "base_link"},
+            {"start_state",
+             {{"joint_names", m.variable_names()}, {"positions", numbers(rec.start, 1e5)}}}}},
           {"table_pose", api::to_json(rec.table)},
           {"binding", std::move(binding)},
           {"complete", plan.complete},

@@ -1,10 +1,10 @@
 #include "pbd/planning/tasks/task_planner.hpp"
 
 #include <algorithm>
-#include <cctype>
-#include <cmath>
 #include <array>
+#include <cctype>
 #include <chrono>
+#include <cmath>
 #include <numbers>
 
 #include "pbd/planning/collision/collision.hpp"
@@ -16,16 +16,26 @@ namespace pbd::planning {
 
 std::string_view to_string(MotionKind k) noexcept {
   switch (k) {
-    case MotionKind::kApproach: return "approach";
-    case MotionKind::kGrasp: return "grasp";
-    case MotionKind::kLift: return "lift";
-    case MotionKind::kTransport: return "transport";
-    case MotionKind::kPlace: return "place";
-    case MotionKind::kRelease: return "release";
-    case MotionKind::kRetreat: return "retreat";
-    case MotionKind::kPour: return "pour";
-    case MotionKind::kHandOver: return "hand_over";
-    case MotionKind::kGuardedMove: return "guarded_move";
+    case MotionKind::kApproach:
+      return "approach";
+    case MotionKind::kGrasp:
+      return "grasp";
+    case MotionKind::kLift:
+      return "lift";
+    case MotionKind::kTransport:
+      return "transport";
+    case MotionKind::kPlace:
+      return "place";
+    case MotionKind::kRelease:
+      return "release";
+    case MotionKind::kRetreat:
+      return "retreat";
+    case MotionKind::kPour:
+      return "pour";
+    case MotionKind::kHandOver:
+      return "hand_over";
+    case MotionKind::kGuardedMove:
+      return "guarded_move";
   }
   return "unknown";
 }
@@ -98,11 +108,15 @@ Eigen::Isometry3d raised(const Eigen::Isometry3d& t, double dz) {
   return r;
 }
 
-const std::string& bound(const ObjectBinding& b, const Scene& scene, const std::string& model_id, const std::string& field) {
+const std::string& bound(const ObjectBinding& b, const Scene& scene, const std::string& model_id,
+                         const std::string& field) {
   const auto it = b.find(model_id);
-  if (it == b.end()) throw PlanningError(ErrorKind::kUnknownObject, field, model_id, "no scene object is bound to this object model");
+  if (it == b.end())
+    throw PlanningError(ErrorKind::kUnknownObject, field, model_id,
+                        "no scene object is bound to this object model");
   if (!scene.has_object(it->second))
-    throw PlanningError(ErrorKind::kUnknownObject, field, it->second, "the object bound to model '" + model_id + "' is not in the scene");
+    throw PlanningError(ErrorKind::kUnknownObject, field, it->second,
+                        "the object bound to model '" + model_id + "' is not in the scene");
   return it->second;
 }
 
@@ -124,12 +138,14 @@ ActionReport report(int i, const api::HandAction& a) {
 // an object not yet held), with the grasp fallbacks; hands that hold
 // something are not used. Adds the dropped attributes to rep; returns the
 // hand on success.
-std::optional<api::Hand> take(Work& w, int i, const api::HandAction& a, const std::string& obj, ActionReport& rep) {
+std::optional<api::Hand> take(Work& w, int i, const api::HandAction& a, const std::string& obj,
+                              ActionReport& rep) {
   GraspActionOptions go = w.o->grasp;
   go.planner = w.planner_options();
   go.holding = w.holding;
   api::HandAction as_grasp = a;
-  if (!api::is_grasp(as_grasp.action_symbol.value)) as_grasp.action_symbol.value = api::ActionSymbol::kPowerGrasp;
+  if (!api::is_grasp(as_grasp.action_symbol.value))
+    as_grasp.action_symbol.value = api::ActionSymbol::kPowerGrasp;
   const Eigen::Vector3d stood = w.table->inverse() * w.scene.object(obj).pose.translation();
   const auto r = plan_grasp_action(*w.planner, *w.m, w.scene, as_grasp, obj, *w.table, w.q, go);
   if (!r) {
@@ -152,7 +168,8 @@ std::optional<api::Hand> take(Work& w, int i, const api::HandAction& a, const st
   for (const auto& d : g.dropped) rep.dropped.push_back(d);
   auto lift = w.move(g.hand, raised(w.tool(g.hand), w.o->lift));
   if (!lift) {
-    rep.explanation = explain(g, obj) + " But the " + obj + " could not be lifted: " + lift.error().message + ".";
+    rep.explanation =
+        explain(g, obj) + " But the " + obj + " could not be lifted: " + lift.error().message + ".";
     return std::nullopt;
   }
   w.add(MotionKind::kLift, i, g.hand, obj, std::move(lift.value()));
@@ -192,7 +209,9 @@ std::string sentence(std::string s) {
 // "slide_translation along -z, make_contact_translation along -z".
 std::string chain_words(const api::TaskModel& task, const std::vector<int>& chain) {
   std::string names;
-  for (const int k : chain) names += (names.empty() ? "" : ", ") + words(task.behaviour->sub_skills[static_cast<std::size_t>(k)]);
+  for (const int k : chain)
+    names += (names.empty() ? "" : ", ") +
+             words(task.behaviour->sub_skills[static_cast<std::size_t>(k)]);
   return names;
 }
 
@@ -215,9 +234,11 @@ std::optional<std::string> collision_at(CollisionChecker& check, const Eigen::Ve
 
 // The first point of `t` (a trajectory of group `g` from the full state q)
 // in collision, described; nullopt when none.
-std::optional<std::string> first_collision(CollisionChecker& check, const Group& g, Eigen::VectorXd q, const JointTrajectory& t) {
+std::optional<std::string> first_collision(CollisionChecker& check, const Group& g,
+                                           Eigen::VectorXd q, const JointTrajectory& t) {
   for (Eigen::Index c = 0; c < t.positions.cols(); ++c) {
-    for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = t.positions(static_cast<Eigen::Index>(k), c);
+    for (std::size_t k = 0; k < g.variables.size(); ++k)
+      q[g.variables[k]] = t.positions(static_cast<Eigen::Index>(k), c);
     if (auto hit = collision_at(check, q)) return hit;
   }
   return std::nullopt;
@@ -227,8 +248,9 @@ std::optional<std::string> first_collision(CollisionChecker& check, const Group&
 // (indices into the task's sub-skills) that refine release i: a transport
 // to where they start, then one guarded move each. Commits the motions to w;
 // returns why not, or nullopt when done.
-std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, int i, api::Hand hand, const std::string& obj,
-                                         const Eigen::Vector2d& xy, const std::vector<int>& chain) {
+std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, int i, api::Hand hand,
+                                         const std::string& obj, const Eigen::Vector2d& xy,
+                                         const std::vector<int>& chain) {
   const auto& skills = task.behaviour->sub_skills;
   const AttachedObject held = *w.scene.attached_object(obj);  // a copy: w changes below
   const Eigen::Isometry3d& table = *w.table;
@@ -237,12 +259,15 @@ std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, in
   double bottom = w.o->place_clearance;
   for (const int k : chain) {
     const api::SubSkill& s = skills[static_cast<std::size_t>(k)];
-    if (!w.moves[static_cast<std::size_t>(k)].rotation && s.direction.z() < -0.5) bottom = s.axis_point.z();
+    if (!w.moves[static_cast<std::size_t>(k)].rotation && s.direction.z() < -0.5)
+      bottom = s.axis_point.z();
   }
   Eigen::Isometry3d object = w.tool(hand) * held.object.pose;
-  object.translation() = table * Eigen::Vector3d(xy.x(), xy.y(), bottom + held.object.shape.half_extents().z());
+  object.translation() =
+      table * Eigen::Vector3d(xy.x(), xy.y(), bottom + held.object.shape.half_extents().z());
   // Rotation axes move with the place, from the demonstrated one.
-  const Eigen::Vector2d demo_xy = task.actions[static_cast<std::size_t>(i)].position.value.head<2>();
+  const Eigen::Vector2d demo_xy =
+      task.actions[static_cast<std::size_t>(i)].position.value.head<2>();
   const Eigen::Vector3d shift((xy - demo_xy).x(), (xy - demo_xy).y(), 0);
   std::vector<GuardedMotion> motions;
   for (const int k : chain) {
@@ -260,14 +285,16 @@ std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, in
     const Eigen::Vector3d dir = table.linear() * g->move.direction;
     if (g->move.rotation) {
       const Eigen::Vector3d point = table * g->move.axis_point;
-      object = Eigen::Translation3d(point) * Eigen::AngleAxisd(-g->travel, dir) * Eigen::Translation3d(-point) * object;
+      object = Eigen::Translation3d(point) * Eigen::AngleAxisd(-g->travel, dir) *
+               Eigen::Translation3d(-point) * object;
     } else {
       object.translation() -= g->travel * dir;
     }
   }
   auto transport = w.move(hand, object * held.object.pose.inverse());
   if (!transport)
-    return "the " + side(hand) + " hand could not bring the " + obj + " to where its sub-skills start (" + transport.error().message + ")";
+    return "the " + side(hand) + " hand could not bring the " + obj +
+           " to where its sub-skills start (" + transport.error().message + ")";
   Work trial = w;
   trial.add(MotionKind::kTransport, i, hand, obj, std::move(transport.value()));
   // The robot may not touch anything along the chain but the object it
@@ -281,7 +308,8 @@ std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, in
   GuardedMoveOptions go = w.o->guarded;
   go.table = table;
   for (const GuardedMotion& g : motions) {
-    const std::string what = "sub-skill " + std::to_string(g.sub_skill) + " (" + words(skills[static_cast<std::size_t>(g.sub_skill)]) + ")";
+    const std::string what = "sub-skill " + std::to_string(g.sub_skill) + " (" +
+                             words(skills[static_cast<std::size_t>(g.sub_skill)]) + ")";
     api::GuardedMove planned = g.move;
     planned.max_travel = g.travel;
     const auto t0 = std::chrono::steady_clock::now();
@@ -294,7 +322,8 @@ std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, in
     plan.trajectory = std::move(seg.value().trajectory);
     plan.goal_state = seg.value().end_state;
     plan.planner = "guarded_move";
-    plan.planning_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    plan.planning_time =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     trial.add(MotionKind::kGuardedMove, i, hand, obj, std::move(plan));
     trial.motions.back().guarded = g;
   }
@@ -311,19 +340,27 @@ std::optional<std::string> guarded_place(Work& w, const api::TaskModel& task, in
   return std::nullopt;
 }
 
-void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, int i, const api::HandAction& a,
-             ActionReport& rep) {
-  const api::Hand wanted = a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
+void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, int i,
+             const api::HandAction& a, ActionReport& rep) {
+  const api::Hand wanted =
+      a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
   std::string obj;
-  if (a.object_model.value) obj = bound(binding, w.scene, *a.object_model.value, "action[" + std::to_string(i) + "].object_model");
-  else if (w.holding.count(wanted)) obj = w.holding.at(wanted);
+  if (a.object_model.value)
+    obj = bound(binding, w.scene, *a.object_model.value,
+                "action[" + std::to_string(i) + "].object_model");
+  else if (w.holding.count(wanted))
+    obj = w.holding.at(wanted);
   const auto hand = obj.empty() ? std::nullopt : w.holder(obj);
   if (!hand) {
-    rep.explanation = "Nothing to release: " + (obj.empty() ? "the " + side(wanted) + " hand holds nothing" : "the " + obj + " is not held") + ".";
+    rep.explanation = "Nothing to release: " +
+                      (obj.empty() ? "the " + side(wanted) + " hand holds nothing"
+                                   : "the " + obj + " is not held") +
+                      ".";
     return;
   }
   if (*hand != wanted && a.hand.value != api::ActionHand::kBoth)
-    rep.dropped.push_back({api::AttributeKind::kHand, "the " + side(*hand) + " hand holds the " + obj + " since its grasp"});
+    rep.dropped.push_back({api::AttributeKind::kHand,
+                           "the " + side(*hand) + " hand holds the " + obj + " since its grasp"});
   const AttachedObject held = *w.scene.attached_object(obj);  // a copy: w changes below
   // Where the model puts the object: by its relation to the reference when
   // the abstraction has one, else at the demonstrated position.
@@ -331,37 +368,46 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
   std::string where = "where it was put down in the demonstration";
   const api::TaskStep* step = step_of(task, i);
   if (step && step->relation.reference) {
-    const std::string& ref = bound(binding, w.scene, *step->relation.reference, "step.relation.reference");
+    const std::string& ref =
+        bound(binding, w.scene, *step->relation.reference, "step.relation.reference");
     const Eigen::Vector3d ref_table = w.table->inverse() * w.scene.object(ref).pose.translation();
     xy = ref_table.head<2>() + step->relation.offset_m.head<2>();
-    where = std::string(api::to_string(step->relation.kind)) + " the " + ref + " as in the task model";
+    where =
+        std::string(api::to_string(step->relation.kind)) + " the " + ref + " as in the task model";
   }
   const Eigen::Isometry3d object_now = w.tool(*hand) * held.object.pose;
   auto tool_for = [&](const Eigen::Vector2d& p) {
     Eigen::Isometry3d placed = object_now;
-    placed.translation() = *w.table * Eigen::Vector3d(p.x(), p.y(), held.object.shape.half_extents().z() + w.o->place_clearance);
+    placed.translation() =
+        *w.table *
+        Eigen::Vector3d(p.x(), p.y(), held.object.shape.half_extents().z() + w.o->place_clearance);
     return placed * held.object.pose.inverse();
   };
   // Exact first; with Position dropped, free spots around it, nearest first.
   std::vector<Eigen::Vector2d> spots{xy};
   std::vector<std::string> spot_words{where};
-  const bool may_drop_position = a.priority(api::AttributeKind::kPosition) < a.priority(api::AttributeKind::kActionSymbol);
+  const bool may_drop_position =
+      a.priority(api::AttributeKind::kPosition) < a.priority(api::AttributeKind::kActionSymbol);
   auto ring = [&](const Eigen::Vector2d& c, double r, const std::string& words) {
     for (int k = 0; k < 8; ++k) {
-      spots.push_back(c + r * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4), std::sin(k * std::numbers::pi / 4)));
+      spots.push_back(c + r * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4),
+                                              std::sin(k * std::numbers::pi / 4)));
       spot_words.push_back(words);
     }
   };
   if (may_drop_position) {
     // Without a reference, in a rearranged scene: as far from where it was
     // taken here as the demonstration put it from where it was taken there.
-    if (!(step && step->relation.reference) && w.taken_at.count(obj) && w.demo_taken_at.count(obj)) {
+    if (!(step && step->relation.reference) && w.taken_at.count(obj) &&
+        w.demo_taken_at.count(obj)) {
       const Eigen::Vector2d offset = (a.position.value - w.demo_taken_at.at(obj)).head<2>();
       const Eigen::Vector2d moved = w.taken_at.at(obj).head<2>() + offset;
       if ((moved - xy).norm() > 0.03) {
-        const std::string words = offset.norm() < 0.005
-                                      ? "back where it was taken here, as the demonstration put it back where it took it"
-                                      : "where it was taken here, moved " + cm(offset.norm()) + " as in the demonstration";
+        const std::string words =
+            offset.norm() < 0.005
+                ? "back where it was taken here, as the demonstration put it back where it took it"
+                : "where it was taken here, moved " + cm(offset.norm()) +
+                      " as in the demonstration";
         spots.push_back(moved);
         spot_words.push_back(words);
         ring(moved, 0.06, "near where it was taken");
@@ -382,7 +428,8 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
       const auto not_guarded = guarded_place(w, task, i, *hand, obj, spots[s], chain);
       guarded = !not_guarded;
       if (not_guarded) {
-        rep.behaviour_fallback = "the " + obj + "'s sub-skills (" + chain_words(task, chain) + ") could not be planned as guarded moves: " + *not_guarded;
+        rep.behaviour_fallback = "the " + obj + "'s sub-skills (" + chain_words(task, chain) +
+                                 ") could not be planned as guarded moves: " + *not_guarded;
       }
     }
     // Without sub-skills: above the place, then down onto the table.
@@ -427,14 +474,20 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
     auto retreat = w.move(*hand, raised(w.tool(*hand), w.o->retreat), obj);
     if (retreat) w.add(MotionKind::kRetreat, i, *hand, obj, std::move(retreat.value()));
     rep.done = true;
-    rep.explanation = "Put the " + obj + " down with the " + side(*hand) + " hand, " + spot_words[s];
+    rep.explanation =
+        "Put the " + obj + " down with the " + side(*hand) + " hand, " + spot_words[s];
     if (guarded) {
-      rep.explanation += ", by " + std::string(chain.size() == 1 ? "its sub-skill" : "its sub-skills") + " as guarded moves (" + chain_words(task, chain) + ")";
+      rep.explanation += ", by " +
+                         std::string(chain.size() == 1 ? "its sub-skill" : "its sub-skills") +
+                         " as guarded moves (" + chain_words(task, chain) + ")";
     }
     rep.explanation += ".";
-    for (const auto& d : rep.dropped) rep.explanation += " Dropped " + std::string(api::to_string(d.attribute)) + ": " + d.reason + ".";
+    for (const auto& d : rep.dropped)
+      rep.explanation +=
+          " Dropped " + std::string(api::to_string(d.attribute)) + ": " + d.reason + ".";
     if (rep.behaviour_fallback) rep.explanation += " " + sentence(*rep.behaviour_fallback);
-    if (!retreat) rep.explanation += " The hand could not back off: " + retreat.error().message + ".";
+    if (!retreat)
+      rep.explanation += " The hand could not back off: " + retreat.error().message + ".";
     return;
   }
   rep.explanation = "Gave up putting the " + obj + " down " + where + ": " + why + ".";
@@ -443,9 +496,11 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
 
 // Brings the held `src` over `tgt` (free or in the other hand) and tilts
 // it; commits the motions to w. Returns why not, or nullopt when done.
-std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::string& src, const std::string& tgt);
+std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::string& src,
+                                     const std::string& tgt);
 
-std::optional<std::string> pour_held(Work& w, int i, api::Hand hand, const std::string& src, const std::string& tgt) {
+std::optional<std::string> pour_held(Work& w, int i, api::Hand hand, const std::string& src,
+                                     const std::string& tgt) {
   auto why = pour_over(w, i, hand, src, tgt);
   const auto holder = w.holder(tgt);
   if (!why || !holder) return why;
@@ -453,13 +508,15 @@ std::optional<std::string> pour_held(Work& w, int i, api::Hand hand, const std::
   // towards the robot, where both arms reach, and the pour is tried there.
   const Eigen::Isometry3d now = w.tool(*holder);
   const Eigen::Vector3d held_at = pose_now(w, tgt).translation();
-  for (const Eigen::Vector3d& offset : std::array<Eigen::Vector3d, 4>{Eigen::Vector3d(-0.15, 0, 0.10), Eigen::Vector3d(-0.20, 0, 0.05),
-                                                                      Eigen::Vector3d(-0.10, 0, 0.15), Eigen::Vector3d(-0.25, 0, 0.10)}) {
+  for (const Eigen::Vector3d& offset : std::array<Eigen::Vector3d, 4>{
+           Eigen::Vector3d(-0.15, 0, 0.10), Eigen::Vector3d(-0.20, 0, 0.05),
+           Eigen::Vector3d(-0.10, 0, 0.15), Eigen::Vector3d(-0.25, 0, 0.10)}) {
     const Eigen::Vector3d at = w.table->translation() + offset;
     // The target moves to the meeting point (its centre there), turned
     // about its vertical axis as the holding arm can; the hand keeps its hold.
     for (const double yaw : {0.0, 0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142}) {
-      const Eigen::Isometry3d meet = Eigen::Translation3d(at) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+      const Eigen::Isometry3d meet = Eigen::Translation3d(at) *
+                                     Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
                                      Eigen::Translation3d(-held_at) * now;
       auto bring = w.move(*holder, meet);
       if (!bring) continue;
@@ -472,22 +529,27 @@ std::optional<std::string> pour_held(Work& w, int i, api::Hand hand, const std::
       break;  // reached, but no pour from here: the next meeting point
     }
   }
-  return *why + ", nor with the " + side(*holder) + " hand bringing the " + tgt + " to the middle of the table";
+  return *why + ", nor with the " + side(*holder) + " hand bringing the " + tgt +
+         " to the middle of the table";
 }
 
-std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::string& src, const std::string& tgt) {
+std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::string& src,
+                                     const std::string& tgt) {
   const AttachedObject held = *w.scene.attached_object(src);  // copies: w changes below
   const Eigen::Isometry3d into = pose_now(w, tgt);
   const double into_top = shape_of(w, tgt).half_extents().z();
   // Container upright over the target, its bottom clear of the target's top.
   Eigen::Isometry3d over = w.tool(hand) * held.object.pose;
-  over.translation() = into.translation() + Eigen::Vector3d(0, 0, into_top + held.object.shape.half_extents().z() + 0.06);
+  over.translation() =
+      into.translation() +
+      Eigen::Vector3d(0, 0, into_top + held.object.shape.half_extents().z() + 0.06);
   std::string why = "the " + side(hand) + " hand could not bring the " + src + " over the " + tgt;
   std::string first_error;
   // The hand may come round the container's vertical axis (turning a round
   // container about it changes nothing but the arm's posture).
   for (const double yaw : {0.0, 0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142}) {
-    const Eigen::Isometry3d turned = Eigen::Translation3d(over.translation()) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+    const Eigen::Isometry3d turned = Eigen::Translation3d(over.translation()) *
+                                     Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
                                      Eigen::Translation3d(-over.translation()) * over;
     const Eigen::Isometry3d tool_over = turned * held.object.pose.inverse();
     auto transport = w.move(hand, tool_over);
@@ -500,7 +562,9 @@ std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::
     trial.add(MotionKind::kTransport, i, hand, src, std::move(transport.value()));
     // Tilt the container about a horizontal axis through its centre, towards
     // any side, whichever the arm can do.
-    for (const Eigen::Vector3d& axis : std::array<Eigen::Vector3d, 4>{Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, -1, 0)}) {
+    for (const Eigen::Vector3d& axis :
+         std::array<Eigen::Vector3d, 4>{Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(-1, 0, 0),
+                                        Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, -1, 0)}) {
       Eigen::Isometry3d tilted = Eigen::Translation3d(turned.translation()) *
                                  Eigen::AngleAxisd(w.o->pour_tilt, axis) *
                                  Eigen::Translation3d(-turned.translation()) * tool_over;
@@ -518,11 +582,16 @@ std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::
   return first_error.empty() ? why : why + " (" + first_error + ")";
 }
 
-void pour(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a, ActionReport& rep) {
-  const api::Hand wanted = a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
+void pour(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a,
+          ActionReport& rep) {
+  const api::Hand wanted =
+      a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
   std::string src;
-  if (a.object_model.value) src = bound(binding, w.scene, *a.object_model.value, "action[" + std::to_string(i) + "].object_model");
-  else if (w.holding.count(wanted)) src = w.holding.at(wanted);
+  if (a.object_model.value)
+    src = bound(binding, w.scene, *a.object_model.value,
+                "action[" + std::to_string(i) + "].object_model");
+  else if (w.holding.count(wanted))
+    src = w.holding.at(wanted);
   if (src.empty()) {
     rep.explanation = "Nothing to pour from: no container is held.";
     return;
@@ -531,13 +600,18 @@ void pour(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a
     rep.explanation = "Nothing to pour into: the action has no target object.";
     return;
   }
-  const std::string& tgt = bound(binding, w.scene, *a.target_object, "action[" + std::to_string(i) + "].target_object");
+  const std::string& tgt =
+      bound(binding, w.scene, *a.target_object, "action[" + std::to_string(i) + "].target_object");
   const auto done = [&](api::Hand h, const std::string& before) {
     rep.done = true;
-    rep.explanation = before + (before.empty() ? "" : " ") + "Poured from the " + src + " into the " + tgt + " with the " + side(h) + " hand.";
+    rep.explanation = before + (before.empty() ? "" : " ") + "Poured from the " + src +
+                      " into the " + tgt + " with the " + side(h) + " hand.";
     if (a.hand.value != api::action_hand(h) && a.hand.value != api::ActionHand::kBoth &&
-        std::none_of(rep.dropped.begin(), rep.dropped.end(), [](const DroppedAttribute& d) { return d.attribute == api::AttributeKind::kHand; }))
-      rep.dropped.push_back({api::AttributeKind::kHand, "the " + side(h) + " hand holds the " + src + " since its grasp"});
+        std::none_of(rep.dropped.begin(), rep.dropped.end(), [](const DroppedAttribute& d) {
+          return d.attribute == api::AttributeKind::kHand;
+        }))
+      rep.dropped.push_back({api::AttributeKind::kHand,
+                             "the " + side(h) + " hand holds the " + src + " since its grasp"});
   };
   if (const auto hand = w.holder(src)) {
     const auto why = pour_held(w, i, *hand, src, tgt);
@@ -559,8 +633,11 @@ void pour(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a
   // The hand that took it cannot pour: with Hand dropped, the other arm
   // takes it and pours, if it is free and has not failed already.
   const api::Hand o = other(*hand);
-  const bool hand_dropped = std::any_of(rep.dropped.begin(), rep.dropped.end(), [](const DroppedAttribute& d) { return d.attribute == api::AttributeKind::kHand; });
-  if (!hand_dropped && !before.holding.count(o) && a.priority(api::AttributeKind::kHand) < a.priority(api::AttributeKind::kActionSymbol)) {
+  const bool hand_dropped = std::any_of(
+      rep.dropped.begin(), rep.dropped.end(),
+      [](const DroppedAttribute& d) { return d.attribute == api::AttributeKind::kHand; });
+  if (!hand_dropped && !before.holding.count(o) &&
+      a.priority(api::AttributeKind::kHand) < a.priority(api::AttributeKind::kActionSymbol)) {
     Work retry = before;
     ActionReport r2 = first;
     r2.dropped.push_back({api::AttributeKind::kHand, *why});
@@ -586,11 +663,15 @@ void pour(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a
   rep.explanation = "Could not pour from the " + src + " into the " + tgt + ": " + *why + ".";
 }
 
-void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a, ActionReport& rep) {
+void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a,
+               ActionReport& rep) {
   std::string obj;
-  if (a.object_model.value) obj = bound(binding, w.scene, *a.object_model.value, "action[" + std::to_string(i) + "].object_model");
+  if (a.object_model.value)
+    obj = bound(binding, w.scene, *a.object_model.value,
+                "action[" + std::to_string(i) + "].object_model");
   else if (a.hand.value != api::ActionHand::kBoth) {
-    const api::Hand h = a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
+    const api::Hand h =
+        a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
     if (w.holding.count(h)) obj = w.holding.at(h);
   }
   auto giver = obj.empty() ? std::nullopt : w.holder(obj);
@@ -609,7 +690,8 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
   }
   const api::Hand receiver = other(*giver);
   // The hands meet over the table, palms facing, the object between them.
-  const double gap = std::max(0.08, w.scene.attached_object(obj)->object.shape.bounding_radius() + 0.05);
+  const double gap =
+      std::max(0.08, w.scene.attached_object(obj)->object.shape.bounding_radius() + 0.05);
   const Eigen::Matrix3d to_left = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, 1, 0, -1, 0).finished();
   const Eigen::Matrix3d to_right = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, -1, 0, 1, 0).finished();
   const Group& both = w.m->group("both_arms");
@@ -619,7 +701,9 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
   std::string why = "no place above the table where both hands meet";
   // Meeting points: above the table, towards the robot (root frame offsets
   // from the table's centre).
-  for (const Eigen::Vector3d& offset : {Eigen::Vector3d(-0.13, 0, 0.30), Eigen::Vector3d(-0.18, 0, 0.40), Eigen::Vector3d(-0.08, 0, 0.25)}) {
+  for (const Eigen::Vector3d& offset :
+       {Eigen::Vector3d(-0.13, 0, 0.30), Eigen::Vector3d(-0.18, 0, 0.40),
+        Eigen::Vector3d(-0.08, 0, 0.25)}) {
     const Eigen::Vector3d at = w.table->translation() + offset;
     Eigen::Isometry3d right = Eigen::Isometry3d::Identity(), left = Eigen::Isometry3d::Identity();
     right.linear() = to_left;
@@ -634,7 +718,8 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
     const auto ql = solve_ik(*w.m, w.m->arm(api::Hand::kLeft), left, qr.value(), ik);
     if (!ql) continue;
     Eigen::VectorXd goal(static_cast<Eigen::Index>(both.variables.size()));
-    for (std::size_t k = 0; k < both.variables.size(); ++k) goal[static_cast<Eigen::Index>(k)] = ql.value()[both.variables[k]];
+    for (std::size_t k = 0; k < both.variables.size(); ++k)
+      goal[static_cast<Eigen::Index>(k)] = ql.value()[both.variables[k]];
     PlannerOptions po = w.planner_options();
     po.allowed_contacts.push_back({obj, w.m->hand_links(receiver)});
     auto meet = w.planner->plan(w.scene, "both_arms", w.q, goal, po);
@@ -657,7 +742,8 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
     auto away = w.move(*giver, Eigen::Translation3d(-w.o->retreat * g.linear().col(2)) * g, obj);
     if (away) w.add(MotionKind::kRetreat, i, *giver, obj, std::move(away.value()));
     rep.done = true;
-    rep.explanation = "Handed the " + obj + " from the " + side(*giver) + " hand to the " + side(receiver) + " hand.";
+    rep.explanation = "Handed the " + obj + " from the " + side(*giver) + " hand to the " +
+                      side(receiver) + " hand.";
     return;
   }
   rep.explanation = "Could not hand the " + obj + " over: " + why + ".";
@@ -665,16 +751,22 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
 
 }  // namespace
 
-TaskPlan plan_task(MotionPlanner& planner, const RobotModel& model, const api::TaskModel& task, const Scene& scene,
-                   const ObjectBinding& binding, const Eigen::Isometry3d& table, const Eigen::VectorXd& start,
-                   const TaskPlannerOptions& options) {
-  if (task.actions.empty()) throw PlanningError(ErrorKind::kEmptyTask, "task.actions", task.id, "the task model has no actions");
+TaskPlan plan_task(MotionPlanner& planner, const RobotModel& model, const api::TaskModel& task,
+                   const Scene& scene, const ObjectBinding& binding, const Eigen::Isometry3d& table,
+                   const Eigen::VectorXd& start, const TaskPlannerOptions& options) {
+  if (task.actions.empty())
+    throw PlanningError(ErrorKind::kEmptyTask, "task.actions", task.id,
+                        "the task model has no actions");
   model.check_state(start, "start");
   // Every object an action names must be in the scene before anything moves.
   for (std::size_t i = 0; i < task.actions.size(); ++i) {
     const auto& a = task.actions[i];
-    if (a.object_model.value) (void)bound(binding, scene, *a.object_model.value, "action[" + std::to_string(i) + "].object_model");
-    if (a.target_object) (void)bound(binding, scene, *a.target_object, "action[" + std::to_string(i) + "].target_object");
+    if (a.object_model.value)
+      (void)bound(binding, scene, *a.object_model.value,
+                  "action[" + std::to_string(i) + "].object_model");
+    if (a.target_object)
+      (void)bound(binding, scene, *a.target_object,
+                  "action[" + std::to_string(i) + "].target_object");
   }
   Work w{&planner, &model, &table, &options, scene, start, {}, {}, {}, {}, {}, {}};
   if (task.behaviour) {
@@ -682,12 +774,14 @@ TaskPlan plan_task(MotionPlanner& planner, const RobotModel& model, const api::T
     try {
       w.moves = api::guarded_moves(*task.behaviour);
     } catch (const api::InputError& e) {
-      throw PlanningError(ErrorKind::kBadRequest, "task.behaviour." + e.field(), e.value(), "expected a unit vector");
+      throw PlanningError(ErrorKind::kBadRequest, "task.behaviour." + e.field(), e.value(),
+                          "expected a unit vector");
     }
     for (std::size_t k = 0; k < skills.size(); ++k) {
       const auto& ix = skills[k].action_index;
       if (ix && (*ix < 0 || *ix >= static_cast<int>(task.actions.size())))
-        throw PlanningError(ErrorKind::kBadRequest, "task.behaviour.sub_skills[" + std::to_string(k) + "].action_index",
+        throw PlanningError(ErrorKind::kBadRequest,
+                            "task.behaviour.sub_skills[" + std::to_string(k) + "].action_index",
                             std::to_string(*ix), "expected an index into task.actions");
     }
   }
@@ -705,27 +799,39 @@ TaskPlan plan_task(MotionPlanner& planner, const RobotModel& model, const api::T
         }
         grasp(w, i, a, bound(binding, w.scene, *a.object_model.value, "action.object_model"), rep);
         break;
-      case api::ActionSymbol::kRelease: release(w, task, binding, i, a, rep); break;
-      case api::ActionSymbol::kPour: pour(w, binding, i, a, rep); break;
-      case api::ActionSymbol::kHandOver: hand_over(w, binding, i, a, rep); break;
+      case api::ActionSymbol::kRelease:
+        release(w, task, binding, i, a, rep);
+        break;
+      case api::ActionSymbol::kPour:
+        pour(w, binding, i, a, rep);
+        break;
+      case api::ActionSymbol::kHandOver:
+        hand_over(w, binding, i, a, rep);
+        break;
     }
     plan.actions.push_back(std::move(rep));
   }
   plan.motions = std::move(w.motions);
   plan.final_state = w.q;
-  plan.complete = std::all_of(plan.actions.begin(), plan.actions.end(), [](const ActionReport& r) { return r.done; });
+  plan.complete = std::all_of(plan.actions.begin(), plan.actions.end(),
+                              [](const ActionReport& r) { return r.done; });
   return plan;
 }
 
-ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, const Scene& scene, const ObjectBinding& binding,
-                        const Eigen::Isometry3d& table, const Eigen::VectorXd& start, const TaskPlan& plan, double tolerance) {
+ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, const Scene& scene,
+                        const ObjectBinding& binding, const Eigen::Isometry3d& table,
+                        const Eigen::VectorXd& start, const TaskPlan& plan, double tolerance) {
   ExecutionResult out;
   out.scene = scene;
   Eigen::VectorXd q = start;
-  auto tool = [&](api::Hand h) { return forward_kinematics(model, q)[static_cast<std::size_t>(model.tool_link(h))]; };
+  auto tool = [&](api::Hand h) {
+    return forward_kinematics(model, q)[static_cast<std::size_t>(model.tool_link(h))];
+  };
   auto where = [&](const std::string& name) {
     if (const AttachedObject* held = out.scene.attached_object(name))
-      return Eigen::Vector3d((forward_kinematics(model, q)[static_cast<std::size_t>(held->link)] * held->object.pose).translation());
+      return Eigen::Vector3d(
+          (forward_kinematics(model, q)[static_cast<std::size_t>(held->link)] * held->object.pose)
+              .translation());
     return Eigen::Vector3d(out.scene.object(name).pose.translation());
   };
   // Pours: the container's centre relative to the target's at the end of
@@ -738,7 +844,8 @@ ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, con
       const Group& g = model.group(m.plan->group);
       const Eigen::MatrixXd& positions = m.plan->trajectory.positions;
       for (Eigen::Index c = 0; c < positions.cols(); ++c)
-        for (std::size_t k = 0; k < g.variables.size(); ++k) q[g.variables[k]] = positions(static_cast<Eigen::Index>(k), c);
+        for (std::size_t k = 0; k < g.variables.size(); ++k)
+          q[g.variables[k]] = positions(static_cast<Eigen::Index>(k), c);
     }
     if (m.kind == MotionKind::kPour && !poured.count(m.action)) {
       const auto& a = task.actions.at(static_cast<std::size_t>(m.action));
@@ -749,10 +856,13 @@ ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, con
       }
     }
     apply_fingers(m.fingers, q);
-    if (m.attach) out.scene.attach(m.object, model.tool_link(m.hand), tool(m.hand), model.hand_links(m.hand));
+    if (m.attach)
+      out.scene.attach(m.object, model.tool_link(m.hand), tool(m.hand), model.hand_links(m.hand));
     if (m.detach) {
       out.scene.detach(m.object, tool(m.hand));
-      if (m.receiver) out.scene.attach(m.object, model.tool_link(*m.receiver), tool(*m.receiver), model.hand_links(*m.receiver));
+      if (m.receiver)
+        out.scene.attach(m.object, model.tool_link(*m.receiver), tool(*m.receiver),
+                         model.hand_links(*m.receiver));
     }
   }
   out.final_state = q;
@@ -776,7 +886,8 @@ ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, con
           c.ok = c.error <= tolerance;
         }
     } else if (!out.scene.attached_object(c.object) && !out.scene.attached_object(c.reference)) {
-      c.actual = table.linear().transpose() * (out.scene.object(c.object).pose.translation() - out.scene.object(c.reference).pose.translation());
+      c.actual = table.linear().transpose() * (out.scene.object(c.object).pose.translation() -
+                                               out.scene.object(c.reference).pose.translation());
       c.error = (c.actual - c.expected).head<2>().norm();
       c.ok = c.error <= tolerance;
     } else {

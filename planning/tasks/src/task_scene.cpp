@@ -10,17 +10,20 @@
 #include <memory>
 #include <numbers>
 
-#include "pbd/planning/collision/octomap_voxels.hpp"
 #include "pbd/api/error.hpp"
+#include "pbd/planning/collision/octomap_voxels.hpp"
 
 namespace pbd::planning {
 namespace {
 
 double volume(const api::ObjectPart& p) {
   switch (p.shape) {
-    case api::Shape::kBox: return p.size.prod();
-    case api::Shape::kCylinder: return std::numbers::pi * p.radius() * p.radius() * p.size.z();
-    case api::Shape::kSphere: return 4.0 / 3.0 * std::numbers::pi * std::pow(p.radius(), 3);
+    case api::Shape::kBox:
+      return p.size.prod();
+    case api::Shape::kCylinder:
+      return std::numbers::pi * p.radius() * p.radius() * p.size.z();
+    case api::Shape::kSphere:
+      return 4.0 / 3.0 * std::numbers::pi * std::pow(p.radius(), 3);
   }
   return 0;
 }
@@ -58,7 +61,8 @@ double hue_distance(const H& a, const H& b) {
 
 std::string quoted_list(const std::vector<std::string>& names) {
   std::string s;
-  for (std::size_t i = 0; i < names.size(); ++i) s += (i == 0 ? "" : i + 1 == names.size() ? " and " : ", ") + names[i];
+  for (std::size_t i = 0; i < names.size(); ++i)
+    s += (i == 0 ? "" : i + 1 == names.size() ? " and " : ", ") + names[i];
   return s;
 }
 
@@ -69,8 +73,9 @@ struct Assignment {
   std::vector<int> col;
   double cost = std::numeric_limits<double>::infinity();
 };
-void search(const std::vector<std::vector<double>>& cost, std::size_t row, std::vector<int>& cur, std::vector<bool>& used,
-            double acc, const std::pair<int, int>& forbid, Assignment& best) {
+void search(const std::vector<std::vector<double>>& cost, std::size_t row, std::vector<int>& cur,
+            std::vector<bool>& used, double acc, const std::pair<int, int>& forbid,
+            Assignment& best) {
   if (acc >= best.cost) return;
   if (row == cost.size()) {
     best.col = cur;
@@ -78,7 +83,8 @@ void search(const std::vector<std::vector<double>>& cost, std::size_t row, std::
     return;
   }
   for (std::size_t c = 0; c < used.size(); ++c) {
-    if (used[c] || (forbid.first == static_cast<int>(row) && forbid.second == static_cast<int>(c))) continue;
+    if (used[c] || (forbid.first == static_cast<int>(row) && forbid.second == static_cast<int>(c)))
+      continue;
     used[c] = true;
     cur[row] = static_cast<int>(c);
     search(cost, row + 1, cur, used, acc + cost[row][c], forbid, best);
@@ -90,7 +96,8 @@ void search(const std::vector<std::vector<double>>& cost, std::size_t row, std::
 // cheapest free candidate.
 constexpr double kMaxSearch = 200000;
 
-Assignment assign(const std::vector<std::vector<double>>& cost, std::size_t cols, std::pair<int, int> forbid = {-1, -1}) {
+Assignment assign(const std::vector<std::vector<double>>& cost, std::size_t cols,
+                  std::pair<int, int> forbid = {-1, -1}) {
   Assignment best;
   std::vector<int> cur(cost.size(), -1);
   std::vector<bool> used(cols, false);
@@ -104,8 +111,10 @@ Assignment assign(const std::vector<std::vector<double>>& cost, std::size_t cols
   for (std::size_t r = 0; r < cost.size(); ++r) {
     int pick = -1;
     for (std::size_t c = 0; c < cols; ++c) {
-      if (used[c] || (forbid.first == static_cast<int>(r) && forbid.second == static_cast<int>(c))) continue;
-      if (pick < 0 || cost[r][c] < cost[r][static_cast<std::size_t>(pick)]) pick = static_cast<int>(c);
+      if (used[c] || (forbid.first == static_cast<int>(r) && forbid.second == static_cast<int>(c)))
+        continue;
+      if (pick < 0 || cost[r][c] < cost[r][static_cast<std::size_t>(pick)])
+        pick = static_cast<int>(c);
     }
     if (pick < 0) return Assignment{};  // cannot happen: cols >= rows + 1 when forbidding
     used[static_cast<std::size_t>(pick)] = true;
@@ -119,17 +128,20 @@ Assignment assign(const std::vector<std::vector<double>>& cost, std::size_t cols
 
 Eigen::Isometry3d TableSetup::default_pose() {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::AngleAxisd(-std::numbers::pi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.linear() =
+      Eigen::AngleAxisd(-std::numbers::pi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   t.translation() = Eigen::Vector3d(0.75, 0, 0.75);
   return t;
 }
 
-Shape object_shape(const api::SceneObjectEntry& e, const api::ObjectCatalog& catalog, const std::string& field,
-                   Eigen::Vector3d& centre) {
+Shape object_shape(const api::SceneObjectEntry& e, const api::ObjectCatalog& catalog,
+                   const std::string& field, Eigen::Vector3d& centre) {
   const bool sized = (e.dimensions.array() > 0).all();
   if (e.label == "unknown") {
     if (!sized)
-      throw api::InputError(field + ".dimensions", "", "an 'unknown' object needs its three dimensions (m, > 0) to be planned around");
+      throw api::InputError(
+          field + ".dimensions", "",
+          "an 'unknown' object needs its three dimensions (m, > 0) to be planned around");
     centre = Eigen::Vector3d(0, 0, e.dimensions.z() / 2);
     return Shape::box(e.dimensions.x(), e.dimensions.y(), e.dimensions.z());
   }
@@ -137,25 +149,32 @@ Shape object_shape(const api::SceneObjectEntry& e, const api::ObjectCatalog& cat
   if (t == nullptr) {
     std::string known;
     for (const auto& o : catalog.objects) known += (known.empty() ? "" : ", ") + o.name;
-    throw api::InputError(field + ".label", e.label, "not in the object catalogue (" + known + ") and not 'unknown'");
+    throw api::InputError(field + ".label", e.label,
+                          "not in the object catalogue (" + known + ") and not 'unknown'");
   }
-  const auto main = std::max_element(t->parts.begin(), t->parts.end(),
-                                     [](const api::ObjectPart& a, const api::ObjectPart& b) { return volume(a) < volume(b); });
+  const auto main = std::max_element(
+      t->parts.begin(), t->parts.end(),
+      [](const api::ObjectPart& a, const api::ObjectPart& b) { return volume(a) < volume(b); });
   const Eigen::AlignedBox3d b = t->bounds();
   const double height = b.sizes().z();
   // Scale to the entry's dimensions when given (per axis of the template's bounds).
-  const Eigen::Vector3d scale = sized ? Eigen::Vector3d(e.dimensions.array() / b.sizes().array()) : Eigen::Vector3d::Ones();
+  const Eigen::Vector3d scale =
+      sized ? Eigen::Vector3d(e.dimensions.array() / b.sizes().array()) : Eigen::Vector3d::Ones();
   const Eigen::Vector3d c = main->pose.translation();
   centre = Eigen::Vector3d(c.x() * scale.x(), c.y() * scale.y(), b.center().z() * scale.z());
   switch (main->shape) {
-    case api::Shape::kBox: return Shape::box(main->size.x() * scale.x(), main->size.y() * scale.y(), height * scale.z());
-    case api::Shape::kCylinder: return Shape::cylinder(main->radius() * std::min(scale.x(), scale.y()), height * scale.z());
-    case api::Shape::kSphere: return Shape::sphere(main->radius() * scale.minCoeff());
+    case api::Shape::kBox:
+      return Shape::box(main->size.x() * scale.x(), main->size.y() * scale.y(), height * scale.z());
+    case api::Shape::kCylinder:
+      return Shape::cylinder(main->radius() * std::min(scale.x(), scale.y()), height * scale.z());
+    case api::Shape::kSphere:
+      return Shape::sphere(main->radius() * scale.minCoeff());
   }
   return Shape::box(b.sizes().x(), b.sizes().y(), b.sizes().z());
 }
 
-Scene build_scene(const api::SceneDescription& d, const api::ObjectCatalog& catalog, const TableSetup& table) {
+Scene build_scene(const api::SceneDescription& d, const api::ObjectCatalog& catalog,
+                  const TableSetup& table) {
   Scene s;
   Table t;
   t.pose = table.pose;
@@ -168,8 +187,9 @@ Scene build_scene(const api::SceneDescription& d, const api::ObjectCatalog& cata
     Eigen::Vector3d centre;
     const Shape shape = object_shape(e, catalog, field, centre);
     // Object frame: the base centre at `position`, turned by `yaw`.
-    const Eigen::Isometry3d base = table.pose * Eigen::Translation3d(e.position + Eigen::Vector3d(0, 0, table.clearance)) *
-                                   Eigen::AngleAxisd(e.yaw, Eigen::Vector3d::UnitZ());
+    const Eigen::Isometry3d base =
+        table.pose * Eigen::Translation3d(e.position + Eigen::Vector3d(0, 0, table.clearance)) *
+        Eigen::AngleAxisd(e.yaw, Eigen::Vector3d::UnitZ());
     s.add_object({e.id, shape, base * Eigen::Translation3d(centre)});
   }
   if (!d.octomap_path.empty()) {
@@ -187,13 +207,17 @@ Scene build_scene(const api::SceneDescription& d, const api::ObjectCatalog& cata
         (void)any.release();
       }
     }
-    if (!in) throw api::InputError("scene.octomap_path", d.octomap_path, "not an OctoMap OcTree file (.bt binary or .ot)");
+    if (!in)
+      throw api::InputError("scene.octomap_path", d.octomap_path,
+                            "not an OctoMap OcTree file (.bt binary or .ot)");
     // Into the root frame, voxel by voxel.
     auto out = std::make_shared<octomap::OcTree>(in->getResolution());
     out->setOccupancyThres(in->getOccupancyThres());
     detail::for_each_occupied_voxel(*in, [&](const Eigen::Vector3d& v, float) {
       const Eigen::Vector3d p = table.pose * v;
-      out->updateNode(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())), true);
+      out->updateNode(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                       static_cast<float>(p.z())),
+                      true);
     });
     out->updateInnerOccupancy();
     s.set_octomap(out);
@@ -201,12 +225,16 @@ Scene build_scene(const api::SceneDescription& d, const api::ObjectCatalog& cata
   return s;
 }
 
-api::Result<MatchResult, MatchFailure> match_objects(const api::TaskModel& task, const api::SceneDescription& scene,
-                                                     const api::ObjectCatalog& catalog, const MatchOptions& o) {
+api::Result<MatchResult, MatchFailure> match_objects(const api::TaskModel& task,
+                                                     const api::SceneDescription& scene,
+                                                     const api::ObjectCatalog& catalog,
+                                                     const MatchOptions& o) {
   using R = api::Result<MatchResult, MatchFailure>;
   // Only the objects the task acts on or relates to need a counterpart.
-  std::map<std::string, std::vector<std::size_t>> models_by_label;  // label -> indices into task.objects
-  for (std::size_t i = 0; i < task.objects.size(); ++i) models_by_label[task.objects[i].label].push_back(i);
+  std::map<std::string, std::vector<std::size_t>>
+      models_by_label;  // label -> indices into task.objects
+  for (std::size_t i = 0; i < task.objects.size(); ++i)
+    models_by_label[task.objects[i].label].push_back(i);
   MatchResult out;
   std::vector<BoundObject> bound(task.objects.size());
   for (const auto& [label, models] : models_by_label) {
@@ -223,13 +251,15 @@ api::Result<MatchResult, MatchFailure> match_objects(const api::TaskModel& task,
       } else {
         std::vector<std::string> ids;
         for (const auto m : models) ids.push_back(task.objects[m].id);
-        f.message = "the task needs " + std::to_string(models.size()) + " '" + label + "' objects (" + quoted_list(ids) +
-                    ") and the scene has " + (cands.empty() ? std::string("none") : std::to_string(cands.size()));
+        f.message = "the task needs " + std::to_string(models.size()) + " '" + label +
+                    "' objects (" + quoted_list(ids) + ") and the scene has " +
+                    (cands.empty() ? std::string("none") : std::to_string(cands.size()));
       }
       return R::fail(std::move(f));
     }
     std::vector<std::vector<double>> cost(models.size(), std::vector<double>(cands.size()));
-    std::vector<std::vector<std::pair<double, double>>> parts(models.size(), std::vector<std::pair<double, double>>(cands.size()));
+    std::vector<std::vector<std::pair<double, double>>> parts(
+        models.size(), std::vector<std::pair<double, double>>(cands.size()));
     for (std::size_t r = 0; r < models.size(); ++r)
       for (std::size_t c = 0; c < cands.size(); ++c) {
         const auto& m = task.objects[models[r]];
@@ -249,7 +279,8 @@ api::Result<MatchResult, MatchFailure> match_objects(const api::TaskModel& task,
           MatchFailure f;
           f.model_object = m.id;
           f.label = label;
-          f.message = "the task needs a '" + label + "' (" + m.id + ") and the scene has several that look alike (" +
+          f.message = "the task needs a '" + label + "' (" + m.id +
+                      ") and the scene has several that look alike (" +
                       quoted_list({scene.objects[cands[static_cast<std::size_t>(best.col[r])]].id,
                                    scene.objects[cands[static_cast<std::size_t>(alt.col[r])]].id}) +
                       "): give their hue histograms or dimensions, or remove one";
@@ -257,7 +288,8 @@ api::Result<MatchResult, MatchFailure> match_objects(const api::TaskModel& task,
         }
       }
       const std::size_t c = static_cast<std::size_t>(best.col[r]);
-      bound[models[r]] = {task.objects[models[r]].id, label, scene.objects[cands[c]].id, parts[r][c].first, parts[r][c].second};
+      bound[models[r]] = {task.objects[models[r]].id, label, scene.objects[cands[c]].id,
+                          parts[r][c].first, parts[r][c].second};
     }
   }
   for (auto& b : bound) out.binding[b.model_object] = b.scene_object;

@@ -13,6 +13,8 @@ namespace pbd::planning::detail {
 inline std::string cm(double metres) { return std::to_string(std::lround(metres * 100)) + " cm"; }
 
 /// The hand that is not `h`.
-inline api::Hand other(api::Hand h) { return h == api::Hand::kLeft ? api::Hand::kRight : api::Hand::kLeft; }
+inline api::Hand other(api::Hand h) {
+  return h == api::Hand::kLeft ? api::Hand::kRight : api::Hand::kLeft;
+}
 
 }  // namespace pbd::planning::detail

@@ -20,7 +20,7 @@ ConfigKey double_key(std::string key, std::string def, std::string doc, double m
 }
 ConfigKey string_key(std::string key, std::string def, std::string doc,
                      std::vector<std::string> choices = {}) {
-  return {std::move(key), ConfigType::kString, std::move(def), std::move(doc), 0, 0,
+  return {std::move(key),    ConfigType::kString, std::move(def), std::move(doc), 0, 0,
           std::move(choices)};
 }
 
@@ -97,7 +97,8 @@ void flatten(const YAML::Node& node, const std::string& prefix, const std::strin
     } else if (v.IsScalar()) {
       if (find_key(key) == nullptr) {
         throw ConfigError(key, v.Scalar(),
-                          "unknown key in " + file + " (line " + std::to_string(kv.first.Mark().line + 1) +
+                          "unknown key in " + file + " (line " +
+                              std::to_string(kv.first.Mark().line + 1) +
                               "); known keys: " + known_keys());
       }
       out[key] = v.Scalar();
@@ -118,16 +119,16 @@ const std::vector<ConfigKey>& config_keys() {
                  {"trace", "debug", "info", "warn", "error", "critical", "off"}),
       double_key("health.period_s", "0.5", "seconds between two heartbeats of a service", 0.05,
                  10.0),
-      double_key("health.lease_s", "1.5",
-                 "DDS liveliness lease of the heartbeat writer, seconds", 0.1, 60.0),
+      double_key("health.lease_s", "1.5", "DDS liveliness lease of the heartbeat writer, seconds",
+                 0.1, 60.0),
       string_key("gateway.listen_address", "127.0.0.1", "address the gateway's HTTP server binds"),
       int_key("gateway.listen_port", "8080", "TCP port of the gateway's HTTP server", 1, 65535),
       int_key("gateway.body_limit_bytes", "1048576",
               "largest request body the gateway accepts, bytes (larger: HTTP 413)", 0,
               1024.0 * 1024 * 1024),
       double_key("gateway.down_after_s", "2.0",
-                 "a service whose last heartbeat is older than this is reported down, seconds",
-                 0.1, 60.0),
+                 "a service whose last heartbeat is older than this is reported down, seconds", 0.1,
+                 60.0),
       int_key("gateway.threads", "16", "HTTP worker threads of the gateway", 1, 64),
       // Shared by learning (writes), gateway and motion (read).
       string_key("store.url", "sqlite:pbd-models.db",
@@ -136,84 +137,130 @@ const std::vector<ConfigKey>& config_keys() {
       string_key("jobs.dir", "pbd-jobs", "directory of the jobs' bundles, reports and pictures"),
       // gateway keys
       int_key("gateway.upload_limit_bytes", "1073741824",
-              "largest demonstration bundle (POST /v1/demonstrations body, and its unpacked size), bytes; "
-              "larger: HTTP 413", 1024, 1099511627776.0),
-      string_key("gateway.auth", "tokens",
-                 "tokens: bearer tokens from gateway.token_file; off: no authentication (explicitly)",
-                 {"tokens", "off"}),
+              "largest demonstration bundle (POST /v1/demonstrations body, and its unpacked size), "
+              "bytes; "
+              "larger: HTTP 413",
+              1024, 1099511627776.0),
+      string_key(
+          "gateway.auth", "tokens",
+          "tokens: bearer tokens from gateway.token_file; off: no authentication (explicitly)",
+          {"tokens", "off"}),
       string_key("gateway.token_file", "",
-                 "file of '<token> <scope>[,<scope>]' lines (scopes read, submit); empty with auth tokens: "
+                 "file of '<token> <scope>[,<scope>]' lines (scopes read, submit); empty with auth "
+                 "tokens: "
                  "every protected route answers 401"),
-      double_key("gateway.start_job_timeout_s", "10", "wait for pbd-learning's start_job reply, seconds", 0.1, 600),
-      double_key("gateway.plan_timeout_s", "120", "wait for pbd-motion's plan_task reply, seconds", 1, 3600),
+      double_key("gateway.start_job_timeout_s", "10",
+                 "wait for pbd-learning's start_job reply, seconds", 0.1, 600),
+      double_key("gateway.plan_timeout_s", "120", "wait for pbd-motion's plan_task reply, seconds",
+                 1, 3600),
       double_key("gateway.job_rate", "0",
-                 "default playback rate of a job's bundle: 1 real time, 0 as fast as possible", 0, 1000),
+                 "default playback rate of a job's bundle: 1 real time, 0 as fast as possible", 0,
+                 1000),
       // devices keys
       int_key("devices.max_queue", "8",
-              "playbacks that may wait behind the running one (more: the play request is refused)", 0, 1000),
+              "playbacks that may wait behind the running one (more: the play request is refused)",
+              0, 1000),
       // learning keys
       string_key("learning.spotter_file", "",
-                 "trained gesture spotter (pbd-eval tasks --save-models); empty: <data dir>/models/spotter.hmm"),
+                 "trained gesture spotter (pbd-eval tasks --save-models); empty: <data "
+                 "dir>/models/spotter.hmm"),
       string_key("learning.grasp_file", "",
-                 "trained grasp recogniser (pbd-eval grasps --save-model); empty: <data dir>/models/grasp.json"),
+                 "trained grasp recogniser (pbd-eval grasps --save-model); empty: <data "
+                 "dir>/models/grasp.json"),
       double_key("learning.hand_calibration_s", "1.0",
-                 "the first this-many seconds of each hand's tracker stream (the open hand) calibrate its size for the "
+                 "the first this-many seconds of each hand's tracker stream (the open hand) "
+                 "calibrate its size for the "
                  "grasp recogniser, s",
                  0.05, 10.0),
-      int_key("learning.latency_frames", "30", "frames between a gesture's end and the spotter's decision", 1, 3000),
+      int_key("learning.latency_frames", "30",
+              "frames between a gesture's end and the spotter's decision", 1, 3000),
       double_key("learning.grasp_lead_s", "1.5",
-                 "an attention point is set this long before each grasp starts (the hand not yet over the object), s",
+                 "an attention point is set this long before each grasp starts (the hand not yet "
+                 "over the object), s",
                  0.0, 10.0),
       double_key("learning.stream_timeout_s", "5",
-                 "a job fails when no sample of its playback arrives for this long, seconds", 0.5, 3600),
+                 "a job fails when no sample of its playback arrives for this long, seconds", 0.5,
+                 3600),
       double_key("learning.start_timeout_s", "60",
-                 "a job fails when its playback has not started this long after pbd-devices accepted it (it plays "
+                 "a job fails when its playback has not started this long after pbd-devices "
+                 "accepted it (it plays "
                  "one bundle at a time), seconds",
                  0.5, 3600),
       double_key("learning.report_timeout_s", "30",
-                 "how long a job waits for a running perception's next object report, after the stream and after each report, seconds "
-                 "(a perception that is gone fails the job at once)", 0.5, 3600),
-      double_key("learning.play_timeout_s", "10", "how long a job waits for pbd-devices to start playing, seconds",
-                 0.5, 600),
-      int_key("learning.max_attempts", "3", "runs of one job across restarts of pbd-learning before it fails", 1, 100),
+                 "how long a job waits for a running perception's next object report, after the "
+                 "stream and after each report, seconds "
+                 "(a perception that is gone fails the job at once)",
+                 0.5, 3600),
+      double_key("learning.play_timeout_s", "10",
+                 "how long a job waits for pbd-devices to start playing, seconds", 0.5, 600),
+      int_key("learning.max_attempts", "3",
+              "runs of one job across restarts of pbd-learning before it fails", 1, 100),
       int_key("learning.max_queue", "16", "jobs waiting beyond this are refused", 1, 100000),
       // perception keys
-      double_key("perception.ring_buffer_s", "30", "device time of stereo frames kept per session (the ring's size at the stream's frame rate), s", 0.5, 600),
+      double_key("perception.ring_buffer_s", "30",
+                 "device time of stereo frames kept per session (the ring's size at the stream's "
+                 "frame rate), s",
+                 0.5, 600),
       double_key("perception.frame_rate_hz", "15",
-                 "stereo frame rate the ring is sized for when the manifest gives none (slots = ring_buffer_s * rate + 1), Hz", 1, 120),
-      double_key("perception.ring_buffer_max_mb", "128", "most image memory one session's ring preallocates, MiB", 1, 65536),
-      int_key("perception.max_sessions", "4", "sessions whose frame buffers are kept (oldest ended dropped first)", 1, 64),
+                 "stereo frame rate the ring is sized for when the manifest gives none (slots = "
+                 "ring_buffer_s * rate + 1), Hz",
+                 1, 120),
+      double_key("perception.ring_buffer_max_mb", "128",
+                 "most image memory one session's ring preallocates, MiB", 1, 65536),
+      int_key("perception.max_sessions", "4",
+              "sessions whose frame buffers are kept (oldest ended dropped first)", 1, 64),
       int_key("perception.ap_frames", "3",
-              "frames an attention point analyses (the one just before its stamp and older ones); the best answer wins", 1, 10),
-      double_key("perception.ap_wait_s", "2",
-                 "how long an attention point waits for the frame just before its stamp, wall-clock s", 0, 60),
-      double_key("perception.scene_period_s", "1", "device time between two scene updates, s", 0.05, 3600),
+              "frames an attention point analyses (the one just before its stamp and older ones); "
+              "the best answer wins",
+              1, 10),
+      double_key(
+          "perception.ap_wait_s", "2",
+          "how long an attention point waits for the frame just before its stamp, wall-clock s", 0,
+          60),
+      double_key("perception.scene_period_s", "1", "device time between two scene updates, s", 0.05,
+                 3600),
       string_key("perception.octomap_path", "pbd-octomap.bt",
-                 "where the table's octomap is saved (.bt or .ot) for the published scene; empty: not saved"),
+                 "where the table's octomap is saved (.bt or .ot) for the published scene; empty: "
+                 "not saved"),
       // motion keys
       string_key("motion.robot_urdf", "",
-                 "robot URDF file; empty: robot/pbd_dual_pa10.urdf of the data folder ($PBD_DATA_DIR or the source tree's data/)"),
-      string_key("motion.robot_srdf", "", "robot SRDF-style file; empty: robot/pbd_dual_pa10.srdf of the data folder"),
-      string_key("motion.objects_file", "", "object catalogue; empty: objects/objects.json of the data folder"),
-      string_key("motion.planner", "RRTConnect", "OMPL planner of every motion (RRTConnect, RRT, PRM, ...)"),
-      double_key("motion.time_budget_s", "1.0", "time budget of each planned motion, s (a task plans tens of motions)", 0.05, 60.0),
-      string_key("motion.start_state", "home", "SRDF group state every plan starts from (\"home\")"),
-      double_key("motion.table_x", "0.75", "table-top centre ahead of the robot's base (base_link x), m", -5.0, 5.0),
-      double_key("motion.table_y", "0.0", "table-top centre to the robot's left (base_link y), m", -5.0, 5.0),
-      double_key("motion.table_height", "0.75", "table top above the robot's base (base_link z), m", 0.0, 3.0),
+                 "robot URDF file; empty: robot/pbd_dual_pa10.urdf of the data folder "
+                 "($PBD_DATA_DIR or the source tree's data/)"),
+      string_key("motion.robot_srdf", "",
+                 "robot SRDF-style file; empty: robot/pbd_dual_pa10.srdf of the data folder"),
+      string_key("motion.objects_file", "",
+                 "object catalogue; empty: objects/objects.json of the data folder"),
+      string_key("motion.planner", "RRTConnect",
+                 "OMPL planner of every motion (RRTConnect, RRT, PRM, ...)"),
+      double_key("motion.time_budget_s", "1.0",
+                 "time budget of each planned motion, s (a task plans tens of motions)", 0.05,
+                 60.0),
+      string_key("motion.start_state", "home",
+                 "SRDF group state every plan starts from (\"home\")"),
+      double_key("motion.table_x", "0.75",
+                 "table-top centre ahead of the robot's base (base_link x), m", -5.0, 5.0),
+      double_key("motion.table_y", "0.0", "table-top centre to the robot's left (base_link y), m",
+                 -5.0, 5.0),
+      double_key("motion.table_height", "0.75", "table top above the robot's base (base_link z), m",
+                 0.0, 3.0),
       double_key("motion.table_yaw", "-1.5707963",
-                 "yaw of the task model's table frame in base_link, rad (-pi/2: the robot stands where the demonstrator stood)",
+                 "yaw of the task model's table frame in base_link, rad (-pi/2: the robot stands "
+                 "where the demonstrator stood)",
                  -6.3, 6.3),
-      int_key("motion.queue_limit", "8", "plan requests waiting at most; more are answered status 2 (busy)", 1, 1000),
-      int_key("motion.max_points", "20", "points kept per trajectory in a plan document (0: all)", 0, 100000),
-      double_key("motion.goal_tolerance_m", "0.03", "horizontal error the execution check accepts per goal, m", 0.001, 1.0),
+      int_key("motion.queue_limit", "8",
+              "plan requests waiting at most; more are answered status 2 (busy)", 1, 1000),
+      int_key("motion.max_points", "20", "points kept per trajectory in a plan document (0: all)",
+              0, 100000),
+      double_key("motion.goal_tolerance_m", "0.03",
+                 "horizontal error the execution check accepts per goal, m", 0.001, 1.0),
   };
   return kKeys;
 }
 
 std::string env_name(std::string_view key) {
   std::string out = "PBD_";
-  for (char c : key) out += c == '.' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  for (char c : key)
+    out += c == '.' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   return out;
 }
 
@@ -232,7 +279,8 @@ Config Config::load(const std::optional<std::filesystem::path>& file, const EnvL
   if (file) {
     const std::string path = file->string();
     std::ifstream in(*file);
-    if (!in) throw ConfigError("config", path, "cannot open the config file (missing or unreadable)");
+    if (!in)
+      throw ConfigError("config", path, "cannot open the config file (missing or unreadable)");
     YAML::Node root;
     try {
       root = YAML::Load(in);
@@ -263,7 +311,8 @@ const Config::Value& Config::find(std::string_view key, ConfigType want) const {
   const ConfigKey* k = find_key(key);
   // Asking for a key that is not in the table, or with the wrong type, is a
   // programming error in pbd, not bad input.
-  if (k == nullptr || (k->type != want && !(want == ConfigType::kDouble && k->type == ConfigType::kInt))) {
+  if (k == nullptr ||
+      (k->type != want && !(want == ConfigType::kDouble && k->type == ConfigType::kInt))) {
     std::abort();
   }
   return values_.find(key)->second;

@@ -107,8 +107,7 @@ Qos Qos::liveliness(std::chrono::milliseconds lease) {
 }
 
 Participant::Participant(std::uint32_t domain)
-    : Entity(create_participant(domain)),
-      domain_(domain) {}
+    : Entity(create_participant(domain)), domain_(domain) {}
 
 ReadCondition::ReadCondition(const Entity& reader, std::uint32_t mask)
     : Entity(check(dds_create_readcondition(reader.handle(), mask), "create read condition")) {}

@@ -26,7 +26,8 @@ class JsonFormatter final : public spdlog::formatter {
     j["level"] = std::string(lvl.data(), lvl.size());
     j["logger"] = std::string(msg.logger_name.data(), msg.logger_name.size());
     j["msg"] = std::string(msg.payload.data(), msg.payload.size());
-    const std::string line = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+    const std::string line =
+        j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
     dest.append(line.data(), line.data() + line.size());
   }
   [[nodiscard]] std::unique_ptr<spdlog::formatter> clone() const override {
@@ -42,7 +43,8 @@ std::shared_ptr<spdlog::logger> make_logger(const std::string& name, const std::
   if (format == "json") {
     sink->set_formatter(std::make_unique<JsonFormatter>());
   } else if (format == "text") {
-    sink->set_formatter(std::make_unique<spdlog::pattern_formatter>("%Y-%m-%dT%H:%M:%S.%e %n %l: %v"));
+    sink->set_formatter(
+        std::make_unique<spdlog::pattern_formatter>("%Y-%m-%dT%H:%M:%S.%e %n %l: %v"));
   } else {
     throw ConfigError("log.format", format, "must be text or json");
   }

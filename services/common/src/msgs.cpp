@@ -44,8 +44,8 @@ void to_msg(const api::ServiceHealth& health, pbd_msgs_msg_dds__ServiceHealth_& 
   msg.heartbeat_count = health.sequence;
 }
 
-void fill_header(pbd_msgs_msg_dds__StreamHeader_& header, const std::string& session, std::uint64_t seq,
-                 double device_stamp_s) {
+void fill_header(pbd_msgs_msg_dds__StreamHeader_& header, const std::string& session,
+                 std::uint64_t seq, double device_stamp_s) {
   header.session = const_cast<char*>(session.c_str());
   header.seq = seq;
   header.device_stamp_s = device_stamp_s;
@@ -79,7 +79,8 @@ void to_msg(const api::GloveSample& sample, api::Hand hand, pbd_msgs_msg_dds__Gl
   put(sample.euler, msg.euler);
 }
 
-std::optional<api::GloveSample> from_msg(const pbd_msgs_msg_dds__GloveSample_& msg, api::Hand& hand) {
+std::optional<api::GloveSample> from_msg(const pbd_msgs_msg_dds__GloveSample_& msg,
+                                         api::Hand& hand) {
   const auto h = hand_of(msg.hand);
   if (!h || !finite(msg.joints) || !finite(msg.position) || !finite(msg.euler) ||
       !std::isfinite(msg.header.device_stamp_s)) {
@@ -94,14 +95,16 @@ std::optional<api::GloveSample> from_msg(const pbd_msgs_msg_dds__GloveSample_& m
   return s;
 }
 
-void to_msg(const api::TrackerSample& sample, api::Hand hand, pbd_msgs_msg_dds__TrackerSample_& msg) {
+void to_msg(const api::TrackerSample& sample, api::Hand hand,
+            pbd_msgs_msg_dds__TrackerSample_& msg) {
   msg.hand = static_cast<std::uint8_t>(hand);
   put(sample.reference_position, msg.reference_position);
   put(sample.reference_euler, msg.reference_euler);
   for (int t = 0; t < 3; ++t) put(sample.tips[static_cast<std::size_t>(t)], msg.tips + 3 * t);
 }
 
-std::optional<api::TrackerSample> from_msg(const pbd_msgs_msg_dds__TrackerSample_& msg, api::Hand& hand) {
+std::optional<api::TrackerSample> from_msg(const pbd_msgs_msg_dds__TrackerSample_& msg,
+                                           api::Hand& hand) {
   const auto h = hand_of(msg.hand);
   if (!h || !finite(msg.reference_position) || !finite(msg.reference_euler) || !finite(msg.tips) ||
       !std::isfinite(msg.header.device_stamp_s)) {
@@ -110,10 +113,12 @@ std::optional<api::TrackerSample> from_msg(const pbd_msgs_msg_dds__TrackerSample
   hand = *h;
   api::TrackerSample s;
   s.stamp_s = msg.header.device_stamp_s;
-  s.reference_position = {msg.reference_position[0], msg.reference_position[1], msg.reference_position[2]};
+  s.reference_position = {msg.reference_position[0], msg.reference_position[1],
+                          msg.reference_position[2]};
   s.reference_euler = {msg.reference_euler[0], msg.reference_euler[1], msg.reference_euler[2]};
   for (int t = 0; t < 3; ++t) {
-    s.tips[static_cast<std::size_t>(t)] = {msg.tips[3 * t], msg.tips[3 * t + 1], msg.tips[3 * t + 2]};
+    s.tips[static_cast<std::size_t>(t)] = {msg.tips[3 * t], msg.tips[3 * t + 1],
+                                           msg.tips[3 * t + 2]};
   }
   return s;
 }

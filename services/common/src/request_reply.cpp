@@ -54,14 +54,16 @@ void ReplyReaders::refresh(dds_entity_t reply_writer) {
   ids_.clear();
   for (;;) {
     handles_.resize(std::max<std::size_t>(handles_.size(), 8));
-    const dds_return_t n = dds_get_matched_subscriptions(reply_writer, handles_.data(), handles_.size());
+    const dds_return_t n =
+        dds_get_matched_subscriptions(reply_writer, handles_.data(), handles_.size());
     if (n < 0) return;  // the writer is being deleted: nothing matches
     if (static_cast<std::size_t>(n) > handles_.size()) {
       handles_.resize(static_cast<std::size_t>(n));
       continue;
     }
     for (dds_return_t i = 0; i < n; ++i) {
-      dds_builtintopic_endpoint_t* ep = dds_get_matched_subscription_data(reply_writer, handles_[i]);
+      dds_builtintopic_endpoint_t* ep =
+          dds_get_matched_subscription_data(reply_writer, handles_[i]);
       if (ep == nullptr) continue;  // unmatched since
       if (const std::uint64_t id = client_id_of(ep->qos); id != 0) ids_.push_back(id);
       dds_builtintopic_free_endpoint(ep);
@@ -70,8 +72,8 @@ void ReplyReaders::refresh(dds_entity_t reply_writer) {
   }
 }
 
-bool ReplyReaders::await(dds_entity_t reply_writer, dds_entity_t request_reader, dds_instance_handle_t request_writer,
-                         std::uint64_t client_id) {
+bool ReplyReaders::await(dds_entity_t reply_writer, dds_entity_t request_reader,
+                         dds_instance_handle_t request_writer, std::uint64_t client_id) {
   const auto known = [&] { return std::find(ids_.begin(), ids_.end(), client_id) != ids_.end(); };
   if (known()) return true;
   const auto deadline = std::chrono::steady_clock::now() + kMatchTimeout;
@@ -79,7 +81,8 @@ bool ReplyReaders::await(dds_entity_t reply_writer, dds_entity_t request_reader,
     refresh(reply_writer);
     if (known()) return true;
     // A requester whose request writer is no longer matched went away.
-    dds_builtintopic_endpoint_t* sender = dds_get_matched_publication_data(request_reader, request_writer);
+    dds_builtintopic_endpoint_t* sender =
+        dds_get_matched_publication_data(request_reader, request_writer);
     if (sender == nullptr || std::chrono::steady_clock::now() >= deadline) {
       if (sender != nullptr) dds_builtintopic_free_endpoint(sender);
       unmatched_.fetch_add(1);

@@ -78,7 +78,8 @@ void publish(const dds::Writer<pbd_msgs_msg_dds__ServiceHealth_>& writer,
 // A startup failure is one line (a container's last log line, a health
 // check's message): libraries' messages (libpq's, for one) may span several.
 std::string one_line(std::string text) {
-  while (!text.empty() && (text.back() == '\n' || text.back() == '\t' || text.back() == ' ')) text.pop_back();
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\t' || text.back() == ' '))
+    text.pop_back();
   std::string out;
   out.reserve(text.size());
   for (char c : text) {
@@ -177,11 +178,12 @@ ProbeResult probe_service(dds::Participant& participant, const std::string& name
 
   std::optional<api::ServiceHealth> newest;
   while (Clock::now() < deadline) {
-    beats.take_each([&](const pbd_msgs_msg_dds__ServiceHealth_& msg, const dds_sample_info_t& info) {
-      if (!info.valid_data || msg.service == nullptr || name != msg.service) return;
-      auto h = from_msg(msg);
-      if (h && (host.empty() || h->host == host)) newest = std::move(*h);
-    });
+    beats.take_each(
+        [&](const pbd_msgs_msg_dds__ServiceHealth_& msg, const dds_sample_info_t& info) {
+          if (!info.valid_data || msg.service == nullptr || name != msg.service) return;
+          auto h = from_msg(msg);
+          if (h && (host.empty() || h->host == host)) newest = std::move(*h);
+        });
     if (newest && newest->state == api::ServiceState::kReady) return {true, "ready"};
     dds_sleepfor(DDS_MSECS(20));
   }
@@ -206,11 +208,14 @@ int run_service(int argc, char** argv, const std::string& name,
   bool print_config = false;
   bool health_check = false;
   double health_timeout_s = 5.0;
-  app.add_option("--config", config_file, "YAML config file (default: $PBD_CONFIG, else built-in defaults)");
-  app.add_option("--log-format", log_format, "log line format: text or json (overrides log.format)");
+  app.add_option("--config", config_file,
+                 "YAML config file (default: $PBD_CONFIG, else built-in defaults)");
+  app.add_option("--log-format", log_format,
+                 "log line format: text or json (overrides log.format)");
   app.add_flag("--print-config", print_config, "print the effective configuration and exit");
-  app.add_flag("--health-check", health_check,
-               "ask the running service on this host over DDS whether it is ready; exit 0 if so, else 1");
+  app.add_flag(
+      "--health-check", health_check,
+      "ask the running service on this host over DDS whether it is ready; exit 0 if so, else 1");
   app.add_option("--health-timeout", health_timeout_s, "seconds --health-check waits for an answer")
       ->check(CLI::PositiveNumber);
   app.set_version_flag("--version", std::string(api::kVersion));
@@ -247,7 +252,8 @@ int run_service(int argc, char** argv, const std::string& name,
     // One line and 0/1, nothing else: the output of a container health check.
     try {
       dds::Participant participant(static_cast<std::uint32_t>(config->get_int("dds.domain")));
-      const auto timeout = std::chrono::milliseconds(static_cast<std::int64_t>(health_timeout_s * 1000));
+      const auto timeout =
+          std::chrono::milliseconds(static_cast<std::int64_t>(health_timeout_s * 1000));
       const ProbeResult r = probe_service(participant, name, host_name(), timeout);
       std::printf("%s: %s\n", prog.c_str(), r.message.c_str());
       return r.healthy ? kExitOk : 1;
@@ -304,13 +310,15 @@ int run_service(int argc, char** argv, const std::string& name,
     // Ping is answered on Cyclone's receive thread: it only echoes, and a
     // probe should not wait behind the service's own work.
     PingReplier ping(*participant, ping_service_name(name));
-    ping.serve_on_arrival([&name](const pbd_msgs_srv_dds__Ping_Request_& req,
-                                  pbd_msgs_srv_dds__Ping_Response_& rep) {
-      rep.payload = req.payload;  // shallow: written before `req` is returned
-      rep.responder = const_cast<char*>(name.c_str());
-    });
-    ctx.watch_count("ping replies written before the prober's reader was matched", [&ping] { return ping.unmatched_replies(); });
-    ctx.watch_count("ping replies that could not be written", [&ping] { return ping.failed_replies(); });
+    ping.serve_on_arrival(
+        [&name](const pbd_msgs_srv_dds__Ping_Request_& req, pbd_msgs_srv_dds__Ping_Response_& rep) {
+          rep.payload = req.payload;  // shallow: written before `req` is returned
+          rep.responder = const_cast<char*>(name.c_str());
+        });
+    ctx.watch_count("ping replies written before the prober's reader was matched",
+                    [&ping] { return ping.unmatched_replies(); });
+    ctx.watch_count("ping replies that could not be written",
+                    [&ping] { return ping.failed_replies(); });
     dds::GuardCondition stop_guard(*participant);
     dds::WaitSet waitset(*participant);
     waitset.attach(stop_guard, kStopToken);
@@ -323,7 +331,8 @@ int run_service(int argc, char** argv, const std::string& name,
       return fatal(kExitConfig, e.what());
     }
     for (std::size_t i = 0; i < ctx.handlers_.size(); ++i) {
-      waitset.attach(*ctx.handlers_[i].condition, kFirstHandlerToken + static_cast<dds_attach_t>(i));
+      waitset.attach(*ctx.handlers_[i].condition,
+                     kFirstHandlerToken + static_cast<dds_attach_t>(i));
     }
 
     SignalWatcher signals(stop_guard, *log);

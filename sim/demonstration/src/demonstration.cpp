@@ -22,7 +22,8 @@ namespace {
 using nlohmann::json;
 
 Eigen::Matrix3d glove_rotation(const Eigen::Vector3d& e) {
-  return (Eigen::AngleAxisd(e.z(), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(e.y(), Eigen::Vector3d::UnitY()) *
+  return (Eigen::AngleAxisd(e.z(), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(e.y(), Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(e.x(), Eigen::Vector3d::UnitX()))
       .toRotationMatrix();
 }
@@ -37,7 +38,8 @@ struct HandPose {
 HandPose pose_at(const std::vector<api::GloveSample>& s, double t) {
   HandPose p;
   if (s.empty()) return p;
-  const auto it = std::lower_bound(s.begin(), s.end(), t, [](const api::GloveSample& a, double v) { return a.stamp_s < v; });
+  const auto it = std::lower_bound(
+      s.begin(), s.end(), t, [](const api::GloveSample& a, double v) { return a.stamp_s < v; });
   if (it == s.begin()) return {s.front().position, s.front().euler};
   if (it == s.end()) return {s.back().position, s.back().euler};
   const auto& b = *it;
@@ -60,8 +62,8 @@ struct DemonstrationRenderer::Impl {
   TaskRecording rec;
   DemonstrationRenderOptions options;
   api::StereoRig rig;
-  std::vector<std::size_t> model;           // catalogue index per script object
-  std::vector<std::vector<Hold>> holds;     // per script object
+  std::vector<std::size_t> model;        // catalogue index per script object
+  std::vector<std::vector<Hold>> holds;  // per script object
   std::size_t frames = 0;
   std::unique_ptr<StereoRenderer> renderer;
   Eigen::Isometry3d w2t = world_to_table();
@@ -82,7 +84,8 @@ struct DemonstrationRenderer::Impl {
 // grasp or pour, "prc" of a precision grasp) before the lift and after the
 // hand's previous hold ended, and opens with its first "opn" after the
 // release gesture starts.
-void DemonstrationRenderer::Impl::simulate_tracker(const DemonstrationRenderOptions& options, double end_s) {
+void DemonstrationRenderer::Impl::simulate_tracker(const DemonstrationRenderOptions& options,
+                                                   double end_s) {
   Impl& m = *this;
   const auto& segs = m.rec.glove.segments;
   std::array<std::vector<FollowedGrasp>, 2> per_hand;
@@ -98,7 +101,8 @@ void DemonstrationRenderer::Impl::simulate_tracker(const DemonstrationRenderOpti
         }
       }
       for (const auto& sg : segs) {
-        if (sg.hand == h.hand && (sg.primitive == Primitive::kCls || sg.primitive == Primitive::kPrc) &&
+        if (sg.hand == h.hand &&
+            (sg.primitive == Primitive::kCls || sg.primitive == Primitive::kPrc) &&
             sg.start_s >= previous_s && sg.end_s <= h.from_s + 0.05) {
           g.closing_s = sg.start_s;
           g.closed_s = sg.end_s;
@@ -107,7 +111,8 @@ void DemonstrationRenderer::Impl::simulate_tracker(const DemonstrationRenderOpti
       g.open_s = std::min(h.to_s, end_s);
       g.opened_s = g.open_s + 0.4;
       for (auto it = segs.rbegin(); it != segs.rend(); ++it) {
-        if (it->hand == h.hand && it->primitive == Primitive::kOpn && it->start_s >= h.to_s - 0.05) {
+        if (it->hand == h.hand && it->primitive == Primitive::kOpn &&
+            it->start_s >= h.to_s - 0.05) {
           g.open_s = it->start_s;
           g.opened_s = it->end_s;
         }
@@ -130,8 +135,11 @@ void DemonstrationRenderer::Impl::simulate_tracker(const DemonstrationRenderOpti
   m.tracker.emplace();
   for (std::size_t h = 0; h < 2; ++h) {
     auto& g = per_hand[h];
-    std::sort(g.begin(), g.end(), [](const FollowedGrasp& a, const FollowedGrasp& b) { return a.closing_s < b.closing_s; });
-    for (std::size_t i = 1; i < g.size(); ++i) g[i].reach_s = std::max(g[i].reach_s, g[i - 1].opened_s);
+    std::sort(g.begin(), g.end(), [](const FollowedGrasp& a, const FollowedGrasp& b) {
+      return a.closing_s < b.closing_s;
+    });
+    for (std::size_t i = 1; i < g.size(); ++i)
+      g[i].reach_s = std::max(g[i].reach_s, g[i - 1].opened_s);
     (*m.tracker)[h] = sim.follow(subject, m.rec.glove.samples[h], g, end_s);
   }
 }
@@ -143,7 +151,8 @@ api::HumanGrasp human_grasp_for(const std::string& label, api::Gesture gesture) 
   return api::HumanGrasp::kLargeWrap;
 }
 
-DemonstrationRenderer::DemonstrationRenderer(const TaskRecording& recording, const DemonstrationRenderOptions& options)
+DemonstrationRenderer::DemonstrationRenderer(const TaskRecording& recording,
+                                             const DemonstrationRenderOptions& options)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   if (!(options.fps > 0) || !std::isfinite(options.fps)) {
@@ -152,7 +161,8 @@ DemonstrationRenderer::DemonstrationRenderer(const TaskRecording& recording, con
   m.rec = recording;
   m.options = options;
   m.rig = head_stereo_rig(options.width, options.height);
-  if (options.camera_pose) m.rig = api::StereoRig::rectified(m.rig.left, kHeadBaselineM, *options.camera_pose);
+  if (options.camera_pose)
+    m.rig = api::StereoRig::rectified(m.rig.left, kHeadBaselineM, *options.camera_pose);
   api::ObjectCatalog catalog = api::load_object_catalog(
       options.catalog_path.empty() ? api::default_object_catalog_path() : options.catalog_path);
   for (std::size_t o = 0; o < recording.script.objects.size(); ++o) {
@@ -163,14 +173,16 @@ DemonstrationRenderer::DemonstrationRenderer(const TaskRecording& recording, con
   for (std::size_t o = 0; o < recording.objects.size(); ++o) {
     std::vector<api::Hand> takers;
     for (const auto& st : recording.script.steps) {
-      if (st.object == static_cast<int>(o) && st.gesture != api::Gesture::kRelease) takers.push_back(st.hand);
+      if (st.object == static_cast<int>(o) && st.gesture != api::Gesture::kRelease)
+        takers.push_back(st.hand);
     }
     std::size_t k = 0;
     const auto& track = recording.objects[o];
     for (std::size_t i = 0; i < track.size(); ++i) {
       if (track[i].position) continue;
       const double to = i + 1 < track.size() ? track[i + 1].from_s : 1e300;
-      m.holds[o].push_back({track[i].from_s, to, k < takers.size() ? takers[k] : api::Hand::kRight});
+      m.holds[o].push_back(
+          {track[i].from_s, to, k < takers.size() ? takers[k] : api::Hand::kRight});
       ++k;
     }
   }
@@ -226,7 +238,8 @@ Scene DemonstrationRenderer::scene_at(double t) const {
       const Eigen::Vector3d hand_lift = m.w2t * lift.position;
       // At the lift the base is where perform() put the hand relative to it.
       const Eigen::Vector3d base_lift = hand_lift + Eigen::Vector3d(0, 0.02, -kGripHeight);
-      const Eigen::Matrix3d rel = glove_rotation(now.euler) * glove_rotation(lift.euler).transpose();
+      const Eigen::Matrix3d rel =
+          glove_rotation(now.euler) * glove_rotation(lift.euler).transpose();
       p.pose.linear() = rel;
       p.pose.translation() = hand_now + rel * (base_lift - hand_lift);
       // Never below the table top (the hand may dip while closing).
@@ -247,7 +260,8 @@ Scene DemonstrationRenderer::scene_at(double t) const {
       chosen = h;
     }
   }
-  const Eigen::Vector3d hand = m.w2t * pose_at(m.rec.glove.samples[static_cast<std::size_t>(chosen)], t).position;
+  const Eigen::Vector3d hand =
+      m.w2t * pose_at(m.rec.glove.samples[static_cast<std::size_t>(chosen)], t).position;
   Occluder occ;
   // Above and on the demonstrator's side of the grip point, so that a held
   // object stays visible under the palm.
@@ -281,7 +295,8 @@ BundleInfo DemonstrationRenderer::info(const std::string& name, const std::strin
     const auto& so = m.rec.script.objects[o];
     json track = json::array();
     for (const auto& st : m.rec.objects[o]) {
-      track.push_back({{"from_s", st.from_s}, {"position", st.position ? vec(*st.position) : json(nullptr)}});
+      track.push_back(
+          {{"from_s", st.from_s}, {"position", st.position ? vec(*st.position) : json(nullptr)}});
     }
     truth["objects"].push_back({{"label", so.label},
                                 {"position", vec(so.position)},
@@ -290,23 +305,28 @@ BundleInfo DemonstrationRenderer::info(const std::string& name, const std::strin
                                 {"track", track}});
   }
   for (const auto& st : m.rec.script.steps) {
-    json s = {{"hand", api::to_string(st.hand)}, {"gesture", api::to_string(st.gesture)}, {"object", st.object}};
+    json s = {{"hand", api::to_string(st.hand)},
+              {"gesture", api::to_string(st.gesture)},
+              {"object", st.object}};
     if (st.gesture == api::Gesture::kRelease) s["place"] = vec(st.place);
     truth["steps"].push_back(s);
   }
   for (const auto& g : m.rec.glove.gestures) {
-    truth["gestures"].push_back(
-        {{"hand", api::to_string(g.hand)}, {"gesture", api::to_string(g.gesture)}, {"start_s", g.start_s}, {"end_s", g.end_s}});
+    truth["gestures"].push_back({{"hand", api::to_string(g.hand)},
+                                 {"gesture", api::to_string(g.gesture)},
+                                 {"start_s", g.start_s},
+                                 {"end_s", g.end_s}});
   }
   for (const auto& t : m.tracked) {
-    truth["tracker_grasps"].push_back({{"hand", api::to_string(t.hand)},
-                                       {"object", m.rec.script.objects[t.object].label},
-                                       {"human_grasp", api::to_string(t.grasp.grasp)},
-                                       {"robot_grasp", api::to_string(robot_grasp_for(t.grasp.grasp))},
-                                       {"closing_s", t.grasp.closing_s},
-                                       {"closed_s", t.grasp.closed_s},
-                                       {"object_moves_s", t.object_moves_s},
-                                       {"open_s", t.grasp.open_s}});
+    truth["tracker_grasps"].push_back(
+        {{"hand", api::to_string(t.hand)},
+         {"object", m.rec.script.objects[t.object].label},
+         {"human_grasp", api::to_string(t.grasp.grasp)},
+         {"robot_grasp", api::to_string(robot_grasp_for(t.grasp.grasp))},
+         {"closing_s", t.grasp.closing_s},
+         {"closed_s", t.grasp.closed_s},
+         {"object_moves_s", t.object_moves_s},
+         {"open_s", t.grasp.open_s}});
   }
   for (const auto& e : m.rec.script.expected) {
     json s = {{"kind", api::to_string(e.kind)},
@@ -329,11 +349,13 @@ BundleStreams DemonstrationRenderer::streams() const {
 
 Eigen::Isometry3d wide_camera_pose() {
   const Eigen::Vector3d left(-kHeadBaselineM / 2, -0.75, 0.7);
-  return level_camera_pose(left, Eigen::Vector3d(0, -0.05, 0) - Eigen::Vector3d(0, left.y(), left.z()));
+  return level_camera_pose(left,
+                           Eigen::Vector3d(0, -0.05, 0) - Eigen::Vector3d(0, left.y(), left.z()));
 }
 
-BundleManifest write_demonstration_bundle(const std::filesystem::path& dir, const TaskRecording& recording,
-                                          const std::string& name, const std::string& task,
+BundleManifest write_demonstration_bundle(const std::filesystem::path& dir,
+                                          const TaskRecording& recording, const std::string& name,
+                                          const std::string& task,
                                           const DemonstrationRenderOptions& options) {
   const DemonstrationRenderer r(recording, options);
   BundleWriter w(dir, r.info(name, task));

@@ -11,8 +11,9 @@ PolyhedronData box_polyhedron(const Eigen::Vector3d& size, const Eigen::Vector3d
   PolyhedronData p;
   const Eigen::Vector3d h = size / 2;
   for (int i = 0; i < 8; ++i) {
-    p.vertices.push_back(centre +
-                         Eigen::Vector3d((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(), (i & 4) ? h.z() : -h.z()));
+    p.vertices.push_back(centre + Eigen::Vector3d((i & 1) ? h.x() : -h.x(),
+                                                  (i & 2) ? h.y() : -h.y(),
+                                                  (i & 4) ? h.z() : -h.z()));
   }
   p.faces = {{0, 4, 6, 2}, {1, 3, 7, 5}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 2, 3, 1}, {4, 5, 7, 6}};
   return p;
@@ -40,21 +41,24 @@ Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Key& k, double u
   p.linear() = qa.slerp(s, qb).toRotationMatrix();
   if (k.about_line) {
     // A material point on the line stays put: x(s) = l + R(s) R_a^T (x_a - l).
-    p.translation() = k.line_point + p.linear() * a.linear().transpose() * (a.translation() - k.line_point);
+    p.translation() =
+        k.line_point + p.linear() * a.linear().transpose() * (a.translation() - k.line_point);
   } else {
     p.translation() = (1 - s) * a.translation() + s * k.pose.translation();
   }
   return p;
 }
 
-Eigen::Isometry3d at(const Eigen::Vector3d& t, const Eigen::Matrix3d& r = Eigen::Matrix3d::Identity()) {
+Eigen::Isometry3d at(const Eigen::Vector3d& t,
+                     const Eigen::Matrix3d& r = Eigen::Matrix3d::Identity()) {
   Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
   p.linear() = r;
   p.translation() = t;
   return p;
 }
 
-TrackedObject fixed(std::string id, std::string model, PolyhedronData shape, const Eigen::Isometry3d& pose) {
+TrackedObject fixed(std::string id, std::string model, PolyhedronData shape,
+                    const Eigen::Isometry3d& pose) {
   TrackedObject o{std::move(id), std::move(model), std::move(shape), {}, {}};
   o.true_poses.push_back(pose);
   return o;
@@ -73,12 +77,14 @@ api::SubSkill skill(api::SubSkillKind kind, const Eigen::Vector3d& dir, const st
 }
 
 TrackedObject table() {
-  return fixed("table", "table", box_polyhedron({1.0, 0.8, 0.05}, {0.3, 0.1, -0.025}), Eigen::Isometry3d::Identity());
+  return fixed("table", "table", box_polyhedron({1.0, 0.8, 0.05}, {0.3, 0.1, -0.025}),
+               Eigen::Isometry3d::Identity());
 }
 
 }  // namespace
 
-AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise, std::uint64_t seed, double rate_hz) {
+AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise, std::uint64_t seed,
+                                  double rate_hz) {
   if (!(rate_hz > 0)) throw std::invalid_argument("record_assembly: rate_hz must be > 0");
   if (!(noise.position_m >= 0) || !(noise.rotation_rad >= 0)) {
     throw std::invalid_argument("record_assembly: noise levels must be >= 0");
@@ -94,13 +100,14 @@ AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise, std
   const auto move = [&](double s) { return s / speed; };
   switch (task) {
     case AssemblyTask::kPegInHole: {
-      const double w = 0.015;      // half width of peg and hole (flush fit)
-      const double t = 0.02;       // wall thickness
-      const double depth = 0.04;   // hole depth
+      const double w = 0.015;           // half width of peg and hole (flush fit)
+      const double t = 0.02;            // wall thickness
+      const double depth = 0.04;        // hole depth
       const double rim = depth + 0.01;  // rim height above the table
       const Eigen::Vector3d hole(0.3 + 0.05 * jitter(rng), 0.1 + 0.05 * jitter(rng), 0);
       rec.environment.push_back(table());
-      const auto part = [&](const std::string& name, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+      const auto part = [&](const std::string& name, const Eigen::Vector3d& lo,
+                            const Eigen::Vector3d& hi) {
         rec.environment.push_back(
             fixed("hole." + name, "hole", box_polyhedron(hi - lo, (hi + lo) / 2), at(hole)));
       };
@@ -112,11 +119,13 @@ AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise, std
       rec.moved = {"peg", "peg", box_polyhedron({2 * w, 2 * w, 0.06}, {0, 0, 0.03}), {}, {}};
       start = at(hole + Eigen::Vector3d(0.03 * jitter(rng), 0.03 * jitter(rng), rim + 0.08));
       keys.push_back({at(hole + Eigen::Vector3d(0, 0, rim + 0.03)), move(1.0), 0.1});
-      keys.push_back({at(hole + Eigen::Vector3d(0, 0, rim)), move(0.6), 0.4});            // at the entrance
-      keys.push_back({at(hole + Eigen::Vector3d(0, 0, 0.01)), move(1.2), 0.5});           // on the bottom
-      rec.truth.push_back(skill(api::SubSkillKind::kSlideTranslation, -Eigen::Vector3d::UnitZ(), "peg", "hole", 0, 0));
+      keys.push_back({at(hole + Eigen::Vector3d(0, 0, rim)), move(0.6), 0.4});   // at the entrance
+      keys.push_back({at(hole + Eigen::Vector3d(0, 0, 0.01)), move(1.2), 0.5});  // on the bottom
+      rec.truth.push_back(skill(api::SubSkillKind::kSlideTranslation, -Eigen::Vector3d::UnitZ(),
+                                "peg", "hole", 0, 0));
       truth_keys.emplace_back(-1, 1);
-      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation, -Eigen::Vector3d::UnitZ(), "peg", "hole", 0, 0));
+      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation,
+                                -Eigen::Vector3d::UnitZ(), "peg", "hole", 0, 0));
       truth_keys.emplace_back(1, 2);
       break;
     }
@@ -136,18 +145,22 @@ AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise, std
       const Eigen::Vector3d edge = touch * edge_local;
       Key down{at(edge - edge_local), move(1.0), 0.5, true, edge};
       keys.push_back(down);
-      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation, -Eigen::Vector3d::UnitZ(), "box", "table", 0, 0));
+      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation,
+                                -Eigen::Vector3d::UnitZ(), "box", "table", 0, 0));
       truth_keys.emplace_back(-1, 0);
       rec.truth.push_back(skill(api::SubSkillKind::kMakeContactRotation,
-                                Eigen::Vector3d::UnitY() * (tilt > 0 ? -1.0 : 1.0), "box", "table", 0, 0));
+                                Eigen::Vector3d::UnitY() * (tilt > 0 ? -1.0 : 1.0), "box", "table",
+                                0, 0));
       truth_keys.emplace_back(0, 1);
       break;
     }
     case AssemblyTask::kBlockIntoCorner: {
       rec.environment.push_back(table());
-      rec.environment.push_back(fixed("wall_x", "wall_x", box_polyhedron({0.02, 0.42, 0.1}, {-0.01, 0.19, 0.05}),
+      rec.environment.push_back(fixed("wall_x", "wall_x",
+                                      box_polyhedron({0.02, 0.42, 0.1}, {-0.01, 0.19, 0.05}),
                                       Eigen::Isometry3d::Identity()));
-      rec.environment.push_back(fixed("wall_y", "wall_y", box_polyhedron({0.4, 0.02, 0.1}, {0.2, -0.01, 0.05}),
+      rec.environment.push_back(fixed("wall_y", "wall_y",
+                                      box_polyhedron({0.4, 0.02, 0.1}, {0.2, -0.01, 0.05}),
                                       Eigen::Isometry3d::Identity()));
       const Eigen::Vector3d size(0.06, 0.04, 0.03);
       rec.moved = {"block", "block", box_polyhedron(size), {}, {}};
@@ -156,11 +169,14 @@ AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise, std
       keys.push_back({at(land), move(1.0), 0.4});
       keys.push_back({at({size.x() / 2, land.y(), land.z()}), move(1.2), 0.4});
       keys.push_back({at({size.x() / 2, size.y() / 2, land.z()}), move(1.2), 0.5});
-      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation, -Eigen::Vector3d::UnitZ(), "block", "table", 0, 0));
+      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation,
+                                -Eigen::Vector3d::UnitZ(), "block", "table", 0, 0));
       truth_keys.emplace_back(-1, 0);
-      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation, -Eigen::Vector3d::UnitX(), "block", "wall_x", 0, 0));
+      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation,
+                                -Eigen::Vector3d::UnitX(), "block", "wall_x", 0, 0));
       truth_keys.emplace_back(0, 1);
-      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation, -Eigen::Vector3d::UnitY(), "block", "wall_y", 0, 0));
+      rec.truth.push_back(skill(api::SubSkillKind::kMakeContactTranslation,
+                                -Eigen::Vector3d::UnitY(), "block", "wall_y", 0, 0));
       truth_keys.emplace_back(1, 2);
       break;
     }
@@ -198,8 +214,10 @@ AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise, std
   std::normal_distribution<double> pn(0.0, 1.0);
   const auto noisy = [&](const Eigen::Isometry3d& p) {
     Eigen::Isometry3d q = p;
-    const Eigen::Vector3d rv(pn(rng) * noise.rotation_rad, pn(rng) * noise.rotation_rad, pn(rng) * noise.rotation_rad);
-    if (rv.norm() > 0) q.linear() = Eigen::AngleAxisd(rv.norm(), rv.normalized()).toRotationMatrix() * p.linear();
+    const Eigen::Vector3d rv(pn(rng) * noise.rotation_rad, pn(rng) * noise.rotation_rad,
+                             pn(rng) * noise.rotation_rad);
+    if (rv.norm() > 0)
+      q.linear() = Eigen::AngleAxisd(rv.norm(), rv.normalized()).toRotationMatrix() * p.linear();
     q.translation() += Eigen::Vector3d(pn(rng), pn(rng), pn(rng)) * noise.position_m;
     return q;
   };

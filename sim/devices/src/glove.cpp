@@ -22,11 +22,16 @@ Joints posture(std::initializer_list<double> v) {
   for (double x : v) j(static_cast<Eigen::Index>(i++)) = x;
   return j;
 }
-const Joints kOpen = posture({0.3, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.25, 0.2, 0.2, 0.2, 0.1, 0.0, 0.0});
-const Joints kRelaxed = posture({0.4, 0.3, 0.3, 0.4, 0.5, 0.45, 0.55, 0.5, 0.6, 0.5, 0.6, 0.15, 0.1, 0.1, 0.1, 0.2, 0.1, 0.0});
-const Joints kPower = posture({0.9, 0.8, 0.9, 1.3, 1.4, 1.35, 1.45, 1.35, 1.45, 1.3, 1.4, 0.05, 0.05, 0.05, 0.05, 0.4, 0.1, 0.0});
-const Joints kPrecision = posture({0.8, 0.5, 0.45, 0.75, 0.65, 0.6, 0.5, 0.5, 0.6, 0.5, 0.6, 0.1, 0.1, 0.1, 0.1, 0.3, 0.0, 0.0});
-const Joints kOk = posture({0.9, 0.6, 0.7, 0.9, 1.2, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.3, 0.3, 0.3, 0.3, 0.2, 0.0, 0.0});
+const Joints kOpen = posture(
+    {0.3, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.25, 0.2, 0.2, 0.2, 0.1, 0.0, 0.0});
+const Joints kRelaxed = posture(
+    {0.4, 0.3, 0.3, 0.4, 0.5, 0.45, 0.55, 0.5, 0.6, 0.5, 0.6, 0.15, 0.1, 0.1, 0.1, 0.2, 0.1, 0.0});
+const Joints kPower = posture({0.9, 0.8, 0.9, 1.3, 1.4, 1.35, 1.45, 1.35, 1.45, 1.3, 1.4, 0.05,
+                               0.05, 0.05, 0.05, 0.4, 0.1, 0.0});
+const Joints kPrecision = posture(
+    {0.8, 0.5, 0.45, 0.75, 0.65, 0.6, 0.5, 0.5, 0.6, 0.5, 0.6, 0.1, 0.1, 0.1, 0.1, 0.3, 0.0, 0.0});
+const Joints kOk = posture(
+    {0.9, 0.6, 0.7, 0.9, 1.2, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.3, 0.3, 0.3, 0.3, 0.2, 0.0, 0.0});
 
 struct Pose {
   Joints joints;
@@ -51,17 +56,21 @@ enum class HandState { kOpen, kPower, kPrecision, kOk };
 // Builds the action list of both hands.
 class Planner {
  public:
-  Planner(std::mt19937_64& rng, const GloveSubject& s, const GloveSimOptions& o) : rng_(rng), s_(s), o_(o) {
+  Planner(std::mt19937_64& rng, const GloveSubject& s, const GloveSimOptions& o)
+      : rng_(rng), s_(s), o_(o) {
     for (int h = 0; h < 2; ++h) {
       pose_[h] = {kOpen, Eigen::Vector3d(h == 0 ? -0.25 : 0.25, 0.4, 0.1), Eigen::Vector3d::Zero()};
     }
   }
 
-  double uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng_); }
+  double uniform(double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(rng_);
+  }
   double dur(double nominal) { return nominal * uniform(0.85, 1.15) / s_.speed; }
   Joints scaled(const Joints& target) const { return kOpen + s_.amplitude * (target - kOpen); }
 
-  void push(int h, Primitive label, double duration, const Pose& target, bool new_segment = true, bool fidget = false) {
+  void push(int h, Primitive label, double duration, const Pose& target, bool new_segment = true,
+            bool fidget = false) {
     actions_[h].push_back({label, duration, target, new_segment, fidget});
     pose_[h] = target;
     time_[h] += duration;
@@ -78,7 +87,8 @@ class Planner {
     const double kind = uniform(0, 1);
     if (kind < 0.45) {  // reach / transport
       const double side = h == 0 ? -1 : 1;
-      p.position = Eigen::Vector3d(side * uniform(0.1, 0.45), uniform(0.25, 0.6), uniform(0.0, 0.25));
+      p.position =
+          Eigen::Vector3d(side * uniform(0.1, 0.45), uniform(0.25, 0.6), uniform(0.0, 0.25));
       p.euler += Eigen::Vector3d(uniform(-0.3, 0.3), uniform(-0.2, 0.2), uniform(-0.3, 0.3));
       p.euler = p.euler.cwiseMax(-0.8).cwiseMin(0.8);
       if (!keep_posture) p.joints = kOpen + uniform(0.0, 0.6) * (kRelaxed - kOpen);
@@ -157,12 +167,13 @@ class Planner {
         gesture(h, Gesture::kRelease);
         return;
       case HandState::kOk:
-        push_joints(h, Primitive::kGarbage, dur(0.6), kOpen + uniform(0.0, 0.4) * (kRelaxed - kOpen));
+        push_joints(h, Primitive::kGarbage, dur(0.6),
+                    kOpen + uniform(0.0, 0.4) * (kRelaxed - kOpen));
         state_[h] = HandState::kOpen;
         return;
       case HandState::kOpen: {
-        static constexpr std::array<Gesture, 4> kFromOpen = {Gesture::kPowerGrasp, Gesture::kPrecisionGrasp,
-                                                             Gesture::kPour, Gesture::kOkSign};
+        static constexpr std::array<Gesture, 4> kFromOpen = {
+            Gesture::kPowerGrasp, Gesture::kPrecisionGrasp, Gesture::kPour, Gesture::kOkSign};
         gesture(h, kFromOpen[std::uniform_int_distribution<std::size_t>(0, 3)(rng_)]);
         return;
       }
@@ -181,7 +192,8 @@ class Planner {
     // The taker closes on the object around the end of the forward motion.
     const auto& acts = actions_[giver];
     double forw_out_end = start;
-    for (std::size_t i = acts.size() - 4; i < acts.size() - 2; ++i) forw_out_end += acts[i].duration;
+    for (std::size_t i = acts.size() - 4; i < acts.size() - 2; ++i)
+      forw_out_end += acts[i].duration;
     const double prc = dur(0.7);
     wait_until(taker, forw_out_end - prc * 0.5);
     gesture(taker, Gesture::kPrecisionGrasp);
@@ -206,19 +218,25 @@ class Planner {
 }  // namespace
 
 std::string_view to_string(Primitive p) noexcept {
-  static constexpr std::array<std::string_view, kPrimitiveCount> kNames = {"cls", "prc", "roll", "forw", "opn",
-                                                                          "ok",  "sp",  "gb",   "sil"};
+  static constexpr std::array<std::string_view, kPrimitiveCount> kNames = {
+      "cls", "prc", "roll", "forw", "opn", "ok", "sp", "gb", "sil"};
   return kNames[static_cast<std::size_t>(p)];
 }
 
 std::vector<Primitive> gesture_primitives(Gesture g) {
   switch (g) {
-    case Gesture::kPowerGrasp: return {Primitive::kCls, Primitive::kSp};
-    case Gesture::kPrecisionGrasp: return {Primitive::kPrc, Primitive::kSp};
-    case Gesture::kPour: return {Primitive::kCls, Primitive::kRoll, Primitive::kSp};
-    case Gesture::kHandOver: return {Primitive::kPrc, Primitive::kForw, Primitive::kSp};
-    case Gesture::kRelease: return {Primitive::kOpn, Primitive::kSp};
-    case Gesture::kOkSign: return {Primitive::kOk, Primitive::kSp};
+    case Gesture::kPowerGrasp:
+      return {Primitive::kCls, Primitive::kSp};
+    case Gesture::kPrecisionGrasp:
+      return {Primitive::kPrc, Primitive::kSp};
+    case Gesture::kPour:
+      return {Primitive::kCls, Primitive::kRoll, Primitive::kSp};
+    case Gesture::kHandOver:
+      return {Primitive::kPrc, Primitive::kForw, Primitive::kSp};
+    case Gesture::kRelease:
+      return {Primitive::kOpn, Primitive::kSp};
+    case Gesture::kOkSign:
+      return {Primitive::kOk, Primitive::kSp};
   }
   return {};
 }
@@ -240,7 +258,8 @@ std::vector<GloveSubject> make_glove_subjects(int count, std::uint64_t seed) {
   return out;
 }
 
-GloveSimulator::GloveSimulator(std::uint64_t seed, GloveSimOptions options) : rng_(seed), options_(options) {}
+GloveSimulator::GloveSimulator(std::uint64_t seed, GloveSimOptions options)
+    : rng_(seed), options_(options) {}
 
 namespace {
 
@@ -283,18 +302,23 @@ GloveRecording render(const Planner& plan, const GloveSubject& subject, const Gl
       if (act.fidget) {
         p.joints += 0.15 * (fidget_phase.array() + 7.0 * t).sin().matrix();
       }
-      for (Eigen::Index j = 0; j < api::kGloveJoints; ++j) wander(j) = 0.95 * wander(j) + 0.004 * unit(rng);
+      for (Eigen::Index j = 0; j < api::kGloveJoints; ++j)
+        wander(j) = 0.95 * wander(j) + 0.004 * unit(rng);
       if (u(rng) < o.drop_probability) continue;  // a lost sample
       api::GloveSample s;
       s.stamp_s = t;
       s.joints = p.joints + wander + subject.calibration[static_cast<std::size_t>(h)] +
                  Joints::NullaryExpr([&] { return o.joint_noise_rad * unit(rng); });
-      s.position = p.position + o.position_noise_m * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
+      s.position =
+          p.position + o.position_noise_m * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
       s.euler = p.euler + o.angle_noise_rad * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
       rec.samples[static_cast<std::size_t>(h)].push_back(s);
     }
-    const double last = rec.samples[static_cast<std::size_t>(h)].empty() ? 0 : rec.samples[static_cast<std::size_t>(h)].back().stamp_s;
-    if (a < acts.size() && seg_start <= last) rec.segments.push_back({static_cast<Hand>(h), acts[a].label, seg_start, last});
+    const double last = rec.samples[static_cast<std::size_t>(h)].empty()
+                            ? 0
+                            : rec.samples[static_cast<std::size_t>(h)].back().stamp_s;
+    if (a < acts.size() && seg_start <= last)
+      rec.segments.push_back({static_cast<Hand>(h), acts[a].label, seg_start, last});
   }
   // Gesture events from the segments: a gesture's primitives then sp.
   for (int h = 0; h < 2; ++h) {
@@ -306,11 +330,13 @@ GloveRecording render(const Planner& plan, const GloveSubject& subject, const Gl
         const auto prims = gesture_primitives(static_cast<Gesture>(g));
         if (i + prims.size() > own.size()) continue;
         bool match = true;
-        for (std::size_t k = 0; k < prims.size(); ++k) match = match && own[i + k].primitive == prims[k];
+        for (std::size_t k = 0; k < prims.size(); ++k)
+          match = match && own[i + k].primitive == prims[k];
         // A longer gesture sharing the prefix (pour vs power grasp) is told
         // apart by the sp position, which the match above already checks.
-        if (match) rec.gestures.push_back({static_cast<Hand>(h), static_cast<Gesture>(g), own[i].start_s,
-                                           own[i + prims.size() - 2].end_s});
+        if (match)
+          rec.gestures.push_back({static_cast<Hand>(h), static_cast<Gesture>(g), own[i].start_s,
+                                  own[i + prims.size() - 2].end_s});
       }
     }
   }
@@ -325,7 +351,8 @@ GloveRecording GloveSimulator::record(const GloveSubject& subject, double durati
   Planner plan(rng_, subject, options_);
   std::vector<HandOverEvent> hand_overs;
   // Silence at the start, then both hands go on until the session ends.
-  for (int h = 0; h < 2; ++h) plan.push(h, Primitive::kSil, plan.uniform(0.5, 1.0), plan.pose_[static_cast<std::size_t>(h)]);
+  for (int h = 0; h < 2; ++h)
+    plan.push(h, Primitive::kSil, plan.uniform(0.5, 1.0), plan.pose_[static_cast<std::size_t>(h)]);
   while (std::min(plan.time_[0], plan.time_[1]) < duration_s + 5) {
     const int h = plan.time_[0] <= plan.time_[1] ? 0 : 1;
     if (plan.uniform(0, 1) < 0.12 && plan.hand_over(h, hand_overs)) continue;
@@ -353,7 +380,8 @@ GloveRecording GloveSimulator::isolated(const GloveSubject& subject, Gesture ges
   return render(plan, subject, options_, rng_, plan.time_[h]);
 }
 
-GloveRecording GloveSimulator::scripted(const GloveSubject& subject, const std::vector<ScriptedGesture>& steps,
+GloveRecording GloveSimulator::scripted(const GloveSubject& subject,
+                                        const std::vector<ScriptedGesture>& steps,
                                         std::vector<ScriptedTiming>* timings) {
   Planner plan(rng_, subject, options_);
   for (int h = 0; h < 2; ++h) {
@@ -367,12 +395,15 @@ GloveRecording GloveSimulator::scripted(const GloveSubject& subject, const std::
     // holding hand keeps its grasp.
     Pose target = plan.pose_[hs];
     target.position = step.position;
-    target.euler = Eigen::Vector3d(plan.uniform(-0.1, 0.1), plan.uniform(-0.1, 0.1), plan.uniform(-0.2, 0.2));
-    const bool holding = plan.state_[hs] == HandState::kPower || plan.state_[hs] == HandState::kPrecision;
+    target.euler =
+        Eigen::Vector3d(plan.uniform(-0.1, 0.1), plan.uniform(-0.1, 0.1), plan.uniform(-0.2, 0.2));
+    const bool holding =
+        plan.state_[hs] == HandState::kPower || plan.state_[hs] == HandState::kPrecision;
     if (!holding) target.joints = kOpen + plan.uniform(0.0, 0.3) * (kRelaxed - kOpen);
     const double distance = (step.position - plan.pose_[hs].position).norm();
     plan.push(h, Primitive::kGarbage, plan.dur(0.8 + 1.5 * distance), target);
-    plan.push(h, Primitive::kGarbage, plan.uniform(0.3, 0.6), plan.pose_[hs]);  // settles before the gesture
+    plan.push(h, Primitive::kGarbage, plan.uniform(0.3, 0.6),
+              plan.pose_[hs]);  // settles before the gesture
     if (!holding && step.gesture != Gesture::kRelease) {
       plan.push_joints(h, Primitive::kGarbage, plan.dur(0.3), kOpen);  // opens to take the object
     }

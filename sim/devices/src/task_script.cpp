@@ -21,7 +21,9 @@ Eigen::Isometry3d world_to_table() {
 
 namespace {
 
-double uniform(std::mt19937_64& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+double uniform(std::mt19937_64& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
 
 // A grasp of object `o` by hand `h` and its release at `place`.
 void move(TaskScript& s, Hand h, Gesture grasp, int o, const Eigen::Vector3d& place) {
@@ -33,7 +35,8 @@ Hand hand_for(const Eigen::Vector3d& start) { return start.x() < 0 ? Hand::kLeft
 
 }  // namespace
 
-TaskScript table_setting_script(std::mt19937_64& rng, const std::optional<std::array<RelationKind, 4>>& fixed_sides) {
+TaskScript table_setting_script(std::mt19937_64& rng,
+                                const std::optional<std::array<RelationKind, 4>>& fixed_sides) {
   TaskScript s;
   s.name = "table setting";
   // Table I's objects; dimensions in m, hue bins of their colours.
@@ -50,10 +53,11 @@ TaskScript table_setting_script(std::mt19937_64& rng, const std::optional<std::a
   }
   const Eigen::Vector3d centre(uniform(rng, -0.02, 0.02), uniform(rng, -0.02, 0.02), 0.0);
   move(s, hand_for(s.objects[0].position), Gesture::kPowerGrasp, 0, centre);
-  s.expected.push_back({StepKind::kMove, "plate", RelationKind::kCentre, "", ActionSymbol::kPowerGrasp});
+  s.expected.push_back(
+      {StepKind::kMove, "plate", RelationKind::kCentre, "", ActionSymbol::kPowerGrasp});
   // Each other object beside the plate, in a side not taken yet where possible.
-  std::array<RelationKind, 4> sides = {RelationKind::kBehind, RelationKind::kInFrontOf, RelationKind::kLeftOf,
-                                       RelationKind::kRightOf};
+  std::array<RelationKind, 4> sides = {RelationKind::kBehind, RelationKind::kInFrontOf,
+                                       RelationKind::kLeftOf, RelationKind::kRightOf};
   std::shuffle(sides.begin(), sides.end(), rng);
   if (fixed_sides) sides = *fixed_sides;
   for (int o = 1; o < 5; ++o) {
@@ -62,16 +66,27 @@ TaskScript table_setting_script(std::mt19937_64& rng, const std::optional<std::a
     const double across = uniform(rng, -0.05, 0.05);
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();
     switch (side) {
-      case RelationKind::kBehind: offset = {across, d, 0}; break;
-      case RelationKind::kInFrontOf: offset = {across, -d + 0.05, 0}; break;
-      case RelationKind::kLeftOf: offset = {-d, across, 0}; break;
-      default: offset = {d, across, 0}; break;
+      case RelationKind::kBehind:
+        offset = {across, d, 0};
+        break;
+      case RelationKind::kInFrontOf:
+        offset = {across, -d + 0.05, 0};
+        break;
+      case RelationKind::kLeftOf:
+        offset = {-d, across, 0};
+        break;
+      default:
+        offset = {d, across, 0};
+        break;
     }
-    const Gesture g = s.objects[static_cast<std::size_t>(o)].label == "cup" ? Gesture::kPrecisionGrasp
-                                                                            : Gesture::kPowerGrasp;
+    const Gesture g = s.objects[static_cast<std::size_t>(o)].label == "cup"
+                          ? Gesture::kPrecisionGrasp
+                          : Gesture::kPowerGrasp;
     move(s, hand_for(s.objects[static_cast<std::size_t>(o)].position), g, o, centre + offset);
-    s.expected.push_back({StepKind::kMove, s.objects[static_cast<std::size_t>(o)].label, side, "plate",
-                          g == Gesture::kPrecisionGrasp ? ActionSymbol::kPrecisionGrasp : ActionSymbol::kPowerGrasp});
+    s.expected.push_back({StepKind::kMove, s.objects[static_cast<std::size_t>(o)].label, side,
+                          "plate",
+                          g == Gesture::kPrecisionGrasp ? ActionSymbol::kPrecisionGrasp
+                                                        : ActionSymbol::kPowerGrasp});
   }
   return s;
 }
@@ -79,17 +94,22 @@ TaskScript table_setting_script(std::mt19937_64& rng, const std::optional<std::a
 TaskScript pour_script(std::mt19937_64& rng) {
   TaskScript s;
   s.name = "pour";
-  s.objects = {{"cup", {uniform(rng, -0.3, -0.15), uniform(rng, -0.15, 0.1), 0.0}, {0.08, 0.08, 0.1}, 6},
-               {"bottle", {uniform(rng, 0.15, 0.3), uniform(rng, -0.15, 0.1), 0.0}, {0.07, 0.07, 0.25}, 4}};
+  s.objects = {
+      {"cup", {uniform(rng, -0.3, -0.15), uniform(rng, -0.15, 0.1), 0.0}, {0.08, 0.08, 0.1}, 6},
+      {"bottle", {uniform(rng, 0.15, 0.3), uniform(rng, -0.15, 0.1), 0.0}, {0.07, 0.07, 0.25}, 4}};
   s.steps.push_back({Hand::kLeft, Gesture::kPowerGrasp, 0, Eigen::Vector3d::Zero()});
   s.steps.push_back({Hand::kRight, Gesture::kPour, 1, Eigen::Vector3d::Zero()});
-  const Eigen::Vector3d bottle_back = s.objects[1].position + Eigen::Vector3d(uniform(rng, -0.05, 0.05), 0.05, 0);
-  const Eigen::Vector3d cup_back = s.objects[0].position + Eigen::Vector3d(uniform(rng, -0.05, 0.05), 0.05, 0);
+  const Eigen::Vector3d bottle_back =
+      s.objects[1].position + Eigen::Vector3d(uniform(rng, -0.05, 0.05), 0.05, 0);
+  const Eigen::Vector3d cup_back =
+      s.objects[0].position + Eigen::Vector3d(uniform(rng, -0.05, 0.05), 0.05, 0);
   s.steps.push_back({Hand::kRight, Gesture::kRelease, 1, bottle_back});
   s.steps.push_back({Hand::kLeft, Gesture::kRelease, 0, cup_back});
   // The cup is taken first: it is the reference; the bottle is poured into it.
-  s.expected.push_back({StepKind::kMove, "cup", RelationKind::kCentre, "", ActionSymbol::kPowerGrasp});
-  s.expected.push_back({StepKind::kPour, "bottle", RelationKind::kInto, "cup", ActionSymbol::kPowerGrasp});
+  s.expected.push_back(
+      {StepKind::kMove, "cup", RelationKind::kCentre, "", ActionSymbol::kPowerGrasp});
+  s.expected.push_back(
+      {StepKind::kPour, "bottle", RelationKind::kInto, "cup", ActionSymbol::kPowerGrasp});
   return s;
 }
 
@@ -116,15 +136,16 @@ int steps_as_expected(const api::TaskModel& m, const TaskScript& script) {
       const auto& s = m.steps[i];
       if (used[i] || s.kind != e.kind || label(s.object) != e.object) continue;
       used[i] = true;
-      ok += s.relation.kind == e.relation && label(s.relation.reference.value_or("")) == e.reference &&
-            s.grasp_symbol == e.grasp;
+      ok += s.relation.kind == e.relation &&
+            label(s.relation.reference.value_or("")) == e.reference && s.grasp_symbol == e.grasp;
       break;
     }
   }
   return ok;
 }
 
-std::optional<api::ObjectModel> TaskRecording::seen_at(double stamp_s, const Eigen::Vector3d& position,
+std::optional<api::ObjectModel> TaskRecording::seen_at(double stamp_s,
+                                                       const Eigen::Vector3d& position,
                                                        double radius_m) const {
   int best = -1;
   double best_d = radius_m;
@@ -149,7 +170,8 @@ std::optional<api::ObjectModel> TaskRecording::seen_at(double stamp_s, const Eig
   return m;
 }
 
-TaskRecording perform(GloveSimulator& simulator, const GloveSubject& subject, const TaskScript& script) {
+TaskRecording perform(GloveSimulator& simulator, const GloveSubject& subject,
+                      const TaskScript& script) {
   TaskRecording rec;
   rec.script = script;
   rec.objects.resize(script.objects.size());
@@ -160,12 +182,16 @@ TaskRecording perform(GloveSimulator& simulator, const GloveSubject& subject, co
   }
   std::vector<ScriptedGesture> gestures;
   for (const auto& step : script.steps) {
-    const Eigen::Vector3d at = step.gesture == Gesture::kRelease ? step.place
-                                                                 : where[static_cast<std::size_t>(step.object)];
+    const Eigen::Vector3d at = step.gesture == Gesture::kRelease
+                                   ? step.place
+                                   : where[static_cast<std::size_t>(step.object)];
     // The hand's sensor sits kGripHeight above the object's base, a little
     // to the side the hand comes from (demonstrator's side, -y).
-    gestures.push_back({step.hand, kTableCentreInWorld + at + Eigen::Vector3d(0, -0.02, kGripHeight), step.gesture});
-    if (step.gesture == Gesture::kRelease) where[static_cast<std::size_t>(step.object)] = step.place;
+    gestures.push_back({step.hand,
+                        kTableCentreInWorld + at + Eigen::Vector3d(0, -0.02, kGripHeight),
+                        step.gesture});
+    if (step.gesture == Gesture::kRelease)
+      where[static_cast<std::size_t>(step.object)] = step.place;
   }
   std::vector<ScriptedTiming> timings;
   rec.glove = simulator.scripted(subject, gestures, &timings);

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <string>
 
-#include "pbd/api/error.hpp"
 #include "min_jerk.hpp"
+#include "pbd/api/error.hpp"
 
 namespace pbd::sim {
 
@@ -22,27 +22,48 @@ const Tips kOpen = {Eigen::Vector3d(0.06, 0.10, -0.02), Eigen::Vector3d(0.18, 0.
                     Eigen::Vector3d(0.15, -0.05, -0.01)};
 
 struct GraspShape {
-  Tips closed;                     // fingertips on the object
-  std::array<double, 3> lead{};    // how early each finger closes, 0 (with the others) .. 0.4
-  double preshape = 0;             // fraction of the closure reached during the reach
+  Tips closed;                   // fingertips on the object
+  std::array<double, 3> lead{};  // how early each finger closes, 0 (with the others) .. 0.4
+  double preshape = 0;           // fraction of the closure reached during the reach
 };
 
 GraspShape shape(HumanGrasp g) {
   switch (g) {
     case HumanGrasp::kLargeWrap:
-      return {{Eigen::Vector3d(0.09, 0.04, -0.10), Eigen::Vector3d(0.10, 0.00, -0.12), Eigen::Vector3d(0.08, -0.05, -0.11)}, {0.0, 0.1, 0.1}, 0.2};
+      return {{Eigen::Vector3d(0.09, 0.04, -0.10), Eigen::Vector3d(0.10, 0.00, -0.12),
+               Eigen::Vector3d(0.08, -0.05, -0.11)},
+              {0.0, 0.1, 0.1},
+              0.2};
     case HumanGrasp::kMediumWrap:
-      return {{Eigen::Vector3d(0.09, 0.02, -0.08), Eigen::Vector3d(0.09, 0.00, -0.09), Eigen::Vector3d(0.07, -0.05, -0.08)}, {0.0, 0.1, 0.15}, 0.3};
+      return {{Eigen::Vector3d(0.09, 0.02, -0.08), Eigen::Vector3d(0.09, 0.00, -0.09),
+               Eigen::Vector3d(0.07, -0.05, -0.08)},
+              {0.0, 0.1, 0.15},
+              0.3};
     case HumanGrasp::kSmallWrap:
-      return {{Eigen::Vector3d(0.08, 0.00, -0.06), Eigen::Vector3d(0.07, 0.01, -0.06), Eigen::Vector3d(0.06, -0.04, -0.05)}, {0.0, 0.15, 0.2}, 0.35};
+      return {{Eigen::Vector3d(0.08, 0.00, -0.06), Eigen::Vector3d(0.07, 0.01, -0.06),
+               Eigen::Vector3d(0.06, -0.04, -0.05)},
+              {0.0, 0.15, 0.2},
+              0.35};
     case HumanGrasp::kThumbIndexPinch:
-      return {{Eigen::Vector3d(0.13, 0.02, -0.05), Eigen::Vector3d(0.135, 0.02, -0.045), Eigen::Vector3d(0.06, -0.04, -0.04)}, {0.0, 0.0, 0.4}, 0.4};
+      return {{Eigen::Vector3d(0.13, 0.02, -0.05), Eigen::Vector3d(0.135, 0.02, -0.045),
+               Eigen::Vector3d(0.06, -0.04, -0.04)},
+              {0.0, 0.0, 0.4},
+              0.4};
     case HumanGrasp::kTripod:
-      return {{Eigen::Vector3d(0.12, 0.03, -0.06), Eigen::Vector3d(0.13, 0.00, -0.06), Eigen::Vector3d(0.08, -0.04, -0.05)}, {0.0, 0.05, 0.3}, 0.35};
+      return {{Eigen::Vector3d(0.12, 0.03, -0.06), Eigen::Vector3d(0.13, 0.00, -0.06),
+               Eigen::Vector3d(0.08, -0.04, -0.05)},
+              {0.0, 0.05, 0.3},
+              0.35};
     case HumanGrasp::kPowerSphere:
-      return {{Eigen::Vector3d(0.08, 0.07, -0.09), Eigen::Vector3d(0.12, 0.02, -0.09), Eigen::Vector3d(0.09, -0.08, -0.08)}, {0.1, 0.0, 0.0}, 0.25};
+      return {{Eigen::Vector3d(0.08, 0.07, -0.09), Eigen::Vector3d(0.12, 0.02, -0.09),
+               Eigen::Vector3d(0.09, -0.08, -0.08)},
+              {0.1, 0.0, 0.0},
+              0.25};
     case HumanGrasp::kPrecisionSphere:
-      return {{Eigen::Vector3d(0.11, 0.05, -0.05), Eigen::Vector3d(0.15, 0.00, -0.05), Eigen::Vector3d(0.12, -0.06, -0.04)}, {0.1, 0.0, 0.05}, 0.3};
+      return {{Eigen::Vector3d(0.11, 0.05, -0.05), Eigen::Vector3d(0.15, 0.00, -0.05),
+               Eigen::Vector3d(0.12, -0.06, -0.04)},
+              {0.1, 0.0, 0.05},
+              0.3};
   }
   return shape(HumanGrasp::kLargeWrap);
 }
@@ -120,7 +141,8 @@ GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGr
   const Eigen::Vector3d start(between(-0.3, 0.3), between(0.3, 0.5), between(0.15, 0.3));
   const Eigen::Vector3d object(between(-0.3, 0.3), between(0.6, 0.9), between(0.05, 0.15));
   const Eigen::Vector3d euler0(between(-0.6, 0.6), between(-0.4, 0.4), between(-0.5, 0.5));
-  const Eigen::Vector3d euler1 = euler0 + Eigen::Vector3d(between(-0.5, 0.5), between(-0.3, 0.3), between(-0.4, 0.4));
+  const Eigen::Vector3d euler1 =
+      euler0 + Eigen::Vector3d(between(-0.5, 0.5), between(-0.3, 0.3), between(-0.4, 0.4));
   const double amplitude = subject.amplitude * between(0.97, 1.03);
   Tips wander{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
 
@@ -132,9 +154,11 @@ GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGr
     Tips p;
     for (std::size_t f = 0; f < 3; ++f) {
       const double lead = gs.lead[f];
-      const double close_u = detail::min_jerk((t - t_closing + lead * close) / (close * (1 - lead) + 1e-9));
+      const double close_u =
+          detail::min_jerk((t - t_closing + lead * close) / (close * (1 - lead) + 1e-9));
       const double c = amplitude * (gs.preshape * reach_u + (1 - gs.preshape) * close_u);
-      p[f] = subject.hand_scale * (kOpen[f] + c * (gs.closed[f] - kOpen[f])) + subject.tip_offset[f];
+      p[f] =
+          subject.hand_scale * (kOpen[f] + c * (gs.closed[f] - kOpen[f])) + subject.tip_offset[f];
     }
     // Posture wander while the hand is closed (a random walk pulled back),
     // and a little fidgeting of the open hand.
@@ -144,13 +168,15 @@ GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGr
     }
     const double travel = detail::min_jerk((t - t_start) / (reach + close));
     const double lift = detail::min_jerk((t - t_moves) / options_.transport_s);
-    const Eigen::Vector3d ref = start + travel * (object - start) + Eigen::Vector3d(0, 0, 0.2 * lift);
+    const Eigen::Vector3d ref =
+        start + travel * (object - start) + Eigen::Vector3d(0, 0, 0.2 * lift);
     const Eigen::Vector3d euler = euler0 + travel * (euler1 - euler0);
     const Eigen::Matrix3d m = api::tracker_rotation(euler);
 
     api::TrackerSample s;
     s.stamp_s = t;
-    s.reference_position = ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    s.reference_position =
+        ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
     s.reference_euler = euler;
     for (std::size_t f = 0; f < 3; ++f) {
       s.tips[f] = ref + m * (p[f] + wander[f]) +
@@ -161,8 +187,10 @@ GraspDemonstration TrackerSimulator::demonstrate(const Subject& subject, HumanGr
   return demo;
 }
 
-std::vector<api::TrackerSample> TrackerSimulator::follow(const Subject& subject, const std::vector<api::GloveSample>& glove,
-                                                         const std::vector<FollowedGrasp>& grasps, double duration_s) {
+std::vector<api::TrackerSample> TrackerSimulator::follow(const Subject& subject,
+                                                         const std::vector<api::GloveSample>& glove,
+                                                         const std::vector<FollowedGrasp>& grasps,
+                                                         double duration_s) {
   if (glove.empty()) throw api::InputError("glove", "[]", "no glove samples to follow");
   if (!(duration_s > 0) || !std::isfinite(duration_s)) {
     throw api::InputError("duration_s", std::to_string(duration_s), "must be > 0 s");
@@ -187,10 +215,10 @@ std::vector<api::TrackerSample> TrackerSimulator::follow(const Subject& subject,
     const double k = span > 0 ? std::clamp((t - a.stamp_s) / span, 0.0, 1.0) : 0.0;
     const Eigen::Vector3d ref = a.position + k * (b.position - a.position);
     const Eigen::Vector3d ge = a.euler + k * (b.euler - a.euler);
-    const Eigen::Matrix3d world_from_glove =
-        (Eigen::AngleAxisd(ge.z(), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(ge.y(), Eigen::Vector3d::UnitY()) *
-         Eigen::AngleAxisd(ge.x(), Eigen::Vector3d::UnitX()))
-            .toRotationMatrix();
+    const Eigen::Matrix3d world_from_glove = (Eigen::AngleAxisd(ge.z(), Eigen::Vector3d::UnitZ()) *
+                                              Eigen::AngleAxisd(ge.y(), Eigen::Vector3d::UnitY()) *
+                                              Eigen::AngleAxisd(ge.x(), Eigen::Vector3d::UnitX()))
+                                                 .toRotationMatrix();
     // tracker_rotation(e) is the sensor-to-world rotation, = (Rz Ry Rx)^T of e.
     const Eigen::Matrix3d m = world_from_glove * glove_from_tracker;
     const Eigen::Vector3d zyx = m.transpose().eulerAngles(2, 1, 0);
@@ -212,10 +240,13 @@ std::vector<api::TrackerSample> TrackerSimulator::follow(const Subject& subject,
       if (g != nullptr) {
         const GraspShape gs = shape(g->grasp);
         const double close = std::max(g->closed_s - g->closing_s, 1e-3);
-        const double reach_u = detail::min_jerk((t - g->reach_s) / std::max(g->closing_s - g->reach_s, 1e-3));
+        const double reach_u =
+            detail::min_jerk((t - g->reach_s) / std::max(g->closing_s - g->reach_s, 1e-3));
         const double lead = gs.lead[f];
-        const double close_u = detail::min_jerk((t - g->closing_s + lead * close) / (close * (1 - lead) + 1e-9));
-        const double open_u = detail::min_jerk((t - g->open_s) / std::max(g->opened_s - g->open_s, 1e-3));
+        const double close_u =
+            detail::min_jerk((t - g->closing_s + lead * close) / (close * (1 - lead) + 1e-9));
+        const double open_u =
+            detail::min_jerk((t - g->open_s) / std::max(g->opened_s - g->open_s, 1e-3));
         c = amplitude[which] * (gs.preshape * reach_u + (1 - gs.preshape) * close_u) * (1 - open_u);
         closed = gs.closed[f];
         holding = t >= g->closed_s && t < g->open_s;
@@ -228,20 +259,24 @@ std::vector<api::TrackerSample> TrackerSimulator::follow(const Subject& subject,
     }
     api::TrackerSample s;
     s.stamp_s = t;
-    s.reference_position = ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    s.reference_position =
+        ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
     s.reference_euler = euler;
     const Eigen::Matrix3d mm = api::tracker_rotation(euler);
     for (std::size_t f = 0; f < 3; ++f) {
-      s.tips[f] = ref + mm * (p[f] + wander[f]) + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+      s.tips[f] = ref + mm * (p[f] + wander[f]) +
+                  options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
     }
     out.push_back(s);
   }
   return out;
 }
 
-std::vector<api::TrackerSample> TrackerSimulator::calibration(const Subject& subject, double duration_s) {
+std::vector<api::TrackerSample> TrackerSimulator::calibration(const Subject& subject,
+                                                              double duration_s) {
   if (!(duration_s > 0) || !std::isfinite(duration_s)) {
-    throw api::InputError("duration_s", std::to_string(duration_s), "a calibration must last > 0 s");
+    throw api::InputError("duration_s", std::to_string(duration_s),
+                          "a calibration must last > 0 s");
   }
   std::uniform_real_distribution<double> u(0, 1);
   const auto between = [&](double lo, double hi) { return lo + (hi - lo) * u(rng_); };
@@ -254,7 +289,8 @@ std::vector<api::TrackerSample> TrackerSimulator::calibration(const Subject& sub
   for (double t = 0; t < duration_s; t += 1.0 / options_.rate_hz) {
     api::TrackerSample s;
     s.stamp_s = t;
-    s.reference_position = ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
+    s.reference_position =
+        ref + options_.sensor_noise_m * Eigen::Vector3d(unit(rng_), unit(rng_), unit(rng_));
     s.reference_euler = euler;
     for (std::size_t f = 0; f < 3; ++f) {
       for (int k = 0; k < 3; ++k) wander[f](k) = 0.8 * wander[f](k) + 0.002 * unit(rng_) * 0.6;

@@ -42,13 +42,15 @@ inline double smooth(double t) { return t * t * (3 - 2 * t); }
 // Value noise in [0, 1] at point p (lattice spacing 1), trilinear with a smoothstep.
 double value_noise(const Vec3& p, std::uint32_t seed) {
   const double fx = std::floor(p.x()), fy = std::floor(p.y()), fz = std::floor(p.z());
-  const auto ix = static_cast<std::int32_t>(fx), iy = static_cast<std::int32_t>(fy), iz = static_cast<std::int32_t>(fz);
+  const auto ix = static_cast<std::int32_t>(fx), iy = static_cast<std::int32_t>(fy),
+             iz = static_cast<std::int32_t>(fz);
   const double tx = smooth(p.x() - fx), ty = smooth(p.y() - fy), tz = smooth(p.z() - fz);
   const auto lerp = [](double a, double b, double t) { return a + (b - a) * t; };
   const double c00 = lerp(lattice(ix, iy, iz, seed), lattice(ix + 1, iy, iz, seed), tx);
   const double c10 = lerp(lattice(ix, iy + 1, iz, seed), lattice(ix + 1, iy + 1, iz, seed), tx);
   const double c01 = lerp(lattice(ix, iy, iz + 1, seed), lattice(ix + 1, iy, iz + 1, seed), tx);
-  const double c11 = lerp(lattice(ix, iy + 1, iz + 1, seed), lattice(ix + 1, iy + 1, iz + 1, seed), tx);
+  const double c11 =
+      lerp(lattice(ix, iy + 1, iz + 1, seed), lattice(ix + 1, iy + 1, iz + 1, seed), tx);
   return lerp(lerp(c00, c10, ty), lerp(c01, c11, ty), tz);
 }
 
@@ -63,10 +65,10 @@ double value_noise_2d(double x, double y, std::uint32_t seed) {
 }
 
 struct Material {
-  bool planar = false;          // texture varies with x and y only (table, floor)
-  Vec3 colour{0.5, 0.5, 0.5};   // linear-ish 0..1
+  bool planar = false;         // texture varies with x and y only (table, floor)
+  Vec3 colour{0.5, 0.5, 0.5};  // linear-ish 0..1
   Vec3 pattern{0.5, 0.5, 0.5};
-  double scale = 0.01;          // feature size, m
+  double scale = 0.01;  // feature size, m
   std::uint32_t seed = 1;
   bool chessboard = false;
   double square = 0.025;
@@ -81,7 +83,8 @@ Vec3 albedo(const Material& m, const Vec3& p, double detail) {
   if (m.chessboard) {
     const double s = m.square;
     const double x = p.x(), y = p.y();
-    if (x < -s || y < -s || x > m.cols * s || y > m.rows * s) return Vec3(0.92, 0.92, 0.92);  // white margin
+    if (x < -s || y < -s || x > m.cols * s || y > m.rows * s)
+      return Vec3(0.92, 0.92, 0.92);  // white margin
     const auto ix = static_cast<long>(std::floor(x / s)), iy = static_cast<long>(std::floor(y / s));
     return ((ix + iy) & 1) != 0 ? Vec3(0.9, 0.9, 0.9) : Vec3(0.06, 0.06, 0.06);
   }
@@ -96,7 +99,8 @@ Vec3 albedo(const Material& m, const Vec3& p, double detail) {
   }
   const double blend = std::clamp((coarse - 0.38) * 4.0, 0.0, 1.0);
   const Vec3 base = m.colour + (m.pattern - m.colour) * blend;
-  if (detail == 1.0) return base * (0.82 + 0.36 * fine);  // the images every earlier test and figure used
+  if (detail == 1.0)
+    return base * (0.82 + 0.36 * fine);  // the images every earlier test and figure used
   return base * (1.0 - 0.18 * detail + 0.36 * detail * fine);
 }
 
@@ -106,16 +110,17 @@ enum class Kind { kBox, kCylinder, kSphere, kQuad };
 
 struct Primitive {
   Kind kind = Kind::kBox;
-  Vec3 half = Vec3::Zero();          // half extents (box, quad x/y), (r, r, h/2) cylinder, (r,r,r) sphere
-  Eigen::Matrix3d part_from_table;   // rotation R^T
-  Vec3 part_origin_in_table;         // centre c
+  Vec3 half = Vec3::Zero();  // half extents (box, quad x/y), (r, r, h/2) cylinder, (r,r,r) sphere
+  Eigen::Matrix3d part_from_table;  // rotation R^T
+  Vec3 part_origin_in_table;        // centre c
   Eigen::Isometry3d texture_from_table = Eigen::Isometry3d::Identity();
   std::uint16_t id = 0;
   int material = 0;
   Eigen::AlignedBox3d bounds_table;  // world bounds for screen rects
 };
 
-// Ray o + t d (part frame) against a primitive; returns t (kInf for a miss) and the part-frame normal.
+// Ray o + t d (part frame) against a primitive; returns t (kInf for a miss) and the part-frame
+// normal.
 inline double intersect(const Primitive& p, const Vec3& o, const Vec3& d, Vec3& n) {
   constexpr double kEps = 1e-9;
   switch (p.kind) {
@@ -201,7 +206,8 @@ inline double intersect(const Primitive& p, const Vec3& o, const Vec3& d, Vec3& 
 }
 
 Primitive make_primitive(Kind kind, const Vec3& half, const Eigen::Isometry3d& table_from_part,
-                         const Eigen::Isometry3d& table_from_texture, std::uint16_t id, int material) {
+                         const Eigen::Isometry3d& table_from_texture, std::uint16_t id,
+                         int material) {
   Primitive p;
   p.kind = kind;
   p.half = half;
@@ -212,16 +218,21 @@ Primitive make_primitive(Kind kind, const Vec3& half, const Eigen::Isometry3d& t
   p.material = material;
   const Vec3 hb = kind == Kind::kQuad ? Vec3(half.x(), half.y(), 0) : half;
   for (int c = 0; c < 8; ++c) {
-    p.bounds_table.extend(table_from_part * Vec3((c & 1) ? hb.x() : -hb.x(), (c & 2) ? hb.y() : -hb.y(), (c & 4) ? hb.z() : -hb.z()));
+    p.bounds_table.extend(table_from_part * Vec3((c & 1) ? hb.x() : -hb.x(),
+                                                 (c & 2) ? hb.y() : -hb.y(),
+                                                 (c & 4) ? hb.z() : -hb.z()));
   }
   return p;
 }
 
 Kind kind_of(api::Shape s) {
   switch (s) {
-    case api::Shape::kBox: return Kind::kBox;
-    case api::Shape::kCylinder: return Kind::kCylinder;
-    case api::Shape::kSphere: return Kind::kSphere;
+    case api::Shape::kBox:
+      return Kind::kBox;
+    case api::Shape::kCylinder:
+      return Kind::kCylinder;
+    case api::Shape::kSphere:
+      return Kind::kSphere;
   }
   return Kind::kBox;
 }
@@ -276,15 +287,16 @@ struct StereoRenderer::Impl {
     std::vector<Vec3> normal;
   };
 
-  void build(const Scene& scene, std::vector<Primitive>& prims, std::vector<Material>& mats, double& floor_z,
-             bool& floor) const;
-  void render_view(const View& view, const std::vector<Primitive>& prims, const std::vector<Material>& mats,
-                   bool floor, double floor_z, std::uint64_t noise_seed, double gain, double offset,
-                   api::ImageRgb8& colour, api::DepthImage* depth, api::LabelImage* ids) const;
+  void build(const Scene& scene, std::vector<Primitive>& prims, std::vector<Material>& mats,
+             double& floor_z, bool& floor) const;
+  void render_view(const View& view, const std::vector<Primitive>& prims,
+                   const std::vector<Material>& mats, bool floor, double floor_z,
+                   std::uint64_t noise_seed, double gain, double offset, api::ImageRgb8& colour,
+                   api::DepthImage* depth, api::LabelImage* ids) const;
 };
 
-void StereoRenderer::Impl::build(const Scene& scene, std::vector<Primitive>& prims, std::vector<Material>& mats,
-                                 double& floor_z, bool& floor) const {
+void StereoRenderer::Impl::build(const Scene& scene, std::vector<Primitive>& prims,
+                                 std::vector<Material>& mats, double& floor_z, bool& floor) const {
   prims.clear();
   mats.clear();
   mats.push_back({});  // 0: backdrop (unused)
@@ -295,7 +307,7 @@ void StereoRenderer::Impl::build(const Scene& scene, std::vector<Primitive>& pri
   table.pattern = Vec3(0.78, 0.6, 0.4);
   table.scale = 0.012;
   table.seed = 101;
-  table.planar = true;  // the sides of the top show stripes, which is fine
+  table.planar = true;    // the sides of the top show stripes, which is fine
   mats.push_back(table);  // 1
   Material floor_m;
   floor_m.colour = Vec3(0.35, 0.35, 0.38);
@@ -316,20 +328,23 @@ void StereoRenderer::Impl::build(const Scene& scene, std::vector<Primitive>& pri
   if (scene.table_visible) {
     Eigen::Isometry3d top = Eigen::Isometry3d::Identity();
     top.translation() = Vec3(0, 0, -scene.table.thickness_m / 2);
-    prims.push_back(make_primitive(Kind::kBox,
-                                   Vec3(scene.table.size_x_m / 2, scene.table.size_y_m / 2, scene.table.thickness_m / 2),
-                                   top, Eigen::Isometry3d::Identity(), kTableId, 1));
+    prims.push_back(make_primitive(
+        Kind::kBox,
+        Vec3(scene.table.size_x_m / 2, scene.table.size_y_m / 2, scene.table.thickness_m / 2), top,
+        Eigen::Isometry3d::Identity(), kTableId, 1));
   }
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
     const auto& po = scene.objects[i];
     if (po.model >= catalog.objects.size()) {
-      throw api::InputError("scene.objects[" + std::to_string(i) + "].model", std::to_string(po.model),
-                            "no such object in the catalogue of " + std::to_string(catalog.objects.size()));
+      throw api::InputError(
+          "scene.objects[" + std::to_string(i) + "].model", std::to_string(po.model),
+          "no such object in the catalogue of " + std::to_string(catalog.objects.size()));
     }
     const auto& model = catalog.objects[po.model];
     const auto id = static_cast<std::uint16_t>(kFirstObjectId + i);
     for (const auto& part : model.parts) {
-      prims.push_back(make_primitive(kind_of(part.shape), part.size / 2, po.pose * part.pose, po.pose, id,
+      prims.push_back(make_primitive(kind_of(part.shape), part.size / 2, po.pose * part.pose,
+                                     po.pose, id,
                                      first_object_material + static_cast<int>(po.model)));
     }
   }
@@ -344,9 +359,10 @@ void StereoRenderer::Impl::build(const Scene& scene, std::vector<Primitive>& pri
       Eigen::Isometry3d arm = Eigen::Isometry3d::Identity();
       arm.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), dir).toRotationMatrix();
       arm.translation() = (oc.elbow + wrist) / 2;
-      prims.push_back(make_primitive(Kind::kCylinder,
-                                     Vec3(oc.forearm_radius_m, oc.forearm_radius_m, (wrist - oc.elbow).norm() / 2),
-                                     arm, arm, kOccluderId, 3));
+      prims.push_back(make_primitive(
+          Kind::kCylinder,
+          Vec3(oc.forearm_radius_m, oc.forearm_radius_m, (wrist - oc.elbow).norm() / 2), arm, arm,
+          kOccluderId, 3));
       // Hand: flat box along dir, palm down (its thin axis as close to z as dir allows).
       Vec3 side = dir.cross(Vec3::UnitZ());
       if (side.norm() < 1e-6) side = Vec3::UnitX();
@@ -357,7 +373,8 @@ void StereoRenderer::Impl::build(const Scene& scene, std::vector<Primitive>& pri
       hand.linear().col(1) = side;
       hand.linear().col(2) = up;
       hand.translation() = oc.hand;
-      prims.push_back(make_primitive(Kind::kBox, Vec3(0.055, 0.045, 0.016), hand, hand, kOccluderId, 3));
+      prims.push_back(
+          make_primitive(Kind::kBox, Vec3(0.055, 0.045, 0.016), hand, hand, kOccluderId, 3));
     }
   }
   if (scene.chessboard) {
@@ -369,16 +386,18 @@ void StereoRenderer::Impl::build(const Scene& scene, std::vector<Primitive>& pri
     m.rows = b.rows;
     mats.push_back(m);
     Eigen::Isometry3d centre = b.pose;
-    centre.translation() = b.pose * Vec3((b.cols - 1) * b.square_m / 2, (b.rows - 1) * b.square_m / 2, 0);
-    prims.push_back(make_primitive(Kind::kQuad,
-                                   Vec3((b.cols + 3) * b.square_m / 2, (b.rows + 3) * b.square_m / 2, 0), centre, b.pose,
-                                   kChessboardId, static_cast<int>(mats.size()) - 1));
+    centre.translation() =
+        b.pose * Vec3((b.cols - 1) * b.square_m / 2, (b.rows - 1) * b.square_m / 2, 0);
+    prims.push_back(make_primitive(
+        Kind::kQuad, Vec3((b.cols + 3) * b.square_m / 2, (b.rows + 3) * b.square_m / 2, 0), centre,
+        b.pose, kChessboardId, static_cast<int>(mats.size()) - 1));
   }
 }
 
 void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primitive>& prims,
-                                       const std::vector<Material>& mats, bool floor, double floor_z,
-                                       std::uint64_t noise_seed, double gain, double offset, api::ImageRgb8& colour,
+                                       const std::vector<Material>& mats, bool floor,
+                                       double floor_z, std::uint64_t noise_seed, double gain,
+                                       double offset, api::ImageRgb8& colour,
                                        api::DepthImage* depth, api::LabelImage* ids) const {
   const int ss = options.supersample;
   const int w = view.cam.width, h = view.cam.height;
@@ -388,7 +407,8 @@ void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primi
   const double cx = ss * (view.cam.cx + 0.5) - 0.5, cy = ss * (view.cam.cy + 0.5) - 0.5;
   const Eigen::Matrix3d rot = view.table_from_cam.linear();
   const Vec3 origin = view.table_from_cam.translation();
-  // Ray direction for sub-pixel (U, V): d0 + U du + V dv, z component 1 in the camera frame, so t is the depth.
+  // Ray direction for sub-pixel (U, V): d0 + U du + V dv, z component 1 in the camera frame, so t
+  // is the depth.
   const Vec3 du = rot.col(0) / fx, dv = rot.col(1) / fy;
   const Vec3 d0 = rot.col(2) - cx * du - cy * dv;
 
@@ -403,7 +423,8 @@ void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primi
       for (int U = 0; U < sw; ++U) {
         const Vec3 d = d0 + U * du + V * dv;
         if (d.z() < -1e-12) {
-          const std::size_t i = static_cast<std::size_t>(V) * static_cast<std::size_t>(sw) + static_cast<std::size_t>(U);
+          const std::size_t i = static_cast<std::size_t>(V) * static_cast<std::size_t>(sw) +
+                                static_cast<std::size_t>(U);
           buf.t[i] = (floor_z - origin.z()) / d.z();
           buf.prim[i] = -2;
         }
@@ -440,14 +461,16 @@ void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primi
       v1 = std::min(sh - 1, static_cast<int>(std::ceil(vmax)) + 1);
     }
     const Vec3 o = p.part_from_table * (origin - p.part_origin_in_table);
-    const Vec3 pd0 = p.part_from_table * d0, pdu = p.part_from_table * du, pdv = p.part_from_table * dv;
+    const Vec3 pd0 = p.part_from_table * d0, pdu = p.part_from_table * du,
+               pdv = p.part_from_table * dv;
     const Eigen::Matrix3d to_table = p.part_from_table.transpose();
     for (int V = v0; V <= v1; ++V) {
       const Vec3 row = pd0 + V * pdv;
       for (int U = u0; U <= u1; ++U) {
         Vec3 nrm;
         const double t = intersect(p, o, row + U * pdu, nrm);
-        const std::size_t i = static_cast<std::size_t>(V) * static_cast<std::size_t>(sw) + static_cast<std::size_t>(U);
+        const std::size_t i = static_cast<std::size_t>(V) * static_cast<std::size_t>(sw) +
+                              static_cast<std::size_t>(U);
         if (t < buf.t[i]) {
           buf.t[i] = t;
           buf.prim[i] = static_cast<std::int32_t>(k);
@@ -483,7 +506,8 @@ void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primi
       for (int sy = 0; sy < ss; ++sy) {
         for (int sx = 0; sx < ss; ++sx) {
           const int U = u * ss + sx, V = v * ss + sy;
-          const std::size_t i = static_cast<std::size_t>(V) * static_cast<std::size_t>(sw) + static_cast<std::size_t>(U);
+          const std::size_t i = static_cast<std::size_t>(V) * static_cast<std::size_t>(sw) +
+                                static_cast<std::size_t>(U);
           const std::int32_t pi = buf.prim[i];
           Vec3 c;
           if (pi == -1) {
@@ -510,7 +534,9 @@ void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primi
           if (sx == centre && sy == centre) {
             if (depth != nullptr && pi != -1) depth->at(u, v) = static_cast<float>(buf.t[i]);
             if (ids != nullptr) {
-              ids->at(u, v) = pi == -1 ? kNothingId : pi == -2 ? kFloorId : prims[static_cast<std::size_t>(pi)].id;
+              ids->at(u, v) = pi == -1   ? kNothingId
+                              : pi == -2 ? kFloorId
+                                         : prims[static_cast<std::size_t>(pi)].id;
             }
           }
         }
@@ -526,17 +552,23 @@ void StereoRenderer::Impl::render_view(const View& view, const std::vector<Primi
   }
 }
 
-StereoRenderer::StereoRenderer(api::StereoRig rig, api::ObjectCatalog catalog, const RenderOptions& options)
+StereoRenderer::StereoRenderer(api::StereoRig rig, api::ObjectCatalog catalog,
+                               const RenderOptions& options)
     : impl_(std::make_unique<Impl>()) {
   for (const auto* cam : {&rig.left, &rig.right}) {
     const std::string which = cam == &rig.left ? "rig.left" : "rig.right";
     if (cam->width <= 0 || cam->height <= 0) {
-      throw api::InputError(which + ".width", std::to_string(cam->width) + "x" + std::to_string(cam->height), "image size must be positive");
+      throw api::InputError(which + ".width",
+                            std::to_string(cam->width) + "x" + std::to_string(cam->height),
+                            "image size must be positive");
     }
-    if (!(cam->fx > 0) || !(cam->fy > 0)) throw api::InputError(which + ".fx", std::to_string(cam->fx), "focal lengths must be positive");
+    if (!(cam->fx > 0) || !(cam->fy > 0))
+      throw api::InputError(which + ".fx", std::to_string(cam->fx),
+                            "focal lengths must be positive");
   }
   if (options.supersample < 1 || options.supersample > 7) {
-    throw api::InputError("options.supersample", std::to_string(options.supersample), "must be 1-7");
+    throw api::InputError("options.supersample", std::to_string(options.supersample),
+                          "must be 1-7");
   }
   impl_->rig = std::move(rig);
   impl_->catalog = std::move(catalog);
@@ -574,13 +606,15 @@ void StereoRenderer::render(const Scene& scene, std::uint64_t noise_seed, Stereo
   const auto& nz = impl_->options.noise;
   const bool noisy = impl_->options.add_noise;
   const auto right_view = [&] {
-    impl_->render_view(right, prims, mats, floor, floor_z, noise_seed * 2 + 2, noisy ? nz.right_gain : 1.0,
-                       noisy ? nz.right_offset : 0.0, out.right, impl_->options.right_truth ? &out.right_depth : nullptr,
+    impl_->render_view(right, prims, mats, floor, floor_z, noise_seed * 2 + 2,
+                       noisy ? nz.right_gain : 1.0, noisy ? nz.right_offset : 0.0, out.right,
+                       impl_->options.right_truth ? &out.right_depth : nullptr,
                        impl_->options.right_truth ? &out.right_ids : nullptr);
   };
   std::thread second;
   if (impl_->options.threads >= 2) second = std::thread(right_view);
-  impl_->render_view(left, prims, mats, floor, floor_z, noise_seed * 2 + 1, 1.0, 0.0, out.left, &out.depth, &out.ids);
+  impl_->render_view(left, prims, mats, floor, floor_z, noise_seed * 2 + 1, 1.0, 0.0, out.left,
+                     &out.depth, &out.ids);
   if (second.joinable()) {
     second.join();
   } else {
@@ -588,7 +622,8 @@ void StereoRenderer::render(const Scene& scene, std::uint64_t noise_seed, Stereo
   }
   out.objects.clear();
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-    out.objects.push_back({static_cast<std::uint16_t>(kFirstObjectId + i), impl_->catalog.objects[scene.objects[i].model].name,
+    out.objects.push_back({static_cast<std::uint16_t>(kFirstObjectId + i),
+                           impl_->catalog.objects[scene.objects[i].model].name,
                            scene.objects[i].pose});
   }
   if (scene.occluder) {

@@ -5,15 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <limits>
 #include <random>
-#include <unistd.h>
 
-#include "assembly_demo.hpp"
 #include <nlohmann/json.hpp>
+#include "assembly_demo.hpp"
 
 #include "pbd/api/model_json.hpp"
 #include "pbd/learning/behaviour/behaviour.hpp"
@@ -43,25 +43,29 @@ Eigen::Isometry3d at(const Eigen::Vector3d& t) {
   return p;
 }
 
-Eigen::Isometry3d perturb(const Eigen::Isometry3d& p, std::mt19937_64& rng, double pos, double rot) {
+Eigen::Isometry3d perturb(const Eigen::Isometry3d& p, std::mt19937_64& rng, double pos,
+                          double rot) {
   std::uniform_real_distribution<double> u(-1, 1);
   const Eigen::Vector3d rv(u(rng) * rot, u(rng) * rot, u(rng) * rot);
   Eigen::Isometry3d q = p;
-  if (rv.norm() > 0) q.linear() = Eigen::AngleAxisd(rv.norm(), rv.normalized()).toRotationMatrix() * p.linear();
+  if (rv.norm() > 0)
+    q.linear() = Eigen::AngleAxisd(rv.norm(), rv.normalized()).toRotationMatrix() * p.linear();
   q.translation() += Eigen::Vector3d(u(rng), u(rng), u(rng)) * pos;
   return q;
 }
 
-learning::ObjectTrack fixed_box(const std::string& id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+learning::ObjectTrack fixed_box(const std::string& id, const Eigen::Vector3d& lo,
+                                const Eigen::Vector3d& hi) {
   return {id, "", Polyhedron::box(id, hi - lo, (hi + lo) / 2), {Eigen::Isometry3d::Identity()}};
 }
 
 // One-step demonstration: a 4 x 4 x 6 cm block with its frame at its bottom centre.
-learning::ContactDemonstration one_step(const Eigen::Vector3d& block_at, std::vector<learning::ObjectTrack> env) {
-  learning::ContactDemonstration d{{0.0},
-                                   {"block", "", Polyhedron::box("block", {0.04, 0.04, 0.06}, {0, 0, 0.03}),
-                                    {at(block_at)}},
-                                   std::move(env)};
+learning::ContactDemonstration one_step(const Eigen::Vector3d& block_at,
+                                        std::vector<learning::ObjectTrack> env) {
+  learning::ContactDemonstration d{
+      {0.0},
+      {"block", "", Polyhedron::box("block", {0.04, 0.04, 0.06}, {0, 0, 0.03}), {at(block_at)}},
+      std::move(env)};
   return d;
 }
 
@@ -132,7 +136,8 @@ TEST(Polyhedron, OpenOrConcaveSurfacesAreRejectedNamingTheObject) {
   // A vertex pushed inside makes it concave.
   auto dented = v;
   dented.push_back({0.1, 0.1, 0.1});
-  std::vector<std::vector<int>> faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 4}, {2, 3, 4}, {3, 1, 4}};
+  std::vector<std::vector<int>> faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2},
+                                         {1, 2, 4}, {2, 3, 4}, {3, 1, 4}};
   EXPECT_THROW((void)Polyhedron::make("dent", dented, faces), learning::BehaviourInputError);
 }
 
@@ -150,19 +155,23 @@ TEST(Contacts, BlockOnPlaneHasFourVertexFaceContacts) {
 }
 
 TEST(Contacts, SingularKindsAreFound) {
-  const std::vector<learning::ObjectTrack> cube = {fixed_box("cube", {-0.02, -0.02, -0.04}, {0.02, 0.02, 0})};
+  const std::vector<learning::ObjectTrack> cube = {
+      fixed_box("cube", {-0.02, -0.02, -0.04}, {0.02, 0.02, 0})};
   // Block corner on the cube's corner: vertex-vertex.
   const auto vv = learning::find_contacts(one_step({0.04, 0.04, 0}, cube), 0);
   ASSERT_FALSE(vv.empty());
-  EXPECT_TRUE(std::any_of(vv.begin(), vv.end(),
-                          [](const auto& c) { return c.kind == learning::ContactKind::kVertexVertex; }));
+  EXPECT_TRUE(std::any_of(vv.begin(), vv.end(), [](const auto& c) {
+    return c.kind == learning::ContactKind::kVertexVertex;
+  }));
   for (const auto& c : vv) EXPECT_TRUE(learning::is_singular(c.kind));
   // Block bottom edge on the cube's top edge, shifted along it: parallel edges and vertex-edge.
   const auto pe = learning::find_contacts(one_step({0.04, 0.01, 0}, cube), 0);
-  EXPECT_TRUE(std::any_of(pe.begin(), pe.end(),
-                          [](const auto& c) { return c.kind == learning::ContactKind::kParallelEdges; }));
-  EXPECT_TRUE(std::any_of(pe.begin(), pe.end(),
-                          [](const auto& c) { return c.kind == learning::ContactKind::kVertexEdge; }));
+  EXPECT_TRUE(std::any_of(pe.begin(), pe.end(), [](const auto& c) {
+    return c.kind == learning::ContactKind::kParallelEdges;
+  }));
+  EXPECT_TRUE(std::any_of(pe.begin(), pe.end(), [](const auto& c) {
+    return c.kind == learning::ContactKind::kVertexEdge;
+  }));
   // Crossed edges: the block turned 45 deg about x stands on its bottom edge
   // (along x), which lies across the cube's top +x edge (along y).
   learning::ContactDemonstration crossed = one_step({0, 0, 0}, cube);
@@ -172,22 +181,25 @@ TEST(Contacts, SingularKindsAreFound) {
   p.translation() = Eigen::Vector3d(0.02, 0, 0) - low;
   crossed.moved.poses[0] = p;
   const auto ee = learning::find_contacts(crossed, 0);
-  EXPECT_TRUE(std::any_of(ee.begin(), ee.end(), [](const auto& c) { return c.kind == learning::ContactKind::kEdgeEdge; }));
+  EXPECT_TRUE(std::any_of(ee.begin(), ee.end(), [](const auto& c) {
+    return c.kind == learning::ContactKind::kEdgeEdge;
+  }));
 }
 
 TEST(Dof, BlockOnAPlane) {
   // On paper: slides in x and y, lifts in z; spins about z, tips about x and y.
-  expect_classes(one_step({0, 0, 0}, {fixed_box("table", {-0.5, -0.5, -0.05}, {0.5, 0.5, 0})}), {kM, kM, kD},
-                 {kD, kD, kM}, "block on plane");
-  const auto dof = dof_of(one_step({0, 0, 0}, {fixed_box("table", {-0.5, -0.5, -0.05}, {0.5, 0.5, 0})}));
+  expect_classes(one_step({0, 0, 0}, {fixed_box("table", {-0.5, -0.5, -0.05}, {0.5, 0.5, 0})}),
+                 {kM, kM, kD}, {kD, kD, kM}, "block on plane");
+  const auto dof =
+      dof_of(one_step({0, 0, 0}, {fixed_box("table", {-0.5, -0.5, -0.05}, {0.5, 0.5, 0})}));
   EXPECT_EQ(dof.translation_sign[2], 1);  // it can only go up
   EXPECT_EQ(dof.restricted_translation(), 1);
   EXPECT_EQ(dof.restricted_rotation(), 2);
 }
 
 TEST(Dof, FreeBlockMaintainsEverything) {
-  expect_classes(one_step({0, 0, 0.2}, {fixed_box("table", {-0.5, -0.5, -0.05}, {0.5, 0.5, 0})}), {kM, kM, kM},
-                 {kM, kM, kM}, "free");
+  expect_classes(one_step({0, 0, 0.2}, {fixed_box("table", {-0.5, -0.5, -0.05}, {0.5, 0.5, 0})}),
+                 {kM, kM, kM}, {kM, kM, kM}, "free");
 }
 
 TEST(Dof, BlockInACorner) {
@@ -195,9 +207,10 @@ TEST(Dof, BlockInACorner) {
   // meet in the corner): every translation only away from a wall or the
   // floor; every rotation only by lifting off (about z: about an axis
   // outside the corner).
-  const std::vector<learning::ObjectTrack> env = {fixed_box("floor", {-0.5, -0.5, -0.05}, {0.5, 0.5, 0}),
-                                                  fixed_box("wall_x", {-0.02, -0.02, 0}, {0, 0.4, 0.1}),
-                                                  fixed_box("wall_y", {0, -0.02, 0}, {0.4, 0, 0.1})};
+  const std::vector<learning::ObjectTrack> env = {
+      fixed_box("floor", {-0.5, -0.5, -0.05}, {0.5, 0.5, 0}),
+      fixed_box("wall_x", {-0.02, -0.02, 0}, {0, 0.4, 0.1}),
+      fixed_box("wall_y", {0, -0.02, 0}, {0.4, 0, 0.1})};
   expect_classes(one_step({0.02, 0.02, 0}, env), {kD, kD, kD}, {kD, kD, kD}, "corner");
   // Against one wall only: x detaching, y slides along it.
   expect_classes(one_step({0.02, 0.2, 0}, env), {kD, kM, kD}, {kD, kD, kD}, "one wall");
@@ -206,14 +219,17 @@ TEST(Dof, BlockInACorner) {
 TEST(Dof, PegInHole) {
   // Flush 4 cm peg half way in: no sideways motion, no rotation at all,
   // slides along z.
-  expect_classes(one_step({0, 0, -0.025}, hole_parts()), {kC, kC, kM}, {kC, kC, kC}, "peg half way");
+  expect_classes(one_step({0, 0, -0.025}, hole_parts()), {kC, kC, kM}, {kC, kC, kC},
+                 "peg half way");
   // On the bottom: z only up.
-  expect_classes(one_step({0, 0, -0.05}, hole_parts()), {kC, kC, kD}, {kC, kC, kC}, "peg on bottom");
+  expect_classes(one_step({0, 0, -0.05}, hole_parts()), {kC, kC, kD}, {kC, kC, kC},
+                 "peg on bottom");
   // At the entrance, bottom edges on the rim: singular contacts only. Down is
   // singular maintaining; sideways it slides onto the rim on one side and
   // leaves it on the other (singular detaching); rotations are analysed
   // without the singular contacts (maintaining) and marked singular.
-  expect_classes(one_step({0, 0, 0}, hole_parts()), {kSD, kSD, kSM}, {kSM, kSM, kSM}, "peg at entrance");
+  expect_classes(one_step({0, 0, 0}, hole_parts()), {kSD, kSD, kSM}, {kSM, kSM, kSM},
+                 "peg at entrance");
   const auto entrance = dof_of(one_step({0, 0, 0}, hole_parts()));
   EXPECT_EQ(entrance.translation_sign[2], -1);
   EXPECT_EQ(entrance.restricted_translation(), 2);
@@ -266,20 +282,25 @@ struct SequenceCheck {
   int correct = 0;
 };
 
-bool same_sequence(const api::BehaviourModel& got, const std::vector<api::SubSkill>& truth, std::string& why) {
+bool same_sequence(const api::BehaviourModel& got, const std::vector<api::SubSkill>& truth,
+                   std::string& why) {
   if (got.sub_skills.size() != truth.size()) {
-    why = "got " + std::to_string(got.sub_skills.size()) + " sub-skills, expected " + std::to_string(truth.size());
-    for (const auto& s : got.sub_skills) why += std::string(" ") + std::string(api::to_string(s.kind));
+    why = "got " + std::to_string(got.sub_skills.size()) + " sub-skills, expected " +
+          std::to_string(truth.size());
+    for (const auto& s : got.sub_skills)
+      why += std::string(" ") + std::string(api::to_string(s.kind));
     return false;
   }
   for (std::size_t i = 0; i < truth.size(); ++i) {
     const auto& g = got.sub_skills[i];
     const auto& t = truth[i];
-    if (g.kind != t.kind || !g.direction.isApprox(t.direction) || g.environment_object != t.environment_object ||
-        g.moved_object != t.moved_object || g.stop_s <= t.start_s || g.stop_s > t.stop_s + 0.2) {
-      why = "sub-skill " + std::to_string(i) + ": " + std::string(api::to_string(g.kind)) + " env " +
-            g.environment_object + " stop " + std::to_string(g.stop_s) + " vs " + std::string(api::to_string(t.kind)) +
-            " env " + t.environment_object + " stop " + std::to_string(t.stop_s);
+    if (g.kind != t.kind || !g.direction.isApprox(t.direction) ||
+        g.environment_object != t.environment_object || g.moved_object != t.moved_object ||
+        g.stop_s <= t.start_s || g.stop_s > t.stop_s + 0.2) {
+      why = "sub-skill " + std::to_string(i) + ": " + std::string(api::to_string(g.kind)) +
+            " env " + g.environment_object + " stop " + std::to_string(g.stop_s) + " vs " +
+            std::string(api::to_string(t.kind)) + " env " + t.environment_object + " stop " +
+            std::to_string(t.stop_s);
       return false;
     }
   }
@@ -331,7 +352,8 @@ TEST(Behaviour, PegInHoleGivesSlideThenMakeContact) {
   for (const auto& s : a.states) {
     if (trans.empty() || trans.back() != s.dof.translation) trans.push_back(s.dof.translation);
   }
-  const std::vector<std::array<DofClass, 3>> expected = {{kM, kM, kM}, {kSD, kSD, kSM}, {kC, kC, kM}, {kC, kC, kD}};
+  const std::vector<std::array<DofClass, 3>> expected = {
+      {kM, kM, kM}, {kSD, kSD, kSM}, {kC, kC, kM}, {kC, kC, kD}};
   EXPECT_EQ(trans, expected);
 }
 
@@ -371,9 +393,9 @@ TEST(Behaviour, NoiseSweepPrintsAccuracy) {
           }
         }
       }
-      std::cout << "noise sigma " << sigma_mm << " mm / " << sigma_mm * 10 << " mrad, contact tolerance "
-                << o.contact.distance_m * 1e3 << " mm: " << ok << "/" << all << " correct, " << errors
-                << " interpenetration errors\n";
+      std::cout << "noise sigma " << sigma_mm << " mm / " << sigma_mm * 10
+                << " mrad, contact tolerance " << o.contact.distance_m * 1e3 << " mm: " << ok << "/"
+                << all << " correct, " << errors << " interpenetration errors\n";
       if (sigma_mm <= 0.3) {
         EXPECT_EQ(ok, all);
       }
@@ -410,8 +432,8 @@ TEST(Behaviour, GuardedMovesFollowTheSubSkills) {
 }
 
 TEST(Behaviour, ModelRoundTripsThroughJson) {
-  const auto a = learning::analyse_behaviour(
-      test::to_demonstration(sim::record_assembly(sim::AssemblyTask::kBlockIntoCorner, {0.3e-3, 3e-3}, 5)));
+  const auto a = learning::analyse_behaviour(test::to_demonstration(
+      sim::record_assembly(sim::AssemblyTask::kBlockIntoCorner, {0.3e-3, 3e-3}, 5)));
   ASSERT_EQ(a.model.sub_skills.size(), 3u);
   const auto j = api::to_json(a.model);
   const auto back = api::behaviour_model_from_json(j);
@@ -435,12 +457,13 @@ TEST(Behaviour, ModelRoundTripsThroughJson) {
 TEST(Behaviour, StoredWithItsTaskModel) {
   // The behaviour model of the peg-in-hole rides in the task model through
   // the model store (SQLite) and comes back unchanged.
-  const auto a = learning::analyse_behaviour(
-      test::to_demonstration(sim::record_assembly(sim::AssemblyTask::kPegInHole, {0.3e-3, 3e-3}, 8)));
+  const auto a = learning::analyse_behaviour(test::to_demonstration(
+      sim::record_assembly(sim::AssemblyTask::kPegInHole, {0.3e-3, 3e-3}, 8)));
   auto model = test::sample_model(1, 1, "peg-task");
   model.behaviour = a.model;
   model.behaviour->sub_skills[0].action_index = 0;
-  const auto dir = std::filesystem::temp_directory_path() / ("pbd_behaviour_test_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("pbd_behaviour_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   {
     auto store = store::open_sqlite_store(dir / "models.db");
@@ -471,7 +494,8 @@ TEST(Behaviour, AttachedSubSkillsRefineTheReleaseOfTheirHold) {
   // The rule, case by case, on a hand-made task: cup taken and released by
   // the right hand (the release names no object), the peg taken by the left
   // hand, handed over, released by the right; a box taken and never released.
-  const auto act = [](api::ActionSymbol sym, api::ActionHand h, std::optional<std::string> obj, double a, double b) {
+  const auto act = [](api::ActionSymbol sym, api::ActionHand h, std::optional<std::string> obj,
+                      double a, double b) {
     api::HandAction x;
     x.action_symbol.value = sym;
     x.hand.value = h;
@@ -483,9 +507,12 @@ TEST(Behaviour, AttachedSubSkillsRefineTheReleaseOfTheirHold) {
   using H = api::ActionHand;
   api::TaskModel t;
   t.id = "rule";
-  t.actions = {act(S::kPowerGrasp, H::kRight, "cup", 1, 1.5),    act(S::kRelease, H::kRight, std::nullopt, 4, 4.5),
-               act(S::kPrecisionGrasp, H::kLeft, "peg", 5, 5.5), act(S::kHandOver, H::kLeft, "peg", 6, 7),
-               act(S::kRelease, H::kRight, "peg", 9, 9.5),       act(S::kPowerGrasp, H::kRight, "box", 10, 10.5)};
+  t.actions = {act(S::kPowerGrasp, H::kRight, "cup", 1, 1.5),
+               act(S::kRelease, H::kRight, std::nullopt, 4, 4.5),
+               act(S::kPrecisionGrasp, H::kLeft, "peg", 5, 5.5),
+               act(S::kHandOver, H::kLeft, "peg", 6, 7),
+               act(S::kRelease, H::kRight, "peg", 9, 9.5),
+               act(S::kPowerGrasp, H::kRight, "box", 10, 10.5)};
   const auto skill = [](const std::string& obj, double a, double b) {
     api::SubSkill s;
     s.moved_object = obj;
@@ -503,7 +530,8 @@ TEST(Behaviour, AttachedSubSkillsRefineTheReleaseOfTheirHold) {
                   skill("peg", 2, 3),       // the peg is not held yet -> none
                   skill("box", 11, 12),     // held, never released: nothing is put down -> none
                   skill("bottle", 2, 3)};   // an object no action names -> none
-  const std::vector<std::optional<int>> expected = {1, 1, std::nullopt, std::nullopt, 4, std::nullopt, std::nullopt, std::nullopt};
+  const std::vector<std::optional<int>> expected = {
+      1, 1, std::nullopt, std::nullopt, 4, std::nullopt, std::nullopt, std::nullopt};
   for (std::size_t i = 0; i < b.sub_skills.size(); ++i)
     EXPECT_EQ(learning::refined_action(t, b.sub_skills[i]), expected[i]) << "sub-skill " << i;
   EXPECT_EQ(learning::attach_behaviour(t, b), 3);

@@ -36,7 +36,8 @@ TEST(GloveFeatures, VelocityIsInThePreviousHandFrame) {
   EXPECT_NEAR(f(20), 0.0, 1e-12);
   EXPECT_NEAR(f(0), 0.2, 1e-12);
   // Turning about the hand's own x axis by 0.1 rad in 0.1 s: 1 rad/s.
-  ASSERT_EQ(fx.push(sample(0.2, Eigen::Vector3d(0.05, 0, 0), Eigen::Vector3d(0.1, 0, M_PI / 2)), f), FeatureStatus::kFeature);
+  ASSERT_EQ(fx.push(sample(0.2, Eigen::Vector3d(0.05, 0, 0), Eigen::Vector3d(0.1, 0, M_PI / 2)), f),
+            FeatureStatus::kFeature);
   EXPECT_NEAR(f(21), 1.0, 1e-9);
   EXPECT_NEAR(f(22), 0.0, 1e-9);
   // Delta of the velocity: from -0.5 to 0 m/s along y in 0.1 s.
@@ -54,11 +55,16 @@ TEST(GloveFeatures, TheLeftHandIsTheMirrorImageOfTheRight) {
   (void)left.push(sample(0.0, z, z), fl);
   for (int k = 1; k <= 3; ++k) {
     const double t = 0.1 * k;
-    ASSERT_EQ(right.push(sample(t, Eigen::Vector3d(0.02 * k, 0.01 * k, 0.0), Eigen::Vector3d(0, 0.1 * k, 0.05 * k)), fr),
+    ASSERT_EQ(right.push(sample(t, Eigen::Vector3d(0.02 * k, 0.01 * k, 0.0),
+                                Eigen::Vector3d(0, 0.1 * k, 0.05 * k)),
+                         fr),
               FeatureStatus::kFeature);
-    ASSERT_EQ(left.push(sample(t, Eigen::Vector3d(-0.02 * k, 0.01 * k, 0.0), Eigen::Vector3d(0, -0.1 * k, -0.05 * k)), fl),
+    ASSERT_EQ(left.push(sample(t, Eigen::Vector3d(-0.02 * k, 0.01 * k, 0.0),
+                               Eigen::Vector3d(0, -0.1 * k, -0.05 * k)),
+                        fl),
               FeatureStatus::kFeature);
-    for (int d = 0; d < kGloveFeatureDims; ++d) EXPECT_NEAR(fl(d), fr(d), 1e-9) << "dimension " << d << " at " << t;
+    for (int d = 0; d < kGloveFeatureDims; ++d)
+      EXPECT_NEAR(fl(d), fr(d), 1e-9) << "dimension " << d << " at " << t;
   }
   EXPECT_GT(fr(18), 0.1);  // the motion was not trivially zero
   EXPECT_GT(fr(22), 0.5);
@@ -87,18 +93,21 @@ class Spotting : public ::testing::Test {
     std::vector<SpotterUtterance> train;
     for (int s = 0; s < 4; ++s) {
       for (int g = 0; g < api::kGestureCount; ++g) {
-        const auto rec = simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g));
+        const auto rec =
+            simulator.isolated(subjects[static_cast<std::size_t>(s)], static_cast<api::Gesture>(g));
         for (auto& u : label(rec)) train.push_back(std::move(u));
       }
     }
-    network() = std::make_unique<GestureNetwork>(train_spotter_primitives(train, {.embedded_iterations = 4}));
+    network() = std::make_unique<GestureNetwork>(
+        train_spotter_primitives(train, {.embedded_iterations = 4}));
     held_out() = simulator.record(subjects[4], 60.0);
   }
   // Right-hand utterances of a recording, labelled from its ground truth.
   static std::vector<SpotterUtterance> label(const sim::GloveRecording& rec) {
     std::vector<LabelSpan> spans;
     for (const auto& s : rec.segments) {
-      if (s.hand == api::Hand::kRight) spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
+      if (s.hand == api::Hand::kRight)
+        spans.push_back({s.start_s, s.end_s, std::string(sim::to_string(s.primitive))});
     }
     return label_utterances(rec.samples[1], api::Hand::kRight, spans);
   }
@@ -140,12 +149,14 @@ TEST_F(Spotting, StreamingDecoderAgreesWithOfflineViterbi) {
     const std::size_t before = live.size();
     lagged.push(f[t], st[t], live);
     for (std::size_t k = before; k < live.size(); ++k) {
-      EXPECT_LE(st[t] - live[k].end_s, 16.0 / 30 + 0.05) << "decided late";  // 15 frames (+ a dropped sample)
+      EXPECT_LE(st[t] - live[k].end_s, 16.0 / 30 + 0.05)
+          << "decided late";  // 15 frames (+ a dropped sample)
     }
   }
   lagged.finish(live);
   for (const auto& g : live) {
-    for (const auto& o : offline) agree += (o.gesture == g.gesture && std::abs(o.start_s - g.start_s) < 1e-9) ? 1 : 0;
+    for (const auto& o : offline)
+      agree += (o.gesture == g.gesture && std::abs(o.start_s - g.start_s) < 1e-9) ? 1 : 0;
   }
   EXPECT_GE(agree, offline.size() * 9 / 10);
 }
@@ -164,7 +175,8 @@ TEST_F(Spotting, DecisionsAreFinalAndNeverOverlap) {
     s.finish(live);
     ASSERT_GT(live.size(), 5u);
     for (std::size_t i = 1; i < live.size(); ++i) {
-      EXPECT_GT(live[i].start_s, live[i - 1].end_s) << "lag " << lag << ": gesture " << i << " overlaps the one before";
+      EXPECT_GT(live[i].start_s, live[i - 1].end_s)
+          << "lag " << lag << ": gesture " << i << " overlaps the one before";
     }
   }
 }
@@ -174,7 +186,8 @@ TEST_F(Spotting, FindsMostGesturesOfAHeldOutSubject) {
   for (int h = 0; h < 2; ++h) {
     std::vector<GloveFeature> f;
     std::vector<double> st;
-    glove_features(held_out().samples[static_cast<std::size_t>(h)], static_cast<api::Hand>(h), f, st);
+    glove_features(held_out().samples[static_cast<std::size_t>(h)], static_cast<api::Hand>(h), f,
+                   st);
     StreamingSpotter s(*network(), static_cast<api::Hand>(h));
     for (std::size_t t = 0; t < f.size(); ++t) s.push(f[t], st[t], found);
     s.finish(found);
@@ -182,14 +195,16 @@ TEST_F(Spotting, FindsMostGesturesOfAHeldOutSubject) {
   int hits = 0;
   for (const auto& truth : held_out().gestures) {
     for (const auto& d : found) {
-      if (d.hand == truth.hand && d.gesture == truth.gesture && d.start_s <= truth.end_s && d.end_s >= truth.start_s) {
+      if (d.hand == truth.hand && d.gesture == truth.gesture && d.start_s <= truth.end_s &&
+          d.end_s >= truth.start_s) {
         ++hits;
         break;
       }
     }
   }
   // A regression guard; the figures of merit are pbd-eval's.
-  EXPECT_GT(hits, static_cast<int>(held_out().gestures.size()) / 2) << hits << " of " << held_out().gestures.size();
+  EXPECT_GT(hits, static_cast<int>(held_out().gestures.size()) / 2)
+      << hits << " of " << held_out().gestures.size();
 }
 
 TEST_F(Spotting, BadFramesAreSkippedCountedAndDecodingGoesOn) {
@@ -224,10 +239,11 @@ TEST_F(Spotting, BoundaryCorrectionIsFitByMedianAndAppliedToEveryReport) {
                                              {Hand::kRight, Gesture::kPour, 5.0, 6.0, 0},
                                              {Hand::kRight, Gesture::kPour, 9.0, 10.0, 0},
                                              {Hand::kLeft, Gesture::kRelease, 3.0, 3.5, 0}};
-  const std::vector<SpottedGesture> found = {{Hand::kRight, Gesture::kPour, 1.2, 1.9, 0},
-                                             {Hand::kRight, Gesture::kPour, 5.2, 5.9, 0},
-                                             {Hand::kRight, Gesture::kPour, 9.2, 12.0, 0},
-                                             {Hand::kRight, Gesture::kRelease, 3.0, 3.5, 0}};  // other hand
+  const std::vector<SpottedGesture> found = {
+      {Hand::kRight, Gesture::kPour, 1.2, 1.9, 0},
+      {Hand::kRight, Gesture::kPour, 5.2, 5.9, 0},
+      {Hand::kRight, Gesture::kPour, 9.2, 12.0, 0},
+      {Hand::kRight, Gesture::kRelease, 3.0, 3.5, 0}};  // other hand
   const auto pairs = match_gestures(truth, found);
   ASSERT_EQ(pairs.size(), 3u);
   const BoundaryCorrection c = fit_boundary_correction(truth, found);
@@ -258,9 +274,11 @@ TEST_F(Spotting, BoundaryCorrectionIsFitByMedianAndAppliedToEveryReport) {
 
 TEST(LabelUtterances, LabelsFramesAndCutsAtLabelBoundaries) {
   std::vector<api::GloveSample> samples;
-  for (int i = 0; i < 91; ++i) samples.push_back(sample(i / 30.0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+  for (int i = 0; i < 91; ++i)
+    samples.push_back(sample(i / 30.0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
   // Frames start at the second sample (the first only warms the extractor).
-  const std::vector<LabelSpan> spans = {{0.0, 1.0, "gb"}, {1.0 + 1 / 30.0, 2.0, "cls"}, {2.0 + 1 / 30.0, 3.0, "gb"}};
+  const std::vector<LabelSpan> spans = {
+      {0.0, 1.0, "gb"}, {1.0 + 1 / 30.0, 2.0, "cls"}, {2.0 + 1 / 30.0, 3.0, "gb"}};
   const auto whole = label_utterances(samples, api::Hand::kRight, spans, 1000);
   ASSERT_EQ(whole.size(), 1u);
   EXPECT_EQ(whole[0].labels, (std::vector<std::string>{"gb", "cls", "gb"}));

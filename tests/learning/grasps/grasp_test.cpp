@@ -5,12 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <Eigen/LU>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <unistd.h>
 
 #include "pbd/api/error.hpp"
 #include "pbd/sim/devices/tracker.hpp"
@@ -26,7 +26,8 @@ TEST(FingertipFeatures, AreInvariantToWhereAndHowTheHandIsHeld) {
   s.reference_position = Eigen::Vector3d(0.1, 0.5, 0.2);
   s.reference_euler = Eigen::Vector3d(0.3, -0.2, 0.5);
   const Eigen::Matrix3d m = api::tracker_rotation(s.reference_euler);
-  const std::array<Eigen::Vector3d, 3> local = {Eigen::Vector3d(0.06, 0.1, -0.02), Eigen::Vector3d(0.18, 0.03, 0),
+  const std::array<Eigen::Vector3d, 3> local = {Eigen::Vector3d(0.06, 0.1, -0.02),
+                                                Eigen::Vector3d(0.18, 0.03, 0),
                                                 Eigen::Vector3d(0.15, -0.05, 0.01)};
   for (std::size_t f = 0; f < 3; ++f) s.tips[f] = s.reference_position + m * local[f];
   const auto p = fingertip_features(s);
@@ -50,7 +51,8 @@ TEST(KMeansTest, FindsSeparatedClustersAndIsSeeded) {
   std::normal_distribution<double> g(0, 0.1);
   const std::vector<Eigen::Vector2d> centres = {{0, 0}, {5, 0}, {0, 5}};
   Eigen::MatrixXd pts(2, 300);
-  for (int i = 0; i < 300; ++i) pts.col(i) = centres[static_cast<std::size_t>(i % 3)] + Eigen::Vector2d(g(rng), g(rng));
+  for (int i = 0; i < 300; ++i)
+    pts.col(i) = centres[static_cast<std::size_t>(i % 3)] + Eigen::Vector2d(g(rng), g(rng));
   const KMeans a = KMeans::fit(pts, 3, 9);
   const KMeans b = KMeans::fit(pts, 3, 9);
   EXPECT_EQ(a.centres(), b.centres());
@@ -67,7 +69,8 @@ class GraspRecognition : public ::testing::Test {
   static void SetUpTestSuite() {
     const auto subjects = sim::make_subjects(10, 21);
     sim::TrackerSimulator simulator(22);
-    for (const auto& subject : subjects) hand_size().push_back(open_hand_size(simulator.calibration(subject)));
+    for (const auto& subject : subjects)
+      hand_size().push_back(open_hand_size(simulator.calibration(subject)));
     // Training subjects 0-6, held-out 7-9; all seven human grasps.
     for (int i = 0; i < 84; ++i) {
       const auto g = static_cast<HumanGrasp>(i % api::kHumanGraspCount);
@@ -91,7 +94,9 @@ class GraspRecognition : public ::testing::Test {
     static std::vector<double> v;
     return v;
   }
-  static double size(const sim::GraspDemonstration& d) { return hand_size()[static_cast<std::size_t>(d.subject)]; }
+  static double size(const sim::GraspDemonstration& d) {
+    return hand_size()[static_cast<std::size_t>(d.subject)];
+  }
   static std::vector<sim::GraspDemonstration>& train_demos() {
     static std::vector<sim::GraspDemonstration> v;
     return v;
@@ -133,7 +138,8 @@ TEST_F(GraspRecognition, HandSizeComesFromTheCalibrationAndIsRequired) {
   // size, within what the fingertip sensor offsets (a few mm) move it.
   const auto subjects = sim::make_subjects(10, 21);
   double nominal = 0;
-  for (std::size_t i = 0; i < subjects.size(); ++i) nominal += hand_size()[i] / subjects[i].hand_scale / subjects.size();
+  for (std::size_t i = 0; i < subjects.size(); ++i)
+    nominal += hand_size()[i] / subjects[i].hand_scale / subjects.size();
   EXPECT_GT(nominal, 0.08);  // m: fingertips some 10-18 cm from the back of the hand
   EXPECT_LT(nominal, 0.2);
   for (std::size_t i = 0; i < subjects.size(); ++i) {
@@ -168,7 +174,8 @@ TEST_F(GraspRecognition, PerHumanGraspModelsNameTheHumanGraspToo) {
   EXPECT_GT(robot_right, static_cast<int>(held_out().size()) * 3 / 4);
   EXPECT_GT(human_right, static_cast<int>(held_out().size()) / 2);
   // The default, one model per robot grasp, does not name the human grasp.
-  const auto r = recognizer()->segment_and_classify(sim::until_object_moves(held_out().front(), 0.0), size(held_out().front()));
+  const auto r = recognizer()->segment_and_classify(
+      sim::until_object_moves(held_out().front(), 0.0), size(held_out().front()));
   ASSERT_TRUE(r.has_value());
   EXPECT_FALSE(r.value().human.has_value());
 }
@@ -184,17 +191,20 @@ TEST_F(GraspRecognition, TooFewPostureChangesIsAResultNotAThrow) {
 // A saved recogniser loads to one that decides every held-out grasp as the
 // original does, for both model kinds.
 TEST_F(GraspRecognition, SavedAndLoadedRecognisesTheSame) {
-  const auto dir = std::filesystem::temp_directory_path() / ("pbd-grasp-io-" + std::to_string(getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("pbd-grasp-io-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   const auto per_human = GraspRecognizer::train(examples(), {.model_per_robot_grasp = false});
-  for (const GraspRecognizer* r : {static_cast<const GraspRecognizer*>(recognizer().get()), &per_human}) {
+  for (const GraspRecognizer* r :
+       {static_cast<const GraspRecognizer*>(recognizer().get()), &per_human}) {
     const auto path = dir / "grasp.json";
     r->save(path, "test");
     const auto loaded = GraspRecognizer::load(path);
     EXPECT_EQ(loaded.options().model_per_robot_grasp, r->options().model_per_robot_grasp);
     EXPECT_EQ(loaded.options().clusters, r->options().clusters);
     for (int g = 0; g < api::kHumanGraspCount; ++g) {
-      EXPECT_EQ(loaded.robot_for(static_cast<HumanGrasp>(g)), r->robot_for(static_cast<HumanGrasp>(g)));
+      EXPECT_EQ(loaded.robot_for(static_cast<HumanGrasp>(g)),
+                r->robot_for(static_cast<HumanGrasp>(g)));
     }
     for (const auto& d : held_out()) {
       const auto history = sim::until_object_moves(d, 0.0);
@@ -205,7 +215,8 @@ TEST_F(GraspRecognition, SavedAndLoadedRecognisesTheSame) {
       EXPECT_EQ(a.value().robot, b.value().robot);
       EXPECT_EQ(a.value().human, b.value().human);
       EXPECT_EQ(a.value().window, b.value().window);
-      EXPECT_NEAR(a.value().log_likelihood, b.value().log_likelihood, 1e-6 * std::abs(a.value().log_likelihood));
+      EXPECT_NEAR(a.value().log_likelihood, b.value().log_likelihood,
+                  1e-6 * std::abs(a.value().log_likelihood));
     }
   }
   std::filesystem::remove_all(dir);
@@ -213,12 +224,14 @@ TEST_F(GraspRecognition, SavedAndLoadedRecognisesTheSame) {
 
 // A damaged or foreign file is refused with the member and the file named.
 TEST_F(GraspRecognition, LoadErrorsNameTheFileAndTheField) {
-  const auto dir = std::filesystem::temp_directory_path() / ("pbd-grasp-bad-" + std::to_string(getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("pbd-grasp-bad-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   const auto good = dir / "good.json";
   recognizer()->save(good);
   const nlohmann::json original = nlohmann::json::parse(std::ifstream(good));
-  const auto expect_refused = [&](const std::function<void(nlohmann::json&)>& damage, const std::string& field) {
+  const auto expect_refused = [&](const std::function<void(nlohmann::json&)>& damage,
+                                  const std::string& field) {
     nlohmann::json j = original;
     damage(j);
     const auto path = dir / "bad.json";
@@ -235,11 +248,17 @@ TEST_F(GraspRecognition, LoadErrorsNameTheFileAndTheField) {
   expect_refused([](auto& j) { j.erase("grasp"); }, "file.grasp");
   expect_refused([](auto& j) { j["grasp"]["centres"][3].erase(0); }, "grasp.centres[3]");
   expect_refused([](auto& j) { j["grasp"]["centres"].erase(0); }, "grasp.centres");
-  expect_refused([](auto& j) { j["grasp"]["options"]["clusters"] = "fifty"; }, "grasp.options.clusters");
-  expect_refused([](auto& j) { j["grasp"]["label_counts"]["claw"] = {{"wrap", 1}}; }, "grasp.label_counts.claw");
+  expect_refused([](auto& j) { j["grasp"]["options"]["clusters"] = "fifty"; },
+                 "grasp.options.clusters");
+  expect_refused(
+      [](auto& j) {
+        j["grasp"]["label_counts"]["claw"] = {{"wrap", 1}};
+      },
+      "grasp.label_counts.claw");
   expect_refused([](auto& j) { j["models"][1]["name"] = "wrap"; }, "models[1].name");
   expect_refused([](auto& j) { j["models"][0]["name"] = "pinch"; }, "models[0].name");
-  expect_refused([](auto& j) { j["models"][2]["emission"]["prob"][0].erase(0); }, "models[2].emission.prob[1]");
+  expect_refused([](auto& j) { j["models"][2]["emission"]["prob"][0].erase(0); },
+                 "models[2].emission.prob[1]");
   expect_refused([](auto& j) { j["version"] = 7; }, "version");
   EXPECT_THROW((void)GraspRecognizer::load(dir / "missing.json"), ModelFormatError);
   std::filesystem::remove_all(dir);

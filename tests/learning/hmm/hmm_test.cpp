@@ -10,11 +10,11 @@
 #include <fstream>
 #include <random>
 
-#include "pbd/api/error.hpp"
 #include <nlohmann/json.hpp>
+#include "pbd/api/error.hpp"
 
-#include "pbd/learning/hmm/hmm_io.hpp"
 #include "pbd/learning/gestures/spotter.hpp"
+#include "pbd/learning/hmm/hmm_io.hpp"
 #include "pbd/learning/hmm/training.hpp"
 
 namespace pbd::learning {
@@ -61,7 +61,8 @@ std::pair<double, double> brute_force(const Transitions& tr, const Eigen::Matrix
     sum += p;
     best = std::max(best, p);
     int k = 0;
-    while (k < T && ++path[static_cast<std::size_t>(k)] == n) path[static_cast<std::size_t>(k++)] = 0;
+    while (k < T && ++path[static_cast<std::size_t>(k)] == n)
+      path[static_cast<std::size_t>(k++)] = 0;
     if (k == T) break;
   }
   return {std::log(sum), std::log(best)};
@@ -241,7 +242,8 @@ TEST(BaumWelch, NeverLowersTheLikelihood) {
   const TrainingReport r = baum_welch(m, data, {.max_iterations = 40, .tolerance = 0});
   ASSERT_GE(r.log_likelihood.size(), 2u);
   for (std::size_t i = 1; i < r.log_likelihood.size(); ++i) {
-    EXPECT_GE(r.log_likelihood[i], r.log_likelihood[i - 1] - 1e-9 * std::abs(r.log_likelihood[i - 1]))
+    EXPECT_GE(r.log_likelihood[i],
+              r.log_likelihood[i - 1] - 1e-9 * std::abs(r.log_likelihood[i - 1]))
         << "iteration " << i;
   }
   EXPECT_GT(r.log_likelihood.back(), r.log_likelihood.front());
@@ -265,8 +267,8 @@ TEST(BaumWelch, RecoversAKnownDiscreteModel) {
 }
 
 // A 1-D Gaussian left-right model with per-state means.
-Eigen::MatrixXd sample_gaussian_chain(const std::vector<double>& means, double sd, int frames_per_state,
-                                      std::mt19937_64& rng) {
+Eigen::MatrixXd sample_gaussian_chain(const std::vector<double>& means, double sd,
+                                      int frames_per_state, std::mt19937_64& rng) {
   std::normal_distribution<double> g(0, sd);
   std::uniform_int_distribution<int> len(frames_per_state / 2, frames_per_state * 3 / 2);
   std::vector<double> x;
@@ -289,25 +291,32 @@ TEST(BaumWelch, EmbeddedTrainingSeparatesSharedPrimitives) {
   for (int i = 0; i < 80; ++i) {
     const auto& order = orders[static_cast<std::size_t>(i) % orders.size()];
     std::vector<double> chain;
-    for (int p : order) chain.insert(chain.end(), means[static_cast<std::size_t>(p)].begin(), means[static_cast<std::size_t>(p)].end());
+    for (int p : order)
+      chain.insert(chain.end(), means[static_cast<std::size_t>(p)].begin(),
+                   means[static_cast<std::size_t>(p)].end());
     seqs.push_back(sample_gaussian_chain(chain, 0.4, 12, rng));
     labels.push_back(order);
   }
   DiagGmmEmission flat(2, 1, 1);
   flat.init_uniform_segmentation(seqs);
-  std::vector<Hmm<DiagGmmEmission>> models = {{left_right(2, 0, 0.9), flat}, {left_right(2, 0, 0.9), flat}};
+  std::vector<Hmm<DiagGmmEmission>> models = {{left_right(2, 0, 0.9), flat},
+                                              {left_right(2, 0, 0.9), flat}};
   // Break the symmetry of the two identical starts as a flat start with
   // seeded noise would.
-  models[0].emission.set_component(0, 0, 1.0, Eigen::VectorXd::Constant(1, -0.5), models[0].emission.variance(0, 0));
-  models[1].emission.set_component(0, 0, 1.0, Eigen::VectorXd::Constant(1, 0.5), models[1].emission.variance(0, 0));
+  models[0].emission.set_component(0, 0, 1.0, Eigen::VectorXd::Constant(1, -0.5),
+                                   models[0].emission.variance(0, 0));
+  models[1].emission.set_component(0, 0, 1.0, Eigen::VectorXd::Constant(1, 0.5),
+                                   models[1].emission.variance(0, 0));
   std::vector<LabeledSequence<DiagGmmEmission>> data;
   for (std::size_t i = 0; i < seqs.size(); ++i) data.push_back({&seqs[i], labels[i]});
   const TrainingReport r = train_embedded(models, data, {.max_iterations = 50, .tolerance = 1e-6});
   EXPECT_EQ(r.skipped, 0);
-  for (std::size_t i = 1; i < r.log_likelihood.size(); ++i) EXPECT_GE(r.log_likelihood[i], r.log_likelihood[i - 1] - 1e-6);
+  for (std::size_t i = 1; i < r.log_likelihood.size(); ++i)
+    EXPECT_GE(r.log_likelihood[i], r.log_likelihood[i - 1] - 1e-6);
   for (int p = 0; p < 2; ++p) {
     for (int s = 0; s < 2; ++s) {
-      EXPECT_NEAR(models[static_cast<std::size_t>(p)].emission.mean(s, 0)(0), means[static_cast<std::size_t>(p)][static_cast<std::size_t>(s)], 0.15)
+      EXPECT_NEAR(models[static_cast<std::size_t>(p)].emission.mean(s, 0)(0),
+                  means[static_cast<std::size_t>(p)][static_cast<std::size_t>(s)], 0.15)
           << "primitive " << p << " state " << s;
     }
   }
@@ -333,20 +342,25 @@ TEST(BaumWelch, ParallelChainsLearnWhichKindOfSequenceIsWhich) {
   std::vector<Eigen::MatrixXd> seqs;
   std::vector<std::vector<int>> start(0);
   for (int i = 0; i < 200; ++i) {
-    seqs.push_back(kind_b(rng) ? sample_gaussian_chain({2, 4}, 0.5, 10, rng) : sample_gaussian_chain({-3, -1}, 0.5, 10, rng));
+    seqs.push_back(kind_b(rng) ? sample_gaussian_chain({2, 4}, 0.5, 10, rng)
+                               : sample_gaussian_chain({-3, -1}, 0.5, 10, rng));
     const auto T = seqs.back().cols();
     const int chain = seqs.back()(0, 0) > 0 ? 1 : 0;
     std::vector<int> states(static_cast<std::size_t>(T));
-    for (Eigen::Index k = 0; k < T; ++k) states[static_cast<std::size_t>(k)] = 2 * chain + (2 * k >= T ? 1 : 0);
+    for (Eigen::Index k = 0; k < T; ++k)
+      states[static_cast<std::size_t>(k)] = 2 * chain + (2 * k >= T ? 1 : 0);
     start.push_back(states);
   }
   DiagGmmEmission e(4, 1, 1);
   e.init_segmentation(seqs, start);
   Hmm<DiagGmmEmission> model{t, e};
   const TrainingReport r = baum_welch(model, seqs, {.max_iterations = 30, .tolerance = 1e-7});
-  for (std::size_t i = 1; i < r.log_likelihood.size(); ++i) EXPECT_GE(r.log_likelihood[i], r.log_likelihood[i - 1] - 1e-6);
+  for (std::size_t i = 1; i < r.log_likelihood.size(); ++i)
+    EXPECT_GE(r.log_likelihood[i], r.log_likelihood[i - 1] - 1e-6);
   const std::array<double, 4> want = {-3, -1, 2, 4};
-  for (int j = 0; j < 4; ++j) EXPECT_NEAR(model.emission.mean(j, 0)(0), want[static_cast<std::size_t>(j)], 0.15) << "state " << j;
+  for (int j = 0; j < 4; ++j)
+    EXPECT_NEAR(model.emission.mean(j, 0)(0), want[static_cast<std::size_t>(j)], 0.15)
+        << "state " << j;
   EXPECT_NEAR(model.transitions.initial(2), 0.3, 0.08);
   EXPECT_NEAR(model.transitions.initial(0) + model.transitions.initial(2), 1.0, 1e-9);
 
@@ -378,7 +392,8 @@ class HmmFiles : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = std::filesystem::temp_directory_path() /
-           ("pbd-hmm-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("pbd-hmm-test-" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     std::filesystem::create_directories(dir_);
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
@@ -404,7 +419,8 @@ TEST_F(HmmFiles, RoundTripKeepsEveryParameter) {
 
   const std::vector<NamedHmm<DiscreteEmission>> d = {{"grasp", known_discrete()}};
   save_models(dir_ / "d.json", d);
-  EXPECT_EQ(load_discrete_models(dir_ / "d.json")[0].model.emission.prob(), d[0].model.emission.prob());
+  EXPECT_EQ(load_discrete_models(dir_ / "d.json")[0].model.emission.prob(),
+            d[0].model.emission.prob());
 }
 
 ModelFormatError load_error(const std::filesystem::path& p, bool gmm) {

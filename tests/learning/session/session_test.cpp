@@ -12,9 +12,9 @@
 
 #include "pbd/api/error.hpp"
 #include "pbd/api/model_json.hpp"
-#include "pbd/learning/session/session.hpp"
-#include "pbd/learning/gestures/spotter_training.hpp"
 #include "pbd/bundle/bundle.hpp"
+#include "pbd/learning/gestures/spotter_training.hpp"
+#include "pbd/learning/session/session.hpp"
 #include "pbd/sim/demonstration/demonstration.hpp"
 #include "pbd/sim/devices/task_script.hpp"
 
@@ -34,9 +34,12 @@ const learning::GestureNetwork& network() {
 std::vector<std::pair<api::Hand, const api::GloveSample*>> merged(const sim::TaskRecording& rec) {
   std::vector<std::pair<api::Hand, const api::GloveSample*>> out;
   for (int h = 0; h < 2; ++h) {
-    for (const auto& s : rec.glove.samples[static_cast<std::size_t>(h)]) out.emplace_back(static_cast<api::Hand>(h), &s);
+    for (const auto& s : rec.glove.samples[static_cast<std::size_t>(h)])
+      out.emplace_back(static_cast<api::Hand>(h), &s);
   }
-  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second->stamp_s < b.second->stamp_s; });
+  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
+    return a.second->stamp_s < b.second->stamp_s;
+  });
   return out;
 }
 
@@ -83,7 +86,8 @@ TEST_P(SessionTest, OnlineLearningAgreesWithTheBatchPipelineAndAsksBeforeTheFram
     EXPECT_EQ(requests[i].ap.kind, api::AttentionKind::kBeforeGrasp);
   }
   EXPECT_EQ(learner.unanswered().size(), requests.size());
-  for (const auto& r : requests) learner.set_object(r.index, rec.seen_at(r.ap.stamp_s, r.ap.position));
+  for (const auto& r : requests)
+    learner.set_object(r.index, rec.seen_at(r.ap.stamp_s, r.ap.position));
   EXPECT_TRUE(learner.unanswered().empty());
   const api::Provenance prov{"demo", std::chrono::system_clock::time_point{}, "subject", "test"};
   learning::AttachReport report;
@@ -95,12 +99,15 @@ TEST_P(SessionTest, OnlineLearningAgreesWithTheBatchPipelineAndAsksBeforeTheFram
   std::vector<learning::GloveFeature> f;
   std::vector<double> st;
   for (int h = 0; h < 2; ++h) {
-    learning::glove_features(rec.glove.samples[static_cast<std::size_t>(h)], static_cast<api::Hand>(h), f, st);
-    learning::StreamingSpotter spotter(network(), static_cast<api::Hand>(h), options.latency_frames);
+    learning::glove_features(rec.glove.samples[static_cast<std::size_t>(h)],
+                             static_cast<api::Hand>(h), f, st);
+    learning::StreamingSpotter spotter(network(), static_cast<api::Hand>(h),
+                                       options.latency_frames);
     for (std::size_t t = 0; t < f.size(); ++t) spotter.push(f[t], st[t], gestures);
     spotter.finish(gestures);
   }
-  auto batch = learning::build_rough_model(gestures, rec.glove.samples, "demo", prov, options.rough);
+  auto batch =
+      learning::build_rough_model(gestures, rec.glove.samples, "demo", prov, options.rough);
   struct Seen final : learning::DetailedAnalysis {
     explicit Seen(const sim::TaskRecording& r) : rec(r) {}
     std::optional<api::ObjectModel> analyse(const api::AttentionPoint& ap) override {
@@ -149,25 +156,28 @@ TEST(SessionLearnerTest, BadSamplesAndAnswersAreRefusedByName) {
 // Glove and tracker streams of a demonstration through a session learner
 // with the committed grasp recogniser (without `with_tracker`, the glove
 // streams alone), APs answered by `rec`'s truth when given.
-api::TaskModel learn_with_grasps(const bundle::BundleStreams& streams, bool with_tracker, const sim::TaskRecording* rec,
-                                 learning::SessionCounts& counts) {
+api::TaskModel learn_with_grasps(const bundle::BundleStreams& streams, bool with_tracker,
+                                 const sim::TaskRecording* rec, learning::SessionCounts& counts) {
   learning::SessionOptions options;
   options.rough.world_to_table = sim::world_to_table();
   learning::SessionLearner learner(network(), options, &grasps());
   std::vector<learning::AttentionRequest> requests;
   for (const auto& item : bundle::playback_order(streams, {})) {
     const auto h = static_cast<std::size_t>(item.hand);
-    if (item.kind == bundle::PlaybackKind::kGlove) learner.push(item.hand, streams.glove[h][item.index], requests);
+    if (item.kind == bundle::PlaybackKind::kGlove)
+      learner.push(item.hand, streams.glove[h][item.index], requests);
     if (item.kind == bundle::PlaybackKind::kTracker && with_tracker) {
       learner.push_tracker(item.hand, (*streams.tracker)[h][item.index]);
     }
   }
   learner.finish(requests);
   if (rec != nullptr) {
-    for (const auto& r : requests) learner.set_object(r.index, rec->seen_at(r.ap.stamp_s, r.ap.position));
+    for (const auto& r : requests)
+      learner.set_object(r.index, rec->seen_at(r.ap.stamp_s, r.ap.position));
   }
   counts = learner.counts();
-  return learner.build("demo", {"demo", std::chrono::system_clock::time_point{}, "subject", "test"});
+  return learner.build("demo",
+                       {"demo", std::chrono::system_clock::time_point{}, "subject", "test"});
 }
 
 // Every grasp of the truth's tracker_grasps is an action of `model` (its
@@ -182,8 +192,8 @@ void expect_true_robot_grasps(const api::TaskModel& model, const nlohmann::json&
     for (std::size_t i = 0; i < model.actions.size(); ++i) {
       const auto& a = model.actions[i];
       const auto& t = a.time_stamp.value;
-      if (hands[i] == hand && learning::takes_object(a.action_symbol.value) && t.start_s < closing + 0.5 &&
-          t.stop_s > closing - 0.5) {
+      if (hands[i] == hand && learning::takes_object(a.action_symbol.value) &&
+          t.start_s < closing + 0.5 && t.stop_s > closing - 0.5) {
         found = &a;
       }
     }
@@ -211,7 +221,8 @@ TEST_P(SessionGraspTest, LearnedActionsGetTheTrueRobotGrasps) {
   const sim::DemonstrationRenderer renderer(rec, ro);
   const bundle::BundleStreams streams = renderer.streams();
   ASSERT_TRUE(streams.tracker.has_value());
-  const auto truth = nlohmann::json::parse(renderer.info("t", GetParam()).truth_json).at("tracker_grasps");
+  const auto truth =
+      nlohmann::json::parse(renderer.info("t", GetParam()).truth_json).at("tracker_grasps");
   ASSERT_GE(truth.size(), 2u);
 
   learning::SessionCounts counts;
@@ -230,7 +241,8 @@ TEST_P(SessionGraspTest, LearnedActionsGetTheTrueRobotGrasps) {
   }
   for (const auto& g : truth) {
     if (step_grasp.count(g.at("object").get<std::string>()) != 0) {
-      EXPECT_EQ(step_grasp.at(g.at("object").get<std::string>()), g.at("robot_grasp").get<std::string>());
+      EXPECT_EQ(step_grasp.at(g.at("object").get<std::string>()),
+                g.at("robot_grasp").get<std::string>());
     }
   }
   EXPECT_EQ(step_grasp.size(), truth.size()) << ::testing::PrintToString(step_grasp);
@@ -256,7 +268,8 @@ TEST(SessionGraspBundles, TheBundledDemonstrationsGetTheirTrueRobotGrasps) {
     SCOPED_TRACE(name);
     const bundle::BundleReader bundle(std::string(PBD_DATA_DIR) + "/bundles/" + name);
     ASSERT_TRUE(bundle.streams().tracker.has_value());
-    const auto truth = nlohmann::json::parse(bundle.manifest().json).at("truth").at("tracker_grasps");
+    const auto truth =
+        nlohmann::json::parse(bundle.manifest().json).at("truth").at("tracker_grasps");
     learning::SessionCounts counts;
     expect_true_robot_grasps(learn_with_grasps(bundle.streams(), true, nullptr, counts), truth);
     EXPECT_EQ(counts.grasps_recognised, truth.size());
@@ -269,7 +282,8 @@ TEST(SessionLearnerTest, BadTrackerSamplesAreCountedAndDropped) {
   t.stamp_s = 0.5;
   t.reference_position = Eigen::Vector3d(0, 0.4, 0.1);
   t.reference_euler.setZero();
-  t.tips = {Eigen::Vector3d(0.05, 0.5, 0.1), Eigen::Vector3d(0.0, 0.55, 0.1), Eigen::Vector3d(-0.05, 0.5, 0.1)};
+  t.tips = {Eigen::Vector3d(0.05, 0.5, 0.1), Eigen::Vector3d(0.0, 0.55, 0.1),
+            Eigen::Vector3d(-0.05, 0.5, 0.1)};
   learner.push_tracker(api::Hand::kRight, t);
   learner.push_tracker(api::Hand::kRight, t);  // same stamp
   t.stamp_s = 0.6;

@@ -28,7 +28,8 @@ using api::RelationKind;
 
 // A still-then-moving glove stream: the hand is at `at(t)` (world frame)
 // with Euler angles `turn(t)` (zero by default).
-std::vector<api::GloveSample> stream(double duration_s, const std::function<Eigen::Vector3d(double)>& at,
+std::vector<api::GloveSample> stream(double duration_s,
+                                     const std::function<Eigen::Vector3d(double)>& at,
                                      const std::function<Eigen::Vector3d(double)>& turn = nullptr) {
   std::vector<api::GloveSample> out;
   for (double t = 0; t <= duration_s; t += 1.0 / 30) {
@@ -49,7 +50,8 @@ Eigen::Vector3d pouring(double t) {
 }
 
 api::Provenance provenance(const std::string& demo) {
-  return {demo, std::chrono::system_clock::time_point(std::chrono::seconds(1700000000)), "subject-0", "0.1.0"};
+  return {demo, std::chrono::system_clock::time_point(std::chrono::seconds(1700000000)),
+          "subject-0", "0.1.0"};
 }
 
 TEST(RoughModelTest, ActionsPositionsAndAttentionPoints) {
@@ -140,7 +142,8 @@ TEST(RoughModelTest, BadInput) {
   const std::array<std::vector<api::GloveSample>, 2> samples = {
       std::vector<api::GloveSample>{}, stream(5, [](double) { return Eigen::Vector3d::Zero(); })};
   try {
-    (void)build_rough_model({{Hand::kLeft, Gesture::kPowerGrasp, 1, 2, 0}}, samples, "x", provenance("d"));
+    (void)build_rough_model({{Hand::kLeft, Gesture::kPowerGrasp, 1, 2, 0}}, samples, "x",
+                            provenance("d"));
     FAIL();
   } catch (const api::InputError& e) {
     EXPECT_EQ(e.field(), "samples");
@@ -163,11 +166,31 @@ api::TaskModel table_one() {
     Eigen::Vector3d from, to;
   };
   const std::vector<Move> moves = {
-      {"plate", ActionSymbol::kPowerGrasp, api::RobotGrasp::kWrap, {-0.3, -0.3, 0.06}, {0.01, -0.01, 0.06}},
-      {"cup", ActionSymbol::kPrecisionGrasp, api::RobotGrasp::kPrecision, {0.3, -0.3, 0.06}, {0.03, 0.22, 0.06}},
-      {"rice", ActionSymbol::kPowerGrasp, api::RobotGrasp::kWrap, {0.1, -0.3, 0.06}, {0.25, 0.02, 0.06}},
-      {"orange", ActionSymbol::kPowerGrasp, api::RobotGrasp::kSphere, {-0.1, -0.3, 0.06}, {-0.24, -0.04, 0.06}},
-      {"soda", ActionSymbol::kPowerGrasp, api::RobotGrasp::kWrap, {0.4, -0.3, 0.06}, {-0.04, 0.3, 0.06}},
+      {"plate",
+       ActionSymbol::kPowerGrasp,
+       api::RobotGrasp::kWrap,
+       {-0.3, -0.3, 0.06},
+       {0.01, -0.01, 0.06}},
+      {"cup",
+       ActionSymbol::kPrecisionGrasp,
+       api::RobotGrasp::kPrecision,
+       {0.3, -0.3, 0.06},
+       {0.03, 0.22, 0.06}},
+      {"rice",
+       ActionSymbol::kPowerGrasp,
+       api::RobotGrasp::kWrap,
+       {0.1, -0.3, 0.06},
+       {0.25, 0.02, 0.06}},
+      {"orange",
+       ActionSymbol::kPowerGrasp,
+       api::RobotGrasp::kSphere,
+       {-0.1, -0.3, 0.06},
+       {-0.24, -0.04, 0.06}},
+      {"soda",
+       ActionSymbol::kPowerGrasp,
+       api::RobotGrasp::kWrap,
+       {0.4, -0.3, 0.06},
+       {-0.04, 0.3, 0.06}},
   };
   double t = 1;
   for (const auto& mv : moves) {
@@ -219,15 +242,23 @@ TEST(AbstractionTest, TableOne) {
 // A pour the wrist did not turn for is the power grasp of a held transport
 // (the spotter's roll also fits that); the check can be turned off.
 TEST(RoughModelTest, APourWithoutAWristTurnIsAPowerGrasp) {
-  EXPECT_NEAR(forearm_turn(stream(8, [](double) { return Eigen::Vector3d::Zero(); }, pouring), 3.0, 4.5), 1.2, 0.03);  // one 30 Hz step
-  EXPECT_NEAR(forearm_turn(stream(8, [](double) { return Eigen::Vector3d::Zero(); }, pouring), 0.0, 2.9), 0.0, 1e-12);
+  EXPECT_NEAR(forearm_turn(stream(
+                               8, [](double) { return Eigen::Vector3d::Zero(); }, pouring),
+                           3.0, 4.5),
+              1.2, 0.03);  // one 30 Hz step
+  EXPECT_NEAR(forearm_turn(stream(
+                               8, [](double) { return Eigen::Vector3d::Zero(); }, pouring),
+                           0.0, 2.9),
+              0.0, 1e-12);
   const auto still = [](double) { return Eigen::Vector3d(0.2, 0.4, 0.1); };
   const std::vector<SpottedGesture> pour = {{Hand::kRight, Gesture::kPour, 3.0, 4.5, 0}};
   const auto symbol = [&](const std::vector<api::GloveSample>& right, double min_turn) {
     RoughModelOptions o;
     o.min_pour_turn_rad = min_turn;
     const std::array<std::vector<api::GloveSample>, 2> samples = {stream(8, still), right};
-    return build_rough_model(pour, samples, "p", provenance("d"), o).actions.at(0).action_symbol.value;
+    return build_rough_model(pour, samples, "p", provenance("d"), o)
+        .actions.at(0)
+        .action_symbol.value;
   };
   EXPECT_EQ(symbol(stream(8, still, pouring), 0.5), ActionSymbol::kPour);
   EXPECT_EQ(symbol(stream(8, still), 0.5), ActionSymbol::kPowerGrasp);
@@ -250,7 +281,8 @@ TEST(AbstractionTest, ClassifyPlacement) {
 TEST(AbstractionTest, PourIntoTheHeldContainer) {
   const std::array<std::vector<api::GloveSample>, 2> samples = {
       stream(20, [](double) { return Eigen::Vector3d(-0.2, 0.4, 0.1); }),
-      stream(20, [](double) { return Eigen::Vector3d(0.2, 0.4, 0.1); }, pouring)};
+      stream(
+          20, [](double) { return Eigen::Vector3d(0.2, 0.4, 0.1); }, pouring)};
   const std::vector<SpottedGesture> gestures = {
       {Hand::kLeft, Gesture::kPowerGrasp, 1.0, 1.6, 0},
       {Hand::kRight, Gesture::kPour, 3.0, 4.5, 0},
@@ -284,7 +316,8 @@ TEST(MergeTest, KeepsConsistentActionsAndTheirSpread) {
   // b has a spurious pour nobody else did; c missed the orange (actions 6, 7).
   api::HandAction extra = b.actions[4];
   extra.action_symbol.value = ActionSymbol::kPour;
-  extra.time_stamp.value = {b.actions[4].time_stamp.value.start_s + 0.1, b.actions[4].time_stamp.value.start_s + 0.2};
+  extra.time_stamp.value = {b.actions[4].time_stamp.value.start_s + 0.1,
+                            b.actions[4].time_stamp.value.start_s + 0.2};
   b.actions.insert(b.actions.begin() + 5, extra);
   c.actions.erase(c.actions.begin() + 6, c.actions.begin() + 8);
   for (auto* m : {&a, &b, &c}) api::validate(*m);
@@ -295,7 +328,7 @@ TEST(MergeTest, KeepsConsistentActionsAndTheirSpread) {
   MergeReport report;
   const auto merged = merge_demonstrations({a, b, c}, "table-one-merged", {}, &report);
   api::validate(merged);
-  EXPECT_EQ(report.pivot, 0);  // a is the one closest to both others
+  EXPECT_EQ(report.pivot, 0);             // a is the one closest to both others
   ASSERT_EQ(merged.actions.size(), 10U);  // the pour is dropped, the orange kept (2 of 3)
   EXPECT_EQ(report.dropped, 1);
   for (const auto& act : merged.actions) EXPECT_NE(act.action_symbol.value, ActionSymbol::kPour);
@@ -347,10 +380,12 @@ TEST(TaskChainTest, RecoversActionsAndRelationsOfHeldOutSubjects) {
       const auto script = task == 0 ? sim::table_setting_script(rng) : sim::pour_script(rng);
       const auto rec = sim::perform(simulator, subjects[static_cast<std::size_t>(s)], script);
       std::vector<SpottedGesture> gestures;
-      for (const auto& g : rec.glove.gestures) gestures.push_back({g.hand, g.gesture, g.start_s, g.end_s, 0});
+      for (const auto& g : rec.glove.gestures)
+        gestures.push_back({g.hand, g.gesture, g.start_s, g.end_s, 0});
       // Every scripted gesture is in the recording, in order.
       ASSERT_EQ(gestures.size(), script.steps.size());
-      auto m = build_rough_model(gestures, rec.glove.samples, "sim", provenance("sim-demo"), options);
+      auto m =
+          build_rough_model(gestures, rec.glove.samples, "sim", provenance("sim-demo"), options);
       SimulatedAnalysis analysis(rec);
       attach_object_models(m, analysis);
       abstract_task(m);

@@ -16,11 +16,11 @@
 #include <nlohmann/json.hpp>
 
 #include "object_library.hpp"
+#include "pbd/bundle/bundle.hpp"
+#include "pbd/perception/objects/pictures.hpp"
 #include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/stereo/calibration.hpp"
-#include "pbd/perception/objects/pictures.hpp"
 #include "pbd/perception/tracking/scene_tracker.hpp"
-#include "pbd/bundle/bundle.hpp"
 #include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "pbd/sim/stereo/stereo_scene.hpp"
 
@@ -42,7 +42,8 @@ const ObjectLibrary& full_library() {
   static const ObjectLibrary lib = [] {
     const auto t0 = std::chrono::steady_clock::now();
     auto l = perception_service::render_object_library(fixture().rig, fixture().cat);
-    std::printf("object library: %d training views, %zu labels, trained in %.2f s\n", l.views, l.recogniser.models().size(),
+    std::printf("object library: %d training views, %zu labels, trained in %.2f s\n", l.views,
+                l.recogniser.models().size(),
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     return l;
   }();
@@ -81,7 +82,8 @@ ApScene ap_scene(std::uint64_t seed, bool with_hand = true) {
   const auto& o = s.scene.objects[s.target];
   const auto& t = f.cat.objects[o.model];
   const Eigen::Vector3d pos = o.pose.translation();
-  s.ap = pos + Eigen::Vector3d(0, std::min(t.footprint_radius(), 0.05) + 0.02, 0.5 * t.bounds().max().z());
+  s.ap = pos + Eigen::Vector3d(0, std::min(t.footprint_radius(), 0.05) + 0.02,
+                               0.5 * t.bounds().max().z());
   if (with_hand) {
     sim::Occluder hand;
     hand.hand = s.ap + Eigen::Vector3d(0, 0.10, 0.08);
@@ -119,15 +121,19 @@ TEST(AttentionAnalysis, LabelsTheObjectAtTheAttentionPointOnHeldOutScenes) {
     if (std::getenv("PBD_ATTENTION_DEBUG")) {
       const auto& h = res.model.shape_histogram;
       const auto tk = s.scene.objects[s.target].model;
-      std::printf("  dbg %d %s -> %s (colour first %s d/max %.2f, second %.2f) shape best %s, truth/best %.2f\n", i, truth.c_str(), res.model.label.c_str(),
-                  res.recognition.ranked[0].label.c_str(), res.recognition.ranked[0].distance / analyser.library().recogniser.options().max_distance,
-                  res.recognition.ranked[1].distance / analyser.library().recogniser.options().max_distance,
-                  f.cat.objects[res.best_shape].name.c_str(), h[tk] / h[res.best_shape]);
+      std::printf(
+          "  dbg %d %s -> %s (colour first %s d/max %.2f, second %.2f) shape best %s, truth/best "
+          "%.2f\n",
+          i, truth.c_str(), res.model.label.c_str(), res.recognition.ranked[0].label.c_str(),
+          res.recognition.ranked[0].distance / analyser.library().recogniser.options().max_distance,
+          res.recognition.ranked[1].distance / analyser.library().recogniser.options().max_distance,
+          f.cat.objects[res.best_shape].name.c_str(), h[tk] / h[res.best_shape]);
     }
     EXPECT_EQ(res.model.shape_histogram.size(), f.cat.objects.size());
     if (res.model.label == truth) {
       ++correct;
-      err_mm.push_back(1000 * (res.position - s.scene.objects[s.target].pose.translation()).head<2>().norm());
+      err_mm.push_back(
+          1000 * (res.position - s.scene.objects[s.target].pose.translation()).head<2>().norm());
     } else if (res.model.label == kUnknownLabel) {
       ++unknown;
     } else {
@@ -136,11 +142,18 @@ TEST(AttentionAnalysis, LabelsTheObjectAtTheAttentionPointOnHeldOutScenes) {
     }
   }
   std::sort(err_mm.begin(), err_mm.end());
-  const double median = err_mm.empty() ? 0 : err_mm[err_mm.size() / 2], worst = err_mm.empty() ? 0 : err_mm.back();
-  const double p90 = err_mm.empty() ? 0 : err_mm[std::min(err_mm.size() - 1, err_mm.size() * 9 / 10)];
-  std::printf("AP analysis on %d held-out scenes (seeds %d-%d, the hand approaching): correct %d (%.0f %%), wrong %d, unknown %d, "
-              "no object %d; position error of the correct ones median %.1f mm, p90 %.1f mm, max %.1f mm; %.0f ms per AP\n",
-              kScenes, static_cast<int>(kFirst), static_cast<int>(kFirst) + kScenes - 1, correct, 100.0 * correct / kScenes, wrong, unknown, failed, median, p90, worst, 1000 * seconds / kScenes);
+  const double median = err_mm.empty() ? 0 : err_mm[err_mm.size() / 2],
+               worst = err_mm.empty() ? 0 : err_mm.back();
+  const double p90 =
+      err_mm.empty() ? 0 : err_mm[std::min(err_mm.size() - 1, err_mm.size() * 9 / 10)];
+  std::printf(
+      "AP analysis on %d held-out scenes (seeds %d-%d, the hand approaching): correct %d (%.0f "
+      "%%), wrong %d, unknown %d, "
+      "no object %d; position error of the correct ones median %.1f mm, p90 %.1f mm, max %.1f mm; "
+      "%.0f ms per AP\n",
+      kScenes, static_cast<int>(kFirst), static_cast<int>(kFirst) + kScenes - 1, correct,
+      100.0 * correct / kScenes, wrong, unknown, failed, median, p90, worst,
+      1000 * seconds / kScenes);
   EXPECT_GE(correct, kScenes * 8 / 10);
   EXPECT_LE(wrong, kScenes / 20);
   EXPECT_LT(median, 15.0);
@@ -150,7 +163,8 @@ TEST(AttentionAnalysis, SaysUnknownForAnObjectNotInTheLibrary) {
   auto& f = fixture();
   int unknown = 0, labelled = 0, no_object = 0;
   for (const std::string left_out : {"cup", "dish", "bottle"}) {
-    AttentionAnalyser analyser(f.rig, f.cat, perception_service::render_object_library(f.rig, f.cat, {}, {left_out}));
+    AttentionAnalyser analyser(
+        f.rig, f.cat, perception_service::render_object_library(f.rig, f.cat, {}, {left_out}));
     int n = 0;
     for (std::uint64_t seed = 9100; seed < 9400 && n < 6; ++seed) {
       auto s = ap_scene(seed);
@@ -160,17 +174,24 @@ TEST(AttentionAnalysis, SaysUnknownForAnObjectNotInTheLibrary) {
       const auto r = analyser.analyse(frame.left, frame.right, s.ap);
       if (!r) {
         ++no_object;
-        std::printf("  %s seed %llu: %s\n", left_out.c_str(), static_cast<unsigned long long>(seed), r.error().message.c_str());
+        std::printf("  %s seed %llu: %s\n", left_out.c_str(), static_cast<unsigned long long>(seed),
+                    r.error().message.c_str());
         ASSERT_EQ(r.error().kind, AttentionFailure::kNoObject);
         continue;
       }
-      if (r.value().model.label == kUnknownLabel) ++unknown;
-      else ++labelled, std::printf("  %s (not stored) labelled %s\n", left_out.c_str(), r.value().model.label.c_str());
+      if (r.value().model.label == kUnknownLabel)
+        ++unknown;
+      else
+        ++labelled, std::printf("  %s (not stored) labelled %s\n", left_out.c_str(),
+                                r.value().model.label.c_str());
     }
     EXPECT_EQ(n, 6) << left_out;
   }
-  std::printf("objects not in the library (cup, dish, bottle left out in turn; 18 APs): %d answered \"unknown\", %d a (wrong) label, "
-              "%d no object found\n", unknown, labelled, no_object);
+  std::printf(
+      "objects not in the library (cup, dish, bottle left out in turn; 18 APs): %d answered "
+      "\"unknown\", %d a (wrong) label, "
+      "%d no object found\n",
+      unknown, labelled, no_object);
   EXPECT_GE(unknown, 14);
   EXPECT_LE(labelled, 2);
 }
@@ -237,7 +258,9 @@ TEST(AttentionAnalysis, LabelsTheTableSettingBundlesObjects) {
     if (g.at("gesture") == "release" || step >= objects.size()) continue;
     const auto& stream = bundle.streams().glove[g.at("hand") == "left" ? 0 : 1];
     const double close_s = std::max(g.at("start_s").get<double>(), g.at("end_s").get<double>());
-    const auto at = std::lower_bound(stream.begin(), stream.end(), close_s, [](const api::GloveSample& s, double t) { return s.stamp_s < t; });
+    const auto at =
+        std::lower_bound(stream.begin(), stream.end(), close_s,
+                         [](const api::GloveSample& s, double t) { return s.stamp_s < t; });
     ASSERT_NE(at, stream.end());
     const Eigen::Vector3d ap = bundle.manifest().world_to_table * at->position;
     const double ap_s = g.at("start_s").get<double>() - kLeadS;
@@ -250,17 +273,23 @@ TEST(AttentionAnalysis, LabelsTheTableSettingBundlesObjects) {
       const auto r = analyser.analyse(left, right_image, ap);
       if (!r) continue;
       const auto& res = r.value();
-      const double score = (res.model.label != kUnknownLabel ? 0.0 : 1e6) + res.recognition.ranked[0].distance;
-      std::printf("  %s, frame %zu: %s (nearest %s %.3g, %s %.3g; limit %.3g; best template %s; shape histogram, mm:", objects[step].c_str(),
-                  newest - k, res.model.label.c_str(), res.recognition.ranked[0].label.c_str(), res.recognition.ranked[0].distance,
-                  res.recognition.ranked[1].label.c_str(), res.recognition.ranked[1].distance,
-                  analyser.library().recogniser.options().max_distance, f.cat.objects[res.best_shape].name.c_str());
+      const double score =
+          (res.model.label != kUnknownLabel ? 0.0 : 1e6) + res.recognition.ranked[0].distance;
+      std::printf(
+          "  %s, frame %zu: %s (nearest %s %.3g, %s %.3g; limit %.3g; best template %s; shape "
+          "histogram, mm:",
+          objects[step].c_str(), newest - k, res.model.label.c_str(),
+          res.recognition.ranked[0].label.c_str(), res.recognition.ranked[0].distance,
+          res.recognition.ranked[1].label.c_str(), res.recognition.ranked[1].distance,
+          analyser.library().recogniser.options().max_distance,
+          f.cat.objects[res.best_shape].name.c_str());
       for (double h : res.model.shape_histogram) std::printf(" %.1f", 1000 * h);
       std::printf(")\n");
       if (score < best) best = score, label = res.model.label;
     }
     std::printf("table setting, grasp %zu (%s): %s\n", step, objects[step].c_str(), label.c_str());
-    EXPECT_TRUE(label == objects[step] || label == kUnknownLabel) << objects[step] << " labelled " << label;
+    EXPECT_TRUE(label == objects[step] || label == kUnknownLabel)
+        << objects[step] << " labelled " << label;
     right += label == objects[step] ? 1 : 0;
     ++step;
   }
@@ -291,7 +320,8 @@ TEST(SceneTracker, ObjectsMatchTheTruthAndAMovedObjectIsCleared) {
     for (const auto& o : scene.objects) {
       ++truths;
       for (std::size_t j = 0; j < got.objects.size(); ++j) {
-        if (used[j] || (got.objects[j].position - o.pose.translation()).head<2>().norm() > kTolM) continue;
+        if (used[j] || (got.objects[j].position - o.pose.translation()).head<2>().norm() > kTolM)
+          continue;
         used[j] = true;
         ++matched;
         labelled_right += got.objects[j].label == f.cat.objects[o.model].name ? 1 : 0;
@@ -300,8 +330,10 @@ TEST(SceneTracker, ObjectsMatchTheTruthAndAMovedObjectIsCleared) {
     }
     extra += static_cast<int>(std::count(used.begin(), used.end(), false));
   }
-  std::printf("scene tracker on 10 held-out scenes: %d of %d objects found within %.0f mm (%d with the right label), %d extra\n", matched,
-              truths, 1000 * kTolM, labelled_right, extra);
+  std::printf(
+      "scene tracker on 10 held-out scenes: %d of %d objects found within %.0f mm (%d with the "
+      "right label), %d extra\n",
+      matched, truths, 1000 * kTolM, labelled_right, extra);
   EXPECT_GE(matched, truths * 8 / 10);
   EXPECT_GE(labelled_right, matched * 8 / 10);
   EXPECT_LE(extra, truths / 10);
@@ -313,10 +345,13 @@ TEST(SceneTracker, ObjectsMatchTheTruthAndAMovedObjectIsCleared) {
   box.model = f.cat.index_of("pack");
   box.pose.translation() = Eigen::Vector3d(-0.1, 0.1, 0);
   scene.objects.push_back(box);
-  for (int k = 0; k < 3; ++k) ASSERT_TRUE(tracker.update(f.renderer.render(scene, 1 + static_cast<std::uint64_t>(k)).left,
-                                                         f.renderer.render(scene, 1 + static_cast<std::uint64_t>(k)).right, k));
+  for (int k = 0; k < 3; ++k)
+    ASSERT_TRUE(tracker.update(f.renderer.render(scene, 1 + static_cast<std::uint64_t>(k)).left,
+                               f.renderer.render(scene, 1 + static_cast<std::uint64_t>(k)).right,
+                               k));
   const Eigen::Vector3d old_top(-0.1, 0.1, f.cat.objects[box.model].bounds().max().z() - 0.005);
-  const Eigen::AlignedBox3d old_box(old_top - Eigen::Vector3d(0.02, 0.02, 0.02), old_top + Eigen::Vector3d(0.02, 0.02, 0.01));
+  const Eigen::AlignedBox3d old_box(old_top - Eigen::Vector3d(0.02, 0.02, 0.02),
+                                    old_top + Eigen::Vector3d(0.02, 0.02, 0.01));
   EXPECT_TRUE(tracker.map().any_occupied(old_box));
   ASSERT_EQ(tracker.scene().objects.size(), 1U);
   scene.objects[0].pose.translation() = Eigen::Vector3d(0.15, 0.05, 0);
@@ -325,7 +360,8 @@ TEST(SceneTracker, ObjectsMatchTheTruthAndAMovedObjectIsCleared) {
   ASSERT_TRUE(r);
   EXPECT_FALSE(tracker.map().any_occupied(old_box)) << "the pack's old place is cleared";
   ASSERT_EQ(r.value().objects.size(), 1U);
-  EXPECT_LT((r.value().objects[0].position - scene.objects[0].pose.translation()).head<2>().norm(), kTolM);
+  EXPECT_LT((r.value().objects[0].position - scene.objects[0].pose.translation()).head<2>().norm(),
+            kTolM);
   // The octomap file the scene refers to.
   const auto bt = (std::filesystem::temp_directory_path() / "pbd-scene-tracker-test.bt").string();
   tracker.save_map(bt);

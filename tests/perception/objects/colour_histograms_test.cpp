@@ -6,10 +6,10 @@
 #include <filesystem>
 #include <numeric>
 
-#include "pbd/perception/stereo/calibration.hpp"
 #include "pbd/perception/error/error.hpp"
 #include "pbd/perception/objects/pictures.hpp"
 #include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/perception/stereo/calibration.hpp"
 #include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "pbd/sim/stereo/stereo_scene.hpp"
 
@@ -18,7 +18,8 @@ namespace {
 
 api::ImageRgb8 solid(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
   api::ImageRgb8 im(w, h, 3);
-  for (std::size_t i = 0; i < im.pixels(); ++i) im.data[3 * i] = r, im.data[3 * i + 1] = g, im.data[3 * i + 2] = b;
+  for (std::size_t i = 0; i < im.pixels(); ++i)
+    im.data[3 * i] = r, im.data[3 * i + 1] = g, im.data[3 * i + 2] = b;
   return im;
 }
 
@@ -34,8 +35,10 @@ ErrorCode code_of(F&& f) {
 
 TEST(HueHistogram, PutsPureHuesInTheirBinsAndIsNormalised) {
   const api::ImageGray8 mask(20, 10, 1, 255);
-  // (R, G, B) -> hue: red 0, yellow 60, green 120, cyan 180, blue 240, magenta 300 degrees; 30 degrees a bin.
-  const std::array<std::array<std::uint8_t, 3>, 6> colours{{{255, 0, 0}, {255, 255, 0}, {0, 255, 0}, {0, 255, 255}, {0, 0, 255}, {255, 0, 255}}};
+  // (R, G, B) -> hue: red 0, yellow 60, green 120, cyan 180, blue 240, magenta 300 degrees; 30
+  // degrees a bin.
+  const std::array<std::array<std::uint8_t, 3>, 6> colours{
+      {{255, 0, 0}, {255, 255, 0}, {0, 255, 0}, {0, 255, 255}, {0, 0, 255}, {255, 0, 255}}};
   for (std::size_t k = 0; k < colours.size(); ++k) {
     const auto h = hue_histogram(solid(20, 10, colours[k][0], colours[k][1], colours[k][2]), mask);
     EXPECT_DOUBLE_EQ(h[2 * k], 1.0) << k;
@@ -63,13 +66,20 @@ TEST(HueHistogram, ThresholdsDecideWhichPixelsCount) {
 
 TEST(HueHistogram, BadInputGivesTypedErrors) {
   const auto im = solid(8, 8, 255, 0, 0);
-  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 8, 1, 0)); }), ErrorCode::kEmptyRegion);
-  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 7, 1, 255)); }), ErrorCode::kImageSize);
-  EXPECT_EQ(code_of([&] { (void)hue_histogram(api::ImageGray8(8, 8, 1, 255), api::ImageGray8(8, 8, 1, 255)); }), ErrorCode::kImageType);
-  EXPECT_EQ(code_of([&] { (void)hue_histogram(api::ImageRgb8(), api::ImageGray8()); }), ErrorCode::kImageType);
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 8, 1, 0)); }),
+            ErrorCode::kEmptyRegion);
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 7, 1, 255)); }),
+            ErrorCode::kImageSize);
+  EXPECT_EQ(code_of([&] {
+              (void)hue_histogram(api::ImageGray8(8, 8, 1, 255), api::ImageGray8(8, 8, 1, 255));
+            }),
+            ErrorCode::kImageType);
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(api::ImageRgb8(), api::ImageGray8()); }),
+            ErrorCode::kImageType);
   HueOptions bad;
   bad.min_saturation = 1.5;
-  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 8, 1, 255), bad); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)hue_histogram(im, api::ImageGray8(8, 8, 1, 255), bad); }),
+            ErrorCode::kBadOption);
 }
 
 TEST(HueHistogram, RenderedObjectsPeakAtTheirColour) {
@@ -85,8 +95,8 @@ TEST(HueHistogram, RenderedObjectsPeakAtTheirColour) {
   const auto f = renderer.render(scene, 7);
   const auto soda = hue_histogram(f.left, label_mask(f.ids, sim::kFirstObjectId));
   const auto bottle = hue_histogram(f.left, label_mask(f.ids, sim::kFirstObjectId + 1));
-  EXPECT_GT(soda[0] + soda[11], 0.8);       // red
-  EXPECT_GT(bottle[4] + bottle[3], 0.8);    // green (hue about 135 degrees)
+  EXPECT_GT(soda[0] + soda[11], 0.8);     // red
+  EXPECT_GT(bottle[4] + bottle[3], 0.8);  // green (hue about 135 degrees)
 }
 
 TEST(Cch, CountsPairsWithinDmaxAndIsNormalised) {
@@ -118,7 +128,8 @@ TEST(Cch, CountsPairsWithinDmaxAndIsNormalised) {
   EXPECT_NEAR(cch_intersection(a, a), 1.0, 1e-12);
   EXPECT_NEAR(cch_intersection(a, b), b.counts[0], 1e-12);
   EXPECT_EQ(code_of([&] { (void)region_cch(im, both, palette, 0.5); }), ErrorCode::kBadOption);
-  EXPECT_EQ(code_of([&] { (void)region_cch(im, api::ImageGray8(30, 30, 1, 0), palette, 10); }), ErrorCode::kEmptyRegion);
+  EXPECT_EQ(code_of([&] { (void)region_cch(im, api::ImageGray8(30, 30, 1, 0), palette, 10); }),
+            ErrorCode::kEmptyRegion);
 }
 
 TEST(KmeansPalette, FindsTheColoursOfAnImage) {
@@ -198,7 +209,10 @@ TEST(CchScanner, IncrementalVotesEqualTheNaiveOnes) {
     spread = std::max(spread, std::abs(fast.votes[i] - fast.votes[0]));
   }
   EXPECT_GT(spread, 0.1);  // the votes are not all the same
-  EXPECT_EQ(code_of([&] { CchScanner(palette, 10, ScanOptions{0, 20, 7}); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] {
+              CchScanner(palette, 10, ScanOptions{0, 20, 7});
+            }),
+            ErrorCode::kBadOption);
   EXPECT_EQ(code_of([&] { scan.set_image(api::ImageRgb8(10, 10, 3)); }), ErrorCode::kImageSize);
   api::ColourCooccurrence wrong;
   wrong.counts.assign(4, 0.25);
@@ -233,14 +247,16 @@ TEST(Localise, SearchWindowsOfSeveralSizesFindAnObjectSeenSmaller) {
   auto paint = [&](int u0, int v0, int size, int stripe) {
     for (int v = v0; v < v0 + size; ++v) {
       for (int u = u0; u < u0 + size; ++u) {
-        if (stripe == 0 || (u / stripe) % 2 == 0) im.at(u, v, 0) = 230, im.at(u, v, 1) = 200, im.at(u, v, 2) = 20;
+        if (stripe == 0 || (u / stripe) % 2 == 0)
+          im.at(u, v, 0) = 230, im.at(u, v, 1) = 200, im.at(u, v, 2) = 20;
       }
     }
   };
   paint(20, 30, 20, 0);
   paint(100, 40, 40, 4);
   const std::vector<Eigen::Vector3d> palette{{0.5, 0.5, 0.5}, {0.9, 0.78, 0.08}};
-  const auto model = region_cch(solid(40, 40, 230, 200, 20), api::ImageGray8(40, 40, 1, 255), palette);
+  const auto model =
+      region_cch(solid(40, 40, 230, 200, 20), api::ImageGray8(40, 40, 1, 255), palette);
   CchScanner scanner(palette, 10);
   scanner.set_image(im);
   const ScanOptions window{40, 40, 2};
@@ -252,31 +268,38 @@ TEST(Localise, SearchWindowsOfSeveralSizesFindAnObjectSeenSmaller) {
   scanner.votes(model, plain);
   EXPECT_EQ(plain.votes, votes.votes);  // one scale: the window's own vote matrix
   EXPECT_EQ(localise(plain, 0.6).pixel, one.pixel);
-  const auto many = localise_over_scales(scanner, model, window, {0.5, 0.71, 1.0, 1.41, 2.0}, 0.6, votes);
+  const auto many =
+      localise_over_scales(scanner, model, window, {0.5, 0.71, 1.0, 1.41, 2.0}, 0.6, votes);
   EXPECT_LT((many.pixel - Eigen::Vector2d(29.5, 39.5)).norm(), 2.0);
   EXPECT_EQ(votes.scan.window_width, 20);
   EXPECT_EQ(scanner.scan().window_width, 20);
   EXPECT_GT(many.peak_vote, one.peak_vote);
-  EXPECT_EQ(code_of([&] { (void)localise_over_scales(scanner, model, window, {}, 0.6, votes); }), ErrorCode::kBadOption);
-  EXPECT_EQ(code_of([&] { (void)localise_over_scales(scanner, model, window, {1.0, -0.5}, 0.6, votes); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)localise_over_scales(scanner, model, window, {}, 0.6, votes); }),
+            ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] {
+              (void)localise_over_scales(scanner, model, window, {1.0, -0.5}, 0.6, votes);
+            }),
+            ErrorCode::kBadOption);
 }
 
 TEST(Homography, MapsTheTablePlaneThroughFourCorrespondences) {
   const auto rig = sim::head_stereo_rig(280, 200);
   const Eigen::Isometry3d left_from_table = rig.table_from_left.inverse();
-  auto screen = [&](double x, double y) { return rig.left.project(left_from_table * Eigen::Vector3d(x, y, 0)); };
+  auto screen = [&](double x, double y) {
+    return rig.left.project(left_from_table * Eigen::Vector3d(x, y, 0));
+  };
   const std::array<Eigen::Vector2d, 4> table{{{-0.3, -0.1}, {0.3, -0.1}, {0.3, 0.3}, {-0.3, 0.3}}};
   std::array<Eigen::Vector2d, 4> px;
   for (std::size_t i = 0; i < 4; ++i) px[i] = screen(table[i].x(), table[i].y());
   const auto h = homography_from_points(px, table);
-  for (const auto& q : {Eigen::Vector2d(0.05, 0.12), Eigen::Vector2d(-0.2, 0.25), Eigen::Vector2d(0.17, -0.03)}) {
+  for (const auto& q :
+       {Eigen::Vector2d(0.05, 0.12), Eigen::Vector2d(-0.2, 0.25), Eigen::Vector2d(0.17, -0.03)}) {
     EXPECT_LT((apply_homography(h, screen(q.x(), q.y())) - q).norm(), 1e-6);
   }
   std::array<Eigen::Vector2d, 4> line = px;
   line[2] = (px[0] + px[1]) / 2;
   EXPECT_EQ(code_of([&] { (void)homography_from_points(line, table); }), ErrorCode::kBadOption);
 }
-
 
 TEST(Pictures, ShowTheVoteMatrixHistogramsAndMasksAndSurviveAPngRoundTrip) {
   VoteMatrix m;
@@ -293,9 +316,11 @@ TEST(Pictures, ShowTheVoteMatrixHistogramsAndMasksAndSurviveAPngRoundTrip) {
   const int cu = static_cast<int>(centre.x()) + 1, cv = static_cast<int>(centre.y()) + 1;
   EXPECT_EQ(vp.at(cu + 1, cv + 1, 0), 255);  // the peak cell is white
   EXPECT_EQ(vp.at(cu + 1, cv + 1, 2), 255);
-  EXPECT_LT(vp.at(2, 2, 0), 255);           // a low cell is dark red
+  EXPECT_LT(vp.at(2, 2, 0), 255);  // a low cell is dark red
   EXPECT_EQ(vp.at(2, 2, 2), 0);
-  EXPECT_EQ(vp.at(static_cast<int>(std::lround(mark.x())) + 3, static_cast<int>(std::lround(mark.y())), 1), 255);  // the cross
+  EXPECT_EQ(vp.at(static_cast<int>(std::lround(mark.x())) + 3,
+                  static_cast<int>(std::lround(mark.y())), 1),
+            255);  // the cross
 
   std::array<double, api::kHueBins> h{};
   h[0] = 0.6;
@@ -303,13 +328,17 @@ TEST(Pictures, ShowTheVoteMatrixHistogramsAndMasksAndSurviveAPngRoundTrip) {
   const auto hp = hue_histogram_picture(h, 10, 100);
   auto bar = [&](int b) {
     int n = 0;
-    for (int v = 0; v < 100; ++v) n += hp.at(b * 10 + 5, v, 0) != 255 || hp.at(b * 10 + 5, v, 1) != 255 || hp.at(b * 10 + 5, v, 2) != 255 ? 1 : 0;
+    for (int v = 0; v < 100; ++v)
+      n += hp.at(b * 10 + 5, v, 0) != 255 || hp.at(b * 10 + 5, v, 1) != 255 ||
+                   hp.at(b * 10 + 5, v, 2) != 255
+               ? 1
+               : 0;
     return n;
   };
   EXPECT_EQ(bar(0), 100);
   EXPECT_EQ(bar(4), 50);
   EXPECT_EQ(bar(7), 0);
-  EXPECT_GT(hp.at(5, 99, 0), 200);  // red bar
+  EXPECT_GT(hp.at(5, 99, 0), 200);   // red bar
   EXPECT_GT(hp.at(45, 99, 1), 200);  // green bar
 
   api::ColourCooccurrence c;
@@ -317,10 +346,10 @@ TEST(Pictures, ShowTheVoteMatrixHistogramsAndMasksAndSurviveAPngRoundTrip) {
   c.counts = {0.5, 0.25, 0.25, 0.0};
   const auto cp = cch_picture(c, 4);
   EXPECT_EQ(cp.width, 12);
-  EXPECT_EQ(cp.at(5, 5, 0), 255);   // (0, 0): the largest
-  EXPECT_EQ(cp.at(9, 9, 0), 0);     // (1, 1): none
-  EXPECT_EQ(cp.at(5, 1, 0), 255);   // palette colour red on top
-  EXPECT_EQ(cp.at(9, 1, 2), 255);   // blue
+  EXPECT_EQ(cp.at(5, 5, 0), 255);  // (0, 0): the largest
+  EXPECT_EQ(cp.at(9, 9, 0), 0);    // (1, 1): none
+  EXPECT_EQ(cp.at(5, 1, 0), 255);  // palette colour red on top
+  EXPECT_EQ(cp.at(9, 1, 2), 255);  // blue
 
   const auto im = solid(6, 4, 100, 100, 100);
   api::ImageGray8 mask(6, 4, 1, 0);
@@ -330,7 +359,8 @@ TEST(Pictures, ShowTheVoteMatrixHistogramsAndMasksAndSurviveAPngRoundTrip) {
   EXPECT_THROW((void)mask_picture(im, api::ImageGray8(5, 4, 1)), PerceptionError);
   EXPECT_THROW((void)vote_matrix_picture(VoteMatrix{}, 10, 10), PerceptionError);
 
-  const std::string path = (std::filesystem::temp_directory_path() / "pbd_vote_matrix_test.png").string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "pbd_vote_matrix_test.png").string();
   write_image(vp, path);
   const auto back = read_image(path);
   std::filesystem::remove(path);

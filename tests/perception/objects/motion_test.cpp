@@ -15,7 +15,8 @@ struct Rendered {
   sim::StereoRenderer renderer{sim::head_stereo_rig(280, 200), cat};
   sim::Scene scene;
   Rendered() {
-    for (const auto& [name, x, y] : {std::tuple{"soda", -0.15, 0.05}, std::tuple{"cup", 0.1, 0.1}, std::tuple{"bottle", 0.05, 0.25}}) {
+    for (const auto& [name, x, y] : {std::tuple{"soda", -0.15, 0.05}, std::tuple{"cup", 0.1, 0.1},
+                                     std::tuple{"bottle", 0.05, 0.25}}) {
       sim::PlacedObject o;
       o.model = cat.index_of(name);
       o.pose.translation() = Eigen::Vector3d(x, y, 0);
@@ -27,7 +28,8 @@ struct Rendered {
 // Frames 0-4 still; 5-14 a hand reaches from (0, 0.4, 0.3) to over object
 // `target`; 15-29 the object (when `carry`) moves 0.16 m along +x under the
 // hand; 30-39 the hand goes back; from 40 on no hand and still.
-// Also the true first and last frames whose labels differ from the previous frame's in >= 40 pixels.
+// Also the true first and last frames whose labels differ from the previous frame's in >= 40
+// pixels.
 struct Sequence {
   std::vector<api::ImageRgb8> frames;
   int first_change = -1, last_change = -1;
@@ -45,15 +47,19 @@ Sequence sequence(const Rendered& r, std::size_t target, bool carry) {
     s.objects[target].pose.translation() = obj;
     if (t >= 5 && t < 40) {
       sim::Occluder h;
-      if (t < 15) h.hand = away + (a + lift - away) * ((t - 4) / 10.0);
-      else if (t < 30) h.hand = obj + lift;
-      else h.hand = b + lift + (away - b - lift) * ((t - 29) / 10.0);
+      if (t < 15)
+        h.hand = away + (a + lift - away) * ((t - 4) / 10.0);
+      else if (t < 30)
+        h.hand = obj + lift;
+      else
+        h.hand = b + lift + (away - b - lift) * ((t - 29) / 10.0);
       h.elbow = h.hand + Eigen::Vector3d(0, 0.3, 0.15);
       s.occluder = h;
     }
     auto f = r.renderer.render(s, 100 + static_cast<std::uint64_t>(t));
     int changed = 0;
-    for (std::size_t i = 0; i < f.ids.data.size(); ++i) changed += f.ids.data[i] != previous.data[i] ? 1 : 0;
+    for (std::size_t i = 0; i < f.ids.data.size(); ++i)
+      changed += f.ids.data[i] != previous.data[i] ? 1 : 0;
     if (changed >= 40) {
       if (out.first_change < 0) out.first_change = t;
       out.last_change = t;
@@ -67,7 +73,8 @@ Sequence sequence(const Rendered& r, std::size_t target, bool carry) {
 std::vector<api::ImageGray8> masks(const Rendered& r) {
   const auto f = r.renderer.render(r.scene, 99);
   std::vector<api::ImageGray8> m;
-  for (std::size_t i = 0; i < r.scene.objects.size(); ++i) m.push_back(label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + i)));
+  for (std::size_t i = 0; i < r.scene.objects.size(); ++i)
+    m.push_back(label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + i)));
   return m;
 }
 
@@ -116,7 +123,8 @@ TEST(MotionDetector, BadInputGivesTypedErrors) {
   MotionDetector d;
   EXPECT_EQ(code([&] { d.add_frame(api::ImageRgb8(10, 10, 3)); }), ErrorCode::kBadOption);
   EXPECT_EQ(code([&] { d.set_background(api::ImageRgb8(10, 10, 1), {}); }), ErrorCode::kImageType);
-  EXPECT_EQ(code([&] { d.set_background(api::ImageRgb8(10, 10, 3), {api::ImageGray8(9, 10, 1)}); }), ErrorCode::kImageSize);
+  EXPECT_EQ(code([&] { d.set_background(api::ImageRgb8(10, 10, 3), {api::ImageGray8(9, 10, 1)}); }),
+            ErrorCode::kImageSize);
   d.set_background(api::ImageRgb8(10, 10, 3), {api::ImageGray8(10, 10, 1)});
   EXPECT_EQ(code([&] { d.add_frame(api::ImageRgb8(11, 10, 3)); }), ErrorCode::kImageSize);
 }

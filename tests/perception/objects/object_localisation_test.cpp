@@ -59,16 +59,19 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
     if (std::count(truth_mask.data.begin(), truth_mask.data.end(), 255) < 300) continue;
     auto object = describe_region(model_frame.left, truth_mask, palette);
     scanner.votes(object.cch, votes);
-    const auto at = locate_object(votes, object, seg, region_models, frame.value().cloud, rig, matcher, scene.objects[k].model);
+    const auto at = locate_object(votes, object, seg, region_models, frame.value().cloud, rig,
+                                  matcher, scene.objects[k].model);
     ++placed;
-    const double err = (at.position - f.objects[k].table_from_object.translation()).head<2>().norm();
+    const double err =
+        (at.position - f.objects[k].table_from_object.translation()).head<2>().norm();
     near += err <= 0.02 ? 1 : 0;
     if (at.source == LocationSource::kRegionTemplate) {
       EXPECT_GE(at.region, 0);
       EXPECT_LT(static_cast<std::size_t>(at.region), seg.objects.size());
       EXPECT_GT(at.support.facing, 0);
     } else {
-      EXPECT_EQ(at.doubt, LocationDoubt::kNoRegion) << "a position from the votes alone is never sure";
+      EXPECT_EQ(at.doubt, LocationDoubt::kNoRegion)
+          << "a position from the votes alone is never sure";
     }
     sure += at.sure() ? 1 : 0;
     sure_near += at.sure() && err <= 0.02 ? 1 : 0;
@@ -80,34 +83,60 @@ TEST(LocateObject, PlacesEachObjectOfASceneFromItsColourModel) {
   EXPECT_EQ(sure_near, sure);
 
   // Bad input: typed errors naming the field.
-  EXPECT_EQ(code_of([&] { (void)locate_object(VoteMatrix{}, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0); }),
+  EXPECT_EQ(code_of([&] {
+              (void)locate_object(VoteMatrix{}, region_models[0], seg, region_models,
+                                  frame.value().cloud, rig, matcher, 0);
+            }),
             ErrorCode::kBadOption);
-  EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, {}, frame.value().cloud, rig, matcher, 0); }), ErrorCode::kBadOption);
-  EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 99); }),
+  EXPECT_EQ(code_of([&] {
+              (void)locate_object(votes, region_models[0], seg, {}, frame.value().cloud, rig,
+                                  matcher, 0);
+            }),
+            ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] {
+              (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud,
+                                  rig, matcher, 99);
+            }),
             ErrorCode::kBadOption);
   ObjectLocalisationOptions bad;
   bad.vote_tie = 1.0;
-  EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, bad); }),
+  EXPECT_EQ(code_of([&] {
+              (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud,
+                                  rig, matcher, 0, bad);
+            }),
             ErrorCode::kBadOption);
-  for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::max_colour_distance, &ObjectLocalisationOptions::floating_colour_distance,
-                                                   &ObjectLocalisationOptions::rival_colour_tie, &ObjectLocalisationOptions::slide_gain,
-                                                   &ObjectLocalisationOptions::rival_colour_ratio, &ObjectLocalisationOptions::rival_near_vote_tie}) {
+  for (double ObjectLocalisationOptions::*field :
+       {&ObjectLocalisationOptions::max_colour_distance,
+        &ObjectLocalisationOptions::floating_colour_distance,
+        &ObjectLocalisationOptions::rival_colour_tie, &ObjectLocalisationOptions::slide_gain,
+        &ObjectLocalisationOptions::rival_colour_ratio,
+        &ObjectLocalisationOptions::rival_near_vote_tie}) {
     ObjectLocalisationOptions negative;
     negative.*field = -0.1;
-    EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, negative); }),
+    EXPECT_EQ(code_of([&] {
+                (void)locate_object(votes, region_models[0], seg, region_models,
+                                    frame.value().cloud, rig, matcher, 0, negative);
+              }),
               ErrorCode::kBadOption);
   }
   EXPECT_EQ(code_of([&] { (void)candidate_mask(seg, 10, 10); }), ErrorCode::kImageSize);
-  for (double ObjectLocalisationOptions::*field : {&ObjectLocalisationOptions::support_tolerance_m, &ObjectLocalisationOptions::min_seen_fraction,
-                                                   &ObjectLocalisationOptions::max_through_fraction, &ObjectLocalisationOptions::max_fit_rmse_m,
-                                                   &ObjectLocalisationOptions::rival_vote_tie, &ObjectLocalisationOptions::slide_start,
-                                                   &ObjectLocalisationOptions::ambiguity_m, &ObjectLocalisationOptions::rival_colour_ratio,
-                                                   &ObjectLocalisationOptions::rival_near_vote_tie}) {
+  for (double ObjectLocalisationOptions::*field :
+       {&ObjectLocalisationOptions::support_tolerance_m,
+        &ObjectLocalisationOptions::min_seen_fraction,
+        &ObjectLocalisationOptions::max_through_fraction,
+        &ObjectLocalisationOptions::max_fit_rmse_m, &ObjectLocalisationOptions::rival_vote_tie,
+        &ObjectLocalisationOptions::slide_start, &ObjectLocalisationOptions::ambiguity_m,
+        &ObjectLocalisationOptions::rival_colour_ratio,
+        &ObjectLocalisationOptions::rival_near_vote_tie}) {
     ObjectLocalisationOptions out_of_range;
-    const bool positive = field == &ObjectLocalisationOptions::support_tolerance_m || field == &ObjectLocalisationOptions::max_fit_rmse_m ||
+    const bool positive = field == &ObjectLocalisationOptions::support_tolerance_m ||
+                          field == &ObjectLocalisationOptions::max_fit_rmse_m ||
                           field == &ObjectLocalisationOptions::ambiguity_m;
     out_of_range.*field = positive ? 0.0 : 1.5;
-    EXPECT_EQ(code_of([&] { (void)locate_object(votes, region_models[0], seg, region_models, frame.value().cloud, rig, matcher, 0, out_of_range); }),
+    EXPECT_EQ(code_of([&] {
+                (void)locate_object(votes, region_models[0], seg, region_models,
+                                    frame.value().cloud, rig, matcher, 0, out_of_range);
+              }),
               ErrorCode::kBadOption);
   }
 }
@@ -124,7 +153,8 @@ TEST(FitSupport, TellsASeenFitFromOneSeenThroughOrHidden) {
   front.model = cat.index_of("rice");
   front.pose.translation() = Eigen::Vector3d(0.0, 0.10, 0);
   back.model = cat.index_of("soda");
-  back.pose.translation() = Eigen::Vector3d(0.0, 0.25, 0);  // behind the rice packet, seen from the head
+  back.pose.translation() =
+      Eigen::Vector3d(0.0, 0.25, 0);  // behind the rice packet, seen from the head
   scene.objects = {front, back};
   const auto f = renderer.render(scene, 5);
   PipelineOptions po;
@@ -137,7 +167,8 @@ TEST(FitSupport, TellsASeenFitFromOneSeenThroughOrHidden) {
   const auto& rice = matcher.templates()[front.model];
   const ObjectLocalisationOptions o;
 
-  const auto at_truth = fit_support(rice, f.objects[0].table_from_object, rig, cloud, o.support_tolerance_m);
+  const auto at_truth =
+      fit_support(rice, f.objects[0].table_from_object, rig, cloud, o.support_tolerance_m);
   EXPECT_GT(at_truth.facing, 50);
   EXPECT_GE(at_truth.seen_fraction(), 0.7);
   EXPECT_LE(at_truth.through_fraction(), 0.1);
@@ -157,14 +188,17 @@ TEST(FitSupport, TellsASeenFitFromOneSeenThroughOrHidden) {
 
   // The soda can's lower part is behind the rice packet.
   const auto& soda = matcher.templates()[back.model];
-  const auto behind = fit_support(soda, f.objects[1].table_from_object, rig, cloud, o.support_tolerance_m);
+  const auto behind =
+      fit_support(soda, f.objects[1].table_from_object, rig, cloud, o.support_tolerance_m);
   EXPECT_GE(static_cast<double>(behind.hidden) / std::max(1, behind.facing), 0.5);
   EXPECT_EQ(fit_doubt(fit, behind, o), LocationDoubt::kHidden);
 
-  EXPECT_EQ(code_of([&] { (void)fit_support(rice, beside, rig, cloud, 0.0); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)fit_support(rice, beside, rig, cloud, 0.0); }),
+            ErrorCode::kBadOption);
   TemplateSurface broken = rice;
   broken.normals.pop_back();
-  EXPECT_EQ(code_of([&] { (void)fit_support(broken, beside, rig, cloud, 0.015); }), ErrorCode::kBadOption);
+  EXPECT_EQ(code_of([&] { (void)fit_support(broken, beside, rig, cloud, 0.015); }),
+            ErrorCode::kBadOption);
 }
 
 // What pbd-eval objects' validation and held-out scenes are seen with: the
@@ -217,7 +251,8 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   ASSERT_TRUE(frame) << frame.error().message;
   const auto& seg = frame.value().scene;
   auto region_models = describe_regions(f.left, seg, palette);
-  auto object = describe_region(model_frame.left, label_mask(model_frame.ids, sim::kFirstObjectId), palette);
+  auto object =
+      describe_region(model_frame.left, label_mask(model_frame.ids, sim::kFirstObjectId), palette);
   object.label = "cup";
   const auto mask = candidate_mask(seg, f.left.width, f.left.height);
   CchScanner scanner(palette, 10, ScanOptions{24, 24, 4});
@@ -233,26 +268,32 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
     return d0 < d1 ? 0 : 1;
   };
 
-  const auto plain = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
+  const auto plain = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher,
+                                   scene.objects[0].model);
   ASSERT_GE(plain.region, 0);
   EXPECT_EQ(plain.doubt, LocationDoubt::kRival);
   const int first = cup_at(plain.position);
 
   for (const char* label : {"cup", kUnknownLabel}) {
     region_models[static_cast<std::size_t>(plain.region)].label = label;
-    const auto named = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
+    const auto named = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher,
+                                     scene.objects[0].model);
     EXPECT_EQ(named.region, plain.region) << label;
   }
 
   region_models[static_cast<std::size_t>(plain.region)].label = "pack";
-  const auto other = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model);
+  const auto other = locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher,
+                                   scene.objects[0].model);
   ASSERT_GE(other.region, 0);
   EXPECT_NE(other.region, plain.region);
   EXPECT_EQ(cup_at(other.position), 1 - first);
   EXPECT_EQ(other.doubt, LocationDoubt::kRival);
   // Both regions named another object: the winner is another object's.
   for (auto& m : region_models) m.label = "pack";
-  EXPECT_EQ(locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model).doubt, LocationDoubt::kOtherObject);
+  EXPECT_EQ(locate_object(votes, object, seg, region_models, cloud, e.rig, e.matcher,
+                          scene.objects[0].model)
+                .doubt,
+            LocationDoubt::kOtherObject);
   for (auto& m : region_models) m.label.clear();
   region_models[static_cast<std::size_t>(plain.region)].label = "pack";
 
@@ -265,8 +306,10 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
     for (int row = 0; row < votes.rows; ++row) {
       for (int col = 0; col < votes.cols; ++col) {
         const Eigen::Vector2d c = votes.window_centre(col, row);
-        const int u = static_cast<int>(std::lround(c.x())), v = static_cast<int>(std::lround(c.y()));
-        if (u >= 0 && v >= 0 && u < f.left.width && v < f.left.height && seg.objects[loser].mask.at(u, v) != 0) {
+        const int u = static_cast<int>(std::lround(c.x())),
+                  v = static_cast<int>(std::lround(c.y()));
+        if (u >= 0 && v >= 0 && u < f.left.width && v < f.left.height &&
+            seg.objects[loser].mask.at(u, v) != 0) {
           weaker.votes[static_cast<std::size_t>(row * votes.cols + col)] *= 0.78;
         }
       }
@@ -275,12 +318,14 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
     for (auto& m : models) m.label.clear();
     models[loser] = object;
     models[loser].label.clear();
-    const auto near = locate_object(weaker, object, seg, models, cloud, e.rig, e.matcher, scene.objects[0].model);
+    const auto near =
+        locate_object(weaker, object, seg, models, cloud, e.rig, e.matcher, scene.objects[0].model);
     EXPECT_EQ(near.region, plain.region);
     EXPECT_EQ(near.doubt, LocationDoubt::kRival);
     ObjectLocalisationOptions no_ratio;
     no_ratio.rival_colour_ratio = 0;
-    const auto unchecked = locate_object(weaker, object, seg, models, cloud, e.rig, e.matcher, scene.objects[0].model, no_ratio);
+    const auto unchecked = locate_object(weaker, object, seg, models, cloud, e.rig, e.matcher,
+                                         scene.objects[0].model, no_ratio);
     EXPECT_EQ(unchecked.region, plain.region);
     EXPECT_NE(unchecked.doubt, LocationDoubt::kRival) << "the 78 % votes alone made it a rival";
   }
@@ -288,7 +333,10 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   // An object without a label ignores the regions' labels.
   auto unnamed = object;
   unnamed.label.clear();
-  EXPECT_EQ(locate_object(votes, unnamed, seg, region_models, cloud, e.rig, e.matcher, scene.objects[0].model).region, plain.region);
+  EXPECT_EQ(locate_object(votes, unnamed, seg, region_models, cloud, e.rig, e.matcher,
+                          scene.objects[0].model)
+                .region,
+            plain.region);
 
   // settle_fit() without the search: the first fit and its fit_doubt().
   const auto& region = seg.objects[static_cast<std::size_t>(plain.region)];
@@ -296,9 +344,12 @@ TEST(LocateObject, ARegionRecognisedAsAnotherObjectLosesATie) {
   ASSERT_TRUE(fit.has_value());
   ObjectLocalisationOptions no_search;
   no_search.slide_gain = std::numeric_limits<double>::infinity();
-  const auto kept = settle_fit(e.matcher, scene.objects[0].model, region, seg, cloud, e.rig, *fit, no_search);
+  const auto kept =
+      settle_fit(e.matcher, scene.objects[0].model, region, seg, cloud, e.rig, *fit, no_search);
   EXPECT_TRUE(kept.match.table_from_object.isApprox(fit->table_from_object));
-  const auto support = fit_support(e.matcher.templates()[scene.objects[0].model], fit->table_from_object, e.rig, cloud, no_search.support_tolerance_m);
+  const auto support =
+      fit_support(e.matcher.templates()[scene.objects[0].model], fit->table_from_object, e.rig,
+                  cloud, no_search.support_tolerance_m);
   EXPECT_EQ(kept.support.seen, support.seen);
   EXPECT_EQ(kept.doubt, fit_doubt(*fit, support, no_search));
   // Bad input names the field.
@@ -331,7 +382,8 @@ struct Located {
   std::vector<ObjectLocation> at;  ///< one per option set
   Eigen::Vector2d truth;           ///< table frame, m
 };
-std::vector<Located> locate_each(EvalScenes& e, std::uint64_t seed, const char* label, const std::vector<ObjectLocalisationOptions>& options) {
+std::vector<Located> locate_each(EvalScenes& e, std::uint64_t seed, const char* label,
+                                 const std::vector<ObjectLocalisationOptions>& options) {
   const auto scene = sim::sample_scene(e.cat, seed, e.so);
   const auto model_frame = e.renderer.render(scene, seed + 1);
   const auto f = e.renderer.render(scene, seed);
@@ -349,11 +401,15 @@ std::vector<Located> locate_each(EvalScenes& e, std::uint64_t seed, const char* 
   VoteMatrix votes;
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     if (scene.objects[k].model != e.cat.index_of(label)) continue;
-    auto object = describe_region(model_frame.left, label_mask(model_frame.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k)), palette);
+    auto object = describe_region(
+        model_frame.left,
+        label_mask(model_frame.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k)), palette);
     object.label = label;
     scanner.votes(object.cch, votes);
     Located l;
-    for (const auto& o : options) l.at.push_back(locate_object(votes, object, seg, region_models, frame.value().cloud, e.rig, e.matcher, scene.objects[k].model, o));
+    for (const auto& o : options)
+      l.at.push_back(locate_object(votes, object, seg, region_models, frame.value().cloud, e.rig,
+                                   e.matcher, scene.objects[k].model, o));
     l.truth = f.objects[k].table_from_object.translation().head<2>();
     out.push_back(std::move(l));
   }
@@ -370,10 +426,13 @@ TEST(LocateObject, AFitSlidAlongAMergedRegionIsFoundAgain) {
   ObjectLocalisationOptions no_search;
   no_search.slide_gain = std::numeric_limits<double>::infinity();
   int slid = 0, kept_doubt = 0;
-  for (const auto& [seed, label] : {std::pair<std::uint64_t, const char*>{7024, "rice"}, {7077, "dish"}, {7078, "rice"}}) {
+  for (const auto& [seed, label] :
+       {std::pair<std::uint64_t, const char*>{7024, "rice"}, {7077, "dish"}, {7078, "rice"}}) {
     for (const auto& l : locate_each(e, seed, label, {no_search, {}})) {
-      const double e0 = (l.at[0].position.head<2>() - l.truth).norm(), e1 = (l.at[1].position.head<2>() - l.truth).norm();
-      std::printf("seed %llu %s: %.1f mm off without the search, %.1f mm with it\n", static_cast<unsigned long long>(seed), label, 1000 * e0, 1000 * e1);
+      const double e0 = (l.at[0].position.head<2>() - l.truth).norm(),
+                   e1 = (l.at[1].position.head<2>() - l.truth).norm();
+      std::printf("seed %llu %s: %.1f mm off without the search, %.1f mm with it\n",
+                  static_cast<unsigned long long>(seed), label, 1000 * e0, 1000 * e1);
       if (e0 > 0.02 && e1 <= 0.02) ++slid;
       EXPECT_LE(e1, std::max(e0, 0.02)) << "seed " << seed;
       // A doubt of the fit itself (not kRival, which comes after it) stays.
@@ -398,7 +457,8 @@ TEST(LocateObject, APlateThatSlidesWithAsGoodALookIsAmbiguous) {
   ASSERT_EQ(located.size(), 1u);
   const auto& l = located[0];
   const double err = (l.at[1].position.head<2>() - l.truth).norm();
-  std::printf("plate %.1f mm off, %s\n", 1000 * err, l.at[0].sure() ? "sure unchecked" : "in doubt unchecked");
+  std::printf("plate %.1f mm off, %s\n", 1000 * err,
+              l.at[0].sure() ? "sure unchecked" : "in doubt unchecked");
   EXPECT_TRUE(l.at[0].sure());
   EXPECT_GT(err, 0.02);
   EXPECT_EQ(l.at[1].doubt, LocationDoubt::kAmbiguous);
@@ -428,11 +488,14 @@ TEST(FitTemplate, FitsAnOrangeUprightSoItsFootStaysUnderIt) {
         if (iou > best_iou) best_iou = iou, region = &r;
       }
       ASSERT_NE(region, nullptr) << "seed " << seed << ": no stereo region of the orange";
-      const auto m = fit_template(e.matcher, orange, *region, frame.value().scene, frame.value().cloud, e.rig, {});
+      const auto m = fit_template(e.matcher, orange, *region, frame.value().scene,
+                                  frame.value().cloud, e.rig, {});
       ASSERT_TRUE(m.has_value());
-      const Eigen::Vector3d at = m->table_from_object.translation(), real = f.objects[k].table_from_object.translation();
+      const Eigen::Vector3d at = m->table_from_object.translation(),
+                            real = f.objects[k].table_from_object.translation();
       EXPECT_LT((at - real).head<2>().norm(), 0.010) << "seed " << seed;
-      EXPECT_NEAR(m->table_from_object.linear()(2, 2), 1.0, 1e-9) << "seed " << seed << ": the fit tilts";
+      EXPECT_NEAR(m->table_from_object.linear()(2, 2), 1.0, 1e-9)
+          << "seed " << seed << ": the fit tilts";
       ++fitted;
     }
   }
@@ -460,12 +523,17 @@ TEST(FitSupport, AFitWhoseMiddleTheDepthImageCannotShowIsInDoubt) {
       if (mask_iou(r.mask, truth) < 0.2) continue;
       const auto m = fit_template(e.matcher, plate, r, frame.value().scene, cloud, e.rig, {});
       ASSERT_TRUE(m.has_value());
-      const auto s = fit_support(e.matcher.templates()[plate], m->table_from_object, e.rig, cloud, o.support_tolerance_m);
-      const double err = (m->table_from_object.translation() - f.objects[k].table_from_object.translation()).head<2>().norm();
-      std::printf("plate fit %.1f mm off, seen %.2f, through %.2f, middle shown %d\n", 1000 * err, s.seen_fraction(), s.through_fraction(),
-                  s.middle_shown ? 1 : 0);
+      const auto s = fit_support(e.matcher.templates()[plate], m->table_from_object, e.rig, cloud,
+                                 o.support_tolerance_m);
+      const double err =
+          (m->table_from_object.translation() - f.objects[k].table_from_object.translation())
+              .head<2>()
+              .norm();
+      std::printf("plate fit %.1f mm off, seen %.2f, through %.2f, middle shown %d\n", 1000 * err,
+                  s.seen_fraction(), s.through_fraction(), s.middle_shown ? 1 : 0);
       if (err > 0.02) {
-        EXPECT_NE(fit_doubt(*m, s, o), LocationDoubt::kNone) << "sure and " << 1000 * err << " mm off";
+        EXPECT_NE(fit_doubt(*m, s, o), LocationDoubt::kNone)
+            << "sure and " << 1000 * err << " mm off";
       }
       ++fits;
     }
@@ -474,7 +542,9 @@ TEST(FitSupport, AFitWhoseMiddleTheDepthImageCannotShowIsInDoubt) {
   // At the true pose of an object in full view the middle is shown.
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     if (scene.objects[k].model == e.cat.index_of("bottle")) {
-      EXPECT_TRUE(fit_support(e.matcher.templates()[scene.objects[k].model], f.objects[k].table_from_object, e.rig, cloud, o.support_tolerance_m).middle_shown);
+      EXPECT_TRUE(fit_support(e.matcher.templates()[scene.objects[k].model],
+                              f.objects[k].table_from_object, e.rig, cloud, o.support_tolerance_m)
+                      .middle_shown);
     }
   }
 }
@@ -498,23 +568,32 @@ TEST(FitSupport, AnElongatedFitWhoseEndIsNotSeenIsInDoubt) {
     for (std::size_t k = 0; k < scene.objects.size(); ++k) {
       if (scene.objects[k].model != rice) continue;
       // At the true pose of a packet the image shows whole, both ends are seen.
-      const auto at_truth = fit_support(e.matcher.templates()[rice], f.objects[k].table_from_object, e.rig, cloud, o.support_tolerance_m);
+      const auto at_truth = fit_support(e.matcher.templates()[rice], f.objects[k].table_from_object,
+                                        e.rig, cloud, o.support_tolerance_m);
       const auto truth = label_mask(f.ids, static_cast<std::uint16_t>(sim::kFirstObjectId + k));
       for (const auto& r : frame.value().scene.objects) {
         if (mask_iou(r.mask, truth) < 0.2) continue;
         const auto m = fit_template(e.matcher, rice, r, frame.value().scene, cloud, e.rig, {});
         ASSERT_TRUE(m.has_value());
-        const auto s = fit_support(e.matcher.templates()[rice], m->table_from_object, e.rig, cloud, o.support_tolerance_m);
-        const double err = (m->table_from_object.translation() - f.objects[k].table_from_object.translation()).head<2>().norm();
-        std::printf("seed %llu rice fit %.1f mm off, seen %.2f, through %.2f, ends seen %d (at the truth %d)\n",
-                    static_cast<unsigned long long>(seed), 1000 * err, s.seen_fraction(), s.through_fraction(), s.ends_seen ? 1 : 0,
-                    at_truth.ends_seen ? 1 : 0);
+        const auto s = fit_support(e.matcher.templates()[rice], m->table_from_object, e.rig, cloud,
+                                   o.support_tolerance_m);
+        const double err =
+            (m->table_from_object.translation() - f.objects[k].table_from_object.translation())
+                .head<2>()
+                .norm();
+        std::printf(
+            "seed %llu rice fit %.1f mm off, seen %.2f, through %.2f, ends seen %d (at the truth "
+            "%d)\n",
+            static_cast<unsigned long long>(seed), 1000 * err, s.seen_fraction(),
+            s.through_fraction(), s.ends_seen ? 1 : 0, at_truth.ends_seen ? 1 : 0);
         if (err > 0.02) {
           ++wrong;
           ends_unseen += !s.ends_seen;
-          EXPECT_NE(fit_doubt(*m, s, o), LocationDoubt::kNone) << "seed " << seed << ": sure and " << 1000 * err << " mm off";
+          EXPECT_NE(fit_doubt(*m, s, o), LocationDoubt::kNone)
+              << "seed " << seed << ": sure and " << 1000 * err << " mm off";
         } else if (at_truth.seen_fraction() > 0.9) {
-          EXPECT_TRUE(s.ends_seen) << "seed " << seed << ": a fit within 20 mm of a packet in full view";
+          EXPECT_TRUE(s.ends_seen)
+              << "seed " << seed << ": a fit within 20 mm of a packet in full view";
         }
       }
     }
@@ -527,8 +606,10 @@ TEST(PlaneHomography, MapsTheImageOfAPlanePointBackOntoIt) {
   const auto rig = sim::head_stereo_rig(280, 200);
   for (const double z : {0.0, 0.05, 0.1}) {
     const Eigen::Matrix3d h = plane_homography(rig, z);
-    for (const Eigen::Vector2d& xy : {Eigen::Vector2d(0.1, 0.2), Eigen::Vector2d(-0.25, 0.0), Eigen::Vector2d(0.0, 0.35)}) {
-      const Eigen::Vector2d px = rig.left.project(rig.table_from_left.inverse() * Eigen::Vector3d(xy.x(), xy.y(), z));
+    for (const Eigen::Vector2d& xy :
+         {Eigen::Vector2d(0.1, 0.2), Eigen::Vector2d(-0.25, 0.0), Eigen::Vector2d(0.0, 0.35)}) {
+      const Eigen::Vector2d px =
+          rig.left.project(rig.table_from_left.inverse() * Eigen::Vector3d(xy.x(), xy.y(), z));
       EXPECT_LT((apply_homography(h, px) - xy).norm(), 1e-9);
     }
   }

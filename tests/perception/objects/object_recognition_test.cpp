@@ -92,9 +92,12 @@ TEST(ObjectEvaluation, RecognisesAndLocalisesHeldOutObjects) {
   const auto r = eval::evaluate_objects(o);
   ASSERT_GT(r.test_views, 40);
   const auto q = eval::quantiles(r.localisation_error_mm);
-  std::printf("views %d: correct %d, wrong %d, unknown %d; novel %d, wrongly labelled %d; localisation median %.1f p90 %.1f max %.1f mm, %.0f %% within 20 mm\n",
-              r.test_views, r.correct, r.wrong, r.unknown, r.novel_views, r.novel_wrong, q[0], q[1], q[2], 100 * r.localised_within(20));
-    EXPECT_LE(r.error_rate(), 0.02);
+  std::printf(
+      "views %d: correct %d, wrong %d, unknown %d; novel %d, wrongly labelled %d; localisation "
+      "median %.1f p90 %.1f max %.1f mm, %.0f %% within 20 mm\n",
+      r.test_views, r.correct, r.wrong, r.unknown, r.novel_views, r.novel_wrong, q[0], q[1], q[2],
+      100 * r.localised_within(20));
+  EXPECT_LE(r.error_rate(), 0.02);
   EXPECT_LE(r.unknown_rate(), 0.1);
   // Colour alone cannot tell a missing white-and-blue pack from the plate:
   // leave-one-label-out views are often given the look-alike's label.
@@ -103,13 +106,15 @@ TEST(ObjectEvaluation, RecognisesAndLocalisesHeldOutObjects) {
   // whole image's votes through eq. 4 (the baseline, measured alongside).
   EXPECT_LT(q[0], 10.0);
   EXPECT_GT(r.localised_within(20), 0.8);
-  EXPECT_GT(r.localised_within(20), eval::ObjectEvalResult::fraction_within(r.image_localisation_error_mm, 20) + 0.1);
+  EXPECT_GT(r.localised_within(20),
+            eval::ObjectEvalResult::fraction_within(r.image_localisation_error_mm, 20) + 0.1);
   EXPECT_GT(r.from_region, r.test_views / 2);
   // Eq. 4 maps the image of the true mid-height centre back onto it.
   EXPECT_LT(eval::quantiles(r.homography_error_mm)[2], 1e-3);
   // Regions of the stereo pipeline (not ground-truth masks).
-  std::printf("stereo regions %d: correct %d, wrong %d, unknown %d; unmatched %d, labelled %d\n", r.region_views, r.region_correct,
-              r.region_wrong, r.region_unknown, r.region_unmatched, r.region_unmatched_labelled);
+  std::printf("stereo regions %d: correct %d, wrong %d, unknown %d; unmatched %d, labelled %d\n",
+              r.region_views, r.region_correct, r.region_wrong, r.region_unknown,
+              r.region_unmatched, r.region_unmatched_labelled);
   ASSERT_GT(r.region_views, 30);
   EXPECT_LE(static_cast<double>(r.region_wrong) / r.region_views, 0.05);
   EXPECT_GE(static_cast<double>(r.region_correct) / r.region_views, 0.6);

@@ -16,7 +16,8 @@ namespace {
 
 // Points of object 0 of a one-object scene: the true depth plus Gaussian
 // noise (sd 2 mm), seen from the head camera (one side only), table frame, at most 400.
-std::vector<Eigen::Vector3d> region_points(const sim::StereoFrame& f, const api::StereoRig& rig, std::mt19937_64& rng) {
+std::vector<Eigen::Vector3d> region_points(const sim::StereoFrame& f, const api::StereoRig& rig,
+                                           std::mt19937_64& rng) {
   std::normal_distribution<double> noise(0, 0.002);
   std::vector<Eigen::Vector3d> all;
   for (int v = 0; v < f.ids.height; ++v) {
@@ -38,7 +39,8 @@ TEST(TemplateMatching, SamplesTemplateSurfacesWithoutInnerFaces) {
   ASSERT_GT(bottle.points.size(), 300U);
   for (std::size_t k = 0; k < bottle.points.size(); ++k) {
     EXPECT_NEAR(bottle.normals[k].norm(), 1.0, 1e-9);
-    EXPECT_FALSE(cat.objects[cat.index_of("bottle")].contains(bottle.points[k] + 1e-3 * bottle.normals[k]));
+    EXPECT_FALSE(
+        cat.objects[cat.index_of("bottle")].contains(bottle.points[k] + 1e-3 * bottle.normals[k]));
   }
   EXPECT_THROW((void)sample_template(cat.objects[0], 0.0), PerceptionError);
 }
@@ -54,7 +56,8 @@ TEST(TemplateMatching, ShapeHistogramDiagonalComesOutBest) {
   const TemplateMatcher matcher(cat.objects, opt);
   const Eigen::Vector3d camera = rig.table_from_left.translation();
   std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> ux(-0.2, 0.2), uy(-0.05, 0.25), yaw(0, 6.283), off(-0.015, 0.015);
+  std::uniform_real_distribution<double> ux(-0.2, 0.2), uy(-0.05, 0.25), yaw(0, 6.283),
+      off(-0.015, 0.015);
   int right = 0, total = 0;
   for (std::size_t k = 0; k < cat.objects.size(); ++k) {
     for (int rep = 0; rep < 2; ++rep) {
@@ -75,7 +78,8 @@ TEST(TemplateMatching, ShapeHistogramDiagonalComesOutBest) {
       right += best == k ? 1 : 0;
       ++total;
       const auto m = matcher.match(k, region, start, camera);
-      EXPECT_LT((m.table_from_object.translation() - o.pose.translation()).head<2>().norm(), 0.015) << cat.objects[k].name;
+      EXPECT_LT((m.table_from_object.translation() - o.pose.translation()).head<2>().norm(), 0.015)
+          << cat.objects[k].name;
     }
   }
   EXPECT_EQ(right, total);
@@ -101,7 +105,8 @@ TEST(TemplateMatching, RmseIsThePlainNearestSampleDistance) {
     o.pose.translation() = Eigen::Vector3d(0.05, 0.1, 0);
     scene.objects.push_back(o);
     const auto region = region_points(renderer.render(scene, 400 + k), rig, rng);
-    const auto matches = matcher.match_all(region, o.pose.translation() + Eigen::Vector3d(0.01, -0.01, 0), camera);
+    const auto matches =
+        matcher.match_all(region, o.pose.translation() + Eigen::Vector3d(0.01, -0.01, 0), camera);
     for (std::size_t t = 0; t < matches.size(); ++t) {
       const auto& points = matcher.templates()[t].points;
       double sq = 0;
@@ -111,7 +116,8 @@ TEST(TemplateMatching, RmseIsThePlainNearestSampleDistance) {
         for (const auto& s : points) best = std::min(best, (s - q).squaredNorm());
         sq += best;
       }
-      EXPECT_NEAR(matches[t].rmse_m, std::sqrt(sq / static_cast<double>(region.size())), 1e-9) << cat.objects[k].name << " / " << cat.objects[t].name;
+      EXPECT_NEAR(matches[t].rmse_m, std::sqrt(sq / static_cast<double>(region.size())), 1e-9)
+          << cat.objects[k].name << " / " << cat.objects[t].name;
     }
     const TemplateMatcher again(cat.objects);
     EXPECT_EQ(again.match(k, region, o.pose.translation(), camera).table_from_object.matrix(),

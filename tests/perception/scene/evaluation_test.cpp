@@ -14,13 +14,15 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 TEST(Evaluation, ScoresDepthAgainstTheTruth) {
   api::PinholeCamera cam{4, 1, 100, 100, 1.5, 0};
-  const auto rig = api::StereoRig::rectified(cam, 0.1, Eigen::Isometry3d::Identity());  // f b = 10 px m
+  const auto rig =
+      api::StereoRig::rectified(cam, 0.1, Eigen::Isometry3d::Identity());  // f b = 10 px m
   api::DepthImage truth(4, 1, 1);
   truth.data = {0.8f, 0.8f, 0.8f, 2.0f};  // the last pixel is out of range
   DepthFrame est;
   est.depth = api::DepthImage(4, 1, 1);
   est.disparity = api::DisparityImage(4, 1, 1);
-  // 12.5 px true disparity: one exact, one 3 px off (bad), one missing; a spurious estimate out of range.
+  // 12.5 px true disparity: one exact, one 3 px off (bad), one missing; a spurious estimate out of
+  // range.
   est.depth.data = {0.8f, 10.0f / 15.5f, kNaN, 0.9f};
   est.disparity.data = {12.5f, 15.5f, kNaN, 10.0f / 0.9f};
   const DepthScore s = score_depth(est, truth, rig, 0.5, 1.0);

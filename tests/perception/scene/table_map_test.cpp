@@ -7,11 +7,11 @@
 #include <set>
 #include <sstream>
 
-#include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/error/error.hpp"
+#include "pbd/perception/objects/pictures.hpp"
+#include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/scene/evaluation.hpp"
 #include "pbd/perception/scene/octree_access.hpp"
-#include "pbd/perception/objects/pictures.hpp"
 #include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "pbd/sim/stereo/stereo_scene.hpp"
 
@@ -56,7 +56,8 @@ TEST(TableMap, ExactModeLeavesTheTreeOfInsertPointCloud) {
   opt.discretize = false;
   opt.resolution_m = 0.02;  // a coarse map keeps the leaf comparison quick
   TableMap fast(opt), reference(opt);
-  for (std::uint64_t seed : {1U, 2U, 3U}) {  // different scenes into the same map: hits, misses and clamping
+  for (std::uint64_t seed :
+       {1U, 2U, 3U}) {  // different scenes into the same map: hits, misses and clamping
     const PointCloud c = fr.cloud(sim::sample_scene(fr.cat, seed));
     fast.insert(c.valid_points(), c.sensor_origin());
     reference.insert_reference(c.valid_points(), c.sensor_origin());
@@ -82,7 +83,8 @@ TEST(TableMap, DiscretisedUpdateAgreesWithInsertPointCloudAtOneCentimetre) {
     fast.insert(c.valid_points(), c.sensor_origin());
     reference.insert_reference(c.valid_points(), c.sensor_origin());
   }
-  const VoxelAgreement agree = compare_voxels(fast.occupied_voxels(), reference.occupied_voxels(), 0);
+  const VoxelAgreement agree =
+      compare_voxels(fast.occupied_voxels(), reference.occupied_voxels(), 0);
   EXPECT_GE(agree.precision(), 0.99);
   EXPECT_GE(agree.recall(), 0.99);
 }
@@ -96,15 +98,20 @@ TEST(TableMap, OccupiedVoxelsAreWhereTheObjectsAre) {
   for (const auto& o : scene.objects) {
     const auto& model = fr.cat.objects[o.model];
     const Eigen::Vector3d top = o.pose * Eigen::Vector3d(0, 0, model.bounds().max().z() - 0.003);
-    // Something is occupied around the object's top; the air 10 cm above it is free or unknown, never occupied.
-    Eigen::AlignedBox3d around(top - Eigen::Vector3d(0.03, 0.03, 0.02), top + Eigen::Vector3d(0.03, 0.03, 0.02));
+    // Something is occupied around the object's top; the air 10 cm above it is free or unknown,
+    // never occupied.
+    Eigen::AlignedBox3d around(top - Eigen::Vector3d(0.03, 0.03, 0.02),
+                               top + Eigen::Vector3d(0.03, 0.03, 0.02));
     EXPECT_TRUE(map.any_occupied(around)) << model.name;
     EXPECT_NE(map.occupancy(top + Eigen::Vector3d(0, 0, 0.1)), Occupancy::kOccupied) << model.name;
   }
   // The air between the camera and the table centre has been seen through.
   EXPECT_EQ(map.occupancy(Eigen::Vector3d(0, -0.2, 0.3)), Occupancy::kFree);
-  EXPECT_FALSE(map.any_occupied(Eigen::AlignedBox3d(Eigen::Vector3d(-0.05, -0.25, 0.28), Eigen::Vector3d(0.05, -0.15, 0.32))));
-  EXPECT_TRUE(map.any_occupied(Eigen::AlignedBox3d(Eigen::Vector3d(-0.05, -0.25, 0.28), Eigen::Vector3d(0.05, -0.15, 0.32)), true) ||
+  EXPECT_FALSE(map.any_occupied(Eigen::AlignedBox3d(Eigen::Vector3d(-0.05, -0.25, 0.28),
+                                                    Eigen::Vector3d(0.05, -0.15, 0.32))));
+  EXPECT_TRUE(map.any_occupied(Eigen::AlignedBox3d(Eigen::Vector3d(-0.05, -0.25, 0.28),
+                                                   Eigen::Vector3d(0.05, -0.15, 0.32)),
+                               true) ||
               map.occupancy(Eigen::Vector3d(0, -0.2, 0.3)) == Occupancy::kFree);
   EXPECT_EQ(map.occupancy(Eigen::Vector3d(0, 0, -0.3)), Occupancy::kUnknown);  // under the table
 }
@@ -125,16 +132,21 @@ TEST(TableMap, PictureShowsTheOccupiedColumnsFromAboveAndTheFront) {
   // Occupied voxels span x, y in [0, 9] and z in [0, 4]: one voxel of margin each side.
   ASSERT_EQ(im.width, 12 * px);
   ASSERT_EQ(im.height, (12 + 7) * px + 4 * px);
-  const auto rgb = [&](int u, int v) { return Eigen::Vector3i(im.at(u, v, 0), im.at(u, v, 1), im.at(u, v, 2)); };
+  const auto rgb = [&](int u, int v) {
+    return Eigen::Vector3i(im.at(u, v, 0), im.at(u, v, 1), im.at(u, v, 2));
+  };
   // Top view: voxel (i, j) is at column (i + 1), row (11 - (j + 1)) of voxels.
   const auto top = [&](int i, int j) { return rgb((i + 1) * px + 1, (11 - (j + 1)) * px + 1); };
   const Eigen::Vector3i table = top(1, 8), block = top(4, 4), outside = rgb(1, 1);
   EXPECT_EQ(outside, Eigen::Vector3i(255, 255, 255));
   EXPECT_LT(table.x(), 60) << "the table is drawn dark (low)";
   EXPECT_GT(block.x(), 200) << "the block's top is drawn yellow (the highest)";
-  // Front view: the block's voxel column at z = 4 is filled, the air above the table at x = 1 is not.
+  // Front view: the block's voxel column at z = 4 is filled, the air above the table at x = 1 is
+  // not.
   const int front0 = 12 * px + 4 * px;
-  const auto front = [&](int i, int k) { return rgb((i + 1) * px + 1, front0 + (6 - (k + 1)) * px + 1); };
+  const auto front = [&](int i, int k) {
+    return rgb((i + 1) * px + 1, front0 + (6 - (k + 1)) * px + 1);
+  };
   EXPECT_NE(front(4, 4), Eigen::Vector3i(255, 255, 255));
   EXPECT_EQ(front(1, 4), Eigen::Vector3i(255, 255, 255));
   EXPECT_THROW((void)octomap_picture(map, 0), PerceptionError);
@@ -148,7 +160,8 @@ TEST(TableMap, AnObjectThatMovesIsClearedFromWhereItWas) {
   scene.objects[0].pose.translation() = Eigen::Vector3d(-0.15, 0.05, 0);
   TableMap map;
   for (int i = 0; i < 5; ++i) map.insert(fr.cloud(scene));
-  const Eigen::AlignedBox3d old_box(Eigen::Vector3d(-0.22, 0.02, 0.02), Eigen::Vector3d(-0.08, 0.08, 0.2));
+  const Eigen::AlignedBox3d old_box(Eigen::Vector3d(-0.22, 0.02, 0.02),
+                                    Eigen::Vector3d(-0.08, 0.08, 0.2));
   ASSERT_TRUE(map.any_occupied(old_box));
   scene.objects[0].pose.translation() = Eigen::Vector3d(0.15, 0.1, 0);
   int frames = 0;
@@ -157,9 +170,11 @@ TEST(TableMap, AnObjectThatMovesIsClearedFromWhereItWas) {
     ++frames;
   }
   EXPECT_LT(frames, 30) << "the old place never cleared";
-  EXPECT_TRUE(map.any_occupied(Eigen::AlignedBox3d(Eigen::Vector3d(0.08, 0.07, 0.02), Eigen::Vector3d(0.22, 0.13, 0.2))));
+  EXPECT_TRUE(map.any_occupied(
+      Eigen::AlignedBox3d(Eigen::Vector3d(0.08, 0.07, 0.02), Eigen::Vector3d(0.22, 0.13, 0.2))));
   // clear_box empties a region at once.
-  const Eigen::AlignedBox3d new_box(Eigen::Vector3d(0.07, 0.06, 0.005), Eigen::Vector3d(0.23, 0.14, 0.22));
+  const Eigen::AlignedBox3d new_box(Eigen::Vector3d(0.07, 0.06, 0.005),
+                                    Eigen::Vector3d(0.23, 0.14, 0.22));
   map.clear_box(new_box);
   EXPECT_FALSE(map.any_occupied(new_box));
   EXPECT_EQ(map.occupancy(new_box.center()), Occupancy::kFree);

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <map>
 
-#include "pbd/perception/stereo/depth.hpp"
 #include "pbd/perception/error/error.hpp"
 #include "pbd/perception/scene/evaluation.hpp"
+#include "pbd/perception/stereo/depth.hpp"
 #include "pbd/sim/stereo/stereo_renderer.hpp"
 #include "pbd/sim/stereo/stereo_scene.hpp"
 
@@ -23,7 +23,8 @@ struct Fixture {
 
 // The region whose mask best overlaps the object's ground-truth mask (pixels
 // in range only), and that IoU.
-std::pair<const ObjectRegion*, double> best_region(const TableScene& s, const sim::StereoFrame& f, std::uint16_t id) {
+std::pair<const ObjectRegion*, double> best_region(const TableScene& s, const sim::StereoFrame& f,
+                                                   std::uint16_t id) {
   api::ImageGray8 truth = label_mask(f.ids, id);
   for (std::size_t i = 0; i < truth.data.size(); ++i) {
     if (!(f.depth.data[i] >= 0.51f && f.depth.data[i] <= 1.01f)) truth.data[i] = 0;
@@ -38,7 +39,8 @@ std::pair<const ObjectRegion*, double> best_region(const TableScene& s, const si
 
 TEST(TableSegmenter, FindsTheTableAndOneRegionPerObject) {
   Fixture fx;
-  for (const auto method : {TableMethod::kRansac, TableMethod::kKnownGeometry}) {  // (organised clustering)
+  for (const auto method :
+       {TableMethod::kRansac, TableMethod::kKnownGeometry}) {  // (organised clustering)
     TableOptions opt;
     opt.method = method;
     const TableSegmenter seg(opt);
@@ -59,7 +61,8 @@ TEST(TableSegmenter, FindsTheTableAndOneRegionPerObject) {
         const auto& model = fx.cat.objects[scene.objects[i].model];
         const auto id = static_cast<std::uint16_t>(sim::kFirstObjectId + i);
         int px = 0;
-        for (std::size_t p = 0; p < f.ids.data.size(); ++p) px += f.ids.data[p] == id && f.depth.data[p] >= 0.51f ? 1 : 0;
+        for (std::size_t p = 0; p < f.ids.data.size(); ++p)
+          px += f.ids.data[p] == id && f.depth.data[p] >= 0.51f ? 1 : 0;
         if (px < 150) continue;  // hardly in view
         ++objects;
         const auto [best, iou] = best_region(s, f, id);
@@ -70,7 +73,8 @@ TEST(TableSegmenter, FindsTheTableAndOneRegionPerObject) {
         // lie nearer): its centroid lies over the object's footprint.
         ASSERT_NE(best, nullptr);
         const Eigen::Vector3d at = scene.objects[i].pose.translation();
-        EXPECT_LT((best->centroid - at).head<2>().norm(), model.footprint_radius() + 0.01) << model.name;
+        EXPECT_LT((best->centroid - at).head<2>().norm(), model.footprint_radius() + 0.01)
+            << model.name;
         // Stereo fattens silhouettes by a pixel or two (bleed above a top edge) and
         // misses thin tops (the bottle's neck): the height is right to a few cm.
         EXPECT_LE(best->extent.max().z(), model.bounds().max().z() + 0.035) << model.name;

@@ -24,15 +24,17 @@ api::StereoRig raw_rig() {
   rig.right.fy *= 1.02;
   rig.right.cx += 6;
   rig.right.cy -= 4;
-  rig.left_from_right.linear() =
-      (Eigen::AngleAxisd(0.015, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(-0.008, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  rig.left_from_right.linear() = (Eigen::AngleAxisd(0.015, Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(-0.008, Eigen::Vector3d::UnitX()))
+                                     .toRotationMatrix();
   return rig;
 }
 
 Pairs rendered_pairs(const api::StereoRig& rig, int count) {
   sim::RenderOptions opt;
   opt.supersample = 3;
-  const sim::StereoRenderer r(rig, api::load_object_catalog(api::default_object_catalog_path()), opt);
+  const sim::StereoRenderer r(rig, api::load_object_catalog(api::default_object_catalog_path()),
+                              opt);
   Pairs pairs;
   std::uint64_t seed = 0;
   for (const auto& board : sim::sample_chessboard_poses(rig, count, 3)) {
@@ -46,7 +48,8 @@ Pairs rendered_pairs(const api::StereoRig& rig, int count) {
 }
 
 // Mean |v_left - v_right| of rectified chessboard corners over all pairs where both are found.
-double row_disagreement(const Rectifier& rect, const Pairs& pairs, const ChessboardSpec& board, int* pairs_found = nullptr) {
+double row_disagreement(const Rectifier& rect, const Pairs& pairs, const ChessboardSpec& board,
+                        int* pairs_found = nullptr) {
   double sum = 0;
   int n = 0, found = 0;
   for (const auto& [l, r] : pairs) {
@@ -99,9 +102,11 @@ TEST(Calibration, RecoversTheRenderedRigAndRectifiesItsRows) {
 }
 
 TEST(Calibration, WorksOnRealPhotographsOfAChessboard) {
-  // Debian's opencv-doc ships OpenCV's stereo set: left01..14 / right01..14 (no 10), 9x6 inner corners.
+  // Debian's opencv-doc ships OpenCV's stereo set: left01..14 / right01..14 (no 10), 9x6 inner
+  // corners.
   const std::string dir = PBD_OPENCV_SAMPLES_DIR;
-  ASSERT_TRUE(std::filesystem::exists(dir + "/left01.jpg")) << "install opencv-doc (deploy/debian-packages.txt)";
+  ASSERT_TRUE(std::filesystem::exists(dir + "/left01.jpg"))
+      << "install opencv-doc (deploy/debian-packages.txt)";
   Pairs pairs;
   for (int i = 1; i <= 14; ++i) {
     char l[32], r[32];
@@ -157,13 +162,15 @@ TEST(Calibration, FileStorageRoundTripAndBadFiles) {
     std::ofstream f(dir + "/nokey.yml");
     f << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n";
   }
-  EXPECT_EQ(code_of(dir + "/nokey.yml"), std::pair(ErrorCode::kCalibrationMissing, std::string("K1")));
+  EXPECT_EQ(code_of(dir + "/nokey.yml"),
+            std::pair(ErrorCode::kCalibrationMissing, std::string("K1")));
   {
     std::ofstream f(dir + "/badk.yml");
     f << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
          "K1: !!opencv-matrix\n   rows: 2\n   cols: 2\n   dt: d\n   data: [ 1., 0., 0., 1. ]\n";
   }
-  EXPECT_EQ(code_of(dir + "/badk.yml"), std::pair(ErrorCode::kCalibrationInconsistent, std::string("K1")));
+  EXPECT_EQ(code_of(dir + "/badk.yml"),
+            std::pair(ErrorCode::kCalibrationInconsistent, std::string("K1")));
   {
     std::ofstream f(dir + "/badsize.yml");
     f << "%YAML:1.0\n---\nimage_width: 0\nimage_height: 480\n";
@@ -172,7 +179,8 @@ TEST(Calibration, FileStorageRoundTripAndBadFiles) {
   StereoCalibration bad = c;
   bad.P2(1, 2) += 5;  // rows no longer shared
   save_calibration(bad, dir + "/badp2.yml");
-  EXPECT_EQ(code_of(dir + "/badp2.yml"), std::pair(ErrorCode::kCalibrationInconsistent, std::string("P2")));
+  EXPECT_EQ(code_of(dir + "/badp2.yml"),
+            std::pair(ErrorCode::kCalibrationInconsistent, std::string("P2")));
 }
 
 TEST(Calibration, RejectsBadInputNamingTheProblem) {
@@ -193,8 +201,10 @@ TEST(Calibration, RejectsBadInputNamingTheProblem) {
     EXPECT_EQ(e.code(), ErrorCode::kBadOption);
     EXPECT_EQ(e.field(), "pairs");
   }
-  EXPECT_THROW((void)find_chessboard(api::Image<std::uint8_t>(10, 10, 2), ChessboardSpec{}), PerceptionError);
-  EXPECT_FALSE(find_chessboard(api::Image<std::uint8_t>(64, 48, 1, 200), ChessboardSpec{}).has_value());
+  EXPECT_THROW((void)find_chessboard(api::Image<std::uint8_t>(10, 10, 2), ChessboardSpec{}),
+               PerceptionError);
+  EXPECT_FALSE(
+      find_chessboard(api::Image<std::uint8_t>(64, 48, 1, 200), ChessboardSpec{}).has_value());
   EXPECT_THROW((void)read_image("/nonexistent.png"), PerceptionError);
 }
 

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <opencv2/core/utility.hpp>
 
-#include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/error/error.hpp"
+#include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/scene/evaluation.hpp"
 #include "pbd/perception/scene/pcl_access.hpp"
 #include "pbd/sim/stereo/stereo_renderer.hpp"
@@ -21,7 +21,9 @@ struct Fixture {
   api::StereoRig rig = sim::head_stereo_rig(w, h);
   api::ObjectCatalog cat = api::load_object_catalog(api::default_object_catalog_path());
   sim::StereoRenderer renderer{rig, cat};
-  sim::StereoFrame frame(std::uint64_t seed) const { return renderer.render(sim::sample_scene(cat, seed), seed); }
+  sim::StereoFrame frame(std::uint64_t seed) const {
+    return renderer.render(sim::sample_scene(cat, seed), seed);
+  }
 };
 
 DepthScore score(StereoDepth& sd, const Fixture& f, std::uint64_t first, int n) {
@@ -172,16 +174,19 @@ TEST(StereoDepth, RejectsBadInputNamingTheProblem) {
     return ErrorCode::kIo;  // (no error)
   };
   EXPECT_EQ(code_of(fr.left, api::Image<std::uint8_t>(200, 100, 3)), ErrorCode::kImageSize);
-  EXPECT_EQ(code_of(api::Image<std::uint8_t>(200, 100, 3), api::Image<std::uint8_t>(200, 100, 3)), ErrorCode::kImageSize);
+  EXPECT_EQ(code_of(api::Image<std::uint8_t>(200, 100, 3), api::Image<std::uint8_t>(200, 100, 3)),
+            ErrorCode::kImageSize);
   EXPECT_EQ(code_of(fr.left, api::Image<std::uint8_t>(280, 200, 1)), ErrorCode::kImageType);
-  EXPECT_EQ(code_of(api::Image<std::uint8_t>(280, 200, 4), api::Image<std::uint8_t>(280, 200, 4)), ErrorCode::kImageType);
+  EXPECT_EQ(code_of(api::Image<std::uint8_t>(280, 200, 4), api::Image<std::uint8_t>(280, 200, 4)),
+            ErrorCode::kImageType);
   EXPECT_EQ(code_of(api::Image<std::uint8_t>(), api::Image<std::uint8_t>()), ErrorCode::kImageType);
   // A blank pair has nothing to match.
   const api::Image<std::uint8_t> grey(280, 200, 3, 128);
   EXPECT_EQ(code_of(grey, grey), ErrorCode::kNoValidDisparity);
 
   api::StereoRig skew = f.rig;
-  skew.left_from_right.linear() = Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  skew.left_from_right.linear() =
+      Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY()).toRotationMatrix();
   try {
     StereoDepth bad(skew);
     FAIL();

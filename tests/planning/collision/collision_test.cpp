@@ -24,9 +24,11 @@ bool mentions(const std::vector<Contact>& cs, const std::string& what) {
   return false;
 }
 
-Eigen::VectorXd random_arms(const RobotModel& m, const Eigen::VectorXd& base, const std::vector<int>& vars, std::mt19937_64& rng) {
+Eigen::VectorXd random_arms(const RobotModel& m, const Eigen::VectorXd& base,
+                            const std::vector<int>& vars, std::mt19937_64& rng) {
   Eigen::VectorXd q = base;
-  for (const int v : vars) q[v] = std::uniform_real_distribution<double>(m.lower()[v], m.upper()[v])(rng);
+  for (const int v : vars)
+    q[v] = std::uniform_real_distribution<double>(m.lower()[v], m.upper()[v])(rng);
   return q;
 }
 
@@ -79,7 +81,8 @@ TEST(Collision, AgreesWithPlainFcl) {
     // One arm anywhere, the other at home; fingers part closed.
     const Hand h = i % 2 ? Hand::kLeft : Hand::kRight;
     Eigen::VectorXd q = random_arms(m, m.default_state(), m.arm(h).variables, rng);
-    for (const int v : m.hand(h).variables) q[v] = std::uniform_real_distribution<double>(0, 0.5)(rng);
+    for (const int v : m.hand(h).variables)
+      q[v] = std::uniform_real_distribution<double>(0, 0.5)(rng);
     const bool a = fast.in_collision(q), b = plain.in_collision(q);
     ASSERT_EQ(a, b) << "state " << i;
     hits += a ? 1 : 0;
@@ -96,7 +99,8 @@ TEST(Collision, OneRobotPartServesManyScenes) {
   const RobotCollisionModel part(m);
   const Scene held = table_with_held_can(m, Hand::kRight);
   Scene walled = test::table_scene();
-  walled.add_object({"wall", Shape::box(0.40, 0.02, 0.40), Eigen::Isometry3d(Eigen::Translation3d(0.6, -0.16, 0.952))});
+  walled.add_object({"wall", Shape::box(0.40, 0.02, 0.40),
+                     Eigen::Isometry3d(Eigen::Translation3d(0.6, -0.16, 0.952))});
   CollisionChecker a(part, held), b(part, walled);
   reference::CollisionChecker plain_a(m, held), plain_b(m, walled);
   std::mt19937_64 rng(23);
@@ -115,14 +119,16 @@ TEST(Collision, OneRobotPartServesManyScenes) {
 // FCL (either way, 240 points out to three times the stretch), for the
 // tests of time_to_contact below.
 struct Lines {
-  int measured = 0, near = 0, tight = 0;  // lines; stretches under the cap; of those, with a contact within 3x
+  int measured = 0, near = 0,
+      tight = 0;  // lines; stretches under the cap; of those, with a contact within 3x
   double closest = std::numeric_limits<double>::infinity();  // first contact / stretch
 };
 // `draw()` gives a state; free ones are measured with random rates of
 // `vars`: no contact may lie within the stretch.
 template <class Draw>
-void check_lines(CollisionChecker& fast, reference::CollisionChecker& plain, const std::vector<int>& vars, int n, std::mt19937_64& rng,
-                 Draw&& draw, Lines& out) {
+void check_lines(CollisionChecker& fast, reference::CollisionChecker& plain,
+                 const std::vector<int>& vars, int n, std::mt19937_64& rng, Draw&& draw,
+                 Lines& out) {
   std::uniform_real_distribution<double> unit(-1, 1);
   for (int i = 0; i < n; ++i) {
     const Eigen::VectorXd q = draw();
@@ -139,7 +145,8 @@ void check_lines(CollisionChecker& fast, reference::CollisionChecker& plain, con
       for (const double way : {1.0, -1.0}) {
         const bool in = plain.in_collision(q + way * s * rate);
         if (s <= t) {
-          ASSERT_FALSE(in) << "state " << i << ": contact at " << way * s << " of a stretch of " << t;
+          ASSERT_FALSE(in) << "state " << i << ": contact at " << way * s << " of a stretch of "
+                           << t;
         }
         if (in && t < 1.0) {
           hit = true;
@@ -168,9 +175,12 @@ TEST(Collision, TimeToContactIsALowerBound) {
   reference::CollisionChecker plain(m, scene);
   std::mt19937_64 rng(29);
   Lines l;
-  check_lines(fast, plain, vars, 400, rng, [&] { return random_arms(m, m.default_state(), vars, rng); }, l);
-  std::printf("time_to_contact: %d lines measured, %d end at a body, %d of them at a contact FCL finds within three times the stretch (nearest at %.2f x)\n",
-              l.measured, l.near, l.tight, l.closest);
+  check_lines(
+      fast, plain, vars, 400, rng, [&] { return random_arms(m, m.default_state(), vars, rng); }, l);
+  std::printf(
+      "time_to_contact: %d lines measured, %d end at a body, %d of them at a contact FCL finds "
+      "within three times the stretch (nearest at %.2f x)\n",
+      l.measured, l.near, l.tight, l.closest);
   EXPECT_GT(l.measured, 100);
   EXPECT_GT(l.near, 50);  // most stretches end at a body, not at the cap
   EXPECT_GT(l.tight, 0);
@@ -188,7 +198,8 @@ TEST(Collision, TimeToContactIsALowerBoundBetweenTwoArms) {
   const Scene scene;
   std::vector<int> vars = m.arm(Hand::kRight).variables;
   for (const int v : m.arm(Hand::kLeft).variables) vars.push_back(v);
-  auto hand_at = [&](Hand h, const Eigen::Vector3d& p, const Eigen::Matrix3d& R, const Eigen::VectorXd& seed) {
+  auto hand_at = [&](Hand h, const Eigen::Vector3d& p, const Eigen::Matrix3d& R,
+                     const Eigen::VectorXd& seed) {
     Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
     t.linear() = R;
     t.translation() = p;
@@ -206,13 +217,19 @@ TEST(Collision, TimeToContactIsALowerBoundBetweenTwoArms) {
   std::mt19937_64 rng(37);
   std::uniform_real_distribution<double> unit(-1, 1);
   Lines l;
-  check_lines(fast, plain, vars, 400, rng, [&] {
-    Eigen::VectorXd q = meet;
-    for (const int v : vars) q[v] = std::clamp(q[v] + 0.15 * unit(rng), m.lower()[v], m.upper()[v]);
-    return q;
-  }, l);
-  std::printf("time_to_contact, two arms: %d lines measured, %d end at a body, %d of them at a contact FCL finds within three times the stretch (nearest at %.2f x)\n",
-              l.measured, l.near, l.tight, l.closest);
+  check_lines(
+      fast, plain, vars, 400, rng,
+      [&] {
+        Eigen::VectorXd q = meet;
+        for (const int v : vars)
+          q[v] = std::clamp(q[v] + 0.15 * unit(rng), m.lower()[v], m.upper()[v]);
+        return q;
+      },
+      l);
+  std::printf(
+      "time_to_contact, two arms: %d lines measured, %d end at a body, %d of them at a contact FCL "
+      "finds within three times the stretch (nearest at %.2f x)\n",
+      l.measured, l.near, l.tight, l.closest);
   EXPECT_GT(l.measured, 100);
   EXPECT_GT(l.near, 50);
   EXPECT_GT(l.tight, 0);
@@ -233,14 +250,17 @@ TEST(Collision, SphereModelIsConservative) {
   for (int i = 0; i < n; ++i) {
     const Hand h = i % 2 ? Hand::kLeft : Hand::kRight;
     Eigen::VectorXd q = random_arms(m, m.default_state(), m.arm(h).variables, rng);
-    for (const int v : m.hand(h).variables) q[v] = std::uniform_real_distribution<double>(0, 0.5)(rng);
+    for (const int v : m.hand(h).variables)
+      q[v] = std::uniform_real_distribution<double>(0, 0.5)(rng);
     const bool spheres_free = fast.sphere_clearance(q) > 0, fcl_free = !plain.in_collision(q);
     ASSERT_TRUE(!spheres_free || fcl_free) << "state " << i << ": the spheres miss a contact";
     free += fcl_free ? 1 : 0;
     proved += spheres_free ? 1 : 0;
   }
-  std::printf("sphere model: %d of %d states free by FCL, %d of them (%.1f %%) proved free by the spheres alone\n", free, n, proved,
-              100.0 * proved / std::max(1, free));
+  std::printf(
+      "sphere model: %d of %d states free by FCL, %d of them (%.1f %%) proved free by the spheres "
+      "alone\n",
+      free, n, proved, 100.0 * proved / std::max(1, free));
   EXPECT_GT(free, n / 10);
   EXPECT_GT(proved, free / 2);  // the model settles most free states without FCL
 }
@@ -276,7 +296,8 @@ TEST(Collision, SpheresCoverEveryPrimitive) {
         // Only pairs the model checks: the speck against moving links.
         if (reference::CollisionChecker(m, scene).in_collision(q)) {
           ++looked;
-          EXPECT_LE(c.sphere_clearance(q), 0) << m.links()[l].name << " " << to_string(g.shape.type) << " point " << p.transpose();
+          EXPECT_LE(c.sphere_clearance(q), 0)
+              << m.links()[l].name << " " << to_string(g.shape.type) << " point " << p.transpose();
         }
       }
   EXPECT_GT(looked, 500);
@@ -333,12 +354,14 @@ TEST(Collision, NamesTheBodiesInContact) {
   const Scene scene = test::table_scene();
   CollisionChecker c(robot(), scene);
   const auto into_table = c.contacts(right_hand_at(Eigen::Vector3d(0.60, -0.35, 0.76)));
-  EXPECT_TRUE(mentions(into_table, "table")) << (into_table.empty() ? "none" : to_string(into_table.front()));
+  EXPECT_TRUE(mentions(into_table, "table"))
+      << (into_table.empty() ? "none" : to_string(into_table.front()));
   const auto into_cup = c.contacts(right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.86)));
   EXPECT_TRUE(mentions(into_cup, "object cup"));
   // A hand closing on the cup may touch it.
   c.allow_contact("cup", robot().hand_links(Hand::kRight));
-  EXPECT_FALSE(mentions(c.contacts(right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.86))), "object cup"));
+  EXPECT_FALSE(
+      mentions(c.contacts(right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.86))), "object cup"));
   EXPECT_THROW(c.allow_contact("saucer", {}), PlanningError);
 }
 
@@ -350,7 +373,8 @@ TEST(Collision, OctomapBlocksWhatNoObjectExplains) {
   scene.set_octomap(map);
   // Voxels of the cup and the box are dropped, the block's are kept.
   std::size_t before = 0, after = 0;
-  for (auto it = map->begin_leafs(); it != map->end_leafs(); ++it) before += map->isNodeOccupied(*it) ? 1 : 0;
+  for (auto it = map->begin_leafs(); it != map->end_leafs(); ++it)
+    before += map->isNodeOccupied(*it) ? 1 : 0;
   for (auto it = scene.octomap()->begin_leafs(); it != scene.octomap()->end_leafs(); ++it)
     after += scene.octomap()->isNodeOccupied(*it) ? 1 : 0;
   EXPECT_LT(after, before);
@@ -378,10 +402,12 @@ TEST(Collision, AttachedObjectsMoveWithTheHand) {
   // Lowering the hand pushes the held cup into the table.
   const auto down = c.contacts(right_hand_at(Eigen::Vector3d(0.65, -0.15, 0.78)));
   bool cup_table = false;
-  for (const auto& ct : down) cup_table = cup_table || (ct.first == "attached cup" && ct.second == "table");
+  for (const auto& ct : down)
+    cup_table = cup_table || (ct.first == "attached cup" && ct.second == "table");
   EXPECT_TRUE(cup_table);
   scene.detach("cup", p[static_cast<std::size_t>(tcp)]);
-  EXPECT_TRUE(scene.object("cup").pose.translation().isApprox(Eigen::Vector3d(0.65, -0.15, 0.812), 1e-9));
+  EXPECT_TRUE(
+      scene.object("cup").pose.translation().isApprox(Eigen::Vector3d(0.65, -0.15, 0.812), 1e-9));
 }
 
 TEST(Collision, UnknownObjects) {
@@ -390,7 +416,8 @@ TEST(Collision, UnknownObjects) {
   EXPECT_THROW(scene.remove_object("saucer"), PlanningError);
   EXPECT_THROW(scene.move_object("saucer", Eigen::Isometry3d::Identity()), PlanningError);
   EXPECT_THROW(scene.attach("saucer", 0, Eigen::Isometry3d::Identity(), {}), PlanningError);
-  EXPECT_THROW(scene.add_object({"cup", Shape::sphere(0.1), Eigen::Isometry3d::Identity()}), PlanningError);
+  EXPECT_THROW(scene.add_object({"cup", Shape::sphere(0.1), Eigen::Isometry3d::Identity()}),
+               PlanningError);
   try {
     (void)scene.object("saucer");
   } catch (const PlanningError& e) {

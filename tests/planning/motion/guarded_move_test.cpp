@@ -18,7 +18,8 @@ namespace {
 using test::robot;
 
 Eigen::Isometry3d tool(const Eigen::VectorXd& q) {
-  return forward_kinematics(robot(), q)[static_cast<std::size_t>(robot().group("right_arm").tip_link)];
+  return forward_kinematics(robot(),
+                            q)[static_cast<std::size_t>(robot().group("right_arm").tip_link)];
 }
 
 // The full state of a point of a trajectory of the right arm's joints.
@@ -46,7 +47,8 @@ TEST(GuardedMove, TranslationKeepsTheToolOnTheLine) {
   const double T = seg.trajectory.duration();
   ASSERT_GT(T, 0);
   for (int k = 0; k <= 40; ++k) {
-    const Eigen::Vector3d p = tool(full_state(seg.trajectory, T * k / 40.0)).translation() - t0.translation();
+    const Eigen::Vector3d p =
+        tool(full_state(seg.trajectory, T * k / 40.0)).translation() - t0.translation();
     const Eigen::Vector3d off_line = p - p.dot(m.direction) * m.direction;
     EXPECT_LT(off_line.norm(), 2e-3) << "at " << k << "/40";
     EXPECT_GE(p.dot(m.direction), -1e-3);
@@ -67,11 +69,13 @@ TEST(GuardedMove, RotationTurnsTheToolAboutTheAxis) {
   api::GuardedMove m;
   m.rotation = true;
   m.direction = Eigen::Vector3d::UnitZ();
-  m.axis_point = t0.translation() + Eigen::Vector3d(0.03, 0, 0);  // an axis beside the hand, as an edge is
+  m.axis_point =
+      t0.translation() + Eigen::Vector3d(0.03, 0, 0);  // an axis beside the hand, as an edge is
   m.max_travel = 0.3;
   const auto r = plan_guarded_move(robot(), "right_arm", start, m);
   ASSERT_TRUE(r) << r.error().message;
-  const Eigen::Isometry3d want = Eigen::Translation3d(m.axis_point) * Eigen::AngleAxisd(0.3, m.direction) *
+  const Eigen::Isometry3d want = Eigen::Translation3d(m.axis_point) *
+                                 Eigen::AngleAxisd(0.3, m.direction) *
                                  Eigen::Translation3d(-m.axis_point) * t0;
   const Eigen::Isometry3d got = tool(r.value().end_state);
   EXPECT_LT((got.translation() - want.translation()).norm(), 1e-3);
@@ -124,7 +128,8 @@ TEST(GuardedMove, BadInputIsNamed) {
   m.max_travel = 0.01;
   Eigen::VectorXd bad = start;
   bad(0) = std::nan("");
-  EXPECT_EQ(field_of(m, bad).rfind("start[", 0), 0u) << field_of(m, bad);  // names the joint, e.g. start[head_pan]
+  EXPECT_EQ(field_of(m, bad).rfind("start[", 0), 0u)
+      << field_of(m, bad);  // names the joint, e.g. start[head_pan]
   EXPECT_THROW((void)plan_guarded_move(robot(), "no_such_group", start, m), PlanningError);
 }
 
@@ -142,7 +147,10 @@ TEST(GuardedMove, PegInHoleSubSkillsBecomeAChainOfSegments) {
     EXPECT_FALSE(m.rotation);
     const auto r = plan_guarded_move(robot(), "right_arm", q, m);
     ASSERT_TRUE(r) << r.error().message;
-    EXPECT_LT((tool(r.value().end_state).translation() - tool(q).translation() - m.max_travel * m.direction).norm(), 1e-3);
+    EXPECT_LT((tool(r.value().end_state).translation() - tool(q).translation() -
+               m.max_travel * m.direction)
+                  .norm(),
+              1e-3);
     down += m.max_travel * -m.direction.z();
     q = r.value().end_state;
   }

@@ -4,8 +4,8 @@
 
 #include "pbd/planning/collision/collision.hpp"
 #include "pbd/planning/error/error.hpp"
-#include "pbd/planning/robot/kinematics.hpp"
 #include "pbd/planning/motion/planner.hpp"
+#include "pbd/planning/robot/kinematics.hpp"
 #include "robot_fixture.hpp"
 #include "scene_fixture.hpp"
 
@@ -23,7 +23,8 @@ Eigen::Isometry3d down_at(const Eigen::Vector3d& p) {
 }
 
 // Joint goal of an arm reaching `target`, collision-free in `scene`.
-Eigen::VectorXd arm_goal(const Scene& scene, Hand h, const Eigen::Isometry3d& target, const Eigen::VectorXd& seed) {
+Eigen::VectorXd arm_goal(const Scene& scene, Hand h, const Eigen::Isometry3d& target,
+                         const Eigen::VectorXd& seed) {
   CollisionChecker c(robot(), scene);
   IkOptions o;
   o.accept = [&](const Eigen::VectorXd& q) { return !c.in_collision(q); };
@@ -31,16 +32,18 @@ Eigen::VectorXd arm_goal(const Scene& scene, Hand h, const Eigen::Isometry3d& ta
   const auto r = solve_ik(robot(), robot().arm(h), target, seed, o);
   EXPECT_TRUE(r) << r.error().message;
   Eigen::VectorXd g(7);
-  for (int i = 0; i < 7; ++i) g[i] = (r ? r.value() : seed)[robot().arm(h).variables[static_cast<std::size_t>(i)]];
+  for (int i = 0; i < 7; ++i)
+    g[i] = (r ? r.value() : seed)[robot().arm(h).variables[static_cast<std::size_t>(i)]];
   return g;
 }
 
-
-void expect_good_plan(const Scene& scene, const Plan& p, const Eigen::VectorXd& start, const Eigen::VectorXd& goal) {
+void expect_good_plan(const Scene& scene, const Plan& p, const Eigen::VectorXd& start,
+                      const Eigen::VectorXd& goal) {
   const Group& g = robot().group(p.group);
   ASSERT_GE(p.path.size(), 2u);
   Eigen::VectorXd from(static_cast<Eigen::Index>(g.variables.size()));
-  for (std::size_t i = 0; i < g.variables.size(); ++i) from[static_cast<Eigen::Index>(i)] = start[g.variables[i]];
+  for (std::size_t i = 0; i < g.variables.size(); ++i)
+    from[static_cast<Eigen::Index>(i)] = start[g.variables[i]];
   EXPECT_TRUE(p.path.front().isApprox(from, 1e-9));
   EXPECT_TRUE(p.path.back().isApprox(goal, 1e-9));
   const JointTrajectory& t = p.trajectory;
@@ -49,7 +52,8 @@ void expect_good_plan(const Scene& scene, const Plan& p, const Eigen::VectorXd& 
   EXPECT_TRUE(t.positions.col(t.positions.cols() - 1).isApprox(goal, 1e-9));
   EXPECT_EQ(p.trajectory.joint_names.size(), g.variables.size());
   // The plain FCL checker, at a finer spacing than the planner's, agrees.
-  EXPECT_TRUE(trajectory_collision_free(robot(), scene, p.group, start, p.path)) << p.planner << " path of " << p.path.size();
+  EXPECT_TRUE(trajectory_collision_free(robot(), scene, p.group, start, p.path))
+      << p.planner << " path of " << p.path.size();
   for (Eigen::Index c = 0; c < t.positions.cols(); ++c)
     for (std::size_t i = 0; i < g.variables.size(); ++i) {
       const auto j = static_cast<Eigen::Index>(i);
@@ -74,7 +78,8 @@ struct WallProblem {
   WallProblem() {
     start = robot().default_state();
     const Eigen::VectorXd s = arm_goal(scene, Hand::kRight, down_at({0.60, -0.30, 1.00}), start);
-    for (int i = 0; i < 7; ++i) start[robot().arm(Hand::kRight).variables[static_cast<std::size_t>(i)]] = s[i];
+    for (int i = 0; i < 7; ++i)
+      start[robot().arm(Hand::kRight).variables[static_cast<std::size_t>(i)]] = s[i];
     goal = arm_goal(scene, Hand::kRight, down_at({0.60, -0.02, 1.00}), start);
   }
 };
@@ -96,7 +101,8 @@ TEST(Planner, AroundAWallWithEveryPlannerAsked) {
   MotionPlanner planner(robot());
   // Each twice: the second time the planner's OMPL planner is cleared and
   // used again (MotionPlanner keeps it per group).
-  for (const char* name : {"RRTConnect", "RRTConnect", "BiTRRT", "BiTRRT", "PRM", "PRM", "KPIECE1", "KPIECE1", "BiEST", "BiEST"}) {
+  for (const char* name : {"RRTConnect", "RRTConnect", "BiTRRT", "BiTRRT", "PRM", "PRM", "KPIECE1",
+                           "KPIECE1", "BiEST", "BiEST"}) {
     PlannerOptions o;
     o.planner = name;
     o.time_budget = 5;
@@ -117,7 +123,7 @@ TEST(Planner, BothArmsForAHandOver) {
   Eigen::Isometry3d right = Eigen::Isometry3d::Identity(), left = Eigen::Isometry3d::Identity();
   right.linear() << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // z towards +y (the left hand)
   right.translation() = Eigen::Vector3d(0.65, -0.10, 1.05);
-  left.linear() << 1, 0, 0, 0, 0, -1, 0, 1, 0;   // z towards -y
+  left.linear() << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // z towards -y
   left.translation() = Eigen::Vector3d(0.65, 0.10, 1.05);
   const Eigen::VectorXd gr = arm_goal(scene, Hand::kRight, right, start);
   const Eigen::VectorXd gl = arm_goal(scene, Hand::kLeft, left, start);
@@ -131,7 +137,9 @@ TEST(Planner, BothArmsForAHandOver) {
   expect_good_plan(scene, r.value(), start, goal);
   const LinkPoses p = forward_kinematics(robot(), r.value().goal_state);
   EXPECT_NEAR((p[static_cast<std::size_t>(robot().tool_link(Hand::kLeft))].translation() -
-               p[static_cast<std::size_t>(robot().tool_link(Hand::kRight))].translation()).norm(), 0.20, 1e-3);
+               p[static_cast<std::size_t>(robot().tool_link(Hand::kRight))].translation())
+                  .norm(),
+              0.20, 1e-3);
 }
 
 TEST(Planner, ThePoseOfAHand) {
@@ -141,8 +149,10 @@ TEST(Planner, ThePoseOfAHand) {
   const auto r = planner.plan_to_pose(scene, "left_arm", robot().default_state(), target);
   ASSERT_TRUE(r) << r.error().message;
   const LinkPoses p = forward_kinematics(robot(), r.value().goal_state);
-  EXPECT_LT(pose_error(target, p[static_cast<std::size_t>(robot().tool_link(Hand::kLeft))]).norm(), 2e-3);
-  const auto far = planner.plan_to_pose(scene, "left_arm", robot().default_state(), down_at({2.0, 0.0, 0.95}));
+  EXPECT_LT(pose_error(target, p[static_cast<std::size_t>(robot().tool_link(Hand::kLeft))]).norm(),
+            2e-3);
+  const auto far =
+      planner.plan_to_pose(scene, "left_arm", robot().default_state(), down_at({2.0, 0.0, 0.95}));
   ASSERT_FALSE(far);
   EXPECT_EQ(far.error().status, PlanStatus::kNoIkSolution);
 }
@@ -154,7 +164,8 @@ TEST(Planner, CarriesAHeldObject) {
   const Eigen::VectorXd start = w.start;
   const int tcp = robot().tool_link(Hand::kRight);
   const Eigen::Isometry3d hand = forward_kinematics(robot(), start)[static_cast<std::size_t>(tcp)];
-  w.scene.add_object({"bottle", Shape::cylinder(0.03, 0.16), hand * Eigen::Translation3d(0, 0, 0.02)});
+  w.scene.add_object(
+      {"bottle", Shape::cylinder(0.03, 0.16), hand * Eigen::Translation3d(0, 0, 0.02)});
   w.scene.attach("bottle", tcp, hand, robot().hand_links(Hand::kRight));
   PlannerOptions o;
   o.time_budget = 5;
@@ -182,34 +193,45 @@ TEST(Planner, BadInputIsATypedError) {
   // A start with the right hand in the table.
   Eigen::VectorXd in_table = home;
   const Eigen::VectorXd low = arm_goal(Scene{}, Hand::kRight, down_at({0.60, -0.35, 0.74}), home);
-  for (int i = 0; i < 7; ++i) in_table[robot().arm(Hand::kRight).variables[static_cast<std::size_t>(i)]] = low[i];
-  expect_error(ErrorKind::kStartInCollision, "table", [&] { (void)planner.plan(scene, "right_arm", in_table, goal); });
-  expect_error(ErrorKind::kGoalInCollision, "table", [&] { (void)planner.plan(scene, "right_arm", home, low); });
+  for (int i = 0; i < 7; ++i)
+    in_table[robot().arm(Hand::kRight).variables[static_cast<std::size_t>(i)]] = low[i];
+  expect_error(ErrorKind::kStartInCollision, "table",
+               [&] { (void)planner.plan(scene, "right_arm", in_table, goal); });
+  expect_error(ErrorKind::kGoalInCollision, "table",
+               [&] { (void)planner.plan(scene, "right_arm", home, low); });
   Eigen::VectorXd beyond = goal;
   beyond[1] = 2.0;  // S2 is limited to 94 degrees
-  expect_error(ErrorKind::kGoalOutsideLimits, "right_s2", [&] { (void)planner.plan(scene, "right_arm", home, beyond); });
-  expect_error(ErrorKind::kBadState, "goal", [&] { (void)planner.plan(scene, "right_arm", home, goal.head(3)); });
-  expect_error(ErrorKind::kBadState, "start", [&] { (void)planner.plan(scene, "right_arm", home.head(5), goal); });
-  expect_error(ErrorKind::kMissingGroup, "tail", [&] { (void)planner.plan(scene, "tail", home, goal); });
+  expect_error(ErrorKind::kGoalOutsideLimits, "right_s2",
+               [&] { (void)planner.plan(scene, "right_arm", home, beyond); });
+  expect_error(ErrorKind::kBadState, "goal",
+               [&] { (void)planner.plan(scene, "right_arm", home, goal.head(3)); });
+  expect_error(ErrorKind::kBadState, "start",
+               [&] { (void)planner.plan(scene, "right_arm", home.head(5), goal); });
+  expect_error(ErrorKind::kMissingGroup, "tail",
+               [&] { (void)planner.plan(scene, "tail", home, goal); });
   PlannerOptions o;
   o.planner = "Dijkstra";
-  expect_error(ErrorKind::kUnknownPlanner, "Dijkstra", [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
+  expect_error(ErrorKind::kUnknownPlanner, "Dijkstra",
+               [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
   o = {};
   o.time_budget = 0;
-  expect_error(ErrorKind::kBadRequest, "time_budget", [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
+  expect_error(ErrorKind::kBadRequest, "time_budget",
+               [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
   o = {};
   o.allowed_contacts.push_back({"saucer", {}});
-  expect_error(ErrorKind::kUnknownObject, "saucer", [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
+  expect_error(ErrorKind::kUnknownObject, "saucer",
+               [&] { (void)planner.plan(scene, "right_arm", home, goal, o); });
 }
 
 // What a request comes to: a plan (checked with plain FCL unless contacts
 // are allowed) or the kind of failure or input error.
-std::string outcome(MotionPlanner& planner, const Scene& scene, const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                    const PlannerOptions& o = {}) {
+std::string outcome(MotionPlanner& planner, const Scene& scene, const Eigen::VectorXd& start,
+                    const Eigen::VectorXd& goal, const PlannerOptions& o = {}) {
   try {
     const auto r = planner.plan(scene, "right_arm", start, goal, o);
     if (!r) return std::string(to_string(r.error().status));
-    const bool free = !o.allowed_contacts.empty() || trajectory_collision_free(robot(), scene, "right_arm", start, r.value().path);
+    const bool free = !o.allowed_contacts.empty() ||
+                      trajectory_collision_free(robot(), scene, "right_arm", start, r.value().path);
     return free ? "planned" : "collides";
   } catch (const PlanningError& e) {
     return std::string(to_string(e.kind()));
@@ -234,7 +256,8 @@ TEST(Planner, ReusesItsCollisionCheckerOnlyForTheSameInputs) {
   const Eigen::VectorXd home = robot().default_state();
   const Eigen::VectorXd goal = arm_goal(base, Hand::kRight, down_at({0.60, -0.05, 1.00}), home);
   const int tcp = robot().tool_link(Hand::kRight);
-  const Eigen::Isometry3d hand = forward_kinematics(robot(), with_arm(home, Hand::kRight, goal))[static_cast<std::size_t>(tcp)];
+  const Eigen::Isometry3d hand = forward_kinematics(
+      robot(), with_arm(home, Hand::kRight, goal))[static_cast<std::size_t>(tcp)];
 
   Scene blocked = base;
   blocked.add_object({"block", Shape::sphere(0.045), hand});
@@ -244,13 +267,17 @@ TEST(Planner, ReusesItsCollisionCheckerOnlyForTheSameInputs) {
   allow.allowed_contacts.push_back({"block", robot().hand_links(Hand::kRight)});
   // A rod in the raised hand, 0.3 m down the tool axis from the tool
   // point: at the goal it reaches through the table top.
-  const Eigen::VectorXd raised = with_arm(home, Hand::kRight, arm_goal(base, Hand::kRight, down_at({0.55, -0.30, 1.12}), home));
-  const Eigen::Isometry3d raised_hand = forward_kinematics(robot(), raised)[static_cast<std::size_t>(tcp)];
+  const Eigen::VectorXd raised = with_arm(
+      home, Hand::kRight, arm_goal(base, Hand::kRight, down_at({0.55, -0.30, 1.12}), home));
+  const Eigen::Isometry3d raised_hand =
+      forward_kinematics(robot(), raised)[static_cast<std::size_t>(tcp)];
   Scene holding = base;
-  holding.add_object({"rod", Shape::cylinder(0.01, 0.30), raised_hand * Eigen::Translation3d(0, 0, 0.15)});
+  holding.add_object(
+      {"rod", Shape::cylinder(0.01, 0.30), raised_hand * Eigen::Translation3d(0, 0, 0.15)});
   holding.attach("rod", tcp, raised_hand, robot().hand_links(Hand::kRight));
   // The left arm where the right one goes.
-  const Eigen::VectorXd in_the_way = with_arm(home, Hand::kLeft, arm_goal(base, Hand::kLeft, down_at({0.60, 0.04, 1.00}), home));
+  const Eigen::VectorXd in_the_way =
+      with_arm(home, Hand::kLeft, arm_goal(base, Hand::kLeft, down_at({0.60, 0.04, 1.00}), home));
 
   struct Case {
     const char* what;
@@ -271,8 +298,8 @@ TEST(Planner, ReusesItsCollisionCheckerOnlyForTheSameInputs) {
     fresh.push_back(outcome(planner, c.scene, c.start, goal, c.options));
   }
   // Each change matters: it changes the outcome of the case before it.
-  EXPECT_EQ(fresh, (std::vector<std::string>{"planned", "goal_in_collision", "planned", "planned", "planned", "goal_in_collision",
-                                             "goal_in_collision"}));
+  EXPECT_EQ(fresh, (std::vector<std::string>{"planned", "goal_in_collision", "planned", "planned",
+                                             "planned", "goal_in_collision", "goal_in_collision"}));
   MotionPlanner planner(robot());
   for (const std::size_t k : {0, 0, 1, 1, 2, 1, 3, 1, 0, 4, 5, 5, 4, 0, 6, 0, 6, 3, 2}) {
     const Case& c = cases[k];
@@ -293,7 +320,8 @@ TEST(Planner, NeverRunsPastItsBudget) {
       o.time_budget = budget;
       const auto t0 = std::chrono::steady_clock::now();
       const auto r = planner.plan(w.scene, "right_arm", w.start, w.goal, o);
-      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       // A plan comes back within its budget or not at all. The planner stops
       // every collision check at its deadline, so what it overruns is the
       // scheduler's: on a loaded two-core machine (ctest -j2 beside other

@@ -41,7 +41,9 @@ TEST(Trajectory, RespectsVelocityAndAccelerationLimits) {
     std::vector<Eigen::VectorXd> w;
     // Long and short segments: some reach cruise speed, some only a triangle.
     const double scale = trial % 2 ? 2.0 : 0.05;
-    for (int k = 0; k < 5; ++k) w.push_back(Eigen::VectorXd::NullaryExpr(7, [&] { return std::uniform_real_distribution<double>(-scale, scale)(rng); }));
+    for (int k = 0; k < 5; ++k)
+      w.push_back(Eigen::VectorXd::NullaryExpr(
+          7, [&] { return std::uniform_real_distribution<double>(-scale, scale)(rng); }));
     TimingOptions o;
     o.velocity_scale = trial % 3 ? 1.0 : 0.5;
     const JointTrajectory t = time_parameterise(l.names, w, l.v, l.a, o);
@@ -55,9 +57,12 @@ TEST(Trajectory, RespectsVelocityAndAccelerationLimits) {
     std::size_t next_waypoint = 0;
     for (std::size_t i = 0; i < t.size(); ++i) {
       const auto c = static_cast<Eigen::Index>(i);
-      const Eigen::VectorXd q = t.positions.col(c), v = t.velocities.col(c), a = t.accelerations.col(c);
-      EXPECT_TRUE((v.cwiseAbs().array() <= vmax.array() * (1 + 1e-9)).all()) << "velocity at point " << i;
-      EXPECT_TRUE((a.cwiseAbs().array() <= amax.array() * (1 + 1e-9)).all()) << "acceleration at point " << i;
+      const Eigen::VectorXd q = t.positions.col(c), v = t.velocities.col(c),
+                            a = t.accelerations.col(c);
+      EXPECT_TRUE((v.cwiseAbs().array() <= vmax.array() * (1 + 1e-9)).all())
+          << "velocity at point " << i;
+      EXPECT_TRUE((a.cwiseAbs().array() <= amax.array() * (1 + 1e-9)).all())
+          << "acceleration at point " << i;
       if (next_waypoint < w.size() && q.isApprox(w[next_waypoint], 1e-12)) {
         EXPECT_LT(v.norm(), 1e-12) << "at rest at waypoint " << next_waypoint;
         ++next_waypoint;
@@ -66,8 +71,13 @@ TEST(Trajectory, RespectsVelocityAndAccelerationLimits) {
       const double dt = t.time_from_start[i] - t.time_from_start[i - 1];
       ASSERT_GT(dt, 0);
       // Finite differences stay within the limits too (the profile is exact).
-      EXPECT_TRUE(((q - t.positions.col(c - 1)).cwiseAbs().array() <= vmax.array() * dt * (1 + 1e-6)).all()) << i;
-      EXPECT_TRUE(((v - t.velocities.col(c - 1)).cwiseAbs().array() <= amax.array() * dt * (1 + 1e-6)).all()) << i;
+      EXPECT_TRUE(
+          ((q - t.positions.col(c - 1)).cwiseAbs().array() <= vmax.array() * dt * (1 + 1e-6)).all())
+          << i;
+      EXPECT_TRUE(
+          ((v - t.velocities.col(c - 1)).cwiseAbs().array() <= amax.array() * dt * (1 + 1e-6))
+              .all())
+          << i;
     }
     EXPECT_EQ(next_waypoint, w.size()) << "every waypoint is a point of the trajectory";
     // Each segment takes at least as long as its slowest joint alone would,
@@ -75,14 +85,16 @@ TEST(Trajectory, RespectsVelocityAndAccelerationLimits) {
     double lower_bound = 0;
     for (std::size_t k = 0; k + 1 < w.size(); ++k) {
       double seg = 0;
-      for (Eigen::Index j = 0; j < 7; ++j) seg = std::max(seg, single_joint_time(w[k + 1][j] - w[k][j], vmax[j], amax[j]));
+      for (Eigen::Index j = 0; j < 7; ++j)
+        seg = std::max(seg, single_joint_time(w[k + 1][j] - w[k][j], vmax[j], amax[j]));
       lower_bound += seg;
     }
     EXPECT_GE(t.duration(), lower_bound * (1 - 1e-9));
     bool saturated = false;
     for (Eigen::Index c = 0; c < t.positions.cols(); ++c)
       for (Eigen::Index j = 0; j < 7; ++j)
-        saturated = saturated || std::abs(t.velocities(j, c)) >= vmax[j] * (1 - 1e-9) || std::abs(t.accelerations(j, c)) >= amax[j] * (1 - 1e-9);
+        saturated = saturated || std::abs(t.velocities(j, c)) >= vmax[j] * (1 - 1e-9) ||
+                    std::abs(t.accelerations(j, c)) >= amax[j] * (1 - 1e-9);
     EXPECT_TRUE(saturated);
   }
 }
@@ -98,10 +110,12 @@ TEST(Trajectory, OneJointAloneIsTimeOptimal) {
 
 TEST(Trajectory, InterpolationPassesThroughPoints) {
   const Limits l = arm_limits();
-  std::vector<Eigen::VectorXd> w{Eigen::VectorXd::Zero(7), Eigen::VectorXd::Constant(7, 0.3), Eigen::VectorXd::Constant(7, -0.2)};
+  std::vector<Eigen::VectorXd> w{Eigen::VectorXd::Zero(7), Eigen::VectorXd::Constant(7, 0.3),
+                                 Eigen::VectorXd::Constant(7, -0.2)};
   const JointTrajectory t = time_parameterise(l.names, w, l.v, l.a);
   for (std::size_t i = 0; i < t.size(); ++i)
-    EXPECT_TRUE(positions_at(t, t.time_from_start[i]).isApprox(t.positions.col(static_cast<Eigen::Index>(i)), 1e-9));
+    EXPECT_TRUE(positions_at(t, t.time_from_start[i])
+                    .isApprox(t.positions.col(static_cast<Eigen::Index>(i)), 1e-9));
   EXPECT_TRUE(positions_at(t, -1).isApprox(w.front()));
   EXPECT_TRUE(positions_at(t, 1e9).isApprox(w.back()));
   // Merged duplicates; a single waypoint is a trajectory of one point.
@@ -112,7 +126,8 @@ TEST(Trajectory, BadInput) {
   const Limits l = arm_limits();
   const std::vector<Eigen::VectorXd> w{Eigen::VectorXd::Zero(7), Eigen::VectorXd::Ones(7)};
   EXPECT_THROW((void)time_parameterise(l.names, {}, l.v, l.a), PlanningError);
-  EXPECT_THROW((void)time_parameterise(l.names, {Eigen::VectorXd::Zero(3)}, l.v, l.a), PlanningError);
+  EXPECT_THROW((void)time_parameterise(l.names, {Eigen::VectorXd::Zero(3)}, l.v, l.a),
+               PlanningError);
   EXPECT_THROW((void)time_parameterise(l.names, w, -l.v, l.a), PlanningError);
   EXPECT_THROW((void)time_parameterise(l.names, w, l.v, l.a.head(3)), PlanningError);
   TimingOptions o;

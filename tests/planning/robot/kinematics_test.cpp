@@ -14,20 +14,25 @@ using test::robot;
 
 Eigen::VectorXd random_state(const RobotModel& m, std::mt19937_64& rng) {
   Eigen::VectorXd q(m.variable_count());
-  for (int i = 0; i < q.size(); ++i) q[i] = std::uniform_real_distribution<double>(m.lower()[i], m.upper()[i])(rng);
+  for (int i = 0; i < q.size(); ++i)
+    q[i] = std::uniform_real_distribution<double>(m.lower()[i], m.upper()[i])(rng);
   return q;
 }
 
 TEST(Kinematics, ZeroStateIsTheStretchedArm) {
   const RobotModel& m = robot();
-  const Eigen::VectorXd q = Eigen::VectorXd::Zero(m.variable_count()).cwiseMax(m.lower()).cwiseMin(m.upper());
+  const Eigen::VectorXd q =
+      Eigen::VectorXd::Zero(m.variable_count()).cwiseMax(m.lower()).cwiseMin(m.upper());
   const LinkPoses p = forward_kinematics(m, q);
   // Arm bases at 1.2 m, 0.18 m either side; the stretched arm points out
   // sideways: 0.317 + 0.45 + 0.48 + 0.07 to the flange, 0.12 more to the tcp.
   const double reach = 0.18 + 0.317 + 0.45 + 0.48 + 0.07;
-  EXPECT_TRUE(p[static_cast<std::size_t>(m.link_index("left_flange"))].translation().isApprox(Eigen::Vector3d(0, reach, 1.2), 1e-9));
-  EXPECT_TRUE(p[static_cast<std::size_t>(m.link_index("right_flange"))].translation().isApprox(Eigen::Vector3d(0, -reach, 1.2), 1e-9));
-  EXPECT_TRUE(p[static_cast<std::size_t>(m.tool_link(Hand::kLeft))].translation().isApprox(Eigen::Vector3d(0, reach + 0.12, 1.2), 1e-9));
+  EXPECT_TRUE(p[static_cast<std::size_t>(m.link_index("left_flange"))].translation().isApprox(
+      Eigen::Vector3d(0, reach, 1.2), 1e-9));
+  EXPECT_TRUE(p[static_cast<std::size_t>(m.link_index("right_flange"))].translation().isApprox(
+      Eigen::Vector3d(0, -reach, 1.2), 1e-9));
+  EXPECT_TRUE(p[static_cast<std::size_t>(m.tool_link(Hand::kLeft))].translation().isApprox(
+      Eigen::Vector3d(0, reach + 0.12, 1.2), 1e-9));
 }
 
 TEST(Kinematics, HomePutsTheHandsOverTheTable) {
@@ -62,7 +67,8 @@ TEST(Kinematics, JacobianMatchesFiniteDifferences) {
           const Eigen::Isometry3d tp = forward_kinematics(m, qp)[static_cast<std::size_t>(l)];
           const Eigen::Isometry3d tm = forward_kinematics(m, qm)[static_cast<std::size_t>(l)];
           const Eigen::Matrix<double, 6, 1> fd = pose_error(tp, tm) / (2 * h);
-          EXPECT_LT((J.col(static_cast<Eigen::Index>(c)) - fd).norm(), 1e-5) << group << " " << link << " column " << c;
+          EXPECT_LT((J.col(static_cast<Eigen::Index>(c)) - fd).norm(), 1e-5)
+              << group << " " << link << " column " << c;
         }
       }
     }
@@ -77,7 +83,8 @@ TEST(Kinematics, IkReachesReachablePosesWithinLimits) {
     const Group& g = m.arm(h);
     for (int trial = 0; trial < 50; ++trial, ++total) {
       const Eigen::VectorXd q = random_state(m, rng);
-      const Eigen::Isometry3d target = forward_kinematics(m, q)[static_cast<std::size_t>(g.tip_link)];
+      const Eigen::Isometry3d target =
+          forward_kinematics(m, q)[static_cast<std::size_t>(g.tip_link)];
       IkOptions o;
       o.seed = static_cast<std::uint64_t>(trial);
       const auto r = solve_ik(m, g, target, m.default_state(), o);
@@ -85,7 +92,8 @@ TEST(Kinematics, IkReachesReachablePosesWithinLimits) {
       ++solved;
       const Eigen::VectorXd& s = r.value();
       EXPECT_TRUE((s.array() >= m.lower().array()).all() && (s.array() <= m.upper().array()).all());
-      const auto e = pose_error(target, forward_kinematics(m, s)[static_cast<std::size_t>(g.tip_link)]);
+      const auto e =
+          pose_error(target, forward_kinematics(m, s)[static_cast<std::size_t>(g.tip_link)]);
       EXPECT_LE(e.head<3>().norm(), o.position_tolerance);
       EXPECT_LE(e.tail<3>().norm(), o.orientation_tolerance);
       // Only the arm's joints change.
@@ -118,14 +126,16 @@ TEST(Kinematics, RedundancyKeepsJointsAwayFromLimits) {
   double with = 0, without = 0;
   int n = 0;
   for (int trial = 0; trial < 30; ++trial) {
-    const Eigen::Isometry3d target = forward_kinematics(m, random_state(m, rng))[static_cast<std::size_t>(g.tip_link)];
+    const Eigen::Isometry3d target =
+        forward_kinematics(m, random_state(m, rng))[static_cast<std::size_t>(g.tip_link)];
     IkOptions plain;
     plain.limit_avoidance_gain = 0;
     const auto rb = solve_ik(m, g, target, m.default_state(), plain);
     if (!rb) continue;
     const auto ra = solve_ik(m, g, target, rb.value(), IkOptions{});
     ASSERT_TRUE(ra) << ra.error().message;
-    const auto e = pose_error(target, forward_kinematics(m, ra.value())[static_cast<std::size_t>(g.tip_link)]);
+    const auto e =
+        pose_error(target, forward_kinematics(m, ra.value())[static_cast<std::size_t>(g.tip_link)]);
     EXPECT_LE(e.head<3>().norm(), IkOptions{}.position_tolerance);
     EXPECT_LE(limit_score(m, g, ra.value()), limit_score(m, g, rb.value()) + 1e-12);
     with += limit_score(m, g, ra.value());
@@ -133,7 +143,8 @@ TEST(Kinematics, RedundancyKeepsJointsAwayFromLimits) {
     ++n;
   }
   ASSERT_GT(n, 20);
-  EXPECT_LT(with, 0.95 * without) << "mean limit score with " << with / n << ", without " << without / n;
+  EXPECT_LT(with, 0.95 * without) << "mean limit score with " << with / n << ", without "
+                                  << without / n;
 }
 
 TEST(Kinematics, IkFailuresAreResults) {
@@ -148,7 +159,8 @@ TEST(Kinematics, IkFailuresAreResults) {
   EXPECT_EQ(r.error().status, IkStatus::kNoSolution);
   EXPECT_GT(r.error().best_position_error, 1.0);
 
-  const Eigen::Isometry3d near = forward_kinematics(m, m.default_state())[static_cast<std::size_t>(g.tip_link)];
+  const Eigen::Isometry3d near =
+      forward_kinematics(m, m.default_state())[static_cast<std::size_t>(g.tip_link)];
   o.accept = [](const Eigen::VectorXd&) { return false; };
   const auto rejected = solve_ik(m, g, near, m.default_state(), o);
   ASSERT_FALSE(rejected);

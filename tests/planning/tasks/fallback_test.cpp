@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
 #include "pbd/planning/error/error.hpp"
-#include "pbd/planning/tasks/fallback.hpp"
 #include "pbd/planning/robot/kinematics.hpp"
+#include "pbd/planning/tasks/fallback.hpp"
 #include "robot_fixture.hpp"
 #include "scene_fixture.hpp"
 
@@ -34,10 +34,13 @@ Scene scene_with_cup_at(double x, double y) {
   return s;
 }
 
-bool mentions(const std::string& text, const std::string& what) { return text.find(what) != std::string::npos; }
+bool mentions(const std::string& text, const std::string& what) {
+  return text.find(what) != std::string::npos;
+}
 
 void expect_reaches(const GraspActionPlan& p, const Scene& scene) {
-  const Eigen::Isometry3d tool = forward_kinematics(robot(), p.grasp_motion.goal_state)[static_cast<std::size_t>(robot().tool_link(p.hand))];
+  const Eigen::Isometry3d tool = forward_kinematics(
+      robot(), p.grasp_motion.goal_state)[static_cast<std::size_t>(robot().tool_link(p.hand))];
   const Eigen::Isometry3d want = scene.object("cup").pose * p.grasp.tcp_in_object;
   EXPECT_LT((tool.translation() - want.translation()).norm(), 2e-3);
   EXPECT_TRUE(p.approach.path.back().isApprox(p.grasp_motion.path.front(), 1e-9));
@@ -46,8 +49,10 @@ void expect_reaches(const GraspActionPlan& p, const Scene& scene) {
 TEST(GraspFallback, ExactlyAsTheModelSays) {
   MotionPlanner planner(robot());
   const Scene scene = test::table_scene();  // cup at (0.65, -0.15): the right hand's side
-  const auto r = plan_grasp_action(planner, robot(), scene, grasp_at(scene.object("cup").pose.translation(), api::ActionHand::kRight),
-                                   "cup", table_frame(), robot().default_state());
+  const auto r =
+      plan_grasp_action(planner, robot(), scene,
+                        grasp_at(scene.object("cup").pose.translation(), api::ActionHand::kRight),
+                        "cup", table_frame(), robot().default_state());
   ASSERT_TRUE(r) << r.error().reason;
   EXPECT_EQ(r.value().hand, Hand::kRight);
   EXPECT_TRUE(r.value().dropped.empty());
@@ -60,12 +65,14 @@ TEST(GraspFallback, DropsPositionWhenTheObjectMoved) {
   MotionPlanner planner(robot());
   const Scene scene = scene_with_cup_at(0.62, -0.32);
   // Demonstrated 17 cm away, where the cup stands in the fixture scene.
-  const auto r = plan_grasp_action(planner, robot(), scene, grasp_at({0.65, -0.15, 0.812}, api::ActionHand::kRight), "cup",
+  const auto r = plan_grasp_action(planner, robot(), scene,
+                                   grasp_at({0.65, -0.15, 0.812}, api::ActionHand::kRight), "cup",
                                    table_frame(), robot().default_state());
   ASSERT_TRUE(r) << r.error().reason;
   ASSERT_EQ(r.value().dropped.size(), 1u);
   EXPECT_EQ(r.value().dropped[0].attribute, AttributeKind::kPosition);
-  EXPECT_TRUE(mentions(r.value().dropped[0].reason, "17 cm from where it was grasped")) << r.value().dropped[0].reason;
+  EXPECT_TRUE(mentions(r.value().dropped[0].reason, "17 cm from where it was grasped"))
+      << r.value().dropped[0].reason;
   EXPECT_EQ(r.value().hand, Hand::kRight);
   expect_reaches(r.value(), scene);
 }
@@ -75,14 +82,17 @@ TEST(GraspFallback, DropsPositionWhenTheObjectMoved) {
 TEST(GraspFallback, UsesTheOtherArmWhenOutOfReach) {
   MotionPlanner planner(robot());
   const Scene scene = scene_with_cup_at(0.65, 0.30);  // the left side: out of the right arm's reach
-  const auto r = plan_grasp_action(planner, robot(), scene, grasp_at(scene.object("cup").pose.translation(), api::ActionHand::kRight),
-                                   "cup", table_frame(), robot().default_state());
+  const auto r =
+      plan_grasp_action(planner, robot(), scene,
+                        grasp_at(scene.object("cup").pose.translation(), api::ActionHand::kRight),
+                        "cup", table_frame(), robot().default_state());
   ASSERT_TRUE(r) << r.error().reason;
   EXPECT_EQ(r.value().hand, Hand::kLeft);
   ASSERT_EQ(r.value().dropped.size(), 2u);
   EXPECT_EQ(r.value().dropped[0].attribute, AttributeKind::kPosition);
   EXPECT_EQ(r.value().dropped[1].attribute, AttributeKind::kHand);
-  EXPECT_TRUE(mentions(r.value().dropped[1].reason, "the right hand cannot reach the cup")) << r.value().dropped[1].reason;
+  EXPECT_TRUE(mentions(r.value().dropped[1].reason, "the right hand cannot reach the cup"))
+      << r.value().dropped[1].reason;
   expect_reaches(r.value(), scene);
   const std::string text = explain(r.value(), "cup");
   EXPECT_TRUE(mentions(text, "left hand")) << text;
@@ -94,7 +104,8 @@ TEST(GraspFallback, PrioritiesDecideTheOrder) {
   const Scene scene = scene_with_cup_at(0.65, 0.30);
   api::HandAction a = grasp_at(scene.object("cup").pose.translation(), api::ActionHand::kRight);
   a.set_priority(AttributeKind::kHand, 0);  // below Position: Hand goes first
-  const auto r = plan_grasp_action(planner, robot(), scene, a, "cup", table_frame(), robot().default_state());
+  const auto r =
+      plan_grasp_action(planner, robot(), scene, a, "cup", table_frame(), robot().default_state());
   ASSERT_TRUE(r) << r.error().reason;
   ASSERT_EQ(r.value().dropped.size(), 1u);
   EXPECT_EQ(r.value().dropped[0].attribute, AttributeKind::kHand);
@@ -106,8 +117,10 @@ TEST(GraspFallback, GivesUpOnlyAfterDroppingWhatItMay) {
   const Scene scene = scene_with_cup_at(1.10, 0.0);  // the far edge: no arm reaches it
   GraspActionOptions o;
   o.planner.time_budget = 0.5;
-  const auto r = plan_grasp_action(planner, robot(), scene, grasp_at(scene.object("cup").pose.translation(), api::ActionHand::kLeft),
-                                   "cup", table_frame(), robot().default_state(), o);
+  const auto r =
+      plan_grasp_action(planner, robot(), scene,
+                        grasp_at(scene.object("cup").pose.translation(), api::ActionHand::kLeft),
+                        "cup", table_frame(), robot().default_state(), o);
   ASSERT_FALSE(r);
   ASSERT_EQ(r.error().dropped.size(), 2u);
   EXPECT_TRUE(mentions(r.error().reason, "gave up grasping the cup")) << r.error().reason;
@@ -119,10 +132,13 @@ TEST(GraspFallback, BadInput) {
   const Scene scene = test::table_scene();
   api::HandAction release = grasp_at({0.65, -0.15, 0.8}, api::ActionHand::kRight);
   release.action_symbol.value = api::ActionSymbol::kRelease;
-  EXPECT_THROW((void)plan_grasp_action(planner, robot(), scene, release, "cup", table_frame(), robot().default_state()), PlanningError);
+  EXPECT_THROW((void)plan_grasp_action(planner, robot(), scene, release, "cup", table_frame(),
+                                       robot().default_state()),
+               PlanningError);
   try {
-    (void)plan_grasp_action(planner, robot(), scene, grasp_at({0.65, -0.15, 0.8}, api::ActionHand::kRight), "saucer", table_frame(),
-                            robot().default_state());
+    (void)plan_grasp_action(planner, robot(), scene,
+                            grasp_at({0.65, -0.15, 0.8}, api::ActionHand::kRight), "saucer",
+                            table_frame(), robot().default_state());
     ADD_FAILURE() << "no error";
   } catch (const PlanningError& e) {
     EXPECT_EQ(e.kind(), ErrorKind::kUnknownObject);

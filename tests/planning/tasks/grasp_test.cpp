@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
-#include "pbd/planning/tasks/grasp.hpp"
 #include "pbd/planning/robot/kinematics.hpp"
+#include "pbd/planning/tasks/grasp.hpp"
 #include "robot_fixture.hpp"
 
 namespace pbd::planning {
@@ -14,9 +14,11 @@ using test::robot;
 // Signed distance of a point (object frame) to the shape's surface.
 double surface_distance(const Shape& s, const Eigen::Vector3d& p) {
   switch (s.type) {
-    case Shape::Type::kSphere: return p.norm() - s.size.x();
+    case Shape::Type::kSphere:
+      return p.norm() - s.size.x();
     case Shape::Type::kCylinder: {
-      const double radial = std::hypot(p.x(), p.y()) - s.size.x(), axial = std::abs(p.z()) - s.size.y() / 2;
+      const double radial = std::hypot(p.x(), p.y()) - s.size.x(),
+                   axial = std::abs(p.z()) - s.size.y() / 2;
       return radial > 0 && axial > 0 ? std::hypot(radial, axial) : std::max(radial, axial);
     }
     case Shape::Type::kBox: {
@@ -36,21 +38,25 @@ HandPoints hand_points(const RobotModel& m, Hand h, const GraspCandidate& c) {
   Eigen::VectorXd q = m.default_state();
   apply_fingers(c.closed_fingers, q);
   const LinkPoses p = forward_kinematics(m, q);
-  const Eigen::Isometry3d to_object = c.tcp_in_object * p[static_cast<std::size_t>(m.tool_link(h))].inverse();
+  const Eigen::Isometry3d to_object =
+      c.tcp_in_object * p[static_cast<std::size_t>(m.tool_link(h))].inverse();
   HandPoints out;
   for (std::size_t l = 0; l < m.links().size(); ++l) {
     const std::string& n = m.links()[l].name;
-    if (n.rfind(std::string(api::to_string(h)) + "_", 0) == 0 && n.size() > 4 && n.substr(n.size() - 4) == "_tip")
+    if (n.rfind(std::string(api::to_string(h)) + "_", 0) == 0 && n.size() > 4 &&
+        n.substr(n.size() - 4) == "_tip")
       out.tips.push_back(to_object * p[l].translation());
   }
-  const Eigen::Isometry3d palm = p[static_cast<std::size_t>(m.link_index(std::string(api::to_string(h)) + "_palm"))];
+  const Eigen::Isometry3d palm =
+      p[static_cast<std::size_t>(m.link_index(std::string(api::to_string(h)) + "_palm"))];
   out.palm_face = to_object * (palm * Eigen::Vector3d(0, 0, 0.05));
   return out;
 }
 
 TEST(Grasp, EveryTypeOnEveryShape) {
   const RobotModel& m = robot();
-  const Shape shapes[] = {Shape::box(0.06, 0.08, 0.12), Shape::cylinder(0.03, 0.12), Shape::sphere(0.035)};
+  const Shape shapes[] = {Shape::box(0.06, 0.08, 0.12), Shape::cylinder(0.03, 0.12),
+                          Shape::sphere(0.035)};
   for (const Hand h : {Hand::kLeft, Hand::kRight}) {
     for (const Shape& s : shapes) {
       for (const RobotGrasp g : {RobotGrasp::kWrap, RobotGrasp::kPrecision, RobotGrasp::kSphere}) {
@@ -68,7 +74,8 @@ TEST(Grasp, EveryTypeOnEveryShape) {
             EXPECT_NEAR(approach.z(), -1, 1e-9);  // from above
           }
           // Pre-grasp backs off along the approach, outside the object.
-          EXPECT_TRUE((c.tcp_in_object.translation() - c.pregrasp_in_object.translation()).isApprox(approach * 0.10, 1e-9));
+          EXPECT_TRUE((c.tcp_in_object.translation() - c.pregrasp_in_object.translation())
+                          .isApprox(approach * 0.10, 1e-9));
           EXPECT_GT(surface_distance(s, c.pregrasp_in_object.translation()), 0.02);
           EXPECT_EQ(c.closed_fingers.size(), m.hand(h).variables.size());
           for (const auto& [v, value] : c.closed_fingers) {
@@ -85,7 +92,8 @@ TEST(Grasp, EveryTypeOnEveryShape) {
             // inside the object (fingers beside a round object close past it).
             int touching = 0;
             for (const auto& t : hp.tips) {
-              EXPECT_GT(surface_distance(s, t), -0.003) << to_string(g) << " on " << to_string(s.type) << " tip " << t.transpose();
+              EXPECT_GT(surface_distance(s, t), -0.003)
+                  << to_string(g) << " on " << to_string(s.type) << " tip " << t.transpose();
               touching += std::abs(surface_distance(s, t)) < 0.003 ? 1 : 0;
             }
             EXPECT_GE(touching, 2) << to_string(g) << " on " << to_string(s.type);
@@ -109,11 +117,14 @@ TEST(Grasp, AWrapOfAShortObjectKeepsThePalmAboveItsBase) {
     const int palm = m.link_index(std::string(api::to_string(h)) + "_palm");
     for (const auto& c : cs) {
       // Lowest corner of the palm box in the object frame.
-      const Eigen::Isometry3d palm_in_object = c.tcp_in_object * p[static_cast<std::size_t>(m.tool_link(h))].inverse() * p[static_cast<std::size_t>(palm)];
+      const Eigen::Isometry3d palm_in_object =
+          c.tcp_in_object * p[static_cast<std::size_t>(m.tool_link(h))].inverse() *
+          p[static_cast<std::size_t>(palm)];
       const auto& g = m.links()[static_cast<std::size_t>(palm)].collision.front();
       double lowest = INFINITY;
       for (int corner = 0; corner < 8; ++corner) {
-        const Eigen::Vector3d local((corner & 1 ? 0.5 : -0.5) * g.shape.size.x(), (corner & 2 ? 0.5 : -0.5) * g.shape.size.y(),
+        const Eigen::Vector3d local((corner & 1 ? 0.5 : -0.5) * g.shape.size.x(),
+                                    (corner & 2 ? 0.5 : -0.5) * g.shape.size.y(),
                                     (corner & 4 ? 0.5 : -0.5) * g.shape.size.z());
         lowest = std::min(lowest, (palm_in_object * g.origin * local).z());
       }
@@ -126,18 +137,24 @@ TEST(Grasp, AWrapOfAShortObjectKeepsThePalmAboveItsBase) {
 
 TEST(Grasp, RoundObjectsGetOneGraspPerStepBoxesFour) {
   const RobotModel& m = robot();
-  EXPECT_EQ(grasp_candidates(m, Hand::kRight, RobotGrasp::kWrap, Shape::cylinder(0.03, 0.1)).size(), 12u);
+  EXPECT_EQ(grasp_candidates(m, Hand::kRight, RobotGrasp::kWrap, Shape::cylinder(0.03, 0.1)).size(),
+            12u);
   GraspOptions o;
   o.angular_steps = 8;
-  EXPECT_EQ(grasp_candidates(m, Hand::kRight, RobotGrasp::kPrecision, Shape::sphere(0.03), o).size(), 8u);
-  EXPECT_EQ(grasp_candidates(m, Hand::kRight, RobotGrasp::kPrecision, Shape::box(0.05, 0.05, 0.1)).size(), 4u);
+  EXPECT_EQ(
+      grasp_candidates(m, Hand::kRight, RobotGrasp::kPrecision, Shape::sphere(0.03), o).size(), 8u);
+  EXPECT_EQ(
+      grasp_candidates(m, Hand::kRight, RobotGrasp::kPrecision, Shape::box(0.05, 0.05, 0.1)).size(),
+      4u);
 }
 
 TEST(Grasp, ObjectsTooWideForTheHandHaveNoGrasp) {
   const RobotModel& m = robot();
-  EXPECT_TRUE(grasp_candidates(m, Hand::kLeft, RobotGrasp::kPrecision, Shape::cylinder(0.2, 0.1)).empty());
+  EXPECT_TRUE(
+      grasp_candidates(m, Hand::kLeft, RobotGrasp::kPrecision, Shape::cylinder(0.2, 0.1)).empty());
   // A box too wide one way is grasped across its narrow side only.
-  const auto cs = grasp_candidates(m, Hand::kLeft, RobotGrasp::kPrecision, Shape::box(0.05, 0.4, 0.1));
+  const auto cs =
+      grasp_candidates(m, Hand::kLeft, RobotGrasp::kPrecision, Shape::box(0.05, 0.4, 0.1));
   ASSERT_EQ(cs.size(), 2u);
   for (const auto& c : cs) EXPECT_NEAR(c.width, 0.05, 1e-9);
 }

@@ -9,10 +9,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
 #include <typeinfo>
-#include <nlohmann/json.hpp>
 
 #include "assembly_demo.hpp"
 #include "json_schema.hpp"
@@ -39,7 +39,8 @@ std::array<double, api::kHueBins> hue(int bin, double other_bin_share = 0, int o
   return h;
 }
 
-api::SceneObjectEntry entry(const std::string& id, const std::string& label, double x, double y, int hue_bin = -1) {
+api::SceneObjectEntry entry(const std::string& id, const std::string& label, double x, double y,
+                            int hue_bin = -1) {
   api::SceneObjectEntry e;
   e.id = id;
   e.label = label;
@@ -48,7 +49,8 @@ api::SceneObjectEntry entry(const std::string& id, const std::string& label, dou
   return e;
 }
 
-api::ObjectModel model_object(const std::string& id, const std::string& label, int hue_bin, const Eigen::Vector3d& dims) {
+api::ObjectModel model_object(const std::string& id, const std::string& label, int hue_bin,
+                              const Eigen::Vector3d& dims) {
   api::ObjectModel o;
   o.id = id;
   o.label = label;
@@ -73,12 +75,14 @@ api::SceneDescription pour_scene() {
 
 TEST(Matching, BindsByLabelThenHueAmongLookAlikes) {
   api::TaskModel task;
-  task.objects = {model_object("obj0", "cup", 6, {0.08, 0.08, 0.1}), model_object("obj1", "cup", 2, {0.08, 0.08, 0.1}),
+  task.objects = {model_object("obj0", "cup", 6, {0.08, 0.08, 0.1}),
+                  model_object("obj1", "cup", 2, {0.08, 0.08, 0.1}),
                   model_object("obj2", "bottle", 4, {0.07, 0.07, 0.25})};
   api::SceneDescription s;
   // Distractors: cups of other hues, a bottle-coloured plate.
-  s.objects = {entry("cup-blue", "cup", 0.1, 0.1, 9), entry("cup-red", "cup", 0.2, 0.1, 2), entry("plate", "plate", 0, 0, 4),
-               entry("cup-green", "cup", -0.2, 0.1, 6), entry("bottle", "bottle", 0.3, -0.1, 5)};
+  s.objects = {entry("cup-blue", "cup", 0.1, 0.1, 9), entry("cup-red", "cup", 0.2, 0.1, 2),
+               entry("plate", "plate", 0, 0, 4), entry("cup-green", "cup", -0.2, 0.1, 6),
+               entry("bottle", "bottle", 0.3, -0.1, 5)};
   const auto r = match_objects(task, s, catalog());
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_EQ(r.value().binding.at("obj0"), "cup-green");
@@ -93,7 +97,8 @@ TEST(Matching, BindsByLabelThenHueAmongLookAlikes) {
 
 TEST(Matching, SizeTellsApartObjectsOfOneHue) {
   api::TaskModel task;
-  task.objects = {model_object("small", "unknown", 3, {0.05, 0.05, 0.05}), model_object("tall", "unknown", 3, {0.05, 0.05, 0.30})};
+  task.objects = {model_object("small", "unknown", 3, {0.05, 0.05, 0.05}),
+                  model_object("tall", "unknown", 3, {0.05, 0.05, 0.30})};
   api::SceneDescription s;
   s.objects = {entry("a", "unknown", 0, 0, 3), entry("b", "unknown", 0.2, 0, 3)};
   s.objects[0].dimensions = {0.06, 0.05, 0.28};
@@ -106,7 +111,8 @@ TEST(Matching, SizeTellsApartObjectsOfOneHue) {
 
 TEST(Matching, AMissingObjectIsAFailureNamingIt) {
   api::TaskModel task;
-  task.objects = {model_object("obj0", "cup", 6, {0.08, 0.08, 0.1}), model_object("obj1", "bottle", 4, {0.07, 0.07, 0.25})};
+  task.objects = {model_object("obj0", "cup", 6, {0.08, 0.08, 0.1}),
+                  model_object("obj1", "bottle", 4, {0.07, 0.07, 0.25})};
   api::SceneDescription s;
   s.objects = {entry("cup", "cup", 0, 0, 6), entry("soda", "soda", 0.2, 0, 4)};
   const auto r = match_objects(task, s, catalog());
@@ -120,7 +126,9 @@ TEST(Matching, AMissingObjectIsAFailureNamingIt) {
   const auto two = match_objects(task, s, catalog());
   ASSERT_FALSE(two);
   EXPECT_EQ(two.error().label, "cup");
-  EXPECT_NE(two.error().message.find("needs 2 'cup' objects (obj0 and obj1) and the scene has 1"), std::string::npos) << two.error().message;
+  EXPECT_NE(two.error().message.find("needs 2 'cup' objects (obj0 and obj1) and the scene has 1"),
+            std::string::npos)
+      << two.error().message;
 }
 
 TEST(Matching, LookAlikesAreAmbiguous) {
@@ -178,12 +186,15 @@ TEST(SceneBuilding, CatalogueGeometryOnTheTableInTheRobotFrame) {
   EXPECT_EQ(b.shape.type, Shape::Type::kCylinder);
   EXPECT_NEAR(b.shape.size.x(), 0.0325, 1e-9);
   EXPECT_NEAR(b.shape.size.y(), 0.205, 1e-9);
-  EXPECT_TRUE(b.pose.translation().isApprox(Eigen::Vector3d(0.65, -0.2, 0.75 + t.clearance + 0.1025), 1e-9)) << b.pose.translation().transpose();
+  EXPECT_TRUE(
+      b.pose.translation().isApprox(Eigen::Vector3d(0.65, -0.2, 0.75 + t.clearance + 0.1025), 1e-9))
+      << b.pose.translation().transpose();
   EXPECT_NEAR(b.pose.linear().col(2).z(), 1, 1e-12);  // upright
   const SceneObject& box = s.object("box");
   EXPECT_EQ(box.shape.type, Shape::Type::kBox);
   EXPECT_TRUE(box.shape.size.isApprox(Eigen::Vector3d(0.1, 0.05, 0.2)));
-  EXPECT_TRUE(box.pose.translation().isApprox(Eigen::Vector3d(0.85, 0.3, 0.75 + t.clearance + 0.1), 1e-9));
+  EXPECT_TRUE(
+      box.pose.translation().isApprox(Eigen::Vector3d(0.85, 0.3, 0.75 + t.clearance + 0.1), 1e-9));
   // Given dimensions scale a catalogue object's shape.
   api::SceneDescription big;
   big.objects = {entry("c", "cup", 0, 0)};
@@ -223,7 +234,8 @@ TEST(SceneBuilding, TheOctomapFileIsMovedIntoTheRobotFrame) {
   octomap::OcTree map(0.02);
   for (double x = -0.02; x <= 0.02 + 1e-9; x += 0.02)
     for (double y = -0.02; y <= 0.02 + 1e-9; y += 0.02)
-      for (double z = 0.08; z <= 0.12 + 1e-9; z += 0.02) map.updateNode(octomap::point3d(0.3 + x, 0.1 + y, z), true);
+      for (double z = 0.08; z <= 0.12 + 1e-9; z += 0.02)
+        map.updateNode(octomap::point3d(0.3 + x, 0.1 + y, z), true);
   map.updateNode(octomap::point3d(-0.2f, 0.0f, 0.05f), true);  // inside the cup
   map.updateInnerOccupancy();
   const auto path = std::filesystem::temp_directory_path() / "pbd-motion-table.bt";
@@ -240,7 +252,10 @@ TEST(SceneBuilding, TheOctomapFileIsMovedIntoTheRobotFrame) {
   for (auto it = s.octomap()->begin_leafs(); it != s.octomap()->end_leafs(); ++it) {
     if (!s.octomap()->isNodeOccupied(*it)) continue;
     ++occupied;
-    EXPECT_LT((Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - Eigen::Vector3d(0.85, -0.3, 0.85)).cwiseAbs().maxCoeff(), 0.045)
+    EXPECT_LT((Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - Eigen::Vector3d(0.85, -0.3, 0.85))
+                  .cwiseAbs()
+                  .maxCoeff(),
+              0.045)
         << it.getX() << " " << it.getY() << " " << it.getZ();
   }
   EXPECT_GT(occupied, 0);
@@ -276,7 +291,8 @@ TEST(PourDemo, TheOtherArmsInTheNewScene) {
   const PlanOutcome& o = p.outcome;
   for (const auto& e : o.explanations) std::printf("  %s\n", e.c_str());
   for (const auto& f : o.fallbacks) std::printf("  fallback: %s\n", f.c_str());
-  std::printf("plan_task: %.2f s (this run; budgets 1 s a motion), plan document %zu bytes\n", o.planning_time_s, o.plan_json.size());
+  std::printf("plan_task: %.2f s (this run; budgets 1 s a motion), plan document %zu bytes\n",
+              o.planning_time_s, o.plan_json.size());
   ASSERT_TRUE(o.complete);
   EXPECT_TRUE(o.goal_reached);
   const auto doc = nlohmann::json::parse(o.plan_json);
@@ -288,12 +304,17 @@ TEST(PourDemo, TheOtherArmsInTheNewScene) {
   for (const auto& d : a[0].at("dropped"))
     if (d.at("attribute") == "hand") {
       hand_dropped = true;
-      EXPECT_NE(d.at("reason").get<std::string>().find("the left hand cannot reach the cup-1"), std::string::npos) << d;
+      EXPECT_NE(d.at("reason").get<std::string>().find("the left hand cannot reach the cup-1"),
+                std::string::npos)
+          << d;
     }
   EXPECT_TRUE(hand_dropped);
   // So the right hand is busy: the left arm takes the bottle and pours.
   EXPECT_EQ(a[1].at("hand_used"), "left");
-  EXPECT_NE(a[1].at("explanation").get<std::string>().find("Poured from the bottle-1 into the cup-1 with the left hand"), std::string::npos);
+  EXPECT_NE(a[1].at("explanation")
+                .get<std::string>()
+                .find("Poured from the bottle-1 into the cup-1 with the left hand"),
+            std::string::npos);
   bool pour_motion = false;
   for (const auto& m : a[1].at("motions")) pour_motion = pour_motion || m.at("kind") == "pour";
   EXPECT_TRUE(pour_motion);
@@ -323,14 +344,16 @@ TEST(PlanDocument, ValidatesAgainstItsSchemaAndStaysCompact) {
       std::size_t at_rest = 0;
       for (const auto& pt : t.at("points")) {
         const auto& v = pt.at("velocities");
-        at_rest += std::all_of(v.begin(), v.end(), [](const auto& x) { return x.template get<double>() == 0; });
+        at_rest += std::all_of(v.begin(), v.end(),
+                               [](const auto& x) { return x.template get<double>() == 0; });
       }
       EXPECT_LE(t.at("points").size(), 20u + at_rest);
       EXPECT_GE(t.at("points").size(), 2u);
       thinned += t.at("total_points").get<std::size_t>() > t.at("points").size();
       // The last point kept is the trajectory's end.
       const auto& last = t.at("points").back().at("time_from_start");
-      EXPECT_NEAR(last.at("sec").get<double>() + last.at("nanosec").get<double>() * 1e-9, t.at("duration_s").get<double>(), 1e-3);
+      EXPECT_NEAR(last.at("sec").get<double>() + last.at("nanosec").get<double>() * 1e-9,
+                  t.at("duration_s").get<double>(), 1e-3);
     }
   EXPECT_GT(thinned, 0u);
   // A broken document is caught (the schema is not vacuous).
@@ -345,7 +368,8 @@ TEST(PourFallback, TheOtherArmPoursWhenTheBottleIsOutOfTheRightHandsReach) {
   // right hand the model names cannot take it, so the left arm takes it and pours.
   api::TaskModel task;
   task.id = "pour-only";
-  task.objects = {model_object("cup-m", "cup", 6, {0.08, 0.08, 0.1}), model_object("bottle-m", "bottle", 4, {0.07, 0.07, 0.2})};
+  task.objects = {model_object("cup-m", "cup", 6, {0.08, 0.08, 0.1}),
+                  model_object("bottle-m", "bottle", 4, {0.07, 0.07, 0.2})};
   api::HandAction pour;
   pour.action_symbol.value = api::ActionSymbol::kPour;
   pour.hand.value = api::ActionHand::kRight;
@@ -365,7 +389,9 @@ TEST(PourFallback, TheOtherArmPoursWhenTheBottleIsOutOfTheRightHandsReach) {
   EXPECT_EQ(a.at("hand_used"), "left");
   ASSERT_FALSE(a.at("dropped").empty());
   EXPECT_EQ(a.at("dropped").back().at("attribute"), "hand");
-  EXPECT_NE(a.at("dropped").back().at("reason").get<std::string>().find("the right hand cannot reach the bottle"), std::string::npos)
+  EXPECT_NE(a.at("dropped").back().at("reason").get<std::string>().find(
+                "the right hand cannot reach the bottle"),
+            std::string::npos)
       << a.at("dropped").back();
   for (const auto& m : a.at("motions")) EXPECT_EQ(m.at("hand"), "left");
 }
@@ -415,8 +441,9 @@ TEST(PlanRequest, PegInHoleCarriesItsGuardedMoves) {
   // so this scene's peg is 10 cm long (the hand holds its top 5 cm above
   // the hole; with the demonstration's 6 cm peg the fingertips would touch
   // the box, and the place falls back to a plain one).
-  api::TaskModel task = ::pbd::test::assembly_task(::pbd::test::moved_by(
-      sim::record_assembly(sim::AssemblyTask::kPegInHole, {0.3e-3, 3e-3}, 3), Eigen::Vector3d(-0.3, -0.1, 0)));
+  api::TaskModel task = ::pbd::test::assembly_task(
+      ::pbd::test::moved_by(sim::record_assembly(sim::AssemblyTask::kPegInHole, {0.3e-3, 3e-3}, 3),
+                            Eigen::Vector3d(-0.3, -0.1, 0)));
   task.objects[0].label = task.objects[1].label = "unknown";
   task.objects[0].dimensions = {0.03, 0.03, 0.06};
   task.objects[1].dimensions = {0.07, 0.07, 0.05};
@@ -439,10 +466,12 @@ TEST(PlanRequest, PegInHoleCarriesItsGuardedMoves) {
     kinds.push_back(m.at("kind"));
     if (m.at("kind") == "guarded_move") {
       EXPECT_EQ(m.at("group"), "right_arm");
-      EXPECT_EQ(m.at("sub_skill").at("direction"), nlohmann::json::array({0.0, 0.0, -1.0}));  // table frame
+      EXPECT_EQ(m.at("sub_skill").at("direction"),
+                nlohmann::json::array({0.0, 0.0, -1.0}));  // table frame
     }
   }
-  EXPECT_EQ(kinds, (std::vector<std::string>{"transport", "guarded_move", "guarded_move", "release", "retreat"}));
+  EXPECT_EQ(kinds, (std::vector<std::string>{"transport", "guarded_move", "guarded_move", "release",
+                                             "retreat"}));
   EXPECT_EQ(release.at("motions").at(1).at("sub_skill").at("kind"), "slide_translation");
   EXPECT_EQ(release.at("motions").at(2).at("sub_skill").at("kind"), "make_contact_translation");
   EXPECT_TRUE(doc.at("execution").at("goal_reached").get<bool>()) << doc.at("execution").dump();
@@ -494,13 +523,18 @@ TEST(PlanRequest, ExtremeSceneNumbers) {
       {"y -10", [](api::SceneObjectEntry& o) { o.position.y() = -api::kMaxSceneExtent_m; }},
       {"z 10", [](api::SceneObjectEntry& o) { o.position.z() = api::kMaxSceneExtent_m; }},
       {"yaw 1e300", [](api::SceneObjectEntry& o) { o.yaw = 1e300; }},
-      {"size 10", [](api::SceneObjectEntry& o) { o.dimensions.setConstant(api::kMaxSceneExtent_m); }},
-      {"size 1e-300", [](api::SceneObjectEntry& o) { o.dimensions = {1e-300, 1e-300, 1e-300}; }},
+      {"size 10",
+       [](api::SceneObjectEntry& o) { o.dimensions.setConstant(api::kMaxSceneExtent_m); }},
+      {"size 1e-300",
+       [](api::SceneObjectEntry& o) {
+         o.dimensions = {1e-300, 1e-300, 1e-300};
+       }},
   };
   int refused = 0;
   for (std::size_t k = 0; k < edits.size(); ++k) {
     const auto& e = edits[k];
-    const std::size_t i = k % pour_scene().objects.size();  // each edit on another of the scene's objects
+    const std::size_t i =
+        k % pour_scene().objects.size();  // each edit on another of the scene's objects
     api::SceneDescription scene = pour_scene();
     e.edit(scene.objects[i]);
     try {
@@ -513,16 +547,17 @@ TEST(PlanRequest, ExtremeSceneNumbers) {
           << e.what << ", object " << i << ": " << err.what();
       ++refused;
     } catch (const std::exception& err) {
-      ADD_FAILURE() << e.what << ", object " << i << " threw " << typeid(err).name() << ": " << err.what();
+      ADD_FAILURE() << e.what << ", object " << i << " threw " << typeid(err).name() << ": "
+                    << err.what();
     }
   }
   EXPECT_GE(refused, 1) << "a 10 m object overlaps the robot";
 }
 
 // A number of each kind (its path with the indices left out) in the pour
-// model's actions, steps and attention points at 1e300 in turn (finite, so the codec reads it): refused naming a field of
-// the model (never a planner-internal one such as "ik.target"), or planned;
-// never a crash or another exception.
+// model's actions, steps and attention points at 1e300 in turn (finite, so the codec reads it):
+// refused naming a field of the model (never a planner-internal one such as "ik.target"), or
+// planned; never a crash or another exception.
 TEST(PlanRequest, ExtremeModelNumbers) {
   const MotionSetup setup = default_setup();
   MotionPlanner planner(robot());
@@ -532,7 +567,8 @@ TEST(PlanRequest, ExtremeModelNumbers) {
   const std::function<void(const nlohmann::json&, const nlohmann::json::json_pointer&)> collect =
       [&](const nlohmann::json& j, const nlohmann::json::json_pointer& at) {
         const std::string kind = std::regex_replace(at.to_string(), std::regex("/[0-9]+"), "/*");
-        if (j.is_number_float() && kind.rfind("/objects", 0) != 0 && kinds.insert(kind).second) numbers.push_back(at);
+        if (j.is_number_float() && kind.rfind("/objects", 0) != 0 && kinds.insert(kind).second)
+          numbers.push_back(at);
         if (j.is_object())
           for (const auto& [key, value] : j.items()) collect(value, at / key);
         if (j.is_array())
@@ -551,7 +587,8 @@ TEST(PlanRequest, ExtremeModelNumbers) {
     } catch (const api::InputError& err) {
       const std::string member = err.field().substr(0, err.field().find_first_of(".["));
       EXPECT_TRUE(good.contains(member)) << at << ": " << err.what();
-      EXPECT_LT(std::string(err.what()).size(), 300u) << "numbers are printed short: " << err.what();
+      EXPECT_LT(std::string(err.what()).size(), 300u)
+          << "numbers are printed short: " << err.what();
     } catch (const std::exception& err) {
       ADD_FAILURE() << at << " threw " << typeid(err).name() << ": " << err.what();
     }

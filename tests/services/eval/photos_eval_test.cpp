@@ -41,7 +41,8 @@ TEST(PhotoEvaluation, BadAnnotationsAreTypedErrors) {
   o.annotations = "/nonexistent/annotations.json";
   EXPECT_THROW((void)eval::evaluate_photos(o), api::InputError);
   const std::string path = testing::TempDir() + "/bad_photos.json";
-  std::ofstream(path) << R"({"pairs": [{"name": "g", "model_image": "graf1.png", "scene_image": "graf3.png",
+  std::ofstream(path)
+      << R"({"pairs": [{"name": "g", "model_image": "graf1.png", "scene_image": "graf3.png",
     "truth": {"homography_file": "H1to3p.xml"}, "objects": [{"name": "off", "box": [700, 600, 900, 700]}]}]})";
   o.annotations = path;
   EXPECT_THROW((void)eval::evaluate_photos(o), api::InputError);

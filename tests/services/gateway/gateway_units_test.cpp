@@ -8,8 +8,8 @@
 
 #include "auth.hpp"
 #include "board.hpp"
-#include "plan_report.hpp"
 #include "pbd/api/error.hpp"
+#include "plan_report.hpp"
 
 namespace pbd::gateway {
 namespace {
@@ -20,7 +20,8 @@ const std::string kRead = "read-token-0123456789";
 const std::string kBoth = "both-token-0123456789";
 
 TokenSet sample() {
-  return TokenSet::parse("# tokens\n\n" + kRead + " read   # a reader\n  " + kBoth + "\tread,submit\n", "tokens");
+  return TokenSet::parse(
+      "# tokens\n\n" + kRead + " read   # a reader\n  " + kBoth + "\tread,submit\n", "tokens");
 }
 
 TEST(Tokens, ScopesDecideBetween401And403) {
@@ -34,8 +35,10 @@ TEST(Tokens, ScopesDecideBetween401And403) {
   EXPECT_EQ(t.check("Basic " + kRead, kScopeRead), AuthOutcome::kMissing);
   EXPECT_EQ(t.check("Bearer ", kScopeRead), AuthOutcome::kMissing);
   EXPECT_EQ(t.check("Bearer " + kRead + "x", kScopeRead), AuthOutcome::kInvalidToken);
-  EXPECT_EQ(t.check("Bearer " + kRead.substr(0, kRead.size() - 1), kScopeRead), AuthOutcome::kInvalidToken);
-  EXPECT_EQ(t.check("bearer " + kRead, kScopeRead), AuthOutcome::kMissing) << "the scheme is case-sensitive here";
+  EXPECT_EQ(t.check("Bearer " + kRead.substr(0, kRead.size() - 1), kScopeRead),
+            AuthOutcome::kInvalidToken);
+  EXPECT_EQ(t.check("bearer " + kRead, kScopeRead), AuthOutcome::kMissing)
+      << "the scheme is case-sensitive here";
 }
 
 TEST(Tokens, DisabledAllowsEverythingAndAnEmptyFileNothing) {
@@ -113,31 +116,50 @@ TEST(Board, WaitNewerWakesOnPutAndOnClose) {
 // A Plan resource as the gateway keeps it, for model `id` version `v`.
 nlohmann::json plan_doc(const std::string& plan_id, const std::string& id, int v, bool reached) {
   using nlohmann::json;
-  json motion = {{"kind", "approach"},
-                 {"trajectory", {{"points", json::array({{{"time_from_start", {{"sec", 2}, {"nanosec", 500000000}}}}})}}}};
+  json motion = {
+      {"kind", "approach"},
+      {"trajectory",
+       {{"points", json::array({{{"time_from_start", {{"sec", 2}, {"nanosec", 500000000}}}}})}}}};
   json plan = {{"model", {{"id", id}, {"version", v}, {"name", "pour"}}},
                {"scene_source", "request"},
                {"complete", true},
                {"planning_time_s", 0.42},
                {"duration_s", 12.5},
-               {"fallbacks", json::array({"action 0 (power_grasp, left hand): dropped hand: the left hand cannot reach <cup-1>"})},
-               {"binding", json::array({{{"model_object", "cup"}, {"label", "cup"}, {"scene_object", "cup-1"},
-                                         {"hue_distance", 0.01}, {"size_difference", 0.02}}})},
-               {"actions", json::array({{{"index", 0}, {"symbol", "power_grasp"}, {"hand", "left"}, {"hand_used", "right"},
-                                         {"object_model", "cup"}, {"done", true},
-                                         {"dropped", json::array({{{"attribute", "hand"}, {"reason", "out of reach"}}})},
+               {"fallbacks", json::array({"action 0 (power_grasp, left hand): dropped hand: the "
+                                          "left hand cannot reach <cup-1>"})},
+               {"binding", json::array({{{"model_object", "cup"},
+                                         {"label", "cup"},
+                                         {"scene_object", "cup-1"},
+                                         {"hue_distance", 0.01},
+                                         {"size_difference", 0.02}}})},
+               {"actions", json::array({{{"index", 0},
+                                         {"symbol", "power_grasp"},
+                                         {"hand", "left"},
+                                         {"hand_used", "right"},
+                                         {"object_model", "cup"},
+                                         {"done", true},
+                                         {"dropped", json::array({{{"attribute", "hand"},
+                                                                   {"reason", "out of reach"}}})},
                                          {"motions", json::array({motion})}}})},
-               {"execution", {{"goal_reached", reached},
-                              {"goals", json::array({{{"step", 0}, {"object", "cup-1"}, {"reference", "table"},
-                                                      {"expected", {0.0, 0.1, 0.0}}, {"actual", {0.004, 0.1, 0.0}},
-                                                      {"error_m", 0.004}, {"ok", reached}}})}}}};
+               {"execution",
+                {{"goal_reached", reached},
+                 {"goals", json::array({{{"step", 0},
+                                         {"object", "cup-1"},
+                                         {"reference", "table"},
+                                         {"expected", {0.0, 0.1, 0.0}},
+                                         {"actual", {0.004, 0.1, 0.0}},
+                                         {"error_m", 0.004},
+                                         {"ok", reached}}})}}}};
   return {{"id", plan_id}, {"state", "planned"}, {"plan", plan}, {"error", nullptr}};
 }
 
 TEST(PlanReport, TheModelsPlansInOrderWithFallbacksMotionsAndTheCheck) {
-  const std::vector<nlohmann::json> docs = {plan_doc("plan-b", "pour", 2, true), plan_doc("plan-x", "pour", 1, true),
-                                            plan_doc("plan-a", "pour", 2, false), plan_doc("plan-y", "other", 2, true),
-                                            {{"id", "plan-z"}, {"state", "planning"}, {"plan", nullptr}}};
+  const std::vector<nlohmann::json> docs = {
+      plan_doc("plan-b", "pour", 2, true),
+      plan_doc("plan-x", "pour", 1, true),
+      plan_doc("plan-a", "pour", 2, false),
+      plan_doc("plan-y", "other", 2, true),
+      {{"id", "plan-z"}, {"state", "planning"}, {"plan", nullptr}}};
   const auto mine = plans_of_model(docs, "pour", 2);
   ASSERT_EQ(mine.size(), 2U);
   EXPECT_EQ(mine[0].at("id"), "plan-a");

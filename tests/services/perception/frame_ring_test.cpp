@@ -10,7 +10,9 @@
 namespace pbd::perception_service {
 namespace {
 
-std::vector<std::uint8_t> bytes(int w, int h, std::uint8_t v) { return std::vector<std::uint8_t>(static_cast<std::size_t>(w * h * 3), v); }
+std::vector<std::uint8_t> bytes(int w, int h, std::uint8_t v) {
+  return std::vector<std::uint8_t>(static_cast<std::size_t>(w * h * 3), v);
+}
 
 TEST(FrameRing, FindsTheFrameJustBeforeATime) {
   FrameRing ring(4, 3, 8);
@@ -18,7 +20,8 @@ TEST(FrameRing, FindsTheFrameJustBeforeATime) {
   std::size_t i = 0;
   EXPECT_EQ(ring.find(1.0, i), FrameRing::Lookup::kNone);
   for (int k = 0; k < 5; ++k) {
-    const auto l = bytes(4, 3, static_cast<std::uint8_t>(k)), r = bytes(4, 3, static_cast<std::uint8_t>(100 + k));
+    const auto l = bytes(4, 3, static_cast<std::uint8_t>(k)),
+               r = bytes(4, 3, static_cast<std::uint8_t>(100 + k));
     ring.push(0.1 * k, static_cast<std::uint64_t>(k), l.data(), r.data());
   }
   ASSERT_EQ(ring.find(0.25, i), FrameRing::Lookup::kFound);

@@ -10,7 +10,8 @@
 using namespace pbd;
 
 namespace {
-constexpr sim::AssemblyTask kTasks[] = {sim::AssemblyTask::kPegInHole, sim::AssemblyTask::kBoxOnTable,
+constexpr sim::AssemblyTask kTasks[] = {sim::AssemblyTask::kPegInHole,
+                                        sim::AssemblyTask::kBoxOnTable,
                                         sim::AssemblyTask::kBlockIntoCorner};
 }
 
@@ -28,7 +29,8 @@ TEST(AssemblySim, SeededAndDifferentAcrossSeeds) {
 TEST(AssemblySim, ModelsAreClosedConvexAndTruthIsOrdered) {
   for (const auto task : kTasks) {
     const auto r = sim::record_assembly(task, {}, 1);
-    EXPECT_NO_THROW((void)learning::Polyhedron::make(r.moved.id, r.moved.shape.vertices, r.moved.shape.faces));
+    EXPECT_NO_THROW(
+        (void)learning::Polyhedron::make(r.moved.id, r.moved.shape.vertices, r.moved.shape.faces));
     for (const auto& e : r.environment) {
       EXPECT_NO_THROW((void)learning::Polyhedron::make(e.id, e.shape.vertices, e.shape.faces));
       EXPECT_EQ(e.poses.size(), r.stamps_s.size());
@@ -58,5 +60,6 @@ TEST(AssemblySim, NoiseHasTheStatedSpread) {
     EXPECT_TRUE(r.moved.poses[i].linear().isApprox(r.moved.true_poses[i].linear()));
   }
   EXPECT_NEAR(std::sqrt(sum2 / n), sigma, 0.1 * sigma);
-  EXPECT_THROW((void)sim::record_assembly(sim::AssemblyTask::kPegInHole, {-1, 0}, 1), std::invalid_argument);
+  EXPECT_THROW((void)sim::record_assembly(sim::AssemblyTask::kPegInHole, {-1, 0}, 1),
+               std::invalid_argument);
 }

@@ -19,7 +19,8 @@ TEST(GloveSimulator, MinutesOfBothHandsWithEveryGestureAndHandOvers) {
   std::map<api::Gesture, int> count;
   for (const auto& g : rec.gestures) ++count[g.gesture];
   for (int g = 0; g < api::kGestureCount; ++g) {
-    EXPECT_GT(count[static_cast<api::Gesture>(g)], 0) << api::to_string(static_cast<api::Gesture>(g));
+    EXPECT_GT(count[static_cast<api::Gesture>(g)], 0)
+        << api::to_string(static_cast<api::Gesture>(g));
   }
   EXPECT_GT(rec.hand_overs.size(), 0u);
   for (int h = 0; h < 2; ++h) {
@@ -49,8 +50,8 @@ TEST(GloveSimulator, MinutesOfBothHandsWithEveryGestureAndHandOvers) {
   for (const auto& ho : rec.hand_overs) {
     bool found = false;
     for (const auto& g : rec.gestures) {
-      found = found || (g.hand == ho.giver && g.gesture == api::Gesture::kHandOver && g.start_s >= ho.start_s - 1e-9 &&
-                        g.end_s <= ho.end_s + 1.0);
+      found = found || (g.hand == ho.giver && g.gesture == api::Gesture::kHandOver &&
+                        g.start_s >= ho.start_s - 1e-9 && g.end_s <= ho.end_s + 1.0);
     }
     EXPECT_TRUE(found) << ho.start_s;
   }
@@ -96,13 +97,13 @@ TEST(TaskScript, RepeatedTakesEachObjectFromWhereTheLastRepetitionPutIt) {
   }
   // The second grasp of the cup closes where the first release put it.
   const auto& cup = rec.objects[0];
-  const auto second_grasp = std::find_if(rec.glove.gestures.begin() + static_cast<long>(once.steps.size()),
-                                         rec.glove.gestures.end(), [](const auto& g) {
-                                           return g.gesture == pbd::api::Gesture::kPowerGrasp;
-                                         });
+  const auto second_grasp = std::find_if(
+      rec.glove.gestures.begin() + static_cast<long>(once.steps.size()), rec.glove.gestures.end(),
+      [](const auto& g) { return g.gesture == pbd::api::Gesture::kPowerGrasp; });
   ASSERT_NE(second_grasp, rec.glove.gestures.end());
   const auto& left = rec.glove.samples[0];
-  const auto at = std::find_if(left.begin(), left.end(), [&](const auto& s) { return s.stamp_s >= second_grasp->end_s; });
+  const auto at = std::find_if(left.begin(), left.end(),
+                               [&](const auto& s) { return s.stamp_s >= second_grasp->end_s; });
   ASSERT_NE(at, left.end());
   const Eigen::Vector3d hand_on_table = at->position - pbd::sim::kTableCentreInWorld;
   EXPECT_LT((hand_on_table.head<2>() - cup[2].position->head<2>()).norm(), 0.05);

@@ -79,12 +79,15 @@ TEST(TrackerFollow, FollowsTheGloveAndClosesOnlyForTheGrasp) {
     const auto& g = glove[static_cast<std::size_t>(std::lround(t.stamp_s * 30))];
     EXPECT_LT((t.reference_position - g.position).norm(), 1e-9);
     const Eigen::Matrix3d world_from_glove =
-        (Eigen::AngleAxisd(g.euler.z(), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(g.euler.y(), Eigen::Vector3d::UnitY()) *
+        (Eigen::AngleAxisd(g.euler.z(), Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(g.euler.y(), Eigen::Vector3d::UnitY()) *
          Eigen::AngleAxisd(g.euler.x(), Eigen::Vector3d::UnitX()))
             .toRotationMatrix();
     const Eigen::Matrix3d m = api::tracker_rotation(t.reference_euler);
-    EXPECT_LT((m.col(0) - world_from_glove.col(1)).norm(), 1e-9) << "fingers along the glove's y at " << t.stamp_s;
-    EXPECT_LT((m.col(2) - world_from_glove.col(2)).norm(), 1e-9) << "back of the hand up at " << t.stamp_s;
+    EXPECT_LT((m.col(0) - world_from_glove.col(1)).norm(), 1e-9)
+        << "fingers along the glove's y at " << t.stamp_s;
+    EXPECT_LT((m.col(2) - world_from_glove.col(2)).norm(), 1e-9)
+        << "back of the hand up at " << t.stamp_s;
   }
   const double open = aperture(s[5]);
   EXPECT_LT(aperture(s[54]), 0.8 * open) << "closed while holding (1.8 s)";

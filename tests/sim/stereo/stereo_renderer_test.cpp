@@ -12,7 +12,9 @@
 namespace pbd::sim {
 namespace {
 
-api::ObjectCatalog catalog() { return api::load_object_catalog(api::default_object_catalog_path()); }
+api::ObjectCatalog catalog() {
+  return api::load_object_catalog(api::default_object_catalog_path());
+}
 
 TEST(ObjectCatalog, HoldsThePapersObjectsWithRealDimensions) {
   const auto cat = catalog();
@@ -32,7 +34,8 @@ TEST(ObjectCatalog, HoldsThePapersObjectsWithRealDimensions) {
 }
 
 TEST(ObjectCatalog, RejectsBadFilesNamingTheField) {
-  const std::string good = R"({"format":"pbd.objects","version":1,"objects":[{"name":"a","colour":[1,2,3],
+  const std::string good =
+      R"({"format":"pbd.objects","version":1,"objects":[{"name":"a","colour":[1,2,3],
     "parts":[{"shape":"sphere","radius":0.1,"position":[0,0,0.1]}]}]})";
   EXPECT_NO_THROW((void)api::parse_object_catalog(good));
   const auto field_of = [](const std::string& text) {
@@ -86,8 +89,10 @@ TEST(SceneSampler, IsDeterministicAndPlacesObjectsApartOnTheTable) {
       EXPECT_NEAR(a.objects[i].pose.translation().z(), 0, 1e-12);
       EXPECT_TRUE(opt.region.contains(a.objects[i].pose.translation().head<2>()));
       for (std::size_t j = 0; j < i; ++j) {
-        const double d = (a.objects[i].pose.translation() - a.objects[j].pose.translation()).head<2>().norm();
-        EXPECT_GE(d, cat.objects[a.objects[i].model].footprint_radius() + cat.objects[a.objects[j].model].footprint_radius());
+        const double d =
+            (a.objects[i].pose.translation() - a.objects[j].pose.translation()).head<2>().norm();
+        EXPECT_GE(d, cat.objects[a.objects[i].model].footprint_radius() +
+                         cat.objects[a.objects[j].model].footprint_radius());
       }
     }
   }
@@ -237,7 +242,8 @@ TEST(StereoRenderer, RendersAChessboardWithCornersWhereTheyProject) {
   for (const auto& c : boards[0].corners()) {
     const Eigen::Vector2d px = rig.left.project(left_from_table * c);
     const auto grey = [&](double du, double dv) {
-      return f.left.at(static_cast<int>(std::lround(px.x() + du)), static_cast<int>(std::lround(px.y() + dv)), 1);
+      return f.left.at(static_cast<int>(std::lround(px.x() + du)),
+                       static_cast<int>(std::lround(px.y() + dv)), 1);
     };
     const int a = grey(-3, -3), b = grey(3, -3), cc = grey(-3, 3), d = grey(3, 3);
     EXPECT_GT(std::abs(a - b), 80);

@@ -60,8 +60,9 @@ struct BehaviourModel {
 
 /// How a guarded move ends.
 enum class GuardStop {
-  kContact = 0,       ///< stop when a new contact with the environment object is felt (make-contact)
-  kStateChange = 1,   ///< keep the current contact and stop when the next contact state is reached (slide)
+  kContact = 0,  ///< stop when a new contact with the environment object is felt (make-contact)
+  kStateChange =
+      1,  ///< keep the current contact and stop when the next contact state is reached (slide)
 };
 /// "contact", "state_change".
 [[nodiscard]] std::string_view to_string(GuardStop s) noexcept;
@@ -73,12 +74,13 @@ enum class GuardStop {
 struct GuardedMove {
   bool rotation = false;  ///< false: translate along `direction`; true: rotate about it
   Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  ///< unit vector, table frame
-  Eigen::Vector3d axis_point = Eigen::Vector3d::Zero();  ///< point on the rotation axis / contact centre, m
+  Eigen::Vector3d axis_point =
+      Eigen::Vector3d::Zero();  ///< point on the rotation axis / contact centre, m
   GuardStop stop = GuardStop::kContact;
-  double max_travel = 0;  ///< give up after this travel: m (translation) or rad (rotation)
+  double max_travel = 0;           ///< give up after this travel: m (translation) or rad (rotation)
   std::string moved_object;        ///< SubSkill::moved_object
   std::string environment_object;  ///< SubSkill::environment_object (the contact partner)
-  int sub_skill = 0;  ///< index into BehaviourModel::sub_skills
+  int sub_skill = 0;               ///< index into BehaviourModel::sub_skills
 };
 
 /// One guarded move per sub-skill, in order: rotation for the rotational
@@ -88,7 +90,8 @@ struct GuardedMove {
 /// distance still moves). Here rather than in learning so that planning,
 /// which may not depend on learning, maps a task model's sub-skills itself.
 /// @throws InputError naming "sub_skills[i].direction" if a direction is not a unit vector.
-[[nodiscard]] std::vector<GuardedMove> guarded_moves(const BehaviourModel& model, double travel_margin = 1.5,
+[[nodiscard]] std::vector<GuardedMove> guarded_moves(const BehaviourModel& model,
+                                                     double travel_margin = 1.5,
                                                      double min_travel = 0.01);
 
 }  // namespace pbd::api

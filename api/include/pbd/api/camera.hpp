@@ -11,12 +11,12 @@ namespace pbd::api {
 
 /// A pinhole camera without distortion (a rectified camera), pixels.
 struct PinholeCamera {
-  int width = 0;    ///< image columns, pixels
-  int height = 0;   ///< image rows, pixels
-  double fx = 0;    ///< focal length along u, pixels
-  double fy = 0;    ///< focal length along v, pixels
-  double cx = 0;    ///< principal point u, pixels
-  double cy = 0;    ///< principal point v, pixels
+  int width = 0;   ///< image columns, pixels
+  int height = 0;  ///< image rows, pixels
+  double fx = 0;   ///< focal length along u, pixels
+  double fy = 0;   ///< focal length along v, pixels
+  double cx = 0;   ///< principal point u, pixels
+  double cy = 0;   ///< principal point v, pixels
 
   /// Pixel of a point `p` in this camera's frame (p.z() > 0), pixels.
   [[nodiscard]] Eigen::Vector2d project(const Eigen::Vector3d& p) const {
@@ -33,8 +33,8 @@ struct PinholeCamera {
 /// renderer produces and what depth expects) has `right == left` and
 /// `left_from_right` a pure translation of `baseline_m` along the left x axis.
 struct StereoRig {
-  PinholeCamera left;                    ///< left camera intrinsics
-  PinholeCamera right;                   ///< right camera intrinsics
+  PinholeCamera left;   ///< left camera intrinsics
+  PinholeCamera right;  ///< right camera intrinsics
   /// Pose of the right camera in the left camera frame (a point p_r in the
   /// right frame is at left_from_right * p_r in the left frame); metres.
   Eigen::Isometry3d left_from_right = Eigen::Isometry3d::Identity();
@@ -48,7 +48,9 @@ struct StereoRig {
   /// Disparity (pixels) of a point at depth z (m) in a rectified pair.
   [[nodiscard]] double disparity_at(double z_m) const { return left.fx * baseline_m() / z_m; }
   /// Depth (m) of a disparity d (pixels) in a rectified pair.
-  [[nodiscard]] double depth_at(double disparity_px) const { return left.fx * baseline_m() / disparity_px; }
+  [[nodiscard]] double depth_at(double disparity_px) const {
+    return left.fx * baseline_m() / disparity_px;
+  }
 
   /// A rectified pair: both cameras `camera`, the right one `baseline_m` to
   /// the right of the left one, the left one at `table_from_left`.

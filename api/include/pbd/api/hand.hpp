@@ -15,10 +15,10 @@ namespace pbd::api {
 /// Positions in metres in the tracker's world frame; Euler angles in radians
 /// in the convention of Ekvall & Kragic eq. 2 (phi, theta, gamma).
 struct TrackerSample {
-  double stamp_s = 0;                  ///< seconds since the stream started
-  Eigen::Vector3d reference_position;  ///< x_r of the back-of-hand sensor
-  Eigen::Vector3d reference_euler;     ///< (phi, theta, gamma) of the back-of-hand sensor
-  std::array<Eigen::Vector3d, 3> tips; ///< thumb, index and little fingertip positions x
+  double stamp_s = 0;                   ///< seconds since the stream started
+  Eigen::Vector3d reference_position;   ///< x_r of the back-of-hand sensor
+  Eigen::Vector3d reference_euler;      ///< (phi, theta, gamma) of the back-of-hand sensor
+  std::array<Eigen::Vector3d, 3> tips;  ///< thumb, index and little fingertip positions x
 };
 
 /// M of Ekvall & Kragic eq. 2 from the Euler angles (phi, theta, gamma) of
@@ -42,14 +42,21 @@ inline constexpr int kGloveJoints = 18;
 /// At zero angles the sensor frame has x to the operator's right, y forward
 /// along the forearm towards the fingers, z up out of the back of the hand.
 struct GloveSample {
-  double stamp_s = 0;                                ///< seconds since the stream started
-  Eigen::Matrix<double, kGloveJoints, 1> joints;     ///< rad, order above
-  Eigen::Vector3d position;                          ///< hand position, m
-  Eigen::Vector3d euler;                             ///< hand orientation (roll, pitch, yaw), rad
+  double stamp_s = 0;                             ///< seconds since the stream started
+  Eigen::Matrix<double, kGloveJoints, 1> joints;  ///< rad, order above
+  Eigen::Vector3d position;                       ///< hand position, m
+  Eigen::Vector3d euler;                          ///< hand orientation (roll, pitch, yaw), rad
 };
 
 /// The gestures of Ogawara et al. Table 2 ("Action Symbols").
-enum class Gesture { kPowerGrasp = 0, kPrecisionGrasp = 1, kPour = 2, kHandOver = 3, kRelease = 4, kOkSign = 5 };
+enum class Gesture {
+  kPowerGrasp = 0,
+  kPrecisionGrasp = 1,
+  kPour = 2,
+  kHandOver = 3,
+  kRelease = 4,
+  kOkSign = 5
+};
 inline constexpr int kGestureCount = 6;
 /// snake_case names: "power_grasp", "precision_grasp", "pour", "hand_over", "release", "ok_sign".
 [[nodiscard]] std::string_view to_string(Gesture g) noexcept;
@@ -60,13 +67,13 @@ inline constexpr int kRobotGraspCount = 3;
 
 /// Human grasps of Cutkosky's taxonomy that pbd models.
 enum class HumanGrasp {
-  kLargeWrap = 0,       ///< power, large diameter
-  kMediumWrap = 1,      ///< power, medium wrap
-  kSmallWrap = 2,       ///< power, small diameter
-  kThumbIndexPinch = 3, ///< precision, thumb-index finger
-  kTripod = 4,          ///< precision, thumb-2 fingers
-  kPowerSphere = 5,     ///< power, sphere
-  kPrecisionSphere = 6, ///< precision, sphere
+  kLargeWrap = 0,        ///< power, large diameter
+  kMediumWrap = 1,       ///< power, medium wrap
+  kSmallWrap = 2,        ///< power, small diameter
+  kThumbIndexPinch = 3,  ///< precision, thumb-index finger
+  kTripod = 4,           ///< precision, thumb-2 fingers
+  kPowerSphere = 5,      ///< power, sphere
+  kPrecisionSphere = 6,  ///< precision, sphere
 };
 inline constexpr int kHumanGraspCount = 7;
 

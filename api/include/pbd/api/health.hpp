@@ -27,22 +27,22 @@ enum class ServiceState : std::uint8_t {
 
 /// One heartbeat of one service, as published on the health topic.
 struct ServiceHealth {
-  std::string service;           ///< short service name, e.g. "perception"
+  std::string service;  ///< short service name, e.g. "perception"
   ServiceState state = ServiceState::kStarting;
-  std::string version;           ///< pbd version of the process, "major.minor.patch"
-  double uptime_s = 0.0;         ///< seconds since the process started
-  std::string last_error;        ///< last error the service reported; empty if none
-  std::int32_t pid = 0;          ///< process id on its host
-  std::string host;              ///< host name the process runs on
-  std::uint64_t sequence = 0;    ///< heartbeat counter, starts at 0 for each process
+  std::string version;         ///< pbd version of the process, "major.minor.patch"
+  double uptime_s = 0.0;       ///< seconds since the process started
+  std::string last_error;      ///< last error the service reported; empty if none
+  std::int32_t pid = 0;        ///< process id on its host
+  std::string host;            ///< host name the process runs on
+  std::uint64_t sequence = 0;  ///< heartbeat counter, starts at 0 for each process
 };
 
 /// What the gateway knows of one service at one instant.
 struct ServiceStatus {
-  std::string service;                     ///< short service name
-  bool up = false;                         ///< heartbeat seen within the down threshold
-  std::optional<ServiceHealth> last;       ///< last heartbeat; nullopt if never seen
-  std::optional<double> heartbeat_age_s;   ///< seconds since `last` arrived; nullopt if never seen
+  std::string service;                    ///< short service name
+  bool up = false;                        ///< heartbeat seen within the down threshold
+  std::optional<ServiceHealth> last;      ///< last heartbeat; nullopt if never seen
+  std::optional<double> heartbeat_age_s;  ///< seconds since `last` arrived; nullopt if never seen
 };
 
 /// JSON form of a status as served by `GET /v1/health` (schema `ServiceStatus`

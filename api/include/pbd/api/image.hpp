@@ -14,26 +14,45 @@ namespace pbd::api {
 /// An image of `channels` interleaved values of type T per pixel.
 template <class T>
 struct Image {
-  int width = 0;     ///< columns, pixels
-  int height = 0;    ///< rows, pixels
-  int channels = 1;  ///< values per pixel (3 for RGB)
+  int width = 0;        ///< columns, pixels
+  int height = 0;       ///< rows, pixels
+  int channels = 1;     ///< values per pixel (3 for RGB)
   std::vector<T> data;  ///< width * height * channels values, row-major
 
   Image() = default;
   /// A `width` x `height` image with `channels` values per pixel, all `fill`.
   Image(int w, int h, int c = 1, T fill = T{})
-      : width(w), height(h), channels(c), data(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * static_cast<std::size_t>(c), fill) {}
+      : width(w),
+        height(h),
+        channels(c),
+        data(
+            static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * static_cast<std::size_t>(c),
+            fill) {}
 
   /// True when the image has no pixels.
   [[nodiscard]] bool empty() const noexcept { return width <= 0 || height <= 0; }
   /// width * height.
-  [[nodiscard]] std::size_t pixels() const noexcept { return static_cast<std::size_t>(width) * static_cast<std::size_t>(height); }
+  [[nodiscard]] std::size_t pixels() const noexcept {
+    return static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  }
   /// First value of row v.
-  [[nodiscard]] T* row(int v) noexcept { return data.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(width) * static_cast<std::size_t>(channels); }
-  [[nodiscard]] const T* row(int v) const noexcept { return data.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(width) * static_cast<std::size_t>(channels); }
+  [[nodiscard]] T* row(int v) noexcept {
+    return data.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(width) *
+                             static_cast<std::size_t>(channels);
+  }
+  [[nodiscard]] const T* row(int v) const noexcept {
+    return data.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(width) *
+                             static_cast<std::size_t>(channels);
+  }
   /// Channel c of pixel (u, v); no bounds check.
-  [[nodiscard]] T& at(int u, int v, int c = 0) noexcept { return row(v)[static_cast<std::size_t>(u) * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)]; }
-  [[nodiscard]] const T& at(int u, int v, int c = 0) const noexcept { return row(v)[static_cast<std::size_t>(u) * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)]; }
+  [[nodiscard]] T& at(int u, int v, int c = 0) noexcept {
+    return row(v)[static_cast<std::size_t>(u) * static_cast<std::size_t>(channels) +
+                  static_cast<std::size_t>(c)];
+  }
+  [[nodiscard]] const T& at(int u, int v, int c = 0) const noexcept {
+    return row(v)[static_cast<std::size_t>(u) * static_cast<std::size_t>(channels) +
+                  static_cast<std::size_t>(c)];
+  }
 };
 
 /// 8-bit colour image, channels = 3 in R, G, B order (OpenCV code converts to BGR).

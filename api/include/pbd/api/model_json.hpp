@@ -23,11 +23,14 @@ namespace pbd::api {
 [[nodiscard]] nlohmann::json to_json(const TaskModel& m);
 
 /// Reads an object model; `path` prefixes the field names in errors.
-[[nodiscard]] ObjectModel object_model_from_json(const nlohmann::json& j, const std::string& path = "");
+[[nodiscard]] ObjectModel object_model_from_json(const nlohmann::json& j,
+                                                 const std::string& path = "");
 /// Reads a hand action. An unknown action symbol, hand or grasp name is an
 /// InputError naming the field. Attribute priorities may be left out (Table 1 defaults).
-[[nodiscard]] HandAction hand_action_from_json(const nlohmann::json& j, const std::string& path = "");
-[[nodiscard]] BehaviourModel behaviour_model_from_json(const nlohmann::json& j, const std::string& path = "");
+[[nodiscard]] HandAction hand_action_from_json(const nlohmann::json& j,
+                                               const std::string& path = "");
+[[nodiscard]] BehaviourModel behaviour_model_from_json(const nlohmann::json& j,
+                                                       const std::string& path = "");
 /// Reads a task model and validates it (validate() below). A
 /// schema_version newer than kTaskModelSchemaVersion is an InputError on
 /// "schema_version"; older versions are migrated.

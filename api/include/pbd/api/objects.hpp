@@ -34,11 +34,11 @@ struct ObjectPart {
 
 /// An object of the catalogue: its geometry (issue 5's "object templates").
 /// Not to be confused with api::ObjectModel (object_model.hpp), what the
-/// detailed analysis learns about an object at an attention point. The object frame has its origin at the centre
-/// of the face it stands on, z up.
+/// detailed analysis learns about an object at an attention point. The object frame has its origin
+/// at the centre of the face it stands on, z up.
 struct ObjectTemplate {
-  std::string name;          ///< unique, lower case ("cup")
-  std::string description;   ///< free text
+  std::string name;                              ///< unique, lower case ("cup")
+  std::string description;                       ///< free text
   std::array<std::uint8_t, 3> colour{};          ///< base colour, sRGB
   std::array<std::uint8_t, 3> pattern_colour{};  ///< second colour of the surface pattern, sRGB
   double pattern_scale_m = 0.01;                 ///< feature size of the surface pattern, m

@@ -68,14 +68,16 @@ struct SceneDescription {
 /// or a hue histogram that is not 12 values in [0, 1].
 /// "dimensions", "yaw", "hue_histogram", "octomap_path", "revision" and
 /// "stamp_s" may be left out.
-[[nodiscard]] SceneDescription scene_from_json(const nlohmann::json& j, const std::string& path = "");
+[[nodiscard]] SceneDescription scene_from_json(const nlohmann::json& j,
+                                               const std::string& path = "");
 
 /// A rigid transform as {"translation": [x, y, z] (m), "rotation_xyzw": [x, y, z, w]}
 /// (a unit quaternion).
 [[nodiscard]] nlohmann::json to_json(const Eigen::Isometry3d& pose);
 /// Reads a transform; throws InputError naming the field for a quaternion
 /// whose norm is not 1 within 1e-3 (it is then normalised) or a non-finite value.
-[[nodiscard]] Eigen::Isometry3d pose_from_json(const nlohmann::json& j, const std::string& path = "");
+[[nodiscard]] Eigen::Isometry3d pose_from_json(const nlohmann::json& j,
+                                               const std::string& path = "");
 
 /// A stereo rig: {"left": camera, "right": camera, "left_from_right": pose,
 /// "table_from_left": pose}, each camera {"width", "height", "fx", "fy", "cx", "cy"} in pixels.

@@ -26,7 +26,13 @@ namespace pbd::api {
 
 /// Action symbols of Ogawara et al. Table 1: the gestures of Table 2 less
 /// the OK sign, which only trains the spotter.
-enum class ActionSymbol { kPowerGrasp = 0, kPrecisionGrasp = 1, kRelease = 2, kPour = 3, kHandOver = 4 };
+enum class ActionSymbol {
+  kPowerGrasp = 0,
+  kPrecisionGrasp = 1,
+  kRelease = 2,
+  kPour = 3,
+  kHandOver = 4
+};
 inline constexpr int kActionSymbolCount = 5;
 /// "power_grasp", "precision_grasp", "release", "pour", "hand_over" (as the gestures).
 [[nodiscard]] std::string_view to_string(ActionSymbol s) noexcept;
@@ -48,7 +54,13 @@ enum class ActionHand { kLeft = 0, kRight = 1, kBoth = 2 };
 [[nodiscard]] bool involves(ActionHand a, Hand h) noexcept;
 
 /// The attributes of a hand action (Table 1).
-enum class AttributeKind { kTimeStamp = 0, kActionSymbol = 1, kHand = 2, kPosition = 3, kObjectModel = 4 };
+enum class AttributeKind {
+  kTimeStamp = 0,
+  kActionSymbol = 1,
+  kHand = 2,
+  kPosition = 3,
+  kObjectModel = 4
+};
 inline constexpr int kAttributeKindCount = 5;
 /// "time_stamp", "action_symbol", "hand", "position", "object_model": also the JSON keys.
 [[nodiscard]] std::string_view to_string(AttributeKind k) noexcept;
@@ -84,7 +96,7 @@ struct ActionSpread {
   int support = 1;         ///< demonstrations the action was seen in (>= 2 after a merge)
   int demonstrations = 1;  ///< demonstrations merged
   double start_sd_s = 0;   ///< standard deviation of the start time relative to the first action, s
-  double duration_sd_s = 0;                          ///< of the duration, s
+  double duration_sd_s = 0;                                 ///< of the duration, s
   Eigen::Vector3d position_sd_m = Eigen::Vector3d::Zero();  ///< of the position per axis, m
   double hand_agreement = 1;    ///< fraction of supporting demonstrations with the model's hand
   double object_agreement = 1;  ///< fraction with the model's object label (1 when no objects)
@@ -94,14 +106,17 @@ struct ActionSpread {
 /// its own priority, initialised from Table 1 and overridable.
 struct HandAction {
   Attribute<TimeSpan> time_stamp{{}, default_priority(AttributeKind::kTimeStamp)};
-  Attribute<ActionSymbol> action_symbol{ActionSymbol::kPowerGrasp, default_priority(AttributeKind::kActionSymbol)};
+  Attribute<ActionSymbol> action_symbol{ActionSymbol::kPowerGrasp,
+                                        default_priority(AttributeKind::kActionSymbol)};
   Attribute<ActionHand> hand{ActionHand::kRight, default_priority(AttributeKind::kHand)};
   /// Where the hand was at the action (the grasp point for a grasp, the
   /// placement for a release), table frame, m.
-  Attribute<Eigen::Vector3d> position{Eigen::Vector3d::Zero(), default_priority(AttributeKind::kPosition)};
+  Attribute<Eigen::Vector3d> position{Eigen::Vector3d::Zero(),
+                                      default_priority(AttributeKind::kPosition)};
   /// ObjectModel::id of the manipulated object in TaskModel::objects;
   /// nullopt until the detailed analysis at the action's AP attached one.
-  Attribute<std::optional<std::string>> object_model{std::nullopt, default_priority(AttributeKind::kObjectModel)};
+  Attribute<std::optional<std::string>> object_model{std::nullopt,
+                                                     default_priority(AttributeKind::kObjectModel)};
 
   /// Robot grasp (Ekvall & Kragic) for a grasp action, when recognised.
   std::optional<RobotGrasp> robot_grasp;
@@ -126,9 +141,9 @@ struct HandAction {
 
 /// Why an attention point was set.
 enum class AttentionKind {
-  kBeforeGrasp = 0,  ///< just before a grasp: the object is not yet hidden by the hand
-  kSegmentStart = 1, ///< start of a non-grasp action
-  kSegmentEnd = 2,   ///< end of an action
+  kBeforeGrasp = 0,   ///< just before a grasp: the object is not yet hidden by the hand
+  kSegmentStart = 1,  ///< start of a non-grasp action
+  kSegmentEnd = 2,    ///< end of an action
 };
 /// "before_grasp", "segment_start", "segment_end".
 [[nodiscard]] std::string_view to_string(AttentionKind k) noexcept;
@@ -138,15 +153,24 @@ enum class AttentionKind {
 /// analysis (stereo images) should look.
 struct AttentionPoint {
   AttentionKind kind = AttentionKind::kBeforeGrasp;
-  double stamp_s = 0;                                  ///< demonstration time to look at, s
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< where to look: the hand then, table frame, m
-  Hand hand = Hand::kRight;                            ///< hand whose action set it
-  int action_index = 0;                                ///< index into TaskModel::actions
+  double stamp_s = 0;  ///< demonstration time to look at, s
+  Eigen::Vector3d position =
+      Eigen::Vector3d::Zero();  ///< where to look: the hand then, table frame, m
+  Hand hand = Hand::kRight;     ///< hand whose action set it
+  int action_index = 0;         ///< index into TaskModel::actions
 };
 
 /// Placement relations of the abstraction (Ekvall & Kragic §VI.A, Table I,
 /// extended by on and into). kCentre is the reference object's own placement.
-enum class RelationKind { kCentre = 0, kBehind = 1, kInFrontOf = 2, kLeftOf = 3, kRightOf = 4, kOn = 5, kInto = 6 };
+enum class RelationKind {
+  kCentre = 0,
+  kBehind = 1,
+  kInFrontOf = 2,
+  kLeftOf = 3,
+  kRightOf = 4,
+  kOn = 5,
+  kInto = 6
+};
 inline constexpr int kRelationKindCount = 7;
 /// "centre", "behind", "in_front_of", "left_of", "right_of", "on", "into".
 [[nodiscard]] std::string_view to_string(RelationKind k) noexcept;
@@ -176,7 +200,7 @@ struct TaskStep {
   /// ObjectModel::id of the object moved (or poured from); empty when no
   /// object model was attached.
   std::string object;
-  std::optional<RobotGrasp> grasp;  ///< grasp the object was taken with
+  std::optional<RobotGrasp> grasp;           ///< grasp the object was taken with
   std::optional<ActionSymbol> grasp_symbol;  ///< power or precision grasp, from the glove
   Relation relation;
   std::vector<int> actions;  ///< indices into TaskModel::actions that make up the step
@@ -186,7 +210,7 @@ struct TaskStep {
 struct Provenance {
   std::string demonstration_id;  ///< id of the demonstration recording; non-empty
   std::chrono::system_clock::time_point recorded_at{};  ///< when it was demonstrated (UTC)
-  std::string subject;           ///< who demonstrated (an id, not a name)
+  std::string subject;                                  ///< who demonstrated (an id, not a name)
   std::string software_version;  ///< pbd version that built the model, "major.minor.patch"
 };
 
@@ -227,6 +251,7 @@ struct TaskModel {
 [[nodiscard]] std::string format_utc(std::chrono::system_clock::time_point t);
 /// Parses "YYYY-MM-DDTHH:MM:SS[.fff]Z" (or with a +HH:MM / -HH:MM offset).
 /// Throws InputError naming `field` for anything else.
-[[nodiscard]] std::chrono::system_clock::time_point parse_utc(const std::string& text, const std::string& field);
+[[nodiscard]] std::chrono::system_clock::time_point parse_utc(const std::string& text,
+                                                              const std::string& field);
 
 }  // namespace pbd::api

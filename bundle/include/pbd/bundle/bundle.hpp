@@ -47,7 +47,8 @@ inline constexpr int kTrackerCsvValues = 1 + 3 + 3 + 9;
 class BundleError : public std::runtime_error {
  public:
   /// @param file bundle-relative path of the offending file (with " line N" where it applies).
-  /// @param field the offending field ("format_version", "devices.stereo_fps", "stamp_s", ...); may be empty.
+  /// @param field the offending field ("format_version", "devices.stereo_fps", "stamp_s", ...); may
+  /// be empty.
   /// @param message what is wrong, naming the field and value.
   BundleError(std::string file, std::string field, const std::string& message);
   /// Bundle-relative path of the offending file, possibly with " line N".
@@ -62,11 +63,12 @@ class BundleError : public std::runtime_error {
 
 /// Device rates of a bundle (manifest "devices").
 struct BundleDevices {
-  double glove_rate_hz = 30;                 ///< nominal glove rate (samples may drop), Hz
-  std::optional<double> tracker_rate_hz;     ///< nominal tracker rate, Hz; nullopt when there is no tracker stream
-  double stereo_fps = 5;                     ///< stereo pairs per second
-  int image_width = 280;                     ///< pixels, both cameras
-  int image_height = 200;                    ///< pixels, both cameras
+  double glove_rate_hz = 30;  ///< nominal glove rate (samples may drop), Hz
+  std::optional<double>
+      tracker_rate_hz;     ///< nominal tracker rate, Hz; nullopt when there is no tracker stream
+  double stereo_fps = 5;   ///< stereo pairs per second
+  int image_width = 280;   ///< pixels, both cameras
+  int image_height = 200;  ///< pixels, both cameras
 };
 
 /// What manifest.json says, checked.
@@ -76,15 +78,17 @@ struct BundleManifest {
   std::string created;      ///< ISO 8601 UTC time of writing
   std::string pbd_version;  ///< api::version() of the writer
   BundleDevices devices;
-  api::StereoRig calibration;  ///< the rectified rig; table_from_left is the left camera in the table frame
+  api::StereoRig
+      calibration;  ///< the rectified rig; table_from_left is the left camera in the table frame
   /// Tracker world frame to table frame (learning::RoughModelOptions::world_to_table).
   Eigen::Isometry3d world_to_table = Eigen::Isometry3d::Identity();
-  std::array<std::size_t, 2> glove_samples{};    ///< [left, right] rows of the glove files
-  std::array<std::size_t, 2> tracker_samples{};  ///< [left, right] rows of the tracker files (0, 0 when absent)
-  std::size_t frames = 0;                        ///< stereo pairs
-  double duration_s = 0;                         ///< last device stamp of any stream, s
-  bool has_truth = false;                        ///< the manifest has a "truth" member (simulated bundles)
-  std::string json;  ///< the manifest text as read (what pbd-devices publishes on "start")
+  std::array<std::size_t, 2> glove_samples{};  ///< [left, right] rows of the glove files
+  std::array<std::size_t, 2>
+      tracker_samples{};   ///< [left, right] rows of the tracker files (0, 0 when absent)
+  std::size_t frames = 0;  ///< stereo pairs
+  double duration_s = 0;   ///< last device stamp of any stream, s
+  bool has_truth = false;  ///< the manifest has a "truth" member (simulated bundles)
+  std::string json;        ///< the manifest text as read (what pbd-devices publishes on "start")
 };
 
 /// Everything of a bundle but its frames.
@@ -149,22 +153,24 @@ BundleManifest validate_bundle(const std::filesystem::path& dir, bool decode_fra
 /// device or other special entry, a total unpacked size over `max_bytes`,
 /// a truncated or corrupt archive, or no manifest.json; what was unpacked is
 /// removed again then. Does not validate the bundle (validate_bundle() does).
-std::filesystem::path unpack_bundle_tar(const std::filesystem::path& tar_path, const std::filesystem::path& dest_dir,
+std::filesystem::path unpack_bundle_tar(const std::filesystem::path& tar_path,
+                                        const std::filesystem::path& dest_dir,
                                         std::uint64_t max_bytes);
 
 /// Writes the tree under `bundle_dir` to an uncompressed tar at `tar_path`
 /// with manifest.json at the archive's top. Throws BundleError if a file
 /// cannot be read or written.
-void write_bundle_tar(const std::filesystem::path& bundle_dir, const std::filesystem::path& tar_path);
+void write_bundle_tar(const std::filesystem::path& bundle_dir,
+                      const std::filesystem::path& tar_path);
 
 /// What a writer is told about the bundle beyond its streams.
 struct BundleInfo {
-  std::string name;                 ///< free text
-  std::string task;                 ///< "pour", "table_setting" or free text
-  BundleDevices devices;            ///< rates and image size (must match the frames given)
-  api::StereoRig calibration;       ///< rectified rig of the frames
+  std::string name;            ///< free text
+  std::string task;            ///< "pour", "table_setting" or free text
+  BundleDevices devices;       ///< rates and image size (must match the frames given)
+  api::StereoRig calibration;  ///< rectified rig of the frames
   Eigen::Isometry3d world_to_table = Eigen::Isometry3d::Identity();
-  std::string truth_json;           ///< a JSON value for "truth", or empty for none
+  std::string truth_json;  ///< a JSON value for "truth", or empty for none
 };
 
 /// Writes a bundle directory: frames one at a time, then the streams and the
@@ -205,10 +211,10 @@ enum class PlaybackKind : std::uint8_t { kGlove = 0, kTracker = 1, kStereo = 2 }
 
 /// One sample of a demonstration in the playback order.
 struct PlaybackItem {
-  double stamp_s = 0;        ///< device stamp, s
+  double stamp_s = 0;  ///< device stamp, s
   PlaybackKind kind = PlaybackKind::kGlove;
   api::Hand hand = api::Hand::kLeft;  ///< glove and tracker: whose sample
-  std::uint32_t index = 0;   ///< into streams.glove[hand], (*streams.tracker)[hand] or the frames
+  std::uint32_t index = 0;  ///< into streams.glove[hand], (*streams.tracker)[hand] or the frames
 };
 
 /// Every sample of `streams` and every pair at `frame_stamps`, in

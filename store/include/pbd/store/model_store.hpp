@@ -65,7 +65,8 @@ struct StoreError {
 struct StoredKey {
   std::string id;
   int version = 0;
-  std::chrono::system_clock::time_point created_at{};  ///< when the version was stored (store's clock)
+  std::chrono::system_clock::time_point
+      created_at{};  ///< when the version was stored (store's clock)
 };
 
 /// Filters of list(); unset filters match everything. The action filters
@@ -126,11 +127,11 @@ class ModelStore {
   /// stored version of the id is that one (0: the id must have none).
   /// Throws api::InputError naming the field for an invalid model
   /// (api::validate), StoreFailure for a database failure.
-  virtual api::Result<StoredKey, StoreError> put(const api::TaskModel& model,
-                                                std::optional<int> expected_latest = std::nullopt) = 0;
+  virtual api::Result<StoredKey, StoreError> put(
+      const api::TaskModel& model, std::optional<int> expected_latest = std::nullopt) = 0;
   /// One version, or the latest one when `version` is nullopt; kNotFound if absent.
-  virtual api::Result<api::TaskModel, StoreError> get(const std::string& id,
-                                                     std::optional<int> version = std::nullopt) = 0;
+  virtual api::Result<api::TaskModel, StoreError> get(
+      const std::string& id, std::optional<int> version = std::nullopt) = 0;
   /// Models matching `filter`.
   virtual std::vector<ModelSummary> list(const ModelFilter& filter = {}) = 0;
   /// Deletes one version, or every version of `id` when `version` is
@@ -177,13 +178,15 @@ inline constexpr int kStoreSchemaVersion = 3;
 /// migrates its schema. Throws StoreOpenError, without changing the file,
 /// when it is not a SQLite database, fails its integrity check, or has a
 /// newer schema than kStoreSchemaVersion.
-std::unique_ptr<ModelStore> open_sqlite_store(const std::filesystem::path& file, const StoreOptions& options = {});
+std::unique_ptr<ModelStore> open_sqlite_store(const std::filesystem::path& file,
+                                              const StoreOptions& options = {});
 
 /// Connects to PostgreSQL with a libpq connection string
 /// ("host=127.0.0.1 port=5432 dbname=pbd user=pbd") and migrates the
 /// schema (concurrent openers are serialised by an advisory lock). Throws
 /// StoreOpenError when the server is unreachable or its schema is newer.
-std::unique_ptr<ModelStore> open_postgres_store(const std::string& connection, const StoreOptions& options = {});
+std::unique_ptr<ModelStore> open_postgres_store(const std::string& connection,
+                                                const StoreOptions& options = {});
 
 /// Opens the store a `store.url` config value names: "sqlite:<file>"
 /// (open_sqlite_store) or "postgresql:<libpq connection string>"

@@ -71,7 +71,8 @@ class Entity {
 /// service's log format. Process-wide; an empty function restores stderr.
 /// Cyclone's last error in a thread is also kept so that a DdsError thrown
 /// there carries Cyclone's reason (e.g. "no such interface").
-void set_cyclone_log_sink(std::function<void(std::uint32_t priority, const std::string& message)> sink);
+void set_cyclone_log_sink(
+    std::function<void(std::uint32_t priority, const std::string& message)> sink);
 
 /// A set of QoS policies. Named profiles below are the only QoS pbd uses, so
 /// that every writer and reader of a topic agree (see docs/ARCHITECTURE.md).
@@ -132,12 +133,10 @@ class Participant : public Entity {
 template <class T>
 struct TopicTraits;
 
-#define PBD_DDS_TOPIC_TYPE(CType)                                    \
-  template <>                                                        \
-  struct pbd::common::dds::TopicTraits<CType> {                      \
-    static const dds_topic_descriptor_t* descriptor() noexcept {     \
-      return &CType##_desc;                                          \
-    }                                                                \
+#define PBD_DDS_TOPIC_TYPE(CType)                                                        \
+  template <>                                                                            \
+  struct pbd::common::dds::TopicTraits<CType> {                                          \
+    static const dds_topic_descriptor_t* descriptor() noexcept { return &CType##_desc; } \
   }
 
 /// A sample of T whose strings and sequences Cyclone allocated (a taken

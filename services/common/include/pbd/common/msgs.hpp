@@ -89,19 +89,22 @@ void to_msg(const api::ServiceHealth& health, pbd_msgs_msg_dds__ServiceHealth_& 
 builtin_interfaces_msg_dds__Time_ now_stamp();
 
 /// Fills a stream header. `session` must outlive the write (msg points into it).
-void fill_header(pbd_msgs_msg_dds__StreamHeader_& header, const std::string& session, std::uint64_t seq,
-                 double device_stamp_s);
+void fill_header(pbd_msgs_msg_dds__StreamHeader_& header, const std::string& session,
+                 std::uint64_t seq, double device_stamp_s);
 
 /// Fills `msg` from a glove sample of `hand` (header left to the caller).
 void to_msg(const api::GloveSample& sample, api::Hand hand, pbd_msgs_msg_dds__GloveSample_& msg);
 /// A received glove sample; nullopt if its hand byte is neither 0 nor 1 or a
 /// value is not finite. `hand` receives the hand.
-std::optional<api::GloveSample> from_msg(const pbd_msgs_msg_dds__GloveSample_& msg, api::Hand& hand);
+std::optional<api::GloveSample> from_msg(const pbd_msgs_msg_dds__GloveSample_& msg,
+                                         api::Hand& hand);
 
 /// Fills `msg` from a tracker sample of `hand` (header left to the caller).
-void to_msg(const api::TrackerSample& sample, api::Hand hand, pbd_msgs_msg_dds__TrackerSample_& msg);
+void to_msg(const api::TrackerSample& sample, api::Hand hand,
+            pbd_msgs_msg_dds__TrackerSample_& msg);
 /// A received tracker sample; nullopt for a bad hand byte or a non-finite value.
-std::optional<api::TrackerSample> from_msg(const pbd_msgs_msg_dds__TrackerSample_& msg, api::Hand& hand);
+std::optional<api::TrackerSample> from_msg(const pbd_msgs_msg_dds__TrackerSample_& msg,
+                                           api::Hand& hand);
 
 /// A received string member as std::string ("" for null).
 inline std::string str(const char* s) { return s != nullptr ? std::string(s) : std::string(); }

@@ -17,9 +17,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <memory>
-#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -68,8 +68,8 @@ class ReplyReaders {
   /// `request_writer` (the request's sender, from its sample info): a
   /// requester that went away will not match. False when the wait ran out;
   /// the reply is written anyway and counted.
-  bool await(dds_entity_t reply_writer, dds_entity_t request_reader, dds_instance_handle_t request_writer,
-             std::uint64_t client_id);
+  bool await(dds_entity_t reply_writer, dds_entity_t request_reader,
+             dds_instance_handle_t request_writer, std::uint64_t client_id);
 
   /// Replies written before their requester's reader was matched.
   [[nodiscard]] std::uint64_t unmatched_replies() const noexcept { return unmatched_.load(); }
@@ -147,7 +147,8 @@ class Requester {
       }
       if (gone) {
         return api::Result<Owned<Rep>, RequestError>::fail(
-            {RequestErrorCode::kNoService, "the replier of service '" + service_ + "' went away before it replied"});
+            {RequestErrorCode::kNoService,
+             "the replier of service '" + service_ + "' went away before it replied"});
       }
       const auto left = deadline - Clock::now();
       if (left <= Clock::duration::zero()) break;
@@ -156,7 +157,8 @@ class Requester {
     return api::Result<Owned<Rep>, RequestError>::fail(
         {RequestErrorCode::kTimeout,
          "no reply from service '" + service_ + "' within " +
-             std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count()) +
+             std::to_string(
+                 std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count()) +
              " ms"});
   }
 
@@ -217,7 +219,8 @@ class Replier {
     while (reader_.take_each([&](const Req& req, const dds_sample_info_t& info) {
       if (!info.valid_data) return;
       // Handled and answered even when the wait ran out: the requester may yet match.
-      readers_.await(writer_.handle(), reader_.handle(), info.publication_handle, req.header.client_id);
+      readers_.await(writer_.handle(), reader_.handle(), info.publication_handle,
+                     req.header.client_id);
       Rep reply{};
       handler(req, reply);
       reply.header = req.header;
@@ -243,10 +246,9 @@ class Replier {
       }
     };
     std::unique_ptr<dds_listener_t, void (*)(dds_listener_t*)> l(dds_create_listener(&on_arrival_),
-                                                                   &dds_delete_listener);
-    dds_lset_data_available(l.get(), [](dds_entity_t, void* arg) {
-      (*static_cast<std::function<void()>*>(arg))();
-    });
+                                                                 &dds_delete_listener);
+    dds_lset_data_available(
+        l.get(), [](dds_entity_t, void* arg) { (*static_cast<std::function<void()>*>(arg))(); });
     check(dds_set_listener(reader_.handle(), l.get()), "set request listener");
     on_arrival_();  // requests that came before the listener
   }
@@ -256,7 +258,9 @@ class Replier {
 
   /// Replies written before their requester's reply reader was matched (it
   /// went away, or discovery took over ReplyReaders::kMatchTimeout).
-  [[nodiscard]] std::uint64_t unmatched_replies() const noexcept { return readers_.unmatched_replies(); }
+  [[nodiscard]] std::uint64_t unmatched_replies() const noexcept {
+    return readers_.unmatched_replies();
+  }
 
  private:
   // Declared first so that it outlives the reader whose listener calls it

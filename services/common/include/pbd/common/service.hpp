@@ -122,7 +122,7 @@ int run_service(int argc, char** argv, const std::string& name,
 /// Outcome of probe_service().
 struct ProbeResult {
   bool healthy = false;  ///< answered its ping and its newest heartbeat says ready
-  std::string message;   ///< one line: "ready", the state and last error, or why there was no answer
+  std::string message;  ///< one line: "ready", the state and last error, or why there was no answer
 };
 
 /// Asks service `name` on `participant`'s domain whether it is healthy:

@@ -19,7 +19,7 @@ namespace pbd::learning {
 /// Options of the behaviour analysis.
 struct BehaviourOptions {
   ContactOptions contact;  ///< contact search tolerances
-  DofOptions dof;  ///< DOF analysis tolerances
+  DofOptions dof;          ///< DOF analysis tolerances
   /// A contact state must last this many time steps, else it is a passing
   /// state (noise, or crossing a tolerance band) and joins the state before.
   int min_state_steps = 3;
@@ -33,9 +33,9 @@ struct BehaviourOptions {
 /// One contact state: a run of time steps with the same touching objects
 /// and the same DOF classes.
 struct ContactState {
-  int first_step = 0;  ///< first time step of the state
-  int last_step = 0;   ///< last time step (inclusive)
-  std::vector<int> touching;  ///< indices into ContactDemonstration::environment, ascending
+  int first_step = 0;             ///< first time step of the state
+  int last_step = 0;              ///< last time step (inclusive)
+  std::vector<int> touching;      ///< indices into ContactDemonstration::environment, ascending
   std::vector<Contact> contacts;  ///< contacts at the middle step
   DofAnalysis dof;                ///< DOF classes at the middle step
 };
@@ -70,7 +70,8 @@ struct BehaviourAnalysis {
 /// restricted translational DOF grows, in rotation if only the rotational
 /// grows, else of the movement's kind; anything else: none.
 /// @throws std::out_of_range if axis is not 0-2.
-[[nodiscard]] std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before, const DofAnalysis& after,
+[[nodiscard]] std::optional<api::SubSkillKind> assign_sub_skill(const DofAnalysis& before,
+                                                                const DofAnalysis& after,
                                                                 bool rotational, int axis);
 
 /// How far a sub-skill may reach outside the hold it belongs to, s: the
@@ -92,7 +93,8 @@ inline constexpr double kRefineSlackS = 0.05;
 /// action, when no hold of its object contains it: it happened while the
 /// object was not held, its object is in no action, or the hold never ends
 /// in a release (nothing is put down for it to refine).
-[[nodiscard]] std::optional<int> refined_action(const api::TaskModel& task, const api::SubSkill& sub_skill,
+[[nodiscard]] std::optional<int> refined_action(const api::TaskModel& task,
+                                                const api::SubSkill& sub_skill,
                                                 double slack_s = kRefineSlackS);
 
 /// Stores `behaviour` (the sub-skills of the same demonstration, e.g.
@@ -100,13 +102,14 @@ inline constexpr double kRefineSlackS = 0.05;
 /// sub-skill's action_index set by refined_action() (an index given before
 /// is replaced; nullopt where none matches). Returns how many sub-skills
 /// refine an action.
-int attach_behaviour(api::TaskModel& task, api::BehaviourModel behaviour, double slack_s = kRefineSlackS);
+int attach_behaviour(api::TaskModel& task, api::BehaviourModel behaviour,
+                     double slack_s = kRefineSlackS);
 
 // The guarded moves and their mapping from sub-skills are api's
 // (api/behaviour_model.hpp), so that planning, which may not depend on
 // learning, can plan them.
+using api::guarded_moves;
 using api::GuardedMove;
 using api::GuardStop;
-using api::guarded_moves;
 
 }  // namespace pbd::learning

@@ -33,8 +33,8 @@ struct ObjectTrack {
 /// Time-stamped 6-DOF trajectories of one manipulated object and its
 /// environment objects, all sampled at the same stamps.
 struct ContactDemonstration {
-  std::vector<double> stamps_s;       ///< strictly increasing, s
-  ObjectTrack moved;                  ///< the manipulated object
+  std::vector<double> stamps_s;          ///< strictly increasing, s
+  ObjectTrack moved;                     ///< the manipulated object
   std::vector<ObjectTrack> environment;  ///< fixed or moving environment parts
 };
 
@@ -50,7 +50,9 @@ enum class ContactKind {
 /// "vertex_face", "face_vertex", "edge_edge", "vertex_vertex", "vertex_edge", "parallel_edges".
 [[nodiscard]] std::string_view to_string(ContactKind k) noexcept;
 /// True for the singular kinds of §4.3.
-[[nodiscard]] constexpr bool is_singular(ContactKind k) noexcept { return static_cast<int>(k) >= 3; }
+[[nodiscard]] constexpr bool is_singular(ContactKind k) noexcept {
+  return static_cast<int>(k) >= 3;
+}
 
 /// One point contact, table frame.
 struct Contact {
@@ -73,7 +75,7 @@ struct Contact {
 
 /// Tolerances of the contact search.
 struct ContactOptions {
-  double distance_m = 2e-3;    ///< features closer than this touch; deeper penetration is an error, m
+  double distance_m = 2e-3;  ///< features closer than this touch; deeper penetration is an error, m
   double parallel_rad = 0.02;  ///< edges (and opposed normals) within this angle are parallel, rad
 };
 
@@ -103,7 +105,8 @@ enum class DofClass {
 /// An empty contact set gives all maintaining.
 struct DofAnalysis {
   std::array<DofClass, 3> translation{};  ///< pure translation along x, y, z
-  std::array<DofClass, 3> rotation{};     ///< rotation about an axis parallel to x, y, z placed anywhere
+  std::array<DofClass, 3>
+      rotation{};  ///< rotation about an axis parallel to x, y, z placed anywhere
   /// For maintaining/detaching axes, the sign (+1/-1) that is possible
   /// (maintains if any sign maintains, else detaches); 0 if both or none.
   std::array<int, 3> translation_sign{};
@@ -137,6 +140,7 @@ struct DofOptions {
 /// contacts are ignored for rotation as §4.3 prescribes and only mark the
 /// class singular. For translation a singular contact is evaluated exactly by
 /// its normal cone: feasible if some generator g has g.v >= 0.
-[[nodiscard]] DofAnalysis analyse_dof(const std::vector<Contact>& contacts, const DofOptions& options = {});
+[[nodiscard]] DofAnalysis analyse_dof(const std::vector<Contact>& contacts,
+                                      const DofOptions& options = {});
 
 }  // namespace pbd::learning

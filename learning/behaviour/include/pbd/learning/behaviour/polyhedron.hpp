@@ -71,7 +71,9 @@ class Polyhedron {
   /// Edges, each once, with the two faces that meet there.
   [[nodiscard]] const std::vector<PolyEdge>& edges() const noexcept { return edges_; }
   /// Outward unit normal of face f (object frame).
-  [[nodiscard]] const Eigen::Vector3d& normal(int f) const { return normals_[static_cast<std::size_t>(f)]; }
+  [[nodiscard]] const Eigen::Vector3d& normal(int f) const {
+    return normals_[static_cast<std::size_t>(f)];
+  }
   /// Plane offset of face f: normal(f).dot(x) == offset(f) on the face, m.
   [[nodiscard]] double offset(int f) const { return offsets_[static_cast<std::size_t>(f)]; }
   /// Mean of the vertices (object frame), m.

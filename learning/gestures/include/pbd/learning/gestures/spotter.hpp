@@ -21,7 +21,7 @@ namespace pbd::learning {
 
 /// Primitive names the network needs, as in Table 2.
 inline constexpr std::array<const char*, 9> kPrimitiveNames = {"cls", "prc", "roll", "forw", "opn",
-                                                              "ok",  "sp",  "gb",   "sil"};
+                                                               "ok",  "sp",  "gb",   "sil"};
 
 /// Primitive names of a gesture (Table 2), sp included.
 std::vector<std::string> gesture_primitive_names(api::Gesture g);
@@ -38,7 +38,8 @@ struct BoundaryCorrection {
 
 /// Weights of the loop's branches, and the boundary correction.
 struct NetworkOptions {
-  double gesture_log_prior = 0.0;  ///< added when entering a gesture branch (an insertion penalty if < 0)
+  double gesture_log_prior =
+      0.0;  ///< added when entering a gesture branch (an insertion penalty if < 0)
   double garbage_log_prior = 0.0;  ///< added when entering gb
   double silence_log_prior = 0.0;  ///< added when entering sil
   double log_end = -10.0;          ///< log-probability of ending the stream at a branch exit
@@ -55,7 +56,7 @@ struct SpottedGesture {
   /// Stamp of the frame its end posture was reached, plus the end shift
   /// (never before start_s), s.
   double end_s;
-  double score;    ///< log-likelihood of the branch over its frames
+  double score;  ///< log-likelihood of the branch over its frames
 };
 
 /// The keyword + filler loop built from trained primitive models. Immutable;
@@ -65,7 +66,8 @@ class GestureNetwork {
   /// Builds the network from primitives named as kPrimitiveNames (any
   /// order). Throws api::InputError naming a missing primitive or a model
   /// whose dimension is not kGloveFeatureDims.
-  GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives, const NetworkOptions& options = {});
+  GestureNetwork(std::vector<NamedHmm<DiagGmmEmission>> primitives,
+                 const NetworkOptions& options = {});
 
   /// The network as one HMM with the loop folded into its transitions: the
   /// input of spot_offline's plain Viterbi.
@@ -77,7 +79,7 @@ class GestureNetwork {
 
   // Structure, per network state (used by the decoders).
   struct StateInfo {
-    int branch;        ///< index into branches()
+    int branch;  ///< index into branches()
     /// First state of its branch. For a gesture it is the start posture:
     /// like the end posture it also explains the still hand before the
     /// gesture, so the gesture starts when the path leaves it.
@@ -106,10 +108,13 @@ class GestureNetwork {
   [[nodiscard]] const Eigen::VectorXd& log_exit() const noexcept { return log_exit_; }
   [[nodiscard]] double log_continue() const noexcept { return log_continue_; }
   [[nodiscard]] double log_end() const noexcept { return log_end_; }
-  [[nodiscard]] const std::vector<NamedHmm<DiagGmmEmission>>& primitives() const noexcept { return primitives_; }
+  [[nodiscard]] const std::vector<NamedHmm<DiagGmmEmission>>& primitives() const noexcept {
+    return primitives_;
+  }
   [[nodiscard]] const BoundaryCorrection& boundaries() const noexcept { return boundaries_; }
   /// A gesture of `branch` decoded over [start_s, end_s], corrected.
-  [[nodiscard]] SpottedGesture report(api::Hand hand, int branch, double start_s, double end_s, double score) const;
+  [[nodiscard]] SpottedGesture report(api::Hand hand, int branch, double start_s, double end_s,
+                                      double score) const;
 
  private:
   std::vector<NamedHmm<DiagGmmEmission>> primitives_;
@@ -123,8 +128,8 @@ class GestureNetwork {
   Eigen::VectorXd log_entry_, log_exit_;
   double log_continue_, log_end_;
   BoundaryCorrection boundaries_;
-  mutable Eigen::MatrixXd frame_;         // D x 1 scratch
-  mutable Eigen::MatrixXd model_ll_;      // 1 x N_m scratch
+  mutable Eigen::MatrixXd frame_;     // D x 1 scratch
+  mutable Eigen::MatrixXd model_ll_;  // 1 x N_m scratch
 };
 
 /// Streaming decoder of one hand: push() one frame at a time; a gesture is
@@ -150,7 +155,7 @@ class StreamingSpotter {
     double score;
     double entry_score;  // score just before the branch was entered
     double entry_stamp;
-    int wlr;             // history: index into wlr_, -1 none
+    int wlr;  // history: index into wlr_, -1 none
   };
   struct Record {  // a gesture completed on some path
     int branch;
@@ -189,12 +194,13 @@ struct TwoHandHandOver {
   api::Hand giver;
   double start_s, end_s;
 };
-std::vector<TwoHandHandOver> combine_hand_overs(const std::vector<SpottedGesture>& gestures, double slack_s = 1.0);
+std::vector<TwoHandHandOver> combine_hand_overs(const std::vector<SpottedGesture>& gestures,
+                                                double slack_s = 1.0);
 
 /// Pairs each truth gesture with the first unused spotted gesture of the same
 /// hand and symbol that overlaps it in time: (truth index, spotted index).
-std::vector<std::pair<std::size_t, std::size_t>> match_gestures(const std::vector<SpottedGesture>& truth,
-                                                                const std::vector<SpottedGesture>& spotted);
+std::vector<std::pair<std::size_t, std::size_t>> match_gestures(
+    const std::vector<SpottedGesture>& truth, const std::vector<SpottedGesture>& spotted);
 
 /// The boundary shifts that best bring `spotted` (decoded with no
 /// correction) onto `truth` (only hand, gesture, start and end are used):

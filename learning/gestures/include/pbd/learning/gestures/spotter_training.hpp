@@ -24,7 +24,7 @@ struct SpotterUtterance {
 
 /// Model sizes and training effort.
 struct SpotterTrainingOptions {
-  int gesture_states = 5;       ///< cls prc roll forw opn ok (paper: 5)
+  int gesture_states = 5;  ///< cls prc roll forw opn ok (paper: 5)
   /// Gaussians per state of those: two, as one subject's fast and another's
   /// slow motion give one state two typical speeds.
   int gesture_components = 2;
@@ -36,8 +36,8 @@ struct SpotterTrainingOptions {
   /// holding is explained more cheaply by a gesture's motion states (forw,
   /// roll) than by gb, and is spotted as a hand-over or pour.
   int garbage_chains = 8;
-  int garbage_states = 2;       ///< per chain
-  int garbage_components = 1;   ///< Gaussians per gb state
+  int garbage_states = 2;      ///< per chain
+  int garbage_components = 1;  ///< Gaussians per gb state
   int silence_states = 3;
   int silence_components = 4;
   /// sp follows every gesture, so it holds the end postures of all of them:
@@ -54,9 +54,9 @@ struct SpotterTrainingOptions {
 /// their number goes to `*skipped` if given. Throws api::InputError if a
 /// primitive has no bootstrap frames, for a label naming no primitive, or for
 /// bad features.
-std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(const std::vector<SpotterUtterance>& data,
-                                                                const SpotterTrainingOptions& options = {},
-                                                                int* skipped = nullptr);
+std::vector<NamedHmm<DiagGmmEmission>> train_spotter_primitives(
+    const std::vector<SpotterUtterance>& data, const SpotterTrainingOptions& options = {},
+    int* skipped = nullptr);
 
 /// A labelled time span of a stream, e.g. from a simulator's ground truth.
 struct LabelSpan {
@@ -69,13 +69,14 @@ struct LabelSpan {
 /// frame outside every span is "sil"), cut at label boundaries into
 /// utterances of at most `max_frames` frames (a single longer label run stays
 /// whole), with spans for bootstrap initialisation.
-std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples, api::Hand hand,
-                                               const std::vector<LabelSpan>& spans, int max_frames = 300);
+std::vector<SpotterUtterance> label_utterances(const std::vector<api::GloveSample>& samples,
+                                               api::Hand hand, const std::vector<LabelSpan>& spans,
+                                               int max_frames = 300);
 
 /// Features of one hand's sample stream through a fresh
 /// GloveFeatureExtractor, with the stamp of each feature frame (warm-up and
 /// rejected samples give none).
-void glove_features(const std::vector<api::GloveSample>& samples, api::Hand hand, std::vector<GloveFeature>& frames,
-                    std::vector<double>& stamps);
+void glove_features(const std::vector<api::GloveSample>& samples, api::Hand hand,
+                    std::vector<GloveFeature>& frames, std::vector<double>& stamps);
 
 }  // namespace pbd::learning

@@ -50,11 +50,11 @@ struct GraspExample {
 
 /// Parameters; the defaults are the paper's.
 struct GraspRecognizerOptions {
-  int clusters = 50;      ///< L, posture clusters
-  int states = 5;         ///< states of each left-right HMM
-  int min_seq = 5;        ///< minSeqL, posture changes
-  int max_seq = 20;       ///< maxSeqL, posture changes
-  std::uint64_t seed = 1; ///< K-means seeding and HMM initialisation
+  int clusters = 50;             ///< L, posture clusters
+  int states = 5;                ///< states of each left-right HMM
+  int min_seq = 5;               ///< minSeqL, posture changes
+  int max_seq = 20;              ///< maxSeqL, posture changes
+  std::uint64_t seed = 1;        ///< K-means seeding and HMM initialisation
   double emission_floor = 1e-5;  ///< smallest posture probability of a state
   /// A new posture counts as a posture change only after it was the nearest
   /// cluster for this many consecutive samples (1: every change counts, as
@@ -108,7 +108,8 @@ class GraspRecognizer {
   /// Posture changes of a sample stream of a hand of open_hand_size()
   /// `hand_size_m` (ignored without normalise_hand_size). Throws
   /// api::InputError for bad samples or a hand size that is not > 0.
-  [[nodiscard]] PostureChanges postures(const std::vector<api::TrackerSample>& samples, double hand_size_m) const;
+  [[nodiscard]] PostureChanges postures(const std::vector<api::TrackerSample>& samples,
+                                        double hand_size_m) const;
 
   /// Eq. 3 on a whole posture sequence. Fails (as a result, not a throw)
   /// when no model can produce it, e.g. fewer symbols than states.

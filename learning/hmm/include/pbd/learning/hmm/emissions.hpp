@@ -85,7 +85,9 @@ class DiagGmmEmission {
   [[nodiscard]] int states() const noexcept { return n_states_; }
   [[nodiscard]] int components() const noexcept { return n_components_; }
   [[nodiscard]] int dims() const noexcept { return dims_; }
-  static std::size_t length(const Sequence& s) noexcept { return static_cast<std::size_t>(s.cols()); }
+  static std::size_t length(const Sequence& s) noexcept {
+    return static_cast<std::size_t>(s.cols());
+  }
 
   /// Weights of state j's components (M-vector, sums to 1).
   [[nodiscard]] Eigen::VectorXd weights(int j) const { return weights_.col(j); }
@@ -113,7 +115,8 @@ class DiagGmmEmission {
   /// where a cut in time is not the right start, such as parallel chains.
   /// A state given no frames starts from the global statistics. Throws
   /// api::InputError for a size mismatch or a state out of range.
-  void init_segmentation(const std::vector<Sequence>& data, const std::vector<std::vector<int>>& states);
+  void init_segmentation(const std::vector<Sequence>& data,
+                         const std::vector<std::vector<int>>& states);
 
   /// out(t, j) = log sum_m w_jm N(x_t; mu_jm, diag var_jm). Throws
   /// api::InputError for a wrong dimension, an empty sequence, or a NaN or

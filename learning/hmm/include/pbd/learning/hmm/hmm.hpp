@@ -81,21 +81,21 @@ class TransitionGraph {
 /// Buffers reused across calls so that the algorithms allocate only when a
 /// longer sequence or a larger model than before comes along.
 struct Workspace {
-  Eigen::MatrixXd alpha;    ///< T x N scaled forward variables
-  Eigen::MatrixXd beta;     ///< T x N scaled backward variables
-  Eigen::MatrixXd b;        ///< T x N emission likelihoods, scaled per frame
-  Eigen::VectorXd scale;    ///< T + 1 scale factors c_t
-  Eigen::VectorXd offset;   ///< T per-frame log offsets of `b`
-  Eigen::MatrixXd delta;    ///< T x N Viterbi log scores
-  Eigen::MatrixXi psi;      ///< T x N Viterbi back-pointers
-  std::vector<double> edge; ///< per transition of the graph, one frame's xi terms
+  Eigen::MatrixXd alpha;     ///< T x N scaled forward variables
+  Eigen::MatrixXd beta;      ///< T x N scaled backward variables
+  Eigen::MatrixXd b;         ///< T x N emission likelihoods, scaled per frame
+  Eigen::VectorXd scale;     ///< T + 1 scale factors c_t
+  Eigen::VectorXd offset;    ///< T per-frame log offsets of `b`
+  Eigen::MatrixXd delta;     ///< T x N Viterbi log scores
+  Eigen::MatrixXi psi;       ///< T x N Viterbi back-pointers
+  std::vector<double> edge;  ///< per transition of the graph, one frame's xi terms
 };
 
 /// Posteriors of one sequence under one model (the E-step).
 struct Posteriors {
-  Eigen::MatrixXd gamma;       ///< T x N: P(state at t = i | O)
-  Eigen::MatrixXd xi_sum;      ///< N x N: sum over t of P(i at t, j at t+1 | O)
-  Eigen::VectorXd exit_post;   ///< N: P(last state = i and exit | O) = gamma(T-1, i)
+  Eigen::MatrixXd gamma;             ///< T x N: P(state at t = i | O)
+  Eigen::MatrixXd xi_sum;            ///< N x N: sum over t of P(i at t, j at t+1 | O)
+  Eigen::VectorXd exit_post;         ///< N: P(last state = i and exit | O) = gamma(T-1, i)
   double log_likelihood = kLogZero;  ///< log P(O); kLogZero if O is impossible
 };
 
@@ -109,12 +109,12 @@ double forward(const TransitionGraph& graph, const Eigen::MatrixXd& log_b, Works
 
 /// Forward-backward: fills `out` (resized as needed). Returns log P(O); when
 /// that is kLogZero the posteriors are left zero.
-double forward_backward(const TransitionGraph& graph, const Eigen::MatrixXd& log_b,
-                        Workspace& ws, Posteriors& out);
+double forward_backward(const TransitionGraph& graph, const Eigen::MatrixXd& log_b, Workspace& ws,
+                        Posteriors& out);
 
 /// Best state path.
 struct ViterbiPath {
-  std::vector<int> states;  ///< T states; empty when O is impossible
+  std::vector<int> states;     ///< T states; empty when O is impossible
   double log_prob = kLogZero;  ///< log P(O, best path), exit included
 };
 

@@ -37,15 +37,18 @@ struct NamedHmm {
 /// Writes `models` to `path` atomically (a temporary file renamed over the
 /// target, so a failed write leaves any old file intact). Throws
 /// std::runtime_error if the file cannot be written.
-void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiscreteEmission>>& models);
-void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models);
+void save_models(const std::filesystem::path& path,
+                 const std::vector<NamedHmm<DiscreteEmission>>& models);
+void save_models(const std::filesystem::path& path,
+                 const std::vector<NamedHmm<DiagGmmEmission>>& models);
 
 /// As above, with `extra`'s members (an object) added at the top level of
 /// the file, e.g. the "network" of a trained spotter (spotter.hpp) or the
 /// posture clusters of a grasp recogniser (grasp.hpp).
-void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiagGmmEmission>>& models,
-                 const nlohmann::json& extra);
-void save_models(const std::filesystem::path& path, const std::vector<NamedHmm<DiscreteEmission>>& models,
+void save_models(const std::filesystem::path& path,
+                 const std::vector<NamedHmm<DiagGmmEmission>>& models, const nlohmann::json& extra);
+void save_models(const std::filesystem::path& path,
+                 const std::vector<NamedHmm<DiscreteEmission>>& models,
                  const nlohmann::json& extra);
 
 /// Reads a model set written by save_models. Throws ModelFormatError.

@@ -12,7 +12,8 @@ class KMeans {
   /// Clusters the columns of `points` (D x P) into `k` clusters; seeded, so
   /// the same data and seed give the same clusters. Throws api::InputError
   /// for k < 1, fewer points than k, or non-finite values.
-  static KMeans fit(const Eigen::MatrixXd& points, int k, std::uint64_t seed, int max_iterations = 100);
+  static KMeans fit(const Eigen::MatrixXd& points, int k, std::uint64_t seed,
+                    int max_iterations = 100);
   /// Clusters from given centres (D x K), e.g. loaded from a file.
   explicit KMeans(Eigen::MatrixXd centres);
 

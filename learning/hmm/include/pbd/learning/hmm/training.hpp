@@ -30,8 +30,8 @@ struct LabeledSequence {
 
 /// Stopping rule and what to re-estimate.
 struct TrainingOptions {
-  int max_iterations = 20;      ///< at most this many EM iterations
-  double tolerance = 1e-4;      ///< stop when the log-likelihood per frame improves less
+  int max_iterations = 20;  ///< at most this many EM iterations
+  double tolerance = 1e-4;  ///< stop when the log-likelihood per frame improves less
   bool update_transitions = true;
 };
 
@@ -64,7 +64,8 @@ Composite concatenate(const std::vector<const Transitions*>& parts, const std::v
 /// api::InputError for a label naming no model, a model whose emission has a
 /// different state count than its transitions, or bad observations.
 template <class E>
-TrainingReport train_embedded(std::vector<Hmm<E>>& models, const std::vector<LabeledSequence<E>>& data,
+TrainingReport train_embedded(std::vector<Hmm<E>>& models,
+                              const std::vector<LabeledSequence<E>>& data,
                               const TrainingOptions& options = {});
 
 /// Plain Baum-Welch of one model over many sequences.
@@ -82,11 +83,15 @@ extern template TrainingReport train_embedded(std::vector<Hmm<DiscreteEmission>>
 extern template TrainingReport train_embedded(std::vector<Hmm<DiagGmmEmission>>&,
                                               const std::vector<LabeledSequence<DiagGmmEmission>>&,
                                               const TrainingOptions&);
-extern template TrainingReport baum_welch(Hmm<DiscreteEmission>&, const std::vector<DiscreteEmission::Sequence>&,
+extern template TrainingReport baum_welch(Hmm<DiscreteEmission>&,
+                                          const std::vector<DiscreteEmission::Sequence>&,
                                           const TrainingOptions&);
-extern template TrainingReport baum_welch(Hmm<DiagGmmEmission>&, const std::vector<DiagGmmEmission::Sequence>&,
+extern template TrainingReport baum_welch(Hmm<DiagGmmEmission>&,
+                                          const std::vector<DiagGmmEmission::Sequence>&,
                                           const TrainingOptions&);
-extern template double log_likelihood(const Hmm<DiscreteEmission>&, const DiscreteEmission::Sequence&);
-extern template double log_likelihood(const Hmm<DiagGmmEmission>&, const DiagGmmEmission::Sequence&);
+extern template double log_likelihood(const Hmm<DiscreteEmission>&,
+                                      const DiscreteEmission::Sequence&);
+extern template double log_likelihood(const Hmm<DiagGmmEmission>&,
+                                      const DiagGmmEmission::Sequence&);
 
 }  // namespace pbd::learning

@@ -24,11 +24,11 @@
 #include "pbd/api/hand.hpp"
 #include "pbd/api/object_model.hpp"
 #include "pbd/api/task_model.hpp"
-#include "pbd/learning/tasks/abstraction.hpp"
 #include "pbd/learning/gestures/glove_features.hpp"
-#include "pbd/learning/grasps/grasp.hpp"
-#include "pbd/learning/tasks/rough_model.hpp"
 #include "pbd/learning/gestures/spotter.hpp"
+#include "pbd/learning/grasps/grasp.hpp"
+#include "pbd/learning/tasks/abstraction.hpp"
+#include "pbd/learning/tasks/rough_model.hpp"
 
 namespace pbd::learning {
 
@@ -53,9 +53,9 @@ struct SessionOptions {
 
 /// The grasp recognised for one gesture that takes an object.
 struct GraspOutcome {
-  std::size_t gesture = 0;                ///< index into SessionLearner::gestures()
-  std::optional<GraspResult> result;      ///< nullopt: not recognised (see note)
-  std::string note;                       ///< why not recognised; empty when recognised
+  std::size_t gesture = 0;            ///< index into SessionLearner::gestures()
+  std::optional<GraspResult> result;  ///< nullopt: not recognised (see note)
+  std::string note;                   ///< why not recognised; empty when recognised
 };
 
 /// A request for the detailed analysis at an attention point.
@@ -68,16 +68,17 @@ struct AttentionRequest {
 
 /// Counts of a session, for progress and reports.
 struct SessionCounts {
-  std::array<std::uint64_t, 2> samples{};   ///< glove samples taken, [left, right]
-  std::array<std::uint64_t, 2> rejected{};  ///< glove samples the feature extractor refused
-  std::array<std::uint64_t, 2> tracker_samples{};   ///< tracker samples taken, [left, right]
-  std::array<std::uint64_t, 2> tracker_rejected{};  ///< of those, refused (non-finite, stamp not increasing)
-  std::size_t grasps_recognised = 0;        ///< gestures with a recognised robot grasp
-  std::size_t grasps_unrecognised = 0;      ///< gestures whose grasp could not be recognised
-  std::size_t gestures = 0;                 ///< gestures decided so far
-  std::size_t attention_points = 0;         ///< analysis requests made
-  std::size_t answered = 0;                 ///< of those, answered (with or without an object)
-  std::size_t recognised = 0;               ///< of those answered, with an object model
+  std::array<std::uint64_t, 2> samples{};          ///< glove samples taken, [left, right]
+  std::array<std::uint64_t, 2> rejected{};         ///< glove samples the feature extractor refused
+  std::array<std::uint64_t, 2> tracker_samples{};  ///< tracker samples taken, [left, right]
+  std::array<std::uint64_t, 2>
+      tracker_rejected{};               ///< of those, refused (non-finite, stamp not increasing)
+  std::size_t grasps_recognised = 0;    ///< gestures with a recognised robot grasp
+  std::size_t grasps_unrecognised = 0;  ///< gestures whose grasp could not be recognised
+  std::size_t gestures = 0;             ///< gestures decided so far
+  std::size_t attention_points = 0;     ///< analysis requests made
+  std::size_t answered = 0;             ///< of those, answered (with or without an object)
+  std::size_t recognised = 0;           ///< of those answered, with an object model
 };
 
 /// One recording of both hands. Not thread-safe; one per session.
@@ -86,7 +87,8 @@ class SessionLearner {
   /// `network` and `grasps` must outlive the learner. Without `grasps`
   /// (nullptr) tracker samples are counted and dropped and no action gets a
   /// robot grasp.
-  SessionLearner(const GestureNetwork& network, SessionOptions options, const GraspRecognizer* grasps = nullptr);
+  SessionLearner(const GestureNetwork& network, SessionOptions options,
+                 const GraspRecognizer* grasps = nullptr);
 
   /// Feeds one glove sample of `hand` (stamps increasing per hand, device
   /// time, s; positions in the tracker's world frame). Appends the analysis
@@ -136,10 +138,10 @@ class SessionLearner {
 
  private:
   void take_new_gestures(std::size_t from, std::vector<AttentionRequest>& out);
-  // Recognises the pending grasps whose hand's tracker stream reached their end (all of them with `all`).
+  // Recognises the pending grasps whose hand's tracker stream reached their end (all of them with
+  // `all`).
   void recognise_grasps(bool all);
   GraspOutcome recognise(std::size_t gesture);
-
 
   const GestureNetwork& network_;
   SessionOptions options_;
@@ -155,7 +157,7 @@ class SessionLearner {
   std::array<std::uint64_t, 2> tracker_taken_{};
   std::array<std::uint64_t, 2> tracker_rejected_{};
   std::array<std::optional<double>, 2> hand_size_m_;  // from the calibration window, once known
-  std::vector<std::size_t> pending_grasps_;           // gesture indices waiting for the tracker stream
+  std::vector<std::size_t> pending_grasps_;  // gesture indices waiting for the tracker stream
   std::vector<GraspOutcome> grasp_outcomes_;
   GloveFeature feature_;
   bool finished_ = false;

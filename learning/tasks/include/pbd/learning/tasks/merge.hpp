@@ -27,10 +27,10 @@ struct MergeOptions {
 
 /// How the demonstrations were aligned.
 struct MergeReport {
-  int pivot = 0;                 ///< index of the demonstration the others were aligned to (the medoid)
-  int kept = 0;                  ///< actions in the merged model
-  int dropped = 0;               ///< consensus candidates seen in fewer than min_support demonstrations
-  std::vector<int> matched;      ///< per demonstration: its actions that went into kept actions
+  int pivot = 0;             ///< index of the demonstration the others were aligned to (the medoid)
+  int kept = 0;              ///< actions in the merged model
+  int dropped = 0;           ///< consensus candidates seen in fewer than min_support demonstrations
+  std::vector<int> matched;  ///< per demonstration: its actions that went into kept actions
 };
 
 /// Merges demonstrations of one task into one model with id `id`. Actions
@@ -44,7 +44,8 @@ struct MergeReport {
 /// no attention points (times are relative), and is abstracted
 /// (abstract_task). Throws api::InputError ("demonstrations") for fewer
 /// than two, or min_support outside [1, count].
-api::TaskModel merge_demonstrations(const std::vector<api::TaskModel>& demonstrations, const std::string& id,
-                                    const MergeOptions& options = {}, MergeReport* report = nullptr);
+api::TaskModel merge_demonstrations(const std::vector<api::TaskModel>& demonstrations,
+                                    const std::string& id, const MergeOptions& options = {},
+                                    MergeReport* report = nullptr);
 
 }  // namespace pbd::learning

@@ -52,7 +52,8 @@ struct RoughModelOptions {
 /// Largest turn of the hand about its forearm axis (the sensor's y, see
 /// api::GloveSample) between `start_s` and `end_s`, relative to its
 /// orientation at `start_s`, rad (>= 0). 0 when no sample lies in the span.
-[[nodiscard]] double forearm_turn(const std::vector<api::GloveSample>& stream, double start_s, double end_s);
+[[nodiscard]] double forearm_turn(const std::vector<api::GloveSample>& stream, double start_s,
+                                  double end_s);
 
 /// Builds the rough task model of one demonstration: one HandAction per
 /// spotted gesture (the OK sign is left out: it only trains the spotter; a
@@ -79,13 +80,14 @@ api::TaskModel build_rough_model(const std::vector<SpottedGesture>& gestures,
 /// online learner (session.hpp) asks the detailed analysis for while the
 /// frames are still in perception's buffer. Throws api::InputError for an
 /// empty stream.
-[[nodiscard]] std::optional<api::AttentionPoint> before_grasp_attention(const SpottedGesture& g,
-                                                                       const std::vector<api::GloveSample>& stream,
-                                                                       const RoughModelOptions& options = {});
+[[nodiscard]] std::optional<api::AttentionPoint> before_grasp_attention(
+    const SpottedGesture& g, const std::vector<api::GloveSample>& stream,
+    const RoughModelOptions& options = {});
 /// Hand position at `stamp_s` by linear interpolation of a glove stream
 /// (clamped at its ends), world frame, m. Throws api::InputError for an
 /// empty stream.
-[[nodiscard]] Eigen::Vector3d hand_position_at(const std::vector<api::GloveSample>& samples, double stamp_s);
+[[nodiscard]] Eigen::Vector3d hand_position_at(const std::vector<api::GloveSample>& samples,
+                                               double stamp_s);
 
 /// The hand that performed each action of `model`: its own hand, and for a
 /// two-hand (kBoth) action the hand of its attention points (the giver of a
@@ -110,9 +112,9 @@ class DetailedAnalysis {
 
 /// What attach_object_models() did.
 struct AttachReport {
-  int analysed = 0;      ///< APs handed to the analysis
-  int recognised = 0;    ///< of those, with an object model
-  int propagated = 0;    ///< actions that got their object from an earlier grasp
+  int analysed = 0;    ///< APs handed to the analysis
+  int recognised = 0;  ///< of those, with an object model
+  int propagated = 0;  ///< actions that got their object from an earlier grasp
 };
 
 /// Runs `analysis` at every kBeforeGrasp AP of `model` and attaches the
@@ -122,7 +124,8 @@ struct AttachReport {
 /// needs no analysis); a pour's target_object is the object the other hand
 /// holds then. An object seen again at the place where an object of the same
 /// label was released (within `same_place_m`) keeps that object's id.
-AttachReport attach_object_models(api::TaskModel& model, DetailedAnalysis& analysis, double same_place_m = 0.06);
+AttachReport attach_object_models(api::TaskModel& model, DetailedAnalysis& analysis,
+                                  double same_place_m = 0.06);
 
 /// Attaches one object model to action `action_index`: adds it to
 /// model.objects with a fresh id ("obj0", "obj1", ...) unless `reuse_id`

@@ -26,12 +26,12 @@
 #include "pbd/api/object_model.hpp"
 #include "pbd/api/objects.hpp"
 #include "pbd/api/result.hpp"
-#include "pbd/perception/objects/colour_histograms.hpp"
-#include "pbd/perception/stereo/depth.hpp"
 #include "pbd/perception/error/error.hpp"
+#include "pbd/perception/objects/colour_histograms.hpp"
 #include "pbd/perception/objects/object_recognition.hpp"
-#include "pbd/perception/scene/table.hpp"
 #include "pbd/perception/objects/template_matching.hpp"
+#include "pbd/perception/scene/table.hpp"
+#include "pbd/perception/stereo/depth.hpp"
 
 namespace pbd::perception {
 
@@ -57,7 +57,7 @@ struct ObjectLibraryOptions {
   /// "Unknown" threshold: this factor times the largest distance of a
   /// training view to its own label's model (> 0).
   double unknown_factor = 0.5;
-  double min_margin = 2.0;    ///< RecognitionOptions::min_margin (>= 1)
+  double min_margin = 2.0;  ///< RecognitionOptions::min_margin (>= 1)
   /// Weights of the recognition distance (model_distance()); its thresholds
   /// are set by training.
   RecognitionOptions distance;
@@ -78,7 +78,8 @@ struct ObjectLibrary {
 /// models. `exclude` names labels to leave out (tests of unknown objects).
 /// Throws PerceptionError kBadOption (no view, a view's image index out of
 /// range, options out of range) and what describe_region() throws.
-[[nodiscard]] ObjectLibrary train_object_library(const std::vector<const api::ImageRgb8*>& images, const std::vector<TrainingView>& views,
+[[nodiscard]] ObjectLibrary train_object_library(const std::vector<const api::ImageRgb8*>& images,
+                                                 const std::vector<TrainingView>& views,
                                                  const ObjectLibraryOptions& options = {},
                                                  const std::vector<std::string>& exclude = {});
 
@@ -130,15 +131,17 @@ struct AttentionOptions {
     o.iterations = 20;
     return o;
   }();
-  int max_template_points = 250;  ///< region points 3D template matching uses (evenly subsampled), >= 10
-  ScanOptions scan{24, 24, 4};    ///< CCH vote matrix search window (over the whole left image)
-  double grow_fraction = 0.6;     ///< localise()'s region-growing threshold
+  int max_template_points =
+      250;  ///< region points 3D template matching uses (evenly subsampled), >= 10
+  ScanOptions scan{24, 24, 4};  ///< CCH vote matrix search window (over the whole left image)
+  double grow_fraction = 0.6;   ///< localise()'s region-growing threshold
 };
 
 /// Why an analysis gave no object model.
 enum class AttentionFailure {
-  kBadFrame = 0,     ///< the frame is unusable (wrong size or type, no disparity, no table): FrameError-like
-  kNoObject = 1,     ///< no object region near the attention point
+  kBadFrame =
+      0,  ///< the frame is unusable (wrong size or type, no disparity, no table): FrameError-like
+  kNoObject = 1,  ///< no object region near the attention point
 };
 
 /// A failed analysis.
@@ -159,16 +162,17 @@ struct AttentionResult {
   /// the recognised label's template pose when recognised, else the centre
   /// of the region's bounding box on the table plane.
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
-  double yaw = 0;                 ///< rotation about the table's z, rad (0 when unknown)
-  double distance_m = 0;          ///< distance from the AP to the region's nearest (non-hand) point, vertical weighted 0.3, m
-  ObjectRegion region;            ///< the chosen region (mask in the left image, extent, centroid)
-  Recognition recognition;        ///< ranked distances to every stored label
-  std::size_t best_shape = 0;     ///< index of the template with the best (lowest) likelihood
+  double yaw = 0;              ///< rotation about the table's z, rad (0 when unknown)
+  double distance_m = 0;       ///< distance from the AP to the region's nearest (non-hand) point,
+                               ///< vertical weighted 0.3, m
+  ObjectRegion region;         ///< the chosen region (mask in the left image, extent, centroid)
+  Recognition recognition;     ///< ranked distances to every stored label
+  std::size_t best_shape = 0;  ///< index of the template with the best (lowest) likelihood
   /// Vote matrix of the recognised label's CCH model over the left image, and the
   /// localisation from it (empty / zero when "unknown").
   VoteMatrix votes;
   Localisation localisation;
-  int regions = 0;                ///< object regions the frame had
+  int regions = 0;  ///< object regions the frame had
 };
 
 /// File names (relative to the directory) write_attention_pictures() writes.
@@ -188,8 +192,8 @@ class AttentionAnalyser {
   /// that is not rectified, kBadOption for options out of range, an empty
   /// catalogue or library, or a stored shape histogram over other templates
   /// than the catalogue's.
-  AttentionAnalyser(const api::StereoRig& rig, const api::ObjectCatalog& catalog, ObjectLibrary library,
-                    const AttentionOptions& options = {});
+  AttentionAnalyser(const api::StereoRig& rig, const api::ObjectCatalog& catalog,
+                    ObjectLibrary library, const AttentionOptions& options = {});
   ~AttentionAnalyser();
   AttentionAnalyser(AttentionAnalyser&&) noexcept;
   AttentionAnalyser& operator=(AttentionAnalyser&&) noexcept;
@@ -199,15 +203,17 @@ class AttentionAnalyser {
   /// Analyses the rectified pair `left`, `right` (RGB, the rig's size) for
   /// the object nearest `ap_position` (the hand, table frame, m). A bad
   /// frame or no object near the AP is an AttentionError (never thrown).
-  [[nodiscard]] api::Result<AttentionResult, AttentionError> analyse(const api::ImageRgb8& left, const api::ImageRgb8& right,
-                                                                     const Eigen::Vector3d& ap_position);
+  [[nodiscard]] api::Result<AttentionResult, AttentionError> analyse(
+      const api::ImageRgb8& left, const api::ImageRgb8& right, const Eigen::Vector3d& ap_position);
 
   /// Writes the pictures of `result` into `dir` (created if missing):
   /// frame.png (the left image), mask.png, hue.png, cch.png, shape.png (the
   /// shape histogram as bars, best template darkest) and, when recognised,
   /// votes.png. Returns the file names. Throws PerceptionError kIo if a
   /// file cannot be written.
-  [[nodiscard]] AttentionPictures write_pictures(const AttentionResult& result, const api::ImageRgb8& left, const std::string& dir) const;
+  [[nodiscard]] AttentionPictures write_pictures(const AttentionResult& result,
+                                                 const api::ImageRgb8& left,
+                                                 const std::string& dir) const;
 
   [[nodiscard]] const api::StereoRig& rig() const noexcept;
   [[nodiscard]] const ObjectLibrary& library() const noexcept;
@@ -223,6 +229,7 @@ class AttentionAnalyser {
 /// The shape histogram as bars (one per template, `bar_width` pixels wide,
 /// height proportional to 1 - likelihood / max likelihood, the best bar
 /// darkest). Throws PerceptionError kBadOption for an empty histogram or bar_width/height < 1.
-[[nodiscard]] api::ImageRgb8 shape_histogram_picture(const std::vector<double>& histogram, int bar_width = 20, int height = 100);
+[[nodiscard]] api::ImageRgb8 shape_histogram_picture(const std::vector<double>& histogram,
+                                                     int bar_width = 20, int height = 100);
 
 }  // namespace pbd::perception

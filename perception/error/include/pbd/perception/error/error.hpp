@@ -15,17 +15,17 @@ namespace pbd::perception {
 
 /// What was wrong with the input.
 enum class ErrorCode {
-  kImageSize = 0,             ///< images of different sizes, or not the calibrated size
-  kImageType = 1,             ///< wrong channel count, or an empty image
-  kCalibrationMissing = 2,    ///< no calibration file, or a key missing in it
+  kImageSize = 0,                ///< images of different sizes, or not the calibrated size
+  kImageType = 1,                ///< wrong channel count, or an empty image
+  kCalibrationMissing = 2,       ///< no calibration file, or a key missing in it
   kCalibrationInconsistent = 3,  ///< calibration values that do not fit together
-  kNoValidDisparity = 4,      ///< the matcher found no valid disparity in the frame
-  kEmptyCloud = 5,            ///< a cloud with no valid point
-  kNoTable = 6,               ///< no table plane in the cloud
-  kBadOption = 7,             ///< an option out of its range
-  kIo = 8,                    ///< a file that cannot be read or written
-  kEmptyRegion = 9,           ///< an object region (mask) with no pixel
-  kNoSaturatedPixels = 10,    ///< a region none of whose pixels passes the hue histogram's thresholds
+  kNoValidDisparity = 4,         ///< the matcher found no valid disparity in the frame
+  kEmptyCloud = 5,               ///< a cloud with no valid point
+  kNoTable = 6,                  ///< no table plane in the cloud
+  kBadOption = 7,                ///< an option out of its range
+  kIo = 8,                       ///< a file that cannot be read or written
+  kEmptyRegion = 9,              ///< an object region (mask) with no pixel
+  kNoSaturatedPixels = 10,  ///< a region none of whose pixels passes the hue histogram's thresholds
 };
 inline constexpr int kErrorCodeCount = 11;
 /// snake_case name: "image_size", "image_type", ...

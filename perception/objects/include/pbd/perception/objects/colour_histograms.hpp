@@ -33,7 +33,8 @@ struct HueOptions {
 /// 1 channel / empty), kImageSize (sizes differ), kBadOption (thresholds
 /// outside [0, 1]), kEmptyRegion (no mask pixel) or kNoSaturatedPixels (no
 /// region pixel passes the thresholds).
-[[nodiscard]] std::array<double, api::kHueBins> hue_histogram(const api::ImageRgb8& image, const api::ImageGray8& mask,
+[[nodiscard]] std::array<double, api::kHueBins> hue_histogram(const api::ImageRgb8& image,
+                                                              const api::ImageGray8& mask,
                                                               const HueOptions& options = {});
 
 /// A colour palette by k-means (k-means++ seeding, Lloyd iterations) over
@@ -42,29 +43,32 @@ struct HueOptions {
 /// `max_samples` pixels (drawn evenly) are clustered. Throws PerceptionError
 /// kBadOption (colours not 1-32, images and masks of different counts),
 /// kImageType / kImageSize as hue_histogram(), kEmptyRegion (fewer pixels than colours).
-[[nodiscard]] std::vector<Eigen::Vector3d> kmeans_palette(const std::vector<const api::ImageRgb8*>& images,
-                                                          const std::vector<const api::ImageGray8*>& masks, int colours,
-                                                          std::uint64_t seed, int iterations = 20,
-                                                          std::size_t max_samples = 40000);
+[[nodiscard]] std::vector<Eigen::Vector3d> kmeans_palette(
+    const std::vector<const api::ImageRgb8*>& images,
+    const std::vector<const api::ImageGray8*>& masks, int colours, std::uint64_t seed,
+    int iterations = 20, std::size_t max_samples = 40000);
 
 /// Index of the nearest palette colour (Euclidean RGB) for each pixel of an
 /// RGB image, into `out` (1 channel, resized; no allocation once sized).
 /// Throws PerceptionError kImageType, kBadOption (palette empty or over 255 colours).
-void quantise(const api::ImageRgb8& image, const std::vector<Eigen::Vector3d>& palette, api::ImageGray8& out);
+void quantise(const api::ImageRgb8& image, const std::vector<Eigen::Vector3d>& palette,
+              api::ImageGray8& out);
 
 /// CCH of a region (Ekvall & Kragic §IV.B.1): counts of ordered pixel pairs
 /// (p, q), p != q, both inside `mask`, |p - q| <= max_distance_px, by their
 /// palette colours (i, j) = (colour of p, colour of q); normalised to sum 1.
 /// Throws as quantise() and hue_histogram(), kBadOption if max_distance_px is
 /// not in [1, 50], kEmptyRegion if the region has no pixel pair.
-[[nodiscard]] api::ColourCooccurrence region_cch(const api::ImageRgb8& image, const api::ImageGray8& mask,
+[[nodiscard]] api::ColourCooccurrence region_cch(const api::ImageRgb8& image,
+                                                 const api::ImageGray8& mask,
                                                  const std::vector<Eigen::Vector3d>& palette,
                                                  double max_distance_px = 10.0);
 
 /// Histogram intersection sum_ij min(a_ij, b_ij) of two normalised CCHs
 /// (1 for equal ones, 0 for disjoint ones). Throws PerceptionError kBadOption
 /// if their sizes differ.
-[[nodiscard]] double cch_intersection(const api::ColourCooccurrence& a, const api::ColourCooccurrence& b);
+[[nodiscard]] double cch_intersection(const api::ColourCooccurrence& a,
+                                      const api::ColourCooccurrence& b);
 
 /// The search window and its scan.
 struct ScanOptions {
@@ -79,15 +83,19 @@ struct ScanOptions {
 /// of p (so that it is a sum of per-pixel terms and integral images apply);
 /// normalised to sum 1, its vote is its intersection with the model's CCH.
 struct VoteMatrix {
-  int cols = 0;   ///< window positions along u
-  int rows = 0;   ///< window positions along v
+  int cols = 0;  ///< window positions along u
+  int rows = 0;  ///< window positions along v
   ScanOptions scan;
   std::vector<double> votes;  ///< row-major rows x cols, each in [0, 1]
   /// Vote of cell (c, r); no bounds check.
-  [[nodiscard]] double at(int c, int r) const noexcept { return votes[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(c)]; }
+  [[nodiscard]] double at(int c, int r) const noexcept {
+    return votes[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) +
+                 static_cast<std::size_t>(c)];
+  }
   /// Centre of cell (c, r)'s window, pixels.
   [[nodiscard]] Eigen::Vector2d window_centre(int c, int r) const noexcept {
-    return {c * scan.step + (scan.window_width - 1) / 2.0, r * scan.step + (scan.window_height - 1) / 2.0};
+    return {c * scan.step + (scan.window_width - 1) / 2.0,
+            r * scan.step + (scan.window_height - 1) / 2.0};
   }
 };
 
@@ -101,7 +109,8 @@ class CchScanner {
  public:
   /// Throws PerceptionError kBadOption for an empty palette or one of over
   /// 16 colours, a max_distance_px outside [1, 50] or a non-positive window size or step.
-  CchScanner(std::vector<Eigen::Vector3d> palette, double max_distance_px = 10.0, ScanOptions scan = {});
+  CchScanner(std::vector<Eigen::Vector3d> palette, double max_distance_px = 10.0,
+             ScanOptions scan = {});
 
   /// Prepares the integral images of `image` (RGB); after it, votes() for
   /// any model is cheap. With `mask` (1 channel, the image's size), only
@@ -132,24 +141,27 @@ class CchScanner {
 
  private:
   void check_model(const api::ColourCooccurrence& model, VoteMatrix& out) const;
-  static constexpr std::uint8_t kOutside = 255;  // index_ of a pixel outside set_image()'s mask (palettes have <= 16 colours)
+  static constexpr std::uint8_t kOutside =
+      255;  // index_ of a pixel outside set_image()'s mask (palettes have <= 16 colours)
 
   std::vector<Eigen::Vector3d> palette_;
   double max_distance_;
   ScanOptions scan_;
-  std::vector<int> half_width_;        // disc half-width per row offset dy + radius
-  api::ImageGray8 index_;              // quantised image
+  std::vector<int> half_width_;           // disc half-width per row offset dy + radius
+  api::ImageGray8 index_;                 // quantised image
   std::vector<std::int32_t> row_prefix_;  // per colour, per row, padded prefix counts
-  std::vector<std::int32_t> neighbours_;  // per colour, per pixel: pixels of that colour in its disc
-  std::vector<std::int32_t> integral_;    // (h + 1) x (w + 1) x palette^2 integral images
+  std::vector<std::int32_t>
+      neighbours_;                      // per colour, per pixel: pixels of that colour in its disc
+  std::vector<std::int32_t> integral_;  // (h + 1) x (w + 1) x palette^2 integral images
 };
 
 /// Where an object is, from its vote matrix.
 struct Localisation {
-  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  ///< vote-weighted mean of the grown cells' window centres, pixels
-  double peak_vote = 0;  ///< strongest cell's vote
-  double background_vote = 0;  ///< the matrix's median vote (the background's level)
-  int cells = 0;         ///< cells in the grown region
+  Eigen::Vector2d pixel =
+      Eigen::Vector2d::Zero();  ///< vote-weighted mean of the grown cells' window centres, pixels
+  double peak_vote = 0;         ///< strongest cell's vote
+  double background_vote = 0;   ///< the matrix's median vote (the background's level)
+  int cells = 0;                ///< cells in the grown region
 };
 
 /// Localisation (Ekvall & Kragic §IV.B.3): grows a 4-connected region of
@@ -172,8 +184,11 @@ struct Localisation {
 /// goes to `votes`; the scanner keeps the winning window. Throws
 /// PerceptionError kBadOption for no scale or a scale that is not positive,
 /// and what CchScanner::set_scan(), votes() and localise() throw.
-[[nodiscard]] Localisation localise_over_scales(CchScanner& scanner, const api::ColourCooccurrence& model, const ScanOptions& window,
-                                                const std::vector<double>& scales, double grow_fraction, VoteMatrix& votes);
+[[nodiscard]] Localisation localise_over_scales(CchScanner& scanner,
+                                                const api::ColourCooccurrence& model,
+                                                const ScanOptions& window,
+                                                const std::vector<double>& scales,
+                                                double grow_fraction, VoteMatrix& votes);
 
 /// Homography H (3x3, H(2, 2) = 1) with H * (screen_i, 1) ~ (table_i, 1) for
 /// four correspondences of screen pixels and table-plane points (eq. 4).
@@ -181,6 +196,7 @@ struct Localisation {
 [[nodiscard]] Eigen::Matrix3d homography_from_points(const std::array<Eigen::Vector2d, 4>& screen,
                                                      const std::array<Eigen::Vector2d, 4>& table);
 /// H applied to a screen point: the table-plane point, in the units of the correspondences.
-[[nodiscard]] Eigen::Vector2d apply_homography(const Eigen::Matrix3d& h, const Eigen::Vector2d& screen);
+[[nodiscard]] Eigen::Vector2d apply_homography(const Eigen::Matrix3d& h,
+                                               const Eigen::Vector2d& screen);
 
 }  // namespace pbd::perception

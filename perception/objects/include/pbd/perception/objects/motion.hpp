@@ -14,9 +14,11 @@ namespace pbd::perception {
 
 /// Thresholds of motion detection.
 struct MotionOptions {
-  int change_threshold = 25;  ///< a pixel changed when one of its R, G, B differs by more than this, grey levels (0-254)
-  int min_pixels = 40;        ///< a frame is moving when at least this many pixels changed since the previous frame (>= 1)
-  int quiet_frames = 3;       ///< a movement ends after this many frames without motion (>= 1)
+  int change_threshold = 25;  ///< a pixel changed when one of its R, G, B differs by more than
+                              ///< this, grey levels (0-254)
+  int min_pixels = 40;   ///< a frame is moving when at least this many pixels changed since the
+                         ///< previous frame (>= 1)
+  int quiet_frames = 3;  ///< a movement ends after this many frames without motion (>= 1)
   /// An object moved in a movement when the share of its background region
   /// that differs from the background grew by at least this, (0, 1].
   double moved_fraction = 0.5;
@@ -25,8 +27,9 @@ struct MotionOptions {
 /// One object's movement.
 struct MovementEvent {
   std::size_t object = 0;  ///< index into set_background()'s object masks
-  int start_frame = 0;     ///< first moving frame of the movement (frames counted from 0 after set_background)
-  int end_frame = 0;       ///< last moving frame of the movement
+  int start_frame =
+      0;  ///< first moving frame of the movement (frames counted from 0 after set_background)
+  int end_frame = 0;  ///< last moving frame of the movement
 };
 
 /// Watches a stream of frames of one subtask for moving objects. Keeps its
@@ -45,8 +48,11 @@ class MotionDetector {
   /// kImageType / kImageSize, kBadOption before set_background().
   void add_frame(const api::ImageRgb8& frame);
 
-  /// Pixels of the last frame that differ from the background (255), or an empty image before the first frame.
-  [[nodiscard]] const api::ImageGray8& background_change() const noexcept { return background_change_; }
+  /// Pixels of the last frame that differ from the background (255), or an empty image before the
+  /// first frame.
+  [[nodiscard]] const api::ImageGray8& background_change() const noexcept {
+    return background_change_;
+  }
   /// Pixels of the last frame that differ from the frame before (255).
   [[nodiscard]] const api::ImageGray8& frame_change() const noexcept { return frame_change_; }
   /// Changed pixels of the last frame against the previous one.

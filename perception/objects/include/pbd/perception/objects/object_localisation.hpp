@@ -12,14 +12,13 @@
 // object whose lower part the stereo lost) only when its colour is nearer
 // still (floating_colour_distance). Of those, the region holding the
 // strongest vote is the object's (regions whose votes come close compete on
-// colour, and one recognised as another object loses); the votes localised inside it, through the screen-to-table
-// homography of eq. 4 at the object's mid-height, start 3D template
-// matching of the object's template against the region's points, which
-// gives the table position. Without a winning region the votes'
-// localisation through eq. 4 is the answer. Either way the result says
-// whether it can be trusted (LocationDoubt): the fitted template must be
-// seen, not seen through, and fit closely; otherwise it is a guess the
-// caller must not act on as if it were sure. Figures: pbd-eval objects.
+// colour, and one recognised as another object loses); the votes localised inside it, through the
+// screen-to-table homography of eq. 4 at the object's mid-height, start 3D template matching of the
+// object's template against the region's points, which gives the table position. Without a winning
+// region the votes' localisation through eq. 4 is the answer. Either way the result says whether it
+// can be trusted (LocationDoubt): the fitted template must be seen, not seen through, and fit
+// closely; otherwise it is a guess the caller must not act on as if it were sure. Figures: pbd-eval
+// objects.
 
 #include <Eigen/Core>
 #include <cstddef>
@@ -28,11 +27,11 @@
 
 #include "pbd/api/camera.hpp"
 #include "pbd/api/object_model.hpp"
-#include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/objects/colour_histograms.hpp"
 #include "pbd/perception/objects/object_recognition.hpp"
-#include "pbd/perception/scene/table.hpp"
 #include "pbd/perception/objects/template_matching.hpp"
+#include "pbd/perception/scene/cloud.hpp"
+#include "pbd/perception/scene/table.hpp"
 
 namespace pbd::perception {
 
@@ -46,7 +45,8 @@ struct ObjectLocalisationOptions {
   double grow_fraction = 0.6;  ///< localise()'s region-growing threshold, (0, 1]
   /// A region takes part when it has at least this many points.
   int min_region_points = 30;
-  double min_height_m = 0.012;  ///< the segmentation's TableOptions::min_height_m (what "stands on the table" is measured from), m
+  double min_height_m = 0.012;  ///< the segmentation's TableOptions::min_height_m (what "stands on
+                                ///< the table" is measured from), m
   /// Template matching is given the region's points within the template's
   /// footprint radius plus this of the start (horizontally) and at most this
   /// above its top: a neighbour merged into the region and the hand over it
@@ -124,7 +124,8 @@ struct ObjectLocalisationOptions {
   /// views that were sure and right.
   double ambiguity_m = 0.02;
   RecognitionOptions distance;  ///< weights of model_distance()
-  int max_template_points = 250;  ///< region points given to template matching (evenly subsampled), >= 10
+  int max_template_points =
+      250;  ///< region points given to template matching (evenly subsampled), >= 10
 };
 
 /// The union of the masks of `scene`'s regions that take part in
@@ -132,7 +133,8 @@ struct ObjectLocalisationOptions {
 /// `width` x `height`: the mask to scan the image with
 /// (CchScanner::set_image()). Throws PerceptionError kImageSize when a
 /// region's mask is not that size.
-[[nodiscard]] api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height, const ObjectLocalisationOptions& options = {});
+[[nodiscard]] api::ImageGray8 candidate_mask(const TableScene& scene, int width, int height,
+                                             const ObjectLocalisationOptions& options = {});
 
 /// The colour model of each region of `scene` over `palette`, as
 /// locate_object() takes them: describe_region() of the region's mask
@@ -140,24 +142,27 @@ struct ObjectLocalisationOptions {
 /// the mask as it is when fewer than 50 pixels would be left). A region
 /// with no pixel pair gets an empty model (no CCH counts). Throws
 /// PerceptionError as describe_region() for a bad image or palette.
-[[nodiscard]] std::vector<api::ObjectModel> describe_regions(const api::ImageRgb8& image, const TableScene& scene,
-                                                             const std::vector<Eigen::Vector3d>& palette,
-                                                             const DescribeOptions& options = {}, int erode_px = 2);
+[[nodiscard]] std::vector<api::ObjectModel> describe_regions(
+    const api::ImageRgb8& image, const TableScene& scene,
+    const std::vector<Eigen::Vector3d>& palette, const DescribeOptions& options = {},
+    int erode_px = 2);
 
 /// Where the position came from.
 enum class LocationSource {
   kRegionTemplate = 0,  ///< a stereo region, placed by template matching
-  kImageVotes = 1,      ///< the votes' localisation through the homography (no region won, or too few of its points near it)
+  kImageVotes = 1,  ///< the votes' localisation through the homography (no region won, or too few
+                    ///< of its points near it)
 };
 
 /// How the depth image bears out a template at a pose (fit_support()):
 /// counts of its surface samples that face the camera, above the table, and
 /// project inside the image onto a pixel with depth.
 struct FitSupport {
-  int facing = 0;   ///< such samples
-  int seen = 0;     ///< ... whose pixel's point lies at their depth (within the tolerance)
-  int hidden = 0;   ///< ... whose pixel's point is nearer the camera (an occluder in front)
-  int through = 0;  ///< ... whose pixel's point is farther (the image sees past where the surface would be)
+  int facing = 0;  ///< such samples
+  int seen = 0;    ///< ... whose pixel's point lies at their depth (within the tolerance)
+  int hidden = 0;  ///< ... whose pixel's point is nearer the camera (an occluder in front)
+  int through =
+      0;  ///< ... whose pixel's point is farther (the image sees past where the surface would be)
   /// Whether the template's middle (on its axis at half its height)
   /// projects inside the image onto a column with depth: otherwise the
   /// object's middle is cut off (the image border, the stereo's blind
@@ -169,9 +174,13 @@ struct FitSupport {
   /// and the fit may slide along the long side. Always true for others.
   bool ends_seen = true;
   /// seen / facing (0 when nothing faces the camera).
-  [[nodiscard]] double seen_fraction() const noexcept { return facing > 0 ? double(seen) / facing : 0.0; }
+  [[nodiscard]] double seen_fraction() const noexcept {
+    return facing > 0 ? double(seen) / facing : 0.0;
+  }
   /// through / facing (0 when nothing faces the camera).
-  [[nodiscard]] double through_fraction() const noexcept { return facing > 0 ? double(through) / facing : 0.0; }
+  [[nodiscard]] double through_fraction() const noexcept {
+    return facing > 0 ? double(through) / facing : 0.0;
+  }
   /// seen_fraction() - through_fraction(), in [-1, 1]: how well the depth
   /// image bears the pose out, as settle_fit() compares fits.
   [[nodiscard]] double balance() const noexcept { return seen_fraction() - through_fraction(); }
@@ -182,14 +191,21 @@ struct FitSupport {
 /// in doubt is still the best guess, but a demanding caller treats it as
 /// "not found".
 enum class LocationDoubt {
-  kNone = 0,          ///< a region won and the template fitted it well: trust the position
-  kNoRegion = 1,      ///< no template fit (LocationSource::kImageVotes): the votes through eq. 4 only
-  kHidden = 2,        ///< under min_seen_fraction of the fitted template is seen (mostly hidden), its middle is cut off (FitSupport::middle_shown), or an elongated one's end is not seen (FitSupport::ends_seen)
-  kContradicted = 3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
-  kLooseFit = 4,      ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
-  kRival = 5,         ///< another region as near in votes and colour, or much nearer in colour, lies away from it (rival_vote_tie, rival_colour_tie, rival_colour_ratio, rival_near_vote_tie)
-  kAmbiguous = 6,     ///< another fit of the slide search, over ambiguity_m away, is borne out as well (ObjectLocalisationOptions::ambiguity_m)
-  kOtherObject = 7,   ///< the winning region is recognised as another object (region_models' labels); the last value
+  kNone = 0,      ///< a region won and the template fitted it well: trust the position
+  kNoRegion = 1,  ///< no template fit (LocationSource::kImageVotes): the votes through eq. 4 only
+  kHidden = 2,    ///< under min_seen_fraction of the fitted template is seen (mostly hidden), its
+                ///< middle is cut off (FitSupport::middle_shown), or an elongated one's end is not
+                ///< seen (FitSupport::ends_seen)
+  kContradicted =
+      3,  ///< over max_through_fraction of it is seen through (placed where the object is not)
+  kLooseFit = 4,  ///< its RMSE is over max_fit_rmse_m (a merged region the crop did not separate)
+  kRival =
+      5,  ///< another region as near in votes and colour, or much nearer in colour, lies away from
+          ///< it (rival_vote_tie, rival_colour_tie, rival_colour_ratio, rival_near_vote_tie)
+  kAmbiguous = 6,  ///< another fit of the slide search, over ambiguity_m away, is borne out as well
+                   ///< (ObjectLocalisationOptions::ambiguity_m)
+  kOtherObject = 7,  ///< the winning region is recognised as another object (region_models'
+                     ///< labels); the last value
 };
 
 /// A localised object.
@@ -202,12 +218,12 @@ struct ObjectLocation {
   FitSupport support;
   /// True when the position can be trusted (doubt == kNone).
   [[nodiscard]] bool sure() const noexcept { return doubt == LocationDoubt::kNone; }
-  int region = -1;                 ///< index of the winning region in TableScene::objects, -1 for none
-  Localisation image;              ///< localisation of the votes (inside the region when one won), pixels
+  int region = -1;     ///< index of the winning region in TableScene::objects, -1 for none
+  Localisation image;  ///< localisation of the votes (inside the region when one won), pixels
   /// The object's position: centre of the face it stands on, table frame, m
   /// (z on the table plane for kImageVotes).
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
-  double yaw = 0;                  ///< rotation about the table's z from template matching, rad (0 for kImageVotes)
+  double yaw = 0;  ///< rotation about the table's z from template matching, rad (0 for kImageVotes)
 };
 
 /// Fits template `template_index` of `matcher` upright (the object stands
@@ -227,9 +243,10 @@ struct ObjectLocation {
 /// a crop of a few points lets the template slide off it; any fit when
 /// none does), or none when no start had 10 points. Throws PerceptionError
 /// kBadOption for a bad index or options, kImageSize for a mask not the cloud's size.
-[[nodiscard]] std::optional<TemplateMatch> fit_template(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
-                                                        const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
-                                                        const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {});
+[[nodiscard]] std::optional<TemplateMatch> fit_template(
+    const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region,
+    const TableScene& scene, const PointCloud& cloud, const api::StereoRig& rig,
+    const std::vector<Eigen::Vector3d>& starts, const ObjectLocalisationOptions& options = {});
 
 /// How the depth image of `cloud` (organised, from `rig`'s left camera)
 /// bears out template `t` at `table_from_object` (table frame): of about
@@ -239,14 +256,17 @@ struct ObjectLocation {
 /// camera's axis), hidden (nearer) or seen through (farther); and whether
 /// its middle is shown (FitSupport::middle_shown). Throws
 /// PerceptionError kBadOption for tolerance_m <= 0 or normals not one per point.
-[[nodiscard]] FitSupport fit_support(const TemplateSurface& t, const Eigen::Isometry3d& table_from_object, const api::StereoRig& rig,
-                                     const PointCloud& cloud, double tolerance_m);
+[[nodiscard]] FitSupport fit_support(const TemplateSurface& t,
+                                     const Eigen::Isometry3d& table_from_object,
+                                     const api::StereoRig& rig, const PointCloud& cloud,
+                                     double tolerance_m);
 
 /// The doubt about fit `m` with support `s` (fit_support()): kContradicted
 /// over max_through_fraction seen through, else kHidden under
-/// min_seen_fraction seen or with its middle not shown, else kLooseFit for an RMSE over max_fit_rmse_m,
-/// else kNone. Throws PerceptionError kBadOption for those options out of range.
-[[nodiscard]] LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s, const ObjectLocalisationOptions& options = {});
+/// min_seen_fraction seen or with its middle not shown, else kLooseFit for an RMSE over
+/// max_fit_rmse_m, else kNone. Throws PerceptionError kBadOption for those options out of range.
+[[nodiscard]] LocationDoubt fit_doubt(const TemplateMatch& m, const FitSupport& s,
+                                      const ObjectLocalisationOptions& options = {});
 
 /// A template fit judged against the depth image (settle_fit()).
 struct SettledFit {
@@ -273,8 +293,10 @@ struct SettledFit {
 /// infinite, `first` with its fit_doubt(). Throws PerceptionError
 /// kBadOption for a bad index or options out of range, kImageSize for a
 /// mask not the cloud's size.
-[[nodiscard]] SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index, const ObjectRegion& region, const TableScene& scene,
-                                    const PointCloud& cloud, const api::StereoRig& rig, const TemplateMatch& first,
+[[nodiscard]] SettledFit settle_fit(const TemplateMatcher& matcher, std::size_t template_index,
+                                    const ObjectRegion& region, const TableScene& scene,
+                                    const PointCloud& cloud, const api::StereoRig& rig,
+                                    const TemplateMatch& first,
                                     const ObjectLocalisationOptions& options = {});
 
 /// Shape histogram of `region` (of `scene`, over `cloud`, from `rig`;
@@ -289,9 +311,10 @@ struct SettledFit {
 /// a pose. The matches in template order; their likelihoods are the shape
 /// histogram. Throws PerceptionError kEmptyCloud for fewer than 10 region
 /// points, kImageSize for a mask not the cloud's size, kBadOption for bad options.
-[[nodiscard]] std::vector<TemplateMatch> shape_matches(const TemplateMatcher& matcher, const ObjectRegion& region, const TableScene& scene,
-                                                       const PointCloud& cloud, const api::StereoRig& rig,
-                                                       const ObjectLocalisationOptions& options = {});
+[[nodiscard]] std::vector<TemplateMatch> shape_matches(
+    const TemplateMatcher& matcher, const ObjectRegion& region, const TableScene& scene,
+    const PointCloud& cloud, const api::StereoRig& rig,
+    const ObjectLocalisationOptions& options = {});
 
 /// The shape histogram of an object given by its image mask (255 on its
 /// pixels, the cloud's size: a labelled training view, a ground-truth
@@ -299,9 +322,10 @@ struct SettledFit {
 /// min_height_m above `scene`'s table; the likelihoods in template order,
 /// m, or empty when fewer than 10 such pixels. Throws PerceptionError
 /// kImageSize for a mask not the cloud's size.
-[[nodiscard]] std::vector<double> mask_shape_histogram(const TemplateMatcher& matcher, const api::ImageGray8& mask, const TableScene& scene,
-                                                       const PointCloud& cloud, const api::StereoRig& rig,
-                                                       const ObjectLocalisationOptions& options = {});
+[[nodiscard]] std::vector<double> mask_shape_histogram(
+    const TemplateMatcher& matcher, const api::ImageGray8& mask, const TableScene& scene,
+    const PointCloud& cloud, const api::StereoRig& rig,
+    const ObjectLocalisationOptions& options = {});
 
 /// Localises the object `object` (its stored colour model; its template is
 /// `template_index` of `matcher`) in one frame: `votes` is its CCH vote
@@ -327,9 +351,12 @@ struct SettledFit {
 /// Throws PerceptionError kBadOption for an empty vote matrix,
 /// options out of range, a bad template index or region_models not one per
 /// region, kImageSize when the cloud and the region masks differ in size.
-[[nodiscard]] ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object, const TableScene& scene,
-                                           const std::vector<api::ObjectModel>& region_models, const PointCloud& cloud,
-                                           const api::StereoRig& rig, const TemplateMatcher& matcher, std::size_t template_index,
+[[nodiscard]] ObjectLocation locate_object(const VoteMatrix& votes, const api::ObjectModel& object,
+                                           const TableScene& scene,
+                                           const std::vector<api::ObjectModel>& region_models,
+                                           const PointCloud& cloud, const api::StereoRig& rig,
+                                           const TemplateMatcher& matcher,
+                                           std::size_t template_index,
                                            const ObjectLocalisationOptions& options = {});
 
 }  // namespace pbd::perception

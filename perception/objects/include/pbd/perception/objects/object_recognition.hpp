@@ -30,13 +30,16 @@ struct DescribeOptions {
 /// object) and CCH over `palette`. `id` and `label` are left empty. Throws
 /// PerceptionError as hue_histogram() and region_cch() (kEmptyRegion for an
 /// empty region), but not kNoSaturatedPixels.
-[[nodiscard]] api::ObjectModel describe_region(const api::ImageRgb8& image, const api::ImageGray8& mask,
-                                               const std::vector<Eigen::Vector3d>& palette, const DescribeOptions& options = {});
+[[nodiscard]] api::ObjectModel describe_region(const api::ImageRgb8& image,
+                                               const api::ImageGray8& mask,
+                                               const std::vector<Eigen::Vector3d>& palette,
+                                               const DescribeOptions& options = {});
 
 /// Weights of the distance and the thresholds of "unknown".
 struct RecognitionOptions {
-  double hue_weight = 1.0;   ///< weight of the hue histogram's mean square distance (>= 0)
-  double cch_weight = 1.0;   ///< weight of the CCH's squared distance (summed over its palette^2 bins, divided by kHueBins; >= 0)
+  double hue_weight = 1.0;  ///< weight of the hue histogram's mean square distance (>= 0)
+  double cch_weight = 1.0;  ///< weight of the CCH's squared distance (summed over its palette^2
+                            ///< bins, divided by kHueBins; >= 0)
   /// Largest distance of an accepted match (>= 0); farther: "unknown".
   double max_distance = 0.01;
   /// Least ratio second-best / best distance of an accepted match (>= 1); closer: "unknown".
@@ -62,8 +65,8 @@ struct Match {
 
 /// Answer of recognition.
 struct Recognition {
-  std::string label;           ///< best match's label, or kUnknownLabel
-  std::vector<Match> ranked;   ///< every stored label, nearest first
+  std::string label;          ///< best match's label, or kUnknownLabel
+  std::vector<Match> ranked;  ///< every stored label, nearest first
 };
 
 /// Weighted mean square distance between two models' shape histograms
@@ -72,7 +75,8 @@ struct Recognition {
 /// (squared differences summed, divided by 12). Throws PerceptionError
 /// kBadOption if their CCHs differ in size or both have shape histograms of
 /// different sizes.
-[[nodiscard]] double model_distance(const api::ObjectModel& a, const api::ObjectModel& b, const RecognitionOptions& options = {});
+[[nodiscard]] double model_distance(const api::ObjectModel& a, const api::ObjectModel& b,
+                                    const RecognitionOptions& options = {});
 
 /// Stored object models (one per label: views of the same label are
 /// averaged, the shape histogram over the views that have one) and

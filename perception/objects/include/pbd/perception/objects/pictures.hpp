@@ -19,7 +19,8 @@ namespace pbd::perception {
 /// scaled from the lowest vote (black) to the peak (white) through red and yellow;
 /// a green cross at `mark` when given (e.g. Localisation::pixel). Throws
 /// PerceptionError kBadOption for an empty matrix or a non-positive size.
-[[nodiscard]] api::ImageRgb8 vote_matrix_picture(const VoteMatrix& votes, int width, int height, const Eigen::Vector2d* mark = nullptr);
+[[nodiscard]] api::ImageRgb8 vote_matrix_picture(const VoteMatrix& votes, int width, int height,
+                                                 const Eigen::Vector2d* mark = nullptr);
 
 /// `image` (RGB) with the pixels of `mask` (non-zero) tinted magenta and the
 /// rest darkened. Throws PerceptionError kImageType / kImageSize.
@@ -28,7 +29,8 @@ namespace pbd::perception {
 /// The 12 hue bins as bars in their hue on white, `bar_width` pixels wide
 /// each and at most `height` pixels high (the largest bin full height).
 /// Throws PerceptionError kBadOption for bar_width < 1 or height < 1.
-[[nodiscard]] api::ImageRgb8 hue_histogram_picture(const std::array<double, api::kHueBins>& histogram, int bar_width = 20, int height = 100);
+[[nodiscard]] api::ImageRgb8 hue_histogram_picture(
+    const std::array<double, api::kHueBins>& histogram, int bar_width = 20, int height = 100);
 
 /// The CCH as a palette x palette matrix of `cell`-pixel squares (grey level
 /// = count relative to the largest, white = largest), with the palette colours

@@ -23,9 +23,10 @@ enum class MEstimator { kHuber = 0, kTukey = 1, kLorentzian = 2 };
 /// Settings of 3D template matching.
 struct TemplateMatchOptions {
   MEstimator estimator = MEstimator::kTukey;
-  double scale_m = 0.015;     ///< M-estimator scale (Huber's k, Tukey's c, Lorentzian's sigma), m (> 0)
-  int iterations = 30;        ///< most alignment iterations per start (>= 1)
-  double spacing_m = 0.006;   ///< template surface sampling spacing, m (> 0)
+  double scale_m =
+      0.015;            ///< M-estimator scale (Huber's k, Tukey's c, Lorentzian's sigma), m (> 0)
+  int iterations = 30;  ///< most alignment iterations per start (>= 1)
+  double spacing_m = 0.006;  ///< template surface sampling spacing, m (> 0)
   /// Starts at yaw 0, 2 pi / n, ...: the attention point fixes only the
   /// position (>= 1). A template symmetric under a turn of the starts (a
   /// cylinder, a square box) skips the starts that repeat an earlier one.
@@ -73,12 +74,13 @@ struct TemplateSurface {
 
 /// The result of matching one template.
 struct TemplateMatch {
-  Eigen::Isometry3d table_from_object = Eigen::Isometry3d::Identity();  ///< estimated pose, table frame
+  Eigen::Isometry3d table_from_object =
+      Eigen::Isometry3d::Identity();  ///< estimated pose, table frame
   /// Matching likelihood: the mean of the M-estimator-weighted distances
   /// from the region's points to the template and from the template's
   /// visible points to the region, m (lower is better).
   double likelihood = 0;
-  double rmse_m = 0;  ///< RMS distance of the region's points to the fitted template, m
+  double rmse_m = 0;   ///< RMS distance of the region's points to the fitted template, m
   int iterations = 0;  ///< iterations of the best start
 };
 
@@ -86,7 +88,8 @@ struct TemplateMatch {
 class TemplateMatcher {
  public:
   /// Throws PerceptionError kBadOption for options out of range or no template.
-  TemplateMatcher(const std::vector<api::ObjectTemplate>& templates, TemplateMatchOptions options = {});
+  TemplateMatcher(const std::vector<api::ObjectTemplate>& templates,
+                  TemplateMatchOptions options = {});
   ~TemplateMatcher();
   TemplateMatcher(TemplateMatcher&&) noexcept;
   TemplateMatcher& operator=(TemplateMatcher&&) noexcept;
@@ -107,24 +110,29 @@ class TemplateMatcher {
   /// cannot fix and whose turned origin would then move off its foot.
   /// Throws PerceptionError kEmptyCloud for fewer than 10 region points,
   /// kBadOption for a bad index.
-  [[nodiscard]] TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                    const Eigen::Vector3d& camera, const Observable& observable = {}, bool upright = false) const;
+  [[nodiscard]] TemplateMatch match(std::size_t index, const std::vector<Eigen::Vector3d>& region,
+                                    const Eigen::Vector3d& start, const Eigen::Vector3d& camera,
+                                    const Observable& observable = {}, bool upright = false) const;
   /// Shape histogram: likelihood of every template, in template order. Throws as match().
-  [[nodiscard]] std::vector<double> shape_histogram(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
+  [[nodiscard]] std::vector<double> shape_histogram(const std::vector<Eigen::Vector3d>& region,
+                                                    const Eigen::Vector3d& start,
                                                     const Eigen::Vector3d& camera) const;
   /// Every template's match (pose and likelihood), in template order, over
   /// one k-d tree of `region`: the shape histogram together with the
   /// poses; `observable` as in match(). Throws as match().
-  [[nodiscard]] std::vector<TemplateMatch> match_all(const std::vector<Eigen::Vector3d>& region, const Eigen::Vector3d& start,
-                                                     const Eigen::Vector3d& camera, const Observable& observable = {}) const;
+  [[nodiscard]] std::vector<TemplateMatch> match_all(const std::vector<Eigen::Vector3d>& region,
+                                                     const Eigen::Vector3d& start,
+                                                     const Eigen::Vector3d& camera,
+                                                     const Observable& observable = {}) const;
   /// As match_all() above, template k started from each of `starts[k]`
   /// (x, y on the table; one entry per template, each with at least one
   /// start), its best (lowest likelihood) start kept. Throws as match(), and
   /// PerceptionError kBadOption when `starts` does not have one non-empty
   /// list per template.
-  [[nodiscard]] std::vector<TemplateMatch> match_all(const std::vector<Eigen::Vector3d>& region,
-                                                     const std::vector<std::vector<Eigen::Vector3d>>& starts,
-                                                     const Eigen::Vector3d& camera, const Observable& observable = {}) const;
+  [[nodiscard]] std::vector<TemplateMatch> match_all(
+      const std::vector<Eigen::Vector3d>& region,
+      const std::vector<std::vector<Eigen::Vector3d>>& starts, const Eigen::Vector3d& camera,
+      const Observable& observable = {}) const;
   [[nodiscard]] const std::vector<TemplateSurface>& templates() const noexcept;
 
  private:

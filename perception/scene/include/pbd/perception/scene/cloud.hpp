@@ -50,8 +50,8 @@ class PointCloud {
 
  private:
   friend struct CloudAccess;
-  friend void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour, const api::StereoRig& rig,
-                             PointCloud& out, double far_range_m);
+  friend void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour,
+                             const api::StereoRig& rig, PointCloud& out, double far_range_m);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -62,7 +62,7 @@ class PointCloud {
 /// cloud in the table frame). Reuses `out`'s storage. Throws PerceptionError:
 /// kImageSize if depth, colour and rig differ in size, kImageType if the
 /// colour image is not RGB, kEmptyCloud if no pixel has a depth.
-void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour, const api::StereoRig& rig,
-                    PointCloud& out, double far_range_m = 1.01);
+void depth_to_cloud(const api::DepthImage& depth, const api::ImageRgb8& colour,
+                    const api::StereoRig& rig, PointCloud& out, double far_range_m = 1.01);
 
 }  // namespace pbd::perception

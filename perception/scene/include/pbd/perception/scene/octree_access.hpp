@@ -4,8 +4,8 @@
 // collision checking (FCL takes an OcTree). Includes OctoMap: include it only
 // where the tree itself is needed.
 
-#include <memory>
 #include <octomap/OcTree.h>
+#include <memory>
 
 #include "pbd/perception/scene/table_map.hpp"
 

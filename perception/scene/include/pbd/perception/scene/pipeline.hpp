@@ -14,11 +14,11 @@
 #include "pbd/api/camera.hpp"
 #include "pbd/api/image.hpp"
 #include "pbd/api/result.hpp"
-#include "pbd/perception/scene/cloud.hpp"
-#include "pbd/perception/stereo/depth.hpp"
 #include "pbd/perception/error/error.hpp"
+#include "pbd/perception/scene/cloud.hpp"
 #include "pbd/perception/scene/table.hpp"
 #include "pbd/perception/scene/table_map.hpp"
+#include "pbd/perception/stereo/depth.hpp"
 
 namespace pbd::perception {
 
@@ -33,8 +33,8 @@ struct PipelineOptions {
 /// What one good frame gave.
 struct FrameResult {
   DepthFrame depth;
-  PointCloud cloud;   ///< organised, table frame
-  TableScene scene;   ///< table plane and object regions
+  PointCloud cloud;  ///< organised, table frame
+  TableScene scene;  ///< table plane and object regions
 };
 
 /// Why a frame was dropped.
@@ -61,7 +61,9 @@ class StereoPipeline {
   /// Frames processed without error.
   [[nodiscard]] std::uint64_t frames_ok() const noexcept { return ok_; }
   /// Frames dropped, by ErrorCode.
-  [[nodiscard]] const std::array<std::uint64_t, kErrorCodeCount>& errors() const noexcept { return errors_; }
+  [[nodiscard]] const std::array<std::uint64_t, kErrorCodeCount>& errors() const noexcept {
+    return errors_;
+  }
   /// Frames dropped in all.
   [[nodiscard]] std::uint64_t frames_failed() const noexcept;
 

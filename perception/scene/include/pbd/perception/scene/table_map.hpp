@@ -31,15 +31,15 @@ namespace pbd::perception {
 
 /// Octomap settings (OctoMap's defaults for the sensor model).
 struct TableMapOptions {
-  double resolution_m = 0.01;   ///< leaf voxel edge, m
-  double max_range_m = -1;      ///< longer rays clear free space up to this range only; < 0: no limit
-  double prob_hit = 0.7;        ///< occupancy probability of an endpoint update
-  double prob_miss = 0.4;       ///< occupancy probability of a free-space update
-  double clamp_min = 0.1192;    ///< lower clamping probability
-  double clamp_max = 0.971;     ///< upper clamping probability
+  double resolution_m = 0.01;  ///< leaf voxel edge, m
+  double max_range_m = -1;    ///< longer rays clear free space up to this range only; < 0: no limit
+  double prob_hit = 0.7;      ///< occupancy probability of an endpoint update
+  double prob_miss = 0.4;     ///< occupancy probability of a free-space update
+  double clamp_min = 0.1192;  ///< lower clamping probability
+  double clamp_max = 0.971;   ///< upper clamping probability
   /// One ray per endpoint voxel (as OctoMap's discretize, which aims at the
-  /// voxel centre; here at the first point in the voxel): several times fewer rays. false: one ray per point, exactly the voxel
-  /// sets of OcTree::insertPointCloud.
+  /// voxel centre; here at the first point in the voxel): several times fewer rays. false: one ray
+  /// per point, exactly the voxel sets of OcTree::insertPointCloud.
   bool discretize = true;
 };
 
@@ -77,10 +77,12 @@ class TableMap {
   [[nodiscard]] double probability(const Eigen::Vector3d& p) const;
   /// True when some occupied voxel overlaps `box` (table frame, m); with
   /// `unknown_is_occupied` unknown voxels inside the map's known bounds count too.
-  [[nodiscard]] bool any_occupied(const Eigen::AlignedBox3d& box, bool unknown_is_occupied = false) const;
+  [[nodiscard]] bool any_occupied(const Eigen::AlignedBox3d& box,
+                                  bool unknown_is_occupied = false) const;
   /// Centres of the occupied leaf voxels (pruned nodes expanded), table frame, m;
   /// within `box` if it is not empty.
-  [[nodiscard]] std::vector<Eigen::Vector3d> occupied_centres(const Eigen::AlignedBox3d& box = Eigen::AlignedBox3d()) const;
+  [[nodiscard]] std::vector<Eigen::Vector3d> occupied_centres(
+      const Eigen::AlignedBox3d& box = Eigen::AlignedBox3d()) const;
   /// Integer grid coordinates of the occupied leaf voxels: voxel (i, j, k)
   /// spans [i, i + 1) * resolution along x, and so on.
   [[nodiscard]] std::vector<Eigen::Vector3i> occupied_voxels() const;

@@ -29,33 +29,38 @@ struct ChessboardSpec {
 /// Result of stereo calibration plus its rectification. Pixel units for
 /// intrinsics; the unit of T (and baseline) is that of ChessboardSpec::square_m.
 struct StereoCalibration {
-  int width = 0;    ///< image columns the calibration is for, pixels
-  int height = 0;   ///< image rows, pixels
+  int width = 0;   ///< image columns the calibration is for, pixels
+  int height = 0;  ///< image rows, pixels
   Eigen::Matrix3d K1 = Eigen::Matrix3d::Identity();  ///< left camera matrix
-  Eigen::Matrix<double, 5, 1> D1 = Eigen::Matrix<double, 5, 1>::Zero();  ///< left distortion (k1, k2, p1, p2, k3)
+  Eigen::Matrix<double, 5, 1> D1 =
+      Eigen::Matrix<double, 5, 1>::Zero();           ///< left distortion (k1, k2, p1, p2, k3)
   Eigen::Matrix3d K2 = Eigen::Matrix3d::Identity();  ///< right camera matrix
   Eigen::Matrix<double, 5, 1> D2 = Eigen::Matrix<double, 5, 1>::Zero();  ///< right distortion
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();   ///< rotation left -> right: X_r = R X_l + T
-  Eigen::Vector3d T = Eigen::Vector3d::Zero();       ///< translation left -> right, m
-  Eigen::Matrix3d R1 = Eigen::Matrix3d::Identity();  ///< rectifying rotation of the left camera (x_rect = R1 x)
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< rotation left -> right: X_r = R X_l + T
+  Eigen::Vector3d T = Eigen::Vector3d::Zero();      ///< translation left -> right, m
+  Eigen::Matrix3d R1 =
+      Eigen::Matrix3d::Identity();  ///< rectifying rotation of the left camera (x_rect = R1 x)
   Eigen::Matrix3d R2 = Eigen::Matrix3d::Identity();  ///< rectifying rotation of the right camera
-  Eigen::Matrix<double, 3, 4> P1 = Eigen::Matrix<double, 3, 4>::Zero();  ///< rectified left projection
-  Eigen::Matrix<double, 3, 4> P2 = Eigen::Matrix<double, 3, 4>::Zero();  ///< rectified right projection
-  Eigen::Matrix4d Q = Eigen::Matrix4d::Identity();   ///< disparity-to-depth matrix
-  double rms_px = 0;      ///< stereo reprojection error, pixels
-  int pairs_used = 0;     ///< image pairs whose corners were found in both images
+  Eigen::Matrix<double, 3, 4> P1 =
+      Eigen::Matrix<double, 3, 4>::Zero();  ///< rectified left projection
+  Eigen::Matrix<double, 3, 4> P2 =
+      Eigen::Matrix<double, 3, 4>::Zero();          ///< rectified right projection
+  Eigen::Matrix4d Q = Eigen::Matrix4d::Identity();  ///< disparity-to-depth matrix
+  double rms_px = 0;                                ///< stereo reprojection error, pixels
+  int pairs_used = 0;  ///< image pairs whose corners were found in both images
 
   /// The rectified pair this calibration produces, with `table_from_left`
   /// the pose of the (unrectified) left camera in the table frame; the
   /// returned rig's left camera is the rectified one (rotated by R1).
-  [[nodiscard]] api::StereoRig rectified_rig(const Eigen::Isometry3d& table_from_left = Eigen::Isometry3d::Identity()) const;
+  [[nodiscard]] api::StereoRig rectified_rig(
+      const Eigen::Isometry3d& table_from_left = Eigen::Isometry3d::Identity()) const;
 };
 
 /// Inner chessboard corners in `image` (RGB or grey), refined to sub-pixel,
 /// row by row as OpenCV orders them; nullopt when the board is not found.
 /// Throws PerceptionError(kImageType) for an empty image or 2 or 4 channels.
-[[nodiscard]] std::optional<std::vector<Eigen::Vector2f>> find_chessboard(const api::Image<std::uint8_t>& image,
-                                                                          const ChessboardSpec& board);
+[[nodiscard]] std::optional<std::vector<Eigen::Vector2f>> find_chessboard(
+    const api::Image<std::uint8_t>& image, const ChessboardSpec& board);
 
 /// Calibrates a stereo pair from image pairs of a chessboard (left, right).
 /// Pairs where the board is not found in both images are skipped. Throws
@@ -63,7 +68,8 @@ struct StereoCalibration {
 /// image that is neither RGB nor grey, kBadOption when fewer than 3 pairs
 /// show the board.
 [[nodiscard]] StereoCalibration calibrate_stereo(
-    const std::vector<std::pair<api::Image<std::uint8_t>, api::Image<std::uint8_t>>>& pairs, const ChessboardSpec& board);
+    const std::vector<std::pair<api::Image<std::uint8_t>, api::Image<std::uint8_t>>>& pairs,
+    const ChessboardSpec& board);
 
 /// Writes `c` as an OpenCV FileStorage file (YAML for .yml/.yaml, XML for
 /// .xml). Throws PerceptionError(kIo) if it cannot be written.

@@ -17,8 +17,9 @@ namespace pbd::perception {
 
 /// Which matcher computes disparity.
 enum class Matcher {
-  kSemiGlobal = 0,  ///< OpenCV's StereoSGBM with the options below (3-way mode unless three_way is false)
-  kBlock = 1,       ///< StereoBM (grey), block_size >= 5
+  kSemiGlobal =
+      0,  ///< OpenCV's StereoSGBM with the options below (3-way mode unless three_way is false)
+  kBlock = 1,  ///< StereoBM (grey), block_size >= 5
   /// StereoSGBM::create(0, n) with every other parameter at OpenCV's default
   /// (n: the least multiple of 16 that covers the range): the baseline the
   /// evaluation and benchmarks compare with. Ignores the matching options.
@@ -36,12 +37,14 @@ enum class Matcher {
 /// (seeds below 1000).
 struct DepthOptions {
   Matcher matcher = Matcher::kRangeSgm;
-  double min_range_m = 0.51;   ///< nearest valid depth, m (the paper: 510 mm)
-  double max_range_m = 1.01;   ///< farthest valid depth, m (the paper: 1010 mm)
-  int block_size = 3;          ///< matching window, pixels, odd (kSemiGlobal 1-11, kBlock 5-51; kRangeSgm: 1 always)
-  int p1 = 0;                  ///< SGM small-jump penalty; 0: 12 for kRangeSgm, 8 * block_size^2 for kSemiGlobal
-  int p2 = 0;                  ///< SGM large-jump penalty; 0: 16 for kRangeSgm (at most 2000), 32 * block_size^2 for kSemiGlobal
-  int uniqueness_percent = 15; ///< best cost must beat the second best by this margin, %
+  double min_range_m = 0.51;  ///< nearest valid depth, m (the paper: 510 mm)
+  double max_range_m = 1.01;  ///< farthest valid depth, m (the paper: 1010 mm)
+  int block_size =
+      3;  ///< matching window, pixels, odd (kSemiGlobal 1-11, kBlock 5-51; kRangeSgm: 1 always)
+  int p1 = 0;  ///< SGM small-jump penalty; 0: 12 for kRangeSgm, 8 * block_size^2 for kSemiGlobal
+  int p2 = 0;  ///< SGM large-jump penalty; 0: 16 for kRangeSgm (at most 2000), 32 * block_size^2
+               ///< for kSemiGlobal
+  int uniqueness_percent = 15;  ///< best cost must beat the second best by this margin, %
   /// Left-right consistency tolerance, pixels; < 0 turns the check off
   /// (kRangeSgm: also its check against the right disparities of its own sums).
   int lr_max_diff_px = 1;
@@ -57,7 +60,7 @@ struct DepthFrame {
   /// z along the left optical axis, m; NaN where invalid or nearer than the
   /// range; +infinity where a match lies beyond the range (nothing there within it).
   api::DepthImage depth;
-  std::size_t valid = 0;          ///< pixels with a valid depth
+  std::size_t valid = 0;  ///< pixels with a valid depth
 };
 
 /// Computes depth for one rectified rig. Keeps OpenCV's matcher and buffers
@@ -79,8 +82,10 @@ class StereoDepth {
   /// kImageSize if the images differ from each other or from the rig,
   /// kImageType if their channel counts differ or are not 1 or 3,
   /// kNoValidDisparity if no pixel has a valid depth (`out` is filled first).
-  void compute(const api::Image<std::uint8_t>& left, const api::Image<std::uint8_t>& right, DepthFrame& out);
-  [[nodiscard]] DepthFrame compute(const api::Image<std::uint8_t>& left, const api::Image<std::uint8_t>& right);
+  void compute(const api::Image<std::uint8_t>& left, const api::Image<std::uint8_t>& right,
+               DepthFrame& out);
+  [[nodiscard]] DepthFrame compute(const api::Image<std::uint8_t>& left,
+                                   const api::Image<std::uint8_t>& right);
 
   /// Smallest disparity searched, pixels.
   [[nodiscard]] int min_disparity() const noexcept;

@@ -42,7 +42,8 @@ struct SceneTrackerOptions {
 class SceneTracker {
  public:
   /// Throws as AttentionAnalyser's constructor and TableMap's.
-  SceneTracker(const api::StereoRig& rig, const api::ObjectCatalog& catalog, ObjectLibrary library, const SceneTrackerOptions& options = {});
+  SceneTracker(const api::StereoRig& rig, const api::ObjectCatalog& catalog, ObjectLibrary library,
+               const SceneTrackerOptions& options = {});
   ~SceneTracker();
   SceneTracker(SceneTracker&&) noexcept;
   SceneTracker& operator=(SceneTracker&&) noexcept;
@@ -55,7 +56,8 @@ class SceneTracker {
   /// Returns the new scene (revision + 1, stamp_s, octomap_path as last set
   /// by save_map(), else empty); a bad frame returns its FrameError, counts
   /// it, and leaves map and scene as they were.
-  [[nodiscard]] api::Result<api::SceneDescription, FrameError> update(const api::ImageRgb8& left, const api::ImageRgb8& right,
+  [[nodiscard]] api::Result<api::SceneDescription, FrameError> update(const api::ImageRgb8& left,
+                                                                      const api::ImageRgb8& right,
                                                                       double stamp_s);
   /// Saves the octomap as `path` (.bt or .ot, written to a temporary file
   /// and renamed, so a reader never sees half a file) and makes the scene

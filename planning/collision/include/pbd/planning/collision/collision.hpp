@@ -20,8 +20,8 @@
 #include <string>
 #include <vector>
 
-#include "pbd/planning/robot/robot_model.hpp"
 #include "pbd/planning/collision/scene.hpp"
+#include "pbd/planning/robot/robot_model.hpp"
 
 namespace pbd::planning {
 
@@ -85,7 +85,8 @@ class CollisionChecker {
   /// most `max`): with contacts(q) on the restricted checker, that is the
   /// full check of `q`. An empty list restores full checking (and returns
   /// nothing).
-  std::vector<Contact> restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q, std::size_t max = 8);
+  std::vector<Contact> restrict_to(const std::vector<int>& variables, const Eigen::VectorXd& q,
+                                   std::size_t max = 8);
 
   /// True when state `q` (full state vector, unchecked) is in collision.
   [[nodiscard]] bool in_collision(const Eigen::VectorXd& q);
@@ -111,7 +112,8 @@ class CollisionChecker {
   /// another moving body in the frame of the joints the two share (each
   /// moved by its own other joints only). For certified (continuous)
   /// motion checks.
-  [[nodiscard]] double time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate, double enough);
+  [[nodiscard]] double time_to_contact(const Eigen::VectorXd& q, const Eigen::VectorXd& rate,
+                                       double enough);
   /// The sphere model's lower bound, in metres, on the distance between any
   /// two checked bodies at `q` (the octomap counts by its bounding box): > 0
   /// proves `q` collision-free without FCL; <= 0 says nothing. For tests of

@@ -19,10 +19,12 @@ void for_each_occupied_voxel(const octomap::OcTree& map, F&& f) {
     if (!map.isNodeOccupied(*it)) continue;
     const double size = it.getSize();
     const int n = std::max(1, static_cast<int>(std::lround(size / res)));
-    const Eigen::Vector3d corner = Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - Eigen::Vector3d::Constant(size / 2 - res / 2);
+    const Eigen::Vector3d corner = Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) -
+                                   Eigen::Vector3d::Constant(size / 2 - res / 2);
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k) f(Eigen::Vector3d(corner + res * Eigen::Vector3d(i, j, k)), it->getLogOdds());
+        for (int k = 0; k < n; ++k)
+          f(Eigen::Vector3d(corner + res * Eigen::Vector3d(i, j, k)), it->getLogOdds());
   }
 }
 

@@ -32,7 +32,7 @@ struct SceneObject {
 struct Table {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   Eigen::Vector2d size = Eigen::Vector2d(0.7, 1.2);  ///< m along table x and y
-  double thickness = 0.04;                            ///< m, below the top surface
+  double thickness = 0.04;                           ///< m, below the top surface
 };
 
 /// An object held in a hand: its pose relative to `link`, and the robot
@@ -70,7 +70,8 @@ class Scene {
 
   /// Moves a free object into the hand: from now on it moves with `link`,
   /// whose pose (root frame) is `link_pose`; it may touch `touch_links`.
-  void attach(const std::string& name, int link, const Eigen::Isometry3d& link_pose, std::vector<int> touch_links);
+  void attach(const std::string& name, int link, const Eigen::Isometry3d& link_pose,
+              std::vector<int> touch_links);
   /// Puts an attached object back into the scene where `link_pose` holds it.
   void detach(const std::string& name, const Eigen::Isometry3d& link_pose);
   [[nodiscard]] const std::vector<AttachedObject>& attached() const noexcept { return attached_; }
@@ -80,8 +81,11 @@ class Scene {
   /// The occupancy map of the table in the root frame. With
   /// options.clear_known_objects the map is copied without the voxels inside
   /// the table and the objects as they are now. nullptr removes it.
-  void set_octomap(const std::shared_ptr<const octomap::OcTree>& map, const OctomapOptions& options = {});
-  [[nodiscard]] const std::shared_ptr<const octomap::OcTree>& octomap() const noexcept { return octomap_; }
+  void set_octomap(const std::shared_ptr<const octomap::OcTree>& map,
+                   const OctomapOptions& options = {});
+  [[nodiscard]] const std::shared_ptr<const octomap::OcTree>& octomap() const noexcept {
+    return octomap_;
+  }
 
  private:
   std::optional<Table> table_;

@@ -16,9 +16,9 @@
 
 #include "pbd/api/behaviour_model.hpp"
 #include "pbd/api/result.hpp"
+#include "pbd/planning/motion/trajectory.hpp"
 #include "pbd/planning/robot/kinematics.hpp"
 #include "pbd/planning/robot/robot_model.hpp"
-#include "pbd/planning/motion/trajectory.hpp"
 
 namespace pbd::planning {
 
@@ -51,8 +51,9 @@ struct GuardedSegment {
   /// The group's joints only, at rest at every step (a guarded move may be
   /// stopped at any of them).
   JointTrajectory trajectory;
-  std::vector<Eigen::Isometry3d> tool_poses;  ///< pose of the group's tip link at every step, root frame
-  Eigen::VectorXd end_state;                  ///< full state at the end of the travel
+  std::vector<Eigen::Isometry3d>
+      tool_poses;             ///< pose of the group's tip link at every step, root frame
+  Eigen::VectorXd end_state;  ///< full state at the end of the travel
 };
 
 /// Why a guarded move could not be planned.
@@ -67,10 +68,8 @@ struct GuardedMoveFailure {
 /// is not one chain, and kBadState for a bad `start`. A step the arm cannot
 /// reach, or reaches only by jumping, is a failure result naming how far the
 /// move got.
-[[nodiscard]] api::Result<GuardedSegment, GuardedMoveFailure> plan_guarded_move(const RobotModel& model,
-                                                                                const std::string& group,
-                                                                                const Eigen::VectorXd& start,
-                                                                                const api::GuardedMove& move,
-                                                                                const GuardedMoveOptions& options = {});
+[[nodiscard]] api::Result<GuardedSegment, GuardedMoveFailure> plan_guarded_move(
+    const RobotModel& model, const std::string& group, const Eigen::VectorXd& start,
+    const api::GuardedMove& move, const GuardedMoveOptions& options = {});
 
 }  // namespace pbd::planning

@@ -23,9 +23,9 @@
 #include <vector>
 
 #include "pbd/api/result.hpp"
-#include "pbd/planning/robot/robot_model.hpp"
 #include "pbd/planning/collision/scene.hpp"
 #include "pbd/planning/motion/trajectory.hpp"
+#include "pbd/planning/robot/robot_model.hpp"
 
 namespace pbd::planning {
 
@@ -42,7 +42,7 @@ struct PlannerOptions {
   /// most 50 ms early) and every collision check fails past that, so that
   /// OMPL's uninterruptible steps and the timing of the path fit.
   double time_budget = 1.0;
-  double range = 0;                    ///< planner step, rad in joint space; 0: OMPL's default
+  double range = 0;  ///< planner step, rad in joint space; 0: OMPL's default
   /// m: with certify off (and for planners that ask where a motion stops),
   /// no point of the robot (or of an object it holds) moves further than
   /// this between two collision checks along a motion.
@@ -55,9 +55,9 @@ struct PlannerOptions {
   /// Without it motions are checked at max_displacement spacing only, and a
   /// path may graze an obstacle thinner than that or clip a corner.
   bool certify = true;
-  bool try_direct = true;   ///< try the straight line to the goal before planning
-  bool simplify = true;     ///< shortcut the planner's path
-  std::uint64_t seed = 1;   ///< of pbd's own random choices (OMPL's generator is process-wide)
+  bool try_direct = true;  ///< try the straight line to the goal before planning
+  bool simplify = true;    ///< shortcut the planner's path
+  std::uint64_t seed = 1;  ///< of pbd's own random choices (OMPL's generator is process-wide)
   TimingOptions timing;
   std::vector<AllowedContact> allowed_contacts;
 };
@@ -77,12 +77,12 @@ struct PlanFailure {
 
 struct Plan {
   std::string group;
-  JointTrajectory trajectory;          ///< the group's joints, timed
-  std::vector<Eigen::VectorXd> path;   ///< waypoints, group variables (before timing)
-  Eigen::VectorXd goal_state;          ///< full robot state at the end
-  double planning_time = 0;            ///< s, the whole request
-  bool direct = false;                 ///< the straight line was collision-free
-  std::string planner;                 ///< which planner found it ("direct" when none ran)
+  JointTrajectory trajectory;         ///< the group's joints, timed
+  std::vector<Eigen::VectorXd> path;  ///< waypoints, group variables (before timing)
+  Eigen::VectorXd goal_state;         ///< full robot state at the end
+  double planning_time = 0;           ///< s, the whole request
+  bool direct = false;                ///< the straight line was collision-free
+  std::string planner;                ///< which planner found it ("direct" when none ran)
 };
 
 using PlanResult = api::Result<Plan, PlanFailure>;
@@ -114,14 +114,17 @@ class MotionPlanner {
   /// values, a start outside the limits), kGoalOutsideLimits,
   /// kStartInCollision, kGoalInCollision (naming the bodies), kUnknownPlanner,
   /// kUnknownObject (allowed contacts), kBadRequest (budget not positive).
-  [[nodiscard]] PlanResult plan(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
-                                const Eigen::VectorXd& goal, const PlannerOptions& options = {});
+  [[nodiscard]] PlanResult plan(const Scene& scene, const std::string& group,
+                                const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                                const PlannerOptions& options = {});
 
   /// To a pose of the group's tip link (root frame): collision-free IK
   /// solutions (seeded from `start`, then restarts), then plan() to the
   /// first that can be reached, all within the budget. Throws as plan().
-  [[nodiscard]] PlanResult plan_to_pose(const Scene& scene, const std::string& group, const Eigen::VectorXd& start,
-                                        const Eigen::Isometry3d& target, const PlannerOptions& options = {});
+  [[nodiscard]] PlanResult plan_to_pose(const Scene& scene, const std::string& group,
+                                        const Eigen::VectorXd& start,
+                                        const Eigen::Isometry3d& target,
+                                        const PlannerOptions& options = {});
 
   /// The OMPL geometric planners pbd can allocate by name.
   [[nodiscard]] static std::vector<std::string> planner_names();
@@ -136,8 +139,9 @@ class MotionPlanner {
 /// from the trajectory, the others from `state`), checked with the plain
 /// FCL reference checker at the trajectory's points and between them every
 /// `max_displacement` metres of robot motion. For tests and benchmarks.
-[[nodiscard]] bool trajectory_collision_free(const RobotModel& model, const Scene& scene, const std::string& group,
-                                             const Eigen::VectorXd& state, const std::vector<Eigen::VectorXd>& path,
+[[nodiscard]] bool trajectory_collision_free(const RobotModel& model, const Scene& scene,
+                                             const std::string& group, const Eigen::VectorXd& state,
+                                             const std::vector<Eigen::VectorXd>& path,
                                              double max_displacement = 0.005);
 
 }  // namespace pbd::planning

@@ -30,22 +30,24 @@ namespace pbd::planning {
 struct JointTrajectory {
   std::string frame_id = "base_link";  ///< as header.frame_id
   std::vector<std::string> joint_names;
-  Eigen::MatrixXd positions;      ///< rad or m: joint_names.size() x size()
-  Eigen::MatrixXd velocities;     ///< rad/s or m/s: joint_names.size() x size()
-  Eigen::MatrixXd accelerations;  ///< rad/s^2 or m/s^2: joint_names.size() x size()
+  Eigen::MatrixXd positions;            ///< rad or m: joint_names.size() x size()
+  Eigen::MatrixXd velocities;           ///< rad/s or m/s: joint_names.size() x size()
+  Eigen::MatrixXd accelerations;        ///< rad/s^2 or m/s^2: joint_names.size() x size()
   std::vector<double> time_from_start;  ///< s, one per point, increasing from 0
 
   /// Number of points.
   [[nodiscard]] std::size_t size() const noexcept { return time_from_start.size(); }
   [[nodiscard]] bool empty() const noexcept { return time_from_start.empty(); }
   /// time_from_start of the last point, s (0 when empty).
-  [[nodiscard]] double duration() const noexcept { return time_from_start.empty() ? 0 : time_from_start.back(); }
+  [[nodiscard]] double duration() const noexcept {
+    return time_from_start.empty() ? 0 : time_from_start.back();
+  }
 };
 
 struct TimingOptions {
-  double sample_period = 0.01;    ///< s between points (waypoints are always points too)
-  double velocity_scale = 1.0;    ///< share of the velocity limits used, (0, 1]
-  double acceleration_scale = 1.0;///< share of the acceleration limits used, (0, 1]
+  double sample_period = 0.01;      ///< s between points (waypoints are always points too)
+  double velocity_scale = 1.0;      ///< share of the velocity limits used, (0, 1]
+  double acceleration_scale = 1.0;  ///< share of the acceleration limits used, (0, 1]
 };
 
 /// A trajectory through `waypoints` (each of joint_names.size() values),
@@ -56,7 +58,8 @@ struct TimingOptions {
 [[nodiscard]] JointTrajectory time_parameterise(const std::vector<std::string>& joint_names,
                                                 const std::vector<Eigen::VectorXd>& waypoints,
                                                 const Eigen::VectorXd& max_velocity,
-                                                const Eigen::VectorXd& max_acceleration, const TimingOptions& options = {});
+                                                const Eigen::VectorXd& max_acceleration,
+                                                const TimingOptions& options = {});
 
 /// Positions at time `t` (clamped to the trajectory), by cubic Hermite
 /// interpolation of the neighbouring points' positions and velocities.

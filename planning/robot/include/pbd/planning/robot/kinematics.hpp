@@ -37,25 +37,28 @@ void forward_kinematics(const RobotModel& model, const Eigen::VectorXd& q, LinkP
 /// of the body further than lever * |dq| in any state (for a revolute
 /// joint the joint offsets between it and the link plus `extent`; 1 for a
 /// prismatic joint). What certified motion checks bound motions by.
-[[nodiscard]] std::vector<std::pair<int, double>> joint_levers(const RobotModel& model, int link, double extent);
+[[nodiscard]] std::vector<std::pair<int, double>> joint_levers(const RobotModel& model, int link,
+                                                               double extent);
 
 /// Geometric Jacobian of the origin of `link` with respect to the
 /// variables of `group` (6 x group size): rows 0-2 linear velocity, rows
 /// 3-5 angular velocity, both in the root frame. Columns of joints that do
 /// not move `link` are zero. `poses` from forward_kinematics at the same state.
-[[nodiscard]] Eigen::Matrix<double, 6, Eigen::Dynamic> jacobian(const RobotModel& model, const LinkPoses& poses,
-                                                                 const Group& group, int link);
+[[nodiscard]] Eigen::Matrix<double, 6, Eigen::Dynamic> jacobian(const RobotModel& model,
+                                                                const LinkPoses& poses,
+                                                                const Group& group, int link);
 
 /// 6-vector pose error of `current` to reach `target`: position difference
 /// (m) then rotation vector (axis * angle, rad), both in the root frame.
-[[nodiscard]] Eigen::Matrix<double, 6, 1> pose_error(const Eigen::Isometry3d& target, const Eigen::Isometry3d& current);
+[[nodiscard]] Eigen::Matrix<double, 6, 1> pose_error(const Eigen::Isometry3d& target,
+                                                     const Eigen::Isometry3d& current);
 
 struct IkOptions {
-  double position_tolerance = 1e-4;    ///< m
-  double orientation_tolerance = 1e-3; ///< rad
-  int max_iterations = 100;            ///< per attempt
-  int max_attempts = 40;               ///< the seed first, then random restarts within the limits
-  std::uint64_t seed = 1;              ///< of the restarts
+  double position_tolerance = 1e-4;     ///< m
+  double orientation_tolerance = 1e-3;  ///< rad
+  int max_iterations = 100;             ///< per attempt
+  int max_attempts = 40;                ///< the seed first, then random restarts within the limits
+  std::uint64_t seed = 1;               ///< of the restarts
   /// Share of the way to the middle of the joint ranges that one null-space
   /// step moves the joints, once the pose is reached, without leaving it
   /// (0: no redundancy resolution).
@@ -75,17 +78,19 @@ enum class IkStatus {
 
 struct IkFailure {
   IkStatus status = IkStatus::kNoSolution;
-  std::string message;           ///< one sentence for a person
-  double best_position_error = 0;    ///< m, of the closest attempt
-  double best_orientation_error = 0; ///< rad, of the closest attempt
+  std::string message;                ///< one sentence for a person
+  double best_position_error = 0;     ///< m, of the closest attempt
+  double best_orientation_error = 0;  ///< rad, of the closest attempt
   int attempts = 0;
 };
 
 /// Joint state (full, `seed` with the group's variables replaced) that puts
 /// the group's tip link at `target` (root frame), within the joint limits.
 /// Throws PlanningError for a group that is not one chain or a bad seed.
-[[nodiscard]] api::Result<Eigen::VectorXd, IkFailure> solve_ik(const RobotModel& model, const Group& group,
+[[nodiscard]] api::Result<Eigen::VectorXd, IkFailure> solve_ik(const RobotModel& model,
+                                                               const Group& group,
                                                                const Eigen::Isometry3d& target,
-                                                               const Eigen::VectorXd& seed, const IkOptions& options = {});
+                                                               const Eigen::VectorXd& seed,
+                                                               const IkOptions& options = {});
 
 }  // namespace pbd::planning

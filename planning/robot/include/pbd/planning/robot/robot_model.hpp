@@ -42,12 +42,13 @@ struct Joint {
   JointType type = JointType::kFixed;
   int parent_link = -1;
   int child_link = -1;
-  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  ///< child frame at zero in the parent frame
-  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();            ///< unit, in the joint (child) frame
-  int variable = -1;  ///< index in a state vector; -1 for a fixed joint
-  double lower = 0, upper = 0;   ///< rad (revolute) or m (prismatic)
-  double max_velocity = 0;       ///< rad/s or m/s, from the URDF
-  double max_acceleration = 0;   ///< rad/s^2 or m/s^2, from the SRDF joint_property
+  Eigen::Isometry3d origin =
+      Eigen::Isometry3d::Identity();                ///< child frame at zero in the parent frame
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();  ///< unit, in the joint (child) frame
+  int variable = -1;            ///< index in a state vector; -1 for a fixed joint
+  double lower = 0, upper = 0;  ///< rad (revolute) or m (prismatic)
+  double max_velocity = 0;      ///< rad/s or m/s, from the URDF
+  double max_acceleration = 0;  ///< rad/s^2 or m/s^2, from the SRDF joint_property
 };
 
 /// A planning group: its movable joints as state-vector indices, and for a
@@ -61,9 +62,9 @@ struct Group {
 
 struct EndEffector {
   std::string name;
-  int parent_link = -1;    ///< the tool frame the hand hangs on (e.g. right_tcp)
-  std::string group;       ///< the hand's joints
-  std::string parent_group;///< the arm that carries it
+  int parent_link = -1;      ///< the tool frame the hand hangs on (e.g. right_tcp)
+  std::string group;         ///< the hand's joints
+  std::string parent_group;  ///< the arm that carries it
 };
 
 class RobotModel {
@@ -83,24 +84,34 @@ class RobotModel {
   /// Joints, in the order of their child links.
   [[nodiscard]] const std::vector<Joint>& joints() const noexcept { return joints_; }
   /// Number of movable joints: the size of a state vector.
-  [[nodiscard]] int variable_count() const noexcept { return static_cast<int>(variable_joint_.size()); }
+  [[nodiscard]] int variable_count() const noexcept {
+    return static_cast<int>(variable_joint_.size());
+  }
   /// Joint index of state-vector entry `v`.
-  [[nodiscard]] const Joint& variable_joint(int v) const { return joints_.at(static_cast<std::size_t>(variable_joint_.at(static_cast<std::size_t>(v)))); }
+  [[nodiscard]] const Joint& variable_joint(int v) const {
+    return joints_.at(static_cast<std::size_t>(variable_joint_.at(static_cast<std::size_t>(v))));
+  }
   [[nodiscard]] std::vector<std::string> variable_names() const;
 
   /// Throw PlanningError kMissingLink / kMissingJoint / kMissingGroup.
   [[nodiscard]] int link_index(const std::string& name) const;
   [[nodiscard]] int joint_index(const std::string& name) const;
   [[nodiscard]] const Group& group(const std::string& name) const;
-  [[nodiscard]] bool has_group(const std::string& name) const noexcept { return groups_.count(name) > 0; }
+  [[nodiscard]] bool has_group(const std::string& name) const noexcept {
+    return groups_.count(name) > 0;
+  }
   [[nodiscard]] const std::map<std::string, Group>& groups() const noexcept { return groups_; }
-  [[nodiscard]] const std::vector<EndEffector>& end_effectors() const noexcept { return end_effectors_; }
+  [[nodiscard]] const std::vector<EndEffector>& end_effectors() const noexcept {
+    return end_effectors_;
+  }
 
   /// Joint limits and velocity/acceleration limits, one entry per variable.
   [[nodiscard]] const Eigen::VectorXd& lower() const noexcept { return lower_; }
   [[nodiscard]] const Eigen::VectorXd& upper() const noexcept { return upper_; }
   [[nodiscard]] const Eigen::VectorXd& max_velocity() const noexcept { return max_velocity_; }
-  [[nodiscard]] const Eigen::VectorXd& max_acceleration() const noexcept { return max_acceleration_; }
+  [[nodiscard]] const Eigen::VectorXd& max_acceleration() const noexcept {
+    return max_acceleration_;
+  }
 
   /// The state with every variable at 0 clamped into its limits, then every
   /// SRDF group state called "home" applied. Size variable_count().
@@ -111,7 +122,9 @@ class RobotModel {
 
   /// True when the SRDF disables collision checking between the two links.
   [[nodiscard]] bool collision_disabled(int link_a, int link_b) const noexcept;
-  [[nodiscard]] const std::set<std::pair<int, int>>& disabled_pairs() const noexcept { return disabled_; }
+  [[nodiscard]] const std::set<std::pair<int, int>>& disabled_pairs() const noexcept {
+    return disabled_;
+  }
 
   /// The arm group of a hand ("left_arm", "right_arm"), its tool link
   /// ("left_tcp", ...) and its hand group ("left_hand", ...): pbd's naming of

@@ -18,8 +18,8 @@
 
 #include "pbd/api/result.hpp"
 #include "pbd/api/task_model.hpp"
-#include "pbd/planning/tasks/grasp.hpp"
 #include "pbd/planning/motion/planner.hpp"
+#include "pbd/planning/tasks/grasp.hpp"
 
 namespace pbd::planning {
 
@@ -45,8 +45,8 @@ struct GraspActionPlan {
   api::Hand hand = api::Hand::kRight;  ///< the hand that grasps
   GraspCandidate grasp;                ///< the grasp used (pose in the object frame)
   Plan approach;                       ///< from the start to the pre-grasp pose (arm group)
-  Plan grasp_motion;                   ///< from the pre-grasp to the grasp pose, touching the object allowed
-  Eigen::VectorXd closed_state;        ///< full state at the grasp with the fingers closed
+  Plan grasp_motion;  ///< from the pre-grasp to the grasp pose, touching the object allowed
+  Eigen::VectorXd closed_state;  ///< full state at the grasp with the fingers closed
   std::vector<DroppedAttribute> dropped;
   /// Sentences: what was tried and what came of it, in order.
   std::vector<std::string> log;
@@ -66,9 +66,11 @@ using GraspActionResult = api::Result<GraspActionPlan, GraspActionFailure>;
 /// the full robot state. Throws PlanningError: kBadRequest (not a grasp
 /// action), kUnknownObject (no such object in the scene), and what
 /// MotionPlanner throws for bad input (e.g. a start in collision).
-[[nodiscard]] GraspActionResult plan_grasp_action(MotionPlanner& planner, const RobotModel& model, const Scene& scene,
-                                                  const api::HandAction& action, const std::string& object,
-                                                  const Eigen::Isometry3d& table, const Eigen::VectorXd& start,
+[[nodiscard]] GraspActionResult plan_grasp_action(MotionPlanner& planner, const RobotModel& model,
+                                                  const Scene& scene, const api::HandAction& action,
+                                                  const std::string& object,
+                                                  const Eigen::Isometry3d& table,
+                                                  const Eigen::VectorXd& start,
                                                   const GraspActionOptions& options = {});
 
 /// One paragraph for a person: the action, the attributes dropped and why,

@@ -29,8 +29,9 @@ struct GraspOptions {
 
 struct GraspCandidate {
   api::RobotGrasp type = api::RobotGrasp::kWrap;
-  Eigen::Isometry3d tcp_in_object = Eigen::Isometry3d::Identity();       ///< tool frame at the grasp
-  Eigen::Isometry3d pregrasp_in_object = Eigen::Isometry3d::Identity();  ///< tool frame before the approach
+  Eigen::Isometry3d tcp_in_object = Eigen::Isometry3d::Identity();  ///< tool frame at the grasp
+  Eigen::Isometry3d pregrasp_in_object =
+      Eigen::Isometry3d::Identity();  ///< tool frame before the approach
   /// (state-vector index, rad) of every joint of the hand, closed on the object.
   std::vector<std::pair<int, double>> closed_fingers;
   double width = 0;  ///< m, of the object between thumb and fingers
@@ -40,12 +41,14 @@ struct GraspCandidate {
 /// angle about the object's axis). Empty when the object does not fit the
 /// hand in that grasp (wider than the open hand, or narrower than the
 /// closed fingers). Throws PlanningError if the model lacks the hand.
-[[nodiscard]] std::vector<GraspCandidate> grasp_candidates(const RobotModel& model, api::Hand hand, api::RobotGrasp type,
-                                                           const Shape& shape, const GraspOptions& options = {});
+[[nodiscard]] std::vector<GraspCandidate> grasp_candidates(const RobotModel& model, api::Hand hand,
+                                                           api::RobotGrasp type, const Shape& shape,
+                                                           const GraspOptions& options = {});
 
 /// Hand state `q` with the hand's joints set to `fingers`.
 void apply_fingers(const std::vector<std::pair<int, double>>& fingers, Eigen::VectorXd& q);
 /// (index, value) pairs opening every joint of `hand` (the SRDF "open" state, else 0).
-[[nodiscard]] std::vector<std::pair<int, double>> open_fingers(const RobotModel& model, api::Hand hand);
+[[nodiscard]] std::vector<std::pair<int, double>> open_fingers(const RobotModel& model,
+                                                               api::Hand hand);
 
 }  // namespace pbd::planning

@@ -44,14 +44,14 @@ struct PlanJsonOptions {
 /// Everything one plan request produced.
 struct PlanRecord {
   std::string plan_id;
-  const api::TaskModel* task = nullptr;      ///< the model planned (id, version, name, actions)
-  const MatchResult* match = nullptr;        ///< the binding
+  const api::TaskModel* task = nullptr;  ///< the model planned (id, version, name, actions)
+  const MatchResult* match = nullptr;    ///< the binding
   const TaskPlan* plan = nullptr;
-  const ExecutionResult* execution = nullptr;///< nullptr when not executed
+  const ExecutionResult* execution = nullptr;               ///< nullptr when not executed
   Eigen::Isometry3d table = Eigen::Isometry3d::Identity();  ///< table frame in the root frame
-  Eigen::VectorXd start;                     ///< full robot state the plan starts from
-  double planning_time_s = 0;                ///< wall time of plan_task()
-  std::string scene_source;                  ///< "request" or "current (revision N)"
+  Eigen::VectorXd start;       ///< full robot state the plan starts from
+  double planning_time_s = 0;  ///< wall time of plan_task()
+  std::string scene_source;    ///< "request" or "current (revision N)"
 };
 
 /// The plan document of `record` (every pointer but `execution` must be
@@ -66,6 +66,7 @@ struct PlanRecord {
 /// right hand): dropped hand: the right hand holds the cup", "action 1
 /// (release, right hand): the peg's sub-skills (...) could not be planned as
 /// guarded moves: ...".
-[[nodiscard]] std::vector<std::string> fallback_sentences(const api::TaskModel& task, const TaskPlan& plan);
+[[nodiscard]] std::vector<std::string> fallback_sentences(const api::TaskModel& task,
+                                                          const TaskPlan& plan);
 
 }  // namespace pbd::planning

@@ -13,8 +13,8 @@
 #include "pbd/api/result.hpp"
 #include "pbd/api/scene.hpp"
 #include "pbd/api/task_model.hpp"
-#include "pbd/planning/tasks/plan_json.hpp"
 #include "pbd/planning/motion/planner.hpp"
+#include "pbd/planning/tasks/plan_json.hpp"
 #include "pbd/planning/tasks/task_planner.hpp"
 #include "pbd/planning/tasks/task_scene.hpp"
 
@@ -22,14 +22,14 @@ namespace pbd::planning {
 
 /// What stays the same between requests.
 struct MotionSetup {
-  const RobotModel* robot = nullptr;          ///< must outlive the calls
-  const api::ObjectCatalog* catalog = nullptr;///< must outlive the calls
+  const RobotModel* robot = nullptr;            ///< must outlive the calls
+  const api::ObjectCatalog* catalog = nullptr;  ///< must outlive the calls
   TableSetup table;
-  Eigen::VectorXd start;                      ///< full robot state every plan starts from
+  Eigen::VectorXd start;  ///< full robot state every plan starts from
   TaskPlannerOptions planner;
   MatchOptions match;
   PlanJsonOptions json;
-  double goal_tolerance = 0.03;               ///< m, horizontal, for the execution check
+  double goal_tolerance = 0.03;  ///< m, horizontal, for the execution check
   /// Most actions a request may plan (each takes up to a few motion
   /// budgets): a bound on how long one request can hold the planner.
   std::size_t max_actions = 100;
@@ -37,12 +37,12 @@ struct MotionSetup {
 
 /// A plan that was made (complete or not: see `complete`).
 struct PlanOutcome {
-  std::string plan_json;               ///< the plan document (plan_json.hpp), compact JSON text
-  bool complete = false;               ///< every action planned
-  bool goal_reached = false;           ///< the execution check passed
-  std::vector<std::string> fallbacks;  ///< fallback_sentences()
+  std::string plan_json;                  ///< the plan document (plan_json.hpp), compact JSON text
+  bool complete = false;                  ///< every action planned
+  bool goal_reached = false;              ///< the execution check passed
+  std::vector<std::string> fallbacks;     ///< fallback_sentences()
   std::vector<std::string> explanations;  ///< one per action
-  double planning_time_s = 0;          ///< plan_task() wall time
+  double planning_time_s = 0;             ///< plan_task() wall time
 };
 
 /// Plans `task` in `scene`. A scene without the model's objects is the
@@ -51,10 +51,9 @@ struct PlanOutcome {
 /// max_actions actions, and PlanningError for bad input to the planner (an
 /// empty task: "model.actions"; a scene object that overlaps the robot at
 /// `setup.start`: "scene.objects[i]"; a start in collision).
-[[nodiscard]] api::Result<PlanOutcome, MatchFailure> plan_request(MotionPlanner& planner, const MotionSetup& setup,
-                                                                  const api::TaskModel& task,
-                                                                  const api::SceneDescription& scene,
-                                                                  const std::string& plan_id,
-                                                                  const std::string& scene_source = "request");
+[[nodiscard]] api::Result<PlanOutcome, MatchFailure> plan_request(
+    MotionPlanner& planner, const MotionSetup& setup, const api::TaskModel& task,
+    const api::SceneDescription& scene, const std::string& plan_id,
+    const std::string& scene_source = "request");
 
 }  // namespace pbd::planning

@@ -30,9 +30,9 @@
 #include <vector>
 
 #include "pbd/api/task_model.hpp"
-#include "pbd/planning/tasks/fallback.hpp"
 #include "pbd/planning/motion/guarded_move.hpp"
 #include "pbd/planning/motion/planner.hpp"
+#include "pbd/planning/tasks/fallback.hpp"
 
 namespace pbd::planning {
 
@@ -41,10 +41,20 @@ namespace pbd::planning {
 using ObjectBinding = std::map<std::string, std::string>;
 
 enum class MotionKind {
-  kApproach, kGrasp, kLift, kTransport, kPlace, kRelease, kRetreat, kPour, kHandOver,
-  kGuardedMove,  ///< one sub-skill of the behaviour level, a Cartesian segment (TaskMotion::guarded)
+  kApproach,
+  kGrasp,
+  kLift,
+  kTransport,
+  kPlace,
+  kRelease,
+  kRetreat,
+  kPour,
+  kHandOver,
+  kGuardedMove,  ///< one sub-skill of the behaviour level, a Cartesian segment
+                 ///< (TaskMotion::guarded)
 };
-/// "approach", "grasp", "lift", "transport", "place", "release", "retreat", "pour", "hand_over", "guarded_move".
+/// "approach", "grasp", "lift", "transport", "place", "release", "retreat", "pour", "hand_over",
+/// "guarded_move".
 [[nodiscard]] std::string_view to_string(MotionKind k) noexcept;
 
 /// The sub-skill a kGuardedMove motion performs.
@@ -74,7 +84,7 @@ struct TaskMotion {
   std::vector<std::pair<int, double>> fingers;
   bool attach = false;  ///< the object is held by `hand` from the end of this motion
   bool detach = false;  ///< the object is put down (or passed on) at the end of this motion
-  std::optional<api::Hand> receiver;  ///< hand-over: the hand that holds the object afterwards
+  std::optional<api::Hand> receiver;     ///< hand-over: the hand that holds the object afterwards
   std::optional<GuardedMotion> guarded;  ///< set for kGuardedMove only
 };
 
@@ -92,18 +102,18 @@ struct ActionReport {
 };
 
 struct TaskPlan {
-  std::vector<TaskMotion> motions;     ///< in execution order
-  std::vector<ActionReport> actions;   ///< one per action of the task model
-  bool complete = false;               ///< every action done
-  Eigen::VectorXd final_state;         ///< robot state after the last motion
+  std::vector<TaskMotion> motions;    ///< in execution order
+  std::vector<ActionReport> actions;  ///< one per action of the task model
+  bool complete = false;              ///< every action done
+  Eigen::VectorXd final_state;        ///< robot state after the last motion
 };
 
 struct TaskPlannerOptions {
-  GraspActionOptions grasp;      ///< grasp fallbacks and the per-motion planner options
-  double lift = 0.10;            ///< m the hand rises after a grasp and before a place
-  double retreat = 0.10;         ///< m the hand backs off after a release
-  double pour_tilt = 1.75;       ///< rad the container is tilted (100 degrees)
-  double place_clearance = 0.002;///< m between a placed object and the table
+  GraspActionOptions grasp;        ///< grasp fallbacks and the per-motion planner options
+  double lift = 0.10;              ///< m the hand rises after a grasp and before a place
+  double retreat = 0.10;           ///< m the hand backs off after a release
+  double pour_tilt = 1.75;         ///< rad the container is tilted (100 degrees)
+  double place_clearance = 0.002;  ///< m between a placed object and the table
   /// Steps, IK and timing of the guarded moves; `table` is replaced by
   /// plan_task()'s table.
   GuardedMoveOptions guarded;
@@ -145,24 +155,27 @@ struct TaskPlannerOptions {
 /// "task.behaviour.sub_skills[i]..." for a sub-skill whose direction is not a
 /// unit vector or whose action_index is not an action, and what
 /// MotionPlanner throws for bad input (a start in collision).
-[[nodiscard]] TaskPlan plan_task(MotionPlanner& planner, const RobotModel& model, const api::TaskModel& task,
-                                 const Scene& scene, const ObjectBinding& binding, const Eigen::Isometry3d& table,
-                                 const Eigen::VectorXd& start, const TaskPlannerOptions& options = {});
+[[nodiscard]] TaskPlan plan_task(MotionPlanner& planner, const RobotModel& model,
+                                 const api::TaskModel& task, const Scene& scene,
+                                 const ObjectBinding& binding, const Eigen::Isometry3d& table,
+                                 const Eigen::VectorXd& start,
+                                 const TaskPlannerOptions& options = {});
 
 /// Where a step's object should be relative to its reference, and where it
 /// is. For a pour step: the container's centre relative to the target's at
 /// the end of the tilt (expected zero: over it).
 struct GoalCheck {
-  int step = -1;                 ///< index into TaskModel::steps
-  std::string object, reference; ///< scene objects
-  Eigen::Vector3d expected = Eigen::Vector3d::Zero();  ///< offset from the reference, table frame, m (the model's)
-  Eigen::Vector3d actual = Eigen::Vector3d::Zero();    ///< after execution
-  double error = 0;              ///< horizontal distance between the two, m
+  int step = -1;                  ///< index into TaskModel::steps
+  std::string object, reference;  ///< scene objects
+  Eigen::Vector3d expected =
+      Eigen::Vector3d::Zero();  ///< offset from the reference, table frame, m (the model's)
+  Eigen::Vector3d actual = Eigen::Vector3d::Zero();  ///< after execution
+  double error = 0;                                  ///< horizontal distance between the two, m
   bool ok = false;
 };
 
 struct ExecutionResult {
-  Scene scene;                   ///< the scene after the last motion
+  Scene scene;  ///< the scene after the last motion
   Eigen::VectorXd final_state;
   std::vector<GoalCheck> goals;  ///< one per step with a reference object
   bool goal_reached = false;     ///< every goal check ok
@@ -172,8 +185,9 @@ struct ExecutionResult {
 /// point is applied to the robot model, held objects move with the hand, the
 /// scene changes at the motions' ends; then each relation of the task's
 /// steps is checked within `tolerance` (m, horizontal).
-[[nodiscard]] ExecutionResult execute(const RobotModel& model, const api::TaskModel& task, const Scene& scene,
-                                      const ObjectBinding& binding, const Eigen::Isometry3d& table,
-                                      const Eigen::VectorXd& start, const TaskPlan& plan, double tolerance = 0.03);
+[[nodiscard]] ExecutionResult execute(const RobotModel& model, const api::TaskModel& task,
+                                      const Scene& scene, const ObjectBinding& binding,
+                                      const Eigen::Isometry3d& table, const Eigen::VectorXd& start,
+                                      const TaskPlan& plan, double tolerance = 0.03);
 
 }  // namespace pbd::planning

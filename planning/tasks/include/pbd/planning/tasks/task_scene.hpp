@@ -52,8 +52,9 @@ struct TableSetup {
 /// api::InputError naming `field` + ".label" for a label neither in the
 /// catalogue nor "unknown", `field` + ".dimensions" for "unknown" without
 /// all three dimensions.
-[[nodiscard]] Shape object_shape(const api::SceneObjectEntry& entry, const api::ObjectCatalog& catalog,
-                                 const std::string& field, Eigen::Vector3d& centre);
+[[nodiscard]] Shape object_shape(const api::SceneObjectEntry& entry,
+                                 const api::ObjectCatalog& catalog, const std::string& field,
+                                 Eigen::Vector3d& centre);
 
 /// The planning scene of `description`: the table, one SceneObject per
 /// entry named by its id (object_shape() at its position and yaw), and the
@@ -61,8 +62,8 @@ struct TableSetup {
 /// of the table and the known objects. Throws api::InputError naming the
 /// field ("scene.objects[2].label", "scene.octomap_path": unreadable or not
 /// an OcTree file).
-[[nodiscard]] Scene build_scene(const api::SceneDescription& description, const api::ObjectCatalog& catalog,
-                                const TableSetup& table = {});
+[[nodiscard]] Scene build_scene(const api::SceneDescription& description,
+                                const api::ObjectCatalog& catalog, const TableSetup& table = {});
 
 /// Matching settings.
 struct MatchOptions {
@@ -79,8 +80,10 @@ struct BoundObject {
   std::string model_object;  ///< ObjectModel::id
   std::string label;
   std::string scene_object;  ///< SceneObjectEntry::id
-  double hue_distance = 0;   ///< half the L1 distance of the histograms, [0, 1]; 0.5 when either was not measured
-  double size_difference = 0;///< mean relative difference of the sorted extents, [0, 1]; 0.5 when either is unknown
+  double hue_distance =
+      0;  ///< half the L1 distance of the histograms, [0, 1]; 0.5 when either was not measured
+  double size_difference =
+      0;  ///< mean relative difference of the sorted extents, [0, 1]; 0.5 when either is unknown
 };
 
 /// Why the scene does not have what the task needs.
@@ -107,9 +110,8 @@ struct MatchResult {
 /// fewer scene objects than model objects, or when another assignment is
 /// within ambiguity_margin of the best and binds a model object elsewhere
 /// (the failure names that object and the look-alikes).
-[[nodiscard]] api::Result<MatchResult, MatchFailure> match_objects(const api::TaskModel& task,
-                                                                   const api::SceneDescription& scene,
-                                                                   const api::ObjectCatalog& catalog,
-                                                                   const MatchOptions& options = {});
+[[nodiscard]] api::Result<MatchResult, MatchFailure> match_objects(
+    const api::TaskModel& task, const api::SceneDescription& scene,
+    const api::ObjectCatalog& catalog, const MatchOptions& options = {});
 
 }  // namespace pbd::planning

@@ -23,13 +23,13 @@ namespace pbd::sim {
 
 /// How a performed task script is turned into frames.
 struct DemonstrationRenderOptions {
-  double fps = 5;                 ///< stereo pairs per second
-  int width = 280;                ///< image size, pixels
+  double fps = 5;   ///< stereo pairs per second
+  int width = 280;  ///< image size, pixels
   int height = 200;
   /// Pose of the left camera in the table frame; nullopt: head_camera_pose().
   std::optional<Eigen::Isometry3d> camera_pose;
   CameraNoise noise{1.0, 1.03, -2};  ///< camera noise (sigma 1 grey level: keeps PNGs small)
-  std::uint64_t noise_seed = 1;   ///< frame i uses noise_seed + i
+  std::uint64_t noise_seed = 1;      ///< frame i uses noise_seed + i
   /// Rays per pixel along each axis for the colour images (RenderOptions::supersample).
   int supersample = 1;
   /// Also simulate the fingertip tracker on both hands, following the
@@ -41,7 +41,7 @@ struct DemonstrationRenderOptions {
   std::uint64_t tracker_seed = 1;
   /// RenderOptions::texture_detail: 0.25 keeps frames about 4x smaller as PNG.
   double texture_detail = 0.25;
-  std::string catalog_path;       ///< object catalogue; empty: api::default_object_catalog_path()
+  std::string catalog_path;  ///< object catalogue; empty: api::default_object_catalog_path()
 };
 
 /// Renders the stereo pairs of a performed task script (TaskRecording):
@@ -54,7 +54,8 @@ class DemonstrationRenderer {
  public:
   /// Throws api::InputError for fps <= 0, a bad image size, or a script
   /// object whose label is not in the catalogue.
-  DemonstrationRenderer(const TaskRecording& recording, const DemonstrationRenderOptions& options = {});
+  DemonstrationRenderer(const TaskRecording& recording,
+                        const DemonstrationRenderOptions& options = {});
   ~DemonstrationRenderer();
   DemonstrationRenderer(DemonstrationRenderer&&) noexcept;
   DemonstrationRenderer& operator=(DemonstrationRenderer&&) noexcept;
@@ -87,9 +88,10 @@ class DemonstrationRenderer {
 [[nodiscard]] Eigen::Isometry3d wide_camera_pose();
 
 /// Renders `recording` and writes it as a bundle at `dir`; returns the manifest.
-bundle::BundleManifest write_demonstration_bundle(const std::filesystem::path& dir, const TaskRecording& recording,
-                                          const std::string& name, const std::string& task,
-                                          const DemonstrationRenderOptions& options = {});
+bundle::BundleManifest write_demonstration_bundle(const std::filesystem::path& dir,
+                                                  const TaskRecording& recording,
+                                                  const std::string& name, const std::string& task,
+                                                  const DemonstrationRenderOptions& options = {});
 
 /// The human grasp a demonstrator uses for a catalogue object (Ekvall &
 /// Kragic Table I: plate, rice and soda wrap, cup precision, orange sphere;

@@ -26,23 +26,24 @@ struct PolyhedronData {
 };
 
 /// Axis-aligned box with full sizes `size` centred on `centre`, m.
-[[nodiscard]] PolyhedronData box_polyhedron(const Eigen::Vector3d& size,
-                                            const Eigen::Vector3d& centre = Eigen::Vector3d::Zero());
+[[nodiscard]] PolyhedronData box_polyhedron(
+    const Eigen::Vector3d& size, const Eigen::Vector3d& centre = Eigen::Vector3d::Zero());
 
 /// One object (or convex part of one) and its trajectory.
 struct TrackedObject {
   std::string id;     ///< part id, e.g. "hole.wall_px"
   std::string model;  ///< object model id the part belongs to, e.g. "hole"
   PolyhedronData shape;
-  std::vector<Eigen::Isometry3d> poses;       ///< measured (noisy) pose in the table frame per stamp
+  std::vector<Eigen::Isometry3d> poses;  ///< measured (noisy) pose in the table frame per stamp
   std::vector<Eigen::Isometry3d> true_poses;  ///< noise-free pose per stamp
 };
 
 /// The three scripted tasks.
 enum class AssemblyTask {
-  kPegInHole = 0,      ///< square peg into a flush square hole, then onto its bottom (§6.2)
-  kBoxOnTable = 1,     ///< tilted box lowered onto one edge, then turned down onto its face
-  kBlockIntoCorner = 2 ///< block put on the table, slid against a wall, then along it into the corner
+  kPegInHole = 0,   ///< square peg into a flush square hole, then onto its bottom (§6.2)
+  kBoxOnTable = 1,  ///< tilted box lowered onto one edge, then turned down onto its face
+  kBlockIntoCorner =
+      2  ///< block put on the table, slid against a wall, then along it into the corner
 };
 
 /// Pose noise of the tracker, applied to every object at every stamp.
@@ -63,7 +64,7 @@ struct AssemblyRecording {
 
 /// Records one demonstration of `task` at `rate_hz`.
 /// @throws std::invalid_argument if rate_hz is not > 0 or a noise level is negative.
-[[nodiscard]] AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise, std::uint64_t seed,
-                                                double rate_hz = 50.0);
+[[nodiscard]] AssemblyRecording record_assembly(AssemblyTask task, const PoseNoise& noise,
+                                                std::uint64_t seed, double rate_hz = 50.0);
 
 }  // namespace pbd::sim

@@ -33,7 +33,8 @@ struct GloveSubject {
   double speed = 1.0;      ///< 0.6-1.6: durations divide by it
   double amplitude = 1.0;  ///< 0.85-1.1: how far joints move
   double hand_size = 1.0;  ///< 0.9-1.1: scales hand translations
-  std::array<Eigen::Matrix<double, api::kGloveJoints, 1>, 2> calibration;  ///< joint offsets per hand, rad
+  std::array<Eigen::Matrix<double, api::kGloveJoints, 1>, 2>
+      calibration;  ///< joint offsets per hand, rad
 };
 
 /// `count` subjects from `seed`, deterministic; split by index into training

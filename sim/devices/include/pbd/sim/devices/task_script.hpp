@@ -45,16 +45,17 @@ struct ScriptObject {
 struct ScriptStep {
   api::Hand hand = api::Hand::kRight;
   api::Gesture gesture = api::Gesture::kPowerGrasp;
-  int object = -1;                                  ///< index into objects: what the gesture takes or releases
-  Eigen::Vector3d place = Eigen::Vector3d::Zero();  ///< release: where the object's base goes, table frame
+  int object = -1;  ///< index into objects: what the gesture takes or releases
+  Eigen::Vector3d place =
+      Eigen::Vector3d::Zero();  ///< release: where the object's base goes, table frame
 };
 
 /// What the abstraction of a demonstration should say, step by step.
 struct ExpectedStep {
   api::StepKind kind = api::StepKind::kMove;
-  std::string object;     ///< label
+  std::string object;  ///< label
   api::RelationKind relation = api::RelationKind::kCentre;
-  std::string reference;  ///< label; empty for kCentre
+  std::string reference;                   ///< label; empty for kCentre
   std::optional<api::ActionSymbol> grasp;  ///< power or precision grasp of a move
 };
 
@@ -73,8 +74,9 @@ struct TaskScript {
 /// precision, the others power). With `sides`, cup, rice, orange and soda go
 /// to those sides (one task demonstrated several times); start places and
 /// distances are still drawn.
-TaskScript table_setting_script(std::mt19937_64& rng,
-                                const std::optional<std::array<api::RelationKind, 4>>& sides = std::nullopt);
+TaskScript table_setting_script(
+    std::mt19937_64& rng,
+    const std::optional<std::array<api::RelationKind, 4>>& sides = std::nullopt);
 
 /// The pour of Ogawara et al. §6.1: the left hand takes the container (a
 /// cup) and holds it, the right hand takes the bottle and pours it into the
@@ -112,13 +114,15 @@ struct TaskRecording {
   /// distance) within `radius_m` at time `stamp_s`, as a camera would see
   /// it: label, dimensions, a hue histogram peaked at its hue bin. nullopt
   /// if none.
-  [[nodiscard]] std::optional<api::ObjectModel> seen_at(double stamp_s, const Eigen::Vector3d& position,
+  [[nodiscard]] std::optional<api::ObjectModel> seen_at(double stamp_s,
+                                                        const Eigen::Vector3d& position,
                                                         double radius_m = 0.1) const;
 };
 
 /// Performs `script` with the glove simulator's planner: for each step the
 /// hand reaches (or transports what it holds) to the object or the place,
 /// then does the gesture; the other hand waits (holding what it holds).
-TaskRecording perform(GloveSimulator& simulator, const GloveSubject& subject, const TaskScript& script);
+TaskRecording perform(GloveSimulator& simulator, const GloveSubject& subject,
+                      const TaskScript& script);
 
 }  // namespace pbd::sim

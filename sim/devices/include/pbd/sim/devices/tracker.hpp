@@ -19,9 +19,9 @@ namespace pbd::sim {
 /// How one person moves.
 struct Subject {
   int id = 0;
-  double hand_scale = 1.0;   ///< hand size relative to the model hand, 0.85-1.15
-  double speed = 1.0;        ///< movement speed, 0.6-1.6 (durations divide by it)
-  double amplitude = 1.0;    ///< how far fingers close, 0.92-1.05
+  double hand_scale = 1.0;                    ///< hand size relative to the model hand, 0.85-1.15
+  double speed = 1.0;                         ///< movement speed, 0.6-1.6 (durations divide by it)
+  double amplitude = 1.0;                     ///< how far fingers close, 0.92-1.05
   std::array<Eigen::Vector3d, 3> tip_offset;  ///< per-tip calibration offsets, m (hand frame)
 };
 
@@ -32,13 +32,13 @@ std::vector<Subject> make_subjects(int count, std::uint64_t seed);
 
 /// One grasp demonstration with its ground truth.
 struct GraspDemonstration {
-  std::vector<api::TrackerSample> samples;  ///< 30 Hz
+  std::vector<api::TrackerSample> samples;              ///< 30 Hz
   api::HumanGrasp human = api::HumanGrasp::kLargeWrap;  ///< grasp performed
-  api::RobotGrasp robot = api::RobotGrasp::kWrap;        ///< robot grasp the demonstrator names for it
+  api::RobotGrasp robot = api::RobotGrasp::kWrap;  ///< robot grasp the demonstrator names for it
   int subject = 0;
-  double grasp_start_s = 0;     ///< the hand starts to shape for the grasp (end of open-hand idle)
-  double closed_s = 0;          ///< the fingers reach the object
-  double object_moves_s = 0;    ///< the object starts to move (about 1 s after closed_s)
+  double grasp_start_s = 0;   ///< the hand starts to shape for the grasp (end of open-hand idle)
+  double closed_s = 0;        ///< the fingers reach the object
+  double object_moves_s = 0;  ///< the object starts to move (about 1 s after closed_s)
 };
 
 /// The samples of `d` from `from_s` up to the moment the object starts to
@@ -52,10 +52,10 @@ api::RobotGrasp robot_grasp_for(api::HumanGrasp g) noexcept;
 
 /// Simulator settings.
 struct TrackerSimOptions {
-  double rate_hz = 30.0;          ///< sample rate
-  double sensor_noise_m = 0.0015; ///< white noise on every position, sd
-  double hold_noise_m = 0.003;    ///< slow posture wander while holding, sd
-  double transport_s = 1.0;       ///< how long the sample stream goes on after the object moves
+  double rate_hz = 30.0;           ///< sample rate
+  double sensor_noise_m = 0.0015;  ///< white noise on every position, sd
+  double hold_noise_m = 0.003;     ///< slow posture wander while holding, sd
+  double transport_s = 1.0;        ///< how long the sample stream goes on after the object moves
 };
 
 /// One grasp of a hand that follow() animates: the fingers preshape from
@@ -63,11 +63,11 @@ struct TrackerSimOptions {
 /// demonstrate()), hold with posture wander, and open over [open_s, opened_s].
 struct FollowedGrasp {
   api::HumanGrasp grasp = api::HumanGrasp::kLargeWrap;  ///< the grasp's finger shape
-  double reach_s = 0;    ///< preshaping starts, s (stream time)
-  double closing_s = 0;  ///< closing starts, s
-  double closed_s = 0;   ///< fingers on the object, s
-  double open_s = 0;     ///< opening starts, s
-  double opened_s = 0;   ///< hand open again, s
+  double reach_s = 0;                                   ///< preshaping starts, s (stream time)
+  double closing_s = 0;                                 ///< closing starts, s
+  double closed_s = 0;                                  ///< fingers on the object, s
+  double open_s = 0;                                    ///< opening starts, s
+  double opened_s = 0;                                  ///< hand open again, s
 };
 
 /// Generates grasp demonstrations. Not thread-safe (one random engine).
@@ -84,8 +84,10 @@ class TrackerSimulator {
   /// open in between. For a tracker stream consistent with a scripted glove
   /// demonstration (bundle.hpp). Throws api::InputError for an empty
   /// `glove` or duration_s <= 0.
-  std::vector<api::TrackerSample> follow(const Subject& subject, const std::vector<api::GloveSample>& glove,
-                                         const std::vector<FollowedGrasp>& grasps, double duration_s);
+  std::vector<api::TrackerSample> follow(const Subject& subject,
+                                         const std::vector<api::GloveSample>& glove,
+                                         const std::vector<FollowedGrasp>& grasps,
+                                         double duration_s);
   /// A calibration recording: `subject` holds the hand open and still for
   /// `duration_s` at a random pose (sensor noise and a little fidgeting, as
   /// before a demonstration). Throws api::InputError for duration_s <= 0.

@@ -38,9 +38,9 @@ inline constexpr std::uint16_t kFirstObjectId = 10;
 
 /// Sensor noise of each camera.
 struct CameraNoise {
-  double sigma = 2.0;       ///< white noise per pixel and channel, sd, grey levels (0-255)
-  double right_gain = 1.03; ///< brightness of the right camera relative to the left
-  double right_offset = -2; ///< grey-level offset of the right camera
+  double sigma = 2.0;        ///< white noise per pixel and channel, sd, grey levels (0-255)
+  double right_gain = 1.03;  ///< brightness of the right camera relative to the left
+  double right_offset = -2;  ///< grey-level offset of the right camera
 };
 
 /// Renderer settings.
@@ -54,7 +54,7 @@ struct RenderOptions {
   int supersample = 1;
   /// Direction towards the light, table frame (normalised by the renderer).
   Eigen::Vector3d light = Eigen::Vector3d(0.3, -0.4, 1.0);
-  double ambient = 0.35;   ///< fraction of light that is ambient
+  double ambient = 0.35;     ///< fraction of light that is ambient
   bool right_truth = false;  ///< also fill StereoFrame::right_depth and right_ids
   /// Intersect each solid only inside its screen-space bounds (the fast
   /// path). false: every solid against every ray, the plain reference the
@@ -69,19 +69,19 @@ struct RenderOptions {
 
 /// Pose of one object in a rendered frame.
 struct ObjectPose {
-  std::uint16_t id = 0;   ///< its label in StereoFrame::ids
-  std::string name;       ///< catalogue name
+  std::uint16_t id = 0;  ///< its label in StereoFrame::ids
+  std::string name;      ///< catalogue name
   Eigen::Isometry3d table_from_object = Eigen::Isometry3d::Identity();  ///< pose in the table frame
 };
 
 /// One rendered stereo frame. Images are width x height of the rig.
 struct StereoFrame {
-  api::ImageRgb8 left;        ///< left colour image, RGB
-  api::ImageRgb8 right;       ///< right colour image, RGB
-  api::DepthImage depth;      ///< ground truth: left camera z of the surface seen, m; NaN for nothing
-  api::LabelImage ids;        ///< ground truth: label of the surface each left pixel sees
-  api::DepthImage right_depth;  ///< as depth, for the right camera (RenderOptions::right_truth)
-  api::LabelImage right_ids;    ///< as ids, for the right camera (RenderOptions::right_truth)
+  api::ImageRgb8 left;    ///< left colour image, RGB
+  api::ImageRgb8 right;   ///< right colour image, RGB
+  api::DepthImage depth;  ///< ground truth: left camera z of the surface seen, m; NaN for nothing
+  api::LabelImage ids;    ///< ground truth: label of the surface each left pixel sees
+  api::DepthImage right_depth;      ///< as depth, for the right camera (RenderOptions::right_truth)
+  api::LabelImage right_ids;        ///< as ids, for the right camera (RenderOptions::right_truth)
   std::vector<ObjectPose> objects;  ///< Scene::objects in order, then the occluder (if any)
 };
 

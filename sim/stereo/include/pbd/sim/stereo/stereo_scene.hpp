@@ -31,7 +31,8 @@ inline constexpr double kHeadHorizontalFovRad = 1.0207;
 
 /// Pose in the table frame of a level camera (its x axis parallel to the
 /// table top, to the table's +x) at `position` looking along `forward`, m.
-[[nodiscard]] Eigen::Isometry3d level_camera_pose(const Eigen::Vector3d& position, const Eigen::Vector3d& forward);
+[[nodiscard]] Eigen::Isometry3d level_camera_pose(const Eigen::Vector3d& position,
+                                                  const Eigen::Vector3d& forward);
 
 /// The head's rectified stereo pair at `width` x `height` pixels (280x200
 /// is the paper's depth resolution; 640x480 the full one): square pixels,
@@ -59,8 +60,8 @@ struct PlacedObject {
 /// kOccluderId): a cylinder from the elbow to the wrist and a flat box for
 /// the hand beyond the wrist, palm down.
 struct Occluder {
-  Eigen::Vector3d hand = Eigen::Vector3d(0, 0.1, 0.15);    ///< centre of the hand, table frame, m
-  Eigen::Vector3d elbow = Eigen::Vector3d(0, 0.45, 0.3);   ///< elbow, table frame, m
+  Eigen::Vector3d hand = Eigen::Vector3d(0, 0.1, 0.15);   ///< centre of the hand, table frame, m
+  Eigen::Vector3d elbow = Eigen::Vector3d(0, 0.45, 0.3);  ///< elbow, table frame, m
   double forearm_radius_m = 0.035;
 };
 
@@ -69,9 +70,9 @@ struct Occluder {
 /// in the board frame, squares filling [-square, cols * square] x
 /// [-square, rows * square], a white margin of one square around them.
 struct Chessboard {
-  int cols = 9;              ///< inner corners along the board's x
-  int rows = 6;              ///< inner corners along the board's y
-  double square_m = 0.025;   ///< square edge, m
+  int cols = 9;             ///< inner corners along the board's x
+  int rows = 6;             ///< inner corners along the board's y
+  double square_m = 0.025;  ///< square edge, m
   /// Pose of the board frame in the table frame; the board's black and white
   /// face is its z = 0 plane and faces its -z axis.
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
@@ -82,21 +83,23 @@ struct Chessboard {
 
 /// Everything the renderer draws.
 struct Scene {
-  bool table_visible = true;   ///< false: no table and no floor (a grey backdrop instead), for calibration renders
+  bool table_visible =
+      true;  ///< false: no table and no floor (a grey backdrop instead), for calibration renders
   TableGeometry table;
-  std::vector<PlacedObject> objects;   ///< object i gets label kFirstObjectId + i
+  std::vector<PlacedObject> objects;  ///< object i gets label kFirstObjectId + i
   std::optional<Occluder> occluder;
   std::optional<Chessboard> chessboard;
 };
 
 /// How sample_scene() draws scenes.
 struct SceneSamplerOptions {
-  int min_objects = 3;            ///< objects per scene, at least
-  int max_objects = 6;            ///< objects per scene, at most (no object twice)
+  int min_objects = 3;                ///< objects per scene, at least
+  int max_objects = 6;                ///< objects per scene, at most (no object twice)
   double occluder_probability = 0.3;  ///< chance of a hand and arm over the table
   /// Region of the table where object centres are placed, table frame, m.
-  Eigen::AlignedBox2d region = Eigen::AlignedBox2d(Eigen::Vector2d(-0.28, -0.12), Eigen::Vector2d(0.28, 0.3));
-  double gap_m = 0.015;           ///< least gap between two objects' footprints, m
+  Eigen::AlignedBox2d region =
+      Eigen::AlignedBox2d(Eigen::Vector2d(-0.28, -0.12), Eigen::Vector2d(0.28, 0.3));
+  double gap_m = 0.015;  ///< least gap between two objects' footprints, m
 };
 
 /// A random table scene from `catalog`, deterministic for a seed: objects
@@ -108,7 +111,8 @@ struct SceneSamplerOptions {
 /// Chessboard views for calibration: `count` boards at random poses in front
 /// of `rig` (0.45-0.8 m away, tilted up to about 30 degrees), every corner
 /// inside both images, deterministic for a seed.
-[[nodiscard]] std::vector<Chessboard> sample_chessboard_poses(const api::StereoRig& rig, int count, std::uint64_t seed,
+[[nodiscard]] std::vector<Chessboard> sample_chessboard_poses(const api::StereoRig& rig, int count,
+                                                              std::uint64_t seed,
                                                               const Chessboard& board = {});
 
 }  // namespace pbd::sim
