@@ -227,7 +227,7 @@ class LearningServiceTest : public ::testing::Test {
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
   std::unique_ptr<Process> start_learning(const std::string& tag,
-                                          std::map<std::string, std::string> extra = {}) {
+                                          const std::map<std::string, std::string>& extra = {}) {
     std::map<std::string, std::string> env = {
         {"PBD_STORE_URL", "sqlite:" + (dir_ / "models.db").string()},
         {"PBD_JOBS_DIR", (dir_ / "jobs").string()},

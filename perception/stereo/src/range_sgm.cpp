@@ -172,8 +172,11 @@ PBD_INLINE void sweep_band(RangeSgm::Buffers& b, const cv::Mat& left, const cv::
       const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(x) * slot + kPad;
       const int a = x & 1;
       const bool first = x == x0, top = y == y_first;
-      forward_step(c, first ? zero : along + (a ^ 1) * slot + kPad, first ? I16{0} : along_min,
-                   along + a * slot + kPad, along_min, top ? zero : up_p + at,
+      // Path-buffer offsets in ptrdiff_t: a * slot is added to a pointer.
+      const std::ptrdiff_t prev_slot = static_cast<std::ptrdiff_t>(a ^ 1) * slot + kPad;
+      const std::ptrdiff_t this_slot = static_cast<std::ptrdiff_t>(a) * slot + kPad;
+      forward_step(c, first ? zero : along + prev_slot, first ? I16{0} : along_min,
+                   along + this_slot, along_min, top ? zero : up_p + at,
                    top ? I16{0} : b.up_min[prv][x], up + at, b.up_min[cur][x], s, n, p1, p2);
     }
     if (y < y_out) continue;  // a row that only starts the paths from above
@@ -187,9 +190,10 @@ PBD_INLINE void sweep_band(RangeSgm::Buffers& b, const cv::Mat& left, const cv::
       I16* s = sum + static_cast<std::ptrdiff_t>(x) * n;
       const int a = x & 1;
       const bool first = x == w - 1;
-      const int key =
-          backward_step(c, first ? zero : along + (a ^ 1) * slot + kPad, first ? I16{0} : along_min,
-                        along + a * slot + kPad, along_min, s, n, p1, p2);
+      const int key = backward_step(
+          c, first ? zero : along + (static_cast<std::ptrdiff_t>(a ^ 1) * slot + kPad),
+          first ? I16{0} : along_min, along + (static_cast<std::ptrdiff_t>(a) * slot + kPad),
+          along_min, s, n, p1, p2);
       const int best = key & 0xFF;
       const I16 best_cost = static_cast<I16>(key >> 8);
       if (best > x - min_d) {  // the best lands left of the right image

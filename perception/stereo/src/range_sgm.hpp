@@ -53,11 +53,13 @@ class RangeSgm {
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disp);
 
   /// One stripe's buffers (range_sgm.cpp's sweep reads and writes them).
+  // NOLINTNEXTLINE(bugprone-reserved-identifier): clang-tidy 14 flags the
+  // parameter (__i0) of the implicit copy constructor, not pbd's code.
   struct Buffers {
     int w = 0, h = 0;
     RangeSgmParams p;
-    int slot =
-        0;  // int16 per pixel in the path buffers: the band plus a sentinel either side, padded
+    /// int16 per pixel in the path buffers: the band plus a sentinel either side, padded.
+    int slot = 0;
     // One row of each image: x-derivative and intensity with their
     // Birchfield-Tomasi half-sample minimum and maximum; the right image's
     // columns reversed (and padded by the band), so that a left pixel's band
