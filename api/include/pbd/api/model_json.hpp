@@ -2,10 +2,11 @@
 
 // JSON codecs of the task, object and behaviour models (schemas in
 // api/schemas/). Writers always emit every field. Readers check structure,
-// types and values and throw api::InputError whose field() is the JSON path
-// of the offending value, e.g. "actions[2].hand.value" (dotted keys, [i] for
-// array elements, "" for the document itself); the message repeats the path
-// and says what was expected.
+// types and values with api::JsonReader (json_reader.hpp) and throw
+// api::InputError whose field() is the JSON path of the offending value,
+// e.g. "actions[2].hand.value" (dotted keys, [i] for array elements,
+// "(document)" for the document itself); the message repeats the path and
+// says what was expected.
 
 #include <string>
 
@@ -36,7 +37,7 @@ namespace pbd::api {
 /// "schema_version"; older versions are migrated.
 [[nodiscard]] TaskModel task_model_from_json(const nlohmann::json& j);
 /// Parses text, then task_model_from_json; a JSON syntax error is an
-/// InputError on "" with the parser's position.
+/// InputError on "(document)" with the parser's position (parse_json()).
 [[nodiscard]] TaskModel task_model_from_json_text(const std::string& text);
 
 /// Checks what the types cannot: id syntax, finite numbers, start <= stop,
