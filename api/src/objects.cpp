@@ -2,19 +2,24 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include "pbd/api/error.hpp"
+#include "pbd/api/json_reader.hpp"
 
 #ifndef PBD_DATA_DIR
 #define PBD_DATA_DIR "data"
 #endif
 
 namespace pbd::api {
+
+using nlohmann::json;
 
 std::string_view to_string(Shape s) noexcept {
   switch (s) {
@@ -95,70 +100,48 @@ std::size_t ObjectCatalog::index_of(std::string_view name) const {
 
 namespace {
 
-using nlohmann::json;
+// The catalogue's keys are not checked against a list: "source", "units"
+// and "frame" are free notes for people (data/objects/README.md).
 
-const json& need(const json& j, const std::string& key, const std::string& field) {
-  if (!j.is_object() || !j.contains(key)) throw InputError(field + "." + key, "", "missing");
-  return j.at(key);
+constexpr std::string_view kMetres = "a positive number of metres";
+
+std::array<std::uint8_t, 3> rgb(const JsonReader& in) {
+  const auto c = in.array(3);
+  return {static_cast<std::uint8_t>(c[0].integer(0, 255)),
+          static_cast<std::uint8_t>(c[1].integer(0, 255)),
+          static_cast<std::uint8_t>(c[2].integer(0, 255))};
 }
 
-double positive(const json& j, const std::string& key, const std::string& field) {
-  const json& v = need(j, key, field);
-  if (!v.is_number() || !(v.get<double>() > 0) || !std::isfinite(v.get<double>())) {
-    throw InputError(field + "." + key, v.dump(), "must be a positive number of metres");
-  }
-  return v.get<double>();
+std::optional<Shape> shape_from_string(std::string_view s) {
+  for (const Shape shape : {Shape::kBox, Shape::kCylinder, Shape::kSphere})
+    if (to_string(shape) == s) return shape;
+  return std::nullopt;
 }
 
-Eigen::Vector3d vec3(const json& j, const std::string& field) {
-  if (!j.is_array() || j.size() != 3)
-    throw InputError(field, j.dump(), "must be an array of 3 numbers");
-  Eigen::Vector3d v;
-  for (int i = 0; i < 3; ++i) {
-    if (!j[static_cast<std::size_t>(i)].is_number())
-      throw InputError(field, j.dump(), "must be an array of 3 numbers");
-    v[i] = j[static_cast<std::size_t>(i)].get<double>();
-  }
-  return v;
-}
-
-std::array<std::uint8_t, 3> rgb(const json& j, const std::string& field) {
-  if (!j.is_array() || j.size() != 3)
-    throw InputError(field, j.dump(), "must be [r, g, b] with values 0-255");
-  std::array<std::uint8_t, 3> c{};
-  for (std::size_t i = 0; i < 3; ++i) {
-    if (!j[i].is_number_integer() || j[i].get<int>() < 0 || j[i].get<int>() > 255) {
-      throw InputError(field, j.dump(), "must be [r, g, b] with values 0-255");
-    }
-    c[i] = static_cast<std::uint8_t>(j[i].get<int>());
-  }
-  return c;
-}
-
-ObjectPart parse_part(const json& j, const std::string& field) {
+ObjectPart read_part(const JsonReader& in) {
+  in.object();
   ObjectPart p;
-  const std::string shape =
-      need(j, "shape", field).is_string() ? j.at("shape").get<std::string>() : j.at("shape").dump();
-  if (shape == "box") {
-    p.shape = Shape::kBox;
-    p.size = vec3(need(j, "size", field), field + ".size");
-    if ((p.size.array() <= 0).any())
-      throw InputError(field + ".size", j.at("size").dump(), "edges must be positive, m");
-  } else if (shape == "cylinder") {
-    p.shape = Shape::kCylinder;
-    const double r = positive(j, "radius", field);
-    p.size = Eigen::Vector3d(2 * r, 2 * r, positive(j, "height", field));
-  } else if (shape == "sphere") {
-    p.shape = Shape::kSphere;
-    const double r = positive(j, "radius", field);
-    p.size = Eigen::Vector3d::Constant(2 * r);
-  } else {
-    throw InputError(field + ".shape", shape, "must be box, cylinder or sphere");
+  p.shape = in.at("shape").name<Shape>(shape_from_string, "shape", {"box", "cylinder", "sphere"});
+  switch (p.shape) {
+    case Shape::kBox: {
+      const JsonReader size = in.at("size");
+      p.size = size.vec3();
+      if ((p.size.array() <= 0).any()) size.fail("edges must be positive, m");
+      break;
+    }
+    case Shape::kCylinder: {
+      const double r = in.at("radius").positive(kMetres);
+      p.size = Eigen::Vector3d(2 * r, 2 * r, in.at("height").positive(kMetres));
+      break;
+    }
+    case Shape::kSphere:
+      p.size = Eigen::Vector3d::Constant(2 * in.at("radius").positive(kMetres));
+      break;
   }
   p.pose = Eigen::Isometry3d::Identity();
-  p.pose.translation() = vec3(need(j, "position", field), field + ".position");
-  if (j.contains("rpy")) {
-    const Eigen::Vector3d rpy = vec3(j.at("rpy"), field + ".rpy");
+  p.pose.translation() = in.at("position").vec3();
+  if (const auto rpy_in = in.find("rpy")) {
+    const Eigen::Vector3d rpy = rpy_in->vec3();
     p.pose.linear() = (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
                        Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
                        Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
@@ -167,48 +150,34 @@ ObjectPart parse_part(const json& j, const std::string& field) {
   return p;
 }
 
+ObjectTemplate read_object(const JsonReader& in, std::set<std::string>& names) {
+  in.object();
+  ObjectTemplate m;
+  const JsonReader name = in.at("name");
+  m.name = name.non_empty_string();
+  if (!names.insert(m.name).second) name.fail("duplicate object name");
+  m.description = in.string_or("description", "");
+  m.colour = rgb(in.at("colour"));
+  m.pattern_colour = in.get_or("pattern_colour", m.colour, rgb);
+  m.pattern_scale_m =
+      in.get_or("pattern_scale", 0.01, [](const JsonReader& v) { return v.positive(kMetres); });
+  for (const auto& part : in.at("parts").non_empty_array()) m.parts.push_back(read_part(part));
+  return m;
+}
+
 }  // namespace
 
 ObjectCatalog parse_object_catalog(const std::string& json_text) {
-  json root;
-  try {
-    root = json::parse(json_text);
-  } catch (const json::parse_error& e) {
-    throw InputError("objects", "", std::string("not JSON: ") + e.what());
-  }
-  const json& format = need(root, "format", "catalogue");
-  if (format != "pbd.objects") throw InputError("format", format.dump(), "must be \"pbd.objects\"");
-  const json& version = need(root, "version", "catalogue");
-  if (version != 1) throw InputError("version", version.dump(), "this build reads version 1");
-  const json& objects = need(root, "objects", "catalogue");
-  if (!objects.is_array() || objects.empty())
-    throw InputError("objects", objects.dump(), "must be a non-empty array");
+  const json root = parse_json(json_text, "objects");
+  const JsonReader in(root);
+  const JsonReader format = in.at("format");
+  if (format.string() != "pbd.objects") format.fail("must be \"pbd.objects\"");
+  const JsonReader version = in.at("version");
+  if (version.integer() != 1) version.fail("this build reads version 1");
   ObjectCatalog cat;
   std::set<std::string> names;
-  for (std::size_t i = 0; i < objects.size(); ++i) {
-    const std::string field = "objects[" + std::to_string(i) + "]";
-    const json& o = objects[i];
-    ObjectTemplate m;
-    const json& name = need(o, "name", field);
-    if (!name.is_string() || name.get<std::string>().empty())
-      throw InputError(field + ".name", name.dump(), "must be a non-empty string");
-    m.name = name.get<std::string>();
-    if (!names.insert(m.name).second)
-      throw InputError(field + ".name", m.name, "duplicate object name");
-    m.description = o.value("description", "");
-    m.colour = rgb(need(o, "colour", field), field + ".colour");
-    m.pattern_colour = o.contains("pattern_colour")
-                           ? rgb(o.at("pattern_colour"), field + ".pattern_colour")
-                           : m.colour;
-    m.pattern_scale_m = o.contains("pattern_scale") ? positive(o, "pattern_scale", field) : 0.01;
-    const json& parts = need(o, "parts", field);
-    if (!parts.is_array() || parts.empty())
-      throw InputError(field + ".parts", parts.dump(), "must be a non-empty array");
-    for (std::size_t k = 0; k < parts.size(); ++k) {
-      m.parts.push_back(parse_part(parts[k], field + ".parts[" + std::to_string(k) + "]"));
-    }
-    cat.objects.push_back(std::move(m));
-  }
+  for (const auto& o : in.at("objects").non_empty_array())
+    cat.objects.push_back(read_object(o, names));
   return cat;
 }
 
