@@ -4,10 +4,13 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "pbd/api/json_reader.hpp"
+
 namespace pbd::learning {
 
 namespace {
 
+using api::JsonReader;
 using nlohmann::json;
 
 json vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
@@ -18,56 +21,45 @@ json mat(const Eigen::MatrixXd& m) {
   return rows;
 }
 
-Eigen::VectorXd read_vec(const json& j, const std::string& field) {
-  if (!j.is_array())
-    throw ModelFormatError(field, j.dump().substr(0, 40), "expected an array of numbers");
-  Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
-  for (std::size_t i = 0; i < j.size(); ++i) {
-    if (!j[i].is_number())
-      throw ModelFormatError(field + "[" + std::to_string(i) + "]", j[i].dump(),
-                             "expected a number");
-    v(static_cast<Eigen::Index>(i)) = j[i].get<double>();
-  }
-  return v;
+Eigen::VectorXd read_vec(const JsonReader& in) {
+  const std::vector<double> v = in.numbers();
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
 }
 
-Eigen::MatrixXd read_mat(const json& j, const std::string& field) {
-  if (!j.is_array() || j.empty())
-    throw ModelFormatError(field, j.dump().substr(0, 40), "expected an array of rows");
-  const Eigen::VectorXd first = read_vec(j[0], field + "[0]");
-  Eigen::MatrixXd m(static_cast<Eigen::Index>(j.size()), first.size());
-  for (std::size_t i = 0; i < j.size(); ++i) {
-    const Eigen::VectorXd row = read_vec(j[i], field + "[" + std::to_string(i) + "]");
-    if (row.size() != first.size()) {
-      throw ModelFormatError(field + "[" + std::to_string(i) + "]",
-                             std::to_string(row.size()) + " entries",
-                             "all rows must have " + std::to_string(first.size()));
-    }
+Eigen::MatrixXd read_mat(const JsonReader& in) {
+  const auto rows = in.non_empty_array();
+  const Eigen::VectorXd first = read_vec(rows[0]);
+  Eigen::MatrixXd m(static_cast<Eigen::Index>(rows.size()), first.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const Eigen::VectorXd row = read_vec(rows[i]);
+    if (row.size() != first.size())
+      rows[i].fail("all rows must have " + std::to_string(first.size()) + " entries");
     m.row(static_cast<Eigen::Index>(i)) = row.transpose();
   }
   return m;
 }
 
-const json& member(const json& j, const char* key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key))
-    throw ModelFormatError(where + "." + key, "missing", "required");
-  return j.at(key);
+// Runs `make`, whose InputError (a model's own check: Transitions::validate,
+// an emission's constructor) names a field relative to `where`.
+template <class Make>
+auto checked(const std::string& where, Make&& make) {
+  try {
+    return make();
+  } catch (const api::InputError& e) {
+    throw e.prefixed(where);
+  }
 }
 
 json transitions_json(const Transitions& t) {
   return {{"initial", vec(t.initial)}, {"a", mat(t.a)}, {"exit", vec(t.exit)}};
 }
 
-Transitions read_transitions(const json& j, const std::string& where) {
+Transitions read_transitions(const JsonReader& in) {
   Transitions t;
-  t.initial = read_vec(member(j, "initial", where), where + ".initial");
-  t.a = read_mat(member(j, "a", where), where + ".a");
-  t.exit = read_vec(member(j, "exit", where), where + ".exit");
-  try {
-    t.validate();
-  } catch (const api::InputError& e) {
-    throw ModelFormatError(where + "." + e.field(), e.value(), e.what());
-  }
+  t.initial = read_vec(in.at("initial"));
+  t.a = read_mat(in.at("a"));
+  t.exit = read_vec(in.at("exit"));
+  checked(in.path(), [&] { t.validate(); });
   return t;
 }
 
@@ -90,49 +82,34 @@ json emission_json(const DiagGmmEmission& e) {
           {"states", states}};
 }
 
-DiscreteEmission read_emission(const json& j, const std::string& where, const DiscreteEmission*) {
-  try {
-    return DiscreteEmission(read_mat(member(j, "prob", where), where + ".prob"));
-  } catch (const ModelFormatError&) {
-    throw;
-  } catch (const api::InputError& e) {
-    throw ModelFormatError(where + "." + e.field(), e.value(), e.what());
-  }
+DiscreteEmission read_emission(const JsonReader& in, const DiscreteEmission*) {
+  const Eigen::MatrixXd prob = read_mat(in.at("prob"));
+  return checked(in.path(), [&] { return DiscreteEmission(prob); });
 }
 
-DiagGmmEmission read_emission(const json& j, const std::string& where, const DiagGmmEmission*) {
-  const json& states = member(j, "states", where);
-  const json& dims = member(j, "dims", where);
-  const json& comps = member(j, "components", where);
-  if (!states.is_array() || !dims.is_number_integer() || !comps.is_number_integer()) {
-    throw ModelFormatError(where, "states/dims/components", "expected an array and two integers");
-  }
-  try {
-    DiagGmmEmission e(static_cast<int>(states.size()), comps.get<int>(), dims.get<int>());
-    for (std::size_t s = 0; s < states.size(); ++s) {
-      const std::string sw = where + ".states[" + std::to_string(s) + "]";
-      if (!states[s].is_array() || states[s].size() != comps.get<std::size_t>()) {
-        throw ModelFormatError(sw, states[s].dump().substr(0, 40),
-                               "expected one entry per component");
-      }
-      for (std::size_t m = 0; m < states[s].size(); ++m) {
-        const std::string cw = sw + "[" + std::to_string(m) + "]";
-        const json& c = states[s][m];
-        e.set_component(static_cast<int>(s), static_cast<int>(m),
-                        member(c, "weight", cw).get<double>(),
-                        read_vec(member(c, "mean", cw), cw + ".mean"),
-                        read_vec(member(c, "variance", cw), cw + ".variance"));
-      }
+DiagGmmEmission read_emission(const JsonReader& in, const DiagGmmEmission*) {
+  const auto states = in.at("states").array();
+  const int dims = in.at("dims").integer();
+  const int comps = in.at("components").integer();
+  DiagGmmEmission e = checked(
+      in.path(), [&] { return DiagGmmEmission(static_cast<int>(states.size()), comps, dims); });
+  for (std::size_t s = 0; s < states.size(); ++s) {
+    const auto components = states[s].array();
+    if (components.size() != static_cast<std::size_t>(comps))
+      states[s].fail("expected one entry per component");
+    for (std::size_t m = 0; m < components.size(); ++m) {
+      const JsonReader& c = components[m];
+      const double weight = c.at("weight").number();
+      const Eigen::VectorXd mean = read_vec(c.at("mean"));
+      const Eigen::VectorXd variance = read_vec(c.at("variance"));
+      checked(in.path(), [&] {
+        e.set_component(static_cast<int>(s), static_cast<int>(m), weight, mean, variance);
+      });
     }
-    e.set_variance_floor(read_vec(member(j, "variance_floor", where), where + ".variance_floor"));
-    return e;
-  } catch (const ModelFormatError&) {
-    throw;
-  } catch (const api::InputError& e) {
-    throw ModelFormatError(where + "." + e.field(), e.value(), e.what());
-  } catch (const json::exception& e) {
-    throw ModelFormatError(where, "bad value", e.what());
   }
+  const Eigen::VectorXd floor = read_vec(in.at("variance_floor"));
+  checked(in.path(), [&] { e.set_variance_floor(floor); });
+  return e;
 }
 
 template <class E>
@@ -160,43 +137,41 @@ void save(const std::filesystem::path& path, const std::vector<NamedHmm<E>>& mod
 }
 
 template <class E>
+std::vector<NamedHmm<E>> read_models(const JsonReader& in, const char* kind) {
+  const JsonReader format = in.object().at("format");
+  if (format.string() != "pbd.hmm") format.fail("expected \"pbd.hmm\"");
+  const JsonReader version = in.at("version");
+  if (version.integer() != kHmmFormatVersion)
+    version.fail("this build reads version " + std::to_string(kHmmFormatVersion));
+  const JsonReader emission = in.at("emission");
+  if (emission.string() != kind) emission.fail(std::string("expected \"") + kind + "\"");
+  std::vector<NamedHmm<E>> out;
+  for (const auto& m : in.at("models").array()) {
+    std::string name = m.at("name").string();
+    Transitions t = read_transitions(m);
+    const JsonReader e_in = m.at("emission");
+    E e = read_emission(e_in, static_cast<const E*>(nullptr));
+    if (e.states() != t.size()) {
+      throw api::InputError(e_in.field(), std::to_string(e.states()) + " states",
+                            "must match the " + std::to_string(t.size()) + " of the transitions");
+    }
+    out.push_back({std::move(name), Hmm<E>{std::move(t), std::move(e)}});
+  }
+  return out;
+}
+
+template <class E>
 std::vector<NamedHmm<E>> load(const std::filesystem::path& path, const char* kind,
                               json* extra = nullptr) {
   std::ifstream f(path);
   if (!f) throw ModelFormatError("path", path.string(), "cannot open the model file");
   const json j = json::parse(f, nullptr, false);
   if (j.is_discarded()) throw ModelFormatError("path", path.string(), "not valid JSON");
-  if (!j.is_object() || j.value("format", "") != "pbd.hmm") {
-    throw ModelFormatError("format",
-                           j.is_object() ? j.value("format", "(missing)") : "(not an object)",
-                           "expected \"pbd.hmm\"");
-  }
-  const json& version = member(j, "version", "file");
-  if (!version.is_number_integer() || version.get<int>() != kHmmFormatVersion) {
-    throw ModelFormatError("version", version.dump(),
-                           "this build reads version " + std::to_string(kHmmFormatVersion));
-  }
-  if (j.value("emission", "") != kind) {
-    throw ModelFormatError("emission", j.value("emission", "(missing)"),
-                           std::string("expected \"") + kind + "\"");
-  }
-  const json& list = member(j, "models", "file");
-  if (!list.is_array())
-    throw ModelFormatError("models", list.dump().substr(0, 40), "expected an array");
   std::vector<NamedHmm<E>> out;
-  for (std::size_t i = 0; i < list.size(); ++i) {
-    const std::string where = "models[" + std::to_string(i) + "]";
-    const json& name = member(list[i], "name", where);
-    if (!name.is_string())
-      throw ModelFormatError(where + ".name", name.dump(), "expected a string");
-    Transitions t = read_transitions(list[i], where);
-    E e = read_emission(member(list[i], "emission", where), where + ".emission",
-                        static_cast<const E*>(nullptr));
-    if (e.states() != t.size()) {
-      throw ModelFormatError(where + ".emission", std::to_string(e.states()) + " states",
-                             "must match the " + std::to_string(t.size()) + " of the transitions");
-    }
-    out.push_back({name.get<std::string>(), Hmm<E>{std::move(t), std::move(e)}});
+  try {
+    out = read_models<E>(JsonReader(j), kind);
+  } catch (const api::InputError& e) {
+    throw ModelFormatError(e.field(), e.value(), e.reason());
   }
   if (extra != nullptr) {
     *extra = json::object();
