@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/error.hpp"
+#include "pbd/api/json_reader.hpp"
 
 namespace pbd::learning {
 
@@ -417,36 +418,19 @@ nlohmann::json network_json(const NetworkOptions& o) {
           {"boundaries", {{"start_s", o.boundaries.start_s}, {"end_s", o.boundaries.end_s}}}};
 }
 
-double network_number(const nlohmann::json& j, const std::string& field) {
-  if (!j.is_number() || !std::isfinite(j.get<double>())) {
-    throw ModelFormatError(field, j.dump(), "expected a finite number");
-  }
-  return j.get<double>();
-}
-
-NetworkOptions read_network(const nlohmann::json& j) {
+// Every member may be left out (the defaults of NetworkOptions), but the
+// boundary shifts come as a pair: one per gesture each.
+NetworkOptions read_network(const api::JsonReader& in) {
+  in.object();
   NetworkOptions o;
-  if (!j.is_object()) throw ModelFormatError("network", j.dump(), "expected an object");
-  const auto number = [&](const char* key, double& out) {
-    if (j.contains(key)) out = network_number(j.at(key), std::string("network.") + key);
-  };
-  number("gesture_log_prior", o.gesture_log_prior);
-  number("garbage_log_prior", o.garbage_log_prior);
-  number("silence_log_prior", o.silence_log_prior);
-  number("log_end", o.log_end);
-  if (j.contains("boundaries")) {
-    const auto& b = j.at("boundaries");
+  o.gesture_log_prior = in.number_or("gesture_log_prior", o.gesture_log_prior);
+  o.garbage_log_prior = in.number_or("garbage_log_prior", o.garbage_log_prior);
+  o.silence_log_prior = in.number_or("silence_log_prior", o.silence_log_prior);
+  o.log_end = in.number_or("log_end", o.log_end);
+  if (const auto b = in.find("boundaries")) {
     const auto shifts = [&](const char* key, std::array<double, api::kGestureCount>& out) {
-      const std::string field = std::string("network.boundaries.") + key;
-      if (!b.is_object() || !b.contains(key))
-        throw ModelFormatError(field, "(missing)", "required");
-      const auto& a = b.at(key);
-      if (!a.is_array() || a.size() != out.size()) {
-        throw ModelFormatError(field, a.dump(),
-                               "expected " + std::to_string(out.size()) + " numbers");
-      }
-      for (std::size_t i = 0; i < out.size(); ++i)
-        out[i] = network_number(a[i], field + "[" + std::to_string(i) + "]");
+      const auto v = b->at(key).numbers(out.size());
+      std::copy(v.begin(), v.end(), out.begin());
     };
     shifts("start_s", o.boundaries.start_s);
     shifts("end_s", o.boundaries.end_s);
@@ -464,7 +448,12 @@ SpotterModel load_spotter(const std::filesystem::path& path) {
   nlohmann::json extra;
   SpotterModel m;
   m.primitives = load_gmm_models(path, &extra);
-  if (extra.contains("network")) m.network = read_network(extra.at("network"));
+  try {
+    if (const auto network = api::JsonReader(extra).find("network"))
+      m.network = read_network(*network);
+  } catch (const api::InputError& e) {
+    throw ModelFormatError(e.field(), e.value(), e.reason());
+  }
   return m;
 }
 
