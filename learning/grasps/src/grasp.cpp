@@ -1,11 +1,13 @@
 #include "pbd/learning/grasps/grasp.hpp"
 
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <set>
 
 #include "pbd/api/error.hpp"
+#include "pbd/api/json_reader.hpp"
 
 namespace pbd::learning {
 
@@ -212,27 +214,65 @@ std::string label_name(int label, bool per_robot) {
                                : api::to_string(static_cast<api::HumanGrasp>(label)));
 }
 
-// Member `key` of the object `j` at `where`, of the type `ok` checks.
-const json& need(const json& j, const std::string& where, const char* key,
-                 bool (json::*ok)() const noexcept, const char* expected) {
-  const std::string field = where + "." + key;
-  if (!j.is_object() || !j.contains(key))
-    throw ModelFormatError(field, "missing", std::string("required: ") + expected);
-  const json& v = j.at(key);
-  if (!(v.*ok)())
-    throw ModelFormatError(field, v.dump().substr(0, 40), std::string("expected ") + expected);
-  return v;
+using LabelCounts = std::array<std::array<int, api::kRobotGraspCount>, api::kHumanGraspCount>;
+
+GraspRecognizerOptions read_options(const api::JsonReader& in) {
+  in.object();
+  GraspRecognizerOptions o;
+  o.clusters = in.at("clusters").integer(1, 100000);
+  o.states = in.at("states").integer(1, 1000);
+  o.min_seq = in.at("min_seq").integer(1, 100000);
+  o.max_seq = in.at("max_seq").integer(o.min_seq, 100000);
+  o.seed = in.at("seed").unsigned_integer();
+  o.emission_floor = in.at("emission_floor").number();
+  o.min_dwell = in.at("min_dwell").integer(1, 1000);
+  o.model_per_robot_grasp = in.at("model_per_robot_grasp").boolean();
+  o.normalise_hand_size = in.at("normalise_hand_size").boolean();
+  return o;
 }
 
-int need_int(const json& j, const std::string& where, const char* key, int lo, int hi) {
-  const json& v = need(j, where, key, &json::is_number_integer, "an integer");
-  const auto x = v.get<long long>();
-  if (x < lo || x > hi) {
-    throw ModelFormatError(
-        where + "." + key, v.dump(),
-        "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+// One column of 9 numbers (3 fingertips, xyz) per cluster.
+Eigen::MatrixXd read_centres(const api::JsonReader& in, int clusters) {
+  const auto rows = in.array();
+  if (static_cast<int>(rows.size()) != clusters) {
+    throw api::InputError(in.field(), std::to_string(rows.size()) + " rows",
+                          "expected grasp.options.clusters = " + std::to_string(clusters));
   }
-  return static_cast<int>(x);
+  Eigen::MatrixXd centres(9, clusters);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const auto c = rows[k].numbers(9);
+    for (std::size_t d = 0; d < 9; ++d)
+      centres(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(k)) = c[d];
+  }
+  return centres;
+}
+
+// {human grasp: {robot grasp: count}}, the pairs left out counting 0.
+LabelCounts read_label_counts(const api::JsonReader& in) {
+  LabelCounts counts{};
+  for (const auto& [human, row] : in.members()) {
+    const auto h = api::human_grasp_from_string(human);
+    if (!h) throw api::InputError(row.field(), human, "not a human grasp name");
+    for (const auto& [robot, n] : row.members()) {
+      const auto rg = api::robot_grasp_from_string(robot);
+      if (!rg)
+        throw api::InputError(n.field(), robot, "not a robot grasp name (wrap, precision, sphere)");
+      counts[static_cast<std::size_t>(*h)][static_cast<std::size_t>(*rg)] =
+          n.integer(0, std::numeric_limits<int>::max());
+    }
+  }
+  return counts;
+}
+
+// The "grasp" member of a model file. Its fields are named from the file's
+// top level ("grasp.version"), as the models' are ("models[0].name").
+api::JsonReader grasp_member(const api::JsonReader& file) {
+  const auto g = file.find("grasp");
+  if (!g) {
+    throw api::InputError("file.grasp", "",
+                          "required: an object (a grasp model file, pbd-eval grasps --save-model)");
+  }
+  return api::JsonReader(g->object().raw(), "grasp");
 }
 
 }  // namespace
@@ -278,71 +318,13 @@ GraspRecognizer GraspRecognizer::load(const std::filesystem::path& path) {
   try {
     json extra;
     auto models = load_discrete_models(path, &extra);
-    const json& g = need(extra, "file", "grasp", &json::is_object,
-                         "an object (a grasp model file, pbd-eval grasps --save-model)");
-    const int version = need_int(g, "grasp", "version", 0, 1 << 30);
-    if (version != kGraspFormatVersion) {
-      throw ModelFormatError("grasp.version", std::to_string(version),
-                             "this build reads version " + std::to_string(kGraspFormatVersion));
-    }
-    const json& jo = need(g, "grasp", "options", &json::is_object, "an object");
-    GraspRecognizerOptions o;
-    o.clusters = need_int(jo, "grasp.options", "clusters", 1, 100000);
-    o.states = need_int(jo, "grasp.options", "states", 1, 1000);
-    o.min_seq = need_int(jo, "grasp.options", "min_seq", 1, 100000);
-    o.max_seq = need_int(jo, "grasp.options", "max_seq", o.min_seq, 100000);
-    o.seed = need(jo, "grasp.options", "seed", &json::is_number_unsigned, "an unsigned integer")
-                 .get<std::uint64_t>();
-    o.emission_floor =
-        need(jo, "grasp.options", "emission_floor", &json::is_number, "a number").get<double>();
-    o.min_dwell = need_int(jo, "grasp.options", "min_dwell", 1, 1000);
-    o.model_per_robot_grasp =
-        need(jo, "grasp.options", "model_per_robot_grasp", &json::is_boolean, "true or false")
-            .get<bool>();
-    o.normalise_hand_size =
-        need(jo, "grasp.options", "normalise_hand_size", &json::is_boolean, "true or false")
-            .get<bool>();
-
-    const json& jc = need(g, "grasp", "centres", &json::is_array, "an array of clusters");
-    if (static_cast<int>(jc.size()) != o.clusters) {
-      throw ModelFormatError("grasp.centres", std::to_string(jc.size()) + " rows",
-                             "expected grasp.options.clusters = " + std::to_string(o.clusters));
-    }
-    Eigen::MatrixXd centres(9, o.clusters);
-    for (std::size_t k = 0; k < jc.size(); ++k) {
-      const std::string field = "grasp.centres[" + std::to_string(k) + "]";
-      if (!jc[k].is_array() || jc[k].size() != 9) {
-        throw ModelFormatError(field, jc[k].dump().substr(0, 40),
-                               "expected 9 numbers (3 fingertips, xyz)");
-      }
-      for (std::size_t d = 0; d < 9; ++d) {
-        if (!jc[k][d].is_number() || !std::isfinite(jc[k][d].get<double>())) {
-          throw ModelFormatError(field + "[" + std::to_string(d) + "]", jc[k][d].dump(),
-                                 "expected a finite number");
-        }
-        centres(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(k)) =
-            jc[k][d].get<double>();
-      }
-    }
-    GraspRecognizer r(o, KMeans(centres));
-
-    const json& jl = need(g, "grasp", "label_counts", &json::is_object, "an object");
-    for (const auto& [human, row] : jl.items()) {
-      const std::string field = "grasp.label_counts." + human;
-      const auto h = api::human_grasp_from_string(human);
-      if (!h) throw ModelFormatError(field, human, "not a human grasp name");
-      if (!row.is_object())
-        throw ModelFormatError(field, row.dump().substr(0, 40), "expected an object");
-      for (const auto& [robot, n] : row.items()) {
-        const auto rg = api::robot_grasp_from_string(robot);
-        if (!rg)
-          throw ModelFormatError(field + "." + robot, robot,
-                                 "not a robot grasp name (wrap, precision, sphere)");
-        if (!n.is_number_unsigned())
-          throw ModelFormatError(field + "." + robot, n.dump(), "expected a count");
-        r.label_counts_[static_cast<std::size_t>(*h)][static_cast<std::size_t>(*rg)] = n.get<int>();
-      }
-    }
+    const api::JsonReader g = grasp_member(api::JsonReader(extra, "file"));
+    const api::JsonReader version = g.at("version");
+    if (version.integer() != kGraspFormatVersion)
+      version.fail("this build reads version " + std::to_string(kGraspFormatVersion));
+    const GraspRecognizerOptions o = read_options(g.at("options"));
+    GraspRecognizer r(o, KMeans(read_centres(g.at("centres"), o.clusters)));
+    r.label_counts_ = read_label_counts(g.at("label_counts"));
     if (models.empty())
       throw ModelFormatError("models", "[]", "a grasp recogniser needs at least one model");
     std::set<int> seen;
@@ -376,13 +358,10 @@ GraspRecognizer GraspRecognizer::load(const std::filesystem::path& path) {
       r.model_label_.push_back(*label);
     }
     return r;
-  } catch (const ModelFormatError& e) {
+  } catch (const api::InputError& e) {
     // The message names the file; field() stays the member's name.
-    const std::string prefix = e.field() + " = '" + e.value() + "': ";
-    const std::string what = e.what();
-    const std::string reason = what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what;
     throw ModelFormatError(e.field(), e.value(),
-                           reason + " (grasp model file " + path.string() + ")");
+                           e.reason() + " (grasp model file " + path.string() + ")");
   }
 }
 
