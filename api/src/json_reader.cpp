@@ -94,7 +94,7 @@ const JsonReader& JsonReader::object(std::initializer_list<std::string_view> all
 JsonReader JsonReader::at(std::string_view key) const {
   object();
   const auto it = j_->find(key);
-  if (it == j_->end()) throw InputError(join(path_, key), "", "required field is missing");
+  if (it == j_->end()) throw InputError(join(path_, key), "", std::string(kMissing));
   return JsonReader(*it, join(path_, key));
 }
 

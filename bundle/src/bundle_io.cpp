@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pbd/api/error.hpp"
+#include "pbd/api/json_reader.hpp"
 #include "pbd/api/scene.hpp"
 #include "pbd/api/version.hpp"
 #include "pbd/bundle/bundle.hpp"
@@ -20,6 +21,7 @@
 namespace pbd::bundle {
 
 namespace fs = std::filesystem;
+using api::JsonReader;
 using nlohmann::json;
 
 BundleError::BundleError(std::string file, std::string field, const std::string& message)
@@ -53,54 +55,16 @@ std::string read_text(const fs::path& root, const std::string& rel) {
 }
 
 // A bundle-relative path from the manifest: relative, no "..", no empty parts.
-std::string safe_rel(const json& v, const std::string& field) {
-  if (!v.is_string())
-    throw BundleError(kManifest, field, field + " must be a string (a bundle-relative path)");
-  const std::string s = v.get<std::string>();
+std::string safe_rel(const JsonReader& v) {
+  const std::string s = v.string();
   const fs::path p(s);
   bool ok = !s.empty() && p.is_relative();
   for (const auto& part : p) ok = ok && part != ".." && part != "." && !part.empty();
-  if (!ok)
-    throw BundleError(kManifest, field,
-                      field + " '" + s + "' is not a plain relative path inside the bundle");
-  return s;
-}
-
-const json& member(const json& j, const char* key, const std::string& path) {
-  const std::string field = path.empty() ? key : path + "." + key;
-  if (!j.is_object() || !j.contains(key))
-    throw BundleError(kManifest, field, field + " is missing");
-  return j.at(key);
-}
-
-double number(const json& j, const char* key, const std::string& path, double lo, double hi) {
-  const std::string field = path.empty() ? key : path + "." + key;
-  const json& v = member(j, key, path);
-  if (!v.is_number())
-    throw BundleError(kManifest, field, field + " must be a number, not " + v.dump());
-  const double d = v.get<double>();
-  if (!std::isfinite(d) || d < lo || d > hi) {
-    throw BundleError(kManifest, field,
-                      field + " " + v.dump() + " is out of range [" + std::to_string(lo) + ", " +
-                          std::to_string(hi) + "]");
+  if (!ok) {
+    throw BundleError(kManifest, v.path(),
+                      v.path() + " '" + s + "' is not a plain relative path inside the bundle");
   }
-  return d;
-}
-
-std::size_t count(const json& j, const char* key, const std::string& path) {
-  const std::string field = path.empty() ? key : path + "." + key;
-  const json& v = member(j, key, path);
-  if (!v.is_number_unsigned())
-    throw BundleError(kManifest, field, field + " must be a count (integer >= 0), not " + v.dump());
-  return v.get<std::size_t>();
-}
-
-std::string text(const json& j, const char* key, const std::string& path) {
-  const std::string field = path.empty() ? key : path + "." + key;
-  const json& v = member(j, key, path);
-  if (!v.is_string())
-    throw BundleError(kManifest, field, field + " must be a string, not " + v.dump());
-  return v.get<std::string>();
+  return s;
 }
 
 // Splits `data` into rows of doubles; checks the header line and the number
@@ -236,6 +200,104 @@ struct BundleReader::Impl {
   std::string right_dir;
 };
 
+namespace {
+
+// The manifest's defects the JSON reader finds, as BundleErrors naming the
+// same field. A missing member reads "<field> is missing", as the bundle's
+// other messages are worded (docs/bundle.md).
+BundleError manifest_error(const api::InputError& e) {
+  return {kManifest, e.field(),
+          e.reason() == JsonReader::kMissing ? e.field() + " is missing" : e.what()};
+}
+
+// Format, version, names, devices, calibration and duration.
+void read_header(const JsonReader& in, BundleManifest& mf) {
+  in.object();
+  const std::string format = in.at("format").string();
+  if (format != kBundleFormat) {
+    throw BundleError(kManifest, "format",
+                      "format '" + format + "' is not '" + kBundleFormat + "'");
+  }
+  const int version = in.at("format_version").integer();
+  if (version != kBundleFormatVersion) {
+    throw BundleError(kManifest, "format_version",
+                      "format_version " + std::to_string(version) + " is not supported (" +
+                          std::to_string(kBundleFormatVersion) + ")");
+  }
+  mf.name = in.at("name").string();
+  mf.task = in.at("task").string();
+  mf.created = in.at("created").string();
+  mf.pbd_version = in.at("pbd_version").string();
+  const JsonReader dev = in.at("devices");
+  mf.devices.glove_rate_hz = dev.at("glove_rate_hz").number(1e-3, 1e5);
+  if (const auto t = dev.find("tracker_rate_hz")) mf.devices.tracker_rate_hz = t->number(1e-3, 1e5);
+  mf.devices.stereo_fps = dev.at("stereo_fps").number(1e-3, 1e4);
+  mf.devices.image_width = dev.at("image_width").integer(1, 16384);
+  mf.devices.image_height = dev.at("image_height").integer(1, 16384);
+  mf.calibration = api::stereo_rig_from_json(in.at("calibration").raw(), "calibration");
+  mf.world_to_table = api::pose_from_json(in.at("world_to_table").raw(), "world_to_table");
+  if (mf.calibration.left.width != mf.devices.image_width ||
+      mf.calibration.left.height != mf.devices.image_height) {
+    throw BundleError(kManifest, "calibration.left.width",
+                      "calibration image size " + std::to_string(mf.calibration.left.width) + "x" +
+                          std::to_string(mf.calibration.left.height) +
+                          " differs from devices.image_width/height " +
+                          std::to_string(mf.devices.image_width) + "x" +
+                          std::to_string(mf.devices.image_height));
+  }
+  mf.duration_s = in.at("duration_s").number(0, 1e7);
+  mf.has_truth = in.has("truth");
+}
+
+// Where the manifest says the streams are, bundle-relative.
+struct StreamFiles {
+  std::array<std::string, 2> glove;
+  std::optional<std::array<std::string, 2>> tracker;
+  std::string index, left, right;
+};
+
+// The files and the counts the manifest gives for them.
+StreamFiles read_files(const JsonReader& in, BundleManifest& mf) {
+  StreamFiles out;
+  const JsonReader files = in.at("files");
+  const JsonReader counts = in.at("counts");
+  for (std::size_t h = 0; h < 2; ++h) {
+    out.glove[h] = safe_rel(files.at("glove").at(kHandNames[h]));
+    mf.glove_samples[h] = counts.at("glove").at(kHandNames[h]).unsigned_integer();
+  }
+  if (const auto tf = files.find("tracker")) {
+    if (!mf.devices.tracker_rate_hz)
+      throw BundleError(kManifest, "devices.tracker_rate_hz",
+                        "devices.tracker_rate_hz is missing but files.tracker is given");
+    out.tracker.emplace();
+    for (std::size_t h = 0; h < 2; ++h) {
+      (*out.tracker)[h] = safe_rel(tf->at(kHandNames[h]));
+      mf.tracker_samples[h] = counts.at("tracker").at(kHandNames[h]).unsigned_integer();
+    }
+  } else if (mf.devices.tracker_rate_hz) {
+    throw BundleError(kManifest, "files.tracker",
+                      "files.tracker is missing but devices.tracker_rate_hz is given");
+  }
+  const JsonReader frames = files.at("frames");
+  out.index = safe_rel(frames.at("index"));
+  out.left = safe_rel(frames.at("left"));
+  out.right = safe_rel(frames.at("right"));
+  mf.frames = counts.at("frames").unsigned_integer();
+  return out;
+}
+
+// A stream file's rows against the manifest's count of them.
+void check_count(const std::string& field, std::size_t said, const std::string& rel,
+                 std::size_t rows) {
+  if (said != rows) {
+    throw BundleError(kManifest, field,
+                      field + " " + std::to_string(said) + " but " + rel + " has " +
+                          std::to_string(rows) + " samples");
+  }
+}
+
+}  // namespace
+
 BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.dir = dir;
@@ -248,108 +310,31 @@ BundleReader::BundleReader(const fs::path& dir) : impl_(std::make_unique<Impl>()
   } catch (const json::parse_error& e) {
     throw BundleError(kManifest, "", std::string("malformed JSON (") + e.what() + ")");
   }
-  if (!j.is_object()) throw BundleError(kManifest, "", "must be a JSON object");
   BundleManifest& mf = m.manifest;
   mf.json = text_manifest;
-  if (text(j, "format", "") != kBundleFormat) {
-    throw BundleError(
-        kManifest, "format",
-        "format '" + j.at("format").get<std::string>() + "' is not '" + kBundleFormat + "'");
-  }
-  {
-    const json& v = member(j, "format_version", "");
-    if (!v.is_number_integer())
-      throw BundleError(kManifest, "format_version",
-                        "format_version must be an integer, not " + v.dump());
-    if (v.get<long long>() != kBundleFormatVersion) {
-      throw BundleError(kManifest, "format_version",
-                        "format_version " + v.dump() + " is not supported (" +
-                            std::to_string(kBundleFormatVersion) + ")");
-    }
-  }
-  mf.name = text(j, "name", "");
-  mf.task = text(j, "task", "");
-  mf.created = text(j, "created", "");
-  mf.pbd_version = text(j, "pbd_version", "");
-  const json& dev = member(j, "devices", "");
-  mf.devices.glove_rate_hz = number(dev, "glove_rate_hz", "devices", 1e-3, 1e5);
-  if (dev.is_object() && dev.contains("tracker_rate_hz")) {
-    mf.devices.tracker_rate_hz = number(dev, "tracker_rate_hz", "devices", 1e-3, 1e5);
-  }
-  mf.devices.stereo_fps = number(dev, "stereo_fps", "devices", 1e-3, 1e4);
-  for (const char* key : {"image_width", "image_height"}) {
-    const double v = number(dev, key, "devices", 1, 16384);
-    if (v != std::floor(v)) {
-      throw BundleError(kManifest, std::string("devices.") + key,
-                        std::string("devices.") + key + " " + dev.at(key).dump() +
-                            " is not a whole number of pixels");
-    }
-    (std::string(key) == "image_width" ? mf.devices.image_width : mf.devices.image_height) =
-        static_cast<int>(v);
-  }
+  StreamFiles files;
   try {
-    mf.calibration = api::stereo_rig_from_json(member(j, "calibration", ""), "calibration");
-    mf.world_to_table = api::pose_from_json(member(j, "world_to_table", ""), "world_to_table");
+    read_header(JsonReader(j), mf);
+    files = read_files(JsonReader(j), mf);
   } catch (const api::InputError& e) {
-    throw BundleError(kManifest, e.field(), e.what());
+    throw manifest_error(e);
   }
-  if (mf.calibration.left.width != mf.devices.image_width ||
-      mf.calibration.left.height != mf.devices.image_height) {
-    throw BundleError(kManifest, "calibration.left.width",
-                      "calibration image size " + std::to_string(mf.calibration.left.width) + "x" +
-                          std::to_string(mf.calibration.left.height) +
-                          " differs from devices.image_width/height " +
-                          std::to_string(mf.devices.image_width) + "x" +
-                          std::to_string(mf.devices.image_height));
-  }
-  mf.duration_s = number(j, "duration_s", "", 0, 1e7);
-  mf.has_truth = j.contains("truth");
-
-  const json& files = member(j, "files", "");
-  const json& counts = member(j, "counts", "");
-  const json& gf = member(files, "glove", "files");
-  const json& gc = member(counts, "glove", "counts");
   for (std::size_t h = 0; h < 2; ++h) {
-    const std::string rel = safe_rel(member(gf, kHandNames[h], "files.glove"),
-                                     std::string("files.glove.") + kHandNames[h]);
-    m.streams.glove[h] = read_glove(dir, rel);
-    mf.glove_samples[h] = count(gc, kHandNames[h], "counts.glove");
-    if (mf.glove_samples[h] != m.streams.glove[h].size()) {
-      throw BundleError(kManifest, std::string("counts.glove.") + kHandNames[h],
-                        std::string("counts.glove.") + kHandNames[h] + " " +
-                            std::to_string(mf.glove_samples[h]) + " but " + rel + " has " +
-                            std::to_string(m.streams.glove[h].size()) + " samples");
-    }
+    m.streams.glove[h] = read_glove(dir, files.glove[h]);
+    check_count(std::string("counts.glove.") + kHandNames[h], mf.glove_samples[h], files.glove[h],
+                m.streams.glove[h].size());
   }
-  if (files.contains("tracker")) {
-    if (!mf.devices.tracker_rate_hz)
-      throw BundleError(kManifest, "devices.tracker_rate_hz",
-                        "devices.tracker_rate_hz is missing but files.tracker is given");
-    const json& tf = files.at("tracker");
-    const json& tc = member(counts, "tracker", "counts");
+  if (files.tracker) {
     m.streams.tracker.emplace();
     for (std::size_t h = 0; h < 2; ++h) {
-      const std::string rel = safe_rel(member(tf, kHandNames[h], "files.tracker"),
-                                       std::string("files.tracker.") + kHandNames[h]);
-      (*m.streams.tracker)[h] = read_tracker(dir, rel);
-      mf.tracker_samples[h] = count(tc, kHandNames[h], "counts.tracker");
-      if (mf.tracker_samples[h] != (*m.streams.tracker)[h].size()) {
-        throw BundleError(kManifest, std::string("counts.tracker.") + kHandNames[h],
-                          std::string("counts.tracker.") + kHandNames[h] + " " +
-                              std::to_string(mf.tracker_samples[h]) + " but " + rel + " has " +
-                              std::to_string((*m.streams.tracker)[h].size()) + " samples");
-      }
+      (*m.streams.tracker)[h] = read_tracker(dir, (*files.tracker)[h]);
+      check_count(std::string("counts.tracker.") + kHandNames[h], mf.tracker_samples[h],
+                  (*files.tracker)[h], (*m.streams.tracker)[h].size());
     }
-  } else if (mf.devices.tracker_rate_hz) {
-    throw BundleError(kManifest, "files.tracker",
-                      "files.tracker is missing but devices.tracker_rate_hz is given");
   }
-
-  const json& ff = member(files, "frames", "files");
-  const std::string index_rel = safe_rel(member(ff, "index", "files.frames"), "files.frames.index");
-  m.left_dir = safe_rel(member(ff, "left", "files.frames"), "files.frames.left");
-  m.right_dir = safe_rel(member(ff, "right", "files.frames"), "files.frames.right");
-  mf.frames = count(counts, "frames", "counts");
+  m.left_dir = files.left;
+  m.right_dir = files.right;
+  const std::string& index_rel = files.index;
   double last = 0;
   parse_csv(index_rel, read_text(dir, index_rel), kIndexHeader, 2,
             [&](const std::string& where, const std::vector<double>& v) {

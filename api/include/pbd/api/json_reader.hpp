@@ -36,6 +36,10 @@ namespace pbd::api {
 /// it (so a temporary document is refused at compile time).
 class JsonReader {
  public:
+  /// reason() of the error on a missing member, for a caller that words
+  /// it its own way (a bundle's "<field> is missing").
+  static constexpr std::string_view kMissing = "required field is missing";
+
   /// Reads `value`, the value at `path` of its document ("" for the
   /// document itself; a prefix such as "scene" when the document is a part
   /// of a request).
