@@ -3,6 +3,7 @@
 #include <set>
 
 #include "pbd/api/error.hpp"
+#include "pbd/api/json_reader.hpp"
 #include "pbd/api/model_json.hpp"
 
 namespace pbd::store::detail {
@@ -140,47 +141,27 @@ ListQuery list_query(const ModelFilter& f, std::string (*placeholder)(int n, boo
 }
 
 std::vector<ImportEntry> read_import(const json& doc) {
-  if (!doc.is_object())
-    throw api::InputError("(document)", doc.dump().substr(0, 40), "expected an object");
-  const auto format = doc.find("format");
-  if (format == doc.end() || *format != "pbd.model_store") {
-    throw api::InputError("format", format == doc.end() ? "" : format->dump(),
-                          "expected \"pbd.model_store\"");
-  }
-  const auto fv = doc.find("format_version");
-  if (fv == doc.end() || !fv->is_number_integer() || fv->get<int>() != 1) {
-    throw api::InputError("format_version", fv == doc.end() ? "" : fv->dump(), "expected 1");
-  }
-  const auto models = doc.find("models");
-  if (models == doc.end() || !models->is_array()) {
-    throw api::InputError("models", models == doc.end() ? "" : models->dump().substr(0, 40),
-                          "expected an array");
-  }
+  const api::JsonReader in(doc);
+  const api::JsonReader format = in.object().at("format");
+  if (format.string() != "pbd.model_store") format.fail("expected \"pbd.model_store\"");
+  const api::JsonReader version = in.at("format_version");
+  if (version.integer() != 1) version.fail("expected 1");
   std::vector<ImportEntry> out;
-  for (std::size_t i = 0; i < models->size(); ++i) {
-    const std::string path = "models[" + std::to_string(i) + "]";
-    const json& e = (*models)[i];
-    if (!e.is_object() || !e.contains("model") || !e.contains("created_at") ||
-        !e["created_at"].is_string()) {
-      throw api::InputError(path, e.dump().substr(0, 40),
-                            "expected {\"created_at\": time, \"model\": task model}");
-    }
+  for (const auto& e : in.at("models").array()) {
+    e.object();
     ImportEntry entry;
+    const api::JsonReader model = e.at("model");
     try {
-      entry.model = api::task_model_from_json(e["model"]);
+      entry.model = api::task_model_from_json(model.raw());
     } catch (const api::InputError& err) {
-      const std::string field =
-          err.field() == "(document)" ? path + ".model" : path + ".model." + err.field();
-      // InputError's message is "<field> = '<value>': <reason>"; keep the reason.
-      const std::string what = err.what();
-      const std::size_t prefix = err.field().size() + 4 + err.value().size() + 3;
-      throw api::InputError(field, err.value(), what.size() > prefix ? what.substr(prefix) : what);
+      throw err.prefixed(model.path());
     }
     if (entry.model.version < 1) {
-      throw api::InputError(path + ".model.version", std::to_string(entry.model.version),
+      throw api::InputError(model.path() + ".version", std::to_string(entry.model.version),
                             "expected a stored version >= 1");
     }
-    entry.created_at = api::parse_utc(e["created_at"].get<std::string>(), path + ".created_at");
+    const api::JsonReader created_at = e.at("created_at");
+    entry.created_at = api::parse_utc(created_at.string(), created_at.path());
     entry.body = body_text(entry.model, entry.model.version);
     out.push_back(std::move(entry));
   }
