@@ -25,6 +25,7 @@
 #include <thread>
 
 #include "pbd/api/error.hpp"
+#include "pbd/api/json_reader.hpp"
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/objects.hpp"
 #include "pbd/api/scene.hpp"
@@ -171,7 +172,7 @@ class MotionNode {
                                        const dds_sample_info_t& info) {
       if (!info.valid_data) return;
       try {
-        auto scene = api::scene_from_json(json::parse(common::str(s.scene_json)), "scene");
+        auto scene = api::scene_from_json(api::parse_json(common::str(s.scene_json)), "scene");
         std::lock_guard lock(mu_);
         current_ = std::move(scene);
         current_revision_ = s.revision;
@@ -255,70 +256,73 @@ class MotionNode {
     return *store_;
   }
 
-  // Worker thread: one request, whole. Bad input is status 1 naming the field.
-  Reply handle(planning::MotionPlanner& planner, const Job& job) {
-    if (job.plan_id.empty()) return bad("plan_id", "a plan request needs a plan_id");
-    json req;
-    try {
-      req = json::parse(job.request_json);
-    } catch (const json::parse_error& e) {
-      return bad("request_json", std::string("not JSON: ") + e.what());
-    }
-    if (!req.is_object())
-      return bad("request_json", "expected an object {\"model_id\"|\"model\", \"scene\"}");
-    // The model.
-    api::TaskModel task;
-    if (req.contains("model")) {
-      if (req.contains("model_id"))
-        return bad("model_id", "give either model_id or model, not both");
+  // Worker thread: the request's model, carried ("model") or stored
+  // ("model_id", "version"?). Bad input throws InputError naming the field;
+  // other refusals are the reply returned.
+  std::optional<Reply> read_model(const api::JsonReader& req, api::TaskModel& task) {
+    if (const auto model = req.find("model")) {
+      if (req.has("model_id")) return bad("model_id", "give either model_id or model, not both");
       try {
-        task = api::task_model_from_json(req.at("model"));
+        task = api::task_model_from_json(model->raw());
       } catch (const api::InputError& e) {
-        return bad(e.field().empty() ? "model" : "model." + e.field(), e.what());
+        throw e.prefixed(model->path());
       }
-    } else if (req.contains("model_id")) {
-      if (!req.at("model_id").is_string() || req.at("model_id").get<std::string>().empty())
-        return bad("model_id", "model_id must be a non-empty string");
-      std::optional<int> version;
-      if (req.contains("version") && !req.at("version").is_null()) {
-        if (!req.at("version").is_number_integer() || req.at("version").get<long long>() < 1 ||
-            req.at("version").get<long long>() > std::numeric_limits<int>::max())
-          return bad("version", "version must be an integer >= 1");
-        version = req.at("version").get<int>();
-      }
-      const std::string id = req.at("model_id").get<std::string>();
-      std::optional<api::Result<api::TaskModel, store::StoreError>> got;
-      try {
-        got.emplace(store().get(id, version));
-      } catch (const store::StoreFailure& e) {
-        store_.reset();  // reopen next time
-        return {2, std::string("the model store is unavailable: ") + e.what(), "", ""};
-      }
-      if (!*got) return bad(version ? "version" : "model_id", got->error().message);
-      task = std::move(got->value());
-    } else {
+      return std::nullopt;
+    }
+    if (!req.has("model_id")) {
       return bad("model_id",
                  "a plan request needs model_id (a stored model) or model (a task model)");
     }
-    // The scene.
-    if (!req.contains("scene"))
-      return bad("scene", "a plan request needs a scene: \"current\" or a scene description");
+    const std::string id = req.at("model_id").non_empty_string();
+    const auto version = req.get_or("version", std::optional<int>(), [](const api::JsonReader& v) {
+      return std::optional<int>(v.integer(1, std::numeric_limits<int>::max()));
+    });
+    std::optional<api::Result<api::TaskModel, store::StoreError>> got;
+    try {
+      got.emplace(store().get(id, version));
+    } catch (const store::StoreFailure& e) {
+      store_.reset();  // reopen next time
+      return Reply{2, std::string("the model store is unavailable: ") + e.what(), "", ""};
+    }
+    if (!*got) return bad(version ? "version" : "model_id", got->error().message);
+    task = std::move(got->value());
+    return std::nullopt;
+  }
+
+  // Worker thread: the request's scene, "current" (perception's latest) or
+  // a scene description; `source` says which, for the plan document.
+  std::optional<Reply> read_scene(const api::JsonReader& req, api::SceneDescription& scene,
+                                  std::string& source) {
+    const auto s = req.find("scene");
+    if (!s) return bad("scene", "a plan request needs a scene: \"current\" or a scene description");
+    if (!s->raw().is_string()) {
+      scene = api::scene_from_json(s->raw(), s->path());
+      return std::nullopt;
+    }
+    if (s->string() != "current")
+      return bad("scene", "the only scene name is \"current\"; else give a scene description");
+    std::lock_guard lock(mu_);
+    if (!current_) return bad("scene", "no current scene: perception has published none");
+    scene = *current_;
+    source = "current (revision " + std::to_string(current_revision_) + ")";
+    return std::nullopt;
+  }
+
+  // Worker thread: one request, whole. Bad input is status 1 naming the field.
+  Reply handle(planning::MotionPlanner& planner, const Job& job) {
+    if (job.plan_id.empty()) return bad("plan_id", "a plan request needs a plan_id");
+    api::TaskModel task;
     api::SceneDescription scene;
     std::string source = "request";
-    const json& s = req.at("scene");
-    if (s.is_string()) {
-      if (s.get<std::string>() != "current")
-        return bad("scene", "the only scene name is \"current\"; else give a scene description");
-      std::lock_guard lock(mu_);
-      if (!current_) return bad("scene", "no current scene: perception has published none");
-      scene = *current_;
-      source = "current (revision " + std::to_string(current_revision_) + ")";
-    } else {
-      try {
-        scene = api::scene_from_json(s, "scene");
-      } catch (const api::InputError& e) {
-        return bad(e.field(), e.what());
-      }
+    try {
+      const json req = api::parse_json(job.request_json, "request_json");
+      const api::JsonReader in(req);
+      in.object();
+      if (auto refused = read_model(in, task)) return *refused;
+      if (auto refused = read_scene(in, scene, source)) return *refused;
+    } catch (const api::InputError& e) {
+      // The document itself is the request's request_json.
+      return bad(e.field() == "(document)" ? "request_json" : e.field(), e.what());
     }
     // Plan, check, write.
     try {
