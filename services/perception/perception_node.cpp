@@ -19,6 +19,7 @@
 
 #include "frame_ring.hpp"
 #include "object_library.hpp"
+#include "pbd/api/json_reader.hpp"
 #include "pbd/api/model_json.hpp"
 #include "pbd/api/scene.hpp"
 #include "pbd/common/msgs.hpp"
@@ -159,18 +160,22 @@ struct PerceptionNode::Impl {
     Session s;
     s.id = id;
     try {
-      const auto j = nlohmann::json::parse(manifest);
-      if (!j.is_object() || !j.contains("calibration"))
-        throw api::InputError("manifest.calibration", "", "missing");
-      s.rig = api::stereo_rig_from_json(j.at("calibration"), "manifest.calibration");
+      const auto j = api::parse_json(manifest, "manifest");
+      const api::JsonReader in(j, "manifest");
+      const api::JsonReader calibration = in.at("calibration");
+      s.rig = api::stereo_rig_from_json(calibration.raw(), calibration.path());
       s.rig_key = rig_key(*s.rig);
       // The manifest's stereo rate sizes the ring when it has one (docs/bundle.md:
-      // devices.stereo_fps).
+      // devices.stereo_fps); a manifest without one, or with a bad one, gets
+      // perception.frame_rate_hz: the calibration is what a session needs.
       double fps = frame_rate_hz;
-      if (j.contains("devices") && j.at("devices").is_object() &&
-          j.at("devices").contains("stereo_fps") && j.at("devices").at("stereo_fps").is_number() &&
-          j.at("devices").at("stereo_fps").get<double>() > 0) {
-        fps = std::min(120.0, j.at("devices").at("stereo_fps").get<double>());
+      try {
+        if (const auto devices = in.find("devices"))
+          fps = std::min(120.0, devices->get_or("stereo_fps", fps, [](const api::JsonReader& v) {
+            return v.positive();
+          }));
+      } catch (const api::InputError& e) {
+        log->warn("session {}: {}; the ring is sized for {} Hz", id, e.what(), fps);
       }
       const double slot_bytes = 2.0 * 3.0 * s.rig->left.width * s.rig->left.height;
       const auto by_time = static_cast<std::size_t>(std::ceil(ring_s * fps)) + 1;
@@ -183,7 +188,7 @@ struct PerceptionNode::Impl {
           id, s.rig->left.width, s.rig->left.height, slots, ring_s, fps,
           by_memory < by_time ? ", capped by perception.ring_buffer_max_mb" : "",
           s.ring->bytes() / 1048576.0);
-    } catch (const std::exception& e) {  // nlohmann::json::exception or api::InputError
+    } catch (const std::exception& e) {  // api::InputError, or FrameRing's
       s.rig.reset();
       s.ring.reset();
       s.calibration_error = e.what();
