@@ -59,11 +59,14 @@ pbd_test(gateway_units_test SOURCES services/gateway/gateway_units_test.cpp
  
  DEPS pbd::service::gateway pbd::api nlohmann_json::nlohmann_json)
 target_include_directories(gateway_units_test PRIVATE ${PROJECT_SOURCE_DIR}/services/gateway)
-# The gateway alone, with the test as the other services' DDS side, and pbdctl.
-pbd_test(integration_gateway_test SOURCES integration/gateway_test.cpp
- DEPS pbd::bundle pbd::sim::demonstration pbd::store pbd::common pbd_test_postgres PkgConfig::PQXX PkgConfig::HTTPLIB TIMEOUT 600)
-target_compile_definitions(integration_gateway_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
-add_dependencies(integration_gateway_test pbd-gateway pbdctl)
+# The gateway alone, with the test as the other services' DDS side
+# (integration/gateway_fixture.hpp), one binary per resource; and pbdctl.
+foreach(part server models jobs demonstrations plans pbdctl)
+  pbd_test(integration_gateway_${part}_test SOURCES integration/gateway_${part}_test.cpp
+   DEPS pbd::bundle pbd::sim::demonstration pbd::store pbd::common pbd_test_postgres PkgConfig::PQXX PkgConfig::HTTPLIB TIMEOUT 600)
+  target_compile_definitions(integration_gateway_${part}_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
+  add_dependencies(integration_gateway_${part}_test pbd-gateway pbdctl)
+endforeach()
 
 # Benchmarks: run with `build/tests/dds_round_trip_bench` (not part of ctest:
 # they measure, they do not assert).
