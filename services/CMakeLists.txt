@@ -31,7 +31,9 @@ pbd_service_library(devices
 pbd_executable(pbd-devices SOURCES devices/main.cpp DEPS pbd::service::devices)
 
 pbd_service_library(gateway
-  SOURCES gateway/gateway_node.cpp gateway/http_api.cpp gateway/auth.cpp gateway/board.cpp gateway/metrics.cpp
+  SOURCES gateway/gateway_node.cpp gateway/http_api.cpp gateway/http_context.cpp
+          gateway/model_routes.cpp gateway/job_routes.cpp gateway/plan_routes.cpp
+          gateway/scene_routes.cpp gateway/auth.cpp gateway/board.cpp gateway/metrics.cpp
           gateway/bundle_intake.cpp gateway/plan_report.cpp
   DEPS pbd::common pbd::store pbd::bundle nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
        prometheus-cpp::core)
