@@ -11,7 +11,7 @@ function(pbd_service_library name)
 endfunction()
 
 pbd_service_library(learning
-  SOURCES learning/job.cpp learning/job_runner.cpp learning/report.cpp
+  SOURCES learning/job.cpp learning/job_runner.cpp learning/job_steps.cpp learning/report.cpp
   DEPS pbd::common pbd::store pbd::learning::session nlohmann_json::nlohmann_json)
 pbd_executable(pbd-learning SOURCES learning/main.cpp DEPS pbd::service::learning)
 

@@ -20,6 +20,7 @@
 #include <spdlog/logger.h>
 
 #include "job.hpp"
+#include "pbd/api/task_model.hpp"
 #include "pbd/common/msgs.hpp"
 #include "pbd/common/request_reply.hpp"
 #include "pbd/learning/gestures/spotter.hpp"
@@ -27,6 +28,9 @@
 #include "pbd/store/model_store.hpp"
 
 namespace pbd::learning_service {
+
+struct JobStreams;
+struct JobRun;
 
 /// Settings (keys learning.* in docs/configuration.md).
 struct RunnerSettings {
@@ -76,11 +80,27 @@ class JobRunner {
   void stop();
 
  private:
-  struct Streams;
   void run();
+  /// Runs one job to succeeded or failed (job_steps.cpp): the steps below
+  /// in turn; the first that fails the job ends it.
   void run_job(Job& job);
   void publish(Job& job, const std::string& state, double progress, const std::string& stage);
   void fail(Job& job, const std::string& message);
+  /// stop() was called.
+  [[nodiscard]] bool stop_requested();
+
+  // The steps of run_job (job_steps.cpp). Each returns why the job fails,
+  // or an empty string to go on.
+
+  /// Asks pbd-devices to play the job's bundle as `session`.
+  [[nodiscard]] std::string request_playback(const Job& job, const std::string& session);
+  /// Takes the session's samples until its end: spots gestures online and
+  /// sends an attention point to pbd-perception at each grasp to come.
+  [[nodiscard]] std::string stream(Job& job, JobRun& run);
+  /// Waits for pbd-perception's object report at every attention point.
+  [[nodiscard]] std::string await_reports(JobRun& run);
+  /// Stores the task model built from the run; sets the job's model.
+  [[nodiscard]] std::string store_model(Job& job, api::TaskModel& model);
 
   common::dds::Participant& participant_;
   std::shared_ptr<spdlog::logger> log_;
@@ -88,7 +108,7 @@ class JobRunner {
   std::optional<learning::GraspRecognizer> grasps_;
   std::unique_ptr<store::ModelStore> store_;
   RunnerSettings settings_;
-  std::unique_ptr<Streams> streams_;
+  std::unique_ptr<JobStreams> streams_;
 
   std::mutex mu_;
   std::condition_variable cv_;
