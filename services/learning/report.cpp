@@ -42,14 +42,12 @@ std::string relative_to(const std::string& file, const std::filesystem::path& di
   return ec || rel.empty() ? p.generic_string() : rel.generic_string();
 }
 
-}  // namespace
+// Short for api::html_escape: the page escapes every text it shows.
+std::string e(const std::string& text) { return api::html_escape(text); }
 
-void write_report(const Job& job, const api::TaskModel& model,
-                  const std::vector<learning::AttentionRequest>& aps,
-                  const std::map<int, std::vector<std::string>>& pictures,
-                  const std::map<int, std::string>& notes) {
-  const auto e = api::html_escape;
-  std::ostringstream h;
+// The page's head, title and summary, and the task in words.
+void write_head(std::ostringstream& h, const Job& job, const api::TaskModel& model,
+                std::size_t aps) {
   h << "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>pbd job " << e(job.id)
     << "</title>"
     << "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
@@ -60,12 +58,15 @@ void write_report(const Job& job, const api::TaskModel& model,
   h << "<h1>Job " << e(job.id) << ": " << e(model.name) << "</h1>\n";
   h << "<p>Model <b>" << e(model.id) << "</b> version " << model.version << ", from "
     << e(job.bundle_path) << ". " << model.actions.size() << " hand actions, "
-    << model.objects.size() << " objects, " << aps.size() << " attention points.</p>\n";
+    << model.objects.size() << " objects, " << aps << " attention points.</p>\n";
 
   h << "<h2>The task</h2>\n<ol>\n";
   for (const auto& line : learning::describe(model)) h << "<li>" << e(line) << "</li>\n";
   h << "</ol>\n";
+}
 
+// The hand actions as a table, with their attributes' priorities.
+void write_actions(std::ostringstream& h, const api::TaskModel& model) {
   h << "<h2>Hand actions</h2>\n<table><tr><th>#</th><th>time, "
        "s</th><th>action</th><th>hand</th><th>object</th>"
        "<th>position, mm (table frame)</th><th>priorities: time / action / hand / position / "
@@ -83,32 +84,45 @@ void write_report(const Job& job, const api::TaskModel& model,
       << " / " << a.object_model.priority << "</td></tr>\n";
   }
   h << "</table>\n";
+}
 
+// The three best shape-template matches of `o`, "cup 0.41, bowl 0.20, ...".
+std::string best_shapes(const api::ObjectModel& o) {
+  std::vector<std::size_t> order(o.shape_histogram.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return o.shape_histogram[a] > o.shape_histogram[b];
+  });
+  std::string shapes;
+  for (std::size_t k = 0; k < std::min<std::size_t>(3, order.size()); ++k) {
+    const std::size_t j = order[k];
+    const std::string name =
+        j < o.shape_templates.size() ? o.shape_templates[j] : std::to_string(j);
+    shapes += (shapes.empty() ? "" : ", ") + name + " " +
+              api::format_number("%.2f", o.shape_histogram[j]);
+  }
+  return shapes;
+}
+
+void write_objects(std::ostringstream& h, const api::TaskModel& model) {
   h << "<h2>Objects</h2>\n<table><tr><th>id</th><th>label</th><th>size, mm</th><th>hue "
        "histogram</th>"
        "<th>best shape matches</th></tr>\n";
   for (const auto& o : model.objects) {
-    std::vector<std::size_t> order(o.shape_histogram.size());
-    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-      return o.shape_histogram[a] > o.shape_histogram[b];
-    });
-    std::string shapes;
-    for (std::size_t k = 0; k < std::min<std::size_t>(3, order.size()); ++k) {
-      const std::size_t j = order[k];
-      const std::string name =
-          j < o.shape_templates.size() ? o.shape_templates[j] : std::to_string(j);
-      shapes += (shapes.empty() ? "" : ", ") + name + " " +
-                api::format_number("%.2f", o.shape_histogram[j]);
-    }
+    const std::string shapes = best_shapes(o);
     h << "<tr><td>" << e(o.id) << "</td><td>" << e(o.label) << "</td><td>" << mm(o.dimensions)
       << "</td><td>" << hue_svg(o.hue_histogram) << "</td><td>"
       << (shapes.empty() ? "–" : e(shapes)) << "</td></tr>\n";
   }
   h << "</table>\n";
+}
 
+// Each attention point with perception's note and pictures.
+void write_attention_points(std::ostringstream& h, const std::filesystem::path& dir,
+                            const std::vector<learning::AttentionRequest>& aps,
+                            const std::map<int, std::vector<std::string>>& pictures,
+                            const std::map<int, std::string>& notes) {
   h << "<h2>Attention points</h2>\n";
-  const std::filesystem::path dir(job.job_dir);
   for (const auto& r : aps) {
     h << "<div class='ap'><h3>AP " << r.index << ": " << api::format_number("%.2f", r.ap.stamp_s)
       << " s, " << e(std::string(api::to_string(r.ap.hand))) << " hand at " << mm(r.ap.position)
@@ -124,6 +138,20 @@ void write_report(const Job& job, const api::TaskModel& model,
     }
     h << "</div>\n";
   }
+}
+
+}  // namespace
+
+void write_report(const Job& job, const api::TaskModel& model,
+                  const std::vector<learning::AttentionRequest>& aps,
+                  const std::map<int, std::vector<std::string>>& pictures,
+                  const std::map<int, std::string>& notes) {
+  std::ostringstream h;
+  write_head(h, job, model, aps.size());
+  write_actions(h, model);
+  write_objects(h, model);
+  const std::filesystem::path dir(job.job_dir);
+  write_attention_points(h, dir, aps, pictures, notes);
   h << "</body></html>\n";
 
   const std::filesystem::path file = dir / "report.html";
