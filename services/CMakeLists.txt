@@ -45,7 +45,8 @@ pbd_executable(pbdctl SOURCES pbdctl/main.cpp
 
 pbd_service_library(eval
   SOURCES eval/stereo_eval.cpp eval/objects_eval.cpp eval/bundle_cmd.cpp
-          eval/session_grasps_eval.cpp eval/photos_eval.cpp
+          eval/session_grasps_eval.cpp eval/photos_eval.cpp eval/grasps_eval.cpp
+          eval/gestures_eval.cpp eval/tasks_eval.cpp
   DEPS pbd::learning::session pbd::perception::attention pbd::sim::demonstration
        nlohmann_json::nlohmann_json)
 pbd_executable(pbd-eval SOURCES eval/main.cpp DEPS pbd::service::eval CLI11::CLI11)
