@@ -120,116 +120,152 @@ double residual(const api::ImageRgb8& model, const api::ImageRgb8& scene, const 
   return n ? sum / static_cast<double>(n) : 255.0;
 }
 
-}  // namespace
-
-std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
-  if (!o.pictures_dir.empty()) std::filesystem::create_directories(o.pictures_dir);
+nlohmann::json read_annotations(const PhotoEvalOptions& o) {
   const std::string path = o.annotations.empty()
                                ? api::default_data_dir() + "/photos/opencv_samples.json"
                                : o.annotations;
   std::ifstream in(path);
   if (!in) throw api::InputError("annotations", path, "cannot be read");
-  nlohmann::json doc;
   try {
-    doc = nlohmann::json::parse(in);
+    return nlohmann::json::parse(in);
   } catch (const nlohmann::json::exception& e) {
     throw api::InputError("annotations", path, e.what());
   }
-  std::vector<PhotoObjectResult> out;
-  for (const auto& pj : doc.at("pairs")) {
-    const std::string pair = pj.at("name");
-    const auto model_full =
-        perception::read_image(o.images_dir + "/" + pj.at("model_image").get<std::string>());
-    const auto scene_full =
-        perception::read_image(o.images_dir + "/" + pj.at("scene_image").get<std::string>());
-    const int f = pj.value("shrink", 1);
-    if (f < 1 || f > 16) throw api::InputError("shrink", std::to_string(f), "must be 1-16");
-    const auto model = shrink(model_full, f), scene = shrink(scene_full, f);
-    Truth truth;
-    const auto& tj = pj.at("truth");
-    if (tj.contains("homography_file")) {
-      truth.h = read_cv_matrix(o.images_dir + "/" + tj.at("homography_file").get<std::string>());
-    } else {
-      truth.homography = false;
-      truth.disparity = perception::read_image(
-          o.images_dir + "/" + tj.at("disparity_file").get<std::string>(), true);
-      truth.scale = tj.value("disparity_scale", 1.0);
-    }
-    std::vector<Box> boxes;
-    for (const auto& bj : pj.at("objects")) {
-      Box b{bj.at("name"), bj.at("box")[0], bj.at("box")[1], bj.at("box")[2], bj.at("box")[3]};
-      if (b.x0 < 0 || b.y0 < 0 || b.x1 > model_full.width || b.y1 > model_full.height ||
-          b.x1 - b.x0 < 2 * f || b.y1 - b.y0 < 2 * f) {
-        throw api::InputError("box", b.name, "outside the model photograph or too small");
-      }
-      boxes.push_back(b);
-    }
-    // Palette over the whole model photograph; one model per box.
-    const api::ImageGray8 all;
-    const auto palette = perception::kmeans_palette({&model}, {&all}, o.colours, 5000);
-    perception::ObjectRecogniser rec(perception::RecognitionOptions{1, 1, 1e9, 1.0});
-    std::vector<api::ObjectModel> models;
-    auto box_mask = [&](const Box& b) {
-      api::ImageGray8 m(model.width, model.height, 1, 0);
-      for (int v = b.y0 / f; v < std::min(model.height, b.y1 / f); ++v) {
-        for (int u = b.x0 / f; u < std::min(model.width, b.x1 / f); ++u) m.at(u, v) = 255;
-      }
-      return m;
-    };
-    for (const auto& b : boxes) {
-      models.push_back(perception::describe_region(model, box_mask(b), palette));
-      models.back().label = b.name;
-      rec.add_view(models.back());
-    }
-    perception::CchScanner scanner(palette, 10.0);
-    scanner.set_image(scene);
-    perception::VoteMatrix votes;
-    for (std::size_t k = 0; k < boxes.size(); ++k) {
-      const auto& b = boxes[k];
-      PhotoObjectResult r;
-      r.pair = pair;
-      r.object = b.name;
-      r.box_px = std::hypot(b.x1 - b.x0, b.y1 - b.y0);
-      const perception::ScanOptions box_window{(b.x1 - b.x0) / f, (b.y1 - b.y0) / f, o.step};
-      const auto loc = perception::localise_over_scales(scanner, models[k].cch, box_window,
-                                                        o.scales, o.grow_fraction, votes);
-      r.window_scale = static_cast<double>(votes.scan.window_width) / box_window.window_width;
-      const Eigen::Vector2d truth_px = true_position(truth, b);
-      auto error = [&](const perception::Localisation& l) {
-        return ((l.pixel.array() + 0.5) * f - 0.5 - truth_px.array()).matrix().norm();
-      };
-      r.error_px = error(loc);
-      {
-        perception::VoteMatrix box_votes;
-        r.box_window_error_px = error(perception::localise_over_scales(
-            scanner, models[k].cch, box_window, {1.0}, o.grow_fraction, box_votes));
-      }
-      // The object's true region in the scene: the box's pixels mapped by the truth.
-      api::ImageGray8 scene_mask(scene.width, scene.height, 1, 0);
-      for (int y = b.y0; y < b.y1; ++y) {
-        for (int x = b.x0; x < b.x1; ++x) {
-          Eigen::Vector2d q;
-          if (!truth.map(x, y, q)) continue;
-          const int u = static_cast<int>(q.x() / f), v = static_cast<int>(q.y() / f);
-          if (u >= 0 && v >= 0 && u < scene.width && v < scene.height) scene_mask.at(u, v) = 255;
-        }
-      }
-      r.recognised = rec.recognise(perception::describe_region(scene, scene_mask, palette)).label;
-      r.truth_residual = residual(model_full, scene_full, truth, b, Eigen::Vector2d::Zero());
-      r.shifted_residual =
-          residual(model_full, scene_full, truth, b, Eigen::Vector2d((b.x1 - b.x0) / 4.0, 0));
-      if (!o.pictures_dir.empty()) {
-        const std::string stem = o.pictures_dir + "/" + pair + "_" + b.name;
-        perception::write_image(
-            perception::vote_matrix_picture(votes, scene.width, scene.height, &loc.pixel),
-            stem + "_votes.png");
-        perception::write_image(perception::mask_picture(model, box_mask(b)), stem + "_model.png");
-        perception::write_image(perception::mask_picture(scene, scene_mask),
-                                stem + "_scene_truth.png");
-      }
-      out.push_back(r);
-    }
+}
+
+Truth read_truth(const nlohmann::json& tj, const std::string& images_dir) {
+  Truth truth;
+  if (tj.contains("homography_file")) {
+    truth.h = read_cv_matrix(images_dir + "/" + tj.at("homography_file").get<std::string>());
+  } else {
+    truth.homography = false;
+    truth.disparity =
+        perception::read_image(images_dir + "/" + tj.at("disparity_file").get<std::string>(), true);
+    truth.scale = tj.value("disparity_scale", 1.0);
   }
+  return truth;
+}
+
+/// One annotated pair of photographs: the model and scene photographs
+/// (full size and shrunk by `f`), the truth and the marked boxes.
+struct PhotoPair {
+  std::string name;
+  api::ImageRgb8 model_full, scene_full, model, scene;
+  int f = 1;
+  Truth truth;
+  std::vector<Box> boxes;
+
+  /// The box's pixels in the shrunk model photograph.
+  [[nodiscard]] api::ImageGray8 box_mask(const Box& b) const {
+    api::ImageGray8 m(model.width, model.height, 1, 0);
+    for (int v = b.y0 / f; v < std::min(model.height, b.y1 / f); ++v) {
+      for (int u = b.x0 / f; u < std::min(model.width, b.x1 / f); ++u) m.at(u, v) = 255;
+    }
+    return m;
+  }
+  /// The object's true region in the (shrunk) scene: the box's pixels
+  /// mapped by the truth.
+  [[nodiscard]] api::ImageGray8 scene_mask(const Box& b) const {
+    api::ImageGray8 mask(scene.width, scene.height, 1, 0);
+    for (int y = b.y0; y < b.y1; ++y) {
+      for (int x = b.x0; x < b.x1; ++x) {
+        Eigen::Vector2d q;
+        if (!truth.map(x, y, q)) continue;
+        const int u = static_cast<int>(q.x() / f), v = static_cast<int>(q.y() / f);
+        if (u >= 0 && v >= 0 && u < scene.width && v < scene.height) mask.at(u, v) = 255;
+      }
+    }
+    return mask;
+  }
+};
+
+PhotoPair read_pair(const PhotoEvalOptions& o, const nlohmann::json& pj) {
+  PhotoPair p;
+  p.name = pj.at("name").get<std::string>();
+  p.model_full =
+      perception::read_image(o.images_dir + "/" + pj.at("model_image").get<std::string>());
+  p.scene_full =
+      perception::read_image(o.images_dir + "/" + pj.at("scene_image").get<std::string>());
+  p.f = pj.value("shrink", 1);
+  const int f = p.f;
+  if (f < 1 || f > 16) throw api::InputError("shrink", std::to_string(f), "must be 1-16");
+  p.model = shrink(p.model_full, f);
+  p.scene = shrink(p.scene_full, f);
+  p.truth = read_truth(pj.at("truth"), o.images_dir);
+  for (const auto& bj : pj.at("objects")) {
+    Box b{bj.at("name"), bj.at("box")[0], bj.at("box")[1], bj.at("box")[2], bj.at("box")[3]};
+    if (b.x0 < 0 || b.y0 < 0 || b.x1 > p.model_full.width || b.y1 > p.model_full.height ||
+        b.x1 - b.x0 < 2 * f || b.y1 - b.y0 < 2 * f) {
+      throw api::InputError("box", b.name, "outside the model photograph or too small");
+    }
+    p.boxes.push_back(b);
+  }
+  return p;
+}
+
+/// Localises and recognises each box of `p` in its scene photograph.
+void evaluate_pair(const PhotoEvalOptions& o, const PhotoPair& p,
+                   std::vector<PhotoObjectResult>& out) {
+  const int f = p.f;
+  // Palette over the whole model photograph; one model per box.
+  const api::ImageGray8 all;
+  const auto palette = perception::kmeans_palette({&p.model}, {&all}, o.colours, 5000);
+  perception::ObjectRecogniser rec(perception::RecognitionOptions{1, 1, 1e9, 1.0});
+  std::vector<api::ObjectModel> models;
+  for (const auto& b : p.boxes) {
+    models.push_back(perception::describe_region(p.model, p.box_mask(b), palette));
+    models.back().label = b.name;
+    rec.add_view(models.back());
+  }
+  perception::CchScanner scanner(palette, 10.0);
+  scanner.set_image(p.scene);
+  perception::VoteMatrix votes;
+  for (std::size_t k = 0; k < p.boxes.size(); ++k) {
+    const auto& b = p.boxes[k];
+    PhotoObjectResult r;
+    r.pair = p.name;
+    r.object = b.name;
+    r.box_px = std::hypot(b.x1 - b.x0, b.y1 - b.y0);
+    const perception::ScanOptions box_window{(b.x1 - b.x0) / f, (b.y1 - b.y0) / f, o.step};
+    const auto loc = perception::localise_over_scales(scanner, models[k].cch, box_window, o.scales,
+                                                      o.grow_fraction, votes);
+    r.window_scale = static_cast<double>(votes.scan.window_width) / box_window.window_width;
+    const Eigen::Vector2d truth_px = true_position(p.truth, b);
+    auto error = [&](const perception::Localisation& l) {
+      return ((l.pixel.array() + 0.5) * f - 0.5 - truth_px.array()).matrix().norm();
+    };
+    r.error_px = error(loc);
+    {
+      perception::VoteMatrix box_votes;
+      r.box_window_error_px = error(perception::localise_over_scales(
+          scanner, models[k].cch, box_window, {1.0}, o.grow_fraction, box_votes));
+    }
+    const api::ImageGray8 scene_mask = p.scene_mask(b);
+    r.recognised = rec.recognise(perception::describe_region(p.scene, scene_mask, palette)).label;
+    r.truth_residual = residual(p.model_full, p.scene_full, p.truth, b, Eigen::Vector2d::Zero());
+    r.shifted_residual =
+        residual(p.model_full, p.scene_full, p.truth, b, Eigen::Vector2d((b.x1 - b.x0) / 4.0, 0));
+    if (!o.pictures_dir.empty()) {
+      const std::string stem = o.pictures_dir + "/" + p.name + "_" + b.name;
+      perception::write_image(
+          perception::vote_matrix_picture(votes, p.scene.width, p.scene.height, &loc.pixel),
+          stem + "_votes.png");
+      perception::write_image(perception::mask_picture(p.model, p.box_mask(b)),
+                              stem + "_model.png");
+      perception::write_image(perception::mask_picture(p.scene, scene_mask),
+                              stem + "_scene_truth.png");
+    }
+    out.push_back(r);
+  }
+}
+
+}  // namespace
+
+std::vector<PhotoObjectResult> evaluate_photos(const PhotoEvalOptions& o) {
+  if (!o.pictures_dir.empty()) std::filesystem::create_directories(o.pictures_dir);
+  const nlohmann::json doc = read_annotations(o);
+  std::vector<PhotoObjectResult> out;
+  for (const auto& pj : doc.at("pairs")) evaluate_pair(o, read_pair(o, pj), out);
   return out;
 }
 

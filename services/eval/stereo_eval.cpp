@@ -43,115 +43,195 @@ perception::Matcher matcher_of(const std::string& s) {
 
 }  // namespace
 
-int eval_stereo(const StereoEvalOptions& o) {
-  const auto cat = api::load_object_catalog(api::default_object_catalog_path());
-  const auto rig = sim::head_stereo_rig(o.width, o.height);
-  const sim::StereoRenderer renderer(rig, cat);
+namespace {
+
+perception::DepthOptions depth_options(const StereoEvalOptions& o) {
   perception::DepthOptions dopt;
   dopt.matcher = matcher_of(o.matcher);
   if (dopt.matcher == perception::Matcher::kBlock) dopt.block_size = 9;
-  perception::StereoDepth depth(rig, dopt);
+  return dopt;
+}
+
+perception::DepthOptions baseline_options() {
   perception::DepthOptions base_opt;
   base_opt.matcher = perception::Matcher::kOpenCvDefault;
-  perception::StereoDepth baseline(rig, base_opt);
+  return base_opt;
+}
+
+perception::TableOptions table_options(const StereoEvalOptions& o) {
   perception::TableOptions topt;
   if (o.table == "known") {
     topt.method = perception::TableMethod::kKnownGeometry;
   } else if (o.table != "ransac") {
     throw api::InputError("--table", o.table, "must be ransac or known");
   }
-  const perception::TableSegmenter segmenter(topt);
-  perception::TableMapOptions mopt;
-  mopt.resolution_m = o.resolution_m;
-  sim::SceneSamplerOptions sopt;
-  if (!o.occluder) sopt.occluder_probability = 0;
+  return topt;
+}
 
-  perception::DepthScore ours, base;
-  struct Iou {
-    double sum = 0;
-    int n = 0, found = 0;
-  };
-  std::map<std::string, Iou> iou;
-  perception::VoxelAgreement exact_sum, near_sum;
-  double t_depth = 0, t_cloud = 0, t_table = 0, t_map = 0, t_base = 0;
-  int frames = 0, errors = 0;
-  for (int k = 0; k < o.scenes; ++k) {
-    const std::uint64_t seed = o.first_seed + static_cast<std::uint64_t>(k);
-    const sim::Scene scene = sim::sample_scene(cat, seed, sopt);
-    const sim::StereoFrame f = renderer.render(scene, seed);
-    try {
-      auto t0 = Clock::now();
-      const perception::DepthFrame d = depth.compute(f.left, f.right);
-      t_depth += ms_since(t0);
-      t0 = Clock::now();
-      const perception::DepthFrame db = baseline.compute(f.left, f.right);
-      t_base += ms_since(t0);
-      ours += perception::score_depth(d, f.depth, rig, dopt.min_range_m, dopt.max_range_m);
-      base += perception::score_depth(db, f.depth, rig, dopt.min_range_m, dopt.max_range_m);
-      t0 = Clock::now();
-      perception::PointCloud cloud;
-      perception::depth_to_cloud(d.depth, f.left, rig, cloud, dopt.max_range_m);
-      t_cloud += ms_since(t0);
-      t0 = Clock::now();
-      const perception::TableScene ts = segmenter.segment(cloud);
-      t_table += ms_since(t0);
-      // Segmentation: each object seen by at least 150 in-range pixels against the best region.
-      for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-        const auto id = static_cast<std::uint16_t>(sim::kFirstObjectId + i);
-        api::ImageGray8 truth = perception::label_mask(f.ids, id);
-        std::size_t px = 0;
-        for (std::size_t p = 0; p < truth.data.size(); ++p) {
-          if (!(f.depth.data[p] >= dopt.min_range_m && f.depth.data[p] <= dopt.max_range_m))
-            truth.data[p] = 0;
-          px += truth.data[p] != 0 ? 1 : 0;
-        }
-        if (px < 150) continue;
-        double best = 0;
-        for (const auto& r : ts.objects) best = std::max(best, perception::mask_iou(r.mask, truth));
-        auto& e = iou[cat.objects[scene.objects[i].model].name];
-        e.sum += best;
-        ++e.n;
-        e.found += best >= 0.5 ? 1 : 0;
-      }
-      // Octomap of the estimated depth against the octomap of the true depth (same range), one
-      // frame each.
-      t0 = Clock::now();
-      perception::TableMap map(mopt);
-      map.insert(cloud);
-      t_map += ms_since(t0);
-      api::DepthImage truth_depth = f.depth;
-      for (auto& z : truth_depth.data) {
-        if (z > dopt.max_range_m) z = std::numeric_limits<float>::infinity();
-        if (!(z >= dopt.min_range_m)) z = std::numeric_limits<float>::quiet_NaN();
-      }
-      perception::PointCloud truth_cloud;
-      perception::depth_to_cloud(truth_depth, f.left, rig, truth_cloud, dopt.max_range_m);
-      perception::TableMap truth_map(mopt);
-      truth_map.insert(truth_cloud);
-      const auto est = map.occupied_voxels(), gt = truth_map.occupied_voxels();
-      const auto a0 = perception::compare_voxels(est, gt, 0),
-                 a1 = perception::compare_voxels(est, gt, 1);
-      for (auto [sum, a] : {std::pair{&exact_sum, &a0}, std::pair{&near_sum, &a1}}) {
-        sum->estimated += a->estimated;
-        sum->truth += a->truth;
-        sum->matched += a->matched;
-        sum->recalled += a->recalled;
-      }
-      ++frames;
-    } catch (const perception::PerceptionError& e) {
-      ++errors;
-      std::fprintf(stderr, "scene %llu: %s (%s)\n", static_cast<unsigned long long>(seed), e.what(),
-                   std::string(perception::to_string(e.code())).c_str());
-    }
+struct Iou {
+  double sum = 0;
+  int n = 0, found = 0;
+};
+
+/// The held-out scenes through the pipeline: what each scene adds to the
+/// figures, and the figures.
+class StereoEvaluation {
+ public:
+  // Members in the order the options are checked (--matcher, then --table).
+  explicit StereoEvaluation(const StereoEvalOptions& o)
+      : o_(o),
+        cat_(api::load_object_catalog(api::default_object_catalog_path())),
+        rig_(sim::head_stereo_rig(o.width, o.height)),
+        renderer_(rig_, cat_),
+        dopt_(depth_options(o)),
+        depth_(rig_, dopt_),
+        baseline_(rig_, baseline_options()),
+        segmenter_(table_options(o)) {
+    mopt_.resolution_m = o.resolution_m;
+    if (!o.occluder) sopt_.occluder_probability = 0;
   }
+
+  /// Renders scene `seed` and adds its figures; a frame perception fails
+  /// on is counted and told on stderr.
+  void add_scene(std::uint64_t seed);
+  void print() const;
+  [[nodiscard]] int errors() const { return errors_; }
+
+ private:
+  void add_frame(const sim::Scene& scene, const sim::StereoFrame& f);
+  void add_segmentation(const sim::Scene& scene, const sim::StereoFrame& f,
+                        const perception::TableScene& ts);
+  void add_octomap(const sim::StereoFrame& f, const perception::PointCloud& cloud);
+  void print_segmentation() const;
+
+  const StereoEvalOptions& o_;
+  const api::ObjectCatalog cat_;
+  const api::StereoRig rig_;
+  const sim::StereoRenderer renderer_;
+  const perception::DepthOptions dopt_;
+  perception::StereoDepth depth_;
+  perception::StereoDepth baseline_;
+  const perception::TableSegmenter segmenter_;
+  perception::TableMapOptions mopt_;
+  sim::SceneSamplerOptions sopt_;
+
+  perception::DepthScore ours_, base_;
+  std::map<std::string, Iou> iou_;
+  perception::VoxelAgreement exact_sum_, near_sum_;
+  double t_depth_ = 0, t_cloud_ = 0, t_table_ = 0, t_map_ = 0, t_base_ = 0;
+  int frames_ = 0, errors_ = 0;
+};
+
+void StereoEvaluation::add_scene(std::uint64_t seed) {
+  const sim::Scene scene = sim::sample_scene(cat_, seed, sopt_);
+  const sim::StereoFrame f = renderer_.render(scene, seed);
+  try {
+    add_frame(scene, f);
+    ++frames_;
+  } catch (const perception::PerceptionError& e) {
+    ++errors_;
+    std::fprintf(stderr, "scene %llu: %s (%s)\n", static_cast<unsigned long long>(seed), e.what(),
+                 std::string(perception::to_string(e.code())).c_str());
+  }
+}
+
+void StereoEvaluation::add_frame(const sim::Scene& scene, const sim::StereoFrame& f) {
+  auto t0 = Clock::now();
+  const perception::DepthFrame d = depth_.compute(f.left, f.right);
+  t_depth_ += ms_since(t0);
+  t0 = Clock::now();
+  const perception::DepthFrame db = baseline_.compute(f.left, f.right);
+  t_base_ += ms_since(t0);
+  ours_ += perception::score_depth(d, f.depth, rig_, dopt_.min_range_m, dopt_.max_range_m);
+  base_ += perception::score_depth(db, f.depth, rig_, dopt_.min_range_m, dopt_.max_range_m);
+  t0 = Clock::now();
+  perception::PointCloud cloud;
+  perception::depth_to_cloud(d.depth, f.left, rig_, cloud, dopt_.max_range_m);
+  t_cloud_ += ms_since(t0);
+  t0 = Clock::now();
+  const perception::TableScene ts = segmenter_.segment(cloud);
+  t_table_ += ms_since(t0);
+  add_segmentation(scene, f, ts);
+  add_octomap(f, cloud);
+}
+
+// Segmentation: each object seen by at least 150 in-range pixels against the best region.
+void StereoEvaluation::add_segmentation(const sim::Scene& scene, const sim::StereoFrame& f,
+                                        const perception::TableScene& ts) {
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    const auto id = static_cast<std::uint16_t>(sim::kFirstObjectId + i);
+    api::ImageGray8 truth = perception::label_mask(f.ids, id);
+    std::size_t px = 0;
+    for (std::size_t p = 0; p < truth.data.size(); ++p) {
+      if (!(f.depth.data[p] >= dopt_.min_range_m && f.depth.data[p] <= dopt_.max_range_m))
+        truth.data[p] = 0;
+      px += truth.data[p] != 0 ? 1 : 0;
+    }
+    if (px < 150) continue;
+    double best = 0;
+    for (const auto& r : ts.objects) best = std::max(best, perception::mask_iou(r.mask, truth));
+    auto& e = iou_[cat_.objects[scene.objects[i].model].name];
+    e.sum += best;
+    ++e.n;
+    e.found += best >= 0.5 ? 1 : 0;
+  }
+}
+
+// Octomap of the estimated depth against the octomap of the true depth (same range), one
+// frame each.
+void StereoEvaluation::add_octomap(const sim::StereoFrame& f, const perception::PointCloud& cloud) {
+  const auto t0 = Clock::now();
+  perception::TableMap map(mopt_);
+  map.insert(cloud);
+  t_map_ += ms_since(t0);
+  api::DepthImage truth_depth = f.depth;
+  for (auto& z : truth_depth.data) {
+    if (z > dopt_.max_range_m) z = std::numeric_limits<float>::infinity();
+    if (!(z >= dopt_.min_range_m)) z = std::numeric_limits<float>::quiet_NaN();
+  }
+  perception::PointCloud truth_cloud;
+  perception::depth_to_cloud(truth_depth, f.left, rig_, truth_cloud, dopt_.max_range_m);
+  perception::TableMap truth_map(mopt_);
+  truth_map.insert(truth_cloud);
+  const auto est = map.occupied_voxels(), gt = truth_map.occupied_voxels();
+  const auto a0 = perception::compare_voxels(est, gt, 0),
+             a1 = perception::compare_voxels(est, gt, 1);
+  for (auto [sum, a] : {std::pair{&exact_sum_, &a0}, std::pair{&near_sum_, &a1}}) {
+    sum->estimated += a->estimated;
+    sum->truth += a->truth;
+    sum->matched += a->matched;
+    sum->recalled += a->recalled;
+  }
+}
+
+void StereoEvaluation::print_segmentation() const {
+  std::printf("segmentation: IoU of each object's best region with its true in-range mask\n");
+  std::printf("  %-10s %8s %8s %14s\n", "object", "views", "mean IoU", "found (>= 0.5)");
+  double all_sum = 0;
+  int all_n = 0, all_found = 0;
+  for (const auto& [name, e] : iou_) {
+    std::printf("  %-10s %8d %8.3f %13.0f%%\n", name.c_str(), e.n, e.n ? e.sum / e.n : 0.0,
+                e.n ? 100.0 * e.found / e.n : 0.0);
+    all_sum += e.sum;
+    all_n += e.n;
+    all_found += e.found;
+  }
+  std::printf("  %-10s %8d %8.3f %13.0f%%\n\n", "all", all_n, all_n ? all_sum / all_n : 0.0,
+              all_n ? 100.0 * all_found / all_n : 0.0);
+}
+
+void StereoEvaluation::print() const {
+  const auto& o = o_;
+  const auto& ours = ours_;
+  const auto& base = base_;
   std::printf(
       "stereo on %d held-out rendered scenes (seeds %llu-%llu), %dx%d, baseline %.0f mm, range "
       "%.0f-%.0f mm, "
       "matcher %s, table %s; %d frames failed\n\n",
       o.scenes, static_cast<unsigned long long>(o.first_seed),
       static_cast<unsigned long long>(o.first_seed + o.scenes - 1), o.width, o.height,
-      1000 * rig.baseline_m(), 1000 * dopt.min_range_m, 1000 * dopt.max_range_m, o.matcher.c_str(),
-      o.table.c_str(), errors);
+      1000 * rig_.baseline_m(), 1000 * dopt_.min_range_m, 1000 * dopt_.max_range_m,
+      o.matcher.c_str(), o.table.c_str(), errors_);
   std::printf("depth (pixels whose true depth is in range)      %12s %16s\n", "pipeline",
               "OpenCV default");
   std::printf("  bad pixels, disparity error > 2 px            %11.2f%% %15.2f%%\n",
@@ -165,35 +245,33 @@ int eval_stereo(const StereoEvalOptions& o) {
   std::printf("  depths where the truth is out of range        %11.2f%% %15.2f%%\n\n",
               ours.truth_pixels ? 100.0 * double(ours.spurious) / double(ours.truth_pixels) : 0.0,
               base.truth_pixels ? 100.0 * double(base.spurious) / double(base.truth_pixels) : 0.0);
-  std::printf("segmentation: IoU of each object's best region with its true in-range mask\n");
-  std::printf("  %-10s %8s %8s %14s\n", "object", "views", "mean IoU", "found (>= 0.5)");
-  double all_sum = 0;
-  int all_n = 0, all_found = 0;
-  for (const auto& [name, e] : iou) {
-    std::printf("  %-10s %8d %8.3f %13.0f%%\n", name.c_str(), e.n, e.n ? e.sum / e.n : 0.0,
-                e.n ? 100.0 * e.found / e.n : 0.0);
-    all_sum += e.sum;
-    all_n += e.n;
-    all_found += e.found;
-  }
-  std::printf("  %-10s %8d %8.3f %13.0f%%\n\n", "all", all_n, all_n ? all_sum / all_n : 0.0,
-              all_n ? 100.0 * all_found / all_n : 0.0);
+  print_segmentation();
   std::printf(
       "octomap at %.0f mm: occupied voxels of one frame's map against the map of the true depth\n",
       1000 * o.resolution_m);
   std::printf(
       "  exact voxel:       %.1f%% of ours are true, %.1f%% of the true ones are ours (%zu vs %zu "
       "voxels)\n",
-      100 * exact_sum.precision(), 100 * exact_sum.recall(), exact_sum.estimated, exact_sum.truth);
+      100 * exact_sum_.precision(), 100 * exact_sum_.recall(), exact_sum_.estimated,
+      exact_sum_.truth);
   std::printf("  within one voxel:  %.1f%% of ours are true, %.1f%% of the true ones are ours\n\n",
-              100 * near_sum.precision(), 100 * near_sum.recall());
-  const double n = frames > 0 ? frames : 1;
+              100 * near_sum_.precision(), 100 * near_sum_.recall());
+  const double n = frames_ > 0 ? frames_ : 1;
   std::printf(
       "time per frame (ms, this machine, as measured here): depth %.2f (OpenCV default SGBM %.2f), "
       "cloud %.2f, "
       "table and objects %.2f, octomap %.2f\n",
-      t_depth / n, t_base / n, t_cloud / n, t_table / n, t_map / n);
-  return errors == o.scenes ? 1 : 0;
+      t_depth_ / n, t_base_ / n, t_cloud_ / n, t_table_ / n, t_map_ / n);
+}
+
+}  // namespace
+
+int eval_stereo(const StereoEvalOptions& o) {
+  StereoEvaluation evaluation(o);
+  for (int k = 0; k < o.scenes; ++k)
+    evaluation.add_scene(o.first_seed + static_cast<std::uint64_t>(k));
+  evaluation.print();
+  return evaluation.errors() == o.scenes ? 1 : 0;
 }
 
 int eval_calibration(const std::string& dir, const std::string& out) {
