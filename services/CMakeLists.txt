@@ -39,9 +39,11 @@ pbd_service_library(gateway
        prometheus-cpp::core)
 pbd_executable(pbd-gateway SOURCES gateway/main.cpp DEPS pbd::service::gateway)
 
-pbd_executable(pbdctl SOURCES pbdctl/main.cpp
-  DEPS pbd::api pbd::bundle pbd::learning::tasks CLI11::CLI11 nlohmann_json::nlohmann_json
+pbd_service_library(pbdctl
+  SOURCES pbdctl/client.cpp pbdctl/commands.cpp
+  DEPS pbd::api pbd::bundle pbd::learning::tasks nlohmann_json::nlohmann_json
        PkgConfig::HTTPLIB)
+pbd_executable(pbdctl SOURCES pbdctl/main.cpp DEPS pbd::service::pbdctl CLI11::CLI11)
 
 pbd_service_library(eval
   SOURCES eval/stereo_eval.cpp eval/objects_eval.cpp eval/bundle_cmd.cpp
