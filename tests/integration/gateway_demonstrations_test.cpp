@@ -46,6 +46,9 @@ TEST_F(GatewayTest, UploadStartsAJob) {
   (void)expect_response(get("/v1/jobs/" + id), "/v1/jobs/{id}", "get", 200);
 }
 
+// Long (about 90 lines) on purpose: one list of refusals, each followed by
+// the check that nothing was stored, against one stand-in learning whose
+// count at the end shows that none of them reached it.
 TEST_F(GatewayTest, BadUploadsAreRefusedAndNothingIsStored) {
   const auto& bundle = test_bundle();
   std::atomic<int> started{0};

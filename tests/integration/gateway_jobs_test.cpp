@@ -8,6 +8,9 @@
 namespace pbd::test {
 namespace {
 
+// Long (about 85 lines) on purpose: the stream is followed on its own
+// thread while this one advances the job, then a finished job's stream is
+// read; the two halves share the job's history, so it stays one test.
 TEST_F(GatewayTest, JobStatusAndItsEventStream) {
   StatePublisher pub(participant_);
   expect_error(get("/v1/jobs/job-a"), "/v1/jobs/{id}", "get", 404, "not_found", "id");

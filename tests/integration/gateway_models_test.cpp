@@ -12,6 +12,10 @@
 namespace pbd::test {
 namespace {
 
+// Long (about 85 lines) on purpose: one walk through the model routes on one
+// gateway and one store (filters, paging, one model, its versions, then
+// writes by another process against what the gateway already served); the
+// later steps check what the earlier ones left cached, so it stays one test.
 TEST_F(GatewayTest, ModelsListFiltersAndVersions) {
   const auto ids = [](const json& list) {
     std::set<std::string> s;

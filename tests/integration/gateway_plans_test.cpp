@@ -9,6 +9,10 @@
 namespace pbd::test {
 namespace {
 
+// Long (about 110 lines) on purpose: one stand-in motion records every
+// request it gets, and the steps are checked against that record in turn
+// (a stored and an inline model planned, a dozen bad requests that must not
+// reach it, a refusal, a plan it published), so it stays one test.
 TEST_F(GatewayTest, TasksArePlannedByMotion) {
   std::mutex mu;
   std::vector<std::pair<std::string, json>> requests;
