@@ -25,16 +25,16 @@ inline constexpr int kGloveHeldOut = 4;
 /// What `pbd-eval gestures` trains and measures (and `pbd-eval tasks`'s
 /// spotter training).
 struct GestureEvalOptions {
-  std::uint64_t seed = 1;          ///< simulation seed
-  int train_subjects = 12;         ///< training subjects (kGloveHeldOut more are held out)
-  int reps = 8;                    ///< isolated demonstrations per gesture and training subject
-  double minutes = 2.0;            ///< held-out recording length per subject
-  double continuous_s = 240.0;     ///< continuous training motion per training subject, s
-  int latency = 30;                ///< frames between a gesture's end and its decision
-  std::string save_path;           ///< write the trained spotter here (empty: not)
-  bool correct_boundaries = true;  ///< fit the boundary correction on the training sessions
-  learning::NetworkOptions network;
-  learning::SpotterTrainingOptions training;
+  std::uint64_t seed = 1;            ///< simulation seed
+  int train_subjects = 12;           ///< training subjects (kGloveHeldOut more are held out)
+  int reps = 8;                      ///< isolated demonstrations per gesture and training subject
+  double minutes = 2.0;              ///< held-out recording length per subject
+  double continuous_s = 240.0;       ///< continuous training motion per training subject, s
+  int latency = 30;                  ///< frames between a gesture's end and its decision
+  std::string save_path;             ///< write the trained spotter here (empty: not)
+  bool correct_boundaries = true;    ///< fit the boundary correction on the training sessions
+  learning::NetworkOptions network;  ///< the spotter network (priors)
+  learning::SpotterTrainingOptions training;  ///< HMM sizes and iterations
 };
 
 /// Both hands of a recording through streaming spotters; adds the decoding

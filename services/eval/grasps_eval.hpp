@@ -17,11 +17,11 @@ namespace pbd::eval {
 
 /// What `pbd-eval grasps` trains and measures.
 struct GraspsEvalOptions {
-  std::uint64_t seed = 1;    ///< simulation seed
-  int train_per_grasp = 30;  ///< training demonstrations per robot grasp
-  int test_per_grasp = 100;  ///< held-out demonstrations per robot grasp
-  learning::GraspRecognizerOptions recognizer;
-  std::string save_path;  ///< write the trained recogniser here (empty: not)
+  std::uint64_t seed = 1;                       ///< simulation seed
+  int train_per_grasp = 30;                     ///< training demonstrations per robot grasp
+  int test_per_grasp = 100;                     ///< held-out demonstrations per robot grasp
+  learning::GraspRecognizerOptions recognizer;  ///< clusters, states, models per grasp
+  std::string save_path;                        ///< write the trained recogniser here (empty: not)
 };
 
 /// Trains on the training subjects, prints the held-out scores; returns

@@ -39,10 +39,10 @@ namespace pbd::gateway {
 
 /// An error a handler throws to answer with `status` and an Error body.
 struct HttpError {
-  int status;
-  std::string code;
-  std::string message;
-  std::string field;
+  int status;           ///< HTTP status
+  std::string code;     ///< Error.code ("not_found", ...)
+  std::string message;  ///< Error.message
+  std::string field;    ///< Error.field; empty: null
 };
 
 /// Answers `status` with `body` as application/json.
@@ -68,13 +68,13 @@ struct HttpContext {
 
   using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
 
-  HttpSettings settings;
-  TokenSet tokens;
-  Backends backends;
-  std::shared_ptr<spdlog::logger> log;
-  Metrics metrics;
-  httplib::Server server;
-  std::atomic<bool> stopping{false};  ///< set by HttpApi::stop(): event streams end
+  HttpSettings settings;                ///< as given to HttpApi
+  TokenSet tokens;                      ///< the bearer tokens and their scopes
+  Backends backends;                    ///< the other services, through gateway_node.cpp
+  std::shared_ptr<spdlog::logger> log;  ///< the access log and errors
+  Metrics metrics;                      ///< GET /metrics
+  httplib::Server server;               ///< serves between HttpApi::start() and stop()
+  std::atomic<bool> stopping{false};    ///< set by HttpApi::stop(): event streams end
 
   // Store connections, opened on first use and again after a failure; each
   // request thread uses one of them. One is enough: the hot path (a model
@@ -88,8 +88,8 @@ struct HttpContext {
   /// it (1, 2, ...): change tokens of two connections do not compare, so the
   /// versions cache keeps the number with each token.
   struct StoreConnection {
-    std::shared_ptr<store::ModelStore> store;
-    std::uint64_t serial = 0;
+    std::shared_ptr<store::ModelStore> store;  ///< null until opened, and after a failure
+    std::uint64_t serial = 0;                  ///< 1 for the first connection opened, ...
   };
 
   /// This thread's connection slot, in [0, kStoreConnections).

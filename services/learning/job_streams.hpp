@@ -45,6 +45,10 @@ struct JobStreams {
     waitset.attach(tracker_cond, 5);
   }
 
+  // The topics, then the readers of pbd-devices' session events and
+  // samples and of pbd-perception's object reports, the writers of
+  // attention points and job status, one read condition per reader, the
+  // guard that wakes the worker (submit, stop) and the waitset of all.
   common::dds::Topic<pbd_msgs_msg_dds__SessionEvent_> session_topic;
   common::dds::Topic<pbd_msgs_msg_dds__GloveSample_> glove_topic;
   common::dds::Topic<pbd_msgs_msg_dds__TrackerSample_> tracker_topic;

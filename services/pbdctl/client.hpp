@@ -23,15 +23,15 @@ inline constexpr int kRefused = 5;    ///< the gateway refused the request (othe
 
 /// A failure with its exit code and one line for stderr.
 struct Failure {
-  int code;
-  std::string message;
+  int code;             ///< exit status (kNoGateway, ...)
+  std::string message;  ///< without the "pbdctl: " prefix
 };
 
 /// The global options: which gateway, which token, tables or JSON.
 struct Options {
-  std::string gateway = "http://127.0.0.1:8080";
-  std::string token;
-  bool json = false;
+  std::string gateway = "http://127.0.0.1:8080";  ///< base URL
+  std::string token;                              ///< bearer token; empty: none sent
+  bool json = false;                              ///< print the gateway's JSON, not tables
 };
 
 /// GETs `path` (with the token) and returns its JSON body; anything but a

@@ -24,10 +24,10 @@ int jobs_show(const Options& o, const std::string& id);
 
 /// The filters of `pbdctl models list` (empty, 0 or -1: not given).
 struct ListFilters {
-  std::string action, object, hand, created_after, demonstration;
-  bool all_versions = false;
-  int limit = 0;
-  int offset = -1;
+  std::string action, object, hand, created_after, demonstration;  ///< query values
+  bool all_versions = false;  ///< every version, not only the latest
+  int limit = 0;              ///< at most this many
+  int offset = -1;            ///< skip this many
 };
 
 /// `pbdctl models list`.
