@@ -113,6 +113,13 @@ target_include_directories(pbd_test_planning PUBLIC support)
 target_link_libraries(pbd_test_planning PUBLIC pbd::planning::collision GTest::gtest)
 target_compile_definitions(pbd_test_planning PRIVATE PBD_ROBOT_DIR="${PBD_ROBOT_DIR}")
 pbd_target_defaults(pbd_test_planning)
+# Plain FCL, the reference the collision checker and the planner's paths are
+# checked against (collision_test, planner_test, planning_bench).
+find_package(fcl 0.7 REQUIRED)
+add_library(pbd_test_reference_checker STATIC support/reference_checker.cpp)
+target_include_directories(pbd_test_reference_checker PUBLIC support)
+target_link_libraries(pbd_test_reference_checker PUBLIC pbd::planning::collision pbd::planning::robot PRIVATE fcl)
+pbd_target_defaults(pbd_test_reference_checker)
 # pbd_planning_test(<name> <part> DEPS...): tests/planning/<part>/<name>.cpp
 # with the robot and scene fixtures.
 function(pbd_planning_test name part)
@@ -124,9 +131,9 @@ endfunction()
 pbd_planning_test(robot_model_test robot pbd::planning::error pbd::planning::robot)
 pbd_planning_test(kinematics_test robot pbd::planning::error pbd::planning::robot)
 pbd_planning_test(grasp_test tasks pbd::planning::robot pbd::planning::tasks)
-pbd_planning_test(collision_test collision pbd::planning::collision pbd::planning::error pbd::planning::robot)
+pbd_planning_test(collision_test collision pbd_test_reference_checker pbd::planning::collision pbd::planning::error pbd::planning::robot)
 pbd_planning_test(trajectory_test motion pbd::planning::error pbd::planning::motion pbd::planning::robot)
-pbd_planning_test(planner_test motion pbd::planning::collision pbd::planning::error pbd::planning::motion pbd::planning::robot)
+pbd_planning_test(planner_test motion pbd_test_reference_checker pbd::planning::collision pbd::planning::error pbd::planning::motion pbd::planning::robot)
 pbd_planning_test(fallback_test tasks pbd::planning::collision pbd::planning::error pbd::planning::robot pbd::planning::tasks)
 pbd_planning_test(task_planner_test tasks pbd::learning::behaviour pbd::planning::collision pbd::planning::error pbd::planning::robot pbd::planning::tasks pbd::sim::devices)
 target_compile_definitions(task_planner_test PRIVATE PBD_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/api/schemas")
@@ -134,7 +141,7 @@ pbd_planning_test(guarded_move_test motion pbd::learning::behaviour pbd::plannin
 # pbd's planner against plain OMPL RRTConnect + FCL defaults (the baseline
 # uses OMPL directly, so it links OMPL itself).
 add_executable(planning_bench bench/planning_bench.cpp)
-target_link_libraries(planning_bench PRIVATE pbd::planning::collision pbd::planning::motion pbd::planning::robot benchmark::benchmark ${OMPL_LIBRARIES})
+target_link_libraries(planning_bench PRIVATE pbd_test_reference_checker pbd::planning::collision pbd::planning::motion pbd::planning::robot benchmark::benchmark ${OMPL_LIBRARIES})
 target_include_directories(planning_bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
 target_compile_definitions(planning_bench PRIVATE PBD_ROBOT_DIR="${PBD_ROBOT_DIR}")
 pbd_target_defaults(planning_bench)

@@ -51,6 +51,7 @@
 #include "pbd/planning/collision/collision.hpp"
 #include "pbd/planning/motion/planner.hpp"
 #include "pbd/planning/robot/kinematics.hpp"
+#include "reference_checker.hpp"
 
 namespace {
 
@@ -280,8 +281,8 @@ void BM_Pbd(benchmark::State& state, std::size_t index, bool certify) {
     const auto r = planner.plan(p.scene, p.group, p.start, p.goal, o);
     const double s = elapsed(t0, c0);
     state.SetIterationTime(s);
-    const bool ok =
-        r && trajectory_collision_free(robot(), p.scene, p.group, p.start, r.value().path);
+    const bool ok = r && reference::trajectory_collision_free(robot(), p.scene, p.group, p.start,
+                                                              r.value().path);
     if (!ok && std::getenv("PBD_BENCH_VERBOSE")) {
       std::fprintf(stderr, "%s failed on %s: %s\n", who.c_str(), p.name.c_str(),
                    r ? "path collides (plain FCL, 5 mm)" : r.error().message.c_str());
@@ -346,8 +347,8 @@ void BM_Baseline(benchmark::State& state, std::size_t index) {
     const double s = elapsed(t0, c0);
     state.SetIterationTime(s);
     const bool ok = status == ob::PlannerStatus::EXACT_SOLUTION &&
-                    trajectory_collision_free(robot(), p.scene, p.group, p.start,
-                                              baseline_path(ss.getSolutionPath(), n));
+                    reference::trajectory_collision_free(robot(), p.scene, p.group, p.start,
+                                                         baseline_path(ss.getSolutionPath(), n));
     outcomes["baseline/" + p.name].push_back({ok, s});
   }
 }

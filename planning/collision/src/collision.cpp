@@ -1,6 +1,5 @@
 #include "pbd/planning/collision/collision.hpp"
 
-#include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
 #include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/geometry/shape/cylinder.h>
@@ -335,12 +334,6 @@ void add_scene_bodies(const Scene& scene, std::vector<Body>& bodies) {
     set_fixed(b, Eigen::Isometry3d::Identity());
     bodies.push_back(std::move(b));
   }
-}
-
-std::vector<Body> make_bodies(const RobotModel& model, const Scene& scene) {
-  std::vector<Body> bodies = make_link_bodies(model);
-  add_scene_bodies(scene, bodies);
-  return bodies;
 }
 
 // Whether a pair is ever checked (before allowances and restrictions).
@@ -1395,71 +1388,4 @@ double CollisionChecker::sphere_clearance(const Eigen::VectorXd& q) {
 
 std::size_t CollisionChecker::narrow_phase_calls() const noexcept { return impl_->calls; }
 
-namespace reference {
-
-struct CollisionChecker::Impl {
-  const RobotModel* model = nullptr;
-  std::vector<Body> bodies;
-  fcl::DynamicAABBTreeCollisionManagerd robot, world;
-  LinkPoses poses;
-
-  struct Query {
-    const RobotModel* model;
-    std::vector<Contact>* contacts;
-    std::size_t max;
-  };
-
-  static bool callback(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* data) {
-    auto* q = static_cast<Query*>(data);
-    const Body& a = *static_cast<const Body*>(o1->getUserData());
-    const Body& b = *static_cast<const Body*>(o2->getUserData());
-    if (!pair_checked(*q->model, a, b)) return false;
-    fcl::CollisionRequestd request;
-    fcl::CollisionResultd result;
-    fcl::collide(o1, o2, request, result);
-    if (result.isCollision()) q->contacts->push_back({a.name, b.name});
-    return q->contacts->size() >= q->max;  // true stops the manager
-  }
-
-  std::vector<Contact> run(const Eigen::VectorXd& q, std::size_t max) {
-    forward_kinematics(*model, q, poses);
-    for (auto& b : bodies)
-      if (b.link >= 0) {
-        pose_body(b, poses[static_cast<std::size_t>(b.link)] * b.offset);
-        sync_fcl(b);
-        b.fcl->computeAABB();
-      }
-    robot.update();
-    std::vector<Contact> contacts;
-    Query query{model, &contacts, max};
-    robot.collide(&query, &callback);
-    if (contacts.size() < max) robot.collide(&world, &query, &callback);
-    return contacts;
-  }
-};
-
-CollisionChecker::CollisionChecker(const RobotModel& model, const Scene& scene)
-    : impl_(std::make_unique<Impl>()) {
-  impl_->model = &model;
-  impl_->bodies = make_bodies(model, scene);
-  for (auto& b : impl_->bodies) {
-    sync_fcl(b);
-    b.fcl->setUserData(&b);
-    (b.robot() ? impl_->robot : impl_->world).registerObject(b.fcl.get());
-  }
-  impl_->robot.setup();
-  impl_->world.setup();
-}
-
-CollisionChecker::~CollisionChecker() = default;
-CollisionChecker::CollisionChecker(CollisionChecker&&) noexcept = default;
-CollisionChecker& CollisionChecker::operator=(CollisionChecker&&) noexcept = default;
-
-bool CollisionChecker::in_collision(const Eigen::VectorXd& q) { return !impl_->run(q, 1).empty(); }
-
-std::vector<Contact> CollisionChecker::contacts(const Eigen::VectorXd& q, std::size_t max) {
-  return impl_->run(q, max);
-}
-
-}  // namespace reference
 }  // namespace pbd::planning

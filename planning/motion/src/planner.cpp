@@ -918,27 +918,4 @@ PlanResult MotionPlanner::plan_to_pose(const Scene& scene, const std::string& gr
   return plan_in(r, space, goal, o);
 }
 
-bool trajectory_collision_free(const RobotModel& m, const Scene& scene, const std::string& group,
-                               const Eigen::VectorXd& state,
-                               const std::vector<Eigen::VectorXd>& path, double max_displacement) {
-  const Group& g = m.group(group);
-  reference::CollisionChecker c(m, scene);
-  const Eigen::VectorXd lever = lever_arms(m, scene, g.variables, link_lever_arms(m, g.variables));
-  Eigen::VectorXd q = state;
-  auto free = [&](const Eigen::VectorXd& p) {
-    for (std::size_t i = 0; i < g.variables.size(); ++i)
-      q[g.variables[i]] = p[static_cast<Eigen::Index>(i)];
-    return !c.in_collision(q);
-  };
-  if (path.empty() || !free(path.front())) return path.empty();
-  for (std::size_t k = 0; k + 1 < path.size(); ++k) {
-    const int n =
-        std::max(1, static_cast<int>(std::ceil(lever.dot((path[k + 1] - path[k]).cwiseAbs()) /
-                                               max_displacement)));
-    for (int s = 1; s <= n; ++s)
-      if (!free(path[k] + (path[k + 1] - path[k]) * (static_cast<double>(s) / n))) return false;
-  }
-  return true;
-}
-
 }  // namespace pbd::planning

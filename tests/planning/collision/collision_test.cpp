@@ -9,6 +9,7 @@
 #include "pbd/planning/collision/collision.hpp"
 #include "pbd/planning/error/error.hpp"
 #include "pbd/planning/robot/kinematics.hpp"
+#include "reference_checker.hpp"
 #include "robot_fixture.hpp"
 #include "scene_fixture.hpp"
 

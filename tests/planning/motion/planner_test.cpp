@@ -6,6 +6,7 @@
 #include "pbd/planning/error/error.hpp"
 #include "pbd/planning/motion/planner.hpp"
 #include "pbd/planning/robot/kinematics.hpp"
+#include "reference_checker.hpp"
 #include "robot_fixture.hpp"
 #include "scene_fixture.hpp"
 
@@ -52,7 +53,7 @@ void expect_good_plan(const Scene& scene, const Plan& p, const Eigen::VectorXd& 
   EXPECT_TRUE(t.positions.col(t.positions.cols() - 1).isApprox(goal, 1e-9));
   EXPECT_EQ(p.trajectory.joint_names.size(), g.variables.size());
   // The plain FCL checker, at a finer spacing than the planner's, agrees.
-  EXPECT_TRUE(trajectory_collision_free(robot(), scene, p.group, start, p.path))
+  EXPECT_TRUE(reference::trajectory_collision_free(robot(), scene, p.group, start, p.path))
       << p.planner << " path of " << p.path.size();
   for (Eigen::Index c = 0; c < t.positions.cols(); ++c)
     for (std::size_t i = 0; i < g.variables.size(); ++i) {
@@ -230,8 +231,9 @@ std::string outcome(MotionPlanner& planner, const Scene& scene, const Eigen::Vec
   try {
     const auto r = planner.plan(scene, "right_arm", start, goal, o);
     if (!r) return std::string(to_string(r.error().status));
-    const bool free = !o.allowed_contacts.empty() ||
-                      trajectory_collision_free(robot(), scene, "right_arm", start, r.value().path);
+    const bool free =
+        !o.allowed_contacts.empty() ||
+        reference::trajectory_collision_free(robot(), scene, "right_arm", start, r.value().path);
     return free ? "planned" : "collides";
   } catch (const PlanningError& e) {
     return std::string(to_string(e.kind()));

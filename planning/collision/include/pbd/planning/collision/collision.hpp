@@ -10,10 +10,9 @@
 // have closed forms; FCL is asked only about the pairs whose spheres cannot
 // be told apart, so every answer stays FCL's. restrict_to() drops every pair
 // that a planning query cannot change (the other arm, the torso, the table)
-// and turns the bodies that stay put into fixed primitives. The reference
-// checker is plain FCL with its default broad phase (a dynamic AABB tree of
-// every body), for cross-checks and as the benchmark's baseline. Neither is
-// thread-safe: use one per thread.
+// and turns the bodies that stay put into fixed primitives. It is not
+// thread-safe: use one per thread. The tests' plain FCL reference checker
+// (cross-checks, the benchmark's baseline) is tests/support/reference_checker.hpp.
 
 #include <Eigen/Core>
 #include <memory>
@@ -129,27 +128,4 @@ class CollisionChecker {
   std::unique_ptr<Impl> impl_;
 };
 
-namespace reference {
-
-/// Plain FCL: every body's transform updated on each query, a
-/// DynamicAABBTreeCollisionManager for the robot (self-collision, disabled
-/// pairs filtered in the callback) and one for the world.
-class CollisionChecker {
- public:
-  CollisionChecker(const RobotModel& model, const Scene& scene);
-  ~CollisionChecker();
-  CollisionChecker(CollisionChecker&&) noexcept;
-  CollisionChecker& operator=(CollisionChecker&&) noexcept;
-  CollisionChecker(const CollisionChecker&) = delete;
-  CollisionChecker& operator=(const CollisionChecker&) = delete;
-
-  [[nodiscard]] bool in_collision(const Eigen::VectorXd& q);
-  [[nodiscard]] std::vector<Contact> contacts(const Eigen::VectorXd& q, std::size_t max = 8);
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
-
-}  // namespace reference
 }  // namespace pbd::planning

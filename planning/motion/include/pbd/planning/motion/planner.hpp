@@ -135,13 +135,4 @@ class MotionPlanner {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Whether a whole trajectory is collision-free in `scene` (group joints
-/// from the trajectory, the others from `state`), checked with the plain
-/// FCL reference checker at the trajectory's points and between them every
-/// `max_displacement` metres of robot motion. For tests and benchmarks.
-[[nodiscard]] bool trajectory_collision_free(const RobotModel& model, const Scene& scene,
-                                             const std::string& group, const Eigen::VectorXd& state,
-                                             const std::vector<Eigen::VectorXd>& path,
-                                             double max_displacement = 0.005);
-
 }  // namespace pbd::planning
