@@ -386,12 +386,14 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
   // Exact first; with Position dropped, free spots around it, nearest first.
   std::vector<Eigen::Vector2d> spots{xy};
   std::vector<std::string> spot_words{where};
+  const PlaceFallbackOptions& fallback = w.o->place_fallback;
   const bool may_drop_position =
       a.priority(api::AttributeKind::kPosition) < a.priority(api::AttributeKind::kActionSymbol);
   auto ring = [&](const Eigen::Vector2d& c, double r, const std::string& words) {
-    for (int k = 0; k < 8; ++k) {
-      spots.push_back(c + r * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4),
-                                              std::sin(k * std::numbers::pi / 4)));
+    for (int k = 0; k < fallback.ring_spots; ++k) {
+      spots.push_back(
+          c + r * Eigen::Vector2d(std::cos(2 * k * std::numbers::pi / fallback.ring_spots),
+                                  std::sin(2 * k * std::numbers::pi / fallback.ring_spots)));
       spot_words.push_back(words);
     }
   };
@@ -402,18 +404,18 @@ void release(Work& w, const api::TaskModel& task, const ObjectBinding& binding, 
         w.demo_taken_at.count(obj)) {
       const Eigen::Vector2d offset = (a.position.value - w.demo_taken_at.at(obj)).head<2>();
       const Eigen::Vector2d moved = w.taken_at.at(obj).head<2>() + offset;
-      if ((moved - xy).norm() > 0.03) {
+      if ((moved - xy).norm() > fallback.moved_apart) {
         const std::string words =
-            offset.norm() < 0.005
+            offset.norm() < fallback.put_back
                 ? "back where it was taken here, as the demonstration put it back where it took it"
                 : "where it was taken here, moved " + cm(offset.norm()) +
                       " as in the demonstration";
         spots.push_back(moved);
         spot_words.push_back(words);
-        ring(moved, 0.06, "near where it was taken");
+        ring(moved, fallback.taken_ring, "near where it was taken");
       }
     }
-    for (const double r : {0.06, 0.12}) ring(xy, r, "near " + where);
+    for (const double r : fallback.rings) ring(xy, r, "near " + where);
   }
   // The sub-skills that refine this release, in order.
   std::vector<int> chain;
@@ -508,13 +510,11 @@ std::optional<std::string> pour_held(Work& w, int i, api::Hand hand, const std::
   // towards the robot, where both arms reach, and the pour is tried there.
   const Eigen::Isometry3d now = w.tool(*holder);
   const Eigen::Vector3d held_at = pose_now(w, tgt).translation();
-  for (const Eigen::Vector3d& offset : std::array<Eigen::Vector3d, 4>{
-           Eigen::Vector3d(-0.15, 0, 0.10), Eigen::Vector3d(-0.20, 0, 0.05),
-           Eigen::Vector3d(-0.10, 0, 0.15), Eigen::Vector3d(-0.25, 0, 0.10)}) {
+  for (const Eigen::Vector3d& offset : w.o->pour.meeting_points) {
     const Eigen::Vector3d at = w.table->translation() + offset;
     // The target moves to the meeting point (its centre there), turned
     // about its vertical axis as the holding arm can; the hand keeps its hold.
-    for (const double yaw : {0.0, 0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142}) {
+    for (const double yaw : w.o->pour.target_yaws) {
       const Eigen::Isometry3d meet = Eigen::Translation3d(at) *
                                      Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
                                      Eigen::Translation3d(-held_at) * now;
@@ -542,12 +542,12 @@ std::optional<std::string> pour_over(Work& w, int i, api::Hand hand, const std::
   Eigen::Isometry3d over = w.tool(hand) * held.object.pose;
   over.translation() =
       into.translation() +
-      Eigen::Vector3d(0, 0, into_top + held.object.shape.half_extents().z() + 0.06);
+      Eigen::Vector3d(0, 0, into_top + held.object.shape.half_extents().z() + w.o->pour.clearance);
   std::string why = "the " + side(hand) + " hand could not bring the " + src + " over the " + tgt;
   std::string first_error;
   // The hand may come round the container's vertical axis (turning a round
   // container about it changes nothing but the arm's posture).
-  for (const double yaw : {0.0, 0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142}) {
+  for (const double yaw : w.o->pour.container_yaws) {
     const Eigen::Isometry3d turned = Eigen::Translation3d(over.translation()) *
                                      Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
                                      Eigen::Translation3d(-over.translation()) * over;
@@ -690,8 +690,9 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
   }
   const api::Hand receiver = other(*giver);
   // The hands meet over the table, palms facing, the object between them.
-  const double gap =
-      std::max(0.08, w.scene.attached_object(obj)->object.shape.bounding_radius() + 0.05);
+  const HandOverOptions& ho = w.o->hand_over;
+  const double gap = std::max(
+      ho.min_gap, w.scene.attached_object(obj)->object.shape.bounding_radius() + ho.gap_margin);
   const Eigen::Matrix3d to_left = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, 1, 0, -1, 0).finished();
   const Eigen::Matrix3d to_right = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, -1, 0, 1, 0).finished();
   const Group& both = w.m->group("both_arms");
@@ -700,10 +701,8 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
   for (const auto& c : w.planner_options().allowed_contacts) check.allow_contact(c.object, c.links);
   std::string why = "no place above the table where both hands meet";
   // Meeting points: above the table, towards the robot (root frame offsets
-  // from the table's centre).
-  for (const Eigen::Vector3d& offset :
-       {Eigen::Vector3d(-0.13, 0, 0.30), Eigen::Vector3d(-0.18, 0, 0.40),
-        Eigen::Vector3d(-0.08, 0, 0.25)}) {
+  // from the table frame's origin).
+  for (const Eigen::Vector3d& offset : ho.meeting_points) {
     const Eigen::Vector3d at = w.table->translation() + offset;
     Eigen::Isometry3d right = Eigen::Isometry3d::Identity(), left = Eigen::Isometry3d::Identity();
     right.linear() = to_left;
@@ -712,7 +711,9 @@ void hand_over(Work& w, const ObjectBinding& binding, int i, const api::HandActi
     left.translation() = at + Eigen::Vector3d(0, gap, 0);
     IkOptions ik;
     ik.accept = [&](const Eigen::VectorXd& s) { return !check.in_collision(s); };
-    ik.deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(500);
+    ik.deadline = std::chrono::steady_clock::now() +
+                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                      std::chrono::duration<double>(ho.ik_time));
     const auto qr = solve_ik(*w.m, w.m->arm(api::Hand::kRight), right, w.q, ik);
     if (!qr) continue;
     const auto ql = solve_ik(*w.m, w.m->arm(api::Hand::kLeft), left, qr.value(), ik);

@@ -108,12 +108,85 @@ struct TaskPlan {
   Eigen::VectorXd final_state;        ///< robot state after the last motion
 };
 
+/// Where a release may put the object when the place the model gives cannot
+/// be reached (the Position fallback), table frame. The numbers came with
+/// the fallbacks themselves and are not tuned: b5ea28f (the first task
+/// planner: the rings about the place), 3d09a90 (the place moved from where
+/// the object was taken here), 3b43541 (the wording of putting it back).
+struct PlaceFallbackOptions {
+  /// m: radii of the rings of spots about the model's place, tried after the
+  /// place itself, nearest ring first (docs/planning.md: "free spots 6 and
+  /// 12 cm around it").
+  std::vector<double> rings = {0.06, 0.12};
+  /// Spots on each ring, evenly spread from table +x, counter-clockwise.
+  int ring_spots = 8;
+  /// m: the radius of the ring about the place moved from where the object
+  /// was taken in this scene by the demonstration's offset (a release
+  /// without a reference object), tried before the rings about the model's
+  /// place.
+  double taken_ring = 0.06;
+  /// m: that moved place (and its ring) is tried only when it is farther
+  /// than this from the model's place; nearer, the rings about the place
+  /// cover it.
+  double moved_apart = 0.03;
+  /// m: a demonstration offset shorter than this is reported as putting the
+  /// object back where it was taken (the explanation's wording only).
+  double put_back = 0.005;
+};
+
+/// How a pour brings the container over its target (root frame). From
+/// b5ea28f (the first pour: the clearance) and 3d09a90 (the turns, and a
+/// target the other hand holds); not tuned.
+struct PourOptions {
+  /// m between the container's bottom and the target's top while it is
+  /// upright over the target.
+  double clearance = 0.06;
+  /// rad: turns about the vertical axis (root z, through the container's
+  /// centre) the hand may come round the container at, tried in order:
+  /// 45-degree steps written to three decimals (the last one 3.142, a
+  /// little over 180 degrees). Turning a round container about its axis
+  /// changes nothing but the arm's posture.
+  std::vector<double> container_yaws = {0.0, 0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142};
+  /// m: where the other hand brings a target it holds when the pour cannot
+  /// reach it where it is held, tried in order: offsets in the root frame
+  /// from the origin of plan_task()'s `table` frame, over the table's
+  /// middle and towards the robot, where both arms reach.
+  std::vector<Eigen::Vector3d> meeting_points = {
+      Eigen::Vector3d(-0.15, 0, 0.10), Eigen::Vector3d(-0.20, 0, 0.05),
+      Eigen::Vector3d(-0.10, 0, 0.15), Eigen::Vector3d(-0.25, 0, 0.10)};
+  /// rad: turns about the vertical axis (root z, through the target's
+  /// centre) the holding arm may give the target at a meeting point, tried
+  /// in order (as container_yaws).
+  std::vector<double> target_yaws = {0.0, 0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142};
+};
+
+/// Where and how both hands meet for a hand-over (root frame). From b5ea28f
+/// (the first hand-over); not tuned.
+struct HandOverOptions {
+  /// m: meeting points tried in order, as offsets in the root frame from the
+  /// origin of plan_task()'s `table` frame: above the table, towards the
+  /// robot.
+  std::vector<Eigen::Vector3d> meeting_points = {Eigen::Vector3d(-0.13, 0, 0.30),
+                                                 Eigen::Vector3d(-0.18, 0, 0.40),
+                                                 Eigen::Vector3d(-0.08, 0, 0.25)};
+  /// m: each tool stands this far from the meeting point along root y (the
+  /// right one on -y, palms facing), or the object's bounding radius plus
+  /// gap_margin when that is more.
+  double min_gap = 0.08;
+  double gap_margin = 0.05;  ///< m, see min_gap
+  /// s: the budget of both arms' collision-free IK at one meeting point.
+  double ik_time = 0.5;
+};
+
 struct TaskPlannerOptions {
   GraspActionOptions grasp;        ///< grasp fallbacks and the per-motion planner options
   double lift = 0.10;              ///< m the hand rises after a grasp and before a place
   double retreat = 0.10;           ///< m the hand backs off after a release
   double pour_tilt = 1.75;         ///< rad the container is tilted (100 degrees)
   double place_clearance = 0.002;  ///< m between a placed object and the table
+  PlaceFallbackOptions place_fallback;
+  PourOptions pour;
+  HandOverOptions hand_over;
   /// Steps, IK and timing of the guarded moves; `table` is replaced by
   /// plan_task()'s table.
   GuardedMoveOptions guarded;
