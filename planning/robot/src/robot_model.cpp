@@ -25,7 +25,18 @@ class RobotModelBuilder {
   static void prescan_urdf(const std::string& xml);
   static urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml);
   static void convert(const urdf::ModelInterface& u, RobotModel& m);
+  static void add_joint(const urdf::Joint& uj, RobotModel& m);
   static void read_srdf(const std::string& xml, RobotModel& m);
+  // read_srdf()'s steps, one per kind of element, in order.
+  static void read_groups(const tinyxml2::XMLElement& robot, RobotModel& m);
+  static void read_group_states(const tinyxml2::XMLElement& robot, RobotModel& m);
+  static void read_end_effectors(const tinyxml2::XMLElement& robot, RobotModel& m);
+  static void read_joint_properties(const tinyxml2::XMLElement& robot, RobotModel& m);
+  static void read_disabled_collisions(const tinyxml2::XMLElement& robot, RobotModel& m);
+  // The link or joint called `name`; `field` names the SRDF's reference in
+  // the PlanningError (kMissingLink, kMissingJoint) when there is none.
+  static int link_of(const RobotModel& m, const char* name, const std::string& field);
+  static int joint_of(const RobotModel& m, const char* name, const std::string& field);
 };
 
 namespace {
@@ -114,6 +125,80 @@ urdf::ModelInterfaceSharedPtr RobotModelBuilder::parse_urdf(const std::string& x
   return model;
 }
 
+namespace {
+
+// A collision primitive of link `link` (URDF meshes are refused).
+LinkGeometry link_geometry(const urdf::Collision& c, const std::string& link) {
+  LinkGeometry g;
+  g.origin = to_eigen(c.origin);
+  const std::string field = "urdf.link[" + link + "].collision";
+  switch (c.geometry->type) {
+    case urdf::Geometry::BOX: {
+      const auto& b = static_cast<const urdf::Box&>(*c.geometry);
+      g.shape = Shape::box(b.dim.x, b.dim.y, b.dim.z);
+      break;
+    }
+    case urdf::Geometry::CYLINDER: {
+      const auto& cy = static_cast<const urdf::Cylinder&>(*c.geometry);
+      g.shape = Shape::cylinder(cy.radius, cy.length);
+      break;
+    }
+    case urdf::Geometry::SPHERE:
+      g.shape = Shape::sphere(static_cast<const urdf::Sphere&>(*c.geometry).radius);
+      break;
+    default:
+      fail(ErrorKind::kRobotFile, field, "mesh",
+           "pbd's collision model takes primitives only (box, cylinder, sphere)");
+  }
+  return g;
+}
+
+// The type of URDF joint `uj` (`field` names it).
+JointType joint_type(const urdf::Joint& uj, const std::string& field) {
+  switch (uj.type) {
+    case urdf::Joint::FIXED:
+      return JointType::kFixed;
+    case urdf::Joint::REVOLUTE:
+    case urdf::Joint::CONTINUOUS:
+      return JointType::kRevolute;
+    case urdf::Joint::PRISMATIC:
+      return JointType::kPrismatic;
+    default:
+      fail(ErrorKind::kRobotFile, field + ".type", "floating/planar",
+           "pbd models fixed, revolute, continuous and prismatic joints only");
+  }
+}
+
+// A movable joint's axis, limits (rad or m; a continuous joint's are -pi,
+// pi) and velocity limit from URDF joint `uj`; its acceleration limit is
+// twice the velocity limit until the SRDF says otherwise.
+void set_motion(const urdf::Joint& uj, const std::string& field, Joint& j) {
+  j.axis = Eigen::Vector3d(uj.axis.x, uj.axis.y, uj.axis.z);
+  if (!(j.axis.norm() > 0))
+    fail(ErrorKind::kRobotFile, field + ".axis", "0 0 0", "must be non-zero");
+  j.axis.normalize();
+  if (uj.type == urdf::Joint::CONTINUOUS) {
+    j.lower = -std::numbers::pi;
+    j.upper = std::numbers::pi;
+  } else {
+    if (!uj.limits)
+      fail(ErrorKind::kRobotFile, field + ".limit", "",
+           "a revolute or prismatic joint needs <limit>");
+    j.lower = uj.limits->lower;
+    j.upper = uj.limits->upper;
+  }
+  if (!(j.lower <= j.upper))
+    fail(ErrorKind::kRobotFile, field + ".limit", std::to_string(j.lower),
+         "lower limit above upper limit");
+  j.max_velocity = uj.limits ? uj.limits->velocity : 0;
+  if (!(j.max_velocity > 0))
+    fail(ErrorKind::kRobotFile, field + ".limit.velocity", std::to_string(j.max_velocity),
+         "must be positive");
+  j.max_acceleration = 2 * j.max_velocity;  // until the SRDF says otherwise
+}
+
+}  // namespace
+
 void RobotModelBuilder::convert(const urdf::ModelInterface& u, RobotModel& m) {
   m.name_ = u.getName();
   const auto root = u.getRoot();
@@ -125,88 +210,32 @@ void RobotModelBuilder::convert(const urdf::ModelInterface& u, RobotModel& m) {
   for (const auto& ul : order) {
     Link l;
     l.name = ul->name;
-    for (const auto& c : ul->collision_array) {
-      if (!c || !c->geometry) continue;
-      LinkGeometry g;
-      g.origin = to_eigen(c->origin);
-      const std::string field = "urdf.link[" + ul->name + "].collision";
-      switch (c->geometry->type) {
-        case urdf::Geometry::BOX: {
-          const auto& b = static_cast<const urdf::Box&>(*c->geometry);
-          g.shape = Shape::box(b.dim.x, b.dim.y, b.dim.z);
-          break;
-        }
-        case urdf::Geometry::CYLINDER: {
-          const auto& cy = static_cast<const urdf::Cylinder&>(*c->geometry);
-          g.shape = Shape::cylinder(cy.radius, cy.length);
-          break;
-        }
-        case urdf::Geometry::SPHERE:
-          g.shape = Shape::sphere(static_cast<const urdf::Sphere&>(*c->geometry).radius);
-          break;
-        default:
-          fail(ErrorKind::kRobotFile, field, "mesh",
-               "pbd's collision model takes primitives only (box, cylinder, sphere)");
-      }
-      l.collision.push_back(g);
-    }
+    for (const auto& c : ul->collision_array)
+      if (c && c->geometry) l.collision.push_back(link_geometry(*c, ul->name));
     m.link_by_name_[l.name] = static_cast<int>(m.links_.size());
     m.links_.push_back(std::move(l));
   }
-  for (std::size_t i = 1; i < order.size(); ++i) {
-    const auto& uj = order[i]->parent_joint;
-    Joint j;
-    j.name = uj->name;
-    j.parent_link = m.link_by_name_.at(uj->parent_link_name);
-    j.child_link = m.link_by_name_.at(uj->child_link_name);
-    j.origin = to_eigen(uj->parent_to_joint_origin_transform);
-    const std::string field = "urdf.joint[" + j.name + "]";
-    switch (uj->type) {
-      case urdf::Joint::FIXED:
-        j.type = JointType::kFixed;
-        break;
-      case urdf::Joint::REVOLUTE:
-      case urdf::Joint::CONTINUOUS:
-        j.type = JointType::kRevolute;
-        break;
-      case urdf::Joint::PRISMATIC:
-        j.type = JointType::kPrismatic;
-        break;
-      default:
-        fail(ErrorKind::kRobotFile, field + ".type", "floating/planar",
-             "pbd models fixed, revolute, continuous and prismatic joints only");
-    }
-    if (j.type != JointType::kFixed) {
-      j.axis = Eigen::Vector3d(uj->axis.x, uj->axis.y, uj->axis.z);
-      if (!(j.axis.norm() > 0))
-        fail(ErrorKind::kRobotFile, field + ".axis", "0 0 0", "must be non-zero");
-      j.axis.normalize();
-      if (uj->type == urdf::Joint::CONTINUOUS) {
-        j.lower = -std::numbers::pi;
-        j.upper = std::numbers::pi;
-      } else {
-        if (!uj->limits)
-          fail(ErrorKind::kRobotFile, field + ".limit", "",
-               "a revolute or prismatic joint needs <limit>");
-        j.lower = uj->limits->lower;
-        j.upper = uj->limits->upper;
-      }
-      if (!(j.lower <= j.upper))
-        fail(ErrorKind::kRobotFile, field + ".limit", std::to_string(j.lower),
-             "lower limit above upper limit");
-      j.max_velocity = uj->limits ? uj->limits->velocity : 0;
-      if (!(j.max_velocity > 0))
-        fail(ErrorKind::kRobotFile, field + ".limit.velocity", std::to_string(j.max_velocity),
-             "must be positive");
-      j.max_acceleration = 2 * j.max_velocity;  // until the SRDF says otherwise
-      j.variable = static_cast<int>(m.variable_joint_.size());
-      m.variable_joint_.push_back(static_cast<int>(m.joints_.size()));
-    }
-    m.links_[static_cast<std::size_t>(j.child_link)].parent_joint =
-        static_cast<int>(m.joints_.size());
-    m.joint_by_name_[j.name] = static_cast<int>(m.joints_.size());
-    m.joints_.push_back(std::move(j));
+  for (std::size_t i = 1; i < order.size(); ++i) add_joint(*order[i]->parent_joint, m);
+}
+
+// The joint above a link, links known; a movable one gets the next variable.
+void RobotModelBuilder::add_joint(const urdf::Joint& uj, RobotModel& m) {
+  Joint j;
+  j.name = uj.name;
+  j.parent_link = m.link_by_name_.at(uj.parent_link_name);
+  j.child_link = m.link_by_name_.at(uj.child_link_name);
+  j.origin = to_eigen(uj.parent_to_joint_origin_transform);
+  const std::string field = "urdf.joint[" + j.name + "]";
+  j.type = joint_type(uj, field);
+  if (j.type != JointType::kFixed) {
+    set_motion(uj, field, j);
+    j.variable = static_cast<int>(m.variable_joint_.size());
+    m.variable_joint_.push_back(static_cast<int>(m.joints_.size()));
   }
+  m.links_[static_cast<std::size_t>(j.child_link)].parent_joint =
+      static_cast<int>(m.joints_.size());
+  m.joint_by_name_[j.name] = static_cast<int>(m.joints_.size());
+  m.joints_.push_back(std::move(j));
 }
 
 void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
@@ -216,28 +245,37 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
          std::string("is not well-formed XML: ") + doc.ErrorStr());
   const auto* robot = doc.FirstChildElement("robot");
   if (!robot) fail(ErrorKind::kRobotFile, "srdf", "", "has no <robot> element");
-  auto link = [&](const char* name, const std::string& field) {
-    const auto it = m.link_by_name_.find(name);
-    if (it == m.link_by_name_.end())
-      fail(ErrorKind::kMissingLink, field, name, "no link of that name in the URDF");
-    return it->second;
-  };
-  auto joint = [&](const char* name, const std::string& field) {
-    const auto it = m.joint_by_name_.find(name);
-    if (it == m.joint_by_name_.end())
-      fail(ErrorKind::kMissingJoint, field, name, "no joint of that name in the URDF");
-    return it->second;
-  };
+  read_groups(*robot, m);
+  read_group_states(*robot, m);
+  read_end_effectors(*robot, m);
+  read_joint_properties(*robot, m);
+  read_disabled_collisions(*robot, m);
+}
 
-  // Groups: chains and joint lists now, subgroups once every group is known.
+int RobotModelBuilder::link_of(const RobotModel& m, const char* name, const std::string& field) {
+  const auto it = m.link_by_name_.find(name);
+  if (it == m.link_by_name_.end())
+    fail(ErrorKind::kMissingLink, field, name, "no link of that name in the URDF");
+  return it->second;
+}
+
+int RobotModelBuilder::joint_of(const RobotModel& m, const char* name, const std::string& field) {
+  const auto it = m.joint_by_name_.find(name);
+  if (it == m.joint_by_name_.end())
+    fail(ErrorKind::kMissingJoint, field, name, "no joint of that name in the URDF");
+  return it->second;
+}
+
+// Groups: chains and joint lists first, subgroups once every group is known.
+void RobotModelBuilder::read_groups(const tinyxml2::XMLElement& robot, RobotModel& m) {
   std::map<std::string, std::vector<std::string>> subgroups;
-  for (const auto* g = robot->FirstChildElement("group"); g; g = g->NextSiblingElement("group")) {
+  for (const auto* g = robot.FirstChildElement("group"); g; g = g->NextSiblingElement("group")) {
     Group group;
     group.name = attr(g, "name");
     const std::string field = "srdf.group[" + group.name + "]";
     for (const auto* c = g->FirstChildElement("chain"); c; c = c->NextSiblingElement("chain")) {
-      const int base = link(attr(c, "base_link"), field + ".chain.base_link");
-      const int tip = link(attr(c, "tip_link"), field + ".chain.tip_link");
+      const int base = link_of(m, attr(c, "base_link"), field + ".chain.base_link");
+      const int tip = link_of(m, attr(c, "tip_link"), field + ".chain.tip_link");
       std::vector<int> vars;
       int l = tip;
       while (l != base) {
@@ -256,7 +294,7 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
     }
     for (const auto* j = g->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
       const Joint& jt =
-          m.joints_[static_cast<std::size_t>(joint(attr(j, "name"), field + ".joint"))];
+          m.joints_[static_cast<std::size_t>(joint_of(m, attr(j, "name"), field + ".joint"))];
       if (jt.variable >= 0) group.variables.push_back(jt.variable);
     }
     for (const auto* s = g->FirstChildElement("group"); s; s = s->NextSiblingElement("group"))
@@ -286,8 +324,10 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
     if (group.variables.empty())
       fail(ErrorKind::kRobotFile, "srdf.group[" + name + "]", name, "has no movable joint");
   }
+}
 
-  for (const auto* s = robot->FirstChildElement("group_state"); s;
+void RobotModelBuilder::read_group_states(const tinyxml2::XMLElement& robot, RobotModel& m) {
+  for (const auto* s = robot.FirstChildElement("group_state"); s;
        s = s->NextSiblingElement("group_state")) {
     const std::string field = std::string("srdf.group_state[") + attr(s, "name") + "]";
     if (!m.groups_.count(attr(s, "group")))
@@ -295,7 +335,7 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
     auto& values = m.group_states_[attr(s, "name")];
     for (const auto* j = s->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
       const Joint& jt =
-          m.joints_[static_cast<std::size_t>(joint(attr(j, "name"), field + ".joint"))];
+          m.joints_[static_cast<std::size_t>(joint_of(m, attr(j, "name"), field + ".joint"))];
       if (jt.variable < 0) continue;
       const double v = j->DoubleAttribute("value", std::nan(""));
       if (!(v >= jt.lower && v <= jt.upper))
@@ -304,12 +344,15 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
       values.emplace_back(jt.variable, v);
     }
   }
-  for (const auto* e = robot->FirstChildElement("end_effector"); e;
+}
+
+void RobotModelBuilder::read_end_effectors(const tinyxml2::XMLElement& robot, RobotModel& m) {
+  for (const auto* e = robot.FirstChildElement("end_effector"); e;
        e = e->NextSiblingElement("end_effector")) {
     EndEffector ee;
     ee.name = attr(e, "name");
     const std::string field = "srdf.end_effector[" + ee.name + "]";
-    ee.parent_link = link(attr(e, "parent_link"), field + ".parent_link");
+    ee.parent_link = link_of(m, attr(e, "parent_link"), field + ".parent_link");
     ee.group = attr(e, "group");
     ee.parent_group = attr(e, "parent_group");
     for (const auto& g : {ee.group, ee.parent_group})
@@ -317,21 +360,28 @@ void RobotModelBuilder::read_srdf(const std::string& xml, RobotModel& m) {
         fail(ErrorKind::kMissingGroup, field, g, "no group of that name");
     m.end_effectors_.push_back(ee);
   }
-  for (const auto* p = robot->FirstChildElement("joint_property"); p;
+}
+
+// Only max_acceleration is read; other properties are left alone.
+void RobotModelBuilder::read_joint_properties(const tinyxml2::XMLElement& robot, RobotModel& m) {
+  for (const auto* p = robot.FirstChildElement("joint_property"); p;
        p = p->NextSiblingElement("joint_property")) {
     if (std::string(attr(p, "property_name")) != "max_acceleration") continue;
     const std::string field = std::string("srdf.joint_property[") + attr(p, "joint_name") + "]";
-    Joint& jt = m.joints_[static_cast<std::size_t>(joint(attr(p, "joint_name"), field))];
+    Joint& jt = m.joints_[static_cast<std::size_t>(joint_of(m, attr(p, "joint_name"), field))];
     const double a = p->DoubleAttribute("value", std::nan(""));
     if (!(a > 0))
       fail(ErrorKind::kRobotFile, field + ".value", attr(p, "value"),
            "must be a positive acceleration");
     jt.max_acceleration = a;
   }
-  for (const auto* d = robot->FirstChildElement("disable_collisions"); d;
+}
+
+void RobotModelBuilder::read_disabled_collisions(const tinyxml2::XMLElement& robot, RobotModel& m) {
+  for (const auto* d = robot.FirstChildElement("disable_collisions"); d;
        d = d->NextSiblingElement("disable_collisions")) {
-    const int a = link(attr(d, "link1"), "srdf.disable_collisions.link1");
-    const int b = link(attr(d, "link2"), "srdf.disable_collisions.link2");
+    const int a = link_of(m, attr(d, "link1"), "srdf.disable_collisions.link1");
+    const int b = link_of(m, attr(d, "link2"), "srdf.disable_collisions.link2");
     m.disabled_.emplace(std::min(a, b), std::max(a, b));
   }
 }
