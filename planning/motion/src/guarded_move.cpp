@@ -11,13 +11,13 @@ namespace {
 
 std::string number(double x) { return api::format_number("%g", x); }
 
-}  // namespace
-
-api::Result<GuardedSegment, GuardedMoveFailure> plan_guarded_move(
-    const RobotModel& model, const std::string& group, const Eigen::VectorXd& start,
-    const api::GuardedMove& move, const GuardedMoveOptions& options) {
-  using R = api::Result<GuardedSegment, GuardedMoveFailure>;
-  const Group& g = model.group(group);
+// Throws PlanningError kBadRequest for a group that is not one chain, a
+// direction that is not a unit vector, a non-finite axis point, a travel
+// or step that is not positive; and as check_state() for `start`. Returns
+// the step (m or rad).
+double checked_step(const RobotModel& model, const Group& g, const std::string& group,
+                    const Eigen::VectorXd& start, const api::GuardedMove& move,
+                    const GuardedMoveOptions& options) {
   if (g.tip_link < 0)
     throw PlanningError(ErrorKind::kBadRequest, "group", group, "a guarded move needs one chain");
   model.check_state(start, "start");
@@ -38,6 +38,17 @@ api::Result<GuardedSegment, GuardedMoveFailure> plan_guarded_move(
                         move.rotation ? "rotation_step_rad" : "translation_step_m", number(step),
                         "steps must be > 0");
   }
+  return step;
+}
+
+}  // namespace
+
+api::Result<GuardedSegment, GuardedMoveFailure> plan_guarded_move(
+    const RobotModel& model, const std::string& group, const Eigen::VectorXd& start,
+    const api::GuardedMove& move, const GuardedMoveOptions& options) {
+  using R = api::Result<GuardedSegment, GuardedMoveFailure>;
+  const Group& g = model.group(group);
+  const double step = checked_step(model, g, group, start, move, options);
 
   // The move in the root frame: the direction turns with the table, the
   // axis point moves with it.

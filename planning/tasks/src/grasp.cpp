@@ -129,37 +129,110 @@ Eigen::Isometry3d frame(const Eigen::Vector3d& position, const Eigen::Vector3d& 
   return t;
 }
 
+// Curls of the middle and distal joints per grasp type: precision uses
+// nearly straight fingers (fingertips), wrap curls them round the object.
+std::vector<double> curls(api::RobotGrasp type) {
+  switch (type) {
+    case api::RobotGrasp::kPrecision:
+      return {0.15, 0.15};
+    case api::RobotGrasp::kWrap:
+      return {0.7, 0.5};
+    case api::RobotGrasp::kSphere:
+      return {0.4, 0.3};
+  }
+  return {};
+}
+
+// Half the extent of `shape` along the horizontal direction d (m).
+double half_extent(const Shape& shape, const Eigen::Vector3d& d) {
+  if (shape.type != Shape::Type::kBox) return shape.half_extents().x();
+  return std::abs(d.x()) * shape.size.x() / 2 + std::abs(d.y()) * shape.size.y() / 2;
+}
+
+// The width of the object between the fingers (along `closing`) and the
+// height (object frame z) at which the fingertips hold it, m.
+std::pair<double, double> width_and_height(const Shape& shape, api::RobotGrasp type,
+                                           const Eigen::Vector3d& closing) {
+  const double top = shape.half_extents().z();
+  double width = 2 * half_extent(shape, closing), contact_z = 0;
+  if (shape.type == Shape::Type::kSphere) {
+    const double r = shape.size.x();
+    // Precision pinches high on the ball, sphere grasps near its equator.
+    contact_z = type == api::RobotGrasp::kPrecision ? 0.6 * r
+                : type == api::RobotGrasp::kSphere  ? 0.25 * r
+                                                    : 0;
+    width = 2 * std::sqrt(r * r - contact_z * contact_z);
+  } else if (type == api::RobotGrasp::kPrecision) {
+    contact_z = top - std::min(0.015, top);
+  } else if (type == api::RobotGrasp::kSphere) {
+    contact_z = top - std::min(0.04, top);
+  }
+  return {width, contact_z};
+}
+
+// Closes every finger of `h` on an object `c.width` wide (round: a
+// cylinder or sphere) into c.closed_fingers; the depth (tool z) of the
+// deepest fingertip, or nullopt when a finger cannot reach its contact.
+std::optional<double> close_hand(const HandGeometry& h, api::RobotGrasp type, bool round,
+                                 const std::vector<double>& curl, GraspCandidate& c) {
+  const double width = c.width;
+  double tip_depth = 0;
+  for (const Finger& f : h.fingers) {
+    // Off the closing line (index and ring beside the middle finger), a
+    // round object is narrower: the finger meets it at sqrt(R^2 - x^2).
+    const double half =
+        round ? std::sqrt(std::max(width * width / 4 - f.base_x * f.base_x, 0.0)) : width / 2;
+    // Precision and sphere grasps hold the object between the fingertips;
+    // a wrap lays the first phalanx along its side and curls the rest round it.
+    const auto closed = type == api::RobotGrasp::kWrap
+                            ? close_finger(f, half + kFingerRadius, curl, 1)
+                            : close_finger(f, half, curl, f.segments.size());
+    if (!closed) return std::nullopt;
+    tip_depth = std::max(tip_depth, closed->second);
+    c.closed_fingers.emplace_back(f.variables[0], closed->first);
+    for (std::size_t j = 1; j < f.variables.size(); ++j)
+      c.closed_fingers.emplace_back(
+          f.variables[j],
+          std::clamp(curl[std::min(j - 1, curl.size() - 1)], f.lower[j], f.upper[j]));
+  }
+  return tip_depth;
+}
+
+// Where the tool centre point goes in the object frame.
+Eigen::Vector3d grasp_position(const HandGeometry& h, const Shape& shape, api::RobotGrasp type,
+                               const Eigen::Vector3d& approach, double contact_z, double tip_depth,
+                               const GraspOptions& o) {
+  if (type != api::RobotGrasp::kWrap) {
+    // Fingertips at the contact height.
+    return Eigen::Vector3d(0, 0, contact_z) - approach * tip_depth;
+  }
+  // Palm face against the object's side at mid-height, or higher on a
+  // short object so that the palm's lower edge stays above its base
+  // (the table), up to just below its top.
+  // (Not a sphere: its side is vertical only at the equator.)
+  const double top = shape.half_extents().z();
+  const double lift = shape.type == Shape::Type::kSphere
+                          ? 0.0
+                          : std::clamp(h.palm_half_x + kWrapBaseClearance - top, 0.0,
+                                       std::max(0.0, top - kFingerRadius));
+  return -approach * (h.palm_depth + half_extent(shape, approach) + o.clearance) +
+         Eigen::Vector3d(0, 0, lift);
+}
+
 }  // namespace
 
 std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand,
                                              api::RobotGrasp type, const Shape& shape,
                                              const GraspOptions& o) {
   const HandGeometry h = hand_geometry(m, hand);
-  const double top = shape.half_extents().z();
   const bool round = shape.type != Shape::Type::kBox;
   const int steps = round ? std::max(1, o.angular_steps) : 4;
-  // Curls of the middle and distal joints per grasp type: precision uses
-  // nearly straight fingers (fingertips), wrap curls them round the object.
-  std::vector<double> curl;
-  switch (type) {
-    case api::RobotGrasp::kPrecision:
-      curl = {0.15, 0.15};
-      break;
-    case api::RobotGrasp::kWrap:
-      curl = {0.7, 0.5};
-      break;
-    case api::RobotGrasp::kSphere:
-      curl = {0.4, 0.3};
-      break;
-  }
+  const std::vector<double> curl = curls(type);
   std::vector<GraspCandidate> out;
   for (int k = 0; k < steps; ++k) {
     const double psi = 2 * std::numbers::pi * k / steps;
     const Eigen::Vector3d dir(std::cos(psi), std::sin(psi), 0);
-    // Width of the object between the fingers (along `closing`) and the
-    // height at which the fingertips hold it.
     Eigen::Vector3d approach, closing;
-    double width = 0, contact_z = 0;
     if (type == api::RobotGrasp::kWrap) {
       approach = dir;  // from the side, towards the axis
       closing = Eigen::Vector3d(-dir.y(), dir.x(), 0);
@@ -167,67 +240,14 @@ std::vector<GraspCandidate> grasp_candidates(const RobotModel& m, api::Hand hand
       approach = -Eigen::Vector3d::UnitZ();  // from above
       closing = dir;
     }
-    auto extent = [&](const Eigen::Vector3d& d) {  // half extent of the shape along horizontal d
-      if (round) return shape.half_extents().x();
-      return std::abs(d.x()) * shape.size.x() / 2 + std::abs(d.y()) * shape.size.y() / 2;
-    };
-    width = 2 * extent(closing);
-    if (shape.type == Shape::Type::kSphere) {
-      const double r = shape.size.x();
-      // Precision pinches high on the ball, sphere grasps near its equator.
-      contact_z = type == api::RobotGrasp::kPrecision ? 0.6 * r
-                  : type == api::RobotGrasp::kSphere  ? 0.25 * r
-                                                      : 0;
-      width = 2 * std::sqrt(r * r - contact_z * contact_z);
-    } else if (type == api::RobotGrasp::kPrecision) {
-      contact_z = top - std::min(0.015, top);
-    } else if (type == api::RobotGrasp::kSphere) {
-      contact_z = top - std::min(0.04, top);
-    }
+    const auto [width, contact_z] = width_and_height(shape, type, closing);
     GraspCandidate c;
     c.type = type;
     c.width = width;
-    double tip_depth = 0;
-    bool fits = true;
-    for (const Finger& f : h.fingers) {
-      // Off the closing line (index and ring beside the middle finger), a
-      // round object is narrower: the finger meets it at sqrt(R^2 - x^2).
-      const double half =
-          round ? std::sqrt(std::max(width * width / 4 - f.base_x * f.base_x, 0.0)) : width / 2;
-      // Precision and sphere grasps hold the object between the fingertips;
-      // a wrap lays the first phalanx along its side and curls the rest round it.
-      const auto closed = type == api::RobotGrasp::kWrap
-                              ? close_finger(f, half + kFingerRadius, curl, 1)
-                              : close_finger(f, half, curl, f.segments.size());
-      if (!closed) {
-        fits = false;
-        break;
-      }
-      tip_depth = std::max(tip_depth, closed->second);
-      c.closed_fingers.emplace_back(f.variables[0], closed->first);
-      for (std::size_t j = 1; j < f.variables.size(); ++j)
-        c.closed_fingers.emplace_back(
-            f.variables[j],
-            std::clamp(curl[std::min(j - 1, curl.size() - 1)], f.lower[j], f.upper[j]));
-    }
-    if (!fits) continue;
-    Eigen::Vector3d position;
-    if (type == api::RobotGrasp::kWrap) {
-      // Palm face against the object's side at mid-height, or higher on a
-      // short object so that the palm's lower edge stays above its base
-      // (the table), up to just below its top.
-      // (Not a sphere: its side is vertical only at the equator.)
-      const double lift = shape.type == Shape::Type::kSphere
-                              ? 0.0
-                              : std::clamp(h.palm_half_x + kWrapBaseClearance - top, 0.0,
-                                           std::max(0.0, top - kFingerRadius));
-      position =
-          -approach * (h.palm_depth + extent(approach) + o.clearance) + Eigen::Vector3d(0, 0, lift);
-    } else {
-      // Fingertips at the contact height.
-      position = Eigen::Vector3d(0, 0, contact_z) - approach * tip_depth;
-    }
-    c.tcp_in_object = frame(position, approach, closing);
+    const auto tip_depth = close_hand(h, type, round, curl, c);
+    if (!tip_depth) continue;
+    c.tcp_in_object = frame(grasp_position(h, shape, type, approach, contact_z, *tip_depth, o),
+                            approach, closing);
     c.pregrasp_in_object = c.tcp_in_object * Eigen::Translation3d(0, 0, -o.approach_distance);
     out.push_back(std::move(c));
   }
