@@ -363,10 +363,14 @@ struct CompiledChecker {
   // time_to_contact() (time_to_contact.cpp), for the joint rates `rate`
   // (full state vector) within the stretch `enough`.
 
-  /// Per moving body, speed[x] and its levers' shares, and chain_speed.
+  /// Per moving body x: speed[x], the most any of its points moves per
+  /// unit of the line parameter (m; each lever at most the node sphere's
+  /// distance from the joint's axis plus what the stretch can add), each
+  /// lever's share of it (lever_speed) and the chain bound (chain_speed).
   void lever_speeds(const Eigen::VectorXd& rate, double enough);
-  /// The line bound of moving body x in the frame of the joints it shares
-  /// with moving body y (y -1: none, the root frame).
+  /// The line bound (Line; derived at CollisionChecker::time_to_contact())
+  /// of moving body x in the frame of the joints it shares with moving body
+  /// y (y -1: none, the root frame).
   Line line_in(Eigen::Index x, Eigen::Index y, const Eigen::VectorXd& rate, double enough);
   /// The line bound of a pair: x's own against a fixed body (y -1; kept
   /// for the query), the sum of both in their shared frame otherwise.

@@ -5,6 +5,8 @@
 // sub-skill that refines the release) before the plain place (above it,
 // then down); then the hand opens and backs off.
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <numbers>

@@ -2,7 +2,7 @@
 
 // Private to pbd::planning::tasks: the task plan as plan_task() builds it
 // (Work: the scene, the robot state and the motions so far) and the
-// planners of the actions, one file each: grasps here and in
+// planners of the actions, a file each: grasps (take()) in
 // task_planner.cpp, release.cpp (with the behaviour level's guarded place),
 // pour.cpp, hand_over.cpp; execute.cpp replays a plan. Frames: the robot's
 // root frame unless named; the task model's positions are in its table
