@@ -49,6 +49,6 @@ pbd_service_library(eval
   SOURCES eval/stereo_eval.cpp eval/objects_eval.cpp eval/bundle_cmd.cpp
           eval/session_grasps_eval.cpp eval/photos_eval.cpp eval/grasps_eval.cpp
           eval/gestures_eval.cpp eval/tasks_eval.cpp
-  DEPS pbd::learning::session pbd::perception::attention pbd::sim::demonstration
+  DEPS pbd::learning::session pbd::perception::attention pbd::sim::demonstration CLI11::CLI11
        nlohmann_json::nlohmann_json)
 pbd_executable(pbd-eval SOURCES eval/main.cpp DEPS pbd::service::eval CLI11::CLI11)

@@ -719,7 +719,7 @@ TEST_F(SqliteStoreTest, ChangeTokenSeesAnotherProcessCommit) {
 // processes that close their connections: both objects see every commit,
 // deletes included. (The failure this guards against, the WAL and -shm
 // deleted under a process whose second store object had dropped its POSIX
-// locks, showed in integration_gateway_test with two gateway store
+// locks, showed in integration_gateway_models_test with two gateway store
 // connections; this set-up passed before the fix as well.)
 TEST_F(SqliteStoreTest, TwoStoreObjectsSeeOtherProcessesCommits) {
   const auto file = dir_ / "two-objects.db";
