@@ -116,6 +116,7 @@ void CompiledChecker::add_levers(const Body& b, const std::vector<bool>& active,
   for (const auto& jl : joint_levers(*model, b.link, b.offset.translation().norm() + b.radius))
     if (active[static_cast<std::size_t>(jl.first)]) lv.push_back(jl);
   std::vector<int> ln;
+  ln.reserve(lv.size());
   for (const auto& [var, lever] : lv) ln.push_back(var_node[static_cast<std::size_t>(var)]);
   std::vector<std::size_t> order(lv.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
