@@ -1,5 +1,6 @@
 #include "plan_routes.hpp"
 
+#include <limits>
 #include <optional>
 
 #include "pbd/api/error.hpp"
@@ -59,8 +60,9 @@ void PlanRoutes::add_model(const json& body, json& request) {
     try {
       request["model"] = api::to_json(api::task_model_from_json(body.at("model")));
     } catch (const api::InputError& e) {
-      throw HttpError{400, "bad_model", e.what(),
-                      e.field().empty() ? "model" : "model." + e.field()};
+      // A whole-document error of the model ("(document)") is the field "model".
+      const api::InputError in_request = e.prefixed("model");
+      throw HttpError{400, "bad_model", in_request.what(), in_request.field()};
     }
     return;
   }
@@ -71,7 +73,9 @@ void PlanRoutes::add_model(const json& body, json& request) {
   std::optional<int> version;
   if (body.contains("version")) {
     const auto& v = body.at("version");
-    if (!v.is_number_integer() || v.get<long long>() < 1) {
+    // get<int>() of a larger integer would wrap: the range is checked first.
+    if (!v.is_number_integer() || v.get<long long>() < 1 ||
+        v.get<long long>() > std::numeric_limits<int>::max()) {
       throw HttpError{400, "bad_request", "version must be a positive integer", "version"};
     }
     version = v.get<int>();

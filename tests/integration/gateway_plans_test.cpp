@@ -65,6 +65,12 @@ TEST_F(GatewayTest, TasksArePlannedByMotion) {
   bad_model["actions"][0]["hand"]["value"] = "third";
   expect_error(post_json("/v1/tasks", {{"model", bad_model}, {"scene", "current"}}), "/v1/tasks",
                "post", 400, "bad_model", "model.actions[0].hand.value");
+  expect_error(post_json("/v1/tasks", {{"model", "not a model"}, {"scene", "current"}}),
+               "/v1/tasks", "post", 400, "bad_model", "model");
+  expect_error(
+      post_json("/v1/tasks",
+                {{"model_id", "model-3"}, {"version", 4294967297LL}, {"scene", "current"}}),
+      "/v1/tasks", "post", 400, "bad_request", "version");
   expect_error(post_json("/v1/tasks", {{"model_id", "no-such-model"}, {"scene", "current"}}),
                "/v1/tasks", "post", 400, "unknown_model", "model_id");
   expect_error(
