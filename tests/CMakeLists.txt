@@ -198,7 +198,7 @@ add_dependencies(integration_devices_test pbd-devices)
 target_compile_definitions(sim_bundle_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # pbd-devices playback speed (rate 0, reader attached) against plain DDS writes.
 add_executable(devices_playback_bench bench/devices_playback_bench.cpp)
-target_include_directories(devices_playback_bench PRIVATE ../services/devices bench support)
+target_include_directories(devices_playback_bench PRIVATE bench support)
 target_link_libraries(devices_playback_bench PRIVATE pbd::service::devices pbd::common benchmark::benchmark)
 pbd_target_defaults(devices_playback_bench)
 target_compile_definitions(devices_playback_bench PRIVATE PBD_DDS_URI="${PBD_DDS_URI}" PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
