@@ -155,7 +155,7 @@ add_library(pbd_test_postgres STATIC support/postgres_server.cpp)
 target_include_directories(pbd_test_postgres PUBLIC support)
 target_link_libraries(pbd_test_postgres PUBLIC pbd_test_support PRIVATE PkgConfig::PQXX)
 pbd_target_defaults(pbd_test_postgres)
-pbd_test(learning_model_store_test SOURCES store/model_store_test.cpp
+pbd_test(learning_model_store_test SOURCES store/model_store_test.cpp store/store_backends_test.cpp
  DEPS pbd::store pbd_test_postgres SQLite::SQLite3 PkgConfig::PQXX TIMEOUT 600)
 pbd_test(learning_task_model_test SOURCES learning/tasks/task_model_test.cpp DEPS pbd::learning::tasks pbd::sim::devices )
 pbd_test(learning_session_test SOURCES learning/session/session_test.cpp DEPS pbd::bundle pbd::learning::gestures pbd::learning::session pbd::sim::demonstration pbd::sim::devices )
