@@ -192,7 +192,9 @@ pbd_test(integration_learning_service_test SOURCES integration/learning_service_
  DEPS pbd::bundle pbd::sim::demonstration pbd::sim::devices pbd::store pbd::common TIMEOUT 600)
 add_dependencies(integration_learning_service_test pbd-learning)
 # Demonstration bundles (issue 9): format, reader, writer, tar; pbd-devices playback.
-pbd_test(sim_bundle_test SOURCES bundle/bundle_test.cpp DEPS pbd::bundle pbd::learning::grasps pbd::sim::demonstration pbd::sim::devices nlohmann_json::nlohmann_json)
+pbd_test(sim_bundle_test SOURCES bundle/bundle_test.cpp DEPS pbd::bundle pbd::sim::demonstration pbd::sim::devices nlohmann_json::nlohmann_json)
+pbd_test(sim_demonstration_test SOURCES sim/demonstration/demonstration_test.cpp
+  DEPS pbd::sim::demonstration pbd::learning::grasps nlohmann_json::nlohmann_json)
 pbd_test(integration_devices_test SOURCES integration/devices_test.cpp DEPS pbd::bundle pbd::sim::devices pbd::sim::stereo pbd::common TIMEOUT 300)
 add_dependencies(integration_devices_test pbd-devices)
 target_compile_definitions(sim_bundle_test PRIVATE PBD_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
