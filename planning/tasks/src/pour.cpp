@@ -158,14 +158,7 @@ bool other_arm_pours(Work& w, ActionReport& rep, const Work& before, const Actio
 
 void pour(Work& w, const ObjectBinding& binding, int i, const api::HandAction& a,
           ActionReport& rep) {
-  const api::Hand wanted =
-      a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
-  std::string src;
-  if (a.object_model.value)
-    src = bound(binding, w.scene, *a.object_model.value,
-                "action[" + std::to_string(i) + "].object_model");
-  else if (w.holding.count(wanted))
-    src = w.holding.at(wanted);
+  const std::string src = action_object(w, binding, i, a);
   if (src.empty()) {
     rep.explanation = "Nothing to pour from: no container is held.";
     return;

@@ -211,12 +211,7 @@ std::optional<std::pair<std::string, api::Hand>> released_object(Work& w,
                                                                  ActionReport& rep) {
   const api::Hand wanted =
       a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
-  std::string obj;
-  if (a.object_model.value)
-    obj = bound(binding, w.scene, *a.object_model.value,
-                "action[" + std::to_string(i) + "].object_model");
-  else if (w.holding.count(wanted))
-    obj = w.holding.at(wanted);
+  const std::string obj = action_object(w, binding, i, a);
   const auto hand = obj.empty() ? std::nullopt : w.holder(obj);
   if (!hand) {
     rep.explanation = "Nothing to release: " +

@@ -49,6 +49,17 @@ const std::string& bound(const ObjectBinding& b, const Scene& scene, const std::
   return it->second;
 }
 
+std::string action_object(const Work& w, const ObjectBinding& binding, int i,
+                          const api::HandAction& a) {
+  if (a.object_model.value)
+    return bound(binding, w.scene, *a.object_model.value,
+                 "action[" + std::to_string(i) + "].object_model");
+  const api::Hand wanted =
+      a.hand.value == api::ActionHand::kLeft ? api::Hand::kLeft : api::Hand::kRight;
+  const auto it = w.holding.find(wanted);
+  return it == w.holding.end() ? std::string() : it->second;
+}
+
 std::optional<api::Hand> take(Work& w, int i, const api::HandAction& a, const std::string& obj,
                               ActionReport& rep) {
   GraspActionOptions go = w.o->grasp;

@@ -94,6 +94,12 @@ inline Eigen::Isometry3d raised(const Eigen::Isometry3d& t, double dz) {
 const std::string& bound(const ObjectBinding& b, const Scene& scene, const std::string& model_id,
                          const std::string& field);
 
+/// The object action i (`a`) acts on: the scene object bound to its object
+/// model, or else what the action's hand holds ("" when it holds nothing).
+/// Throws as bound() does.
+std::string action_object(const Work& w, const ObjectBinding& binding, int i,
+                          const api::HandAction& a);
+
 /// Grasps and lifts `obj` for action i (a grasp, or a pour or hand-over of
 /// an object not yet held), with the grasp fallbacks; hands that hold
 /// something are not used. Adds the dropped attributes to rep; returns the
