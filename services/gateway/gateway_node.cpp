@@ -138,34 +138,37 @@ struct GatewayNode::State {
 
 namespace {
 
-/// The token set gateway.auth and gateway.token_file ask for; `note` says
-/// what it is (logged once the port is bound), `warn` whether that is a warning.
-TokenSet load_tokens(const common::Config& cfg, std::string& auth_note, bool& auth_warning) {
+/// The token set gateway.auth and gateway.token_file ask for, and what to
+/// say of it once the port is bound (so that a start that fails says one line).
+struct Auth {
   TokenSet tokens = TokenSet::disabled();
+  std::string note;  ///< logged after start()
+  bool warn = true;  ///< note is a warning (no or no valid tokens)
+};
+
+Auth load_auth(const common::Config& cfg) {
+  Auth a;
   const std::string auth = cfg.get_string("gateway.auth");
   const std::string token_file = cfg.get_string("gateway.token_file");
-  // Said once the port is bound, so that a start that fails says one line.
-  auth_warning = true;
   if (auth == "tokens" && token_file.empty()) {
     // No token can be valid: fail closed, but keep /v1/health and
     // /metrics (public) answering for probes.
-    tokens = TokenSet::parse("", "(none)");
-    auth_note =
+    a.tokens = TokenSet::parse("", "(none)");
+    a.note =
         "gateway.token_file is empty: every route but /v1/health and /metrics answers 401; "
         "name a token file, or set gateway.auth: off to serve without authentication";
   } else if (auth == "tokens") {
     try {
-      tokens = TokenSet::from_file(token_file);
+      a.tokens = TokenSet::from_file(token_file);
     } catch (const api::InputError& e) {
       throw common::StartupError(std::string("bad token file: ") + e.what());
     }
-    auth_note = std::to_string(tokens.size()) + " bearer tokens from " + token_file;
-    auth_warning = false;
+    a.note = std::to_string(a.tokens.size()) + " bearer tokens from " + token_file;
+    a.warn = false;
   } else {
-    auth_note = "gateway.auth is off: every route is served without a token";
+    a.note = "gateway.auth is off: every route is served without a token";
   }
-
-  return tokens;
+  return a;
 }
 
 /// The HTTP server's settings (gateway.*, jobs.dir, store.url); a store that
@@ -356,9 +359,7 @@ GatewayNode::GatewayNode(common::ServiceContext& ctx) : st_(std::make_unique<Sta
       std::chrono::duration<double>(cfg.get_double("gateway.down_after_s")));
   st.table = std::make_unique<HealthTable>(kServices, down_after);
   // Authentication first: a bad token file stops the gateway at start.
-  std::string auth_note;
-  bool auth_warning = true;
-  TokenSet tokens = load_tokens(cfg, auth_note, auth_warning);
+  Auth auth = load_auth(cfg);
   subscribe_health(ctx);
   subscribe_jobs(ctx);
   subscribe_plans(ctx);
@@ -370,12 +371,12 @@ GatewayNode::GatewayNode(common::ServiceContext& ctx) : st_(std::make_unique<Sta
 
   const HttpSettings http = http_settings(cfg);
   Backends b = backends();
-  st.http = std::make_unique<HttpApi>(http, std::move(tokens), std::move(b), ctx.log_ptr());
+  st.http = std::make_unique<HttpApi>(http, std::move(auth.tokens), std::move(b), ctx.log_ptr());
   st.http->start();
-  if (auth_warning) {
-    ctx.log().warn("{}", auth_note);
+  if (auth.warn) {
+    ctx.log().warn("{}", auth.note);
   } else {
-    ctx.log().info("{}", auth_note);
+    ctx.log().info("{}", auth.note);
   }
   ctx.on_drain([&st] {
     st.job_board.close();
