@@ -1,9 +1,5 @@
-// pbd-gateway: the one network API (HTTP/JSON, api/openapi.yaml,
-// docs/gateway.md). This file is the DDS glue: it keeps the health of every
-// service (heartbeats on rt/pbd/health), the latest status of each job
-// (rt/pbd/jobs), each plan (rt/pbd/motion/plans) and the current scene
-// (rt/pbd/perception/scene) on the boards the HTTP layer reads, and calls
-// pbd/learning/start_job and pbd/motion/plan_task for it.
+// pbd-gateway's DDS side (gateway_node.hpp): subscriptions, requesters and
+// the back ends the HTTP layer calls.
 
 #include "gateway_node.hpp"
 

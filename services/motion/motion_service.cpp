@@ -1,15 +1,5 @@
-// pbd-motion: answers pbd/motion/plan_task. A request names a stored model
-// ({"model_id", "version"?}) or carries one ({"model": task model}), plus a
-// scene ("current": the latest SceneState from perception, or a
-// SceneDescription). The model's objects are bound in the scene, the task is
-// planned with the priority fallbacks and checked by kinematic execution
-// (pbd::planning::plan_request); the reply carries the plan document and the
-// plan is published on rt/pbd/motion/plans (PlanState, keyed by plan_id).
-//
-// Planning takes seconds: requests are queued (motion.queue_limit) and
-// planned one at a time on a worker thread that owns the MotionPlanner, so
-// the service thread keeps its heartbeats and takes new requests. Replies
-// are written from the worker.
+// pbd-motion's service (motion_service.hpp says what it answers and how it
+// queues); the request reading, the worker and the replies.
 
 #include "motion_service.hpp"
 
